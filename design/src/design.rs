@@ -1,0 +1,437 @@
+//! The saturated output-regulation design of the paper: regulator equations, Psi, Riccati, Kalman, SI, discretisation.
+
+use crate::error::{DesignError, Result};
+use crate::linalg::{
+    self, block, care, care_terms, complex_rank_margin, eigenvalues, exosystem_discretise, lyapunov,
+    relative_residual, solve_square, term, spectral_abscissa, spectral_radius, sylvester, to_complex, zoh, Mat,
+};
+use crate::spec::{matrix, LawSpec, Plant, Spec};
+use nalgebra::{Complex, DMatrix, DVector};
+use serde::Serialize;
+
+/// One equation's residual, relative to the size of its terms.
+#[derive(Debug, Clone, Serialize)]
+pub struct Residual {
+    pub equation: String,
+    pub relative: f64,
+}
+
+/// Everything the later layers need, in the conventions of BRIEF sections 3 and 4.
+#[allow(non_snake_case)]
+#[derive(Debug, Clone)]
+pub struct Design {
+    pub name: String,
+    pub plant: Plant,
+    pub Omega: Mat,
+    pub Phi: Mat,
+    pub Lambda: Mat,
+    pub Psi: Mat,
+    pub Pi: Mat,
+    pub F: Mat,
+    pub L: Mat,
+    pub X_I: Mat,
+    /// Continuous observer error dynamics Abar + L Cbar.
+    pub observer_continuous: Mat,
+    pub Ao: Mat,
+    pub Bo_u: Mat,
+    pub Bo_y: Mat,
+    pub Ad: Mat,
+    pub Bd: Mat,
+    pub Pd: Mat,
+    pub S: Mat,
+    /// exp(-gamma Ts): the factor phi decays by on one sample.
+    pub rho: f64,
+    /// Samples with phi1 = phi2 = 1 after the controller is enabled.
+    pub t0_samples: u64,
+    pub law: LawSpec,
+    pub residuals: Vec<Residual>,
+    pub warnings: Vec<String>,
+}
+
+impl Design {
+    pub fn n(&self) -> usize {
+        self.plant.n()
+    }
+    pub fn m(&self) -> usize {
+        self.plant.m()
+    }
+    pub fn r(&self) -> usize {
+        self.plant.r()
+    }
+}
+
+/// Omega: one [[0, -w], [w, 0]] block per frequency, then a zero block for the bias.
+pub fn exosystem(spec: &Spec) -> Mat {
+    let r = spec.r();
+    let mut omega = Mat::zeros(r, r);
+    for (k, f) in spec.disturbance.frequencies_hz.iter().enumerate() {
+        let w = 2.0 * std::f64::consts::PI * f * spec.plant.time_unit_s;
+        omega[(2 * k, 2 * k + 1)] = -w;
+        omega[(2 * k + 1, 2 * k)] = w;
+    }
+    omega
+}
+
+fn eig_text(e: Complex<f64>) -> String {
+    if e.im == 0.0 {
+        format!("{:.6}", e.re)
+    } else {
+        format!("{:.6}{:+.6}i", e.re, e.im)
+    }
+}
+
+/// Distinct eigenvalues of a block-diagonal Omega (w and -w both, 0 once).
+fn omega_eigenvalues(omega: &Mat) -> Vec<Complex<f64>> {
+    let mut out = Vec::new();
+    let r = omega.nrows();
+    let mut i = 0;
+    while i < r {
+        if i + 1 < r && omega[(i + 1, i)] != 0.0 {
+            let w = omega[(i + 1, i)];
+            out.push(Complex::new(0.0, w));
+            out.push(Complex::new(0.0, -w));
+            i += 2;
+        } else {
+            out.push(Complex::new(0.0, 0.0));
+            i += 1;
+        }
+    }
+    out
+}
+
+/// PBH test of (A, B): every eigenvalue with Re >= 0 must keep [A - sI, B] full row rank.
+fn check_stabilisable(a: &Mat, b: &Mat) -> Result<()> {
+    let n = a.nrows();
+    for s in eigenvalues(a) {
+        if s.re < -1e-12 {
+            continue;
+        }
+        let mut m = DMatrix::<Complex<f64>>::zeros(n, n + b.ncols());
+        m.view_mut((0, 0), (n, n))
+            .copy_from(&(to_complex(a) - DMatrix::identity(n, n) * s));
+        m.view_mut((0, n), (n, b.ncols())).copy_from(&to_complex(b));
+        let margin = complex_rank_margin(&m.transpose());
+        if margin < 1e-10 {
+            return Err(DesignError::NotStabilisable { eigenvalue: eig_text(s), margin });
+        }
+    }
+    Ok(())
+}
+
+/// PBH test of (Abar, Cbar): [Abar - sI; Cbar] full column rank at every eigenvalue.
+fn check_observable(abar: &Mat, cbar: &Mat) -> Result<()> {
+    let n = abar.nrows();
+    for s in eigenvalues(abar) {
+        let mut m = DMatrix::<Complex<f64>>::zeros(n + cbar.nrows(), n);
+        m.view_mut((0, 0), (n, n))
+            .copy_from(&(to_complex(abar) - DMatrix::identity(n, n) * s));
+        m.view_mut((n, 0), (cbar.nrows(), n)).copy_from(&to_complex(cbar));
+        let margin = complex_rank_margin(&m);
+        if margin < 1e-10 {
+            return Err(DesignError::NotObservable { eigenvalue: eig_text(s), margin });
+        }
+    }
+    Ok(())
+}
+
+/// Regulator equations (3): Phi Omega = A Phi + B Lambda + P, C Phi + Q = 0, by the Kronecker form.
+#[allow(non_snake_case)]
+pub fn regulator_equations(plant: &Plant, omega: &Mat) -> Result<(Mat, Mat)> {
+    let (n, m, r) = (plant.n(), plant.m(), plant.r());
+    for s in omega_eigenvalues(omega) {
+        let mut rosen = DMatrix::<Complex<f64>>::zeros(n + m, n + m);
+        rosen
+            .view_mut((0, 0), (n, n))
+            .copy_from(&(to_complex(&plant.A) - DMatrix::identity(n, n) * s));
+        rosen.view_mut((0, n), (n, m)).copy_from(&to_complex(&plant.B));
+        rosen.view_mut((n, 0), (m, n)).copy_from(&to_complex(&plant.C));
+        let margin = complex_rank_margin(&rosen);
+        if margin < 1e-10 {
+            return Err(DesignError::TransmissionZero { eigenvalue: eig_text(s), margin });
+        }
+    }
+    let ir = Mat::identity(r, r);
+    let k11 = linalg::kron(&omega.transpose(), &Mat::identity(n, n)) - linalg::kron(&ir, &plant.A);
+    let k12 = -linalg::kron(&ir, &plant.B);
+    let k21 = linalg::kron(&ir, &plant.C);
+    let k22 = Mat::zeros(m * r, m * r);
+    let k = block(&[&[&k11, &k12], &[&k21, &k22]]);
+    let mut rhs = DVector::zeros(r * (n + m));
+    rhs.rows_mut(0, n * r).copy_from_slice(plant.P.as_slice());
+    rhs.rows_mut(n * r, m * r)
+        .copy_from(&(-DVector::from_column_slice(plant.Q.as_slice())));
+    let sol = solve_square(&k, &rhs, "the regulator equations (3)")?;
+    let phi = Mat::from_column_slice(n, r, &sol.as_slice()[..n * r]);
+    let lambda = Mat::from_column_slice(m, r, &sol.as_slice()[n * r..]);
+    Ok((phi, lambda))
+}
+
+#[allow(non_snake_case)]
+fn regulator_residual(plant: &Plant, omega: &Mat, phi: &Mat, lambda: &Mat) -> f64 {
+    let r1 = relative_residual(&[
+        term(1.0, &[phi, omega]),
+        term(-1.0, &[&plant.A, phi]),
+        term(-1.0, &[&plant.B, lambda]),
+        term(-1.0, &[&plant.P]),
+    ]);
+    let r2 = relative_residual(&[term(1.0, &[&plant.C, phi]), term(1.0, &[&plant.Q])]);
+    r1.max(r2)
+}
+
+#[allow(non_snake_case)]
+fn psi_residual(plant: &Plant, omega: &Mat, psi: &Mat, lambda: &Mat) -> f64 {
+    relative_residual(&[
+        term(-1.0, &[&plant.A, psi]),
+        term(1.0, &[psi, omega]),
+        term(1.0, &[&plant.B, lambda]),
+    ])
+}
+
+/// X_I = X / c*, with (A + B F)^T X + X (A + B F) = -I and c* = min_i f_i^2 / (F_i X^-1 F_i^T).
+#[allow(non_snake_case)]
+pub fn invariant_set(acl: &Mat, f: &Mat, f_limit: &[f64]) -> Result<Mat> {
+    let n = acl.nrows();
+    let x = lyapunov(acl, &Mat::identity(n, n), "the Lyapunov equation of SI")?;
+    let xinv = x.clone().try_inverse().ok_or_else(|| DesignError::Singular {
+        what: "the Lyapunov solution X of SI".into(),
+        detail: "not invertible".into(),
+    })?;
+    let mut cstar = f64::INFINITY;
+    for (i, fl) in f_limit.iter().enumerate() {
+        let fi = f.row(i);
+        let q = (fi * &xinv * fi.transpose())[(0, 0)];
+        if q > 0.0 {
+            cstar = cstar.min(fl * fl / q);
+        }
+    }
+    if !cstar.is_finite() {
+        return Err(DesignError::Singular {
+            what: "the invariant set SI".into(),
+            detail: "F is zero, so no level set touches the saturation".into(),
+        });
+    }
+    Ok(x / cstar)
+}
+
+fn given(name: &str, rows: &Option<Vec<Vec<f64>>>) -> Result<Option<Mat>> {
+    rows.as_ref()
+        .map(|r| matrix(&format!("design.given.{name}"), r, None, None))
+        .transpose()
+}
+
+/// Designs the controller from a validated spec.
+#[allow(non_snake_case)]
+pub fn design(spec: &Spec) -> Result<Design> {
+    spec.validate()?;
+    let plant = spec.plant()?;
+    let (n, m, r) = (plant.n(), plant.m(), plant.r());
+    let omega = exosystem(spec);
+    let g = &spec.design.given;
+    let mut residuals = Vec::new();
+    let mut warnings = Vec::new();
+    let mut record = |equation: &str, relative: f64, warnings: &mut Vec<String>, given: bool| {
+        if given && relative > 1e-6 {
+            warnings.push(format!(
+                "the given matrices do not satisfy {equation}: relative residual {relative:.3e}"
+            ));
+        }
+        residuals.push(Residual { equation: equation.to_string(), relative });
+    };
+
+    let given_phi = given("Phi", &g.Phi)?;
+    let given_lambda = given("Lambda", &g.Lambda)?;
+    let (Phi, Lambda) = match (given_phi, given_lambda) {
+        (Some(p), Some(l)) => (p, l),
+        (gp, gl) => {
+            let (p, l) = regulator_equations(&plant, &omega)?;
+            (gp.unwrap_or(p), gl.unwrap_or(l))
+        }
+    };
+    let reg_given = g.Phi.is_some() || g.Lambda.is_some();
+    record(
+        "(3) Phi Omega = A Phi + B Lambda + P, C Phi + Q = 0",
+        regulator_residual(&plant, &omega, &Phi, &Lambda),
+        &mut warnings,
+        reg_given,
+    );
+    if !reg_given {
+        linalg::check_residual("the regulator equations (3)", regulator_residual(&plant, &omega, &Phi, &Lambda))?;
+    }
+
+    let Psi = match given("Psi", &g.Psi)? {
+        Some(p) => p,
+        None => {
+            let p = sylvester(&(-&plant.A), &omega, &(-(&plant.B * &Lambda)), "equation (4) for Psi")?;
+            linalg::check_residual(
+                "equation (4) for Psi",
+                psi_residual(&plant, &omega, &p, &Lambda),
+            )?;
+            p
+        }
+    };
+    record(
+        "(4) -A Psi + Psi Omega = -B Lambda",
+        psi_residual(&plant, &omega, &Psi, &Lambda),
+        &mut warnings,
+        g.Psi.is_some() || reg_given,
+    );
+
+    check_stabilisable(&plant.A, &plant.B)?;
+    let eps = spec.design.epsilon;
+    let gb = &plant.B * plant.B.transpose();
+    let Pi = care(&plant.A, &gb, &(Mat::identity(n, n) * eps), "the state-feedback Riccati equation")?;
+    record(
+        "Riccati A^T Pi + Pi A - Pi B B^T Pi + eps I = 0",
+        relative_residual(&care_terms(&plant.A, &gb, &(Mat::identity(n, n) * eps), &Pi)),
+        &mut warnings,
+        false,
+    );
+    let F_designed = -(plant.B.transpose() * &Pi) * spec.design.sigma;
+    let F = given("F", &g.F)?.unwrap_or_else(|| F_designed.clone());
+    if g.F.is_some() {
+        record(
+            "F = -sigma B^T Pi",
+            relative_residual(&[term(1.0, &[&F]), term(-1.0, &[&F_designed])]),
+            &mut warnings,
+            true,
+        );
+    }
+    let acl = &plant.A + &plant.B * &F;
+    let abscissa = spectral_abscissa(&acl);
+    if abscissa >= 0.0 {
+        return Err(DesignError::UnstableFeedback { abscissa });
+    }
+
+    let abar = block(&[&[&plant.A, &(-(&plant.B * &Lambda))], &[&Mat::zeros(r, n), &omega]]);
+    let cbar = block(&[&[&plant.C, &Mat::zeros(m, r)]]);
+    let L = match given("L", &g.L)? {
+        Some(l) => l,
+        None => {
+            check_observable(&abar, &cbar)?;
+            let wdiag = spec
+                .design
+                .observer_process_noise
+                .clone()
+                .unwrap_or_else(|| [vec![1e-4; n], vec![1e-2; r]].concat());
+            let vdiag = spec.design.observer_measurement_noise.clone().unwrap_or_else(|| vec![1e-4; m]);
+            let w = Mat::from_diagonal(&DVector::from_vec(wdiag));
+            let vinv = Mat::from_diagonal(&DVector::from_vec(vdiag.iter().map(|v| 1.0 / v).collect()));
+            let gk = cbar.transpose() * &vinv * &cbar;
+            let s = care(&abar.transpose(), &gk, &w, "the Kalman filter Riccati equation")?;
+            record(
+                "Kalman Abar S + S Abar^T - S Cbar^T V^-1 Cbar S + W = 0",
+                relative_residual(&care_terms(&abar.transpose(), &gk, &w, &s)),
+                &mut warnings,
+                false,
+            );
+            -(s * cbar.transpose() * vinv)
+        }
+    };
+    let observer_continuous = &abar + &L * &cbar;
+    let obs_abscissa = spectral_abscissa(&observer_continuous);
+    if g.L.is_some() && obs_abscissa >= 0.0 {
+        warnings.push(format!(
+            "the given observer gain L is unstable: the error dynamics Abar + L Cbar has an eigenvalue with real part {obs_abscissa:+.4} (per time unit); it cannot be implemented"
+        ));
+    }
+
+    let X_I = match given("X_I", &g.X_I)? {
+        Some(x) => x,
+        None => invariant_set(&acl, &F, &spec.law.f_limit)?,
+    };
+
+    let ts = spec.law.sample_period;
+    let bu = block(&[&[&plant.B], &[&Mat::zeros(r, m)]]);
+    let binputs = block(&[&[&bu, &(-&L)]]);
+    let (Ao, bo) = zoh(&observer_continuous, &binputs, ts);
+    let Bo_u = bo.columns(0, m).into_owned();
+    let Bo_y = bo.columns(m, m).into_owned();
+    let radius = spectral_radius(&Ao);
+    if radius >= 1.0 {
+        if g.L.is_some() {
+            warnings.push(format!(
+                "the given observer discretises to an unstable Ao: spectral radius {radius:.6} >= 1"
+            ));
+        } else {
+            return Err(DesignError::UnstableObserver { radius });
+        }
+    }
+    let (Ad, Bd) = zoh(&plant.A, &plant.B, ts);
+    let (_, Pd, S) = exosystem_discretise(&plant.A, &plant.P, &omega, ts);
+    let rho = (-spec.law.gamma * ts).exp();
+    let t0_samples = (spec.law.t0 / ts).round() as u64;
+
+    Ok(Design {
+        name: spec.name.clone(),
+        plant,
+        Omega: omega,
+        Phi,
+        Lambda,
+        Psi,
+        Pi,
+        F,
+        L,
+        X_I,
+        observer_continuous,
+        Ao,
+        Bo_u,
+        Bo_y,
+        Ad,
+        Bd,
+        Pd,
+        S,
+        rho,
+        t0_samples,
+        law: spec.law.clone(),
+        residuals,
+        warnings,
+    })
+}
+
+/// Rows of a matrix, for JSON.
+pub fn rows(m: &Mat) -> Vec<Vec<f64>> {
+    (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect()
+}
+
+impl Design {
+    /// The `design --json` object: exactly the agreed matrix keys plus residuals and warnings.
+    pub fn to_json(&self) -> serde_json::Value {
+        let mut obj = serde_json::Map::new();
+        for (k, m) in self.matrices() {
+            obj.insert(k.to_string(), serde_json::json!(rows(m)));
+        }
+        obj.insert("residuals".into(), serde_json::to_value(&self.residuals).unwrap_or_default());
+        obj.insert("warnings".into(), serde_json::json!(self.warnings));
+        serde_json::Value::Object(obj)
+    }
+
+    /// The named matrices in the agreed order.
+    pub fn matrices(&self) -> [(&'static str, &Mat); 15] {
+        [
+            ("Omega", &self.Omega),
+            ("Phi", &self.Phi),
+            ("Lambda", &self.Lambda),
+            ("Psi", &self.Psi),
+            ("Pi", &self.Pi),
+            ("F", &self.F),
+            ("L", &self.L),
+            ("X_I", &self.X_I),
+            ("Ao", &self.Ao),
+            ("Bo_u", &self.Bo_u),
+            ("Bo_y", &self.Bo_y),
+            ("Ad", &self.Ad),
+            ("Bd", &self.Bd),
+            ("Pd", &self.Pd),
+            ("S", &self.S),
+        ]
+    }
+
+    /// Eigenvalues of the closed loops a user wants to see.
+    pub fn closed_loop_eigenvalues(&self) -> Vec<(&'static str, Vec<Complex<f64>>)> {
+        vec![
+            ("A + B F (state feedback)", eigenvalues(&(&self.plant.A + &self.plant.B * &self.F))),
+            ("Abar + L Cbar (observer error)", eigenvalues(&self.observer_continuous)),
+            ("Ao (discrete observer)", eigenvalues(&self.Ao)),
+        ]
+    }
+}

@@ -1,0 +1,142 @@
+//! The simulated workpiece: the plant integrated exactly per sample, and the closed-loop runner.
+
+use crate::controller::Controller;
+use crate::design::{exosystem, Design};
+use crate::error::Result;
+use crate::linalg::{exosystem_discretise, zoh, Mat};
+use crate::spec::{matrix, Spec};
+use nalgebra::DVector;
+use serde::Serialize;
+
+/// Truth model: x[k+1] = Ad x + Bd u + Pd xi, xi[k+1] = S xi, y = C x + Q xi (+ offsets).
+pub struct Workpiece {
+    ad: Mat,
+    bd: Mat,
+    pd: Mat,
+    s: Mat,
+    c: Mat,
+    q: Mat,
+    x: DVector<f64>,
+    xi: DVector<f64>,
+    clicks: Vec<(u64, DVector<f64>)>,
+    offsets: Vec<(u64, DVector<f64>)>,
+    offset: DVector<f64>,
+    k: u64,
+}
+
+impl Workpiece {
+    /// Builds the truth model from the spec (its own A, B if the spec gives a mismatch).
+    pub fn new(spec: &Spec, amplitude: f64) -> Result<Workpiece> {
+        let plant = spec.plant()?;
+        let (a, b) = match &spec.workpiece.mismatch {
+            Some(mm) => (
+                matrix("workpiece.mismatch.A", &mm.A, Some(plant.n()), Some(plant.n()))?,
+                matrix("workpiece.mismatch.B", &mm.B, Some(plant.n()), Some(plant.m()))?,
+            ),
+            None => (plant.A.clone(), plant.B.clone()),
+        };
+        let ts = spec.law.sample_period;
+        let omega = exosystem(spec);
+        let (ad, bd) = zoh(&a, &b, ts);
+        let (_, pd, s) = exosystem_discretise(&a, &plant.P, &omega, ts);
+        let sample_s = ts * spec.plant.time_unit_s;
+        let at = |t: f64| (t / sample_s).round().max(0.0) as u64;
+        let mut xi = DVector::zeros(spec.r());
+        xi[0] = amplitude;
+        Ok(Workpiece {
+            ad,
+            bd,
+            pd,
+            s,
+            c: plant.C.clone(),
+            q: plant.Q.clone(),
+            x: DVector::zeros(plant.n()),
+            xi,
+            clicks: spec.workpiece.clicks.iter().map(|c| (at(c.at_s), DVector::from_vec(c.state.clone()))).collect(),
+            offsets: spec.workpiece.offsets.iter().map(|o| (at(o.at_s), DVector::from_vec(o.mm.clone()))).collect(),
+            offset: DVector::zeros(plant.m()),
+            k: 0,
+        })
+    }
+
+    /// The measured displacement now (mm).
+    pub fn output(&mut self) -> Vec<f64> {
+        for (k, kick) in &self.clicks {
+            if *k == self.k {
+                self.x += kick;
+            }
+        }
+        for (k, o) in &self.offsets {
+            if *k == self.k {
+                self.offset += o;
+            }
+        }
+        let y = &self.c * &self.x + &self.q * &self.xi + &self.offset;
+        y.iter().copied().collect()
+    }
+
+    /// Advances one sample with u held (ZOH).
+    pub fn advance(&mut self, u: &[f64]) {
+        let u = DVector::from_column_slice(u);
+        self.x = &self.ad * &self.x + &self.bd * u + &self.pd * &self.xi;
+        self.xi = &self.s * &self.xi;
+        self.k += 1;
+    }
+}
+
+/// Traces and figures of one closed-loop run.
+#[derive(Debug, Clone, Serialize)]
+pub struct Run {
+    pub y: Vec<Vec<f64>>,
+    pub u: Vec<Vec<f64>>,
+    pub phi1: f64,
+    pub phi2: f64,
+    pub max_abs_u: f64,
+}
+
+/// Runs `samples` samples; with `controller` None the loop is open (u = 0).
+pub fn run(spec: &Spec, amplitude: f64, samples: usize, mut controller: Option<&mut dyn Controller>) -> Result<Run> {
+    let mut wp = Workpiece::new(spec, amplitude)?;
+    let m = spec.plant()?.m();
+    let mut ys = Vec::with_capacity(samples);
+    let mut us = Vec::with_capacity(samples);
+    let (mut phi1, mut phi2, mut max_abs_u) = (1.0, 1.0, 0.0f64);
+    for _ in 0..samples {
+        let y = wp.output();
+        let u = match controller.as_deref_mut() {
+            Some(c) => {
+                let u = c.step(&y);
+                let st = c.status();
+                phi1 = st.phi1;
+                phi2 = st.phi2;
+                u
+            }
+            None => vec![0.0; m],
+        };
+        max_abs_u = u.iter().fold(max_abs_u, |a, v| a.max(v.abs()));
+        wp.advance(&u);
+        ys.push(y);
+        us.push(u);
+    }
+    Ok(Run { y: ys, u: us, phi1, phi2, max_abs_u })
+}
+
+/// sqrt(2) times the standard deviation of output `channel` over the last `window` samples.
+pub fn amplitude(y: &[Vec<f64>], channel: usize, window: usize) -> f64 {
+    let tail = &y[y.len().saturating_sub(window)..];
+    let n = tail.len() as f64;
+    let mean = tail.iter().map(|v| v[channel]).sum::<f64>() / n;
+    let var = tail.iter().map(|v| (v[channel] - mean).powi(2)).sum::<f64>() / n;
+    (2.0 * var).sqrt()
+}
+
+/// Attenuation rate 1 - A_on / A_off over the window.
+pub fn attenuation(off: &Run, on: &Run, channel: usize, window: usize) -> f64 {
+    1.0 - amplitude(&on.y, channel, window) / amplitude(&off.y, channel, window)
+}
+
+/// Samples per second of simulated time.
+pub fn sample_rate_hz(design: &Design, spec: &Spec) -> f64 {
+    let _ = design;
+    1.0 / (spec.law.sample_period * spec.plant.time_unit_s)
+}
