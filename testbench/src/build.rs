@@ -1,0 +1,346 @@
+//! Builds a Verilog design plus its generated shim into a cached, loadable shared library.
+
+use crate::error::{io_err, BuildFailure, Result, TbError};
+use crate::ports::TopInterface;
+use crate::shim::shim_source;
+use sha2::{Digest, Sha256};
+use std::ffi::OsString;
+use std::fs::{self, OpenOptions};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+/// Env var that overrides the cache root directory.
+pub const CACHE_ENV: &str = "AVC_VERILATOR_CACHE";
+
+/// Fixed Verilator arguments (part of the cache key).
+const BASE_ARGS: &[&str] = &[
+    "--cc",
+    "--exe",
+    "--build",
+    "-O3",
+    "--x-assign",
+    "fast",
+    "--x-initial",
+    "fast",
+    "-CFLAGS",
+    "-fPIC -O2 -fvisibility=hidden -fvisibility-inlines-hidden",
+    "-LDFLAGS",
+    "-shared -Wl,-Bsymbolic",
+    // verilated.mk appends OPT_FAST (-Os by default) after CFLAGS; make -O2 win.
+    "-MAKEFLAGS",
+    "OPT_FAST=-O2 OPT_GLOBAL=-O2",
+];
+
+/// Bump to invalidate every cached build after a change to how builds are done.
+const CACHE_FORMAT: &str = "avc-testbench-build-v1";
+
+/// How to build.
+#[derive(Debug, Clone, Default)]
+pub struct BuildOptions {
+    /// Extra Verilator arguments, e.g. `-Wno-fatal` or `-GN=4`; part of the cache key.
+    pub extra_flags: Vec<String>,
+    /// Build with `--trace` so the VCD shim functions exist (separate cache entry).
+    pub trace: bool,
+    /// Cache root; `None` means [`default_cache_root`].
+    pub cache_root: Option<PathBuf>,
+}
+
+impl BuildOptions {
+    /// Options with these extra Verilator flags and everything else default.
+    pub fn with_flags<I, S>(flags: I) -> Self
+    where
+        I: IntoIterator<Item = S>,
+        S: Into<String>,
+    {
+        BuildOptions {
+            extra_flags: flags.into_iter().map(Into::into).collect(),
+            ..Default::default()
+        }
+    }
+}
+
+/// A built (or cache-hit) shared library ready for [`crate::RtlSim::new`].
+#[derive(Debug, Clone)]
+pub struct BuiltLib {
+    /// Path of `lib<top>.so`.
+    pub path: PathBuf,
+    /// The cache entry directory holding the library, sources and build log.
+    pub cache_dir: PathBuf,
+    /// The interface the shim was generated from.
+    pub interface: TopInterface,
+    /// Whether the shim has the VCD trace functions.
+    pub trace: bool,
+    /// True when the library came from the cache and Verilator was not run.
+    pub cache_hit: bool,
+    /// Wall time of this call (including waiting for another builder's lock).
+    pub elapsed: Duration,
+    /// First 16 hex digits of the cache key.
+    pub key: String,
+}
+
+/// Cache root: `$AVC_VERILATOR_CACHE`, else `<target dir>/verilator-cache` where the
+/// target dir is `$CARGO_TARGET_DIR` or the workspace root's `target/` (found by walking
+/// up from `CARGO_MANIFEST_DIR`), else `<system temp>/avc-verilator-cache`.
+pub fn default_cache_root() -> PathBuf {
+    if let Some(p) = std::env::var_os(CACHE_ENV).filter(|v| !v.is_empty()) {
+        return PathBuf::from(p);
+    }
+    if let Some(p) = std::env::var_os("CARGO_TARGET_DIR").filter(|v| !v.is_empty()) {
+        return PathBuf::from(p).join("verilator-cache");
+    }
+    let manifest_dirs = [
+        std::env::var_os("CARGO_MANIFEST_DIR").map(PathBuf::from),
+        Some(PathBuf::from(env!("CARGO_MANIFEST_DIR"))),
+    ];
+    for dir in manifest_dirs.into_iter().flatten() {
+        if let Some(root) = workspace_root(&dir) {
+            return root.join("target").join("verilator-cache");
+        }
+    }
+    std::env::temp_dir().join("avc-verilator-cache")
+}
+
+/// The outermost ancestor of `start` whose Cargo.toml has a `[workspace]` table,
+/// or the innermost one with any Cargo.toml.
+fn workspace_root(start: &Path) -> Option<PathBuf> {
+    let mut found = None;
+    for dir in start.ancestors() {
+        let manifest = dir.join("Cargo.toml");
+        if let Ok(text) = fs::read_to_string(&manifest) {
+            if text.lines().any(|l| l.trim() == "[workspace]") {
+                return Some(dir.to_path_buf());
+            }
+            found.get_or_insert_with(|| dir.to_path_buf());
+        }
+    }
+    found
+}
+
+/// `verilator --version` output, run once per process.
+fn verilator_version() -> Result<String> {
+    static VERSION: OnceLock<std::result::Result<String, (String, std::io::ErrorKind)>> =
+        OnceLock::new();
+    let r = VERSION.get_or_init(
+        || match Command::new("verilator").arg("--version").output() {
+            Ok(out) if out.status.success() => {
+                Ok(String::from_utf8_lossy(&out.stdout).trim().to_string())
+            }
+            Ok(out) => Err((
+                format!(
+                    "exit status {}; stdout: {}; stderr: {}",
+                    out.status,
+                    String::from_utf8_lossy(&out.stdout).trim(),
+                    String::from_utf8_lossy(&out.stderr).trim()
+                ),
+                std::io::ErrorKind::Other,
+            )),
+            Err(e) => Err((e.to_string(), e.kind())),
+        },
+    );
+    r.clone().map_err(|(msg, kind)| TbError::VerilatorMissing {
+        program: "verilator".into(),
+        source: std::io::Error::new(kind, msg),
+    })
+}
+
+fn cache_key(verilog: &str, shim: &str, flags: &[String], version: &str) -> String {
+    let mut h = Sha256::new();
+    let mut field = |bytes: &[u8]| {
+        h.update((bytes.len() as u64).to_le_bytes());
+        h.update(bytes);
+    };
+    field(CACHE_FORMAT.as_bytes());
+    field(verilog.as_bytes());
+    field(shim.as_bytes());
+    for a in BASE_ARGS {
+        field(a.as_bytes());
+    }
+    field(b"--extra--");
+    for f in flags {
+        field(f.as_bytes());
+    }
+    field(version.as_bytes());
+    h.finalize()
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect::<String>()
+}
+
+/// Builds `verilog` (whose top module is `iface.top`) with Verilator into a shared
+/// library, or returns the cached one. Safe to call concurrently from threads and
+/// processes: one caller builds under an exclusive file lock, the others wait and hit.
+pub fn build(verilog: &str, iface: &TopInterface, opts: &BuildOptions) -> Result<BuiltLib> {
+    let start = Instant::now();
+    iface.validate()?;
+    let version = verilator_version()?;
+    let shim = shim_source(iface, opts.trace);
+    let mut flags = opts.extra_flags.clone();
+    if opts.trace {
+        flags.insert(0, "--trace".to_string());
+    }
+    let key_full = cache_key(verilog, &shim, &flags, &version);
+    let key = key_full[..16].to_string();
+    let root = opts.cache_root.clone().unwrap_or_else(default_cache_root);
+    let cache_dir = root.join(format!("{}-{key}", iface.top));
+    fs::create_dir_all(&cache_dir).map_err(io_err(format!(
+        "creating cache dir {}",
+        cache_dir.display()
+    )))?;
+
+    let so_name = format!("lib{}.so", iface.top);
+    let so_path = cache_dir.join(&so_name);
+    let done = cache_dir.join("done");
+    let lib = |cache_hit: bool| BuiltLib {
+        path: so_path.clone(),
+        cache_dir: cache_dir.clone(),
+        interface: iface.clone(),
+        trace: opts.trace,
+        cache_hit,
+        elapsed: start.elapsed(),
+        key: key.clone(),
+    };
+    if done.is_file() && so_path.is_file() {
+        return Ok(lib(true));
+    }
+
+    let lock_path = cache_dir.join(".lock");
+    let lock = OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&lock_path)
+        .map_err(io_err(format!("opening lock file {}", lock_path.display())))?;
+    lock.lock()
+        .map_err(io_err(format!("locking {}", lock_path.display())))?;
+    // Re-check under the lock: another thread or process may have finished meanwhile.
+    if done.is_file() && so_path.is_file() {
+        return Ok(lib(true));
+    }
+    // Leftovers of builders that died are safe to remove while we hold the lock.
+    if let Ok(entries) = fs::read_dir(&cache_dir) {
+        for e in entries.flatten() {
+            if e.file_name().to_string_lossy().starts_with("tmp-") {
+                let _ = fs::remove_dir_all(e.path());
+            }
+        }
+    }
+    let tmp = cache_dir.join(format!(
+        "tmp-{}-{}",
+        std::process::id(),
+        SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map(|d| d.as_nanos())
+            .unwrap_or(0)
+    ));
+    let result = build_in(&tmp, verilog, &shim, iface, &flags, &so_name).and_then(|log| {
+        let built = tmp.join(&so_name);
+        fs::rename(&built, &so_path).map_err(io_err(format!(
+            "moving {} to {}",
+            built.display(),
+            so_path.display()
+        )))?;
+        for f in [format!("{}.v", iface.top), "tb_shim.cpp".to_string()] {
+            let _ = fs::rename(tmp.join(&f), cache_dir.join(&f));
+        }
+        let _ = fs::write(cache_dir.join("build.log"), log);
+        let marker_tmp = tmp.join("done");
+        fs::write(
+            &marker_tmp,
+            format!("key {key_full}\nverilator {version}\nflags {flags:?}\n"),
+        )
+        .map_err(io_err(format!("writing {}", marker_tmp.display())))?;
+        fs::rename(&marker_tmp, &done).map_err(io_err(format!("writing marker {}", done.display())))
+    });
+    if result.is_ok() {
+        // A failed build's directory is kept for inspection (the error names it);
+        // the next builder of the same key removes it.
+        let _ = fs::remove_dir_all(&tmp);
+    }
+    drop(lock);
+    result.map(|()| lib(false))
+}
+
+/// Runs Verilator in `tmp`, producing `tmp/<so_name>`; returns the combined log.
+fn build_in(
+    tmp: &Path,
+    verilog: &str,
+    shim: &str,
+    iface: &TopInterface,
+    flags: &[String],
+    so_name: &str,
+) -> Result<String> {
+    fs::create_dir_all(tmp).map_err(io_err(format!("creating {}", tmp.display())))?;
+    let v_path = tmp.join(format!("{}.v", iface.top));
+    let shim_path = tmp.join("tb_shim.cpp");
+    fs::write(&v_path, verilog).map_err(io_err(format!("writing {}", v_path.display())))?;
+    fs::write(&shim_path, shim).map_err(io_err(format!("writing {}", shim_path.display())))?;
+    let jobs = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+        .min(4);
+    let mut args: Vec<OsString> = BASE_ARGS.iter().map(OsString::from).collect();
+    args.extend(flags.iter().map(OsString::from));
+    args.extend([
+        OsString::from("--build-jobs"),
+        OsString::from(jobs.to_string()),
+        OsString::from("--top-module"),
+        OsString::from(&iface.top),
+        OsString::from("--Mdir"),
+        tmp.join("obj").into_os_string(),
+        OsString::from("-o"),
+        tmp.join(so_name).into_os_string(),
+        v_path.into_os_string(),
+        shim_path.into_os_string(),
+    ]);
+    let command = std::iter::once("verilator".to_string())
+        .chain(args.iter().map(|a| shell_quote(&a.to_string_lossy())))
+        .collect::<Vec<_>>()
+        .join(" ");
+    let out = Command::new("verilator")
+        .args(&args)
+        .current_dir(tmp)
+        // A jobserver inherited from cargo/make would confuse Verilator's nested make.
+        .env_remove("MAKEFLAGS")
+        .env_remove("MFLAGS")
+        .env_remove("MAKELEVEL")
+        .env_remove("CARGO_MAKEFLAGS")
+        .output()
+        .map_err(|source| match source.kind() {
+            std::io::ErrorKind::NotFound => TbError::VerilatorMissing {
+                program: "verilator".into(),
+                source,
+            },
+            _ => TbError::Io {
+                context: format!("running {command}"),
+                source,
+            },
+        })?;
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    if !out.status.success() || !tmp.join(so_name).is_file() {
+        return Err(TbError::BuildFailed(Box::new(BuildFailure {
+            top: iface.top.clone(),
+            status: out.status.to_string(),
+            dir: tmp.to_path_buf(),
+            command,
+            stdout,
+            stderr,
+        })));
+    }
+    Ok(format!(
+        "$ {command}\n--- stdout ---\n{stdout}\n--- stderr ---\n{stderr}"
+    ))
+}
+
+fn shell_quote(s: &str) -> String {
+    if !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_./=+,:".contains(c))
+    {
+        s.to_string()
+    } else {
+        format!("'{}'", s.replace('\'', r"'\''"))
+    }
+}
