@@ -290,6 +290,14 @@ pub struct HardwareSpec {
     pub multiplier_latency: u32,
     #[serde(default = "default_output_error")]
     pub output_error_lsb: f64,
+    /// Coefficient words widen until every quantised observer eigenvalue lies within this fraction
+    /// of the ideal observer's stability margin (1 - spectral radius) of its ideal position.
+    #[serde(default = "default_eig_tolerance")]
+    pub coefficient_eig_tolerance: f64,
+}
+
+fn default_eig_tolerance() -> f64 {
+    0.1
 }
 
 fn default_clock() -> f64 {
@@ -320,6 +328,7 @@ impl Default for HardwareSpec {
             multiplier_b_bits: default_b_bits(),
             multiplier_latency: default_mult_latency(),
             output_error_lsb: default_output_error(),
+            coefficient_eig_tolerance: default_eig_tolerance(),
         }
     }
 }
@@ -592,6 +601,7 @@ impl Spec {
             return Err(field("hardware.multiplier_latency", format!("must be between 1 and 8, got {}", hw.multiplier_latency)));
         }
         positive("hardware.output_error_lsb", hw.output_error_lsb)?;
+        positive("hardware.coefficient_eig_tolerance", hw.coefficient_eig_tolerance)?;
         let wp = &self.workpiece;
         if !(wp.amplitude.is_finite() && wp.amplitude >= 0.0) {
             return Err(field("workpiece.amplitude", format!("must be >= 0, got {}", wp.amplitude)));

@@ -1,0 +1,569 @@
+//! Range proofs (peak gain, interval arithmetic) and the fraction-bit error budget that produce a [`Plan`].
+
+use crate::format::{quantise, Format};
+use crate::peak_gain::PeakGain;
+use crate::{Coef, CoefficientReport, Plan, PlanError, PlanKind, SignalPlan};
+use avc_design::linalg::{eigenvalues, spectral_radius, Mat};
+use avc_design::spec::LawForm;
+use avc_design::{Design, Spec};
+
+const MAX_STEPS: usize = 200_000;
+
+/// Coefficients with the I/O scaling folded in: y in ADC codes, u in DAC codes, states physical.
+struct Folded {
+    ao: Mat,
+    bo_u: Mat,
+    bo_y: Mat,
+    lambda: Mat,
+    psi: Mat,
+    f: Mat,
+    x_i: Mat,
+    f_limit: Vec<f64>,
+    h_limit: Vec<f64>,
+}
+
+fn fold(spec: &Spec, d: &Design) -> Folded {
+    let io = &spec.io;
+    let dac = io.dac_lsb_v();
+    Folded {
+        ao: d.Ao.clone(),
+        bo_u: &d.Bo_u * dac,
+        bo_y: &d.Bo_y * io.adc_lsb_mm(),
+        lambda: &d.Lambda / dac,
+        psi: d.Psi.clone(),
+        f: &d.F / dac,
+        x_i: d.X_I.clone(),
+        f_limit: spec.law.f_limit.iter().map(|v| v / dac).collect(),
+        h_limit: spec.law.h_limit.iter().map(|v| v / dac).collect(),
+    }
+}
+
+/// Quantises one coefficient to `bits` signed bits with as many fraction bits as its magnitude allows.
+fn coef(value: f64, bits: u32) -> Coef {
+    let max = ((1i128 << (bits - 1)) - 1) as f64;
+    let mut frac: i32 = if value == 0.0 {
+        bits as i32 - 1
+    } else {
+        bits as i32 - 1 - value.abs().log2().ceil() as i32
+    };
+    // Step down until the rounded word fits (log2 rounding at exact powers of two).
+    while (value * (frac as f64).exp2()).round().abs() > max {
+        frac -= 1;
+    }
+    let format = Format::signed(bits, bits as i32 - frac);
+    Coef { value, format, raw: quantise(value, format) as i64 }
+}
+
+fn coef_in(value: f64, format: Format) -> Coef {
+    Coef { value, format, raw: quantise(value, format) as i64 }
+}
+
+fn coef_matrix(m: &Mat, make: &dyn Fn(f64) -> Coef) -> Vec<Vec<Coef>> {
+    (0..m.nrows()).map(|i| (0..m.ncols()).map(|j| make(m[(i, j)])).collect()).collect()
+}
+
+fn quantised(c: &[Vec<Coef>]) -> Mat {
+    Mat::from_fn(c.len(), c[0].len(), |i, j| c[i][j].quantised())
+}
+
+/// Fraction bits of the four signal groups the budget trades between.
+#[derive(Debug, Clone, Copy)]
+struct Fracs {
+    /// observer states
+    x: i32,
+    /// lx, psi_xi, phi_psi_xi, w, xw (state units)
+    l: i32,
+    /// fw, f_lim, h_term, u (DAC codes)
+    u: i32,
+    /// phi1, phi2
+    phi: i32,
+}
+
+/// The quantised controller the analysis reasons about.
+struct Quantised {
+    ao: Mat,
+    bo_u: Mat,
+    bo_y: Mat,
+    lambda: Mat,
+    psi: Mat,
+    f: Mat,
+    x_i: Mat,
+    rho: f64,
+    f_limit: Vec<f64>,
+    h_limit: Vec<f64>,
+}
+
+/// Bounds and errors of every signal for given fraction bits.
+struct Analysis {
+    xhat: Vec<(f64, f64)>,
+    phi_err: f64,
+    lx: Vec<(f64, f64)>,
+    psi_xi: Vec<(f64, f64)>,
+    phi_psi_xi: Vec<(f64, f64)>,
+    w: Vec<(f64, f64)>,
+    fw: Vec<(f64, f64)>,
+    h_term: Vec<(f64, f64)>,
+    u: Vec<(f64, f64)>,
+    xw: Vec<f64>,
+    quad: f64,
+    u_error: f64,
+}
+
+fn lsb(frac: i32) -> f64 {
+    (-(frac as f64)).exp2()
+}
+
+/// Half an LSB of the target when a narrowing from `from` to `to` fraction bits rounds, else 0.
+fn rounding(from: i32, to: i32) -> f64 {
+    if from > to {
+        0.5 * lsb(to)
+    } else {
+        0.0
+    }
+}
+
+struct Ranges {
+    /// Exact bounds (no rounding) of every state and of the linear outputs the law uses.
+    state: Vec<f64>,
+    lx: Vec<f64>,
+    psi_xi: Vec<f64>,
+    w: Vec<f64>,
+    fw: Vec<f64>,
+    /// Error-filter gain: e_i <= sum_j gain[i][j] * 0.5 lsb_j; with a common lsb, gain_i * 0.5 lsb.
+    error_gain: Vec<f64>,
+}
+
+fn ranges(q: &Quantised, n: usize, r: usize, m: usize, u_bound: f64, y_bound: f64) -> Result<Ranges, PlanError> {
+    let nx = n + r;
+    let inputs = avc_design::linalg::block(&[&[&q.bo_u, &q.bo_y]]);
+    let bounds: Vec<f64> = [vec![u_bound; m], vec![y_bound; m]].concat();
+    let pg = PeakGain::new(&q.ao, &inputs, &bounds, MAX_STEPS).ok_or_else(|| {
+        PlanError::Unplannable("the quantised observer Ao is not stable enough to bound its peak gain".into())
+    })?;
+    let state = pg.state_bounds();
+    let row = |f: &dyn Fn(usize) -> f64| -> Vec<f64> { (0..nx).map(f).collect() };
+    let lx = (0..m)
+        .map(|c| pg.bound(&row(&|k| if k >= n { q.lambda[(c, k - n)] } else { 0.0 })))
+        .collect();
+    let psi_xi: Vec<f64> = (0..n)
+        .map(|i| pg.bound(&row(&|k| if k >= n { q.psi[(i, k - n)] } else { 0.0 })))
+        .collect();
+    // w_i = zhat_i - phi1 psi_xi_i is convex in phi1 in [0, 1]: the worst case is at an end.
+    let w = (0..n)
+        .map(|i| {
+            let at_one = pg.bound(&row(&|k| if k == i { 1.0 } else if k >= n { -q.psi[(i, k - n)] } else { 0.0 }));
+            state[i].max(at_one)
+        })
+        .collect();
+    let fw = (0..m)
+        .map(|c| {
+            let fz = pg.bound(&row(&|k| if k < n { q.f[(c, k)] } else { 0.0 }));
+            let fpsi = q.f.row(c) * &q.psi;
+            let at_one = pg.bound(&row(&|k| if k < n { q.f[(c, k)] } else { -fpsi[k - n] }));
+            fz.max(at_one)
+        })
+        .collect();
+    let unit = Mat::identity(nx, nx);
+    let eg = PeakGain::new(&q.ao, &unit, &vec![1.0; nx], MAX_STEPS)
+        .ok_or_else(|| PlanError::Unplannable("the error filter of Ao cannot be bounded".into()))?;
+    Ok(Ranges { state, lx, psi_xi, w, fw, error_gain: eg.state_bounds(), })
+}
+
+fn abs_row_sum(m: &Mat, i: usize, weights: &[f64]) -> f64 {
+    (0..m.ncols()).map(|j| m[(i, j)].abs() * weights[j]).sum()
+}
+
+/// Propagates bounds (of the stored words) and errors (against exact arithmetic) through the law.
+fn analyse(q: &Quantised, rg: &Ranges, fr: Fracs, coef_frac: i32, form: LawForm, n: usize, r: usize, m: usize) -> Analysis {
+    // Every product of a coefficient with a signal has at least coef_frac extra fraction bits,
+    // so every sum rounds when narrowed.
+    let sum_round = |to: i32| 0.5 * lsb(to);
+    let xhat: Vec<(f64, f64)> = (0..n + r)
+        .map(|i| {
+            let e = rg.error_gain[i] * 0.5 * lsb(fr.x);
+            (rg.state[i] + e, e)
+        })
+        .collect();
+    let xi_err: Vec<f64> = (n..n + r).map(|i| xhat[i].1).collect();
+    let z_err: Vec<f64> = (0..n).map(|i| xhat[i].1).collect();
+    let phi_err = 0.5 * lsb(fr.phi) / (1.0 - q.rho);
+    let lx: Vec<(f64, f64)> = (0..m)
+        .map(|c| {
+            let e = abs_row_sum(&q.lambda, c, &xi_err) + sum_round(fr.l);
+            (rg.lx[c] + e, e)
+        })
+        .collect();
+    let psi_xi: Vec<(f64, f64)> = (0..n)
+        .map(|i| {
+            let e = abs_row_sum(&q.psi, i, &xi_err) + sum_round(fr.l);
+            (rg.psi_xi[i] + e, e)
+        })
+        .collect();
+    let phi_psi_xi: Vec<(f64, f64)> = psi_xi
+        .iter()
+        .map(|(b, e)| {
+            let e2 = e + b * phi_err + rounding(fr.phi + fr.l, fr.l);
+            (b + phi_err * b + e2, e2)
+        })
+        .collect();
+    let w: Vec<(f64, f64)> = (0..n)
+        .map(|i| {
+            let e = z_err[i] + phi_psi_xi[i].1 + rounding(fr.x.max(fr.l), fr.l);
+            (rg.w[i] + e, e)
+        })
+        .collect();
+    let w_err: Vec<f64> = w.iter().map(|x| x.1).collect();
+    let fw: Vec<(f64, f64)> = (0..m)
+        .map(|c| {
+            let e = abs_row_sum(&q.f, c, &w_err) + sum_round(fr.u);
+            (rg.fw[c] + e, e)
+        })
+        .collect();
+    let mut h_term = Vec::new();
+    let mut u = Vec::new();
+    let mut u_error: f64 = 0.0;
+    for c in 0..m {
+        let flim_err = q.f_limit[c] * phi_err + rounding(coef_frac + fr.phi, fr.u);
+        let fsat = (fw[c].0.min(q.f_limit[c] + flim_err), fw[c].1.max(flim_err));
+        let h = q.h_limit[c];
+        let (ht, ue, ub) = match form {
+            LawForm::Inner => {
+                let e = lx[c].1 + h * phi_err + rounding(fr.phi + fr.l, fr.u);
+                let ue = e + fsat.1 + rounding(fr.u, fr.u);
+                ((h + e, e), ue, h + e + fsat.0)
+            }
+            LawForm::Outer => {
+                let e = lx[c].1 + lx[c].0 * phi_err + rounding(fr.phi + fr.l, fr.u);
+                let ue = e + fsat.1;
+                ((lx[c].0 + e, e), ue, h)
+            }
+        };
+        u_error = u_error.max(ue);
+        h_term.push(ht);
+        u.push((ub, ue));
+    }
+    let xw: Vec<f64> = (0..n)
+        .map(|i| abs_row_sum(&q.x_i, i, &w.iter().map(|x| x.0).collect::<Vec<_>>()) + lsb(fr.l))
+        .collect();
+    let quad = (0..n).map(|i| w[i].0 * xw[i]).sum::<f64>() + lsb(fr.phi);
+    Analysis { xhat, phi_err, lx, psi_xi, phi_psi_xi, w, fw, h_term, u, xw, quad, u_error }
+}
+
+/// Picks fraction bits greedily: each step adds the bit that buys the most error reduction per stored bit.
+fn choose_fracs(q: &Quantised, rg: &Ranges, coef_frac: i32, form: LawForm, n: usize, r: usize, m: usize, budget: f64) -> Result<Fracs, PlanError> {
+    let mut fr = Fracs { x: 0, l: 0, u: 0, phi: 8 };
+    let cost = [(n + r) as f64, (4 * n + m) as f64, (3 * m) as f64, 2.0];
+    for _ in 0..400 {
+        let now = analyse(q, rg, fr, coef_frac, form, n, r, m).u_error;
+        if now <= budget {
+            return Ok(fr);
+        }
+        let candidates = [
+            Fracs { x: fr.x + 1, ..fr },
+            Fracs { l: fr.l + 1, ..fr },
+            Fracs { u: fr.u + 1, ..fr },
+            Fracs { phi: fr.phi + 1, ..fr },
+        ];
+        let (best, _) = candidates
+            .iter()
+            .enumerate()
+            .map(|(k, c)| (k, (now - analyse(q, rg, *c, coef_frac, form, n, r, m).u_error) / cost[k]))
+            .fold((0, f64::NEG_INFINITY), |acc, x| if x.1 > acc.1 { x } else { acc });
+        fr = candidates[best];
+    }
+    Err(PlanError::Unplannable(format!(
+        "no fraction bits within 400 steps meet the output error budget of {budget} LSB"
+    )))
+}
+
+fn signal(bound: f64, error: f64, frac: i32) -> SignalPlan {
+    let max_raw = (bound * (frac as f64).exp2()).ceil() as i128 + 1;
+    SignalPlan { format: Format::signed_holding(max_raw, frac), bound, error }
+}
+
+fn uniform_signal(bound: f64, error: f64) -> SignalPlan {
+    SignalPlan { format: Format::signed(32, 16), bound, error }
+}
+
+/// Plans the fixed-point implementation of `design` for the I/O and hardware of `spec`.
+pub fn plan(spec: &Spec, design: &Design, kind: PlanKind) -> Result<Plan, PlanError> {
+    let hw = &spec.hardware;
+    let folded = fold(spec, design);
+    let ideal_radius = spectral_radius(&design.Ao);
+    if ideal_radius >= 1.0 {
+        return Err(PlanError::Unplannable(format!(
+            "the observer Ao is unstable (spectral radius {ideal_radius:.6}): no range can be proven"
+        )));
+    }
+    let mut notes = Vec::new();
+    // Coefficient words: the multiplier's B port if the quantised design keeps its stability, else wider.
+    let widths: Vec<u32> = match kind {
+        PlanKind::Analysed => vec![hw.multiplier_b_bits, hw.multiplier_a_bits, 35, 43, 52],
+        PlanKind::Uniform => vec![32],
+    };
+    let mut last_err = None;
+    for bits in widths {
+        let make: Box<dyn Fn(f64) -> Coef> = match kind {
+            PlanKind::Analysed => Box::new(move |v| coef(v, bits)),
+            PlanKind::Uniform => Box::new(|v| coef_in(v, Format::signed(32, 8))),
+        };
+        let ao = coef_matrix(&folded.ao, &*make);
+        let report = coefficient_report(spec, design, &folded, &ao, &make, bits);
+        let stable = report.observer_radius_quantised < 1.0 && report.closed_loop_radius_quantised.iter().all(|r| *r < 1.0);
+        let eig_limit = hw.coefficient_eig_tolerance * (1.0 - ideal_radius);
+        if stable && kind == PlanKind::Analysed && report.observer_eig_shift > eig_limit {
+            notes.push(format!(
+                "{bits}-bit coefficients move an observer eigenvalue by {:.3e} (> {:.3e}, {} of the stability margin); widening",
+                report.observer_eig_shift, eig_limit, hw.coefficient_eig_tolerance
+            ));
+            continue;
+        }
+        if !stable {
+            let detail = format!(
+                "observer spectral radius {:.6}, closed loop {:.6} / {:.6} (phi1 = 1 / 0)",
+                report.observer_radius_quantised, report.closed_loop_radius_quantised[0], report.closed_loop_radius_quantised[1]
+            );
+            if kind == PlanKind::Uniform {
+                notes.push(format!("the uniform coefficients lose stability: {detail}"));
+            } else {
+                notes.push(format!("{bits}-bit coefficients lose stability ({detail}); widening"));
+                last_err = Some(PlanError::QuantisedUnstable { bits, detail });
+                continue;
+            }
+        }
+        if kind == PlanKind::Analysed && bits > hw.multiplier_b_bits {
+            notes.push(format!(
+                "coefficients need {bits} bits, wider than the multiplier's {}-bit B port: products use a split (wider) multiply",
+                hw.multiplier_b_bits
+            ));
+        }
+        return build(spec, design, kind, &folded, ao, &make, report, notes);
+    }
+    Err(last_err.unwrap_or_else(|| PlanError::Unplannable("no coefficient width works".into())))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn build(
+    spec: &Spec,
+    design: &Design,
+    kind: PlanKind,
+    folded: &Folded,
+    ao: Vec<Vec<Coef>>,
+    make: &dyn Fn(f64) -> Coef,
+    report: CoefficientReport,
+    mut notes: Vec<String>,
+) -> Result<Plan, PlanError> {
+    let (n, m, r) = (design.n(), design.m(), design.r());
+    let io = &spec.io;
+    let hw = &spec.hardware;
+    let bo_u = coef_matrix(&folded.bo_u, make);
+    let bo_y = coef_matrix(&folded.bo_y, make);
+    let lambda = coef_matrix(&folded.lambda, make);
+    let psi = coef_matrix(&folded.psi, make);
+    let f = coef_matrix(&folded.f, make);
+    let x_i = coef_matrix(&folded.x_i, make);
+    let rho = make(design.rho);
+    let f_limit: Vec<Coef> = folded.f_limit.iter().map(|v| make(*v)).collect();
+    let coef_frac = [&bo_u, &bo_y, &lambda, &psi, &f, &ao]
+        .iter()
+        .flat_map(|c| c.iter().flatten())
+        .map(|c| c.format.frac())
+        .min()
+        .unwrap_or(0);
+    let q = Quantised {
+        ao: quantised(&ao),
+        bo_u: quantised(&bo_u),
+        bo_y: quantised(&bo_y),
+        lambda: quantised(&lambda),
+        psi: quantised(&psi),
+        f: quantised(&f),
+        x_i: quantised(&x_i),
+        rho: rho.quantised(),
+        f_limit: f_limit.iter().map(Coef::quantised).collect(),
+        h_limit: folded.h_limit.clone(),
+    };
+    // Inputs: the law emits |u| <= h + f (codes); the ADC gives any code in its range.
+    let u_max: f64 = (0..m).map(|c| q.h_limit[c] + q.f_limit[c]).fold(0.0, f64::max);
+    let u_applied_max = u_max.ceil() + 1.0;
+    let y_max = (1u64 << (io.adc_bits - 1)) as f64;
+    let rg = match ranges(&q, n, r, m, u_applied_max, y_max) {
+        Ok(rg) => rg,
+        Err(e) if kind == PlanKind::Uniform => {
+            notes.push(format!("no range can be proven for the uniform baseline ({e}): every bound is infinite"));
+            let inf = |k: usize| vec![f64::INFINITY; k];
+            Ranges { state: inf(n + r), lx: inf(m), psi_xi: inf(n), w: inf(n), fw: inf(m), error_gain: inf(n + r) }
+        }
+        Err(e) => return Err(e),
+    };
+    let budget = hw.output_error_lsb;
+    let fr = match kind {
+        PlanKind::Analysed => choose_fracs(&q, &rg, coef_frac, spec.law.form, n, r, m, budget)?,
+        PlanKind::Uniform => Fracs { x: 16, l: 16, u: 16, phi: 16 },
+    };
+    let a = analyse(&q, &rg, fr, coef_frac, spec.law.form, n, r, m);
+    let sig = |b: f64, e: f64, frac: i32| match kind {
+        PlanKind::Analysed => signal(b, e, frac),
+        PlanKind::Uniform => uniform_signal(b, e),
+    };
+    let phi = match kind {
+        PlanKind::Analysed => SignalPlan { format: Format::unsigned(fr.phi as u32 + 1, 1), bound: 1.0, error: a.phi_err },
+        PlanKind::Uniform => uniform_signal(1.0, a.phi_err),
+    };
+    let lx_frac = fr.l;
+    let u_plans: Vec<SignalPlan> = a.u.iter().map(|(b, e)| sig(*b, *e, fr.u)).collect();
+    let lx: Vec<SignalPlan> = a.lx.iter().map(|(b, e)| sig(*b, *e, lx_frac)).collect();
+    let h_limit_raw = (0..m)
+        .map(|c| {
+            let fmt = match spec.law.form {
+                LawForm::Inner => lx[c].format,
+                LawForm::Outer => u_plans[c].format,
+            };
+            quantise(q.h_limit[c], fmt) as i64
+        })
+        .collect();
+    let plan = Plan {
+        name: spec.name.clone(),
+        kind,
+        n,
+        m,
+        r,
+        form: spec.law.form,
+        ao,
+        bo_u,
+        bo_y,
+        lambda,
+        psi,
+        f,
+        x_i,
+        alpha_raw: quantise(spec.law.alpha, phi.format) as i64,
+        rho,
+        f_limit,
+        h_limit_raw,
+        t0_samples: design.t0_samples,
+        dac_offset_code: io.dac_offset_code(),
+        dac_min: io.dac_min(),
+        dac_max: io.dac_max(),
+        adc_min: io.adc_min(),
+        adc_max: io.adc_max(),
+        y: Format::signed(io.adc_bits, io.adc_bits as i32),
+        u_applied: Format::signed_holding(u_applied_max as i128, 0),
+        xhat: a.xhat.iter().map(|(b, e)| sig(*b, *e, fr.x)).collect(),
+        one_minus_phi1: phi.clone(),
+        phi,
+        lx,
+        psi_xi: a.psi_xi.iter().map(|(b, e)| sig(*b, *e, fr.l)).collect(),
+        phi_psi_xi: a.phi_psi_xi.iter().map(|(b, e)| sig(*b, *e, fr.l)).collect(),
+        w: a.w.iter().map(|(b, e)| sig(*b, *e, fr.l)).collect(),
+        fw: a.fw.iter().map(|(b, e)| sig(*b, *e, fr.u)).collect(),
+        h_term: a.h_term.iter().map(|(b, e)| sig(*b, *e, fr.u)).collect(),
+        u: u_plans,
+        xw: a.xw.iter().map(|b| sig(*b, 0.0, fr.l)).collect(),
+        quad: sig(a.quad, 0.0, fr.phi),
+        output_error_bound: a.u_error,
+        output_error_budget: budget,
+        coefficient_report: report,
+        notes: Vec::new(),
+    };
+    if kind == PlanKind::Uniform {
+        for (name, s) in plan.signals() {
+            if s.bound.is_finite() && s.bound > s.format.max_value() {
+                notes.push(format!(
+                    "{name}: proven bound {:.4e} exceeds <+/-32,16> (max {:.4e}): can overflow",
+                    s.bound,
+                    s.format.max_value()
+                ));
+            }
+        }
+    }
+    for (name, s) in plan.signals() {
+        if kind == PlanKind::Analysed && s.format.word_length > hw.multiplier_a_bits && name_is_multiplied(&name) {
+            notes.push(format!(
+                "{name} is {} bits, wider than the multiplier's {}-bit A port: its products use a split multiply",
+                s.format.word_length, hw.multiplier_a_bits
+            ));
+        }
+    }
+    Ok(Plan { notes, ..plan })
+}
+
+fn name_is_multiplied(name: &str) -> bool {
+    ["xhat", "psi_xi", "w", "lx", "phi"].iter().any(|p| name.starts_with(p))
+}
+
+fn coefficient_report(
+    spec: &Spec,
+    design: &Design,
+    folded: &Folded,
+    ao: &[Vec<Coef>],
+    make: &dyn Fn(f64) -> Coef,
+    bits: u32,
+) -> CoefficientReport {
+    let io = &spec.io;
+    let aoq = quantised(ao);
+    let ideal_eigs = eigenvalues(&design.Ao);
+    let q_eigs = eigenvalues(&aoq);
+    let shift = ideal_eigs
+        .iter()
+        .map(|e| q_eigs.iter().map(|f| (e - f).norm()).fold(f64::INFINITY, f64::min))
+        .fold(0.0, f64::max);
+    let dac = io.dac_lsb_v();
+    let adc = io.adc_lsb_mm();
+    let unfold = |c: &Mat, s: f64| c * s;
+    let bo_u = unfold(&quantised(&coef_matrix(&folded.bo_u, make)), 1.0 / dac);
+    let bo_y = unfold(&quantised(&coef_matrix(&folded.bo_y, make)), 1.0 / adc);
+    let lambda = unfold(&quantised(&coef_matrix(&folded.lambda, make)), dac);
+    let f = unfold(&quantised(&coef_matrix(&folded.f, make)), dac);
+    let psi = quantised(&coef_matrix(&folded.psi, make));
+    let ideal = closed_loop_radii(design, &design.Ao, &design.Bo_u, &design.Bo_y, &design.F, &design.Lambda, &design.Psi);
+    let quant = closed_loop_radii(design, &aoq, &bo_u, &bo_y, &f, &lambda, &psi);
+    CoefficientReport {
+        observer_radius_ideal: spectral_radius(&design.Ao),
+        observer_radius_quantised: spectral_radius(&aoq),
+        observer_eig_shift: shift,
+        closed_loop_radius_quantised: quant,
+        closed_loop_radius_ideal: ideal,
+        coefficient_bits: bits,
+        coefficient_words: 0,
+    }
+}
+
+/// Spectral radius of (plant, observer) under the unsaturated law, for phi1 = 1 and phi1 = 0 (phi2 cancels).
+fn closed_loop_radii(d: &Design, ao: &Mat, bo_u: &Mat, bo_y: &Mat, f: &Mat, lambda: &Mat, psi: &Mat) -> [f64; 2] {
+    let (n, r) = (d.n(), d.r());
+    let mut out = [0.0; 2];
+    for (k, phi1) in [1.0, 0.0].iter().enumerate() {
+        // u = (1 - phi1) Lambda xihat + F (zhat - phi1 Psi xihat)
+        let mut gain = Mat::zeros(d.m(), n + r);
+        gain.view_mut((0, 0), (d.m(), n)).copy_from(f);
+        gain.view_mut((0, n), (d.m(), r)).copy_from(&(lambda * (1.0 - phi1) - f * psi * *phi1));
+        let top = avc_design::linalg::block(&[&[&d.Ad, &(&d.Bd * &gain)]]);
+        let bottom = avc_design::linalg::block(&[&[&(bo_y * &d.plant.C), &(ao + bo_u * &gain)]]);
+        out[k] = spectral_radius(&avc_design::linalg::block(&[&[&top], &[&bottom]]));
+    }
+    out
+}
+
+impl Plan {
+    /// Every signal with its name, in a fixed order (for reports and checks).
+    pub fn signals(&self) -> Vec<(String, &SignalPlan)> {
+        let groups: [(&str, &[SignalPlan]); 9] = [
+            ("xhat", &self.xhat),
+            ("lx", &self.lx),
+            ("psi_xi", &self.psi_xi),
+            ("phi_psi_xi", &self.phi_psi_xi),
+            ("w", &self.w),
+            ("fw", &self.fw),
+            ("h_term", &self.h_term),
+            ("u", &self.u),
+            ("xw", &self.xw),
+        ];
+        let mut out: Vec<(String, &SignalPlan)> = groups
+            .iter()
+            .flat_map(|(prefix, v)| v.iter().enumerate().map(move |(i, s)| (format!("{prefix}[{i}]"), s)))
+            .collect();
+        out.push(("phi".into(), &self.phi));
+        out.push(("one_minus_phi1".into(), &self.one_minus_phi1));
+        out.push(("quad".into(), &self.quad));
+        out
+    }
+}
