@@ -44,6 +44,7 @@ pub mod analysis;
 pub mod error;
 pub mod format;
 pub mod peak_gain;
+pub mod report;
 
 pub use analysis::plan;
 pub use error::PlanError;

@@ -1,0 +1,220 @@
+//! The subcommands: read the spec, run a layer, print text or JSON, write files atomically.
+
+use crate::{report, ControllerKind, Formats};
+use anyhow::{bail, Context, Result};
+use avc_design::controller::Controller;
+use avc_design::spec::Multipliers;
+use avc_design::workpiece::{self, Run};
+use avc_design::{design as run_design, Design, FloatController, Spec};
+use avc_plan::{Plan, PlanKind};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Reads the spec at `path`, or the embedded default spec.
+pub fn load_spec(path: &Option<PathBuf>) -> Result<Spec> {
+    match path {
+        None => Ok(Spec::default_spec()),
+        Some(p) => {
+            let text = std::fs::read_to_string(p).with_context(|| format!("cannot read spec {}", p.display()))?;
+            Spec::from_toml(&text).with_context(|| format!("spec {}", p.display()))
+        }
+    }
+}
+
+fn load_design(path: &Option<PathBuf>) -> Result<(Spec, Design)> {
+    let spec = load_spec(path)?;
+    let d = run_design(&spec).with_context(|| format!("cannot design {}", spec.name))?;
+    Ok((spec, d))
+}
+
+/// Writes a file through a temporary beside it, so a failure leaves no half-written output.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    if let Some(dir) = path.parent() {
+        if !dir.as_os_str().is_empty() {
+            std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        }
+    }
+    let tmp = path.with_extension("tmp-write");
+    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))?;
+    Ok(())
+}
+
+pub fn design(path: Option<PathBuf>, json: bool) -> Result<()> {
+    let t = Instant::now();
+    let (_, d) = load_design(&path)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&d.to_json())?);
+        return Ok(());
+    }
+    let mut out = format!("design {} (n = {}, m = {}, r = {}), in {:.1} ms\n\n", d.name, d.n(), d.m(), d.r(), t.elapsed().as_secs_f64() * 1e3);
+    for (name, m) in d.matrices() {
+        out.push_str(&report::matrix(name, m));
+    }
+    out.push_str("\nclosed-loop eigenvalues:\n");
+    for (name, e) in d.closed_loop_eigenvalues() {
+        out.push_str(&report::eigenvalues(name, &e));
+    }
+    out.push_str("\nresiduals (normwise backward error):\n");
+    for r in &d.residuals {
+        out.push_str(&format!("  {:>10.3e}  {}\n", r.relative, r.equation));
+    }
+    if d.warnings.is_empty() {
+        out.push_str("\nno warnings\n");
+    } else {
+        out.push_str("\nWARNINGS:\n");
+        for w in &d.warnings {
+            out.push_str(&format!("  - {w}\n"));
+        }
+    }
+    print!("{out}");
+    Ok(())
+}
+
+pub fn plan_kind(f: Formats) -> PlanKind {
+    match f {
+        Formats::Analysed => PlanKind::Analysed,
+        Formats::Uniform => PlanKind::Uniform,
+    }
+}
+
+fn make_plan(spec: &Spec, d: &Design, formats: Formats) -> Result<Plan> {
+    avc_plan::plan(spec, d, plan_kind(formats)).with_context(|| format!("cannot plan {}", spec.name))
+}
+
+pub fn plan(path: Option<PathBuf>, json: bool, formats: Formats) -> Result<()> {
+    let (spec, d) = load_design(&path)?;
+    let p = make_plan(&spec, &d, formats)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&p)?);
+    } else {
+        print!("{}", avc_plan::report::text(&p));
+    }
+    Ok(())
+}
+
+fn parse_multipliers(s: &Option<String>, spec: &mut Spec) -> Result<()> {
+    if let Some(s) = s {
+        spec.hardware.multipliers = if s == "all" {
+            Multipliers::All(avc_design::spec::AllKeyword::All)
+        } else {
+            let k: u32 = s.parse().with_context(|| format!("--multipliers: expected a count or \"all\", got {s:?}"))?;
+            if k == 0 {
+                bail!("--multipliers: must be at least 1");
+            }
+            Multipliers::Count(k)
+        };
+    }
+    Ok(())
+}
+
+pub fn generate(path: Option<PathBuf>, out: PathBuf, multipliers: Option<String>) -> Result<()> {
+    let mut spec = load_spec(&path)?;
+    parse_multipliers(&multipliers, &mut spec)?;
+    let _ = out;
+    bail!("generate: the RTL generator is not wired into the CLI yet")
+}
+
+pub fn verify(path: Option<PathBuf>, samples: u64, seed: u64, multipliers: Option<String>, out: PathBuf) -> Result<()> {
+    let mut spec = load_spec(&path)?;
+    parse_multipliers(&multipliers, &mut spec)?;
+    let _ = (samples, seed, out);
+    bail!("verify: not wired into the CLI yet")
+}
+
+pub fn regenerate(dir: PathBuf) -> Result<()> {
+    let _ = dir;
+    bail!("regenerate: not wired into the CLI yet")
+}
+
+fn make_controller(spec: &Spec, d: &Design, kind: ControllerKind, formats: Formats) -> Result<Box<dyn Controller>> {
+    match kind {
+        ControllerKind::Float => Ok(Box::new(FloatController::new(d))),
+        ControllerKind::Fixed | ControllerKind::Rtl => {
+            let _ = (spec, formats);
+            bail!("--controller fixed/rtl: not wired yet")
+        }
+    }
+}
+
+fn write_csv(path: &Path, run: &Run) -> Result<()> {
+    let m = run.u[0].len();
+    let q = run.y[0].len();
+    let mut s = String::from("k");
+    for c in 0..q {
+        s.push_str(&format!(",y{c}_mm"));
+    }
+    for c in 0..m {
+        s.push_str(&format!(",u{c}_v"));
+    }
+    s.push('\n');
+    for (k, (y, u)) in run.y.iter().zip(&run.u).enumerate() {
+        s.push_str(&k.to_string());
+        for v in y.iter().chain(u) {
+            s.push_str(&format!(",{v:.9e}"));
+        }
+        s.push('\n');
+    }
+    write_atomic(path, s.as_bytes())
+}
+
+pub fn simulate(
+    path: Option<PathBuf>,
+    kind: ControllerKind,
+    seconds: f64,
+    amplitude: Option<f64>,
+    formats: Formats,
+    json: bool,
+    csv: Option<PathBuf>,
+) -> Result<()> {
+    let t = Instant::now();
+    let (spec, d) = load_design(&path)?;
+    if !(seconds.is_finite() && seconds >= 2.5) {
+        bail!("--seconds: must be at least 2.5 (the attenuation is measured over the last 2 s), got {seconds}");
+    }
+    let amplitude = amplitude.unwrap_or(spec.workpiece.amplitude);
+    if !(amplitude.is_finite() && amplitude >= 0.0) {
+        bail!("--amplitude: must be >= 0 V, got {amplitude}");
+    }
+    let rate = workpiece::sample_rate_hz(&d, &spec);
+    let samples = (seconds * rate).round() as usize;
+    let window = (2.0 * rate).round() as usize;
+    let off = workpiece::run(&spec, amplitude, samples, None)?;
+    let mut ctrl = make_controller(&spec, &d, kind, formats)?;
+    let on = workpiece::run(&spec, amplitude, samples, Some(ctrl.as_mut()))?;
+    let m = d.m();
+    let att: Vec<f64> = (0..m).map(|c| workpiece::attenuation(&off, &on, c, window)).collect();
+    let elapsed = t.elapsed().as_secs_f64();
+    if let Some(p) = &csv {
+        write_csv(p, &on)?;
+    }
+    if json {
+        let v = serde_json::json!({
+            "spec": spec.name,
+            "controller": ctrl.label(),
+            "seconds": seconds,
+            "amplitude_v": amplitude,
+            "attenuation": att,
+            "amplitude_off_mm": (0..m).map(|c| workpiece::amplitude(&off.y, c, window)).collect::<Vec<_>>(),
+            "amplitude_on_mm": (0..m).map(|c| workpiece::amplitude(&on.y, c, window)).collect::<Vec<_>>(),
+            "max_abs_u_v": on.max_abs_u,
+            "phi1": on.phi1,
+            "phi2": on.phi2,
+            "elapsed_s": elapsed,
+        });
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!("simulate {} with the {} controller, {seconds} s at {rate} Hz, disturbance {amplitude} V", spec.name, ctrl.label());
+        for c in 0..m {
+            println!(
+                "  output {c}: amplitude off {:.5} mm, on {:.5} mm, attenuation {:.1} %",
+                workpiece::amplitude(&off.y, c, window),
+                workpiece::amplitude(&on.y, c, window),
+                att[c] * 100.0
+            );
+        }
+        println!("  max |u| = {:.4} V, final phi1 = {:.5}, phi2 = {:.5}", on.max_abs_u, on.phi1, on.phi2);
+        println!("  ({:.1} ms)", elapsed * 1e3);
+    }
+    Ok(())
+}

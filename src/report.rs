@@ -1,0 +1,25 @@
+//! Human-readable text for the command outputs: matrices, eigenvalues, format tables.
+
+use avc_design::linalg::Mat;
+use nalgebra::Complex;
+use std::fmt::Write;
+
+pub fn matrix(name: &str, m: &Mat) -> String {
+    let mut s = format!("{name} ({}x{}):\n", m.nrows(), m.ncols());
+    for i in 0..m.nrows() {
+        s.push_str("   ");
+        for j in 0..m.ncols() {
+            let _ = write!(s, " {:>13.6e}", m[(i, j)]);
+        }
+        s.push('\n');
+    }
+    s
+}
+
+pub fn eigenvalues(name: &str, e: &[Complex<f64>]) -> String {
+    let list: Vec<String> = e
+        .iter()
+        .map(|z| if z.im == 0.0 { format!("{:.6}", z.re) } else { format!("{:.6}{:+.6}i", z.re, z.im) })
+        .collect();
+    format!("  {name}: {}\n", list.join(", "))
+}
