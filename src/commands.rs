@@ -130,9 +130,17 @@ pub fn regenerate(dir: PathBuf) -> Result<()> {
 fn make_controller(spec: &Spec, d: &Design, kind: ControllerKind, formats: Formats) -> Result<Box<dyn Controller>> {
     match kind {
         ControllerKind::Float => Ok(Box::new(FloatController::new(d))),
-        ControllerKind::Fixed | ControllerKind::Rtl => {
+        ControllerKind::Fixed => {
+            let p = make_plan(spec, d, formats)?;
+            let label = match formats {
+                Formats::Analysed => "fixed",
+                Formats::Uniform => "fixed (uniform baseline)",
+            };
+            Ok(Box::new(fixed_model::FixedController::new(&p, &spec.io, label)))
+        }
+        ControllerKind::Rtl => {
             let _ = (spec, formats);
-            bail!("--controller fixed/rtl: not wired yet")
+            bail!("--controller rtl: not wired yet")
         }
     }
 }
@@ -156,6 +164,26 @@ fn write_csv(path: &Path, run: &Run) -> Result<()> {
         s.push('\n');
     }
     write_atomic(path, s.as_bytes())
+}
+
+/// The float controller on the same scenario, and the fixed model's rounding error along the run.
+#[allow(clippy::too_many_arguments)]
+fn compare_with_float(spec: &Spec, d: &Design, formats: Formats, amplitude: f64, samples: usize, window: usize, off: &Run, on: &Run) -> Result<serde_json::Value> {
+    let mut float = FloatController::new(d);
+    let fl = workpiece::run(spec, amplitude, samples, Some(&mut float))?;
+    let lsb = spec.io.dac_lsb_v();
+    let diff = on.u.iter().zip(&fl.u).flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs() / lsb)).fold(0.0, f64::max);
+    let p = make_plan(spec, d, formats)?;
+    let adc: Vec<Vec<i64>> = on.y.iter().map(|y| y.iter().map(|v| spec.io.adc_code_of_mm(*v)).collect()).collect();
+    let mut model = fixed_model::FixedModel::new(&p, &spec.io);
+    let err = fixed_model::exact::largest_error(&mut model, &adc, true)?;
+    let float_att: Vec<f64> = (0..d.m()).map(|c| workpiece::attenuation(off, &fl, c, window)).collect();
+    Ok(serde_json::json!({
+        "float_attenuation": float_att,
+        "max_u_diff_vs_float_lsb": diff,
+        "max_u_error_vs_exact_lsb": err,
+        "proven_bound_lsb": p.output_error_bound,
+    }))
 }
 
 pub fn simulate(
@@ -185,6 +213,7 @@ pub fn simulate(
     let m = d.m();
     let att: Vec<f64> = (0..m).map(|c| workpiece::attenuation(&off, &on, c, window)).collect();
     let elapsed = t.elapsed().as_secs_f64();
+    let comparison = if kind == ControllerKind::Float { None } else { Some(compare_with_float(&spec, &d, formats, amplitude, samples, window, &off, &on)?) };
     if let Some(p) = &csv {
         write_csv(p, &on)?;
     }
@@ -201,6 +230,7 @@ pub fn simulate(
             "phi1": on.phi1,
             "phi2": on.phi2,
             "elapsed_s": elapsed,
+            "comparison": comparison,
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
@@ -214,6 +244,18 @@ pub fn simulate(
             );
         }
         println!("  max |u| = {:.4} V, final phi1 = {:.5}, phi2 = {:.5}", on.max_abs_u, on.phi1, on.phi2);
+        if let Some(c) = &comparison {
+            println!(
+                "  float controller on the same scenario: attenuation {:.1} %; largest |u - u_float| = {:.1} DAC LSB",
+                c["float_attenuation"][0].as_f64().unwrap_or(f64::NAN) * 100.0,
+                c["max_u_diff_vs_float_lsb"].as_f64().unwrap_or(f64::NAN)
+            );
+            println!(
+                "  rounding error along this run: largest |u_fixed - u_exact| = {:.4} DAC LSB, proven bound {:.4} LSB",
+                c["max_u_error_vs_exact_lsb"].as_f64().unwrap_or(f64::NAN),
+                c["proven_bound_lsb"].as_f64().unwrap_or(f64::NAN)
+            );
+        }
         println!("  ({:.1} ms)", elapsed * 1e3);
     }
     Ok(())

@@ -29,6 +29,10 @@ pub trait Controller {
     /// Controller on or off (off: u = 0, the observer keeps tracking, phi restarts at 1 when it turns on).
     fn set_enabled(&mut self, on: bool);
     fn label(&self) -> String;
+    /// A fault the implementation detected (an overflow in a fixed-point model); the runner stops on it.
+    fn fault(&self) -> Option<String> {
+        None
+    }
 }
 
 /// The phi state machine shared in meaning by every implementation (documented once here).
@@ -158,6 +162,8 @@ impl Controller for FloatController {
         self.xhat = observer_update(&d.Ao, &d.Bo_u, &d.Bo_y, &self.xhat, &out, y_mm);
         if self.enabled {
             self.phi.update(self.pending.in_si, d.rho, d.law.alpha, d.t0_samples);
+        } else {
+            self.phi = PhiSchedule::restart();
         }
         self.pending = control_law(d, &self.xhat, self.phi.phi1, self.phi.phi2);
         out
@@ -168,10 +174,6 @@ impl Controller for FloatController {
     }
 
     fn set_enabled(&mut self, on: bool) {
-        if on && !self.enabled {
-            self.phi = PhiSchedule::restart();
-            self.pending = control_law(&self.design, &self.xhat, 1.0, 1.0);
-        }
         self.enabled = on;
     }
 

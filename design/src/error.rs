@@ -22,6 +22,8 @@ pub enum DesignError {
     TransmissionZero { eigenvalue: String, margin: f64 },
     #[error("the discretised observer is unstable: spectral radius of Ao is {radius:.6} (must be < 1)")]
     UnstableObserver { radius: f64 },
+    #[error("simulation stopped: {0}")]
+    Simulation(String),
     #[error("the state feedback A + B F is not stable: largest real part {abscissa:.3e}")]
     UnstableFeedback { abscissa: f64 },
 }

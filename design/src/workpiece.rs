@@ -106,6 +106,9 @@ pub fn run(spec: &Spec, amplitude: f64, samples: usize, mut controller: Option<&
         let u = match controller.as_deref_mut() {
             Some(c) => {
                 let u = c.step(&y);
+                if let Some(fault) = c.fault() {
+                    return Err(crate::DesignError::Simulation(format!("{} controller at sample {}: {fault}", c.label(), ys.len())));
+                }
                 let st = c.status();
                 phi1 = st.phi1;
                 phi2 = st.phi2;

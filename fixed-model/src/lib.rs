@@ -1,1 +1,394 @@
-//! placeholder
+//! Bit-exact integer model of the per-sample controller, written from the equations and the plan.
+//!
+//! It follows the arithmetic semantics and the order of operations documented once in the
+//! `avc_plan` crate docs, independently of the RTL generator: it exists to catch the generator's
+//! mistakes, so it shares none of its datapath description. Every narrowing is range-checked
+//! against the planned format; an overflow is an error (a range proof was wrong), never a wrap.
+
+pub mod exact;
+
+use avc_design::controller::{Controller, Status};
+use avc_design::spec::{IoSpec, LawForm};
+use avc_plan::format::round_half_up;
+use avc_plan::{Coef, Format, Plan};
+use thiserror::Error;
+
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ModelError {
+    #[error("overflow: {signal} = {value:.6e} does not fit its format {format}")]
+    Overflow { signal: String, value: f64, format: Format },
+    #[error("arithmetic overflow of the 128-bit model accumulator in {signal}")]
+    Accumulator { signal: String },
+    #[error("expected {expected} ADC codes per sample, got {got}")]
+    Channels { expected: usize, got: usize },
+    #[error("ADC code {code} of channel {channel} is outside [{min}, {max}]")]
+    AdcRange { channel: usize, code: i64, min: i64, max: i64 },
+}
+
+/// A word in flight: exact integer and its fraction-bit count.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Word {
+    pub raw: i128,
+    pub frac: i32,
+}
+
+impl Word {
+    pub fn new(raw: i128, frac: i32) -> Word {
+        Word { raw, frac }
+    }
+    pub fn of_coef(c: &Coef) -> Word {
+        Word::new(c.raw as i128, c.format.frac())
+    }
+    pub fn to_f64(self) -> f64 {
+        self.raw as f64 * (-(self.frac as f64)).exp2()
+    }
+}
+
+fn acc_err(signal: &str) -> ModelError {
+    ModelError::Accumulator { signal: signal.to_string() }
+}
+
+/// Exact product.
+pub fn mul(a: Word, b: Word, signal: &str) -> Result<Word, ModelError> {
+    Ok(Word::new(a.raw.checked_mul(b.raw).ok_or_else(|| acc_err(signal))?, a.frac + b.frac))
+}
+
+/// Exact sum: every term shifted to the largest fraction count.
+pub fn sum(terms: &[Word], signal: &str) -> Result<Word, ModelError> {
+    let frac = terms.iter().map(|t| t.frac).max().unwrap_or(0);
+    let mut acc: i128 = 0;
+    for t in terms {
+        let shift = (frac - t.frac) as u32;
+        let aligned = t.raw.checked_mul(1i128.checked_shl(shift).ok_or_else(|| acc_err(signal))?).ok_or_else(|| acc_err(signal))?;
+        acc = acc.checked_add(aligned).ok_or_else(|| acc_err(signal))?;
+    }
+    Ok(Word::new(acc, frac))
+}
+
+/// Rounds half up into `format` and checks the range.
+pub fn narrow(w: Word, format: Format, signal: &str) -> Result<Word, ModelError> {
+    let raw = round_half_up(w.raw, w.frac, format.frac());
+    if !format.contains(raw) {
+        return Err(ModelError::Overflow { signal: signal.to_string(), value: w.to_f64(), format });
+    }
+    Ok(Word::new(raw, format.frac()))
+}
+
+/// Aligns `w` to `frac` fraction bits exactly (only ever widens here).
+fn align(w: Word, frac: i32) -> i128 {
+    round_half_up(w.raw, w.frac, frac)
+}
+
+/// What the hardware shows for one sample, as raw words.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CodeOutput {
+    pub dac: Vec<i64>,
+    pub phi1: i64,
+    pub phi2: i64,
+    pub in_si: bool,
+    pub h_saturated: Vec<bool>,
+    pub f_saturated: Vec<bool>,
+}
+
+/// The law's results waiting for the next strobe.
+#[derive(Debug, Clone)]
+struct Pending {
+    dac: Vec<i64>,
+    in_si: bool,
+    h_saturated: Vec<bool>,
+    f_saturated: Vec<bool>,
+    /// u before the DAC rounding, as a word (for the error-bound checks).
+    u: Vec<Word>,
+}
+
+/// The fixed-point controller model.
+#[derive(Debug, Clone)]
+pub struct FixedModel {
+    plan: Plan,
+    io: IoSpec,
+    xhat: Vec<i128>,
+    phi1: i128,
+    phi2: i128,
+    counter: u64,
+    pending: Pending,
+    shown: CodeOutput,
+    shown_u: Vec<Word>,
+    enabled: bool,
+    /// Whether phi1, phi2 took a decay step on the last strobe (the decisions, not the result).
+    decay: (bool, bool),
+    fault: Option<ModelError>,
+}
+
+impl FixedModel {
+    pub fn new(plan: &Plan, io: &IoSpec) -> FixedModel {
+        let mut m = FixedModel {
+            plan: plan.clone(),
+            io: io.clone(),
+            xhat: Vec::new(),
+            phi1: 0,
+            phi2: 0,
+            counter: 0,
+            pending: Pending { dac: Vec::new(), in_si: true, h_saturated: Vec::new(), f_saturated: Vec::new(), u: Vec::new() },
+            shown: CodeOutput { dac: Vec::new(), phi1: 0, phi2: 0, in_si: true, h_saturated: Vec::new(), f_saturated: Vec::new() },
+            shown_u: Vec::new(),
+            enabled: true,
+            decay: (false, false),
+            fault: None,
+        };
+        m.reset();
+        m
+    }
+
+    /// The reset state: xhat = 0, phi = 1, DAC = offset, w = 0 in SI, flags clear.
+    pub fn reset(&mut self) {
+        let p = &self.plan;
+        let one = p.phi_one() as i128;
+        let m = p.m;
+        self.xhat = vec![0; p.n + p.r];
+        self.phi1 = one;
+        self.phi2 = one;
+        self.counter = 0;
+        let zero_u = vec![Word::new(0, p.u[0].format.frac()); m];
+        self.pending = Pending {
+            dac: vec![p.dac_offset_code; m],
+            in_si: true,
+            h_saturated: vec![false; m],
+            f_saturated: vec![false; m],
+            u: zero_u.clone(),
+        };
+        self.shown = CodeOutput {
+            dac: vec![p.dac_offset_code; m],
+            phi1: one as i64,
+            phi2: one as i64,
+            in_si: true,
+            h_saturated: vec![false; m],
+            f_saturated: vec![false; m],
+        };
+        self.shown_u = zero_u;
+        self.fault = None;
+    }
+
+    pub fn plan(&self) -> &Plan {
+        &self.plan
+    }
+
+    /// Raw observer state words.
+    pub fn xhat_raw(&self) -> &[i128] {
+        &self.xhat
+    }
+
+    /// u before the DAC rounding for the sample last presented, as words of u's format.
+    pub fn presented_u(&self) -> &[Word] {
+        &self.shown_u
+    }
+
+    /// One strobe: present the pending output, then update observer and phi and evaluate the law.
+    pub fn step_codes(&mut self, adc: &[i64], enable: bool) -> Result<CodeOutput, ModelError> {
+        let p = &self.plan;
+        if adc.len() != p.m {
+            return Err(ModelError::Channels { expected: p.m, got: adc.len() });
+        }
+        for (c, &code) in adc.iter().enumerate() {
+            if code < p.adc_min || code > p.adc_max {
+                return Err(ModelError::AdcRange { channel: c, code, min: p.adc_min, max: p.adc_max });
+            }
+        }
+        let one = p.phi_one() as i128;
+        let dac: Vec<i64> = if enable { self.pending.dac.clone() } else { vec![p.dac_offset_code; p.m] };
+        let shown = CodeOutput {
+            dac: dac.clone(),
+            phi1: self.phi1 as i64,
+            phi2: self.phi2 as i64,
+            in_si: self.pending.in_si,
+            h_saturated: self.pending.h_saturated.clone(),
+            f_saturated: self.pending.f_saturated.clone(),
+        };
+        self.shown_u = if enable { self.pending.u.clone() } else { vec![Word::new(0, p.u[0].format.frac()); p.m] };
+        let u_applied: Vec<i128> = dac.iter().map(|d| (*d - p.dac_offset_code) as i128).collect();
+        self.xhat = observer_update(p, &self.xhat, &u_applied, adc)?;
+        self.decay = (false, false);
+        if !enable {
+            self.phi1 = one;
+            self.phi2 = one;
+            self.counter = 0;
+        } else {
+            if self.counter >= p.t0_samples && self.pending.in_si {
+                self.decay.0 = true;
+                let rho = Word::of_coef(&p.rho);
+                let fphi = p.phi.format.frac();
+                self.phi1 = narrow(mul(Word::new(self.phi1, fphi), rho, "phi1")?, p.phi.format, "phi1")?.raw;
+                if self.phi2 > p.alpha_raw as i128 {
+                    self.decay.1 = true;
+                    self.phi2 = narrow(mul(Word::new(self.phi2, fphi), rho, "phi2")?, p.phi.format, "phi2")?.raw;
+                }
+            }
+            self.counter = (self.counter + 1).min(p.t0_samples);
+        }
+        self.pending = control_law(p, &self.xhat, self.phi1, self.phi2)?;
+        self.shown = shown.clone();
+        self.enabled = enable;
+        Ok(shown)
+    }
+
+    pub fn last_decay(&self) -> (bool, bool) {
+        self.decay
+    }
+
+    pub fn last_output(&self) -> &CodeOutput {
+        &self.shown
+    }
+
+    pub fn io(&self) -> &IoSpec {
+        &self.io
+    }
+}
+
+/// xhat_i <- narrow( sum_j ao[i][j] xhat_j + sum_c bo_u[i][c] u_c + sum_c bo_y[i][c] y_c ).
+fn observer_update(p: &Plan, xhat: &[i128], u_applied: &[i128], adc: &[i64]) -> Result<Vec<i128>, ModelError> {
+    let nx = p.n + p.r;
+    let mut next = Vec::with_capacity(nx);
+    for i in 0..nx {
+        let name = format!("xhat[{i}]");
+        let mut terms = Vec::with_capacity(nx + 2 * p.m);
+        for j in 0..nx {
+            terms.push(mul(Word::of_coef(&p.ao[i][j]), Word::new(xhat[j], p.xhat[j].format.frac()), &name)?);
+        }
+        for c in 0..p.m {
+            terms.push(mul(Word::of_coef(&p.bo_u[i][c]), Word::new(u_applied[c], 0), &name)?);
+        }
+        for c in 0..p.m {
+            terms.push(mul(Word::of_coef(&p.bo_y[i][c]), Word::new(adc[c] as i128, 0), &name)?);
+        }
+        next.push(narrow(sum(&terms, &name)?, p.xhat[i].format, &name)?.raw);
+    }
+    Ok(next)
+}
+
+fn dot(coefs: &[Coef], words: &[Word], name: &str) -> Result<Word, ModelError> {
+    let terms = coefs.iter().zip(words).map(|(c, w)| mul(Word::of_coef(c), *w, name)).collect::<Result<Vec<_>, _>>()?;
+    sum(&terms, name)
+}
+
+fn clamp_word(x: Word, limit: i128) -> (Word, bool) {
+    if x.raw > limit {
+        (Word::new(limit, x.frac), true)
+    } else if x.raw < -limit {
+        (Word::new(-limit, x.frac), true)
+    } else {
+        (x, false)
+    }
+}
+
+/// The law (13)/(14) and the SI test on the new state, exactly as the plan's semantics say.
+fn control_law(p: &Plan, xhat: &[i128], phi1: i128, phi2: i128) -> Result<Pending, ModelError> {
+    let (n, m, r) = (p.n, p.m, p.r);
+    let fphi = p.phi.format.frac();
+    let words: Vec<Word> = (0..n + r).map(|i| Word::new(xhat[i], p.xhat[i].format.frac())).collect();
+    let zhat = &words[..n];
+    let xihat = &words[n..];
+    let phi1w = Word::new(phi1, fphi);
+    let phi2w = Word::new(phi2, fphi);
+    let mut w = Vec::with_capacity(n);
+    for i in 0..n {
+        let psi_xi = narrow(dot(&p.psi[i], xihat, "psi_xi")?, p.psi_xi[i].format, &format!("psi_xi[{i}]"))?;
+        let name = format!("phi_psi_xi[{i}]");
+        let ppx = narrow(mul(phi1w, psi_xi, &name)?, p.phi_psi_xi[i].format, &name)?;
+        let name = format!("w[{i}]");
+        let diff = sum(&[zhat[i], Word::new(-ppx.raw, ppx.frac)], &name)?;
+        w.push(narrow(diff, p.w[i].format, &name)?);
+    }
+    let one_minus_phi1 = Word::new(((p.phi_one() as i128) - phi1).max(0), fphi);
+    let mut dac = Vec::with_capacity(m);
+    let mut hs = Vec::with_capacity(m);
+    let mut fs = Vec::with_capacity(m);
+    let mut us = Vec::with_capacity(m);
+    for c in 0..m {
+        let lx = narrow(dot(&p.lambda[c], xihat, "lx")?, p.lx[c].format, &format!("lx[{c}]"))?;
+        let fw = narrow(dot(&p.f[c], &w, "fw")?, p.fw[c].format, &format!("fw[{c}]"))?;
+        let name = format!("f_lim[{c}]");
+        let flim = narrow(mul(Word::of_coef(&p.f_limit[c]), phi2w, &name)?, p.fw[c].format, &name)?;
+        let (fsat, f_sat) = clamp_word(fw, flim.raw);
+        let name = format!("h_term[{c}]");
+        let (u, h_sat) = match p.form {
+            LawForm::Inner => {
+                let (hsat, h_sat) = clamp_word(lx, p.h_limit_raw[c] as i128);
+                let ht = narrow(mul(one_minus_phi1, hsat, &name)?, p.h_term[c].format, &name)?;
+                let name = format!("u[{c}]");
+                (narrow(sum(&[ht, fsat], &name)?, p.u[c].format, &name)?, h_sat)
+            }
+            LawForm::Outer => {
+                let ht = narrow(mul(one_minus_phi1, lx, &name)?, p.h_term[c].format, &name)?;
+                let name = format!("u[{c}]");
+                let s = narrow(sum(&[ht, fsat], &name)?, p.u[c].format, &name)?;
+                clamp_word(s, p.h_limit_raw[c] as i128)
+            }
+        };
+        let code = round_half_up(u.raw, u.frac, 0) as i64 + p.dac_offset_code;
+        dac.push(code.clamp(p.dac_min, p.dac_max));
+        hs.push(h_sat);
+        fs.push(f_sat);
+        us.push(u);
+    }
+    let mut quad_terms = Vec::with_capacity(n);
+    for i in 0..n {
+        let name = format!("xw[{i}]");
+        let xw = narrow(dot(&p.x_i[i], &w, &name)?, p.xw[i].format, &name)?;
+        quad_terms.push(mul(w[i], xw, "quad")?);
+    }
+    let quad = narrow(sum(&quad_terms, "quad")?, p.quad.format, "quad")?;
+    let phi2_sq = narrow(mul(phi2w, phi2w, "phi2_sq")?, p.quad.format, "phi2_sq")?;
+    let in_si = align(quad, p.quad.format.frac()) <= align(phi2_sq, p.quad.format.frac());
+    Ok(Pending { dac, in_si, h_saturated: hs, f_saturated: fs, u: us })
+}
+
+/// The model behind the float controller's interface (y in mm in, u in V out).
+pub struct FixedController {
+    pub model: FixedModel,
+    enabled: bool,
+    label: String,
+}
+
+impl FixedController {
+    pub fn new(plan: &Plan, io: &IoSpec, label: &str) -> Self {
+        FixedController { model: FixedModel::new(plan, io), enabled: true, label: label.to_string() }
+    }
+}
+
+impl Controller for FixedController {
+    fn step(&mut self, y_mm: &[f64]) -> Vec<f64> {
+        let adc: Vec<i64> = y_mm.iter().map(|y| self.model.io.adc_code_of_mm(*y)).collect();
+        match self.model.step_codes(&adc, self.enabled) {
+            Ok(out) => out.dac.iter().map(|d| self.model.io.u_of_dac_code(*d)).collect(),
+            Err(e) => {
+                if self.model.fault.is_none() {
+                    self.model.fault = Some(e);
+                }
+                vec![0.0; y_mm.len()]
+            }
+        }
+    }
+
+    fn status(&self) -> Status {
+        let s = self.model.last_output();
+        let one = self.model.plan.phi_one() as f64;
+        Status {
+            phi1: s.phi1 as f64 / one,
+            phi2: s.phi2 as f64 / one,
+            in_si: s.in_si,
+            h_saturated: s.h_saturated.clone(),
+            f_saturated: s.f_saturated.clone(),
+        }
+    }
+
+    fn set_enabled(&mut self, on: bool) {
+        self.enabled = on;
+    }
+
+    fn label(&self) -> String {
+        self.label.clone()
+    }
+
+    fn fault(&self) -> Option<String> {
+        self.model.fault.as_ref().map(|e| e.to_string())
+    }
+}
