@@ -71,6 +71,14 @@ pub enum TbError {
     #[error("run_sample on `{top}`: `busy` still high after {clocks} clocks (limit)")]
     Timeout { top: String, clocks: u64 },
 
+    /// The fixed-point model refused a sample (an overflow: a range proof was wrong).
+    #[error("fixed-point model: {0}")]
+    Model(String),
+
+    /// The design under test did not behave as the harness needs (e.g. finished too soon).
+    #[error("design under test: {0}")]
+    Behaviour(String),
+
     /// Tracing was asked for on a library built without `--trace`.
     #[error("library for `{top}` was built without tracing; build with BuildOptions {{ trace: true, .. }}")]
     NoTrace { top: String },

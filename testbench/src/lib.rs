@@ -39,6 +39,8 @@
 
 pub mod build;
 pub mod error;
+pub mod lockstep;
+pub mod rtl;
 pub mod ports;
 pub mod shim;
 pub mod sim;

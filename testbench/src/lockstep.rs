@@ -1,0 +1,275 @@
+//! Lock-step verification: the same stimulus into the fixed-point model and the RTL, every output compared.
+
+use crate::error::{Result, TbError};
+use crate::rtl::{RtlDesign, RtlPorts, RtlSample};
+use fixed_model::{CodeOutput, FixedModel};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// What one sample of the stimulus does.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Action {
+    /// A plain strobe as soon as the previous sample finished (the fastest rate the schedule allows).
+    Strobe,
+    /// A strobe, with `ce` pulled low for random clocks while the sample computes.
+    StrobeWithStalls,
+    /// A strobe, then a second strobe while still busy (ignored, sets the sticky overrun flag).
+    StrobeDuringBusy,
+    /// `sample` high while `ce` is low (must be ignored), then a plain strobe.
+    StrobeWhileDisabledClock,
+    /// Synchronous reset, then a plain strobe.
+    ResetThenStrobe,
+}
+
+#[derive(Debug, Clone)]
+pub struct Step {
+    pub adc: Vec<i64>,
+    pub enable: bool,
+    pub action: Action,
+}
+
+/// A deterministic random-access stimulus: sample k depends only on (seed, k).
+pub struct Stimulus {
+    pub seed: u64,
+    pub m: usize,
+    pub adc_min: i64,
+    pub adc_max: i64,
+    /// Closed-loop y of the workpiece as ADC codes (one Vec per sample), replayed in its segments.
+    pub closed_loop: Vec<Vec<i64>>,
+}
+
+fn splitmix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Segment length of each stimulus kind.
+const SEGMENT: u64 = 4096;
+
+impl Stimulus {
+    fn rand(&self, k: u64, salt: u64) -> u64 {
+        splitmix(self.seed ^ splitmix(k.wrapping_mul(0x1000_0001).wrapping_add(salt)))
+    }
+
+    fn uniform(&self, k: u64, salt: u64) -> i64 {
+        let span = (self.adc_max - self.adc_min + 1) as u64;
+        self.adc_min + (self.rand(k, salt) % span) as i64
+    }
+
+    pub fn step(&self, k: u64) -> Step {
+        let segment = k / SEGMENT;
+        let within = k % SEGMENT;
+        let kind = splitmix(self.seed.wrapping_add(segment)) % 6;
+        let adc: Vec<i64> = (0..self.m)
+            .map(|c| {
+                let salt = c as u64;
+                match kind {
+                    // uniform random codes over the whole ADC range
+                    0 => self.uniform(k, salt),
+                    // the extreme codes and their neighbours
+                    1 => match self.rand(k, salt) % 4 {
+                        0 => self.adc_min,
+                        1 => self.adc_max,
+                        2 => self.adc_min + 1,
+                        _ => self.adc_max - 1,
+                    },
+                    // slow ramps across the range
+                    2 => {
+                        let span = self.adc_max - self.adc_min;
+                        let pos = (within as i64 * 16 + c as i64 * 1000) % (2 * span);
+                        self.adc_min + if pos <= span { pos } else { 2 * span - pos }
+                    }
+                    // the workpiece's closed-loop y
+                    3 if !self.closed_loop.is_empty() => {
+                        let n = self.closed_loop.len() as u64;
+                        self.closed_loop[((segment * SEGMENT + within) % n) as usize][c]
+                    }
+                    // small signals around zero (where the law is unsaturated)
+                    _ => ((self.rand(k, salt) % 4001) as i64 - 2000).clamp(self.adc_min, self.adc_max),
+                }
+            })
+            .collect();
+        // enable toggles in long stretches, so phi gets through T0 and decays
+        let enable = splitmix(self.seed ^ (k / 1500).wrapping_mul(77)) % 5 != 0;
+        let r = self.rand(k, 99) % 1000;
+        let action = match r {
+            0..=19 => Action::StrobeWithStalls,
+            20..=22 => Action::StrobeDuringBusy,
+            23..=25 => Action::StrobeWhileDisabledClock,
+            26 => Action::ResetThenStrobe,
+            _ => Action::Strobe,
+        };
+        Step { adc, enable, action }
+    }
+}
+
+/// The first difference found.
+#[derive(Debug, Clone)]
+pub struct Mismatch {
+    pub sample: u64,
+    pub step: Step,
+    pub field: String,
+    pub model: CodeOutput,
+    pub model_overrun: bool,
+    pub rtl: RtlSample,
+    pub vcd: Option<PathBuf>,
+}
+
+impl std::fmt::Display for Mismatch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(f, "mismatch at sample {} in field `{}`", self.sample, self.field)?;
+        writeln!(f, "  inputs: adc {:?}, enable {}, action {:?}", self.step.adc, self.step.enable, self.step.action)?;
+        writeln!(
+            f,
+            "  model: dac {:?} phi1 {} phi2 {} in_si {} h_sat {:?} f_sat {:?} overrun {}",
+            self.model.dac, self.model.phi1, self.model.phi2, self.model.in_si, self.model.h_saturated, self.model.f_saturated, self.model_overrun
+        )?;
+        write!(
+            f,
+            "  rtl:   dac {:?} phi1 {} phi2 {} in_si {} h_sat {:?} f_sat {:?} overrun {}",
+            self.rtl.dac, self.rtl.phi1, self.rtl.phi2, self.rtl.in_si, self.rtl.h_saturated, self.rtl.f_saturated, self.rtl.overrun
+        )?;
+        if let Some(v) = &self.vcd {
+            write!(f, "\n  VCD of the window around it: {}", v.display())?;
+        }
+        Ok(())
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct LockstepReport {
+    pub samples: u64,
+    pub mismatches: u64,
+    pub first_mismatch: Option<Mismatch>,
+    pub seconds: f64,
+    pub samples_per_second: f64,
+    pub clocks_per_sample: u64,
+    pub overrun_strobes: u64,
+    pub resets: u64,
+    pub stalled_samples: u64,
+}
+
+/// Compares one sample's outputs field by field; returns the first differing field's name.
+pub fn first_difference(model: &CodeOutput, model_overrun: bool, rtl: &RtlSample) -> Option<String> {
+    for c in 0..model.dac.len() {
+        if model.dac[c] != rtl.dac[c] {
+            return Some(format!("dac_code[{c}]"));
+        }
+    }
+    if model.phi1 != rtl.phi1 {
+        return Some("phi1".into());
+    }
+    if model.phi2 != rtl.phi2 {
+        return Some("phi2".into());
+    }
+    if model.in_si != rtl.in_si {
+        return Some("in_si".into());
+    }
+    if model.h_saturated != rtl.h_saturated {
+        return Some("h_saturated".into());
+    }
+    if model.f_saturated != rtl.f_saturated {
+        return Some("f_saturated".into());
+    }
+    if model_overrun != rtl.overrun {
+        return Some("overrun".into());
+    }
+    None
+}
+
+/// Drives one step into the RTL per its action; the model is stepped once per accepted strobe.
+fn drive(rtl: &mut RtlPorts, model: &mut FixedModel, st: &Step, k: u64, seed: u64, overrun: &mut bool) -> Result<(CodeOutput, RtlSample)> {
+    match st.action {
+        Action::ResetThenStrobe => {
+            rtl.reset();
+            model.reset();
+            *overrun = false;
+        }
+        Action::StrobeWhileDisabledClock => rtl.strobe_with_ce_low(),
+        _ => {}
+    }
+    let mout = model.step_codes(&st.adc, st.enable).map_err(|e| TbError::Model(e.to_string()))?;
+    let sample = match st.action {
+        Action::StrobeWithStalls => rtl.sample_with_stalls(&st.adc, st.enable, splitmix(seed ^ k))?,
+        Action::StrobeDuringBusy => {
+            *overrun = true;
+            rtl.sample_with_busy_strobe(&st.adc, st.enable, splitmix(seed ^ k))?
+        }
+        _ => rtl.sample(&st.adc, st.enable)?,
+    };
+    Ok((mout, sample))
+}
+
+/// Runs `samples` samples in lock-step. On the first mismatch it stops, and when `vcd_dir` is
+/// given it replays the run with tracing on and writes a VCD of the window around it.
+pub fn run(design: &RtlDesign, model: &mut FixedModel, stimulus: &Stimulus, samples: u64, vcd_dir: Option<&Path>) -> Result<LockstepReport> {
+    let mut rtl = design.instantiate()?;
+    rtl.reset();
+    model.reset();
+    let mut overrun = false;
+    let t = Instant::now();
+    let (mut overruns, mut resets, mut stalls) = (0, 0, 0);
+    for k in 0..samples {
+        let st = stimulus.step(k);
+        match st.action {
+            Action::StrobeDuringBusy => overruns += 1,
+            Action::ResetThenStrobe => resets += 1,
+            Action::StrobeWithStalls => stalls += 1,
+            _ => {}
+        }
+        let (mout, rout) = drive(&mut rtl, model, &st, k, stimulus.seed, &mut overrun)?;
+        if let Some(field) = first_difference(&mout, overrun, &rout) {
+            let vcd = match vcd_dir {
+                Some(dir) => Some(write_vcd(design, stimulus, k, dir)?),
+                None => None,
+            };
+            let mm = Mismatch { sample: k, step: st, field, model: mout, model_overrun: overrun, rtl: rout, vcd };
+            let seconds = t.elapsed().as_secs_f64();
+            return Ok(LockstepReport {
+                samples: k + 1,
+                mismatches: 1,
+                first_mismatch: Some(mm),
+                seconds,
+                samples_per_second: (k + 1) as f64 / seconds,
+                clocks_per_sample: rtl.clocks_per_sample(),
+                overrun_strobes: overruns,
+                resets,
+                stalled_samples: stalls,
+            });
+        }
+    }
+    let seconds = t.elapsed().as_secs_f64();
+    Ok(LockstepReport {
+        samples,
+        mismatches: 0,
+        first_mismatch: None,
+        seconds,
+        samples_per_second: samples as f64 / seconds,
+        clocks_per_sample: rtl.clocks_per_sample(),
+        overrun_strobes: overruns,
+        resets,
+        stalled_samples: stalls,
+    })
+}
+
+/// Replays the stimulus on a traced build and dumps samples [k - 16, k] to a VCD.
+fn write_vcd(design: &RtlDesign, stimulus: &Stimulus, k: u64, dir: &Path) -> Result<PathBuf> {
+    std::fs::create_dir_all(dir).map_err(|e| TbError::Io { context: format!("creating {}", dir.display()), source: e })?;
+    let traced = design.traced()?;
+    let mut rtl = traced.instantiate()?;
+    let mut model = design.model_for_replay();
+    rtl.reset();
+    let path = dir.join(format!("{}-mismatch-{k}.vcd", design.top()));
+    let mut overrun = false;
+    for j in 0..=k {
+        if j + 16 == k || (k < 16 && j == 0) {
+            rtl.trace_open(&path)?;
+        }
+        let st = stimulus.step(j);
+        drive(&mut rtl, &mut model, &st, j, stimulus.seed, &mut overrun)?;
+    }
+    rtl.trace_close();
+    Ok(path)
+}

@@ -1,0 +1,302 @@
+//! A generated design under Verilator: its ports by meaning, sample-level drivers, and the controller interface.
+
+use crate::build::{build, BuildOptions, BuiltLib};
+use crate::error::{Result, TbError};
+use crate::ports::TopInterface;
+use crate::sim::{PortId, RtlSim};
+use avc_design::controller::{Controller, Status};
+use avc_design::spec::IoSpec;
+use avc_plan::Plan;
+use fixed_model::FixedModel;
+use std::path::Path;
+
+/// A built design with what is needed to drive and check it.
+pub struct RtlDesign {
+    verilog: String,
+    lib: BuiltLib,
+    plan: Plan,
+    io: IoSpec,
+}
+
+impl RtlDesign {
+    /// Builds (or finds in the cache) the Verilator model of `verilog`.
+    pub fn new(verilog: &str, iface: TopInterface, plan: &Plan, io: &IoSpec) -> Result<RtlDesign> {
+        let lib = build(verilog, &iface, &BuildOptions::default())?;
+        Ok(RtlDesign { verilog: verilog.to_string(), lib, plan: plan.clone(), io: io.clone() })
+    }
+
+    pub fn top(&self) -> &str {
+        &self.lib.interface.top
+    }
+
+    pub fn library(&self) -> &BuiltLib {
+        &self.lib
+    }
+
+    pub fn plan(&self) -> &Plan {
+        &self.plan
+    }
+
+    /// The same design built with VCD tracing.
+    pub fn traced(&self) -> Result<RtlDesign> {
+        let opts = BuildOptions { trace: true, ..BuildOptions::default() };
+        let lib = build(&self.verilog, &self.lib.interface, &opts)?;
+        Ok(RtlDesign { verilog: self.verilog.clone(), lib, plan: self.plan.clone(), io: self.io.clone() })
+    }
+
+    pub fn model_for_replay(&self) -> FixedModel {
+        FixedModel::new(&self.plan, &self.io)
+    }
+
+    pub fn instantiate(&self) -> Result<RtlPorts> {
+        RtlPorts::new(RtlSim::new(&self.lib)?, self.plan.m)
+    }
+}
+
+/// What the RTL shows after a sample.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RtlSample {
+    pub dac: Vec<i64>,
+    pub phi1: i64,
+    pub phi2: i64,
+    pub in_si: bool,
+    pub h_saturated: Vec<bool>,
+    pub f_saturated: Vec<bool>,
+    pub overrun: bool,
+}
+
+/// An instance with its ports resolved once.
+pub struct RtlPorts {
+    sim: RtlSim,
+    m: usize,
+    rst: PortId,
+    ce: PortId,
+    sample: PortId,
+    enable: PortId,
+    busy: PortId,
+    adc: Vec<PortId>,
+    dac: Vec<PortId>,
+    phi1: PortId,
+    phi2: PortId,
+    in_si: PortId,
+    h_sat: PortId,
+    f_sat: PortId,
+    overrun: PortId,
+    outs: Vec<i64>,
+    clocks: u64,
+}
+
+fn channel_name(base: &str, m: usize, c: usize) -> String {
+    if m == 1 {
+        base.to_string()
+    } else {
+        format!("{base}_{c}")
+    }
+}
+
+impl RtlPorts {
+    fn new(sim: RtlSim, m: usize) -> Result<RtlPorts> {
+        let outs = vec![0; sim.interface().outputs().count()];
+        let adc = (0..m).map(|c| sim.port(&channel_name("adc_code", m, c))).collect::<Result<Vec<_>>>()?;
+        let dac = (0..m).map(|c| sim.port(&channel_name("dac_code", m, c))).collect::<Result<Vec<_>>>()?;
+        let mut p = RtlPorts {
+            rst: sim.port("rst")?,
+            ce: sim.port("ce")?,
+            sample: sim.port("sample")?,
+            enable: sim.port("enable")?,
+            busy: sim.port("busy")?,
+            phi1: sim.port("phi1")?,
+            phi2: sim.port("phi2")?,
+            in_si: sim.port("in_si")?,
+            h_sat: sim.port("h_saturated")?,
+            f_sat: sim.port("f_saturated")?,
+            overrun: sim.port("overrun")?,
+            adc,
+            dac,
+            m,
+            sim,
+            outs,
+            clocks: 0,
+        };
+        p.set(p.ce, 1)?;
+        p.set(p.enable, 1)?;
+        Ok(p)
+    }
+
+    fn set(&mut self, port: PortId, v: i64) -> Result<()> {
+        self.sim.set_port(port, v)
+    }
+
+    /// One clock with rst high (synchronous reset).
+    pub fn reset(&mut self) {
+        let _ = self.sim.set_port(self.rst, 1);
+        let _ = self.sim.set_port(self.ce, 1);
+        let _ = self.sim.set_port(self.sample, 0);
+        self.sim.tick();
+        let _ = self.sim.set_port(self.rst, 0);
+    }
+
+    fn read(&self) -> RtlSample {
+        let bits = |v: i64| (0..self.m).map(|c| (v >> c) & 1 == 1).collect::<Vec<bool>>();
+        RtlSample {
+            dac: self.dac.iter().map(|p| self.sim.get_port(*p)).collect(),
+            phi1: self.sim.get_port(self.phi1),
+            phi2: self.sim.get_port(self.phi2),
+            in_si: self.sim.get_port(self.in_si) != 0,
+            h_saturated: bits(self.sim.get_port(self.h_sat)),
+            f_saturated: bits(self.sim.get_port(self.f_sat)),
+            overrun: self.sim.get_port(self.overrun) != 0,
+        }
+    }
+
+    /// A strobe, then clocks until the sample is done (one FFI call for the whole sample).
+    pub fn sample(&mut self, adc: &[i64], enable: bool) -> Result<RtlSample> {
+        self.set(self.enable, i64::from(enable))?;
+        self.clocks = self.sim.run_sample_into(adc, &mut self.outs)?;
+        Ok(self.read())
+    }
+
+    fn strobe(&mut self, adc: &[i64], enable: bool) -> Result<()> {
+        for c in 0..self.m {
+            self.set(self.adc[c], adc[c])?;
+        }
+        self.set(self.enable, i64::from(enable))?;
+        self.set(self.sample, 1)?;
+        self.sim.tick();
+        self.set(self.sample, 0)
+    }
+
+    fn finish(&mut self, mut next_ce: impl FnMut() -> bool) -> Result<RtlSample> {
+        let mut guard = 0u64;
+        while self.sim.get_port(self.busy) != 0 {
+            let ce = next_ce();
+            self.set(self.ce, i64::from(ce))?;
+            self.sim.tick();
+            guard += 1;
+            if guard > 10_000_000 {
+                return Err(TbError::Behaviour(format!("busy still high after {guard} clocks")));
+            }
+        }
+        self.set(self.ce, 1)?;
+        Ok(self.read())
+    }
+
+    /// A strobe with `ce` low on random clocks while busy.
+    pub fn sample_with_stalls(&mut self, adc: &[i64], enable: bool, seed: u64) -> Result<RtlSample> {
+        self.strobe(adc, enable)?;
+        let mut s = seed | 1;
+        self.finish(move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s % 3 != 0
+        })
+    }
+
+    /// A strobe, then another strobe a few clocks later while busy: ignored, sets overrun.
+    pub fn sample_with_busy_strobe(&mut self, adc: &[i64], enable: bool, seed: u64) -> Result<RtlSample> {
+        self.strobe(adc, enable)?;
+        for _ in 0..(seed % 3) {
+            if self.sim.get_port(self.busy) == 0 {
+                break;
+            }
+            self.sim.tick();
+        }
+        if self.sim.get_port(self.busy) == 0 {
+            return Err(TbError::Behaviour(format!(
+                "the schedule finished within {} clocks, too soon to strobe while busy",
+                seed % 3 + 1
+            )));
+        }
+        // a different ADC value: if the strobe were not ignored, the outputs would differ
+        for c in 0..self.m {
+            self.set(self.adc[c], adc[c] ^ 0x55)?;
+        }
+        self.set(self.sample, 1)?;
+        self.sim.tick();
+        self.set(self.sample, 0)?;
+        self.finish(|| true)
+    }
+
+    /// `sample` high for one clock with `ce` low: must change nothing.
+    pub fn strobe_with_ce_low(&mut self) {
+        let _ = self.sim.set_port(self.ce, 0);
+        let _ = self.sim.set_port(self.sample, 1);
+        self.sim.tick();
+        let _ = self.sim.set_port(self.sample, 0);
+        let _ = self.sim.set_port(self.ce, 1);
+    }
+
+    /// Clocks the last fast-path sample took, strobe clock included.
+    pub fn clocks_per_sample(&self) -> u64 {
+        self.clocks
+    }
+
+    pub fn trace_open(&mut self, path: &Path) -> Result<()> {
+        self.sim.trace_open(path)
+    }
+
+    pub fn trace_close(&mut self) {
+        self.sim.trace_close()
+    }
+}
+
+/// The RTL behind the controller interface (y in mm in, u in V out), one strobe per step.
+pub struct RtlController {
+    ports: RtlPorts,
+    io: IoSpec,
+    phi_one: f64,
+    enabled: bool,
+    last: Option<RtlSample>,
+    fault: Option<String>,
+}
+
+impl RtlController {
+    pub fn new(design: &RtlDesign) -> Result<RtlController> {
+        let mut ports = design.instantiate()?;
+        ports.reset();
+        Ok(RtlController { ports, io: design.io.clone(), phi_one: design.plan.phi_one() as f64, enabled: true, last: None, fault: None })
+    }
+}
+
+impl Controller for RtlController {
+    fn step(&mut self, y_mm: &[f64]) -> Vec<f64> {
+        let adc: Vec<i64> = y_mm.iter().map(|y| self.io.adc_code_of_mm(*y)).collect();
+        match self.ports.sample(&adc, self.enabled) {
+            Ok(s) => {
+                let u = s.dac.iter().map(|d| self.io.u_of_dac_code(*d)).collect();
+                self.last = Some(s);
+                u
+            }
+            Err(e) => {
+                self.fault.get_or_insert(e.to_string());
+                vec![0.0; y_mm.len()]
+            }
+        }
+    }
+
+    fn status(&self) -> Status {
+        match &self.last {
+            Some(s) => Status {
+                phi1: s.phi1 as f64 / self.phi_one,
+                phi2: s.phi2 as f64 / self.phi_one,
+                in_si: s.in_si,
+                h_saturated: s.h_saturated.clone(),
+                f_saturated: s.f_saturated.clone(),
+            },
+            None => Status { phi1: 1.0, phi2: 1.0, in_si: true, h_saturated: Vec::new(), f_saturated: Vec::new() },
+        }
+    }
+
+    fn set_enabled(&mut self, on: bool) {
+        self.enabled = on;
+    }
+
+    fn label(&self) -> String {
+        "rtl".into()
+    }
+
+    fn fault(&self) -> Option<String> {
+        self.fault.clone()
+    }
+}
