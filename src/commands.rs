@@ -186,15 +186,18 @@ fn compare_with_float(spec: &Spec, d: &Design, formats: Formats, amplitude: f64,
     }))
 }
 
-pub fn simulate(
-    path: Option<PathBuf>,
-    kind: ControllerKind,
-    seconds: f64,
-    amplitude: Option<f64>,
-    formats: Formats,
-    json: bool,
-    csv: Option<PathBuf>,
-) -> Result<()> {
+pub struct SimulateOptions {
+    pub kind: ControllerKind,
+    pub seconds: f64,
+    pub amplitude: Option<f64>,
+    pub formats: Formats,
+    pub json: bool,
+    pub csv: Option<PathBuf>,
+    pub plot: Option<PathBuf>,
+}
+
+pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
+    let SimulateOptions { kind, seconds, amplitude, formats, json, csv, plot } = o;
     let t = Instant::now();
     let (spec, d) = load_design(&path)?;
     if !(seconds.is_finite() && seconds >= 2.5) {
@@ -216,6 +219,18 @@ pub fn simulate(
     let comparison = if kind == ControllerKind::Float { None } else { Some(compare_with_float(&spec, &d, formats, amplitude, samples, window, &off, &on)?) };
     if let Some(p) = &csv {
         write_csv(p, &on)?;
+    }
+    if let Some(p) = &plot {
+        let title = format!("{}: {} controller, attenuation {:.1} %", spec.name, ctrl.label(), att[0] * 100.0);
+        let col = |run: &Run, f: &dyn Fn(&Run, usize) -> f64| (0..run.y.len()).map(|k| f(run, k)).collect::<Vec<f64>>();
+        let svg = crate::plot::closed_loop_svg(
+            &title,
+            &col(&off, &|r, k| r.y[k][0]),
+            &col(&on, &|r, k| r.y[k][0]),
+            &col(&on, &|r, k| r.u[k][0]),
+            1.0 / rate,
+        );
+        write_atomic(p, svg.as_bytes())?;
     }
     if json {
         let v = serde_json::json!({

@@ -1,6 +1,7 @@
 //! `avc-hdl`: the command line over design, plan, generate, simulate and verify.
 
 mod commands;
+mod plot;
 mod report;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -71,6 +72,9 @@ enum Command {
         /// Write the y and u traces (controller on) as CSV.
         #[arg(long)]
         csv: Option<PathBuf>,
+        /// Plot y (off and on) and u as SVG.
+        #[arg(long)]
+        plot: Option<PathBuf>,
     },
     /// Lock-step the RTL against the fixed-point model.
     Verify {
@@ -98,8 +102,8 @@ fn main() -> ExitCode {
         Command::Design { spec, json } => commands::design(spec, json),
         Command::Plan { spec, json, formats } => commands::plan(spec, json, formats),
         Command::Generate { spec, out, multipliers } => commands::generate(spec, out, multipliers),
-        Command::Simulate { spec, controller, seconds, amplitude, formats, json, csv } => {
-            commands::simulate(spec, controller, seconds, amplitude, formats, json, csv)
+        Command::Simulate { spec, controller, seconds, amplitude, formats, json, csv, plot } => {
+            commands::simulate(spec, commands::SimulateOptions { kind: controller, seconds, amplitude, formats, json, csv, plot })
         }
         Command::Verify { spec, samples, seed, multipliers, out } => commands::verify(spec, samples, seed, multipliers, out),
         Command::Regenerate { dir } => commands::regenerate(dir),
