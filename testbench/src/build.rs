@@ -183,6 +183,17 @@ pub fn build(verilog: &str, iface: &TopInterface, opts: &BuildOptions) -> Result
     let key_full = cache_key(verilog, &shim, &flags, &version);
     let key = key_full[..16].to_string();
     let root = opts.cache_root.clone().unwrap_or_else(default_cache_root);
+    // Verilator runs its make in another directory: every path handed to it must be absolute.
+    let root = if root.is_absolute() {
+        root
+    } else {
+        std::env::current_dir()
+            .map_err(|e| TbError::Io {
+                context: "reading the current directory".into(),
+                source: e,
+            })?
+            .join(root)
+    };
     let cache_dir = root.join(format!("{}-{key}", iface.top));
     fs::create_dir_all(&cache_dir).map_err(io_err(format!(
         "creating cache dir {}",

@@ -40,8 +40,8 @@
 pub mod build;
 pub mod error;
 pub mod lockstep;
-pub mod rtl;
 pub mod ports;
+pub mod rtl;
 pub mod shim;
 pub mod sim;
 

@@ -87,7 +87,8 @@ impl Stimulus {
                         self.closed_loop[((segment * SEGMENT + within) % n) as usize][c]
                     }
                     // small signals around zero (where the law is unsaturated)
-                    _ => ((self.rand(k, salt) % 4001) as i64 - 2000).clamp(self.adc_min, self.adc_max),
+                    _ => ((self.rand(k, salt) % 4001) as i64 - 2000)
+                        .clamp(self.adc_min, self.adc_max),
                 }
             })
             .collect();
@@ -101,7 +102,11 @@ impl Stimulus {
             26 => Action::ResetThenStrobe,
             _ => Action::Strobe,
         };
-        Step { adc, enable, action }
+        Step {
+            adc,
+            enable,
+            action,
+        }
     }
 }
 
@@ -119,17 +124,37 @@ pub struct Mismatch {
 
 impl std::fmt::Display for Mismatch {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        writeln!(f, "mismatch at sample {} in field `{}`", self.sample, self.field)?;
-        writeln!(f, "  inputs: adc {:?}, enable {}, action {:?}", self.step.adc, self.step.enable, self.step.action)?;
+        writeln!(
+            f,
+            "mismatch at sample {} in field `{}`",
+            self.sample, self.field
+        )?;
+        writeln!(
+            f,
+            "  inputs: adc {:?}, enable {}, action {:?}",
+            self.step.adc, self.step.enable, self.step.action
+        )?;
         writeln!(
             f,
             "  model: dac {:?} phi1 {} phi2 {} in_si {} h_sat {:?} f_sat {:?} overrun {}",
-            self.model.dac, self.model.phi1, self.model.phi2, self.model.in_si, self.model.h_saturated, self.model.f_saturated, self.model_overrun
+            self.model.dac,
+            self.model.phi1,
+            self.model.phi2,
+            self.model.in_si,
+            self.model.h_saturated,
+            self.model.f_saturated,
+            self.model_overrun
         )?;
         write!(
             f,
             "  rtl:   dac {:?} phi1 {} phi2 {} in_si {} h_sat {:?} f_sat {:?} overrun {}",
-            self.rtl.dac, self.rtl.phi1, self.rtl.phi2, self.rtl.in_si, self.rtl.h_saturated, self.rtl.f_saturated, self.rtl.overrun
+            self.rtl.dac,
+            self.rtl.phi1,
+            self.rtl.phi2,
+            self.rtl.in_si,
+            self.rtl.h_saturated,
+            self.rtl.f_saturated,
+            self.rtl.overrun
         )?;
         if let Some(v) = &self.vcd {
             write!(f, "\n  VCD of the window around it: {}", v.display())?;
@@ -152,7 +177,11 @@ pub struct LockstepReport {
 }
 
 /// Compares one sample's outputs field by field; returns the first differing field's name.
-pub fn first_difference(model: &CodeOutput, model_overrun: bool, rtl: &RtlSample) -> Option<String> {
+pub fn first_difference(
+    model: &CodeOutput,
+    model_overrun: bool,
+    rtl: &RtlSample,
+) -> Option<String> {
     for c in 0..model.dac.len() {
         if model.dac[c] != rtl.dac[c] {
             return Some(format!("dac_code[{c}]"));
@@ -180,7 +209,14 @@ pub fn first_difference(model: &CodeOutput, model_overrun: bool, rtl: &RtlSample
 }
 
 /// Drives one step into the RTL per its action; the model is stepped once per accepted strobe.
-fn drive(rtl: &mut RtlPorts, model: &mut FixedModel, st: &Step, k: u64, seed: u64, overrun: &mut bool) -> Result<(CodeOutput, RtlSample)> {
+fn drive(
+    rtl: &mut RtlPorts,
+    model: &mut FixedModel,
+    st: &Step,
+    k: u64,
+    seed: u64,
+    overrun: &mut bool,
+) -> Result<(CodeOutput, RtlSample)> {
     match st.action {
         Action::ResetThenStrobe => {
             rtl.reset();
@@ -190,9 +226,13 @@ fn drive(rtl: &mut RtlPorts, model: &mut FixedModel, st: &Step, k: u64, seed: u6
         Action::StrobeWhileDisabledClock => rtl.strobe_with_ce_low(),
         _ => {}
     }
-    let mout = model.step_codes(&st.adc, st.enable).map_err(|e| TbError::Model(e.to_string()))?;
+    let mout = model
+        .step_codes(&st.adc, st.enable)
+        .map_err(|e| TbError::Model(e.to_string()))?;
     let sample = match st.action {
-        Action::StrobeWithStalls => rtl.sample_with_stalls(&st.adc, st.enable, splitmix(seed ^ k))?,
+        Action::StrobeWithStalls => {
+            rtl.sample_with_stalls(&st.adc, st.enable, splitmix(seed ^ k))?
+        }
         Action::StrobeDuringBusy => {
             *overrun = true;
             rtl.sample_with_busy_strobe(&st.adc, st.enable, splitmix(seed ^ k))?
@@ -204,7 +244,13 @@ fn drive(rtl: &mut RtlPorts, model: &mut FixedModel, st: &Step, k: u64, seed: u6
 
 /// Runs `samples` samples in lock-step. On the first mismatch it stops, and when `vcd_dir` is
 /// given it replays the run with tracing on and writes a VCD of the window around it.
-pub fn run(design: &RtlDesign, model: &mut FixedModel, stimulus: &Stimulus, samples: u64, vcd_dir: Option<&Path>) -> Result<LockstepReport> {
+pub fn run(
+    design: &RtlDesign,
+    model: &mut FixedModel,
+    stimulus: &Stimulus,
+    samples: u64,
+    vcd_dir: Option<&Path>,
+) -> Result<LockstepReport> {
     let mut rtl = design.instantiate()?;
     rtl.reset();
     model.reset();
@@ -225,7 +271,15 @@ pub fn run(design: &RtlDesign, model: &mut FixedModel, stimulus: &Stimulus, samp
                 Some(dir) => Some(write_vcd(design, stimulus, k, dir)?),
                 None => None,
             };
-            let mm = Mismatch { sample: k, step: st, field, model: mout, model_overrun: overrun, rtl: rout, vcd };
+            let mm = Mismatch {
+                sample: k,
+                step: st,
+                field,
+                model: mout,
+                model_overrun: overrun,
+                rtl: rout,
+                vcd,
+            };
             let seconds = t.elapsed().as_secs_f64();
             return Ok(LockstepReport {
                 samples: k + 1,
@@ -256,7 +310,10 @@ pub fn run(design: &RtlDesign, model: &mut FixedModel, stimulus: &Stimulus, samp
 
 /// Replays the stimulus on a traced build and dumps samples [k - 16, k] to a VCD.
 fn write_vcd(design: &RtlDesign, stimulus: &Stimulus, k: u64, dir: &Path) -> Result<PathBuf> {
-    std::fs::create_dir_all(dir).map_err(|e| TbError::Io { context: format!("creating {}", dir.display()), source: e })?;
+    std::fs::create_dir_all(dir).map_err(|e| TbError::Io {
+        context: format!("creating {}", dir.display()),
+        source: e,
+    })?;
     let traced = design.traced()?;
     let mut rtl = traced.instantiate()?;
     let mut model = design.model_for_replay();

@@ -22,7 +22,12 @@ impl RtlDesign {
     /// Builds (or finds in the cache) the Verilator model of `verilog`.
     pub fn new(verilog: &str, iface: TopInterface, plan: &Plan, io: &IoSpec) -> Result<RtlDesign> {
         let lib = build(verilog, &iface, &BuildOptions::default())?;
-        Ok(RtlDesign { verilog: verilog.to_string(), lib, plan: plan.clone(), io: io.clone() })
+        Ok(RtlDesign {
+            verilog: verilog.to_string(),
+            lib,
+            plan: plan.clone(),
+            io: io.clone(),
+        })
     }
 
     pub fn top(&self) -> &str {
@@ -39,9 +44,17 @@ impl RtlDesign {
 
     /// The same design built with VCD tracing.
     pub fn traced(&self) -> Result<RtlDesign> {
-        let opts = BuildOptions { trace: true, ..BuildOptions::default() };
+        let opts = BuildOptions {
+            trace: true,
+            ..BuildOptions::default()
+        };
         let lib = build(&self.verilog, &self.lib.interface, &opts)?;
-        Ok(RtlDesign { verilog: self.verilog.clone(), lib, plan: self.plan.clone(), io: self.io.clone() })
+        Ok(RtlDesign {
+            verilog: self.verilog.clone(),
+            lib,
+            plan: self.plan.clone(),
+            io: self.io.clone(),
+        })
     }
 
     pub fn model_for_replay(&self) -> FixedModel {
@@ -97,8 +110,12 @@ fn channel_name(base: &str, m: usize, c: usize) -> String {
 impl RtlPorts {
     fn new(sim: RtlSim, m: usize) -> Result<RtlPorts> {
         let outs = vec![0; sim.interface().outputs().count()];
-        let adc = (0..m).map(|c| sim.port(&channel_name("adc_code", m, c))).collect::<Result<Vec<_>>>()?;
-        let dac = (0..m).map(|c| sim.port(&channel_name("dac_code", m, c))).collect::<Result<Vec<_>>>()?;
+        let adc = (0..m)
+            .map(|c| sim.port(&channel_name("adc_code", m, c)))
+            .collect::<Result<Vec<_>>>()?;
+        let dac = (0..m)
+            .map(|c| sim.port(&channel_name("dac_code", m, c)))
+            .collect::<Result<Vec<_>>>()?;
         let mut p = RtlPorts {
             rst: sim.port("rst")?,
             ce: sim.port("ce")?,
@@ -137,7 +154,11 @@ impl RtlPorts {
     }
 
     fn read(&self) -> RtlSample {
-        let bits = |v: i64| (0..self.m).map(|c| (v >> c) & 1 == 1).collect::<Vec<bool>>();
+        let bits = |v: i64| {
+            (0..self.m)
+                .map(|c| (v >> c) & 1 == 1)
+                .collect::<Vec<bool>>()
+        };
         RtlSample {
             dac: self.dac.iter().map(|p| self.sim.get_port(*p)).collect(),
             phi1: self.sim.get_port(self.phi1),
@@ -174,7 +195,9 @@ impl RtlPorts {
             self.sim.tick();
             guard += 1;
             if guard > 10_000_000 {
-                return Err(TbError::Behaviour(format!("busy still high after {guard} clocks")));
+                return Err(TbError::Behaviour(format!(
+                    "busy still high after {guard} clocks"
+                )));
             }
         }
         self.set(self.ce, 1)?;
@@ -182,7 +205,12 @@ impl RtlPorts {
     }
 
     /// A strobe with `ce` low on random clocks while busy.
-    pub fn sample_with_stalls(&mut self, adc: &[i64], enable: bool, seed: u64) -> Result<RtlSample> {
+    pub fn sample_with_stalls(
+        &mut self,
+        adc: &[i64],
+        enable: bool,
+        seed: u64,
+    ) -> Result<RtlSample> {
         self.strobe(adc, enable)?;
         let mut s = seed | 1;
         self.finish(move || {
@@ -194,7 +222,12 @@ impl RtlPorts {
     }
 
     /// A strobe, then another strobe a few clocks later while busy: ignored, sets overrun.
-    pub fn sample_with_busy_strobe(&mut self, adc: &[i64], enable: bool, seed: u64) -> Result<RtlSample> {
+    pub fn sample_with_busy_strobe(
+        &mut self,
+        adc: &[i64],
+        enable: bool,
+        seed: u64,
+    ) -> Result<RtlSample> {
         self.strobe(adc, enable)?;
         for _ in 0..(seed % 3) {
             if self.sim.get_port(self.busy) == 0 {
@@ -255,7 +288,14 @@ impl RtlController {
     pub fn new(design: &RtlDesign) -> Result<RtlController> {
         let mut ports = design.instantiate()?;
         ports.reset();
-        Ok(RtlController { ports, io: design.io.clone(), phi_one: design.plan.phi_one() as f64, enabled: true, last: None, fault: None })
+        Ok(RtlController {
+            ports,
+            io: design.io.clone(),
+            phi_one: design.plan.phi_one() as f64,
+            enabled: true,
+            last: None,
+            fault: None,
+        })
     }
 }
 
@@ -284,7 +324,13 @@ impl Controller for RtlController {
                 h_saturated: s.h_saturated.clone(),
                 f_saturated: s.f_saturated.clone(),
             },
-            None => Status { phi1: 1.0, phi2: 1.0, in_si: true, h_saturated: Vec::new(), f_saturated: Vec::new() },
+            None => Status {
+                phi1: 1.0,
+                phi2: 1.0,
+                in_si: true,
+                h_saturated: Vec::new(),
+                f_saturated: Vec::new(),
+            },
         }
     }
 
@@ -299,4 +345,34 @@ impl Controller for RtlController {
     fn fault(&self) -> Option<String> {
         self.fault.clone()
     }
+}
+
+/// The harness's view of a generated design's ports.
+pub fn interface_of(generated: &hdl_gen::Generated) -> TopInterface {
+    let ports = generated
+        .ir
+        .interface
+        .ports()
+        .into_iter()
+        .map(|p| match p.dir {
+            hdl_gen::ir::Dir::Input => crate::ports::Port::input(p.name, p.width, p.signed),
+            hdl_gen::ir::Dir::Output => crate::ports::Port::output(p.name, p.width, p.signed),
+        })
+        .collect();
+    TopInterface {
+        top: generated.ir.interface.module.clone(),
+        ports,
+    }
+}
+
+/// Generates, builds and wraps the design of `spec` in one step.
+pub fn build_design(
+    spec: &avc_design::Spec,
+    plan: &Plan,
+) -> Result<(hdl_gen::Generated, RtlDesign)> {
+    let clocks = hdl_gen::sample_period_clocks(spec);
+    let generated = hdl_gen::generate(plan, &spec.hardware, clocks)
+        .map_err(|e| TbError::Behaviour(format!("generation failed: {e}")))?;
+    let design = RtlDesign::new(&generated.verilog, interface_of(&generated), plan, &spec.io)?;
+    Ok((generated, design))
 }

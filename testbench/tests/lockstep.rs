@@ -1,0 +1,111 @@
+//! The generated RTL against the fixed-point model, bit for bit, under Verilator.
+
+use avc_design::{design, Spec};
+use avc_plan::{plan, PlanKind};
+use fixed_model::FixedModel;
+use testbench::lockstep::{self, Stimulus};
+use testbench::rtl::build_design;
+
+fn example(name: &str) -> Spec {
+    let path = format!("{}/../examples/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    Spec::from_toml(&std::fs::read_to_string(path).expect("example spec")).expect("valid spec")
+}
+
+fn closed_loop_codes(spec: &Spec, d: &avc_design::Design) -> Vec<Vec<i64>> {
+    let mut c = avc_design::FloatController::new(d);
+    let run = avc_design::workpiece::run(spec, 0.2, 10_000, Some(&mut c)).expect("closed loop");
+    run.y
+        .iter()
+        .map(|y| y.iter().map(|v| spec.io.adc_code_of_mm(*v)).collect())
+        .collect()
+}
+
+fn lockstep_spec(spec: &Spec, samples: u64) {
+    let d = design(spec).expect("design");
+    let p = plan(spec, &d, PlanKind::Analysed).expect("plan");
+    let (g, rtl) = build_design(spec, &p).expect("build");
+    let mut model = FixedModel::new(&p, &spec.io);
+    let stim = Stimulus {
+        seed: 11,
+        m: p.m,
+        adc_min: p.adc_min,
+        adc_max: p.adc_max,
+        closed_loop: closed_loop_codes(spec, &d),
+    };
+    let vcd = std::env::temp_dir().join("avc-lockstep-vcd");
+    let report = lockstep::run(&rtl, &mut model, &stim, samples, Some(&vcd)).expect("lock-step");
+    eprintln!(
+        "{} ({} multipliers): {} samples, {} mismatches, {:.0} samples/s, {} clocks/sample",
+        spec.name,
+        g.summary.multipliers,
+        report.samples,
+        report.mismatches,
+        report.samples_per_second,
+        report.clocks_per_sample
+    );
+    if let Some(m) = &report.first_mismatch {
+        panic!("{m}");
+    }
+    assert_eq!(report.mismatches, 0);
+    assert_eq!(report.samples, samples);
+}
+
+#[test]
+fn default_spec_one_multiplier_smoke() {
+    lockstep_spec(&example("paper-10hz"), 20_000);
+}
+
+/// Adds one LSB to the first observer coefficient fed to multiplier 0 (`ao` product, a hex literal).
+fn corrupt_one_coefficient(verilog: &str) -> (String, String) {
+    let mut out = Vec::new();
+    let mut changed = None;
+    for line in verilog.lines() {
+        if changed.is_none() && line.contains("mul0_b <= ") && line.contains("_ao") {
+            let start = line.find("mul0_b <= ").unwrap() + "mul0_b <= ".len();
+            let tick = start + line[start..].find("'h").unwrap() + 2;
+            let end = tick + line[tick..].find(';').unwrap();
+            let width: u32 = line[start..tick - 2].parse().unwrap();
+            let value = u128::from_str_radix(&line[tick..end], 16).unwrap();
+            let bumped = (value + 1) & ((1u128 << width) - 1);
+            let new_line = format!("{}{:x}{}", &line[..tick], bumped, &line[end..]);
+            changed = Some(format!("{} -> {}", line.trim(), new_line.trim()));
+            out.push(new_line);
+        } else {
+            out.push(line.to_string());
+        }
+    }
+    (
+        out.join("\n") + "\n",
+        changed.expect("a coefficient literal to corrupt"),
+    )
+}
+
+#[test]
+fn corrupted_coefficient_is_caught() {
+    let spec = example("paper-10hz");
+    let d = design(&spec).expect("design");
+    let p = plan(&spec, &d, PlanKind::Analysed).expect("plan");
+    let g = hdl_gen::generate(&p, &spec.hardware, hdl_gen::sample_period_clocks(&spec))
+        .expect("generate");
+    let (bad, what) = corrupt_one_coefficient(&g.verilog);
+    let rtl = testbench::rtl::RtlDesign::new(&bad, testbench::rtl::interface_of(&g), &p, &spec.io)
+        .expect("build");
+    let mut model = FixedModel::new(&p, &spec.io);
+    let stim = Stimulus {
+        seed: 5,
+        m: p.m,
+        adc_min: p.adc_min,
+        adc_max: p.adc_max,
+        closed_loop: Vec::new(),
+    };
+    let vcd = std::env::temp_dir().join(format!("avc-corrupt-{}", std::process::id()));
+    let report = lockstep::run(&rtl, &mut model, &stim, 100_000, Some(&vcd)).expect("lock-step");
+    let m = report
+        .first_mismatch
+        .expect("the corrupted coefficient must be caught");
+    eprintln!("corrupted: {what}\n{m}");
+    assert_eq!(report.mismatches, 1);
+    let vcd_path = m.vcd.as_ref().expect("a VCD of the window");
+    let text = std::fs::read_to_string(vcd_path).expect("VCD written");
+    assert!(text.contains("$enddefinitions"), "a VCD header");
+}
