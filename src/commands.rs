@@ -108,23 +108,106 @@ fn parse_multipliers(s: &Option<String>, spec: &mut Spec) -> Result<()> {
     Ok(())
 }
 
+/// The generated design's files: (file name, contents), in a fixed order.
+pub fn generated_files(spec: &Spec) -> Result<(hdl_gen::Generated, Vec<(String, String)>)> {
+    let d = run_design(spec).with_context(|| format!("cannot design {}", spec.name))?;
+    let p = make_plan(spec, &d, Formats::Analysed)?;
+    let g = hdl_gen::generate(&p, &spec.hardware, hdl_gen::sample_period_clocks(spec))
+        .with_context(|| format!("cannot generate {}", spec.name))?;
+    let manifest = serde_json::to_string_pretty(&g.manifest)? + "\n";
+    let files = vec![(format!("{}.v", spec.name), g.verilog.clone()), (format!("{}.json", spec.name), manifest)];
+    Ok((g, files))
+}
+
+/// Writes all files or none: every file goes to a temporary first, then all are renamed.
+fn write_all(dir: &Path, files: &[(String, String)]) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let mut staged = Vec::new();
+    for (name, text) in files {
+        let tmp = dir.join(format!(".{name}.tmp-write"));
+        std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
+        staged.push((tmp, dir.join(name)));
+    }
+    for (tmp, path) in staged {
+        std::fs::rename(&tmp, &path).with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok(())
+}
+
+fn print_summary(s: &hdl_gen::Summary, dir: &Path) {
+    println!(
+        "generated {} in {}: {} multiplier(s) for {} products, {} clocks per sample (critical path {}, multiplier bound {}), strobe-to-output latency {} clock, {} register bits, {} lines of Verilog",
+        s.module,
+        dir.display(),
+        s.multipliers,
+        s.products,
+        s.clocks_per_sample,
+        s.critical_path,
+        s.multiplier_bound,
+        s.output_latency_clocks,
+        s.register_bits,
+        s.verilog_lines
+    );
+}
+
 pub fn generate(path: Option<PathBuf>, out: PathBuf, multipliers: Option<String>) -> Result<()> {
     let mut spec = load_spec(&path)?;
     parse_multipliers(&multipliers, &mut spec)?;
-    let _ = out;
-    bail!("generate: the RTL generator is not wired into the CLI yet")
+    let (g, files) = generated_files(&spec)?;
+    write_all(&out, &files)?;
+    print_summary(&g.summary, &out);
+    Ok(())
+}
+
+/// The checked-in variants of generated/: (folder, multipliers).
+pub const GENERATED_VARIANTS: [(&str, Multipliers); 2] =
+    [("multipliers-1", Multipliers::Count(1)), ("multipliers-all", Multipliers::All(avc_design::spec::AllKeyword::All))];
+
+pub fn regenerate(dir: PathBuf) -> Result<()> {
+    for (folder, mult) in GENERATED_VARIANTS {
+        let mut spec = Spec::default_spec();
+        spec.hardware.multipliers = mult;
+        let (g, files) = generated_files(&spec)?;
+        let target = dir.join(folder);
+        write_all(&target, &files)?;
+        print_summary(&g.summary, &target);
+    }
+    Ok(())
+}
+
+fn closed_loop_codes(spec: &Spec, d: &Design) -> Result<Vec<Vec<i64>>> {
+    let mut c = FloatController::new(d);
+    let run = workpiece::run(spec, spec.workpiece.amplitude, 10_000, Some(&mut c))?;
+    Ok(run.y.iter().map(|y| y.iter().map(|v| spec.io.adc_code_of_mm(*v)).collect()).collect())
 }
 
 pub fn verify(path: Option<PathBuf>, samples: u64, seed: u64, multipliers: Option<String>, out: PathBuf) -> Result<()> {
     let mut spec = load_spec(&path)?;
     parse_multipliers(&multipliers, &mut spec)?;
-    let _ = (samples, seed, out);
-    bail!("verify: not wired into the CLI yet")
-}
-
-pub fn regenerate(dir: PathBuf) -> Result<()> {
-    let _ = dir;
-    bail!("regenerate: not wired into the CLI yet")
+    let d = run_design(&spec).with_context(|| format!("cannot design {}", spec.name))?;
+    let p = make_plan(&spec, &d, Formats::Analysed)?;
+    let t = Instant::now();
+    let (g, rtl) = testbench::rtl::build_design(&spec, &p).context("cannot build the RTL under Verilator")?;
+    let build_s = t.elapsed().as_secs_f64();
+    let stim = testbench::lockstep::Stimulus { seed, m: p.m, adc_min: p.adc_min, adc_max: p.adc_max, closed_loop: closed_loop_codes(&spec, &d)? };
+    let mut model = fixed_model::FixedModel::new(&p, &spec.io);
+    let report = testbench::lockstep::run(&rtl, &mut model, &stim, samples, Some(&out))?;
+    println!(
+        "verify {} ({} multiplier(s), {} clocks per sample): Verilator build {:.1} s{}",
+        spec.name,
+        g.summary.multipliers,
+        g.summary.clocks_per_sample,
+        build_s,
+        if rtl.library().cache_hit { " (cached)" } else { "" }
+    );
+    println!(
+        "  {} samples compared, {} mismatches, {:.0} samples/s ({} with ce stalls, {} strobes while busy, {} resets)",
+        report.samples, report.mismatches, report.samples_per_second, report.stalled_samples, report.overrun_strobes, report.resets
+    );
+    if let Some(m) = report.first_mismatch {
+        bail!("{m}");
+    }
+    Ok(())
 }
 
 fn make_controller(spec: &Spec, d: &Design, kind: ControllerKind, formats: Formats) -> Result<Box<dyn Controller>> {
@@ -139,8 +222,12 @@ fn make_controller(spec: &Spec, d: &Design, kind: ControllerKind, formats: Forma
             Ok(Box::new(fixed_model::FixedController::new(&p, &spec.io, label)))
         }
         ControllerKind::Rtl => {
-            let _ = (spec, formats);
-            bail!("--controller rtl: not wired yet")
+            if formats != Formats::Analysed {
+                bail!("--controller rtl: the RTL is generated from the analysed plan only (drop --formats)");
+            }
+            let p = make_plan(spec, d, formats)?;
+            let (_, design) = testbench::rtl::build_design(spec, &p).context("cannot build the RTL under Verilator")?;
+            Ok(Box::new(testbench::rtl::RtlController::new(&design)?))
         }
     }
 }
@@ -216,7 +303,23 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
     let m = d.m();
     let att: Vec<f64> = (0..m).map(|c| workpiece::attenuation(&off, &on, c, window)).collect();
     let elapsed = t.elapsed().as_secs_f64();
-    let comparison = if kind == ControllerKind::Float { None } else { Some(compare_with_float(&spec, &d, formats, amplitude, samples, window, &off, &on)?) };
+    let comparison = if kind == ControllerKind::Float {
+        None
+    } else {
+        Some(compare_with_float(&spec, &d, formats, amplitude, samples, window, &off, &on)?)
+    };
+    if kind == ControllerKind::Rtl {
+        // The RTL is bit-exact with the model: its traces must be the model's, exactly.
+        let p = make_plan(&spec, &d, formats)?;
+        let mut model = fixed_model::FixedController::new(&p, &spec.io, "fixed");
+        let fixed = workpiece::run(&spec, amplitude, samples, Some(&mut model))?;
+        if let Some(k) = (0..samples).find(|&k| fixed.u[k] != on.u[k] || fixed.y[k] != on.y[k]) {
+            bail!("the RTL's closed loop departs from the fixed-point model's at sample {k}: u {:?} vs {:?}", on.u[k], fixed.u[k]);
+        }
+        if !json {
+            println!("  RTL closed loop equals the fixed-point model's y and u traces at all {samples} samples");
+        }
+    }
     if let Some(p) = &csv {
         write_csv(p, &on)?;
     }
