@@ -358,6 +358,14 @@ pub fn design(spec: &Spec) -> Result<Design> {
     }
     let (Ad, Bd) = zoh(&plant.A, &plant.B, ts);
     let (_, Pd, S) = exosystem_discretise(&plant.A, &plant.P, &omega, ts);
+    let radii = SampledLoop { ad: &Ad, bd: &Bd, c: &plant.C, ao: &Ao, bo_u: &Bo_u, bo_y: &Bo_y, f: &F, lambda: &Lambda, psi: &Psi }.radii();
+    for (r, phi1) in radii.iter().zip(["1", "0"]) {
+        if *r >= 1.0 {
+            warnings.push(format!(
+                "the sampled closed loop (plant, discretised observer, linear law with phi1 = {phi1}) is unstable at this sample period: spectral radius {r:.6} >= 1; it cannot be implemented as designed"
+            ));
+        }
+    }
     let rho = (-spec.law.gamma * ts).exp();
     let t0_samples = (spec.law.t0 / ts).round() as u64;
 
@@ -388,12 +396,62 @@ pub fn design(spec: &Spec) -> Result<Design> {
     })
 }
 
+/// The sampled closed loop: x+ = Ad x + Bd u, xhat+ = Ao xhat + Bo_u u + Bo_y C x, u = K(phi1) xhat,
+/// with the disturbance as an external input. The continuous design is stable by separation; the
+/// sampled one (y and u held over a sample) need not be when the observer is fast against Ts.
+pub struct SampledLoop<'a> {
+    pub ad: &'a Mat,
+    pub bd: &'a Mat,
+    pub c: &'a Mat,
+    pub ao: &'a Mat,
+    pub bo_u: &'a Mat,
+    pub bo_y: &'a Mat,
+    pub f: &'a Mat,
+    pub lambda: &'a Mat,
+    pub psi: &'a Mat,
+}
+
+impl SampledLoop<'_> {
+    /// Spectral radius under the unsaturated law for phi1 = 1 and phi1 = 0 (phi2 cancels).
+    pub fn radii(&self) -> [f64; 2] {
+        let (n, m) = (self.ad.nrows(), self.bd.ncols());
+        let r = self.ao.nrows() - n;
+        let mut out = [0.0; 2];
+        for (k, phi1) in [1.0, 0.0].iter().enumerate() {
+            // u = (1 - phi1) Lambda xihat + F (zhat - phi1 Psi xihat)
+            let mut gain = Mat::zeros(m, n + r);
+            gain.view_mut((0, 0), (m, n)).copy_from(self.f);
+            gain.view_mut((0, n), (m, r)).copy_from(&(self.lambda * (1.0 - phi1) - self.f * self.psi * *phi1));
+            let top = block(&[&[self.ad, &(self.bd * &gain)]]);
+            let bottom = block(&[&[&(self.bo_y * self.c), &(self.ao + self.bo_u * &gain)]]);
+            out[k] = spectral_radius(&block(&[&[&top], &[&bottom]]));
+        }
+        out
+    }
+}
+
 /// Rows of a matrix, for JSON.
 pub fn rows(m: &Mat) -> Vec<Vec<f64>> {
     (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect()
 }
 
 impl Design {
+    /// The sampled closed loop's spectral radii with this design's own matrices.
+    pub fn sampled_closed_loop_radii(&self) -> [f64; 2] {
+        SampledLoop {
+            ad: &self.Ad,
+            bd: &self.Bd,
+            c: &self.plant.C,
+            ao: &self.Ao,
+            bo_u: &self.Bo_u,
+            bo_y: &self.Bo_y,
+            f: &self.F,
+            lambda: &self.Lambda,
+            psi: &self.Psi,
+        }
+        .radii()
+    }
+
     /// The `design --json` object: exactly the agreed matrix keys plus residuals and warnings.
     pub fn to_json(&self) -> serde_json::Value {
         let mut obj = serde_json::Map::new();

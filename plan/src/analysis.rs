@@ -235,7 +235,8 @@ fn analyse(q: &Quantised, rg: &Ranges, fr: Fracs, coef_frac: i32, form: LawForm,
             LawForm::Outer => {
                 let e = lx[c].1 + lx[c].0 * phi_err + rounding(fr.phi + fr.l, fr.u);
                 let ue = e + fsat.1;
-                ((lx[c].0 + e, e), ue, h)
+                // u's format holds the sum before the outer clamp narrows it to h.
+                ((lx[c].0 + e, e), ue, lx[c].0 + e + fsat.0)
             }
         };
         u_error = u_error.max(ue);
@@ -293,6 +294,12 @@ pub fn plan(spec: &Spec, design: &Design, kind: PlanKind) -> Result<Plan, PlanEr
     if ideal_radius >= 1.0 {
         return Err(PlanError::Unplannable(format!(
             "the observer Ao is unstable (spectral radius {ideal_radius:.6}): no range can be proven"
+        )));
+    }
+    let ideal_loop = design.sampled_closed_loop_radii();
+    if let Some(r) = ideal_loop.iter().find(|r| **r >= 1.0) {
+        return Err(PlanError::Unplannable(format!(
+            "the sampled closed loop (plant, discretised observer with y and u held over a sample, linear law) is unstable even before quantisation: spectral radius {r:.6} >= 1. The observer is too fast for the sample period; slow it down (larger design.observer_measurement_noise) or sample faster"
         )));
     }
     let mut notes = Vec::new();
@@ -514,8 +521,19 @@ fn coefficient_report(
     let lambda = unfold(&quantised(&coef_matrix(&folded.lambda, make)), dac);
     let f = unfold(&quantised(&coef_matrix(&folded.f, make)), dac);
     let psi = quantised(&coef_matrix(&folded.psi, make));
-    let ideal = closed_loop_radii(design, &design.Ao, &design.Bo_u, &design.Bo_y, &design.F, &design.Lambda, &design.Psi);
-    let quant = closed_loop_radii(design, &aoq, &bo_u, &bo_y, &f, &lambda, &psi);
+    let ideal = design.sampled_closed_loop_radii();
+    let quant = avc_design::design::SampledLoop {
+        ad: &design.Ad,
+        bd: &design.Bd,
+        c: &design.plant.C,
+        ao: &aoq,
+        bo_u: &bo_u,
+        bo_y: &bo_y,
+        f: &f,
+        lambda: &lambda,
+        psi: &psi,
+    }
+    .radii();
     CoefficientReport {
         observer_radius_ideal: spectral_radius(&design.Ao),
         observer_radius_quantised: spectral_radius(&aoq),
@@ -525,22 +543,6 @@ fn coefficient_report(
         coefficient_bits: bits,
         coefficient_words: 0,
     }
-}
-
-/// Spectral radius of (plant, observer) under the unsaturated law, for phi1 = 1 and phi1 = 0 (phi2 cancels).
-fn closed_loop_radii(d: &Design, ao: &Mat, bo_u: &Mat, bo_y: &Mat, f: &Mat, lambda: &Mat, psi: &Mat) -> [f64; 2] {
-    let (n, r) = (d.n(), d.r());
-    let mut out = [0.0; 2];
-    for (k, phi1) in [1.0, 0.0].iter().enumerate() {
-        // u = (1 - phi1) Lambda xihat + F (zhat - phi1 Psi xihat)
-        let mut gain = Mat::zeros(d.m(), n + r);
-        gain.view_mut((0, 0), (d.m(), n)).copy_from(f);
-        gain.view_mut((0, n), (d.m(), r)).copy_from(&(lambda * (1.0 - phi1) - f * psi * *phi1));
-        let top = avc_design::linalg::block(&[&[&d.Ad, &(&d.Bd * &gain)]]);
-        let bottom = avc_design::linalg::block(&[&[&(bo_y * &d.plant.C), &(ao + bo_u * &gain)]]);
-        out[k] = spectral_radius(&avc_design::linalg::block(&[&[&top], &[&bottom]]));
-    }
-    out
 }
 
 impl Plan {

@@ -1,5 +1,6 @@
 //! The generated RTL against the fixed-point model, bit for bit, under Verilator.
 
+use avc_design::spec::{AllKeyword, Multipliers};
 use avc_design::{design, Spec};
 use avc_plan::{plan, PlanKind};
 use fixed_model::FixedModel;
@@ -50,9 +51,59 @@ fn lockstep_spec(spec: &Spec, samples: u64) {
     assert_eq!(report.samples, samples);
 }
 
+/// CI's lock-step length per design.
+const SAMPLES: u64 = 1_000_000;
+
+fn with_multipliers(mut spec: Spec, m: Multipliers) -> Spec {
+    spec.hardware.multipliers = m;
+    spec
+}
+
 #[test]
-fn default_spec_one_multiplier_smoke() {
-    lockstep_spec(&example("paper-10hz"), 20_000);
+fn default_spec_one_multiplier() {
+    lockstep_spec(&with_multipliers(example("paper-10hz"), Multipliers::Count(1)), SAMPLES);
+}
+
+#[test]
+fn default_spec_all_multipliers() {
+    lockstep_spec(&with_multipliers(example("paper-10hz"), Multipliers::All(AllKeyword::All)), SAMPLES);
+}
+
+#[test]
+fn random_three_state_plant_two_frequencies() {
+    lockstep_spec(&with_multipliers(example("random-3state-2freq"), Multipliers::Count(2)), SAMPLES);
+}
+
+#[test]
+fn two_inputs_two_outputs() {
+    lockstep_spec(&with_multipliers(example("two-channel"), Multipliers::Count(4)), SAMPLES);
+}
+
+#[test]
+fn outer_law_form() {
+    let mut spec = example("paper-14hz");
+    spec.law.form = avc_design::spec::LawForm::Outer;
+    lockstep_spec(&spec, 200_000);
+}
+
+/// The RTL in closed loop with the workpiece: y and u traces equal the fixed-point model's exactly.
+#[test]
+fn closed_loop_traces_equal_the_model() {
+    let spec = example("paper-10hz");
+    let d = design(&spec).expect("design");
+    let p = plan(&spec, &d, PlanKind::Analysed).expect("plan");
+    let (_, rtl) = build_design(&spec, &p).expect("build");
+    let mut rtl_ctrl = testbench::rtl::RtlController::new(&rtl).expect("instance");
+    let mut fixed_ctrl = fixed_model::FixedController::new(&p, &spec.io, "fixed");
+    let t = std::time::Instant::now();
+    let a = avc_design::workpiece::run(&spec, 0.2, 10_000, Some(&mut rtl_ctrl)).expect("rtl loop");
+    let rtl_s = t.elapsed().as_secs_f64();
+    let b = avc_design::workpiece::run(&spec, 0.2, 10_000, Some(&mut fixed_ctrl)).expect("model loop");
+    eprintln!("closed loop with the RTL: {:.0} samples/s = {:.0} x real time at 1 kHz", 10_000.0 / rtl_s, 10.0 / rtl_s);
+    assert_eq!(a.u, b.u, "u traces");
+    assert_eq!(a.y, b.y, "y traces");
+    let off = avc_design::workpiece::run(&spec, 0.2, 10_000, None).unwrap();
+    assert!(avc_design::workpiece::attenuation(&off, &a, 0, 2000) > 0.6);
 }
 
 /// Adds one LSB to the first observer coefficient fed to multiplier 0 (`ao` product, a hex literal).
