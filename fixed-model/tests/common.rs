@@ -42,12 +42,13 @@ pub fn random_spec(seed: u64, n: usize, m: usize, k: usize) -> Spec {
     let r = 2 * k;
     let freqs: Vec<String> = (0..k).map(|i| format!("{:.1}", 8.0 + 9.0 * i as f64 + (seed % 5) as f64)).collect();
     let text = format!(
-        "name = \"random-{seed}\"\n[plant]\nA = {a}\nB = {}\nC = {}\nP = {}\nQ = {}\n[disturbance]\nfrequencies_hz = [{}]\n[design]\nepsilon = 0.01\nsigma = 0.3\n[law]\nform = \"{}\"\nh_limit = [{}]\nf_limit = [{}]\n",
+        "name = \"random-{seed}\"\n[plant]\nA = {a}\nB = {}\nC = {}\nP = {}\nQ = {}\n[disturbance]\nfrequencies_hz = [{}]\n[design]\nepsilon = 0.01\nsigma = 0.3\nobserver_measurement_noise = [{}]\n[law]\nform = \"{}\"\nh_limit = [{}]\nf_limit = [{}]\n",
         mat(n, m, 1.0),
         mat(m, n, 0.5),
         mat(n, r, 1.0),
         mat(m, r, 0.5),
         freqs.join(", "),
+        vec!["1e-2"; m].join(", "),
         if seed % 2 == 0 { "inner" } else { "outer" },
         vec!["0.3"; m].join(", "),
         vec!["0.3"; m].join(", "),

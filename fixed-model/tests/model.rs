@@ -71,7 +71,7 @@ fn default_plan_never_overflows_on_extreme_inputs() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 12, .. ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 24, .. ProptestConfig::default() })]
     /// Random plans (random plants up to n = 4, m = 2, two frequencies) and random inputs: no overflow.
     #[test]
     fn random_plans_never_overflow(seed in 0u64..10_000, n in 2usize..=4, m in 1usize..=2, k in 1usize..=2) {
@@ -84,7 +84,14 @@ proptest! {
                 unreachable!()
             }
         };
-        let p = avc_plan::plan(&spec, &d, avc_plan::PlanKind::Analysed).expect("a designable plant can be planned");
+        let p = match avc_plan::plan(&spec, &d, avc_plan::PlanKind::Analysed) {
+            Ok(p) => p,
+            Err(e) => {
+                // the one refusal a designable random plant may meet: its sampled loop is unstable
+                prop_assume!(e.to_string().contains("sampled closed loop"), "unexpected: {}", e);
+                unreachable!()
+            }
+        };
         let mut model = FixedModel::new(&p, &spec.io);
         run_random(&mut model, seed, 4_000);
     }

@@ -461,11 +461,13 @@ fn build(
         psi_xi: a.psi_xi.iter().map(|(b, e)| sig(*b, *e, fr.l)).collect(),
         phi_psi_xi: a.phi_psi_xi.iter().map(|(b, e)| sig(*b, *e, fr.l)).collect(),
         w: a.w.iter().map(|(b, e)| sig(*b, *e, fr.l)).collect(),
-        fw: a.fw.iter().map(|(b, e)| sig(*b, *e, fr.u)).collect(),
+        // fw's format also holds f_lim = f_limit * phi2, the clamp's limit.
+        fw: a.fw.iter().zip(&q.f_limit).map(|((b, e), fl)| sig(b.max(fl + a.phi_err * fl + lsb(fr.u)), *e, fr.u)).collect(),
         h_term: a.h_term.iter().map(|(b, e)| sig(*b, *e, fr.u)).collect(),
         u: u_plans,
         xw: a.xw.iter().map(|b| sig(*b, 0.0, fr.l)).collect(),
-        quad: sig(a.quad, 0.0, fr.phi),
+        // quad's format also holds phi2^2 <= 1, the other side of the SI comparison.
+        quad: sig(a.quad.max(1.0 + lsb(fr.phi)), 0.0, fr.phi),
         output_error_bound: a.u_error,
         output_error_budget: budget,
         coefficient_report: report,
