@@ -12,12 +12,21 @@ pub enum HdlError {
     Ir(String),
     /// Evaluating the IR produced a value outside its planned format.
     #[error("value `{node}` = {raw} does not fit its format {format}")]
-    Overflow { node: String, raw: i128, format: String },
+    Overflow {
+        node: String,
+        raw: i128,
+        format: String,
+    },
     /// The scheduled datapath does not finish within one sample period.
     #[error(
         "the schedule with {multipliers} multiplier(s) needs {needed} clocks per sample but the sample period is {period} clocks; {advice}"
     )]
-    ScheduleTooLong { multipliers: String, needed: u64, period: u64, advice: String },
+    ScheduleTooLong {
+        multipliers: String,
+        needed: u64,
+        period: u64,
+        advice: String,
+    },
 }
 
 pub type Result<T> = std::result::Result<T, HdlError>;

@@ -1,0 +1,155 @@
+//! The JSON manifest back end: ports, signal formats, schedule, coefficients and resources as data.
+
+use crate::error::Result;
+use crate::ir::{Dir, Ir, Op};
+use crate::resources::Resources;
+use crate::Backend;
+use serde_json::{json, Value};
+
+/// Emits the manifest as pretty-printed JSON (see [`manifest`] for the value).
+pub struct ManifestBackend;
+
+impl Backend for ManifestBackend {
+    fn validate(&self, ir: &Ir) -> Result<()> {
+        ir.graph.check()?;
+        crate::schedule::check(&ir.graph, &ir.schedule)
+    }
+
+    fn emit(&self, ir: &Ir) -> Result<String> {
+        self.validate(ir)?;
+        let mut text =
+            serde_json::to_string_pretty(&manifest(ir)).expect("a JSON value serialises");
+        text.push('\n');
+        Ok(text)
+    }
+}
+
+/// The manifest: everything a testbench, a LabVIEW CLIP declaration or a reviewer needs.
+pub fn manifest(ir: &Ir) -> Value {
+    let s = &ir.schedule;
+    let g = &ir.graph;
+    let res = Resources::of(ir);
+    let ports: Vec<Value> = ir
+        .interface
+        .ports()
+        .iter()
+        .map(|p| {
+            json!({
+                "name": p.name,
+                "direction": match p.dir { Dir::Input => "input", Dir::Output => "output" },
+                "width": p.width,
+                "signed": p.signed,
+                "description": p.description,
+            })
+        })
+        .collect();
+    let signals: Vec<Value> = g
+        .nodes
+        .iter()
+        .enumerate()
+        .map(|(v, n)| {
+            let mut o = json!({
+                "name": n.name,
+                "op": n.op.kind(),
+                "signed": n.ty.signed,
+                "width": n.ty.width,
+                "frac": n.ty.frac,
+                "format": n.ty.format().to_string(),
+            });
+            if let Some(st) = s.start[v] {
+                o["start"] = json!(st);
+                o["ready"] = json!(s.ready[v]);
+                o["register"] = json!(s.register_of[v].map(|r| format!("dp_r{r}")));
+            }
+            if let Some(u) = s.unit[v] {
+                o["multiplier"] = json!(u);
+            }
+            if let Op::Const(raw) = n.op {
+                o["raw"] = json!(raw as i64);
+            }
+            o
+        })
+        .collect();
+    let sinks: Vec<Value> = g
+        .sinks
+        .iter()
+        .map(|(sink, v)| json!({ "state": format!("{sink:?}"), "value": g.nodes[*v].name }))
+        .collect();
+    let coefficients: Vec<Value> = ir
+        .coefficients
+        .iter()
+        .map(|c| {
+            json!({
+                "name": c.name,
+                "raw": c.raw,
+                "value": c.value,
+                "quantised": c.quantised,
+                "signed": c.format.signed,
+                "word_length": c.format.word_length,
+                "integer_length": c.format.integer_length,
+                "used": c.used,
+            })
+        })
+        .collect();
+    let multipliers: Vec<Value> = s
+        .multipliers
+        .iter()
+        .enumerate()
+        .map(|(u, m)| {
+            json!({
+                "index": u,
+                "a_width": m.a_width,
+                "b_width": m.b_width,
+                "product_width": m.product_width(),
+                "dsp_slices_estimate": crate::resources::dsp_slices(m.a_width, m.b_width, ir.dsp_operand_bits),
+                "products": m.products.iter().map(|&(v, _, _)| g.nodes[v].name.clone()).collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    let i = &ir.interface;
+    json!({
+        "module": i.module,
+        "plan": ir.plan_name,
+        "ports": ports,
+        "interface": {
+            "channels": i.m,
+            "adc_width": i.adc_width,
+            "dac_width": i.dac_width,
+            "dac_offset_code": i.dac_offset_code,
+            "phi_format": i.phi.format().to_string(),
+            "phi_one_raw": i.phi_one as i64,
+            "t0_samples": i.t0_samples,
+            "reset": "xhat = 0, phi1 = phi2 = ONE, counter = 0, DAC pending = offset, in_si pending = 1, flags 0",
+        },
+        "timing": {
+            "schedule_length": s.length,
+            "critical_path": s.critical_path,
+            "multiplier_bound": s.multiplier_bound,
+            "clocks_per_sample": s.clocks_per_sample(),
+            "min_sample_period_clocks": s.min_sample_period(),
+            "output_latency_clocks": 1,
+            "multiplier_latency": s.latency,
+            "products": g.products(),
+        },
+        "multipliers": multipliers,
+        "dsp_slices_estimate": res.dsp_slices,
+        "dsp_operand_bits": [ir.dsp_operand_bits.0, ir.dsp_operand_bits.1],
+        "registers": {
+            "datapath_bits": res.datapath_register_bits,
+            "state_bits": res.state_register_bits,
+            "input_latch_bits": res.input_latch_bits,
+            "multiplier_pipeline_bits": res.multiplier_pipeline_bits,
+            "control_bits": res.control_bits,
+            "total_bits": res.total_register_bits(),
+            "datapath": s.registers.iter().enumerate().map(|(r, reg)| json!({
+                "name": format!("dp_r{r}"),
+                "width": reg.width,
+                "values": reg.values.iter().map(|&v| g.nodes[v].name.clone()).collect::<Vec<_>>(),
+            })).collect::<Vec<_>>(),
+        },
+        "fabric_operations": res.fabric_ops,
+        "signals": signals,
+        "sinks": sinks,
+        "coefficients": coefficients,
+    })
+}

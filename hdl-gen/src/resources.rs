@@ -1,0 +1,168 @@
+//! The resource-report back end: multipliers, registers and fabric operations counted from the scheduled IR.
+
+use crate::error::Result;
+use crate::ir::Ir;
+use crate::Backend;
+use std::collections::BTreeMap;
+use std::fmt::Write;
+
+/// What the datapath costs, counted from the IR (not from synthesis).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Resources {
+    pub multipliers: usize,
+    /// (A width, B width) per multiplier.
+    pub multiplier_widths: Vec<(u32, u32)>,
+    /// Hardware multiplier slices (DSP48) the multipliers need, estimated from the operand widths.
+    pub dsp_slices: u64,
+    pub datapath_register_bits: u64,
+    pub state_register_bits: u64,
+    pub input_latch_bits: u64,
+    pub multiplier_pipeline_bits: u64,
+    /// Step counter and the registered outputs.
+    pub control_bits: u64,
+    /// Fabric operations by kind.
+    pub fabric_ops: BTreeMap<String, usize>,
+}
+
+impl Resources {
+    pub fn of(ir: &Ir) -> Resources {
+        let s = &ir.schedule;
+        let i = &ir.interface;
+        let m = i.m as u64;
+        let state = i.xhat.iter().map(|t| t.width as u64).sum::<u64>()
+            + 2 * i.phi.width as u64
+            + 1
+            + m * i.dac_width as u64
+            + 2 * m
+            + i.counter_width() as u64;
+        let latches =
+            m * (i.y.width + i.u_applied.width) as u64 + 1 + u64::from(i.counter_width() > 0);
+        let stages = s.latency.saturating_sub(2) as u64;
+        let pipeline = s
+            .multipliers
+            .iter()
+            .map(|u| {
+                let operands = if s.latency >= 2 {
+                    (u.a_width + u.b_width) as u64
+                } else {
+                    0
+                };
+                operands + stages * u.product_width() as u64
+            })
+            .sum();
+        let step_bits = (32 - s.length.leading_zeros()).max(1) as u64;
+        let outputs = m * i.dac_width as u64 + 2 * i.phi.width as u64 + 1 + 2 * m + 3;
+        let mut fabric_ops = BTreeMap::new();
+        for (v, n) in ir.graph.nodes.iter().enumerate() {
+            if s.start[v].is_some() && !n.op.is_mul() {
+                *fabric_ops.entry(n.op.kind().to_string()).or_insert(0) += 1;
+            }
+        }
+        Resources {
+            multipliers: s.multipliers.len(),
+            multiplier_widths: s
+                .multipliers
+                .iter()
+                .map(|u| (u.a_width, u.b_width))
+                .collect(),
+            dsp_slices: s
+                .multipliers
+                .iter()
+                .map(|u| dsp_slices(u.a_width, u.b_width, ir.dsp_operand_bits))
+                .sum(),
+            datapath_register_bits: s.register_bits(),
+            state_register_bits: state,
+            input_latch_bits: latches,
+            multiplier_pipeline_bits: pipeline,
+            control_bits: step_bits + outputs,
+            fabric_ops,
+        }
+    }
+
+    pub fn total_register_bits(&self) -> u64 {
+        self.datapath_register_bits
+            + self.state_register_bits
+            + self.input_latch_bits
+            + self.multiplier_pipeline_bits
+            + self.control_bits
+    }
+}
+
+/// Slices of an `a x b` signed hardware multiplier that one `wa x wb` signed product needs when
+/// split into pieces (every piece but the top one is unsigned, so it carries one bit less).
+pub fn dsp_slices(wa: u32, wb: u32, (a, b): (u32, u32)) -> u64 {
+    let pieces = |w: u32, bits: u32| {
+        if w <= bits {
+            1
+        } else {
+            (w - 1).div_ceil(bits - 1) as u64
+        }
+    };
+    let straight = pieces(wa, a) * pieces(wb, b);
+    let swapped = pieces(wa, b) * pieces(wb, a);
+    straight.min(swapped)
+}
+
+/// Emits a plain-text resource and schedule report.
+pub struct ResourceReportBackend;
+
+impl Backend for ResourceReportBackend {
+    fn validate(&self, ir: &Ir) -> Result<()> {
+        crate::schedule::check(&ir.graph, &ir.schedule)
+    }
+
+    fn emit(&self, ir: &Ir) -> Result<String> {
+        self.validate(ir)?;
+        let r = Resources::of(ir);
+        let s = &ir.schedule;
+        let mut t = String::new();
+        let _ = writeln!(t, "module {} (plan {})", ir.interface.module, ir.plan_name);
+        let _ = writeln!(
+            t,
+            "schedule: {} products on {} multiplier(s), latency {}; results ready in step {} (critical path {}, multiplier bound {})",
+            ir.graph.products(),
+            r.multipliers,
+            s.latency,
+            s.length,
+            s.critical_path,
+            s.multiplier_bound
+        );
+        let _ = writeln!(
+            t,
+            "timing: busy {} clocks per sample, minimum strobe period {} clocks, output latency 1 clock",
+            s.clocks_per_sample(),
+            s.min_sample_period()
+        );
+        for (u, unit) in s.multipliers.iter().enumerate() {
+            let _ = writeln!(
+                t,
+                "multiplier {u}: {} x {} signed -> {} bits, {} product(s), about {} {} x {} slice(s)",
+                unit.a_width,
+                unit.b_width,
+                unit.product_width(),
+                unit.products.len(),
+                dsp_slices(unit.a_width, unit.b_width, ir.dsp_operand_bits),
+                ir.dsp_operand_bits.0,
+                ir.dsp_operand_bits.1
+            );
+        }
+        let _ = writeln!(
+            t,
+            "register bits: {} total = datapath {} ({} registers) + state {} + input latches {} + multiplier pipeline {} + control/outputs {}",
+            r.total_register_bits(),
+            r.datapath_register_bits,
+            s.registers.len(),
+            r.state_register_bits,
+            r.input_latch_bits,
+            r.multiplier_pipeline_bits,
+            r.control_bits
+        );
+        let ops: Vec<String> = r
+            .fabric_ops
+            .iter()
+            .map(|(k, n)| format!("{k} {n}"))
+            .collect();
+        let _ = writeln!(t, "fabric operations: {}", ops.join(", "));
+        Ok(t)
+    }
+}

@@ -1,0 +1,355 @@
+//! List scheduling of the datapath onto shared pipelined multipliers, and left-edge register allocation.
+//!
+//! Timing model (cycles count enabled clocks after the strobe; the strobe edge latches the
+//! sample inputs and the computation runs in steps 0, 1, ...):
+//! * an operation started in step `s` reads its operands during step `s`;
+//! * a product is ready (readable) in step `s + L` (L = multiplier latency: operand registers,
+//!   product pipeline registers, the last stage writing the datapath register); every other
+//!   operation is one registered fabric stage, ready in step `s + 1`;
+//! * inputs (state and latched sample inputs) and constants are readable in every step;
+//! * each multiplier accepts one product per step (fully pipelined);
+//! * the results commit to the controller state at the end of step `length`, the step in which
+//!   the last result is ready: all reads of the old state happen before that edge.
+//!
+//! A value occupies its register during steps `[ready, last_use]`, `last_use` being the latest
+//! step a consumer starts in (or `length` for a committed result). Two values share a register
+//! when these intervals are disjoint (left-edge allocation).
+
+use crate::error::{HdlError, Result};
+use crate::ir::{Graph, Op, ValueId};
+use serde::Serialize;
+
+/// A multiplier and the products bound to it. Operand A is the wider one of each product.
+#[derive(Debug, Clone, Serialize)]
+pub struct MultiplierUnit {
+    pub a_width: u32,
+    pub b_width: u32,
+    /// (product node, operand on A, operand on B), in start order.
+    pub products: Vec<(ValueId, ValueId, ValueId)>,
+}
+
+impl MultiplierUnit {
+    pub fn product_width(&self) -> u32 {
+        self.a_width + self.b_width
+    }
+}
+
+/// A datapath register and the values it holds, in time order.
+#[derive(Debug, Clone, Serialize)]
+pub struct Register {
+    pub width: u32,
+    pub values: Vec<ValueId>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Schedule {
+    pub latency: u32,
+    /// Step an operation starts in; None for inputs and constants.
+    pub start: Vec<Option<u32>>,
+    /// First step a value can be read in (0 for inputs and constants).
+    pub ready: Vec<u32>,
+    /// The multiplier a product runs on.
+    pub unit: Vec<Option<usize>>,
+    /// Step in which every result is ready; the commit happens at its end.
+    pub length: u32,
+    /// Longest latency path: no schedule is shorter.
+    pub critical_path: u32,
+    /// ceil(products / multipliers): steps the multipliers need to issue every product.
+    pub multiplier_bound: u32,
+    pub multipliers: Vec<MultiplierUnit>,
+    pub registers: Vec<Register>,
+    pub register_of: Vec<Option<usize>>,
+    /// Steps `[ready, last_use]` a computed value lives in its register.
+    pub lifetime: Vec<Option<(u32, u32)>>,
+}
+
+impl Schedule {
+    /// Clocks `busy` is high per sample: steps 0..=length.
+    pub fn clocks_per_sample(&self) -> u64 {
+        self.length as u64 + 1
+    }
+
+    /// Shortest strobe period that is never ignored: the busy clocks plus the strobe's own clock.
+    pub fn min_sample_period(&self) -> u64 {
+        self.length as u64 + 2
+    }
+
+    pub fn register_bits(&self) -> u64 {
+        self.registers.iter().map(|r| r.width as u64).sum()
+    }
+}
+
+fn latency_of(op: &Op, mul_latency: u32) -> u32 {
+    match op {
+        Op::Input(_) | Op::Const(_) => 0,
+        Op::Mul(..) => mul_latency,
+        _ => 1,
+    }
+}
+
+/// Longest latency path of the graph (the critical-path bound).
+pub fn critical_path(g: &Graph, mul_latency: u32) -> u32 {
+    let mut asap = vec![0u32; g.nodes.len()];
+    for (v, node) in g.nodes.iter().enumerate() {
+        let at = node
+            .op
+            .operands()
+            .iter()
+            .map(|&a| asap[a])
+            .max()
+            .unwrap_or(0);
+        asap[v] = at + latency_of(&node.op, mul_latency);
+    }
+    g.sinks.iter().map(|&(_, v)| asap[v]).max().unwrap_or(0)
+}
+
+/// Schedules `g` on `multipliers` shared multipliers (None: one per product) of latency `mul_latency`.
+pub fn schedule(g: &Graph, multipliers: Option<usize>, mul_latency: u32) -> Result<Schedule> {
+    if mul_latency == 0 {
+        return Err(HdlError::Ir("multiplier latency must be at least 1".into()));
+    }
+    let count = g.nodes.len();
+    let products = g.products();
+    let k = multipliers.unwrap_or(products).max(1);
+    let lat: Vec<u32> = g
+        .nodes
+        .iter()
+        .map(|n| latency_of(&n.op, mul_latency))
+        .collect();
+    let consumers = g.consumers();
+
+    // Priority: longest latency path from the start of the operation to a sink.
+    let mut priority = vec![0u32; count];
+    for v in (0..count).rev() {
+        let tail = consumers[v].iter().map(|&c| priority[c]).max().unwrap_or(0);
+        priority[v] = lat[v] + tail;
+    }
+
+    let mut start: Vec<Option<u32>> = vec![None; count];
+    let mut ready = vec![0u32; count];
+    let mut unit: Vec<Option<usize>> = vec![None; count];
+    let mut done = vec![false; count];
+    let mut remaining = 0usize;
+    for (v, node) in g.nodes.iter().enumerate() {
+        if node.op.is_free() {
+            done[v] = true;
+        } else {
+            remaining += 1;
+        }
+    }
+    let mut units: Vec<MultiplierUnit> = (0..k)
+        .map(|_| MultiplierUnit {
+            a_width: 0,
+            b_width: 0,
+            products: Vec::new(),
+        })
+        .collect();
+    let mut step = 0u32;
+    while remaining > 0 {
+        let mut candidates: Vec<ValueId> = (0..count)
+            .filter(|&v| {
+                !done[v]
+                    && g.nodes[v]
+                        .op
+                        .operands()
+                        .iter()
+                        .all(|&a| done[a] && ready[a] <= step)
+            })
+            .collect();
+        candidates.sort_by_key(|&v| (std::cmp::Reverse(priority[v]), v));
+        let mut used = 0usize;
+        for v in candidates {
+            if let Op::Mul(a, b) = g.nodes[v].op {
+                if used == k {
+                    continue;
+                }
+                let (wa, wb) = (g.nodes[a].ty.signed_width(), g.nodes[b].ty.signed_width());
+                let (a, b, wa, wb) = if wa >= wb {
+                    (a, b, wa, wb)
+                } else {
+                    (b, a, wb, wa)
+                };
+                let u = &mut units[used];
+                u.a_width = u.a_width.max(wa);
+                u.b_width = u.b_width.max(wb);
+                u.products.push((v, a, b));
+                unit[v] = Some(used);
+                used += 1;
+            }
+            start[v] = Some(step);
+            ready[v] = step + lat[v];
+            done[v] = true;
+            remaining -= 1;
+        }
+        step += 1;
+        if step > 1_000_000 {
+            return Err(HdlError::Ir("the scheduler made no progress".into()));
+        }
+    }
+    units.retain(|u| !u.products.is_empty());
+
+    let length = g.sinks.iter().map(|&(_, v)| ready[v]).max().unwrap_or(0);
+    let is_sink: Vec<bool> = {
+        let mut s = vec![false; count];
+        for &(_, v) in &g.sinks {
+            s[v] = true;
+        }
+        s
+    };
+    let mut lifetime: Vec<Option<(u32, u32)>> = vec![None; count];
+    for v in 0..count {
+        if start[v].is_some() {
+            let mut last = consumers[v]
+                .iter()
+                .filter_map(|&c| start[c])
+                .max()
+                .unwrap_or(ready[v]);
+            if is_sink[v] {
+                last = length;
+            }
+            lifetime[v] = Some((ready[v], last.max(ready[v])));
+        }
+    }
+
+    // Left-edge register allocation: values by birth; reuse the free register of the closest
+    // width not smaller, else widen the widest free one, else open a register.
+    let mut order: Vec<ValueId> = (0..count).filter(|&v| lifetime[v].is_some()).collect();
+    order.sort_by_key(|&v| (lifetime[v].map(|l| l.0), v));
+    let mut registers: Vec<Register> = Vec::new();
+    let mut free_from: Vec<u32> = Vec::new();
+    let mut register_of: Vec<Option<usize>> = vec![None; count];
+    for v in order {
+        let (born, dies) = lifetime[v].expect("computed value");
+        let w = g.nodes[v].ty.width;
+        let free: Vec<usize> = (0..registers.len())
+            .filter(|&r| free_from[r] <= born)
+            .collect();
+        let fitting = free
+            .iter()
+            .copied()
+            .filter(|&r| registers[r].width >= w)
+            .min_by_key(|&r| (registers[r].width, r));
+        let widest = free
+            .iter()
+            .copied()
+            .max_by_key(|&r| (registers[r].width, std::cmp::Reverse(r)));
+        let r = match (fitting, widest) {
+            (Some(r), _) | (None, Some(r)) => r,
+            (None, None) => {
+                registers.push(Register {
+                    width: 0,
+                    values: Vec::new(),
+                });
+                free_from.push(0);
+                registers.len() - 1
+            }
+        };
+        registers[r].width = registers[r].width.max(w);
+        registers[r].values.push(v);
+        free_from[r] = dies + 1;
+        register_of[v] = Some(r);
+    }
+
+    Ok(Schedule {
+        latency: mul_latency,
+        start,
+        ready,
+        unit,
+        length,
+        critical_path: critical_path(g, mul_latency),
+        multiplier_bound: products.div_ceil(k) as u32,
+        multipliers: units,
+        registers,
+        register_of,
+        lifetime,
+    })
+}
+
+/// Checks a schedule against its graph: dependencies, multiplier use, register lifetimes.
+pub fn check(g: &Graph, s: &Schedule) -> Result<()> {
+    let err = |m: String| Err(HdlError::Ir(m));
+    let consumers = g.consumers();
+    for (v, node) in g.nodes.iter().enumerate() {
+        let Some(st) = s.start[v] else {
+            if !node.op.is_free() {
+                return err(format!("`{}` is not scheduled", node.name));
+            }
+            continue;
+        };
+        for a in node.op.operands() {
+            if s.ready[a] > st {
+                return err(format!(
+                    "`{}` starts in step {st} before `{}` is ready",
+                    node.name, g.nodes[a].name
+                ));
+            }
+        }
+        let (born, dies) = s.lifetime[v]
+            .ok_or_else(|| HdlError::Ir(format!("`{}` has no lifetime", node.name)))?;
+        let last_use = consumers[v]
+            .iter()
+            .filter_map(|&c| s.start[c])
+            .max()
+            .unwrap_or(born);
+        let want = if g.sinks.iter().any(|&(_, x)| x == v) {
+            s.length
+        } else {
+            last_use.max(born)
+        };
+        if born != s.ready[v] || dies != want {
+            return err(format!(
+                "`{}` lives [{born}, {dies}], expected [{}, {want}]",
+                node.name, s.ready[v]
+            ));
+        }
+        if s.register_of[v].is_none() {
+            return err(format!("`{}` has no register", node.name));
+        }
+    }
+    for (r, reg) in s.registers.iter().enumerate() {
+        let mut spans: Vec<(u32, u32)> = reg
+            .values
+            .iter()
+            .map(|&v| s.lifetime[v].expect("allocated"))
+            .collect();
+        spans.sort();
+        if spans.windows(2).any(|w| w[1].0 <= w[0].1) {
+            return err(format!("register {r} holds two values at once"));
+        }
+        if reg
+            .values
+            .iter()
+            .any(|&v| g.nodes[v].ty.width > reg.width || s.register_of[v] != Some(r))
+        {
+            return err(format!("register {r} is inconsistent"));
+        }
+    }
+    for (u, unit) in s.multipliers.iter().enumerate() {
+        let mut steps: Vec<u32> = unit
+            .products
+            .iter()
+            .map(|&(v, _, _)| s.start[v].expect("scheduled"))
+            .collect();
+        steps.sort();
+        if steps.windows(2).any(|w| w[0] == w[1]) {
+            return err(format!("multiplier {u} starts two products in one step"));
+        }
+        for &(v, a, b) in &unit.products {
+            if g.nodes[v].op != Op::Mul(a, b) && g.nodes[v].op != Op::Mul(b, a) {
+                return err(format!(
+                    "multiplier {u} binds `{}` to the wrong operands",
+                    g.nodes[v].name
+                ));
+            }
+            if g.nodes[a].ty.signed_width() > unit.a_width
+                || g.nodes[b].ty.signed_width() > unit.b_width
+            {
+                return err(format!(
+                    "multiplier {u} is too narrow for `{}`",
+                    g.nodes[v].name
+                ));
+            }
+        }
+    }
+    Ok(())
+}
