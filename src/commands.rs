@@ -15,7 +15,8 @@ pub fn load_spec(path: &Option<PathBuf>) -> Result<Spec> {
     match path {
         None => Ok(Spec::default_spec()),
         Some(p) => {
-            let text = std::fs::read_to_string(p).with_context(|| format!("cannot read spec {}", p.display()))?;
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("cannot read spec {}", p.display()))?;
             Spec::from_toml(&text).with_context(|| format!("spec {}", p.display()))
         }
     }
@@ -31,7 +32,8 @@ fn load_design(path: &Option<PathBuf>) -> Result<(Spec, Design)> {
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(dir) = path.parent() {
         if !dir.as_os_str().is_empty() {
-            std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("cannot create {}", dir.display()))?;
         }
     }
     let tmp = path.with_extension("tmp-write");
@@ -47,7 +49,14 @@ pub fn design(path: Option<PathBuf>, json: bool) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&d.to_json())?);
         return Ok(());
     }
-    let mut out = format!("design {} (n = {}, m = {}, r = {}), in {:.1} ms\n\n", d.name, d.n(), d.m(), d.r(), t.elapsed().as_secs_f64() * 1e3);
+    let mut out = format!(
+        "design {} (n = {}, m = {}, r = {}), in {:.1} ms\n\n",
+        d.name,
+        d.n(),
+        d.m(),
+        d.r(),
+        t.elapsed().as_secs_f64() * 1e3
+    );
     for (name, m) in d.matrices() {
         out.push_str(&report::matrix(name, m));
     }
@@ -79,7 +88,8 @@ pub fn plan_kind(f: Formats) -> PlanKind {
 }
 
 fn make_plan(spec: &Spec, d: &Design, formats: Formats) -> Result<Plan> {
-    avc_plan::plan(spec, d, plan_kind(formats)).with_context(|| format!("cannot plan {}", spec.name))
+    avc_plan::plan(spec, d, plan_kind(formats))
+        .with_context(|| format!("cannot plan {}", spec.name))
 }
 
 pub fn plan(path: Option<PathBuf>, json: bool, formats: Formats) -> Result<()> {
@@ -98,7 +108,9 @@ fn parse_multipliers(s: &Option<String>, spec: &mut Spec) -> Result<()> {
         spec.hardware.multipliers = if s == "all" {
             Multipliers::All(avc_design::spec::AllKeyword::All)
         } else {
-            let k: u32 = s.parse().with_context(|| format!("--multipliers: expected a count or \"all\", got {s:?}"))?;
+            let k: u32 = s.parse().with_context(|| {
+                format!("--multipliers: expected a count or \"all\", got {s:?}")
+            })?;
             if k == 0 {
                 bail!("--multipliers: must be at least 1");
             }
@@ -115,7 +127,10 @@ pub fn generated_files(spec: &Spec) -> Result<(hdl_gen::Generated, Vec<(String, 
     let g = hdl_gen::generate(&p, &spec.hardware, hdl_gen::sample_period_clocks(spec))
         .with_context(|| format!("cannot generate {}", spec.name))?;
     let manifest = serde_json::to_string_pretty(&g.manifest)? + "\n";
-    let files = vec![(format!("{}.v", spec.name), g.verilog.clone()), (format!("{}.json", spec.name), manifest)];
+    let files = vec![
+        (format!("{}.v", spec.name), g.verilog.clone()),
+        (format!("{}.json", spec.name), manifest),
+    ];
     Ok((g, files))
 }
 
@@ -160,8 +175,13 @@ pub fn generate(path: Option<PathBuf>, out: PathBuf, multipliers: Option<String>
 }
 
 /// The checked-in variants of generated/: (folder, multipliers).
-pub const GENERATED_VARIANTS: [(&str, Multipliers); 2] =
-    [("multipliers-1", Multipliers::Count(1)), ("multipliers-all", Multipliers::All(avc_design::spec::AllKeyword::All))];
+pub const GENERATED_VARIANTS: [(&str, Multipliers); 2] = [
+    ("multipliers-1", Multipliers::Count(1)),
+    (
+        "multipliers-all",
+        Multipliers::All(avc_design::spec::AllKeyword::All),
+    ),
+];
 
 pub fn regenerate(dir: PathBuf) -> Result<()> {
     for (folder, mult) in GENERATED_VARIANTS {
@@ -178,18 +198,35 @@ pub fn regenerate(dir: PathBuf) -> Result<()> {
 fn closed_loop_codes(spec: &Spec, d: &Design) -> Result<Vec<Vec<i64>>> {
     let mut c = FloatController::new(d);
     let run = workpiece::run(spec, spec.workpiece.amplitude, 10_000, Some(&mut c))?;
-    Ok(run.y.iter().map(|y| y.iter().map(|v| spec.io.adc_code_of_mm(*v)).collect()).collect())
+    Ok(run
+        .y
+        .iter()
+        .map(|y| y.iter().map(|v| spec.io.adc_code_of_mm(*v)).collect())
+        .collect())
 }
 
-pub fn verify(path: Option<PathBuf>, samples: u64, seed: u64, multipliers: Option<String>, out: PathBuf) -> Result<()> {
+pub fn verify(
+    path: Option<PathBuf>,
+    samples: u64,
+    seed: u64,
+    multipliers: Option<String>,
+    out: PathBuf,
+) -> Result<()> {
     let mut spec = load_spec(&path)?;
     parse_multipliers(&multipliers, &mut spec)?;
     let d = run_design(&spec).with_context(|| format!("cannot design {}", spec.name))?;
     let p = make_plan(&spec, &d, Formats::Analysed)?;
     let t = Instant::now();
-    let (g, rtl) = testbench::rtl::build_design(&spec, &p).context("cannot build the RTL under Verilator")?;
+    let (g, rtl) =
+        testbench::rtl::build_design(&spec, &p).context("cannot build the RTL under Verilator")?;
     let build_s = t.elapsed().as_secs_f64();
-    let stim = testbench::lockstep::Stimulus { seed, m: p.m, adc_min: p.adc_min, adc_max: p.adc_max, closed_loop: closed_loop_codes(&spec, &d)? };
+    let stim = testbench::lockstep::Stimulus {
+        seed,
+        m: p.m,
+        adc_min: p.adc_min,
+        adc_max: p.adc_max,
+        closed_loop: closed_loop_codes(&spec, &d)?,
+    };
     let mut model = fixed_model::FixedModel::new(&p, &spec.io);
     let report = testbench::lockstep::run(&rtl, &mut model, &stim, samples, Some(&out))?;
     println!(
@@ -198,7 +235,11 @@ pub fn verify(path: Option<PathBuf>, samples: u64, seed: u64, multipliers: Optio
         g.summary.multipliers,
         g.summary.clocks_per_sample,
         build_s,
-        if rtl.library().cache_hit { " (cached)" } else { "" }
+        if rtl.library().cache_hit {
+            " (cached)"
+        } else {
+            ""
+        }
     );
     println!(
         "  {} samples compared, {} mismatches, {:.0} samples/s ({} with ce stalls, {} strobes while busy, {} resets)",
@@ -210,7 +251,12 @@ pub fn verify(path: Option<PathBuf>, samples: u64, seed: u64, multipliers: Optio
     Ok(())
 }
 
-fn make_controller(spec: &Spec, d: &Design, kind: ControllerKind, formats: Formats) -> Result<Box<dyn Controller>> {
+fn make_controller(
+    spec: &Spec,
+    d: &Design,
+    kind: ControllerKind,
+    formats: Formats,
+) -> Result<Box<dyn Controller>> {
     match kind {
         ControllerKind::Float => Ok(Box::new(FloatController::new(d))),
         ControllerKind::Fixed => {
@@ -219,14 +265,17 @@ fn make_controller(spec: &Spec, d: &Design, kind: ControllerKind, formats: Forma
                 Formats::Analysed => "fixed",
                 Formats::Uniform => "fixed (uniform baseline)",
             };
-            Ok(Box::new(fixed_model::FixedController::new(&p, &spec.io, label)))
+            Ok(Box::new(fixed_model::FixedController::new(
+                &p, &spec.io, label,
+            )))
         }
         ControllerKind::Rtl => {
             if formats != Formats::Analysed {
                 bail!("--controller rtl: the RTL is generated from the analysed plan only (drop --formats)");
             }
             let p = make_plan(spec, d, formats)?;
-            let (_, design) = testbench::rtl::build_design(spec, &p).context("cannot build the RTL under Verilator")?;
+            let (_, design) = testbench::rtl::build_design(spec, &p)
+                .context("cannot build the RTL under Verilator")?;
             Ok(Box::new(testbench::rtl::RtlController::new(&design)?))
         }
     }
@@ -255,16 +304,34 @@ fn write_csv(path: &Path, run: &Run) -> Result<()> {
 
 /// The float controller on the same scenario, and the fixed model's rounding error along the run.
 #[allow(clippy::too_many_arguments)]
-fn compare_with_float(spec: &Spec, d: &Design, formats: Formats, amplitude: f64, samples: usize, window: usize, off: &Run, on: &Run) -> Result<serde_json::Value> {
+fn compare_with_float(
+    spec: &Spec,
+    d: &Design,
+    formats: Formats,
+    amplitude: f64,
+    samples: usize,
+    window: usize,
+    off: &Run,
+    on: &Run,
+) -> Result<serde_json::Value> {
     let mut float = FloatController::new(d);
     let fl = workpiece::run(spec, amplitude, samples, Some(&mut float))?;
     let lsb = spec.io.dac_lsb_v();
-    let diff = on.u.iter().zip(&fl.u).flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs() / lsb)).fold(0.0, f64::max);
+    let diff =
+        on.u.iter()
+            .zip(&fl.u)
+            .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs() / lsb))
+            .fold(0.0, f64::max);
     let p = make_plan(spec, d, formats)?;
-    let adc: Vec<Vec<i64>> = on.y.iter().map(|y| y.iter().map(|v| spec.io.adc_code_of_mm(*v)).collect()).collect();
+    let adc: Vec<Vec<i64>> =
+        on.y.iter()
+            .map(|y| y.iter().map(|v| spec.io.adc_code_of_mm(*v)).collect())
+            .collect();
     let mut model = fixed_model::FixedModel::new(&p, &spec.io);
     let err = fixed_model::exact::largest_error(&mut model, &adc, true)?;
-    let float_att: Vec<f64> = (0..d.m()).map(|c| workpiece::attenuation(off, &fl, c, window)).collect();
+    let float_att: Vec<f64> = (0..d.m())
+        .map(|c| workpiece::attenuation(off, &fl, c, window))
+        .collect();
     Ok(serde_json::json!({
         "float_attenuation": float_att,
         "max_u_diff_vs_float_lsb": diff,
@@ -284,7 +351,15 @@ pub struct SimulateOptions {
 }
 
 pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
-    let SimulateOptions { kind, seconds, amplitude, formats, json, csv, plot } = o;
+    let SimulateOptions {
+        kind,
+        seconds,
+        amplitude,
+        formats,
+        json,
+        csv,
+        plot,
+    } = o;
     let t = Instant::now();
     let (spec, d) = load_design(&path)?;
     if !(seconds.is_finite() && seconds >= 2.5) {
@@ -301,12 +376,16 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
     let mut ctrl = make_controller(&spec, &d, kind, formats)?;
     let on = workpiece::run(&spec, amplitude, samples, Some(ctrl.as_mut()))?;
     let m = d.m();
-    let att: Vec<f64> = (0..m).map(|c| workpiece::attenuation(&off, &on, c, window)).collect();
+    let att: Vec<f64> = (0..m)
+        .map(|c| workpiece::attenuation(&off, &on, c, window))
+        .collect();
     let elapsed = t.elapsed().as_secs_f64();
     let comparison = if kind == ControllerKind::Float {
         None
     } else {
-        Some(compare_with_float(&spec, &d, formats, amplitude, samples, window, &off, &on)?)
+        Some(compare_with_float(
+            &spec, &d, formats, amplitude, samples, window, &off, &on,
+        )?)
     };
     if kind == ControllerKind::Rtl {
         // The RTL is bit-exact with the model: its traces must be the model's, exactly.
@@ -324,8 +403,15 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
         write_csv(p, &on)?;
     }
     if let Some(p) = &plot {
-        let title = format!("{}: {} controller, attenuation {:.1} %", spec.name, ctrl.label(), att[0] * 100.0);
-        let col = |run: &Run, f: &dyn Fn(&Run, usize) -> f64| (0..run.y.len()).map(|k| f(run, k)).collect::<Vec<f64>>();
+        let title = format!(
+            "{}: {} controller, attenuation {:.1} %",
+            spec.name,
+            ctrl.label(),
+            att[0] * 100.0
+        );
+        let col = |run: &Run, f: &dyn Fn(&Run, usize) -> f64| {
+            (0..run.y.len()).map(|k| f(run, k)).collect::<Vec<f64>>()
+        };
         let svg = crate::plot::closed_loop_svg(
             &title,
             &col(&off, &|r, k| r.y[k][0]),
@@ -361,7 +447,10 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
                 att[c] * 100.0
             );
         }
-        println!("  max |u| = {:.4} V, final phi1 = {:.5}, phi2 = {:.5}", on.max_abs_u, on.phi1, on.phi2);
+        println!(
+            "  max |u| = {:.4} V, final phi1 = {:.5}, phi2 = {:.5}",
+            on.max_abs_u, on.phi1, on.phi2
+        );
         if let Some(c) = &comparison {
             println!(
                 "  float controller on the same scenario: attenuation {:.1} %; largest |u - u_float| = {:.1} DAC LSB",
@@ -376,5 +465,138 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
         }
         println!("  ({:.1} ms)", elapsed * 1e3);
     }
+    Ok(())
+}
+
+/// The main job: design, plan, generate, verify and simulate the spec, with a short report of each.
+pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
+    let t = Instant::now();
+    let (spec, d) = load_design(&path)?;
+    println!(
+        "== design {} (n = {}, m = {}, r = {})",
+        spec.name,
+        d.n(),
+        d.m(),
+        d.r()
+    );
+    let worst = d.residuals.iter().map(|r| r.relative).fold(0.0, f64::max);
+    println!(
+        "  largest residual {worst:.2e}; Lambda = {:?}; F = {:?}",
+        d.Lambda
+            .iter()
+            .map(|v| format!("{v:.4}"))
+            .collect::<Vec<_>>(),
+        d.F.iter().map(|v| format!("{v:.4}")).collect::<Vec<_>>()
+    );
+    for (name, e) in d.closed_loop_eigenvalues() {
+        print!("{}", report::eigenvalues(name, &e));
+    }
+    for w in &d.warnings {
+        println!("  WARNING: {w}");
+    }
+    println!("== plan");
+    let p = make_plan(&spec, &d, Formats::Analysed)?;
+    let (state_bits, coef_bits) = avc_plan::report::storage_bits(&p);
+    for (i, x) in p.xhat.iter().enumerate() {
+        println!("  xhat[{i}] {} (proven |x| <= {:.4e})", x.format, x.bound);
+    }
+    println!(
+        "  phi {}, u {}; storage {state_bits} state bits, {coef_bits} coefficient bits",
+        p.phi.format, p.u[0].format
+    );
+    println!(
+        "  proven |u_fixed - u_exact| <= {:.4} DAC LSB (budget {})",
+        p.output_error_bound, p.output_error_budget
+    );
+    if let Ok(u) = avc_plan::plan(&spec, &d, PlanKind::Uniform) {
+        let (us, uc) = avc_plan::report::storage_bits(&u);
+        println!(
+            "  uniform baseline <+/-32,16>/<+/-32,8>: {us} state bits, {uc} coefficient bits; quantised observer radius {:.4} ({})",
+            u.coefficient_report.observer_radius_quantised,
+            if u.coefficient_report.observer_radius_quantised < 1.0 { "stable" } else { "UNSTABLE: unusable" }
+        );
+    }
+    println!("== generate");
+    let dir = out.join(&spec.name);
+    let (g, files) = generated_files(&spec)?;
+    write_all(&dir, &files)?;
+    print_summary(&g.summary, &dir);
+    print!("{}", g.report);
+    println!("== verify (lock-step RTL against the model under Verilator)");
+    let (_, rtl) =
+        testbench::rtl::build_design(&spec, &p).context("cannot build the RTL under Verilator")?;
+    let stim = testbench::lockstep::Stimulus {
+        seed: 1,
+        m: p.m,
+        adc_min: p.adc_min,
+        adc_max: p.adc_max,
+        closed_loop: closed_loop_codes(&spec, &d)?,
+    };
+    let mut model = fixed_model::FixedModel::new(&p, &spec.io);
+    let report = testbench::lockstep::run(&rtl, &mut model, &stim, samples, Some(&dir))?;
+    println!(
+        "  {} samples compared, {} mismatches, {:.0} samples/s",
+        report.samples, report.mismatches, report.samples_per_second
+    );
+    if let Some(m) = report.first_mismatch {
+        bail!("{m}");
+    }
+    println!(
+        "== simulate (disturbance {} V, 10 s; attenuation over the last 2 s)",
+        spec.workpiece.amplitude
+    );
+    let rate = workpiece::sample_rate_hz(&d, &spec);
+    let samples_sim = (10.0 * rate) as usize;
+    let window = (2.0 * rate) as usize;
+    let off = workpiece::run(&spec, spec.workpiece.amplitude, samples_sim, None)?;
+    let mut runs = Vec::new();
+    for kind in [
+        ControllerKind::Float,
+        ControllerKind::Fixed,
+        ControllerKind::Rtl,
+    ] {
+        let mut c = make_controller(&spec, &d, kind, Formats::Analysed)?;
+        let on = workpiece::run(
+            &spec,
+            spec.workpiece.amplitude,
+            samples_sim,
+            Some(c.as_mut()),
+        )?;
+        let att: Vec<String> = (0..d.m())
+            .map(|ch| {
+                format!(
+                    "{:.1} %",
+                    100.0 * workpiece::attenuation(&off, &on, ch, window)
+                )
+            })
+            .collect();
+        println!(
+            "  {:<6} attenuation {}, max |u| {:.4} V",
+            c.label(),
+            att.join(", "),
+            on.max_abs_u
+        );
+        runs.push(on);
+    }
+    if runs[1].u != runs[2].u || runs[1].y != runs[2].y {
+        bail!("the RTL's closed loop departs from the fixed-point model's");
+    }
+    println!("  rtl traces equal the fixed-point model's at all {samples_sim} samples");
+    let col = |r: &Run, f: &dyn Fn(&Run, usize) -> f64| {
+        (0..r.y.len()).map(|k| f(r, k)).collect::<Vec<f64>>()
+    };
+    let svg = crate::plot::closed_loop_svg(
+        &format!("{}: RTL in closed loop", spec.name),
+        &col(&off, &|r, k| r.y[k][0]),
+        &col(&runs[2], &|r, k| r.y[k][0]),
+        &col(&runs[2], &|r, k| r.u[k][0]),
+        1.0 / rate,
+    );
+    write_atomic(&dir.join("closed-loop.svg"), svg.as_bytes())?;
+    println!(
+        "== done in {:.1} s; files in {}",
+        t.elapsed().as_secs_f64(),
+        dir.display()
+    );
     Ok(())
 }

@@ -9,7 +9,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "avc-hdl", version, about = "Saturated output-regulation vibration controller -> verified fixed-point FPGA hardware")]
+#[command(
+    name = "avc-hdl",
+    version,
+    about = "Saturated output-regulation vibration controller -> verified fixed-point FPGA hardware"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -32,6 +36,15 @@ pub enum Formats {
 
 #[derive(Subcommand)]
 enum Command {
+    /// The main job: design, plan, generate, verify and simulate (default: the embedded paper 10 Hz spec).
+    Run {
+        spec: Option<PathBuf>,
+        #[arg(long, default_value = "out")]
+        out: PathBuf,
+        /// Lock-step samples.
+        #[arg(long, default_value_t = 200_000)]
+        samples: u64,
+    },
     /// Design the controller from the spec (default: the embedded paper 10 Hz spec).
     Design {
         spec: Option<PathBuf>,
@@ -99,13 +112,46 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Run { spec, out, samples } => commands::run(spec, out, samples),
         Command::Design { spec, json } => commands::design(spec, json),
-        Command::Plan { spec, json, formats } => commands::plan(spec, json, formats),
-        Command::Generate { spec, out, multipliers } => commands::generate(spec, out, multipliers),
-        Command::Simulate { spec, controller, seconds, amplitude, formats, json, csv, plot } => {
-            commands::simulate(spec, commands::SimulateOptions { kind: controller, seconds, amplitude, formats, json, csv, plot })
-        }
-        Command::Verify { spec, samples, seed, multipliers, out } => commands::verify(spec, samples, seed, multipliers, out),
+        Command::Plan {
+            spec,
+            json,
+            formats,
+        } => commands::plan(spec, json, formats),
+        Command::Generate {
+            spec,
+            out,
+            multipliers,
+        } => commands::generate(spec, out, multipliers),
+        Command::Simulate {
+            spec,
+            controller,
+            seconds,
+            amplitude,
+            formats,
+            json,
+            csv,
+            plot,
+        } => commands::simulate(
+            spec,
+            commands::SimulateOptions {
+                kind: controller,
+                seconds,
+                amplitude,
+                formats,
+                json,
+                csv,
+                plot,
+            },
+        ),
+        Command::Verify {
+            spec,
+            samples,
+            seed,
+            multipliers,
+            out,
+        } => commands::verify(spec, samples, seed, multipliers, out),
         Command::Regenerate { dir } => commands::regenerate(dir),
     };
     match result {

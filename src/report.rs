@@ -19,7 +19,13 @@ pub fn matrix(name: &str, m: &Mat) -> String {
 pub fn eigenvalues(name: &str, e: &[Complex<f64>]) -> String {
     let list: Vec<String> = e
         .iter()
-        .map(|z| if z.im == 0.0 { format!("{:.6}", z.re) } else { format!("{:.6}{:+.6}i", z.re, z.im) })
+        .map(|z| {
+            if z.im == 0.0 {
+                format!("{:.6}", z.re)
+            } else {
+                format!("{:.6}{:+.6}i", z.re, z.im)
+            }
+        })
         .collect();
     format!("  {name}: {}\n", list.join(", "))
 }

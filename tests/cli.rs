@@ -17,20 +17,47 @@ fn design_json_has_exactly_the_agreed_keys() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let mut keys: Vec<&str> = v.as_object().unwrap().keys().map(|k| k.as_str()).collect();
     keys.sort();
-    let mut want = vec!["Omega", "Phi", "Lambda", "Psi", "Pi", "F", "L", "X_I", "Ao", "Bo_u", "Bo_y", "Ad", "Bd", "Pd", "S", "residuals", "warnings"];
+    let mut want = vec![
+        "Omega",
+        "Phi",
+        "Lambda",
+        "Psi",
+        "Pi",
+        "F",
+        "L",
+        "X_I",
+        "Ao",
+        "Bo_u",
+        "Bo_y",
+        "Ad",
+        "Bd",
+        "Pd",
+        "S",
+        "residuals",
+        "warnings",
+    ];
     want.sort();
     assert_eq!(keys, want);
 }
 
 #[test]
 fn printed_design_is_flagged_in_plain_words() {
-    let out = avc().args(["design", &examples("paper-as-printed.toml")]).output().unwrap();
+    let out = avc()
+        .args(["design", &examples("paper-as-printed.toml")])
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("do not satisfy (3)") && text.contains("do not satisfy (4)"), "{text}");
+    assert!(
+        text.contains("do not satisfy (3)") && text.contains("do not satisfy (4)"),
+        "{text}"
+    );
     assert!(text.contains("observer gain L is unstable"), "{text}");
     // An unstable observer cannot be planned: refused with the reason.
-    let out = avc().args(["plan", &examples("paper-as-printed.toml")]).output().unwrap();
+    let out = avc()
+        .args(["plan", &examples("paper-as-printed.toml")])
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("the observer Ao is unstable"), "{err}");
@@ -42,35 +69,70 @@ fn bad_spec_fails_without_writing_output() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let spec = dir.join("bad.toml");
-    let text = std::fs::read_to_string(examples("paper-10hz.toml")).unwrap().replace("sigma = 0.15", "sigma = -1.0");
+    let text = std::fs::read_to_string(examples("paper-10hz.toml"))
+        .unwrap()
+        .replace("sigma = 0.15", "sigma = -1.0");
     std::fs::write(&spec, text).unwrap();
     let csv = dir.join("trace.csv");
-    let out = avc().args(["simulate", spec.to_str().unwrap(), "--csv", csv.to_str().unwrap()]).output().unwrap();
+    let out = avc()
+        .args([
+            "simulate",
+            spec.to_str().unwrap(),
+            "--csv",
+            csv.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("design.sigma") && err.contains("must be a finite number > 0"), "{err}");
+    assert!(
+        err.contains("design.sigma") && err.contains("must be a finite number > 0"),
+        "{err}"
+    );
     assert!(!csv.exists());
-    let out = avc().args(["generate", spec.to_str().unwrap(), "--out", dir.join("gen").to_str().unwrap()]).output().unwrap();
+    let out = avc()
+        .args([
+            "generate",
+            spec.to_str().unwrap(),
+            "--out",
+            dir.join("gen").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     assert!(!dir.join("gen").exists());
 }
 
 #[test]
 fn missing_spec_file_is_named() {
-    let out = avc().args(["design", "/nonexistent/spec.toml"]).output().unwrap();
+    let out = avc()
+        .args(["design", "/nonexistent/spec.toml"])
+        .output()
+        .unwrap();
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read spec /nonexistent/spec.toml"));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("cannot read spec /nonexistent/spec.toml")
+    );
 }
 
 #[test]
 fn simulate_fixed_reports_both_and_the_bound() {
-    let out = avc().args(["simulate", "--controller", "fixed", "--json"]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = avc()
+        .args(["simulate", "--controller", "fixed", "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let att = v["attenuation"][0].as_f64().unwrap();
     let float_att = v["comparison"]["float_attenuation"][0].as_f64().unwrap();
     assert!(att > 0.6 && float_att > 0.6, "{att} {float_att}");
-    let err = v["comparison"]["max_u_error_vs_exact_lsb"].as_f64().unwrap();
+    let err = v["comparison"]["max_u_error_vs_exact_lsb"]
+        .as_f64()
+        .unwrap();
     let bound = v["comparison"]["proven_bound_lsb"].as_f64().unwrap();
     assert!(err <= bound && bound <= 0.5, "{err} {bound}");
 }
