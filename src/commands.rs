@@ -439,12 +439,12 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!("simulate {} with the {} controller, {seconds} s at {rate} Hz, disturbance {amplitude} V", spec.name, ctrl.label());
-        for c in 0..m {
+        for (c, a) in att.iter().enumerate() {
             println!(
                 "  output {c}: amplitude off {:.5} mm, on {:.5} mm, attenuation {:.1} %",
                 workpiece::amplitude(&off.y, c, window),
                 workpiece::amplitude(&on.y, c, window),
-                att[c] * 100.0
+                a * 100.0
             );
         }
         println!(

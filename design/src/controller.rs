@@ -48,7 +48,11 @@ pub struct PhiSchedule {
 
 impl PhiSchedule {
     pub fn restart() -> Self {
-        PhiSchedule { phi1: 1.0, phi2: 1.0, samples_on: 0 }
+        PhiSchedule {
+            phi1: 1.0,
+            phi2: 1.0,
+            samples_on: 0,
+        }
     }
 
     pub fn update(&mut self, in_si: bool, rho: f64, alpha: f64, t0_samples: u64) {
@@ -108,7 +112,12 @@ pub fn control_law(d: &Design, xhat: &DVector<f64>, phi1: f64, phi2: f64) -> Law
         hs.push(h_sat);
         fs.push(f_sat);
     }
-    LawOutput { u, in_si, h_saturated: hs, f_saturated: fs }
+    LawOutput {
+        u,
+        in_si,
+        h_saturated: hs,
+        f_saturated: fs,
+    }
 }
 
 /// The float reference controller: the design in f64, stepping once per sample.
@@ -134,7 +143,13 @@ impl FloatController {
             phi,
             enabled: true,
             pending,
-            shown: Status { phi1: 1.0, phi2: 1.0, in_si: false, h_saturated: vec![false; m], f_saturated: vec![false; m] },
+            shown: Status {
+                phi1: 1.0,
+                phi2: 1.0,
+                in_si: false,
+                h_saturated: vec![false; m],
+                f_saturated: vec![false; m],
+            },
         }
     }
 
@@ -144,14 +159,25 @@ impl FloatController {
 }
 
 /// xhat[k+1] = Ao xhat[k] + Bo_u u[k] + Bo_y y[k].
-pub fn observer_update(ao: &Mat, bo_u: &Mat, bo_y: &Mat, xhat: &DVector<f64>, u: &[f64], y: &[f64]) -> DVector<f64> {
+pub fn observer_update(
+    ao: &Mat,
+    bo_u: &Mat,
+    bo_y: &Mat,
+    xhat: &DVector<f64>,
+    u: &[f64],
+    y: &[f64],
+) -> DVector<f64> {
     ao * xhat + bo_u * DVector::from_column_slice(u) + bo_y * DVector::from_column_slice(y)
 }
 
 impl Controller for FloatController {
     fn step(&mut self, y_mm: &[f64]) -> Vec<f64> {
         let d = &self.design;
-        let out = if self.enabled { self.pending.u.clone() } else { vec![0.0; d.m()] };
+        let out = if self.enabled {
+            self.pending.u.clone()
+        } else {
+            vec![0.0; d.m()]
+        };
         self.shown = Status {
             phi1: self.phi.phi1,
             phi2: self.phi.phi2,
@@ -161,7 +187,8 @@ impl Controller for FloatController {
         };
         self.xhat = observer_update(&d.Ao, &d.Bo_u, &d.Bo_y, &self.xhat, &out, y_mm);
         if self.enabled {
-            self.phi.update(self.pending.in_si, d.rho, d.law.alpha, d.t0_samples);
+            self.phi
+                .update(self.pending.in_si, d.rho, d.law.alpha, d.t0_samples);
         } else {
             self.phi = PhiSchedule::restart();
         }

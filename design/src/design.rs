@@ -2,8 +2,9 @@
 
 use crate::error::{DesignError, Result};
 use crate::linalg::{
-    self, block, care, care_terms, complex_rank_margin, eigenvalues, exosystem_discretise, lyapunov,
-    relative_residual, solve_square, term, spectral_abscissa, spectral_radius, sylvester, to_complex, zoh, Mat,
+    self, block, care, care_terms, complex_rank_margin, eigenvalues, exosystem_discretise,
+    lyapunov, relative_residual, solve_square, spectral_abscissa, spectral_radius, sylvester, term,
+    to_complex, zoh, Mat,
 };
 use crate::spec::{matrix, LawSpec, Plant, Spec};
 use nalgebra::{Complex, DMatrix, DVector};
@@ -112,7 +113,10 @@ fn check_stabilisable(a: &Mat, b: &Mat) -> Result<()> {
         m.view_mut((0, n), (n, b.ncols())).copy_from(&to_complex(b));
         let margin = complex_rank_margin(&m.transpose());
         if margin < 1e-10 {
-            return Err(DesignError::NotStabilisable { eigenvalue: eig_text(s), margin });
+            return Err(DesignError::NotStabilisable {
+                eigenvalue: eig_text(s),
+                margin,
+            });
         }
     }
     Ok(())
@@ -125,10 +129,14 @@ fn check_observable(abar: &Mat, cbar: &Mat) -> Result<()> {
         let mut m = DMatrix::<Complex<f64>>::zeros(n + cbar.nrows(), n);
         m.view_mut((0, 0), (n, n))
             .copy_from(&(to_complex(abar) - DMatrix::identity(n, n) * s));
-        m.view_mut((n, 0), (cbar.nrows(), n)).copy_from(&to_complex(cbar));
+        m.view_mut((n, 0), (cbar.nrows(), n))
+            .copy_from(&to_complex(cbar));
         let margin = complex_rank_margin(&m);
         if margin < 1e-10 {
-            return Err(DesignError::NotObservable { eigenvalue: eig_text(s), margin });
+            return Err(DesignError::NotObservable {
+                eigenvalue: eig_text(s),
+                margin,
+            });
         }
     }
     Ok(())
@@ -143,11 +151,18 @@ pub fn regulator_equations(plant: &Plant, omega: &Mat) -> Result<(Mat, Mat)> {
         rosen
             .view_mut((0, 0), (n, n))
             .copy_from(&(to_complex(&plant.A) - DMatrix::identity(n, n) * s));
-        rosen.view_mut((0, n), (n, m)).copy_from(&to_complex(&plant.B));
-        rosen.view_mut((n, 0), (m, n)).copy_from(&to_complex(&plant.C));
+        rosen
+            .view_mut((0, n), (n, m))
+            .copy_from(&to_complex(&plant.B));
+        rosen
+            .view_mut((n, 0), (m, n))
+            .copy_from(&to_complex(&plant.C));
         let margin = complex_rank_margin(&rosen);
         if margin < 1e-10 {
-            return Err(DesignError::TransmissionZero { eigenvalue: eig_text(s), margin });
+            return Err(DesignError::TransmissionZero {
+                eigenvalue: eig_text(s),
+                margin,
+            });
         }
     }
     let ir = Mat::identity(r, r);
@@ -192,10 +207,13 @@ fn psi_residual(plant: &Plant, omega: &Mat, psi: &Mat, lambda: &Mat) -> f64 {
 pub fn invariant_set(acl: &Mat, f: &Mat, f_limit: &[f64]) -> Result<Mat> {
     let n = acl.nrows();
     let x = lyapunov(acl, &Mat::identity(n, n), "the Lyapunov equation of SI")?;
-    let xinv = x.clone().try_inverse().ok_or_else(|| DesignError::Singular {
-        what: "the Lyapunov solution X of SI".into(),
-        detail: "not invertible".into(),
-    })?;
+    let xinv = x
+        .clone()
+        .try_inverse()
+        .ok_or_else(|| DesignError::Singular {
+            what: "the Lyapunov solution X of SI".into(),
+            detail: "not invertible".into(),
+        })?;
     let mut cstar = f64::INFINITY;
     for (i, fl) in f_limit.iter().enumerate() {
         let fi = f.row(i);
@@ -235,7 +253,10 @@ pub fn design(spec: &Spec) -> Result<Design> {
                 "the given matrices do not satisfy {equation}: relative residual {relative:.3e}"
             ));
         }
-        residuals.push(Residual { equation: equation.to_string(), relative });
+        residuals.push(Residual {
+            equation: equation.to_string(),
+            relative,
+        });
     };
 
     let given_phi = given("Phi", &g.Phi)?;
@@ -255,13 +276,21 @@ pub fn design(spec: &Spec) -> Result<Design> {
         reg_given,
     );
     if !reg_given {
-        linalg::check_residual("the regulator equations (3)", regulator_residual(&plant, &omega, &Phi, &Lambda))?;
+        linalg::check_residual(
+            "the regulator equations (3)",
+            regulator_residual(&plant, &omega, &Phi, &Lambda),
+        )?;
     }
 
     let Psi = match given("Psi", &g.Psi)? {
         Some(p) => p,
         None => {
-            let p = sylvester(&(-&plant.A), &omega, &(-(&plant.B * &Lambda)), "equation (4) for Psi")?;
+            let p = sylvester(
+                &(-&plant.A),
+                &omega,
+                &(-(&plant.B * &Lambda)),
+                "equation (4) for Psi",
+            )?;
             linalg::check_residual(
                 "equation (4) for Psi",
                 psi_residual(&plant, &omega, &p, &Lambda),
@@ -279,10 +308,20 @@ pub fn design(spec: &Spec) -> Result<Design> {
     check_stabilisable(&plant.A, &plant.B)?;
     let eps = spec.design.epsilon;
     let gb = &plant.B * plant.B.transpose();
-    let Pi = care(&plant.A, &gb, &(Mat::identity(n, n) * eps), "the state-feedback Riccati equation")?;
+    let Pi = care(
+        &plant.A,
+        &gb,
+        &(Mat::identity(n, n) * eps),
+        "the state-feedback Riccati equation",
+    )?;
     record(
         "Riccati A^T Pi + Pi A - Pi B B^T Pi + eps I = 0",
-        relative_residual(&care_terms(&plant.A, &gb, &(Mat::identity(n, n) * eps), &Pi)),
+        relative_residual(&care_terms(
+            &plant.A,
+            &gb,
+            &(Mat::identity(n, n) * eps),
+            &Pi,
+        )),
         &mut warnings,
         false,
     );
@@ -302,7 +341,10 @@ pub fn design(spec: &Spec) -> Result<Design> {
         return Err(DesignError::UnstableFeedback { abscissa });
     }
 
-    let abar = block(&[&[&plant.A, &(-(&plant.B * &Lambda))], &[&Mat::zeros(r, n), &omega]]);
+    let abar = block(&[
+        &[&plant.A, &(-(&plant.B * &Lambda))],
+        &[&Mat::zeros(r, n), &omega],
+    ]);
     let cbar = block(&[&[&plant.C, &Mat::zeros(m, r)]]);
     let L = match given("L", &g.L)? {
         Some(l) => l,
@@ -313,11 +355,21 @@ pub fn design(spec: &Spec) -> Result<Design> {
                 .observer_process_noise
                 .clone()
                 .unwrap_or_else(|| [vec![1e-4; n], vec![1e-2; r]].concat());
-            let vdiag = spec.design.observer_measurement_noise.clone().unwrap_or_else(|| vec![1e-4; m]);
+            let vdiag = spec
+                .design
+                .observer_measurement_noise
+                .clone()
+                .unwrap_or_else(|| vec![1e-4; m]);
             let w = Mat::from_diagonal(&DVector::from_vec(wdiag));
-            let vinv = Mat::from_diagonal(&DVector::from_vec(vdiag.iter().map(|v| 1.0 / v).collect()));
+            let vinv =
+                Mat::from_diagonal(&DVector::from_vec(vdiag.iter().map(|v| 1.0 / v).collect()));
             let gk = cbar.transpose() * &vinv * &cbar;
-            let s = care(&abar.transpose(), &gk, &w, "the Kalman filter Riccati equation")?;
+            let s = care(
+                &abar.transpose(),
+                &gk,
+                &w,
+                "the Kalman filter Riccati equation",
+            )?;
             record(
                 "Kalman Abar S + S Abar^T - S Cbar^T V^-1 Cbar S + W = 0",
                 relative_residual(&care_terms(&abar.transpose(), &gk, &w, &s)),
@@ -358,7 +410,18 @@ pub fn design(spec: &Spec) -> Result<Design> {
     }
     let (Ad, Bd) = zoh(&plant.A, &plant.B, ts);
     let (_, Pd, S) = exosystem_discretise(&plant.A, &plant.P, &omega, ts);
-    let radii = SampledLoop { ad: &Ad, bd: &Bd, c: &plant.C, ao: &Ao, bo_u: &Bo_u, bo_y: &Bo_y, f: &F, lambda: &Lambda, psi: &Psi }.radii();
+    let radii = SampledLoop {
+        ad: &Ad,
+        bd: &Bd,
+        c: &plant.C,
+        ao: &Ao,
+        bo_u: &Bo_u,
+        bo_y: &Bo_y,
+        f: &F,
+        lambda: &Lambda,
+        psi: &Psi,
+    }
+    .radii();
     for (r, phi1) in radii.iter().zip(["1", "0"]) {
         if *r >= 1.0 {
             warnings.push(format!(
@@ -421,7 +484,8 @@ impl SampledLoop<'_> {
             // u = (1 - phi1) Lambda xihat + F (zhat - phi1 Psi xihat)
             let mut gain = Mat::zeros(m, n + r);
             gain.view_mut((0, 0), (m, n)).copy_from(self.f);
-            gain.view_mut((0, n), (m, r)).copy_from(&(self.lambda * (1.0 - phi1) - self.f * self.psi * *phi1));
+            gain.view_mut((0, n), (m, r))
+                .copy_from(&(self.lambda * (1.0 - phi1) - self.f * self.psi * *phi1));
             let top = block(&[&[self.ad, &(self.bd * &gain)]]);
             let bottom = block(&[&[&(self.bo_y * self.c), &(self.ao + self.bo_u * &gain)]]);
             out[k] = spectral_radius(&block(&[&[&top], &[&bottom]]));
@@ -432,7 +496,9 @@ impl SampledLoop<'_> {
 
 /// Rows of a matrix, for JSON.
 pub fn rows(m: &Mat) -> Vec<Vec<f64>> {
-    (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect()
+    (0..m.nrows())
+        .map(|i| m.row(i).iter().copied().collect())
+        .collect()
 }
 
 impl Design {
@@ -458,7 +524,10 @@ impl Design {
         for (k, m) in self.matrices() {
             obj.insert(k.to_string(), serde_json::json!(rows(m)));
         }
-        obj.insert("residuals".into(), serde_json::to_value(&self.residuals).unwrap_or_default());
+        obj.insert(
+            "residuals".into(),
+            serde_json::to_value(&self.residuals).unwrap_or_default(),
+        );
         obj.insert("warnings".into(), serde_json::json!(self.warnings));
         serde_json::Value::Object(obj)
     }
@@ -487,8 +556,14 @@ impl Design {
     /// Eigenvalues of the closed loops a user wants to see.
     pub fn closed_loop_eigenvalues(&self) -> Vec<(&'static str, Vec<Complex<f64>>)> {
         vec![
-            ("A + B F (state feedback)", eigenvalues(&(&self.plant.A + &self.plant.B * &self.F))),
-            ("Abar + L Cbar (observer error)", eigenvalues(&self.observer_continuous)),
+            (
+                "A + B F (state feedback)",
+                eigenvalues(&(&self.plant.A + &self.plant.B * &self.F)),
+            ),
+            (
+                "Abar + L Cbar (observer error)",
+                eigenvalues(&self.observer_continuous),
+            ),
             ("Ao (discrete observer)", eigenvalues(&self.Ao)),
         ]
     }

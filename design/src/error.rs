@@ -20,7 +20,9 @@ pub enum DesignError {
     NotObservable { eigenvalue: String, margin: f64 },
     #[error("the regulator equations (3) have no solution: the plant has a transmission zero at the disturbance eigenvalue {eigenvalue} ([[A - sI, B], [C, 0]] is singular, rank margin {margin:.2e})")]
     TransmissionZero { eigenvalue: String, margin: f64 },
-    #[error("the discretised observer is unstable: spectral radius of Ao is {radius:.6} (must be < 1)")]
+    #[error(
+        "the discretised observer is unstable: spectral radius of Ao is {radius:.6} (must be < 1)"
+    )]
     UnstableObserver { radius: f64 },
     #[error("simulation stopped: {0}")]
     Simulation(String),

@@ -21,7 +21,7 @@ pub fn term(sign: f64, factors: &[&Mat]) -> Term {
     let mut value = factors[0].clone() * sign;
     let mut scale = fro(factors[0]);
     for f in &factors[1..] {
-        value = value * *f;
+        value *= *f;
         scale *= fro(f);
     }
     (value, scale)
@@ -53,7 +53,10 @@ pub fn eigenvalues(m: &Mat) -> Vec<Complex<f64>> {
 
 /// Largest real part of the eigenvalues (continuous-time stability margin).
 pub fn spectral_abscissa(m: &Mat) -> f64 {
-    eigenvalues(m).iter().map(|e| e.re).fold(f64::NEG_INFINITY, f64::max)
+    eigenvalues(m)
+        .iter()
+        .map(|e| e.re)
+        .fold(f64::NEG_INFINITY, f64::max)
 }
 
 /// Largest eigenvalue modulus (discrete-time stability margin).
@@ -68,7 +71,8 @@ pub fn kron(a: &Mat, b: &Mat) -> Mat {
     let mut k = Mat::zeros(ar * br, ac * bc);
     for i in 0..ar {
         for j in 0..ac {
-            k.view_mut((i * br, j * bc), (br, bc)).copy_from(&(b * a[(i, j)]));
+            k.view_mut((i * br, j * bc), (br, bc))
+                .copy_from(&(b * a[(i, j)]));
         }
     }
     k
@@ -87,7 +91,8 @@ pub fn solve_square(k: &Mat, rhs: &DVector<f64>, what: &str) -> Result<DVector<f
     let svd = k.clone().svd(false, false);
     let smax = svd.singular_values.max();
     let smin = svd.singular_values.min();
-    if !(smin > 1e-13 * smax) {
+    // NaN singular values must fail too, hence the negated form.
+    if smin.is_nan() || smin <= 1e-13 * smax {
         return Err(DesignError::Singular {
             what: what.to_string(),
             detail: format!("smallest singular value {smin:.3e} of {smax:.3e}"),
@@ -142,7 +147,12 @@ pub fn check_residual(what: &str, residual: f64) -> Result<(), DesignError> {
 /// Residual terms of the CARE  A^T X + X A - X G X + Q = 0.
 pub fn care_terms(a: &Mat, g: &Mat, q: &Mat, x: &Mat) -> [Term; 4] {
     let at = a.transpose();
-    [term(1.0, &[&at, x]), term(1.0, &[x, a]), term(-1.0, &[x, g, x]), term(1.0, &[q])]
+    [
+        term(1.0, &[&at, x]),
+        term(1.0, &[x, a]),
+        term(-1.0, &[x, g, x]),
+        term(1.0, &[q]),
+    ]
 }
 
 /// Stabilising solution of the continuous algebraic Riccati equation A^T X + X A - X G X + Q = 0
@@ -166,10 +176,9 @@ pub fn care(a: &Mat, g: &Mat, q: &Mat, what: &str) -> Result<Mat, DesignError> {
     let mut converged = false;
     let mut last_change = f64::INFINITY;
     for _ in 0..100 {
-        let zinv = z
-            .clone()
-            .try_inverse()
-            .ok_or_else(|| no_solution("the Hamiltonian has an eigenvalue on the imaginary axis".into()))?;
+        let zinv = z.clone().try_inverse().ok_or_else(|| {
+            no_solution("the Hamiltonian has an eigenvalue on the imaginary axis".into())
+        })?;
         let det = z.clone().lu().determinant().abs();
         let c = if det.is_finite() && det > 0.0 {
             det.powf(1.0 / (2.0 * n as f64))
@@ -192,7 +201,8 @@ pub fn care(a: &Mat, g: &Mat, q: &Mat, what: &str) -> Result<Mat, DesignError> {
     }
     if !converged {
         return Err(no_solution(
-            "the matrix sign iteration did not converge (eigenvalues near the imaginary axis)".into(),
+            "the matrix sign iteration did not converge (eigenvalues near the imaginary axis)"
+                .into(),
         ));
     }
     // (sign(H) + I) [I; X] = 0  =>  [W12; W22 + I] X = -[W11 + I; W21]
@@ -202,9 +212,11 @@ pub fn care(a: &Mat, g: &Mat, q: &Mat, what: &str) -> Result<Mat, DesignError> {
     let w22 = z.view((n, n), (n, n)).into_owned();
     let mut lhs = Mat::zeros(2 * n, n);
     lhs.view_mut((0, 0), (n, n)).copy_from(&w12);
-    lhs.view_mut((n, 0), (n, n)).copy_from(&(w22 + Mat::identity(n, n)));
+    lhs.view_mut((n, 0), (n, n))
+        .copy_from(&(w22 + Mat::identity(n, n)));
     let mut rhs = Mat::zeros(2 * n, n);
-    rhs.view_mut((0, 0), (n, n)).copy_from(&(-(w11 + Mat::identity(n, n))));
+    rhs.view_mut((0, 0), (n, n))
+        .copy_from(&(-(w11 + Mat::identity(n, n))));
     rhs.view_mut((n, 0), (n, n)).copy_from(&(-w21));
     let svd = lhs.svd(true, true);
     if svd.singular_values.min() < 1e-12 * svd.singular_values.max() {
@@ -219,17 +231,23 @@ pub fn care(a: &Mat, g: &Mat, q: &Mat, what: &str) -> Result<Mat, DesignError> {
     // Newton refinement in correction form: (A - G X)^T dX + dX (A - G X) + R(X) = 0, X += dX.
     // Solving for the correction (not for X itself) keeps the accuracy limited by the residual
     // evaluation rather than by the conditioning of the Lyapunov solve.
-    let residual_of = |x: &Mat| -> Mat { care_terms(a, g, q, x).iter().fold(Mat::zeros(n, n), |acc, t| acc + &t.0) };
+    let residual_of = |x: &Mat| -> Mat {
+        care_terms(a, g, q, x)
+            .iter()
+            .fold(Mat::zeros(n, n), |acc, t| acc + &t.0)
+    };
     let mut best = relative_residual(&care_terms(a, g, q, &x));
     for _ in 0..8 {
         let ak = a - g * &x;
         if spectral_abscissa(&ak) >= 0.0 {
-            return Err(no_solution("the computed solution is not stabilising".into()));
+            return Err(no_solution(
+                "the computed solution is not stabilising".into(),
+            ));
         }
         let dx = lyapunov_unchecked(&ak, &residual_of(&x), what)?;
         let next = &x + dx;
         let res = relative_residual(&care_terms(a, g, q, &next));
-        if !(res < best) {
+        if res.is_nan() || res >= best {
             break;
         }
         best = res;
@@ -335,7 +353,10 @@ mod tests {
         let a = Mat::from_row_slice(2, 2, &[1.0, 0.0, 0.0, -1.0]);
         let b = Mat::from_row_slice(2, 1, &[0.0, 1.0]);
         let err = care(&a, &(&b * b.transpose()), &Mat::identity(2, 2), "Riccati").unwrap_err();
-        assert!(matches!(err, DesignError::NoStabilisingSolution { .. }), "{err}");
+        assert!(
+            matches!(err, DesignError::NoStabilisingSolution { .. }),
+            "{err}"
+        );
     }
 
     #[test]

@@ -396,7 +396,12 @@ fn field(name: &str, reason: impl Into<String>) -> DesignError {
 }
 
 /// A matrix from rows, checked for shape and finiteness.
-pub fn matrix(name: &str, rows: &Rows, want_rows: Option<usize>, want_cols: Option<usize>) -> Result<Mat> {
+pub fn matrix(
+    name: &str,
+    rows: &Rows,
+    want_rows: Option<usize>,
+    want_cols: Option<usize>,
+) -> Result<Mat> {
     if rows.is_empty() {
         return Err(field(name, "the matrix is empty"));
     }
@@ -412,12 +417,18 @@ pub fn matrix(name: &str, rows: &Rows, want_rows: Option<usize>, want_cols: Opti
             ));
         }
         if let Some(j) = row.iter().position(|v| !v.is_finite()) {
-            return Err(field(name, format!("entry [{i}][{j}] is not a finite number")));
+            return Err(field(
+                name,
+                format!("entry [{i}][{j}] is not a finite number"),
+            ));
         }
     }
     if let Some(r) = want_rows {
         if rows.len() != r {
-            return Err(field(name, format!("expected {r} rows, got {}", rows.len())));
+            return Err(field(
+                name,
+                format!("expected {r} rows, got {}", rows.len()),
+            ));
         }
     }
     if let Some(c) = want_cols {
@@ -438,13 +449,19 @@ fn positive(name: &str, v: f64) -> Result<()> {
 
 fn vector_of_len(name: &str, v: &[f64], len: usize, strictly_positive: bool) -> Result<()> {
     if v.len() != len {
-        return Err(field(name, format!("expected {len} entries, got {}", v.len())));
+        return Err(field(
+            name,
+            format!("expected {len} entries, got {}", v.len()),
+        ));
     }
     for (i, x) in v.iter().enumerate() {
         if !x.is_finite() || (strictly_positive && *x <= 0.0) {
             return Err(field(
                 name,
-                format!("entry {i} must be a finite number{}, got {x}", if strictly_positive { " > 0" } else { "" }),
+                format!(
+                    "entry {i} must be a finite number{}, got {x}",
+                    if strictly_positive { " > 0" } else { "" }
+                ),
             ));
         }
     }
@@ -496,7 +513,10 @@ impl Spec {
         let a = matrix("plant.A", &p.A, None, None)?;
         let n = a.nrows();
         if a.ncols() != n {
-            return Err(field("plant.A", format!("must be square, got {n}x{}", a.ncols())));
+            return Err(field(
+                "plant.A",
+                format!("must be square, got {n}x{}", a.ncols()),
+            ));
         }
         let b = matrix("plant.B", &p.B, Some(n), None)?;
         let m = b.ncols();
@@ -511,16 +531,28 @@ impl Spec {
             ));
         }
         let r = self.r();
-        let pm = matrix("plant.P", &p.P, Some(n), Some(r))
-            .map_err(|e| annotate_r(e, r))?;
+        let pm = matrix("plant.P", &p.P, Some(n), Some(r)).map_err(|e| annotate_r(e, r))?;
         let q = matrix("plant.Q", &p.Q, Some(m), Some(r)).map_err(|e| annotate_r(e, r))?;
-        Ok(Plant { A: a, B: b, C: c, P: pm, Q: q })
+        Ok(Plant {
+            A: a,
+            B: b,
+            C: c,
+            P: pm,
+            Q: q,
+        })
     }
 
     pub fn validate(&self) -> Result<()> {
         if self.name.is_empty()
-            || !self.name.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
-            || !self.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+            || !self
+                .name
+                .chars()
+                .next()
+                .is_some_and(|c| c.is_ascii_alphabetic())
+            || !self
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
         {
             return Err(field(
                 "name",
@@ -531,11 +563,17 @@ impl Spec {
         let plant = self.plant()?;
         let (n, m, r) = (plant.n(), plant.m(), plant.r());
         if self.disturbance.frequencies_hz.is_empty() && !self.disturbance.bias {
-            return Err(field("disturbance.frequencies_hz", "no disturbance: give at least one frequency or bias = true"));
+            return Err(field(
+                "disturbance.frequencies_hz",
+                "no disturbance: give at least one frequency or bias = true",
+            ));
         }
         for (i, f) in self.disturbance.frequencies_hz.iter().enumerate() {
             if !(f.is_finite() && *f > 0.0) {
-                return Err(field("disturbance.frequencies_hz", format!("entry {i} must be a frequency > 0 Hz, got {f}")));
+                return Err(field(
+                    "disturbance.frequencies_hz",
+                    format!("entry {i} must be a frequency > 0 Hz, got {f}"),
+                ));
             }
         }
         let d = &self.design;
@@ -565,12 +603,18 @@ impl Spec {
         vector_of_len("law.h_limit", &l.h_limit, m, true)?;
         vector_of_len("law.f_limit", &l.f_limit, m, true)?;
         if !(l.alpha > 0.0 && l.alpha < 1.0) {
-            return Err(field("law.alpha", format!("must lie in (0, 1), got {}", l.alpha)));
+            return Err(field(
+                "law.alpha",
+                format!("must lie in (0, 1), got {}", l.alpha),
+            ));
         }
         positive("law.gamma", l.gamma)?;
         positive("law.sample_period", l.sample_period)?;
         if !(l.t0.is_finite() && l.t0 >= 0.0) {
-            return Err(field("law.t0", format!("must be a time >= 0, got {}", l.t0)));
+            return Err(field(
+                "law.t0",
+                format!("must be a time >= 0, got {}", l.t0),
+            ));
         }
         let io = &self.io;
         for (name, bits) in [("io.adc_bits", io.adc_bits), ("io.dac_bits", io.dac_bits)] {
@@ -582,12 +626,18 @@ impl Spec {
         positive("io.dac_full_scale_v", io.dac_full_scale_v)?;
         positive("io.sensor_v_per_mm", io.sensor_v_per_mm)?;
         if !(io.dac_offset_v.is_finite() && io.dac_offset_v.abs() < io.dac_full_scale_v) {
-            return Err(field("io.dac_offset_v", "must be finite and inside the DAC range"));
+            return Err(field(
+                "io.dac_offset_v",
+                "must be finite and inside the DAC range",
+            ));
         }
         let hw = &self.hardware;
         positive("hardware.clock_hz", hw.clock_hz)?;
         if hw.multipliers == Multipliers::Count(0) {
-            return Err(field("hardware.multipliers", "must be at least 1 (or \"all\")"));
+            return Err(field(
+                "hardware.multipliers",
+                "must be at least 1 (or \"all\")",
+            ));
         }
         for (name, bits) in [
             ("hardware.multiplier_a_bits", hw.multiplier_a_bits),
@@ -598,13 +648,22 @@ impl Spec {
             }
         }
         if !(1..=8).contains(&hw.multiplier_latency) {
-            return Err(field("hardware.multiplier_latency", format!("must be between 1 and 8, got {}", hw.multiplier_latency)));
+            return Err(field(
+                "hardware.multiplier_latency",
+                format!("must be between 1 and 8, got {}", hw.multiplier_latency),
+            ));
         }
         positive("hardware.output_error_lsb", hw.output_error_lsb)?;
-        positive("hardware.coefficient_eig_tolerance", hw.coefficient_eig_tolerance)?;
+        positive(
+            "hardware.coefficient_eig_tolerance",
+            hw.coefficient_eig_tolerance,
+        )?;
         let wp = &self.workpiece;
         if !(wp.amplitude.is_finite() && wp.amplitude >= 0.0) {
-            return Err(field("workpiece.amplitude", format!("must be >= 0, got {}", wp.amplitude)));
+            return Err(field(
+                "workpiece.amplitude",
+                format!("must be >= 0, got {}", wp.amplitude),
+            ));
         }
         for (i, c) in wp.clicks.iter().enumerate() {
             vector_of_len(&format!("workpiece.clicks[{i}].state"), &c.state, n, false)?;

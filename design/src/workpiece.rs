@@ -30,8 +30,18 @@ impl Workpiece {
         let plant = spec.plant()?;
         let (a, b) = match &spec.workpiece.mismatch {
             Some(mm) => (
-                matrix("workpiece.mismatch.A", &mm.A, Some(plant.n()), Some(plant.n()))?,
-                matrix("workpiece.mismatch.B", &mm.B, Some(plant.n()), Some(plant.m()))?,
+                matrix(
+                    "workpiece.mismatch.A",
+                    &mm.A,
+                    Some(plant.n()),
+                    Some(plant.n()),
+                )?,
+                matrix(
+                    "workpiece.mismatch.B",
+                    &mm.B,
+                    Some(plant.n()),
+                    Some(plant.m()),
+                )?,
             ),
             None => (plant.A.clone(), plant.B.clone()),
         };
@@ -52,8 +62,18 @@ impl Workpiece {
             q: plant.Q.clone(),
             x: DVector::zeros(plant.n()),
             xi,
-            clicks: spec.workpiece.clicks.iter().map(|c| (at(c.at_s), DVector::from_vec(c.state.clone()))).collect(),
-            offsets: spec.workpiece.offsets.iter().map(|o| (at(o.at_s), DVector::from_vec(o.mm.clone()))).collect(),
+            clicks: spec
+                .workpiece
+                .clicks
+                .iter()
+                .map(|c| (at(c.at_s), DVector::from_vec(c.state.clone())))
+                .collect(),
+            offsets: spec
+                .workpiece
+                .offsets
+                .iter()
+                .map(|o| (at(o.at_s), DVector::from_vec(o.mm.clone())))
+                .collect(),
             offset: DVector::zeros(plant.m()),
             k: 0,
         })
@@ -95,7 +115,12 @@ pub struct Run {
 }
 
 /// Runs `samples` samples; with `controller` None the loop is open (u = 0).
-pub fn run(spec: &Spec, amplitude: f64, samples: usize, mut controller: Option<&mut dyn Controller>) -> Result<Run> {
+pub fn run(
+    spec: &Spec,
+    amplitude: f64,
+    samples: usize,
+    mut controller: Option<&mut dyn Controller>,
+) -> Result<Run> {
     let mut wp = Workpiece::new(spec, amplitude)?;
     let m = spec.plant()?.m();
     let mut ys = Vec::with_capacity(samples);
@@ -107,7 +132,11 @@ pub fn run(spec: &Spec, amplitude: f64, samples: usize, mut controller: Option<&
             Some(c) => {
                 let u = c.step(&y);
                 if let Some(fault) = c.fault() {
-                    return Err(crate::DesignError::Simulation(format!("{} controller at sample {}: {fault}", c.label(), ys.len())));
+                    return Err(crate::DesignError::Simulation(format!(
+                        "{} controller at sample {}: {fault}",
+                        c.label(),
+                        ys.len()
+                    )));
                 }
                 let st = c.status();
                 phi1 = st.phi1;
@@ -121,7 +150,13 @@ pub fn run(spec: &Spec, amplitude: f64, samples: usize, mut controller: Option<&
         ys.push(y);
         us.push(u);
     }
-    Ok(Run { y: ys, u: us, phi1, phi2, max_abs_u })
+    Ok(Run {
+        y: ys,
+        u: us,
+        phi1,
+        phi2,
+        max_abs_u,
+    })
 }
 
 /// sqrt(2) times the standard deviation of output `channel` over the last `window` samples.
@@ -129,7 +164,11 @@ pub fn amplitude(y: &[Vec<f64>], channel: usize, window: usize) -> f64 {
     let tail = &y[y.len().saturating_sub(window)..];
     let n = tail.len() as f64;
     let mean = tail.iter().map(|v| v[channel]).sum::<f64>() / n;
-    let var = tail.iter().map(|v| (v[channel] - mean).powi(2)).sum::<f64>() / n;
+    let var = tail
+        .iter()
+        .map(|v| (v[channel] - mean).powi(2))
+        .sum::<f64>()
+        / n;
     (2.0 * var).sqrt()
 }
 

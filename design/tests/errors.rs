@@ -39,7 +39,10 @@ fn unknown_field_and_bad_value() {
 
 #[test]
 fn not_stabilisable() {
-    let text = with("A = [[-0.0224, 0.0479], [-0.0174, -0.0937]]", "A = [[0.01, 0.0], [0.0, -0.0937]]");
+    let text = with(
+        "A = [[-0.0224, 0.0479], [-0.0174, -0.0937]]",
+        "A = [[0.01, 0.0], [0.0, -0.0937]]",
+    );
     let text = text.replacen("B = [[5.9012], [-1.7342]]", "B = [[0.0], [-1.7342]]", 1);
     insta::assert_snapshot!(error_of(&text), @"(A, B) is not stabilisable: the mode at 0.010000 cannot be moved by the input (PBH rank margin 0.00e0)");
 }
@@ -47,10 +50,16 @@ fn not_stabilisable() {
 #[test]
 fn not_observable() {
     // x1 is decoupled from y: the regulator equations are solvable, the observer is not.
-    let text = with("A = [[-0.0224, 0.0479], [-0.0174, -0.0937]]", "A = [[-0.1, 0.0], [0.0, -0.2]]");
+    let text = with(
+        "A = [[-0.0224, 0.0479], [-0.0174, -0.0937]]",
+        "A = [[-0.1, 0.0], [0.0, -0.2]]",
+    );
     let text = text.replacen("C = [[0.1241, 0.4240]]", "C = [[0.0, 0.4240]]", 1);
     let e = error_of(&text);
-    assert!(e.starts_with("(Abar, Cbar) is not observable: the mode at -0.100000 is invisible in y"), "{e}");
+    assert!(
+        e.starts_with("(Abar, Cbar) is not observable: the mode at -0.100000 is invisible in y"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -71,8 +80,13 @@ fn riccati_without_stabilising_solution() {
     use avc_design::linalg::{care, Mat};
     let a = Mat::from_row_slice(2, 2, &[0.0, 1.0, -1.0, 0.0]);
     let g = Mat::zeros(2, 2);
-    let e = care(&a, &g, &Mat::identity(2, 2), "the test Riccati equation").unwrap_err().to_string();
-    assert!(e.starts_with("the test Riccati equation has no stabilising solution"), "{e}");
+    let e = care(&a, &g, &Mat::identity(2, 2), "the test Riccati equation")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("the test Riccati equation has no stabilising solution"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -59,7 +59,10 @@ sample_period = {ts}
 #[test]
 fn golden_cases_match_scipy() {
     let mut cases = 0;
-    let mut entries: Vec<_> = std::fs::read_dir(golden_dir()).expect("golden dir").flatten().collect();
+    let mut entries: Vec<_> = std::fs::read_dir(golden_dir())
+        .expect("golden dir")
+        .flatten()
+        .collect();
     entries.sort_by_key(|e| e.path());
     for entry in entries {
         let text = std::fs::read_to_string(entry.path()).expect("read");
@@ -68,7 +71,9 @@ fn golden_cases_match_scipy() {
         let d = design(&spec).unwrap_or_else(|e| panic!("{}: {e}", entry.path().display()));
         let expected = &case["expected"];
         for (key, m) in d.matrices() {
-            let rows = expected[key].as_array().unwrap_or_else(|| panic!("{key} missing"));
+            let rows = expected[key]
+                .as_array()
+                .unwrap_or_else(|| panic!("{key} missing"));
             assert_eq!(rows.len(), m.nrows(), "{key} rows");
             let mut diff = 0.0f64;
             let mut scale = 0.0f64;
@@ -82,11 +87,18 @@ fn golden_cases_match_scipy() {
                 }
             }
             let rel = diff / scale.max(f64::MIN_POSITIVE);
-            assert!(rel <= 1e-8, "{}: {key} relative error {rel:.3e}", entry.path().display());
+            assert!(
+                rel <= 1e-8,
+                "{}: {key} relative error {rel:.3e}",
+                entry.path().display()
+            );
         }
         let eig = avc_design::linalg::spectral_abscissa(&d.observer_continuous);
         let want = expected["observer_eigs_real"].as_f64().expect("eigs");
-        assert!((eig - want).abs() <= 1e-8 * want.abs(), "observer abscissa {eig} vs {want}");
+        assert!(
+            (eig - want).abs() <= 1e-8 * want.abs(),
+            "observer abscissa {eig} vs {want}"
+        );
         cases += 1;
     }
     assert_eq!(cases, 8, "all eight golden cases ran");

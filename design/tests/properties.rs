@@ -8,7 +8,9 @@ use proptest::prelude::*;
 const TOL: f64 = 1e-9;
 
 fn rows(m: &Mat) -> Vec<Vec<f64>> {
-    (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect()
+    (0..m.nrows())
+        .map(|i| m.row(i).iter().copied().collect())
+        .collect()
 }
 
 /// A random spec: A = -damping I + coupling, so (A, B) is stabilisable; two frequencies.
@@ -25,8 +27,18 @@ fn random_spec(n: usize, m: usize, vals: &[f64]) -> Spec {
     let q = Mat::from_fn(m, 4, |_, _| next(0.5));
     let mut spec = Spec::default_spec();
     spec.name = "random".into();
-    spec.plant = PlantSpec { time_unit_s: 1e-3, A: rows(&a), B: rows(&b), C: rows(&c), P: rows(&p), Q: rows(&q) };
-    spec.disturbance = DisturbanceSpec { frequencies_hz: vec![9.0, 23.0], bias: false };
+    spec.plant = PlantSpec {
+        time_unit_s: 1e-3,
+        A: rows(&a),
+        B: rows(&b),
+        C: rows(&c),
+        P: rows(&p),
+        Q: rows(&q),
+    };
+    spec.disturbance = DisturbanceSpec {
+        frequencies_hz: vec![9.0, 23.0],
+        bias: false,
+    };
     spec.design.observer_process_noise = None;
     spec.design.observer_measurement_noise = None;
     spec.design.epsilon = 0.01;
@@ -38,11 +50,20 @@ fn random_spec(n: usize, m: usize, vals: &[f64]) -> Spec {
 fn check_identities(d: &Design, eps: f64) {
     let pl = &d.plant;
     let (n, r) = (d.n(), d.r());
-    let reg = relative_residual(&[term(1.0, &[&d.Phi, &d.Omega]), term(-1.0, &[&pl.A, &d.Phi]), term(-1.0, &[&pl.B, &d.Lambda]), term(-1.0, &[&pl.P])]);
+    let reg = relative_residual(&[
+        term(1.0, &[&d.Phi, &d.Omega]),
+        term(-1.0, &[&pl.A, &d.Phi]),
+        term(-1.0, &[&pl.B, &d.Lambda]),
+        term(-1.0, &[&pl.P]),
+    ]);
     assert!(reg < TOL, "(3) residual {reg}");
     let out = relative_residual(&[term(1.0, &[&pl.C, &d.Phi]), term(1.0, &[&pl.Q])]);
     assert!(out < TOL, "(3) output residual {out}");
-    let psi = relative_residual(&[term(-1.0, &[&pl.A, &d.Psi]), term(1.0, &[&d.Psi, &d.Omega]), term(1.0, &[&pl.B, &d.Lambda])]);
+    let psi = relative_residual(&[
+        term(-1.0, &[&pl.A, &d.Psi]),
+        term(1.0, &[&d.Psi, &d.Omega]),
+        term(1.0, &[&pl.B, &d.Lambda]),
+    ]);
     assert!(psi < TOL, "(4) residual {psi}");
     let g = &pl.B * pl.B.transpose();
     let ric = relative_residual(&care_terms(&pl.A, &g, &(Mat::identity(n, n) * eps), &d.Pi));
@@ -51,10 +72,17 @@ fn check_identities(d: &Design, eps: f64) {
     let acl = &pl.A + &pl.B * &d.F;
     let x = lyapunov(&acl, &Mat::identity(n, n), "check").unwrap();
     let ratio = (&x).norm() / d.X_I.norm();
-    let lyap = relative_residual(&[term(1.0, &[&acl.transpose(), &d.X_I]), term(1.0, &[&d.X_I, &acl]), term(1.0 / ratio, &[&Mat::identity(n, n)])]);
+    let lyap = relative_residual(&[
+        term(1.0, &[&acl.transpose(), &d.X_I]),
+        term(1.0, &[&d.X_I, &acl]),
+        term(1.0 / ratio, &[&Mat::identity(n, n)]),
+    ]);
     assert!(lyap < TOL, "SI Lyapunov residual {lyap}");
     // ZOH: Ao is exp of the error dynamics; log-free check: Ao commutes with the generator.
-    let comm = relative_residual(&[term(1.0, &[&d.Ao, &d.observer_continuous]), term(-1.0, &[&d.observer_continuous, &d.Ao])]);
+    let comm = relative_residual(&[
+        term(1.0, &[&d.Ao, &d.observer_continuous]),
+        term(-1.0, &[&d.observer_continuous, &d.Ao]),
+    ]);
     assert!(comm < TOL, "Ao commutation residual {comm}");
     assert!(avc_design::linalg::spectral_radius(&d.Ao) < 1.0);
     for r in &d.residuals {
@@ -95,7 +123,10 @@ fn paper_riccati_reproduces_printed_pi_and_f() {
 fn regulator_solution_of_the_paper_plant() {
     let d = design(&Spec::default_spec()).unwrap();
     let round4 = |v: f64| (v * 1e4).round() / 1e4;
-    assert_eq!((round4(d.Lambda[(0, 0)]), round4(d.Lambda[(0, 1)])), (1.3506, -1.2444));
+    assert_eq!(
+        (round4(d.Lambda[(0, 0)]), round4(d.Lambda[(0, 1)])),
+        (1.3506, -1.2444)
+    );
 }
 
 #[test]

@@ -27,7 +27,13 @@ pub struct ExactReference {
 
 impl ExactReference {
     pub fn new(plan: &Plan) -> Self {
-        let mut e = ExactReference { plan: plan.clone(), xhat: vec![0.0; plan.n + plan.r], phi1: 1.0, phi2: 1.0, pending_u: vec![0.0; plan.m] };
+        let mut e = ExactReference {
+            plan: plan.clone(),
+            xhat: vec![0.0; plan.n + plan.r],
+            phi1: 1.0,
+            phi2: 1.0,
+            pending_u: vec![0.0; plan.m],
+        };
         e.pending_u = e.law();
         e
     }
@@ -99,7 +105,11 @@ impl ExactReference {
 
 /// Runs the fixed model and the exact reference side by side on `adc` (one Vec per sample) and
 /// returns the largest |u_fixed - u_exact| in DAC LSB over the samples.
-pub fn largest_error(model: &mut FixedModel, adc: &[Vec<i64>], enabled: bool) -> Result<f64, crate::ModelError> {
+pub fn largest_error(
+    model: &mut FixedModel,
+    adc: &[Vec<i64>],
+    enabled: bool,
+) -> Result<f64, crate::ModelError> {
     let mut exact = ExactReference::new(model.plan());
     let offset = model.plan().dac_offset_code;
     let mut worst: f64 = 0.0;

@@ -5,6 +5,9 @@
 //! mistakes, so it shares none of its datapath description. Every narrowing is range-checked
 //! against the planned format; an overflow is an error (a range proof was wrong), never a wrap.
 
+// Index loops mirror the equations' subscripts (xhat_i = sum_j ao_ij xhat_j), which is the point of this crate.
+#![allow(clippy::needless_range_loop)]
+
 pub mod exact;
 
 use avc_design::controller::{Controller, Status};
@@ -16,13 +19,22 @@ use thiserror::Error;
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum ModelError {
     #[error("overflow: {signal} = {value:.6e} does not fit its format {format}")]
-    Overflow { signal: String, value: f64, format: Format },
+    Overflow {
+        signal: String,
+        value: f64,
+        format: Format,
+    },
     #[error("arithmetic overflow of the 128-bit model accumulator in {signal}")]
     Accumulator { signal: String },
     #[error("expected {expected} ADC codes per sample, got {got}")]
     Channels { expected: usize, got: usize },
     #[error("ADC code {code} of channel {channel} is outside [{min}, {max}]")]
-    AdcRange { channel: usize, code: i64, min: i64, max: i64 },
+    AdcRange {
+        channel: usize,
+        code: i64,
+        min: i64,
+        max: i64,
+    },
 }
 
 /// A word in flight: exact integer and its fraction-bit count.
@@ -45,12 +57,17 @@ impl Word {
 }
 
 fn acc_err(signal: &str) -> ModelError {
-    ModelError::Accumulator { signal: signal.to_string() }
+    ModelError::Accumulator {
+        signal: signal.to_string(),
+    }
 }
 
 /// Exact product.
 pub fn mul(a: Word, b: Word, signal: &str) -> Result<Word, ModelError> {
-    Ok(Word::new(a.raw.checked_mul(b.raw).ok_or_else(|| acc_err(signal))?, a.frac + b.frac))
+    Ok(Word::new(
+        a.raw.checked_mul(b.raw).ok_or_else(|| acc_err(signal))?,
+        a.frac + b.frac,
+    ))
 }
 
 /// Exact sum: every term shifted to the largest fraction count.
@@ -59,7 +76,10 @@ pub fn sum(terms: &[Word], signal: &str) -> Result<Word, ModelError> {
     let mut acc: i128 = 0;
     for t in terms {
         let shift = (frac - t.frac) as u32;
-        let aligned = t.raw.checked_mul(1i128.checked_shl(shift).ok_or_else(|| acc_err(signal))?).ok_or_else(|| acc_err(signal))?;
+        let aligned = t
+            .raw
+            .checked_mul(1i128.checked_shl(shift).ok_or_else(|| acc_err(signal))?)
+            .ok_or_else(|| acc_err(signal))?;
         acc = acc.checked_add(aligned).ok_or_else(|| acc_err(signal))?;
     }
     Ok(Word::new(acc, frac))
@@ -69,7 +89,11 @@ pub fn sum(terms: &[Word], signal: &str) -> Result<Word, ModelError> {
 pub fn narrow(w: Word, format: Format, signal: &str) -> Result<Word, ModelError> {
     let raw = round_half_up(w.raw, w.frac, format.frac());
     if !format.contains(raw) {
-        return Err(ModelError::Overflow { signal: signal.to_string(), value: w.to_f64(), format });
+        return Err(ModelError::Overflow {
+            signal: signal.to_string(),
+            value: w.to_f64(),
+            format,
+        });
     }
     Ok(Word::new(raw, format.frac()))
 }
@@ -128,8 +152,21 @@ impl FixedModel {
             phi1: 0,
             phi2: 0,
             counter: 0,
-            pending: Pending { dac: Vec::new(), in_si: true, h_saturated: Vec::new(), f_saturated: Vec::new(), u: Vec::new() },
-            shown: CodeOutput { dac: Vec::new(), phi1: 0, phi2: 0, in_si: true, h_saturated: Vec::new(), f_saturated: Vec::new() },
+            pending: Pending {
+                dac: Vec::new(),
+                in_si: true,
+                h_saturated: Vec::new(),
+                f_saturated: Vec::new(),
+                u: Vec::new(),
+            },
+            shown: CodeOutput {
+                dac: Vec::new(),
+                phi1: 0,
+                phi2: 0,
+                in_si: true,
+                h_saturated: Vec::new(),
+                f_saturated: Vec::new(),
+            },
             shown_u: Vec::new(),
             enabled: true,
             decay: (false, false),
@@ -186,15 +223,27 @@ impl FixedModel {
     pub fn step_codes(&mut self, adc: &[i64], enable: bool) -> Result<CodeOutput, ModelError> {
         let p = &self.plan;
         if adc.len() != p.m {
-            return Err(ModelError::Channels { expected: p.m, got: adc.len() });
+            return Err(ModelError::Channels {
+                expected: p.m,
+                got: adc.len(),
+            });
         }
         for (c, &code) in adc.iter().enumerate() {
             if code < p.adc_min || code > p.adc_max {
-                return Err(ModelError::AdcRange { channel: c, code, min: p.adc_min, max: p.adc_max });
+                return Err(ModelError::AdcRange {
+                    channel: c,
+                    code,
+                    min: p.adc_min,
+                    max: p.adc_max,
+                });
             }
         }
         let one = p.phi_one() as i128;
-        let dac: Vec<i64> = if enable { self.pending.dac.clone() } else { vec![p.dac_offset_code; p.m] };
+        let dac: Vec<i64> = if enable {
+            self.pending.dac.clone()
+        } else {
+            vec![p.dac_offset_code; p.m]
+        };
         let shown = CodeOutput {
             dac: dac.clone(),
             phi1: self.phi1 as i64,
@@ -203,8 +252,15 @@ impl FixedModel {
             h_saturated: self.pending.h_saturated.clone(),
             f_saturated: self.pending.f_saturated.clone(),
         };
-        self.shown_u = if enable { self.pending.u.clone() } else { vec![Word::new(0, p.u[0].format.frac()); p.m] };
-        let u_applied: Vec<i128> = dac.iter().map(|d| (*d - p.dac_offset_code) as i128).collect();
+        self.shown_u = if enable {
+            self.pending.u.clone()
+        } else {
+            vec![Word::new(0, p.u[0].format.frac()); p.m]
+        };
+        let u_applied: Vec<i128> = dac
+            .iter()
+            .map(|d| (*d - p.dac_offset_code) as i128)
+            .collect();
         self.xhat = observer_update(p, &self.xhat, &u_applied, adc)?;
         self.decay = (false, false);
         if !enable {
@@ -216,10 +272,20 @@ impl FixedModel {
                 self.decay.0 = true;
                 let rho = Word::of_coef(&p.rho);
                 let fphi = p.phi.format.frac();
-                self.phi1 = narrow(mul(Word::new(self.phi1, fphi), rho, "phi1")?, p.phi.format, "phi1")?.raw;
+                self.phi1 = narrow(
+                    mul(Word::new(self.phi1, fphi), rho, "phi1")?,
+                    p.phi.format,
+                    "phi1",
+                )?
+                .raw;
                 if self.phi2 > p.alpha_raw as i128 {
                     self.decay.1 = true;
-                    self.phi2 = narrow(mul(Word::new(self.phi2, fphi), rho, "phi2")?, p.phi.format, "phi2")?.raw;
+                    self.phi2 = narrow(
+                        mul(Word::new(self.phi2, fphi), rho, "phi2")?,
+                        p.phi.format,
+                        "phi2",
+                    )?
+                    .raw;
                 }
             }
             self.counter = (self.counter + 1).min(p.t0_samples);
@@ -244,20 +310,37 @@ impl FixedModel {
 }
 
 /// xhat_i <- narrow( sum_j ao[i][j] xhat_j + sum_c bo_u[i][c] u_c + sum_c bo_y[i][c] y_c ).
-fn observer_update(p: &Plan, xhat: &[i128], u_applied: &[i128], adc: &[i64]) -> Result<Vec<i128>, ModelError> {
+fn observer_update(
+    p: &Plan,
+    xhat: &[i128],
+    u_applied: &[i128],
+    adc: &[i64],
+) -> Result<Vec<i128>, ModelError> {
     let nx = p.n + p.r;
     let mut next = Vec::with_capacity(nx);
     for i in 0..nx {
         let name = format!("xhat[{i}]");
         let mut terms = Vec::with_capacity(nx + 2 * p.m);
         for j in 0..nx {
-            terms.push(mul(Word::of_coef(&p.ao[i][j]), Word::new(xhat[j], p.xhat[j].format.frac()), &name)?);
+            terms.push(mul(
+                Word::of_coef(&p.ao[i][j]),
+                Word::new(xhat[j], p.xhat[j].format.frac()),
+                &name,
+            )?);
         }
         for c in 0..p.m {
-            terms.push(mul(Word::of_coef(&p.bo_u[i][c]), Word::new(u_applied[c], 0), &name)?);
+            terms.push(mul(
+                Word::of_coef(&p.bo_u[i][c]),
+                Word::new(u_applied[c], 0),
+                &name,
+            )?);
         }
         for c in 0..p.m {
-            terms.push(mul(Word::of_coef(&p.bo_y[i][c]), Word::new(adc[c] as i128, 0), &name)?);
+            terms.push(mul(
+                Word::of_coef(&p.bo_y[i][c]),
+                Word::new(adc[c] as i128, 0),
+                &name,
+            )?);
         }
         next.push(narrow(sum(&terms, &name)?, p.xhat[i].format, &name)?.raw);
     }
@@ -265,7 +348,11 @@ fn observer_update(p: &Plan, xhat: &[i128], u_applied: &[i128], adc: &[i64]) -> 
 }
 
 fn dot(coefs: &[Coef], words: &[Word], name: &str) -> Result<Word, ModelError> {
-    let terms = coefs.iter().zip(words).map(|(c, w)| mul(Word::of_coef(c), *w, name)).collect::<Result<Vec<_>, _>>()?;
+    let terms = coefs
+        .iter()
+        .zip(words)
+        .map(|(c, w)| mul(Word::of_coef(c), *w, name))
+        .collect::<Result<Vec<_>, _>>()?;
     sum(&terms, name)
 }
 
@@ -283,14 +370,20 @@ fn clamp_word(x: Word, limit: i128) -> (Word, bool) {
 fn control_law(p: &Plan, xhat: &[i128], phi1: i128, phi2: i128) -> Result<Pending, ModelError> {
     let (n, m, r) = (p.n, p.m, p.r);
     let fphi = p.phi.format.frac();
-    let words: Vec<Word> = (0..n + r).map(|i| Word::new(xhat[i], p.xhat[i].format.frac())).collect();
+    let words: Vec<Word> = (0..n + r)
+        .map(|i| Word::new(xhat[i], p.xhat[i].format.frac()))
+        .collect();
     let zhat = &words[..n];
     let xihat = &words[n..];
     let phi1w = Word::new(phi1, fphi);
     let phi2w = Word::new(phi2, fphi);
     let mut w = Vec::with_capacity(n);
     for i in 0..n {
-        let psi_xi = narrow(dot(&p.psi[i], xihat, "psi_xi")?, p.psi_xi[i].format, &format!("psi_xi[{i}]"))?;
+        let psi_xi = narrow(
+            dot(&p.psi[i], xihat, "psi_xi")?,
+            p.psi_xi[i].format,
+            &format!("psi_xi[{i}]"),
+        )?;
         let name = format!("phi_psi_xi[{i}]");
         let ppx = narrow(mul(phi1w, psi_xi, &name)?, p.phi_psi_xi[i].format, &name)?;
         let name = format!("w[{i}]");
@@ -303,10 +396,18 @@ fn control_law(p: &Plan, xhat: &[i128], phi1: i128, phi2: i128) -> Result<Pendin
     let mut fs = Vec::with_capacity(m);
     let mut us = Vec::with_capacity(m);
     for c in 0..m {
-        let lx = narrow(dot(&p.lambda[c], xihat, "lx")?, p.lx[c].format, &format!("lx[{c}]"))?;
+        let lx = narrow(
+            dot(&p.lambda[c], xihat, "lx")?,
+            p.lx[c].format,
+            &format!("lx[{c}]"),
+        )?;
         let fw = narrow(dot(&p.f[c], &w, "fw")?, p.fw[c].format, &format!("fw[{c}]"))?;
         let name = format!("f_lim[{c}]");
-        let flim = narrow(mul(Word::of_coef(&p.f_limit[c]), phi2w, &name)?, p.fw[c].format, &name)?;
+        let flim = narrow(
+            mul(Word::of_coef(&p.f_limit[c]), phi2w, &name)?,
+            p.fw[c].format,
+            &name,
+        )?;
         let (fsat, f_sat) = clamp_word(fw, flim.raw);
         let name = format!("h_term[{c}]");
         let (u, h_sat) = match p.form {
@@ -314,7 +415,10 @@ fn control_law(p: &Plan, xhat: &[i128], phi1: i128, phi2: i128) -> Result<Pendin
                 let (hsat, h_sat) = clamp_word(lx, p.h_limit_raw[c] as i128);
                 let ht = narrow(mul(one_minus_phi1, hsat, &name)?, p.h_term[c].format, &name)?;
                 let name = format!("u[{c}]");
-                (narrow(sum(&[ht, fsat], &name)?, p.u[c].format, &name)?, h_sat)
+                (
+                    narrow(sum(&[ht, fsat], &name)?, p.u[c].format, &name)?,
+                    h_sat,
+                )
             }
             LawForm::Outer => {
                 let ht = narrow(mul(one_minus_phi1, lx, &name)?, p.h_term[c].format, &name)?;
@@ -338,7 +442,13 @@ fn control_law(p: &Plan, xhat: &[i128], phi1: i128, phi2: i128) -> Result<Pendin
     let quad = narrow(sum(&quad_terms, "quad")?, p.quad.format, "quad")?;
     let phi2_sq = narrow(mul(phi2w, phi2w, "phi2_sq")?, p.quad.format, "phi2_sq")?;
     let in_si = align(quad, p.quad.format.frac()) <= align(phi2_sq, p.quad.format.frac());
-    Ok(Pending { dac, in_si, h_saturated: hs, f_saturated: fs, u: us })
+    Ok(Pending {
+        dac,
+        in_si,
+        h_saturated: hs,
+        f_saturated: fs,
+        u: us,
+    })
 }
 
 /// The model behind the float controller's interface (y in mm in, u in V out).
@@ -350,15 +460,26 @@ pub struct FixedController {
 
 impl FixedController {
     pub fn new(plan: &Plan, io: &IoSpec, label: &str) -> Self {
-        FixedController { model: FixedModel::new(plan, io), enabled: true, label: label.to_string() }
+        FixedController {
+            model: FixedModel::new(plan, io),
+            enabled: true,
+            label: label.to_string(),
+        }
     }
 }
 
 impl Controller for FixedController {
     fn step(&mut self, y_mm: &[f64]) -> Vec<f64> {
-        let adc: Vec<i64> = y_mm.iter().map(|y| self.model.io.adc_code_of_mm(*y)).collect();
+        let adc: Vec<i64> = y_mm
+            .iter()
+            .map(|y| self.model.io.adc_code_of_mm(*y))
+            .collect();
         match self.model.step_codes(&adc, self.enabled) {
-            Ok(out) => out.dac.iter().map(|d| self.model.io.u_of_dac_code(*d)).collect(),
+            Ok(out) => out
+                .dac
+                .iter()
+                .map(|d| self.model.io.u_of_dac_code(*d))
+                .collect(),
             Err(e) => {
                 if self.model.fault.is_none() {
                     self.model.fault = Some(e);

@@ -53,12 +53,20 @@ fn run_random(model: &mut FixedModel, seed: u64, samples: usize) {
         let codes: Vec<i64> = (0..m)
             .map(|_| match (k / 500) % 3 {
                 0 => rng.gen_range(lo..=hi),
-                1 => if rng.gen_bool(0.5) { lo } else { hi },
+                1 => {
+                    if rng.gen_bool(0.5) {
+                        lo
+                    } else {
+                        hi
+                    }
+                }
                 _ => lo + ((k as i64 * 37) % (hi - lo)),
             })
             .collect();
         let enable = (k / 3000) % 4 != 3;
-        model.step_codes(&codes, enable).unwrap_or_else(|e| panic!("sample {k}: {e}"));
+        model
+            .step_codes(&codes, enable)
+            .unwrap_or_else(|e| panic!("sample {k}: {e}"));
     }
 }
 
@@ -104,12 +112,24 @@ fn proven_bound_holds_in_closed_loop() {
         let spec = example(name);
         let (_, p) = planned(&spec);
         let mut ctrl = fixed_model::FixedController::new(&p, &spec.io, "fixed");
-        let run = avc_design::workpiece::run(&spec, 0.2, 10_000, Some(&mut ctrl)).expect("closed loop");
-        let adc: Vec<Vec<i64>> = run.y.iter().map(|y| y.iter().map(|v| spec.io.adc_code_of_mm(*v)).collect()).collect();
+        let run =
+            avc_design::workpiece::run(&spec, 0.2, 10_000, Some(&mut ctrl)).expect("closed loop");
+        let adc: Vec<Vec<i64>> = run
+            .y
+            .iter()
+            .map(|y| y.iter().map(|v| spec.io.adc_code_of_mm(*v)).collect())
+            .collect();
         let mut model = FixedModel::new(&p, &spec.io);
         let observed = largest_error(&mut model, &adc, true).expect("model");
-        eprintln!("{name}: observed {observed:.4} LSB, proven {:.4} LSB", p.output_error_bound);
-        assert!(observed <= p.output_error_bound, "{name}: observed {observed} > proven {}", p.output_error_bound);
+        eprintln!(
+            "{name}: observed {observed:.4} LSB, proven {:.4} LSB",
+            p.output_error_bound
+        );
+        assert!(
+            observed <= p.output_error_bound,
+            "{name}: observed {observed} > proven {}",
+            p.output_error_bound
+        );
         assert!(p.output_error_bound <= spec.hardware.output_error_lsb);
     }
 }
@@ -120,10 +140,16 @@ fn proven_bound_holds_on_random_inputs() {
     let spec = example("paper-10hz");
     let (_, p) = planned(&spec);
     let mut rng = rand::rngs::StdRng::seed_from_u64(3);
-    let adc: Vec<Vec<i64>> = (0..20_000).map(|_| vec![rng.gen_range(-3000..3000)]).collect();
+    let adc: Vec<Vec<i64>> = (0..20_000)
+        .map(|_| vec![rng.gen_range(-3000..3000)])
+        .collect();
     let mut model = FixedModel::new(&p, &spec.io);
     let observed = largest_error(&mut model, &adc, true).expect("model");
-    assert!(observed <= p.output_error_bound, "observed {observed} > proven {}", p.output_error_bound);
+    assert!(
+        observed <= p.output_error_bound,
+        "observed {observed} > proven {}",
+        p.output_error_bound
+    );
 }
 
 /// The uniform <+/-32,16> / <+/-32,8> baseline cannot hold Ao (entries near 196): the model says so loudly.
@@ -134,7 +160,9 @@ fn uniform_baseline_overflows_on_the_paper_design() {
     let p = avc_plan::plan(&spec, &d, avc_plan::PlanKind::Uniform).expect("uniform plan");
     assert!(p.coefficient_report.observer_radius_quantised > 1.0);
     let mut ctrl = fixed_model::FixedController::new(&p, &spec.io, "uniform");
-    let err = avc_design::workpiece::run(&spec, 0.2, 2_000, Some(&mut ctrl)).unwrap_err().to_string();
+    let err = avc_design::workpiece::run(&spec, 0.2, 2_000, Some(&mut ctrl))
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("overflow: xhat"), "{err}");
 }
 

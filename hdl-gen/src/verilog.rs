@@ -457,7 +457,6 @@ impl<'a> Printer<'a> {
                     &format!("multiplier {u} product pipeline stage {k}"),
                 );
             }
-            let _ = pw;
         }
     }
 

@@ -51,15 +51,25 @@ fn coef(value: f64, bits: u32) -> Coef {
         frac -= 1;
     }
     let format = Format::signed(bits, bits as i32 - frac);
-    Coef { value, format, raw: quantise(value, format) as i64 }
+    Coef {
+        value,
+        format,
+        raw: quantise(value, format) as i64,
+    }
 }
 
 fn coef_in(value: f64, format: Format) -> Coef {
-    Coef { value, format, raw: quantise(value, format) as i64 }
+    Coef {
+        value,
+        format,
+        raw: quantise(value, format) as i64,
+    }
 }
 
 fn coef_matrix(m: &Mat, make: &dyn Fn(f64) -> Coef) -> Vec<Vec<Coef>> {
-    (0..m.nrows()).map(|i| (0..m.ncols()).map(|j| make(m[(i, j)])).collect()).collect()
+    (0..m.nrows())
+        .map(|i| (0..m.ncols()).map(|j| make(m[(i, j)])).collect())
+        .collect()
 }
 
 fn quantised(c: &[Vec<Coef>]) -> Mat {
@@ -133,12 +143,21 @@ struct Ranges {
     error_gain: Vec<f64>,
 }
 
-fn ranges(q: &Quantised, n: usize, r: usize, m: usize, u_bound: f64, y_bound: f64) -> Result<Ranges, PlanError> {
+fn ranges(
+    q: &Quantised,
+    n: usize,
+    r: usize,
+    m: usize,
+    u_bound: f64,
+    y_bound: f64,
+) -> Result<Ranges, PlanError> {
     let nx = n + r;
     let inputs = avc_design::linalg::block(&[&[&q.bo_u, &q.bo_y]]);
     let bounds: Vec<f64> = [vec![u_bound; m], vec![y_bound; m]].concat();
     let pg = PeakGain::new(&q.ao, &inputs, &bounds, MAX_STEPS).ok_or_else(|| {
-        PlanError::Unplannable("the quantised observer Ao is not stable enough to bound its peak gain".into())
+        PlanError::Unplannable(
+            "the quantised observer Ao is not stable enough to bound its peak gain".into(),
+        )
     })?;
     let state = pg.state_bounds();
     let row = |f: &dyn Fn(usize) -> f64| -> Vec<f64> { (0..nx).map(f).collect() };
@@ -151,7 +170,15 @@ fn ranges(q: &Quantised, n: usize, r: usize, m: usize, u_bound: f64, y_bound: f6
     // w_i = zhat_i - phi1 psi_xi_i is convex in phi1 in [0, 1]: the worst case is at an end.
     let w = (0..n)
         .map(|i| {
-            let at_one = pg.bound(&row(&|k| if k == i { 1.0 } else if k >= n { -q.psi[(i, k - n)] } else { 0.0 }));
+            let at_one = pg.bound(&row(&|k| {
+                if k == i {
+                    1.0
+                } else if k >= n {
+                    -q.psi[(i, k - n)]
+                } else {
+                    0.0
+                }
+            }));
             state[i].max(at_one)
         })
         .collect();
@@ -166,7 +193,14 @@ fn ranges(q: &Quantised, n: usize, r: usize, m: usize, u_bound: f64, y_bound: f6
     let unit = Mat::identity(nx, nx);
     let eg = PeakGain::new(&q.ao, &unit, &vec![1.0; nx], MAX_STEPS)
         .ok_or_else(|| PlanError::Unplannable("the error filter of Ao cannot be bounded".into()))?;
-    Ok(Ranges { state, lx, psi_xi, w, fw, error_gain: eg.state_bounds(), })
+    Ok(Ranges {
+        state,
+        lx,
+        psi_xi,
+        w,
+        fw,
+        error_gain: eg.state_bounds(),
+    })
 }
 
 fn abs_row_sum(m: &Mat, i: usize, weights: &[f64]) -> f64 {
@@ -174,7 +208,17 @@ fn abs_row_sum(m: &Mat, i: usize, weights: &[f64]) -> f64 {
 }
 
 /// Propagates bounds (of the stored words) and errors (against exact arithmetic) through the law.
-fn analyse(q: &Quantised, rg: &Ranges, fr: Fracs, coef_frac: i32, form: LawForm, n: usize, r: usize, m: usize) -> Analysis {
+#[allow(clippy::too_many_arguments)]
+fn analyse(
+    q: &Quantised,
+    rg: &Ranges,
+    fr: Fracs,
+    coef_frac: i32,
+    form: LawForm,
+    n: usize,
+    r: usize,
+    m: usize,
+) -> Analysis {
     // Every product of a coefficient with a signal has at least coef_frac extra fraction bits,
     // so every sum rounds when narrowed.
     let sum_round = |to: i32| 0.5 * lsb(to);
@@ -247,12 +291,40 @@ fn analyse(q: &Quantised, rg: &Ranges, fr: Fracs, coef_frac: i32, form: LawForm,
         .map(|i| abs_row_sum(&q.x_i, i, &w.iter().map(|x| x.0).collect::<Vec<_>>()) + lsb(fr.l))
         .collect();
     let quad = (0..n).map(|i| w[i].0 * xw[i]).sum::<f64>() + lsb(fr.phi);
-    Analysis { xhat, phi_err, lx, psi_xi, phi_psi_xi, w, fw, h_term, u, xw, quad, u_error }
+    Analysis {
+        xhat,
+        phi_err,
+        lx,
+        psi_xi,
+        phi_psi_xi,
+        w,
+        fw,
+        h_term,
+        u,
+        xw,
+        quad,
+        u_error,
+    }
 }
 
+#[allow(clippy::too_many_arguments)]
 /// Picks fraction bits greedily: each step adds the bit that buys the most error reduction per stored bit.
-fn choose_fracs(q: &Quantised, rg: &Ranges, coef_frac: i32, form: LawForm, n: usize, r: usize, m: usize, budget: f64) -> Result<Fracs, PlanError> {
-    let mut fr = Fracs { x: 0, l: 0, u: 0, phi: 8 };
+fn choose_fracs(
+    q: &Quantised,
+    rg: &Ranges,
+    coef_frac: i32,
+    form: LawForm,
+    n: usize,
+    r: usize,
+    m: usize,
+    budget: f64,
+) -> Result<Fracs, PlanError> {
+    let mut fr = Fracs {
+        x: 0,
+        l: 0,
+        u: 0,
+        phi: 8,
+    };
     let cost = [(n + r) as f64, (4 * n + m) as f64, (3 * m) as f64, 2.0];
     for _ in 0..400 {
         let now = analyse(q, rg, fr, coef_frac, form, n, r, m).u_error;
@@ -263,13 +335,24 @@ fn choose_fracs(q: &Quantised, rg: &Ranges, coef_frac: i32, form: LawForm, n: us
             Fracs { x: fr.x + 1, ..fr },
             Fracs { l: fr.l + 1, ..fr },
             Fracs { u: fr.u + 1, ..fr },
-            Fracs { phi: fr.phi + 1, ..fr },
+            Fracs {
+                phi: fr.phi + 1,
+                ..fr
+            },
         ];
         let (best, _) = candidates
             .iter()
             .enumerate()
-            .map(|(k, c)| (k, (now - analyse(q, rg, *c, coef_frac, form, n, r, m).u_error) / cost[k]))
-            .fold((0, f64::NEG_INFINITY), |acc, x| if x.1 > acc.1 { x } else { acc });
+            .map(|(k, c)| {
+                (
+                    k,
+                    (now - analyse(q, rg, *c, coef_frac, form, n, r, m).u_error) / cost[k],
+                )
+            })
+            .fold(
+                (0, f64::NEG_INFINITY),
+                |acc, x| if x.1 > acc.1 { x } else { acc },
+            );
         fr = candidates[best];
     }
     Err(PlanError::Unplannable(format!(
@@ -279,11 +362,19 @@ fn choose_fracs(q: &Quantised, rg: &Ranges, coef_frac: i32, form: LawForm, n: us
 
 fn signal(bound: f64, error: f64, frac: i32) -> SignalPlan {
     let max_raw = (bound * (frac as f64).exp2()).ceil() as i128 + 1;
-    SignalPlan { format: Format::signed_holding(max_raw, frac), bound, error }
+    SignalPlan {
+        format: Format::signed_holding(max_raw, frac),
+        bound,
+        error,
+    }
 }
 
 fn uniform_signal(bound: f64, error: f64) -> SignalPlan {
-    SignalPlan { format: Format::signed(32, 16), bound, error }
+    SignalPlan {
+        format: Format::signed(32, 16),
+        bound,
+        error,
+    }
 }
 
 /// Plans the fixed-point implementation of `design` for the I/O and hardware of `spec`.
@@ -316,7 +407,8 @@ pub fn plan(spec: &Spec, design: &Design, kind: PlanKind) -> Result<Plan, PlanEr
         };
         let ao = coef_matrix(&folded.ao, &*make);
         let report = coefficient_report(spec, design, &folded, &ao, &make, bits);
-        let stable = report.observer_radius_quantised < 1.0 && report.closed_loop_radius_quantised.iter().all(|r| *r < 1.0);
+        let stable = report.observer_radius_quantised < 1.0
+            && report.closed_loop_radius_quantised.iter().all(|r| *r < 1.0);
         let eig_limit = hw.coefficient_eig_tolerance * (1.0 - ideal_radius);
         if stable && kind == PlanKind::Analysed && report.observer_eig_shift > eig_limit {
             notes.push(format!(
@@ -328,12 +420,16 @@ pub fn plan(spec: &Spec, design: &Design, kind: PlanKind) -> Result<Plan, PlanEr
         if !stable {
             let detail = format!(
                 "observer spectral radius {:.6}, closed loop {:.6} / {:.6} (phi1 = 1 / 0)",
-                report.observer_radius_quantised, report.closed_loop_radius_quantised[0], report.closed_loop_radius_quantised[1]
+                report.observer_radius_quantised,
+                report.closed_loop_radius_quantised[0],
+                report.closed_loop_radius_quantised[1]
             );
             if kind == PlanKind::Uniform {
                 notes.push(format!("the uniform coefficients lose stability: {detail}"));
             } else {
-                notes.push(format!("{bits}-bit coefficients lose stability ({detail}); widening"));
+                notes.push(format!(
+                    "{bits}-bit coefficients lose stability ({detail}); widening"
+                ));
                 last_err = Some(PlanError::QuantisedUnstable { bits, detail });
                 continue;
             }
@@ -390,22 +486,38 @@ fn build(
         h_limit: folded.h_limit.clone(),
     };
     // Inputs: the law emits |u| <= h + f (codes); the ADC gives any code in its range.
-    let u_max: f64 = (0..m).map(|c| q.h_limit[c] + q.f_limit[c]).fold(0.0, f64::max);
+    let u_max: f64 = (0..m)
+        .map(|c| q.h_limit[c] + q.f_limit[c])
+        .fold(0.0, f64::max);
     let u_applied_max = u_max.ceil() + 1.0;
     let y_max = (1u64 << (io.adc_bits - 1)) as f64;
     let rg = match ranges(&q, n, r, m, u_applied_max, y_max) {
         Ok(rg) => rg,
         Err(e) if kind == PlanKind::Uniform => {
-            notes.push(format!("no range can be proven for the uniform baseline ({e}): every bound is infinite"));
+            notes.push(format!(
+                "no range can be proven for the uniform baseline ({e}): every bound is infinite"
+            ));
             let inf = |k: usize| vec![f64::INFINITY; k];
-            Ranges { state: inf(n + r), lx: inf(m), psi_xi: inf(n), w: inf(n), fw: inf(m), error_gain: inf(n + r) }
+            Ranges {
+                state: inf(n + r),
+                lx: inf(m),
+                psi_xi: inf(n),
+                w: inf(n),
+                fw: inf(m),
+                error_gain: inf(n + r),
+            }
         }
         Err(e) => return Err(e),
     };
     let budget = hw.output_error_lsb;
     let fr = match kind {
         PlanKind::Analysed => choose_fracs(&q, &rg, coef_frac, spec.law.form, n, r, m, budget)?,
-        PlanKind::Uniform => Fracs { x: 16, l: 16, u: 16, phi: 16 },
+        PlanKind::Uniform => Fracs {
+            x: 16,
+            l: 16,
+            u: 16,
+            phi: 16,
+        },
     };
     let a = analyse(&q, &rg, fr, coef_frac, spec.law.form, n, r, m);
     let sig = |b: f64, e: f64, frac: i32| match kind {
@@ -413,7 +525,11 @@ fn build(
         PlanKind::Uniform => uniform_signal(b, e),
     };
     let phi = match kind {
-        PlanKind::Analysed => SignalPlan { format: Format::unsigned(fr.phi as u32 + 1, 1), bound: 1.0, error: a.phi_err },
+        PlanKind::Analysed => SignalPlan {
+            format: Format::unsigned(fr.phi as u32 + 1, 1),
+            bound: 1.0,
+            error: a.phi_err,
+        },
         PlanKind::Uniform => uniform_signal(1.0, a.phi_err),
     };
     let lx_frac = fr.l;
@@ -459,10 +575,19 @@ fn build(
         phi,
         lx,
         psi_xi: a.psi_xi.iter().map(|(b, e)| sig(*b, *e, fr.l)).collect(),
-        phi_psi_xi: a.phi_psi_xi.iter().map(|(b, e)| sig(*b, *e, fr.l)).collect(),
+        phi_psi_xi: a
+            .phi_psi_xi
+            .iter()
+            .map(|(b, e)| sig(*b, *e, fr.l))
+            .collect(),
         w: a.w.iter().map(|(b, e)| sig(*b, *e, fr.l)).collect(),
         // fw's format also holds f_lim = f_limit * phi2, the clamp's limit.
-        fw: a.fw.iter().zip(&q.f_limit).map(|((b, e), fl)| sig(b.max(fl + a.phi_err * fl + lsb(fr.u)), *e, fr.u)).collect(),
+        fw: a
+            .fw
+            .iter()
+            .zip(&q.f_limit)
+            .map(|((b, e), fl)| sig(b.max(fl + a.phi_err * fl + lsb(fr.u)), *e, fr.u))
+            .collect(),
         h_term: a.h_term.iter().map(|(b, e)| sig(*b, *e, fr.u)).collect(),
         u: u_plans,
         xw: a.xw.iter().map(|b| sig(*b, 0.0, fr.l)).collect(),
@@ -485,7 +610,10 @@ fn build(
         }
     }
     for (name, s) in plan.signals() {
-        if kind == PlanKind::Analysed && s.format.word_length > hw.multiplier_a_bits && name_is_multiplied(&name) {
+        if kind == PlanKind::Analysed
+            && s.format.word_length > hw.multiplier_a_bits
+            && name_is_multiplied(&name)
+        {
             notes.push(format!(
                 "{name} is {} bits, wider than the multiplier's {}-bit A port: its products use a split multiply",
                 s.format.word_length, hw.multiplier_a_bits
@@ -496,7 +624,9 @@ fn build(
 }
 
 fn name_is_multiplied(name: &str) -> bool {
-    ["xhat", "psi_xi", "w", "lx", "phi"].iter().any(|p| name.starts_with(p))
+    ["xhat", "psi_xi", "w", "lx", "phi"]
+        .iter()
+        .any(|p| name.starts_with(p))
 }
 
 fn coefficient_report(
@@ -513,7 +643,12 @@ fn coefficient_report(
     let q_eigs = eigenvalues(&aoq);
     let shift = ideal_eigs
         .iter()
-        .map(|e| q_eigs.iter().map(|f| (e - f).norm()).fold(f64::INFINITY, f64::min))
+        .map(|e| {
+            q_eigs
+                .iter()
+                .map(|f| (e - f).norm())
+                .fold(f64::INFINITY, f64::min)
+        })
         .fold(0.0, f64::max);
     let dac = io.dac_lsb_v();
     let adc = io.adc_lsb_mm();
@@ -563,7 +698,11 @@ impl Plan {
         ];
         let mut out: Vec<(String, &SignalPlan)> = groups
             .iter()
-            .flat_map(|(prefix, v)| v.iter().enumerate().map(move |(i, s)| (format!("{prefix}[{i}]"), s)))
+            .flat_map(|(prefix, v)| {
+                v.iter()
+                    .enumerate()
+                    .map(move |(i, s)| (format!("{prefix}[{i}]"), s))
+            })
             .collect();
         out.push(("phi".into(), &self.phi));
         out.push(("one_minus_phi1".into(), &self.one_minus_phi1));

@@ -14,10 +14,18 @@ pub struct Format {
 
 impl Format {
     pub fn signed(word_length: u32, integer_length: i32) -> Format {
-        Format { signed: true, word_length, integer_length }
+        Format {
+            signed: true,
+            word_length,
+            integer_length,
+        }
     }
     pub fn unsigned(word_length: u32, integer_length: i32) -> Format {
-        Format { signed: false, word_length, integer_length }
+        Format {
+            signed: false,
+            word_length,
+            integer_length,
+        }
     }
 
     /// Signed format with `frac` fraction bits that holds every raw word in [-max_raw, max_raw].
@@ -111,14 +119,13 @@ pub fn saturate(raw: i128, lo: i128, hi: i128) -> i128 {
 /// Raw word of `value` in `format`, rounded to nearest (ties away from zero), saturated to the format.
 pub fn quantise(value: f64, format: Format) -> i128 {
     let scaled = (value * (format.frac() as f64).exp2()).round();
-    let raw = if scaled >= format.max_raw() as f64 {
+    if scaled >= format.max_raw() as f64 {
         format.max_raw()
     } else if scaled <= format.min_raw() as f64 {
         format.min_raw()
     } else {
         scaled as i128
-    };
-    raw
+    }
 }
 
 #[cfg(test)]

@@ -19,7 +19,12 @@ pub struct PeakGain {
 impl PeakGain {
     /// Iterates until ||A^K||_inf <= 1e-12 (or fails when A is not stable enough to bound in
     /// `max_steps`).
-    pub fn new(a: &DMatrix<f64>, b: &DMatrix<f64>, bounds: &[f64], max_steps: usize) -> Option<PeakGain> {
+    pub fn new(
+        a: &DMatrix<f64>,
+        b: &DMatrix<f64>,
+        bounds: &[f64],
+        max_steps: usize,
+    ) -> Option<PeakGain> {
         let scale = DMatrix::from_diagonal(&DVector::from_column_slice(bounds));
         let mut g = b * scale;
         let mut power = DMatrix::<f64>::identity(a.nrows(), a.nrows());
@@ -35,7 +40,11 @@ impl PeakGain {
                 return None;
             }
             if ck <= 1e-12 {
-                return Some(PeakGain { responses, tail_factor: ck / (1.0 - ck), head_mass });
+                return Some(PeakGain {
+                    responses,
+                    tail_factor: ck / (1.0 - ck),
+                    head_mass,
+                });
             }
         }
         None
@@ -72,7 +81,9 @@ impl PeakGain {
 
 /// Row-sum norm.
 pub fn inf_norm(m: &DMatrix<f64>) -> f64 {
-    (0..m.nrows()).map(|i| m.row(i).iter().map(|v| v.abs()).sum::<f64>()).fold(0.0, f64::max)
+    (0..m.nrows())
+        .map(|i| m.row(i).iter().map(|v| v.abs()).sum::<f64>())
+        .fold(0.0, f64::max)
 }
 
 #[cfg(test)]

@@ -21,7 +21,12 @@ fn coef_rows(out: &mut String, name: &str, m: &[Vec<Coef>]) {
 
 /// Total bits of state (registers that live across samples) and of coefficient storage.
 pub fn storage_bits(p: &Plan) -> (u64, u64) {
-    let state: u64 = p.xhat.iter().map(|s| s.format.word_length as u64).sum::<u64>() + 2 * p.phi.format.word_length as u64;
+    let state: u64 = p
+        .xhat
+        .iter()
+        .map(|s| s.format.word_length as u64)
+        .sum::<u64>()
+        + 2 * p.phi.format.word_length as u64;
     let coefs: u64 = [&p.ao, &p.bo_u, &p.bo_y, &p.lambda, &p.psi, &p.f, &p.x_i]
         .iter()
         .flat_map(|m| m.iter().flatten())
@@ -38,11 +43,29 @@ pub fn text(p: &Plan) -> String {
         PlanKind::Analysed => "analysed",
         PlanKind::Uniform => "uniform baseline",
     };
-    let _ = writeln!(out, "fixed-point plan {} ({kind}); LabVIEW notation <+/-WL,IWL>, value = raw * 2^(IWL-WL)", p.name);
-    let _ = writeln!(out, "  y (ADC code) {}   u_applied (DAC code - offset {}) {}", p.y, p.dac_offset_code, p.u_applied);
-    let _ = writeln!(out, "\nsignals (bound = proven |value|, error = proven |fixed - exact|):");
+    let _ = writeln!(
+        out,
+        "fixed-point plan {} ({kind}); LabVIEW notation <+/-WL,IWL>, value = raw * 2^(IWL-WL)",
+        p.name
+    );
+    let _ = writeln!(
+        out,
+        "  y (ADC code) {}   u_applied (DAC code - offset {}) {}",
+        p.y, p.dac_offset_code, p.u_applied
+    );
+    let _ = writeln!(
+        out,
+        "\nsignals (bound = proven |value|, error = proven |fixed - exact|):"
+    );
     for (name, s) in p.signals() {
-        let _ = writeln!(out, "  {:<14} {:<12} bound {:>11.4e}  error {:>10.3e}", name, s.format.to_string(), s.bound, s.error);
+        let _ = writeln!(
+            out,
+            "  {:<14} {:<12} bound {:>11.4e}  error {:>10.3e}",
+            name,
+            s.format.to_string(),
+            s.bound,
+            s.error
+        );
     }
     let _ = writeln!(out, "\ncoefficients (ideal -> quantised):");
     coef_rows(&mut out, "ao", &p.ao);
@@ -52,19 +75,34 @@ pub fn text(p: &Plan) -> String {
     coef_rows(&mut out, "psi", &p.psi);
     coef_rows(&mut out, "f", &p.f);
     coef_rows(&mut out, "x_i", &p.x_i);
-    coef_rows(&mut out, "rho", &[vec![p.rho.clone()]]);
-    coef_rows(&mut out, "f_limit", &[p.f_limit.clone()]);
-    let _ = writeln!(out, "  h_limit raw {:?}, alpha raw {}, T0 = {} samples", p.h_limit_raw, p.alpha_raw, p.t0_samples);
+    coef_rows(&mut out, "rho", std::slice::from_ref(&vec![p.rho.clone()]));
+    coef_rows(&mut out, "f_limit", std::slice::from_ref(&p.f_limit));
+    let _ = writeln!(
+        out,
+        "  h_limit raw {:?}, alpha raw {}, T0 = {} samples",
+        p.h_limit_raw, p.alpha_raw, p.t0_samples
+    );
     let c = &p.coefficient_report;
-    let _ = writeln!(out, "\ncoefficient quantisation ({}-bit words):", c.coefficient_bits);
-    let _ = writeln!(out, "  observer spectral radius {:.6} ideal, {:.6} quantised; largest eigenvalue shift {:.3e}", c.observer_radius_ideal, c.observer_radius_quantised, c.observer_eig_shift);
+    let _ = writeln!(
+        out,
+        "\ncoefficient quantisation ({}-bit words):",
+        c.coefficient_bits
+    );
+    let _ = writeln!(
+        out,
+        "  observer spectral radius {:.6} ideal, {:.6} quantised; largest eigenvalue shift {:.3e}",
+        c.observer_radius_ideal, c.observer_radius_quantised, c.observer_eig_shift
+    );
     let _ = writeln!(
         out,
         "  closed loop (plant + observer + linear law) radius phi1=1: {:.6} ideal, {:.6} quantised; phi1=0: {:.6} ideal, {:.6} quantised",
         c.closed_loop_radius_ideal[0], c.closed_loop_radius_quantised[0], c.closed_loop_radius_ideal[1], c.closed_loop_radius_quantised[1]
     );
     let (state, coefs) = storage_bits(p);
-    let _ = writeln!(out, "  storage: {state} bits of state, {coefs} bits of coefficients");
+    let _ = writeln!(
+        out,
+        "  storage: {state} bits of state, {coefs} bits of coefficients"
+    );
     let _ = writeln!(
         out,
         "\nproven output error |u_fixed - u_exact| <= {:.4} DAC LSB (budget {}), before the DAC's own rounding, given the same phi decisions",

@@ -93,7 +93,7 @@ impl Stimulus {
             })
             .collect();
         // enable toggles in long stretches, so phi gets through T0 and decays
-        let enable = splitmix(self.seed ^ (k / 1500).wrapping_mul(77)) % 5 != 0;
+        let enable = !splitmix(self.seed ^ (k / 1500).wrapping_mul(77)).is_multiple_of(5);
         let r = self.rand(k, 99) % 1000;
         let action = match r {
             0..=19 => Action::StrobeWithStalls,

@@ -178,8 +178,8 @@ impl RtlPorts {
     }
 
     fn strobe(&mut self, adc: &[i64], enable: bool) -> Result<()> {
-        for c in 0..self.m {
-            self.set(self.adc[c], adc[c])?;
+        for (port, code) in self.adc.clone().into_iter().zip(adc) {
+            self.set(port, *code)?;
         }
         self.set(self.enable, i64::from(enable))?;
         self.set(self.sample, 1)?;
@@ -217,7 +217,7 @@ impl RtlPorts {
             s ^= s << 13;
             s ^= s >> 7;
             s ^= s << 17;
-            s % 3 != 0
+            !s.is_multiple_of(3)
         })
     }
 
@@ -242,8 +242,8 @@ impl RtlPorts {
             )));
         }
         // a different ADC value: if the strobe were not ignored, the outputs would differ
-        for c in 0..self.m {
-            self.set(self.adc[c], adc[c] ^ 0x55)?;
+        for (port, code) in self.adc.clone().into_iter().zip(adc) {
+            self.set(port, code ^ 0x55)?;
         }
         self.set(self.sample, 1)?;
         self.sim.tick();

@@ -61,22 +61,34 @@ fn with_multipliers(mut spec: Spec, m: Multipliers) -> Spec {
 
 #[test]
 fn default_spec_one_multiplier() {
-    lockstep_spec(&with_multipliers(example("paper-10hz"), Multipliers::Count(1)), SAMPLES);
+    lockstep_spec(
+        &with_multipliers(example("paper-10hz"), Multipliers::Count(1)),
+        SAMPLES,
+    );
 }
 
 #[test]
 fn default_spec_all_multipliers() {
-    lockstep_spec(&with_multipliers(example("paper-10hz"), Multipliers::All(AllKeyword::All)), SAMPLES);
+    lockstep_spec(
+        &with_multipliers(example("paper-10hz"), Multipliers::All(AllKeyword::All)),
+        SAMPLES,
+    );
 }
 
 #[test]
 fn random_three_state_plant_two_frequencies() {
-    lockstep_spec(&with_multipliers(example("random-3state-2freq"), Multipliers::Count(2)), SAMPLES);
+    lockstep_spec(
+        &with_multipliers(example("random-3state-2freq"), Multipliers::Count(2)),
+        SAMPLES,
+    );
 }
 
 #[test]
 fn two_inputs_two_outputs() {
-    lockstep_spec(&with_multipliers(example("two-channel"), Multipliers::Count(4)), SAMPLES);
+    lockstep_spec(
+        &with_multipliers(example("two-channel"), Multipliers::Count(4)),
+        SAMPLES,
+    );
 }
 
 #[test]
@@ -98,8 +110,13 @@ fn closed_loop_traces_equal_the_model() {
     let t = std::time::Instant::now();
     let a = avc_design::workpiece::run(&spec, 0.2, 10_000, Some(&mut rtl_ctrl)).expect("rtl loop");
     let rtl_s = t.elapsed().as_secs_f64();
-    let b = avc_design::workpiece::run(&spec, 0.2, 10_000, Some(&mut fixed_ctrl)).expect("model loop");
-    eprintln!("closed loop with the RTL: {:.0} samples/s = {:.0} x real time at 1 kHz", 10_000.0 / rtl_s, 10.0 / rtl_s);
+    let b =
+        avc_design::workpiece::run(&spec, 0.2, 10_000, Some(&mut fixed_ctrl)).expect("model loop");
+    eprintln!(
+        "closed loop with the RTL: {:.0} samples/s = {:.0} x real time at 1 kHz",
+        10_000.0 / rtl_s,
+        10.0 / rtl_s
+    );
     assert_eq!(a.u, b.u, "u traces");
     assert_eq!(a.y, b.y, "y traces");
     let off = avc_design::workpiece::run(&spec, 0.2, 10_000, None).unwrap();
