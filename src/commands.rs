@@ -127,10 +127,13 @@ pub fn generated_files(spec: &Spec) -> Result<(hdl_gen::Generated, Vec<(String, 
     let g = hdl_gen::generate(&p, &spec.hardware, hdl_gen::sample_period_clocks(spec))
         .with_context(|| format!("cannot generate {}", spec.name))?;
     let manifest = serde_json::to_string_pretty(&g.manifest)? + "\n";
-    let files = vec![
-        (format!("{}.v", spec.name), g.verilog.clone()),
-        (format!("{}.json", spec.name), manifest),
+    let contents = [
+        g.verilog.clone(),
+        manifest,
+        g.vhdl_wrapper.clone(),
+        g.clip_declaration.clone(),
     ];
+    let files = g.file_names().into_iter().zip(contents).collect();
     Ok((g, files))
 }
 

@@ -8,6 +8,7 @@
 
 pub mod error;
 pub mod ir;
+pub mod labview;
 pub mod manifest;
 pub mod resources;
 pub mod schedule;
@@ -53,7 +54,23 @@ pub struct Generated {
     pub verilog: String,
     pub manifest: serde_json::Value,
     pub report: String,
+    /// LabVIEW FPGA: the VHDL top-level wrapper and its CLIP declaration.
+    pub vhdl_wrapper: String,
+    pub clip_declaration: String,
     pub summary: Summary,
+}
+
+impl Generated {
+    /// File names of the generated sources: Verilog, manifest, VHDL wrapper, CLIP declaration.
+    pub fn file_names(&self) -> [String; 4] {
+        let entity = labview::entity_name(&self.ir.interface.module);
+        [
+            format!("{}.v", self.ir.plan_name),
+            format!("{}.json", self.ir.plan_name),
+            format!("{entity}.vhd"),
+            format!("{entity}.xml"),
+        ]
+    }
 }
 
 /// Clocks in one sample period of `spec` (clock_hz * sample_period * time_unit_s, rounded down).
@@ -125,11 +142,21 @@ pub fn generate(plan: &Plan, hw: &HardwareSpec, sample_period_clocks: u64) -> Re
         dsp_slices_estimate: res.dsp_slices,
         verilog_lines: verilog.lines().count(),
     };
+    let vhdl_wrapper = labview::VhdlWrapperBackend.emit(&ir)?;
+    let entity = labview::entity_name(&ir.interface.module);
+    let clip_declaration = labview::ClipDeclarationBackend {
+        vhdl_file: format!("{entity}.vhd"),
+        verilog_file: format!("{}.v", ir.plan_name),
+        clock_hz: hw.clock_hz,
+    }
+    .emit(&ir)?;
     Ok(Generated {
         ir,
         verilog,
         manifest,
         report,
+        vhdl_wrapper,
+        clip_declaration,
         summary,
     })
 }

@@ -74,9 +74,7 @@ fn manifest_describes_ports_schedule_and_coefficients() {
 
 #[test]
 fn default_spec_figures() {
-    let Some((spec, plan)) = common::default_plan() else {
-        return;
-    };
+    let (spec, plan) = common::default_plan();
     let period = hdl_gen::sample_period_clocks(&spec);
     assert_eq!(period, 40_000);
     for k in [Some(1), Some(2), Some(4), None] {
@@ -105,9 +103,7 @@ fn default_spec_figures() {
 
 #[test]
 fn default_spec_designs_lint_clean() {
-    let Some((spec, plan)) = common::default_plan() else {
-        return;
-    };
+    let (spec, plan) = common::default_plan();
     for (tag, k) in [("1", Some(1)), ("all", None)] {
         let g = hdl_gen::generate(
             &plan,

@@ -132,17 +132,12 @@ pub fn hw(multipliers: Option<u32>, latency: u32) -> HardwareSpec {
     }
 }
 
-/// The default spec's plan when `avc_plan::plan` works already.
-pub fn default_plan() -> Option<(avc_design::Spec, Plan)> {
+/// The default spec and its plan.
+pub fn default_plan() -> (avc_design::Spec, Plan) {
     let spec = avc_design::Spec::default_spec();
-    let d = avc_design::design(&spec).ok()?;
-    match avc_plan::plan(&spec, &d, PlanKind::Analysed) {
-        Ok(p) => Some((spec, p)),
-        Err(e) => {
-            eprintln!("avc_plan::plan is not available yet: {e}");
-            None
-        }
-    }
+    let d = avc_design::design(&spec).expect("the default spec designs");
+    let p = avc_plan::plan(&spec, &d, PlanKind::Analysed).expect("the default spec plans");
+    (spec, p)
 }
 
 /// The controller of the plan crate's documentation, transcribed step by step on raw integers:
