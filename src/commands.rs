@@ -152,7 +152,7 @@ fn write_all(dir: &Path, files: &[(String, String)]) -> Result<()> {
     Ok(())
 }
 
-fn print_summary(s: &hdl_gen::Summary, dir: &Path) {
+fn print_summary(s: &hdl_gen::Summary, dir: &Path, spec: &Spec) {
     println!(
         "generated {} in {}: {} multiplier(s) for {} products, {} clocks per sample (critical path {}, multiplier bound {}), strobe-to-output latency {} clock, {} register bits, {} lines of Verilog",
         s.module,
@@ -166,6 +166,18 @@ fn print_summary(s: &hdl_gen::Summary, dir: &Path) {
         s.register_bits,
         s.verilog_lines
     );
+    let budget = spec.hardware.dsp_slices as u64;
+    if s.dsp_slices_estimate > budget {
+        println!(
+            "  WARNING: the multipliers need about {} DSP slices (25 x 18), more than the target's {budget} (hardware.dsp_slices); use fewer multipliers",
+            s.dsp_slices_estimate
+        );
+    } else {
+        println!(
+            "  about {} of the target's {budget} DSP slices (25 x 18)",
+            s.dsp_slices_estimate
+        );
+    }
 }
 
 pub fn generate(path: Option<PathBuf>, out: PathBuf, multipliers: Option<String>) -> Result<()> {
@@ -173,7 +185,7 @@ pub fn generate(path: Option<PathBuf>, out: PathBuf, multipliers: Option<String>
     parse_multipliers(&multipliers, &mut spec)?;
     let (g, files) = generated_files(&spec)?;
     write_all(&out, &files)?;
-    print_summary(&g.summary, &out);
+    print_summary(&g.summary, &out, &spec);
     Ok(())
 }
 
@@ -193,7 +205,7 @@ pub fn regenerate(dir: PathBuf) -> Result<()> {
         let (g, files) = generated_files(&spec)?;
         let target = dir.join(folder);
         write_all(&target, &files)?;
-        print_summary(&g.summary, &target);
+        print_summary(&g.summary, &target, &spec);
     }
     Ok(())
 }
@@ -523,7 +535,7 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
     let dir = out.join(&spec.name);
     let (g, files) = generated_files(&spec)?;
     write_all(&dir, &files)?;
-    print_summary(&g.summary, &dir);
+    print_summary(&g.summary, &dir, &spec);
     print!("{}", g.report);
     println!("== verify (lock-step RTL against the model under Verilator)");
     let (_, rtl) =

@@ -294,6 +294,13 @@ pub struct HardwareSpec {
     /// of the ideal observer's stability margin (1 - spectral radius) of its ideal position.
     #[serde(default = "default_eig_tolerance")]
     pub coefficient_eig_tolerance: f64,
+    /// Hardware multiplier slices of the target (the PXI-7852R's Virtex-5 LX50 has 48 DSP48E).
+    #[serde(default = "default_dsp_slices")]
+    pub dsp_slices: u32,
+}
+
+fn default_dsp_slices() -> u32 {
+    48
 }
 
 fn default_eig_tolerance() -> f64 {
@@ -329,6 +336,7 @@ impl Default for HardwareSpec {
             multiplier_latency: default_mult_latency(),
             output_error_lsb: default_output_error(),
             coefficient_eig_tolerance: default_eig_tolerance(),
+            dsp_slices: default_dsp_slices(),
         }
     }
 }
