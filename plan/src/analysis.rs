@@ -9,8 +9,9 @@ use avc_design::{Design, Spec};
 
 const MAX_STEPS: usize = 200_000;
 
-/// Coefficients with the I/O scaling folded in: y in ADC codes, u in DAC codes, states physical.
-struct Folded {
+/// Coefficients with the I/O scaling folded in (y in ADC codes, u in DAC codes, states physical):
+/// the ideal ones, and the quantised ones the analysis reasons about.
+struct Coefficients {
     ao: Mat,
     bo_u: Mat,
     bo_y: Mat,
@@ -18,14 +19,15 @@ struct Folded {
     psi: Mat,
     f: Mat,
     x_i: Mat,
+    rho: f64,
     f_limit: Vec<f64>,
     h_limit: Vec<f64>,
 }
 
-fn fold(spec: &Spec, d: &Design) -> Folded {
+fn fold(spec: &Spec, d: &Design) -> Coefficients {
     let io = &spec.io;
     let dac = io.dac_lsb_v();
-    Folded {
+    Coefficients {
         ao: d.Ao.clone(),
         bo_u: &d.Bo_u * dac,
         bo_y: &d.Bo_y * io.adc_lsb_mm(),
@@ -33,6 +35,7 @@ fn fold(spec: &Spec, d: &Design) -> Folded {
         psi: d.Psi.clone(),
         f: &d.F / dac,
         x_i: d.X_I.clone(),
+        rho: d.rho,
         f_limit: spec.law.f_limit.iter().map(|v| v / dac).collect(),
         h_limit: spec.law.h_limit.iter().map(|v| v / dac).collect(),
     }
@@ -89,20 +92,6 @@ struct Fracs {
     phi: i32,
 }
 
-/// The quantised controller the analysis reasons about.
-struct Quantised {
-    ao: Mat,
-    bo_u: Mat,
-    bo_y: Mat,
-    lambda: Mat,
-    psi: Mat,
-    f: Mat,
-    x_i: Mat,
-    rho: f64,
-    f_limit: Vec<f64>,
-    h_limit: Vec<f64>,
-}
-
 /// Bounds and errors of every signal for given fraction bits.
 struct Analysis {
     xhat: Vec<(f64, f64)>,
@@ -144,7 +133,7 @@ struct Ranges {
 }
 
 fn ranges(
-    q: &Quantised,
+    q: &Coefficients,
     n: usize,
     r: usize,
     m: usize,
@@ -210,7 +199,7 @@ fn abs_row_sum(m: &Mat, i: usize, weights: &[f64]) -> f64 {
 /// Propagates bounds (of the stored words) and errors (against exact arithmetic) through the law.
 #[allow(clippy::too_many_arguments)]
 fn analyse(
-    q: &Quantised,
+    q: &Coefficients,
     rg: &Ranges,
     fr: Fracs,
     coef_frac: i32,
@@ -310,7 +299,7 @@ fn analyse(
 #[allow(clippy::too_many_arguments)]
 /// Picks fraction bits greedily: each step adds the bit that buys the most error reduction per stored bit.
 fn choose_fracs(
-    q: &Quantised,
+    q: &Coefficients,
     rg: &Ranges,
     coef_frac: i32,
     form: LawForm,
@@ -450,7 +439,7 @@ fn build(
     spec: &Spec,
     design: &Design,
     kind: PlanKind,
-    folded: &Folded,
+    folded: &Coefficients,
     ao: Vec<Vec<Coef>>,
     make: &dyn Fn(f64) -> Coef,
     report: CoefficientReport,
@@ -473,7 +462,7 @@ fn build(
         .map(|c| c.format.frac())
         .min()
         .unwrap_or(0);
-    let q = Quantised {
+    let q = Coefficients {
         ao: quantised(&ao),
         bo_u: quantised(&bo_u),
         bo_y: quantised(&bo_y),
@@ -632,7 +621,7 @@ fn name_is_multiplied(name: &str) -> bool {
 fn coefficient_report(
     spec: &Spec,
     design: &Design,
-    folded: &Folded,
+    folded: &Coefficients,
     ao: &[Vec<Coef>],
     make: &dyn Fn(f64) -> Coef,
     bits: u32,

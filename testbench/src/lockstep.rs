@@ -136,24 +136,14 @@ impl std::fmt::Display for Mismatch {
         )?;
         writeln!(
             f,
-            "  model: dac {:?} phi1 {} phi2 {} in_si {} h_sat {:?} f_sat {:?} overrun {}",
-            self.model.dac,
-            self.model.phi1,
-            self.model.phi2,
-            self.model.in_si,
-            self.model.h_saturated,
-            self.model.f_saturated,
+            "  model: {} overrun {}",
+            describe(&self.model),
             self.model_overrun
         )?;
         write!(
             f,
-            "  rtl:   dac {:?} phi1 {} phi2 {} in_si {} h_sat {:?} f_sat {:?} overrun {}",
-            self.rtl.dac,
-            self.rtl.phi1,
-            self.rtl.phi2,
-            self.rtl.in_si,
-            self.rtl.h_saturated,
-            self.rtl.f_saturated,
+            "  rtl:   {} overrun {}",
+            describe(&self.rtl.shown),
             self.rtl.overrun
         )?;
         if let Some(v) = &self.vcd {
@@ -176,36 +166,35 @@ pub struct LockstepReport {
     pub stalled_samples: u64,
 }
 
+fn describe(o: &CodeOutput) -> String {
+    format!(
+        "dac {:?} phi1 {} phi2 {} in_si {} h_sat {:?} f_sat {:?}",
+        o.dac, o.phi1, o.phi2, o.in_si, o.h_saturated, o.f_saturated
+    )
+}
+
 /// Compares one sample's outputs field by field; returns the first differing field's name.
 pub fn first_difference(
     model: &CodeOutput,
     model_overrun: bool,
     rtl: &RtlSample,
 ) -> Option<String> {
-    for c in 0..model.dac.len() {
-        if model.dac[c] != rtl.dac[c] {
-            return Some(format!("dac_code[{c}]"));
-        }
+    let r = &rtl.shown;
+    if let Some(c) = (0..model.dac.len()).find(|&c| model.dac[c] != r.dac[c]) {
+        return Some(format!("dac_code[{c}]"));
     }
-    if model.phi1 != rtl.phi1 {
-        return Some("phi1".into());
-    }
-    if model.phi2 != rtl.phi2 {
-        return Some("phi2".into());
-    }
-    if model.in_si != rtl.in_si {
-        return Some("in_si".into());
-    }
-    if model.h_saturated != rtl.h_saturated {
-        return Some("h_saturated".into());
-    }
-    if model.f_saturated != rtl.f_saturated {
-        return Some("f_saturated".into());
-    }
-    if model_overrun != rtl.overrun {
-        return Some("overrun".into());
-    }
-    None
+    let fields = [
+        ("phi1", model.phi1 != r.phi1),
+        ("phi2", model.phi2 != r.phi2),
+        ("in_si", model.in_si != r.in_si),
+        ("h_saturated", model.h_saturated != r.h_saturated),
+        ("f_saturated", model.f_saturated != r.f_saturated),
+        ("overrun", model_overrun != rtl.overrun),
+    ];
+    fields
+        .iter()
+        .find(|(_, differs)| *differs)
+        .map(|(name, _)| name.to_string())
 }
 
 /// Drives one step into the RTL per its action; the model is stepped once per accepted strobe.

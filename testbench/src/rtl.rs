@@ -7,7 +7,7 @@ use crate::sim::{PortId, RtlSim};
 use avc_design::controller::{Controller, Status};
 use avc_design::spec::IoSpec;
 use avc_plan::Plan;
-use fixed_model::FixedModel;
+use fixed_model::{CodeOutput, FixedModel};
 use std::path::Path;
 
 /// A built design with what is needed to drive and check it.
@@ -66,15 +66,10 @@ impl RtlDesign {
     }
 }
 
-/// What the RTL shows after a sample.
+/// What the RTL shows after a sample: the model's outputs, plus the sticky overrun flag.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct RtlSample {
-    pub dac: Vec<i64>,
-    pub phi1: i64,
-    pub phi2: i64,
-    pub in_si: bool,
-    pub h_saturated: Vec<bool>,
-    pub f_saturated: Vec<bool>,
+    pub shown: CodeOutput,
     pub overrun: bool,
 }
 
@@ -160,12 +155,14 @@ impl RtlPorts {
                 .collect::<Vec<bool>>()
         };
         RtlSample {
-            dac: self.dac.iter().map(|p| self.sim.get_port(*p)).collect(),
-            phi1: self.sim.get_port(self.phi1),
-            phi2: self.sim.get_port(self.phi2),
-            in_si: self.sim.get_port(self.in_si) != 0,
-            h_saturated: bits(self.sim.get_port(self.h_sat)),
-            f_saturated: bits(self.sim.get_port(self.f_sat)),
+            shown: CodeOutput {
+                dac: self.dac.iter().map(|p| self.sim.get_port(*p)).collect(),
+                phi1: self.sim.get_port(self.phi1),
+                phi2: self.sim.get_port(self.phi2),
+                in_si: self.sim.get_port(self.in_si) != 0,
+                h_saturated: bits(self.sim.get_port(self.h_sat)),
+                f_saturated: bits(self.sim.get_port(self.f_sat)),
+            },
             overrun: self.sim.get_port(self.overrun) != 0,
         }
     }
@@ -304,7 +301,12 @@ impl Controller for RtlController {
         let adc: Vec<i64> = y_mm.iter().map(|y| self.io.adc_code_of_mm(*y)).collect();
         match self.ports.sample(&adc, self.enabled) {
             Ok(s) => {
-                let u = s.dac.iter().map(|d| self.io.u_of_dac_code(*d)).collect();
+                let u = s
+                    .shown
+                    .dac
+                    .iter()
+                    .map(|d| self.io.u_of_dac_code(*d))
+                    .collect();
                 self.last = Some(s);
                 u
             }
@@ -317,7 +319,7 @@ impl Controller for RtlController {
 
     fn status(&self) -> Status {
         match &self.last {
-            Some(s) => Status {
+            Some(RtlSample { shown: s, .. }) => Status {
                 phi1: s.phi1 as f64 / self.phi_one,
                 phi2: s.phi2 as f64 / self.phi_one,
                 in_si: s.in_si,
