@@ -56,37 +56,97 @@ impl Word {
     }
 }
 
-fn acc_err(signal: &str) -> ModelError {
+/// A signal's name, formatted only when an error names it (the step is a hot path).
+#[derive(Debug, Clone, Copy)]
+pub struct Sig(pub &'static str, pub Option<usize>);
+
+impl Sig {
+    pub fn of(name: &'static str) -> Sig {
+        Sig(name, None)
+    }
+    pub fn at(name: &'static str, index: usize) -> Sig {
+        Sig(name, Some(index))
+    }
+}
+
+impl std::fmt::Display for Sig {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.1 {
+            Some(i) => write!(f, "{}[{i}]", self.0),
+            None => write!(f, "{}", self.0),
+        }
+    }
+}
+
+fn acc_err(signal: Sig) -> ModelError {
     ModelError::Accumulator {
         signal: signal.to_string(),
     }
 }
 
 /// Exact product.
-pub fn mul(a: Word, b: Word, signal: &str) -> Result<Word, ModelError> {
+pub fn mul(a: Word, b: Word, signal: Sig) -> Result<Word, ModelError> {
     Ok(Word::new(
         a.raw.checked_mul(b.raw).ok_or_else(|| acc_err(signal))?,
         a.frac + b.frac,
     ))
 }
 
-/// Exact sum: every term shifted to the largest fraction count.
-pub fn sum(terms: &[Word], signal: &str) -> Result<Word, ModelError> {
-    let frac = terms.iter().map(|t| t.frac).max().unwrap_or(0);
-    let mut acc: i128 = 0;
-    for t in terms {
-        let shift = (frac - t.frac) as u32;
-        let aligned = t
-            .raw
-            .checked_mul(1i128.checked_shl(shift).ok_or_else(|| acc_err(signal))?)
-            .ok_or_else(|| acc_err(signal))?;
-        acc = acc.checked_add(aligned).ok_or_else(|| acc_err(signal))?;
+/// An exact accumulator: every term is aligned to the largest fraction count seen so far
+/// (re-aligning the running sum when a finer term arrives), so the result equals the sum of all
+/// terms shifted to their largest fraction count, without collecting them first.
+#[derive(Debug, Clone, Copy)]
+pub struct Acc {
+    raw: i128,
+    frac: Option<i32>,
+    signal: Sig,
+}
+
+impl Acc {
+    pub fn new(signal: Sig) -> Acc {
+        Acc {
+            raw: 0,
+            frac: None,
+            signal,
+        }
     }
-    Ok(Word::new(acc, frac))
+
+    fn shifted(raw: i128, by: i32, signal: Sig) -> Result<i128, ModelError> {
+        let factor = 1i128
+            .checked_shl(by as u32)
+            .ok_or_else(|| acc_err(signal))?;
+        raw.checked_mul(factor).ok_or_else(|| acc_err(signal))
+    }
+
+    pub fn add(&mut self, t: Word) -> Result<(), ModelError> {
+        let frac = self.frac.map_or(t.frac, |f| f.max(t.frac));
+        let acc = Self::shifted(self.raw, frac - self.frac.unwrap_or(frac), self.signal)?;
+        let term = Self::shifted(t.raw, frac - t.frac, self.signal)?;
+        self.raw = acc.checked_add(term).ok_or_else(|| acc_err(self.signal))?;
+        self.frac = Some(frac);
+        Ok(())
+    }
+
+    pub fn add_product(&mut self, a: Word, b: Word) -> Result<(), ModelError> {
+        self.add(mul(a, b, self.signal)?)
+    }
+
+    pub fn word(&self) -> Word {
+        Word::new(self.raw, self.frac.unwrap_or(0))
+    }
+}
+
+/// Exact sum: every term shifted to the largest fraction count.
+pub fn sum(terms: &[Word], signal: Sig) -> Result<Word, ModelError> {
+    let mut acc = Acc::new(signal);
+    for t in terms {
+        acc.add(*t)?;
+    }
+    Ok(acc.word())
 }
 
 /// Rounds half up into `format` and checks the range.
-pub fn narrow(w: Word, format: Format, signal: &str) -> Result<Word, ModelError> {
+pub fn narrow(w: Word, format: Format, signal: Sig) -> Result<Word, ModelError> {
     let raw = round_half_up(w.raw, w.frac, format.frac());
     if !format.contains(raw) {
         return Err(ModelError::Overflow {
@@ -273,17 +333,17 @@ impl FixedModel {
                 let rho = Word::of_coef(&p.rho);
                 let fphi = p.phi.format.frac();
                 self.phi1 = narrow(
-                    mul(Word::new(self.phi1, fphi), rho, "phi1")?,
+                    mul(Word::new(self.phi1, fphi), rho, Sig::of("phi1"))?,
                     p.phi.format,
-                    "phi1",
+                    Sig::of("phi1"),
                 )?
                 .raw;
                 if self.phi2 > p.alpha_raw as i128 {
                     self.decay.1 = true;
                     self.phi2 = narrow(
-                        mul(Word::new(self.phi2, fphi), rho, "phi2")?,
+                        mul(Word::new(self.phi2, fphi), rho, Sig::of("phi2"))?,
                         p.phi.format,
-                        "phi2",
+                        Sig::of("phi2"),
                     )?
                     .raw;
                 }
@@ -319,41 +379,31 @@ fn observer_update(
     let nx = p.n + p.r;
     let mut next = Vec::with_capacity(nx);
     for i in 0..nx {
-        let name = format!("xhat[{i}]");
-        let mut terms = Vec::with_capacity(nx + 2 * p.m);
+        let name = Sig::at("xhat", i);
+        let mut acc = Acc::new(name);
         for j in 0..nx {
-            terms.push(mul(
+            acc.add_product(
                 Word::of_coef(&p.ao[i][j]),
                 Word::new(xhat[j], p.xhat[j].format.frac()),
-                &name,
-            )?);
+            )?;
         }
         for c in 0..p.m {
-            terms.push(mul(
-                Word::of_coef(&p.bo_u[i][c]),
-                Word::new(u_applied[c], 0),
-                &name,
-            )?);
+            acc.add_product(Word::of_coef(&p.bo_u[i][c]), Word::new(u_applied[c], 0))?;
         }
         for c in 0..p.m {
-            terms.push(mul(
-                Word::of_coef(&p.bo_y[i][c]),
-                Word::new(adc[c] as i128, 0),
-                &name,
-            )?);
+            acc.add_product(Word::of_coef(&p.bo_y[i][c]), Word::new(adc[c] as i128, 0))?;
         }
-        next.push(narrow(sum(&terms, &name)?, p.xhat[i].format, &name)?.raw);
+        next.push(narrow(acc.word(), p.xhat[i].format, name)?.raw);
     }
     Ok(next)
 }
 
-fn dot(coefs: &[Coef], words: &[Word], name: &str) -> Result<Word, ModelError> {
-    let terms = coefs
-        .iter()
-        .zip(words)
-        .map(|(c, w)| mul(Word::of_coef(c), *w, name))
-        .collect::<Result<Vec<_>, _>>()?;
-    sum(&terms, name)
+fn dot(coefs: &[Coef], words: &[Word], name: Sig) -> Result<Word, ModelError> {
+    let mut acc = Acc::new(name);
+    for (c, w) in coefs.iter().zip(words) {
+        acc.add_product(Word::of_coef(c), *w)?;
+    }
+    Ok(acc.word())
 }
 
 fn clamp_word(x: Word, limit: i128) -> (Word, bool) {
@@ -380,15 +430,15 @@ fn control_law(p: &Plan, xhat: &[i128], phi1: i128, phi2: i128) -> Result<Pendin
     let mut w = Vec::with_capacity(n);
     for i in 0..n {
         let psi_xi = narrow(
-            dot(&p.psi[i], xihat, "psi_xi")?,
+            dot(&p.psi[i], xihat, Sig::of("psi_xi"))?,
             p.psi_xi[i].format,
-            &format!("psi_xi[{i}]"),
+            Sig::at("psi_xi", i),
         )?;
-        let name = format!("phi_psi_xi[{i}]");
-        let ppx = narrow(mul(phi1w, psi_xi, &name)?, p.phi_psi_xi[i].format, &name)?;
-        let name = format!("w[{i}]");
-        let diff = sum(&[zhat[i], Word::new(-ppx.raw, ppx.frac)], &name)?;
-        w.push(narrow(diff, p.w[i].format, &name)?);
+        let name = Sig::at("phi_psi_xi", i);
+        let ppx = narrow(mul(phi1w, psi_xi, name)?, p.phi_psi_xi[i].format, name)?;
+        let name = Sig::at("w", i);
+        let diff = sum(&[zhat[i], Word::new(-ppx.raw, ppx.frac)], name)?;
+        w.push(narrow(diff, p.w[i].format, name)?);
     }
     let one_minus_phi1 = Word::new(((p.phi_one() as i128) - phi1).max(0), fphi);
     let mut dac = Vec::with_capacity(m);
@@ -397,33 +447,34 @@ fn control_law(p: &Plan, xhat: &[i128], phi1: i128, phi2: i128) -> Result<Pendin
     let mut us = Vec::with_capacity(m);
     for c in 0..m {
         let lx = narrow(
-            dot(&p.lambda[c], xihat, "lx")?,
+            dot(&p.lambda[c], xihat, Sig::of("lx"))?,
             p.lx[c].format,
-            &format!("lx[{c}]"),
+            Sig::at("lx", c),
         )?;
-        let fw = narrow(dot(&p.f[c], &w, "fw")?, p.fw[c].format, &format!("fw[{c}]"))?;
-        let name = format!("f_lim[{c}]");
-        let flim = narrow(
-            mul(Word::of_coef(&p.f_limit[c]), phi2w, &name)?,
+        let fw = narrow(
+            dot(&p.f[c], &w, Sig::of("fw"))?,
             p.fw[c].format,
-            &name,
+            Sig::at("fw", c),
+        )?;
+        let name = Sig::at("f_lim", c);
+        let flim = narrow(
+            mul(Word::of_coef(&p.f_limit[c]), phi2w, name)?,
+            p.fw[c].format,
+            name,
         )?;
         let (fsat, f_sat) = clamp_word(fw, flim.raw);
-        let name = format!("h_term[{c}]");
+        let name = Sig::at("h_term", c);
         let (u, h_sat) = match p.form {
             LawForm::Inner => {
                 let (hsat, h_sat) = clamp_word(lx, p.h_limit_raw[c] as i128);
-                let ht = narrow(mul(one_minus_phi1, hsat, &name)?, p.h_term[c].format, &name)?;
-                let name = format!("u[{c}]");
-                (
-                    narrow(sum(&[ht, fsat], &name)?, p.u[c].format, &name)?,
-                    h_sat,
-                )
+                let ht = narrow(mul(one_minus_phi1, hsat, name)?, p.h_term[c].format, name)?;
+                let name = Sig::at("u", c);
+                (narrow(sum(&[ht, fsat], name)?, p.u[c].format, name)?, h_sat)
             }
             LawForm::Outer => {
-                let ht = narrow(mul(one_minus_phi1, lx, &name)?, p.h_term[c].format, &name)?;
-                let name = format!("u[{c}]");
-                let s = narrow(sum(&[ht, fsat], &name)?, p.u[c].format, &name)?;
+                let ht = narrow(mul(one_minus_phi1, lx, name)?, p.h_term[c].format, name)?;
+                let name = Sig::at("u", c);
+                let s = narrow(sum(&[ht, fsat], name)?, p.u[c].format, name)?;
                 clamp_word(s, p.h_limit_raw[c] as i128)
             }
         };
@@ -435,12 +486,20 @@ fn control_law(p: &Plan, xhat: &[i128], phi1: i128, phi2: i128) -> Result<Pendin
     }
     let mut quad_terms = Vec::with_capacity(n);
     for i in 0..n {
-        let name = format!("xw[{i}]");
-        let xw = narrow(dot(&p.x_i[i], &w, &name)?, p.xw[i].format, &name)?;
-        quad_terms.push(mul(w[i], xw, "quad")?);
+        let name = Sig::at("xw", i);
+        let xw = narrow(dot(&p.x_i[i], &w, name)?, p.xw[i].format, name)?;
+        quad_terms.push(mul(w[i], xw, Sig::of("quad"))?);
     }
-    let quad = narrow(sum(&quad_terms, "quad")?, p.quad.format, "quad")?;
-    let phi2_sq = narrow(mul(phi2w, phi2w, "phi2_sq")?, p.quad.format, "phi2_sq")?;
+    let quad = narrow(
+        sum(&quad_terms, Sig::of("quad"))?,
+        p.quad.format,
+        Sig::of("quad"),
+    )?;
+    let phi2_sq = narrow(
+        mul(phi2w, phi2w, Sig::of("phi2_sq"))?,
+        p.quad.format,
+        Sig::of("phi2_sq"),
+    )?;
     let in_si = align(quad, p.quad.format.frac()) <= align(phi2_sq, p.quad.format.frac());
     Ok(Pending {
         dac,
