@@ -99,6 +99,10 @@ pub fn plan(path: Option<PathBuf>, json: bool, formats: Formats) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&p)?);
     } else {
         print!("{}", avc_plan::report::text(&p));
+        if formats == Formats::Analysed {
+            let u = make_plan(&spec, &d, Formats::Uniform)?;
+            print!("{}", avc_plan::report::comparison(&p, &u));
+        }
     }
     Ok(())
 }

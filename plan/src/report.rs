@@ -113,3 +113,49 @@ pub fn text(p: &Plan) -> String {
     }
     out
 }
+
+/// The analysed plan next to the uniform baseline: formats per signal, storage, stability, bound.
+pub fn comparison(analysed: &Plan, uniform: &Plan) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out, "\nanalysed plan against the uniform baseline (every signal <+/-32,16>, every coefficient <+/-32,8>):");
+    let _ = writeln!(
+        out,
+        "  {:<14} {:<12} {:<12}",
+        "signal", "analysed", "uniform"
+    );
+    for ((name, a), (_, u)) in analysed.signals().iter().zip(uniform.signals()) {
+        let _ = writeln!(
+            out,
+            "  {:<14} {:<12} {:<12}",
+            name,
+            a.format.to_string(),
+            u.format.to_string()
+        );
+    }
+    let (sa, ca) = storage_bits(analysed);
+    let (su, cu) = storage_bits(uniform);
+    let _ = writeln!(out, "  state bits           {sa:<12} {su:<12}");
+    let _ = writeln!(out, "  coefficient bits     {ca:<12} {cu:<12}");
+    let ra = analysed.coefficient_report.observer_radius_quantised;
+    let ru = uniform.coefficient_report.observer_radius_quantised;
+    let _ = writeln!(
+        out,
+        "  observer radius      {ra:<12.6} {ru:<12.6}{}",
+        if ru >= 1.0 {
+            "  (uniform: UNSTABLE)"
+        } else {
+            ""
+        }
+    );
+    let _ = writeln!(
+        out,
+        "  proven |u error| LSB {:<12.4} {:<12}",
+        analysed.output_error_bound,
+        if uniform.output_error_bound.is_finite() {
+            format!("{:.4}", uniform.output_error_bound)
+        } else {
+            "none".into()
+        }
+    );
+    out
+}
