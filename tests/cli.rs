@@ -136,3 +136,37 @@ fn simulate_fixed_reports_both_and_the_bound() {
     let bound = v["comparison"]["proven_bound_lsb"].as_f64().unwrap();
     assert!(err <= bound && bound <= 0.5, "{err} {bound}");
 }
+
+fn spec_with(dir: &std::path::Path, from: &str, to: &str) -> std::path::PathBuf {
+    std::fs::create_dir_all(dir).unwrap();
+    let text = std::fs::read_to_string(examples("paper-10hz.toml")).unwrap();
+    assert!(text.contains(from));
+    let path = dir.join("spec.toml");
+    std::fs::write(&path, text.replacen(from, to, 1)).unwrap();
+    path
+}
+
+#[test]
+fn generate_refuses_a_schedule_longer_than_the_sample_period() {
+    let dir = std::env::temp_dir().join(format!("avc-cli-slow-{}", std::process::id()));
+    let spec = spec_with(&dir, "clock_hz = 40e6", "clock_hz = 45e3");
+    let out = avc()
+        .args([
+            "generate",
+            spec.to_str().unwrap(),
+            "--out",
+            dir.join("gen").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    insta::assert_snapshot!(String::from_utf8_lossy(&out.stderr), @"error: cannot generate paper-10hz: the schedule with 1 multiplier(s) needs 54 clocks per sample but the sample period is 45 clocks; 2 multiplier(s) would fit");
+    assert!(!dir.join("gen").exists());
+}
+
+#[test]
+fn plan_report_of_the_default_spec() {
+    let out = avc().args(["plan"]).output().unwrap();
+    assert!(out.status.success());
+    insta::assert_snapshot!("plan_report_default", String::from_utf8_lossy(&out.stdout));
+}
