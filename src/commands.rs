@@ -381,8 +381,8 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
     } = o;
     let t = Instant::now();
     let (spec, d) = load_design(&path)?;
-    if !(seconds.is_finite() && seconds >= 2.5) {
-        bail!("--seconds: must be at least 2.5 (the attenuation is measured over the last 2 s), got {seconds}");
+    if !(seconds.is_finite() && (2.5..=3600.0).contains(&seconds)) {
+        bail!("--seconds: must be between 2.5 (the attenuation is measured over the last 2 s) and 3600, got {seconds}");
     }
     let amplitude = amplitude.unwrap_or(spec.workpiece.amplitude);
     if !(amplitude.is_finite() && amplitude >= 0.0) {

@@ -9,6 +9,11 @@ pub const DEFAULT_SPEC: &str = include_str!("../../examples/paper-10hz.toml");
 
 pub type Rows = Vec<Vec<f64>>;
 
+/// Size limits: the solvers are dense (Kronecker forms), sized for controllers.
+pub const MAX_STATES: usize = 16;
+pub const MAX_CHANNELS: usize = 4;
+pub const MAX_EXO_STATES: usize = 13;
+
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Spec {
@@ -570,6 +575,25 @@ impl Spec {
         positive("plant.time_unit_s", self.plant.time_unit_s)?;
         let plant = self.plant()?;
         let (n, m, r) = (plant.n(), plant.m(), plant.r());
+        // The dense solvers are sized for controllers, not for finite-element models.
+        if n > MAX_STATES {
+            return Err(field(
+                "plant.A",
+                format!("{n} states: at most {MAX_STATES} are supported"),
+            ));
+        }
+        if m > MAX_CHANNELS {
+            return Err(field(
+                "plant.B",
+                format!("{m} inputs: at most {MAX_CHANNELS} are supported"),
+            ));
+        }
+        if r > MAX_EXO_STATES {
+            return Err(field(
+                "disturbance.frequencies_hz",
+                format!("{r} exosystem states: at most {MAX_EXO_STATES} are supported"),
+            ));
+        }
         if self.disturbance.frequencies_hz.is_empty() && !self.disturbance.bias {
             return Err(field(
                 "disturbance.frequencies_hz",
@@ -618,6 +642,15 @@ impl Spec {
         }
         positive("law.gamma", l.gamma)?;
         positive("law.sample_period", l.sample_period)?;
+        let nyquist = 0.5 / (l.sample_period * self.plant.time_unit_s);
+        for (i, f) in self.disturbance.frequencies_hz.iter().enumerate() {
+            if *f >= nyquist {
+                return Err(field(
+                    "disturbance.frequencies_hz",
+                    format!("entry {i} ({f} Hz) is not below the Nyquist frequency {nyquist} Hz of the sample period"),
+                ));
+            }
+        }
         if !(l.t0.is_finite() && l.t0 >= 0.0) {
             return Err(field(
                 "law.t0",

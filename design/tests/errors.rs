@@ -99,3 +99,8 @@ fn printed_matrices_are_reported_not_silently_used() {
     assert!(w.contains("the given observer gain L is unstable"), "{w}");
     assert!(w.contains("+0.39"), "{w}");
 }
+
+#[test]
+fn disturbance_above_nyquist() {
+    insta::assert_snapshot!(error_of(&with("frequencies_hz = [10.0]", "frequencies_hz = [600.0]")), @"spec field `disturbance.frequencies_hz`: entry 0 (600 Hz) is not below the Nyquist frequency 500 Hz of the sample period");
+}
