@@ -90,15 +90,7 @@ fn bad_spec_fails_without_writing_output() {
         "{err}"
     );
     assert!(!csv.exists());
-    let out = avc()
-        .args([
-            "generate",
-            spec.to_str().unwrap(),
-            "--out",
-            dir.join("gen").to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
+    let out = generate_into(&spec, &dir.join("gen"));
     assert!(!out.status.success());
     assert!(!dir.join("gen").exists());
 }
@@ -150,15 +142,7 @@ fn spec_with(dir: &std::path::Path, from: &str, to: &str) -> std::path::PathBuf 
 fn generate_refuses_a_schedule_longer_than_the_sample_period() {
     let dir = std::env::temp_dir().join(format!("avc-cli-slow-{}", std::process::id()));
     let spec = spec_with(&dir, "clock_hz = 40e6", "clock_hz = 45e3");
-    let out = avc()
-        .args([
-            "generate",
-            spec.to_str().unwrap(),
-            "--out",
-            dir.join("gen").to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
+    let out = generate_into(&spec, &dir.join("gen"));
     assert_eq!(out.status.code(), Some(1));
     insta::assert_snapshot!(String::from_utf8_lossy(&out.stderr), @"error: cannot generate paper-10hz: the schedule with 1 multiplier(s) needs 54 clocks per sample but the sample period is 45 clocks; 2 multiplier(s) would fit");
     assert!(!dir.join("gen").exists());
@@ -169,4 +153,17 @@ fn plan_report_of_the_default_spec() {
     let out = avc().args(["plan"]).output().unwrap();
     assert!(out.status.success());
     insta::assert_snapshot!("plan_report_default", String::from_utf8_lossy(&out.stdout));
+}
+
+/// `avc-hdl generate SPEC --out DIR`.
+fn generate_into(spec: &std::path::Path, out: &std::path::Path) -> std::process::Output {
+    avc()
+        .args([
+            "generate",
+            spec.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap()
 }
