@@ -118,23 +118,23 @@ module paper_10hz (
     reg  [32:0] mul1_a; // multiplier 1 operand A, operand register (DSP A/B register)
     reg  [27:0] mul1_b; // multiplier 1 operand B, operand register (DSP A/B register)
     reg  [60:0] mul1_stage1; // multiplier 1 product pipeline stage 1
-    reg  [24:0] mul2_a; // multiplier 2 operand A, operand register (DSP A/B register)
-    reg  [27:0] mul2_b; // multiplier 2 operand B, operand register (DSP A/B register)
+    reg  [27:0] mul2_a; // multiplier 2 operand A, operand register (DSP A/B register)
+    reg  [24:0] mul2_b; // multiplier 2 operand B, operand register (DSP A/B register)
     reg  [52:0] mul2_stage1; // multiplier 2 product pipeline stage 1
-    reg  [24:0] mul3_a; // multiplier 3 operand A, operand register (DSP A/B register)
-    reg  [29:0] mul3_b; // multiplier 3 operand B, operand register (DSP A/B register)
+    reg  [29:0] mul3_a; // multiplier 3 operand A, operand register (DSP A/B register)
+    reg  [24:0] mul3_b; // multiplier 3 operand B, operand register (DSP A/B register)
     reg  [54:0] mul3_stage1; // multiplier 3 product pipeline stage 1
-    reg  [24:0] mul4_a; // multiplier 4 operand A, operand register (DSP A/B register)
-    reg  [34:0] mul4_b; // multiplier 4 operand B, operand register (DSP A/B register)
+    reg  [34:0] mul4_a; // multiplier 4 operand A, operand register (DSP A/B register)
+    reg  [24:0] mul4_b; // multiplier 4 operand B, operand register (DSP A/B register)
     reg  [59:0] mul4_stage1; // multiplier 4 product pipeline stage 1
-    reg  [24:0] mul5_a; // multiplier 5 operand A, operand register (DSP A/B register)
-    reg  [32:0] mul5_b; // multiplier 5 operand B, operand register (DSP A/B register)
+    reg  [32:0] mul5_a; // multiplier 5 operand A, operand register (DSP A/B register)
+    reg  [24:0] mul5_b; // multiplier 5 operand B, operand register (DSP A/B register)
     reg  [57:0] mul5_stage1; // multiplier 5 product pipeline stage 1
-    reg  [24:0] mul6_a; // multiplier 6 operand A, operand register (DSP A/B register)
-    reg  [27:0] mul6_b; // multiplier 6 operand B, operand register (DSP A/B register)
+    reg  [27:0] mul6_a; // multiplier 6 operand A, operand register (DSP A/B register)
+    reg  [24:0] mul6_b; // multiplier 6 operand B, operand register (DSP A/B register)
     reg  [52:0] mul6_stage1; // multiplier 6 product pipeline stage 1
-    reg  [24:0] mul7_a; // multiplier 7 operand A, operand register (DSP A/B register)
-    reg  [29:0] mul7_b; // multiplier 7 operand B, operand register (DSP A/B register)
+    reg  [29:0] mul7_a; // multiplier 7 operand A, operand register (DSP A/B register)
+    reg  [24:0] mul7_b; // multiplier 7 operand B, operand register (DSP A/B register)
     reg  [54:0] mul7_stage1; // multiplier 7 product pipeline stage 1
     reg  [24:0] mul8_a; // multiplier 8 operand A, operand register (DSP A/B register)
     reg  [11:0] mul8_b; // multiplier 8 operand B, operand register (DSP A/B register)
@@ -148,32 +148,32 @@ module paper_10hz (
     reg  [24:0] mul11_a; // multiplier 11 operand A, operand register (DSP A/B register)
     reg  [15:0] mul11_b; // multiplier 11 operand B, operand register (DSP A/B register)
     reg  [40:0] mul11_stage1; // multiplier 11 product pipeline stage 1
-    reg  [24:0] mul12_a; // multiplier 12 operand A, operand register (DSP A/B register)
-    reg  [27:0] mul12_b; // multiplier 12 operand B, operand register (DSP A/B register)
+    reg  [27:0] mul12_a; // multiplier 12 operand A, operand register (DSP A/B register)
+    reg  [24:0] mul12_b; // multiplier 12 operand B, operand register (DSP A/B register)
     reg  [52:0] mul12_stage1; // multiplier 12 product pipeline stage 1
-    reg  [24:0] mul13_a; // multiplier 13 operand A, operand register (DSP A/B register)
-    reg  [34:0] mul13_b; // multiplier 13 operand B, operand register (DSP A/B register)
+    reg  [34:0] mul13_a; // multiplier 13 operand A, operand register (DSP A/B register)
+    reg  [24:0] mul13_b; // multiplier 13 operand B, operand register (DSP A/B register)
     reg  [59:0] mul13_stage1; // multiplier 13 product pipeline stage 1
-    reg  [24:0] mul14_a; // multiplier 14 operand A, operand register (DSP A/B register)
-    reg  [32:0] mul14_b; // multiplier 14 operand B, operand register (DSP A/B register)
+    reg  [32:0] mul14_a; // multiplier 14 operand A, operand register (DSP A/B register)
+    reg  [24:0] mul14_b; // multiplier 14 operand B, operand register (DSP A/B register)
     reg  [57:0] mul14_stage1; // multiplier 14 product pipeline stage 1
-    reg  [24:0] mul15_a; // multiplier 15 operand A, operand register (DSP A/B register)
-    reg  [27:0] mul15_b; // multiplier 15 operand B, operand register (DSP A/B register)
+    reg  [27:0] mul15_a; // multiplier 15 operand A, operand register (DSP A/B register)
+    reg  [24:0] mul15_b; // multiplier 15 operand B, operand register (DSP A/B register)
     reg  [52:0] mul15_stage1; // multiplier 15 product pipeline stage 1
-    reg  [24:0] mul16_a; // multiplier 16 operand A, operand register (DSP A/B register)
-    reg  [29:0] mul16_b; // multiplier 16 operand B, operand register (DSP A/B register)
+    reg  [29:0] mul16_a; // multiplier 16 operand A, operand register (DSP A/B register)
+    reg  [24:0] mul16_b; // multiplier 16 operand B, operand register (DSP A/B register)
     reg  [54:0] mul16_stage1; // multiplier 16 product pipeline stage 1
-    reg  [24:0] mul17_a; // multiplier 17 operand A, operand register (DSP A/B register)
-    reg  [34:0] mul17_b; // multiplier 17 operand B, operand register (DSP A/B register)
+    reg  [34:0] mul17_a; // multiplier 17 operand A, operand register (DSP A/B register)
+    reg  [24:0] mul17_b; // multiplier 17 operand B, operand register (DSP A/B register)
     reg  [59:0] mul17_stage1; // multiplier 17 product pipeline stage 1
-    reg  [24:0] mul18_a; // multiplier 18 operand A, operand register (DSP A/B register)
-    reg  [32:0] mul18_b; // multiplier 18 operand B, operand register (DSP A/B register)
+    reg  [32:0] mul18_a; // multiplier 18 operand A, operand register (DSP A/B register)
+    reg  [24:0] mul18_b; // multiplier 18 operand B, operand register (DSP A/B register)
     reg  [57:0] mul18_stage1; // multiplier 18 product pipeline stage 1
-    reg  [24:0] mul19_a; // multiplier 19 operand A, operand register (DSP A/B register)
-    reg  [27:0] mul19_b; // multiplier 19 operand B, operand register (DSP A/B register)
+    reg  [27:0] mul19_a; // multiplier 19 operand A, operand register (DSP A/B register)
+    reg  [24:0] mul19_b; // multiplier 19 operand B, operand register (DSP A/B register)
     reg  [52:0] mul19_stage1; // multiplier 19 product pipeline stage 1
-    reg  [24:0] mul20_a; // multiplier 20 operand A, operand register (DSP A/B register)
-    reg  [29:0] mul20_b; // multiplier 20 operand B, operand register (DSP A/B register)
+    reg  [29:0] mul20_a; // multiplier 20 operand A, operand register (DSP A/B register)
+    reg  [24:0] mul20_b; // multiplier 20 operand B, operand register (DSP A/B register)
     reg  [54:0] mul20_stage1; // multiplier 20 product pipeline stage 1
     reg  [24:0] mul21_a; // multiplier 21 operand A, operand register (DSP A/B register)
     reg  [11:0] mul21_b; // multiplier 21 operand B, operand register (DSP A/B register)
@@ -187,8 +187,8 @@ module paper_10hz (
     reg  [24:0] mul24_a; // multiplier 24 operand A, operand register (DSP A/B register)
     reg  [15:0] mul24_b; // multiplier 24 operand B, operand register (DSP A/B register)
     reg  [40:0] mul24_stage1; // multiplier 24 product pipeline stage 1
-    reg  [24:0] mul25_a; // multiplier 25 operand A, operand register (DSP A/B register)
-    reg  [27:0] mul25_b; // multiplier 25 operand B, operand register (DSP A/B register)
+    reg  [27:0] mul25_a; // multiplier 25 operand A, operand register (DSP A/B register)
+    reg  [24:0] mul25_b; // multiplier 25 operand B, operand register (DSP A/B register)
     reg  [52:0] mul25_stage1; // multiplier 25 product pipeline stage 1
 
     // ---- fabric operations: each reads its operands' registers in its start step
@@ -380,13 +380,13 @@ module paper_10hz (
         end
     end
 
-    // ---- multiplier 2: 25 x 28 bit signed, 3 product(s), latency 3
+    // ---- multiplier 2: 28 x 25 bit signed, 3 product(s), latency 3
     always @(posedge clk) begin
         if (ce && busy) begin
             case (step)
-                5'd0: begin mul2_a <= 25'hfce912; mul2_b <= st_xhat2; end // xhat2_ao2_prod
-                5'd7: begin mul2_a <= 25'ha9bb67; mul2_b <= dp_r7[27:0]; end // psi_xi1_psi0_prod
-                5'd18: begin mul2_a <= {{5{dp_r19[19]}}, dp_r19[19:0]}; mul2_b <= 28'h8f7790; end // xw0_x0_prod
+                5'd0: begin mul2_a <= st_xhat2; mul2_b <= 25'hfce912; end // xhat2_ao2_prod
+                5'd7: begin mul2_a <= dp_r7[27:0]; mul2_b <= 25'ha9bb67; end // psi_xi1_psi0_prod
+                5'd18: begin mul2_a <= 28'h8f7790; mul2_b <= {{5{dp_r19[19]}}, dp_r19[19:0]}; end // xw0_x0_prod
                 default: ;
             endcase
         end
@@ -397,13 +397,13 @@ module paper_10hz (
         end
     end
 
-    // ---- multiplier 3: 25 x 30 bit signed, 3 product(s), latency 3
+    // ---- multiplier 3: 30 x 25 bit signed, 3 product(s), latency 3
     always @(posedge clk) begin
         if (ce && busy) begin
             case (step)
-                5'd0: begin mul3_a <= 25'h12690f0; mul3_b <= st_xhat3; end // xhat2_ao3_prod
-                5'd7: begin mul3_a <= 25'hd85a87; mul3_b <= dp_r13[29:0]; end // psi_xi1_psi1_prod
-                5'd18: begin mul3_a <= {{7{dp_r4[17]}}, dp_r4[17:0]}; mul3_b <= 30'hadca63; end // xw0_x1_prod
+                5'd0: begin mul3_a <= st_xhat3; mul3_b <= 25'h12690f0; end // xhat2_ao3_prod
+                5'd7: begin mul3_a <= dp_r13[29:0]; mul3_b <= 25'hd85a87; end // psi_xi1_psi1_prod
+                5'd18: begin mul3_a <= 30'hadca63; mul3_b <= {{7{dp_r4[17]}}, dp_r4[17:0]}; end // xw0_x1_prod
                 default: ;
             endcase
         end
@@ -414,13 +414,13 @@ module paper_10hz (
         end
     end
 
-    // ---- multiplier 4: 25 x 35 bit signed, 3 product(s), latency 3
+    // ---- multiplier 4: 35 x 25 bit signed, 3 product(s), latency 3
     always @(posedge clk) begin
         if (ce && busy) begin
             case (step)
-                5'd0: begin mul4_a <= 25'h84f51d; mul4_b <= st_xhat0; end // xhat3_ao0_prod
-                5'd7: begin mul4_a <= 25'h8a4be7; mul4_b <= {{7{dp_r7[27]}}, dp_r7[27:0]}; end // lx0_lambda0_prod
-                5'd18: begin mul4_a <= {{5{dp_r19[19]}}, dp_r19[19:0]}; mul4_b <= 35'hadca63; end // xw1_x0_prod
+                5'd0: begin mul4_a <= st_xhat0; mul4_b <= 25'h84f51d; end // xhat3_ao0_prod
+                5'd7: begin mul4_a <= {{7{dp_r7[27]}}, dp_r7[27:0]}; mul4_b <= 25'h8a4be7; end // lx0_lambda0_prod
+                5'd18: begin mul4_a <= 35'hadca63; mul4_b <= {{5{dp_r19[19]}}, dp_r19[19:0]}; end // xw1_x0_prod
                 default: ;
             endcase
         end
@@ -431,13 +431,13 @@ module paper_10hz (
         end
     end
 
-    // ---- multiplier 5: 25 x 33 bit signed, 3 product(s), latency 3
+    // ---- multiplier 5: 33 x 25 bit signed, 3 product(s), latency 3
     always @(posedge clk) begin
         if (ce && busy) begin
             case (step)
-                5'd0: begin mul5_a <= 25'he36a74; mul5_b <= st_xhat1; end // xhat3_ao1_prod
-                5'd7: begin mul5_a <= 25'h1012788; mul5_b <= {{3{dp_r13[29]}}, dp_r13[29:0]}; end // lx0_lambda1_prod
-                5'd18: begin mul5_a <= {{7{dp_r4[17]}}, dp_r4[17:0]}; mul5_b <= 33'he3b088; end // xw1_x1_prod
+                5'd0: begin mul5_a <= st_xhat1; mul5_b <= 25'he36a74; end // xhat3_ao1_prod
+                5'd7: begin mul5_a <= {{3{dp_r13[29]}}, dp_r13[29:0]}; mul5_b <= 25'h1012788; end // lx0_lambda1_prod
+                5'd18: begin mul5_a <= 33'he3b088; mul5_b <= {{7{dp_r4[17]}}, dp_r4[17:0]}; end // xw1_x1_prod
                 default: ;
             endcase
         end
@@ -448,11 +448,11 @@ module paper_10hz (
         end
     end
 
-    // ---- multiplier 6: 25 x 28 bit signed, 1 product(s), latency 3
+    // ---- multiplier 6: 28 x 25 bit signed, 1 product(s), latency 3
     always @(posedge clk) begin
         if (ce && busy) begin
             case (step)
-                5'd0: begin mul6_a <= 25'haf6b8a; mul6_b <= st_xhat2; end // xhat3_ao2_prod
+                5'd0: begin mul6_a <= st_xhat2; mul6_b <= 25'haf6b8a; end // xhat3_ao2_prod
                 default: ;
             endcase
         end
@@ -463,11 +463,11 @@ module paper_10hz (
         end
     end
 
-    // ---- multiplier 7: 25 x 30 bit signed, 1 product(s), latency 3
+    // ---- multiplier 7: 30 x 25 bit signed, 1 product(s), latency 3
     always @(posedge clk) begin
         if (ce && busy) begin
             case (step)
-                5'd0: begin mul7_a <= 25'hf9dd1e; mul7_b <= st_xhat3; end // xhat3_ao3_prod
+                5'd0: begin mul7_a <= st_xhat3; mul7_b <= 25'hf9dd1e; end // xhat3_ao3_prod
                 default: ;
             endcase
         end
@@ -538,11 +538,11 @@ module paper_10hz (
         end
     end
 
-    // ---- multiplier 12: 25 x 28 bit signed, 1 product(s), latency 3
+    // ---- multiplier 12: 28 x 25 bit signed, 1 product(s), latency 3
     always @(posedge clk) begin
         if (ce && busy) begin
             case (step)
-                5'd0: begin mul12_a <= 25'hfee6cd; mul12_b <= {1'b0, st_phi1}; end // phi1_rho_prod
+                5'd0: begin mul12_a <= {1'b0, st_phi1}; mul12_b <= 25'hfee6cd; end // phi1_rho_prod
                 default: ;
             endcase
         end
@@ -553,11 +553,11 @@ module paper_10hz (
         end
     end
 
-    // ---- multiplier 13: 25 x 35 bit signed, 1 product(s), latency 3
+    // ---- multiplier 13: 35 x 25 bit signed, 1 product(s), latency 3
     always @(posedge clk) begin
         if (ce && busy) begin
             case (step)
-                5'd0: begin mul13_a <= 25'he88c70; mul13_b <= st_xhat0; end // xhat0_ao0_prod
+                5'd0: begin mul13_a <= st_xhat0; mul13_b <= 25'he88c70; end // xhat0_ao0_prod
                 default: ;
             endcase
         end
@@ -568,11 +568,11 @@ module paper_10hz (
         end
     end
 
-    // ---- multiplier 14: 25 x 33 bit signed, 1 product(s), latency 3
+    // ---- multiplier 14: 33 x 25 bit signed, 1 product(s), latency 3
     always @(posedge clk) begin
         if (ce && busy) begin
             case (step)
-                5'd0: begin mul14_a <= 25'hc39243; mul14_b <= st_xhat1; end // xhat0_ao1_prod
+                5'd0: begin mul14_a <= st_xhat1; mul14_b <= 25'hc39243; end // xhat0_ao1_prod
                 default: ;
             endcase
         end
@@ -583,11 +583,11 @@ module paper_10hz (
         end
     end
 
-    // ---- multiplier 15: 25 x 28 bit signed, 1 product(s), latency 3
+    // ---- multiplier 15: 28 x 25 bit signed, 1 product(s), latency 3
     always @(posedge clk) begin
         if (ce && busy) begin
             case (step)
-                5'd0: begin mul15_a <= 25'h1337560; mul15_b <= st_xhat2; end // xhat0_ao2_prod
+                5'd0: begin mul15_a <= st_xhat2; mul15_b <= 25'h1337560; end // xhat0_ao2_prod
                 default: ;
             endcase
         end
@@ -598,11 +598,11 @@ module paper_10hz (
         end
     end
 
-    // ---- multiplier 16: 25 x 30 bit signed, 1 product(s), latency 3
+    // ---- multiplier 16: 30 x 25 bit signed, 1 product(s), latency 3
     always @(posedge clk) begin
         if (ce && busy) begin
             case (step)
-                5'd0: begin mul16_a <= 25'hc98db3; mul16_b <= st_xhat3; end // xhat0_ao3_prod
+                5'd0: begin mul16_a <= st_xhat3; mul16_b <= 25'hc98db3; end // xhat0_ao3_prod
                 default: ;
             endcase
         end
@@ -613,11 +613,11 @@ module paper_10hz (
         end
     end
 
-    // ---- multiplier 17: 25 x 35 bit signed, 1 product(s), latency 3
+    // ---- multiplier 17: 35 x 25 bit signed, 1 product(s), latency 3
     always @(posedge clk) begin
         if (ce && busy) begin
             case (step)
-                5'd0: begin mul17_a <= 25'h178b83f; mul17_b <= st_xhat0; end // xhat1_ao0_prod
+                5'd0: begin mul17_a <= st_xhat0; mul17_b <= 25'h178b83f; end // xhat1_ao0_prod
                 default: ;
             endcase
         end
@@ -628,11 +628,11 @@ module paper_10hz (
         end
     end
 
-    // ---- multiplier 18: 25 x 33 bit signed, 1 product(s), latency 3
+    // ---- multiplier 18: 33 x 25 bit signed, 1 product(s), latency 3
     always @(posedge clk) begin
         if (ce && busy) begin
             case (step)
-                5'd0: begin mul18_a <= 25'h11c7d21; mul18_b <= st_xhat1; end // xhat1_ao1_prod
+                5'd0: begin mul18_a <= st_xhat1; mul18_b <= 25'h11c7d21; end // xhat1_ao1_prod
                 default: ;
             endcase
         end
@@ -643,11 +643,11 @@ module paper_10hz (
         end
     end
 
-    // ---- multiplier 19: 25 x 28 bit signed, 1 product(s), latency 3
+    // ---- multiplier 19: 28 x 25 bit signed, 1 product(s), latency 3
     always @(posedge clk) begin
         if (ce && busy) begin
             case (step)
-                5'd0: begin mul19_a <= 25'hf0772d; mul19_b <= st_xhat2; end // xhat1_ao2_prod
+                5'd0: begin mul19_a <= st_xhat2; mul19_b <= 25'hf0772d; end // xhat1_ao2_prod
                 default: ;
             endcase
         end
@@ -658,11 +658,11 @@ module paper_10hz (
         end
     end
 
-    // ---- multiplier 20: 25 x 30 bit signed, 1 product(s), latency 3
+    // ---- multiplier 20: 30 x 25 bit signed, 1 product(s), latency 3
     always @(posedge clk) begin
         if (ce && busy) begin
             case (step)
-                5'd0: begin mul20_a <= 25'h1130c41; mul20_b <= st_xhat3; end // xhat1_ao3_prod
+                5'd0: begin mul20_a <= st_xhat3; mul20_b <= 25'h1130c41; end // xhat1_ao3_prod
                 default: ;
             endcase
         end
@@ -733,11 +733,11 @@ module paper_10hz (
         end
     end
 
-    // ---- multiplier 25: 25 x 28 bit signed, 1 product(s), latency 3
+    // ---- multiplier 25: 28 x 25 bit signed, 1 product(s), latency 3
     always @(posedge clk) begin
         if (ce && busy) begin
             case (step)
-                5'd0: begin mul25_a <= 25'hfee6cd; mul25_b <= {1'b0, st_phi2}; end // phi2_rho_prod
+                5'd0: begin mul25_a <= {1'b0, st_phi2}; mul25_b <= 25'hfee6cd; end // phi2_rho_prod
                 default: ;
             endcase
         end

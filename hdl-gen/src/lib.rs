@@ -89,8 +89,7 @@ pub fn multiplier_count(hw: &HardwareSpec) -> Option<usize> {
 /// Builds and schedules the IR for `plan` on the multipliers of `hw`.
 pub fn build_ir(plan: &Plan, hw: &HardwareSpec) -> Result<Ir> {
     let (interface, graph, coefficients) = ir::build(plan)?;
-    let mut schedule = schedule::schedule(&graph, multiplier_count(hw), hw.multiplier_latency)?;
-    schedule::orient_for_dsp(&mut schedule, (hw.multiplier_a_bits, hw.multiplier_b_bits));
+    let schedule = schedule::schedule(&graph, multiplier_count(hw), hw.multiplier_latency)?;
     Ok(Ir {
         plan_name: plan.name.clone(),
         interface,

@@ -98,8 +98,9 @@ pub fn dsp_slices(wa: u32, wb: u32, (a, b): (u32, u32)) -> u64 {
             (w - 1).div_ceil(bits - 1) as u64
         }
     };
-    // Synthesis maps the operands as emitted (Yosys does not swap them): A on the A port.
-    pieces(wa, a) * pieces(wb, b)
+    let straight = pieces(wa, a) * pieces(wb, b);
+    let swapped = pieces(wa, b) * pieces(wb, a);
+    straight.min(swapped)
 }
 
 /// Emits a plain-text resource and schedule report.

@@ -19,8 +19,7 @@ use crate::error::{HdlError, Result};
 use crate::ir::{Graph, Op, ValueId};
 use serde::Serialize;
 
-/// A multiplier and the products bound to it. The scheduler puts the wider operand of each product
-/// on A; [`orient_for_dsp`] then swaps a whole unit where the other way needs fewer DSP slices.
+/// A multiplier and the products bound to it. Operand A is the wider one of each product.
 #[derive(Debug, Clone, Serialize)]
 pub struct MultiplierUnit {
     pub a_width: u32,
@@ -353,67 +352,4 @@ pub fn check(g: &Graph, s: &Schedule) -> Result<()> {
         }
     }
     Ok(())
-}
-
-/// Puts each multiplier's operands on the DSP ports that need the fewest slices: the wider operand
-/// is not always best on the wider port (28 x 25 takes 4 slices of 25 x 18, 25 x 28 takes 2).
-/// Swapping A and B of every product of a unit changes nothing in the arithmetic.
-pub fn orient_for_dsp(schedule: &mut Schedule, ports: (u32, u32)) {
-    for unit in &mut schedule.multipliers {
-        let straight = crate::resources::dsp_slices(unit.a_width, unit.b_width, ports);
-        let swapped = crate::resources::dsp_slices(unit.b_width, unit.a_width, ports);
-        if swapped < straight {
-            std::mem::swap(&mut unit.a_width, &mut unit.b_width);
-            for p in &mut unit.products {
-                std::mem::swap(&mut p.1, &mut p.2);
-            }
-        }
-    }
-}
-
-#[cfg(test)]
-mod orientation_tests {
-    use super::*;
-
-    fn schedule_with(units: Vec<MultiplierUnit>) -> Schedule {
-        Schedule {
-            latency: 3,
-            start: Vec::new(),
-            ready: Vec::new(),
-            unit: Vec::new(),
-            length: 0,
-            critical_path: 0,
-            multiplier_bound: 0,
-            multipliers: units,
-            registers: Vec::new(),
-            register_of: Vec::new(),
-            lifetime: Vec::new(),
-        }
-    }
-
-    #[test]
-    fn units_take_the_cheaper_orientation() {
-        let mut s = schedule_with(vec![
-            MultiplierUnit {
-                a_width: 28,
-                b_width: 25,
-                products: vec![(9, 1, 2)],
-            },
-            MultiplierUnit {
-                a_width: 35,
-                b_width: 28,
-                products: vec![(10, 3, 4)],
-            },
-        ]);
-        orient_for_dsp(&mut s, (25, 18));
-        let u = &s.multipliers[0];
-        assert_eq!((u.a_width, u.b_width, u.products[0]), (25, 28, (9, 2, 1)));
-        assert_eq!(
-            crate::resources::dsp_slices(u.a_width, u.b_width, (25, 18)),
-            2
-        );
-        // 35 x 28 needs 4 either way: left as it is
-        let v = &s.multipliers[1];
-        assert_eq!((v.a_width, v.b_width, v.products[0]), (35, 28, (10, 3, 4)));
-    }
 }
