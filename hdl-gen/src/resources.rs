@@ -98,9 +98,10 @@ pub fn dsp_slices(wa: u32, wb: u32, (a, b): (u32, u32)) -> u64 {
             (w - 1).div_ceil(bits - 1) as u64
         }
     };
-    let straight = pieces(wa, a) * pieces(wb, b);
-    let swapped = pieces(wa, b) * pieces(wb, a);
-    straight.min(swapped)
+    // As Yosys synth_xilinx maps a signed product (measured: 25x18 -> 1, 26x18 -> 2, 25x19 -> 2,
+    // 25x28 -> 4, 28x25 -> 4, 35x28 -> 4): the wider operand on the wider port, no better split.
+    let (wide, narrow) = (wa.max(wb), wa.min(wb));
+    pieces(wide, a.max(b)) * pieces(narrow, a.min(b))
 }
 
 /// Emits a plain-text resource and schedule report.
@@ -164,5 +165,27 @@ impl Backend for ResourceReportBackend {
             .collect();
         let _ = writeln!(t, "fabric operations: {}", ops.join(", "));
         Ok(t)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::dsp_slices;
+
+    /// The slice counts Yosys `synth_xilinx -family xc7` gave for single signed products.
+    #[test]
+    fn estimate_matches_yosys_measurements() {
+        for (wa, wb, yosys) in [
+            (25, 18, 1),
+            (26, 18, 2),
+            (25, 19, 2),
+            (25, 28, 4),
+            (28, 25, 4),
+            (35, 28, 4),
+            (25, 12, 1),
+            (24, 17, 1),
+        ] {
+            assert_eq!(dsp_slices(wa, wb, (25, 18)), yosys, "{wa} x {wb}");
+        }
     }
 }
