@@ -217,11 +217,7 @@ pub fn regenerate(dir: PathBuf) -> Result<()> {
 fn closed_loop_codes(spec: &Spec, d: &Design) -> Result<Vec<Vec<i64>>> {
     let mut c = FloatController::new(d);
     let run = workpiece::run(spec, spec.workpiece.amplitude, 10_000, Some(&mut c))?;
-    Ok(run
-        .y
-        .iter()
-        .map(|y| y.iter().map(|v| spec.io.adc_code_of_mm(*v)).collect())
-        .collect())
+    Ok(run.y.iter().map(|y| spec.io.adc_codes_of_mm(y)).collect())
 }
 
 pub fn verify(
@@ -342,10 +338,7 @@ fn compare_with_float(
             .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs() / lsb))
             .fold(0.0, f64::max);
     let p = make_plan(spec, d, formats)?;
-    let adc: Vec<Vec<i64>> =
-        on.y.iter()
-            .map(|y| y.iter().map(|v| spec.io.adc_code_of_mm(*v)).collect())
-            .collect();
+    let adc: Vec<Vec<i64>> = on.y.iter().map(|y| spec.io.adc_codes_of_mm(y)).collect();
     let mut model = fixed_model::FixedModel::new(&p, &spec.io);
     let err = fixed_model::exact::largest_error(&mut model, &adc, true)?;
     let float_att: Vec<f64> = (0..d.m())
@@ -359,13 +352,24 @@ fn compare_with_float(
     }))
 }
 
+#[derive(clap::Args)]
 pub struct SimulateOptions {
+    #[arg(long = "controller", value_enum, default_value = "float")]
     pub kind: ControllerKind,
+    #[arg(long, default_value_t = 10.0)]
     pub seconds: f64,
+    /// Disturbance amplitude in V (default: the spec's workpiece.amplitude).
+    #[arg(long)]
     pub amplitude: Option<f64>,
+    #[arg(long, value_enum, default_value = "analysed")]
     pub formats: Formats,
+    #[arg(long)]
     pub json: bool,
+    /// Write the y and u traces (controller on) as CSV.
+    #[arg(long)]
     pub csv: Option<PathBuf>,
+    /// Plot y (off and on) and u as SVG.
+    #[arg(long)]
     pub plot: Option<PathBuf>,
 }
 
@@ -388,7 +392,7 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
     if !(amplitude.is_finite() && amplitude >= 0.0) {
         bail!("--amplitude: must be >= 0 V, got {amplitude}");
     }
-    let rate = workpiece::sample_rate_hz(&d, &spec);
+    let rate = workpiece::sample_rate_hz(&spec);
     let samples = (seconds * rate).round() as usize;
     let window = (2.0 * rate).round() as usize;
     let off = workpiece::run(&spec, amplitude, samples, None)?;
@@ -428,16 +432,7 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
             ctrl.label(),
             att[0] * 100.0
         );
-        let col = |run: &Run, f: &dyn Fn(&Run, usize) -> f64| {
-            (0..run.y.len()).map(|k| f(run, k)).collect::<Vec<f64>>()
-        };
-        let svg = crate::plot::closed_loop_svg(
-            &title,
-            &col(&off, &|r, k| r.y[k][0]),
-            &col(&on, &|r, k| r.y[k][0]),
-            &col(&on, &|r, k| r.u[k][0]),
-            1.0 / rate,
-        );
+        let svg = crate::plot::runs_svg(&title, &off, &on, 1.0 / rate);
         write_atomic(p, svg.as_bytes())?;
     }
     if json {
@@ -564,7 +559,7 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
         "== simulate (disturbance {} V, 10 s; attenuation over the last 2 s)",
         spec.workpiece.amplitude
     );
-    let rate = workpiece::sample_rate_hz(&d, &spec);
+    let rate = workpiece::sample_rate_hz(&spec);
     let samples_sim = (10.0 * rate) as usize;
     let window = (2.0 * rate) as usize;
     let off = workpiece::run(&spec, spec.workpiece.amplitude, samples_sim, None)?;
@@ -601,14 +596,10 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
         bail!("the RTL's closed loop departs from the fixed-point model's");
     }
     println!("  rtl traces equal the fixed-point model's at all {samples_sim} samples");
-    let col = |r: &Run, f: &dyn Fn(&Run, usize) -> f64| {
-        (0..r.y.len()).map(|k| f(r, k)).collect::<Vec<f64>>()
-    };
-    let svg = crate::plot::closed_loop_svg(
+    let svg = crate::plot::runs_svg(
         &format!("{}: RTL in closed loop", spec.name),
-        &col(&off, &|r, k| r.y[k][0]),
-        &col(&runs[2], &|r, k| r.y[k][0]),
-        &col(&runs[2], &|r, k| r.u[k][0]),
+        &off,
+        &runs[2],
         1.0 / rate,
     );
     write_atomic(&dir.join("closed-loop.svg"), svg.as_bytes())?;

@@ -71,23 +71,8 @@ enum Command {
     /// Run the disturbance with the controller off and on and report the attenuation.
     Simulate {
         spec: Option<PathBuf>,
-        #[arg(long, value_enum, default_value = "float")]
-        controller: ControllerKind,
-        #[arg(long, default_value_t = 10.0)]
-        seconds: f64,
-        /// Disturbance amplitude in V (default: the spec's workpiece.amplitude).
-        #[arg(long)]
-        amplitude: Option<f64>,
-        #[arg(long, value_enum, default_value = "analysed")]
-        formats: Formats,
-        #[arg(long)]
-        json: bool,
-        /// Write the y and u traces (controller on) as CSV.
-        #[arg(long)]
-        csv: Option<PathBuf>,
-        /// Plot y (off and on) and u as SVG.
-        #[arg(long)]
-        plot: Option<PathBuf>,
+        #[command(flatten)]
+        options: commands::SimulateOptions,
     },
     /// Lock-step the RTL against the fixed-point model.
     Verify {
@@ -124,27 +109,7 @@ fn main() -> ExitCode {
             out,
             multipliers,
         } => commands::generate(spec, out, multipliers),
-        Command::Simulate {
-            spec,
-            controller,
-            seconds,
-            amplitude,
-            formats,
-            json,
-            csv,
-            plot,
-        } => commands::simulate(
-            spec,
-            commands::SimulateOptions {
-                kind: controller,
-                seconds,
-                amplitude,
-                formats,
-                json,
-                csv,
-                plot,
-            },
-        ),
+        Command::Simulate { spec, options } => commands::simulate(spec, options),
         Command::Verify {
             spec,
             samples,

@@ -155,3 +155,20 @@ pub fn closed_loop_svg(
     out.push_str("</svg>\n");
     out
 }
+
+/// The first output and input of a run with the controller off and on, as [`closed_loop_svg`].
+pub fn runs_svg(
+    title: &str,
+    off: &avc_design::workpiece::Run,
+    on: &avc_design::workpiece::Run,
+    sample_s: f64,
+) -> String {
+    let first = |rows: &[Vec<f64>]| rows.iter().map(|r| r[0]).collect::<Vec<f64>>();
+    closed_loop_svg(
+        title,
+        &first(&off.y),
+        &first(&on.y),
+        &first(&on.u),
+        sample_s,
+    )
+}

@@ -250,6 +250,10 @@ impl IoSpec {
             (code as i64).clamp(self.adc_min(), self.adc_max())
         }
     }
+    /// ADC codes of one sample's outputs.
+    pub fn adc_codes_of_mm(&self, y_mm: &[f64]) -> Vec<i64> {
+        y_mm.iter().map(|y| self.adc_code_of_mm(*y)).collect()
+    }
     /// Control voltage u (offset removed) that a DAC code applies.
     pub fn u_of_dac_code(&self, code: i64) -> f64 {
         (code - self.dac_offset_code()) as f64 * self.dac_lsb_v()

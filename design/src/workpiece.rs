@@ -1,7 +1,7 @@
 //! The simulated workpiece: the plant integrated exactly per sample, and the closed-loop runner.
 
 use crate::controller::Controller;
-use crate::design::{exosystem, Design};
+use crate::design::exosystem;
 use crate::error::Result;
 use crate::linalg::{exosystem_discretise, zoh, Mat};
 use crate::spec::{matrix, Spec};
@@ -178,7 +178,6 @@ pub fn attenuation(off: &Run, on: &Run, channel: usize, window: usize) -> f64 {
 }
 
 /// Samples per second of simulated time.
-pub fn sample_rate_hz(design: &Design, spec: &Spec) -> f64 {
-    let _ = design;
+pub fn sample_rate_hz(spec: &Spec) -> f64 {
     1.0 / (spec.law.sample_period * spec.plant.time_unit_s)
 }

@@ -529,10 +529,7 @@ impl FixedController {
 
 impl Controller for FixedController {
     fn step(&mut self, y_mm: &[f64]) -> Vec<f64> {
-        let adc: Vec<i64> = y_mm
-            .iter()
-            .map(|y| self.model.io.adc_code_of_mm(*y))
-            .collect();
+        let adc = self.model.io.adc_codes_of_mm(y_mm);
         match self.model.step_codes(&adc, self.enabled) {
             Ok(out) => out
                 .dac

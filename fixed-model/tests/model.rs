@@ -114,11 +114,7 @@ fn proven_bound_holds_in_closed_loop() {
         let mut ctrl = fixed_model::FixedController::new(&p, &spec.io, "fixed");
         let run =
             avc_design::workpiece::run(&spec, 0.2, 10_000, Some(&mut ctrl)).expect("closed loop");
-        let adc: Vec<Vec<i64>> = run
-            .y
-            .iter()
-            .map(|y| y.iter().map(|v| spec.io.adc_code_of_mm(*v)).collect())
-            .collect();
+        let adc: Vec<Vec<i64>> = run.y.iter().map(|y| spec.io.adc_codes_of_mm(y)).collect();
         let mut model = FixedModel::new(&p, &spec.io);
         let observed = largest_error(&mut model, &adc, true).expect("model");
         eprintln!(

@@ -298,7 +298,7 @@ impl RtlController {
 
 impl Controller for RtlController {
     fn step(&mut self, y_mm: &[f64]) -> Vec<f64> {
-        let adc: Vec<i64> = y_mm.iter().map(|y| self.io.adc_code_of_mm(*y)).collect();
+        let adc = self.io.adc_codes_of_mm(y_mm);
         match self.ports.sample(&adc, self.enabled) {
             Ok(s) => {
                 let u = s

@@ -15,10 +15,7 @@ fn example(name: &str) -> Spec {
 fn closed_loop_codes(spec: &Spec, d: &avc_design::Design) -> Vec<Vec<i64>> {
     let mut c = avc_design::FloatController::new(d);
     let run = avc_design::workpiece::run(spec, 0.2, 10_000, Some(&mut c)).expect("closed loop");
-    run.y
-        .iter()
-        .map(|y| y.iter().map(|v| spec.io.adc_code_of_mm(*v)).collect())
-        .collect()
+    run.y.iter().map(|y| spec.io.adc_codes_of_mm(y)).collect()
 }
 
 fn lockstep_spec(spec: &Spec, samples: u64) {
