@@ -122,20 +122,6 @@ fn default_spec_designs_lint_clean() {
             serde_json::to_string_pretty(&g.manifest).unwrap(),
         )
         .unwrap();
-        let out = std::process::Command::new("verilator")
-            .arg("--lint-only")
-            .arg("-Wall")
-            .arg(&path)
-            .output()
-            .expect("verilator is required for this test");
-        let text = format!(
-            "{}{}",
-            String::from_utf8_lossy(&out.stdout),
-            String::from_utf8_lossy(&out.stderr)
-        );
-        assert!(
-            out.status.success() && text.trim().is_empty(),
-            "{tag}: {text}"
-        );
+        common::assert_lint_silent(tag, &path);
     }
 }

@@ -29,36 +29,11 @@ fn write_design(tag: &str, plan: &Plan, k: Option<u32>, latency: u32) -> (String
     (g.summary.module, path)
 }
 
-fn run(cmd: &mut Command, what: &str) -> std::process::Output {
-    match cmd.output() {
-        Ok(o) => o,
-        Err(e) => panic!(
-            "{what} could not be run ({e}); it is required for this test (apt-get install {what})"
-        ),
-    }
-}
-
 #[test]
 fn verilator_lint_is_silent() {
     for (tag, plan, k, latency) in configs() {
         let (_, path) = write_design(tag, &plan, k, latency);
-        let out = run(
-            Command::new("verilator")
-                .arg("--lint-only")
-                .arg("-Wall")
-                .arg(&path),
-            "verilator",
-        );
-        let text = format!(
-            "{}{}",
-            String::from_utf8_lossy(&out.stdout),
-            String::from_utf8_lossy(&out.stderr)
-        );
-        assert!(
-            out.status.success() && text.trim().is_empty(),
-            "verilator -Wall on {tag} ({}):\n{text}",
-            path.display()
-        );
+        common::assert_lint_silent(tag, &path);
     }
 }
 
@@ -73,7 +48,7 @@ fn yosys_synthesises_without_driver_warnings() {
             "read_verilog {}; synth -top {module}; check -assert",
             path.display()
         );
-        let out = run(Command::new("yosys").arg("-p").arg(&script), "yosys");
+        let out = common::run_tool(Command::new("yosys").arg("-p").arg(&script), "yosys");
         let log = format!(
             "{}{}",
             String::from_utf8_lossy(&out.stdout),

@@ -379,3 +379,34 @@ impl Reference {
         self.in_si = quad <= phi2_sq;
     }
 }
+
+/// Runs a required tool; a missing tool fails the test loudly, never skips it.
+pub fn run_tool(cmd: &mut std::process::Command, what: &str) -> std::process::Output {
+    match cmd.output() {
+        Ok(o) => o,
+        Err(e) => panic!(
+            "{what} could not be run ({e}); it is required for this test (apt-get install {what})"
+        ),
+    }
+}
+
+/// `verilator --lint-only -Wall` on `path` must succeed and print nothing.
+pub fn assert_lint_silent(tag: &str, path: &std::path::Path) {
+    let out = run_tool(
+        std::process::Command::new("verilator")
+            .arg("--lint-only")
+            .arg("-Wall")
+            .arg(path),
+        "verilator",
+    );
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        out.status.success() && text.trim().is_empty(),
+        "verilator -Wall on {tag} ({}):\n{text}",
+        path.display()
+    );
+}
