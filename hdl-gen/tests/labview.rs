@@ -53,17 +53,13 @@ fn ghdl_analyses_the_wrapper() {
     let names = g.file_names();
     let path = dir.join(&names[2]);
     std::fs::write(&path, &g.vhdl_wrapper).unwrap();
-    let out = match Command::new("ghdl")
-        .args(["-a", "--std=93"])
-        .arg(format!("--workdir={}", dir.display()))
-        .arg(&path)
-        .output()
-    {
-        Ok(o) => o,
-        Err(e) => panic!(
-            "ghdl could not be run ({e}); it is required for this test (apt-get install ghdl)"
-        ),
-    };
+    let out = common::run_tool(
+        Command::new("ghdl")
+            .args(["-a", "--std=93"])
+            .arg(format!("--workdir={}", dir.display()))
+            .arg(&path),
+        "ghdl",
+    );
     assert!(
         out.status.success(),
         "ghdl -a failed:\n{}{}",
