@@ -6,6 +6,7 @@
 pub mod controller;
 pub mod design;
 pub mod error;
+pub mod family;
 pub mod linalg;
 pub mod lqr;
 pub mod spec;

@@ -66,6 +66,9 @@ pub struct Spec {
     pub hardware: HardwareSpec,
     #[serde(default)]
     pub workpiece: WorkpieceSpec,
+    /// The designs one hardware must cover (its coefficients then live in a run-time bank).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub family: Option<crate::family::FamilySpec>,
 }
 
 /// x' = A x + B u + P xi,  y = C x + Q xi, in units of `time_unit_s`.
@@ -348,6 +351,19 @@ pub struct HardwareSpec {
     /// slice per multiplier; `multiplier_latency` then does not apply).
     #[serde(default)]
     pub multiplier_split: MultiplierSplit,
+    /// Where the coefficients live: "constants" (in the logic) or "write_port" (a bank the host
+    /// loads at run time, committed at a sample boundary). Default: "write_port" with a
+    /// `[family]`, else "constants".
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coefficient_bank: Option<CoefficientBank>,
+}
+
+/// See [`HardwareSpec::coefficient_bank`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CoefficientBank {
+    Constants,
+    WritePort,
 }
 
 /// See [`HardwareSpec::multiplier_split`].
@@ -399,6 +415,7 @@ impl Default for HardwareSpec {
             coefficient_eig_tolerance: default_eig_tolerance(),
             dsp_slices: default_dsp_slices(),
             multiplier_split: MultiplierSplit::default(),
+            coefficient_bank: None,
         }
     }
 }
@@ -672,6 +689,15 @@ impl Spec {
         (self.hardware.clock_hz * seconds + 1e-9).floor() as u64
     }
 
+    /// Where the coefficients live (see [`HardwareSpec::coefficient_bank`]).
+    pub fn coefficient_bank(&self) -> CoefficientBank {
+        self.hardware.coefficient_bank.unwrap_or(if self.family.is_some() {
+            CoefficientBank::WritePort
+        } else {
+            CoefficientBank::Constants
+        })
+    }
+
     /// Number of exosystem states implied by the disturbance section.
     pub fn r(&self) -> usize {
         2 * self.disturbance.frequencies_hz.len() + usize::from(self.disturbance.bias)
@@ -900,6 +926,9 @@ impl Spec {
             (1e-6, 1e3),
             "",
         )?;
+        if let Some(family) = &self.family {
+            family.frequency_sets(self.disturbance.frequencies_hz.len())?;
+        }
         let wp = &self.workpiece;
         in_range("workpiece.amplitude", wp.amplitude, (0.0, MAX_VOLTS), " V")?;
         for (i, c) in wp.clicks.iter().enumerate() {

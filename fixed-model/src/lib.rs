@@ -9,6 +9,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod audit;
+pub mod bank;
 pub mod exact;
 
 use avc_design::controller::{Controller, Status};
@@ -36,6 +37,8 @@ pub enum ModelError {
         min: i64,
         max: i64,
     },
+    #[error("coefficient bank: {0}")]
+    Bank(String),
 }
 
 /// A word in flight: exact integer and its fraction-bit count.
@@ -202,6 +205,8 @@ pub struct FixedModel {
     /// Whether phi1, phi2 took a decay step on the last strobe (the decisions, not the result).
     decay: (bool, bool),
     fault: Option<ModelError>,
+    /// The coefficients reset loads (those of the plan the model was built from).
+    reset_coefficients: Vec<i64>,
 }
 
 impl FixedModel {
@@ -232,6 +237,7 @@ impl FixedModel {
             enabled: true,
             decay: (false, false),
             fault: None,
+            reset_coefficients: bank::raw_words(plan),
         };
         m.reset();
         m
@@ -264,6 +270,108 @@ impl FixedModel {
         };
         self.shown_u = zero_u;
         self.fault = None;
+        let reset = self.reset_coefficients.clone();
+        self.set_coefficients(&reset);
+    }
+
+    /// The active coefficients' raw words, in bank order.
+    pub fn coefficients(&self) -> Vec<i64> {
+        bank::raw_words(&self.plan)
+    }
+
+    /// Replaces the active coefficients (at a sample boundary; the state is kept). The words
+    /// are in bank order and must fit their formats.
+    pub fn load_coefficients(&mut self, raws: &[i64]) -> Result<(), ModelError> {
+        let coefs = self.plan.coefficients();
+        if raws.len() != coefs.len() {
+            return Err(ModelError::Bank(format!(
+                "{} coefficient words given, the plan has {}",
+                raws.len(),
+                coefs.len()
+            )));
+        }
+        for ((name, c), &raw) in coefs.iter().zip(raws) {
+            if !c.format.contains(raw as i128) {
+                return Err(ModelError::Bank(format!(
+                    "{name}: raw word {raw} does not fit {}",
+                    c.format
+                )));
+            }
+        }
+        self.set_coefficients(raws);
+        Ok(())
+    }
+
+    /// Loads the coefficients of `member`, a plan in the same formats (a family member).
+    pub fn retune(&mut self, member: &Plan) -> Result<(), ModelError> {
+        let mine = self.plan.coefficients();
+        let theirs = member.coefficients();
+        let same = mine.len() == theirs.len()
+            && mine.iter().zip(&theirs).all(|(a, b)| a.1.format == b.1.format)
+            && self
+                .plan
+                .signals()
+                .iter()
+                .zip(member.signals())
+                .all(|(a, b)| a.1.format == b.1.format);
+        if !same {
+            return Err(ModelError::Bank(format!(
+                "{} is not in the formats of {}",
+                member.name, self.plan.name
+            )));
+        }
+        self.load_coefficients(&bank::raw_words(member))?;
+        let values: Vec<f64> = theirs.iter().map(|(_, c)| c.value).collect();
+        self.set_values(&values);
+        Ok(())
+    }
+
+    fn set_values(&mut self, values: &[f64]) {
+        let p = &mut self.plan;
+        let mut k = 0;
+        let mut next = |c: &mut Coef| {
+            c.value = values[k];
+            k += 1;
+        };
+        for m in [
+            &mut p.ao,
+            &mut p.bo_u,
+            &mut p.bo_y,
+            &mut p.lambda,
+            &mut p.psi,
+            &mut p.f,
+            &mut p.x_i,
+        ] {
+            m.iter_mut().flatten().for_each(&mut next);
+        }
+        next(&mut p.rho);
+        p.f_limit.iter_mut().for_each(next);
+    }
+
+    fn set_coefficients(&mut self, raws: &[i64]) {
+        let p = &mut self.plan;
+        let mut k = 0;
+        // The ideal value is kept where the word did not change (the exact reference uses it).
+        let mut next = |c: &mut Coef| {
+            if c.raw != raws[k] {
+                c.raw = raws[k];
+                c.value = c.quantised();
+            }
+            k += 1;
+        };
+        for m in [
+            &mut p.ao,
+            &mut p.bo_u,
+            &mut p.bo_y,
+            &mut p.lambda,
+            &mut p.psi,
+            &mut p.f,
+            &mut p.x_i,
+        ] {
+            m.iter_mut().flatten().for_each(&mut next);
+        }
+        next(&mut p.rho);
+        p.f_limit.iter_mut().for_each(next);
     }
 
     pub fn plan(&self) -> &Plan {

@@ -125,17 +125,116 @@ fn quantised(c: &[Vec<Coef>]) -> Mat {
     Mat::from_fn(c.len(), c[0].len(), |i, j| c[i][j].quantised())
 }
 
+/// One design's quantised coefficients, in the order of [`Plan::coefficients`].
+pub(crate) struct CoefSet {
+    ao: Vec<Vec<Coef>>,
+    bo_u: Vec<Vec<Coef>>,
+    bo_y: Vec<Vec<Coef>>,
+    lambda: Vec<Vec<Coef>>,
+    psi: Vec<Vec<Coef>>,
+    f: Vec<Vec<Coef>>,
+    x_i: Vec<Vec<Coef>>,
+    rho: Coef,
+    f_limit: Vec<Coef>,
+}
+
+impl CoefSet {
+    /// Every coefficient quantised by `make` (its format chosen from its value).
+    fn make(folded: &Coefficients, make: &dyn Fn(f64) -> Coef) -> CoefSet {
+        CoefSet {
+            ao: coef_matrix(&folded.ao, make),
+            bo_u: coef_matrix(&folded.bo_u, make),
+            bo_y: coef_matrix(&folded.bo_y, make),
+            lambda: coef_matrix(&folded.lambda, make),
+            psi: coef_matrix(&folded.psi, make),
+            f: coef_matrix(&folded.f, make),
+            x_i: coef_matrix(&folded.x_i, make),
+            rho: make(folded.rho),
+            f_limit: folded.f_limit.iter().map(|v| make(*v)).collect(),
+        }
+    }
+
+    /// Every coefficient quantised in the format the hardware `hw` has at its position; refuses
+    /// a value the word cannot hold.
+    fn in_formats_of(folded: &Coefficients, hw: &Plan) -> Result<CoefSet, PlanError> {
+        let one = |name: String, value: f64, c: &Coef| -> Result<Coef, PlanError> {
+            let scaled = (value * (c.format.frac() as f64).exp2()).round();
+            let raw = quantise(value, c.format);
+            // quantise saturates: a value beyond the word is refused, never clipped.
+            if !(scaled >= c.format.min_raw() as f64 && scaled <= c.format.max_raw() as f64) {
+                return Err(PlanError::DoesNotFit {
+                    what: format!("coefficient {name}"),
+                    detail: format!(
+                        "{value:.6e} needs more than the hardware's {} (at most {:.6e})",
+                        c.format,
+                        c.format.max_value()
+                    ),
+                });
+            }
+            Ok(Coef {
+                value,
+                format: c.format,
+                raw: raw as i64,
+            })
+        };
+        let mat = |name: &str, m: &Mat, hw: &[Vec<Coef>]| -> Result<Vec<Vec<Coef>>, PlanError> {
+            if hw.len() != m.nrows() || hw.iter().any(|r| r.len() != m.ncols()) {
+                return Err(PlanError::DoesNotFit {
+                    what: format!("coefficient matrix {name}"),
+                    detail: format!(
+                        "is {}x{}, the hardware's is {}x{}",
+                        m.nrows(),
+                        m.ncols(),
+                        hw.len(),
+                        hw.first().map_or(0, Vec::len)
+                    ),
+                });
+            }
+            (0..m.nrows())
+                .map(|i| {
+                    (0..m.ncols())
+                        .map(|j| one(format!("{name}[{i}][{j}]"), m[(i, j)], &hw[i][j]))
+                        .collect()
+                })
+                .collect()
+        };
+        if hw.f_limit.len() != folded.f_limit.len() {
+            return Err(PlanError::DoesNotFit {
+                what: "f_limit".into(),
+                detail: "the number of channels differs from the hardware's".into(),
+            });
+        }
+        Ok(CoefSet {
+            ao: mat("ao", &folded.ao, &hw.ao)?,
+            bo_u: mat("bo_u", &folded.bo_u, &hw.bo_u)?,
+            bo_y: mat("bo_y", &folded.bo_y, &hw.bo_y)?,
+            lambda: mat("lambda", &folded.lambda, &hw.lambda)?,
+            psi: mat("psi", &folded.psi, &hw.psi)?,
+            f: mat("f", &folded.f, &hw.f)?,
+            x_i: mat("x_i", &folded.x_i, &hw.x_i)?,
+            rho: one("rho".into(), folded.rho, &hw.rho)?,
+            f_limit: folded
+                .f_limit
+                .iter()
+                .zip(&hw.f_limit)
+                .enumerate()
+                .map(|(c, (v, h))| one(format!("f_limit[{c}]"), *v, h))
+                .collect::<Result<_, _>>()?,
+        })
+    }
+}
+
 /// Fraction bits of the four signal groups the budget trades between.
-#[derive(Debug, Clone, Copy)]
-struct Fracs {
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Fracs {
     /// observer states
-    x: i32,
+    pub(crate) x: i32,
     /// lx, psi_xi, phi_psi_xi, w, xw (state units)
-    l: i32,
+    pub(crate) l: i32,
     /// fw, f_lim, h_term, u (DAC codes)
-    u: i32,
+    pub(crate) u: i32,
     /// phi1, phi2
-    phi: i32,
+    pub(crate) phi: i32,
 }
 
 /// Bounds and errors of every signal for given fraction bits.
@@ -415,9 +514,9 @@ fn uniform_signal(bound: f64, error: f64) -> SignalPlan {
     }
 }
 
-/// Plans the fixed-point implementation of `design` for the I/O and hardware of `spec`.
-pub fn plan(spec: &Spec, design: &Design, kind: PlanKind) -> Result<Plan, PlanError> {
-    let hw = &spec.hardware;
+/// The folded coefficients and the ideal observer radius, once the ideal design is known to be
+/// plannable (finite, observer and sampled loop stable).
+fn preflight(spec: &Spec, design: &Design) -> Result<(Coefficients, f64), PlanError> {
     let folded = fold(spec, design);
     folded.check_finite()?;
     let ideal_radius = spectral_radius(&design.Ao);
@@ -432,6 +531,76 @@ pub fn plan(spec: &Spec, design: &Design, kind: PlanKind) -> Result<Plan, PlanEr
             "the sampled closed loop (plant, discretised observer with y and u held over a sample, linear law) is unstable even before quantisation: spectral radius {r:.6} >= 1. The observer is too fast for the sample period; slow it down (larger design.observer_measurement_noise) or sample faster"
         )));
     }
+    Ok((folded, ideal_radius))
+}
+
+/// The fraction bits of a plan's four signal groups.
+pub(crate) fn fracs_of(p: &Plan) -> Fracs {
+    Fracs {
+        x: p.xhat.first().map_or(0, |s| s.format.frac()),
+        l: p.lx.first().map_or(0, |s| s.format.frac()),
+        u: p.u.first().map_or(0, |s| s.format.frac()),
+        phi: p.phi.format.frac(),
+    }
+}
+
+/// A coefficient quantised to `bits` with as many fraction bits as its magnitude allows.
+pub(crate) fn coef_of_width(value: f64, bits: u32) -> Coef {
+    coef(value, bits)
+}
+
+/// The analysed plan of `design` with every coefficient in the format `hw` has at its position
+/// and the fraction bits `fracs`: the same proof as [`plan`], the formats given instead of chosen.
+/// Signal word lengths are this design's own (the caller compares them with the hardware's).
+pub(crate) fn plan_with(
+    spec: &Spec,
+    design: &Design,
+    hw: &Plan,
+    fracs: Fracs,
+) -> Result<Plan, PlanError> {
+    let (folded, ideal_radius) = preflight(spec, design)?;
+    let set = CoefSet::in_formats_of(&folded, hw)?;
+    let bits = hw.coefficient_report.coefficient_bits;
+    let report = coefficient_report(spec, design, &set, bits);
+    let stable = report.observer_radius_quantised < 1.0
+        && report.closed_loop_radius_quantised.iter().all(|r| *r < 1.0);
+    if !stable {
+        return Err(PlanError::QuantisedUnstable {
+            bits,
+            detail: format!(
+                "in the hardware's coefficient formats: observer spectral radius {:.6}, closed loop {:.6} / {:.6} (phi1 = 1 / 0)",
+                report.observer_radius_quantised,
+                report.closed_loop_radius_quantised[0],
+                report.closed_loop_radius_quantised[1]
+            ),
+        });
+    }
+    let eig_limit = spec.hardware.coefficient_eig_tolerance * (1.0 - ideal_radius);
+    if report.observer_eig_shift > eig_limit {
+        return Err(PlanError::DoesNotFit {
+            what: "the observer's coefficients".into(),
+            detail: format!(
+                "in the hardware's formats move an observer eigenvalue by {:.3e}, more than the tolerance {:.3e} ({} of the stability margin)",
+                report.observer_eig_shift, eig_limit, spec.hardware.coefficient_eig_tolerance
+            ),
+        });
+    }
+    build(
+        spec,
+        design,
+        PlanKind::Analysed,
+        &folded,
+        set,
+        report,
+        Vec::new(),
+        Some(fracs),
+    )
+}
+
+/// Plans the fixed-point implementation of `design` for the I/O and hardware of `spec`.
+pub fn plan(spec: &Spec, design: &Design, kind: PlanKind) -> Result<Plan, PlanError> {
+    let hw = &spec.hardware;
+    let (folded, ideal_radius) = preflight(spec, design)?;
     let mut notes = Vec::new();
     // Coefficient words: the multiplier's B port if the quantised design keeps its stability, else wider.
     let widths: Vec<u32> = match kind {
@@ -444,8 +613,8 @@ pub fn plan(spec: &Spec, design: &Design, kind: PlanKind) -> Result<Plan, PlanEr
             PlanKind::Analysed => Box::new(move |v| coef(v, bits)),
             PlanKind::Uniform => Box::new(|v| coef_in(v, Format::signed(32, 8))),
         };
-        let ao = coef_matrix(&folded.ao, &*make);
-        let report = coefficient_report(spec, design, &folded, &ao, &make, bits);
+        let set = CoefSet::make(&folded, &*make);
+        let report = coefficient_report(spec, design, &set, bits);
         let stable = report.observer_radius_quantised < 1.0
             && report.closed_loop_radius_quantised.iter().all(|r| *r < 1.0);
         let eig_limit = hw.coefficient_eig_tolerance * (1.0 - ideal_radius);
@@ -479,7 +648,7 @@ pub fn plan(spec: &Spec, design: &Design, kind: PlanKind) -> Result<Plan, PlanEr
                 hw.multiplier_b_bits
             ));
         }
-        return build(spec, design, kind, &folded, ao, &make, report, notes);
+        return build(spec, design, kind, &folded, set, report, notes, None);
     }
     Err(last_err.unwrap_or_else(|| PlanError::Unplannable("no coefficient width works".into())))
 }
@@ -490,22 +659,25 @@ fn build(
     design: &Design,
     kind: PlanKind,
     folded: &Coefficients,
-    ao: Vec<Vec<Coef>>,
-    make: &dyn Fn(f64) -> Coef,
+    set: CoefSet,
     report: CoefficientReport,
     mut notes: Vec<String>,
+    fixed_fracs: Option<Fracs>,
 ) -> Result<Plan, PlanError> {
     let (n, m, r) = (design.n(), design.m(), design.r());
     let io = &spec.io;
     let hw = &spec.hardware;
-    let bo_u = coef_matrix(&folded.bo_u, make);
-    let bo_y = coef_matrix(&folded.bo_y, make);
-    let lambda = coef_matrix(&folded.lambda, make);
-    let psi = coef_matrix(&folded.psi, make);
-    let f = coef_matrix(&folded.f, make);
-    let x_i = coef_matrix(&folded.x_i, make);
-    let rho = make(design.rho);
-    let f_limit: Vec<Coef> = folded.f_limit.iter().map(|v| make(*v)).collect();
+    let CoefSet {
+        ao,
+        bo_u,
+        bo_y,
+        lambda,
+        psi,
+        f,
+        x_i,
+        rho,
+        f_limit,
+    } = set;
     let coef_frac = [&bo_u, &bo_y, &lambda, &psi, &f, &ao]
         .iter()
         .flat_map(|c| c.iter().flatten())
@@ -554,9 +726,12 @@ fn build(
         check_ranges_finite(&rg)?;
     }
     let budget = hw.output_error_lsb;
-    let fr = match kind {
-        PlanKind::Analysed => choose_fracs(&q, &rg, coef_frac, spec.law.form, n, r, m, budget)?,
-        PlanKind::Uniform => Fracs {
+    let fr = match (kind, fixed_fracs) {
+        (PlanKind::Analysed, Some(fr)) => fr,
+        (PlanKind::Analysed, None) => {
+            choose_fracs(&q, &rg, coef_frac, spec.law.form, n, r, m, budget)?
+        }
+        (PlanKind::Uniform, _) => Fracs {
             x: 16,
             l: 16,
             u: 16,
@@ -733,13 +908,11 @@ fn name_is_multiplied(name: &str) -> bool {
 fn coefficient_report(
     spec: &Spec,
     design: &Design,
-    folded: &Coefficients,
-    ao: &[Vec<Coef>],
-    make: &dyn Fn(f64) -> Coef,
+    set: &CoefSet,
     bits: u32,
 ) -> CoefficientReport {
     let io = &spec.io;
-    let aoq = quantised(ao);
+    let aoq = quantised(&set.ao);
     let ideal_eigs = eigenvalues(&design.Ao);
     let q_eigs = eigenvalues(&aoq);
     let shift = ideal_eigs
@@ -754,11 +927,11 @@ fn coefficient_report(
     let dac = io.dac_lsb_v();
     let adc = io.adc_lsb_mm();
     let unfold = |c: &Mat, s: f64| c * s;
-    let bo_u = unfold(&quantised(&coef_matrix(&folded.bo_u, make)), 1.0 / dac);
-    let bo_y = unfold(&quantised(&coef_matrix(&folded.bo_y, make)), 1.0 / adc);
-    let lambda = unfold(&quantised(&coef_matrix(&folded.lambda, make)), dac);
-    let f = unfold(&quantised(&coef_matrix(&folded.f, make)), dac);
-    let psi = quantised(&coef_matrix(&folded.psi, make));
+    let bo_u = unfold(&quantised(&set.bo_u), 1.0 / dac);
+    let bo_y = unfold(&quantised(&set.bo_y), 1.0 / adc);
+    let lambda = unfold(&quantised(&set.lambda), dac);
+    let f = unfold(&quantised(&set.f), dac);
+    let psi = quantised(&set.psi);
     let ideal = design.sampled_closed_loop_radii();
     let quant = avc_design::design::SampledLoop {
         ad: &design.Ad,
@@ -784,6 +957,38 @@ fn coefficient_report(
 }
 
 impl Plan {
+    /// Every coefficient with its name, in the bank's order: ao, bo_u, bo_y, lambda, psi, f, x_i
+    /// (each row-major), rho, f_limit.
+    pub fn coefficients(&self) -> Vec<(String, &Coef)> {
+        let mats: [(&str, &[Vec<Coef>]); 7] = [
+            ("ao", &self.ao),
+            ("bo_u", &self.bo_u),
+            ("bo_y", &self.bo_y),
+            ("lambda", &self.lambda),
+            ("psi", &self.psi),
+            ("f", &self.f),
+            ("x_i", &self.x_i),
+        ];
+        let mut out: Vec<(String, &Coef)> = mats
+            .iter()
+            .flat_map(|(name, m)| {
+                m.iter().enumerate().flat_map(move |(i, row)| {
+                    row.iter()
+                        .enumerate()
+                        .map(move |(j, c)| (format!("{name}[{i}][{j}]"), c))
+                })
+            })
+            .collect();
+        out.push(("rho".into(), &self.rho));
+        out.extend(
+            self.f_limit
+                .iter()
+                .enumerate()
+                .map(|(c, v)| (format!("f_limit[{c}]"), v)),
+        );
+        out
+    }
+
     /// Every signal with its name, in a fixed order (for reports and checks).
     pub fn signals(&self) -> Vec<(String, &SignalPlan)> {
         let groups: [(&str, &[SignalPlan]); 9] = [

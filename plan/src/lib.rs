@@ -42,12 +42,14 @@
 
 pub mod analysis;
 pub mod error;
+pub mod family;
 pub mod format;
 pub mod peak_gain;
 pub mod report;
 
 pub use analysis::plan;
 pub use error::PlanError;
+pub use family::{plan_family, plan_in_formats, FamilyPlan, MemberInput, MemberPlan};
 pub use format::Format;
 
 use avc_design::spec::LawForm;

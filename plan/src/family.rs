@@ -1,0 +1,337 @@
+//! One fixed-point plan for a family of designs: formats proven for every member, and the check of a new design against built hardware.
+
+use crate::analysis::{coef_of_width, fracs_of, plan_with, Fracs};
+use crate::format::Format;
+use crate::{plan, Plan, PlanError, PlanKind, SignalPlan};
+use avc_design::{Design, Spec};
+use serde::Serialize;
+
+/// The widest coefficient word a family may need (raw words are i64).
+const MAX_COEFFICIENT_BITS: u32 = 62;
+/// Rounds of widening (a coefficient bit or a fraction bit per group) before giving up.
+const MAX_WIDENING: usize = 24;
+
+/// One member to plan: its label, frequencies, spec and design.
+pub struct MemberInput<'a> {
+    pub label: String,
+    pub frequencies_hz: Vec<f64>,
+    pub spec: &'a Spec,
+    pub design: &'a Design,
+}
+
+/// A member's plan in the family's formats: the same words as the hardware's, its own raw
+/// coefficients and its own proven bounds.
+#[derive(Debug, Clone, Serialize)]
+pub struct MemberPlan {
+    pub label: String,
+    pub frequencies_hz: Vec<f64>,
+    pub plan: Plan,
+}
+
+/// The family's plan: `members[0]` is the reset member and its plan is the hardware's.
+#[derive(Debug, Clone, Serialize)]
+pub struct FamilyPlan {
+    pub members: Vec<MemberPlan>,
+    /// The reset member planned on its own, for the cost of the family.
+    pub single: Plan,
+    /// Per signal (in [`Plan::signals`] order): the label of the member with the largest bound.
+    pub bound_by: Vec<(String, String)>,
+    pub notes: Vec<String>,
+}
+
+impl FamilyPlan {
+    /// The formats the hardware is built with (the reset member's plan).
+    pub fn hardware(&self) -> &Plan {
+        &self.members[0].plan
+    }
+}
+
+fn member_err(label: &str, e: PlanError) -> PlanError {
+    PlanError::Member {
+        member: label.to_string(),
+        source: Box::new(e),
+    }
+}
+
+/// Every signal of a plan, mutable, in [`Plan::signals`] order.
+fn signals_mut(p: &mut Plan) -> Vec<&mut SignalPlan> {
+    let mut out: Vec<&mut SignalPlan> = Vec::new();
+    for v in [
+        &mut p.xhat,
+        &mut p.lx,
+        &mut p.psi_xi,
+        &mut p.phi_psi_xi,
+        &mut p.w,
+        &mut p.fw,
+        &mut p.h_term,
+        &mut p.u,
+        &mut p.xw,
+    ] {
+        out.extend(v.iter_mut());
+    }
+    out.push(&mut p.phi);
+    out.push(&mut p.one_minus_phi1);
+    out.push(&mut p.quad);
+    out
+}
+
+/// Every coefficient of a plan, mutable, in [`Plan::coefficients`] order.
+fn coefficients_mut(p: &mut Plan) -> Vec<&mut crate::Coef> {
+    let mut out: Vec<&mut crate::Coef> = Vec::new();
+    for m in [
+        &mut p.ao,
+        &mut p.bo_u,
+        &mut p.bo_y,
+        &mut p.lambda,
+        &mut p.psi,
+        &mut p.f,
+        &mut p.x_i,
+    ] {
+        out.extend(m.iter_mut().flatten());
+    }
+    out.push(&mut p.rho);
+    out.extend(p.f_limit.iter_mut());
+    out
+}
+
+fn refuse(what: impl Into<String>, detail: impl Into<String>) -> PlanError {
+    PlanError::DoesNotFit {
+        what: what.into(),
+        detail: detail.into(),
+    }
+}
+
+/// Checks `design` against hardware built with the plan `hw`: the same proof as the plan (every
+/// coefficient quantised in the hardware's word, the quantised observer's eigenvalue shift, the
+/// ranges, the error budget), with the hardware's fraction bits. Returns the design's plan in the
+/// hardware's formats (its raw coefficients are the bank image), or refuses naming the
+/// coefficient, signal or constant and the numbers.
+pub fn plan_in_formats(spec: &Spec, design: &Design, hw: &Plan) -> Result<Plan, PlanError> {
+    if (design.n(), design.m(), design.r()) != (hw.n, hw.m, hw.r) {
+        return Err(refuse(
+            "the design's dimensions",
+            format!(
+                "(n, m, r) = ({}, {}, {}), the hardware's are ({}, {}, {})",
+                design.n(),
+                design.m(),
+                design.r(),
+                hw.n,
+                hw.m,
+                hw.r
+            ),
+        ));
+    }
+    if spec.law.form != hw.form {
+        return Err(refuse(
+            "law.form",
+            format!("is {:?}, the hardware is built for {:?}", spec.law.form, hw.form),
+        ));
+    }
+    let mut p = plan_with(spec, design, hw, fracs_of(hw))?;
+    // Constants built into the logic, not in the bank.
+    let constants: [(&str, String, String); 8] = [
+        ("law.h_limit (raw clamp words)", format!("{:?}", p.h_limit_raw), format!("{:?}", hw.h_limit_raw)),
+        ("law.alpha (raw word)", p.alpha_raw.to_string(), hw.alpha_raw.to_string()),
+        ("law.t0 (samples)", p.t0_samples.to_string(), hw.t0_samples.to_string()),
+        ("io.dac_offset_v (code)", p.dac_offset_code.to_string(), hw.dac_offset_code.to_string()),
+        ("io.dac_bits (min code)", p.dac_min.to_string(), hw.dac_min.to_string()),
+        ("io.dac_bits (max code)", p.dac_max.to_string(), hw.dac_max.to_string()),
+        ("io.adc_bits (min code)", p.adc_min.to_string(), hw.adc_min.to_string()),
+        ("io.adc_bits (max code)", p.adc_max.to_string(), hw.adc_max.to_string()),
+    ];
+    for (what, mine, theirs) in constants {
+        if mine != theirs {
+            return Err(refuse(
+                what,
+                format!("is {mine}, but the hardware has {theirs} built in (a constant, not a bank word)"),
+            ));
+        }
+    }
+    if p.u_applied.word_length > hw.u_applied.word_length {
+        return Err(refuse(
+            "signal u_applied",
+            format!(
+                "needs {} for |u| <= h_limit + f_limit, the hardware has {}",
+                p.u_applied, hw.u_applied
+            ),
+        ));
+    }
+    let names: Vec<String> = p.signals().into_iter().map(|(n, _)| n).collect();
+    for ((name, mine), (_, theirs)) in names.iter().zip(p.signals()).zip(hw.signals()) {
+        let _ = name;
+        if mine.1.format.word_length > theirs.format.word_length
+            || mine.1.format.frac() != theirs.format.frac()
+        {
+            return Err(refuse(
+                format!("signal {}", mine.0),
+                format!(
+                    "has the proven bound {:.6e}, which needs {}; the hardware has {} (at most {:.6e})",
+                    mine.1.bound,
+                    mine.1.format,
+                    theirs.format,
+                    theirs.format.max_value()
+                ),
+            ));
+        }
+    }
+    if p.output_error_bound > spec.hardware.output_error_lsb {
+        return Err(refuse(
+            "the output error bound",
+            format!(
+                "is {:.4} DAC LSB in the hardware's fraction bits, over the budget hardware.output_error_lsb = {}",
+                p.output_error_bound, spec.hardware.output_error_lsb
+            ),
+        ));
+    }
+    for (mine, theirs) in signals_mut(&mut p).into_iter().zip(hw.signals()) {
+        mine.format = theirs.1.format;
+    }
+    p.u_applied = hw.u_applied;
+    Ok(p)
+}
+
+/// The coefficient formats of a family at `bits`: at each position the fraction bits of the
+/// member with the largest magnitude there, so every member's value fits.
+fn merged_coefficients(template: &mut Plan, singles: &[Plan], bits: u32) {
+    let values: Vec<Vec<f64>> = singles
+        .iter()
+        .map(|s| {
+            let mut s = s.clone();
+            coefficients_mut(&mut s).iter().map(|c| c.value).collect()
+        })
+        .collect();
+    for (k, c) in coefficients_mut(template).into_iter().enumerate() {
+        let frac = values
+            .iter()
+            .map(|v| coef_of_width(v[k], bits).format.frac())
+            .min()
+            .unwrap_or(bits as i32 - 1);
+        c.format = Format::signed(bits, bits as i32 - frac);
+    }
+    template.coefficient_report.coefficient_bits = bits;
+}
+
+/// Plans a family: each member alone first, then common formats (the widest coefficient word,
+/// the most fraction bits per signal group), widened until every member passes the proof in them.
+pub fn plan_family(members: &[MemberInput]) -> Result<FamilyPlan, PlanError> {
+    let first = members
+        .first()
+        .ok_or_else(|| PlanError::Unplannable("a family needs at least one member".into()))?;
+    let singles: Vec<Plan> = members
+        .iter()
+        .map(|m| plan(m.spec, m.design, PlanKind::Analysed).map_err(|e| member_err(&m.label, e)))
+        .collect::<Result<_, _>>()?;
+    let mut notes = Vec::new();
+    let mut bits = singles
+        .iter()
+        .map(|p| p.coefficient_report.coefficient_bits)
+        .max()
+        .unwrap_or(18);
+    let each = singles.iter().map(fracs_of);
+    let mut fracs = each.fold(fracs_of(&singles[0]), |a, b| Fracs {
+        x: a.x.max(b.x),
+        l: a.l.max(b.l),
+        u: a.u.max(b.u),
+        phi: a.phi.max(b.phi),
+    });
+    let budget = first.spec.hardware.output_error_lsb;
+    for _ in 0..MAX_WIDENING {
+        let mut template = singles[0].clone();
+        merged_coefficients(&mut template, &singles, bits);
+        let mut evaluated = Vec::new();
+        let mut widen_coefficients = None;
+        let mut widen_fracs = None;
+        for m in members {
+            match plan_with(m.spec, m.design, &template, fracs) {
+                Ok(p) if p.output_error_bound > budget => {
+                    widen_fracs = Some(format!(
+                        "{}: output error {:.4} LSB > {budget} in the common fraction bits",
+                        m.label, p.output_error_bound
+                    ));
+                    evaluated.push(p);
+                }
+                Ok(p) => evaluated.push(p),
+                Err(e @ (PlanError::DoesNotFit { .. } | PlanError::QuantisedUnstable { .. })) => {
+                    widen_coefficients = Some(format!("{}: {e}", m.label));
+                    break;
+                }
+                Err(e) => return Err(member_err(&m.label, e)),
+            }
+        }
+        if let Some(why) = widen_coefficients {
+            bits += 1;
+            notes.push(format!("{why}; coefficients widen to {bits} bits"));
+            if bits > MAX_COEFFICIENT_BITS {
+                return Err(PlanError::Unplannable(format!(
+                    "no coefficient word up to {MAX_COEFFICIENT_BITS} bits holds every member: {why}"
+                )));
+            }
+            continue;
+        }
+        if let Some(why) = widen_fracs {
+            fracs = Fracs {
+                x: fracs.x + 1,
+                l: fracs.l + 1,
+                u: fracs.u + 1,
+                phi: fracs.phi + 1,
+            };
+            notes.push(format!("{why}; one more fraction bit in every group"));
+            continue;
+        }
+        // The hardware's signal words: the widest any member needs.
+        let mut hw = evaluated[0].clone();
+        for other in &evaluated[1..] {
+            let widths: Vec<Format> = other.signals().iter().map(|(_, s)| s.format).collect();
+            for (mine, theirs) in signals_mut(&mut hw).into_iter().zip(widths) {
+                if theirs.word_length > mine.format.word_length {
+                    mine.format = theirs;
+                }
+            }
+            if other.u_applied.word_length > hw.u_applied.word_length {
+                hw.u_applied = other.u_applied;
+            }
+        }
+        hw.notes = singles[0].notes.clone();
+        let planned: Vec<MemberPlan> = members
+            .iter()
+            .map(|m| {
+                plan_in_formats(m.spec, m.design, &hw)
+                    .map(|plan| MemberPlan {
+                        label: m.label.clone(),
+                        frequencies_hz: m.frequencies_hz.clone(),
+                        plan,
+                    })
+                    .map_err(|e| member_err(&m.label, e))
+            })
+            .collect::<Result<_, _>>()?;
+        let mut planned = planned;
+        planned[0].plan.notes = hw.notes.clone();
+        let bound_by = hw
+            .signals()
+            .iter()
+            .enumerate()
+            .map(|(k, (name, _))| {
+                let best = planned
+                    .iter()
+                    .max_by(|a, b| {
+                        a.plan.signals()[k]
+                            .1
+                            .bound
+                            .total_cmp(&b.plan.signals()[k].1.bound)
+                    })
+                    .map(|m| m.label.clone())
+                    .unwrap_or_default();
+                (name.clone(), best)
+            })
+            .collect();
+        return Ok(FamilyPlan {
+            members: planned,
+            single: singles[0].clone(),
+            bound_by,
+            notes,
+        });
+    }
+    Err(PlanError::Unplannable(format!(
+        "the family's formats did not settle within {MAX_WIDENING} widenings"
+    )))
+}
