@@ -88,6 +88,38 @@ pub fn plan_kind(f: Formats) -> PlanKind {
     }
 }
 
+/// The family's plan when the spec has a `[family]` (every member designed and proven).
+pub fn family_plan(spec: &Spec) -> Result<Option<avc_plan::FamilyPlan>> {
+    if spec.family.is_none() {
+        return Ok(None);
+    }
+    let members = spec.family_members()?;
+    let designs: Vec<Design> = members
+        .iter()
+        .map(|m| {
+            run_design(&m.spec).with_context(|| {
+                format!(
+                    "cannot design family member {}",
+                    avc_design::family::member_label(&m.frequencies_hz)
+                )
+            })
+        })
+        .collect::<Result<_>>()?;
+    let inputs: Vec<avc_plan::MemberInput> = members
+        .iter()
+        .zip(&designs)
+        .map(|(m, d)| avc_plan::MemberInput {
+            label: avc_design::family::member_label(&m.frequencies_hz),
+            frequencies_hz: m.frequencies_hz.clone(),
+            spec: &m.spec,
+            design: d,
+        })
+        .collect();
+    let fp = avc_plan::plan_family(&inputs)
+        .with_context(|| format!("cannot plan the family of {}", spec.name))?;
+    Ok(Some(fp))
+}
+
 fn make_plan(spec: &Spec, d: &Design, formats: Formats) -> Result<Plan> {
     avc_plan::plan(spec, d, plan_kind(formats))
         .with_context(|| format!("cannot plan {}", spec.name))
@@ -95,6 +127,18 @@ fn make_plan(spec: &Spec, d: &Design, formats: Formats) -> Result<Plan> {
 
 pub fn plan(path: Option<PathBuf>, json: bool, formats: Formats) -> Result<()> {
     let (spec, d) = load_design(&path)?;
+    if formats == Formats::Analysed {
+        if let Some(fp) = family_plan(&spec)? {
+            if json {
+                outln!("{}", serde_json::to_string_pretty(&fp)?);
+            } else {
+                out!("{}", avc_plan::report::family_text(&fp));
+                outln!();
+                out!("{}", avc_plan::report::text(fp.hardware()));
+            }
+            return Ok(());
+        }
+    }
     let p = make_plan(&spec, &d, formats)?;
     if json {
         outln!("{}", serde_json::to_string_pretty(&p)?);
@@ -130,19 +174,28 @@ pub struct Flow {
     pub spec: Spec,
     pub design: Design,
     pub plan: Plan,
+    /// The family's plan when the spec has a `[family]` (`plan` is its hardware's).
+    pub family: Option<avc_plan::FamilyPlan>,
     pub generated: hdl_gen::Generated,
 }
 
 impl Flow {
     pub fn new(spec: Spec) -> Result<Flow> {
         let design = run_design(&spec).with_context(|| format!("cannot design {}", spec.name))?;
-        let plan = make_plan(&spec, &design, Formats::Analysed)?;
-        let generated = hdl_gen::generate(&plan, &spec.hardware, spec.sample_period_clocks())
+        let family = family_plan(&spec)?;
+        let plan = match &family {
+            Some(fp) => fp.hardware().clone(),
+            None => make_plan(&spec, &design, Formats::Analysed)?,
+        };
+        let mut hw = spec.hardware.clone();
+        hw.coefficient_bank = Some(spec.coefficient_bank());
+        let generated = hdl_gen::generate(&plan, &hw, spec.sample_period_clocks())
             .with_context(|| format!("cannot generate {}", spec.name))?;
         Ok(Flow {
             spec,
             design,
             plan,
+            family,
             generated,
         })
     }
@@ -239,6 +292,16 @@ pub fn generate(path: Option<PathBuf>, out: PathBuf, multipliers: Option<String>
     let flow = Flow::new(spec)?;
     write_all(&out, &flow.files())?;
     print_summary(&flow.generated.summary, &out, &flow.spec)?;
+    if let (Some(fp), Some(bank)) = (&flow.family, &flow.generated.ir().bank) {
+        outln!(
+            "  coefficient bank: {} words at {} host addresses (coef_addr), reset set coef_id {:#010x}, design_id {:#010x}; one plan proven for the family's {} members",
+            bank.words.len(),
+            bank.addresses,
+            bank.reset_id,
+            bank.design_id,
+            fp.members.len()
+        );
+    }
     Ok(())
 }
 
@@ -513,9 +576,16 @@ pub struct SimulateOptions {
     /// Plot y (off and on) and u as SVG.
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// With workpiece.frequency_schedule: how long after each frequency step the host loads the nearest family member (ms).
+    #[arg(long, default_value_t = 200.0)]
+    pub retune_delay_ms: f64,
 }
 
 pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
+    let scheduled = load_spec(&path)?;
+    if !scheduled.workpiece.frequency_schedule.is_empty() {
+        return crate::frequency_steps::simulate(scheduled, o);
+    }
     let SimulateOptions {
         kind,
         seconds,
@@ -524,6 +594,7 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
         json,
         csv,
         plot,
+        retune_delay_ms: _,
     } = o;
     let t = Instant::now();
     let flow = match kind {

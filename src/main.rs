@@ -22,6 +22,7 @@ macro_rules! out {
 }
 
 mod commands;
+mod frequency_steps;
 mod plot;
 mod report;
 mod safe_io;

@@ -156,6 +156,26 @@ impl FloatController {
     pub fn xhat(&self) -> &DVector<f64> {
         &self.xhat
     }
+
+    /// Switches to another member of the same family (at a sample boundary): the observer, the
+    /// law and the phi rule of `design` from the next update on; xhat and the phi schedule are
+    /// kept (their coordinates, plant state and disturbance state, are the same for every
+    /// member). The output already computed for the next strobe stays, as in the hardware,
+    /// which commits a new coefficient bank at a strobe.
+    ///
+    /// Panics if `design` has other dimensions (n, m, r): no member of a family does.
+    pub fn retune(&mut self, design: &Design) {
+        let (mine, theirs) = (
+            (self.design.n(), self.design.m(), self.design.r()),
+            (design.n(), design.m(), design.r()),
+        );
+        assert_eq!(
+            mine, theirs,
+            "FloatController::retune: {} has (n, m, r) = {theirs:?}, the controller {mine:?}",
+            design.name
+        );
+        self.design = design.clone();
+    }
 }
 
 /// xhat[k+1] = Ao xhat[k] + Bo_u u[k] + Bo_y y[k].

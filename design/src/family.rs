@@ -101,7 +101,10 @@ impl FamilySpec {
                     set.len()
                 )));
             }
-            if let Some(f) = set.iter().find(|f| !(f.is_finite() && **f >= MIN_FREQUENCY_HZ)) {
+            if let Some(f) = set
+                .iter()
+                .find(|f| !(f.is_finite() && **f >= MIN_FREQUENCY_HZ))
+            {
                 return Err(field(format!(
                     "member {k}: {f} is not a frequency of at least {MIN_FREQUENCY_HZ} Hz"
                 )));
@@ -151,10 +154,9 @@ impl Spec {
             .map(|set| {
                 let spec = self.with_frequencies(&set);
                 spec.validate().map_err(|e| match e {
-                    DesignError::Field { field: f, reason } if set != own => field(format!(
-                        "member {}: {f}: {reason}",
-                        member_label(&set)
-                    )),
+                    DesignError::Field { field: f, reason } if set != own => {
+                        field(format!("member {}: {f}: {reason}", member_label(&set)))
+                    }
                     other => other,
                 })?;
                 Ok(Member {
@@ -167,5 +169,8 @@ impl Spec {
 }
 
 fn same_set(a: &[f64], b: &[f64]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-9 * x.abs().max(1.0))
+    a.len() == b.len()
+        && a.iter()
+            .zip(b)
+            .all(|(x, y)| (x - y).abs() <= 1e-9 * x.abs().max(1.0))
 }

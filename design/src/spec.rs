@@ -43,6 +43,8 @@ pub const MAX_SAMPLES_PER_RADIAN: f64 = 1e4;
 pub const MAX_GROWTH_PER_SAMPLE: f64 = 20.0;
 /// Disturbance frequencies are at least 1 mHz.
 pub const MIN_FREQUENCY_HZ: f64 = 1e-3;
+/// At most this many entries in `workpiece.frequency_schedule`.
+pub const MAX_SCHEDULE_ENTRIES: usize = 1000;
 /// Design weights (epsilon, sigma, noise intensities) lie in [1e-12, 1e12].
 pub const WEIGHT_RANGE: (f64, f64) = (1e-12, 1e12);
 /// hardware.clock_hz lies in [1 kHz, 10 GHz].
@@ -436,6 +438,10 @@ pub struct WorkpieceSpec {
     /// The truth model's own A and B (plant mismatch).
     #[serde(default)]
     pub mismatch: Option<Mismatch>,
+    /// `[[time_s, hz], ...]`: the disturbance frequency steps to `hz` at `time_s` (first time 0),
+    /// its state kept (continuous in amplitude and phase). Empty: the `[disturbance]` frequency.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub frequency_schedule: Vec<[f64; 2]>,
 }
 
 fn default_amplitude() -> f64 {
@@ -449,6 +455,7 @@ impl Default for WorkpieceSpec {
             clicks: Vec::new(),
             offsets: Vec::new(),
             mismatch: None,
+            frequency_schedule: Vec::new(),
         }
     }
 }
@@ -691,11 +698,13 @@ impl Spec {
 
     /// Where the coefficients live (see [`HardwareSpec::coefficient_bank`]).
     pub fn coefficient_bank(&self) -> CoefficientBank {
-        self.hardware.coefficient_bank.unwrap_or(if self.family.is_some() {
-            CoefficientBank::WritePort
-        } else {
-            CoefficientBank::Constants
-        })
+        self.hardware
+            .coefficient_bank
+            .unwrap_or(if self.family.is_some() {
+                CoefficientBank::WritePort
+            } else {
+                CoefficientBank::Constants
+            })
     }
 
     /// Number of exosystem states implied by the disturbance section.
@@ -947,6 +956,99 @@ impl Spec {
             let a = matrix("workpiece.mismatch.A", &mm.A, Some(n), Some(n))?;
             matrix("workpiece.mismatch.B", &mm.B, Some(n), Some(m))?;
             check_growth("workpiece.mismatch.A", &a, l.sample_period)?;
+        }
+        self.check_frequency_schedule()?;
+        Ok(())
+    }
+
+    /// `workpiece.frequency_schedule`: times in [0, MAX_SCENARIO_S] s, the first 0, each at least
+    /// one sample after the one before; frequencies as `disturbance.frequencies_hz` must be (at
+    /// least MIN_FREQUENCY_HZ, below Nyquist); only for a disturbance of exactly one frequency.
+    fn check_frequency_schedule(&self) -> Result<()> {
+        const NAME: &str = "workpiece.frequency_schedule";
+        let schedule = &self.workpiece.frequency_schedule;
+        if schedule.is_empty() {
+            return Ok(());
+        }
+        let count = self.disturbance.frequencies_hz.len();
+        if count != 1 {
+            return Err(field(
+                NAME,
+                format!("a schedule steps one frequency, but disturbance.frequencies_hz has {count}: give exactly one"),
+            ));
+        }
+        if schedule.len() > MAX_SCHEDULE_ENTRIES {
+            return Err(field(
+                NAME,
+                format!("{} entries: at most {MAX_SCHEDULE_ENTRIES}", schedule.len()),
+            ));
+        }
+        let ts_s = self.law.sample_period * self.plant.time_unit_s;
+        let nyquist = 0.5 / ts_s;
+        let mut previous: Option<f64> = None;
+        for (i, &[t, hz]) in schedule.iter().enumerate() {
+            if !(t.is_finite() && (0.0..=MAX_SCENARIO_S).contains(&t)) {
+                return Err(field(
+                    NAME,
+                    format!(
+                        "entry {i}: the time must be in [0, {MAX_SCENARIO_S}] s (the longest simulation), got {}",
+                        num_text(t)
+                    ),
+                ));
+            }
+            match previous {
+                None if t != 0.0 => {
+                    return Err(field(
+                        NAME,
+                        format!(
+                            "entry 0: the first time must be 0 s (the frequency from the start), got {}",
+                            num_text(t)
+                        ),
+                    ));
+                }
+                Some(p) if t <= p => {
+                    return Err(field(
+                        NAME,
+                        format!(
+                            "entry {i}: the times must increase strictly, but {} s follows {} s",
+                            num_text(t),
+                            num_text(p)
+                        ),
+                    ));
+                }
+                Some(p) if (t / ts_s).round() <= (p / ts_s).round() => {
+                    return Err(field(
+                        NAME,
+                        format!(
+                            "entry {i}: {} s falls on the same sample as {} s (sample period {}): entries must be at least one sample apart",
+                            num_text(t),
+                            num_text(p),
+                            seconds_text(ts_s)
+                        ),
+                    ));
+                }
+                _ => {}
+            }
+            if !(hz.is_finite() && hz >= MIN_FREQUENCY_HZ) {
+                return Err(field(
+                    NAME,
+                    format!(
+                        "entry {i}: the frequency must be at least {MIN_FREQUENCY_HZ} Hz, got {}",
+                        num_text(hz)
+                    ),
+                ));
+            }
+            if hz >= nyquist {
+                return Err(field(
+                    NAME,
+                    format!(
+                        "entry {i}: {} Hz is not below the Nyquist frequency {} of the sample period",
+                        num_text(hz),
+                        hertz_text(nyquist)
+                    ),
+                ));
+            }
+            previous = Some(t);
         }
         Ok(())
     }

@@ -9,11 +9,19 @@ use nalgebra::DVector;
 use serde::Serialize;
 
 /// Truth model: x[k+1] = Ad x + Bd u + Pd xi, xi[k+1] = S xi, y = C x + Q xi (+ offsets).
+///
+/// With `workpiece.frequency_schedule`, (Pd, S) are those of the segment's frequency from the
+/// segment's first sample on; xi is kept across a step (its coordinates are the same for every
+/// frequency), so the disturbance stays continuous in amplitude and phase.
 pub struct Workpiece {
     ad: Mat,
     bd: Mat,
     pd: Mat,
     s: Mat,
+    /// The schedule's segments: (first sample, frequency in Hz, Pd, S); empty without a schedule.
+    segments: Vec<Segment>,
+    /// The index in `segments` of the segment whose (Pd, S) are loaded.
+    segment: Option<usize>,
     c: Mat,
     q: Mat,
     x: DVector<f64>,
@@ -51,6 +59,25 @@ impl Workpiece {
         let (_, pd, s) = exosystem_discretise(&a, &plant.P, &omega, ts);
         let sample_s = ts * spec.plant.time_unit_s;
         let at = |t: f64| (t / sample_s).round().max(0.0) as u64;
+        let segments: Vec<Segment> = spec
+            .workpiece
+            .frequency_schedule
+            .iter()
+            .map(|&[t, hz]| {
+                let omega = exosystem(&spec.with_frequencies(&[hz]));
+                let (_, pd, s) = exosystem_discretise(&a, &plant.P, &omega, ts);
+                Segment {
+                    start: at(t),
+                    hz,
+                    pd,
+                    s,
+                }
+            })
+            .collect();
+        let (pd, s, segment) = match segments.first() {
+            Some(first) if first.start == 0 => (first.pd.clone(), first.s.clone(), Some(0)),
+            _ => (pd, s, None),
+        };
         let mut xi = DVector::zeros(spec.r());
         xi[0] = amplitude;
         Ok(Workpiece {
@@ -58,6 +85,8 @@ impl Workpiece {
             bd,
             pd,
             s,
+            segments,
+            segment,
             c: plant.C.clone(),
             q: plant.Q.clone(),
             x: DVector::zeros(plant.n()),
@@ -95,13 +124,43 @@ impl Workpiece {
         y.iter().copied().collect()
     }
 
+    /// The schedule's segment active at sample `k`: its index and frequency (Hz); None without
+    /// a schedule.
+    pub fn segment_at(&self, k: u64) -> Option<(usize, f64)> {
+        let i = self
+            .segments
+            .partition_point(|s| s.start <= k)
+            .checked_sub(1)?;
+        Some((i, self.segments[i].hz))
+    }
+
+    /// The schedule's segments as (first sample, frequency in Hz); empty without a schedule.
+    pub fn segment_starts(&self) -> Vec<(u64, f64)> {
+        self.segments.iter().map(|s| (s.start, s.hz)).collect()
+    }
+
     /// Advances one sample with u held (ZOH).
     pub fn advance(&mut self, u: &[f64]) {
+        if let Some((i, _)) = self.segment_at(self.k) {
+            if self.segment != Some(i) {
+                self.segment = Some(i);
+                self.pd = self.segments[i].pd.clone();
+                self.s = self.segments[i].s.clone();
+            }
+        }
         let u = DVector::from_column_slice(u);
         self.x = &self.ad * &self.x + &self.bd * u + &self.pd * &self.xi;
         self.xi = &self.s * &self.xi;
         self.k += 1;
     }
+}
+
+/// One segment of the frequency schedule, discretised.
+struct Segment {
+    start: u64,
+    hz: f64,
+    pd: Mat,
+    s: Mat,
 }
 
 /// Traces and figures of one closed-loop run.
@@ -214,11 +273,17 @@ pub fn amplitude(y: &[Vec<f64>], channel: usize, window: usize) -> f64 {
 /// Attenuation rate 1 - A_on / A_off over the window.
 /// 0 when there is nothing to attenuate (no disturbance), so no NaN reaches a report.
 pub fn attenuation(off: &Run, on: &Run, channel: usize, window: usize) -> f64 {
-    let a_off = amplitude(&off.y, channel, window);
+    attenuation_of(&off.y, &on.y, channel, window)
+}
+
+/// [`attenuation`] over the last `window` samples of two output traces (e.g. the same prefix
+/// `y[..end]` of both runs, for one segment of a schedule).
+pub fn attenuation_of(off: &[Vec<f64>], on: &[Vec<f64>], channel: usize, window: usize) -> f64 {
+    let a_off = amplitude(off, channel, window);
     if a_off.is_nan() || a_off <= 0.0 {
         return 0.0;
     }
-    1.0 - amplitude(&on.y, channel, window) / a_off
+    1.0 - amplitude(on, channel, window) / a_off
 }
 
 /// Samples per second of simulated time.

@@ -127,7 +127,12 @@ impl Bank {
     /// One rising edge with ce high and rst low. `write` is (address, data) when coef_we is
     /// high; `accepted` is whether this edge accepts a sample strobe. Returns the set that
     /// becomes active at this edge, if any (the shadow as it was before the edge).
-    pub fn clock(&mut self, write: Option<(u32, u32)>, commit: bool, accepted: bool) -> Option<Vec<i64>> {
+    pub fn clock(
+        &mut self,
+        write: Option<(u32, u32)>,
+        commit: bool,
+        accepted: bool,
+    ) -> Option<Vec<i64>> {
         let before = self.shadow.clone();
         let apply = accepted && (self.pending || commit);
         // The walk advances on every ce clock that does not restart it.

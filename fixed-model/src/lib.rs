@@ -307,7 +307,10 @@ impl FixedModel {
         let mine = self.plan.coefficients();
         let theirs = member.coefficients();
         let same = mine.len() == theirs.len()
-            && mine.iter().zip(&theirs).all(|(a, b)| a.1.format == b.1.format)
+            && mine
+                .iter()
+                .zip(&theirs)
+                .all(|(a, b)| a.1.format == b.1.format)
             && self
                 .plan
                 .signals()
@@ -674,6 +677,11 @@ impl FixedController {
             enabled: true,
             label: label.to_string(),
         }
+    }
+
+    /// [`FixedModel::retune`]: loads a family member's coefficients, the state kept.
+    pub fn retune(&mut self, member: &Plan) -> Result<(), ModelError> {
+        self.model.retune(member)
     }
 }
 

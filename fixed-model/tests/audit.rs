@@ -11,13 +11,14 @@ use fixed_model::audit::{audit, end_to_end, AuditReport};
 /// observer discretises to an unstable Ao (spectral radius about 1.48), which the planner refuses
 /// (no range can be proven), so there is no plan to audit; `examples_plan_or_are_known_refusals`
 /// pins that.
-const PLANNED: [&str; 8] = [
+const PLANNED: [&str; 9] = [
     "paper-10hz",
     "paper-10hz-mismatch",
     "paper-10hz-offset",
     "paper-14hz",
     "paper-15hz",
     "paper-17hz",
+    "paper-frequency-steps",
     "random-3state-2freq",
     "two-channel",
 ];

@@ -21,6 +21,13 @@ pub const PORT_BASE_NAMES: &[&str] = &[
     "h_saturated",
     "f_saturated",
     "overrun",
+    "coef_we",
+    "coef_addr",
+    "coef_data",
+    "coef_commit",
+    "coef_pending",
+    "coef_id",
+    "design_id",
 ];
 
 /// A top-level port: the interface the testbench and LabVIEW see.
@@ -50,6 +57,8 @@ pub struct Interface {
     pub phi_one: i128,
     pub dac_offset_code: i64,
     pub t0_samples: u64,
+    /// Width of `coef_addr` when the coefficients live in a run-time bank (None: constants).
+    pub bank_address_width: Option<u32>,
 }
 
 impl Interface {
@@ -179,6 +188,17 @@ impl Interface {
                 "sticky: a strobe arrived while busy (cleared by rst)",
             ),
         ]);
+        if let Some(aw) = self.bank_address_width {
+            ports.extend([
+                p("coef_we", Dir::Input, 1, false, "host write of coef_data to the shadow coefficient word at coef_addr"),
+                p("coef_addr", Dir::Input, aw, false, "host address of a 32-bit part of a coefficient word (manifest: bank)"),
+                p("coef_data", Dir::Input, 32, false, "host data: the part's bits, low bits first"),
+                p("coef_commit", Dir::Input, 1, false, "make the shadow set active at the next accepted strobe (atomically)"),
+                p("coef_pending", Dir::Output, 1, false, "a commit waits for the next accepted strobe"),
+                p("coef_id", Dir::Output, 32, false, "CRC-32 of the active coefficient set (updates addresses + 1 clocks after it becomes active)"),
+                p("design_id", Dir::Output, 32, false, "identifies the plan and generator version this hardware was built from"),
+            ]);
+        }
         ports
     }
 }

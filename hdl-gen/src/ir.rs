@@ -105,6 +105,8 @@ pub enum Source {
     AdcCode(usize),
     /// `dac - dac_offset_code` of input c as presented at the strobe.
     UApplied(usize),
+    /// Word k of the active coefficient bank ([`avc_plan::Plan::coefficients`] order).
+    Coef(usize),
 }
 
 /// A comparison of two aligned words.

@@ -12,6 +12,7 @@
 //! A new printer implements [`Backend`] (`name`, `file_name`, `emit`) over [`Design`] and is
 //! added to [`backends`]; it reads `design.module()` and decides nothing about the hardware.
 
+pub mod bank;
 pub mod design;
 pub mod error;
 pub mod interface;
@@ -131,7 +132,10 @@ pub fn mul_timing(hw: &HardwareSpec) -> schedule::MulTiming {
 
 /// Builds and schedules the IR for `plan` on the multipliers of `hw`.
 pub fn build_ir(plan: &Plan, hw: &HardwareSpec) -> Result<Ir> {
-    let (interface, graph, coefficients) = lower_plan::build(plan)?;
+    let banked = hw.coefficient_bank == Some(avc_design::spec::CoefficientBank::WritePort);
+    let (mut interface, graph, coefficients) = lower_plan::build(plan, banked)?;
+    let bank = banked.then(|| bank::BankLayout::of(plan));
+    interface.bank_address_width = bank.as_ref().map(|b| b.address_width());
     let timing = mul_timing(hw);
     // A multiplier that makes products in pieces accumulates whole sums of products too.
     let graph = match timing {
@@ -150,6 +154,7 @@ pub fn build_ir(plan: &Plan, hw: &HardwareSpec) -> Result<Ir> {
         schedule,
         coefficients,
         dsp_operand_bits: (hw.multiplier_a_bits, hw.multiplier_b_bits),
+        bank,
     })
 }
 

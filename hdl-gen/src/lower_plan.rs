@@ -26,10 +26,13 @@ pub fn signed_width_holding(lo: i128, hi: i128) -> u32 {
     w.max(2)
 }
 
-/// Builds the graph node by node, folding nothing but zero coefficients.
+/// Builds the graph node by node, folding nothing but zero coefficients (and not even those
+/// when the coefficients live in a run-time bank: another set may need the product).
 struct Builder {
     nodes: Vec<Node>,
     coefficients: Vec<CoefEntry>,
+    /// Bank index of every coefficient by its graph name, when the coefficients live in a bank.
+    bank: Option<std::collections::HashMap<String, usize>>,
 }
 
 impl Builder {
@@ -56,15 +59,18 @@ impl Builder {
 
     /// A coefficient node, or None when its word is zero (its products vanish exactly).
     fn coef(&mut self, name: String, c: &Coef) -> Option<ValueId> {
+        let bank = self.bank.as_ref().and_then(|b| b.get(&name).copied());
         self.coefficients.push(CoefEntry {
             name: name.clone(),
             value: c.value,
             quantised: c.quantised(),
             raw: c.raw,
             format: c.format,
-            used: c.raw != 0,
+            used: c.raw != 0 || bank.is_some(),
         });
-        if c.raw == 0 {
+        if let Some(k) = bank {
+            Some(self.input(&format!("c_{name}"), Source::Coef(k), Ty::of(c.format)))
+        } else if c.raw == 0 {
             None
         } else {
             Some(self.constant(format!("c_{name}"), c.raw as i128, Ty::of(c.format)))
@@ -240,13 +246,28 @@ fn check_plan(plan: &Plan) -> Result<()> {
 
 /// Builds the interface description and the dataflow graph of one sample from the plan.
 #[allow(clippy::needless_range_loop)] // one index runs over several parallel per-signal arrays
-pub fn build_unpruned(plan: &Plan) -> Result<(Interface, Graph, Vec<CoefEntry>)> {
+/// The graph name of a plan coefficient (`ao[0][1]` -> `ao_0_1`).
+pub fn graph_coef_name(plan_name: &str) -> String {
+    plan_name
+        .replace("][", "_")
+        .replace('[', "_")
+        .replace(']', "")
+}
+
+pub fn build_unpruned(plan: &Plan, bank: bool) -> Result<(Interface, Graph, Vec<CoefEntry>)> {
     check_plan(plan)?;
     let (n, m, r) = (plan.n, plan.m, plan.r);
     let nx = n + r;
     let mut b = Builder {
         nodes: Vec::new(),
         coefficients: Vec::new(),
+        bank: bank.then(|| {
+            plan.coefficients()
+                .iter()
+                .enumerate()
+                .map(|(k, (name, _))| (graph_coef_name(name), k))
+                .collect()
+        }),
     };
     let phi_ty = Ty::of(plan.phi.format);
     let bit = Ty::bit();
@@ -488,6 +509,7 @@ pub fn build_unpruned(plan: &Plan) -> Result<(Interface, Graph, Vec<CoefEntry>)>
         phi_one: plan.phi_one() as i128,
         dac_offset_code: plan.dac_offset_code,
         t0_samples: plan.t0_samples,
+        bank_address_width: None,
     };
     let graph = Graph {
         nodes: b.nodes,
@@ -498,8 +520,8 @@ pub fn build_unpruned(plan: &Plan) -> Result<(Interface, Graph, Vec<CoefEntry>)>
 }
 
 /// [`build_unpruned`], then [`prune`]: the graph every later pass sees.
-pub fn build(plan: &Plan) -> Result<(Interface, Graph, Vec<CoefEntry>)> {
-    let (interface, graph, coefficients) = build_unpruned(plan)?;
+pub fn build(plan: &Plan, bank: bool) -> Result<(Interface, Graph, Vec<CoefEntry>)> {
+    let (interface, graph, coefficients) = build_unpruned(plan, bank)?;
     let graph = prune(graph);
     graph.check()?;
     Ok((interface, graph, coefficients))

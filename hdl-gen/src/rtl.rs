@@ -92,6 +92,7 @@ pub enum Expr {
     /// Bitwise.
     And(Box<Expr>, Box<Expr>),
     Or(Box<Expr>, Box<Expr>),
+    Xor(Box<Expr>, Box<Expr>),
     Not(Box<Expr>),
     Cmp {
         op: CmpOp,
@@ -140,6 +141,7 @@ impl Expr {
             | Expr::Mul(a, b)
             | Expr::And(a, b)
             | Expr::Or(a, b)
+            | Expr::Xor(a, b)
             | Expr::Cmp { a, b, .. } => {
                 a.visit_refs(f);
                 b.visit_refs(f);
@@ -321,7 +323,11 @@ impl Module {
                 }
                 *count
             }
-            Expr::Add(a, b) | Expr::Sub(a, b) | Expr::And(a, b) | Expr::Or(a, b) => {
+            Expr::Add(a, b)
+            | Expr::Sub(a, b)
+            | Expr::And(a, b)
+            | Expr::Or(a, b)
+            | Expr::Xor(a, b) => {
                 let (wa, wb) = (self.width(a)?, self.width(b)?);
                 if wa != wb {
                     return bad(format!("operands of {wa} and {wb} bits"));
@@ -455,7 +461,16 @@ impl Module {
             }
         }
         let mut order: Vec<SigId> = (0..self.signals.len())
-            .filter(|&s| !matches!(self.signals[s].role, Role::Port { .. }))
+            .filter(|&s| {
+                s != self.clock
+                    && !matches!(
+                        self.signals[s].role,
+                        Role::Port {
+                            dir: Dir::Output,
+                            ..
+                        }
+                    )
+            })
             .collect();
         order.sort_by(|&a, &b| self.signals[a].name.cmp(&self.signals[b].name));
         let mut out = Vec::new();

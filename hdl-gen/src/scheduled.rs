@@ -15,4 +15,6 @@ pub struct Ir {
     pub coefficients: Vec<CoefEntry>,
     /// The hardware multiplier's signed operand widths (DSP48: 25 x 18).
     pub dsp_operand_bits: (u32, u32),
+    /// The run-time coefficient bank (None: the coefficients are constants in the logic).
+    pub bank: Option<crate::bank::BankLayout>,
 }

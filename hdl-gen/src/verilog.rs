@@ -97,6 +97,7 @@ impl Printer<'_> {
             Expr::Sub(a, b) => bin(a, "-", b),
             Expr::And(a, b) => bin(a, if logical { "&&" } else { "&" }, b),
             Expr::Or(a, b) => bin(a, if logical { "||" } else { "|" }, b),
+            Expr::Xor(a, b) => bin(a, "^", b),
             Expr::Not(a) => format!(
                 "{}{}",
                 if logical { "!" } else { "~" },

@@ -135,6 +135,7 @@ impl Printer<'_> {
             Expr::Sub(a, b) => bin(a, "-", b)?,
             Expr::And(a, b) => bin(a, "and", b)?,
             Expr::Or(a, b) => bin(a, "or", b)?,
+            Expr::Xor(a, b) => bin(a, "xor", b)?,
             Expr::Not(a) => format!("(not {})", self.expr(a)?),
             Expr::Mul(a, b) => format!(
                 "unsigned(signed({}) * signed({}))",

@@ -8,7 +8,7 @@ use hdl_gen::ir::{Sink, Source};
 /// Returns how often (h clamp, f clamp, in_si, phi1 decayed) happened.
 fn compare_on_random_states(plan: &Plan, seed: u64, cases: usize) -> [usize; 4] {
     let mut seen = [0usize; 4];
-    let (_, graph, _) = hdl_gen::lower_plan::build(plan).expect("builds");
+    let (_, graph, _) = hdl_gen::lower_plan::build(plan, false).expect("builds");
     let mut rng = Lcg(seed);
     let (n, m, r) = (plan.n, plan.m, plan.r);
     let one = plan.phi_one() as i128;
@@ -36,6 +36,8 @@ fn compare_on_random_states(plan: &Plan, seed: u64, cases: usize) -> [usize; 4] 
             Source::Enable => i128::from(enable),
             Source::AdcCode(c) => adc[c],
             Source::UApplied(c) => u_applied[c],
+            // the graph is built without a bank: coefficients are constants
+            Source::Coef(k) => panic!("no bank word {k} in a constant-coefficient graph"),
         };
         let values = graph.evaluate(&read).expect("no overflow");
         st.update(plan, enable, &adc, &u_applied);

@@ -12,8 +12,8 @@ fn ir_before_and_after_pruning() {
             c.raw = 0;
         }
     }
-    let (_, before, _) = hdl_gen::lower_plan::build_unpruned(&plan).expect("builds");
-    let (_, after, _) = hdl_gen::lower_plan::build(&plan).expect("builds");
+    let (_, before, _) = hdl_gen::lower_plan::build_unpruned(&plan, false).expect("builds");
+    let (_, after, _) = hdl_gen::lower_plan::build(&plan, false).expect("builds");
     assert!(before.nodes.iter().any(|n| n.name == "u_applied0"));
     assert!(!after.nodes.iter().any(|n| n.name == "u_applied0"));
     assert_eq!(after.nodes.len() + 1, before.nodes.len());

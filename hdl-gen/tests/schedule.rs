@@ -6,7 +6,7 @@ use hdl_gen::ir::{Graph, Op};
 use hdl_gen::schedule::{self, Schedule};
 
 fn graph(plan: &Plan) -> Graph {
-    hdl_gen::lower_plan::build(plan).expect("builds").1
+    hdl_gen::lower_plan::build(plan, false).expect("builds").1
 }
 
 /// Checks every property from first principles (independently of `schedule::check`).

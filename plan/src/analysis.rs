@@ -905,12 +905,7 @@ fn name_is_multiplied(name: &str) -> bool {
         .any(|p| name.starts_with(p))
 }
 
-fn coefficient_report(
-    spec: &Spec,
-    design: &Design,
-    set: &CoefSet,
-    bits: u32,
-) -> CoefficientReport {
+fn coefficient_report(spec: &Spec, design: &Design, set: &CoefSet, bits: u32) -> CoefficientReport {
     let io = &spec.io;
     let aoq = quantised(&set.ao);
     let ideal_eigs = eigenvalues(&design.Ao);

@@ -8,6 +8,8 @@ use serde::Serialize;
 
 /// The widest coefficient word a family may need (raw words are i64).
 const MAX_COEFFICIENT_BITS: u32 = 62;
+/// Integer bits added to every family signal for the transient after a switch.
+pub const SWITCH_HEADROOM_BITS: u32 = 1;
 /// Rounds of widening (a coefficient bit or a fraction bit per group) before giving up.
 const MAX_WIDENING: usize = 24;
 
@@ -124,20 +126,55 @@ pub fn plan_in_formats(spec: &Spec, design: &Design, hw: &Plan) -> Result<Plan, 
     if spec.law.form != hw.form {
         return Err(refuse(
             "law.form",
-            format!("is {:?}, the hardware is built for {:?}", spec.law.form, hw.form),
+            format!(
+                "is {:?}, the hardware is built for {:?}",
+                spec.law.form, hw.form
+            ),
         ));
     }
     let mut p = plan_with(spec, design, hw, fracs_of(hw))?;
     // Constants built into the logic, not in the bank.
     let constants: [(&str, String, String); 8] = [
-        ("law.h_limit (raw clamp words)", format!("{:?}", p.h_limit_raw), format!("{:?}", hw.h_limit_raw)),
-        ("law.alpha (raw word)", p.alpha_raw.to_string(), hw.alpha_raw.to_string()),
-        ("law.t0 (samples)", p.t0_samples.to_string(), hw.t0_samples.to_string()),
-        ("io.dac_offset_v (code)", p.dac_offset_code.to_string(), hw.dac_offset_code.to_string()),
-        ("io.dac_bits (min code)", p.dac_min.to_string(), hw.dac_min.to_string()),
-        ("io.dac_bits (max code)", p.dac_max.to_string(), hw.dac_max.to_string()),
-        ("io.adc_bits (min code)", p.adc_min.to_string(), hw.adc_min.to_string()),
-        ("io.adc_bits (max code)", p.adc_max.to_string(), hw.adc_max.to_string()),
+        (
+            "law.h_limit (raw clamp words)",
+            format!("{:?}", p.h_limit_raw),
+            format!("{:?}", hw.h_limit_raw),
+        ),
+        (
+            "law.alpha (raw word)",
+            p.alpha_raw.to_string(),
+            hw.alpha_raw.to_string(),
+        ),
+        (
+            "law.t0 (samples)",
+            p.t0_samples.to_string(),
+            hw.t0_samples.to_string(),
+        ),
+        (
+            "io.dac_offset_v (code)",
+            p.dac_offset_code.to_string(),
+            hw.dac_offset_code.to_string(),
+        ),
+        (
+            "io.dac_bits (min code)",
+            p.dac_min.to_string(),
+            hw.dac_min.to_string(),
+        ),
+        (
+            "io.dac_bits (max code)",
+            p.dac_max.to_string(),
+            hw.dac_max.to_string(),
+        ),
+        (
+            "io.adc_bits (min code)",
+            p.adc_min.to_string(),
+            hw.adc_min.to_string(),
+        ),
+        (
+            "io.adc_bits (max code)",
+            p.adc_max.to_string(),
+            hw.adc_max.to_string(),
+        ),
     ];
     for (what, mine, theirs) in constants {
         if mine != theirs {
@@ -291,6 +328,17 @@ pub fn plan_family(members: &[MemberInput]) -> Result<FamilyPlan, PlanError> {
                 hw.u_applied = other.u_applied;
             }
         }
+        // A switch starts the new member's observer from the old member's state: that
+        // transient is outside each member's range proof (which assumes the member ran from
+        // reset). One integer bit of headroom on every signal covers the transients measured
+        // in lock-step; it is a measured margin, not a proof.
+        for s in signals_mut(&mut hw) {
+            s.format.word_length += SWITCH_HEADROOM_BITS;
+            s.format.integer_length += SWITCH_HEADROOM_BITS as i32;
+        }
+        notes.push(format!(
+            "every signal word carries {SWITCH_HEADROOM_BITS} integer bit(s) of headroom for the transient after a switch between members (measured in lock-step, not proven)"
+        ));
         hw.notes = singles[0].notes.clone();
         let planned: Vec<MemberPlan> = members
             .iter()

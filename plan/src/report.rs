@@ -159,3 +159,65 @@ pub fn comparison(analysed: &Plan, uniform: &Plan) -> String {
     );
     out
 }
+
+/// The family's plan as text: its members, who sets each bound, and what it costs against the
+/// reset member alone.
+pub fn family_text(fp: &crate::FamilyPlan) -> String {
+    let mut out = String::new();
+    let hw = fp.hardware();
+    let labels: Vec<&str> = fp.members.iter().map(|m| m.label.as_str()).collect();
+    let _ = writeln!(
+        out,
+        "family of {} designs, one hardware (reset member {}): {}",
+        fp.members.len(),
+        labels[0],
+        labels.join(", ")
+    );
+    let _ = writeln!(
+        out,
+        "every member shares the observer's state coordinates (plant state and disturbance state),\nso a switch needs no state map: the host loads the new coefficients and commits them."
+    );
+    let (s1, c1) = storage_bits(&fp.single);
+    let (s2, c2) = storage_bits(hw);
+    let dp = |p: &Plan| -> u64 {
+        p.signals()
+            .iter()
+            .map(|(_, s)| s.format.word_length as u64)
+            .sum()
+    };
+    let _ = writeln!(
+        out,
+        "cost against the reset member alone: state {s1} -> {s2} bits, coefficients {c1} -> {c2} bits ({} -> {} per word), signal words {} -> {} bits; output error bound {:.4} -> {:.4} LSB (worst member {:.4})",
+        fp.single.coefficient_report.coefficient_bits,
+        hw.coefficient_report.coefficient_bits,
+        dp(&fp.single),
+        dp(hw),
+        fp.single.output_error_bound,
+        hw.output_error_bound,
+        fp.members
+            .iter()
+            .map(|m| m.plan.output_error_bound)
+            .fold(0.0, f64::max)
+    );
+    let _ = writeln!(out, "\nsignal formats and the member that sets each bound:");
+    for ((name, s), (_, by)) in hw.signals().iter().zip(&fp.bound_by) {
+        let single = fp
+            .single
+            .signals()
+            .into_iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, s)| s.format.to_string())
+            .unwrap_or_default();
+        let _ = writeln!(
+            out,
+            "  {:<16} {:<14} (alone {:<14}) bound set by {by}",
+            name,
+            s.format.to_string(),
+            single
+        );
+    }
+    for n in &fp.notes {
+        let _ = writeln!(out, "  note: {n}");
+    }
+    out
+}

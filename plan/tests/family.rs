@@ -33,9 +33,17 @@ fn family(text: &str) -> (Vec<(Vec<f64>, Spec, Design)>, FamilyPlan) {
 #[test]
 fn every_member_shares_the_hardware_formats_and_meets_the_budget() {
     let (members, fp) = family(STEPS);
-    assert_eq!(members.len(), 25, "8..20 Hz in 0.5 Hz steps, 15 Hz among them");
+    assert_eq!(
+        members.len(),
+        25,
+        "8..20 Hz in 0.5 Hz steps, 15 Hz among them"
+    );
     assert_eq!(fp.members.len(), 25);
-    assert_eq!(fp.members[0].frequencies_hz, vec![15.0], "reset member first");
+    assert_eq!(
+        fp.members[0].frequencies_hz,
+        vec![15.0],
+        "reset member first"
+    );
     let hw = fp.hardware();
     for m in &fp.members {
         let p = &m.plan;
@@ -71,7 +79,11 @@ fn a_design_between_the_grid_points_is_proven_in_the_hardware_formats() {
     let reset = &fp.members[0].plan;
     assert_ne!(
         p.coefficients().iter().map(|c| c.1.raw).collect::<Vec<_>>(),
-        reset.coefficients().iter().map(|c| c.1.raw).collect::<Vec<_>>()
+        reset
+            .coefficients()
+            .iter()
+            .map(|c| c.1.raw)
+            .collect::<Vec<_>>()
     );
 }
 

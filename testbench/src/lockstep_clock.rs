@@ -5,7 +5,7 @@
 //! `ce` is low, a wrong reset value overwritten by the first strobe) pass it. Here nothing does.
 
 use crate::error::Result;
-use crate::protocol::{pack_flags, ClockInputs, ClockOutputs, Edge, ProtocolRef, Timing};
+use crate::protocol::{pack_flags, ClockInputs, ClockOutputs, CoefPort, Edge, ProtocolRef, Timing};
 use crate::rtl::RtlDesign;
 use std::collections::VecDeque;
 use std::time::Instant;
@@ -56,6 +56,16 @@ pub struct ClockStimulus {
     rst_left: u64,
     enable: bool,
     sweep: u64,
+    /// Host images of proven coefficient sets (family members) the bank may be loaded with.
+    images: Vec<Vec<u32>>,
+    /// The load in progress: (member, address order, next position).
+    load: Option<(usize, Vec<u32>, usize)>,
+    /// Clocks until the commit of a finished load (None: no commit planned).
+    commit_in: Option<u64>,
+    address_limit: u32,
+    /// Clocks before the next load may start: switches are spaced by a dwell time, as a host
+    /// retuning to a new frequency does (the plan's switch headroom assumes it).
+    dwell_left: u64,
 }
 
 impl ClockStimulus {
@@ -76,7 +86,100 @@ impl ClockStimulus {
             rst_left: 0,
             enable: true,
             sweep: 0,
+            images: Vec::new(),
+            load: None,
+            commit_in: None,
+            address_limit: 0,
+            dwell_left: 0,
         }
+    }
+
+    /// Also drives the coefficient bank: loads of whole proven sets (every address once, in a
+    /// random order, spread over random clocks through busy, stalls and strobes), commits at
+    /// random times (while busy, during stalls, back to back, repeated), stray writes to unused
+    /// addresses, and resets in the middle of a load. A half-written set is never committed: it
+    /// has no proof, so the model would rightly refuse it.
+    pub fn with_bank(mut self, images: Vec<Vec<u32>>, address_width: u32) -> Self {
+        self.images = images;
+        self.address_limit = 1u32 << address_width.min(31);
+        self
+    }
+
+    fn coefficient_port(&mut self, reference: &ProtocolRef, rst: bool) -> CoefPort {
+        let mut port = CoefPort::default();
+        if self.images.is_empty() {
+            return port;
+        }
+        if rst {
+            // the shadow returns to the reset set: a load in progress starts over
+            self.load = None;
+            self.commit_in = None;
+            return port;
+        }
+        let pending = reference.bank().is_some_and(|b| b.pending());
+        let addresses = self.images[0].len() as u32;
+        self.dwell_left = self.dwell_left.saturating_sub(1);
+        if self.load.is_none()
+            && self.commit_in.is_none()
+            && !pending
+            && self.dwell_left == 0
+            && self.one_in(300)
+        {
+            self.dwell_left = self.cps * (200 + self.below(600));
+            let member = self.below(self.images.len() as u64) as usize;
+            let mut order: Vec<u32> = (0..addresses).collect();
+            for i in (1..order.len()).rev() {
+                let j = self.below(i as u64 + 1) as usize;
+                order.swap(i, j);
+            }
+            self.load = Some((member, order, 0));
+        }
+        let write_now = self.load.is_some() && self.below(3) != 0;
+        if let Some((member, order, pos)) = &mut self.load {
+            if write_now {
+                let a = order[*pos];
+                port = CoefPort {
+                    we: true,
+                    addr: a,
+                    data: self.images[*member][a as usize],
+                    commit: false,
+                };
+                *pos += 1;
+                if *pos == order.len() {
+                    self.load = None;
+                    let wait = if self.one_in(4) {
+                        0
+                    } else {
+                        self.below(2 * self.cps)
+                    };
+                    self.commit_in = Some(wait);
+                }
+            }
+        } else if self.address_limit > addresses && self.one_in(200) {
+            // a stray write above the map changes nothing
+            port.we = true;
+            port.addr = addresses + self.below((self.address_limit - addresses) as u64) as u32;
+            port.data = self.rand() as u32;
+        }
+        match self.commit_in {
+            Some(0) => {
+                port.commit = true;
+                // sometimes commit again on the next clocks (back to back, or repeated)
+                self.commit_in = if self.one_in(4) {
+                    Some(self.below(3))
+                } else {
+                    None
+                };
+            }
+            Some(k) => self.commit_in = Some(k - 1),
+            None => {
+                // a commit of the shadow as it is (a whole set): harmless, and it restarts the walk
+                if self.load.is_none() && self.one_in(5000) {
+                    port.commit = true;
+                }
+            }
+        }
+        port
     }
 
     pub fn seed(&self) -> u64 {
@@ -189,12 +292,22 @@ impl ClockStimulus {
         }
         let rst = clock == 0 || self.rst_left > 0;
         self.rst_left = self.rst_left.saturating_sub(1);
+        let coef = if ce || rst {
+            self.coefficient_port(reference, rst)
+        } else {
+            // a host port action on a ce-low clock is lost (said in the docs); keep it rare
+            CoefPort {
+                commit: !self.images.is_empty() && self.one_in(50) && self.load.is_none(),
+                ..CoefPort::default()
+            }
+        };
         ClockInputs {
             rst,
             ce: ce || clock == 0,
             sample,
             enable: self.enable,
             adc,
+            coef,
         }
     }
 
@@ -226,6 +339,12 @@ pub struct Coverage {
     pub enable_toggles_while_busy: u64,
     pub disabled_strobes: u64,
     pub phi_decays: u64,
+    /// Host writes to the coefficient bank, commits on enabled clocks, commits while busy, and
+    /// sets that became active.
+    pub coef_writes: u64,
+    pub commits: u64,
+    pub commits_while_busy: u64,
+    pub sets_applied: u64,
 }
 
 impl Coverage {
@@ -301,7 +420,8 @@ pub fn first_difference(
         && rtl.in_si == reference.in_si
         && pack_flags(&rtl.h_saturated) == pack_flags(&reference.h_saturated)
         && pack_flags(&rtl.f_saturated) == pack_flags(&reference.f_saturated)
-        && rtl.overrun == reference.overrun;
+        && rtl.overrun == reference.overrun
+        && rtl.bank == reference.bank;
     if same {
         return None;
     }
@@ -327,9 +447,29 @@ const HISTORY: usize = 24;
 /// Runs `clocks` clocks of the seeded stimulus through the RTL and the reference, comparing all
 /// outputs after every edge; stops at the first difference.
 pub fn run(design: &RtlDesign, timing: Timing, seed: u64, clocks: u64) -> Result<ClockReport> {
+    run_with_bank(design, timing, seed, clocks, Vec::new())
+}
+
+/// As [`run`], with the coefficient bank loaded with `images` (host images of family members)
+/// at random times; `images` empty drives no bank port.
+pub fn run_with_bank(
+    design: &RtlDesign,
+    timing: Timing,
+    seed: u64,
+    clocks: u64,
+    images: Vec<Vec<u32>>,
+) -> Result<ClockReport> {
     let plan = design.plan();
     let mut reference = ProtocolRef::from_model(design.model_for_replay(), timing);
-    let mut stim = ClockStimulus::new(seed, plan.m, plan.adc_min, plan.adc_max, &timing);
+    let address_width = (32
+        - images
+            .first()
+            .map_or(1, |i| i.len() as u32)
+            .saturating_sub(1)
+            .leading_zeros())
+    .max(1);
+    let mut stim = ClockStimulus::new(seed, plan.m, plan.adc_min, plan.adc_max, &timing)
+        .with_bank(images, address_width);
     let mut rtl = design.instantiate()?;
     let mut seen = rtl.clock_outputs()?;
     let mut cov = Coverage {
@@ -346,7 +486,18 @@ pub fn run(design: &RtlDesign, timing: Timing, seed: u64, clocks: u64) -> Result
         let busy = reference.outputs().busy;
         let since = reference.since_accept();
         rtl.clock(&inp)?;
+        let applied_before = reference.bank().map(|b| b.active().to_vec());
         let edge = reference.clock(&inp)?;
+        if inp.ce && !inp.rst {
+            cov.coef_writes += u64::from(inp.coef.we);
+            cov.commits += u64::from(inp.coef.commit);
+            cov.commits_while_busy += u64::from(inp.coef.commit && busy);
+        }
+        if matches!(edge, Edge::Accepted(_))
+            && applied_before.as_deref() != reference.bank().map(|b| b.active())
+        {
+            cov.sets_applied += 1;
+        }
         // coverage, from the reference's view
         if !inp.ce {
             cov.ce_low_clocks += 1;

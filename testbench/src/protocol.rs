@@ -15,10 +15,14 @@
 //!   that one enabled clock, the ADC codes are latched and busy rises for `clocks_per_sample`
 //!   enabled clocks; the new pending values commit as busy falls.
 //! * `ce && sample && busy`: ignored, sets the sticky `overrun`.
+//! * With a coefficient bank, the host port acts on enabled edges as the plan crate documents
+//!   ("Coefficient bank"); [`fixed_model::bank::Bank`] is that semantics, and the set it makes
+//!   active at an accepted strobe is loaded into the model before the strobe's sample.
 
 use crate::error::{Result, TbError};
 use avc_design::spec::IoSpec;
 use avc_plan::Plan;
+use fixed_model::bank::Bank;
 use fixed_model::{CodeOutput, FixedModel};
 
 /// The input ports of one clock (sampled at its rising edge).
@@ -30,6 +34,25 @@ pub struct ClockInputs {
     pub enable: bool,
     /// One ADC code per channel.
     pub adc: Vec<i64>,
+    /// The coefficient bank's host port (ignored by a design without a bank).
+    pub coef: CoefPort,
+}
+
+/// The host port of the coefficient bank on one clock.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct CoefPort {
+    pub we: bool,
+    pub addr: u32,
+    pub data: u32,
+    pub commit: bool,
+}
+
+/// The bank's read-only ports after an edge.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BankOutputs {
+    pub pending: bool,
+    pub coef_id: u32,
+    pub design_id: u32,
 }
 
 /// Every output port after a rising edge.
@@ -44,6 +67,8 @@ pub struct ClockOutputs {
     pub h_saturated: Vec<bool>,
     pub f_saturated: Vec<bool>,
     pub overrun: bool,
+    /// Present when the design has a coefficient bank.
+    pub bank: Option<BankOutputs>,
 }
 
 /// Packs per-channel flags as the port's bit vector (bit c = channel c).
@@ -79,6 +104,13 @@ impl ClockOutputs {
             ("f_saturated".to_string(), pack_flags(&self.f_saturated)),
             ("overrun".to_string(), i64::from(self.overrun)),
         ]);
+        if let Some(b) = self.bank {
+            v.extend([
+                ("coef_pending".to_string(), i64::from(b.pending)),
+                ("coef_id".to_string(), b.coef_id as i64),
+                ("design_id".to_string(), b.design_id as i64),
+            ]);
+        }
         v
     }
 }
@@ -109,6 +141,9 @@ pub struct Timing {
     /// and "ce low freezes all"; the Xilinx FDRE convention (and the generated Verilog) lets
     /// reset win. `false` reads "freezes all" literally.
     pub reset_overrides_ce: bool,
+    /// The design_id a design with a coefficient bank shows (None: no bank). It is a constant of
+    /// the build, so the reference takes it from the generator and checks it is shown.
+    pub bank_design_id: Option<u32>,
 }
 
 impl Timing {
@@ -118,6 +153,7 @@ impl Timing {
             clocks_per_sample: g.summary.clocks_per_sample,
             dac_offset_code: plan.dac_offset_code,
             reset_overrides_ce: true,
+            bank_design_id: g.ir().bank.as_ref().map(|b| b.design_id),
         }
     }
 
@@ -132,6 +168,7 @@ impl Timing {
 pub struct ProtocolRef {
     model: FixedModel,
     timing: Timing,
+    bank: Option<Bank>,
     one: i64,
     out: ClockOutputs,
     /// Enabled edges still to come before busy falls (0 when idle).
@@ -151,9 +188,11 @@ impl ProtocolRef {
     pub fn from_model(model: FixedModel, timing: Timing) -> ProtocolRef {
         let m = model.plan().m;
         let one = model.plan().phi_one();
+        let bank = timing.bank_design_id.map(|_| Bank::new(model.plan()));
         let mut r = ProtocolRef {
             model,
             timing,
+            bank,
             one,
             out: ClockOutputs {
                 busy: false,
@@ -165,6 +204,7 @@ impl ProtocolRef {
                 h_saturated: vec![false; m],
                 f_saturated: vec![false; m],
                 overrun: false,
+                bank: None,
             },
             busy_left: 0,
             since_accept: u64::MAX,
@@ -177,6 +217,9 @@ impl ProtocolRef {
     fn reset(&mut self) {
         let m = self.out.dac.len();
         self.model.reset();
+        if let Some(b) = &mut self.bank {
+            b.reset();
+        }
         self.out = ClockOutputs {
             busy: false,
             dac_valid: false,
@@ -187,7 +230,9 @@ impl ProtocolRef {
             h_saturated: vec![false; m],
             f_saturated: vec![false; m],
             overrun: false,
+            bank: None,
         };
+        self.show_bank();
         self.busy_left = 0;
         self.since_accept = u64::MAX;
     }
@@ -205,6 +250,16 @@ impl ProtocolRef {
         }
         // Everything below reads the state before the edge (registers, not wires).
         let was_busy = self.out.busy;
+        if let Some(b) = &mut self.bank {
+            let c = inp.coef;
+            let accepted = inp.sample && !was_busy;
+            if let Some(set) = b.clock(c.we.then_some((c.addr, c.data)), c.commit, accepted) {
+                self.model
+                    .load_coefficients(&set)
+                    .map_err(|e| TbError::Model(e.to_string()))?;
+            }
+            self.show_bank();
+        }
         self.out.dac_valid = false;
         self.since_accept = self.since_accept.saturating_add(1);
         if was_busy {
@@ -236,6 +291,21 @@ impl ProtocolRef {
         self.busy_left = self.timing.clocks_per_sample;
         self.since_accept = 0;
         Ok(Edge::Accepted(shown))
+    }
+
+    fn show_bank(&mut self) {
+        if let (Some(b), Some(id)) = (&self.bank, self.timing.bank_design_id) {
+            self.out.bank = Some(BankOutputs {
+                pending: b.pending(),
+                coef_id: b.coef_id(),
+                design_id: id,
+            });
+        }
+    }
+
+    /// The bank as the reference holds it (None without a bank).
+    pub fn bank(&self) -> Option<&Bank> {
+        self.bank.as_ref()
     }
 
     /// The outputs after the last edge.

@@ -3,7 +3,7 @@
 use crate::build::{build, BuildOptions, BuiltLib};
 use crate::error::{Result, TbError};
 use crate::ports::TopInterface;
-use crate::protocol::{ClockInputs, ClockOutputs};
+use crate::protocol::{BankOutputs, ClockInputs, ClockOutputs};
 use crate::sim::{PortId, RtlSim};
 use crate::state::StateMap;
 use avc_design::controller::{Controller, Status};
@@ -135,8 +135,39 @@ pub struct RtlPorts {
     overrun: PortId,
     /// Only the clock-level check reads it; optional so older callers' designs still load.
     dac_valid: Option<PortId>,
+    /// The coefficient bank's ports, when the design has one.
+    bank: Option<BankPorts>,
     outs: Vec<i64>,
     clocks: u64,
+}
+
+/// Port ids of the coefficient bank.
+#[derive(Debug, Clone, Copy)]
+struct BankPorts {
+    we: PortId,
+    addr: PortId,
+    data: PortId,
+    commit: PortId,
+    pending: PortId,
+    coef_id: PortId,
+    design_id: PortId,
+}
+
+impl BankPorts {
+    fn of(sim: &RtlSim) -> Result<Option<BankPorts>> {
+        if sim.port("coef_we").is_err() {
+            return Ok(None);
+        }
+        Ok(Some(BankPorts {
+            we: sim.port("coef_we")?,
+            addr: sim.port("coef_addr")?,
+            data: sim.port("coef_data")?,
+            commit: sim.port("coef_commit")?,
+            pending: sim.port("coef_pending")?,
+            coef_id: sim.port("coef_id")?,
+            design_id: sim.port("design_id")?,
+        }))
+    }
 }
 
 fn channel_name(base: &str, m: usize, c: usize) -> String {
@@ -169,6 +200,7 @@ impl RtlPorts {
             f_sat: sim.port("f_saturated")?,
             overrun: sim.port("overrun")?,
             dac_valid: sim.port("dac_valid").ok(),
+            bank: BankPorts::of(&sim)?,
             adc,
             dac,
             m,
@@ -312,8 +344,54 @@ impl RtlPorts {
         for c in 0..self.m {
             self.set(self.adc[c], inp.adc[c])?;
         }
+        if let Some(b) = self.bank {
+            let c = inp.coef;
+            self.set(b.we, i64::from(c.we))?;
+            self.set(b.addr, c.addr as i64)?;
+            self.set(b.data, c.data as i64)?;
+            self.set(b.commit, i64::from(c.commit))?;
+        }
         self.sim.tick();
         Ok(())
+    }
+
+    /// Whether the design has a coefficient bank.
+    pub fn has_bank(&self) -> bool {
+        self.bank.is_some()
+    }
+
+    /// Writes a set of host words into the shadow and commits it, one word per clock (ce high,
+    /// no strobe): it becomes active at the next accepted strobe.
+    pub fn load_coefficients(&mut self, image: &[u32]) -> Result<()> {
+        let Some(b) = self.bank else {
+            return Err(TbError::UnknownPort {
+                top: self.sim.interface().top.clone(),
+                name: "coef_we".into(),
+            });
+        };
+        self.set(self.ce, 1)?;
+        self.set(self.sample, 0)?;
+        self.set(self.rst, 0)?;
+        self.set(b.we, 1)?;
+        for (a, w) in image.iter().enumerate() {
+            self.set(b.addr, a as i64)?;
+            self.set(b.data, *w as i64)?;
+            self.sim.tick();
+        }
+        self.set(b.we, 0)?;
+        self.set(b.commit, 1)?;
+        self.sim.tick();
+        self.set(b.commit, 0)?;
+        Ok(())
+    }
+
+    /// The bank's read-only ports now (None without a bank).
+    pub fn bank_outputs(&self) -> Option<BankOutputs> {
+        self.bank.map(|b| BankOutputs {
+            pending: self.sim.get_port(b.pending) != 0,
+            coef_id: self.sim.get_port(b.coef_id) as u32,
+            design_id: self.sim.get_port(b.design_id) as u32,
+        })
     }
 
     /// Reads every output port into `out` (no allocation once its vectors have length m).
@@ -340,6 +418,7 @@ impl RtlPorts {
             out.f_saturated[c] = (f >> c) & 1 == 1;
         }
         out.overrun = get(self.overrun) != 0;
+        out.bank = self.bank_outputs();
         Ok(())
     }
 
@@ -355,6 +434,7 @@ impl RtlPorts {
             h_saturated: vec![false; self.m],
             f_saturated: vec![false; self.m],
             overrun: false,
+            bank: None,
         };
         self.clock_outputs_into(&mut out)?;
         Ok(out)

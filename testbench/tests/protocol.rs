@@ -139,6 +139,7 @@ fn documented_timing_by_hand() {
         sample,
         enable: true,
         adc: vec![1234],
+        coef: Default::default(),
     };
     let (_, o) = clock(&mut rtl, &mut r, &inp(true, true, false));
     assert!(!o.busy && !o.dac_valid && !o.overrun);
@@ -196,6 +197,7 @@ fn reset_while_ce_low_resets() {
         sample: false,
         enable: true,
         adc: vec![-500],
+        coef: Default::default(),
     };
     clock(&mut rtl, &mut r, &inp);
     inp.rst = false;

@@ -21,6 +21,7 @@ use crate::rtl::{
 };
 use crate::schedule;
 
+mod bank;
 mod control;
 mod datapath;
 mod pieces;
@@ -35,6 +36,8 @@ pub enum RegGroup {
     Sequencing,
     Datapath,
     Multiplier,
+    /// The run-time coefficient bank (shadow and active words, the coef_id walk).
+    Coefficients,
 }
 
 /// The lowered module and the group of each register.
@@ -77,10 +80,12 @@ pub fn lower(ir: &Ir) -> Result<Lowered> {
     }
     let mut l = Lowering::new(ir)?;
     l.declare_state()?;
+    l.declare_bank()?;
     l.operations()?;
     l.multipliers()?;
     l.register_writes()?;
     l.control()?;
+    l.bank()?;
     let module = Module {
         name: ir.interface.module.clone(),
         header: header(ir),
@@ -336,6 +341,7 @@ impl<'a> Lowering<'a> {
             Source::Enable => "in_enable".into(),
             Source::AdcCode(c) => format!("in_adc{c}"),
             Source::UApplied(c) => format!("in_u_applied{c}"),
+            Source::Coef(k) => format!("coef_active{k}"),
         })
     }
 

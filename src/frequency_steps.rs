@@ -1,0 +1,744 @@
+//! `simulate` with `workpiece.frequency_schedule`: the spec's design, the host-retuned family member and the paper's LQR on one stepped disturbance, with the attenuation per segment.
+//!
+//! Three controllers run against the same scheduled workpiece (and one run with the controller
+//! off gives the reference amplitude):
+//!
+//! - **fixed**: the spec's own design, never retuned;
+//! - **retuned**: starts from the reset member (the spec's own `[disturbance]`, as the hardware
+//!   does) and, `--retune-delay-ms` after each step of the schedule, the host loads the family
+//!   member nearest the new frequency (`FloatController::retune` for `--controller float`,
+//!   `FixedController::retune` with the family plan's member plans for `--controller fixed`);
+//! - **LQR**: the paper's baseline with its printed gains (float only).
+//!
+//! The attenuation of a segment is `100 (1 - A_on / A_off)` of output 0 over the last 2 s of the
+//! segment, or over its second half when the segment is shorter than 4 s.
+
+use crate::commands::SimulateOptions;
+use crate::{ControllerKind, Formats};
+use anyhow::{bail, Context, Result};
+use avc_design::controller::{Controller, Status};
+use avc_design::family::{member_label, Member};
+use avc_design::lqr::{LqrController, PAPER_K, PAPER_L};
+use avc_design::spec::{hertz_text, num_text, MAX_SCENARIO_S};
+use avc_design::workpiece::{self, Run, Workpiece};
+use avc_design::{Design, FloatController, Spec};
+use avc_plan::{MemberInput, Plan};
+use fixed_model::FixedController;
+use std::path::Path;
+use std::time::Instant;
+
+/// The paper's Fig. 9 schedule and its ranges over it (not per segment).
+const PAPER_FREQUENCIES_HZ: [f64; 5] = [18.0, 17.0, 16.0, 15.0, 14.0];
+const PAPER_AVC_PCT: [f64; 2] = [65.0, 83.0];
+const PAPER_LQR_PCT: [f64; 2] = [36.0, 66.0];
+/// The longest retune delay (an hour, the longest simulation).
+const MAX_DELAY_MS: f64 = MAX_SCENARIO_S * 1e3;
+/// The attenuation window: the last 2 s of a segment (its second half when shorter than 4 s).
+const WINDOW_S: f64 = 2.0;
+
+const LQR_NOTE: &str = "the paper's LQR gains as printed are used (float only); as the report says, they do not reproduce the paper's LQR: with the textbook observer sign A - L C is unstable, with the other sign (used here, A + L C stable) u = -K xhat barely moves y";
+const WINDOW_NOTE: &str =
+    "output 0 over the last 2 s of each segment, or over its second half when the segment is shorter than 4 s";
+
+/// A controller the host retunes: the float controller or the fixed-point model.
+enum Tunable {
+    Float {
+        c: FloatController,
+        /// The designs of the members the schedule needs, by member index.
+        designs: Vec<Option<Design>>,
+    },
+    Fixed {
+        c: FixedController,
+        /// The family plan's member plans (one set of formats), by member index.
+        plans: Vec<Plan>,
+    },
+}
+
+impl Tunable {
+    fn controller(&self) -> &dyn Controller {
+        match self {
+            Tunable::Float { c, .. } => c,
+            Tunable::Fixed { c, .. } => c,
+        }
+    }
+
+    fn controller_mut(&mut self) -> &mut dyn Controller {
+        match self {
+            Tunable::Float { c, .. } => c,
+            Tunable::Fixed { c, .. } => c,
+        }
+    }
+
+    fn retune(&mut self, member: usize) -> std::result::Result<(), String> {
+        match self {
+            Tunable::Float { c, designs } => match designs.get(member).and_then(Option::as_ref) {
+                Some(d) => {
+                    c.retune(d);
+                    Ok(())
+                }
+                None => Err(format!("member {member} was not designed")),
+            },
+            Tunable::Fixed { c, plans } => match plans.get(member) {
+                Some(p) => c.retune(p).map_err(|e| e.to_string()),
+                None => Err(format!("member {member} has no plan")),
+            },
+        }
+    }
+}
+
+/// One retune the host made: the sample it took effect at and the member loaded.
+#[derive(Debug, Clone)]
+struct Retune {
+    sample: u64,
+    member: usize,
+}
+
+/// The host and its controller: before the strobe of sample k it loads the member planned for k.
+struct Retuned {
+    inner: Tunable,
+    /// (first sample, member) in increasing sample order.
+    plan: Vec<(u64, usize)>,
+    next: usize,
+    current: usize,
+    k: u64,
+    labels: Vec<String>,
+    log: Vec<Retune>,
+    fault: Option<String>,
+    label: String,
+}
+
+impl Controller for Retuned {
+    fn step(&mut self, y_mm: &[f64]) -> Vec<f64> {
+        while let Some(&(at, member)) = self.plan.get(self.next) {
+            if at > self.k {
+                break;
+            }
+            self.next += 1;
+            if member == self.current || self.fault.is_some() {
+                continue;
+            }
+            match self.inner.retune(member) {
+                Ok(()) => {
+                    self.current = member;
+                    self.log.push(Retune {
+                        sample: self.k,
+                        member,
+                    });
+                }
+                Err(e) => {
+                    self.fault = Some(format!(
+                        "retune to the {} member: {e}",
+                        self.labels.get(member).map_or("?", |s| s.as_str())
+                    ));
+                }
+            }
+        }
+        self.k += 1;
+        self.inner.controller_mut().step(y_mm)
+    }
+
+    fn status(&self) -> Status {
+        self.inner.controller().status()
+    }
+
+    fn set_enabled(&mut self, on: bool) {
+        self.inner.controller_mut().set_enabled(on);
+    }
+
+    fn label(&self) -> String {
+        self.label.clone()
+    }
+
+    fn fault(&self) -> Option<String> {
+        self.fault
+            .clone()
+            .or_else(|| self.inner.controller().fault())
+    }
+}
+
+/// The index of the member whose (single) frequency is nearest `hz` (the first on a tie).
+fn nearest(members: &[Member], hz: f64) -> usize {
+    let mut best = 0;
+    for (i, m) in members.iter().enumerate() {
+        let d = |m: &Member| (m.frequencies_hz[0] - hz).abs();
+        if d(m) < d(&members[best]) {
+            best = i;
+        }
+    }
+    best
+}
+
+/// One segment of the schedule as measured.
+struct SegmentResult {
+    start: usize,
+    end: usize,
+    hz: f64,
+    window: usize,
+    amplitude_off_mm: f64,
+    fixed: f64,
+    retuned: f64,
+    lqr: Option<f64>,
+    /// The member the retuned controller ran at the segment's end.
+    member: usize,
+}
+
+/// `simulate` when the spec has a frequency schedule (called by `commands::simulate`).
+pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
+    let t_start = Instant::now();
+    let kind = o.kind;
+    if kind == ControllerKind::Rtl {
+        bail!("the frequency schedule runs float and fixed; rtl retuning through the write-and-commit port is run by verify");
+    }
+    if kind == ControllerKind::Fixed && o.formats != Formats::Analysed {
+        bail!("--formats uniform: with a frequency schedule the fixed-point model runs the family's plan (one set of analysed formats proven for every member); drop --formats");
+    }
+    let delay_ms = o.retune_delay_ms;
+    if !(delay_ms.is_finite() && (0.0..=MAX_DELAY_MS).contains(&delay_ms)) {
+        bail!("--retune-delay-ms: must be a delay in [0, {MAX_DELAY_MS}] ms, got {delay_ms}");
+    }
+    let schedule = spec.workpiece.frequency_schedule.clone();
+    let Some(&[last_t, _]) = schedule.last() else {
+        bail!("spec {}: workpiece.frequency_schedule is empty", spec.name);
+    };
+    let rate = workpiece::sample_rate_hz(&spec);
+    let seconds = o.seconds;
+    let total_s = last_t + seconds;
+    if !(seconds.is_finite() && seconds * rate >= 2.0 && total_s <= MAX_SCENARIO_S) {
+        bail!(
+            "--seconds: with a frequency schedule it is the length of the last segment (from {} s on); it must hold at least 2 samples and end by {MAX_SCENARIO_S} s, got {seconds}",
+            num_text(last_t)
+        );
+    }
+    let amplitude = o.amplitude.unwrap_or(spec.workpiece.amplitude);
+    if !(amplitude.is_finite() && amplitude >= 0.0) {
+        bail!("--amplitude: must be >= 0 V, got {amplitude}");
+    }
+    if spec.family.is_none() {
+        bail!(
+            "spec {}: the retuned controller needs a [family] of designs to retune among (e.g. [family] frequencies_hz = {{ from = 8.0, to = 20.0, step = 0.5 }}); the spec has none",
+            spec.name
+        );
+    }
+    let members = spec
+        .family_members()
+        .with_context(|| format!("spec {}: the family", spec.name))?;
+    let labels: Vec<String> = members
+        .iter()
+        .map(|m| member_label(&m.frequencies_hz))
+        .collect();
+    let samples = (total_s * rate).round() as usize;
+    let delay = (delay_ms * 1e-3 * rate).round() as u64;
+    let wp = Workpiece::new(&spec, amplitude)?;
+    let starts = wp.segment_starts();
+    // The host's plan: each step's nearest member, `delay` samples after the step.
+    let host: Vec<(u64, usize)> = starts
+        .iter()
+        .map(|&(k, hz)| (k.saturating_add(delay), nearest(&members, hz)))
+        .collect();
+
+    let own = avc_design::design(&spec).with_context(|| format!("cannot design {}", spec.name))?;
+    let (mut fixed_ctrl, tunable): (Box<dyn Controller>, Tunable) = match kind {
+        ControllerKind::Float => {
+            let mut designs: Vec<Option<Design>> = vec![None; members.len()];
+            designs[0] = Some(own.clone());
+            for &(_, i) in &host {
+                if designs[i].is_none() {
+                    designs[i] = Some(avc_design::design(&members[i].spec).with_context(|| {
+                        format!("cannot design the family member {}", labels[i])
+                    })?);
+                }
+            }
+            (
+                Box::new(FloatController::new(&own)),
+                Tunable::Float {
+                    c: FloatController::new(&own),
+                    designs,
+                },
+            )
+        }
+        _ => {
+            let designs: Vec<Design> = members
+                .iter()
+                .zip(&labels)
+                .map(|(m, l)| {
+                    avc_design::design(&m.spec)
+                        .with_context(|| format!("cannot design the family member {l}"))
+                })
+                .collect::<Result<_>>()?;
+            let inputs: Vec<MemberInput> = members
+                .iter()
+                .zip(&designs)
+                .zip(&labels)
+                .map(|((m, d), l)| MemberInput {
+                    label: l.clone(),
+                    frequencies_hz: m.frequencies_hz.clone(),
+                    spec: &m.spec,
+                    design: d,
+                })
+                .collect();
+            let family = avc_plan::plan_family(&inputs)
+                .with_context(|| format!("cannot plan the family of {}", spec.name))?;
+            let plans: Vec<Plan> = family.members.into_iter().map(|m| m.plan).collect();
+            (
+                Box::new(FixedController::new(&plans[0], &spec.io, "fixed")),
+                Tunable::Fixed {
+                    c: FixedController::new(&plans[0], &spec.io, "fixed"),
+                    plans,
+                },
+            )
+        }
+    };
+    let what = if kind == ControllerKind::Float {
+        "float"
+    } else {
+        "fixed-point model"
+    };
+    let mut retuned = Retuned {
+        inner: tunable,
+        plan: host,
+        next: 0,
+        current: 0,
+        k: 0,
+        labels: labels.clone(),
+        log: Vec::new(),
+        fault: None,
+        label: format!("retuned ({what})"),
+    };
+
+    let off = workpiece::run(&spec, amplitude, samples, None)?;
+    let fixed = workpiece::run(&spec, amplitude, samples, Some(fixed_ctrl.as_mut()))
+        .context("the fixed (never retuned) controller")?;
+    let tuned = workpiece::run(&spec, amplitude, samples, Some(&mut retuned))
+        .context("the retuned controller")?;
+    let lqr: std::result::Result<Run, String> = LqrController::paper(&spec)
+        .map_err(|e| e.to_string())
+        .and_then(|mut c| {
+            workpiece::run(&spec, amplitude, samples, Some(&mut c)).map_err(|e| e.to_string())
+        });
+
+    let window_max = (WINDOW_S * rate).round() as usize;
+    let pct = |on: &Run, end: usize, window: usize| {
+        100.0 * workpiece::attenuation_of(&off.y[..end], &on.y[..end], 0, window)
+    };
+    let mut segments = Vec::new();
+    for (i, &(start, hz)) in starts.iter().enumerate() {
+        let start = start as usize;
+        if start >= samples {
+            break;
+        }
+        let end = starts
+            .get(i + 1)
+            .map_or(samples, |&(k, _)| (k as usize).min(samples));
+        let window = window_max.min((end - start) / 2).max(1);
+        let member = retuned
+            .log
+            .iter()
+            .take_while(|r| (r.sample as usize) < end)
+            .last()
+            .map_or(0, |r| r.member);
+        let seg = SegmentResult {
+            start,
+            end,
+            hz,
+            window,
+            amplitude_off_mm: workpiece::amplitude(&off.y[..end], 0, window),
+            fixed: pct(&fixed, end, window),
+            retuned: pct(&tuned, end, window),
+            lqr: lqr.as_ref().ok().map(|r| pct(r, end, window)),
+            member,
+        };
+        let figures = [
+            Some(seg.amplitude_off_mm),
+            Some(seg.fixed),
+            Some(seg.retuned),
+            seg.lqr,
+        ];
+        if figures.iter().flatten().any(|v| !v.is_finite()) {
+            bail!(
+                "segment {} ({}): an attenuation is not finite (the simulated traces hold no usable amplitude)",
+                i + 1,
+                hertz_text(hz)
+            );
+        }
+        segments.push(seg);
+    }
+
+    let paper_schedule = schedule.len() == PAPER_FREQUENCIES_HZ.len()
+        && schedule
+            .iter()
+            .zip(PAPER_FREQUENCIES_HZ)
+            .all(|(e, f)| e[1] == f);
+    let sample_s = 1.0 / rate;
+    let t_of = |k: usize| k as f64 * sample_s;
+    let elapsed = t_start.elapsed().as_secs_f64();
+
+    // Every figure is ready: write the files, then print.
+    if let Some(p) = &o.plot {
+        let title = format!(
+            "{}: y with the frequency schedule ({what}; retune delay {} ms)",
+            spec.name,
+            num_text(delay_ms)
+        );
+        let svg = plot_svg(
+            &title,
+            &off,
+            &fixed,
+            &tuned,
+            lqr.as_ref().ok(),
+            &segments,
+            sample_s,
+        )
+        .map_err(|e| anyhow::anyhow!("cannot draw the plot: {e}"))?;
+        crate::safe_io::write_file_atomic(p, svg.as_bytes())?;
+    }
+    if let Some(p) = &o.csv {
+        write_csv(p, &wp, &off, &fixed, &tuned, lqr.as_ref().ok(), sample_s)?;
+    }
+    let m = own.m();
+    if o.json {
+        let segs: Vec<serde_json::Value> = segments
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                serde_json::json!({
+                    "segment": i + 1,
+                    "start_s": t_of(s.start),
+                    "end_s": t_of(s.end),
+                    "frequency_hz": s.hz,
+                    "window_s": t_of(s.window),
+                    "retuned_member": labels[s.member],
+                    "retuned_member_hz": members[s.member].frequencies_hz[0],
+                    "amplitude_off_mm": s.amplitude_off_mm,
+                    "attenuation_pct": {
+                        "fixed": s.fixed,
+                        "retuned": s.retuned,
+                        "lqr": s.lqr,
+                    },
+                })
+            })
+            .collect();
+        let retunes: Vec<serde_json::Value> = retuned
+            .log
+            .iter()
+            .map(|r| {
+                serde_json::json!({
+                    "at_s": t_of(r.sample as usize),
+                    "member": labels[r.member],
+                    "member_hz": members[r.member].frequencies_hz[0],
+                })
+            })
+            .collect();
+        let v = serde_json::json!({
+            "spec": spec.name,
+            "frequency_schedule": schedule,
+            "controller": match kind { ControllerKind::Float => "float", _ => "fixed" },
+            "seconds": t_of(samples),
+            "last_segment_s": seconds,
+            "sample_rate_hz": rate,
+            "amplitude_v": amplitude,
+            "retune_delay_ms": delay_ms,
+            "window": WINDOW_NOTE,
+            "outputs": m,
+            "controllers": {
+                "fixed": format!("the spec's design ({}), never retuned ({what})", labels[0]),
+                "retuned": format!("the family member nearest the scheduled frequency ({} members), loaded {} ms after each step; the reset member {} until the first retune ({what})", members.len(), num_text(delay_ms), labels[0]),
+                "lqr": LQR_NOTE,
+            },
+            "lqr": {
+                "K": PAPER_K,
+                "L": PAPER_L,
+                "error": lqr.as_ref().err(),
+            },
+            "segments": segs,
+            "retunes": retunes,
+            "max_abs_u_v": {
+                "fixed": fixed.max_abs_u,
+                "retuned": tuned.max_abs_u,
+                "lqr": lqr.as_ref().ok().map(|r| r.max_abs_u),
+            },
+            "paper": if paper_schedule {
+                serde_json::json!({
+                    "figure": "Fig. 9",
+                    "avc_pct": PAPER_AVC_PCT,
+                    "lqr_pct": PAPER_LQR_PCT,
+                    "note": "the paper's ranges over 18 -> 14 Hz for its fixed 15 Hz AVC and its LQR, not per segment",
+                })
+            } else {
+                serde_json::Value::Null
+            },
+            "elapsed_s": elapsed,
+        });
+        outln!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+
+    outln!(
+        "simulate {} with a frequency schedule: {} segments, {} s at {}, disturbance {amplitude} V ({what} controllers)",
+        spec.name,
+        segments.len(),
+        num_text(t_of(samples)),
+        hertz_text(rate)
+    );
+    outln!(
+        "  the last segment lasts --seconds = {} s; the disturbance state is kept across each step",
+        num_text(seconds)
+    );
+    outln!(
+        "  fixed:   the spec's design ({}), never retuned",
+        labels[0]
+    );
+    outln!(
+        "  retuned: the family member nearest the scheduled frequency ({} members), loaded by the host {} ms (--retune-delay-ms) after each step, xhat and phi kept; {} (the reset member) until the first retune",
+        members.len(),
+        num_text(delay_ms),
+        labels[0]
+    );
+    outln!("  LQR:     K = {PAPER_K:?}, L = {PAPER_L:?}^T, {LQR_NOTE}");
+    if kind == ControllerKind::Fixed {
+        outln!("  fixed point: fixed and retuned run the family plan's formats (the hardware's); retuning loads a member's plan into the model (FixedModel::retune), the state kept");
+    }
+    if let Err(e) = &lqr {
+        outln!("  LQR not available for this spec: {e}");
+    }
+    outln!("  attenuation 100 (1 - A_on / A_off) of {WINDOW_NOTE}");
+    if m > 1 {
+        outln!("  (the spec has {m} outputs; the table is for output 0)");
+    }
+    outln!();
+    outln!(
+        "  {:<8} {:<12} {:<10} {:<11} {:>8} {:>10} {:>8}  paper (Fig. 9)",
+        "segment",
+        "time (s)",
+        "frequency",
+        "retuned to",
+        "fixed %",
+        "retuned %",
+        "LQR %"
+    );
+    for (i, s) in segments.iter().enumerate() {
+        let paper = if paper_schedule {
+            format!(
+                "AVC {}-{} %, LQR {}-{} % (over 18 -> 14 Hz)",
+                PAPER_AVC_PCT[0], PAPER_AVC_PCT[1], PAPER_LQR_PCT[0], PAPER_LQR_PCT[1]
+            )
+        } else {
+            "-".into()
+        };
+        outln!(
+            "  {:<8} {:<12} {:<10} {:<11} {:>8} {:>10} {:>8}  {paper}",
+            i + 1,
+            format!("{}-{}", num_text(t_of(s.start)), num_text(t_of(s.end))),
+            hertz_text(s.hz),
+            labels[s.member],
+            pct_text(s.fixed),
+            pct_text(s.retuned),
+            s.lqr.map_or("n/a".into(), pct_text)
+        );
+    }
+    let log: Vec<String> = retuned
+        .log
+        .iter()
+        .map(|r| {
+            format!(
+                "{} s -> {}",
+                num_text(t_of(r.sample as usize)),
+                labels[r.member]
+            )
+        })
+        .collect();
+    outln!();
+    outln!(
+        "  retunes: {}",
+        if log.is_empty() {
+            "none".to_string()
+        } else {
+            log.join(", ")
+        }
+    );
+    outln!(
+        "  max |u|: fixed {:.4} V, retuned {:.4} V, LQR {}",
+        fixed.max_abs_u,
+        tuned.max_abs_u,
+        lqr.as_ref()
+            .map_or("n/a".into(), |r| format!("{:.4} V", r.max_abs_u))
+    );
+    outln!("  ({:.1} ms)", elapsed * 1e3);
+    Ok(())
+}
+
+/// A percentage with one decimal ("0.0", not "-0.0", for a value that rounds to zero).
+fn pct_text(v: f64) -> String {
+    rounded(v, 1)
+}
+
+/// `v` with `decimals` decimals, without the sign of a value that rounds to zero.
+fn rounded(v: f64, decimals: usize) -> String {
+    let s = format!("{v:.decimals$}");
+    match s.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => s,
+    }
+}
+
+/// k, t, the scheduled frequency, y (output 0) of every run and u (input 0) of every controller.
+fn write_csv(
+    path: &Path,
+    wp: &Workpiece,
+    off: &Run,
+    fixed: &Run,
+    tuned: &Run,
+    lqr: Option<&Run>,
+    sample_s: f64,
+) -> Result<()> {
+    let mut s = String::from(
+        "k,t_s,frequency_hz,y_off_mm,y_fixed_mm,y_retuned_mm,y_lqr_mm,u_fixed_v,u_retuned_v,u_lqr_v\n",
+    );
+    let opt = |r: Option<&Run>, f: &dyn Fn(&Run) -> f64| {
+        r.map_or(String::new(), |r| format!("{:.9e}", f(r)))
+    };
+    for k in 0..off.y.len() {
+        let hz = wp.segment_at(k as u64).map_or(f64::NAN, |(_, f)| f);
+        s.push_str(&format!(
+            "{k},{:.6},{hz},{:.9e},{:.9e},{:.9e},{},{:.9e},{:.9e},{}\n",
+            k as f64 * sample_s,
+            off.y[k][0],
+            fixed.y[k][0],
+            tuned.y[k][0],
+            opt(lqr, &|r| r.y[k][0]),
+            fixed.u[k][0],
+            tuned.u[k][0],
+            opt(lqr, &|r| r.u[k][0]),
+        ));
+    }
+    crate::safe_io::write_file_atomic(path, s.as_bytes())
+}
+
+/// Points (t, v) decimated to each column's first, min, max and last values.
+fn decimate(v: &[f64], dt: f64, cols: usize) -> Vec<(f64, f64)> {
+    if v.len() <= 2 * cols {
+        return v
+            .iter()
+            .enumerate()
+            .map(|(k, x)| (k as f64 * dt, *x))
+            .collect();
+    }
+    let per = v.len().div_ceil(cols);
+    let mut out = Vec::with_capacity(4 * cols);
+    for (c, chunk) in v.chunks(per).enumerate() {
+        let k0 = c * per;
+        let (mut imin, mut imax) = (0, 0);
+        for (i, x) in chunk.iter().enumerate() {
+            if *x < chunk[imin] {
+                imin = i;
+            }
+            if *x > chunk[imax] {
+                imax = i;
+            }
+        }
+        let mut idx = vec![0, imin, imax, chunk.len() - 1];
+        idx.sort_unstable();
+        idx.dedup();
+        out.extend(idx.into_iter().map(|i| ((k0 + i) as f64 * dt, chunk[i])));
+    }
+    out
+}
+
+/// y of output 0 over time, one panel per run (same axes), the segment boundaries marked and
+/// each segment's frequency and attenuation written in it.
+fn plot_svg(
+    title: &str,
+    off: &Run,
+    fixed: &Run,
+    tuned: &Run,
+    lqr: Option<&Run>,
+    segments: &[SegmentResult],
+    dt: f64,
+) -> std::result::Result<String, String> {
+    use plotters::prelude::*;
+    const GREY: RGBColor = RGBColor(110, 110, 110);
+    const BLUE: RGBColor = RGBColor(31, 119, 180);
+    const ORANGE: RGBColor = RGBColor(255, 127, 14);
+    const RED: RGBColor = RGBColor(214, 39, 40);
+    let first = |r: &Run| r.y.iter().map(|v| v[0]).collect::<Vec<f64>>();
+    type Figure = fn(&SegmentResult) -> Option<f64>;
+    let mut panels: Vec<(&str, RGBColor, Vec<f64>, Option<Figure>)> = vec![
+        ("controller off", GREY, first(off), None),
+        (
+            "fixed (never retuned)",
+            BLUE,
+            first(fixed),
+            Some(|s| Some(s.fixed)),
+        ),
+        ("retuned", ORANGE, first(tuned), Some(|s| Some(s.retuned))),
+    ];
+    if let Some(l) = lqr {
+        panels.push(("LQR (paper's gains)", RED, first(l), Some(|s| s.lqr)));
+    }
+    let peak = panels
+        .iter()
+        .flat_map(|p| p.2.iter())
+        .fold(
+            0.0f64,
+            |a, v| if v.is_finite() { a.max(v.abs()) } else { a },
+        )
+        .max(1e-9)
+        * 1.25;
+    let t_end = (off.y.len().max(1)) as f64 * dt;
+    let (w, h) = (900u32, 30 + 190 * panels.len() as u32);
+    let mut s = String::new();
+    {
+        let root = SVGBackend::with_string(&mut s, (w, h)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let body = root
+            .titled(title, ("sans-serif", 16))
+            .map_err(|e| e.to_string())?;
+        let areas = body.split_evenly((panels.len(), 1));
+        for ((label, colour, values, figure), area) in panels.iter().zip(&areas) {
+            let mut chart = ChartBuilder::on(area)
+                .caption(*label, ("sans-serif", 13))
+                .margin(6)
+                .x_label_area_size(30)
+                .y_label_area_size(70)
+                .build_cartesian_2d(0.0..t_end, -peak..peak)
+                .map_err(|e| e.to_string())?;
+            chart
+                .configure_mesh()
+                .x_desc("time (s)")
+                .y_desc("y (mm)")
+                .light_line_style(WHITE.mix(0.0))
+                .draw()
+                .map_err(|e| e.to_string())?;
+            let c = *colour;
+            chart
+                .draw_series(LineSeries::new(
+                    decimate(values, dt, 800),
+                    c.stroke_width(1),
+                ))
+                .map_err(|e| e.to_string())?;
+            for seg in segments {
+                let t0 = seg.start as f64 * dt;
+                if seg.start > 0 {
+                    chart
+                        .draw_series(std::iter::once(PathElement::new(
+                            vec![(t0, -peak), (t0, peak)],
+                            BLACK.mix(0.5).stroke_width(1),
+                        )))
+                        .map_err(|e| e.to_string())?;
+                }
+                let text = match figure.and_then(|f| f(seg)) {
+                    Some(v) => format!("{} Hz: {} %", num_text(seg.hz), rounded(v, 0)),
+                    None => format!("{} Hz", num_text(seg.hz)),
+                };
+                chart
+                    .draw_series(std::iter::once(Text::new(
+                        text,
+                        (t0 + 0.01 * t_end, peak * 0.92),
+                        ("sans-serif", 11).into_font().color(&BLACK),
+                    )))
+                    .map_err(|e| e.to_string())?;
+            }
+        }
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(s)
+}
