@@ -68,9 +68,7 @@ pub fn crc_word_masks() -> [u64; 32] {
     for i in 0..32 {
         let feedback = state[0] ^ (1u64 << (32 + i));
         let mut next = [0u64; 32];
-        for j in 0..31 {
-            next[j] = state[j + 1];
-        }
+        next[..31].copy_from_slice(&state[1..]);
         for (j, n) in next.iter_mut().enumerate() {
             if (POLY >> j) & 1 == 1 {
                 *n ^= feedback;
@@ -152,7 +150,7 @@ mod tests {
         for (crc, word) in [(u32::MAX, 0u32), (0x1234_5678, 0x9abc_def0), (7, u32::MAX)] {
             let input = crc as u64 | (word as u64) << 32;
             let via_masks = (0..32).fold(0u32, |acc, j| {
-                acc | ((((masks[j] & input).count_ones() & 1) as u32) << j)
+                acc | (((masks[j] & input).count_ones() & 1) << j)
             });
             assert_eq!(via_masks, crc_word(crc, word));
         }

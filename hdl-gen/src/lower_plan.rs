@@ -244,8 +244,6 @@ fn check_plan(plan: &Plan) -> Result<()> {
     Ok(())
 }
 
-/// Builds the interface description and the dataflow graph of one sample from the plan.
-#[allow(clippy::needless_range_loop)] // one index runs over several parallel per-signal arrays
 /// The graph name of a plan coefficient (`ao[0][1]` -> `ao_0_1`).
 pub fn graph_coef_name(plan_name: &str) -> String {
     plan_name
@@ -254,6 +252,9 @@ pub fn graph_coef_name(plan_name: &str) -> String {
         .replace(']', "")
 }
 
+/// Builds the interface description and the dataflow graph of one sample from the plan; with
+/// `bank`, every coefficient is a word of the run-time bank instead of a constant.
+#[allow(clippy::needless_range_loop)] // one index runs over several parallel per-signal arrays
 pub fn build_unpruned(plan: &Plan, bank: bool) -> Result<(Interface, Graph, Vec<CoefEntry>)> {
     check_plan(plan)?;
     let (n, m, r) = (plan.n, plan.m, plan.r);
