@@ -72,7 +72,8 @@ fn clock_lockstep(vhdl: bool, clocks: u64) {
     }
     let c = &r.coverage;
     println!("{c:?}");
-    assert!(c.sets_applied >= 20, "{c:?}");
+    // about one applied set per 100,000 clocks (whole loads, spaced by a dwell time)
+    assert!(c.sets_applied >= clocks / 150_000, "{c:?}");
     assert!(c.commits_while_busy >= 5, "{c:?}");
     assert!(c.coef_writes >= 1000, "{c:?}");
     assert!(c.resets >= 1 && c.ce_low_while_busy > 0, "{c:?}");
@@ -84,7 +85,6 @@ fn the_verilog_bank_follows_the_reference_on_every_clock() {
 }
 
 #[test]
-#[ignore = "open defect: GHDL's netlist of the VHDL bank departs from the reference after the first commit (the Verilog of the same netlist matches); see issue 12"]
 fn the_vhdl_bank_follows_the_reference_on_every_clock() {
-    clock_lockstep(true, 1_000_000);
+    clock_lockstep(true, 2_000_000);
 }

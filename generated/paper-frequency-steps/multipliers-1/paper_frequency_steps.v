@@ -983,7 +983,7 @@ module paper_frequency_steps (
             coef_crc <= 32'hffffffff;
             coef_id <= 32'h433f3bbc;
         end else if (ce) begin
-            if (coef_we) begin
+            if (coef_we && (coef_addr < 6'd38)) begin
                 case (coef_addr)
                     6'd0: coef_shadow0 <= coef_data[24:0]; // ao[0][0] part 0
                     6'd1: coef_shadow1 <= coef_data[24:0]; // ao[0][1] part 0

@@ -137,8 +137,24 @@ impl Lowering<'_> {
                 comment: Some(format!("{} part {p}", w.name)),
             });
         }
+        // Writes above the map are ignored explicitly, not only by the case's missing arm: GHDL
+        // 2.0's Verilog writer turns `when others => null` on a register write into a one-hot
+        // case without a default (a latch of the last written data), which would corrupt the
+        // shadow in the netlist the VHDL is verified through.
+        let mut we = self.named("coef_we")?;
+        if bank.addresses < 1u32 << aw {
+            we = Expr::And(
+                boxed(we),
+                boxed(Self::cmp(
+                    CmpOp::Lt,
+                    false,
+                    self.named("coef_addr")?,
+                    addr(bank.addresses),
+                )),
+            );
+        }
         let write = Stmt::If {
-            cond: self.named("coef_we")?,
+            cond: we,
             then: vec![Stmt::Case {
                 on: self.named("coef_addr")?,
                 arms: write_arms,

@@ -1882,7 +1882,7 @@ begin
         coef_crc <= unsigned'("11111111111111111111111111111111");
         coef_id_q <= unsigned'("01000011001111110011101110111100");
       elsif is1(u1(ce)) then
-        if is1(u1(coef_we)) then
+        if is1((u1(coef_we) and b2u(unsigned(coef_addr) < unsigned'("100110")))) then
           case to_integer(unsigned(coef_addr)) is
             when 0 => -- ao[0][0] part 0
               coef_shadow0 <= unsigned(coef_data(24 downto 0));
