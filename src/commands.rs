@@ -209,6 +209,32 @@ impl Flow {
             .collect()
     }
 
+    /// The family's coefficient sets for a lock-step through the bank's host port (None without
+    /// a family or a bank): every member, in an order that jumps across the range.
+    pub fn reloads(&self, every: u64) -> Option<testbench::lockstep::Reloads> {
+        let fp = self.family.as_ref()?;
+        self.generated.ir().bank.as_ref()?;
+        let layout = fixed_model::bank::layout(&self.plan);
+        let n = fp.members.len();
+        let order: Vec<usize> = (0..n).map(|k| (k * 7 + 1) % n).collect();
+        let raws: Vec<Vec<i64>> = order
+            .iter()
+            .map(|&k| fixed_model::bank::raw_words(&fp.members[k].plan))
+            .collect();
+        Some(testbench::lockstep::Reloads {
+            images: raws
+                .iter()
+                .map(|r| fixed_model::bank::image(&layout, r))
+                .collect(),
+            ids: raws
+                .iter()
+                .map(|r| fixed_model::bank::coef_id(&layout, r))
+                .collect(),
+            raws,
+            every,
+        })
+    }
+
     /// The Verilator build of the design under test: the generated Verilog, the generated
     /// VHDL through GHDL, or a given Verilog file.
     pub fn rtl(
@@ -390,7 +416,10 @@ pub fn verify(path: Option<PathBuf>, o: VerifyOptions) -> Result<()> {
         closed_loop: closed_loop_codes(&flow.spec, &flow.design)?,
     };
     let mut model = fixed_model::FixedModel::new(&flow.plan, &flow.spec.io);
-    let report = lockstep_with_progress(&rtl, &mut model, &stim, o.samples, &o.out)?;
+    // With a bank, a family member is loaded and committed every RELOAD_EVERY samples.
+    let reloads = flow.reloads(RELOAD_EVERY);
+    let report =
+        lockstep_with_progress(&rtl, &mut model, &stim, o.samples, &o.out, reloads.clone())?;
     let what = match (&o.rtl, o.hdl) {
         (Some(f), _) => format!("{}", f.display()),
         (None, Hdl::Verilog) => "generated Verilog".into(),
@@ -412,6 +441,14 @@ pub fn verify(path: Option<PathBuf>, o: VerifyOptions) -> Result<()> {
         "  {} samples compared, {} mismatches, {:.0} samples/s ({} with ce stalls, {} strobes while busy, {} resets)",
         report.samples, report.mismatches, report.samples_per_second, report.stalled_samples, report.overrun_strobes, report.resets
     );
+    if let Some(r) = &reloads {
+        outln!(
+            "  coefficient bank: {} sets of the family's {} members loaded through the host port and committed (one every {} samples), coef_id checked after each",
+            report.samples / r.every,
+            r.images.len(),
+            r.every
+        );
+    }
     if let Some(m) = report.first_mismatch {
         return Err(crate::Mismatch(m.to_string()).into());
     }
@@ -425,6 +462,7 @@ fn lockstep_with_progress(
     stim: &testbench::lockstep::Stimulus,
     samples: u64,
     vcd_dir: &Path,
+    reloads: Option<testbench::lockstep::Reloads>,
 ) -> Result<testbench::lockstep::LockstepReport> {
     use std::io::IsTerminal;
     use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -433,6 +471,7 @@ fn lockstep_with_progress(
     let opts = testbench::lockstep::LockstepOptions {
         vcd_dir: Some(vcd_dir.to_path_buf()),
         progress: Some(done.clone()),
+        reloads,
         ..Default::default()
     };
     let show = std::io::stderr().is_terminal() && samples >= 1_000_000;
@@ -461,6 +500,10 @@ fn lockstep_with_progress(
     })
     .map_err(Into::into)
 }
+
+/// Samples between two coefficient loads in `verify` of a design with a bank: far apart, as a
+/// host retunes (the family's switch headroom assumes switches are not back to back).
+pub const RELOAD_EVERY: u64 = 997;
 
 /// The longest lock-step `verify` runs (about an hour at the harness's speed).
 pub const MAX_VERIFY_SAMPLES: u64 = 1_000_000_000;
@@ -774,7 +817,14 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
         closed_loop: closed_loop_codes(spec, d)?,
     };
     let mut model = fixed_model::FixedModel::new(p, &spec.io);
-    let report = lockstep_with_progress(&rtl, &mut model, &stim, samples, &dir)?;
+    let report = lockstep_with_progress(
+        &rtl,
+        &mut model,
+        &stim,
+        samples,
+        &dir,
+        flow.reloads(RELOAD_EVERY),
+    )?;
     outln!(
         "  {} samples compared, {} mismatches, {:.0} samples/s",
         report.samples,

@@ -21,6 +21,7 @@ macro_rules! out {
     }};
 }
 
+mod coefficients;
 mod commands;
 mod frequency_steps;
 mod plot;
@@ -134,6 +135,19 @@ enum Command {
     },
     /// Resources, timing, accuracy and the paper's experiments, measured now: DIR/<name>/report/.
     Report(report::make::ReportOptions),
+    /// The coefficient image of SPEC for hardware already built (its manifest): proven in that
+    /// hardware's formats or refused with the reason; prints the coef_id the hardware will show.
+    Coefficients {
+        spec: PathBuf,
+        /// The manifest (`<module>.json`) of the hardware, written by generate or run.
+        #[arg(long = "for")]
+        manifest: PathBuf,
+        /// Also write the image to FILE.json or FILE.csv.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
     /// Rewrite generated/ (every example with 1 multiplier, the paper's 10 Hz design also with all).
     Regenerate {
         #[arg(long, default_value = "generated")]
@@ -179,6 +193,12 @@ fn main() -> ExitCode {
             },
         ),
         Command::Report(o) => report::make::report(o),
+        Command::Coefficients {
+            spec,
+            manifest,
+            out,
+            json,
+        } => coefficients::run(spec, manifest, out, json),
         Command::Regenerate { dir, examples } => commands::regenerate(dir, examples),
     };
     match result {

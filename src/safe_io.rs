@@ -38,6 +38,14 @@ fn kind_of(ft: &fs::FileType) -> &'static str {
     }
 }
 
+/// The largest manifest read (the default design's is about 60 kB).
+pub const MAX_MANIFEST_BYTES: u64 = 16 << 20;
+
+/// Reads a generated manifest: a regular file of at most 16 MiB, in UTF-8.
+pub fn read_manifest_file(path: &Path) -> Result<String> {
+    read_regular_file(path, MAX_MANIFEST_BYTES)
+}
+
 /// Reads a spec: a regular file (or a symlink resolving to one) of at most 1 MiB, in UTF-8.
 pub fn read_spec_file(path: &Path) -> Result<String> {
     read_regular_file(path, MAX_SPEC_BYTES)

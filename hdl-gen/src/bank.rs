@@ -30,6 +30,9 @@ pub struct BankLayout {
     pub reset_id: u32,
     /// design_id: CRC-32 of the generator version and the plan the hardware was built from.
     pub design_id: u32,
+    /// The plan the hardware was built from (its formats are what a new coefficient set must
+    /// fit: `avc-hdl coefficients` reads it back from the manifest).
+    pub hardware_plan: serde_json::Value,
 }
 
 /// The reflected CRC-32 polynomial (IEEE 802.3).
@@ -101,16 +104,14 @@ impl BankLayout {
             })
             .collect();
         let reset: Vec<i64> = words.iter().map(|w| w.reset_raw).collect();
-        let identity = format!(
-            "hdl-gen {}\n{}",
-            env!("CARGO_PKG_VERSION"),
-            serde_json::to_string(plan).unwrap_or_default()
-        );
+        let hardware_plan = serde_json::to_value(plan).unwrap_or_default();
+        let identity = format!("hdl-gen {}\n{}", env!("CARGO_PKG_VERSION"), hardware_plan);
         let mut layout = BankLayout {
             words,
             addresses: address,
             reset_id: 0,
             design_id: crc_of_bytes(identity.as_bytes()),
+            hardware_plan,
         };
         layout.reset_id = crc_of(&layout.image(&reset));
         layout

@@ -111,7 +111,18 @@ pub fn manifest(d: &Design) -> Value {
         })
         .collect();
     let i = &ir.interface;
-    json!({
+    let bank = ir.bank.as_ref().map(|b| {
+        json!({
+            "addresses": b.addresses,
+            "address_width": b.address_width(),
+            "data_width": 32,
+            "reset_coef_id": b.reset_id,
+            "design_id": b.design_id,
+            "words": b.words,
+            "hardware_plan": b.hardware_plan,
+        })
+    });
+    let mut m = json!({
         "module": i.module,
         "plan": ir.plan_name,
         "ports": ports,
@@ -155,5 +166,9 @@ pub fn manifest(d: &Design) -> Value {
         "signals": signals,
         "sinks": sinks,
         "coefficients": coefficients,
-    })
+    });
+    if let Some(b) = bank {
+        m["bank"] = b;
+    }
+    m
 }

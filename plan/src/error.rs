@@ -18,7 +18,7 @@ pub enum PlanError {
     },
     #[error("cannot plan fixed point: coefficient {name} is {value}, not a finite number")]
     NonFiniteCoefficient { name: String, value: f64 },
-    #[error("does not fit the hardware: {what} {detail}")]
+    #[error("{what} {detail}")]
     DoesNotFit { what: String, detail: String },
     #[error("family member {member}: {source}")]
     Member {

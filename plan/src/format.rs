@@ -5,7 +5,7 @@ use std::fmt;
 
 /// A two's complement word: `word_length` bits of which `integer_length` are integer bits (LabVIEW FXP
 /// <signed, WL, IWL>). The value of raw word `k` is `k * 2^(integer_length - word_length)`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, serde::Deserialize)]
 pub struct Format {
     pub signed: bool,
     pub word_length: u32,

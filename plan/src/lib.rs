@@ -53,10 +53,10 @@ pub use family::{plan_family, plan_in_formats, FamilyPlan, MemberInput, MemberPl
 pub use format::Format;
 
 use avc_design::spec::LawForm;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// A quantised constant: the ideal value, its format and raw word.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Coef {
     pub value: f64,
     pub format: Format,
@@ -70,7 +70,7 @@ impl Coef {
 }
 
 /// A signal's planned format and what the analysis proved about it.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SignalPlan {
     pub format: Format,
     /// Proven bound on |value| (the stored, rounded word).
@@ -80,7 +80,7 @@ pub struct SignalPlan {
 }
 
 /// How the word lengths were chosen.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum PlanKind {
     /// Ranges and error budget analysed.
     Analysed,
@@ -89,7 +89,7 @@ pub enum PlanKind {
 }
 
 /// The whole plan. Matrices are row-major `Vec<Vec<_>>`; signals are per index.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Plan {
     pub name: String,
     pub kind: PlanKind,
@@ -148,7 +148,7 @@ impl Plan {
 }
 
 /// The effect of quantising the coefficients, reported separately from the rounding error.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct CoefficientReport {
     pub observer_radius_ideal: f64,
     pub observer_radius_quantised: f64,

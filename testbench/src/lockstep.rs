@@ -199,6 +199,23 @@ pub struct LockstepOptions {
     pub vcd_dir: Option<PathBuf>,
     /// Samples done so far, stored every 4096 samples (for a progress display on another thread).
     pub progress: Option<std::sync::Arc<std::sync::atomic::AtomicU64>>,
+    /// Coefficient sets loaded through the bank's host port during the run (None: never).
+    pub reloads: Option<Reloads>,
+}
+
+/// Coefficient sets the run loads into a design with a bank: before every `every`-th sample
+/// the next set is written word by word and committed, so it becomes active at that sample's
+/// strobe (the model loads the same raw words there), and after the sample the RTL's coef_id
+/// must be the set's CRC. A reset right after the commit discards it on both sides.
+#[derive(Debug, Clone)]
+pub struct Reloads {
+    /// Host images, in the order they are loaded (cycled).
+    pub images: Vec<Vec<u32>>,
+    /// The raw words of each set, in bank order (what the model loads).
+    pub raws: Vec<Vec<i64>>,
+    /// The coef_id of each set.
+    pub ids: Vec<u32>,
+    pub every: u64,
 }
 
 fn describe(o: &CodeOutput) -> String {
@@ -281,6 +298,7 @@ pub fn run(
         state: StateCheck::Auto,
         vcd_dir: vcd_dir.map(Path::to_path_buf),
         progress: None,
+        reloads: None,
     };
     run_with(design, model, stimulus, samples, &opts)
 }
@@ -326,8 +344,30 @@ pub fn run_with(
             Action::StrobeWithStalls => stalls += 1,
             _ => {}
         }
+        let mut expect_id = None;
+        if let Some(r) = &opts.reloads {
+            if r.every > 0 && k % r.every == r.every - 1 && !r.images.is_empty() {
+                let j = ((k / r.every) as usize) % r.images.len();
+                rtl.load_coefficients(&r.images[j])?;
+                if st.action != Action::ResetThenStrobe {
+                    model
+                        .load_coefficients(&r.raws[j])
+                        .map_err(|e| TbError::Model(e.to_string()))?;
+                    expect_id = Some(r.ids[j]);
+                }
+            }
+        }
         let (mout, rout) = drive(&mut rtl, model, &st, k, stimulus.seed, &mut overrun)?;
         let mut diff = first_difference(&mout, overrun, &rout).map(|f| (f, None));
+        if let (None, Some(id)) = (&diff, expect_id) {
+            let shown = rtl.bank_outputs().map(|b| b.coef_id);
+            if shown != Some(id) {
+                diff = Some((
+                    format!("coef_id (rtl {shown:?}, expected {id:#010x})"),
+                    None,
+                ));
+            }
+        }
         if let (None, Some(map)) = (&diff, state) {
             rtl.internals_into(&mut rtl_words)?;
             map.model_words_into(model, &mut model_words);

@@ -46,6 +46,7 @@ fn run(rtl: &RtlDesign, p: &Plan, spec: &Spec, samples: u64, state: StateCheck) 
         state,
         vcd_dir: None,
         progress: None,
+        reloads: None,
     };
     lockstep::run_with(rtl, &mut model, &stimulus(p, 23), samples, &opts).expect("lock-step")
 }
@@ -172,6 +173,7 @@ fn internal_reads_by_index_and_all_at_once_agree() {
         state: StateCheck::On,
         vcd_dir: None,
         progress: None,
+        reloads: None,
     };
     assert!(matches!(
         lockstep::run_with(&plain, &mut model, &stimulus(&p, 1), 10, &on),

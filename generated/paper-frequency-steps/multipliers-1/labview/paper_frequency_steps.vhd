@@ -1795,7 +1795,7 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      design_id_q <= unsigned'("11001101100001110011101010111111");
+      design_id_q <= unsigned'("01011101100011111010011010110101");
       if is1(u1(rst)) then
         coef_shadow0 <= unsigned'("0100101111101001001001100");
         coef_active0 <= unsigned'("0100101111101001001001100");
