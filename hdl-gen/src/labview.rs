@@ -267,6 +267,15 @@ impl Backend for IpinNotesBackend {
         let _ = writeln!(o, "- On that clock the core latches `adc_code` (wire the AI0 I/O node's I16 code of the same iteration), shows the previous sample's result on `dac_code` from the next clock on, with `dac_valid` high for one enabled clock (wire `dac_code` to the AO0 I/O node when `dac_valid` is true), and computes for {} clocks with `busy` high.", s.clocks_per_sample());
         let _ = writeln!(o, "- Strobes at least {} clocks apart are all accepted; a strobe while `busy` is ignored and sets the sticky `overrun` (cleared by `rst`).", s.min_sample_period());
         let _ = writeln!(o, "- `enable` low: `dac_code` shows the offset code, the observer keeps running with u_applied = 0, the T0 counter restarts and phi returns to 1 (shown one sample later); `phi1`, `phi2` are the saturation scalings as fixed-point words; `in_si`, `h_saturated`, `f_saturated` are status flags for the front panel.");
+        if let Some(b) = &d.ir.bank {
+            let _ = writeln!(o, "\n## Retuning at run time (the coefficient bank)\n");
+            let _ = writeln!(o, "The coefficients are {} words in a bank at host addresses 0..{} (`{entity}.json`, `bank.words`); reset loads the set the core was built with (`coef_id` = {:#010x}). `design_id` = {:#010x} identifies this build: check it before writing a set.\n", b.words.len(), b.addresses - 1, b.reset_id, b.design_id);
+            let _ = writeln!(o, "1. On the host: `avc-hdl coefficients NEW.toml --for {entity}.json --out image.csv` proves the new design in this hardware's formats (or refuses it, naming the coefficient or signal) and prints the `coef_id` the core will show.");
+            let _ = writeln!(o, "2. The host VI reads `image.csv` with Read Delimited Spreadsheet (skip the first row; column 0 is the address, column 1 the 32-bit word) and sends the pairs to the FPGA, e.g. through a host-to-target DMA FIFO.");
+            let _ = writeln!(o, "3. In the SCTL, one pair per iteration: `coef_we` true, `coef_addr` = address, `coef_data` = word. Writes go to a shadow set and may come at any time, also while `busy`.");
+            let _ = writeln!(o, "4. After the last word, pulse `coef_commit` for one iteration. The whole set becomes active at the next accepted `sample` strobe (`coef_pending` is true until then), so no sample mixes two sets; `coef_id` shows the new set's CRC-32 {} clocks later. Commit only a complete image: a partial set has no proof.", b.addresses + 1);
+            let _ = writeln!(o, "5. Retune at most every few hundred samples (a frequency change, not every sample): the family's one bit of switch headroom is measured with switches at least 200 samples apart.");
+        }
         let _ = writeln!(o, "\nNot checked here: the ISE 14.7 compile itself. The VHDL is analysed with GHDL (`--std=93`) and run bit for bit against the fixed-point model by the tool's tests.");
         Ok(o)
     }
