@@ -86,6 +86,37 @@ impl Tunable {
     }
 }
 
+/// The kick a retune gives u (input 0): the change from the last output of the old set to the
+/// first of the new, against the largest sample-to-sample change of the same run in the second
+/// before, and of the never-retuned controller at the same instant (same disturbance, no switch).
+#[derive(Debug, Clone, Copy)]
+struct Kick {
+    jump: f64,
+    before_max: f64,
+    fixed_same_instant: f64,
+}
+
+fn du(u: &[Vec<f64>], k: usize) -> f64 {
+    match (u.get(k), k.checked_sub(1).and_then(|j| u.get(j))) {
+        (Some(a), Some(b)) => (a[0] - b[0]).abs(),
+        _ => 0.0,
+    }
+}
+
+/// The kick of a retune at sample `at` (its first output with the new set is u[at + 1]).
+fn kick(tuned: &Run, fixed: &Run, at: usize, rate: f64) -> Kick {
+    let first = at + 1;
+    let span = rate.round() as usize;
+    let before_max = (first.saturating_sub(span)..first)
+        .map(|k| du(&tuned.u, k))
+        .fold(0.0, f64::max);
+    Kick {
+        jump: du(&tuned.u, first),
+        before_max,
+        fixed_same_instant: du(&fixed.u, first),
+    }
+}
+
 /// One retune the host made: the sample it took effect at and the member loaded.
 #[derive(Debug, Clone)]
 struct Retune {
@@ -421,10 +452,14 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
             .log
             .iter()
             .map(|r| {
+                let kk = kick(&tuned, &fixed, r.sample as usize, rate);
                 serde_json::json!({
                     "at_s": t_of(r.sample as usize),
                     "member": labels[r.member],
                     "member_hz": members[r.member].frequencies_hz[0],
+                    "u_jump_v": kk.jump,
+                    "u_step_max_in_second_before_v": kk.before_max,
+                    "u_step_of_fixed_same_instant_v": kk.fixed_same_instant,
                 })
             })
             .collect();
@@ -555,6 +590,16 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
             log.join(", ")
         }
     );
+    for r in &retuned.log {
+        let kk = kick(&tuned, &fixed, r.sample as usize, rate);
+        outln!(
+            "  kick at {} s: |u change| {:.4} V at the switch, largest change in the second before {:.4} V, the never-retuned controller's change at that instant {:.4} V",
+            num_text(t_of(r.sample as usize)),
+            kk.jump,
+            kk.before_max,
+            kk.fixed_same_instant
+        );
+    }
     outln!(
         "  max |u|: fixed {:.4} V, retuned {:.4} V, LQR {}",
         fixed.max_abs_u,

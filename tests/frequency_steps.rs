@@ -222,3 +222,27 @@ fn bad_schedules_and_unsupported_runs_are_refused() {
         assert!(String::from_utf8_lossy(&out.stderr).contains("--retune-delay-ms"));
     }
 }
+
+#[test]
+fn a_retune_does_not_kick_the_output() {
+    // The fixed-point model, as the hardware retunes: the change of u at each switch stays
+    // within the sample-to-sample changes of the second before it.
+    for amplitude in ["0.2", "0.05"] {
+        let v = json_of(&[
+            "simulate",
+            EXAMPLE,
+            "--controller",
+            "fixed",
+            "--amplitude",
+            amplitude,
+            "--json",
+        ]);
+        let retunes = v["retunes"].as_array().expect("retunes");
+        assert_eq!(retunes.len(), 5, "{amplitude} V");
+        for r in retunes {
+            let jump = r["u_jump_v"].as_f64().unwrap();
+            let before = r["u_step_max_in_second_before_v"].as_f64().unwrap();
+            assert!(jump.is_finite() && jump <= before, "{amplitude} V: {r}");
+        }
+    }
+}
