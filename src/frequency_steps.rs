@@ -22,7 +22,7 @@ use avc_design::lqr::{LqrController, PAPER_K, PAPER_L};
 use avc_design::spec::{hertz_text, num_text, MAX_SCENARIO_S};
 use avc_design::workpiece::{self, Run, Workpiece};
 use avc_design::{Design, FloatController, Spec};
-use avc_plan::{MemberInput, Plan};
+use avc_plan::Plan;
 use fixed_model::FixedController;
 use std::path::Path;
 use std::time::Instant;
@@ -52,6 +52,14 @@ enum Tunable {
         /// The family plan's member plans (one set of formats), by member index.
         plans: Vec<Plan>,
     },
+    /// The generated RTL under Verilator, retuned through its bank's host port.
+    Rtl {
+        c: Box<testbench::rtl::RtlController>,
+        /// Host images and coef_ids of the members, by member index.
+        images: Vec<(Vec<u32>, u32)>,
+        /// The coef_id the last load must show.
+        expect: Option<u32>,
+    },
 }
 
 impl Tunable {
@@ -59,6 +67,7 @@ impl Tunable {
         match self {
             Tunable::Float { c, .. } => c,
             Tunable::Fixed { c, .. } => c,
+            Tunable::Rtl { c, .. } => c.as_ref(),
         }
     }
 
@@ -66,7 +75,26 @@ impl Tunable {
         match self {
             Tunable::Float { c, .. } => c,
             Tunable::Fixed { c, .. } => c,
+            Tunable::Rtl { c, .. } => c.as_mut(),
         }
+    }
+
+    /// The RTL's coef_id against the last load's (samples after it, the walk is done).
+    fn check_id(&self) -> std::result::Result<(), String> {
+        if let Tunable::Rtl {
+            c,
+            expect: Some(id),
+            ..
+        } = self
+        {
+            let shown = c.coef_id();
+            if shown != Some(*id) {
+                return Err(format!(
+                    "the RTL shows coef_id {shown:x?} after the load, the image's is {id:#010x}"
+                ));
+            }
+        }
+        Ok(())
     }
 
     fn retune(&mut self, member: usize) -> std::result::Result<(), String> {
@@ -82,6 +110,18 @@ impl Tunable {
                 Some(p) => c.retune(p).map_err(|e| e.to_string()),
                 None => Err(format!("member {member} has no plan")),
             },
+            Tunable::Rtl { .. } => {
+                self.check_id()?;
+                let Tunable::Rtl { c, images, expect } = self else {
+                    unreachable!()
+                };
+                let (image, id) = images
+                    .get(member)
+                    .ok_or_else(|| format!("member {member} has no image"))?;
+                c.load_coefficients(image).map_err(|e| e.to_string())?;
+                *expect = Some(*id);
+                Ok(())
+            }
         }
     }
 }
@@ -217,10 +257,7 @@ struct SegmentResult {
 pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
     let t_start = Instant::now();
     let kind = o.kind;
-    if kind == ControllerKind::Rtl {
-        bail!("the frequency schedule runs float and fixed; rtl retuning through the write-and-commit port is run by verify");
-    }
-    if kind == ControllerKind::Fixed && o.formats != Formats::Analysed {
+    if kind != ControllerKind::Float && o.formats != Formats::Analysed {
         bail!("--formats uniform: with a frequency schedule the fixed-point model runs the family's plan (one set of analysed formats proven for every member); drop --formats");
     }
     let delay_ms = o.retune_delay_ms;
@@ -287,28 +324,38 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
                 },
             )
         }
-        _ => {
-            let designs: Vec<Design> = members
+        ControllerKind::Rtl => {
+            // The generated hardware (with its bank) under Verilator: one instance never
+            // retuned, one the host retunes through coef_we / coef_addr / coef_data / coef_commit.
+            let flow = crate::commands::Flow::new(spec.clone())?;
+            let scratch =
+                std::env::temp_dir().join(format!("avc-hdl-steps-{}", std::process::id()));
+            let rtl = flow.rtl(crate::commands::Hdl::Verilog, None, &scratch)?;
+            let fp = flow.family.as_ref().context("the flow planned no family")?;
+            let layout = fixed_model::bank::layout(&flow.plan);
+            let images = fp
+                .members
                 .iter()
-                .zip(&labels)
-                .map(|(m, l)| {
-                    avc_design::design(&m.spec)
-                        .with_context(|| format!("cannot design the family member {l}"))
-                })
-                .collect::<Result<_>>()?;
-            let inputs: Vec<MemberInput> = members
-                .iter()
-                .zip(&designs)
-                .zip(&labels)
-                .map(|((m, d), l)| MemberInput {
-                    label: l.clone(),
-                    frequencies_hz: m.frequencies_hz.clone(),
-                    spec: &m.spec,
-                    design: d,
+                .map(|m| {
+                    let raws = fixed_model::bank::raw_words(&m.plan);
+                    (
+                        fixed_model::bank::image(&layout, &raws),
+                        fixed_model::bank::coef_id(&layout, &raws),
+                    )
                 })
                 .collect();
-            let family = avc_plan::plan_family(&inputs)
-                .with_context(|| format!("cannot plan the family of {}", spec.name))?;
+            (
+                Box::new(testbench::rtl::RtlController::new(&rtl)?),
+                Tunable::Rtl {
+                    c: Box::new(testbench::rtl::RtlController::new(&rtl)?),
+                    images,
+                    expect: None,
+                },
+            )
+        }
+        ControllerKind::Fixed => {
+            let family =
+                crate::commands::family_plan(&spec)?.context("the spec has no [family]")?;
             let plans: Vec<Plan> = family.members.into_iter().map(|m| m.plan).collect();
             (
                 Box::new(FixedController::new(&plans[0], &spec.io, "fixed")),
@@ -319,10 +366,10 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
             )
         }
     };
-    let what = if kind == ControllerKind::Float {
-        "float"
-    } else {
-        "fixed-point model"
+    let what = match kind {
+        ControllerKind::Float => "float",
+        ControllerKind::Fixed => "fixed-point model",
+        ControllerKind::Rtl => "RTL under Verilator, retuned through the bank's host port",
     };
     let mut retuned = Retuned {
         inner: tunable,
@@ -341,6 +388,10 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
         .context("the fixed (never retuned) controller")?;
     let tuned = workpiece::run(&spec, amplitude, samples, Some(&mut retuned))
         .context("the retuned controller")?;
+    retuned
+        .inner
+        .check_id()
+        .map_err(|e| anyhow::anyhow!("the retuned RTL: {e}"))?;
     let lqr: std::result::Result<Run, String> = LqrController::paper(&spec)
         .map_err(|e| e.to_string())
         .and_then(|mut c| {
@@ -466,7 +517,7 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
         let v = serde_json::json!({
             "spec": spec.name,
             "frequency_schedule": schedule,
-            "controller": match kind { ControllerKind::Float => "float", _ => "fixed" },
+            "controller": match kind { ControllerKind::Float => "float", ControllerKind::Fixed => "fixed", ControllerKind::Rtl => "rtl" },
             "seconds": t_of(samples),
             "last_segment_s": seconds,
             "sample_rate_hz": rate,

@@ -200,12 +200,6 @@ fn bad_schedules_and_unsupported_runs_are_refused() {
     );
     assert!(out.stdout.is_empty() && !svg.exists());
 
-    let out = avc(&["simulate", EXAMPLE, "--controller", "rtl"]);
-    assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains(
-        "the frequency schedule runs float and fixed; rtl retuning through the write-and-commit port is run by verify"
-    ));
-
     let alone = example_with(
         "no-family.toml",
         "[family]\nfrequencies_hz = { from = 8.0, to = 20.0, step = 0.5 }",
@@ -245,4 +239,26 @@ fn a_retune_does_not_kick_the_output() {
             assert!(jump.is_finite() && jump <= before, "{amplitude} V: {r}");
         }
     }
+}
+
+#[test]
+fn the_rtl_retuned_through_its_host_port_equals_the_fixed_point_model() {
+    // The generated Verilog under Verilator, loaded by the write-and-commit protocol at each
+    // retune, its coef_id checked: bit-exact with the model, so every figure is identical.
+    let args = |c: &'static str| {
+        vec![
+            "simulate",
+            EXAMPLE,
+            "--controller",
+            c,
+            "--amplitude",
+            "0.05",
+            "--json",
+        ]
+    };
+    let rtl = json_of(&args("rtl"));
+    let fixed = json_of(&args("fixed"));
+    assert_eq!(rtl["controller"], "rtl");
+    assert_eq!(segments(&rtl), segments(&fixed));
+    assert_eq!(rtl["retunes"], fixed["retunes"]);
 }

@@ -487,6 +487,17 @@ impl RtlController {
             fault: None,
         })
     }
+
+    /// Writes a coefficient image through the bank's host port and commits it: it is active
+    /// from the next sample on (the write-and-commit protocol a LabVIEW host uses).
+    pub fn load_coefficients(&mut self, image: &[u32]) -> Result<()> {
+        self.ports.load_coefficients(image)
+    }
+
+    /// The bank's coef_id now (None without a bank).
+    pub fn coef_id(&self) -> Option<u32> {
+        self.ports.bank_outputs().map(|b| b.coef_id)
+    }
 }
 
 impl Controller for RtlController {
