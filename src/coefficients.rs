@@ -33,8 +33,16 @@ pub struct Image {
     pub words: Vec<ImageWord>,
 }
 
+/// What a manifest records about the built hardware's bank.
+struct Hardware {
+    plan: Plan,
+    design_id: u32,
+    /// (word name, first address) as the manifest lists them.
+    words: Vec<(String, u32)>,
+}
+
 /// The hardware plan and design_id a manifest records (refused when it has no bank).
-fn hardware_of(path: &Path) -> Result<(Plan, u32, Vec<(String, u32)>)> {
+fn hardware_of(path: &Path) -> Result<Hardware> {
     let text = crate::safe_io::read_manifest_file(path)?;
     let m: serde_json::Value = serde_json::from_str(&text)
         .with_context(|| format!("{}: not a manifest (invalid JSON)", path.display()))?;
@@ -67,13 +75,21 @@ fn hardware_of(path: &Path) -> Result<(Plan, u32, Vec<(String, u32)>)> {
                 .collect()
         })
         .unwrap_or_default();
-    Ok((plan, design_id, words))
+    Ok(Hardware {
+        plan,
+        design_id,
+        words,
+    })
 }
 
 /// Builds the image of `spec` for the hardware of `manifest`, or refuses with the reason.
 pub fn image(spec_path: &Path, manifest: &Path) -> Result<Image> {
     let spec = load_spec(&Some(spec_path.to_path_buf()))?;
-    let (hw, design_id, recorded) = hardware_of(manifest)?;
+    let Hardware {
+        plan: hw,
+        design_id,
+        words: recorded,
+    } = hardware_of(manifest)?;
     let d = run_design(&spec).with_context(|| format!("cannot design {}", spec.name))?;
     let p = avc_plan::plan_in_formats(&spec, &d, &hw).with_context(|| {
         format!(
