@@ -85,6 +85,7 @@ pub fn plan_kind(f: Formats) -> PlanKind {
     match f {
         Formats::Analysed => PlanKind::Analysed,
         Formats::Uniform => PlanKind::Uniform,
+        Formats::OneWord => PlanKind::OneWord,
     }
 }
 
@@ -522,6 +523,7 @@ fn make_controller(
             let label = match formats {
                 Formats::Analysed => "fixed",
                 Formats::Uniform => "fixed (uniform baseline)",
+                Formats::OneWord => "fixed (one-word baseline)",
             };
             let p = match (formats, flow) {
                 (Formats::Analysed, Some(f)) => f.plan.clone(),

@@ -72,6 +72,8 @@ pub enum Formats {
     Analysed,
     /// every signal <+/-32,16>, every coefficient <+/-32,8> (NI's default)
     Uniform,
+    /// one word length for every signal and coefficient, the smallest the proof passes
+    OneWord,
 }
 
 #[derive(Subcommand)]

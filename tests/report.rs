@@ -109,7 +109,8 @@ fn quick_report_writes_markdown_html_and_json() {
         "## 2. Timing",
         "## 3. Accuracy",
         "## 4. The paper's",
-        "## 5. Plots",
+        "## 5. Against the baseline a careful engineer writes by hand",
+        "## 6. Plots",
         "-abc9",
         "open proxy",
     ] {

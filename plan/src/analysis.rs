@@ -599,18 +599,23 @@ pub(crate) fn plan_with(
 
 /// Plans the fixed-point implementation of `design` for the I/O and hardware of `spec`.
 pub fn plan(spec: &Spec, design: &Design, kind: PlanKind) -> Result<Plan, PlanError> {
+    if kind == PlanKind::OneWord {
+        return crate::one_word::one_word(spec, design);
+    }
     let hw = &spec.hardware;
     let (folded, ideal_radius) = preflight(spec, design)?;
     let mut notes = Vec::new();
     // Coefficient words: the multiplier's B port if the quantised design keeps its stability, else wider.
     let widths: Vec<u32> = match kind {
-        PlanKind::Analysed => vec![hw.multiplier_b_bits, hw.multiplier_a_bits, 35, 43, 52],
+        PlanKind::Analysed | PlanKind::OneWord => {
+            vec![hw.multiplier_b_bits, hw.multiplier_a_bits, 35, 43, 52]
+        }
         PlanKind::Uniform => vec![32],
     };
     let mut last_err = None;
     for bits in widths {
         let make: Box<dyn Fn(f64) -> Coef> = match kind {
-            PlanKind::Analysed => Box::new(move |v| coef(v, bits)),
+            PlanKind::Analysed | PlanKind::OneWord => Box::new(move |v| coef(v, bits)),
             PlanKind::Uniform => Box::new(|v| coef_in(v, Format::signed(32, 8))),
         };
         let set = CoefSet::make(&folded, &*make);
@@ -727,8 +732,8 @@ fn build(
     }
     let budget = hw.output_error_lsb;
     let fr = match (kind, fixed_fracs) {
-        (PlanKind::Analysed, Some(fr)) => fr,
-        (PlanKind::Analysed, None) => {
+        (PlanKind::Analysed | PlanKind::OneWord, Some(fr)) => fr,
+        (PlanKind::Analysed | PlanKind::OneWord, None) => {
             choose_fracs(&q, &rg, coef_frac, spec.law.form, n, r, m, budget)?
         }
         (PlanKind::Uniform, _) => Fracs {
@@ -749,11 +754,11 @@ fn build(
         }
     };
     let sig = |b: f64, e: f64, frac: i32| match kind {
-        PlanKind::Analysed => signal(b, e, frac),
+        PlanKind::Analysed | PlanKind::OneWord => signal(b, e, frac),
         PlanKind::Uniform => uniform_signal(unbounded(b), unbounded(e)),
     };
     let phi = match kind {
-        PlanKind::Analysed => SignalPlan {
+        PlanKind::Analysed | PlanKind::OneWord => SignalPlan {
             format: Format::unsigned(fr.phi as u32 + 1, 1),
             bound: 1.0,
             error: a.phi_err,

@@ -56,7 +56,7 @@ fn member_err(label: &str, e: PlanError) -> PlanError {
 }
 
 /// Every signal of a plan, mutable, in [`Plan::signals`] order.
-fn signals_mut(p: &mut Plan) -> Vec<&mut SignalPlan> {
+pub(crate) fn signals_mut(p: &mut Plan) -> Vec<&mut SignalPlan> {
     let mut out: Vec<&mut SignalPlan> = Vec::new();
     for v in [
         &mut p.xhat,
@@ -78,7 +78,7 @@ fn signals_mut(p: &mut Plan) -> Vec<&mut SignalPlan> {
 }
 
 /// Every coefficient of a plan, mutable, in [`Plan::coefficients`] order.
-fn coefficients_mut(p: &mut Plan) -> Vec<&mut crate::Coef> {
+pub(crate) fn coefficients_mut(p: &mut Plan) -> Vec<&mut crate::Coef> {
     let mut out: Vec<&mut crate::Coef> = Vec::new();
     for m in [
         &mut p.ao,

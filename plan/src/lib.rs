@@ -44,6 +44,7 @@ pub mod analysis;
 pub mod error;
 pub mod family;
 pub mod format;
+pub mod one_word;
 pub mod peak_gain;
 pub mod report;
 
@@ -86,6 +87,8 @@ pub enum PlanKind {
     Analysed,
     /// NI's default: every signal <+/-32,16>, every coefficient <+/-32,8>.
     Uniform,
+    /// One word length for everything, the smallest that passes the proof ([`one_word::one_word`]).
+    OneWord,
 }
 
 /// The whole plan. Matrices are row-major `Vec<Vec<_>>`; signals are per index.

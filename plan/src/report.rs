@@ -42,6 +42,7 @@ pub fn text(p: &Plan) -> String {
     let kind = match p.kind {
         PlanKind::Analysed => "analysed",
         PlanKind::Uniform => "uniform baseline",
+        PlanKind::OneWord => "one-word baseline",
     };
     let _ = writeln!(
         out,

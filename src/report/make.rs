@@ -122,6 +122,7 @@ pub struct Report {
     pub timing: Timing,
     pub accuracy: Accuracy,
     pub experiments: Vec<Row>,
+    pub baseline: super::baseline::Baseline,
     pub plots: Vec<PlotRef>,
 }
 
@@ -206,7 +207,7 @@ pub fn report(o: ReportOptions) -> Result<()> {
     parse_multipliers(&o.multipliers, &mut spec)?;
     let hidden = o.quiet || o.json || !std::io::stdout().is_terminal();
     let full = !o.quick;
-    let steps = 7 + u64::from(!o.no_pnr) + 2 * u64::from(full);
+    let steps = 8 + u64::from(!o.no_pnr) + 2 * u64::from(full) + u64::from(full && !o.no_pnr);
     let p = Progress::new(steps, hidden);
     p.bar.set_message("design, plan, generate");
     let flow = Flow::new(spec)?;
@@ -280,6 +281,13 @@ pub fn report(o: ReportOptions) -> Result<()> {
     } else {
         (None, None)
     };
+
+    p.step("the one-word baseline: plan, generate, Yosys xc5v");
+    let baseline_pnr = full && !o.no_pnr;
+    if baseline_pnr {
+        p.step("the one-word baseline: nextpnr-ecp5 place and route");
+    }
+    let baseline = super::baseline::measure(&flow, &xc5v, ecp5.as_ref(), baseline_pnr)?;
 
     p.step("the paper's experiments");
     let bar = p.bar.clone();
@@ -415,6 +423,7 @@ pub fn report(o: ReportOptions) -> Result<()> {
         timing,
         accuracy,
         experiments,
+        baseline,
         plots: plots
             .iter()
             .map(|(f, t, _)| PlotRef {
@@ -787,7 +796,8 @@ fn document(r: &Report, plots: &[(&str, &str, String)], fx: &Trace, period: u64)
             })
             .collect(),
     ));
-    b.push(Block::Heading(2, "5. Plots".into()));
+    b.extend(super::baseline::blocks(&r.baseline));
+    b.push(Block::Heading(2, "6. Plots".into()));
     b.push(Block::Para(format!(
         "The design of this report in closed loop with its workpiece: fixed-point model, {} s, disturbance {} V, {} samples (one every {} clocks).",
         a.seconds,

@@ -1,5 +1,6 @@
 //! Human-readable text for the command outputs (matrices, eigenvalues), and the `report` command.
 
+mod baseline;
 pub mod make;
 mod plots;
 mod render;

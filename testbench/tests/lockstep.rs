@@ -48,8 +48,12 @@ fn lockstep_spec(spec: &Spec, samples: u64) {
 }
 
 fn lockstep_hdl(spec: &Spec, samples: u64, hdl: Hdl) {
+    lockstep_kind(spec, samples, hdl, PlanKind::Analysed)
+}
+
+fn lockstep_kind(spec: &Spec, samples: u64, hdl: Hdl, kind: PlanKind) {
     let d = design(spec).expect("design");
-    let p = plan(spec, &d, PlanKind::Analysed).expect("plan");
+    let p = plan(spec, &d, kind).expect("plan");
     let (g, rtl) = build_design(spec, &p, hdl);
     let mut model = FixedModel::new(&p, &spec.io);
     let stim = Stimulus {
@@ -90,6 +94,18 @@ fn default_spec_one_multiplier() {
     lockstep_spec(
         &with_multipliers(example("paper-10hz"), Multipliers::Count(1)),
         SAMPLES,
+    );
+}
+
+/// The report's hand-written baseline (one word for everything) is generated and synthesised
+/// like the analysed plan, so it must be as correct.
+#[test]
+fn one_word_baseline_of_the_default_spec() {
+    lockstep_kind(
+        &with_multipliers(example("paper-10hz"), Multipliers::Count(1)),
+        100_000,
+        Hdl::Verilog,
+        PlanKind::OneWord,
     );
 }
 
