@@ -200,7 +200,24 @@ fn attenuation_note(paper: f64, ours: f64, reason: &str) -> String {
     }
 }
 
-const MODEL_REASON: &str = "our workpiece is the identified linear model (17) itself, without the beam's noise, unmodelled modes and sensor dynamics the paper measured";
+/// The reason an attenuation row falls short, measured: whether the actuator limit binds (the
+/// largest |u| of the run against h + f) and what the same design does below saturation.
+fn saturation_reason(d: &Designed, spec: &Spec, len: Lengths) -> Result<String> {
+    let n = samples_of(spec, len.attenuation_s);
+    let w = window_of(spec).min(n);
+    let mut fl = d.float();
+    let on = trace(spec, spec.workpiece.amplitude, n, Some(&mut fl))?;
+    let max_u = on.u.iter().map(|u| u[0].abs()).fold(0.0, f64::max);
+    let h_pct = 100.0 * on.h_sat[n - w..].iter().filter(|s| **s).count() as f64 / w as f64;
+    // phi2 stops at alpha, so the steady-state limit is h + alpha f
+    let limit = spec.law.h_limit[0] + spec.law.alpha * spec.law.f_limit[0];
+    let small = 0.05;
+    let (below, _) = attenuation_pair(d, spec, small, len)?;
+    Ok(format!(
+        "the actuator limit binds: the h clamp is active on {h_pct:.0} % of the last 2 s and |u| reaches {max_u:.3} V of the steady-state limit h + alpha f = {limit:.3} V; xi = {} V through P of (17) needs more at this frequency. At {small} V the same design attenuates {below:.1} %. The paper's w scaling and beam are not the model (17)",
+        spec.workpiece.amplitude
+    ))
+}
 
 fn att_row(
     experiment: &str,
@@ -329,19 +346,37 @@ pub fn experiments(quick: bool, tick: &mut dyn FnMut(&str)) -> Result<Vec<Row>> 
         let d = Designed::new(spec)?;
         let pair = attenuation_pair(&d, spec, spec.workpiece.amplitude, len)?;
         let f = spec.disturbance.frequencies_hz[0];
-        rows.push(att_row(exp, format!("{f} Hz"), paper, pair, MODEL_REASON));
+        let reason = saturation_reason(&d, spec, len)?;
+        rows.push(att_row(exp, format!("{f} Hz"), paper, pair, &reason));
     }
 
     tick("model mismatch");
     let mm = example(PAPER_MISMATCH)?;
+    let exp = "10 Hz, model mismatch A11 = -0.015, B = [5.5, -1.7]";
     let d = Designed::new(&mm)?;
     let pair = attenuation_pair(&d, &mm, mm.workpiece.amplitude, len)?;
     rows.push(att_row(
-        "10 Hz, model mismatch A11 = -0.015, B = [5.5, -1.7]",
-        "10 Hz mismatch".into(),
+        exp,
+        "designed on (17), run on A', B'".into(),
         59.0,
         pair,
-        "the mismatch is the only model error in our loop; the paper's beam also differs from (17) in ways A', B' do not capture",
+        "not redesigned: Pi, Gamma and the observer are solved for (17), so on A', B' the feedforward no longer cancels the disturbance at y; the paper redesigned (it printed a new F for B')",
+    ));
+    // As the paper did: the design made on the mismatched model itself.
+    let mut redesigned = mm.clone();
+    if let Some(m) = &mm.workpiece.mismatch {
+        redesigned.plant.A = m.A.clone();
+        redesigned.plant.B = m.B.clone();
+    }
+    redesigned.name = "paper-10hz-mismatch-redesigned".into();
+    let d = Designed::new(&redesigned)?;
+    let pair = attenuation_pair(&d, &mm, mm.workpiece.amplitude, len)?;
+    rows.push(att_row(
+        exp,
+        "redesigned on A', B' (as the paper)".into(),
+        59.0,
+        pair,
+        "the redesign knows the true plant here (A', B' are the workpiece), so it does as well as the nominal design; the paper's beam also differs from A', B' in ways they do not capture",
     ));
 
     tick("actuator-limit sweep");
