@@ -4,13 +4,33 @@ mod common;
 
 use std::process::Command;
 
-fn generated(plan: &avc_plan::Plan, k: Option<u32>) -> hdl_gen::Generated {
-    hdl_gen::generate(plan, &common::hw(k, 3), 40_000).expect("generates")
+/// A plan and whether its coefficients live in a run-time bank (more ports, a host protocol).
+struct Case {
+    plan: avc_plan::Plan,
+    bank: bool,
 }
 
-fn plans() -> Vec<avc_plan::Plan> {
+fn generated(case: &Case, k: Option<u32>) -> hdl_gen::Generated {
+    let mut hw = common::hw(k, 3);
+    if case.bank {
+        hw.coefficient_bank = Some(avc_design::spec::CoefficientBank::WritePort);
+    }
+    hdl_gen::generate(&case.plan, &hw, 40_000).expect("generates")
+}
+
+fn plans() -> Vec<Case> {
     let (_, plan) = common::default_plan();
-    vec![plan, common::plan_m2()]
+    vec![
+        Case {
+            plan: plan.clone(),
+            bank: false,
+        },
+        Case {
+            plan: common::plan_m2(),
+            bank: false,
+        },
+        Case { plan, bank: true },
+    ]
 }
 
 fn text_of(g: &hdl_gen::Generated, backend: &str) -> String {
@@ -265,7 +285,7 @@ fn clip_declaration_follows_ni_rules() {
         );
         assert_eq!(
             child_text(phi1, "IntegerWordLength"),
-            p.phi.format.integer_length.to_string()
+            p.plan.phi.format.integer_length.to_string()
         );
         assert_eq!(ty_of("rst").tag_name().name(), "Boolean");
     }
@@ -274,7 +294,7 @@ fn clip_declaration_follows_ni_rules() {
 #[test]
 fn ipin_notes_name_what_the_wizard_asks() {
     let (_, plan) = common::default_plan();
-    let g = generated(&plan, Some(1));
+    let g = generated(&Case { plan, bank: false }, Some(1));
     let notes = text_of(&g, "ipin");
     for needed in [
         "`clk`",
