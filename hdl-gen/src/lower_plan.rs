@@ -118,6 +118,10 @@ impl Builder {
         self.narrow(name, level[0], to)
     }
 
+    /// clamp(x, lo, hi) as registered stages: the two compares (their carry chains end in
+    /// one-bit registers, never in a mux select or a register enable: that path limited Fmax),
+    /// then two selects, then the word in `to` when the selects' common type differs. Also
+    /// returns the clamp's "active" flag (x < lo or x > hi) from the same compares.
     fn clamp(
         &mut self,
         name: impl Into<String>,
@@ -125,18 +129,28 @@ impl Builder {
         lo: ValueId,
         hi: ValueId,
         to: Ty,
-    ) -> ValueId {
-        self.push(name, Op::Clamp { x, lo, hi }, to)
-    }
-
-    fn out_of_range(
-        &mut self,
-        name: impl Into<String>,
-        x: ValueId,
-        lo: ValueId,
-        hi: ValueId,
-    ) -> ValueId {
-        self.push(name, Op::OutOfRange { x, lo, hi }, Ty::bit())
+    ) -> (ValueId, ValueId) {
+        let name = name.into();
+        let below = self.push(
+            format!("{name}_below"),
+            Op::Compare(Cmp::Lt, x, lo),
+            Ty::bit(),
+        );
+        let above = self.push(
+            format!("{name}_above"),
+            Op::Compare(Cmp::Gt, x, hi),
+            Ty::bit(),
+        );
+        let upper = self.select(format!("{name}_upper"), above, hi, x);
+        let joined = common_ty(&[self.ty(lo), self.ty(upper)]);
+        let clamped = if joined == to {
+            self.select(name.clone(), below, lo, upper)
+        } else {
+            let s = self.select(format!("{name}_sel"), below, lo, upper);
+            self.narrow(name.clone(), s, to)
+        };
+        let active = self.push(format!("{name}_active"), Op::Or(below, above), Ty::bit());
+        (clamped, active)
     }
 
     fn select(
@@ -417,8 +431,7 @@ pub fn build_unpruned(plan: &Plan, bank: bool) -> Result<(Interface, Graph, Vec<
         let zero = b.constant(format!("c_f_lim{c}_zero"), 0, fw_ty);
         let neg_diff = b.sub(format!("f_lim{c}_neg_diff"), zero, f_lim);
         let neg_f_lim = b.narrow(format!("f_lim{c}_neg"), neg_diff, fw_ty);
-        let fsat = b.clamp(format!("fsat{c}"), fw, neg_f_lim, f_lim, fw_ty);
-        let f_saturated = b.out_of_range(format!("f_saturated{c}"), fw, neg_f_lim, f_lim);
+        let (fsat, f_saturated) = b.clamp(format!("fsat{c}"), fw, neg_f_lim, f_lim, fw_ty);
         let u_ty = Ty::of(plan.u[c].format);
         let h_term_ty = Ty::of(plan.h_term[c].format);
         let (u, h_saturated) = match plan.form {
@@ -427,8 +440,7 @@ pub fn build_unpruned(plan: &Plan, bank: bool) -> Result<(Interface, Graph, Vec<
                 let h = plan.h_limit_raw[c] as i128;
                 let hi = b.constant(format!("c_h_limit{c}"), h, lx_ty);
                 let lo = b.constant(format!("c_h_limit{c}_neg"), -h, lx_ty);
-                let hsat = b.clamp(format!("hsat{c}"), lx[c], lo, hi, lx_ty);
-                let flag = b.out_of_range(format!("h_saturated{c}"), lx[c], lo, hi);
+                let (hsat, flag) = b.clamp(format!("hsat{c}"), lx[c], lo, hi, lx_ty);
                 let p = b.mul(format!("h_term{c}_prod"), one_minus_phi1, hsat);
                 let h_term = b.narrow(format!("h_term{c}"), p, h_term_ty);
                 let s = b.add(format!("u{c}_sum"), h_term, fsat);
@@ -442,8 +454,7 @@ pub fn build_unpruned(plan: &Plan, bank: bool) -> Result<(Interface, Graph, Vec<
                 let h_term = b.narrow(format!("h_term{c}"), p, h_term_ty);
                 let s_sum = b.add(format!("s{c}_sum"), h_term, fsat);
                 let s = b.narrow(format!("s{c}"), s_sum, u_ty);
-                let flag = b.out_of_range(format!("h_saturated{c}"), s, lo, hi);
-                (b.clamp(format!("u{c}"), s, lo, hi, u_ty), flag)
+                b.clamp(format!("u{c}"), s, lo, hi, u_ty)
             }
         };
         let int_width = if u_ty.frac > 0 {
@@ -453,7 +464,7 @@ pub fn build_unpruned(plan: &Plan, bank: bool) -> Result<(Interface, Graph, Vec<
         };
         let u_code = b.narrow(format!("u{c}_code"), u, Ty::signed(int_width.max(2), 0));
         let dac_sum = b.add(format!("dac{c}_sum"), u_code, dac_offset);
-        let dac = b.clamp(format!("dac{c}_pending"), dac_sum, dac_min, dac_max, dac_ty);
+        let (dac, _) = b.clamp(format!("dac{c}_pending"), dac_sum, dac_min, dac_max, dac_ty);
         sinks.push((Sink::DacPending(c), dac));
         sinks.push((Sink::HSaturated(c), h_saturated));
         sinks.push((Sink::FSaturated(c), f_saturated));

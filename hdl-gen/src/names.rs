@@ -8,6 +8,11 @@ pub const MAX_ENTITY_NAME: usize = 31;
 /// Reserved words of Verilog-2001, SystemVerilog-2017 and VHDL-93 (lower case; VHDL is
 /// case-insensitive and every legal name here is lower case).
 const RESERVED: &[&str] = &[
+    // the VHDL printer's helper functions
+    "vh_u1",
+    "vh_b2u",
+    "vh_sel",
+    "vh_is1",
     // VHDL-93
     "abs",
     "access",

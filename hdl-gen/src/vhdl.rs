@@ -3,9 +3,9 @@
 //! Spelling: ports are `std_logic` / `std_logic_vector` (LabVIEW's rule), every internal signal
 //! is `unsigned(w - 1 downto 0)`, even one bit wide, so every expression is an `unsigned` of an
 //! exact width; an output port is driven from its `<name>_q` shadow (VHDL-93 cannot read an
-//! output). Three small functions keep expressions uniform: `u1` (a `std_logic` as a one-bit
-//! `unsigned`), `b2u` (a comparison's `boolean` as one bit) and `sel` (a multiplexer inside an
-//! expression); `is1` reads a one-bit condition. Constants are binary string literals of their
+//! output). Three small functions keep expressions uniform: `vh_u1` (a `std_logic` as a one-bit
+//! `unsigned`), `vh_b2u` (a comparison's `boolean` as one bit) and `vh_sel` (a multiplexer inside an
+//! expression); `vh_is1` reads a one-bit condition (the `vh_` names are reserved by [`crate::names`]). Constants are binary string literals of their
 //! exact width. Nothing here goes beyond VHDL-93.
 
 use crate::error::{HdlError, Result};
@@ -75,9 +75,9 @@ impl Printer<'_> {
         let full = lo == 0 && len == s.width;
         if self.is_input(sig) {
             if s.width == 1 {
-                format!("u1({})", s.name)
+                format!("vh_u1({})", s.name)
             } else if len == 1 {
-                format!("u1({}({lo}))", s.name)
+                format!("vh_u1({}({lo}))", s.name)
             } else if full {
                 format!("unsigned({})", s.name)
             } else {
@@ -153,9 +153,9 @@ impl Printer<'_> {
                 };
                 let (ea, eb) = (self.expr(a)?, self.expr(b)?);
                 if *signed {
-                    format!("b2u(signed({ea}) {op} signed({eb}))")
+                    format!("vh_b2u(signed({ea}) {op} signed({eb}))")
                 } else {
-                    format!("b2u({ea} {op} {eb})")
+                    format!("vh_b2u({ea} {op} {eb})")
                 }
             }
             Expr::Mux {
@@ -163,7 +163,7 @@ impl Printer<'_> {
                 then,
                 otherwise,
             } => format!(
-                "sel({}, {}, {})",
+                "vh_sel({}, {}, {})",
                 self.expr(cond)?,
                 self.expr(then)?,
                 self.expr(otherwise)?
@@ -213,7 +213,7 @@ impl Printer<'_> {
                 } = cur
                 {
                     let kw = if first { "if" } else { "elsif" };
-                    let line = format!("{pad}{kw} is1({}) then", self.expr(cond)?);
+                    let line = format!("{pad}{kw} vh_is1({}) then", self.expr(cond)?);
                     self.out.push(line);
                     self.stmts(then, indent + 2)?;
                     first = false;
@@ -287,14 +287,14 @@ impl Printer<'_> {
 }
 
 const HELPERS: &str = "  -- one std_logic as a one-bit unsigned
-  function u1(b : std_logic) return unsigned is
+  function vh_u1(b : std_logic) return unsigned is
     variable r : unsigned(0 downto 0);
   begin
     r(0) := b;
     return r;
-  end function u1;
+  end function vh_u1;
   -- a comparison's result as one bit
-  function b2u(b : boolean) return unsigned is
+  function vh_b2u(b : boolean) return unsigned is
     variable r : unsigned(0 downto 0);
   begin
     if b then
@@ -303,21 +303,21 @@ const HELPERS: &str = "  -- one std_logic as a one-bit unsigned
       r := \"0\";
     end if;
     return r;
-  end function b2u;
+  end function vh_b2u;
   -- c ? a : b for equally wide a and b
-  function sel(c : unsigned; a : unsigned; b : unsigned) return unsigned is
+  function vh_sel(c : unsigned; a : unsigned; b : unsigned) return unsigned is
   begin
     if c(c'low) = '1' then
       return a;
     else
       return b;
     end if;
-  end function sel;
+  end function vh_sel;
   -- a one-bit condition
-  function is1(c : unsigned) return boolean is
+  function vh_is1(c : unsigned) return boolean is
   begin
     return c(c'low) = '1';
-  end function is1;";
+  end function vh_is1;";
 
 /// Prints the module as a VHDL-93 entity and architecture.
 pub fn print(m: &Module) -> Result<String> {

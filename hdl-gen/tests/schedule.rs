@@ -116,8 +116,10 @@ fn length_is_close_to_the_bounds() {
             assert_eq!(s.multiplier_bound, p.div_ceil(kk));
             let bound = s.critical_path.max(s.multiplier_bound);
             assert!(s.length >= bound);
-            // The last product still needs its latency and a narrowing, compare and mux after it.
-            let slack = if k == Some(1) { s.latency + 8 } else { 8 };
+            // The last product still needs its latency and a narrowing, compare and mux after it;
+            // each clamp (u's, then the DAC's) is three registered stages more (compares,
+            // selects, the word), so the tail behind the last product is up to 14 steps.
+            let slack = if k == Some(1) { s.latency + 14 } else { 14 };
             assert!(
                 s.length <= bound + slack,
                 "{}: {k:?} multipliers: length {} vs bounds {} / {}",

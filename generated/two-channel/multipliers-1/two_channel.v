@@ -202,8 +202,8 @@ module two_channel (
     // ---- sequencing
     reg  [8:0] step; // step of the schedule, 0..=477
     // ---- datapath registers (left-edge allocated)
-    reg  [30:0] dp_r0; // phi_decays, one_minus_phi1_diff, one_minus_phi1, f_lim0, fsat0, u0_sum, u0, u0_code, dac0_sum, dac0_pending
-    reg  [56:0] dp_r1; // phi2_above_alpha, phi2_decays, h_term0_prod, h_term0, f_lim1
+    reg  [30:0] dp_r0; // phi_decays, one_minus_phi1_diff, one_minus_phi1, f_lim0, f_lim0_neg, fsat0, u0_sum, u0, u0_code, dac0_sum, dac0_pending_upper, dac0_pending
+    reg  [56:0] dp_r1; // phi2_above_alpha, phi2_decays, h_term0_prod, h_term0, f_lim1_neg_diff
     reg  [70:0] dp_r2; // xhat4_new_sum4_0, xhat4_new
     reg  [72:0] dp_r3; // xhat5_new_sum4_0, xhat5_new
     reg  [71:0] dp_r4; // xhat6_new_sum4_0, xhat6_new
@@ -212,21 +212,23 @@ module two_channel (
     reg  [69:0] dp_r7; // xhat1_new_sum4_0, xhat1_new
     reg  [72:0] dp_r8; // xhat2_new_sum4_0, xhat2_new
     reg  [72:0] dp_r9; // xhat3_new_sum4_0, xhat3_new
-    reg  [61:0] dp_r10; // psi_xi0_sum2_0, psi_xi0, lx1_sum2_0, h_saturated1
-    reg  [58:0] dp_r11; // psi_xi2_sum2_0, psi_xi2, lx1, hsat1, f_lim0_prod, f_lim0_neg_diff, f_lim0_neg, f_saturated0
-    reg  [58:0] dp_r12; // psi_xi1_sum2_0, psi_xi1, phi_psi_xi0_prod, phi_psi_xi0, w0_diff, w0, h_term1_prod
+    reg  [61:0] dp_r10; // psi_xi0_sum2_0, psi_xi0, lx1_sum2_0, hsat1_above, hsat1_active
+    reg  [58:0] dp_r11; // psi_xi2_sum2_0, psi_xi2, lx1, hsat1_upper, phi_psi_xi0_prod, phi_psi_xi0, w0_diff, w0, h_term1_prod
+    reg  [58:0] dp_r12; // psi_xi1_sum2_0, psi_xi1, hsat1, f_lim0_prod, f_lim0_neg_diff, fsat0_upper, fsat1_above
     reg  [58:0] dp_r13; // psi_xi3_sum2_0, psi_xi3, phi_psi_xi2_prod, phi_psi_xi2, phi_psi_xi1_prod, w2
     reg  [54:0] dp_r14; // phi1_rho_prod, phi1_decayed, phi1_on, phi1_new
-    reg  [58:0] dp_r15; // lx0_sum2_0, lx0, hsat0, phi_psi_xi3_prod, phi_psi_xi3, w3_diff, w3
-    reg  dp_r16; // h_saturated0
-    reg  [36:0] dp_r17; // w2_diff, phi_psi_xi1, w1_diff, w1, f_lim1_neg, fsat1, u1_sum, u1, u1_code, dac1_sum, dac1_pending
+    reg  [58:0] dp_r15; // lx0_sum2_0, lx0, hsat0_upper, hsat0, phi_psi_xi3_prod, phi_psi_xi3, w3_diff, w3
+    reg  [36:0] dp_r16; // hsat0_below, hsat1_below, w2_diff, phi_psi_xi1, w1_diff, w1, f_lim1_neg, fsat1, dac0_pending_below, u1_code, dac1_sum, dac1_pending_upper, dac1_pending
+    reg  dp_r17; // hsat0_above, hsat0_active
     reg  [54:0] dp_r18; // phi2_rho_prod, phi2_decayed, phi2_on, phi2_new
-    reg  [52:0] dp_r19; // xw0_sum2_0, xw0, phi2_sq
-    reg  [50:0] dp_r20; // xw1_sum2_0, xw1, f_saturated1
-    reg  [53:0] dp_r21; // xw2_sum2_0, xw2
-    reg  [51:0] dp_r22; // xw3_sum2_0, xw3, h_term1, quad_sum2_0, quad, in_si_new
-    reg  [58:0] dp_r23; // fw0_sum2_0, fw0, f_lim1_prod, f_lim1_neg_diff
+    reg  [52:0] dp_r19; // xw0_sum2_0, xw0, u1_sum, dac1_pending_below, phi2_sq
+    reg  [50:0] dp_r20; // xw1_sum2_0, xw1, fsat1_upper, fsat1_active
+    reg  [53:0] dp_r21; // xw2_sum2_0, xw2, dac1_pending_above
+    reg  [51:0] dp_r22; // xw3_sum2_0, xw3, fsat1_below, h_term1, dac0_pending_above, u1, quad_sum2_0, quad, in_si_new
+    reg  [58:0] dp_r23; // fw0_sum2_0, fw0, fsat0_below
     reg  [59:0] dp_r24; // fw1_sum2_0, fw1, phi2_sq_prod
+    reg  dp_r25; // fsat0_above, fsat0_active
+    reg  [54:0] dp_r26; // f_lim1_prod, f_lim1
     // ---- shared multipliers
     reg  [35:0] mul0_a; // multiplier 0 operand A, held while its pieces issue
     reg  [29:0] mul0_b; // multiplier 0 operand B, held while its pieces issue
@@ -281,19 +283,19 @@ module two_channel (
     // psi_xi0: narrow <+/-20,13> in step 309
     wire [59:0] psi_xi0_rounded = {dp_r10[58], dp_r10[58:0]} + 60'h400000000;
     // phi_psi_xi0: narrow <+/-20,13> in step 397
-    wire [50:0] phi_psi_xi0_rounded = {dp_r12[49], dp_r12[49:0]} + 51'h8000000;
+    wire [50:0] phi_psi_xi0_rounded = {dp_r11[49], dp_r11[49:0]} + 51'h8000000;
     // w0_diff: sub <+/-36,14> in step 398
-    wire [35:0] w0_diff = {dp_r6[34], dp_r6[34:0]} - {dp_r12[19], dp_r12[19:0], 15'h0};
+    wire [35:0] w0_diff = {dp_r6[34], dp_r6[34:0]} - {dp_r11[19], dp_r11[19:0], 15'h0};
     // w0: narrow <+/-20,13> in step 399
-    wire [36:0] w0_rounded = {dp_r12[35], dp_r12[35:0]} + 37'h4000;
+    wire [36:0] w0_rounded = {dp_r11[35], dp_r11[35:0]} + 37'h4000;
     // psi_xi1: narrow <+/-18,11> in step 341
     wire [59:0] psi_xi1_rounded = {dp_r12[58], dp_r12} + 60'h1000000000;
     // phi_psi_xi1: narrow <+/-18,11> in step 403
     wire [48:0] phi_psi_xi1_rounded = {dp_r13[47], dp_r13[47:0]} + 49'h8000000;
     // w1_diff: sub <+/-34,12> in step 404
-    wire [33:0] w1_diff = {dp_r7[32], dp_r7[32:0]} - {dp_r17[17], dp_r17[17:0], 15'h0};
+    wire [33:0] w1_diff = {dp_r7[32], dp_r7[32:0]} - {dp_r16[17], dp_r16[17:0], 15'h0};
     // w1: narrow <+/-18,11> in step 405
-    wire [34:0] w1_rounded = {dp_r17[33], dp_r17[33:0]} + 35'h4000;
+    wire [34:0] w1_rounded = {dp_r16[33], dp_r16[33:0]} + 35'h4000;
     // psi_xi2: narrow <+/-20,13> in step 325
     wire [59:0] psi_xi2_rounded = {dp_r11[58], dp_r11} + 60'h400000000;
     // phi_psi_xi2: narrow <+/-20,13> in step 401
@@ -301,7 +303,7 @@ module two_channel (
     // w2_diff: sub <+/-37,15> in step 402
     wire [36:0] w2_diff = {dp_r8[35], dp_r8[35:0]} - {{2{dp_r13[19]}}, dp_r13[19:0], 15'h0};
     // w2: narrow <+/-21,14> in step 403
-    wire [37:0] w2_rounded = {dp_r17[36], dp_r17} + 38'h4000;
+    wire [37:0] w2_rounded = {dp_r16[36], dp_r16} + 38'h4000;
     // psi_xi3: narrow <+/-18,11> in step 357
     wire [59:0] psi_xi3_rounded = {dp_r13[58], dp_r13} + 60'h1000000000;
     // phi_psi_xi3: narrow <+/-18,11> in step 405
@@ -317,71 +319,95 @@ module two_channel (
     // fw0: narrow <+/-22,18> in step 448
     wire [59:0] fw0_rounded = {dp_r23[58], dp_r23} + 60'h200000000;
     // f_lim0: narrow <+/-22,18> in step 459
-    wire [55:0] f_lim0_rounded = {dp_r11[54], dp_r11[54:0]} + 56'h2000000000;
+    wire [55:0] f_lim0_rounded = {dp_r12[54], dp_r12[54:0]} + 56'h2000000000;
     // f_lim0_neg_diff: sub <+/-23,19> in step 460
     wire [22:0] f_lim0_neg_diff = 23'h0 - {dp_r0[21], dp_r0[21:0]};
     // f_lim0_neg: narrow <+/-22,18> in step 461
-    wire [22:0] f_lim0_neg_shifted = dp_r11[22:0];
-    // fsat0: clamp <+/-22,18> in step 462
-    wire fsat0_below = $signed(dp_r23[21:0]) < $signed(dp_r11[21:0]);
+    wire [22:0] f_lim0_neg_shifted = dp_r12[22:0];
+    // fsat0_below: compare <+1,1> in step 462
+    wire fsat0_below = $signed(dp_r23[21:0]) < $signed(dp_r0[21:0]);
+    // fsat0_above: compare <+1,1> in step 460
     wire fsat0_above = $signed(dp_r23[21:0]) > $signed(dp_r0[21:0]);
-    wire [21:0] fsat0_clamped = fsat0_below ? dp_r11[21:0] : (fsat0_above ? dp_r0[21:0] : dp_r23[21:0]);
-    // f_saturated0: out_of_range <+1,1> in step 462
-    wire f_saturated0 = ($signed(dp_r23[21:0]) < $signed(dp_r11[21:0])) | ($signed(dp_r23[21:0]) > $signed(dp_r0[21:0]));
-    // hsat0: clamp <+/-27,20> in step 378
+    // fsat0_upper: select <+/-22,18> in step 461
+    wire [21:0] fsat0_upper = dp_r25 ? dp_r0[21:0] : dp_r23[21:0];
+    // fsat0: select <+/-22,18> in step 463
+    wire [21:0] fsat0 = dp_r23[0] ? dp_r0[21:0] : dp_r12[21:0];
+    // fsat0_active: or <+1,1> in step 463
+    wire fsat0_active = dp_r23[0] | dp_r25;
+    // hsat0_below: compare <+1,1> in step 378
     wire hsat0_below = $signed(dp_r15[26:0]) < $signed(27'h7feb852);
+    // hsat0_above: compare <+1,1> in step 378
     wire hsat0_above = $signed(dp_r15[26:0]) > $signed(27'h147ae);
-    wire [26:0] hsat0_clamped = hsat0_below ? 27'h7feb852 : (hsat0_above ? 27'h147ae : dp_r15[26:0]);
-    // h_saturated0: out_of_range <+1,1> in step 378
-    wire h_saturated0 = ($signed(dp_r15[26:0]) < $signed(27'h7feb852)) | ($signed(dp_r15[26:0]) > $signed(27'h147ae));
+    // hsat0_upper: select <+/-27,20> in step 379
+    wire [26:0] hsat0_upper = dp_r17 ? 27'h147ae : dp_r15[26:0];
+    // hsat0: select <+/-27,20> in step 380
+    wire [26:0] hsat0 = dp_r16[0] ? 27'h7feb852 : dp_r15[26:0];
+    // hsat0_active: or <+1,1> in step 379
+    wire hsat0_active = dp_r16[0] | dp_r17;
     // h_term0: narrow <+/-15,11> in step 413
     wire [57:0] h_term0_rounded = {dp_r1[56], dp_r1} + 58'h40000000;
-    // u0_sum: add <+/-23,19> in step 463
+    // u0_sum: add <+/-23,19> in step 464
     wire [22:0] u0_sum = {{8{dp_r1[14]}}, dp_r1[14:0]} + {dp_r0[21], dp_r0[21:0]};
-    // u0: narrow <+/-16,12> in step 464
+    // u0: narrow <+/-16,12> in step 465
     wire [22:0] u0_shifted = dp_r0[22:0];
-    // u0_code: narrow <+/-13,13> in step 465
+    // u0_code: narrow <+/-13,13> in step 466
     wire [16:0] u0_code_rounded = {dp_r0[15], dp_r0[15:0]} + 17'h8;
-    // dac0_sum: add <+/-14,14> in step 466
+    // dac0_sum: add <+/-14,14> in step 467
     wire [13:0] dac0_sum = {dp_r0[12], dp_r0[12:0]} + 14'ha3d;
-    // dac0_pending: clamp <+/-16,16> in step 467
+    // dac0_pending_below: compare <+1,1> in step 468
     wire dac0_pending_below = $signed({{2{dp_r0[13]}}, dp_r0[13:0]}) < $signed(16'h8000);
+    // dac0_pending_above: compare <+1,1> in step 468
     wire dac0_pending_above = $signed({{2{dp_r0[13]}}, dp_r0[13:0]}) > $signed(16'h7fff);
-    wire [15:0] dac0_pending_clamped = dac0_pending_below ? 16'h8000 : (dac0_pending_above ? 16'h7fff : {{2{dp_r0[13]}}, dp_r0[13:0]});
+    // dac0_pending_upper: select <+/-16,16> in step 469
+    wire [15:0] dac0_pending_upper = dp_r22[0] ? 16'h7fff : {{2{dp_r0[13]}}, dp_r0[13:0]};
+    // dac0_pending: select <+/-16,16> in step 470
+    wire [15:0] dac0_pending = dp_r16[0] ? 16'h8000 : dp_r0[15:0];
     // fw1: narrow <+/-22,18> in step 455
     wire [60:0] fw1_rounded = {dp_r24[59], dp_r24} + 61'h200000000;
     // f_lim1: narrow <+/-22,18> in step 463
-    wire [55:0] f_lim1_rounded = {dp_r23[54], dp_r23[54:0]} + 56'h2000000000;
+    wire [55:0] f_lim1_rounded = {dp_r26[54], dp_r26} + 56'h2000000000;
     // f_lim1_neg_diff: sub <+/-23,19> in step 464
-    wire [22:0] f_lim1_neg_diff = 23'h0 - {dp_r1[21], dp_r1[21:0]};
+    wire [22:0] f_lim1_neg_diff = 23'h0 - {dp_r26[21], dp_r26[21:0]};
     // f_lim1_neg: narrow <+/-22,18> in step 465
-    wire [22:0] f_lim1_neg_shifted = dp_r23[22:0];
-    // fsat1: clamp <+/-22,18> in step 466
-    wire fsat1_below = $signed(dp_r24[21:0]) < $signed(dp_r17[21:0]);
-    wire fsat1_above = $signed(dp_r24[21:0]) > $signed(dp_r1[21:0]);
-    wire [21:0] fsat1_clamped = fsat1_below ? dp_r17[21:0] : (fsat1_above ? dp_r1[21:0] : dp_r24[21:0]);
-    // f_saturated1: out_of_range <+1,1> in step 466
-    wire f_saturated1 = ($signed(dp_r24[21:0]) < $signed(dp_r17[21:0])) | ($signed(dp_r24[21:0]) > $signed(dp_r1[21:0]));
-    // hsat1: clamp <+/-28,21> in step 394
+    wire [22:0] f_lim1_neg_shifted = dp_r1[22:0];
+    // fsat1_below: compare <+1,1> in step 466
+    wire fsat1_below = $signed(dp_r24[21:0]) < $signed(dp_r16[21:0]);
+    // fsat1_above: compare <+1,1> in step 464
+    wire fsat1_above = $signed(dp_r24[21:0]) > $signed(dp_r26[21:0]);
+    // fsat1_upper: select <+/-22,18> in step 465
+    wire [21:0] fsat1_upper = dp_r12[0] ? dp_r26[21:0] : dp_r24[21:0];
+    // fsat1: select <+/-22,18> in step 467
+    wire [21:0] fsat1 = dp_r22[0] ? dp_r16[21:0] : dp_r20[21:0];
+    // fsat1_active: or <+1,1> in step 467
+    wire fsat1_active = dp_r22[0] | dp_r12[0];
+    // hsat1_below: compare <+1,1> in step 394
     wire hsat1_below = $signed(dp_r11[27:0]) < $signed(28'hffeb852);
+    // hsat1_above: compare <+1,1> in step 394
     wire hsat1_above = $signed(dp_r11[27:0]) > $signed(28'h147ae);
-    wire [27:0] hsat1_clamped = hsat1_below ? 28'hffeb852 : (hsat1_above ? 28'h147ae : dp_r11[27:0]);
-    // h_saturated1: out_of_range <+1,1> in step 394
-    wire h_saturated1 = ($signed(dp_r11[27:0]) < $signed(28'hffeb852)) | ($signed(dp_r11[27:0]) > $signed(28'h147ae));
+    // hsat1_upper: select <+/-28,21> in step 395
+    wire [27:0] hsat1_upper = dp_r10[0] ? 28'h147ae : dp_r11[27:0];
+    // hsat1: select <+/-28,21> in step 396
+    wire [27:0] hsat1 = dp_r16[0] ? 28'hffeb852 : dp_r11[27:0];
+    // hsat1_active: or <+1,1> in step 395
+    wire hsat1_active = dp_r16[0] | dp_r10[0];
     // h_term1: narrow <+/-15,11> in step 467
-    wire [58:0] h_term1_rounded = {dp_r12[57], dp_r12[57:0]} + 59'h40000000;
+    wire [58:0] h_term1_rounded = {dp_r11[57], dp_r11[57:0]} + 59'h40000000;
     // u1_sum: add <+/-23,19> in step 468
-    wire [22:0] u1_sum = {{8{dp_r22[14]}}, dp_r22[14:0]} + {dp_r17[21], dp_r17[21:0]};
+    wire [22:0] u1_sum = {{8{dp_r22[14]}}, dp_r22[14:0]} + {dp_r16[21], dp_r16[21:0]};
     // u1: narrow <+/-16,12> in step 469
-    wire [22:0] u1_shifted = dp_r17[22:0];
+    wire [22:0] u1_shifted = dp_r19[22:0];
     // u1_code: narrow <+/-13,13> in step 470
-    wire [16:0] u1_code_rounded = {dp_r17[15], dp_r17[15:0]} + 17'h8;
+    wire [16:0] u1_code_rounded = {dp_r22[15], dp_r22[15:0]} + 17'h8;
     // dac1_sum: add <+/-14,14> in step 471
-    wire [13:0] dac1_sum = {dp_r17[12], dp_r17[12:0]} + 14'ha3d;
-    // dac1_pending: clamp <+/-16,16> in step 472
-    wire dac1_pending_below = $signed({{2{dp_r17[13]}}, dp_r17[13:0]}) < $signed(16'h8000);
-    wire dac1_pending_above = $signed({{2{dp_r17[13]}}, dp_r17[13:0]}) > $signed(16'h7fff);
-    wire [15:0] dac1_pending_clamped = dac1_pending_below ? 16'h8000 : (dac1_pending_above ? 16'h7fff : {{2{dp_r17[13]}}, dp_r17[13:0]});
+    wire [13:0] dac1_sum = {dp_r16[12], dp_r16[12:0]} + 14'ha3d;
+    // dac1_pending_below: compare <+1,1> in step 472
+    wire dac1_pending_below = $signed({{2{dp_r16[13]}}, dp_r16[13:0]}) < $signed(16'h8000);
+    // dac1_pending_above: compare <+1,1> in step 472
+    wire dac1_pending_above = $signed({{2{dp_r16[13]}}, dp_r16[13:0]}) > $signed(16'h7fff);
+    // dac1_pending_upper: select <+/-16,16> in step 473
+    wire [15:0] dac1_pending_upper = dp_r21[0] ? 16'h7fff : {{2{dp_r16[13]}}, dp_r16[13:0]};
+    // dac1_pending: select <+/-16,16> in step 474
+    wire [15:0] dac1_pending = dp_r19[0] ? 16'h8000 : dp_r16[15:0];
     // xw0: narrow <+/-11,4> in step 420
     wire [53:0] xw0_rounded = {dp_r19[52], dp_r19} + 54'h4000000000;
     // xw1: narrow <+/-10,3> in step 427
@@ -528,35 +554,35 @@ module two_channel (
                 9'd398: begin mul0_a <= {{7{1'b0}}, dp_r14[28:0]}; mul0_b <= {{12{dp_r13[17]}}, dp_r13[17:0]}; end // phi_psi_xi3_prod
                 9'd400: begin mul0_a <= {{7{1'b0}}, st_phi2}; mul0_b <= 30'hfee6cd; end // phi2_rho_prod
                 9'd404: begin mul0_a <= {{7{1'b0}}, dp_r0[28:0]}; mul0_b <= {{3{dp_r15[26]}}, dp_r15[26:0]}; end // h_term0_prod
-                9'd408: begin mul0_a <= 36'h8f8f7f; mul0_b <= {{10{dp_r12[19]}}, dp_r12[19:0]}; end // xw0_sum2_0
-                9'd410: begin mul0_a <= 36'hae2200; mul0_b <= {{12{dp_r17[17]}}, dp_r17[17:0]}; end // xw0_sum2_0
+                9'd408: begin mul0_a <= 36'h8f8f7f; mul0_b <= {{10{dp_r11[19]}}, dp_r11[19:0]}; end // xw0_sum2_0
+                9'd410: begin mul0_a <= 36'hae2200; mul0_b <= {{12{dp_r16[17]}}, dp_r16[17:0]}; end // xw0_sum2_0
                 9'd411: begin mul0_a <= 36'h838c49; mul0_b <= {{9{dp_r13[20]}}, dp_r13[20:0]}; end // xw0_sum2_0
                 9'd413: begin mul0_a <= 36'h96113c; mul0_b <= {{11{dp_r15[18]}}, dp_r15[18:0]}; end // xw0_sum2_0
-                9'd415: begin mul0_a <= 36'hae2200; mul0_b <= {{10{dp_r12[19]}}, dp_r12[19:0]}; end // xw1_sum2_0
-                9'd417: begin mul0_a <= 36'he3e9a9; mul0_b <= {{12{dp_r17[17]}}, dp_r17[17:0]}; end // xw1_sum2_0
+                9'd415: begin mul0_a <= 36'hae2200; mul0_b <= {{10{dp_r11[19]}}, dp_r11[19:0]}; end // xw1_sum2_0
+                9'd417: begin mul0_a <= 36'he3e9a9; mul0_b <= {{12{dp_r16[17]}}, dp_r16[17:0]}; end // xw1_sum2_0
                 9'd418: begin mul0_a <= 36'h96113c; mul0_b <= {{9{dp_r13[20]}}, dp_r13[20:0]}; end // xw1_sum2_0
                 9'd420: begin mul0_a <= 36'heba6dc; mul0_b <= {{11{dp_r15[18]}}, dp_r15[18:0]}; end // xw1_sum2_0
-                9'd422: begin mul0_a <= 36'h838c49; mul0_b <= {{10{dp_r12[19]}}, dp_r12[19:0]}; end // xw2_sum2_0
-                9'd424: begin mul0_a <= 36'h96113c; mul0_b <= {{12{dp_r17[17]}}, dp_r17[17:0]}; end // xw2_sum2_0
+                9'd422: begin mul0_a <= 36'h838c49; mul0_b <= {{10{dp_r11[19]}}, dp_r11[19:0]}; end // xw2_sum2_0
+                9'd424: begin mul0_a <= 36'h96113c; mul0_b <= {{12{dp_r16[17]}}, dp_r16[17:0]}; end // xw2_sum2_0
                 9'd425: begin mul0_a <= 36'h8f8f7f; mul0_b <= {{9{dp_r13[20]}}, dp_r13[20:0]}; end // xw2_sum2_0
                 9'd427: begin mul0_a <= 36'hae2200; mul0_b <= {{11{dp_r15[18]}}, dp_r15[18:0]}; end // xw2_sum2_0
-                9'd429: begin mul0_a <= 36'h96113c; mul0_b <= {{10{dp_r12[19]}}, dp_r12[19:0]}; end // xw3_sum2_0
-                9'd431: begin mul0_a <= 36'heba6dc; mul0_b <= {{12{dp_r17[17]}}, dp_r17[17:0]}; end // xw3_sum2_0
+                9'd429: begin mul0_a <= 36'h96113c; mul0_b <= {{10{dp_r11[19]}}, dp_r11[19:0]}; end // xw3_sum2_0
+                9'd431: begin mul0_a <= 36'heba6dc; mul0_b <= {{12{dp_r16[17]}}, dp_r16[17:0]}; end // xw3_sum2_0
                 9'd432: begin mul0_a <= 36'hae2200; mul0_b <= {{9{dp_r13[20]}}, dp_r13[20:0]}; end // xw3_sum2_0
                 9'd434: begin mul0_a <= 36'he3e9a9; mul0_b <= {{11{dp_r15[18]}}, dp_r15[18:0]}; end // xw3_sum2_0
-                9'd436: begin mul0_a <= 36'hfff6465af; mul0_b <= {{10{dp_r12[19]}}, dp_r12[19:0]}; end // fw0_sum2_0
-                9'd438: begin mul0_a <= 36'h88c896; mul0_b <= {{12{dp_r17[17]}}, dp_r17[17:0]}; end // fw0_sum2_0
+                9'd436: begin mul0_a <= 36'hfff6465af; mul0_b <= {{10{dp_r11[19]}}, dp_r11[19:0]}; end // fw0_sum2_0
+                9'd438: begin mul0_a <= 36'h88c896; mul0_b <= {{12{dp_r16[17]}}, dp_r16[17:0]}; end // fw0_sum2_0
                 9'd439: begin mul0_a <= 36'hfff6a8408; mul0_b <= {{9{dp_r13[20]}}, dp_r13[20:0]}; end // fw0_sum2_0
                 9'd441: begin mul0_a <= 36'hfff6ef6d2; mul0_b <= {{11{dp_r15[18]}}, dp_r15[18:0]}; end // fw0_sum2_0
-                9'd443: begin mul0_a <= 36'hfff6a8408; mul0_b <= {{10{dp_r12[19]}}, dp_r12[19:0]}; end // fw1_sum2_0
-                9'd445: begin mul0_a <= 36'hfff6ef6d2; mul0_b <= {{12{dp_r17[17]}}, dp_r17[17:0]}; end // fw1_sum2_0
+                9'd443: begin mul0_a <= 36'hfff6a8408; mul0_b <= {{10{dp_r11[19]}}, dp_r11[19:0]}; end // fw1_sum2_0
+                9'd445: begin mul0_a <= 36'hfff6ef6d2; mul0_b <= {{12{dp_r16[17]}}, dp_r16[17:0]}; end // fw1_sum2_0
                 9'd446: begin mul0_a <= 36'hfff6465af; mul0_b <= {{9{dp_r13[20]}}, dp_r13[20:0]}; end // fw1_sum2_0
                 9'd448: begin mul0_a <= 36'h88c896; mul0_b <= {{11{dp_r15[18]}}, dp_r15[18:0]}; end // fw1_sum2_0
                 9'd450: begin mul0_a <= {{7{1'b0}}, dp_r18[28:0]}; mul0_b <= 30'ha3d70a; end // f_lim0_prod
                 9'd454: begin mul0_a <= {{7{1'b0}}, dp_r18[28:0]}; mul0_b <= 30'ha3d70a; end // f_lim1_prod
-                9'd458: begin mul0_a <= {{7{1'b0}}, dp_r0[28:0]}; mul0_b <= {{2{dp_r11[27]}}, dp_r11[27:0]}; end // h_term1_prod
-                9'd462: begin mul0_a <= {{16{dp_r12[19]}}, dp_r12[19:0]}; mul0_b <= {{19{dp_r19[10]}}, dp_r19[10:0]}; end // quad_sum2_0
-                9'd463: begin mul0_a <= {{18{dp_r17[17]}}, dp_r17[17:0]}; mul0_b <= {{20{dp_r20[9]}}, dp_r20[9:0]}; end // quad_sum2_0
+                9'd458: begin mul0_a <= {{7{1'b0}}, dp_r0[28:0]}; mul0_b <= {{2{dp_r12[27]}}, dp_r12[27:0]}; end // h_term1_prod
+                9'd462: begin mul0_a <= {{16{dp_r11[19]}}, dp_r11[19:0]}; mul0_b <= {{19{dp_r19[10]}}, dp_r19[10:0]}; end // quad_sum2_0
+                9'd463: begin mul0_a <= {{18{dp_r16[17]}}, dp_r16[17:0]}; mul0_b <= {{20{dp_r20[9]}}, dp_r20[9:0]}; end // quad_sum2_0
                 9'd464: begin mul0_a <= {{15{dp_r13[20]}}, dp_r13[20:0]}; mul0_b <= {{19{dp_r21[10]}}, dp_r21[10:0]}; end // quad_sum2_0
                 9'd465: begin mul0_a <= {{17{dp_r15[18]}}, dp_r15[18:0]}; mul0_b <= {{20{dp_r22[9]}}, dp_r22[9:0]}; end // quad_sum2_0
                 9'd466: begin mul0_a <= {{7{1'b0}}, dp_r18[28:0]}; mul0_b <= {1'b0, dp_r18[28:0]}; end // phi2_sq_prod
@@ -1536,12 +1562,14 @@ module two_channel (
                 9'd364: dp_r0 <= one_minus_phi1_diff; // one_minus_phi1_diff
                 9'd365: dp_r0[28:0] <= one_minus_phi1_shifted[28:0]; // one_minus_phi1
                 9'd459: dp_r0[21:0] <= {{4{f_lim0_rounded[55]}}, f_lim0_rounded[55:38]}; // f_lim0
-                9'd462: dp_r0[21:0] <= fsat0_clamped; // fsat0
-                9'd463: dp_r0[22:0] <= u0_sum; // u0_sum
-                9'd464: dp_r0[15:0] <= u0_shifted[15:0]; // u0
-                9'd465: dp_r0[12:0] <= u0_code_rounded[16:4]; // u0_code
-                9'd466: dp_r0[13:0] <= dac0_sum; // dac0_sum
-                9'd467: dp_r0[15:0] <= dac0_pending_clamped; // dac0_pending
+                9'd461: dp_r0[21:0] <= f_lim0_neg_shifted[21:0]; // f_lim0_neg
+                9'd463: dp_r0[21:0] <= fsat0; // fsat0
+                9'd464: dp_r0[22:0] <= u0_sum; // u0_sum
+                9'd465: dp_r0[15:0] <= u0_shifted[15:0]; // u0
+                9'd466: dp_r0[12:0] <= u0_code_rounded[16:4]; // u0_code
+                9'd467: dp_r0[13:0] <= dac0_sum; // dac0_sum
+                9'd469: dp_r0[15:0] <= dac0_pending_upper; // dac0_pending_upper
+                9'd470: dp_r0[15:0] <= dac0_pending; // dac0_pending
                 default: ;
             endcase
         end
@@ -1553,7 +1581,7 @@ module two_channel (
                 9'd1: dp_r1[0] <= phi2_decays; // phi2_decays
                 9'd412: dp_r1 <= mul0_acc[56:0]; // h_term0_prod
                 9'd413: dp_r1[14:0] <= h_term0_rounded[45:31]; // h_term0
-                9'd463: dp_r1[21:0] <= {{4{f_lim1_rounded[55]}}, f_lim1_rounded[55:38]}; // f_lim1
+                9'd464: dp_r1[22:0] <= f_lim1_neg_diff; // f_lim1_neg_diff
                 default: ;
             endcase
         end
@@ -1636,7 +1664,8 @@ module two_channel (
                 9'd308: dp_r10[58:0] <= mul0_acc[58:0]; // psi_xi0_sum2_0
                 9'd309: dp_r10[19:0] <= psi_xi0_rounded[54:35]; // psi_xi0
                 9'd392: dp_r10 <= mul0_acc[61:0]; // lx1_sum2_0
-                9'd394: dp_r10[0] <= h_saturated1; // h_saturated1
+                9'd394: dp_r10[0] <= hsat1_above; // hsat1_above
+                9'd395: dp_r10[0] <= hsat1_active; // hsat1_active
                 default: ;
             endcase
         end
@@ -1647,11 +1676,12 @@ module two_channel (
                 9'd324: dp_r11 <= mul0_acc[58:0]; // psi_xi2_sum2_0
                 9'd325: dp_r11[19:0] <= psi_xi2_rounded[54:35]; // psi_xi2
                 9'd393: dp_r11[27:0] <= lx1_rounded[57:30]; // lx1
-                9'd394: dp_r11[27:0] <= hsat1_clamped; // hsat1
-                9'd458: dp_r11[54:0] <= mul0_acc[54:0]; // f_lim0_prod
-                9'd460: dp_r11[22:0] <= f_lim0_neg_diff; // f_lim0_neg_diff
-                9'd461: dp_r11[21:0] <= f_lim0_neg_shifted[21:0]; // f_lim0_neg
-                9'd462: dp_r11[0] <= f_saturated0; // f_saturated0
+                9'd395: dp_r11[27:0] <= hsat1_upper; // hsat1_upper
+                9'd396: dp_r11[49:0] <= mul0_acc[49:0]; // phi_psi_xi0_prod
+                9'd397: dp_r11[19:0] <= phi_psi_xi0_rounded[47:28]; // phi_psi_xi0
+                9'd398: dp_r11[35:0] <= w0_diff; // w0_diff
+                9'd399: dp_r11[19:0] <= w0_rounded[34:15]; // w0
+                9'd466: dp_r11[57:0] <= mul0_acc[57:0]; // h_term1_prod
                 default: ;
             endcase
         end
@@ -1661,11 +1691,11 @@ module two_channel (
             case (step)
                 9'd340: dp_r12 <= mul0_acc[58:0]; // psi_xi1_sum2_0
                 9'd341: dp_r12[17:0] <= psi_xi1_rounded[54:37]; // psi_xi1
-                9'd396: dp_r12[49:0] <= mul0_acc[49:0]; // phi_psi_xi0_prod
-                9'd397: dp_r12[19:0] <= phi_psi_xi0_rounded[47:28]; // phi_psi_xi0
-                9'd398: dp_r12[35:0] <= w0_diff; // w0_diff
-                9'd399: dp_r12[19:0] <= w0_rounded[34:15]; // w0
-                9'd466: dp_r12[57:0] <= mul0_acc[57:0]; // h_term1_prod
+                9'd396: dp_r12[27:0] <= hsat1; // hsat1
+                9'd458: dp_r12[54:0] <= mul0_acc[54:0]; // f_lim0_prod
+                9'd460: dp_r12[22:0] <= f_lim0_neg_diff; // f_lim0_neg_diff
+                9'd461: dp_r12[21:0] <= fsat0_upper; // fsat0_upper
+                9'd464: dp_r12[0] <= fsat1_above; // fsat1_above
                 default: ;
             endcase
         end
@@ -1699,7 +1729,8 @@ module two_channel (
             case (step)
                 9'd376: dp_r15 <= mul0_acc[58:0]; // lx0_sum2_0
                 9'd377: dp_r15[26:0] <= lx0_rounded[55:29]; // lx0
-                9'd378: dp_r15[26:0] <= hsat0_clamped; // hsat0
+                9'd379: dp_r15[26:0] <= hsat0_upper; // hsat0_upper
+                9'd380: dp_r15[26:0] <= hsat0; // hsat0
                 9'd404: dp_r15[47:0] <= mul0_acc[47:0]; // phi_psi_xi3_prod
                 9'd405: dp_r15[17:0] <= phi_psi_xi3_rounded[45:28]; // phi_psi_xi3
                 9'd406: dp_r15[34:0] <= w3_diff; // w3_diff
@@ -1711,7 +1742,19 @@ module two_channel (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (step)
-                9'd378: dp_r16 <= h_saturated0; // h_saturated0
+                9'd378: dp_r16[0] <= hsat0_below; // hsat0_below
+                9'd394: dp_r16[0] <= hsat1_below; // hsat1_below
+                9'd402: dp_r16 <= w2_diff; // w2_diff
+                9'd403: dp_r16[17:0] <= phi_psi_xi1_rounded[45:28]; // phi_psi_xi1
+                9'd404: dp_r16[33:0] <= w1_diff; // w1_diff
+                9'd405: dp_r16[17:0] <= w1_rounded[32:15]; // w1
+                9'd465: dp_r16[21:0] <= f_lim1_neg_shifted[21:0]; // f_lim1_neg
+                9'd467: dp_r16[21:0] <= fsat1; // fsat1
+                9'd468: dp_r16[0] <= dac0_pending_below; // dac0_pending_below
+                9'd470: dp_r16[12:0] <= u1_code_rounded[16:4]; // u1_code
+                9'd471: dp_r16[13:0] <= dac1_sum; // dac1_sum
+                9'd473: dp_r16[15:0] <= dac1_pending_upper; // dac1_pending_upper
+                9'd474: dp_r16[15:0] <= dac1_pending; // dac1_pending
                 default: ;
             endcase
         end
@@ -1719,17 +1762,8 @@ module two_channel (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (step)
-                9'd402: dp_r17 <= w2_diff; // w2_diff
-                9'd403: dp_r17[17:0] <= phi_psi_xi1_rounded[45:28]; // phi_psi_xi1
-                9'd404: dp_r17[33:0] <= w1_diff; // w1_diff
-                9'd405: dp_r17[17:0] <= w1_rounded[32:15]; // w1
-                9'd465: dp_r17[21:0] <= f_lim1_neg_shifted[21:0]; // f_lim1_neg
-                9'd466: dp_r17[21:0] <= fsat1_clamped; // fsat1
-                9'd468: dp_r17[22:0] <= u1_sum; // u1_sum
-                9'd469: dp_r17[15:0] <= u1_shifted[15:0]; // u1
-                9'd470: dp_r17[12:0] <= u1_code_rounded[16:4]; // u1_code
-                9'd471: dp_r17[13:0] <= dac1_sum; // dac1_sum
-                9'd472: dp_r17[15:0] <= dac1_pending_clamped; // dac1_pending
+                9'd378: dp_r17 <= hsat0_above; // hsat0_above
+                9'd379: dp_r17 <= hsat0_active; // hsat0_active
                 default: ;
             endcase
         end
@@ -1750,6 +1784,8 @@ module two_channel (
             case (step)
                 9'd419: dp_r19 <= mul0_acc[52:0]; // xw0_sum2_0
                 9'd420: dp_r19[10:0] <= xw0_rounded[49:39]; // xw0
+                9'd468: dp_r19[22:0] <= u1_sum; // u1_sum
+                9'd472: dp_r19[0] <= dac1_pending_below; // dac1_pending_below
                 9'd475: dp_r19[44:0] <= {{12{phi2_sq_rounded[60]}}, phi2_sq_rounded[60:28]}; // phi2_sq
                 default: ;
             endcase
@@ -1760,7 +1796,8 @@ module two_channel (
             case (step)
                 9'd426: dp_r20 <= mul0_acc[50:0]; // xw1_sum2_0
                 9'd427: dp_r20[9:0] <= xw1_rounded[48:39]; // xw1
-                9'd466: dp_r20[0] <= f_saturated1; // f_saturated1
+                9'd465: dp_r20[21:0] <= fsat1_upper; // fsat1_upper
+                9'd467: dp_r20[0] <= fsat1_active; // fsat1_active
                 default: ;
             endcase
         end
@@ -1770,6 +1807,7 @@ module two_channel (
             case (step)
                 9'd433: dp_r21 <= mul0_acc[53:0]; // xw2_sum2_0
                 9'd434: dp_r21[10:0] <= xw2_rounded[49:39]; // xw2
+                9'd472: dp_r21[0] <= dac1_pending_above; // dac1_pending_above
                 default: ;
             endcase
         end
@@ -1779,7 +1817,10 @@ module two_channel (
             case (step)
                 9'd440: dp_r22 <= mul0_acc[51:0]; // xw3_sum2_0
                 9'd441: dp_r22[9:0] <= xw3_rounded[48:39]; // xw3
+                9'd466: dp_r22[0] <= fsat1_below; // fsat1_below
                 9'd467: dp_r22[14:0] <= h_term1_rounded[45:31]; // h_term1
+                9'd468: dp_r22[0] <= dac0_pending_above; // dac0_pending_above
+                9'd469: dp_r22[15:0] <= u1_shifted[15:0]; // u1
                 9'd470: dp_r22[33:0] <= mul0_acc[33:0]; // quad_sum2_0
                 9'd471: dp_r22[44:0] <= quad_shifted[44:0]; // quad
                 9'd476: dp_r22[0] <= in_si_new; // in_si_new
@@ -1792,8 +1833,7 @@ module two_channel (
             case (step)
                 9'd447: dp_r23 <= mul0_acc[58:0]; // fw0_sum2_0
                 9'd448: dp_r23[21:0] <= fw0_rounded[55:34]; // fw0
-                9'd462: dp_r23[54:0] <= mul0_acc[54:0]; // f_lim1_prod
-                9'd464: dp_r23[22:0] <= f_lim1_neg_diff; // f_lim1_neg_diff
+                9'd462: dp_r23[0] <= fsat0_below; // fsat0_below
                 default: ;
             endcase
         end
@@ -1804,6 +1844,24 @@ module two_channel (
                 9'd454: dp_r24 <= mul0_acc[59:0]; // fw1_sum2_0
                 9'd455: dp_r24[21:0] <= fw1_rounded[55:34]; // fw1
                 9'd474: dp_r24 <= mul0_acc[59:0]; // phi2_sq_prod
+                default: ;
+            endcase
+        end
+    end
+    always @(posedge clk) begin
+        if (ce && busy) begin
+            case (step)
+                9'd460: dp_r25 <= fsat0_above; // fsat0_above
+                9'd463: dp_r25 <= fsat0_active; // fsat0_active
+                default: ;
+            endcase
+        end
+    end
+    always @(posedge clk) begin
+        if (ce && busy) begin
+            case (step)
+                9'd462: dp_r26 <= mul0_acc[54:0]; // f_lim1_prod
+                9'd463: dp_r26[21:0] <= {{4{f_lim1_rounded[55]}}, f_lim1_rounded[55:38]}; // f_lim1
                 default: ;
             endcase
         end
@@ -1891,11 +1949,11 @@ module two_channel (
                     st_phi2 <= dp_r18[28:0]; // phi2_new
                     st_in_si <= dp_r22[0]; // in_si_new
                     st_dac0 <= dp_r0[15:0]; // dac0_pending
-                    st_dac1 <= dp_r17[15:0]; // dac1_pending
-                    st_h_saturated[0] <= dp_r16; // h_saturated0
-                    st_h_saturated[1] <= dp_r10[0]; // h_saturated1
-                    st_f_saturated[0] <= dp_r11[0]; // f_saturated0
-                    st_f_saturated[1] <= dp_r20[0]; // f_saturated1
+                    st_dac1 <= dp_r16[15:0]; // dac1_pending
+                    st_h_saturated[0] <= dp_r17; // hsat0_active
+                    st_h_saturated[1] <= dp_r10[0]; // hsat1_active
+                    st_f_saturated[0] <= dp_r25; // fsat0_active
+                    st_f_saturated[1] <= dp_r20[0]; // fsat1_active
                 end else begin
                     step <= step + 9'd1;
                 end

@@ -182,14 +182,14 @@ end entity two_channel;
 
 architecture rtl of two_channel is
   -- one std_logic as a one-bit unsigned
-  function u1(b : std_logic) return unsigned is
+  function vh_u1(b : std_logic) return unsigned is
     variable r : unsigned(0 downto 0);
   begin
     r(0) := b;
     return r;
-  end function u1;
+  end function vh_u1;
   -- a comparison's result as one bit
-  function b2u(b : boolean) return unsigned is
+  function vh_b2u(b : boolean) return unsigned is
     variable r : unsigned(0 downto 0);
   begin
     if b then
@@ -198,21 +198,21 @@ architecture rtl of two_channel is
       r := "0";
     end if;
     return r;
-  end function b2u;
+  end function vh_b2u;
   -- c ? a : b for equally wide a and b
-  function sel(c : unsigned; a : unsigned; b : unsigned) return unsigned is
+  function vh_sel(c : unsigned; a : unsigned; b : unsigned) return unsigned is
   begin
     if c(c'low) = '1' then
       return a;
     else
       return b;
     end if;
-  end function sel;
+  end function vh_sel;
   -- a one-bit condition
-  function is1(c : unsigned) return boolean is
+  function vh_is1(c : unsigned) return boolean is
   begin
     return c(c'low) = '1';
-  end function is1;
+  end function vh_is1;
   -- ---- outputs as internal signals (VHDL-93 cannot read an output port)
   signal dac_code_0_q : unsigned(15 downto 0);
   signal dac_code_1_q : unsigned(15 downto 0);
@@ -251,8 +251,8 @@ architecture rtl of two_channel is
   -- ---- sequencing
   signal step : unsigned(8 downto 0); -- step of the schedule, 0..=477
   -- ---- datapath registers (left-edge allocated)
-  signal dp_r0 : unsigned(30 downto 0); -- phi_decays, one_minus_phi1_diff, one_minus_phi1, f_lim0, fsat0, u0_sum, u0, u0_code, dac0_sum, dac0_pending
-  signal dp_r1 : unsigned(56 downto 0); -- phi2_above_alpha, phi2_decays, h_term0_prod, h_term0, f_lim1
+  signal dp_r0 : unsigned(30 downto 0); -- phi_decays, one_minus_phi1_diff, one_minus_phi1, f_lim0, f_lim0_neg, fsat0, u0_sum, u0, u0_code, dac0_sum, dac0_pending_upper, dac0_pending
+  signal dp_r1 : unsigned(56 downto 0); -- phi2_above_alpha, phi2_decays, h_term0_prod, h_term0, f_lim1_neg_diff
   signal dp_r2 : unsigned(70 downto 0); -- xhat4_new_sum4_0, xhat4_new
   signal dp_r3 : unsigned(72 downto 0); -- xhat5_new_sum4_0, xhat5_new
   signal dp_r4 : unsigned(71 downto 0); -- xhat6_new_sum4_0, xhat6_new
@@ -261,21 +261,23 @@ architecture rtl of two_channel is
   signal dp_r7 : unsigned(69 downto 0); -- xhat1_new_sum4_0, xhat1_new
   signal dp_r8 : unsigned(72 downto 0); -- xhat2_new_sum4_0, xhat2_new
   signal dp_r9 : unsigned(72 downto 0); -- xhat3_new_sum4_0, xhat3_new
-  signal dp_r10 : unsigned(61 downto 0); -- psi_xi0_sum2_0, psi_xi0, lx1_sum2_0, h_saturated1
-  signal dp_r11 : unsigned(58 downto 0); -- psi_xi2_sum2_0, psi_xi2, lx1, hsat1, f_lim0_prod, f_lim0_neg_diff, f_lim0_neg, f_saturated0
-  signal dp_r12 : unsigned(58 downto 0); -- psi_xi1_sum2_0, psi_xi1, phi_psi_xi0_prod, phi_psi_xi0, w0_diff, w0, h_term1_prod
+  signal dp_r10 : unsigned(61 downto 0); -- psi_xi0_sum2_0, psi_xi0, lx1_sum2_0, hsat1_above, hsat1_active
+  signal dp_r11 : unsigned(58 downto 0); -- psi_xi2_sum2_0, psi_xi2, lx1, hsat1_upper, phi_psi_xi0_prod, phi_psi_xi0, w0_diff, w0, h_term1_prod
+  signal dp_r12 : unsigned(58 downto 0); -- psi_xi1_sum2_0, psi_xi1, hsat1, f_lim0_prod, f_lim0_neg_diff, fsat0_upper, fsat1_above
   signal dp_r13 : unsigned(58 downto 0); -- psi_xi3_sum2_0, psi_xi3, phi_psi_xi2_prod, phi_psi_xi2, phi_psi_xi1_prod, w2
   signal dp_r14 : unsigned(54 downto 0); -- phi1_rho_prod, phi1_decayed, phi1_on, phi1_new
-  signal dp_r15 : unsigned(58 downto 0); -- lx0_sum2_0, lx0, hsat0, phi_psi_xi3_prod, phi_psi_xi3, w3_diff, w3
-  signal dp_r16 : unsigned(0 downto 0); -- h_saturated0
-  signal dp_r17 : unsigned(36 downto 0); -- w2_diff, phi_psi_xi1, w1_diff, w1, f_lim1_neg, fsat1, u1_sum, u1, u1_code, dac1_sum, dac1_pending
+  signal dp_r15 : unsigned(58 downto 0); -- lx0_sum2_0, lx0, hsat0_upper, hsat0, phi_psi_xi3_prod, phi_psi_xi3, w3_diff, w3
+  signal dp_r16 : unsigned(36 downto 0); -- hsat0_below, hsat1_below, w2_diff, phi_psi_xi1, w1_diff, w1, f_lim1_neg, fsat1, dac0_pending_below, u1_code, dac1_sum, dac1_pending_upper, dac1_pending
+  signal dp_r17 : unsigned(0 downto 0); -- hsat0_above, hsat0_active
   signal dp_r18 : unsigned(54 downto 0); -- phi2_rho_prod, phi2_decayed, phi2_on, phi2_new
-  signal dp_r19 : unsigned(52 downto 0); -- xw0_sum2_0, xw0, phi2_sq
-  signal dp_r20 : unsigned(50 downto 0); -- xw1_sum2_0, xw1, f_saturated1
-  signal dp_r21 : unsigned(53 downto 0); -- xw2_sum2_0, xw2
-  signal dp_r22 : unsigned(51 downto 0); -- xw3_sum2_0, xw3, h_term1, quad_sum2_0, quad, in_si_new
-  signal dp_r23 : unsigned(58 downto 0); -- fw0_sum2_0, fw0, f_lim1_prod, f_lim1_neg_diff
+  signal dp_r19 : unsigned(52 downto 0); -- xw0_sum2_0, xw0, u1_sum, dac1_pending_below, phi2_sq
+  signal dp_r20 : unsigned(50 downto 0); -- xw1_sum2_0, xw1, fsat1_upper, fsat1_active
+  signal dp_r21 : unsigned(53 downto 0); -- xw2_sum2_0, xw2, dac1_pending_above
+  signal dp_r22 : unsigned(51 downto 0); -- xw3_sum2_0, xw3, fsat1_below, h_term1, dac0_pending_above, u1, quad_sum2_0, quad, in_si_new
+  signal dp_r23 : unsigned(58 downto 0); -- fw0_sum2_0, fw0, fsat0_below
   signal dp_r24 : unsigned(59 downto 0); -- fw1_sum2_0, fw1, phi2_sq_prod
+  signal dp_r25 : unsigned(0 downto 0); -- fsat0_above, fsat0_active
+  signal dp_r26 : unsigned(54 downto 0); -- f_lim1_prod, f_lim1
   -- ---- shared multipliers
   signal mul0_a : unsigned(35 downto 0); -- multiplier 0 operand A, held while its pieces issue
   signal mul0_b : unsigned(29 downto 0); -- multiplier 0 operand B, held while its pieces issue
@@ -331,12 +333,14 @@ architecture rtl of two_channel is
   signal f_lim0_neg_shifted : unsigned(22 downto 0);
   signal fsat0_below : unsigned(0 downto 0);
   signal fsat0_above : unsigned(0 downto 0);
-  signal fsat0_clamped : unsigned(21 downto 0);
-  signal f_saturated0 : unsigned(0 downto 0);
+  signal fsat0_upper : unsigned(21 downto 0);
+  signal fsat0 : unsigned(21 downto 0);
+  signal fsat0_active : unsigned(0 downto 0);
   signal hsat0_below : unsigned(0 downto 0);
   signal hsat0_above : unsigned(0 downto 0);
-  signal hsat0_clamped : unsigned(26 downto 0);
-  signal h_saturated0 : unsigned(0 downto 0);
+  signal hsat0_upper : unsigned(26 downto 0);
+  signal hsat0 : unsigned(26 downto 0);
+  signal hsat0_active : unsigned(0 downto 0);
   signal h_term0_rounded : unsigned(57 downto 0);
   signal u0_sum : unsigned(22 downto 0);
   signal u0_shifted : unsigned(22 downto 0);
@@ -344,19 +348,22 @@ architecture rtl of two_channel is
   signal dac0_sum : unsigned(13 downto 0);
   signal dac0_pending_below : unsigned(0 downto 0);
   signal dac0_pending_above : unsigned(0 downto 0);
-  signal dac0_pending_clamped : unsigned(15 downto 0);
+  signal dac0_pending_upper : unsigned(15 downto 0);
+  signal dac0_pending : unsigned(15 downto 0);
   signal fw1_rounded : unsigned(60 downto 0);
   signal f_lim1_rounded : unsigned(55 downto 0);
   signal f_lim1_neg_diff : unsigned(22 downto 0);
   signal f_lim1_neg_shifted : unsigned(22 downto 0);
   signal fsat1_below : unsigned(0 downto 0);
   signal fsat1_above : unsigned(0 downto 0);
-  signal fsat1_clamped : unsigned(21 downto 0);
-  signal f_saturated1 : unsigned(0 downto 0);
+  signal fsat1_upper : unsigned(21 downto 0);
+  signal fsat1 : unsigned(21 downto 0);
+  signal fsat1_active : unsigned(0 downto 0);
   signal hsat1_below : unsigned(0 downto 0);
   signal hsat1_above : unsigned(0 downto 0);
-  signal hsat1_clamped : unsigned(27 downto 0);
-  signal h_saturated1 : unsigned(0 downto 0);
+  signal hsat1_upper : unsigned(27 downto 0);
+  signal hsat1 : unsigned(27 downto 0);
+  signal hsat1_active : unsigned(0 downto 0);
   signal h_term1_rounded : unsigned(58 downto 0);
   signal u1_sum : unsigned(22 downto 0);
   signal u1_shifted : unsigned(22 downto 0);
@@ -364,7 +371,8 @@ architecture rtl of two_channel is
   signal dac1_sum : unsigned(13 downto 0);
   signal dac1_pending_below : unsigned(0 downto 0);
   signal dac1_pending_above : unsigned(0 downto 0);
-  signal dac1_pending_clamped : unsigned(15 downto 0);
+  signal dac1_pending_upper : unsigned(15 downto 0);
+  signal dac1_pending : unsigned(15 downto 0);
   signal xw0_rounded : unsigned(53 downto 0);
   signal xw1_rounded : unsigned(51 downto 0);
   signal xw2_rounded : unsigned(54 downto 0);
@@ -410,17 +418,17 @@ begin
   -- phi_decays: and <+1,1> in step 0
   phi_decays <= (in_t0_reached and st_in_si);
   -- phi2_above_alpha: compare <+1,1> in step 0
-  phi2_above_alpha <= b2u(st_phi2 > unsigned'("00001100110011001100110011010"));
+  phi2_above_alpha <= vh_b2u(st_phi2 > unsigned'("00001100110011001100110011010"));
   -- phi2_decays: and <+1,1> in step 1
   phi2_decays <= (dp_r0(0 downto 0) and dp_r1(0 downto 0));
   -- phi1_on: select <+29,1> in step 362
-  phi1_on <= sel(dp_r0(0 downto 0), dp_r14(28 downto 0), st_phi1);
+  phi1_on <= vh_sel(dp_r0(0 downto 0), dp_r14(28 downto 0), st_phi1);
   -- phi2_on: select <+29,1> in step 410
-  phi2_on <= sel(dp_r1(0 downto 0), dp_r18(28 downto 0), st_phi2);
+  phi2_on <= vh_sel(dp_r1(0 downto 0), dp_r18(28 downto 0), st_phi2);
   -- phi1_new: select <+29,1> in step 363
-  phi1_new <= sel(in_enable, dp_r14(28 downto 0), unsigned'("10000000000000000000000000000"));
+  phi1_new <= vh_sel(in_enable, dp_r14(28 downto 0), unsigned'("10000000000000000000000000000"));
   -- phi2_new: select <+29,1> in step 411
-  phi2_new <= sel(in_enable, dp_r18(28 downto 0), unsigned'("10000000000000000000000000000"));
+  phi2_new <= vh_sel(in_enable, dp_r18(28 downto 0), unsigned'("10000000000000000000000000000"));
   -- lx0: narrow <+/-27,20> in step 377
   lx0_rounded <= ((dp_r15(58 downto 58) & dp_r15) + unsigned'("000000000000000000000000000000010000000000000000000000000000"));
   -- lx1: narrow <+/-28,21> in step 393
@@ -428,19 +436,19 @@ begin
   -- psi_xi0: narrow <+/-20,13> in step 309
   psi_xi0_rounded <= ((dp_r10(58 downto 58) & dp_r10(58 downto 0)) + unsigned'("000000000000000000000000010000000000000000000000000000000000"));
   -- phi_psi_xi0: narrow <+/-20,13> in step 397
-  phi_psi_xi0_rounded <= ((dp_r12(49 downto 49) & dp_r12(49 downto 0)) + unsigned'("000000000000000000000001000000000000000000000000000"));
+  phi_psi_xi0_rounded <= ((dp_r11(49 downto 49) & dp_r11(49 downto 0)) + unsigned'("000000000000000000000001000000000000000000000000000"));
   -- w0_diff: sub <+/-36,14> in step 398
-  w0_diff <= ((dp_r6(34 downto 34) & dp_r6(34 downto 0)) - (dp_r12(19 downto 19) & dp_r12(19 downto 0) & unsigned'("000000000000000")));
+  w0_diff <= ((dp_r6(34 downto 34) & dp_r6(34 downto 0)) - (dp_r11(19 downto 19) & dp_r11(19 downto 0) & unsigned'("000000000000000")));
   -- w0: narrow <+/-20,13> in step 399
-  w0_rounded <= ((dp_r12(35 downto 35) & dp_r12(35 downto 0)) + unsigned'("0000000000000000000000100000000000000"));
+  w0_rounded <= ((dp_r11(35 downto 35) & dp_r11(35 downto 0)) + unsigned'("0000000000000000000000100000000000000"));
   -- psi_xi1: narrow <+/-18,11> in step 341
   psi_xi1_rounded <= ((dp_r12(58 downto 58) & dp_r12) + unsigned'("000000000000000000000001000000000000000000000000000000000000"));
   -- phi_psi_xi1: narrow <+/-18,11> in step 403
   phi_psi_xi1_rounded <= ((dp_r13(47 downto 47) & dp_r13(47 downto 0)) + unsigned'("0000000000000000000001000000000000000000000000000"));
   -- w1_diff: sub <+/-34,12> in step 404
-  w1_diff <= ((dp_r7(32 downto 32) & dp_r7(32 downto 0)) - (dp_r17(17 downto 17) & dp_r17(17 downto 0) & unsigned'("000000000000000")));
+  w1_diff <= ((dp_r7(32 downto 32) & dp_r7(32 downto 0)) - (dp_r16(17 downto 17) & dp_r16(17 downto 0) & unsigned'("000000000000000")));
   -- w1: narrow <+/-18,11> in step 405
-  w1_rounded <= ((dp_r17(33 downto 33) & dp_r17(33 downto 0)) + unsigned'("00000000000000000000100000000000000"));
+  w1_rounded <= ((dp_r16(33 downto 33) & dp_r16(33 downto 0)) + unsigned'("00000000000000000000100000000000000"));
   -- psi_xi2: narrow <+/-20,13> in step 325
   psi_xi2_rounded <= ((dp_r11(58 downto 58) & dp_r11) + unsigned'("000000000000000000000000010000000000000000000000000000000000"));
   -- phi_psi_xi2: narrow <+/-20,13> in step 401
@@ -448,7 +456,7 @@ begin
   -- w2_diff: sub <+/-37,15> in step 402
   w2_diff <= ((dp_r8(35 downto 35) & dp_r8(35 downto 0)) - (unsigned'(1 downto 0 => dp_r13(19)) & dp_r13(19 downto 0) & unsigned'("000000000000000")));
   -- w2: narrow <+/-21,14> in step 403
-  w2_rounded <= ((dp_r17(36 downto 36) & dp_r17) + unsigned'("00000000000000000000000100000000000000"));
+  w2_rounded <= ((dp_r16(36 downto 36) & dp_r16) + unsigned'("00000000000000000000000100000000000000"));
   -- psi_xi3: narrow <+/-18,11> in step 357
   psi_xi3_rounded <= ((dp_r13(58 downto 58) & dp_r13) + unsigned'("000000000000000000000001000000000000000000000000000000000000"));
   -- phi_psi_xi3: narrow <+/-18,11> in step 405
@@ -464,71 +472,95 @@ begin
   -- fw0: narrow <+/-22,18> in step 448
   fw0_rounded <= ((dp_r23(58 downto 58) & dp_r23) + unsigned'("000000000000000000000000001000000000000000000000000000000000"));
   -- f_lim0: narrow <+/-22,18> in step 459
-  f_lim0_rounded <= ((dp_r11(54 downto 54) & dp_r11(54 downto 0)) + unsigned'("00000000000000000010000000000000000000000000000000000000"));
+  f_lim0_rounded <= ((dp_r12(54 downto 54) & dp_r12(54 downto 0)) + unsigned'("00000000000000000010000000000000000000000000000000000000"));
   -- f_lim0_neg_diff: sub <+/-23,19> in step 460
   f_lim0_neg_diff <= (unsigned'("00000000000000000000000") - (dp_r0(21 downto 21) & dp_r0(21 downto 0)));
   -- f_lim0_neg: narrow <+/-22,18> in step 461
-  f_lim0_neg_shifted <= dp_r11(22 downto 0);
-  -- fsat0: clamp <+/-22,18> in step 462
-  fsat0_below <= b2u(signed(dp_r23(21 downto 0)) < signed(dp_r11(21 downto 0)));
-  fsat0_above <= b2u(signed(dp_r23(21 downto 0)) > signed(dp_r0(21 downto 0)));
-  fsat0_clamped <= sel(fsat0_below, dp_r11(21 downto 0), sel(fsat0_above, dp_r0(21 downto 0), dp_r23(21 downto 0)));
-  -- f_saturated0: out_of_range <+1,1> in step 462
-  f_saturated0 <= (b2u(signed(dp_r23(21 downto 0)) < signed(dp_r11(21 downto 0))) or b2u(signed(dp_r23(21 downto 0)) > signed(dp_r0(21 downto 0))));
-  -- hsat0: clamp <+/-27,20> in step 378
-  hsat0_below <= b2u(signed(dp_r15(26 downto 0)) < signed(unsigned'("111111111101011100001010010")));
-  hsat0_above <= b2u(signed(dp_r15(26 downto 0)) > signed(unsigned'("000000000010100011110101110")));
-  hsat0_clamped <= sel(hsat0_below, unsigned'("111111111101011100001010010"), sel(hsat0_above, unsigned'("000000000010100011110101110"), dp_r15(26 downto 0)));
-  -- h_saturated0: out_of_range <+1,1> in step 378
-  h_saturated0 <= (b2u(signed(dp_r15(26 downto 0)) < signed(unsigned'("111111111101011100001010010"))) or b2u(signed(dp_r15(26 downto 0)) > signed(unsigned'("000000000010100011110101110"))));
+  f_lim0_neg_shifted <= dp_r12(22 downto 0);
+  -- fsat0_below: compare <+1,1> in step 462
+  fsat0_below <= vh_b2u(signed(dp_r23(21 downto 0)) < signed(dp_r0(21 downto 0)));
+  -- fsat0_above: compare <+1,1> in step 460
+  fsat0_above <= vh_b2u(signed(dp_r23(21 downto 0)) > signed(dp_r0(21 downto 0)));
+  -- fsat0_upper: select <+/-22,18> in step 461
+  fsat0_upper <= vh_sel(dp_r25, dp_r0(21 downto 0), dp_r23(21 downto 0));
+  -- fsat0: select <+/-22,18> in step 463
+  fsat0 <= vh_sel(dp_r23(0 downto 0), dp_r0(21 downto 0), dp_r12(21 downto 0));
+  -- fsat0_active: or <+1,1> in step 463
+  fsat0_active <= (dp_r23(0 downto 0) or dp_r25);
+  -- hsat0_below: compare <+1,1> in step 378
+  hsat0_below <= vh_b2u(signed(dp_r15(26 downto 0)) < signed(unsigned'("111111111101011100001010010")));
+  -- hsat0_above: compare <+1,1> in step 378
+  hsat0_above <= vh_b2u(signed(dp_r15(26 downto 0)) > signed(unsigned'("000000000010100011110101110")));
+  -- hsat0_upper: select <+/-27,20> in step 379
+  hsat0_upper <= vh_sel(dp_r17, unsigned'("000000000010100011110101110"), dp_r15(26 downto 0));
+  -- hsat0: select <+/-27,20> in step 380
+  hsat0 <= vh_sel(dp_r16(0 downto 0), unsigned'("111111111101011100001010010"), dp_r15(26 downto 0));
+  -- hsat0_active: or <+1,1> in step 379
+  hsat0_active <= (dp_r16(0 downto 0) or dp_r17);
   -- h_term0: narrow <+/-15,11> in step 413
   h_term0_rounded <= ((dp_r1(56 downto 56) & dp_r1) + unsigned'("0000000000000000000000000001000000000000000000000000000000"));
-  -- u0_sum: add <+/-23,19> in step 463
+  -- u0_sum: add <+/-23,19> in step 464
   u0_sum <= ((unsigned'(7 downto 0 => dp_r1(14)) & dp_r1(14 downto 0)) + (dp_r0(21 downto 21) & dp_r0(21 downto 0)));
-  -- u0: narrow <+/-16,12> in step 464
+  -- u0: narrow <+/-16,12> in step 465
   u0_shifted <= dp_r0(22 downto 0);
-  -- u0_code: narrow <+/-13,13> in step 465
+  -- u0_code: narrow <+/-13,13> in step 466
   u0_code_rounded <= ((dp_r0(15 downto 15) & dp_r0(15 downto 0)) + unsigned'("00000000000001000"));
-  -- dac0_sum: add <+/-14,14> in step 466
+  -- dac0_sum: add <+/-14,14> in step 467
   dac0_sum <= ((dp_r0(12 downto 12) & dp_r0(12 downto 0)) + unsigned'("00101000111101"));
-  -- dac0_pending: clamp <+/-16,16> in step 467
-  dac0_pending_below <= b2u(signed((unsigned'(1 downto 0 => dp_r0(13)) & dp_r0(13 downto 0))) < signed(unsigned'("1000000000000000")));
-  dac0_pending_above <= b2u(signed((unsigned'(1 downto 0 => dp_r0(13)) & dp_r0(13 downto 0))) > signed(unsigned'("0111111111111111")));
-  dac0_pending_clamped <= sel(dac0_pending_below, unsigned'("1000000000000000"), sel(dac0_pending_above, unsigned'("0111111111111111"), (unsigned'(1 downto 0 => dp_r0(13)) & dp_r0(13 downto 0))));
+  -- dac0_pending_below: compare <+1,1> in step 468
+  dac0_pending_below <= vh_b2u(signed((unsigned'(1 downto 0 => dp_r0(13)) & dp_r0(13 downto 0))) < signed(unsigned'("1000000000000000")));
+  -- dac0_pending_above: compare <+1,1> in step 468
+  dac0_pending_above <= vh_b2u(signed((unsigned'(1 downto 0 => dp_r0(13)) & dp_r0(13 downto 0))) > signed(unsigned'("0111111111111111")));
+  -- dac0_pending_upper: select <+/-16,16> in step 469
+  dac0_pending_upper <= vh_sel(dp_r22(0 downto 0), unsigned'("0111111111111111"), (unsigned'(1 downto 0 => dp_r0(13)) & dp_r0(13 downto 0)));
+  -- dac0_pending: select <+/-16,16> in step 470
+  dac0_pending <= vh_sel(dp_r16(0 downto 0), unsigned'("1000000000000000"), dp_r0(15 downto 0));
   -- fw1: narrow <+/-22,18> in step 455
   fw1_rounded <= ((dp_r24(59 downto 59) & dp_r24) + unsigned'("0000000000000000000000000001000000000000000000000000000000000"));
   -- f_lim1: narrow <+/-22,18> in step 463
-  f_lim1_rounded <= ((dp_r23(54 downto 54) & dp_r23(54 downto 0)) + unsigned'("00000000000000000010000000000000000000000000000000000000"));
+  f_lim1_rounded <= ((dp_r26(54 downto 54) & dp_r26) + unsigned'("00000000000000000010000000000000000000000000000000000000"));
   -- f_lim1_neg_diff: sub <+/-23,19> in step 464
-  f_lim1_neg_diff <= (unsigned'("00000000000000000000000") - (dp_r1(21 downto 21) & dp_r1(21 downto 0)));
+  f_lim1_neg_diff <= (unsigned'("00000000000000000000000") - (dp_r26(21 downto 21) & dp_r26(21 downto 0)));
   -- f_lim1_neg: narrow <+/-22,18> in step 465
-  f_lim1_neg_shifted <= dp_r23(22 downto 0);
-  -- fsat1: clamp <+/-22,18> in step 466
-  fsat1_below <= b2u(signed(dp_r24(21 downto 0)) < signed(dp_r17(21 downto 0)));
-  fsat1_above <= b2u(signed(dp_r24(21 downto 0)) > signed(dp_r1(21 downto 0)));
-  fsat1_clamped <= sel(fsat1_below, dp_r17(21 downto 0), sel(fsat1_above, dp_r1(21 downto 0), dp_r24(21 downto 0)));
-  -- f_saturated1: out_of_range <+1,1> in step 466
-  f_saturated1 <= (b2u(signed(dp_r24(21 downto 0)) < signed(dp_r17(21 downto 0))) or b2u(signed(dp_r24(21 downto 0)) > signed(dp_r1(21 downto 0))));
-  -- hsat1: clamp <+/-28,21> in step 394
-  hsat1_below <= b2u(signed(dp_r11(27 downto 0)) < signed(unsigned'("1111111111101011100001010010")));
-  hsat1_above <= b2u(signed(dp_r11(27 downto 0)) > signed(unsigned'("0000000000010100011110101110")));
-  hsat1_clamped <= sel(hsat1_below, unsigned'("1111111111101011100001010010"), sel(hsat1_above, unsigned'("0000000000010100011110101110"), dp_r11(27 downto 0)));
-  -- h_saturated1: out_of_range <+1,1> in step 394
-  h_saturated1 <= (b2u(signed(dp_r11(27 downto 0)) < signed(unsigned'("1111111111101011100001010010"))) or b2u(signed(dp_r11(27 downto 0)) > signed(unsigned'("0000000000010100011110101110"))));
+  f_lim1_neg_shifted <= dp_r1(22 downto 0);
+  -- fsat1_below: compare <+1,1> in step 466
+  fsat1_below <= vh_b2u(signed(dp_r24(21 downto 0)) < signed(dp_r16(21 downto 0)));
+  -- fsat1_above: compare <+1,1> in step 464
+  fsat1_above <= vh_b2u(signed(dp_r24(21 downto 0)) > signed(dp_r26(21 downto 0)));
+  -- fsat1_upper: select <+/-22,18> in step 465
+  fsat1_upper <= vh_sel(dp_r12(0 downto 0), dp_r26(21 downto 0), dp_r24(21 downto 0));
+  -- fsat1: select <+/-22,18> in step 467
+  fsat1 <= vh_sel(dp_r22(0 downto 0), dp_r16(21 downto 0), dp_r20(21 downto 0));
+  -- fsat1_active: or <+1,1> in step 467
+  fsat1_active <= (dp_r22(0 downto 0) or dp_r12(0 downto 0));
+  -- hsat1_below: compare <+1,1> in step 394
+  hsat1_below <= vh_b2u(signed(dp_r11(27 downto 0)) < signed(unsigned'("1111111111101011100001010010")));
+  -- hsat1_above: compare <+1,1> in step 394
+  hsat1_above <= vh_b2u(signed(dp_r11(27 downto 0)) > signed(unsigned'("0000000000010100011110101110")));
+  -- hsat1_upper: select <+/-28,21> in step 395
+  hsat1_upper <= vh_sel(dp_r10(0 downto 0), unsigned'("0000000000010100011110101110"), dp_r11(27 downto 0));
+  -- hsat1: select <+/-28,21> in step 396
+  hsat1 <= vh_sel(dp_r16(0 downto 0), unsigned'("1111111111101011100001010010"), dp_r11(27 downto 0));
+  -- hsat1_active: or <+1,1> in step 395
+  hsat1_active <= (dp_r16(0 downto 0) or dp_r10(0 downto 0));
   -- h_term1: narrow <+/-15,11> in step 467
-  h_term1_rounded <= ((dp_r12(57 downto 57) & dp_r12(57 downto 0)) + unsigned'("00000000000000000000000000001000000000000000000000000000000"));
+  h_term1_rounded <= ((dp_r11(57 downto 57) & dp_r11(57 downto 0)) + unsigned'("00000000000000000000000000001000000000000000000000000000000"));
   -- u1_sum: add <+/-23,19> in step 468
-  u1_sum <= ((unsigned'(7 downto 0 => dp_r22(14)) & dp_r22(14 downto 0)) + (dp_r17(21 downto 21) & dp_r17(21 downto 0)));
+  u1_sum <= ((unsigned'(7 downto 0 => dp_r22(14)) & dp_r22(14 downto 0)) + (dp_r16(21 downto 21) & dp_r16(21 downto 0)));
   -- u1: narrow <+/-16,12> in step 469
-  u1_shifted <= dp_r17(22 downto 0);
+  u1_shifted <= dp_r19(22 downto 0);
   -- u1_code: narrow <+/-13,13> in step 470
-  u1_code_rounded <= ((dp_r17(15 downto 15) & dp_r17(15 downto 0)) + unsigned'("00000000000001000"));
+  u1_code_rounded <= ((dp_r22(15 downto 15) & dp_r22(15 downto 0)) + unsigned'("00000000000001000"));
   -- dac1_sum: add <+/-14,14> in step 471
-  dac1_sum <= ((dp_r17(12 downto 12) & dp_r17(12 downto 0)) + unsigned'("00101000111101"));
-  -- dac1_pending: clamp <+/-16,16> in step 472
-  dac1_pending_below <= b2u(signed((unsigned'(1 downto 0 => dp_r17(13)) & dp_r17(13 downto 0))) < signed(unsigned'("1000000000000000")));
-  dac1_pending_above <= b2u(signed((unsigned'(1 downto 0 => dp_r17(13)) & dp_r17(13 downto 0))) > signed(unsigned'("0111111111111111")));
-  dac1_pending_clamped <= sel(dac1_pending_below, unsigned'("1000000000000000"), sel(dac1_pending_above, unsigned'("0111111111111111"), (unsigned'(1 downto 0 => dp_r17(13)) & dp_r17(13 downto 0))));
+  dac1_sum <= ((dp_r16(12 downto 12) & dp_r16(12 downto 0)) + unsigned'("00101000111101"));
+  -- dac1_pending_below: compare <+1,1> in step 472
+  dac1_pending_below <= vh_b2u(signed((unsigned'(1 downto 0 => dp_r16(13)) & dp_r16(13 downto 0))) < signed(unsigned'("1000000000000000")));
+  -- dac1_pending_above: compare <+1,1> in step 472
+  dac1_pending_above <= vh_b2u(signed((unsigned'(1 downto 0 => dp_r16(13)) & dp_r16(13 downto 0))) > signed(unsigned'("0111111111111111")));
+  -- dac1_pending_upper: select <+/-16,16> in step 473
+  dac1_pending_upper <= vh_sel(dp_r21(0 downto 0), unsigned'("0111111111111111"), (unsigned'(1 downto 0 => dp_r16(13)) & dp_r16(13 downto 0)));
+  -- dac1_pending: select <+/-16,16> in step 474
+  dac1_pending <= vh_sel(dp_r19(0 downto 0), unsigned'("1000000000000000"), dp_r16(15 downto 0));
   -- xw0: narrow <+/-11,4> in step 420
   xw0_rounded <= ((dp_r19(52 downto 52) & dp_r19) + unsigned'("000000000000000100000000000000000000000000000000000000"));
   -- xw1: narrow <+/-10,3> in step 427
@@ -542,13 +574,13 @@ begin
   -- phi2_sq: narrow <+/-45,17> in step 475
   phi2_sq_rounded <= ((dp_r24(59 downto 59) & dp_r24) + unsigned'("0000000000000000000000000000000001000000000000000000000000000"));
   -- in_si_new: compare <+1,1> in step 476
-  in_si_new <= b2u(signed(dp_r22(44 downto 0)) <= signed(dp_r19(44 downto 0)));
+  in_si_new <= vh_b2u(signed(dp_r22(44 downto 0)) <= signed(dp_r19(44 downto 0)));
 
   -- ---- multiplier 0: 36 x 30 bit signed in pieces of 25 x 18 (one DSP slice), 159 product(s)
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 0 => -- xhat4_new_sum4_0
             mul0_a <= (st_xhat0(34 downto 34) & st_xhat0);
@@ -933,10 +965,10 @@ begin
             mul0_b <= (unsigned'(2 downto 0 => dp_r15(26)) & dp_r15(26 downto 0));
           when 408 => -- xw0_sum2_0
             mul0_a <= unsigned'("000000000000100011111000111101111111");
-            mul0_b <= (unsigned'(9 downto 0 => dp_r12(19)) & dp_r12(19 downto 0));
+            mul0_b <= (unsigned'(9 downto 0 => dp_r11(19)) & dp_r11(19 downto 0));
           when 410 => -- xw0_sum2_0
             mul0_a <= unsigned'("000000000000101011100010001000000000");
-            mul0_b <= (unsigned'(11 downto 0 => dp_r17(17)) & dp_r17(17 downto 0));
+            mul0_b <= (unsigned'(11 downto 0 => dp_r16(17)) & dp_r16(17 downto 0));
           when 411 => -- xw0_sum2_0
             mul0_a <= unsigned'("000000000000100000111000110001001001");
             mul0_b <= (unsigned'(8 downto 0 => dp_r13(20)) & dp_r13(20 downto 0));
@@ -945,10 +977,10 @@ begin
             mul0_b <= (unsigned'(10 downto 0 => dp_r15(18)) & dp_r15(18 downto 0));
           when 415 => -- xw1_sum2_0
             mul0_a <= unsigned'("000000000000101011100010001000000000");
-            mul0_b <= (unsigned'(9 downto 0 => dp_r12(19)) & dp_r12(19 downto 0));
+            mul0_b <= (unsigned'(9 downto 0 => dp_r11(19)) & dp_r11(19 downto 0));
           when 417 => -- xw1_sum2_0
             mul0_a <= unsigned'("000000000000111000111110100110101001");
-            mul0_b <= (unsigned'(11 downto 0 => dp_r17(17)) & dp_r17(17 downto 0));
+            mul0_b <= (unsigned'(11 downto 0 => dp_r16(17)) & dp_r16(17 downto 0));
           when 418 => -- xw1_sum2_0
             mul0_a <= unsigned'("000000000000100101100001000100111100");
             mul0_b <= (unsigned'(8 downto 0 => dp_r13(20)) & dp_r13(20 downto 0));
@@ -957,10 +989,10 @@ begin
             mul0_b <= (unsigned'(10 downto 0 => dp_r15(18)) & dp_r15(18 downto 0));
           when 422 => -- xw2_sum2_0
             mul0_a <= unsigned'("000000000000100000111000110001001001");
-            mul0_b <= (unsigned'(9 downto 0 => dp_r12(19)) & dp_r12(19 downto 0));
+            mul0_b <= (unsigned'(9 downto 0 => dp_r11(19)) & dp_r11(19 downto 0));
           when 424 => -- xw2_sum2_0
             mul0_a <= unsigned'("000000000000100101100001000100111100");
-            mul0_b <= (unsigned'(11 downto 0 => dp_r17(17)) & dp_r17(17 downto 0));
+            mul0_b <= (unsigned'(11 downto 0 => dp_r16(17)) & dp_r16(17 downto 0));
           when 425 => -- xw2_sum2_0
             mul0_a <= unsigned'("000000000000100011111000111101111111");
             mul0_b <= (unsigned'(8 downto 0 => dp_r13(20)) & dp_r13(20 downto 0));
@@ -969,10 +1001,10 @@ begin
             mul0_b <= (unsigned'(10 downto 0 => dp_r15(18)) & dp_r15(18 downto 0));
           when 429 => -- xw3_sum2_0
             mul0_a <= unsigned'("000000000000100101100001000100111100");
-            mul0_b <= (unsigned'(9 downto 0 => dp_r12(19)) & dp_r12(19 downto 0));
+            mul0_b <= (unsigned'(9 downto 0 => dp_r11(19)) & dp_r11(19 downto 0));
           when 431 => -- xw3_sum2_0
             mul0_a <= unsigned'("000000000000111010111010011011011100");
-            mul0_b <= (unsigned'(11 downto 0 => dp_r17(17)) & dp_r17(17 downto 0));
+            mul0_b <= (unsigned'(11 downto 0 => dp_r16(17)) & dp_r16(17 downto 0));
           when 432 => -- xw3_sum2_0
             mul0_a <= unsigned'("000000000000101011100010001000000000");
             mul0_b <= (unsigned'(8 downto 0 => dp_r13(20)) & dp_r13(20 downto 0));
@@ -981,10 +1013,10 @@ begin
             mul0_b <= (unsigned'(10 downto 0 => dp_r15(18)) & dp_r15(18 downto 0));
           when 436 => -- fw0_sum2_0
             mul0_a <= unsigned'("111111111111011001000110010110101111");
-            mul0_b <= (unsigned'(9 downto 0 => dp_r12(19)) & dp_r12(19 downto 0));
+            mul0_b <= (unsigned'(9 downto 0 => dp_r11(19)) & dp_r11(19 downto 0));
           when 438 => -- fw0_sum2_0
             mul0_a <= unsigned'("000000000000100010001100100010010110");
-            mul0_b <= (unsigned'(11 downto 0 => dp_r17(17)) & dp_r17(17 downto 0));
+            mul0_b <= (unsigned'(11 downto 0 => dp_r16(17)) & dp_r16(17 downto 0));
           when 439 => -- fw0_sum2_0
             mul0_a <= unsigned'("111111111111011010101000010000001000");
             mul0_b <= (unsigned'(8 downto 0 => dp_r13(20)) & dp_r13(20 downto 0));
@@ -993,10 +1025,10 @@ begin
             mul0_b <= (unsigned'(10 downto 0 => dp_r15(18)) & dp_r15(18 downto 0));
           when 443 => -- fw1_sum2_0
             mul0_a <= unsigned'("111111111111011010101000010000001000");
-            mul0_b <= (unsigned'(9 downto 0 => dp_r12(19)) & dp_r12(19 downto 0));
+            mul0_b <= (unsigned'(9 downto 0 => dp_r11(19)) & dp_r11(19 downto 0));
           when 445 => -- fw1_sum2_0
             mul0_a <= unsigned'("111111111111011011101111011011010010");
-            mul0_b <= (unsigned'(11 downto 0 => dp_r17(17)) & dp_r17(17 downto 0));
+            mul0_b <= (unsigned'(11 downto 0 => dp_r16(17)) & dp_r16(17 downto 0));
           when 446 => -- fw1_sum2_0
             mul0_a <= unsigned'("111111111111011001000110010110101111");
             mul0_b <= (unsigned'(8 downto 0 => dp_r13(20)) & dp_r13(20 downto 0));
@@ -1011,12 +1043,12 @@ begin
             mul0_b <= unsigned'("000000101000111101011100001010");
           when 458 => -- h_term1_prod
             mul0_a <= (unsigned'(6 downto 0 => '0') & dp_r0(28 downto 0));
-            mul0_b <= (unsigned'(1 downto 0 => dp_r11(27)) & dp_r11(27 downto 0));
+            mul0_b <= (unsigned'(1 downto 0 => dp_r12(27)) & dp_r12(27 downto 0));
           when 462 => -- quad_sum2_0
-            mul0_a <= (unsigned'(15 downto 0 => dp_r12(19)) & dp_r12(19 downto 0));
+            mul0_a <= (unsigned'(15 downto 0 => dp_r11(19)) & dp_r11(19 downto 0));
             mul0_b <= (unsigned'(18 downto 0 => dp_r19(10)) & dp_r19(10 downto 0));
           when 463 => -- quad_sum2_0
-            mul0_a <= (unsigned'(17 downto 0 => dp_r17(17)) & dp_r17(17 downto 0));
+            mul0_a <= (unsigned'(17 downto 0 => dp_r16(17)) & dp_r16(17 downto 0));
             mul0_b <= (unsigned'(19 downto 0 => dp_r20(9)) & dp_r20(9 downto 0));
           when 464 => -- quad_sum2_0
             mul0_a <= (unsigned'(14 downto 0 => dp_r13(20)) & dp_r13(20 downto 0));
@@ -1036,7 +1068,7 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 1 => -- xhat4_new_sum4_0 piece 0
             mul0_pa <= (unsigned'("0") & mul0_a(23 downto 0));
@@ -2457,7 +2489,7 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 2 => -- xhat4_new_sum4_0 piece 0 << 7
             mul0_sel <= unsigned'("000111");
@@ -3878,21 +3910,21 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1(u1(ce)) then
+      if vh_is1(vh_u1(ce)) then
         mul0_stage1 <= unsigned(signed(mul0_pa) * signed(mul0_pb));
-        mul0_aligned <= sel(b2u(mul0_sel = unsigned'("000000")), (unsigned'(30 downto 0 => mul0_stage1(42)) & mul0_stage1), sel(b2u(mul0_sel = unsigned'("000001")), ((unsigned'(29 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0")), sel(b2u(mul0_sel = unsigned'("000010")), ((unsigned'(28 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("00")), sel(b2u(mul0_sel = unsigned'("000011")), ((unsigned'(27 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("000")), sel(b2u(mul0_sel = unsigned'("000100")), ((unsigned'(26 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0000")), sel(b2u(mul0_sel = unsigned'("000101")), ((unsigned'(25 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("00000")), sel(b2u(mul0_sel = unsigned'("000110")), ((unsigned'(24 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("000000")), sel(b2u(mul0_sel = unsigned'("000111")), ((unsigned'(23 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0000000")), sel(b2u(mul0_sel = unsigned'("001000")), ((unsigned'(22 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("00000000")), sel(b2u(mul0_sel = unsigned'("001001")), ((unsigned'(21 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("000000000")), sel(b2u(mul0_sel = unsigned'("001010")), ((unsigned'(20 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0000000000")), sel(b2u(mul0_sel = unsigned'("001011")), ((unsigned'(19 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("00000000000")), sel(b2u(mul0_sel = unsigned'("001100")), ((unsigned'(18 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("000000000000")), sel(b2u(mul0_sel = unsigned'("001101")), ((unsigned'(17 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0000000000000")), sel(b2u(mul0_sel = unsigned'("001110")), ((unsigned'(16 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("00000000000000")), sel(b2u(mul0_sel = unsigned'("001111")), ((unsigned'(15 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("000000000000000")), sel(b2u(mul0_sel = unsigned'("010000")), ((unsigned'(14 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0000000000000000")), sel(b2u(mul0_sel = unsigned'("010001")), ((unsigned'(13 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("00000000000000000")), sel(b2u(mul0_sel = unsigned'("010010")), ((unsigned'(12 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("000000000000000000")), sel(b2u(mul0_sel = unsigned'("010011")), ((unsigned'(11 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0000000000000000000")), sel(b2u(mul0_sel = unsigned'("010100")), ((unsigned'(10 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("00000000000000000000")), sel(b2u(mul0_sel = unsigned'("010101")), ((unsigned'(9 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("000000000000000000000")), sel(b2u(mul0_sel = unsigned'("010110")), ((unsigned'(8 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0000000000000000000000")), sel(b2u(mul0_sel = unsigned'("010111")), ((unsigned'(7 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("00000000000000000000000")), sel(b2u(mul0_sel = unsigned'("011000")), ((unsigned'(6 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("000000000000000000000000")), sel(b2u(mul0_sel = unsigned'("011001")), ((unsigned'(5 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0000000000000000000000000")), sel(b2u(mul0_sel = unsigned'("011010")), ((unsigned'(4 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("00000000000000000000000000")), sel(b2u(mul0_sel = unsigned'("011011")), ((unsigned'(3 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("000000000000000000000000000")), sel(b2u(mul0_sel = unsigned'("011100")), ((unsigned'(2 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0000000000000000000000000000")), sel(b2u(mul0_sel = unsigned'("011101")), ((unsigned'(1 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("00000000000000000000000000000")), sel(b2u(mul0_sel = unsigned'("011110")), ((mul0_stage1(42 downto 42) & mul0_stage1) & unsigned'("000000000000000000000000000000")), sel(b2u(mul0_sel = unsigned'("011111")), (mul0_stage1 & unsigned'("0000000000000000000000000000000")), sel(b2u(mul0_sel = unsigned'("100000")), (mul0_stage1(41 downto 0) & unsigned'("00000000000000000000000000000000")), sel(b2u(mul0_sel = unsigned'("100001")), (mul0_stage1(40 downto 0) & unsigned'("000000000000000000000000000000000")), sel(b2u(mul0_sel = unsigned'("100010")), (mul0_stage1(39 downto 0) & unsigned'("0000000000000000000000000000000000")), sel(b2u(mul0_sel = unsigned'("100011")), (mul0_stage1(38 downto 0) & unsigned'("00000000000000000000000000000000000")), sel(b2u(mul0_sel = unsigned'("100100")), (mul0_stage1(32 downto 0) & unsigned'("00000000000000000000000000000000000000000")), sel(b2u(mul0_sel = unsigned'("100101")), (mul0_stage1(31 downto 0) & unsigned'("000000000000000000000000000000000000000000")), sel(b2u(mul0_sel = unsigned'("100110")), (mul0_stage1(30 downto 0) & unsigned'("0000000000000000000000000000000000000000000")), sel(b2u(mul0_sel = unsigned'("100111")), (mul0_stage1(29 downto 0) & unsigned'("00000000000000000000000000000000000000000000")), sel(b2u(mul0_sel = unsigned'("101000")), (mul0_stage1(28 downto 0) & unsigned'("000000000000000000000000000000000000000000000")), sel(b2u(mul0_sel = unsigned'("101001")), (mul0_stage1(27 downto 0) & unsigned'("0000000000000000000000000000000000000000000000")), sel(b2u(mul0_sel = unsigned'("101010")), (mul0_stage1(26 downto 0) & unsigned'("00000000000000000000000000000000000000000000000")), sel(b2u(mul0_sel = unsigned'("101011")), (mul0_stage1(25 downto 0) & unsigned'("000000000000000000000000000000000000000000000000")), sel(b2u(mul0_sel = unsigned'("101100")), (mul0_stage1(24 downto 0) & unsigned'("0000000000000000000000000000000000000000000000000")), sel(b2u(mul0_sel = unsigned'("101101")), (mul0_stage1(23 downto 0) & unsigned'("00000000000000000000000000000000000000000000000000")), sel(b2u(mul0_sel = unsigned'("101110")), (mul0_stage1(22 downto 0) & unsigned'("000000000000000000000000000000000000000000000000000")), (mul0_stage1(21 downto 0) & unsigned'("0000000000000000000000000000000000000000000000000000")))))))))))))))))))))))))))))))))))))))))))))))));
+        mul0_aligned <= vh_sel(vh_b2u(mul0_sel = unsigned'("000000")), (unsigned'(30 downto 0 => mul0_stage1(42)) & mul0_stage1), vh_sel(vh_b2u(mul0_sel = unsigned'("000001")), ((unsigned'(29 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0")), vh_sel(vh_b2u(mul0_sel = unsigned'("000010")), ((unsigned'(28 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("00")), vh_sel(vh_b2u(mul0_sel = unsigned'("000011")), ((unsigned'(27 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("000")), vh_sel(vh_b2u(mul0_sel = unsigned'("000100")), ((unsigned'(26 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0000")), vh_sel(vh_b2u(mul0_sel = unsigned'("000101")), ((unsigned'(25 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("00000")), vh_sel(vh_b2u(mul0_sel = unsigned'("000110")), ((unsigned'(24 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("000111")), ((unsigned'(23 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("001000")), ((unsigned'(22 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("00000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("001001")), ((unsigned'(21 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("001010")), ((unsigned'(20 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("001011")), ((unsigned'(19 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("00000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("001100")), ((unsigned'(18 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("001101")), ((unsigned'(17 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("001110")), ((unsigned'(16 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("00000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("001111")), ((unsigned'(15 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("010000")), ((unsigned'(14 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("010001")), ((unsigned'(13 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("00000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("010010")), ((unsigned'(12 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("010011")), ((unsigned'(11 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("010100")), ((unsigned'(10 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("00000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("010101")), ((unsigned'(9 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("010110")), ((unsigned'(8 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("010111")), ((unsigned'(7 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("00000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("011000")), ((unsigned'(6 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("000000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("011001")), ((unsigned'(5 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0000000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("011010")), ((unsigned'(4 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("00000000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("011011")), ((unsigned'(3 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("000000000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("011100")), ((unsigned'(2 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0000000000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("011101")), ((unsigned'(1 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("00000000000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("011110")), ((mul0_stage1(42 downto 42) & mul0_stage1) & unsigned'("000000000000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("011111")), (mul0_stage1 & unsigned'("0000000000000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("100000")), (mul0_stage1(41 downto 0) & unsigned'("00000000000000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("100001")), (mul0_stage1(40 downto 0) & unsigned'("000000000000000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("100010")), (mul0_stage1(39 downto 0) & unsigned'("0000000000000000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("100011")), (mul0_stage1(38 downto 0) & unsigned'("00000000000000000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("100100")), (mul0_stage1(32 downto 0) & unsigned'("00000000000000000000000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("100101")), (mul0_stage1(31 downto 0) & unsigned'("000000000000000000000000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("100110")), (mul0_stage1(30 downto 0) & unsigned'("0000000000000000000000000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("100111")), (mul0_stage1(29 downto 0) & unsigned'("00000000000000000000000000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("101000")), (mul0_stage1(28 downto 0) & unsigned'("000000000000000000000000000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("101001")), (mul0_stage1(27 downto 0) & unsigned'("0000000000000000000000000000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("101010")), (mul0_stage1(26 downto 0) & unsigned'("00000000000000000000000000000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("101011")), (mul0_stage1(25 downto 0) & unsigned'("000000000000000000000000000000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("101100")), (mul0_stage1(24 downto 0) & unsigned'("0000000000000000000000000000000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("101101")), (mul0_stage1(23 downto 0) & unsigned'("00000000000000000000000000000000000000000000000000")), vh_sel(vh_b2u(mul0_sel = unsigned'("101110")), (mul0_stage1(22 downto 0) & unsigned'("000000000000000000000000000000000000000000000000000")), (mul0_stage1(21 downto 0) & unsigned'("0000000000000000000000000000000000000000000000000000")))))))))))))))))))))))))))))))))))))))))))))))));
         mul0_first2 <= mul0_first;
         mul0_acc <= mul0_acc_next;
       end if;
     end if;
   end process;
-  mul0_acc_next <= (sel(mul0_first2, unsigned'("00000000000000000000000000000000000000000000000000000000000000000000000000"), mul0_acc) + mul0_aligned);
+  mul0_acc_next <= (vh_sel(mul0_first2, unsigned'("00000000000000000000000000000000000000000000000000000000000000000000000000"), mul0_acc) + mul0_aligned);
 
   -- ---- datapath registers: each value is written once, in the step before it is ready
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 0 => -- phi_decays
             dp_r0(0 downto 0) <= phi_decays;
@@ -3902,18 +3934,22 @@ begin
             dp_r0(28 downto 0) <= one_minus_phi1_shifted(28 downto 0);
           when 459 => -- f_lim0
             dp_r0(21 downto 0) <= (unsigned'(3 downto 0 => f_lim0_rounded(55)) & f_lim0_rounded(55 downto 38));
-          when 462 => -- fsat0
-            dp_r0(21 downto 0) <= fsat0_clamped;
-          when 463 => -- u0_sum
+          when 461 => -- f_lim0_neg
+            dp_r0(21 downto 0) <= f_lim0_neg_shifted(21 downto 0);
+          when 463 => -- fsat0
+            dp_r0(21 downto 0) <= fsat0;
+          when 464 => -- u0_sum
             dp_r0(22 downto 0) <= u0_sum;
-          when 464 => -- u0
+          when 465 => -- u0
             dp_r0(15 downto 0) <= u0_shifted(15 downto 0);
-          when 465 => -- u0_code
+          when 466 => -- u0_code
             dp_r0(12 downto 0) <= u0_code_rounded(16 downto 4);
-          when 466 => -- dac0_sum
+          when 467 => -- dac0_sum
             dp_r0(13 downto 0) <= dac0_sum;
-          when 467 => -- dac0_pending
-            dp_r0(15 downto 0) <= dac0_pending_clamped;
+          when 469 => -- dac0_pending_upper
+            dp_r0(15 downto 0) <= dac0_pending_upper;
+          when 470 => -- dac0_pending
+            dp_r0(15 downto 0) <= dac0_pending;
           when others =>
             null;
         end case;
@@ -3923,7 +3959,7 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 0 => -- phi2_above_alpha
             dp_r1(0 downto 0) <= phi2_above_alpha;
@@ -3933,8 +3969,8 @@ begin
             dp_r1 <= mul0_acc(56 downto 0);
           when 413 => -- h_term0
             dp_r1(14 downto 0) <= h_term0_rounded(45 downto 31);
-          when 463 => -- f_lim1
-            dp_r1(21 downto 0) <= (unsigned'(3 downto 0 => f_lim1_rounded(55)) & f_lim1_rounded(55 downto 38));
+          when 464 => -- f_lim1_neg_diff
+            dp_r1(22 downto 0) <= f_lim1_neg_diff;
           when others =>
             null;
         end case;
@@ -3944,7 +3980,7 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 40 => -- xhat4_new_sum4_0
             dp_r2 <= mul0_acc(70 downto 0);
@@ -3959,7 +3995,7 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 76 => -- xhat5_new_sum4_0
             dp_r3 <= mul0_acc(72 downto 0);
@@ -3974,7 +4010,7 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 112 => -- xhat6_new_sum4_0
             dp_r4 <= mul0_acc(71 downto 0);
@@ -3989,7 +4025,7 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 148 => -- xhat7_new_sum4_0
             dp_r5 <= mul0_acc;
@@ -4004,7 +4040,7 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 184 => -- xhat0_new_sum4_0
             dp_r6 <= mul0_acc(68 downto 0);
@@ -4019,7 +4055,7 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 220 => -- xhat1_new_sum4_0
             dp_r7 <= mul0_acc(69 downto 0);
@@ -4034,7 +4070,7 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 256 => -- xhat2_new_sum4_0
             dp_r8 <= mul0_acc(72 downto 0);
@@ -4049,7 +4085,7 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 292 => -- xhat3_new_sum4_0
             dp_r9 <= mul0_acc(72 downto 0);
@@ -4064,7 +4100,7 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 308 => -- psi_xi0_sum2_0
             dp_r10(58 downto 0) <= mul0_acc(58 downto 0);
@@ -4072,8 +4108,10 @@ begin
             dp_r10(19 downto 0) <= psi_xi0_rounded(54 downto 35);
           when 392 => -- lx1_sum2_0
             dp_r10 <= mul0_acc(61 downto 0);
-          when 394 => -- h_saturated1
-            dp_r10(0 downto 0) <= h_saturated1;
+          when 394 => -- hsat1_above
+            dp_r10(0 downto 0) <= hsat1_above;
+          when 395 => -- hsat1_active
+            dp_r10(0 downto 0) <= hsat1_active;
           when others =>
             null;
         end case;
@@ -4083,7 +4121,7 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 324 => -- psi_xi2_sum2_0
             dp_r11 <= mul0_acc(58 downto 0);
@@ -4091,16 +4129,18 @@ begin
             dp_r11(19 downto 0) <= psi_xi2_rounded(54 downto 35);
           when 393 => -- lx1
             dp_r11(27 downto 0) <= lx1_rounded(57 downto 30);
-          when 394 => -- hsat1
-            dp_r11(27 downto 0) <= hsat1_clamped;
-          when 458 => -- f_lim0_prod
-            dp_r11(54 downto 0) <= mul0_acc(54 downto 0);
-          when 460 => -- f_lim0_neg_diff
-            dp_r11(22 downto 0) <= f_lim0_neg_diff;
-          when 461 => -- f_lim0_neg
-            dp_r11(21 downto 0) <= f_lim0_neg_shifted(21 downto 0);
-          when 462 => -- f_saturated0
-            dp_r11(0 downto 0) <= f_saturated0;
+          when 395 => -- hsat1_upper
+            dp_r11(27 downto 0) <= hsat1_upper;
+          when 396 => -- phi_psi_xi0_prod
+            dp_r11(49 downto 0) <= mul0_acc(49 downto 0);
+          when 397 => -- phi_psi_xi0
+            dp_r11(19 downto 0) <= phi_psi_xi0_rounded(47 downto 28);
+          when 398 => -- w0_diff
+            dp_r11(35 downto 0) <= w0_diff;
+          when 399 => -- w0
+            dp_r11(19 downto 0) <= w0_rounded(34 downto 15);
+          when 466 => -- h_term1_prod
+            dp_r11(57 downto 0) <= mul0_acc(57 downto 0);
           when others =>
             null;
         end case;
@@ -4110,22 +4150,22 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 340 => -- psi_xi1_sum2_0
             dp_r12 <= mul0_acc(58 downto 0);
           when 341 => -- psi_xi1
             dp_r12(17 downto 0) <= psi_xi1_rounded(54 downto 37);
-          when 396 => -- phi_psi_xi0_prod
-            dp_r12(49 downto 0) <= mul0_acc(49 downto 0);
-          when 397 => -- phi_psi_xi0
-            dp_r12(19 downto 0) <= phi_psi_xi0_rounded(47 downto 28);
-          when 398 => -- w0_diff
-            dp_r12(35 downto 0) <= w0_diff;
-          when 399 => -- w0
-            dp_r12(19 downto 0) <= w0_rounded(34 downto 15);
-          when 466 => -- h_term1_prod
-            dp_r12(57 downto 0) <= mul0_acc(57 downto 0);
+          when 396 => -- hsat1
+            dp_r12(27 downto 0) <= hsat1;
+          when 458 => -- f_lim0_prod
+            dp_r12(54 downto 0) <= mul0_acc(54 downto 0);
+          when 460 => -- f_lim0_neg_diff
+            dp_r12(22 downto 0) <= f_lim0_neg_diff;
+          when 461 => -- fsat0_upper
+            dp_r12(21 downto 0) <= fsat0_upper;
+          when 464 => -- fsat1_above
+            dp_r12(0 downto 0) <= fsat1_above;
           when others =>
             null;
         end case;
@@ -4135,7 +4175,7 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 356 => -- psi_xi3_sum2_0
             dp_r13 <= mul0_acc(58 downto 0);
@@ -4158,7 +4198,7 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 360 => -- phi1_rho_prod
             dp_r14 <= mul0_acc(54 downto 0);
@@ -4177,14 +4217,16 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 376 => -- lx0_sum2_0
             dp_r15 <= mul0_acc(58 downto 0);
           when 377 => -- lx0
             dp_r15(26 downto 0) <= lx0_rounded(55 downto 29);
-          when 378 => -- hsat0
-            dp_r15(26 downto 0) <= hsat0_clamped;
+          when 379 => -- hsat0_upper
+            dp_r15(26 downto 0) <= hsat0_upper;
+          when 380 => -- hsat0
+            dp_r15(26 downto 0) <= hsat0;
           when 404 => -- phi_psi_xi3_prod
             dp_r15(47 downto 0) <= mul0_acc(47 downto 0);
           when 405 => -- phi_psi_xi3
@@ -4202,43 +4244,34 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
-          when 378 => -- h_saturated0
-            dp_r16 <= h_saturated0;
-          when others =>
-            null;
-        end case;
-      end if;
-    end if;
-  end process;
-  process (clk)
-  begin
-    if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
-        case to_integer(step) is
+          when 378 => -- hsat0_below
+            dp_r16(0 downto 0) <= hsat0_below;
+          when 394 => -- hsat1_below
+            dp_r16(0 downto 0) <= hsat1_below;
           when 402 => -- w2_diff
-            dp_r17 <= w2_diff;
+            dp_r16 <= w2_diff;
           when 403 => -- phi_psi_xi1
-            dp_r17(17 downto 0) <= phi_psi_xi1_rounded(45 downto 28);
+            dp_r16(17 downto 0) <= phi_psi_xi1_rounded(45 downto 28);
           when 404 => -- w1_diff
-            dp_r17(33 downto 0) <= w1_diff;
+            dp_r16(33 downto 0) <= w1_diff;
           when 405 => -- w1
-            dp_r17(17 downto 0) <= w1_rounded(32 downto 15);
+            dp_r16(17 downto 0) <= w1_rounded(32 downto 15);
           when 465 => -- f_lim1_neg
-            dp_r17(21 downto 0) <= f_lim1_neg_shifted(21 downto 0);
-          when 466 => -- fsat1
-            dp_r17(21 downto 0) <= fsat1_clamped;
-          when 468 => -- u1_sum
-            dp_r17(22 downto 0) <= u1_sum;
-          when 469 => -- u1
-            dp_r17(15 downto 0) <= u1_shifted(15 downto 0);
+            dp_r16(21 downto 0) <= f_lim1_neg_shifted(21 downto 0);
+          when 467 => -- fsat1
+            dp_r16(21 downto 0) <= fsat1;
+          when 468 => -- dac0_pending_below
+            dp_r16(0 downto 0) <= dac0_pending_below;
           when 470 => -- u1_code
-            dp_r17(12 downto 0) <= u1_code_rounded(16 downto 4);
+            dp_r16(12 downto 0) <= u1_code_rounded(16 downto 4);
           when 471 => -- dac1_sum
-            dp_r17(13 downto 0) <= dac1_sum;
-          when 472 => -- dac1_pending
-            dp_r17(15 downto 0) <= dac1_pending_clamped;
+            dp_r16(13 downto 0) <= dac1_sum;
+          when 473 => -- dac1_pending_upper
+            dp_r16(15 downto 0) <= dac1_pending_upper;
+          when 474 => -- dac1_pending
+            dp_r16(15 downto 0) <= dac1_pending;
           when others =>
             null;
         end case;
@@ -4248,7 +4281,22 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
+        case to_integer(step) is
+          when 378 => -- hsat0_above
+            dp_r17 <= hsat0_above;
+          when 379 => -- hsat0_active
+            dp_r17 <= hsat0_active;
+          when others =>
+            null;
+        end case;
+      end if;
+    end if;
+  end process;
+  process (clk)
+  begin
+    if rising_edge(clk) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 408 => -- phi2_rho_prod
             dp_r18 <= mul0_acc(54 downto 0);
@@ -4267,12 +4315,16 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 419 => -- xw0_sum2_0
             dp_r19 <= mul0_acc(52 downto 0);
           when 420 => -- xw0
             dp_r19(10 downto 0) <= xw0_rounded(49 downto 39);
+          when 468 => -- u1_sum
+            dp_r19(22 downto 0) <= u1_sum;
+          when 472 => -- dac1_pending_below
+            dp_r19(0 downto 0) <= dac1_pending_below;
           when 475 => -- phi2_sq
             dp_r19(44 downto 0) <= (unsigned'(11 downto 0 => phi2_sq_rounded(60)) & phi2_sq_rounded(60 downto 28));
           when others =>
@@ -4284,14 +4336,16 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 426 => -- xw1_sum2_0
             dp_r20 <= mul0_acc(50 downto 0);
           when 427 => -- xw1
             dp_r20(9 downto 0) <= xw1_rounded(48 downto 39);
-          when 466 => -- f_saturated1
-            dp_r20(0 downto 0) <= f_saturated1;
+          when 465 => -- fsat1_upper
+            dp_r20(21 downto 0) <= fsat1_upper;
+          when 467 => -- fsat1_active
+            dp_r20(0 downto 0) <= fsat1_active;
           when others =>
             null;
         end case;
@@ -4301,12 +4355,14 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 433 => -- xw2_sum2_0
             dp_r21 <= mul0_acc(53 downto 0);
           when 434 => -- xw2
             dp_r21(10 downto 0) <= xw2_rounded(49 downto 39);
+          when 472 => -- dac1_pending_above
+            dp_r21(0 downto 0) <= dac1_pending_above;
           when others =>
             null;
         end case;
@@ -4316,14 +4372,20 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 440 => -- xw3_sum2_0
             dp_r22 <= mul0_acc(51 downto 0);
           when 441 => -- xw3
             dp_r22(9 downto 0) <= xw3_rounded(48 downto 39);
+          when 466 => -- fsat1_below
+            dp_r22(0 downto 0) <= fsat1_below;
           when 467 => -- h_term1
             dp_r22(14 downto 0) <= h_term1_rounded(45 downto 31);
+          when 468 => -- dac0_pending_above
+            dp_r22(0 downto 0) <= dac0_pending_above;
+          when 469 => -- u1
+            dp_r22(15 downto 0) <= u1_shifted(15 downto 0);
           when 470 => -- quad_sum2_0
             dp_r22(33 downto 0) <= mul0_acc(33 downto 0);
           when 471 => -- quad
@@ -4339,16 +4401,14 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 447 => -- fw0_sum2_0
             dp_r23 <= mul0_acc(58 downto 0);
           when 448 => -- fw0
             dp_r23(21 downto 0) <= fw0_rounded(55 downto 34);
-          when 462 => -- f_lim1_prod
-            dp_r23(54 downto 0) <= mul0_acc(54 downto 0);
-          when 464 => -- f_lim1_neg_diff
-            dp_r23(22 downto 0) <= f_lim1_neg_diff;
+          when 462 => -- fsat0_below
+            dp_r23(0 downto 0) <= fsat0_below;
           when others =>
             null;
         end case;
@@ -4358,7 +4418,7 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1((u1(ce) and busy_q)) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(step) is
           when 454 => -- fw1_sum2_0
             dp_r24 <= mul0_acc(59 downto 0);
@@ -4366,6 +4426,36 @@ begin
             dp_r24(21 downto 0) <= fw1_rounded(55 downto 34);
           when 474 => -- phi2_sq_prod
             dp_r24 <= mul0_acc(59 downto 0);
+          when others =>
+            null;
+        end case;
+      end if;
+    end if;
+  end process;
+  process (clk)
+  begin
+    if rising_edge(clk) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
+        case to_integer(step) is
+          when 460 => -- fsat0_above
+            dp_r25 <= fsat0_above;
+          when 463 => -- fsat0_active
+            dp_r25 <= fsat0_active;
+          when others =>
+            null;
+        end case;
+      end if;
+    end if;
+  end process;
+  process (clk)
+  begin
+    if rising_edge(clk) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
+        case to_integer(step) is
+          when 462 => -- f_lim1_prod
+            dp_r26 <= mul0_acc(54 downto 0);
+          when 463 => -- f_lim1
+            dp_r26(21 downto 0) <= (unsigned'(3 downto 0 => f_lim1_rounded(55)) & f_lim1_rounded(55 downto 38));
           when others =>
             null;
         end case;
@@ -4381,7 +4471,7 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      if is1(u1(rst)) then
+      if vh_is1(vh_u1(rst)) then
         busy_q <= unsigned'("0");
         step <= unsigned'("000000000");
         dac_valid_q <= unsigned'("0");
@@ -4415,11 +4505,11 @@ begin
         in_enable <= unsigned'("0");
         st_counter <= unsigned'("00000000");
         in_t0_reached <= unsigned'("0");
-      elsif is1(u1(ce)) then
+      elsif vh_is1(vh_u1(ce)) then
         dac_valid_q <= unsigned'("0");
-        if is1((u1(sample) and (not busy_q))) then
-          dac_code_0_q <= sel(u1(enable), st_dac0, unsigned'("0000101000111101"));
-          dac_code_1_q <= sel(u1(enable), st_dac1, unsigned'("0000101000111101"));
+        if vh_is1((vh_u1(sample) and (not busy_q))) then
+          dac_code_0_q <= vh_sel(vh_u1(enable), st_dac0, unsigned'("0000101000111101"));
+          dac_code_1_q <= vh_sel(vh_u1(enable), st_dac1, unsigned'("0000101000111101"));
           dac_valid_q <= unsigned'("1");
           phi1_q <= st_phi1;
           phi2_q <= st_phi2;
@@ -4427,23 +4517,23 @@ begin
           h_saturated_q <= st_h_saturated;
           f_saturated_q <= st_f_saturated;
           in_adc0 <= unsigned(adc_code_0);
-          in_u_applied0 <= sel(u1(enable), u_applied_next0(11 downto 0), unsigned'("000000000000"));
+          in_u_applied0 <= vh_sel(vh_u1(enable), u_applied_next0(11 downto 0), unsigned'("000000000000"));
           in_adc1 <= unsigned(adc_code_1);
-          in_u_applied1 <= sel(u1(enable), u_applied_next1(11 downto 0), unsigned'("000000000000"));
-          in_enable <= u1(enable);
-          in_t0_reached <= b2u(st_counter = unsigned'("11001000"));
-          if is1((not u1(enable))) then
+          in_u_applied1 <= vh_sel(vh_u1(enable), u_applied_next1(11 downto 0), unsigned'("000000000000"));
+          in_enable <= vh_u1(enable);
+          in_t0_reached <= vh_b2u(st_counter = unsigned'("11001000"));
+          if vh_is1((not vh_u1(enable))) then
             st_counter <= unsigned'("00000000");
-          elsif is1(b2u(st_counter /= unsigned'("11001000"))) then
+          elsif vh_is1(vh_b2u(st_counter /= unsigned'("11001000"))) then
             st_counter <= (st_counter + unsigned'("00000001"));
           end if;
           busy_q <= unsigned'("1");
           step <= unsigned'("000000000");
-        elsif is1(u1(sample)) then
+        elsif vh_is1(vh_u1(sample)) then
           overrun_q <= unsigned'("1"); -- strobe while busy: ignored
         end if;
-        if is1(busy_q) then
-          if is1(b2u(step = unsigned'("111011101"))) then
+        if vh_is1(busy_q) then
+          if vh_is1(vh_b2u(step = unsigned'("111011101"))) then
             busy_q <= unsigned'("0");
             st_xhat0 <= dp_r6(34 downto 0); -- xhat0_new
             st_xhat1 <= dp_r7(32 downto 0); -- xhat1_new
@@ -4457,11 +4547,11 @@ begin
             st_phi2 <= dp_r18(28 downto 0); -- phi2_new
             st_in_si <= dp_r22(0 downto 0); -- in_si_new
             st_dac0 <= dp_r0(15 downto 0); -- dac0_pending
-            st_dac1 <= dp_r17(15 downto 0); -- dac1_pending
-            st_h_saturated(0 downto 0) <= dp_r16; -- h_saturated0
-            st_h_saturated(1 downto 1) <= dp_r10(0 downto 0); -- h_saturated1
-            st_f_saturated(0 downto 0) <= dp_r11(0 downto 0); -- f_saturated0
-            st_f_saturated(1 downto 1) <= dp_r20(0 downto 0); -- f_saturated1
+            st_dac1 <= dp_r16(15 downto 0); -- dac1_pending
+            st_h_saturated(0 downto 0) <= dp_r17; -- hsat0_active
+            st_h_saturated(1 downto 1) <= dp_r10(0 downto 0); -- hsat1_active
+            st_f_saturated(0 downto 0) <= dp_r25; -- fsat0_active
+            st_f_saturated(1 downto 1) <= dp_r20(0 downto 0); -- fsat1_active
           else
             step <= (step + unsigned'("000000001"));
           end if;
