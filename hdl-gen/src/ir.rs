@@ -168,6 +168,9 @@ pub enum Op {
     Not(ValueId),
     /// Exact sum of products, each aligned to the node's fraction count: an adder tree of
     /// products fused so one multiplier accumulates it ([`crate::passes::fuse_products`]).
+    /// With fewer fraction bits than its terms' largest count F, the exact sum at F is then
+    /// narrowed once to the node's type, round half up ([`crate::passes::fuse_narrowing`]): the
+    /// same value as a Narrow of the exact sum.
     MulSum(Vec<(ValueId, ValueId)>),
 }
 
@@ -374,10 +377,10 @@ impl Graph {
                 }
                 Op::MulSum(ref terms) => {
                     let f = terms.iter().map(|&(a, b)| mul_ty(t(a), t(b)).frac).max();
-                    if terms.is_empty() || !ty.signed || Some(ty.frac) != f {
+                    if terms.is_empty() || !ty.signed || f.is_none_or(|f| ty.frac > f) {
                         return bad(
                             v,
-                            "a sum of products must be signed at its terms' largest fraction count"
+                            "a sum of products must be signed, at most at its terms' largest fraction count"
                                 .into(),
                         );
                     }
@@ -430,24 +433,53 @@ impl Graph {
         Ok(())
     }
 
+    /// The fraction count a product or a sum of products is accumulated at: its terms' largest
+    /// (the node's own when it is not narrowed; 0 for other nodes).
+    pub fn sum_frac(&self, v: ValueId) -> i32 {
+        let n = &self.nodes;
+        n[v].op
+            .terms()
+            .iter()
+            .map(|&(a, b)| n[a].ty.frac + n[b].ty.frac)
+            .max()
+            .unwrap_or(0)
+            .max(n[v].ty.frac)
+    }
+
+    /// Bits a sum of products needs at [`Graph::sum_frac`]: the node's word with the fraction
+    /// bits the narrowing drops, and one for the rounding half (the node's width otherwise).
+    pub fn sum_width(&self, v: ValueId) -> u32 {
+        let ty = self.nodes[v].ty;
+        let d = (self.sum_frac(v) - ty.frac) as u32;
+        if d == 0 {
+            ty.width
+        } else {
+            ty.width + d + 1
+        }
+    }
+
     /// Evaluates the graph on raw integers; `read` gives the raw word of every [`Source`].
     /// Fails if a value leaves its type (the plan's range proof would be wrong).
     pub fn evaluate(&self, read: &dyn Fn(Source) -> i128) -> Result<Vec<i128>> {
         let mut val: Vec<i128> = Vec::with_capacity(self.nodes.len());
-        for node in &self.nodes {
+        for (v, node) in self.nodes.iter().enumerate() {
             let ty = node.ty;
             let at = |a: ValueId, frac: i32| val[a] << (frac - self.nodes[a].ty.frac);
             let raw = match node.op {
                 Op::Input(s) => read(s),
                 Op::Const(k) => k,
                 Op::Mul(a, b) => val[a] * val[b],
-                Op::MulSum(ref terms) => terms
-                    .iter()
-                    .map(|&(a, b)| {
-                        let f = self.nodes[a].ty.frac + self.nodes[b].ty.frac;
-                        (val[a] * val[b]) << (ty.frac - f)
-                    })
-                    .sum(),
+                Op::MulSum(ref terms) => {
+                    let sum_frac = self.sum_frac(v);
+                    let exact: i128 = terms
+                        .iter()
+                        .map(|&(a, b)| {
+                            let f = self.nodes[a].ty.frac + self.nodes[b].ty.frac;
+                            (val[a] * val[b]) << (sum_frac - f)
+                        })
+                        .sum();
+                    round_half_up(exact, sum_frac, ty.frac)
+                }
                 Op::Add(a, b) => at(a, ty.frac) + at(b, ty.frac),
                 Op::Sub(a, b) => at(a, ty.frac) - at(b, ty.frac),
                 Op::Narrow(a) => round_half_up(val[a], self.nodes[a].ty.frac, ty.frac),

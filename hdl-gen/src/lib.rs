@@ -140,7 +140,7 @@ pub fn build_ir(plan: &Plan, hw: &HardwareSpec) -> Result<Ir> {
     // A multiplier that makes products in pieces accumulates whole sums of products too.
     let graph = match timing {
         schedule::MulTiming::Pieces { .. } => {
-            let fused = passes::fuse_products(graph);
+            let fused = passes::fuse_narrowing(passes::fuse_products(graph));
             fused.check()?;
             fused
         }

@@ -1,4 +1,4 @@
-//! Passes over the datapath IR that keep its meaning: dead-node pruning, fusing adder trees of products into sums of products.
+//! Passes over the datapath IR that keep its meaning: dead-node pruning, fusing adder trees of products into sums of products, and their narrowing into the accumulator.
 
 use crate::ir::{Graph, Node, Op, ValueId};
 
@@ -75,6 +75,34 @@ pub fn fuse_products(g: Graph) -> Graph {
         });
         if !absorbed {
             nodes[v].op = Op::MulSum(terms);
+        }
+    }
+    prune(Graph {
+        nodes,
+        sinks: g.sinks,
+    })
+}
+
+/// Folds each Narrow of a sum of products (read only by that Narrow) into the sum: the
+/// accumulator starts from the rounding half, so the narrowed word is a slice of it and neither
+/// the wide sum's register nor the rounding adder is needed. Exact: the same round half up of
+/// the same exact sum.
+pub fn fuse_narrowing(g: Graph) -> Graph {
+    let consumers = g.consumers();
+    let mut is_sink = vec![false; g.nodes.len()];
+    for &(_, v) in &g.sinks {
+        is_sink[v] = true;
+    }
+    let mut nodes = g.nodes;
+    for v in 0..nodes.len() {
+        let Op::Narrow(s) = nodes[v].op else { continue };
+        let Op::MulSum(ref terms) = nodes[s].op else {
+            continue;
+        };
+        let private = consumers[s].len() == 1 && !is_sink[s];
+        // Only a narrowing (fewer fraction bits, signed), from the sum's own fraction count.
+        if private && nodes[v].ty.signed && nodes[v].ty.frac < nodes[s].ty.frac {
+            nodes[v].op = Op::MulSum(terms.clone());
         }
     }
     prune(Graph {

@@ -32,7 +32,10 @@ impl Lowering<'_> {
                     let u = ir.schedule.unit[v]
                         .ok_or_else(|| HdlError::Ir(format!("`{name}` has no multiplier")))?;
                     let product = self.sig(&self.product_name(u))?;
-                    self.slice(product, 0, ty.width)
+                    // A narrowed sum: the accumulator started from the rounding half, so the
+                    // rounded word is its bits above the dropped fraction.
+                    let dropped = (ir.graph.sum_frac(v) - ty.frac) as u32;
+                    self.slice(product, dropped, ty.width)
                 }
                 Op::Add(a, b) | Op::Sub(a, b) => {
                     let ea = self.ext(a, ty.width, ty.frac - t(a).frac)?;

@@ -39,10 +39,35 @@ impl Lowering<'_> {
         (g.nodes[a].ty.signed_width(), g.nodes[b].ty.signed_width())
     }
 
-    /// Left shift aligning term (a, b) of node `v` to the node's fraction count.
+    /// Left shift aligning term (a, b) of node `v` to the fraction count it is summed at.
     fn term_alignment(&self, v: ValueId, a: ValueId, b: ValueId) -> u32 {
         let g = &self.ir.graph;
-        (g.nodes[v].ty.frac - g.nodes[a].ty.frac - g.nodes[b].ty.frac).max(0) as u32
+        (g.sum_frac(v) - g.nodes[a].ty.frac - g.nodes[b].ty.frac).max(0) as u32
+    }
+
+    /// The accumulator's start value for node `v`: the rounding half of its narrowing (0 when
+    /// it is not narrowed), so the narrowed word is a slice of the sum.
+    fn rounding_half(&self, v: ValueId) -> i128 {
+        let g = &self.ir.graph;
+        let d = g.sum_frac(v) - g.nodes[v].ty.frac;
+        if d > 0 {
+            1i128 << (d - 1)
+        } else {
+            0
+        }
+    }
+
+    /// The distinct start values of multiplier `u`'s accumulator, 0 first (codes of `half`).
+    fn unit_halves(&self, u: usize) -> Vec<i128> {
+        let mut h: Vec<i128> = self.ir.schedule.multipliers[u]
+            .products
+            .iter()
+            .map(|&(v, _, _)| self.rounding_half(v))
+            .collect();
+        h.push(0);
+        h.sort_unstable();
+        h.dedup();
+        h
     }
 
     /// Every alignment shift multiplier `u` uses, ascending (the select register's codes).
@@ -68,7 +93,7 @@ impl Lowering<'_> {
         let unit = &self.ir.schedule.multipliers[u];
         unit.products
             .iter()
-            .map(|&(v, _, _)| self.ir.graph.nodes[v].ty.width)
+            .map(|&(v, _, _)| self.ir.graph.sum_width(v))
             .max()
             .unwrap_or(0)
             .max(unit.product_width())
@@ -98,6 +123,20 @@ impl Lowering<'_> {
                     &format!("mul{u}_{name}"),
                     width,
                     &format!("multiplier {u} {what}"),
+                )?;
+            }
+            let halves = self.unit_halves(u).len();
+            if halves > 1 {
+                let w = bits_for(halves);
+                self.reg(
+                    &format!("mul{u}_half"),
+                    w,
+                    &format!("multiplier {u} start of the sum with stage1's first piece (rounding half code)"),
+                )?;
+                self.reg(
+                    &format!("mul{u}_half2"),
+                    w,
+                    &format!("multiplier {u} start of the sum with aligned's first piece"),
                 )?;
             }
             // Read by the datapath before its definition is printed.
@@ -132,6 +171,12 @@ impl Lowering<'_> {
             let (aligned_reg, first2) = (sig(self, "aligned")?, sig(self, "first2")?);
             let shifts = self.unit_shifts(u, a_bits, b_bits);
             let sel_w = self.width_of(sel);
+            let halves = self.unit_halves(u);
+            let (half, half2) = if halves.len() > 1 {
+                (Some(sig(self, "half")?), Some(sig(self, "half2")?))
+            } else {
+                (None, None)
+            };
             let mut products = unit.products.clone();
             products.sort_by_key(|&(v, _, _)| ir.schedule.start[v]);
             let (mut latch, mut load, mut align_arms) = (Vec::new(), Vec::new(), Vec::new());
@@ -182,16 +227,26 @@ impl Lowering<'_> {
                         comment: Some(format!("{name} piece {j}")),
                     });
                     let code = shifts.iter().position(|&x| x == shift).unwrap_or(0);
+                    let mut body = vec![
+                        Self::assign(self.target(sel), Expr::decimal(sel_w, code as i128), None),
+                        Self::assign(self.target(first), Expr::bit(first_term && j == 0), None),
+                    ];
+                    // Set with a product's first piece (read with `first` only).
+                    if let (Some(h), true) = (half, first_term && j == 0) {
+                        let hw = self.width_of(h);
+                        let code = halves
+                            .iter()
+                            .position(|&x| x == self.rounding_half(v))
+                            .unwrap_or(0);
+                        body.push(Self::assign(
+                            self.target(h),
+                            Expr::decimal(hw, code as i128),
+                            None,
+                        ));
+                    }
                     align_arms.push(Arm {
                         label: self.step_const(t0 + 2 + j),
-                        body: vec![
-                            Self::assign(
-                                self.target(sel),
-                                Expr::decimal(sel_w, code as i128),
-                                None,
-                            ),
-                            Self::assign(self.target(first), Expr::bit(first_term && j == 0), None),
-                        ],
+                        body,
                         comment: Some(format!("{name} piece {j} << {shift}")),
                     });
                 }
@@ -224,7 +279,7 @@ impl Lowering<'_> {
                     otherwise: boxed(shifted),
                 };
             }
-            let stages = vec![
+            let mut stages = vec![
                 Self::assign(
                     self.target(stage1),
                     Expr::Mul(boxed(self.full(pa)), boxed(self.full(pb))),
@@ -238,11 +293,47 @@ impl Lowering<'_> {
                     None,
                 ),
             ];
+            if let (Some(h), Some(h2)) = (half, half2) {
+                stages.push(Self::assign(self.target(h2), self.full(h), None));
+            }
             self.body
                 .push(Self::clocked_when(self.named("ce")?, stages));
+            // A sum starts from its rounding half (0 when it is not narrowed). Each half is one
+            // bit, so the start word is built of one-bit compares and zero runs, not of wide
+            // constants: GHDL 2.0's Verilog writer drops the high bits of some 64-bit constants.
+            let start = match half2 {
+                None => Expr::konst(pw, 0),
+                Some(h2) => {
+                    let hw = self.width_of(h2);
+                    let mut parts = Vec::new();
+                    let mut zeros = 0u32;
+                    for bit in (0..pw).rev() {
+                        let code = halves.iter().position(|&x| x == 1i128 << bit);
+                        match code {
+                            Some(c) if c > 0 => {
+                                if zeros > 0 {
+                                    parts.push(Expr::konst(zeros, 0));
+                                    zeros = 0;
+                                }
+                                parts.push(Expr::Cmp {
+                                    op: crate::rtl::CmpOp::Eq,
+                                    signed: false,
+                                    a: boxed(self.full(h2)),
+                                    b: boxed(Expr::decimal(hw, c as i128)),
+                                });
+                            }
+                            _ => zeros += 1,
+                        }
+                    }
+                    if zeros > 0 {
+                        parts.push(Expr::konst(zeros, 0));
+                    }
+                    Expr::Concat(parts)
+                }
+            };
             let base = Expr::Mux {
                 cond: boxed(self.full(first2)),
-                then: boxed(Expr::konst(pw, 0)),
+                then: boxed(start),
                 otherwise: boxed(self.full(acc)),
             };
             let shifted = self.full(aligned_reg);
