@@ -169,6 +169,7 @@ pub fn manifest(d: &Design) -> Value {
     });
     if let Some(b) = bank {
         m["bank"] = b;
+        m["registers"]["coefficient_bank_bits"] = json!(res.coefficient_bank_bits);
     }
     m
 }

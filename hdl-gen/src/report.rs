@@ -53,14 +53,19 @@ impl Backend for ResourceReportBackend {
         }
         let _ = writeln!(
             t,
-            "register bits: {} total = datapath {} ({} registers) + state {} + input latches {} + multiplier pipeline {} + control/outputs {}",
+            "register bits: {} total = datapath {} ({} registers) + state {} + input latches {} + multiplier pipeline {} + control/outputs {}{}",
             r.total_register_bits(),
             r.datapath_register_bits,
             s.registers.len(),
             r.state_register_bits,
             r.input_latch_bits,
             r.multiplier_pipeline_bits,
-            r.control_bits
+            r.control_bits,
+            if r.coefficient_bank_bits > 0 {
+                format!(" + coefficient bank {}", r.coefficient_bank_bits)
+            } else {
+                String::new()
+            }
         );
         let ops: Vec<String> = r
             .fabric_ops

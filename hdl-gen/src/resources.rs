@@ -19,6 +19,8 @@ pub struct Resources {
     pub multiplier_pipeline_bits: u64,
     /// Step counter and the registered outputs.
     pub control_bits: u64,
+    /// The run-time coefficient bank: shadow and active words, the coef_id walk (0 without one).
+    pub coefficient_bank_bits: u64,
     /// Fabric operations by kind.
     pub fabric_ops: BTreeMap<String, usize>,
 }
@@ -70,6 +72,7 @@ impl Resources {
             input_latch_bits: group(RegGroup::InputLatch),
             multiplier_pipeline_bits: group(RegGroup::Multiplier),
             control_bits: group(RegGroup::Sequencing) + outputs,
+            coefficient_bank_bits: group(RegGroup::Coefficients),
             fabric_ops,
         }
     }
@@ -80,6 +83,7 @@ impl Resources {
             + self.input_latch_bits
             + self.multiplier_pipeline_bits
             + self.control_bits
+            + self.coefficient_bank_bits
     }
 }
 
