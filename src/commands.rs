@@ -94,29 +94,7 @@ pub fn family_plan(spec: &Spec) -> Result<Option<avc_plan::FamilyPlan>> {
     if spec.family.is_none() {
         return Ok(None);
     }
-    let members = spec.family_members()?;
-    let designs: Vec<Design> = members
-        .iter()
-        .map(|m| {
-            run_design(&m.spec).with_context(|| {
-                format!(
-                    "cannot design family member {}",
-                    avc_design::family::member_label(&m.frequencies_hz)
-                )
-            })
-        })
-        .collect::<Result<_>>()?;
-    let inputs: Vec<avc_plan::MemberInput> = members
-        .iter()
-        .zip(&designs)
-        .map(|(m, d)| avc_plan::MemberInput {
-            label: avc_design::family::member_label(&m.frequencies_hz),
-            frequencies_hz: m.frequencies_hz.clone(),
-            spec: &m.spec,
-            design: d,
-        })
-        .collect();
-    let fp = avc_plan::plan_family(&inputs)
+    let fp = avc_plan::family::plan_spec(spec)
         .with_context(|| format!("cannot plan the family of {}", spec.name))?;
     Ok(Some(fp))
 }
@@ -171,6 +149,13 @@ pub fn parse_multipliers(s: &Option<String>, spec: &mut Spec) -> Result<()> {
 }
 
 /// One pass through the chain: the spec designed, planned and generated once, passed down.
+/// One family member's coefficients: raw words (bank order), host image and its coef_id.
+pub struct MemberSet {
+    pub raws: Vec<i64>,
+    pub image: Vec<u32>,
+    pub coef_id: u32,
+}
+
 pub struct Flow {
     pub spec: Spec,
     pub design: Design,
@@ -213,27 +198,43 @@ impl Flow {
     /// The family's coefficient sets for a lock-step through the bank's host port (None without
     /// a family or a bank): every member, in an order that jumps across the range.
     pub fn reloads(&self, every: u64) -> Option<testbench::lockstep::Reloads> {
+        let sets = self.member_sets()?;
+        let n = sets.len();
+        let order = (0..n).map(|k| (k * 7 + 1) % n);
+        let (mut raws, mut images, mut ids) = (Vec::new(), Vec::new(), Vec::new());
+        for k in order {
+            let s = &sets[k];
+            raws.push(s.raws.clone());
+            images.push(s.image.clone());
+            ids.push(s.coef_id);
+        }
+        Some(testbench::lockstep::Reloads {
+            images,
+            raws,
+            ids,
+            every,
+        })
+    }
+
+    /// Each family member's coefficient set as the bank takes it, in member order (None without
+    /// a family or a bank).
+    pub fn member_sets(&self) -> Option<Vec<MemberSet>> {
         let fp = self.family.as_ref()?;
         self.generated.ir().bank.as_ref()?;
         let layout = fixed_model::bank::layout(&self.plan);
-        let n = fp.members.len();
-        let order: Vec<usize> = (0..n).map(|k| (k * 7 + 1) % n).collect();
-        let raws: Vec<Vec<i64>> = order
-            .iter()
-            .map(|&k| fixed_model::bank::raw_words(&fp.members[k].plan))
-            .collect();
-        Some(testbench::lockstep::Reloads {
-            images: raws
+        Some(
+            fp.members
                 .iter()
-                .map(|r| fixed_model::bank::image(&layout, r))
+                .map(|m| {
+                    let raws = fixed_model::bank::raw_words(&m.plan);
+                    MemberSet {
+                        image: fixed_model::bank::image(&layout, &raws),
+                        coef_id: fixed_model::bank::coef_id(&layout, &raws),
+                        raws,
+                    }
+                })
                 .collect(),
-            ids: raws
-                .iter()
-                .map(|r| fixed_model::bank::coef_id(&layout, r))
-                .collect(),
-            raws,
-            every,
-        })
+        )
     }
 
     /// The Verilator build of the design under test: the generated Verilog, the generated

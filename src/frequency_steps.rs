@@ -331,18 +331,11 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
             let scratch =
                 std::env::temp_dir().join(format!("avc-hdl-steps-{}", std::process::id()));
             let rtl = flow.rtl(crate::commands::Hdl::Verilog, None, &scratch)?;
-            let fp = flow.family.as_ref().context("the flow planned no family")?;
-            let layout = fixed_model::bank::layout(&flow.plan);
-            let images = fp
-                .members
-                .iter()
-                .map(|m| {
-                    let raws = fixed_model::bank::raw_words(&m.plan);
-                    (
-                        fixed_model::bank::image(&layout, &raws),
-                        fixed_model::bank::coef_id(&layout, &raws),
-                    )
-                })
+            let images = flow
+                .member_sets()
+                .context("the hardware has no coefficient bank")?
+                .into_iter()
+                .map(|s| (s.image, s.coef_id))
                 .collect();
             (
                 Box::new(testbench::rtl::RtlController::new(&rtl)?),

@@ -330,51 +330,19 @@ impl FixedModel {
     }
 
     fn set_values(&mut self, values: &[f64]) {
-        let p = &mut self.plan;
-        let mut k = 0;
-        let mut next = |c: &mut Coef| {
-            c.value = values[k];
-            k += 1;
-        };
-        for m in [
-            &mut p.ao,
-            &mut p.bo_u,
-            &mut p.bo_y,
-            &mut p.lambda,
-            &mut p.psi,
-            &mut p.f,
-            &mut p.x_i,
-        ] {
-            m.iter_mut().flatten().for_each(&mut next);
+        for (c, v) in self.plan.coefficients_mut().into_iter().zip(values) {
+            c.value = *v;
         }
-        next(&mut p.rho);
-        p.f_limit.iter_mut().for_each(next);
     }
 
     fn set_coefficients(&mut self, raws: &[i64]) {
-        let p = &mut self.plan;
-        let mut k = 0;
         // The ideal value is kept where the word did not change (the exact reference uses it).
-        let mut next = |c: &mut Coef| {
-            if c.raw != raws[k] {
-                c.raw = raws[k];
+        for (c, &raw) in self.plan.coefficients_mut().into_iter().zip(raws) {
+            if c.raw != raw {
+                c.raw = raw;
                 c.value = c.quantised();
             }
-            k += 1;
-        };
-        for m in [
-            &mut p.ao,
-            &mut p.bo_u,
-            &mut p.bo_y,
-            &mut p.lambda,
-            &mut p.psi,
-            &mut p.f,
-            &mut p.x_i,
-        ] {
-            m.iter_mut().flatten().for_each(&mut next);
         }
-        next(&mut p.rho);
-        p.f_limit.iter_mut().for_each(next);
     }
 
     pub fn plan(&self) -> &Plan {

@@ -88,7 +88,7 @@ impl Coefficients {
 }
 
 /// Quantises one coefficient to `bits` signed bits with as many fraction bits as its magnitude allows.
-fn coef(value: f64, bits: u32) -> Coef {
+pub(crate) fn coef(value: f64, bits: u32) -> Coef {
     let max = ((1i128 << (bits - 1)) - 1) as f64;
     let mut frac: i32 = if value == 0.0 {
         bits as i32 - 1
@@ -544,11 +544,6 @@ pub(crate) fn fracs_of(p: &Plan) -> Fracs {
     }
 }
 
-/// A coefficient quantised to `bits` with as many fraction bits as its magnitude allows.
-pub(crate) fn coef_of_width(value: f64, bits: u32) -> Coef {
-    coef(value, bits)
-}
-
 /// The analysed plan of `design` with every coefficient in the format `hw` has at its position
 /// and the fraction bits `fracs`: the same proof as [`plan`], the formats given instead of chosen.
 /// Signal word lengths are this design's own (the caller compares them with the hardware's).
@@ -986,6 +981,47 @@ impl Plan {
                 .enumerate()
                 .map(|(c, v)| (format!("f_limit[{c}]"), v)),
         );
+        out
+    }
+
+    /// Every coefficient, mutable, in [`Plan::coefficients`] order.
+    pub fn coefficients_mut(&mut self) -> Vec<&mut Coef> {
+        let mut out: Vec<&mut Coef> = Vec::new();
+        for m in [
+            &mut self.ao,
+            &mut self.bo_u,
+            &mut self.bo_y,
+            &mut self.lambda,
+            &mut self.psi,
+            &mut self.f,
+            &mut self.x_i,
+        ] {
+            out.extend(m.iter_mut().flatten());
+        }
+        out.push(&mut self.rho);
+        out.extend(self.f_limit.iter_mut());
+        out
+    }
+
+    /// Every signal, mutable, in [`Plan::signals`] order.
+    pub fn signals_mut(&mut self) -> Vec<&mut SignalPlan> {
+        let mut out: Vec<&mut SignalPlan> = Vec::new();
+        for v in [
+            &mut self.xhat,
+            &mut self.lx,
+            &mut self.psi_xi,
+            &mut self.phi_psi_xi,
+            &mut self.w,
+            &mut self.fw,
+            &mut self.h_term,
+            &mut self.u,
+            &mut self.xw,
+        ] {
+            out.extend(v.iter_mut());
+        }
+        out.push(&mut self.phi);
+        out.push(&mut self.one_minus_phi1);
+        out.push(&mut self.quad);
         out
     }
 

@@ -1,8 +1,8 @@
 //! One fixed-point plan for a family of designs: formats proven for every member, and the check of a new design against built hardware.
 
-use crate::analysis::{coef_of_width, fracs_of, plan_with, Fracs};
+use crate::analysis::{coef, fracs_of, plan_with, Fracs};
 use crate::format::Format;
-use crate::{plan, Plan, PlanError, PlanKind, SignalPlan};
+use crate::{plan, Plan, PlanError, PlanKind};
 use avc_design::{Design, Spec};
 use serde::Serialize;
 
@@ -53,47 +53,6 @@ fn member_err(label: &str, e: PlanError) -> PlanError {
         member: label.to_string(),
         source: Box::new(e),
     }
-}
-
-/// Every signal of a plan, mutable, in [`Plan::signals`] order.
-pub(crate) fn signals_mut(p: &mut Plan) -> Vec<&mut SignalPlan> {
-    let mut out: Vec<&mut SignalPlan> = Vec::new();
-    for v in [
-        &mut p.xhat,
-        &mut p.lx,
-        &mut p.psi_xi,
-        &mut p.phi_psi_xi,
-        &mut p.w,
-        &mut p.fw,
-        &mut p.h_term,
-        &mut p.u,
-        &mut p.xw,
-    ] {
-        out.extend(v.iter_mut());
-    }
-    out.push(&mut p.phi);
-    out.push(&mut p.one_minus_phi1);
-    out.push(&mut p.quad);
-    out
-}
-
-/// Every coefficient of a plan, mutable, in [`Plan::coefficients`] order.
-pub(crate) fn coefficients_mut(p: &mut Plan) -> Vec<&mut crate::Coef> {
-    let mut out: Vec<&mut crate::Coef> = Vec::new();
-    for m in [
-        &mut p.ao,
-        &mut p.bo_u,
-        &mut p.bo_y,
-        &mut p.lambda,
-        &mut p.psi,
-        &mut p.f,
-        &mut p.x_i,
-    ] {
-        out.extend(m.iter_mut().flatten());
-    }
-    out.push(&mut p.rho);
-    out.extend(p.f_limit.iter_mut());
-    out
 }
 
 fn refuse(what: impl Into<String>, detail: impl Into<String>) -> PlanError {
@@ -193,9 +152,7 @@ pub fn plan_in_formats(spec: &Spec, design: &Design, hw: &Plan) -> Result<Plan, 
             ),
         ));
     }
-    let names: Vec<String> = p.signals().into_iter().map(|(n, _)| n).collect();
-    for ((name, mine), (_, theirs)) in names.iter().zip(p.signals()).zip(hw.signals()) {
-        let _ = name;
+    for (mine, (_, theirs)) in p.signals().into_iter().zip(hw.signals()) {
         if mine.1.format.word_length > theirs.format.word_length
             || mine.1.format.frac() != theirs.format.frac()
         {
@@ -220,7 +177,7 @@ pub fn plan_in_formats(spec: &Spec, design: &Design, hw: &Plan) -> Result<Plan, 
             ),
         ));
     }
-    for (mine, theirs) in signals_mut(&mut p).into_iter().zip(hw.signals()) {
+    for (mine, theirs) in p.signals_mut().into_iter().zip(hw.signals()) {
         mine.format = theirs.1.format;
     }
     p.u_applied = hw.u_applied;
@@ -232,20 +189,44 @@ pub fn plan_in_formats(spec: &Spec, design: &Design, hw: &Plan) -> Result<Plan, 
 fn merged_coefficients(template: &mut Plan, singles: &[Plan], bits: u32) {
     let values: Vec<Vec<f64>> = singles
         .iter()
-        .map(|s| {
-            let mut s = s.clone();
-            coefficients_mut(&mut s).iter().map(|c| c.value).collect()
-        })
+        .map(|s| s.coefficients().iter().map(|(_, c)| c.value).collect())
         .collect();
-    for (k, c) in coefficients_mut(template).into_iter().enumerate() {
+    for (k, c) in template.coefficients_mut().into_iter().enumerate() {
         let frac = values
             .iter()
-            .map(|v| coef_of_width(v[k], bits).format.frac())
+            .map(|v| coef(v[k], bits).format.frac())
             .min()
             .unwrap_or(bits as i32 - 1);
         c.format = Format::signed(bits, bits as i32 - frac);
     }
     template.coefficient_report.coefficient_bits = bits;
+}
+
+/// Designs every member of `spec`'s family (a spec without `[family]` is a family of one) and
+/// plans them together ([`plan_family`]).
+pub fn plan_spec(spec: &Spec) -> Result<FamilyPlan, PlanError> {
+    let members = spec.family_members()?;
+    let labels: Vec<String> = members
+        .iter()
+        .map(|m| avc_design::family::member_label(&m.frequencies_hz))
+        .collect();
+    let designs: Vec<Design> = members
+        .iter()
+        .zip(&labels)
+        .map(|(m, l)| avc_design::design(&m.spec).map_err(|e| member_err(l, e.into())))
+        .collect::<Result<_, _>>()?;
+    let inputs: Vec<MemberInput> = members
+        .iter()
+        .zip(&designs)
+        .zip(labels)
+        .map(|((m, d), label)| MemberInput {
+            label,
+            frequencies_hz: m.frequencies_hz.clone(),
+            spec: &m.spec,
+            design: d,
+        })
+        .collect();
+    plan_family(&inputs)
 }
 
 /// Plans a family: each member alone first, then common formats (the widest coefficient word,
@@ -319,7 +300,7 @@ pub fn plan_family(members: &[MemberInput]) -> Result<FamilyPlan, PlanError> {
         let mut hw = evaluated[0].clone();
         for other in &evaluated[1..] {
             let widths: Vec<Format> = other.signals().iter().map(|(_, s)| s.format).collect();
-            for (mine, theirs) in signals_mut(&mut hw).into_iter().zip(widths) {
+            for (mine, theirs) in hw.signals_mut().into_iter().zip(widths) {
                 if theirs.word_length > mine.format.word_length {
                     mine.format = theirs;
                 }
@@ -332,7 +313,7 @@ pub fn plan_family(members: &[MemberInput]) -> Result<FamilyPlan, PlanError> {
         // transient is outside each member's range proof (which assumes the member ran from
         // reset). One integer bit of headroom on every signal covers the transients measured
         // in lock-step; it is a measured margin, not a proof.
-        for s in signals_mut(&mut hw) {
+        for s in hw.signals_mut() {
             s.format.word_length += SWITCH_HEADROOM_BITS;
             s.format.integer_length += SWITCH_HEADROOM_BITS as i32;
         }

@@ -42,10 +42,7 @@ pub fn one_word(spec: &Spec, design: &Design) -> Result<Plan, PlanError> {
         for i in i_min..(i_min + 3).min(w as i32) {
             let format = Format::signed(w, i);
             let mut template = analysed.clone();
-            for (c, _) in crate::family::coefficients_mut(&mut template)
-                .into_iter()
-                .zip(0..)
-            {
+            for c in template.coefficients_mut() {
                 c.format = format;
             }
             template.coefficient_report.coefficient_bits = w;
@@ -72,7 +69,7 @@ pub fn one_word(spec: &Spec, design: &Design) -> Result<Plan, PlanError> {
             if !fits || p.output_error_bound > budget {
                 continue;
             }
-            for s in crate::family::signals_mut(&mut p) {
+            for s in p.signals_mut() {
                 if s.format.signed {
                     s.format = format;
                 }

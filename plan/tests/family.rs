@@ -1,33 +1,14 @@
 //! The family plan: one set of formats proven for every member, and new designs checked against it.
 
-use avc_design::family::member_label;
-use avc_design::{design, Design, Spec};
-use avc_plan::{plan_family, plan_in_formats, FamilyPlan, MemberInput, PlanError};
+use avc_design::{design, Spec};
+use avc_plan::{plan_in_formats, FamilyPlan, PlanError};
 
 const STEPS: &str = include_str!("../../examples/paper-frequency-steps.toml");
 
-fn family(text: &str) -> (Vec<(Vec<f64>, Spec, Design)>, FamilyPlan) {
+fn family(text: &str) -> (Vec<avc_design::family::Member>, FamilyPlan) {
     let spec = Spec::from_toml(text).unwrap();
-    let members: Vec<(Vec<f64>, Spec, Design)> = spec
-        .family_members()
-        .unwrap()
-        .into_iter()
-        .map(|m| {
-            let d = design(&m.spec).unwrap();
-            (m.frequencies_hz, m.spec, d)
-        })
-        .collect();
-    let inputs: Vec<MemberInput> = members
-        .iter()
-        .map(|(f, s, d)| MemberInput {
-            label: member_label(f),
-            frequencies_hz: f.clone(),
-            spec: s,
-            design: d,
-        })
-        .collect();
-    let fp = plan_family(&inputs).unwrap();
-    (members, fp)
+    let members = spec.family_members().unwrap();
+    (members, avc_plan::family::plan_spec(&spec).unwrap())
 }
 
 #[test]

@@ -1,9 +1,8 @@
 //! The run-time coefficient bank under Verilator: whole family members loaded and committed at random times, every port compared on every clock (Verilog and VHDL).
 
-use avc_design::family::member_label;
 use avc_design::spec::CoefficientBank;
-use avc_design::{design, Spec};
-use avc_plan::{plan_family, FamilyPlan, MemberInput};
+use avc_design::Spec;
+use avc_plan::FamilyPlan;
 use fixed_model::bank;
 use testbench::lockstep_clock;
 use testbench::protocol::Timing;
@@ -18,22 +17,7 @@ fn steps_spec() -> Spec {
 }
 
 fn family_of(spec: &Spec) -> FamilyPlan {
-    let members = spec.family_members().expect("members");
-    let designs: Vec<_> = members
-        .iter()
-        .map(|m| design(&m.spec).expect("design"))
-        .collect();
-    let inputs: Vec<MemberInput> = members
-        .iter()
-        .zip(&designs)
-        .map(|(m, d)| MemberInput {
-            label: member_label(&m.frequencies_hz),
-            frequencies_hz: m.frequencies_hz.clone(),
-            spec: &m.spec,
-            design: d,
-        })
-        .collect();
-    plan_family(&inputs).expect("family plan")
+    avc_plan::family::plan_spec(spec).expect("family plan")
 }
 
 /// The generated design with its bank, the family's host images, and the reference timing.
