@@ -377,10 +377,13 @@ impl Graph {
                 }
                 Op::MulSum(ref terms) => {
                     let f = terms.iter().map(|&(a, b)| mul_ty(t(a), t(b)).frac).max();
-                    if terms.is_empty() || !ty.signed || f.is_none_or(|f| ty.frac > f) {
+                    // An unsigned word only as a narrowing (a slice of the exact sum).
+                    let narrowed = f.is_some_and(|f| ty.frac < f);
+                    if terms.is_empty() || !(ty.signed || narrowed) || f.is_none_or(|f| ty.frac > f)
+                    {
                         return bad(
                             v,
-                            "a sum of products must be signed, at most at its terms' largest fraction count"
+                            "a sum of products must be signed (or narrowed), at most at its terms' largest fraction count"
                                 .into(),
                         );
                     }
@@ -447,15 +450,28 @@ impl Graph {
     }
 
     /// Bits a sum of products needs at [`Graph::sum_frac`]: the node's word with the fraction
-    /// bits the narrowing drops, and one for the rounding half (the node's width otherwise).
+    /// bits the narrowing drops, and one for the rounding half (the node's width otherwise), but
+    /// no more than the exact sum can occupy: its widest aligned product, one bit per doubling
+    /// of the term count, one for the half. A wider word above that is the sign, replicated.
     pub fn sum_width(&self, v: ValueId) -> u32 {
         let ty = self.nodes[v].ty;
         let d = (self.sum_frac(v) - ty.frac) as u32;
-        if d == 0 {
-            ty.width
-        } else {
-            ty.width + d + 1
+        let word = if d == 0 { ty.width } else { ty.width + d + 1 };
+        let terms = self.nodes[v].op.terms();
+        if terms.is_empty() {
+            return word;
         }
+        let sum_frac = self.sum_frac(v);
+        let widest = terms
+            .iter()
+            .map(|&(a, b)| {
+                let (ta, tb) = (self.nodes[a].ty, self.nodes[b].ty);
+                ta.signed_width() + tb.signed_width() + (sum_frac - ta.frac - tb.frac) as u32
+            })
+            .max()
+            .unwrap_or(0);
+        let growth = usize::BITS - (terms.len() - 1).leading_zeros();
+        word.min(widest + growth + u32::from(d > 0))
     }
 
     /// Evaluates the graph on raw integers; `read` gives the raw word of every [`Source`].

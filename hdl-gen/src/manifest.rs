@@ -167,6 +167,9 @@ pub fn manifest(d: &Design) -> Value {
         "sinks": sinks,
         "coefficients": coefficients,
     });
+    if res.microcode_bits > 0 {
+        m["registers"]["microcode_bits"] = json!(res.microcode_bits);
+    }
     if let Some(b) = bank {
         m["bank"] = b;
         m["registers"]["coefficient_bank_bits"] = json!(res.coefficient_bank_bits);

@@ -83,7 +83,7 @@ pub fn fuse_products(g: Graph) -> Graph {
     })
 }
 
-/// Folds each Narrow of a sum of products (read only by that Narrow) into the sum: the
+/// Folds each Narrow of a sum of products or of a product (read only by that Narrow) into the sum: the
 /// accumulator starts from the rounding half, so the narrowed word is a slice of it and neither
 /// the wide sum's register nor the rounding adder is needed. Exact: the same round half up of
 /// the same exact sum.
@@ -96,13 +96,20 @@ pub fn fuse_narrowing(g: Graph) -> Graph {
     let mut nodes = g.nodes;
     for v in 0..nodes.len() {
         let Op::Narrow(s) = nodes[v].op else { continue };
-        let Op::MulSum(ref terms) = nodes[s].op else {
-            continue;
+        let terms = match nodes[s].op {
+            Op::MulSum(ref terms) => terms.clone(),
+            // A single exact product is a sum of one term.
+            Op::Mul(a, b) if nodes[s].ty.frac == nodes[a].ty.frac + nodes[b].ty.frac => {
+                vec![(a, b)]
+            }
+            _ => continue,
         };
         let private = consumers[s].len() == 1 && !is_sink[s];
-        // Only a narrowing (fewer fraction bits, signed), from the sum's own fraction count.
-        if private && nodes[v].ty.signed && nodes[v].ty.frac < nodes[s].ty.frac {
-            nodes[v].op = Op::MulSum(terms.clone());
+        // Only a narrowing (fewer fraction bits), from the sum's own fraction count. The
+        // narrowed word is a slice of the exact sum plus the half, for a signed or an unsigned
+        // word alike (the range proof keeps it inside its type).
+        if private && nodes[v].ty.frac < nodes[s].ty.frac {
+            nodes[v].op = Op::MulSum(terms);
         }
     }
     prune(Graph {

@@ -53,7 +53,7 @@ impl Backend for ResourceReportBackend {
         }
         let _ = writeln!(
             t,
-            "register bits: {} total = datapath {} ({} registers) + state {} + input latches {} + multiplier pipeline {} + control/outputs {}{}",
+            "register bits: {} total = datapath {} ({} registers) + state {} + input latches {} + multiplier pipeline {} + control/outputs {}{}{}",
             r.total_register_bits(),
             r.datapath_register_bits,
             s.registers.len(),
@@ -63,6 +63,14 @@ impl Backend for ResourceReportBackend {
             r.control_bits,
             if r.coefficient_bank_bits > 0 {
                 format!(" + coefficient bank {}", r.coefficient_bank_bits)
+            } else {
+                String::new()
+            },
+            if r.microcode_bits > 0 {
+                format!(
+                    " + microcode word {} (the ROM's output register: inside its block RAM after synthesis)",
+                    r.microcode_bits
+                )
             } else {
                 String::new()
             }

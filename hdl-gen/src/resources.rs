@@ -21,6 +21,8 @@ pub struct Resources {
     pub control_bits: u64,
     /// The run-time coefficient bank: shadow and active words, the coef_id walk (0 without one).
     pub coefficient_bank_bits: u64,
+    /// The microcode ROM's output words (a block RAM's output register after synthesis).
+    pub microcode_bits: u64,
     /// Fabric operations by kind.
     pub fabric_ops: BTreeMap<String, usize>,
 }
@@ -73,6 +75,7 @@ impl Resources {
             multiplier_pipeline_bits: group(RegGroup::Multiplier),
             control_bits: group(RegGroup::Sequencing) + outputs,
             coefficient_bank_bits: group(RegGroup::Coefficients),
+            microcode_bits: group(RegGroup::Microcode),
             fabric_ops,
         }
     }
@@ -84,6 +87,7 @@ impl Resources {
             + self.multiplier_pipeline_bits
             + self.control_bits
             + self.coefficient_bank_bits
+            + self.microcode_bits
     }
 }
 

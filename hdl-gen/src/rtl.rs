@@ -189,6 +189,36 @@ pub enum Stmt {
     },
     /// No match: nothing happens.
     Case { on: Expr, arms: Vec<Arm> },
+    /// `targets[k] <= roms[rom].rows[addr][k]` for every column `k` (a clocked process only).
+    Read {
+        rom: usize,
+        addr: Expr,
+        targets: Vec<Target>,
+    },
+}
+
+/// A read-only table of constants (a block RAM after synthesis), read by [`Stmt::Read`].
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Rom {
+    pub name: String,
+    /// The width of each column.
+    pub columns: Vec<u32>,
+    /// One constant per column at each address; as many rows as the address selects.
+    pub rows: Vec<Vec<i128>>,
+    /// What each row is (a comment in every HDL).
+    pub notes: Vec<String>,
+}
+
+impl Rom {
+    /// The name of column `k`'s own table (languages that keep one array per column).
+    pub fn column_name(&self, k: usize) -> String {
+        format!("{}_c{k}", self.name)
+    }
+
+    /// Bits of the address.
+    pub fn addr_width(&self) -> u32 {
+        self.rows.len().max(2).next_power_of_two().trailing_zeros()
+    }
 }
 
 impl Stmt {
@@ -215,6 +245,10 @@ impl Stmt {
                     a.body.iter().for_each(|s| s.visit(reads, writes));
                 }
             }
+            Stmt::Read { addr, targets, .. } => {
+                reads(addr);
+                targets.iter().for_each(writes);
+            }
         }
     }
 }
@@ -238,6 +272,8 @@ pub struct Process {
 pub enum Decl {
     Section(String),
     Reg(SigId),
+    /// An index into [`Module::roms`].
+    Rom(usize),
 }
 
 /// A line of the module body, in order.
@@ -261,6 +297,7 @@ pub struct Module {
     pub clock: SigId,
     pub decls: Vec<Decl>,
     pub body: Vec<Item>,
+    pub roms: Vec<Rom>,
 }
 
 impl Module {
@@ -407,6 +444,43 @@ impl Module {
                                     return bad("a condition wider than one bit".into());
                                 }
                             }
+                            Stmt::Read { rom, addr, targets } => {
+                                let Some(r) = self.roms.get(*rom) else {
+                                    return bad(format!("ROM {rom} does not exist"));
+                                };
+                                if p.kind != ProcessKind::Clocked
+                                    || self.width(addr)? != r.addr_width()
+                                    || r.rows.len() != 1 << r.addr_width()
+                                    || targets.len() != r.columns.len()
+                                {
+                                    return bad(format!(
+                                        "a read of ROM `{}` does not fit it",
+                                        r.name
+                                    ));
+                                }
+                                for (t, &w) in targets.iter().zip(&r.columns) {
+                                    let sig = &self.signals[t.sig];
+                                    if sig.role != Role::Reg
+                                        || t.len != w
+                                        || t.lo + t.len > sig.width
+                                    {
+                                        return bad(format!(
+                                            "ROM `{}` cannot be read into `{}`",
+                                            r.name, sig.name
+                                        ));
+                                    }
+                                }
+                                for row in &r.rows {
+                                    let fits = row.len() == r.columns.len()
+                                        && row
+                                            .iter()
+                                            .zip(&r.columns)
+                                            .all(|(&v, &w)| w <= 64 && v >= 0 && v < 1i128 << w);
+                                    if !fits {
+                                        return bad(format!("ROM `{}` has a bad row", r.name));
+                                    }
+                                }
+                            }
                             Stmt::Case { on, arms } => {
                                 let w = self.width(on)?;
                                 for a in arms {
@@ -424,6 +498,18 @@ impl Module {
             }
         }
         let mut names: Vec<&str> = self.signals.iter().map(|s| s.name.as_str()).collect();
+        let columns: Vec<String> = self
+            .roms
+            .iter()
+            .flat_map(|r| {
+                (0..r.columns.len()).flat_map(move |k| {
+                    let c = r.column_name(k);
+                    [format!("{c}_t"), c]
+                })
+            })
+            .collect();
+        names.extend(self.roms.iter().map(|r| r.name.as_str()));
+        names.extend(columns.iter().map(String::as_str));
         names.sort_unstable();
         if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
             return bad(format!("two signals are named `{}`", w[0]));
@@ -549,5 +635,6 @@ fn walk(s: &Stmt, f: &mut dyn FnMut(&Stmt)) {
             then, otherwise, ..
         } => then.iter().chain(otherwise).for_each(|x| walk(x, f)),
         Stmt::Case { arms, .. } => arms.iter().flat_map(|a| &a.body).for_each(|x| walk(x, f)),
+        Stmt::Read { .. } => {}
     }
 }

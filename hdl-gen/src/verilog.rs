@@ -206,6 +206,19 @@ impl Printer<'_> {
                 }
                 self.out.push(format!("{pad}end"));
             }
+            Stmt::Read { rom, addr, targets } => {
+                let t: Vec<String> = targets.iter().map(|t| self.target(t)).collect();
+                let lhs = if t.len() == 1 {
+                    t[0].clone()
+                } else {
+                    format!("{{{}}}", t.join(", "))
+                };
+                self.out.push(format!(
+                    "{pad}{lhs} {assign} {}[{}];",
+                    self.m.roms[*rom].name,
+                    self.expr(addr, false)
+                ));
+            }
             Stmt::Case { on, arms } => {
                 self.out
                     .push(format!("{pad}case ({})", self.expr(on, false)));
@@ -270,6 +283,35 @@ pub fn print(m: &Module) -> Result<String> {
     p.out.push(");".into());
     for d in &m.decls {
         match d {
+            Decl::Rom(r) => {
+                let rom = &m.roms[*r];
+                let width: u32 = rom.columns.iter().sum();
+                // The attribute asks Yosys (and XST) for a block RAM rather than LUTs.
+                p.out.push(format!(
+                    "    (* rom_style = \"block\" *) reg  {}{} [0:{}]; // {} x {} bit ROM",
+                    range(width),
+                    rom.name,
+                    rom.rows.len() - 1,
+                    rom.rows.len(),
+                    width
+                ));
+                p.out.push("    initial begin".into());
+                for (a, (row, note)) in rom.rows.iter().zip(&rom.notes).enumerate() {
+                    let parts: Vec<String> = row
+                        .iter()
+                        .zip(&rom.columns)
+                        .map(|(&v, &w)| p.expr(&Expr::konst(w, v), false))
+                        .collect();
+                    let value = if parts.len() == 1 {
+                        parts[0].clone()
+                    } else {
+                        format!("{{{}}}", parts.join(", "))
+                    };
+                    p.out
+                        .push(format!("        {}[{a}] = {value}; // {note}", rom.name));
+                }
+                p.out.push("    end".into());
+            }
             Decl::Section(c) => p.out.push(format!("    // {c}")),
             Decl::Reg(r) => {
                 let s = &m.signals[*r];

@@ -229,6 +229,17 @@ impl Printer<'_> {
                 }
                 self.out.push(format!("{pad}end if;"));
             }
+            Stmt::Read { rom, addr, targets } => {
+                let a = self.expr(addr)?;
+                for (k, t) in targets.iter().enumerate() {
+                    let line = format!(
+                        "{pad}{} <= unsigned({}(to_integer({a})));",
+                        self.target(t),
+                        self.m.roms[*rom].column_name(k)
+                    );
+                    self.out.push(line);
+                }
+            }
             Stmt::Case { on, arms } => {
                 let line = format!("{pad}case to_integer({}) is", self.expr(on)?);
                 self.out.push(line);
@@ -371,6 +382,26 @@ pub fn print(m: &Module) -> Result<String> {
     }
     for d in &m.decls {
         match d {
+            Decl::Rom(r) => {
+                // One constant array per column: each stays as narrow as its column. Its rows are
+                // std_logic_vector, so `unsigned & unsigned` cannot mean a two-row table.
+                let rom = &m.roms[*r];
+                for (k, &w) in rom.columns.iter().enumerate() {
+                    let name = rom.column_name(k);
+                    p.out.push(format!(
+                        "  type {name}_t is array (0 to {}) of std_logic_vector({} downto 0);",
+                        rom.rows.len() - 1,
+                        w - 1
+                    ));
+                    p.out.push(format!("  constant {name} : {name}_t := ("));
+                    for (a, (row, note)) in rom.rows.iter().zip(&rom.notes).enumerate() {
+                        let sep = if a + 1 < rom.rows.len() { "," } else { "" };
+                        p.out
+                            .push(format!("    \"{}\"{sep} -- {a}: {note}", bits(w, row[k])));
+                    }
+                    p.out.push("  );".into());
+                }
+            }
             Decl::Section(c) => p.out.push(format!("  -- {c}")),
             Decl::Reg(r) => {
                 let s = &m.signals[*r];

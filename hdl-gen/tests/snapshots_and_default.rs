@@ -160,7 +160,8 @@ fn register_bits_equal_what_the_verilog_declares() {
             .collect();
         let mut bits = 0u64;
         for line in v.lines() {
-            let t = line.trim();
+            // The declaration without its comment (which may hold brackets of its own).
+            let t = line.split("//").next().unwrap_or("").trim();
             let decl = if let Some(rest) = t.strip_prefix("reg  ") {
                 rest
             } else if let Some(rest) = t.strip_prefix("output reg  ") {

@@ -147,9 +147,9 @@ fn bench(file: &Path, root: &Path, freq: f64, pnr: bool) -> Row {
 fn print_table(rows: &[Row], freq: f64, pnr: bool) {
     let opt = |v: Option<u64>| v.map_or("error".to_owned(), |n| n.to_string());
     println!(
-        "| file | top | xc5v LUT | xc5v FF | xc5v DSP48E | xc5v carry | xc7 LUT | xc7 FF | xc7 DSP48E1 | ECP5 device | ECP5 LUT4 | ECP5 FF | MULT18 | Fmax MHz (target {freq}) | synth s | P&R s |"
+        "| file | top | xc5v LUT | xc5v FF | xc5v DSP48E | xc5v carry | xc5v BRAM | xc7 LUT | xc7 FF | xc7 DSP48E1 | ECP5 device | ECP5 LUT4 | ECP5 FF | MULT18 | DP16KD | Fmax MHz (target {freq}) | synth s | P&R s |"
     );
-    println!("|---|---|--:|--:|--:|--:|--:|--:|--:|---|--:|--:|--:|--:|--:|--:|");
+    println!("|---|---|--:|--:|--:|--:|--:|--:|--:|--:|---|--:|--:|--:|--:|--:|--:|--:|");
     for r in rows {
         let x5 = r.xc5v.as_ref();
         let x7 = r.xc7.as_ref();
@@ -162,13 +162,14 @@ fn print_table(rows: &[Row], freq: f64, pnr: bool) {
             }
         };
         println!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.0} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.0} | {} |",
             r.file.display(),
             r.top,
             opt(x5.map(|s| s.lut)),
             opt(x5.map(|s| s.ff)),
             opt(x5.map(|s| s.dsp)),
             opt(x5.map(|s| s.carry)),
+            opt(x5.map(|s| s.bram)),
             opt(x7.map(|s| s.lut)),
             opt(x7.map(|s| s.ff)),
             opt(x7.map(|s| s.dsp)),
@@ -176,6 +177,7 @@ fn print_table(rows: &[Row], freq: f64, pnr: bool) {
             pnr_cell(&|s| s.lut4.to_string()),
             pnr_cell(&|s| s.ff.to_string()),
             pnr_cell(&|s| s.mult18.to_string()),
+            pnr_cell(&|s| s.dp16kd.to_string()),
             pnr_cell(&|s| match s.worst_fmax_mhz {
                 Some(f) => format!("{f:.1} ({})", if s.timing_met { "met" } else { "FAIL" }),
                 None => "no clock".into(),

@@ -35,7 +35,8 @@ impl Lowering<'_> {
                     // A narrowed sum: the accumulator started from the rounding half, so the
                     // rounded word is its bits above the dropped fraction.
                     let dropped = (ir.graph.sum_frac(v) - ty.frac) as u32;
-                    self.slice(product, dropped, ty.width)
+                    // Above the exact sum's bits the word is its sign, replicated.
+                    self.slice_ext(product, true, dropped, ty.width)
                 }
                 Op::Add(a, b) | Op::Sub(a, b) => {
                     let ea = self.ext(a, ty.width, ty.frac - t(a).frac)?;

@@ -24,6 +24,7 @@ use crate::schedule;
 mod bank;
 mod control;
 mod datapath;
+mod microcode;
 mod pieces;
 use crate::scheduled::Ir;
 use std::collections::HashMap;
@@ -38,6 +39,8 @@ pub enum RegGroup {
     Multiplier,
     /// The run-time coefficient bank (shadow and active words, the coef_id walk).
     Coefficients,
+    /// The microcode ROM's output register (inside a block RAM after synthesis).
+    Microcode,
 }
 
 /// The lowered module and the group of each register.
@@ -86,6 +89,7 @@ pub fn lower(ir: &Ir) -> Result<Lowered> {
     l.register_writes()?;
     l.control()?;
     l.bank()?;
+    l.microcode()?;
     let module = Module {
         name: ir.interface.module.clone(),
         header: header(ir),
@@ -93,6 +97,7 @@ pub fn lower(ir: &Ir) -> Result<Lowered> {
         clock: 0,
         decls: l.decls,
         body: l.body,
+        roms: l.roms,
     };
     module.check()?;
     Ok(Lowered {
@@ -155,6 +160,7 @@ pub(crate) struct Lowering<'a> {
     pub(super) group: RegGroup,
     /// Expression of exactly the value's width for every computed value (its register's source).
     pub(super) out_expr: Vec<Option<Expr>>,
+    pub(super) roms: Vec<crate::rtl::Rom>,
 }
 
 pub(super) fn boxed(e: Expr) -> Box<Expr> {
@@ -173,6 +179,7 @@ impl<'a> Lowering<'a> {
             groups: Vec::new(),
             group: RegGroup::State,
             out_expr: vec![None; ir.graph.nodes.len()],
+            roms: Vec::new(),
         };
         for p in ir.interface.ports() {
             let shadow = names::internal(&format!("{}_q", p.name))?;

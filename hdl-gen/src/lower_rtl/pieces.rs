@@ -102,7 +102,12 @@ impl Lowering<'_> {
     pub(super) fn declare_piece_multipliers(&mut self, a_bits: u32, b_bits: u32) -> Result<()> {
         for (u, unit) in self.ir.schedule.multipliers.iter().enumerate() {
             let (wa, wb, pw) = (unit.a_width, unit.b_width, self.acc_width(u));
-            let sel = bits_for(self.unit_shifts(u, a_bits, b_bits).len());
+            let max_shift = self
+                .unit_shifts(u, a_bits, b_bits)
+                .last()
+                .copied()
+                .unwrap_or(0);
+            let sel = bits_for(max_shift as usize + 1);
             for (name, width, what) in [
                 ("a", wa, "operand A, held while its pieces issue"),
                 ("b", wb, "operand B, held while its pieces issue"),
@@ -113,7 +118,7 @@ impl Lowering<'_> {
                     a_bits + b_bits,
                     "piece product (DSP M/P register)",
                 ),
-                ("sel", sel, "alignment of the piece in stage1"),
+                ("sel", sel, "left shift aligning the piece in stage1"),
                 ("first", 1, "stage1 holds a product's first piece"),
                 ("aligned", pw, "the piece product, aligned"),
                 ("first2", 1, "aligned holds a product's first piece"),
@@ -169,7 +174,6 @@ impl Lowering<'_> {
                 sig(self, "acc")?,
             );
             let (aligned_reg, first2) = (sig(self, "aligned")?, sig(self, "first2")?);
-            let shifts = self.unit_shifts(u, a_bits, b_bits);
             let sel_w = self.width_of(sel);
             let halves = self.unit_halves(u);
             let (half, half2) = if halves.len() > 1 {
@@ -226,9 +230,8 @@ impl Lowering<'_> {
                         ],
                         comment: Some(format!("{name} piece {j}")),
                     });
-                    let code = shifts.iter().position(|&x| x == shift).unwrap_or(0);
                     let mut body = vec![
-                        Self::assign(self.target(sel), Expr::decimal(sel_w, code as i128), None),
+                        Self::assign(self.target(sel), Expr::decimal(sel_w, shift as i128), None),
                         Self::assign(self.target(first), Expr::bit(first_term && j == 0), None),
                     ];
                     // Set with a product's first piece (read with `first` only).
@@ -255,30 +258,28 @@ impl Lowering<'_> {
                 let process = self.busy_step_case(arms)?;
                 self.body.push(process);
             }
-            // aligned <= stage1 << shift[sel]; acc_next = (first2 ? 0 : acc) + aligned,
-            // all exact modulo 2^pw.
-            let aligned = |shift: u32| {
-                let body = self.slice_ext(stage1, true, 0, pw - shift);
-                if shift == 0 {
-                    body
-                } else {
-                    Expr::Concat(vec![body, Expr::konst(shift, 0)])
-                }
+            // aligned <= stage1 << sel, exact modulo 2^pw: a logarithmic shifter, one wire of
+            // 2:1 multiplexers per bit of sel (a mux per distinct shift costs far more LUTs).
+            let mut prev: Option<crate::rtl::SigId> = None;
+            let low = |l: &Self, prev: Option<crate::rtl::SigId>, len: u32| match prev {
+                None => l.slice_ext(stage1, true, 0, len),
+                Some(w) => l.slice(w, 0, len),
             };
-            let mut shifted = aligned(*shifts.last().unwrap_or(&0));
-            for (code, &shift) in shifts.iter().enumerate().rev().skip(1) {
-                let hit = Expr::Cmp {
-                    op: crate::rtl::CmpOp::Eq,
-                    signed: false,
-                    a: boxed(self.full(sel)),
-                    b: boxed(Expr::decimal(sel_w, code as i128)),
+            for k in 0..sel_w {
+                let by = 1u32 << k;
+                let moved = if by >= pw {
+                    Expr::konst(pw, 0)
+                } else {
+                    Expr::Concat(vec![low(self, prev, pw - by), Expr::konst(by, 0)])
                 };
-                shifted = Expr::Mux {
-                    cond: boxed(hit),
-                    then: boxed(aligned(shift)),
-                    otherwise: boxed(shifted),
+                let stage = Expr::Mux {
+                    cond: boxed(self.slice(sel, k, 1)),
+                    then: boxed(moved),
+                    otherwise: boxed(low(self, prev, pw)),
                 };
+                prev = Some(self.wire(&format!("mul{u}_shift{k}"), pw, stage)?);
             }
+            let shifted = low(self, prev, pw);
             let mut stages = vec![
                 Self::assign(
                     self.target(stage1),
