@@ -50,6 +50,30 @@ impl Backend for ResourceReportBackend {
                 ir.dsp_operand_bits.0,
                 ir.dsp_operand_bits.1
             );
+            if let crate::schedule::MulTiming::Pieces { a_bits, b_bits } = s.timing {
+                // Slices (one per clock) each term of a product takes: a split only where a
+                // proven operand is wider than the slice's port.
+                let mut by_count: std::collections::BTreeMap<u32, Vec<String>> =
+                    std::collections::BTreeMap::new();
+                for &(v, a, b) in &unit.products {
+                    let g = &ir.graph.nodes;
+                    let (wa, wb) = (g[a].ty.signed_width(), g[b].ty.signed_width());
+                    let n = crate::schedule::operand_pieces(wa, a_bits)
+                        * crate::schedule::operand_pieces(wb, b_bits);
+                    by_count
+                        .entry(n)
+                        .or_default()
+                        .push(format!("{} ({wa} x {wb})", g[v].name));
+                }
+                for (n, terms) in by_count {
+                    let _ = writeln!(
+                        t,
+                        "  {n} slice product(s) per term: {} term(s): {}",
+                        terms.len(),
+                        terms.join(", ")
+                    );
+                }
+            }
         }
         let _ = writeln!(
             t,

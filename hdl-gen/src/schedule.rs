@@ -19,7 +19,7 @@ use crate::error::{HdlError, Result};
 use crate::ir::{Graph, Op, ValueId};
 use serde::Serialize;
 
-/// A multiplier and the products bound to it. Operand A is the wider one of each product.
+/// A multiplier and the products bound to it, each term oriented by [`oriented_terms`].
 #[derive(Debug, Clone, Serialize)]
 pub struct MultiplierUnit {
     pub a_width: u32,
@@ -80,15 +80,26 @@ impl MulTiming {
 }
 
 /// The terms of a product or a sum of products as (A operand, B operand, A width, B width):
-/// signed widths, the wider operand on port A.
-pub fn oriented_terms(g: &Graph, v: ValueId) -> Vec<(ValueId, ValueId, u32, u32)> {
+/// signed widths, each term on the ports that take it in the fewest pieces (so a 28 x 25
+/// term puts the 25-bit operand on a 25 x 18 slice's A port: 2 pieces, not 4), the wider
+/// operand on port A when both ways take as many.
+pub fn oriented_terms(
+    g: &Graph,
+    v: ValueId,
+    timing: &MulTiming,
+) -> Vec<(ValueId, ValueId, u32, u32)> {
     g.nodes[v]
         .op
         .terms()
         .into_iter()
         .map(|(a, b)| {
             let (wa, wb) = (g.nodes[a].ty.signed_width(), g.nodes[b].ty.signed_width());
-            if wa >= wb {
+            let (wide_first, narrow_first) = (
+                timing.occupancy(wa.max(wb), wa.min(wb)),
+                timing.occupancy(wa.min(wb), wa.max(wb)),
+            );
+            let wider_on_a = wide_first <= narrow_first;
+            if (wa >= wb) == wider_on_a {
                 (a, b, wa, wb)
             } else {
                 (b, a, wb, wa)
@@ -99,7 +110,7 @@ pub fn oriented_terms(g: &Graph, v: ValueId) -> Vec<(ValueId, ValueId, u32, u32)
 
 /// Steps node `v` occupies its multiplier (0 for a node that is not a product).
 fn occupancy_of(g: &Graph, v: ValueId, timing: &MulTiming) -> u32 {
-    oriented_terms(g, v)
+    oriented_terms(g, v, timing)
         .iter()
         .map(|&(_, _, wa, wb)| timing.occupancy(wa, wb))
         .sum()
@@ -287,7 +298,7 @@ pub fn schedule_with(g: &Graph, multipliers: Option<usize>, timing: MulTiming) -
                 };
                 free_at[used] = step + pieces[v];
                 let u = &mut units[used];
-                for (a, b, wa, wb) in oriented_terms(g, v) {
+                for (a, b, wa, wb) in oriented_terms(g, v, &timing) {
                     u.a_width = u.a_width.max(wa);
                     u.b_width = u.b_width.max(wb);
                     u.products.push((v, a, b));

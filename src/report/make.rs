@@ -167,8 +167,8 @@ impl Progress {
 pub fn headline(r: &Report) -> Vec<String> {
     let x = &r.resources.xc5v;
     let mut v = vec![format!(
-        "xc5v (Yosys): {} LUT ({} LUT6), {} FF, {} DSP48E, {} carry = {:.2} % / {:.2} % / {:.1} % of the LX50; generator: {} register bits, about {} DSP slices",
-        x.lut, x.lut6, x.ff, x.dsp, x.carry, r.resources.xc5v_share_pct[0], r.resources.xc5v_share_pct[1],
+        "xc5v (Yosys): {} LUT ({} LUT6), {} FF, {} DSP48E, {} carry, {} block RAM (the LX50 has 48 RAMB36) = {:.2} % / {:.2} % / {:.1} % of the LX50's LUT / FF / DSP48E; generator: {} register bits, about {} DSP slices",
+        x.lut, x.lut6, x.ff, x.dsp, x.carry, x.bram, r.resources.xc5v_share_pct[0], r.resources.xc5v_share_pct[1],
         r.resources.xc5v_share_pct[2], r.generator.register_bits, r.generator.dsp_slices_estimate
     )];
     if let Some(e) = &r.resources.ecp5 {
@@ -522,7 +522,7 @@ fn disagreements(
         ));
     } else {
         v.push(format!(
-            "flip-flops: Yosys keeps {} FF, the generator counts {} register bits ({:+}): Yosys removes constant and unused register bits and moves pipeline registers into DSP48E slices; the generator counts every declared bit",
+            "flip-flops: Yosys keeps {} FF, the generator counts {} register bits ({:+}): Yosys removes constant and unused register bits, moves pipeline registers into DSP48E slices and a ROM's output register into its block RAM; the generator counts every declared bit",
             x5.ff,
             g.register_bits,
             x5.ff as i64 - g.register_bits as i64

@@ -165,17 +165,19 @@ fn closed_loop_traces_equal_the_model() {
     assert!(avc_design::workpiece::attenuation(&off, &a, 0, 2000) > 0.6);
 }
 
-/// Adds one LSB to the first observer coefficient fed to multiplier 0 (`ao` product, a hex literal).
+/// Adds one LSB to the first observer coefficient fed to multiplier 0 (a hex literal).
 fn corrupt_one_coefficient(verilog: &str) -> (String, String) {
     let mut out = Vec::new();
     let mut changed = None;
     for line in verilog.lines() {
-        // The first constant B operand (an observer coefficient in either multiplier form).
-        let constant_b = line
-            .find("mul0_b <= ")
-            .is_some_and(|at| line[at..].split(';').next().unwrap_or("").contains("'h"));
-        if changed.is_none() && constant_b {
-            let start = line.find("mul0_b <= ").unwrap() + "mul0_b <= ".len();
+        // The first constant operand (an observer coefficient in either multiplier form, on
+        // whichever port its product put it).
+        let port = ["mul0_a <= ", "mul0_b <= "].into_iter().find(|p| {
+            line.find(p)
+                .is_some_and(|at| line[at..].split(';').next().unwrap_or("").contains("'h"))
+        });
+        if let (None, Some(port)) = (&changed, port) {
+            let start = line.find(port).unwrap() + port.len();
             let tick = start + line[start..].find("'h").unwrap() + 2;
             let end = tick + line[tick..].find(';').unwrap();
             let width: u32 = line[start..tick - 2].parse().unwrap();

@@ -111,6 +111,7 @@ fn mutations() -> Vec<(&'static str, Mutate)> {
                     .position(|l| l.contains("mul0_b <= ") && l.contains("'h"))
                     .expect("a constant operand");
                 edit_line(v, i, |l| {
+                    // (the pipelined multiplier's constants stay on B, the wider port first)
                     let at = l.find("mul0_b <= ").unwrap();
                     format!("{}{}", &l[..at], map_last_hex(&l[at..], |c| c ^ (1 << 9)))
                 })
@@ -127,7 +128,7 @@ fn mutations() -> Vec<(&'static str, Mutate)> {
             "sign extension replaced by zero extension (ADC operand)",
             |v, _| {
                 let i = unique_line(v, "boy product", |l| {
-                    l.contains("// xhat2_boy0_prod") && l.contains("mul0_b")
+                    l.contains(": xhat2_boy0_prod") && l.contains("mul0_b")
                 });
                 edit_line(v, i, |l| swap(l, "{in_adc0[15]}", "{1'b0}"))
             },
@@ -138,7 +139,11 @@ fn mutations() -> Vec<(&'static str, Mutate)> {
                 let lines: Vec<&str> = v.lines().collect();
                 let first = lines
                     .iter()
-                    .position(|l| l.trim_start().starts_with("6'd") && l.contains(": dp_r2"))
+                    .position(|l| {
+                        // a microcode arm: `<code>: dp_r2 <= ...`
+                        l.trim_start().starts_with(|c: char| c.is_ascii_digit())
+                            && l.contains(": dp_r2 <=")
+                    })
                     .expect("a dp_r2 write");
                 let i = (0..first)
                     .rev()

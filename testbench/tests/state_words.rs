@@ -210,7 +210,8 @@ fn unmapped_or_missing_state_registers_are_errors() {
 
 /// Flips the LSB of coefficient `name` in the emitted Verilog: the sized hex constant (at
 /// the multiplier operand's width, e.g. `35'h8f7790`) of the `mul<k>_a <=`/`mul<k>_b <=`
-/// operand in the case arm commented `// <product>`, found from the coefficient's raw word.
+/// operand in the microcode arm commented `// step <s>: <product>`, found from the coefficient's
+/// raw word.
 fn flip_coefficient_lsb(g: &hdl_gen::Generated, name: &str, product: &str) -> (String, String) {
     let coef = g
         .ir()
@@ -218,11 +219,12 @@ fn flip_coefficient_lsb(g: &hdl_gen::Generated, name: &str, product: &str) -> (S
         .iter()
         .find(|c| c.name == name)
         .unwrap_or_else(|| panic!("coefficient {name}"));
-    let comment = format!("// {product}");
+    // A microcode arm's comment: `// step <s>: <product>`.
+    let comment = format!(": {product}");
     let mut hits = Vec::new();
     let mut lines: Vec<String> = g.verilog().lines().map(str::to_string).collect();
     for (k, line) in lines.iter().enumerate() {
-        if !line.trim_end().ends_with(&comment) {
+        if !line.trim_end().ends_with(&comment) || !line.contains("// step") {
             continue;
         }
         for operand in ["_a <= ", "_b <= "] {

@@ -8,6 +8,8 @@
 //!   than the signed operand, then a slice;
 //! * a multiplier is an operand mux per step (registered for latency >= 2, combinational with
 //!   defaults for latency 1), the signed product, and `latency - 2` product pipeline stages;
+//! * the step-decoded register writes are then sequenced by a microcode ROM
+//!   (the `microcode` module): each step process becomes a case on a field of a word read ahead;
 //! * the control process: synchronous reset, `ce` freezes everything, an accepted strobe
 //!   presents the pending results and latches the sample inputs, `busy` runs the steps and the
 //!   last step commits the new state; a strobe while busy sets the sticky `overrun`.
