@@ -199,8 +199,8 @@ fn exit_codes_tell_usage_and_mismatch_apart() {
     let good = dir.join("gen/paper_10hz.v");
     let text = std::fs::read_to_string(&good).unwrap();
     // One coefficient bit flipped in the first product's constant operand (on the 25-bit
-    // port, A, where it fits one slice).
-    let at = text.find("mul0_a <= 28'h").unwrap() + "mul0_a <= 28'h".len();
+    // port, A, where it fits one slice, latched at its own width).
+    let at = text.find("mul0_a[24:0] <= 25'h").unwrap() + "mul0_a[24:0] <= 25'h".len();
     let digit = &text[at..at + 1];
     let flipped = if digit == "0" { "1" } else { "0" };
     let bad = dir.join("bad.v");

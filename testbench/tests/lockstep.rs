@@ -171,13 +171,14 @@ fn corrupt_one_coefficient(verilog: &str) -> (String, String) {
     let mut changed = None;
     for line in verilog.lines() {
         // The first constant operand (an observer coefficient in either multiplier form, on
-        // whichever port its product put it).
-        let port = ["mul0_a <= ", "mul0_b <= "].into_iter().find(|p| {
-            line.find(p)
-                .is_some_and(|at| line[at..].split(';').next().unwrap_or("").contains("'h"))
+        // whichever port its product put it, latched whole or at its own width).
+        let start = ["mul0_a", "mul0_b"].into_iter().find_map(|port| {
+            let at = line.find(port)?;
+            let start = at + line[at..].find("<= ")? + "<= ".len();
+            let value = line[start..].split(';').next().unwrap_or("");
+            value.contains("'h").then_some(start)
         });
-        if let (None, Some(port)) = (&changed, port) {
-            let start = line.find(port).unwrap() + port.len();
+        if let (None, Some(start)) = (&changed, start) {
             let tick = start + line[start..].find("'h").unwrap() + 2;
             let end = tick + line[tick..].find(';').unwrap();
             let width: u32 = line[start..tick - 2].parse().unwrap();

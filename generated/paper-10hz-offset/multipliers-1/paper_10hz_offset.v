@@ -129,141 +129,141 @@ module paper_10hz_offset (
     reg  [3:0] mul0_half; // multiplier 0 start of the sum with stage1's first piece (rounding half code)
     reg  [3:0] mul0_half2; // multiplier 0 start of the sum with aligned's first piece
     // ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)
-    reg  [30:0] uc_word0; // write codes: [5:0] mul0_a/mul0_b, [9:6] mul0_pa/mul0_pb, [15:10] mul0_sel/mul0_first/mul0_half, [19:16] dp_r0, [22:20] dp_r1, [25:23] dp_r7, [28:26] dp_r8, [30:29] dp_r9
-    reg  [30:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
+    reg  [31:0] uc_word0; // write codes: [5:0] mul0_a/mul0_b, [10:6] mul0_pa/mul0_pb, [16:11] mul0_sel/mul0_first/mul0_half, [20:17] dp_r0, [23:21] dp_r1, [26:24] dp_r7, [29:27] dp_r8, [31:30] dp_r9
+    reg  [31:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
     reg  [8:0] uc_word1; // write codes: [2:0] dp_r10, [5:3] dp_r12, [8:6] dp_r13
     reg  [8:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
     reg  [9:0] uc_direct2; // write codes: [0] dp_r2, [1] dp_r3, [2] dp_r4, [3] dp_r5, [4] dp_r6, [5] dp_r11, [7:6] dp_r14, [9:8] dp_r15
-    (* rom_style = "block" *) reg  [39:0] uc_rom [0:127]; // 128 x 40 bit ROM
+    (* rom_style = "block" *) reg  [40:0] uc_rom [0:127]; // 128 x 41 bit ROM
     initial begin
-        uc_rom[0] = {31'h480, 9'h0}; // step 2
-        uc_rom[1] = {31'h8c2, 9'h0}; // step 3
-        uc_rom[2] = {31'hc40, 9'h0}; // step 4
-        uc_rom[3] = {31'h1103, 9'h0}; // step 5
-        uc_rom[4] = {31'h1440, 9'h0}; // step 6
-        uc_rom[5] = {31'h1904, 9'h0}; // step 7
-        uc_rom[6] = {31'h1c40, 9'h0}; // step 8
-        uc_rom[7] = {31'h2105, 9'h0}; // step 9
-        uc_rom[8] = {31'h840, 9'h0}; // step 10
-        uc_rom[9] = {31'h2506, 9'h0}; // step 11
-        uc_rom[10] = {31'h2947, 9'h0}; // step 12
-        uc_rom[11] = {31'h2d48, 9'h0}; // step 13
-        uc_rom[12] = {31'h3040, 9'h0}; // step 14
-        uc_rom[13] = {31'h3480, 9'h0}; // step 15
-        uc_rom[14] = {31'h8c9, 9'h0}; // step 16
-        uc_rom[15] = {31'hc40, 9'h0}; // step 17
-        uc_rom[16] = {31'h390a, 9'h0}; // step 18
-        uc_rom[17] = {31'h3c40, 9'h0}; // step 19
-        uc_rom[18] = {31'h410b, 9'h0}; // step 20
-        uc_rom[19] = {31'h3040, 9'h0}; // step 21
-        uc_rom[20] = {31'h450c, 9'h0}; // step 22
-        uc_rom[21] = {31'h4840, 9'h0}; // step 23
-        uc_rom[22] = {31'h250d, 9'h0}; // step 24
-        uc_rom[23] = {31'h294e, 9'h0}; // step 25
-        uc_rom[24] = {31'h4d4f, 9'h0}; // step 26
-        uc_rom[25] = {31'h3040, 9'h0}; // step 27
-        uc_rom[26] = {31'h5080, 9'h0}; // step 28
-        uc_rom[27] = {31'h8d0, 9'h0}; // step 29
-        uc_rom[28] = {31'hc40, 9'h0}; // step 30
-        uc_rom[29] = {31'h1111, 9'h0}; // step 31
-        uc_rom[30] = {31'h1440, 9'h0}; // step 32
-        uc_rom[31] = {31'h2512, 9'h0}; // step 33
-        uc_rom[32] = {31'h2840, 9'h0}; // step 34
-        uc_rom[33] = {31'h2513, 9'h0}; // step 35
-        uc_rom[34] = {31'h2840, 9'h0}; // step 36
-        uc_rom[35] = {31'h2114, 9'h0}; // step 37
-        uc_rom[36] = {31'h955, 9'h0}; // step 38
-        uc_rom[37] = {31'h2d56, 9'h0}; // step 39
-        uc_rom[38] = {31'h3040, 9'h0}; // step 40
-        uc_rom[39] = {31'h5480, 9'h0}; // step 41
-        uc_rom[40] = {31'h48d7, 9'h0}; // step 42
-        uc_rom[41] = {31'h5840, 9'h0}; // step 43
-        uc_rom[42] = {31'h2118, 9'h0}; // step 44
-        uc_rom[43] = {31'h840, 9'h0}; // step 45
-        uc_rom[44] = {31'h2519, 9'h0}; // step 46
-        uc_rom[45] = {31'h2840, 9'h0}; // step 47
-        uc_rom[46] = {31'h251a, 9'h0}; // step 48
-        uc_rom[47] = {31'h2840, 9'h0}; // step 49
-        uc_rom[48] = {31'h411b, 9'h0}; // step 50
-        uc_rom[49] = {31'h315c, 9'h0}; // step 51
-        uc_rom[50] = {31'h2d5d, 9'h0}; // step 52
-        uc_rom[51] = {31'h2840, 9'h0}; // step 53
-        uc_rom[52] = {31'h5c80, 9'h0}; // step 54
-        uc_rom[53] = {31'h48de, 9'h0}; // step 55
-        uc_rom[54] = {31'h5840, 9'h0}; // step 56
-        uc_rom[55] = {31'h391f, 9'h0}; // step 57
-        uc_rom[56] = {31'h3c40, 9'h0}; // step 58
-        uc_rom[57] = {31'h2520, 9'h0}; // step 59
-        uc_rom[58] = {31'h2840, 9'h0}; // step 60
-        uc_rom[59] = {31'h2521, 9'h0}; // step 61
-        uc_rom[60] = {31'h2840, 9'h0}; // step 62
-        uc_rom[61] = {31'h4122, 9'h0}; // step 63
-        uc_rom[62] = {31'h3163, 9'h0}; // step 64
-        uc_rom[63] = {31'h2d64, 9'h0}; // step 65
-        uc_rom[64] = {31'h2840, 9'h0}; // step 66
-        uc_rom[65] = {31'h6125, 9'h0}; // step 67
-        uc_rom[66] = {31'h6440, 9'h0}; // step 68
-        uc_rom[67] = {31'h2526, 9'h0}; // step 69
-        uc_rom[68] = {31'h2840, 9'h0}; // step 70
-        uc_rom[69] = {31'h6927, 9'h0}; // step 71
-        uc_rom[70] = {31'h6c40, 9'h0}; // step 72
-        uc_rom[71] = {31'h7128, 9'h0}; // step 73
-        uc_rom[72] = {31'h6440, 9'h0}; // step 74
-        uc_rom[73] = {31'h802529, 9'h0}; // step 75
-        uc_rom[74] = {31'h2840, 9'h0}; // step 76
-        uc_rom[75] = {31'h692a, 9'h0}; // step 77
-        uc_rom[76] = {31'h6c40, 9'h0}; // step 78
-        uc_rom[77] = {31'h752b, 9'h0}; // step 79
-        uc_rom[78] = {31'h2840, 9'h0}; // step 80
-        uc_rom[79] = {31'h400792c, 9'h0}; // step 81
-        uc_rom[80] = {31'h3040, 9'h0}; // step 82
-        uc_rom[81] = {31'h2000252d, 9'h0}; // step 83
-        uc_rom[82] = {31'h40002840, 9'h0}; // step 84
-        uc_rom[83] = {31'h6000412e, 9'h0}; // step 85
-        uc_rom[84] = {31'h23040, 9'h0}; // step 86
-        uc_rom[85] = {31'h3752f, 9'h0}; // step 87
-        uc_rom[86] = {31'h2840, 9'h0}; // step 88
-        uc_rom[87] = {31'h1007d30, 9'h0}; // step 89
-        uc_rom[88] = {31'h8002840, 9'h1}; // step 90
-        uc_rom[89] = {31'h1807d00, 9'h2}; // step 91
-        uc_rom[90] = {31'h2002800, 9'h3}; // step 92
-        uc_rom[91] = {31'he800031, 9'h0}; // step 93
-        uc_rom[92] = {31'h10000180, 9'h0}; // step 94
-        uc_rom[93] = {31'h143081c0, 9'h0}; // step 95
-        uc_rom[94] = {31'h42a00, 9'h0}; // step 96
-        uc_rom[95] = {31'h401672, 9'h0}; // step 97
-        uc_rom[96] = {31'h8440, 9'h0}; // step 98
-        uc_rom[97] = {31'h8933, 9'h0}; // step 99
-        uc_rom[98] = {31'h2840, 9'h0}; // step 100
-        uc_rom[99] = {31'h8d34, 9'h4}; // step 101
-        uc_rom[100] = {31'h6c40, 9'h0}; // step 102
-        uc_rom[101] = {31'h52535, 9'h0}; // step 103
-        uc_rom[102] = {31'h2840, 9'h8}; // step 104
-        uc_rom[103] = {31'h6136, 9'h10}; // step 105
-        uc_rom[104] = {31'h6440, 9'h0}; // step 106
-        uc_rom[105] = {31'h2537, 9'h40}; // step 107
-        uc_rom[106] = {31'h2840, 9'h0}; // step 108
-        uc_rom[107] = {31'h9138, 9'h80}; // step 109
-        uc_rom[108] = {31'h2840, 9'hc0}; // step 110
-        uc_rom[109] = {31'h4139, 9'h118}; // step 111
-        uc_rom[110] = {31'h3180, 9'h20}; // step 112
-        uc_rom[111] = {31'h7dc0, 9'h28}; // step 113
-        uc_rom[112] = {31'h2a00, 9'h30}; // step 114
-        uc_rom[113] = {31'h61640, 9'h5}; // step 115
-        uc_rom[114] = {31'h843a, 9'h38}; // step 116
-        uc_rom[115] = {31'h50017b, 9'h0}; // step 117
-        uc_rom[116] = {31'h9540, 9'h0}; // step 118
-        uc_rom[117] = {31'h18002400, 9'h0}; // step 119
-        uc_rom[118] = {31'h0, 9'h0}; // step 120
-        uc_rom[119] = {31'h0, 9'h0}; // step 121
-        uc_rom[120] = {31'h70000, 9'h0}; // step 122
-        uc_rom[121] = {31'h80000, 9'h0}; // step 123
-        uc_rom[122] = {31'h0, 9'h0}; // step 124
-        uc_rom[123] = {31'h0, 9'h0}; // step 125
-        uc_rom[124] = {31'h200040, 9'h0}; // step 1
-        uc_rom[125] = {31'h110001, 9'h0}; // step 0
-        uc_rom[126] = {31'h0, 9'h0}; // unused
-        uc_rom[127] = {31'h0, 9'h0}; // unused
+        uc_rom[0] = {32'h880, 9'h0}; // step 2
+        uc_rom[1] = {32'h10c2, 9'h0}; // step 3
+        uc_rom[2] = {32'h1840, 9'h0}; // step 4
+        uc_rom[3] = {32'h2103, 9'h0}; // step 5
+        uc_rom[4] = {32'h2840, 9'h0}; // step 6
+        uc_rom[5] = {32'h3144, 9'h0}; // step 7
+        uc_rom[6] = {32'h3840, 9'h0}; // step 8
+        uc_rom[7] = {32'h4185, 9'h0}; // step 9
+        uc_rom[8] = {32'h1040, 9'h0}; // step 10
+        uc_rom[9] = {32'h49c6, 9'h0}; // step 11
+        uc_rom[10] = {32'h5207, 9'h0}; // step 12
+        uc_rom[11] = {32'h5a48, 9'h0}; // step 13
+        uc_rom[12] = {32'h6040, 9'h0}; // step 14
+        uc_rom[13] = {32'h6880, 9'h0}; // step 15
+        uc_rom[14] = {32'h10c9, 9'h0}; // step 16
+        uc_rom[15] = {32'h1840, 9'h0}; // step 17
+        uc_rom[16] = {32'h710a, 9'h0}; // step 18
+        uc_rom[17] = {32'h7840, 9'h0}; // step 19
+        uc_rom[18] = {32'h814b, 9'h0}; // step 20
+        uc_rom[19] = {32'h6040, 9'h0}; // step 21
+        uc_rom[20] = {32'h898c, 9'h0}; // step 22
+        uc_rom[21] = {32'h9040, 9'h0}; // step 23
+        uc_rom[22] = {32'h49cd, 9'h0}; // step 24
+        uc_rom[23] = {32'h520e, 9'h0}; // step 25
+        uc_rom[24] = {32'h9a4f, 9'h0}; // step 26
+        uc_rom[25] = {32'h6040, 9'h0}; // step 27
+        uc_rom[26] = {32'ha080, 9'h0}; // step 28
+        uc_rom[27] = {32'h10d0, 9'h0}; // step 29
+        uc_rom[28] = {32'h1840, 9'h0}; // step 30
+        uc_rom[29] = {32'h2111, 9'h0}; // step 31
+        uc_rom[30] = {32'h2840, 9'h0}; // step 32
+        uc_rom[31] = {32'h4952, 9'h0}; // step 33
+        uc_rom[32] = {32'h5040, 9'h0}; // step 34
+        uc_rom[33] = {32'h4993, 9'h0}; // step 35
+        uc_rom[34] = {32'h5040, 9'h0}; // step 36
+        uc_rom[35] = {32'h41d4, 9'h0}; // step 37
+        uc_rom[36] = {32'h1215, 9'h0}; // step 38
+        uc_rom[37] = {32'h5a56, 9'h0}; // step 39
+        uc_rom[38] = {32'h6040, 9'h0}; // step 40
+        uc_rom[39] = {32'ha880, 9'h0}; // step 41
+        uc_rom[40] = {32'h90d7, 9'h0}; // step 42
+        uc_rom[41] = {32'hb040, 9'h0}; // step 43
+        uc_rom[42] = {32'h4118, 9'h0}; // step 44
+        uc_rom[43] = {32'h1040, 9'h0}; // step 45
+        uc_rom[44] = {32'h4959, 9'h0}; // step 46
+        uc_rom[45] = {32'h5040, 9'h0}; // step 47
+        uc_rom[46] = {32'h499a, 9'h0}; // step 48
+        uc_rom[47] = {32'h5040, 9'h0}; // step 49
+        uc_rom[48] = {32'h81db, 9'h0}; // step 50
+        uc_rom[49] = {32'h621c, 9'h0}; // step 51
+        uc_rom[50] = {32'h5a5d, 9'h0}; // step 52
+        uc_rom[51] = {32'h5040, 9'h0}; // step 53
+        uc_rom[52] = {32'hb880, 9'h0}; // step 54
+        uc_rom[53] = {32'h90de, 9'h0}; // step 55
+        uc_rom[54] = {32'hb040, 9'h0}; // step 56
+        uc_rom[55] = {32'h711f, 9'h0}; // step 57
+        uc_rom[56] = {32'h7840, 9'h0}; // step 58
+        uc_rom[57] = {32'h4960, 9'h0}; // step 59
+        uc_rom[58] = {32'h5040, 9'h0}; // step 60
+        uc_rom[59] = {32'h49a1, 9'h0}; // step 61
+        uc_rom[60] = {32'h5040, 9'h0}; // step 62
+        uc_rom[61] = {32'h81e2, 9'h0}; // step 63
+        uc_rom[62] = {32'h6223, 9'h0}; // step 64
+        uc_rom[63] = {32'h5a64, 9'h0}; // step 65
+        uc_rom[64] = {32'h5040, 9'h0}; // step 66
+        uc_rom[65] = {32'hc165, 9'h0}; // step 67
+        uc_rom[66] = {32'hc840, 9'h0}; // step 68
+        uc_rom[67] = {32'h49a6, 9'h0}; // step 69
+        uc_rom[68] = {32'h5040, 9'h0}; // step 70
+        uc_rom[69] = {32'hd1e7, 9'h0}; // step 71
+        uc_rom[70] = {32'hd840, 9'h0}; // step 72
+        uc_rom[71] = {32'he168, 9'h0}; // step 73
+        uc_rom[72] = {32'hc840, 9'h0}; // step 74
+        uc_rom[73] = {32'h10049a9, 9'h0}; // step 75
+        uc_rom[74] = {32'h5040, 9'h0}; // step 76
+        uc_rom[75] = {32'hd1ea, 9'h0}; // step 77
+        uc_rom[76] = {32'hd840, 9'h0}; // step 78
+        uc_rom[77] = {32'he9eb, 9'h0}; // step 79
+        uc_rom[78] = {32'h5040, 9'h0}; // step 80
+        uc_rom[79] = {32'h800f16c, 9'h0}; // step 81
+        uc_rom[80] = {32'h6040, 9'h0}; // step 82
+        uc_rom[81] = {32'h400049ad, 9'h0}; // step 83
+        uc_rom[82] = {32'h80005040, 9'h0}; // step 84
+        uc_rom[83] = {32'hc00081ee, 9'h0}; // step 85
+        uc_rom[84] = {32'h46040, 9'h0}; // step 86
+        uc_rom[85] = {32'h6e9ef, 9'h0}; // step 87
+        uc_rom[86] = {32'h5280, 9'h0}; // step 88
+        uc_rom[87] = {32'h200faf0, 9'h0}; // step 89
+        uc_rom[88] = {32'h10005300, 9'h1}; // step 90
+        uc_rom[89] = {32'h300fb40, 9'h2}; // step 91
+        uc_rom[90] = {32'h4005000, 9'h3}; // step 92
+        uc_rom[91] = {32'h1d000031, 9'h0}; // step 93
+        uc_rom[92] = {32'h20000380, 9'h0}; // step 94
+        uc_rom[93] = {32'h286103c0, 9'h0}; // step 95
+        uc_rom[94] = {32'h85400, 9'h0}; // step 96
+        uc_rom[95] = {32'h802c72, 9'h0}; // step 97
+        uc_rom[96] = {32'h10840, 9'h0}; // step 98
+        uc_rom[97] = {32'h111f3, 9'h0}; // step 99
+        uc_rom[98] = {32'h5040, 9'h0}; // step 100
+        uc_rom[99] = {32'h11cb4, 9'h4}; // step 101
+        uc_rom[100] = {32'hd840, 9'h0}; // step 102
+        uc_rom[101] = {32'ha4cf5, 9'h0}; // step 103
+        uc_rom[102] = {32'h5040, 9'h8}; // step 104
+        uc_rom[103] = {32'hc4b6, 9'h10}; // step 105
+        uc_rom[104] = {32'hc840, 9'h0}; // step 106
+        uc_rom[105] = {32'h4cf7, 9'h40}; // step 107
+        uc_rom[106] = {32'h5040, 9'h0}; // step 108
+        uc_rom[107] = {32'h124b8, 9'h80}; // step 109
+        uc_rom[108] = {32'h5040, 9'hc0}; // step 110
+        uc_rom[109] = {32'h84f9, 9'h118}; // step 111
+        uc_rom[110] = {32'h6380, 9'h20}; // step 112
+        uc_rom[111] = {32'hfd00, 9'h28}; // step 113
+        uc_rom[112] = {32'h5400, 9'h30}; // step 114
+        uc_rom[113] = {32'hc2d40, 9'h5}; // step 115
+        uc_rom[114] = {32'h1083a, 9'h38}; // step 116
+        uc_rom[115] = {32'ha005bb, 9'h0}; // step 117
+        uc_rom[116] = {32'h12dc0, 9'h0}; // step 118
+        uc_rom[117] = {32'h30004800, 9'h0}; // step 119
+        uc_rom[118] = {32'h0, 9'h0}; // step 120
+        uc_rom[119] = {32'h0, 9'h0}; // step 121
+        uc_rom[120] = {32'he0000, 9'h0}; // step 122
+        uc_rom[121] = {32'h100000, 9'h0}; // step 123
+        uc_rom[122] = {32'h0, 9'h0}; // step 124
+        uc_rom[123] = {32'h0, 9'h0}; // step 125
+        uc_rom[124] = {32'h400040, 9'h0}; // step 1
+        uc_rom[125] = {32'h220001, 9'h0}; // step 0
+        uc_rom[126] = {32'h0, 9'h0}; // unused
+        uc_rom[127] = {32'h0, 9'h0}; // unused
     end
     (* rom_style = "block" *) reg  [9:0] uc_rom_direct [0:127]; // 128 x 10 bit ROM
     initial begin
@@ -473,88 +473,102 @@ module paper_10hz_offset (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word0[5:0])
-                6'd1: begin mul0_a <= 31'hc9e665; mul0_b <= st_xhat0; end // step 0: xhat2_new
-                6'd2: begin mul0_a <= 31'hacb4a5; mul0_b <= {{2{st_xhat1[34]}}, st_xhat1}; end // step 3: xhat2_new
-                6'd3: begin mul0_a <= 31'h801354; mul0_b <= {{7{st_xhat2[29]}}, st_xhat2}; end // step 5: xhat2_new
-                6'd4: begin mul0_a <= 31'h7f7a57a7; mul0_b <= {{5{st_xhat3[31]}}, st_xhat3}; end // step 7: xhat2_new
-                6'd5: begin mul0_a <= 31'hdbbcb6; mul0_b <= {{6{st_xhat4[30]}}, st_xhat4}; end // step 9: xhat2_new
-                6'd6: begin mul0_a <= 31'h7f612203; mul0_b <= {{25{in_u_applied0[11]}}, in_u_applied0}; end // step 11: xhat2_new
-                6'd7: begin mul0_a <= 31'h7f293afe; mul0_b <= {{21{in_adc0[15]}}, in_adc0}; end // step 12: xhat2_new
-                6'd8: begin mul0_a <= 31'h8c09f9; mul0_b <= st_xhat0; end // step 13: xhat3_new
-                6'd9: begin mul0_a <= 31'hef87d2; mul0_b <= {{2{st_xhat1[34]}}, st_xhat1}; end // step 16: xhat3_new
-                6'd10: begin mul0_a <= 31'hb2507f; mul0_b <= {{7{st_xhat2[29]}}, st_xhat2}; end // step 18: xhat3_new
-                6'd11: begin mul0_a <= 31'hf983d0; mul0_b <= {{5{st_xhat3[31]}}, st_xhat3}; end // step 20: xhat3_new
-                6'd12: begin mul0_a <= 31'h81eee3; mul0_b <= {{6{st_xhat4[30]}}, st_xhat4}; end // step 22: xhat3_new
-                6'd13: begin mul0_a <= 31'h7f441eb9; mul0_b <= {{25{in_u_applied0[11]}}, in_u_applied0}; end // step 24: xhat3_new
-                6'd14: begin mul0_a <= 31'h7f6c2304; mul0_b <= {{21{in_adc0[15]}}, in_adc0}; end // step 25: xhat3_new
-                6'd15: begin mul0_a <= 31'h7f391f56; mul0_b <= st_xhat0; end // step 26: xhat4_new
-                6'd16: begin mul0_a <= 31'h7f55e9f9; mul0_b <= {{2{st_xhat1[34]}}, st_xhat1}; end // step 29: xhat4_new
-                6'd17: begin mul0_a <= 31'h7f729318; mul0_b <= {{7{st_xhat2[29]}}, st_xhat2}; end // step 31: xhat4_new
-                6'd18: begin mul0_a <= 31'h8814e5; mul0_b <= {{5{st_xhat3[31]}}, st_xhat3}; end // step 33: xhat4_new
-                6'd19: begin mul0_a <= 31'hfa399f; mul0_b <= {{6{st_xhat4[30]}}, st_xhat4}; end // step 35: xhat4_new
-                6'd20: begin mul0_a <= 31'h859b35; mul0_b <= {{25{in_u_applied0[11]}}, in_u_applied0}; end // step 37: xhat4_new
-                6'd21: begin mul0_a <= 31'hd200a8; mul0_b <= {{21{in_adc0[15]}}, in_adc0}; end // step 38: xhat4_new
-                6'd22: begin mul0_a <= 31'h876f42; mul0_b <= st_xhat0; end // step 39: xhat0_new
-                6'd23: begin mul0_a <= 31'he45821; mul0_b <= {{2{st_xhat1[34]}}, st_xhat1}; end // step 42: xhat0_new
-                6'd24: begin mul0_a <= 31'h7f3a4554; mul0_b <= {{7{st_xhat2[29]}}, st_xhat2}; end // step 44: xhat0_new
-                6'd25: begin mul0_a <= 31'hc2ffae; mul0_b <= {{5{st_xhat3[31]}}, st_xhat3}; end // step 46: xhat0_new
-                6'd26: begin mul0_a <= 31'h7f7d407a; mul0_b <= {{6{st_xhat4[30]}}, st_xhat4}; end // step 48: xhat0_new
-                6'd27: begin mul0_a <= 31'hbd0ef7; mul0_b <= {{25{in_u_applied0[11]}}, in_u_applied0}; end // step 50: xhat0_new
-                6'd28: begin mul0_a <= 31'h7f7356ac; mul0_b <= {{21{in_adc0[15]}}, in_adc0}; end // step 51: xhat0_new
-                6'd29: begin mul0_a <= 31'h7f622fc5; mul0_b <= st_xhat0; end // step 52: xhat1_new
-                6'd30: begin mul0_a <= 31'h7f7af931; mul0_b <= {{2{st_xhat1[34]}}, st_xhat1}; end // step 55: xhat1_new
-                6'd31: begin mul0_a <= 31'he87440; mul0_b <= {{7{st_xhat2[29]}}, st_xhat2}; end // step 57: xhat1_new
-                6'd32: begin mul0_a <= 31'h7f1ac1a5; mul0_b <= {{5{st_xhat3[31]}}, st_xhat3}; end // step 59: xhat1_new
-                6'd33: begin mul0_a <= 31'h99b5b2; mul0_b <= {{6{st_xhat4[30]}}, st_xhat4}; end // step 61: xhat1_new
-                6'd34: begin mul0_a <= 31'h7f21bd5a; mul0_b <= {{25{in_u_applied0[11]}}, in_u_applied0}; end // step 63: xhat1_new
-                6'd35: begin mul0_a <= 31'ha62a34; mul0_b <= {{21{in_adc0[15]}}, in_adc0}; end // step 64: xhat1_new
-                6'd36: begin mul0_a <= 31'h7f7145aa; mul0_b <= {{7{dp_r2[29]}}, dp_r2}; end // step 65: psi_xi0
-                6'd37: begin mul0_a <= 31'h7f518d30; mul0_b <= {{5{dp_r3[31]}}, dp_r3}; end // step 67: psi_xi0
-                6'd38: begin mul0_a <= 31'h7f757a88; mul0_b <= {{6{dp_r4[30]}}, dp_r4}; end // step 69: psi_xi0
-                6'd39: begin mul0_a <= 31'ha9bb67; mul0_b <= {{7{dp_r2[29]}}, dp_r2}; end // step 71: psi_xi1
-                6'd40: begin mul0_a <= 31'hd85a87; mul0_b <= {{5{dp_r3[31]}}, dp_r3}; end // step 73: psi_xi1
-                6'd41: begin mul0_a <= 31'ha6e43b; mul0_b <= {{6{dp_r4[30]}}, dp_r4}; end // step 75: psi_xi1
-                6'd42: begin mul0_a <= 31'hfee6cd; mul0_b <= {{7{1'b0}}, st_phi1}; end // step 77: phi1_decayed
-                6'd43: begin mul0_a <= 31'h8a4be7; mul0_b <= {{7{dp_r2[29]}}, dp_r2}; end // step 79: lx0
-                6'd44: begin mul0_a <= 31'h7f012788; mul0_b <= {{5{dp_r3[31]}}, dp_r3}; end // step 81: lx0
-                6'd45: begin mul0_a <= 31'hb10b12; mul0_b <= {{6{dp_r4[30]}}, dp_r4}; end // step 83: lx0
-                6'd46: begin mul0_a <= 31'hfee6cd; mul0_b <= {{7{1'b0}}, st_phi2}; end // step 85: phi2_decayed
-                6'd47: begin mul0_a <= {{9{dp_r7[21]}}, dp_r7[21:0]}; mul0_b <= {{7{1'b0}}, dp_r9}; end // step 87: phi_psi_xi0
-                6'd48: begin mul0_a <= {{11{dp_r8[19]}}, dp_r8[19:0]}; mul0_b <= {{7{1'b0}}, dp_r9}; end // step 89: phi_psi_xi1
-                6'd49: begin mul0_a <= {1'b0, dp_r0[29:0]}; mul0_b <= {{10{dp_r10[26]}}, dp_r10}; end // step 93: h_term0
-                6'd50: begin mul0_a <= 31'ha3d70a; mul0_b <= {{7{1'b0}}, dp_r7}; end // step 97: f_lim0
-                6'd51: begin mul0_a <= 31'h7f6466f5; mul0_b <= {{16{dp_r8[20]}}, dp_r8[20:0]}; end // step 99: fw0
-                6'd52: begin mul0_a <= 31'h88ca71; mul0_b <= {{18{dp_r1[18]}}, dp_r1[18:0]}; end // step 101: fw0
-                6'd53: begin mul0_a <= 31'h8f7790; mul0_b <= {{16{dp_r8[20]}}, dp_r8[20:0]}; end // step 103: xw0
-                6'd54: begin mul0_a <= 31'hadca63; mul0_b <= {{18{dp_r1[18]}}, dp_r1[18:0]}; end // step 105: xw0
-                6'd55: begin mul0_a <= 31'hadca63; mul0_b <= {{16{dp_r8[20]}}, dp_r8[20:0]}; end // step 107: xw1
-                6'd56: begin mul0_a <= 31'he3b088; mul0_b <= {{18{dp_r1[18]}}, dp_r1[18:0]}; end // step 109: xw1
-                6'd57: begin mul0_a <= {1'b0, dp_r7}; mul0_b <= {{7{1'b0}}, dp_r7}; end // step 111: phi2_sq
-                6'd58: begin mul0_a <= {{10{dp_r8[20]}}, dp_r8[20:0]}; mul0_b <= {{26{dp_r13[10]}}, dp_r13[10:0]}; end // step 116: quad_sum1_0
-                6'd59: begin mul0_a <= {{12{dp_r1[18]}}, dp_r1[18:0]}; mul0_b <= {{27{dp_r0[9]}}, dp_r0[9:0]}; end // step 117: quad_sum1_0
+                6'd1: begin mul0_a[24:0] <= 25'hc9e665; mul0_b <= st_xhat0; end // step 0: xhat2_new
+                6'd2: begin mul0_a[24:0] <= 25'hacb4a5; mul0_b[34:0] <= st_xhat1; end // step 3: xhat2_new
+                6'd3: begin mul0_a[24:0] <= 25'h801354; mul0_b[29:0] <= st_xhat2; end // step 5: xhat2_new
+                6'd4: begin mul0_a[24:0] <= 25'h17a57a7; mul0_b[31:0] <= st_xhat3; end // step 7: xhat2_new
+                6'd5: begin mul0_a[24:0] <= 25'hdbbcb6; mul0_b[30:0] <= st_xhat4; end // step 9: xhat2_new
+                6'd6: begin mul0_a[24:0] <= 25'h1612203; mul0_b[11:0] <= in_u_applied0; end // step 11: xhat2_new
+                6'd7: begin mul0_a[24:0] <= 25'h1293afe; mul0_b[15:0] <= in_adc0; end // step 12: xhat2_new
+                6'd8: begin mul0_a[24:0] <= 25'h8c09f9; mul0_b <= st_xhat0; end // step 13: xhat3_new
+                6'd9: begin mul0_a[24:0] <= 25'hef87d2; mul0_b[34:0] <= st_xhat1; end // step 16: xhat3_new
+                6'd10: begin mul0_a[24:0] <= 25'hb2507f; mul0_b[29:0] <= st_xhat2; end // step 18: xhat3_new
+                6'd11: begin mul0_a[24:0] <= 25'hf983d0; mul0_b[31:0] <= st_xhat3; end // step 20: xhat3_new
+                6'd12: begin mul0_a[24:0] <= 25'h81eee3; mul0_b[30:0] <= st_xhat4; end // step 22: xhat3_new
+                6'd13: begin mul0_a[24:0] <= 25'h1441eb9; mul0_b[11:0] <= in_u_applied0; end // step 24: xhat3_new
+                6'd14: begin mul0_a[24:0] <= 25'h16c2304; mul0_b[15:0] <= in_adc0; end // step 25: xhat3_new
+                6'd15: begin mul0_a[24:0] <= 25'h1391f56; mul0_b <= st_xhat0; end // step 26: xhat4_new
+                6'd16: begin mul0_a[24:0] <= 25'h155e9f9; mul0_b[34:0] <= st_xhat1; end // step 29: xhat4_new
+                6'd17: begin mul0_a[24:0] <= 25'h1729318; mul0_b[29:0] <= st_xhat2; end // step 31: xhat4_new
+                6'd18: begin mul0_a[24:0] <= 25'h8814e5; mul0_b[31:0] <= st_xhat3; end // step 33: xhat4_new
+                6'd19: begin mul0_a[24:0] <= 25'hfa399f; mul0_b[30:0] <= st_xhat4; end // step 35: xhat4_new
+                6'd20: begin mul0_a[24:0] <= 25'h859b35; mul0_b[11:0] <= in_u_applied0; end // step 37: xhat4_new
+                6'd21: begin mul0_a[24:0] <= 25'hd200a8; mul0_b[15:0] <= in_adc0; end // step 38: xhat4_new
+                6'd22: begin mul0_a[24:0] <= 25'h876f42; mul0_b <= st_xhat0; end // step 39: xhat0_new
+                6'd23: begin mul0_a[24:0] <= 25'he45821; mul0_b[34:0] <= st_xhat1; end // step 42: xhat0_new
+                6'd24: begin mul0_a[24:0] <= 25'h13a4554; mul0_b[29:0] <= st_xhat2; end // step 44: xhat0_new
+                6'd25: begin mul0_a[24:0] <= 25'hc2ffae; mul0_b[31:0] <= st_xhat3; end // step 46: xhat0_new
+                6'd26: begin mul0_a[24:0] <= 25'h17d407a; mul0_b[30:0] <= st_xhat4; end // step 48: xhat0_new
+                6'd27: begin mul0_a[24:0] <= 25'hbd0ef7; mul0_b[11:0] <= in_u_applied0; end // step 50: xhat0_new
+                6'd28: begin mul0_a[24:0] <= 25'h17356ac; mul0_b[15:0] <= in_adc0; end // step 51: xhat0_new
+                6'd29: begin mul0_a[24:0] <= 25'h1622fc5; mul0_b <= st_xhat0; end // step 52: xhat1_new
+                6'd30: begin mul0_a[24:0] <= 25'h17af931; mul0_b[34:0] <= st_xhat1; end // step 55: xhat1_new
+                6'd31: begin mul0_a[24:0] <= 25'he87440; mul0_b[29:0] <= st_xhat2; end // step 57: xhat1_new
+                6'd32: begin mul0_a[24:0] <= 25'h11ac1a5; mul0_b[31:0] <= st_xhat3; end // step 59: xhat1_new
+                6'd33: begin mul0_a[24:0] <= 25'h99b5b2; mul0_b[30:0] <= st_xhat4; end // step 61: xhat1_new
+                6'd34: begin mul0_a[24:0] <= 25'h121bd5a; mul0_b[11:0] <= in_u_applied0; end // step 63: xhat1_new
+                6'd35: begin mul0_a[24:0] <= 25'ha62a34; mul0_b[15:0] <= in_adc0; end // step 64: xhat1_new
+                6'd36: begin mul0_a[24:0] <= 25'h17145aa; mul0_b[29:0] <= dp_r2; end // step 65: psi_xi0
+                6'd37: begin mul0_a[24:0] <= 25'h1518d30; mul0_b[31:0] <= dp_r3; end // step 67: psi_xi0
+                6'd38: begin mul0_a[24:0] <= 25'h1757a88; mul0_b[30:0] <= dp_r4; end // step 69: psi_xi0
+                6'd39: begin mul0_a[24:0] <= 25'ha9bb67; mul0_b[29:0] <= dp_r2; end // step 71: psi_xi1
+                6'd40: begin mul0_a[24:0] <= 25'hd85a87; mul0_b[31:0] <= dp_r3; end // step 73: psi_xi1
+                6'd41: begin mul0_a[24:0] <= 25'ha6e43b; mul0_b[30:0] <= dp_r4; end // step 75: psi_xi1
+                6'd42: begin mul0_a[24:0] <= 25'hfee6cd; mul0_b[30:0] <= {1'b0, st_phi1}; end // step 77: phi1_decayed
+                6'd43: begin mul0_a[24:0] <= 25'h8a4be7; mul0_b[29:0] <= dp_r2; end // step 79: lx0
+                6'd44: begin mul0_a[24:0] <= 25'h1012788; mul0_b[31:0] <= dp_r3; end // step 81: lx0
+                6'd45: begin mul0_a[24:0] <= 25'hb10b12; mul0_b[30:0] <= dp_r4; end // step 83: lx0
+                6'd46: begin mul0_a[24:0] <= 25'hfee6cd; mul0_b[30:0] <= {1'b0, st_phi2}; end // step 85: phi2_decayed
+                6'd47: begin mul0_a[21:0] <= dp_r7[21:0]; mul0_b[30:0] <= {1'b0, dp_r9}; end // step 87: phi_psi_xi0
+                6'd48: begin mul0_a[19:0] <= dp_r8[19:0]; mul0_b[30:0] <= {1'b0, dp_r9}; end // step 89: phi_psi_xi1
+                6'd49: begin mul0_a <= {1'b0, dp_r0[29:0]}; mul0_b[26:0] <= dp_r10; end // step 93: h_term0
+                6'd50: begin mul0_a[24:0] <= 25'ha3d70a; mul0_b[30:0] <= {1'b0, dp_r7}; end // step 97: f_lim0
+                6'd51: begin mul0_a[24:0] <= 25'h16466f5; mul0_b[20:0] <= dp_r8[20:0]; end // step 99: fw0
+                6'd52: begin mul0_a[24:0] <= 25'h88ca71; mul0_b[18:0] <= dp_r1[18:0]; end // step 101: fw0
+                6'd53: begin mul0_a[24:0] <= 25'h8f7790; mul0_b[20:0] <= dp_r8[20:0]; end // step 103: xw0
+                6'd54: begin mul0_a[24:0] <= 25'hadca63; mul0_b[18:0] <= dp_r1[18:0]; end // step 105: xw0
+                6'd55: begin mul0_a[24:0] <= 25'hadca63; mul0_b[20:0] <= dp_r8[20:0]; end // step 107: xw1
+                6'd56: begin mul0_a[24:0] <= 25'he3b088; mul0_b[18:0] <= dp_r1[18:0]; end // step 109: xw1
+                6'd57: begin mul0_a <= {1'b0, dp_r7}; mul0_b[30:0] <= {1'b0, dp_r7}; end // step 111: phi2_sq
+                6'd58: begin mul0_a[20:0] <= dp_r8[20:0]; mul0_b[10:0] <= dp_r13[10:0]; end // step 116: quad_sum1_0
+                6'd59: begin mul0_a[18:0] <= dp_r1[18:0]; mul0_b[9:0] <= dp_r0[9:0]; end // step 117: quad_sum1_0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[9:6])
-                4'd1: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 1, 4, 6, 8, 10, 14, ... (45 in all): xhat2_new piece 0
-                4'd2: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {1'b0, mul0_b[33:17]}; end // steps 2, 15, 28, 41, 54: xhat2_new piece 1
-                4'd3: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{15{mul0_b[36]}}, mul0_b[36:34]}; end // steps 3, 16, 29, 42, 55: xhat2_new piece 2
-                4'd4: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[34:17]; end // steps 5, 7, 9, 11, 18, 20, ... (40 in all): xhat2_new piece 1
-                4'd5: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[17:0]; end // steps 12, 13, 25, 26, 38, 39, ... (12 in all): xhat2_new piece 0
-                4'd6: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 94, 112: h_term0 piece 0
-                4'd7: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= mul0_b[34:17]; end // steps 95, 113: h_term0 piece 1
-                4'd8: begin mul0_pa <= {{18{mul0_a[30]}}, mul0_a[30:24]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 96, 114: h_term0 piece 2
-                4'd9: begin mul0_pa <= {{18{mul0_a[30]}}, mul0_a[30:24]}; mul0_pb <= mul0_b[34:17]; end // steps 97, 115: h_term0 piece 3
+            case (uc_word0[10:6])
+                5'd1: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 1, 4, 6, 8, 10, 14, ... (43 in all): xhat2_new piece 0
+                5'd2: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {1'b0, mul0_b[33:17]}; end // steps 2, 15, 28, 41, 54: xhat2_new piece 1
+                5'd3: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{15{mul0_b[36]}}, mul0_b[36:34]}; end // steps 3, 16, 29, 42, 55: xhat2_new piece 2
+                5'd4: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[34:17]; end // steps 5, 18, 31, 44, 57: xhat2_new piece 1
+                5'd5: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{5{mul0_b[29]}}, mul0_b[29:17]}; end // steps 7, 20, 33, 46, 59, 67, ... (8 in all): xhat2_new piece 1
+                5'd6: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{3{mul0_b[31]}}, mul0_b[31:17]}; end // steps 9, 22, 35, 48, 61, 69, ... (8 in all): xhat2_new piece 1
+                5'd7: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{4{mul0_b[30]}}, mul0_b[30:17]}; end // steps 11, 24, 37, 50, 63, 71, ... (11 in all): xhat2_new piece 1
+                5'd8: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{6{mul0_b[11]}}, mul0_b[11:0]}; end // steps 12, 25, 38, 51, 64: xhat2_new piece 0
+                5'd9: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{2{mul0_b[15]}}, mul0_b[15:0]}; end // steps 13, 26, 39, 52, 65: xhat2_new piece 0
+                5'd10: begin mul0_pa <= {{3{mul0_a[21]}}, mul0_a[21:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // step 88: phi_psi_xi0 piece 0
+                5'd11: begin mul0_pa <= {{3{mul0_a[21]}}, mul0_a[21:0]}; mul0_pb <= {{4{mul0_b[30]}}, mul0_b[30:17]}; end // step 89: phi_psi_xi0 piece 1
+                5'd12: begin mul0_pa <= {{5{mul0_a[19]}}, mul0_a[19:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // step 90: phi_psi_xi1 piece 0
+                5'd13: begin mul0_pa <= {{5{mul0_a[19]}}, mul0_a[19:0]}; mul0_pb <= {{4{mul0_b[30]}}, mul0_b[30:17]}; end // step 91: phi_psi_xi1 piece 1
+                5'd14: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 94, 112: h_term0 piece 0
+                5'd15: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {{8{mul0_b[26]}}, mul0_b[26:17]}; end // step 95: h_term0 piece 1
+                5'd16: begin mul0_pa <= {{18{mul0_a[30]}}, mul0_a[30:24]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 96, 114: h_term0 piece 2
+                5'd17: begin mul0_pa <= {{18{mul0_a[30]}}, mul0_a[30:24]}; mul0_pb <= {{8{mul0_b[26]}}, mul0_b[26:17]}; end // step 97: h_term0 piece 3
+                5'd18: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{14{mul0_b[20]}}, mul0_b[20:17]}; end // steps 101, 105, 109: fw0 piece 1
+                5'd19: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{16{mul0_b[18]}}, mul0_b[18:17]}; end // steps 103, 107, 111: fw0 piece 1
+                5'd20: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {{4{mul0_b[30]}}, mul0_b[30:17]}; end // step 113: phi2_sq piece 1
+                5'd21: begin mul0_pa <= {{18{mul0_a[30]}}, mul0_a[30:24]}; mul0_pb <= {{4{mul0_b[30]}}, mul0_b[30:17]}; end // step 115: phi2_sq piece 3
+                5'd22: begin mul0_pa <= {{4{mul0_a[20]}}, mul0_a[20:0]}; mul0_pb <= {{7{mul0_b[10]}}, mul0_b[10:0]}; end // step 117: quad_sum1_0 piece 0
+                5'd23: begin mul0_pa <= {{6{mul0_a[18]}}, mul0_a[18:0]}; mul0_pb <= {{8{mul0_b[9]}}, mul0_b[9:0]}; end // step 118: quad_sum1_0 piece 0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[15:10])
+            case (uc_word0[16:11])
                 6'd1: begin mul0_sel <= 6'd5; mul0_first <= 1'b1; mul0_half <= 4'd7; end // step 2: xhat2_new piece 0 << 5
                 6'd2: begin mul0_sel <= 6'd22; mul0_first <= 1'b0; end // steps 3, 10, 16, 29, 38, 45: xhat2_new piece 1 << 22
                 6'd3: begin mul0_sel <= 6'd39; mul0_first <= 1'b0; end // steps 4, 17, 30: xhat2_new piece 2 << 39
@@ -616,7 +630,7 @@ module paper_10hz_offset (
     // ---- datapath registers: each value is written once, in the step before it is ready
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[19:16])
+            case (uc_word0[20:17])
                 4'd1: dp_r0[0] <= phi_decays; // step 0: phi_decays
                 4'd2: dp_r0[31:0] <= one_minus_phi1_diff; // step 86: one_minus_phi1_diff
                 4'd3: dp_r0[29:0] <= one_minus_phi1_shifted[29:0]; // step 87: one_minus_phi1
@@ -631,7 +645,7 @@ module paper_10hz_offset (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[22:20])
+            case (uc_word0[23:21])
                 3'd1: dp_r1[0] <= phi2_above_alpha; // step 0: phi2_above_alpha
                 3'd2: dp_r1[0] <= phi2_decays; // step 1: phi2_decays
                 3'd3: dp_r1 <= mul0_acc[48:29]; // step 95: phi_psi_xi1
@@ -683,7 +697,7 @@ module paper_10hz_offset (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[25:23])
+            case (uc_word0[26:24])
                 3'd1: dp_r7[21:0] <= mul0_acc[56:35]; // step 75: psi_xi0
                 3'd2: dp_r7[26:0] <= mul0_acc[55:29]; // step 89: lx0
                 3'd3: dp_r7 <= mul0_acc[53:24]; // step 91: phi2_decayed
@@ -695,7 +709,7 @@ module paper_10hz_offset (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[28:26])
+            case (uc_word0[29:27])
                 3'd1: dp_r8[19:0] <= mul0_acc[56:37]; // step 81: psi_xi1
                 3'd2: dp_r8[0] <= hsat0_below; // step 90: hsat0_below
                 3'd3: dp_r8[21:0] <= mul0_acc[50:29]; // step 93: phi_psi_xi0
@@ -708,7 +722,7 @@ module paper_10hz_offset (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[30:29])
+            case (uc_word0[31:30])
                 2'd1: dp_r9 <= mul0_acc[53:24]; // step 83: phi1_decayed
                 2'd2: dp_r9 <= phi1_on; // step 84: phi1_on
                 2'd3: dp_r9 <= phi1_new; // step 85: phi1_new

@@ -113,141 +113,141 @@ module paper_10hz (
     reg  [3:0] mul0_half; // multiplier 0 start of the sum with stage1's first piece (rounding half code)
     reg  [3:0] mul0_half2; // multiplier 0 start of the sum with aligned's first piece
     // ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)
-    reg  [31:0] uc_word0; // write codes: [5:0] mul0_a/mul0_b, [9:6] mul0_pa/mul0_pb, [14:10] mul0_sel/mul0_first/mul0_half, [17:15] dp_r0, [20:18] dp_r1, [22:21] dp_r4, [25:23] dp_r6, [28:26] dp_r7, [31:29] dp_r9
-    reg  [31:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
-    reg  [4:0] uc_word1; // write codes: [1:0] dp_r11, [4:2] dp_r12
-    reg  [4:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
+    reg  [29:0] uc_word0; // write codes: [5:0] mul0_a/mul0_b, [10:6] mul0_pa/mul0_pb, [15:11] mul0_sel/mul0_first/mul0_half, [18:16] dp_r0, [21:19] dp_r1, [23:22] dp_r4, [26:24] dp_r6, [29:27] dp_r7
+    reg  [29:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
+    reg  [7:0] uc_word1; // write codes: [2:0] dp_r9, [4:3] dp_r11, [7:5] dp_r12
+    reg  [7:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
     reg  [8:0] uc_direct2; // write codes: [0] dp_r2, [1] dp_r3, [2] dp_r5, [3] dp_r8, [4] dp_r10, [6:5] dp_r13, [8:7] dp_r14
-    (* rom_style = "block" *) reg  [36:0] uc_rom [0:127]; // 128 x 37 bit ROM
+    (* rom_style = "block" *) reg  [37:0] uc_rom [0:127]; // 128 x 38 bit ROM
     initial begin
-        uc_rom[0] = {32'h482, 5'h0}; // step 2
-        uc_rom[1] = {32'h840, 5'h0}; // step 3
-        uc_rom[2] = {32'hc83, 5'h0}; // step 4
-        uc_rom[3] = {32'h1040, 5'h0}; // step 5
-        uc_rom[4] = {32'h1484, 5'h0}; // step 6
-        uc_rom[5] = {32'h1840, 5'h0}; // step 7
-        uc_rom[6] = {32'h1c85, 5'h0}; // step 8
-        uc_rom[7] = {32'h20c6, 5'h0}; // step 9
-        uc_rom[8] = {32'h24c7, 5'h0}; // step 10
-        uc_rom[9] = {32'h2840, 5'h0}; // step 11
-        uc_rom[10] = {32'h2c88, 5'h0}; // step 12
-        uc_rom[11] = {32'h1840, 5'h0}; // step 13
-        uc_rom[12] = {32'hc89, 5'h0}; // step 14
-        uc_rom[13] = {32'h1040, 5'h0}; // step 15
-        uc_rom[14] = {32'h1c8a, 5'h0}; // step 16
-        uc_rom[15] = {32'h2040, 5'h0}; // step 17
-        uc_rom[16] = {32'h308b, 5'h0}; // step 18
-        uc_rom[17] = {32'h8cc, 5'h0}; // step 19
-        uc_rom[18] = {32'h24cd, 5'h0}; // step 20
-        uc_rom[19] = {32'h2840, 5'h0}; // step 21
-        uc_rom[20] = {32'h348e, 5'h0}; // step 22
-        uc_rom[21] = {32'h2040, 5'h0}; // step 23
-        uc_rom[22] = {32'h388f, 5'h0}; // step 24
-        uc_rom[23] = {32'h840, 5'h0}; // step 25
-        uc_rom[24] = {32'h200c90, 5'h0}; // step 26
-        uc_rom[25] = {32'h401040, 5'h0}; // step 27
-        uc_rom[26] = {32'h601c91, 5'h0}; // step 28
-        uc_rom[27] = {32'h12040, 5'h0}; // step 29
-        uc_rom[28] = {32'h19c92, 5'h0}; // step 30
-        uc_rom[29] = {32'h20d3, 5'h0}; // step 31
-        uc_rom[30] = {32'h3cd4, 5'h0}; // step 32
-        uc_rom[31] = {32'h4040, 5'h0}; // step 33
-        uc_rom[32] = {32'h4495, 5'h0}; // step 34
-        uc_rom[33] = {32'h4840, 5'h0}; // step 35
-        uc_rom[34] = {32'h1c96, 5'h0}; // step 36
-        uc_rom[35] = {32'h2040, 5'h0}; // step 37
-        uc_rom[36] = {32'h4c97, 5'h0}; // step 38
-        uc_rom[37] = {32'h4840, 5'h0}; // step 39
-        uc_rom[38] = {32'h801c98, 5'h0}; // step 40
-        uc_rom[39] = {32'h2040, 5'h0}; // step 41
-        uc_rom[40] = {32'h5099, 5'h0}; // step 42
-        uc_rom[41] = {32'h1840, 5'h0}; // step 43
-        uc_rom[42] = {32'h4000c9a, 5'h0}; // step 44
-        uc_rom[43] = {32'h1040, 5'h0}; // step 45
-        uc_rom[44] = {32'h1c9b, 5'h0}; // step 46
-        uc_rom[45] = {32'h2040, 5'h0}; // step 47
-        uc_rom[46] = {32'h1c9c, 5'h0}; // step 48
-        uc_rom[47] = {32'h20dd, 5'h0}; // step 49
-        uc_rom[48] = {32'h3cde, 5'h0}; // step 50
-        uc_rom[49] = {32'h2840, 5'h0}; // step 51
-        uc_rom[50] = {32'h549f, 5'h0}; // step 52
-        uc_rom[51] = {32'h5840, 5'h0}; // step 53
-        uc_rom[52] = {32'h1ca0, 5'h0}; // step 54
-        uc_rom[53] = {32'h2040, 5'h0}; // step 55
-        uc_rom[54] = {32'h34a1, 5'h0}; // step 56
-        uc_rom[55] = {32'h2040, 5'h0}; // step 57
-        uc_rom[56] = {32'h1005ca2, 5'h0}; // step 58
-        uc_rom[57] = {32'h28002100, 5'h0}; // step 59
-        uc_rom[58] = {32'h41805d40, 5'h0}; // step 60
-        uc_rom[59] = {32'h62006000, 5'h0}; // step 61
-        uc_rom[60] = {32'he800023, 5'h0}; // step 62
-        uc_rom[61] = {32'h10000180, 5'h0}; // step 63
-        uc_rom[62] = {32'h140c65c0, 5'h0}; // step 64
-        uc_rom[63] = {32'h22200, 5'h0}; // step 65
-        uc_rom[64] = {32'h106264, 5'h0}; // step 66
-        uc_rom[65] = {32'h6840, 5'h0}; // step 67
-        uc_rom[66] = {32'h6ca5, 5'h0}; // step 68
-        uc_rom[67] = {32'h2040, 5'h0}; // step 69
-        uc_rom[68] = {32'h800070a6, 5'h0}; // step 70
-        uc_rom[69] = {32'h8e7, 5'h0}; // step 71
-        uc_rom[70] = {32'h29c40, 5'h0}; // step 72
-        uc_rom[71] = {32'h4ca8, 5'h1}; // step 73
-        uc_rom[72] = {32'h48e9, 5'h2}; // step 74
-        uc_rom[73] = {32'h1c40, 5'h4}; // step 75
-        uc_rom[74] = {32'h74aa, 5'h0}; // step 76
-        uc_rom[75] = {32'h20eb, 5'h8}; // step 77
-        uc_rom[76] = {32'h7980, 5'hf}; // step 78
-        uc_rom[77] = {32'ha0005dc0, 5'h0}; // step 79
-        uc_rom[78] = {32'h2200, 5'h10}; // step 80
-        uc_rom[79] = {32'hc0006240, 5'h14}; // step 81
-        uc_rom[80] = {32'h682c, 5'h18}; // step 82
-        uc_rom[81] = {32'h1400ed, 5'h0}; // step 83
-        uc_rom[82] = {32'h187cc0, 5'h0}; // step 84
-        uc_rom[83] = {32'h181c1c00, 5'h0}; // step 85
-        uc_rom[84] = {32'h0, 5'h0}; // step 86
-        uc_rom[85] = {32'h0, 5'h0}; // step 87
-        uc_rom[86] = {32'h30000, 5'h0}; // step 88
-        uc_rom[87] = {32'h38000, 5'h0}; // step 89
-        uc_rom[88] = {32'h0, 5'h0}; // step 90
-        uc_rom[89] = {32'h0, 5'h0}; // step 91
-        uc_rom[90] = {32'h80040, 5'h0}; // step 1
-        uc_rom[91] = {32'h48001, 5'h0}; // step 0
-        uc_rom[92] = {32'h0, 5'h0}; // unused
-        uc_rom[93] = {32'h0, 5'h0}; // unused
-        uc_rom[94] = {32'h0, 5'h0}; // unused
-        uc_rom[95] = {32'h0, 5'h0}; // unused
-        uc_rom[96] = {32'h0, 5'h0}; // unused
-        uc_rom[97] = {32'h0, 5'h0}; // unused
-        uc_rom[98] = {32'h0, 5'h0}; // unused
-        uc_rom[99] = {32'h0, 5'h0}; // unused
-        uc_rom[100] = {32'h0, 5'h0}; // unused
-        uc_rom[101] = {32'h0, 5'h0}; // unused
-        uc_rom[102] = {32'h0, 5'h0}; // unused
-        uc_rom[103] = {32'h0, 5'h0}; // unused
-        uc_rom[104] = {32'h0, 5'h0}; // unused
-        uc_rom[105] = {32'h0, 5'h0}; // unused
-        uc_rom[106] = {32'h0, 5'h0}; // unused
-        uc_rom[107] = {32'h0, 5'h0}; // unused
-        uc_rom[108] = {32'h0, 5'h0}; // unused
-        uc_rom[109] = {32'h0, 5'h0}; // unused
-        uc_rom[110] = {32'h0, 5'h0}; // unused
-        uc_rom[111] = {32'h0, 5'h0}; // unused
-        uc_rom[112] = {32'h0, 5'h0}; // unused
-        uc_rom[113] = {32'h0, 5'h0}; // unused
-        uc_rom[114] = {32'h0, 5'h0}; // unused
-        uc_rom[115] = {32'h0, 5'h0}; // unused
-        uc_rom[116] = {32'h0, 5'h0}; // unused
-        uc_rom[117] = {32'h0, 5'h0}; // unused
-        uc_rom[118] = {32'h0, 5'h0}; // unused
-        uc_rom[119] = {32'h0, 5'h0}; // unused
-        uc_rom[120] = {32'h0, 5'h0}; // unused
-        uc_rom[121] = {32'h0, 5'h0}; // unused
-        uc_rom[122] = {32'h0, 5'h0}; // unused
-        uc_rom[123] = {32'h0, 5'h0}; // unused
-        uc_rom[124] = {32'h0, 5'h0}; // unused
-        uc_rom[125] = {32'h0, 5'h0}; // unused
-        uc_rom[126] = {32'h0, 5'h0}; // unused
-        uc_rom[127] = {32'h0, 5'h0}; // unused
+        uc_rom[0] = {30'h882, 8'h0}; // step 2
+        uc_rom[1] = {30'h1040, 8'h0}; // step 3
+        uc_rom[2] = {30'h18c3, 8'h0}; // step 4
+        uc_rom[3] = {30'h2040, 8'h0}; // step 5
+        uc_rom[4] = {30'h2904, 8'h0}; // step 6
+        uc_rom[5] = {30'h3040, 8'h0}; // step 7
+        uc_rom[6] = {30'h3945, 8'h0}; // step 8
+        uc_rom[7] = {30'h4186, 8'h0}; // step 9
+        uc_rom[8] = {30'h49c7, 8'h0}; // step 10
+        uc_rom[9] = {30'h5040, 8'h0}; // step 11
+        uc_rom[10] = {30'h5888, 8'h0}; // step 12
+        uc_rom[11] = {30'h3040, 8'h0}; // step 13
+        uc_rom[12] = {30'h18c9, 8'h0}; // step 14
+        uc_rom[13] = {30'h2040, 8'h0}; // step 15
+        uc_rom[14] = {30'h390a, 8'h0}; // step 16
+        uc_rom[15] = {30'h4040, 8'h0}; // step 17
+        uc_rom[16] = {30'h614b, 8'h0}; // step 18
+        uc_rom[17] = {30'h118c, 8'h0}; // step 19
+        uc_rom[18] = {30'h49cd, 8'h0}; // step 20
+        uc_rom[19] = {30'h5040, 8'h0}; // step 21
+        uc_rom[20] = {30'h690e, 8'h0}; // step 22
+        uc_rom[21] = {30'h4040, 8'h0}; // step 23
+        uc_rom[22] = {30'h708f, 8'h0}; // step 24
+        uc_rom[23] = {30'h1040, 8'h0}; // step 25
+        uc_rom[24] = {30'h4018d0, 8'h0}; // step 26
+        uc_rom[25] = {30'h802040, 8'h0}; // step 27
+        uc_rom[26] = {30'hc03911, 8'h0}; // step 28
+        uc_rom[27] = {30'h24040, 8'h0}; // step 29
+        uc_rom[28] = {30'h33952, 8'h0}; // step 30
+        uc_rom[29] = {30'h4193, 8'h0}; // step 31
+        uc_rom[30] = {30'h79d4, 8'h0}; // step 32
+        uc_rom[31] = {30'h8040, 8'h0}; // step 33
+        uc_rom[32] = {30'h8915, 8'h0}; // step 34
+        uc_rom[33] = {30'h9040, 8'h0}; // step 35
+        uc_rom[34] = {30'h3956, 8'h0}; // step 36
+        uc_rom[35] = {30'h4040, 8'h0}; // step 37
+        uc_rom[36] = {30'h9917, 8'h0}; // step 38
+        uc_rom[37] = {30'h9040, 8'h0}; // step 39
+        uc_rom[38] = {30'h1003958, 8'h0}; // step 40
+        uc_rom[39] = {30'h4040, 8'h0}; // step 41
+        uc_rom[40] = {30'ha099, 8'h0}; // step 42
+        uc_rom[41] = {30'h3040, 8'h0}; // step 43
+        uc_rom[42] = {30'h80018da, 8'h0}; // step 44
+        uc_rom[43] = {30'h2040, 8'h0}; // step 45
+        uc_rom[44] = {30'h391b, 8'h0}; // step 46
+        uc_rom[45] = {30'h4040, 8'h0}; // step 47
+        uc_rom[46] = {30'h395c, 8'h0}; // step 48
+        uc_rom[47] = {30'h419d, 8'h0}; // step 49
+        uc_rom[48] = {30'h79de, 8'h0}; // step 50
+        uc_rom[49] = {30'h5040, 8'h0}; // step 51
+        uc_rom[50] = {30'ha91f, 8'h0}; // step 52
+        uc_rom[51] = {30'hb040, 8'h0}; // step 53
+        uc_rom[52] = {30'h3960, 8'h0}; // step 54
+        uc_rom[53] = {30'h4040, 8'h0}; // step 55
+        uc_rom[54] = {30'h6921, 8'h0}; // step 56
+        uc_rom[55] = {30'h4200, 8'h0}; // step 57
+        uc_rom[56] = {30'h200ba62, 8'h0}; // step 58
+        uc_rom[57] = {30'h10004280, 8'h1}; // step 59
+        uc_rom[58] = {30'h300bac0, 8'h2}; // step 60
+        uc_rom[59] = {30'h400c000, 8'h3}; // step 61
+        uc_rom[60] = {30'h1d000023, 8'h0}; // step 62
+        uc_rom[61] = {30'h20000300, 8'h0}; // step 63
+        uc_rom[62] = {30'h2818cb40, 8'h0}; // step 64
+        uc_rom[63] = {30'h44380, 8'h0}; // step 65
+        uc_rom[64] = {30'h20c3e4, 8'h0}; // step 66
+        uc_rom[65] = {30'hd040, 8'h0}; // step 67
+        uc_rom[66] = {30'hd925, 8'h0}; // step 68
+        uc_rom[67] = {30'h4040, 8'h0}; // step 69
+        uc_rom[68] = {30'he426, 8'h4}; // step 70
+        uc_rom[69] = {30'h1467, 8'h0}; // step 71
+        uc_rom[70] = {30'h53840, 8'h0}; // step 72
+        uc_rom[71] = {30'h9c28, 8'h8}; // step 73
+        uc_rom[72] = {30'h9469, 8'h10}; // step 74
+        uc_rom[73] = {30'h3840, 8'h20}; // step 75
+        uc_rom[74] = {30'hec2a, 8'h0}; // step 76
+        uc_rom[75] = {30'h446b, 8'h40}; // step 77
+        uc_rom[76] = {30'hf300, 8'h78}; // step 78
+        uc_rom[77] = {30'hbc80, 8'h5}; // step 79
+        uc_rom[78] = {30'h4380, 8'h80}; // step 80
+        uc_rom[79] = {30'hc4c0, 8'ha6}; // step 81
+        uc_rom[80] = {30'hd02c, 8'hc0}; // step 82
+        uc_rom[81] = {30'h28052d, 8'h0}; // step 83
+        uc_rom[82] = {30'h30fd40, 8'h0}; // step 84
+        uc_rom[83] = {30'h30383800, 8'h0}; // step 85
+        uc_rom[84] = {30'h0, 8'h0}; // step 86
+        uc_rom[85] = {30'h0, 8'h0}; // step 87
+        uc_rom[86] = {30'h60000, 8'h0}; // step 88
+        uc_rom[87] = {30'h70000, 8'h0}; // step 89
+        uc_rom[88] = {30'h0, 8'h0}; // step 90
+        uc_rom[89] = {30'h0, 8'h0}; // step 91
+        uc_rom[90] = {30'h100040, 8'h0}; // step 1
+        uc_rom[91] = {30'h90001, 8'h0}; // step 0
+        uc_rom[92] = {30'h0, 8'h0}; // unused
+        uc_rom[93] = {30'h0, 8'h0}; // unused
+        uc_rom[94] = {30'h0, 8'h0}; // unused
+        uc_rom[95] = {30'h0, 8'h0}; // unused
+        uc_rom[96] = {30'h0, 8'h0}; // unused
+        uc_rom[97] = {30'h0, 8'h0}; // unused
+        uc_rom[98] = {30'h0, 8'h0}; // unused
+        uc_rom[99] = {30'h0, 8'h0}; // unused
+        uc_rom[100] = {30'h0, 8'h0}; // unused
+        uc_rom[101] = {30'h0, 8'h0}; // unused
+        uc_rom[102] = {30'h0, 8'h0}; // unused
+        uc_rom[103] = {30'h0, 8'h0}; // unused
+        uc_rom[104] = {30'h0, 8'h0}; // unused
+        uc_rom[105] = {30'h0, 8'h0}; // unused
+        uc_rom[106] = {30'h0, 8'h0}; // unused
+        uc_rom[107] = {30'h0, 8'h0}; // unused
+        uc_rom[108] = {30'h0, 8'h0}; // unused
+        uc_rom[109] = {30'h0, 8'h0}; // unused
+        uc_rom[110] = {30'h0, 8'h0}; // unused
+        uc_rom[111] = {30'h0, 8'h0}; // unused
+        uc_rom[112] = {30'h0, 8'h0}; // unused
+        uc_rom[113] = {30'h0, 8'h0}; // unused
+        uc_rom[114] = {30'h0, 8'h0}; // unused
+        uc_rom[115] = {30'h0, 8'h0}; // unused
+        uc_rom[116] = {30'h0, 8'h0}; // unused
+        uc_rom[117] = {30'h0, 8'h0}; // unused
+        uc_rom[118] = {30'h0, 8'h0}; // unused
+        uc_rom[119] = {30'h0, 8'h0}; // unused
+        uc_rom[120] = {30'h0, 8'h0}; // unused
+        uc_rom[121] = {30'h0, 8'h0}; // unused
+        uc_rom[122] = {30'h0, 8'h0}; // unused
+        uc_rom[123] = {30'h0, 8'h0}; // unused
+        uc_rom[124] = {30'h0, 8'h0}; // unused
+        uc_rom[125] = {30'h0, 8'h0}; // unused
+        uc_rom[126] = {30'h0, 8'h0}; // unused
+        uc_rom[127] = {30'h0, 8'h0}; // unused
     end
     (* rom_style = "block" *) reg  [8:0] uc_rom_direct [0:127]; // 128 x 9 bit ROM
     initial begin
@@ -457,74 +457,86 @@ module paper_10hz (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word0[5:0])
-                6'd1: begin mul0_a <= 28'hf0ba60c; mul0_b <= st_xhat0; end // step 0: xhat2_new
-                6'd2: begin mul0_a <= 28'hf2f090b; mul0_b <= {{2{st_xhat1[32]}}, st_xhat1}; end // step 2: xhat2_new
-                6'd3: begin mul0_a <= 28'hfce912; mul0_b <= {{7{st_xhat2[27]}}, st_xhat2}; end // step 4: xhat2_new
-                6'd4: begin mul0_a <= 28'hf2690f0; mul0_b <= {{5{st_xhat3[29]}}, st_xhat3}; end // step 6: xhat2_new
-                6'd5: begin mul0_a <= 28'h9c325a; mul0_b <= {{23{in_u_applied0[11]}}, in_u_applied0}; end // step 8: xhat2_new
-                6'd6: begin mul0_a <= 28'h80bd78; mul0_b <= {{19{in_adc0[15]}}, in_adc0}; end // step 9: xhat2_new
-                6'd7: begin mul0_a <= 28'h84f51d; mul0_b <= st_xhat0; end // step 10: xhat3_new
-                6'd8: begin mul0_a <= 28'he36a74; mul0_b <= {{2{st_xhat1[32]}}, st_xhat1}; end // step 12: xhat3_new
-                6'd9: begin mul0_a <= 28'haf6b8a; mul0_b <= {{7{st_xhat2[27]}}, st_xhat2}; end // step 14: xhat3_new
-                6'd10: begin mul0_a <= 28'hf9dd1e; mul0_b <= {{5{st_xhat3[29]}}, st_xhat3}; end // step 16: xhat3_new
-                6'd11: begin mul0_a <= 28'hf4f117e; mul0_b <= {{23{in_u_applied0[11]}}, in_u_applied0}; end // step 18: xhat3_new
-                6'd12: begin mul0_a <= 28'hf73a9ba; mul0_b <= {{19{in_adc0[15]}}, in_adc0}; end // step 19: xhat3_new
-                6'd13: begin mul0_a <= 28'hfee6cd; mul0_b <= {{8{1'b0}}, st_phi1}; end // step 20: phi1_decayed
-                6'd14: begin mul0_a <= 28'he88c70; mul0_b <= st_xhat0; end // step 22: xhat0_new
-                6'd15: begin mul0_a <= 28'hc39243; mul0_b <= {{2{st_xhat1[32]}}, st_xhat1}; end // step 24: xhat0_new
-                6'd16: begin mul0_a <= 28'hf337560; mul0_b <= {{7{st_xhat2[27]}}, st_xhat2}; end // step 26: xhat0_new
-                6'd17: begin mul0_a <= 28'hc98db3; mul0_b <= {{5{st_xhat3[29]}}, st_xhat3}; end // step 28: xhat0_new
-                6'd18: begin mul0_a <= 28'hc37e7b; mul0_b <= {{23{in_u_applied0[11]}}, in_u_applied0}; end // step 30: xhat0_new
-                6'd19: begin mul0_a <= 28'hf0f2433; mul0_b <= {{19{in_adc0[15]}}, in_adc0}; end // step 31: xhat0_new
-                6'd20: begin mul0_a <= 28'hf7145aa; mul0_b <= {{7{dp_r2[27]}}, dp_r2}; end // step 32: psi_xi0
-                6'd21: begin mul0_a <= 28'hf518d30; mul0_b <= {{5{dp_r3[29]}}, dp_r3}; end // step 34: psi_xi0
-                6'd22: begin mul0_a <= 28'ha9bb67; mul0_b <= {{7{dp_r2[27]}}, dp_r2}; end // step 36: psi_xi1
-                6'd23: begin mul0_a <= 28'hd85a87; mul0_b <= {{5{dp_r3[29]}}, dp_r3}; end // step 38: psi_xi1
-                6'd24: begin mul0_a <= 28'hf78b83f; mul0_b <= st_xhat0; end // step 40: xhat1_new
-                6'd25: begin mul0_a <= 28'hf1c7d21; mul0_b <= {{2{st_xhat1[32]}}, st_xhat1}; end // step 42: xhat1_new
-                6'd26: begin mul0_a <= 28'hf0772d; mul0_b <= {{7{st_xhat2[27]}}, st_xhat2}; end // step 44: xhat1_new
-                6'd27: begin mul0_a <= 28'hf130c41; mul0_b <= {{5{st_xhat3[29]}}, st_xhat3}; end // step 46: xhat1_new
-                6'd28: begin mul0_a <= 28'hf1a2bd6; mul0_b <= {{23{in_u_applied0[11]}}, in_u_applied0}; end // step 48: xhat1_new
-                6'd29: begin mul0_a <= 28'h8e5f0b; mul0_b <= {{19{in_adc0[15]}}, in_adc0}; end // step 49: xhat1_new
-                6'd30: begin mul0_a <= 28'h8a4be7; mul0_b <= {{7{dp_r2[27]}}, dp_r2}; end // step 50: lx0
-                6'd31: begin mul0_a <= 28'hf012788; mul0_b <= {{5{dp_r3[29]}}, dp_r3}; end // step 52: lx0
-                6'd32: begin mul0_a <= 28'hfee6cd; mul0_b <= {{8{1'b0}}, st_phi2}; end // step 54: phi2_decayed
-                6'd33: begin mul0_a <= {{8{dp_r6[19]}}, dp_r6[19:0]}; mul0_b <= {{8{1'b0}}, dp_r4}; end // step 56: phi_psi_xi0
-                6'd34: begin mul0_a <= {1'b0, dp_r4}; mul0_b <= {{17{dp_r7[17]}}, dp_r7[17:0]}; end // step 58: phi_psi_xi1
-                6'd35: begin mul0_a <= {1'b0, dp_r0[26:0]}; mul0_b <= {{8{dp_r9[26]}}, dp_r9}; end // step 62: h_term0
-                6'd36: begin mul0_a <= 28'ha3d70a; mul0_b <= {{8{1'b0}}, dp_r6}; end // step 66: f_lim0
-                6'd37: begin mul0_a <= 28'hf6466f5; mul0_b <= {{15{dp_r7[19]}}, dp_r7[19:0]}; end // step 68: fw0
-                6'd38: begin mul0_a <= 28'h88ca71; mul0_b <= {{17{dp_r1[17]}}, dp_r1}; end // step 70: fw0
-                6'd39: begin mul0_a <= 28'h8f7790; mul0_b <= {{15{dp_r7[19]}}, dp_r7[19:0]}; end // step 71: xw0
-                6'd40: begin mul0_a <= 28'hadca63; mul0_b <= {{17{dp_r1[17]}}, dp_r1}; end // step 73: xw0
-                6'd41: begin mul0_a <= 28'hadca63; mul0_b <= {{15{dp_r7[19]}}, dp_r7[19:0]}; end // step 74: xw1
-                6'd42: begin mul0_a <= 28'he3b088; mul0_b <= {{17{dp_r1[17]}}, dp_r1}; end // step 76: xw1
-                6'd43: begin mul0_a <= {1'b0, dp_r6}; mul0_b <= {{8{1'b0}}, dp_r6}; end // step 77: phi2_sq
-                6'd44: begin mul0_a <= {{8{dp_r7[19]}}, dp_r7[19:0]}; mul0_b <= {{25{dp_r11[9]}}, dp_r11[9:0]}; end // step 82: quad_sum1_0
-                6'd45: begin mul0_a <= {{10{dp_r1[17]}}, dp_r1}; mul0_b <= {{26{dp_r9[8]}}, dp_r9[8:0]}; end // step 83: quad_sum1_0
+                6'd1: begin mul0_a[24:0] <= 25'h10ba60c; mul0_b <= st_xhat0; end // step 0: xhat2_new
+                6'd2: begin mul0_a[24:0] <= 25'h12f090b; mul0_b[32:0] <= st_xhat1; end // step 2: xhat2_new
+                6'd3: begin mul0_a[24:0] <= 25'hfce912; mul0_b[27:0] <= st_xhat2; end // step 4: xhat2_new
+                6'd4: begin mul0_a[24:0] <= 25'h12690f0; mul0_b[29:0] <= st_xhat3; end // step 6: xhat2_new
+                6'd5: begin mul0_a[24:0] <= 25'h9c325a; mul0_b[11:0] <= in_u_applied0; end // step 8: xhat2_new
+                6'd6: begin mul0_a[24:0] <= 25'h80bd78; mul0_b[15:0] <= in_adc0; end // step 9: xhat2_new
+                6'd7: begin mul0_a[24:0] <= 25'h84f51d; mul0_b <= st_xhat0; end // step 10: xhat3_new
+                6'd8: begin mul0_a[24:0] <= 25'he36a74; mul0_b[32:0] <= st_xhat1; end // step 12: xhat3_new
+                6'd9: begin mul0_a[24:0] <= 25'haf6b8a; mul0_b[27:0] <= st_xhat2; end // step 14: xhat3_new
+                6'd10: begin mul0_a[24:0] <= 25'hf9dd1e; mul0_b[29:0] <= st_xhat3; end // step 16: xhat3_new
+                6'd11: begin mul0_a[24:0] <= 25'h14f117e; mul0_b[11:0] <= in_u_applied0; end // step 18: xhat3_new
+                6'd12: begin mul0_a[24:0] <= 25'h173a9ba; mul0_b[15:0] <= in_adc0; end // step 19: xhat3_new
+                6'd13: begin mul0_a[24:0] <= 25'hfee6cd; mul0_b[27:0] <= {1'b0, st_phi1}; end // step 20: phi1_decayed
+                6'd14: begin mul0_a[24:0] <= 25'he88c70; mul0_b <= st_xhat0; end // step 22: xhat0_new
+                6'd15: begin mul0_a[24:0] <= 25'hc39243; mul0_b[32:0] <= st_xhat1; end // step 24: xhat0_new
+                6'd16: begin mul0_a[24:0] <= 25'h1337560; mul0_b[27:0] <= st_xhat2; end // step 26: xhat0_new
+                6'd17: begin mul0_a[24:0] <= 25'hc98db3; mul0_b[29:0] <= st_xhat3; end // step 28: xhat0_new
+                6'd18: begin mul0_a[24:0] <= 25'hc37e7b; mul0_b[11:0] <= in_u_applied0; end // step 30: xhat0_new
+                6'd19: begin mul0_a[24:0] <= 25'h10f2433; mul0_b[15:0] <= in_adc0; end // step 31: xhat0_new
+                6'd20: begin mul0_a[24:0] <= 25'h17145aa; mul0_b[27:0] <= dp_r2; end // step 32: psi_xi0
+                6'd21: begin mul0_a[24:0] <= 25'h1518d30; mul0_b[29:0] <= dp_r3; end // step 34: psi_xi0
+                6'd22: begin mul0_a[24:0] <= 25'ha9bb67; mul0_b[27:0] <= dp_r2; end // step 36: psi_xi1
+                6'd23: begin mul0_a[24:0] <= 25'hd85a87; mul0_b[29:0] <= dp_r3; end // step 38: psi_xi1
+                6'd24: begin mul0_a[24:0] <= 25'h178b83f; mul0_b <= st_xhat0; end // step 40: xhat1_new
+                6'd25: begin mul0_a[24:0] <= 25'h11c7d21; mul0_b[32:0] <= st_xhat1; end // step 42: xhat1_new
+                6'd26: begin mul0_a[24:0] <= 25'hf0772d; mul0_b[27:0] <= st_xhat2; end // step 44: xhat1_new
+                6'd27: begin mul0_a[24:0] <= 25'h1130c41; mul0_b[29:0] <= st_xhat3; end // step 46: xhat1_new
+                6'd28: begin mul0_a[24:0] <= 25'h11a2bd6; mul0_b[11:0] <= in_u_applied0; end // step 48: xhat1_new
+                6'd29: begin mul0_a[24:0] <= 25'h8e5f0b; mul0_b[15:0] <= in_adc0; end // step 49: xhat1_new
+                6'd30: begin mul0_a[24:0] <= 25'h8a4be7; mul0_b[27:0] <= dp_r2; end // step 50: lx0
+                6'd31: begin mul0_a[24:0] <= 25'h1012788; mul0_b[29:0] <= dp_r3; end // step 52: lx0
+                6'd32: begin mul0_a[24:0] <= 25'hfee6cd; mul0_b[27:0] <= {1'b0, st_phi2}; end // step 54: phi2_decayed
+                6'd33: begin mul0_a[19:0] <= dp_r6[19:0]; mul0_b[27:0] <= {1'b0, dp_r4}; end // step 56: phi_psi_xi0
+                6'd34: begin mul0_a <= {1'b0, dp_r4}; mul0_b[17:0] <= dp_r7[17:0]; end // step 58: phi_psi_xi1
+                6'd35: begin mul0_a <= {1'b0, dp_r0[26:0]}; mul0_b[26:0] <= dp_r9; end // step 62: h_term0
+                6'd36: begin mul0_a[24:0] <= 25'ha3d70a; mul0_b[27:0] <= {1'b0, dp_r6}; end // step 66: f_lim0
+                6'd37: begin mul0_a[24:0] <= 25'h16466f5; mul0_b[19:0] <= dp_r7[19:0]; end // step 68: fw0
+                6'd38: begin mul0_a[24:0] <= 25'h88ca71; mul0_b[17:0] <= dp_r1; end // step 70: fw0
+                6'd39: begin mul0_a[24:0] <= 25'h8f7790; mul0_b[19:0] <= dp_r7[19:0]; end // step 71: xw0
+                6'd40: begin mul0_a[24:0] <= 25'hadca63; mul0_b[17:0] <= dp_r1; end // step 73: xw0
+                6'd41: begin mul0_a[24:0] <= 25'hadca63; mul0_b[19:0] <= dp_r7[19:0]; end // step 74: xw1
+                6'd42: begin mul0_a[24:0] <= 25'he3b088; mul0_b[17:0] <= dp_r1; end // step 76: xw1
+                6'd43: begin mul0_a <= {1'b0, dp_r6}; mul0_b[27:0] <= {1'b0, dp_r6}; end // step 77: phi2_sq
+                6'd44: begin mul0_a[19:0] <= dp_r7[19:0]; mul0_b[9:0] <= dp_r11[9:0]; end // step 82: quad_sum1_0
+                6'd45: begin mul0_a[17:0] <= dp_r1; mul0_b[8:0] <= dp_r9[8:0]; end // step 83: quad_sum1_0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[9:6])
-                4'd1: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 1, 3, 5, 7, 11, 13, ... (29 in all): xhat2_new piece 0
-                4'd2: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[34:17]; end // steps 2, 4, 6, 8, 12, 14, ... (29 in all): xhat2_new piece 1
-                4'd3: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[17:0]; end // steps 9, 10, 19, 20, 31, 32, ... (13 in all): xhat2_new piece 0
-                4'd4: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= mul0_b[17:0]; end // step 59: phi_psi_xi1 piece 0
-                4'd5: begin mul0_pa <= {{21{mul0_a[27]}}, mul0_a[27:24]}; mul0_pb <= mul0_b[17:0]; end // step 60: phi_psi_xi1 piece 1
-                4'd6: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 63, 78: h_term0 piece 0
-                4'd7: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= mul0_b[34:17]; end // steps 64, 79: h_term0 piece 1
-                4'd8: begin mul0_pa <= {{21{mul0_a[27]}}, mul0_a[27:24]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 65, 80: h_term0 piece 2
-                4'd9: begin mul0_pa <= {{21{mul0_a[27]}}, mul0_a[27:24]}; mul0_pb <= mul0_b[34:17]; end // steps 66, 81: h_term0 piece 3
+            case (uc_word0[10:6])
+                5'd1: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 1, 3, 5, 7, 11, 13, ... (28 in all): xhat2_new piece 0
+                5'd2: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[34:17]; end // steps 2, 12, 24, 42: xhat2_new piece 1
+                5'd3: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{2{mul0_b[32]}}, mul0_b[32:17]}; end // steps 4, 14, 26, 44: xhat2_new piece 1
+                5'd4: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{7{mul0_b[27]}}, mul0_b[27:17]}; end // steps 6, 16, 22, 28, 34, 38, ... (10 in all): xhat2_new piece 1
+                5'd5: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{5{mul0_b[29]}}, mul0_b[29:17]}; end // steps 8, 18, 30, 36, 40, 48, ... (7 in all): xhat2_new piece 1
+                5'd6: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{6{mul0_b[11]}}, mul0_b[11:0]}; end // steps 9, 19, 31, 49: xhat2_new piece 0
+                5'd7: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{2{mul0_b[15]}}, mul0_b[15:0]}; end // steps 10, 20, 32, 50: xhat2_new piece 0
+                5'd8: begin mul0_pa <= {{5{mul0_a[19]}}, mul0_a[19:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // step 57: phi_psi_xi0 piece 0
+                5'd9: begin mul0_pa <= {{5{mul0_a[19]}}, mul0_a[19:0]}; mul0_pb <= {{7{mul0_b[27]}}, mul0_b[27:17]}; end // step 58: phi_psi_xi0 piece 1
+                5'd10: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= mul0_b[17:0]; end // step 59: phi_psi_xi1 piece 0
+                5'd11: begin mul0_pa <= {{21{mul0_a[27]}}, mul0_a[27:24]}; mul0_pb <= mul0_b[17:0]; end // step 60: phi_psi_xi1 piece 1
+                5'd12: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 63, 78: h_term0 piece 0
+                5'd13: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {{8{mul0_b[26]}}, mul0_b[26:17]}; end // step 64: h_term0 piece 1
+                5'd14: begin mul0_pa <= {{21{mul0_a[27]}}, mul0_a[27:24]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 65, 80: h_term0 piece 2
+                5'd15: begin mul0_pa <= {{21{mul0_a[27]}}, mul0_a[27:24]}; mul0_pb <= {{8{mul0_b[26]}}, mul0_b[26:17]}; end // step 66: h_term0 piece 3
+                5'd16: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{15{mul0_b[19]}}, mul0_b[19:17]}; end // steps 70, 73, 76: fw0 piece 1
+                5'd17: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[17:0]; end // steps 71, 74, 77: fw0 piece 0
+                5'd18: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {{7{mul0_b[27]}}, mul0_b[27:17]}; end // step 79: phi2_sq piece 1
+                5'd19: begin mul0_pa <= {{21{mul0_a[27]}}, mul0_a[27:24]}; mul0_pb <= {{7{mul0_b[27]}}, mul0_b[27:17]}; end // step 81: phi2_sq piece 3
+                5'd20: begin mul0_pa <= {{5{mul0_a[19]}}, mul0_a[19:0]}; mul0_pb <= {{8{mul0_b[9]}}, mul0_b[9:0]}; end // step 83: quad_sum1_0 piece 0
+                5'd21: begin mul0_pa <= {{7{mul0_a[17]}}, mul0_a[17:0]}; mul0_pb <= {{9{mul0_b[8]}}, mul0_b[8:0]}; end // step 84: quad_sum1_0 piece 0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[14:10])
+            case (uc_word0[15:11])
                 5'd1: begin mul0_sel <= 6'd3; mul0_first <= 1'b1; mul0_half <= 4'd7; end // step 2: xhat2_new piece 0 << 3
                 5'd2: begin mul0_sel <= 6'd20; mul0_first <= 1'b0; end // steps 3, 19, 25, 71: xhat2_new piece 1 << 20
                 5'd3: begin mul0_sel <= 6'd5; mul0_first <= 1'b0; end // steps 4, 14, 26, 44: xhat2_new piece 0 << 5
@@ -580,7 +592,7 @@ module paper_10hz (
     // ---- datapath registers: each value is written once, in the step before it is ready
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[17:15])
+            case (uc_word0[18:16])
                 3'd1: dp_r0[0] <= phi_decays; // step 0: phi_decays
                 3'd2: dp_r0[28:0] <= one_minus_phi1_diff; // step 29: one_minus_phi1_diff
                 3'd3: dp_r0[26:0] <= one_minus_phi1_shifted[26:0]; // step 30: one_minus_phi1
@@ -594,7 +606,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[20:18])
+            case (uc_word0[21:19])
                 3'd1: dp_r1[0] <= phi2_above_alpha; // step 0: phi2_above_alpha
                 3'd2: dp_r1[0] <= phi2_decays; // step 1: phi2_decays
                 3'd3: dp_r1 <= mul0_acc[43:26]; // step 64: phi_psi_xi1
@@ -624,7 +636,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[22:21])
+            case (uc_word0[23:22])
                 2'd1: dp_r4 <= mul0_acc[50:24]; // step 26: phi1_decayed
                 2'd2: dp_r4 <= phi1_on; // step 27: phi1_on
                 2'd3: dp_r4 <= phi1_new; // step 28: phi1_new
@@ -642,7 +654,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[25:23])
+            case (uc_word0[26:24])
                 3'd1: dp_r6[19:0] <= mul0_acc[52:33]; // step 40: psi_xi0
                 3'd2: dp_r6 <= mul0_acc[53:27]; // step 58: lx0
                 3'd3: dp_r6 <= mul0_acc[50:24]; // step 60: phi2_decayed
@@ -654,7 +666,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[28:26])
+            case (uc_word0[29:27])
                 3'd1: dp_r7[17:0] <= mul0_acc[52:35]; // step 44: psi_xi1
                 3'd2: dp_r7[0] <= hsat0_below; // step 59: hsat0_below
                 3'd3: dp_r7[19:0] <= mul0_acc[45:26]; // step 62: phi_psi_xi0
@@ -675,7 +687,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[31:29])
+            case (uc_word1[2:0])
                 3'd1: dp_r9[0] <= hsat0_above; // step 59: hsat0_above
                 3'd2: dp_r9 <= hsat0_upper; // step 60: hsat0_upper
                 3'd3: dp_r9 <= hsat0; // step 61: hsat0
@@ -696,7 +708,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[1:0])
+            case (uc_word1[4:3])
                 2'd1: dp_r11 <= f_lim0_neg_diff; // step 73: f_lim0_neg_diff
                 2'd2: dp_r11[20:0] <= f_lim0_neg_shifted[20:0]; // step 74: f_lim0_neg
                 2'd3: dp_r11[9:0] <= mul0_acc[44:35]; // step 78: xw0
@@ -706,7 +718,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[4:2])
+            case (uc_word1[7:5])
                 3'd1: dp_r12 <= mul0_acc[45:25]; // step 75: fw0
                 3'd2: dp_r12 <= fsat0_upper; // step 77: fsat0_upper
                 3'd3: dp_r12 <= fsat0; // step 78: fsat0

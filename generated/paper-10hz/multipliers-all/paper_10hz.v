@@ -176,79 +176,79 @@ module paper_10hz (
     reg  [1:0] mul5_half; // multiplier 5 start of the sum with stage1's first piece (rounding half code)
     reg  [1:0] mul5_half2; // multiplier 5 start of the sum with aligned's first piece
     // ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)
-    reg  [31:0] uc_word0; // write codes: [3:0] mul0_a/mul0_b, [6:4] mul0_pa/mul0_pb, [11:7] mul0_sel/mul0_first/mul0_half, [15:12] mul1_a/mul1_b, [18:16] mul1_pa/mul1_pb, [22:19] mul1_sel/mul1_first/mul1_half, [25:23] mul2_a/mul2_b, [27:26] mul2_pa/mul2_pb, [31:28] mul2_sel/mul2_first/mul2_half
+    reg  [31:0] uc_word0; // write codes: [3:0] mul0_a/mul0_b, [8:4] mul0_pa/mul0_pb, [13:9] mul0_sel/mul0_first/mul0_half, [17:14] mul1_a/mul1_b, [21:18] mul1_pa/mul1_pb, [25:22] mul1_sel/mul1_first/mul1_half, [28:26] mul2_a/mul2_b, [31:29] mul2_pa/mul2_pb
     reg  [31:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
-    reg  [30:0] uc_word1; // write codes: [2:0] mul3_a/mul3_b, [4:3] mul3_pa/mul3_pb, [8:5] mul3_sel/mul3_first/mul3_half, [11:9] mul4_a/mul4_b, [13:12] mul4_pa/mul4_pb, [17:14] mul4_sel/mul4_first/mul4_half, [19:18] mul5_a/mul5_b, [22:20] mul5_pa/mul5_pb, [25:23] mul5_sel/mul5_first/mul5_half, [28:26] dp_r0, [30:29] dp_r1
-    reg  [30:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
-    reg  [20:0] uc_word2; // write codes: [1:0] dp_r2, [3:2] dp_r3, [5:4] dp_r7, [7:6] dp_r8, [10:8] dp_r10, [12:11] dp_r11, [16:13] dp_r12, [18:17] dp_r13, [20:19] dp_r15
-    reg  [20:0] uc_next2; // uc_word2 of the next step (the ROM's output register)
+    reg  [31:0] uc_word1; // write codes: [3:0] mul2_sel/mul2_first/mul2_half, [6:4] mul3_a/mul3_b, [9:7] mul3_pa/mul3_pb, [13:10] mul3_sel/mul3_first/mul3_half, [16:14] mul4_a/mul4_b, [19:17] mul4_pa/mul4_pb, [23:20] mul4_sel/mul4_first/mul4_half, [25:24] mul5_a/mul5_b, [28:26] mul5_pa/mul5_pb, [31:29] mul5_sel/mul5_first/mul5_half
+    reg  [31:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
+    reg  [25:0] uc_word2; // write codes: [2:0] dp_r0, [4:3] dp_r1, [6:5] dp_r2, [8:7] dp_r3, [10:9] dp_r7, [12:11] dp_r8, [15:13] dp_r10, [17:16] dp_r11, [21:18] dp_r12, [23:22] dp_r13, [25:24] dp_r15
+    reg  [25:0] uc_next2; // uc_word2 of the next step (the ROM's output register)
     reg  [9:0] uc_direct3; // write codes: [0] dp_r4, [1] dp_r5, [2] dp_r6, [3] dp_r9, [5:4] dp_r14, [7:6] dp_r16, [9:8] dp_r17
-    (* rom_style = "block" *) reg  [83:0] uc_rom [0:63]; // 64 x 84 bit ROM
+    (* rom_style = "block" *) reg  [89:0] uc_rom [0:63]; // 64 x 90 bit ROM
     initial begin
-        uc_rom[0] = {32'h180a20a2, 31'ha06432, 21'h0}; // step 2
-        uc_rom[1] = {32'h20110110, 31'h1009048, 21'h0}; // step 3
-        uc_rom[2] = {32'h1a31a3, 31'he673, 21'h0}; // step 4
-        uc_rom[3] = {32'h210210, 31'h11088, 21'h0}; // step 5
-        uc_rom[4] = {32'h2a42a4, 31'h168b4, 21'h5}; // step 6
-        uc_rom[5] = {32'h310310, 31'h190c8, 21'ha}; // step 7
-        uc_rom[6] = {32'h3a53a5, 31'h16ab5, 21'hf}; // step 8
-        uc_rom[7] = {32'h1436436, 31'h809bcde, 21'h0}; // step 9
-        uc_rom[8] = {32'h44b04b0, 31'hc31f0f8, 21'h0}; // step 10
-        uc_rom[9] = {32'h38500500, 31'h1c20100, 21'h0}; // step 11
-        uc_rom[10] = {32'h20000000, 31'h1500000, 21'h0}; // step 12
-        uc_rom[11] = {32'h0, 31'h2600000, 21'h0}; // step 13
-        uc_rom[12] = {32'h0, 31'h62800000, 21'h0}; // step 14
-        uc_rom[13] = {32'h1807007, 31'h0, 21'h10}; // step 15
-        uc_rom[14] = {32'h4010010, 31'h0, 21'h40}; // step 16
-        uc_rom[15] = {32'h4a5a85a8, 31'h0, 21'h80}; // step 17
-        uc_rom[16] = {32'h54610610, 31'h0, 21'h0}; // step 18
-        uc_rom[17] = {32'h682a03a0, 31'h0, 21'h0}; // step 19
-        uc_rom[18] = {32'h20300400, 31'h0, 21'h0}; // step 20
-        uc_rom[19] = {32'h0, 31'h0, 21'h0}; // step 21
-        uc_rom[20] = {32'h0, 31'h0, 21'h0}; // step 22
-        uc_rom[21] = {32'h0, 31'h0, 21'h2900}; // step 23
-        uc_rom[22] = {32'h9009, 31'h0, 21'h20000}; // step 24
-        uc_rom[23] = {32'h40010, 31'h0, 21'h200}; // step 25
-        uc_rom[24] = {32'h6d06a0, 31'h0, 21'h300}; // step 26
-        uc_rom[25] = {32'h70040a, 31'h0, 21'h0}; // step 27
-        uc_rom[26] = {32'h40, 31'h0, 21'h0}; // step 28
-        uc_rom[27] = {32'h750, 31'h0, 21'h0}; // step 29
-        uc_rom[28] = {32'h460, 31'h0, 21'h5000}; // step 30
-        uc_rom[29] = {32'h7f0, 31'h10000000, 21'h400}; // step 31
-        uc_rom[30] = {32'h800, 31'h0, 21'h7800}; // step 32
-        uc_rom[31] = {32'h280a00b, 31'h0, 21'h0}; // step 33
-        uc_rom[32] = {32'h4010010, 31'h0, 21'h0}; // step 34
-        uc_rom[33] = {32'h7b5ab8ac, 31'h0, 21'h500}; // step 35
-        uc_rom[34] = {32'h2c630130, 31'h0, 21'h0}; // step 36
-        uc_rom[35] = {32'h80280380, 31'h0, 21'h0}; // step 37
-        uc_rom[36] = {32'h0, 31'h0, 21'h0}; // step 38
-        uc_rom[37] = {32'h0, 31'h0, 21'h0}; // step 39
-        uc_rom[38] = {32'h0, 31'h14000000, 21'hc0000}; // step 40
-        uc_rom[39] = {32'hd, 31'h0, 21'h0}; // step 41
-        uc_rom[40] = {32'h3e, 31'h0, 21'h20}; // step 42
-        uc_rom[41] = {32'h930, 31'h0, 21'h30}; // step 43
-        uc_rom[42] = {32'h380, 31'h0, 21'hc0}; // step 44
-        uc_rom[43] = {32'h0, 31'h0, 21'h8000}; // step 45
-        uc_rom[44] = {32'h0, 31'h0, 21'ha000}; // step 46
-        uc_rom[45] = {32'h0, 31'h0, 21'hc600}; // step 47
-        uc_rom[46] = {32'h0, 31'h18000000, 21'h100000}; // step 48
-        uc_rom[47] = {32'h0, 31'h0, 21'h18e000}; // step 49
-        uc_rom[48] = {32'h0, 31'h0, 21'h10000}; // step 50
-        uc_rom[49] = {32'h0, 31'h0, 21'h0}; // step 51
-        uc_rom[50] = {32'h4010010, 31'h40101008, 21'h0}; // step 1
-        uc_rom[51] = {32'h801001, 31'h24040201, 21'h0}; // step 0
-        uc_rom[52] = {32'h0, 31'h0, 21'h0}; // unused
-        uc_rom[53] = {32'h0, 31'h0, 21'h0}; // unused
-        uc_rom[54] = {32'h0, 31'h0, 21'h0}; // unused
-        uc_rom[55] = {32'h0, 31'h0, 21'h0}; // unused
-        uc_rom[56] = {32'h0, 31'h0, 21'h0}; // unused
-        uc_rom[57] = {32'h0, 31'h0, 21'h0}; // unused
-        uc_rom[58] = {32'h0, 31'h0, 21'h0}; // unused
-        uc_rom[59] = {32'h0, 31'h0, 21'h0}; // unused
-        uc_rom[60] = {32'h0, 31'h0, 21'h0}; // unused
-        uc_rom[61] = {32'h0, 31'h0, 21'h0}; // unused
-        uc_rom[62] = {32'h0, 31'h0, 21'h0}; // unused
-        uc_rom[63] = {32'h0, 31'h0, 21'h0}; // unused
+        uc_rom[0] = {32'h40488222, 32'h28148521, 26'h0}; // step 2
+        uc_rom[1] = {32'h840410, 32'h40220882, 26'h0}; // step 3
+        uc_rom[2] = {32'hccc633, 32'h36cdb0, 26'h0}; // step 4
+        uc_rom[3] = {32'h1040810, 32'h421080, 26'h0}; // step 5
+        uc_rom[4] = {32'h1510a44, 32'h591640, 26'ha0}; // step 6
+        uc_rom[5] = {32'h1840c10, 32'h621880, 26'h140}; // step 7
+        uc_rom[6] = {32'h1d54e55, 32'h5b56d0, 26'h1e0}; // step 8
+        uc_rom[7] = {32'ha199066, 32'h26d9b60, 26'h2}; // step 9
+        uc_rom[8] = {32'h225c1270, 32'hc7e1f80, 26'h3}; // step 10
+        uc_rom[9] = {32'h42801400, 32'h70802003, 26'h0}; // step 11
+        uc_rom[10] = {32'h0, 32'h54000002, 26'h0}; // step 12
+        uc_rom[11] = {32'h0, 32'h98000000, 26'h0}; // step 13
+        uc_rom[12] = {32'h0, 32'ha0000000, 26'h18}; // step 14
+        uc_rom[13] = {32'hc01c007, 32'h0, 26'h200}; // step 15
+        uc_rom[14] = {32'h20040010, 32'h0, 26'h800}; // step 16
+        uc_rom[15] = {32'h52d21648, 32'h4, 26'h1000}; // step 17
+        uc_rom[16] = {32'h23041810, 32'h5, 26'h0}; // step 18
+        uc_rom[17] = {32'h61540e50, 32'h6, 26'h0}; // step 19
+        uc_rom[18] = {32'h1801000, 32'h2, 26'h0}; // step 20
+        uc_rom[19] = {32'h0, 32'h0, 26'h0}; // step 21
+        uc_rom[20] = {32'h0, 32'h0, 26'h0}; // step 22
+        uc_rom[21] = {32'h0, 32'h0, 26'h52000}; // step 23
+        uc_rom[22] = {32'h24009, 32'h0, 26'h400000}; // step 24
+        uc_rom[23] = {32'h200080, 32'h0, 26'h4000}; // step 25
+        uc_rom[24] = {32'h3641a90, 32'h0, 26'h6000}; // step 26
+        uc_rom[25] = {32'h380100a, 32'h0, 26'h0}; // step 27
+        uc_rom[26] = {32'ha0, 32'h0, 26'h0}; // step 28
+        uc_rom[27] = {32'h1cb0, 32'h0, 26'h0}; // step 29
+        uc_rom[28] = {32'h10c0, 32'h0, 26'ha0000}; // step 30
+        uc_rom[29] = {32'h1ed0, 32'h0, 26'h8004}; // step 31
+        uc_rom[30] = {32'h2000, 32'h0, 26'hf0000}; // step 32
+        uc_rom[31] = {32'h1402800b, 32'h0, 26'h0}; // step 33
+        uc_rom[32] = {32'h20040010, 32'h0, 26'h0}; // step 34
+        uc_rom[33] = {32'h9aeae2ec, 32'h7, 26'ha000}; // step 35
+        uc_rom[34] = {32'ha32c04f0, 32'h2, 26'h0}; // step 36
+        uc_rom[35] = {32'h1400e00, 32'h8, 26'h0}; // step 37
+        uc_rom[36] = {32'h0, 32'h0, 26'h0}; // step 38
+        uc_rom[37] = {32'h0, 32'h0, 26'h0}; // step 39
+        uc_rom[38] = {32'h0, 32'h0, 26'h1800005}; // step 40
+        uc_rom[39] = {32'hd, 32'h0, 26'h0}; // step 41
+        uc_rom[40] = {32'h10e, 32'h0, 26'h400}; // step 42
+        uc_rom[41] = {32'h2510, 32'h0, 26'h600}; // step 43
+        uc_rom[42] = {32'he00, 32'h0, 26'h1800}; // step 44
+        uc_rom[43] = {32'h0, 32'h0, 26'h100000}; // step 45
+        uc_rom[44] = {32'h0, 32'h0, 26'h140000}; // step 46
+        uc_rom[45] = {32'h0, 32'h0, 26'h18c000}; // step 47
+        uc_rom[46] = {32'h0, 32'h0, 26'h2000006}; // step 48
+        uc_rom[47] = {32'h0, 32'h0, 26'h31c0000}; // step 49
+        uc_rom[48] = {32'h0, 32'h0, 26'h200000}; // step 50
+        uc_rom[49] = {32'h0, 32'h0, 26'h0}; // step 51
+        uc_rom[50] = {32'h20040010, 32'h4020080, 26'h10}; // step 1
+        uc_rom[51] = {32'h4004001, 32'h1004010, 26'h9}; // step 0
+        uc_rom[52] = {32'h0, 32'h0, 26'h0}; // unused
+        uc_rom[53] = {32'h0, 32'h0, 26'h0}; // unused
+        uc_rom[54] = {32'h0, 32'h0, 26'h0}; // unused
+        uc_rom[55] = {32'h0, 32'h0, 26'h0}; // unused
+        uc_rom[56] = {32'h0, 32'h0, 26'h0}; // unused
+        uc_rom[57] = {32'h0, 32'h0, 26'h0}; // unused
+        uc_rom[58] = {32'h0, 32'h0, 26'h0}; // unused
+        uc_rom[59] = {32'h0, 32'h0, 26'h0}; // unused
+        uc_rom[60] = {32'h0, 32'h0, 26'h0}; // unused
+        uc_rom[61] = {32'h0, 32'h0, 26'h0}; // unused
+        uc_rom[62] = {32'h0, 32'h0, 26'h0}; // unused
+        uc_rom[63] = {32'h0, 32'h0, 26'h0}; // unused
     end
     (* rom_style = "block" *) reg  [9:0] uc_rom_direct [0:63]; // 64 x 10 bit ROM
     initial begin
@@ -394,41 +394,51 @@ module paper_10hz (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word0[3:0])
-                4'd1: begin mul0_a <= 28'hf0ba60c; mul0_b <= st_xhat0; end // step 0: xhat2_new
-                4'd2: begin mul0_a <= 28'hf2f090b; mul0_b <= {{2{st_xhat1[32]}}, st_xhat1}; end // step 2: xhat2_new
-                4'd3: begin mul0_a <= 28'hfce912; mul0_b <= {{7{st_xhat2[27]}}, st_xhat2}; end // step 4: xhat2_new
-                4'd4: begin mul0_a <= 28'hf2690f0; mul0_b <= {{5{st_xhat3[29]}}, st_xhat3}; end // step 6: xhat2_new
-                4'd5: begin mul0_a <= 28'h9c325a; mul0_b <= {{23{in_u_applied0[11]}}, in_u_applied0}; end // step 8: xhat2_new
-                4'd6: begin mul0_a <= 28'h80bd78; mul0_b <= {{19{in_adc0[15]}}, in_adc0}; end // step 9: xhat2_new
-                4'd7: begin mul0_a <= 28'hf7145aa; mul0_b <= {{7{dp_r5[27]}}, dp_r5}; end // step 15: psi_xi0
-                4'd8: begin mul0_a <= 28'hf518d30; mul0_b <= {{5{dp_r6[29]}}, dp_r6}; end // step 17: psi_xi0
-                4'd9: begin mul0_a <= {{8{dp_r11[19]}}, dp_r11}; mul0_b <= {{8{1'b0}}, dp_r2}; end // step 24: phi_psi_xi0
-                4'd10: begin mul0_a <= {1'b0, dp_r0[26:0]}; mul0_b <= {{8{dp_r10[26]}}, dp_r10[26:0]}; end // step 27: h_term0
-                4'd11: begin mul0_a <= 28'hf6466f5; mul0_b <= {{15{dp_r11[19]}}, dp_r11}; end // step 33: fw0
-                4'd12: begin mul0_a <= 28'h88ca71; mul0_b <= {{17{dp_r12[17]}}, dp_r12}; end // step 35: fw0
-                4'd13: begin mul0_a <= {{8{dp_r11[19]}}, dp_r11}; mul0_b <= {{25{dp_r13[9]}}, dp_r13}; end // step 41: quad_sum1_0
-                4'd14: begin mul0_a <= {{10{dp_r12[17]}}, dp_r12}; mul0_b <= {{26{dp_r15[8]}}, dp_r15}; end // step 42: quad_sum1_0
+                4'd1: begin mul0_a[24:0] <= 25'h10ba60c; mul0_b <= st_xhat0; end // step 0: xhat2_new
+                4'd2: begin mul0_a[24:0] <= 25'h12f090b; mul0_b[32:0] <= st_xhat1; end // step 2: xhat2_new
+                4'd3: begin mul0_a[24:0] <= 25'hfce912; mul0_b[27:0] <= st_xhat2; end // step 4: xhat2_new
+                4'd4: begin mul0_a[24:0] <= 25'h12690f0; mul0_b[29:0] <= st_xhat3; end // step 6: xhat2_new
+                4'd5: begin mul0_a[24:0] <= 25'h9c325a; mul0_b[11:0] <= in_u_applied0; end // step 8: xhat2_new
+                4'd6: begin mul0_a[24:0] <= 25'h80bd78; mul0_b[15:0] <= in_adc0; end // step 9: xhat2_new
+                4'd7: begin mul0_a[24:0] <= 25'h17145aa; mul0_b[27:0] <= dp_r5; end // step 15: psi_xi0
+                4'd8: begin mul0_a[24:0] <= 25'h1518d30; mul0_b[29:0] <= dp_r6; end // step 17: psi_xi0
+                4'd9: begin mul0_a[19:0] <= dp_r11; mul0_b[27:0] <= {1'b0, dp_r2}; end // step 24: phi_psi_xi0
+                4'd10: begin mul0_a <= {1'b0, dp_r0[26:0]}; mul0_b[26:0] <= dp_r10[26:0]; end // step 27: h_term0
+                4'd11: begin mul0_a[24:0] <= 25'h16466f5; mul0_b[19:0] <= dp_r11; end // step 33: fw0
+                4'd12: begin mul0_a[24:0] <= 25'h88ca71; mul0_b[17:0] <= dp_r12; end // step 35: fw0
+                4'd13: begin mul0_a[19:0] <= dp_r11; mul0_b[9:0] <= dp_r13; end // step 41: quad_sum1_0
+                4'd14: begin mul0_a[17:0] <= dp_r12; mul0_b[8:0] <= dp_r15; end // step 42: quad_sum1_0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[6:4])
-                3'd1: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 1, 3, 5, 7, 16, 18, ... (8 in all): xhat2_new piece 0
-                3'd2: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[34:17]; end // steps 2, 4, 6, 8, 17, 19, ... (8 in all): xhat2_new piece 1
-                3'd3: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[17:0]; end // steps 9, 10, 36, 42, 43: xhat2_new piece 0
-                3'd4: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // step 28: h_term0 piece 0
-                3'd5: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= mul0_b[34:17]; end // step 29: h_term0 piece 1
-                3'd6: begin mul0_pa <= {{21{mul0_a[27]}}, mul0_a[27:24]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // step 30: h_term0 piece 2
-                3'd7: begin mul0_pa <= {{21{mul0_a[27]}}, mul0_a[27:24]}; mul0_pb <= mul0_b[34:17]; end // step 31: h_term0 piece 3
+            case (uc_word0[8:4])
+                5'd1: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 1, 3, 5, 7, 16, 18, ... (7 in all): xhat2_new piece 0
+                5'd2: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[34:17]; end // step 2: xhat2_new piece 1
+                5'd3: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{2{mul0_b[32]}}, mul0_b[32:17]}; end // step 4: xhat2_new piece 1
+                5'd4: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{7{mul0_b[27]}}, mul0_b[27:17]}; end // steps 6, 17: xhat2_new piece 1
+                5'd5: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{5{mul0_b[29]}}, mul0_b[29:17]}; end // steps 8, 19: xhat2_new piece 1
+                5'd6: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{6{mul0_b[11]}}, mul0_b[11:0]}; end // step 9: xhat2_new piece 0
+                5'd7: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{2{mul0_b[15]}}, mul0_b[15:0]}; end // step 10: xhat2_new piece 0
+                5'd8: begin mul0_pa <= {{5{mul0_a[19]}}, mul0_a[19:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // step 25: phi_psi_xi0 piece 0
+                5'd9: begin mul0_pa <= {{5{mul0_a[19]}}, mul0_a[19:0]}; mul0_pb <= {{7{mul0_b[27]}}, mul0_b[27:17]}; end // step 26: phi_psi_xi0 piece 1
+                5'd10: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // step 28: h_term0 piece 0
+                5'd11: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {{8{mul0_b[26]}}, mul0_b[26:17]}; end // step 29: h_term0 piece 1
+                5'd12: begin mul0_pa <= {{21{mul0_a[27]}}, mul0_a[27:24]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // step 30: h_term0 piece 2
+                5'd13: begin mul0_pa <= {{21{mul0_a[27]}}, mul0_a[27:24]}; mul0_pb <= {{8{mul0_b[26]}}, mul0_b[26:17]}; end // step 31: h_term0 piece 3
+                5'd14: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{15{mul0_b[19]}}, mul0_b[19:17]}; end // step 35: fw0 piece 1
+                5'd15: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[17:0]; end // step 36: fw0 piece 0
+                5'd16: begin mul0_pa <= {{5{mul0_a[19]}}, mul0_a[19:0]}; mul0_pb <= {{8{mul0_b[9]}}, mul0_b[9:0]}; end // step 42: quad_sum1_0 piece 0
+                5'd17: begin mul0_pa <= {{7{mul0_a[17]}}, mul0_a[17:0]}; mul0_pb <= {{9{mul0_b[8]}}, mul0_b[8:0]}; end // step 43: quad_sum1_0 piece 0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[11:7])
+            case (uc_word0[13:9])
                 5'd1: begin mul0_sel <= 6'd3; mul0_first <= 1'b1; mul0_half <= 3'd3; end // step 2: xhat2_new piece 0 << 3
                 5'd2: begin mul0_sel <= 6'd20; mul0_first <= 1'b0; end // steps 3, 36: xhat2_new piece 1 << 20
                 5'd3: begin mul0_sel <= 6'd5; mul0_first <= 1'b0; end // step 4: xhat2_new piece 0 << 5
@@ -471,37 +481,43 @@ module paper_10hz (
     // ---- multiplier 1: 28 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 11 product(s)
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[15:12])
-                4'd1: begin mul1_a <= 28'h84f51d; mul1_b <= st_xhat0; end // step 0: xhat3_new
-                4'd2: begin mul1_a <= 28'he36a74; mul1_b <= {{2{st_xhat1[32]}}, st_xhat1}; end // step 2: xhat3_new
-                4'd3: begin mul1_a <= 28'haf6b8a; mul1_b <= {{7{st_xhat2[27]}}, st_xhat2}; end // step 4: xhat3_new
-                4'd4: begin mul1_a <= 28'hf9dd1e; mul1_b <= {{5{st_xhat3[29]}}, st_xhat3}; end // step 6: xhat3_new
-                4'd5: begin mul1_a <= 28'hf4f117e; mul1_b <= {{23{in_u_applied0[11]}}, in_u_applied0}; end // step 8: xhat3_new
-                4'd6: begin mul1_a <= 28'hf73a9ba; mul1_b <= {{19{in_adc0[15]}}, in_adc0}; end // step 9: xhat3_new
-                4'd7: begin mul1_a <= 28'ha9bb67; mul1_b <= {{7{dp_r5[27]}}, dp_r5}; end // step 15: psi_xi1
-                4'd8: begin mul1_a <= 28'hd85a87; mul1_b <= {{5{dp_r6[29]}}, dp_r6}; end // step 17: psi_xi1
-                4'd9: begin mul1_a <= {1'b0, dp_r2}; mul1_b <= {{17{dp_r12[17]}}, dp_r12}; end // step 24: phi_psi_xi1
-                4'd10: begin mul1_a <= 28'h8f7790; mul1_b <= {{15{dp_r11[19]}}, dp_r11}; end // step 33: xw0
-                4'd11: begin mul1_a <= 28'hadca63; mul1_b <= {{17{dp_r12[17]}}, dp_r12}; end // step 35: xw0
+            case (uc_word0[17:14])
+                4'd1: begin mul1_a[24:0] <= 25'h84f51d; mul1_b <= st_xhat0; end // step 0: xhat3_new
+                4'd2: begin mul1_a[24:0] <= 25'he36a74; mul1_b[32:0] <= st_xhat1; end // step 2: xhat3_new
+                4'd3: begin mul1_a[24:0] <= 25'haf6b8a; mul1_b[27:0] <= st_xhat2; end // step 4: xhat3_new
+                4'd4: begin mul1_a[24:0] <= 25'hf9dd1e; mul1_b[29:0] <= st_xhat3; end // step 6: xhat3_new
+                4'd5: begin mul1_a[24:0] <= 25'h14f117e; mul1_b[11:0] <= in_u_applied0; end // step 8: xhat3_new
+                4'd6: begin mul1_a[24:0] <= 25'h173a9ba; mul1_b[15:0] <= in_adc0; end // step 9: xhat3_new
+                4'd7: begin mul1_a[24:0] <= 25'ha9bb67; mul1_b[27:0] <= dp_r5; end // step 15: psi_xi1
+                4'd8: begin mul1_a[24:0] <= 25'hd85a87; mul1_b[29:0] <= dp_r6; end // step 17: psi_xi1
+                4'd9: begin mul1_a <= {1'b0, dp_r2}; mul1_b[17:0] <= dp_r12; end // step 24: phi_psi_xi1
+                4'd10: begin mul1_a[24:0] <= 25'h8f7790; mul1_b[19:0] <= dp_r11; end // step 33: xw0
+                4'd11: begin mul1_a[24:0] <= 25'hadca63; mul1_b[17:0] <= dp_r12; end // step 35: xw0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[18:16])
-                3'd1: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= {1'b0, mul1_b[16:0]}; end // steps 1, 3, 5, 7, 16, 18, ... (7 in all): xhat3_new piece 0
-                3'd2: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= mul1_b[34:17]; end // steps 2, 4, 6, 8, 17, 19, ... (7 in all): xhat3_new piece 1
-                3'd3: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= mul1_b[17:0]; end // steps 9, 10, 36: xhat3_new piece 0
-                3'd4: begin mul1_pa <= {1'b0, mul1_a[23:0]}; mul1_pb <= mul1_b[17:0]; end // step 25: phi_psi_xi1 piece 0
-                3'd5: begin mul1_pa <= {{21{mul1_a[27]}}, mul1_a[27:24]}; mul1_pb <= mul1_b[17:0]; end // step 26: phi_psi_xi1 piece 1
+            case (uc_word0[21:18])
+                4'd1: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= {1'b0, mul1_b[16:0]}; end // steps 1, 3, 5, 7, 16, 18, ... (7 in all): xhat3_new piece 0
+                4'd2: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= mul1_b[34:17]; end // step 2: xhat3_new piece 1
+                4'd3: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= {{2{mul1_b[32]}}, mul1_b[32:17]}; end // step 4: xhat3_new piece 1
+                4'd4: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= {{7{mul1_b[27]}}, mul1_b[27:17]}; end // steps 6, 17: xhat3_new piece 1
+                4'd5: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= {{5{mul1_b[29]}}, mul1_b[29:17]}; end // steps 8, 19: xhat3_new piece 1
+                4'd6: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= {{6{mul1_b[11]}}, mul1_b[11:0]}; end // step 9: xhat3_new piece 0
+                4'd7: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= {{2{mul1_b[15]}}, mul1_b[15:0]}; end // step 10: xhat3_new piece 0
+                4'd8: begin mul1_pa <= {1'b0, mul1_a[23:0]}; mul1_pb <= mul1_b[17:0]; end // step 25: phi_psi_xi1 piece 0
+                4'd9: begin mul1_pa <= {{21{mul1_a[27]}}, mul1_a[27:24]}; mul1_pb <= mul1_b[17:0]; end // step 26: phi_psi_xi1 piece 1
+                4'd10: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= {{15{mul1_b[19]}}, mul1_b[19:17]}; end // step 35: xw0 piece 1
+                4'd11: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= mul1_b[17:0]; end // step 36: xw0 piece 0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[22:19])
+            case (uc_word0[25:22])
                 4'd1: begin mul1_sel <= 5'd4; mul1_first <= 1'b1; mul1_half <= 2'd2; end // step 2: xhat3_new piece 0 << 4
                 4'd2: begin mul1_sel <= 5'd21; mul1_first <= 1'b0; end // step 3: xhat3_new piece 1 << 21
                 4'd3: begin mul1_sel <= 5'd5; mul1_first <= 1'b0; end // step 4: xhat3_new piece 0 << 5
@@ -539,30 +555,32 @@ module paper_10hz (
     // ---- multiplier 2: 25 x 30 bit signed in pieces of 25 x 18 (one DSP slice), 6 product(s)
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[25:23])
-                3'd1: begin mul2_a <= 25'hfee6cd; mul2_b <= {{3{1'b0}}, st_phi1}; end // step 0: phi1_decayed
-                3'd2: begin mul2_a <= 25'ha3d70a; mul2_b <= {{3{1'b0}}, dp_r3}; end // step 9: f_lim0
-                3'd3: begin mul2_a <= 25'h8a4be7; mul2_b <= {{2{dp_r5[27]}}, dp_r5}; end // step 15: lx0
+            case (uc_word0[28:26])
+                3'd1: begin mul2_a <= 25'hfee6cd; mul2_b[27:0] <= {1'b0, st_phi1}; end // step 0: phi1_decayed
+                3'd2: begin mul2_a <= 25'ha3d70a; mul2_b[27:0] <= {1'b0, dp_r3}; end // step 9: f_lim0
+                3'd3: begin mul2_a <= 25'h8a4be7; mul2_b[27:0] <= dp_r5; end // step 15: lx0
                 3'd4: begin mul2_a <= 25'h1012788; mul2_b <= dp_r6; end // step 17: lx0
-                3'd5: begin mul2_a <= 25'hadca63; mul2_b <= {{10{dp_r11[19]}}, dp_r11}; end // step 33: xw1
-                3'd6: begin mul2_a <= 25'he3b088; mul2_b <= {{12{dp_r12[17]}}, dp_r12}; end // step 35: xw1
+                3'd5: begin mul2_a <= 25'hadca63; mul2_b[19:0] <= dp_r11; end // step 33: xw1
+                3'd6: begin mul2_a <= 25'he3b088; mul2_b[17:0] <= dp_r12; end // step 35: xw1
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[27:26])
-                2'd1: begin mul2_pa <= mul2_a; mul2_pb <= {1'b0, mul2_b[16:0]}; end // steps 1, 10, 16, 18, 34: phi1_decayed piece 0
-                2'd2: begin mul2_pa <= mul2_a; mul2_pb <= {{5{mul2_b[29]}}, mul2_b[29:17]}; end // steps 2, 11, 17, 19, 35: phi1_decayed piece 1
-                2'd3: begin mul2_pa <= mul2_a; mul2_pb <= mul2_b[17:0]; end // step 36: xw1 piece 0
+            case (uc_word0[31:29])
+                3'd1: begin mul2_pa <= mul2_a; mul2_pb <= {1'b0, mul2_b[16:0]}; end // steps 1, 10, 16, 18, 34: phi1_decayed piece 0
+                3'd2: begin mul2_pa <= mul2_a; mul2_pb <= {{7{mul2_b[27]}}, mul2_b[27:17]}; end // steps 2, 11, 17: phi1_decayed piece 1
+                3'd3: begin mul2_pa <= mul2_a; mul2_pb <= {{5{mul2_b[29]}}, mul2_b[29:17]}; end // step 19: lx0 piece 1
+                3'd4: begin mul2_pa <= mul2_a; mul2_pb <= {{15{mul2_b[19]}}, mul2_b[19:17]}; end // step 35: xw1 piece 1
+                3'd5: begin mul2_pa <= mul2_a; mul2_pb <= mul2_b[17:0]; end // step 36: xw1 piece 0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[31:28])
+            case (uc_word1[3:0])
                 4'd1: begin mul2_sel <= 5'd0; mul2_first <= 1'b1; mul2_half <= 3'd1; end // step 2: phi1_decayed piece 0 << 0
                 4'd2: begin mul2_sel <= 5'd17; mul2_first <= 1'b0; end // steps 3, 12, 20, 36: phi1_decayed piece 1 << 17
                 4'd3: begin mul2_sel <= 5'd0; mul2_first <= 1'b1; mul2_half <= 3'd4; end // step 11: f_lim0 piece 0 << 0
@@ -594,30 +612,34 @@ module paper_10hz (
     // ---- multiplier 3: 25 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 6 product(s)
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[2:0])
+            case (uc_word1[6:4])
                 3'd1: begin mul3_a <= 25'he88c70; mul3_b <= st_xhat0; end // step 0: xhat0_new
-                3'd2: begin mul3_a <= 25'hc39243; mul3_b <= {{2{st_xhat1[32]}}, st_xhat1}; end // step 2: xhat0_new
-                3'd3: begin mul3_a <= 25'h1337560; mul3_b <= {{7{st_xhat2[27]}}, st_xhat2}; end // step 4: xhat0_new
-                3'd4: begin mul3_a <= 25'hc98db3; mul3_b <= {{5{st_xhat3[29]}}, st_xhat3}; end // step 6: xhat0_new
-                3'd5: begin mul3_a <= 25'hc37e7b; mul3_b <= {{23{in_u_applied0[11]}}, in_u_applied0}; end // step 8: xhat0_new
-                3'd6: begin mul3_a <= 25'h10f2433; mul3_b <= {{19{in_adc0[15]}}, in_adc0}; end // step 9: xhat0_new
+                3'd2: begin mul3_a <= 25'hc39243; mul3_b[32:0] <= st_xhat1; end // step 2: xhat0_new
+                3'd3: begin mul3_a <= 25'h1337560; mul3_b[27:0] <= st_xhat2; end // step 4: xhat0_new
+                3'd4: begin mul3_a <= 25'hc98db3; mul3_b[29:0] <= st_xhat3; end // step 6: xhat0_new
+                3'd5: begin mul3_a <= 25'hc37e7b; mul3_b[11:0] <= in_u_applied0; end // step 8: xhat0_new
+                3'd6: begin mul3_a <= 25'h10f2433; mul3_b[15:0] <= in_adc0; end // step 9: xhat0_new
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[4:3])
-                2'd1: begin mul3_pa <= mul3_a; mul3_pb <= {1'b0, mul3_b[16:0]}; end // steps 1, 3, 5, 7: xhat0_new piece 0
-                2'd2: begin mul3_pa <= mul3_a; mul3_pb <= mul3_b[34:17]; end // steps 2, 4, 6, 8: xhat0_new piece 1
-                2'd3: begin mul3_pa <= mul3_a; mul3_pb <= mul3_b[17:0]; end // steps 9, 10: xhat0_new piece 0
+            case (uc_word1[9:7])
+                3'd1: begin mul3_pa <= mul3_a; mul3_pb <= {1'b0, mul3_b[16:0]}; end // steps 1, 3, 5, 7: xhat0_new piece 0
+                3'd2: begin mul3_pa <= mul3_a; mul3_pb <= mul3_b[34:17]; end // step 2: xhat0_new piece 1
+                3'd3: begin mul3_pa <= mul3_a; mul3_pb <= {{2{mul3_b[32]}}, mul3_b[32:17]}; end // step 4: xhat0_new piece 1
+                3'd4: begin mul3_pa <= mul3_a; mul3_pb <= {{7{mul3_b[27]}}, mul3_b[27:17]}; end // step 6: xhat0_new piece 1
+                3'd5: begin mul3_pa <= mul3_a; mul3_pb <= {{5{mul3_b[29]}}, mul3_b[29:17]}; end // step 8: xhat0_new piece 1
+                3'd6: begin mul3_pa <= mul3_a; mul3_pb <= {{6{mul3_b[11]}}, mul3_b[11:0]}; end // step 9: xhat0_new piece 0
+                3'd7: begin mul3_pa <= mul3_a; mul3_pb <= {{2{mul3_b[15]}}, mul3_b[15:0]}; end // step 10: xhat0_new piece 0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[8:5])
+            case (uc_word1[13:10])
                 4'd1: begin mul3_sel <= 5'd3; mul3_first <= 1'b1; mul3_half <= 1'b1; end // step 2: xhat0_new piece 0 << 3
                 4'd2: begin mul3_sel <= 5'd20; mul3_first <= 1'b0; end // step 3: xhat0_new piece 1 << 20
                 4'd3: begin mul3_sel <= 5'd5; mul3_first <= 1'b0; end // step 4: xhat0_new piece 0 << 5
@@ -649,30 +671,34 @@ module paper_10hz (
     // ---- multiplier 4: 25 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 6 product(s)
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[11:9])
+            case (uc_word1[16:14])
                 3'd1: begin mul4_a <= 25'h178b83f; mul4_b <= st_xhat0; end // step 0: xhat1_new
-                3'd2: begin mul4_a <= 25'h11c7d21; mul4_b <= {{2{st_xhat1[32]}}, st_xhat1}; end // step 2: xhat1_new
-                3'd3: begin mul4_a <= 25'hf0772d; mul4_b <= {{7{st_xhat2[27]}}, st_xhat2}; end // step 4: xhat1_new
-                3'd4: begin mul4_a <= 25'h1130c41; mul4_b <= {{5{st_xhat3[29]}}, st_xhat3}; end // step 6: xhat1_new
-                3'd5: begin mul4_a <= 25'h11a2bd6; mul4_b <= {{23{in_u_applied0[11]}}, in_u_applied0}; end // step 8: xhat1_new
-                3'd6: begin mul4_a <= 25'h8e5f0b; mul4_b <= {{19{in_adc0[15]}}, in_adc0}; end // step 9: xhat1_new
+                3'd2: begin mul4_a <= 25'h11c7d21; mul4_b[32:0] <= st_xhat1; end // step 2: xhat1_new
+                3'd3: begin mul4_a <= 25'hf0772d; mul4_b[27:0] <= st_xhat2; end // step 4: xhat1_new
+                3'd4: begin mul4_a <= 25'h1130c41; mul4_b[29:0] <= st_xhat3; end // step 6: xhat1_new
+                3'd5: begin mul4_a <= 25'h11a2bd6; mul4_b[11:0] <= in_u_applied0; end // step 8: xhat1_new
+                3'd6: begin mul4_a <= 25'h8e5f0b; mul4_b[15:0] <= in_adc0; end // step 9: xhat1_new
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[13:12])
-                2'd1: begin mul4_pa <= mul4_a; mul4_pb <= {1'b0, mul4_b[16:0]}; end // steps 1, 3, 5, 7: xhat1_new piece 0
-                2'd2: begin mul4_pa <= mul4_a; mul4_pb <= mul4_b[34:17]; end // steps 2, 4, 6, 8: xhat1_new piece 1
-                2'd3: begin mul4_pa <= mul4_a; mul4_pb <= mul4_b[17:0]; end // steps 9, 10: xhat1_new piece 0
+            case (uc_word1[19:17])
+                3'd1: begin mul4_pa <= mul4_a; mul4_pb <= {1'b0, mul4_b[16:0]}; end // steps 1, 3, 5, 7: xhat1_new piece 0
+                3'd2: begin mul4_pa <= mul4_a; mul4_pb <= mul4_b[34:17]; end // step 2: xhat1_new piece 1
+                3'd3: begin mul4_pa <= mul4_a; mul4_pb <= {{2{mul4_b[32]}}, mul4_b[32:17]}; end // step 4: xhat1_new piece 1
+                3'd4: begin mul4_pa <= mul4_a; mul4_pb <= {{7{mul4_b[27]}}, mul4_b[27:17]}; end // step 6: xhat1_new piece 1
+                3'd5: begin mul4_pa <= mul4_a; mul4_pb <= {{5{mul4_b[29]}}, mul4_b[29:17]}; end // step 8: xhat1_new piece 1
+                3'd6: begin mul4_pa <= mul4_a; mul4_pb <= {{6{mul4_b[11]}}, mul4_b[11:0]}; end // step 9: xhat1_new piece 0
+                3'd7: begin mul4_pa <= mul4_a; mul4_pb <= {{2{mul4_b[15]}}, mul4_b[15:0]}; end // step 10: xhat1_new piece 0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[17:14])
+            case (uc_word1[23:20])
                 4'd1: begin mul4_sel <= 5'd4; mul4_first <= 1'b1; mul4_half <= 1'b1; end // step 2: xhat1_new piece 0 << 4
                 4'd2: begin mul4_sel <= 5'd21; mul4_first <= 1'b0; end // step 3: xhat1_new piece 1 << 21
                 4'd3: begin mul4_sel <= 5'd5; mul4_first <= 1'b0; end // step 4: xhat1_new piece 0 << 5
@@ -704,8 +730,8 @@ module paper_10hz (
     // ---- multiplier 5: 28 x 28 bit signed in pieces of 25 x 18 (one DSP slice), 2 product(s)
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[19:18])
-                2'd1: begin mul5_a <= 28'hfee6cd; mul5_b <= {1'b0, st_phi2}; end // step 0: phi2_decayed
+            case (uc_word1[25:24])
+                2'd1: begin mul5_a[24:0] <= 25'hfee6cd; mul5_b <= {1'b0, st_phi2}; end // step 0: phi2_decayed
                 2'd2: begin mul5_a <= {1'b0, dp_r3}; mul5_b <= {1'b0, dp_r3}; end // step 9: phi2_sq
                 default: ;
             endcase
@@ -713,7 +739,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[22:20])
+            case (uc_word1[28:26])
                 3'd1: begin mul5_pa <= mul5_a[24:0]; mul5_pb <= {1'b0, mul5_b[16:0]}; end // step 1: phi2_decayed piece 0
                 3'd2: begin mul5_pa <= mul5_a[24:0]; mul5_pb <= {{7{mul5_b[27]}}, mul5_b[27:17]}; end // step 2: phi2_decayed piece 1
                 3'd3: begin mul5_pa <= {1'b0, mul5_a[23:0]}; mul5_pb <= {1'b0, mul5_b[16:0]}; end // step 10: phi2_sq piece 0
@@ -726,7 +752,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[25:23])
+            case (uc_word1[31:29])
                 3'd1: begin mul5_sel <= 6'd0; mul5_first <= 1'b1; mul5_half <= 2'd1; end // step 2: phi2_decayed piece 0 << 0
                 3'd2: begin mul5_sel <= 6'd17; mul5_first <= 1'b0; end // steps 3, 12: phi2_decayed piece 1 << 17
                 3'd3: begin mul5_sel <= 6'd0; mul5_first <= 1'b1; mul5_half <= 2'd2; end // step 11: phi2_sq piece 0 << 0
@@ -756,7 +782,7 @@ module paper_10hz (
     // ---- datapath registers: each value is written once, in the step before it is ready
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[28:26])
+            case (uc_word2[2:0])
                 3'd1: dp_r0[0] <= phi_decays; // step 0: phi_decays
                 3'd2: dp_r0[28:0] <= one_minus_phi1_diff; // step 9: one_minus_phi1_diff
                 3'd3: dp_r0[26:0] <= one_minus_phi1_shifted[26:0]; // step 10: one_minus_phi1
@@ -769,7 +795,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[30:29])
+            case (uc_word2[4:3])
                 2'd1: dp_r1[0] <= phi2_above_alpha; // step 0: phi2_above_alpha
                 2'd2: dp_r1[0] <= phi2_decays; // step 1: phi2_decays
                 2'd3: dp_r1 <= mul3_acc[55:21]; // step 14: xhat0_new
@@ -779,7 +805,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word2[1:0])
+            case (uc_word2[6:5])
                 2'd1: dp_r2 <= mul2_acc[50:24]; // step 6: phi1_decayed
                 2'd2: dp_r2 <= phi1_on; // step 7: phi1_on
                 2'd3: dp_r2 <= phi1_new; // step 8: phi1_new
@@ -789,7 +815,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word2[3:2])
+            case (uc_word2[8:7])
                 2'd1: dp_r3 <= mul5_acc[50:24]; // step 6: phi2_decayed
                 2'd2: dp_r3 <= phi2_on; // step 7: phi2_on
                 2'd3: dp_r3 <= phi2_new; // step 8: phi2_new
@@ -823,7 +849,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word2[5:4])
+            case (uc_word2[10:9])
                 2'd1: dp_r7 <= {{2{mul2_acc[54]}}, mul2_acc[54:36]}; // step 15: f_lim0
                 2'd2: dp_r7 <= fsat0_upper; // step 42: fsat0_upper
                 2'd3: dp_r7 <= fsat0; // step 43: fsat0
@@ -833,7 +859,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word2[7:6])
+            case (uc_word2[12:11])
                 2'd1: dp_r8 <= f_lim0_neg_diff; // step 16: f_lim0_neg_diff
                 2'd2: dp_r8[20:0] <= f_lim0_neg_shifted[20:0]; // step 17: f_lim0_neg
                 2'd3: dp_r8 <= u0_sum; // step 44: u0_sum
@@ -851,7 +877,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word2[10:8])
+            case (uc_word2[15:13])
                 3'd1: dp_r10[26:0] <= mul2_acc[53:27]; // step 23: lx0
                 3'd2: dp_r10[26:0] <= hsat0_upper; // step 25: hsat0_upper
                 3'd3: dp_r10[26:0] <= hsat0; // step 26: hsat0
@@ -864,7 +890,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word2[12:11])
+            case (uc_word2[17:16])
                 2'd1: dp_r11 <= mul0_acc[52:33]; // step 23: psi_xi0
                 2'd2: dp_r11 <= mul0_acc[45:26]; // step 30: phi_psi_xi0
                 2'd3: dp_r11 <= w0_rounded[34:15]; // step 32: w0
@@ -874,7 +900,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word2[16:13])
+            case (uc_word2[21:18])
                 4'd1: dp_r12 <= mul1_acc[52:35]; // step 23: psi_xi1
                 4'd2: dp_r12 <= mul1_acc[43:26]; // step 30: phi_psi_xi1
                 4'd3: dp_r12 <= w1_rounded[32:15]; // step 32: w1
@@ -889,7 +915,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word2[18:17])
+            case (uc_word2[23:22])
                 2'd1: dp_r13[0] <= hsat0_below; // step 24: hsat0_below
                 2'd2: dp_r13 <= mul1_acc[44:35]; // step 40: xw0
                 default: ;
@@ -907,7 +933,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word2[20:19])
+            case (uc_word2[25:24])
                 2'd1: dp_r15 <= mul2_acc[43:35]; // step 40: xw1
                 2'd2: dp_r15[0] <= dac0_pending_above; // step 48: dac0_pending_above
                 2'd3: dp_r15[0] <= in_si_new; // step 49: in_si_new

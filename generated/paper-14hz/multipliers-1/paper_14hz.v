@@ -113,141 +113,141 @@ module paper_14hz (
     reg  [3:0] mul0_half; // multiplier 0 start of the sum with stage1's first piece (rounding half code)
     reg  [3:0] mul0_half2; // multiplier 0 start of the sum with aligned's first piece
     // ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)
-    reg  [31:0] uc_word0; // write codes: [5:0] mul0_a/mul0_b, [9:6] mul0_pa/mul0_pb, [15:10] mul0_sel/mul0_first/mul0_half, [18:16] dp_r0, [22:19] dp_r1, [24:23] dp_r4, [27:25] dp_r6, [31:28] dp_r7
-    reg  [31:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
-    reg  [6:0] uc_word1; // write codes: [2:0] dp_r9, [4:3] dp_r11, [6:5] dp_r12
-    reg  [6:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
+    reg  [28:0] uc_word0; // write codes: [5:0] mul0_a/mul0_b, [10:6] mul0_pa/mul0_pb, [16:11] mul0_sel/mul0_first/mul0_half, [19:17] dp_r0, [23:20] dp_r1, [25:24] dp_r4, [28:26] dp_r6
+    reg  [28:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
+    reg  [10:0] uc_word1; // write codes: [3:0] dp_r7, [6:4] dp_r9, [8:7] dp_r11, [10:9] dp_r12
+    reg  [10:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
     reg  [8:0] uc_direct2; // write codes: [0] dp_r2, [1] dp_r3, [2] dp_r5, [3] dp_r8, [4] dp_r10, [6:5] dp_r13, [8:7] dp_r14
-    (* rom_style = "block" *) reg  [38:0] uc_rom [0:127]; // 128 x 39 bit ROM
+    (* rom_style = "block" *) reg  [39:0] uc_rom [0:127]; // 128 x 40 bit ROM
     initial begin
-        uc_rom[0] = {32'h482, 7'h0}; // step 2
-        uc_rom[1] = {32'h840, 7'h0}; // step 3
-        uc_rom[2] = {32'hc83, 7'h0}; // step 4
-        uc_rom[3] = {32'h1040, 7'h0}; // step 5
-        uc_rom[4] = {32'h1484, 7'h0}; // step 6
-        uc_rom[5] = {32'h1840, 7'h0}; // step 7
-        uc_rom[6] = {32'h1c85, 7'h0}; // step 8
-        uc_rom[7] = {32'h20c6, 7'h0}; // step 9
-        uc_rom[8] = {32'h14c7, 7'h0}; // step 10
-        uc_rom[9] = {32'h2440, 7'h0}; // step 11
-        uc_rom[10] = {32'h2888, 7'h0}; // step 12
-        uc_rom[11] = {32'h1840, 7'h0}; // step 13
-        uc_rom[12] = {32'h2c89, 7'h0}; // step 14
-        uc_rom[13] = {32'h3040, 7'h0}; // step 15
-        uc_rom[14] = {32'h348a, 7'h0}; // step 16
-        uc_rom[15] = {32'h840, 7'h0}; // step 17
-        uc_rom[16] = {32'h388b, 7'h0}; // step 18
-        uc_rom[17] = {32'h3ccc, 7'h0}; // step 19
-        uc_rom[18] = {32'h40cd, 7'h0}; // step 20
-        uc_rom[19] = {32'h4440, 7'h0}; // step 21
-        uc_rom[20] = {32'h488e, 7'h0}; // step 22
-        uc_rom[21] = {32'h840, 7'h0}; // step 23
-        uc_rom[22] = {32'h4c8f, 7'h0}; // step 24
-        uc_rom[23] = {32'h1840, 7'h0}; // step 25
-        uc_rom[24] = {32'h802c90, 7'h0}; // step 26
-        uc_rom[25] = {32'h1003040, 7'h0}; // step 27
-        uc_rom[26] = {32'h1803491, 7'h0}; // step 28
-        uc_rom[27] = {32'h20840, 7'h0}; // step 29
-        uc_rom[28] = {32'h31c92, 7'h0}; // step 30
-        uc_rom[29] = {32'h20d3, 7'h0}; // step 31
-        uc_rom[30] = {32'h50d4, 7'h0}; // step 32
-        uc_rom[31] = {32'h4440, 7'h0}; // step 33
-        uc_rom[32] = {32'h5495, 7'h0}; // step 34
-        uc_rom[33] = {32'h5840, 7'h0}; // step 35
-        uc_rom[34] = {32'h3496, 7'h0}; // step 36
-        uc_rom[35] = {32'h840, 7'h0}; // step 37
-        uc_rom[36] = {32'h5c97, 7'h0}; // step 38
-        uc_rom[37] = {32'h6040, 7'h0}; // step 39
-        uc_rom[38] = {32'h2003498, 7'h0}; // step 40
-        uc_rom[39] = {32'h840, 7'h0}; // step 41
-        uc_rom[40] = {32'h6499, 7'h0}; // step 42
-        uc_rom[41] = {32'h1840, 7'h0}; // step 43
-        uc_rom[42] = {32'h1000689a, 7'h0}; // step 44
-        uc_rom[43] = {32'h5840, 7'h0}; // step 45
-        uc_rom[44] = {32'h349b, 7'h0}; // step 46
-        uc_rom[45] = {32'h840, 7'h0}; // step 47
-        uc_rom[46] = {32'h1c9c, 7'h0}; // step 48
-        uc_rom[47] = {32'h20dd, 7'h0}; // step 49
-        uc_rom[48] = {32'h50de, 7'h0}; // step 50
-        uc_rom[49] = {32'h4440, 7'h0}; // step 51
-        uc_rom[50] = {32'h6c9f, 7'h0}; // step 52
-        uc_rom[51] = {32'h840, 7'h0}; // step 53
-        uc_rom[52] = {32'hca0, 7'h0}; // step 54
-        uc_rom[53] = {32'h1040, 7'h0}; // step 55
-        uc_rom[54] = {32'h6ca1, 7'h0}; // step 56
-        uc_rom[55] = {32'h900, 7'h0}; // step 57
-        uc_rom[56] = {32'h4006d62, 7'h0}; // step 58
-        uc_rom[57] = {32'h20006040, 7'h1}; // step 59
-        uc_rom[58] = {32'h6004880, 7'h2}; // step 60
-        uc_rom[59] = {32'h8000800, 7'h3}; // step 61
-        uc_rom[60] = {32'h3a000023, 7'h0}; // step 62
-        uc_rom[61] = {32'h40000180, 7'h0}; // step 63
-        uc_rom[62] = {32'h500071c0, 7'h8}; // step 64
-        uc_rom[63] = {32'ha00, 7'h4}; // step 65
-        uc_rom[64] = {32'h6264, 7'h5}; // step 66
-        uc_rom[65] = {32'h7440, 7'h0}; // step 67
-        uc_rom[66] = {32'h78a5, 7'h0}; // step 68
-        uc_rom[67] = {32'h3c40, 7'h0}; // step 69
-        uc_rom[68] = {32'h434a6, 7'h0}; // step 70
-        uc_rom[69] = {32'h840, 7'h0}; // step 71
-        uc_rom[70] = {32'h7ca7, 7'h0}; // step 72
-        uc_rom[71] = {32'h840, 7'h0}; // step 73
-        uc_rom[72] = {32'h600080a8, 7'h0}; // step 74
-        uc_rom[73] = {32'h1040, 7'h0}; // step 75
-        uc_rom[74] = {32'h1834a9, 7'h0}; // step 76
-        uc_rom[75] = {32'h840, 7'h20}; // step 77
-        uc_rom[76] = {32'h2084aa, 7'h40}; // step 78
-        uc_rom[77] = {32'h70000840, 7'h0}; // step 79
-        uc_rom[78] = {32'h281cab, 7'h60}; // step 80
-        uc_rom[79] = {32'h52180, 7'h0}; // step 81
-        uc_rom[80] = {32'h306dc0, 7'h0}; // step 82
-        uc_rom[81] = {32'h380a00, 7'h0}; // step 83
-        uc_rom[82] = {32'h466240, 7'h0}; // step 84
-        uc_rom[83] = {32'h8000742c, 7'h0}; // step 85
-        uc_rom[84] = {32'hed, 7'h10}; // step 86
-        uc_rom[85] = {32'h88c0, 7'h18}; // step 87
-        uc_rom[86] = {32'hc003400, 7'h0}; // step 88
-        uc_rom[87] = {32'h0, 7'h0}; // step 89
-        uc_rom[88] = {32'h0, 7'h0}; // step 90
-        uc_rom[89] = {32'h90000000, 7'h0}; // step 91
-        uc_rom[90] = {32'ha0000000, 7'h0}; // step 92
-        uc_rom[91] = {32'h0, 7'h0}; // step 93
-        uc_rom[92] = {32'h0, 7'h0}; // step 94
-        uc_rom[93] = {32'h100040, 7'h0}; // step 1
-        uc_rom[94] = {32'h90001, 7'h0}; // step 0
-        uc_rom[95] = {32'h0, 7'h0}; // unused
-        uc_rom[96] = {32'h0, 7'h0}; // unused
-        uc_rom[97] = {32'h0, 7'h0}; // unused
-        uc_rom[98] = {32'h0, 7'h0}; // unused
-        uc_rom[99] = {32'h0, 7'h0}; // unused
-        uc_rom[100] = {32'h0, 7'h0}; // unused
-        uc_rom[101] = {32'h0, 7'h0}; // unused
-        uc_rom[102] = {32'h0, 7'h0}; // unused
-        uc_rom[103] = {32'h0, 7'h0}; // unused
-        uc_rom[104] = {32'h0, 7'h0}; // unused
-        uc_rom[105] = {32'h0, 7'h0}; // unused
-        uc_rom[106] = {32'h0, 7'h0}; // unused
-        uc_rom[107] = {32'h0, 7'h0}; // unused
-        uc_rom[108] = {32'h0, 7'h0}; // unused
-        uc_rom[109] = {32'h0, 7'h0}; // unused
-        uc_rom[110] = {32'h0, 7'h0}; // unused
-        uc_rom[111] = {32'h0, 7'h0}; // unused
-        uc_rom[112] = {32'h0, 7'h0}; // unused
-        uc_rom[113] = {32'h0, 7'h0}; // unused
-        uc_rom[114] = {32'h0, 7'h0}; // unused
-        uc_rom[115] = {32'h0, 7'h0}; // unused
-        uc_rom[116] = {32'h0, 7'h0}; // unused
-        uc_rom[117] = {32'h0, 7'h0}; // unused
-        uc_rom[118] = {32'h0, 7'h0}; // unused
-        uc_rom[119] = {32'h0, 7'h0}; // unused
-        uc_rom[120] = {32'h0, 7'h0}; // unused
-        uc_rom[121] = {32'h0, 7'h0}; // unused
-        uc_rom[122] = {32'h0, 7'h0}; // unused
-        uc_rom[123] = {32'h0, 7'h0}; // unused
-        uc_rom[124] = {32'h0, 7'h0}; // unused
-        uc_rom[125] = {32'h0, 7'h0}; // unused
-        uc_rom[126] = {32'h0, 7'h0}; // unused
-        uc_rom[127] = {32'h0, 7'h0}; // unused
+        uc_rom[0] = {29'h882, 11'h0}; // step 2
+        uc_rom[1] = {29'h1040, 11'h0}; // step 3
+        uc_rom[2] = {29'h18c3, 11'h0}; // step 4
+        uc_rom[3] = {29'h2040, 11'h0}; // step 5
+        uc_rom[4] = {29'h2904, 11'h0}; // step 6
+        uc_rom[5] = {29'h3040, 11'h0}; // step 7
+        uc_rom[6] = {29'h3945, 11'h0}; // step 8
+        uc_rom[7] = {29'h4186, 11'h0}; // step 9
+        uc_rom[8] = {29'h29c7, 11'h0}; // step 10
+        uc_rom[9] = {29'h4840, 11'h0}; // step 11
+        uc_rom[10] = {29'h5088, 11'h0}; // step 12
+        uc_rom[11] = {29'h3040, 11'h0}; // step 13
+        uc_rom[12] = {29'h58c9, 11'h0}; // step 14
+        uc_rom[13] = {29'h6040, 11'h0}; // step 15
+        uc_rom[14] = {29'h690a, 11'h0}; // step 16
+        uc_rom[15] = {29'h1040, 11'h0}; // step 17
+        uc_rom[16] = {29'h714b, 11'h0}; // step 18
+        uc_rom[17] = {29'h798c, 11'h0}; // step 19
+        uc_rom[18] = {29'h81cd, 11'h0}; // step 20
+        uc_rom[19] = {29'h8840, 11'h0}; // step 21
+        uc_rom[20] = {29'h920e, 11'h0}; // step 22
+        uc_rom[21] = {29'h1040, 11'h0}; // step 23
+        uc_rom[22] = {29'h988f, 11'h0}; // step 24
+        uc_rom[23] = {29'h3040, 11'h0}; // step 25
+        uc_rom[24] = {29'h10058d0, 11'h0}; // step 26
+        uc_rom[25] = {29'h2006040, 11'h0}; // step 27
+        uc_rom[26] = {29'h3006911, 11'h0}; // step 28
+        uc_rom[27] = {29'h41040, 11'h0}; // step 29
+        uc_rom[28] = {29'h63952, 11'h0}; // step 30
+        uc_rom[29] = {29'h4193, 11'h0}; // step 31
+        uc_rom[30] = {29'ha1d4, 11'h0}; // step 32
+        uc_rom[31] = {29'h8840, 11'h0}; // step 33
+        uc_rom[32] = {29'ha915, 11'h0}; // step 34
+        uc_rom[33] = {29'hb040, 11'h0}; // step 35
+        uc_rom[34] = {29'h6956, 11'h0}; // step 36
+        uc_rom[35] = {29'h1040, 11'h0}; // step 37
+        uc_rom[36] = {29'hb917, 11'h0}; // step 38
+        uc_rom[37] = {29'hc040, 11'h0}; // step 39
+        uc_rom[38] = {29'h4006958, 11'h0}; // step 40
+        uc_rom[39] = {29'h1040, 11'h0}; // step 41
+        uc_rom[40] = {29'hc899, 11'h0}; // step 42
+        uc_rom[41] = {29'h3040, 11'h0}; // step 43
+        uc_rom[42] = {29'hd0da, 11'h1}; // step 44
+        uc_rom[43] = {29'hb040, 11'h0}; // step 45
+        uc_rom[44] = {29'h691b, 11'h0}; // step 46
+        uc_rom[45] = {29'h1040, 11'h0}; // step 47
+        uc_rom[46] = {29'h395c, 11'h0}; // step 48
+        uc_rom[47] = {29'h419d, 11'h0}; // step 49
+        uc_rom[48] = {29'ha1de, 11'h0}; // step 50
+        uc_rom[49] = {29'h8840, 11'h0}; // step 51
+        uc_rom[50] = {29'hd91f, 11'h0}; // step 52
+        uc_rom[51] = {29'h1040, 11'h0}; // step 53
+        uc_rom[52] = {29'h1960, 11'h0}; // step 54
+        uc_rom[53] = {29'h2240, 11'h0}; // step 55
+        uc_rom[54] = {29'hdaa1, 11'h0}; // step 56
+        uc_rom[55] = {29'h12c0, 11'h0}; // step 57
+        uc_rom[56] = {29'h800db22, 11'h0}; // step 58
+        uc_rom[57] = {29'hc040, 11'h12}; // step 59
+        uc_rom[58] = {29'hc009200, 11'h20}; // step 60
+        uc_rom[59] = {29'h10001000, 11'h30}; // step 61
+        uc_rom[60] = {29'h14000023, 11'h3}; // step 62
+        uc_rom[61] = {29'h340, 11'h4}; // step 63
+        uc_rom[62] = {29'he380, 11'h85}; // step 64
+        uc_rom[63] = {29'h13c0, 11'h40}; // step 65
+        uc_rom[64] = {29'hc424, 11'h50}; // step 66
+        uc_rom[65] = {29'he840, 11'h0}; // step 67
+        uc_rom[66] = {29'hf465, 11'h0}; // step 68
+        uc_rom[67] = {29'h7840, 11'h0}; // step 69
+        uc_rom[68] = {29'h86ca6, 11'h0}; // step 70
+        uc_rom[69] = {29'h1040, 11'h0}; // step 71
+        uc_rom[70] = {29'hfa27, 11'h0}; // step 72
+        uc_rom[71] = {29'h1040, 11'h0}; // step 73
+        uc_rom[72] = {29'h10468, 11'h6}; // step 74
+        uc_rom[73] = {29'h2040, 11'h0}; // step 75
+        uc_rom[74] = {29'h306ca9, 11'h0}; // step 76
+        uc_rom[75] = {29'h1040, 11'h200}; // step 77
+        uc_rom[76] = {29'h410c6a, 11'h400}; // step 78
+        uc_rom[77] = {29'h1040, 11'h7}; // step 79
+        uc_rom[78] = {29'h503cab, 11'h600}; // step 80
+        uc_rom[79] = {29'ha4340, 11'h0}; // step 81
+        uc_rom[80] = {29'h60dcc0, 11'h0}; // step 82
+        uc_rom[81] = {29'h7013c0, 11'h0}; // step 83
+        uc_rom[82] = {29'h8cc500, 11'h0}; // step 84
+        uc_rom[83] = {29'he82c, 11'h8}; // step 85
+        uc_rom[84] = {29'h56d, 11'h100}; // step 86
+        uc_rom[85] = {29'h11580, 11'h180}; // step 87
+        uc_rom[86] = {29'h18006800, 11'h0}; // step 88
+        uc_rom[87] = {29'h0, 11'h0}; // step 89
+        uc_rom[88] = {29'h0, 11'h0}; // step 90
+        uc_rom[89] = {29'h0, 11'h9}; // step 91
+        uc_rom[90] = {29'h0, 11'ha}; // step 92
+        uc_rom[91] = {29'h0, 11'h0}; // step 93
+        uc_rom[92] = {29'h0, 11'h0}; // step 94
+        uc_rom[93] = {29'h200040, 11'h0}; // step 1
+        uc_rom[94] = {29'h120001, 11'h0}; // step 0
+        uc_rom[95] = {29'h0, 11'h0}; // unused
+        uc_rom[96] = {29'h0, 11'h0}; // unused
+        uc_rom[97] = {29'h0, 11'h0}; // unused
+        uc_rom[98] = {29'h0, 11'h0}; // unused
+        uc_rom[99] = {29'h0, 11'h0}; // unused
+        uc_rom[100] = {29'h0, 11'h0}; // unused
+        uc_rom[101] = {29'h0, 11'h0}; // unused
+        uc_rom[102] = {29'h0, 11'h0}; // unused
+        uc_rom[103] = {29'h0, 11'h0}; // unused
+        uc_rom[104] = {29'h0, 11'h0}; // unused
+        uc_rom[105] = {29'h0, 11'h0}; // unused
+        uc_rom[106] = {29'h0, 11'h0}; // unused
+        uc_rom[107] = {29'h0, 11'h0}; // unused
+        uc_rom[108] = {29'h0, 11'h0}; // unused
+        uc_rom[109] = {29'h0, 11'h0}; // unused
+        uc_rom[110] = {29'h0, 11'h0}; // unused
+        uc_rom[111] = {29'h0, 11'h0}; // unused
+        uc_rom[112] = {29'h0, 11'h0}; // unused
+        uc_rom[113] = {29'h0, 11'h0}; // unused
+        uc_rom[114] = {29'h0, 11'h0}; // unused
+        uc_rom[115] = {29'h0, 11'h0}; // unused
+        uc_rom[116] = {29'h0, 11'h0}; // unused
+        uc_rom[117] = {29'h0, 11'h0}; // unused
+        uc_rom[118] = {29'h0, 11'h0}; // unused
+        uc_rom[119] = {29'h0, 11'h0}; // unused
+        uc_rom[120] = {29'h0, 11'h0}; // unused
+        uc_rom[121] = {29'h0, 11'h0}; // unused
+        uc_rom[122] = {29'h0, 11'h0}; // unused
+        uc_rom[123] = {29'h0, 11'h0}; // unused
+        uc_rom[124] = {29'h0, 11'h0}; // unused
+        uc_rom[125] = {29'h0, 11'h0}; // unused
+        uc_rom[126] = {29'h0, 11'h0}; // unused
+        uc_rom[127] = {29'h0, 11'h0}; // unused
     end
     (* rom_style = "block" *) reg  [8:0] uc_rom_direct [0:127]; // 128 x 9 bit ROM
     initial begin
@@ -457,74 +457,87 @@ module paper_14hz (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word0[5:0])
-                6'd1: begin mul0_a <= 29'h1f378bd8; mul0_b <= st_xhat0; end // step 0: xhat2_new
-                6'd2: begin mul0_a <= 29'h1f54a98c; mul0_b <= {st_xhat1[33], st_xhat1}; end // step 2: xhat2_new
-                6'd3: begin mul0_a <= 29'hfee6f5; mul0_b <= {{8{st_xhat2[26]}}, st_xhat2}; end // step 4: xhat2_new
-                6'd4: begin mul0_a <= 29'h1f4e653f; mul0_b <= {{5{st_xhat3[29]}}, st_xhat3}; end // step 6: xhat2_new
-                6'd5: begin mul0_a <= 29'h8c8c97; mul0_b <= {{23{in_u_applied0[11]}}, in_u_applied0}; end // step 8: xhat2_new
-                6'd6: begin mul0_a <= 29'hcf4d0d; mul0_b <= {{19{in_adc0[15]}}, in_adc0}; end // step 9: xhat2_new
-                6'd7: begin mul0_a <= 29'h89cf8d; mul0_b <= st_xhat0; end // step 10: xhat3_new
-                6'd8: begin mul0_a <= 29'hebb8dd; mul0_b <= {st_xhat1[33], st_xhat1}; end // step 12: xhat3_new
-                6'd9: begin mul0_a <= 29'hd7a852; mul0_b <= {{8{st_xhat2[26]}}, st_xhat2}; end // step 14: xhat3_new
-                6'd10: begin mul0_a <= 29'hf2a925; mul0_b <= {{5{st_xhat3[29]}}, st_xhat3}; end // step 16: xhat3_new
-                6'd11: begin mul0_a <= 29'h1f45393c; mul0_b <= {{23{in_u_applied0[11]}}, in_u_applied0}; end // step 18: xhat3_new
-                6'd12: begin mul0_a <= 29'h1f6e6cef; mul0_b <= {{19{in_adc0[15]}}, in_adc0}; end // step 19: xhat3_new
-                6'd13: begin mul0_a <= 29'hfee6cd; mul0_b <= {{7{1'b0}}, st_phi1}; end // step 20: phi1_decayed
-                6'd14: begin mul0_a <= 29'h904418; mul0_b <= st_xhat0; end // step 22: xhat0_new
-                6'd15: begin mul0_a <= 29'hf3734b; mul0_b <= {st_xhat1[33], st_xhat1}; end // step 24: xhat0_new
-                6'd16: begin mul0_a <= 29'h1f788111; mul0_b <= {{8{st_xhat2[26]}}, st_xhat2}; end // step 26: xhat0_new
-                6'd17: begin mul0_a <= 29'hc5fde5; mul0_b <= {{5{st_xhat3[29]}}, st_xhat3}; end // step 28: xhat0_new
-                6'd18: begin mul0_a <= 29'hba077c; mul0_b <= {{23{in_u_applied0[11]}}, in_u_applied0}; end // step 30: xhat0_new
-                6'd19: begin mul0_a <= 29'h1f6a012c; mul0_b <= {{19{in_adc0[15]}}, in_adc0}; end // step 31: xhat0_new
-                6'd20: begin mul0_a <= 29'h1f518459; mul0_b <= {{8{dp_r2[26]}}, dp_r2}; end // step 32: psi_xi0
-                6'd21: begin mul0_a <= 29'hc73bb2; mul0_b <= {{5{dp_r3[29]}}, dp_r3}; end // step 34: psi_xi0
-                6'd22: begin mul0_a <= 29'hcf73bf; mul0_b <= {{8{dp_r2[26]}}, dp_r2}; end // step 36: psi_xi1
-                6'd23: begin mul0_a <= 29'h1f6c1cc1; mul0_b <= {{5{dp_r3[29]}}, dp_r3}; end // step 38: psi_xi1
-                6'd24: begin mul0_a <= 29'h1f57cd2c; mul0_b <= st_xhat0; end // step 40: xhat1_new
-                6'd25: begin mul0_a <= 29'h1f72176c; mul0_b <= {st_xhat1[33], st_xhat1}; end // step 42: xhat1_new
-                6'd26: begin mul0_a <= 29'h9f4a95; mul0_b <= {{8{st_xhat2[26]}}, st_xhat2}; end // step 44: xhat1_new
-                6'd27: begin mul0_a <= 29'h1f173d14; mul0_b <= {{5{st_xhat3[29]}}, st_xhat3}; end // step 46: xhat1_new
-                6'd28: begin mul0_a <= 29'h1f254d3f; mul0_b <= {{23{in_u_applied0[11]}}, in_u_applied0}; end // step 48: xhat1_new
-                6'd29: begin mul0_a <= 29'hb1241a; mul0_b <= {{19{in_adc0[15]}}, in_adc0}; end // step 49: xhat1_new
-                6'd30: begin mul0_a <= 29'hd45a43; mul0_b <= {{8{dp_r2[26]}}, dp_r2}; end // step 50: lx0
-                6'd31: begin mul0_a <= 29'h1f7a1c1a; mul0_b <= {{5{dp_r3[29]}}, dp_r3}; end // step 52: lx0
-                6'd32: begin mul0_a <= {{9{dp_r6[19]}}, dp_r6[19:0]}; mul0_b <= {{7{1'b0}}, dp_r4}; end // step 54: phi_psi_xi0
-                6'd33: begin mul0_a <= {1'b0, dp_r4}; mul0_b <= {{17{dp_r7[17]}}, dp_r7[17:0]}; end // step 56: phi_psi_xi1
-                6'd34: begin mul0_a <= 29'hfee6cd; mul0_b <= {{7{1'b0}}, st_phi2}; end // step 58: phi2_decayed
-                6'd35: begin mul0_a <= {1'b0, dp_r0[27:0]}; mul0_b <= {{7{dp_r9[27]}}, dp_r9}; end // step 62: h_term0
-                6'd36: begin mul0_a <= 29'h1f6466f5; mul0_b <= {{15{dp_r6[19]}}, dp_r6[19:0]}; end // step 66: fw0
-                6'd37: begin mul0_a <= 29'h88ca71; mul0_b <= {{16{dp_r11[18]}}, dp_r11}; end // step 68: fw0
-                6'd38: begin mul0_a <= 29'ha3d70a; mul0_b <= {{7{1'b0}}, dp_r9}; end // step 70: f_lim0
-                6'd39: begin mul0_a <= 29'h8f7790; mul0_b <= {{15{dp_r6[19]}}, dp_r6[19:0]}; end // step 72: xw0
-                6'd40: begin mul0_a <= 29'hadca63; mul0_b <= {{16{dp_r11[18]}}, dp_r11}; end // step 74: xw0
-                6'd41: begin mul0_a <= 29'hadca63; mul0_b <= {{15{dp_r6[19]}}, dp_r6[19:0]}; end // step 76: xw1
-                6'd42: begin mul0_a <= 29'he3b088; mul0_b <= {{16{dp_r11[18]}}, dp_r11}; end // step 78: xw1
-                6'd43: begin mul0_a <= {1'b0, dp_r9}; mul0_b <= {{7{1'b0}}, dp_r9}; end // step 80: phi2_sq
-                6'd44: begin mul0_a <= {{9{dp_r6[19]}}, dp_r6[19:0]}; mul0_b <= {{24{dp_r12[10]}}, dp_r12[10:0]}; end // step 85: quad_sum1_0
-                6'd45: begin mul0_a <= {{10{dp_r11[18]}}, dp_r11}; mul0_b <= {{25{dp_r0[9]}}, dp_r0[9:0]}; end // step 86: quad_sum1_0
+                6'd1: begin mul0_a[24:0] <= 25'h1378bd8; mul0_b <= st_xhat0; end // step 0: xhat2_new
+                6'd2: begin mul0_a[24:0] <= 25'h154a98c; mul0_b[33:0] <= st_xhat1; end // step 2: xhat2_new
+                6'd3: begin mul0_a[24:0] <= 25'hfee6f5; mul0_b[26:0] <= st_xhat2; end // step 4: xhat2_new
+                6'd4: begin mul0_a[24:0] <= 25'h14e653f; mul0_b[29:0] <= st_xhat3; end // step 6: xhat2_new
+                6'd5: begin mul0_a[24:0] <= 25'h8c8c97; mul0_b[11:0] <= in_u_applied0; end // step 8: xhat2_new
+                6'd6: begin mul0_a[24:0] <= 25'hcf4d0d; mul0_b[15:0] <= in_adc0; end // step 9: xhat2_new
+                6'd7: begin mul0_a[24:0] <= 25'h89cf8d; mul0_b <= st_xhat0; end // step 10: xhat3_new
+                6'd8: begin mul0_a[24:0] <= 25'hebb8dd; mul0_b[33:0] <= st_xhat1; end // step 12: xhat3_new
+                6'd9: begin mul0_a[24:0] <= 25'hd7a852; mul0_b[26:0] <= st_xhat2; end // step 14: xhat3_new
+                6'd10: begin mul0_a[24:0] <= 25'hf2a925; mul0_b[29:0] <= st_xhat3; end // step 16: xhat3_new
+                6'd11: begin mul0_a[24:0] <= 25'h145393c; mul0_b[11:0] <= in_u_applied0; end // step 18: xhat3_new
+                6'd12: begin mul0_a[24:0] <= 25'h16e6cef; mul0_b[15:0] <= in_adc0; end // step 19: xhat3_new
+                6'd13: begin mul0_a[24:0] <= 25'hfee6cd; mul0_b[28:0] <= {1'b0, st_phi1}; end // step 20: phi1_decayed
+                6'd14: begin mul0_a[24:0] <= 25'h904418; mul0_b <= st_xhat0; end // step 22: xhat0_new
+                6'd15: begin mul0_a[24:0] <= 25'hf3734b; mul0_b[33:0] <= st_xhat1; end // step 24: xhat0_new
+                6'd16: begin mul0_a[24:0] <= 25'h1788111; mul0_b[26:0] <= st_xhat2; end // step 26: xhat0_new
+                6'd17: begin mul0_a[24:0] <= 25'hc5fde5; mul0_b[29:0] <= st_xhat3; end // step 28: xhat0_new
+                6'd18: begin mul0_a[24:0] <= 25'hba077c; mul0_b[11:0] <= in_u_applied0; end // step 30: xhat0_new
+                6'd19: begin mul0_a[24:0] <= 25'h16a012c; mul0_b[15:0] <= in_adc0; end // step 31: xhat0_new
+                6'd20: begin mul0_a[24:0] <= 25'h1518459; mul0_b[26:0] <= dp_r2; end // step 32: psi_xi0
+                6'd21: begin mul0_a[24:0] <= 25'hc73bb2; mul0_b[29:0] <= dp_r3; end // step 34: psi_xi0
+                6'd22: begin mul0_a[24:0] <= 25'hcf73bf; mul0_b[26:0] <= dp_r2; end // step 36: psi_xi1
+                6'd23: begin mul0_a[24:0] <= 25'h16c1cc1; mul0_b[29:0] <= dp_r3; end // step 38: psi_xi1
+                6'd24: begin mul0_a[24:0] <= 25'h157cd2c; mul0_b <= st_xhat0; end // step 40: xhat1_new
+                6'd25: begin mul0_a[24:0] <= 25'h172176c; mul0_b[33:0] <= st_xhat1; end // step 42: xhat1_new
+                6'd26: begin mul0_a[24:0] <= 25'h9f4a95; mul0_b[26:0] <= st_xhat2; end // step 44: xhat1_new
+                6'd27: begin mul0_a[24:0] <= 25'h1173d14; mul0_b[29:0] <= st_xhat3; end // step 46: xhat1_new
+                6'd28: begin mul0_a[24:0] <= 25'h1254d3f; mul0_b[11:0] <= in_u_applied0; end // step 48: xhat1_new
+                6'd29: begin mul0_a[24:0] <= 25'hb1241a; mul0_b[15:0] <= in_adc0; end // step 49: xhat1_new
+                6'd30: begin mul0_a[24:0] <= 25'hd45a43; mul0_b[26:0] <= dp_r2; end // step 50: lx0
+                6'd31: begin mul0_a[24:0] <= 25'h17a1c1a; mul0_b[29:0] <= dp_r3; end // step 52: lx0
+                6'd32: begin mul0_a[19:0] <= dp_r6[19:0]; mul0_b[28:0] <= {1'b0, dp_r4}; end // step 54: phi_psi_xi0
+                6'd33: begin mul0_a <= {1'b0, dp_r4}; mul0_b[17:0] <= dp_r7[17:0]; end // step 56: phi_psi_xi1
+                6'd34: begin mul0_a[24:0] <= 25'hfee6cd; mul0_b[28:0] <= {1'b0, st_phi2}; end // step 58: phi2_decayed
+                6'd35: begin mul0_a <= {1'b0, dp_r0[27:0]}; mul0_b[27:0] <= dp_r9; end // step 62: h_term0
+                6'd36: begin mul0_a[24:0] <= 25'h16466f5; mul0_b[19:0] <= dp_r6[19:0]; end // step 66: fw0
+                6'd37: begin mul0_a[24:0] <= 25'h88ca71; mul0_b[18:0] <= dp_r11; end // step 68: fw0
+                6'd38: begin mul0_a[24:0] <= 25'ha3d70a; mul0_b[28:0] <= {1'b0, dp_r9}; end // step 70: f_lim0
+                6'd39: begin mul0_a[24:0] <= 25'h8f7790; mul0_b[19:0] <= dp_r6[19:0]; end // step 72: xw0
+                6'd40: begin mul0_a[24:0] <= 25'hadca63; mul0_b[18:0] <= dp_r11; end // step 74: xw0
+                6'd41: begin mul0_a[24:0] <= 25'hadca63; mul0_b[19:0] <= dp_r6[19:0]; end // step 76: xw1
+                6'd42: begin mul0_a[24:0] <= 25'he3b088; mul0_b[18:0] <= dp_r11; end // step 78: xw1
+                6'd43: begin mul0_a <= {1'b0, dp_r9}; mul0_b[28:0] <= {1'b0, dp_r9}; end // step 80: phi2_sq
+                6'd44: begin mul0_a[19:0] <= dp_r6[19:0]; mul0_b[10:0] <= dp_r12[10:0]; end // step 85: quad_sum1_0
+                6'd45: begin mul0_a[18:0] <= dp_r11; mul0_b[9:0] <= dp_r0[9:0]; end // step 86: quad_sum1_0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[9:6])
-                4'd1: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 1, 3, 5, 7, 11, 13, ... (32 in all): xhat2_new piece 0
-                4'd2: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[34:17]; end // steps 2, 4, 6, 8, 12, 14, ... (32 in all): xhat2_new piece 1
-                4'd3: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[17:0]; end // steps 9, 10, 19, 20, 31, 32, ... (10 in all): xhat2_new piece 0
-                4'd4: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= mul0_b[17:0]; end // step 57: phi_psi_xi1 piece 0
-                4'd5: begin mul0_pa <= {{20{mul0_a[28]}}, mul0_a[28:24]}; mul0_pb <= mul0_b[17:0]; end // step 58: phi_psi_xi1 piece 1
-                4'd6: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 63, 81: h_term0 piece 0
-                4'd7: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= mul0_b[34:17]; end // steps 64, 82: h_term0 piece 1
-                4'd8: begin mul0_pa <= {{20{mul0_a[28]}}, mul0_a[28:24]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 65, 83: h_term0 piece 2
-                4'd9: begin mul0_pa <= {{20{mul0_a[28]}}, mul0_a[28:24]}; mul0_pb <= mul0_b[34:17]; end // steps 66, 84: h_term0 piece 3
+            case (uc_word0[10:6])
+                5'd1: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 1, 3, 5, 7, 11, 13, ... (31 in all): xhat2_new piece 0
+                5'd2: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[34:17]; end // steps 2, 12, 24, 42: xhat2_new piece 1
+                5'd3: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {mul0_b[33], mul0_b[33:17]}; end // steps 4, 14, 26, 44: xhat2_new piece 1
+                5'd4: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{8{mul0_b[26]}}, mul0_b[26:17]}; end // steps 6, 16, 28, 34, 38, 46, ... (7 in all): xhat2_new piece 1
+                5'd5: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{5{mul0_b[29]}}, mul0_b[29:17]}; end // steps 8, 18, 30, 36, 40, 48, ... (7 in all): xhat2_new piece 1
+                5'd6: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{6{mul0_b[11]}}, mul0_b[11:0]}; end // steps 9, 19, 31, 49: xhat2_new piece 0
+                5'd7: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{2{mul0_b[15]}}, mul0_b[15:0]}; end // steps 10, 20, 32, 50: xhat2_new piece 0
+                5'd8: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{6{mul0_b[28]}}, mul0_b[28:17]}; end // steps 22, 60, 72: phi1_decayed piece 1
+                5'd9: begin mul0_pa <= {{5{mul0_a[19]}}, mul0_a[19:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // step 55: phi_psi_xi0 piece 0
+                5'd10: begin mul0_pa <= {{5{mul0_a[19]}}, mul0_a[19:0]}; mul0_pb <= {{6{mul0_b[28]}}, mul0_b[28:17]}; end // step 56: phi_psi_xi0 piece 1
+                5'd11: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= mul0_b[17:0]; end // step 57: phi_psi_xi1 piece 0
+                5'd12: begin mul0_pa <= {{20{mul0_a[28]}}, mul0_a[28:24]}; mul0_pb <= mul0_b[17:0]; end // step 58: phi_psi_xi1 piece 1
+                5'd13: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 63, 81: h_term0 piece 0
+                5'd14: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {{7{mul0_b[27]}}, mul0_b[27:17]}; end // step 64: h_term0 piece 1
+                5'd15: begin mul0_pa <= {{20{mul0_a[28]}}, mul0_a[28:24]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 65, 83: h_term0 piece 2
+                5'd16: begin mul0_pa <= {{20{mul0_a[28]}}, mul0_a[28:24]}; mul0_pb <= {{7{mul0_b[27]}}, mul0_b[27:17]}; end // step 66: h_term0 piece 3
+                5'd17: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{15{mul0_b[19]}}, mul0_b[19:17]}; end // steps 68, 74, 78: fw0 piece 1
+                5'd18: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{16{mul0_b[18]}}, mul0_b[18:17]}; end // steps 70, 76, 80: fw0 piece 1
+                5'd19: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {{6{mul0_b[28]}}, mul0_b[28:17]}; end // step 82: phi2_sq piece 1
+                5'd20: begin mul0_pa <= {{20{mul0_a[28]}}, mul0_a[28:24]}; mul0_pb <= {{6{mul0_b[28]}}, mul0_b[28:17]}; end // step 84: phi2_sq piece 3
+                5'd21: begin mul0_pa <= {{5{mul0_a[19]}}, mul0_a[19:0]}; mul0_pb <= {{7{mul0_b[10]}}, mul0_b[10:0]}; end // step 86: quad_sum1_0 piece 0
+                5'd22: begin mul0_pa <= {{6{mul0_a[18]}}, mul0_a[18:0]}; mul0_pb <= {{8{mul0_b[9]}}, mul0_b[9:0]}; end // step 87: quad_sum1_0 piece 0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[15:10])
+            case (uc_word0[16:11])
                 6'd1: begin mul0_sel <= 6'd0; mul0_first <= 1'b1; mul0_half <= 4'd6; end // step 2: xhat2_new piece 0 << 0
                 6'd2: begin mul0_sel <= 6'd17; mul0_first <= 1'b0; end // steps 3, 17, 23, 29, 37, 41, ... (16 in all): xhat2_new piece 1 << 17
                 6'd3: begin mul0_sel <= 6'd2; mul0_first <= 1'b0; end // steps 4, 54: xhat2_new piece 0 << 2
@@ -583,7 +596,7 @@ module paper_14hz (
     // ---- datapath registers: each value is written once, in the step before it is ready
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[18:16])
+            case (uc_word0[19:17])
                 3'd1: dp_r0[0] <= phi_decays; // step 0: phi_decays
                 3'd2: dp_r0 <= one_minus_phi1_diff; // step 29: one_minus_phi1_diff
                 3'd3: dp_r0[27:0] <= one_minus_phi1_shifted[27:0]; // step 30: one_minus_phi1
@@ -596,7 +609,7 @@ module paper_14hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[22:19])
+            case (uc_word0[23:20])
                 4'd1: dp_r1[0] <= phi2_above_alpha; // step 0: phi2_above_alpha
                 4'd2: dp_r1[0] <= phi2_decays; // step 1: phi2_decays
                 4'd3: dp_r1 <= mul0_acc[58:37]; // step 76: f_lim0
@@ -627,7 +640,7 @@ module paper_14hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[24:23])
+            case (uc_word0[25:24])
                 2'd1: dp_r4 <= mul0_acc[51:24]; // step 26: phi1_decayed
                 2'd2: dp_r4 <= phi1_on; // step 27: phi1_on
                 2'd3: dp_r4 <= phi1_new; // step 28: phi1_new
@@ -645,7 +658,7 @@ module paper_14hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[27:25])
+            case (uc_word0[28:26])
                 3'd1: dp_r6[19:0] <= mul0_acc[56:37]; // step 40: psi_xi0
                 3'd2: dp_r6[27:0] <= mul0_acc[54:27]; // step 58: lx0
                 3'd3: dp_r6[19:0] <= mul0_acc[46:27]; // step 60: phi_psi_xi0
@@ -658,7 +671,7 @@ module paper_14hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[31:28])
+            case (uc_word1[3:0])
                 4'd1: dp_r7[17:0] <= mul0_acc[57:40]; // step 44: psi_xi1
                 4'd2: dp_r7[0] <= hsat0_below; // step 59: hsat0_below
                 4'd3: dp_r7[17:0] <= mul0_acc[44:27]; // step 62: phi_psi_xi1
@@ -683,7 +696,7 @@ module paper_14hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[2:0])
+            case (uc_word1[6:4])
                 3'd1: dp_r9[0] <= hsat0_above; // step 59: hsat0_above
                 3'd2: dp_r9 <= hsat0_upper; // step 60: hsat0_upper
                 3'd3: dp_r9 <= hsat0; // step 61: hsat0
@@ -703,7 +716,7 @@ module paper_14hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[4:3])
+            case (uc_word1[8:7])
                 2'd1: dp_r11 <= w1_rounded[33:15]; // step 64: w1
                 2'd2: dp_r11[15:0] <= dac0_pending_upper; // step 86: dac0_pending_upper
                 2'd3: dp_r11[15:0] <= dac0_pending; // step 87: dac0_pending
@@ -713,7 +726,7 @@ module paper_14hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[6:5])
+            case (uc_word1[10:9])
                 2'd1: dp_r12 <= f_lim0_neg_diff; // step 77: f_lim0_neg_diff
                 2'd2: dp_r12[21:0] <= fsat0_upper; // step 78: fsat0_upper
                 2'd3: dp_r12[10:0] <= mul0_acc[45:35]; // step 80: xw0

@@ -203,141 +203,141 @@ module paper_frequency_steps (
     reg  coef_walk_last; // coef_walk_word is the last word
     reg  [31:0] coef_crc; // CRC-32 register of the walk
     // ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)
-    reg  [31:0] uc_word0; // write codes: [5:0] mul0_a/mul0_b, [9:6] mul0_pa/mul0_pb, [15:10] mul0_sel/mul0_first/mul0_half, [19:16] dp_r0, [23:20] dp_r1, [25:24] dp_r6, [27:26] dp_r7, [31:28] dp_r8
-    reg  [31:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
-    reg  [6:0] uc_word1; // write codes: [2:0] dp_r9, [4:3] dp_r11, [6:5] dp_r12
-    reg  [6:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
+    reg  [28:0] uc_word0; // write codes: [5:0] mul0_a/mul0_b, [10:6] mul0_pa/mul0_pb, [16:11] mul0_sel/mul0_first/mul0_half, [20:17] dp_r0, [24:21] dp_r1, [26:25] dp_r6, [28:27] dp_r7
+    reg  [28:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
+    reg  [10:0] uc_word1; // write codes: [3:0] dp_r8, [6:4] dp_r9, [8:7] dp_r11, [10:9] dp_r12
+    reg  [10:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
     reg  [8:0] uc_direct2; // write codes: [0] dp_r2, [1] dp_r3, [2] dp_r4, [3] dp_r5, [4] dp_r10, [6:5] dp_r13, [8:7] dp_r14
-    (* rom_style = "block" *) reg  [38:0] uc_rom [0:127]; // 128 x 39 bit ROM
+    (* rom_style = "block" *) reg  [39:0] uc_rom [0:127]; // 128 x 40 bit ROM
     initial begin
-        uc_rom[0] = {32'h480, 7'h0}; // step 2
-        uc_rom[1] = {32'h8c2, 7'h0}; // step 3
-        uc_rom[2] = {32'hc40, 7'h0}; // step 4
-        uc_rom[3] = {32'h1103, 7'h0}; // step 5
-        uc_rom[4] = {32'h1440, 7'h0}; // step 6
-        uc_rom[5] = {32'h1904, 7'h0}; // step 7
-        uc_rom[6] = {32'h840, 7'h0}; // step 8
-        uc_rom[7] = {32'h1d05, 7'h0}; // step 9
-        uc_rom[8] = {32'h2146, 7'h0}; // step 10
-        uc_rom[9] = {32'h2547, 7'h0}; // step 11
-        uc_rom[10] = {32'h2840, 7'h0}; // step 12
-        uc_rom[11] = {32'h2c80, 7'h0}; // step 13
-        uc_rom[12] = {32'h14c8, 7'h0}; // step 14
-        uc_rom[13] = {32'h3040, 7'h0}; // step 15
-        uc_rom[14] = {32'h3509, 7'h0}; // step 16
-        uc_rom[15] = {32'h3840, 7'h0}; // step 17
-        uc_rom[16] = {32'h1d0a, 7'h0}; // step 18
-        uc_rom[17] = {32'h2040, 7'h0}; // step 19
-        uc_rom[18] = {32'h3d0b, 7'h0}; // step 20
-        uc_rom[19] = {32'h414c, 7'h0}; // step 21
-        uc_rom[20] = {32'h454d, 7'h0}; // step 22
-        uc_rom[21] = {32'h4840, 7'h0}; // step 23
-        uc_rom[22] = {32'h4c80, 7'h0}; // step 24
-        uc_rom[23] = {32'h14ce, 7'h0}; // step 25
-        uc_rom[24] = {32'h3040, 7'h0}; // step 26
-        uc_rom[25] = {32'h250f, 7'h0}; // step 27
-        uc_rom[26] = {32'h5040, 7'h0}; // step 28
-        uc_rom[27] = {32'h1d10, 7'h0}; // step 29
-        uc_rom[28] = {32'h2040, 7'h0}; // step 30
-        uc_rom[29] = {32'h1911, 7'h0}; // step 31
-        uc_rom[30] = {32'h952, 7'h0}; // step 32
-        uc_rom[31] = {32'h5553, 7'h0}; // step 33
-        uc_rom[32] = {32'h4840, 7'h0}; // step 34
-        uc_rom[33] = {32'h5880, 7'h0}; // step 35
-        uc_rom[34] = {32'h40d4, 7'h0}; // step 36
-        uc_rom[35] = {32'h5c40, 7'h0}; // step 37
-        uc_rom[36] = {32'h3515, 7'h0}; // step 38
-        uc_rom[37] = {32'h3840, 7'h0}; // step 39
-        uc_rom[38] = {32'h1d16, 7'h0}; // step 40
-        uc_rom[39] = {32'h2040, 7'h0}; // step 41
-        uc_rom[40] = {32'h6117, 7'h0}; // step 42
-        uc_rom[41] = {32'h6558, 7'h0}; // step 43
-        uc_rom[42] = {32'h6959, 7'h0}; // step 44
-        uc_rom[43] = {32'h6c40, 7'h0}; // step 45
-        uc_rom[44] = {32'h711a, 7'h0}; // step 46
-        uc_rom[45] = {32'h2040, 7'h0}; // step 47
-        uc_rom[46] = {32'h751b, 7'h0}; // step 48
-        uc_rom[47] = {32'h6440, 7'h0}; // step 49
-        uc_rom[48] = {32'h1001d1c, 7'h0}; // step 50
-        uc_rom[49] = {32'h2002040, 7'h0}; // step 51
-        uc_rom[50] = {32'h300791d, 7'h0}; // step 52
-        uc_rom[51] = {32'h20840, 7'h0}; // step 53
-        uc_rom[52] = {32'h4031d1e, 7'h0}; // step 54
-        uc_rom[53] = {32'h2040, 7'h0}; // step 55
-        uc_rom[54] = {32'h7d1f, 7'h0}; // step 56
-        uc_rom[55] = {32'h2040, 7'h0}; // step 57
-        uc_rom[56] = {32'h10001920, 7'h0}; // step 58
-        uc_rom[57] = {32'h840, 7'h0}; // step 59
-        uc_rom[58] = {32'h8121, 7'h0}; // step 60
-        uc_rom[59] = {32'h2040, 7'h0}; // step 61
-        uc_rom[60] = {32'h48122, 7'h0}; // step 62
-        uc_rom[61] = {32'h20002040, 7'h1}; // step 63
-        uc_rom[62] = {32'h57100, 7'h2}; // step 64
-        uc_rom[63] = {32'h62000, 7'h3}; // step 65
-        uc_rom[64] = {32'h30070023, 7'h0}; // step 66
-        uc_rom[65] = {32'h40000180, 7'h0}; // step 67
-        uc_rom[66] = {32'h500085c0, 7'h8}; // step 68
-        uc_rom[67] = {32'h8002200, 7'h0}; // step 69
-        uc_rom[68] = {32'hc008a64, 7'h0}; // step 70
-        uc_rom[69] = {32'h8c40, 7'h0}; // step 71
-        uc_rom[70] = {32'h9125, 7'h0}; // step 72
-        uc_rom[71] = {32'h4040, 7'h0}; // step 73
-        uc_rom[72] = {32'h1d26, 7'h4}; // step 74
-        uc_rom[73] = {32'h2040, 7'h0}; // step 75
-        uc_rom[74] = {32'h9527, 7'h0}; // step 76
-        uc_rom[75] = {32'h2040, 7'h0}; // step 77
-        uc_rom[76] = {32'h60009928, 7'h0}; // step 78
-        uc_rom[77] = {32'h840, 7'h0}; // step 79
-        uc_rom[78] = {32'h301d29, 7'h0}; // step 80
-        uc_rom[79] = {32'h2040, 7'h20}; // step 81
-        uc_rom[80] = {32'h409d2a, 7'h40}; // step 82
-        uc_rom[81] = {32'h70002040, 7'h0}; // step 83
-        uc_rom[82] = {32'h50612b, 7'h60}; // step 84
-        uc_rom[83] = {32'h6580, 7'h5}; // step 85
-        uc_rom[84] = {32'h6081c0, 7'h0}; // step 86
-        uc_rom[85] = {32'h702200, 7'h0}; // step 87
-        uc_rom[86] = {32'h808a40, 7'h6}; // step 88
-        uc_rom[87] = {32'h80008c2c, 7'h0}; // step 89
-        uc_rom[88] = {32'h16d, 7'h10}; // step 90
-        uc_rom[89] = {32'ha140, 7'h18}; // step 91
-        uc_rom[90] = {32'h81c00, 7'h0}; // step 92
-        uc_rom[91] = {32'h0, 7'h0}; // step 93
-        uc_rom[92] = {32'h0, 7'h0}; // step 94
-        uc_rom[93] = {32'h90000000, 7'h0}; // step 95
-        uc_rom[94] = {32'ha0000000, 7'h0}; // step 96
-        uc_rom[95] = {32'h0, 7'h0}; // step 97
-        uc_rom[96] = {32'h0, 7'h0}; // step 98
-        uc_rom[97] = {32'h200040, 7'h0}; // step 1
-        uc_rom[98] = {32'h110001, 7'h0}; // step 0
-        uc_rom[99] = {32'h0, 7'h0}; // unused
-        uc_rom[100] = {32'h0, 7'h0}; // unused
-        uc_rom[101] = {32'h0, 7'h0}; // unused
-        uc_rom[102] = {32'h0, 7'h0}; // unused
-        uc_rom[103] = {32'h0, 7'h0}; // unused
-        uc_rom[104] = {32'h0, 7'h0}; // unused
-        uc_rom[105] = {32'h0, 7'h0}; // unused
-        uc_rom[106] = {32'h0, 7'h0}; // unused
-        uc_rom[107] = {32'h0, 7'h0}; // unused
-        uc_rom[108] = {32'h0, 7'h0}; // unused
-        uc_rom[109] = {32'h0, 7'h0}; // unused
-        uc_rom[110] = {32'h0, 7'h0}; // unused
-        uc_rom[111] = {32'h0, 7'h0}; // unused
-        uc_rom[112] = {32'h0, 7'h0}; // unused
-        uc_rom[113] = {32'h0, 7'h0}; // unused
-        uc_rom[114] = {32'h0, 7'h0}; // unused
-        uc_rom[115] = {32'h0, 7'h0}; // unused
-        uc_rom[116] = {32'h0, 7'h0}; // unused
-        uc_rom[117] = {32'h0, 7'h0}; // unused
-        uc_rom[118] = {32'h0, 7'h0}; // unused
-        uc_rom[119] = {32'h0, 7'h0}; // unused
-        uc_rom[120] = {32'h0, 7'h0}; // unused
-        uc_rom[121] = {32'h0, 7'h0}; // unused
-        uc_rom[122] = {32'h0, 7'h0}; // unused
-        uc_rom[123] = {32'h0, 7'h0}; // unused
-        uc_rom[124] = {32'h0, 7'h0}; // unused
-        uc_rom[125] = {32'h0, 7'h0}; // unused
-        uc_rom[126] = {32'h0, 7'h0}; // unused
-        uc_rom[127] = {32'h0, 7'h0}; // unused
+        uc_rom[0] = {29'h880, 11'h0}; // step 2
+        uc_rom[1] = {29'h10c2, 11'h0}; // step 3
+        uc_rom[2] = {29'h1840, 11'h0}; // step 4
+        uc_rom[3] = {29'h2103, 11'h0}; // step 5
+        uc_rom[4] = {29'h2840, 11'h0}; // step 6
+        uc_rom[5] = {29'h3144, 11'h0}; // step 7
+        uc_rom[6] = {29'h1040, 11'h0}; // step 8
+        uc_rom[7] = {29'h3985, 11'h0}; // step 9
+        uc_rom[8] = {29'h41c6, 11'h0}; // step 10
+        uc_rom[9] = {29'h4a07, 11'h0}; // step 11
+        uc_rom[10] = {29'h5040, 11'h0}; // step 12
+        uc_rom[11] = {29'h5880, 11'h0}; // step 13
+        uc_rom[12] = {29'h28c8, 11'h0}; // step 14
+        uc_rom[13] = {29'h6040, 11'h0}; // step 15
+        uc_rom[14] = {29'h6909, 11'h0}; // step 16
+        uc_rom[15] = {29'h7040, 11'h0}; // step 17
+        uc_rom[16] = {29'h394a, 11'h0}; // step 18
+        uc_rom[17] = {29'h4040, 11'h0}; // step 19
+        uc_rom[18] = {29'h798b, 11'h0}; // step 20
+        uc_rom[19] = {29'h81cc, 11'h0}; // step 21
+        uc_rom[20] = {29'h8a0d, 11'h0}; // step 22
+        uc_rom[21] = {29'h9040, 11'h0}; // step 23
+        uc_rom[22] = {29'h9880, 11'h0}; // step 24
+        uc_rom[23] = {29'h28ce, 11'h0}; // step 25
+        uc_rom[24] = {29'h6040, 11'h0}; // step 26
+        uc_rom[25] = {29'h490f, 11'h0}; // step 27
+        uc_rom[26] = {29'ha040, 11'h0}; // step 28
+        uc_rom[27] = {29'h3950, 11'h0}; // step 29
+        uc_rom[28] = {29'h4040, 11'h0}; // step 30
+        uc_rom[29] = {29'h3191, 11'h0}; // step 31
+        uc_rom[30] = {29'h11d2, 11'h0}; // step 32
+        uc_rom[31] = {29'haa13, 11'h0}; // step 33
+        uc_rom[32] = {29'h9040, 11'h0}; // step 34
+        uc_rom[33] = {29'hb080, 11'h0}; // step 35
+        uc_rom[34] = {29'h80d4, 11'h0}; // step 36
+        uc_rom[35] = {29'hb840, 11'h0}; // step 37
+        uc_rom[36] = {29'h6915, 11'h0}; // step 38
+        uc_rom[37] = {29'h7040, 11'h0}; // step 39
+        uc_rom[38] = {29'h3956, 11'h0}; // step 40
+        uc_rom[39] = {29'h4040, 11'h0}; // step 41
+        uc_rom[40] = {29'hc197, 11'h0}; // step 42
+        uc_rom[41] = {29'hc9d8, 11'h0}; // step 43
+        uc_rom[42] = {29'hd219, 11'h0}; // step 44
+        uc_rom[43] = {29'hd840, 11'h0}; // step 45
+        uc_rom[44] = {29'he15a, 11'h0}; // step 46
+        uc_rom[45] = {29'h4040, 11'h0}; // step 47
+        uc_rom[46] = {29'he95b, 11'h0}; // step 48
+        uc_rom[47] = {29'hc840, 11'h0}; // step 49
+        uc_rom[48] = {29'h200399c, 11'h0}; // step 50
+        uc_rom[49] = {29'h4004040, 11'h0}; // step 51
+        uc_rom[50] = {29'h600f15d, 11'h0}; // step 52
+        uc_rom[51] = {29'h41040, 11'h0}; // step 53
+        uc_rom[52] = {29'h806399e, 11'h0}; // step 54
+        uc_rom[53] = {29'h4040, 11'h0}; // step 55
+        uc_rom[54] = {29'hf95f, 11'h0}; // step 56
+        uc_rom[55] = {29'h4040, 11'h0}; // step 57
+        uc_rom[56] = {29'h31a0, 11'h1}; // step 58
+        uc_rom[57] = {29'h1240, 11'h0}; // step 59
+        uc_rom[58] = {29'h102a1, 11'h0}; // step 60
+        uc_rom[59] = {29'h42c0, 11'h0}; // step 61
+        uc_rom[60] = {29'h90322, 11'h0}; // step 62
+        uc_rom[61] = {29'h4040, 11'h12}; // step 63
+        uc_rom[62] = {29'hae140, 11'h20}; // step 64
+        uc_rom[63] = {29'hc4000, 11'h30}; // step 65
+        uc_rom[64] = {29'he0023, 11'h3}; // step 66
+        uc_rom[65] = {29'h340, 11'h4}; // step 67
+        uc_rom[66] = {29'h10b80, 11'h85}; // step 68
+        uc_rom[67] = {29'h100043c0, 11'h0}; // step 69
+        uc_rom[68] = {29'h18011424, 11'h0}; // step 70
+        uc_rom[69] = {29'h11840, 11'h0}; // step 71
+        uc_rom[70] = {29'h12465, 11'h0}; // step 72
+        uc_rom[71] = {29'h8040, 11'h0}; // step 73
+        uc_rom[72] = {29'h3ca6, 11'h40}; // step 74
+        uc_rom[73] = {29'h4040, 11'h0}; // step 75
+        uc_rom[74] = {29'h12967, 11'h0}; // step 76
+        uc_rom[75] = {29'h4040, 11'h0}; // step 77
+        uc_rom[76] = {29'h13468, 11'h6}; // step 78
+        uc_rom[77] = {29'h1040, 11'h0}; // step 79
+        uc_rom[78] = {29'h603ca9, 11'h0}; // step 80
+        uc_rom[79] = {29'h4040, 11'h200}; // step 81
+        uc_rom[80] = {29'h813c6a, 11'h400}; // step 82
+        uc_rom[81] = {29'h4040, 11'h7}; // step 83
+        uc_rom[82] = {29'ha0c4ab, 11'h600}; // step 84
+        uc_rom[83] = {29'hcb40, 11'h50}; // step 85
+        uc_rom[84] = {29'hc104c0, 11'h0}; // step 86
+        uc_rom[85] = {29'he043c0, 11'h0}; // step 87
+        uc_rom[86] = {29'h1011500, 11'h60}; // step 88
+        uc_rom[87] = {29'h1182c, 11'h8}; // step 89
+        uc_rom[88] = {29'h56d, 11'h100}; // step 90
+        uc_rom[89] = {29'h14580, 11'h180}; // step 91
+        uc_rom[90] = {29'h103800, 11'h0}; // step 92
+        uc_rom[91] = {29'h0, 11'h0}; // step 93
+        uc_rom[92] = {29'h0, 11'h0}; // step 94
+        uc_rom[93] = {29'h0, 11'h9}; // step 95
+        uc_rom[94] = {29'h0, 11'ha}; // step 96
+        uc_rom[95] = {29'h0, 11'h0}; // step 97
+        uc_rom[96] = {29'h0, 11'h0}; // step 98
+        uc_rom[97] = {29'h400040, 11'h0}; // step 1
+        uc_rom[98] = {29'h220001, 11'h0}; // step 0
+        uc_rom[99] = {29'h0, 11'h0}; // unused
+        uc_rom[100] = {29'h0, 11'h0}; // unused
+        uc_rom[101] = {29'h0, 11'h0}; // unused
+        uc_rom[102] = {29'h0, 11'h0}; // unused
+        uc_rom[103] = {29'h0, 11'h0}; // unused
+        uc_rom[104] = {29'h0, 11'h0}; // unused
+        uc_rom[105] = {29'h0, 11'h0}; // unused
+        uc_rom[106] = {29'h0, 11'h0}; // unused
+        uc_rom[107] = {29'h0, 11'h0}; // unused
+        uc_rom[108] = {29'h0, 11'h0}; // unused
+        uc_rom[109] = {29'h0, 11'h0}; // unused
+        uc_rom[110] = {29'h0, 11'h0}; // unused
+        uc_rom[111] = {29'h0, 11'h0}; // unused
+        uc_rom[112] = {29'h0, 11'h0}; // unused
+        uc_rom[113] = {29'h0, 11'h0}; // unused
+        uc_rom[114] = {29'h0, 11'h0}; // unused
+        uc_rom[115] = {29'h0, 11'h0}; // unused
+        uc_rom[116] = {29'h0, 11'h0}; // unused
+        uc_rom[117] = {29'h0, 11'h0}; // unused
+        uc_rom[118] = {29'h0, 11'h0}; // unused
+        uc_rom[119] = {29'h0, 11'h0}; // unused
+        uc_rom[120] = {29'h0, 11'h0}; // unused
+        uc_rom[121] = {29'h0, 11'h0}; // unused
+        uc_rom[122] = {29'h0, 11'h0}; // unused
+        uc_rom[123] = {29'h0, 11'h0}; // unused
+        uc_rom[124] = {29'h0, 11'h0}; // unused
+        uc_rom[125] = {29'h0, 11'h0}; // unused
+        uc_rom[126] = {29'h0, 11'h0}; // unused
+        uc_rom[127] = {29'h0, 11'h0}; // unused
     end
     (* rom_style = "block" *) reg  [8:0] uc_rom_direct [0:127]; // 128 x 9 bit ROM
     initial begin
@@ -547,74 +547,87 @@ module paper_frequency_steps (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word0[5:0])
-                6'd1: begin mul0_a <= {{5{coef_active8[24]}}, coef_active8}; mul0_b <= st_xhat0; end // step 0: xhat2_new
-                6'd2: begin mul0_a <= {{5{coef_active9[24]}}, coef_active9}; mul0_b <= {{2{st_xhat1[34]}}, st_xhat1}; end // step 3: xhat2_new
-                6'd3: begin mul0_a <= {{5{coef_active10[24]}}, coef_active10}; mul0_b <= {{7{st_xhat2[29]}}, st_xhat2}; end // step 5: xhat2_new
-                6'd4: begin mul0_a <= {{5{coef_active11[24]}}, coef_active11}; mul0_b <= {{6{st_xhat3[30]}}, st_xhat3}; end // step 7: xhat2_new
-                6'd5: begin mul0_a <= {{5{coef_active18[24]}}, coef_active18}; mul0_b <= {{25{in_u_applied0[11]}}, in_u_applied0}; end // step 9: xhat2_new
-                6'd6: begin mul0_a <= {{5{coef_active22[24]}}, coef_active22}; mul0_b <= {{21{in_adc0[15]}}, in_adc0}; end // step 10: xhat2_new
-                6'd7: begin mul0_a <= {{5{coef_active12[24]}}, coef_active12}; mul0_b <= st_xhat0; end // step 11: xhat3_new
-                6'd8: begin mul0_a <= {{5{coef_active13[24]}}, coef_active13}; mul0_b <= {{2{st_xhat1[34]}}, st_xhat1}; end // step 14: xhat3_new
-                6'd9: begin mul0_a <= {{5{coef_active14[24]}}, coef_active14}; mul0_b <= {{7{st_xhat2[29]}}, st_xhat2}; end // step 16: xhat3_new
-                6'd10: begin mul0_a <= {{5{coef_active15[24]}}, coef_active15}; mul0_b <= {{6{st_xhat3[30]}}, st_xhat3}; end // step 18: xhat3_new
-                6'd11: begin mul0_a <= {{5{coef_active19[24]}}, coef_active19}; mul0_b <= {{25{in_u_applied0[11]}}, in_u_applied0}; end // step 20: xhat3_new
-                6'd12: begin mul0_a <= {{5{coef_active23[24]}}, coef_active23}; mul0_b <= {{21{in_adc0[15]}}, in_adc0}; end // step 21: xhat3_new
-                6'd13: begin mul0_a <= {{5{coef_active0[24]}}, coef_active0}; mul0_b <= st_xhat0; end // step 22: xhat0_new
-                6'd14: begin mul0_a <= {{5{coef_active1[24]}}, coef_active1}; mul0_b <= {{2{st_xhat1[34]}}, st_xhat1}; end // step 25: xhat0_new
-                6'd15: begin mul0_a <= {{5{coef_active2[24]}}, coef_active2}; mul0_b <= {{7{st_xhat2[29]}}, st_xhat2}; end // step 27: xhat0_new
-                6'd16: begin mul0_a <= {{5{coef_active3[24]}}, coef_active3}; mul0_b <= {{6{st_xhat3[30]}}, st_xhat3}; end // step 29: xhat0_new
-                6'd17: begin mul0_a <= {{5{coef_active16[24]}}, coef_active16}; mul0_b <= {{25{in_u_applied0[11]}}, in_u_applied0}; end // step 31: xhat0_new
-                6'd18: begin mul0_a <= {{5{coef_active20[24]}}, coef_active20}; mul0_b <= {{21{in_adc0[15]}}, in_adc0}; end // step 32: xhat0_new
-                6'd19: begin mul0_a <= {{5{coef_active4[24]}}, coef_active4}; mul0_b <= st_xhat0; end // step 33: xhat1_new
-                6'd20: begin mul0_a <= {{5{coef_active5[24]}}, coef_active5}; mul0_b <= {{2{st_xhat1[34]}}, st_xhat1}; end // step 36: xhat1_new
-                6'd21: begin mul0_a <= {{5{coef_active6[24]}}, coef_active6}; mul0_b <= {{7{st_xhat2[29]}}, st_xhat2}; end // step 38: xhat1_new
-                6'd22: begin mul0_a <= {{5{coef_active7[24]}}, coef_active7}; mul0_b <= {{6{st_xhat3[30]}}, st_xhat3}; end // step 40: xhat1_new
-                6'd23: begin mul0_a <= {{5{coef_active17[24]}}, coef_active17}; mul0_b <= {{25{in_u_applied0[11]}}, in_u_applied0}; end // step 42: xhat1_new
-                6'd24: begin mul0_a <= {{5{coef_active21[24]}}, coef_active21}; mul0_b <= {{21{in_adc0[15]}}, in_adc0}; end // step 43: xhat1_new
-                6'd25: begin mul0_a <= {{5{coef_active36[24]}}, coef_active36}; mul0_b <= {{8{1'b0}}, st_phi1}; end // step 44: phi1_decayed
-                6'd26: begin mul0_a <= {{5{coef_active26[24]}}, coef_active26}; mul0_b <= {{7{dp_r2[29]}}, dp_r2}; end // step 46: psi_xi0
-                6'd27: begin mul0_a <= {{5{coef_active27[24]}}, coef_active27}; mul0_b <= {{6{dp_r3[30]}}, dp_r3}; end // step 48: psi_xi0
-                6'd28: begin mul0_a <= {{5{coef_active28[24]}}, coef_active28}; mul0_b <= {{7{dp_r2[29]}}, dp_r2}; end // step 50: psi_xi1
-                6'd29: begin mul0_a <= {{5{coef_active29[24]}}, coef_active29}; mul0_b <= {{6{dp_r3[30]}}, dp_r3}; end // step 52: psi_xi1
-                6'd30: begin mul0_a <= {{5{coef_active24[24]}}, coef_active24}; mul0_b <= {{7{dp_r2[29]}}, dp_r2}; end // step 54: lx0
-                6'd31: begin mul0_a <= {{5{coef_active25[24]}}, coef_active25}; mul0_b <= {{6{dp_r3[30]}}, dp_r3}; end // step 56: lx0
-                6'd32: begin mul0_a <= {{9{dp_r0[20]}}, dp_r0[20:0]}; mul0_b <= {{8{1'b0}}, dp_r6}; end // step 58: phi_psi_xi0
-                6'd33: begin mul0_a <= {{11{dp_r8[18]}}, dp_r8[18:0]}; mul0_b <= {{8{1'b0}}, dp_r6}; end // step 60: phi_psi_xi1
-                6'd34: begin mul0_a <= {{5{coef_active36[24]}}, coef_active36}; mul0_b <= {{8{1'b0}}, st_phi2}; end // step 62: phi2_decayed
-                6'd35: begin mul0_a <= {1'b0, dp_r7}; mul0_b <= {{8{dp_r9[28]}}, dp_r9}; end // step 66: h_term0
-                6'd36: begin mul0_a <= {{5{coef_active30[24]}}, coef_active30}; mul0_b <= {{15{dp_r0[21]}}, dp_r0[21:0]}; end // step 70: fw0
-                6'd37: begin mul0_a <= {{5{coef_active31[24]}}, coef_active31}; mul0_b <= {{17{dp_r11[19]}}, dp_r11}; end // step 72: fw0
-                6'd38: begin mul0_a <= {{5{coef_active37[24]}}, coef_active37}; mul0_b <= {{8{1'b0}}, dp_r7}; end // step 74: f_lim0
-                6'd39: begin mul0_a <= {{5{coef_active32[24]}}, coef_active32}; mul0_b <= {{15{dp_r0[21]}}, dp_r0[21:0]}; end // step 76: xw0
-                6'd40: begin mul0_a <= {{5{coef_active33[24]}}, coef_active33}; mul0_b <= {{17{dp_r11[19]}}, dp_r11}; end // step 78: xw0
-                6'd41: begin mul0_a <= {{5{coef_active34[24]}}, coef_active34}; mul0_b <= {{15{dp_r0[21]}}, dp_r0[21:0]}; end // step 80: xw1
-                6'd42: begin mul0_a <= {{5{coef_active35[24]}}, coef_active35}; mul0_b <= {{17{dp_r11[19]}}, dp_r11}; end // step 82: xw1
-                6'd43: begin mul0_a <= {1'b0, dp_r7}; mul0_b <= {{8{1'b0}}, dp_r7}; end // step 84: phi2_sq
-                6'd44: begin mul0_a <= {{8{dp_r0[21]}}, dp_r0[21:0]}; mul0_b <= {{25{dp_r12[11]}}, dp_r12[11:0]}; end // step 89: quad_sum1_0
-                6'd45: begin mul0_a <= {{10{dp_r11[19]}}, dp_r11}; mul0_b <= {{26{dp_r9[10]}}, dp_r9[10:0]}; end // step 90: quad_sum1_0
+                6'd1: begin mul0_a[24:0] <= coef_active8; mul0_b <= st_xhat0; end // step 0: xhat2_new
+                6'd2: begin mul0_a[24:0] <= coef_active9; mul0_b[34:0] <= st_xhat1; end // step 3: xhat2_new
+                6'd3: begin mul0_a[24:0] <= coef_active10; mul0_b[29:0] <= st_xhat2; end // step 5: xhat2_new
+                6'd4: begin mul0_a[24:0] <= coef_active11; mul0_b[30:0] <= st_xhat3; end // step 7: xhat2_new
+                6'd5: begin mul0_a[24:0] <= coef_active18; mul0_b[11:0] <= in_u_applied0; end // step 9: xhat2_new
+                6'd6: begin mul0_a[24:0] <= coef_active22; mul0_b[15:0] <= in_adc0; end // step 10: xhat2_new
+                6'd7: begin mul0_a[24:0] <= coef_active12; mul0_b <= st_xhat0; end // step 11: xhat3_new
+                6'd8: begin mul0_a[24:0] <= coef_active13; mul0_b[34:0] <= st_xhat1; end // step 14: xhat3_new
+                6'd9: begin mul0_a[24:0] <= coef_active14; mul0_b[29:0] <= st_xhat2; end // step 16: xhat3_new
+                6'd10: begin mul0_a[24:0] <= coef_active15; mul0_b[30:0] <= st_xhat3; end // step 18: xhat3_new
+                6'd11: begin mul0_a[24:0] <= coef_active19; mul0_b[11:0] <= in_u_applied0; end // step 20: xhat3_new
+                6'd12: begin mul0_a[24:0] <= coef_active23; mul0_b[15:0] <= in_adc0; end // step 21: xhat3_new
+                6'd13: begin mul0_a[24:0] <= coef_active0; mul0_b <= st_xhat0; end // step 22: xhat0_new
+                6'd14: begin mul0_a[24:0] <= coef_active1; mul0_b[34:0] <= st_xhat1; end // step 25: xhat0_new
+                6'd15: begin mul0_a[24:0] <= coef_active2; mul0_b[29:0] <= st_xhat2; end // step 27: xhat0_new
+                6'd16: begin mul0_a[24:0] <= coef_active3; mul0_b[30:0] <= st_xhat3; end // step 29: xhat0_new
+                6'd17: begin mul0_a[24:0] <= coef_active16; mul0_b[11:0] <= in_u_applied0; end // step 31: xhat0_new
+                6'd18: begin mul0_a[24:0] <= coef_active20; mul0_b[15:0] <= in_adc0; end // step 32: xhat0_new
+                6'd19: begin mul0_a[24:0] <= coef_active4; mul0_b <= st_xhat0; end // step 33: xhat1_new
+                6'd20: begin mul0_a[24:0] <= coef_active5; mul0_b[34:0] <= st_xhat1; end // step 36: xhat1_new
+                6'd21: begin mul0_a[24:0] <= coef_active6; mul0_b[29:0] <= st_xhat2; end // step 38: xhat1_new
+                6'd22: begin mul0_a[24:0] <= coef_active7; mul0_b[30:0] <= st_xhat3; end // step 40: xhat1_new
+                6'd23: begin mul0_a[24:0] <= coef_active17; mul0_b[11:0] <= in_u_applied0; end // step 42: xhat1_new
+                6'd24: begin mul0_a[24:0] <= coef_active21; mul0_b[15:0] <= in_adc0; end // step 43: xhat1_new
+                6'd25: begin mul0_a[24:0] <= coef_active36; mul0_b[29:0] <= {1'b0, st_phi1}; end // step 44: phi1_decayed
+                6'd26: begin mul0_a[24:0] <= coef_active26; mul0_b[29:0] <= dp_r2; end // step 46: psi_xi0
+                6'd27: begin mul0_a[24:0] <= coef_active27; mul0_b[30:0] <= dp_r3; end // step 48: psi_xi0
+                6'd28: begin mul0_a[24:0] <= coef_active28; mul0_b[29:0] <= dp_r2; end // step 50: psi_xi1
+                6'd29: begin mul0_a[24:0] <= coef_active29; mul0_b[30:0] <= dp_r3; end // step 52: psi_xi1
+                6'd30: begin mul0_a[24:0] <= coef_active24; mul0_b[29:0] <= dp_r2; end // step 54: lx0
+                6'd31: begin mul0_a[24:0] <= coef_active25; mul0_b[30:0] <= dp_r3; end // step 56: lx0
+                6'd32: begin mul0_a[20:0] <= dp_r0[20:0]; mul0_b[29:0] <= {1'b0, dp_r6}; end // step 58: phi_psi_xi0
+                6'd33: begin mul0_a[18:0] <= dp_r8[18:0]; mul0_b[29:0] <= {1'b0, dp_r6}; end // step 60: phi_psi_xi1
+                6'd34: begin mul0_a[24:0] <= coef_active36; mul0_b[29:0] <= {1'b0, st_phi2}; end // step 62: phi2_decayed
+                6'd35: begin mul0_a <= {1'b0, dp_r7}; mul0_b[28:0] <= dp_r9; end // step 66: h_term0
+                6'd36: begin mul0_a[24:0] <= coef_active30; mul0_b[21:0] <= dp_r0[21:0]; end // step 70: fw0
+                6'd37: begin mul0_a[24:0] <= coef_active31; mul0_b[19:0] <= dp_r11; end // step 72: fw0
+                6'd38: begin mul0_a[24:0] <= coef_active37; mul0_b[29:0] <= {1'b0, dp_r7}; end // step 74: f_lim0
+                6'd39: begin mul0_a[24:0] <= coef_active32; mul0_b[21:0] <= dp_r0[21:0]; end // step 76: xw0
+                6'd40: begin mul0_a[24:0] <= coef_active33; mul0_b[19:0] <= dp_r11; end // step 78: xw0
+                6'd41: begin mul0_a[24:0] <= coef_active34; mul0_b[21:0] <= dp_r0[21:0]; end // step 80: xw1
+                6'd42: begin mul0_a[24:0] <= coef_active35; mul0_b[19:0] <= dp_r11; end // step 82: xw1
+                6'd43: begin mul0_a <= {1'b0, dp_r7}; mul0_b[29:0] <= {1'b0, dp_r7}; end // step 84: phi2_sq
+                6'd44: begin mul0_a[21:0] <= dp_r0[21:0]; mul0_b[11:0] <= dp_r12[11:0]; end // step 89: quad_sum1_0
+                6'd45: begin mul0_a[19:0] <= dp_r11; mul0_b[10:0] <= dp_r9[10:0]; end // step 90: quad_sum1_0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[9:6])
-                4'd1: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 1, 4, 6, 8, 12, 15, ... (33 in all): xhat2_new piece 0
-                4'd2: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {1'b0, mul0_b[33:17]}; end // steps 2, 13, 24, 35: xhat2_new piece 1
-                4'd3: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{15{mul0_b[36]}}, mul0_b[36:34]}; end // steps 3, 14, 25, 36: xhat2_new piece 2
-                4'd4: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[34:17]; end // steps 5, 7, 9, 16, 18, 20, ... (29 in all): xhat2_new piece 1
-                4'd5: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[17:0]; end // steps 10, 11, 21, 22, 32, 33, ... (10 in all): xhat2_new piece 0
-                4'd6: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 67, 85: h_term0 piece 0
-                4'd7: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= mul0_b[34:17]; end // steps 68, 86: h_term0 piece 1
-                4'd8: begin mul0_pa <= {{19{mul0_a[29]}}, mul0_a[29:24]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 69, 87: h_term0 piece 2
-                4'd9: begin mul0_pa <= {{19{mul0_a[29]}}, mul0_a[29:24]}; mul0_pb <= mul0_b[34:17]; end // steps 70, 88: h_term0 piece 3
+            case (uc_word0[10:6])
+                5'd1: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 1, 4, 6, 8, 12, 15, ... (31 in all): xhat2_new piece 0
+                5'd2: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {1'b0, mul0_b[33:17]}; end // steps 2, 13, 24, 35: xhat2_new piece 1
+                5'd3: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{15{mul0_b[36]}}, mul0_b[36:34]}; end // steps 3, 14, 25, 36: xhat2_new piece 2
+                5'd4: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[34:17]; end // steps 5, 16, 27, 38: xhat2_new piece 1
+                5'd5: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{5{mul0_b[29]}}, mul0_b[29:17]}; end // steps 7, 18, 29, 40, 46, 48, ... (10 in all): xhat2_new piece 1
+                5'd6: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{4{mul0_b[30]}}, mul0_b[30:17]}; end // steps 9, 20, 31, 42, 50, 54, ... (7 in all): xhat2_new piece 1
+                5'd7: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{6{mul0_b[11]}}, mul0_b[11:0]}; end // steps 10, 21, 32, 43: xhat2_new piece 0
+                5'd8: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{2{mul0_b[15]}}, mul0_b[15:0]}; end // steps 11, 22, 33, 44: xhat2_new piece 0
+                5'd9: begin mul0_pa <= {{4{mul0_a[20]}}, mul0_a[20:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // step 59: phi_psi_xi0 piece 0
+                5'd10: begin mul0_pa <= {{4{mul0_a[20]}}, mul0_a[20:0]}; mul0_pb <= {{5{mul0_b[29]}}, mul0_b[29:17]}; end // step 60: phi_psi_xi0 piece 1
+                5'd11: begin mul0_pa <= {{6{mul0_a[18]}}, mul0_a[18:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // step 61: phi_psi_xi1 piece 0
+                5'd12: begin mul0_pa <= {{6{mul0_a[18]}}, mul0_a[18:0]}; mul0_pb <= {{5{mul0_b[29]}}, mul0_b[29:17]}; end // step 62: phi_psi_xi1 piece 1
+                5'd13: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 67, 85: h_term0 piece 0
+                5'd14: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {{6{mul0_b[28]}}, mul0_b[28:17]}; end // step 68: h_term0 piece 1
+                5'd15: begin mul0_pa <= {{19{mul0_a[29]}}, mul0_a[29:24]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 69, 87: h_term0 piece 2
+                5'd16: begin mul0_pa <= {{19{mul0_a[29]}}, mul0_a[29:24]}; mul0_pb <= {{6{mul0_b[28]}}, mul0_b[28:17]}; end // step 70: h_term0 piece 3
+                5'd17: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{13{mul0_b[21]}}, mul0_b[21:17]}; end // steps 72, 78, 82: fw0 piece 1
+                5'd18: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{15{mul0_b[19]}}, mul0_b[19:17]}; end // steps 74, 80, 84: fw0 piece 1
+                5'd19: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {{5{mul0_b[29]}}, mul0_b[29:17]}; end // step 86: phi2_sq piece 1
+                5'd20: begin mul0_pa <= {{19{mul0_a[29]}}, mul0_a[29:24]}; mul0_pb <= {{5{mul0_b[29]}}, mul0_b[29:17]}; end // step 88: phi2_sq piece 3
+                5'd21: begin mul0_pa <= {{3{mul0_a[21]}}, mul0_a[21:0]}; mul0_pb <= {{6{mul0_b[11]}}, mul0_b[11:0]}; end // step 90: quad_sum1_0 piece 0
+                5'd22: begin mul0_pa <= {{5{mul0_a[19]}}, mul0_a[19:0]}; mul0_pb <= {{7{mul0_b[10]}}, mul0_b[10:0]}; end // step 91: quad_sum1_0 piece 0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[15:10])
+            case (uc_word0[16:11])
                 6'd1: begin mul0_sel <= 6'd2; mul0_first <= 1'b1; mul0_half <= 4'd5; end // step 2: xhat2_new piece 0 << 2
                 6'd2: begin mul0_sel <= 6'd19; mul0_first <= 1'b0; end // steps 3, 8, 32, 53, 59, 79: xhat2_new piece 1 << 19
                 6'd3: begin mul0_sel <= 6'd36; mul0_first <= 1'b0; end // step 4: xhat2_new piece 2 << 36
@@ -679,7 +692,7 @@ module paper_frequency_steps (
     // ---- datapath registers: each value is written once, in the step before it is ready
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[19:16])
+            case (uc_word0[20:17])
                 4'd1: dp_r0[0] <= phi_decays; // step 0: phi_decays
                 4'd2: dp_r0[30:0] <= one_minus_phi1_diff; // step 53: one_minus_phi1_diff
                 4'd3: dp_r0[20:0] <= mul0_acc[52:32]; // step 54: psi_xi0
@@ -694,7 +707,7 @@ module paper_frequency_steps (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[23:20])
+            case (uc_word0[24:21])
                 4'd1: dp_r1[0] <= phi2_above_alpha; // step 0: phi2_above_alpha
                 4'd2: dp_r1[0] <= phi2_decays; // step 1: phi2_decays
                 4'd3: dp_r1 <= mul0_acc[59:37]; // step 80: f_lim0
@@ -741,7 +754,7 @@ module paper_frequency_steps (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[25:24])
+            case (uc_word0[26:25])
                 2'd1: dp_r6 <= mul0_acc[52:24]; // step 50: phi1_decayed
                 2'd2: dp_r6 <= phi1_on; // step 51: phi1_on
                 2'd3: dp_r6 <= phi1_new; // step 52: phi1_new
@@ -751,7 +764,7 @@ module paper_frequency_steps (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[27:26])
+            case (uc_word0[28:27])
                 2'd1: dp_r7 <= one_minus_phi1_shifted[28:0]; // step 54: one_minus_phi1
                 2'd2: dp_r7 <= phi2_on; // step 69: phi2_on
                 2'd3: dp_r7 <= phi2_new; // step 70: phi2_new
@@ -761,7 +774,7 @@ module paper_frequency_steps (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[31:28])
+            case (uc_word1[3:0])
                 4'd1: dp_r8[18:0] <= mul0_acc[52:34]; // step 58: psi_xi1
                 4'd2: dp_r8[0] <= hsat0_below; // step 63: hsat0_below
                 4'd3: dp_r8[18:0] <= mul0_acc[45:27]; // step 66: phi_psi_xi1
@@ -778,7 +791,7 @@ module paper_frequency_steps (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[2:0])
+            case (uc_word1[6:4])
                 3'd1: dp_r9[0] <= hsat0_above; // step 63: hsat0_above
                 3'd2: dp_r9 <= hsat0_upper; // step 64: hsat0_upper
                 3'd3: dp_r9 <= hsat0; // step 65: hsat0
@@ -799,7 +812,7 @@ module paper_frequency_steps (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[4:3])
+            case (uc_word1[8:7])
                 2'd1: dp_r11 <= w1_rounded[34:15]; // step 68: w1
                 2'd2: dp_r11[15:0] <= dac0_pending_upper; // step 90: dac0_pending_upper
                 2'd3: dp_r11[15:0] <= dac0_pending; // step 91: dac0_pending
@@ -809,7 +822,7 @@ module paper_frequency_steps (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[6:5])
+            case (uc_word1[10:9])
                 2'd1: dp_r12 <= f_lim0_neg_diff; // step 81: f_lim0_neg_diff
                 2'd2: dp_r12[22:0] <= fsat0_upper; // step 82: fsat0_upper
                 2'd3: dp_r12[11:0] <= mul0_acc[46:35]; // step 84: xw0

@@ -176,269 +176,269 @@ module random_3state_2freq (
     reg  [3:0] mul0_half; // multiplier 0 start of the sum with stage1's first piece (rounding half code)
     reg  [3:0] mul0_half2; // multiplier 0 start of the sum with aligned's first piece
     // ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)
-    reg  [29:0] uc_word0; // write codes: [6:0] mul0_a/mul0_b, [10:7] mul0_pa/mul0_pb, [16:11] mul0_sel/mul0_first/mul0_half, [19:17] dp_r0, [23:20] dp_r1, [26:24] dp_r9, [29:27] dp_r10
-    reg  [29:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
+    reg  [30:0] uc_word0; // write codes: [6:0] mul0_a/mul0_b, [11:7] mul0_pa/mul0_pb, [17:12] mul0_sel/mul0_first/mul0_half, [20:18] dp_r0, [24:21] dp_r1, [27:25] dp_r9, [30:28] dp_r10
+    reg  [30:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
     reg  [13:0] uc_word1; // write codes: [3:0] dp_r11, [5:4] dp_r12, [8:6] dp_r13, [11:9] dp_r15, [13:12] dp_r17
     reg  [13:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
     reg  [12:0] uc_direct2; // write codes: [0] dp_r2, [1] dp_r3, [2] dp_r4, [3] dp_r5, [4] dp_r6, [5] dp_r7, [6] dp_r8, [7] dp_r14, [8] dp_r16, [10:9] dp_r18, [12:11] dp_r19
-    (* rom_style = "block" *) reg  [43:0] uc_rom [0:255]; // 256 x 44 bit ROM
+    (* rom_style = "block" *) reg  [44:0] uc_rom [0:255]; // 256 x 45 bit ROM
     initial begin
-        uc_rom[0] = {30'h902, 14'h0}; // step 2
-        uc_rom[1] = {30'h1080, 14'h0}; // step 3
-        uc_rom[2] = {30'h1903, 14'h0}; // step 4
-        uc_rom[3] = {30'h2080, 14'h0}; // step 5
-        uc_rom[4] = {30'h2904, 14'h0}; // step 6
-        uc_rom[5] = {30'h3080, 14'h0}; // step 7
-        uc_rom[6] = {30'h3905, 14'h0}; // step 8
-        uc_rom[7] = {30'h1080, 14'h0}; // step 9
-        uc_rom[8] = {30'h4106, 14'h0}; // step 10
-        uc_rom[9] = {30'h4987, 14'h0}; // step 11
-        uc_rom[10] = {30'h3880, 14'h0}; // step 12
-        uc_rom[11] = {30'h3908, 14'h0}; // step 13
-        uc_rom[12] = {30'h1189, 14'h0}; // step 14
-        uc_rom[13] = {30'h518a, 14'h0}; // step 15
-        uc_rom[14] = {30'h5880, 14'h0}; // step 16
-        uc_rom[15] = {30'h610b, 14'h0}; // step 17
-        uc_rom[16] = {30'h3080, 14'h0}; // step 18
-        uc_rom[17] = {30'h190c, 14'h0}; // step 19
-        uc_rom[18] = {30'h2080, 14'h0}; // step 20
-        uc_rom[19] = {30'h410d, 14'h0}; // step 21
-        uc_rom[20] = {30'h4880, 14'h0}; // step 22
-        uc_rom[21] = {30'h690e, 14'h0}; // step 23
-        uc_rom[22] = {30'h7080, 14'h0}; // step 24
-        uc_rom[23] = {30'h390f, 14'h0}; // step 25
-        uc_rom[24] = {30'h1190, 14'h0}; // step 26
-        uc_rom[25] = {30'h2880, 14'h0}; // step 27
-        uc_rom[26] = {30'h2911, 14'h0}; // step 28
-        uc_rom[27] = {30'h3192, 14'h0}; // step 29
-        uc_rom[28] = {30'h5993, 14'h0}; // step 30
-        uc_rom[29] = {30'h7880, 14'h0}; // step 31
-        uc_rom[30] = {30'h8114, 14'h0}; // step 32
-        uc_rom[31] = {30'h4880, 14'h0}; // step 33
-        uc_rom[32] = {30'h4115, 14'h0}; // step 34
-        uc_rom[33] = {30'h4880, 14'h0}; // step 35
-        uc_rom[34] = {30'h1916, 14'h0}; // step 36
-        uc_rom[35] = {30'h2080, 14'h0}; // step 37
-        uc_rom[36] = {30'h8917, 14'h0}; // step 38
-        uc_rom[37] = {30'h9080, 14'h0}; // step 39
-        uc_rom[38] = {30'h4118, 14'h0}; // step 40
-        uc_rom[39] = {30'h4999, 14'h0}; // step 41
-        uc_rom[40] = {30'h9880, 14'h0}; // step 42
-        uc_rom[41] = {30'ha11a, 14'h0}; // step 43
-        uc_rom[42] = {30'ha99b, 14'h0}; // step 44
-        uc_rom[43] = {30'hb19c, 14'h0}; // step 45
-        uc_rom[44] = {30'hb880, 14'h0}; // step 46
-        uc_rom[45] = {30'hc11d, 14'h0}; // step 47
-        uc_rom[46] = {30'h9080, 14'h0}; // step 48
-        uc_rom[47] = {30'h191e, 14'h0}; // step 49
-        uc_rom[48] = {30'h2080, 14'h0}; // step 50
-        uc_rom[49] = {30'h411f, 14'h0}; // step 51
-        uc_rom[50] = {30'h4880, 14'h0}; // step 52
-        uc_rom[51] = {30'h2920, 14'h0}; // step 53
-        uc_rom[52] = {30'h3080, 14'h0}; // step 54
-        uc_rom[53] = {30'h1921, 14'h0}; // step 55
-        uc_rom[54] = {30'h21a2, 14'h0}; // step 56
-        uc_rom[55] = {30'h8880, 14'h0}; // step 57
-        uc_rom[56] = {30'h2923, 14'h0}; // step 58
-        uc_rom[57] = {30'h31a4, 14'h0}; // step 59
-        uc_rom[58] = {30'h59a5, 14'h0}; // step 60
-        uc_rom[59] = {30'hc880, 14'h0}; // step 61
-        uc_rom[60] = {30'hd126, 14'h0}; // step 62
-        uc_rom[61] = {30'h1080, 14'h0}; // step 63
-        uc_rom[62] = {30'ha127, 14'h0}; // step 64
-        uc_rom[63] = {30'ha880, 14'h0}; // step 65
-        uc_rom[64] = {30'hb928, 14'h0}; // step 66
-        uc_rom[65] = {30'hd880, 14'h0}; // step 67
-        uc_rom[66] = {30'h8929, 14'h0}; // step 68
-        uc_rom[67] = {30'h9080, 14'h0}; // step 69
-        uc_rom[68] = {30'h192a, 14'h0}; // step 70
-        uc_rom[69] = {30'h21ab, 14'h0}; // step 71
-        uc_rom[70] = {30'h8880, 14'h0}; // step 72
-        uc_rom[71] = {30'h392c, 14'h0}; // step 73
-        uc_rom[72] = {30'h11ad, 14'h0}; // step 74
-        uc_rom[73] = {30'h51ae, 14'h0}; // step 75
-        uc_rom[74] = {30'he080, 14'h0}; // step 76
-        uc_rom[75] = {30'he92f, 14'h0}; // step 77
-        uc_rom[76] = {30'hf080, 14'h0}; // step 78
-        uc_rom[77] = {30'hf930, 14'h0}; // step 79
-        uc_rom[78] = {30'hf080, 14'h0}; // step 80
-        uc_rom[79] = {30'ha131, 14'h0}; // step 81
-        uc_rom[80] = {30'ha880, 14'h0}; // step 82
-        uc_rom[81] = {30'h2932, 14'h0}; // step 83
-        uc_rom[82] = {30'h3080, 14'h0}; // step 84
-        uc_rom[83] = {30'h1933, 14'h0}; // step 85
-        uc_rom[84] = {30'h21b4, 14'h0}; // step 86
-        uc_rom[85] = {30'h8880, 14'h0}; // step 87
-        uc_rom[86] = {30'h8935, 14'h0}; // step 88
-        uc_rom[87] = {30'h91b6, 14'h0}; // step 89
-        uc_rom[88] = {30'h59b7, 14'h0}; // step 90
-        uc_rom[89] = {30'h10080, 14'h0}; // step 91
-        uc_rom[90] = {30'he938, 14'h0}; // step 92
-        uc_rom[91] = {30'hf080, 14'h0}; // step 93
-        uc_rom[92] = {30'h3939, 14'h0}; // step 94
-        uc_rom[93] = {30'h1080, 14'h0}; // step 95
-        uc_rom[94] = {30'hb93a, 14'h0}; // step 96
-        uc_rom[95] = {30'hd880, 14'h0}; // step 97
-        uc_rom[96] = {30'h293b, 14'h0}; // step 98
-        uc_rom[97] = {30'h3080, 14'h0}; // step 99
-        uc_rom[98] = {30'h193c, 14'h0}; // step 100
-        uc_rom[99] = {30'h21bd, 14'h0}; // step 101
-        uc_rom[100] = {30'h8880, 14'h0}; // step 102
-        uc_rom[101] = {30'h893e, 14'h0}; // step 103
-        uc_rom[102] = {30'h91bf, 14'h0}; // step 104
-        uc_rom[103] = {30'h59c0, 14'h0}; // step 105
-        uc_rom[104] = {30'h10080, 14'h0}; // step 106
-        uc_rom[105] = {30'h10941, 14'h0}; // step 107
-        uc_rom[106] = {30'h2080, 14'h0}; // step 108
-        uc_rom[107] = {30'h6942, 14'h0}; // step 109
-        uc_rom[108] = {30'h71c3, 14'h0}; // step 110
-        uc_rom[109] = {30'h6880, 14'h0}; // step 111
-        uc_rom[110] = {30'h6944, 14'h0}; // step 112
-        uc_rom[111] = {30'h7080, 14'h0}; // step 113
-        uc_rom[112] = {30'h11145, 14'h0}; // step 114
-        uc_rom[113] = {30'ha880, 14'h0}; // step 115
-        uc_rom[114] = {30'h1001946, 14'h0}; // step 116
-        uc_rom[115] = {30'h21c7, 14'h0}; // step 117
-        uc_rom[116] = {30'hb880, 14'h0}; // step 118
-        uc_rom[117] = {30'h2948, 14'h0}; // step 119
-        uc_rom[118] = {30'h3080, 14'h0}; // step 120
-        uc_rom[119] = {30'h11949, 14'h0}; // step 121
-        uc_rom[120] = {30'h7080, 14'h0}; // step 122
-        uc_rom[121] = {30'h800414a, 14'h0}; // step 123
-        uc_rom[122] = {30'h49cb, 14'h0}; // step 124
-        uc_rom[123] = {30'h1880, 14'h0}; // step 125
-        uc_rom[124] = {30'h414c, 14'h0}; // step 126
-        uc_rom[125] = {30'h4880, 14'h0}; // step 127
-        uc_rom[126] = {30'h1214d, 14'h0}; // step 128
-        uc_rom[127] = {30'h2080, 14'h0}; // step 129
-        uc_rom[128] = {30'h1294e, 14'h1}; // step 130
-        uc_rom[129] = {30'h4880, 14'h0}; // step 131
-        uc_rom[130] = {30'h194f, 14'h10}; // step 132
-        uc_rom[131] = {30'h21d0, 14'h20}; // step 133
-        uc_rom[132] = {30'h2880, 14'h30}; // step 134
-        uc_rom[133] = {30'h42951, 14'h0}; // step 135
-        uc_rom[134] = {30'h63080, 14'h0}; // step 136
-        uc_rom[135] = {30'h12152, 14'h0}; // step 137
-        uc_rom[136] = {30'h2080, 14'h0}; // step 138
-        uc_rom[137] = {30'h2013153, 14'h0}; // step 139
-        uc_rom[138] = {30'h10002080, 14'h40}; // step 140
-        uc_rom[139] = {30'h3013154, 14'h80}; // step 141
-        uc_rom[140] = {30'h4002200, 14'hc0}; // step 142
-        uc_rom[141] = {30'h1d0132d5, 14'h0}; // step 143
-        uc_rom[142] = {30'h10300, 14'h2}; // step 144
-        uc_rom[143] = {30'h20013b80, 14'h3}; // step 145
-        uc_rom[144] = {30'h10400, 14'h4}; // step 146
-        uc_rom[145] = {30'h824d6, 14'h100}; // step 147
-        uc_rom[146] = {30'h14080, 14'h5}; // step 148
-        uc_rom[147] = {30'hb4957, 14'h0}; // step 149
-        uc_rom[148] = {30'h2300, 14'h0}; // step 150
-        uc_rom[149] = {30'h13380, 14'h6}; // step 151
-        uc_rom[150] = {30'h10400, 14'h0}; // step 152
-        uc_rom[151] = {30'h3024d8, 14'h0}; // step 153
-        uc_rom[152] = {30'h141d9, 14'h200}; // step 154
-        uc_rom[153] = {30'h151da, 14'h400}; // step 155
-        uc_rom[154] = {30'h19db, 14'h0}; // step 156
-        uc_rom[155] = {30'h29dc, 14'h0}; // step 157
-        uc_rom[156] = {30'h159dd, 14'h0}; // step 158
-        uc_rom[157] = {30'h19de, 14'h0}; // step 159
-        uc_rom[158] = {30'h29df, 14'h1000}; // step 160
-        uc_rom[159] = {30'h149e0, 14'h0}; // step 161
-        uc_rom[160] = {30'h4029e1, 14'h0}; // step 162
-        uc_rom[161] = {30'h5041e2, 14'h2000}; // step 163
-        uc_rom[162] = {30'h161e3, 14'h600}; // step 164
-        uc_rom[163] = {30'h601980, 14'h0}; // step 165
-        uc_rom[164] = {30'h704000, 14'h800}; // step 166
-        uc_rom[165] = {30'h800000, 14'h0}; // step 167
-        uc_rom[166] = {30'h0, 14'h7}; // step 168
-        uc_rom[167] = {30'h900000, 14'h8}; // step 169
-        uc_rom[168] = {30'ha00064, 14'h0}; // step 170
-        uc_rom[169] = {30'h1e5, 14'h0}; // step 171
-        uc_rom[170] = {30'h169e6, 14'h0}; // step 172
-        uc_rom[171] = {30'h1980, 14'h0}; // step 173
-        uc_rom[172] = {30'h1800, 14'h0}; // step 174
-        uc_rom[173] = {30'h0, 14'h0}; // step 175
-        uc_rom[174] = {30'h0, 14'h0}; // step 176
-        uc_rom[175] = {30'h0, 14'h9}; // step 177
-        uc_rom[176] = {30'h0, 14'ha}; // step 178
-        uc_rom[177] = {30'h0, 14'h0}; // step 179
-        uc_rom[178] = {30'h0, 14'h0}; // step 180
-        uc_rom[179] = {30'h200080, 14'h0}; // step 1
-        uc_rom[180] = {30'h120001, 14'h0}; // step 0
-        uc_rom[181] = {30'h0, 14'h0}; // unused
-        uc_rom[182] = {30'h0, 14'h0}; // unused
-        uc_rom[183] = {30'h0, 14'h0}; // unused
-        uc_rom[184] = {30'h0, 14'h0}; // unused
-        uc_rom[185] = {30'h0, 14'h0}; // unused
-        uc_rom[186] = {30'h0, 14'h0}; // unused
-        uc_rom[187] = {30'h0, 14'h0}; // unused
-        uc_rom[188] = {30'h0, 14'h0}; // unused
-        uc_rom[189] = {30'h0, 14'h0}; // unused
-        uc_rom[190] = {30'h0, 14'h0}; // unused
-        uc_rom[191] = {30'h0, 14'h0}; // unused
-        uc_rom[192] = {30'h0, 14'h0}; // unused
-        uc_rom[193] = {30'h0, 14'h0}; // unused
-        uc_rom[194] = {30'h0, 14'h0}; // unused
-        uc_rom[195] = {30'h0, 14'h0}; // unused
-        uc_rom[196] = {30'h0, 14'h0}; // unused
-        uc_rom[197] = {30'h0, 14'h0}; // unused
-        uc_rom[198] = {30'h0, 14'h0}; // unused
-        uc_rom[199] = {30'h0, 14'h0}; // unused
-        uc_rom[200] = {30'h0, 14'h0}; // unused
-        uc_rom[201] = {30'h0, 14'h0}; // unused
-        uc_rom[202] = {30'h0, 14'h0}; // unused
-        uc_rom[203] = {30'h0, 14'h0}; // unused
-        uc_rom[204] = {30'h0, 14'h0}; // unused
-        uc_rom[205] = {30'h0, 14'h0}; // unused
-        uc_rom[206] = {30'h0, 14'h0}; // unused
-        uc_rom[207] = {30'h0, 14'h0}; // unused
-        uc_rom[208] = {30'h0, 14'h0}; // unused
-        uc_rom[209] = {30'h0, 14'h0}; // unused
-        uc_rom[210] = {30'h0, 14'h0}; // unused
-        uc_rom[211] = {30'h0, 14'h0}; // unused
-        uc_rom[212] = {30'h0, 14'h0}; // unused
-        uc_rom[213] = {30'h0, 14'h0}; // unused
-        uc_rom[214] = {30'h0, 14'h0}; // unused
-        uc_rom[215] = {30'h0, 14'h0}; // unused
-        uc_rom[216] = {30'h0, 14'h0}; // unused
-        uc_rom[217] = {30'h0, 14'h0}; // unused
-        uc_rom[218] = {30'h0, 14'h0}; // unused
-        uc_rom[219] = {30'h0, 14'h0}; // unused
-        uc_rom[220] = {30'h0, 14'h0}; // unused
-        uc_rom[221] = {30'h0, 14'h0}; // unused
-        uc_rom[222] = {30'h0, 14'h0}; // unused
-        uc_rom[223] = {30'h0, 14'h0}; // unused
-        uc_rom[224] = {30'h0, 14'h0}; // unused
-        uc_rom[225] = {30'h0, 14'h0}; // unused
-        uc_rom[226] = {30'h0, 14'h0}; // unused
-        uc_rom[227] = {30'h0, 14'h0}; // unused
-        uc_rom[228] = {30'h0, 14'h0}; // unused
-        uc_rom[229] = {30'h0, 14'h0}; // unused
-        uc_rom[230] = {30'h0, 14'h0}; // unused
-        uc_rom[231] = {30'h0, 14'h0}; // unused
-        uc_rom[232] = {30'h0, 14'h0}; // unused
-        uc_rom[233] = {30'h0, 14'h0}; // unused
-        uc_rom[234] = {30'h0, 14'h0}; // unused
-        uc_rom[235] = {30'h0, 14'h0}; // unused
-        uc_rom[236] = {30'h0, 14'h0}; // unused
-        uc_rom[237] = {30'h0, 14'h0}; // unused
-        uc_rom[238] = {30'h0, 14'h0}; // unused
-        uc_rom[239] = {30'h0, 14'h0}; // unused
-        uc_rom[240] = {30'h0, 14'h0}; // unused
-        uc_rom[241] = {30'h0, 14'h0}; // unused
-        uc_rom[242] = {30'h0, 14'h0}; // unused
-        uc_rom[243] = {30'h0, 14'h0}; // unused
-        uc_rom[244] = {30'h0, 14'h0}; // unused
-        uc_rom[245] = {30'h0, 14'h0}; // unused
-        uc_rom[246] = {30'h0, 14'h0}; // unused
-        uc_rom[247] = {30'h0, 14'h0}; // unused
-        uc_rom[248] = {30'h0, 14'h0}; // unused
-        uc_rom[249] = {30'h0, 14'h0}; // unused
-        uc_rom[250] = {30'h0, 14'h0}; // unused
-        uc_rom[251] = {30'h0, 14'h0}; // unused
-        uc_rom[252] = {30'h0, 14'h0}; // unused
-        uc_rom[253] = {30'h0, 14'h0}; // unused
-        uc_rom[254] = {30'h0, 14'h0}; // unused
-        uc_rom[255] = {30'h0, 14'h0}; // unused
+        uc_rom[0] = {31'h1102, 14'h0}; // step 2
+        uc_rom[1] = {31'h2080, 14'h0}; // step 3
+        uc_rom[2] = {31'h3183, 14'h0}; // step 4
+        uc_rom[3] = {31'h4080, 14'h0}; // step 5
+        uc_rom[4] = {31'h5184, 14'h0}; // step 6
+        uc_rom[5] = {31'h6080, 14'h0}; // step 7
+        uc_rom[6] = {31'h7185, 14'h0}; // step 8
+        uc_rom[7] = {31'h2080, 14'h0}; // step 9
+        uc_rom[8] = {31'h8106, 14'h0}; // step 10
+        uc_rom[9] = {31'h9207, 14'h0}; // step 11
+        uc_rom[10] = {31'h7080, 14'h0}; // step 12
+        uc_rom[11] = {31'h7188, 14'h0}; // step 13
+        uc_rom[12] = {31'h2289, 14'h0}; // step 14
+        uc_rom[13] = {31'ha30a, 14'h0}; // step 15
+        uc_rom[14] = {31'hb080, 14'h0}; // step 16
+        uc_rom[15] = {31'hc10b, 14'h0}; // step 17
+        uc_rom[16] = {31'h6080, 14'h0}; // step 18
+        uc_rom[17] = {31'h318c, 14'h0}; // step 19
+        uc_rom[18] = {31'h4080, 14'h0}; // step 20
+        uc_rom[19] = {31'h818d, 14'h0}; // step 21
+        uc_rom[20] = {31'h9080, 14'h0}; // step 22
+        uc_rom[21] = {31'hd18e, 14'h0}; // step 23
+        uc_rom[22] = {31'he080, 14'h0}; // step 24
+        uc_rom[23] = {31'h710f, 14'h0}; // step 25
+        uc_rom[24] = {31'h2210, 14'h0}; // step 26
+        uc_rom[25] = {31'h5080, 14'h0}; // step 27
+        uc_rom[26] = {31'h5191, 14'h0}; // step 28
+        uc_rom[27] = {31'h6292, 14'h0}; // step 29
+        uc_rom[28] = {31'hb313, 14'h0}; // step 30
+        uc_rom[29] = {31'hf080, 14'h0}; // step 31
+        uc_rom[30] = {31'h10114, 14'h0}; // step 32
+        uc_rom[31] = {31'h9080, 14'h0}; // step 33
+        uc_rom[32] = {31'h8195, 14'h0}; // step 34
+        uc_rom[33] = {31'h9080, 14'h0}; // step 35
+        uc_rom[34] = {31'h3196, 14'h0}; // step 36
+        uc_rom[35] = {31'h4080, 14'h0}; // step 37
+        uc_rom[36] = {31'h11197, 14'h0}; // step 38
+        uc_rom[37] = {31'h12080, 14'h0}; // step 39
+        uc_rom[38] = {31'h8118, 14'h0}; // step 40
+        uc_rom[39] = {31'h9219, 14'h0}; // step 41
+        uc_rom[40] = {31'h13080, 14'h0}; // step 42
+        uc_rom[41] = {31'h1419a, 14'h0}; // step 43
+        uc_rom[42] = {31'h1529b, 14'h0}; // step 44
+        uc_rom[43] = {31'h1631c, 14'h0}; // step 45
+        uc_rom[44] = {31'h17080, 14'h0}; // step 46
+        uc_rom[45] = {31'h1811d, 14'h0}; // step 47
+        uc_rom[46] = {31'h12080, 14'h0}; // step 48
+        uc_rom[47] = {31'h319e, 14'h0}; // step 49
+        uc_rom[48] = {31'h4080, 14'h0}; // step 50
+        uc_rom[49] = {31'h819f, 14'h0}; // step 51
+        uc_rom[50] = {31'h9080, 14'h0}; // step 52
+        uc_rom[51] = {31'h51a0, 14'h0}; // step 53
+        uc_rom[52] = {31'h6080, 14'h0}; // step 54
+        uc_rom[53] = {31'h3121, 14'h0}; // step 55
+        uc_rom[54] = {31'h4222, 14'h0}; // step 56
+        uc_rom[55] = {31'h11080, 14'h0}; // step 57
+        uc_rom[56] = {31'h51a3, 14'h0}; // step 58
+        uc_rom[57] = {31'h62a4, 14'h0}; // step 59
+        uc_rom[58] = {31'hb325, 14'h0}; // step 60
+        uc_rom[59] = {31'h19080, 14'h0}; // step 61
+        uc_rom[60] = {31'h1a126, 14'h0}; // step 62
+        uc_rom[61] = {31'h2080, 14'h0}; // step 63
+        uc_rom[62] = {31'h141a7, 14'h0}; // step 64
+        uc_rom[63] = {31'h15080, 14'h0}; // step 65
+        uc_rom[64] = {31'h171a8, 14'h0}; // step 66
+        uc_rom[65] = {31'h1b080, 14'h0}; // step 67
+        uc_rom[66] = {31'h111a9, 14'h0}; // step 68
+        uc_rom[67] = {31'h12080, 14'h0}; // step 69
+        uc_rom[68] = {31'h312a, 14'h0}; // step 70
+        uc_rom[69] = {31'h422b, 14'h0}; // step 71
+        uc_rom[70] = {31'h11080, 14'h0}; // step 72
+        uc_rom[71] = {31'h71ac, 14'h0}; // step 73
+        uc_rom[72] = {31'h22ad, 14'h0}; // step 74
+        uc_rom[73] = {31'ha32e, 14'h0}; // step 75
+        uc_rom[74] = {31'h1c080, 14'h0}; // step 76
+        uc_rom[75] = {31'h1d12f, 14'h0}; // step 77
+        uc_rom[76] = {31'h1e080, 14'h0}; // step 78
+        uc_rom[77] = {31'h1f1b0, 14'h0}; // step 79
+        uc_rom[78] = {31'h1e080, 14'h0}; // step 80
+        uc_rom[79] = {31'h141b1, 14'h0}; // step 81
+        uc_rom[80] = {31'h15080, 14'h0}; // step 82
+        uc_rom[81] = {31'h51b2, 14'h0}; // step 83
+        uc_rom[82] = {31'h6080, 14'h0}; // step 84
+        uc_rom[83] = {31'h3133, 14'h0}; // step 85
+        uc_rom[84] = {31'h4234, 14'h0}; // step 86
+        uc_rom[85] = {31'h11080, 14'h0}; // step 87
+        uc_rom[86] = {31'h111b5, 14'h0}; // step 88
+        uc_rom[87] = {31'h122b6, 14'h0}; // step 89
+        uc_rom[88] = {31'hb337, 14'h0}; // step 90
+        uc_rom[89] = {31'h20080, 14'h0}; // step 91
+        uc_rom[90] = {31'h1d138, 14'h0}; // step 92
+        uc_rom[91] = {31'h1e080, 14'h0}; // step 93
+        uc_rom[92] = {31'h71b9, 14'h0}; // step 94
+        uc_rom[93] = {31'h2080, 14'h0}; // step 95
+        uc_rom[94] = {31'h171ba, 14'h0}; // step 96
+        uc_rom[95] = {31'h1b080, 14'h0}; // step 97
+        uc_rom[96] = {31'h51bb, 14'h0}; // step 98
+        uc_rom[97] = {31'h6080, 14'h0}; // step 99
+        uc_rom[98] = {31'h313c, 14'h0}; // step 100
+        uc_rom[99] = {31'h423d, 14'h0}; // step 101
+        uc_rom[100] = {31'h11080, 14'h0}; // step 102
+        uc_rom[101] = {31'h111be, 14'h0}; // step 103
+        uc_rom[102] = {31'h122bf, 14'h0}; // step 104
+        uc_rom[103] = {31'hb340, 14'h0}; // step 105
+        uc_rom[104] = {31'h20080, 14'h0}; // step 106
+        uc_rom[105] = {31'h211c1, 14'h0}; // step 107
+        uc_rom[106] = {31'h4080, 14'h0}; // step 108
+        uc_rom[107] = {31'hd142, 14'h0}; // step 109
+        uc_rom[108] = {31'he243, 14'h0}; // step 110
+        uc_rom[109] = {31'hd080, 14'h0}; // step 111
+        uc_rom[110] = {31'hd1c4, 14'h0}; // step 112
+        uc_rom[111] = {31'he080, 14'h0}; // step 113
+        uc_rom[112] = {31'h221c5, 14'h0}; // step 114
+        uc_rom[113] = {31'h15080, 14'h0}; // step 115
+        uc_rom[114] = {31'h2003146, 14'h0}; // step 116
+        uc_rom[115] = {31'h4247, 14'h0}; // step 117
+        uc_rom[116] = {31'h17080, 14'h0}; // step 118
+        uc_rom[117] = {31'h51c8, 14'h0}; // step 119
+        uc_rom[118] = {31'h6080, 14'h0}; // step 120
+        uc_rom[119] = {31'h231c9, 14'h0}; // step 121
+        uc_rom[120] = {31'he080, 14'h0}; // step 122
+        uc_rom[121] = {31'h1000814a, 14'h0}; // step 123
+        uc_rom[122] = {31'h924b, 14'h0}; // step 124
+        uc_rom[123] = {31'h3080, 14'h0}; // step 125
+        uc_rom[124] = {31'h81cc, 14'h0}; // step 126
+        uc_rom[125] = {31'h9080, 14'h0}; // step 127
+        uc_rom[126] = {31'h243cd, 14'h0}; // step 128
+        uc_rom[127] = {31'h4080, 14'h0}; // step 129
+        uc_rom[128] = {31'h251ce, 14'h1}; // step 130
+        uc_rom[129] = {31'h9080, 14'h0}; // step 131
+        uc_rom[130] = {31'h314f, 14'h10}; // step 132
+        uc_rom[131] = {31'h4250, 14'h20}; // step 133
+        uc_rom[132] = {31'h5080, 14'h30}; // step 134
+        uc_rom[133] = {31'h851d1, 14'h0}; // step 135
+        uc_rom[134] = {31'hc6080, 14'h0}; // step 136
+        uc_rom[135] = {31'h243d2, 14'h0}; // step 137
+        uc_rom[136] = {31'h4400, 14'h0}; // step 138
+        uc_rom[137] = {31'h40264d3, 14'h0}; // step 139
+        uc_rom[138] = {31'h20004400, 14'h40}; // step 140
+        uc_rom[139] = {31'h60264d4, 14'h80}; // step 141
+        uc_rom[140] = {31'h8004500, 14'hc0}; // step 142
+        uc_rom[141] = {31'h3a0265d5, 14'h0}; // step 143
+        uc_rom[142] = {31'h20600, 14'h2}; // step 144
+        uc_rom[143] = {31'h40027680, 14'h3}; // step 145
+        uc_rom[144] = {31'h20700, 14'h4}; // step 146
+        uc_rom[145] = {31'h1047d6, 14'h100}; // step 147
+        uc_rom[146] = {31'h28080, 14'h5}; // step 148
+        uc_rom[147] = {31'h1693d7, 14'h0}; // step 149
+        uc_rom[148] = {31'h4600, 14'h0}; // step 150
+        uc_rom[149] = {31'h26800, 14'h6}; // step 151
+        uc_rom[150] = {31'h20700, 14'h0}; // step 152
+        uc_rom[151] = {31'h6048d8, 14'h0}; // step 153
+        uc_rom[152] = {31'h28959, 14'h200}; // step 154
+        uc_rom[153] = {31'h2a95a, 14'h400}; // step 155
+        uc_rom[154] = {31'h39db, 14'h0}; // step 156
+        uc_rom[155] = {31'h595c, 14'h0}; // step 157
+        uc_rom[156] = {31'h2b95d, 14'h0}; // step 158
+        uc_rom[157] = {31'h39de, 14'h0}; // step 159
+        uc_rom[158] = {31'h595f, 14'h1000}; // step 160
+        uc_rom[159] = {31'h29960, 14'h0}; // step 161
+        uc_rom[160] = {31'h8059e1, 14'h0}; // step 162
+        uc_rom[161] = {31'ha08962, 14'h2000}; // step 163
+        uc_rom[162] = {31'h2c963, 14'h600}; // step 164
+        uc_rom[163] = {31'hc03980, 14'h0}; // step 165
+        uc_rom[164] = {31'he08000, 14'h800}; // step 166
+        uc_rom[165] = {31'h1000000, 14'h0}; // step 167
+        uc_rom[166] = {31'h0, 14'h7}; // step 168
+        uc_rom[167] = {31'h1200000, 14'h8}; // step 169
+        uc_rom[168] = {31'h1400064, 14'h0}; // step 170
+        uc_rom[169] = {31'ha65, 14'h0}; // step 171
+        uc_rom[170] = {31'h2dae6, 14'h0}; // step 172
+        uc_rom[171] = {31'h3b00, 14'h0}; // step 173
+        uc_rom[172] = {31'h3000, 14'h0}; // step 174
+        uc_rom[173] = {31'h0, 14'h0}; // step 175
+        uc_rom[174] = {31'h0, 14'h0}; // step 176
+        uc_rom[175] = {31'h0, 14'h9}; // step 177
+        uc_rom[176] = {31'h0, 14'ha}; // step 178
+        uc_rom[177] = {31'h0, 14'h0}; // step 179
+        uc_rom[178] = {31'h0, 14'h0}; // step 180
+        uc_rom[179] = {31'h400080, 14'h0}; // step 1
+        uc_rom[180] = {31'h240001, 14'h0}; // step 0
+        uc_rom[181] = {31'h0, 14'h0}; // unused
+        uc_rom[182] = {31'h0, 14'h0}; // unused
+        uc_rom[183] = {31'h0, 14'h0}; // unused
+        uc_rom[184] = {31'h0, 14'h0}; // unused
+        uc_rom[185] = {31'h0, 14'h0}; // unused
+        uc_rom[186] = {31'h0, 14'h0}; // unused
+        uc_rom[187] = {31'h0, 14'h0}; // unused
+        uc_rom[188] = {31'h0, 14'h0}; // unused
+        uc_rom[189] = {31'h0, 14'h0}; // unused
+        uc_rom[190] = {31'h0, 14'h0}; // unused
+        uc_rom[191] = {31'h0, 14'h0}; // unused
+        uc_rom[192] = {31'h0, 14'h0}; // unused
+        uc_rom[193] = {31'h0, 14'h0}; // unused
+        uc_rom[194] = {31'h0, 14'h0}; // unused
+        uc_rom[195] = {31'h0, 14'h0}; // unused
+        uc_rom[196] = {31'h0, 14'h0}; // unused
+        uc_rom[197] = {31'h0, 14'h0}; // unused
+        uc_rom[198] = {31'h0, 14'h0}; // unused
+        uc_rom[199] = {31'h0, 14'h0}; // unused
+        uc_rom[200] = {31'h0, 14'h0}; // unused
+        uc_rom[201] = {31'h0, 14'h0}; // unused
+        uc_rom[202] = {31'h0, 14'h0}; // unused
+        uc_rom[203] = {31'h0, 14'h0}; // unused
+        uc_rom[204] = {31'h0, 14'h0}; // unused
+        uc_rom[205] = {31'h0, 14'h0}; // unused
+        uc_rom[206] = {31'h0, 14'h0}; // unused
+        uc_rom[207] = {31'h0, 14'h0}; // unused
+        uc_rom[208] = {31'h0, 14'h0}; // unused
+        uc_rom[209] = {31'h0, 14'h0}; // unused
+        uc_rom[210] = {31'h0, 14'h0}; // unused
+        uc_rom[211] = {31'h0, 14'h0}; // unused
+        uc_rom[212] = {31'h0, 14'h0}; // unused
+        uc_rom[213] = {31'h0, 14'h0}; // unused
+        uc_rom[214] = {31'h0, 14'h0}; // unused
+        uc_rom[215] = {31'h0, 14'h0}; // unused
+        uc_rom[216] = {31'h0, 14'h0}; // unused
+        uc_rom[217] = {31'h0, 14'h0}; // unused
+        uc_rom[218] = {31'h0, 14'h0}; // unused
+        uc_rom[219] = {31'h0, 14'h0}; // unused
+        uc_rom[220] = {31'h0, 14'h0}; // unused
+        uc_rom[221] = {31'h0, 14'h0}; // unused
+        uc_rom[222] = {31'h0, 14'h0}; // unused
+        uc_rom[223] = {31'h0, 14'h0}; // unused
+        uc_rom[224] = {31'h0, 14'h0}; // unused
+        uc_rom[225] = {31'h0, 14'h0}; // unused
+        uc_rom[226] = {31'h0, 14'h0}; // unused
+        uc_rom[227] = {31'h0, 14'h0}; // unused
+        uc_rom[228] = {31'h0, 14'h0}; // unused
+        uc_rom[229] = {31'h0, 14'h0}; // unused
+        uc_rom[230] = {31'h0, 14'h0}; // unused
+        uc_rom[231] = {31'h0, 14'h0}; // unused
+        uc_rom[232] = {31'h0, 14'h0}; // unused
+        uc_rom[233] = {31'h0, 14'h0}; // unused
+        uc_rom[234] = {31'h0, 14'h0}; // unused
+        uc_rom[235] = {31'h0, 14'h0}; // unused
+        uc_rom[236] = {31'h0, 14'h0}; // unused
+        uc_rom[237] = {31'h0, 14'h0}; // unused
+        uc_rom[238] = {31'h0, 14'h0}; // unused
+        uc_rom[239] = {31'h0, 14'h0}; // unused
+        uc_rom[240] = {31'h0, 14'h0}; // unused
+        uc_rom[241] = {31'h0, 14'h0}; // unused
+        uc_rom[242] = {31'h0, 14'h0}; // unused
+        uc_rom[243] = {31'h0, 14'h0}; // unused
+        uc_rom[244] = {31'h0, 14'h0}; // unused
+        uc_rom[245] = {31'h0, 14'h0}; // unused
+        uc_rom[246] = {31'h0, 14'h0}; // unused
+        uc_rom[247] = {31'h0, 14'h0}; // unused
+        uc_rom[248] = {31'h0, 14'h0}; // unused
+        uc_rom[249] = {31'h0, 14'h0}; // unused
+        uc_rom[250] = {31'h0, 14'h0}; // unused
+        uc_rom[251] = {31'h0, 14'h0}; // unused
+        uc_rom[252] = {31'h0, 14'h0}; // unused
+        uc_rom[253] = {31'h0, 14'h0}; // unused
+        uc_rom[254] = {31'h0, 14'h0}; // unused
+        uc_rom[255] = {31'h0, 14'h0}; // unused
     end
     (* rom_style = "block" *) reg  [12:0] uc_rom_direct [0:255]; // 256 x 13 bit ROM
     initial begin
@@ -780,131 +780,144 @@ module random_3state_2freq (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word0[6:0])
-                7'd1: begin mul0_a <= {{2{st_xhat0[25]}}, st_xhat0}; mul0_b <= 28'h10a19; end // step 0: xhat3_new
-                7'd2: begin mul0_a <= {st_xhat1[26], st_xhat1}; mul0_b <= 28'h1dc59; end // step 2: xhat3_new
-                7'd3: begin mul0_a <= {st_xhat2[26], st_xhat2}; mul0_b <= 28'h16ba0; end // step 4: xhat3_new
-                7'd4: begin mul0_a <= {st_xhat3[26], st_xhat3}; mul0_b <= 28'h13e3a; end // step 6: xhat3_new
-                7'd5: begin mul0_a <= {{2{st_xhat4[25]}}, st_xhat4}; mul0_b <= 28'hffe0b50; end // step 8: xhat3_new
-                7'd6: begin mul0_a <= {{3{st_xhat5[24]}}, st_xhat5}; mul0_b <= 28'h17421; end // step 10: xhat3_new
-                7'd7: begin mul0_a <= {st_xhat6[26], st_xhat6}; mul0_b <= 28'hffec5af; end // step 11: xhat3_new
-                7'd8: begin mul0_a <= 28'h1d931; mul0_b <= {{15{in_u_applied0[12]}}, in_u_applied0}; end // step 13: xhat3_new
-                7'd9: begin mul0_a <= 28'h12cfe; mul0_b <= {{12{in_adc0[15]}}, in_adc0}; end // step 14: xhat3_new
-                7'd10: begin mul0_a <= {{2{st_xhat0[25]}}, st_xhat0}; mul0_b <= 28'h19593; end // step 15: xhat4_new
-                7'd11: begin mul0_a <= {st_xhat1[26], st_xhat1}; mul0_b <= 28'h11c19; end // step 17: xhat4_new
-                7'd12: begin mul0_a <= {st_xhat2[26], st_xhat2}; mul0_b <= 28'h1079e; end // step 19: xhat4_new
-                7'd13: begin mul0_a <= {st_xhat3[26], st_xhat3}; mul0_b <= 28'hffe6f54; end // step 21: xhat4_new
-                7'd14: begin mul0_a <= {{2{st_xhat4[25]}}, st_xhat4}; mul0_b <= 28'h1f5e4; end // step 23: xhat4_new
-                7'd15: begin mul0_a <= {{3{st_xhat5[24]}}, st_xhat5}; mul0_b <= 28'h1ba97; end // step 25: xhat4_new
-                7'd16: begin mul0_a <= {st_xhat6[26], st_xhat6}; mul0_b <= 28'hffe8bf9; end // step 26: xhat4_new
-                7'd17: begin mul0_a <= 28'h118d5; mul0_b <= {{15{in_u_applied0[12]}}, in_u_applied0}; end // step 28: xhat4_new
-                7'd18: begin mul0_a <= 28'h1c01b; mul0_b <= {{12{in_adc0[15]}}, in_adc0}; end // step 29: xhat4_new
-                7'd19: begin mul0_a <= {{2{st_xhat0[25]}}, st_xhat0}; mul0_b <= 28'hffecce0; end // step 30: xhat5_new
-                7'd20: begin mul0_a <= {st_xhat1[26], st_xhat1}; mul0_b <= 28'hffe7068; end // step 32: xhat5_new
-                7'd21: begin mul0_a <= {st_xhat2[26], st_xhat2}; mul0_b <= 28'h180f2; end // step 34: xhat5_new
-                7'd22: begin mul0_a <= {st_xhat3[26], st_xhat3}; mul0_b <= 28'hffe52be; end // step 36: xhat5_new
-                7'd23: begin mul0_a <= {{2{st_xhat4[25]}}, st_xhat4}; mul0_b <= 28'hffef937; end // step 38: xhat5_new
-                7'd24: begin mul0_a <= {{3{st_xhat5[24]}}, st_xhat5}; mul0_b <= 28'h117a7; end // step 40: xhat5_new
-                7'd25: begin mul0_a <= {st_xhat6[26], st_xhat6}; mul0_b <= 28'hffe4e7f; end // step 41: xhat5_new
-                7'd26: begin mul0_a <= 28'h1073c; mul0_b <= {{15{in_u_applied0[12]}}, in_u_applied0}; end // step 43: xhat5_new
-                7'd27: begin mul0_a <= 28'hffe236d; mul0_b <= {{12{in_adc0[15]}}, in_adc0}; end // step 44: xhat5_new
-                7'd28: begin mul0_a <= {{2{st_xhat0[25]}}, st_xhat0}; mul0_b <= 28'h11eb3; end // step 45: xhat6_new
-                7'd29: begin mul0_a <= {st_xhat1[26], st_xhat1}; mul0_b <= 28'h11b60; end // step 47: xhat6_new
-                7'd30: begin mul0_a <= {st_xhat2[26], st_xhat2}; mul0_b <= 28'h18441; end // step 49: xhat6_new
-                7'd31: begin mul0_a <= {st_xhat3[26], st_xhat3}; mul0_b <= 28'hffe719b; end // step 51: xhat6_new
-                7'd32: begin mul0_a <= {{2{st_xhat4[25]}}, st_xhat4}; mul0_b <= 28'hffe0826; end // step 53: xhat6_new
-                7'd33: begin mul0_a <= {{3{st_xhat5[24]}}, st_xhat5}; mul0_b <= 28'h1c0d9; end // step 55: xhat6_new
-                7'd34: begin mul0_a <= {st_xhat6[26], st_xhat6}; mul0_b <= 28'h16e95; end // step 56: xhat6_new
-                7'd35: begin mul0_a <= 28'h1e900; mul0_b <= {{15{in_u_applied0[12]}}, in_u_applied0}; end // step 58: xhat6_new
-                7'd36: begin mul0_a <= 28'h142e7; mul0_b <= {{12{in_adc0[15]}}, in_adc0}; end // step 59: xhat6_new
-                7'd37: begin mul0_a <= {{2{st_xhat0[25]}}, st_xhat0}; mul0_b <= 28'hffe1a60; end // step 60: xhat0_new
-                7'd38: begin mul0_a <= {st_xhat1[26], st_xhat1}; mul0_b <= 28'hffe25c5; end // step 62: xhat0_new
-                7'd39: begin mul0_a <= {st_xhat2[26], st_xhat2}; mul0_b <= 28'hffee24c; end // step 64: xhat0_new
-                7'd40: begin mul0_a <= {st_xhat3[26], st_xhat3}; mul0_b <= 28'hffee040; end // step 66: xhat0_new
-                7'd41: begin mul0_a <= {{2{st_xhat4[25]}}, st_xhat4}; mul0_b <= 28'hffe445f; end // step 68: xhat0_new
-                7'd42: begin mul0_a <= {{3{st_xhat5[24]}}, st_xhat5}; mul0_b <= 28'h1ed5b; end // step 70: xhat0_new
-                7'd43: begin mul0_a <= {st_xhat6[26], st_xhat6}; mul0_b <= 28'hffef67e; end // step 71: xhat0_new
-                7'd44: begin mul0_a <= 28'h15df2; mul0_b <= {{15{in_u_applied0[12]}}, in_u_applied0}; end // step 73: xhat0_new
-                7'd45: begin mul0_a <= 28'hffee917; mul0_b <= {{12{in_adc0[15]}}, in_adc0}; end // step 74: xhat0_new
-                7'd46: begin mul0_a <= {{2{st_xhat0[25]}}, st_xhat0}; mul0_b <= 28'h121a1; end // step 75: xhat1_new
-                7'd47: begin mul0_a <= {st_xhat1[26], st_xhat1}; mul0_b <= 28'h11240; end // step 77: xhat1_new
-                7'd48: begin mul0_a <= {st_xhat2[26], st_xhat2}; mul0_b <= 28'h164d4; end // step 79: xhat1_new
-                7'd49: begin mul0_a <= {st_xhat3[26], st_xhat3}; mul0_b <= 28'h16b32; end // step 81: xhat1_new
-                7'd50: begin mul0_a <= {{2{st_xhat4[25]}}, st_xhat4}; mul0_b <= 28'h118dd; end // step 83: xhat1_new
-                7'd51: begin mul0_a <= {{3{st_xhat5[24]}}, st_xhat5}; mul0_b <= 28'hffec873; end // step 85: xhat1_new
-                7'd52: begin mul0_a <= {st_xhat6[26], st_xhat6}; mul0_b <= 28'h14eed; end // step 86: xhat1_new
-                7'd53: begin mul0_a <= 28'hffe4648; mul0_b <= {{15{in_u_applied0[12]}}, in_u_applied0}; end // step 88: xhat1_new
-                7'd54: begin mul0_a <= 28'h12bac; mul0_b <= {{12{in_adc0[15]}}, in_adc0}; end // step 89: xhat1_new
-                7'd55: begin mul0_a <= {{2{st_xhat0[25]}}, st_xhat0}; mul0_b <= 28'hffeb906; end // step 90: xhat2_new
-                7'd56: begin mul0_a <= {st_xhat1[26], st_xhat1}; mul0_b <= 28'hffee757; end // step 92: xhat2_new
-                7'd57: begin mul0_a <= {st_xhat2[26], st_xhat2}; mul0_b <= 28'h123b7; end // step 94: xhat2_new
-                7'd58: begin mul0_a <= {st_xhat3[26], st_xhat3}; mul0_b <= 28'hffe6ad4; end // step 96: xhat2_new
-                7'd59: begin mul0_a <= {{2{st_xhat4[25]}}, st_xhat4}; mul0_b <= 28'hffec6cc; end // step 98: xhat2_new
-                7'd60: begin mul0_a <= {{3{st_xhat5[24]}}, st_xhat5}; mul0_b <= 28'h15b87; end // step 100: xhat2_new
-                7'd61: begin mul0_a <= {st_xhat6[26], st_xhat6}; mul0_b <= 28'hffe8a57; end // step 101: xhat2_new
-                7'd62: begin mul0_a <= 28'h1ecc4; mul0_b <= {{15{in_u_applied0[12]}}, in_u_applied0}; end // step 103: xhat2_new
-                7'd63: begin mul0_a <= 28'hffe8d71; mul0_b <= {{12{in_adc0[15]}}, in_adc0}; end // step 104: xhat2_new
-                7'd64: begin mul0_a <= {dp_r2[26], dp_r2}; mul0_b <= 28'hffe4463; end // step 105: psi_xi0
-                7'd65: begin mul0_a <= {{2{dp_r3[25]}}, dp_r3}; mul0_b <= 28'hffe7d34; end // step 107: psi_xi0
-                7'd66: begin mul0_a <= {{3{dp_r4[24]}}, dp_r4}; mul0_b <= 28'h1f83e; end // step 109: psi_xi0
-                7'd67: begin mul0_a <= {dp_r5[26], dp_r5}; mul0_b <= 28'h1b237; end // step 110: psi_xi0
-                7'd68: begin mul0_a <= {dp_r2[26], dp_r2}; mul0_b <= 28'h15794; end // step 112: psi_xi1
-                7'd69: begin mul0_a <= {{2{dp_r3[25]}}, dp_r3}; mul0_b <= 28'h1b7ad; end // step 114: psi_xi1
-                7'd70: begin mul0_a <= {{3{dp_r4[24]}}, dp_r4}; mul0_b <= 28'hffef735; end // step 116: psi_xi1
-                7'd71: begin mul0_a <= {dp_r5[26], dp_r5}; mul0_b <= 28'h14268; end // step 117: psi_xi1
-                7'd72: begin mul0_a <= {dp_r2[26], dp_r2}; mul0_b <= 28'h167d7; end // step 119: psi_xi2
-                7'd73: begin mul0_a <= {{2{dp_r3[25]}}, dp_r3}; mul0_b <= 28'hffebad0; end // step 121: psi_xi2
-                7'd74: begin mul0_a <= {{3{dp_r4[24]}}, dp_r4}; mul0_b <= 28'h16ab6; end // step 123: psi_xi2
-                7'd75: begin mul0_a <= {dp_r5[26], dp_r5}; mul0_b <= 28'h12756; end // step 124: psi_xi2
-                7'd76: begin mul0_a <= {1'b0, st_phi1}; mul0_b <= 28'h1fdce; end // step 126: phi1_decayed
-                7'd77: begin mul0_a <= {dp_r2[26], dp_r2}; mul0_b <= 28'h19f09; end // step 128: lx0
-                7'd78: begin mul0_a <= {{2{dp_r3[25]}}, dp_r3}; mul0_b <= 28'h13971; end // step 130: lx0
-                7'd79: begin mul0_a <= {{3{dp_r4[24]}}, dp_r4}; mul0_b <= 28'hffe597a; end // step 132: lx0
-                7'd80: begin mul0_a <= {dp_r5[26], dp_r5}; mul0_b <= 28'h13b7d; end // step 133: lx0
-                7'd81: begin mul0_a <= {1'b0, st_phi2}; mul0_b <= 28'h1fdce; end // step 135: phi2_decayed
-                7'd82: begin mul0_a <= {1'b0, dp_r12}; mul0_b <= {{11{dp_r9[16]}}, dp_r9[16:0]}; end // step 137: phi_psi_xi0
-                7'd83: begin mul0_a <= {1'b0, dp_r12}; mul0_b <= {{11{dp_r10[16]}}, dp_r10}; end // step 139: phi_psi_xi1
-                7'd84: begin mul0_a <= {{9{dp_r11[18]}}, dp_r11[18:0]}; mul0_b <= {1'b0, dp_r12}; end // step 141: phi_psi_xi2
-                7'd85: begin mul0_a <= {1'b0, dp_r0[26:0]}; mul0_b <= {{2{dp_r13[25]}}, dp_r13}; end // step 143: h_term0
-                7'd86: begin mul0_a <= {1'b0, dp_r9}; mul0_b <= 28'h1999a; end // step 147: f_lim0
+                7'd1: begin mul0_a[25:0] <= st_xhat0; mul0_b[17:0] <= 18'h10a19; end // step 0: xhat3_new
+                7'd2: begin mul0_a[26:0] <= st_xhat1; mul0_b[17:0] <= 18'h1dc59; end // step 2: xhat3_new
+                7'd3: begin mul0_a[26:0] <= st_xhat2; mul0_b[17:0] <= 18'h16ba0; end // step 4: xhat3_new
+                7'd4: begin mul0_a[26:0] <= st_xhat3; mul0_b[17:0] <= 18'h13e3a; end // step 6: xhat3_new
+                7'd5: begin mul0_a[25:0] <= st_xhat4; mul0_b[17:0] <= 18'h20b50; end // step 8: xhat3_new
+                7'd6: begin mul0_a[24:0] <= st_xhat5; mul0_b[17:0] <= 18'h17421; end // step 10: xhat3_new
+                7'd7: begin mul0_a[26:0] <= st_xhat6; mul0_b[17:0] <= 18'h2c5af; end // step 11: xhat3_new
+                7'd8: begin mul0_a[17:0] <= 18'h1d931; mul0_b[12:0] <= in_u_applied0; end // step 13: xhat3_new
+                7'd9: begin mul0_a[17:0] <= 18'h12cfe; mul0_b[15:0] <= in_adc0; end // step 14: xhat3_new
+                7'd10: begin mul0_a[25:0] <= st_xhat0; mul0_b[17:0] <= 18'h19593; end // step 15: xhat4_new
+                7'd11: begin mul0_a[26:0] <= st_xhat1; mul0_b[17:0] <= 18'h11c19; end // step 17: xhat4_new
+                7'd12: begin mul0_a[26:0] <= st_xhat2; mul0_b[17:0] <= 18'h1079e; end // step 19: xhat4_new
+                7'd13: begin mul0_a[26:0] <= st_xhat3; mul0_b[17:0] <= 18'h26f54; end // step 21: xhat4_new
+                7'd14: begin mul0_a[25:0] <= st_xhat4; mul0_b[17:0] <= 18'h1f5e4; end // step 23: xhat4_new
+                7'd15: begin mul0_a[24:0] <= st_xhat5; mul0_b[17:0] <= 18'h1ba97; end // step 25: xhat4_new
+                7'd16: begin mul0_a[26:0] <= st_xhat6; mul0_b[17:0] <= 18'h28bf9; end // step 26: xhat4_new
+                7'd17: begin mul0_a[17:0] <= 18'h118d5; mul0_b[12:0] <= in_u_applied0; end // step 28: xhat4_new
+                7'd18: begin mul0_a[17:0] <= 18'h1c01b; mul0_b[15:0] <= in_adc0; end // step 29: xhat4_new
+                7'd19: begin mul0_a[25:0] <= st_xhat0; mul0_b[17:0] <= 18'h2cce0; end // step 30: xhat5_new
+                7'd20: begin mul0_a[26:0] <= st_xhat1; mul0_b[17:0] <= 18'h27068; end // step 32: xhat5_new
+                7'd21: begin mul0_a[26:0] <= st_xhat2; mul0_b[17:0] <= 18'h180f2; end // step 34: xhat5_new
+                7'd22: begin mul0_a[26:0] <= st_xhat3; mul0_b[17:0] <= 18'h252be; end // step 36: xhat5_new
+                7'd23: begin mul0_a[25:0] <= st_xhat4; mul0_b[17:0] <= 18'h2f937; end // step 38: xhat5_new
+                7'd24: begin mul0_a[24:0] <= st_xhat5; mul0_b[17:0] <= 18'h117a7; end // step 40: xhat5_new
+                7'd25: begin mul0_a[26:0] <= st_xhat6; mul0_b[17:0] <= 18'h24e7f; end // step 41: xhat5_new
+                7'd26: begin mul0_a[17:0] <= 18'h1073c; mul0_b[12:0] <= in_u_applied0; end // step 43: xhat5_new
+                7'd27: begin mul0_a[17:0] <= 18'h2236d; mul0_b[15:0] <= in_adc0; end // step 44: xhat5_new
+                7'd28: begin mul0_a[25:0] <= st_xhat0; mul0_b[17:0] <= 18'h11eb3; end // step 45: xhat6_new
+                7'd29: begin mul0_a[26:0] <= st_xhat1; mul0_b[17:0] <= 18'h11b60; end // step 47: xhat6_new
+                7'd30: begin mul0_a[26:0] <= st_xhat2; mul0_b[17:0] <= 18'h18441; end // step 49: xhat6_new
+                7'd31: begin mul0_a[26:0] <= st_xhat3; mul0_b[17:0] <= 18'h2719b; end // step 51: xhat6_new
+                7'd32: begin mul0_a[25:0] <= st_xhat4; mul0_b[17:0] <= 18'h20826; end // step 53: xhat6_new
+                7'd33: begin mul0_a[24:0] <= st_xhat5; mul0_b[17:0] <= 18'h1c0d9; end // step 55: xhat6_new
+                7'd34: begin mul0_a[26:0] <= st_xhat6; mul0_b[17:0] <= 18'h16e95; end // step 56: xhat6_new
+                7'd35: begin mul0_a[17:0] <= 18'h1e900; mul0_b[12:0] <= in_u_applied0; end // step 58: xhat6_new
+                7'd36: begin mul0_a[17:0] <= 18'h142e7; mul0_b[15:0] <= in_adc0; end // step 59: xhat6_new
+                7'd37: begin mul0_a[25:0] <= st_xhat0; mul0_b[17:0] <= 18'h21a60; end // step 60: xhat0_new
+                7'd38: begin mul0_a[26:0] <= st_xhat1; mul0_b[17:0] <= 18'h225c5; end // step 62: xhat0_new
+                7'd39: begin mul0_a[26:0] <= st_xhat2; mul0_b[17:0] <= 18'h2e24c; end // step 64: xhat0_new
+                7'd40: begin mul0_a[26:0] <= st_xhat3; mul0_b[17:0] <= 18'h2e040; end // step 66: xhat0_new
+                7'd41: begin mul0_a[25:0] <= st_xhat4; mul0_b[17:0] <= 18'h2445f; end // step 68: xhat0_new
+                7'd42: begin mul0_a[24:0] <= st_xhat5; mul0_b[17:0] <= 18'h1ed5b; end // step 70: xhat0_new
+                7'd43: begin mul0_a[26:0] <= st_xhat6; mul0_b[17:0] <= 18'h2f67e; end // step 71: xhat0_new
+                7'd44: begin mul0_a[17:0] <= 18'h15df2; mul0_b[12:0] <= in_u_applied0; end // step 73: xhat0_new
+                7'd45: begin mul0_a[17:0] <= 18'h2e917; mul0_b[15:0] <= in_adc0; end // step 74: xhat0_new
+                7'd46: begin mul0_a[25:0] <= st_xhat0; mul0_b[17:0] <= 18'h121a1; end // step 75: xhat1_new
+                7'd47: begin mul0_a[26:0] <= st_xhat1; mul0_b[17:0] <= 18'h11240; end // step 77: xhat1_new
+                7'd48: begin mul0_a[26:0] <= st_xhat2; mul0_b[17:0] <= 18'h164d4; end // step 79: xhat1_new
+                7'd49: begin mul0_a[26:0] <= st_xhat3; mul0_b[17:0] <= 18'h16b32; end // step 81: xhat1_new
+                7'd50: begin mul0_a[25:0] <= st_xhat4; mul0_b[17:0] <= 18'h118dd; end // step 83: xhat1_new
+                7'd51: begin mul0_a[24:0] <= st_xhat5; mul0_b[17:0] <= 18'h2c873; end // step 85: xhat1_new
+                7'd52: begin mul0_a[26:0] <= st_xhat6; mul0_b[17:0] <= 18'h14eed; end // step 86: xhat1_new
+                7'd53: begin mul0_a[17:0] <= 18'h24648; mul0_b[12:0] <= in_u_applied0; end // step 88: xhat1_new
+                7'd54: begin mul0_a[17:0] <= 18'h12bac; mul0_b[15:0] <= in_adc0; end // step 89: xhat1_new
+                7'd55: begin mul0_a[25:0] <= st_xhat0; mul0_b[17:0] <= 18'h2b906; end // step 90: xhat2_new
+                7'd56: begin mul0_a[26:0] <= st_xhat1; mul0_b[17:0] <= 18'h2e757; end // step 92: xhat2_new
+                7'd57: begin mul0_a[26:0] <= st_xhat2; mul0_b[17:0] <= 18'h123b7; end // step 94: xhat2_new
+                7'd58: begin mul0_a[26:0] <= st_xhat3; mul0_b[17:0] <= 18'h26ad4; end // step 96: xhat2_new
+                7'd59: begin mul0_a[25:0] <= st_xhat4; mul0_b[17:0] <= 18'h2c6cc; end // step 98: xhat2_new
+                7'd60: begin mul0_a[24:0] <= st_xhat5; mul0_b[17:0] <= 18'h15b87; end // step 100: xhat2_new
+                7'd61: begin mul0_a[26:0] <= st_xhat6; mul0_b[17:0] <= 18'h28a57; end // step 101: xhat2_new
+                7'd62: begin mul0_a[17:0] <= 18'h1ecc4; mul0_b[12:0] <= in_u_applied0; end // step 103: xhat2_new
+                7'd63: begin mul0_a[17:0] <= 18'h28d71; mul0_b[15:0] <= in_adc0; end // step 104: xhat2_new
+                7'd64: begin mul0_a[26:0] <= dp_r2; mul0_b[17:0] <= 18'h24463; end // step 105: psi_xi0
+                7'd65: begin mul0_a[25:0] <= dp_r3; mul0_b[17:0] <= 18'h27d34; end // step 107: psi_xi0
+                7'd66: begin mul0_a[24:0] <= dp_r4; mul0_b[17:0] <= 18'h1f83e; end // step 109: psi_xi0
+                7'd67: begin mul0_a[26:0] <= dp_r5; mul0_b[17:0] <= 18'h1b237; end // step 110: psi_xi0
+                7'd68: begin mul0_a[26:0] <= dp_r2; mul0_b[17:0] <= 18'h15794; end // step 112: psi_xi1
+                7'd69: begin mul0_a[25:0] <= dp_r3; mul0_b[17:0] <= 18'h1b7ad; end // step 114: psi_xi1
+                7'd70: begin mul0_a[24:0] <= dp_r4; mul0_b[17:0] <= 18'h2f735; end // step 116: psi_xi1
+                7'd71: begin mul0_a[26:0] <= dp_r5; mul0_b[17:0] <= 18'h14268; end // step 117: psi_xi1
+                7'd72: begin mul0_a[26:0] <= dp_r2; mul0_b[17:0] <= 18'h167d7; end // step 119: psi_xi2
+                7'd73: begin mul0_a[25:0] <= dp_r3; mul0_b[17:0] <= 18'h2bad0; end // step 121: psi_xi2
+                7'd74: begin mul0_a[24:0] <= dp_r4; mul0_b[17:0] <= 18'h16ab6; end // step 123: psi_xi2
+                7'd75: begin mul0_a[26:0] <= dp_r5; mul0_b[17:0] <= 18'h12756; end // step 124: psi_xi2
+                7'd76: begin mul0_a <= {1'b0, st_phi1}; mul0_b[17:0] <= 18'h1fdce; end // step 126: phi1_decayed
+                7'd77: begin mul0_a[26:0] <= dp_r2; mul0_b[17:0] <= 18'h19f09; end // step 128: lx0
+                7'd78: begin mul0_a[25:0] <= dp_r3; mul0_b[17:0] <= 18'h13971; end // step 130: lx0
+                7'd79: begin mul0_a[24:0] <= dp_r4; mul0_b[17:0] <= 18'h2597a; end // step 132: lx0
+                7'd80: begin mul0_a[26:0] <= dp_r5; mul0_b[17:0] <= 18'h13b7d; end // step 133: lx0
+                7'd81: begin mul0_a <= {1'b0, st_phi2}; mul0_b[17:0] <= 18'h1fdce; end // step 135: phi2_decayed
+                7'd82: begin mul0_a <= {1'b0, dp_r12}; mul0_b[16:0] <= dp_r9[16:0]; end // step 137: phi_psi_xi0
+                7'd83: begin mul0_a <= {1'b0, dp_r12}; mul0_b[16:0] <= dp_r10; end // step 139: phi_psi_xi1
+                7'd84: begin mul0_a[18:0] <= dp_r11[18:0]; mul0_b <= {1'b0, dp_r12}; end // step 141: phi_psi_xi2
+                7'd85: begin mul0_a <= {1'b0, dp_r0[26:0]}; mul0_b[25:0] <= dp_r13; end // step 143: h_term0
+                7'd86: begin mul0_a <= {1'b0, dp_r9}; mul0_b[17:0] <= 18'h1999a; end // step 147: f_lim0
                 7'd87: begin mul0_a <= {1'b0, dp_r9}; mul0_b <= {1'b0, dp_r9}; end // step 149: phi2_sq
-                7'd88: begin mul0_a <= 28'hffeda7f; mul0_b <= {{11{dp_r10[16]}}, dp_r10}; end // step 153: fw0
-                7'd89: begin mul0_a <= 28'h19b3f; mul0_b <= {{11{dp_r13[16]}}, dp_r13[16:0]}; end // step 154: fw0
-                7'd90: begin mul0_a <= {{9{dp_r0[18]}}, dp_r0[18:0]}; mul0_b <= 28'hffe8980; end // step 155: fw0
-                7'd91: begin mul0_a <= 28'h180ee; mul0_b <= {{11{dp_r10[16]}}, dp_r10}; end // step 156: xw0
-                7'd92: begin mul0_a <= 28'h12d67; mul0_b <= {{11{dp_r13[16]}}, dp_r13[16:0]}; end // step 157: xw0
-                7'd93: begin mul0_a <= {{9{dp_r0[18]}}, dp_r0[18:0]}; mul0_b <= 28'h1379a; end // step 158: xw0
-                7'd94: begin mul0_a <= 28'h12d67; mul0_b <= {{11{dp_r10[16]}}, dp_r10}; end // step 159: xw1
-                7'd95: begin mul0_a <= 28'h14da1; mul0_b <= {{11{dp_r13[16]}}, dp_r13[16:0]}; end // step 160: xw1
-                7'd96: begin mul0_a <= {{9{dp_r0[18]}}, dp_r0[18:0]}; mul0_b <= 28'h11513; end // step 161: xw1
-                7'd97: begin mul0_a <= 28'h1379a; mul0_b <= {{11{dp_r10[16]}}, dp_r10}; end // step 162: xw2
-                7'd98: begin mul0_a <= 28'h11513; mul0_b <= {{11{dp_r13[16]}}, dp_r13[16:0]}; end // step 163: xw2
-                7'd99: begin mul0_a <= {{9{dp_r0[18]}}, dp_r0[18:0]}; mul0_b <= 28'h12d74; end // step 164: xw2
-                7'd100: begin mul0_a <= {{11{dp_r10[16]}}, dp_r10}; mul0_b <= {{17{dp_r17[10]}}, dp_r17[10:0]}; end // step 170: quad_sum2_0
-                7'd101: begin mul0_a <= {{11{dp_r13[16]}}, dp_r13[16:0]}; mul0_b <= {{18{dp_r15[9]}}, dp_r15[9:0]}; end // step 171: quad_sum2_0
-                7'd102: begin mul0_a <= {{9{dp_r0[18]}}, dp_r0[18:0]}; mul0_b <= {{17{dp_r11[10]}}, dp_r11[10:0]}; end // step 172: quad_sum2_0
+                7'd88: begin mul0_a[17:0] <= 18'h2da7f; mul0_b[16:0] <= dp_r10; end // step 153: fw0
+                7'd89: begin mul0_a[17:0] <= 18'h19b3f; mul0_b[16:0] <= dp_r13[16:0]; end // step 154: fw0
+                7'd90: begin mul0_a[18:0] <= dp_r0[18:0]; mul0_b[17:0] <= 18'h28980; end // step 155: fw0
+                7'd91: begin mul0_a[17:0] <= 18'h180ee; mul0_b[16:0] <= dp_r10; end // step 156: xw0
+                7'd92: begin mul0_a[17:0] <= 18'h12d67; mul0_b[16:0] <= dp_r13[16:0]; end // step 157: xw0
+                7'd93: begin mul0_a[18:0] <= dp_r0[18:0]; mul0_b[17:0] <= 18'h1379a; end // step 158: xw0
+                7'd94: begin mul0_a[17:0] <= 18'h12d67; mul0_b[16:0] <= dp_r10; end // step 159: xw1
+                7'd95: begin mul0_a[17:0] <= 18'h14da1; mul0_b[16:0] <= dp_r13[16:0]; end // step 160: xw1
+                7'd96: begin mul0_a[18:0] <= dp_r0[18:0]; mul0_b[17:0] <= 18'h11513; end // step 161: xw1
+                7'd97: begin mul0_a[17:0] <= 18'h1379a; mul0_b[16:0] <= dp_r10; end // step 162: xw2
+                7'd98: begin mul0_a[17:0] <= 18'h11513; mul0_b[16:0] <= dp_r13[16:0]; end // step 163: xw2
+                7'd99: begin mul0_a[18:0] <= dp_r0[18:0]; mul0_b[17:0] <= 18'h12d74; end // step 164: xw2
+                7'd100: begin mul0_a[16:0] <= dp_r10; mul0_b[10:0] <= dp_r17[10:0]; end // step 170: quad_sum2_0
+                7'd101: begin mul0_a[16:0] <= dp_r13[16:0]; mul0_b[9:0] <= dp_r15[9:0]; end // step 171: quad_sum2_0
+                7'd102: begin mul0_a[18:0] <= dp_r0[18:0]; mul0_b[10:0] <= dp_r11[10:0]; end // step 172: quad_sum2_0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[10:7])
-                4'd1: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= mul0_b[17:0]; end // steps 1, 3, 5, 7, 9, 12, ... (59 in all): xhat3_new piece 0
-                4'd2: begin mul0_pa <= {{21{mul0_a[27]}}, mul0_a[27:24]}; mul0_pb <= mul0_b[17:0]; end // steps 2, 4, 6, 8, 10, 13, ... (59 in all): xhat3_new piece 1
-                4'd3: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[17:0]; end // steps 11, 14, 15, 26, 29, 30, ... (40 in all): xhat3_new piece 0
-                4'd4: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {1'b0, mul0_b[16:0]}; end // step 142: phi_psi_xi2 piece 0
-                4'd5: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{7{mul0_b[27]}}, mul0_b[27:17]}; end // step 143: phi_psi_xi2 piece 1
-                4'd6: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 144, 150: h_term0 piece 0
-                4'd7: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {{7{mul0_b[27]}}, mul0_b[27:17]}; end // steps 145, 151: h_term0 piece 1
-                4'd8: begin mul0_pa <= {{21{mul0_a[27]}}, mul0_a[27:24]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 146, 152: h_term0 piece 2
-                4'd9: begin mul0_pa <= {{21{mul0_a[27]}}, mul0_a[27:24]}; mul0_pb <= {{7{mul0_b[27]}}, mul0_b[27:17]}; end // steps 147, 153: h_term0 piece 3
+            case (uc_word0[11:7])
+                5'd1: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= mul0_b[17:0]; end // steps 1, 3, 5, 7, 9, 12, ... (57 in all): xhat3_new piece 0
+                5'd2: begin mul0_pa <= {{23{mul0_a[25]}}, mul0_a[25:24]}; mul0_pb <= mul0_b[17:0]; end // steps 2, 10, 17, 25, 32, 40, ... (18 in all): xhat3_new piece 1
+                5'd3: begin mul0_pa <= {{22{mul0_a[26]}}, mul0_a[26:24]}; mul0_pb <= mul0_b[17:0]; end // steps 4, 6, 8, 13, 19, 21, ... (36 in all): xhat3_new piece 1
+                5'd4: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[17:0]; end // steps 11, 26, 41, 56, 71, 86, ... (11 in all): xhat3_new piece 0
+                5'd5: begin mul0_pa <= {{7{mul0_a[17]}}, mul0_a[17:0]}; mul0_pb <= {{5{mul0_b[12]}}, mul0_b[12:0]}; end // steps 14, 29, 44, 59, 74, 89, ... (7 in all): xhat3_new piece 0
+                5'd6: begin mul0_pa <= {{7{mul0_a[17]}}, mul0_a[17:0]}; mul0_pb <= {{2{mul0_b[15]}}, mul0_b[15:0]}; end // steps 15, 30, 45, 60, 75, 90, ... (7 in all): xhat3_new piece 0
+                5'd7: begin mul0_pa <= {{21{mul0_a[27]}}, mul0_a[27:24]}; mul0_pb <= mul0_b[17:0]; end // steps 128, 137, 149: phi1_decayed piece 1
+                5'd8: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {mul0_b[16], mul0_b[16:0]}; end // steps 138, 140: phi_psi_xi0 piece 0
+                5'd9: begin mul0_pa <= {{21{mul0_a[27]}}, mul0_a[27:24]}; mul0_pb <= {mul0_b[16], mul0_b[16:0]}; end // steps 139, 141: phi_psi_xi0 piece 1
+                5'd10: begin mul0_pa <= {{6{mul0_a[18]}}, mul0_a[18:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // step 142: phi_psi_xi2 piece 0
+                5'd11: begin mul0_pa <= {{6{mul0_a[18]}}, mul0_a[18:0]}; mul0_pb <= {{7{mul0_b[27]}}, mul0_b[27:17]}; end // step 143: phi_psi_xi2 piece 1
+                5'd12: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 144, 150: h_term0 piece 0
+                5'd13: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {{9{mul0_b[25]}}, mul0_b[25:17]}; end // step 145: h_term0 piece 1
+                5'd14: begin mul0_pa <= {{21{mul0_a[27]}}, mul0_a[27:24]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 146, 152: h_term0 piece 2
+                5'd15: begin mul0_pa <= {{21{mul0_a[27]}}, mul0_a[27:24]}; mul0_pb <= {{9{mul0_b[25]}}, mul0_b[25:17]}; end // step 147: h_term0 piece 3
+                5'd16: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {{7{mul0_b[27]}}, mul0_b[27:17]}; end // step 151: phi2_sq piece 1
+                5'd17: begin mul0_pa <= {{21{mul0_a[27]}}, mul0_a[27:24]}; mul0_pb <= {{7{mul0_b[27]}}, mul0_b[27:17]}; end // step 153: phi2_sq piece 3
+                5'd18: begin mul0_pa <= {{7{mul0_a[17]}}, mul0_a[17:0]}; mul0_pb <= {mul0_b[16], mul0_b[16:0]}; end // steps 154, 155, 157, 158, 160, 161, ... (8 in all): fw0 piece 0
+                5'd19: begin mul0_pa <= {{6{mul0_a[18]}}, mul0_a[18:0]}; mul0_pb <= mul0_b[17:0]; end // steps 156, 159, 162, 165: fw0 piece 0
+                5'd20: begin mul0_pa <= {{8{mul0_a[16]}}, mul0_a[16:0]}; mul0_pb <= {{7{mul0_b[10]}}, mul0_b[10:0]}; end // step 171: quad_sum2_0 piece 0
+                5'd21: begin mul0_pa <= {{8{mul0_a[16]}}, mul0_a[16:0]}; mul0_pb <= {{8{mul0_b[9]}}, mul0_b[9:0]}; end // step 172: quad_sum2_0 piece 0
+                5'd22: begin mul0_pa <= {{6{mul0_a[18]}}, mul0_a[18:0]}; mul0_pb <= {{7{mul0_b[10]}}, mul0_b[10:0]}; end // step 173: quad_sum2_0 piece 0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[16:11])
+            case (uc_word0[17:12])
                 6'd1: begin mul0_sel <= 6'd5; mul0_first <= 1'b1; mul0_half <= 4'd5; end // step 2: xhat3_new piece 0 << 5
                 6'd2: begin mul0_sel <= 6'd29; mul0_first <= 1'b0; end // steps 3, 9, 14, 26, 63, 74, ... (7 in all): xhat3_new piece 1 << 29
                 6'd3: begin mul0_sel <= 6'd0; mul0_first <= 1'b0; end // steps 4, 19, 36, 49, 55, 70, ... (16 in all): xhat3_new piece 0 << 0
@@ -974,7 +987,7 @@ module random_3state_2freq (
     // ---- datapath registers: each value is written once, in the step before it is ready
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[19:17])
+            case (uc_word0[20:18])
                 3'd1: dp_r0[0] <= phi_decays; // step 0: phi_decays
                 3'd2: dp_r0 <= one_minus_phi1_diff; // step 135: one_minus_phi1_diff
                 3'd3: dp_r0[26:0] <= one_minus_phi1_shifted[26:0]; // step 136: one_minus_phi1
@@ -986,7 +999,7 @@ module random_3state_2freq (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[23:20])
+            case (uc_word0[24:21])
                 4'd1: dp_r1[0] <= phi2_above_alpha; // step 0: phi2_above_alpha
                 4'd2: dp_r1[0] <= phi2_decays; // step 1: phi2_decays
                 4'd3: dp_r1 <= mul0_acc[47:28]; // step 153: f_lim0
@@ -1059,7 +1072,7 @@ module random_3state_2freq (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[26:24])
+            case (uc_word0[27:25])
                 3'd1: dp_r9[16:0] <= mul0_acc[43:27]; // step 116: psi_xi0
                 3'd2: dp_r9[25:0] <= mul0_acc[45:20]; // step 139: lx0
                 3'd3: dp_r9 <= mul0_acc[43:17]; // step 141: phi2_decayed
@@ -1071,7 +1084,7 @@ module random_3state_2freq (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[29:27])
+            case (uc_word0[30:28])
                 3'd1: dp_r10 <= mul0_acc[48:32]; // step 123: psi_xi1
                 3'd2: dp_r10[0] <= hsat0_below; // step 140: hsat0_below
                 3'd3: dp_r10 <= mul0_acc[42:26]; // step 143: phi_psi_xi0

@@ -241,525 +241,527 @@ module two_channel (
     reg  [3:0] mul0_half; // multiplier 0 start of the sum with stage1's first piece (rounding half code)
     reg  [3:0] mul0_half2; // multiplier 0 start of the sum with aligned's first piece
     // ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)
-    reg  [31:0] uc_word0; // write codes: [7:0] mul0_a/mul0_b, [11:8] mul0_pa/mul0_pb, [17:12] mul0_sel/mul0_first/mul0_half, [20:18] dp_r0, [23:21] dp_r1, [26:24] dp_r10, [28:27] dp_r11, [31:29] dp_r12
-    reg  [31:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
-    reg  [29:0] uc_word1; // write codes: [3:0] dp_r13, [5:4] dp_r14, [8:6] dp_r15, [11:9] dp_r16, [14:12] dp_r18, [16:15] dp_r19, [18:17] dp_r20, [21:19] dp_r21, [25:22] dp_r22, [27:26] dp_r23, [29:28] dp_r24
-    reg  [29:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
-    reg  [9:0] uc_direct2; // write codes: [0] dp_r2, [1] dp_r3, [2] dp_r4, [3] dp_r5, [4] dp_r6, [5] dp_r7, [6] dp_r8, [7] dp_r9, [9:8] dp_r17
-    (* rom_style = "block" *) reg  [61:0] uc_rom [0:511]; // 512 x 62 bit ROM
+    reg  [29:0] uc_word0; // write codes: [7:0] mul0_a/mul0_b, [12:8] mul0_pa/mul0_pb, [18:13] mul0_sel/mul0_first/mul0_half, [21:19] dp_r0, [24:22] dp_r1, [27:25] dp_r10, [29:28] dp_r11
+    reg  [29:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
+    reg  [30:0] uc_word1; // write codes: [2:0] dp_r12, [6:3] dp_r13, [8:7] dp_r14, [11:9] dp_r15, [14:12] dp_r16, [17:15] dp_r18, [19:18] dp_r19, [21:20] dp_r20, [24:22] dp_r21, [28:25] dp_r22, [30:29] dp_r23
+    reg  [30:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
+    reg  [1:0] uc_word2; // write codes: [1:0] dp_r24
+    reg  [1:0] uc_next2; // uc_word2 of the next step (the ROM's output register)
+    reg  [9:0] uc_direct3; // write codes: [0] dp_r2, [1] dp_r3, [2] dp_r4, [3] dp_r5, [4] dp_r6, [5] dp_r7, [6] dp_r8, [7] dp_r9, [9:8] dp_r17
+    (* rom_style = "block" *) reg  [62:0] uc_rom [0:511]; // 512 x 63 bit ROM
     initial begin
-        uc_rom[0] = {32'h1202, 30'h0}; // step 2
-        uc_rom[1] = {32'h2100, 30'h0}; // step 3
-        uc_rom[2] = {32'h3203, 30'h0}; // step 4
-        uc_rom[3] = {32'h4100, 30'h0}; // step 5
-        uc_rom[4] = {32'h5300, 30'h0}; // step 6
-        uc_rom[5] = {32'h6404, 30'h0}; // step 7
-        uc_rom[6] = {32'h7100, 30'h0}; // step 8
-        uc_rom[7] = {32'h8205, 30'h0}; // step 9
-        uc_rom[8] = {32'h9100, 30'h0}; // step 10
-        uc_rom[9] = {32'ha206, 30'h0}; // step 11
-        uc_rom[10] = {32'hb100, 30'h0}; // step 12
-        uc_rom[11] = {32'h8207, 30'h0}; // step 13
-        uc_rom[12] = {32'h9100, 30'h0}; // step 14
-        uc_rom[13] = {32'hc208, 30'h0}; // step 15
-        uc_rom[14] = {32'hd100, 30'h0}; // step 16
-        uc_rom[15] = {32'he209, 30'h0}; // step 17
-        uc_rom[16] = {32'hf50a, 30'h0}; // step 18
-        uc_rom[17] = {32'h1050b, 30'h0}; // step 19
-        uc_rom[18] = {32'h1150c, 30'h0}; // step 20
-        uc_rom[19] = {32'hf50d, 30'h0}; // step 21
-        uc_rom[20] = {32'h12100, 30'h0}; // step 22
-        uc_rom[21] = {32'h1320e, 30'h0}; // step 23
-        uc_rom[22] = {32'h4100, 30'h0}; // step 24
-        uc_rom[23] = {32'h1420f, 30'h0}; // step 25
-        uc_rom[24] = {32'h15100, 30'h0}; // step 26
-        uc_rom[25] = {32'h16300, 30'h0}; // step 27
-        uc_rom[26] = {32'h17410, 30'h0}; // step 28
-        uc_rom[27] = {32'h18100, 30'h0}; // step 29
-        uc_rom[28] = {32'h19211, 30'h0}; // step 30
-        uc_rom[29] = {32'h1a100, 30'h0}; // step 31
-        uc_rom[30] = {32'h16212, 30'h0}; // step 32
-        uc_rom[31] = {32'h17100, 30'h0}; // step 33
-        uc_rom[32] = {32'ha213, 30'h0}; // step 34
-        uc_rom[33] = {32'hb100, 30'h0}; // step 35
-        uc_rom[34] = {32'hc214, 30'h0}; // step 36
-        uc_rom[35] = {32'hd100, 30'h0}; // step 37
-        uc_rom[36] = {32'he215, 30'h0}; // step 38
-        uc_rom[37] = {32'hf516, 30'h0}; // step 39
-        uc_rom[38] = {32'h1b517, 30'h0}; // step 40
-        uc_rom[39] = {32'h3518, 30'h0}; // step 41
-        uc_rom[40] = {32'h6519, 30'h0}; // step 42
-        uc_rom[41] = {32'h1c100, 30'h0}; // step 43
-        uc_rom[42] = {32'h1d21a, 30'h0}; // step 44
-        uc_rom[43] = {32'h2100, 30'h0}; // step 45
-        uc_rom[44] = {32'ha21b, 30'h0}; // step 46
-        uc_rom[45] = {32'hb100, 30'h0}; // step 47
-        uc_rom[46] = {32'h11300, 30'h0}; // step 48
-        uc_rom[47] = {32'h241c, 30'h0}; // step 49
-        uc_rom[48] = {32'h1e100, 30'h0}; // step 50
-        uc_rom[49] = {32'h321d, 30'h0}; // step 51
-        uc_rom[50] = {32'h4100, 30'h0}; // step 52
-        uc_rom[51] = {32'hc21e, 30'h0}; // step 53
-        uc_rom[52] = {32'hd100, 30'h0}; // step 54
-        uc_rom[53] = {32'he21f, 30'h0}; // step 55
-        uc_rom[54] = {32'hf100, 30'h0}; // step 56
-        uc_rom[55] = {32'h1f220, 30'h0}; // step 57
-        uc_rom[56] = {32'h20100, 30'h0}; // step 58
-        uc_rom[57] = {32'ha221, 30'h0}; // step 59
-        uc_rom[58] = {32'hb522, 30'h0}; // step 60
-        uc_rom[59] = {32'h1f523, 30'h0}; // step 61
-        uc_rom[60] = {32'h10524, 30'h0}; // step 62
-        uc_rom[61] = {32'hf525, 30'h0}; // step 63
-        uc_rom[62] = {32'hf100, 30'h0}; // step 64
-        uc_rom[63] = {32'h21226, 30'h0}; // step 65
-        uc_rom[64] = {32'h22100, 30'h0}; // step 66
-        uc_rom[65] = {32'h8227, 30'h0}; // step 67
-        uc_rom[66] = {32'h9100, 30'h0}; // step 68
-        uc_rom[67] = {32'h3300, 30'h0}; // step 69
-        uc_rom[68] = {32'h4428, 30'h0}; // step 70
-        uc_rom[69] = {32'h23100, 30'h0}; // step 71
-        uc_rom[70] = {32'h14229, 30'h0}; // step 72
-        uc_rom[71] = {32'h15100, 30'h0}; // step 73
-        uc_rom[72] = {32'he22a, 30'h0}; // step 74
-        uc_rom[73] = {32'hf100, 30'h0}; // step 75
-        uc_rom[74] = {32'hc22b, 30'h0}; // step 76
-        uc_rom[75] = {32'hd100, 30'h0}; // step 77
-        uc_rom[76] = {32'h1622c, 30'h0}; // step 78
-        uc_rom[77] = {32'h17100, 30'h0}; // step 79
-        uc_rom[78] = {32'ha22d, 30'h0}; // step 80
-        uc_rom[79] = {32'hb52e, 30'h0}; // step 81
-        uc_rom[80] = {32'ha52f, 30'h0}; // step 82
-        uc_rom[81] = {32'h1b530, 30'h0}; // step 83
-        uc_rom[82] = {32'h1b531, 30'h0}; // step 84
-        uc_rom[83] = {32'h6100, 30'h0}; // step 85
-        uc_rom[84] = {32'h24232, 30'h0}; // step 86
-        uc_rom[85] = {32'h17100, 30'h0}; // step 87
-        uc_rom[86] = {32'h11233, 30'h0}; // step 88
-        uc_rom[87] = {32'h2100, 30'h0}; // step 89
-        uc_rom[88] = {32'h25300, 30'h0}; // step 90
-        uc_rom[89] = {32'h22434, 30'h0}; // step 91
-        uc_rom[90] = {32'h26100, 30'h0}; // step 92
-        uc_rom[91] = {32'h8235, 30'h0}; // step 93
-        uc_rom[92] = {32'h9100, 30'h0}; // step 94
-        uc_rom[93] = {32'h25236, 30'h0}; // step 95
-        uc_rom[94] = {32'h22100, 30'h0}; // step 96
-        uc_rom[95] = {32'h25237, 30'h0}; // step 97
-        uc_rom[96] = {32'h22100, 30'h0}; // step 98
-        uc_rom[97] = {32'hc238, 30'h0}; // step 99
-        uc_rom[98] = {32'hd100, 30'h0}; // step 100
-        uc_rom[99] = {32'hc239, 30'h0}; // step 101
-        uc_rom[100] = {32'hd53a, 30'h0}; // step 102
-        uc_rom[101] = {32'h1053b, 30'h0}; // step 103
-        uc_rom[102] = {32'h1953c, 30'h0}; // step 104
-        uc_rom[103] = {32'h1c53d, 30'h0}; // step 105
-        uc_rom[104] = {32'h1b100, 30'h0}; // step 106
-        uc_rom[105] = {32'h2723e, 30'h0}; // step 107
-        uc_rom[106] = {32'h1a100, 30'h0}; // step 108
-        uc_rom[107] = {32'h1123f, 30'h0}; // step 109
-        uc_rom[108] = {32'h2100, 30'h0}; // step 110
-        uc_rom[109] = {32'h25300, 30'h0}; // step 111
-        uc_rom[110] = {32'h22440, 30'h0}; // step 112
-        uc_rom[111] = {32'h26100, 30'h0}; // step 113
-        uc_rom[112] = {32'h8241, 30'h0}; // step 114
-        uc_rom[113] = {32'h9100, 30'h0}; // step 115
-        uc_rom[114] = {32'h25242, 30'h0}; // step 116
-        uc_rom[115] = {32'h22100, 30'h0}; // step 117
-        uc_rom[116] = {32'h25243, 30'h0}; // step 118
-        uc_rom[117] = {32'h22100, 30'h0}; // step 119
-        uc_rom[118] = {32'hc244, 30'h0}; // step 120
-        uc_rom[119] = {32'hd100, 30'h0}; // step 121
-        uc_rom[120] = {32'he245, 30'h0}; // step 122
-        uc_rom[121] = {32'hf546, 30'h0}; // step 123
-        uc_rom[122] = {32'h10547, 30'h0}; // step 124
-        uc_rom[123] = {32'h19548, 30'h0}; // step 125
-        uc_rom[124] = {32'hd549, 30'h0}; // step 126
-        uc_rom[125] = {32'h1b100, 30'h0}; // step 127
-        uc_rom[126] = {32'h2824a, 30'h0}; // step 128
-        uc_rom[127] = {32'h9100, 30'h0}; // step 129
-        uc_rom[128] = {32'h1924b, 30'h0}; // step 130
-        uc_rom[129] = {32'h1a100, 30'h0}; // step 131
-        uc_rom[130] = {32'ha300, 30'h0}; // step 132
-        uc_rom[131] = {32'hb44c, 30'h0}; // step 133
-        uc_rom[132] = {32'h29100, 30'h0}; // step 134
-        uc_rom[133] = {32'h324d, 30'h0}; // step 135
-        uc_rom[134] = {32'h4100, 30'h0}; // step 136
-        uc_rom[135] = {32'h2524e, 30'h0}; // step 137
-        uc_rom[136] = {32'h22100, 30'h0}; // step 138
-        uc_rom[137] = {32'hc24f, 30'h0}; // step 139
-        uc_rom[138] = {32'hd100, 30'h0}; // step 140
-        uc_rom[139] = {32'h5250, 30'h0}; // step 141
-        uc_rom[140] = {32'h6100, 30'h0}; // step 142
-        uc_rom[141] = {32'h16251, 30'h0}; // step 143
-        uc_rom[142] = {32'h17552, 30'h0}; // step 144
-        uc_rom[143] = {32'ha553, 30'h0}; // step 145
-        uc_rom[144] = {32'h12554, 30'h0}; // step 146
-        uc_rom[145] = {32'h2a555, 30'h0}; // step 147
-        uc_rom[146] = {32'h22100, 30'h0}; // step 148
-        uc_rom[147] = {32'h2b256, 30'h0}; // step 149
-        uc_rom[148] = {32'h9100, 30'h0}; // step 150
-        uc_rom[149] = {32'h19257, 30'h0}; // step 151
-        uc_rom[150] = {32'h1a100, 30'h0}; // step 152
-        uc_rom[151] = {32'ha300, 30'h0}; // step 153
-        uc_rom[152] = {32'hb458, 30'h0}; // step 154
-        uc_rom[153] = {32'h29100, 30'h0}; // step 155
-        uc_rom[154] = {32'h14259, 30'h0}; // step 156
-        uc_rom[155] = {32'h15100, 30'h0}; // step 157
-        uc_rom[156] = {32'h2525a, 30'h0}; // step 158
-        uc_rom[157] = {32'h22100, 30'h0}; // step 159
-        uc_rom[158] = {32'hc25b, 30'h0}; // step 160
-        uc_rom[159] = {32'hd100, 30'h0}; // step 161
-        uc_rom[160] = {32'h525c, 30'h0}; // step 162
-        uc_rom[161] = {32'h6100, 30'h0}; // step 163
-        uc_rom[162] = {32'h1925d, 30'h0}; // step 164
-        uc_rom[163] = {32'h1a55e, 30'h0}; // step 165
-        uc_rom[164] = {32'ha55f, 30'h0}; // step 166
-        uc_rom[165] = {32'h12560, 30'h0}; // step 167
-        uc_rom[166] = {32'h2a561, 30'h0}; // step 168
-        uc_rom[167] = {32'h22100, 30'h0}; // step 169
-        uc_rom[168] = {32'h2c262, 30'h0}; // step 170
-        uc_rom[169] = {32'h9100, 30'h0}; // step 171
-        uc_rom[170] = {32'h25263, 30'h0}; // step 172
-        uc_rom[171] = {32'h22100, 30'h0}; // step 173
-        uc_rom[172] = {32'he264, 30'h0}; // step 174
-        uc_rom[173] = {32'hf100, 30'h0}; // step 175
-        uc_rom[174] = {32'hc265, 30'h0}; // step 176
-        uc_rom[175] = {32'hd100, 30'h0}; // step 177
-        uc_rom[176] = {32'h2d266, 30'h0}; // step 178
-        uc_rom[177] = {32'h9100, 30'h0}; // step 179
-        uc_rom[178] = {32'h1025267, 30'h0}; // step 180
-        uc_rom[179] = {32'h22100, 30'h0}; // step 181
-        uc_rom[180] = {32'h25268, 30'h0}; // step 182
-        uc_rom[181] = {32'h22100, 30'h0}; // step 183
-        uc_rom[182] = {32'hc269, 30'h0}; // step 184
-        uc_rom[183] = {32'hd100, 30'h0}; // step 185
-        uc_rom[184] = {32'h2e26a, 30'h0}; // step 186
-        uc_rom[185] = {32'hf100, 30'h0}; // step 187
-        uc_rom[186] = {32'h800e26b, 30'h0}; // step 188
-        uc_rom[187] = {32'hf100, 30'h0}; // step 189
-        uc_rom[188] = {32'h826c, 30'h0}; // step 190
-        uc_rom[189] = {32'h9100, 30'h0}; // step 191
-        uc_rom[190] = {32'hc26d, 30'h0}; // step 192
-        uc_rom[191] = {32'hd100, 30'h0}; // step 193
-        uc_rom[192] = {32'h2f26e, 30'h0}; // step 194
-        uc_rom[193] = {32'hf100, 30'h0}; // step 195
-        uc_rom[194] = {32'h2000e26f, 30'h0}; // step 196
-        uc_rom[195] = {32'hf100, 30'h0}; // step 197
-        uc_rom[196] = {32'h8270, 30'h0}; // step 198
-        uc_rom[197] = {32'h9100, 30'h0}; // step 199
-        uc_rom[198] = {32'hc271, 30'h0}; // step 200
-        uc_rom[199] = {32'hd100, 30'h0}; // step 201
-        uc_rom[200] = {32'h30272, 30'h0}; // step 202
-        uc_rom[201] = {32'hd100, 30'h0}; // step 203
-        uc_rom[202] = {32'h31273, 30'h1}; // step 204
-        uc_rom[203] = {32'h6100, 30'h0}; // step 205
-        uc_rom[204] = {32'h25274, 30'h10}; // step 206
-        uc_rom[205] = {32'h22100, 30'h20}; // step 207
-        uc_rom[206] = {32'hc275, 30'h30}; // step 208
-        uc_rom[207] = {32'h8d100, 30'h0}; // step 209
-        uc_rom[208] = {32'hce276, 30'h0}; // step 210
-        uc_rom[209] = {32'hf100, 30'h0}; // step 211
-        uc_rom[210] = {32'h32277, 30'h0}; // step 212
-        uc_rom[211] = {32'hf100, 30'h0}; // step 213
-        uc_rom[212] = {32'hc278, 30'h40}; // step 214
-        uc_rom[213] = {32'hd100, 30'h200}; // step 215
-        uc_rom[214] = {32'h5279, 30'h80}; // step 216
-        uc_rom[215] = {32'h6100, 30'hc0}; // step 217
-        uc_rom[216] = {32'h1627a, 30'h0}; // step 218
-        uc_rom[217] = {32'h17100, 30'h0}; // step 219
-        uc_rom[218] = {32'h3327b, 30'h0}; // step 220
-        uc_rom[219] = {32'hd600, 30'h0}; // step 221
-        uc_rom[220] = {32'h203377c, 30'h0}; // step 222
-        uc_rom[221] = {32'h10002100, 30'h400}; // step 223
-        uc_rom[222] = {32'h5b03327d, 30'h0}; // step 224
-        uc_rom[223] = {32'h6400d600, 30'h0}; // step 225
-        uc_rom[224] = {32'h503377e, 30'h2}; // step 226
-        uc_rom[225] = {32'h2100, 30'h3}; // step 227
-        uc_rom[226] = {32'h3027f, 30'h604}; // step 228
-        uc_rom[227] = {32'hd800, 30'h800}; // step 229
-        uc_rom[228] = {32'h34900, 30'h1a00}; // step 230
-        uc_rom[229] = {32'hda00, 30'h100}; // step 231
-        uc_rom[230] = {32'h2b80, 30'h2140}; // step 232
-        uc_rom[231] = {32'h1e800, 30'h180}; // step 233
-        uc_rom[232] = {32'h34900, 30'h1c0}; // step 234
-        uc_rom[233] = {32'hda00, 30'h0}; // step 235
-        uc_rom[234] = {32'h80002b81, 30'h0}; // step 236
-        uc_rom[235] = {32'h1e100, 30'h0}; // step 237
-        uc_rom[236] = {32'h35282, 30'h0}; // step 238
-        uc_rom[237] = {32'h1a583, 30'h0}; // step 239
-        uc_rom[238] = {32'h108100, 30'h0}; // step 240
-        uc_rom[239] = {32'he284, 30'h0}; // step 241
-        uc_rom[240] = {32'hf100, 30'h0}; // step 242
-        uc_rom[241] = {32'hc285, 30'h0}; // step 243
-        uc_rom[242] = {32'hd100, 30'h0}; // step 244
-        uc_rom[243] = {32'h36286, 30'h0}; // step 245
-        uc_rom[244] = {32'h9587, 30'h0}; // step 246
-        uc_rom[245] = {32'h616100, 30'h0}; // step 247
-        uc_rom[246] = {32'hc288, 30'h0}; // step 248
-        uc_rom[247] = {32'hd100, 30'h0}; // step 249
-        uc_rom[248] = {32'hc289, 30'h0}; // step 250
-        uc_rom[249] = {32'hd100, 30'h0}; // step 251
-        uc_rom[250] = {32'h3728a, 30'h0}; // step 252
-        uc_rom[251] = {32'hf58b, 30'h0}; // step 253
-        uc_rom[252] = {32'hc100, 30'h8000}; // step 254
-        uc_rom[253] = {32'h1928c, 30'h0}; // step 255
-        uc_rom[254] = {32'h1a100, 30'h0}; // step 256
-        uc_rom[255] = {32'h828d, 30'h0}; // step 257
-        uc_rom[256] = {32'h9100, 30'h0}; // step 258
-        uc_rom[257] = {32'h3828e, 30'h0}; // step 259
-        uc_rom[258] = {32'hd58f, 30'h0}; // step 260
-        uc_rom[259] = {32'hc100, 30'h20000}; // step 261
-        uc_rom[260] = {32'h8290, 30'h0}; // step 262
-        uc_rom[261] = {32'h9100, 30'h0}; // step 263
-        uc_rom[262] = {32'h16291, 30'h0}; // step 264
-        uc_rom[263] = {32'h17100, 30'h0}; // step 265
-        uc_rom[264] = {32'h39292, 30'h0}; // step 266
-        uc_rom[265] = {32'h3a593, 30'h0}; // step 267
-        uc_rom[266] = {32'h3100, 30'h80000}; // step 268
-        uc_rom[267] = {32'h16294, 30'h0}; // step 269
-        uc_rom[268] = {32'h17100, 30'h0}; // step 270
-        uc_rom[269] = {32'hc295, 30'h0}; // step 271
-        uc_rom[270] = {32'hd100, 30'h0}; // step 272
-        uc_rom[271] = {32'h3b296, 30'h0}; // step 273
-        uc_rom[272] = {32'h17597, 30'h0}; // step 274
-        uc_rom[273] = {32'hc100, 30'h400000}; // step 275
-        uc_rom[274] = {32'h10298, 30'h0}; // step 276
-        uc_rom[275] = {32'h3a100, 30'h0}; // step 277
-        uc_rom[276] = {32'h3299, 30'h0}; // step 278
-        uc_rom[277] = {32'h4100, 30'h0}; // step 279
-        uc_rom[278] = {32'h3c299, 30'h0}; // step 280
-        uc_rom[279] = {32'hd100, 30'h0}; // step 281
-        uc_rom[280] = {32'h3c29a, 30'h4000000}; // step 282
-        uc_rom[281] = {32'hd59b, 30'h0}; // step 283
-        uc_rom[282] = {32'h3d59c, 30'h10000000}; // step 284
-        uc_rom[283] = {32'hc59d, 30'h10005}; // step 285
-        uc_rom[284] = {32'h600c59e, 30'h20000006}; // step 286
-        uc_rom[285] = {32'h80c800, 30'h100c00}; // step 287
-        uc_rom[286] = {32'h33900, 30'h30818007}; // step 288
-        uc_rom[287] = {32'ha000da00, 30'h180000}; // step 289
-        uc_rom[288] = {32'h2b00, 30'he03008}; // step 290
-        uc_rom[289] = {32'hc001e000, 30'h4e00}; // step 291
-        uc_rom[290] = {32'h0, 30'h1005000}; // step 292
-        uc_rom[291] = {32'ha00000, 30'h1440000}; // step 293
-        uc_rom[292] = {32'h7000000, 30'h1806000}; // step 294
-        uc_rom[293] = {32'hc00000, 30'h8067000}; // step 295
-        uc_rom[294] = {32'h0, 30'h1c00000}; // step 296
-        uc_rom[295] = {32'h0, 30'h2000000}; // step 297
-        uc_rom[296] = {32'h0, 30'h0}; // step 298
-        uc_rom[297] = {32'h400100, 30'h0}; // step 1
-        uc_rom[298] = {32'h240001, 30'h0}; // step 0
-        uc_rom[299] = {32'h0, 30'h0}; // unused
-        uc_rom[300] = {32'h0, 30'h0}; // unused
-        uc_rom[301] = {32'h0, 30'h0}; // unused
-        uc_rom[302] = {32'h0, 30'h0}; // unused
-        uc_rom[303] = {32'h0, 30'h0}; // unused
-        uc_rom[304] = {32'h0, 30'h0}; // unused
-        uc_rom[305] = {32'h0, 30'h0}; // unused
-        uc_rom[306] = {32'h0, 30'h0}; // unused
-        uc_rom[307] = {32'h0, 30'h0}; // unused
-        uc_rom[308] = {32'h0, 30'h0}; // unused
-        uc_rom[309] = {32'h0, 30'h0}; // unused
-        uc_rom[310] = {32'h0, 30'h0}; // unused
-        uc_rom[311] = {32'h0, 30'h0}; // unused
-        uc_rom[312] = {32'h0, 30'h0}; // unused
-        uc_rom[313] = {32'h0, 30'h0}; // unused
-        uc_rom[314] = {32'h0, 30'h0}; // unused
-        uc_rom[315] = {32'h0, 30'h0}; // unused
-        uc_rom[316] = {32'h0, 30'h0}; // unused
-        uc_rom[317] = {32'h0, 30'h0}; // unused
-        uc_rom[318] = {32'h0, 30'h0}; // unused
-        uc_rom[319] = {32'h0, 30'h0}; // unused
-        uc_rom[320] = {32'h0, 30'h0}; // unused
-        uc_rom[321] = {32'h0, 30'h0}; // unused
-        uc_rom[322] = {32'h0, 30'h0}; // unused
-        uc_rom[323] = {32'h0, 30'h0}; // unused
-        uc_rom[324] = {32'h0, 30'h0}; // unused
-        uc_rom[325] = {32'h0, 30'h0}; // unused
-        uc_rom[326] = {32'h0, 30'h0}; // unused
-        uc_rom[327] = {32'h0, 30'h0}; // unused
-        uc_rom[328] = {32'h0, 30'h0}; // unused
-        uc_rom[329] = {32'h0, 30'h0}; // unused
-        uc_rom[330] = {32'h0, 30'h0}; // unused
-        uc_rom[331] = {32'h0, 30'h0}; // unused
-        uc_rom[332] = {32'h0, 30'h0}; // unused
-        uc_rom[333] = {32'h0, 30'h0}; // unused
-        uc_rom[334] = {32'h0, 30'h0}; // unused
-        uc_rom[335] = {32'h0, 30'h0}; // unused
-        uc_rom[336] = {32'h0, 30'h0}; // unused
-        uc_rom[337] = {32'h0, 30'h0}; // unused
-        uc_rom[338] = {32'h0, 30'h0}; // unused
-        uc_rom[339] = {32'h0, 30'h0}; // unused
-        uc_rom[340] = {32'h0, 30'h0}; // unused
-        uc_rom[341] = {32'h0, 30'h0}; // unused
-        uc_rom[342] = {32'h0, 30'h0}; // unused
-        uc_rom[343] = {32'h0, 30'h0}; // unused
-        uc_rom[344] = {32'h0, 30'h0}; // unused
-        uc_rom[345] = {32'h0, 30'h0}; // unused
-        uc_rom[346] = {32'h0, 30'h0}; // unused
-        uc_rom[347] = {32'h0, 30'h0}; // unused
-        uc_rom[348] = {32'h0, 30'h0}; // unused
-        uc_rom[349] = {32'h0, 30'h0}; // unused
-        uc_rom[350] = {32'h0, 30'h0}; // unused
-        uc_rom[351] = {32'h0, 30'h0}; // unused
-        uc_rom[352] = {32'h0, 30'h0}; // unused
-        uc_rom[353] = {32'h0, 30'h0}; // unused
-        uc_rom[354] = {32'h0, 30'h0}; // unused
-        uc_rom[355] = {32'h0, 30'h0}; // unused
-        uc_rom[356] = {32'h0, 30'h0}; // unused
-        uc_rom[357] = {32'h0, 30'h0}; // unused
-        uc_rom[358] = {32'h0, 30'h0}; // unused
-        uc_rom[359] = {32'h0, 30'h0}; // unused
-        uc_rom[360] = {32'h0, 30'h0}; // unused
-        uc_rom[361] = {32'h0, 30'h0}; // unused
-        uc_rom[362] = {32'h0, 30'h0}; // unused
-        uc_rom[363] = {32'h0, 30'h0}; // unused
-        uc_rom[364] = {32'h0, 30'h0}; // unused
-        uc_rom[365] = {32'h0, 30'h0}; // unused
-        uc_rom[366] = {32'h0, 30'h0}; // unused
-        uc_rom[367] = {32'h0, 30'h0}; // unused
-        uc_rom[368] = {32'h0, 30'h0}; // unused
-        uc_rom[369] = {32'h0, 30'h0}; // unused
-        uc_rom[370] = {32'h0, 30'h0}; // unused
-        uc_rom[371] = {32'h0, 30'h0}; // unused
-        uc_rom[372] = {32'h0, 30'h0}; // unused
-        uc_rom[373] = {32'h0, 30'h0}; // unused
-        uc_rom[374] = {32'h0, 30'h0}; // unused
-        uc_rom[375] = {32'h0, 30'h0}; // unused
-        uc_rom[376] = {32'h0, 30'h0}; // unused
-        uc_rom[377] = {32'h0, 30'h0}; // unused
-        uc_rom[378] = {32'h0, 30'h0}; // unused
-        uc_rom[379] = {32'h0, 30'h0}; // unused
-        uc_rom[380] = {32'h0, 30'h0}; // unused
-        uc_rom[381] = {32'h0, 30'h0}; // unused
-        uc_rom[382] = {32'h0, 30'h0}; // unused
-        uc_rom[383] = {32'h0, 30'h0}; // unused
-        uc_rom[384] = {32'h0, 30'h0}; // unused
-        uc_rom[385] = {32'h0, 30'h0}; // unused
-        uc_rom[386] = {32'h0, 30'h0}; // unused
-        uc_rom[387] = {32'h0, 30'h0}; // unused
-        uc_rom[388] = {32'h0, 30'h0}; // unused
-        uc_rom[389] = {32'h0, 30'h0}; // unused
-        uc_rom[390] = {32'h0, 30'h0}; // unused
-        uc_rom[391] = {32'h0, 30'h0}; // unused
-        uc_rom[392] = {32'h0, 30'h0}; // unused
-        uc_rom[393] = {32'h0, 30'h0}; // unused
-        uc_rom[394] = {32'h0, 30'h0}; // unused
-        uc_rom[395] = {32'h0, 30'h0}; // unused
-        uc_rom[396] = {32'h0, 30'h0}; // unused
-        uc_rom[397] = {32'h0, 30'h0}; // unused
-        uc_rom[398] = {32'h0, 30'h0}; // unused
-        uc_rom[399] = {32'h0, 30'h0}; // unused
-        uc_rom[400] = {32'h0, 30'h0}; // unused
-        uc_rom[401] = {32'h0, 30'h0}; // unused
-        uc_rom[402] = {32'h0, 30'h0}; // unused
-        uc_rom[403] = {32'h0, 30'h0}; // unused
-        uc_rom[404] = {32'h0, 30'h0}; // unused
-        uc_rom[405] = {32'h0, 30'h0}; // unused
-        uc_rom[406] = {32'h0, 30'h0}; // unused
-        uc_rom[407] = {32'h0, 30'h0}; // unused
-        uc_rom[408] = {32'h0, 30'h0}; // unused
-        uc_rom[409] = {32'h0, 30'h0}; // unused
-        uc_rom[410] = {32'h0, 30'h0}; // unused
-        uc_rom[411] = {32'h0, 30'h0}; // unused
-        uc_rom[412] = {32'h0, 30'h0}; // unused
-        uc_rom[413] = {32'h0, 30'h0}; // unused
-        uc_rom[414] = {32'h0, 30'h0}; // unused
-        uc_rom[415] = {32'h0, 30'h0}; // unused
-        uc_rom[416] = {32'h0, 30'h0}; // unused
-        uc_rom[417] = {32'h0, 30'h0}; // unused
-        uc_rom[418] = {32'h0, 30'h0}; // unused
-        uc_rom[419] = {32'h0, 30'h0}; // unused
-        uc_rom[420] = {32'h0, 30'h0}; // unused
-        uc_rom[421] = {32'h0, 30'h0}; // unused
-        uc_rom[422] = {32'h0, 30'h0}; // unused
-        uc_rom[423] = {32'h0, 30'h0}; // unused
-        uc_rom[424] = {32'h0, 30'h0}; // unused
-        uc_rom[425] = {32'h0, 30'h0}; // unused
-        uc_rom[426] = {32'h0, 30'h0}; // unused
-        uc_rom[427] = {32'h0, 30'h0}; // unused
-        uc_rom[428] = {32'h0, 30'h0}; // unused
-        uc_rom[429] = {32'h0, 30'h0}; // unused
-        uc_rom[430] = {32'h0, 30'h0}; // unused
-        uc_rom[431] = {32'h0, 30'h0}; // unused
-        uc_rom[432] = {32'h0, 30'h0}; // unused
-        uc_rom[433] = {32'h0, 30'h0}; // unused
-        uc_rom[434] = {32'h0, 30'h0}; // unused
-        uc_rom[435] = {32'h0, 30'h0}; // unused
-        uc_rom[436] = {32'h0, 30'h0}; // unused
-        uc_rom[437] = {32'h0, 30'h0}; // unused
-        uc_rom[438] = {32'h0, 30'h0}; // unused
-        uc_rom[439] = {32'h0, 30'h0}; // unused
-        uc_rom[440] = {32'h0, 30'h0}; // unused
-        uc_rom[441] = {32'h0, 30'h0}; // unused
-        uc_rom[442] = {32'h0, 30'h0}; // unused
-        uc_rom[443] = {32'h0, 30'h0}; // unused
-        uc_rom[444] = {32'h0, 30'h0}; // unused
-        uc_rom[445] = {32'h0, 30'h0}; // unused
-        uc_rom[446] = {32'h0, 30'h0}; // unused
-        uc_rom[447] = {32'h0, 30'h0}; // unused
-        uc_rom[448] = {32'h0, 30'h0}; // unused
-        uc_rom[449] = {32'h0, 30'h0}; // unused
-        uc_rom[450] = {32'h0, 30'h0}; // unused
-        uc_rom[451] = {32'h0, 30'h0}; // unused
-        uc_rom[452] = {32'h0, 30'h0}; // unused
-        uc_rom[453] = {32'h0, 30'h0}; // unused
-        uc_rom[454] = {32'h0, 30'h0}; // unused
-        uc_rom[455] = {32'h0, 30'h0}; // unused
-        uc_rom[456] = {32'h0, 30'h0}; // unused
-        uc_rom[457] = {32'h0, 30'h0}; // unused
-        uc_rom[458] = {32'h0, 30'h0}; // unused
-        uc_rom[459] = {32'h0, 30'h0}; // unused
-        uc_rom[460] = {32'h0, 30'h0}; // unused
-        uc_rom[461] = {32'h0, 30'h0}; // unused
-        uc_rom[462] = {32'h0, 30'h0}; // unused
-        uc_rom[463] = {32'h0, 30'h0}; // unused
-        uc_rom[464] = {32'h0, 30'h0}; // unused
-        uc_rom[465] = {32'h0, 30'h0}; // unused
-        uc_rom[466] = {32'h0, 30'h0}; // unused
-        uc_rom[467] = {32'h0, 30'h0}; // unused
-        uc_rom[468] = {32'h0, 30'h0}; // unused
-        uc_rom[469] = {32'h0, 30'h0}; // unused
-        uc_rom[470] = {32'h0, 30'h0}; // unused
-        uc_rom[471] = {32'h0, 30'h0}; // unused
-        uc_rom[472] = {32'h0, 30'h0}; // unused
-        uc_rom[473] = {32'h0, 30'h0}; // unused
-        uc_rom[474] = {32'h0, 30'h0}; // unused
-        uc_rom[475] = {32'h0, 30'h0}; // unused
-        uc_rom[476] = {32'h0, 30'h0}; // unused
-        uc_rom[477] = {32'h0, 30'h0}; // unused
-        uc_rom[478] = {32'h0, 30'h0}; // unused
-        uc_rom[479] = {32'h0, 30'h0}; // unused
-        uc_rom[480] = {32'h0, 30'h0}; // unused
-        uc_rom[481] = {32'h0, 30'h0}; // unused
-        uc_rom[482] = {32'h0, 30'h0}; // unused
-        uc_rom[483] = {32'h0, 30'h0}; // unused
-        uc_rom[484] = {32'h0, 30'h0}; // unused
-        uc_rom[485] = {32'h0, 30'h0}; // unused
-        uc_rom[486] = {32'h0, 30'h0}; // unused
-        uc_rom[487] = {32'h0, 30'h0}; // unused
-        uc_rom[488] = {32'h0, 30'h0}; // unused
-        uc_rom[489] = {32'h0, 30'h0}; // unused
-        uc_rom[490] = {32'h0, 30'h0}; // unused
-        uc_rom[491] = {32'h0, 30'h0}; // unused
-        uc_rom[492] = {32'h0, 30'h0}; // unused
-        uc_rom[493] = {32'h0, 30'h0}; // unused
-        uc_rom[494] = {32'h0, 30'h0}; // unused
-        uc_rom[495] = {32'h0, 30'h0}; // unused
-        uc_rom[496] = {32'h0, 30'h0}; // unused
-        uc_rom[497] = {32'h0, 30'h0}; // unused
-        uc_rom[498] = {32'h0, 30'h0}; // unused
-        uc_rom[499] = {32'h0, 30'h0}; // unused
-        uc_rom[500] = {32'h0, 30'h0}; // unused
-        uc_rom[501] = {32'h0, 30'h0}; // unused
-        uc_rom[502] = {32'h0, 30'h0}; // unused
-        uc_rom[503] = {32'h0, 30'h0}; // unused
-        uc_rom[504] = {32'h0, 30'h0}; // unused
-        uc_rom[505] = {32'h0, 30'h0}; // unused
-        uc_rom[506] = {32'h0, 30'h0}; // unused
-        uc_rom[507] = {32'h0, 30'h0}; // unused
-        uc_rom[508] = {32'h0, 30'h0}; // unused
-        uc_rom[509] = {32'h0, 30'h0}; // unused
-        uc_rom[510] = {32'h0, 30'h0}; // unused
-        uc_rom[511] = {32'h0, 30'h0}; // unused
+        uc_rom[0] = {30'h2202, 31'h0, 2'h0}; // step 2
+        uc_rom[1] = {30'h4100, 31'h0, 2'h0}; // step 3
+        uc_rom[2] = {30'h6303, 31'h0, 2'h0}; // step 4
+        uc_rom[3] = {30'h8100, 31'h0, 2'h0}; // step 5
+        uc_rom[4] = {30'ha400, 31'h0, 2'h0}; // step 6
+        uc_rom[5] = {30'hc504, 31'h0, 2'h0}; // step 7
+        uc_rom[6] = {30'he100, 31'h0, 2'h0}; // step 8
+        uc_rom[7] = {30'h10605, 31'h0, 2'h0}; // step 9
+        uc_rom[8] = {30'h12100, 31'h0, 2'h0}; // step 10
+        uc_rom[9] = {30'h14706, 31'h0, 2'h0}; // step 11
+        uc_rom[10] = {30'h16100, 31'h0, 2'h0}; // step 12
+        uc_rom[11] = {30'h10807, 31'h0, 2'h0}; // step 13
+        uc_rom[12] = {30'h12100, 31'h0, 2'h0}; // step 14
+        uc_rom[13] = {30'h18708, 31'h0, 2'h0}; // step 15
+        uc_rom[14] = {30'h1a100, 31'h0, 2'h0}; // step 16
+        uc_rom[15] = {30'h1c809, 31'h0, 2'h0}; // step 17
+        uc_rom[16] = {30'h1e90a, 31'h0, 2'h0}; // step 18
+        uc_rom[17] = {30'h2090b, 31'h0, 2'h0}; // step 19
+        uc_rom[18] = {30'h22a0c, 31'h0, 2'h0}; // step 20
+        uc_rom[19] = {30'h1ea0d, 31'h0, 2'h0}; // step 21
+        uc_rom[20] = {30'h24100, 31'h0, 2'h0}; // step 22
+        uc_rom[21] = {30'h2620e, 31'h0, 2'h0}; // step 23
+        uc_rom[22] = {30'h8100, 31'h0, 2'h0}; // step 24
+        uc_rom[23] = {30'h2830f, 31'h0, 2'h0}; // step 25
+        uc_rom[24] = {30'h2a100, 31'h0, 2'h0}; // step 26
+        uc_rom[25] = {30'h2c400, 31'h0, 2'h0}; // step 27
+        uc_rom[26] = {30'h2e510, 31'h0, 2'h0}; // step 28
+        uc_rom[27] = {30'h30100, 31'h0, 2'h0}; // step 29
+        uc_rom[28] = {30'h32611, 31'h0, 2'h0}; // step 30
+        uc_rom[29] = {30'h34100, 31'h0, 2'h0}; // step 31
+        uc_rom[30] = {30'h2c712, 31'h0, 2'h0}; // step 32
+        uc_rom[31] = {30'h2e100, 31'h0, 2'h0}; // step 33
+        uc_rom[32] = {30'h14813, 31'h0, 2'h0}; // step 34
+        uc_rom[33] = {30'h16100, 31'h0, 2'h0}; // step 35
+        uc_rom[34] = {30'h18714, 31'h0, 2'h0}; // step 36
+        uc_rom[35] = {30'h1a100, 31'h0, 2'h0}; // step 37
+        uc_rom[36] = {30'h1c815, 31'h0, 2'h0}; // step 38
+        uc_rom[37] = {30'h1e916, 31'h0, 2'h0}; // step 39
+        uc_rom[38] = {30'h36917, 31'h0, 2'h0}; // step 40
+        uc_rom[39] = {30'h6a18, 31'h0, 2'h0}; // step 41
+        uc_rom[40] = {30'hca19, 31'h0, 2'h0}; // step 42
+        uc_rom[41] = {30'h38100, 31'h0, 2'h0}; // step 43
+        uc_rom[42] = {30'h3a21a, 31'h0, 2'h0}; // step 44
+        uc_rom[43] = {30'h4100, 31'h0, 2'h0}; // step 45
+        uc_rom[44] = {30'h1431b, 31'h0, 2'h0}; // step 46
+        uc_rom[45] = {30'h16100, 31'h0, 2'h0}; // step 47
+        uc_rom[46] = {30'h22400, 31'h0, 2'h0}; // step 48
+        uc_rom[47] = {30'h451c, 31'h0, 2'h0}; // step 49
+        uc_rom[48] = {30'h3c100, 31'h0, 2'h0}; // step 50
+        uc_rom[49] = {30'h661d, 31'h0, 2'h0}; // step 51
+        uc_rom[50] = {30'h8100, 31'h0, 2'h0}; // step 52
+        uc_rom[51] = {30'h1871e, 31'h0, 2'h0}; // step 53
+        uc_rom[52] = {30'h1a100, 31'h0, 2'h0}; // step 54
+        uc_rom[53] = {30'h1c81f, 31'h0, 2'h0}; // step 55
+        uc_rom[54] = {30'h1e100, 31'h0, 2'h0}; // step 56
+        uc_rom[55] = {30'h3e720, 31'h0, 2'h0}; // step 57
+        uc_rom[56] = {30'h40100, 31'h0, 2'h0}; // step 58
+        uc_rom[57] = {30'h14821, 31'h0, 2'h0}; // step 59
+        uc_rom[58] = {30'h16922, 31'h0, 2'h0}; // step 60
+        uc_rom[59] = {30'h3e923, 31'h0, 2'h0}; // step 61
+        uc_rom[60] = {30'h20a24, 31'h0, 2'h0}; // step 62
+        uc_rom[61] = {30'h1ea25, 31'h0, 2'h0}; // step 63
+        uc_rom[62] = {30'h1e100, 31'h0, 2'h0}; // step 64
+        uc_rom[63] = {30'h42226, 31'h0, 2'h0}; // step 65
+        uc_rom[64] = {30'h44100, 31'h0, 2'h0}; // step 66
+        uc_rom[65] = {30'h10327, 31'h0, 2'h0}; // step 67
+        uc_rom[66] = {30'h12100, 31'h0, 2'h0}; // step 68
+        uc_rom[67] = {30'h6400, 31'h0, 2'h0}; // step 69
+        uc_rom[68] = {30'h8528, 31'h0, 2'h0}; // step 70
+        uc_rom[69] = {30'h46100, 31'h0, 2'h0}; // step 71
+        uc_rom[70] = {30'h28629, 31'h0, 2'h0}; // step 72
+        uc_rom[71] = {30'h2a100, 31'h0, 2'h0}; // step 73
+        uc_rom[72] = {30'h1c72a, 31'h0, 2'h0}; // step 74
+        uc_rom[73] = {30'h1e100, 31'h0, 2'h0}; // step 75
+        uc_rom[74] = {30'h1882b, 31'h0, 2'h0}; // step 76
+        uc_rom[75] = {30'h1a100, 31'h0, 2'h0}; // step 77
+        uc_rom[76] = {30'h2c72c, 31'h0, 2'h0}; // step 78
+        uc_rom[77] = {30'h2e100, 31'h0, 2'h0}; // step 79
+        uc_rom[78] = {30'h1482d, 31'h0, 2'h0}; // step 80
+        uc_rom[79] = {30'h1692e, 31'h0, 2'h0}; // step 81
+        uc_rom[80] = {30'h1492f, 31'h0, 2'h0}; // step 82
+        uc_rom[81] = {30'h36a30, 31'h0, 2'h0}; // step 83
+        uc_rom[82] = {30'h36a31, 31'h0, 2'h0}; // step 84
+        uc_rom[83] = {30'hc100, 31'h0, 2'h0}; // step 85
+        uc_rom[84] = {30'h48232, 31'h0, 2'h0}; // step 86
+        uc_rom[85] = {30'h2e100, 31'h0, 2'h0}; // step 87
+        uc_rom[86] = {30'h22333, 31'h0, 2'h0}; // step 88
+        uc_rom[87] = {30'h4100, 31'h0, 2'h0}; // step 89
+        uc_rom[88] = {30'h4a400, 31'h0, 2'h0}; // step 90
+        uc_rom[89] = {30'h44534, 31'h0, 2'h0}; // step 91
+        uc_rom[90] = {30'h4c100, 31'h0, 2'h0}; // step 92
+        uc_rom[91] = {30'h10635, 31'h0, 2'h0}; // step 93
+        uc_rom[92] = {30'h12100, 31'h0, 2'h0}; // step 94
+        uc_rom[93] = {30'h4a736, 31'h0, 2'h0}; // step 95
+        uc_rom[94] = {30'h44100, 31'h0, 2'h0}; // step 96
+        uc_rom[95] = {30'h4a837, 31'h0, 2'h0}; // step 97
+        uc_rom[96] = {30'h44100, 31'h0, 2'h0}; // step 98
+        uc_rom[97] = {30'h18738, 31'h0, 2'h0}; // step 99
+        uc_rom[98] = {30'h1a100, 31'h0, 2'h0}; // step 100
+        uc_rom[99] = {30'h18839, 31'h0, 2'h0}; // step 101
+        uc_rom[100] = {30'h1a93a, 31'h0, 2'h0}; // step 102
+        uc_rom[101] = {30'h2093b, 31'h0, 2'h0}; // step 103
+        uc_rom[102] = {30'h32a3c, 31'h0, 2'h0}; // step 104
+        uc_rom[103] = {30'h38a3d, 31'h0, 2'h0}; // step 105
+        uc_rom[104] = {30'h36100, 31'h0, 2'h0}; // step 106
+        uc_rom[105] = {30'h4e23e, 31'h0, 2'h0}; // step 107
+        uc_rom[106] = {30'h34100, 31'h0, 2'h0}; // step 108
+        uc_rom[107] = {30'h2233f, 31'h0, 2'h0}; // step 109
+        uc_rom[108] = {30'h4100, 31'h0, 2'h0}; // step 110
+        uc_rom[109] = {30'h4a400, 31'h0, 2'h0}; // step 111
+        uc_rom[110] = {30'h44540, 31'h0, 2'h0}; // step 112
+        uc_rom[111] = {30'h4c100, 31'h0, 2'h0}; // step 113
+        uc_rom[112] = {30'h10641, 31'h0, 2'h0}; // step 114
+        uc_rom[113] = {30'h12100, 31'h0, 2'h0}; // step 115
+        uc_rom[114] = {30'h4a742, 31'h0, 2'h0}; // step 116
+        uc_rom[115] = {30'h44100, 31'h0, 2'h0}; // step 117
+        uc_rom[116] = {30'h4a843, 31'h0, 2'h0}; // step 118
+        uc_rom[117] = {30'h44100, 31'h0, 2'h0}; // step 119
+        uc_rom[118] = {30'h18744, 31'h0, 2'h0}; // step 120
+        uc_rom[119] = {30'h1a100, 31'h0, 2'h0}; // step 121
+        uc_rom[120] = {30'h1c845, 31'h0, 2'h0}; // step 122
+        uc_rom[121] = {30'h1e946, 31'h0, 2'h0}; // step 123
+        uc_rom[122] = {30'h20947, 31'h0, 2'h0}; // step 124
+        uc_rom[123] = {30'h32a48, 31'h0, 2'h0}; // step 125
+        uc_rom[124] = {30'h1aa49, 31'h0, 2'h0}; // step 126
+        uc_rom[125] = {30'h36100, 31'h0, 2'h0}; // step 127
+        uc_rom[126] = {30'h5024a, 31'h0, 2'h0}; // step 128
+        uc_rom[127] = {30'h12100, 31'h0, 2'h0}; // step 129
+        uc_rom[128] = {30'h3234b, 31'h0, 2'h0}; // step 130
+        uc_rom[129] = {30'h34100, 31'h0, 2'h0}; // step 131
+        uc_rom[130] = {30'h14400, 31'h0, 2'h0}; // step 132
+        uc_rom[131] = {30'h1654c, 31'h0, 2'h0}; // step 133
+        uc_rom[132] = {30'h52100, 31'h0, 2'h0}; // step 134
+        uc_rom[133] = {30'h664d, 31'h0, 2'h0}; // step 135
+        uc_rom[134] = {30'h8100, 31'h0, 2'h0}; // step 136
+        uc_rom[135] = {30'h4a74e, 31'h0, 2'h0}; // step 137
+        uc_rom[136] = {30'h44100, 31'h0, 2'h0}; // step 138
+        uc_rom[137] = {30'h1884f, 31'h0, 2'h0}; // step 139
+        uc_rom[138] = {30'h1a100, 31'h0, 2'h0}; // step 140
+        uc_rom[139] = {30'ha750, 31'h0, 2'h0}; // step 141
+        uc_rom[140] = {30'hc100, 31'h0, 2'h0}; // step 142
+        uc_rom[141] = {30'h2c851, 31'h0, 2'h0}; // step 143
+        uc_rom[142] = {30'h2e952, 31'h0, 2'h0}; // step 144
+        uc_rom[143] = {30'h14953, 31'h0, 2'h0}; // step 145
+        uc_rom[144] = {30'h24a54, 31'h0, 2'h0}; // step 146
+        uc_rom[145] = {30'h54a55, 31'h0, 2'h0}; // step 147
+        uc_rom[146] = {30'h44100, 31'h0, 2'h0}; // step 148
+        uc_rom[147] = {30'h56256, 31'h0, 2'h0}; // step 149
+        uc_rom[148] = {30'h12100, 31'h0, 2'h0}; // step 150
+        uc_rom[149] = {30'h32357, 31'h0, 2'h0}; // step 151
+        uc_rom[150] = {30'h34100, 31'h0, 2'h0}; // step 152
+        uc_rom[151] = {30'h14400, 31'h0, 2'h0}; // step 153
+        uc_rom[152] = {30'h16558, 31'h0, 2'h0}; // step 154
+        uc_rom[153] = {30'h52100, 31'h0, 2'h0}; // step 155
+        uc_rom[154] = {30'h28659, 31'h0, 2'h0}; // step 156
+        uc_rom[155] = {30'h2a100, 31'h0, 2'h0}; // step 157
+        uc_rom[156] = {30'h4a75a, 31'h0, 2'h0}; // step 158
+        uc_rom[157] = {30'h44100, 31'h0, 2'h0}; // step 159
+        uc_rom[158] = {30'h1885b, 31'h0, 2'h0}; // step 160
+        uc_rom[159] = {30'h1a100, 31'h0, 2'h0}; // step 161
+        uc_rom[160] = {30'ha75c, 31'h0, 2'h0}; // step 162
+        uc_rom[161] = {30'hc100, 31'h0, 2'h0}; // step 163
+        uc_rom[162] = {30'h3285d, 31'h0, 2'h0}; // step 164
+        uc_rom[163] = {30'h3495e, 31'h0, 2'h0}; // step 165
+        uc_rom[164] = {30'h1495f, 31'h0, 2'h0}; // step 166
+        uc_rom[165] = {30'h24a60, 31'h0, 2'h0}; // step 167
+        uc_rom[166] = {30'h54a61, 31'h0, 2'h0}; // step 168
+        uc_rom[167] = {30'h44100, 31'h0, 2'h0}; // step 169
+        uc_rom[168] = {30'h58762, 31'h0, 2'h0}; // step 170
+        uc_rom[169] = {30'h12100, 31'h0, 2'h0}; // step 171
+        uc_rom[170] = {30'h4a863, 31'h0, 2'h0}; // step 172
+        uc_rom[171] = {30'h44100, 31'h0, 2'h0}; // step 173
+        uc_rom[172] = {30'h1c764, 31'h0, 2'h0}; // step 174
+        uc_rom[173] = {30'h1e100, 31'h0, 2'h0}; // step 175
+        uc_rom[174] = {30'h18865, 31'h0, 2'h0}; // step 176
+        uc_rom[175] = {30'h1a100, 31'h0, 2'h0}; // step 177
+        uc_rom[176] = {30'h5a766, 31'h0, 2'h0}; // step 178
+        uc_rom[177] = {30'h12100, 31'h0, 2'h0}; // step 179
+        uc_rom[178] = {30'h204a867, 31'h0, 2'h0}; // step 180
+        uc_rom[179] = {30'h44100, 31'h0, 2'h0}; // step 181
+        uc_rom[180] = {30'h4a768, 31'h0, 2'h0}; // step 182
+        uc_rom[181] = {30'h44100, 31'h0, 2'h0}; // step 183
+        uc_rom[182] = {30'h18869, 31'h0, 2'h0}; // step 184
+        uc_rom[183] = {30'h1a100, 31'h0, 2'h0}; // step 185
+        uc_rom[184] = {30'h5c76a, 31'h0, 2'h0}; // step 186
+        uc_rom[185] = {30'h1e100, 31'h0, 2'h0}; // step 187
+        uc_rom[186] = {30'h1001c86b, 31'h0, 2'h0}; // step 188
+        uc_rom[187] = {30'h1e100, 31'h0, 2'h0}; // step 189
+        uc_rom[188] = {30'h1076c, 31'h0, 2'h0}; // step 190
+        uc_rom[189] = {30'h12100, 31'h0, 2'h0}; // step 191
+        uc_rom[190] = {30'h1886d, 31'h0, 2'h0}; // step 192
+        uc_rom[191] = {30'h1a100, 31'h0, 2'h0}; // step 193
+        uc_rom[192] = {30'h5e76e, 31'h0, 2'h0}; // step 194
+        uc_rom[193] = {30'h1e100, 31'h0, 2'h0}; // step 195
+        uc_rom[194] = {30'h1c86f, 31'h1, 2'h0}; // step 196
+        uc_rom[195] = {30'h1e100, 31'h0, 2'h0}; // step 197
+        uc_rom[196] = {30'h10770, 31'h0, 2'h0}; // step 198
+        uc_rom[197] = {30'h12100, 31'h0, 2'h0}; // step 199
+        uc_rom[198] = {30'h18871, 31'h0, 2'h0}; // step 200
+        uc_rom[199] = {30'h1a100, 31'h0, 2'h0}; // step 201
+        uc_rom[200] = {30'h60872, 31'h0, 2'h0}; // step 202
+        uc_rom[201] = {30'h1a100, 31'h0, 2'h0}; // step 203
+        uc_rom[202] = {30'h62773, 31'h8, 2'h0}; // step 204
+        uc_rom[203] = {30'hc100, 31'h0, 2'h0}; // step 205
+        uc_rom[204] = {30'h4a874, 31'h80, 2'h0}; // step 206
+        uc_rom[205] = {30'h44100, 31'h100, 2'h0}; // step 207
+        uc_rom[206] = {30'h18775, 31'h180, 2'h0}; // step 208
+        uc_rom[207] = {30'h11a100, 31'h0, 2'h0}; // step 209
+        uc_rom[208] = {30'h19c876, 31'h0, 2'h0}; // step 210
+        uc_rom[209] = {30'h1e100, 31'h0, 2'h0}; // step 211
+        uc_rom[210] = {30'h64777, 31'h0, 2'h0}; // step 212
+        uc_rom[211] = {30'h1e100, 31'h0, 2'h0}; // step 213
+        uc_rom[212] = {30'h18878, 31'h200, 2'h0}; // step 214
+        uc_rom[213] = {30'h1a100, 31'h1000, 2'h0}; // step 215
+        uc_rom[214] = {30'ha779, 31'h400, 2'h0}; // step 216
+        uc_rom[215] = {30'hc100, 31'h600, 2'h0}; // step 217
+        uc_rom[216] = {30'h2c87a, 31'h0, 2'h0}; // step 218
+        uc_rom[217] = {30'h2eb00, 31'h0, 2'h0}; // step 219
+        uc_rom[218] = {30'h66c7b, 31'h0, 2'h0}; // step 220
+        uc_rom[219] = {30'h1ad00, 31'h0, 2'h0}; // step 221
+        uc_rom[220] = {30'h4066e7c, 31'h0, 2'h0}; // step 222
+        uc_rom[221] = {30'h20004b00, 31'h2000, 2'h0}; // step 223
+        uc_rom[222] = {30'h36066c7d, 31'h2, 2'h0}; // step 224
+        uc_rom[223] = {30'h801ad00, 31'h3, 2'h0}; // step 225
+        uc_rom[224] = {30'ha066e7e, 31'h10, 2'h0}; // step 226
+        uc_rom[225] = {30'h4100, 31'h18, 2'h0}; // step 227
+        uc_rom[226] = {30'h6087f, 31'h3020, 2'h0}; // step 228
+        uc_rom[227] = {30'h1af00, 31'h4000, 2'h0}; // step 229
+        uc_rom[228] = {30'h69000, 31'hd000, 2'h0}; // step 230
+        uc_rom[229] = {30'h1b100, 31'h800, 2'h0}; // step 231
+        uc_rom[230] = {30'h5280, 31'h10a00, 2'h0}; // step 232
+        uc_rom[231] = {30'h3cf00, 31'hc00, 2'h0}; // step 233
+        uc_rom[232] = {30'h69300, 31'he00, 2'h0}; // step 234
+        uc_rom[233] = {30'h1b100, 31'h0, 2'h0}; // step 235
+        uc_rom[234] = {30'h5481, 31'h4, 2'h0}; // step 236
+        uc_rom[235] = {30'h3c100, 31'h0, 2'h0}; // step 237
+        uc_rom[236] = {30'h6b582, 31'h0, 2'h0}; // step 238
+        uc_rom[237] = {30'h35683, 31'h0, 2'h0}; // step 239
+        uc_rom[238] = {30'h210100, 31'h0, 2'h0}; // step 240
+        uc_rom[239] = {30'h1d784, 31'h0, 2'h0}; // step 241
+        uc_rom[240] = {30'h1e100, 31'h0, 2'h0}; // step 242
+        uc_rom[241] = {30'h19885, 31'h0, 2'h0}; // step 243
+        uc_rom[242] = {30'h1a100, 31'h0, 2'h0}; // step 244
+        uc_rom[243] = {30'h6d586, 31'h0, 2'h0}; // step 245
+        uc_rom[244] = {30'h13687, 31'h0, 2'h0}; // step 246
+        uc_rom[245] = {30'hc2c100, 31'h0, 2'h0}; // step 247
+        uc_rom[246] = {30'h19788, 31'h0, 2'h0}; // step 248
+        uc_rom[247] = {30'h1a100, 31'h0, 2'h0}; // step 249
+        uc_rom[248] = {30'h19889, 31'h0, 2'h0}; // step 250
+        uc_rom[249] = {30'h1a100, 31'h0, 2'h0}; // step 251
+        uc_rom[250] = {30'h6f58a, 31'h0, 2'h0}; // step 252
+        uc_rom[251] = {30'h1f68b, 31'h0, 2'h0}; // step 253
+        uc_rom[252] = {30'h18100, 31'h40000, 2'h0}; // step 254
+        uc_rom[253] = {30'h3378c, 31'h0, 2'h0}; // step 255
+        uc_rom[254] = {30'h34100, 31'h0, 2'h0}; // step 256
+        uc_rom[255] = {30'h1188d, 31'h0, 2'h0}; // step 257
+        uc_rom[256] = {30'h12100, 31'h0, 2'h0}; // step 258
+        uc_rom[257] = {30'h7158e, 31'h0, 2'h0}; // step 259
+        uc_rom[258] = {30'h1b68f, 31'h0, 2'h0}; // step 260
+        uc_rom[259] = {30'h18100, 31'h100000, 2'h0}; // step 261
+        uc_rom[260] = {30'h11790, 31'h0, 2'h0}; // step 262
+        uc_rom[261] = {30'h12100, 31'h0, 2'h0}; // step 263
+        uc_rom[262] = {30'h2d891, 31'h0, 2'h0}; // step 264
+        uc_rom[263] = {30'h2e100, 31'h0, 2'h0}; // step 265
+        uc_rom[264] = {30'h73592, 31'h0, 2'h0}; // step 266
+        uc_rom[265] = {30'h75693, 31'h0, 2'h0}; // step 267
+        uc_rom[266] = {30'h6100, 31'h400000, 2'h0}; // step 268
+        uc_rom[267] = {30'h2d794, 31'h0, 2'h0}; // step 269
+        uc_rom[268] = {30'h2e100, 31'h0, 2'h0}; // step 270
+        uc_rom[269] = {30'h19895, 31'h0, 2'h0}; // step 271
+        uc_rom[270] = {30'h1a100, 31'h0, 2'h0}; // step 272
+        uc_rom[271] = {30'h77596, 31'h0, 2'h0}; // step 273
+        uc_rom[272] = {30'h2f697, 31'h0, 2'h0}; // step 274
+        uc_rom[273] = {30'h18100, 31'h2000000, 2'h0}; // step 275
+        uc_rom[274] = {30'h21798, 31'h0, 2'h0}; // step 276
+        uc_rom[275] = {30'h74100, 31'h0, 2'h0}; // step 277
+        uc_rom[276] = {30'h7899, 31'h0, 2'h0}; // step 278
+        uc_rom[277] = {30'h8100, 31'h0, 2'h0}; // step 279
+        uc_rom[278] = {30'h78899, 31'h0, 2'h0}; // step 280
+        uc_rom[279] = {30'h1a100, 31'h0, 2'h0}; // step 281
+        uc_rom[280] = {30'h7889a, 31'h20000000, 2'h0}; // step 282
+        uc_rom[281] = {30'h1b99b, 31'h0, 2'h0}; // step 283
+        uc_rom[282] = {30'h7ba9c, 31'h0, 2'h1}; // step 284
+        uc_rom[283] = {30'h19b9d, 31'h80028, 2'h0}; // step 285
+        uc_rom[284] = {30'hc019c9e, 31'h30, 2'h2}; // step 286
+        uc_rom[285] = {30'h1018f00, 31'h806000, 2'h0}; // step 287
+        uc_rom[286] = {30'h67d00, 31'h40c0038, 2'h3}; // step 288
+        uc_rom[287] = {30'h1b100, 31'hc00005, 2'h0}; // step 289
+        uc_rom[288] = {30'h5e00, 31'h7018040, 2'h0}; // step 290
+        uc_rom[289] = {30'h3c000, 31'h27006, 2'h0}; // step 291
+        uc_rom[290] = {30'h0, 31'h8028000, 2'h0}; // step 292
+        uc_rom[291] = {30'h1400000, 31'ha200000, 2'h0}; // step 293
+        uc_rom[292] = {30'he000000, 31'hc030000, 2'h0}; // step 294
+        uc_rom[293] = {30'h1800000, 31'h40338000, 2'h0}; // step 295
+        uc_rom[294] = {30'h0, 31'he000000, 2'h0}; // step 296
+        uc_rom[295] = {30'h0, 31'h10000000, 2'h0}; // step 297
+        uc_rom[296] = {30'h0, 31'h0, 2'h0}; // step 298
+        uc_rom[297] = {30'h800100, 31'h0, 2'h0}; // step 1
+        uc_rom[298] = {30'h480001, 31'h0, 2'h0}; // step 0
+        uc_rom[299] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[300] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[301] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[302] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[303] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[304] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[305] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[306] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[307] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[308] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[309] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[310] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[311] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[312] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[313] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[314] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[315] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[316] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[317] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[318] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[319] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[320] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[321] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[322] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[323] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[324] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[325] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[326] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[327] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[328] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[329] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[330] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[331] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[332] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[333] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[334] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[335] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[336] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[337] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[338] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[339] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[340] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[341] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[342] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[343] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[344] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[345] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[346] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[347] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[348] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[349] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[350] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[351] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[352] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[353] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[354] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[355] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[356] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[357] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[358] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[359] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[360] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[361] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[362] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[363] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[364] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[365] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[366] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[367] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[368] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[369] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[370] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[371] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[372] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[373] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[374] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[375] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[376] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[377] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[378] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[379] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[380] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[381] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[382] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[383] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[384] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[385] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[386] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[387] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[388] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[389] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[390] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[391] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[392] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[393] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[394] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[395] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[396] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[397] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[398] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[399] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[400] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[401] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[402] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[403] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[404] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[405] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[406] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[407] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[408] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[409] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[410] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[411] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[412] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[413] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[414] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[415] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[416] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[417] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[418] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[419] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[420] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[421] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[422] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[423] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[424] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[425] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[426] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[427] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[428] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[429] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[430] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[431] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[432] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[433] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[434] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[435] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[436] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[437] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[438] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[439] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[440] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[441] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[442] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[443] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[444] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[445] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[446] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[447] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[448] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[449] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[450] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[451] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[452] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[453] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[454] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[455] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[456] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[457] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[458] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[459] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[460] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[461] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[462] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[463] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[464] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[465] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[466] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[467] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[468] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[469] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[470] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[471] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[472] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[473] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[474] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[475] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[476] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[477] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[478] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[479] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[480] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[481] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[482] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[483] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[484] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[485] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[486] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[487] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[488] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[489] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[490] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[491] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[492] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[493] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[494] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[495] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[496] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[497] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[498] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[499] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[500] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[501] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[502] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[503] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[504] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[505] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[506] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[507] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[508] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[509] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[510] = {30'h0, 31'h0, 2'h0}; // unused
+        uc_rom[511] = {30'h0, 31'h0, 2'h0}; // unused
     end
     (* rom_style = "block" *) reg  [9:0] uc_rom_direct [0:511]; // 512 x 10 bit ROM
     initial begin
@@ -1401,189 +1403,208 @@ module two_channel (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word0[7:0])
-                8'd1: begin mul0_a <= 30'h3f12b74f; mul0_b <= {st_xhat0[34], st_xhat0}; end // step 0: xhat4_new
-                8'd2: begin mul0_a <= 30'h3f351459; mul0_b <= {{3{st_xhat1[32]}}, st_xhat1}; end // step 2: xhat4_new
-                8'd3: begin mul0_a <= 30'h3f7da152; mul0_b <= st_xhat2; end // step 4: xhat4_new
-                8'd4: begin mul0_a <= 30'h3f20ebf4; mul0_b <= {{2{st_xhat3[33]}}, st_xhat3}; end // step 7: xhat4_new
-                8'd5: begin mul0_a <= 30'hfcff1f; mul0_b <= {{8{st_xhat4[27]}}, st_xhat4}; end // step 9: xhat4_new
-                8'd6: begin mul0_a <= 30'h3f259079; mul0_b <= {{6{st_xhat5[29]}}, st_xhat5}; end // step 11: xhat4_new
-                8'd7: begin mul0_a <= 30'h3f730c79; mul0_b <= {{8{st_xhat6[27]}}, st_xhat6}; end // step 13: xhat4_new
-                8'd8: begin mul0_a <= 30'h828b94; mul0_b <= {{6{st_xhat7[29]}}, st_xhat7}; end // step 15: xhat4_new
-                8'd9: begin mul0_a <= 30'h978661; mul0_b <= {{24{in_u_applied0[11]}}, in_u_applied0}; end // step 17: xhat4_new
-                8'd10: begin mul0_a <= 30'he5507e; mul0_b <= {{24{in_u_applied1[11]}}, in_u_applied1}; end // step 18: xhat4_new
-                8'd11: begin mul0_a <= 30'hfa0294; mul0_b <= {{20{in_adc0[15]}}, in_adc0}; end // step 19: xhat4_new
-                8'd12: begin mul0_a <= 30'h872e73; mul0_b <= {{20{in_adc1[15]}}, in_adc1}; end // step 20: xhat4_new
-                8'd13: begin mul0_a <= 30'h85c5e7; mul0_b <= {st_xhat0[34], st_xhat0}; end // step 21: xhat5_new
-                8'd14: begin mul0_a <= 30'he4cf82; mul0_b <= {{3{st_xhat1[32]}}, st_xhat1}; end // step 23: xhat5_new
-                8'd15: begin mul0_a <= 30'h3f771c92; mul0_b <= st_xhat2; end // step 25: xhat5_new
-                8'd16: begin mul0_a <= 30'h3f15e551; mul0_b <= {{2{st_xhat3[33]}}, st_xhat3}; end // step 28: xhat5_new
-                8'd17: begin mul0_a <= 30'hae77e9; mul0_b <= {{8{st_xhat4[27]}}, st_xhat4}; end // step 30: xhat5_new
-                8'd18: begin mul0_a <= 30'hf9d9a9; mul0_b <= {{6{st_xhat5[29]}}, st_xhat5}; end // step 32: xhat5_new
-                8'd19: begin mul0_a <= 30'hecb5b3; mul0_b <= {{8{st_xhat6[27]}}, st_xhat6}; end // step 34: xhat5_new
-                8'd20: begin mul0_a <= 30'h3f7f8149; mul0_b <= {{6{st_xhat7[29]}}, st_xhat7}; end // step 36: xhat5_new
-                8'd21: begin mul0_a <= 30'h3f4e2675; mul0_b <= {{24{in_u_applied0[11]}}, in_u_applied0}; end // step 38: xhat5_new
-                8'd22: begin mul0_a <= 30'ha09348; mul0_b <= {{24{in_u_applied1[11]}}, in_u_applied1}; end // step 39: xhat5_new
-                8'd23: begin mul0_a <= 30'h3f72cc7f; mul0_b <= {{20{in_adc0[15]}}, in_adc0}; end // step 40: xhat5_new
-                8'd24: begin mul0_a <= 30'h92483b; mul0_b <= {{20{in_adc1[15]}}, in_adc1}; end // step 41: xhat5_new
-                8'd25: begin mul0_a <= 30'h3f7c3f9e; mul0_b <= {st_xhat0[34], st_xhat0}; end // step 42: xhat6_new
-                8'd26: begin mul0_a <= 30'h3f1ea8c6; mul0_b <= {{3{st_xhat1[32]}}, st_xhat1}; end // step 44: xhat6_new
-                8'd27: begin mul0_a <= 30'h9d1b01; mul0_b <= st_xhat2; end // step 46: xhat6_new
-                8'd28: begin mul0_a <= 30'h8677a2; mul0_b <= {{2{st_xhat3[33]}}, st_xhat3}; end // step 49: xhat6_new
-                8'd29: begin mul0_a <= 30'h3f3fba97; mul0_b <= {{8{st_xhat4[27]}}, st_xhat4}; end // step 51: xhat6_new
-                8'd30: begin mul0_a <= 30'h8fe32a; mul0_b <= {{6{st_xhat5[29]}}, st_xhat5}; end // step 53: xhat6_new
-                8'd31: begin mul0_a <= 30'hff0be5; mul0_b <= {{8{st_xhat6[27]}}, st_xhat6}; end // step 55: xhat6_new
-                8'd32: begin mul0_a <= 30'h3f3904cb; mul0_b <= {{6{st_xhat7[29]}}, st_xhat7}; end // step 57: xhat6_new
-                8'd33: begin mul0_a <= 30'ha74f60; mul0_b <= {{24{in_u_applied0[11]}}, in_u_applied0}; end // step 59: xhat6_new
-                8'd34: begin mul0_a <= 30'h3f4f807d; mul0_b <= {{24{in_u_applied1[11]}}, in_u_applied1}; end // step 60: xhat6_new
-                8'd35: begin mul0_a <= 30'h8b194c; mul0_b <= {{20{in_adc0[15]}}, in_adc0}; end // step 61: xhat6_new
-                8'd36: begin mul0_a <= 30'h3f552598; mul0_b <= {{20{in_adc1[15]}}, in_adc1}; end // step 62: xhat6_new
-                8'd37: begin mul0_a <= 30'hfe4cc4; mul0_b <= {st_xhat0[34], st_xhat0}; end // step 63: xhat7_new
-                8'd38: begin mul0_a <= 30'hd9a6bf; mul0_b <= {{3{st_xhat1[32]}}, st_xhat1}; end // step 65: xhat7_new
-                8'd39: begin mul0_a <= 30'h879613; mul0_b <= st_xhat2; end // step 67: xhat7_new
-                8'd40: begin mul0_a <= 30'he7eb1e; mul0_b <= {{2{st_xhat3[33]}}, st_xhat3}; end // step 70: xhat7_new
-                8'd41: begin mul0_a <= 30'hb6907f; mul0_b <= {{8{st_xhat4[27]}}, st_xhat4}; end // step 72: xhat7_new
-                8'd42: begin mul0_a <= 30'h3f6e6123; mul0_b <= {{6{st_xhat5[29]}}, st_xhat5}; end // step 74: xhat7_new
-                8'd43: begin mul0_a <= 30'hde59c7; mul0_b <= {{8{st_xhat6[27]}}, st_xhat6}; end // step 76: xhat7_new
-                8'd44: begin mul0_a <= 30'hf0e700; mul0_b <= {{6{st_xhat7[29]}}, st_xhat7}; end // step 78: xhat7_new
-                8'd45: begin mul0_a <= 30'h3f76fa82; mul0_b <= {{24{in_u_applied0[11]}}, in_u_applied0}; end // step 80: xhat7_new
-                8'd46: begin mul0_a <= 30'h3f4760dc; mul0_b <= {{24{in_u_applied1[11]}}, in_u_applied1}; end // step 81: xhat7_new
-                8'd47: begin mul0_a <= 30'h3f01706e; mul0_b <= {{20{in_adc0[15]}}, in_adc0}; end // step 82: xhat7_new
-                8'd48: begin mul0_a <= 30'h3f70bffa; mul0_b <= {{20{in_adc1[15]}}, in_adc1}; end // step 83: xhat7_new
-                8'd49: begin mul0_a <= 30'he7d1aa; mul0_b <= {st_xhat0[34], st_xhat0}; end // step 84: xhat0_new
-                8'd50: begin mul0_a <= 30'hc2f28e; mul0_b <= {{3{st_xhat1[32]}}, st_xhat1}; end // step 86: xhat0_new
-                8'd51: begin mul0_a <= 30'ha32b63; mul0_b <= st_xhat2; end // step 88: xhat0_new
-                8'd52: begin mul0_a <= 30'h8b7f08; mul0_b <= {{2{st_xhat3[33]}}, st_xhat3}; end // step 91: xhat0_new
-                8'd53: begin mul0_a <= 30'h3f36dba7; mul0_b <= {{8{st_xhat4[27]}}, st_xhat4}; end // step 93: xhat0_new
-                8'd54: begin mul0_a <= 30'hc9a8ba; mul0_b <= {{6{st_xhat5[29]}}, st_xhat5}; end // step 95: xhat0_new
-                8'd55: begin mul0_a <= 30'h3f6e2b04; mul0_b <= {{8{st_xhat6[27]}}, st_xhat6}; end // step 97: xhat0_new
-                8'd56: begin mul0_a <= 30'hdba8ef; mul0_b <= {{6{st_xhat7[29]}}, st_xhat7}; end // step 99: xhat0_new
-                8'd57: begin mul0_a <= 30'hc3996c; mul0_b <= {{24{in_u_applied0[11]}}, in_u_applied0}; end // step 101: xhat0_new
-                8'd58: begin mul0_a <= 30'h3f330f97; mul0_b <= {{24{in_u_applied1[11]}}, in_u_applied1}; end // step 102: xhat0_new
-                8'd59: begin mul0_a <= 30'h3f0fee72; mul0_b <= {{20{in_adc0[15]}}, in_adc0}; end // step 103: xhat0_new
-                8'd60: begin mul0_a <= 30'h3f55d065; mul0_b <= {{20{in_adc1[15]}}, in_adc1}; end // step 104: xhat0_new
-                8'd61: begin mul0_a <= 30'h3f792623; mul0_b <= {st_xhat0[34], st_xhat0}; end // step 105: xhat1_new
-                8'd62: begin mul0_a <= 30'h3f1d3910; mul0_b <= {{3{st_xhat1[32]}}, st_xhat1}; end // step 107: xhat1_new
-                8'd63: begin mul0_a <= 30'h3f4025eb; mul0_b <= st_xhat2; end // step 109: xhat1_new
-                8'd64: begin mul0_a <= 30'h3f5bfb88; mul0_b <= {{2{st_xhat3[33]}}, st_xhat3}; end // step 112: xhat1_new
-                8'd65: begin mul0_a <= 30'hec7801; mul0_b <= {{8{st_xhat4[27]}}, st_xhat4}; end // step 114: xhat1_new
-                8'd66: begin mul0_a <= 30'h3f12ec79; mul0_b <= {{6{st_xhat5[29]}}, st_xhat5}; end // step 116: xhat1_new
-                8'd67: begin mul0_a <= 30'hab7103; mul0_b <= {{8{st_xhat6[27]}}, st_xhat6}; end // step 118: xhat1_new
-                8'd68: begin mul0_a <= 30'h3f7ee343; mul0_b <= {{6{st_xhat7[29]}}, st_xhat7}; end // step 120: xhat1_new
-                8'd69: begin mul0_a <= 30'h3f1a0c21; mul0_b <= {{24{in_u_applied0[11]}}, in_u_applied0}; end // step 122: xhat1_new
-                8'd70: begin mul0_a <= 30'hf106c6; mul0_b <= {{24{in_u_applied1[11]}}, in_u_applied1}; end // step 123: xhat1_new
-                8'd71: begin mul0_a <= 30'h8de80c; mul0_b <= {{20{in_adc0[15]}}, in_adc0}; end // step 124: xhat1_new
-                8'd72: begin mul0_a <= 30'hc8295d; mul0_b <= {{20{in_adc1[15]}}, in_adc1}; end // step 125: xhat1_new
-                8'd73: begin mul0_a <= 30'h9d67ec; mul0_b <= {st_xhat0[34], st_xhat0}; end // step 126: xhat2_new
-                8'd74: begin mul0_a <= 30'h8691b3; mul0_b <= {{3{st_xhat1[32]}}, st_xhat1}; end // step 128: xhat2_new
-                8'd75: begin mul0_a <= 30'h971dc8; mul0_b <= st_xhat2; end // step 130: xhat2_new
-                8'd76: begin mul0_a <= 30'hff2b06; mul0_b <= {{2{st_xhat3[33]}}, st_xhat3}; end // step 133: xhat2_new
-                8'd77: begin mul0_a <= 30'h3f69dc55; mul0_b <= {{8{st_xhat4[27]}}, st_xhat4}; end // step 135: xhat2_new
-                8'd78: begin mul0_a <= 30'hb155f1; mul0_b <= {{6{st_xhat5[29]}}, st_xhat5}; end // step 137: xhat2_new
-                8'd79: begin mul0_a <= 30'h3f280915; mul0_b <= {{8{st_xhat6[27]}}, st_xhat6}; end // step 139: xhat2_new
-                8'd80: begin mul0_a <= 30'hde14ca; mul0_b <= {{6{st_xhat7[29]}}, st_xhat7}; end // step 141: xhat2_new
-                8'd81: begin mul0_a <= 30'h3f388b78; mul0_b <= {{24{in_u_applied0[11]}}, in_u_applied0}; end // step 143: xhat2_new
-                8'd82: begin mul0_a <= 30'hb7a753; mul0_b <= {{24{in_u_applied1[11]}}, in_u_applied1}; end // step 144: xhat2_new
-                8'd83: begin mul0_a <= 30'h3f5c8074; mul0_b <= {{20{in_adc0[15]}}, in_adc0}; end // step 145: xhat2_new
-                8'd84: begin mul0_a <= 30'h3f62c5d1; mul0_b <= {{20{in_adc1[15]}}, in_adc1}; end // step 146: xhat2_new
-                8'd85: begin mul0_a <= 30'h3f46ea85; mul0_b <= {st_xhat0[34], st_xhat0}; end // step 147: xhat3_new
-                8'd86: begin mul0_a <= 30'h3f61c4ad; mul0_b <= {{3{st_xhat1[32]}}, st_xhat1}; end // step 149: xhat3_new
-                8'd87: begin mul0_a <= 30'h3f4fbf00; mul0_b <= st_xhat2; end // step 151: xhat3_new
-                8'd88: begin mul0_a <= 30'h3f6b33b9; mul0_b <= {{2{st_xhat3[33]}}, st_xhat3}; end // step 154: xhat3_new
-                8'd89: begin mul0_a <= 30'hb07f7f; mul0_b <= {{8{st_xhat4[27]}}, st_xhat4}; end // step 156: xhat3_new
-                8'd90: begin mul0_a <= 30'h3f2f8d27; mul0_b <= {{6{st_xhat5[29]}}, st_xhat5}; end // step 158: xhat3_new
-                8'd91: begin mul0_a <= 30'hfde411; mul0_b <= {{8{st_xhat6[27]}}, st_xhat6}; end // step 160: xhat3_new
-                8'd92: begin mul0_a <= 30'h3f7d75bc; mul0_b <= {{6{st_xhat7[29]}}, st_xhat7}; end // step 162: xhat3_new
-                8'd93: begin mul0_a <= 30'hea972e; mul0_b <= {{24{in_u_applied0[11]}}, in_u_applied0}; end // step 164: xhat3_new
-                8'd94: begin mul0_a <= 30'h3f281861; mul0_b <= {{24{in_u_applied1[11]}}, in_u_applied1}; end // step 165: xhat3_new
-                8'd95: begin mul0_a <= 30'hc04eae; mul0_b <= {{20{in_adc0[15]}}, in_adc0}; end // step 166: xhat3_new
-                8'd96: begin mul0_a <= 30'hb9a51f; mul0_b <= {{20{in_adc1[15]}}, in_adc1}; end // step 167: xhat3_new
-                8'd97: begin mul0_a <= 30'h3f721202; mul0_b <= {{8{dp_r2[27]}}, dp_r2}; end // step 168: psi_xi0
-                8'd98: begin mul0_a <= 30'h3f54020a; mul0_b <= {{6{dp_r3[29]}}, dp_r3}; end // step 170: psi_xi0
-                8'd99: begin mul0_a <= 30'h3f1d6686; mul0_b <= {{8{dp_r4[27]}}, dp_r4}; end // step 172: psi_xi0
-                8'd100: begin mul0_a <= 30'h3f67a7d9; mul0_b <= {{6{dp_r5[29]}}, dp_r5}; end // step 174: psi_xi0
-                8'd101: begin mul0_a <= 30'ha8c7c3; mul0_b <= {{8{dp_r2[27]}}, dp_r2}; end // step 176: psi_xi1
-                8'd102: begin mul0_a <= 30'hd56be8; mul0_b <= {{6{dp_r3[29]}}, dp_r3}; end // step 178: psi_xi1
-                8'd103: begin mul0_a <= 30'h85feaa; mul0_b <= {{8{dp_r4[27]}}, dp_r4}; end // step 180: psi_xi1
-                8'd104: begin mul0_a <= 30'hbc6184; mul0_b <= {{6{dp_r5[29]}}, dp_r5}; end // step 182: psi_xi1
-                8'd105: begin mul0_a <= 30'h3f6aefc6; mul0_b <= {{8{dp_r2[27]}}, dp_r2}; end // step 184: psi_xi2
-                8'd106: begin mul0_a <= 30'h3f5f7583; mul0_b <= {{6{dp_r3[29]}}, dp_r3}; end // step 186: psi_xi2
-                8'd107: begin mul0_a <= 30'h3f4a308e; mul0_b <= {{8{dp_r4[27]}}, dp_r4}; end // step 188: psi_xi2
-                8'd108: begin mul0_a <= 30'he11777; mul0_b <= {{6{dp_r5[29]}}, dp_r5}; end // step 190: psi_xi2
-                8'd109: begin mul0_a <= 30'haf97bc; mul0_b <= {{8{dp_r2[27]}}, dp_r2}; end // step 192: psi_xi3
-                8'd110: begin mul0_a <= 30'hc2472e; mul0_b <= {{6{dp_r3[29]}}, dp_r3}; end // step 194: psi_xi3
-                8'd111: begin mul0_a <= 30'hd82265; mul0_b <= {{8{dp_r4[27]}}, dp_r4}; end // step 196: psi_xi3
-                8'd112: begin mul0_a <= 30'h3f1ed6b5; mul0_b <= {{6{dp_r5[29]}}, dp_r5}; end // step 198: psi_xi3
-                8'd113: begin mul0_a <= 30'hfee6cd; mul0_b <= {{7{1'b0}}, st_phi1}; end // step 200: phi1_decayed
-                8'd114: begin mul0_a <= 30'h8878e6; mul0_b <= {{8{dp_r2[27]}}, dp_r2}; end // step 202: lx0
-                8'd115: begin mul0_a <= 30'h3f00b853; mul0_b <= {{6{dp_r3[29]}}, dp_r3}; end // step 204: lx0
-                8'd116: begin mul0_a <= 30'hd9dc71; mul0_b <= {{8{dp_r4[27]}}, dp_r4}; end // step 206: lx0
-                8'd117: begin mul0_a <= 30'h3f613fe7; mul0_b <= {{6{dp_r5[29]}}, dp_r5}; end // step 208: lx0
-                8'd118: begin mul0_a <= 30'he60eb0; mul0_b <= {{8{dp_r2[27]}}, dp_r2}; end // step 210: lx1
-                8'd119: begin mul0_a <= 30'h3f709fc2; mul0_b <= {{6{dp_r3[29]}}, dp_r3}; end // step 212: lx1
-                8'd120: begin mul0_a <= 30'hb72de6; mul0_b <= {{8{dp_r4[27]}}, dp_r4}; end // step 214: lx1
-                8'd121: begin mul0_a <= 30'h3f66f84e; mul0_b <= {{6{dp_r5[29]}}, dp_r5}; end // step 216: lx1
-                8'd122: begin mul0_a <= {{10{dp_r10[19]}}, dp_r10[19:0]}; mul0_b <= {{7{1'b0}}, dp_r14}; end // step 218: phi_psi_xi0
-                8'd123: begin mul0_a <= {1'b0, dp_r14}; mul0_b <= {{18{dp_r11[17]}}, dp_r11}; end // step 220: phi_psi_xi1
-                8'd124: begin mul0_a <= {{10{dp_r12[19]}}, dp_r12[19:0]}; mul0_b <= {{7{1'b0}}, dp_r14}; end // step 222: phi_psi_xi2
-                8'd125: begin mul0_a <= {1'b0, dp_r14}; mul0_b <= {{18{dp_r13[17]}}, dp_r13[17:0]}; end // step 224: phi_psi_xi3
-                8'd126: begin mul0_a <= 30'hfee6cd; mul0_b <= {{7{1'b0}}, st_phi2}; end // step 226: phi2_decayed
-                8'd127: begin mul0_a <= {1'b0, dp_r0[28:0]}; mul0_b <= {{9{dp_r15[26]}}, dp_r15[26:0]}; end // step 228: h_term0
-                8'd128: begin mul0_a <= {1'b0, dp_r0[28:0]}; mul0_b <= {{8{dp_r12[27]}}, dp_r12}; end // step 232: h_term1
-                8'd129: begin mul0_a <= 30'h8f8f7f; mul0_b <= {{16{dp_r10[19]}}, dp_r10[19:0]}; end // step 236: xw0
-                8'd130: begin mul0_a <= 30'hae2200; mul0_b <= {{18{dp_r13[17]}}, dp_r13[17:0]}; end // step 238: xw0
-                8'd131: begin mul0_a <= 30'h838c49; mul0_b <= {{15{dp_r16[20]}}, dp_r16[20:0]}; end // step 239: xw0
-                8'd132: begin mul0_a <= 30'h96113c; mul0_b <= {{17{dp_r18[18]}}, dp_r18}; end // step 241: xw0
-                8'd133: begin mul0_a <= 30'hae2200; mul0_b <= {{16{dp_r10[19]}}, dp_r10[19:0]}; end // step 243: xw1
-                8'd134: begin mul0_a <= 30'he3e9a9; mul0_b <= {{18{dp_r13[17]}}, dp_r13[17:0]}; end // step 245: xw1
-                8'd135: begin mul0_a <= 30'h96113c; mul0_b <= {{15{dp_r16[20]}}, dp_r16[20:0]}; end // step 246: xw1
-                8'd136: begin mul0_a <= 30'heba6dc; mul0_b <= {{17{dp_r18[18]}}, dp_r18}; end // step 248: xw1
-                8'd137: begin mul0_a <= 30'h838c49; mul0_b <= {{16{dp_r10[19]}}, dp_r10[19:0]}; end // step 250: xw2
-                8'd138: begin mul0_a <= 30'h96113c; mul0_b <= {{18{dp_r13[17]}}, dp_r13[17:0]}; end // step 252: xw2
-                8'd139: begin mul0_a <= 30'h8f8f7f; mul0_b <= {{15{dp_r16[20]}}, dp_r16[20:0]}; end // step 253: xw2
-                8'd140: begin mul0_a <= 30'hae2200; mul0_b <= {{17{dp_r18[18]}}, dp_r18}; end // step 255: xw2
-                8'd141: begin mul0_a <= 30'h96113c; mul0_b <= {{16{dp_r10[19]}}, dp_r10[19:0]}; end // step 257: xw3
-                8'd142: begin mul0_a <= 30'heba6dc; mul0_b <= {{18{dp_r13[17]}}, dp_r13[17:0]}; end // step 259: xw3
-                8'd143: begin mul0_a <= 30'hae2200; mul0_b <= {{15{dp_r16[20]}}, dp_r16[20:0]}; end // step 260: xw3
-                8'd144: begin mul0_a <= 30'he3e9a9; mul0_b <= {{17{dp_r18[18]}}, dp_r18}; end // step 262: xw3
-                8'd145: begin mul0_a <= 30'h3f6465af; mul0_b <= {{16{dp_r10[19]}}, dp_r10[19:0]}; end // step 264: fw0
-                8'd146: begin mul0_a <= 30'h88c896; mul0_b <= {{18{dp_r13[17]}}, dp_r13[17:0]}; end // step 266: fw0
-                8'd147: begin mul0_a <= 30'h3f6a8408; mul0_b <= {{15{dp_r16[20]}}, dp_r16[20:0]}; end // step 267: fw0
-                8'd148: begin mul0_a <= 30'h3f6ef6d2; mul0_b <= {{17{dp_r18[18]}}, dp_r18}; end // step 269: fw0
-                8'd149: begin mul0_a <= 30'h3f6a8408; mul0_b <= {{16{dp_r10[19]}}, dp_r10[19:0]}; end // step 271: fw1
-                8'd150: begin mul0_a <= 30'h3f6ef6d2; mul0_b <= {{18{dp_r13[17]}}, dp_r13[17:0]}; end // step 273: fw1
-                8'd151: begin mul0_a <= 30'h3f6465af; mul0_b <= {{15{dp_r16[20]}}, dp_r16[20:0]}; end // step 274: fw1
-                8'd152: begin mul0_a <= 30'h88c896; mul0_b <= {{17{dp_r18[18]}}, dp_r18}; end // step 276: fw1
-                8'd153: begin mul0_a <= 30'ha3d70a; mul0_b <= {{7{1'b0}}, dp_r15[28:0]}; end // steps 278, 280: f_lim0
-                8'd154: begin mul0_a <= {{10{dp_r10[19]}}, dp_r10[19:0]}; mul0_b <= {{25{dp_r1[10]}}, dp_r1}; end // step 282: quad_sum2_0
-                8'd155: begin mul0_a <= {{12{dp_r13[17]}}, dp_r13[17:0]}; mul0_b <= {{26{dp_r19[9]}}, dp_r19}; end // step 283: quad_sum2_0
-                8'd156: begin mul0_a <= {{9{dp_r16[20]}}, dp_r16[20:0]}; mul0_b <= {{25{dp_r20[10]}}, dp_r20}; end // step 284: quad_sum2_0
-                8'd157: begin mul0_a <= {{11{dp_r18[18]}}, dp_r18}; mul0_b <= {{26{dp_r21[9]}}, dp_r21}; end // step 285: quad_sum2_0
-                8'd158: begin mul0_a <= {1'b0, dp_r15[28:0]}; mul0_b <= {{7{1'b0}}, dp_r15[28:0]}; end // step 286: phi2_sq
+                8'd1: begin mul0_a[24:0] <= 25'h112b74f; mul0_b[34:0] <= st_xhat0; end // step 0: xhat4_new
+                8'd2: begin mul0_a[24:0] <= 25'h1351459; mul0_b[32:0] <= st_xhat1; end // step 2: xhat4_new
+                8'd3: begin mul0_a[24:0] <= 25'h17da152; mul0_b <= st_xhat2; end // step 4: xhat4_new
+                8'd4: begin mul0_a[24:0] <= 25'h120ebf4; mul0_b[33:0] <= st_xhat3; end // step 7: xhat4_new
+                8'd5: begin mul0_a[24:0] <= 25'hfcff1f; mul0_b[27:0] <= st_xhat4; end // step 9: xhat4_new
+                8'd6: begin mul0_a[24:0] <= 25'h1259079; mul0_b[29:0] <= st_xhat5; end // step 11: xhat4_new
+                8'd7: begin mul0_a[24:0] <= 25'h1730c79; mul0_b[27:0] <= st_xhat6; end // step 13: xhat4_new
+                8'd8: begin mul0_a[24:0] <= 25'h828b94; mul0_b[29:0] <= st_xhat7; end // step 15: xhat4_new
+                8'd9: begin mul0_a[24:0] <= 25'h978661; mul0_b[11:0] <= in_u_applied0; end // step 17: xhat4_new
+                8'd10: begin mul0_a[24:0] <= 25'he5507e; mul0_b[11:0] <= in_u_applied1; end // step 18: xhat4_new
+                8'd11: begin mul0_a[24:0] <= 25'hfa0294; mul0_b[15:0] <= in_adc0; end // step 19: xhat4_new
+                8'd12: begin mul0_a[24:0] <= 25'h872e73; mul0_b[15:0] <= in_adc1; end // step 20: xhat4_new
+                8'd13: begin mul0_a[24:0] <= 25'h85c5e7; mul0_b[34:0] <= st_xhat0; end // step 21: xhat5_new
+                8'd14: begin mul0_a[24:0] <= 25'he4cf82; mul0_b[32:0] <= st_xhat1; end // step 23: xhat5_new
+                8'd15: begin mul0_a[24:0] <= 25'h1771c92; mul0_b <= st_xhat2; end // step 25: xhat5_new
+                8'd16: begin mul0_a[24:0] <= 25'h115e551; mul0_b[33:0] <= st_xhat3; end // step 28: xhat5_new
+                8'd17: begin mul0_a[24:0] <= 25'hae77e9; mul0_b[27:0] <= st_xhat4; end // step 30: xhat5_new
+                8'd18: begin mul0_a[24:0] <= 25'hf9d9a9; mul0_b[29:0] <= st_xhat5; end // step 32: xhat5_new
+                8'd19: begin mul0_a[24:0] <= 25'hecb5b3; mul0_b[27:0] <= st_xhat6; end // step 34: xhat5_new
+                8'd20: begin mul0_a[24:0] <= 25'h17f8149; mul0_b[29:0] <= st_xhat7; end // step 36: xhat5_new
+                8'd21: begin mul0_a[24:0] <= 25'h14e2675; mul0_b[11:0] <= in_u_applied0; end // step 38: xhat5_new
+                8'd22: begin mul0_a[24:0] <= 25'ha09348; mul0_b[11:0] <= in_u_applied1; end // step 39: xhat5_new
+                8'd23: begin mul0_a[24:0] <= 25'h172cc7f; mul0_b[15:0] <= in_adc0; end // step 40: xhat5_new
+                8'd24: begin mul0_a[24:0] <= 25'h92483b; mul0_b[15:0] <= in_adc1; end // step 41: xhat5_new
+                8'd25: begin mul0_a[24:0] <= 25'h17c3f9e; mul0_b[34:0] <= st_xhat0; end // step 42: xhat6_new
+                8'd26: begin mul0_a[24:0] <= 25'h11ea8c6; mul0_b[32:0] <= st_xhat1; end // step 44: xhat6_new
+                8'd27: begin mul0_a[24:0] <= 25'h9d1b01; mul0_b <= st_xhat2; end // step 46: xhat6_new
+                8'd28: begin mul0_a[24:0] <= 25'h8677a2; mul0_b[33:0] <= st_xhat3; end // step 49: xhat6_new
+                8'd29: begin mul0_a[24:0] <= 25'h13fba97; mul0_b[27:0] <= st_xhat4; end // step 51: xhat6_new
+                8'd30: begin mul0_a[24:0] <= 25'h8fe32a; mul0_b[29:0] <= st_xhat5; end // step 53: xhat6_new
+                8'd31: begin mul0_a[24:0] <= 25'hff0be5; mul0_b[27:0] <= st_xhat6; end // step 55: xhat6_new
+                8'd32: begin mul0_a[24:0] <= 25'h13904cb; mul0_b[29:0] <= st_xhat7; end // step 57: xhat6_new
+                8'd33: begin mul0_a[24:0] <= 25'ha74f60; mul0_b[11:0] <= in_u_applied0; end // step 59: xhat6_new
+                8'd34: begin mul0_a[24:0] <= 25'h14f807d; mul0_b[11:0] <= in_u_applied1; end // step 60: xhat6_new
+                8'd35: begin mul0_a[24:0] <= 25'h8b194c; mul0_b[15:0] <= in_adc0; end // step 61: xhat6_new
+                8'd36: begin mul0_a[24:0] <= 25'h1552598; mul0_b[15:0] <= in_adc1; end // step 62: xhat6_new
+                8'd37: begin mul0_a[24:0] <= 25'hfe4cc4; mul0_b[34:0] <= st_xhat0; end // step 63: xhat7_new
+                8'd38: begin mul0_a[24:0] <= 25'hd9a6bf; mul0_b[32:0] <= st_xhat1; end // step 65: xhat7_new
+                8'd39: begin mul0_a[24:0] <= 25'h879613; mul0_b <= st_xhat2; end // step 67: xhat7_new
+                8'd40: begin mul0_a[24:0] <= 25'he7eb1e; mul0_b[33:0] <= st_xhat3; end // step 70: xhat7_new
+                8'd41: begin mul0_a[24:0] <= 25'hb6907f; mul0_b[27:0] <= st_xhat4; end // step 72: xhat7_new
+                8'd42: begin mul0_a[24:0] <= 25'h16e6123; mul0_b[29:0] <= st_xhat5; end // step 74: xhat7_new
+                8'd43: begin mul0_a[24:0] <= 25'hde59c7; mul0_b[27:0] <= st_xhat6; end // step 76: xhat7_new
+                8'd44: begin mul0_a[24:0] <= 25'hf0e700; mul0_b[29:0] <= st_xhat7; end // step 78: xhat7_new
+                8'd45: begin mul0_a[24:0] <= 25'h176fa82; mul0_b[11:0] <= in_u_applied0; end // step 80: xhat7_new
+                8'd46: begin mul0_a[24:0] <= 25'h14760dc; mul0_b[11:0] <= in_u_applied1; end // step 81: xhat7_new
+                8'd47: begin mul0_a[24:0] <= 25'h101706e; mul0_b[15:0] <= in_adc0; end // step 82: xhat7_new
+                8'd48: begin mul0_a[24:0] <= 25'h170bffa; mul0_b[15:0] <= in_adc1; end // step 83: xhat7_new
+                8'd49: begin mul0_a[24:0] <= 25'he7d1aa; mul0_b[34:0] <= st_xhat0; end // step 84: xhat0_new
+                8'd50: begin mul0_a[24:0] <= 25'hc2f28e; mul0_b[32:0] <= st_xhat1; end // step 86: xhat0_new
+                8'd51: begin mul0_a[24:0] <= 25'ha32b63; mul0_b <= st_xhat2; end // step 88: xhat0_new
+                8'd52: begin mul0_a[24:0] <= 25'h8b7f08; mul0_b[33:0] <= st_xhat3; end // step 91: xhat0_new
+                8'd53: begin mul0_a[24:0] <= 25'h136dba7; mul0_b[27:0] <= st_xhat4; end // step 93: xhat0_new
+                8'd54: begin mul0_a[24:0] <= 25'hc9a8ba; mul0_b[29:0] <= st_xhat5; end // step 95: xhat0_new
+                8'd55: begin mul0_a[24:0] <= 25'h16e2b04; mul0_b[27:0] <= st_xhat6; end // step 97: xhat0_new
+                8'd56: begin mul0_a[24:0] <= 25'hdba8ef; mul0_b[29:0] <= st_xhat7; end // step 99: xhat0_new
+                8'd57: begin mul0_a[24:0] <= 25'hc3996c; mul0_b[11:0] <= in_u_applied0; end // step 101: xhat0_new
+                8'd58: begin mul0_a[24:0] <= 25'h1330f97; mul0_b[11:0] <= in_u_applied1; end // step 102: xhat0_new
+                8'd59: begin mul0_a[24:0] <= 25'h10fee72; mul0_b[15:0] <= in_adc0; end // step 103: xhat0_new
+                8'd60: begin mul0_a[24:0] <= 25'h155d065; mul0_b[15:0] <= in_adc1; end // step 104: xhat0_new
+                8'd61: begin mul0_a[24:0] <= 25'h1792623; mul0_b[34:0] <= st_xhat0; end // step 105: xhat1_new
+                8'd62: begin mul0_a[24:0] <= 25'h11d3910; mul0_b[32:0] <= st_xhat1; end // step 107: xhat1_new
+                8'd63: begin mul0_a[24:0] <= 25'h14025eb; mul0_b <= st_xhat2; end // step 109: xhat1_new
+                8'd64: begin mul0_a[24:0] <= 25'h15bfb88; mul0_b[33:0] <= st_xhat3; end // step 112: xhat1_new
+                8'd65: begin mul0_a[24:0] <= 25'hec7801; mul0_b[27:0] <= st_xhat4; end // step 114: xhat1_new
+                8'd66: begin mul0_a[24:0] <= 25'h112ec79; mul0_b[29:0] <= st_xhat5; end // step 116: xhat1_new
+                8'd67: begin mul0_a[24:0] <= 25'hab7103; mul0_b[27:0] <= st_xhat6; end // step 118: xhat1_new
+                8'd68: begin mul0_a[24:0] <= 25'h17ee343; mul0_b[29:0] <= st_xhat7; end // step 120: xhat1_new
+                8'd69: begin mul0_a[24:0] <= 25'h11a0c21; mul0_b[11:0] <= in_u_applied0; end // step 122: xhat1_new
+                8'd70: begin mul0_a[24:0] <= 25'hf106c6; mul0_b[11:0] <= in_u_applied1; end // step 123: xhat1_new
+                8'd71: begin mul0_a[24:0] <= 25'h8de80c; mul0_b[15:0] <= in_adc0; end // step 124: xhat1_new
+                8'd72: begin mul0_a[24:0] <= 25'hc8295d; mul0_b[15:0] <= in_adc1; end // step 125: xhat1_new
+                8'd73: begin mul0_a[24:0] <= 25'h9d67ec; mul0_b[34:0] <= st_xhat0; end // step 126: xhat2_new
+                8'd74: begin mul0_a[24:0] <= 25'h8691b3; mul0_b[32:0] <= st_xhat1; end // step 128: xhat2_new
+                8'd75: begin mul0_a[24:0] <= 25'h971dc8; mul0_b <= st_xhat2; end // step 130: xhat2_new
+                8'd76: begin mul0_a[24:0] <= 25'hff2b06; mul0_b[33:0] <= st_xhat3; end // step 133: xhat2_new
+                8'd77: begin mul0_a[24:0] <= 25'h169dc55; mul0_b[27:0] <= st_xhat4; end // step 135: xhat2_new
+                8'd78: begin mul0_a[24:0] <= 25'hb155f1; mul0_b[29:0] <= st_xhat5; end // step 137: xhat2_new
+                8'd79: begin mul0_a[24:0] <= 25'h1280915; mul0_b[27:0] <= st_xhat6; end // step 139: xhat2_new
+                8'd80: begin mul0_a[24:0] <= 25'hde14ca; mul0_b[29:0] <= st_xhat7; end // step 141: xhat2_new
+                8'd81: begin mul0_a[24:0] <= 25'h1388b78; mul0_b[11:0] <= in_u_applied0; end // step 143: xhat2_new
+                8'd82: begin mul0_a[24:0] <= 25'hb7a753; mul0_b[11:0] <= in_u_applied1; end // step 144: xhat2_new
+                8'd83: begin mul0_a[24:0] <= 25'h15c8074; mul0_b[15:0] <= in_adc0; end // step 145: xhat2_new
+                8'd84: begin mul0_a[24:0] <= 25'h162c5d1; mul0_b[15:0] <= in_adc1; end // step 146: xhat2_new
+                8'd85: begin mul0_a[24:0] <= 25'h146ea85; mul0_b[34:0] <= st_xhat0; end // step 147: xhat3_new
+                8'd86: begin mul0_a[24:0] <= 25'h161c4ad; mul0_b[32:0] <= st_xhat1; end // step 149: xhat3_new
+                8'd87: begin mul0_a[24:0] <= 25'h14fbf00; mul0_b <= st_xhat2; end // step 151: xhat3_new
+                8'd88: begin mul0_a[24:0] <= 25'h16b33b9; mul0_b[33:0] <= st_xhat3; end // step 154: xhat3_new
+                8'd89: begin mul0_a[24:0] <= 25'hb07f7f; mul0_b[27:0] <= st_xhat4; end // step 156: xhat3_new
+                8'd90: begin mul0_a[24:0] <= 25'h12f8d27; mul0_b[29:0] <= st_xhat5; end // step 158: xhat3_new
+                8'd91: begin mul0_a[24:0] <= 25'hfde411; mul0_b[27:0] <= st_xhat6; end // step 160: xhat3_new
+                8'd92: begin mul0_a[24:0] <= 25'h17d75bc; mul0_b[29:0] <= st_xhat7; end // step 162: xhat3_new
+                8'd93: begin mul0_a[24:0] <= 25'hea972e; mul0_b[11:0] <= in_u_applied0; end // step 164: xhat3_new
+                8'd94: begin mul0_a[24:0] <= 25'h1281861; mul0_b[11:0] <= in_u_applied1; end // step 165: xhat3_new
+                8'd95: begin mul0_a[24:0] <= 25'hc04eae; mul0_b[15:0] <= in_adc0; end // step 166: xhat3_new
+                8'd96: begin mul0_a[24:0] <= 25'hb9a51f; mul0_b[15:0] <= in_adc1; end // step 167: xhat3_new
+                8'd97: begin mul0_a[24:0] <= 25'h1721202; mul0_b[27:0] <= dp_r2; end // step 168: psi_xi0
+                8'd98: begin mul0_a[24:0] <= 25'h154020a; mul0_b[29:0] <= dp_r3; end // step 170: psi_xi0
+                8'd99: begin mul0_a[24:0] <= 25'h11d6686; mul0_b[27:0] <= dp_r4; end // step 172: psi_xi0
+                8'd100: begin mul0_a[24:0] <= 25'h167a7d9; mul0_b[29:0] <= dp_r5; end // step 174: psi_xi0
+                8'd101: begin mul0_a[24:0] <= 25'ha8c7c3; mul0_b[27:0] <= dp_r2; end // step 176: psi_xi1
+                8'd102: begin mul0_a[24:0] <= 25'hd56be8; mul0_b[29:0] <= dp_r3; end // step 178: psi_xi1
+                8'd103: begin mul0_a[24:0] <= 25'h85feaa; mul0_b[27:0] <= dp_r4; end // step 180: psi_xi1
+                8'd104: begin mul0_a[24:0] <= 25'hbc6184; mul0_b[29:0] <= dp_r5; end // step 182: psi_xi1
+                8'd105: begin mul0_a[24:0] <= 25'h16aefc6; mul0_b[27:0] <= dp_r2; end // step 184: psi_xi2
+                8'd106: begin mul0_a[24:0] <= 25'h15f7583; mul0_b[29:0] <= dp_r3; end // step 186: psi_xi2
+                8'd107: begin mul0_a[24:0] <= 25'h14a308e; mul0_b[27:0] <= dp_r4; end // step 188: psi_xi2
+                8'd108: begin mul0_a[24:0] <= 25'he11777; mul0_b[29:0] <= dp_r5; end // step 190: psi_xi2
+                8'd109: begin mul0_a[24:0] <= 25'haf97bc; mul0_b[27:0] <= dp_r2; end // step 192: psi_xi3
+                8'd110: begin mul0_a[24:0] <= 25'hc2472e; mul0_b[29:0] <= dp_r3; end // step 194: psi_xi3
+                8'd111: begin mul0_a[24:0] <= 25'hd82265; mul0_b[27:0] <= dp_r4; end // step 196: psi_xi3
+                8'd112: begin mul0_a[24:0] <= 25'h11ed6b5; mul0_b[29:0] <= dp_r5; end // step 198: psi_xi3
+                8'd113: begin mul0_a[24:0] <= 25'hfee6cd; mul0_b[29:0] <= {1'b0, st_phi1}; end // step 200: phi1_decayed
+                8'd114: begin mul0_a[24:0] <= 25'h8878e6; mul0_b[27:0] <= dp_r2; end // step 202: lx0
+                8'd115: begin mul0_a[24:0] <= 25'h100b853; mul0_b[29:0] <= dp_r3; end // step 204: lx0
+                8'd116: begin mul0_a[24:0] <= 25'hd9dc71; mul0_b[27:0] <= dp_r4; end // step 206: lx0
+                8'd117: begin mul0_a[24:0] <= 25'h1613fe7; mul0_b[29:0] <= dp_r5; end // step 208: lx0
+                8'd118: begin mul0_a[24:0] <= 25'he60eb0; mul0_b[27:0] <= dp_r2; end // step 210: lx1
+                8'd119: begin mul0_a[24:0] <= 25'h1709fc2; mul0_b[29:0] <= dp_r3; end // step 212: lx1
+                8'd120: begin mul0_a[24:0] <= 25'hb72de6; mul0_b[27:0] <= dp_r4; end // step 214: lx1
+                8'd121: begin mul0_a[24:0] <= 25'h166f84e; mul0_b[29:0] <= dp_r5; end // step 216: lx1
+                8'd122: begin mul0_a[19:0] <= dp_r10[19:0]; mul0_b[29:0] <= {1'b0, dp_r14}; end // step 218: phi_psi_xi0
+                8'd123: begin mul0_a <= {1'b0, dp_r14}; mul0_b[17:0] <= dp_r11; end // step 220: phi_psi_xi1
+                8'd124: begin mul0_a[19:0] <= dp_r12[19:0]; mul0_b[29:0] <= {1'b0, dp_r14}; end // step 222: phi_psi_xi2
+                8'd125: begin mul0_a <= {1'b0, dp_r14}; mul0_b[17:0] <= dp_r13[17:0]; end // step 224: phi_psi_xi3
+                8'd126: begin mul0_a[24:0] <= 25'hfee6cd; mul0_b[29:0] <= {1'b0, st_phi2}; end // step 226: phi2_decayed
+                8'd127: begin mul0_a <= {1'b0, dp_r0[28:0]}; mul0_b[26:0] <= dp_r15[26:0]; end // step 228: h_term0
+                8'd128: begin mul0_a <= {1'b0, dp_r0[28:0]}; mul0_b[27:0] <= dp_r12; end // step 232: h_term1
+                8'd129: begin mul0_a[24:0] <= 25'h8f8f7f; mul0_b[19:0] <= dp_r10[19:0]; end // step 236: xw0
+                8'd130: begin mul0_a[24:0] <= 25'hae2200; mul0_b[17:0] <= dp_r13[17:0]; end // step 238: xw0
+                8'd131: begin mul0_a[24:0] <= 25'h838c49; mul0_b[20:0] <= dp_r16[20:0]; end // step 239: xw0
+                8'd132: begin mul0_a[24:0] <= 25'h96113c; mul0_b[18:0] <= dp_r18; end // step 241: xw0
+                8'd133: begin mul0_a[24:0] <= 25'hae2200; mul0_b[19:0] <= dp_r10[19:0]; end // step 243: xw1
+                8'd134: begin mul0_a[24:0] <= 25'he3e9a9; mul0_b[17:0] <= dp_r13[17:0]; end // step 245: xw1
+                8'd135: begin mul0_a[24:0] <= 25'h96113c; mul0_b[20:0] <= dp_r16[20:0]; end // step 246: xw1
+                8'd136: begin mul0_a[24:0] <= 25'heba6dc; mul0_b[18:0] <= dp_r18; end // step 248: xw1
+                8'd137: begin mul0_a[24:0] <= 25'h838c49; mul0_b[19:0] <= dp_r10[19:0]; end // step 250: xw2
+                8'd138: begin mul0_a[24:0] <= 25'h96113c; mul0_b[17:0] <= dp_r13[17:0]; end // step 252: xw2
+                8'd139: begin mul0_a[24:0] <= 25'h8f8f7f; mul0_b[20:0] <= dp_r16[20:0]; end // step 253: xw2
+                8'd140: begin mul0_a[24:0] <= 25'hae2200; mul0_b[18:0] <= dp_r18; end // step 255: xw2
+                8'd141: begin mul0_a[24:0] <= 25'h96113c; mul0_b[19:0] <= dp_r10[19:0]; end // step 257: xw3
+                8'd142: begin mul0_a[24:0] <= 25'heba6dc; mul0_b[17:0] <= dp_r13[17:0]; end // step 259: xw3
+                8'd143: begin mul0_a[24:0] <= 25'hae2200; mul0_b[20:0] <= dp_r16[20:0]; end // step 260: xw3
+                8'd144: begin mul0_a[24:0] <= 25'he3e9a9; mul0_b[18:0] <= dp_r18; end // step 262: xw3
+                8'd145: begin mul0_a[24:0] <= 25'h16465af; mul0_b[19:0] <= dp_r10[19:0]; end // step 264: fw0
+                8'd146: begin mul0_a[24:0] <= 25'h88c896; mul0_b[17:0] <= dp_r13[17:0]; end // step 266: fw0
+                8'd147: begin mul0_a[24:0] <= 25'h16a8408; mul0_b[20:0] <= dp_r16[20:0]; end // step 267: fw0
+                8'd148: begin mul0_a[24:0] <= 25'h16ef6d2; mul0_b[18:0] <= dp_r18; end // step 269: fw0
+                8'd149: begin mul0_a[24:0] <= 25'h16a8408; mul0_b[19:0] <= dp_r10[19:0]; end // step 271: fw1
+                8'd150: begin mul0_a[24:0] <= 25'h16ef6d2; mul0_b[17:0] <= dp_r13[17:0]; end // step 273: fw1
+                8'd151: begin mul0_a[24:0] <= 25'h16465af; mul0_b[20:0] <= dp_r16[20:0]; end // step 274: fw1
+                8'd152: begin mul0_a[24:0] <= 25'h88c896; mul0_b[18:0] <= dp_r18; end // step 276: fw1
+                8'd153: begin mul0_a[24:0] <= 25'ha3d70a; mul0_b[29:0] <= {1'b0, dp_r15[28:0]}; end // steps 278, 280: f_lim0
+                8'd154: begin mul0_a[19:0] <= dp_r10[19:0]; mul0_b[10:0] <= dp_r1; end // step 282: quad_sum2_0
+                8'd155: begin mul0_a[17:0] <= dp_r13[17:0]; mul0_b[9:0] <= dp_r19; end // step 283: quad_sum2_0
+                8'd156: begin mul0_a[20:0] <= dp_r16[20:0]; mul0_b[10:0] <= dp_r20; end // step 284: quad_sum2_0
+                8'd157: begin mul0_a[18:0] <= dp_r18; mul0_b[9:0] <= dp_r21; end // step 285: quad_sum2_0
+                8'd158: begin mul0_a <= {1'b0, dp_r15[28:0]}; mul0_b[29:0] <= {1'b0, dp_r15[28:0]}; end // step 286: phi2_sq
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[11:8])
-                4'd1: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 1, 3, 5, 8, 10, 12, ... (112 in all): xhat4_new piece 0
-                4'd2: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[34:17]; end // steps 2, 4, 9, 11, 13, 15, ... (104 in all): xhat4_new piece 1
-                4'd3: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {1'b0, mul0_b[33:17]}; end // steps 6, 27, 48, 69, 90, 111, ... (8 in all): xhat4_new piece 1
-                4'd4: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{16{mul0_b[35]}}, mul0_b[35:34]}; end // steps 7, 28, 49, 70, 91, 112, ... (8 in all): xhat4_new piece 2
-                4'd5: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[17:0]; end // steps 18, 19, 20, 21, 39, 40, ... (42 in all): xhat4_new piece 0
-                4'd6: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= mul0_b[17:0]; end // steps 221, 225: phi_psi_xi1 piece 0
-                4'd7: begin mul0_pa <= {{19{mul0_a[29]}}, mul0_a[29:24]}; mul0_pb <= mul0_b[17:0]; end // steps 222, 226: phi_psi_xi1 piece 1
-                4'd8: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 229, 233, 287: h_term0 piece 0
-                4'd9: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= mul0_b[34:17]; end // steps 230, 234, 288: h_term0 piece 1
-                4'd10: begin mul0_pa <= {{19{mul0_a[29]}}, mul0_a[29:24]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 231, 235, 289: h_term0 piece 2
-                4'd11: begin mul0_pa <= {{19{mul0_a[29]}}, mul0_a[29:24]}; mul0_pb <= mul0_b[34:17]; end // steps 232, 236, 290: h_term0 piece 3
+            case (uc_word0[12:8])
+                5'd1: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 1, 3, 5, 8, 10, 12, ... (110 in all): xhat4_new piece 0
+                5'd2: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[34:17]; end // steps 2, 23, 44, 65, 86, 107, ... (8 in all): xhat4_new piece 1
+                5'd3: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{2{mul0_b[32]}}, mul0_b[32:17]}; end // steps 4, 25, 46, 67, 88, 109, ... (8 in all): xhat4_new piece 1
+                5'd4: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {1'b0, mul0_b[33:17]}; end // steps 6, 27, 48, 69, 90, 111, ... (8 in all): xhat4_new piece 1
+                5'd5: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{16{mul0_b[35]}}, mul0_b[35:34]}; end // steps 7, 28, 49, 70, 91, 112, ... (8 in all): xhat4_new piece 2
+                5'd6: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {mul0_b[33], mul0_b[33:17]}; end // steps 9, 30, 51, 72, 93, 114, ... (8 in all): xhat4_new piece 1
+                5'd7: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{7{mul0_b[27]}}, mul0_b[27:17]}; end // steps 11, 15, 32, 36, 53, 57, ... (28 in all): xhat4_new piece 1
+                5'd8: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{5{mul0_b[29]}}, mul0_b[29:17]}; end // steps 13, 17, 34, 38, 55, 59, ... (32 in all): xhat4_new piece 1
+                5'd9: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{6{mul0_b[11]}}, mul0_b[11:0]}; end // steps 18, 19, 39, 40, 60, 61, ... (16 in all): xhat4_new piece 0
+                5'd10: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{2{mul0_b[15]}}, mul0_b[15:0]}; end // steps 20, 21, 41, 42, 62, 63, ... (16 in all): xhat4_new piece 0
+                5'd11: begin mul0_pa <= {{5{mul0_a[19]}}, mul0_a[19:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 219, 223: phi_psi_xi0 piece 0
+                5'd12: begin mul0_pa <= {{5{mul0_a[19]}}, mul0_a[19:0]}; mul0_pb <= {{5{mul0_b[29]}}, mul0_b[29:17]}; end // steps 220, 224: phi_psi_xi0 piece 1
+                5'd13: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= mul0_b[17:0]; end // steps 221, 225: phi_psi_xi1 piece 0
+                5'd14: begin mul0_pa <= {{19{mul0_a[29]}}, mul0_a[29:24]}; mul0_pb <= mul0_b[17:0]; end // steps 222, 226: phi_psi_xi1 piece 1
+                5'd15: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 229, 233, 287: h_term0 piece 0
+                5'd16: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {{8{mul0_b[26]}}, mul0_b[26:17]}; end // step 230: h_term0 piece 1
+                5'd17: begin mul0_pa <= {{19{mul0_a[29]}}, mul0_a[29:24]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 231, 235, 289: h_term0 piece 2
+                5'd18: begin mul0_pa <= {{19{mul0_a[29]}}, mul0_a[29:24]}; mul0_pb <= {{8{mul0_b[26]}}, mul0_b[26:17]}; end // step 232: h_term0 piece 3
+                5'd19: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {{7{mul0_b[27]}}, mul0_b[27:17]}; end // step 234: h_term1 piece 1
+                5'd20: begin mul0_pa <= {{19{mul0_a[29]}}, mul0_a[29:24]}; mul0_pb <= {{7{mul0_b[27]}}, mul0_b[27:17]}; end // step 236: h_term1 piece 3
+                5'd21: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{15{mul0_b[19]}}, mul0_b[19:17]}; end // steps 238, 245, 252, 259, 266, 273: xw0 piece 1
+                5'd22: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[17:0]; end // steps 239, 246, 253, 260, 267, 274: xw0 piece 0
+                5'd23: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{14{mul0_b[20]}}, mul0_b[20:17]}; end // steps 241, 248, 255, 262, 269, 276: xw0 piece 1
+                5'd24: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{16{mul0_b[18]}}, mul0_b[18:17]}; end // steps 243, 250, 257, 264, 271, 278: xw0 piece 1
+                5'd25: begin mul0_pa <= {{5{mul0_a[19]}}, mul0_a[19:0]}; mul0_pb <= {{7{mul0_b[10]}}, mul0_b[10:0]}; end // step 283: quad_sum2_0 piece 0
+                5'd26: begin mul0_pa <= {{7{mul0_a[17]}}, mul0_a[17:0]}; mul0_pb <= {{8{mul0_b[9]}}, mul0_b[9:0]}; end // step 284: quad_sum2_0 piece 0
+                5'd27: begin mul0_pa <= {{4{mul0_a[20]}}, mul0_a[20:0]}; mul0_pb <= {{7{mul0_b[10]}}, mul0_b[10:0]}; end // step 285: quad_sum2_0 piece 0
+                5'd28: begin mul0_pa <= {{6{mul0_a[18]}}, mul0_a[18:0]}; mul0_pb <= {{8{mul0_b[9]}}, mul0_b[9:0]}; end // step 286: quad_sum2_0 piece 0
+                5'd29: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {{5{mul0_b[29]}}, mul0_b[29:17]}; end // step 288: phi2_sq piece 1
+                5'd30: begin mul0_pa <= {{19{mul0_a[29]}}, mul0_a[29:24]}; mul0_pb <= {{5{mul0_b[29]}}, mul0_b[29:17]}; end // step 290: phi2_sq piece 3
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[17:12])
+            case (uc_word0[18:13])
                 6'd1: begin mul0_sel <= 6'd7; mul0_first <= 1'b1; mul0_half <= 4'd9; end // step 2: xhat4_new piece 0 << 7
                 6'd2: begin mul0_sel <= 6'd24; mul0_first <= 1'b0; end // steps 3, 45, 49, 89, 110, 223, ... (10 in all): xhat4_new piece 1 << 24
                 6'd3: begin mul0_sel <= 6'd9; mul0_first <= 1'b0; end // steps 4, 41, 51, 69, 135, 268, ... (7 in all): xhat4_new piece 0 << 9
@@ -1669,7 +1690,7 @@ module two_channel (
     // ---- datapath registers: each value is written once, in the step before it is ready
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[20:18])
+            case (uc_word0[21:19])
                 3'd1: dp_r0[0] <= phi_decays; // step 0: phi_decays
                 3'd2: dp_r0 <= one_minus_phi1_diff; // step 209: one_minus_phi1_diff
                 3'd3: dp_r0[28:0] <= one_minus_phi1_shifted[28:0]; // step 210: one_minus_phi1
@@ -1680,7 +1701,7 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[23:21])
+            case (uc_word0[24:22])
                 3'd1: dp_r1[0] <= phi2_above_alpha; // step 0: phi2_above_alpha
                 3'd2: dp_r1[0] <= phi2_decays; // step 1: phi2_decays
                 3'd3: dp_r1 <= mul0_acc[49:39]; // step 247: xw0
@@ -1693,7 +1714,7 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct2[0])
+            case (uc_direct3[0])
                 1'b1: dp_r2 <= mul0_acc[59:32]; // step 25: xhat4_new
                 default: ;
             endcase
@@ -1701,7 +1722,7 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct2[1])
+            case (uc_direct3[1])
                 1'b1: dp_r3 <= mul0_acc[61:32]; // step 46: xhat5_new
                 default: ;
             endcase
@@ -1709,7 +1730,7 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct2[2])
+            case (uc_direct3[2])
                 1'b1: dp_r4 <= mul0_acc[62:35]; // step 67: xhat6_new
                 default: ;
             endcase
@@ -1717,7 +1738,7 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct2[3])
+            case (uc_direct3[3])
                 1'b1: dp_r5 <= mul0_acc[61:32]; // step 88: xhat7_new
                 default: ;
             endcase
@@ -1725,7 +1746,7 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct2[4])
+            case (uc_direct3[4])
                 1'b1: dp_r6 <= mul0_acc[57:23]; // step 109: xhat0_new
                 default: ;
             endcase
@@ -1733,7 +1754,7 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct2[5])
+            case (uc_direct3[5])
                 1'b1: dp_r7 <= mul0_acc[57:25]; // step 130: xhat1_new
                 default: ;
             endcase
@@ -1741,7 +1762,7 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct2[6])
+            case (uc_direct3[6])
                 1'b1: dp_r8 <= mul0_acc[60:25]; // step 151: xhat2_new
                 default: ;
             endcase
@@ -1749,7 +1770,7 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct2[7])
+            case (uc_direct3[7])
                 1'b1: dp_r9 <= mul0_acc[60:27]; // step 172: xhat3_new
                 default: ;
             endcase
@@ -1757,7 +1778,7 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[26:24])
+            case (uc_word0[27:25])
                 3'd1: dp_r10[19:0] <= mul0_acc[54:35]; // step 180: psi_xi0
                 3'd2: dp_r10[27:0] <= mul0_acc[57:30]; // step 222: lx1
                 3'd3: dp_r10[27:0] <= hsat1_upper; // step 224: hsat1_upper
@@ -1771,7 +1792,7 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[28:27])
+            case (uc_word0[29:28])
                 2'd1: dp_r11 <= mul0_acc[54:37]; // step 188: psi_xi1
                 2'd2: dp_r11[0] <= hsat1_above; // step 223: hsat1_above
                 2'd3: dp_r11[0] <= hsat1_active; // step 224: hsat1_active
@@ -1781,7 +1802,7 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[31:29])
+            case (uc_word1[2:0])
                 3'd1: dp_r12[19:0] <= mul0_acc[54:35]; // step 196: psi_xi2
                 3'd2: dp_r12[19:0] <= mul0_acc[47:28]; // step 224: phi_psi_xi0
                 3'd3: dp_r12 <= hsat1; // step 225: hsat1
@@ -1794,7 +1815,7 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[3:0])
+            case (uc_word1[6:3])
                 4'd1: dp_r13[17:0] <= mul0_acc[54:37]; // step 204: psi_xi3
                 4'd2: dp_r13[17:0] <= mul0_acc[45:28]; // step 226: phi_psi_xi1
                 4'd3: dp_r13 <= w1_diff; // step 227: w1_diff
@@ -1809,7 +1830,7 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[5:4])
+            case (uc_word1[8:7])
                 2'd1: dp_r14 <= mul0_acc[52:24]; // step 206: phi1_decayed
                 2'd2: dp_r14 <= phi1_on; // step 207: phi1_on
                 2'd3: dp_r14 <= phi1_new; // step 208: phi1_new
@@ -1819,7 +1840,7 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[8:6])
+            case (uc_word1[11:9])
                 3'd1: dp_r15[26:0] <= mul0_acc[55:29]; // step 214: lx0
                 3'd2: dp_r15[26:0] <= hsat0_upper; // step 216: hsat0_upper
                 3'd3: dp_r15[26:0] <= hsat0; // step 217: hsat0
@@ -1833,7 +1854,7 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[11:9])
+            case (uc_word1[14:12])
                 3'd1: dp_r16[0] <= hsat0_below; // step 215: hsat0_below
                 3'd2: dp_r16[0] <= hsat1_below; // step 223: hsat1_below
                 3'd3: dp_r16[19:0] <= mul0_acc[47:28]; // step 228: phi_psi_xi2
@@ -1847,7 +1868,7 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct2[9:8])
+            case (uc_direct3[9:8])
                 2'd1: dp_r17 <= hsat0_above; // step 215: hsat0_above
                 2'd2: dp_r17 <= hsat0_active; // step 216: hsat0_active
                 default: ;
@@ -1856,7 +1877,7 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[14:12])
+            case (uc_word1[17:15])
                 3'd1: dp_r18[17:0] <= mul0_acc[45:28]; // step 230: phi_psi_xi3
                 3'd2: dp_r18 <= w3_rounded[33:15]; // step 232: w3
                 3'd3: dp_r18[15:0] <= u0_shifted[15:0]; // step 290: u0
@@ -1870,7 +1891,7 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[16:15])
+            case (uc_word1[19:18])
                 2'd1: dp_r19 <= mul0_acc[48:39]; // step 254: xw1
                 2'd2: dp_r19[0] <= fsat0_above; // step 285: fsat0_above
                 2'd3: dp_r19[0] <= fsat0_active; // step 288: fsat0_active
@@ -1880,7 +1901,7 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[18:17])
+            case (uc_word1[21:20])
                 2'd1: dp_r20 <= mul0_acc[49:39]; // step 261: xw2
                 2'd2: dp_r20[0] <= dac0_pending_above; // step 293: dac0_pending_above
                 2'd3: dp_r20[0] <= dac1_pending_above; // step 295: dac1_pending_above
@@ -1890,7 +1911,7 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[21:19])
+            case (uc_word1[24:22])
                 3'd1: dp_r21 <= mul0_acc[48:39]; // step 268: xw3
                 3'd2: dp_r21[0] <= fsat0_below; // step 287: fsat0_below
                 3'd3: dp_r21[0] <= fsat1_below; // step 289: fsat1_below
@@ -1901,7 +1922,7 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[25:22])
+            case (uc_word1[28:25])
                 4'd1: dp_r22 <= mul0_acc[55:34]; // step 275: fw0
                 4'd2: dp_r22 <= fsat0; // step 288: fsat0
                 4'd3: dp_r22 <= fsat1; // step 290: fsat1
@@ -1916,7 +1937,7 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[27:26])
+            case (uc_word1[30:29])
                 2'd1: dp_r23 <= mul0_acc[55:34]; // step 282: fw1
                 2'd2: dp_r23[0] <= in_si_new; // step 295: in_si_new
                 default: ;
@@ -1925,7 +1946,7 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[29:28])
+            case (uc_word2)
                 2'd1: dp_r24 <= mul0_acc[59:38]; // step 284: f_lim0
                 2'd2: dp_r24 <= f_lim0_neg_shifted[21:0]; // step 286: f_lim0_neg
                 2'd3: dp_r24 <= f_lim1_neg_shifted[21:0]; // step 288: f_lim1_neg
@@ -2031,20 +2052,21 @@ module two_channel (
     // ---- microcode ROM read at rst ? 298 : busy ? step : strobe ? 297 : 298: its words are the next step's
     always @(posedge clk) begin
         if (ce || rst) begin
-            {uc_next0, uc_next1} <= uc_rom[rst ? 9'd298 : (busy ? step : ((sample & ~busy) ? 9'd297 : 9'd298))];
+            {uc_next0, uc_next1, uc_next2} <= uc_rom[rst ? 9'd298 : (busy ? step : ((sample & ~busy) ? 9'd297 : 9'd298))];
         end
     end
     always @(posedge clk) begin
         if (ce) begin
             uc_word0 <= uc_next0;
             uc_word1 <= uc_next1;
+            uc_word2 <= uc_next2;
         end
     end
 
     // ---- microcode ROM read at busy ? step : 298: while busy its words are the current step's
     always @(posedge clk) begin
         if (ce) begin
-            uc_direct2 <= uc_rom_direct[busy ? step : 9'd298];
+            uc_direct3 <= uc_rom_direct[busy ? step : 9'd298];
         end
     end
 

@@ -13,7 +13,7 @@
 use super::{boxed, Lowering};
 use crate::error::{HdlError, Result};
 use crate::ir::ValueId;
-use crate::rtl::{Arm, Expr, Item, Role};
+use crate::rtl::{Arm, Expr, Item, Role, Target};
 use crate::schedule::operand_pieces;
 
 /// The pieces of one product: (A piece, B piece, shift) in issue order.
@@ -198,15 +198,19 @@ impl Lowering<'_> {
                 };
                 let (t0, first_term) = (s + *offset, *offset == 0);
                 let name = ir.graph.nodes[v].name.clone();
+                // Each operand is latched at its own width: the bits above it are never read (its
+                // top piece extends its own sign), so the operand mux of a high bit has only the
+                // operands that reach it as inputs.
+                let (own_a, own_b) = self.own_widths(a, b);
+                let low = |sig, len| Target { sig, lo: 0, len };
                 latch.push(Arm {
                     label: self.step_const(t0),
                     body: vec![
-                        Self::assign(self.target(ma), self.ext(a, wa, 0)?, None),
-                        Self::assign(self.target(mb), self.ext(b, wb, 0)?, None),
+                        Self::assign(low(ma, own_a), self.ext(a, own_a, 0)?, None),
+                        Self::assign(low(mb, own_b), self.ext(b, own_b, 0)?, None),
                     ],
                     comment: Some(name.clone()),
                 });
-                let (own_a, own_b) = self.own_widths(a, b);
                 let align = self.term_alignment(v, a, b);
                 let plan = piece_plan(own_a, own_b, a_bits, b_bits);
                 *offset += plan.len() as u32;
@@ -214,19 +218,25 @@ impl Lowering<'_> {
                 for (j, &(i, k, shift)) in plan.iter().enumerate() {
                     let j = j as u32;
                     let shift = shift + align;
-                    let piece = |reg, count, index: u32, bits: u32| {
+                    let piece = |reg, count, index: u32, bits: u32, own: u32| {
                         let lo = (bits - 1) * index;
                         if index + 1 < count {
                             Expr::Concat(vec![Expr::bit(false), self.slice(reg, lo, bits - 1)])
+                        } else if own - lo < bits {
+                            // The top piece: the operand's own top bits, its sign extended.
+                            Expr::Concat(vec![
+                                Self::fill(bits - (own - lo), self.slice(reg, own - 1, 1)),
+                                self.slice(reg, lo, own - lo),
+                            ])
                         } else {
-                            self.slice_ext(reg, true, lo, bits)
+                            self.slice(reg, lo, bits)
                         }
                     };
                     load.push(Arm {
                         label: self.step_const(t0 + 1 + j),
                         body: vec![
-                            Self::assign(self.target(pa), piece(ma, na, i, a_bits), None),
-                            Self::assign(self.target(pb), piece(mb, nb, k, b_bits), None),
+                            Self::assign(self.target(pa), piece(ma, na, i, a_bits, own_a), None),
+                            Self::assign(self.target(pb), piece(mb, nb, k, b_bits, own_b), None),
                         ],
                         comment: Some(format!("{name} piece {j}")),
                     });

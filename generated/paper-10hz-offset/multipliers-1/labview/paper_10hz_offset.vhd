@@ -177,141 +177,141 @@ architecture rtl of paper_10hz_offset is
   signal mul0_half : unsigned(3 downto 0); -- multiplier 0 start of the sum with stage1's first piece (rounding half code)
   signal mul0_half2 : unsigned(3 downto 0); -- multiplier 0 start of the sum with aligned's first piece
   -- ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)
-  signal uc_word0 : unsigned(30 downto 0); -- write codes: [5:0] mul0_a/mul0_b, [9:6] mul0_pa/mul0_pb, [15:10] mul0_sel/mul0_first/mul0_half, [19:16] dp_r0, [22:20] dp_r1, [25:23] dp_r7, [28:26] dp_r8, [30:29] dp_r9
-  signal uc_next0 : unsigned(30 downto 0); -- uc_word0 of the next step (the ROM's output register)
+  signal uc_word0 : unsigned(31 downto 0); -- write codes: [5:0] mul0_a/mul0_b, [10:6] mul0_pa/mul0_pb, [16:11] mul0_sel/mul0_first/mul0_half, [20:17] dp_r0, [23:21] dp_r1, [26:24] dp_r7, [29:27] dp_r8, [31:30] dp_r9
+  signal uc_next0 : unsigned(31 downto 0); -- uc_word0 of the next step (the ROM's output register)
   signal uc_word1 : unsigned(8 downto 0); -- write codes: [2:0] dp_r10, [5:3] dp_r12, [8:6] dp_r13
   signal uc_next1 : unsigned(8 downto 0); -- uc_word1 of the next step (the ROM's output register)
   signal uc_direct2 : unsigned(9 downto 0); -- write codes: [0] dp_r2, [1] dp_r3, [2] dp_r4, [3] dp_r5, [4] dp_r6, [5] dp_r11, [7:6] dp_r14, [9:8] dp_r15
-  type uc_rom_c0_t is array (0 to 127) of std_logic_vector(30 downto 0);
+  type uc_rom_c0_t is array (0 to 127) of std_logic_vector(31 downto 0);
   constant uc_rom_c0 : uc_rom_c0_t := (
-    "0000000000000000000010010000000", -- 0: step 2
-    "0000000000000000000100011000010", -- 1: step 3
-    "0000000000000000000110001000000", -- 2: step 4
-    "0000000000000000001000100000011", -- 3: step 5
-    "0000000000000000001010001000000", -- 4: step 6
-    "0000000000000000001100100000100", -- 5: step 7
-    "0000000000000000001110001000000", -- 6: step 8
-    "0000000000000000010000100000101", -- 7: step 9
-    "0000000000000000000100001000000", -- 8: step 10
-    "0000000000000000010010100000110", -- 9: step 11
-    "0000000000000000010100101000111", -- 10: step 12
-    "0000000000000000010110101001000", -- 11: step 13
-    "0000000000000000011000001000000", -- 12: step 14
-    "0000000000000000011010010000000", -- 13: step 15
-    "0000000000000000000100011001001", -- 14: step 16
-    "0000000000000000000110001000000", -- 15: step 17
-    "0000000000000000011100100001010", -- 16: step 18
-    "0000000000000000011110001000000", -- 17: step 19
-    "0000000000000000100000100001011", -- 18: step 20
-    "0000000000000000011000001000000", -- 19: step 21
-    "0000000000000000100010100001100", -- 20: step 22
-    "0000000000000000100100001000000", -- 21: step 23
-    "0000000000000000010010100001101", -- 22: step 24
-    "0000000000000000010100101001110", -- 23: step 25
-    "0000000000000000100110101001111", -- 24: step 26
-    "0000000000000000011000001000000", -- 25: step 27
-    "0000000000000000101000010000000", -- 26: step 28
-    "0000000000000000000100011010000", -- 27: step 29
-    "0000000000000000000110001000000", -- 28: step 30
-    "0000000000000000001000100010001", -- 29: step 31
-    "0000000000000000001010001000000", -- 30: step 32
-    "0000000000000000010010100010010", -- 31: step 33
-    "0000000000000000010100001000000", -- 32: step 34
-    "0000000000000000010010100010011", -- 33: step 35
-    "0000000000000000010100001000000", -- 34: step 36
-    "0000000000000000010000100010100", -- 35: step 37
-    "0000000000000000000100101010101", -- 36: step 38
-    "0000000000000000010110101010110", -- 37: step 39
-    "0000000000000000011000001000000", -- 38: step 40
-    "0000000000000000101010010000000", -- 39: step 41
-    "0000000000000000100100011010111", -- 40: step 42
-    "0000000000000000101100001000000", -- 41: step 43
-    "0000000000000000010000100011000", -- 42: step 44
-    "0000000000000000000100001000000", -- 43: step 45
-    "0000000000000000010010100011001", -- 44: step 46
-    "0000000000000000010100001000000", -- 45: step 47
-    "0000000000000000010010100011010", -- 46: step 48
-    "0000000000000000010100001000000", -- 47: step 49
-    "0000000000000000100000100011011", -- 48: step 50
-    "0000000000000000011000101011100", -- 49: step 51
-    "0000000000000000010110101011101", -- 50: step 52
-    "0000000000000000010100001000000", -- 51: step 53
-    "0000000000000000101110010000000", -- 52: step 54
-    "0000000000000000100100011011110", -- 53: step 55
-    "0000000000000000101100001000000", -- 54: step 56
-    "0000000000000000011100100011111", -- 55: step 57
-    "0000000000000000011110001000000", -- 56: step 58
-    "0000000000000000010010100100000", -- 57: step 59
-    "0000000000000000010100001000000", -- 58: step 60
-    "0000000000000000010010100100001", -- 59: step 61
-    "0000000000000000010100001000000", -- 60: step 62
-    "0000000000000000100000100100010", -- 61: step 63
-    "0000000000000000011000101100011", -- 62: step 64
-    "0000000000000000010110101100100", -- 63: step 65
-    "0000000000000000010100001000000", -- 64: step 66
-    "0000000000000000110000100100101", -- 65: step 67
-    "0000000000000000110010001000000", -- 66: step 68
-    "0000000000000000010010100100110", -- 67: step 69
-    "0000000000000000010100001000000", -- 68: step 70
-    "0000000000000000110100100100111", -- 69: step 71
-    "0000000000000000110110001000000", -- 70: step 72
-    "0000000000000000111000100101000", -- 71: step 73
-    "0000000000000000110010001000000", -- 72: step 74
-    "0000000100000000010010100101001", -- 73: step 75
-    "0000000000000000010100001000000", -- 74: step 76
-    "0000000000000000110100100101010", -- 75: step 77
-    "0000000000000000110110001000000", -- 76: step 78
-    "0000000000000000111010100101011", -- 77: step 79
-    "0000000000000000010100001000000", -- 78: step 80
-    "0000100000000000111100100101100", -- 79: step 81
-    "0000000000000000011000001000000", -- 80: step 82
-    "0100000000000000010010100101101", -- 81: step 83
-    "1000000000000000010100001000000", -- 82: step 84
-    "1100000000000000100000100101110", -- 83: step 85
-    "0000000000000100011000001000000", -- 84: step 86
-    "0000000000000110111010100101111", -- 85: step 87
-    "0000000000000000010100001000000", -- 86: step 88
-    "0000001000000000111110100110000", -- 87: step 89
-    "0001000000000000010100001000000", -- 88: step 90
-    "0000001100000000111110100000000", -- 89: step 91
-    "0000010000000000010100000000000", -- 90: step 92
-    "0001110100000000000000000110001", -- 91: step 93
-    "0010000000000000000000110000000", -- 92: step 94
-    "0010100001100001000000111000000", -- 93: step 95
-    "0000000000001000010101000000000", -- 94: step 96
-    "0000000010000000001011001110010", -- 95: step 97
-    "0000000000000001000010001000000", -- 96: step 98
-    "0000000000000001000100100110011", -- 97: step 99
-    "0000000000000000010100001000000", -- 98: step 100
-    "0000000000000001000110100110100", -- 99: step 101
-    "0000000000000000110110001000000", -- 100: step 102
-    "0000000000001010010010100110101", -- 101: step 103
-    "0000000000000000010100001000000", -- 102: step 104
-    "0000000000000000110000100110110", -- 103: step 105
-    "0000000000000000110010001000000", -- 104: step 106
-    "0000000000000000010010100110111", -- 105: step 107
-    "0000000000000000010100001000000", -- 106: step 108
-    "0000000000000001001000100111000", -- 107: step 109
-    "0000000000000000010100001000000", -- 108: step 110
-    "0000000000000000100000100111001", -- 109: step 111
-    "0000000000000000011000110000000", -- 110: step 112
-    "0000000000000000111110111000000", -- 111: step 113
-    "0000000000000000010101000000000", -- 112: step 114
-    "0000000000001100001011001000000", -- 113: step 115
-    "0000000000000001000010000111010", -- 114: step 116
-    "0000000010100000000000101111011", -- 115: step 117
-    "0000000000000001001010101000000", -- 116: step 118
-    "0011000000000000010010000000000", -- 117: step 119
-    "0000000000000000000000000000000", -- 118: step 120
-    "0000000000000000000000000000000", -- 119: step 121
-    "0000000000001110000000000000000", -- 120: step 122
-    "0000000000010000000000000000000", -- 121: step 123
-    "0000000000000000000000000000000", -- 122: step 124
-    "0000000000000000000000000000000", -- 123: step 125
-    "0000000001000000000000001000000", -- 124: step 1
-    "0000000000100010000000000000001", -- 125: step 0
-    "0000000000000000000000000000000", -- 126: unused
-    "0000000000000000000000000000000" -- 127: unused
+    "00000000000000000000100010000000", -- 0: step 2
+    "00000000000000000001000011000010", -- 1: step 3
+    "00000000000000000001100001000000", -- 2: step 4
+    "00000000000000000010000100000011", -- 3: step 5
+    "00000000000000000010100001000000", -- 4: step 6
+    "00000000000000000011000101000100", -- 5: step 7
+    "00000000000000000011100001000000", -- 6: step 8
+    "00000000000000000100000110000101", -- 7: step 9
+    "00000000000000000001000001000000", -- 8: step 10
+    "00000000000000000100100111000110", -- 9: step 11
+    "00000000000000000101001000000111", -- 10: step 12
+    "00000000000000000101101001001000", -- 11: step 13
+    "00000000000000000110000001000000", -- 12: step 14
+    "00000000000000000110100010000000", -- 13: step 15
+    "00000000000000000001000011001001", -- 14: step 16
+    "00000000000000000001100001000000", -- 15: step 17
+    "00000000000000000111000100001010", -- 16: step 18
+    "00000000000000000111100001000000", -- 17: step 19
+    "00000000000000001000000101001011", -- 18: step 20
+    "00000000000000000110000001000000", -- 19: step 21
+    "00000000000000001000100110001100", -- 20: step 22
+    "00000000000000001001000001000000", -- 21: step 23
+    "00000000000000000100100111001101", -- 22: step 24
+    "00000000000000000101001000001110", -- 23: step 25
+    "00000000000000001001101001001111", -- 24: step 26
+    "00000000000000000110000001000000", -- 25: step 27
+    "00000000000000001010000010000000", -- 26: step 28
+    "00000000000000000001000011010000", -- 27: step 29
+    "00000000000000000001100001000000", -- 28: step 30
+    "00000000000000000010000100010001", -- 29: step 31
+    "00000000000000000010100001000000", -- 30: step 32
+    "00000000000000000100100101010010", -- 31: step 33
+    "00000000000000000101000001000000", -- 32: step 34
+    "00000000000000000100100110010011", -- 33: step 35
+    "00000000000000000101000001000000", -- 34: step 36
+    "00000000000000000100000111010100", -- 35: step 37
+    "00000000000000000001001000010101", -- 36: step 38
+    "00000000000000000101101001010110", -- 37: step 39
+    "00000000000000000110000001000000", -- 38: step 40
+    "00000000000000001010100010000000", -- 39: step 41
+    "00000000000000001001000011010111", -- 40: step 42
+    "00000000000000001011000001000000", -- 41: step 43
+    "00000000000000000100000100011000", -- 42: step 44
+    "00000000000000000001000001000000", -- 43: step 45
+    "00000000000000000100100101011001", -- 44: step 46
+    "00000000000000000101000001000000", -- 45: step 47
+    "00000000000000000100100110011010", -- 46: step 48
+    "00000000000000000101000001000000", -- 47: step 49
+    "00000000000000001000000111011011", -- 48: step 50
+    "00000000000000000110001000011100", -- 49: step 51
+    "00000000000000000101101001011101", -- 50: step 52
+    "00000000000000000101000001000000", -- 51: step 53
+    "00000000000000001011100010000000", -- 52: step 54
+    "00000000000000001001000011011110", -- 53: step 55
+    "00000000000000001011000001000000", -- 54: step 56
+    "00000000000000000111000100011111", -- 55: step 57
+    "00000000000000000111100001000000", -- 56: step 58
+    "00000000000000000100100101100000", -- 57: step 59
+    "00000000000000000101000001000000", -- 58: step 60
+    "00000000000000000100100110100001", -- 59: step 61
+    "00000000000000000101000001000000", -- 60: step 62
+    "00000000000000001000000111100010", -- 61: step 63
+    "00000000000000000110001000100011", -- 62: step 64
+    "00000000000000000101101001100100", -- 63: step 65
+    "00000000000000000101000001000000", -- 64: step 66
+    "00000000000000001100000101100101", -- 65: step 67
+    "00000000000000001100100001000000", -- 66: step 68
+    "00000000000000000100100110100110", -- 67: step 69
+    "00000000000000000101000001000000", -- 68: step 70
+    "00000000000000001101000111100111", -- 69: step 71
+    "00000000000000001101100001000000", -- 70: step 72
+    "00000000000000001110000101101000", -- 71: step 73
+    "00000000000000001100100001000000", -- 72: step 74
+    "00000001000000000100100110101001", -- 73: step 75
+    "00000000000000000101000001000000", -- 74: step 76
+    "00000000000000001101000111101010", -- 75: step 77
+    "00000000000000001101100001000000", -- 76: step 78
+    "00000000000000001110100111101011", -- 77: step 79
+    "00000000000000000101000001000000", -- 78: step 80
+    "00001000000000001111000101101100", -- 79: step 81
+    "00000000000000000110000001000000", -- 80: step 82
+    "01000000000000000100100110101101", -- 81: step 83
+    "10000000000000000101000001000000", -- 82: step 84
+    "11000000000000001000000111101110", -- 83: step 85
+    "00000000000001000110000001000000", -- 84: step 86
+    "00000000000001101110100111101111", -- 85: step 87
+    "00000000000000000101001010000000", -- 86: step 88
+    "00000010000000001111101011110000", -- 87: step 89
+    "00010000000000000101001100000000", -- 88: step 90
+    "00000011000000001111101101000000", -- 89: step 91
+    "00000100000000000101000000000000", -- 90: step 92
+    "00011101000000000000000000110001", -- 91: step 93
+    "00100000000000000000001110000000", -- 92: step 94
+    "00101000011000010000001111000000", -- 93: step 95
+    "00000000000010000101010000000000", -- 94: step 96
+    "00000000100000000010110001110010", -- 95: step 97
+    "00000000000000010000100001000000", -- 96: step 98
+    "00000000000000010001000111110011", -- 97: step 99
+    "00000000000000000101000001000000", -- 98: step 100
+    "00000000000000010001110010110100", -- 99: step 101
+    "00000000000000001101100001000000", -- 100: step 102
+    "00000000000010100100110011110101", -- 101: step 103
+    "00000000000000000101000001000000", -- 102: step 104
+    "00000000000000001100010010110110", -- 103: step 105
+    "00000000000000001100100001000000", -- 104: step 106
+    "00000000000000000100110011110111", -- 105: step 107
+    "00000000000000000101000001000000", -- 106: step 108
+    "00000000000000010010010010111000", -- 107: step 109
+    "00000000000000000101000001000000", -- 108: step 110
+    "00000000000000001000010011111001", -- 109: step 111
+    "00000000000000000110001110000000", -- 110: step 112
+    "00000000000000001111110100000000", -- 111: step 113
+    "00000000000000000101010000000000", -- 112: step 114
+    "00000000000011000010110101000000", -- 113: step 115
+    "00000000000000010000100000111010", -- 114: step 116
+    "00000000101000000000010110111011", -- 115: step 117
+    "00000000000000010010110111000000", -- 116: step 118
+    "00110000000000000100100000000000", -- 117: step 119
+    "00000000000000000000000000000000", -- 118: step 120
+    "00000000000000000000000000000000", -- 119: step 121
+    "00000000000011100000000000000000", -- 120: step 122
+    "00000000000100000000000000000000", -- 121: step 123
+    "00000000000000000000000000000000", -- 122: step 124
+    "00000000000000000000000000000000", -- 123: step 125
+    "00000000010000000000000001000000", -- 124: step 1
+    "00000000001000100000000000000001", -- 125: step 0
+    "00000000000000000000000000000000", -- 126: unused
+    "00000000000000000000000000000000" -- 127: unused
   );
   type uc_rom_c1_t is array (0 to 127) of std_logic_vector(8 downto 0);
   constant uc_rom_c1 : uc_rom_c1_t := (
@@ -708,182 +708,182 @@ begin
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_word0(5 downto 0)) is
           when 1 => -- step 0: xhat2_new
-            mul0_a <= unsigned'("0000000110010011110011001100101");
+            mul0_a(24 downto 0) <= unsigned'("0110010011110011001100101");
             mul0_b <= st_xhat0;
           when 2 => -- step 3: xhat2_new
-            mul0_a <= unsigned'("0000000101011001011010010100101");
-            mul0_b <= (unsigned'(1 downto 0 => st_xhat1(34)) & st_xhat1);
+            mul0_a(24 downto 0) <= unsigned'("0101011001011010010100101");
+            mul0_b(34 downto 0) <= st_xhat1;
           when 3 => -- step 5: xhat2_new
-            mul0_a <= unsigned'("0000000100000000001001101010100");
-            mul0_b <= (unsigned'(6 downto 0 => st_xhat2(29)) & st_xhat2);
+            mul0_a(24 downto 0) <= unsigned'("0100000000001001101010100");
+            mul0_b(29 downto 0) <= st_xhat2;
           when 4 => -- step 7: xhat2_new
-            mul0_a <= unsigned'("1111111011110100101011110100111");
-            mul0_b <= (unsigned'(4 downto 0 => st_xhat3(31)) & st_xhat3);
+            mul0_a(24 downto 0) <= unsigned'("1011110100101011110100111");
+            mul0_b(31 downto 0) <= st_xhat3;
           when 5 => -- step 9: xhat2_new
-            mul0_a <= unsigned'("0000000110110111011110010110110");
-            mul0_b <= (unsigned'(5 downto 0 => st_xhat4(30)) & st_xhat4);
+            mul0_a(24 downto 0) <= unsigned'("0110110111011110010110110");
+            mul0_b(30 downto 0) <= st_xhat4;
           when 6 => -- step 11: xhat2_new
-            mul0_a <= unsigned'("1111111011000010010001000000011");
-            mul0_b <= (unsigned'(24 downto 0 => in_u_applied0(11)) & in_u_applied0);
+            mul0_a(24 downto 0) <= unsigned'("1011000010010001000000011");
+            mul0_b(11 downto 0) <= in_u_applied0;
           when 7 => -- step 12: xhat2_new
-            mul0_a <= unsigned'("1111111001010010011101011111110");
-            mul0_b <= (unsigned'(20 downto 0 => in_adc0(15)) & in_adc0);
+            mul0_a(24 downto 0) <= unsigned'("1001010010011101011111110");
+            mul0_b(15 downto 0) <= in_adc0;
           when 8 => -- step 13: xhat3_new
-            mul0_a <= unsigned'("0000000100011000000100111111001");
+            mul0_a(24 downto 0) <= unsigned'("0100011000000100111111001");
             mul0_b <= st_xhat0;
           when 9 => -- step 16: xhat3_new
-            mul0_a <= unsigned'("0000000111011111000011111010010");
-            mul0_b <= (unsigned'(1 downto 0 => st_xhat1(34)) & st_xhat1);
+            mul0_a(24 downto 0) <= unsigned'("0111011111000011111010010");
+            mul0_b(34 downto 0) <= st_xhat1;
           when 10 => -- step 18: xhat3_new
-            mul0_a <= unsigned'("0000000101100100101000001111111");
-            mul0_b <= (unsigned'(6 downto 0 => st_xhat2(29)) & st_xhat2);
+            mul0_a(24 downto 0) <= unsigned'("0101100100101000001111111");
+            mul0_b(29 downto 0) <= st_xhat2;
           when 11 => -- step 20: xhat3_new
-            mul0_a <= unsigned'("0000000111110011000001111010000");
-            mul0_b <= (unsigned'(4 downto 0 => st_xhat3(31)) & st_xhat3);
+            mul0_a(24 downto 0) <= unsigned'("0111110011000001111010000");
+            mul0_b(31 downto 0) <= st_xhat3;
           when 12 => -- step 22: xhat3_new
-            mul0_a <= unsigned'("0000000100000011110111011100011");
-            mul0_b <= (unsigned'(5 downto 0 => st_xhat4(30)) & st_xhat4);
+            mul0_a(24 downto 0) <= unsigned'("0100000011110111011100011");
+            mul0_b(30 downto 0) <= st_xhat4;
           when 13 => -- step 24: xhat3_new
-            mul0_a <= unsigned'("1111111010001000001111010111001");
-            mul0_b <= (unsigned'(24 downto 0 => in_u_applied0(11)) & in_u_applied0);
+            mul0_a(24 downto 0) <= unsigned'("1010001000001111010111001");
+            mul0_b(11 downto 0) <= in_u_applied0;
           when 14 => -- step 25: xhat3_new
-            mul0_a <= unsigned'("1111111011011000010001100000100");
-            mul0_b <= (unsigned'(20 downto 0 => in_adc0(15)) & in_adc0);
+            mul0_a(24 downto 0) <= unsigned'("1011011000010001100000100");
+            mul0_b(15 downto 0) <= in_adc0;
           when 15 => -- step 26: xhat4_new
-            mul0_a <= unsigned'("1111111001110010001111101010110");
+            mul0_a(24 downto 0) <= unsigned'("1001110010001111101010110");
             mul0_b <= st_xhat0;
           when 16 => -- step 29: xhat4_new
-            mul0_a <= unsigned'("1111111010101011110100111111001");
-            mul0_b <= (unsigned'(1 downto 0 => st_xhat1(34)) & st_xhat1);
+            mul0_a(24 downto 0) <= unsigned'("1010101011110100111111001");
+            mul0_b(34 downto 0) <= st_xhat1;
           when 17 => -- step 31: xhat4_new
-            mul0_a <= unsigned'("1111111011100101001001100011000");
-            mul0_b <= (unsigned'(6 downto 0 => st_xhat2(29)) & st_xhat2);
+            mul0_a(24 downto 0) <= unsigned'("1011100101001001100011000");
+            mul0_b(29 downto 0) <= st_xhat2;
           when 18 => -- step 33: xhat4_new
-            mul0_a <= unsigned'("0000000100010000001010011100101");
-            mul0_b <= (unsigned'(4 downto 0 => st_xhat3(31)) & st_xhat3);
+            mul0_a(24 downto 0) <= unsigned'("0100010000001010011100101");
+            mul0_b(31 downto 0) <= st_xhat3;
           when 19 => -- step 35: xhat4_new
-            mul0_a <= unsigned'("0000000111110100011100110011111");
-            mul0_b <= (unsigned'(5 downto 0 => st_xhat4(30)) & st_xhat4);
+            mul0_a(24 downto 0) <= unsigned'("0111110100011100110011111");
+            mul0_b(30 downto 0) <= st_xhat4;
           when 20 => -- step 37: xhat4_new
-            mul0_a <= unsigned'("0000000100001011001101100110101");
-            mul0_b <= (unsigned'(24 downto 0 => in_u_applied0(11)) & in_u_applied0);
+            mul0_a(24 downto 0) <= unsigned'("0100001011001101100110101");
+            mul0_b(11 downto 0) <= in_u_applied0;
           when 21 => -- step 38: xhat4_new
-            mul0_a <= unsigned'("0000000110100100000000010101000");
-            mul0_b <= (unsigned'(20 downto 0 => in_adc0(15)) & in_adc0);
+            mul0_a(24 downto 0) <= unsigned'("0110100100000000010101000");
+            mul0_b(15 downto 0) <= in_adc0;
           when 22 => -- step 39: xhat0_new
-            mul0_a <= unsigned'("0000000100001110110111101000010");
+            mul0_a(24 downto 0) <= unsigned'("0100001110110111101000010");
             mul0_b <= st_xhat0;
           when 23 => -- step 42: xhat0_new
-            mul0_a <= unsigned'("0000000111001000101100000100001");
-            mul0_b <= (unsigned'(1 downto 0 => st_xhat1(34)) & st_xhat1);
+            mul0_a(24 downto 0) <= unsigned'("0111001000101100000100001");
+            mul0_b(34 downto 0) <= st_xhat1;
           when 24 => -- step 44: xhat0_new
-            mul0_a <= unsigned'("1111111001110100100010101010100");
-            mul0_b <= (unsigned'(6 downto 0 => st_xhat2(29)) & st_xhat2);
+            mul0_a(24 downto 0) <= unsigned'("1001110100100010101010100");
+            mul0_b(29 downto 0) <= st_xhat2;
           when 25 => -- step 46: xhat0_new
-            mul0_a <= unsigned'("0000000110000101111111110101110");
-            mul0_b <= (unsigned'(4 downto 0 => st_xhat3(31)) & st_xhat3);
+            mul0_a(24 downto 0) <= unsigned'("0110000101111111110101110");
+            mul0_b(31 downto 0) <= st_xhat3;
           when 26 => -- step 48: xhat0_new
-            mul0_a <= unsigned'("1111111011111010100000001111010");
-            mul0_b <= (unsigned'(5 downto 0 => st_xhat4(30)) & st_xhat4);
+            mul0_a(24 downto 0) <= unsigned'("1011111010100000001111010");
+            mul0_b(30 downto 0) <= st_xhat4;
           when 27 => -- step 50: xhat0_new
-            mul0_a <= unsigned'("0000000101111010000111011110111");
-            mul0_b <= (unsigned'(24 downto 0 => in_u_applied0(11)) & in_u_applied0);
+            mul0_a(24 downto 0) <= unsigned'("0101111010000111011110111");
+            mul0_b(11 downto 0) <= in_u_applied0;
           when 28 => -- step 51: xhat0_new
-            mul0_a <= unsigned'("1111111011100110101011010101100");
-            mul0_b <= (unsigned'(20 downto 0 => in_adc0(15)) & in_adc0);
+            mul0_a(24 downto 0) <= unsigned'("1011100110101011010101100");
+            mul0_b(15 downto 0) <= in_adc0;
           when 29 => -- step 52: xhat1_new
-            mul0_a <= unsigned'("1111111011000100010111111000101");
+            mul0_a(24 downto 0) <= unsigned'("1011000100010111111000101");
             mul0_b <= st_xhat0;
           when 30 => -- step 55: xhat1_new
-            mul0_a <= unsigned'("1111111011110101111100100110001");
-            mul0_b <= (unsigned'(1 downto 0 => st_xhat1(34)) & st_xhat1);
+            mul0_a(24 downto 0) <= unsigned'("1011110101111100100110001");
+            mul0_b(34 downto 0) <= st_xhat1;
           when 31 => -- step 57: xhat1_new
-            mul0_a <= unsigned'("0000000111010000111010001000000");
-            mul0_b <= (unsigned'(6 downto 0 => st_xhat2(29)) & st_xhat2);
+            mul0_a(24 downto 0) <= unsigned'("0111010000111010001000000");
+            mul0_b(29 downto 0) <= st_xhat2;
           when 32 => -- step 59: xhat1_new
-            mul0_a <= unsigned'("1111111000110101100000110100101");
-            mul0_b <= (unsigned'(4 downto 0 => st_xhat3(31)) & st_xhat3);
+            mul0_a(24 downto 0) <= unsigned'("1000110101100000110100101");
+            mul0_b(31 downto 0) <= st_xhat3;
           when 33 => -- step 61: xhat1_new
-            mul0_a <= unsigned'("0000000100110011011010110110010");
-            mul0_b <= (unsigned'(5 downto 0 => st_xhat4(30)) & st_xhat4);
+            mul0_a(24 downto 0) <= unsigned'("0100110011011010110110010");
+            mul0_b(30 downto 0) <= st_xhat4;
           when 34 => -- step 63: xhat1_new
-            mul0_a <= unsigned'("1111111001000011011110101011010");
-            mul0_b <= (unsigned'(24 downto 0 => in_u_applied0(11)) & in_u_applied0);
+            mul0_a(24 downto 0) <= unsigned'("1001000011011110101011010");
+            mul0_b(11 downto 0) <= in_u_applied0;
           when 35 => -- step 64: xhat1_new
-            mul0_a <= unsigned'("0000000101001100010101000110100");
-            mul0_b <= (unsigned'(20 downto 0 => in_adc0(15)) & in_adc0);
+            mul0_a(24 downto 0) <= unsigned'("0101001100010101000110100");
+            mul0_b(15 downto 0) <= in_adc0;
           when 36 => -- step 65: psi_xi0
-            mul0_a <= unsigned'("1111111011100010100010110101010");
-            mul0_b <= (unsigned'(6 downto 0 => dp_r2(29)) & dp_r2);
+            mul0_a(24 downto 0) <= unsigned'("1011100010100010110101010");
+            mul0_b(29 downto 0) <= dp_r2;
           when 37 => -- step 67: psi_xi0
-            mul0_a <= unsigned'("1111111010100011000110100110000");
-            mul0_b <= (unsigned'(4 downto 0 => dp_r3(31)) & dp_r3);
+            mul0_a(24 downto 0) <= unsigned'("1010100011000110100110000");
+            mul0_b(31 downto 0) <= dp_r3;
           when 38 => -- step 69: psi_xi0
-            mul0_a <= unsigned'("1111111011101010111101010001000");
-            mul0_b <= (unsigned'(5 downto 0 => dp_r4(30)) & dp_r4);
+            mul0_a(24 downto 0) <= unsigned'("1011101010111101010001000");
+            mul0_b(30 downto 0) <= dp_r4;
           when 39 => -- step 71: psi_xi1
-            mul0_a <= unsigned'("0000000101010011011101101100111");
-            mul0_b <= (unsigned'(6 downto 0 => dp_r2(29)) & dp_r2);
+            mul0_a(24 downto 0) <= unsigned'("0101010011011101101100111");
+            mul0_b(29 downto 0) <= dp_r2;
           when 40 => -- step 73: psi_xi1
-            mul0_a <= unsigned'("0000000110110000101101010000111");
-            mul0_b <= (unsigned'(4 downto 0 => dp_r3(31)) & dp_r3);
+            mul0_a(24 downto 0) <= unsigned'("0110110000101101010000111");
+            mul0_b(31 downto 0) <= dp_r3;
           when 41 => -- step 75: psi_xi1
-            mul0_a <= unsigned'("0000000101001101110010000111011");
-            mul0_b <= (unsigned'(5 downto 0 => dp_r4(30)) & dp_r4);
+            mul0_a(24 downto 0) <= unsigned'("0101001101110010000111011");
+            mul0_b(30 downto 0) <= dp_r4;
           when 42 => -- step 77: phi1_decayed
-            mul0_a <= unsigned'("0000000111111101110011011001101");
-            mul0_b <= (unsigned'(6 downto 0 => '0') & st_phi1);
+            mul0_a(24 downto 0) <= unsigned'("0111111101110011011001101");
+            mul0_b(30 downto 0) <= (unsigned'("0") & st_phi1);
           when 43 => -- step 79: lx0
-            mul0_a <= unsigned'("0000000100010100100101111100111");
-            mul0_b <= (unsigned'(6 downto 0 => dp_r2(29)) & dp_r2);
+            mul0_a(24 downto 0) <= unsigned'("0100010100100101111100111");
+            mul0_b(29 downto 0) <= dp_r2;
           when 44 => -- step 81: lx0
-            mul0_a <= unsigned'("1111111000000010010011110001000");
-            mul0_b <= (unsigned'(4 downto 0 => dp_r3(31)) & dp_r3);
+            mul0_a(24 downto 0) <= unsigned'("1000000010010011110001000");
+            mul0_b(31 downto 0) <= dp_r3;
           when 45 => -- step 83: lx0
-            mul0_a <= unsigned'("0000000101100010000101100010010");
-            mul0_b <= (unsigned'(5 downto 0 => dp_r4(30)) & dp_r4);
+            mul0_a(24 downto 0) <= unsigned'("0101100010000101100010010");
+            mul0_b(30 downto 0) <= dp_r4;
           when 46 => -- step 85: phi2_decayed
-            mul0_a <= unsigned'("0000000111111101110011011001101");
-            mul0_b <= (unsigned'(6 downto 0 => '0') & st_phi2);
+            mul0_a(24 downto 0) <= unsigned'("0111111101110011011001101");
+            mul0_b(30 downto 0) <= (unsigned'("0") & st_phi2);
           when 47 => -- step 87: phi_psi_xi0
-            mul0_a <= (unsigned'(8 downto 0 => dp_r7(21)) & dp_r7(21 downto 0));
-            mul0_b <= (unsigned'(6 downto 0 => '0') & dp_r9);
+            mul0_a(21 downto 0) <= dp_r7(21 downto 0);
+            mul0_b(30 downto 0) <= (unsigned'("0") & dp_r9);
           when 48 => -- step 89: phi_psi_xi1
-            mul0_a <= (unsigned'(10 downto 0 => dp_r8(19)) & dp_r8(19 downto 0));
-            mul0_b <= (unsigned'(6 downto 0 => '0') & dp_r9);
+            mul0_a(19 downto 0) <= dp_r8(19 downto 0);
+            mul0_b(30 downto 0) <= (unsigned'("0") & dp_r9);
           when 49 => -- step 93: h_term0
             mul0_a <= (unsigned'("0") & dp_r0(29 downto 0));
-            mul0_b <= (unsigned'(9 downto 0 => dp_r10(26)) & dp_r10);
+            mul0_b(26 downto 0) <= dp_r10;
           when 50 => -- step 97: f_lim0
-            mul0_a <= unsigned'("0000000101000111101011100001010");
-            mul0_b <= (unsigned'(6 downto 0 => '0') & dp_r7);
+            mul0_a(24 downto 0) <= unsigned'("0101000111101011100001010");
+            mul0_b(30 downto 0) <= (unsigned'("0") & dp_r7);
           when 51 => -- step 99: fw0
-            mul0_a <= unsigned'("1111111011001000110011011110101");
-            mul0_b <= (unsigned'(15 downto 0 => dp_r8(20)) & dp_r8(20 downto 0));
+            mul0_a(24 downto 0) <= unsigned'("1011001000110011011110101");
+            mul0_b(20 downto 0) <= dp_r8(20 downto 0);
           when 52 => -- step 101: fw0
-            mul0_a <= unsigned'("0000000100010001100101001110001");
-            mul0_b <= (unsigned'(17 downto 0 => dp_r1(18)) & dp_r1(18 downto 0));
+            mul0_a(24 downto 0) <= unsigned'("0100010001100101001110001");
+            mul0_b(18 downto 0) <= dp_r1(18 downto 0);
           when 53 => -- step 103: xw0
-            mul0_a <= unsigned'("0000000100011110111011110010000");
-            mul0_b <= (unsigned'(15 downto 0 => dp_r8(20)) & dp_r8(20 downto 0));
+            mul0_a(24 downto 0) <= unsigned'("0100011110111011110010000");
+            mul0_b(20 downto 0) <= dp_r8(20 downto 0);
           when 54 => -- step 105: xw0
-            mul0_a <= unsigned'("0000000101011011100101001100011");
-            mul0_b <= (unsigned'(17 downto 0 => dp_r1(18)) & dp_r1(18 downto 0));
+            mul0_a(24 downto 0) <= unsigned'("0101011011100101001100011");
+            mul0_b(18 downto 0) <= dp_r1(18 downto 0);
           when 55 => -- step 107: xw1
-            mul0_a <= unsigned'("0000000101011011100101001100011");
-            mul0_b <= (unsigned'(15 downto 0 => dp_r8(20)) & dp_r8(20 downto 0));
+            mul0_a(24 downto 0) <= unsigned'("0101011011100101001100011");
+            mul0_b(20 downto 0) <= dp_r8(20 downto 0);
           when 56 => -- step 109: xw1
-            mul0_a <= unsigned'("0000000111000111011000010001000");
-            mul0_b <= (unsigned'(17 downto 0 => dp_r1(18)) & dp_r1(18 downto 0));
+            mul0_a(24 downto 0) <= unsigned'("0111000111011000010001000");
+            mul0_b(18 downto 0) <= dp_r1(18 downto 0);
           when 57 => -- step 111: phi2_sq
             mul0_a <= (unsigned'("0") & dp_r7);
-            mul0_b <= (unsigned'(6 downto 0 => '0') & dp_r7);
+            mul0_b(30 downto 0) <= (unsigned'("0") & dp_r7);
           when 58 => -- step 116: quad_sum1_0
-            mul0_a <= (unsigned'(9 downto 0 => dp_r8(20)) & dp_r8(20 downto 0));
-            mul0_b <= (unsigned'(25 downto 0 => dp_r13(10)) & dp_r13(10 downto 0));
+            mul0_a(20 downto 0) <= dp_r8(20 downto 0);
+            mul0_b(10 downto 0) <= dp_r13(10 downto 0);
           when 59 => -- step 117: quad_sum1_0
-            mul0_a <= (unsigned'(11 downto 0 => dp_r1(18)) & dp_r1(18 downto 0));
-            mul0_b <= (unsigned'(26 downto 0 => dp_r0(9)) & dp_r0(9 downto 0));
+            mul0_a(18 downto 0) <= dp_r1(18 downto 0);
+            mul0_b(9 downto 0) <= dp_r0(9 downto 0);
           when others =>
             null;
         end case;
@@ -894,8 +894,8 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(9 downto 6)) is
-          when 1 => -- steps 1, 4, 6, 8, 10, 14, ... (45 in all): xhat2_new piece 0
+        case to_integer(uc_word0(10 downto 6)) is
+          when 1 => -- steps 1, 4, 6, 8, 10, 14, ... (43 in all): xhat2_new piece 0
             mul0_pa <= mul0_a(24 downto 0);
             mul0_pb <= (unsigned'("0") & mul0_b(16 downto 0));
           when 2 => -- steps 2, 15, 28, 41, 54: xhat2_new piece 1
@@ -904,24 +904,66 @@ begin
           when 3 => -- steps 3, 16, 29, 42, 55: xhat2_new piece 2
             mul0_pa <= mul0_a(24 downto 0);
             mul0_pb <= (unsigned'(14 downto 0 => mul0_b(36)) & mul0_b(36 downto 34));
-          when 4 => -- steps 5, 7, 9, 11, 18, 20, ... (40 in all): xhat2_new piece 1
+          when 4 => -- steps 5, 18, 31, 44, 57: xhat2_new piece 1
             mul0_pa <= mul0_a(24 downto 0);
             mul0_pb <= mul0_b(34 downto 17);
-          when 5 => -- steps 12, 13, 25, 26, 38, 39, ... (12 in all): xhat2_new piece 0
+          when 5 => -- steps 7, 20, 33, 46, 59, 67, ... (8 in all): xhat2_new piece 1
             mul0_pa <= mul0_a(24 downto 0);
-            mul0_pb <= mul0_b(17 downto 0);
-          when 6 => -- steps 94, 112: h_term0 piece 0
+            mul0_pb <= (unsigned'(4 downto 0 => mul0_b(29)) & mul0_b(29 downto 17));
+          when 6 => -- steps 9, 22, 35, 48, 61, 69, ... (8 in all): xhat2_new piece 1
+            mul0_pa <= mul0_a(24 downto 0);
+            mul0_pb <= (unsigned'(2 downto 0 => mul0_b(31)) & mul0_b(31 downto 17));
+          when 7 => -- steps 11, 24, 37, 50, 63, 71, ... (11 in all): xhat2_new piece 1
+            mul0_pa <= mul0_a(24 downto 0);
+            mul0_pb <= (unsigned'(3 downto 0 => mul0_b(30)) & mul0_b(30 downto 17));
+          when 8 => -- steps 12, 25, 38, 51, 64: xhat2_new piece 0
+            mul0_pa <= mul0_a(24 downto 0);
+            mul0_pb <= (unsigned'(5 downto 0 => mul0_b(11)) & mul0_b(11 downto 0));
+          when 9 => -- steps 13, 26, 39, 52, 65: xhat2_new piece 0
+            mul0_pa <= mul0_a(24 downto 0);
+            mul0_pb <= (unsigned'(1 downto 0 => mul0_b(15)) & mul0_b(15 downto 0));
+          when 10 => -- step 88: phi_psi_xi0 piece 0
+            mul0_pa <= (unsigned'(2 downto 0 => mul0_a(21)) & mul0_a(21 downto 0));
+            mul0_pb <= (unsigned'("0") & mul0_b(16 downto 0));
+          when 11 => -- step 89: phi_psi_xi0 piece 1
+            mul0_pa <= (unsigned'(2 downto 0 => mul0_a(21)) & mul0_a(21 downto 0));
+            mul0_pb <= (unsigned'(3 downto 0 => mul0_b(30)) & mul0_b(30 downto 17));
+          when 12 => -- step 90: phi_psi_xi1 piece 0
+            mul0_pa <= (unsigned'(4 downto 0 => mul0_a(19)) & mul0_a(19 downto 0));
+            mul0_pb <= (unsigned'("0") & mul0_b(16 downto 0));
+          when 13 => -- step 91: phi_psi_xi1 piece 1
+            mul0_pa <= (unsigned'(4 downto 0 => mul0_a(19)) & mul0_a(19 downto 0));
+            mul0_pb <= (unsigned'(3 downto 0 => mul0_b(30)) & mul0_b(30 downto 17));
+          when 14 => -- steps 94, 112: h_term0 piece 0
             mul0_pa <= (unsigned'("0") & mul0_a(23 downto 0));
             mul0_pb <= (unsigned'("0") & mul0_b(16 downto 0));
-          when 7 => -- steps 95, 113: h_term0 piece 1
+          when 15 => -- step 95: h_term0 piece 1
             mul0_pa <= (unsigned'("0") & mul0_a(23 downto 0));
-            mul0_pb <= mul0_b(34 downto 17);
-          when 8 => -- steps 96, 114: h_term0 piece 2
+            mul0_pb <= (unsigned'(7 downto 0 => mul0_b(26)) & mul0_b(26 downto 17));
+          when 16 => -- steps 96, 114: h_term0 piece 2
             mul0_pa <= (unsigned'(17 downto 0 => mul0_a(30)) & mul0_a(30 downto 24));
             mul0_pb <= (unsigned'("0") & mul0_b(16 downto 0));
-          when 9 => -- steps 97, 115: h_term0 piece 3
+          when 17 => -- step 97: h_term0 piece 3
             mul0_pa <= (unsigned'(17 downto 0 => mul0_a(30)) & mul0_a(30 downto 24));
-            mul0_pb <= mul0_b(34 downto 17);
+            mul0_pb <= (unsigned'(7 downto 0 => mul0_b(26)) & mul0_b(26 downto 17));
+          when 18 => -- steps 101, 105, 109: fw0 piece 1
+            mul0_pa <= mul0_a(24 downto 0);
+            mul0_pb <= (unsigned'(13 downto 0 => mul0_b(20)) & mul0_b(20 downto 17));
+          when 19 => -- steps 103, 107, 111: fw0 piece 1
+            mul0_pa <= mul0_a(24 downto 0);
+            mul0_pb <= (unsigned'(15 downto 0 => mul0_b(18)) & mul0_b(18 downto 17));
+          when 20 => -- step 113: phi2_sq piece 1
+            mul0_pa <= (unsigned'("0") & mul0_a(23 downto 0));
+            mul0_pb <= (unsigned'(3 downto 0 => mul0_b(30)) & mul0_b(30 downto 17));
+          when 21 => -- step 115: phi2_sq piece 3
+            mul0_pa <= (unsigned'(17 downto 0 => mul0_a(30)) & mul0_a(30 downto 24));
+            mul0_pb <= (unsigned'(3 downto 0 => mul0_b(30)) & mul0_b(30 downto 17));
+          when 22 => -- step 117: quad_sum1_0 piece 0
+            mul0_pa <= (unsigned'(3 downto 0 => mul0_a(20)) & mul0_a(20 downto 0));
+            mul0_pb <= (unsigned'(6 downto 0 => mul0_b(10)) & mul0_b(10 downto 0));
+          when 23 => -- step 118: quad_sum1_0 piece 0
+            mul0_pa <= (unsigned'(5 downto 0 => mul0_a(18)) & mul0_a(18 downto 0));
+            mul0_pb <= (unsigned'(7 downto 0 => mul0_b(9)) & mul0_b(9 downto 0));
           when others =>
             null;
         end case;
@@ -932,7 +974,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(15 downto 10)) is
+        case to_integer(uc_word0(16 downto 11)) is
           when 1 => -- step 2: xhat2_new piece 0 << 5
             mul0_sel <= unsigned'("000101");
             mul0_first <= unsigned'("1");
@@ -1090,7 +1132,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(19 downto 16)) is
+        case to_integer(uc_word0(20 downto 17)) is
           when 1 => -- step 0: phi_decays
             dp_r0(0 downto 0) <= phi_decays;
           when 2 => -- step 86: one_minus_phi1_diff
@@ -1117,7 +1159,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(22 downto 20)) is
+        case to_integer(uc_word0(23 downto 21)) is
           when 1 => -- step 0: phi2_above_alpha
             dp_r1(0 downto 0) <= phi2_above_alpha;
           when 2 => -- step 1: phi2_decays
@@ -1203,7 +1245,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(25 downto 23)) is
+        case to_integer(uc_word0(26 downto 24)) is
           when 1 => -- step 75: psi_xi0
             dp_r7(21 downto 0) <= mul0_acc(56 downto 35);
           when 2 => -- step 89: lx0
@@ -1224,7 +1266,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(28 downto 26)) is
+        case to_integer(uc_word0(29 downto 27)) is
           when 1 => -- step 81: psi_xi1
             dp_r8(19 downto 0) <= mul0_acc(56 downto 37);
           when 2 => -- step 90: hsat0_below
@@ -1247,7 +1289,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(30 downto 29)) is
+        case to_integer(uc_word0(31 downto 30)) is
           when 1 => -- step 83: phi1_decayed
             dp_r9 <= mul0_acc(53 downto 24);
           when 2 => -- step 84: phi1_on

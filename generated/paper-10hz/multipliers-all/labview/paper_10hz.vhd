@@ -224,58 +224,58 @@ architecture rtl of paper_10hz is
   signal mul5_half : unsigned(1 downto 0); -- multiplier 5 start of the sum with stage1's first piece (rounding half code)
   signal mul5_half2 : unsigned(1 downto 0); -- multiplier 5 start of the sum with aligned's first piece
   -- ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)
-  signal uc_word0 : unsigned(31 downto 0); -- write codes: [3:0] mul0_a/mul0_b, [6:4] mul0_pa/mul0_pb, [11:7] mul0_sel/mul0_first/mul0_half, [15:12] mul1_a/mul1_b, [18:16] mul1_pa/mul1_pb, [22:19] mul1_sel/mul1_first/mul1_half, [25:23] mul2_a/mul2_b, [27:26] mul2_pa/mul2_pb, [31:28] mul2_sel/mul2_first/mul2_half
+  signal uc_word0 : unsigned(31 downto 0); -- write codes: [3:0] mul0_a/mul0_b, [8:4] mul0_pa/mul0_pb, [13:9] mul0_sel/mul0_first/mul0_half, [17:14] mul1_a/mul1_b, [21:18] mul1_pa/mul1_pb, [25:22] mul1_sel/mul1_first/mul1_half, [28:26] mul2_a/mul2_b, [31:29] mul2_pa/mul2_pb
   signal uc_next0 : unsigned(31 downto 0); -- uc_word0 of the next step (the ROM's output register)
-  signal uc_word1 : unsigned(30 downto 0); -- write codes: [2:0] mul3_a/mul3_b, [4:3] mul3_pa/mul3_pb, [8:5] mul3_sel/mul3_first/mul3_half, [11:9] mul4_a/mul4_b, [13:12] mul4_pa/mul4_pb, [17:14] mul4_sel/mul4_first/mul4_half, [19:18] mul5_a/mul5_b, [22:20] mul5_pa/mul5_pb, [25:23] mul5_sel/mul5_first/mul5_half, [28:26] dp_r0, [30:29] dp_r1
-  signal uc_next1 : unsigned(30 downto 0); -- uc_word1 of the next step (the ROM's output register)
-  signal uc_word2 : unsigned(20 downto 0); -- write codes: [1:0] dp_r2, [3:2] dp_r3, [5:4] dp_r7, [7:6] dp_r8, [10:8] dp_r10, [12:11] dp_r11, [16:13] dp_r12, [18:17] dp_r13, [20:19] dp_r15
-  signal uc_next2 : unsigned(20 downto 0); -- uc_word2 of the next step (the ROM's output register)
+  signal uc_word1 : unsigned(31 downto 0); -- write codes: [3:0] mul2_sel/mul2_first/mul2_half, [6:4] mul3_a/mul3_b, [9:7] mul3_pa/mul3_pb, [13:10] mul3_sel/mul3_first/mul3_half, [16:14] mul4_a/mul4_b, [19:17] mul4_pa/mul4_pb, [23:20] mul4_sel/mul4_first/mul4_half, [25:24] mul5_a/mul5_b, [28:26] mul5_pa/mul5_pb, [31:29] mul5_sel/mul5_first/mul5_half
+  signal uc_next1 : unsigned(31 downto 0); -- uc_word1 of the next step (the ROM's output register)
+  signal uc_word2 : unsigned(25 downto 0); -- write codes: [2:0] dp_r0, [4:3] dp_r1, [6:5] dp_r2, [8:7] dp_r3, [10:9] dp_r7, [12:11] dp_r8, [15:13] dp_r10, [17:16] dp_r11, [21:18] dp_r12, [23:22] dp_r13, [25:24] dp_r15
+  signal uc_next2 : unsigned(25 downto 0); -- uc_word2 of the next step (the ROM's output register)
   signal uc_direct3 : unsigned(9 downto 0); -- write codes: [0] dp_r4, [1] dp_r5, [2] dp_r6, [3] dp_r9, [5:4] dp_r14, [7:6] dp_r16, [9:8] dp_r17
   type uc_rom_c0_t is array (0 to 63) of std_logic_vector(31 downto 0);
   constant uc_rom_c0 : uc_rom_c0_t := (
-    "00011000000010100010000010100010", -- 0: step 2
-    "00100000000100010000000100010000", -- 1: step 3
-    "00000000000110100011000110100011", -- 2: step 4
-    "00000000001000010000001000010000", -- 3: step 5
-    "00000000001010100100001010100100", -- 4: step 6
-    "00000000001100010000001100010000", -- 5: step 7
-    "00000000001110100101001110100101", -- 6: step 8
-    "00000001010000110110010000110110", -- 7: step 9
-    "00000100010010110000010010110000", -- 8: step 10
-    "00111000010100000000010100000000", -- 9: step 11
-    "00100000000000000000000000000000", -- 10: step 12
+    "01000000010010001000001000100010", -- 0: step 2
+    "00000000100001000000010000010000", -- 1: step 3
+    "00000000110011001100011000110011", -- 2: step 4
+    "00000001000001000000100000010000", -- 3: step 5
+    "00000001010100010000101001000100", -- 4: step 6
+    "00000001100001000000110000010000", -- 5: step 7
+    "00000001110101010100111001010101", -- 6: step 8
+    "00001010000110011001000001100110", -- 7: step 9
+    "00100010010111000001001001110000", -- 8: step 10
+    "01000010100000000001010000000000", -- 9: step 11
+    "00000000000000000000000000000000", -- 10: step 12
     "00000000000000000000000000000000", -- 11: step 13
     "00000000000000000000000000000000", -- 12: step 14
-    "00000001100000000111000000000111", -- 13: step 15
-    "00000100000000010000000000010000", -- 14: step 16
-    "01001010010110101000010110101000", -- 15: step 17
-    "01010100011000010000011000010000", -- 16: step 18
-    "01101000001010100000001110100000", -- 17: step 19
-    "00100000001100000000010000000000", -- 18: step 20
+    "00001100000000011100000000000111", -- 13: step 15
+    "00100000000001000000000000010000", -- 14: step 16
+    "01010010110100100001011001001000", -- 15: step 17
+    "00100011000001000001100000010000", -- 16: step 18
+    "01100001010101000000111001010000", -- 17: step 19
+    "00000001100000000001000000000000", -- 18: step 20
     "00000000000000000000000000000000", -- 19: step 21
     "00000000000000000000000000000000", -- 20: step 22
     "00000000000000000000000000000000", -- 21: step 23
-    "00000000000000001001000000001001", -- 22: step 24
-    "00000000000001000000000000010000", -- 23: step 25
-    "00000000011011010000011010100000", -- 24: step 26
-    "00000000011100000000010000001010", -- 25: step 27
-    "00000000000000000000000001000000", -- 26: step 28
-    "00000000000000000000011101010000", -- 27: step 29
-    "00000000000000000000010001100000", -- 28: step 30
-    "00000000000000000000011111110000", -- 29: step 31
-    "00000000000000000000100000000000", -- 30: step 32
-    "00000010100000001010000000001011", -- 31: step 33
-    "00000100000000010000000000010000", -- 32: step 34
-    "01111011010110101011100010101100", -- 33: step 35
-    "00101100011000110000000100110000", -- 34: step 36
-    "10000000001010000000001110000000", -- 35: step 37
+    "00000000000000100100000000001001", -- 22: step 24
+    "00000000001000000000000010000000", -- 23: step 25
+    "00000011011001000001101010010000", -- 24: step 26
+    "00000011100000000001000000001010", -- 25: step 27
+    "00000000000000000000000010100000", -- 26: step 28
+    "00000000000000000001110010110000", -- 27: step 29
+    "00000000000000000001000011000000", -- 28: step 30
+    "00000000000000000001111011010000", -- 29: step 31
+    "00000000000000000010000000000000", -- 30: step 32
+    "00010100000000101000000000001011", -- 31: step 33
+    "00100000000001000000000000010000", -- 32: step 34
+    "10011010111010101110001011101100", -- 33: step 35
+    "10100011001011000000010011110000", -- 34: step 36
+    "00000001010000000000111000000000", -- 35: step 37
     "00000000000000000000000000000000", -- 36: step 38
     "00000000000000000000000000000000", -- 37: step 39
     "00000000000000000000000000000000", -- 38: step 40
     "00000000000000000000000000001101", -- 39: step 41
-    "00000000000000000000000000111110", -- 40: step 42
-    "00000000000000000000100100110000", -- 41: step 43
-    "00000000000000000000001110000000", -- 42: step 44
+    "00000000000000000000000100001110", -- 40: step 42
+    "00000000000000000010010100010000", -- 41: step 43
+    "00000000000000000000111000000000", -- 42: step 44
     "00000000000000000000000000000000", -- 43: step 45
     "00000000000000000000000000000000", -- 44: step 46
     "00000000000000000000000000000000", -- 45: step 47
@@ -283,8 +283,8 @@ architecture rtl of paper_10hz is
     "00000000000000000000000000000000", -- 47: step 49
     "00000000000000000000000000000000", -- 48: step 50
     "00000000000000000000000000000000", -- 49: step 51
-    "00000100000000010000000000010000", -- 50: step 1
-    "00000000100000000001000000000001", -- 51: step 0
+    "00100000000001000000000000010000", -- 50: step 1
+    "00000100000000000100000000000001", -- 51: step 0
     "00000000000000000000000000000000", -- 52: unused
     "00000000000000000000000000000000", -- 53: unused
     "00000000000000000000000000000000", -- 54: unused
@@ -298,139 +298,139 @@ architecture rtl of paper_10hz is
     "00000000000000000000000000000000", -- 62: unused
     "00000000000000000000000000000000" -- 63: unused
   );
-  type uc_rom_c1_t is array (0 to 63) of std_logic_vector(30 downto 0);
+  type uc_rom_c1_t is array (0 to 63) of std_logic_vector(31 downto 0);
   constant uc_rom_c1 : uc_rom_c1_t := (
-    "0000000101000000110010000110010", -- 0: step 2
-    "0000001000000001001000001001000", -- 1: step 3
-    "0000000000000001110011001110011", -- 2: step 4
-    "0000000000000010001000010001000", -- 3: step 5
-    "0000000000000010110100010110100", -- 4: step 6
-    "0000000000000011001000011001000", -- 5: step 7
-    "0000000000000010110101010110101", -- 6: step 8
-    "0001000000010011011110011011110", -- 7: step 9
-    "0001100001100011111000011111000", -- 8: step 10
-    "0000001110000100000000100000000", -- 9: step 11
-    "0000001010100000000000000000000", -- 10: step 12
-    "0000010011000000000000000000000", -- 11: step 13
-    "1100010100000000000000000000000", -- 12: step 14
-    "0000000000000000000000000000000", -- 13: step 15
-    "0000000000000000000000000000000", -- 14: step 16
-    "0000000000000000000000000000000", -- 15: step 17
-    "0000000000000000000000000000000", -- 16: step 18
-    "0000000000000000000000000000000", -- 17: step 19
-    "0000000000000000000000000000000", -- 18: step 20
-    "0000000000000000000000000000000", -- 19: step 21
-    "0000000000000000000000000000000", -- 20: step 22
-    "0000000000000000000000000000000", -- 21: step 23
-    "0000000000000000000000000000000", -- 22: step 24
-    "0000000000000000000000000000000", -- 23: step 25
-    "0000000000000000000000000000000", -- 24: step 26
-    "0000000000000000000000000000000", -- 25: step 27
-    "0000000000000000000000000000000", -- 26: step 28
-    "0000000000000000000000000000000", -- 27: step 29
-    "0000000000000000000000000000000", -- 28: step 30
-    "0010000000000000000000000000000", -- 29: step 31
-    "0000000000000000000000000000000", -- 30: step 32
-    "0000000000000000000000000000000", -- 31: step 33
-    "0000000000000000000000000000000", -- 32: step 34
-    "0000000000000000000000000000000", -- 33: step 35
-    "0000000000000000000000000000000", -- 34: step 36
-    "0000000000000000000000000000000", -- 35: step 37
-    "0000000000000000000000000000000", -- 36: step 38
-    "0000000000000000000000000000000", -- 37: step 39
-    "0010100000000000000000000000000", -- 38: step 40
-    "0000000000000000000000000000000", -- 39: step 41
-    "0000000000000000000000000000000", -- 40: step 42
-    "0000000000000000000000000000000", -- 41: step 43
-    "0000000000000000000000000000000", -- 42: step 44
-    "0000000000000000000000000000000", -- 43: step 45
-    "0000000000000000000000000000000", -- 44: step 46
-    "0000000000000000000000000000000", -- 45: step 47
-    "0011000000000000000000000000000", -- 46: step 48
-    "0000000000000000000000000000000", -- 47: step 49
-    "0000000000000000000000000000000", -- 48: step 50
-    "0000000000000000000000000000000", -- 49: step 51
-    "1000000000100000001000000001000", -- 50: step 1
-    "0100100000001000000001000000001", -- 51: step 0
-    "0000000000000000000000000000000", -- 52: unused
-    "0000000000000000000000000000000", -- 53: unused
-    "0000000000000000000000000000000", -- 54: unused
-    "0000000000000000000000000000000", -- 55: unused
-    "0000000000000000000000000000000", -- 56: unused
-    "0000000000000000000000000000000", -- 57: unused
-    "0000000000000000000000000000000", -- 58: unused
-    "0000000000000000000000000000000", -- 59: unused
-    "0000000000000000000000000000000", -- 60: unused
-    "0000000000000000000000000000000", -- 61: unused
-    "0000000000000000000000000000000", -- 62: unused
-    "0000000000000000000000000000000" -- 63: unused
+    "00101000000101001000010100100001", -- 0: step 2
+    "01000000001000100000100010000010", -- 1: step 3
+    "00000000001101101100110110110000", -- 2: step 4
+    "00000000010000100001000010000000", -- 3: step 5
+    "00000000010110010001011001000000", -- 4: step 6
+    "00000000011000100001100010000000", -- 5: step 7
+    "00000000010110110101011011010000", -- 6: step 8
+    "00000010011011011001101101100000", -- 7: step 9
+    "00001100011111100001111110000000", -- 8: step 10
+    "01110000100000000010000000000011", -- 9: step 11
+    "01010100000000000000000000000010", -- 10: step 12
+    "10011000000000000000000000000000", -- 11: step 13
+    "10100000000000000000000000000000", -- 12: step 14
+    "00000000000000000000000000000000", -- 13: step 15
+    "00000000000000000000000000000000", -- 14: step 16
+    "00000000000000000000000000000100", -- 15: step 17
+    "00000000000000000000000000000101", -- 16: step 18
+    "00000000000000000000000000000110", -- 17: step 19
+    "00000000000000000000000000000010", -- 18: step 20
+    "00000000000000000000000000000000", -- 19: step 21
+    "00000000000000000000000000000000", -- 20: step 22
+    "00000000000000000000000000000000", -- 21: step 23
+    "00000000000000000000000000000000", -- 22: step 24
+    "00000000000000000000000000000000", -- 23: step 25
+    "00000000000000000000000000000000", -- 24: step 26
+    "00000000000000000000000000000000", -- 25: step 27
+    "00000000000000000000000000000000", -- 26: step 28
+    "00000000000000000000000000000000", -- 27: step 29
+    "00000000000000000000000000000000", -- 28: step 30
+    "00000000000000000000000000000000", -- 29: step 31
+    "00000000000000000000000000000000", -- 30: step 32
+    "00000000000000000000000000000000", -- 31: step 33
+    "00000000000000000000000000000000", -- 32: step 34
+    "00000000000000000000000000000111", -- 33: step 35
+    "00000000000000000000000000000010", -- 34: step 36
+    "00000000000000000000000000001000", -- 35: step 37
+    "00000000000000000000000000000000", -- 36: step 38
+    "00000000000000000000000000000000", -- 37: step 39
+    "00000000000000000000000000000000", -- 38: step 40
+    "00000000000000000000000000000000", -- 39: step 41
+    "00000000000000000000000000000000", -- 40: step 42
+    "00000000000000000000000000000000", -- 41: step 43
+    "00000000000000000000000000000000", -- 42: step 44
+    "00000000000000000000000000000000", -- 43: step 45
+    "00000000000000000000000000000000", -- 44: step 46
+    "00000000000000000000000000000000", -- 45: step 47
+    "00000000000000000000000000000000", -- 46: step 48
+    "00000000000000000000000000000000", -- 47: step 49
+    "00000000000000000000000000000000", -- 48: step 50
+    "00000000000000000000000000000000", -- 49: step 51
+    "00000100000000100000000010000000", -- 50: step 1
+    "00000001000000000100000000010000", -- 51: step 0
+    "00000000000000000000000000000000", -- 52: unused
+    "00000000000000000000000000000000", -- 53: unused
+    "00000000000000000000000000000000", -- 54: unused
+    "00000000000000000000000000000000", -- 55: unused
+    "00000000000000000000000000000000", -- 56: unused
+    "00000000000000000000000000000000", -- 57: unused
+    "00000000000000000000000000000000", -- 58: unused
+    "00000000000000000000000000000000", -- 59: unused
+    "00000000000000000000000000000000", -- 60: unused
+    "00000000000000000000000000000000", -- 61: unused
+    "00000000000000000000000000000000", -- 62: unused
+    "00000000000000000000000000000000" -- 63: unused
   );
-  type uc_rom_c2_t is array (0 to 63) of std_logic_vector(20 downto 0);
+  type uc_rom_c2_t is array (0 to 63) of std_logic_vector(25 downto 0);
   constant uc_rom_c2 : uc_rom_c2_t := (
-    "000000000000000000000", -- 0: step 2
-    "000000000000000000000", -- 1: step 3
-    "000000000000000000000", -- 2: step 4
-    "000000000000000000000", -- 3: step 5
-    "000000000000000000101", -- 4: step 6
-    "000000000000000001010", -- 5: step 7
-    "000000000000000001111", -- 6: step 8
-    "000000000000000000000", -- 7: step 9
-    "000000000000000000000", -- 8: step 10
-    "000000000000000000000", -- 9: step 11
-    "000000000000000000000", -- 10: step 12
-    "000000000000000000000", -- 11: step 13
-    "000000000000000000000", -- 12: step 14
-    "000000000000000010000", -- 13: step 15
-    "000000000000001000000", -- 14: step 16
-    "000000000000010000000", -- 15: step 17
-    "000000000000000000000", -- 16: step 18
-    "000000000000000000000", -- 17: step 19
-    "000000000000000000000", -- 18: step 20
-    "000000000000000000000", -- 19: step 21
-    "000000000000000000000", -- 20: step 22
-    "000000010100100000000", -- 21: step 23
-    "000100000000000000000", -- 22: step 24
-    "000000000001000000000", -- 23: step 25
-    "000000000001100000000", -- 24: step 26
-    "000000000000000000000", -- 25: step 27
-    "000000000000000000000", -- 26: step 28
-    "000000000000000000000", -- 27: step 29
-    "000000101000000000000", -- 28: step 30
-    "000000000010000000000", -- 29: step 31
-    "000000111100000000000", -- 30: step 32
-    "000000000000000000000", -- 31: step 33
-    "000000000000000000000", -- 32: step 34
-    "000000000010100000000", -- 33: step 35
-    "000000000000000000000", -- 34: step 36
-    "000000000000000000000", -- 35: step 37
-    "000000000000000000000", -- 36: step 38
-    "000000000000000000000", -- 37: step 39
-    "011000000000000000000", -- 38: step 40
-    "000000000000000000000", -- 39: step 41
-    "000000000000000100000", -- 40: step 42
-    "000000000000000110000", -- 41: step 43
-    "000000000000011000000", -- 42: step 44
-    "000001000000000000000", -- 43: step 45
-    "000001010000000000000", -- 44: step 46
-    "000001100011000000000", -- 45: step 47
-    "100000000000000000000", -- 46: step 48
-    "110001110000000000000", -- 47: step 49
-    "000010000000000000000", -- 48: step 50
-    "000000000000000000000", -- 49: step 51
-    "000000000000000000000", -- 50: step 1
-    "000000000000000000000", -- 51: step 0
-    "000000000000000000000", -- 52: unused
-    "000000000000000000000", -- 53: unused
-    "000000000000000000000", -- 54: unused
-    "000000000000000000000", -- 55: unused
-    "000000000000000000000", -- 56: unused
-    "000000000000000000000", -- 57: unused
-    "000000000000000000000", -- 58: unused
-    "000000000000000000000", -- 59: unused
-    "000000000000000000000", -- 60: unused
-    "000000000000000000000", -- 61: unused
-    "000000000000000000000", -- 62: unused
-    "000000000000000000000" -- 63: unused
+    "00000000000000000000000000", -- 0: step 2
+    "00000000000000000000000000", -- 1: step 3
+    "00000000000000000000000000", -- 2: step 4
+    "00000000000000000000000000", -- 3: step 5
+    "00000000000000000010100000", -- 4: step 6
+    "00000000000000000101000000", -- 5: step 7
+    "00000000000000000111100000", -- 6: step 8
+    "00000000000000000000000010", -- 7: step 9
+    "00000000000000000000000011", -- 8: step 10
+    "00000000000000000000000000", -- 9: step 11
+    "00000000000000000000000000", -- 10: step 12
+    "00000000000000000000000000", -- 11: step 13
+    "00000000000000000000011000", -- 12: step 14
+    "00000000000000001000000000", -- 13: step 15
+    "00000000000000100000000000", -- 14: step 16
+    "00000000000001000000000000", -- 15: step 17
+    "00000000000000000000000000", -- 16: step 18
+    "00000000000000000000000000", -- 17: step 19
+    "00000000000000000000000000", -- 18: step 20
+    "00000000000000000000000000", -- 19: step 21
+    "00000000000000000000000000", -- 20: step 22
+    "00000001010010000000000000", -- 21: step 23
+    "00010000000000000000000000", -- 22: step 24
+    "00000000000100000000000000", -- 23: step 25
+    "00000000000110000000000000", -- 24: step 26
+    "00000000000000000000000000", -- 25: step 27
+    "00000000000000000000000000", -- 26: step 28
+    "00000000000000000000000000", -- 27: step 29
+    "00000010100000000000000000", -- 28: step 30
+    "00000000001000000000000100", -- 29: step 31
+    "00000011110000000000000000", -- 30: step 32
+    "00000000000000000000000000", -- 31: step 33
+    "00000000000000000000000000", -- 32: step 34
+    "00000000001010000000000000", -- 33: step 35
+    "00000000000000000000000000", -- 34: step 36
+    "00000000000000000000000000", -- 35: step 37
+    "00000000000000000000000000", -- 36: step 38
+    "00000000000000000000000000", -- 37: step 39
+    "01100000000000000000000101", -- 38: step 40
+    "00000000000000000000000000", -- 39: step 41
+    "00000000000000010000000000", -- 40: step 42
+    "00000000000000011000000000", -- 41: step 43
+    "00000000000001100000000000", -- 42: step 44
+    "00000100000000000000000000", -- 43: step 45
+    "00000101000000000000000000", -- 44: step 46
+    "00000110001100000000000000", -- 45: step 47
+    "10000000000000000000000110", -- 46: step 48
+    "11000111000000000000000000", -- 47: step 49
+    "00001000000000000000000000", -- 48: step 50
+    "00000000000000000000000000", -- 49: step 51
+    "00000000000000000000010000", -- 50: step 1
+    "00000000000000000000001001", -- 51: step 0
+    "00000000000000000000000000", -- 52: unused
+    "00000000000000000000000000", -- 53: unused
+    "00000000000000000000000000", -- 54: unused
+    "00000000000000000000000000", -- 55: unused
+    "00000000000000000000000000", -- 56: unused
+    "00000000000000000000000000", -- 57: unused
+    "00000000000000000000000000", -- 58: unused
+    "00000000000000000000000000", -- 59: unused
+    "00000000000000000000000000", -- 60: unused
+    "00000000000000000000000000", -- 61: unused
+    "00000000000000000000000000", -- 62: unused
+    "00000000000000000000000000" -- 63: unused
   );
   type uc_rom_direct_c0_t is array (0 to 63) of std_logic_vector(9 downto 0);
   constant uc_rom_direct_c0 : uc_rom_direct_c0_t := (
@@ -663,47 +663,47 @@ begin
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_word0(3 downto 0)) is
           when 1 => -- step 0: xhat2_new
-            mul0_a <= unsigned'("1111000010111010011000001100");
+            mul0_a(24 downto 0) <= unsigned'("1000010111010011000001100");
             mul0_b <= st_xhat0;
           when 2 => -- step 2: xhat2_new
-            mul0_a <= unsigned'("1111001011110000100100001011");
-            mul0_b <= (unsigned'(1 downto 0 => st_xhat1(32)) & st_xhat1);
+            mul0_a(24 downto 0) <= unsigned'("1001011110000100100001011");
+            mul0_b(32 downto 0) <= st_xhat1;
           when 3 => -- step 4: xhat2_new
-            mul0_a <= unsigned'("0000111111001110100100010010");
-            mul0_b <= (unsigned'(6 downto 0 => st_xhat2(27)) & st_xhat2);
+            mul0_a(24 downto 0) <= unsigned'("0111111001110100100010010");
+            mul0_b(27 downto 0) <= st_xhat2;
           when 4 => -- step 6: xhat2_new
-            mul0_a <= unsigned'("1111001001101001000011110000");
-            mul0_b <= (unsigned'(4 downto 0 => st_xhat3(29)) & st_xhat3);
+            mul0_a(24 downto 0) <= unsigned'("1001001101001000011110000");
+            mul0_b(29 downto 0) <= st_xhat3;
           when 5 => -- step 8: xhat2_new
-            mul0_a <= unsigned'("0000100111000011001001011010");
-            mul0_b <= (unsigned'(22 downto 0 => in_u_applied0(11)) & in_u_applied0);
+            mul0_a(24 downto 0) <= unsigned'("0100111000011001001011010");
+            mul0_b(11 downto 0) <= in_u_applied0;
           when 6 => -- step 9: xhat2_new
-            mul0_a <= unsigned'("0000100000001011110101111000");
-            mul0_b <= (unsigned'(18 downto 0 => in_adc0(15)) & in_adc0);
+            mul0_a(24 downto 0) <= unsigned'("0100000001011110101111000");
+            mul0_b(15 downto 0) <= in_adc0;
           when 7 => -- step 15: psi_xi0
-            mul0_a <= unsigned'("1111011100010100010110101010");
-            mul0_b <= (unsigned'(6 downto 0 => dp_r5(27)) & dp_r5);
+            mul0_a(24 downto 0) <= unsigned'("1011100010100010110101010");
+            mul0_b(27 downto 0) <= dp_r5;
           when 8 => -- step 17: psi_xi0
-            mul0_a <= unsigned'("1111010100011000110100110000");
-            mul0_b <= (unsigned'(4 downto 0 => dp_r6(29)) & dp_r6);
+            mul0_a(24 downto 0) <= unsigned'("1010100011000110100110000");
+            mul0_b(29 downto 0) <= dp_r6;
           when 9 => -- step 24: phi_psi_xi0
-            mul0_a <= (unsigned'(7 downto 0 => dp_r11(19)) & dp_r11);
-            mul0_b <= (unsigned'(7 downto 0 => '0') & dp_r2);
+            mul0_a(19 downto 0) <= dp_r11;
+            mul0_b(27 downto 0) <= (unsigned'("0") & dp_r2);
           when 10 => -- step 27: h_term0
             mul0_a <= (unsigned'("0") & dp_r0(26 downto 0));
-            mul0_b <= (unsigned'(7 downto 0 => dp_r10(26)) & dp_r10(26 downto 0));
+            mul0_b(26 downto 0) <= dp_r10(26 downto 0);
           when 11 => -- step 33: fw0
-            mul0_a <= unsigned'("1111011001000110011011110101");
-            mul0_b <= (unsigned'(14 downto 0 => dp_r11(19)) & dp_r11);
+            mul0_a(24 downto 0) <= unsigned'("1011001000110011011110101");
+            mul0_b(19 downto 0) <= dp_r11;
           when 12 => -- step 35: fw0
-            mul0_a <= unsigned'("0000100010001100101001110001");
-            mul0_b <= (unsigned'(16 downto 0 => dp_r12(17)) & dp_r12);
+            mul0_a(24 downto 0) <= unsigned'("0100010001100101001110001");
+            mul0_b(17 downto 0) <= dp_r12;
           when 13 => -- step 41: quad_sum1_0
-            mul0_a <= (unsigned'(7 downto 0 => dp_r11(19)) & dp_r11);
-            mul0_b <= (unsigned'(24 downto 0 => dp_r13(9)) & dp_r13);
+            mul0_a(19 downto 0) <= dp_r11;
+            mul0_b(9 downto 0) <= dp_r13;
           when 14 => -- step 42: quad_sum1_0
-            mul0_a <= (unsigned'(9 downto 0 => dp_r12(17)) & dp_r12);
-            mul0_b <= (unsigned'(25 downto 0 => dp_r15(8)) & dp_r15);
+            mul0_a(17 downto 0) <= dp_r12;
+            mul0_b(8 downto 0) <= dp_r15;
           when others =>
             null;
         end case;
@@ -714,28 +714,58 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(6 downto 4)) is
-          when 1 => -- steps 1, 3, 5, 7, 16, 18, ... (8 in all): xhat2_new piece 0
+        case to_integer(uc_word0(8 downto 4)) is
+          when 1 => -- steps 1, 3, 5, 7, 16, 18, ... (7 in all): xhat2_new piece 0
             mul0_pa <= mul0_a(24 downto 0);
             mul0_pb <= (unsigned'("0") & mul0_b(16 downto 0));
-          when 2 => -- steps 2, 4, 6, 8, 17, 19, ... (8 in all): xhat2_new piece 1
+          when 2 => -- step 2: xhat2_new piece 1
             mul0_pa <= mul0_a(24 downto 0);
             mul0_pb <= mul0_b(34 downto 17);
-          when 3 => -- steps 9, 10, 36, 42, 43: xhat2_new piece 0
+          when 3 => -- step 4: xhat2_new piece 1
+            mul0_pa <= mul0_a(24 downto 0);
+            mul0_pb <= (unsigned'(1 downto 0 => mul0_b(32)) & mul0_b(32 downto 17));
+          when 4 => -- steps 6, 17: xhat2_new piece 1
+            mul0_pa <= mul0_a(24 downto 0);
+            mul0_pb <= (unsigned'(6 downto 0 => mul0_b(27)) & mul0_b(27 downto 17));
+          when 5 => -- steps 8, 19: xhat2_new piece 1
+            mul0_pa <= mul0_a(24 downto 0);
+            mul0_pb <= (unsigned'(4 downto 0 => mul0_b(29)) & mul0_b(29 downto 17));
+          when 6 => -- step 9: xhat2_new piece 0
+            mul0_pa <= mul0_a(24 downto 0);
+            mul0_pb <= (unsigned'(5 downto 0 => mul0_b(11)) & mul0_b(11 downto 0));
+          when 7 => -- step 10: xhat2_new piece 0
+            mul0_pa <= mul0_a(24 downto 0);
+            mul0_pb <= (unsigned'(1 downto 0 => mul0_b(15)) & mul0_b(15 downto 0));
+          when 8 => -- step 25: phi_psi_xi0 piece 0
+            mul0_pa <= (unsigned'(4 downto 0 => mul0_a(19)) & mul0_a(19 downto 0));
+            mul0_pb <= (unsigned'("0") & mul0_b(16 downto 0));
+          when 9 => -- step 26: phi_psi_xi0 piece 1
+            mul0_pa <= (unsigned'(4 downto 0 => mul0_a(19)) & mul0_a(19 downto 0));
+            mul0_pb <= (unsigned'(6 downto 0 => mul0_b(27)) & mul0_b(27 downto 17));
+          when 10 => -- step 28: h_term0 piece 0
+            mul0_pa <= (unsigned'("0") & mul0_a(23 downto 0));
+            mul0_pb <= (unsigned'("0") & mul0_b(16 downto 0));
+          when 11 => -- step 29: h_term0 piece 1
+            mul0_pa <= (unsigned'("0") & mul0_a(23 downto 0));
+            mul0_pb <= (unsigned'(7 downto 0 => mul0_b(26)) & mul0_b(26 downto 17));
+          when 12 => -- step 30: h_term0 piece 2
+            mul0_pa <= (unsigned'(20 downto 0 => mul0_a(27)) & mul0_a(27 downto 24));
+            mul0_pb <= (unsigned'("0") & mul0_b(16 downto 0));
+          when 13 => -- step 31: h_term0 piece 3
+            mul0_pa <= (unsigned'(20 downto 0 => mul0_a(27)) & mul0_a(27 downto 24));
+            mul0_pb <= (unsigned'(7 downto 0 => mul0_b(26)) & mul0_b(26 downto 17));
+          when 14 => -- step 35: fw0 piece 1
+            mul0_pa <= mul0_a(24 downto 0);
+            mul0_pb <= (unsigned'(14 downto 0 => mul0_b(19)) & mul0_b(19 downto 17));
+          when 15 => -- step 36: fw0 piece 0
             mul0_pa <= mul0_a(24 downto 0);
             mul0_pb <= mul0_b(17 downto 0);
-          when 4 => -- step 28: h_term0 piece 0
-            mul0_pa <= (unsigned'("0") & mul0_a(23 downto 0));
-            mul0_pb <= (unsigned'("0") & mul0_b(16 downto 0));
-          when 5 => -- step 29: h_term0 piece 1
-            mul0_pa <= (unsigned'("0") & mul0_a(23 downto 0));
-            mul0_pb <= mul0_b(34 downto 17);
-          when 6 => -- step 30: h_term0 piece 2
-            mul0_pa <= (unsigned'(20 downto 0 => mul0_a(27)) & mul0_a(27 downto 24));
-            mul0_pb <= (unsigned'("0") & mul0_b(16 downto 0));
-          when 7 => -- step 31: h_term0 piece 3
-            mul0_pa <= (unsigned'(20 downto 0 => mul0_a(27)) & mul0_a(27 downto 24));
-            mul0_pb <= mul0_b(34 downto 17);
+          when 16 => -- step 42: quad_sum1_0 piece 0
+            mul0_pa <= (unsigned'(4 downto 0 => mul0_a(19)) & mul0_a(19 downto 0));
+            mul0_pb <= (unsigned'(7 downto 0 => mul0_b(9)) & mul0_b(9 downto 0));
+          when 17 => -- step 43: quad_sum1_0 piece 0
+            mul0_pa <= (unsigned'(6 downto 0 => mul0_a(17)) & mul0_a(17 downto 0));
+            mul0_pb <= (unsigned'(8 downto 0 => mul0_b(8)) & mul0_b(8 downto 0));
           when others =>
             null;
         end case;
@@ -746,7 +776,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(11 downto 7)) is
+        case to_integer(uc_word0(13 downto 9)) is
           when 1 => -- step 2: xhat2_new piece 0 << 3
             mul0_sel <= unsigned'("000011");
             mul0_first <= unsigned'("1");
@@ -838,40 +868,40 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(15 downto 12)) is
+        case to_integer(uc_word0(17 downto 14)) is
           when 1 => -- step 0: xhat3_new
-            mul1_a <= unsigned'("0000100001001111010100011101");
+            mul1_a(24 downto 0) <= unsigned'("0100001001111010100011101");
             mul1_b <= st_xhat0;
           when 2 => -- step 2: xhat3_new
-            mul1_a <= unsigned'("0000111000110110101001110100");
-            mul1_b <= (unsigned'(1 downto 0 => st_xhat1(32)) & st_xhat1);
+            mul1_a(24 downto 0) <= unsigned'("0111000110110101001110100");
+            mul1_b(32 downto 0) <= st_xhat1;
           when 3 => -- step 4: xhat3_new
-            mul1_a <= unsigned'("0000101011110110101110001010");
-            mul1_b <= (unsigned'(6 downto 0 => st_xhat2(27)) & st_xhat2);
+            mul1_a(24 downto 0) <= unsigned'("0101011110110101110001010");
+            mul1_b(27 downto 0) <= st_xhat2;
           when 4 => -- step 6: xhat3_new
-            mul1_a <= unsigned'("0000111110011101110100011110");
-            mul1_b <= (unsigned'(4 downto 0 => st_xhat3(29)) & st_xhat3);
+            mul1_a(24 downto 0) <= unsigned'("0111110011101110100011110");
+            mul1_b(29 downto 0) <= st_xhat3;
           when 5 => -- step 8: xhat3_new
-            mul1_a <= unsigned'("1111010011110001000101111110");
-            mul1_b <= (unsigned'(22 downto 0 => in_u_applied0(11)) & in_u_applied0);
+            mul1_a(24 downto 0) <= unsigned'("1010011110001000101111110");
+            mul1_b(11 downto 0) <= in_u_applied0;
           when 6 => -- step 9: xhat3_new
-            mul1_a <= unsigned'("1111011100111010100110111010");
-            mul1_b <= (unsigned'(18 downto 0 => in_adc0(15)) & in_adc0);
+            mul1_a(24 downto 0) <= unsigned'("1011100111010100110111010");
+            mul1_b(15 downto 0) <= in_adc0;
           when 7 => -- step 15: psi_xi1
-            mul1_a <= unsigned'("0000101010011011101101100111");
-            mul1_b <= (unsigned'(6 downto 0 => dp_r5(27)) & dp_r5);
+            mul1_a(24 downto 0) <= unsigned'("0101010011011101101100111");
+            mul1_b(27 downto 0) <= dp_r5;
           when 8 => -- step 17: psi_xi1
-            mul1_a <= unsigned'("0000110110000101101010000111");
-            mul1_b <= (unsigned'(4 downto 0 => dp_r6(29)) & dp_r6);
+            mul1_a(24 downto 0) <= unsigned'("0110110000101101010000111");
+            mul1_b(29 downto 0) <= dp_r6;
           when 9 => -- step 24: phi_psi_xi1
             mul1_a <= (unsigned'("0") & dp_r2);
-            mul1_b <= (unsigned'(16 downto 0 => dp_r12(17)) & dp_r12);
+            mul1_b(17 downto 0) <= dp_r12;
           when 10 => -- step 33: xw0
-            mul1_a <= unsigned'("0000100011110111011110010000");
-            mul1_b <= (unsigned'(14 downto 0 => dp_r11(19)) & dp_r11);
+            mul1_a(24 downto 0) <= unsigned'("0100011110111011110010000");
+            mul1_b(19 downto 0) <= dp_r11;
           when 11 => -- step 35: xw0
-            mul1_a <= unsigned'("0000101011011100101001100011");
-            mul1_b <= (unsigned'(16 downto 0 => dp_r12(17)) & dp_r12);
+            mul1_a(24 downto 0) <= unsigned'("0101011011100101001100011");
+            mul1_b(17 downto 0) <= dp_r12;
           when others =>
             null;
         end case;
@@ -882,21 +912,39 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(18 downto 16)) is
+        case to_integer(uc_word0(21 downto 18)) is
           when 1 => -- steps 1, 3, 5, 7, 16, 18, ... (7 in all): xhat3_new piece 0
             mul1_pa <= mul1_a(24 downto 0);
             mul1_pb <= (unsigned'("0") & mul1_b(16 downto 0));
-          when 2 => -- steps 2, 4, 6, 8, 17, 19, ... (7 in all): xhat3_new piece 1
+          when 2 => -- step 2: xhat3_new piece 1
             mul1_pa <= mul1_a(24 downto 0);
             mul1_pb <= mul1_b(34 downto 17);
-          when 3 => -- steps 9, 10, 36: xhat3_new piece 0
+          when 3 => -- step 4: xhat3_new piece 1
             mul1_pa <= mul1_a(24 downto 0);
-            mul1_pb <= mul1_b(17 downto 0);
-          when 4 => -- step 25: phi_psi_xi1 piece 0
+            mul1_pb <= (unsigned'(1 downto 0 => mul1_b(32)) & mul1_b(32 downto 17));
+          when 4 => -- steps 6, 17: xhat3_new piece 1
+            mul1_pa <= mul1_a(24 downto 0);
+            mul1_pb <= (unsigned'(6 downto 0 => mul1_b(27)) & mul1_b(27 downto 17));
+          when 5 => -- steps 8, 19: xhat3_new piece 1
+            mul1_pa <= mul1_a(24 downto 0);
+            mul1_pb <= (unsigned'(4 downto 0 => mul1_b(29)) & mul1_b(29 downto 17));
+          when 6 => -- step 9: xhat3_new piece 0
+            mul1_pa <= mul1_a(24 downto 0);
+            mul1_pb <= (unsigned'(5 downto 0 => mul1_b(11)) & mul1_b(11 downto 0));
+          when 7 => -- step 10: xhat3_new piece 0
+            mul1_pa <= mul1_a(24 downto 0);
+            mul1_pb <= (unsigned'(1 downto 0 => mul1_b(15)) & mul1_b(15 downto 0));
+          when 8 => -- step 25: phi_psi_xi1 piece 0
             mul1_pa <= (unsigned'("0") & mul1_a(23 downto 0));
             mul1_pb <= mul1_b(17 downto 0);
-          when 5 => -- step 26: phi_psi_xi1 piece 1
+          when 9 => -- step 26: phi_psi_xi1 piece 1
             mul1_pa <= (unsigned'(20 downto 0 => mul1_a(27)) & mul1_a(27 downto 24));
+            mul1_pb <= mul1_b(17 downto 0);
+          when 10 => -- step 35: xw0 piece 1
+            mul1_pa <= mul1_a(24 downto 0);
+            mul1_pb <= (unsigned'(14 downto 0 => mul1_b(19)) & mul1_b(19 downto 17));
+          when 11 => -- step 36: xw0 piece 0
+            mul1_pa <= mul1_a(24 downto 0);
             mul1_pb <= mul1_b(17 downto 0);
           when others =>
             null;
@@ -908,7 +956,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(22 downto 19)) is
+        case to_integer(uc_word0(25 downto 22)) is
           when 1 => -- step 2: xhat3_new piece 0 << 4
             mul1_sel <= unsigned'("00100");
             mul1_first <= unsigned'("1");
@@ -984,25 +1032,25 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(25 downto 23)) is
+        case to_integer(uc_word0(28 downto 26)) is
           when 1 => -- step 0: phi1_decayed
             mul2_a <= unsigned'("0111111101110011011001101");
-            mul2_b <= (unsigned'(2 downto 0 => '0') & st_phi1);
+            mul2_b(27 downto 0) <= (unsigned'("0") & st_phi1);
           when 2 => -- step 9: f_lim0
             mul2_a <= unsigned'("0101000111101011100001010");
-            mul2_b <= (unsigned'(2 downto 0 => '0') & dp_r3);
+            mul2_b(27 downto 0) <= (unsigned'("0") & dp_r3);
           when 3 => -- step 15: lx0
             mul2_a <= unsigned'("0100010100100101111100111");
-            mul2_b <= (unsigned'(1 downto 0 => dp_r5(27)) & dp_r5);
+            mul2_b(27 downto 0) <= dp_r5;
           when 4 => -- step 17: lx0
             mul2_a <= unsigned'("1000000010010011110001000");
             mul2_b <= dp_r6;
           when 5 => -- step 33: xw1
             mul2_a <= unsigned'("0101011011100101001100011");
-            mul2_b <= (unsigned'(9 downto 0 => dp_r11(19)) & dp_r11);
+            mul2_b(19 downto 0) <= dp_r11;
           when 6 => -- step 35: xw1
             mul2_a <= unsigned'("0111000111011000010001000");
-            mul2_b <= (unsigned'(11 downto 0 => dp_r12(17)) & dp_r12);
+            mul2_b(17 downto 0) <= dp_r12;
           when others =>
             null;
         end case;
@@ -1013,14 +1061,20 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(27 downto 26)) is
+        case to_integer(uc_word0(31 downto 29)) is
           when 1 => -- steps 1, 10, 16, 18, 34: phi1_decayed piece 0
             mul2_pa <= mul2_a;
             mul2_pb <= (unsigned'("0") & mul2_b(16 downto 0));
-          when 2 => -- steps 2, 11, 17, 19, 35: phi1_decayed piece 1
+          when 2 => -- steps 2, 11, 17: phi1_decayed piece 1
+            mul2_pa <= mul2_a;
+            mul2_pb <= (unsigned'(6 downto 0 => mul2_b(27)) & mul2_b(27 downto 17));
+          when 3 => -- step 19: lx0 piece 1
             mul2_pa <= mul2_a;
             mul2_pb <= (unsigned'(4 downto 0 => mul2_b(29)) & mul2_b(29 downto 17));
-          when 3 => -- step 36: xw1 piece 0
+          when 4 => -- step 35: xw1 piece 1
+            mul2_pa <= mul2_a;
+            mul2_pb <= (unsigned'(14 downto 0 => mul2_b(19)) & mul2_b(19 downto 17));
+          when 5 => -- step 36: xw1 piece 0
             mul2_pa <= mul2_a;
             mul2_pb <= mul2_b(17 downto 0);
           when others =>
@@ -1033,7 +1087,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(31 downto 28)) is
+        case to_integer(uc_word1(3 downto 0)) is
           when 1 => -- step 2: phi1_decayed piece 0 << 0
             mul2_sel <= unsigned'("00000");
             mul2_first <= unsigned'("1");
@@ -1092,25 +1146,25 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(2 downto 0)) is
+        case to_integer(uc_word1(6 downto 4)) is
           when 1 => -- step 0: xhat0_new
             mul3_a <= unsigned'("0111010001000110001110000");
             mul3_b <= st_xhat0;
           when 2 => -- step 2: xhat0_new
             mul3_a <= unsigned'("0110000111001001001000011");
-            mul3_b <= (unsigned'(1 downto 0 => st_xhat1(32)) & st_xhat1);
+            mul3_b(32 downto 0) <= st_xhat1;
           when 3 => -- step 4: xhat0_new
             mul3_a <= unsigned'("1001100110111010101100000");
-            mul3_b <= (unsigned'(6 downto 0 => st_xhat2(27)) & st_xhat2);
+            mul3_b(27 downto 0) <= st_xhat2;
           when 4 => -- step 6: xhat0_new
             mul3_a <= unsigned'("0110010011000110110110011");
-            mul3_b <= (unsigned'(4 downto 0 => st_xhat3(29)) & st_xhat3);
+            mul3_b(29 downto 0) <= st_xhat3;
           when 5 => -- step 8: xhat0_new
             mul3_a <= unsigned'("0110000110111111001111011");
-            mul3_b <= (unsigned'(22 downto 0 => in_u_applied0(11)) & in_u_applied0);
+            mul3_b(11 downto 0) <= in_u_applied0;
           when 6 => -- step 9: xhat0_new
             mul3_a <= unsigned'("1000011110010010000110011");
-            mul3_b <= (unsigned'(18 downto 0 => in_adc0(15)) & in_adc0);
+            mul3_b(15 downto 0) <= in_adc0;
           when others =>
             null;
         end case;
@@ -1121,16 +1175,28 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(4 downto 3)) is
+        case to_integer(uc_word1(9 downto 7)) is
           when 1 => -- steps 1, 3, 5, 7: xhat0_new piece 0
             mul3_pa <= mul3_a;
             mul3_pb <= (unsigned'("0") & mul3_b(16 downto 0));
-          when 2 => -- steps 2, 4, 6, 8: xhat0_new piece 1
+          when 2 => -- step 2: xhat0_new piece 1
             mul3_pa <= mul3_a;
             mul3_pb <= mul3_b(34 downto 17);
-          when 3 => -- steps 9, 10: xhat0_new piece 0
+          when 3 => -- step 4: xhat0_new piece 1
             mul3_pa <= mul3_a;
-            mul3_pb <= mul3_b(17 downto 0);
+            mul3_pb <= (unsigned'(1 downto 0 => mul3_b(32)) & mul3_b(32 downto 17));
+          when 4 => -- step 6: xhat0_new piece 1
+            mul3_pa <= mul3_a;
+            mul3_pb <= (unsigned'(6 downto 0 => mul3_b(27)) & mul3_b(27 downto 17));
+          when 5 => -- step 8: xhat0_new piece 1
+            mul3_pa <= mul3_a;
+            mul3_pb <= (unsigned'(4 downto 0 => mul3_b(29)) & mul3_b(29 downto 17));
+          when 6 => -- step 9: xhat0_new piece 0
+            mul3_pa <= mul3_a;
+            mul3_pb <= (unsigned'(5 downto 0 => mul3_b(11)) & mul3_b(11 downto 0));
+          when 7 => -- step 10: xhat0_new piece 0
+            mul3_pa <= mul3_a;
+            mul3_pb <= (unsigned'(1 downto 0 => mul3_b(15)) & mul3_b(15 downto 0));
           when others =>
             null;
         end case;
@@ -1141,7 +1207,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(8 downto 5)) is
+        case to_integer(uc_word1(13 downto 10)) is
           when 1 => -- step 2: xhat0_new piece 0 << 3
             mul3_sel <= unsigned'("00011");
             mul3_first <= unsigned'("1");
@@ -1197,25 +1263,25 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(11 downto 9)) is
+        case to_integer(uc_word1(16 downto 14)) is
           when 1 => -- step 0: xhat1_new
             mul4_a <= unsigned'("1011110001011100000111111");
             mul4_b <= st_xhat0;
           when 2 => -- step 2: xhat1_new
             mul4_a <= unsigned'("1000111000111110100100001");
-            mul4_b <= (unsigned'(1 downto 0 => st_xhat1(32)) & st_xhat1);
+            mul4_b(32 downto 0) <= st_xhat1;
           when 3 => -- step 4: xhat1_new
             mul4_a <= unsigned'("0111100000111011100101101");
-            mul4_b <= (unsigned'(6 downto 0 => st_xhat2(27)) & st_xhat2);
+            mul4_b(27 downto 0) <= st_xhat2;
           when 4 => -- step 6: xhat1_new
             mul4_a <= unsigned'("1000100110000110001000001");
-            mul4_b <= (unsigned'(4 downto 0 => st_xhat3(29)) & st_xhat3);
+            mul4_b(29 downto 0) <= st_xhat3;
           when 5 => -- step 8: xhat1_new
             mul4_a <= unsigned'("1000110100010101111010110");
-            mul4_b <= (unsigned'(22 downto 0 => in_u_applied0(11)) & in_u_applied0);
+            mul4_b(11 downto 0) <= in_u_applied0;
           when 6 => -- step 9: xhat1_new
             mul4_a <= unsigned'("0100011100101111100001011");
-            mul4_b <= (unsigned'(18 downto 0 => in_adc0(15)) & in_adc0);
+            mul4_b(15 downto 0) <= in_adc0;
           when others =>
             null;
         end case;
@@ -1226,16 +1292,28 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(13 downto 12)) is
+        case to_integer(uc_word1(19 downto 17)) is
           when 1 => -- steps 1, 3, 5, 7: xhat1_new piece 0
             mul4_pa <= mul4_a;
             mul4_pb <= (unsigned'("0") & mul4_b(16 downto 0));
-          when 2 => -- steps 2, 4, 6, 8: xhat1_new piece 1
+          when 2 => -- step 2: xhat1_new piece 1
             mul4_pa <= mul4_a;
             mul4_pb <= mul4_b(34 downto 17);
-          when 3 => -- steps 9, 10: xhat1_new piece 0
+          when 3 => -- step 4: xhat1_new piece 1
             mul4_pa <= mul4_a;
-            mul4_pb <= mul4_b(17 downto 0);
+            mul4_pb <= (unsigned'(1 downto 0 => mul4_b(32)) & mul4_b(32 downto 17));
+          when 4 => -- step 6: xhat1_new piece 1
+            mul4_pa <= mul4_a;
+            mul4_pb <= (unsigned'(6 downto 0 => mul4_b(27)) & mul4_b(27 downto 17));
+          when 5 => -- step 8: xhat1_new piece 1
+            mul4_pa <= mul4_a;
+            mul4_pb <= (unsigned'(4 downto 0 => mul4_b(29)) & mul4_b(29 downto 17));
+          when 6 => -- step 9: xhat1_new piece 0
+            mul4_pa <= mul4_a;
+            mul4_pb <= (unsigned'(5 downto 0 => mul4_b(11)) & mul4_b(11 downto 0));
+          when 7 => -- step 10: xhat1_new piece 0
+            mul4_pa <= mul4_a;
+            mul4_pb <= (unsigned'(1 downto 0 => mul4_b(15)) & mul4_b(15 downto 0));
           when others =>
             null;
         end case;
@@ -1246,7 +1324,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(17 downto 14)) is
+        case to_integer(uc_word1(23 downto 20)) is
           when 1 => -- step 2: xhat1_new piece 0 << 4
             mul4_sel <= unsigned'("00100");
             mul4_first <= unsigned'("1");
@@ -1302,9 +1380,9 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(19 downto 18)) is
+        case to_integer(uc_word1(25 downto 24)) is
           when 1 => -- step 0: phi2_decayed
-            mul5_a <= unsigned'("0000111111101110011011001101");
+            mul5_a(24 downto 0) <= unsigned'("0111111101110011011001101");
             mul5_b <= (unsigned'("0") & st_phi2);
           when 2 => -- step 9: phi2_sq
             mul5_a <= (unsigned'("0") & dp_r3);
@@ -1319,7 +1397,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(22 downto 20)) is
+        case to_integer(uc_word1(28 downto 26)) is
           when 1 => -- step 1: phi2_decayed piece 0
             mul5_pa <= mul5_a(24 downto 0);
             mul5_pb <= (unsigned'("0") & mul5_b(16 downto 0));
@@ -1348,7 +1426,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(25 downto 23)) is
+        case to_integer(uc_word1(31 downto 29)) is
           when 1 => -- step 2: phi2_decayed piece 0 << 0
             mul5_sel <= unsigned'("000000");
             mul5_first <= unsigned'("1");
@@ -1397,7 +1475,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(28 downto 26)) is
+        case to_integer(uc_word2(2 downto 0)) is
           when 1 => -- step 0: phi_decays
             dp_r0(0 downto 0) <= phi_decays;
           when 2 => -- step 9: one_minus_phi1_diff
@@ -1420,7 +1498,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(30 downto 29)) is
+        case to_integer(uc_word2(4 downto 3)) is
           when 1 => -- step 0: phi2_above_alpha
             dp_r1(0 downto 0) <= phi2_above_alpha;
           when 2 => -- step 1: phi2_decays
@@ -1437,7 +1515,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(1 downto 0)) is
+        case to_integer(uc_word2(6 downto 5)) is
           when 1 => -- step 6: phi1_decayed
             dp_r2 <= mul2_acc(50 downto 24);
           when 2 => -- step 7: phi1_on
@@ -1454,7 +1532,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(3 downto 2)) is
+        case to_integer(uc_word2(8 downto 7)) is
           when 1 => -- step 6: phi2_decayed
             dp_r3 <= mul5_acc(50 downto 24);
           when 2 => -- step 7: phi2_on
@@ -1510,7 +1588,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(5 downto 4)) is
+        case to_integer(uc_word2(10 downto 9)) is
           when 1 => -- step 15: f_lim0
             dp_r7 <= (unsigned'(1 downto 0 => mul2_acc(54)) & mul2_acc(54 downto 36));
           when 2 => -- step 42: fsat0_upper
@@ -1527,7 +1605,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(7 downto 6)) is
+        case to_integer(uc_word2(12 downto 11)) is
           when 1 => -- step 16: f_lim0_neg_diff
             dp_r8 <= f_lim0_neg_diff;
           when 2 => -- step 17: f_lim0_neg
@@ -1557,7 +1635,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(10 downto 8)) is
+        case to_integer(uc_word2(15 downto 13)) is
           when 1 => -- step 23: lx0
             dp_r10(26 downto 0) <= mul2_acc(53 downto 27);
           when 2 => -- step 25: hsat0_upper
@@ -1580,7 +1658,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(12 downto 11)) is
+        case to_integer(uc_word2(17 downto 16)) is
           when 1 => -- step 23: psi_xi0
             dp_r11 <= mul0_acc(52 downto 33);
           when 2 => -- step 30: phi_psi_xi0
@@ -1597,7 +1675,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(16 downto 13)) is
+        case to_integer(uc_word2(21 downto 18)) is
           when 1 => -- step 23: psi_xi1
             dp_r12 <= mul1_acc(52 downto 35);
           when 2 => -- step 30: phi_psi_xi1
@@ -1624,7 +1702,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(18 downto 17)) is
+        case to_integer(uc_word2(23 downto 22)) is
           when 1 => -- step 24: hsat0_below
             dp_r13(0 downto 0) <= hsat0_below;
           when 2 => -- step 40: xw0
@@ -1654,7 +1732,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(20 downto 19)) is
+        case to_integer(uc_word2(25 downto 24)) is
           when 1 => -- step 40: xw1
             dp_r15 <= mul2_acc(43 downto 35);
           when 2 => -- step 48: dac0_pending_above

@@ -254,272 +254,272 @@ architecture rtl of paper_frequency_steps is
   signal coef_walk_last : unsigned(0 downto 0); -- coef_walk_word is the last word
   signal coef_crc : unsigned(31 downto 0); -- CRC-32 register of the walk
   -- ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)
-  signal uc_word0 : unsigned(31 downto 0); -- write codes: [5:0] mul0_a/mul0_b, [9:6] mul0_pa/mul0_pb, [15:10] mul0_sel/mul0_first/mul0_half, [19:16] dp_r0, [23:20] dp_r1, [25:24] dp_r6, [27:26] dp_r7, [31:28] dp_r8
-  signal uc_next0 : unsigned(31 downto 0); -- uc_word0 of the next step (the ROM's output register)
-  signal uc_word1 : unsigned(6 downto 0); -- write codes: [2:0] dp_r9, [4:3] dp_r11, [6:5] dp_r12
-  signal uc_next1 : unsigned(6 downto 0); -- uc_word1 of the next step (the ROM's output register)
+  signal uc_word0 : unsigned(28 downto 0); -- write codes: [5:0] mul0_a/mul0_b, [10:6] mul0_pa/mul0_pb, [16:11] mul0_sel/mul0_first/mul0_half, [20:17] dp_r0, [24:21] dp_r1, [26:25] dp_r6, [28:27] dp_r7
+  signal uc_next0 : unsigned(28 downto 0); -- uc_word0 of the next step (the ROM's output register)
+  signal uc_word1 : unsigned(10 downto 0); -- write codes: [3:0] dp_r8, [6:4] dp_r9, [8:7] dp_r11, [10:9] dp_r12
+  signal uc_next1 : unsigned(10 downto 0); -- uc_word1 of the next step (the ROM's output register)
   signal uc_direct2 : unsigned(8 downto 0); -- write codes: [0] dp_r2, [1] dp_r3, [2] dp_r4, [3] dp_r5, [4] dp_r10, [6:5] dp_r13, [8:7] dp_r14
-  type uc_rom_c0_t is array (0 to 127) of std_logic_vector(31 downto 0);
+  type uc_rom_c0_t is array (0 to 127) of std_logic_vector(28 downto 0);
   constant uc_rom_c0 : uc_rom_c0_t := (
-    "00000000000000000000010010000000", -- 0: step 2
-    "00000000000000000000100011000010", -- 1: step 3
-    "00000000000000000000110001000000", -- 2: step 4
-    "00000000000000000001000100000011", -- 3: step 5
-    "00000000000000000001010001000000", -- 4: step 6
-    "00000000000000000001100100000100", -- 5: step 7
-    "00000000000000000000100001000000", -- 6: step 8
-    "00000000000000000001110100000101", -- 7: step 9
-    "00000000000000000010000101000110", -- 8: step 10
-    "00000000000000000010010101000111", -- 9: step 11
-    "00000000000000000010100001000000", -- 10: step 12
-    "00000000000000000010110010000000", -- 11: step 13
-    "00000000000000000001010011001000", -- 12: step 14
-    "00000000000000000011000001000000", -- 13: step 15
-    "00000000000000000011010100001001", -- 14: step 16
-    "00000000000000000011100001000000", -- 15: step 17
-    "00000000000000000001110100001010", -- 16: step 18
-    "00000000000000000010000001000000", -- 17: step 19
-    "00000000000000000011110100001011", -- 18: step 20
-    "00000000000000000100000101001100", -- 19: step 21
-    "00000000000000000100010101001101", -- 20: step 22
-    "00000000000000000100100001000000", -- 21: step 23
-    "00000000000000000100110010000000", -- 22: step 24
-    "00000000000000000001010011001110", -- 23: step 25
-    "00000000000000000011000001000000", -- 24: step 26
-    "00000000000000000010010100001111", -- 25: step 27
-    "00000000000000000101000001000000", -- 26: step 28
-    "00000000000000000001110100010000", -- 27: step 29
-    "00000000000000000010000001000000", -- 28: step 30
-    "00000000000000000001100100010001", -- 29: step 31
-    "00000000000000000000100101010010", -- 30: step 32
-    "00000000000000000101010101010011", -- 31: step 33
-    "00000000000000000100100001000000", -- 32: step 34
-    "00000000000000000101100010000000", -- 33: step 35
-    "00000000000000000100000011010100", -- 34: step 36
-    "00000000000000000101110001000000", -- 35: step 37
-    "00000000000000000011010100010101", -- 36: step 38
-    "00000000000000000011100001000000", -- 37: step 39
-    "00000000000000000001110100010110", -- 38: step 40
-    "00000000000000000010000001000000", -- 39: step 41
-    "00000000000000000110000100010111", -- 40: step 42
-    "00000000000000000110010101011000", -- 41: step 43
-    "00000000000000000110100101011001", -- 42: step 44
-    "00000000000000000110110001000000", -- 43: step 45
-    "00000000000000000111000100011010", -- 44: step 46
-    "00000000000000000010000001000000", -- 45: step 47
-    "00000000000000000111010100011011", -- 46: step 48
-    "00000000000000000110010001000000", -- 47: step 49
-    "00000001000000000001110100011100", -- 48: step 50
-    "00000010000000000010000001000000", -- 49: step 51
-    "00000011000000000111100100011101", -- 50: step 52
-    "00000000000000100000100001000000", -- 51: step 53
-    "00000100000000110001110100011110", -- 52: step 54
-    "00000000000000000010000001000000", -- 53: step 55
-    "00000000000000000111110100011111", -- 54: step 56
-    "00000000000000000010000001000000", -- 55: step 57
-    "00010000000000000001100100100000", -- 56: step 58
-    "00000000000000000000100001000000", -- 57: step 59
-    "00000000000000001000000100100001", -- 58: step 60
-    "00000000000000000010000001000000", -- 59: step 61
-    "00000000000001001000000100100010", -- 60: step 62
-    "00100000000000000010000001000000", -- 61: step 63
-    "00000000000001010111000100000000", -- 62: step 64
-    "00000000000001100010000000000000", -- 63: step 65
-    "00110000000001110000000000100011", -- 64: step 66
-    "01000000000000000000000110000000", -- 65: step 67
-    "01010000000000001000010111000000", -- 66: step 68
-    "00001000000000000010001000000000", -- 67: step 69
-    "00001100000000001000101001100100", -- 68: step 70
-    "00000000000000001000110001000000", -- 69: step 71
-    "00000000000000001001000100100101", -- 70: step 72
-    "00000000000000000100000001000000", -- 71: step 73
-    "00000000000000000001110100100110", -- 72: step 74
-    "00000000000000000010000001000000", -- 73: step 75
-    "00000000000000001001010100100111", -- 74: step 76
-    "00000000000000000010000001000000", -- 75: step 77
-    "01100000000000001001100100101000", -- 76: step 78
-    "00000000000000000000100001000000", -- 77: step 79
-    "00000000001100000001110100101001", -- 78: step 80
-    "00000000000000000010000001000000", -- 79: step 81
-    "00000000010000001001110100101010", -- 80: step 82
-    "01110000000000000010000001000000", -- 81: step 83
-    "00000000010100000110000100101011", -- 82: step 84
-    "00000000000000000110010110000000", -- 83: step 85
-    "00000000011000001000000111000000", -- 84: step 86
-    "00000000011100000010001000000000", -- 85: step 87
-    "00000000100000001000101001000000", -- 86: step 88
-    "10000000000000001000110000101100", -- 87: step 89
-    "00000000000000000000000101101101", -- 88: step 90
-    "00000000000000001010000101000000", -- 89: step 91
-    "00000000000010000001110000000000", -- 90: step 92
-    "00000000000000000000000000000000", -- 91: step 93
-    "00000000000000000000000000000000", -- 92: step 94
-    "10010000000000000000000000000000", -- 93: step 95
-    "10100000000000000000000000000000", -- 94: step 96
-    "00000000000000000000000000000000", -- 95: step 97
-    "00000000000000000000000000000000", -- 96: step 98
-    "00000000001000000000000001000000", -- 97: step 1
-    "00000000000100010000000000000001", -- 98: step 0
-    "00000000000000000000000000000000", -- 99: unused
-    "00000000000000000000000000000000", -- 100: unused
-    "00000000000000000000000000000000", -- 101: unused
-    "00000000000000000000000000000000", -- 102: unused
-    "00000000000000000000000000000000", -- 103: unused
-    "00000000000000000000000000000000", -- 104: unused
-    "00000000000000000000000000000000", -- 105: unused
-    "00000000000000000000000000000000", -- 106: unused
-    "00000000000000000000000000000000", -- 107: unused
-    "00000000000000000000000000000000", -- 108: unused
-    "00000000000000000000000000000000", -- 109: unused
-    "00000000000000000000000000000000", -- 110: unused
-    "00000000000000000000000000000000", -- 111: unused
-    "00000000000000000000000000000000", -- 112: unused
-    "00000000000000000000000000000000", -- 113: unused
-    "00000000000000000000000000000000", -- 114: unused
-    "00000000000000000000000000000000", -- 115: unused
-    "00000000000000000000000000000000", -- 116: unused
-    "00000000000000000000000000000000", -- 117: unused
-    "00000000000000000000000000000000", -- 118: unused
-    "00000000000000000000000000000000", -- 119: unused
-    "00000000000000000000000000000000", -- 120: unused
-    "00000000000000000000000000000000", -- 121: unused
-    "00000000000000000000000000000000", -- 122: unused
-    "00000000000000000000000000000000", -- 123: unused
-    "00000000000000000000000000000000", -- 124: unused
-    "00000000000000000000000000000000", -- 125: unused
-    "00000000000000000000000000000000", -- 126: unused
-    "00000000000000000000000000000000" -- 127: unused
+    "00000000000000000100010000000", -- 0: step 2
+    "00000000000000001000011000010", -- 1: step 3
+    "00000000000000001100001000000", -- 2: step 4
+    "00000000000000010000100000011", -- 3: step 5
+    "00000000000000010100001000000", -- 4: step 6
+    "00000000000000011000101000100", -- 5: step 7
+    "00000000000000001000001000000", -- 6: step 8
+    "00000000000000011100110000101", -- 7: step 9
+    "00000000000000100000111000110", -- 8: step 10
+    "00000000000000100101000000111", -- 9: step 11
+    "00000000000000101000001000000", -- 10: step 12
+    "00000000000000101100010000000", -- 11: step 13
+    "00000000000000010100011001000", -- 12: step 14
+    "00000000000000110000001000000", -- 13: step 15
+    "00000000000000110100100001001", -- 14: step 16
+    "00000000000000111000001000000", -- 15: step 17
+    "00000000000000011100101001010", -- 16: step 18
+    "00000000000000100000001000000", -- 17: step 19
+    "00000000000000111100110001011", -- 18: step 20
+    "00000000000001000000111001100", -- 19: step 21
+    "00000000000001000101000001101", -- 20: step 22
+    "00000000000001001000001000000", -- 21: step 23
+    "00000000000001001100010000000", -- 22: step 24
+    "00000000000000010100011001110", -- 23: step 25
+    "00000000000000110000001000000", -- 24: step 26
+    "00000000000000100100100001111", -- 25: step 27
+    "00000000000001010000001000000", -- 26: step 28
+    "00000000000000011100101010000", -- 27: step 29
+    "00000000000000100000001000000", -- 28: step 30
+    "00000000000000011000110010001", -- 29: step 31
+    "00000000000000001000111010010", -- 30: step 32
+    "00000000000001010101000010011", -- 31: step 33
+    "00000000000001001000001000000", -- 32: step 34
+    "00000000000001011000010000000", -- 33: step 35
+    "00000000000001000000011010100", -- 34: step 36
+    "00000000000001011100001000000", -- 35: step 37
+    "00000000000000110100100010101", -- 36: step 38
+    "00000000000000111000001000000", -- 37: step 39
+    "00000000000000011100101010110", -- 38: step 40
+    "00000000000000100000001000000", -- 39: step 41
+    "00000000000001100000110010111", -- 40: step 42
+    "00000000000001100100111011000", -- 41: step 43
+    "00000000000001101001000011001", -- 42: step 44
+    "00000000000001101100001000000", -- 43: step 45
+    "00000000000001110000101011010", -- 44: step 46
+    "00000000000000100000001000000", -- 45: step 47
+    "00000000000001110100101011011", -- 46: step 48
+    "00000000000001100100001000000", -- 47: step 49
+    "00010000000000011100110011100", -- 48: step 50
+    "00100000000000100000001000000", -- 49: step 51
+    "00110000000001111000101011101", -- 50: step 52
+    "00000000001000001000001000000", -- 51: step 53
+    "01000000001100011100110011110", -- 52: step 54
+    "00000000000000100000001000000", -- 53: step 55
+    "00000000000001111100101011111", -- 54: step 56
+    "00000000000000100000001000000", -- 55: step 57
+    "00000000000000011000110100000", -- 56: step 58
+    "00000000000000001001001000000", -- 57: step 59
+    "00000000000010000001010100001", -- 58: step 60
+    "00000000000000100001011000000", -- 59: step 61
+    "00000000010010000001100100010", -- 60: step 62
+    "00000000000000100000001000000", -- 61: step 63
+    "00000000010101110000101000000", -- 62: step 64
+    "00000000011000100000000000000", -- 63: step 65
+    "00000000011100000000000100011", -- 64: step 66
+    "00000000000000000001101000000", -- 65: step 67
+    "00000000000010000101110000000", -- 66: step 68
+    "10000000000000100001111000000", -- 67: step 69
+    "11000000000010001010000100100", -- 68: step 70
+    "00000000000010001100001000000", -- 69: step 71
+    "00000000000010010010001100101", -- 70: step 72
+    "00000000000001000000001000000", -- 71: step 73
+    "00000000000000011110010100110", -- 72: step 74
+    "00000000000000100000001000000", -- 73: step 75
+    "00000000000010010100101100111", -- 74: step 76
+    "00000000000000100000001000000", -- 75: step 77
+    "00000000000010011010001101000", -- 76: step 78
+    "00000000000000001000001000000", -- 77: step 79
+    "00000011000000011110010101001", -- 78: step 80
+    "00000000000000100000001000000", -- 79: step 81
+    "00000100000010011110001101010", -- 80: step 82
+    "00000000000000100000001000000", -- 81: step 83
+    "00000101000001100010010101011", -- 82: step 84
+    "00000000000001100101101000000", -- 83: step 85
+    "00000110000010000010011000000", -- 84: step 86
+    "00000111000000100001111000000", -- 85: step 87
+    "00001000000010001010100000000", -- 86: step 88
+    "00000000000010001100000101100", -- 87: step 89
+    "00000000000000000010101101101", -- 88: step 90
+    "00000000000010100010110000000", -- 89: step 91
+    "00000000100000011100000000000", -- 90: step 92
+    "00000000000000000000000000000", -- 91: step 93
+    "00000000000000000000000000000", -- 92: step 94
+    "00000000000000000000000000000", -- 93: step 95
+    "00000000000000000000000000000", -- 94: step 96
+    "00000000000000000000000000000", -- 95: step 97
+    "00000000000000000000000000000", -- 96: step 98
+    "00000010000000000000001000000", -- 97: step 1
+    "00000001000100000000000000001", -- 98: step 0
+    "00000000000000000000000000000", -- 99: unused
+    "00000000000000000000000000000", -- 100: unused
+    "00000000000000000000000000000", -- 101: unused
+    "00000000000000000000000000000", -- 102: unused
+    "00000000000000000000000000000", -- 103: unused
+    "00000000000000000000000000000", -- 104: unused
+    "00000000000000000000000000000", -- 105: unused
+    "00000000000000000000000000000", -- 106: unused
+    "00000000000000000000000000000", -- 107: unused
+    "00000000000000000000000000000", -- 108: unused
+    "00000000000000000000000000000", -- 109: unused
+    "00000000000000000000000000000", -- 110: unused
+    "00000000000000000000000000000", -- 111: unused
+    "00000000000000000000000000000", -- 112: unused
+    "00000000000000000000000000000", -- 113: unused
+    "00000000000000000000000000000", -- 114: unused
+    "00000000000000000000000000000", -- 115: unused
+    "00000000000000000000000000000", -- 116: unused
+    "00000000000000000000000000000", -- 117: unused
+    "00000000000000000000000000000", -- 118: unused
+    "00000000000000000000000000000", -- 119: unused
+    "00000000000000000000000000000", -- 120: unused
+    "00000000000000000000000000000", -- 121: unused
+    "00000000000000000000000000000", -- 122: unused
+    "00000000000000000000000000000", -- 123: unused
+    "00000000000000000000000000000", -- 124: unused
+    "00000000000000000000000000000", -- 125: unused
+    "00000000000000000000000000000", -- 126: unused
+    "00000000000000000000000000000" -- 127: unused
   );
-  type uc_rom_c1_t is array (0 to 127) of std_logic_vector(6 downto 0);
+  type uc_rom_c1_t is array (0 to 127) of std_logic_vector(10 downto 0);
   constant uc_rom_c1 : uc_rom_c1_t := (
-    "0000000", -- 0: step 2
-    "0000000", -- 1: step 3
-    "0000000", -- 2: step 4
-    "0000000", -- 3: step 5
-    "0000000", -- 4: step 6
-    "0000000", -- 5: step 7
-    "0000000", -- 6: step 8
-    "0000000", -- 7: step 9
-    "0000000", -- 8: step 10
-    "0000000", -- 9: step 11
-    "0000000", -- 10: step 12
-    "0000000", -- 11: step 13
-    "0000000", -- 12: step 14
-    "0000000", -- 13: step 15
-    "0000000", -- 14: step 16
-    "0000000", -- 15: step 17
-    "0000000", -- 16: step 18
-    "0000000", -- 17: step 19
-    "0000000", -- 18: step 20
-    "0000000", -- 19: step 21
-    "0000000", -- 20: step 22
-    "0000000", -- 21: step 23
-    "0000000", -- 22: step 24
-    "0000000", -- 23: step 25
-    "0000000", -- 24: step 26
-    "0000000", -- 25: step 27
-    "0000000", -- 26: step 28
-    "0000000", -- 27: step 29
-    "0000000", -- 28: step 30
-    "0000000", -- 29: step 31
-    "0000000", -- 30: step 32
-    "0000000", -- 31: step 33
-    "0000000", -- 32: step 34
-    "0000000", -- 33: step 35
-    "0000000", -- 34: step 36
-    "0000000", -- 35: step 37
-    "0000000", -- 36: step 38
-    "0000000", -- 37: step 39
-    "0000000", -- 38: step 40
-    "0000000", -- 39: step 41
-    "0000000", -- 40: step 42
-    "0000000", -- 41: step 43
-    "0000000", -- 42: step 44
-    "0000000", -- 43: step 45
-    "0000000", -- 44: step 46
-    "0000000", -- 45: step 47
-    "0000000", -- 46: step 48
-    "0000000", -- 47: step 49
-    "0000000", -- 48: step 50
-    "0000000", -- 49: step 51
-    "0000000", -- 50: step 52
-    "0000000", -- 51: step 53
-    "0000000", -- 52: step 54
-    "0000000", -- 53: step 55
-    "0000000", -- 54: step 56
-    "0000000", -- 55: step 57
-    "0000000", -- 56: step 58
-    "0000000", -- 57: step 59
-    "0000000", -- 58: step 60
-    "0000000", -- 59: step 61
-    "0000000", -- 60: step 62
-    "0000001", -- 61: step 63
-    "0000010", -- 62: step 64
-    "0000011", -- 63: step 65
-    "0000000", -- 64: step 66
-    "0000000", -- 65: step 67
-    "0001000", -- 66: step 68
-    "0000000", -- 67: step 69
-    "0000000", -- 68: step 70
-    "0000000", -- 69: step 71
-    "0000000", -- 70: step 72
-    "0000000", -- 71: step 73
-    "0000100", -- 72: step 74
-    "0000000", -- 73: step 75
-    "0000000", -- 74: step 76
-    "0000000", -- 75: step 77
-    "0000000", -- 76: step 78
-    "0000000", -- 77: step 79
-    "0000000", -- 78: step 80
-    "0100000", -- 79: step 81
-    "1000000", -- 80: step 82
-    "0000000", -- 81: step 83
-    "1100000", -- 82: step 84
-    "0000101", -- 83: step 85
-    "0000000", -- 84: step 86
-    "0000000", -- 85: step 87
-    "0000110", -- 86: step 88
-    "0000000", -- 87: step 89
-    "0010000", -- 88: step 90
-    "0011000", -- 89: step 91
-    "0000000", -- 90: step 92
-    "0000000", -- 91: step 93
-    "0000000", -- 92: step 94
-    "0000000", -- 93: step 95
-    "0000000", -- 94: step 96
-    "0000000", -- 95: step 97
-    "0000000", -- 96: step 98
-    "0000000", -- 97: step 1
-    "0000000", -- 98: step 0
-    "0000000", -- 99: unused
-    "0000000", -- 100: unused
-    "0000000", -- 101: unused
-    "0000000", -- 102: unused
-    "0000000", -- 103: unused
-    "0000000", -- 104: unused
-    "0000000", -- 105: unused
-    "0000000", -- 106: unused
-    "0000000", -- 107: unused
-    "0000000", -- 108: unused
-    "0000000", -- 109: unused
-    "0000000", -- 110: unused
-    "0000000", -- 111: unused
-    "0000000", -- 112: unused
-    "0000000", -- 113: unused
-    "0000000", -- 114: unused
-    "0000000", -- 115: unused
-    "0000000", -- 116: unused
-    "0000000", -- 117: unused
-    "0000000", -- 118: unused
-    "0000000", -- 119: unused
-    "0000000", -- 120: unused
-    "0000000", -- 121: unused
-    "0000000", -- 122: unused
-    "0000000", -- 123: unused
-    "0000000", -- 124: unused
-    "0000000", -- 125: unused
-    "0000000", -- 126: unused
-    "0000000" -- 127: unused
+    "00000000000", -- 0: step 2
+    "00000000000", -- 1: step 3
+    "00000000000", -- 2: step 4
+    "00000000000", -- 3: step 5
+    "00000000000", -- 4: step 6
+    "00000000000", -- 5: step 7
+    "00000000000", -- 6: step 8
+    "00000000000", -- 7: step 9
+    "00000000000", -- 8: step 10
+    "00000000000", -- 9: step 11
+    "00000000000", -- 10: step 12
+    "00000000000", -- 11: step 13
+    "00000000000", -- 12: step 14
+    "00000000000", -- 13: step 15
+    "00000000000", -- 14: step 16
+    "00000000000", -- 15: step 17
+    "00000000000", -- 16: step 18
+    "00000000000", -- 17: step 19
+    "00000000000", -- 18: step 20
+    "00000000000", -- 19: step 21
+    "00000000000", -- 20: step 22
+    "00000000000", -- 21: step 23
+    "00000000000", -- 22: step 24
+    "00000000000", -- 23: step 25
+    "00000000000", -- 24: step 26
+    "00000000000", -- 25: step 27
+    "00000000000", -- 26: step 28
+    "00000000000", -- 27: step 29
+    "00000000000", -- 28: step 30
+    "00000000000", -- 29: step 31
+    "00000000000", -- 30: step 32
+    "00000000000", -- 31: step 33
+    "00000000000", -- 32: step 34
+    "00000000000", -- 33: step 35
+    "00000000000", -- 34: step 36
+    "00000000000", -- 35: step 37
+    "00000000000", -- 36: step 38
+    "00000000000", -- 37: step 39
+    "00000000000", -- 38: step 40
+    "00000000000", -- 39: step 41
+    "00000000000", -- 40: step 42
+    "00000000000", -- 41: step 43
+    "00000000000", -- 42: step 44
+    "00000000000", -- 43: step 45
+    "00000000000", -- 44: step 46
+    "00000000000", -- 45: step 47
+    "00000000000", -- 46: step 48
+    "00000000000", -- 47: step 49
+    "00000000000", -- 48: step 50
+    "00000000000", -- 49: step 51
+    "00000000000", -- 50: step 52
+    "00000000000", -- 51: step 53
+    "00000000000", -- 52: step 54
+    "00000000000", -- 53: step 55
+    "00000000000", -- 54: step 56
+    "00000000000", -- 55: step 57
+    "00000000001", -- 56: step 58
+    "00000000000", -- 57: step 59
+    "00000000000", -- 58: step 60
+    "00000000000", -- 59: step 61
+    "00000000000", -- 60: step 62
+    "00000010010", -- 61: step 63
+    "00000100000", -- 62: step 64
+    "00000110000", -- 63: step 65
+    "00000000011", -- 64: step 66
+    "00000000100", -- 65: step 67
+    "00010000101", -- 66: step 68
+    "00000000000", -- 67: step 69
+    "00000000000", -- 68: step 70
+    "00000000000", -- 69: step 71
+    "00000000000", -- 70: step 72
+    "00000000000", -- 71: step 73
+    "00001000000", -- 72: step 74
+    "00000000000", -- 73: step 75
+    "00000000000", -- 74: step 76
+    "00000000000", -- 75: step 77
+    "00000000110", -- 76: step 78
+    "00000000000", -- 77: step 79
+    "00000000000", -- 78: step 80
+    "01000000000", -- 79: step 81
+    "10000000000", -- 80: step 82
+    "00000000111", -- 81: step 83
+    "11000000000", -- 82: step 84
+    "00001010000", -- 83: step 85
+    "00000000000", -- 84: step 86
+    "00000000000", -- 85: step 87
+    "00001100000", -- 86: step 88
+    "00000001000", -- 87: step 89
+    "00100000000", -- 88: step 90
+    "00110000000", -- 89: step 91
+    "00000000000", -- 90: step 92
+    "00000000000", -- 91: step 93
+    "00000000000", -- 92: step 94
+    "00000001001", -- 93: step 95
+    "00000001010", -- 94: step 96
+    "00000000000", -- 95: step 97
+    "00000000000", -- 96: step 98
+    "00000000000", -- 97: step 1
+    "00000000000", -- 98: step 0
+    "00000000000", -- 99: unused
+    "00000000000", -- 100: unused
+    "00000000000", -- 101: unused
+    "00000000000", -- 102: unused
+    "00000000000", -- 103: unused
+    "00000000000", -- 104: unused
+    "00000000000", -- 105: unused
+    "00000000000", -- 106: unused
+    "00000000000", -- 107: unused
+    "00000000000", -- 108: unused
+    "00000000000", -- 109: unused
+    "00000000000", -- 110: unused
+    "00000000000", -- 111: unused
+    "00000000000", -- 112: unused
+    "00000000000", -- 113: unused
+    "00000000000", -- 114: unused
+    "00000000000", -- 115: unused
+    "00000000000", -- 116: unused
+    "00000000000", -- 117: unused
+    "00000000000", -- 118: unused
+    "00000000000", -- 119: unused
+    "00000000000", -- 120: unused
+    "00000000000", -- 121: unused
+    "00000000000", -- 122: unused
+    "00000000000", -- 123: unused
+    "00000000000", -- 124: unused
+    "00000000000", -- 125: unused
+    "00000000000", -- 126: unused
+    "00000000000" -- 127: unused
   );
   type uc_rom_direct_c0_t is array (0 to 127) of std_logic_vector(8 downto 0);
   constant uc_rom_direct_c0 : uc_rom_direct_c0_t := (
@@ -789,140 +789,140 @@ begin
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_word0(5 downto 0)) is
           when 1 => -- step 0: xhat2_new
-            mul0_a <= (unsigned'(4 downto 0 => coef_active8(24)) & coef_active8);
+            mul0_a(24 downto 0) <= coef_active8;
             mul0_b <= st_xhat0;
           when 2 => -- step 3: xhat2_new
-            mul0_a <= (unsigned'(4 downto 0 => coef_active9(24)) & coef_active9);
-            mul0_b <= (unsigned'(1 downto 0 => st_xhat1(34)) & st_xhat1);
+            mul0_a(24 downto 0) <= coef_active9;
+            mul0_b(34 downto 0) <= st_xhat1;
           when 3 => -- step 5: xhat2_new
-            mul0_a <= (unsigned'(4 downto 0 => coef_active10(24)) & coef_active10);
-            mul0_b <= (unsigned'(6 downto 0 => st_xhat2(29)) & st_xhat2);
+            mul0_a(24 downto 0) <= coef_active10;
+            mul0_b(29 downto 0) <= st_xhat2;
           when 4 => -- step 7: xhat2_new
-            mul0_a <= (unsigned'(4 downto 0 => coef_active11(24)) & coef_active11);
-            mul0_b <= (unsigned'(5 downto 0 => st_xhat3(30)) & st_xhat3);
+            mul0_a(24 downto 0) <= coef_active11;
+            mul0_b(30 downto 0) <= st_xhat3;
           when 5 => -- step 9: xhat2_new
-            mul0_a <= (unsigned'(4 downto 0 => coef_active18(24)) & coef_active18);
-            mul0_b <= (unsigned'(24 downto 0 => in_u_applied0(11)) & in_u_applied0);
+            mul0_a(24 downto 0) <= coef_active18;
+            mul0_b(11 downto 0) <= in_u_applied0;
           when 6 => -- step 10: xhat2_new
-            mul0_a <= (unsigned'(4 downto 0 => coef_active22(24)) & coef_active22);
-            mul0_b <= (unsigned'(20 downto 0 => in_adc0(15)) & in_adc0);
+            mul0_a(24 downto 0) <= coef_active22;
+            mul0_b(15 downto 0) <= in_adc0;
           when 7 => -- step 11: xhat3_new
-            mul0_a <= (unsigned'(4 downto 0 => coef_active12(24)) & coef_active12);
+            mul0_a(24 downto 0) <= coef_active12;
             mul0_b <= st_xhat0;
           when 8 => -- step 14: xhat3_new
-            mul0_a <= (unsigned'(4 downto 0 => coef_active13(24)) & coef_active13);
-            mul0_b <= (unsigned'(1 downto 0 => st_xhat1(34)) & st_xhat1);
+            mul0_a(24 downto 0) <= coef_active13;
+            mul0_b(34 downto 0) <= st_xhat1;
           when 9 => -- step 16: xhat3_new
-            mul0_a <= (unsigned'(4 downto 0 => coef_active14(24)) & coef_active14);
-            mul0_b <= (unsigned'(6 downto 0 => st_xhat2(29)) & st_xhat2);
+            mul0_a(24 downto 0) <= coef_active14;
+            mul0_b(29 downto 0) <= st_xhat2;
           when 10 => -- step 18: xhat3_new
-            mul0_a <= (unsigned'(4 downto 0 => coef_active15(24)) & coef_active15);
-            mul0_b <= (unsigned'(5 downto 0 => st_xhat3(30)) & st_xhat3);
+            mul0_a(24 downto 0) <= coef_active15;
+            mul0_b(30 downto 0) <= st_xhat3;
           when 11 => -- step 20: xhat3_new
-            mul0_a <= (unsigned'(4 downto 0 => coef_active19(24)) & coef_active19);
-            mul0_b <= (unsigned'(24 downto 0 => in_u_applied0(11)) & in_u_applied0);
+            mul0_a(24 downto 0) <= coef_active19;
+            mul0_b(11 downto 0) <= in_u_applied0;
           when 12 => -- step 21: xhat3_new
-            mul0_a <= (unsigned'(4 downto 0 => coef_active23(24)) & coef_active23);
-            mul0_b <= (unsigned'(20 downto 0 => in_adc0(15)) & in_adc0);
+            mul0_a(24 downto 0) <= coef_active23;
+            mul0_b(15 downto 0) <= in_adc0;
           when 13 => -- step 22: xhat0_new
-            mul0_a <= (unsigned'(4 downto 0 => coef_active0(24)) & coef_active0);
+            mul0_a(24 downto 0) <= coef_active0;
             mul0_b <= st_xhat0;
           when 14 => -- step 25: xhat0_new
-            mul0_a <= (unsigned'(4 downto 0 => coef_active1(24)) & coef_active1);
-            mul0_b <= (unsigned'(1 downto 0 => st_xhat1(34)) & st_xhat1);
+            mul0_a(24 downto 0) <= coef_active1;
+            mul0_b(34 downto 0) <= st_xhat1;
           when 15 => -- step 27: xhat0_new
-            mul0_a <= (unsigned'(4 downto 0 => coef_active2(24)) & coef_active2);
-            mul0_b <= (unsigned'(6 downto 0 => st_xhat2(29)) & st_xhat2);
+            mul0_a(24 downto 0) <= coef_active2;
+            mul0_b(29 downto 0) <= st_xhat2;
           when 16 => -- step 29: xhat0_new
-            mul0_a <= (unsigned'(4 downto 0 => coef_active3(24)) & coef_active3);
-            mul0_b <= (unsigned'(5 downto 0 => st_xhat3(30)) & st_xhat3);
+            mul0_a(24 downto 0) <= coef_active3;
+            mul0_b(30 downto 0) <= st_xhat3;
           when 17 => -- step 31: xhat0_new
-            mul0_a <= (unsigned'(4 downto 0 => coef_active16(24)) & coef_active16);
-            mul0_b <= (unsigned'(24 downto 0 => in_u_applied0(11)) & in_u_applied0);
+            mul0_a(24 downto 0) <= coef_active16;
+            mul0_b(11 downto 0) <= in_u_applied0;
           when 18 => -- step 32: xhat0_new
-            mul0_a <= (unsigned'(4 downto 0 => coef_active20(24)) & coef_active20);
-            mul0_b <= (unsigned'(20 downto 0 => in_adc0(15)) & in_adc0);
+            mul0_a(24 downto 0) <= coef_active20;
+            mul0_b(15 downto 0) <= in_adc0;
           when 19 => -- step 33: xhat1_new
-            mul0_a <= (unsigned'(4 downto 0 => coef_active4(24)) & coef_active4);
+            mul0_a(24 downto 0) <= coef_active4;
             mul0_b <= st_xhat0;
           when 20 => -- step 36: xhat1_new
-            mul0_a <= (unsigned'(4 downto 0 => coef_active5(24)) & coef_active5);
-            mul0_b <= (unsigned'(1 downto 0 => st_xhat1(34)) & st_xhat1);
+            mul0_a(24 downto 0) <= coef_active5;
+            mul0_b(34 downto 0) <= st_xhat1;
           when 21 => -- step 38: xhat1_new
-            mul0_a <= (unsigned'(4 downto 0 => coef_active6(24)) & coef_active6);
-            mul0_b <= (unsigned'(6 downto 0 => st_xhat2(29)) & st_xhat2);
+            mul0_a(24 downto 0) <= coef_active6;
+            mul0_b(29 downto 0) <= st_xhat2;
           when 22 => -- step 40: xhat1_new
-            mul0_a <= (unsigned'(4 downto 0 => coef_active7(24)) & coef_active7);
-            mul0_b <= (unsigned'(5 downto 0 => st_xhat3(30)) & st_xhat3);
+            mul0_a(24 downto 0) <= coef_active7;
+            mul0_b(30 downto 0) <= st_xhat3;
           when 23 => -- step 42: xhat1_new
-            mul0_a <= (unsigned'(4 downto 0 => coef_active17(24)) & coef_active17);
-            mul0_b <= (unsigned'(24 downto 0 => in_u_applied0(11)) & in_u_applied0);
+            mul0_a(24 downto 0) <= coef_active17;
+            mul0_b(11 downto 0) <= in_u_applied0;
           when 24 => -- step 43: xhat1_new
-            mul0_a <= (unsigned'(4 downto 0 => coef_active21(24)) & coef_active21);
-            mul0_b <= (unsigned'(20 downto 0 => in_adc0(15)) & in_adc0);
+            mul0_a(24 downto 0) <= coef_active21;
+            mul0_b(15 downto 0) <= in_adc0;
           when 25 => -- step 44: phi1_decayed
-            mul0_a <= (unsigned'(4 downto 0 => coef_active36(24)) & coef_active36);
-            mul0_b <= (unsigned'(7 downto 0 => '0') & st_phi1);
+            mul0_a(24 downto 0) <= coef_active36;
+            mul0_b(29 downto 0) <= (unsigned'("0") & st_phi1);
           when 26 => -- step 46: psi_xi0
-            mul0_a <= (unsigned'(4 downto 0 => coef_active26(24)) & coef_active26);
-            mul0_b <= (unsigned'(6 downto 0 => dp_r2(29)) & dp_r2);
+            mul0_a(24 downto 0) <= coef_active26;
+            mul0_b(29 downto 0) <= dp_r2;
           when 27 => -- step 48: psi_xi0
-            mul0_a <= (unsigned'(4 downto 0 => coef_active27(24)) & coef_active27);
-            mul0_b <= (unsigned'(5 downto 0 => dp_r3(30)) & dp_r3);
+            mul0_a(24 downto 0) <= coef_active27;
+            mul0_b(30 downto 0) <= dp_r3;
           when 28 => -- step 50: psi_xi1
-            mul0_a <= (unsigned'(4 downto 0 => coef_active28(24)) & coef_active28);
-            mul0_b <= (unsigned'(6 downto 0 => dp_r2(29)) & dp_r2);
+            mul0_a(24 downto 0) <= coef_active28;
+            mul0_b(29 downto 0) <= dp_r2;
           when 29 => -- step 52: psi_xi1
-            mul0_a <= (unsigned'(4 downto 0 => coef_active29(24)) & coef_active29);
-            mul0_b <= (unsigned'(5 downto 0 => dp_r3(30)) & dp_r3);
+            mul0_a(24 downto 0) <= coef_active29;
+            mul0_b(30 downto 0) <= dp_r3;
           when 30 => -- step 54: lx0
-            mul0_a <= (unsigned'(4 downto 0 => coef_active24(24)) & coef_active24);
-            mul0_b <= (unsigned'(6 downto 0 => dp_r2(29)) & dp_r2);
+            mul0_a(24 downto 0) <= coef_active24;
+            mul0_b(29 downto 0) <= dp_r2;
           when 31 => -- step 56: lx0
-            mul0_a <= (unsigned'(4 downto 0 => coef_active25(24)) & coef_active25);
-            mul0_b <= (unsigned'(5 downto 0 => dp_r3(30)) & dp_r3);
+            mul0_a(24 downto 0) <= coef_active25;
+            mul0_b(30 downto 0) <= dp_r3;
           when 32 => -- step 58: phi_psi_xi0
-            mul0_a <= (unsigned'(8 downto 0 => dp_r0(20)) & dp_r0(20 downto 0));
-            mul0_b <= (unsigned'(7 downto 0 => '0') & dp_r6);
+            mul0_a(20 downto 0) <= dp_r0(20 downto 0);
+            mul0_b(29 downto 0) <= (unsigned'("0") & dp_r6);
           when 33 => -- step 60: phi_psi_xi1
-            mul0_a <= (unsigned'(10 downto 0 => dp_r8(18)) & dp_r8(18 downto 0));
-            mul0_b <= (unsigned'(7 downto 0 => '0') & dp_r6);
+            mul0_a(18 downto 0) <= dp_r8(18 downto 0);
+            mul0_b(29 downto 0) <= (unsigned'("0") & dp_r6);
           when 34 => -- step 62: phi2_decayed
-            mul0_a <= (unsigned'(4 downto 0 => coef_active36(24)) & coef_active36);
-            mul0_b <= (unsigned'(7 downto 0 => '0') & st_phi2);
+            mul0_a(24 downto 0) <= coef_active36;
+            mul0_b(29 downto 0) <= (unsigned'("0") & st_phi2);
           when 35 => -- step 66: h_term0
             mul0_a <= (unsigned'("0") & dp_r7);
-            mul0_b <= (unsigned'(7 downto 0 => dp_r9(28)) & dp_r9);
+            mul0_b(28 downto 0) <= dp_r9;
           when 36 => -- step 70: fw0
-            mul0_a <= (unsigned'(4 downto 0 => coef_active30(24)) & coef_active30);
-            mul0_b <= (unsigned'(14 downto 0 => dp_r0(21)) & dp_r0(21 downto 0));
+            mul0_a(24 downto 0) <= coef_active30;
+            mul0_b(21 downto 0) <= dp_r0(21 downto 0);
           when 37 => -- step 72: fw0
-            mul0_a <= (unsigned'(4 downto 0 => coef_active31(24)) & coef_active31);
-            mul0_b <= (unsigned'(16 downto 0 => dp_r11(19)) & dp_r11);
+            mul0_a(24 downto 0) <= coef_active31;
+            mul0_b(19 downto 0) <= dp_r11;
           when 38 => -- step 74: f_lim0
-            mul0_a <= (unsigned'(4 downto 0 => coef_active37(24)) & coef_active37);
-            mul0_b <= (unsigned'(7 downto 0 => '0') & dp_r7);
+            mul0_a(24 downto 0) <= coef_active37;
+            mul0_b(29 downto 0) <= (unsigned'("0") & dp_r7);
           when 39 => -- step 76: xw0
-            mul0_a <= (unsigned'(4 downto 0 => coef_active32(24)) & coef_active32);
-            mul0_b <= (unsigned'(14 downto 0 => dp_r0(21)) & dp_r0(21 downto 0));
+            mul0_a(24 downto 0) <= coef_active32;
+            mul0_b(21 downto 0) <= dp_r0(21 downto 0);
           when 40 => -- step 78: xw0
-            mul0_a <= (unsigned'(4 downto 0 => coef_active33(24)) & coef_active33);
-            mul0_b <= (unsigned'(16 downto 0 => dp_r11(19)) & dp_r11);
+            mul0_a(24 downto 0) <= coef_active33;
+            mul0_b(19 downto 0) <= dp_r11;
           when 41 => -- step 80: xw1
-            mul0_a <= (unsigned'(4 downto 0 => coef_active34(24)) & coef_active34);
-            mul0_b <= (unsigned'(14 downto 0 => dp_r0(21)) & dp_r0(21 downto 0));
+            mul0_a(24 downto 0) <= coef_active34;
+            mul0_b(21 downto 0) <= dp_r0(21 downto 0);
           when 42 => -- step 82: xw1
-            mul0_a <= (unsigned'(4 downto 0 => coef_active35(24)) & coef_active35);
-            mul0_b <= (unsigned'(16 downto 0 => dp_r11(19)) & dp_r11);
+            mul0_a(24 downto 0) <= coef_active35;
+            mul0_b(19 downto 0) <= dp_r11;
           when 43 => -- step 84: phi2_sq
             mul0_a <= (unsigned'("0") & dp_r7);
-            mul0_b <= (unsigned'(7 downto 0 => '0') & dp_r7);
+            mul0_b(29 downto 0) <= (unsigned'("0") & dp_r7);
           when 44 => -- step 89: quad_sum1_0
-            mul0_a <= (unsigned'(7 downto 0 => dp_r0(21)) & dp_r0(21 downto 0));
-            mul0_b <= (unsigned'(24 downto 0 => dp_r12(11)) & dp_r12(11 downto 0));
+            mul0_a(21 downto 0) <= dp_r0(21 downto 0);
+            mul0_b(11 downto 0) <= dp_r12(11 downto 0);
           when 45 => -- step 90: quad_sum1_0
-            mul0_a <= (unsigned'(9 downto 0 => dp_r11(19)) & dp_r11);
-            mul0_b <= (unsigned'(25 downto 0 => dp_r9(10)) & dp_r9(10 downto 0));
+            mul0_a(19 downto 0) <= dp_r11;
+            mul0_b(10 downto 0) <= dp_r9(10 downto 0);
           when others =>
             null;
         end case;
@@ -933,8 +933,8 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(9 downto 6)) is
-          when 1 => -- steps 1, 4, 6, 8, 12, 15, ... (33 in all): xhat2_new piece 0
+        case to_integer(uc_word0(10 downto 6)) is
+          when 1 => -- steps 1, 4, 6, 8, 12, 15, ... (31 in all): xhat2_new piece 0
             mul0_pa <= mul0_a(24 downto 0);
             mul0_pb <= (unsigned'("0") & mul0_b(16 downto 0));
           when 2 => -- steps 2, 13, 24, 35: xhat2_new piece 1
@@ -943,24 +943,63 @@ begin
           when 3 => -- steps 3, 14, 25, 36: xhat2_new piece 2
             mul0_pa <= mul0_a(24 downto 0);
             mul0_pb <= (unsigned'(14 downto 0 => mul0_b(36)) & mul0_b(36 downto 34));
-          when 4 => -- steps 5, 7, 9, 16, 18, 20, ... (29 in all): xhat2_new piece 1
+          when 4 => -- steps 5, 16, 27, 38: xhat2_new piece 1
             mul0_pa <= mul0_a(24 downto 0);
             mul0_pb <= mul0_b(34 downto 17);
-          when 5 => -- steps 10, 11, 21, 22, 32, 33, ... (10 in all): xhat2_new piece 0
+          when 5 => -- steps 7, 18, 29, 40, 46, 48, ... (10 in all): xhat2_new piece 1
             mul0_pa <= mul0_a(24 downto 0);
-            mul0_pb <= mul0_b(17 downto 0);
-          when 6 => -- steps 67, 85: h_term0 piece 0
+            mul0_pb <= (unsigned'(4 downto 0 => mul0_b(29)) & mul0_b(29 downto 17));
+          when 6 => -- steps 9, 20, 31, 42, 50, 54, ... (7 in all): xhat2_new piece 1
+            mul0_pa <= mul0_a(24 downto 0);
+            mul0_pb <= (unsigned'(3 downto 0 => mul0_b(30)) & mul0_b(30 downto 17));
+          when 7 => -- steps 10, 21, 32, 43: xhat2_new piece 0
+            mul0_pa <= mul0_a(24 downto 0);
+            mul0_pb <= (unsigned'(5 downto 0 => mul0_b(11)) & mul0_b(11 downto 0));
+          when 8 => -- steps 11, 22, 33, 44: xhat2_new piece 0
+            mul0_pa <= mul0_a(24 downto 0);
+            mul0_pb <= (unsigned'(1 downto 0 => mul0_b(15)) & mul0_b(15 downto 0));
+          when 9 => -- step 59: phi_psi_xi0 piece 0
+            mul0_pa <= (unsigned'(3 downto 0 => mul0_a(20)) & mul0_a(20 downto 0));
+            mul0_pb <= (unsigned'("0") & mul0_b(16 downto 0));
+          when 10 => -- step 60: phi_psi_xi0 piece 1
+            mul0_pa <= (unsigned'(3 downto 0 => mul0_a(20)) & mul0_a(20 downto 0));
+            mul0_pb <= (unsigned'(4 downto 0 => mul0_b(29)) & mul0_b(29 downto 17));
+          when 11 => -- step 61: phi_psi_xi1 piece 0
+            mul0_pa <= (unsigned'(5 downto 0 => mul0_a(18)) & mul0_a(18 downto 0));
+            mul0_pb <= (unsigned'("0") & mul0_b(16 downto 0));
+          when 12 => -- step 62: phi_psi_xi1 piece 1
+            mul0_pa <= (unsigned'(5 downto 0 => mul0_a(18)) & mul0_a(18 downto 0));
+            mul0_pb <= (unsigned'(4 downto 0 => mul0_b(29)) & mul0_b(29 downto 17));
+          when 13 => -- steps 67, 85: h_term0 piece 0
             mul0_pa <= (unsigned'("0") & mul0_a(23 downto 0));
             mul0_pb <= (unsigned'("0") & mul0_b(16 downto 0));
-          when 7 => -- steps 68, 86: h_term0 piece 1
+          when 14 => -- step 68: h_term0 piece 1
             mul0_pa <= (unsigned'("0") & mul0_a(23 downto 0));
-            mul0_pb <= mul0_b(34 downto 17);
-          when 8 => -- steps 69, 87: h_term0 piece 2
+            mul0_pb <= (unsigned'(5 downto 0 => mul0_b(28)) & mul0_b(28 downto 17));
+          when 15 => -- steps 69, 87: h_term0 piece 2
             mul0_pa <= (unsigned'(18 downto 0 => mul0_a(29)) & mul0_a(29 downto 24));
             mul0_pb <= (unsigned'("0") & mul0_b(16 downto 0));
-          when 9 => -- steps 70, 88: h_term0 piece 3
+          when 16 => -- step 70: h_term0 piece 3
             mul0_pa <= (unsigned'(18 downto 0 => mul0_a(29)) & mul0_a(29 downto 24));
-            mul0_pb <= mul0_b(34 downto 17);
+            mul0_pb <= (unsigned'(5 downto 0 => mul0_b(28)) & mul0_b(28 downto 17));
+          when 17 => -- steps 72, 78, 82: fw0 piece 1
+            mul0_pa <= mul0_a(24 downto 0);
+            mul0_pb <= (unsigned'(12 downto 0 => mul0_b(21)) & mul0_b(21 downto 17));
+          when 18 => -- steps 74, 80, 84: fw0 piece 1
+            mul0_pa <= mul0_a(24 downto 0);
+            mul0_pb <= (unsigned'(14 downto 0 => mul0_b(19)) & mul0_b(19 downto 17));
+          when 19 => -- step 86: phi2_sq piece 1
+            mul0_pa <= (unsigned'("0") & mul0_a(23 downto 0));
+            mul0_pb <= (unsigned'(4 downto 0 => mul0_b(29)) & mul0_b(29 downto 17));
+          when 20 => -- step 88: phi2_sq piece 3
+            mul0_pa <= (unsigned'(18 downto 0 => mul0_a(29)) & mul0_a(29 downto 24));
+            mul0_pb <= (unsigned'(4 downto 0 => mul0_b(29)) & mul0_b(29 downto 17));
+          when 21 => -- step 90: quad_sum1_0 piece 0
+            mul0_pa <= (unsigned'(2 downto 0 => mul0_a(21)) & mul0_a(21 downto 0));
+            mul0_pb <= (unsigned'(5 downto 0 => mul0_b(11)) & mul0_b(11 downto 0));
+          when 22 => -- step 91: quad_sum1_0 piece 0
+            mul0_pa <= (unsigned'(4 downto 0 => mul0_a(19)) & mul0_a(19 downto 0));
+            mul0_pb <= (unsigned'(6 downto 0 => mul0_b(10)) & mul0_b(10 downto 0));
           when others =>
             null;
         end case;
@@ -971,7 +1010,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(15 downto 10)) is
+        case to_integer(uc_word0(16 downto 11)) is
           when 1 => -- step 2: xhat2_new piece 0 << 2
             mul0_sel <= unsigned'("000010");
             mul0_first <= unsigned'("1");
@@ -1138,7 +1177,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(19 downto 16)) is
+        case to_integer(uc_word0(20 downto 17)) is
           when 1 => -- step 0: phi_decays
             dp_r0(0 downto 0) <= phi_decays;
           when 2 => -- step 53: one_minus_phi1_diff
@@ -1165,7 +1204,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(23 downto 20)) is
+        case to_integer(uc_word0(24 downto 21)) is
           when 1 => -- step 0: phi2_above_alpha
             dp_r1(0 downto 0) <= phi2_above_alpha;
           when 2 => -- step 1: phi2_decays
@@ -1244,7 +1283,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(25 downto 24)) is
+        case to_integer(uc_word0(26 downto 25)) is
           when 1 => -- step 50: phi1_decayed
             dp_r6 <= mul0_acc(52 downto 24);
           when 2 => -- step 51: phi1_on
@@ -1261,7 +1300,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(27 downto 26)) is
+        case to_integer(uc_word0(28 downto 27)) is
           when 1 => -- step 54: one_minus_phi1
             dp_r7 <= one_minus_phi1_shifted(28 downto 0);
           when 2 => -- step 69: phi2_on
@@ -1278,7 +1317,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(31 downto 28)) is
+        case to_integer(uc_word1(3 downto 0)) is
           when 1 => -- step 58: psi_xi1
             dp_r8(18 downto 0) <= mul0_acc(52 downto 34);
           when 2 => -- step 63: hsat0_below
@@ -1309,7 +1348,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(2 downto 0)) is
+        case to_integer(uc_word1(6 downto 4)) is
           when 1 => -- step 63: hsat0_above
             dp_r9(0 downto 0) <= hsat0_above;
           when 2 => -- step 64: hsat0_upper
@@ -1345,7 +1384,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(4 downto 3)) is
+        case to_integer(uc_word1(8 downto 7)) is
           when 1 => -- step 68: w1
             dp_r11 <= w1_rounded(34 downto 15);
           when 2 => -- step 90: dac0_pending_upper
@@ -1362,7 +1401,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(6 downto 5)) is
+        case to_integer(uc_word1(10 downto 9)) is
           when 1 => -- step 81: f_lim0_neg_diff
             dp_r12 <= f_lim0_neg_diff;
           when 2 => -- step 82: fsat0_upper
