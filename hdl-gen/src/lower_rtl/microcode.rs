@@ -1,23 +1,27 @@
-//! The microcode pass of the lowering: every step-decoded register write becomes a small case on a field of a control word that a ROM, indexed one step ahead, presents on each step.
+//! The microcode pass of the lowering: every step-decoded register write becomes a small case on a field of a control word that ROMs, read ahead, present on each step.
 //!
 //! Before the pass, each register written by the schedule has a clocked `case (step)` with one
 //! arm per step it is written in; synthesis decodes the step counter for every arm (one compare
 //! per step and register) and builds wide priority multiplexers from those compares. After it:
-//! * per such register, the distinct write bodies get codes `1..=n` (0: no write), and the
-//!   register's process is `case (field)` over those bodies;
+//! * per such process (the registers its arms write together, e.g. a multiplier's two operand
+//!   latches), the distinct arm bodies get codes `1..=n` (0: no write), and the process is
+//!   `case (field)` over those bodies;
 //! * the fields are packed into words of at most [`WORD_BITS`] bits (a word never splits a
-//!   field; GHDL 2.0's Verilog writer mangles some wider constants); one [`Rom`] of those words
-//!   (a block RAM after synthesis, its output register the words) loads them on every enabled
-//!   clock;
-//! * the words are registered twice: the ROM's output register `uc_next` (inside the block RAM)
-//!   holds the next step's control and `uc_word` (fabric flip-flops, so the decoding starts from
-//!   a fast clock-to-output) the current step's. With L the last step, the ROM holds at address
+//!   field; GHDL 2.0's Verilog writer mangles some wider constants), in two classes, each one
+//!   [`Rom`] (a block RAM after synthesis) loaded on every enabled clock;
+//! * a field that only enables one write, or only writes one-bit registers, is decoded in one
+//!   LUT: it is read straight from its ROM's output register `uc_direct`, which reads
+//!   `busy ? step : L` (L = the last step) and holds at address `a < L` the control of step
+//!   `a + 1`, at `L` step 0's;
+//! * every other field is registered twice: the ROM's output register `uc_next` (inside the
+//!   block RAM) holds the next step's control and `uc_word` (fabric flip-flops, so the decoding
+//!   starts from a fast clock-to-output) the current step's. Its ROM holds at address
 //!   `a <= L - 2` the control of step `a + 2`, at `L - 1` step 1's and at `L` step 0's, and it
 //!   reads `rst ? L : busy ? step : strobe ? L - 1 : L` on every clock with `ce` or `rst`: so
 //!   idle (and after a reset) `uc_next` holds step 0's control, an accepted strobe moves it into
-//!   `uc_word` and loads step 1's, and each running clock moves both one step on; `ce` low
-//!   freezes step and words alike. While idle nothing reads `uc_word` (every rewritten process is
-//!   enabled by `ce && busy`).
+//!   `uc_word` and loads step 1's, and each running clock moves both one step on;
+//! * `ce` low freezes step and words alike. While idle nothing reads the words (every rewritten
+//!   process is enabled by `ce && busy`).
 //!
 //! The registers see the same writes on the same clocks, so the module's behaviour is unchanged
 //! bit for bit; only the decoding moves into the ROM.
