@@ -455,13 +455,13 @@ impl Graph {
     /// of the term count, one for the half. A wider word above that is the sign, replicated.
     pub fn sum_width(&self, v: ValueId) -> u32 {
         let ty = self.nodes[v].ty;
-        let d = (self.sum_frac(v) - ty.frac) as u32;
+        let sum_frac = self.sum_frac(v);
+        let d = (sum_frac - ty.frac) as u32;
         let word = if d == 0 { ty.width } else { ty.width + d + 1 };
         let terms = self.nodes[v].op.terms();
         if terms.is_empty() {
             return word;
         }
-        let sum_frac = self.sum_frac(v);
         let widest = terms
             .iter()
             .map(|&(a, b)| {

@@ -50,7 +50,7 @@ impl Backend for ResourceReportBackend {
                 ir.dsp_operand_bits.0,
                 ir.dsp_operand_bits.1
             );
-            if let crate::schedule::MulTiming::Pieces { a_bits, b_bits } = s.timing {
+            if let crate::schedule::MulTiming::Pieces { .. } = s.timing {
                 // Slices (one per clock) each term of a product takes: a split only where a
                 // proven operand is wider than the slice's port.
                 let mut by_count: std::collections::BTreeMap<u32, Vec<String>> =
@@ -58,8 +58,7 @@ impl Backend for ResourceReportBackend {
                 for &(v, a, b) in &unit.products {
                     let g = &ir.graph.nodes;
                     let (wa, wb) = (g[a].ty.signed_width(), g[b].ty.signed_width());
-                    let n = crate::schedule::operand_pieces(wa, a_bits)
-                        * crate::schedule::operand_pieces(wb, b_bits);
+                    let n = s.timing.occupancy(wa, wb);
                     by_count
                         .entry(n)
                         .or_default()

@@ -208,11 +208,7 @@ impl Printer<'_> {
             }
             Stmt::Read { rom, addr, targets } => {
                 let t: Vec<String> = targets.iter().map(|t| self.target(t)).collect();
-                let lhs = if t.len() == 1 {
-                    t[0].clone()
-                } else {
-                    format!("{{{}}}", t.join(", "))
-                };
+                let lhs = braces(&t);
                 self.out.push(format!(
                     "{pad}{lhs} {assign} {}[{}];",
                     self.m.roms[*rom].name,
@@ -249,6 +245,15 @@ impl Printer<'_> {
                 self.out.push(format!("{pad}endcase"));
             }
         }
+    }
+}
+
+/// One part as it is, several as a concatenation (most significant first).
+fn braces(parts: &[String]) -> String {
+    if let [one] = parts {
+        one.clone()
+    } else {
+        format!("{{{}}}", parts.join(", "))
     }
 }
 
@@ -302,11 +307,7 @@ pub fn print(m: &Module) -> Result<String> {
                         .zip(&rom.columns)
                         .map(|(&v, &w)| p.expr(&Expr::konst(w, v), false))
                         .collect();
-                    let value = if parts.len() == 1 {
-                        parts[0].clone()
-                    } else {
-                        format!("{{{}}}", parts.join(", "))
-                    };
+                    let value = braces(&parts);
                     p.out
                         .push(format!("        {}[{a}] = {value}; // {note}", rom.name));
                 }

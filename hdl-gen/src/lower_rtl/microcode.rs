@@ -26,7 +26,7 @@
 //! The registers see the same writes on the same clocks, so the module's behaviour is unchanged
 //! bit for bit; only the decoding moves into the ROM.
 
-use super::{boxed, Lowering, RegGroup};
+use super::{bits_for, boxed, Lowering, RegGroup};
 use crate::error::{HdlError, Result};
 use crate::names;
 use crate::rtl::{Arm, Decl, Expr, Item, ProcessKind, Rom, SigId, Stmt};
@@ -49,10 +49,6 @@ struct Field {
     width: u32,
     /// (word, lowest bit) once packed.
     at: (usize, u32),
-}
-
-fn bits_for(values: usize) -> u32 {
-    (usize::BITS - values.saturating_sub(1).leading_zeros()).max(1)
 }
 
 /// The steps a code is used in, the first few of them when there are many.
@@ -260,8 +256,6 @@ impl Lowering<'_> {
                 .sum()
         };
         let last = last as usize;
-        let sw = self.step_width;
-        let konst = |s: usize| Expr::decimal(sw, s as i128);
         let busy = self.named("busy")?;
         for class in [false, true] {
             let words: Vec<usize> = (0..word_widths.len())
@@ -319,7 +313,7 @@ impl Lowering<'_> {
                 let addr = Expr::Mux {
                     cond: boxed(busy.clone()),
                     then: boxed(step.clone()),
-                    otherwise: boxed(konst(last)),
+                    otherwise: boxed(self.step_const(last as u32)),
                 };
                 self.body.push(Self::clocked_when(
                     self.named("ce")?,
@@ -336,8 +330,8 @@ impl Lowering<'_> {
                 );
                 let idle = Expr::Mux {
                     cond: boxed(accept),
-                    then: boxed(konst(last - 1)),
-                    otherwise: boxed(konst(last)),
+                    then: boxed(self.step_const(last as u32 - 1)),
+                    otherwise: boxed(self.step_const(last as u32)),
                 };
                 let running = Expr::Mux {
                     cond: boxed(busy.clone()),
@@ -346,7 +340,7 @@ impl Lowering<'_> {
                 };
                 let addr = Expr::Mux {
                     cond: boxed(self.named("rst")?),
-                    then: boxed(konst(last)),
+                    then: boxed(self.step_const(last as u32)),
                     otherwise: boxed(running),
                 };
                 let enable = Expr::Or(boxed(self.named("ce")?), boxed(self.named("rst")?));

@@ -165,6 +165,11 @@ pub(crate) struct Lowering<'a> {
     pub(super) roms: Vec<crate::rtl::Rom>,
 }
 
+/// Bits of a code for `values` distinct values (at least one).
+pub(super) fn bits_for(values: usize) -> u32 {
+    (usize::BITS - values.saturating_sub(1).leading_zeros()).max(1)
+}
+
 pub(super) fn boxed(e: Expr) -> Box<Expr> {
     Box::new(e)
 }

@@ -10,7 +10,7 @@
 //! the value's own register takes the sum from the accumulator in step `s + P + 4` (readable in
 //! `s + P + 5`).
 
-use super::{boxed, Lowering};
+use super::{bits_for, boxed, Lowering};
 use crate::error::{HdlError, Result};
 use crate::ir::ValueId;
 use crate::rtl::{Arm, Expr, Item, Role, Target};
@@ -28,12 +28,8 @@ fn piece_plan(wa: u32, wb: u32, a_bits: u32, b_bits: u32) -> Vec<(u32, u32, u32)
     out
 }
 
-fn bits_for(count: usize) -> u32 {
-    (usize::BITS - count.saturating_sub(1).leading_zeros()).max(1)
-}
-
 impl Lowering<'_> {
-    /// The product's own operand widths, wider first (as the scheduler put them on A and B).
+    /// A term's own operand widths on A and B (as the scheduler oriented them).
     fn own_widths(&self, a: ValueId, b: ValueId) -> (u32, u32) {
         let g = &self.ir.graph;
         (g.nodes[a].ty.signed_width(), g.nodes[b].ty.signed_width())
@@ -70,9 +66,9 @@ impl Lowering<'_> {
         h
     }
 
-    /// Every alignment shift multiplier `u` uses, ascending (the select register's codes).
-    fn unit_shifts(&self, u: usize, a_bits: u32, b_bits: u32) -> Vec<u32> {
-        let mut shifts: Vec<u32> = self.ir.schedule.multipliers[u]
+    /// The largest alignment shift multiplier `u` uses (the shifter's select covers it).
+    fn unit_max_shift(&self, u: usize, a_bits: u32, b_bits: u32) -> u32 {
+        self.ir.schedule.multipliers[u]
             .products
             .iter()
             .flat_map(|&(v, a, b)| {
@@ -82,10 +78,8 @@ impl Lowering<'_> {
                     .into_iter()
                     .map(move |p| p.2 + align)
             })
-            .collect();
-        shifts.sort_unstable();
-        shifts.dedup();
-        shifts
+            .max()
+            .unwrap_or(0)
     }
 
     /// The accumulator's width: the unit's product, or the widest sum of products on it.
@@ -102,12 +96,7 @@ impl Lowering<'_> {
     pub(super) fn declare_piece_multipliers(&mut self, a_bits: u32, b_bits: u32) -> Result<()> {
         for (u, unit) in self.ir.schedule.multipliers.iter().enumerate() {
             let (wa, wb, pw) = (unit.a_width, unit.b_width, self.acc_width(u));
-            let max_shift = self
-                .unit_shifts(u, a_bits, b_bits)
-                .last()
-                .copied()
-                .unwrap_or(0);
-            let sel = bits_for(max_shift as usize + 1);
+            let sel = bits_for(self.unit_max_shift(u, a_bits, b_bits) as usize + 1);
             for (name, width, what) in [
                 ("a", wa, "operand A, held while its pieces issue"),
                 ("b", wb, "operand B, held while its pieces issue"),
