@@ -358,6 +358,23 @@ pub struct HardwareSpec {
     /// `[family]`, else "constants".
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub coefficient_bank: Option<CoefficientBank>,
+    /// The coordinates the observer state is kept in: "auto" (the plan evaluates every candidate
+    /// and picks the cheapest that meets the budget), "design" (the design's own state
+    /// coordinates), "modal" (real block-diagonal) or "scaled_modal" (modal, each mode scaled to
+    /// a unit peak bound).
+    #[serde(default)]
+    pub realization: Realization,
+}
+
+/// See [`HardwareSpec::realization`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Realization {
+    #[default]
+    Auto,
+    Design,
+    Modal,
+    ScaledModal,
 }
 
 /// See [`HardwareSpec::coefficient_bank`].
@@ -418,6 +435,7 @@ impl Default for HardwareSpec {
             dsp_slices: default_dsp_slices(),
             multiplier_split: MultiplierSplit::default(),
             coefficient_bank: None,
+            realization: Realization::default(),
         }
     }
 }
@@ -937,6 +955,16 @@ impl Spec {
         )?;
         if let Some(family) = &self.family {
             family.frequency_sets(self.disturbance.frequencies_hz.len())?;
+        }
+        if matches!(
+            hw.realization,
+            Realization::Modal | Realization::ScaledModal
+        ) && self.coefficient_bank() == CoefficientBank::WritePort
+        {
+            return Err(field(
+                "hardware.realization",
+                "modal coordinates need hardware.coefficient_bank = \"constants\": a run-time bank keeps the observer state across a commit, and every design has its own modal basis (use \"design\" or \"auto\")",
+            ));
         }
         let wp = &self.workpiece;
         in_range("workpiece.amplitude", wp.amplitude, (0.0, MAX_VOLTS), " V")?;

@@ -17,6 +17,9 @@
 //!   discretised over `law.sample_period` by this module's own zero-order hold (Taylor series
 //!   with scaling and squaring on the augmented matrix). Then `bo_u = Bo_u * dac_lsb`,
 //!   `bo_y = Bo_y * adc_lsb`.
+//! * In another realization (the plan's `map` non-empty) the basis is the hardware's own
+//!   quantised map `T`: `ao` must be `T^-1 Ao T` and `bo_u`, `bo_y` must be `T^-1 Bo`, each
+//!   entry allowed the first-order effect of the map's own rounding (see `realized_observer`).
 //! * `lambda = Lambda / dac_lsb`, `psi = Psi`, `f = F / dac_lsb`, `x_i = X_I` (the design's).
 //! * `rho = exp(-gamma Ts)`, `f_limit[c] = law.f_limit[c] / dac_lsb`,
 //!   `h_limit[c] = law.h_limit[c] / dac_lsb` in lx's format (inner, (13)) or u's (outer, (14)).
@@ -66,6 +69,8 @@ pub enum AuditError {
     NonFinite { name: String, value: f64 },
     #[error("closed-loop run failed: {0}")]
     Simulation(String),
+    #[error("the plan's {0} basis cannot be recomputed from the design's observer (a repeated eigenvalue, or a peak gain that does not settle)")]
+    Basis(String),
 }
 
 /// One audited constant.
@@ -501,7 +506,7 @@ fn matrix_entries(
     name: &str,
     c: &[Vec<Coef>],
     value: &dyn Fn(usize, usize) -> f64,
-    float: &dyn Fn(usize, f64) -> f64,
+    float: &dyn Fn(usize, usize, f64) -> f64,
 ) -> Result<(), AuditError> {
     for (i, row) in c.iter().enumerate() {
         for (j, k) in row.iter().enumerate() {
@@ -513,8 +518,99 @@ fn matrix_entries(
                     value: v,
                 });
             }
-            out.push(coef(label, v, k, float(i, v)));
+            out.push(coef(label, v, k, float(i, j, v)));
         }
+    }
+    Ok(())
+}
+
+/// The observer in another realization: this module recomputes the plan's ideal basis `T`
+/// from its own `Ao` ([`crate::basis`]), so the map's words are checked against `T`, `ao`
+/// against `T^-1 Ao T` on its modal blocks (and zero off them) and `bo_u`, `bo_y` against
+/// `T^-1 Bo`, each to half an LSB plus the float error of the recomputation: the zero-order
+/// hold's, carried through the basis, the basis's own (eigenvector accuracy to first order, and
+/// the relative error of a scaled column), and the products' rounding (`4 N eps cond(T)` of
+/// their magnitudes).
+fn realized_observer(
+    out: &mut Vec<AuditEntry>,
+    spec: &Spec,
+    plan: &Plan,
+    (ao, bo_u, bo_y): (&Mat, &Mat, &Mat),
+    zoh_float: &[f64],
+    (dac_lsb, adc_lsb): (f64, f64),
+) -> Result<(), AuditError> {
+    let nx = ao.nrows();
+    let m = bo_u.ncols();
+    shape("map", &plan.map, nx, nx)?;
+    let u_max = (0..m)
+        .map(|c| (spec.law.h_limit[c] + spec.law.f_limit[c]) / dac_lsb)
+        .fold(0.0, f64::max);
+    let y_max = (spec.io.adc_bits as f64 - 1.0).exp2();
+    let bounds: Vec<f64> = [vec![u_max.ceil() + 1.0; m], vec![y_max; m]].concat();
+    let inputs = Mat::from_fn(nx, 2 * m, |i, c| {
+        if c < m {
+            bo_u[(i, c)]
+        } else {
+            bo_y[(i, c - m)]
+        }
+    });
+    let coords = plan.coordinates;
+    let basis = crate::basis::ideal_basis(coords, ao, &inputs, &bounds)
+        .ok_or_else(|| AuditError::Basis(coords.name().to_string()))?;
+    // Everything in the unit-norm modal basis first; the diagonal scale d then enters each
+    // entry exactly: map_ij d_j, ao_ij d_j / d_i, bo_ic / d_i.
+    let t = &basis.modal;
+    let d = &basis.scale;
+    let t_inv = t
+        .clone()
+        .try_inverse()
+        .ok_or_else(|| AuditError::Basis(coords.name().to_string()))?;
+    let abs = |m: &Mat| m.map(f64::abs);
+    let (t_abs, t_inv_abs) = (abs(t), abs(&t_inv));
+    let rounding = 4.0 * nx as f64 * EPS * t.norm() * t_inv.norm();
+    let rel = basis.scale_relative;
+    matrix_entries(
+        out,
+        "map",
+        &plan.map,
+        &|i, j| t[(i, j)] * d[j],
+        &|i, j, v| basis.float[(i, j)] * d[j] + (rel + 4.0 * EPS) * v.abs(),
+    )?;
+    let in_block = |i: usize, j: usize| {
+        basis
+            .blocks
+            .iter()
+            .any(|&(s, k)| (s..s + k).contains(&i) && (s..s + k).contains(&j))
+    };
+    let full = &t_inv * ao * t;
+    let a = Mat::from_fn(
+        nx,
+        nx,
+        |i, j| if in_block(i, j) { full[(i, j)] } else { 0.0 },
+    );
+    let zoh = Mat::from_fn(nx, nx, |i, _| zoh_float[i]);
+    let float_a = &t_inv_abs * (abs(ao) * &basis.float + &basis.float * abs(&a))
+        + &t_inv_abs * &zoh * &t_abs
+        + &t_inv_abs * abs(ao) * &t_abs * rounding;
+    matrix_entries(
+        out,
+        "ao",
+        &plan.ao,
+        &|i, j| a[(i, j)] * d[j] / d[i],
+        &|i, j, v| float_a[(i, j)] * d[j] / d[i] + (2.0 * rel + 4.0 * EPS) * v.abs(),
+    )?;
+    for (name, words, b, lsb) in [
+        ("bo_u", &plan.bo_u, bo_u, dac_lsb),
+        ("bo_y", &plan.bo_y, bo_y, adc_lsb),
+    ] {
+        let b_m = &t_inv * b;
+        let zoh_col = Mat::from_fn(nx, b.ncols(), |i, _| zoh_float[i] * lsb);
+        let float_b = &t_inv_abs * &basis.float * abs(&b_m)
+            + &t_inv_abs * zoh_col
+            + &t_inv_abs * abs(b) * rounding;
+        matrix_entries(out, name, words, &|i, c| b_m[(i, c)] / d[i], &|i, c, v| {
+            float_b[(i, c)] / d[i] + (rel + 4.0 * EPS) * v.abs()
+        })?;
     }
     Ok(())
 }
@@ -563,7 +659,7 @@ pub fn audit(spec: &Spec, design: &Design, plan: &Plan) -> Result<AuditReport, A
     let dac_lsb = io.dac_full_scale_v / (io.dac_bits as f64 - 1.0).exp2();
     let adc_lsb = io.adc_full_scale_v / (io.adc_bits as f64 - 1.0).exp2() / io.sensor_v_per_mm;
     let rel = |v: f64| 4.0 * EPS * v.abs();
-    let rel2 = |_: usize, v: f64| rel(v);
+    let rel2 = |_: usize, _: usize, v: f64| rel(v);
     let mut out = Vec::new();
 
     // I/O scaling the wrapper uses.
@@ -572,23 +668,36 @@ pub fn audit(spec: &Spec, design: &Design, plan: &Plan) -> Result<AuditReport, A
 
     // Observer.
     let (ao, bo_u, bo_y, zoh_float) = observer(spec, design);
-    matrix_entries(&mut out, "ao", &plan.ao, &|i, j| ao[(i, j)], &|i, v| {
-        zoh_float[i] + rel(v)
-    })?;
-    matrix_entries(
-        &mut out,
-        "bo_u",
-        &plan.bo_u,
-        &|i, c| bo_u[(i, c)] * dac_lsb,
-        &|i, v| zoh_float[i] * dac_lsb + rel(v),
-    )?;
-    matrix_entries(
-        &mut out,
-        "bo_y",
-        &plan.bo_y,
-        &|i, c| bo_y[(i, c)] * adc_lsb,
-        &|i, v| zoh_float[i] * adc_lsb + rel(v),
-    )?;
+    let bo_u = &bo_u * dac_lsb;
+    let bo_y = &bo_y * adc_lsb;
+    if plan.map.is_empty() {
+        matrix_entries(&mut out, "ao", &plan.ao, &|i, j| ao[(i, j)], &|i, _, v| {
+            zoh_float[i] + rel(v)
+        })?;
+        matrix_entries(
+            &mut out,
+            "bo_u",
+            &plan.bo_u,
+            &|i, c| bo_u[(i, c)],
+            &|i, _, v| zoh_float[i] * dac_lsb + rel(v),
+        )?;
+        matrix_entries(
+            &mut out,
+            "bo_y",
+            &plan.bo_y,
+            &|i, c| bo_y[(i, c)],
+            &|i, _, v| zoh_float[i] * adc_lsb + rel(v),
+        )?;
+    } else {
+        realized_observer(
+            &mut out,
+            spec,
+            plan,
+            (&ao, &bo_u, &bo_y),
+            &zoh_float,
+            (dac_lsb, adc_lsb),
+        )?;
+    }
 
     // Law.
     matrix_entries(

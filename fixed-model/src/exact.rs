@@ -78,8 +78,17 @@ impl ExactReference {
     fn law(&self) -> Vec<f64> {
         let p = &self.plan;
         let (n, r) = (p.n, p.r);
-        let zhat = &self.xhat[..n];
-        let xihat = &self.xhat[n..n + r];
+        // The physical estimates: the state itself, or T xhat in another realization.
+        let phys: Vec<f64> = if p.map.is_empty() {
+            self.xhat.clone()
+        } else {
+            p.map
+                .iter()
+                .map(|row| row.iter().zip(&self.xhat).map(|(t, x)| q(t) * x).sum())
+                .collect()
+        };
+        let zhat = &phys[..n];
+        let xihat = &phys[n..n + r];
         let w: Vec<f64> = (0..n)
             .map(|i| zhat[i] - self.phi1 * (0..r).map(|j| q(&p.psi[i][j]) * xihat[j]).sum::<f64>())
             .collect();

@@ -10,6 +10,7 @@
 
 pub mod audit;
 pub mod bank;
+pub mod basis;
 pub mod exact;
 
 use avc_design::controller::{Controller, Status};
@@ -519,6 +520,23 @@ fn observer_update(
     Ok(next)
 }
 
+/// zhat and xihat: the state itself in the design's coordinates, else
+/// `xphys_i = narrow( sum_j map[i][j] xhat_j )`.
+fn physical_estimates(p: &Plan, state: Vec<Word>) -> Result<Vec<Word>, ModelError> {
+    if p.map.is_empty() {
+        return Ok(state);
+    }
+    p.map
+        .iter()
+        .zip(&p.xphys)
+        .enumerate()
+        .map(|(i, (row, s))| {
+            let name = Sig::at("xphys", i);
+            narrow(dot(row, &state, name)?, s.format, name)
+        })
+        .collect()
+}
+
 fn dot(coefs: &[Coef], words: &[Word], name: Sig) -> Result<Word, ModelError> {
     let mut acc = Acc::new(name);
     for (c, w) in coefs.iter().zip(words) {
@@ -541,9 +559,10 @@ fn clamp_word(x: Word, limit: i128) -> (Word, bool) {
 fn control_law(p: &Plan, xhat: &[i128], phi1: i128, phi2: i128) -> Result<Pending, ModelError> {
     let (n, m, r) = (p.n, p.m, p.r);
     let fphi = p.phi.format.frac();
-    let words: Vec<Word> = (0..n + r)
+    let state: Vec<Word> = (0..n + r)
         .map(|i| Word::new(xhat[i], p.xhat[i].format.frac()))
         .collect();
+    let words = physical_estimates(p, state)?;
     let zhat = &words[..n];
     let xihat = &words[n..];
     let phi1w = Word::new(phi1, fphi);

@@ -73,7 +73,7 @@ fn examples_plan_or_are_known_refusals() {
 #[test]
 fn every_planned_example_passes_the_audit() {
     for name in PLANNED {
-        let (_, d, _, report) = audited(name);
+        let (_, d, p, report) = audited(name);
         assert!(report.passed(), "{report}");
         let (n, m, r) = (d.n(), d.m(), d.r());
         let nx = n + r;
@@ -115,11 +115,22 @@ fn every_planned_example_passes_the_audit() {
                 "{name}: {scalar} not audited"
             );
         }
-        // The tolerance is half an LSB plus a float allowance that stays small.
+        // The tolerance is half an LSB plus a float allowance that stays small. In another
+        // realization the observer's words also carry the recomputed basis's float error: a
+        // mode's eigenvector is only as accurate as its residual over the gap to the next
+        // mode, which near two close modes is tens of LSB of the smallest entries.
+        let realized = !p.map.is_empty();
+        if realized {
+            assert_eq!(count("map"), nx * nx, "{name}");
+        }
         for e in &report.entries {
             if e.format.is_some() {
+                let observer = ["ao[", "bo_u[", "bo_y[", "map["]
+                    .iter()
+                    .any(|g| e.name.starts_with(g));
+                let limit = if realized && observer { 32.0 } else { 0.51 };
                 assert!(
-                    e.allowed_lsb < 0.51,
+                    e.allowed_lsb < limit,
                     "{name}: {} allows {} LSB",
                     e.name,
                     e.allowed_lsb
@@ -157,10 +168,11 @@ fn flip_top_bit(c: &mut Coef) {
 /// Every coefficient of the plan with its audit name.
 fn coefficients(p: &mut Plan) -> Vec<(String, &mut Coef)> {
     let mut out: Vec<(String, &mut Coef)> = Vec::new();
-    let groups: [(&str, &mut Vec<Vec<Coef>>); 7] = [
+    let groups: [(&str, &mut Vec<Vec<Coef>>); 8] = [
         ("ao", &mut p.ao),
         ("bo_u", &mut p.bo_u),
         ("bo_y", &mut p.bo_y),
+        ("map", &mut p.map),
         ("lambda", &mut p.lambda),
         ("psi", &mut p.psi),
         ("f", &mut p.f),
@@ -209,6 +221,9 @@ fn a_flipped_top_bit_fails_naming_the_coefficient() {
     }
 }
 
+/// Every coefficient moved just past its tolerance fails, naming it: one LSB in the design's
+/// coordinates (the tolerance is half an LSB there); in a modal realization (two-channel plans
+/// in scaled modal coordinates) the observer's words by one more LSB than their allowance.
 #[test]
 fn a_coefficient_one_lsb_off_fails_naming_it() {
     for name in ["paper-10hz", "two-channel"] {
@@ -219,10 +234,17 @@ fn a_coefficient_one_lsb_off_fails_naming_it() {
             let label = {
                 let mut cs = coefficients(&mut q);
                 let (label, c) = &mut cs[k];
-                // One LSB away from the recomputed value: at least 1 LSB off afterwards. (Towards
-                // it, a word already 0.5 LSB off at a rounding tie would still be a correct one.)
+                // Away from the recomputed value by more than the allowance. (Towards it, a word
+                // already 0.5 LSB off at a rounding tie would still be a correct one.)
                 let e = report.entry(label).expect("audited");
-                c.raw += if e.used >= e.value { 1 } else { -1 };
+                let steps = e.allowed_lsb.floor() as i64 + 1;
+                if p.map.is_empty() {
+                    assert_eq!(steps, 1, "{name}: {label} allows {} LSB", e.allowed_lsb);
+                }
+                c.raw += if e.used >= e.value { steps } else { -steps };
+                if !c.format.contains(c.raw as i128) {
+                    continue;
+                }
                 label.clone()
             };
             assert_fails_naming(&spec, &d, &q, &[&label], &format!("{name}: {label}"));
@@ -321,7 +343,10 @@ const END_TO_END: [(&str, f64, f64); 8] = [
     ("paper-15hz", 28.0, 0.0025),          // 18.04, 0.001049
     ("paper-17hz", 28.0, 0.003),           // 18.47, 0.001289
     ("random-3state-2freq", 3.0, 0.0005),  // 1.45, 0.0000011
-    ("two-channel", 14.0, 0.0005),         // 8.74, 0.000134 (worst of the two outputs)
+    // Scaled modal coordinates with 18-bit coefficients (the design's needed 25): the law's
+    // 18-bit lambda moves lx by a few codes, so u strays further from the float loop's while
+    // the attenuation stays as close.
+    ("two-channel", 42.0, 0.0005), // 27.41, 0.000142 (worst of the two outputs)
 ];
 
 #[test]

@@ -207,6 +207,10 @@ fn check_plan(plan: &Plan) -> Result<()> {
     check_len(plan, "f_limit", &plan.f_limit, m)?;
     check_len(plan, "h_limit_raw", &plan.h_limit_raw, m)?;
     check_len(plan, "xhat", &plan.xhat, nx)?;
+    if !plan.map.is_empty() {
+        check_shape(plan, "map", &plan.map, nx, nx)?;
+        check_len(plan, "xphys", &plan.xphys, nx)?;
+    }
     check_len(plan, "lx", &plan.lx, m)?;
     check_len(plan, "psi_xi", &plan.psi_xi, n)?;
     check_len(plan, "phi_psi_xi", &plan.phi_psi_xi, n)?;
@@ -237,6 +241,7 @@ fn check_plan(plan: &Plan) -> Result<()> {
     let all_formats = plan
         .xhat
         .iter()
+        .chain(&plan.xphys)
         .chain(&plan.lx)
         .chain(&plan.psi_xi)
         .chain(&plan.phi_psi_xi)
@@ -363,9 +368,25 @@ pub fn build_unpruned(plan: &Plan, bank: bool) -> Result<(Interface, Graph, Vec<
     let phi1_new = b.select("phi1_new", enable, phi1_on, one);
     let phi2_new = b.select("phi2_new", enable, phi2_on, one);
 
-    // 4. The law on the new xhat and phi.
-    let zhat = &xhat_new[..n];
-    let xihat = &xhat_new[n..];
+    // 4. The law on the new xhat and phi, through the physical estimates: the state itself, or
+    // narrow(T xhat) in another realization.
+    let phys: Vec<ValueId> = if plan.map.is_empty() {
+        xhat_new.clone()
+    } else {
+        (0..nx)
+            .map(|i| {
+                let mut terms = Vec::new();
+                for (j, &x) in xhat_new.iter().enumerate() {
+                    if let Some(k) = b.coef(format!("map_{i}_{j}"), &plan.map[i][j]) {
+                        terms.push(b.mul(format!("xphys{i}_map{j}_prod"), k, x));
+                    }
+                }
+                b.sum_narrow(&format!("xphys{i}"), terms, Ty::of(plan.xphys[i].format))
+            })
+            .collect()
+    };
+    let zhat = &phys[..n];
+    let xihat = &phys[n..];
     let mut lx = Vec::with_capacity(m);
     for c in 0..m {
         let mut terms = Vec::new();

@@ -57,15 +57,7 @@ pub enum MulTiming {
 /// alignment, accumulation, the value's register.
 pub const PIECES_LATENCY: u32 = 6;
 
-/// Pieces of a `w`-bit signed operand on a `bits`-bit signed port: unsigned low pieces of
-/// `bits - 1` bits and a signed top piece.
-pub fn operand_pieces(w: u32, bits: u32) -> u32 {
-    if w <= bits {
-        1
-    } else {
-        (w - 1).div_ceil(bits - 1)
-    }
-}
+pub use avc_plan::operand_pieces;
 
 impl MulTiming {
     /// Steps a product of operand widths (wide, narrow) occupies its multiplier.

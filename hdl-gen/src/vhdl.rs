@@ -9,11 +9,15 @@
 //! exact width. Nothing here goes beyond VHDL-93.
 
 use crate::error::{HdlError, Result};
-use crate::rtl::{CmpOp, Decl, Dir, Expr, Item, Module, Process, ProcessKind, Role, Stmt, Target};
+use crate::rtl::{
+    CmpOp, Decl, Dir, Expr, Item, Module, Process, ProcessKind, Role, SigId, Stmt, Target,
+};
 
 struct Printer<'a> {
     m: &'a Module,
     out: Vec<String>,
+    /// Inside a clocked process (a case's `others` then holds its registers explicitly).
+    clocked: bool,
 }
 
 fn bits(width: u32, raw: i128) -> String {
@@ -182,9 +186,93 @@ impl Printer<'_> {
     }
 
     fn stmts(&mut self, body: &[Stmt], indent: usize) -> Result<()> {
+        // In a clocked process a register written in part is written whole (see
+        // `part_writes`); its part writes in one branch become one whole write.
+        let mut merged: Vec<SigId> = Vec::new();
         for s in body {
+            if let Stmt::Assign { target, .. } = s {
+                if self.clocked && !self.is_whole(target) {
+                    if merged.contains(&target.sig) {
+                        continue;
+                    }
+                    merged.push(target.sig);
+                    let parts: Vec<(&Target, &Expr, Option<&String>)> = body
+                        .iter()
+                        .filter_map(|x| match x {
+                            Stmt::Assign {
+                                target: t,
+                                value,
+                                comment,
+                            } if t.sig == target.sig => Some((t, value, comment.as_ref())),
+                            _ => None,
+                        })
+                        .collect();
+                    self.part_writes(&parts, indent)?;
+                    continue;
+                }
+            }
             self.stmt(s, indent)?;
         }
+        Ok(())
+    }
+
+    fn is_whole(&self, t: &Target) -> bool {
+        t.lo == 0 && t.len == self.m.signals[t.sig].width
+    }
+
+    /// The part writes of one register in one branch as one whole write: the written parts
+    /// (a later one over an earlier) and the old value's bits in between. GHDL 2.0 splits a
+    /// register with part writes into slices and then takes a constant's bits for a slice from
+    /// the wrong end of the literal; a whole write is never split.
+    fn part_writes(
+        &mut self,
+        parts: &[(&Target, &Expr, Option<&String>)],
+        indent: usize,
+    ) -> Result<()> {
+        let pad = " ".repeat(indent);
+        let sig = parts[0].0.sig;
+        let width = self.m.signals[sig].width;
+        let name = self.internal_name(sig).to_string();
+        // Which part writes each bit (parts of one branch never overlap).
+        let mut owner: Vec<Option<usize>> = vec![None; width as usize];
+        for (k, (t, _, _)) in parts.iter().enumerate() {
+            for b in t.lo..t.lo + t.len {
+                owner[b as usize] = Some(k);
+            }
+        }
+        let mut pieces = Vec::new();
+        let mut hi = width;
+        while hi > 0 {
+            let who = owner[hi as usize - 1];
+            let mut lo = hi - 1;
+            while lo > 0 && owner[lo as usize - 1] == who {
+                lo -= 1;
+            }
+            pieces.push(match who {
+                None => format!("{name}{}", Self::range(lo, hi - lo)),
+                Some(k) => {
+                    let (t, value, _) = parts[k];
+                    if lo != t.lo || hi != t.lo + t.len {
+                        return Err(HdlError::Ir(format!(
+                            "VHDL: overlapping part writes of {name} in one branch"
+                        )));
+                    }
+                    self.expr(value)?
+                }
+            });
+            hi = lo;
+        }
+        let comments: Vec<&str> = parts
+            .iter()
+            .filter_map(|p| p.2.map(String::as_str))
+            .collect();
+        let c = if comments.is_empty() {
+            String::new()
+        } else {
+            format!(" -- {}", comments.join("; "))
+        };
+        self.out
+            .push(format!("{pad}{name} <= ({});{c}", pieces.join(" & ")));
         Ok(())
     }
 
@@ -256,7 +344,28 @@ impl Printer<'_> {
                     self.stmts(&arm.body, indent + 4)?;
                 }
                 self.out.push(format!("{pad}  when others =>"));
-                self.out.push(format!("{pad}    null;"));
+                // A register keeps its value with or without this; written out because GHDL
+                // 2.0's Verilog writer turns `others => null` into a one-hot case without a
+                // default, a latch of the last selected data, not of the register.
+                let mut held: Vec<SigId> = Vec::new();
+                if self.clocked {
+                    for arm in arms {
+                        for st in &arm.body {
+                            st.visit(&mut |_| {}, &mut |t| {
+                                if !held.contains(&t.sig) {
+                                    held.push(t.sig)
+                                }
+                            });
+                        }
+                    }
+                }
+                if held.is_empty() {
+                    self.out.push(format!("{pad}    null;"));
+                }
+                for sig in held {
+                    let n = self.internal_name(sig);
+                    self.out.push(format!("{pad}    {n} <= {n};"));
+                }
                 self.out.push(format!("{pad}end case;"));
             }
         }
@@ -266,6 +375,7 @@ impl Printer<'_> {
     fn process(&mut self, p: &Process) -> Result<()> {
         match p.kind {
             ProcessKind::Clocked => {
+                self.clocked = true;
                 self.out
                     .push(format!("  process ({})", self.m.signals[self.m.clock].name));
                 self.out.push("  begin".into());
@@ -275,6 +385,7 @@ impl Printer<'_> {
                 self.out.push("    end if;".into());
             }
             ProcessKind::Combinational => {
+                self.clocked = false;
                 let reads: Vec<String> = self
                     .m
                     .process_reads(p)
@@ -333,7 +444,11 @@ const HELPERS: &str = "  -- one std_logic as a one-bit unsigned
 /// Prints the module as a VHDL-93 entity and architecture.
 pub fn print(m: &Module) -> Result<String> {
     m.check()?;
-    let mut p = Printer { m, out: Vec::new() };
+    let mut p = Printer {
+        m,
+        out: Vec::new(),
+        clocked: false,
+    };
     for h in &m.header {
         p.out.push(format!("-- {h}"));
     }

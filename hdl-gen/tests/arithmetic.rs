@@ -100,3 +100,10 @@ fn saturation_flags_are_exercised() {
         "every branch is taken: {seen:?}"
     );
 }
+
+/// A plan kept in another basis: the IR's map back to zhat and xihat against the reference.
+#[test]
+fn a_mapped_realization() {
+    compare_on_random_states(&common::with_map(common::plan_m1(), 31), 5, 2000);
+    compare_on_random_states(&common::with_map(common::plan_m2(), 32), 6, 2000);
+}

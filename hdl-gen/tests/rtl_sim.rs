@@ -193,3 +193,10 @@ fn inner_law_one_multiplier_latency_one() {
 fn outer_law_two_inputs_two_multipliers() {
     simulate("m2_k2_l3", &common::plan_m2(), Some(2), 3, 80, 22);
 }
+
+#[test]
+fn a_mapped_realization_one_and_three_multipliers() {
+    let p = common::with_map(common::plan_m1(), 33);
+    simulate("map_k1_l3", &p, Some(1), 3, 80, 23);
+    simulate("map_k3_l2", &p, Some(3), 2, 80, 24);
+}

@@ -2,15 +2,18 @@
 
 use crate::format::{quantise, Format};
 use crate::peak_gain::PeakGain;
+use crate::realization::{self, Coordinates, Transform};
 use crate::{Coef, CoefficientReport, Plan, PlanError, PlanKind, SignalPlan};
 use avc_design::linalg::{eigenvalues, spectral_radius, Mat};
 use avc_design::spec::LawForm;
 use avc_design::{Design, Spec};
+use nalgebra::DVector;
 
 const MAX_STEPS: usize = 200_000;
 
 /// Coefficients with the I/O scaling folded in (y in ADC codes, u in DAC codes, states physical):
 /// the ideal ones, and the quantised ones the analysis reasons about.
+#[derive(Clone)]
 struct Coefficients {
     ao: Mat,
     bo_u: Mat,
@@ -22,6 +25,8 @@ struct Coefficients {
     rho: f64,
     f_limit: Vec<f64>,
     h_limit: Vec<f64>,
+    /// T of `xhat_phys = T xhat` when the state is not in the design's coordinates.
+    map: Option<Mat>,
 }
 
 fn fold(spec: &Spec, d: &Design) -> Coefficients {
@@ -38,7 +43,33 @@ fn fold(spec: &Spec, d: &Design) -> Coefficients {
         rho: d.rho,
         f_limit: spec.law.f_limit.iter().map(|v| v / dac).collect(),
         h_limit: spec.law.h_limit.iter().map(|v| v / dac).collect(),
+        map: None,
     }
+}
+
+/// The folded coefficients in the coordinates of `tr`: the observer on `s = T^-1 xhat` (block
+/// diagonal, its zeros exact), the law on the physical estimates `T s`. Everything comes from
+/// the ideal basis: quantising the map then only perturbs the estimates the law reads (by half
+/// a map LSB), never the observer's dynamics, which masking `Tq^-1 Ao Tq` would.
+fn realize(folded: Coefficients, tr: &Transform) -> Coefficients {
+    Coefficients {
+        ao: tr.state_matrix(&folded.ao),
+        bo_u: &tr.t_inv * &folded.bo_u,
+        bo_y: &tr.t_inv * &folded.bo_y,
+        map: Some(tr.t.clone()),
+        ..folded
+    }
+}
+
+/// Bounds of the observer's inputs: the law emits |u| <= h + f (codes, plus one for the DAC's
+/// rounding); the ADC gives any code in its range.
+fn input_bounds(spec: &Spec, h_limit: &[f64], f_limit: &[f64]) -> (f64, f64) {
+    let u_max: f64 = h_limit
+        .iter()
+        .zip(f_limit)
+        .map(|(h, f)| h + f)
+        .fold(0.0, f64::max);
+    (u_max.ceil() + 1.0, (1u64 << (spec.io.adc_bits - 1)) as f64)
 }
 
 impl Coefficients {
@@ -53,7 +84,8 @@ impl Coefficients {
             ("f", &self.f),
             ("x_i", &self.x_i),
         ];
-        for (name, m) in mats {
+        let map = self.map.as_ref().map(|t| ("map", t));
+        for (name, m) in mats.into_iter().chain(map) {
             for i in 0..m.nrows() {
                 for j in 0..m.ncols() {
                     if !m[(i, j)].is_finite() {
@@ -130,6 +162,8 @@ pub(crate) struct CoefSet {
     ao: Vec<Vec<Coef>>,
     bo_u: Vec<Vec<Coef>>,
     bo_y: Vec<Vec<Coef>>,
+    /// Empty in the design's coordinates.
+    map: Vec<Vec<Coef>>,
     lambda: Vec<Vec<Coef>>,
     psi: Vec<Vec<Coef>>,
     f: Vec<Vec<Coef>>,
@@ -145,6 +179,10 @@ impl CoefSet {
             ao: coef_matrix(&folded.ao, make),
             bo_u: coef_matrix(&folded.bo_u, make),
             bo_y: coef_matrix(&folded.bo_y, make),
+            map: folded
+                .map
+                .as_ref()
+                .map_or_else(Vec::new, |t| coef_matrix(t, make)),
             lambda: coef_matrix(&folded.lambda, make),
             psi: coef_matrix(&folded.psi, make),
             f: coef_matrix(&folded.f, make),
@@ -198,6 +236,15 @@ impl CoefSet {
                 })
                 .collect()
         };
+        if !hw.map.is_empty() || folded.map.is_some() {
+            return Err(PlanError::DoesNotFit {
+                what: "the observer's coordinates".into(),
+                detail: format!(
+                    "the hardware keeps its observer state in {} coordinates, fixed in its logic: a new design has its own basis and needs a new bitstream",
+                    hw.coordinates.name()
+                ),
+            });
+        }
         if hw.f_limit.len() != folded.f_limit.len() {
             return Err(PlanError::DoesNotFit {
                 what: "f_limit".into(),
@@ -208,6 +255,7 @@ impl CoefSet {
             ao: mat("ao", &folded.ao, &hw.ao)?,
             bo_u: mat("bo_u", &folded.bo_u, &hw.bo_u)?,
             bo_y: mat("bo_y", &folded.bo_y, &hw.bo_y)?,
+            map: Vec::new(),
             lambda: mat("lambda", &folded.lambda, &hw.lambda)?,
             psi: mat("psi", &folded.psi, &hw.psi)?,
             f: mat("f", &folded.f, &hw.f)?,
@@ -224,22 +272,133 @@ impl CoefSet {
     }
 }
 
-/// Fraction bits of the four signal groups the budget trades between.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Fraction bits of every signal the error budget trades between. xw_i keeps w_i's fraction
+/// bits and quad phi's (they only decide the SI test, which the bound assumes is the same);
+/// f_lim_c is narrowed to fw_c's format.
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub(crate) struct Fracs {
     /// observer states
-    pub(crate) x: i32,
-    /// lx, psi_xi, phi_psi_xi, w, xw (state units)
-    pub(crate) l: i32,
-    /// fw, f_lim, h_term, u (DAC codes)
-    pub(crate) u: i32,
-    /// phi1, phi2
+    pub(crate) x: Vec<i32>,
+    /// the physical estimates T xhat (empty in the design's coordinates)
+    pub(crate) p: Vec<i32>,
+    pub(crate) lx: Vec<i32>,
+    pub(crate) psi_xi: Vec<i32>,
+    pub(crate) phi_psi_xi: Vec<i32>,
+    pub(crate) w: Vec<i32>,
+    pub(crate) fw: Vec<i32>,
+    pub(crate) h_term: Vec<i32>,
+    pub(crate) u: Vec<i32>,
+    /// phi1, phi2, 1 - phi1 and quad
     pub(crate) phi: i32,
+}
+
+impl Fracs {
+    /// Every signal at `f` fraction bits, phi at `phi`.
+    pub(crate) fn uniform(nx: usize, mapped: bool, n: usize, m: usize, f: i32, phi: i32) -> Fracs {
+        Fracs {
+            x: vec![f; nx],
+            p: vec![f; if mapped { nx } else { 0 }],
+            lx: vec![f; m],
+            psi_xi: vec![f; n],
+            phi_psi_xi: vec![f; n],
+            w: vec![f; n],
+            fw: vec![f; m],
+            h_term: vec![f; m],
+            u: vec![f; m],
+            phi,
+        }
+    }
+
+    /// Every trade-able count with the stored words one more bit of it costs.
+    fn slots_mut(&mut self) -> Vec<(&mut i32, f64)> {
+        let mut out: Vec<(&mut i32, f64)> = Vec::new();
+        for v in [
+            &mut self.x,
+            &mut self.p,
+            &mut self.lx,
+            &mut self.psi_xi,
+            &mut self.phi_psi_xi,
+        ] {
+            out.extend(v.iter_mut().map(|f| (f, 1.0)));
+        }
+        out.extend(self.w.iter_mut().map(|f| (f, 2.0)));
+        for v in [&mut self.fw, &mut self.h_term, &mut self.u] {
+            out.extend(v.iter_mut().map(|f| (f, 1.0)));
+        }
+        out.push((&mut self.phi, 3.0));
+        out
+    }
+
+    /// The counts with the slots `ks` of [`Fracs::slots_mut`] changed by `by`, and their cost.
+    fn nudged(&self, ks: &[usize], by: i32) -> (Fracs, f64) {
+        let mut next = self.clone();
+        let mut cost = 0.0;
+        {
+            let mut slots = next.slots_mut();
+            for &k in ks {
+                *slots[k].0 += by;
+                cost += slots[k].1;
+            }
+        }
+        (next, cost)
+    }
+
+    /// The greedy's moves: every slot alone, and every group of signals that one rounding
+    /// chain passes through together (the states, the estimates, the law in state units, the
+    /// law in DAC codes), since a narrowing only pays once its source has the bits too.
+    fn moves(&self) -> Vec<Vec<usize>> {
+        let lens = [
+            self.x.len(),
+            self.p.len(),
+            self.lx.len() + self.psi_xi.len() + self.phi_psi_xi.len() + self.w.len(),
+            self.fw.len() + self.h_term.len() + self.u.len(),
+            1,
+        ];
+        let total: usize = lens.iter().sum();
+        let mut out: Vec<Vec<usize>> = (0..total).map(|k| vec![k]).collect();
+        let mut start = 0;
+        for len in lens {
+            if len > 1 {
+                out.push((start..start + len).collect());
+            }
+            start += len;
+        }
+        out
+    }
+
+    /// The counts in [`Fracs::slots_mut`] order.
+    fn values(&self) -> Vec<i32> {
+        self.clone()
+            .slots_mut()
+            .into_iter()
+            .map(|(f, _)| *f)
+            .collect()
+    }
+
+    /// Every count the larger of `self`'s and `other`'s.
+    pub(crate) fn max(&self, other: &Fracs) -> Fracs {
+        let mut out = self.clone();
+        for ((f, _), t) in out.slots_mut().into_iter().zip(other.values()) {
+            *f = (*f).max(t);
+        }
+        out
+    }
+
+    /// Every count one more.
+    pub(crate) fn widened(&self) -> Fracs {
+        let mut out = self.clone();
+        for (f, _) in out.slots_mut() {
+            *f += 1;
+        }
+        out
+    }
 }
 
 /// Bounds and errors of every signal for given fraction bits.
 struct Analysis {
     xhat: Vec<(f64, f64)>,
+    /// The physical estimates T xhat (the states themselves in the design's coordinates).
+    phys: Vec<(f64, f64)>,
     phi_err: f64,
     lx: Vec<(f64, f64)>,
     psi_xi: Vec<(f64, f64)>,
@@ -269,12 +428,14 @@ fn rounding(from: i32, to: i32) -> f64 {
 struct Ranges {
     /// Exact bounds (no rounding) of every state and of the linear outputs the law uses.
     state: Vec<f64>,
+    /// The physical estimates (zhat, xihat): the states themselves in the design's coordinates.
+    phys: Vec<f64>,
     lx: Vec<f64>,
     psi_xi: Vec<f64>,
     w: Vec<f64>,
     fw: Vec<f64>,
-    /// Error-filter gain: e_i <= sum_j gain[i][j] * 0.5 lsb_j; with a common lsb, gain_i * 0.5 lsb.
-    error_gain: Vec<f64>,
+    /// Error-filter gain: e_i <= sum_j gain[i][j] * 0.5 lsb_j (the rounding of state j).
+    error_gain: Mat,
 }
 
 fn ranges(
@@ -293,8 +454,9 @@ fn ranges(
             "the quantised observer Ao is not stable enough to bound its peak gain: {e}"
         ))
     })?;
-    // Every output row the law needs, bounded in one replay of the horizon:
-    // the states, lx, psi_xi, w at phi1 = 1, F zhat, F (zhat - Psi xihat).
+    // Every output row the law needs, in physical coordinates (zhat, xihat), bounded in one
+    // replay of the horizon: the physical estimates, lx, psi_xi, w at phi1 = 1, F zhat,
+    // F (zhat - Psi xihat).
     let mut rows = Mat::zeros(nx + 2 * n + 3 * m, nx);
     rows.view_mut((0, 0), (nx, nx))
         .copy_from(&Mat::identity(nx, nx));
@@ -319,24 +481,43 @@ fn ranges(
             rows[(w0 + i, n + k)] = -q.psi[(i, k)];
         }
     }
+    // The state is T^-1 xhat_phys: a physical row c reads the state through c T, and the
+    // state's own bounds are one more block of unit rows.
+    let physical = match &q.map {
+        Some(t) => &rows * t,
+        None => rows,
+    };
+    let mut rows = Mat::zeros(nx + physical.nrows(), nx);
+    rows.view_mut((0, 0), (nx, nx))
+        .copy_from(&Mat::identity(nx, nx));
+    rows.view_mut((nx, 0), (physical.nrows(), nx))
+        .copy_from(&physical);
     let all = pg.bounds(&rows);
     let state = all[..nx].to_vec();
+    let all = &all[nx..];
+    let phys = all[..nx].to_vec();
     let lx = all[lx0..lx0 + m].to_vec();
     let psi_xi = all[psi0..psi0 + n].to_vec();
     // w_i = zhat_i - phi1 psi_xi_i is convex in phi1 in [0, 1]: the worst case is at an end.
-    let w = (0..n).map(|i| state[i].max(all[w0 + i])).collect();
+    let w = (0..n).map(|i| phys[i].max(all[w0 + i])).collect();
     let fw = (0..m).map(|c| all[fz0 + c].max(all[fp0 + c])).collect();
-    let unit = Mat::identity(nx, nx);
-    let eg = PeakGain::new(&q.ao, &unit, &vec![1.0; nx], MAX_STEPS).map_err(|e| {
-        PlanError::Unplannable(format!("the error filter of Ao cannot be bounded: {e}"))
-    })?;
+    // One source at a time: state j's rounding reaches state i with gain[i][j].
+    let mut error_gain = Mat::zeros(nx, nx);
+    for j in 0..nx {
+        let unit = Mat::from_fn(nx, 1, |i, _| if i == j { 1.0 } else { 0.0 });
+        let eg = PeakGain::new(&q.ao, &unit, &[1.0], MAX_STEPS).map_err(|e| {
+            PlanError::Unplannable(format!("the error filter of Ao cannot be bounded: {e}"))
+        })?;
+        error_gain.set_column(j, &DVector::from_vec(eg.state_bounds()));
+    }
     Ok(Ranges {
         state,
+        phys,
         lx,
         psi_xi,
         w,
         fw,
-        error_gain: eg.state_bounds(),
+        error_gain,
     })
 }
 
@@ -349,7 +530,7 @@ fn abs_row_sum(m: &Mat, i: usize, weights: &[f64]) -> f64 {
 fn analyse(
     q: &Coefficients,
     rg: &Ranges,
-    fr: Fracs,
+    fr: &Fracs,
     coef_frac: i32,
     form: LawForm,
     n: usize,
@@ -359,44 +540,61 @@ fn analyse(
     // Every product of a coefficient with a signal has at least coef_frac extra fraction bits,
     // so every sum rounds when narrowed.
     let sum_round = |to: i32| 0.5 * lsb(to);
-    let xhat: Vec<(f64, f64)> = (0..n + r)
+    let nx = n + r;
+    let x_half: Vec<f64> = fr.x.iter().map(|f| 0.5 * lsb(*f)).collect();
+    let xhat: Vec<(f64, f64)> = (0..nx)
         .map(|i| {
-            let e = rg.error_gain[i] * 0.5 * lsb(fr.x);
+            let e = abs_row_sum(&rg.error_gain, i, &x_half);
             (rg.state[i] + e, e)
         })
         .collect();
-    let xi_err: Vec<f64> = (n..n + r).map(|i| xhat[i].1).collect();
-    let z_err: Vec<f64> = (0..n).map(|i| xhat[i].1).collect();
+    // The law reads the physical estimates: the states, or narrow(T xhat).
+    let (phys, z_frac): (Vec<(f64, f64)>, Vec<i32>) = match &q.map {
+        None => (xhat.clone(), fr.x.clone()),
+        Some(t) => {
+            let x_err: Vec<f64> = xhat.iter().map(|x| x.1).collect();
+            let phys = (0..nx)
+                .map(|i| {
+                    let e = abs_row_sum(t, i, &x_err) + sum_round(fr.p[i]);
+                    (rg.phys[i] + e, e)
+                })
+                .collect();
+            (phys, fr.p.clone())
+        }
+    };
+    let xi_err: Vec<f64> = (n..nx).map(|i| phys[i].1).collect();
+    let z_err: Vec<f64> = (0..n).map(|i| phys[i].1).collect();
     let phi_err = 0.5 * lsb(fr.phi) / (1.0 - q.rho);
     let lx: Vec<(f64, f64)> = (0..m)
         .map(|c| {
-            let e = abs_row_sum(&q.lambda, c, &xi_err) + sum_round(fr.l);
+            let e = abs_row_sum(&q.lambda, c, &xi_err) + sum_round(fr.lx[c]);
             (rg.lx[c] + e, e)
         })
         .collect();
     let psi_xi: Vec<(f64, f64)> = (0..n)
         .map(|i| {
-            let e = abs_row_sum(&q.psi, i, &xi_err) + sum_round(fr.l);
+            let e = abs_row_sum(&q.psi, i, &xi_err) + sum_round(fr.psi_xi[i]);
             (rg.psi_xi[i] + e, e)
         })
         .collect();
-    let phi_psi_xi: Vec<(f64, f64)> = psi_xi
-        .iter()
-        .map(|(b, e)| {
-            let e2 = e + b * phi_err + rounding(fr.phi + fr.l, fr.l);
+    let phi_psi_xi: Vec<(f64, f64)> = (0..n)
+        .map(|i| {
+            let (b, e) = psi_xi[i];
+            let e2 = e + b * phi_err + rounding(fr.phi + fr.psi_xi[i], fr.phi_psi_xi[i]);
             (b + phi_err * b + e2, e2)
         })
         .collect();
     let w: Vec<(f64, f64)> = (0..n)
         .map(|i| {
-            let e = z_err[i] + phi_psi_xi[i].1 + rounding(fr.x.max(fr.l), fr.l);
+            let from = z_frac[i].max(fr.phi_psi_xi[i]);
+            let e = z_err[i] + phi_psi_xi[i].1 + rounding(from, fr.w[i]);
             (rg.w[i] + e, e)
         })
         .collect();
     let w_err: Vec<f64> = w.iter().map(|x| x.1).collect();
     let fw: Vec<(f64, f64)> = (0..m)
         .map(|c| {
-            let e = abs_row_sum(&q.f, c, &w_err) + sum_round(fr.u);
+            let e = abs_row_sum(&q.f, c, &w_err) + sum_round(fr.fw[c]);
             (rg.fw[c] + e, e)
         })
         .collect();
@@ -404,18 +602,20 @@ fn analyse(
     let mut u = Vec::new();
     let mut u_error: f64 = 0.0;
     for c in 0..m {
-        let flim_err = q.f_limit[c] * phi_err + rounding(coef_frac + fr.phi, fr.u);
+        let flim_err = q.f_limit[c] * phi_err + rounding(coef_frac + fr.phi, fr.fw[c]);
         let fsat = (fw[c].0.min(q.f_limit[c] + flim_err), fw[c].1.max(flim_err));
         let h = q.h_limit[c];
+        // h_term + fsat, aligned, narrowed to u (inner) or to the outer clamp's input (outer).
+        let sum_rounding = rounding(fr.h_term[c].max(fr.fw[c]), fr.u[c]);
         let (ht, ue, ub) = match form {
             LawForm::Inner => {
-                let e = lx[c].1 + h * phi_err + rounding(fr.phi + fr.l, fr.u);
-                let ue = e + fsat.1 + rounding(fr.u, fr.u);
+                let e = lx[c].1 + h * phi_err + rounding(fr.phi + fr.lx[c], fr.h_term[c]);
+                let ue = e + fsat.1 + sum_rounding;
                 ((h + e, e), ue, h + e + fsat.0)
             }
             LawForm::Outer => {
-                let e = lx[c].1 + lx[c].0 * phi_err + rounding(fr.phi + fr.l, fr.u);
-                let ue = e + fsat.1;
+                let e = lx[c].1 + lx[c].0 * phi_err + rounding(fr.phi + fr.lx[c], fr.h_term[c]);
+                let ue = e + fsat.1 + sum_rounding;
                 // u's format holds the sum before the outer clamp narrows it to h.
                 ((lx[c].0 + e, e), ue, lx[c].0 + e + fsat.0)
             }
@@ -424,12 +624,14 @@ fn analyse(
         h_term.push(ht);
         u.push((ub, ue));
     }
+    let w_bound: Vec<f64> = w.iter().map(|x| x.0).collect();
     let xw: Vec<f64> = (0..n)
-        .map(|i| abs_row_sum(&q.x_i, i, &w.iter().map(|x| x.0).collect::<Vec<_>>()) + lsb(fr.l))
+        .map(|i| abs_row_sum(&q.x_i, i, &w_bound) + lsb(fr.w[i]))
         .collect();
     let quad = (0..n).map(|i| w[i].0 * xw[i]).sum::<f64>() + lsb(fr.phi);
     Analysis {
         xhat,
+        phys,
         phi_err,
         lx,
         psi_xi,
@@ -456,45 +658,72 @@ fn choose_fracs(
     m: usize,
     budget: f64,
 ) -> Result<Fracs, PlanError> {
-    let mut fr = Fracs {
-        x: 0,
-        l: 0,
-        u: 0,
-        phi: 8,
-    };
-    let cost = [(n + r) as f64, (4 * n + m) as f64, (3 * m) as f64, 2.0];
-    for _ in 0..400 {
-        let now = analyse(q, rg, fr, coef_frac, form, n, r, m).u_error;
-        if now <= budget {
-            return Ok(fr);
-        }
-        let candidates = [
-            Fracs { x: fr.x + 1, ..fr },
-            Fracs { l: fr.l + 1, ..fr },
-            Fracs { u: fr.u + 1, ..fr },
-            Fracs {
-                phi: fr.phi + 1,
-                ..fr
-            },
-        ];
-        let (best, _) = candidates
+    let mut fr = Fracs::uniform(n + r, q.map.is_some(), n, m, 0, 8);
+    // Every channel's excess over the budget counts: with two channels at the same error, a
+    // bit that helps one of them still pays.
+    let objective = |fr: &Fracs| -> f64 {
+        analyse(q, rg, fr, coef_frac, form, n, r, m)
+            .u
             .iter()
-            .enumerate()
-            .map(|(k, c)| {
-                (
-                    k,
-                    (now - analyse(q, rg, *c, coef_frac, form, n, r, m).u_error) / cost[k],
-                )
-            })
-            .fold(
-                (0, f64::NEG_INFINITY),
-                |acc, x| if x.1 > acc.1 { x } else { acc },
-            );
-        fr = candidates[best];
+            .map(|(_, e)| e.max(budget))
+            .sum()
+    };
+    let slots = fr.slots_mut().len();
+    let moves = fr.moves();
+    let done = budget * m as f64;
+    for _ in 0..MAX_FRAC_STEPS {
+        let now = objective(&fr);
+        if now <= done {
+            return Ok(trimmed(fr, slots, &objective, done));
+        }
+        // The move that buys the most error reduction per stored bit.
+        let mut best: Option<(Fracs, f64)> = None;
+        for ks in &moves {
+            let (cand, cost) = fr.nudged(ks, 1);
+            let gain = (now - objective(&cand)) / cost;
+            if best.as_ref().is_none_or(|(_, g)| gain > *g) {
+                best = Some((cand, gain));
+            }
+        }
+        match best {
+            Some((cand, gain)) if gain > 0.0 => fr = cand,
+            _ => break,
+        }
     }
     Err(PlanError::Unplannable(format!(
-        "no fraction bits within 400 steps meet the output error budget of {budget} LSB"
+        "no fraction bits within {MAX_FRAC_STEPS} steps meet the output error budget of {budget} LSB"
     )))
+}
+
+/// Greedy steps before the fraction bits are given up on.
+const MAX_FRAC_STEPS: usize = 4000;
+
+/// `fr` with bits taken back while the budget still holds, the most stored bits first: the
+/// greedy's early bits may be worth less once later ones are in.
+fn trimmed(mut fr: Fracs, slots: usize, objective: &dyn Fn(&Fracs) -> f64, done: f64) -> Fracs {
+    for _ in 0..MAX_FRAC_STEPS {
+        let mut best: Option<(Fracs, f64, f64)> = None;
+        for k in 0..slots {
+            // Counts stay where the greedy started them: 0, and 8 for phi (the last slot).
+            let floor = if k + 1 == slots { 8 } else { 0 };
+            let (cand, cost) = fr.nudged(&[k], -1);
+            if cand.values()[k] < floor {
+                continue;
+            }
+            let error = objective(&cand);
+            let better = best
+                .as_ref()
+                .is_none_or(|(_, c, e)| cost > *c || (cost == *c && error < *e));
+            if error <= done && better {
+                best = Some((cand, cost, error));
+            }
+        }
+        match best {
+            Some((cand, _, _)) => fr = cand,
+            None => break,
+        }
+    }
+    fr
 }
 
 fn signal(bound: f64, error: f64, frac: i32) -> SignalPlan {
@@ -534,12 +763,19 @@ fn preflight(spec: &Spec, design: &Design) -> Result<(Coefficients, f64), PlanEr
     Ok((folded, ideal_radius))
 }
 
-/// The fraction bits of a plan's four signal groups.
+/// The fraction bits of every signal of a plan.
 pub(crate) fn fracs_of(p: &Plan) -> Fracs {
+    let f = |v: &[SignalPlan]| v.iter().map(|s| s.format.frac()).collect();
     Fracs {
-        x: p.xhat.first().map_or(0, |s| s.format.frac()),
-        l: p.lx.first().map_or(0, |s| s.format.frac()),
-        u: p.u.first().map_or(0, |s| s.format.frac()),
+        x: f(&p.xhat),
+        p: f(&p.xphys),
+        lx: f(&p.lx),
+        psi_xi: f(&p.psi_xi),
+        phi_psi_xi: f(&p.phi_psi_xi),
+        w: f(&p.w),
+        fw: f(&p.fw),
+        h_term: f(&p.h_term),
+        u: f(&p.u),
         phi: p.phi.format.frac(),
     }
 }
@@ -589,16 +825,50 @@ pub(crate) fn plan_with(
         report,
         Vec::new(),
         Some(fracs),
+        Coordinates::Design,
     )
 }
 
-/// Plans the fixed-point implementation of `design` for the I/O and hardware of `spec`.
+/// Plans the fixed-point implementation of `design` for the I/O and hardware of `spec`; an
+/// analysed plan evaluates every realization `hardware.realization` allows and keeps the
+/// cheapest (see [`RealizationChoice`]).
 pub fn plan(spec: &Spec, design: &Design, kind: PlanKind) -> Result<Plan, PlanError> {
-    if kind == PlanKind::OneWord {
-        return crate::one_word::one_word(spec, design);
+    match kind {
+        PlanKind::OneWord => crate::one_word::one_word(spec, design),
+        PlanKind::Uniform => plan_in(spec, design, kind, Coordinates::Design),
+        PlanKind::Analysed => crate::choice::choose(spec, design),
     }
+}
+
+/// The plan of `design` with its observer state in `coordinates`.
+pub(crate) fn plan_in(
+    spec: &Spec,
+    design: &Design,
+    kind: PlanKind,
+    coordinates: Coordinates,
+) -> Result<Plan, PlanError> {
     let hw = &spec.hardware;
     let (folded, ideal_radius) = preflight(spec, design)?;
+    // In another realization every coefficient is derived from the ideal basis (so the modal
+    // form is exact and only the map's own words carry its rounding, as a small output error).
+    let folded = match coordinates {
+        Coordinates::Design => folded,
+        Coordinates::Modal | Coordinates::ScaledModal => {
+            let refuse = |e: String| {
+                PlanError::Unplannable(format!("{} coordinates: {e}", coordinates.name()))
+            };
+            let mut tr = realization::modal(&folded.ao).map_err(refuse)?;
+            if coordinates == Coordinates::ScaledModal {
+                let inputs = avc_design::linalg::block(&[&[&folded.bo_u, &folded.bo_y]]);
+                let (u, y) = input_bounds(spec, &folded.h_limit, &folded.f_limit);
+                let m = design.m();
+                let bounds = [vec![u; m], vec![y; m]].concat();
+                tr = realization::scaled(tr, &folded.ao, &inputs, &bounds, MAX_STEPS)
+                    .map_err(refuse)?;
+            }
+            realize(folded, &tr)
+        }
+    };
     let mut notes = Vec::new();
     // Coefficient words: the multiplier's B port if the quantised design keeps its stability, else wider.
     let widths: Vec<u32> = match kind {
@@ -648,7 +918,17 @@ pub fn plan(spec: &Spec, design: &Design, kind: PlanKind) -> Result<Plan, PlanEr
                 hw.multiplier_b_bits
             ));
         }
-        return build(spec, design, kind, &folded, set, report, notes, None);
+        return build(
+            spec,
+            design,
+            kind,
+            &folded,
+            set,
+            report,
+            notes,
+            None,
+            coordinates,
+        );
     }
     Err(last_err.unwrap_or_else(|| PlanError::Unplannable("no coefficient width works".into())))
 }
@@ -663,6 +943,7 @@ fn build(
     report: CoefficientReport,
     mut notes: Vec<String>,
     fixed_fracs: Option<Fracs>,
+    coordinates: Coordinates,
 ) -> Result<Plan, PlanError> {
     let (n, m, r) = (design.n(), design.m(), design.r());
     let io = &spec.io;
@@ -671,6 +952,7 @@ fn build(
         ao,
         bo_u,
         bo_y,
+        map,
         lambda,
         psi,
         f,
@@ -678,7 +960,7 @@ fn build(
         rho,
         f_limit,
     } = set;
-    let coef_frac = [&bo_u, &bo_y, &lambda, &psi, &f, &ao]
+    let coef_frac = [&bo_u, &bo_y, &map, &lambda, &psi, &f, &ao]
         .iter()
         .flat_map(|c| c.iter().flatten())
         .map(|c| c.format.frac())
@@ -695,13 +977,9 @@ fn build(
         rho: rho.quantised(),
         f_limit: f_limit.iter().map(Coef::quantised).collect(),
         h_limit: folded.h_limit.clone(),
+        map: (!map.is_empty()).then(|| quantised(&map)),
     };
-    // Inputs: the law emits |u| <= h + f (codes); the ADC gives any code in its range.
-    let u_max: f64 = (0..m)
-        .map(|c| q.h_limit[c] + q.f_limit[c])
-        .fold(0.0, f64::max);
-    let u_applied_max = u_max.ceil() + 1.0;
-    let y_max = (1u64 << (io.adc_bits - 1)) as f64;
+    let (u_applied_max, y_max) = input_bounds(spec, &q.h_limit, &q.f_limit);
     let mut no_range = false;
     let rg = match ranges(&q, n, r, m, u_applied_max, y_max) {
         Ok(rg) => rg,
@@ -713,11 +991,12 @@ fn build(
             let inf = |k: usize| vec![f64::INFINITY; k];
             Ranges {
                 state: inf(n + r),
+                phys: inf(n + r),
                 lx: inf(m),
                 psi_xi: inf(n),
                 w: inf(n),
                 fw: inf(m),
-                error_gain: inf(n + r),
+                error_gain: Mat::from_element(n + r, n + r, f64::INFINITY),
             }
         }
         Err(e) => return Err(e),
@@ -731,14 +1010,9 @@ fn build(
         (PlanKind::Analysed | PlanKind::OneWord, None) => {
             choose_fracs(&q, &rg, coef_frac, spec.law.form, n, r, m, budget)?
         }
-        (PlanKind::Uniform, _) => Fracs {
-            x: 16,
-            l: 16,
-            u: 16,
-            phi: 16,
-        },
+        (PlanKind::Uniform, _) => Fracs::uniform(n + r, false, n, m, 16, 16),
     };
-    let a = analyse(&q, &rg, fr, coef_frac, spec.law.form, n, r, m);
+    let a = analyse(&q, &rg, &fr, coef_frac, spec.law.form, n, r, m);
     // The uniform baseline without a provable range reports "no bound" as infinity; 0 * inf
     // there is no bound either, never NaN.
     let unbounded = |v: f64| {
@@ -760,9 +1034,14 @@ fn build(
         },
         PlanKind::Uniform => uniform_signal(1.0, a.phi_err),
     };
-    let lx_frac = fr.l;
-    let u_plans: Vec<SignalPlan> = a.u.iter().map(|(b, e)| sig(*b, *e, fr.u)).collect();
-    let lx: Vec<SignalPlan> = a.lx.iter().map(|(b, e)| sig(*b, *e, lx_frac)).collect();
+    let sigs = |v: &[(f64, f64)], fracs: &[i32]| -> Vec<SignalPlan> {
+        v.iter()
+            .zip(fracs)
+            .map(|((b, e), f)| sig(*b, *e, *f))
+            .collect()
+    };
+    let u_plans = sigs(&a.u, &fr.u);
+    let lx = sigs(&a.lx, &fr.lx);
     let h_limit_raw = (0..m)
         .map(|c| {
             let fmt = match spec.law.form {
@@ -782,6 +1061,14 @@ fn build(
         ao,
         bo_u,
         bo_y,
+        coordinates,
+        xphys: if map.is_empty() {
+            Vec::new()
+        } else {
+            sigs(&a.phys, &fr.p)
+        },
+        map,
+        realization: None,
         lambda,
         psi,
         f,
@@ -798,27 +1085,29 @@ fn build(
         adc_max: io.adc_max(),
         y: Format::signed(io.adc_bits, io.adc_bits as i32),
         u_applied: Format::signed_holding(u_applied_max as i128, 0),
-        xhat: a.xhat.iter().map(|(b, e)| sig(*b, *e, fr.x)).collect(),
+        xhat: sigs(&a.xhat, &fr.x),
         one_minus_phi1: phi.clone(),
         phi,
         lx,
-        psi_xi: a.psi_xi.iter().map(|(b, e)| sig(*b, *e, fr.l)).collect(),
-        phi_psi_xi: a
-            .phi_psi_xi
-            .iter()
-            .map(|(b, e)| sig(*b, *e, fr.l))
-            .collect(),
-        w: a.w.iter().map(|(b, e)| sig(*b, *e, fr.l)).collect(),
+        psi_xi: sigs(&a.psi_xi, &fr.psi_xi),
+        phi_psi_xi: sigs(&a.phi_psi_xi, &fr.phi_psi_xi),
+        w: sigs(&a.w, &fr.w),
         // fw's format also holds f_lim = f_limit * phi2, the clamp's limit.
         fw: a
             .fw
             .iter()
             .zip(&q.f_limit)
-            .map(|((b, e), fl)| sig(b.max(fl + a.phi_err * fl + lsb(fr.u)), *e, fr.u))
+            .zip(&fr.fw)
+            .map(|(((b, e), fl), f)| sig(b.max(fl + a.phi_err * fl + lsb(*f)), *e, *f))
             .collect(),
-        h_term: a.h_term.iter().map(|(b, e)| sig(*b, *e, fr.u)).collect(),
+        h_term: sigs(&a.h_term, &fr.h_term),
         u: u_plans,
-        xw: a.xw.iter().map(|b| sig(*b, 0.0, fr.l)).collect(),
+        xw: a
+            .xw
+            .iter()
+            .zip(&fr.w)
+            .map(|(b, f)| sig(*b, 0.0, *f))
+            .collect(),
         // quad's format also holds phi2^2 <= 1, the other side of the SI comparison.
         quad: sig(a.quad.max(1.0 + lsb(fr.phi)), 0.0, fr.phi),
         output_error_bound: unbounded(a.u_error),
@@ -854,13 +1143,15 @@ fn build(
 
 /// Refuses peak-gain ranges that overflowed, before any format is sized from them.
 fn check_ranges_finite(rg: &Ranges) -> Result<(), PlanError> {
-    let groups: [(&str, &'static str, &[f64]); 6] = [
+    let gain_rows: Vec<f64> = rg.error_gain.row_iter().map(|r| r.sum()).collect();
+    let groups: [(&str, &'static str, &[f64]); 7] = [
         ("xhat", "proven bound", &rg.state),
+        ("xphys", "proven bound", &rg.phys),
         ("lx", "proven bound", &rg.lx),
         ("psi_xi", "proven bound", &rg.psi_xi),
         ("w", "proven bound", &rg.w),
         ("fw", "proven bound", &rg.fw),
-        ("xhat", "error gain", &rg.error_gain),
+        ("xhat", "error gain", &gain_rows),
     ];
     for (prefix, what, values) in groups {
         if let Some(i) = values.iter().position(|v| !v.is_finite()) {
@@ -900,7 +1191,7 @@ fn check_signals_finite(plan: &Plan, no_range: bool) -> Result<(), PlanError> {
 }
 
 fn name_is_multiplied(name: &str) -> bool {
-    ["xhat", "psi_xi", "w", "lx", "phi"]
+    ["xhat", "xphys", "psi_xi", "w", "lx", "phi"]
         .iter()
         .any(|p| name.starts_with(p))
 }
@@ -922,24 +1213,44 @@ fn coefficient_report(spec: &Spec, design: &Design, set: &CoefSet, bits: u32) ->
     let dac = io.dac_lsb_v();
     let adc = io.adc_lsb_mm();
     let unfold = |c: &Mat, s: f64| c * s;
-    let bo_u = unfold(&quantised(&set.bo_u), 1.0 / dac);
-    let bo_y = unfold(&quantised(&set.bo_y), 1.0 / adc);
+    let mut bo_u = unfold(&quantised(&set.bo_u), 1.0 / dac);
+    let mut bo_y = unfold(&quantised(&set.bo_y), 1.0 / adc);
+    // The loop in the physical coordinates the law acts in: (T A T^-1, T B) with the quantised
+    // T has the eigenvalues of the realized loop.
+    let mut ao_loop = aoq.clone();
+    let mut invertible = true;
+    if !set.map.is_empty() {
+        let tq = quantised(&set.map);
+        match tq.clone().try_inverse() {
+            Some(tq_inv) => {
+                ao_loop = &tq * &aoq * tq_inv;
+                bo_u = &tq * bo_u;
+                bo_y = &tq * bo_y;
+            }
+            None => invertible = false,
+        }
+    }
     let lambda = unfold(&quantised(&set.lambda), dac);
     let f = unfold(&quantised(&set.f), dac);
     let psi = quantised(&set.psi);
     let ideal = design.sampled_closed_loop_radii();
-    let quant = avc_design::design::SampledLoop {
-        ad: &design.Ad,
-        bd: &design.Bd,
-        c: &design.plant.C,
-        ao: &aoq,
-        bo_u: &bo_u,
-        bo_y: &bo_y,
-        f: &f,
-        lambda: &lambda,
-        psi: &psi,
-    }
-    .radii();
+    let quant = if !invertible {
+        // A singular quantised map loses a direction of the estimate: no loop to speak of.
+        [f64::INFINITY; 2]
+    } else {
+        avc_design::design::SampledLoop {
+            ad: &design.Ad,
+            bd: &design.Bd,
+            c: &design.plant.C,
+            ao: &ao_loop,
+            bo_u: &bo_u,
+            bo_y: &bo_y,
+            f: &f,
+            lambda: &lambda,
+            psi: &psi,
+        }
+        .radii()
+    };
     CoefficientReport {
         observer_radius_ideal: spectral_radius(&design.Ao),
         observer_radius_quantised: spectral_radius(&aoq),
@@ -952,13 +1263,14 @@ fn coefficient_report(spec: &Spec, design: &Design, set: &CoefSet, bits: u32) ->
 }
 
 impl Plan {
-    /// Every coefficient with its name, in the bank's order: ao, bo_u, bo_y, lambda, psi, f, x_i
-    /// (each row-major), rho, f_limit.
+    /// Every coefficient with its name, in the bank's order: ao, bo_u, bo_y, map (only outside
+    /// the design's coordinates), lambda, psi, f, x_i (each row-major), rho, f_limit.
     pub fn coefficients(&self) -> Vec<(String, &Coef)> {
-        let mats: [(&str, &[Vec<Coef>]); 7] = [
+        let mats: [(&str, &[Vec<Coef>]); 8] = [
             ("ao", &self.ao),
             ("bo_u", &self.bo_u),
             ("bo_y", &self.bo_y),
+            ("map", &self.map),
             ("lambda", &self.lambda),
             ("psi", &self.psi),
             ("f", &self.f),
@@ -991,6 +1303,7 @@ impl Plan {
             &mut self.ao,
             &mut self.bo_u,
             &mut self.bo_y,
+            &mut self.map,
             &mut self.lambda,
             &mut self.psi,
             &mut self.f,
@@ -1008,6 +1321,7 @@ impl Plan {
         let mut out: Vec<&mut SignalPlan> = Vec::new();
         for v in [
             &mut self.xhat,
+            &mut self.xphys,
             &mut self.lx,
             &mut self.psi_xi,
             &mut self.phi_psi_xi,
@@ -1027,8 +1341,9 @@ impl Plan {
 
     /// Every signal with its name, in a fixed order (for reports and checks).
     pub fn signals(&self) -> Vec<(String, &SignalPlan)> {
-        let groups: [(&str, &[SignalPlan]); 9] = [
+        let groups: [(&str, &[SignalPlan]); 10] = [
             ("xhat", &self.xhat),
+            ("xphys", &self.xphys),
             ("lx", &self.lx),
             ("psi_xi", &self.psi_xi),
             ("phi_psi_xi", &self.phi_psi_xi),

@@ -1,6 +1,6 @@
 //! One fixed-point plan for a family of designs: formats proven for every member, and the check of a new design against built hardware.
 
-use crate::analysis::{coef, fracs_of, plan_with, Fracs};
+use crate::analysis::{coef, fracs_of, plan_with};
 use crate::format::Format;
 use crate::{plan, Plan, PlanError, PlanKind};
 use avc_design::{Design, Spec};
@@ -246,12 +246,7 @@ pub fn plan_family(members: &[MemberInput]) -> Result<FamilyPlan, PlanError> {
         .max()
         .unwrap_or(18);
     let each = singles.iter().map(fracs_of);
-    let mut fracs = each.fold(fracs_of(&singles[0]), |a, b| Fracs {
-        x: a.x.max(b.x),
-        l: a.l.max(b.l),
-        u: a.u.max(b.u),
-        phi: a.phi.max(b.phi),
-    });
+    let mut fracs = each.fold(fracs_of(&singles[0]), |a, b| a.max(&b));
     let budget = first.spec.hardware.output_error_lsb;
     for _ in 0..MAX_WIDENING {
         let mut template = singles[0].clone();
@@ -260,7 +255,7 @@ pub fn plan_family(members: &[MemberInput]) -> Result<FamilyPlan, PlanError> {
         let mut widen_coefficients = None;
         let mut widen_fracs = None;
         for m in members {
-            match plan_with(m.spec, m.design, &template, fracs) {
+            match plan_with(m.spec, m.design, &template, fracs.clone()) {
                 Ok(p) if p.output_error_bound > budget => {
                     widen_fracs = Some(format!(
                         "{}: output error {:.4} LSB > {budget} in the common fraction bits",
@@ -287,12 +282,7 @@ pub fn plan_family(members: &[MemberInput]) -> Result<FamilyPlan, PlanError> {
             continue;
         }
         if let Some(why) = widen_fracs {
-            fracs = Fracs {
-                x: fracs.x + 1,
-                l: fracs.l + 1,
-                u: fracs.u + 1,
-                phi: fracs.phi + 1,
-            };
+            fracs = fracs.widened();
             notes.push(format!("{why}; one more fraction bit in every group"));
             continue;
         }

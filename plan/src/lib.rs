@@ -17,11 +17,14 @@
 //! 1. Present `dac = enable ? dac_pending : dac_offset_code` and the pending status.
 //!    `u_applied = dac - dac_offset_code` (an integer code).
 //! 2. Observer: `xhat_i <- narrow_{xhat_i}( sum_j ao[i][j] xhat_j + sum_c bo_u[i][c] u_applied_c + sum_c bo_y[i][c] y_c )`,
-//!    `y_c` the ADC code.
+//!    `y_c` the ADC code. `xhat` is the state in the plan's [`Coordinates`]: the design's own,
+//!    or a realization `xhat = T^-1 x` (real modal: `ao` block diagonal, its zero entries exact).
 //! 3. phi: if `!enable`: `phi1 = phi2 = ONE`, `counter = 0`. Else, if `counter >= t0_samples` and
 //!    `in_si_pending`: `phi1 <- narrow_phi(phi1 * rho)`, and if `phi2 > alpha_raw`:
 //!    `phi2 <- narrow_phi(phi2 * rho)`; then `counter = min(counter + 1, t0_samples)`.
-//! 4. Law on the new xhat (zhat = xhat[0..n], xihat = xhat[n..n+r]) and phi:
+//! 4. Law on the new xhat and phi, through the physical estimates: in the design's coordinates
+//!    `xphys = xhat`; otherwise `xphys_i = narrow( sum_j map[i][j] xhat_j )` (map = T).
+//!    zhat = xphys[0..n], xihat = xphys[n..n+r]:
 //!    * `lx_c = narrow( sum_i lambda[c][i] xihat_i )`
 //!    * `psi_xi_i = narrow( sum_j psi[i][j] xihat_j )`, `phi_psi_xi_i = narrow( phi1 * psi_xi_i )`
 //!    * `w_i = narrow( zhat_i - phi_psi_xi_i )`
@@ -41,17 +44,23 @@
 //! in_si_pending = true (w = 0 is in SI), flags false.
 
 pub mod analysis;
+mod choice;
 pub mod error;
 pub mod family;
 pub mod format;
 pub mod one_word;
 pub mod peak_gain;
+pub mod realization;
 pub mod report;
 
 pub use analysis::plan;
+pub use choice::{
+    operand_pieces, product_slices, Candidate, Outcome, RealizationChoice, RealizationCost,
+};
 pub use error::PlanError;
 pub use family::{plan_family, plan_in_formats, FamilyPlan, MemberInput, MemberPlan};
 pub use format::Format;
+pub use realization::Coordinates;
 
 use avc_design::spec::LawForm;
 use serde::{Deserialize, Serialize};
@@ -104,6 +113,16 @@ pub struct Plan {
     pub ao: Vec<Vec<Coef>>,
     pub bo_u: Vec<Vec<Coef>>,
     pub bo_y: Vec<Vec<Coef>>,
+    /// The coordinates `xhat` (the observer state words) is kept in; ao, bo_u and bo_y are in them.
+    #[serde(default = "design_coordinates")]
+    pub coordinates: Coordinates,
+    /// T of the physical estimates `xphys = narrow(T xhat)` the law reads (zhat = xphys[0..n],
+    /// xihat = xphys[n..n+r]); empty in the design's coordinates, where the law reads xhat.
+    #[serde(default)]
+    pub map: Vec<Vec<Coef>>,
+    /// Why these coordinates: every candidate's cost (None for a plan not chosen among candidates).
+    #[serde(default)]
+    pub realization: Option<RealizationChoice>,
     pub lambda: Vec<Vec<Coef>>,
     pub psi: Vec<Vec<Coef>>,
     pub f: Vec<Vec<Coef>>,
@@ -125,6 +144,9 @@ pub struct Plan {
     pub y: Format,
     pub u_applied: Format,
     pub xhat: Vec<SignalPlan>,
+    /// The physical estimates T xhat (empty in the design's coordinates).
+    #[serde(default)]
+    pub xphys: Vec<SignalPlan>,
     pub phi: SignalPlan,
     pub lx: Vec<SignalPlan>,
     pub psi_xi: Vec<SignalPlan>,
@@ -141,6 +163,10 @@ pub struct Plan {
     pub output_error_budget: f64,
     pub coefficient_report: CoefficientReport,
     pub notes: Vec<String>,
+}
+
+fn design_coordinates() -> Coordinates {
+    Coordinates::Design
 }
 
 impl Plan {

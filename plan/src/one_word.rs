@@ -1,8 +1,9 @@
 //! The baseline a careful engineer writes by hand: one word length for every signal and coefficient, the smallest that still passes the range proof and the error budget.
 
-use crate::analysis::{fracs_of, plan_with, Fracs};
+use crate::analysis::{fracs_of, plan_in, plan_with, Fracs};
 use crate::format::Format;
-use crate::{plan, Plan, PlanError, PlanKind};
+use crate::realization::Coordinates;
+use crate::{Plan, PlanError, PlanKind};
 use avc_design::{Design, Spec};
 
 /// The widest single word tried (raw words are i64; the model's products are i128).
@@ -23,7 +24,8 @@ fn integer_bits(max: f64) -> i32 {
 /// 1 - phi1, which live in [0, 1], keep the same fraction bits in an unsigned word of at most W
 /// bits. Returns the plan (kind [`PlanKind::OneWord`]) with every signal word set to `<W, I>`.
 pub fn one_word(spec: &Spec, design: &Design) -> Result<Plan, PlanError> {
-    let analysed = plan(spec, design, PlanKind::Analysed)?;
+    // The hand-written baseline keeps the design's coordinates, as the matrices come.
+    let analysed = plan_in(spec, design, PlanKind::Analysed, Coordinates::Design)?;
     let largest_signal = analysed
         .signals()
         .iter()
@@ -47,12 +49,14 @@ pub fn one_word(spec: &Spec, design: &Design) -> Result<Plan, PlanError> {
             }
             template.coefficient_report.coefficient_bits = w;
             let f = w as i32 - i;
-            let fracs = Fracs {
-                x: f,
-                l: f,
-                u: f,
-                phi: f.min(w as i32 - 1),
-            };
+            let fracs = Fracs::uniform(
+                analysed.xhat.len(),
+                false,
+                analysed.n,
+                analysed.m,
+                f,
+                f.min(w as i32 - 1),
+            );
             let mut p = match plan_with(spec, design, &template, fracs) {
                 Ok(p) => p,
                 Err(e) => {
@@ -74,7 +78,7 @@ pub fn one_word(spec: &Spec, design: &Design) -> Result<Plan, PlanError> {
                     s.format = format;
                 }
             }
-            debug_assert_eq!(fracs_of(&p).x, f);
+            debug_assert!(fracs_of(&p).x.iter().all(|x| *x == f));
             p.kind = PlanKind::OneWord;
             p.notes.push(format!(
                 "one word for every signal and coefficient: {format} (phi and 1 - phi1, in [0, 1], keep its {f} fraction bits unsigned); the smallest single format that passes the range proof and the {budget} LSB budget"

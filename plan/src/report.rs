@@ -1,6 +1,6 @@
 //! The plan as text: every signal's format and proven range, the coefficients, the error bound.
 
-use crate::{Coef, Plan, PlanKind};
+use crate::{Coef, Outcome, Plan, PlanKind};
 use std::fmt::Write;
 
 fn coef_rows(out: &mut String, name: &str, m: &[Vec<Coef>]) {
@@ -27,13 +27,15 @@ pub fn storage_bits(p: &Plan) -> (u64, u64) {
         .map(|s| s.format.word_length as u64)
         .sum::<u64>()
         + 2 * p.phi.format.word_length as u64;
-    let coefs: u64 = [&p.ao, &p.bo_u, &p.bo_y, &p.lambda, &p.psi, &p.f, &p.x_i]
-        .iter()
-        .flat_map(|m| m.iter().flatten())
-        .chain(std::iter::once(&p.rho))
-        .chain(p.f_limit.iter())
-        .map(|c| c.format.word_length as u64)
-        .sum();
+    let coefs: u64 = [
+        &p.ao, &p.bo_u, &p.bo_y, &p.map, &p.lambda, &p.psi, &p.f, &p.x_i,
+    ]
+    .iter()
+    .flat_map(|m| m.iter().flatten())
+    .chain(std::iter::once(&p.rho))
+    .chain(p.f_limit.iter())
+    .map(|c| c.format.word_length as u64)
+    .sum();
     (state, coefs)
 }
 
@@ -54,6 +56,7 @@ pub fn text(p: &Plan) -> String {
         "  y (ADC code) {}   u_applied (DAC code - offset {}) {}",
         p.y, p.dac_offset_code, p.u_applied
     );
+    realization_text(&mut out, p);
     let _ = writeln!(
         out,
         "\nsignals (bound = proven |value|, error = proven |fixed - exact|):"
@@ -72,6 +75,7 @@ pub fn text(p: &Plan) -> String {
     coef_rows(&mut out, "ao", &p.ao);
     coef_rows(&mut out, "bo_u", &p.bo_u);
     coef_rows(&mut out, "bo_y", &p.bo_y);
+    coef_rows(&mut out, "map", &p.map);
     coef_rows(&mut out, "lambda", &p.lambda);
     coef_rows(&mut out, "psi", &p.psi);
     coef_rows(&mut out, "f", &p.f);
@@ -113,6 +117,49 @@ pub fn text(p: &Plan) -> String {
         let _ = writeln!(out, "  note: {n}");
     }
     out
+}
+
+/// The observer's coordinates, every candidate's cost and why the chosen one.
+fn realization_text(out: &mut String, p: &Plan) {
+    let _ = writeln!(
+        out,
+        "\nobserver realization: {} coordinates{}",
+        p.coordinates.name(),
+        if p.map.is_empty() {
+            " (the law reads the state words)"
+        } else {
+            " (the law reads xphys = map * xhat)"
+        }
+    );
+    let Some(choice) = &p.realization else {
+        return;
+    };
+    let _ = writeln!(
+        out,
+        "  {:<13} {:>9} {:>9} {:>7} {:>11} {:>12} {:>12}",
+        "candidate", "coef bits", "products", "slices", "state bits", "stored bits", "error (LSB)"
+    );
+    for c in &choice.candidates {
+        match &c.outcome {
+            Outcome::Planned(k) => {
+                let _ = writeln!(
+                    out,
+                    "  {:<13} {:>9} {:>9} {:>7} {:>11} {:>12} {:>12.4}",
+                    c.coordinates.name(),
+                    k.coefficient_bits,
+                    k.products,
+                    k.slices,
+                    k.state_bits,
+                    k.stored_bits,
+                    k.output_error_bound
+                );
+            }
+            Outcome::Refused(why) => {
+                let _ = writeln!(out, "  {:<13} refused: {why}", c.coordinates.name());
+            }
+        }
+    }
+    let _ = writeln!(out, "  chosen: {}", choice.reason);
 }
 
 /// The analysed plan next to the uniform baseline: formats per signal, storage, stability, bound.

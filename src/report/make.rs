@@ -123,7 +123,16 @@ pub struct Report {
     pub accuracy: Accuracy,
     pub experiments: Vec<Row>,
     pub baseline: super::baseline::Baseline,
+    /// The observer's coordinates the plan chose and every candidate's cost.
+    pub realization: Realization,
     pub plots: Vec<PlotRef>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Realization {
+    pub coordinates: avc_plan::Coordinates,
+    /// None for a plan not chosen among candidates (a family's: the design's coordinates).
+    pub choice: Option<avc_plan::RealizationChoice>,
 }
 
 fn sha256_hex(text: &str) -> String {
@@ -424,6 +433,10 @@ pub fn report(o: ReportOptions) -> Result<()> {
         accuracy,
         experiments,
         baseline,
+        realization: Realization {
+            coordinates: flow.plan.coordinates,
+            choice: flow.plan.realization.clone(),
+        },
         plots: plots
             .iter()
             .map(|(f, t, _)| PlotRef {
@@ -702,6 +715,7 @@ fn document(r: &Report, plots: &[(&str, &str, String)], fx: &Trace, period: u64)
 
     let a = &r.accuracy;
     b.push(Block::Heading(2, "3. Accuracy".into()));
+    b.extend(realization_blocks(&r.realization));
     b.push(Block::Para(format!(
         "Formats in LabVIEW notation <+/-WL,IWL>. y (ADC code) {}, u_applied (DAC code - offset) {}. Bound = proven |value|, error = proven |fixed - exact|.",
         a.y_format, a.u_applied_format
@@ -812,6 +826,57 @@ fn document(r: &Report, plots: &[(&str, &str, String)], fx: &Trace, period: u64)
 }
 
 /// Reads a report written earlier for the same Verilog, if any (for `run`'s closing lines).
+/// The observer's realization: the candidates the plan costed, in a table, and its reason.
+fn realization_blocks(r: &Realization) -> Vec<Block> {
+    let mut b = vec![Block::Para(format!(
+        "Observer realization: {} coordinates. The plan keeps the observer state in coordinates of its choosing (the law always acts on the physical estimates zhat, xihat) and costs each candidate by its own proven plan: the 25 x 18 multiplier slices one sample's products take (each on its cheaper ports), then the bits of every stored word.",
+        r.coordinates.name()
+    ))];
+    let Some(choice) = &r.choice else {
+        b.push(Block::Para(
+            "The only candidate: a run-time bank keeps the state across a commit, so the family is realized in the design's coordinates.".into(),
+        ));
+        return b;
+    };
+    let rows = choice
+        .candidates
+        .iter()
+        .map(|c| match &c.outcome {
+            avc_plan::Outcome::Planned(k) => vec![
+                c.coordinates.name().into(),
+                k.coefficient_bits.to_string(),
+                k.products.to_string(),
+                k.slices.to_string(),
+                k.state_bits.to_string(),
+                k.stored_bits.to_string(),
+                f(k.output_error_bound, 4),
+            ],
+            avc_plan::Outcome::Refused(why) => {
+                let mut row = vec![c.coordinates.name().into(), format!("refused: {why}")];
+                row.extend(std::iter::repeat_n(String::new(), 5));
+                row
+            }
+        })
+        .collect();
+    b.push(Block::Table(
+        [
+            "candidate",
+            "coefficient bits",
+            "products",
+            "slices per sample",
+            "state bits",
+            "stored bits",
+            "proven error (LSB)",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect(),
+        rows,
+    ));
+    b.push(Block::Para(format!("Chosen: {}.", choice.reason)));
+    b
+}
+
 pub fn existing_headline(dir: &Path, verilog: &str) -> Option<Vec<String>> {
     let text = std::fs::read_to_string(dir.join("report").join("report.json")).ok()?;
     let v: serde_json::Value = serde_json::from_str(&text).ok()?;

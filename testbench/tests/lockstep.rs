@@ -248,3 +248,28 @@ fn vhdl_lockstep_two_channels_and_outer_form() {
     spec.law.form = avc_design::spec::LawForm::Outer;
     lockstep_hdl(&spec, 100_000, Hdl::Vhdl);
 }
+
+/// Every realization the plan can choose, on the default design, in both HDLs: the modal
+/// observer (block-diagonal update, the map back to zhat and xihat) bit for bit.
+#[test]
+fn default_design_in_every_realization() {
+    use avc_design::spec::Realization;
+    for realization in [
+        Realization::Design,
+        Realization::Modal,
+        Realization::ScaledModal,
+    ] {
+        let mut spec = example("paper-10hz");
+        spec.hardware.realization = realization;
+        let d = design(&spec).expect("design");
+        let p = plan(&spec, &d, PlanKind::Analysed).expect("plan");
+        assert_eq!(
+            p.map.is_empty(),
+            realization == Realization::Design,
+            "{realization:?}: a map exactly outside the design's coordinates"
+        );
+        for hdl in [Hdl::Verilog, Hdl::Vhdl] {
+            lockstep_hdl(&spec, 200_000, hdl);
+        }
+    }
+}

@@ -66,9 +66,9 @@ module paper_10hz (
 );
     // ---- controller state (stable while busy; written at the commit)
     reg  [34:0] st_xhat0; // xhat[0] <+/-35,13>
-    reg  [32:0] st_xhat1; // xhat[1] <+/-33,11>
+    reg  [33:0] st_xhat1; // xhat[1] <+/-34,11>
     reg  [27:0] st_xhat2; // xhat[2] <+/-28,6>
-    reg  [29:0] st_xhat3; // xhat[3] <+/-30,8>
+    reg  [27:0] st_xhat3; // xhat[3] <+/-28,8>
     reg  [26:0] st_phi1; // phi1 <+27,1>
     reg  [26:0] st_phi2; // phi2 <+27,1>
     reg  st_in_si; // in_si pending
@@ -88,33 +88,33 @@ module paper_10hz (
     reg  [34:0] dp_r1; // phi2_above_alpha, phi2_decays, xhat0_new
     reg  [26:0] dp_r2; // phi1_decayed, phi1_on, phi1_new
     reg  [26:0] dp_r3; // phi2_decayed, phi2_on, phi2_new
-    reg  [32:0] dp_r4; // xhat1_new
+    reg  [33:0] dp_r4; // xhat1_new
     reg  [27:0] dp_r5; // xhat2_new
-    reg  [29:0] dp_r6; // xhat3_new
+    reg  [27:0] dp_r6; // xhat3_new
     reg  [20:0] dp_r7; // f_lim0, fsat0_upper, fsat0
     reg  [21:0] dp_r8; // f_lim0_neg_diff, f_lim0_neg, u0_sum
     reg  [40:0] dp_r9; // phi2_sq
-    reg  [33:0] dp_r10; // lx0, hsat0_upper, hsat0, w1_diff, h_term0, quad_sum1_0
-    reg  [19:0] dp_r11; // psi_xi0, phi_psi_xi0, w0
-    reg  [17:0] dp_r12; // psi_xi1, phi_psi_xi1, w1, u0, u0_code, dac0_sum, dac0_pending_upper, dac0_pending
+    reg  [34:0] dp_r10; // lx0, hsat0_upper, hsat0, w1_diff, h_term0, quad_sum1_0
+    reg  [21:0] dp_r11; // psi_xi0, phi_psi_xi0, w0
+    reg  [15:0] dp_r12; // psi_xi1, phi_psi_xi1, w1, u0, u0_code, dac0_sum, dac0_pending_upper, dac0_pending
     reg  [9:0] dp_r13; // hsat0_below, xw0
     reg  dp_r14; // hsat0_above, hsat0_active
-    reg  [8:0] dp_r15; // xw1, dac0_pending_above, in_si_new
+    reg  [5:0] dp_r15; // xw1, dac0_pending_above, in_si_new
     reg  dp_r16; // fsat0_below, dac0_pending_below
     reg  dp_r17; // fsat0_above, fsat0_active
     // ---- shared multipliers
-    reg  [27:0] mul0_a; // multiplier 0 operand A, held while its pieces issue
+    reg  [24:0] mul0_a; // multiplier 0 operand A, held while its pieces issue
     reg  [34:0] mul0_b; // multiplier 0 operand B, held while its pieces issue
     reg  [24:0] mul0_pa; // multiplier 0 piece of A (DSP A register)
     reg  [17:0] mul0_pb; // multiplier 0 piece of B (DSP B register)
     reg  [42:0] mul0_stage1; // multiplier 0 piece product (DSP M/P register)
-    reg  [5:0] mul0_sel; // multiplier 0 left shift aligning the piece in stage1
+    reg  [4:0] mul0_sel; // multiplier 0 left shift aligning the piece in stage1
     reg  mul0_first; // multiplier 0 stage1 holds a product's first piece
-    reg  [62:0] mul0_aligned; // multiplier 0 the piece product, aligned
+    reg  [59:0] mul0_aligned; // multiplier 0 the piece product, aligned
     reg  mul0_first2; // multiplier 0 aligned holds a product's first piece
-    reg  [62:0] mul0_acc; // multiplier 0 sum of the pieces so far
-    reg  [2:0] mul0_half; // multiplier 0 start of the sum with stage1's first piece (rounding half code)
-    reg  [2:0] mul0_half2; // multiplier 0 start of the sum with aligned's first piece
+    reg  [59:0] mul0_acc; // multiplier 0 sum of the pieces so far
+    reg  [1:0] mul0_half; // multiplier 0 start of the sum with stage1's first piece (rounding half code)
+    reg  [1:0] mul0_half2; // multiplier 0 start of the sum with aligned's first piece
     reg  [27:0] mul1_a; // multiplier 1 operand A, held while its pieces issue
     reg  [34:0] mul1_b; // multiplier 1 operand B, held while its pieces issue
     reg  [24:0] mul1_pa; // multiplier 1 piece of A (DSP A register)
@@ -125,18 +125,18 @@ module paper_10hz (
     reg  [62:0] mul1_aligned; // multiplier 1 the piece product, aligned
     reg  mul1_first2; // multiplier 1 aligned holds a product's first piece
     reg  [62:0] mul1_acc; // multiplier 1 sum of the pieces so far
-    reg  [1:0] mul1_half; // multiplier 1 start of the sum with stage1's first piece (rounding half code)
-    reg  [1:0] mul1_half2; // multiplier 1 start of the sum with aligned's first piece
+    reg  [2:0] mul1_half; // multiplier 1 start of the sum with stage1's first piece (rounding half code)
+    reg  [2:0] mul1_half2; // multiplier 1 start of the sum with aligned's first piece
     reg  [24:0] mul2_a; // multiplier 2 operand A, held while its pieces issue
-    reg  [29:0] mul2_b; // multiplier 2 operand B, held while its pieces issue
+    reg  [27:0] mul2_b; // multiplier 2 operand B, held while its pieces issue
     reg  [24:0] mul2_pa; // multiplier 2 piece of A (DSP A register)
     reg  [17:0] mul2_pb; // multiplier 2 piece of B (DSP B register)
     reg  [42:0] mul2_stage1; // multiplier 2 piece product (DSP M/P register)
     reg  [4:0] mul2_sel; // multiplier 2 left shift aligning the piece in stage1
     reg  mul2_first; // multiplier 2 stage1 holds a product's first piece
-    reg  [54:0] mul2_aligned; // multiplier 2 the piece product, aligned
+    reg  [53:0] mul2_aligned; // multiplier 2 the piece product, aligned
     reg  mul2_first2; // multiplier 2 aligned holds a product's first piece
-    reg  [54:0] mul2_acc; // multiplier 2 sum of the pieces so far
+    reg  [53:0] mul2_acc; // multiplier 2 sum of the pieces so far
     reg  [2:0] mul2_half; // multiplier 2 start of the sum with stage1's first piece (rounding half code)
     reg  [2:0] mul2_half2; // multiplier 2 start of the sum with aligned's first piece
     reg  [24:0] mul3_a; // multiplier 3 operand A, held while its pieces issue
@@ -176,79 +176,79 @@ module paper_10hz (
     reg  [1:0] mul5_half; // multiplier 5 start of the sum with stage1's first piece (rounding half code)
     reg  [1:0] mul5_half2; // multiplier 5 start of the sum with aligned's first piece
     // ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)
-    reg  [31:0] uc_word0; // write codes: [3:0] mul0_a/mul0_b, [8:4] mul0_pa/mul0_pb, [13:9] mul0_sel/mul0_first/mul0_half, [17:14] mul1_a/mul1_b, [21:18] mul1_pa/mul1_pb, [25:22] mul1_sel/mul1_first/mul1_half, [28:26] mul2_a/mul2_b, [31:29] mul2_pa/mul2_pb
-    reg  [31:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
+    reg  [29:0] uc_word0; // write codes: [3:0] mul0_a/mul0_b, [7:4] mul0_pa/mul0_pb, [11:8] mul0_sel/mul0_first/mul0_half, [15:12] mul1_a/mul1_b, [19:16] mul1_pa/mul1_pb, [23:20] mul1_sel/mul1_first/mul1_half, [26:24] mul2_a/mul2_b, [29:27] mul2_pa/mul2_pb
+    reg  [29:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
     reg  [31:0] uc_word1; // write codes: [3:0] mul2_sel/mul2_first/mul2_half, [6:4] mul3_a/mul3_b, [9:7] mul3_pa/mul3_pb, [13:10] mul3_sel/mul3_first/mul3_half, [16:14] mul4_a/mul4_b, [19:17] mul4_pa/mul4_pb, [23:20] mul4_sel/mul4_first/mul4_half, [25:24] mul5_a/mul5_b, [28:26] mul5_pa/mul5_pb, [31:29] mul5_sel/mul5_first/mul5_half
     reg  [31:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
     reg  [25:0] uc_word2; // write codes: [2:0] dp_r0, [4:3] dp_r1, [6:5] dp_r2, [8:7] dp_r3, [10:9] dp_r7, [12:11] dp_r8, [15:13] dp_r10, [17:16] dp_r11, [21:18] dp_r12, [23:22] dp_r13, [25:24] dp_r15
     reg  [25:0] uc_next2; // uc_word2 of the next step (the ROM's output register)
     reg  [9:0] uc_direct3; // write codes: [0] dp_r4, [1] dp_r5, [2] dp_r6, [3] dp_r9, [5:4] dp_r14, [7:6] dp_r16, [9:8] dp_r17
-    (* rom_style = "block" *) reg  [89:0] uc_rom [0:63]; // 64 x 90 bit ROM
+    (* rom_style = "block" *) reg  [87:0] uc_rom [0:63]; // 64 x 88 bit ROM
     initial begin
-        uc_rom[0] = {32'h40488222, 32'h28148521, 26'h0}; // step 2
-        uc_rom[1] = {32'h840410, 32'h40220882, 26'h0}; // step 3
-        uc_rom[2] = {32'hccc633, 32'h36cdb0, 26'h0}; // step 4
-        uc_rom[3] = {32'h1040810, 32'h421080, 26'h0}; // step 5
-        uc_rom[4] = {32'h1510a44, 32'h591640, 26'ha0}; // step 6
-        uc_rom[5] = {32'h1840c10, 32'h621880, 26'h140}; // step 7
-        uc_rom[6] = {32'h1d54e55, 32'h5b56d0, 26'h1e0}; // step 8
-        uc_rom[7] = {32'ha199066, 32'h26d9b60, 26'h2}; // step 9
-        uc_rom[8] = {32'h225c1270, 32'hc7e1f80, 26'h3}; // step 10
-        uc_rom[9] = {32'h42801400, 32'h70802003, 26'h0}; // step 11
-        uc_rom[10] = {32'h0, 32'h54000002, 26'h0}; // step 12
-        uc_rom[11] = {32'h0, 32'h98000000, 26'h0}; // step 13
-        uc_rom[12] = {32'h0, 32'ha0000000, 26'h18}; // step 14
-        uc_rom[13] = {32'hc01c007, 32'h0, 26'h200}; // step 15
-        uc_rom[14] = {32'h20040010, 32'h0, 26'h800}; // step 16
-        uc_rom[15] = {32'h52d21648, 32'h4, 26'h1000}; // step 17
-        uc_rom[16] = {32'h23041810, 32'h5, 26'h0}; // step 18
-        uc_rom[17] = {32'h61540e50, 32'h6, 26'h0}; // step 19
-        uc_rom[18] = {32'h1801000, 32'h2, 26'h0}; // step 20
-        uc_rom[19] = {32'h0, 32'h0, 26'h0}; // step 21
-        uc_rom[20] = {32'h0, 32'h0, 26'h0}; // step 22
-        uc_rom[21] = {32'h0, 32'h0, 26'h52000}; // step 23
-        uc_rom[22] = {32'h24009, 32'h0, 26'h400000}; // step 24
-        uc_rom[23] = {32'h200080, 32'h0, 26'h4000}; // step 25
-        uc_rom[24] = {32'h3641a90, 32'h0, 26'h6000}; // step 26
-        uc_rom[25] = {32'h380100a, 32'h0, 26'h0}; // step 27
-        uc_rom[26] = {32'ha0, 32'h0, 26'h0}; // step 28
-        uc_rom[27] = {32'h1cb0, 32'h0, 26'h0}; // step 29
-        uc_rom[28] = {32'h10c0, 32'h0, 26'ha0000}; // step 30
-        uc_rom[29] = {32'h1ed0, 32'h0, 26'h8004}; // step 31
-        uc_rom[30] = {32'h2000, 32'h0, 26'hf0000}; // step 32
-        uc_rom[31] = {32'h1402800b, 32'h0, 26'h0}; // step 33
-        uc_rom[32] = {32'h20040010, 32'h0, 26'h0}; // step 34
-        uc_rom[33] = {32'h9aeae2ec, 32'h7, 26'ha000}; // step 35
-        uc_rom[34] = {32'ha32c04f0, 32'h2, 26'h0}; // step 36
-        uc_rom[35] = {32'h1400e00, 32'h8, 26'h0}; // step 37
-        uc_rom[36] = {32'h0, 32'h0, 26'h0}; // step 38
-        uc_rom[37] = {32'h0, 32'h0, 26'h0}; // step 39
-        uc_rom[38] = {32'h0, 32'h0, 26'h1800005}; // step 40
-        uc_rom[39] = {32'hd, 32'h0, 26'h0}; // step 41
-        uc_rom[40] = {32'h10e, 32'h0, 26'h400}; // step 42
-        uc_rom[41] = {32'h2510, 32'h0, 26'h600}; // step 43
-        uc_rom[42] = {32'he00, 32'h0, 26'h1800}; // step 44
-        uc_rom[43] = {32'h0, 32'h0, 26'h100000}; // step 45
-        uc_rom[44] = {32'h0, 32'h0, 26'h140000}; // step 46
-        uc_rom[45] = {32'h0, 32'h0, 26'h18c000}; // step 47
-        uc_rom[46] = {32'h0, 32'h0, 26'h2000006}; // step 48
-        uc_rom[47] = {32'h0, 32'h0, 26'h31c0000}; // step 49
-        uc_rom[48] = {32'h0, 32'h0, 26'h200000}; // step 50
-        uc_rom[49] = {32'h0, 32'h0, 26'h0}; // step 51
-        uc_rom[50] = {32'h20040010, 32'h4020080, 26'h10}; // step 1
-        uc_rom[51] = {32'h4004001, 32'h1004010, 26'h9}; // step 0
-        uc_rom[52] = {32'h0, 32'h0, 26'h0}; // unused
-        uc_rom[53] = {32'h0, 32'h0, 26'h0}; // unused
-        uc_rom[54] = {32'h0, 32'h0, 26'h0}; // unused
-        uc_rom[55] = {32'h0, 32'h0, 26'h0}; // unused
-        uc_rom[56] = {32'h0, 32'h0, 26'h0}; // unused
-        uc_rom[57] = {32'h0, 32'h0, 26'h0}; // unused
-        uc_rom[58] = {32'h0, 32'h0, 26'h0}; // unused
-        uc_rom[59] = {32'h0, 32'h0, 26'h0}; // unused
-        uc_rom[60] = {32'h0, 32'h0, 26'h0}; // unused
-        uc_rom[61] = {32'h0, 32'h0, 26'h0}; // unused
-        uc_rom[62] = {32'h0, 32'h0, 26'h0}; // unused
-        uc_rom[63] = {32'h0, 32'h0, 26'h0}; // unused
+        uc_rom[0] = {30'h10122122, 32'h28148521, 26'h0}; // step 2
+        uc_rom[1] = {30'h210210, 32'h40220882, 26'h0}; // step 3
+        uc_rom[2] = {30'h333333, 32'h36cdb0, 26'h0}; // step 4
+        uc_rom[3] = {30'h210410, 32'h221080, 26'h0}; // step 5
+        uc_rom[4] = {30'h444344, 32'h491640, 26'ha0}; // step 6
+        uc_rom[5] = {30'h510410, 32'h521880, 26'h140}; // step 7
+        uc_rom[6] = {30'h645545, 32'h695e50, 26'h1e0}; // step 8
+        uc_rom[7] = {30'h2756656, 32'h27ba2e0, 26'h2}; // step 9
+        uc_rom[8] = {30'h8860760, 32'hc8c2700, 26'h3}; // step 10
+        uc_rom[9] = {30'h10900800, 32'h70902803, 26'h0}; // step 11
+        uc_rom[10] = {30'h0, 32'h54000002, 26'h0}; // step 12
+        uc_rom[11] = {30'h0, 32'h98000000, 26'h0}; // step 13
+        uc_rom[12] = {30'h0, 32'ha0000000, 26'h18}; // step 14
+        uc_rom[13] = {30'h3007007, 32'h0, 26'h200}; // step 15
+        uc_rom[14] = {30'h8010010, 32'h0, 26'h800}; // step 16
+        uc_rom[15] = {30'h14a48948, 32'h4, 26'h1000}; // step 17
+        uc_rom[16] = {30'h8510610, 32'h2, 26'h0}; // step 18
+        uc_rom[17] = {30'h10440540, 32'h5, 26'h0}; // step 19
+        uc_rom[18] = {30'h500600, 32'h6, 26'h0}; // step 20
+        uc_rom[19] = {30'h0, 32'h0, 26'h0}; // step 21
+        uc_rom[20] = {30'h0, 32'h0, 26'h0}; // step 22
+        uc_rom[21] = {30'h0, 32'h0, 26'h52000}; // step 23
+        uc_rom[22] = {30'h9009, 32'h0, 26'h400000}; // step 24
+        uc_rom[23] = {30'h70070, 32'h0, 26'h4000}; // step 25
+        uc_rom[24] = {30'hb80a80, 32'h0, 26'h6000}; // step 26
+        uc_rom[25] = {30'hc0060a, 32'h0, 26'h0}; // step 27
+        uc_rom[26] = {30'h90, 32'h0, 26'h0}; // step 28
+        uc_rom[27] = {30'haa0, 32'h0, 26'h0}; // step 29
+        uc_rom[28] = {30'h600, 32'h0, 26'ha0000}; // step 30
+        uc_rom[29] = {30'h0, 32'h0, 26'h8004}; // step 31
+        uc_rom[30] = {30'h0, 32'h0, 26'hf0000}; // step 32
+        uc_rom[31] = {30'h500a00b, 32'h0, 26'ha000}; // step 33
+        uc_rom[32] = {30'h8010010, 32'h0, 26'h0}; // step 34
+        uc_rom[33] = {30'h1ed9bbbc, 32'h7, 26'h0}; // step 35
+        uc_rom[34] = {30'h205a06c0, 32'h2, 26'h0}; // step 36
+        uc_rom[35] = {30'he00500, 32'h8, 26'h0}; // step 37
+        uc_rom[36] = {30'h0, 32'h0, 26'h0}; // step 38
+        uc_rom[37] = {30'h0, 32'h0, 26'h0}; // step 39
+        uc_rom[38] = {30'h0, 32'h0, 26'h1800005}; // step 40
+        uc_rom[39] = {30'hd, 32'h0, 26'h0}; // step 41
+        uc_rom[40] = {30'hde, 32'h0, 26'h400}; // step 42
+        uc_rom[41] = {30'hce0, 32'h0, 26'h600}; // step 43
+        uc_rom[42] = {30'h700, 32'h0, 26'h1800}; // step 44
+        uc_rom[43] = {30'h0, 32'h0, 26'h100000}; // step 45
+        uc_rom[44] = {30'h0, 32'h0, 26'h140000}; // step 46
+        uc_rom[45] = {30'h0, 32'h0, 26'h18c000}; // step 47
+        uc_rom[46] = {30'h0, 32'h0, 26'h2000006}; // step 48
+        uc_rom[47] = {30'h0, 32'h0, 26'h31c0000}; // step 49
+        uc_rom[48] = {30'h0, 32'h0, 26'h200000}; // step 50
+        uc_rom[49] = {30'h0, 32'h0, 26'h0}; // step 51
+        uc_rom[50] = {30'h8010010, 32'h4020080, 26'h10}; // step 1
+        uc_rom[51] = {30'h1001001, 32'h1004010, 26'h9}; // step 0
+        uc_rom[52] = {30'h0, 32'h0, 26'h0}; // unused
+        uc_rom[53] = {30'h0, 32'h0, 26'h0}; // unused
+        uc_rom[54] = {30'h0, 32'h0, 26'h0}; // unused
+        uc_rom[55] = {30'h0, 32'h0, 26'h0}; // unused
+        uc_rom[56] = {30'h0, 32'h0, 26'h0}; // unused
+        uc_rom[57] = {30'h0, 32'h0, 26'h0}; // unused
+        uc_rom[58] = {30'h0, 32'h0, 26'h0}; // unused
+        uc_rom[59] = {30'h0, 32'h0, 26'h0}; // unused
+        uc_rom[60] = {30'h0, 32'h0, 26'h0}; // unused
+        uc_rom[61] = {30'h0, 32'h0, 26'h0}; // unused
+        uc_rom[62] = {30'h0, 32'h0, 26'h0}; // unused
+        uc_rom[63] = {30'h0, 32'h0, 26'h0}; // unused
     end
     (* rom_style = "block" *) reg  [9:0] uc_rom_direct [0:63]; // 64 x 10 bit ROM
     initial begin
@@ -334,13 +334,13 @@ module paper_10hz (
     // phi2_new: select <+27,1> in step 8
     wire [26:0] phi2_new = in_enable ? dp_r3 : 27'h4000000;
     // w0_diff: sub <+/-36,14> in step 31
-    wire [35:0] w0_diff = {dp_r1[34], dp_r1} - {dp_r11[19], dp_r11, 15'h0};
+    wire [35:0] w0_diff = {dp_r1[34], dp_r1} - {dp_r11[21], dp_r11, 13'h0};
     // w0: narrow <+/-20,13> in step 32
     wire [36:0] w0_rounded = {dp_r0[35], dp_r0[35:0]} + 37'h4000;
-    // w1_diff: sub <+/-34,12> in step 31
-    wire [33:0] w1_diff = {dp_r4[32], dp_r4} - {dp_r12[17], dp_r12, 15'h0};
-    // w1: narrow <+/-18,11> in step 32
-    wire [34:0] w1_rounded = {dp_r10[33], dp_r10} + 35'h4000;
+    // w1_diff: sub <+/-35,12> in step 31
+    wire [34:0] w1_diff = {dp_r4[33], dp_r4} - {dp_r12[15], dp_r12, 18'h0};
+    // w1: narrow <+/-15,11> in step 32
+    wire [35:0] w1_rounded = {dp_r10[34], dp_r10} + 36'h40000;
     // one_minus_phi1_diff: sub <+/-29,3> in step 9
     wire [28:0] one_minus_phi1_diff = 29'h4000000 - {{2{1'b0}}, dp_r2};
     // one_minus_phi1: narrow <+27,1> in step 10
@@ -360,13 +360,13 @@ module paper_10hz (
     // fsat0_active: or <+1,1> in step 42
     wire fsat0_active = dp_r16 | dp_r17;
     // hsat0_below: compare <+1,1> in step 24
-    wire hsat0_below = $signed(dp_r10[26:0]) < $signed(27'h7feb852);
+    wire hsat0_below = $signed(dp_r10[23:0]) < $signed(24'hffd70a);
     // hsat0_above: compare <+1,1> in step 24
-    wire hsat0_above = $signed(dp_r10[26:0]) > $signed(27'h147ae);
-    // hsat0_upper: select <+/-27,20> in step 25
-    wire [26:0] hsat0_upper = dp_r14 ? 27'h147ae : dp_r10[26:0];
-    // hsat0: select <+/-27,20> in step 26
-    wire [26:0] hsat0 = dp_r13[0] ? 27'h7feb852 : dp_r10[26:0];
+    wire hsat0_above = $signed(dp_r10[23:0]) > $signed(24'h28f6);
+    // hsat0_upper: select <+/-24,20> in step 25
+    wire [23:0] hsat0_upper = dp_r14 ? 24'h28f6 : dp_r10[23:0];
+    // hsat0: select <+/-24,20> in step 26
+    wire [23:0] hsat0 = dp_r13[0] ? 24'hffd70a : dp_r10[23:0];
     // hsat0_active: or <+1,1> in step 25
     wire hsat0_active = dp_r13[0] | dp_r14;
     // u0_sum: add <+/-22,18> in step 44
@@ -374,7 +374,7 @@ module paper_10hz (
     // u0: narrow <+/-16,12> in step 45
     wire [21:0] u0_shifted = dp_r8;
     // u0_code: narrow <+/-13,13> in step 46
-    wire [16:0] u0_code_rounded = {dp_r12[15], dp_r12[15:0]} + 17'h8;
+    wire [16:0] u0_code_rounded = {dp_r12[15], dp_r12} + 17'h8;
     // dac0_sum: add <+/-14,14> in step 47
     wire [13:0] dac0_sum = {dp_r12[12], dp_r12[12:0]} + 14'ha3d;
     // dac0_pending_below: compare <+1,1> in step 48
@@ -384,154 +384,143 @@ module paper_10hz (
     // dac0_pending_upper: select <+/-16,16> in step 49
     wire [15:0] dac0_pending_upper = dp_r15[0] ? 16'h7fff : {{2{dp_r12[13]}}, dp_r12[13:0]};
     // dac0_pending: select <+/-16,16> in step 50
-    wire [15:0] dac0_pending = dp_r16 ? 16'h8000 : dp_r12[15:0];
+    wire [15:0] dac0_pending = dp_r16 ? 16'h8000 : dp_r12;
     // quad: narrow <+/-41,15> in step 48
     wire [42:0] quad_shifted = {dp_r10[30:0], 12'h0};
     // in_si_new: compare <+1,1> in step 49
     wire in_si_new = $signed(dp_r0) <= $signed(dp_r9);
 
-    // ---- multiplier 0: 28 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 14 product(s)
+    // ---- multiplier 0: 25 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 14 product(s)
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word0[3:0])
-                4'd1: begin mul0_a[24:0] <= 25'h10ba60c; mul0_b <= st_xhat0; end // step 0: xhat2_new
-                4'd2: begin mul0_a[24:0] <= 25'h12f090b; mul0_b[32:0] <= st_xhat1; end // step 2: xhat2_new
-                4'd3: begin mul0_a[24:0] <= 25'hfce912; mul0_b[27:0] <= st_xhat2; end // step 4: xhat2_new
-                4'd4: begin mul0_a[24:0] <= 25'h12690f0; mul0_b[29:0] <= st_xhat3; end // step 6: xhat2_new
-                4'd5: begin mul0_a[24:0] <= 25'h9c325a; mul0_b[11:0] <= in_u_applied0; end // step 8: xhat2_new
-                4'd6: begin mul0_a[24:0] <= 25'h80bd78; mul0_b[15:0] <= in_adc0; end // step 9: xhat2_new
-                4'd7: begin mul0_a[24:0] <= 25'h17145aa; mul0_b[27:0] <= dp_r5; end // step 15: psi_xi0
-                4'd8: begin mul0_a[24:0] <= 25'h1518d30; mul0_b[29:0] <= dp_r6; end // step 17: psi_xi0
-                4'd9: begin mul0_a[19:0] <= dp_r11; mul0_b[27:0] <= {1'b0, dp_r2}; end // step 24: phi_psi_xi0
-                4'd10: begin mul0_a <= {1'b0, dp_r0[26:0]}; mul0_b[26:0] <= dp_r10[26:0]; end // step 27: h_term0
-                4'd11: begin mul0_a[24:0] <= 25'h16466f5; mul0_b[19:0] <= dp_r11; end // step 33: fw0
-                4'd12: begin mul0_a[24:0] <= 25'h88ca71; mul0_b[17:0] <= dp_r12; end // step 35: fw0
-                4'd13: begin mul0_a[19:0] <= dp_r11; mul0_b[9:0] <= dp_r13; end // step 41: quad_sum1_0
-                4'd14: begin mul0_a[17:0] <= dp_r12; mul0_b[8:0] <= dp_r15; end // step 42: quad_sum1_0
+                4'd1: begin mul0_a <= 25'h10ba60c; mul0_b <= st_xhat0; end // step 0: xhat2_new
+                4'd2: begin mul0_a <= 25'h12f090b; mul0_b[33:0] <= st_xhat1; end // step 2: xhat2_new
+                4'd3: begin mul0_a <= 25'hfce912; mul0_b[27:0] <= st_xhat2; end // step 4: xhat2_new
+                4'd4: begin mul0_a <= 25'h12690f0; mul0_b[27:0] <= st_xhat3; end // step 6: xhat2_new
+                4'd5: begin mul0_a <= 25'h9c325a; mul0_b[11:0] <= in_u_applied0; end // step 8: xhat2_new
+                4'd6: begin mul0_a <= 25'h80bd78; mul0_b[15:0] <= in_adc0; end // step 9: xhat2_new
+                4'd7: begin mul0_a <= 25'h17145aa; mul0_b[27:0] <= dp_r5; end // step 15: psi_xi0
+                4'd8: begin mul0_a <= 25'h1518d30; mul0_b[27:0] <= dp_r6; end // step 17: psi_xi0
+                4'd9: begin mul0_a[21:0] <= dp_r11; mul0_b[27:0] <= {1'b0, dp_r2}; end // step 24: phi_psi_xi0
+                4'd10: begin mul0_a[23:0] <= dp_r10[23:0]; mul0_b[27:0] <= {1'b0, dp_r0[26:0]}; end // step 27: h_term0
+                4'd11: begin mul0_a <= 25'h16466f5; mul0_b[19:0] <= dp_r11[19:0]; end // step 33: fw0
+                4'd12: begin mul0_a <= 25'h88ca71; mul0_b[14:0] <= dp_r12[14:0]; end // step 35: fw0
+                4'd13: begin mul0_a[19:0] <= dp_r11[19:0]; mul0_b[9:0] <= dp_r13; end // step 41: quad_sum1_0
+                4'd14: begin mul0_a[14:0] <= dp_r12[14:0]; mul0_b[5:0] <= dp_r15; end // step 42: quad_sum1_0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[8:4])
-                5'd1: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 1, 3, 5, 7, 16, 18, ... (7 in all): xhat2_new piece 0
-                5'd2: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[34:17]; end // step 2: xhat2_new piece 1
-                5'd3: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{2{mul0_b[32]}}, mul0_b[32:17]}; end // step 4: xhat2_new piece 1
-                5'd4: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{7{mul0_b[27]}}, mul0_b[27:17]}; end // steps 6, 17: xhat2_new piece 1
-                5'd5: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{5{mul0_b[29]}}, mul0_b[29:17]}; end // steps 8, 19: xhat2_new piece 1
-                5'd6: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{6{mul0_b[11]}}, mul0_b[11:0]}; end // step 9: xhat2_new piece 0
-                5'd7: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{2{mul0_b[15]}}, mul0_b[15:0]}; end // step 10: xhat2_new piece 0
-                5'd8: begin mul0_pa <= {{5{mul0_a[19]}}, mul0_a[19:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // step 25: phi_psi_xi0 piece 0
-                5'd9: begin mul0_pa <= {{5{mul0_a[19]}}, mul0_a[19:0]}; mul0_pb <= {{7{mul0_b[27]}}, mul0_b[27:17]}; end // step 26: phi_psi_xi0 piece 1
-                5'd10: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // step 28: h_term0 piece 0
-                5'd11: begin mul0_pa <= {1'b0, mul0_a[23:0]}; mul0_pb <= {{8{mul0_b[26]}}, mul0_b[26:17]}; end // step 29: h_term0 piece 1
-                5'd12: begin mul0_pa <= {{21{mul0_a[27]}}, mul0_a[27:24]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // step 30: h_term0 piece 2
-                5'd13: begin mul0_pa <= {{21{mul0_a[27]}}, mul0_a[27:24]}; mul0_pb <= {{8{mul0_b[26]}}, mul0_b[26:17]}; end // step 31: h_term0 piece 3
-                5'd14: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= {{15{mul0_b[19]}}, mul0_b[19:17]}; end // step 35: fw0 piece 1
-                5'd15: begin mul0_pa <= mul0_a[24:0]; mul0_pb <= mul0_b[17:0]; end // step 36: fw0 piece 0
-                5'd16: begin mul0_pa <= {{5{mul0_a[19]}}, mul0_a[19:0]}; mul0_pb <= {{8{mul0_b[9]}}, mul0_b[9:0]}; end // step 42: quad_sum1_0 piece 0
-                5'd17: begin mul0_pa <= {{7{mul0_a[17]}}, mul0_a[17:0]}; mul0_pb <= {{9{mul0_b[8]}}, mul0_b[8:0]}; end // step 43: quad_sum1_0 piece 0
+            case (uc_word0[7:4])
+                4'd1: begin mul0_pa <= mul0_a; mul0_pb <= {1'b0, mul0_b[16:0]}; end // steps 1, 3, 5, 7, 16, 18, ... (7 in all): xhat2_new piece 0
+                4'd2: begin mul0_pa <= mul0_a; mul0_pb <= mul0_b[34:17]; end // step 2: xhat2_new piece 1
+                4'd3: begin mul0_pa <= mul0_a; mul0_pb <= {mul0_b[33], mul0_b[33:17]}; end // step 4: xhat2_new piece 1
+                4'd4: begin mul0_pa <= mul0_a; mul0_pb <= {{7{mul0_b[27]}}, mul0_b[27:17]}; end // steps 6, 8, 17, 19: xhat2_new piece 1
+                4'd5: begin mul0_pa <= mul0_a; mul0_pb <= {{6{mul0_b[11]}}, mul0_b[11:0]}; end // step 9: xhat2_new piece 0
+                4'd6: begin mul0_pa <= mul0_a; mul0_pb <= {{2{mul0_b[15]}}, mul0_b[15:0]}; end // step 10: xhat2_new piece 0
+                4'd7: begin mul0_pa <= {{3{mul0_a[21]}}, mul0_a[21:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // step 25: phi_psi_xi0 piece 0
+                4'd8: begin mul0_pa <= {{3{mul0_a[21]}}, mul0_a[21:0]}; mul0_pb <= {{7{mul0_b[27]}}, mul0_b[27:17]}; end // step 26: phi_psi_xi0 piece 1
+                4'd9: begin mul0_pa <= {mul0_a[23], mul0_a[23:0]}; mul0_pb <= {1'b0, mul0_b[16:0]}; end // step 28: h_term0 piece 0
+                4'd10: begin mul0_pa <= {mul0_a[23], mul0_a[23:0]}; mul0_pb <= {{7{mul0_b[27]}}, mul0_b[27:17]}; end // step 29: h_term0 piece 1
+                4'd11: begin mul0_pa <= mul0_a; mul0_pb <= {{15{mul0_b[19]}}, mul0_b[19:17]}; end // step 35: fw0 piece 1
+                4'd12: begin mul0_pa <= mul0_a; mul0_pb <= {{3{mul0_b[14]}}, mul0_b[14:0]}; end // step 36: fw0 piece 0
+                4'd13: begin mul0_pa <= {{5{mul0_a[19]}}, mul0_a[19:0]}; mul0_pb <= {{8{mul0_b[9]}}, mul0_b[9:0]}; end // step 42: quad_sum1_0 piece 0
+                4'd14: begin mul0_pa <= {{10{mul0_a[14]}}, mul0_a[14:0]}; mul0_pb <= {{12{mul0_b[5]}}, mul0_b[5:0]}; end // step 43: quad_sum1_0 piece 0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[13:9])
-                5'd1: begin mul0_sel <= 6'd3; mul0_first <= 1'b1; mul0_half <= 3'd3; end // step 2: xhat2_new piece 0 << 3
-                5'd2: begin mul0_sel <= 6'd20; mul0_first <= 1'b0; end // steps 3, 36: xhat2_new piece 1 << 20
-                5'd3: begin mul0_sel <= 6'd5; mul0_first <= 1'b0; end // step 4: xhat2_new piece 0 << 5
-                5'd4: begin mul0_sel <= 6'd22; mul0_first <= 1'b0; end // step 5: xhat2_new piece 1 << 22
-                5'd5: begin mul0_sel <= 6'd4; mul0_first <= 1'b0; end // step 6: xhat2_new piece 0 << 4
-                5'd6: begin mul0_sel <= 6'd21; mul0_first <= 1'b0; end // step 7: xhat2_new piece 1 << 21
-                5'd7: begin mul0_sel <= 6'd0; mul0_first <= 1'b0; end // steps 8, 19, 37, 44: xhat2_new piece 0 << 0
-                5'd8: begin mul0_sel <= 6'd17; mul0_first <= 1'b0; end // steps 9, 20, 27, 30: xhat2_new piece 1 << 17
-                5'd9: begin mul0_sel <= 6'd8; mul0_first <= 1'b0; end // step 10: xhat2_new piece 0 << 8
-                5'd10: begin mul0_sel <= 6'd15; mul0_first <= 1'b0; end // step 11: xhat2_new piece 0 << 15
-                5'd11: begin mul0_sel <= 6'd2; mul0_first <= 1'b1; mul0_half <= 3'd5; end // step 17: psi_xi0 piece 0 << 2
-                5'd12: begin mul0_sel <= 6'd19; mul0_first <= 1'b0; end // step 18: psi_xi0 piece 1 << 19
-                5'd13: begin mul0_sel <= 6'd0; mul0_first <= 1'b1; mul0_half <= 3'd2; end // step 26: phi_psi_xi0 piece 0 << 0
-                5'd14: begin mul0_sel <= 6'd0; mul0_first <= 1'b1; mul0_half <= 3'd4; end // step 29: h_term0 piece 0 << 0
-                5'd15: begin mul0_sel <= 6'd24; mul0_first <= 1'b0; end // step 31: h_term0 piece 2 << 24
-                5'd16: begin mul0_sel <= 6'd41; mul0_first <= 1'b0; end // step 32: h_term0 piece 3 << 41
-                5'd17: begin mul0_sel <= 6'd3; mul0_first <= 1'b1; mul0_half <= 3'd1; end // step 35: fw0 piece 0 << 3
-                5'd18: begin mul0_sel <= 6'd0; mul0_first <= 1'b1; mul0_half <= 3'd0; end // step 43: quad_sum1_0 piece 0 << 0
+            case (uc_word0[11:8])
+                4'd1: begin mul0_sel <= 5'd1; mul0_first <= 1'b1; mul0_half <= 2'd2; end // step 2: xhat2_new piece 0 << 1
+                4'd2: begin mul0_sel <= 5'd18; mul0_first <= 1'b0; end // step 3: xhat2_new piece 1 << 18
+                4'd3: begin mul0_sel <= 5'd2; mul0_first <= 1'b0; end // steps 4, 6: xhat2_new piece 0 << 2
+                4'd4: begin mul0_sel <= 5'd19; mul0_first <= 1'b0; end // steps 5, 7: xhat2_new piece 1 << 19
+                4'd5: begin mul0_sel <= 5'd0; mul0_first <= 1'b0; end // steps 8, 19, 37: xhat2_new piece 0 << 0
+                4'd6: begin mul0_sel <= 5'd17; mul0_first <= 1'b0; end // steps 9, 18, 20, 27, 30, 36: xhat2_new piece 1 << 17
+                4'd7: begin mul0_sel <= 5'd6; mul0_first <= 1'b0; end // steps 10, 44: xhat2_new piece 0 << 6
+                4'd8: begin mul0_sel <= 5'd13; mul0_first <= 1'b0; end // step 11: xhat2_new piece 0 << 13
+                4'd9: begin mul0_sel <= 5'd0; mul0_first <= 1'b1; mul0_half <= 2'd3; end // step 17: psi_xi0 piece 0 << 0
+                4'd10: begin mul0_sel <= 5'd0; mul0_first <= 1'b1; mul0_half <= 2'd2; end // steps 26, 29: phi_psi_xi0 piece 0 << 0
+                4'd11: begin mul0_sel <= 5'd0; mul0_first <= 1'b1; mul0_half <= 2'd1; end // step 35: fw0 piece 0 << 0
+                4'd12: begin mul0_sel <= 5'd0; mul0_first <= 1'b1; mul0_half <= 2'd0; end // step 43: quad_sum1_0 piece 0 << 0
                 default: ;
             endcase
         end
     end
-    wire [62:0] mul0_shift0 = mul0_sel[0] ? {{{19{mul0_stage1[42]}}, mul0_stage1}, 1'b0} : {{20{mul0_stage1[42]}}, mul0_stage1};
-    wire [62:0] mul0_shift1 = mul0_sel[1] ? {mul0_shift0[60:0], 2'h0} : mul0_shift0;
-    wire [62:0] mul0_shift2 = mul0_sel[2] ? {mul0_shift1[58:0], 4'h0} : mul0_shift1;
-    wire [62:0] mul0_shift3 = mul0_sel[3] ? {mul0_shift2[54:0], 8'h0} : mul0_shift2;
-    wire [62:0] mul0_shift4 = mul0_sel[4] ? {mul0_shift3[46:0], 16'h0} : mul0_shift3;
-    wire [62:0] mul0_shift5 = mul0_sel[5] ? {mul0_shift4[30:0], 32'h0} : mul0_shift4;
+    wire [59:0] mul0_shift0 = mul0_sel[0] ? {{{16{mul0_stage1[42]}}, mul0_stage1}, 1'b0} : {{17{mul0_stage1[42]}}, mul0_stage1};
+    wire [59:0] mul0_shift1 = mul0_sel[1] ? {mul0_shift0[57:0], 2'h0} : mul0_shift0;
+    wire [59:0] mul0_shift2 = mul0_sel[2] ? {mul0_shift1[55:0], 4'h0} : mul0_shift1;
+    wire [59:0] mul0_shift3 = mul0_sel[3] ? {mul0_shift2[51:0], 8'h0} : mul0_shift2;
+    wire [59:0] mul0_shift4 = mul0_sel[4] ? {mul0_shift3[43:0], 16'h0} : mul0_shift3;
     always @(posedge clk) begin
         if (ce) begin
             mul0_stage1 <= $signed(mul0_pa) * $signed(mul0_pb);
-            mul0_aligned <= mul0_shift5;
+            mul0_aligned <= mul0_shift4;
             mul0_first2 <= mul0_first;
             mul0_acc <= mul0_acc_next;
             mul0_half2 <= mul0_half;
         end
     end
-    wire [62:0] mul0_acc_next = (mul0_first2 ? {30'h0, mul0_half2 == 3'd5, 3'h0, mul0_half2 == 3'd4, mul0_half2 == 3'd3, 1'b0, mul0_half2 == 3'd2, mul0_half2 == 3'd1, 24'h0} : mul0_acc) + mul0_aligned;
+    wire [59:0] mul0_acc_next = (mul0_first2 ? {31'h0, mul0_half2 == 2'd3, 2'h0, mul0_half2 == 2'd2, 3'h0, mul0_half2 == 2'd1, 21'h0} : mul0_acc) + mul0_aligned;
 
     // ---- multiplier 1: 28 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 11 product(s)
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[17:14])
+            case (uc_word0[15:12])
                 4'd1: begin mul1_a[24:0] <= 25'h84f51d; mul1_b <= st_xhat0; end // step 0: xhat3_new
-                4'd2: begin mul1_a[24:0] <= 25'he36a74; mul1_b[32:0] <= st_xhat1; end // step 2: xhat3_new
+                4'd2: begin mul1_a[24:0] <= 25'he36a74; mul1_b[33:0] <= st_xhat1; end // step 2: xhat3_new
                 4'd3: begin mul1_a[24:0] <= 25'haf6b8a; mul1_b[27:0] <= st_xhat2; end // step 4: xhat3_new
-                4'd4: begin mul1_a[24:0] <= 25'hf9dd1e; mul1_b[29:0] <= st_xhat3; end // step 6: xhat3_new
+                4'd4: begin mul1_a[24:0] <= 25'hf9dd1e; mul1_b[27:0] <= st_xhat3; end // step 6: xhat3_new
                 4'd5: begin mul1_a[24:0] <= 25'h14f117e; mul1_b[11:0] <= in_u_applied0; end // step 8: xhat3_new
                 4'd6: begin mul1_a[24:0] <= 25'h173a9ba; mul1_b[15:0] <= in_adc0; end // step 9: xhat3_new
                 4'd7: begin mul1_a[24:0] <= 25'ha9bb67; mul1_b[27:0] <= dp_r5; end // step 15: psi_xi1
-                4'd8: begin mul1_a[24:0] <= 25'hd85a87; mul1_b[29:0] <= dp_r6; end // step 17: psi_xi1
-                4'd9: begin mul1_a <= {1'b0, dp_r2}; mul1_b[17:0] <= dp_r12; end // step 24: phi_psi_xi1
-                4'd10: begin mul1_a[24:0] <= 25'h8f7790; mul1_b[19:0] <= dp_r11; end // step 33: xw0
-                4'd11: begin mul1_a[24:0] <= 25'hadca63; mul1_b[17:0] <= dp_r12; end // step 35: xw0
+                4'd8: begin mul1_a[24:0] <= 25'hd85a87; mul1_b[27:0] <= dp_r6; end // step 17: psi_xi1
+                4'd9: begin mul1_a <= {1'b0, dp_r2}; mul1_b[15:0] <= dp_r12; end // step 24: phi_psi_xi1
+                4'd10: begin mul1_a[24:0] <= 25'h8f7790; mul1_b[19:0] <= dp_r11[19:0]; end // step 33: xw0
+                4'd11: begin mul1_a[24:0] <= 25'hadca63; mul1_b[14:0] <= dp_r12[14:0]; end // step 35: xw0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[21:18])
+            case (uc_word0[19:16])
                 4'd1: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= {1'b0, mul1_b[16:0]}; end // steps 1, 3, 5, 7, 16, 18, ... (7 in all): xhat3_new piece 0
                 4'd2: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= mul1_b[34:17]; end // step 2: xhat3_new piece 1
-                4'd3: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= {{2{mul1_b[32]}}, mul1_b[32:17]}; end // step 4: xhat3_new piece 1
-                4'd4: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= {{7{mul1_b[27]}}, mul1_b[27:17]}; end // steps 6, 17: xhat3_new piece 1
-                4'd5: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= {{5{mul1_b[29]}}, mul1_b[29:17]}; end // steps 8, 19: xhat3_new piece 1
-                4'd6: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= {{6{mul1_b[11]}}, mul1_b[11:0]}; end // step 9: xhat3_new piece 0
-                4'd7: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= {{2{mul1_b[15]}}, mul1_b[15:0]}; end // step 10: xhat3_new piece 0
-                4'd8: begin mul1_pa <= {1'b0, mul1_a[23:0]}; mul1_pb <= mul1_b[17:0]; end // step 25: phi_psi_xi1 piece 0
-                4'd9: begin mul1_pa <= {{21{mul1_a[27]}}, mul1_a[27:24]}; mul1_pb <= mul1_b[17:0]; end // step 26: phi_psi_xi1 piece 1
-                4'd10: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= {{15{mul1_b[19]}}, mul1_b[19:17]}; end // step 35: xw0 piece 1
-                4'd11: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= mul1_b[17:0]; end // step 36: xw0 piece 0
+                4'd3: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= {mul1_b[33], mul1_b[33:17]}; end // step 4: xhat3_new piece 1
+                4'd4: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= {{7{mul1_b[27]}}, mul1_b[27:17]}; end // steps 6, 8, 17, 19: xhat3_new piece 1
+                4'd5: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= {{6{mul1_b[11]}}, mul1_b[11:0]}; end // step 9: xhat3_new piece 0
+                4'd6: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= {{2{mul1_b[15]}}, mul1_b[15:0]}; end // step 10: xhat3_new piece 0
+                4'd7: begin mul1_pa <= {1'b0, mul1_a[23:0]}; mul1_pb <= {{2{mul1_b[15]}}, mul1_b[15:0]}; end // step 25: phi_psi_xi1 piece 0
+                4'd8: begin mul1_pa <= {{21{mul1_a[27]}}, mul1_a[27:24]}; mul1_pb <= {{2{mul1_b[15]}}, mul1_b[15:0]}; end // step 26: phi_psi_xi1 piece 1
+                4'd9: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= {{15{mul1_b[19]}}, mul1_b[19:17]}; end // step 35: xw0 piece 1
+                4'd10: begin mul1_pa <= mul1_a[24:0]; mul1_pb <= {{3{mul1_b[14]}}, mul1_b[14:0]}; end // step 36: xw0 piece 0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[25:22])
-                4'd1: begin mul1_sel <= 5'd4; mul1_first <= 1'b1; mul1_half <= 2'd2; end // step 2: xhat3_new piece 0 << 4
-                4'd2: begin mul1_sel <= 5'd21; mul1_first <= 1'b0; end // step 3: xhat3_new piece 1 << 21
-                4'd3: begin mul1_sel <= 5'd5; mul1_first <= 1'b0; end // step 4: xhat3_new piece 0 << 5
-                4'd4: begin mul1_sel <= 5'd22; mul1_first <= 1'b0; end // step 5: xhat3_new piece 1 << 22
-                4'd5: begin mul1_sel <= 5'd0; mul1_first <= 1'b0; end // steps 6, 19, 37: xhat3_new piece 0 << 0
-                4'd6: begin mul1_sel <= 5'd17; mul1_first <= 1'b0; end // steps 7, 20: xhat3_new piece 1 << 17
-                4'd7: begin mul1_sel <= 5'd3; mul1_first <= 1'b0; end // step 8: xhat3_new piece 0 << 3
-                4'd8: begin mul1_sel <= 5'd20; mul1_first <= 1'b0; end // step 9: xhat3_new piece 1 << 20
-                4'd9: begin mul1_sel <= 5'd8; mul1_first <= 1'b0; end // step 10: xhat3_new piece 0 << 8
-                4'd10: begin mul1_sel <= 5'd15; mul1_first <= 1'b0; end // step 11: xhat3_new piece 0 << 15
-                4'd11: begin mul1_sel <= 5'd2; mul1_first <= 1'b1; mul1_half <= 2'd3; end // steps 17, 35: psi_xi1 piece 0 << 2
-                4'd12: begin mul1_sel <= 5'd19; mul1_first <= 1'b0; end // steps 18, 36: psi_xi1 piece 1 << 19
-                4'd13: begin mul1_sel <= 5'd0; mul1_first <= 1'b1; mul1_half <= 2'd1; end // step 26: phi_psi_xi1 piece 0 << 0
-                4'd14: begin mul1_sel <= 5'd24; mul1_first <= 1'b0; end // step 27: phi_psi_xi1 piece 1 << 24
+            case (uc_word0[23:20])
+                4'd1: begin mul1_sel <= 5'd4; mul1_first <= 1'b1; mul1_half <= 3'd2; end // step 2: xhat3_new piece 0 << 4
+                4'd2: begin mul1_sel <= 5'd21; mul1_first <= 1'b0; end // steps 3, 5: xhat3_new piece 1 << 21
+                4'd3: begin mul1_sel <= 5'd4; mul1_first <= 1'b0; end // step 4: xhat3_new piece 0 << 4
+                4'd4: begin mul1_sel <= 5'd0; mul1_first <= 1'b0; end // steps 6, 19: xhat3_new piece 0 << 0
+                4'd5: begin mul1_sel <= 5'd17; mul1_first <= 1'b0; end // steps 7, 18, 20, 36: xhat3_new piece 1 << 17
+                4'd6: begin mul1_sel <= 5'd5; mul1_first <= 1'b0; end // step 8: xhat3_new piece 0 << 5
+                4'd7: begin mul1_sel <= 5'd22; mul1_first <= 1'b0; end // step 9: xhat3_new piece 1 << 22
+                4'd8: begin mul1_sel <= 5'd8; mul1_first <= 1'b0; end // step 10: xhat3_new piece 0 << 8
+                4'd9: begin mul1_sel <= 5'd15; mul1_first <= 1'b0; end // step 11: xhat3_new piece 0 << 15
+                4'd10: begin mul1_sel <= 5'd0; mul1_first <= 1'b1; mul1_half <= 3'd4; end // step 17: psi_xi1 piece 0 << 0
+                4'd11: begin mul1_sel <= 5'd0; mul1_first <= 1'b1; mul1_half <= 3'd1; end // step 26: phi_psi_xi1 piece 0 << 0
+                4'd12: begin mul1_sel <= 5'd24; mul1_first <= 1'b0; end // step 27: phi_psi_xi1 piece 1 << 24
+                4'd13: begin mul1_sel <= 5'd0; mul1_first <= 1'b1; mul1_half <= 3'd3; end // step 35: xw0 piece 0 << 0
+                4'd14: begin mul1_sel <= 5'd1; mul1_first <= 1'b0; end // step 37: xw0 piece 0 << 1
                 default: ;
             endcase
         end
@@ -550,30 +539,29 @@ module paper_10hz (
             mul1_half2 <= mul1_half;
         end
     end
-    wire [62:0] mul1_acc_next = (mul1_first2 ? {28'h0, mul1_half2 == 2'd3, 7'h0, mul1_half2 == 2'd2, mul1_half2 == 2'd1, 25'h0} : mul1_acc) + mul1_aligned;
+    wire [62:0] mul1_acc_next = (mul1_first2 ? {28'h0, mul1_half2 == 3'd4, 1'b0, mul1_half2 == 3'd3, 3'h0, mul1_half2 == 3'd2, 2'h0, mul1_half2 == 3'd1, 25'h0} : mul1_acc) + mul1_aligned;
 
-    // ---- multiplier 2: 25 x 30 bit signed in pieces of 25 x 18 (one DSP slice), 6 product(s)
+    // ---- multiplier 2: 25 x 28 bit signed in pieces of 25 x 18 (one DSP slice), 6 product(s)
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[28:26])
-                3'd1: begin mul2_a <= 25'hfee6cd; mul2_b[27:0] <= {1'b0, st_phi1}; end // step 0: phi1_decayed
-                3'd2: begin mul2_a <= 25'ha3d70a; mul2_b[27:0] <= {1'b0, dp_r3}; end // step 9: f_lim0
-                3'd3: begin mul2_a <= 25'h8a4be7; mul2_b[27:0] <= dp_r5; end // step 15: lx0
+            case (uc_word0[26:24])
+                3'd1: begin mul2_a <= 25'hfee6cd; mul2_b <= {1'b0, st_phi1}; end // step 0: phi1_decayed
+                3'd2: begin mul2_a <= 25'ha3d70a; mul2_b <= {1'b0, dp_r3}; end // step 9: f_lim0
+                3'd3: begin mul2_a <= 25'h8a4be7; mul2_b <= dp_r5; end // step 15: lx0
                 3'd4: begin mul2_a <= 25'h1012788; mul2_b <= dp_r6; end // step 17: lx0
-                3'd5: begin mul2_a <= 25'hadca63; mul2_b[19:0] <= dp_r11; end // step 33: xw1
-                3'd6: begin mul2_a <= 25'he3b088; mul2_b[17:0] <= dp_r12; end // step 35: xw1
+                3'd5: begin mul2_a <= 25'hadca63; mul2_b[19:0] <= dp_r11[19:0]; end // step 33: xw1
+                3'd6: begin mul2_a <= 25'he3b088; mul2_b[14:0] <= dp_r12[14:0]; end // step 35: xw1
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[31:29])
+            case (uc_word0[29:27])
                 3'd1: begin mul2_pa <= mul2_a; mul2_pb <= {1'b0, mul2_b[16:0]}; end // steps 1, 10, 16, 18, 34: phi1_decayed piece 0
-                3'd2: begin mul2_pa <= mul2_a; mul2_pb <= {{7{mul2_b[27]}}, mul2_b[27:17]}; end // steps 2, 11, 17: phi1_decayed piece 1
-                3'd3: begin mul2_pa <= mul2_a; mul2_pb <= {{5{mul2_b[29]}}, mul2_b[29:17]}; end // step 19: lx0 piece 1
-                3'd4: begin mul2_pa <= mul2_a; mul2_pb <= {{15{mul2_b[19]}}, mul2_b[19:17]}; end // step 35: xw1 piece 1
-                3'd5: begin mul2_pa <= mul2_a; mul2_pb <= mul2_b[17:0]; end // step 36: xw1 piece 0
+                3'd2: begin mul2_pa <= mul2_a; mul2_pb <= {{7{mul2_b[27]}}, mul2_b[27:17]}; end // steps 2, 11, 17, 19: phi1_decayed piece 1
+                3'd3: begin mul2_pa <= mul2_a; mul2_pb <= {{15{mul2_b[19]}}, mul2_b[19:17]}; end // step 35: xw1 piece 1
+                3'd4: begin mul2_pa <= mul2_a; mul2_pb <= {{3{mul2_b[14]}}, mul2_b[14:0]}; end // step 36: xw1 piece 0
                 default: ;
             endcase
         end
@@ -582,22 +570,22 @@ module paper_10hz (
         if (ce && busy) begin
             case (uc_word1[3:0])
                 4'd1: begin mul2_sel <= 5'd0; mul2_first <= 1'b1; mul2_half <= 3'd1; end // step 2: phi1_decayed piece 0 << 0
-                4'd2: begin mul2_sel <= 5'd17; mul2_first <= 1'b0; end // steps 3, 12, 20, 36: phi1_decayed piece 1 << 17
-                4'd3: begin mul2_sel <= 5'd0; mul2_first <= 1'b1; mul2_half <= 3'd4; end // step 11: f_lim0 piece 0 << 0
-                4'd4: begin mul2_sel <= 5'd1; mul2_first <= 1'b1; mul2_half <= 3'd2; end // step 17: lx0 piece 0 << 1
-                4'd5: begin mul2_sel <= 5'd18; mul2_first <= 1'b0; end // step 18: lx0 piece 1 << 18
-                4'd6: begin mul2_sel <= 5'd0; mul2_first <= 1'b0; end // step 19: lx0 piece 0 << 0
-                4'd7: begin mul2_sel <= 5'd0; mul2_first <= 1'b1; mul2_half <= 3'd3; end // step 35: xw1 piece 0 << 0
-                4'd8: begin mul2_sel <= 5'd1; mul2_first <= 1'b0; end // step 37: xw1 piece 0 << 1
+                4'd2: begin mul2_sel <= 5'd17; mul2_first <= 1'b0; end // steps 3, 12, 18, 36: phi1_decayed piece 1 << 17
+                4'd3: begin mul2_sel <= 5'd0; mul2_first <= 1'b1; mul2_half <= 3'd3; end // step 11: f_lim0 piece 0 << 0
+                4'd4: begin mul2_sel <= 5'd0; mul2_first <= 1'b1; mul2_half <= 3'd2; end // step 17: lx0 piece 0 << 0
+                4'd5: begin mul2_sel <= 5'd1; mul2_first <= 1'b0; end // step 19: lx0 piece 0 << 1
+                4'd6: begin mul2_sel <= 5'd18; mul2_first <= 1'b0; end // step 20: lx0 piece 1 << 18
+                4'd7: begin mul2_sel <= 5'd0; mul2_first <= 1'b1; mul2_half <= 3'd4; end // step 35: xw1 piece 0 << 0
+                4'd8: begin mul2_sel <= 5'd4; mul2_first <= 1'b0; end // step 37: xw1 piece 0 << 4
                 default: ;
             endcase
         end
     end
-    wire [54:0] mul2_shift0 = mul2_sel[0] ? {{{11{mul2_stage1[42]}}, mul2_stage1}, 1'b0} : {{12{mul2_stage1[42]}}, mul2_stage1};
-    wire [54:0] mul2_shift1 = mul2_sel[1] ? {mul2_shift0[52:0], 2'h0} : mul2_shift0;
-    wire [54:0] mul2_shift2 = mul2_sel[2] ? {mul2_shift1[50:0], 4'h0} : mul2_shift1;
-    wire [54:0] mul2_shift3 = mul2_sel[3] ? {mul2_shift2[46:0], 8'h0} : mul2_shift2;
-    wire [54:0] mul2_shift4 = mul2_sel[4] ? {mul2_shift3[38:0], 16'h0} : mul2_shift3;
+    wire [53:0] mul2_shift0 = mul2_sel[0] ? {{{10{mul2_stage1[42]}}, mul2_stage1}, 1'b0} : {{11{mul2_stage1[42]}}, mul2_stage1};
+    wire [53:0] mul2_shift1 = mul2_sel[1] ? {mul2_shift0[51:0], 2'h0} : mul2_shift0;
+    wire [53:0] mul2_shift2 = mul2_sel[2] ? {mul2_shift1[49:0], 4'h0} : mul2_shift1;
+    wire [53:0] mul2_shift3 = mul2_sel[3] ? {mul2_shift2[45:0], 8'h0} : mul2_shift2;
+    wire [53:0] mul2_shift4 = mul2_sel[4] ? {mul2_shift3[37:0], 16'h0} : mul2_shift3;
     always @(posedge clk) begin
         if (ce) begin
             mul2_stage1 <= $signed(mul2_pa) * $signed(mul2_pb);
@@ -607,16 +595,16 @@ module paper_10hz (
             mul2_half2 <= mul2_half;
         end
     end
-    wire [54:0] mul2_acc_next = (mul2_first2 ? {19'h0, mul2_half2 == 3'd4, mul2_half2 == 3'd3, 7'h0, mul2_half2 == 3'd2, 2'h0, mul2_half2 == 3'd1, 23'h0} : mul2_acc) + mul2_aligned;
+    wire [53:0] mul2_acc_next = (mul2_first2 ? {16'h0, mul2_half2 == 3'd4, 1'b0, mul2_half2 == 3'd3, 6'h0, mul2_half2 == 3'd2, 4'h0, mul2_half2 == 3'd1, 23'h0} : mul2_acc) + mul2_aligned;
 
     // ---- multiplier 3: 25 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 6 product(s)
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word1[6:4])
                 3'd1: begin mul3_a <= 25'he88c70; mul3_b <= st_xhat0; end // step 0: xhat0_new
-                3'd2: begin mul3_a <= 25'hc39243; mul3_b[32:0] <= st_xhat1; end // step 2: xhat0_new
+                3'd2: begin mul3_a <= 25'hc39243; mul3_b[33:0] <= st_xhat1; end // step 2: xhat0_new
                 3'd3: begin mul3_a <= 25'h1337560; mul3_b[27:0] <= st_xhat2; end // step 4: xhat0_new
-                3'd4: begin mul3_a <= 25'hc98db3; mul3_b[29:0] <= st_xhat3; end // step 6: xhat0_new
+                3'd4: begin mul3_a <= 25'hc98db3; mul3_b[27:0] <= st_xhat3; end // step 6: xhat0_new
                 3'd5: begin mul3_a <= 25'hc37e7b; mul3_b[11:0] <= in_u_applied0; end // step 8: xhat0_new
                 3'd6: begin mul3_a <= 25'h10f2433; mul3_b[15:0] <= in_adc0; end // step 9: xhat0_new
                 default: ;
@@ -628,11 +616,10 @@ module paper_10hz (
             case (uc_word1[9:7])
                 3'd1: begin mul3_pa <= mul3_a; mul3_pb <= {1'b0, mul3_b[16:0]}; end // steps 1, 3, 5, 7: xhat0_new piece 0
                 3'd2: begin mul3_pa <= mul3_a; mul3_pb <= mul3_b[34:17]; end // step 2: xhat0_new piece 1
-                3'd3: begin mul3_pa <= mul3_a; mul3_pb <= {{2{mul3_b[32]}}, mul3_b[32:17]}; end // step 4: xhat0_new piece 1
-                3'd4: begin mul3_pa <= mul3_a; mul3_pb <= {{7{mul3_b[27]}}, mul3_b[27:17]}; end // step 6: xhat0_new piece 1
-                3'd5: begin mul3_pa <= mul3_a; mul3_pb <= {{5{mul3_b[29]}}, mul3_b[29:17]}; end // step 8: xhat0_new piece 1
-                3'd6: begin mul3_pa <= mul3_a; mul3_pb <= {{6{mul3_b[11]}}, mul3_b[11:0]}; end // step 9: xhat0_new piece 0
-                3'd7: begin mul3_pa <= mul3_a; mul3_pb <= {{2{mul3_b[15]}}, mul3_b[15:0]}; end // step 10: xhat0_new piece 0
+                3'd3: begin mul3_pa <= mul3_a; mul3_pb <= {mul3_b[33], mul3_b[33:17]}; end // step 4: xhat0_new piece 1
+                3'd4: begin mul3_pa <= mul3_a; mul3_pb <= {{7{mul3_b[27]}}, mul3_b[27:17]}; end // steps 6, 8: xhat0_new piece 1
+                3'd5: begin mul3_pa <= mul3_a; mul3_pb <= {{6{mul3_b[11]}}, mul3_b[11:0]}; end // step 9: xhat0_new piece 0
+                3'd6: begin mul3_pa <= mul3_a; mul3_pb <= {{2{mul3_b[15]}}, mul3_b[15:0]}; end // step 10: xhat0_new piece 0
                 default: ;
             endcase
         end
@@ -642,12 +629,14 @@ module paper_10hz (
             case (uc_word1[13:10])
                 4'd1: begin mul3_sel <= 5'd3; mul3_first <= 1'b1; mul3_half <= 1'b1; end // step 2: xhat0_new piece 0 << 3
                 4'd2: begin mul3_sel <= 5'd20; mul3_first <= 1'b0; end // step 3: xhat0_new piece 1 << 20
-                4'd3: begin mul3_sel <= 5'd5; mul3_first <= 1'b0; end // step 4: xhat0_new piece 0 << 5
-                4'd4: begin mul3_sel <= 5'd22; mul3_first <= 1'b0; end // step 5: xhat0_new piece 1 << 22
-                4'd5: begin mul3_sel <= 5'd0; mul3_first <= 1'b0; end // steps 6, 8: xhat0_new piece 0 << 0
-                4'd6: begin mul3_sel <= 5'd17; mul3_first <= 1'b0; end // steps 7, 9: xhat0_new piece 1 << 17
-                4'd7: begin mul3_sel <= 5'd10; mul3_first <= 1'b0; end // step 10: xhat0_new piece 0 << 10
-                4'd8: begin mul3_sel <= 5'd14; mul3_first <= 1'b0; end // step 11: xhat0_new piece 0 << 14
+                4'd3: begin mul3_sel <= 5'd4; mul3_first <= 1'b0; end // step 4: xhat0_new piece 0 << 4
+                4'd4: begin mul3_sel <= 5'd21; mul3_first <= 1'b0; end // step 5: xhat0_new piece 1 << 21
+                4'd5: begin mul3_sel <= 5'd0; mul3_first <= 1'b0; end // step 6: xhat0_new piece 0 << 0
+                4'd6: begin mul3_sel <= 5'd17; mul3_first <= 1'b0; end // step 7: xhat0_new piece 1 << 17
+                4'd7: begin mul3_sel <= 5'd2; mul3_first <= 1'b0; end // step 8: xhat0_new piece 0 << 2
+                4'd8: begin mul3_sel <= 5'd19; mul3_first <= 1'b0; end // step 9: xhat0_new piece 1 << 19
+                4'd9: begin mul3_sel <= 5'd10; mul3_first <= 1'b0; end // step 10: xhat0_new piece 0 << 10
+                4'd10: begin mul3_sel <= 5'd14; mul3_first <= 1'b0; end // step 11: xhat0_new piece 0 << 14
                 default: ;
             endcase
         end
@@ -673,9 +662,9 @@ module paper_10hz (
         if (ce && busy) begin
             case (uc_word1[16:14])
                 3'd1: begin mul4_a <= 25'h178b83f; mul4_b <= st_xhat0; end // step 0: xhat1_new
-                3'd2: begin mul4_a <= 25'h11c7d21; mul4_b[32:0] <= st_xhat1; end // step 2: xhat1_new
+                3'd2: begin mul4_a <= 25'h11c7d21; mul4_b[33:0] <= st_xhat1; end // step 2: xhat1_new
                 3'd3: begin mul4_a <= 25'hf0772d; mul4_b[27:0] <= st_xhat2; end // step 4: xhat1_new
-                3'd4: begin mul4_a <= 25'h1130c41; mul4_b[29:0] <= st_xhat3; end // step 6: xhat1_new
+                3'd4: begin mul4_a <= 25'h1130c41; mul4_b[27:0] <= st_xhat3; end // step 6: xhat1_new
                 3'd5: begin mul4_a <= 25'h11a2bd6; mul4_b[11:0] <= in_u_applied0; end // step 8: xhat1_new
                 3'd6: begin mul4_a <= 25'h8e5f0b; mul4_b[15:0] <= in_adc0; end // step 9: xhat1_new
                 default: ;
@@ -687,11 +676,10 @@ module paper_10hz (
             case (uc_word1[19:17])
                 3'd1: begin mul4_pa <= mul4_a; mul4_pb <= {1'b0, mul4_b[16:0]}; end // steps 1, 3, 5, 7: xhat1_new piece 0
                 3'd2: begin mul4_pa <= mul4_a; mul4_pb <= mul4_b[34:17]; end // step 2: xhat1_new piece 1
-                3'd3: begin mul4_pa <= mul4_a; mul4_pb <= {{2{mul4_b[32]}}, mul4_b[32:17]}; end // step 4: xhat1_new piece 1
-                3'd4: begin mul4_pa <= mul4_a; mul4_pb <= {{7{mul4_b[27]}}, mul4_b[27:17]}; end // step 6: xhat1_new piece 1
-                3'd5: begin mul4_pa <= mul4_a; mul4_pb <= {{5{mul4_b[29]}}, mul4_b[29:17]}; end // step 8: xhat1_new piece 1
-                3'd6: begin mul4_pa <= mul4_a; mul4_pb <= {{6{mul4_b[11]}}, mul4_b[11:0]}; end // step 9: xhat1_new piece 0
-                3'd7: begin mul4_pa <= mul4_a; mul4_pb <= {{2{mul4_b[15]}}, mul4_b[15:0]}; end // step 10: xhat1_new piece 0
+                3'd3: begin mul4_pa <= mul4_a; mul4_pb <= {mul4_b[33], mul4_b[33:17]}; end // step 4: xhat1_new piece 1
+                3'd4: begin mul4_pa <= mul4_a; mul4_pb <= {{7{mul4_b[27]}}, mul4_b[27:17]}; end // steps 6, 8: xhat1_new piece 1
+                3'd5: begin mul4_pa <= mul4_a; mul4_pb <= {{6{mul4_b[11]}}, mul4_b[11:0]}; end // step 9: xhat1_new piece 0
+                3'd6: begin mul4_pa <= mul4_a; mul4_pb <= {{2{mul4_b[15]}}, mul4_b[15:0]}; end // step 10: xhat1_new piece 0
                 default: ;
             endcase
         end
@@ -700,13 +688,14 @@ module paper_10hz (
         if (ce && busy) begin
             case (uc_word1[23:20])
                 4'd1: begin mul4_sel <= 5'd4; mul4_first <= 1'b1; mul4_half <= 1'b1; end // step 2: xhat1_new piece 0 << 4
-                4'd2: begin mul4_sel <= 5'd21; mul4_first <= 1'b0; end // step 3: xhat1_new piece 1 << 21
-                4'd3: begin mul4_sel <= 5'd5; mul4_first <= 1'b0; end // step 4: xhat1_new piece 0 << 5
-                4'd4: begin mul4_sel <= 5'd22; mul4_first <= 1'b0; end // step 5: xhat1_new piece 1 << 22
-                4'd5: begin mul4_sel <= 5'd0; mul4_first <= 1'b0; end // steps 6, 8: xhat1_new piece 0 << 0
-                4'd6: begin mul4_sel <= 5'd17; mul4_first <= 1'b0; end // steps 7, 9: xhat1_new piece 1 << 17
-                4'd7: begin mul4_sel <= 5'd10; mul4_first <= 1'b0; end // step 10: xhat1_new piece 0 << 10
-                4'd8: begin mul4_sel <= 5'd15; mul4_first <= 1'b0; end // step 11: xhat1_new piece 0 << 15
+                4'd2: begin mul4_sel <= 5'd21; mul4_first <= 1'b0; end // steps 3, 5: xhat1_new piece 1 << 21
+                4'd3: begin mul4_sel <= 5'd4; mul4_first <= 1'b0; end // step 4: xhat1_new piece 0 << 4
+                4'd4: begin mul4_sel <= 5'd0; mul4_first <= 1'b0; end // step 6: xhat1_new piece 0 << 0
+                4'd5: begin mul4_sel <= 5'd17; mul4_first <= 1'b0; end // step 7: xhat1_new piece 1 << 17
+                4'd6: begin mul4_sel <= 5'd2; mul4_first <= 1'b0; end // step 8: xhat1_new piece 0 << 2
+                4'd7: begin mul4_sel <= 5'd19; mul4_first <= 1'b0; end // step 9: xhat1_new piece 1 << 19
+                4'd8: begin mul4_sel <= 5'd10; mul4_first <= 1'b0; end // step 10: xhat1_new piece 0 << 10
+                4'd9: begin mul4_sel <= 5'd15; mul4_first <= 1'b0; end // step 11: xhat1_new piece 0 << 15
                 default: ;
             endcase
         end
@@ -725,7 +714,7 @@ module paper_10hz (
             mul4_half2 <= mul4_half;
         end
     end
-    wire [59:0] mul4_acc_next = (mul4_first2 ? {37'h0, mul4_half2 == 1'b1, 22'h0} : mul4_acc) + mul4_aligned;
+    wire [59:0] mul4_acc_next = (mul4_first2 ? {38'h0, mul4_half2 == 1'b1, 21'h0} : mul4_acc) + mul4_aligned;
 
     // ---- multiplier 5: 28 x 28 bit signed in pieces of 25 x 18 (one DSP slice), 2 product(s)
     always @(posedge clk) begin
@@ -787,7 +776,7 @@ module paper_10hz (
                 3'd2: dp_r0[28:0] <= one_minus_phi1_diff; // step 9: one_minus_phi1_diff
                 3'd3: dp_r0[26:0] <= one_minus_phi1_shifted[26:0]; // step 10: one_minus_phi1
                 3'd4: dp_r0[35:0] <= w0_diff; // step 31: w0_diff
-                3'd5: dp_r0[20:0] <= mul0_acc[45:25]; // step 40: fw0
+                3'd5: dp_r0[20:0] <= mul0_acc[42:22]; // step 40: fw0
                 3'd6: dp_r0 <= quad_shifted[40:0]; // step 48: quad
                 default: ;
             endcase
@@ -826,7 +815,7 @@ module paper_10hz (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_direct3[0])
-                1'b1: dp_r4 <= mul4_acc[55:23]; // step 14: xhat1_new
+                1'b1: dp_r4 <= mul4_acc[55:22]; // step 14: xhat1_new
                 default: ;
             endcase
         end
@@ -834,7 +823,7 @@ module paper_10hz (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_direct3[1])
-                1'b1: dp_r5 <= mul0_acc[55:28]; // step 14: xhat2_new
+                1'b1: dp_r5 <= mul0_acc[53:26]; // step 14: xhat2_new
                 default: ;
             endcase
         end
@@ -842,7 +831,7 @@ module paper_10hz (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_direct3[2])
-                1'b1: dp_r6 <= mul1_acc[56:27]; // step 14: xhat3_new
+                1'b1: dp_r6 <= mul1_acc[56:29]; // step 14: xhat3_new
                 default: ;
             endcase
         end
@@ -850,7 +839,7 @@ module paper_10hz (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word2[10:9])
-                2'd1: dp_r7 <= {{2{mul2_acc[54]}}, mul2_acc[54:36]}; // step 15: f_lim0
+                2'd1: dp_r7 <= {{3{mul2_acc[53]}}, mul2_acc[53:36]}; // step 15: f_lim0
                 2'd2: dp_r7 <= fsat0_upper; // step 42: fsat0_upper
                 2'd3: dp_r7 <= fsat0; // step 43: fsat0
                 default: ;
@@ -878,11 +867,11 @@ module paper_10hz (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word2[15:13])
-                3'd1: dp_r10[26:0] <= mul2_acc[53:27]; // step 23: lx0
-                3'd2: dp_r10[26:0] <= hsat0_upper; // step 25: hsat0_upper
-                3'd3: dp_r10[26:0] <= hsat0; // step 26: hsat0
+                3'd1: dp_r10[23:0] <= mul2_acc[52:29]; // step 23: lx0
+                3'd2: dp_r10[23:0] <= hsat0_upper; // step 25: hsat0_upper
+                3'd3: dp_r10[23:0] <= hsat0; // step 26: hsat0
                 3'd4: dp_r10 <= w1_diff; // step 31: w1_diff
-                3'd5: dp_r10[14:0] <= mul0_acc[43:29]; // step 35: h_term0
+                3'd5: dp_r10[14:0] <= mul0_acc[40:26]; // step 33: h_term0
                 3'd6: dp_r10[30:0] <= mul0_acc[30:0]; // step 47: quad_sum1_0
                 default: ;
             endcase
@@ -891,9 +880,9 @@ module paper_10hz (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word2[17:16])
-                2'd1: dp_r11 <= mul0_acc[52:33]; // step 23: psi_xi0
-                2'd2: dp_r11 <= mul0_acc[45:26]; // step 30: phi_psi_xi0
-                2'd3: dp_r11 <= w0_rounded[34:15]; // step 32: w0
+                2'd1: dp_r11 <= mul0_acc[50:29]; // step 23: psi_xi0
+                2'd2: dp_r11 <= mul0_acc[47:26]; // step 30: phi_psi_xi0
+                2'd3: dp_r11[19:0] <= w0_rounded[34:15]; // step 32: w0
                 default: ;
             endcase
         end
@@ -901,14 +890,14 @@ module paper_10hz (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word2[21:18])
-                4'd1: dp_r12 <= mul1_acc[52:35]; // step 23: psi_xi1
-                4'd2: dp_r12 <= mul1_acc[43:26]; // step 30: phi_psi_xi1
-                4'd3: dp_r12 <= w1_rounded[32:15]; // step 32: w1
-                4'd4: dp_r12[15:0] <= u0_shifted[15:0]; // step 45: u0
+                4'd1: dp_r12 <= mul1_acc[50:35]; // step 23: psi_xi1
+                4'd2: dp_r12 <= mul1_acc[41:26]; // step 30: phi_psi_xi1
+                4'd3: dp_r12[14:0] <= w1_rounded[33:19]; // step 32: w1
+                4'd4: dp_r12 <= u0_shifted[15:0]; // step 45: u0
                 4'd5: dp_r12[12:0] <= u0_code_rounded[16:4]; // step 46: u0_code
                 4'd6: dp_r12[13:0] <= dac0_sum; // step 47: dac0_sum
-                4'd7: dp_r12[15:0] <= dac0_pending_upper; // step 49: dac0_pending_upper
-                4'd8: dp_r12[15:0] <= dac0_pending; // step 50: dac0_pending
+                4'd7: dp_r12 <= dac0_pending_upper; // step 49: dac0_pending_upper
+                4'd8: dp_r12 <= dac0_pending; // step 50: dac0_pending
                 default: ;
             endcase
         end
@@ -917,7 +906,7 @@ module paper_10hz (
         if (ce && busy) begin
             case (uc_word2[23:22])
                 2'd1: dp_r13[0] <= hsat0_below; // step 24: hsat0_below
-                2'd2: dp_r13 <= mul1_acc[44:35]; // step 40: xw0
+                2'd2: dp_r13 <= mul1_acc[42:33]; // step 40: xw0
                 default: ;
             endcase
         end
@@ -934,7 +923,7 @@ module paper_10hz (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word2[25:24])
-                2'd1: dp_r15 <= mul2_acc[43:35]; // step 40: xw1
+                2'd1: dp_r15 <= mul2_acc[43:38]; // step 40: xw1
                 2'd2: dp_r15[0] <= dac0_pending_above; // step 48: dac0_pending_above
                 2'd3: dp_r15[0] <= in_si_new; // step 49: in_si_new
                 default: ;
@@ -977,9 +966,9 @@ module paper_10hz (
             h_saturated <= 1'b0;
             f_saturated <= 1'b0;
             st_xhat0 <= 35'h0;
-            st_xhat1 <= 33'h0;
+            st_xhat1 <= 34'h0;
             st_xhat2 <= 28'h0;
-            st_xhat3 <= 30'h0;
+            st_xhat3 <= 28'h0;
             st_phi1 <= 27'h4000000;
             st_phi2 <= 27'h4000000;
             st_in_si <= 1'b1;
@@ -1025,7 +1014,7 @@ module paper_10hz (
                     st_phi1 <= dp_r2; // phi1_new
                     st_phi2 <= dp_r3; // phi2_new
                     st_in_si <= dp_r15[0]; // in_si_new
-                    st_dac0 <= dp_r12[15:0]; // dac0_pending
+                    st_dac0 <= dp_r12; // dac0_pending
                     st_h_saturated <= dp_r14; // hsat0_active
                     st_f_saturated <= dp_r17; // fsat0_active
                 end else begin
@@ -1057,7 +1046,7 @@ module paper_10hz (
     end
 
     // Computed bits nobody reads (discarded rounding fractions, unused product bits).
-    wire unused_bits = &{1'b0, f_lim0_neg_shifted[21], one_minus_phi1_shifted[28:27], quad_shifted[42:41], u0_code_rounded[3:0], u0_shifted[21:16], u_applied_next0[16:12], w0_rounded[14:0], w0_rounded[36:35], w1_rounded[14:0], w1_rounded[34:33]};
+    wire unused_bits = &{1'b0, f_lim0_neg_shifted[21], one_minus_phi1_shifted[28:27], quad_shifted[42:41], u0_code_rounded[3:0], u0_shifted[21:16], u_applied_next0[16:12], w0_rounded[14:0], w0_rounded[36:35], w1_rounded[18:0], w1_rounded[35:34]};
 endmodule
 
 `default_nettype wire

@@ -70,6 +70,9 @@ pub fn small_plan(name: &str, n: usize, m: usize, r: usize, form: LawForm, seed:
         ao,
         bo_u: matrix(&mut rng, nx, m, 0.002),
         bo_y: matrix(&mut rng, nx, m, 0.01),
+        coordinates: avc_plan::Coordinates::Design,
+        map: Vec::new(),
+        realization: None,
         lambda: matrix(&mut rng, m, r, 1.5),
         psi: matrix(&mut rng, n, r, 1.0),
         f: matrix(&mut rng, m, n, 3.0),
@@ -87,6 +90,7 @@ pub fn small_plan(name: &str, n: usize, m: usize, r: usize, form: LawForm, seed:
         y: Format::signed(16, 16),
         u_applied: Format::signed(17, 17),
         xhat: (0..nx).map(|_| sig(word)).collect(),
+        xphys: Vec::new(),
         phi: sig(phi),
         lx: (0..m).map(|_| sig(word)).collect(),
         psi_xi: (0..n).map(|_| sig(word)).collect(),
@@ -111,6 +115,17 @@ pub fn small_plan(name: &str, n: usize, m: usize, r: usize, form: LawForm, seed:
         },
         notes: vec![],
     }
+}
+
+/// `plan` kept in another basis: a random map back to the physical estimates (the generator
+/// and the reference take any map; the plan's own are modal).
+pub fn with_map(mut plan: Plan, seed: u64) -> Plan {
+    let mut rng = Lcg(seed);
+    let nx = plan.n + plan.r;
+    plan.map = matrix(&mut rng, nx, nx, 1.0 / nx as f64);
+    plan.xphys = (0..nx).map(|_| sig(Format::signed(24, 16))).collect();
+    plan.coordinates = avc_plan::Coordinates::Modal;
+    plan
 }
 
 pub fn plan_m1() -> Plan {
@@ -278,9 +293,30 @@ impl Reference {
             self.counter = (self.counter + 1).min(p.t0_samples);
         }
         let (phi1, phi2) = (self.phi1, self.phi2);
-        let zhat = &self.xhat[..n];
-        let xihat = &self.xhat[n..];
-        let xif = &xf[n..];
+        // The physical estimates: the state, or narrow(map xhat) in another realization.
+        let (phys, pfr): (Vec<i128>, Vec<i32>) = if p.map.is_empty() {
+            (self.xhat.clone(), xf.clone())
+        } else {
+            let v = (0..nx)
+                .map(|i| {
+                    let t: Vec<_> = (0..nx)
+                        .map(|j| {
+                            (
+                                p.map[i][j].raw as i128 * self.xhat[j],
+                                p.map[i][j].format.frac() + xf[j],
+                            )
+                        })
+                        .collect();
+                    let (s, f) = exact_sum(&t);
+                    check(&p.xphys[i], rnd(s, f, fr(&p.xphys[i])), "xphys")
+                })
+                .collect();
+            (v, p.xphys.iter().map(fr).collect())
+        };
+        let zhat = &phys[..n];
+        let xihat = &phys[n..];
+        let xf = &pfr;
+        let xif = &pfr[n..];
         let mut lx = vec![0; m];
         for c in 0..m {
             let t: Vec<_> = (0..r)

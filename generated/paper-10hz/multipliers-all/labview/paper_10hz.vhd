@@ -114,9 +114,9 @@ architecture rtl of paper_10hz is
   signal overrun_q : unsigned(0 downto 0);
   -- ---- controller state (stable while busy; written at the commit)
   signal st_xhat0 : unsigned(34 downto 0); -- xhat[0] <+/-35,13>
-  signal st_xhat1 : unsigned(32 downto 0); -- xhat[1] <+/-33,11>
+  signal st_xhat1 : unsigned(33 downto 0); -- xhat[1] <+/-34,11>
   signal st_xhat2 : unsigned(27 downto 0); -- xhat[2] <+/-28,6>
-  signal st_xhat3 : unsigned(29 downto 0); -- xhat[3] <+/-30,8>
+  signal st_xhat3 : unsigned(27 downto 0); -- xhat[3] <+/-28,8>
   signal st_phi1 : unsigned(26 downto 0); -- phi1 <+27,1>
   signal st_phi2 : unsigned(26 downto 0); -- phi2 <+27,1>
   signal st_in_si : unsigned(0 downto 0); -- in_si pending
@@ -136,33 +136,33 @@ architecture rtl of paper_10hz is
   signal dp_r1 : unsigned(34 downto 0); -- phi2_above_alpha, phi2_decays, xhat0_new
   signal dp_r2 : unsigned(26 downto 0); -- phi1_decayed, phi1_on, phi1_new
   signal dp_r3 : unsigned(26 downto 0); -- phi2_decayed, phi2_on, phi2_new
-  signal dp_r4 : unsigned(32 downto 0); -- xhat1_new
+  signal dp_r4 : unsigned(33 downto 0); -- xhat1_new
   signal dp_r5 : unsigned(27 downto 0); -- xhat2_new
-  signal dp_r6 : unsigned(29 downto 0); -- xhat3_new
+  signal dp_r6 : unsigned(27 downto 0); -- xhat3_new
   signal dp_r7 : unsigned(20 downto 0); -- f_lim0, fsat0_upper, fsat0
   signal dp_r8 : unsigned(21 downto 0); -- f_lim0_neg_diff, f_lim0_neg, u0_sum
   signal dp_r9 : unsigned(40 downto 0); -- phi2_sq
-  signal dp_r10 : unsigned(33 downto 0); -- lx0, hsat0_upper, hsat0, w1_diff, h_term0, quad_sum1_0
-  signal dp_r11 : unsigned(19 downto 0); -- psi_xi0, phi_psi_xi0, w0
-  signal dp_r12 : unsigned(17 downto 0); -- psi_xi1, phi_psi_xi1, w1, u0, u0_code, dac0_sum, dac0_pending_upper, dac0_pending
+  signal dp_r10 : unsigned(34 downto 0); -- lx0, hsat0_upper, hsat0, w1_diff, h_term0, quad_sum1_0
+  signal dp_r11 : unsigned(21 downto 0); -- psi_xi0, phi_psi_xi0, w0
+  signal dp_r12 : unsigned(15 downto 0); -- psi_xi1, phi_psi_xi1, w1, u0, u0_code, dac0_sum, dac0_pending_upper, dac0_pending
   signal dp_r13 : unsigned(9 downto 0); -- hsat0_below, xw0
   signal dp_r14 : unsigned(0 downto 0); -- hsat0_above, hsat0_active
-  signal dp_r15 : unsigned(8 downto 0); -- xw1, dac0_pending_above, in_si_new
+  signal dp_r15 : unsigned(5 downto 0); -- xw1, dac0_pending_above, in_si_new
   signal dp_r16 : unsigned(0 downto 0); -- fsat0_below, dac0_pending_below
   signal dp_r17 : unsigned(0 downto 0); -- fsat0_above, fsat0_active
   -- ---- shared multipliers
-  signal mul0_a : unsigned(27 downto 0); -- multiplier 0 operand A, held while its pieces issue
+  signal mul0_a : unsigned(24 downto 0); -- multiplier 0 operand A, held while its pieces issue
   signal mul0_b : unsigned(34 downto 0); -- multiplier 0 operand B, held while its pieces issue
   signal mul0_pa : unsigned(24 downto 0); -- multiplier 0 piece of A (DSP A register)
   signal mul0_pb : unsigned(17 downto 0); -- multiplier 0 piece of B (DSP B register)
   signal mul0_stage1 : unsigned(42 downto 0); -- multiplier 0 piece product (DSP M/P register)
-  signal mul0_sel : unsigned(5 downto 0); -- multiplier 0 left shift aligning the piece in stage1
+  signal mul0_sel : unsigned(4 downto 0); -- multiplier 0 left shift aligning the piece in stage1
   signal mul0_first : unsigned(0 downto 0); -- multiplier 0 stage1 holds a product's first piece
-  signal mul0_aligned : unsigned(62 downto 0); -- multiplier 0 the piece product, aligned
+  signal mul0_aligned : unsigned(59 downto 0); -- multiplier 0 the piece product, aligned
   signal mul0_first2 : unsigned(0 downto 0); -- multiplier 0 aligned holds a product's first piece
-  signal mul0_acc : unsigned(62 downto 0); -- multiplier 0 sum of the pieces so far
-  signal mul0_half : unsigned(2 downto 0); -- multiplier 0 start of the sum with stage1's first piece (rounding half code)
-  signal mul0_half2 : unsigned(2 downto 0); -- multiplier 0 start of the sum with aligned's first piece
+  signal mul0_acc : unsigned(59 downto 0); -- multiplier 0 sum of the pieces so far
+  signal mul0_half : unsigned(1 downto 0); -- multiplier 0 start of the sum with stage1's first piece (rounding half code)
+  signal mul0_half2 : unsigned(1 downto 0); -- multiplier 0 start of the sum with aligned's first piece
   signal mul1_a : unsigned(27 downto 0); -- multiplier 1 operand A, held while its pieces issue
   signal mul1_b : unsigned(34 downto 0); -- multiplier 1 operand B, held while its pieces issue
   signal mul1_pa : unsigned(24 downto 0); -- multiplier 1 piece of A (DSP A register)
@@ -173,18 +173,18 @@ architecture rtl of paper_10hz is
   signal mul1_aligned : unsigned(62 downto 0); -- multiplier 1 the piece product, aligned
   signal mul1_first2 : unsigned(0 downto 0); -- multiplier 1 aligned holds a product's first piece
   signal mul1_acc : unsigned(62 downto 0); -- multiplier 1 sum of the pieces so far
-  signal mul1_half : unsigned(1 downto 0); -- multiplier 1 start of the sum with stage1's first piece (rounding half code)
-  signal mul1_half2 : unsigned(1 downto 0); -- multiplier 1 start of the sum with aligned's first piece
+  signal mul1_half : unsigned(2 downto 0); -- multiplier 1 start of the sum with stage1's first piece (rounding half code)
+  signal mul1_half2 : unsigned(2 downto 0); -- multiplier 1 start of the sum with aligned's first piece
   signal mul2_a : unsigned(24 downto 0); -- multiplier 2 operand A, held while its pieces issue
-  signal mul2_b : unsigned(29 downto 0); -- multiplier 2 operand B, held while its pieces issue
+  signal mul2_b : unsigned(27 downto 0); -- multiplier 2 operand B, held while its pieces issue
   signal mul2_pa : unsigned(24 downto 0); -- multiplier 2 piece of A (DSP A register)
   signal mul2_pb : unsigned(17 downto 0); -- multiplier 2 piece of B (DSP B register)
   signal mul2_stage1 : unsigned(42 downto 0); -- multiplier 2 piece product (DSP M/P register)
   signal mul2_sel : unsigned(4 downto 0); -- multiplier 2 left shift aligning the piece in stage1
   signal mul2_first : unsigned(0 downto 0); -- multiplier 2 stage1 holds a product's first piece
-  signal mul2_aligned : unsigned(54 downto 0); -- multiplier 2 the piece product, aligned
+  signal mul2_aligned : unsigned(53 downto 0); -- multiplier 2 the piece product, aligned
   signal mul2_first2 : unsigned(0 downto 0); -- multiplier 2 aligned holds a product's first piece
-  signal mul2_acc : unsigned(54 downto 0); -- multiplier 2 sum of the pieces so far
+  signal mul2_acc : unsigned(53 downto 0); -- multiplier 2 sum of the pieces so far
   signal mul2_half : unsigned(2 downto 0); -- multiplier 2 start of the sum with stage1's first piece (rounding half code)
   signal mul2_half2 : unsigned(2 downto 0); -- multiplier 2 start of the sum with aligned's first piece
   signal mul3_a : unsigned(24 downto 0); -- multiplier 3 operand A, held while its pieces issue
@@ -224,101 +224,101 @@ architecture rtl of paper_10hz is
   signal mul5_half : unsigned(1 downto 0); -- multiplier 5 start of the sum with stage1's first piece (rounding half code)
   signal mul5_half2 : unsigned(1 downto 0); -- multiplier 5 start of the sum with aligned's first piece
   -- ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)
-  signal uc_word0 : unsigned(31 downto 0); -- write codes: [3:0] mul0_a/mul0_b, [8:4] mul0_pa/mul0_pb, [13:9] mul0_sel/mul0_first/mul0_half, [17:14] mul1_a/mul1_b, [21:18] mul1_pa/mul1_pb, [25:22] mul1_sel/mul1_first/mul1_half, [28:26] mul2_a/mul2_b, [31:29] mul2_pa/mul2_pb
-  signal uc_next0 : unsigned(31 downto 0); -- uc_word0 of the next step (the ROM's output register)
+  signal uc_word0 : unsigned(29 downto 0); -- write codes: [3:0] mul0_a/mul0_b, [7:4] mul0_pa/mul0_pb, [11:8] mul0_sel/mul0_first/mul0_half, [15:12] mul1_a/mul1_b, [19:16] mul1_pa/mul1_pb, [23:20] mul1_sel/mul1_first/mul1_half, [26:24] mul2_a/mul2_b, [29:27] mul2_pa/mul2_pb
+  signal uc_next0 : unsigned(29 downto 0); -- uc_word0 of the next step (the ROM's output register)
   signal uc_word1 : unsigned(31 downto 0); -- write codes: [3:0] mul2_sel/mul2_first/mul2_half, [6:4] mul3_a/mul3_b, [9:7] mul3_pa/mul3_pb, [13:10] mul3_sel/mul3_first/mul3_half, [16:14] mul4_a/mul4_b, [19:17] mul4_pa/mul4_pb, [23:20] mul4_sel/mul4_first/mul4_half, [25:24] mul5_a/mul5_b, [28:26] mul5_pa/mul5_pb, [31:29] mul5_sel/mul5_first/mul5_half
   signal uc_next1 : unsigned(31 downto 0); -- uc_word1 of the next step (the ROM's output register)
   signal uc_word2 : unsigned(25 downto 0); -- write codes: [2:0] dp_r0, [4:3] dp_r1, [6:5] dp_r2, [8:7] dp_r3, [10:9] dp_r7, [12:11] dp_r8, [15:13] dp_r10, [17:16] dp_r11, [21:18] dp_r12, [23:22] dp_r13, [25:24] dp_r15
   signal uc_next2 : unsigned(25 downto 0); -- uc_word2 of the next step (the ROM's output register)
   signal uc_direct3 : unsigned(9 downto 0); -- write codes: [0] dp_r4, [1] dp_r5, [2] dp_r6, [3] dp_r9, [5:4] dp_r14, [7:6] dp_r16, [9:8] dp_r17
-  type uc_rom_c0_t is array (0 to 63) of std_logic_vector(31 downto 0);
+  type uc_rom_c0_t is array (0 to 63) of std_logic_vector(29 downto 0);
   constant uc_rom_c0 : uc_rom_c0_t := (
-    "01000000010010001000001000100010", -- 0: step 2
-    "00000000100001000000010000010000", -- 1: step 3
-    "00000000110011001100011000110011", -- 2: step 4
-    "00000001000001000000100000010000", -- 3: step 5
-    "00000001010100010000101001000100", -- 4: step 6
-    "00000001100001000000110000010000", -- 5: step 7
-    "00000001110101010100111001010101", -- 6: step 8
-    "00001010000110011001000001100110", -- 7: step 9
-    "00100010010111000001001001110000", -- 8: step 10
-    "01000010100000000001010000000000", -- 9: step 11
-    "00000000000000000000000000000000", -- 10: step 12
-    "00000000000000000000000000000000", -- 11: step 13
-    "00000000000000000000000000000000", -- 12: step 14
-    "00001100000000011100000000000111", -- 13: step 15
-    "00100000000001000000000000010000", -- 14: step 16
-    "01010010110100100001011001001000", -- 15: step 17
-    "00100011000001000001100000010000", -- 16: step 18
-    "01100001010101000000111001010000", -- 17: step 19
-    "00000001100000000001000000000000", -- 18: step 20
-    "00000000000000000000000000000000", -- 19: step 21
-    "00000000000000000000000000000000", -- 20: step 22
-    "00000000000000000000000000000000", -- 21: step 23
-    "00000000000000100100000000001001", -- 22: step 24
-    "00000000001000000000000010000000", -- 23: step 25
-    "00000011011001000001101010010000", -- 24: step 26
-    "00000011100000000001000000001010", -- 25: step 27
-    "00000000000000000000000010100000", -- 26: step 28
-    "00000000000000000001110010110000", -- 27: step 29
-    "00000000000000000001000011000000", -- 28: step 30
-    "00000000000000000001111011010000", -- 29: step 31
-    "00000000000000000010000000000000", -- 30: step 32
-    "00010100000000101000000000001011", -- 31: step 33
-    "00100000000001000000000000010000", -- 32: step 34
-    "10011010111010101110001011101100", -- 33: step 35
-    "10100011001011000000010011110000", -- 34: step 36
-    "00000001010000000000111000000000", -- 35: step 37
-    "00000000000000000000000000000000", -- 36: step 38
-    "00000000000000000000000000000000", -- 37: step 39
-    "00000000000000000000000000000000", -- 38: step 40
-    "00000000000000000000000000001101", -- 39: step 41
-    "00000000000000000000000100001110", -- 40: step 42
-    "00000000000000000010010100010000", -- 41: step 43
-    "00000000000000000000111000000000", -- 42: step 44
-    "00000000000000000000000000000000", -- 43: step 45
-    "00000000000000000000000000000000", -- 44: step 46
-    "00000000000000000000000000000000", -- 45: step 47
-    "00000000000000000000000000000000", -- 46: step 48
-    "00000000000000000000000000000000", -- 47: step 49
-    "00000000000000000000000000000000", -- 48: step 50
-    "00000000000000000000000000000000", -- 49: step 51
-    "00100000000001000000000000010000", -- 50: step 1
-    "00000100000000000100000000000001", -- 51: step 0
-    "00000000000000000000000000000000", -- 52: unused
-    "00000000000000000000000000000000", -- 53: unused
-    "00000000000000000000000000000000", -- 54: unused
-    "00000000000000000000000000000000", -- 55: unused
-    "00000000000000000000000000000000", -- 56: unused
-    "00000000000000000000000000000000", -- 57: unused
-    "00000000000000000000000000000000", -- 58: unused
-    "00000000000000000000000000000000", -- 59: unused
-    "00000000000000000000000000000000", -- 60: unused
-    "00000000000000000000000000000000", -- 61: unused
-    "00000000000000000000000000000000", -- 62: unused
-    "00000000000000000000000000000000" -- 63: unused
+    "010000000100100010000100100010", -- 0: step 2
+    "000000001000010000001000010000", -- 1: step 3
+    "000000001100110011001100110011", -- 2: step 4
+    "000000001000010000010000010000", -- 3: step 5
+    "000000010001000100001101000100", -- 4: step 6
+    "000000010100010000010000010000", -- 5: step 7
+    "000000011001000101010101000101", -- 6: step 8
+    "000010011101010110011001010110", -- 7: step 9
+    "001000100001100000011101100000", -- 8: step 10
+    "010000100100000000100000000000", -- 9: step 11
+    "000000000000000000000000000000", -- 10: step 12
+    "000000000000000000000000000000", -- 11: step 13
+    "000000000000000000000000000000", -- 12: step 14
+    "000011000000000111000000000111", -- 13: step 15
+    "001000000000010000000000010000", -- 14: step 16
+    "010100101001001000100101001000", -- 15: step 17
+    "001000010100010000011000010000", -- 16: step 18
+    "010000010001000000010101000000", -- 17: step 19
+    "000000010100000000011000000000", -- 18: step 20
+    "000000000000000000000000000000", -- 19: step 21
+    "000000000000000000000000000000", -- 20: step 22
+    "000000000000000000000000000000", -- 21: step 23
+    "000000000000001001000000001001", -- 22: step 24
+    "000000000001110000000001110000", -- 23: step 25
+    "000000101110000000101010000000", -- 24: step 26
+    "000000110000000000011000001010", -- 25: step 27
+    "000000000000000000000010010000", -- 26: step 28
+    "000000000000000000101010100000", -- 27: step 29
+    "000000000000000000011000000000", -- 28: step 30
+    "000000000000000000000000000000", -- 29: step 31
+    "000000000000000000000000000000", -- 30: step 32
+    "000101000000001010000000001011", -- 31: step 33
+    "001000000000010000000000010000", -- 32: step 34
+    "011110110110011011101110111100", -- 33: step 35
+    "100000010110100000011011000000", -- 34: step 36
+    "000000111000000000010100000000", -- 35: step 37
+    "000000000000000000000000000000", -- 36: step 38
+    "000000000000000000000000000000", -- 37: step 39
+    "000000000000000000000000000000", -- 38: step 40
+    "000000000000000000000000001101", -- 39: step 41
+    "000000000000000000000011011110", -- 40: step 42
+    "000000000000000000110011100000", -- 41: step 43
+    "000000000000000000011100000000", -- 42: step 44
+    "000000000000000000000000000000", -- 43: step 45
+    "000000000000000000000000000000", -- 44: step 46
+    "000000000000000000000000000000", -- 45: step 47
+    "000000000000000000000000000000", -- 46: step 48
+    "000000000000000000000000000000", -- 47: step 49
+    "000000000000000000000000000000", -- 48: step 50
+    "000000000000000000000000000000", -- 49: step 51
+    "001000000000010000000000010000", -- 50: step 1
+    "000001000000000001000000000001", -- 51: step 0
+    "000000000000000000000000000000", -- 52: unused
+    "000000000000000000000000000000", -- 53: unused
+    "000000000000000000000000000000", -- 54: unused
+    "000000000000000000000000000000", -- 55: unused
+    "000000000000000000000000000000", -- 56: unused
+    "000000000000000000000000000000", -- 57: unused
+    "000000000000000000000000000000", -- 58: unused
+    "000000000000000000000000000000", -- 59: unused
+    "000000000000000000000000000000", -- 60: unused
+    "000000000000000000000000000000", -- 61: unused
+    "000000000000000000000000000000", -- 62: unused
+    "000000000000000000000000000000" -- 63: unused
   );
   type uc_rom_c1_t is array (0 to 63) of std_logic_vector(31 downto 0);
   constant uc_rom_c1 : uc_rom_c1_t := (
     "00101000000101001000010100100001", -- 0: step 2
     "01000000001000100000100010000010", -- 1: step 3
     "00000000001101101100110110110000", -- 2: step 4
-    "00000000010000100001000010000000", -- 3: step 5
-    "00000000010110010001011001000000", -- 4: step 6
-    "00000000011000100001100010000000", -- 5: step 7
-    "00000000010110110101011011010000", -- 6: step 8
-    "00000010011011011001101101100000", -- 7: step 9
-    "00001100011111100001111110000000", -- 8: step 10
-    "01110000100000000010000000000011", -- 9: step 11
+    "00000000001000100001000010000000", -- 3: step 5
+    "00000000010010010001011001000000", -- 4: step 6
+    "00000000010100100001100010000000", -- 5: step 7
+    "00000000011010010101111001010000", -- 6: step 8
+    "00000010011110111010001011100000", -- 7: step 9
+    "00001100100011000010011100000000", -- 8: step 10
+    "01110000100100000010100000000011", -- 9: step 11
     "01010100000000000000000000000010", -- 10: step 12
     "10011000000000000000000000000000", -- 11: step 13
     "10100000000000000000000000000000", -- 12: step 14
     "00000000000000000000000000000000", -- 13: step 15
     "00000000000000000000000000000000", -- 14: step 16
     "00000000000000000000000000000100", -- 15: step 17
-    "00000000000000000000000000000101", -- 16: step 18
-    "00000000000000000000000000000110", -- 17: step 19
-    "00000000000000000000000000000010", -- 18: step 20
+    "00000000000000000000000000000010", -- 16: step 18
+    "00000000000000000000000000000101", -- 17: step 19
+    "00000000000000000000000000000110", -- 18: step 20
     "00000000000000000000000000000000", -- 19: step 21
     "00000000000000000000000000000000", -- 20: step 22
     "00000000000000000000000000000000", -- 21: step 23
@@ -398,9 +398,9 @@ architecture rtl of paper_10hz is
     "00000010100000000000000000", -- 28: step 30
     "00000000001000000000000100", -- 29: step 31
     "00000011110000000000000000", -- 30: step 32
-    "00000000000000000000000000", -- 31: step 33
+    "00000000001010000000000000", -- 31: step 33
     "00000000000000000000000000", -- 32: step 34
-    "00000000001010000000000000", -- 33: step 35
+    "00000000000000000000000000", -- 33: step 35
     "00000000000000000000000000", -- 34: step 36
     "00000000000000000000000000", -- 35: step 37
     "00000000000000000000000000", -- 36: step 38
@@ -509,8 +509,8 @@ architecture rtl of paper_10hz is
   signal phi2_new : unsigned(26 downto 0);
   signal w0_diff : unsigned(35 downto 0);
   signal w0_rounded : unsigned(36 downto 0);
-  signal w1_diff : unsigned(33 downto 0);
-  signal w1_rounded : unsigned(34 downto 0);
+  signal w1_diff : unsigned(34 downto 0);
+  signal w1_rounded : unsigned(35 downto 0);
   signal one_minus_phi1_diff : unsigned(28 downto 0);
   signal one_minus_phi1_shifted : unsigned(28 downto 0);
   signal f_lim0_neg_diff : unsigned(21 downto 0);
@@ -522,8 +522,8 @@ architecture rtl of paper_10hz is
   signal fsat0_active : unsigned(0 downto 0);
   signal hsat0_below : unsigned(0 downto 0);
   signal hsat0_above : unsigned(0 downto 0);
-  signal hsat0_upper : unsigned(26 downto 0);
-  signal hsat0 : unsigned(26 downto 0);
+  signal hsat0_upper : unsigned(23 downto 0);
+  signal hsat0 : unsigned(23 downto 0);
   signal hsat0_active : unsigned(0 downto 0);
   signal u0_sum : unsigned(21 downto 0);
   signal u0_shifted : unsigned(21 downto 0);
@@ -535,25 +535,24 @@ architecture rtl of paper_10hz is
   signal dac0_pending : unsigned(15 downto 0);
   signal quad_shifted : unsigned(42 downto 0);
   signal in_si_new : unsigned(0 downto 0);
-  signal mul0_shift0 : unsigned(62 downto 0);
-  signal mul0_shift1 : unsigned(62 downto 0);
-  signal mul0_shift2 : unsigned(62 downto 0);
-  signal mul0_shift3 : unsigned(62 downto 0);
-  signal mul0_shift4 : unsigned(62 downto 0);
-  signal mul0_shift5 : unsigned(62 downto 0);
-  signal mul0_acc_next : unsigned(62 downto 0);
+  signal mul0_shift0 : unsigned(59 downto 0);
+  signal mul0_shift1 : unsigned(59 downto 0);
+  signal mul0_shift2 : unsigned(59 downto 0);
+  signal mul0_shift3 : unsigned(59 downto 0);
+  signal mul0_shift4 : unsigned(59 downto 0);
+  signal mul0_acc_next : unsigned(59 downto 0);
   signal mul1_shift0 : unsigned(62 downto 0);
   signal mul1_shift1 : unsigned(62 downto 0);
   signal mul1_shift2 : unsigned(62 downto 0);
   signal mul1_shift3 : unsigned(62 downto 0);
   signal mul1_shift4 : unsigned(62 downto 0);
   signal mul1_acc_next : unsigned(62 downto 0);
-  signal mul2_shift0 : unsigned(54 downto 0);
-  signal mul2_shift1 : unsigned(54 downto 0);
-  signal mul2_shift2 : unsigned(54 downto 0);
-  signal mul2_shift3 : unsigned(54 downto 0);
-  signal mul2_shift4 : unsigned(54 downto 0);
-  signal mul2_acc_next : unsigned(54 downto 0);
+  signal mul2_shift0 : unsigned(53 downto 0);
+  signal mul2_shift1 : unsigned(53 downto 0);
+  signal mul2_shift2 : unsigned(53 downto 0);
+  signal mul2_shift3 : unsigned(53 downto 0);
+  signal mul2_shift4 : unsigned(53 downto 0);
+  signal mul2_acc_next : unsigned(53 downto 0);
   signal mul3_shift0 : unsigned(59 downto 0);
   signal mul3_shift1 : unsigned(59 downto 0);
   signal mul3_shift2 : unsigned(59 downto 0);
@@ -600,13 +599,13 @@ begin
   -- phi2_new: select <+27,1> in step 8
   phi2_new <= vh_sel(in_enable, dp_r3, unsigned'("100000000000000000000000000"));
   -- w0_diff: sub <+/-36,14> in step 31
-  w0_diff <= ((dp_r1(34 downto 34) & dp_r1) - (dp_r11(19 downto 19) & dp_r11 & unsigned'("000000000000000")));
+  w0_diff <= ((dp_r1(34 downto 34) & dp_r1) - (dp_r11(21 downto 21) & dp_r11 & unsigned'("0000000000000")));
   -- w0: narrow <+/-20,13> in step 32
   w0_rounded <= ((dp_r0(35 downto 35) & dp_r0(35 downto 0)) + unsigned'("0000000000000000000000100000000000000"));
-  -- w1_diff: sub <+/-34,12> in step 31
-  w1_diff <= ((dp_r4(32 downto 32) & dp_r4) - (dp_r12(17 downto 17) & dp_r12 & unsigned'("000000000000000")));
-  -- w1: narrow <+/-18,11> in step 32
-  w1_rounded <= ((dp_r10(33 downto 33) & dp_r10) + unsigned'("00000000000000000000100000000000000"));
+  -- w1_diff: sub <+/-35,12> in step 31
+  w1_diff <= ((dp_r4(33 downto 33) & dp_r4) - (dp_r12(15 downto 15) & dp_r12 & unsigned'("000000000000000000")));
+  -- w1: narrow <+/-15,11> in step 32
+  w1_rounded <= ((dp_r10(34 downto 34) & dp_r10) + unsigned'("000000000000000001000000000000000000"));
   -- one_minus_phi1_diff: sub <+/-29,3> in step 9
   one_minus_phi1_diff <= (unsigned'("00100000000000000000000000000") - (unsigned'(1 downto 0 => '0') & dp_r2));
   -- one_minus_phi1: narrow <+27,1> in step 10
@@ -626,13 +625,13 @@ begin
   -- fsat0_active: or <+1,1> in step 42
   fsat0_active <= (dp_r16 or dp_r17);
   -- hsat0_below: compare <+1,1> in step 24
-  hsat0_below <= vh_b2u(signed(dp_r10(26 downto 0)) < signed(unsigned'("111111111101011100001010010")));
+  hsat0_below <= vh_b2u(signed(dp_r10(23 downto 0)) < signed(unsigned'("111111111101011100001010")));
   -- hsat0_above: compare <+1,1> in step 24
-  hsat0_above <= vh_b2u(signed(dp_r10(26 downto 0)) > signed(unsigned'("000000000010100011110101110")));
-  -- hsat0_upper: select <+/-27,20> in step 25
-  hsat0_upper <= vh_sel(dp_r14, unsigned'("000000000010100011110101110"), dp_r10(26 downto 0));
-  -- hsat0: select <+/-27,20> in step 26
-  hsat0 <= vh_sel(dp_r13(0 downto 0), unsigned'("111111111101011100001010010"), dp_r10(26 downto 0));
+  hsat0_above <= vh_b2u(signed(dp_r10(23 downto 0)) > signed(unsigned'("000000000010100011110110")));
+  -- hsat0_upper: select <+/-24,20> in step 25
+  hsat0_upper <= vh_sel(dp_r14, unsigned'("000000000010100011110110"), dp_r10(23 downto 0));
+  -- hsat0: select <+/-24,20> in step 26
+  hsat0 <= vh_sel(dp_r13(0 downto 0), unsigned'("111111111101011100001010"), dp_r10(23 downto 0));
   -- hsat0_active: or <+1,1> in step 25
   hsat0_active <= (dp_r13(0 downto 0) or dp_r14);
   -- u0_sum: add <+/-22,18> in step 44
@@ -640,7 +639,7 @@ begin
   -- u0: narrow <+/-16,12> in step 45
   u0_shifted <= dp_r8;
   -- u0_code: narrow <+/-13,13> in step 46
-  u0_code_rounded <= ((dp_r12(15 downto 15) & dp_r12(15 downto 0)) + unsigned'("00000000000001000"));
+  u0_code_rounded <= ((dp_r12(15 downto 15) & dp_r12) + unsigned'("00000000000001000"));
   -- dac0_sum: add <+/-14,14> in step 47
   dac0_sum <= ((dp_r12(12 downto 12) & dp_r12(12 downto 0)) + unsigned'("00101000111101"));
   -- dac0_pending_below: compare <+1,1> in step 48
@@ -650,62 +649,63 @@ begin
   -- dac0_pending_upper: select <+/-16,16> in step 49
   dac0_pending_upper <= vh_sel(dp_r15(0 downto 0), unsigned'("0111111111111111"), (unsigned'(1 downto 0 => dp_r12(13)) & dp_r12(13 downto 0)));
   -- dac0_pending: select <+/-16,16> in step 50
-  dac0_pending <= vh_sel(dp_r16, unsigned'("1000000000000000"), dp_r12(15 downto 0));
+  dac0_pending <= vh_sel(dp_r16, unsigned'("1000000000000000"), dp_r12);
   -- quad: narrow <+/-41,15> in step 48
   quad_shifted <= (dp_r10(30 downto 0) & unsigned'("000000000000"));
   -- in_si_new: compare <+1,1> in step 49
   in_si_new <= vh_b2u(signed(dp_r0) <= signed(dp_r9));
 
-  -- ---- multiplier 0: 28 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 14 product(s)
+  -- ---- multiplier 0: 25 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 14 product(s)
   process (clk)
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_word0(3 downto 0)) is
           when 1 => -- step 0: xhat2_new
-            mul0_a(24 downto 0) <= unsigned'("1000010111010011000001100");
+            mul0_a <= unsigned'("1000010111010011000001100");
             mul0_b <= st_xhat0;
           when 2 => -- step 2: xhat2_new
-            mul0_a(24 downto 0) <= unsigned'("1001011110000100100001011");
-            mul0_b(32 downto 0) <= st_xhat1;
+            mul0_a <= unsigned'("1001011110000100100001011");
+            mul0_b <= (mul0_b(34 downto 34) & st_xhat1);
           when 3 => -- step 4: xhat2_new
-            mul0_a(24 downto 0) <= unsigned'("0111111001110100100010010");
-            mul0_b(27 downto 0) <= st_xhat2;
+            mul0_a <= unsigned'("0111111001110100100010010");
+            mul0_b <= (mul0_b(34 downto 28) & st_xhat2);
           when 4 => -- step 6: xhat2_new
-            mul0_a(24 downto 0) <= unsigned'("1001001101001000011110000");
-            mul0_b(29 downto 0) <= st_xhat3;
+            mul0_a <= unsigned'("1001001101001000011110000");
+            mul0_b <= (mul0_b(34 downto 28) & st_xhat3);
           when 5 => -- step 8: xhat2_new
-            mul0_a(24 downto 0) <= unsigned'("0100111000011001001011010");
-            mul0_b(11 downto 0) <= in_u_applied0;
+            mul0_a <= unsigned'("0100111000011001001011010");
+            mul0_b <= (mul0_b(34 downto 12) & in_u_applied0);
           when 6 => -- step 9: xhat2_new
-            mul0_a(24 downto 0) <= unsigned'("0100000001011110101111000");
-            mul0_b(15 downto 0) <= in_adc0;
+            mul0_a <= unsigned'("0100000001011110101111000");
+            mul0_b <= (mul0_b(34 downto 16) & in_adc0);
           when 7 => -- step 15: psi_xi0
-            mul0_a(24 downto 0) <= unsigned'("1011100010100010110101010");
-            mul0_b(27 downto 0) <= dp_r5;
+            mul0_a <= unsigned'("1011100010100010110101010");
+            mul0_b <= (mul0_b(34 downto 28) & dp_r5);
           when 8 => -- step 17: psi_xi0
-            mul0_a(24 downto 0) <= unsigned'("1010100011000110100110000");
-            mul0_b(29 downto 0) <= dp_r6;
+            mul0_a <= unsigned'("1010100011000110100110000");
+            mul0_b <= (mul0_b(34 downto 28) & dp_r6);
           when 9 => -- step 24: phi_psi_xi0
-            mul0_a(19 downto 0) <= dp_r11;
-            mul0_b(27 downto 0) <= (unsigned'("0") & dp_r2);
+            mul0_a <= (mul0_a(24 downto 22) & dp_r11);
+            mul0_b <= (mul0_b(34 downto 28) & (unsigned'("0") & dp_r2));
           when 10 => -- step 27: h_term0
-            mul0_a <= (unsigned'("0") & dp_r0(26 downto 0));
-            mul0_b(26 downto 0) <= dp_r10(26 downto 0);
+            mul0_a <= (mul0_a(24 downto 24) & dp_r10(23 downto 0));
+            mul0_b <= (mul0_b(34 downto 28) & (unsigned'("0") & dp_r0(26 downto 0)));
           when 11 => -- step 33: fw0
-            mul0_a(24 downto 0) <= unsigned'("1011001000110011011110101");
-            mul0_b(19 downto 0) <= dp_r11;
+            mul0_a <= unsigned'("1011001000110011011110101");
+            mul0_b <= (mul0_b(34 downto 20) & dp_r11(19 downto 0));
           when 12 => -- step 35: fw0
-            mul0_a(24 downto 0) <= unsigned'("0100010001100101001110001");
-            mul0_b(17 downto 0) <= dp_r12;
+            mul0_a <= unsigned'("0100010001100101001110001");
+            mul0_b <= (mul0_b(34 downto 15) & dp_r12(14 downto 0));
           when 13 => -- step 41: quad_sum1_0
-            mul0_a(19 downto 0) <= dp_r11;
-            mul0_b(9 downto 0) <= dp_r13;
+            mul0_a <= (mul0_a(24 downto 20) & dp_r11(19 downto 0));
+            mul0_b <= (mul0_b(34 downto 10) & dp_r13);
           when 14 => -- step 42: quad_sum1_0
-            mul0_a(17 downto 0) <= dp_r12;
-            mul0_b(8 downto 0) <= dp_r15;
+            mul0_a <= (mul0_a(24 downto 15) & dp_r12(14 downto 0));
+            mul0_b <= (mul0_b(34 downto 6) & dp_r15);
           when others =>
-            null;
+            mul0_a <= mul0_a;
+            mul0_b <= mul0_b;
         end case;
       end if;
     end if;
@@ -714,60 +714,52 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(8 downto 4)) is
+        case to_integer(uc_word0(7 downto 4)) is
           when 1 => -- steps 1, 3, 5, 7, 16, 18, ... (7 in all): xhat2_new piece 0
-            mul0_pa <= mul0_a(24 downto 0);
+            mul0_pa <= mul0_a;
             mul0_pb <= (unsigned'("0") & mul0_b(16 downto 0));
           when 2 => -- step 2: xhat2_new piece 1
-            mul0_pa <= mul0_a(24 downto 0);
+            mul0_pa <= mul0_a;
             mul0_pb <= mul0_b(34 downto 17);
           when 3 => -- step 4: xhat2_new piece 1
-            mul0_pa <= mul0_a(24 downto 0);
-            mul0_pb <= (unsigned'(1 downto 0 => mul0_b(32)) & mul0_b(32 downto 17));
-          when 4 => -- steps 6, 17: xhat2_new piece 1
-            mul0_pa <= mul0_a(24 downto 0);
+            mul0_pa <= mul0_a;
+            mul0_pb <= (mul0_b(33 downto 33) & mul0_b(33 downto 17));
+          when 4 => -- steps 6, 8, 17, 19: xhat2_new piece 1
+            mul0_pa <= mul0_a;
             mul0_pb <= (unsigned'(6 downto 0 => mul0_b(27)) & mul0_b(27 downto 17));
-          when 5 => -- steps 8, 19: xhat2_new piece 1
-            mul0_pa <= mul0_a(24 downto 0);
-            mul0_pb <= (unsigned'(4 downto 0 => mul0_b(29)) & mul0_b(29 downto 17));
-          when 6 => -- step 9: xhat2_new piece 0
-            mul0_pa <= mul0_a(24 downto 0);
+          when 5 => -- step 9: xhat2_new piece 0
+            mul0_pa <= mul0_a;
             mul0_pb <= (unsigned'(5 downto 0 => mul0_b(11)) & mul0_b(11 downto 0));
-          when 7 => -- step 10: xhat2_new piece 0
-            mul0_pa <= mul0_a(24 downto 0);
+          when 6 => -- step 10: xhat2_new piece 0
+            mul0_pa <= mul0_a;
             mul0_pb <= (unsigned'(1 downto 0 => mul0_b(15)) & mul0_b(15 downto 0));
-          when 8 => -- step 25: phi_psi_xi0 piece 0
-            mul0_pa <= (unsigned'(4 downto 0 => mul0_a(19)) & mul0_a(19 downto 0));
+          when 7 => -- step 25: phi_psi_xi0 piece 0
+            mul0_pa <= (unsigned'(2 downto 0 => mul0_a(21)) & mul0_a(21 downto 0));
             mul0_pb <= (unsigned'("0") & mul0_b(16 downto 0));
-          when 9 => -- step 26: phi_psi_xi0 piece 1
-            mul0_pa <= (unsigned'(4 downto 0 => mul0_a(19)) & mul0_a(19 downto 0));
+          when 8 => -- step 26: phi_psi_xi0 piece 1
+            mul0_pa <= (unsigned'(2 downto 0 => mul0_a(21)) & mul0_a(21 downto 0));
             mul0_pb <= (unsigned'(6 downto 0 => mul0_b(27)) & mul0_b(27 downto 17));
-          when 10 => -- step 28: h_term0 piece 0
-            mul0_pa <= (unsigned'("0") & mul0_a(23 downto 0));
+          when 9 => -- step 28: h_term0 piece 0
+            mul0_pa <= (mul0_a(23 downto 23) & mul0_a(23 downto 0));
             mul0_pb <= (unsigned'("0") & mul0_b(16 downto 0));
-          when 11 => -- step 29: h_term0 piece 1
-            mul0_pa <= (unsigned'("0") & mul0_a(23 downto 0));
-            mul0_pb <= (unsigned'(7 downto 0 => mul0_b(26)) & mul0_b(26 downto 17));
-          when 12 => -- step 30: h_term0 piece 2
-            mul0_pa <= (unsigned'(20 downto 0 => mul0_a(27)) & mul0_a(27 downto 24));
-            mul0_pb <= (unsigned'("0") & mul0_b(16 downto 0));
-          when 13 => -- step 31: h_term0 piece 3
-            mul0_pa <= (unsigned'(20 downto 0 => mul0_a(27)) & mul0_a(27 downto 24));
-            mul0_pb <= (unsigned'(7 downto 0 => mul0_b(26)) & mul0_b(26 downto 17));
-          when 14 => -- step 35: fw0 piece 1
-            mul0_pa <= mul0_a(24 downto 0);
+          when 10 => -- step 29: h_term0 piece 1
+            mul0_pa <= (mul0_a(23 downto 23) & mul0_a(23 downto 0));
+            mul0_pb <= (unsigned'(6 downto 0 => mul0_b(27)) & mul0_b(27 downto 17));
+          when 11 => -- step 35: fw0 piece 1
+            mul0_pa <= mul0_a;
             mul0_pb <= (unsigned'(14 downto 0 => mul0_b(19)) & mul0_b(19 downto 17));
-          when 15 => -- step 36: fw0 piece 0
-            mul0_pa <= mul0_a(24 downto 0);
-            mul0_pb <= mul0_b(17 downto 0);
-          when 16 => -- step 42: quad_sum1_0 piece 0
+          when 12 => -- step 36: fw0 piece 0
+            mul0_pa <= mul0_a;
+            mul0_pb <= (unsigned'(2 downto 0 => mul0_b(14)) & mul0_b(14 downto 0));
+          when 13 => -- step 42: quad_sum1_0 piece 0
             mul0_pa <= (unsigned'(4 downto 0 => mul0_a(19)) & mul0_a(19 downto 0));
             mul0_pb <= (unsigned'(7 downto 0 => mul0_b(9)) & mul0_b(9 downto 0));
-          when 17 => -- step 43: quad_sum1_0 piece 0
-            mul0_pa <= (unsigned'(6 downto 0 => mul0_a(17)) & mul0_a(17 downto 0));
-            mul0_pb <= (unsigned'(8 downto 0 => mul0_b(8)) & mul0_b(8 downto 0));
+          when 14 => -- step 43: quad_sum1_0 piece 0
+            mul0_pa <= (unsigned'(9 downto 0 => mul0_a(14)) & mul0_a(14 downto 0));
+            mul0_pb <= (unsigned'(11 downto 0 => mul0_b(5)) & mul0_b(5 downto 0));
           when others =>
-            null;
+            mul0_pa <= mul0_pa;
+            mul0_pb <= mul0_pb;
         end case;
       end if;
     end if;
@@ -776,134 +768,117 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(13 downto 9)) is
-          when 1 => -- step 2: xhat2_new piece 0 << 3
-            mul0_sel <= unsigned'("000011");
+        case to_integer(uc_word0(11 downto 8)) is
+          when 1 => -- step 2: xhat2_new piece 0 << 1
+            mul0_sel <= unsigned'("00001");
             mul0_first <= unsigned'("1");
-            mul0_half <= unsigned'("011");
-          when 2 => -- steps 3, 36: xhat2_new piece 1 << 20
-            mul0_sel <= unsigned'("010100");
+            mul0_half <= unsigned'("10");
+          when 2 => -- step 3: xhat2_new piece 1 << 18
+            mul0_sel <= unsigned'("10010");
             mul0_first <= unsigned'("0");
-          when 3 => -- step 4: xhat2_new piece 0 << 5
-            mul0_sel <= unsigned'("000101");
+          when 3 => -- steps 4, 6: xhat2_new piece 0 << 2
+            mul0_sel <= unsigned'("00010");
             mul0_first <= unsigned'("0");
-          when 4 => -- step 5: xhat2_new piece 1 << 22
-            mul0_sel <= unsigned'("010110");
+          when 4 => -- steps 5, 7: xhat2_new piece 1 << 19
+            mul0_sel <= unsigned'("10011");
             mul0_first <= unsigned'("0");
-          when 5 => -- step 6: xhat2_new piece 0 << 4
-            mul0_sel <= unsigned'("000100");
+          when 5 => -- steps 8, 19, 37: xhat2_new piece 0 << 0
+            mul0_sel <= unsigned'("00000");
             mul0_first <= unsigned'("0");
-          when 6 => -- step 7: xhat2_new piece 1 << 21
-            mul0_sel <= unsigned'("010101");
+          when 6 => -- steps 9, 18, 20, 27, 30, 36: xhat2_new piece 1 << 17
+            mul0_sel <= unsigned'("10001");
             mul0_first <= unsigned'("0");
-          when 7 => -- steps 8, 19, 37, 44: xhat2_new piece 0 << 0
-            mul0_sel <= unsigned'("000000");
+          when 7 => -- steps 10, 44: xhat2_new piece 0 << 6
+            mul0_sel <= unsigned'("00110");
             mul0_first <= unsigned'("0");
-          when 8 => -- steps 9, 20, 27, 30: xhat2_new piece 1 << 17
-            mul0_sel <= unsigned'("010001");
+          when 8 => -- step 11: xhat2_new piece 0 << 13
+            mul0_sel <= unsigned'("01101");
             mul0_first <= unsigned'("0");
-          when 9 => -- step 10: xhat2_new piece 0 << 8
-            mul0_sel <= unsigned'("001000");
-            mul0_first <= unsigned'("0");
-          when 10 => -- step 11: xhat2_new piece 0 << 15
-            mul0_sel <= unsigned'("001111");
-            mul0_first <= unsigned'("0");
-          when 11 => -- step 17: psi_xi0 piece 0 << 2
-            mul0_sel <= unsigned'("000010");
+          when 9 => -- step 17: psi_xi0 piece 0 << 0
+            mul0_sel <= unsigned'("00000");
             mul0_first <= unsigned'("1");
-            mul0_half <= unsigned'("101");
-          when 12 => -- step 18: psi_xi0 piece 1 << 19
-            mul0_sel <= unsigned'("010011");
-            mul0_first <= unsigned'("0");
-          when 13 => -- step 26: phi_psi_xi0 piece 0 << 0
-            mul0_sel <= unsigned'("000000");
+            mul0_half <= unsigned'("11");
+          when 10 => -- steps 26, 29: phi_psi_xi0 piece 0 << 0
+            mul0_sel <= unsigned'("00000");
             mul0_first <= unsigned'("1");
-            mul0_half <= unsigned'("010");
-          when 14 => -- step 29: h_term0 piece 0 << 0
-            mul0_sel <= unsigned'("000000");
+            mul0_half <= unsigned'("10");
+          when 11 => -- step 35: fw0 piece 0 << 0
+            mul0_sel <= unsigned'("00000");
             mul0_first <= unsigned'("1");
-            mul0_half <= unsigned'("100");
-          when 15 => -- step 31: h_term0 piece 2 << 24
-            mul0_sel <= unsigned'("011000");
-            mul0_first <= unsigned'("0");
-          when 16 => -- step 32: h_term0 piece 3 << 41
-            mul0_sel <= unsigned'("101001");
-            mul0_first <= unsigned'("0");
-          when 17 => -- step 35: fw0 piece 0 << 3
-            mul0_sel <= unsigned'("000011");
+            mul0_half <= unsigned'("01");
+          when 12 => -- step 43: quad_sum1_0 piece 0 << 0
+            mul0_sel <= unsigned'("00000");
             mul0_first <= unsigned'("1");
-            mul0_half <= unsigned'("001");
-          when 18 => -- step 43: quad_sum1_0 piece 0 << 0
-            mul0_sel <= unsigned'("000000");
-            mul0_first <= unsigned'("1");
-            mul0_half <= unsigned'("000");
+            mul0_half <= unsigned'("00");
           when others =>
-            null;
+            mul0_sel <= mul0_sel;
+            mul0_first <= mul0_first;
+            mul0_half <= mul0_half;
         end case;
       end if;
     end if;
   end process;
-  mul0_shift0 <= vh_sel(mul0_sel(0 downto 0), ((unsigned'(18 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0")), (unsigned'(19 downto 0 => mul0_stage1(42)) & mul0_stage1));
-  mul0_shift1 <= vh_sel(mul0_sel(1 downto 1), (mul0_shift0(60 downto 0) & unsigned'("00")), mul0_shift0);
-  mul0_shift2 <= vh_sel(mul0_sel(2 downto 2), (mul0_shift1(58 downto 0) & unsigned'("0000")), mul0_shift1);
-  mul0_shift3 <= vh_sel(mul0_sel(3 downto 3), (mul0_shift2(54 downto 0) & unsigned'("00000000")), mul0_shift2);
-  mul0_shift4 <= vh_sel(mul0_sel(4 downto 4), (mul0_shift3(46 downto 0) & unsigned'("0000000000000000")), mul0_shift3);
-  mul0_shift5 <= vh_sel(mul0_sel(5 downto 5), (mul0_shift4(30 downto 0) & unsigned'("00000000000000000000000000000000")), mul0_shift4);
+  mul0_shift0 <= vh_sel(mul0_sel(0 downto 0), ((unsigned'(15 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0")), (unsigned'(16 downto 0 => mul0_stage1(42)) & mul0_stage1));
+  mul0_shift1 <= vh_sel(mul0_sel(1 downto 1), (mul0_shift0(57 downto 0) & unsigned'("00")), mul0_shift0);
+  mul0_shift2 <= vh_sel(mul0_sel(2 downto 2), (mul0_shift1(55 downto 0) & unsigned'("0000")), mul0_shift1);
+  mul0_shift3 <= vh_sel(mul0_sel(3 downto 3), (mul0_shift2(51 downto 0) & unsigned'("00000000")), mul0_shift2);
+  mul0_shift4 <= vh_sel(mul0_sel(4 downto 4), (mul0_shift3(43 downto 0) & unsigned'("0000000000000000")), mul0_shift3);
   process (clk)
   begin
     if rising_edge(clk) then
       if vh_is1(vh_u1(ce)) then
         mul0_stage1 <= unsigned(signed(mul0_pa) * signed(mul0_pb));
-        mul0_aligned <= mul0_shift5;
+        mul0_aligned <= mul0_shift4;
         mul0_first2 <= mul0_first;
         mul0_acc <= mul0_acc_next;
         mul0_half2 <= mul0_half;
       end if;
     end if;
   end process;
-  mul0_acc_next <= (vh_sel(mul0_first2, (unsigned'("000000000000000000000000000000") & vh_b2u(mul0_half2 = unsigned'("101")) & unsigned'("000") & vh_b2u(mul0_half2 = unsigned'("100")) & vh_b2u(mul0_half2 = unsigned'("011")) & unsigned'("0") & vh_b2u(mul0_half2 = unsigned'("010")) & vh_b2u(mul0_half2 = unsigned'("001")) & unsigned'("000000000000000000000000")), mul0_acc) + mul0_aligned);
+  mul0_acc_next <= (vh_sel(mul0_first2, (unsigned'("0000000000000000000000000000000") & vh_b2u(mul0_half2 = unsigned'("11")) & unsigned'("00") & vh_b2u(mul0_half2 = unsigned'("10")) & unsigned'("000") & vh_b2u(mul0_half2 = unsigned'("01")) & unsigned'("000000000000000000000")), mul0_acc) + mul0_aligned);
 
   -- ---- multiplier 1: 28 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 11 product(s)
   process (clk)
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(17 downto 14)) is
+        case to_integer(uc_word0(15 downto 12)) is
           when 1 => -- step 0: xhat3_new
-            mul1_a(24 downto 0) <= unsigned'("0100001001111010100011101");
+            mul1_a <= (mul1_a(27 downto 25) & unsigned'("0100001001111010100011101"));
             mul1_b <= st_xhat0;
           when 2 => -- step 2: xhat3_new
-            mul1_a(24 downto 0) <= unsigned'("0111000110110101001110100");
-            mul1_b(32 downto 0) <= st_xhat1;
+            mul1_a <= (mul1_a(27 downto 25) & unsigned'("0111000110110101001110100"));
+            mul1_b <= (mul1_b(34 downto 34) & st_xhat1);
           when 3 => -- step 4: xhat3_new
-            mul1_a(24 downto 0) <= unsigned'("0101011110110101110001010");
-            mul1_b(27 downto 0) <= st_xhat2;
+            mul1_a <= (mul1_a(27 downto 25) & unsigned'("0101011110110101110001010"));
+            mul1_b <= (mul1_b(34 downto 28) & st_xhat2);
           when 4 => -- step 6: xhat3_new
-            mul1_a(24 downto 0) <= unsigned'("0111110011101110100011110");
-            mul1_b(29 downto 0) <= st_xhat3;
+            mul1_a <= (mul1_a(27 downto 25) & unsigned'("0111110011101110100011110"));
+            mul1_b <= (mul1_b(34 downto 28) & st_xhat3);
           when 5 => -- step 8: xhat3_new
-            mul1_a(24 downto 0) <= unsigned'("1010011110001000101111110");
-            mul1_b(11 downto 0) <= in_u_applied0;
+            mul1_a <= (mul1_a(27 downto 25) & unsigned'("1010011110001000101111110"));
+            mul1_b <= (mul1_b(34 downto 12) & in_u_applied0);
           when 6 => -- step 9: xhat3_new
-            mul1_a(24 downto 0) <= unsigned'("1011100111010100110111010");
-            mul1_b(15 downto 0) <= in_adc0;
+            mul1_a <= (mul1_a(27 downto 25) & unsigned'("1011100111010100110111010"));
+            mul1_b <= (mul1_b(34 downto 16) & in_adc0);
           when 7 => -- step 15: psi_xi1
-            mul1_a(24 downto 0) <= unsigned'("0101010011011101101100111");
-            mul1_b(27 downto 0) <= dp_r5;
+            mul1_a <= (mul1_a(27 downto 25) & unsigned'("0101010011011101101100111"));
+            mul1_b <= (mul1_b(34 downto 28) & dp_r5);
           when 8 => -- step 17: psi_xi1
-            mul1_a(24 downto 0) <= unsigned'("0110110000101101010000111");
-            mul1_b(29 downto 0) <= dp_r6;
+            mul1_a <= (mul1_a(27 downto 25) & unsigned'("0110110000101101010000111"));
+            mul1_b <= (mul1_b(34 downto 28) & dp_r6);
           when 9 => -- step 24: phi_psi_xi1
             mul1_a <= (unsigned'("0") & dp_r2);
-            mul1_b(17 downto 0) <= dp_r12;
+            mul1_b <= (mul1_b(34 downto 16) & dp_r12);
           when 10 => -- step 33: xw0
-            mul1_a(24 downto 0) <= unsigned'("0100011110111011110010000");
-            mul1_b(19 downto 0) <= dp_r11;
+            mul1_a <= (mul1_a(27 downto 25) & unsigned'("0100011110111011110010000"));
+            mul1_b <= (mul1_b(34 downto 20) & dp_r11(19 downto 0));
           when 11 => -- step 35: xw0
-            mul1_a(24 downto 0) <= unsigned'("0101011011100101001100011");
-            mul1_b(17 downto 0) <= dp_r12;
+            mul1_a <= (mul1_a(27 downto 25) & unsigned'("0101011011100101001100011"));
+            mul1_b <= (mul1_b(34 downto 15) & dp_r12(14 downto 0));
           when others =>
-            null;
+            mul1_a <= mul1_a;
+            mul1_b <= mul1_b;
         end case;
       end if;
     end if;
@@ -912,7 +887,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(21 downto 18)) is
+        case to_integer(uc_word0(19 downto 16)) is
           when 1 => -- steps 1, 3, 5, 7, 16, 18, ... (7 in all): xhat3_new piece 0
             mul1_pa <= mul1_a(24 downto 0);
             mul1_pb <= (unsigned'("0") & mul1_b(16 downto 0));
@@ -921,33 +896,31 @@ begin
             mul1_pb <= mul1_b(34 downto 17);
           when 3 => -- step 4: xhat3_new piece 1
             mul1_pa <= mul1_a(24 downto 0);
-            mul1_pb <= (unsigned'(1 downto 0 => mul1_b(32)) & mul1_b(32 downto 17));
-          when 4 => -- steps 6, 17: xhat3_new piece 1
+            mul1_pb <= (mul1_b(33 downto 33) & mul1_b(33 downto 17));
+          when 4 => -- steps 6, 8, 17, 19: xhat3_new piece 1
             mul1_pa <= mul1_a(24 downto 0);
             mul1_pb <= (unsigned'(6 downto 0 => mul1_b(27)) & mul1_b(27 downto 17));
-          when 5 => -- steps 8, 19: xhat3_new piece 1
-            mul1_pa <= mul1_a(24 downto 0);
-            mul1_pb <= (unsigned'(4 downto 0 => mul1_b(29)) & mul1_b(29 downto 17));
-          when 6 => -- step 9: xhat3_new piece 0
+          when 5 => -- step 9: xhat3_new piece 0
             mul1_pa <= mul1_a(24 downto 0);
             mul1_pb <= (unsigned'(5 downto 0 => mul1_b(11)) & mul1_b(11 downto 0));
-          when 7 => -- step 10: xhat3_new piece 0
+          when 6 => -- step 10: xhat3_new piece 0
             mul1_pa <= mul1_a(24 downto 0);
             mul1_pb <= (unsigned'(1 downto 0 => mul1_b(15)) & mul1_b(15 downto 0));
-          when 8 => -- step 25: phi_psi_xi1 piece 0
+          when 7 => -- step 25: phi_psi_xi1 piece 0
             mul1_pa <= (unsigned'("0") & mul1_a(23 downto 0));
-            mul1_pb <= mul1_b(17 downto 0);
-          when 9 => -- step 26: phi_psi_xi1 piece 1
+            mul1_pb <= (unsigned'(1 downto 0 => mul1_b(15)) & mul1_b(15 downto 0));
+          when 8 => -- step 26: phi_psi_xi1 piece 1
             mul1_pa <= (unsigned'(20 downto 0 => mul1_a(27)) & mul1_a(27 downto 24));
-            mul1_pb <= mul1_b(17 downto 0);
-          when 10 => -- step 35: xw0 piece 1
+            mul1_pb <= (unsigned'(1 downto 0 => mul1_b(15)) & mul1_b(15 downto 0));
+          when 9 => -- step 35: xw0 piece 1
             mul1_pa <= mul1_a(24 downto 0);
             mul1_pb <= (unsigned'(14 downto 0 => mul1_b(19)) & mul1_b(19 downto 17));
-          when 11 => -- step 36: xw0 piece 0
+          when 10 => -- step 36: xw0 piece 0
             mul1_pa <= mul1_a(24 downto 0);
-            mul1_pb <= mul1_b(17 downto 0);
+            mul1_pb <= (unsigned'(2 downto 0 => mul1_b(14)) & mul1_b(14 downto 0));
           when others =>
-            null;
+            mul1_pa <= mul1_pa;
+            mul1_pb <= mul1_pb;
         end case;
       end if;
     end if;
@@ -956,54 +929,57 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(25 downto 22)) is
+        case to_integer(uc_word0(23 downto 20)) is
           when 1 => -- step 2: xhat3_new piece 0 << 4
             mul1_sel <= unsigned'("00100");
             mul1_first <= unsigned'("1");
-            mul1_half <= unsigned'("10");
-          when 2 => -- step 3: xhat3_new piece 1 << 21
+            mul1_half <= unsigned'("010");
+          when 2 => -- steps 3, 5: xhat3_new piece 1 << 21
             mul1_sel <= unsigned'("10101");
             mul1_first <= unsigned'("0");
-          when 3 => -- step 4: xhat3_new piece 0 << 5
-            mul1_sel <= unsigned'("00101");
+          when 3 => -- step 4: xhat3_new piece 0 << 4
+            mul1_sel <= unsigned'("00100");
             mul1_first <= unsigned'("0");
-          when 4 => -- step 5: xhat3_new piece 1 << 22
-            mul1_sel <= unsigned'("10110");
-            mul1_first <= unsigned'("0");
-          when 5 => -- steps 6, 19, 37: xhat3_new piece 0 << 0
+          when 4 => -- steps 6, 19: xhat3_new piece 0 << 0
             mul1_sel <= unsigned'("00000");
             mul1_first <= unsigned'("0");
-          when 6 => -- steps 7, 20: xhat3_new piece 1 << 17
+          when 5 => -- steps 7, 18, 20, 36: xhat3_new piece 1 << 17
             mul1_sel <= unsigned'("10001");
             mul1_first <= unsigned'("0");
-          when 7 => -- step 8: xhat3_new piece 0 << 3
-            mul1_sel <= unsigned'("00011");
+          when 6 => -- step 8: xhat3_new piece 0 << 5
+            mul1_sel <= unsigned'("00101");
             mul1_first <= unsigned'("0");
-          when 8 => -- step 9: xhat3_new piece 1 << 20
-            mul1_sel <= unsigned'("10100");
+          when 7 => -- step 9: xhat3_new piece 1 << 22
+            mul1_sel <= unsigned'("10110");
             mul1_first <= unsigned'("0");
-          when 9 => -- step 10: xhat3_new piece 0 << 8
+          when 8 => -- step 10: xhat3_new piece 0 << 8
             mul1_sel <= unsigned'("01000");
             mul1_first <= unsigned'("0");
-          when 10 => -- step 11: xhat3_new piece 0 << 15
+          when 9 => -- step 11: xhat3_new piece 0 << 15
             mul1_sel <= unsigned'("01111");
             mul1_first <= unsigned'("0");
-          when 11 => -- steps 17, 35: psi_xi1 piece 0 << 2
-            mul1_sel <= unsigned'("00010");
-            mul1_first <= unsigned'("1");
-            mul1_half <= unsigned'("11");
-          when 12 => -- steps 18, 36: psi_xi1 piece 1 << 19
-            mul1_sel <= unsigned'("10011");
-            mul1_first <= unsigned'("0");
-          when 13 => -- step 26: phi_psi_xi1 piece 0 << 0
+          when 10 => -- step 17: psi_xi1 piece 0 << 0
             mul1_sel <= unsigned'("00000");
             mul1_first <= unsigned'("1");
-            mul1_half <= unsigned'("01");
-          when 14 => -- step 27: phi_psi_xi1 piece 1 << 24
+            mul1_half <= unsigned'("100");
+          when 11 => -- step 26: phi_psi_xi1 piece 0 << 0
+            mul1_sel <= unsigned'("00000");
+            mul1_first <= unsigned'("1");
+            mul1_half <= unsigned'("001");
+          when 12 => -- step 27: phi_psi_xi1 piece 1 << 24
             mul1_sel <= unsigned'("11000");
             mul1_first <= unsigned'("0");
+          when 13 => -- step 35: xw0 piece 0 << 0
+            mul1_sel <= unsigned'("00000");
+            mul1_first <= unsigned'("1");
+            mul1_half <= unsigned'("011");
+          when 14 => -- step 37: xw0 piece 0 << 1
+            mul1_sel <= unsigned'("00001");
+            mul1_first <= unsigned'("0");
           when others =>
-            null;
+            mul1_sel <= mul1_sel;
+            mul1_first <= mul1_first;
+            mul1_half <= mul1_half;
         end case;
       end if;
     end if;
@@ -1025,34 +1001,35 @@ begin
       end if;
     end if;
   end process;
-  mul1_acc_next <= (vh_sel(mul1_first2, (unsigned'("0000000000000000000000000000") & vh_b2u(mul1_half2 = unsigned'("11")) & unsigned'("0000000") & vh_b2u(mul1_half2 = unsigned'("10")) & vh_b2u(mul1_half2 = unsigned'("01")) & unsigned'("0000000000000000000000000")), mul1_acc) + mul1_aligned);
+  mul1_acc_next <= (vh_sel(mul1_first2, (unsigned'("0000000000000000000000000000") & vh_b2u(mul1_half2 = unsigned'("100")) & unsigned'("0") & vh_b2u(mul1_half2 = unsigned'("011")) & unsigned'("000") & vh_b2u(mul1_half2 = unsigned'("010")) & unsigned'("00") & vh_b2u(mul1_half2 = unsigned'("001")) & unsigned'("0000000000000000000000000")), mul1_acc) + mul1_aligned);
 
-  -- ---- multiplier 2: 25 x 30 bit signed in pieces of 25 x 18 (one DSP slice), 6 product(s)
+  -- ---- multiplier 2: 25 x 28 bit signed in pieces of 25 x 18 (one DSP slice), 6 product(s)
   process (clk)
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(28 downto 26)) is
+        case to_integer(uc_word0(26 downto 24)) is
           when 1 => -- step 0: phi1_decayed
             mul2_a <= unsigned'("0111111101110011011001101");
-            mul2_b(27 downto 0) <= (unsigned'("0") & st_phi1);
+            mul2_b <= (unsigned'("0") & st_phi1);
           when 2 => -- step 9: f_lim0
             mul2_a <= unsigned'("0101000111101011100001010");
-            mul2_b(27 downto 0) <= (unsigned'("0") & dp_r3);
+            mul2_b <= (unsigned'("0") & dp_r3);
           when 3 => -- step 15: lx0
             mul2_a <= unsigned'("0100010100100101111100111");
-            mul2_b(27 downto 0) <= dp_r5;
+            mul2_b <= dp_r5;
           when 4 => -- step 17: lx0
             mul2_a <= unsigned'("1000000010010011110001000");
             mul2_b <= dp_r6;
           when 5 => -- step 33: xw1
             mul2_a <= unsigned'("0101011011100101001100011");
-            mul2_b(19 downto 0) <= dp_r11;
+            mul2_b <= (mul2_b(27 downto 20) & dp_r11(19 downto 0));
           when 6 => -- step 35: xw1
             mul2_a <= unsigned'("0111000111011000010001000");
-            mul2_b(17 downto 0) <= dp_r12;
+            mul2_b <= (mul2_b(27 downto 15) & dp_r12(14 downto 0));
           when others =>
-            null;
+            mul2_a <= mul2_a;
+            mul2_b <= mul2_b;
         end case;
       end if;
     end if;
@@ -1061,24 +1038,22 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(31 downto 29)) is
+        case to_integer(uc_word0(29 downto 27)) is
           when 1 => -- steps 1, 10, 16, 18, 34: phi1_decayed piece 0
             mul2_pa <= mul2_a;
             mul2_pb <= (unsigned'("0") & mul2_b(16 downto 0));
-          when 2 => -- steps 2, 11, 17: phi1_decayed piece 1
+          when 2 => -- steps 2, 11, 17, 19: phi1_decayed piece 1
             mul2_pa <= mul2_a;
             mul2_pb <= (unsigned'(6 downto 0 => mul2_b(27)) & mul2_b(27 downto 17));
-          when 3 => -- step 19: lx0 piece 1
-            mul2_pa <= mul2_a;
-            mul2_pb <= (unsigned'(4 downto 0 => mul2_b(29)) & mul2_b(29 downto 17));
-          when 4 => -- step 35: xw1 piece 1
+          when 3 => -- step 35: xw1 piece 1
             mul2_pa <= mul2_a;
             mul2_pb <= (unsigned'(14 downto 0 => mul2_b(19)) & mul2_b(19 downto 17));
-          when 5 => -- step 36: xw1 piece 0
+          when 4 => -- step 36: xw1 piece 0
             mul2_pa <= mul2_a;
-            mul2_pb <= mul2_b(17 downto 0);
+            mul2_pb <= (unsigned'(2 downto 0 => mul2_b(14)) & mul2_b(14 downto 0));
           when others =>
-            null;
+            mul2_pa <= mul2_pa;
+            mul2_pb <= mul2_pb;
         end case;
       end if;
     end if;
@@ -1092,41 +1067,43 @@ begin
             mul2_sel <= unsigned'("00000");
             mul2_first <= unsigned'("1");
             mul2_half <= unsigned'("001");
-          when 2 => -- steps 3, 12, 20, 36: phi1_decayed piece 1 << 17
+          when 2 => -- steps 3, 12, 18, 36: phi1_decayed piece 1 << 17
             mul2_sel <= unsigned'("10001");
             mul2_first <= unsigned'("0");
           when 3 => -- step 11: f_lim0 piece 0 << 0
             mul2_sel <= unsigned'("00000");
             mul2_first <= unsigned'("1");
-            mul2_half <= unsigned'("100");
-          when 4 => -- step 17: lx0 piece 0 << 1
-            mul2_sel <= unsigned'("00001");
+            mul2_half <= unsigned'("011");
+          when 4 => -- step 17: lx0 piece 0 << 0
+            mul2_sel <= unsigned'("00000");
             mul2_first <= unsigned'("1");
             mul2_half <= unsigned'("010");
-          when 5 => -- step 18: lx0 piece 1 << 18
-            mul2_sel <= unsigned'("10010");
+          when 5 => -- step 19: lx0 piece 0 << 1
+            mul2_sel <= unsigned'("00001");
             mul2_first <= unsigned'("0");
-          when 6 => -- step 19: lx0 piece 0 << 0
-            mul2_sel <= unsigned'("00000");
+          when 6 => -- step 20: lx0 piece 1 << 18
+            mul2_sel <= unsigned'("10010");
             mul2_first <= unsigned'("0");
           when 7 => -- step 35: xw1 piece 0 << 0
             mul2_sel <= unsigned'("00000");
             mul2_first <= unsigned'("1");
-            mul2_half <= unsigned'("011");
-          when 8 => -- step 37: xw1 piece 0 << 1
-            mul2_sel <= unsigned'("00001");
+            mul2_half <= unsigned'("100");
+          when 8 => -- step 37: xw1 piece 0 << 4
+            mul2_sel <= unsigned'("00100");
             mul2_first <= unsigned'("0");
           when others =>
-            null;
+            mul2_sel <= mul2_sel;
+            mul2_first <= mul2_first;
+            mul2_half <= mul2_half;
         end case;
       end if;
     end if;
   end process;
-  mul2_shift0 <= vh_sel(mul2_sel(0 downto 0), ((unsigned'(10 downto 0 => mul2_stage1(42)) & mul2_stage1) & unsigned'("0")), (unsigned'(11 downto 0 => mul2_stage1(42)) & mul2_stage1));
-  mul2_shift1 <= vh_sel(mul2_sel(1 downto 1), (mul2_shift0(52 downto 0) & unsigned'("00")), mul2_shift0);
-  mul2_shift2 <= vh_sel(mul2_sel(2 downto 2), (mul2_shift1(50 downto 0) & unsigned'("0000")), mul2_shift1);
-  mul2_shift3 <= vh_sel(mul2_sel(3 downto 3), (mul2_shift2(46 downto 0) & unsigned'("00000000")), mul2_shift2);
-  mul2_shift4 <= vh_sel(mul2_sel(4 downto 4), (mul2_shift3(38 downto 0) & unsigned'("0000000000000000")), mul2_shift3);
+  mul2_shift0 <= vh_sel(mul2_sel(0 downto 0), ((unsigned'(9 downto 0 => mul2_stage1(42)) & mul2_stage1) & unsigned'("0")), (unsigned'(10 downto 0 => mul2_stage1(42)) & mul2_stage1));
+  mul2_shift1 <= vh_sel(mul2_sel(1 downto 1), (mul2_shift0(51 downto 0) & unsigned'("00")), mul2_shift0);
+  mul2_shift2 <= vh_sel(mul2_sel(2 downto 2), (mul2_shift1(49 downto 0) & unsigned'("0000")), mul2_shift1);
+  mul2_shift3 <= vh_sel(mul2_sel(3 downto 3), (mul2_shift2(45 downto 0) & unsigned'("00000000")), mul2_shift2);
+  mul2_shift4 <= vh_sel(mul2_sel(4 downto 4), (mul2_shift3(37 downto 0) & unsigned'("0000000000000000")), mul2_shift3);
   process (clk)
   begin
     if rising_edge(clk) then
@@ -1139,7 +1116,7 @@ begin
       end if;
     end if;
   end process;
-  mul2_acc_next <= (vh_sel(mul2_first2, (unsigned'("0000000000000000000") & vh_b2u(mul2_half2 = unsigned'("100")) & vh_b2u(mul2_half2 = unsigned'("011")) & unsigned'("0000000") & vh_b2u(mul2_half2 = unsigned'("010")) & unsigned'("00") & vh_b2u(mul2_half2 = unsigned'("001")) & unsigned'("00000000000000000000000")), mul2_acc) + mul2_aligned);
+  mul2_acc_next <= (vh_sel(mul2_first2, (unsigned'("0000000000000000") & vh_b2u(mul2_half2 = unsigned'("100")) & unsigned'("0") & vh_b2u(mul2_half2 = unsigned'("011")) & unsigned'("000000") & vh_b2u(mul2_half2 = unsigned'("010")) & unsigned'("0000") & vh_b2u(mul2_half2 = unsigned'("001")) & unsigned'("00000000000000000000000")), mul2_acc) + mul2_aligned);
 
   -- ---- multiplier 3: 25 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 6 product(s)
   process (clk)
@@ -1152,21 +1129,22 @@ begin
             mul3_b <= st_xhat0;
           when 2 => -- step 2: xhat0_new
             mul3_a <= unsigned'("0110000111001001001000011");
-            mul3_b(32 downto 0) <= st_xhat1;
+            mul3_b <= (mul3_b(34 downto 34) & st_xhat1);
           when 3 => -- step 4: xhat0_new
             mul3_a <= unsigned'("1001100110111010101100000");
-            mul3_b(27 downto 0) <= st_xhat2;
+            mul3_b <= (mul3_b(34 downto 28) & st_xhat2);
           when 4 => -- step 6: xhat0_new
             mul3_a <= unsigned'("0110010011000110110110011");
-            mul3_b(29 downto 0) <= st_xhat3;
+            mul3_b <= (mul3_b(34 downto 28) & st_xhat3);
           when 5 => -- step 8: xhat0_new
             mul3_a <= unsigned'("0110000110111111001111011");
-            mul3_b(11 downto 0) <= in_u_applied0;
+            mul3_b <= (mul3_b(34 downto 12) & in_u_applied0);
           when 6 => -- step 9: xhat0_new
             mul3_a <= unsigned'("1000011110010010000110011");
-            mul3_b(15 downto 0) <= in_adc0;
+            mul3_b <= (mul3_b(34 downto 16) & in_adc0);
           when others =>
-            null;
+            mul3_a <= mul3_a;
+            mul3_b <= mul3_b;
         end case;
       end if;
     end if;
@@ -1184,21 +1162,19 @@ begin
             mul3_pb <= mul3_b(34 downto 17);
           when 3 => -- step 4: xhat0_new piece 1
             mul3_pa <= mul3_a;
-            mul3_pb <= (unsigned'(1 downto 0 => mul3_b(32)) & mul3_b(32 downto 17));
-          when 4 => -- step 6: xhat0_new piece 1
+            mul3_pb <= (mul3_b(33 downto 33) & mul3_b(33 downto 17));
+          when 4 => -- steps 6, 8: xhat0_new piece 1
             mul3_pa <= mul3_a;
             mul3_pb <= (unsigned'(6 downto 0 => mul3_b(27)) & mul3_b(27 downto 17));
-          when 5 => -- step 8: xhat0_new piece 1
-            mul3_pa <= mul3_a;
-            mul3_pb <= (unsigned'(4 downto 0 => mul3_b(29)) & mul3_b(29 downto 17));
-          when 6 => -- step 9: xhat0_new piece 0
+          when 5 => -- step 9: xhat0_new piece 0
             mul3_pa <= mul3_a;
             mul3_pb <= (unsigned'(5 downto 0 => mul3_b(11)) & mul3_b(11 downto 0));
-          when 7 => -- step 10: xhat0_new piece 0
+          when 6 => -- step 10: xhat0_new piece 0
             mul3_pa <= mul3_a;
             mul3_pb <= (unsigned'(1 downto 0 => mul3_b(15)) & mul3_b(15 downto 0));
           when others =>
-            null;
+            mul3_pa <= mul3_pa;
+            mul3_pb <= mul3_pb;
         end case;
       end if;
     end if;
@@ -1215,26 +1191,34 @@ begin
           when 2 => -- step 3: xhat0_new piece 1 << 20
             mul3_sel <= unsigned'("10100");
             mul3_first <= unsigned'("0");
-          when 3 => -- step 4: xhat0_new piece 0 << 5
-            mul3_sel <= unsigned'("00101");
+          when 3 => -- step 4: xhat0_new piece 0 << 4
+            mul3_sel <= unsigned'("00100");
             mul3_first <= unsigned'("0");
-          when 4 => -- step 5: xhat0_new piece 1 << 22
-            mul3_sel <= unsigned'("10110");
+          when 4 => -- step 5: xhat0_new piece 1 << 21
+            mul3_sel <= unsigned'("10101");
             mul3_first <= unsigned'("0");
-          when 5 => -- steps 6, 8: xhat0_new piece 0 << 0
+          when 5 => -- step 6: xhat0_new piece 0 << 0
             mul3_sel <= unsigned'("00000");
             mul3_first <= unsigned'("0");
-          when 6 => -- steps 7, 9: xhat0_new piece 1 << 17
+          when 6 => -- step 7: xhat0_new piece 1 << 17
             mul3_sel <= unsigned'("10001");
             mul3_first <= unsigned'("0");
-          when 7 => -- step 10: xhat0_new piece 0 << 10
+          when 7 => -- step 8: xhat0_new piece 0 << 2
+            mul3_sel <= unsigned'("00010");
+            mul3_first <= unsigned'("0");
+          when 8 => -- step 9: xhat0_new piece 1 << 19
+            mul3_sel <= unsigned'("10011");
+            mul3_first <= unsigned'("0");
+          when 9 => -- step 10: xhat0_new piece 0 << 10
             mul3_sel <= unsigned'("01010");
             mul3_first <= unsigned'("0");
-          when 8 => -- step 11: xhat0_new piece 0 << 14
+          when 10 => -- step 11: xhat0_new piece 0 << 14
             mul3_sel <= unsigned'("01110");
             mul3_first <= unsigned'("0");
           when others =>
-            null;
+            mul3_sel <= mul3_sel;
+            mul3_first <= mul3_first;
+            mul3_half <= mul3_half;
         end case;
       end if;
     end if;
@@ -1269,21 +1253,22 @@ begin
             mul4_b <= st_xhat0;
           when 2 => -- step 2: xhat1_new
             mul4_a <= unsigned'("1000111000111110100100001");
-            mul4_b(32 downto 0) <= st_xhat1;
+            mul4_b <= (mul4_b(34 downto 34) & st_xhat1);
           when 3 => -- step 4: xhat1_new
             mul4_a <= unsigned'("0111100000111011100101101");
-            mul4_b(27 downto 0) <= st_xhat2;
+            mul4_b <= (mul4_b(34 downto 28) & st_xhat2);
           when 4 => -- step 6: xhat1_new
             mul4_a <= unsigned'("1000100110000110001000001");
-            mul4_b(29 downto 0) <= st_xhat3;
+            mul4_b <= (mul4_b(34 downto 28) & st_xhat3);
           when 5 => -- step 8: xhat1_new
             mul4_a <= unsigned'("1000110100010101111010110");
-            mul4_b(11 downto 0) <= in_u_applied0;
+            mul4_b <= (mul4_b(34 downto 12) & in_u_applied0);
           when 6 => -- step 9: xhat1_new
             mul4_a <= unsigned'("0100011100101111100001011");
-            mul4_b(15 downto 0) <= in_adc0;
+            mul4_b <= (mul4_b(34 downto 16) & in_adc0);
           when others =>
-            null;
+            mul4_a <= mul4_a;
+            mul4_b <= mul4_b;
         end case;
       end if;
     end if;
@@ -1301,21 +1286,19 @@ begin
             mul4_pb <= mul4_b(34 downto 17);
           when 3 => -- step 4: xhat1_new piece 1
             mul4_pa <= mul4_a;
-            mul4_pb <= (unsigned'(1 downto 0 => mul4_b(32)) & mul4_b(32 downto 17));
-          when 4 => -- step 6: xhat1_new piece 1
+            mul4_pb <= (mul4_b(33 downto 33) & mul4_b(33 downto 17));
+          when 4 => -- steps 6, 8: xhat1_new piece 1
             mul4_pa <= mul4_a;
             mul4_pb <= (unsigned'(6 downto 0 => mul4_b(27)) & mul4_b(27 downto 17));
-          when 5 => -- step 8: xhat1_new piece 1
-            mul4_pa <= mul4_a;
-            mul4_pb <= (unsigned'(4 downto 0 => mul4_b(29)) & mul4_b(29 downto 17));
-          when 6 => -- step 9: xhat1_new piece 0
+          when 5 => -- step 9: xhat1_new piece 0
             mul4_pa <= mul4_a;
             mul4_pb <= (unsigned'(5 downto 0 => mul4_b(11)) & mul4_b(11 downto 0));
-          when 7 => -- step 10: xhat1_new piece 0
+          when 6 => -- step 10: xhat1_new piece 0
             mul4_pa <= mul4_a;
             mul4_pb <= (unsigned'(1 downto 0 => mul4_b(15)) & mul4_b(15 downto 0));
           when others =>
-            null;
+            mul4_pa <= mul4_pa;
+            mul4_pb <= mul4_pb;
         end case;
       end if;
     end if;
@@ -1329,29 +1312,34 @@ begin
             mul4_sel <= unsigned'("00100");
             mul4_first <= unsigned'("1");
             mul4_half <= unsigned'("1");
-          when 2 => -- step 3: xhat1_new piece 1 << 21
+          when 2 => -- steps 3, 5: xhat1_new piece 1 << 21
             mul4_sel <= unsigned'("10101");
             mul4_first <= unsigned'("0");
-          when 3 => -- step 4: xhat1_new piece 0 << 5
-            mul4_sel <= unsigned'("00101");
+          when 3 => -- step 4: xhat1_new piece 0 << 4
+            mul4_sel <= unsigned'("00100");
             mul4_first <= unsigned'("0");
-          when 4 => -- step 5: xhat1_new piece 1 << 22
-            mul4_sel <= unsigned'("10110");
-            mul4_first <= unsigned'("0");
-          when 5 => -- steps 6, 8: xhat1_new piece 0 << 0
+          when 4 => -- step 6: xhat1_new piece 0 << 0
             mul4_sel <= unsigned'("00000");
             mul4_first <= unsigned'("0");
-          when 6 => -- steps 7, 9: xhat1_new piece 1 << 17
+          when 5 => -- step 7: xhat1_new piece 1 << 17
             mul4_sel <= unsigned'("10001");
             mul4_first <= unsigned'("0");
-          when 7 => -- step 10: xhat1_new piece 0 << 10
+          when 6 => -- step 8: xhat1_new piece 0 << 2
+            mul4_sel <= unsigned'("00010");
+            mul4_first <= unsigned'("0");
+          when 7 => -- step 9: xhat1_new piece 1 << 19
+            mul4_sel <= unsigned'("10011");
+            mul4_first <= unsigned'("0");
+          when 8 => -- step 10: xhat1_new piece 0 << 10
             mul4_sel <= unsigned'("01010");
             mul4_first <= unsigned'("0");
-          when 8 => -- step 11: xhat1_new piece 0 << 15
+          when 9 => -- step 11: xhat1_new piece 0 << 15
             mul4_sel <= unsigned'("01111");
             mul4_first <= unsigned'("0");
           when others =>
-            null;
+            mul4_sel <= mul4_sel;
+            mul4_first <= mul4_first;
+            mul4_half <= mul4_half;
         end case;
       end if;
     end if;
@@ -1373,7 +1361,7 @@ begin
       end if;
     end if;
   end process;
-  mul4_acc_next <= (vh_sel(mul4_first2, (unsigned'("0000000000000000000000000000000000000") & vh_b2u(mul4_half2 = unsigned'("1")) & unsigned'("0000000000000000000000")), mul4_acc) + mul4_aligned);
+  mul4_acc_next <= (vh_sel(mul4_first2, (unsigned'("00000000000000000000000000000000000000") & vh_b2u(mul4_half2 = unsigned'("1")) & unsigned'("000000000000000000000")), mul4_acc) + mul4_aligned);
 
   -- ---- multiplier 5: 28 x 28 bit signed in pieces of 25 x 18 (one DSP slice), 2 product(s)
   process (clk)
@@ -1382,13 +1370,14 @@ begin
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_word1(25 downto 24)) is
           when 1 => -- step 0: phi2_decayed
-            mul5_a(24 downto 0) <= unsigned'("0111111101110011011001101");
+            mul5_a <= (mul5_a(27 downto 25) & unsigned'("0111111101110011011001101"));
             mul5_b <= (unsigned'("0") & st_phi2);
           when 2 => -- step 9: phi2_sq
             mul5_a <= (unsigned'("0") & dp_r3);
             mul5_b <= (unsigned'("0") & dp_r3);
           when others =>
-            null;
+            mul5_a <= mul5_a;
+            mul5_b <= mul5_b;
         end case;
       end if;
     end if;
@@ -1417,7 +1406,8 @@ begin
             mul5_pa <= (unsigned'(20 downto 0 => mul5_a(27)) & mul5_a(27 downto 24));
             mul5_pb <= (unsigned'(6 downto 0 => mul5_b(27)) & mul5_b(27 downto 17));
           when others =>
-            null;
+            mul5_pa <= mul5_pa;
+            mul5_pb <= mul5_pb;
         end case;
       end if;
     end if;
@@ -1445,7 +1435,9 @@ begin
             mul5_sel <= unsigned'("101001");
             mul5_first <= unsigned'("0");
           when others =>
-            null;
+            mul5_sel <= mul5_sel;
+            mul5_first <= mul5_first;
+            mul5_half <= mul5_half;
         end case;
       end if;
     end if;
@@ -1477,19 +1469,19 @@ begin
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_word2(2 downto 0)) is
           when 1 => -- step 0: phi_decays
-            dp_r0(0 downto 0) <= phi_decays;
+            dp_r0 <= (dp_r0(40 downto 1) & phi_decays);
           when 2 => -- step 9: one_minus_phi1_diff
-            dp_r0(28 downto 0) <= one_minus_phi1_diff;
+            dp_r0 <= (dp_r0(40 downto 29) & one_minus_phi1_diff);
           when 3 => -- step 10: one_minus_phi1
-            dp_r0(26 downto 0) <= one_minus_phi1_shifted(26 downto 0);
+            dp_r0 <= (dp_r0(40 downto 27) & one_minus_phi1_shifted(26 downto 0));
           when 4 => -- step 31: w0_diff
-            dp_r0(35 downto 0) <= w0_diff;
+            dp_r0 <= (dp_r0(40 downto 36) & w0_diff);
           when 5 => -- step 40: fw0
-            dp_r0(20 downto 0) <= mul0_acc(45 downto 25);
+            dp_r0 <= (dp_r0(40 downto 21) & mul0_acc(42 downto 22));
           when 6 => -- step 48: quad
             dp_r0 <= quad_shifted(40 downto 0);
           when others =>
-            null;
+            dp_r0 <= dp_r0;
         end case;
       end if;
     end if;
@@ -1500,13 +1492,13 @@ begin
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_word2(4 downto 3)) is
           when 1 => -- step 0: phi2_above_alpha
-            dp_r1(0 downto 0) <= phi2_above_alpha;
+            dp_r1 <= (dp_r1(34 downto 1) & phi2_above_alpha);
           when 2 => -- step 1: phi2_decays
-            dp_r1(0 downto 0) <= phi2_decays;
+            dp_r1 <= (dp_r1(34 downto 1) & phi2_decays);
           when 3 => -- step 14: xhat0_new
             dp_r1 <= mul3_acc(55 downto 21);
           when others =>
-            null;
+            dp_r1 <= dp_r1;
         end case;
       end if;
     end if;
@@ -1523,7 +1515,7 @@ begin
           when 3 => -- step 8: phi1_new
             dp_r2 <= phi1_new;
           when others =>
-            null;
+            dp_r2 <= dp_r2;
         end case;
       end if;
     end if;
@@ -1540,7 +1532,7 @@ begin
           when 3 => -- step 8: phi2_new
             dp_r3 <= phi2_new;
           when others =>
-            null;
+            dp_r3 <= dp_r3;
         end case;
       end if;
     end if;
@@ -1551,9 +1543,9 @@ begin
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_direct3(0 downto 0)) is
           when 1 => -- step 14: xhat1_new
-            dp_r4 <= mul4_acc(55 downto 23);
+            dp_r4 <= mul4_acc(55 downto 22);
           when others =>
-            null;
+            dp_r4 <= dp_r4;
         end case;
       end if;
     end if;
@@ -1564,9 +1556,9 @@ begin
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_direct3(1 downto 1)) is
           when 1 => -- step 14: xhat2_new
-            dp_r5 <= mul0_acc(55 downto 28);
+            dp_r5 <= mul0_acc(53 downto 26);
           when others =>
-            null;
+            dp_r5 <= dp_r5;
         end case;
       end if;
     end if;
@@ -1577,9 +1569,9 @@ begin
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_direct3(2 downto 2)) is
           when 1 => -- step 14: xhat3_new
-            dp_r6 <= mul1_acc(56 downto 27);
+            dp_r6 <= mul1_acc(56 downto 29);
           when others =>
-            null;
+            dp_r6 <= dp_r6;
         end case;
       end if;
     end if;
@@ -1590,13 +1582,13 @@ begin
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_word2(10 downto 9)) is
           when 1 => -- step 15: f_lim0
-            dp_r7 <= (unsigned'(1 downto 0 => mul2_acc(54)) & mul2_acc(54 downto 36));
+            dp_r7 <= (unsigned'(2 downto 0 => mul2_acc(53)) & mul2_acc(53 downto 36));
           when 2 => -- step 42: fsat0_upper
             dp_r7 <= fsat0_upper;
           when 3 => -- step 43: fsat0
             dp_r7 <= fsat0;
           when others =>
-            null;
+            dp_r7 <= dp_r7;
         end case;
       end if;
     end if;
@@ -1609,11 +1601,11 @@ begin
           when 1 => -- step 16: f_lim0_neg_diff
             dp_r8 <= f_lim0_neg_diff;
           when 2 => -- step 17: f_lim0_neg
-            dp_r8(20 downto 0) <= f_lim0_neg_shifted(20 downto 0);
+            dp_r8 <= (dp_r8(21 downto 21) & f_lim0_neg_shifted(20 downto 0));
           when 3 => -- step 44: u0_sum
             dp_r8 <= u0_sum;
           when others =>
-            null;
+            dp_r8 <= dp_r8;
         end case;
       end if;
     end if;
@@ -1626,7 +1618,7 @@ begin
           when 1 => -- step 17: phi2_sq
             dp_r9 <= (unsigned'(9 downto 0 => mul5_acc(56)) & mul5_acc(56 downto 26));
           when others =>
-            null;
+            dp_r9 <= dp_r9;
         end case;
       end if;
     end if;
@@ -1637,19 +1629,19 @@ begin
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_word2(15 downto 13)) is
           when 1 => -- step 23: lx0
-            dp_r10(26 downto 0) <= mul2_acc(53 downto 27);
+            dp_r10 <= (dp_r10(34 downto 24) & mul2_acc(52 downto 29));
           when 2 => -- step 25: hsat0_upper
-            dp_r10(26 downto 0) <= hsat0_upper;
+            dp_r10 <= (dp_r10(34 downto 24) & hsat0_upper);
           when 3 => -- step 26: hsat0
-            dp_r10(26 downto 0) <= hsat0;
+            dp_r10 <= (dp_r10(34 downto 24) & hsat0);
           when 4 => -- step 31: w1_diff
             dp_r10 <= w1_diff;
-          when 5 => -- step 35: h_term0
-            dp_r10(14 downto 0) <= mul0_acc(43 downto 29);
+          when 5 => -- step 33: h_term0
+            dp_r10 <= (dp_r10(34 downto 15) & mul0_acc(40 downto 26));
           when 6 => -- step 47: quad_sum1_0
-            dp_r10(30 downto 0) <= mul0_acc(30 downto 0);
+            dp_r10 <= (dp_r10(34 downto 31) & mul0_acc(30 downto 0));
           when others =>
-            null;
+            dp_r10 <= dp_r10;
         end case;
       end if;
     end if;
@@ -1660,13 +1652,13 @@ begin
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_word2(17 downto 16)) is
           when 1 => -- step 23: psi_xi0
-            dp_r11 <= mul0_acc(52 downto 33);
+            dp_r11 <= mul0_acc(50 downto 29);
           when 2 => -- step 30: phi_psi_xi0
-            dp_r11 <= mul0_acc(45 downto 26);
+            dp_r11 <= mul0_acc(47 downto 26);
           when 3 => -- step 32: w0
-            dp_r11 <= w0_rounded(34 downto 15);
+            dp_r11 <= (dp_r11(21 downto 20) & w0_rounded(34 downto 15));
           when others =>
-            null;
+            dp_r11 <= dp_r11;
         end case;
       end if;
     end if;
@@ -1677,23 +1669,23 @@ begin
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_word2(21 downto 18)) is
           when 1 => -- step 23: psi_xi1
-            dp_r12 <= mul1_acc(52 downto 35);
+            dp_r12 <= mul1_acc(50 downto 35);
           when 2 => -- step 30: phi_psi_xi1
-            dp_r12 <= mul1_acc(43 downto 26);
+            dp_r12 <= mul1_acc(41 downto 26);
           when 3 => -- step 32: w1
-            dp_r12 <= w1_rounded(32 downto 15);
+            dp_r12 <= (dp_r12(15 downto 15) & w1_rounded(33 downto 19));
           when 4 => -- step 45: u0
-            dp_r12(15 downto 0) <= u0_shifted(15 downto 0);
+            dp_r12 <= u0_shifted(15 downto 0);
           when 5 => -- step 46: u0_code
-            dp_r12(12 downto 0) <= u0_code_rounded(16 downto 4);
+            dp_r12 <= (dp_r12(15 downto 13) & u0_code_rounded(16 downto 4));
           when 6 => -- step 47: dac0_sum
-            dp_r12(13 downto 0) <= dac0_sum;
+            dp_r12 <= (dp_r12(15 downto 14) & dac0_sum);
           when 7 => -- step 49: dac0_pending_upper
-            dp_r12(15 downto 0) <= dac0_pending_upper;
+            dp_r12 <= dac0_pending_upper;
           when 8 => -- step 50: dac0_pending
-            dp_r12(15 downto 0) <= dac0_pending;
+            dp_r12 <= dac0_pending;
           when others =>
-            null;
+            dp_r12 <= dp_r12;
         end case;
       end if;
     end if;
@@ -1704,11 +1696,11 @@ begin
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_word2(23 downto 22)) is
           when 1 => -- step 24: hsat0_below
-            dp_r13(0 downto 0) <= hsat0_below;
+            dp_r13 <= (dp_r13(9 downto 1) & hsat0_below);
           when 2 => -- step 40: xw0
-            dp_r13 <= mul1_acc(44 downto 35);
+            dp_r13 <= mul1_acc(42 downto 33);
           when others =>
-            null;
+            dp_r13 <= dp_r13;
         end case;
       end if;
     end if;
@@ -1723,7 +1715,7 @@ begin
           when 2 => -- step 25: hsat0_active
             dp_r14 <= hsat0_active;
           when others =>
-            null;
+            dp_r14 <= dp_r14;
         end case;
       end if;
     end if;
@@ -1734,13 +1726,13 @@ begin
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_word2(25 downto 24)) is
           when 1 => -- step 40: xw1
-            dp_r15 <= mul2_acc(43 downto 35);
+            dp_r15 <= mul2_acc(43 downto 38);
           when 2 => -- step 48: dac0_pending_above
-            dp_r15(0 downto 0) <= dac0_pending_above;
+            dp_r15 <= (dp_r15(5 downto 1) & dac0_pending_above);
           when 3 => -- step 49: in_si_new
-            dp_r15(0 downto 0) <= in_si_new;
+            dp_r15 <= (dp_r15(5 downto 1) & in_si_new);
           when others =>
-            null;
+            dp_r15 <= dp_r15;
         end case;
       end if;
     end if;
@@ -1755,7 +1747,7 @@ begin
           when 2 => -- step 48: dac0_pending_below
             dp_r16 <= dac0_pending_below;
           when others =>
-            null;
+            dp_r16 <= dp_r16;
         end case;
       end if;
     end if;
@@ -1770,7 +1762,7 @@ begin
           when 2 => -- step 42: fsat0_active
             dp_r17 <= fsat0_active;
           when others =>
-            null;
+            dp_r17 <= dp_r17;
         end case;
       end if;
     end if;
@@ -1795,9 +1787,9 @@ begin
         h_saturated_q <= unsigned'("0");
         f_saturated_q <= unsigned'("0");
         st_xhat0 <= unsigned'("00000000000000000000000000000000000");
-        st_xhat1 <= unsigned'("000000000000000000000000000000000");
+        st_xhat1 <= unsigned'("0000000000000000000000000000000000");
         st_xhat2 <= unsigned'("0000000000000000000000000000");
-        st_xhat3 <= unsigned'("000000000000000000000000000000");
+        st_xhat3 <= unsigned'("0000000000000000000000000000");
         st_phi1 <= unsigned'("100000000000000000000000000");
         st_phi2 <= unsigned'("100000000000000000000000000");
         st_in_si <= unsigned'("1");
@@ -1843,7 +1835,7 @@ begin
             st_phi1 <= dp_r2; -- phi1_new
             st_phi2 <= dp_r3; -- phi2_new
             st_in_si <= dp_r15(0 downto 0); -- in_si_new
-            st_dac0 <= dp_r12(15 downto 0); -- dac0_pending
+            st_dac0 <= dp_r12; -- dac0_pending
             st_h_saturated <= dp_r14; -- hsat0_active
             st_f_saturated <= dp_r17; -- fsat0_active
           else
