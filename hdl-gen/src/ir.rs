@@ -293,6 +293,19 @@ pub enum Sink {
     FSaturated(usize),
 }
 
+impl Sink {
+    /// The source that reads this sink's state in the next sample (the state a new value
+    /// replaces), for the sinks whose state register the computation may overwrite in place.
+    pub fn replaces(self) -> Option<Source> {
+        match self {
+            Sink::Xhat(i) => Some(Source::Xhat(i)),
+            Sink::Phi1 => Some(Source::Phi1),
+            Sink::Phi2 => Some(Source::Phi2),
+            _ => None,
+        }
+    }
+}
+
 /// The dataflow graph of one sample; nodes are in topological order.
 #[derive(Debug, Clone, Serialize)]
 pub struct Graph {

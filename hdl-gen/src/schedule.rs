@@ -16,7 +16,7 @@
 //! when these intervals are disjoint (left-edge allocation).
 
 use crate::error::{HdlError, Result};
-use crate::ir::{Graph, Op, ValueId};
+use crate::ir::{Graph, Op, Sink, ValueId};
 use serde::Serialize;
 
 /// A multiplier and the products bound to it, each term oriented by [`oriented_terms`].
@@ -130,6 +130,9 @@ pub struct Schedule {
     pub multipliers: Vec<MultiplierUnit>,
     pub registers: Vec<Register>,
     pub register_of: Vec<Option<usize>>,
+    /// Values written straight into their sink's state register (it is free once the old
+    /// state's last read is over): no datapath register, no copy at the commit.
+    pub in_state: Vec<Option<Sink>>,
     /// Steps `[ready, last_use]` a computed value lives in its register.
     pub lifetime: Vec<Option<(u32, u32)>>,
 }
@@ -332,9 +335,31 @@ pub fn schedule_with(g: &Graph, multipliers: Option<usize>, timing: MulTiming) -
         }
     }
 
+    // A new state value goes into its state register when the old state's reads are over by
+    // the step it is written in (it is visible from the step it is ready in).
+    let mut in_state: Vec<Option<Sink>> = vec![None; count];
+    for &(sink, v) in &g.sinks {
+        let Some(source) = sink.replaces() else {
+            continue;
+        };
+        if start[v].is_none() || in_state[v].is_some() {
+            continue;
+        }
+        let old_reads = (0..count)
+            .filter(|&x| g.nodes[x].op == Op::Input(source))
+            .flat_map(|x| consumers[x].iter())
+            .filter_map(|&c| start[c].map(|st| last_read(g, c, st, &pieces)))
+            .max();
+        if old_reads.is_none_or(|r| r < ready[v]) {
+            in_state[v] = Some(sink);
+        }
+    }
+
     // Left-edge register allocation: values by birth; reuse the free register of the closest
     // width not smaller, else widen the widest free one, else open a register.
-    let mut order: Vec<ValueId> = (0..count).filter(|&v| lifetime[v].is_some()).collect();
+    let mut order: Vec<ValueId> = (0..count)
+        .filter(|&v| lifetime[v].is_some() && in_state[v].is_none())
+        .collect();
     order.sort_by_key(|&v| (lifetime[v].map(|l| l.0), v));
     let mut registers: Vec<Register> = Vec::new();
     let mut free_from: Vec<u32> = Vec::new();
@@ -385,6 +410,7 @@ pub fn schedule_with(g: &Graph, multipliers: Option<usize>, timing: MulTiming) -
         multipliers: units,
         registers,
         register_of,
+        in_state,
         lifetime,
     })
 }
@@ -426,8 +452,29 @@ pub fn check(g: &Graph, s: &Schedule) -> Result<()> {
                 node.name, s.ready[v]
             ));
         }
-        if s.register_of[v].is_none() {
-            return err(format!("`{}` has no register", node.name));
+        match (s.register_of[v], s.in_state[v]) {
+            (None, None) => return err(format!("`{}` has no register", node.name)),
+            (Some(_), Some(_)) => {
+                return err(format!("`{}` has a register and a state home", node.name))
+            }
+            (None, Some(sink)) => {
+                // Its state register must be free: every read of the old state is over.
+                let source = sink.replaces().expect("an in-place sink replaces a source");
+                let old_reads = g
+                    .nodes
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, n)| n.op == Op::Input(source))
+                    .flat_map(|(x, _)| consumers[x].iter())
+                    .filter_map(|&c| s.start[c].map(|st| last_read(g, c, st, &s.pieces)));
+                if old_reads.into_iter().any(|r| r >= s.ready[v]) {
+                    return err(format!(
+                        "`{}` overwrites its state while the old state is still read",
+                        node.name
+                    ));
+                }
+            }
+            (Some(_), None) => {}
         }
     }
     for (r, reg) in s.registers.iter().enumerate() {

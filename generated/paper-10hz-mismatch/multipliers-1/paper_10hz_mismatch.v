@@ -84,23 +84,20 @@ module paper_10hz_mismatch (
     // ---- sequencing
     reg  [6:0] step; // step of the schedule, 0..=89
     // ---- datapath registers (left-edge allocated)
-    reg  [28:0] dp_r0; // phi_decays, one_minus_phi1_diff, one_minus_phi1
-    reg  [40:0] dp_r1; // phi2_above_alpha, phi2_decays, phi_psi_xi0, w0_diff, w0, quad
+    reg  [34:0] dp_r0; // phi_decays, xhat0_new
+    reg  [23:0] dp_r1; // phi2_above_alpha, phi2_decays, lx0, f_lim0, xw0, h_term0, u0_sum, dac0_pending_above
     reg  [27:0] dp_r2; // xhat2_new
     reg  [27:0] dp_r3; // xhat3_new
-    reg  [26:0] dp_r4; // phi1_decayed, phi1_on, phi1_new
-    reg  [34:0] dp_r5; // xhat0_new
-    reg  [33:0] dp_r6; // psi_xi0, xhat1_new
-    reg  [26:0] dp_r7; // psi_xi1, phi2_decayed, phi2_on, phi2_new
-    reg  [34:0] dp_r8; // phi_psi_xi1, w1_diff, w1, quad_sum1_0
-    reg  [23:0] dp_r9; // lx0, f_lim0, xw0, h_term0, u0_sum, dac0_pending_above
-    reg  [23:0] dp_r10; // hsat0_below, hsat0, xw1
-    reg  [23:0] dp_r11; // hsat0_above, hsat0_upper, f_lim0_neg_diff, f_lim0_neg
-    reg  dp_r12; // hsat0_active
-    reg  [40:0] dp_r13; // phi2_sq
-    reg  [20:0] dp_r14; // fw0, fsat0_upper, fsat0, u0, u0_code, dac0_sum, dac0_pending_upper, dac0_pending
-    reg  dp_r15; // fsat0_below, dac0_pending_below, in_si_new
-    reg  dp_r16; // fsat0_above, fsat0_active
+    reg  [28:0] dp_r4; // phi1_decayed, phi1_on, one_minus_phi1_diff, one_minus_phi1
+    reg  [40:0] dp_r5; // psi_xi0, phi2_decayed, phi2_on, phi_psi_xi0, w0_diff, w0, quad
+    reg  [34:0] dp_r6; // psi_xi1, phi_psi_xi1, w1_diff, w1, quad_sum1_0
+    reg  [23:0] dp_r7; // hsat0_below, hsat0, xw1
+    reg  [23:0] dp_r8; // hsat0_above, hsat0_upper, f_lim0_neg_diff, f_lim0_neg
+    reg  dp_r9; // hsat0_active
+    reg  [40:0] dp_r10; // phi2_sq
+    reg  [20:0] dp_r11; // fw0, fsat0_upper, fsat0, u0, u0_code, dac0_sum, dac0_pending_upper, dac0_pending
+    reg  dp_r12; // fsat0_below, dac0_pending_below, in_si_new
+    reg  dp_r13; // fsat0_above, fsat0_active
     // ---- shared multipliers
     reg  [27:0] mul0_a; // multiplier 0 operand A, held while its pieces issue
     reg  [34:0] mul0_b; // multiplier 0 operand B, held while its pieces issue
@@ -109,278 +106,278 @@ module paper_10hz_mismatch (
     reg  [42:0] mul0_stage1; // multiplier 0 piece product (DSP M/P register)
     reg  [5:0] mul0_sel; // multiplier 0 left shift aligning the piece in stage1
     reg  mul0_first; // multiplier 0 stage1 holds a product's first piece
-    reg  [62:0] mul0_aligned; // multiplier 0 the piece product, aligned
+    reg  [57:0] mul0_aligned; // multiplier 0 the piece product, aligned
     reg  mul0_first2; // multiplier 0 aligned holds a product's first piece
-    reg  [62:0] mul0_acc; // multiplier 0 sum of the pieces so far
+    reg  [57:0] mul0_acc; // multiplier 0 sum of the pieces so far
     reg  [3:0] mul0_half; // multiplier 0 start of the sum with stage1's first piece (rounding half code)
     reg  [3:0] mul0_half2; // multiplier 0 start of the sum with aligned's first piece
     // ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)
-    reg  [31:0] uc_word0; // write codes: [5:0] mul0_a/mul0_b, [10:6] mul0_pa/mul0_pb, [16:11] mul0_sel/mul0_first/mul0_half, [18:17] dp_r0, [21:19] dp_r1, [23:22] dp_r4, [25:24] dp_r6, [28:26] dp_r7, [31:29] dp_r8
+    reg  [31:0] uc_word0; // write codes: [5:0] mul0_a/mul0_b, [10:6] mul0_pa/mul0_pb, [16:11] mul0_sel/mul0_first/mul0_half, [18:17] dp_r0, [22:19] dp_r1, [25:23] dp_r4, [28:26] dp_r5, [31:29] dp_r6
     reg  [31:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
-    reg  [11:0] uc_word1; // write codes: [2:0] dp_r9, [4:3] dp_r10, [7:5] dp_r11, [11:8] dp_r14
-    reg  [11:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
-    reg  [8:0] uc_direct2; // write codes: [0] dp_r2, [1] dp_r3, [2] dp_r5, [3] dp_r12, [4] dp_r13, [6:5] dp_r15, [8:7] dp_r16
-    (* rom_style = "block" *) reg  [43:0] uc_rom [0:127]; // 128 x 44 bit ROM
+    reg  [8:0] uc_word1; // write codes: [1:0] dp_r7, [4:2] dp_r8, [8:5] dp_r11
+    reg  [8:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
+    reg  [7:0] uc_direct2; // write codes: [0] dp_r2, [1] dp_r3, [2] dp_r9, [3] dp_r10, [5:4] dp_r12, [7:6] dp_r13
+    (* rom_style = "block" *) reg  [40:0] uc_rom [0:127]; // 128 x 41 bit ROM
     initial begin
-        uc_rom[0] = {32'h882, 12'h0}; // step 2
-        uc_rom[1] = {32'h1040, 12'h0}; // step 3
-        uc_rom[2] = {32'h18c3, 12'h0}; // step 4
-        uc_rom[3] = {32'h2040, 12'h0}; // step 5
-        uc_rom[4] = {32'h1904, 12'h0}; // step 6
-        uc_rom[5] = {32'h2040, 12'h0}; // step 7
-        uc_rom[6] = {32'h2905, 12'h0}; // step 8
-        uc_rom[7] = {32'h3146, 12'h0}; // step 9
-        uc_rom[8] = {32'h3987, 12'h0}; // step 10
-        uc_rom[9] = {32'h4040, 12'h0}; // step 11
-        uc_rom[10] = {32'h4888, 12'h0}; // step 12
-        uc_rom[11] = {32'h5040, 12'h0}; // step 13
-        uc_rom[12] = {32'h58c9, 12'h0}; // step 14
-        uc_rom[13] = {32'h5040, 12'h0}; // step 15
-        uc_rom[14] = {32'h290a, 12'h0}; // step 16
-        uc_rom[15] = {32'h3040, 12'h0}; // step 17
-        uc_rom[16] = {32'h610b, 12'h0}; // step 18
-        uc_rom[17] = {32'h694c, 12'h0}; // step 19
-        uc_rom[18] = {32'h718d, 12'h0}; // step 20
-        uc_rom[19] = {32'h7840, 12'h0}; // step 21
-        uc_rom[20] = {32'h810e, 12'h0}; // step 22
-        uc_rom[21] = {32'h3040, 12'h0}; // step 23
-        uc_rom[22] = {32'h888f, 12'h0}; // step 24
-        uc_rom[23] = {32'h9040, 12'h0}; // step 25
-        uc_rom[24] = {32'h4058d0, 12'h0}; // step 26
-        uc_rom[25] = {32'h805040, 12'h0}; // step 27
-        uc_rom[26] = {32'hc02911, 12'h0}; // step 28
-        uc_rom[27] = {32'h43040, 12'h0}; // step 29
-        uc_rom[28] = {32'h61912, 12'h0}; // step 30
-        uc_rom[29] = {32'h2153, 12'h0}; // step 31
-        uc_rom[30] = {32'h9994, 12'h0}; // step 32
-        uc_rom[31] = {32'ha040, 12'h0}; // step 33
-        uc_rom[32] = {32'ha915, 12'h0}; // step 34
-        uc_rom[33] = {32'h3040, 12'h0}; // step 35
-        uc_rom[34] = {32'h2916, 12'h0}; // step 36
-        uc_rom[35] = {32'h3040, 12'h0}; // step 37
-        uc_rom[36] = {32'hb117, 12'h0}; // step 38
-        uc_rom[37] = {32'h3040, 12'h0}; // step 39
-        uc_rom[38] = {32'h1002918, 12'h0}; // step 40
-        uc_rom[39] = {32'h3040, 12'h0}; // step 41
-        uc_rom[40] = {32'hb899, 12'h0}; // step 42
-        uc_rom[41] = {32'h5040, 12'h0}; // step 43
-        uc_rom[42] = {32'h40058da, 12'h0}; // step 44
-        uc_rom[43] = {32'h5040, 12'h0}; // step 45
-        uc_rom[44] = {32'h291b, 12'h0}; // step 46
-        uc_rom[45] = {32'h3040, 12'h0}; // step 47
-        uc_rom[46] = {32'h191c, 12'h0}; // step 48
-        uc_rom[47] = {32'h215d, 12'h0}; // step 49
-        uc_rom[48] = {32'h999e, 12'h0}; // step 50
-        uc_rom[49] = {32'h7840, 12'h0}; // step 51
-        uc_rom[50] = {32'h811f, 12'h0}; // step 52
-        uc_rom[51] = {32'h31c0, 12'h0}; // step 53
-        uc_rom[52] = {32'h200c220, 12'h0}; // step 54
-        uc_rom[53] = {32'h3240, 12'h0}; // step 55
-        uc_rom[54] = {32'h800c2a1, 12'h0}; // step 56
-        uc_rom[55] = {32'hc00c840, 12'h0}; // step 57
-        uc_rom[56] = {32'h1018a922, 12'h0}; // step 58
-        uc_rom[57] = {32'h203040, 12'h0}; // step 59
-        uc_rom[58] = {32'h2028d123, 12'h0}; // step 60
-        uc_rom[59] = {32'h40001040, 12'h0}; // step 61
-        uc_rom[60] = {32'h6000d924, 12'h0}; // step 62
-        uc_rom[61] = {32'h32c0, 12'h0}; // step 63
-        uc_rom[62] = {32'hc300, 12'h1}; // step 64
-        uc_rom[63] = {32'h3340, 12'h28}; // step 65
-        uc_rom[64] = {32'hcba5, 12'h42}; // step 66
-        uc_rom[65] = {32'he040, 12'h70}; // step 67
-        uc_rom[66] = {32'hebe6, 12'h80}; // step 68
-        uc_rom[67] = {32'h3427, 12'h0}; // step 69
-        uc_rom[68] = {32'h2840, 12'h0}; // step 70
-        uc_rom[69] = {32'hf3e8, 12'h0}; // step 71
-        uc_rom[70] = {32'h3429, 12'h0}; // step 72
-        uc_rom[71] = {32'hd040, 12'h100}; // step 73
-        uc_rom[72] = {32'hfbea, 12'h0}; // step 74
-        uc_rom[73] = {32'h342b, 12'h200}; // step 75
-        uc_rom[74] = {32'h5c40, 12'h303}; // step 76
-        uc_rom[75] = {32'hc480, 12'h0}; // step 77
-        uc_rom[76] = {32'h3000, 12'h0}; // step 78
-        uc_rom[77] = {32'h0, 12'h18}; // step 79
-        uc_rom[78] = {32'h2c, 12'h0}; // step 80
-        uc_rom[79] = {32'h4ed, 12'h4}; // step 81
-        uc_rom[80] = {32'h10500, 12'h5}; // step 82
-        uc_rom[81] = {32'h3800, 12'h400}; // step 83
-        uc_rom[82] = {32'h0, 12'h500}; // step 84
-        uc_rom[83] = {32'h0, 12'h600}; // step 85
-        uc_rom[84] = {32'h80000000, 12'h6}; // step 86
-        uc_rom[85] = {32'h300000, 12'h700}; // step 87
-        uc_rom[86] = {32'h0, 12'h800}; // step 88
-        uc_rom[87] = {32'h0, 12'h0}; // step 89
-        uc_rom[88] = {32'h100040, 12'h0}; // step 1
-        uc_rom[89] = {32'ha0001, 12'h0}; // step 0
-        uc_rom[90] = {32'h0, 12'h0}; // unused
-        uc_rom[91] = {32'h0, 12'h0}; // unused
-        uc_rom[92] = {32'h0, 12'h0}; // unused
-        uc_rom[93] = {32'h0, 12'h0}; // unused
-        uc_rom[94] = {32'h0, 12'h0}; // unused
-        uc_rom[95] = {32'h0, 12'h0}; // unused
-        uc_rom[96] = {32'h0, 12'h0}; // unused
-        uc_rom[97] = {32'h0, 12'h0}; // unused
-        uc_rom[98] = {32'h0, 12'h0}; // unused
-        uc_rom[99] = {32'h0, 12'h0}; // unused
-        uc_rom[100] = {32'h0, 12'h0}; // unused
-        uc_rom[101] = {32'h0, 12'h0}; // unused
-        uc_rom[102] = {32'h0, 12'h0}; // unused
-        uc_rom[103] = {32'h0, 12'h0}; // unused
-        uc_rom[104] = {32'h0, 12'h0}; // unused
-        uc_rom[105] = {32'h0, 12'h0}; // unused
-        uc_rom[106] = {32'h0, 12'h0}; // unused
-        uc_rom[107] = {32'h0, 12'h0}; // unused
-        uc_rom[108] = {32'h0, 12'h0}; // unused
-        uc_rom[109] = {32'h0, 12'h0}; // unused
-        uc_rom[110] = {32'h0, 12'h0}; // unused
-        uc_rom[111] = {32'h0, 12'h0}; // unused
-        uc_rom[112] = {32'h0, 12'h0}; // unused
-        uc_rom[113] = {32'h0, 12'h0}; // unused
-        uc_rom[114] = {32'h0, 12'h0}; // unused
-        uc_rom[115] = {32'h0, 12'h0}; // unused
-        uc_rom[116] = {32'h0, 12'h0}; // unused
-        uc_rom[117] = {32'h0, 12'h0}; // unused
-        uc_rom[118] = {32'h0, 12'h0}; // unused
-        uc_rom[119] = {32'h0, 12'h0}; // unused
-        uc_rom[120] = {32'h0, 12'h0}; // unused
-        uc_rom[121] = {32'h0, 12'h0}; // unused
-        uc_rom[122] = {32'h0, 12'h0}; // unused
-        uc_rom[123] = {32'h0, 12'h0}; // unused
-        uc_rom[124] = {32'h0, 12'h0}; // unused
-        uc_rom[125] = {32'h0, 12'h0}; // unused
-        uc_rom[126] = {32'h0, 12'h0}; // unused
-        uc_rom[127] = {32'h0, 12'h0}; // unused
+        uc_rom[0] = {32'h882, 9'h0}; // step 2
+        uc_rom[1] = {32'h1040, 9'h0}; // step 3
+        uc_rom[2] = {32'h18c3, 9'h0}; // step 4
+        uc_rom[3] = {32'h2040, 9'h0}; // step 5
+        uc_rom[4] = {32'h1904, 9'h0}; // step 6
+        uc_rom[5] = {32'h2040, 9'h0}; // step 7
+        uc_rom[6] = {32'h2905, 9'h0}; // step 8
+        uc_rom[7] = {32'h3146, 9'h0}; // step 9
+        uc_rom[8] = {32'h3987, 9'h0}; // step 10
+        uc_rom[9] = {32'h4040, 9'h0}; // step 11
+        uc_rom[10] = {32'h4888, 9'h0}; // step 12
+        uc_rom[11] = {32'h5040, 9'h0}; // step 13
+        uc_rom[12] = {32'h58c9, 9'h0}; // step 14
+        uc_rom[13] = {32'h5040, 9'h0}; // step 15
+        uc_rom[14] = {32'h290a, 9'h0}; // step 16
+        uc_rom[15] = {32'h3040, 9'h0}; // step 17
+        uc_rom[16] = {32'h610b, 9'h0}; // step 18
+        uc_rom[17] = {32'h694c, 9'h0}; // step 19
+        uc_rom[18] = {32'h718d, 9'h0}; // step 20
+        uc_rom[19] = {32'h7840, 9'h0}; // step 21
+        uc_rom[20] = {32'h810e, 9'h0}; // step 22
+        uc_rom[21] = {32'h3040, 9'h0}; // step 23
+        uc_rom[22] = {32'h888f, 9'h0}; // step 24
+        uc_rom[23] = {32'h9040, 9'h0}; // step 25
+        uc_rom[24] = {32'h8058d0, 9'h0}; // step 26
+        uc_rom[25] = {32'h1005040, 9'h0}; // step 27
+        uc_rom[26] = {32'h2911, 9'h0}; // step 28
+        uc_rom[27] = {32'h1803040, 9'h0}; // step 29
+        uc_rom[28] = {32'h2001912, 9'h0}; // step 30
+        uc_rom[29] = {32'h2153, 9'h0}; // step 31
+        uc_rom[30] = {32'h9994, 9'h0}; // step 32
+        uc_rom[31] = {32'ha040, 9'h0}; // step 33
+        uc_rom[32] = {32'ha915, 9'h0}; // step 34
+        uc_rom[33] = {32'h3040, 9'h0}; // step 35
+        uc_rom[34] = {32'h42916, 9'h0}; // step 36
+        uc_rom[35] = {32'h3040, 9'h0}; // step 37
+        uc_rom[36] = {32'hb117, 9'h0}; // step 38
+        uc_rom[37] = {32'h3040, 9'h0}; // step 39
+        uc_rom[38] = {32'h4002918, 9'h0}; // step 40
+        uc_rom[39] = {32'h3040, 9'h0}; // step 41
+        uc_rom[40] = {32'hb899, 9'h0}; // step 42
+        uc_rom[41] = {32'h5040, 9'h0}; // step 43
+        uc_rom[42] = {32'h200058da, 9'h0}; // step 44
+        uc_rom[43] = {32'h5040, 9'h0}; // step 45
+        uc_rom[44] = {32'h291b, 9'h0}; // step 46
+        uc_rom[45] = {32'h3040, 9'h0}; // step 47
+        uc_rom[46] = {32'h191c, 9'h0}; // step 48
+        uc_rom[47] = {32'h215d, 9'h0}; // step 49
+        uc_rom[48] = {32'h999e, 9'h0}; // step 50
+        uc_rom[49] = {32'h7840, 9'h0}; // step 51
+        uc_rom[50] = {32'h811f, 9'h0}; // step 52
+        uc_rom[51] = {32'h31c0, 9'h0}; // step 53
+        uc_rom[52] = {32'hc220, 9'h0}; // step 54
+        uc_rom[53] = {32'h3240, 9'h0}; // step 55
+        uc_rom[54] = {32'h800c2a1, 9'h0}; // step 56
+        uc_rom[55] = {32'hc00c840, 9'h0}; // step 57
+        uc_rom[56] = {32'h1000a922, 9'h0}; // step 58
+        uc_rom[57] = {32'h14003040, 9'h0}; // step 59
+        uc_rom[58] = {32'h5800d123, 9'h0}; // step 60
+        uc_rom[59] = {32'h60001040, 9'h0}; // step 61
+        uc_rom[60] = {32'h8000d924, 9'h0}; // step 62
+        uc_rom[61] = {32'h32c0, 9'h0}; // step 63
+        uc_rom[62] = {32'h18c300, 9'h0}; // step 64
+        uc_rom[63] = {32'h3340, 9'h5}; // step 65
+        uc_rom[64] = {32'h20cba5, 9'h8}; // step 66
+        uc_rom[65] = {32'he040, 9'he}; // step 67
+        uc_rom[66] = {32'hebe6, 9'h10}; // step 68
+        uc_rom[67] = {32'h3427, 9'h0}; // step 69
+        uc_rom[68] = {32'h2840, 9'h0}; // step 70
+        uc_rom[69] = {32'hf3e8, 9'h0}; // step 71
+        uc_rom[70] = {32'h3429, 9'h0}; // step 72
+        uc_rom[71] = {32'hd040, 9'h20}; // step 73
+        uc_rom[72] = {32'hfbea, 9'h0}; // step 74
+        uc_rom[73] = {32'h342b, 9'h40}; // step 75
+        uc_rom[74] = {32'h285c40, 9'h60}; // step 76
+        uc_rom[75] = {32'hc480, 9'h0}; // step 77
+        uc_rom[76] = {32'h3000, 9'h0}; // step 78
+        uc_rom[77] = {32'h0, 9'h3}; // step 79
+        uc_rom[78] = {32'h2c, 9'h0}; // step 80
+        uc_rom[79] = {32'h3004ed, 9'h0}; // step 81
+        uc_rom[80] = {32'h390500, 9'h0}; // step 82
+        uc_rom[81] = {32'h3800, 9'h80}; // step 83
+        uc_rom[82] = {32'h0, 9'ha0}; // step 84
+        uc_rom[83] = {32'h0, 9'hc0}; // step 85
+        uc_rom[84] = {32'ha0400000, 9'h0}; // step 86
+        uc_rom[85] = {32'h1c000000, 9'he0}; // step 87
+        uc_rom[86] = {32'h0, 9'h100}; // step 88
+        uc_rom[87] = {32'h0, 9'h0}; // step 89
+        uc_rom[88] = {32'h100040, 9'h0}; // step 1
+        uc_rom[89] = {32'ha0001, 9'h0}; // step 0
+        uc_rom[90] = {32'h0, 9'h0}; // unused
+        uc_rom[91] = {32'h0, 9'h0}; // unused
+        uc_rom[92] = {32'h0, 9'h0}; // unused
+        uc_rom[93] = {32'h0, 9'h0}; // unused
+        uc_rom[94] = {32'h0, 9'h0}; // unused
+        uc_rom[95] = {32'h0, 9'h0}; // unused
+        uc_rom[96] = {32'h0, 9'h0}; // unused
+        uc_rom[97] = {32'h0, 9'h0}; // unused
+        uc_rom[98] = {32'h0, 9'h0}; // unused
+        uc_rom[99] = {32'h0, 9'h0}; // unused
+        uc_rom[100] = {32'h0, 9'h0}; // unused
+        uc_rom[101] = {32'h0, 9'h0}; // unused
+        uc_rom[102] = {32'h0, 9'h0}; // unused
+        uc_rom[103] = {32'h0, 9'h0}; // unused
+        uc_rom[104] = {32'h0, 9'h0}; // unused
+        uc_rom[105] = {32'h0, 9'h0}; // unused
+        uc_rom[106] = {32'h0, 9'h0}; // unused
+        uc_rom[107] = {32'h0, 9'h0}; // unused
+        uc_rom[108] = {32'h0, 9'h0}; // unused
+        uc_rom[109] = {32'h0, 9'h0}; // unused
+        uc_rom[110] = {32'h0, 9'h0}; // unused
+        uc_rom[111] = {32'h0, 9'h0}; // unused
+        uc_rom[112] = {32'h0, 9'h0}; // unused
+        uc_rom[113] = {32'h0, 9'h0}; // unused
+        uc_rom[114] = {32'h0, 9'h0}; // unused
+        uc_rom[115] = {32'h0, 9'h0}; // unused
+        uc_rom[116] = {32'h0, 9'h0}; // unused
+        uc_rom[117] = {32'h0, 9'h0}; // unused
+        uc_rom[118] = {32'h0, 9'h0}; // unused
+        uc_rom[119] = {32'h0, 9'h0}; // unused
+        uc_rom[120] = {32'h0, 9'h0}; // unused
+        uc_rom[121] = {32'h0, 9'h0}; // unused
+        uc_rom[122] = {32'h0, 9'h0}; // unused
+        uc_rom[123] = {32'h0, 9'h0}; // unused
+        uc_rom[124] = {32'h0, 9'h0}; // unused
+        uc_rom[125] = {32'h0, 9'h0}; // unused
+        uc_rom[126] = {32'h0, 9'h0}; // unused
+        uc_rom[127] = {32'h0, 9'h0}; // unused
     end
-    (* rom_style = "block" *) reg  [8:0] uc_rom_direct [0:127]; // 128 x 9 bit ROM
+    (* rom_style = "block" *) reg  [7:0] uc_rom_direct [0:127]; // 128 x 8 bit ROM
     initial begin
-        uc_rom_direct[0] = 9'h0; // step 1
-        uc_rom_direct[1] = 9'h0; // step 2
-        uc_rom_direct[2] = 9'h0; // step 3
-        uc_rom_direct[3] = 9'h0; // step 4
-        uc_rom_direct[4] = 9'h0; // step 5
-        uc_rom_direct[5] = 9'h0; // step 6
-        uc_rom_direct[6] = 9'h0; // step 7
-        uc_rom_direct[7] = 9'h0; // step 8
-        uc_rom_direct[8] = 9'h0; // step 9
-        uc_rom_direct[9] = 9'h0; // step 10
-        uc_rom_direct[10] = 9'h0; // step 11
-        uc_rom_direct[11] = 9'h0; // step 12
-        uc_rom_direct[12] = 9'h0; // step 13
-        uc_rom_direct[13] = 9'h1; // step 14
-        uc_rom_direct[14] = 9'h0; // step 15
-        uc_rom_direct[15] = 9'h0; // step 16
-        uc_rom_direct[16] = 9'h0; // step 17
-        uc_rom_direct[17] = 9'h0; // step 18
-        uc_rom_direct[18] = 9'h0; // step 19
-        uc_rom_direct[19] = 9'h0; // step 20
-        uc_rom_direct[20] = 9'h0; // step 21
-        uc_rom_direct[21] = 9'h0; // step 22
-        uc_rom_direct[22] = 9'h0; // step 23
-        uc_rom_direct[23] = 9'h2; // step 24
-        uc_rom_direct[24] = 9'h0; // step 25
-        uc_rom_direct[25] = 9'h0; // step 26
-        uc_rom_direct[26] = 9'h0; // step 27
-        uc_rom_direct[27] = 9'h0; // step 28
-        uc_rom_direct[28] = 9'h0; // step 29
-        uc_rom_direct[29] = 9'h0; // step 30
-        uc_rom_direct[30] = 9'h0; // step 31
-        uc_rom_direct[31] = 9'h0; // step 32
-        uc_rom_direct[32] = 9'h0; // step 33
-        uc_rom_direct[33] = 9'h0; // step 34
-        uc_rom_direct[34] = 9'h0; // step 35
-        uc_rom_direct[35] = 9'h4; // step 36
-        uc_rom_direct[36] = 9'h0; // step 37
-        uc_rom_direct[37] = 9'h0; // step 38
-        uc_rom_direct[38] = 9'h0; // step 39
-        uc_rom_direct[39] = 9'h0; // step 40
-        uc_rom_direct[40] = 9'h0; // step 41
-        uc_rom_direct[41] = 9'h0; // step 42
-        uc_rom_direct[42] = 9'h0; // step 43
-        uc_rom_direct[43] = 9'h0; // step 44
-        uc_rom_direct[44] = 9'h0; // step 45
-        uc_rom_direct[45] = 9'h0; // step 46
-        uc_rom_direct[46] = 9'h0; // step 47
-        uc_rom_direct[47] = 9'h0; // step 48
-        uc_rom_direct[48] = 9'h0; // step 49
-        uc_rom_direct[49] = 9'h0; // step 50
-        uc_rom_direct[50] = 9'h0; // step 51
-        uc_rom_direct[51] = 9'h0; // step 52
-        uc_rom_direct[52] = 9'h0; // step 53
-        uc_rom_direct[53] = 9'h0; // step 54
-        uc_rom_direct[54] = 9'h0; // step 55
-        uc_rom_direct[55] = 9'h0; // step 56
-        uc_rom_direct[56] = 9'h0; // step 57
-        uc_rom_direct[57] = 9'h0; // step 58
-        uc_rom_direct[58] = 9'h0; // step 59
-        uc_rom_direct[59] = 9'h0; // step 60
-        uc_rom_direct[60] = 9'h0; // step 61
-        uc_rom_direct[61] = 9'h0; // step 62
-        uc_rom_direct[62] = 9'h0; // step 63
-        uc_rom_direct[63] = 9'h0; // step 64
-        uc_rom_direct[64] = 9'h0; // step 65
-        uc_rom_direct[65] = 9'h8; // step 66
-        uc_rom_direct[66] = 9'h0; // step 67
-        uc_rom_direct[67] = 9'h0; // step 68
-        uc_rom_direct[68] = 9'h0; // step 69
-        uc_rom_direct[69] = 9'h10; // step 70
-        uc_rom_direct[70] = 9'h0; // step 71
-        uc_rom_direct[71] = 9'h0; // step 72
-        uc_rom_direct[72] = 9'h0; // step 73
-        uc_rom_direct[73] = 9'ha0; // step 74
-        uc_rom_direct[74] = 9'h100; // step 75
-        uc_rom_direct[75] = 9'h0; // step 76
-        uc_rom_direct[76] = 9'h0; // step 77
-        uc_rom_direct[77] = 9'h0; // step 78
-        uc_rom_direct[78] = 9'h0; // step 79
-        uc_rom_direct[79] = 9'h0; // step 80
-        uc_rom_direct[80] = 9'h0; // step 81
-        uc_rom_direct[81] = 9'h0; // step 82
-        uc_rom_direct[82] = 9'h0; // step 83
-        uc_rom_direct[83] = 9'h0; // step 84
-        uc_rom_direct[84] = 9'h0; // step 85
-        uc_rom_direct[85] = 9'h40; // step 86
-        uc_rom_direct[86] = 9'h0; // step 87
-        uc_rom_direct[87] = 9'h60; // step 88
-        uc_rom_direct[88] = 9'h0; // step 89
-        uc_rom_direct[89] = 9'h0; // step 0
-        uc_rom_direct[90] = 9'h0; // unused
-        uc_rom_direct[91] = 9'h0; // unused
-        uc_rom_direct[92] = 9'h0; // unused
-        uc_rom_direct[93] = 9'h0; // unused
-        uc_rom_direct[94] = 9'h0; // unused
-        uc_rom_direct[95] = 9'h0; // unused
-        uc_rom_direct[96] = 9'h0; // unused
-        uc_rom_direct[97] = 9'h0; // unused
-        uc_rom_direct[98] = 9'h0; // unused
-        uc_rom_direct[99] = 9'h0; // unused
-        uc_rom_direct[100] = 9'h0; // unused
-        uc_rom_direct[101] = 9'h0; // unused
-        uc_rom_direct[102] = 9'h0; // unused
-        uc_rom_direct[103] = 9'h0; // unused
-        uc_rom_direct[104] = 9'h0; // unused
-        uc_rom_direct[105] = 9'h0; // unused
-        uc_rom_direct[106] = 9'h0; // unused
-        uc_rom_direct[107] = 9'h0; // unused
-        uc_rom_direct[108] = 9'h0; // unused
-        uc_rom_direct[109] = 9'h0; // unused
-        uc_rom_direct[110] = 9'h0; // unused
-        uc_rom_direct[111] = 9'h0; // unused
-        uc_rom_direct[112] = 9'h0; // unused
-        uc_rom_direct[113] = 9'h0; // unused
-        uc_rom_direct[114] = 9'h0; // unused
-        uc_rom_direct[115] = 9'h0; // unused
-        uc_rom_direct[116] = 9'h0; // unused
-        uc_rom_direct[117] = 9'h0; // unused
-        uc_rom_direct[118] = 9'h0; // unused
-        uc_rom_direct[119] = 9'h0; // unused
-        uc_rom_direct[120] = 9'h0; // unused
-        uc_rom_direct[121] = 9'h0; // unused
-        uc_rom_direct[122] = 9'h0; // unused
-        uc_rom_direct[123] = 9'h0; // unused
-        uc_rom_direct[124] = 9'h0; // unused
-        uc_rom_direct[125] = 9'h0; // unused
-        uc_rom_direct[126] = 9'h0; // unused
-        uc_rom_direct[127] = 9'h0; // unused
+        uc_rom_direct[0] = 8'h0; // step 1
+        uc_rom_direct[1] = 8'h0; // step 2
+        uc_rom_direct[2] = 8'h0; // step 3
+        uc_rom_direct[3] = 8'h0; // step 4
+        uc_rom_direct[4] = 8'h0; // step 5
+        uc_rom_direct[5] = 8'h0; // step 6
+        uc_rom_direct[6] = 8'h0; // step 7
+        uc_rom_direct[7] = 8'h0; // step 8
+        uc_rom_direct[8] = 8'h0; // step 9
+        uc_rom_direct[9] = 8'h0; // step 10
+        uc_rom_direct[10] = 8'h0; // step 11
+        uc_rom_direct[11] = 8'h0; // step 12
+        uc_rom_direct[12] = 8'h0; // step 13
+        uc_rom_direct[13] = 8'h1; // step 14
+        uc_rom_direct[14] = 8'h0; // step 15
+        uc_rom_direct[15] = 8'h0; // step 16
+        uc_rom_direct[16] = 8'h0; // step 17
+        uc_rom_direct[17] = 8'h0; // step 18
+        uc_rom_direct[18] = 8'h0; // step 19
+        uc_rom_direct[19] = 8'h0; // step 20
+        uc_rom_direct[20] = 8'h0; // step 21
+        uc_rom_direct[21] = 8'h0; // step 22
+        uc_rom_direct[22] = 8'h0; // step 23
+        uc_rom_direct[23] = 8'h2; // step 24
+        uc_rom_direct[24] = 8'h0; // step 25
+        uc_rom_direct[25] = 8'h0; // step 26
+        uc_rom_direct[26] = 8'h0; // step 27
+        uc_rom_direct[27] = 8'h0; // step 28
+        uc_rom_direct[28] = 8'h0; // step 29
+        uc_rom_direct[29] = 8'h0; // step 30
+        uc_rom_direct[30] = 8'h0; // step 31
+        uc_rom_direct[31] = 8'h0; // step 32
+        uc_rom_direct[32] = 8'h0; // step 33
+        uc_rom_direct[33] = 8'h0; // step 34
+        uc_rom_direct[34] = 8'h0; // step 35
+        uc_rom_direct[35] = 8'h0; // step 36
+        uc_rom_direct[36] = 8'h0; // step 37
+        uc_rom_direct[37] = 8'h0; // step 38
+        uc_rom_direct[38] = 8'h0; // step 39
+        uc_rom_direct[39] = 8'h0; // step 40
+        uc_rom_direct[40] = 8'h0; // step 41
+        uc_rom_direct[41] = 8'h0; // step 42
+        uc_rom_direct[42] = 8'h0; // step 43
+        uc_rom_direct[43] = 8'h0; // step 44
+        uc_rom_direct[44] = 8'h0; // step 45
+        uc_rom_direct[45] = 8'h0; // step 46
+        uc_rom_direct[46] = 8'h0; // step 47
+        uc_rom_direct[47] = 8'h0; // step 48
+        uc_rom_direct[48] = 8'h0; // step 49
+        uc_rom_direct[49] = 8'h0; // step 50
+        uc_rom_direct[50] = 8'h0; // step 51
+        uc_rom_direct[51] = 8'h0; // step 52
+        uc_rom_direct[52] = 8'h0; // step 53
+        uc_rom_direct[53] = 8'h0; // step 54
+        uc_rom_direct[54] = 8'h0; // step 55
+        uc_rom_direct[55] = 8'h0; // step 56
+        uc_rom_direct[56] = 8'h0; // step 57
+        uc_rom_direct[57] = 8'h0; // step 58
+        uc_rom_direct[58] = 8'h0; // step 59
+        uc_rom_direct[59] = 8'h0; // step 60
+        uc_rom_direct[60] = 8'h0; // step 61
+        uc_rom_direct[61] = 8'h0; // step 62
+        uc_rom_direct[62] = 8'h0; // step 63
+        uc_rom_direct[63] = 8'h0; // step 64
+        uc_rom_direct[64] = 8'h0; // step 65
+        uc_rom_direct[65] = 8'h4; // step 66
+        uc_rom_direct[66] = 8'h0; // step 67
+        uc_rom_direct[67] = 8'h0; // step 68
+        uc_rom_direct[68] = 8'h0; // step 69
+        uc_rom_direct[69] = 8'h8; // step 70
+        uc_rom_direct[70] = 8'h0; // step 71
+        uc_rom_direct[71] = 8'h0; // step 72
+        uc_rom_direct[72] = 8'h0; // step 73
+        uc_rom_direct[73] = 8'h50; // step 74
+        uc_rom_direct[74] = 8'h80; // step 75
+        uc_rom_direct[75] = 8'h0; // step 76
+        uc_rom_direct[76] = 8'h0; // step 77
+        uc_rom_direct[77] = 8'h0; // step 78
+        uc_rom_direct[78] = 8'h0; // step 79
+        uc_rom_direct[79] = 8'h0; // step 80
+        uc_rom_direct[80] = 8'h0; // step 81
+        uc_rom_direct[81] = 8'h0; // step 82
+        uc_rom_direct[82] = 8'h0; // step 83
+        uc_rom_direct[83] = 8'h0; // step 84
+        uc_rom_direct[84] = 8'h0; // step 85
+        uc_rom_direct[85] = 8'h20; // step 86
+        uc_rom_direct[86] = 8'h0; // step 87
+        uc_rom_direct[87] = 8'h30; // step 88
+        uc_rom_direct[88] = 8'h0; // step 89
+        uc_rom_direct[89] = 8'h0; // step 0
+        uc_rom_direct[90] = 8'h0; // unused
+        uc_rom_direct[91] = 8'h0; // unused
+        uc_rom_direct[92] = 8'h0; // unused
+        uc_rom_direct[93] = 8'h0; // unused
+        uc_rom_direct[94] = 8'h0; // unused
+        uc_rom_direct[95] = 8'h0; // unused
+        uc_rom_direct[96] = 8'h0; // unused
+        uc_rom_direct[97] = 8'h0; // unused
+        uc_rom_direct[98] = 8'h0; // unused
+        uc_rom_direct[99] = 8'h0; // unused
+        uc_rom_direct[100] = 8'h0; // unused
+        uc_rom_direct[101] = 8'h0; // unused
+        uc_rom_direct[102] = 8'h0; // unused
+        uc_rom_direct[103] = 8'h0; // unused
+        uc_rom_direct[104] = 8'h0; // unused
+        uc_rom_direct[105] = 8'h0; // unused
+        uc_rom_direct[106] = 8'h0; // unused
+        uc_rom_direct[107] = 8'h0; // unused
+        uc_rom_direct[108] = 8'h0; // unused
+        uc_rom_direct[109] = 8'h0; // unused
+        uc_rom_direct[110] = 8'h0; // unused
+        uc_rom_direct[111] = 8'h0; // unused
+        uc_rom_direct[112] = 8'h0; // unused
+        uc_rom_direct[113] = 8'h0; // unused
+        uc_rom_direct[114] = 8'h0; // unused
+        uc_rom_direct[115] = 8'h0; // unused
+        uc_rom_direct[116] = 8'h0; // unused
+        uc_rom_direct[117] = 8'h0; // unused
+        uc_rom_direct[118] = 8'h0; // unused
+        uc_rom_direct[119] = 8'h0; // unused
+        uc_rom_direct[120] = 8'h0; // unused
+        uc_rom_direct[121] = 8'h0; // unused
+        uc_rom_direct[122] = 8'h0; // unused
+        uc_rom_direct[123] = 8'h0; // unused
+        uc_rom_direct[124] = 8'h0; // unused
+        uc_rom_direct[125] = 8'h0; // unused
+        uc_rom_direct[126] = 8'h0; // unused
+        uc_rom_direct[127] = 8'h0; // unused
     end
 
     // ---- fabric operations: each reads its operands' registers in its start step
@@ -391,69 +388,69 @@ module paper_10hz_mismatch (
     // phi2_decays: and <+1,1> in step 1
     wire phi2_decays = dp_r0[0] & dp_r1[0];
     // phi1_on: select <+27,1> in step 27
-    wire [26:0] phi1_on = dp_r0[0] ? dp_r4 : st_phi1;
+    wire [26:0] phi1_on = dp_r0[0] ? dp_r4[26:0] : st_phi1;
     // phi2_on: select <+27,1> in step 57
-    wire [26:0] phi2_on = dp_r1[0] ? dp_r7 : st_phi2;
+    wire [26:0] phi2_on = dp_r1[0] ? dp_r5[26:0] : st_phi2;
     // phi1_new: select <+27,1> in step 28
-    wire [26:0] phi1_new = in_enable ? dp_r4 : 27'h4000000;
+    wire [26:0] phi1_new = in_enable ? dp_r4[26:0] : 27'h4000000;
     // phi2_new: select <+27,1> in step 58
-    wire [26:0] phi2_new = in_enable ? dp_r7 : 27'h4000000;
+    wire [26:0] phi2_new = in_enable ? dp_r5[26:0] : 27'h4000000;
     // w0_diff: sub <+/-36,14> in step 59
-    wire [35:0] w0_diff = {dp_r5[34], dp_r5} - {dp_r1[21], dp_r1[21:0], 13'h0};
+    wire [35:0] w0_diff = {dp_r0[34], dp_r0} - {dp_r5[21], dp_r5[21:0], 13'h0};
     // w0: narrow <+/-20,13> in step 60
-    wire [36:0] w0_rounded = {dp_r1[35], dp_r1[35:0]} + 37'h4000;
+    wire [36:0] w0_rounded = {dp_r5[35], dp_r5[35:0]} + 37'h4000;
     // w1_diff: sub <+/-35,12> in step 61
-    wire [34:0] w1_diff = {dp_r6[33], dp_r6} - {dp_r8[15], dp_r8[15:0], 18'h0};
+    wire [34:0] w1_diff = {st_xhat1[33], st_xhat1} - {dp_r6[15], dp_r6[15:0], 18'h0};
     // w1: narrow <+/-15,11> in step 62
-    wire [35:0] w1_rounded = {dp_r8[34], dp_r8} + 36'h40000;
+    wire [35:0] w1_rounded = {dp_r6[34], dp_r6} + 36'h40000;
     // one_minus_phi1_diff: sub <+/-29,3> in step 29
-    wire [28:0] one_minus_phi1_diff = 29'h4000000 - {{2{1'b0}}, dp_r4};
+    wire [28:0] one_minus_phi1_diff = 29'h4000000 - {{2{1'b0}}, st_phi1};
     // one_minus_phi1: narrow <+27,1> in step 30
-    wire [28:0] one_minus_phi1_shifted = dp_r0;
+    wire [28:0] one_minus_phi1_shifted = dp_r4;
     // f_lim0_neg_diff: sub <+/-22,18> in step 67
-    wire [21:0] f_lim0_neg_diff = 22'h0 - {dp_r9[20], dp_r9[20:0]};
+    wire [21:0] f_lim0_neg_diff = 22'h0 - {dp_r1[20], dp_r1[20:0]};
     // f_lim0_neg: narrow <+/-21,17> in step 68
-    wire [21:0] f_lim0_neg_shifted = dp_r11[21:0];
+    wire [21:0] f_lim0_neg_shifted = dp_r8[21:0];
     // fsat0_below: compare <+1,1> in step 74
-    wire fsat0_below = $signed(dp_r14) < $signed(dp_r11[20:0]);
+    wire fsat0_below = $signed(dp_r11) < $signed(dp_r8[20:0]);
     // fsat0_above: compare <+1,1> in step 74
-    wire fsat0_above = $signed(dp_r14) > $signed(dp_r9[20:0]);
+    wire fsat0_above = $signed(dp_r11) > $signed(dp_r1[20:0]);
     // fsat0_upper: select <+/-21,17> in step 75
-    wire [20:0] fsat0_upper = dp_r16 ? dp_r9[20:0] : dp_r14;
+    wire [20:0] fsat0_upper = dp_r13 ? dp_r1[20:0] : dp_r11;
     // fsat0: select <+/-21,17> in step 76
-    wire [20:0] fsat0 = dp_r15 ? dp_r11[20:0] : dp_r14;
+    wire [20:0] fsat0 = dp_r12 ? dp_r8[20:0] : dp_r11;
     // fsat0_active: or <+1,1> in step 75
-    wire fsat0_active = dp_r15 | dp_r16;
+    wire fsat0_active = dp_r12 | dp_r13;
     // hsat0_below: compare <+1,1> in step 65
-    wire hsat0_below = $signed(dp_r9) < $signed(24'hffd70a);
+    wire hsat0_below = $signed(dp_r1) < $signed(24'hffd70a);
     // hsat0_above: compare <+1,1> in step 65
-    wire hsat0_above = $signed(dp_r9) > $signed(24'h28f6);
+    wire hsat0_above = $signed(dp_r1) > $signed(24'h28f6);
     // hsat0_upper: select <+/-24,20> in step 66
-    wire [23:0] hsat0_upper = dp_r11[0] ? 24'h28f6 : dp_r9;
+    wire [23:0] hsat0_upper = dp_r8[0] ? 24'h28f6 : dp_r1;
     // hsat0: select <+/-24,20> in step 67
-    wire [23:0] hsat0 = dp_r10[0] ? 24'hffd70a : dp_r11;
+    wire [23:0] hsat0 = dp_r7[0] ? 24'hffd70a : dp_r8;
     // hsat0_active: or <+1,1> in step 66
-    wire hsat0_active = dp_r10[0] | dp_r11[0];
+    wire hsat0_active = dp_r7[0] | dp_r8[0];
     // u0_sum: add <+/-22,18> in step 82
-    wire [21:0] u0_sum = {{7{dp_r9[14]}}, dp_r9[14:0]} + {dp_r14[20], dp_r14};
+    wire [21:0] u0_sum = {{7{dp_r1[14]}}, dp_r1[14:0]} + {dp_r11[20], dp_r11};
     // u0: narrow <+/-16,12> in step 83
-    wire [21:0] u0_shifted = dp_r9[21:0];
+    wire [21:0] u0_shifted = dp_r1[21:0];
     // u0_code: narrow <+/-13,13> in step 84
-    wire [16:0] u0_code_rounded = {dp_r14[15], dp_r14[15:0]} + 17'h8;
+    wire [16:0] u0_code_rounded = {dp_r11[15], dp_r11[15:0]} + 17'h8;
     // dac0_sum: add <+/-14,14> in step 85
-    wire [13:0] dac0_sum = {dp_r14[12], dp_r14[12:0]} + 14'ha3d;
+    wire [13:0] dac0_sum = {dp_r11[12], dp_r11[12:0]} + 14'ha3d;
     // dac0_pending_below: compare <+1,1> in step 86
-    wire dac0_pending_below = $signed({{2{dp_r14[13]}}, dp_r14[13:0]}) < $signed(16'h8000);
+    wire dac0_pending_below = $signed({{2{dp_r11[13]}}, dp_r11[13:0]}) < $signed(16'h8000);
     // dac0_pending_above: compare <+1,1> in step 86
-    wire dac0_pending_above = $signed({{2{dp_r14[13]}}, dp_r14[13:0]}) > $signed(16'h7fff);
+    wire dac0_pending_above = $signed({{2{dp_r11[13]}}, dp_r11[13:0]}) > $signed(16'h7fff);
     // dac0_pending_upper: select <+/-16,16> in step 87
-    wire [15:0] dac0_pending_upper = dp_r9[0] ? 16'h7fff : {{2{dp_r14[13]}}, dp_r14[13:0]};
+    wire [15:0] dac0_pending_upper = dp_r1[0] ? 16'h7fff : {{2{dp_r11[13]}}, dp_r11[13:0]};
     // dac0_pending: select <+/-16,16> in step 88
-    wire [15:0] dac0_pending = dp_r15 ? 16'h8000 : dp_r14[15:0];
+    wire [15:0] dac0_pending = dp_r12 ? 16'h8000 : dp_r11[15:0];
     // quad: narrow <+/-41,15> in step 87
-    wire [42:0] quad_shifted = {dp_r8[30:0], 12'h0};
+    wire [42:0] quad_shifted = {dp_r6[30:0], 12'h0};
     // in_si_new: compare <+1,1> in step 88
-    wire in_si_new = $signed(dp_r1) <= $signed(dp_r13);
+    wire in_si_new = $signed(dp_r5) <= $signed(dp_r10);
 
     // ---- multiplier 0: 28 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 45 product(s)
     always @(posedge clk) begin
@@ -489,21 +486,21 @@ module paper_10hz_mismatch (
                 6'd28: begin mul0_a[24:0] <= 25'h11a2bd6; mul0_b[11:0] <= in_u_applied0; end // step 48: xhat1_new
                 6'd29: begin mul0_a[24:0] <= 25'h8e5f0b; mul0_b[15:0] <= in_adc0; end // step 49: xhat1_new
                 6'd30: begin mul0_a[24:0] <= 25'hfee6cd; mul0_b[27:0] <= {1'b0, st_phi2}; end // step 50: phi2_decayed
-                6'd31: begin mul0_a[21:0] <= dp_r6[21:0]; mul0_b[27:0] <= {1'b0, dp_r4}; end // step 52: phi_psi_xi0
-                6'd32: begin mul0_a <= {1'b0, dp_r4}; mul0_b[15:0] <= dp_r7[15:0]; end // step 54: phi_psi_xi1
+                6'd31: begin mul0_a[21:0] <= dp_r5[21:0]; mul0_b[27:0] <= {1'b0, st_phi1}; end // step 52: phi_psi_xi0
+                6'd32: begin mul0_a <= {1'b0, st_phi1}; mul0_b[15:0] <= dp_r6[15:0]; end // step 54: phi_psi_xi1
                 6'd33: begin mul0_a[24:0] <= 25'h8a4be7; mul0_b[27:0] <= dp_r2; end // step 56: lx0
                 6'd34: begin mul0_a[24:0] <= 25'h1012788; mul0_b[27:0] <= dp_r3; end // step 58: lx0
-                6'd35: begin mul0_a[24:0] <= 25'ha3d70a; mul0_b[27:0] <= {1'b0, dp_r7}; end // step 60: f_lim0
-                6'd36: begin mul0_a <= {1'b0, dp_r7}; mul0_b[27:0] <= {1'b0, dp_r7}; end // step 62: phi2_sq
-                6'd37: begin mul0_a[24:0] <= 25'h16466f5; mul0_b[19:0] <= dp_r1[19:0]; end // step 66: fw0
-                6'd38: begin mul0_a[24:0] <= 25'h88ca71; mul0_b[14:0] <= dp_r8[14:0]; end // step 68: fw0
-                6'd39: begin mul0_a[24:0] <= 25'h8f7790; mul0_b[19:0] <= dp_r1[19:0]; end // step 69: xw0
-                6'd40: begin mul0_a[24:0] <= 25'hadca63; mul0_b[14:0] <= dp_r8[14:0]; end // step 71: xw0
-                6'd41: begin mul0_a[24:0] <= 25'hadca63; mul0_b[19:0] <= dp_r1[19:0]; end // step 72: xw1
-                6'd42: begin mul0_a[24:0] <= 25'he3b088; mul0_b[14:0] <= dp_r8[14:0]; end // step 74: xw1
-                6'd43: begin mul0_a[23:0] <= dp_r10; mul0_b[27:0] <= {1'b0, dp_r0[26:0]}; end // step 75: h_term0
-                6'd44: begin mul0_a[19:0] <= dp_r1[19:0]; mul0_b[9:0] <= dp_r9[9:0]; end // step 80: quad_sum1_0
-                6'd45: begin mul0_a[14:0] <= dp_r8[14:0]; mul0_b[5:0] <= dp_r10[5:0]; end // step 81: quad_sum1_0
+                6'd35: begin mul0_a[24:0] <= 25'ha3d70a; mul0_b[27:0] <= {1'b0, st_phi2}; end // step 60: f_lim0
+                6'd36: begin mul0_a <= {1'b0, st_phi2}; mul0_b[27:0] <= {1'b0, st_phi2}; end // step 62: phi2_sq
+                6'd37: begin mul0_a[24:0] <= 25'h16466f5; mul0_b[19:0] <= dp_r5[19:0]; end // step 66: fw0
+                6'd38: begin mul0_a[24:0] <= 25'h88ca71; mul0_b[14:0] <= dp_r6[14:0]; end // step 68: fw0
+                6'd39: begin mul0_a[24:0] <= 25'h8f7790; mul0_b[19:0] <= dp_r5[19:0]; end // step 69: xw0
+                6'd40: begin mul0_a[24:0] <= 25'hadca63; mul0_b[14:0] <= dp_r6[14:0]; end // step 71: xw0
+                6'd41: begin mul0_a[24:0] <= 25'hadca63; mul0_b[19:0] <= dp_r5[19:0]; end // step 72: xw1
+                6'd42: begin mul0_a[24:0] <= 25'he3b088; mul0_b[14:0] <= dp_r6[14:0]; end // step 74: xw1
+                6'd43: begin mul0_a[23:0] <= dp_r7; mul0_b[27:0] <= {1'b0, dp_r4[26:0]}; end // step 75: h_term0
+                6'd44: begin mul0_a[19:0] <= dp_r5[19:0]; mul0_b[9:0] <= dp_r1[9:0]; end // step 80: quad_sum1_0
+                6'd45: begin mul0_a[14:0] <= dp_r6[14:0]; mul0_b[5:0] <= dp_r7[5:0]; end // step 81: quad_sum1_0
                 default: ;
             endcase
         end
@@ -574,12 +571,12 @@ module paper_10hz_mismatch (
             endcase
         end
     end
-    wire [62:0] mul0_shift0 = mul0_sel[0] ? {{{19{mul0_stage1[42]}}, mul0_stage1}, 1'b0} : {{20{mul0_stage1[42]}}, mul0_stage1};
-    wire [62:0] mul0_shift1 = mul0_sel[1] ? {mul0_shift0[60:0], 2'h0} : mul0_shift0;
-    wire [62:0] mul0_shift2 = mul0_sel[2] ? {mul0_shift1[58:0], 4'h0} : mul0_shift1;
-    wire [62:0] mul0_shift3 = mul0_sel[3] ? {mul0_shift2[54:0], 8'h0} : mul0_shift2;
-    wire [62:0] mul0_shift4 = mul0_sel[4] ? {mul0_shift3[46:0], 16'h0} : mul0_shift3;
-    wire [62:0] mul0_shift5 = mul0_sel[5] ? {mul0_shift4[30:0], 32'h0} : mul0_shift4;
+    wire [57:0] mul0_shift0 = mul0_sel[0] ? {{{14{mul0_stage1[42]}}, mul0_stage1}, 1'b0} : {{15{mul0_stage1[42]}}, mul0_stage1};
+    wire [57:0] mul0_shift1 = mul0_sel[1] ? {mul0_shift0[55:0], 2'h0} : mul0_shift0;
+    wire [57:0] mul0_shift2 = mul0_sel[2] ? {mul0_shift1[53:0], 4'h0} : mul0_shift1;
+    wire [57:0] mul0_shift3 = mul0_sel[3] ? {mul0_shift2[49:0], 8'h0} : mul0_shift2;
+    wire [57:0] mul0_shift4 = mul0_sel[4] ? {mul0_shift3[41:0], 16'h0} : mul0_shift3;
+    wire [57:0] mul0_shift5 = mul0_sel[5] ? {mul0_shift4[25:0], 32'h0} : mul0_shift4;
     always @(posedge clk) begin
         if (ce) begin
             mul0_stage1 <= $signed(mul0_pa) * $signed(mul0_pb);
@@ -589,28 +586,29 @@ module paper_10hz_mismatch (
             mul0_half2 <= mul0_half;
         end
     end
-    wire [62:0] mul0_acc_next = (mul0_first2 ? {25'h0, mul0_half2 == 4'd9, 1'b0, mul0_half2 == 4'd8, mul0_half2 == 4'd7, 1'b0, mul0_half2 == 4'd6, 3'h0, mul0_half2 == 4'd5, 2'h0, mul0_half2 == 4'd4, 1'b0, mul0_half2 == 4'd3, 1'b0, mul0_half2 == 4'd2, mul0_half2 == 4'd1, 20'h0} : mul0_acc) + mul0_aligned;
+    wire [57:0] mul0_acc_next = (mul0_first2 ? {20'h0, mul0_half2 == 4'd9, 1'b0, mul0_half2 == 4'd8, mul0_half2 == 4'd7, 1'b0, mul0_half2 == 4'd6, 3'h0, mul0_half2 == 4'd5, 2'h0, mul0_half2 == 4'd4, 1'b0, mul0_half2 == 4'd3, 1'b0, mul0_half2 == 4'd2, mul0_half2 == 4'd1, 20'h0} : mul0_acc) + mul0_aligned;
 
     // ---- datapath registers: each value is written once, in the step before it is ready
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word0[18:17])
                 2'd1: dp_r0[0] <= phi_decays; // step 0: phi_decays
-                2'd2: dp_r0 <= one_minus_phi1_diff; // step 29: one_minus_phi1_diff
-                2'd3: dp_r0[26:0] <= one_minus_phi1_shifted[26:0]; // step 30: one_minus_phi1
+                2'd2: dp_r0 <= mul0_acc[55:21]; // step 36: xhat0_new
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[21:19])
-                3'd1: dp_r1[0] <= phi2_above_alpha; // step 0: phi2_above_alpha
-                3'd2: dp_r1[0] <= phi2_decays; // step 1: phi2_decays
-                3'd3: dp_r1[21:0] <= mul0_acc[47:26]; // step 58: phi_psi_xi0
-                3'd4: dp_r1[35:0] <= w0_diff; // step 59: w0_diff
-                3'd5: dp_r1[19:0] <= w0_rounded[34:15]; // step 60: w0
-                3'd6: dp_r1 <= quad_shifted[40:0]; // step 87: quad
+            case (uc_word0[22:19])
+                4'd1: dp_r1[0] <= phi2_above_alpha; // step 0: phi2_above_alpha
+                4'd2: dp_r1[0] <= phi2_decays; // step 1: phi2_decays
+                4'd3: dp_r1 <= mul0_acc[52:29]; // step 64: lx0
+                4'd4: dp_r1[20:0] <= mul0_acc[56:36]; // step 66: f_lim0
+                4'd5: dp_r1[9:0] <= mul0_acc[42:33]; // step 76: xw0
+                4'd6: dp_r1[14:0] <= mul0_acc[40:26]; // step 81: h_term0
+                4'd7: dp_r1[21:0] <= u0_sum; // step 82: u0_sum
+                4'd8: dp_r1[0] <= dac0_pending_above; // step 86: dac0_pending_above
                 default: ;
             endcase
         end
@@ -633,27 +631,11 @@ module paper_10hz_mismatch (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[23:22])
-                2'd1: dp_r4 <= mul0_acc[50:24]; // step 26: phi1_decayed
-                2'd2: dp_r4 <= phi1_on; // step 27: phi1_on
-                2'd3: dp_r4 <= phi1_new; // step 28: phi1_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_direct2[2])
-                1'b1: dp_r5 <= mul0_acc[55:21]; // step 36: xhat0_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_word0[25:24])
-                2'd1: dp_r6[21:0] <= mul0_acc[50:29]; // step 40: psi_xi0
-                2'd2: dp_r6 <= mul0_acc[55:22]; // step 54: xhat1_new
+            case (uc_word0[25:23])
+                3'd1: dp_r4[26:0] <= mul0_acc[50:24]; // step 26: phi1_decayed
+                3'd2: dp_r4[26:0] <= phi1_on; // step 27: phi1_on
+                3'd3: dp_r4 <= one_minus_phi1_diff; // step 29: one_minus_phi1_diff
+                3'd4: dp_r4[26:0] <= one_minus_phi1_shifted[26:0]; // step 30: one_minus_phi1
                 default: ;
             endcase
         end
@@ -661,10 +643,13 @@ module paper_10hz_mismatch (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word0[28:26])
-                3'd1: dp_r7[15:0] <= mul0_acc[50:35]; // step 44: psi_xi1
-                3'd2: dp_r7 <= mul0_acc[50:24]; // step 56: phi2_decayed
-                3'd3: dp_r7 <= phi2_on; // step 57: phi2_on
-                3'd4: dp_r7 <= phi2_new; // step 58: phi2_new
+                3'd1: dp_r5[21:0] <= mul0_acc[50:29]; // step 40: psi_xi0
+                3'd2: dp_r5[26:0] <= mul0_acc[50:24]; // step 56: phi2_decayed
+                3'd3: dp_r5[26:0] <= phi2_on; // step 57: phi2_on
+                3'd4: dp_r5[21:0] <= mul0_acc[47:26]; // step 58: phi_psi_xi0
+                3'd5: dp_r5[35:0] <= w0_diff; // step 59: w0_diff
+                3'd6: dp_r5[19:0] <= w0_rounded[34:15]; // step 60: w0
+                3'd7: dp_r5 <= quad_shifted[40:0]; // step 87: quad
                 default: ;
             endcase
         end
@@ -672,44 +657,40 @@ module paper_10hz_mismatch (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word0[31:29])
-                3'd1: dp_r8[15:0] <= mul0_acc[41:26]; // step 60: phi_psi_xi1
-                3'd2: dp_r8 <= w1_diff; // step 61: w1_diff
-                3'd3: dp_r8[14:0] <= w1_rounded[33:19]; // step 62: w1
-                3'd4: dp_r8[30:0] <= mul0_acc[30:0]; // step 86: quad_sum1_0
+                3'd1: dp_r6[15:0] <= mul0_acc[50:35]; // step 44: psi_xi1
+                3'd2: dp_r6[15:0] <= mul0_acc[41:26]; // step 60: phi_psi_xi1
+                3'd3: dp_r6 <= w1_diff; // step 61: w1_diff
+                3'd4: dp_r6[14:0] <= w1_rounded[33:19]; // step 62: w1
+                3'd5: dp_r6[30:0] <= mul0_acc[30:0]; // step 86: quad_sum1_0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[2:0])
-                3'd1: dp_r9 <= mul0_acc[52:29]; // step 64: lx0
-                3'd2: dp_r9[20:0] <= mul0_acc[56:36]; // step 66: f_lim0
-                3'd3: dp_r9[9:0] <= mul0_acc[42:33]; // step 76: xw0
-                3'd4: dp_r9[14:0] <= mul0_acc[40:26]; // step 81: h_term0
-                3'd5: dp_r9[21:0] <= u0_sum; // step 82: u0_sum
-                3'd6: dp_r9[0] <= dac0_pending_above; // step 86: dac0_pending_above
+            case (uc_word1[1:0])
+                2'd1: dp_r7[0] <= hsat0_below; // step 65: hsat0_below
+                2'd2: dp_r7 <= hsat0; // step 67: hsat0
+                2'd3: dp_r7[5:0] <= mul0_acc[43:38]; // step 79: xw1
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[4:3])
-                2'd1: dp_r10[0] <= hsat0_below; // step 65: hsat0_below
-                2'd2: dp_r10 <= hsat0; // step 67: hsat0
-                2'd3: dp_r10[5:0] <= mul0_acc[43:38]; // step 79: xw1
+            case (uc_word1[4:2])
+                3'd1: dp_r8[0] <= hsat0_above; // step 65: hsat0_above
+                3'd2: dp_r8 <= hsat0_upper; // step 66: hsat0_upper
+                3'd3: dp_r8[21:0] <= f_lim0_neg_diff; // step 67: f_lim0_neg_diff
+                3'd4: dp_r8[20:0] <= f_lim0_neg_shifted[20:0]; // step 68: f_lim0_neg
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[7:5])
-                3'd1: dp_r11[0] <= hsat0_above; // step 65: hsat0_above
-                3'd2: dp_r11 <= hsat0_upper; // step 66: hsat0_upper
-                3'd3: dp_r11[21:0] <= f_lim0_neg_diff; // step 67: f_lim0_neg_diff
-                3'd4: dp_r11[20:0] <= f_lim0_neg_shifted[20:0]; // step 68: f_lim0_neg
+            case (uc_direct2[2])
+                1'b1: dp_r9 <= hsat0_active; // step 66: hsat0_active
                 default: ;
             endcase
         end
@@ -717,49 +698,41 @@ module paper_10hz_mismatch (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_direct2[3])
-                1'b1: dp_r12 <= hsat0_active; // step 66: hsat0_active
+                1'b1: dp_r10 <= {{9{mul0_acc[57]}}, mul0_acc[57:26]}; // step 70: phi2_sq
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct2[4])
-                1'b1: dp_r13 <= {{4{mul0_acc[62]}}, mul0_acc[62:26]}; // step 70: phi2_sq
+            case (uc_word1[8:5])
+                4'd1: dp_r11 <= mul0_acc[42:22]; // step 73: fw0
+                4'd2: dp_r11 <= fsat0_upper; // step 75: fsat0_upper
+                4'd3: dp_r11 <= fsat0; // step 76: fsat0
+                4'd4: dp_r11[15:0] <= u0_shifted[15:0]; // step 83: u0
+                4'd5: dp_r11[12:0] <= u0_code_rounded[16:4]; // step 84: u0_code
+                4'd6: dp_r11[13:0] <= dac0_sum; // step 85: dac0_sum
+                4'd7: dp_r11[15:0] <= dac0_pending_upper; // step 87: dac0_pending_upper
+                4'd8: dp_r11[15:0] <= dac0_pending; // step 88: dac0_pending
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[11:8])
-                4'd1: dp_r14 <= mul0_acc[42:22]; // step 73: fw0
-                4'd2: dp_r14 <= fsat0_upper; // step 75: fsat0_upper
-                4'd3: dp_r14 <= fsat0; // step 76: fsat0
-                4'd4: dp_r14[15:0] <= u0_shifted[15:0]; // step 83: u0
-                4'd5: dp_r14[12:0] <= u0_code_rounded[16:4]; // step 84: u0_code
-                4'd6: dp_r14[13:0] <= dac0_sum; // step 85: dac0_sum
-                4'd7: dp_r14[15:0] <= dac0_pending_upper; // step 87: dac0_pending_upper
-                4'd8: dp_r14[15:0] <= dac0_pending; // step 88: dac0_pending
+            case (uc_direct2[5:4])
+                2'd1: dp_r12 <= fsat0_below; // step 74: fsat0_below
+                2'd2: dp_r12 <= dac0_pending_below; // step 86: dac0_pending_below
+                2'd3: dp_r12 <= in_si_new; // step 88: in_si_new
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct2[6:5])
-                2'd1: dp_r15 <= fsat0_below; // step 74: fsat0_below
-                2'd2: dp_r15 <= dac0_pending_below; // step 86: dac0_pending_below
-                2'd3: dp_r15 <= in_si_new; // step 88: in_si_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_direct2[8:7])
-                2'd1: dp_r16 <= fsat0_above; // step 74: fsat0_above
-                2'd2: dp_r16 <= fsat0_active; // step 75: fsat0_active
+            case (uc_direct2[7:6])
+                2'd1: dp_r13 <= fsat0_above; // step 74: fsat0_above
+                2'd2: dp_r13 <= fsat0_active; // step 75: fsat0_active
                 default: ;
             endcase
         end
@@ -821,18 +794,24 @@ module paper_10hz_mismatch (
                 overrun <= 1'b1; // strobe while busy: ignored
             end
             if (busy) begin
+                if (step == 7'd54) begin
+                    st_xhat1 <= mul0_acc[55:22]; // xhat1_new, in place
+                end
+                if (step == 7'd28) begin
+                    st_phi1 <= phi1_new; // phi1_new, in place
+                end
+                if (step == 7'd58) begin
+                    st_phi2 <= phi2_new; // phi2_new, in place
+                end
                 if (step == 7'd89) begin
                     busy <= 1'b0;
-                    st_xhat0 <= dp_r5; // xhat0_new
-                    st_xhat1 <= dp_r6; // xhat1_new
+                    st_xhat0 <= dp_r0; // xhat0_new
                     st_xhat2 <= dp_r2; // xhat2_new
                     st_xhat3 <= dp_r3; // xhat3_new
-                    st_phi1 <= dp_r4; // phi1_new
-                    st_phi2 <= dp_r7; // phi2_new
-                    st_in_si <= dp_r15; // in_si_new
-                    st_dac0 <= dp_r14[15:0]; // dac0_pending
-                    st_h_saturated <= dp_r12; // hsat0_active
-                    st_f_saturated <= dp_r16; // fsat0_active
+                    st_in_si <= dp_r12; // in_si_new
+                    st_dac0 <= dp_r11[15:0]; // dac0_pending
+                    st_h_saturated <= dp_r9; // hsat0_active
+                    st_f_saturated <= dp_r13; // fsat0_active
                 end else begin
                     step <= step + 7'd1;
                 end

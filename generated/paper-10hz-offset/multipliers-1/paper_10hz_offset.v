@@ -99,23 +99,20 @@ module paper_10hz_offset (
     // ---- sequencing
     reg  [6:0] step; // step of the schedule, 0..=119
     // ---- datapath registers (left-edge allocated)
-    reg  [44:0] dp_r0; // phi_decays, one_minus_phi1_diff, one_minus_phi1, w0_diff, w1_diff, h_term0, quad_sum1_0, quad
-    reg  [21:0] dp_r1; // phi2_above_alpha, phi2_decays, f_lim0, fsat0_upper, fsat0, u0, u0_code, dac0_sum, dac0_pending_upper, dac0_pending
+    reg  [21:0] dp_r0; // phi_decays, hsat0_below, f_lim0, fsat0_upper, fsat0, u0, u0_code, dac0_sum, dac0_pending_upper, dac0_pending
+    reg  [22:0] dp_r1; // phi2_above_alpha, phi2_decays, f_lim0_neg_diff, f_lim0_neg, u0_sum, xw1
     reg  [28:0] dp_r2; // xhat2_new
     reg  [30:0] dp_r3; // xhat3_new
     reg  [30:0] dp_r4; // xhat4_new
     reg  [34:0] dp_r5; // xhat0_new
-    reg  [28:0] dp_r6; // psi_xi0, lx0, phi2_decayed, phi2_on, phi2_new
-    reg  [23:0] dp_r7; // psi_xi1, hsat0_below, phi_psi_xi0, w0
-    reg  [34:0] dp_r8; // xhat1_new
-    reg  [28:0] dp_r9; // phi1_decayed, phi1_on, phi1_new
-    reg  [23:0] dp_r10; // hsat0_above, hsat0_upper, hsat0, phi_psi_xi1, w1
-    reg  dp_r11; // hsat0_active
-    reg  [22:0] dp_r12; // f_lim0_neg_diff, f_lim0_neg, u0_sum, xw1
-    reg  [44:0] dp_r13; // phi2_sq
-    reg  [21:0] dp_r14; // fw0, xw0, dac0_pending_above
-    reg  dp_r15; // fsat0_below, dac0_pending_below, in_si_new
-    reg  dp_r16; // fsat0_above, fsat0_active
+    reg  [28:0] dp_r6; // psi_xi0, lx0, phi2_decayed, phi2_on, phi_psi_xi0, phi_psi_xi1, w1
+    reg  [23:0] dp_r7; // psi_xi1, hsat0_above, hsat0_upper, hsat0, w0
+    reg  [44:0] dp_r8; // phi1_decayed, phi1_on, one_minus_phi1_diff, one_minus_phi1, w0_diff, w1_diff, h_term0, quad_sum1_0, quad
+    reg  dp_r9; // hsat0_active
+    reg  [44:0] dp_r10; // phi2_sq
+    reg  [21:0] dp_r11; // fw0, xw0, dac0_pending_above
+    reg  dp_r12; // fsat0_below, dac0_pending_below, in_si_new
+    reg  dp_r13; // fsat0_above, fsat0_active
     // ---- shared multipliers
     reg  [29:0] mul0_a; // multiplier 0 operand A, held while its pieces issue
     reg  [34:0] mul0_b; // multiplier 0 operand B, held while its pieces issue
@@ -124,278 +121,278 @@ module paper_10hz_offset (
     reg  [42:0] mul0_stage1; // multiplier 0 piece product (DSP M/P register)
     reg  [5:0] mul0_sel; // multiplier 0 left shift aligning the piece in stage1
     reg  mul0_first; // multiplier 0 stage1 holds a product's first piece
-    reg  [64:0] mul0_aligned; // multiplier 0 the piece product, aligned
+    reg  [62:0] mul0_aligned; // multiplier 0 the piece product, aligned
     reg  mul0_first2; // multiplier 0 aligned holds a product's first piece
-    reg  [64:0] mul0_acc; // multiplier 0 sum of the pieces so far
+    reg  [62:0] mul0_acc; // multiplier 0 sum of the pieces so far
     reg  [3:0] mul0_half; // multiplier 0 start of the sum with stage1's first piece (rounding half code)
     reg  [3:0] mul0_half2; // multiplier 0 start of the sum with aligned's first piece
     // ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)
-    reg  [30:0] uc_word0; // write codes: [5:0] mul0_a/mul0_b, [10:6] mul0_pa/mul0_pb, [16:11] mul0_sel/mul0_first/mul0_half, [20:17] dp_r0, [24:21] dp_r1, [27:25] dp_r6, [30:28] dp_r7
-    reg  [30:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
-    reg  [9:0] uc_word1; // write codes: [1:0] dp_r9, [4:2] dp_r10, [7:5] dp_r12, [9:8] dp_r14
-    reg  [9:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
-    reg  [10:0] uc_direct2; // write codes: [0] dp_r2, [1] dp_r3, [2] dp_r4, [3] dp_r5, [4] dp_r8, [5] dp_r11, [6] dp_r13, [8:7] dp_r15, [10:9] dp_r16
-    (* rom_style = "block" *) reg  [40:0] uc_rom [0:127]; // 128 x 41 bit ROM
+    reg  [29:0] uc_word0; // write codes: [5:0] mul0_a/mul0_b, [10:6] mul0_pa/mul0_pb, [16:11] mul0_sel/mul0_first/mul0_half, [20:17] dp_r0, [23:21] dp_r1, [26:24] dp_r6, [29:27] dp_r7
+    reg  [29:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
+    reg  [5:0] uc_word1; // write codes: [3:0] dp_r8, [5:4] dp_r11
+    reg  [5:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
+    reg  [9:0] uc_direct2; // write codes: [0] dp_r2, [1] dp_r3, [2] dp_r4, [3] dp_r5, [4] dp_r9, [5] dp_r10, [7:6] dp_r12, [9:8] dp_r13
+    (* rom_style = "block" *) reg  [35:0] uc_rom [0:127]; // 128 x 36 bit ROM
     initial begin
-        uc_rom[0] = {31'h882, 10'h0}; // step 2
-        uc_rom[1] = {31'h1040, 10'h0}; // step 3
-        uc_rom[2] = {31'h1883, 10'h0}; // step 4
-        uc_rom[3] = {31'h1040, 10'h0}; // step 5
-        uc_rom[4] = {31'h20c4, 10'h0}; // step 6
-        uc_rom[5] = {31'h2840, 10'h0}; // step 7
-        uc_rom[6] = {31'h3105, 10'h0}; // step 8
-        uc_rom[7] = {31'h3840, 10'h0}; // step 9
-        uc_rom[8] = {31'h4106, 10'h0}; // step 10
-        uc_rom[9] = {31'h4947, 10'h0}; // step 11
-        uc_rom[10] = {31'h5188, 10'h0}; // step 12
-        uc_rom[11] = {31'h5840, 10'h0}; // step 13
-        uc_rom[12] = {31'h6089, 10'h0}; // step 14
-        uc_rom[13] = {31'h1040, 10'h0}; // step 15
-        uc_rom[14] = {31'h308a, 10'h0}; // step 16
-        uc_rom[15] = {31'h3840, 10'h0}; // step 17
-        uc_rom[16] = {31'h68cb, 10'h0}; // step 18
-        uc_rom[17] = {31'h7040, 10'h0}; // step 19
-        uc_rom[18] = {31'h790c, 10'h0}; // step 20
-        uc_rom[19] = {31'h8040, 10'h0}; // step 21
-        uc_rom[20] = {31'h410d, 10'h0}; // step 22
-        uc_rom[21] = {31'h494e, 10'h0}; // step 23
-        uc_rom[22] = {31'h898f, 10'h0}; // step 24
-        uc_rom[23] = {31'h5840, 10'h0}; // step 25
-        uc_rom[24] = {31'h9090, 10'h0}; // step 26
-        uc_rom[25] = {31'h3840, 10'h0}; // step 27
-        uc_rom[26] = {31'h3091, 10'h0}; // step 28
-        uc_rom[27] = {31'h3840, 10'h0}; // step 29
-        uc_rom[28] = {31'h40d2, 10'h0}; // step 30
-        uc_rom[29] = {31'h4840, 10'h0}; // step 31
-        uc_rom[30] = {31'h4113, 10'h0}; // step 32
-        uc_rom[31] = {31'h4840, 10'h0}; // step 33
-        uc_rom[32] = {31'h9914, 10'h0}; // step 34
-        uc_rom[33] = {31'ha155, 10'h0}; // step 35
-        uc_rom[34] = {31'h8996, 10'h0}; // step 36
-        uc_rom[35] = {31'h4840, 10'h0}; // step 37
-        uc_rom[36] = {31'ha897, 10'h0}; // step 38
-        uc_rom[37] = {31'h8040, 10'h0}; // step 39
-        uc_rom[38] = {31'h9898, 10'h0}; // step 40
-        uc_rom[39] = {31'ha040, 10'h0}; // step 41
-        uc_rom[40] = {31'h40d9, 10'h0}; // step 42
-        uc_rom[41] = {31'h4840, 10'h0}; // step 43
-        uc_rom[42] = {31'h411a, 10'h0}; // step 44
-        uc_rom[43] = {31'h4840, 10'h0}; // step 45
-        uc_rom[44] = {31'h411b, 10'h0}; // step 46
-        uc_rom[45] = {31'h495c, 10'h0}; // step 47
-        uc_rom[46] = {31'h899d, 10'h0}; // step 48
-        uc_rom[47] = {31'hb040, 10'h0}; // step 49
-        uc_rom[48] = {31'hb8de, 10'h0}; // step 50
-        uc_rom[49] = {31'h7040, 10'h0}; // step 51
-        uc_rom[50] = {31'h411f, 10'h0}; // step 52
-        uc_rom[51] = {31'h4840, 10'h0}; // step 53
-        uc_rom[52] = {31'h6920, 10'h0}; // step 54
-        uc_rom[53] = {31'h7040, 10'h0}; // step 55
-        uc_rom[54] = {31'hc0e1, 10'h0}; // step 56
-        uc_rom[55] = {31'h7040, 10'h0}; // step 57
-        uc_rom[56] = {31'h2004122, 10'h0}; // step 58
-        uc_rom[57] = {31'h4840, 10'h0}; // step 59
-        uc_rom[58] = {31'h6923, 10'h0}; // step 60
-        uc_rom[59] = {31'h7040, 10'h0}; // step 61
-        uc_rom[60] = {31'ha8a4, 10'h0}; // step 62
-        uc_rom[61] = {31'h8040, 10'h0}; // step 63
-        uc_rom[62] = {31'h100078a5, 10'h0}; // step 64
-        uc_rom[63] = {31'h8040, 10'h0}; // step 65
-        uc_rom[64] = {31'h40e6, 10'h0}; // step 66
-        uc_rom[65] = {31'h4840, 10'h0}; // step 67
-        uc_rom[66] = {31'h4127, 10'h0}; // step 68
-        uc_rom[67] = {31'h4840, 10'h0}; // step 69
-        uc_rom[68] = {31'h4128, 10'h0}; // step 70
-        uc_rom[69] = {31'h4969, 10'h0}; // step 71
-        uc_rom[70] = {31'h89aa, 10'h0}; // step 72
-        uc_rom[71] = {31'hb040, 10'h0}; // step 73
-        uc_rom[72] = {31'hc9eb, 10'h0}; // step 74
-        uc_rom[73] = {31'h4840, 10'h0}; // step 75
-        uc_rom[74] = {31'hd0ec, 10'h0}; // step 76
-        uc_rom[75] = {31'h5840, 10'h0}; // step 77
-        uc_rom[76] = {31'h412d, 10'h1}; // step 78
-        uc_rom[77] = {31'h4840, 10'h2}; // step 79
-        uc_rom[78] = {31'h412e, 10'h3}; // step 80
-        uc_rom[79] = {31'h44840, 10'h0}; // step 81
-        uc_rom[80] = {31'h6c9ef, 10'h0}; // step 82
-        uc_rom[81] = {31'h4a00, 10'h0}; // step 83
-        uc_rom[82] = {31'h400da70, 10'h0}; // step 84
-        uc_rom[83] = {31'h20004a80, 10'h4}; // step 85
-        uc_rom[84] = {31'h600dac0, 10'h8}; // step 86
-        uc_rom[85] = {31'h8001000, 10'hc}; // step 87
-        uc_rom[86] = {31'h3a000031, 10'h0}; // step 88
-        uc_rom[87] = {31'h80200, 10'h0}; // step 89
-        uc_rom[88] = {31'h4000da72, 10'h10}; // step 90
-        uc_rom[89] = {31'ha4840, 10'h0}; // step 91
-        uc_rom[90] = {31'he1f3, 10'h14}; // step 92
-        uc_rom[91] = {31'h4b00, 10'h0}; // step 93
-        uc_rom[92] = {31'hcdb40, 10'h0}; // step 94
-        uc_rom[93] = {31'h4b80, 10'h0}; // step 95
-        uc_rom[94] = {31'h6013f4, 10'h0}; // step 96
-        uc_rom[95] = {31'he840, 10'h20}; // step 97
-        uc_rom[96] = {31'hf435, 10'h40}; // step 98
-        uc_rom[97] = {31'h49b6, 10'h0}; // step 99
-        uc_rom[98] = {31'hf840, 10'h0}; // step 100
-        uc_rom[99] = {31'h10437, 10'h0}; // step 101
-        uc_rom[100] = {31'h49b8, 10'h0}; // step 102
-        uc_rom[101] = {31'h6840, 10'h100}; // step 103
-        uc_rom[102] = {31'h10c39, 10'h0}; // step 104
-        uc_rom[103] = {31'h804980, 10'h0}; // step 105
-        uc_rom[104] = {31'ha07800, 10'h200}; // step 106
-        uc_rom[105] = {31'h0, 10'h60}; // step 107
-        uc_rom[106] = {31'hc00000, 10'h0}; // step 108
-        uc_rom[107] = {31'he00000, 10'h80}; // step 109
-        uc_rom[108] = {31'h100003a, 10'h0}; // step 110
-        uc_rom[109] = {31'h47b, 10'h300}; // step 111
-        uc_rom[110] = {31'h1211480, 10'h0}; // step 112
-        uc_rom[111] = {31'h1411800, 10'h0}; // step 113
-        uc_rom[112] = {31'h0, 10'h0}; // step 114
-        uc_rom[113] = {31'h0, 10'h0}; // step 115
-        uc_rom[114] = {31'he0000, 10'h0}; // step 116
-        uc_rom[115] = {31'h100000, 10'h0}; // step 117
-        uc_rom[116] = {31'h0, 10'h0}; // step 118
-        uc_rom[117] = {31'h0, 10'h0}; // step 119
-        uc_rom[118] = {31'h400040, 10'h0}; // step 1
-        uc_rom[119] = {31'h220001, 10'h0}; // step 0
-        uc_rom[120] = {31'h0, 10'h0}; // unused
-        uc_rom[121] = {31'h0, 10'h0}; // unused
-        uc_rom[122] = {31'h0, 10'h0}; // unused
-        uc_rom[123] = {31'h0, 10'h0}; // unused
-        uc_rom[124] = {31'h0, 10'h0}; // unused
-        uc_rom[125] = {31'h0, 10'h0}; // unused
-        uc_rom[126] = {31'h0, 10'h0}; // unused
-        uc_rom[127] = {31'h0, 10'h0}; // unused
+        uc_rom[0] = {30'h882, 6'h0}; // step 2
+        uc_rom[1] = {30'h1040, 6'h0}; // step 3
+        uc_rom[2] = {30'h1883, 6'h0}; // step 4
+        uc_rom[3] = {30'h1040, 6'h0}; // step 5
+        uc_rom[4] = {30'h20c4, 6'h0}; // step 6
+        uc_rom[5] = {30'h2840, 6'h0}; // step 7
+        uc_rom[6] = {30'h3105, 6'h0}; // step 8
+        uc_rom[7] = {30'h3840, 6'h0}; // step 9
+        uc_rom[8] = {30'h4106, 6'h0}; // step 10
+        uc_rom[9] = {30'h4947, 6'h0}; // step 11
+        uc_rom[10] = {30'h5188, 6'h0}; // step 12
+        uc_rom[11] = {30'h5840, 6'h0}; // step 13
+        uc_rom[12] = {30'h6089, 6'h0}; // step 14
+        uc_rom[13] = {30'h1040, 6'h0}; // step 15
+        uc_rom[14] = {30'h308a, 6'h0}; // step 16
+        uc_rom[15] = {30'h3840, 6'h0}; // step 17
+        uc_rom[16] = {30'h68cb, 6'h0}; // step 18
+        uc_rom[17] = {30'h7040, 6'h0}; // step 19
+        uc_rom[18] = {30'h790c, 6'h0}; // step 20
+        uc_rom[19] = {30'h8040, 6'h0}; // step 21
+        uc_rom[20] = {30'h410d, 6'h0}; // step 22
+        uc_rom[21] = {30'h494e, 6'h0}; // step 23
+        uc_rom[22] = {30'h898f, 6'h0}; // step 24
+        uc_rom[23] = {30'h5840, 6'h0}; // step 25
+        uc_rom[24] = {30'h9090, 6'h0}; // step 26
+        uc_rom[25] = {30'h3840, 6'h0}; // step 27
+        uc_rom[26] = {30'h3091, 6'h0}; // step 28
+        uc_rom[27] = {30'h3840, 6'h0}; // step 29
+        uc_rom[28] = {30'h40d2, 6'h0}; // step 30
+        uc_rom[29] = {30'h4840, 6'h0}; // step 31
+        uc_rom[30] = {30'h4113, 6'h0}; // step 32
+        uc_rom[31] = {30'h4840, 6'h0}; // step 33
+        uc_rom[32] = {30'h9914, 6'h0}; // step 34
+        uc_rom[33] = {30'ha155, 6'h0}; // step 35
+        uc_rom[34] = {30'h8996, 6'h0}; // step 36
+        uc_rom[35] = {30'h4840, 6'h0}; // step 37
+        uc_rom[36] = {30'ha897, 6'h0}; // step 38
+        uc_rom[37] = {30'h8040, 6'h0}; // step 39
+        uc_rom[38] = {30'h9898, 6'h0}; // step 40
+        uc_rom[39] = {30'ha040, 6'h0}; // step 41
+        uc_rom[40] = {30'h40d9, 6'h0}; // step 42
+        uc_rom[41] = {30'h4840, 6'h0}; // step 43
+        uc_rom[42] = {30'h411a, 6'h0}; // step 44
+        uc_rom[43] = {30'h4840, 6'h0}; // step 45
+        uc_rom[44] = {30'h411b, 6'h0}; // step 46
+        uc_rom[45] = {30'h495c, 6'h0}; // step 47
+        uc_rom[46] = {30'h899d, 6'h0}; // step 48
+        uc_rom[47] = {30'hb040, 6'h0}; // step 49
+        uc_rom[48] = {30'hb8de, 6'h0}; // step 50
+        uc_rom[49] = {30'h7040, 6'h0}; // step 51
+        uc_rom[50] = {30'h411f, 6'h0}; // step 52
+        uc_rom[51] = {30'h4840, 6'h0}; // step 53
+        uc_rom[52] = {30'h6920, 6'h0}; // step 54
+        uc_rom[53] = {30'h7040, 6'h0}; // step 55
+        uc_rom[54] = {30'hc0e1, 6'h0}; // step 56
+        uc_rom[55] = {30'h7040, 6'h0}; // step 57
+        uc_rom[56] = {30'h1004122, 6'h0}; // step 58
+        uc_rom[57] = {30'h4840, 6'h0}; // step 59
+        uc_rom[58] = {30'h6923, 6'h0}; // step 60
+        uc_rom[59] = {30'h7040, 6'h0}; // step 61
+        uc_rom[60] = {30'ha8a4, 6'h0}; // step 62
+        uc_rom[61] = {30'h8040, 6'h0}; // step 63
+        uc_rom[62] = {30'h80078a5, 6'h0}; // step 64
+        uc_rom[63] = {30'h8040, 6'h0}; // step 65
+        uc_rom[64] = {30'h40e6, 6'h0}; // step 66
+        uc_rom[65] = {30'h4840, 6'h0}; // step 67
+        uc_rom[66] = {30'h4127, 6'h0}; // step 68
+        uc_rom[67] = {30'h4840, 6'h0}; // step 69
+        uc_rom[68] = {30'h4128, 6'h0}; // step 70
+        uc_rom[69] = {30'h4969, 6'h0}; // step 71
+        uc_rom[70] = {30'h89aa, 6'h0}; // step 72
+        uc_rom[71] = {30'hb040, 6'h0}; // step 73
+        uc_rom[72] = {30'hc9eb, 6'h0}; // step 74
+        uc_rom[73] = {30'h4840, 6'h0}; // step 75
+        uc_rom[74] = {30'hd0ec, 6'h0}; // step 76
+        uc_rom[75] = {30'h5840, 6'h0}; // step 77
+        uc_rom[76] = {30'h412d, 6'h1}; // step 78
+        uc_rom[77] = {30'h4840, 6'h2}; // step 79
+        uc_rom[78] = {30'h412e, 6'h0}; // step 80
+        uc_rom[79] = {30'h4840, 6'h3}; // step 81
+        uc_rom[80] = {30'hc9ef, 6'h4}; // step 82
+        uc_rom[81] = {30'h4a00, 6'h0}; // step 83
+        uc_rom[82] = {30'h200da70, 6'h0}; // step 84
+        uc_rom[83] = {30'h10044a80, 6'h0}; // step 85
+        uc_rom[84] = {30'h1b00dac0, 6'h0}; // step 86
+        uc_rom[85] = {30'h24001000, 6'h0}; // step 87
+        uc_rom[86] = {30'h5000031, 6'h0}; // step 88
+        uc_rom[87] = {30'h200, 6'h5}; // step 89
+        uc_rom[88] = {30'h2e00da72, 6'h0}; // step 90
+        uc_rom[89] = {30'h4840, 6'h6}; // step 91
+        uc_rom[90] = {30'h700e1f3, 6'h0}; // step 92
+        uc_rom[91] = {30'h4b00, 6'h0}; // step 93
+        uc_rom[92] = {30'hdb40, 6'h7}; // step 94
+        uc_rom[93] = {30'h4b80, 6'h0}; // step 95
+        uc_rom[94] = {30'h613f4, 6'h0}; // step 96
+        uc_rom[95] = {30'h60e840, 6'h0}; // step 97
+        uc_rom[96] = {30'h80f435, 6'h0}; // step 98
+        uc_rom[97] = {30'h49b6, 6'h0}; // step 99
+        uc_rom[98] = {30'hf840, 6'h0}; // step 100
+        uc_rom[99] = {30'h10437, 6'h0}; // step 101
+        uc_rom[100] = {30'h49b8, 6'h0}; // step 102
+        uc_rom[101] = {30'h6840, 6'h10}; // step 103
+        uc_rom[102] = {30'h10c39, 6'h0}; // step 104
+        uc_rom[103] = {30'h84980, 6'h0}; // step 105
+        uc_rom[104] = {30'ha7800, 6'h20}; // step 106
+        uc_rom[105] = {30'ha00000, 6'h0}; // step 107
+        uc_rom[106] = {30'hc0000, 6'h0}; // step 108
+        uc_rom[107] = {30'hce0000, 6'h0}; // step 109
+        uc_rom[108] = {30'h10003a, 6'h0}; // step 110
+        uc_rom[109] = {30'h47b, 6'h30}; // step 111
+        uc_rom[110] = {30'h131480, 6'h0}; // step 112
+        uc_rom[111] = {30'h151800, 6'h0}; // step 113
+        uc_rom[112] = {30'h0, 6'h0}; // step 114
+        uc_rom[113] = {30'h0, 6'h0}; // step 115
+        uc_rom[114] = {30'h0, 6'h8}; // step 116
+        uc_rom[115] = {30'h0, 6'h9}; // step 117
+        uc_rom[116] = {30'h0, 6'h0}; // step 118
+        uc_rom[117] = {30'h0, 6'h0}; // step 119
+        uc_rom[118] = {30'h400040, 6'h0}; // step 1
+        uc_rom[119] = {30'h220001, 6'h0}; // step 0
+        uc_rom[120] = {30'h0, 6'h0}; // unused
+        uc_rom[121] = {30'h0, 6'h0}; // unused
+        uc_rom[122] = {30'h0, 6'h0}; // unused
+        uc_rom[123] = {30'h0, 6'h0}; // unused
+        uc_rom[124] = {30'h0, 6'h0}; // unused
+        uc_rom[125] = {30'h0, 6'h0}; // unused
+        uc_rom[126] = {30'h0, 6'h0}; // unused
+        uc_rom[127] = {30'h0, 6'h0}; // unused
     end
-    (* rom_style = "block" *) reg  [10:0] uc_rom_direct [0:127]; // 128 x 11 bit ROM
+    (* rom_style = "block" *) reg  [9:0] uc_rom_direct [0:127]; // 128 x 10 bit ROM
     initial begin
-        uc_rom_direct[0] = 11'h0; // step 1
-        uc_rom_direct[1] = 11'h0; // step 2
-        uc_rom_direct[2] = 11'h0; // step 3
-        uc_rom_direct[3] = 11'h0; // step 4
-        uc_rom_direct[4] = 11'h0; // step 5
-        uc_rom_direct[5] = 11'h0; // step 6
-        uc_rom_direct[6] = 11'h0; // step 7
-        uc_rom_direct[7] = 11'h0; // step 8
-        uc_rom_direct[8] = 11'h0; // step 9
-        uc_rom_direct[9] = 11'h0; // step 10
-        uc_rom_direct[10] = 11'h0; // step 11
-        uc_rom_direct[11] = 11'h0; // step 12
-        uc_rom_direct[12] = 11'h0; // step 13
-        uc_rom_direct[13] = 11'h0; // step 14
-        uc_rom_direct[14] = 11'h0; // step 15
-        uc_rom_direct[15] = 11'h1; // step 16
-        uc_rom_direct[16] = 11'h0; // step 17
-        uc_rom_direct[17] = 11'h0; // step 18
-        uc_rom_direct[18] = 11'h0; // step 19
-        uc_rom_direct[19] = 11'h0; // step 20
-        uc_rom_direct[20] = 11'h0; // step 21
-        uc_rom_direct[21] = 11'h0; // step 22
-        uc_rom_direct[22] = 11'h0; // step 23
-        uc_rom_direct[23] = 11'h0; // step 24
-        uc_rom_direct[24] = 11'h0; // step 25
-        uc_rom_direct[25] = 11'h0; // step 26
-        uc_rom_direct[26] = 11'h0; // step 27
-        uc_rom_direct[27] = 11'h2; // step 28
-        uc_rom_direct[28] = 11'h0; // step 29
-        uc_rom_direct[29] = 11'h0; // step 30
-        uc_rom_direct[30] = 11'h0; // step 31
-        uc_rom_direct[31] = 11'h0; // step 32
-        uc_rom_direct[32] = 11'h0; // step 33
-        uc_rom_direct[33] = 11'h0; // step 34
-        uc_rom_direct[34] = 11'h0; // step 35
-        uc_rom_direct[35] = 11'h0; // step 36
-        uc_rom_direct[36] = 11'h0; // step 37
-        uc_rom_direct[37] = 11'h0; // step 38
-        uc_rom_direct[38] = 11'h0; // step 39
-        uc_rom_direct[39] = 11'h4; // step 40
-        uc_rom_direct[40] = 11'h0; // step 41
-        uc_rom_direct[41] = 11'h0; // step 42
-        uc_rom_direct[42] = 11'h0; // step 43
-        uc_rom_direct[43] = 11'h0; // step 44
-        uc_rom_direct[44] = 11'h0; // step 45
-        uc_rom_direct[45] = 11'h0; // step 46
-        uc_rom_direct[46] = 11'h0; // step 47
-        uc_rom_direct[47] = 11'h0; // step 48
-        uc_rom_direct[48] = 11'h0; // step 49
-        uc_rom_direct[49] = 11'h0; // step 50
-        uc_rom_direct[50] = 11'h0; // step 51
-        uc_rom_direct[51] = 11'h8; // step 52
-        uc_rom_direct[52] = 11'h0; // step 53
-        uc_rom_direct[53] = 11'h0; // step 54
-        uc_rom_direct[54] = 11'h0; // step 55
-        uc_rom_direct[55] = 11'h0; // step 56
-        uc_rom_direct[56] = 11'h0; // step 57
-        uc_rom_direct[57] = 11'h0; // step 58
-        uc_rom_direct[58] = 11'h0; // step 59
-        uc_rom_direct[59] = 11'h0; // step 60
-        uc_rom_direct[60] = 11'h0; // step 61
-        uc_rom_direct[61] = 11'h0; // step 62
-        uc_rom_direct[62] = 11'h0; // step 63
-        uc_rom_direct[63] = 11'h0; // step 64
-        uc_rom_direct[64] = 11'h0; // step 65
-        uc_rom_direct[65] = 11'h0; // step 66
-        uc_rom_direct[66] = 11'h0; // step 67
-        uc_rom_direct[67] = 11'h0; // step 68
-        uc_rom_direct[68] = 11'h0; // step 69
-        uc_rom_direct[69] = 11'h0; // step 70
-        uc_rom_direct[70] = 11'h0; // step 71
-        uc_rom_direct[71] = 11'h0; // step 72
-        uc_rom_direct[72] = 11'h0; // step 73
-        uc_rom_direct[73] = 11'h0; // step 74
-        uc_rom_direct[74] = 11'h0; // step 75
-        uc_rom_direct[75] = 11'h10; // step 76
-        uc_rom_direct[76] = 11'h0; // step 77
-        uc_rom_direct[77] = 11'h0; // step 78
-        uc_rom_direct[78] = 11'h0; // step 79
-        uc_rom_direct[79] = 11'h0; // step 80
-        uc_rom_direct[80] = 11'h0; // step 81
-        uc_rom_direct[81] = 11'h0; // step 82
-        uc_rom_direct[82] = 11'h0; // step 83
-        uc_rom_direct[83] = 11'h0; // step 84
-        uc_rom_direct[84] = 11'h0; // step 85
-        uc_rom_direct[85] = 11'h20; // step 86
-        uc_rom_direct[86] = 11'h0; // step 87
-        uc_rom_direct[87] = 11'h0; // step 88
-        uc_rom_direct[88] = 11'h0; // step 89
-        uc_rom_direct[89] = 11'h0; // step 90
-        uc_rom_direct[90] = 11'h0; // step 91
-        uc_rom_direct[91] = 11'h0; // step 92
-        uc_rom_direct[92] = 11'h0; // step 93
-        uc_rom_direct[93] = 11'h0; // step 94
-        uc_rom_direct[94] = 11'h0; // step 95
-        uc_rom_direct[95] = 11'h0; // step 96
-        uc_rom_direct[96] = 11'h0; // step 97
-        uc_rom_direct[97] = 11'h0; // step 98
-        uc_rom_direct[98] = 11'h0; // step 99
-        uc_rom_direct[99] = 11'h40; // step 100
-        uc_rom_direct[100] = 11'h0; // step 101
-        uc_rom_direct[101] = 11'h0; // step 102
-        uc_rom_direct[102] = 11'h0; // step 103
-        uc_rom_direct[103] = 11'h280; // step 104
-        uc_rom_direct[104] = 11'h400; // step 105
-        uc_rom_direct[105] = 11'h0; // step 106
-        uc_rom_direct[106] = 11'h0; // step 107
-        uc_rom_direct[107] = 11'h0; // step 108
-        uc_rom_direct[108] = 11'h0; // step 109
-        uc_rom_direct[109] = 11'h0; // step 110
-        uc_rom_direct[110] = 11'h100; // step 111
-        uc_rom_direct[111] = 11'h0; // step 112
-        uc_rom_direct[112] = 11'h0; // step 113
-        uc_rom_direct[113] = 11'h0; // step 114
-        uc_rom_direct[114] = 11'h0; // step 115
-        uc_rom_direct[115] = 11'h0; // step 116
-        uc_rom_direct[116] = 11'h0; // step 117
-        uc_rom_direct[117] = 11'h180; // step 118
-        uc_rom_direct[118] = 11'h0; // step 119
-        uc_rom_direct[119] = 11'h0; // step 0
-        uc_rom_direct[120] = 11'h0; // unused
-        uc_rom_direct[121] = 11'h0; // unused
-        uc_rom_direct[122] = 11'h0; // unused
-        uc_rom_direct[123] = 11'h0; // unused
-        uc_rom_direct[124] = 11'h0; // unused
-        uc_rom_direct[125] = 11'h0; // unused
-        uc_rom_direct[126] = 11'h0; // unused
-        uc_rom_direct[127] = 11'h0; // unused
+        uc_rom_direct[0] = 10'h0; // step 1
+        uc_rom_direct[1] = 10'h0; // step 2
+        uc_rom_direct[2] = 10'h0; // step 3
+        uc_rom_direct[3] = 10'h0; // step 4
+        uc_rom_direct[4] = 10'h0; // step 5
+        uc_rom_direct[5] = 10'h0; // step 6
+        uc_rom_direct[6] = 10'h0; // step 7
+        uc_rom_direct[7] = 10'h0; // step 8
+        uc_rom_direct[8] = 10'h0; // step 9
+        uc_rom_direct[9] = 10'h0; // step 10
+        uc_rom_direct[10] = 10'h0; // step 11
+        uc_rom_direct[11] = 10'h0; // step 12
+        uc_rom_direct[12] = 10'h0; // step 13
+        uc_rom_direct[13] = 10'h0; // step 14
+        uc_rom_direct[14] = 10'h0; // step 15
+        uc_rom_direct[15] = 10'h1; // step 16
+        uc_rom_direct[16] = 10'h0; // step 17
+        uc_rom_direct[17] = 10'h0; // step 18
+        uc_rom_direct[18] = 10'h0; // step 19
+        uc_rom_direct[19] = 10'h0; // step 20
+        uc_rom_direct[20] = 10'h0; // step 21
+        uc_rom_direct[21] = 10'h0; // step 22
+        uc_rom_direct[22] = 10'h0; // step 23
+        uc_rom_direct[23] = 10'h0; // step 24
+        uc_rom_direct[24] = 10'h0; // step 25
+        uc_rom_direct[25] = 10'h0; // step 26
+        uc_rom_direct[26] = 10'h0; // step 27
+        uc_rom_direct[27] = 10'h2; // step 28
+        uc_rom_direct[28] = 10'h0; // step 29
+        uc_rom_direct[29] = 10'h0; // step 30
+        uc_rom_direct[30] = 10'h0; // step 31
+        uc_rom_direct[31] = 10'h0; // step 32
+        uc_rom_direct[32] = 10'h0; // step 33
+        uc_rom_direct[33] = 10'h0; // step 34
+        uc_rom_direct[34] = 10'h0; // step 35
+        uc_rom_direct[35] = 10'h0; // step 36
+        uc_rom_direct[36] = 10'h0; // step 37
+        uc_rom_direct[37] = 10'h0; // step 38
+        uc_rom_direct[38] = 10'h0; // step 39
+        uc_rom_direct[39] = 10'h4; // step 40
+        uc_rom_direct[40] = 10'h0; // step 41
+        uc_rom_direct[41] = 10'h0; // step 42
+        uc_rom_direct[42] = 10'h0; // step 43
+        uc_rom_direct[43] = 10'h0; // step 44
+        uc_rom_direct[44] = 10'h0; // step 45
+        uc_rom_direct[45] = 10'h0; // step 46
+        uc_rom_direct[46] = 10'h0; // step 47
+        uc_rom_direct[47] = 10'h0; // step 48
+        uc_rom_direct[48] = 10'h0; // step 49
+        uc_rom_direct[49] = 10'h0; // step 50
+        uc_rom_direct[50] = 10'h0; // step 51
+        uc_rom_direct[51] = 10'h8; // step 52
+        uc_rom_direct[52] = 10'h0; // step 53
+        uc_rom_direct[53] = 10'h0; // step 54
+        uc_rom_direct[54] = 10'h0; // step 55
+        uc_rom_direct[55] = 10'h0; // step 56
+        uc_rom_direct[56] = 10'h0; // step 57
+        uc_rom_direct[57] = 10'h0; // step 58
+        uc_rom_direct[58] = 10'h0; // step 59
+        uc_rom_direct[59] = 10'h0; // step 60
+        uc_rom_direct[60] = 10'h0; // step 61
+        uc_rom_direct[61] = 10'h0; // step 62
+        uc_rom_direct[62] = 10'h0; // step 63
+        uc_rom_direct[63] = 10'h0; // step 64
+        uc_rom_direct[64] = 10'h0; // step 65
+        uc_rom_direct[65] = 10'h0; // step 66
+        uc_rom_direct[66] = 10'h0; // step 67
+        uc_rom_direct[67] = 10'h0; // step 68
+        uc_rom_direct[68] = 10'h0; // step 69
+        uc_rom_direct[69] = 10'h0; // step 70
+        uc_rom_direct[70] = 10'h0; // step 71
+        uc_rom_direct[71] = 10'h0; // step 72
+        uc_rom_direct[72] = 10'h0; // step 73
+        uc_rom_direct[73] = 10'h0; // step 74
+        uc_rom_direct[74] = 10'h0; // step 75
+        uc_rom_direct[75] = 10'h0; // step 76
+        uc_rom_direct[76] = 10'h0; // step 77
+        uc_rom_direct[77] = 10'h0; // step 78
+        uc_rom_direct[78] = 10'h0; // step 79
+        uc_rom_direct[79] = 10'h0; // step 80
+        uc_rom_direct[80] = 10'h0; // step 81
+        uc_rom_direct[81] = 10'h0; // step 82
+        uc_rom_direct[82] = 10'h0; // step 83
+        uc_rom_direct[83] = 10'h0; // step 84
+        uc_rom_direct[84] = 10'h0; // step 85
+        uc_rom_direct[85] = 10'h10; // step 86
+        uc_rom_direct[86] = 10'h0; // step 87
+        uc_rom_direct[87] = 10'h0; // step 88
+        uc_rom_direct[88] = 10'h0; // step 89
+        uc_rom_direct[89] = 10'h0; // step 90
+        uc_rom_direct[90] = 10'h0; // step 91
+        uc_rom_direct[91] = 10'h0; // step 92
+        uc_rom_direct[92] = 10'h0; // step 93
+        uc_rom_direct[93] = 10'h0; // step 94
+        uc_rom_direct[94] = 10'h0; // step 95
+        uc_rom_direct[95] = 10'h0; // step 96
+        uc_rom_direct[96] = 10'h0; // step 97
+        uc_rom_direct[97] = 10'h0; // step 98
+        uc_rom_direct[98] = 10'h0; // step 99
+        uc_rom_direct[99] = 10'h20; // step 100
+        uc_rom_direct[100] = 10'h0; // step 101
+        uc_rom_direct[101] = 10'h0; // step 102
+        uc_rom_direct[102] = 10'h0; // step 103
+        uc_rom_direct[103] = 10'h140; // step 104
+        uc_rom_direct[104] = 10'h200; // step 105
+        uc_rom_direct[105] = 10'h0; // step 106
+        uc_rom_direct[106] = 10'h0; // step 107
+        uc_rom_direct[107] = 10'h0; // step 108
+        uc_rom_direct[108] = 10'h0; // step 109
+        uc_rom_direct[109] = 10'h0; // step 110
+        uc_rom_direct[110] = 10'h80; // step 111
+        uc_rom_direct[111] = 10'h0; // step 112
+        uc_rom_direct[112] = 10'h0; // step 113
+        uc_rom_direct[113] = 10'h0; // step 114
+        uc_rom_direct[114] = 10'h0; // step 115
+        uc_rom_direct[115] = 10'h0; // step 116
+        uc_rom_direct[116] = 10'h0; // step 117
+        uc_rom_direct[117] = 10'hc0; // step 118
+        uc_rom_direct[118] = 10'h0; // step 119
+        uc_rom_direct[119] = 10'h0; // step 0
+        uc_rom_direct[120] = 10'h0; // unused
+        uc_rom_direct[121] = 10'h0; // unused
+        uc_rom_direct[122] = 10'h0; // unused
+        uc_rom_direct[123] = 10'h0; // unused
+        uc_rom_direct[124] = 10'h0; // unused
+        uc_rom_direct[125] = 10'h0; // unused
+        uc_rom_direct[126] = 10'h0; // unused
+        uc_rom_direct[127] = 10'h0; // unused
     end
 
     // ---- fabric operations: each reads its operands' registers in its start step
@@ -406,69 +403,69 @@ module paper_10hz_offset (
     // phi2_decays: and <+1,1> in step 1
     wire phi2_decays = dp_r0[0] & dp_r1[0];
     // phi1_on: select <+29,1> in step 79
-    wire [28:0] phi1_on = dp_r0[0] ? dp_r9 : st_phi1;
+    wire [28:0] phi1_on = dp_r0[0] ? dp_r8[28:0] : st_phi1;
     // phi2_on: select <+29,1> in step 87
     wire [28:0] phi2_on = dp_r1[0] ? dp_r6 : st_phi2;
     // phi1_new: select <+29,1> in step 80
-    wire [28:0] phi1_new = in_enable ? dp_r9 : 29'h10000000;
+    wire [28:0] phi1_new = in_enable ? dp_r8[28:0] : 29'h10000000;
     // phi2_new: select <+29,1> in step 88
     wire [28:0] phi2_new = in_enable ? dp_r6 : 29'h10000000;
     // w0_diff: sub <+/-38,16> in step 89
-    wire [37:0] w0_diff = {{3{dp_r5[34]}}, dp_r5} - {dp_r7[23], dp_r7, 13'h0};
+    wire [37:0] w0_diff = {{3{dp_r5[34]}}, dp_r5} - {dp_r6[23], dp_r6[23:0], 13'h0};
     // w0: narrow <+/-22,14> in step 90
-    wire [38:0] w0_rounded = {dp_r0[37], dp_r0[37:0]} + 39'h2000;
+    wire [38:0] w0_rounded = {dp_r8[37], dp_r8[37:0]} + 39'h2000;
     // w1_diff: sub <+/-38,14> in step 91
-    wire [37:0] w1_diff = {{3{dp_r8[34]}}, dp_r8} - {dp_r10[17], dp_r10[17:0], 19'h0};
+    wire [37:0] w1_diff = {{3{st_xhat1[34]}}, st_xhat1} - {dp_r6[17], dp_r6[17:0], 19'h0};
     // w1: narrow <+/-16,12> in step 92
-    wire [38:0] w1_rounded = {dp_r0[37], dp_r0[37:0]} + 39'h80000;
+    wire [38:0] w1_rounded = {dp_r8[37], dp_r8[37:0]} + 39'h80000;
     // one_minus_phi1_diff: sub <+/-31,3> in step 81
-    wire [30:0] one_minus_phi1_diff = 31'h10000000 - {{2{1'b0}}, dp_r9};
+    wire [30:0] one_minus_phi1_diff = 31'h10000000 - {{2{1'b0}}, st_phi1};
     // one_minus_phi1: narrow <+29,1> in step 82
-    wire [30:0] one_minus_phi1_shifted = dp_r0[30:0];
+    wire [30:0] one_minus_phi1_shifted = dp_r8[30:0];
     // f_lim0_neg_diff: sub <+/-23,19> in step 97
-    wire [22:0] f_lim0_neg_diff = 23'h0 - {dp_r1[21], dp_r1};
+    wire [22:0] f_lim0_neg_diff = 23'h0 - {dp_r0[21], dp_r0};
     // f_lim0_neg: narrow <+/-22,18> in step 98
-    wire [22:0] f_lim0_neg_shifted = dp_r12;
+    wire [22:0] f_lim0_neg_shifted = dp_r1;
     // fsat0_below: compare <+1,1> in step 104
-    wire fsat0_below = $signed(dp_r14) < $signed(dp_r12[21:0]);
+    wire fsat0_below = $signed(dp_r11) < $signed(dp_r1[21:0]);
     // fsat0_above: compare <+1,1> in step 104
-    wire fsat0_above = $signed(dp_r14) > $signed(dp_r1);
+    wire fsat0_above = $signed(dp_r11) > $signed(dp_r0);
     // fsat0_upper: select <+/-22,18> in step 105
-    wire [21:0] fsat0_upper = dp_r16 ? dp_r1 : dp_r14;
+    wire [21:0] fsat0_upper = dp_r13 ? dp_r0 : dp_r11;
     // fsat0: select <+/-22,18> in step 106
-    wire [21:0] fsat0 = dp_r15 ? dp_r12[21:0] : dp_r1;
+    wire [21:0] fsat0 = dp_r12 ? dp_r1[21:0] : dp_r0;
     // fsat0_active: or <+1,1> in step 105
-    wire fsat0_active = dp_r15 | dp_r16;
+    wire fsat0_active = dp_r12 | dp_r13;
     // hsat0_below: compare <+1,1> in step 85
     wire hsat0_below = $signed(dp_r6[23:0]) < $signed(24'hffd70a);
     // hsat0_above: compare <+1,1> in step 85
     wire hsat0_above = $signed(dp_r6[23:0]) > $signed(24'h28f6);
     // hsat0_upper: select <+/-24,20> in step 86
-    wire [23:0] hsat0_upper = dp_r10[0] ? 24'h28f6 : dp_r6[23:0];
+    wire [23:0] hsat0_upper = dp_r7[0] ? 24'h28f6 : dp_r6[23:0];
     // hsat0: select <+/-24,20> in step 87
-    wire [23:0] hsat0 = dp_r7[0] ? 24'hffd70a : dp_r10;
+    wire [23:0] hsat0 = dp_r0[0] ? 24'hffd70a : dp_r7;
     // hsat0_active: or <+1,1> in step 86
-    wire hsat0_active = dp_r7[0] | dp_r10[0];
+    wire hsat0_active = dp_r0[0] | dp_r7[0];
     // u0_sum: add <+/-23,19> in step 107
-    wire [22:0] u0_sum = {{8{dp_r0[14]}}, dp_r0[14:0]} + {dp_r1[21], dp_r1};
+    wire [22:0] u0_sum = {{8{dp_r8[14]}}, dp_r8[14:0]} + {dp_r0[21], dp_r0};
     // u0: narrow <+/-16,12> in step 108
-    wire [22:0] u0_shifted = dp_r12;
+    wire [22:0] u0_shifted = dp_r1;
     // u0_code: narrow <+/-13,13> in step 109
-    wire [16:0] u0_code_rounded = {dp_r1[15], dp_r1[15:0]} + 17'h8;
+    wire [16:0] u0_code_rounded = {dp_r0[15], dp_r0[15:0]} + 17'h8;
     // dac0_sum: add <+/-14,14> in step 110
-    wire [13:0] dac0_sum = {dp_r1[12], dp_r1[12:0]} + 14'ha3d;
+    wire [13:0] dac0_sum = {dp_r0[12], dp_r0[12:0]} + 14'ha3d;
     // dac0_pending_below: compare <+1,1> in step 111
-    wire dac0_pending_below = $signed({{2{dp_r1[13]}}, dp_r1[13:0]}) < $signed(16'h8000);
+    wire dac0_pending_below = $signed({{2{dp_r0[13]}}, dp_r0[13:0]}) < $signed(16'h8000);
     // dac0_pending_above: compare <+1,1> in step 111
-    wire dac0_pending_above = $signed({{2{dp_r1[13]}}, dp_r1[13:0]}) > $signed(16'h7fff);
+    wire dac0_pending_above = $signed({{2{dp_r0[13]}}, dp_r0[13:0]}) > $signed(16'h7fff);
     // dac0_pending_upper: select <+/-16,16> in step 112
-    wire [15:0] dac0_pending_upper = dp_r14[0] ? 16'h7fff : {{2{dp_r1[13]}}, dp_r1[13:0]};
+    wire [15:0] dac0_pending_upper = dp_r11[0] ? 16'h7fff : {{2{dp_r0[13]}}, dp_r0[13:0]};
     // dac0_pending: select <+/-16,16> in step 113
-    wire [15:0] dac0_pending = dp_r15 ? 16'h8000 : dp_r1[15:0];
+    wire [15:0] dac0_pending = dp_r12 ? 16'h8000 : dp_r0[15:0];
     // quad: narrow <+/-45,17> in step 117
-    wire [46:0] quad_shifted = {dp_r0[34:0], 12'h0};
+    wire [46:0] quad_shifted = {dp_r8[34:0], 12'h0};
     // in_si_new: compare <+1,1> in step 118
-    wire in_si_new = $signed(dp_r0) <= $signed(dp_r13);
+    wire in_si_new = $signed(dp_r8) <= $signed(dp_r10);
 
     // ---- multiplier 0: 30 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 59 product(s)
     always @(posedge clk) begin
@@ -520,19 +517,19 @@ module paper_10hz_offset (
                 6'd44: begin mul0_a[24:0] <= 25'h1012788; mul0_b[30:0] <= dp_r3; end // step 76: lx0
                 6'd45: begin mul0_a[24:0] <= 25'hb10b12; mul0_b[30:0] <= dp_r4; end // step 78: lx0
                 6'd46: begin mul0_a[24:0] <= 25'hfee6cd; mul0_b[29:0] <= {1'b0, st_phi2}; end // step 80: phi2_decayed
-                6'd47: begin mul0_a[23:0] <= dp_r6[23:0]; mul0_b[29:0] <= {1'b0, dp_r9}; end // step 82: phi_psi_xi0
-                6'd48: begin mul0_a <= {1'b0, dp_r9}; mul0_b[17:0] <= dp_r7[17:0]; end // step 84: phi_psi_xi1
-                6'd49: begin mul0_a[23:0] <= dp_r10; mul0_b[29:0] <= {1'b0, dp_r0[28:0]}; end // step 88: h_term0
-                6'd50: begin mul0_a[24:0] <= 25'ha3d70a; mul0_b[29:0] <= {1'b0, dp_r6}; end // step 90: f_lim0
-                6'd51: begin mul0_a <= {1'b0, dp_r6}; mul0_b[29:0] <= {1'b0, dp_r6}; end // step 92: phi2_sq
+                6'd47: begin mul0_a[23:0] <= dp_r6[23:0]; mul0_b[29:0] <= {1'b0, st_phi1}; end // step 82: phi_psi_xi0
+                6'd48: begin mul0_a <= {1'b0, st_phi1}; mul0_b[17:0] <= dp_r7[17:0]; end // step 84: phi_psi_xi1
+                6'd49: begin mul0_a[23:0] <= dp_r7; mul0_b[29:0] <= {1'b0, dp_r8[28:0]}; end // step 88: h_term0
+                6'd50: begin mul0_a[24:0] <= 25'ha3d70a; mul0_b[29:0] <= {1'b0, st_phi2}; end // step 90: f_lim0
+                6'd51: begin mul0_a <= {1'b0, st_phi2}; mul0_b[29:0] <= {1'b0, st_phi2}; end // step 92: phi2_sq
                 6'd52: begin mul0_a[24:0] <= 25'h16466f5; mul0_b[21:0] <= dp_r7[21:0]; end // step 96: fw0
-                6'd53: begin mul0_a[24:0] <= 25'h88ca71; mul0_b[15:0] <= dp_r10[15:0]; end // step 98: fw0
+                6'd53: begin mul0_a[24:0] <= 25'h88ca71; mul0_b[15:0] <= dp_r6[15:0]; end // step 98: fw0
                 6'd54: begin mul0_a[24:0] <= 25'h8f7790; mul0_b[21:0] <= dp_r7[21:0]; end // step 99: xw0
-                6'd55: begin mul0_a[24:0] <= 25'hadca63; mul0_b[15:0] <= dp_r10[15:0]; end // step 101: xw0
+                6'd55: begin mul0_a[24:0] <= 25'hadca63; mul0_b[15:0] <= dp_r6[15:0]; end // step 101: xw0
                 6'd56: begin mul0_a[24:0] <= 25'hadca63; mul0_b[21:0] <= dp_r7[21:0]; end // step 102: xw1
-                6'd57: begin mul0_a[24:0] <= 25'he3b088; mul0_b[15:0] <= dp_r10[15:0]; end // step 104: xw1
-                6'd58: begin mul0_a[21:0] <= dp_r7[21:0]; mul0_b[11:0] <= dp_r14[11:0]; end // step 110: quad_sum1_0
-                6'd59: begin mul0_a[15:0] <= dp_r10[15:0]; mul0_b[6:0] <= dp_r12[6:0]; end // step 111: quad_sum1_0
+                6'd57: begin mul0_a[24:0] <= 25'he3b088; mul0_b[15:0] <= dp_r6[15:0]; end // step 104: xw1
+                6'd58: begin mul0_a[21:0] <= dp_r7[21:0]; mul0_b[11:0] <= dp_r11[11:0]; end // step 110: quad_sum1_0
+                6'd59: begin mul0_a[15:0] <= dp_r6[15:0]; mul0_b[6:0] <= dp_r1[6:0]; end // step 111: quad_sum1_0
                 default: ;
             endcase
         end
@@ -604,12 +601,12 @@ module paper_10hz_offset (
             endcase
         end
     end
-    wire [64:0] mul0_shift0 = mul0_sel[0] ? {{{21{mul0_stage1[42]}}, mul0_stage1}, 1'b0} : {{22{mul0_stage1[42]}}, mul0_stage1};
-    wire [64:0] mul0_shift1 = mul0_sel[1] ? {mul0_shift0[62:0], 2'h0} : mul0_shift0;
-    wire [64:0] mul0_shift2 = mul0_sel[2] ? {mul0_shift1[60:0], 4'h0} : mul0_shift1;
-    wire [64:0] mul0_shift3 = mul0_sel[3] ? {mul0_shift2[56:0], 8'h0} : mul0_shift2;
-    wire [64:0] mul0_shift4 = mul0_sel[4] ? {mul0_shift3[48:0], 16'h0} : mul0_shift3;
-    wire [64:0] mul0_shift5 = mul0_sel[5] ? {mul0_shift4[32:0], 32'h0} : mul0_shift4;
+    wire [62:0] mul0_shift0 = mul0_sel[0] ? {{{19{mul0_stage1[42]}}, mul0_stage1}, 1'b0} : {{20{mul0_stage1[42]}}, mul0_stage1};
+    wire [62:0] mul0_shift1 = mul0_sel[1] ? {mul0_shift0[60:0], 2'h0} : mul0_shift0;
+    wire [62:0] mul0_shift2 = mul0_sel[2] ? {mul0_shift1[58:0], 4'h0} : mul0_shift1;
+    wire [62:0] mul0_shift3 = mul0_sel[3] ? {mul0_shift2[54:0], 8'h0} : mul0_shift2;
+    wire [62:0] mul0_shift4 = mul0_sel[4] ? {mul0_shift3[46:0], 16'h0} : mul0_shift3;
+    wire [62:0] mul0_shift5 = mul0_sel[5] ? {mul0_shift4[30:0], 32'h0} : mul0_shift4;
     always @(posedge clk) begin
         if (ce) begin
             mul0_stage1 <= $signed(mul0_pa) * $signed(mul0_pb);
@@ -619,37 +616,35 @@ module paper_10hz_offset (
             mul0_half2 <= mul0_half;
         end
     end
-    wire [64:0] mul0_acc_next = (mul0_first2 ? {26'h0, mul0_half2 == 4'd10, mul0_half2 == 4'd9, 4'h0, mul0_half2 == 4'd8, mul0_half2 == 4'd7, mul0_half2 == 4'd6, 1'b0, mul0_half2 == 4'd5, mul0_half2 == 4'd4, 3'h0, mul0_half2 == 4'd3, mul0_half2 == 4'd2, mul0_half2 == 4'd1, 21'h0} : mul0_acc) + mul0_aligned;
+    wire [62:0] mul0_acc_next = (mul0_first2 ? {24'h0, mul0_half2 == 4'd10, mul0_half2 == 4'd9, 4'h0, mul0_half2 == 4'd8, mul0_half2 == 4'd7, mul0_half2 == 4'd6, 1'b0, mul0_half2 == 4'd5, mul0_half2 == 4'd4, 3'h0, mul0_half2 == 4'd3, mul0_half2 == 4'd2, mul0_half2 == 4'd1, 21'h0} : mul0_acc) + mul0_aligned;
 
     // ---- datapath registers: each value is written once, in the step before it is ready
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word0[20:17])
                 4'd1: dp_r0[0] <= phi_decays; // step 0: phi_decays
-                4'd2: dp_r0[30:0] <= one_minus_phi1_diff; // step 81: one_minus_phi1_diff
-                4'd3: dp_r0[28:0] <= one_minus_phi1_shifted[28:0]; // step 82: one_minus_phi1
-                4'd4: dp_r0[37:0] <= w0_diff; // step 89: w0_diff
-                4'd5: dp_r0[37:0] <= w1_diff; // step 91: w1_diff
-                4'd6: dp_r0[14:0] <= mul0_acc[42:28]; // step 94: h_term0
-                4'd7: dp_r0[34:0] <= mul0_acc[34:0]; // step 116: quad_sum1_0
-                4'd8: dp_r0 <= quad_shifted[44:0]; // step 117: quad
+                4'd2: dp_r0[0] <= hsat0_below; // step 85: hsat0_below
+                4'd3: dp_r0 <= mul0_acc[59:38]; // step 96: f_lim0
+                4'd4: dp_r0 <= fsat0_upper; // step 105: fsat0_upper
+                4'd5: dp_r0 <= fsat0; // step 106: fsat0
+                4'd6: dp_r0[15:0] <= u0_shifted[15:0]; // step 108: u0
+                4'd7: dp_r0[12:0] <= u0_code_rounded[16:4]; // step 109: u0_code
+                4'd8: dp_r0[13:0] <= dac0_sum; // step 110: dac0_sum
+                4'd9: dp_r0[15:0] <= dac0_pending_upper; // step 112: dac0_pending_upper
+                4'd10: dp_r0[15:0] <= dac0_pending; // step 113: dac0_pending
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[24:21])
-                4'd1: dp_r1[0] <= phi2_above_alpha; // step 0: phi2_above_alpha
-                4'd2: dp_r1[0] <= phi2_decays; // step 1: phi2_decays
-                4'd3: dp_r1 <= mul0_acc[59:38]; // step 96: f_lim0
-                4'd4: dp_r1 <= fsat0_upper; // step 105: fsat0_upper
-                4'd5: dp_r1 <= fsat0; // step 106: fsat0
-                4'd6: dp_r1[15:0] <= u0_shifted[15:0]; // step 108: u0
-                4'd7: dp_r1[12:0] <= u0_code_rounded[16:4]; // step 109: u0_code
-                4'd8: dp_r1[13:0] <= dac0_sum; // step 110: dac0_sum
-                4'd9: dp_r1[15:0] <= dac0_pending_upper; // step 112: dac0_pending_upper
-                4'd10: dp_r1[15:0] <= dac0_pending; // step 113: dac0_pending
+            case (uc_word0[23:21])
+                3'd1: dp_r1[0] <= phi2_above_alpha; // step 0: phi2_above_alpha
+                3'd2: dp_r1[0] <= phi2_decays; // step 1: phi2_decays
+                3'd3: dp_r1 <= f_lim0_neg_diff; // step 97: f_lim0_neg_diff
+                3'd4: dp_r1[21:0] <= f_lim0_neg_shifted[21:0]; // step 98: f_lim0_neg
+                3'd5: dp_r1 <= u0_sum; // step 107: u0_sum
+                3'd6: dp_r1[6:0] <= mul0_acc[45:39]; // step 109: xw1
                 default: ;
             endcase
         end
@@ -688,23 +683,42 @@ module paper_10hz_offset (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[27:25])
+            case (uc_word0[26:24])
                 3'd1: dp_r6[23:0] <= mul0_acc[55:32]; // step 58: psi_xi0
                 3'd2: dp_r6[23:0] <= mul0_acc[54:31]; // step 84: lx0
                 3'd3: dp_r6 <= mul0_acc[52:24]; // step 86: phi2_decayed
                 3'd4: dp_r6 <= phi2_on; // step 87: phi2_on
-                3'd5: dp_r6 <= phi2_new; // step 88: phi2_new
+                3'd5: dp_r6[23:0] <= mul0_acc[51:28]; // step 88: phi_psi_xi0
+                3'd6: dp_r6[17:0] <= mul0_acc[45:28]; // step 90: phi_psi_xi1
+                3'd7: dp_r6[15:0] <= w1_rounded[35:20]; // step 92: w1
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[30:28])
+            case (uc_word0[29:27])
                 3'd1: dp_r7[17:0] <= mul0_acc[55:38]; // step 64: psi_xi1
-                3'd2: dp_r7[0] <= hsat0_below; // step 85: hsat0_below
-                3'd3: dp_r7 <= mul0_acc[51:28]; // step 88: phi_psi_xi0
-                3'd4: dp_r7[21:0] <= w0_rounded[35:14]; // step 90: w0
+                3'd2: dp_r7[0] <= hsat0_above; // step 85: hsat0_above
+                3'd3: dp_r7 <= hsat0_upper; // step 86: hsat0_upper
+                3'd4: dp_r7 <= hsat0; // step 87: hsat0
+                3'd5: dp_r7[21:0] <= w0_rounded[35:14]; // step 90: w0
+                default: ;
+            endcase
+        end
+    end
+    always @(posedge clk) begin
+        if (ce && busy) begin
+            case (uc_word1[3:0])
+                4'd1: dp_r8[28:0] <= mul0_acc[52:24]; // step 78: phi1_decayed
+                4'd2: dp_r8[28:0] <= phi1_on; // step 79: phi1_on
+                4'd3: dp_r8[30:0] <= one_minus_phi1_diff; // step 81: one_minus_phi1_diff
+                4'd4: dp_r8[28:0] <= one_minus_phi1_shifted[28:0]; // step 82: one_minus_phi1
+                4'd5: dp_r8[37:0] <= w0_diff; // step 89: w0_diff
+                4'd6: dp_r8[37:0] <= w1_diff; // step 91: w1_diff
+                4'd7: dp_r8[14:0] <= mul0_acc[42:28]; // step 94: h_term0
+                4'd8: dp_r8[34:0] <= mul0_acc[34:0]; // step 116: quad_sum1_0
+                4'd9: dp_r8 <= quad_shifted[44:0]; // step 117: quad
                 default: ;
             endcase
         end
@@ -712,29 +726,7 @@ module paper_10hz_offset (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_direct2[4])
-                1'b1: dp_r8 <= mul0_acc[56:22]; // step 76: xhat1_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_word1[1:0])
-                2'd1: dp_r9 <= mul0_acc[52:24]; // step 78: phi1_decayed
-                2'd2: dp_r9 <= phi1_on; // step 79: phi1_on
-                2'd3: dp_r9 <= phi1_new; // step 80: phi1_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_word1[4:2])
-                3'd1: dp_r10[0] <= hsat0_above; // step 85: hsat0_above
-                3'd2: dp_r10 <= hsat0_upper; // step 86: hsat0_upper
-                3'd3: dp_r10 <= hsat0; // step 87: hsat0
-                3'd4: dp_r10[17:0] <= mul0_acc[45:28]; // step 90: phi_psi_xi1
-                3'd5: dp_r10[15:0] <= w1_rounded[35:20]; // step 92: w1
+                1'b1: dp_r9 <= hsat0_active; // step 86: hsat0_active
                 default: ;
             endcase
         end
@@ -742,55 +734,36 @@ module paper_10hz_offset (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_direct2[5])
-                1'b1: dp_r11 <= hsat0_active; // step 86: hsat0_active
+                1'b1: dp_r10 <= {{10{mul0_acc[62]}}, mul0_acc[62:28]}; // step 100: phi2_sq
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[7:5])
-                3'd1: dp_r12 <= f_lim0_neg_diff; // step 97: f_lim0_neg_diff
-                3'd2: dp_r12[21:0] <= f_lim0_neg_shifted[21:0]; // step 98: f_lim0_neg
-                3'd3: dp_r12 <= u0_sum; // step 107: u0_sum
-                3'd4: dp_r12[6:0] <= mul0_acc[45:39]; // step 109: xw1
+            case (uc_word1[5:4])
+                2'd1: dp_r11 <= mul0_acc[44:23]; // step 103: fw0
+                2'd2: dp_r11[11:0] <= mul0_acc[44:33]; // step 106: xw0
+                2'd3: dp_r11[0] <= dac0_pending_above; // step 111: dac0_pending_above
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct2[6])
-                1'b1: dp_r13 <= {{8{mul0_acc[64]}}, mul0_acc[64:28]}; // step 100: phi2_sq
+            case (uc_direct2[7:6])
+                2'd1: dp_r12 <= fsat0_below; // step 104: fsat0_below
+                2'd2: dp_r12 <= dac0_pending_below; // step 111: dac0_pending_below
+                2'd3: dp_r12 <= in_si_new; // step 118: in_si_new
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[9:8])
-                2'd1: dp_r14 <= mul0_acc[44:23]; // step 103: fw0
-                2'd2: dp_r14[11:0] <= mul0_acc[44:33]; // step 106: xw0
-                2'd3: dp_r14[0] <= dac0_pending_above; // step 111: dac0_pending_above
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_direct2[8:7])
-                2'd1: dp_r15 <= fsat0_below; // step 104: fsat0_below
-                2'd2: dp_r15 <= dac0_pending_below; // step 111: dac0_pending_below
-                2'd3: dp_r15 <= in_si_new; // step 118: in_si_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_direct2[10:9])
-                2'd1: dp_r16 <= fsat0_above; // step 104: fsat0_above
-                2'd2: dp_r16 <= fsat0_active; // step 105: fsat0_active
+            case (uc_direct2[9:8])
+                2'd1: dp_r13 <= fsat0_above; // step 104: fsat0_above
+                2'd2: dp_r13 <= fsat0_active; // step 105: fsat0_active
                 default: ;
             endcase
         end
@@ -853,19 +826,25 @@ module paper_10hz_offset (
                 overrun <= 1'b1; // strobe while busy: ignored
             end
             if (busy) begin
+                if (step == 7'd76) begin
+                    st_xhat1 <= mul0_acc[56:22]; // xhat1_new, in place
+                end
+                if (step == 7'd80) begin
+                    st_phi1 <= phi1_new; // phi1_new, in place
+                end
+                if (step == 7'd88) begin
+                    st_phi2 <= phi2_new; // phi2_new, in place
+                end
                 if (step == 7'd119) begin
                     busy <= 1'b0;
                     st_xhat0 <= dp_r5; // xhat0_new
-                    st_xhat1 <= dp_r8; // xhat1_new
                     st_xhat2 <= dp_r2; // xhat2_new
                     st_xhat3 <= dp_r3; // xhat3_new
                     st_xhat4 <= dp_r4; // xhat4_new
-                    st_phi1 <= dp_r9; // phi1_new
-                    st_phi2 <= dp_r6; // phi2_new
-                    st_in_si <= dp_r15; // in_si_new
-                    st_dac0 <= dp_r1[15:0]; // dac0_pending
-                    st_h_saturated <= dp_r11; // hsat0_active
-                    st_f_saturated <= dp_r16; // fsat0_active
+                    st_in_si <= dp_r12; // in_si_new
+                    st_dac0 <= dp_r0[15:0]; // dac0_pending
+                    st_h_saturated <= dp_r9; // hsat0_active
+                    st_f_saturated <= dp_r13; // fsat0_active
                 end else begin
                     step <= step + 7'd1;
                 end

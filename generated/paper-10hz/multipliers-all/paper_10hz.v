@@ -84,24 +84,18 @@ module paper_10hz (
     // ---- sequencing
     reg  [5:0] step; // step of the schedule, 0..=51
     // ---- datapath registers (left-edge allocated)
-    reg  [40:0] dp_r0; // phi_decays, one_minus_phi1_diff, one_minus_phi1, w0_diff, fw0, quad
-    reg  [34:0] dp_r1; // phi2_above_alpha, phi2_decays, xhat0_new
-    reg  [26:0] dp_r2; // phi1_decayed, phi1_on, phi1_new
-    reg  [26:0] dp_r3; // phi2_decayed, phi2_on, phi2_new
-    reg  [33:0] dp_r4; // xhat1_new
-    reg  [27:0] dp_r5; // xhat2_new
-    reg  [27:0] dp_r6; // xhat3_new
-    reg  [20:0] dp_r7; // f_lim0, fsat0_upper, fsat0
-    reg  [21:0] dp_r8; // f_lim0_neg_diff, f_lim0_neg, u0_sum
-    reg  [40:0] dp_r9; // phi2_sq
-    reg  [34:0] dp_r10; // lx0, hsat0_upper, hsat0, w1_diff, h_term0, quad_sum1_0
-    reg  [21:0] dp_r11; // psi_xi0, phi_psi_xi0, w0
-    reg  [15:0] dp_r12; // psi_xi1, phi_psi_xi1, w1, u0, u0_code, dac0_sum, dac0_pending_upper, dac0_pending
-    reg  [9:0] dp_r13; // hsat0_below, xw0
-    reg  dp_r14; // hsat0_above, hsat0_active
-    reg  [5:0] dp_r15; // xw1, dac0_pending_above, in_si_new
-    reg  dp_r16; // fsat0_below, dac0_pending_below
-    reg  dp_r17; // fsat0_above, fsat0_active
+    reg  [21:0] dp_r0; // phi_decays, f_lim0_neg_diff, f_lim0_neg, fsat0, u0_sum
+    reg  [40:0] dp_r1; // phi2_above_alpha, phi2_decays, phi2_sq
+    reg  [28:0] dp_r2; // phi1_decayed, phi1_on, one_minus_phi1_diff, f_lim0
+    reg  [40:0] dp_r3; // phi2_decayed, phi2_on, one_minus_phi1, w0_diff, fw0, quad
+    reg  [34:0] dp_r4; // lx0, hsat0_upper, hsat0, w1_diff, h_term0, quad_sum1_0
+    reg  [21:0] dp_r5; // psi_xi0, phi_psi_xi0, w0, fsat0_upper
+    reg  [15:0] dp_r6; // psi_xi1, phi_psi_xi1, w1, u0, u0_code, dac0_sum, dac0_pending_upper, dac0_pending
+    reg  [9:0] dp_r7; // hsat0_below, xw0
+    reg  dp_r8; // hsat0_above, hsat0_active
+    reg  [5:0] dp_r9; // xw1, dac0_pending_above, in_si_new
+    reg  dp_r10; // fsat0_below, dac0_pending_below
+    reg  dp_r11; // fsat0_above, fsat0_active
     // ---- shared multipliers
     reg  [24:0] mul0_a; // multiplier 0 operand A, held while its pieces issue
     reg  [34:0] mul0_b; // multiplier 0 operand B, held while its pieces issue
@@ -110,9 +104,9 @@ module paper_10hz (
     reg  [42:0] mul0_stage1; // multiplier 0 piece product (DSP M/P register)
     reg  [4:0] mul0_sel; // multiplier 0 left shift aligning the piece in stage1
     reg  mul0_first; // multiplier 0 stage1 holds a product's first piece
-    reg  [59:0] mul0_aligned; // multiplier 0 the piece product, aligned
+    reg  [54:0] mul0_aligned; // multiplier 0 the piece product, aligned
     reg  mul0_first2; // multiplier 0 aligned holds a product's first piece
-    reg  [59:0] mul0_acc; // multiplier 0 sum of the pieces so far
+    reg  [54:0] mul0_acc; // multiplier 0 sum of the pieces so far
     reg  [1:0] mul0_half; // multiplier 0 start of the sum with stage1's first piece (rounding half code)
     reg  [1:0] mul0_half2; // multiplier 0 start of the sum with aligned's first piece
     reg  [27:0] mul1_a; // multiplier 1 operand A, held while its pieces issue
@@ -122,9 +116,9 @@ module paper_10hz (
     reg  [42:0] mul1_stage1; // multiplier 1 piece product (DSP M/P register)
     reg  [4:0] mul1_sel; // multiplier 1 left shift aligning the piece in stage1
     reg  mul1_first; // multiplier 1 stage1 holds a product's first piece
-    reg  [62:0] mul1_aligned; // multiplier 1 the piece product, aligned
+    reg  [57:0] mul1_aligned; // multiplier 1 the piece product, aligned
     reg  mul1_first2; // multiplier 1 aligned holds a product's first piece
-    reg  [62:0] mul1_acc; // multiplier 1 sum of the pieces so far
+    reg  [57:0] mul1_acc; // multiplier 1 sum of the pieces so far
     reg  [2:0] mul1_half; // multiplier 1 start of the sum with stage1's first piece (rounding half code)
     reg  [2:0] mul1_half2; // multiplier 1 start of the sum with aligned's first piece
     reg  [24:0] mul2_a; // multiplier 2 operand A, held while its pieces issue
@@ -146,9 +140,9 @@ module paper_10hz (
     reg  [42:0] mul3_stage1; // multiplier 3 piece product (DSP M/P register)
     reg  [4:0] mul3_sel; // multiplier 3 left shift aligning the piece in stage1
     reg  mul3_first; // multiplier 3 stage1 holds a product's first piece
-    reg  [59:0] mul3_aligned; // multiplier 3 the piece product, aligned
+    reg  [56:0] mul3_aligned; // multiplier 3 the piece product, aligned
     reg  mul3_first2; // multiplier 3 aligned holds a product's first piece
-    reg  [59:0] mul3_acc; // multiplier 3 sum of the pieces so far
+    reg  [56:0] mul3_acc; // multiplier 3 sum of the pieces so far
     reg  mul3_half; // multiplier 3 start of the sum with stage1's first piece (rounding half code)
     reg  mul3_half2; // multiplier 3 start of the sum with aligned's first piece
     reg  [24:0] mul4_a; // multiplier 4 operand A, held while its pieces issue
@@ -158,9 +152,9 @@ module paper_10hz (
     reg  [42:0] mul4_stage1; // multiplier 4 piece product (DSP M/P register)
     reg  [4:0] mul4_sel; // multiplier 4 left shift aligning the piece in stage1
     reg  mul4_first; // multiplier 4 stage1 holds a product's first piece
-    reg  [59:0] mul4_aligned; // multiplier 4 the piece product, aligned
+    reg  [56:0] mul4_aligned; // multiplier 4 the piece product, aligned
     reg  mul4_first2; // multiplier 4 aligned holds a product's first piece
-    reg  [59:0] mul4_acc; // multiplier 4 sum of the pieces so far
+    reg  [56:0] mul4_acc; // multiplier 4 sum of the pieces so far
     reg  mul4_half; // multiplier 4 start of the sum with stage1's first piece (rounding half code)
     reg  mul4_half2; // multiplier 4 start of the sum with aligned's first piece
     reg  [27:0] mul5_a; // multiplier 5 operand A, held while its pieces issue
@@ -180,142 +174,142 @@ module paper_10hz (
     reg  [29:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
     reg  [31:0] uc_word1; // write codes: [3:0] mul2_sel/mul2_first/mul2_half, [6:4] mul3_a/mul3_b, [9:7] mul3_pa/mul3_pb, [13:10] mul3_sel/mul3_first/mul3_half, [16:14] mul4_a/mul4_b, [19:17] mul4_pa/mul4_pb, [23:20] mul4_sel/mul4_first/mul4_half, [25:24] mul5_a/mul5_b, [28:26] mul5_pa/mul5_pb, [31:29] mul5_sel/mul5_first/mul5_half
     reg  [31:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
-    reg  [25:0] uc_word2; // write codes: [2:0] dp_r0, [4:3] dp_r1, [6:5] dp_r2, [8:7] dp_r3, [10:9] dp_r7, [12:11] dp_r8, [15:13] dp_r10, [17:16] dp_r11, [21:18] dp_r12, [23:22] dp_r13, [25:24] dp_r15
-    reg  [25:0] uc_next2; // uc_word2 of the next step (the ROM's output register)
-    reg  [9:0] uc_direct3; // write codes: [0] dp_r4, [1] dp_r5, [2] dp_r6, [3] dp_r9, [5:4] dp_r14, [7:6] dp_r16, [9:8] dp_r17
-    (* rom_style = "block" *) reg  [87:0] uc_rom [0:63]; // 64 x 88 bit ROM
+    reg  [24:0] uc_word2; // write codes: [2:0] dp_r0, [4:3] dp_r1, [7:5] dp_r2, [10:8] dp_r3, [13:11] dp_r4, [16:14] dp_r5, [20:17] dp_r6, [22:21] dp_r7, [24:23] dp_r9
+    reg  [24:0] uc_next2; // uc_word2 of the next step (the ROM's output register)
+    reg  [5:0] uc_direct3; // write codes: [1:0] dp_r8, [3:2] dp_r10, [5:4] dp_r11
+    (* rom_style = "block" *) reg  [86:0] uc_rom [0:63]; // 64 x 87 bit ROM
     initial begin
-        uc_rom[0] = {30'h10122122, 32'h28148521, 26'h0}; // step 2
-        uc_rom[1] = {30'h210210, 32'h40220882, 26'h0}; // step 3
-        uc_rom[2] = {30'h333333, 32'h36cdb0, 26'h0}; // step 4
-        uc_rom[3] = {30'h210410, 32'h221080, 26'h0}; // step 5
-        uc_rom[4] = {30'h444344, 32'h491640, 26'ha0}; // step 6
-        uc_rom[5] = {30'h510410, 32'h521880, 26'h140}; // step 7
-        uc_rom[6] = {30'h645545, 32'h695e50, 26'h1e0}; // step 8
-        uc_rom[7] = {30'h2756656, 32'h27ba2e0, 26'h2}; // step 9
-        uc_rom[8] = {30'h8860760, 32'hc8c2700, 26'h3}; // step 10
-        uc_rom[9] = {30'h10900800, 32'h70902803, 26'h0}; // step 11
-        uc_rom[10] = {30'h0, 32'h54000002, 26'h0}; // step 12
-        uc_rom[11] = {30'h0, 32'h98000000, 26'h0}; // step 13
-        uc_rom[12] = {30'h0, 32'ha0000000, 26'h18}; // step 14
-        uc_rom[13] = {30'h3007007, 32'h0, 26'h200}; // step 15
-        uc_rom[14] = {30'h8010010, 32'h0, 26'h800}; // step 16
-        uc_rom[15] = {30'h14a48948, 32'h4, 26'h1000}; // step 17
-        uc_rom[16] = {30'h8510610, 32'h2, 26'h0}; // step 18
-        uc_rom[17] = {30'h10440540, 32'h5, 26'h0}; // step 19
-        uc_rom[18] = {30'h500600, 32'h6, 26'h0}; // step 20
-        uc_rom[19] = {30'h0, 32'h0, 26'h0}; // step 21
-        uc_rom[20] = {30'h0, 32'h0, 26'h0}; // step 22
-        uc_rom[21] = {30'h0, 32'h0, 26'h52000}; // step 23
-        uc_rom[22] = {30'h9009, 32'h0, 26'h400000}; // step 24
-        uc_rom[23] = {30'h70070, 32'h0, 26'h4000}; // step 25
-        uc_rom[24] = {30'hb80a80, 32'h0, 26'h6000}; // step 26
-        uc_rom[25] = {30'hc0060a, 32'h0, 26'h0}; // step 27
-        uc_rom[26] = {30'h90, 32'h0, 26'h0}; // step 28
-        uc_rom[27] = {30'haa0, 32'h0, 26'h0}; // step 29
-        uc_rom[28] = {30'h600, 32'h0, 26'ha0000}; // step 30
-        uc_rom[29] = {30'h0, 32'h0, 26'h8004}; // step 31
-        uc_rom[30] = {30'h0, 32'h0, 26'hf0000}; // step 32
-        uc_rom[31] = {30'h500a00b, 32'h0, 26'ha000}; // step 33
-        uc_rom[32] = {30'h8010010, 32'h0, 26'h0}; // step 34
-        uc_rom[33] = {30'h1ed9bbbc, 32'h7, 26'h0}; // step 35
-        uc_rom[34] = {30'h205a06c0, 32'h2, 26'h0}; // step 36
-        uc_rom[35] = {30'he00500, 32'h8, 26'h0}; // step 37
-        uc_rom[36] = {30'h0, 32'h0, 26'h0}; // step 38
-        uc_rom[37] = {30'h0, 32'h0, 26'h0}; // step 39
-        uc_rom[38] = {30'h0, 32'h0, 26'h1800005}; // step 40
-        uc_rom[39] = {30'hd, 32'h0, 26'h0}; // step 41
-        uc_rom[40] = {30'hde, 32'h0, 26'h400}; // step 42
-        uc_rom[41] = {30'hce0, 32'h0, 26'h600}; // step 43
-        uc_rom[42] = {30'h700, 32'h0, 26'h1800}; // step 44
-        uc_rom[43] = {30'h0, 32'h0, 26'h100000}; // step 45
-        uc_rom[44] = {30'h0, 32'h0, 26'h140000}; // step 46
-        uc_rom[45] = {30'h0, 32'h0, 26'h18c000}; // step 47
-        uc_rom[46] = {30'h0, 32'h0, 26'h2000006}; // step 48
-        uc_rom[47] = {30'h0, 32'h0, 26'h31c0000}; // step 49
-        uc_rom[48] = {30'h0, 32'h0, 26'h200000}; // step 50
-        uc_rom[49] = {30'h0, 32'h0, 26'h0}; // step 51
-        uc_rom[50] = {30'h8010010, 32'h4020080, 26'h10}; // step 1
-        uc_rom[51] = {30'h1001001, 32'h1004010, 26'h9}; // step 0
-        uc_rom[52] = {30'h0, 32'h0, 26'h0}; // unused
-        uc_rom[53] = {30'h0, 32'h0, 26'h0}; // unused
-        uc_rom[54] = {30'h0, 32'h0, 26'h0}; // unused
-        uc_rom[55] = {30'h0, 32'h0, 26'h0}; // unused
-        uc_rom[56] = {30'h0, 32'h0, 26'h0}; // unused
-        uc_rom[57] = {30'h0, 32'h0, 26'h0}; // unused
-        uc_rom[58] = {30'h0, 32'h0, 26'h0}; // unused
-        uc_rom[59] = {30'h0, 32'h0, 26'h0}; // unused
-        uc_rom[60] = {30'h0, 32'h0, 26'h0}; // unused
-        uc_rom[61] = {30'h0, 32'h0, 26'h0}; // unused
-        uc_rom[62] = {30'h0, 32'h0, 26'h0}; // unused
-        uc_rom[63] = {30'h0, 32'h0, 26'h0}; // unused
+        uc_rom[0] = {30'h10122122, 32'h28148521, 25'h0}; // step 2
+        uc_rom[1] = {30'h210210, 32'h40220882, 25'h0}; // step 3
+        uc_rom[2] = {30'h333333, 32'h36cdb0, 25'h0}; // step 4
+        uc_rom[3] = {30'h210410, 32'h221080, 25'h0}; // step 5
+        uc_rom[4] = {30'h444344, 32'h491640, 25'h120}; // step 6
+        uc_rom[5] = {30'h510410, 32'h521880, 25'h240}; // step 7
+        uc_rom[6] = {30'h645545, 32'h695e50, 25'h0}; // step 8
+        uc_rom[7] = {30'h2756656, 32'h27ba2e0, 25'h60}; // step 9
+        uc_rom[8] = {30'h8860760, 32'hc8c2700, 25'h300}; // step 10
+        uc_rom[9] = {30'h10900800, 32'h70902803, 25'h0}; // step 11
+        uc_rom[10] = {30'h0, 32'h54000002, 25'h0}; // step 12
+        uc_rom[11] = {30'h0, 32'h98000000, 25'h0}; // step 13
+        uc_rom[12] = {30'h0, 32'ha0000000, 25'h0}; // step 14
+        uc_rom[13] = {30'h3007007, 32'h0, 25'h80}; // step 15
+        uc_rom[14] = {30'h8010010, 32'h0, 25'h2}; // step 16
+        uc_rom[15] = {30'h14a48948, 32'h4, 25'h1b}; // step 17
+        uc_rom[16] = {30'h8510610, 32'h2, 25'h0}; // step 18
+        uc_rom[17] = {30'h10440540, 32'h5, 25'h0}; // step 19
+        uc_rom[18] = {30'h500600, 32'h6, 25'h0}; // step 20
+        uc_rom[19] = {30'h0, 32'h0, 25'h0}; // step 21
+        uc_rom[20] = {30'h0, 32'h0, 25'h0}; // step 22
+        uc_rom[21] = {30'h0, 32'h0, 25'h24800}; // step 23
+        uc_rom[22] = {30'h9009, 32'h0, 25'h200000}; // step 24
+        uc_rom[23] = {30'h70070, 32'h0, 25'h1000}; // step 25
+        uc_rom[24] = {30'hb80a80, 32'h0, 25'h1800}; // step 26
+        uc_rom[25] = {30'hc0060a, 32'h0, 25'h0}; // step 27
+        uc_rom[26] = {30'h90, 32'h0, 25'h0}; // step 28
+        uc_rom[27] = {30'haa0, 32'h0, 25'h0}; // step 29
+        uc_rom[28] = {30'h600, 32'h0, 25'h48000}; // step 30
+        uc_rom[29] = {30'h0, 32'h0, 25'h2400}; // step 31
+        uc_rom[30] = {30'h0, 32'h0, 25'h6c000}; // step 32
+        uc_rom[31] = {30'h500a00b, 32'h0, 25'h2800}; // step 33
+        uc_rom[32] = {30'h8010010, 32'h0, 25'h0}; // step 34
+        uc_rom[33] = {30'h1ed9bbbc, 32'h7, 25'h0}; // step 35
+        uc_rom[34] = {30'h205a06c0, 32'h2, 25'h0}; // step 36
+        uc_rom[35] = {30'he00500, 32'h8, 25'h0}; // step 37
+        uc_rom[36] = {30'h0, 32'h0, 25'h0}; // step 38
+        uc_rom[37] = {30'h0, 32'h0, 25'h0}; // step 39
+        uc_rom[38] = {30'h0, 32'h0, 25'hc00500}; // step 40
+        uc_rom[39] = {30'hd, 32'h0, 25'h0}; // step 41
+        uc_rom[40] = {30'hde, 32'h0, 25'h10000}; // step 42
+        uc_rom[41] = {30'hce0, 32'h0, 25'h4}; // step 43
+        uc_rom[42] = {30'h700, 32'h0, 25'h5}; // step 44
+        uc_rom[43] = {30'h0, 32'h0, 25'h80000}; // step 45
+        uc_rom[44] = {30'h0, 32'h0, 25'ha0000}; // step 46
+        uc_rom[45] = {30'h0, 32'h0, 25'hc3000}; // step 47
+        uc_rom[46] = {30'h0, 32'h0, 25'h1000600}; // step 48
+        uc_rom[47] = {30'h0, 32'h0, 25'h18e0000}; // step 49
+        uc_rom[48] = {30'h0, 32'h0, 25'h100000}; // step 50
+        uc_rom[49] = {30'h0, 32'h0, 25'h0}; // step 51
+        uc_rom[50] = {30'h8010010, 32'h4020080, 25'h10}; // step 1
+        uc_rom[51] = {30'h1001001, 32'h1004010, 25'h9}; // step 0
+        uc_rom[52] = {30'h0, 32'h0, 25'h0}; // unused
+        uc_rom[53] = {30'h0, 32'h0, 25'h0}; // unused
+        uc_rom[54] = {30'h0, 32'h0, 25'h0}; // unused
+        uc_rom[55] = {30'h0, 32'h0, 25'h0}; // unused
+        uc_rom[56] = {30'h0, 32'h0, 25'h0}; // unused
+        uc_rom[57] = {30'h0, 32'h0, 25'h0}; // unused
+        uc_rom[58] = {30'h0, 32'h0, 25'h0}; // unused
+        uc_rom[59] = {30'h0, 32'h0, 25'h0}; // unused
+        uc_rom[60] = {30'h0, 32'h0, 25'h0}; // unused
+        uc_rom[61] = {30'h0, 32'h0, 25'h0}; // unused
+        uc_rom[62] = {30'h0, 32'h0, 25'h0}; // unused
+        uc_rom[63] = {30'h0, 32'h0, 25'h0}; // unused
     end
-    (* rom_style = "block" *) reg  [9:0] uc_rom_direct [0:63]; // 64 x 10 bit ROM
+    (* rom_style = "block" *) reg  [5:0] uc_rom_direct [0:63]; // 64 x 6 bit ROM
     initial begin
-        uc_rom_direct[0] = 10'h0; // step 1
-        uc_rom_direct[1] = 10'h0; // step 2
-        uc_rom_direct[2] = 10'h0; // step 3
-        uc_rom_direct[3] = 10'h0; // step 4
-        uc_rom_direct[4] = 10'h0; // step 5
-        uc_rom_direct[5] = 10'h0; // step 6
-        uc_rom_direct[6] = 10'h0; // step 7
-        uc_rom_direct[7] = 10'h0; // step 8
-        uc_rom_direct[8] = 10'h0; // step 9
-        uc_rom_direct[9] = 10'h0; // step 10
-        uc_rom_direct[10] = 10'h0; // step 11
-        uc_rom_direct[11] = 10'h0; // step 12
-        uc_rom_direct[12] = 10'h0; // step 13
-        uc_rom_direct[13] = 10'h7; // step 14
-        uc_rom_direct[14] = 10'h0; // step 15
-        uc_rom_direct[15] = 10'h0; // step 16
-        uc_rom_direct[16] = 10'h8; // step 17
-        uc_rom_direct[17] = 10'h0; // step 18
-        uc_rom_direct[18] = 10'h0; // step 19
-        uc_rom_direct[19] = 10'h0; // step 20
-        uc_rom_direct[20] = 10'h0; // step 21
-        uc_rom_direct[21] = 10'h0; // step 22
-        uc_rom_direct[22] = 10'h0; // step 23
-        uc_rom_direct[23] = 10'h10; // step 24
-        uc_rom_direct[24] = 10'h20; // step 25
-        uc_rom_direct[25] = 10'h0; // step 26
-        uc_rom_direct[26] = 10'h0; // step 27
-        uc_rom_direct[27] = 10'h0; // step 28
-        uc_rom_direct[28] = 10'h0; // step 29
-        uc_rom_direct[29] = 10'h0; // step 30
-        uc_rom_direct[30] = 10'h0; // step 31
-        uc_rom_direct[31] = 10'h0; // step 32
-        uc_rom_direct[32] = 10'h0; // step 33
-        uc_rom_direct[33] = 10'h0; // step 34
-        uc_rom_direct[34] = 10'h0; // step 35
-        uc_rom_direct[35] = 10'h0; // step 36
-        uc_rom_direct[36] = 10'h0; // step 37
-        uc_rom_direct[37] = 10'h0; // step 38
-        uc_rom_direct[38] = 10'h0; // step 39
-        uc_rom_direct[39] = 10'h0; // step 40
-        uc_rom_direct[40] = 10'h140; // step 41
-        uc_rom_direct[41] = 10'h200; // step 42
-        uc_rom_direct[42] = 10'h0; // step 43
-        uc_rom_direct[43] = 10'h0; // step 44
-        uc_rom_direct[44] = 10'h0; // step 45
-        uc_rom_direct[45] = 10'h0; // step 46
-        uc_rom_direct[46] = 10'h0; // step 47
-        uc_rom_direct[47] = 10'h80; // step 48
-        uc_rom_direct[48] = 10'h0; // step 49
-        uc_rom_direct[49] = 10'h0; // step 50
-        uc_rom_direct[50] = 10'h0; // step 51
-        uc_rom_direct[51] = 10'h0; // step 0
-        uc_rom_direct[52] = 10'h0; // unused
-        uc_rom_direct[53] = 10'h0; // unused
-        uc_rom_direct[54] = 10'h0; // unused
-        uc_rom_direct[55] = 10'h0; // unused
-        uc_rom_direct[56] = 10'h0; // unused
-        uc_rom_direct[57] = 10'h0; // unused
-        uc_rom_direct[58] = 10'h0; // unused
-        uc_rom_direct[59] = 10'h0; // unused
-        uc_rom_direct[60] = 10'h0; // unused
-        uc_rom_direct[61] = 10'h0; // unused
-        uc_rom_direct[62] = 10'h0; // unused
-        uc_rom_direct[63] = 10'h0; // unused
+        uc_rom_direct[0] = 6'h0; // step 1
+        uc_rom_direct[1] = 6'h0; // step 2
+        uc_rom_direct[2] = 6'h0; // step 3
+        uc_rom_direct[3] = 6'h0; // step 4
+        uc_rom_direct[4] = 6'h0; // step 5
+        uc_rom_direct[5] = 6'h0; // step 6
+        uc_rom_direct[6] = 6'h0; // step 7
+        uc_rom_direct[7] = 6'h0; // step 8
+        uc_rom_direct[8] = 6'h0; // step 9
+        uc_rom_direct[9] = 6'h0; // step 10
+        uc_rom_direct[10] = 6'h0; // step 11
+        uc_rom_direct[11] = 6'h0; // step 12
+        uc_rom_direct[12] = 6'h0; // step 13
+        uc_rom_direct[13] = 6'h0; // step 14
+        uc_rom_direct[14] = 6'h0; // step 15
+        uc_rom_direct[15] = 6'h0; // step 16
+        uc_rom_direct[16] = 6'h0; // step 17
+        uc_rom_direct[17] = 6'h0; // step 18
+        uc_rom_direct[18] = 6'h0; // step 19
+        uc_rom_direct[19] = 6'h0; // step 20
+        uc_rom_direct[20] = 6'h0; // step 21
+        uc_rom_direct[21] = 6'h0; // step 22
+        uc_rom_direct[22] = 6'h0; // step 23
+        uc_rom_direct[23] = 6'h1; // step 24
+        uc_rom_direct[24] = 6'h2; // step 25
+        uc_rom_direct[25] = 6'h0; // step 26
+        uc_rom_direct[26] = 6'h0; // step 27
+        uc_rom_direct[27] = 6'h0; // step 28
+        uc_rom_direct[28] = 6'h0; // step 29
+        uc_rom_direct[29] = 6'h0; // step 30
+        uc_rom_direct[30] = 6'h0; // step 31
+        uc_rom_direct[31] = 6'h0; // step 32
+        uc_rom_direct[32] = 6'h0; // step 33
+        uc_rom_direct[33] = 6'h0; // step 34
+        uc_rom_direct[34] = 6'h0; // step 35
+        uc_rom_direct[35] = 6'h0; // step 36
+        uc_rom_direct[36] = 6'h0; // step 37
+        uc_rom_direct[37] = 6'h0; // step 38
+        uc_rom_direct[38] = 6'h0; // step 39
+        uc_rom_direct[39] = 6'h0; // step 40
+        uc_rom_direct[40] = 6'h14; // step 41
+        uc_rom_direct[41] = 6'h20; // step 42
+        uc_rom_direct[42] = 6'h0; // step 43
+        uc_rom_direct[43] = 6'h0; // step 44
+        uc_rom_direct[44] = 6'h0; // step 45
+        uc_rom_direct[45] = 6'h0; // step 46
+        uc_rom_direct[46] = 6'h0; // step 47
+        uc_rom_direct[47] = 6'h8; // step 48
+        uc_rom_direct[48] = 6'h0; // step 49
+        uc_rom_direct[49] = 6'h0; // step 50
+        uc_rom_direct[50] = 6'h0; // step 51
+        uc_rom_direct[51] = 6'h0; // step 0
+        uc_rom_direct[52] = 6'h0; // unused
+        uc_rom_direct[53] = 6'h0; // unused
+        uc_rom_direct[54] = 6'h0; // unused
+        uc_rom_direct[55] = 6'h0; // unused
+        uc_rom_direct[56] = 6'h0; // unused
+        uc_rom_direct[57] = 6'h0; // unused
+        uc_rom_direct[58] = 6'h0; // unused
+        uc_rom_direct[59] = 6'h0; // unused
+        uc_rom_direct[60] = 6'h0; // unused
+        uc_rom_direct[61] = 6'h0; // unused
+        uc_rom_direct[62] = 6'h0; // unused
+        uc_rom_direct[63] = 6'h0; // unused
     end
 
     // ---- fabric operations: each reads its operands' registers in its start step
@@ -326,69 +320,69 @@ module paper_10hz (
     // phi2_decays: and <+1,1> in step 1
     wire phi2_decays = dp_r0[0] & dp_r1[0];
     // phi1_on: select <+27,1> in step 7
-    wire [26:0] phi1_on = dp_r0[0] ? dp_r2 : st_phi1;
+    wire [26:0] phi1_on = dp_r0[0] ? dp_r2[26:0] : st_phi1;
     // phi2_on: select <+27,1> in step 7
-    wire [26:0] phi2_on = dp_r1[0] ? dp_r3 : st_phi2;
+    wire [26:0] phi2_on = dp_r1[0] ? dp_r3[26:0] : st_phi2;
     // phi1_new: select <+27,1> in step 8
-    wire [26:0] phi1_new = in_enable ? dp_r2 : 27'h4000000;
+    wire [26:0] phi1_new = in_enable ? dp_r2[26:0] : 27'h4000000;
     // phi2_new: select <+27,1> in step 8
-    wire [26:0] phi2_new = in_enable ? dp_r3 : 27'h4000000;
+    wire [26:0] phi2_new = in_enable ? dp_r3[26:0] : 27'h4000000;
     // w0_diff: sub <+/-36,14> in step 31
-    wire [35:0] w0_diff = {dp_r1[34], dp_r1} - {dp_r11[21], dp_r11, 13'h0};
+    wire [35:0] w0_diff = {st_xhat0[34], st_xhat0} - {dp_r5[21], dp_r5, 13'h0};
     // w0: narrow <+/-20,13> in step 32
-    wire [36:0] w0_rounded = {dp_r0[35], dp_r0[35:0]} + 37'h4000;
+    wire [36:0] w0_rounded = {dp_r3[35], dp_r3[35:0]} + 37'h4000;
     // w1_diff: sub <+/-35,12> in step 31
-    wire [34:0] w1_diff = {dp_r4[33], dp_r4} - {dp_r12[15], dp_r12, 18'h0};
+    wire [34:0] w1_diff = {st_xhat1[33], st_xhat1} - {dp_r6[15], dp_r6, 18'h0};
     // w1: narrow <+/-15,11> in step 32
-    wire [35:0] w1_rounded = {dp_r10[34], dp_r10} + 36'h40000;
+    wire [35:0] w1_rounded = {dp_r4[34], dp_r4} + 36'h40000;
     // one_minus_phi1_diff: sub <+/-29,3> in step 9
-    wire [28:0] one_minus_phi1_diff = 29'h4000000 - {{2{1'b0}}, dp_r2};
+    wire [28:0] one_minus_phi1_diff = 29'h4000000 - {{2{1'b0}}, st_phi1};
     // one_minus_phi1: narrow <+27,1> in step 10
-    wire [28:0] one_minus_phi1_shifted = dp_r0[28:0];
+    wire [28:0] one_minus_phi1_shifted = dp_r2;
     // f_lim0_neg_diff: sub <+/-22,18> in step 16
-    wire [21:0] f_lim0_neg_diff = 22'h0 - {dp_r7[20], dp_r7};
+    wire [21:0] f_lim0_neg_diff = 22'h0 - {dp_r2[20], dp_r2[20:0]};
     // f_lim0_neg: narrow <+/-21,17> in step 17
-    wire [21:0] f_lim0_neg_shifted = dp_r8;
+    wire [21:0] f_lim0_neg_shifted = dp_r0;
     // fsat0_below: compare <+1,1> in step 41
-    wire fsat0_below = $signed(dp_r0[20:0]) < $signed(dp_r8[20:0]);
+    wire fsat0_below = $signed(dp_r3[20:0]) < $signed(dp_r0[20:0]);
     // fsat0_above: compare <+1,1> in step 41
-    wire fsat0_above = $signed(dp_r0[20:0]) > $signed(dp_r7);
+    wire fsat0_above = $signed(dp_r3[20:0]) > $signed(dp_r2[20:0]);
     // fsat0_upper: select <+/-21,17> in step 42
-    wire [20:0] fsat0_upper = dp_r17 ? dp_r7 : dp_r0[20:0];
+    wire [20:0] fsat0_upper = dp_r11 ? dp_r2[20:0] : dp_r3[20:0];
     // fsat0: select <+/-21,17> in step 43
-    wire [20:0] fsat0 = dp_r16 ? dp_r8[20:0] : dp_r7;
+    wire [20:0] fsat0 = dp_r10 ? dp_r0[20:0] : dp_r5[20:0];
     // fsat0_active: or <+1,1> in step 42
-    wire fsat0_active = dp_r16 | dp_r17;
+    wire fsat0_active = dp_r10 | dp_r11;
     // hsat0_below: compare <+1,1> in step 24
-    wire hsat0_below = $signed(dp_r10[23:0]) < $signed(24'hffd70a);
+    wire hsat0_below = $signed(dp_r4[23:0]) < $signed(24'hffd70a);
     // hsat0_above: compare <+1,1> in step 24
-    wire hsat0_above = $signed(dp_r10[23:0]) > $signed(24'h28f6);
+    wire hsat0_above = $signed(dp_r4[23:0]) > $signed(24'h28f6);
     // hsat0_upper: select <+/-24,20> in step 25
-    wire [23:0] hsat0_upper = dp_r14 ? 24'h28f6 : dp_r10[23:0];
+    wire [23:0] hsat0_upper = dp_r8 ? 24'h28f6 : dp_r4[23:0];
     // hsat0: select <+/-24,20> in step 26
-    wire [23:0] hsat0 = dp_r13[0] ? 24'hffd70a : dp_r10[23:0];
+    wire [23:0] hsat0 = dp_r7[0] ? 24'hffd70a : dp_r4[23:0];
     // hsat0_active: or <+1,1> in step 25
-    wire hsat0_active = dp_r13[0] | dp_r14;
+    wire hsat0_active = dp_r7[0] | dp_r8;
     // u0_sum: add <+/-22,18> in step 44
-    wire [21:0] u0_sum = {{7{dp_r10[14]}}, dp_r10[14:0]} + {dp_r7[20], dp_r7};
+    wire [21:0] u0_sum = {{7{dp_r4[14]}}, dp_r4[14:0]} + {dp_r0[20], dp_r0[20:0]};
     // u0: narrow <+/-16,12> in step 45
-    wire [21:0] u0_shifted = dp_r8;
+    wire [21:0] u0_shifted = dp_r0;
     // u0_code: narrow <+/-13,13> in step 46
-    wire [16:0] u0_code_rounded = {dp_r12[15], dp_r12} + 17'h8;
+    wire [16:0] u0_code_rounded = {dp_r6[15], dp_r6} + 17'h8;
     // dac0_sum: add <+/-14,14> in step 47
-    wire [13:0] dac0_sum = {dp_r12[12], dp_r12[12:0]} + 14'ha3d;
+    wire [13:0] dac0_sum = {dp_r6[12], dp_r6[12:0]} + 14'ha3d;
     // dac0_pending_below: compare <+1,1> in step 48
-    wire dac0_pending_below = $signed({{2{dp_r12[13]}}, dp_r12[13:0]}) < $signed(16'h8000);
+    wire dac0_pending_below = $signed({{2{dp_r6[13]}}, dp_r6[13:0]}) < $signed(16'h8000);
     // dac0_pending_above: compare <+1,1> in step 48
-    wire dac0_pending_above = $signed({{2{dp_r12[13]}}, dp_r12[13:0]}) > $signed(16'h7fff);
+    wire dac0_pending_above = $signed({{2{dp_r6[13]}}, dp_r6[13:0]}) > $signed(16'h7fff);
     // dac0_pending_upper: select <+/-16,16> in step 49
-    wire [15:0] dac0_pending_upper = dp_r15[0] ? 16'h7fff : {{2{dp_r12[13]}}, dp_r12[13:0]};
+    wire [15:0] dac0_pending_upper = dp_r9[0] ? 16'h7fff : {{2{dp_r6[13]}}, dp_r6[13:0]};
     // dac0_pending: select <+/-16,16> in step 50
-    wire [15:0] dac0_pending = dp_r16 ? 16'h8000 : dp_r12;
+    wire [15:0] dac0_pending = dp_r10 ? 16'h8000 : dp_r6;
     // quad: narrow <+/-41,15> in step 48
-    wire [42:0] quad_shifted = {dp_r10[30:0], 12'h0};
+    wire [42:0] quad_shifted = {dp_r4[30:0], 12'h0};
     // in_si_new: compare <+1,1> in step 49
-    wire in_si_new = $signed(dp_r0) <= $signed(dp_r9);
+    wire in_si_new = $signed(dp_r3) <= $signed(dp_r1);
 
     // ---- multiplier 0: 25 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 14 product(s)
     always @(posedge clk) begin
@@ -400,14 +394,14 @@ module paper_10hz (
                 4'd4: begin mul0_a <= 25'h12690f0; mul0_b[27:0] <= st_xhat3; end // step 6: xhat2_new
                 4'd5: begin mul0_a <= 25'h9c325a; mul0_b[11:0] <= in_u_applied0; end // step 8: xhat2_new
                 4'd6: begin mul0_a <= 25'h80bd78; mul0_b[15:0] <= in_adc0; end // step 9: xhat2_new
-                4'd7: begin mul0_a <= 25'h17145aa; mul0_b[27:0] <= dp_r5; end // step 15: psi_xi0
-                4'd8: begin mul0_a <= 25'h1518d30; mul0_b[27:0] <= dp_r6; end // step 17: psi_xi0
-                4'd9: begin mul0_a[21:0] <= dp_r11; mul0_b[27:0] <= {1'b0, dp_r2}; end // step 24: phi_psi_xi0
-                4'd10: begin mul0_a[23:0] <= dp_r10[23:0]; mul0_b[27:0] <= {1'b0, dp_r0[26:0]}; end // step 27: h_term0
-                4'd11: begin mul0_a <= 25'h16466f5; mul0_b[19:0] <= dp_r11[19:0]; end // step 33: fw0
-                4'd12: begin mul0_a <= 25'h88ca71; mul0_b[14:0] <= dp_r12[14:0]; end // step 35: fw0
-                4'd13: begin mul0_a[19:0] <= dp_r11[19:0]; mul0_b[9:0] <= dp_r13; end // step 41: quad_sum1_0
-                4'd14: begin mul0_a[14:0] <= dp_r12[14:0]; mul0_b[5:0] <= dp_r15; end // step 42: quad_sum1_0
+                4'd7: begin mul0_a <= 25'h17145aa; mul0_b[27:0] <= st_xhat2; end // step 15: psi_xi0
+                4'd8: begin mul0_a <= 25'h1518d30; mul0_b[27:0] <= st_xhat3; end // step 17: psi_xi0
+                4'd9: begin mul0_a[21:0] <= dp_r5; mul0_b[27:0] <= {1'b0, st_phi1}; end // step 24: phi_psi_xi0
+                4'd10: begin mul0_a[23:0] <= dp_r4[23:0]; mul0_b[27:0] <= {1'b0, dp_r3[26:0]}; end // step 27: h_term0
+                4'd11: begin mul0_a <= 25'h16466f5; mul0_b[19:0] <= dp_r5[19:0]; end // step 33: fw0
+                4'd12: begin mul0_a <= 25'h88ca71; mul0_b[14:0] <= dp_r6[14:0]; end // step 35: fw0
+                4'd13: begin mul0_a[19:0] <= dp_r5[19:0]; mul0_b[9:0] <= dp_r7; end // step 41: quad_sum1_0
+                4'd14: begin mul0_a[14:0] <= dp_r6[14:0]; mul0_b[5:0] <= dp_r9; end // step 42: quad_sum1_0
                 default: ;
             endcase
         end
@@ -452,11 +446,11 @@ module paper_10hz (
             endcase
         end
     end
-    wire [59:0] mul0_shift0 = mul0_sel[0] ? {{{16{mul0_stage1[42]}}, mul0_stage1}, 1'b0} : {{17{mul0_stage1[42]}}, mul0_stage1};
-    wire [59:0] mul0_shift1 = mul0_sel[1] ? {mul0_shift0[57:0], 2'h0} : mul0_shift0;
-    wire [59:0] mul0_shift2 = mul0_sel[2] ? {mul0_shift1[55:0], 4'h0} : mul0_shift1;
-    wire [59:0] mul0_shift3 = mul0_sel[3] ? {mul0_shift2[51:0], 8'h0} : mul0_shift2;
-    wire [59:0] mul0_shift4 = mul0_sel[4] ? {mul0_shift3[43:0], 16'h0} : mul0_shift3;
+    wire [54:0] mul0_shift0 = mul0_sel[0] ? {{{11{mul0_stage1[42]}}, mul0_stage1}, 1'b0} : {{12{mul0_stage1[42]}}, mul0_stage1};
+    wire [54:0] mul0_shift1 = mul0_sel[1] ? {mul0_shift0[52:0], 2'h0} : mul0_shift0;
+    wire [54:0] mul0_shift2 = mul0_sel[2] ? {mul0_shift1[50:0], 4'h0} : mul0_shift1;
+    wire [54:0] mul0_shift3 = mul0_sel[3] ? {mul0_shift2[46:0], 8'h0} : mul0_shift2;
+    wire [54:0] mul0_shift4 = mul0_sel[4] ? {mul0_shift3[38:0], 16'h0} : mul0_shift3;
     always @(posedge clk) begin
         if (ce) begin
             mul0_stage1 <= $signed(mul0_pa) * $signed(mul0_pb);
@@ -466,7 +460,7 @@ module paper_10hz (
             mul0_half2 <= mul0_half;
         end
     end
-    wire [59:0] mul0_acc_next = (mul0_first2 ? {31'h0, mul0_half2 == 2'd3, 2'h0, mul0_half2 == 2'd2, 3'h0, mul0_half2 == 2'd1, 21'h0} : mul0_acc) + mul0_aligned;
+    wire [54:0] mul0_acc_next = (mul0_first2 ? {26'h0, mul0_half2 == 2'd3, 2'h0, mul0_half2 == 2'd2, 3'h0, mul0_half2 == 2'd1, 21'h0} : mul0_acc) + mul0_aligned;
 
     // ---- multiplier 1: 28 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 11 product(s)
     always @(posedge clk) begin
@@ -478,11 +472,11 @@ module paper_10hz (
                 4'd4: begin mul1_a[24:0] <= 25'hf9dd1e; mul1_b[27:0] <= st_xhat3; end // step 6: xhat3_new
                 4'd5: begin mul1_a[24:0] <= 25'h14f117e; mul1_b[11:0] <= in_u_applied0; end // step 8: xhat3_new
                 4'd6: begin mul1_a[24:0] <= 25'h173a9ba; mul1_b[15:0] <= in_adc0; end // step 9: xhat3_new
-                4'd7: begin mul1_a[24:0] <= 25'ha9bb67; mul1_b[27:0] <= dp_r5; end // step 15: psi_xi1
-                4'd8: begin mul1_a[24:0] <= 25'hd85a87; mul1_b[27:0] <= dp_r6; end // step 17: psi_xi1
-                4'd9: begin mul1_a <= {1'b0, dp_r2}; mul1_b[15:0] <= dp_r12; end // step 24: phi_psi_xi1
-                4'd10: begin mul1_a[24:0] <= 25'h8f7790; mul1_b[19:0] <= dp_r11[19:0]; end // step 33: xw0
-                4'd11: begin mul1_a[24:0] <= 25'hadca63; mul1_b[14:0] <= dp_r12[14:0]; end // step 35: xw0
+                4'd7: begin mul1_a[24:0] <= 25'ha9bb67; mul1_b[27:0] <= st_xhat2; end // step 15: psi_xi1
+                4'd8: begin mul1_a[24:0] <= 25'hd85a87; mul1_b[27:0] <= st_xhat3; end // step 17: psi_xi1
+                4'd9: begin mul1_a <= {1'b0, st_phi1}; mul1_b[15:0] <= dp_r6; end // step 24: phi_psi_xi1
+                4'd10: begin mul1_a[24:0] <= 25'h8f7790; mul1_b[19:0] <= dp_r5[19:0]; end // step 33: xw0
+                4'd11: begin mul1_a[24:0] <= 25'hadca63; mul1_b[14:0] <= dp_r6[14:0]; end // step 35: xw0
                 default: ;
             endcase
         end
@@ -525,11 +519,11 @@ module paper_10hz (
             endcase
         end
     end
-    wire [62:0] mul1_shift0 = mul1_sel[0] ? {{{19{mul1_stage1[42]}}, mul1_stage1}, 1'b0} : {{20{mul1_stage1[42]}}, mul1_stage1};
-    wire [62:0] mul1_shift1 = mul1_sel[1] ? {mul1_shift0[60:0], 2'h0} : mul1_shift0;
-    wire [62:0] mul1_shift2 = mul1_sel[2] ? {mul1_shift1[58:0], 4'h0} : mul1_shift1;
-    wire [62:0] mul1_shift3 = mul1_sel[3] ? {mul1_shift2[54:0], 8'h0} : mul1_shift2;
-    wire [62:0] mul1_shift4 = mul1_sel[4] ? {mul1_shift3[46:0], 16'h0} : mul1_shift3;
+    wire [57:0] mul1_shift0 = mul1_sel[0] ? {{{14{mul1_stage1[42]}}, mul1_stage1}, 1'b0} : {{15{mul1_stage1[42]}}, mul1_stage1};
+    wire [57:0] mul1_shift1 = mul1_sel[1] ? {mul1_shift0[55:0], 2'h0} : mul1_shift0;
+    wire [57:0] mul1_shift2 = mul1_sel[2] ? {mul1_shift1[53:0], 4'h0} : mul1_shift1;
+    wire [57:0] mul1_shift3 = mul1_sel[3] ? {mul1_shift2[49:0], 8'h0} : mul1_shift2;
+    wire [57:0] mul1_shift4 = mul1_sel[4] ? {mul1_shift3[41:0], 16'h0} : mul1_shift3;
     always @(posedge clk) begin
         if (ce) begin
             mul1_stage1 <= $signed(mul1_pa) * $signed(mul1_pb);
@@ -539,18 +533,18 @@ module paper_10hz (
             mul1_half2 <= mul1_half;
         end
     end
-    wire [62:0] mul1_acc_next = (mul1_first2 ? {28'h0, mul1_half2 == 3'd4, 1'b0, mul1_half2 == 3'd3, 3'h0, mul1_half2 == 3'd2, 2'h0, mul1_half2 == 3'd1, 25'h0} : mul1_acc) + mul1_aligned;
+    wire [57:0] mul1_acc_next = (mul1_first2 ? {23'h0, mul1_half2 == 3'd4, 1'b0, mul1_half2 == 3'd3, 3'h0, mul1_half2 == 3'd2, 2'h0, mul1_half2 == 3'd1, 25'h0} : mul1_acc) + mul1_aligned;
 
     // ---- multiplier 2: 25 x 28 bit signed in pieces of 25 x 18 (one DSP slice), 6 product(s)
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word0[26:24])
                 3'd1: begin mul2_a <= 25'hfee6cd; mul2_b <= {1'b0, st_phi1}; end // step 0: phi1_decayed
-                3'd2: begin mul2_a <= 25'ha3d70a; mul2_b <= {1'b0, dp_r3}; end // step 9: f_lim0
-                3'd3: begin mul2_a <= 25'h8a4be7; mul2_b <= dp_r5; end // step 15: lx0
-                3'd4: begin mul2_a <= 25'h1012788; mul2_b <= dp_r6; end // step 17: lx0
-                3'd5: begin mul2_a <= 25'hadca63; mul2_b[19:0] <= dp_r11[19:0]; end // step 33: xw1
-                3'd6: begin mul2_a <= 25'he3b088; mul2_b[14:0] <= dp_r12[14:0]; end // step 35: xw1
+                3'd2: begin mul2_a <= 25'ha3d70a; mul2_b <= {1'b0, st_phi2}; end // step 9: f_lim0
+                3'd3: begin mul2_a <= 25'h8a4be7; mul2_b <= st_xhat2; end // step 15: lx0
+                3'd4: begin mul2_a <= 25'h1012788; mul2_b <= st_xhat3; end // step 17: lx0
+                3'd5: begin mul2_a <= 25'hadca63; mul2_b[19:0] <= dp_r5[19:0]; end // step 33: xw1
+                3'd6: begin mul2_a <= 25'he3b088; mul2_b[14:0] <= dp_r6[14:0]; end // step 35: xw1
                 default: ;
             endcase
         end
@@ -641,11 +635,11 @@ module paper_10hz (
             endcase
         end
     end
-    wire [59:0] mul3_shift0 = mul3_sel[0] ? {{{16{mul3_stage1[42]}}, mul3_stage1}, 1'b0} : {{17{mul3_stage1[42]}}, mul3_stage1};
-    wire [59:0] mul3_shift1 = mul3_sel[1] ? {mul3_shift0[57:0], 2'h0} : mul3_shift0;
-    wire [59:0] mul3_shift2 = mul3_sel[2] ? {mul3_shift1[55:0], 4'h0} : mul3_shift1;
-    wire [59:0] mul3_shift3 = mul3_sel[3] ? {mul3_shift2[51:0], 8'h0} : mul3_shift2;
-    wire [59:0] mul3_shift4 = mul3_sel[4] ? {mul3_shift3[43:0], 16'h0} : mul3_shift3;
+    wire [56:0] mul3_shift0 = mul3_sel[0] ? {{{13{mul3_stage1[42]}}, mul3_stage1}, 1'b0} : {{14{mul3_stage1[42]}}, mul3_stage1};
+    wire [56:0] mul3_shift1 = mul3_sel[1] ? {mul3_shift0[54:0], 2'h0} : mul3_shift0;
+    wire [56:0] mul3_shift2 = mul3_sel[2] ? {mul3_shift1[52:0], 4'h0} : mul3_shift1;
+    wire [56:0] mul3_shift3 = mul3_sel[3] ? {mul3_shift2[48:0], 8'h0} : mul3_shift2;
+    wire [56:0] mul3_shift4 = mul3_sel[4] ? {mul3_shift3[40:0], 16'h0} : mul3_shift3;
     always @(posedge clk) begin
         if (ce) begin
             mul3_stage1 <= $signed(mul3_pa) * $signed(mul3_pb);
@@ -655,7 +649,7 @@ module paper_10hz (
             mul3_half2 <= mul3_half;
         end
     end
-    wire [59:0] mul3_acc_next = (mul3_first2 ? {39'h0, mul3_half2 == 1'b1, 20'h0} : mul3_acc) + mul3_aligned;
+    wire [56:0] mul3_acc_next = (mul3_first2 ? {36'h0, mul3_half2 == 1'b1, 20'h0} : mul3_acc) + mul3_aligned;
 
     // ---- multiplier 4: 25 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 6 product(s)
     always @(posedge clk) begin
@@ -700,11 +694,11 @@ module paper_10hz (
             endcase
         end
     end
-    wire [59:0] mul4_shift0 = mul4_sel[0] ? {{{16{mul4_stage1[42]}}, mul4_stage1}, 1'b0} : {{17{mul4_stage1[42]}}, mul4_stage1};
-    wire [59:0] mul4_shift1 = mul4_sel[1] ? {mul4_shift0[57:0], 2'h0} : mul4_shift0;
-    wire [59:0] mul4_shift2 = mul4_sel[2] ? {mul4_shift1[55:0], 4'h0} : mul4_shift1;
-    wire [59:0] mul4_shift3 = mul4_sel[3] ? {mul4_shift2[51:0], 8'h0} : mul4_shift2;
-    wire [59:0] mul4_shift4 = mul4_sel[4] ? {mul4_shift3[43:0], 16'h0} : mul4_shift3;
+    wire [56:0] mul4_shift0 = mul4_sel[0] ? {{{13{mul4_stage1[42]}}, mul4_stage1}, 1'b0} : {{14{mul4_stage1[42]}}, mul4_stage1};
+    wire [56:0] mul4_shift1 = mul4_sel[1] ? {mul4_shift0[54:0], 2'h0} : mul4_shift0;
+    wire [56:0] mul4_shift2 = mul4_sel[2] ? {mul4_shift1[52:0], 4'h0} : mul4_shift1;
+    wire [56:0] mul4_shift3 = mul4_sel[3] ? {mul4_shift2[48:0], 8'h0} : mul4_shift2;
+    wire [56:0] mul4_shift4 = mul4_sel[4] ? {mul4_shift3[40:0], 16'h0} : mul4_shift3;
     always @(posedge clk) begin
         if (ce) begin
             mul4_stage1 <= $signed(mul4_pa) * $signed(mul4_pb);
@@ -714,14 +708,14 @@ module paper_10hz (
             mul4_half2 <= mul4_half;
         end
     end
-    wire [59:0] mul4_acc_next = (mul4_first2 ? {38'h0, mul4_half2 == 1'b1, 21'h0} : mul4_acc) + mul4_aligned;
+    wire [56:0] mul4_acc_next = (mul4_first2 ? {35'h0, mul4_half2 == 1'b1, 21'h0} : mul4_acc) + mul4_aligned;
 
     // ---- multiplier 5: 28 x 28 bit signed in pieces of 25 x 18 (one DSP slice), 2 product(s)
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word1[25:24])
                 2'd1: begin mul5_a[24:0] <= 25'hfee6cd; mul5_b <= {1'b0, st_phi2}; end // step 0: phi2_decayed
-                2'd2: begin mul5_a <= {1'b0, dp_r3}; mul5_b <= {1'b0, dp_r3}; end // step 9: phi2_sq
+                2'd2: begin mul5_a <= {1'b0, st_phi2}; mul5_b <= {1'b0, st_phi2}; end // step 9: phi2_sq
                 default: ;
             endcase
         end
@@ -773,11 +767,10 @@ module paper_10hz (
         if (ce && busy) begin
             case (uc_word2[2:0])
                 3'd1: dp_r0[0] <= phi_decays; // step 0: phi_decays
-                3'd2: dp_r0[28:0] <= one_minus_phi1_diff; // step 9: one_minus_phi1_diff
-                3'd3: dp_r0[26:0] <= one_minus_phi1_shifted[26:0]; // step 10: one_minus_phi1
-                3'd4: dp_r0[35:0] <= w0_diff; // step 31: w0_diff
-                3'd5: dp_r0[20:0] <= mul0_acc[42:22]; // step 40: fw0
-                3'd6: dp_r0 <= quad_shifted[40:0]; // step 48: quad
+                3'd2: dp_r0 <= f_lim0_neg_diff; // step 16: f_lim0_neg_diff
+                3'd3: dp_r0[20:0] <= f_lim0_neg_shifted[20:0]; // step 17: f_lim0_neg
+                3'd4: dp_r0[20:0] <= fsat0; // step 43: fsat0
+                3'd5: dp_r0 <= u0_sum; // step 44: u0_sum
                 default: ;
             endcase
         end
@@ -787,126 +780,107 @@ module paper_10hz (
             case (uc_word2[4:3])
                 2'd1: dp_r1[0] <= phi2_above_alpha; // step 0: phi2_above_alpha
                 2'd2: dp_r1[0] <= phi2_decays; // step 1: phi2_decays
-                2'd3: dp_r1 <= mul3_acc[55:21]; // step 14: xhat0_new
+                2'd3: dp_r1 <= {{10{mul5_acc[56]}}, mul5_acc[56:26]}; // step 17: phi2_sq
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word2[6:5])
-                2'd1: dp_r2 <= mul2_acc[50:24]; // step 6: phi1_decayed
-                2'd2: dp_r2 <= phi1_on; // step 7: phi1_on
-                2'd3: dp_r2 <= phi1_new; // step 8: phi1_new
+            case (uc_word2[7:5])
+                3'd1: dp_r2[26:0] <= mul2_acc[50:24]; // step 6: phi1_decayed
+                3'd2: dp_r2[26:0] <= phi1_on; // step 7: phi1_on
+                3'd3: dp_r2 <= one_minus_phi1_diff; // step 9: one_minus_phi1_diff
+                3'd4: dp_r2[20:0] <= {{3{mul2_acc[53]}}, mul2_acc[53:36]}; // step 15: f_lim0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word2[8:7])
-                2'd1: dp_r3 <= mul5_acc[50:24]; // step 6: phi2_decayed
-                2'd2: dp_r3 <= phi2_on; // step 7: phi2_on
-                2'd3: dp_r3 <= phi2_new; // step 8: phi2_new
+            case (uc_word2[10:8])
+                3'd1: dp_r3[26:0] <= mul5_acc[50:24]; // step 6: phi2_decayed
+                3'd2: dp_r3[26:0] <= phi2_on; // step 7: phi2_on
+                3'd3: dp_r3[26:0] <= one_minus_phi1_shifted[26:0]; // step 10: one_minus_phi1
+                3'd4: dp_r3[35:0] <= w0_diff; // step 31: w0_diff
+                3'd5: dp_r3[20:0] <= mul0_acc[42:22]; // step 40: fw0
+                3'd6: dp_r3 <= quad_shifted[40:0]; // step 48: quad
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct3[0])
-                1'b1: dp_r4 <= mul4_acc[55:22]; // step 14: xhat1_new
+            case (uc_word2[13:11])
+                3'd1: dp_r4[23:0] <= mul2_acc[52:29]; // step 23: lx0
+                3'd2: dp_r4[23:0] <= hsat0_upper; // step 25: hsat0_upper
+                3'd3: dp_r4[23:0] <= hsat0; // step 26: hsat0
+                3'd4: dp_r4 <= w1_diff; // step 31: w1_diff
+                3'd5: dp_r4[14:0] <= mul0_acc[40:26]; // step 33: h_term0
+                3'd6: dp_r4[30:0] <= mul0_acc[30:0]; // step 47: quad_sum1_0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct3[1])
-                1'b1: dp_r5 <= mul0_acc[53:26]; // step 14: xhat2_new
+            case (uc_word2[16:14])
+                3'd1: dp_r5 <= mul0_acc[50:29]; // step 23: psi_xi0
+                3'd2: dp_r5 <= mul0_acc[47:26]; // step 30: phi_psi_xi0
+                3'd3: dp_r5[19:0] <= w0_rounded[34:15]; // step 32: w0
+                3'd4: dp_r5[20:0] <= fsat0_upper; // step 42: fsat0_upper
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct3[2])
-                1'b1: dp_r6 <= mul1_acc[56:29]; // step 14: xhat3_new
+            case (uc_word2[20:17])
+                4'd1: dp_r6 <= mul1_acc[50:35]; // step 23: psi_xi1
+                4'd2: dp_r6 <= mul1_acc[41:26]; // step 30: phi_psi_xi1
+                4'd3: dp_r6[14:0] <= w1_rounded[33:19]; // step 32: w1
+                4'd4: dp_r6 <= u0_shifted[15:0]; // step 45: u0
+                4'd5: dp_r6[12:0] <= u0_code_rounded[16:4]; // step 46: u0_code
+                4'd6: dp_r6[13:0] <= dac0_sum; // step 47: dac0_sum
+                4'd7: dp_r6 <= dac0_pending_upper; // step 49: dac0_pending_upper
+                4'd8: dp_r6 <= dac0_pending; // step 50: dac0_pending
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word2[10:9])
-                2'd1: dp_r7 <= {{3{mul2_acc[53]}}, mul2_acc[53:36]}; // step 15: f_lim0
-                2'd2: dp_r7 <= fsat0_upper; // step 42: fsat0_upper
-                2'd3: dp_r7 <= fsat0; // step 43: fsat0
+            case (uc_word2[22:21])
+                2'd1: dp_r7[0] <= hsat0_below; // step 24: hsat0_below
+                2'd2: dp_r7 <= mul1_acc[42:33]; // step 40: xw0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word2[12:11])
-                2'd1: dp_r8 <= f_lim0_neg_diff; // step 16: f_lim0_neg_diff
-                2'd2: dp_r8[20:0] <= f_lim0_neg_shifted[20:0]; // step 17: f_lim0_neg
-                2'd3: dp_r8 <= u0_sum; // step 44: u0_sum
+            case (uc_direct3[1:0])
+                2'd1: dp_r8 <= hsat0_above; // step 24: hsat0_above
+                2'd2: dp_r8 <= hsat0_active; // step 25: hsat0_active
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct3[3])
-                1'b1: dp_r9 <= {{10{mul5_acc[56]}}, mul5_acc[56:26]}; // step 17: phi2_sq
+            case (uc_word2[24:23])
+                2'd1: dp_r9 <= mul2_acc[43:38]; // step 40: xw1
+                2'd2: dp_r9[0] <= dac0_pending_above; // step 48: dac0_pending_above
+                2'd3: dp_r9[0] <= in_si_new; // step 49: in_si_new
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word2[15:13])
-                3'd1: dp_r10[23:0] <= mul2_acc[52:29]; // step 23: lx0
-                3'd2: dp_r10[23:0] <= hsat0_upper; // step 25: hsat0_upper
-                3'd3: dp_r10[23:0] <= hsat0; // step 26: hsat0
-                3'd4: dp_r10 <= w1_diff; // step 31: w1_diff
-                3'd5: dp_r10[14:0] <= mul0_acc[40:26]; // step 33: h_term0
-                3'd6: dp_r10[30:0] <= mul0_acc[30:0]; // step 47: quad_sum1_0
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_word2[17:16])
-                2'd1: dp_r11 <= mul0_acc[50:29]; // step 23: psi_xi0
-                2'd2: dp_r11 <= mul0_acc[47:26]; // step 30: phi_psi_xi0
-                2'd3: dp_r11[19:0] <= w0_rounded[34:15]; // step 32: w0
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_word2[21:18])
-                4'd1: dp_r12 <= mul1_acc[50:35]; // step 23: psi_xi1
-                4'd2: dp_r12 <= mul1_acc[41:26]; // step 30: phi_psi_xi1
-                4'd3: dp_r12[14:0] <= w1_rounded[33:19]; // step 32: w1
-                4'd4: dp_r12 <= u0_shifted[15:0]; // step 45: u0
-                4'd5: dp_r12[12:0] <= u0_code_rounded[16:4]; // step 46: u0_code
-                4'd6: dp_r12[13:0] <= dac0_sum; // step 47: dac0_sum
-                4'd7: dp_r12 <= dac0_pending_upper; // step 49: dac0_pending_upper
-                4'd8: dp_r12 <= dac0_pending; // step 50: dac0_pending
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_word2[23:22])
-                2'd1: dp_r13[0] <= hsat0_below; // step 24: hsat0_below
-                2'd2: dp_r13 <= mul1_acc[42:33]; // step 40: xw0
+            case (uc_direct3[3:2])
+                2'd1: dp_r10 <= fsat0_below; // step 41: fsat0_below
+                2'd2: dp_r10 <= dac0_pending_below; // step 48: dac0_pending_below
                 default: ;
             endcase
         end
@@ -914,36 +888,8 @@ module paper_10hz (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_direct3[5:4])
-                2'd1: dp_r14 <= hsat0_above; // step 24: hsat0_above
-                2'd2: dp_r14 <= hsat0_active; // step 25: hsat0_active
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_word2[25:24])
-                2'd1: dp_r15 <= mul2_acc[43:38]; // step 40: xw1
-                2'd2: dp_r15[0] <= dac0_pending_above; // step 48: dac0_pending_above
-                2'd3: dp_r15[0] <= in_si_new; // step 49: in_si_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_direct3[7:6])
-                2'd1: dp_r16 <= fsat0_below; // step 41: fsat0_below
-                2'd2: dp_r16 <= dac0_pending_below; // step 48: dac0_pending_below
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_direct3[9:8])
-                2'd1: dp_r17 <= fsat0_above; // step 41: fsat0_above
-                2'd2: dp_r17 <= fsat0_active; // step 42: fsat0_active
+                2'd1: dp_r11 <= fsat0_above; // step 41: fsat0_above
+                2'd2: dp_r11 <= fsat0_active; // step 42: fsat0_active
                 default: ;
             endcase
         end
@@ -1005,18 +951,30 @@ module paper_10hz (
                 overrun <= 1'b1; // strobe while busy: ignored
             end
             if (busy) begin
+                if (step == 6'd14) begin
+                    st_xhat0 <= mul3_acc[55:21]; // xhat0_new, in place
+                end
+                if (step == 6'd14) begin
+                    st_xhat1 <= mul4_acc[55:22]; // xhat1_new, in place
+                end
+                if (step == 6'd14) begin
+                    st_xhat2 <= mul0_acc[53:26]; // xhat2_new, in place
+                end
+                if (step == 6'd14) begin
+                    st_xhat3 <= mul1_acc[56:29]; // xhat3_new, in place
+                end
+                if (step == 6'd8) begin
+                    st_phi1 <= phi1_new; // phi1_new, in place
+                end
+                if (step == 6'd8) begin
+                    st_phi2 <= phi2_new; // phi2_new, in place
+                end
                 if (step == 6'd51) begin
                     busy <= 1'b0;
-                    st_xhat0 <= dp_r1; // xhat0_new
-                    st_xhat1 <= dp_r4; // xhat1_new
-                    st_xhat2 <= dp_r5; // xhat2_new
-                    st_xhat3 <= dp_r6; // xhat3_new
-                    st_phi1 <= dp_r2; // phi1_new
-                    st_phi2 <= dp_r3; // phi2_new
-                    st_in_si <= dp_r15[0]; // in_si_new
-                    st_dac0 <= dp_r12; // dac0_pending
-                    st_h_saturated <= dp_r14; // hsat0_active
-                    st_f_saturated <= dp_r17; // fsat0_active
+                    st_in_si <= dp_r9[0]; // in_si_new
+                    st_dac0 <= dp_r6; // dac0_pending
+                    st_h_saturated <= dp_r8; // hsat0_active
+                    st_f_saturated <= dp_r11; // fsat0_active
                 end else begin
                     step <= step + 6'd1;
                 end

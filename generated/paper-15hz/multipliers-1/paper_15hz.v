@@ -84,23 +84,20 @@ module paper_15hz (
     // ---- sequencing
     reg  [6:0] step; // step of the schedule, 0..=89
     // ---- datapath registers (left-edge allocated)
-    reg  [28:0] dp_r0; // phi_decays, one_minus_phi1_diff, one_minus_phi1
-    reg  [41:0] dp_r1; // phi2_above_alpha, phi2_decays, phi_psi_xi0, w0_diff, w0, quad_sum1_0, quad
+    reg  [34:0] dp_r0; // phi_decays, xhat0_new
+    reg  [24:0] dp_r1; // phi2_above_alpha, phi2_decays, lx0, f_lim0, xw0, h_term0, u0_sum, dac0_pending_above
     reg  [26:0] dp_r2; // xhat2_new
     reg  [27:0] dp_r3; // xhat3_new
-    reg  [26:0] dp_r4; // phi1_decayed, phi1_on, phi1_new
-    reg  [34:0] dp_r5; // xhat0_new
-    reg  [34:0] dp_r6; // psi_xi0, xhat1_new
-    reg  [26:0] dp_r7; // psi_xi1, phi2_decayed, phi2_on, phi2_new
-    reg  [35:0] dp_r8; // phi_psi_xi1, w1_diff, w1
-    reg  [24:0] dp_r9; // lx0, f_lim0, xw0, h_term0, u0_sum, dac0_pending_above
-    reg  [24:0] dp_r10; // hsat0_below, hsat0, xw1
-    reg  [24:0] dp_r11; // hsat0_above, hsat0_upper, f_lim0_neg_diff, f_lim0_neg
-    reg  dp_r12; // hsat0_active
-    reg  [41:0] dp_r13; // phi2_sq
-    reg  [21:0] dp_r14; // fw0, fsat0_upper, fsat0, u0, u0_code, dac0_sum, dac0_pending_upper, dac0_pending
-    reg  dp_r15; // fsat0_below, dac0_pending_below, in_si_new
-    reg  dp_r16; // fsat0_above, fsat0_active
+    reg  [28:0] dp_r4; // phi1_decayed, phi1_on, one_minus_phi1_diff, one_minus_phi1
+    reg  [41:0] dp_r5; // psi_xi0, phi2_decayed, phi2_on, phi_psi_xi0, w0_diff, w0, quad_sum1_0, quad
+    reg  [35:0] dp_r6; // psi_xi1, phi_psi_xi1, w1_diff, w1
+    reg  [24:0] dp_r7; // hsat0_below, hsat0, xw1
+    reg  [24:0] dp_r8; // hsat0_above, hsat0_upper, f_lim0_neg_diff, f_lim0_neg
+    reg  dp_r9; // hsat0_active
+    reg  [41:0] dp_r10; // phi2_sq
+    reg  [21:0] dp_r11; // fw0, fsat0_upper, fsat0, u0, u0_code, dac0_sum, dac0_pending_upper, dac0_pending
+    reg  dp_r12; // fsat0_below, dac0_pending_below, in_si_new
+    reg  dp_r13; // fsat0_above, fsat0_active
     // ---- shared multipliers
     reg  [27:0] mul0_a; // multiplier 0 operand A, held while its pieces issue
     reg  [34:0] mul0_b; // multiplier 0 operand B, held while its pieces issue
@@ -109,278 +106,278 @@ module paper_15hz (
     reg  [42:0] mul0_stage1; // multiplier 0 piece product (DSP M/P register)
     reg  [5:0] mul0_sel; // multiplier 0 left shift aligning the piece in stage1
     reg  mul0_first; // multiplier 0 stage1 holds a product's first piece
-    reg  [62:0] mul0_aligned; // multiplier 0 the piece product, aligned
+    reg  [57:0] mul0_aligned; // multiplier 0 the piece product, aligned
     reg  mul0_first2; // multiplier 0 aligned holds a product's first piece
-    reg  [62:0] mul0_acc; // multiplier 0 sum of the pieces so far
+    reg  [57:0] mul0_acc; // multiplier 0 sum of the pieces so far
     reg  [3:0] mul0_half; // multiplier 0 start of the sum with stage1's first piece (rounding half code)
     reg  [3:0] mul0_half2; // multiplier 0 start of the sum with aligned's first piece
     // ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)
-    reg  [30:0] uc_word0; // write codes: [5:0] mul0_a/mul0_b, [10:6] mul0_pa/mul0_pb, [16:11] mul0_sel/mul0_first/mul0_half, [18:17] dp_r0, [21:19] dp_r1, [23:22] dp_r4, [25:24] dp_r6, [28:26] dp_r7, [30:29] dp_r8
-    reg  [30:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
-    reg  [11:0] uc_word1; // write codes: [2:0] dp_r9, [4:3] dp_r10, [7:5] dp_r11, [11:8] dp_r14
+    reg  [29:0] uc_word0; // write codes: [5:0] mul0_a/mul0_b, [10:6] mul0_pa/mul0_pb, [16:11] mul0_sel/mul0_first/mul0_half, [18:17] dp_r0, [22:19] dp_r1, [25:23] dp_r4, [29:26] dp_r5
+    reg  [29:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
+    reg  [11:0] uc_word1; // write codes: [2:0] dp_r6, [4:3] dp_r7, [7:5] dp_r8, [11:8] dp_r11
     reg  [11:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
-    reg  [8:0] uc_direct2; // write codes: [0] dp_r2, [1] dp_r3, [2] dp_r5, [3] dp_r12, [4] dp_r13, [6:5] dp_r15, [8:7] dp_r16
-    (* rom_style = "block" *) reg  [42:0] uc_rom [0:127]; // 128 x 43 bit ROM
+    reg  [7:0] uc_direct2; // write codes: [0] dp_r2, [1] dp_r3, [2] dp_r9, [3] dp_r10, [5:4] dp_r12, [7:6] dp_r13
+    (* rom_style = "block" *) reg  [41:0] uc_rom [0:127]; // 128 x 42 bit ROM
     initial begin
-        uc_rom[0] = {31'h882, 12'h0}; // step 2
-        uc_rom[1] = {31'h1040, 12'h0}; // step 3
-        uc_rom[2] = {31'h1883, 12'h0}; // step 4
-        uc_rom[3] = {31'h2040, 12'h0}; // step 5
-        uc_rom[4] = {31'h28c4, 12'h0}; // step 6
-        uc_rom[5] = {31'h3040, 12'h0}; // step 7
-        uc_rom[6] = {31'h3905, 12'h0}; // step 8
-        uc_rom[7] = {31'h4146, 12'h0}; // step 9
-        uc_rom[8] = {31'h4987, 12'h0}; // step 10
-        uc_rom[9] = {31'h5040, 12'h0}; // step 11
-        uc_rom[10] = {31'h5888, 12'h0}; // step 12
-        uc_rom[11] = {31'h6040, 12'h0}; // step 13
-        uc_rom[12] = {31'h6889, 12'h0}; // step 14
-        uc_rom[13] = {31'h6040, 12'h0}; // step 15
-        uc_rom[14] = {31'h70ca, 12'h0}; // step 16
-        uc_rom[15] = {31'h1040, 12'h0}; // step 17
-        uc_rom[16] = {31'h690b, 12'h0}; // step 18
-        uc_rom[17] = {31'h614c, 12'h0}; // step 19
-        uc_rom[18] = {31'h798d, 12'h0}; // step 20
-        uc_rom[19] = {31'h8040, 12'h0}; // step 21
-        uc_rom[20] = {31'h890e, 12'h0}; // step 22
-        uc_rom[21] = {31'h1040, 12'h0}; // step 23
-        uc_rom[22] = {31'h908f, 12'h0}; // step 24
-        uc_rom[23] = {31'h3040, 12'h0}; // step 25
-        uc_rom[24] = {31'h404890, 12'h0}; // step 26
-        uc_rom[25] = {31'h809840, 12'h0}; // step 27
-        uc_rom[26] = {31'hc070d1, 12'h0}; // step 28
-        uc_rom[27] = {31'h41040, 12'h0}; // step 29
-        uc_rom[28] = {31'h63912, 12'h0}; // step 30
-        uc_rom[29] = {31'h4153, 12'h0}; // step 31
-        uc_rom[30] = {31'h5194, 12'h0}; // step 32
-        uc_rom[31] = {31'ha040, 12'h0}; // step 33
-        uc_rom[32] = {31'ha8d5, 12'h0}; // step 34
-        uc_rom[33] = {31'h4040, 12'h0}; // step 35
-        uc_rom[34] = {31'h7116, 12'h0}; // step 36
-        uc_rom[35] = {31'h1040, 12'h0}; // step 37
-        uc_rom[36] = {31'hb0d7, 12'h0}; // step 38
-        uc_rom[37] = {31'h4040, 12'h0}; // step 39
-        uc_rom[38] = {31'h1007118, 12'h0}; // step 40
-        uc_rom[39] = {31'h1040, 12'h0}; // step 41
-        uc_rom[40] = {31'hb899, 12'h0}; // step 42
-        uc_rom[41] = {31'h6040, 12'h0}; // step 43
-        uc_rom[42] = {31'h400289a, 12'h0}; // step 44
-        uc_rom[43] = {31'h3040, 12'h0}; // step 45
-        uc_rom[44] = {31'h70db, 12'h0}; // step 46
-        uc_rom[45] = {31'h1040, 12'h0}; // step 47
-        uc_rom[46] = {31'h391c, 12'h0}; // step 48
-        uc_rom[47] = {31'h415d, 12'h0}; // step 49
-        uc_rom[48] = {31'hc19e, 12'h0}; // step 50
-        uc_rom[49] = {31'h8040, 12'h0}; // step 51
-        uc_rom[50] = {31'h891f, 12'h0}; // step 52
-        uc_rom[51] = {31'h11c0, 12'h0}; // step 53
-        uc_rom[52] = {31'h200ca20, 12'h0}; // step 54
-        uc_rom[53] = {31'h1240, 12'h0}; // step 55
-        uc_rom[54] = {31'h800caa1, 12'h0}; // step 56
-        uc_rom[55] = {31'hc00d040, 12'h0}; // step 57
-        uc_rom[56] = {31'h1018d8e2, 12'h0}; // step 58
-        uc_rom[57] = {31'h201040, 12'h0}; // step 59
-        uc_rom[58] = {31'h20283923, 12'h0}; // step 60
-        uc_rom[59] = {31'h40004040, 12'h0}; // step 61
-        uc_rom[60] = {31'h6000e124, 12'h0}; // step 62
-        uc_rom[61] = {31'h12c0, 12'h0}; // step 63
-        uc_rom[62] = {31'hcb00, 12'h1}; // step 64
-        uc_rom[63] = {31'h1340, 12'h28}; // step 65
-        uc_rom[64] = {31'hd3a5, 12'h42}; // step 66
-        uc_rom[65] = {31'he840, 12'h70}; // step 67
-        uc_rom[66] = {31'hf3e6, 12'h80}; // step 68
-        uc_rom[67] = {31'h11a7, 12'h0}; // step 69
-        uc_rom[68] = {31'h1840, 12'h0}; // step 70
-        uc_rom[69] = {31'hfbe8, 12'h0}; // step 71
-        uc_rom[70] = {31'h11a9, 12'h0}; // step 72
-        uc_rom[71] = {31'h10040, 12'h100}; // step 73
-        uc_rom[72] = {31'h10bea, 12'h0}; // step 74
-        uc_rom[73] = {31'h11ab, 12'h200}; // step 75
-        uc_rom[74] = {31'h2840, 12'h303}; // step 76
-        uc_rom[75] = {31'hc900, 12'h0}; // step 77
-        uc_rom[76] = {31'h1000, 12'h0}; // step 78
-        uc_rom[77] = {31'h0, 12'h18}; // step 79
-        uc_rom[78] = {31'h2c, 12'h0}; // step 80
-        uc_rom[79] = {31'h42d, 12'h4}; // step 81
-        uc_rom[80] = {31'h11440, 12'h5}; // step 82
-        uc_rom[81] = {31'h7800, 12'h400}; // step 83
-        uc_rom[82] = {31'h0, 12'h500}; // step 84
-        uc_rom[83] = {31'h0, 12'h600}; // step 85
-        uc_rom[84] = {31'h300000, 12'h6}; // step 86
-        uc_rom[85] = {31'h380000, 12'h700}; // step 87
-        uc_rom[86] = {31'h0, 12'h800}; // step 88
-        uc_rom[87] = {31'h0, 12'h0}; // step 89
-        uc_rom[88] = {31'h100040, 12'h0}; // step 1
-        uc_rom[89] = {31'ha0001, 12'h0}; // step 0
-        uc_rom[90] = {31'h0, 12'h0}; // unused
-        uc_rom[91] = {31'h0, 12'h0}; // unused
-        uc_rom[92] = {31'h0, 12'h0}; // unused
-        uc_rom[93] = {31'h0, 12'h0}; // unused
-        uc_rom[94] = {31'h0, 12'h0}; // unused
-        uc_rom[95] = {31'h0, 12'h0}; // unused
-        uc_rom[96] = {31'h0, 12'h0}; // unused
-        uc_rom[97] = {31'h0, 12'h0}; // unused
-        uc_rom[98] = {31'h0, 12'h0}; // unused
-        uc_rom[99] = {31'h0, 12'h0}; // unused
-        uc_rom[100] = {31'h0, 12'h0}; // unused
-        uc_rom[101] = {31'h0, 12'h0}; // unused
-        uc_rom[102] = {31'h0, 12'h0}; // unused
-        uc_rom[103] = {31'h0, 12'h0}; // unused
-        uc_rom[104] = {31'h0, 12'h0}; // unused
-        uc_rom[105] = {31'h0, 12'h0}; // unused
-        uc_rom[106] = {31'h0, 12'h0}; // unused
-        uc_rom[107] = {31'h0, 12'h0}; // unused
-        uc_rom[108] = {31'h0, 12'h0}; // unused
-        uc_rom[109] = {31'h0, 12'h0}; // unused
-        uc_rom[110] = {31'h0, 12'h0}; // unused
-        uc_rom[111] = {31'h0, 12'h0}; // unused
-        uc_rom[112] = {31'h0, 12'h0}; // unused
-        uc_rom[113] = {31'h0, 12'h0}; // unused
-        uc_rom[114] = {31'h0, 12'h0}; // unused
-        uc_rom[115] = {31'h0, 12'h0}; // unused
-        uc_rom[116] = {31'h0, 12'h0}; // unused
-        uc_rom[117] = {31'h0, 12'h0}; // unused
-        uc_rom[118] = {31'h0, 12'h0}; // unused
-        uc_rom[119] = {31'h0, 12'h0}; // unused
-        uc_rom[120] = {31'h0, 12'h0}; // unused
-        uc_rom[121] = {31'h0, 12'h0}; // unused
-        uc_rom[122] = {31'h0, 12'h0}; // unused
-        uc_rom[123] = {31'h0, 12'h0}; // unused
-        uc_rom[124] = {31'h0, 12'h0}; // unused
-        uc_rom[125] = {31'h0, 12'h0}; // unused
-        uc_rom[126] = {31'h0, 12'h0}; // unused
-        uc_rom[127] = {31'h0, 12'h0}; // unused
+        uc_rom[0] = {30'h882, 12'h0}; // step 2
+        uc_rom[1] = {30'h1040, 12'h0}; // step 3
+        uc_rom[2] = {30'h1883, 12'h0}; // step 4
+        uc_rom[3] = {30'h2040, 12'h0}; // step 5
+        uc_rom[4] = {30'h28c4, 12'h0}; // step 6
+        uc_rom[5] = {30'h3040, 12'h0}; // step 7
+        uc_rom[6] = {30'h3905, 12'h0}; // step 8
+        uc_rom[7] = {30'h4146, 12'h0}; // step 9
+        uc_rom[8] = {30'h4987, 12'h0}; // step 10
+        uc_rom[9] = {30'h5040, 12'h0}; // step 11
+        uc_rom[10] = {30'h5888, 12'h0}; // step 12
+        uc_rom[11] = {30'h6040, 12'h0}; // step 13
+        uc_rom[12] = {30'h6889, 12'h0}; // step 14
+        uc_rom[13] = {30'h6040, 12'h0}; // step 15
+        uc_rom[14] = {30'h70ca, 12'h0}; // step 16
+        uc_rom[15] = {30'h1040, 12'h0}; // step 17
+        uc_rom[16] = {30'h690b, 12'h0}; // step 18
+        uc_rom[17] = {30'h614c, 12'h0}; // step 19
+        uc_rom[18] = {30'h798d, 12'h0}; // step 20
+        uc_rom[19] = {30'h8040, 12'h0}; // step 21
+        uc_rom[20] = {30'h890e, 12'h0}; // step 22
+        uc_rom[21] = {30'h1040, 12'h0}; // step 23
+        uc_rom[22] = {30'h908f, 12'h0}; // step 24
+        uc_rom[23] = {30'h3040, 12'h0}; // step 25
+        uc_rom[24] = {30'h804890, 12'h0}; // step 26
+        uc_rom[25] = {30'h1009840, 12'h0}; // step 27
+        uc_rom[26] = {30'h70d1, 12'h0}; // step 28
+        uc_rom[27] = {30'h1801040, 12'h0}; // step 29
+        uc_rom[28] = {30'h2003912, 12'h0}; // step 30
+        uc_rom[29] = {30'h4153, 12'h0}; // step 31
+        uc_rom[30] = {30'h5194, 12'h0}; // step 32
+        uc_rom[31] = {30'ha040, 12'h0}; // step 33
+        uc_rom[32] = {30'ha8d5, 12'h0}; // step 34
+        uc_rom[33] = {30'h4040, 12'h0}; // step 35
+        uc_rom[34] = {30'h47116, 12'h0}; // step 36
+        uc_rom[35] = {30'h1040, 12'h0}; // step 37
+        uc_rom[36] = {30'hb0d7, 12'h0}; // step 38
+        uc_rom[37] = {30'h4040, 12'h0}; // step 39
+        uc_rom[38] = {30'h4007118, 12'h0}; // step 40
+        uc_rom[39] = {30'h1040, 12'h0}; // step 41
+        uc_rom[40] = {30'hb899, 12'h0}; // step 42
+        uc_rom[41] = {30'h6040, 12'h0}; // step 43
+        uc_rom[42] = {30'h289a, 12'h1}; // step 44
+        uc_rom[43] = {30'h3040, 12'h0}; // step 45
+        uc_rom[44] = {30'h70db, 12'h0}; // step 46
+        uc_rom[45] = {30'h1040, 12'h0}; // step 47
+        uc_rom[46] = {30'h391c, 12'h0}; // step 48
+        uc_rom[47] = {30'h415d, 12'h0}; // step 49
+        uc_rom[48] = {30'hc19e, 12'h0}; // step 50
+        uc_rom[49] = {30'h8040, 12'h0}; // step 51
+        uc_rom[50] = {30'h891f, 12'h0}; // step 52
+        uc_rom[51] = {30'h11c0, 12'h0}; // step 53
+        uc_rom[52] = {30'hca20, 12'h0}; // step 54
+        uc_rom[53] = {30'h1240, 12'h0}; // step 55
+        uc_rom[54] = {30'h800caa1, 12'h0}; // step 56
+        uc_rom[55] = {30'hc00d040, 12'h0}; // step 57
+        uc_rom[56] = {30'h1000d8e2, 12'h0}; // step 58
+        uc_rom[57] = {30'h14001040, 12'h0}; // step 59
+        uc_rom[58] = {30'h18003923, 12'h2}; // step 60
+        uc_rom[59] = {30'h4040, 12'h3}; // step 61
+        uc_rom[60] = {30'he124, 12'h4}; // step 62
+        uc_rom[61] = {30'h12c0, 12'h0}; // step 63
+        uc_rom[62] = {30'h18cb00, 12'h0}; // step 64
+        uc_rom[63] = {30'h1340, 12'h28}; // step 65
+        uc_rom[64] = {30'h20d3a5, 12'h40}; // step 66
+        uc_rom[65] = {30'he840, 12'h70}; // step 67
+        uc_rom[66] = {30'hf3e6, 12'h80}; // step 68
+        uc_rom[67] = {30'h11a7, 12'h0}; // step 69
+        uc_rom[68] = {30'h1840, 12'h0}; // step 70
+        uc_rom[69] = {30'hfbe8, 12'h0}; // step 71
+        uc_rom[70] = {30'h11a9, 12'h0}; // step 72
+        uc_rom[71] = {30'h10040, 12'h100}; // step 73
+        uc_rom[72] = {30'h10bea, 12'h0}; // step 74
+        uc_rom[73] = {30'h11ab, 12'h200}; // step 75
+        uc_rom[74] = {30'h282840, 12'h300}; // step 76
+        uc_rom[75] = {30'hc900, 12'h0}; // step 77
+        uc_rom[76] = {30'h1000, 12'h0}; // step 78
+        uc_rom[77] = {30'h0, 12'h18}; // step 79
+        uc_rom[78] = {30'h2c, 12'h0}; // step 80
+        uc_rom[79] = {30'h30042d, 12'h0}; // step 81
+        uc_rom[80] = {30'h391440, 12'h0}; // step 82
+        uc_rom[81] = {30'h7800, 12'h400}; // step 83
+        uc_rom[82] = {30'h0, 12'h500}; // step 84
+        uc_rom[83] = {30'h0, 12'h600}; // step 85
+        uc_rom[84] = {30'h1c400000, 12'h0}; // step 86
+        uc_rom[85] = {30'h20000000, 12'h700}; // step 87
+        uc_rom[86] = {30'h0, 12'h800}; // step 88
+        uc_rom[87] = {30'h0, 12'h0}; // step 89
+        uc_rom[88] = {30'h100040, 12'h0}; // step 1
+        uc_rom[89] = {30'ha0001, 12'h0}; // step 0
+        uc_rom[90] = {30'h0, 12'h0}; // unused
+        uc_rom[91] = {30'h0, 12'h0}; // unused
+        uc_rom[92] = {30'h0, 12'h0}; // unused
+        uc_rom[93] = {30'h0, 12'h0}; // unused
+        uc_rom[94] = {30'h0, 12'h0}; // unused
+        uc_rom[95] = {30'h0, 12'h0}; // unused
+        uc_rom[96] = {30'h0, 12'h0}; // unused
+        uc_rom[97] = {30'h0, 12'h0}; // unused
+        uc_rom[98] = {30'h0, 12'h0}; // unused
+        uc_rom[99] = {30'h0, 12'h0}; // unused
+        uc_rom[100] = {30'h0, 12'h0}; // unused
+        uc_rom[101] = {30'h0, 12'h0}; // unused
+        uc_rom[102] = {30'h0, 12'h0}; // unused
+        uc_rom[103] = {30'h0, 12'h0}; // unused
+        uc_rom[104] = {30'h0, 12'h0}; // unused
+        uc_rom[105] = {30'h0, 12'h0}; // unused
+        uc_rom[106] = {30'h0, 12'h0}; // unused
+        uc_rom[107] = {30'h0, 12'h0}; // unused
+        uc_rom[108] = {30'h0, 12'h0}; // unused
+        uc_rom[109] = {30'h0, 12'h0}; // unused
+        uc_rom[110] = {30'h0, 12'h0}; // unused
+        uc_rom[111] = {30'h0, 12'h0}; // unused
+        uc_rom[112] = {30'h0, 12'h0}; // unused
+        uc_rom[113] = {30'h0, 12'h0}; // unused
+        uc_rom[114] = {30'h0, 12'h0}; // unused
+        uc_rom[115] = {30'h0, 12'h0}; // unused
+        uc_rom[116] = {30'h0, 12'h0}; // unused
+        uc_rom[117] = {30'h0, 12'h0}; // unused
+        uc_rom[118] = {30'h0, 12'h0}; // unused
+        uc_rom[119] = {30'h0, 12'h0}; // unused
+        uc_rom[120] = {30'h0, 12'h0}; // unused
+        uc_rom[121] = {30'h0, 12'h0}; // unused
+        uc_rom[122] = {30'h0, 12'h0}; // unused
+        uc_rom[123] = {30'h0, 12'h0}; // unused
+        uc_rom[124] = {30'h0, 12'h0}; // unused
+        uc_rom[125] = {30'h0, 12'h0}; // unused
+        uc_rom[126] = {30'h0, 12'h0}; // unused
+        uc_rom[127] = {30'h0, 12'h0}; // unused
     end
-    (* rom_style = "block" *) reg  [8:0] uc_rom_direct [0:127]; // 128 x 9 bit ROM
+    (* rom_style = "block" *) reg  [7:0] uc_rom_direct [0:127]; // 128 x 8 bit ROM
     initial begin
-        uc_rom_direct[0] = 9'h0; // step 1
-        uc_rom_direct[1] = 9'h0; // step 2
-        uc_rom_direct[2] = 9'h0; // step 3
-        uc_rom_direct[3] = 9'h0; // step 4
-        uc_rom_direct[4] = 9'h0; // step 5
-        uc_rom_direct[5] = 9'h0; // step 6
-        uc_rom_direct[6] = 9'h0; // step 7
-        uc_rom_direct[7] = 9'h0; // step 8
-        uc_rom_direct[8] = 9'h0; // step 9
-        uc_rom_direct[9] = 9'h0; // step 10
-        uc_rom_direct[10] = 9'h0; // step 11
-        uc_rom_direct[11] = 9'h0; // step 12
-        uc_rom_direct[12] = 9'h0; // step 13
-        uc_rom_direct[13] = 9'h1; // step 14
-        uc_rom_direct[14] = 9'h0; // step 15
-        uc_rom_direct[15] = 9'h0; // step 16
-        uc_rom_direct[16] = 9'h0; // step 17
-        uc_rom_direct[17] = 9'h0; // step 18
-        uc_rom_direct[18] = 9'h0; // step 19
-        uc_rom_direct[19] = 9'h0; // step 20
-        uc_rom_direct[20] = 9'h0; // step 21
-        uc_rom_direct[21] = 9'h0; // step 22
-        uc_rom_direct[22] = 9'h0; // step 23
-        uc_rom_direct[23] = 9'h2; // step 24
-        uc_rom_direct[24] = 9'h0; // step 25
-        uc_rom_direct[25] = 9'h0; // step 26
-        uc_rom_direct[26] = 9'h0; // step 27
-        uc_rom_direct[27] = 9'h0; // step 28
-        uc_rom_direct[28] = 9'h0; // step 29
-        uc_rom_direct[29] = 9'h0; // step 30
-        uc_rom_direct[30] = 9'h0; // step 31
-        uc_rom_direct[31] = 9'h0; // step 32
-        uc_rom_direct[32] = 9'h0; // step 33
-        uc_rom_direct[33] = 9'h0; // step 34
-        uc_rom_direct[34] = 9'h0; // step 35
-        uc_rom_direct[35] = 9'h4; // step 36
-        uc_rom_direct[36] = 9'h0; // step 37
-        uc_rom_direct[37] = 9'h0; // step 38
-        uc_rom_direct[38] = 9'h0; // step 39
-        uc_rom_direct[39] = 9'h0; // step 40
-        uc_rom_direct[40] = 9'h0; // step 41
-        uc_rom_direct[41] = 9'h0; // step 42
-        uc_rom_direct[42] = 9'h0; // step 43
-        uc_rom_direct[43] = 9'h0; // step 44
-        uc_rom_direct[44] = 9'h0; // step 45
-        uc_rom_direct[45] = 9'h0; // step 46
-        uc_rom_direct[46] = 9'h0; // step 47
-        uc_rom_direct[47] = 9'h0; // step 48
-        uc_rom_direct[48] = 9'h0; // step 49
-        uc_rom_direct[49] = 9'h0; // step 50
-        uc_rom_direct[50] = 9'h0; // step 51
-        uc_rom_direct[51] = 9'h0; // step 52
-        uc_rom_direct[52] = 9'h0; // step 53
-        uc_rom_direct[53] = 9'h0; // step 54
-        uc_rom_direct[54] = 9'h0; // step 55
-        uc_rom_direct[55] = 9'h0; // step 56
-        uc_rom_direct[56] = 9'h0; // step 57
-        uc_rom_direct[57] = 9'h0; // step 58
-        uc_rom_direct[58] = 9'h0; // step 59
-        uc_rom_direct[59] = 9'h0; // step 60
-        uc_rom_direct[60] = 9'h0; // step 61
-        uc_rom_direct[61] = 9'h0; // step 62
-        uc_rom_direct[62] = 9'h0; // step 63
-        uc_rom_direct[63] = 9'h0; // step 64
-        uc_rom_direct[64] = 9'h0; // step 65
-        uc_rom_direct[65] = 9'h8; // step 66
-        uc_rom_direct[66] = 9'h0; // step 67
-        uc_rom_direct[67] = 9'h0; // step 68
-        uc_rom_direct[68] = 9'h0; // step 69
-        uc_rom_direct[69] = 9'h10; // step 70
-        uc_rom_direct[70] = 9'h0; // step 71
-        uc_rom_direct[71] = 9'h0; // step 72
-        uc_rom_direct[72] = 9'h0; // step 73
-        uc_rom_direct[73] = 9'ha0; // step 74
-        uc_rom_direct[74] = 9'h100; // step 75
-        uc_rom_direct[75] = 9'h0; // step 76
-        uc_rom_direct[76] = 9'h0; // step 77
-        uc_rom_direct[77] = 9'h0; // step 78
-        uc_rom_direct[78] = 9'h0; // step 79
-        uc_rom_direct[79] = 9'h0; // step 80
-        uc_rom_direct[80] = 9'h0; // step 81
-        uc_rom_direct[81] = 9'h0; // step 82
-        uc_rom_direct[82] = 9'h0; // step 83
-        uc_rom_direct[83] = 9'h0; // step 84
-        uc_rom_direct[84] = 9'h0; // step 85
-        uc_rom_direct[85] = 9'h40; // step 86
-        uc_rom_direct[86] = 9'h0; // step 87
-        uc_rom_direct[87] = 9'h60; // step 88
-        uc_rom_direct[88] = 9'h0; // step 89
-        uc_rom_direct[89] = 9'h0; // step 0
-        uc_rom_direct[90] = 9'h0; // unused
-        uc_rom_direct[91] = 9'h0; // unused
-        uc_rom_direct[92] = 9'h0; // unused
-        uc_rom_direct[93] = 9'h0; // unused
-        uc_rom_direct[94] = 9'h0; // unused
-        uc_rom_direct[95] = 9'h0; // unused
-        uc_rom_direct[96] = 9'h0; // unused
-        uc_rom_direct[97] = 9'h0; // unused
-        uc_rom_direct[98] = 9'h0; // unused
-        uc_rom_direct[99] = 9'h0; // unused
-        uc_rom_direct[100] = 9'h0; // unused
-        uc_rom_direct[101] = 9'h0; // unused
-        uc_rom_direct[102] = 9'h0; // unused
-        uc_rom_direct[103] = 9'h0; // unused
-        uc_rom_direct[104] = 9'h0; // unused
-        uc_rom_direct[105] = 9'h0; // unused
-        uc_rom_direct[106] = 9'h0; // unused
-        uc_rom_direct[107] = 9'h0; // unused
-        uc_rom_direct[108] = 9'h0; // unused
-        uc_rom_direct[109] = 9'h0; // unused
-        uc_rom_direct[110] = 9'h0; // unused
-        uc_rom_direct[111] = 9'h0; // unused
-        uc_rom_direct[112] = 9'h0; // unused
-        uc_rom_direct[113] = 9'h0; // unused
-        uc_rom_direct[114] = 9'h0; // unused
-        uc_rom_direct[115] = 9'h0; // unused
-        uc_rom_direct[116] = 9'h0; // unused
-        uc_rom_direct[117] = 9'h0; // unused
-        uc_rom_direct[118] = 9'h0; // unused
-        uc_rom_direct[119] = 9'h0; // unused
-        uc_rom_direct[120] = 9'h0; // unused
-        uc_rom_direct[121] = 9'h0; // unused
-        uc_rom_direct[122] = 9'h0; // unused
-        uc_rom_direct[123] = 9'h0; // unused
-        uc_rom_direct[124] = 9'h0; // unused
-        uc_rom_direct[125] = 9'h0; // unused
-        uc_rom_direct[126] = 9'h0; // unused
-        uc_rom_direct[127] = 9'h0; // unused
+        uc_rom_direct[0] = 8'h0; // step 1
+        uc_rom_direct[1] = 8'h0; // step 2
+        uc_rom_direct[2] = 8'h0; // step 3
+        uc_rom_direct[3] = 8'h0; // step 4
+        uc_rom_direct[4] = 8'h0; // step 5
+        uc_rom_direct[5] = 8'h0; // step 6
+        uc_rom_direct[6] = 8'h0; // step 7
+        uc_rom_direct[7] = 8'h0; // step 8
+        uc_rom_direct[8] = 8'h0; // step 9
+        uc_rom_direct[9] = 8'h0; // step 10
+        uc_rom_direct[10] = 8'h0; // step 11
+        uc_rom_direct[11] = 8'h0; // step 12
+        uc_rom_direct[12] = 8'h0; // step 13
+        uc_rom_direct[13] = 8'h1; // step 14
+        uc_rom_direct[14] = 8'h0; // step 15
+        uc_rom_direct[15] = 8'h0; // step 16
+        uc_rom_direct[16] = 8'h0; // step 17
+        uc_rom_direct[17] = 8'h0; // step 18
+        uc_rom_direct[18] = 8'h0; // step 19
+        uc_rom_direct[19] = 8'h0; // step 20
+        uc_rom_direct[20] = 8'h0; // step 21
+        uc_rom_direct[21] = 8'h0; // step 22
+        uc_rom_direct[22] = 8'h0; // step 23
+        uc_rom_direct[23] = 8'h2; // step 24
+        uc_rom_direct[24] = 8'h0; // step 25
+        uc_rom_direct[25] = 8'h0; // step 26
+        uc_rom_direct[26] = 8'h0; // step 27
+        uc_rom_direct[27] = 8'h0; // step 28
+        uc_rom_direct[28] = 8'h0; // step 29
+        uc_rom_direct[29] = 8'h0; // step 30
+        uc_rom_direct[30] = 8'h0; // step 31
+        uc_rom_direct[31] = 8'h0; // step 32
+        uc_rom_direct[32] = 8'h0; // step 33
+        uc_rom_direct[33] = 8'h0; // step 34
+        uc_rom_direct[34] = 8'h0; // step 35
+        uc_rom_direct[35] = 8'h0; // step 36
+        uc_rom_direct[36] = 8'h0; // step 37
+        uc_rom_direct[37] = 8'h0; // step 38
+        uc_rom_direct[38] = 8'h0; // step 39
+        uc_rom_direct[39] = 8'h0; // step 40
+        uc_rom_direct[40] = 8'h0; // step 41
+        uc_rom_direct[41] = 8'h0; // step 42
+        uc_rom_direct[42] = 8'h0; // step 43
+        uc_rom_direct[43] = 8'h0; // step 44
+        uc_rom_direct[44] = 8'h0; // step 45
+        uc_rom_direct[45] = 8'h0; // step 46
+        uc_rom_direct[46] = 8'h0; // step 47
+        uc_rom_direct[47] = 8'h0; // step 48
+        uc_rom_direct[48] = 8'h0; // step 49
+        uc_rom_direct[49] = 8'h0; // step 50
+        uc_rom_direct[50] = 8'h0; // step 51
+        uc_rom_direct[51] = 8'h0; // step 52
+        uc_rom_direct[52] = 8'h0; // step 53
+        uc_rom_direct[53] = 8'h0; // step 54
+        uc_rom_direct[54] = 8'h0; // step 55
+        uc_rom_direct[55] = 8'h0; // step 56
+        uc_rom_direct[56] = 8'h0; // step 57
+        uc_rom_direct[57] = 8'h0; // step 58
+        uc_rom_direct[58] = 8'h0; // step 59
+        uc_rom_direct[59] = 8'h0; // step 60
+        uc_rom_direct[60] = 8'h0; // step 61
+        uc_rom_direct[61] = 8'h0; // step 62
+        uc_rom_direct[62] = 8'h0; // step 63
+        uc_rom_direct[63] = 8'h0; // step 64
+        uc_rom_direct[64] = 8'h0; // step 65
+        uc_rom_direct[65] = 8'h4; // step 66
+        uc_rom_direct[66] = 8'h0; // step 67
+        uc_rom_direct[67] = 8'h0; // step 68
+        uc_rom_direct[68] = 8'h0; // step 69
+        uc_rom_direct[69] = 8'h8; // step 70
+        uc_rom_direct[70] = 8'h0; // step 71
+        uc_rom_direct[71] = 8'h0; // step 72
+        uc_rom_direct[72] = 8'h0; // step 73
+        uc_rom_direct[73] = 8'h50; // step 74
+        uc_rom_direct[74] = 8'h80; // step 75
+        uc_rom_direct[75] = 8'h0; // step 76
+        uc_rom_direct[76] = 8'h0; // step 77
+        uc_rom_direct[77] = 8'h0; // step 78
+        uc_rom_direct[78] = 8'h0; // step 79
+        uc_rom_direct[79] = 8'h0; // step 80
+        uc_rom_direct[80] = 8'h0; // step 81
+        uc_rom_direct[81] = 8'h0; // step 82
+        uc_rom_direct[82] = 8'h0; // step 83
+        uc_rom_direct[83] = 8'h0; // step 84
+        uc_rom_direct[84] = 8'h0; // step 85
+        uc_rom_direct[85] = 8'h20; // step 86
+        uc_rom_direct[86] = 8'h0; // step 87
+        uc_rom_direct[87] = 8'h30; // step 88
+        uc_rom_direct[88] = 8'h0; // step 89
+        uc_rom_direct[89] = 8'h0; // step 0
+        uc_rom_direct[90] = 8'h0; // unused
+        uc_rom_direct[91] = 8'h0; // unused
+        uc_rom_direct[92] = 8'h0; // unused
+        uc_rom_direct[93] = 8'h0; // unused
+        uc_rom_direct[94] = 8'h0; // unused
+        uc_rom_direct[95] = 8'h0; // unused
+        uc_rom_direct[96] = 8'h0; // unused
+        uc_rom_direct[97] = 8'h0; // unused
+        uc_rom_direct[98] = 8'h0; // unused
+        uc_rom_direct[99] = 8'h0; // unused
+        uc_rom_direct[100] = 8'h0; // unused
+        uc_rom_direct[101] = 8'h0; // unused
+        uc_rom_direct[102] = 8'h0; // unused
+        uc_rom_direct[103] = 8'h0; // unused
+        uc_rom_direct[104] = 8'h0; // unused
+        uc_rom_direct[105] = 8'h0; // unused
+        uc_rom_direct[106] = 8'h0; // unused
+        uc_rom_direct[107] = 8'h0; // unused
+        uc_rom_direct[108] = 8'h0; // unused
+        uc_rom_direct[109] = 8'h0; // unused
+        uc_rom_direct[110] = 8'h0; // unused
+        uc_rom_direct[111] = 8'h0; // unused
+        uc_rom_direct[112] = 8'h0; // unused
+        uc_rom_direct[113] = 8'h0; // unused
+        uc_rom_direct[114] = 8'h0; // unused
+        uc_rom_direct[115] = 8'h0; // unused
+        uc_rom_direct[116] = 8'h0; // unused
+        uc_rom_direct[117] = 8'h0; // unused
+        uc_rom_direct[118] = 8'h0; // unused
+        uc_rom_direct[119] = 8'h0; // unused
+        uc_rom_direct[120] = 8'h0; // unused
+        uc_rom_direct[121] = 8'h0; // unused
+        uc_rom_direct[122] = 8'h0; // unused
+        uc_rom_direct[123] = 8'h0; // unused
+        uc_rom_direct[124] = 8'h0; // unused
+        uc_rom_direct[125] = 8'h0; // unused
+        uc_rom_direct[126] = 8'h0; // unused
+        uc_rom_direct[127] = 8'h0; // unused
     end
 
     // ---- fabric operations: each reads its operands' registers in its start step
@@ -391,69 +388,69 @@ module paper_15hz (
     // phi2_decays: and <+1,1> in step 1
     wire phi2_decays = dp_r0[0] & dp_r1[0];
     // phi1_on: select <+27,1> in step 27
-    wire [26:0] phi1_on = dp_r0[0] ? dp_r4 : st_phi1;
+    wire [26:0] phi1_on = dp_r0[0] ? dp_r4[26:0] : st_phi1;
     // phi2_on: select <+27,1> in step 57
-    wire [26:0] phi2_on = dp_r1[0] ? dp_r7 : st_phi2;
+    wire [26:0] phi2_on = dp_r1[0] ? dp_r5[26:0] : st_phi2;
     // phi1_new: select <+27,1> in step 28
-    wire [26:0] phi1_new = in_enable ? dp_r4 : 27'h4000000;
+    wire [26:0] phi1_new = in_enable ? dp_r4[26:0] : 27'h4000000;
     // phi2_new: select <+27,1> in step 58
-    wire [26:0] phi2_new = in_enable ? dp_r7 : 27'h4000000;
+    wire [26:0] phi2_new = in_enable ? dp_r5[26:0] : 27'h4000000;
     // w0_diff: sub <+/-36,14> in step 59
-    wire [35:0] w0_diff = {dp_r5[34], dp_r5} - {dp_r1[21], dp_r1[21:0], 13'h0};
+    wire [35:0] w0_diff = {dp_r0[34], dp_r0} - {dp_r5[21], dp_r5[21:0], 13'h0};
     // w0: narrow <+/-21,13> in step 60
-    wire [36:0] w0_rounded = {dp_r1[35], dp_r1[35:0]} + 37'h2000;
+    wire [36:0] w0_rounded = {dp_r5[35], dp_r5[35:0]} + 37'h2000;
     // w1_diff: sub <+/-36,13> in step 61
-    wire [35:0] w1_diff = {dp_r6[34], dp_r6} - {{2{dp_r8[15]}}, dp_r8[15:0], 18'h0};
+    wire [35:0] w1_diff = {st_xhat1[34], st_xhat1} - {{2{dp_r6[15]}}, dp_r6[15:0], 18'h0};
     // w1: narrow <+/-16,12> in step 62
-    wire [36:0] w1_rounded = {dp_r8[35], dp_r8} + 37'h40000;
+    wire [36:0] w1_rounded = {dp_r6[35], dp_r6} + 37'h40000;
     // one_minus_phi1_diff: sub <+/-29,3> in step 29
-    wire [28:0] one_minus_phi1_diff = 29'h4000000 - {{2{1'b0}}, dp_r4};
+    wire [28:0] one_minus_phi1_diff = 29'h4000000 - {{2{1'b0}}, st_phi1};
     // one_minus_phi1: narrow <+27,1> in step 30
-    wire [28:0] one_minus_phi1_shifted = dp_r0;
+    wire [28:0] one_minus_phi1_shifted = dp_r4;
     // f_lim0_neg_diff: sub <+/-23,19> in step 67
-    wire [22:0] f_lim0_neg_diff = 23'h0 - {dp_r9[21], dp_r9[21:0]};
+    wire [22:0] f_lim0_neg_diff = 23'h0 - {dp_r1[21], dp_r1[21:0]};
     // f_lim0_neg: narrow <+/-22,18> in step 68
-    wire [22:0] f_lim0_neg_shifted = dp_r11[22:0];
+    wire [22:0] f_lim0_neg_shifted = dp_r8[22:0];
     // fsat0_below: compare <+1,1> in step 74
-    wire fsat0_below = $signed(dp_r14) < $signed(dp_r11[21:0]);
+    wire fsat0_below = $signed(dp_r11) < $signed(dp_r8[21:0]);
     // fsat0_above: compare <+1,1> in step 74
-    wire fsat0_above = $signed(dp_r14) > $signed(dp_r9[21:0]);
+    wire fsat0_above = $signed(dp_r11) > $signed(dp_r1[21:0]);
     // fsat0_upper: select <+/-22,18> in step 75
-    wire [21:0] fsat0_upper = dp_r16 ? dp_r9[21:0] : dp_r14;
+    wire [21:0] fsat0_upper = dp_r13 ? dp_r1[21:0] : dp_r11;
     // fsat0: select <+/-22,18> in step 76
-    wire [21:0] fsat0 = dp_r15 ? dp_r11[21:0] : dp_r14;
+    wire [21:0] fsat0 = dp_r12 ? dp_r8[21:0] : dp_r11;
     // fsat0_active: or <+1,1> in step 75
-    wire fsat0_active = dp_r15 | dp_r16;
+    wire fsat0_active = dp_r12 | dp_r13;
     // hsat0_below: compare <+1,1> in step 65
-    wire hsat0_below = $signed(dp_r9) < $signed(25'h1ffd70a);
+    wire hsat0_below = $signed(dp_r1) < $signed(25'h1ffd70a);
     // hsat0_above: compare <+1,1> in step 65
-    wire hsat0_above = $signed(dp_r9) > $signed(25'h28f6);
+    wire hsat0_above = $signed(dp_r1) > $signed(25'h28f6);
     // hsat0_upper: select <+/-25,21> in step 66
-    wire [24:0] hsat0_upper = dp_r11[0] ? 25'h28f6 : dp_r9;
+    wire [24:0] hsat0_upper = dp_r8[0] ? 25'h28f6 : dp_r1;
     // hsat0: select <+/-25,21> in step 67
-    wire [24:0] hsat0 = dp_r10[0] ? 25'h1ffd70a : dp_r11;
+    wire [24:0] hsat0 = dp_r7[0] ? 25'h1ffd70a : dp_r8;
     // hsat0_active: or <+1,1> in step 66
-    wire hsat0_active = dp_r10[0] | dp_r11[0];
+    wire hsat0_active = dp_r7[0] | dp_r8[0];
     // u0_sum: add <+/-23,19> in step 82
-    wire [22:0] u0_sum = {{8{dp_r9[14]}}, dp_r9[14:0]} + {dp_r14[21], dp_r14};
+    wire [22:0] u0_sum = {{8{dp_r1[14]}}, dp_r1[14:0]} + {dp_r11[21], dp_r11};
     // u0: narrow <+/-16,12> in step 83
-    wire [22:0] u0_shifted = dp_r9[22:0];
+    wire [22:0] u0_shifted = dp_r1[22:0];
     // u0_code: narrow <+/-13,13> in step 84
-    wire [16:0] u0_code_rounded = {dp_r14[15], dp_r14[15:0]} + 17'h8;
+    wire [16:0] u0_code_rounded = {dp_r11[15], dp_r11[15:0]} + 17'h8;
     // dac0_sum: add <+/-14,14> in step 85
-    wire [13:0] dac0_sum = {dp_r14[12], dp_r14[12:0]} + 14'ha3d;
+    wire [13:0] dac0_sum = {dp_r11[12], dp_r11[12:0]} + 14'ha3d;
     // dac0_pending_below: compare <+1,1> in step 86
-    wire dac0_pending_below = $signed({{2{dp_r14[13]}}, dp_r14[13:0]}) < $signed(16'h8000);
+    wire dac0_pending_below = $signed({{2{dp_r11[13]}}, dp_r11[13:0]}) < $signed(16'h8000);
     // dac0_pending_above: compare <+1,1> in step 86
-    wire dac0_pending_above = $signed({{2{dp_r14[13]}}, dp_r14[13:0]}) > $signed(16'h7fff);
+    wire dac0_pending_above = $signed({{2{dp_r11[13]}}, dp_r11[13:0]}) > $signed(16'h7fff);
     // dac0_pending_upper: select <+/-16,16> in step 87
-    wire [15:0] dac0_pending_upper = dp_r9[0] ? 16'h7fff : {{2{dp_r14[13]}}, dp_r14[13:0]};
+    wire [15:0] dac0_pending_upper = dp_r1[0] ? 16'h7fff : {{2{dp_r11[13]}}, dp_r11[13:0]};
     // dac0_pending: select <+/-16,16> in step 88
-    wire [15:0] dac0_pending = dp_r15 ? 16'h8000 : dp_r14[15:0];
+    wire [15:0] dac0_pending = dp_r12 ? 16'h8000 : dp_r11[15:0];
     // quad: narrow <+/-42,16> in step 87
-    wire [43:0] quad_shifted = {dp_r1[33:0], 10'h0};
+    wire [43:0] quad_shifted = {dp_r5[33:0], 10'h0};
     // in_si_new: compare <+1,1> in step 88
-    wire in_si_new = $signed(dp_r1) <= $signed(dp_r13);
+    wire in_si_new = $signed(dp_r5) <= $signed(dp_r10);
 
     // ---- multiplier 0: 28 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 45 product(s)
     always @(posedge clk) begin
@@ -489,21 +486,21 @@ module paper_15hz (
                 6'd28: begin mul0_a[24:0] <= 25'h1285ce4; mul0_b[11:0] <= in_u_applied0; end // step 48: xhat1_new
                 6'd29: begin mul0_a[24:0] <= 25'hba8885; mul0_b[15:0] <= in_adc0; end // step 49: xhat1_new
                 6'd30: begin mul0_a[24:0] <= 25'hfee6cd; mul0_b[27:0] <= {1'b0, st_phi2}; end // step 50: phi2_decayed
-                6'd31: begin mul0_a[21:0] <= dp_r6[21:0]; mul0_b[27:0] <= {1'b0, dp_r4}; end // step 52: phi_psi_xi0
-                6'd32: begin mul0_a <= {1'b0, dp_r4}; mul0_b[15:0] <= dp_r7[15:0]; end // step 54: phi_psi_xi1
+                6'd31: begin mul0_a[21:0] <= dp_r5[21:0]; mul0_b[27:0] <= {1'b0, st_phi1}; end // step 52: phi_psi_xi0
+                6'd32: begin mul0_a <= {1'b0, st_phi1}; mul0_b[15:0] <= dp_r6[15:0]; end // step 54: phi_psi_xi1
                 6'd33: begin mul0_a[24:0] <= 25'hbbbaf5; mul0_b[26:0] <= dp_r2; end // step 56: lx0
                 6'd34: begin mul0_a[24:0] <= 25'h166d70c; mul0_b[27:0] <= dp_r3; end // step 58: lx0
-                6'd35: begin mul0_a[24:0] <= 25'ha3d70a; mul0_b[27:0] <= {1'b0, dp_r7}; end // step 60: f_lim0
-                6'd36: begin mul0_a <= {1'b0, dp_r7}; mul0_b[27:0] <= {1'b0, dp_r7}; end // step 62: phi2_sq
-                6'd37: begin mul0_a[24:0] <= 25'h16466f5; mul0_b[20:0] <= dp_r1[20:0]; end // step 66: fw0
-                6'd38: begin mul0_a[24:0] <= 25'h88ca71; mul0_b[15:0] <= dp_r8[15:0]; end // step 68: fw0
-                6'd39: begin mul0_a[24:0] <= 25'h8f7790; mul0_b[20:0] <= dp_r1[20:0]; end // step 69: xw0
-                6'd40: begin mul0_a[24:0] <= 25'hadca63; mul0_b[15:0] <= dp_r8[15:0]; end // step 71: xw0
-                6'd41: begin mul0_a[24:0] <= 25'hadca63; mul0_b[20:0] <= dp_r1[20:0]; end // step 72: xw1
-                6'd42: begin mul0_a[24:0] <= 25'he3b088; mul0_b[15:0] <= dp_r8[15:0]; end // step 74: xw1
-                6'd43: begin mul0_a[24:0] <= dp_r10; mul0_b[27:0] <= {1'b0, dp_r0[26:0]}; end // step 75: h_term0
-                6'd44: begin mul0_a[20:0] <= dp_r1[20:0]; mul0_b[11:0] <= dp_r9[11:0]; end // step 80: quad_sum1_0
-                6'd45: begin mul0_a[15:0] <= dp_r8[15:0]; mul0_b[6:0] <= dp_r10[6:0]; end // step 81: quad_sum1_0
+                6'd35: begin mul0_a[24:0] <= 25'ha3d70a; mul0_b[27:0] <= {1'b0, st_phi2}; end // step 60: f_lim0
+                6'd36: begin mul0_a <= {1'b0, st_phi2}; mul0_b[27:0] <= {1'b0, st_phi2}; end // step 62: phi2_sq
+                6'd37: begin mul0_a[24:0] <= 25'h16466f5; mul0_b[20:0] <= dp_r5[20:0]; end // step 66: fw0
+                6'd38: begin mul0_a[24:0] <= 25'h88ca71; mul0_b[15:0] <= dp_r6[15:0]; end // step 68: fw0
+                6'd39: begin mul0_a[24:0] <= 25'h8f7790; mul0_b[20:0] <= dp_r5[20:0]; end // step 69: xw0
+                6'd40: begin mul0_a[24:0] <= 25'hadca63; mul0_b[15:0] <= dp_r6[15:0]; end // step 71: xw0
+                6'd41: begin mul0_a[24:0] <= 25'hadca63; mul0_b[20:0] <= dp_r5[20:0]; end // step 72: xw1
+                6'd42: begin mul0_a[24:0] <= 25'he3b088; mul0_b[15:0] <= dp_r6[15:0]; end // step 74: xw1
+                6'd43: begin mul0_a[24:0] <= dp_r7; mul0_b[27:0] <= {1'b0, dp_r4[26:0]}; end // step 75: h_term0
+                6'd44: begin mul0_a[20:0] <= dp_r5[20:0]; mul0_b[11:0] <= dp_r1[11:0]; end // step 80: quad_sum1_0
+                6'd45: begin mul0_a[15:0] <= dp_r6[15:0]; mul0_b[6:0] <= dp_r7[6:0]; end // step 81: quad_sum1_0
                 default: ;
             endcase
         end
@@ -573,12 +570,12 @@ module paper_15hz (
             endcase
         end
     end
-    wire [62:0] mul0_shift0 = mul0_sel[0] ? {{{19{mul0_stage1[42]}}, mul0_stage1}, 1'b0} : {{20{mul0_stage1[42]}}, mul0_stage1};
-    wire [62:0] mul0_shift1 = mul0_sel[1] ? {mul0_shift0[60:0], 2'h0} : mul0_shift0;
-    wire [62:0] mul0_shift2 = mul0_sel[2] ? {mul0_shift1[58:0], 4'h0} : mul0_shift1;
-    wire [62:0] mul0_shift3 = mul0_sel[3] ? {mul0_shift2[54:0], 8'h0} : mul0_shift2;
-    wire [62:0] mul0_shift4 = mul0_sel[4] ? {mul0_shift3[46:0], 16'h0} : mul0_shift3;
-    wire [62:0] mul0_shift5 = mul0_sel[5] ? {mul0_shift4[30:0], 32'h0} : mul0_shift4;
+    wire [57:0] mul0_shift0 = mul0_sel[0] ? {{{14{mul0_stage1[42]}}, mul0_stage1}, 1'b0} : {{15{mul0_stage1[42]}}, mul0_stage1};
+    wire [57:0] mul0_shift1 = mul0_sel[1] ? {mul0_shift0[55:0], 2'h0} : mul0_shift0;
+    wire [57:0] mul0_shift2 = mul0_sel[2] ? {mul0_shift1[53:0], 4'h0} : mul0_shift1;
+    wire [57:0] mul0_shift3 = mul0_sel[3] ? {mul0_shift2[49:0], 8'h0} : mul0_shift2;
+    wire [57:0] mul0_shift4 = mul0_sel[4] ? {mul0_shift3[41:0], 16'h0} : mul0_shift3;
+    wire [57:0] mul0_shift5 = mul0_sel[5] ? {mul0_shift4[25:0], 32'h0} : mul0_shift4;
     always @(posedge clk) begin
         if (ce) begin
             mul0_stage1 <= $signed(mul0_pa) * $signed(mul0_pb);
@@ -588,29 +585,29 @@ module paper_15hz (
             mul0_half2 <= mul0_half;
         end
     end
-    wire [62:0] mul0_acc_next = (mul0_first2 ? {24'h0, mul0_half2 == 4'd12, mul0_half2 == 4'd11, 1'b0, mul0_half2 == 4'd10, 2'h0, mul0_half2 == 4'd9, mul0_half2 == 4'd8, 1'b0, mul0_half2 == 4'd7, mul0_half2 == 4'd6, mul0_half2 == 4'd5, 1'b0, mul0_half2 == 4'd4, 1'b0, mul0_half2 == 4'd3, mul0_half2 == 4'd2, mul0_half2 == 4'd1, 21'h0} : mul0_acc) + mul0_aligned;
+    wire [57:0] mul0_acc_next = (mul0_first2 ? {19'h0, mul0_half2 == 4'd12, mul0_half2 == 4'd11, 1'b0, mul0_half2 == 4'd10, 2'h0, mul0_half2 == 4'd9, mul0_half2 == 4'd8, 1'b0, mul0_half2 == 4'd7, mul0_half2 == 4'd6, mul0_half2 == 4'd5, 1'b0, mul0_half2 == 4'd4, 1'b0, mul0_half2 == 4'd3, mul0_half2 == 4'd2, mul0_half2 == 4'd1, 21'h0} : mul0_acc) + mul0_aligned;
 
     // ---- datapath registers: each value is written once, in the step before it is ready
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word0[18:17])
                 2'd1: dp_r0[0] <= phi_decays; // step 0: phi_decays
-                2'd2: dp_r0 <= one_minus_phi1_diff; // step 29: one_minus_phi1_diff
-                2'd3: dp_r0[26:0] <= one_minus_phi1_shifted[26:0]; // step 30: one_minus_phi1
+                2'd2: dp_r0 <= mul0_acc[56:22]; // step 36: xhat0_new
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[21:19])
-                3'd1: dp_r1[0] <= phi2_above_alpha; // step 0: phi2_above_alpha
-                3'd2: dp_r1[0] <= phi2_decays; // step 1: phi2_decays
-                3'd3: dp_r1[21:0] <= mul0_acc[47:26]; // step 58: phi_psi_xi0
-                3'd4: dp_r1[35:0] <= w0_diff; // step 59: w0_diff
-                3'd5: dp_r1[20:0] <= w0_rounded[34:14]; // step 60: w0
-                3'd6: dp_r1[33:0] <= mul0_acc[33:0]; // step 86: quad_sum1_0
-                3'd7: dp_r1 <= quad_shifted[41:0]; // step 87: quad
+            case (uc_word0[22:19])
+                4'd1: dp_r1[0] <= phi2_above_alpha; // step 0: phi2_above_alpha
+                4'd2: dp_r1[0] <= phi2_decays; // step 1: phi2_decays
+                4'd3: dp_r1 <= mul0_acc[54:30]; // step 64: lx0
+                4'd4: dp_r1[21:0] <= mul0_acc[57:36]; // step 66: f_lim0
+                4'd5: dp_r1[11:0] <= mul0_acc[44:33]; // step 76: xw0
+                4'd6: dp_r1[14:0] <= mul0_acc[40:26]; // step 81: h_term0
+                4'd7: dp_r1[22:0] <= u0_sum; // step 82: u0_sum
+                4'd8: dp_r1[0] <= dac0_pending_above; // step 86: dac0_pending_above
                 default: ;
             endcase
         end
@@ -633,48 +630,26 @@ module paper_15hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[23:22])
-                2'd1: dp_r4 <= mul0_acc[50:24]; // step 26: phi1_decayed
-                2'd2: dp_r4 <= phi1_on; // step 27: phi1_on
-                2'd3: dp_r4 <= phi1_new; // step 28: phi1_new
+            case (uc_word0[25:23])
+                3'd1: dp_r4[26:0] <= mul0_acc[50:24]; // step 26: phi1_decayed
+                3'd2: dp_r4[26:0] <= phi1_on; // step 27: phi1_on
+                3'd3: dp_r4 <= one_minus_phi1_diff; // step 29: one_minus_phi1_diff
+                3'd4: dp_r4[26:0] <= one_minus_phi1_shifted[26:0]; // step 30: one_minus_phi1
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct2[2])
-                1'b1: dp_r5 <= mul0_acc[56:22]; // step 36: xhat0_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_word0[25:24])
-                2'd1: dp_r6[21:0] <= mul0_acc[53:32]; // step 40: psi_xi0
-                2'd2: dp_r6 <= mul0_acc[56:22]; // step 54: xhat1_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_word0[28:26])
-                3'd1: dp_r7[15:0] <= mul0_acc[53:38]; // step 44: psi_xi1
-                3'd2: dp_r7 <= mul0_acc[50:24]; // step 56: phi2_decayed
-                3'd3: dp_r7 <= phi2_on; // step 57: phi2_on
-                3'd4: dp_r7 <= phi2_new; // step 58: phi2_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_word0[30:29])
-                2'd1: dp_r8[15:0] <= mul0_acc[41:26]; // step 60: phi_psi_xi1
-                2'd2: dp_r8 <= w1_diff; // step 61: w1_diff
-                2'd3: dp_r8[15:0] <= w1_rounded[34:19]; // step 62: w1
+            case (uc_word0[29:26])
+                4'd1: dp_r5[21:0] <= mul0_acc[53:32]; // step 40: psi_xi0
+                4'd2: dp_r5[26:0] <= mul0_acc[50:24]; // step 56: phi2_decayed
+                4'd3: dp_r5[26:0] <= phi2_on; // step 57: phi2_on
+                4'd4: dp_r5[21:0] <= mul0_acc[47:26]; // step 58: phi_psi_xi0
+                4'd5: dp_r5[35:0] <= w0_diff; // step 59: w0_diff
+                4'd6: dp_r5[20:0] <= w0_rounded[34:14]; // step 60: w0
+                4'd7: dp_r5[33:0] <= mul0_acc[33:0]; // step 86: quad_sum1_0
+                4'd8: dp_r5 <= quad_shifted[41:0]; // step 87: quad
                 default: ;
             endcase
         end
@@ -682,12 +657,10 @@ module paper_15hz (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word1[2:0])
-                3'd1: dp_r9 <= mul0_acc[54:30]; // step 64: lx0
-                3'd2: dp_r9[21:0] <= mul0_acc[57:36]; // step 66: f_lim0
-                3'd3: dp_r9[11:0] <= mul0_acc[44:33]; // step 76: xw0
-                3'd4: dp_r9[14:0] <= mul0_acc[40:26]; // step 81: h_term0
-                3'd5: dp_r9[22:0] <= u0_sum; // step 82: u0_sum
-                3'd6: dp_r9[0] <= dac0_pending_above; // step 86: dac0_pending_above
+                3'd1: dp_r6[15:0] <= mul0_acc[53:38]; // step 44: psi_xi1
+                3'd2: dp_r6[15:0] <= mul0_acc[41:26]; // step 60: phi_psi_xi1
+                3'd3: dp_r6 <= w1_diff; // step 61: w1_diff
+                3'd4: dp_r6[15:0] <= w1_rounded[34:19]; // step 62: w1
                 default: ;
             endcase
         end
@@ -695,9 +668,9 @@ module paper_15hz (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word1[4:3])
-                2'd1: dp_r10[0] <= hsat0_below; // step 65: hsat0_below
-                2'd2: dp_r10 <= hsat0; // step 67: hsat0
-                2'd3: dp_r10[6:0] <= mul0_acc[45:39]; // step 79: xw1
+                2'd1: dp_r7[0] <= hsat0_below; // step 65: hsat0_below
+                2'd2: dp_r7 <= hsat0; // step 67: hsat0
+                2'd3: dp_r7[6:0] <= mul0_acc[45:39]; // step 79: xw1
                 default: ;
             endcase
         end
@@ -705,10 +678,18 @@ module paper_15hz (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word1[7:5])
-                3'd1: dp_r11[0] <= hsat0_above; // step 65: hsat0_above
-                3'd2: dp_r11 <= hsat0_upper; // step 66: hsat0_upper
-                3'd3: dp_r11[22:0] <= f_lim0_neg_diff; // step 67: f_lim0_neg_diff
-                3'd4: dp_r11[21:0] <= f_lim0_neg_shifted[21:0]; // step 68: f_lim0_neg
+                3'd1: dp_r8[0] <= hsat0_above; // step 65: hsat0_above
+                3'd2: dp_r8 <= hsat0_upper; // step 66: hsat0_upper
+                3'd3: dp_r8[22:0] <= f_lim0_neg_diff; // step 67: f_lim0_neg_diff
+                3'd4: dp_r8[21:0] <= f_lim0_neg_shifted[21:0]; // step 68: f_lim0_neg
+                default: ;
+            endcase
+        end
+    end
+    always @(posedge clk) begin
+        if (ce && busy) begin
+            case (uc_direct2[2])
+                1'b1: dp_r9 <= hsat0_active; // step 66: hsat0_active
                 default: ;
             endcase
         end
@@ -716,15 +697,7 @@ module paper_15hz (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_direct2[3])
-                1'b1: dp_r12 <= hsat0_active; // step 66: hsat0_active
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_direct2[4])
-                1'b1: dp_r13 <= {{5{mul0_acc[62]}}, mul0_acc[62:26]}; // step 70: phi2_sq
+                1'b1: dp_r10 <= {{10{mul0_acc[57]}}, mul0_acc[57:26]}; // step 70: phi2_sq
                 default: ;
             endcase
         end
@@ -732,33 +705,33 @@ module paper_15hz (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word1[11:8])
-                4'd1: dp_r14 <= mul0_acc[44:23]; // step 73: fw0
-                4'd2: dp_r14 <= fsat0_upper; // step 75: fsat0_upper
-                4'd3: dp_r14 <= fsat0; // step 76: fsat0
-                4'd4: dp_r14[15:0] <= u0_shifted[15:0]; // step 83: u0
-                4'd5: dp_r14[12:0] <= u0_code_rounded[16:4]; // step 84: u0_code
-                4'd6: dp_r14[13:0] <= dac0_sum; // step 85: dac0_sum
-                4'd7: dp_r14[15:0] <= dac0_pending_upper; // step 87: dac0_pending_upper
-                4'd8: dp_r14[15:0] <= dac0_pending; // step 88: dac0_pending
+                4'd1: dp_r11 <= mul0_acc[44:23]; // step 73: fw0
+                4'd2: dp_r11 <= fsat0_upper; // step 75: fsat0_upper
+                4'd3: dp_r11 <= fsat0; // step 76: fsat0
+                4'd4: dp_r11[15:0] <= u0_shifted[15:0]; // step 83: u0
+                4'd5: dp_r11[12:0] <= u0_code_rounded[16:4]; // step 84: u0_code
+                4'd6: dp_r11[13:0] <= dac0_sum; // step 85: dac0_sum
+                4'd7: dp_r11[15:0] <= dac0_pending_upper; // step 87: dac0_pending_upper
+                4'd8: dp_r11[15:0] <= dac0_pending; // step 88: dac0_pending
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct2[6:5])
-                2'd1: dp_r15 <= fsat0_below; // step 74: fsat0_below
-                2'd2: dp_r15 <= dac0_pending_below; // step 86: dac0_pending_below
-                2'd3: dp_r15 <= in_si_new; // step 88: in_si_new
+            case (uc_direct2[5:4])
+                2'd1: dp_r12 <= fsat0_below; // step 74: fsat0_below
+                2'd2: dp_r12 <= dac0_pending_below; // step 86: dac0_pending_below
+                2'd3: dp_r12 <= in_si_new; // step 88: in_si_new
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct2[8:7])
-                2'd1: dp_r16 <= fsat0_above; // step 74: fsat0_above
-                2'd2: dp_r16 <= fsat0_active; // step 75: fsat0_active
+            case (uc_direct2[7:6])
+                2'd1: dp_r13 <= fsat0_above; // step 74: fsat0_above
+                2'd2: dp_r13 <= fsat0_active; // step 75: fsat0_active
                 default: ;
             endcase
         end
@@ -820,18 +793,24 @@ module paper_15hz (
                 overrun <= 1'b1; // strobe while busy: ignored
             end
             if (busy) begin
+                if (step == 7'd54) begin
+                    st_xhat1 <= mul0_acc[56:22]; // xhat1_new, in place
+                end
+                if (step == 7'd28) begin
+                    st_phi1 <= phi1_new; // phi1_new, in place
+                end
+                if (step == 7'd58) begin
+                    st_phi2 <= phi2_new; // phi2_new, in place
+                end
                 if (step == 7'd89) begin
                     busy <= 1'b0;
-                    st_xhat0 <= dp_r5; // xhat0_new
-                    st_xhat1 <= dp_r6; // xhat1_new
+                    st_xhat0 <= dp_r0; // xhat0_new
                     st_xhat2 <= dp_r2; // xhat2_new
                     st_xhat3 <= dp_r3; // xhat3_new
-                    st_phi1 <= dp_r4; // phi1_new
-                    st_phi2 <= dp_r7; // phi2_new
-                    st_in_si <= dp_r15; // in_si_new
-                    st_dac0 <= dp_r14[15:0]; // dac0_pending
-                    st_h_saturated <= dp_r12; // hsat0_active
-                    st_f_saturated <= dp_r16; // fsat0_active
+                    st_in_si <= dp_r12; // in_si_new
+                    st_dac0 <= dp_r11[15:0]; // dac0_pending
+                    st_h_saturated <= dp_r9; // hsat0_active
+                    st_f_saturated <= dp_r13; // fsat0_active
                 end else begin
                     step <= step + 7'd1;
                 end

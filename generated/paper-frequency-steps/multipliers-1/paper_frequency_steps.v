@@ -91,21 +91,18 @@ module paper_frequency_steps (
     // ---- sequencing
     reg  [6:0] step; // step of the schedule, 0..=99
     // ---- datapath registers (left-edge allocated)
-    reg  [29:0] dp_r0; // phi_decays, one_minus_phi1_diff, psi_xi0, lx0, phi2_decayed, phi2_on, phi2_new
-    reg  [17:0] dp_r1; // phi2_above_alpha, phi2_decays, phi_psi_xi1, w1, dac0_pending_above, dac0_pending_upper, dac0_pending
+    reg  [43:0] dp_r0; // phi_decays, one_minus_phi1, w1_diff, f_lim0, phi2_sq
+    reg  [23:0] dp_r1; // phi2_above_alpha, phi2_decays, f_lim0_neg_diff, f_lim0_neg, xw0
     reg  [29:0] dp_r2; // xhat2_new
     reg  [30:0] dp_r3; // xhat3_new
     reg  [36:0] dp_r4; // xhat0_new
-    reg  [36:0] dp_r5; // xhat1_new
-    reg  [27:0] dp_r6; // phi1_decayed, phi1_on, phi1_new
-    reg  [43:0] dp_r7; // one_minus_phi1, w1_diff, f_lim0, phi2_sq
-    reg  [43:0] dp_r8; // psi_xi1, hsat0_below, phi_psi_xi0, w0_diff, w0, quad_sum1_0, quad
-    reg  [26:0] dp_r9; // hsat0_above, hsat0_upper, hsat0, h_term0, u0_sum, xw1
-    reg  dp_r10; // hsat0_active
-    reg  [23:0] dp_r11; // f_lim0_neg_diff, f_lim0_neg, xw0
-    reg  [22:0] dp_r12; // fw0, fsat0_upper, fsat0, u0, u0_code, dac0_sum
-    reg  dp_r13; // fsat0_below, dac0_pending_below, in_si_new
-    reg  dp_r14; // fsat0_above, fsat0_active
+    reg  [43:0] dp_r5; // phi1_decayed, phi1_on, one_minus_phi1_diff, psi_xi0, lx0, phi2_decayed, phi2_on, phi_psi_xi0, w0_diff, w0, quad_sum1_0, quad
+    reg  [17:0] dp_r6; // psi_xi1, hsat0_below, phi_psi_xi1, w1, dac0_pending_above, dac0_pending_upper, dac0_pending
+    reg  [26:0] dp_r7; // hsat0_above, hsat0_upper, hsat0, h_term0, u0_sum, xw1
+    reg  dp_r8; // hsat0_active
+    reg  [22:0] dp_r9; // fw0, fsat0_upper, fsat0, u0, u0_code, dac0_sum
+    reg  dp_r10; // fsat0_below, dac0_pending_below, in_si_new
+    reg  dp_r11; // fsat0_above, fsat0_active
     // ---- shared multipliers
     reg  [28:0] mul0_a; // multiplier 0 operand A, held while its pieces issue
     reg  [36:0] mul0_b; // multiplier 0 operand B, held while its pieces issue
@@ -114,9 +111,9 @@ module paper_frequency_steps (
     reg  [42:0] mul0_stage1; // multiplier 0 piece product (DSP M/P register)
     reg  [5:0] mul0_sel; // multiplier 0 left shift aligning the piece in stage1
     reg  mul0_first; // multiplier 0 stage1 holds a product's first piece
-    reg  [65:0] mul0_aligned; // multiplier 0 the piece product, aligned
+    reg  [58:0] mul0_aligned; // multiplier 0 the piece product, aligned
     reg  mul0_first2; // multiplier 0 aligned holds a product's first piece
-    reg  [65:0] mul0_acc; // multiplier 0 sum of the pieces so far
+    reg  [58:0] mul0_acc; // multiplier 0 sum of the pieces so far
     reg  [3:0] mul0_half; // multiplier 0 start of the sum with stage1's first piece (rounding half code)
     reg  [3:0] mul0_half2; // multiplier 0 start of the sum with aligned's first piece
     // ---- coefficient bank: shadow (host writes) and active (read by the datapath) words
@@ -203,272 +200,272 @@ module paper_frequency_steps (
     reg  coef_walk_last; // coef_walk_word is the last word
     reg  [31:0] coef_crc; // CRC-32 register of the walk
     // ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)
-    reg  [30:0] uc_word0; // write codes: [5:0] mul0_a/mul0_b, [10:6] mul0_pa/mul0_pb, [16:11] mul0_sel/mul0_first/mul0_half, [19:17] dp_r0, [22:20] dp_r1, [24:23] dp_r6, [27:25] dp_r7, [30:28] dp_r8
-    reg  [30:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
-    reg  [7:0] uc_word1; // write codes: [2:0] dp_r9, [4:3] dp_r11, [7:5] dp_r12
-    reg  [7:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
-    reg  [8:0] uc_direct2; // write codes: [0] dp_r2, [1] dp_r3, [2] dp_r4, [3] dp_r5, [4] dp_r10, [6:5] dp_r13, [8:7] dp_r14
-    (* rom_style = "block" *) reg  [38:0] uc_rom [0:127]; // 128 x 39 bit ROM
+    reg  [29:0] uc_word0; // write codes: [5:0] mul0_a/mul0_b, [10:6] mul0_pa/mul0_pb, [16:11] mul0_sel/mul0_first/mul0_half, [19:17] dp_r0, [22:20] dp_r1, [26:23] dp_r5, [29:27] dp_r6
+    reg  [29:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
+    reg  [5:0] uc_word1; // write codes: [2:0] dp_r7, [5:3] dp_r9
+    reg  [5:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
+    reg  [7:0] uc_direct2; // write codes: [0] dp_r2, [1] dp_r3, [2] dp_r4, [3] dp_r8, [5:4] dp_r10, [7:6] dp_r11
+    (* rom_style = "block" *) reg  [35:0] uc_rom [0:127]; // 128 x 36 bit ROM
     initial begin
-        uc_rom[0] = {31'h880, 8'h0}; // step 2
-        uc_rom[1] = {31'h10c2, 8'h0}; // step 3
-        uc_rom[2] = {31'h1840, 8'h0}; // step 4
-        uc_rom[3] = {31'h2080, 8'h0}; // step 5
-        uc_rom[4] = {31'h10c3, 8'h0}; // step 6
-        uc_rom[5] = {31'h1840, 8'h0}; // step 7
-        uc_rom[6] = {31'h2104, 8'h0}; // step 8
-        uc_rom[7] = {31'h1040, 8'h0}; // step 9
-        uc_rom[8] = {31'h2945, 8'h0}; // step 10
-        uc_rom[9] = {31'h3186, 8'h0}; // step 11
-        uc_rom[10] = {31'h39c7, 8'h0}; // step 12
-        uc_rom[11] = {31'h4040, 8'h0}; // step 13
-        uc_rom[12] = {31'h4880, 8'h0}; // step 14
-        uc_rom[13] = {31'h50c8, 8'h0}; // step 15
-        uc_rom[14] = {31'h5840, 8'h0}; // step 16
-        uc_rom[15] = {31'h6080, 8'h0}; // step 17
-        uc_rom[16] = {31'h68c9, 8'h0}; // step 18
-        uc_rom[17] = {31'h7040, 8'h0}; // step 19
-        uc_rom[18] = {31'h290a, 8'h0}; // step 20
-        uc_rom[19] = {31'h3040, 8'h0}; // step 21
-        uc_rom[20] = {31'h614b, 8'h0}; // step 22
-        uc_rom[21] = {31'h698c, 8'h0}; // step 23
-        uc_rom[22] = {31'h79cd, 8'h0}; // step 24
-        uc_rom[23] = {31'h8040, 8'h0}; // step 25
-        uc_rom[24] = {31'h8880, 8'h0}; // step 26
-        uc_rom[25] = {31'h50ce, 8'h0}; // step 27
-        uc_rom[26] = {31'h5840, 8'h0}; // step 28
-        uc_rom[27] = {31'h9080, 8'h0}; // step 29
-        uc_rom[28] = {31'h50cf, 8'h0}; // step 30
-        uc_rom[29] = {31'h5840, 8'h0}; // step 31
-        uc_rom[30] = {31'h2910, 8'h0}; // step 32
-        uc_rom[31] = {31'h3040, 8'h0}; // step 33
-        uc_rom[32] = {31'h2151, 8'h0}; // step 34
-        uc_rom[33] = {31'h1192, 8'h0}; // step 35
-        uc_rom[34] = {31'h99d3, 8'h0}; // step 36
-        uc_rom[35] = {31'h8040, 8'h0}; // step 37
-        uc_rom[36] = {31'ha080, 8'h0}; // step 38
-        uc_rom[37] = {31'h68d4, 8'h0}; // step 39
-        uc_rom[38] = {31'h7040, 8'h0}; // step 40
-        uc_rom[39] = {31'h6080, 8'h0}; // step 41
-        uc_rom[40] = {31'h68d5, 8'h0}; // step 42
-        uc_rom[41] = {31'h7040, 8'h0}; // step 43
-        uc_rom[42] = {31'h2916, 8'h0}; // step 44
-        uc_rom[43] = {31'h3040, 8'h0}; // step 45
-        uc_rom[44] = {31'ha957, 8'h0}; // step 46
-        uc_rom[45] = {31'hb198, 8'h0}; // step 47
-        uc_rom[46] = {31'hb9d9, 8'h0}; // step 48
-        uc_rom[47] = {31'hc040, 8'h0}; // step 49
-        uc_rom[48] = {31'hca1a, 8'h0}; // step 50
-        uc_rom[49] = {31'h3040, 8'h0}; // step 51
-        uc_rom[50] = {31'hd11b, 8'h0}; // step 52
-        uc_rom[51] = {31'hb040, 8'h0}; // step 53
-        uc_rom[52] = {31'h80295c, 8'h0}; // step 54
-        uc_rom[53] = {31'h1003040, 8'h0}; // step 55
-        uc_rom[54] = {31'h180d91d, 8'h0}; // step 56
-        uc_rom[55] = {31'h41040, 8'h0}; // step 57
-        uc_rom[56] = {31'h206295e, 8'h0}; // step 58
-        uc_rom[57] = {31'h3040, 8'h0}; // step 59
-        uc_rom[58] = {31'he11f, 8'h0}; // step 60
-        uc_rom[59] = {31'h3040, 8'h0}; // step 61
-        uc_rom[60] = {31'h10002160, 8'h0}; // step 62
-        uc_rom[61] = {31'h1040, 8'h0}; // step 63
-        uc_rom[62] = {31'hca21, 8'h0}; // step 64
-        uc_rom[63] = {31'h3240, 8'h0}; // step 65
-        uc_rom[64] = {31'h8eaa2, 8'h0}; // step 66
-        uc_rom[65] = {31'h200032c0, 8'h1}; // step 67
-        uc_rom[66] = {31'haeb00, 8'h2}; // step 68
-        uc_rom[67] = {31'hcf000, 8'h3}; // step 69
-        uc_rom[68] = {31'h300e0023, 8'h0}; // step 70
-        uc_rom[69] = {31'h40000340, 8'h0}; // step 71
-        uc_rom[70] = {31'h5030fb80, 8'h0}; // step 72
-        uc_rom[71] = {31'h40033c0, 8'h0}; // step 73
-        uc_rom[72] = {31'h40f424, 8'h0}; // step 74
-        uc_rom[73] = {31'h10040, 8'h0}; // step 75
-        uc_rom[74] = {31'h10a25, 8'h0}; // step 76
-        uc_rom[75] = {31'h3040, 8'h0}; // step 77
-        uc_rom[76] = {31'h11466, 8'h4}; // step 78
-        uc_rom[77] = {31'h34a7, 8'h0}; // step 79
-        uc_rom[78] = {31'h600a840, 8'h0}; // step 80
-        uc_rom[79] = {31'h11c68, 8'h8}; // step 81
-        uc_rom[80] = {31'h34a9, 8'h10}; // step 82
-        uc_rom[81] = {31'h2040, 8'h20}; // step 83
-        uc_rom[82] = {31'h1246a, 8'h0}; // step 84
-        uc_rom[83] = {31'h34ab, 8'h40}; // step 85
-        uc_rom[84] = {31'h12b40, 8'h78}; // step 86
-        uc_rom[85] = {31'hecc0, 8'h5}; // step 87
-        uc_rom[86] = {31'h33c0, 8'h80}; // step 88
-        uc_rom[87] = {31'hf500, 8'ha6}; // step 89
-        uc_rom[88] = {31'h1002c, 8'hc0}; // step 90
-        uc_rom[89] = {31'h50056d, 8'h0}; // step 91
-        uc_rom[90] = {31'h613580, 8'h0}; // step 92
-        uc_rom[91] = {31'h8707800, 8'h0}; // step 93
-        uc_rom[92] = {31'h0, 8'h0}; // step 94
-        uc_rom[93] = {31'h0, 8'h0}; // step 95
-        uc_rom[94] = {31'h60000000, 8'h0}; // step 96
-        uc_rom[95] = {31'h70000000, 8'h0}; // step 97
-        uc_rom[96] = {31'h0, 8'h0}; // step 98
-        uc_rom[97] = {31'h0, 8'h0}; // step 99
-        uc_rom[98] = {31'h200040, 8'h0}; // step 1
-        uc_rom[99] = {31'h120001, 8'h0}; // step 0
-        uc_rom[100] = {31'h0, 8'h0}; // unused
-        uc_rom[101] = {31'h0, 8'h0}; // unused
-        uc_rom[102] = {31'h0, 8'h0}; // unused
-        uc_rom[103] = {31'h0, 8'h0}; // unused
-        uc_rom[104] = {31'h0, 8'h0}; // unused
-        uc_rom[105] = {31'h0, 8'h0}; // unused
-        uc_rom[106] = {31'h0, 8'h0}; // unused
-        uc_rom[107] = {31'h0, 8'h0}; // unused
-        uc_rom[108] = {31'h0, 8'h0}; // unused
-        uc_rom[109] = {31'h0, 8'h0}; // unused
-        uc_rom[110] = {31'h0, 8'h0}; // unused
-        uc_rom[111] = {31'h0, 8'h0}; // unused
-        uc_rom[112] = {31'h0, 8'h0}; // unused
-        uc_rom[113] = {31'h0, 8'h0}; // unused
-        uc_rom[114] = {31'h0, 8'h0}; // unused
-        uc_rom[115] = {31'h0, 8'h0}; // unused
-        uc_rom[116] = {31'h0, 8'h0}; // unused
-        uc_rom[117] = {31'h0, 8'h0}; // unused
-        uc_rom[118] = {31'h0, 8'h0}; // unused
-        uc_rom[119] = {31'h0, 8'h0}; // unused
-        uc_rom[120] = {31'h0, 8'h0}; // unused
-        uc_rom[121] = {31'h0, 8'h0}; // unused
-        uc_rom[122] = {31'h0, 8'h0}; // unused
-        uc_rom[123] = {31'h0, 8'h0}; // unused
-        uc_rom[124] = {31'h0, 8'h0}; // unused
-        uc_rom[125] = {31'h0, 8'h0}; // unused
-        uc_rom[126] = {31'h0, 8'h0}; // unused
-        uc_rom[127] = {31'h0, 8'h0}; // unused
+        uc_rom[0] = {30'h880, 6'h0}; // step 2
+        uc_rom[1] = {30'h10c2, 6'h0}; // step 3
+        uc_rom[2] = {30'h1840, 6'h0}; // step 4
+        uc_rom[3] = {30'h2080, 6'h0}; // step 5
+        uc_rom[4] = {30'h10c3, 6'h0}; // step 6
+        uc_rom[5] = {30'h1840, 6'h0}; // step 7
+        uc_rom[6] = {30'h2104, 6'h0}; // step 8
+        uc_rom[7] = {30'h1040, 6'h0}; // step 9
+        uc_rom[8] = {30'h2945, 6'h0}; // step 10
+        uc_rom[9] = {30'h3186, 6'h0}; // step 11
+        uc_rom[10] = {30'h39c7, 6'h0}; // step 12
+        uc_rom[11] = {30'h4040, 6'h0}; // step 13
+        uc_rom[12] = {30'h4880, 6'h0}; // step 14
+        uc_rom[13] = {30'h50c8, 6'h0}; // step 15
+        uc_rom[14] = {30'h5840, 6'h0}; // step 16
+        uc_rom[15] = {30'h6080, 6'h0}; // step 17
+        uc_rom[16] = {30'h68c9, 6'h0}; // step 18
+        uc_rom[17] = {30'h7040, 6'h0}; // step 19
+        uc_rom[18] = {30'h290a, 6'h0}; // step 20
+        uc_rom[19] = {30'h3040, 6'h0}; // step 21
+        uc_rom[20] = {30'h614b, 6'h0}; // step 22
+        uc_rom[21] = {30'h698c, 6'h0}; // step 23
+        uc_rom[22] = {30'h79cd, 6'h0}; // step 24
+        uc_rom[23] = {30'h8040, 6'h0}; // step 25
+        uc_rom[24] = {30'h8880, 6'h0}; // step 26
+        uc_rom[25] = {30'h50ce, 6'h0}; // step 27
+        uc_rom[26] = {30'h5840, 6'h0}; // step 28
+        uc_rom[27] = {30'h9080, 6'h0}; // step 29
+        uc_rom[28] = {30'h50cf, 6'h0}; // step 30
+        uc_rom[29] = {30'h5840, 6'h0}; // step 31
+        uc_rom[30] = {30'h2910, 6'h0}; // step 32
+        uc_rom[31] = {30'h3040, 6'h0}; // step 33
+        uc_rom[32] = {30'h2151, 6'h0}; // step 34
+        uc_rom[33] = {30'h1192, 6'h0}; // step 35
+        uc_rom[34] = {30'h99d3, 6'h0}; // step 36
+        uc_rom[35] = {30'h8040, 6'h0}; // step 37
+        uc_rom[36] = {30'ha080, 6'h0}; // step 38
+        uc_rom[37] = {30'h68d4, 6'h0}; // step 39
+        uc_rom[38] = {30'h7040, 6'h0}; // step 40
+        uc_rom[39] = {30'h6080, 6'h0}; // step 41
+        uc_rom[40] = {30'h68d5, 6'h0}; // step 42
+        uc_rom[41] = {30'h7040, 6'h0}; // step 43
+        uc_rom[42] = {30'h2916, 6'h0}; // step 44
+        uc_rom[43] = {30'h3040, 6'h0}; // step 45
+        uc_rom[44] = {30'ha957, 6'h0}; // step 46
+        uc_rom[45] = {30'hb198, 6'h0}; // step 47
+        uc_rom[46] = {30'hb9d9, 6'h0}; // step 48
+        uc_rom[47] = {30'hc040, 6'h0}; // step 49
+        uc_rom[48] = {30'hca1a, 6'h0}; // step 50
+        uc_rom[49] = {30'h3040, 6'h0}; // step 51
+        uc_rom[50] = {30'hd11b, 6'h0}; // step 52
+        uc_rom[51] = {30'hb040, 6'h0}; // step 53
+        uc_rom[52] = {30'h80295c, 6'h0}; // step 54
+        uc_rom[53] = {30'h1003040, 6'h0}; // step 55
+        uc_rom[54] = {30'hd91d, 6'h0}; // step 56
+        uc_rom[55] = {30'h1801040, 6'h0}; // step 57
+        uc_rom[56] = {30'h204295e, 6'h0}; // step 58
+        uc_rom[57] = {30'h3040, 6'h0}; // step 59
+        uc_rom[58] = {30'he11f, 6'h0}; // step 60
+        uc_rom[59] = {30'h3040, 6'h0}; // step 61
+        uc_rom[60] = {30'h8002160, 6'h0}; // step 62
+        uc_rom[61] = {30'h1040, 6'h0}; // step 63
+        uc_rom[62] = {30'hca21, 6'h0}; // step 64
+        uc_rom[63] = {30'h3240, 6'h0}; // step 65
+        uc_rom[64] = {30'h280eaa2, 6'h0}; // step 66
+        uc_rom[65] = {30'h100032c0, 6'h1}; // step 67
+        uc_rom[66] = {30'h80eb00, 6'h2}; // step 68
+        uc_rom[67] = {30'h300f000, 6'h3}; // step 69
+        uc_rom[68] = {30'h3800023, 6'h0}; // step 70
+        uc_rom[69] = {30'h4000340, 6'h0}; // step 71
+        uc_rom[70] = {30'h1c80fb80, 6'h0}; // step 72
+        uc_rom[71] = {30'h633c0, 6'h0}; // step 73
+        uc_rom[72] = {30'h2000f424, 6'h0}; // step 74
+        uc_rom[73] = {30'h10040, 6'h0}; // step 75
+        uc_rom[74] = {30'h10a25, 6'h0}; // step 76
+        uc_rom[75] = {30'h3040, 6'h0}; // step 77
+        uc_rom[76] = {30'h11466, 6'h4}; // step 78
+        uc_rom[77] = {30'h34a7, 6'h0}; // step 79
+        uc_rom[78] = {30'h8a840, 6'h0}; // step 80
+        uc_rom[79] = {30'h311c68, 6'h0}; // step 81
+        uc_rom[80] = {30'h4034a9, 6'h0}; // step 82
+        uc_rom[81] = {30'h2040, 6'h8}; // step 83
+        uc_rom[82] = {30'h1246a, 6'h0}; // step 84
+        uc_rom[83] = {30'h34ab, 6'h10}; // step 85
+        uc_rom[84] = {30'h512b40, 6'h18}; // step 86
+        uc_rom[85] = {30'hecc0, 6'h5}; // step 87
+        uc_rom[86] = {30'h33c0, 6'h20}; // step 88
+        uc_rom[87] = {30'hf500, 6'h2e}; // step 89
+        uc_rom[88] = {30'h1002c, 6'h30}; // step 90
+        uc_rom[89] = {30'h2800056d, 6'h0}; // step 91
+        uc_rom[90] = {30'h30013580, 6'h0}; // step 92
+        uc_rom[91] = {30'h380a7800, 6'h0}; // step 93
+        uc_rom[92] = {30'h0, 6'h0}; // step 94
+        uc_rom[93] = {30'h0, 6'h0}; // step 95
+        uc_rom[94] = {30'h5000000, 6'h0}; // step 96
+        uc_rom[95] = {30'h5800000, 6'h0}; // step 97
+        uc_rom[96] = {30'h0, 6'h0}; // step 98
+        uc_rom[97] = {30'h0, 6'h0}; // step 99
+        uc_rom[98] = {30'h200040, 6'h0}; // step 1
+        uc_rom[99] = {30'h120001, 6'h0}; // step 0
+        uc_rom[100] = {30'h0, 6'h0}; // unused
+        uc_rom[101] = {30'h0, 6'h0}; // unused
+        uc_rom[102] = {30'h0, 6'h0}; // unused
+        uc_rom[103] = {30'h0, 6'h0}; // unused
+        uc_rom[104] = {30'h0, 6'h0}; // unused
+        uc_rom[105] = {30'h0, 6'h0}; // unused
+        uc_rom[106] = {30'h0, 6'h0}; // unused
+        uc_rom[107] = {30'h0, 6'h0}; // unused
+        uc_rom[108] = {30'h0, 6'h0}; // unused
+        uc_rom[109] = {30'h0, 6'h0}; // unused
+        uc_rom[110] = {30'h0, 6'h0}; // unused
+        uc_rom[111] = {30'h0, 6'h0}; // unused
+        uc_rom[112] = {30'h0, 6'h0}; // unused
+        uc_rom[113] = {30'h0, 6'h0}; // unused
+        uc_rom[114] = {30'h0, 6'h0}; // unused
+        uc_rom[115] = {30'h0, 6'h0}; // unused
+        uc_rom[116] = {30'h0, 6'h0}; // unused
+        uc_rom[117] = {30'h0, 6'h0}; // unused
+        uc_rom[118] = {30'h0, 6'h0}; // unused
+        uc_rom[119] = {30'h0, 6'h0}; // unused
+        uc_rom[120] = {30'h0, 6'h0}; // unused
+        uc_rom[121] = {30'h0, 6'h0}; // unused
+        uc_rom[122] = {30'h0, 6'h0}; // unused
+        uc_rom[123] = {30'h0, 6'h0}; // unused
+        uc_rom[124] = {30'h0, 6'h0}; // unused
+        uc_rom[125] = {30'h0, 6'h0}; // unused
+        uc_rom[126] = {30'h0, 6'h0}; // unused
+        uc_rom[127] = {30'h0, 6'h0}; // unused
     end
-    (* rom_style = "block" *) reg  [8:0] uc_rom_direct [0:127]; // 128 x 9 bit ROM
+    (* rom_style = "block" *) reg  [7:0] uc_rom_direct [0:127]; // 128 x 8 bit ROM
     initial begin
-        uc_rom_direct[0] = 9'h0; // step 1
-        uc_rom_direct[1] = 9'h0; // step 2
-        uc_rom_direct[2] = 9'h0; // step 3
-        uc_rom_direct[3] = 9'h0; // step 4
-        uc_rom_direct[4] = 9'h0; // step 5
-        uc_rom_direct[5] = 9'h0; // step 6
-        uc_rom_direct[6] = 9'h0; // step 7
-        uc_rom_direct[7] = 9'h0; // step 8
-        uc_rom_direct[8] = 9'h0; // step 9
-        uc_rom_direct[9] = 9'h0; // step 10
-        uc_rom_direct[10] = 9'h0; // step 11
-        uc_rom_direct[11] = 9'h0; // step 12
-        uc_rom_direct[12] = 9'h0; // step 13
-        uc_rom_direct[13] = 9'h0; // step 14
-        uc_rom_direct[14] = 9'h0; // step 15
-        uc_rom_direct[15] = 9'h1; // step 16
-        uc_rom_direct[16] = 9'h0; // step 17
-        uc_rom_direct[17] = 9'h0; // step 18
-        uc_rom_direct[18] = 9'h0; // step 19
-        uc_rom_direct[19] = 9'h0; // step 20
-        uc_rom_direct[20] = 9'h0; // step 21
-        uc_rom_direct[21] = 9'h0; // step 22
-        uc_rom_direct[22] = 9'h0; // step 23
-        uc_rom_direct[23] = 9'h0; // step 24
-        uc_rom_direct[24] = 9'h0; // step 25
-        uc_rom_direct[25] = 9'h0; // step 26
-        uc_rom_direct[26] = 9'h0; // step 27
-        uc_rom_direct[27] = 9'h2; // step 28
-        uc_rom_direct[28] = 9'h0; // step 29
-        uc_rom_direct[29] = 9'h0; // step 30
-        uc_rom_direct[30] = 9'h0; // step 31
-        uc_rom_direct[31] = 9'h0; // step 32
-        uc_rom_direct[32] = 9'h0; // step 33
-        uc_rom_direct[33] = 9'h0; // step 34
-        uc_rom_direct[34] = 9'h0; // step 35
-        uc_rom_direct[35] = 9'h0; // step 36
-        uc_rom_direct[36] = 9'h0; // step 37
-        uc_rom_direct[37] = 9'h0; // step 38
-        uc_rom_direct[38] = 9'h0; // step 39
-        uc_rom_direct[39] = 9'h4; // step 40
-        uc_rom_direct[40] = 9'h0; // step 41
-        uc_rom_direct[41] = 9'h0; // step 42
-        uc_rom_direct[42] = 9'h0; // step 43
-        uc_rom_direct[43] = 9'h0; // step 44
-        uc_rom_direct[44] = 9'h0; // step 45
-        uc_rom_direct[45] = 9'h0; // step 46
-        uc_rom_direct[46] = 9'h0; // step 47
-        uc_rom_direct[47] = 9'h0; // step 48
-        uc_rom_direct[48] = 9'h0; // step 49
-        uc_rom_direct[49] = 9'h0; // step 50
-        uc_rom_direct[50] = 9'h0; // step 51
-        uc_rom_direct[51] = 9'h8; // step 52
-        uc_rom_direct[52] = 9'h0; // step 53
-        uc_rom_direct[53] = 9'h0; // step 54
-        uc_rom_direct[54] = 9'h0; // step 55
-        uc_rom_direct[55] = 9'h0; // step 56
-        uc_rom_direct[56] = 9'h0; // step 57
-        uc_rom_direct[57] = 9'h0; // step 58
-        uc_rom_direct[58] = 9'h0; // step 59
-        uc_rom_direct[59] = 9'h0; // step 60
-        uc_rom_direct[60] = 9'h0; // step 61
-        uc_rom_direct[61] = 9'h0; // step 62
-        uc_rom_direct[62] = 9'h0; // step 63
-        uc_rom_direct[63] = 9'h0; // step 64
-        uc_rom_direct[64] = 9'h0; // step 65
-        uc_rom_direct[65] = 9'h0; // step 66
-        uc_rom_direct[66] = 9'h0; // step 67
-        uc_rom_direct[67] = 9'h10; // step 68
-        uc_rom_direct[68] = 9'h0; // step 69
-        uc_rom_direct[69] = 9'h0; // step 70
-        uc_rom_direct[70] = 9'h0; // step 71
-        uc_rom_direct[71] = 9'h0; // step 72
-        uc_rom_direct[72] = 9'h0; // step 73
-        uc_rom_direct[73] = 9'h0; // step 74
-        uc_rom_direct[74] = 9'h0; // step 75
-        uc_rom_direct[75] = 9'h0; // step 76
-        uc_rom_direct[76] = 9'h0; // step 77
-        uc_rom_direct[77] = 9'h0; // step 78
-        uc_rom_direct[78] = 9'h0; // step 79
-        uc_rom_direct[79] = 9'h0; // step 80
-        uc_rom_direct[80] = 9'h0; // step 81
-        uc_rom_direct[81] = 9'h0; // step 82
-        uc_rom_direct[82] = 9'h0; // step 83
-        uc_rom_direct[83] = 9'ha0; // step 84
-        uc_rom_direct[84] = 9'h100; // step 85
-        uc_rom_direct[85] = 9'h0; // step 86
-        uc_rom_direct[86] = 9'h0; // step 87
-        uc_rom_direct[87] = 9'h0; // step 88
-        uc_rom_direct[88] = 9'h0; // step 89
-        uc_rom_direct[89] = 9'h0; // step 90
-        uc_rom_direct[90] = 9'h40; // step 91
-        uc_rom_direct[91] = 9'h0; // step 92
-        uc_rom_direct[92] = 9'h0; // step 93
-        uc_rom_direct[93] = 9'h0; // step 94
-        uc_rom_direct[94] = 9'h0; // step 95
-        uc_rom_direct[95] = 9'h0; // step 96
-        uc_rom_direct[96] = 9'h0; // step 97
-        uc_rom_direct[97] = 9'h60; // step 98
-        uc_rom_direct[98] = 9'h0; // step 99
-        uc_rom_direct[99] = 9'h0; // step 0
-        uc_rom_direct[100] = 9'h0; // unused
-        uc_rom_direct[101] = 9'h0; // unused
-        uc_rom_direct[102] = 9'h0; // unused
-        uc_rom_direct[103] = 9'h0; // unused
-        uc_rom_direct[104] = 9'h0; // unused
-        uc_rom_direct[105] = 9'h0; // unused
-        uc_rom_direct[106] = 9'h0; // unused
-        uc_rom_direct[107] = 9'h0; // unused
-        uc_rom_direct[108] = 9'h0; // unused
-        uc_rom_direct[109] = 9'h0; // unused
-        uc_rom_direct[110] = 9'h0; // unused
-        uc_rom_direct[111] = 9'h0; // unused
-        uc_rom_direct[112] = 9'h0; // unused
-        uc_rom_direct[113] = 9'h0; // unused
-        uc_rom_direct[114] = 9'h0; // unused
-        uc_rom_direct[115] = 9'h0; // unused
-        uc_rom_direct[116] = 9'h0; // unused
-        uc_rom_direct[117] = 9'h0; // unused
-        uc_rom_direct[118] = 9'h0; // unused
-        uc_rom_direct[119] = 9'h0; // unused
-        uc_rom_direct[120] = 9'h0; // unused
-        uc_rom_direct[121] = 9'h0; // unused
-        uc_rom_direct[122] = 9'h0; // unused
-        uc_rom_direct[123] = 9'h0; // unused
-        uc_rom_direct[124] = 9'h0; // unused
-        uc_rom_direct[125] = 9'h0; // unused
-        uc_rom_direct[126] = 9'h0; // unused
-        uc_rom_direct[127] = 9'h0; // unused
+        uc_rom_direct[0] = 8'h0; // step 1
+        uc_rom_direct[1] = 8'h0; // step 2
+        uc_rom_direct[2] = 8'h0; // step 3
+        uc_rom_direct[3] = 8'h0; // step 4
+        uc_rom_direct[4] = 8'h0; // step 5
+        uc_rom_direct[5] = 8'h0; // step 6
+        uc_rom_direct[6] = 8'h0; // step 7
+        uc_rom_direct[7] = 8'h0; // step 8
+        uc_rom_direct[8] = 8'h0; // step 9
+        uc_rom_direct[9] = 8'h0; // step 10
+        uc_rom_direct[10] = 8'h0; // step 11
+        uc_rom_direct[11] = 8'h0; // step 12
+        uc_rom_direct[12] = 8'h0; // step 13
+        uc_rom_direct[13] = 8'h0; // step 14
+        uc_rom_direct[14] = 8'h0; // step 15
+        uc_rom_direct[15] = 8'h1; // step 16
+        uc_rom_direct[16] = 8'h0; // step 17
+        uc_rom_direct[17] = 8'h0; // step 18
+        uc_rom_direct[18] = 8'h0; // step 19
+        uc_rom_direct[19] = 8'h0; // step 20
+        uc_rom_direct[20] = 8'h0; // step 21
+        uc_rom_direct[21] = 8'h0; // step 22
+        uc_rom_direct[22] = 8'h0; // step 23
+        uc_rom_direct[23] = 8'h0; // step 24
+        uc_rom_direct[24] = 8'h0; // step 25
+        uc_rom_direct[25] = 8'h0; // step 26
+        uc_rom_direct[26] = 8'h0; // step 27
+        uc_rom_direct[27] = 8'h2; // step 28
+        uc_rom_direct[28] = 8'h0; // step 29
+        uc_rom_direct[29] = 8'h0; // step 30
+        uc_rom_direct[30] = 8'h0; // step 31
+        uc_rom_direct[31] = 8'h0; // step 32
+        uc_rom_direct[32] = 8'h0; // step 33
+        uc_rom_direct[33] = 8'h0; // step 34
+        uc_rom_direct[34] = 8'h0; // step 35
+        uc_rom_direct[35] = 8'h0; // step 36
+        uc_rom_direct[36] = 8'h0; // step 37
+        uc_rom_direct[37] = 8'h0; // step 38
+        uc_rom_direct[38] = 8'h0; // step 39
+        uc_rom_direct[39] = 8'h4; // step 40
+        uc_rom_direct[40] = 8'h0; // step 41
+        uc_rom_direct[41] = 8'h0; // step 42
+        uc_rom_direct[42] = 8'h0; // step 43
+        uc_rom_direct[43] = 8'h0; // step 44
+        uc_rom_direct[44] = 8'h0; // step 45
+        uc_rom_direct[45] = 8'h0; // step 46
+        uc_rom_direct[46] = 8'h0; // step 47
+        uc_rom_direct[47] = 8'h0; // step 48
+        uc_rom_direct[48] = 8'h0; // step 49
+        uc_rom_direct[49] = 8'h0; // step 50
+        uc_rom_direct[50] = 8'h0; // step 51
+        uc_rom_direct[51] = 8'h0; // step 52
+        uc_rom_direct[52] = 8'h0; // step 53
+        uc_rom_direct[53] = 8'h0; // step 54
+        uc_rom_direct[54] = 8'h0; // step 55
+        uc_rom_direct[55] = 8'h0; // step 56
+        uc_rom_direct[56] = 8'h0; // step 57
+        uc_rom_direct[57] = 8'h0; // step 58
+        uc_rom_direct[58] = 8'h0; // step 59
+        uc_rom_direct[59] = 8'h0; // step 60
+        uc_rom_direct[60] = 8'h0; // step 61
+        uc_rom_direct[61] = 8'h0; // step 62
+        uc_rom_direct[62] = 8'h0; // step 63
+        uc_rom_direct[63] = 8'h0; // step 64
+        uc_rom_direct[64] = 8'h0; // step 65
+        uc_rom_direct[65] = 8'h0; // step 66
+        uc_rom_direct[66] = 8'h0; // step 67
+        uc_rom_direct[67] = 8'h8; // step 68
+        uc_rom_direct[68] = 8'h0; // step 69
+        uc_rom_direct[69] = 8'h0; // step 70
+        uc_rom_direct[70] = 8'h0; // step 71
+        uc_rom_direct[71] = 8'h0; // step 72
+        uc_rom_direct[72] = 8'h0; // step 73
+        uc_rom_direct[73] = 8'h0; // step 74
+        uc_rom_direct[74] = 8'h0; // step 75
+        uc_rom_direct[75] = 8'h0; // step 76
+        uc_rom_direct[76] = 8'h0; // step 77
+        uc_rom_direct[77] = 8'h0; // step 78
+        uc_rom_direct[78] = 8'h0; // step 79
+        uc_rom_direct[79] = 8'h0; // step 80
+        uc_rom_direct[80] = 8'h0; // step 81
+        uc_rom_direct[81] = 8'h0; // step 82
+        uc_rom_direct[82] = 8'h0; // step 83
+        uc_rom_direct[83] = 8'h50; // step 84
+        uc_rom_direct[84] = 8'h80; // step 85
+        uc_rom_direct[85] = 8'h0; // step 86
+        uc_rom_direct[86] = 8'h0; // step 87
+        uc_rom_direct[87] = 8'h0; // step 88
+        uc_rom_direct[88] = 8'h0; // step 89
+        uc_rom_direct[89] = 8'h0; // step 90
+        uc_rom_direct[90] = 8'h20; // step 91
+        uc_rom_direct[91] = 8'h0; // step 92
+        uc_rom_direct[92] = 8'h0; // step 93
+        uc_rom_direct[93] = 8'h0; // step 94
+        uc_rom_direct[94] = 8'h0; // step 95
+        uc_rom_direct[95] = 8'h0; // step 96
+        uc_rom_direct[96] = 8'h0; // step 97
+        uc_rom_direct[97] = 8'h30; // step 98
+        uc_rom_direct[98] = 8'h0; // step 99
+        uc_rom_direct[99] = 8'h0; // step 0
+        uc_rom_direct[100] = 8'h0; // unused
+        uc_rom_direct[101] = 8'h0; // unused
+        uc_rom_direct[102] = 8'h0; // unused
+        uc_rom_direct[103] = 8'h0; // unused
+        uc_rom_direct[104] = 8'h0; // unused
+        uc_rom_direct[105] = 8'h0; // unused
+        uc_rom_direct[106] = 8'h0; // unused
+        uc_rom_direct[107] = 8'h0; // unused
+        uc_rom_direct[108] = 8'h0; // unused
+        uc_rom_direct[109] = 8'h0; // unused
+        uc_rom_direct[110] = 8'h0; // unused
+        uc_rom_direct[111] = 8'h0; // unused
+        uc_rom_direct[112] = 8'h0; // unused
+        uc_rom_direct[113] = 8'h0; // unused
+        uc_rom_direct[114] = 8'h0; // unused
+        uc_rom_direct[115] = 8'h0; // unused
+        uc_rom_direct[116] = 8'h0; // unused
+        uc_rom_direct[117] = 8'h0; // unused
+        uc_rom_direct[118] = 8'h0; // unused
+        uc_rom_direct[119] = 8'h0; // unused
+        uc_rom_direct[120] = 8'h0; // unused
+        uc_rom_direct[121] = 8'h0; // unused
+        uc_rom_direct[122] = 8'h0; // unused
+        uc_rom_direct[123] = 8'h0; // unused
+        uc_rom_direct[124] = 8'h0; // unused
+        uc_rom_direct[125] = 8'h0; // unused
+        uc_rom_direct[126] = 8'h0; // unused
+        uc_rom_direct[127] = 8'h0; // unused
     end
 
     // ---- fabric operations: each reads its operands' registers in its start step
@@ -479,69 +476,69 @@ module paper_frequency_steps (
     // phi2_decays: and <+1,1> in step 1
     wire phi2_decays = dp_r0[0] & dp_r1[0];
     // phi1_on: select <+28,2> in step 55
-    wire [27:0] phi1_on = dp_r0[0] ? dp_r6 : st_phi1;
+    wire [27:0] phi1_on = dp_r0[0] ? dp_r5[27:0] : st_phi1;
     // phi2_on: select <+28,2> in step 69
-    wire [27:0] phi2_on = dp_r1[0] ? dp_r0[27:0] : st_phi2;
+    wire [27:0] phi2_on = dp_r1[0] ? dp_r5[27:0] : st_phi2;
     // phi1_new: select <+28,2> in step 56
-    wire [27:0] phi1_new = in_enable ? dp_r6 : 28'h4000000;
+    wire [27:0] phi1_new = in_enable ? dp_r5[27:0] : 28'h4000000;
     // phi2_new: select <+28,2> in step 70
-    wire [27:0] phi2_new = in_enable ? dp_r0[27:0] : 28'h4000000;
+    wire [27:0] phi2_new = in_enable ? dp_r5[27:0] : 28'h4000000;
     // w0_diff: sub <+/-38,16> in step 71
-    wire [37:0] w0_diff = {dp_r4[36], dp_r4} - {{2{dp_r8[22]}}, dp_r8[22:0], 13'h0};
+    wire [37:0] w0_diff = {dp_r4[36], dp_r4} - {{2{dp_r5[22]}}, dp_r5[22:0], 13'h0};
     // w0: narrow <+/-23,15> in step 72
-    wire [38:0] w0_rounded = {dp_r8[37], dp_r8[37:0]} + 39'h2000;
+    wire [38:0] w0_rounded = {dp_r5[37], dp_r5[37:0]} + 39'h2000;
     // w1_diff: sub <+/-38,14> in step 73
-    wire [37:0] w1_diff = {dp_r5[36], dp_r5} - {{2{dp_r1[17]}}, dp_r1, 18'h0};
+    wire [37:0] w1_diff = {st_xhat1[36], st_xhat1} - {{2{dp_r6[17]}}, dp_r6, 18'h0};
     // w1: narrow <+/-17,13> in step 74
-    wire [38:0] w1_rounded = {dp_r7[37], dp_r7[37:0]} + 39'h80000;
+    wire [38:0] w1_rounded = {dp_r0[37], dp_r0[37:0]} + 39'h80000;
     // one_minus_phi1_diff: sub <+/-30,4> in step 57
-    wire [29:0] one_minus_phi1_diff = 30'h4000000 - {{2{1'b0}}, dp_r6};
+    wire [29:0] one_minus_phi1_diff = 30'h4000000 - {{2{1'b0}}, st_phi1};
     // one_minus_phi1: narrow <+28,2> in step 58
-    wire [29:0] one_minus_phi1_shifted = dp_r0;
+    wire [29:0] one_minus_phi1_shifted = dp_r5[29:0];
     // f_lim0_neg_diff: sub <+/-24,20> in step 81
-    wire [23:0] f_lim0_neg_diff = 24'h0 - {dp_r7[22], dp_r7[22:0]};
+    wire [23:0] f_lim0_neg_diff = 24'h0 - {dp_r0[22], dp_r0[22:0]};
     // f_lim0_neg: narrow <+/-23,19> in step 82
-    wire [23:0] f_lim0_neg_shifted = dp_r11;
+    wire [23:0] f_lim0_neg_shifted = dp_r1;
     // fsat0_below: compare <+1,1> in step 84
-    wire fsat0_below = $signed(dp_r12) < $signed(dp_r11[22:0]);
+    wire fsat0_below = $signed(dp_r9) < $signed(dp_r1[22:0]);
     // fsat0_above: compare <+1,1> in step 84
-    wire fsat0_above = $signed(dp_r12) > $signed(dp_r7[22:0]);
+    wire fsat0_above = $signed(dp_r9) > $signed(dp_r0[22:0]);
     // fsat0_upper: select <+/-23,19> in step 85
-    wire [22:0] fsat0_upper = dp_r14 ? dp_r7[22:0] : dp_r12;
+    wire [22:0] fsat0_upper = dp_r11 ? dp_r0[22:0] : dp_r9;
     // fsat0: select <+/-23,19> in step 86
-    wire [22:0] fsat0 = dp_r13 ? dp_r11[22:0] : dp_r12;
+    wire [22:0] fsat0 = dp_r10 ? dp_r1[22:0] : dp_r9;
     // fsat0_active: or <+1,1> in step 85
-    wire fsat0_active = dp_r13 | dp_r14;
+    wire fsat0_active = dp_r10 | dp_r11;
     // hsat0_below: compare <+1,1> in step 67
-    wire hsat0_below = $signed(dp_r0[26:0]) < $signed(27'h7ffae14);
+    wire hsat0_below = $signed(dp_r5[26:0]) < $signed(27'h7ffae14);
     // hsat0_above: compare <+1,1> in step 67
-    wire hsat0_above = $signed(dp_r0[26:0]) > $signed(27'h51ec);
+    wire hsat0_above = $signed(dp_r5[26:0]) > $signed(27'h51ec);
     // hsat0_upper: select <+/-27,22> in step 68
-    wire [26:0] hsat0_upper = dp_r9[0] ? 27'h51ec : dp_r0[26:0];
+    wire [26:0] hsat0_upper = dp_r7[0] ? 27'h51ec : dp_r5[26:0];
     // hsat0: select <+/-27,22> in step 69
-    wire [26:0] hsat0 = dp_r8[0] ? 27'h7ffae14 : dp_r9;
+    wire [26:0] hsat0 = dp_r6[0] ? 27'h7ffae14 : dp_r7;
     // hsat0_active: or <+1,1> in step 68
-    wire hsat0_active = dp_r8[0] | dp_r9[0];
+    wire hsat0_active = dp_r6[0] | dp_r7[0];
     // u0_sum: add <+/-24,20> in step 87
-    wire [23:0] u0_sum = {{8{dp_r9[15]}}, dp_r9[15:0]} + {dp_r12[22], dp_r12};
+    wire [23:0] u0_sum = {{8{dp_r7[15]}}, dp_r7[15:0]} + {dp_r9[22], dp_r9};
     // u0: narrow <+/-17,13> in step 88
-    wire [23:0] u0_shifted = dp_r9[23:0];
+    wire [23:0] u0_shifted = dp_r7[23:0];
     // u0_code: narrow <+/-14,14> in step 89
-    wire [17:0] u0_code_rounded = {dp_r12[16], dp_r12[16:0]} + 18'h8;
+    wire [17:0] u0_code_rounded = {dp_r9[16], dp_r9[16:0]} + 18'h8;
     // dac0_sum: add <+/-15,15> in step 90
-    wire [14:0] dac0_sum = {dp_r12[13], dp_r12[13:0]} + 15'ha3d;
+    wire [14:0] dac0_sum = {dp_r9[13], dp_r9[13:0]} + 15'ha3d;
     // dac0_pending_below: compare <+1,1> in step 91
-    wire dac0_pending_below = $signed({dp_r12[14], dp_r12[14:0]}) < $signed(16'h8000);
+    wire dac0_pending_below = $signed({dp_r9[14], dp_r9[14:0]}) < $signed(16'h8000);
     // dac0_pending_above: compare <+1,1> in step 91
-    wire dac0_pending_above = $signed({dp_r12[14], dp_r12[14:0]}) > $signed(16'h7fff);
+    wire dac0_pending_above = $signed({dp_r9[14], dp_r9[14:0]}) > $signed(16'h7fff);
     // dac0_pending_upper: select <+/-16,16> in step 92
-    wire [15:0] dac0_pending_upper = dp_r1[0] ? 16'h7fff : {dp_r12[14], dp_r12[14:0]};
+    wire [15:0] dac0_pending_upper = dp_r6[0] ? 16'h7fff : {dp_r9[14], dp_r9[14:0]};
     // dac0_pending: select <+/-16,16> in step 93
-    wire [15:0] dac0_pending = dp_r13 ? 16'h8000 : dp_r1[15:0];
+    wire [15:0] dac0_pending = dp_r10 ? 16'h8000 : dp_r6[15:0];
     // quad: narrow <+/-44,18> in step 97
-    wire [46:0] quad_shifted = {dp_r8[36:0], 10'h0};
+    wire [46:0] quad_shifted = {dp_r5[36:0], 10'h0};
     // in_si_new: compare <+1,1> in step 98
-    wire in_si_new = $signed(dp_r8) <= $signed(dp_r7);
+    wire in_si_new = $signed(dp_r5) <= $signed(dp_r0);
 
     // ---- multiplier 0: 29 x 37 bit signed in pieces of 25 x 18 (one DSP slice), 45 product(s)
     always @(posedge clk) begin
@@ -579,19 +576,19 @@ module paper_frequency_steps (
                 6'd30: begin mul0_a[24:0] <= coef_active24; mul0_b[29:0] <= dp_r2; end // step 58: lx0
                 6'd31: begin mul0_a[24:0] <= coef_active25; mul0_b[30:0] <= dp_r3; end // step 60: lx0
                 6'd32: begin mul0_a[24:0] <= coef_active36; mul0_b[28:0] <= {1'b0, st_phi2}; end // step 62: phi2_decayed
-                6'd33: begin mul0_a[22:0] <= dp_r0[22:0]; mul0_b[28:0] <= {1'b0, dp_r6}; end // step 64: phi_psi_xi0
-                6'd34: begin mul0_a <= {1'b0, dp_r6}; mul0_b[17:0] <= dp_r8[17:0]; end // step 66: phi_psi_xi1
-                6'd35: begin mul0_a <= {1'b0, dp_r7[27:0]}; mul0_b[26:0] <= dp_r9; end // step 70: h_term0
-                6'd36: begin mul0_a[24:0] <= coef_active37; mul0_b[28:0] <= {1'b0, dp_r0[27:0]}; end // step 74: f_lim0
-                6'd37: begin mul0_a[24:0] <= coef_active30; mul0_b[22:0] <= dp_r8[22:0]; end // step 76: fw0
-                6'd38: begin mul0_a[24:0] <= coef_active31; mul0_b[16:0] <= dp_r1[16:0]; end // step 78: fw0
-                6'd39: begin mul0_a[24:0] <= coef_active32; mul0_b[22:0] <= dp_r8[22:0]; end // step 79: xw0
-                6'd40: begin mul0_a[24:0] <= coef_active33; mul0_b[16:0] <= dp_r1[16:0]; end // step 81: xw0
-                6'd41: begin mul0_a[24:0] <= coef_active34; mul0_b[22:0] <= dp_r8[22:0]; end // step 82: xw1
-                6'd42: begin mul0_a[24:0] <= coef_active35; mul0_b[16:0] <= dp_r1[16:0]; end // step 84: xw1
-                6'd43: begin mul0_a <= {1'b0, dp_r0[27:0]}; mul0_b[28:0] <= {1'b0, dp_r0[27:0]}; end // step 85: phi2_sq
-                6'd44: begin mul0_a[22:0] <= dp_r8[22:0]; mul0_b[12:0] <= dp_r11[12:0]; end // step 90: quad_sum1_0
-                6'd45: begin mul0_a[16:0] <= dp_r1[16:0]; mul0_b[7:0] <= dp_r9[7:0]; end // step 91: quad_sum1_0
+                6'd33: begin mul0_a[22:0] <= dp_r5[22:0]; mul0_b[28:0] <= {1'b0, st_phi1}; end // step 64: phi_psi_xi0
+                6'd34: begin mul0_a <= {1'b0, st_phi1}; mul0_b[17:0] <= dp_r6; end // step 66: phi_psi_xi1
+                6'd35: begin mul0_a <= {1'b0, dp_r0[27:0]}; mul0_b[26:0] <= dp_r7; end // step 70: h_term0
+                6'd36: begin mul0_a[24:0] <= coef_active37; mul0_b[28:0] <= {1'b0, st_phi2}; end // step 74: f_lim0
+                6'd37: begin mul0_a[24:0] <= coef_active30; mul0_b[22:0] <= dp_r5[22:0]; end // step 76: fw0
+                6'd38: begin mul0_a[24:0] <= coef_active31; mul0_b[16:0] <= dp_r6[16:0]; end // step 78: fw0
+                6'd39: begin mul0_a[24:0] <= coef_active32; mul0_b[22:0] <= dp_r5[22:0]; end // step 79: xw0
+                6'd40: begin mul0_a[24:0] <= coef_active33; mul0_b[16:0] <= dp_r6[16:0]; end // step 81: xw0
+                6'd41: begin mul0_a[24:0] <= coef_active34; mul0_b[22:0] <= dp_r5[22:0]; end // step 82: xw1
+                6'd42: begin mul0_a[24:0] <= coef_active35; mul0_b[16:0] <= dp_r6[16:0]; end // step 84: xw1
+                6'd43: begin mul0_a <= {1'b0, st_phi2}; mul0_b[28:0] <= {1'b0, st_phi2}; end // step 85: phi2_sq
+                6'd44: begin mul0_a[22:0] <= dp_r5[22:0]; mul0_b[12:0] <= dp_r1[12:0]; end // step 90: quad_sum1_0
+                6'd45: begin mul0_a[16:0] <= dp_r6[16:0]; mul0_b[7:0] <= dp_r7[7:0]; end // step 91: quad_sum1_0
                 default: ;
             endcase
         end
@@ -670,12 +667,12 @@ module paper_frequency_steps (
             endcase
         end
     end
-    wire [65:0] mul0_shift0 = mul0_sel[0] ? {{{22{mul0_stage1[42]}}, mul0_stage1}, 1'b0} : {{23{mul0_stage1[42]}}, mul0_stage1};
-    wire [65:0] mul0_shift1 = mul0_sel[1] ? {mul0_shift0[63:0], 2'h0} : mul0_shift0;
-    wire [65:0] mul0_shift2 = mul0_sel[2] ? {mul0_shift1[61:0], 4'h0} : mul0_shift1;
-    wire [65:0] mul0_shift3 = mul0_sel[3] ? {mul0_shift2[57:0], 8'h0} : mul0_shift2;
-    wire [65:0] mul0_shift4 = mul0_sel[4] ? {mul0_shift3[49:0], 16'h0} : mul0_shift3;
-    wire [65:0] mul0_shift5 = mul0_sel[5] ? {mul0_shift4[33:0], 32'h0} : mul0_shift4;
+    wire [58:0] mul0_shift0 = mul0_sel[0] ? {{{15{mul0_stage1[42]}}, mul0_stage1}, 1'b0} : {{16{mul0_stage1[42]}}, mul0_stage1};
+    wire [58:0] mul0_shift1 = mul0_sel[1] ? {mul0_shift0[56:0], 2'h0} : mul0_shift0;
+    wire [58:0] mul0_shift2 = mul0_sel[2] ? {mul0_shift1[54:0], 4'h0} : mul0_shift1;
+    wire [58:0] mul0_shift3 = mul0_sel[3] ? {mul0_shift2[50:0], 8'h0} : mul0_shift2;
+    wire [58:0] mul0_shift4 = mul0_sel[4] ? {mul0_shift3[42:0], 16'h0} : mul0_shift3;
+    wire [58:0] mul0_shift5 = mul0_sel[5] ? {mul0_shift4[26:0], 32'h0} : mul0_shift4;
     always @(posedge clk) begin
         if (ce) begin
             mul0_stage1 <= $signed(mul0_pa) * $signed(mul0_pb);
@@ -685,19 +682,17 @@ module paper_frequency_steps (
             mul0_half2 <= mul0_half;
         end
     end
-    wire [65:0] mul0_acc_next = (mul0_first2 ? {27'h0, mul0_half2 == 4'd12, 2'h0, mul0_half2 == 4'd11, mul0_half2 == 4'd10, 1'b0, mul0_half2 == 4'd9, 2'h0, mul0_half2 == 4'd8, 1'b0, mul0_half2 == 4'd7, mul0_half2 == 4'd6, mul0_half2 == 4'd5, 1'b0, mul0_half2 == 4'd4, mul0_half2 == 4'd3, 1'b0, mul0_half2 == 4'd2, mul0_half2 == 4'd1, 19'h0} : mul0_acc) + mul0_aligned;
+    wire [58:0] mul0_acc_next = (mul0_first2 ? {20'h0, mul0_half2 == 4'd12, 2'h0, mul0_half2 == 4'd11, mul0_half2 == 4'd10, 1'b0, mul0_half2 == 4'd9, 2'h0, mul0_half2 == 4'd8, 1'b0, mul0_half2 == 4'd7, mul0_half2 == 4'd6, mul0_half2 == 4'd5, 1'b0, mul0_half2 == 4'd4, mul0_half2 == 4'd3, 1'b0, mul0_half2 == 4'd2, mul0_half2 == 4'd1, 19'h0} : mul0_acc) + mul0_aligned;
 
     // ---- datapath registers: each value is written once, in the step before it is ready
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word0[19:17])
                 3'd1: dp_r0[0] <= phi_decays; // step 0: phi_decays
-                3'd2: dp_r0 <= one_minus_phi1_diff; // step 57: one_minus_phi1_diff
-                3'd3: dp_r0[22:0] <= mul0_acc[52:30]; // step 58: psi_xi0
-                3'd4: dp_r0[26:0] <= mul0_acc[54:28]; // step 66: lx0
-                3'd5: dp_r0[27:0] <= mul0_acc[51:24]; // step 68: phi2_decayed
-                3'd6: dp_r0[27:0] <= phi2_on; // step 69: phi2_on
-                3'd7: dp_r0[27:0] <= phi2_new; // step 70: phi2_new
+                3'd2: dp_r0[27:0] <= one_minus_phi1_shifted[27:0]; // step 58: one_minus_phi1
+                3'd3: dp_r0[37:0] <= w1_diff; // step 73: w1_diff
+                3'd4: dp_r0[22:0] <= mul0_acc[58:36]; // step 80: f_lim0
+                3'd5: dp_r0 <= {{11{mul0_acc[58]}}, mul0_acc[58:26]}; // step 93: phi2_sq
                 default: ;
             endcase
         end
@@ -707,11 +702,9 @@ module paper_frequency_steps (
             case (uc_word0[22:20])
                 3'd1: dp_r1[0] <= phi2_above_alpha; // step 0: phi2_above_alpha
                 3'd2: dp_r1[0] <= phi2_decays; // step 1: phi2_decays
-                3'd3: dp_r1 <= mul0_acc[43:26]; // step 72: phi_psi_xi1
-                3'd4: dp_r1[16:0] <= w1_rounded[36:20]; // step 74: w1
-                3'd5: dp_r1[0] <= dac0_pending_above; // step 91: dac0_pending_above
-                3'd6: dp_r1[15:0] <= dac0_pending_upper; // step 92: dac0_pending_upper
-                3'd7: dp_r1[15:0] <= dac0_pending; // step 93: dac0_pending
+                3'd3: dp_r1 <= f_lim0_neg_diff; // step 81: f_lim0_neg_diff
+                3'd4: dp_r1[22:0] <= f_lim0_neg_shifted[22:0]; // step 82: f_lim0_neg
+                3'd5: dp_r1[12:0] <= mul0_acc[45:33]; // step 86: xw0
                 default: ;
             endcase
         end
@@ -742,43 +735,32 @@ module paper_frequency_steps (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct2[3])
-                1'b1: dp_r5 <= mul0_acc[56:20]; // step 52: xhat1_new
+            case (uc_word0[26:23])
+                4'd1: dp_r5[27:0] <= mul0_acc[51:24]; // steps 54, 68: phi1_decayed
+                4'd2: dp_r5[27:0] <= phi1_on; // step 55: phi1_on
+                4'd3: dp_r5[29:0] <= one_minus_phi1_diff; // step 57: one_minus_phi1_diff
+                4'd4: dp_r5[22:0] <= mul0_acc[52:30]; // step 58: psi_xi0
+                4'd5: dp_r5[26:0] <= mul0_acc[54:28]; // step 66: lx0
+                4'd6: dp_r5[27:0] <= phi2_on; // step 69: phi2_on
+                4'd7: dp_r5[22:0] <= mul0_acc[48:26]; // step 70: phi_psi_xi0
+                4'd8: dp_r5[37:0] <= w0_diff; // step 71: w0_diff
+                4'd9: dp_r5[22:0] <= w0_rounded[36:14]; // step 72: w0
+                4'd10: dp_r5[36:0] <= mul0_acc[36:0]; // step 96: quad_sum1_0
+                4'd11: dp_r5 <= quad_shifted[43:0]; // step 97: quad
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[24:23])
-                2'd1: dp_r6 <= mul0_acc[51:24]; // step 54: phi1_decayed
-                2'd2: dp_r6 <= phi1_on; // step 55: phi1_on
-                2'd3: dp_r6 <= phi1_new; // step 56: phi1_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_word0[27:25])
-                3'd1: dp_r7[27:0] <= one_minus_phi1_shifted[27:0]; // step 58: one_minus_phi1
-                3'd2: dp_r7[37:0] <= w1_diff; // step 73: w1_diff
-                3'd3: dp_r7[22:0] <= mul0_acc[58:36]; // step 80: f_lim0
-                3'd4: dp_r7 <= {{4{mul0_acc[65]}}, mul0_acc[65:26]}; // step 93: phi2_sq
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_word0[30:28])
-                3'd1: dp_r8[17:0] <= mul0_acc[52:35]; // step 62: psi_xi1
-                3'd2: dp_r8[0] <= hsat0_below; // step 67: hsat0_below
-                3'd3: dp_r8[22:0] <= mul0_acc[48:26]; // step 70: phi_psi_xi0
-                3'd4: dp_r8[37:0] <= w0_diff; // step 71: w0_diff
-                3'd5: dp_r8[22:0] <= w0_rounded[36:14]; // step 72: w0
-                3'd6: dp_r8[36:0] <= mul0_acc[36:0]; // step 96: quad_sum1_0
-                3'd7: dp_r8 <= quad_shifted[43:0]; // step 97: quad
+            case (uc_word0[29:27])
+                3'd1: dp_r6 <= mul0_acc[52:35]; // step 62: psi_xi1
+                3'd2: dp_r6[0] <= hsat0_below; // step 67: hsat0_below
+                3'd3: dp_r6 <= mul0_acc[43:26]; // step 72: phi_psi_xi1
+                3'd4: dp_r6[16:0] <= w1_rounded[36:20]; // step 74: w1
+                3'd5: dp_r6[0] <= dac0_pending_above; // step 91: dac0_pending_above
+                3'd6: dp_r6[15:0] <= dac0_pending_upper; // step 92: dac0_pending_upper
+                3'd7: dp_r6[15:0] <= dac0_pending; // step 93: dac0_pending
                 default: ;
             endcase
         end
@@ -786,62 +768,52 @@ module paper_frequency_steps (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word1[2:0])
-                3'd1: dp_r9[0] <= hsat0_above; // step 67: hsat0_above
-                3'd2: dp_r9 <= hsat0_upper; // step 68: hsat0_upper
-                3'd3: dp_r9 <= hsat0; // step 69: hsat0
-                3'd4: dp_r9[15:0] <= mul0_acc[42:27]; // step 78: h_term0
-                3'd5: dp_r9[23:0] <= u0_sum; // step 87: u0_sum
-                3'd6: dp_r9[7:0] <= mul0_acc[46:39]; // step 89: xw1
+                3'd1: dp_r7[0] <= hsat0_above; // step 67: hsat0_above
+                3'd2: dp_r7 <= hsat0_upper; // step 68: hsat0_upper
+                3'd3: dp_r7 <= hsat0; // step 69: hsat0
+                3'd4: dp_r7[15:0] <= mul0_acc[42:27]; // step 78: h_term0
+                3'd5: dp_r7[23:0] <= u0_sum; // step 87: u0_sum
+                3'd6: dp_r7[7:0] <= mul0_acc[46:39]; // step 89: xw1
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct2[4])
-                1'b1: dp_r10 <= hsat0_active; // step 68: hsat0_active
+            case (uc_direct2[3])
+                1'b1: dp_r8 <= hsat0_active; // step 68: hsat0_active
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[4:3])
-                2'd1: dp_r11 <= f_lim0_neg_diff; // step 81: f_lim0_neg_diff
-                2'd2: dp_r11[22:0] <= f_lim0_neg_shifted[22:0]; // step 82: f_lim0_neg
-                2'd3: dp_r11[12:0] <= mul0_acc[45:33]; // step 86: xw0
+            case (uc_word1[5:3])
+                3'd1: dp_r9 <= mul0_acc[45:23]; // step 83: fw0
+                3'd2: dp_r9 <= fsat0_upper; // step 85: fsat0_upper
+                3'd3: dp_r9 <= fsat0; // step 86: fsat0
+                3'd4: dp_r9[16:0] <= u0_shifted[16:0]; // step 88: u0
+                3'd5: dp_r9[13:0] <= u0_code_rounded[17:4]; // step 89: u0_code
+                3'd6: dp_r9[14:0] <= dac0_sum; // step 90: dac0_sum
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[7:5])
-                3'd1: dp_r12 <= mul0_acc[45:23]; // step 83: fw0
-                3'd2: dp_r12 <= fsat0_upper; // step 85: fsat0_upper
-                3'd3: dp_r12 <= fsat0; // step 86: fsat0
-                3'd4: dp_r12[16:0] <= u0_shifted[16:0]; // step 88: u0
-                3'd5: dp_r12[13:0] <= u0_code_rounded[17:4]; // step 89: u0_code
-                3'd6: dp_r12[14:0] <= dac0_sum; // step 90: dac0_sum
+            case (uc_direct2[5:4])
+                2'd1: dp_r10 <= fsat0_below; // step 84: fsat0_below
+                2'd2: dp_r10 <= dac0_pending_below; // step 91: dac0_pending_below
+                2'd3: dp_r10 <= in_si_new; // step 98: in_si_new
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct2[6:5])
-                2'd1: dp_r13 <= fsat0_below; // step 84: fsat0_below
-                2'd2: dp_r13 <= dac0_pending_below; // step 91: dac0_pending_below
-                2'd3: dp_r13 <= in_si_new; // step 98: in_si_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_direct2[8:7])
-                2'd1: dp_r14 <= fsat0_above; // step 84: fsat0_above
-                2'd2: dp_r14 <= fsat0_active; // step 85: fsat0_active
+            case (uc_direct2[7:6])
+                2'd1: dp_r11 <= fsat0_above; // step 84: fsat0_above
+                2'd2: dp_r11 <= fsat0_active; // step 85: fsat0_active
                 default: ;
             endcase
         end
@@ -903,18 +875,24 @@ module paper_frequency_steps (
                 overrun <= 1'b1; // strobe while busy: ignored
             end
             if (busy) begin
+                if (step == 7'd52) begin
+                    st_xhat1 <= mul0_acc[56:20]; // xhat1_new, in place
+                end
+                if (step == 7'd56) begin
+                    st_phi1 <= phi1_new; // phi1_new, in place
+                end
+                if (step == 7'd70) begin
+                    st_phi2 <= phi2_new; // phi2_new, in place
+                end
                 if (step == 7'd99) begin
                     busy <= 1'b0;
                     st_xhat0 <= dp_r4; // xhat0_new
-                    st_xhat1 <= dp_r5; // xhat1_new
                     st_xhat2 <= dp_r2; // xhat2_new
                     st_xhat3 <= dp_r3; // xhat3_new
-                    st_phi1 <= dp_r6; // phi1_new
-                    st_phi2 <= dp_r0[27:0]; // phi2_new
-                    st_in_si <= dp_r13; // in_si_new
-                    st_dac0 <= dp_r1[15:0]; // dac0_pending
-                    st_h_saturated <= dp_r10; // hsat0_active
-                    st_f_saturated <= dp_r14; // fsat0_active
+                    st_in_si <= dp_r10; // in_si_new
+                    st_dac0 <= dp_r6[15:0]; // dac0_pending
+                    st_h_saturated <= dp_r8; // hsat0_active
+                    st_f_saturated <= dp_r11; // fsat0_active
                 end else begin
                     step <= step + 7'd1;
                 end

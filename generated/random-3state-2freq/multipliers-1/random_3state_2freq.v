@@ -191,27 +191,19 @@ module random_3state_2freq (
     // ---- sequencing
     reg  [7:0] step; // step of the schedule, 0..=152
     // ---- datapath registers (left-edge allocated)
-    reg  [27:0] dp_r0; // phi_decays, phi1_new
-    reg  [35:0] dp_r1; // phi2_above_alpha, phi2_decays, one_minus_phi1_diff, one_minus_phi1, h_term0, quad_sum2_0, quad
+    reg  [35:0] dp_r0; // phi_decays, one_minus_phi1_diff, xphys3, lx0, hsat0_upper, hsat0, h_term0, quad_sum2_0, quad
+    reg  [20:0] dp_r1; // phi2_above_alpha, phi2_decays, xphys4, w1_diff, w1, dac0_pending_above
     reg  [27:0] dp_r2; // xhat3_new
-    reg  [27:0] dp_r3; // xhat4_new
-    reg  [22:0] dp_r4; // xhat5_new
-    reg  [23:0] dp_r5; // xhat6_new
-    reg  [23:0] dp_r6; // xhat0_new
-    reg  [24:0] dp_r7; // xhat1_new
-    reg  [23:0] dp_r8; // xhat2_new
-    reg  [27:0] dp_r9; // phi1_decayed, phi1_on, phi2_decayed, phi2_on, phi2_new
-    reg  [21:0] dp_r10; // xphys3, f_lim0, xw0, u0_sum
-    reg  [20:0] dp_r11; // xphys4, w1_diff, w1, dac0_pending_above
-    reg  [20:0] dp_r12; // xphys5, phi_psi_xi2, w2_diff, w2
-    reg  [23:0] dp_r13; // xphys6, lx0, hsat0_upper, hsat0, xw2
-    reg  [20:0] dp_r14; // xphys0, hsat0_below, fw0, fsat0_upper, fsat0
-    reg  [18:0] dp_r15; // psi_xi0, phi_psi_xi0, w0_diff, w0, u0, u0_code, dac0_sum, dac0_pending_upper, dac0_pending
-    reg  [35:0] dp_r16; // psi_xi1, xphys2, phi2_sq
-    reg  [21:0] dp_r17; // psi_xi2, phi_psi_xi1, f_lim0_neg_diff, f_lim0_neg, xw1
-    reg  [13:0] dp_r18; // xphys1, hsat0_above, hsat0_active
-    reg  dp_r19; // fsat0_below, dac0_pending_below, in_si_new
-    reg  dp_r20; // fsat0_above, fsat0_active
+    reg  [27:0] dp_r3; // phi1_decayed, phi1_on, phi2_decayed, phi2_on, one_minus_phi1, xw2
+    reg  [20:0] dp_r4; // xphys5, phi_psi_xi2, w2_diff, w2
+    reg  [22:0] dp_r5; // xphys6, f_lim0_neg_diff, f_lim0_neg, xw1
+    reg  [20:0] dp_r6; // xphys0, hsat0_below, fw0, fsat0_upper, fsat0
+    reg  [18:0] dp_r7; // psi_xi0, phi_psi_xi0, w0_diff, w0, u0, u0_code, dac0_sum, dac0_pending_upper, dac0_pending
+    reg  [35:0] dp_r8; // psi_xi1, xphys2, phi2_sq
+    reg  [21:0] dp_r9; // psi_xi2, phi_psi_xi1, f_lim0, xw0, u0_sum
+    reg  [13:0] dp_r10; // xphys1, hsat0_above, hsat0_active
+    reg  dp_r11; // fsat0_below, dac0_pending_below, in_si_new
+    reg  dp_r12; // fsat0_above, fsat0_active
     // ---- shared multipliers
     reg  [28:0] mul0_a; // multiplier 0 operand A, held while its pieces issue
     reg  [28:0] mul0_b; // multiplier 0 operand B, held while its pieces issue
@@ -226,528 +218,528 @@ module random_3state_2freq (
     reg  [3:0] mul0_half; // multiplier 0 start of the sum with stage1's first piece (rounding half code)
     reg  [3:0] mul0_half2; // multiplier 0 start of the sum with aligned's first piece
     // ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)
-    reg  [31:0] uc_word0; // write codes: [6:0] mul0_a/mul0_b, [11:7] mul0_pa/mul0_pb, [17:12] mul0_sel/mul0_first/mul0_half, [19:18] dp_r0, [22:20] dp_r1, [25:23] dp_r9, [28:26] dp_r10, [31:29] dp_r11
-    reg  [31:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
-    reg  [19:0] uc_word1; // write codes: [2:0] dp_r12, [5:3] dp_r13, [8:6] dp_r14, [12:9] dp_r15, [14:13] dp_r16, [17:15] dp_r17, [19:18] dp_r18
-    reg  [19:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
-    reg  [10:0] uc_direct2; // write codes: [0] dp_r2, [1] dp_r3, [2] dp_r4, [3] dp_r5, [4] dp_r6, [5] dp_r7, [6] dp_r8, [8:7] dp_r19, [10:9] dp_r20
-    (* rom_style = "block" *) reg  [51:0] uc_rom [0:255]; // 256 x 52 bit ROM
+    reg  [30:0] uc_word0; // write codes: [6:0] mul0_a/mul0_b, [11:7] mul0_pa/mul0_pb, [17:12] mul0_sel/mul0_first/mul0_half, [21:18] dp_r0, [24:22] dp_r1, [27:25] dp_r3, [30:28] dp_r4
+    reg  [30:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
+    reg  [16:0] uc_word1; // write codes: [2:0] dp_r5, [5:3] dp_r6, [9:6] dp_r7, [11:10] dp_r8, [14:12] dp_r9, [16:15] dp_r10
+    reg  [16:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
+    reg  [4:0] uc_direct2; // write codes: [0] dp_r2, [2:1] dp_r11, [4:3] dp_r12
+    (* rom_style = "block" *) reg  [47:0] uc_rom [0:255]; // 256 x 48 bit ROM
     initial begin
-        uc_rom[0] = {32'h1102, 20'h0}; // step 2
-        uc_rom[1] = {32'h2080, 20'h0}; // step 3
-        uc_rom[2] = {32'h3103, 20'h0}; // step 4
-        uc_rom[3] = {32'h4184, 20'h0}; // step 5
-        uc_rom[4] = {32'h5205, 20'h0}; // step 6
-        uc_rom[5] = {32'h6080, 20'h0}; // step 7
-        uc_rom[6] = {32'h7106, 20'h0}; // step 8
-        uc_rom[7] = {32'h4080, 20'h0}; // step 9
-        uc_rom[8] = {32'h8107, 20'h0}; // step 10
-        uc_rom[9] = {32'h2188, 20'h0}; // step 11
-        uc_rom[10] = {32'h9209, 20'h0}; // step 12
-        uc_rom[11] = {32'ha28a, 20'h0}; // step 13
-        uc_rom[12] = {32'hb30b, 20'h0}; // step 14
-        uc_rom[13] = {32'h618c, 20'h0}; // step 15
-        uc_rom[14] = {32'hc20d, 20'h0}; // step 16
-        uc_rom[15] = {32'h528e, 20'h0}; // step 17
-        uc_rom[16] = {32'hd30f, 20'h0}; // step 18
-        uc_rom[17] = {32'h3190, 20'h0}; // step 19
-        uc_rom[18] = {32'hc211, 20'h0}; // step 20
-        uc_rom[19] = {32'hc312, 20'h0}; // step 21
-        uc_rom[20] = {32'he193, 20'h0}; // step 22
-        uc_rom[21] = {32'h3214, 20'h0}; // step 23
-        uc_rom[22] = {32'ha395, 20'h0}; // step 24
-        uc_rom[23] = {32'hf196, 20'h0}; // step 25
-        uc_rom[24] = {32'h10217, 20'h0}; // step 26
-        uc_rom[25] = {32'h11318, 20'h0}; // step 27
-        uc_rom[26] = {32'h12199, 20'h0}; // step 28
-        uc_rom[27] = {32'h321a, 20'h0}; // step 29
-        uc_rom[28] = {32'h9080, 20'h0}; // step 30
-        uc_rom[29] = {32'hf41b, 20'h0}; // step 31
-        uc_rom[30] = {32'h4080, 20'h0}; // step 32
-        uc_rom[31] = {32'hf400, 20'h0}; // step 33
-        uc_rom[32] = {32'h401c, 20'h0}; // step 34
-        uc_rom[33] = {32'h80031d, 20'h0}; // step 35
-        uc_rom[34] = {32'h101339e, 20'h0}; // step 36
-        uc_rom[35] = {32'h88631f, 20'h0}; // step 37
-        uc_rom[36] = {32'h1b14080, 20'h0}; // step 38
-        uc_rom[37] = {32'h2414120, 20'h0}; // step 39
-        uc_rom[38] = {32'h15080, 20'h0}; // step 40
-        uc_rom[39] = {32'h3121, 20'h0}; // step 41
-        uc_rom[40] = {32'h42a2, 20'h0}; // step 42
-        uc_rom[41] = {32'h16323, 20'h0}; // step 43
-        uc_rom[42] = {32'ha324, 20'h0}; // step 44
-        uc_rom[43] = {32'h173a5, 20'h0}; // step 45
-        uc_rom[44] = {32'h14326, 20'h0}; // step 46
-        uc_rom[45] = {32'h4014080, 20'h0}; // step 47
-        uc_rom[46] = {32'h11127, 20'h0}; // step 48
-        uc_rom[47] = {32'h18080, 20'h0}; // step 49
-        uc_rom[48] = {32'h14128, 20'h0}; // step 50
-        uc_rom[49] = {32'h152a9, 20'h0}; // step 51
-        uc_rom[50] = {32'ha32a, 20'h0}; // step 52
-        uc_rom[51] = {32'h832b, 20'h0}; // step 53
-        uc_rom[52] = {32'h193ac, 20'h0}; // step 54
-        uc_rom[53] = {32'h1432d, 20'h0}; // step 55
-        uc_rom[54] = {32'h20011080, 20'h0}; // step 56
-        uc_rom[55] = {32'h1a12e, 20'h0}; // step 57
-        uc_rom[56] = {32'h1b080, 20'h0}; // step 58
-        uc_rom[57] = {32'h312f, 20'h0}; // step 59
-        uc_rom[58] = {32'h42b0, 20'h0}; // step 60
-        uc_rom[59] = {32'h6331, 20'h0}; // step 61
-        uc_rom[60] = {32'h1c332, 20'h0}; // step 62
-        uc_rom[61] = {32'h1d3b3, 20'h0}; // step 63
-        uc_rom[62] = {32'h14334, 20'h0}; // step 64
-        uc_rom[63] = {32'h3080, 20'h1}; // step 65
-        uc_rom[64] = {32'h3135, 20'h0}; // step 66
-        uc_rom[65] = {32'h4080, 20'h0}; // step 67
-        uc_rom[66] = {32'h1a136, 20'h0}; // step 68
-        uc_rom[67] = {32'h1b2b7, 20'h0}; // step 69
-        uc_rom[68] = {32'h10338, 20'h0}; // step 70
-        uc_rom[69] = {32'h6339, 20'h0}; // step 71
-        uc_rom[70] = {32'h1e3ba, 20'h0}; // step 72
-        uc_rom[71] = {32'h1433b, 20'h0}; // step 73
-        uc_rom[72] = {32'h9080, 20'h8}; // step 74
-        uc_rom[73] = {32'h313c, 20'h0}; // step 75
-        uc_rom[74] = {32'h4080, 20'h0}; // step 76
-        uc_rom[75] = {32'h313d, 20'h0}; // step 77
-        uc_rom[76] = {32'h42be, 20'h0}; // step 78
-        uc_rom[77] = {32'h933f, 20'h0}; // step 79
-        uc_rom[78] = {32'h94c0, 20'h0}; // step 80
-        uc_rom[79] = {32'h7541, 20'h0}; // step 81
-        uc_rom[80] = {32'h1a542, 20'h0}; // step 82
-        uc_rom[81] = {32'h32c3, 20'h40}; // step 83
-        uc_rom[82] = {32'h34c4, 20'h0}; // step 84
-        uc_rom[83] = {32'h1f545, 20'h0}; // step 85
-        uc_rom[84] = {32'h3546, 20'h0}; // step 86
-        uc_rom[85] = {32'h62c7, 20'h200}; // step 87
-        uc_rom[86] = {32'h114c8, 20'h0}; // step 88
-        uc_rom[87] = {32'h20549, 20'h0}; // step 89
-        uc_rom[88] = {32'h854a, 20'h0}; // step 90
-        uc_rom[89] = {32'h32cb, 20'h2000}; // step 91
-        uc_rom[90] = {32'h1134c, 20'h0}; // step 92
-        uc_rom[91] = {32'h213cd, 20'h0}; // step 93
-        uc_rom[92] = {32'h1c34e, 20'h0}; // step 94
-        uc_rom[93] = {32'h9080, 20'h8000}; // step 95
-        uc_rom[94] = {32'h314f, 20'h0}; // step 96
-        uc_rom[95] = {32'h4080, 20'h0}; // step 97
-        uc_rom[96] = {32'h3150, 20'h0}; // step 98
-        uc_rom[97] = {32'h42d1, 20'h0}; // step 99
-        uc_rom[98] = {32'h9352, 20'h0}; // step 100
-        uc_rom[99] = {32'h5353, 20'h0}; // step 101
-        uc_rom[100] = {32'h213d4, 20'h0}; // step 102
-        uc_rom[101] = {32'h1c355, 20'h0}; // step 103
-        uc_rom[102] = {32'h5080, 20'h40000}; // step 104
-        uc_rom[103] = {32'h1a156, 20'h0}; // step 105
-        uc_rom[104] = {32'h1b080, 20'h0}; // step 106
-        uc_rom[105] = {32'h3157, 20'h0}; // step 107
-        uc_rom[106] = {32'h42d8, 20'h0}; // step 108
-        uc_rom[107] = {32'h9359, 20'h0}; // step 109
-        uc_rom[108] = {32'h5580, 20'h0}; // step 110
-        uc_rom[109] = {32'h2265a, 20'h0}; // step 111
-        uc_rom[110] = {32'h23680, 20'h0}; // step 112
-        uc_rom[111] = {32'h1775b, 20'h4000}; // step 113
-        uc_rom[112] = {32'h4780, 20'h0}; // step 114
-        uc_rom[113] = {32'h2485c, 20'h400}; // step 115
-        uc_rom[114] = {32'h234dd, 20'h600}; // step 116
-        uc_rom[115] = {32'h2555e, 20'h10800}; // step 117
-        uc_rom[116] = {32'h4000355f, 20'h0}; // step 118
-        uc_rom[117] = {32'h600112e0, 20'h2}; // step 119
-        uc_rom[118] = {32'h11080, 20'h3}; // step 120
-        uc_rom[119] = {32'h17461, 20'h4}; // step 121
-        uc_rom[120] = {32'h4880, 20'h0}; // step 122
-        uc_rom[121] = {32'h26900, 20'h10}; // step 123
-        uc_rom[122] = {32'h23980, 20'h80080}; // step 124
-        uc_rom[123] = {32'h8004a62, 20'hc0018}; // step 125
-        uc_rom[124] = {32'h27263, 20'h18020}; // step 126
-        uc_rom[125] = {32'h28264, 20'h20000}; // step 127
-        uc_rom[126] = {32'h3ae5, 20'h0}; // step 128
-        uc_rom[127] = {32'h8266, 20'h6000}; // step 129
-        uc_rom[128] = {32'h29267, 20'h0}; // step 130
-        uc_rom[129] = {32'h3ae8, 20'h0}; // step 131
-        uc_rom[130] = {32'h8269, 20'hc0}; // step 132
-        uc_rom[131] = {32'h1726a, 20'h0}; // step 133
-        uc_rom[132] = {32'h8aeb, 20'h100}; // step 134
-        uc_rom[133] = {32'hc01126c, 20'h140}; // step 135
-        uc_rom[134] = {32'h2a26d, 20'h0}; // step 136
-        uc_rom[135] = {32'h3aee, 20'h0}; // step 137
-        uc_rom[136] = {32'h11b00, 20'h28000}; // step 138
-        uc_rom[137] = {32'h22b80, 20'h0}; // step 139
-        uc_rom[138] = {32'h23000, 20'h0}; // step 140
-        uc_rom[139] = {32'h0, 20'h28}; // step 141
-        uc_rom[140] = {32'h6f, 20'h0}; // step 142
-        uc_rom[141] = {32'h500c70, 20'h0}; // step 143
-        uc_rom[142] = {32'h1002bcf1, 20'h0}; // step 144
-        uc_rom[143] = {32'h3d00, 20'ha00}; // step 145
-        uc_rom[144] = {32'h3000, 20'hc00}; // step 146
-        uc_rom[145] = {32'h0, 20'he00}; // step 147
-        uc_rom[146] = {32'h80000000, 20'h0}; // step 148
-        uc_rom[147] = {32'h600000, 20'h1000}; // step 149
-        uc_rom[148] = {32'h700000, 20'h1200}; // step 150
-        uc_rom[149] = {32'h0, 20'h0}; // step 151
-        uc_rom[150] = {32'h0, 20'h0}; // step 152
-        uc_rom[151] = {32'h200080, 20'h0}; // step 1
-        uc_rom[152] = {32'h140001, 20'h0}; // step 0
-        uc_rom[153] = {32'h0, 20'h0}; // unused
-        uc_rom[154] = {32'h0, 20'h0}; // unused
-        uc_rom[155] = {32'h0, 20'h0}; // unused
-        uc_rom[156] = {32'h0, 20'h0}; // unused
-        uc_rom[157] = {32'h0, 20'h0}; // unused
-        uc_rom[158] = {32'h0, 20'h0}; // unused
-        uc_rom[159] = {32'h0, 20'h0}; // unused
-        uc_rom[160] = {32'h0, 20'h0}; // unused
-        uc_rom[161] = {32'h0, 20'h0}; // unused
-        uc_rom[162] = {32'h0, 20'h0}; // unused
-        uc_rom[163] = {32'h0, 20'h0}; // unused
-        uc_rom[164] = {32'h0, 20'h0}; // unused
-        uc_rom[165] = {32'h0, 20'h0}; // unused
-        uc_rom[166] = {32'h0, 20'h0}; // unused
-        uc_rom[167] = {32'h0, 20'h0}; // unused
-        uc_rom[168] = {32'h0, 20'h0}; // unused
-        uc_rom[169] = {32'h0, 20'h0}; // unused
-        uc_rom[170] = {32'h0, 20'h0}; // unused
-        uc_rom[171] = {32'h0, 20'h0}; // unused
-        uc_rom[172] = {32'h0, 20'h0}; // unused
-        uc_rom[173] = {32'h0, 20'h0}; // unused
-        uc_rom[174] = {32'h0, 20'h0}; // unused
-        uc_rom[175] = {32'h0, 20'h0}; // unused
-        uc_rom[176] = {32'h0, 20'h0}; // unused
-        uc_rom[177] = {32'h0, 20'h0}; // unused
-        uc_rom[178] = {32'h0, 20'h0}; // unused
-        uc_rom[179] = {32'h0, 20'h0}; // unused
-        uc_rom[180] = {32'h0, 20'h0}; // unused
-        uc_rom[181] = {32'h0, 20'h0}; // unused
-        uc_rom[182] = {32'h0, 20'h0}; // unused
-        uc_rom[183] = {32'h0, 20'h0}; // unused
-        uc_rom[184] = {32'h0, 20'h0}; // unused
-        uc_rom[185] = {32'h0, 20'h0}; // unused
-        uc_rom[186] = {32'h0, 20'h0}; // unused
-        uc_rom[187] = {32'h0, 20'h0}; // unused
-        uc_rom[188] = {32'h0, 20'h0}; // unused
-        uc_rom[189] = {32'h0, 20'h0}; // unused
-        uc_rom[190] = {32'h0, 20'h0}; // unused
-        uc_rom[191] = {32'h0, 20'h0}; // unused
-        uc_rom[192] = {32'h0, 20'h0}; // unused
-        uc_rom[193] = {32'h0, 20'h0}; // unused
-        uc_rom[194] = {32'h0, 20'h0}; // unused
-        uc_rom[195] = {32'h0, 20'h0}; // unused
-        uc_rom[196] = {32'h0, 20'h0}; // unused
-        uc_rom[197] = {32'h0, 20'h0}; // unused
-        uc_rom[198] = {32'h0, 20'h0}; // unused
-        uc_rom[199] = {32'h0, 20'h0}; // unused
-        uc_rom[200] = {32'h0, 20'h0}; // unused
-        uc_rom[201] = {32'h0, 20'h0}; // unused
-        uc_rom[202] = {32'h0, 20'h0}; // unused
-        uc_rom[203] = {32'h0, 20'h0}; // unused
-        uc_rom[204] = {32'h0, 20'h0}; // unused
-        uc_rom[205] = {32'h0, 20'h0}; // unused
-        uc_rom[206] = {32'h0, 20'h0}; // unused
-        uc_rom[207] = {32'h0, 20'h0}; // unused
-        uc_rom[208] = {32'h0, 20'h0}; // unused
-        uc_rom[209] = {32'h0, 20'h0}; // unused
-        uc_rom[210] = {32'h0, 20'h0}; // unused
-        uc_rom[211] = {32'h0, 20'h0}; // unused
-        uc_rom[212] = {32'h0, 20'h0}; // unused
-        uc_rom[213] = {32'h0, 20'h0}; // unused
-        uc_rom[214] = {32'h0, 20'h0}; // unused
-        uc_rom[215] = {32'h0, 20'h0}; // unused
-        uc_rom[216] = {32'h0, 20'h0}; // unused
-        uc_rom[217] = {32'h0, 20'h0}; // unused
-        uc_rom[218] = {32'h0, 20'h0}; // unused
-        uc_rom[219] = {32'h0, 20'h0}; // unused
-        uc_rom[220] = {32'h0, 20'h0}; // unused
-        uc_rom[221] = {32'h0, 20'h0}; // unused
-        uc_rom[222] = {32'h0, 20'h0}; // unused
-        uc_rom[223] = {32'h0, 20'h0}; // unused
-        uc_rom[224] = {32'h0, 20'h0}; // unused
-        uc_rom[225] = {32'h0, 20'h0}; // unused
-        uc_rom[226] = {32'h0, 20'h0}; // unused
-        uc_rom[227] = {32'h0, 20'h0}; // unused
-        uc_rom[228] = {32'h0, 20'h0}; // unused
-        uc_rom[229] = {32'h0, 20'h0}; // unused
-        uc_rom[230] = {32'h0, 20'h0}; // unused
-        uc_rom[231] = {32'h0, 20'h0}; // unused
-        uc_rom[232] = {32'h0, 20'h0}; // unused
-        uc_rom[233] = {32'h0, 20'h0}; // unused
-        uc_rom[234] = {32'h0, 20'h0}; // unused
-        uc_rom[235] = {32'h0, 20'h0}; // unused
-        uc_rom[236] = {32'h0, 20'h0}; // unused
-        uc_rom[237] = {32'h0, 20'h0}; // unused
-        uc_rom[238] = {32'h0, 20'h0}; // unused
-        uc_rom[239] = {32'h0, 20'h0}; // unused
-        uc_rom[240] = {32'h0, 20'h0}; // unused
-        uc_rom[241] = {32'h0, 20'h0}; // unused
-        uc_rom[242] = {32'h0, 20'h0}; // unused
-        uc_rom[243] = {32'h0, 20'h0}; // unused
-        uc_rom[244] = {32'h0, 20'h0}; // unused
-        uc_rom[245] = {32'h0, 20'h0}; // unused
-        uc_rom[246] = {32'h0, 20'h0}; // unused
-        uc_rom[247] = {32'h0, 20'h0}; // unused
-        uc_rom[248] = {32'h0, 20'h0}; // unused
-        uc_rom[249] = {32'h0, 20'h0}; // unused
-        uc_rom[250] = {32'h0, 20'h0}; // unused
-        uc_rom[251] = {32'h0, 20'h0}; // unused
-        uc_rom[252] = {32'h0, 20'h0}; // unused
-        uc_rom[253] = {32'h0, 20'h0}; // unused
-        uc_rom[254] = {32'h0, 20'h0}; // unused
-        uc_rom[255] = {32'h0, 20'h0}; // unused
+        uc_rom[0] = {31'h1102, 17'h0}; // step 2
+        uc_rom[1] = {31'h2080, 17'h0}; // step 3
+        uc_rom[2] = {31'h3103, 17'h0}; // step 4
+        uc_rom[3] = {31'h4184, 17'h0}; // step 5
+        uc_rom[4] = {31'h5205, 17'h0}; // step 6
+        uc_rom[5] = {31'h6080, 17'h0}; // step 7
+        uc_rom[6] = {31'h7106, 17'h0}; // step 8
+        uc_rom[7] = {31'h4080, 17'h0}; // step 9
+        uc_rom[8] = {31'h8107, 17'h0}; // step 10
+        uc_rom[9] = {31'h2188, 17'h0}; // step 11
+        uc_rom[10] = {31'h9209, 17'h0}; // step 12
+        uc_rom[11] = {31'ha28a, 17'h0}; // step 13
+        uc_rom[12] = {31'hb30b, 17'h0}; // step 14
+        uc_rom[13] = {31'h618c, 17'h0}; // step 15
+        uc_rom[14] = {31'hc20d, 17'h0}; // step 16
+        uc_rom[15] = {31'h528e, 17'h0}; // step 17
+        uc_rom[16] = {31'hd30f, 17'h0}; // step 18
+        uc_rom[17] = {31'h3190, 17'h0}; // step 19
+        uc_rom[18] = {31'hc211, 17'h0}; // step 20
+        uc_rom[19] = {31'hc312, 17'h0}; // step 21
+        uc_rom[20] = {31'he193, 17'h0}; // step 22
+        uc_rom[21] = {31'h3214, 17'h0}; // step 23
+        uc_rom[22] = {31'ha395, 17'h0}; // step 24
+        uc_rom[23] = {31'hf196, 17'h0}; // step 25
+        uc_rom[24] = {31'h10217, 17'h0}; // step 26
+        uc_rom[25] = {31'h11318, 17'h0}; // step 27
+        uc_rom[26] = {31'h12199, 17'h0}; // step 28
+        uc_rom[27] = {31'h321a, 17'h0}; // step 29
+        uc_rom[28] = {31'h9080, 17'h0}; // step 30
+        uc_rom[29] = {31'hf41b, 17'h0}; // step 31
+        uc_rom[30] = {31'h4080, 17'h0}; // step 32
+        uc_rom[31] = {31'hf400, 17'h0}; // step 33
+        uc_rom[32] = {31'h401c, 17'h0}; // step 34
+        uc_rom[33] = {31'h200031d, 17'h0}; // step 35
+        uc_rom[34] = {31'h401339e, 17'h0}; // step 36
+        uc_rom[35] = {31'h200631f, 17'h0}; // step 37
+        uc_rom[36] = {31'h6094080, 17'h0}; // step 38
+        uc_rom[37] = {31'h8014120, 17'h0}; // step 39
+        uc_rom[38] = {31'h15080, 17'h0}; // step 40
+        uc_rom[39] = {31'h3121, 17'h0}; // step 41
+        uc_rom[40] = {31'h42a2, 17'h0}; // step 42
+        uc_rom[41] = {31'h16323, 17'h0}; // step 43
+        uc_rom[42] = {31'ha324, 17'h0}; // step 44
+        uc_rom[43] = {31'h173a5, 17'h0}; // step 45
+        uc_rom[44] = {31'h14326, 17'h0}; // step 46
+        uc_rom[45] = {31'hd4080, 17'h0}; // step 47
+        uc_rom[46] = {31'h11127, 17'h0}; // step 48
+        uc_rom[47] = {31'h18080, 17'h0}; // step 49
+        uc_rom[48] = {31'h14128, 17'h0}; // step 50
+        uc_rom[49] = {31'h152a9, 17'h0}; // step 51
+        uc_rom[50] = {31'ha32a, 17'h0}; // step 52
+        uc_rom[51] = {31'h832b, 17'h0}; // step 53
+        uc_rom[52] = {31'h193ac, 17'h0}; // step 54
+        uc_rom[53] = {31'h1432d, 17'h0}; // step 55
+        uc_rom[54] = {31'hc11080, 17'h0}; // step 56
+        uc_rom[55] = {31'h1a12e, 17'h0}; // step 57
+        uc_rom[56] = {31'h1b080, 17'h0}; // step 58
+        uc_rom[57] = {31'h312f, 17'h0}; // step 59
+        uc_rom[58] = {31'h42b0, 17'h0}; // step 60
+        uc_rom[59] = {31'h6331, 17'h0}; // step 61
+        uc_rom[60] = {31'h1c332, 17'h0}; // step 62
+        uc_rom[61] = {31'h1d3b3, 17'h0}; // step 63
+        uc_rom[62] = {31'h14334, 17'h0}; // step 64
+        uc_rom[63] = {31'h10003080, 17'h0}; // step 65
+        uc_rom[64] = {31'h3135, 17'h0}; // step 66
+        uc_rom[65] = {31'h4080, 17'h0}; // step 67
+        uc_rom[66] = {31'h1a136, 17'h0}; // step 68
+        uc_rom[67] = {31'h1b2b7, 17'h0}; // step 69
+        uc_rom[68] = {31'h10338, 17'h0}; // step 70
+        uc_rom[69] = {31'h6339, 17'h0}; // step 71
+        uc_rom[70] = {31'h1e3ba, 17'h0}; // step 72
+        uc_rom[71] = {31'h1433b, 17'h0}; // step 73
+        uc_rom[72] = {31'h9080, 17'h1}; // step 74
+        uc_rom[73] = {31'h313c, 17'h0}; // step 75
+        uc_rom[74] = {31'h4080, 17'h0}; // step 76
+        uc_rom[75] = {31'h313d, 17'h0}; // step 77
+        uc_rom[76] = {31'h42be, 17'h0}; // step 78
+        uc_rom[77] = {31'h933f, 17'h0}; // step 79
+        uc_rom[78] = {31'h94c0, 17'h0}; // step 80
+        uc_rom[79] = {31'h7541, 17'h0}; // step 81
+        uc_rom[80] = {31'h1a542, 17'h0}; // step 82
+        uc_rom[81] = {31'h32c3, 17'h8}; // step 83
+        uc_rom[82] = {31'h34c4, 17'h0}; // step 84
+        uc_rom[83] = {31'h1f545, 17'h0}; // step 85
+        uc_rom[84] = {31'h3546, 17'h0}; // step 86
+        uc_rom[85] = {31'h62c7, 17'h40}; // step 87
+        uc_rom[86] = {31'h114c8, 17'h0}; // step 88
+        uc_rom[87] = {31'h20549, 17'h0}; // step 89
+        uc_rom[88] = {31'h854a, 17'h0}; // step 90
+        uc_rom[89] = {31'h32cb, 17'h400}; // step 91
+        uc_rom[90] = {31'h1134c, 17'h0}; // step 92
+        uc_rom[91] = {31'h213cd, 17'h0}; // step 93
+        uc_rom[92] = {31'h1c34e, 17'h0}; // step 94
+        uc_rom[93] = {31'h9080, 17'h1000}; // step 95
+        uc_rom[94] = {31'h314f, 17'h0}; // step 96
+        uc_rom[95] = {31'h4080, 17'h0}; // step 97
+        uc_rom[96] = {31'h3150, 17'h0}; // step 98
+        uc_rom[97] = {31'h42d1, 17'h0}; // step 99
+        uc_rom[98] = {31'h9352, 17'h0}; // step 100
+        uc_rom[99] = {31'h5353, 17'h0}; // step 101
+        uc_rom[100] = {31'h213d4, 17'h0}; // step 102
+        uc_rom[101] = {31'h1c355, 17'h0}; // step 103
+        uc_rom[102] = {31'h5080, 17'h8000}; // step 104
+        uc_rom[103] = {31'h1a156, 17'h0}; // step 105
+        uc_rom[104] = {31'h1b080, 17'h0}; // step 106
+        uc_rom[105] = {31'h3157, 17'h0}; // step 107
+        uc_rom[106] = {31'h42d8, 17'h0}; // step 108
+        uc_rom[107] = {31'h9359, 17'h0}; // step 109
+        uc_rom[108] = {31'h5580, 17'h0}; // step 110
+        uc_rom[109] = {31'h2265a, 17'h0}; // step 111
+        uc_rom[110] = {31'h23680, 17'h0}; // step 112
+        uc_rom[111] = {31'h1775b, 17'h800}; // step 113
+        uc_rom[112] = {31'h4780, 17'h0}; // step 114
+        uc_rom[113] = {31'h2485c, 17'h80}; // step 115
+        uc_rom[114] = {31'h234dd, 17'hc0}; // step 116
+        uc_rom[115] = {31'h2555e, 17'h2100}; // step 117
+        uc_rom[116] = {31'h100355f, 17'h0}; // step 118
+        uc_rom[117] = {31'h214112e0, 17'h0}; // step 119
+        uc_rom[118] = {31'h30011080, 17'h0}; // step 120
+        uc_rom[119] = {31'h40017461, 17'h0}; // step 121
+        uc_rom[120] = {31'h4880, 17'h0}; // step 122
+        uc_rom[121] = {31'h126900, 17'h0}; // step 123
+        uc_rom[122] = {31'h23980, 17'h10010}; // step 124
+        uc_rom[123] = {31'h144a62, 17'h1b000}; // step 125
+        uc_rom[124] = {31'h1a7263, 17'h2}; // step 126
+        uc_rom[125] = {31'h28264, 17'h3}; // step 127
+        uc_rom[126] = {31'h3ae5, 17'h0}; // step 128
+        uc_rom[127] = {31'h8266, 17'hc00}; // step 129
+        uc_rom[128] = {31'h29267, 17'h0}; // step 130
+        uc_rom[129] = {31'h3ae8, 17'h0}; // step 131
+        uc_rom[130] = {31'h8269, 17'h18}; // step 132
+        uc_rom[131] = {31'h1726a, 17'h0}; // step 133
+        uc_rom[132] = {31'h8aeb, 17'h20}; // step 134
+        uc_rom[133] = {31'h1126c, 17'h4028}; // step 135
+        uc_rom[134] = {31'h2a26d, 17'h0}; // step 136
+        uc_rom[135] = {31'h3aee, 17'h0}; // step 137
+        uc_rom[136] = {31'h11b00, 17'h4}; // step 138
+        uc_rom[137] = {31'h22b80, 17'h0}; // step 139
+        uc_rom[138] = {31'h23000, 17'h0}; // step 140
+        uc_rom[139] = {31'ha000000, 17'h0}; // step 141
+        uc_rom[140] = {31'h6f, 17'h0}; // step 142
+        uc_rom[141] = {31'h1c0c70, 17'h0}; // step 143
+        uc_rom[142] = {31'h2bcf1, 17'h5000}; // step 144
+        uc_rom[143] = {31'h3d00, 17'h140}; // step 145
+        uc_rom[144] = {31'h3000, 17'h180}; // step 146
+        uc_rom[145] = {31'h0, 17'h1c0}; // step 147
+        uc_rom[146] = {31'h1800000, 17'h0}; // step 148
+        uc_rom[147] = {31'h200000, 17'h200}; // step 149
+        uc_rom[148] = {31'h240000, 17'h240}; // step 150
+        uc_rom[149] = {31'h0, 17'h0}; // step 151
+        uc_rom[150] = {31'h0, 17'h0}; // step 152
+        uc_rom[151] = {31'h800080, 17'h0}; // step 1
+        uc_rom[152] = {31'h440001, 17'h0}; // step 0
+        uc_rom[153] = {31'h0, 17'h0}; // unused
+        uc_rom[154] = {31'h0, 17'h0}; // unused
+        uc_rom[155] = {31'h0, 17'h0}; // unused
+        uc_rom[156] = {31'h0, 17'h0}; // unused
+        uc_rom[157] = {31'h0, 17'h0}; // unused
+        uc_rom[158] = {31'h0, 17'h0}; // unused
+        uc_rom[159] = {31'h0, 17'h0}; // unused
+        uc_rom[160] = {31'h0, 17'h0}; // unused
+        uc_rom[161] = {31'h0, 17'h0}; // unused
+        uc_rom[162] = {31'h0, 17'h0}; // unused
+        uc_rom[163] = {31'h0, 17'h0}; // unused
+        uc_rom[164] = {31'h0, 17'h0}; // unused
+        uc_rom[165] = {31'h0, 17'h0}; // unused
+        uc_rom[166] = {31'h0, 17'h0}; // unused
+        uc_rom[167] = {31'h0, 17'h0}; // unused
+        uc_rom[168] = {31'h0, 17'h0}; // unused
+        uc_rom[169] = {31'h0, 17'h0}; // unused
+        uc_rom[170] = {31'h0, 17'h0}; // unused
+        uc_rom[171] = {31'h0, 17'h0}; // unused
+        uc_rom[172] = {31'h0, 17'h0}; // unused
+        uc_rom[173] = {31'h0, 17'h0}; // unused
+        uc_rom[174] = {31'h0, 17'h0}; // unused
+        uc_rom[175] = {31'h0, 17'h0}; // unused
+        uc_rom[176] = {31'h0, 17'h0}; // unused
+        uc_rom[177] = {31'h0, 17'h0}; // unused
+        uc_rom[178] = {31'h0, 17'h0}; // unused
+        uc_rom[179] = {31'h0, 17'h0}; // unused
+        uc_rom[180] = {31'h0, 17'h0}; // unused
+        uc_rom[181] = {31'h0, 17'h0}; // unused
+        uc_rom[182] = {31'h0, 17'h0}; // unused
+        uc_rom[183] = {31'h0, 17'h0}; // unused
+        uc_rom[184] = {31'h0, 17'h0}; // unused
+        uc_rom[185] = {31'h0, 17'h0}; // unused
+        uc_rom[186] = {31'h0, 17'h0}; // unused
+        uc_rom[187] = {31'h0, 17'h0}; // unused
+        uc_rom[188] = {31'h0, 17'h0}; // unused
+        uc_rom[189] = {31'h0, 17'h0}; // unused
+        uc_rom[190] = {31'h0, 17'h0}; // unused
+        uc_rom[191] = {31'h0, 17'h0}; // unused
+        uc_rom[192] = {31'h0, 17'h0}; // unused
+        uc_rom[193] = {31'h0, 17'h0}; // unused
+        uc_rom[194] = {31'h0, 17'h0}; // unused
+        uc_rom[195] = {31'h0, 17'h0}; // unused
+        uc_rom[196] = {31'h0, 17'h0}; // unused
+        uc_rom[197] = {31'h0, 17'h0}; // unused
+        uc_rom[198] = {31'h0, 17'h0}; // unused
+        uc_rom[199] = {31'h0, 17'h0}; // unused
+        uc_rom[200] = {31'h0, 17'h0}; // unused
+        uc_rom[201] = {31'h0, 17'h0}; // unused
+        uc_rom[202] = {31'h0, 17'h0}; // unused
+        uc_rom[203] = {31'h0, 17'h0}; // unused
+        uc_rom[204] = {31'h0, 17'h0}; // unused
+        uc_rom[205] = {31'h0, 17'h0}; // unused
+        uc_rom[206] = {31'h0, 17'h0}; // unused
+        uc_rom[207] = {31'h0, 17'h0}; // unused
+        uc_rom[208] = {31'h0, 17'h0}; // unused
+        uc_rom[209] = {31'h0, 17'h0}; // unused
+        uc_rom[210] = {31'h0, 17'h0}; // unused
+        uc_rom[211] = {31'h0, 17'h0}; // unused
+        uc_rom[212] = {31'h0, 17'h0}; // unused
+        uc_rom[213] = {31'h0, 17'h0}; // unused
+        uc_rom[214] = {31'h0, 17'h0}; // unused
+        uc_rom[215] = {31'h0, 17'h0}; // unused
+        uc_rom[216] = {31'h0, 17'h0}; // unused
+        uc_rom[217] = {31'h0, 17'h0}; // unused
+        uc_rom[218] = {31'h0, 17'h0}; // unused
+        uc_rom[219] = {31'h0, 17'h0}; // unused
+        uc_rom[220] = {31'h0, 17'h0}; // unused
+        uc_rom[221] = {31'h0, 17'h0}; // unused
+        uc_rom[222] = {31'h0, 17'h0}; // unused
+        uc_rom[223] = {31'h0, 17'h0}; // unused
+        uc_rom[224] = {31'h0, 17'h0}; // unused
+        uc_rom[225] = {31'h0, 17'h0}; // unused
+        uc_rom[226] = {31'h0, 17'h0}; // unused
+        uc_rom[227] = {31'h0, 17'h0}; // unused
+        uc_rom[228] = {31'h0, 17'h0}; // unused
+        uc_rom[229] = {31'h0, 17'h0}; // unused
+        uc_rom[230] = {31'h0, 17'h0}; // unused
+        uc_rom[231] = {31'h0, 17'h0}; // unused
+        uc_rom[232] = {31'h0, 17'h0}; // unused
+        uc_rom[233] = {31'h0, 17'h0}; // unused
+        uc_rom[234] = {31'h0, 17'h0}; // unused
+        uc_rom[235] = {31'h0, 17'h0}; // unused
+        uc_rom[236] = {31'h0, 17'h0}; // unused
+        uc_rom[237] = {31'h0, 17'h0}; // unused
+        uc_rom[238] = {31'h0, 17'h0}; // unused
+        uc_rom[239] = {31'h0, 17'h0}; // unused
+        uc_rom[240] = {31'h0, 17'h0}; // unused
+        uc_rom[241] = {31'h0, 17'h0}; // unused
+        uc_rom[242] = {31'h0, 17'h0}; // unused
+        uc_rom[243] = {31'h0, 17'h0}; // unused
+        uc_rom[244] = {31'h0, 17'h0}; // unused
+        uc_rom[245] = {31'h0, 17'h0}; // unused
+        uc_rom[246] = {31'h0, 17'h0}; // unused
+        uc_rom[247] = {31'h0, 17'h0}; // unused
+        uc_rom[248] = {31'h0, 17'h0}; // unused
+        uc_rom[249] = {31'h0, 17'h0}; // unused
+        uc_rom[250] = {31'h0, 17'h0}; // unused
+        uc_rom[251] = {31'h0, 17'h0}; // unused
+        uc_rom[252] = {31'h0, 17'h0}; // unused
+        uc_rom[253] = {31'h0, 17'h0}; // unused
+        uc_rom[254] = {31'h0, 17'h0}; // unused
+        uc_rom[255] = {31'h0, 17'h0}; // unused
     end
-    (* rom_style = "block" *) reg  [10:0] uc_rom_direct [0:255]; // 256 x 11 bit ROM
+    (* rom_style = "block" *) reg  [4:0] uc_rom_direct [0:255]; // 256 x 5 bit ROM
     initial begin
-        uc_rom_direct[0] = 11'h0; // step 1
-        uc_rom_direct[1] = 11'h0; // step 2
-        uc_rom_direct[2] = 11'h0; // step 3
-        uc_rom_direct[3] = 11'h0; // step 4
-        uc_rom_direct[4] = 11'h0; // step 5
-        uc_rom_direct[5] = 11'h0; // step 6
-        uc_rom_direct[6] = 11'h0; // step 7
-        uc_rom_direct[7] = 11'h0; // step 8
-        uc_rom_direct[8] = 11'h0; // step 9
-        uc_rom_direct[9] = 11'h1; // step 10
-        uc_rom_direct[10] = 11'h0; // step 11
-        uc_rom_direct[11] = 11'h0; // step 12
-        uc_rom_direct[12] = 11'h0; // step 13
-        uc_rom_direct[13] = 11'h0; // step 14
-        uc_rom_direct[14] = 11'h0; // step 15
-        uc_rom_direct[15] = 11'h2; // step 16
-        uc_rom_direct[16] = 11'h0; // step 17
-        uc_rom_direct[17] = 11'h0; // step 18
-        uc_rom_direct[18] = 11'h0; // step 19
-        uc_rom_direct[19] = 11'h4; // step 20
-        uc_rom_direct[20] = 11'h0; // step 21
-        uc_rom_direct[21] = 11'h0; // step 22
-        uc_rom_direct[22] = 11'h0; // step 23
-        uc_rom_direct[23] = 11'h8; // step 24
-        uc_rom_direct[24] = 11'h0; // step 25
-        uc_rom_direct[25] = 11'h0; // step 26
-        uc_rom_direct[26] = 11'h10; // step 27
-        uc_rom_direct[27] = 11'h0; // step 28
-        uc_rom_direct[28] = 11'h0; // step 29
-        uc_rom_direct[29] = 11'h20; // step 30
-        uc_rom_direct[30] = 11'h0; // step 31
-        uc_rom_direct[31] = 11'h0; // step 32
-        uc_rom_direct[32] = 11'h40; // step 33
-        uc_rom_direct[33] = 11'h0; // step 34
-        uc_rom_direct[34] = 11'h0; // step 35
-        uc_rom_direct[35] = 11'h0; // step 36
-        uc_rom_direct[36] = 11'h0; // step 37
-        uc_rom_direct[37] = 11'h0; // step 38
-        uc_rom_direct[38] = 11'h0; // step 39
-        uc_rom_direct[39] = 11'h0; // step 40
-        uc_rom_direct[40] = 11'h0; // step 41
-        uc_rom_direct[41] = 11'h0; // step 42
-        uc_rom_direct[42] = 11'h0; // step 43
-        uc_rom_direct[43] = 11'h0; // step 44
-        uc_rom_direct[44] = 11'h0; // step 45
-        uc_rom_direct[45] = 11'h0; // step 46
-        uc_rom_direct[46] = 11'h0; // step 47
-        uc_rom_direct[47] = 11'h0; // step 48
-        uc_rom_direct[48] = 11'h0; // step 49
-        uc_rom_direct[49] = 11'h0; // step 50
-        uc_rom_direct[50] = 11'h0; // step 51
-        uc_rom_direct[51] = 11'h0; // step 52
-        uc_rom_direct[52] = 11'h0; // step 53
-        uc_rom_direct[53] = 11'h0; // step 54
-        uc_rom_direct[54] = 11'h0; // step 55
-        uc_rom_direct[55] = 11'h0; // step 56
-        uc_rom_direct[56] = 11'h0; // step 57
-        uc_rom_direct[57] = 11'h0; // step 58
-        uc_rom_direct[58] = 11'h0; // step 59
-        uc_rom_direct[59] = 11'h0; // step 60
-        uc_rom_direct[60] = 11'h0; // step 61
-        uc_rom_direct[61] = 11'h0; // step 62
-        uc_rom_direct[62] = 11'h0; // step 63
-        uc_rom_direct[63] = 11'h0; // step 64
-        uc_rom_direct[64] = 11'h0; // step 65
-        uc_rom_direct[65] = 11'h0; // step 66
-        uc_rom_direct[66] = 11'h0; // step 67
-        uc_rom_direct[67] = 11'h0; // step 68
-        uc_rom_direct[68] = 11'h0; // step 69
-        uc_rom_direct[69] = 11'h0; // step 70
-        uc_rom_direct[70] = 11'h0; // step 71
-        uc_rom_direct[71] = 11'h0; // step 72
-        uc_rom_direct[72] = 11'h0; // step 73
-        uc_rom_direct[73] = 11'h0; // step 74
-        uc_rom_direct[74] = 11'h0; // step 75
-        uc_rom_direct[75] = 11'h0; // step 76
-        uc_rom_direct[76] = 11'h0; // step 77
-        uc_rom_direct[77] = 11'h0; // step 78
-        uc_rom_direct[78] = 11'h0; // step 79
-        uc_rom_direct[79] = 11'h0; // step 80
-        uc_rom_direct[80] = 11'h0; // step 81
-        uc_rom_direct[81] = 11'h0; // step 82
-        uc_rom_direct[82] = 11'h0; // step 83
-        uc_rom_direct[83] = 11'h0; // step 84
-        uc_rom_direct[84] = 11'h0; // step 85
-        uc_rom_direct[85] = 11'h0; // step 86
-        uc_rom_direct[86] = 11'h0; // step 87
-        uc_rom_direct[87] = 11'h0; // step 88
-        uc_rom_direct[88] = 11'h0; // step 89
-        uc_rom_direct[89] = 11'h0; // step 90
-        uc_rom_direct[90] = 11'h0; // step 91
-        uc_rom_direct[91] = 11'h0; // step 92
-        uc_rom_direct[92] = 11'h0; // step 93
-        uc_rom_direct[93] = 11'h0; // step 94
-        uc_rom_direct[94] = 11'h0; // step 95
-        uc_rom_direct[95] = 11'h0; // step 96
-        uc_rom_direct[96] = 11'h0; // step 97
-        uc_rom_direct[97] = 11'h0; // step 98
-        uc_rom_direct[98] = 11'h0; // step 99
-        uc_rom_direct[99] = 11'h0; // step 100
-        uc_rom_direct[100] = 11'h0; // step 101
-        uc_rom_direct[101] = 11'h0; // step 102
-        uc_rom_direct[102] = 11'h0; // step 103
-        uc_rom_direct[103] = 11'h0; // step 104
-        uc_rom_direct[104] = 11'h0; // step 105
-        uc_rom_direct[105] = 11'h0; // step 106
-        uc_rom_direct[106] = 11'h0; // step 107
-        uc_rom_direct[107] = 11'h0; // step 108
-        uc_rom_direct[108] = 11'h0; // step 109
-        uc_rom_direct[109] = 11'h0; // step 110
-        uc_rom_direct[110] = 11'h0; // step 111
-        uc_rom_direct[111] = 11'h0; // step 112
-        uc_rom_direct[112] = 11'h0; // step 113
-        uc_rom_direct[113] = 11'h0; // step 114
-        uc_rom_direct[114] = 11'h0; // step 115
-        uc_rom_direct[115] = 11'h0; // step 116
-        uc_rom_direct[116] = 11'h0; // step 117
-        uc_rom_direct[117] = 11'h0; // step 118
-        uc_rom_direct[118] = 11'h0; // step 119
-        uc_rom_direct[119] = 11'h0; // step 120
-        uc_rom_direct[120] = 11'h0; // step 121
-        uc_rom_direct[121] = 11'h0; // step 122
-        uc_rom_direct[122] = 11'h0; // step 123
-        uc_rom_direct[123] = 11'h0; // step 124
-        uc_rom_direct[124] = 11'h0; // step 125
-        uc_rom_direct[125] = 11'h0; // step 126
-        uc_rom_direct[126] = 11'h0; // step 127
-        uc_rom_direct[127] = 11'h0; // step 128
-        uc_rom_direct[128] = 11'h0; // step 129
-        uc_rom_direct[129] = 11'h0; // step 130
-        uc_rom_direct[130] = 11'h0; // step 131
-        uc_rom_direct[131] = 11'h0; // step 132
-        uc_rom_direct[132] = 11'h280; // step 133
-        uc_rom_direct[133] = 11'h400; // step 134
-        uc_rom_direct[134] = 11'h0; // step 135
-        uc_rom_direct[135] = 11'h0; // step 136
-        uc_rom_direct[136] = 11'h0; // step 137
-        uc_rom_direct[137] = 11'h0; // step 138
-        uc_rom_direct[138] = 11'h0; // step 139
-        uc_rom_direct[139] = 11'h0; // step 140
-        uc_rom_direct[140] = 11'h0; // step 141
-        uc_rom_direct[141] = 11'h0; // step 142
-        uc_rom_direct[142] = 11'h0; // step 143
-        uc_rom_direct[143] = 11'h0; // step 144
-        uc_rom_direct[144] = 11'h0; // step 145
-        uc_rom_direct[145] = 11'h0; // step 146
-        uc_rom_direct[146] = 11'h0; // step 147
-        uc_rom_direct[147] = 11'h100; // step 148
-        uc_rom_direct[148] = 11'h0; // step 149
-        uc_rom_direct[149] = 11'h0; // step 150
-        uc_rom_direct[150] = 11'h180; // step 151
-        uc_rom_direct[151] = 11'h0; // step 152
-        uc_rom_direct[152] = 11'h0; // step 0
-        uc_rom_direct[153] = 11'h0; // unused
-        uc_rom_direct[154] = 11'h0; // unused
-        uc_rom_direct[155] = 11'h0; // unused
-        uc_rom_direct[156] = 11'h0; // unused
-        uc_rom_direct[157] = 11'h0; // unused
-        uc_rom_direct[158] = 11'h0; // unused
-        uc_rom_direct[159] = 11'h0; // unused
-        uc_rom_direct[160] = 11'h0; // unused
-        uc_rom_direct[161] = 11'h0; // unused
-        uc_rom_direct[162] = 11'h0; // unused
-        uc_rom_direct[163] = 11'h0; // unused
-        uc_rom_direct[164] = 11'h0; // unused
-        uc_rom_direct[165] = 11'h0; // unused
-        uc_rom_direct[166] = 11'h0; // unused
-        uc_rom_direct[167] = 11'h0; // unused
-        uc_rom_direct[168] = 11'h0; // unused
-        uc_rom_direct[169] = 11'h0; // unused
-        uc_rom_direct[170] = 11'h0; // unused
-        uc_rom_direct[171] = 11'h0; // unused
-        uc_rom_direct[172] = 11'h0; // unused
-        uc_rom_direct[173] = 11'h0; // unused
-        uc_rom_direct[174] = 11'h0; // unused
-        uc_rom_direct[175] = 11'h0; // unused
-        uc_rom_direct[176] = 11'h0; // unused
-        uc_rom_direct[177] = 11'h0; // unused
-        uc_rom_direct[178] = 11'h0; // unused
-        uc_rom_direct[179] = 11'h0; // unused
-        uc_rom_direct[180] = 11'h0; // unused
-        uc_rom_direct[181] = 11'h0; // unused
-        uc_rom_direct[182] = 11'h0; // unused
-        uc_rom_direct[183] = 11'h0; // unused
-        uc_rom_direct[184] = 11'h0; // unused
-        uc_rom_direct[185] = 11'h0; // unused
-        uc_rom_direct[186] = 11'h0; // unused
-        uc_rom_direct[187] = 11'h0; // unused
-        uc_rom_direct[188] = 11'h0; // unused
-        uc_rom_direct[189] = 11'h0; // unused
-        uc_rom_direct[190] = 11'h0; // unused
-        uc_rom_direct[191] = 11'h0; // unused
-        uc_rom_direct[192] = 11'h0; // unused
-        uc_rom_direct[193] = 11'h0; // unused
-        uc_rom_direct[194] = 11'h0; // unused
-        uc_rom_direct[195] = 11'h0; // unused
-        uc_rom_direct[196] = 11'h0; // unused
-        uc_rom_direct[197] = 11'h0; // unused
-        uc_rom_direct[198] = 11'h0; // unused
-        uc_rom_direct[199] = 11'h0; // unused
-        uc_rom_direct[200] = 11'h0; // unused
-        uc_rom_direct[201] = 11'h0; // unused
-        uc_rom_direct[202] = 11'h0; // unused
-        uc_rom_direct[203] = 11'h0; // unused
-        uc_rom_direct[204] = 11'h0; // unused
-        uc_rom_direct[205] = 11'h0; // unused
-        uc_rom_direct[206] = 11'h0; // unused
-        uc_rom_direct[207] = 11'h0; // unused
-        uc_rom_direct[208] = 11'h0; // unused
-        uc_rom_direct[209] = 11'h0; // unused
-        uc_rom_direct[210] = 11'h0; // unused
-        uc_rom_direct[211] = 11'h0; // unused
-        uc_rom_direct[212] = 11'h0; // unused
-        uc_rom_direct[213] = 11'h0; // unused
-        uc_rom_direct[214] = 11'h0; // unused
-        uc_rom_direct[215] = 11'h0; // unused
-        uc_rom_direct[216] = 11'h0; // unused
-        uc_rom_direct[217] = 11'h0; // unused
-        uc_rom_direct[218] = 11'h0; // unused
-        uc_rom_direct[219] = 11'h0; // unused
-        uc_rom_direct[220] = 11'h0; // unused
-        uc_rom_direct[221] = 11'h0; // unused
-        uc_rom_direct[222] = 11'h0; // unused
-        uc_rom_direct[223] = 11'h0; // unused
-        uc_rom_direct[224] = 11'h0; // unused
-        uc_rom_direct[225] = 11'h0; // unused
-        uc_rom_direct[226] = 11'h0; // unused
-        uc_rom_direct[227] = 11'h0; // unused
-        uc_rom_direct[228] = 11'h0; // unused
-        uc_rom_direct[229] = 11'h0; // unused
-        uc_rom_direct[230] = 11'h0; // unused
-        uc_rom_direct[231] = 11'h0; // unused
-        uc_rom_direct[232] = 11'h0; // unused
-        uc_rom_direct[233] = 11'h0; // unused
-        uc_rom_direct[234] = 11'h0; // unused
-        uc_rom_direct[235] = 11'h0; // unused
-        uc_rom_direct[236] = 11'h0; // unused
-        uc_rom_direct[237] = 11'h0; // unused
-        uc_rom_direct[238] = 11'h0; // unused
-        uc_rom_direct[239] = 11'h0; // unused
-        uc_rom_direct[240] = 11'h0; // unused
-        uc_rom_direct[241] = 11'h0; // unused
-        uc_rom_direct[242] = 11'h0; // unused
-        uc_rom_direct[243] = 11'h0; // unused
-        uc_rom_direct[244] = 11'h0; // unused
-        uc_rom_direct[245] = 11'h0; // unused
-        uc_rom_direct[246] = 11'h0; // unused
-        uc_rom_direct[247] = 11'h0; // unused
-        uc_rom_direct[248] = 11'h0; // unused
-        uc_rom_direct[249] = 11'h0; // unused
-        uc_rom_direct[250] = 11'h0; // unused
-        uc_rom_direct[251] = 11'h0; // unused
-        uc_rom_direct[252] = 11'h0; // unused
-        uc_rom_direct[253] = 11'h0; // unused
-        uc_rom_direct[254] = 11'h0; // unused
-        uc_rom_direct[255] = 11'h0; // unused
+        uc_rom_direct[0] = 5'h0; // step 1
+        uc_rom_direct[1] = 5'h0; // step 2
+        uc_rom_direct[2] = 5'h0; // step 3
+        uc_rom_direct[3] = 5'h0; // step 4
+        uc_rom_direct[4] = 5'h0; // step 5
+        uc_rom_direct[5] = 5'h0; // step 6
+        uc_rom_direct[6] = 5'h0; // step 7
+        uc_rom_direct[7] = 5'h0; // step 8
+        uc_rom_direct[8] = 5'h0; // step 9
+        uc_rom_direct[9] = 5'h1; // step 10
+        uc_rom_direct[10] = 5'h0; // step 11
+        uc_rom_direct[11] = 5'h0; // step 12
+        uc_rom_direct[12] = 5'h0; // step 13
+        uc_rom_direct[13] = 5'h0; // step 14
+        uc_rom_direct[14] = 5'h0; // step 15
+        uc_rom_direct[15] = 5'h0; // step 16
+        uc_rom_direct[16] = 5'h0; // step 17
+        uc_rom_direct[17] = 5'h0; // step 18
+        uc_rom_direct[18] = 5'h0; // step 19
+        uc_rom_direct[19] = 5'h0; // step 20
+        uc_rom_direct[20] = 5'h0; // step 21
+        uc_rom_direct[21] = 5'h0; // step 22
+        uc_rom_direct[22] = 5'h0; // step 23
+        uc_rom_direct[23] = 5'h0; // step 24
+        uc_rom_direct[24] = 5'h0; // step 25
+        uc_rom_direct[25] = 5'h0; // step 26
+        uc_rom_direct[26] = 5'h0; // step 27
+        uc_rom_direct[27] = 5'h0; // step 28
+        uc_rom_direct[28] = 5'h0; // step 29
+        uc_rom_direct[29] = 5'h0; // step 30
+        uc_rom_direct[30] = 5'h0; // step 31
+        uc_rom_direct[31] = 5'h0; // step 32
+        uc_rom_direct[32] = 5'h0; // step 33
+        uc_rom_direct[33] = 5'h0; // step 34
+        uc_rom_direct[34] = 5'h0; // step 35
+        uc_rom_direct[35] = 5'h0; // step 36
+        uc_rom_direct[36] = 5'h0; // step 37
+        uc_rom_direct[37] = 5'h0; // step 38
+        uc_rom_direct[38] = 5'h0; // step 39
+        uc_rom_direct[39] = 5'h0; // step 40
+        uc_rom_direct[40] = 5'h0; // step 41
+        uc_rom_direct[41] = 5'h0; // step 42
+        uc_rom_direct[42] = 5'h0; // step 43
+        uc_rom_direct[43] = 5'h0; // step 44
+        uc_rom_direct[44] = 5'h0; // step 45
+        uc_rom_direct[45] = 5'h0; // step 46
+        uc_rom_direct[46] = 5'h0; // step 47
+        uc_rom_direct[47] = 5'h0; // step 48
+        uc_rom_direct[48] = 5'h0; // step 49
+        uc_rom_direct[49] = 5'h0; // step 50
+        uc_rom_direct[50] = 5'h0; // step 51
+        uc_rom_direct[51] = 5'h0; // step 52
+        uc_rom_direct[52] = 5'h0; // step 53
+        uc_rom_direct[53] = 5'h0; // step 54
+        uc_rom_direct[54] = 5'h0; // step 55
+        uc_rom_direct[55] = 5'h0; // step 56
+        uc_rom_direct[56] = 5'h0; // step 57
+        uc_rom_direct[57] = 5'h0; // step 58
+        uc_rom_direct[58] = 5'h0; // step 59
+        uc_rom_direct[59] = 5'h0; // step 60
+        uc_rom_direct[60] = 5'h0; // step 61
+        uc_rom_direct[61] = 5'h0; // step 62
+        uc_rom_direct[62] = 5'h0; // step 63
+        uc_rom_direct[63] = 5'h0; // step 64
+        uc_rom_direct[64] = 5'h0; // step 65
+        uc_rom_direct[65] = 5'h0; // step 66
+        uc_rom_direct[66] = 5'h0; // step 67
+        uc_rom_direct[67] = 5'h0; // step 68
+        uc_rom_direct[68] = 5'h0; // step 69
+        uc_rom_direct[69] = 5'h0; // step 70
+        uc_rom_direct[70] = 5'h0; // step 71
+        uc_rom_direct[71] = 5'h0; // step 72
+        uc_rom_direct[72] = 5'h0; // step 73
+        uc_rom_direct[73] = 5'h0; // step 74
+        uc_rom_direct[74] = 5'h0; // step 75
+        uc_rom_direct[75] = 5'h0; // step 76
+        uc_rom_direct[76] = 5'h0; // step 77
+        uc_rom_direct[77] = 5'h0; // step 78
+        uc_rom_direct[78] = 5'h0; // step 79
+        uc_rom_direct[79] = 5'h0; // step 80
+        uc_rom_direct[80] = 5'h0; // step 81
+        uc_rom_direct[81] = 5'h0; // step 82
+        uc_rom_direct[82] = 5'h0; // step 83
+        uc_rom_direct[83] = 5'h0; // step 84
+        uc_rom_direct[84] = 5'h0; // step 85
+        uc_rom_direct[85] = 5'h0; // step 86
+        uc_rom_direct[86] = 5'h0; // step 87
+        uc_rom_direct[87] = 5'h0; // step 88
+        uc_rom_direct[88] = 5'h0; // step 89
+        uc_rom_direct[89] = 5'h0; // step 90
+        uc_rom_direct[90] = 5'h0; // step 91
+        uc_rom_direct[91] = 5'h0; // step 92
+        uc_rom_direct[92] = 5'h0; // step 93
+        uc_rom_direct[93] = 5'h0; // step 94
+        uc_rom_direct[94] = 5'h0; // step 95
+        uc_rom_direct[95] = 5'h0; // step 96
+        uc_rom_direct[96] = 5'h0; // step 97
+        uc_rom_direct[97] = 5'h0; // step 98
+        uc_rom_direct[98] = 5'h0; // step 99
+        uc_rom_direct[99] = 5'h0; // step 100
+        uc_rom_direct[100] = 5'h0; // step 101
+        uc_rom_direct[101] = 5'h0; // step 102
+        uc_rom_direct[102] = 5'h0; // step 103
+        uc_rom_direct[103] = 5'h0; // step 104
+        uc_rom_direct[104] = 5'h0; // step 105
+        uc_rom_direct[105] = 5'h0; // step 106
+        uc_rom_direct[106] = 5'h0; // step 107
+        uc_rom_direct[107] = 5'h0; // step 108
+        uc_rom_direct[108] = 5'h0; // step 109
+        uc_rom_direct[109] = 5'h0; // step 110
+        uc_rom_direct[110] = 5'h0; // step 111
+        uc_rom_direct[111] = 5'h0; // step 112
+        uc_rom_direct[112] = 5'h0; // step 113
+        uc_rom_direct[113] = 5'h0; // step 114
+        uc_rom_direct[114] = 5'h0; // step 115
+        uc_rom_direct[115] = 5'h0; // step 116
+        uc_rom_direct[116] = 5'h0; // step 117
+        uc_rom_direct[117] = 5'h0; // step 118
+        uc_rom_direct[118] = 5'h0; // step 119
+        uc_rom_direct[119] = 5'h0; // step 120
+        uc_rom_direct[120] = 5'h0; // step 121
+        uc_rom_direct[121] = 5'h0; // step 122
+        uc_rom_direct[122] = 5'h0; // step 123
+        uc_rom_direct[123] = 5'h0; // step 124
+        uc_rom_direct[124] = 5'h0; // step 125
+        uc_rom_direct[125] = 5'h0; // step 126
+        uc_rom_direct[126] = 5'h0; // step 127
+        uc_rom_direct[127] = 5'h0; // step 128
+        uc_rom_direct[128] = 5'h0; // step 129
+        uc_rom_direct[129] = 5'h0; // step 130
+        uc_rom_direct[130] = 5'h0; // step 131
+        uc_rom_direct[131] = 5'h0; // step 132
+        uc_rom_direct[132] = 5'ha; // step 133
+        uc_rom_direct[133] = 5'h10; // step 134
+        uc_rom_direct[134] = 5'h0; // step 135
+        uc_rom_direct[135] = 5'h0; // step 136
+        uc_rom_direct[136] = 5'h0; // step 137
+        uc_rom_direct[137] = 5'h0; // step 138
+        uc_rom_direct[138] = 5'h0; // step 139
+        uc_rom_direct[139] = 5'h0; // step 140
+        uc_rom_direct[140] = 5'h0; // step 141
+        uc_rom_direct[141] = 5'h0; // step 142
+        uc_rom_direct[142] = 5'h0; // step 143
+        uc_rom_direct[143] = 5'h0; // step 144
+        uc_rom_direct[144] = 5'h0; // step 145
+        uc_rom_direct[145] = 5'h0; // step 146
+        uc_rom_direct[146] = 5'h0; // step 147
+        uc_rom_direct[147] = 5'h4; // step 148
+        uc_rom_direct[148] = 5'h0; // step 149
+        uc_rom_direct[149] = 5'h0; // step 150
+        uc_rom_direct[150] = 5'h6; // step 151
+        uc_rom_direct[151] = 5'h0; // step 152
+        uc_rom_direct[152] = 5'h0; // step 0
+        uc_rom_direct[153] = 5'h0; // unused
+        uc_rom_direct[154] = 5'h0; // unused
+        uc_rom_direct[155] = 5'h0; // unused
+        uc_rom_direct[156] = 5'h0; // unused
+        uc_rom_direct[157] = 5'h0; // unused
+        uc_rom_direct[158] = 5'h0; // unused
+        uc_rom_direct[159] = 5'h0; // unused
+        uc_rom_direct[160] = 5'h0; // unused
+        uc_rom_direct[161] = 5'h0; // unused
+        uc_rom_direct[162] = 5'h0; // unused
+        uc_rom_direct[163] = 5'h0; // unused
+        uc_rom_direct[164] = 5'h0; // unused
+        uc_rom_direct[165] = 5'h0; // unused
+        uc_rom_direct[166] = 5'h0; // unused
+        uc_rom_direct[167] = 5'h0; // unused
+        uc_rom_direct[168] = 5'h0; // unused
+        uc_rom_direct[169] = 5'h0; // unused
+        uc_rom_direct[170] = 5'h0; // unused
+        uc_rom_direct[171] = 5'h0; // unused
+        uc_rom_direct[172] = 5'h0; // unused
+        uc_rom_direct[173] = 5'h0; // unused
+        uc_rom_direct[174] = 5'h0; // unused
+        uc_rom_direct[175] = 5'h0; // unused
+        uc_rom_direct[176] = 5'h0; // unused
+        uc_rom_direct[177] = 5'h0; // unused
+        uc_rom_direct[178] = 5'h0; // unused
+        uc_rom_direct[179] = 5'h0; // unused
+        uc_rom_direct[180] = 5'h0; // unused
+        uc_rom_direct[181] = 5'h0; // unused
+        uc_rom_direct[182] = 5'h0; // unused
+        uc_rom_direct[183] = 5'h0; // unused
+        uc_rom_direct[184] = 5'h0; // unused
+        uc_rom_direct[185] = 5'h0; // unused
+        uc_rom_direct[186] = 5'h0; // unused
+        uc_rom_direct[187] = 5'h0; // unused
+        uc_rom_direct[188] = 5'h0; // unused
+        uc_rom_direct[189] = 5'h0; // unused
+        uc_rom_direct[190] = 5'h0; // unused
+        uc_rom_direct[191] = 5'h0; // unused
+        uc_rom_direct[192] = 5'h0; // unused
+        uc_rom_direct[193] = 5'h0; // unused
+        uc_rom_direct[194] = 5'h0; // unused
+        uc_rom_direct[195] = 5'h0; // unused
+        uc_rom_direct[196] = 5'h0; // unused
+        uc_rom_direct[197] = 5'h0; // unused
+        uc_rom_direct[198] = 5'h0; // unused
+        uc_rom_direct[199] = 5'h0; // unused
+        uc_rom_direct[200] = 5'h0; // unused
+        uc_rom_direct[201] = 5'h0; // unused
+        uc_rom_direct[202] = 5'h0; // unused
+        uc_rom_direct[203] = 5'h0; // unused
+        uc_rom_direct[204] = 5'h0; // unused
+        uc_rom_direct[205] = 5'h0; // unused
+        uc_rom_direct[206] = 5'h0; // unused
+        uc_rom_direct[207] = 5'h0; // unused
+        uc_rom_direct[208] = 5'h0; // unused
+        uc_rom_direct[209] = 5'h0; // unused
+        uc_rom_direct[210] = 5'h0; // unused
+        uc_rom_direct[211] = 5'h0; // unused
+        uc_rom_direct[212] = 5'h0; // unused
+        uc_rom_direct[213] = 5'h0; // unused
+        uc_rom_direct[214] = 5'h0; // unused
+        uc_rom_direct[215] = 5'h0; // unused
+        uc_rom_direct[216] = 5'h0; // unused
+        uc_rom_direct[217] = 5'h0; // unused
+        uc_rom_direct[218] = 5'h0; // unused
+        uc_rom_direct[219] = 5'h0; // unused
+        uc_rom_direct[220] = 5'h0; // unused
+        uc_rom_direct[221] = 5'h0; // unused
+        uc_rom_direct[222] = 5'h0; // unused
+        uc_rom_direct[223] = 5'h0; // unused
+        uc_rom_direct[224] = 5'h0; // unused
+        uc_rom_direct[225] = 5'h0; // unused
+        uc_rom_direct[226] = 5'h0; // unused
+        uc_rom_direct[227] = 5'h0; // unused
+        uc_rom_direct[228] = 5'h0; // unused
+        uc_rom_direct[229] = 5'h0; // unused
+        uc_rom_direct[230] = 5'h0; // unused
+        uc_rom_direct[231] = 5'h0; // unused
+        uc_rom_direct[232] = 5'h0; // unused
+        uc_rom_direct[233] = 5'h0; // unused
+        uc_rom_direct[234] = 5'h0; // unused
+        uc_rom_direct[235] = 5'h0; // unused
+        uc_rom_direct[236] = 5'h0; // unused
+        uc_rom_direct[237] = 5'h0; // unused
+        uc_rom_direct[238] = 5'h0; // unused
+        uc_rom_direct[239] = 5'h0; // unused
+        uc_rom_direct[240] = 5'h0; // unused
+        uc_rom_direct[241] = 5'h0; // unused
+        uc_rom_direct[242] = 5'h0; // unused
+        uc_rom_direct[243] = 5'h0; // unused
+        uc_rom_direct[244] = 5'h0; // unused
+        uc_rom_direct[245] = 5'h0; // unused
+        uc_rom_direct[246] = 5'h0; // unused
+        uc_rom_direct[247] = 5'h0; // unused
+        uc_rom_direct[248] = 5'h0; // unused
+        uc_rom_direct[249] = 5'h0; // unused
+        uc_rom_direct[250] = 5'h0; // unused
+        uc_rom_direct[251] = 5'h0; // unused
+        uc_rom_direct[252] = 5'h0; // unused
+        uc_rom_direct[253] = 5'h0; // unused
+        uc_rom_direct[254] = 5'h0; // unused
+        uc_rom_direct[255] = 5'h0; // unused
     end
 
     // ---- fabric operations: each reads its operands' registers in its start step
@@ -758,73 +750,73 @@ module random_3state_2freq (
     // phi2_decays: and <+1,1> in step 1
     wire phi2_decays = dp_r0[0] & dp_r1[0];
     // phi1_on: select <+28,1> in step 36
-    wire [27:0] phi1_on = dp_r0[0] ? dp_r9 : st_phi1;
+    wire [27:0] phi1_on = dp_r0[0] ? dp_r3 : st_phi1;
     // phi2_on: select <+28,1> in step 38
-    wire [27:0] phi2_on = dp_r1[0] ? dp_r9 : st_phi2;
+    wire [27:0] phi2_on = dp_r1[0] ? dp_r3 : st_phi2;
     // phi1_new: select <+28,1> in step 37
-    wire [27:0] phi1_new = in_enable ? dp_r9 : 28'h8000000;
+    wire [27:0] phi1_new = in_enable ? dp_r3 : 28'h8000000;
     // phi2_new: select <+28,1> in step 39
-    wire [27:0] phi2_new = in_enable ? dp_r9 : 28'h8000000;
+    wire [27:0] phi2_new = in_enable ? dp_r3 : 28'h8000000;
     // w0_diff: sub <+/-17,8> in step 116
-    wire [16:0] w0_diff = {{3{dp_r14[13]}}, dp_r14[13:0]} - {dp_r15[15], dp_r15[15:0]};
+    wire [16:0] w0_diff = {{3{dp_r6[13]}}, dp_r6[13:0]} - {dp_r7[15], dp_r7[15:0]};
     // w0: narrow <+/-16,7> in step 117
-    wire [16:0] w0_shifted = dp_r15[16:0];
+    wire [16:0] w0_shifted = dp_r7[16:0];
     // w1_diff: sub <+/-17,8> in step 118
-    wire [16:0] w1_diff = {{3{dp_r18[13]}}, dp_r18} - {dp_r17[15], dp_r17[15:0]};
+    wire [16:0] w1_diff = {{3{dp_r10[13]}}, dp_r10} - {dp_r9[15], dp_r9[15:0]};
     // w1: narrow <+/-16,7> in step 119
-    wire [16:0] w1_shifted = dp_r11[16:0];
+    wire [16:0] w1_shifted = dp_r1[16:0];
     // w2_diff: sub <+/-19,10> in step 120
-    wire [18:0] w2_diff = {{5{dp_r16[13]}}, dp_r16[13:0]} - {dp_r12[17], dp_r12[17:0]};
+    wire [18:0] w2_diff = {{5{dp_r8[13]}}, dp_r8[13:0]} - {dp_r4[17], dp_r4[17:0]};
     // w2: narrow <+/-18,9> in step 121
-    wire [18:0] w2_shifted = dp_r12[18:0];
+    wire [18:0] w2_shifted = dp_r4[18:0];
     // one_minus_phi1_diff: sub <+/-30,3> in step 38
-    wire [29:0] one_minus_phi1_diff = 30'h8000000 - {{2{1'b0}}, dp_r0};
+    wire [29:0] one_minus_phi1_diff = 30'h8000000 - {{2{1'b0}}, st_phi1};
     // one_minus_phi1: narrow <+28,1> in step 39
-    wire [29:0] one_minus_phi1_shifted = dp_r1[29:0];
+    wire [29:0] one_minus_phi1_shifted = dp_r0[29:0];
     // f_lim0_neg_diff: sub <+/-22,17> in step 126
-    wire [21:0] f_lim0_neg_diff = 22'h0 - {dp_r10[20], dp_r10[20:0]};
+    wire [21:0] f_lim0_neg_diff = 22'h0 - {dp_r9[20], dp_r9[20:0]};
     // f_lim0_neg: narrow <+/-21,16> in step 127
-    wire [21:0] f_lim0_neg_shifted = dp_r17;
+    wire [21:0] f_lim0_neg_shifted = dp_r5[21:0];
     // fsat0_below: compare <+1,1> in step 133
-    wire fsat0_below = $signed(dp_r14) < $signed(dp_r17[20:0]);
+    wire fsat0_below = $signed(dp_r6) < $signed(dp_r5[20:0]);
     // fsat0_above: compare <+1,1> in step 133
-    wire fsat0_above = $signed(dp_r14) > $signed(dp_r10[20:0]);
+    wire fsat0_above = $signed(dp_r6) > $signed(dp_r9[20:0]);
     // fsat0_upper: select <+/-21,16> in step 134
-    wire [20:0] fsat0_upper = dp_r20 ? dp_r10[20:0] : dp_r14;
+    wire [20:0] fsat0_upper = dp_r12 ? dp_r9[20:0] : dp_r6;
     // fsat0: select <+/-21,16> in step 135
-    wire [20:0] fsat0 = dp_r19 ? dp_r17[20:0] : dp_r14;
+    wire [20:0] fsat0 = dp_r11 ? dp_r5[20:0] : dp_r6;
     // fsat0_active: or <+1,1> in step 134
-    wire fsat0_active = dp_r19 | dp_r20;
+    wire fsat0_active = dp_r11 | dp_r12;
     // hsat0_below: compare <+1,1> in step 124
-    wire hsat0_below = $signed(dp_r13) < $signed(24'hf9999a);
+    wire hsat0_below = $signed(dp_r0[23:0]) < $signed(24'hf9999a);
     // hsat0_above: compare <+1,1> in step 124
-    wire hsat0_above = $signed(dp_r13) > $signed(24'h66666);
+    wire hsat0_above = $signed(dp_r0[23:0]) > $signed(24'h66666);
     // hsat0_upper: select <+/-24,16> in step 125
-    wire [23:0] hsat0_upper = dp_r18[0] ? 24'h66666 : dp_r13;
+    wire [23:0] hsat0_upper = dp_r10[0] ? 24'h66666 : dp_r0[23:0];
     // hsat0: select <+/-24,16> in step 126
-    wire [23:0] hsat0 = dp_r14[0] ? 24'hf9999a : dp_r13;
+    wire [23:0] hsat0 = dp_r6[0] ? 24'hf9999a : dp_r0[23:0];
     // hsat0_active: or <+1,1> in step 125
-    wire hsat0_active = dp_r14[0] | dp_r18[0];
+    wire hsat0_active = dp_r6[0] | dp_r10[0];
     // u0_sum: add <+/-22,17> in step 144
-    wire [21:0] u0_sum = {{5{dp_r1[16]}}, dp_r1[16:0]} + {dp_r14[20], dp_r14};
+    wire [21:0] u0_sum = {{5{dp_r0[16]}}, dp_r0[16:0]} + {dp_r6[20], dp_r6};
     // u0: narrow <+/-18,13> in step 145
-    wire [21:0] u0_shifted = dp_r10;
+    wire [21:0] u0_shifted = dp_r9;
     // u0_code: narrow <+/-14,14> in step 146
-    wire [18:0] u0_code_rounded = {dp_r15[17], dp_r15[17:0]} + 19'h10;
+    wire [18:0] u0_code_rounded = {dp_r7[17], dp_r7[17:0]} + 19'h10;
     // dac0_sum: add <+/-15,15> in step 147
-    wire [14:0] dac0_sum = {dp_r15[13], dp_r15[13:0]} + 15'ha3d;
+    wire [14:0] dac0_sum = {dp_r7[13], dp_r7[13:0]} + 15'ha3d;
     // dac0_pending_below: compare <+1,1> in step 148
-    wire dac0_pending_below = $signed({dp_r15[14], dp_r15[14:0]}) < $signed(16'h8000);
+    wire dac0_pending_below = $signed({dp_r7[14], dp_r7[14:0]}) < $signed(16'h8000);
     // dac0_pending_above: compare <+1,1> in step 148
-    wire dac0_pending_above = $signed({dp_r15[14], dp_r15[14:0]}) > $signed(16'h7fff);
+    wire dac0_pending_above = $signed({dp_r7[14], dp_r7[14:0]}) > $signed(16'h7fff);
     // dac0_pending_upper: select <+/-16,16> in step 149
-    wire [15:0] dac0_pending_upper = dp_r11[0] ? 16'h7fff : {dp_r15[14], dp_r15[14:0]};
+    wire [15:0] dac0_pending_upper = dp_r1[0] ? 16'h7fff : {dp_r7[14], dp_r7[14:0]};
     // dac0_pending: select <+/-16,16> in step 150
-    wire [15:0] dac0_pending = dp_r19 ? 16'h8000 : dp_r15[15:0];
+    wire [15:0] dac0_pending = dp_r11 ? 16'h8000 : dp_r7[15:0];
     // quad: narrow <+/-36,9> in step 150
-    wire [37:0] quad_shifted = {dp_r1[28:0], 9'h0};
+    wire [37:0] quad_shifted = {dp_r0[28:0], 9'h0};
     // in_si_new: compare <+1,1> in step 151
-    wire in_si_new = $signed(dp_r1) <= $signed(dp_r16);
+    wire in_si_new = $signed(dp_r0) <= $signed(dp_r8);
 
     // ---- multiplier 0: 29 x 29 bit signed in pieces of 25 x 18 (one DSP slice), 113 product(s)
     always @(posedge clk) begin
@@ -857,92 +849,92 @@ module random_3state_2freq (
                 7'd25: begin mul0_a[17:0] <= 18'h269e2; mul0_b[15:0] <= in_adc0; end // step 28: xhat2_new
                 7'd26: begin mul0_a <= {1'b0, st_phi1}; mul0_b[17:0] <= 18'h1fdce; end // step 29: phi1_decayed
                 7'd27: begin mul0_a <= {1'b0, st_phi2}; mul0_b[17:0] <= 18'h1fdce; end // step 31: phi2_decayed
-                7'd28: begin mul0_a[23:0] <= dp_r6; mul0_b[17:0] <= 18'h15bf5; end // step 34: xphys3
-                7'd29: begin mul0_a[24:0] <= dp_r7; mul0_b[17:0] <= 18'h18a05; end // step 35: xphys3
-                7'd30: begin mul0_a[23:0] <= dp_r8; mul0_b[17:0] <= 18'h251e7; end // step 36: xphys3
+                7'd28: begin mul0_a[23:0] <= st_xhat0; mul0_b[17:0] <= 18'h15bf5; end // step 34: xphys3
+                7'd29: begin mul0_a[24:0] <= st_xhat1; mul0_b[17:0] <= 18'h18a05; end // step 35: xphys3
+                7'd30: begin mul0_a[23:0] <= st_xhat2; mul0_b[17:0] <= 18'h251e7; end // step 36: xphys3
                 7'd31: begin mul0_a[27:0] <= dp_r2; mul0_b[17:0] <= 18'h17b7c; end // step 37: xphys3
-                7'd32: begin mul0_a[27:0] <= dp_r3; mul0_b[17:0] <= 18'h22db7; end // step 39: xphys3
-                7'd33: begin mul0_a[22:0] <= dp_r4; mul0_b[17:0] <= 18'h13fe5; end // step 41: xphys3
-                7'd34: begin mul0_a[23:0] <= dp_r5; mul0_b[17:0] <= 18'h10444; end // step 42: xphys3
-                7'd35: begin mul0_a[23:0] <= dp_r6; mul0_b[17:0] <= 18'h161be; end // step 43: xphys4
-                7'd36: begin mul0_a[24:0] <= dp_r7; mul0_b[17:0] <= 18'h255e6; end // step 44: xphys4
-                7'd37: begin mul0_a[23:0] <= dp_r8; mul0_b[17:0] <= 18'h17b75; end // step 45: xphys4
+                7'd32: begin mul0_a[27:0] <= st_xhat4; mul0_b[17:0] <= 18'h22db7; end // step 39: xphys3
+                7'd33: begin mul0_a[22:0] <= st_xhat5; mul0_b[17:0] <= 18'h13fe5; end // step 41: xphys3
+                7'd34: begin mul0_a[23:0] <= st_xhat6; mul0_b[17:0] <= 18'h10444; end // step 42: xphys3
+                7'd35: begin mul0_a[23:0] <= st_xhat0; mul0_b[17:0] <= 18'h161be; end // step 43: xphys4
+                7'd36: begin mul0_a[24:0] <= st_xhat1; mul0_b[17:0] <= 18'h255e6; end // step 44: xphys4
+                7'd37: begin mul0_a[23:0] <= st_xhat2; mul0_b[17:0] <= 18'h17b75; end // step 45: xphys4
                 7'd38: begin mul0_a[27:0] <= dp_r2; mul0_b[17:0] <= 18'h2d7aa; end // step 46: xphys4
-                7'd39: begin mul0_a[27:0] <= dp_r3; mul0_b[17:0] <= 18'h2ec8e; end // step 48: xphys4
-                7'd40: begin mul0_a[22:0] <= dp_r4; mul0_b[17:0] <= 18'h13a5b; end // step 50: xphys4
-                7'd41: begin mul0_a[23:0] <= dp_r5; mul0_b[17:0] <= 18'h16dfc; end // step 51: xphys4
-                7'd42: begin mul0_a[23:0] <= dp_r6; mul0_b[17:0] <= 18'h18b79; end // step 52: xphys5
-                7'd43: begin mul0_a[24:0] <= dp_r7; mul0_b[17:0] <= 18'h10bc3; end // step 53: xphys5
-                7'd44: begin mul0_a[23:0] <= dp_r8; mul0_b[17:0] <= 18'h2bb8c; end // step 54: xphys5
+                7'd39: begin mul0_a[27:0] <= st_xhat4; mul0_b[17:0] <= 18'h2ec8e; end // step 48: xphys4
+                7'd40: begin mul0_a[22:0] <= st_xhat5; mul0_b[17:0] <= 18'h13a5b; end // step 50: xphys4
+                7'd41: begin mul0_a[23:0] <= st_xhat6; mul0_b[17:0] <= 18'h16dfc; end // step 51: xphys4
+                7'd42: begin mul0_a[23:0] <= st_xhat0; mul0_b[17:0] <= 18'h18b79; end // step 52: xphys5
+                7'd43: begin mul0_a[24:0] <= st_xhat1; mul0_b[17:0] <= 18'h10bc3; end // step 53: xphys5
+                7'd44: begin mul0_a[23:0] <= st_xhat2; mul0_b[17:0] <= 18'h2bb8c; end // step 54: xphys5
                 7'd45: begin mul0_a[27:0] <= dp_r2; mul0_b[17:0] <= 18'h11698; end // step 55: xphys5
-                7'd46: begin mul0_a[27:0] <= dp_r3; mul0_b[17:0] <= 18'h29056; end // step 57: xphys5
-                7'd47: begin mul0_a[22:0] <= dp_r4; mul0_b[17:0] <= 18'h12b45; end // step 59: xphys5
-                7'd48: begin mul0_a[23:0] <= dp_r5; mul0_b[17:0] <= 18'h1390c; end // step 60: xphys5
-                7'd49: begin mul0_a[23:0] <= dp_r6; mul0_b[17:0] <= 18'h1f67b; end // step 61: xphys6
-                7'd50: begin mul0_a[24:0] <= dp_r7; mul0_b[17:0] <= 18'h13388; end // step 62: xphys6
-                7'd51: begin mul0_a[23:0] <= dp_r8; mul0_b[17:0] <= 18'h2af42; end // step 63: xphys6
+                7'd46: begin mul0_a[27:0] <= st_xhat4; mul0_b[17:0] <= 18'h29056; end // step 57: xphys5
+                7'd47: begin mul0_a[22:0] <= st_xhat5; mul0_b[17:0] <= 18'h12b45; end // step 59: xphys5
+                7'd48: begin mul0_a[23:0] <= st_xhat6; mul0_b[17:0] <= 18'h1390c; end // step 60: xphys5
+                7'd49: begin mul0_a[23:0] <= st_xhat0; mul0_b[17:0] <= 18'h1f67b; end // step 61: xphys6
+                7'd50: begin mul0_a[24:0] <= st_xhat1; mul0_b[17:0] <= 18'h13388; end // step 62: xphys6
+                7'd51: begin mul0_a[23:0] <= st_xhat2; mul0_b[17:0] <= 18'h2af42; end // step 63: xphys6
                 7'd52: begin mul0_a[27:0] <= dp_r2; mul0_b[17:0] <= 18'h29c9b; end // step 64: xphys6
-                7'd53: begin mul0_a[27:0] <= dp_r3; mul0_b[17:0] <= 18'h2c7f3; end // step 66: xphys6
-                7'd54: begin mul0_a[22:0] <= dp_r4; mul0_b[17:0] <= 18'h14103; end // step 68: xphys6
-                7'd55: begin mul0_a[23:0] <= dp_r5; mul0_b[17:0] <= 18'h1bd51; end // step 69: xphys6
-                7'd56: begin mul0_a[23:0] <= dp_r6; mul0_b[17:0] <= 18'h2204c; end // step 70: xphys0
-                7'd57: begin mul0_a[24:0] <= dp_r7; mul0_b[17:0] <= 18'h25d58; end // step 71: xphys0
-                7'd58: begin mul0_a[23:0] <= dp_r8; mul0_b[17:0] <= 18'h2c5e8; end // step 72: xphys0
+                7'd53: begin mul0_a[27:0] <= st_xhat4; mul0_b[17:0] <= 18'h2c7f3; end // step 66: xphys6
+                7'd54: begin mul0_a[22:0] <= st_xhat5; mul0_b[17:0] <= 18'h14103; end // step 68: xphys6
+                7'd55: begin mul0_a[23:0] <= st_xhat6; mul0_b[17:0] <= 18'h1bd51; end // step 69: xphys6
+                7'd56: begin mul0_a[23:0] <= st_xhat0; mul0_b[17:0] <= 18'h2204c; end // step 70: xphys0
+                7'd57: begin mul0_a[24:0] <= st_xhat1; mul0_b[17:0] <= 18'h25d58; end // step 71: xphys0
+                7'd58: begin mul0_a[23:0] <= st_xhat2; mul0_b[17:0] <= 18'h2c5e8; end // step 72: xphys0
                 7'd59: begin mul0_a[27:0] <= dp_r2; mul0_b[17:0] <= 18'h2900d; end // step 73: xphys0
-                7'd60: begin mul0_a[27:0] <= dp_r3; mul0_b[17:0] <= 18'h151a3; end // step 75: xphys0
-                7'd61: begin mul0_a[22:0] <= dp_r4; mul0_b[17:0] <= 18'h2d1cc; end // step 77: xphys0
-                7'd62: begin mul0_a[23:0] <= dp_r5; mul0_b[17:0] <= 18'h1e855; end // step 78: xphys0
-                7'd63: begin mul0_a[21:0] <= dp_r10; mul0_b[17:0] <= 18'h24463; end // step 79: psi_xi0
-                7'd64: begin mul0_a[20:0] <= dp_r11; mul0_b[17:0] <= 18'h27d34; end // step 80: psi_xi0
-                7'd65: begin mul0_a[20:0] <= dp_r12; mul0_b[17:0] <= 18'h1f83e; end // step 81: psi_xi0
-                7'd66: begin mul0_a[22:0] <= dp_r13[22:0]; mul0_b[17:0] <= 18'h1b237; end // step 82: psi_xi0
-                7'd67: begin mul0_a[21:0] <= dp_r10; mul0_b[17:0] <= 18'h15794; end // step 83: psi_xi1
-                7'd68: begin mul0_a[20:0] <= dp_r11; mul0_b[17:0] <= 18'h1b7ad; end // step 84: psi_xi1
-                7'd69: begin mul0_a[20:0] <= dp_r12; mul0_b[17:0] <= 18'h2f735; end // step 85: psi_xi1
-                7'd70: begin mul0_a[22:0] <= dp_r13[22:0]; mul0_b[17:0] <= 18'h14268; end // step 86: psi_xi1
-                7'd71: begin mul0_a[21:0] <= dp_r10; mul0_b[17:0] <= 18'h167d7; end // step 87: psi_xi2
-                7'd72: begin mul0_a[20:0] <= dp_r11; mul0_b[17:0] <= 18'h2bad0; end // step 88: psi_xi2
-                7'd73: begin mul0_a[20:0] <= dp_r12; mul0_b[17:0] <= 18'h16ab6; end // step 89: psi_xi2
-                7'd74: begin mul0_a[22:0] <= dp_r13[22:0]; mul0_b[17:0] <= 18'h12756; end // step 90: psi_xi2
-                7'd75: begin mul0_a[23:0] <= dp_r6; mul0_b[17:0] <= 18'h2c674; end // step 91: xphys1
-                7'd76: begin mul0_a[24:0] <= dp_r7; mul0_b[17:0] <= 18'h10ea6; end // step 92: xphys1
-                7'd77: begin mul0_a[23:0] <= dp_r8; mul0_b[17:0] <= 18'h17cca; end // step 93: xphys1
+                7'd60: begin mul0_a[27:0] <= st_xhat4; mul0_b[17:0] <= 18'h151a3; end // step 75: xphys0
+                7'd61: begin mul0_a[22:0] <= st_xhat5; mul0_b[17:0] <= 18'h2d1cc; end // step 77: xphys0
+                7'd62: begin mul0_a[23:0] <= st_xhat6; mul0_b[17:0] <= 18'h1e855; end // step 78: xphys0
+                7'd63: begin mul0_a[21:0] <= dp_r0[21:0]; mul0_b[17:0] <= 18'h24463; end // step 79: psi_xi0
+                7'd64: begin mul0_a[20:0] <= dp_r1; mul0_b[17:0] <= 18'h27d34; end // step 80: psi_xi0
+                7'd65: begin mul0_a[20:0] <= dp_r4; mul0_b[17:0] <= 18'h1f83e; end // step 81: psi_xi0
+                7'd66: begin mul0_a[22:0] <= dp_r5; mul0_b[17:0] <= 18'h1b237; end // step 82: psi_xi0
+                7'd67: begin mul0_a[21:0] <= dp_r0[21:0]; mul0_b[17:0] <= 18'h15794; end // step 83: psi_xi1
+                7'd68: begin mul0_a[20:0] <= dp_r1; mul0_b[17:0] <= 18'h1b7ad; end // step 84: psi_xi1
+                7'd69: begin mul0_a[20:0] <= dp_r4; mul0_b[17:0] <= 18'h2f735; end // step 85: psi_xi1
+                7'd70: begin mul0_a[22:0] <= dp_r5; mul0_b[17:0] <= 18'h14268; end // step 86: psi_xi1
+                7'd71: begin mul0_a[21:0] <= dp_r0[21:0]; mul0_b[17:0] <= 18'h167d7; end // step 87: psi_xi2
+                7'd72: begin mul0_a[20:0] <= dp_r1; mul0_b[17:0] <= 18'h2bad0; end // step 88: psi_xi2
+                7'd73: begin mul0_a[20:0] <= dp_r4; mul0_b[17:0] <= 18'h16ab6; end // step 89: psi_xi2
+                7'd74: begin mul0_a[22:0] <= dp_r5; mul0_b[17:0] <= 18'h12756; end // step 90: psi_xi2
+                7'd75: begin mul0_a[23:0] <= st_xhat0; mul0_b[17:0] <= 18'h2c674; end // step 91: xphys1
+                7'd76: begin mul0_a[24:0] <= st_xhat1; mul0_b[17:0] <= 18'h10ea6; end // step 92: xphys1
+                7'd77: begin mul0_a[23:0] <= st_xhat2; mul0_b[17:0] <= 18'h17cca; end // step 93: xphys1
                 7'd78: begin mul0_a[27:0] <= dp_r2; mul0_b[17:0] <= 18'h1d374; end // step 94: xphys1
-                7'd79: begin mul0_a[27:0] <= dp_r3; mul0_b[17:0] <= 18'h24eb9; end // step 96: xphys1
-                7'd80: begin mul0_a[22:0] <= dp_r4; mul0_b[17:0] <= 18'h17a98; end // step 98: xphys1
-                7'd81: begin mul0_a[23:0] <= dp_r5; mul0_b[17:0] <= 18'h2cd38; end // step 99: xphys1
-                7'd82: begin mul0_a[23:0] <= dp_r6; mul0_b[17:0] <= 18'h14746; end // step 100: xphys2
-                7'd83: begin mul0_a[24:0] <= dp_r7; mul0_b[17:0] <= 18'h2d161; end // step 101: xphys2
-                7'd84: begin mul0_a[23:0] <= dp_r8; mul0_b[17:0] <= 18'h1c01d; end // step 102: xphys2
+                7'd79: begin mul0_a[27:0] <= st_xhat4; mul0_b[17:0] <= 18'h24eb9; end // step 96: xphys1
+                7'd80: begin mul0_a[22:0] <= st_xhat5; mul0_b[17:0] <= 18'h17a98; end // step 98: xphys1
+                7'd81: begin mul0_a[23:0] <= st_xhat6; mul0_b[17:0] <= 18'h2cd38; end // step 99: xphys1
+                7'd82: begin mul0_a[23:0] <= st_xhat0; mul0_b[17:0] <= 18'h14746; end // step 100: xphys2
+                7'd83: begin mul0_a[24:0] <= st_xhat1; mul0_b[17:0] <= 18'h2d161; end // step 101: xphys2
+                7'd84: begin mul0_a[23:0] <= st_xhat2; mul0_b[17:0] <= 18'h1c01d; end // step 102: xphys2
                 7'd85: begin mul0_a[27:0] <= dp_r2; mul0_b[17:0] <= 18'h2fac8; end // step 103: xphys2
-                7'd86: begin mul0_a[27:0] <= dp_r3; mul0_b[17:0] <= 18'h1e111; end // step 105: xphys2
-                7'd87: begin mul0_a[22:0] <= dp_r4; mul0_b[17:0] <= 18'h25947; end // step 107: xphys2
-                7'd88: begin mul0_a[23:0] <= dp_r5; mul0_b[17:0] <= 18'h1566e; end // step 108: xphys2
-                7'd89: begin mul0_a[18:0] <= dp_r15; mul0_b <= {1'b0, dp_r0}; end // step 109: phi_psi_xi0
-                7'd90: begin mul0_a <= {1'b0, dp_r0}; mul0_b[16:0] <= dp_r16[16:0]; end // step 111: phi_psi_xi1
-                7'd91: begin mul0_a[21:0] <= dp_r17; mul0_b <= {1'b0, dp_r0}; end // step 113: phi_psi_xi2
-                7'd92: begin mul0_a[21:0] <= dp_r10; mul0_b[17:0] <= 18'h19f09; end // step 115: lx0
-                7'd93: begin mul0_a[20:0] <= dp_r11; mul0_b[17:0] <= 18'h13971; end // step 116: lx0
-                7'd94: begin mul0_a[20:0] <= dp_r12; mul0_b[17:0] <= 18'h2597a; end // step 117: lx0
-                7'd95: begin mul0_a[22:0] <= dp_r13[22:0]; mul0_b[17:0] <= 18'h13b7d; end // step 118: lx0
-                7'd96: begin mul0_a <= {1'b0, dp_r9}; mul0_b[17:0] <= 18'h1999a; end // step 119: f_lim0
-                7'd97: begin mul0_a <= {1'b0, dp_r9}; mul0_b <= {1'b0, dp_r9}; end // step 121: phi2_sq
-                7'd98: begin mul0_a[17:0] <= 18'h2da7f; mul0_b[15:0] <= dp_r15[15:0]; end // step 125: fw0
-                7'd99: begin mul0_a[17:0] <= 18'h19b3f; mul0_b[15:0] <= dp_r11[15:0]; end // step 126: fw0
-                7'd100: begin mul0_a[17:0] <= 18'h28980; mul0_b[17:0] <= dp_r12[17:0]; end // step 127: fw0
-                7'd101: begin mul0_a[17:0] <= 18'h180ee; mul0_b[15:0] <= dp_r15[15:0]; end // step 128: xw0
-                7'd102: begin mul0_a[17:0] <= 18'h12d67; mul0_b[15:0] <= dp_r11[15:0]; end // step 129: xw0
-                7'd103: begin mul0_a[17:0] <= 18'h1379a; mul0_b[17:0] <= dp_r12[17:0]; end // step 130: xw0
-                7'd104: begin mul0_a[17:0] <= 18'h12d67; mul0_b[15:0] <= dp_r15[15:0]; end // step 131: xw1
-                7'd105: begin mul0_a[17:0] <= 18'h14da1; mul0_b[15:0] <= dp_r11[15:0]; end // step 132: xw1
-                7'd106: begin mul0_a[17:0] <= 18'h11513; mul0_b[17:0] <= dp_r12[17:0]; end // step 133: xw1
-                7'd107: begin mul0_a[17:0] <= 18'h1379a; mul0_b[15:0] <= dp_r15[15:0]; end // step 134: xw2
-                7'd108: begin mul0_a[17:0] <= 18'h11513; mul0_b[15:0] <= dp_r11[15:0]; end // step 135: xw2
-                7'd109: begin mul0_a[17:0] <= 18'h12d74; mul0_b[17:0] <= dp_r12[17:0]; end // step 136: xw2
-                7'd110: begin mul0_a[23:0] <= dp_r13; mul0_b <= {1'b0, dp_r1[27:0]}; end // step 137: h_term0
-                7'd111: begin mul0_a[15:0] <= dp_r15[15:0]; mul0_b[9:0] <= dp_r10[9:0]; end // step 142: quad_sum2_0
-                7'd112: begin mul0_a[15:0] <= dp_r11[15:0]; mul0_b[8:0] <= dp_r17[8:0]; end // step 143: quad_sum2_0
-                7'd113: begin mul0_a[17:0] <= dp_r12[17:0]; mul0_b[9:0] <= dp_r13[9:0]; end // step 144: quad_sum2_0
+                7'd86: begin mul0_a[27:0] <= st_xhat4; mul0_b[17:0] <= 18'h1e111; end // step 105: xphys2
+                7'd87: begin mul0_a[22:0] <= st_xhat5; mul0_b[17:0] <= 18'h25947; end // step 107: xphys2
+                7'd88: begin mul0_a[23:0] <= st_xhat6; mul0_b[17:0] <= 18'h1566e; end // step 108: xphys2
+                7'd89: begin mul0_a[18:0] <= dp_r7; mul0_b <= {1'b0, st_phi1}; end // step 109: phi_psi_xi0
+                7'd90: begin mul0_a <= {1'b0, st_phi1}; mul0_b[16:0] <= dp_r8[16:0]; end // step 111: phi_psi_xi1
+                7'd91: begin mul0_a[21:0] <= dp_r9; mul0_b <= {1'b0, st_phi1}; end // step 113: phi_psi_xi2
+                7'd92: begin mul0_a[21:0] <= dp_r0[21:0]; mul0_b[17:0] <= 18'h19f09; end // step 115: lx0
+                7'd93: begin mul0_a[20:0] <= dp_r1; mul0_b[17:0] <= 18'h13971; end // step 116: lx0
+                7'd94: begin mul0_a[20:0] <= dp_r4; mul0_b[17:0] <= 18'h2597a; end // step 117: lx0
+                7'd95: begin mul0_a[22:0] <= dp_r5; mul0_b[17:0] <= 18'h13b7d; end // step 118: lx0
+                7'd96: begin mul0_a <= {1'b0, st_phi2}; mul0_b[17:0] <= 18'h1999a; end // step 119: f_lim0
+                7'd97: begin mul0_a <= {1'b0, st_phi2}; mul0_b <= {1'b0, st_phi2}; end // step 121: phi2_sq
+                7'd98: begin mul0_a[17:0] <= 18'h2da7f; mul0_b[15:0] <= dp_r7[15:0]; end // step 125: fw0
+                7'd99: begin mul0_a[17:0] <= 18'h19b3f; mul0_b[15:0] <= dp_r1[15:0]; end // step 126: fw0
+                7'd100: begin mul0_a[17:0] <= 18'h28980; mul0_b[17:0] <= dp_r4[17:0]; end // step 127: fw0
+                7'd101: begin mul0_a[17:0] <= 18'h180ee; mul0_b[15:0] <= dp_r7[15:0]; end // step 128: xw0
+                7'd102: begin mul0_a[17:0] <= 18'h12d67; mul0_b[15:0] <= dp_r1[15:0]; end // step 129: xw0
+                7'd103: begin mul0_a[17:0] <= 18'h1379a; mul0_b[17:0] <= dp_r4[17:0]; end // step 130: xw0
+                7'd104: begin mul0_a[17:0] <= 18'h12d67; mul0_b[15:0] <= dp_r7[15:0]; end // step 131: xw1
+                7'd105: begin mul0_a[17:0] <= 18'h14da1; mul0_b[15:0] <= dp_r1[15:0]; end // step 132: xw1
+                7'd106: begin mul0_a[17:0] <= 18'h11513; mul0_b[17:0] <= dp_r4[17:0]; end // step 133: xw1
+                7'd107: begin mul0_a[17:0] <= 18'h1379a; mul0_b[15:0] <= dp_r7[15:0]; end // step 134: xw2
+                7'd108: begin mul0_a[17:0] <= 18'h11513; mul0_b[15:0] <= dp_r1[15:0]; end // step 135: xw2
+                7'd109: begin mul0_a[17:0] <= 18'h12d74; mul0_b[17:0] <= dp_r4[17:0]; end // step 136: xw2
+                7'd110: begin mul0_a[23:0] <= dp_r0[23:0]; mul0_b <= {1'b0, dp_r3}; end // step 137: h_term0
+                7'd111: begin mul0_a[15:0] <= dp_r7[15:0]; mul0_b[9:0] <= dp_r9[9:0]; end // step 142: quad_sum2_0
+                7'd112: begin mul0_a[15:0] <= dp_r1[15:0]; mul0_b[8:0] <= dp_r5[8:0]; end // step 143: quad_sum2_0
+                7'd113: begin mul0_a[17:0] <= dp_r4[17:0]; mul0_b[9:0] <= dp_r3[9:0]; end // step 144: quad_sum2_0
                 default: ;
             endcase
         end
@@ -1050,23 +1042,29 @@ module random_3state_2freq (
     // ---- datapath registers: each value is written once, in the step before it is ready
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[19:18])
-                2'd1: dp_r0[0] <= phi_decays; // step 0: phi_decays
-                2'd2: dp_r0 <= phi1_new; // step 37: phi1_new
+            case (uc_word0[21:18])
+                4'd1: dp_r0[0] <= phi_decays; // step 0: phi_decays
+                4'd2: dp_r0[29:0] <= one_minus_phi1_diff; // step 38: one_minus_phi1_diff
+                4'd3: dp_r0[21:0] <= mul0_acc[49:28]; // step 47: xphys3
+                4'd4: dp_r0[23:0] <= mul0_acc[40:17]; // step 123: lx0
+                4'd5: dp_r0[23:0] <= hsat0_upper; // step 125: hsat0_upper
+                4'd6: dp_r0[23:0] <= hsat0; // step 126: hsat0
+                4'd7: dp_r0[16:0] <= mul0_acc[46:30]; // step 143: h_term0
+                4'd8: dp_r0[28:0] <= mul0_acc[28:0]; // step 149: quad_sum2_0
+                4'd9: dp_r0 <= quad_shifted[35:0]; // step 150: quad
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[22:20])
+            case (uc_word0[24:22])
                 3'd1: dp_r1[0] <= phi2_above_alpha; // step 0: phi2_above_alpha
                 3'd2: dp_r1[0] <= phi2_decays; // step 1: phi2_decays
-                3'd3: dp_r1[29:0] <= one_minus_phi1_diff; // step 38: one_minus_phi1_diff
-                3'd4: dp_r1[27:0] <= one_minus_phi1_shifted[27:0]; // step 39: one_minus_phi1
-                3'd5: dp_r1[16:0] <= mul0_acc[46:30]; // step 143: h_term0
-                3'd6: dp_r1[28:0] <= mul0_acc[28:0]; // step 149: quad_sum2_0
-                3'd7: dp_r1 <= quad_shifted[35:0]; // step 150: quad
+                3'd3: dp_r1 <= mul0_acc[48:28]; // step 56: xphys4
+                3'd4: dp_r1[16:0] <= w1_diff; // step 118: w1_diff
+                3'd5: dp_r1[15:0] <= w1_shifted[15:0]; // step 119: w1
+                3'd6: dp_r1[0] <= dac0_pending_above; // step 148: dac0_pending_above
                 default: ;
             endcase
         end
@@ -1081,81 +1079,23 @@ module random_3state_2freq (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct2[1])
-                1'b1: dp_r3 <= mul0_acc[47:20]; // step 16: xhat4_new
+            case (uc_word0[27:25])
+                3'd1: dp_r3 <= mul0_acc[44:17]; // steps 35, 37: phi1_decayed
+                3'd2: dp_r3 <= phi1_on; // step 36: phi1_on
+                3'd3: dp_r3 <= phi2_on; // step 38: phi2_on
+                3'd4: dp_r3 <= one_minus_phi1_shifted[27:0]; // step 39: one_minus_phi1
+                3'd5: dp_r3[9:0] <= mul0_acc[35:26]; // step 141: xw2
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct2[2])
-                1'b1: dp_r4 <= mul0_acc[46:24]; // step 20: xhat5_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_direct2[3])
-                1'b1: dp_r5 <= mul0_acc[47:24]; // step 24: xhat6_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_direct2[4])
-                1'b1: dp_r6 <= mul0_acc[42:19]; // step 27: xhat0_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_direct2[5])
-                1'b1: dp_r7 <= mul0_acc[41:17]; // step 30: xhat1_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_direct2[6])
-                1'b1: dp_r8 <= mul0_acc[49:26]; // step 33: xhat2_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_word0[25:23])
-                3'd1: dp_r9 <= mul0_acc[44:17]; // steps 35, 37: phi1_decayed
-                3'd2: dp_r9 <= phi1_on; // step 36: phi1_on
-                3'd3: dp_r9 <= phi2_on; // step 38: phi2_on
-                3'd4: dp_r9 <= phi2_new; // step 39: phi2_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_word0[28:26])
-                3'd1: dp_r10 <= mul0_acc[49:28]; // step 47: xphys3
-                3'd2: dp_r10[20:0] <= mul0_acc[48:28]; // step 125: f_lim0
-                3'd3: dp_r10[9:0] <= mul0_acc[37:28]; // step 135: xw0
-                3'd4: dp_r10 <= u0_sum; // step 144: u0_sum
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_word0[31:29])
-                3'd1: dp_r11 <= mul0_acc[48:28]; // step 56: xphys4
-                3'd2: dp_r11[16:0] <= w1_diff; // step 118: w1_diff
-                3'd3: dp_r11[15:0] <= w1_shifted[15:0]; // step 119: w1
-                3'd4: dp_r11[0] <= dac0_pending_above; // step 148: dac0_pending_above
+            case (uc_word0[30:28])
+                3'd1: dp_r4 <= mul0_acc[45:25]; // step 65: xphys5
+                3'd2: dp_r4[17:0] <= mul0_acc[48:31]; // step 119: phi_psi_xi2
+                3'd3: dp_r4[18:0] <= w2_diff; // step 120: w2_diff
+                3'd4: dp_r4[17:0] <= w2_shifted[17:0]; // step 121: w2
                 default: ;
             endcase
         end
@@ -1163,10 +1103,10 @@ module random_3state_2freq (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word1[2:0])
-                3'd1: dp_r12 <= mul0_acc[45:25]; // step 65: xphys5
-                3'd2: dp_r12[17:0] <= mul0_acc[48:31]; // step 119: phi_psi_xi2
-                3'd3: dp_r12[18:0] <= w2_diff; // step 120: w2_diff
-                3'd4: dp_r12[17:0] <= w2_shifted[17:0]; // step 121: w2
+                3'd1: dp_r5 <= mul0_acc[48:26]; // step 74: xphys6
+                3'd2: dp_r5[21:0] <= f_lim0_neg_diff; // step 126: f_lim0_neg_diff
+                3'd3: dp_r5[20:0] <= f_lim0_neg_shifted[20:0]; // step 127: f_lim0_neg
+                3'd4: dp_r5[8:0] <= mul0_acc[36:28]; // step 138: xw1
                 default: ;
             endcase
         end
@@ -1174,90 +1114,78 @@ module random_3state_2freq (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word1[5:3])
-                3'd1: dp_r13[22:0] <= mul0_acc[48:26]; // step 74: xphys6
-                3'd2: dp_r13 <= mul0_acc[40:17]; // step 123: lx0
-                3'd3: dp_r13 <= hsat0_upper; // step 125: hsat0_upper
-                3'd4: dp_r13 <= hsat0; // step 126: hsat0
-                3'd5: dp_r13[9:0] <= mul0_acc[35:26]; // step 141: xw2
+                3'd1: dp_r6[13:0] <= mul0_acc[53:40]; // step 83: xphys0
+                3'd2: dp_r6[0] <= hsat0_below; // step 124: hsat0_below
+                3'd3: dp_r6 <= mul0_acc[37:17]; // step 132: fw0
+                3'd4: dp_r6 <= fsat0_upper; // step 134: fsat0_upper
+                3'd5: dp_r6 <= fsat0; // step 135: fsat0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[8:6])
-                3'd1: dp_r14[13:0] <= mul0_acc[53:40]; // step 83: xphys0
-                3'd2: dp_r14[0] <= hsat0_below; // step 124: hsat0_below
-                3'd3: dp_r14 <= mul0_acc[37:17]; // step 132: fw0
-                3'd4: dp_r14 <= fsat0_upper; // step 134: fsat0_upper
-                3'd5: dp_r14 <= fsat0; // step 135: fsat0
+            case (uc_word1[9:6])
+                4'd1: dp_r7 <= mul0_acc[38:20]; // step 87: psi_xi0
+                4'd2: dp_r7[15:0] <= mul0_acc[45:30]; // step 115: phi_psi_xi0
+                4'd3: dp_r7[16:0] <= w0_diff; // step 116: w0_diff
+                4'd4: dp_r7[15:0] <= w0_shifted[15:0]; // step 117: w0
+                4'd5: dp_r7[17:0] <= u0_shifted[17:0]; // step 145: u0
+                4'd6: dp_r7[13:0] <= u0_code_rounded[18:5]; // step 146: u0_code
+                4'd7: dp_r7[14:0] <= dac0_sum; // step 147: dac0_sum
+                4'd8: dp_r7[15:0] <= dac0_pending_upper; // step 149: dac0_pending_upper
+                4'd9: dp_r7[15:0] <= dac0_pending; // step 150: dac0_pending
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[12:9])
-                4'd1: dp_r15 <= mul0_acc[38:20]; // step 87: psi_xi0
-                4'd2: dp_r15[15:0] <= mul0_acc[45:30]; // step 115: phi_psi_xi0
-                4'd3: dp_r15[16:0] <= w0_diff; // step 116: w0_diff
-                4'd4: dp_r15[15:0] <= w0_shifted[15:0]; // step 117: w0
-                4'd5: dp_r15[17:0] <= u0_shifted[17:0]; // step 145: u0
-                4'd6: dp_r15[13:0] <= u0_code_rounded[18:5]; // step 146: u0_code
-                4'd7: dp_r15[14:0] <= dac0_sum; // step 147: dac0_sum
-                4'd8: dp_r15[15:0] <= dac0_pending_upper; // step 149: dac0_pending_upper
-                4'd9: dp_r15[15:0] <= dac0_pending; // step 150: dac0_pending
+            case (uc_word1[11:10])
+                2'd1: dp_r8[16:0] <= mul0_acc[43:27]; // step 91: psi_xi1
+                2'd2: dp_r8[13:0] <= mul0_acc[53:40]; // step 113: xphys2
+                2'd3: dp_r8 <= {{4{mul0_acc[58]}}, mul0_acc[58:27]}; // step 129: phi2_sq
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[14:13])
-                2'd1: dp_r16[16:0] <= mul0_acc[43:27]; // step 91: psi_xi1
-                2'd2: dp_r16[13:0] <= mul0_acc[53:40]; // step 113: xphys2
-                2'd3: dp_r16 <= {{4{mul0_acc[58]}}, mul0_acc[58:27]}; // step 129: phi2_sq
+            case (uc_word1[14:12])
+                3'd1: dp_r9 <= mul0_acc[41:20]; // step 95: psi_xi2
+                3'd2: dp_r9[15:0] <= mul0_acc[43:28]; // step 117: phi_psi_xi1
+                3'd3: dp_r9[20:0] <= mul0_acc[48:28]; // step 125: f_lim0
+                3'd4: dp_r9[9:0] <= mul0_acc[37:28]; // step 135: xw0
+                3'd5: dp_r9 <= u0_sum; // step 144: u0_sum
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[17:15])
-                3'd1: dp_r17 <= mul0_acc[41:20]; // step 95: psi_xi2
-                3'd2: dp_r17[15:0] <= mul0_acc[43:28]; // step 117: phi_psi_xi1
-                3'd3: dp_r17 <= f_lim0_neg_diff; // step 126: f_lim0_neg_diff
-                3'd4: dp_r17[20:0] <= f_lim0_neg_shifted[20:0]; // step 127: f_lim0_neg
-                3'd5: dp_r17[8:0] <= mul0_acc[36:28]; // step 138: xw1
+            case (uc_word1[16:15])
+                2'd1: dp_r10 <= mul0_acc[53:40]; // step 104: xphys1
+                2'd2: dp_r10[0] <= hsat0_above; // step 124: hsat0_above
+                2'd3: dp_r10[0] <= hsat0_active; // step 125: hsat0_active
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[19:18])
-                2'd1: dp_r18 <= mul0_acc[53:40]; // step 104: xphys1
-                2'd2: dp_r18[0] <= hsat0_above; // step 124: hsat0_above
-                2'd3: dp_r18[0] <= hsat0_active; // step 125: hsat0_active
+            case (uc_direct2[2:1])
+                2'd1: dp_r11 <= fsat0_below; // step 133: fsat0_below
+                2'd2: dp_r11 <= dac0_pending_below; // step 148: dac0_pending_below
+                2'd3: dp_r11 <= in_si_new; // step 151: in_si_new
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct2[8:7])
-                2'd1: dp_r19 <= fsat0_below; // step 133: fsat0_below
-                2'd2: dp_r19 <= dac0_pending_below; // step 148: dac0_pending_below
-                2'd3: dp_r19 <= in_si_new; // step 151: in_si_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_direct2[10:9])
-                2'd1: dp_r20 <= fsat0_above; // step 133: fsat0_above
-                2'd2: dp_r20 <= fsat0_active; // step 134: fsat0_active
+            case (uc_direct2[4:3])
+                2'd1: dp_r12 <= fsat0_above; // step 133: fsat0_above
+                2'd2: dp_r12 <= fsat0_active; // step 134: fsat0_active
                 default: ;
             endcase
         end
@@ -1322,21 +1250,37 @@ module random_3state_2freq (
                 overrun <= 1'b1; // strobe while busy: ignored
             end
             if (busy) begin
+                if (step == 8'd27) begin
+                    st_xhat0 <= mul0_acc[42:19]; // xhat0_new, in place
+                end
+                if (step == 8'd30) begin
+                    st_xhat1 <= mul0_acc[41:17]; // xhat1_new, in place
+                end
+                if (step == 8'd33) begin
+                    st_xhat2 <= mul0_acc[49:26]; // xhat2_new, in place
+                end
+                if (step == 8'd16) begin
+                    st_xhat4 <= mul0_acc[47:20]; // xhat4_new, in place
+                end
+                if (step == 8'd20) begin
+                    st_xhat5 <= mul0_acc[46:24]; // xhat5_new, in place
+                end
+                if (step == 8'd24) begin
+                    st_xhat6 <= mul0_acc[47:24]; // xhat6_new, in place
+                end
+                if (step == 8'd37) begin
+                    st_phi1 <= phi1_new; // phi1_new, in place
+                end
+                if (step == 8'd39) begin
+                    st_phi2 <= phi2_new; // phi2_new, in place
+                end
                 if (step == 8'd152) begin
                     busy <= 1'b0;
-                    st_xhat0 <= dp_r6; // xhat0_new
-                    st_xhat1 <= dp_r7; // xhat1_new
-                    st_xhat2 <= dp_r8; // xhat2_new
                     st_xhat3 <= dp_r2; // xhat3_new
-                    st_xhat4 <= dp_r3; // xhat4_new
-                    st_xhat5 <= dp_r4; // xhat5_new
-                    st_xhat6 <= dp_r5; // xhat6_new
-                    st_phi1 <= dp_r0; // phi1_new
-                    st_phi2 <= dp_r9; // phi2_new
-                    st_in_si <= dp_r19; // in_si_new
-                    st_dac0 <= dp_r15[15:0]; // dac0_pending
-                    st_h_saturated <= dp_r18[0]; // hsat0_active
-                    st_f_saturated <= dp_r20; // fsat0_active
+                    st_in_si <= dp_r11; // in_si_new
+                    st_dac0 <= dp_r7[15:0]; // dac0_pending
+                    st_h_saturated <= dp_r10[0]; // hsat0_active
+                    st_f_saturated <= dp_r12; // fsat0_active
                 end else begin
                     step <= step + 8'd1;
                 end

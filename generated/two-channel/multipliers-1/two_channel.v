@@ -266,36 +266,28 @@ module two_channel (
     // ---- sequencing
     reg  [8:0] step; // step of the schedule, 0..=265
     // ---- datapath registers (left-edge allocated)
-    reg  [28:0] dp_r0; // phi_decays, phi1_new
-    reg  [44:0] dp_r1; // phi2_above_alpha, phi2_decays, one_minus_phi1_diff, one_minus_phi1, quad_sum2_0, quad
+    reg  [44:0] dp_r0; // phi_decays, one_minus_phi1_diff, xphys4, f_lim1_neg_diff, f_lim1_neg, quad_sum2_0, quad
+    reg  [25:0] dp_r1; // phi2_above_alpha, phi2_decays, xphys5, hsat0_above, hsat0_upper, hsat0, f_lim1
     reg  [28:0] dp_r2; // xhat4_new
-    reg  [28:0] dp_r3; // xhat5_new
-    reg  [29:0] dp_r4; // xhat6_new
-    reg  [30:0] dp_r5; // xhat7_new
-    reg  [28:0] dp_r6; // xhat0_new
-    reg  [29:0] dp_r7; // xhat1_new
-    reg  [23:0] dp_r8; // xhat2_new
-    reg  [23:0] dp_r9; // xhat3_new
-    reg  [28:0] dp_r10; // phi1_decayed, phi1_on, phi2_decayed, phi2_on, phi2_new
-    reg  [23:0] dp_r11; // xphys4, hsat0_below, f_lim0_neg_diff, f_lim0_neg, u0_sum, u1_sum
-    reg  [25:0] dp_r12; // xphys5, hsat0_upper, hsat0, f_lim1
-    reg  [23:0] dp_r13; // xphys6, hsat0_above, hsat0_active
-    reg  [44:0] dp_r14; // xphys7, lx1, hsat1_upper, hsat1, phi2_sq
-    reg  [18:0] dp_r15; // xphys0, w0
-    reg  [16:0] dp_r16; // xphys1, w1, dac0_sum, dac0_pending_upper, dac0_pending
-    reg  [19:0] dp_r17; // xphys2, w2
-    reg  [17:0] dp_r18; // xphys3, w3
-    reg  [22:0] dp_r19; // psi_xi0, hsat1_above, phi_psi_xi0, w0_diff, phi_psi_xi2, w2_diff, w3_diff, f_lim0, fsat0_upper, fsat0, fw1, fsat1_upper, fsat1
-    reg  [16:0] dp_r20; // psi_xi1, hsat1_below, phi_psi_xi1, phi_psi_xi3, h_term0, u0, u0_code, h_term1, u1, u1_code, dac1_sum, dac1_pending_upper, dac1_pending
-    reg  [22:0] dp_r21; // psi_xi2, hsat1_active
-    reg  [17:0] dp_r22; // psi_xi3, w1_diff, xw0
-    reg  [25:0] dp_r23; // lx0, f_lim1_neg_diff, f_lim1_neg
-    reg  [8:0] dp_r24; // xw1, dac0_pending_above, dac1_pending_above
-    reg  [9:0] dp_r25; // xw2
-    reg  [8:0] dp_r26; // xw3
-    reg  [22:0] dp_r27; // fw0, fsat1_above, fsat1_active
-    reg  dp_r28; // fsat0_below, fsat1_below, dac0_pending_below, dac1_pending_below, in_si_new
-    reg  dp_r29; // fsat0_above, fsat0_active
+    reg  [29:0] dp_r3; // xhat6_new
+    reg  [44:0] dp_r4; // phi1_decayed, phi1_on, phi2_decayed, phi2_on, one_minus_phi1, phi2_sq
+    reg  [23:0] dp_r5; // xphys6, hsat0_below, f_lim0_neg_diff, f_lim0_neg, u0_sum, u1_sum
+    reg  [26:0] dp_r6; // xphys7, lx1, hsat1_upper, hsat1
+    reg  [18:0] dp_r7; // xphys0, w0
+    reg  [16:0] dp_r8; // xphys1, w1, dac0_sum, dac0_pending_upper, dac0_pending
+    reg  [19:0] dp_r9; // xphys2, w2
+    reg  [17:0] dp_r10; // xphys3, w3
+    reg  [22:0] dp_r11; // psi_xi0, hsat1_above, phi_psi_xi0, w0_diff, phi_psi_xi2, w2_diff, w3_diff, f_lim0, fsat0_upper, fsat0, fw1, fsat1_upper, fsat1
+    reg  [16:0] dp_r12; // psi_xi1, hsat1_below, phi_psi_xi1, phi_psi_xi3, h_term0, u0, u0_code, h_term1, u1, u1_code, dac1_sum, dac1_pending_upper, dac1_pending
+    reg  [22:0] dp_r13; // psi_xi2, hsat1_active
+    reg  [17:0] dp_r14; // psi_xi3, w1_diff, xw0
+    reg  [25:0] dp_r15; // lx0, hsat0_active
+    reg  [8:0] dp_r16; // xw1, dac0_pending_above, dac1_pending_above
+    reg  [9:0] dp_r17; // xw2
+    reg  [8:0] dp_r18; // xw3
+    reg  [22:0] dp_r19; // fw0, fsat1_above, fsat1_active
+    reg  dp_r20; // fsat0_below, fsat1_below, dac0_pending_below, dac1_pending_below, in_si_new
+    reg  dp_r21; // fsat0_above, fsat0_active
     // ---- shared multipliers
     reg  [30:0] mul0_a; // multiplier 0 operand A, held while its pieces issue
     reg  [29:0] mul0_b; // multiplier 0 operand B, held while its pieces issue
@@ -310,1042 +302,1040 @@ module two_channel (
     reg  [3:0] mul0_half; // multiplier 0 start of the sum with stage1's first piece (rounding half code)
     reg  [3:0] mul0_half2; // multiplier 0 start of the sum with aligned's first piece
     // ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)
-    reg  [29:0] uc_word0; // write codes: [7:0] mul0_a/mul0_b, [12:8] mul0_pa/mul0_pb, [18:13] mul0_sel/mul0_first/mul0_half, [20:19] dp_r0, [23:21] dp_r1, [26:24] dp_r10, [29:27] dp_r11
-    reg  [29:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
-    reg  [30:0] uc_word1; // write codes: [2:0] dp_r12, [4:3] dp_r13, [7:5] dp_r14, [9:8] dp_r15, [12:10] dp_r16, [14:13] dp_r17, [16:15] dp_r18, [20:17] dp_r19, [24:21] dp_r20, [26:25] dp_r21, [28:27] dp_r22, [30:29] dp_r23
-    reg  [30:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
-    reg  [3:0] uc_word2; // write codes: [1:0] dp_r24, [3:2] dp_r27
-    reg  [3:0] uc_next2; // uc_word2 of the next step (the ROM's output register)
-    reg  [14:0] uc_direct3; // write codes: [0] dp_r2, [1] dp_r3, [2] dp_r4, [3] dp_r5, [4] dp_r6, [5] dp_r7, [6] dp_r8, [7] dp_r9, [8] dp_r25, [9] dp_r26, [12:10] dp_r28, [14:13] dp_r29
-    (* rom_style = "block" *) reg  [64:0] uc_rom [0:511]; // 512 x 65 bit ROM
+    reg  [30:0] uc_word0; // write codes: [7:0] mul0_a/mul0_b, [12:8] mul0_pa/mul0_pb, [18:13] mul0_sel/mul0_first/mul0_half, [21:19] dp_r0, [24:22] dp_r1, [27:25] dp_r4, [30:28] dp_r5
+    reg  [30:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
+    reg  [29:0] uc_word1; // write codes: [2:0] dp_r6, [4:3] dp_r7, [7:5] dp_r8, [9:8] dp_r9, [11:10] dp_r10, [15:12] dp_r11, [19:16] dp_r12, [21:20] dp_r13, [23:22] dp_r14, [25:24] dp_r15, [27:26] dp_r16, [29:28] dp_r19
+    reg  [29:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
+    reg  [8:0] uc_direct2; // write codes: [0] dp_r2, [1] dp_r3, [2] dp_r17, [3] dp_r18, [6:4] dp_r20, [8:7] dp_r21
+    (* rom_style = "block" *) reg  [60:0] uc_rom [0:511]; // 512 x 61 bit ROM
     initial begin
-        uc_rom[0] = {30'h2202, 31'h0, 4'h0}; // step 2
-        uc_rom[1] = {30'h4100, 31'h0, 4'h0}; // step 3
-        uc_rom[2] = {30'h6203, 31'h0, 4'h0}; // step 4
-        uc_rom[3] = {30'h8304, 31'h0, 4'h0}; // step 5
-        uc_rom[4] = {30'ha305, 31'h0, 4'h0}; // step 6
-        uc_rom[5] = {30'hc406, 31'h0, 4'h0}; // step 7
-        uc_rom[6] = {30'he407, 31'h0, 4'h0}; // step 8
-        uc_rom[7] = {30'h10100, 31'h0, 4'h0}; // step 9
-        uc_rom[8] = {30'h12208, 31'h0, 4'h0}; // step 10
-        uc_rom[9] = {30'h8100, 31'h0, 4'h0}; // step 11
-        uc_rom[10] = {30'h14209, 31'h0, 4'h0}; // step 12
-        uc_rom[11] = {30'h1630a, 31'h0, 4'h0}; // step 13
-        uc_rom[12] = {30'h1830b, 31'h0, 4'h0}; // step 14
-        uc_rom[13] = {30'h1a40c, 31'h0, 4'h0}; // step 15
-        uc_rom[14] = {30'h1c40d, 31'h0, 4'h0}; // step 16
-        uc_rom[15] = {30'h1e100, 31'h0, 4'h0}; // step 17
-        uc_rom[16] = {30'h250e, 31'h0, 4'h0}; // step 18
-        uc_rom[17] = {30'h4100, 31'h0, 4'h0}; // step 19
-        uc_rom[18] = {30'h660f, 31'h0, 4'h0}; // step 20
-        uc_rom[19] = {30'h8310, 31'h0, 4'h0}; // step 21
-        uc_rom[20] = {30'hc311, 31'h0, 4'h0}; // step 22
-        uc_rom[21] = {30'h1a412, 31'h0, 4'h0}; // step 23
-        uc_rom[22] = {30'h1a413, 31'h0, 4'h0}; // step 24
-        uc_rom[23] = {30'ha100, 31'h0, 4'h0}; // step 25
-        uc_rom[24] = {30'h20514, 31'h0, 4'h0}; // step 26
-        uc_rom[25] = {30'h8100, 31'h0, 4'h0}; // step 27
-        uc_rom[26] = {30'h22615, 31'h0, 4'h0}; // step 28
-        uc_rom[27] = {30'h24316, 31'h0, 4'h0}; // step 29
-        uc_rom[28] = {30'hc317, 31'h0, 4'h0}; // step 30
-        uc_rom[29] = {30'h1a418, 31'h0, 4'h0}; // step 31
-        uc_rom[30] = {30'h18419, 31'h0, 4'h0}; // step 32
-        uc_rom[31] = {30'h26100, 31'h0, 4'h0}; // step 33
-        uc_rom[32] = {30'h2821a, 31'h0, 4'h0}; // step 34
-        uc_rom[33] = {30'h831b, 31'h0, 4'h0}; // step 35
-        uc_rom[34] = {30'h1431c, 31'h0, 4'h0}; // step 36
-        uc_rom[35] = {30'h2a41d, 31'h0, 4'h0}; // step 37
-        uc_rom[36] = {30'ha41e, 31'h0, 4'h0}; // step 38
-        uc_rom[37] = {30'h1e100, 31'h0, 4'h0}; // step 39
-        uc_rom[38] = {30'h2851f, 31'h0, 4'h0}; // step 40
-        uc_rom[39] = {30'h8320, 31'h0, 4'h0}; // step 41
-        uc_rom[40] = {30'h2a321, 31'h0, 4'h0}; // step 42
-        uc_rom[41] = {30'h14422, 31'h0, 4'h0}; // step 43
-        uc_rom[42] = {30'h1e423, 31'h0, 4'h0}; // step 44
-        uc_rom[43] = {30'ha724, 31'h0, 4'h0}; // step 45
-        uc_rom[44] = {30'h28325, 31'h0, 4'h0}; // step 46
-        uc_rom[45] = {30'h2a326, 31'h0, 4'h0}; // step 47
-        uc_rom[46] = {30'he427, 31'h0, 4'h0}; // step 48
-        uc_rom[47] = {30'h6428, 31'h0, 4'h0}; // step 49
-        uc_rom[48] = {30'h2c729, 31'h0, 4'h0}; // step 50
-        uc_rom[49] = {30'h2832a, 31'h0, 4'h0}; // step 51
-        uc_rom[50] = {30'he32b, 31'h0, 4'h0}; // step 52
-        uc_rom[51] = {30'h2a42c, 31'h0, 4'h0}; // step 53
-        uc_rom[52] = {30'h1442d, 31'h0, 4'h0}; // step 54
-        uc_rom[53] = {30'h22100, 31'h0, 4'h0}; // step 55
-        uc_rom[54] = {30'h2852e, 31'h0, 4'h0}; // step 56
-        uc_rom[55] = {30'h8100, 31'h0, 4'h0}; // step 57
-        uc_rom[56] = {30'h28500, 31'h0, 4'h0}; // step 58
-        uc_rom[57] = {30'h802f, 31'h0, 4'h0}; // step 59
-        uc_rom[58] = {30'h1000100, 31'h0, 4'h0}; // step 60
-        uc_rom[59] = {30'h202e230, 31'h0, 4'h0}; // step 61
-        uc_rom[60] = {30'h1130100, 31'h0, 4'h0}; // step 62
-        uc_rom[61] = {30'h360c531, 31'h0, 4'h0}; // step 63
-        uc_rom[62] = {30'h4832732, 31'h0, 4'h0}; // step 64
-        uc_rom[63] = {30'h14733, 31'h0, 4'h0}; // step 65
-        uc_rom[64] = {30'hc100, 31'h0, 4'h0}; // step 66
-        uc_rom[65] = {30'hc234, 31'h0, 4'h0}; // step 67
-        uc_rom[66] = {30'h32100, 31'h0, 4'h0}; // step 68
-        uc_rom[67] = {30'h6235, 31'h0, 4'h0}; // step 69
-        uc_rom[68] = {30'h8100, 31'h0, 4'h0}; // step 70
-        uc_rom[69] = {30'h10536, 31'h0, 4'h0}; // step 71
-        uc_rom[70] = {30'h30100, 31'h0, 4'h0}; // step 72
-        uc_rom[71] = {30'h2c637, 31'h0, 4'h0}; // step 73
-        uc_rom[72] = {30'h34100, 31'h0, 4'h0}; // step 74
-        uc_rom[73] = {30'h36238, 31'h0, 4'h0}; // step 75
-        uc_rom[74] = {30'h16100, 31'h0, 4'h0}; // step 76
-        uc_rom[75] = {30'h802a539, 31'h0, 4'h0}; // step 77
-        uc_rom[76] = {30'h3873a, 31'h0, 4'h0}; // step 78
-        uc_rom[77] = {30'h673b, 31'h0, 4'h0}; // step 79
-        uc_rom[78] = {30'h2c100, 31'h0, 4'h0}; // step 80
-        uc_rom[79] = {30'h2a23c, 31'h0, 4'h0}; // step 81
-        uc_rom[80] = {30'h38100, 31'h0, 4'h0}; // step 82
-        uc_rom[81] = {30'h2a23d, 31'h0, 4'h0}; // step 83
-        uc_rom[82] = {30'h38100, 31'h0, 4'h0}; // step 84
-        uc_rom[83] = {30'h3a53e, 31'h0, 4'h0}; // step 85
-        uc_rom[84] = {30'h4100, 31'h0, 4'h0}; // step 86
-        uc_rom[85] = {30'h3a63f, 31'h0, 4'h0}; // step 87
-        uc_rom[86] = {30'h4100, 31'h0, 4'h0}; // step 88
-        uc_rom[87] = {30'h3c240, 31'h0, 4'h0}; // step 89
-        uc_rom[88] = {30'h30100, 31'h0, 4'h0}; // step 90
-        uc_rom[89] = {30'h2c541, 31'h1, 4'h0}; // step 91
-        uc_rom[90] = {30'h34742, 31'h0, 4'h0}; // step 92
-        uc_rom[91] = {30'h10743, 31'h0, 4'h0}; // step 93
-        uc_rom[92] = {30'h6100, 31'h0, 4'h0}; // step 94
-        uc_rom[93] = {30'h22244, 31'h0, 4'h0}; // step 95
-        uc_rom[94] = {30'h24100, 31'h0, 4'h0}; // step 96
-        uc_rom[95] = {30'h2c245, 31'h0, 4'h0}; // step 97
-        uc_rom[96] = {30'h34100, 31'h0, 4'h0}; // step 98
-        uc_rom[97] = {30'h14546, 31'h0, 4'h0}; // step 99
-        uc_rom[98] = {30'h16100, 31'h0, 4'h0}; // step 100
-        uc_rom[99] = {30'h2a647, 31'h0, 4'h0}; // step 101
-        uc_rom[100] = {30'h38100, 31'h0, 4'h0}; // step 102
-        uc_rom[101] = {30'h3e248, 31'h0, 4'h0}; // step 103
-        uc_rom[102] = {30'h30100, 31'h0, 4'h0}; // step 104
-        uc_rom[103] = {30'h2c549, 31'h8, 4'h0}; // step 105
-        uc_rom[104] = {30'h3474a, 31'h0, 4'h0}; // step 106
-        uc_rom[105] = {30'h2c74b, 31'h0, 4'h0}; // step 107
-        uc_rom[106] = {30'h6100, 31'h0, 4'h0}; // step 108
-        uc_rom[107] = {30'h1424c, 31'h0, 4'h0}; // step 109
-        uc_rom[108] = {30'h16100, 31'h0, 4'h0}; // step 110
-        uc_rom[109] = {30'h2c24d, 31'h0, 4'h0}; // step 111
-        uc_rom[110] = {30'h34100, 31'h0, 4'h0}; // step 112
-        uc_rom[111] = {30'h1054e, 31'h0, 4'h0}; // step 113
-        uc_rom[112] = {30'h30100, 31'h0, 4'h0}; // step 114
-        uc_rom[113] = {30'h2a64f, 31'h0, 4'h0}; // step 115
-        uc_rom[114] = {30'h38100, 31'h0, 4'h0}; // step 116
-        uc_rom[115] = {30'h40250, 31'h0, 4'h0}; // step 117
-        uc_rom[116] = {30'h42100, 31'h0, 4'h0}; // step 118
-        uc_rom[117] = {30'ha551, 31'h20, 4'h0}; // step 119
-        uc_rom[118] = {30'h44752, 31'h0, 4'h0}; // step 120
-        uc_rom[119] = {30'h2c753, 31'h0, 4'h0}; // step 121
-        uc_rom[120] = {30'he100, 31'h0, 4'h0}; // step 122
-        uc_rom[121] = {30'ha254, 31'h0, 4'h0}; // step 123
-        uc_rom[122] = {30'h44100, 31'h0, 4'h0}; // step 124
-        uc_rom[123] = {30'h2a255, 31'h0, 4'h0}; // step 125
-        uc_rom[124] = {30'h38100, 31'h0, 4'h0}; // step 126
-        uc_rom[125] = {30'he556, 31'h0, 4'h0}; // step 127
-        uc_rom[126] = {30'h42100, 31'h0, 4'h0}; // step 128
-        uc_rom[127] = {30'h6657, 31'h0, 4'h0}; // step 129
-        uc_rom[128] = {30'h8100, 31'h0, 4'h0}; // step 130
-        uc_rom[129] = {30'h46258, 31'h0, 4'h0}; // step 131
-        uc_rom[130] = {30'h48100, 31'h0, 4'h0}; // step 132
-        uc_rom[131] = {30'ha559, 31'h100, 4'h0}; // step 133
-        uc_rom[132] = {30'h4475a, 31'h0, 4'h0}; // step 134
-        uc_rom[133] = {30'h2a75b, 31'h0, 4'h0}; // step 135
-        uc_rom[134] = {30'he100, 31'h0, 4'h0}; // step 136
-        uc_rom[135] = {30'ha25c, 31'h0, 4'h0}; // step 137
-        uc_rom[136] = {30'h44100, 31'h0, 4'h0}; // step 138
-        uc_rom[137] = {30'h2a25d, 31'h0, 4'h0}; // step 139
-        uc_rom[138] = {30'h38100, 31'h0, 4'h0}; // step 140
-        uc_rom[139] = {30'h1a55e, 31'h0, 4'h0}; // step 141
-        uc_rom[140] = {30'h48100, 31'h0, 4'h0}; // step 142
-        uc_rom[141] = {30'h665f, 31'h0, 4'h0}; // step 143
-        uc_rom[142] = {30'h8100, 31'h0, 4'h0}; // step 144
-        uc_rom[143] = {30'h4a260, 31'h0, 4'h0}; // step 145
-        uc_rom[144] = {30'h4c100, 31'h0, 4'h0}; // step 146
-        uc_rom[145] = {30'h26561, 31'h400, 4'h0}; // step 147
-        uc_rom[146] = {30'h4e762, 31'h0, 4'h0}; // step 148
-        uc_rom[147] = {30'h26763, 31'h0, 4'h0}; // step 149
-        uc_rom[148] = {30'hc100, 31'h0, 4'h0}; // step 150
-        uc_rom[149] = {30'h26264, 31'h0, 4'h0}; // step 151
-        uc_rom[150] = {30'h4e100, 31'h0, 4'h0}; // step 152
-        uc_rom[151] = {30'h1e265, 31'h0, 4'h0}; // step 153
-        uc_rom[152] = {30'h50100, 31'h0, 4'h0}; // step 154
-        uc_rom[153] = {30'h52566, 31'h0, 4'h0}; // step 155
-        uc_rom[154] = {30'h4c100, 31'h0, 4'h0}; // step 156
-        uc_rom[155] = {30'h6667, 31'h0, 4'h0}; // step 157
-        uc_rom[156] = {30'h8100, 31'h0, 4'h0}; // step 158
-        uc_rom[157] = {30'h54268, 31'h0, 4'h0}; // step 159
-        uc_rom[158] = {30'h50100, 31'h0, 4'h0}; // step 160
-        uc_rom[159] = {30'ha569, 31'h2000, 4'h0}; // step 161
-        uc_rom[160] = {30'h4476a, 31'h0, 4'h0}; // step 162
-        uc_rom[161] = {30'h1a76b, 31'h0, 4'h0}; // step 163
-        uc_rom[162] = {30'h2c100, 31'h0, 4'h0}; // step 164
-        uc_rom[163] = {30'h1a26c, 31'h0, 4'h0}; // step 165
-        uc_rom[164] = {30'h48100, 31'h0, 4'h0}; // step 166
-        uc_rom[165] = {30'he26d, 31'h0, 4'h0}; // step 167
-        uc_rom[166] = {30'h42100, 31'h0, 4'h0}; // step 168
-        uc_rom[167] = {30'h1e56e, 31'h0, 4'h0}; // step 169
-        uc_rom[168] = {30'h50100, 31'h0, 4'h0}; // step 170
-        uc_rom[169] = {30'h666f, 31'h0, 4'h0}; // step 171
-        uc_rom[170] = {30'h8770, 31'h0, 4'h0}; // step 172
-        uc_rom[171] = {30'h56100, 31'h0, 4'h0}; // step 173
-        uc_rom[172] = {30'h14871, 31'h0, 4'h0}; // step 174
-        uc_rom[173] = {30'h16772, 31'h8000, 4'h0}; // step 175
-        uc_rom[174] = {30'h3a100, 31'h0, 4'h0}; // step 176
-        uc_rom[175] = {30'h6973, 31'h0, 4'h0}; // step 177
-        uc_rom[176] = {30'h8774, 31'h0, 4'h0}; // step 178
-        uc_rom[177] = {30'h58100, 31'h0, 4'h0}; // step 179
-        uc_rom[178] = {30'h14875, 31'h0, 4'h0}; // step 180
-        uc_rom[179] = {30'h16776, 31'h20000, 4'h0}; // step 181
-        uc_rom[180] = {30'h14100, 31'h0, 4'h0}; // step 182
-        uc_rom[181] = {30'h6977, 31'h0, 4'h0}; // step 183
-        uc_rom[182] = {30'h8778, 31'h0, 4'h0}; // step 184
-        uc_rom[183] = {30'h5a100, 31'h0, 4'h0}; // step 185
-        uc_rom[184] = {30'h3a879, 31'h0, 4'h0}; // step 186
-        uc_rom[185] = {30'h477a, 31'h200000, 4'h0}; // step 187
-        uc_rom[186] = {30'h2a100, 31'h0, 4'h0}; // step 188
-        uc_rom[187] = {30'h697b, 31'h0, 4'h0}; // step 189
-        uc_rom[188] = {30'h877c, 31'h0, 4'h0}; // step 190
-        uc_rom[189] = {30'h5c100, 31'h0, 4'h0}; // step 191
-        uc_rom[190] = {30'h3a87d, 31'h0, 4'h0}; // step 192
-        uc_rom[191] = {30'h477e, 31'h2000000, 4'h0}; // step 193
-        uc_rom[192] = {30'h2a100, 31'h0, 4'h0}; // step 194
-        uc_rom[193] = {30'h697f, 31'h0, 4'h0}; // step 195
-        uc_rom[194] = {30'h8780, 31'h0, 4'h0}; // step 196
-        uc_rom[195] = {30'h5e100, 31'h0, 4'h0}; // step 197
-        uc_rom[196] = {30'h3a881, 31'h0, 4'h0}; // step 198
-        uc_rom[197] = {30'h4782, 31'h8000000, 4'h0}; // step 199
-        uc_rom[198] = {30'h6100, 31'h0, 4'h0}; // step 200
-        uc_rom[199] = {30'h6983, 31'h0, 4'h0}; // step 201
-        uc_rom[200] = {30'h8784, 31'h0, 4'h0}; // step 202
-        uc_rom[201] = {30'h60100, 31'h0, 4'h0}; // step 203
-        uc_rom[202] = {30'h6885, 31'h0, 4'h0}; // step 204
-        uc_rom[203] = {30'h8786, 31'h20000000, 4'h0}; // step 205
-        uc_rom[204] = {30'h10014100, 31'h10, 4'h0}; // step 206
-        uc_rom[205] = {30'h2c987, 31'h1a, 4'h0}; // step 207
-        uc_rom[206] = {30'h34a00, 31'h3, 4'h0}; // step 208
-        uc_rom[207] = {30'h62b88, 31'h0, 4'h0}; // step 209
-        uc_rom[208] = {30'h64c00, 31'h0, 4'h0}; // step 210
-        uc_rom[209] = {30'h66d89, 31'h40, 4'h0}; // step 211
-        uc_rom[210] = {30'h8a00, 31'h440000, 4'h0}; // step 212
-        uc_rom[211] = {30'h62b8a, 31'h4060060, 4'h0}; // step 213
-        uc_rom[212] = {30'h64100, 31'h80080, 4'h0}; // step 214
-        uc_rom[213] = {30'h6858b, 31'h200200, 4'h0}; // step 215
-        uc_rom[214] = {30'h8100, 31'h10000000, 4'h0}; // step 216
-        uc_rom[215] = {30'h6a58b, 31'h60800, 4'h0}; // step 217
-        uc_rom[216] = {30'h8100, 31'ha0000, 4'h0}; // step 218
-        uc_rom[217] = {30'h6a58c, 31'h604000, 4'h0}; // step 219
-        uc_rom[218] = {30'h8e00, 31'hc0000, 4'h0}; // step 220
-        uc_rom[219] = {30'h68f00, 31'hf0000, 4'h0}; // step 221
-        uc_rom[220] = {30'h18065000, 31'h0, 4'h0}; // step 222
-        uc_rom[221] = {30'h2000918d, 31'h4, 4'h0}; // step 223
-        uc_rom[222] = {30'h6d28e, 31'h40000000, 4'h0}; // step 224
-        uc_rom[223] = {30'h6f38f, 31'h60000000, 4'h0}; // step 225
-        uc_rom[224] = {30'h2d490, 31'h0, 4'h0}; // step 226
-        uc_rom[225] = {30'h23591, 31'h800000, 4'h0}; // step 227
-        uc_rom[226] = {30'h7292, 31'h0, 4'h0}; // step 228
-        uc_rom[227] = {30'h71393, 31'h0, 4'h0}; // step 229
-        uc_rom[228] = {30'h2b494, 31'h0, 4'h0}; // step 230
-        uc_rom[229] = {30'h7595, 31'h18000000, 4'h0}; // step 231
-        uc_rom[230] = {30'h7296, 31'h0, 4'h0}; // step 232
-        uc_rom[231] = {30'h73397, 31'h0, 4'h0}; // step 233
-        uc_rom[232] = {30'h7498, 31'h0, 4'h0}; // step 234
-        uc_rom[233] = {30'h11599, 31'h0, 4'h1}; // step 235
-        uc_rom[234] = {30'h2d29a, 31'h0, 4'h0}; // step 236
-        uc_rom[235] = {30'h6339b, 31'h0, 4'h0}; // step 237
-        uc_rom[236] = {30'h749c, 31'h0, 4'h0}; // step 238
-        uc_rom[237] = {30'h2d59d, 31'h0, 4'h0}; // step 239
-        uc_rom[238] = {30'h2b29e, 31'h0, 4'h0}; // step 240
-        uc_rom[239] = {30'h7539f, 31'h0, 4'h0}; // step 241
-        uc_rom[240] = {30'h1b4a0, 31'h0, 4'h0}; // step 242
-        uc_rom[241] = {30'h2b5a1, 31'h0, 4'h0}; // step 243
-        uc_rom[242] = {30'h72a2, 31'h0, 4'h0}; // step 244
-        uc_rom[243] = {30'h773a3, 31'h0, 4'h0}; // step 245
-        uc_rom[244] = {30'h74a4, 31'h0, 4'h0}; // step 246
-        uc_rom[245] = {30'h1f5a5, 31'h0, 4'h4}; // step 247
-        uc_rom[246] = {30'h1ae00, 31'h0, 4'h0}; // step 248
-        uc_rom[247] = {30'h69600, 31'h100000, 4'h0}; // step 249
-        uc_rom[248] = {30'h65000, 31'h120000, 4'h0}; // step 250
-        uc_rom[249] = {30'h280097a6, 31'h140000, 4'h0}; // step 251
-        uc_rom[250] = {30'h6d8a7, 31'ha00000, 4'h8}; // step 252
-        uc_rom[251] = {30'h799a8, 31'hd60000, 4'hc}; // step 253
-        uc_rom[252] = {30'h7aa9, 31'h180c00, 4'h0}; // step 254
-        uc_rom[253] = {30'h7baa, 31'h800000, 4'h2}; // step 255
-        uc_rom[254] = {30'h30006e00, 31'h1000, 4'h0}; // step 256
-        uc_rom[255] = {30'h67c00, 31'he01400, 4'h0}; // step 257
-        uc_rom[256] = {30'h65000, 31'h1000000, 4'h0}; // step 258
-        uc_rom[257] = {30'ha09d00, 31'h1200000, 4'h0}; // step 259
-        uc_rom[258] = {30'hc6c000, 31'h0, 4'h3}; // step 260
-        uc_rom[259] = {30'h0, 31'h1400000, 4'h0}; // step 261
-        uc_rom[260] = {30'h0, 31'h1600000, 4'h0}; // step 262
-        uc_rom[261] = {30'h0, 31'ha0, 4'h0}; // step 263
-        uc_rom[262] = {30'h0, 31'h0, 4'h0}; // step 264
-        uc_rom[263] = {30'h0, 31'h0, 4'h0}; // step 265
-        uc_rom[264] = {30'h400100, 31'h0, 4'h0}; // step 1
-        uc_rom[265] = {30'h280001, 31'h0, 4'h0}; // step 0
-        uc_rom[266] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[267] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[268] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[269] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[270] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[271] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[272] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[273] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[274] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[275] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[276] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[277] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[278] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[279] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[280] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[281] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[282] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[283] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[284] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[285] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[286] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[287] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[288] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[289] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[290] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[291] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[292] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[293] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[294] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[295] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[296] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[297] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[298] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[299] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[300] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[301] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[302] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[303] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[304] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[305] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[306] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[307] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[308] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[309] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[310] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[311] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[312] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[313] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[314] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[315] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[316] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[317] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[318] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[319] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[320] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[321] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[322] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[323] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[324] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[325] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[326] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[327] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[328] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[329] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[330] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[331] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[332] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[333] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[334] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[335] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[336] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[337] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[338] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[339] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[340] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[341] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[342] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[343] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[344] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[345] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[346] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[347] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[348] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[349] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[350] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[351] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[352] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[353] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[354] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[355] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[356] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[357] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[358] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[359] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[360] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[361] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[362] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[363] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[364] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[365] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[366] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[367] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[368] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[369] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[370] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[371] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[372] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[373] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[374] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[375] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[376] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[377] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[378] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[379] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[380] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[381] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[382] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[383] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[384] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[385] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[386] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[387] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[388] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[389] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[390] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[391] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[392] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[393] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[394] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[395] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[396] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[397] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[398] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[399] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[400] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[401] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[402] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[403] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[404] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[405] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[406] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[407] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[408] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[409] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[410] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[411] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[412] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[413] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[414] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[415] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[416] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[417] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[418] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[419] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[420] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[421] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[422] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[423] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[424] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[425] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[426] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[427] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[428] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[429] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[430] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[431] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[432] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[433] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[434] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[435] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[436] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[437] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[438] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[439] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[440] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[441] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[442] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[443] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[444] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[445] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[446] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[447] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[448] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[449] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[450] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[451] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[452] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[453] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[454] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[455] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[456] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[457] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[458] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[459] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[460] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[461] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[462] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[463] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[464] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[465] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[466] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[467] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[468] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[469] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[470] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[471] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[472] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[473] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[474] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[475] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[476] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[477] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[478] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[479] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[480] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[481] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[482] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[483] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[484] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[485] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[486] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[487] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[488] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[489] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[490] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[491] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[492] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[493] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[494] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[495] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[496] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[497] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[498] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[499] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[500] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[501] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[502] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[503] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[504] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[505] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[506] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[507] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[508] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[509] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[510] = {30'h0, 31'h0, 4'h0}; // unused
-        uc_rom[511] = {30'h0, 31'h0, 4'h0}; // unused
+        uc_rom[0] = {31'h2202, 30'h0}; // step 2
+        uc_rom[1] = {31'h4100, 30'h0}; // step 3
+        uc_rom[2] = {31'h6203, 30'h0}; // step 4
+        uc_rom[3] = {31'h8304, 30'h0}; // step 5
+        uc_rom[4] = {31'ha305, 30'h0}; // step 6
+        uc_rom[5] = {31'hc406, 30'h0}; // step 7
+        uc_rom[6] = {31'he407, 30'h0}; // step 8
+        uc_rom[7] = {31'h10100, 30'h0}; // step 9
+        uc_rom[8] = {31'h12208, 30'h0}; // step 10
+        uc_rom[9] = {31'h8100, 30'h0}; // step 11
+        uc_rom[10] = {31'h14209, 30'h0}; // step 12
+        uc_rom[11] = {31'h1630a, 30'h0}; // step 13
+        uc_rom[12] = {31'h1830b, 30'h0}; // step 14
+        uc_rom[13] = {31'h1a40c, 30'h0}; // step 15
+        uc_rom[14] = {31'h1c40d, 30'h0}; // step 16
+        uc_rom[15] = {31'h1e100, 30'h0}; // step 17
+        uc_rom[16] = {31'h250e, 30'h0}; // step 18
+        uc_rom[17] = {31'h4100, 30'h0}; // step 19
+        uc_rom[18] = {31'h660f, 30'h0}; // step 20
+        uc_rom[19] = {31'h8310, 30'h0}; // step 21
+        uc_rom[20] = {31'hc311, 30'h0}; // step 22
+        uc_rom[21] = {31'h1a412, 30'h0}; // step 23
+        uc_rom[22] = {31'h1a413, 30'h0}; // step 24
+        uc_rom[23] = {31'ha100, 30'h0}; // step 25
+        uc_rom[24] = {31'h20514, 30'h0}; // step 26
+        uc_rom[25] = {31'h8100, 30'h0}; // step 27
+        uc_rom[26] = {31'h22615, 30'h0}; // step 28
+        uc_rom[27] = {31'h24316, 30'h0}; // step 29
+        uc_rom[28] = {31'hc317, 30'h0}; // step 30
+        uc_rom[29] = {31'h1a418, 30'h0}; // step 31
+        uc_rom[30] = {31'h18419, 30'h0}; // step 32
+        uc_rom[31] = {31'h26100, 30'h0}; // step 33
+        uc_rom[32] = {31'h2821a, 30'h0}; // step 34
+        uc_rom[33] = {31'h831b, 30'h0}; // step 35
+        uc_rom[34] = {31'h1431c, 30'h0}; // step 36
+        uc_rom[35] = {31'h2a41d, 30'h0}; // step 37
+        uc_rom[36] = {31'ha41e, 30'h0}; // step 38
+        uc_rom[37] = {31'h1e100, 30'h0}; // step 39
+        uc_rom[38] = {31'h2851f, 30'h0}; // step 40
+        uc_rom[39] = {31'h8320, 30'h0}; // step 41
+        uc_rom[40] = {31'h2a321, 30'h0}; // step 42
+        uc_rom[41] = {31'h14422, 30'h0}; // step 43
+        uc_rom[42] = {31'h1e423, 30'h0}; // step 44
+        uc_rom[43] = {31'ha724, 30'h0}; // step 45
+        uc_rom[44] = {31'h28325, 30'h0}; // step 46
+        uc_rom[45] = {31'h2a326, 30'h0}; // step 47
+        uc_rom[46] = {31'he427, 30'h0}; // step 48
+        uc_rom[47] = {31'h6428, 30'h0}; // step 49
+        uc_rom[48] = {31'h2c729, 30'h0}; // step 50
+        uc_rom[49] = {31'h2832a, 30'h0}; // step 51
+        uc_rom[50] = {31'he32b, 30'h0}; // step 52
+        uc_rom[51] = {31'h2a42c, 30'h0}; // step 53
+        uc_rom[52] = {31'h1442d, 30'h0}; // step 54
+        uc_rom[53] = {31'h22100, 30'h0}; // step 55
+        uc_rom[54] = {31'h2852e, 30'h0}; // step 56
+        uc_rom[55] = {31'h8100, 30'h0}; // step 57
+        uc_rom[56] = {31'h28500, 30'h0}; // step 58
+        uc_rom[57] = {31'h802f, 30'h0}; // step 59
+        uc_rom[58] = {31'h2000100, 30'h0}; // step 60
+        uc_rom[59] = {31'h402e230, 30'h0}; // step 61
+        uc_rom[60] = {31'h2030100, 30'h0}; // step 62
+        uc_rom[61] = {31'h610c531, 30'h0}; // step 63
+        uc_rom[62] = {31'h8032732, 30'h0}; // step 64
+        uc_rom[63] = {31'h14733, 30'h0}; // step 65
+        uc_rom[64] = {31'hc100, 30'h0}; // step 66
+        uc_rom[65] = {31'hc234, 30'h0}; // step 67
+        uc_rom[66] = {31'h32100, 30'h0}; // step 68
+        uc_rom[67] = {31'h6235, 30'h0}; // step 69
+        uc_rom[68] = {31'h8100, 30'h0}; // step 70
+        uc_rom[69] = {31'h10536, 30'h0}; // step 71
+        uc_rom[70] = {31'h30100, 30'h0}; // step 72
+        uc_rom[71] = {31'h2c637, 30'h0}; // step 73
+        uc_rom[72] = {31'h34100, 30'h0}; // step 74
+        uc_rom[73] = {31'h36238, 30'h0}; // step 75
+        uc_rom[74] = {31'h16100, 30'h0}; // step 76
+        uc_rom[75] = {31'h1aa539, 30'h0}; // step 77
+        uc_rom[76] = {31'h3873a, 30'h0}; // step 78
+        uc_rom[77] = {31'h673b, 30'h0}; // step 79
+        uc_rom[78] = {31'h2c100, 30'h0}; // step 80
+        uc_rom[79] = {31'h2a23c, 30'h0}; // step 81
+        uc_rom[80] = {31'h38100, 30'h0}; // step 82
+        uc_rom[81] = {31'h2a23d, 30'h0}; // step 83
+        uc_rom[82] = {31'h38100, 30'h0}; // step 84
+        uc_rom[83] = {31'h3a53e, 30'h0}; // step 85
+        uc_rom[84] = {31'h4100, 30'h0}; // step 86
+        uc_rom[85] = {31'h3a63f, 30'h0}; // step 87
+        uc_rom[86] = {31'h4100, 30'h0}; // step 88
+        uc_rom[87] = {31'h3c240, 30'h0}; // step 89
+        uc_rom[88] = {31'h30100, 30'h0}; // step 90
+        uc_rom[89] = {31'hc2c541, 30'h0}; // step 91
+        uc_rom[90] = {31'h34742, 30'h0}; // step 92
+        uc_rom[91] = {31'h10743, 30'h0}; // step 93
+        uc_rom[92] = {31'h6100, 30'h0}; // step 94
+        uc_rom[93] = {31'h22244, 30'h0}; // step 95
+        uc_rom[94] = {31'h24100, 30'h0}; // step 96
+        uc_rom[95] = {31'h2c245, 30'h0}; // step 97
+        uc_rom[96] = {31'h34100, 30'h0}; // step 98
+        uc_rom[97] = {31'h14546, 30'h0}; // step 99
+        uc_rom[98] = {31'h16100, 30'h0}; // step 100
+        uc_rom[99] = {31'h2a647, 30'h0}; // step 101
+        uc_rom[100] = {31'h38100, 30'h0}; // step 102
+        uc_rom[101] = {31'h3e248, 30'h0}; // step 103
+        uc_rom[102] = {31'h30100, 30'h0}; // step 104
+        uc_rom[103] = {31'h1002c549, 30'h0}; // step 105
+        uc_rom[104] = {31'h3474a, 30'h0}; // step 106
+        uc_rom[105] = {31'h2c74b, 30'h0}; // step 107
+        uc_rom[106] = {31'h6100, 30'h0}; // step 108
+        uc_rom[107] = {31'h1424c, 30'h0}; // step 109
+        uc_rom[108] = {31'h16100, 30'h0}; // step 110
+        uc_rom[109] = {31'h2c24d, 30'h0}; // step 111
+        uc_rom[110] = {31'h34100, 30'h0}; // step 112
+        uc_rom[111] = {31'h1054e, 30'h0}; // step 113
+        uc_rom[112] = {31'h30100, 30'h0}; // step 114
+        uc_rom[113] = {31'h2a64f, 30'h0}; // step 115
+        uc_rom[114] = {31'h38100, 30'h0}; // step 116
+        uc_rom[115] = {31'h40250, 30'h0}; // step 117
+        uc_rom[116] = {31'h42100, 30'h0}; // step 118
+        uc_rom[117] = {31'ha551, 30'h1}; // step 119
+        uc_rom[118] = {31'h44752, 30'h0}; // step 120
+        uc_rom[119] = {31'h2c753, 30'h0}; // step 121
+        uc_rom[120] = {31'he100, 30'h0}; // step 122
+        uc_rom[121] = {31'ha254, 30'h0}; // step 123
+        uc_rom[122] = {31'h44100, 30'h0}; // step 124
+        uc_rom[123] = {31'h2a255, 30'h0}; // step 125
+        uc_rom[124] = {31'h38100, 30'h0}; // step 126
+        uc_rom[125] = {31'he556, 30'h0}; // step 127
+        uc_rom[126] = {31'h42100, 30'h0}; // step 128
+        uc_rom[127] = {31'h6657, 30'h0}; // step 129
+        uc_rom[128] = {31'h8100, 30'h0}; // step 130
+        uc_rom[129] = {31'h46258, 30'h0}; // step 131
+        uc_rom[130] = {31'h48100, 30'h0}; // step 132
+        uc_rom[131] = {31'ha559, 30'h8}; // step 133
+        uc_rom[132] = {31'h4475a, 30'h0}; // step 134
+        uc_rom[133] = {31'h2a75b, 30'h0}; // step 135
+        uc_rom[134] = {31'he100, 30'h0}; // step 136
+        uc_rom[135] = {31'ha25c, 30'h0}; // step 137
+        uc_rom[136] = {31'h44100, 30'h0}; // step 138
+        uc_rom[137] = {31'h2a25d, 30'h0}; // step 139
+        uc_rom[138] = {31'h38100, 30'h0}; // step 140
+        uc_rom[139] = {31'h1a55e, 30'h0}; // step 141
+        uc_rom[140] = {31'h48100, 30'h0}; // step 142
+        uc_rom[141] = {31'h665f, 30'h0}; // step 143
+        uc_rom[142] = {31'h8100, 30'h0}; // step 144
+        uc_rom[143] = {31'h4a260, 30'h0}; // step 145
+        uc_rom[144] = {31'h4c100, 30'h0}; // step 146
+        uc_rom[145] = {31'h26561, 30'h20}; // step 147
+        uc_rom[146] = {31'h4e762, 30'h0}; // step 148
+        uc_rom[147] = {31'h26763, 30'h0}; // step 149
+        uc_rom[148] = {31'hc100, 30'h0}; // step 150
+        uc_rom[149] = {31'h26264, 30'h0}; // step 151
+        uc_rom[150] = {31'h4e100, 30'h0}; // step 152
+        uc_rom[151] = {31'h1e265, 30'h0}; // step 153
+        uc_rom[152] = {31'h50100, 30'h0}; // step 154
+        uc_rom[153] = {31'h52566, 30'h0}; // step 155
+        uc_rom[154] = {31'h4c100, 30'h0}; // step 156
+        uc_rom[155] = {31'h6667, 30'h0}; // step 157
+        uc_rom[156] = {31'h8100, 30'h0}; // step 158
+        uc_rom[157] = {31'h54268, 30'h0}; // step 159
+        uc_rom[158] = {31'h50100, 30'h0}; // step 160
+        uc_rom[159] = {31'ha569, 30'h100}; // step 161
+        uc_rom[160] = {31'h4476a, 30'h0}; // step 162
+        uc_rom[161] = {31'h1a76b, 30'h0}; // step 163
+        uc_rom[162] = {31'h2c100, 30'h0}; // step 164
+        uc_rom[163] = {31'h1a26c, 30'h0}; // step 165
+        uc_rom[164] = {31'h48100, 30'h0}; // step 166
+        uc_rom[165] = {31'he26d, 30'h0}; // step 167
+        uc_rom[166] = {31'h42100, 30'h0}; // step 168
+        uc_rom[167] = {31'h1e56e, 30'h0}; // step 169
+        uc_rom[168] = {31'h50100, 30'h0}; // step 170
+        uc_rom[169] = {31'h666f, 30'h0}; // step 171
+        uc_rom[170] = {31'h8770, 30'h0}; // step 172
+        uc_rom[171] = {31'h56100, 30'h0}; // step 173
+        uc_rom[172] = {31'h14871, 30'h0}; // step 174
+        uc_rom[173] = {31'h16772, 30'h400}; // step 175
+        uc_rom[174] = {31'h3a100, 30'h0}; // step 176
+        uc_rom[175] = {31'h6973, 30'h0}; // step 177
+        uc_rom[176] = {31'h8774, 30'h0}; // step 178
+        uc_rom[177] = {31'h58100, 30'h0}; // step 179
+        uc_rom[178] = {31'h14875, 30'h0}; // step 180
+        uc_rom[179] = {31'h16776, 30'h1000}; // step 181
+        uc_rom[180] = {31'h14100, 30'h0}; // step 182
+        uc_rom[181] = {31'h6977, 30'h0}; // step 183
+        uc_rom[182] = {31'h8778, 30'h0}; // step 184
+        uc_rom[183] = {31'h5a100, 30'h0}; // step 185
+        uc_rom[184] = {31'h3a879, 30'h0}; // step 186
+        uc_rom[185] = {31'h477a, 30'h10000}; // step 187
+        uc_rom[186] = {31'h2a100, 30'h0}; // step 188
+        uc_rom[187] = {31'h697b, 30'h0}; // step 189
+        uc_rom[188] = {31'h877c, 30'h0}; // step 190
+        uc_rom[189] = {31'h5c100, 30'h0}; // step 191
+        uc_rom[190] = {31'h3a87d, 30'h0}; // step 192
+        uc_rom[191] = {31'h477e, 30'h100000}; // step 193
+        uc_rom[192] = {31'h2a100, 30'h0}; // step 194
+        uc_rom[193] = {31'h697f, 30'h0}; // step 195
+        uc_rom[194] = {31'h8780, 30'h0}; // step 196
+        uc_rom[195] = {31'h5e100, 30'h0}; // step 197
+        uc_rom[196] = {31'h3a881, 30'h0}; // step 198
+        uc_rom[197] = {31'h4782, 30'h400000}; // step 199
+        uc_rom[198] = {31'h6100, 30'h0}; // step 200
+        uc_rom[199] = {31'h6983, 30'h0}; // step 201
+        uc_rom[200] = {31'h8784, 30'h0}; // step 202
+        uc_rom[201] = {31'h60100, 30'h0}; // step 203
+        uc_rom[202] = {31'h6885, 30'h0}; // step 204
+        uc_rom[203] = {31'h8786, 30'h1000000}; // step 205
+        uc_rom[204] = {31'h21014100, 30'h0}; // step 206
+        uc_rom[205] = {31'h142c987, 30'h2000000}; // step 207
+        uc_rom[206] = {31'h1834a00, 30'h0}; // step 208
+        uc_rom[207] = {31'h62b88, 30'h0}; // step 209
+        uc_rom[208] = {31'h64c00, 30'h0}; // step 210
+        uc_rom[209] = {31'h66d89, 30'h2}; // step 211
+        uc_rom[210] = {31'h8a00, 30'h22000}; // step 212
+        uc_rom[211] = {31'h62b8a, 30'h203003}; // step 213
+        uc_rom[212] = {31'h64100, 30'h4004}; // step 214
+        uc_rom[213] = {31'h6858b, 30'h10010}; // step 215
+        uc_rom[214] = {31'h8100, 30'h800000}; // step 216
+        uc_rom[215] = {31'h6a58b, 30'h3040}; // step 217
+        uc_rom[216] = {31'h8100, 30'h5000}; // step 218
+        uc_rom[217] = {31'h6a58c, 30'h30200}; // step 219
+        uc_rom[218] = {31'h8e00, 30'h6000}; // step 220
+        uc_rom[219] = {31'h68f00, 30'h7800}; // step 221
+        uc_rom[220] = {31'h30065000, 30'h0}; // step 222
+        uc_rom[221] = {31'h41c0918d, 30'h0}; // step 223
+        uc_rom[222] = {31'h26d28e, 30'h0}; // step 224
+        uc_rom[223] = {31'h2ef38f, 30'h0}; // step 225
+        uc_rom[224] = {31'h2d490, 30'h0}; // step 226
+        uc_rom[225] = {31'h23591, 30'h40000}; // step 227
+        uc_rom[226] = {31'h7292, 30'h0}; // step 228
+        uc_rom[227] = {31'h71393, 30'h0}; // step 229
+        uc_rom[228] = {31'h2b494, 30'h0}; // step 230
+        uc_rom[229] = {31'h7595, 30'hc00000}; // step 231
+        uc_rom[230] = {31'h7296, 30'h0}; // step 232
+        uc_rom[231] = {31'h73397, 30'h0}; // step 233
+        uc_rom[232] = {31'h7498, 30'h0}; // step 234
+        uc_rom[233] = {31'h11599, 30'h4000000}; // step 235
+        uc_rom[234] = {31'h2d29a, 30'h0}; // step 236
+        uc_rom[235] = {31'h6339b, 30'h0}; // step 237
+        uc_rom[236] = {31'h749c, 30'h0}; // step 238
+        uc_rom[237] = {31'h2d59d, 30'h0}; // step 239
+        uc_rom[238] = {31'h2b29e, 30'h0}; // step 240
+        uc_rom[239] = {31'h7539f, 30'h0}; // step 241
+        uc_rom[240] = {31'h1b4a0, 30'h0}; // step 242
+        uc_rom[241] = {31'h2b5a1, 30'h0}; // step 243
+        uc_rom[242] = {31'h72a2, 30'h0}; // step 244
+        uc_rom[243] = {31'h773a3, 30'h0}; // step 245
+        uc_rom[244] = {31'h74a4, 30'h0}; // step 246
+        uc_rom[245] = {31'h1f5a5, 30'h10000000}; // step 247
+        uc_rom[246] = {31'h1ae00, 30'h0}; // step 248
+        uc_rom[247] = {31'h69600, 30'h8000}; // step 249
+        uc_rom[248] = {31'h65000, 30'h9000}; // step 250
+        uc_rom[249] = {31'h500097a6, 30'ha000}; // step 251
+        uc_rom[250] = {31'h6d8a7, 30'h20050000}; // step 252
+        uc_rom[251] = {31'h799a8, 30'h3006b000}; // step 253
+        uc_rom[252] = {31'h7aa9, 30'hc060}; // step 254
+        uc_rom[253] = {31'h7baa, 30'h8040000}; // step 255
+        uc_rom[254] = {31'h60006e00, 30'h80}; // step 256
+        uc_rom[255] = {31'h67c00, 30'h700a0}; // step 257
+        uc_rom[256] = {31'h65000, 30'h80000}; // step 258
+        uc_rom[257] = {31'h309d00, 30'h90000}; // step 259
+        uc_rom[258] = {31'h3ec000, 30'hc000000}; // step 260
+        uc_rom[259] = {31'h0, 30'ha0000}; // step 261
+        uc_rom[260] = {31'h0, 30'hb0000}; // step 262
+        uc_rom[261] = {31'ha000000, 30'h0}; // step 263
+        uc_rom[262] = {31'h0, 30'h0}; // step 264
+        uc_rom[263] = {31'h0, 30'h0}; // step 265
+        uc_rom[264] = {31'h800100, 30'h0}; // step 1
+        uc_rom[265] = {31'h480001, 30'h0}; // step 0
+        uc_rom[266] = {31'h0, 30'h0}; // unused
+        uc_rom[267] = {31'h0, 30'h0}; // unused
+        uc_rom[268] = {31'h0, 30'h0}; // unused
+        uc_rom[269] = {31'h0, 30'h0}; // unused
+        uc_rom[270] = {31'h0, 30'h0}; // unused
+        uc_rom[271] = {31'h0, 30'h0}; // unused
+        uc_rom[272] = {31'h0, 30'h0}; // unused
+        uc_rom[273] = {31'h0, 30'h0}; // unused
+        uc_rom[274] = {31'h0, 30'h0}; // unused
+        uc_rom[275] = {31'h0, 30'h0}; // unused
+        uc_rom[276] = {31'h0, 30'h0}; // unused
+        uc_rom[277] = {31'h0, 30'h0}; // unused
+        uc_rom[278] = {31'h0, 30'h0}; // unused
+        uc_rom[279] = {31'h0, 30'h0}; // unused
+        uc_rom[280] = {31'h0, 30'h0}; // unused
+        uc_rom[281] = {31'h0, 30'h0}; // unused
+        uc_rom[282] = {31'h0, 30'h0}; // unused
+        uc_rom[283] = {31'h0, 30'h0}; // unused
+        uc_rom[284] = {31'h0, 30'h0}; // unused
+        uc_rom[285] = {31'h0, 30'h0}; // unused
+        uc_rom[286] = {31'h0, 30'h0}; // unused
+        uc_rom[287] = {31'h0, 30'h0}; // unused
+        uc_rom[288] = {31'h0, 30'h0}; // unused
+        uc_rom[289] = {31'h0, 30'h0}; // unused
+        uc_rom[290] = {31'h0, 30'h0}; // unused
+        uc_rom[291] = {31'h0, 30'h0}; // unused
+        uc_rom[292] = {31'h0, 30'h0}; // unused
+        uc_rom[293] = {31'h0, 30'h0}; // unused
+        uc_rom[294] = {31'h0, 30'h0}; // unused
+        uc_rom[295] = {31'h0, 30'h0}; // unused
+        uc_rom[296] = {31'h0, 30'h0}; // unused
+        uc_rom[297] = {31'h0, 30'h0}; // unused
+        uc_rom[298] = {31'h0, 30'h0}; // unused
+        uc_rom[299] = {31'h0, 30'h0}; // unused
+        uc_rom[300] = {31'h0, 30'h0}; // unused
+        uc_rom[301] = {31'h0, 30'h0}; // unused
+        uc_rom[302] = {31'h0, 30'h0}; // unused
+        uc_rom[303] = {31'h0, 30'h0}; // unused
+        uc_rom[304] = {31'h0, 30'h0}; // unused
+        uc_rom[305] = {31'h0, 30'h0}; // unused
+        uc_rom[306] = {31'h0, 30'h0}; // unused
+        uc_rom[307] = {31'h0, 30'h0}; // unused
+        uc_rom[308] = {31'h0, 30'h0}; // unused
+        uc_rom[309] = {31'h0, 30'h0}; // unused
+        uc_rom[310] = {31'h0, 30'h0}; // unused
+        uc_rom[311] = {31'h0, 30'h0}; // unused
+        uc_rom[312] = {31'h0, 30'h0}; // unused
+        uc_rom[313] = {31'h0, 30'h0}; // unused
+        uc_rom[314] = {31'h0, 30'h0}; // unused
+        uc_rom[315] = {31'h0, 30'h0}; // unused
+        uc_rom[316] = {31'h0, 30'h0}; // unused
+        uc_rom[317] = {31'h0, 30'h0}; // unused
+        uc_rom[318] = {31'h0, 30'h0}; // unused
+        uc_rom[319] = {31'h0, 30'h0}; // unused
+        uc_rom[320] = {31'h0, 30'h0}; // unused
+        uc_rom[321] = {31'h0, 30'h0}; // unused
+        uc_rom[322] = {31'h0, 30'h0}; // unused
+        uc_rom[323] = {31'h0, 30'h0}; // unused
+        uc_rom[324] = {31'h0, 30'h0}; // unused
+        uc_rom[325] = {31'h0, 30'h0}; // unused
+        uc_rom[326] = {31'h0, 30'h0}; // unused
+        uc_rom[327] = {31'h0, 30'h0}; // unused
+        uc_rom[328] = {31'h0, 30'h0}; // unused
+        uc_rom[329] = {31'h0, 30'h0}; // unused
+        uc_rom[330] = {31'h0, 30'h0}; // unused
+        uc_rom[331] = {31'h0, 30'h0}; // unused
+        uc_rom[332] = {31'h0, 30'h0}; // unused
+        uc_rom[333] = {31'h0, 30'h0}; // unused
+        uc_rom[334] = {31'h0, 30'h0}; // unused
+        uc_rom[335] = {31'h0, 30'h0}; // unused
+        uc_rom[336] = {31'h0, 30'h0}; // unused
+        uc_rom[337] = {31'h0, 30'h0}; // unused
+        uc_rom[338] = {31'h0, 30'h0}; // unused
+        uc_rom[339] = {31'h0, 30'h0}; // unused
+        uc_rom[340] = {31'h0, 30'h0}; // unused
+        uc_rom[341] = {31'h0, 30'h0}; // unused
+        uc_rom[342] = {31'h0, 30'h0}; // unused
+        uc_rom[343] = {31'h0, 30'h0}; // unused
+        uc_rom[344] = {31'h0, 30'h0}; // unused
+        uc_rom[345] = {31'h0, 30'h0}; // unused
+        uc_rom[346] = {31'h0, 30'h0}; // unused
+        uc_rom[347] = {31'h0, 30'h0}; // unused
+        uc_rom[348] = {31'h0, 30'h0}; // unused
+        uc_rom[349] = {31'h0, 30'h0}; // unused
+        uc_rom[350] = {31'h0, 30'h0}; // unused
+        uc_rom[351] = {31'h0, 30'h0}; // unused
+        uc_rom[352] = {31'h0, 30'h0}; // unused
+        uc_rom[353] = {31'h0, 30'h0}; // unused
+        uc_rom[354] = {31'h0, 30'h0}; // unused
+        uc_rom[355] = {31'h0, 30'h0}; // unused
+        uc_rom[356] = {31'h0, 30'h0}; // unused
+        uc_rom[357] = {31'h0, 30'h0}; // unused
+        uc_rom[358] = {31'h0, 30'h0}; // unused
+        uc_rom[359] = {31'h0, 30'h0}; // unused
+        uc_rom[360] = {31'h0, 30'h0}; // unused
+        uc_rom[361] = {31'h0, 30'h0}; // unused
+        uc_rom[362] = {31'h0, 30'h0}; // unused
+        uc_rom[363] = {31'h0, 30'h0}; // unused
+        uc_rom[364] = {31'h0, 30'h0}; // unused
+        uc_rom[365] = {31'h0, 30'h0}; // unused
+        uc_rom[366] = {31'h0, 30'h0}; // unused
+        uc_rom[367] = {31'h0, 30'h0}; // unused
+        uc_rom[368] = {31'h0, 30'h0}; // unused
+        uc_rom[369] = {31'h0, 30'h0}; // unused
+        uc_rom[370] = {31'h0, 30'h0}; // unused
+        uc_rom[371] = {31'h0, 30'h0}; // unused
+        uc_rom[372] = {31'h0, 30'h0}; // unused
+        uc_rom[373] = {31'h0, 30'h0}; // unused
+        uc_rom[374] = {31'h0, 30'h0}; // unused
+        uc_rom[375] = {31'h0, 30'h0}; // unused
+        uc_rom[376] = {31'h0, 30'h0}; // unused
+        uc_rom[377] = {31'h0, 30'h0}; // unused
+        uc_rom[378] = {31'h0, 30'h0}; // unused
+        uc_rom[379] = {31'h0, 30'h0}; // unused
+        uc_rom[380] = {31'h0, 30'h0}; // unused
+        uc_rom[381] = {31'h0, 30'h0}; // unused
+        uc_rom[382] = {31'h0, 30'h0}; // unused
+        uc_rom[383] = {31'h0, 30'h0}; // unused
+        uc_rom[384] = {31'h0, 30'h0}; // unused
+        uc_rom[385] = {31'h0, 30'h0}; // unused
+        uc_rom[386] = {31'h0, 30'h0}; // unused
+        uc_rom[387] = {31'h0, 30'h0}; // unused
+        uc_rom[388] = {31'h0, 30'h0}; // unused
+        uc_rom[389] = {31'h0, 30'h0}; // unused
+        uc_rom[390] = {31'h0, 30'h0}; // unused
+        uc_rom[391] = {31'h0, 30'h0}; // unused
+        uc_rom[392] = {31'h0, 30'h0}; // unused
+        uc_rom[393] = {31'h0, 30'h0}; // unused
+        uc_rom[394] = {31'h0, 30'h0}; // unused
+        uc_rom[395] = {31'h0, 30'h0}; // unused
+        uc_rom[396] = {31'h0, 30'h0}; // unused
+        uc_rom[397] = {31'h0, 30'h0}; // unused
+        uc_rom[398] = {31'h0, 30'h0}; // unused
+        uc_rom[399] = {31'h0, 30'h0}; // unused
+        uc_rom[400] = {31'h0, 30'h0}; // unused
+        uc_rom[401] = {31'h0, 30'h0}; // unused
+        uc_rom[402] = {31'h0, 30'h0}; // unused
+        uc_rom[403] = {31'h0, 30'h0}; // unused
+        uc_rom[404] = {31'h0, 30'h0}; // unused
+        uc_rom[405] = {31'h0, 30'h0}; // unused
+        uc_rom[406] = {31'h0, 30'h0}; // unused
+        uc_rom[407] = {31'h0, 30'h0}; // unused
+        uc_rom[408] = {31'h0, 30'h0}; // unused
+        uc_rom[409] = {31'h0, 30'h0}; // unused
+        uc_rom[410] = {31'h0, 30'h0}; // unused
+        uc_rom[411] = {31'h0, 30'h0}; // unused
+        uc_rom[412] = {31'h0, 30'h0}; // unused
+        uc_rom[413] = {31'h0, 30'h0}; // unused
+        uc_rom[414] = {31'h0, 30'h0}; // unused
+        uc_rom[415] = {31'h0, 30'h0}; // unused
+        uc_rom[416] = {31'h0, 30'h0}; // unused
+        uc_rom[417] = {31'h0, 30'h0}; // unused
+        uc_rom[418] = {31'h0, 30'h0}; // unused
+        uc_rom[419] = {31'h0, 30'h0}; // unused
+        uc_rom[420] = {31'h0, 30'h0}; // unused
+        uc_rom[421] = {31'h0, 30'h0}; // unused
+        uc_rom[422] = {31'h0, 30'h0}; // unused
+        uc_rom[423] = {31'h0, 30'h0}; // unused
+        uc_rom[424] = {31'h0, 30'h0}; // unused
+        uc_rom[425] = {31'h0, 30'h0}; // unused
+        uc_rom[426] = {31'h0, 30'h0}; // unused
+        uc_rom[427] = {31'h0, 30'h0}; // unused
+        uc_rom[428] = {31'h0, 30'h0}; // unused
+        uc_rom[429] = {31'h0, 30'h0}; // unused
+        uc_rom[430] = {31'h0, 30'h0}; // unused
+        uc_rom[431] = {31'h0, 30'h0}; // unused
+        uc_rom[432] = {31'h0, 30'h0}; // unused
+        uc_rom[433] = {31'h0, 30'h0}; // unused
+        uc_rom[434] = {31'h0, 30'h0}; // unused
+        uc_rom[435] = {31'h0, 30'h0}; // unused
+        uc_rom[436] = {31'h0, 30'h0}; // unused
+        uc_rom[437] = {31'h0, 30'h0}; // unused
+        uc_rom[438] = {31'h0, 30'h0}; // unused
+        uc_rom[439] = {31'h0, 30'h0}; // unused
+        uc_rom[440] = {31'h0, 30'h0}; // unused
+        uc_rom[441] = {31'h0, 30'h0}; // unused
+        uc_rom[442] = {31'h0, 30'h0}; // unused
+        uc_rom[443] = {31'h0, 30'h0}; // unused
+        uc_rom[444] = {31'h0, 30'h0}; // unused
+        uc_rom[445] = {31'h0, 30'h0}; // unused
+        uc_rom[446] = {31'h0, 30'h0}; // unused
+        uc_rom[447] = {31'h0, 30'h0}; // unused
+        uc_rom[448] = {31'h0, 30'h0}; // unused
+        uc_rom[449] = {31'h0, 30'h0}; // unused
+        uc_rom[450] = {31'h0, 30'h0}; // unused
+        uc_rom[451] = {31'h0, 30'h0}; // unused
+        uc_rom[452] = {31'h0, 30'h0}; // unused
+        uc_rom[453] = {31'h0, 30'h0}; // unused
+        uc_rom[454] = {31'h0, 30'h0}; // unused
+        uc_rom[455] = {31'h0, 30'h0}; // unused
+        uc_rom[456] = {31'h0, 30'h0}; // unused
+        uc_rom[457] = {31'h0, 30'h0}; // unused
+        uc_rom[458] = {31'h0, 30'h0}; // unused
+        uc_rom[459] = {31'h0, 30'h0}; // unused
+        uc_rom[460] = {31'h0, 30'h0}; // unused
+        uc_rom[461] = {31'h0, 30'h0}; // unused
+        uc_rom[462] = {31'h0, 30'h0}; // unused
+        uc_rom[463] = {31'h0, 30'h0}; // unused
+        uc_rom[464] = {31'h0, 30'h0}; // unused
+        uc_rom[465] = {31'h0, 30'h0}; // unused
+        uc_rom[466] = {31'h0, 30'h0}; // unused
+        uc_rom[467] = {31'h0, 30'h0}; // unused
+        uc_rom[468] = {31'h0, 30'h0}; // unused
+        uc_rom[469] = {31'h0, 30'h0}; // unused
+        uc_rom[470] = {31'h0, 30'h0}; // unused
+        uc_rom[471] = {31'h0, 30'h0}; // unused
+        uc_rom[472] = {31'h0, 30'h0}; // unused
+        uc_rom[473] = {31'h0, 30'h0}; // unused
+        uc_rom[474] = {31'h0, 30'h0}; // unused
+        uc_rom[475] = {31'h0, 30'h0}; // unused
+        uc_rom[476] = {31'h0, 30'h0}; // unused
+        uc_rom[477] = {31'h0, 30'h0}; // unused
+        uc_rom[478] = {31'h0, 30'h0}; // unused
+        uc_rom[479] = {31'h0, 30'h0}; // unused
+        uc_rom[480] = {31'h0, 30'h0}; // unused
+        uc_rom[481] = {31'h0, 30'h0}; // unused
+        uc_rom[482] = {31'h0, 30'h0}; // unused
+        uc_rom[483] = {31'h0, 30'h0}; // unused
+        uc_rom[484] = {31'h0, 30'h0}; // unused
+        uc_rom[485] = {31'h0, 30'h0}; // unused
+        uc_rom[486] = {31'h0, 30'h0}; // unused
+        uc_rom[487] = {31'h0, 30'h0}; // unused
+        uc_rom[488] = {31'h0, 30'h0}; // unused
+        uc_rom[489] = {31'h0, 30'h0}; // unused
+        uc_rom[490] = {31'h0, 30'h0}; // unused
+        uc_rom[491] = {31'h0, 30'h0}; // unused
+        uc_rom[492] = {31'h0, 30'h0}; // unused
+        uc_rom[493] = {31'h0, 30'h0}; // unused
+        uc_rom[494] = {31'h0, 30'h0}; // unused
+        uc_rom[495] = {31'h0, 30'h0}; // unused
+        uc_rom[496] = {31'h0, 30'h0}; // unused
+        uc_rom[497] = {31'h0, 30'h0}; // unused
+        uc_rom[498] = {31'h0, 30'h0}; // unused
+        uc_rom[499] = {31'h0, 30'h0}; // unused
+        uc_rom[500] = {31'h0, 30'h0}; // unused
+        uc_rom[501] = {31'h0, 30'h0}; // unused
+        uc_rom[502] = {31'h0, 30'h0}; // unused
+        uc_rom[503] = {31'h0, 30'h0}; // unused
+        uc_rom[504] = {31'h0, 30'h0}; // unused
+        uc_rom[505] = {31'h0, 30'h0}; // unused
+        uc_rom[506] = {31'h0, 30'h0}; // unused
+        uc_rom[507] = {31'h0, 30'h0}; // unused
+        uc_rom[508] = {31'h0, 30'h0}; // unused
+        uc_rom[509] = {31'h0, 30'h0}; // unused
+        uc_rom[510] = {31'h0, 30'h0}; // unused
+        uc_rom[511] = {31'h0, 30'h0}; // unused
     end
-    (* rom_style = "block" *) reg  [14:0] uc_rom_direct [0:511]; // 512 x 15 bit ROM
+    (* rom_style = "block" *) reg  [8:0] uc_rom_direct [0:511]; // 512 x 9 bit ROM
     initial begin
-        uc_rom_direct[0] = 15'h0; // step 1
-        uc_rom_direct[1] = 15'h0; // step 2
-        uc_rom_direct[2] = 15'h0; // step 3
-        uc_rom_direct[3] = 15'h0; // step 4
-        uc_rom_direct[4] = 15'h0; // step 5
-        uc_rom_direct[5] = 15'h0; // step 6
-        uc_rom_direct[6] = 15'h0; // step 7
-        uc_rom_direct[7] = 15'h0; // step 8
-        uc_rom_direct[8] = 15'h0; // step 9
-        uc_rom_direct[9] = 15'h0; // step 10
-        uc_rom_direct[10] = 15'h0; // step 11
-        uc_rom_direct[11] = 15'h1; // step 12
-        uc_rom_direct[12] = 15'h0; // step 13
-        uc_rom_direct[13] = 15'h0; // step 14
-        uc_rom_direct[14] = 15'h0; // step 15
-        uc_rom_direct[15] = 15'h0; // step 16
-        uc_rom_direct[16] = 15'h0; // step 17
-        uc_rom_direct[17] = 15'h0; // step 18
-        uc_rom_direct[18] = 15'h0; // step 19
-        uc_rom_direct[19] = 15'h2; // step 20
-        uc_rom_direct[20] = 15'h0; // step 21
-        uc_rom_direct[21] = 15'h0; // step 22
-        uc_rom_direct[22] = 15'h0; // step 23
-        uc_rom_direct[23] = 15'h0; // step 24
-        uc_rom_direct[24] = 15'h0; // step 25
-        uc_rom_direct[25] = 15'h0; // step 26
-        uc_rom_direct[26] = 15'h0; // step 27
-        uc_rom_direct[27] = 15'h4; // step 28
-        uc_rom_direct[28] = 15'h0; // step 29
-        uc_rom_direct[29] = 15'h0; // step 30
-        uc_rom_direct[30] = 15'h0; // step 31
-        uc_rom_direct[31] = 15'h0; // step 32
-        uc_rom_direct[32] = 15'h0; // step 33
-        uc_rom_direct[33] = 15'h0; // step 34
-        uc_rom_direct[34] = 15'h0; // step 35
-        uc_rom_direct[35] = 15'h8; // step 36
-        uc_rom_direct[36] = 15'h0; // step 37
-        uc_rom_direct[37] = 15'h0; // step 38
-        uc_rom_direct[38] = 15'h0; // step 39
-        uc_rom_direct[39] = 15'h0; // step 40
-        uc_rom_direct[40] = 15'h0; // step 41
-        uc_rom_direct[41] = 15'h10; // step 42
-        uc_rom_direct[42] = 15'h0; // step 43
-        uc_rom_direct[43] = 15'h0; // step 44
-        uc_rom_direct[44] = 15'h0; // step 45
-        uc_rom_direct[45] = 15'h0; // step 46
-        uc_rom_direct[46] = 15'h0; // step 47
-        uc_rom_direct[47] = 15'h20; // step 48
-        uc_rom_direct[48] = 15'h0; // step 49
-        uc_rom_direct[49] = 15'h0; // step 50
-        uc_rom_direct[50] = 15'h0; // step 51
-        uc_rom_direct[51] = 15'h0; // step 52
-        uc_rom_direct[52] = 15'h40; // step 53
-        uc_rom_direct[53] = 15'h0; // step 54
-        uc_rom_direct[54] = 15'h0; // step 55
-        uc_rom_direct[55] = 15'h0; // step 56
-        uc_rom_direct[56] = 15'h0; // step 57
-        uc_rom_direct[57] = 15'h80; // step 58
-        uc_rom_direct[58] = 15'h0; // step 59
-        uc_rom_direct[59] = 15'h0; // step 60
-        uc_rom_direct[60] = 15'h0; // step 61
-        uc_rom_direct[61] = 15'h0; // step 62
-        uc_rom_direct[62] = 15'h0; // step 63
-        uc_rom_direct[63] = 15'h0; // step 64
-        uc_rom_direct[64] = 15'h0; // step 65
-        uc_rom_direct[65] = 15'h0; // step 66
-        uc_rom_direct[66] = 15'h0; // step 67
-        uc_rom_direct[67] = 15'h0; // step 68
-        uc_rom_direct[68] = 15'h0; // step 69
-        uc_rom_direct[69] = 15'h0; // step 70
-        uc_rom_direct[70] = 15'h0; // step 71
-        uc_rom_direct[71] = 15'h0; // step 72
-        uc_rom_direct[72] = 15'h0; // step 73
-        uc_rom_direct[73] = 15'h0; // step 74
-        uc_rom_direct[74] = 15'h0; // step 75
-        uc_rom_direct[75] = 15'h0; // step 76
-        uc_rom_direct[76] = 15'h0; // step 77
-        uc_rom_direct[77] = 15'h0; // step 78
-        uc_rom_direct[78] = 15'h0; // step 79
-        uc_rom_direct[79] = 15'h0; // step 80
-        uc_rom_direct[80] = 15'h0; // step 81
-        uc_rom_direct[81] = 15'h0; // step 82
-        uc_rom_direct[82] = 15'h0; // step 83
-        uc_rom_direct[83] = 15'h0; // step 84
-        uc_rom_direct[84] = 15'h0; // step 85
-        uc_rom_direct[85] = 15'h0; // step 86
-        uc_rom_direct[86] = 15'h0; // step 87
-        uc_rom_direct[87] = 15'h0; // step 88
-        uc_rom_direct[88] = 15'h0; // step 89
-        uc_rom_direct[89] = 15'h0; // step 90
-        uc_rom_direct[90] = 15'h0; // step 91
-        uc_rom_direct[91] = 15'h0; // step 92
-        uc_rom_direct[92] = 15'h0; // step 93
-        uc_rom_direct[93] = 15'h0; // step 94
-        uc_rom_direct[94] = 15'h0; // step 95
-        uc_rom_direct[95] = 15'h0; // step 96
-        uc_rom_direct[96] = 15'h0; // step 97
-        uc_rom_direct[97] = 15'h0; // step 98
-        uc_rom_direct[98] = 15'h0; // step 99
-        uc_rom_direct[99] = 15'h0; // step 100
-        uc_rom_direct[100] = 15'h0; // step 101
-        uc_rom_direct[101] = 15'h0; // step 102
-        uc_rom_direct[102] = 15'h0; // step 103
-        uc_rom_direct[103] = 15'h0; // step 104
-        uc_rom_direct[104] = 15'h0; // step 105
-        uc_rom_direct[105] = 15'h0; // step 106
-        uc_rom_direct[106] = 15'h0; // step 107
-        uc_rom_direct[107] = 15'h0; // step 108
-        uc_rom_direct[108] = 15'h0; // step 109
-        uc_rom_direct[109] = 15'h0; // step 110
-        uc_rom_direct[110] = 15'h0; // step 111
-        uc_rom_direct[111] = 15'h0; // step 112
-        uc_rom_direct[112] = 15'h0; // step 113
-        uc_rom_direct[113] = 15'h0; // step 114
-        uc_rom_direct[114] = 15'h0; // step 115
-        uc_rom_direct[115] = 15'h0; // step 116
-        uc_rom_direct[116] = 15'h0; // step 117
-        uc_rom_direct[117] = 15'h0; // step 118
-        uc_rom_direct[118] = 15'h0; // step 119
-        uc_rom_direct[119] = 15'h0; // step 120
-        uc_rom_direct[120] = 15'h0; // step 121
-        uc_rom_direct[121] = 15'h0; // step 122
-        uc_rom_direct[122] = 15'h0; // step 123
-        uc_rom_direct[123] = 15'h0; // step 124
-        uc_rom_direct[124] = 15'h0; // step 125
-        uc_rom_direct[125] = 15'h0; // step 126
-        uc_rom_direct[126] = 15'h0; // step 127
-        uc_rom_direct[127] = 15'h0; // step 128
-        uc_rom_direct[128] = 15'h0; // step 129
-        uc_rom_direct[129] = 15'h0; // step 130
-        uc_rom_direct[130] = 15'h0; // step 131
-        uc_rom_direct[131] = 15'h0; // step 132
-        uc_rom_direct[132] = 15'h0; // step 133
-        uc_rom_direct[133] = 15'h0; // step 134
-        uc_rom_direct[134] = 15'h0; // step 135
-        uc_rom_direct[135] = 15'h0; // step 136
-        uc_rom_direct[136] = 15'h0; // step 137
-        uc_rom_direct[137] = 15'h0; // step 138
-        uc_rom_direct[138] = 15'h0; // step 139
-        uc_rom_direct[139] = 15'h0; // step 140
-        uc_rom_direct[140] = 15'h0; // step 141
-        uc_rom_direct[141] = 15'h0; // step 142
-        uc_rom_direct[142] = 15'h0; // step 143
-        uc_rom_direct[143] = 15'h0; // step 144
-        uc_rom_direct[144] = 15'h0; // step 145
-        uc_rom_direct[145] = 15'h0; // step 146
-        uc_rom_direct[146] = 15'h0; // step 147
-        uc_rom_direct[147] = 15'h0; // step 148
-        uc_rom_direct[148] = 15'h0; // step 149
-        uc_rom_direct[149] = 15'h0; // step 150
-        uc_rom_direct[150] = 15'h0; // step 151
-        uc_rom_direct[151] = 15'h0; // step 152
-        uc_rom_direct[152] = 15'h0; // step 153
-        uc_rom_direct[153] = 15'h0; // step 154
-        uc_rom_direct[154] = 15'h0; // step 155
-        uc_rom_direct[155] = 15'h0; // step 156
-        uc_rom_direct[156] = 15'h0; // step 157
-        uc_rom_direct[157] = 15'h0; // step 158
-        uc_rom_direct[158] = 15'h0; // step 159
-        uc_rom_direct[159] = 15'h0; // step 160
-        uc_rom_direct[160] = 15'h0; // step 161
-        uc_rom_direct[161] = 15'h0; // step 162
-        uc_rom_direct[162] = 15'h0; // step 163
-        uc_rom_direct[163] = 15'h0; // step 164
-        uc_rom_direct[164] = 15'h0; // step 165
-        uc_rom_direct[165] = 15'h0; // step 166
-        uc_rom_direct[166] = 15'h0; // step 167
-        uc_rom_direct[167] = 15'h0; // step 168
-        uc_rom_direct[168] = 15'h0; // step 169
-        uc_rom_direct[169] = 15'h0; // step 170
-        uc_rom_direct[170] = 15'h0; // step 171
-        uc_rom_direct[171] = 15'h0; // step 172
-        uc_rom_direct[172] = 15'h0; // step 173
-        uc_rom_direct[173] = 15'h0; // step 174
-        uc_rom_direct[174] = 15'h0; // step 175
-        uc_rom_direct[175] = 15'h0; // step 176
-        uc_rom_direct[176] = 15'h0; // step 177
-        uc_rom_direct[177] = 15'h0; // step 178
-        uc_rom_direct[178] = 15'h0; // step 179
-        uc_rom_direct[179] = 15'h0; // step 180
-        uc_rom_direct[180] = 15'h0; // step 181
-        uc_rom_direct[181] = 15'h0; // step 182
-        uc_rom_direct[182] = 15'h0; // step 183
-        uc_rom_direct[183] = 15'h0; // step 184
-        uc_rom_direct[184] = 15'h0; // step 185
-        uc_rom_direct[185] = 15'h0; // step 186
-        uc_rom_direct[186] = 15'h0; // step 187
-        uc_rom_direct[187] = 15'h0; // step 188
-        uc_rom_direct[188] = 15'h0; // step 189
-        uc_rom_direct[189] = 15'h0; // step 190
-        uc_rom_direct[190] = 15'h0; // step 191
-        uc_rom_direct[191] = 15'h0; // step 192
-        uc_rom_direct[192] = 15'h0; // step 193
-        uc_rom_direct[193] = 15'h0; // step 194
-        uc_rom_direct[194] = 15'h0; // step 195
-        uc_rom_direct[195] = 15'h0; // step 196
-        uc_rom_direct[196] = 15'h0; // step 197
-        uc_rom_direct[197] = 15'h0; // step 198
-        uc_rom_direct[198] = 15'h0; // step 199
-        uc_rom_direct[199] = 15'h0; // step 200
-        uc_rom_direct[200] = 15'h0; // step 201
-        uc_rom_direct[201] = 15'h0; // step 202
-        uc_rom_direct[202] = 15'h0; // step 203
-        uc_rom_direct[203] = 15'h0; // step 204
-        uc_rom_direct[204] = 15'h0; // step 205
-        uc_rom_direct[205] = 15'h0; // step 206
-        uc_rom_direct[206] = 15'h0; // step 207
-        uc_rom_direct[207] = 15'h0; // step 208
-        uc_rom_direct[208] = 15'h0; // step 209
-        uc_rom_direct[209] = 15'h0; // step 210
-        uc_rom_direct[210] = 15'h0; // step 211
-        uc_rom_direct[211] = 15'h0; // step 212
-        uc_rom_direct[212] = 15'h0; // step 213
-        uc_rom_direct[213] = 15'h0; // step 214
-        uc_rom_direct[214] = 15'h0; // step 215
-        uc_rom_direct[215] = 15'h0; // step 216
-        uc_rom_direct[216] = 15'h0; // step 217
-        uc_rom_direct[217] = 15'h0; // step 218
-        uc_rom_direct[218] = 15'h0; // step 219
-        uc_rom_direct[219] = 15'h0; // step 220
-        uc_rom_direct[220] = 15'h0; // step 221
-        uc_rom_direct[221] = 15'h0; // step 222
-        uc_rom_direct[222] = 15'h0; // step 223
-        uc_rom_direct[223] = 15'h0; // step 224
-        uc_rom_direct[224] = 15'h0; // step 225
-        uc_rom_direct[225] = 15'h0; // step 226
-        uc_rom_direct[226] = 15'h0; // step 227
-        uc_rom_direct[227] = 15'h0; // step 228
-        uc_rom_direct[228] = 15'h0; // step 229
-        uc_rom_direct[229] = 15'h0; // step 230
-        uc_rom_direct[230] = 15'h0; // step 231
-        uc_rom_direct[231] = 15'h0; // step 232
-        uc_rom_direct[232] = 15'h0; // step 233
-        uc_rom_direct[233] = 15'h0; // step 234
-        uc_rom_direct[234] = 15'h0; // step 235
-        uc_rom_direct[235] = 15'h0; // step 236
-        uc_rom_direct[236] = 15'h0; // step 237
-        uc_rom_direct[237] = 15'h0; // step 238
-        uc_rom_direct[238] = 15'h100; // step 239
-        uc_rom_direct[239] = 15'h0; // step 240
-        uc_rom_direct[240] = 15'h0; // step 241
-        uc_rom_direct[241] = 15'h0; // step 242
-        uc_rom_direct[242] = 15'h200; // step 243
-        uc_rom_direct[243] = 15'h0; // step 244
-        uc_rom_direct[244] = 15'h0; // step 245
-        uc_rom_direct[245] = 15'h0; // step 246
-        uc_rom_direct[246] = 15'h0; // step 247
-        uc_rom_direct[247] = 15'h2400; // step 248
-        uc_rom_direct[248] = 15'h4000; // step 249
-        uc_rom_direct[249] = 15'h0; // step 250
-        uc_rom_direct[250] = 15'h0; // step 251
-        uc_rom_direct[251] = 15'h800; // step 252
-        uc_rom_direct[252] = 15'h0; // step 253
-        uc_rom_direct[253] = 15'h0; // step 254
-        uc_rom_direct[254] = 15'hc00; // step 255
-        uc_rom_direct[255] = 15'h0; // step 256
-        uc_rom_direct[256] = 15'h0; // step 257
-        uc_rom_direct[257] = 15'h0; // step 258
-        uc_rom_direct[258] = 15'h0; // step 259
-        uc_rom_direct[259] = 15'h1000; // step 260
-        uc_rom_direct[260] = 15'h0; // step 261
-        uc_rom_direct[261] = 15'h0; // step 262
-        uc_rom_direct[262] = 15'h0; // step 263
-        uc_rom_direct[263] = 15'h1400; // step 264
-        uc_rom_direct[264] = 15'h0; // step 265
-        uc_rom_direct[265] = 15'h0; // step 0
-        uc_rom_direct[266] = 15'h0; // unused
-        uc_rom_direct[267] = 15'h0; // unused
-        uc_rom_direct[268] = 15'h0; // unused
-        uc_rom_direct[269] = 15'h0; // unused
-        uc_rom_direct[270] = 15'h0; // unused
-        uc_rom_direct[271] = 15'h0; // unused
-        uc_rom_direct[272] = 15'h0; // unused
-        uc_rom_direct[273] = 15'h0; // unused
-        uc_rom_direct[274] = 15'h0; // unused
-        uc_rom_direct[275] = 15'h0; // unused
-        uc_rom_direct[276] = 15'h0; // unused
-        uc_rom_direct[277] = 15'h0; // unused
-        uc_rom_direct[278] = 15'h0; // unused
-        uc_rom_direct[279] = 15'h0; // unused
-        uc_rom_direct[280] = 15'h0; // unused
-        uc_rom_direct[281] = 15'h0; // unused
-        uc_rom_direct[282] = 15'h0; // unused
-        uc_rom_direct[283] = 15'h0; // unused
-        uc_rom_direct[284] = 15'h0; // unused
-        uc_rom_direct[285] = 15'h0; // unused
-        uc_rom_direct[286] = 15'h0; // unused
-        uc_rom_direct[287] = 15'h0; // unused
-        uc_rom_direct[288] = 15'h0; // unused
-        uc_rom_direct[289] = 15'h0; // unused
-        uc_rom_direct[290] = 15'h0; // unused
-        uc_rom_direct[291] = 15'h0; // unused
-        uc_rom_direct[292] = 15'h0; // unused
-        uc_rom_direct[293] = 15'h0; // unused
-        uc_rom_direct[294] = 15'h0; // unused
-        uc_rom_direct[295] = 15'h0; // unused
-        uc_rom_direct[296] = 15'h0; // unused
-        uc_rom_direct[297] = 15'h0; // unused
-        uc_rom_direct[298] = 15'h0; // unused
-        uc_rom_direct[299] = 15'h0; // unused
-        uc_rom_direct[300] = 15'h0; // unused
-        uc_rom_direct[301] = 15'h0; // unused
-        uc_rom_direct[302] = 15'h0; // unused
-        uc_rom_direct[303] = 15'h0; // unused
-        uc_rom_direct[304] = 15'h0; // unused
-        uc_rom_direct[305] = 15'h0; // unused
-        uc_rom_direct[306] = 15'h0; // unused
-        uc_rom_direct[307] = 15'h0; // unused
-        uc_rom_direct[308] = 15'h0; // unused
-        uc_rom_direct[309] = 15'h0; // unused
-        uc_rom_direct[310] = 15'h0; // unused
-        uc_rom_direct[311] = 15'h0; // unused
-        uc_rom_direct[312] = 15'h0; // unused
-        uc_rom_direct[313] = 15'h0; // unused
-        uc_rom_direct[314] = 15'h0; // unused
-        uc_rom_direct[315] = 15'h0; // unused
-        uc_rom_direct[316] = 15'h0; // unused
-        uc_rom_direct[317] = 15'h0; // unused
-        uc_rom_direct[318] = 15'h0; // unused
-        uc_rom_direct[319] = 15'h0; // unused
-        uc_rom_direct[320] = 15'h0; // unused
-        uc_rom_direct[321] = 15'h0; // unused
-        uc_rom_direct[322] = 15'h0; // unused
-        uc_rom_direct[323] = 15'h0; // unused
-        uc_rom_direct[324] = 15'h0; // unused
-        uc_rom_direct[325] = 15'h0; // unused
-        uc_rom_direct[326] = 15'h0; // unused
-        uc_rom_direct[327] = 15'h0; // unused
-        uc_rom_direct[328] = 15'h0; // unused
-        uc_rom_direct[329] = 15'h0; // unused
-        uc_rom_direct[330] = 15'h0; // unused
-        uc_rom_direct[331] = 15'h0; // unused
-        uc_rom_direct[332] = 15'h0; // unused
-        uc_rom_direct[333] = 15'h0; // unused
-        uc_rom_direct[334] = 15'h0; // unused
-        uc_rom_direct[335] = 15'h0; // unused
-        uc_rom_direct[336] = 15'h0; // unused
-        uc_rom_direct[337] = 15'h0; // unused
-        uc_rom_direct[338] = 15'h0; // unused
-        uc_rom_direct[339] = 15'h0; // unused
-        uc_rom_direct[340] = 15'h0; // unused
-        uc_rom_direct[341] = 15'h0; // unused
-        uc_rom_direct[342] = 15'h0; // unused
-        uc_rom_direct[343] = 15'h0; // unused
-        uc_rom_direct[344] = 15'h0; // unused
-        uc_rom_direct[345] = 15'h0; // unused
-        uc_rom_direct[346] = 15'h0; // unused
-        uc_rom_direct[347] = 15'h0; // unused
-        uc_rom_direct[348] = 15'h0; // unused
-        uc_rom_direct[349] = 15'h0; // unused
-        uc_rom_direct[350] = 15'h0; // unused
-        uc_rom_direct[351] = 15'h0; // unused
-        uc_rom_direct[352] = 15'h0; // unused
-        uc_rom_direct[353] = 15'h0; // unused
-        uc_rom_direct[354] = 15'h0; // unused
-        uc_rom_direct[355] = 15'h0; // unused
-        uc_rom_direct[356] = 15'h0; // unused
-        uc_rom_direct[357] = 15'h0; // unused
-        uc_rom_direct[358] = 15'h0; // unused
-        uc_rom_direct[359] = 15'h0; // unused
-        uc_rom_direct[360] = 15'h0; // unused
-        uc_rom_direct[361] = 15'h0; // unused
-        uc_rom_direct[362] = 15'h0; // unused
-        uc_rom_direct[363] = 15'h0; // unused
-        uc_rom_direct[364] = 15'h0; // unused
-        uc_rom_direct[365] = 15'h0; // unused
-        uc_rom_direct[366] = 15'h0; // unused
-        uc_rom_direct[367] = 15'h0; // unused
-        uc_rom_direct[368] = 15'h0; // unused
-        uc_rom_direct[369] = 15'h0; // unused
-        uc_rom_direct[370] = 15'h0; // unused
-        uc_rom_direct[371] = 15'h0; // unused
-        uc_rom_direct[372] = 15'h0; // unused
-        uc_rom_direct[373] = 15'h0; // unused
-        uc_rom_direct[374] = 15'h0; // unused
-        uc_rom_direct[375] = 15'h0; // unused
-        uc_rom_direct[376] = 15'h0; // unused
-        uc_rom_direct[377] = 15'h0; // unused
-        uc_rom_direct[378] = 15'h0; // unused
-        uc_rom_direct[379] = 15'h0; // unused
-        uc_rom_direct[380] = 15'h0; // unused
-        uc_rom_direct[381] = 15'h0; // unused
-        uc_rom_direct[382] = 15'h0; // unused
-        uc_rom_direct[383] = 15'h0; // unused
-        uc_rom_direct[384] = 15'h0; // unused
-        uc_rom_direct[385] = 15'h0; // unused
-        uc_rom_direct[386] = 15'h0; // unused
-        uc_rom_direct[387] = 15'h0; // unused
-        uc_rom_direct[388] = 15'h0; // unused
-        uc_rom_direct[389] = 15'h0; // unused
-        uc_rom_direct[390] = 15'h0; // unused
-        uc_rom_direct[391] = 15'h0; // unused
-        uc_rom_direct[392] = 15'h0; // unused
-        uc_rom_direct[393] = 15'h0; // unused
-        uc_rom_direct[394] = 15'h0; // unused
-        uc_rom_direct[395] = 15'h0; // unused
-        uc_rom_direct[396] = 15'h0; // unused
-        uc_rom_direct[397] = 15'h0; // unused
-        uc_rom_direct[398] = 15'h0; // unused
-        uc_rom_direct[399] = 15'h0; // unused
-        uc_rom_direct[400] = 15'h0; // unused
-        uc_rom_direct[401] = 15'h0; // unused
-        uc_rom_direct[402] = 15'h0; // unused
-        uc_rom_direct[403] = 15'h0; // unused
-        uc_rom_direct[404] = 15'h0; // unused
-        uc_rom_direct[405] = 15'h0; // unused
-        uc_rom_direct[406] = 15'h0; // unused
-        uc_rom_direct[407] = 15'h0; // unused
-        uc_rom_direct[408] = 15'h0; // unused
-        uc_rom_direct[409] = 15'h0; // unused
-        uc_rom_direct[410] = 15'h0; // unused
-        uc_rom_direct[411] = 15'h0; // unused
-        uc_rom_direct[412] = 15'h0; // unused
-        uc_rom_direct[413] = 15'h0; // unused
-        uc_rom_direct[414] = 15'h0; // unused
-        uc_rom_direct[415] = 15'h0; // unused
-        uc_rom_direct[416] = 15'h0; // unused
-        uc_rom_direct[417] = 15'h0; // unused
-        uc_rom_direct[418] = 15'h0; // unused
-        uc_rom_direct[419] = 15'h0; // unused
-        uc_rom_direct[420] = 15'h0; // unused
-        uc_rom_direct[421] = 15'h0; // unused
-        uc_rom_direct[422] = 15'h0; // unused
-        uc_rom_direct[423] = 15'h0; // unused
-        uc_rom_direct[424] = 15'h0; // unused
-        uc_rom_direct[425] = 15'h0; // unused
-        uc_rom_direct[426] = 15'h0; // unused
-        uc_rom_direct[427] = 15'h0; // unused
-        uc_rom_direct[428] = 15'h0; // unused
-        uc_rom_direct[429] = 15'h0; // unused
-        uc_rom_direct[430] = 15'h0; // unused
-        uc_rom_direct[431] = 15'h0; // unused
-        uc_rom_direct[432] = 15'h0; // unused
-        uc_rom_direct[433] = 15'h0; // unused
-        uc_rom_direct[434] = 15'h0; // unused
-        uc_rom_direct[435] = 15'h0; // unused
-        uc_rom_direct[436] = 15'h0; // unused
-        uc_rom_direct[437] = 15'h0; // unused
-        uc_rom_direct[438] = 15'h0; // unused
-        uc_rom_direct[439] = 15'h0; // unused
-        uc_rom_direct[440] = 15'h0; // unused
-        uc_rom_direct[441] = 15'h0; // unused
-        uc_rom_direct[442] = 15'h0; // unused
-        uc_rom_direct[443] = 15'h0; // unused
-        uc_rom_direct[444] = 15'h0; // unused
-        uc_rom_direct[445] = 15'h0; // unused
-        uc_rom_direct[446] = 15'h0; // unused
-        uc_rom_direct[447] = 15'h0; // unused
-        uc_rom_direct[448] = 15'h0; // unused
-        uc_rom_direct[449] = 15'h0; // unused
-        uc_rom_direct[450] = 15'h0; // unused
-        uc_rom_direct[451] = 15'h0; // unused
-        uc_rom_direct[452] = 15'h0; // unused
-        uc_rom_direct[453] = 15'h0; // unused
-        uc_rom_direct[454] = 15'h0; // unused
-        uc_rom_direct[455] = 15'h0; // unused
-        uc_rom_direct[456] = 15'h0; // unused
-        uc_rom_direct[457] = 15'h0; // unused
-        uc_rom_direct[458] = 15'h0; // unused
-        uc_rom_direct[459] = 15'h0; // unused
-        uc_rom_direct[460] = 15'h0; // unused
-        uc_rom_direct[461] = 15'h0; // unused
-        uc_rom_direct[462] = 15'h0; // unused
-        uc_rom_direct[463] = 15'h0; // unused
-        uc_rom_direct[464] = 15'h0; // unused
-        uc_rom_direct[465] = 15'h0; // unused
-        uc_rom_direct[466] = 15'h0; // unused
-        uc_rom_direct[467] = 15'h0; // unused
-        uc_rom_direct[468] = 15'h0; // unused
-        uc_rom_direct[469] = 15'h0; // unused
-        uc_rom_direct[470] = 15'h0; // unused
-        uc_rom_direct[471] = 15'h0; // unused
-        uc_rom_direct[472] = 15'h0; // unused
-        uc_rom_direct[473] = 15'h0; // unused
-        uc_rom_direct[474] = 15'h0; // unused
-        uc_rom_direct[475] = 15'h0; // unused
-        uc_rom_direct[476] = 15'h0; // unused
-        uc_rom_direct[477] = 15'h0; // unused
-        uc_rom_direct[478] = 15'h0; // unused
-        uc_rom_direct[479] = 15'h0; // unused
-        uc_rom_direct[480] = 15'h0; // unused
-        uc_rom_direct[481] = 15'h0; // unused
-        uc_rom_direct[482] = 15'h0; // unused
-        uc_rom_direct[483] = 15'h0; // unused
-        uc_rom_direct[484] = 15'h0; // unused
-        uc_rom_direct[485] = 15'h0; // unused
-        uc_rom_direct[486] = 15'h0; // unused
-        uc_rom_direct[487] = 15'h0; // unused
-        uc_rom_direct[488] = 15'h0; // unused
-        uc_rom_direct[489] = 15'h0; // unused
-        uc_rom_direct[490] = 15'h0; // unused
-        uc_rom_direct[491] = 15'h0; // unused
-        uc_rom_direct[492] = 15'h0; // unused
-        uc_rom_direct[493] = 15'h0; // unused
-        uc_rom_direct[494] = 15'h0; // unused
-        uc_rom_direct[495] = 15'h0; // unused
-        uc_rom_direct[496] = 15'h0; // unused
-        uc_rom_direct[497] = 15'h0; // unused
-        uc_rom_direct[498] = 15'h0; // unused
-        uc_rom_direct[499] = 15'h0; // unused
-        uc_rom_direct[500] = 15'h0; // unused
-        uc_rom_direct[501] = 15'h0; // unused
-        uc_rom_direct[502] = 15'h0; // unused
-        uc_rom_direct[503] = 15'h0; // unused
-        uc_rom_direct[504] = 15'h0; // unused
-        uc_rom_direct[505] = 15'h0; // unused
-        uc_rom_direct[506] = 15'h0; // unused
-        uc_rom_direct[507] = 15'h0; // unused
-        uc_rom_direct[508] = 15'h0; // unused
-        uc_rom_direct[509] = 15'h0; // unused
-        uc_rom_direct[510] = 15'h0; // unused
-        uc_rom_direct[511] = 15'h0; // unused
+        uc_rom_direct[0] = 9'h0; // step 1
+        uc_rom_direct[1] = 9'h0; // step 2
+        uc_rom_direct[2] = 9'h0; // step 3
+        uc_rom_direct[3] = 9'h0; // step 4
+        uc_rom_direct[4] = 9'h0; // step 5
+        uc_rom_direct[5] = 9'h0; // step 6
+        uc_rom_direct[6] = 9'h0; // step 7
+        uc_rom_direct[7] = 9'h0; // step 8
+        uc_rom_direct[8] = 9'h0; // step 9
+        uc_rom_direct[9] = 9'h0; // step 10
+        uc_rom_direct[10] = 9'h0; // step 11
+        uc_rom_direct[11] = 9'h1; // step 12
+        uc_rom_direct[12] = 9'h0; // step 13
+        uc_rom_direct[13] = 9'h0; // step 14
+        uc_rom_direct[14] = 9'h0; // step 15
+        uc_rom_direct[15] = 9'h0; // step 16
+        uc_rom_direct[16] = 9'h0; // step 17
+        uc_rom_direct[17] = 9'h0; // step 18
+        uc_rom_direct[18] = 9'h0; // step 19
+        uc_rom_direct[19] = 9'h0; // step 20
+        uc_rom_direct[20] = 9'h0; // step 21
+        uc_rom_direct[21] = 9'h0; // step 22
+        uc_rom_direct[22] = 9'h0; // step 23
+        uc_rom_direct[23] = 9'h0; // step 24
+        uc_rom_direct[24] = 9'h0; // step 25
+        uc_rom_direct[25] = 9'h0; // step 26
+        uc_rom_direct[26] = 9'h0; // step 27
+        uc_rom_direct[27] = 9'h2; // step 28
+        uc_rom_direct[28] = 9'h0; // step 29
+        uc_rom_direct[29] = 9'h0; // step 30
+        uc_rom_direct[30] = 9'h0; // step 31
+        uc_rom_direct[31] = 9'h0; // step 32
+        uc_rom_direct[32] = 9'h0; // step 33
+        uc_rom_direct[33] = 9'h0; // step 34
+        uc_rom_direct[34] = 9'h0; // step 35
+        uc_rom_direct[35] = 9'h0; // step 36
+        uc_rom_direct[36] = 9'h0; // step 37
+        uc_rom_direct[37] = 9'h0; // step 38
+        uc_rom_direct[38] = 9'h0; // step 39
+        uc_rom_direct[39] = 9'h0; // step 40
+        uc_rom_direct[40] = 9'h0; // step 41
+        uc_rom_direct[41] = 9'h0; // step 42
+        uc_rom_direct[42] = 9'h0; // step 43
+        uc_rom_direct[43] = 9'h0; // step 44
+        uc_rom_direct[44] = 9'h0; // step 45
+        uc_rom_direct[45] = 9'h0; // step 46
+        uc_rom_direct[46] = 9'h0; // step 47
+        uc_rom_direct[47] = 9'h0; // step 48
+        uc_rom_direct[48] = 9'h0; // step 49
+        uc_rom_direct[49] = 9'h0; // step 50
+        uc_rom_direct[50] = 9'h0; // step 51
+        uc_rom_direct[51] = 9'h0; // step 52
+        uc_rom_direct[52] = 9'h0; // step 53
+        uc_rom_direct[53] = 9'h0; // step 54
+        uc_rom_direct[54] = 9'h0; // step 55
+        uc_rom_direct[55] = 9'h0; // step 56
+        uc_rom_direct[56] = 9'h0; // step 57
+        uc_rom_direct[57] = 9'h0; // step 58
+        uc_rom_direct[58] = 9'h0; // step 59
+        uc_rom_direct[59] = 9'h0; // step 60
+        uc_rom_direct[60] = 9'h0; // step 61
+        uc_rom_direct[61] = 9'h0; // step 62
+        uc_rom_direct[62] = 9'h0; // step 63
+        uc_rom_direct[63] = 9'h0; // step 64
+        uc_rom_direct[64] = 9'h0; // step 65
+        uc_rom_direct[65] = 9'h0; // step 66
+        uc_rom_direct[66] = 9'h0; // step 67
+        uc_rom_direct[67] = 9'h0; // step 68
+        uc_rom_direct[68] = 9'h0; // step 69
+        uc_rom_direct[69] = 9'h0; // step 70
+        uc_rom_direct[70] = 9'h0; // step 71
+        uc_rom_direct[71] = 9'h0; // step 72
+        uc_rom_direct[72] = 9'h0; // step 73
+        uc_rom_direct[73] = 9'h0; // step 74
+        uc_rom_direct[74] = 9'h0; // step 75
+        uc_rom_direct[75] = 9'h0; // step 76
+        uc_rom_direct[76] = 9'h0; // step 77
+        uc_rom_direct[77] = 9'h0; // step 78
+        uc_rom_direct[78] = 9'h0; // step 79
+        uc_rom_direct[79] = 9'h0; // step 80
+        uc_rom_direct[80] = 9'h0; // step 81
+        uc_rom_direct[81] = 9'h0; // step 82
+        uc_rom_direct[82] = 9'h0; // step 83
+        uc_rom_direct[83] = 9'h0; // step 84
+        uc_rom_direct[84] = 9'h0; // step 85
+        uc_rom_direct[85] = 9'h0; // step 86
+        uc_rom_direct[86] = 9'h0; // step 87
+        uc_rom_direct[87] = 9'h0; // step 88
+        uc_rom_direct[88] = 9'h0; // step 89
+        uc_rom_direct[89] = 9'h0; // step 90
+        uc_rom_direct[90] = 9'h0; // step 91
+        uc_rom_direct[91] = 9'h0; // step 92
+        uc_rom_direct[92] = 9'h0; // step 93
+        uc_rom_direct[93] = 9'h0; // step 94
+        uc_rom_direct[94] = 9'h0; // step 95
+        uc_rom_direct[95] = 9'h0; // step 96
+        uc_rom_direct[96] = 9'h0; // step 97
+        uc_rom_direct[97] = 9'h0; // step 98
+        uc_rom_direct[98] = 9'h0; // step 99
+        uc_rom_direct[99] = 9'h0; // step 100
+        uc_rom_direct[100] = 9'h0; // step 101
+        uc_rom_direct[101] = 9'h0; // step 102
+        uc_rom_direct[102] = 9'h0; // step 103
+        uc_rom_direct[103] = 9'h0; // step 104
+        uc_rom_direct[104] = 9'h0; // step 105
+        uc_rom_direct[105] = 9'h0; // step 106
+        uc_rom_direct[106] = 9'h0; // step 107
+        uc_rom_direct[107] = 9'h0; // step 108
+        uc_rom_direct[108] = 9'h0; // step 109
+        uc_rom_direct[109] = 9'h0; // step 110
+        uc_rom_direct[110] = 9'h0; // step 111
+        uc_rom_direct[111] = 9'h0; // step 112
+        uc_rom_direct[112] = 9'h0; // step 113
+        uc_rom_direct[113] = 9'h0; // step 114
+        uc_rom_direct[114] = 9'h0; // step 115
+        uc_rom_direct[115] = 9'h0; // step 116
+        uc_rom_direct[116] = 9'h0; // step 117
+        uc_rom_direct[117] = 9'h0; // step 118
+        uc_rom_direct[118] = 9'h0; // step 119
+        uc_rom_direct[119] = 9'h0; // step 120
+        uc_rom_direct[120] = 9'h0; // step 121
+        uc_rom_direct[121] = 9'h0; // step 122
+        uc_rom_direct[122] = 9'h0; // step 123
+        uc_rom_direct[123] = 9'h0; // step 124
+        uc_rom_direct[124] = 9'h0; // step 125
+        uc_rom_direct[125] = 9'h0; // step 126
+        uc_rom_direct[126] = 9'h0; // step 127
+        uc_rom_direct[127] = 9'h0; // step 128
+        uc_rom_direct[128] = 9'h0; // step 129
+        uc_rom_direct[129] = 9'h0; // step 130
+        uc_rom_direct[130] = 9'h0; // step 131
+        uc_rom_direct[131] = 9'h0; // step 132
+        uc_rom_direct[132] = 9'h0; // step 133
+        uc_rom_direct[133] = 9'h0; // step 134
+        uc_rom_direct[134] = 9'h0; // step 135
+        uc_rom_direct[135] = 9'h0; // step 136
+        uc_rom_direct[136] = 9'h0; // step 137
+        uc_rom_direct[137] = 9'h0; // step 138
+        uc_rom_direct[138] = 9'h0; // step 139
+        uc_rom_direct[139] = 9'h0; // step 140
+        uc_rom_direct[140] = 9'h0; // step 141
+        uc_rom_direct[141] = 9'h0; // step 142
+        uc_rom_direct[142] = 9'h0; // step 143
+        uc_rom_direct[143] = 9'h0; // step 144
+        uc_rom_direct[144] = 9'h0; // step 145
+        uc_rom_direct[145] = 9'h0; // step 146
+        uc_rom_direct[146] = 9'h0; // step 147
+        uc_rom_direct[147] = 9'h0; // step 148
+        uc_rom_direct[148] = 9'h0; // step 149
+        uc_rom_direct[149] = 9'h0; // step 150
+        uc_rom_direct[150] = 9'h0; // step 151
+        uc_rom_direct[151] = 9'h0; // step 152
+        uc_rom_direct[152] = 9'h0; // step 153
+        uc_rom_direct[153] = 9'h0; // step 154
+        uc_rom_direct[154] = 9'h0; // step 155
+        uc_rom_direct[155] = 9'h0; // step 156
+        uc_rom_direct[156] = 9'h0; // step 157
+        uc_rom_direct[157] = 9'h0; // step 158
+        uc_rom_direct[158] = 9'h0; // step 159
+        uc_rom_direct[159] = 9'h0; // step 160
+        uc_rom_direct[160] = 9'h0; // step 161
+        uc_rom_direct[161] = 9'h0; // step 162
+        uc_rom_direct[162] = 9'h0; // step 163
+        uc_rom_direct[163] = 9'h0; // step 164
+        uc_rom_direct[164] = 9'h0; // step 165
+        uc_rom_direct[165] = 9'h0; // step 166
+        uc_rom_direct[166] = 9'h0; // step 167
+        uc_rom_direct[167] = 9'h0; // step 168
+        uc_rom_direct[168] = 9'h0; // step 169
+        uc_rom_direct[169] = 9'h0; // step 170
+        uc_rom_direct[170] = 9'h0; // step 171
+        uc_rom_direct[171] = 9'h0; // step 172
+        uc_rom_direct[172] = 9'h0; // step 173
+        uc_rom_direct[173] = 9'h0; // step 174
+        uc_rom_direct[174] = 9'h0; // step 175
+        uc_rom_direct[175] = 9'h0; // step 176
+        uc_rom_direct[176] = 9'h0; // step 177
+        uc_rom_direct[177] = 9'h0; // step 178
+        uc_rom_direct[178] = 9'h0; // step 179
+        uc_rom_direct[179] = 9'h0; // step 180
+        uc_rom_direct[180] = 9'h0; // step 181
+        uc_rom_direct[181] = 9'h0; // step 182
+        uc_rom_direct[182] = 9'h0; // step 183
+        uc_rom_direct[183] = 9'h0; // step 184
+        uc_rom_direct[184] = 9'h0; // step 185
+        uc_rom_direct[185] = 9'h0; // step 186
+        uc_rom_direct[186] = 9'h0; // step 187
+        uc_rom_direct[187] = 9'h0; // step 188
+        uc_rom_direct[188] = 9'h0; // step 189
+        uc_rom_direct[189] = 9'h0; // step 190
+        uc_rom_direct[190] = 9'h0; // step 191
+        uc_rom_direct[191] = 9'h0; // step 192
+        uc_rom_direct[192] = 9'h0; // step 193
+        uc_rom_direct[193] = 9'h0; // step 194
+        uc_rom_direct[194] = 9'h0; // step 195
+        uc_rom_direct[195] = 9'h0; // step 196
+        uc_rom_direct[196] = 9'h0; // step 197
+        uc_rom_direct[197] = 9'h0; // step 198
+        uc_rom_direct[198] = 9'h0; // step 199
+        uc_rom_direct[199] = 9'h0; // step 200
+        uc_rom_direct[200] = 9'h0; // step 201
+        uc_rom_direct[201] = 9'h0; // step 202
+        uc_rom_direct[202] = 9'h0; // step 203
+        uc_rom_direct[203] = 9'h0; // step 204
+        uc_rom_direct[204] = 9'h0; // step 205
+        uc_rom_direct[205] = 9'h0; // step 206
+        uc_rom_direct[206] = 9'h0; // step 207
+        uc_rom_direct[207] = 9'h0; // step 208
+        uc_rom_direct[208] = 9'h0; // step 209
+        uc_rom_direct[209] = 9'h0; // step 210
+        uc_rom_direct[210] = 9'h0; // step 211
+        uc_rom_direct[211] = 9'h0; // step 212
+        uc_rom_direct[212] = 9'h0; // step 213
+        uc_rom_direct[213] = 9'h0; // step 214
+        uc_rom_direct[214] = 9'h0; // step 215
+        uc_rom_direct[215] = 9'h0; // step 216
+        uc_rom_direct[216] = 9'h0; // step 217
+        uc_rom_direct[217] = 9'h0; // step 218
+        uc_rom_direct[218] = 9'h0; // step 219
+        uc_rom_direct[219] = 9'h0; // step 220
+        uc_rom_direct[220] = 9'h0; // step 221
+        uc_rom_direct[221] = 9'h0; // step 222
+        uc_rom_direct[222] = 9'h0; // step 223
+        uc_rom_direct[223] = 9'h0; // step 224
+        uc_rom_direct[224] = 9'h0; // step 225
+        uc_rom_direct[225] = 9'h0; // step 226
+        uc_rom_direct[226] = 9'h0; // step 227
+        uc_rom_direct[227] = 9'h0; // step 228
+        uc_rom_direct[228] = 9'h0; // step 229
+        uc_rom_direct[229] = 9'h0; // step 230
+        uc_rom_direct[230] = 9'h0; // step 231
+        uc_rom_direct[231] = 9'h0; // step 232
+        uc_rom_direct[232] = 9'h0; // step 233
+        uc_rom_direct[233] = 9'h0; // step 234
+        uc_rom_direct[234] = 9'h0; // step 235
+        uc_rom_direct[235] = 9'h0; // step 236
+        uc_rom_direct[236] = 9'h0; // step 237
+        uc_rom_direct[237] = 9'h0; // step 238
+        uc_rom_direct[238] = 9'h4; // step 239
+        uc_rom_direct[239] = 9'h0; // step 240
+        uc_rom_direct[240] = 9'h0; // step 241
+        uc_rom_direct[241] = 9'h0; // step 242
+        uc_rom_direct[242] = 9'h8; // step 243
+        uc_rom_direct[243] = 9'h0; // step 244
+        uc_rom_direct[244] = 9'h0; // step 245
+        uc_rom_direct[245] = 9'h0; // step 246
+        uc_rom_direct[246] = 9'h0; // step 247
+        uc_rom_direct[247] = 9'h90; // step 248
+        uc_rom_direct[248] = 9'h100; // step 249
+        uc_rom_direct[249] = 9'h0; // step 250
+        uc_rom_direct[250] = 9'h0; // step 251
+        uc_rom_direct[251] = 9'h20; // step 252
+        uc_rom_direct[252] = 9'h0; // step 253
+        uc_rom_direct[253] = 9'h0; // step 254
+        uc_rom_direct[254] = 9'h30; // step 255
+        uc_rom_direct[255] = 9'h0; // step 256
+        uc_rom_direct[256] = 9'h0; // step 257
+        uc_rom_direct[257] = 9'h0; // step 258
+        uc_rom_direct[258] = 9'h0; // step 259
+        uc_rom_direct[259] = 9'h40; // step 260
+        uc_rom_direct[260] = 9'h0; // step 261
+        uc_rom_direct[261] = 9'h0; // step 262
+        uc_rom_direct[262] = 9'h0; // step 263
+        uc_rom_direct[263] = 9'h50; // step 264
+        uc_rom_direct[264] = 9'h0; // step 265
+        uc_rom_direct[265] = 9'h0; // step 0
+        uc_rom_direct[266] = 9'h0; // unused
+        uc_rom_direct[267] = 9'h0; // unused
+        uc_rom_direct[268] = 9'h0; // unused
+        uc_rom_direct[269] = 9'h0; // unused
+        uc_rom_direct[270] = 9'h0; // unused
+        uc_rom_direct[271] = 9'h0; // unused
+        uc_rom_direct[272] = 9'h0; // unused
+        uc_rom_direct[273] = 9'h0; // unused
+        uc_rom_direct[274] = 9'h0; // unused
+        uc_rom_direct[275] = 9'h0; // unused
+        uc_rom_direct[276] = 9'h0; // unused
+        uc_rom_direct[277] = 9'h0; // unused
+        uc_rom_direct[278] = 9'h0; // unused
+        uc_rom_direct[279] = 9'h0; // unused
+        uc_rom_direct[280] = 9'h0; // unused
+        uc_rom_direct[281] = 9'h0; // unused
+        uc_rom_direct[282] = 9'h0; // unused
+        uc_rom_direct[283] = 9'h0; // unused
+        uc_rom_direct[284] = 9'h0; // unused
+        uc_rom_direct[285] = 9'h0; // unused
+        uc_rom_direct[286] = 9'h0; // unused
+        uc_rom_direct[287] = 9'h0; // unused
+        uc_rom_direct[288] = 9'h0; // unused
+        uc_rom_direct[289] = 9'h0; // unused
+        uc_rom_direct[290] = 9'h0; // unused
+        uc_rom_direct[291] = 9'h0; // unused
+        uc_rom_direct[292] = 9'h0; // unused
+        uc_rom_direct[293] = 9'h0; // unused
+        uc_rom_direct[294] = 9'h0; // unused
+        uc_rom_direct[295] = 9'h0; // unused
+        uc_rom_direct[296] = 9'h0; // unused
+        uc_rom_direct[297] = 9'h0; // unused
+        uc_rom_direct[298] = 9'h0; // unused
+        uc_rom_direct[299] = 9'h0; // unused
+        uc_rom_direct[300] = 9'h0; // unused
+        uc_rom_direct[301] = 9'h0; // unused
+        uc_rom_direct[302] = 9'h0; // unused
+        uc_rom_direct[303] = 9'h0; // unused
+        uc_rom_direct[304] = 9'h0; // unused
+        uc_rom_direct[305] = 9'h0; // unused
+        uc_rom_direct[306] = 9'h0; // unused
+        uc_rom_direct[307] = 9'h0; // unused
+        uc_rom_direct[308] = 9'h0; // unused
+        uc_rom_direct[309] = 9'h0; // unused
+        uc_rom_direct[310] = 9'h0; // unused
+        uc_rom_direct[311] = 9'h0; // unused
+        uc_rom_direct[312] = 9'h0; // unused
+        uc_rom_direct[313] = 9'h0; // unused
+        uc_rom_direct[314] = 9'h0; // unused
+        uc_rom_direct[315] = 9'h0; // unused
+        uc_rom_direct[316] = 9'h0; // unused
+        uc_rom_direct[317] = 9'h0; // unused
+        uc_rom_direct[318] = 9'h0; // unused
+        uc_rom_direct[319] = 9'h0; // unused
+        uc_rom_direct[320] = 9'h0; // unused
+        uc_rom_direct[321] = 9'h0; // unused
+        uc_rom_direct[322] = 9'h0; // unused
+        uc_rom_direct[323] = 9'h0; // unused
+        uc_rom_direct[324] = 9'h0; // unused
+        uc_rom_direct[325] = 9'h0; // unused
+        uc_rom_direct[326] = 9'h0; // unused
+        uc_rom_direct[327] = 9'h0; // unused
+        uc_rom_direct[328] = 9'h0; // unused
+        uc_rom_direct[329] = 9'h0; // unused
+        uc_rom_direct[330] = 9'h0; // unused
+        uc_rom_direct[331] = 9'h0; // unused
+        uc_rom_direct[332] = 9'h0; // unused
+        uc_rom_direct[333] = 9'h0; // unused
+        uc_rom_direct[334] = 9'h0; // unused
+        uc_rom_direct[335] = 9'h0; // unused
+        uc_rom_direct[336] = 9'h0; // unused
+        uc_rom_direct[337] = 9'h0; // unused
+        uc_rom_direct[338] = 9'h0; // unused
+        uc_rom_direct[339] = 9'h0; // unused
+        uc_rom_direct[340] = 9'h0; // unused
+        uc_rom_direct[341] = 9'h0; // unused
+        uc_rom_direct[342] = 9'h0; // unused
+        uc_rom_direct[343] = 9'h0; // unused
+        uc_rom_direct[344] = 9'h0; // unused
+        uc_rom_direct[345] = 9'h0; // unused
+        uc_rom_direct[346] = 9'h0; // unused
+        uc_rom_direct[347] = 9'h0; // unused
+        uc_rom_direct[348] = 9'h0; // unused
+        uc_rom_direct[349] = 9'h0; // unused
+        uc_rom_direct[350] = 9'h0; // unused
+        uc_rom_direct[351] = 9'h0; // unused
+        uc_rom_direct[352] = 9'h0; // unused
+        uc_rom_direct[353] = 9'h0; // unused
+        uc_rom_direct[354] = 9'h0; // unused
+        uc_rom_direct[355] = 9'h0; // unused
+        uc_rom_direct[356] = 9'h0; // unused
+        uc_rom_direct[357] = 9'h0; // unused
+        uc_rom_direct[358] = 9'h0; // unused
+        uc_rom_direct[359] = 9'h0; // unused
+        uc_rom_direct[360] = 9'h0; // unused
+        uc_rom_direct[361] = 9'h0; // unused
+        uc_rom_direct[362] = 9'h0; // unused
+        uc_rom_direct[363] = 9'h0; // unused
+        uc_rom_direct[364] = 9'h0; // unused
+        uc_rom_direct[365] = 9'h0; // unused
+        uc_rom_direct[366] = 9'h0; // unused
+        uc_rom_direct[367] = 9'h0; // unused
+        uc_rom_direct[368] = 9'h0; // unused
+        uc_rom_direct[369] = 9'h0; // unused
+        uc_rom_direct[370] = 9'h0; // unused
+        uc_rom_direct[371] = 9'h0; // unused
+        uc_rom_direct[372] = 9'h0; // unused
+        uc_rom_direct[373] = 9'h0; // unused
+        uc_rom_direct[374] = 9'h0; // unused
+        uc_rom_direct[375] = 9'h0; // unused
+        uc_rom_direct[376] = 9'h0; // unused
+        uc_rom_direct[377] = 9'h0; // unused
+        uc_rom_direct[378] = 9'h0; // unused
+        uc_rom_direct[379] = 9'h0; // unused
+        uc_rom_direct[380] = 9'h0; // unused
+        uc_rom_direct[381] = 9'h0; // unused
+        uc_rom_direct[382] = 9'h0; // unused
+        uc_rom_direct[383] = 9'h0; // unused
+        uc_rom_direct[384] = 9'h0; // unused
+        uc_rom_direct[385] = 9'h0; // unused
+        uc_rom_direct[386] = 9'h0; // unused
+        uc_rom_direct[387] = 9'h0; // unused
+        uc_rom_direct[388] = 9'h0; // unused
+        uc_rom_direct[389] = 9'h0; // unused
+        uc_rom_direct[390] = 9'h0; // unused
+        uc_rom_direct[391] = 9'h0; // unused
+        uc_rom_direct[392] = 9'h0; // unused
+        uc_rom_direct[393] = 9'h0; // unused
+        uc_rom_direct[394] = 9'h0; // unused
+        uc_rom_direct[395] = 9'h0; // unused
+        uc_rom_direct[396] = 9'h0; // unused
+        uc_rom_direct[397] = 9'h0; // unused
+        uc_rom_direct[398] = 9'h0; // unused
+        uc_rom_direct[399] = 9'h0; // unused
+        uc_rom_direct[400] = 9'h0; // unused
+        uc_rom_direct[401] = 9'h0; // unused
+        uc_rom_direct[402] = 9'h0; // unused
+        uc_rom_direct[403] = 9'h0; // unused
+        uc_rom_direct[404] = 9'h0; // unused
+        uc_rom_direct[405] = 9'h0; // unused
+        uc_rom_direct[406] = 9'h0; // unused
+        uc_rom_direct[407] = 9'h0; // unused
+        uc_rom_direct[408] = 9'h0; // unused
+        uc_rom_direct[409] = 9'h0; // unused
+        uc_rom_direct[410] = 9'h0; // unused
+        uc_rom_direct[411] = 9'h0; // unused
+        uc_rom_direct[412] = 9'h0; // unused
+        uc_rom_direct[413] = 9'h0; // unused
+        uc_rom_direct[414] = 9'h0; // unused
+        uc_rom_direct[415] = 9'h0; // unused
+        uc_rom_direct[416] = 9'h0; // unused
+        uc_rom_direct[417] = 9'h0; // unused
+        uc_rom_direct[418] = 9'h0; // unused
+        uc_rom_direct[419] = 9'h0; // unused
+        uc_rom_direct[420] = 9'h0; // unused
+        uc_rom_direct[421] = 9'h0; // unused
+        uc_rom_direct[422] = 9'h0; // unused
+        uc_rom_direct[423] = 9'h0; // unused
+        uc_rom_direct[424] = 9'h0; // unused
+        uc_rom_direct[425] = 9'h0; // unused
+        uc_rom_direct[426] = 9'h0; // unused
+        uc_rom_direct[427] = 9'h0; // unused
+        uc_rom_direct[428] = 9'h0; // unused
+        uc_rom_direct[429] = 9'h0; // unused
+        uc_rom_direct[430] = 9'h0; // unused
+        uc_rom_direct[431] = 9'h0; // unused
+        uc_rom_direct[432] = 9'h0; // unused
+        uc_rom_direct[433] = 9'h0; // unused
+        uc_rom_direct[434] = 9'h0; // unused
+        uc_rom_direct[435] = 9'h0; // unused
+        uc_rom_direct[436] = 9'h0; // unused
+        uc_rom_direct[437] = 9'h0; // unused
+        uc_rom_direct[438] = 9'h0; // unused
+        uc_rom_direct[439] = 9'h0; // unused
+        uc_rom_direct[440] = 9'h0; // unused
+        uc_rom_direct[441] = 9'h0; // unused
+        uc_rom_direct[442] = 9'h0; // unused
+        uc_rom_direct[443] = 9'h0; // unused
+        uc_rom_direct[444] = 9'h0; // unused
+        uc_rom_direct[445] = 9'h0; // unused
+        uc_rom_direct[446] = 9'h0; // unused
+        uc_rom_direct[447] = 9'h0; // unused
+        uc_rom_direct[448] = 9'h0; // unused
+        uc_rom_direct[449] = 9'h0; // unused
+        uc_rom_direct[450] = 9'h0; // unused
+        uc_rom_direct[451] = 9'h0; // unused
+        uc_rom_direct[452] = 9'h0; // unused
+        uc_rom_direct[453] = 9'h0; // unused
+        uc_rom_direct[454] = 9'h0; // unused
+        uc_rom_direct[455] = 9'h0; // unused
+        uc_rom_direct[456] = 9'h0; // unused
+        uc_rom_direct[457] = 9'h0; // unused
+        uc_rom_direct[458] = 9'h0; // unused
+        uc_rom_direct[459] = 9'h0; // unused
+        uc_rom_direct[460] = 9'h0; // unused
+        uc_rom_direct[461] = 9'h0; // unused
+        uc_rom_direct[462] = 9'h0; // unused
+        uc_rom_direct[463] = 9'h0; // unused
+        uc_rom_direct[464] = 9'h0; // unused
+        uc_rom_direct[465] = 9'h0; // unused
+        uc_rom_direct[466] = 9'h0; // unused
+        uc_rom_direct[467] = 9'h0; // unused
+        uc_rom_direct[468] = 9'h0; // unused
+        uc_rom_direct[469] = 9'h0; // unused
+        uc_rom_direct[470] = 9'h0; // unused
+        uc_rom_direct[471] = 9'h0; // unused
+        uc_rom_direct[472] = 9'h0; // unused
+        uc_rom_direct[473] = 9'h0; // unused
+        uc_rom_direct[474] = 9'h0; // unused
+        uc_rom_direct[475] = 9'h0; // unused
+        uc_rom_direct[476] = 9'h0; // unused
+        uc_rom_direct[477] = 9'h0; // unused
+        uc_rom_direct[478] = 9'h0; // unused
+        uc_rom_direct[479] = 9'h0; // unused
+        uc_rom_direct[480] = 9'h0; // unused
+        uc_rom_direct[481] = 9'h0; // unused
+        uc_rom_direct[482] = 9'h0; // unused
+        uc_rom_direct[483] = 9'h0; // unused
+        uc_rom_direct[484] = 9'h0; // unused
+        uc_rom_direct[485] = 9'h0; // unused
+        uc_rom_direct[486] = 9'h0; // unused
+        uc_rom_direct[487] = 9'h0; // unused
+        uc_rom_direct[488] = 9'h0; // unused
+        uc_rom_direct[489] = 9'h0; // unused
+        uc_rom_direct[490] = 9'h0; // unused
+        uc_rom_direct[491] = 9'h0; // unused
+        uc_rom_direct[492] = 9'h0; // unused
+        uc_rom_direct[493] = 9'h0; // unused
+        uc_rom_direct[494] = 9'h0; // unused
+        uc_rom_direct[495] = 9'h0; // unused
+        uc_rom_direct[496] = 9'h0; // unused
+        uc_rom_direct[497] = 9'h0; // unused
+        uc_rom_direct[498] = 9'h0; // unused
+        uc_rom_direct[499] = 9'h0; // unused
+        uc_rom_direct[500] = 9'h0; // unused
+        uc_rom_direct[501] = 9'h0; // unused
+        uc_rom_direct[502] = 9'h0; // unused
+        uc_rom_direct[503] = 9'h0; // unused
+        uc_rom_direct[504] = 9'h0; // unused
+        uc_rom_direct[505] = 9'h0; // unused
+        uc_rom_direct[506] = 9'h0; // unused
+        uc_rom_direct[507] = 9'h0; // unused
+        uc_rom_direct[508] = 9'h0; // unused
+        uc_rom_direct[509] = 9'h0; // unused
+        uc_rom_direct[510] = 9'h0; // unused
+        uc_rom_direct[511] = 9'h0; // unused
     end
 
     // ---- fabric operations: each reads its operands' registers in its start step
@@ -1356,117 +1346,117 @@ module two_channel (
     // phi2_decays: and <+1,1> in step 1
     wire phi2_decays = dp_r0[0] & dp_r1[0];
     // phi1_on: select <+29,1> in step 61
-    wire [28:0] phi1_on = dp_r0[0] ? dp_r10 : st_phi1;
+    wire [28:0] phi1_on = dp_r0[0] ? dp_r4[28:0] : st_phi1;
     // phi2_on: select <+29,1> in step 63
-    wire [28:0] phi2_on = dp_r1[0] ? dp_r10 : st_phi2;
+    wire [28:0] phi2_on = dp_r1[0] ? dp_r4[28:0] : st_phi2;
     // phi1_new: select <+29,1> in step 62
-    wire [28:0] phi1_new = in_enable ? dp_r10 : 29'h10000000;
+    wire [28:0] phi1_new = in_enable ? dp_r4[28:0] : 29'h10000000;
     // phi2_new: select <+29,1> in step 64
-    wire [28:0] phi2_new = in_enable ? dp_r10 : 29'h10000000;
+    wire [28:0] phi2_new = in_enable ? dp_r4[28:0] : 29'h10000000;
     // w0_diff: sub <+/-20,14> in step 214
-    wire [19:0] w0_diff = {dp_r15[18], dp_r15} - {dp_r19[18], dp_r19[18:0]};
+    wire [19:0] w0_diff = {dp_r7[18], dp_r7} - {dp_r11[18], dp_r11[18:0]};
     // w0: narrow <+/-19,13> in step 215
-    wire [19:0] w0_shifted = dp_r19[19:0];
+    wire [19:0] w0_shifted = dp_r11[19:0];
     // w1_diff: sub <+/-18,12> in step 216
-    wire [17:0] w1_diff = {dp_r16[16], dp_r16} - {dp_r20[16], dp_r20};
+    wire [17:0] w1_diff = {dp_r8[16], dp_r8} - {dp_r12[16], dp_r12};
     // w1: narrow <+/-17,11> in step 217
-    wire [17:0] w1_shifted = dp_r22;
+    wire [17:0] w1_shifted = dp_r14;
     // w2_diff: sub <+/-21,15> in step 218
-    wire [20:0] w2_diff = {dp_r17[19], dp_r17} - {{2{dp_r19[18]}}, dp_r19[18:0]};
+    wire [20:0] w2_diff = {dp_r9[19], dp_r9} - {{2{dp_r11[18]}}, dp_r11[18:0]};
     // w2: narrow <+/-20,14> in step 219
-    wire [20:0] w2_shifted = dp_r19[20:0];
+    wire [20:0] w2_shifted = dp_r11[20:0];
     // w3_diff: sub <+/-19,13> in step 220
-    wire [18:0] w3_diff = {dp_r18[17], dp_r18} - {{2{dp_r20[16]}}, dp_r20};
+    wire [18:0] w3_diff = {dp_r10[17], dp_r10} - {{2{dp_r12[16]}}, dp_r12};
     // w3: narrow <+/-18,12> in step 221
-    wire [18:0] w3_shifted = dp_r19[18:0];
+    wire [18:0] w3_shifted = dp_r11[18:0];
     // one_minus_phi1_diff: sub <+/-31,3> in step 63
-    wire [30:0] one_minus_phi1_diff = 31'h10000000 - {{2{1'b0}}, dp_r0};
+    wire [30:0] one_minus_phi1_diff = 31'h10000000 - {{2{1'b0}}, st_phi1};
     // one_minus_phi1: narrow <+29,1> in step 64
-    wire [30:0] one_minus_phi1_shifted = dp_r1[30:0];
+    wire [30:0] one_minus_phi1_shifted = dp_r0[30:0];
     // f_lim0_neg_diff: sub <+/-24,19> in step 222
-    wire [23:0] f_lim0_neg_diff = 24'h0 - {dp_r19[22], dp_r19};
+    wire [23:0] f_lim0_neg_diff = 24'h0 - {dp_r11[22], dp_r11};
     // f_lim0_neg: narrow <+/-23,18> in step 223
-    wire [23:0] f_lim0_neg_shifted = dp_r11;
+    wire [23:0] f_lim0_neg_shifted = dp_r5;
     // fsat0_below: compare <+1,1> in step 248
-    wire fsat0_below = $signed(dp_r27) < $signed(dp_r11[22:0]);
+    wire fsat0_below = $signed(dp_r19) < $signed(dp_r5[22:0]);
     // fsat0_above: compare <+1,1> in step 248
-    wire fsat0_above = $signed(dp_r27) > $signed(dp_r19);
+    wire fsat0_above = $signed(dp_r19) > $signed(dp_r11);
     // fsat0_upper: select <+/-23,18> in step 249
-    wire [22:0] fsat0_upper = dp_r29 ? dp_r19 : dp_r27;
+    wire [22:0] fsat0_upper = dp_r21 ? dp_r11 : dp_r19;
     // fsat0: select <+/-23,18> in step 250
-    wire [22:0] fsat0 = dp_r28 ? dp_r11[22:0] : dp_r19;
+    wire [22:0] fsat0 = dp_r20 ? dp_r5[22:0] : dp_r11;
     // fsat0_active: or <+1,1> in step 249
-    wire fsat0_active = dp_r28 | dp_r29;
+    wire fsat0_active = dp_r20 | dp_r21;
     // hsat0_below: compare <+1,1> in step 206
-    wire hsat0_below = $signed(dp_r23) < $signed(26'h3ff5c29);
+    wire hsat0_below = $signed(dp_r15) < $signed(26'h3ff5c29);
     // hsat0_above: compare <+1,1> in step 206
-    wire hsat0_above = $signed(dp_r23) > $signed(26'ha3d7);
+    wire hsat0_above = $signed(dp_r15) > $signed(26'ha3d7);
     // hsat0_upper: select <+/-26,20> in step 207
-    wire [25:0] hsat0_upper = dp_r13[0] ? 26'ha3d7 : dp_r23;
+    wire [25:0] hsat0_upper = dp_r1[0] ? 26'ha3d7 : dp_r15;
     // hsat0: select <+/-26,20> in step 208
-    wire [25:0] hsat0 = dp_r11[0] ? 26'h3ff5c29 : dp_r12;
+    wire [25:0] hsat0 = dp_r5[0] ? 26'h3ff5c29 : dp_r1;
     // hsat0_active: or <+1,1> in step 207
-    wire hsat0_active = dp_r11[0] | dp_r13[0];
+    wire hsat0_active = dp_r5[0] | dp_r1[0];
     // u0_sum: add <+/-24,19> in step 251
-    wire [23:0] u0_sum = {{8{dp_r20[15]}}, dp_r20[15:0]} + {dp_r19[22], dp_r19};
+    wire [23:0] u0_sum = {{8{dp_r12[15]}}, dp_r12[15:0]} + {dp_r11[22], dp_r11};
     // u0: narrow <+/-17,12> in step 252
-    wire [23:0] u0_shifted = dp_r11;
+    wire [23:0] u0_shifted = dp_r5;
     // u0_code: narrow <+/-13,13> in step 253
-    wire [17:0] u0_code_rounded = {dp_r20[16], dp_r20} + 18'h10;
+    wire [17:0] u0_code_rounded = {dp_r12[16], dp_r12} + 18'h10;
     // dac0_sum: add <+/-14,14> in step 254
-    wire [13:0] dac0_sum = {dp_r20[12], dp_r20[12:0]} + 14'ha3d;
+    wire [13:0] dac0_sum = {dp_r12[12], dp_r12[12:0]} + 14'ha3d;
     // dac0_pending_below: compare <+1,1> in step 255
-    wire dac0_pending_below = $signed({{2{dp_r16[13]}}, dp_r16[13:0]}) < $signed(16'h8000);
+    wire dac0_pending_below = $signed({{2{dp_r8[13]}}, dp_r8[13:0]}) < $signed(16'h8000);
     // dac0_pending_above: compare <+1,1> in step 255
-    wire dac0_pending_above = $signed({{2{dp_r16[13]}}, dp_r16[13:0]}) > $signed(16'h7fff);
+    wire dac0_pending_above = $signed({{2{dp_r8[13]}}, dp_r8[13:0]}) > $signed(16'h7fff);
     // dac0_pending_upper: select <+/-16,16> in step 256
-    wire [15:0] dac0_pending_upper = dp_r24[0] ? 16'h7fff : {{2{dp_r16[13]}}, dp_r16[13:0]};
+    wire [15:0] dac0_pending_upper = dp_r16[0] ? 16'h7fff : {{2{dp_r8[13]}}, dp_r8[13:0]};
     // dac0_pending: select <+/-16,16> in step 257
-    wire [15:0] dac0_pending = dp_r28 ? 16'h8000 : dp_r16[15:0];
+    wire [15:0] dac0_pending = dp_r20 ? 16'h8000 : dp_r8[15:0];
     // f_lim1_neg_diff: sub <+/-24,19> in step 224
-    wire [23:0] f_lim1_neg_diff = 24'h0 - {dp_r12[22], dp_r12[22:0]};
+    wire [23:0] f_lim1_neg_diff = 24'h0 - {dp_r1[22], dp_r1[22:0]};
     // f_lim1_neg: narrow <+/-23,18> in step 225
-    wire [23:0] f_lim1_neg_shifted = dp_r23[23:0];
+    wire [23:0] f_lim1_neg_shifted = dp_r0[23:0];
     // fsat1_below: compare <+1,1> in step 252
-    wire fsat1_below = $signed(dp_r19) < $signed(dp_r23[22:0]);
+    wire fsat1_below = $signed(dp_r11) < $signed(dp_r0[22:0]);
     // fsat1_above: compare <+1,1> in step 252
-    wire fsat1_above = $signed(dp_r19) > $signed(dp_r12[22:0]);
+    wire fsat1_above = $signed(dp_r11) > $signed(dp_r1[22:0]);
     // fsat1_upper: select <+/-23,18> in step 253
-    wire [22:0] fsat1_upper = dp_r27[0] ? dp_r12[22:0] : dp_r19;
+    wire [22:0] fsat1_upper = dp_r19[0] ? dp_r1[22:0] : dp_r11;
     // fsat1: select <+/-23,18> in step 254
-    wire [22:0] fsat1 = dp_r28 ? dp_r23[22:0] : dp_r19;
+    wire [22:0] fsat1 = dp_r20 ? dp_r0[22:0] : dp_r11;
     // fsat1_active: or <+1,1> in step 253
-    wire fsat1_active = dp_r28 | dp_r27[0];
+    wire fsat1_active = dp_r20 | dp_r19[0];
     // hsat1_below: compare <+1,1> in step 212
-    wire hsat1_below = $signed(dp_r14[26:0]) < $signed(27'h7ff5c29);
+    wire hsat1_below = $signed(dp_r6) < $signed(27'h7ff5c29);
     // hsat1_above: compare <+1,1> in step 212
-    wire hsat1_above = $signed(dp_r14[26:0]) > $signed(27'ha3d7);
+    wire hsat1_above = $signed(dp_r6) > $signed(27'ha3d7);
     // hsat1_upper: select <+/-27,21> in step 213
-    wire [26:0] hsat1_upper = dp_r19[0] ? 27'ha3d7 : dp_r14[26:0];
+    wire [26:0] hsat1_upper = dp_r11[0] ? 27'ha3d7 : dp_r6;
     // hsat1: select <+/-27,21> in step 214
-    wire [26:0] hsat1 = dp_r20[0] ? 27'h7ff5c29 : dp_r14[26:0];
+    wire [26:0] hsat1 = dp_r12[0] ? 27'h7ff5c29 : dp_r6;
     // hsat1_active: or <+1,1> in step 213
-    wire hsat1_active = dp_r20[0] | dp_r19[0];
+    wire hsat1_active = dp_r12[0] | dp_r11[0];
     // u1_sum: add <+/-24,19> in step 256
-    wire [23:0] u1_sum = {{8{dp_r20[15]}}, dp_r20[15:0]} + {dp_r19[22], dp_r19};
+    wire [23:0] u1_sum = {{8{dp_r12[15]}}, dp_r12[15:0]} + {dp_r11[22], dp_r11};
     // u1: narrow <+/-17,12> in step 257
-    wire [23:0] u1_shifted = dp_r11;
+    wire [23:0] u1_shifted = dp_r5;
     // u1_code: narrow <+/-13,13> in step 258
-    wire [17:0] u1_code_rounded = {dp_r20[16], dp_r20} + 18'h10;
+    wire [17:0] u1_code_rounded = {dp_r12[16], dp_r12} + 18'h10;
     // dac1_sum: add <+/-14,14> in step 259
-    wire [13:0] dac1_sum = {dp_r20[12], dp_r20[12:0]} + 14'ha3d;
+    wire [13:0] dac1_sum = {dp_r12[12], dp_r12[12:0]} + 14'ha3d;
     // dac1_pending_below: compare <+1,1> in step 260
-    wire dac1_pending_below = $signed({{2{dp_r20[13]}}, dp_r20[13:0]}) < $signed(16'h8000);
+    wire dac1_pending_below = $signed({{2{dp_r12[13]}}, dp_r12[13:0]}) < $signed(16'h8000);
     // dac1_pending_above: compare <+1,1> in step 260
-    wire dac1_pending_above = $signed({{2{dp_r20[13]}}, dp_r20[13:0]}) > $signed(16'h7fff);
+    wire dac1_pending_above = $signed({{2{dp_r12[13]}}, dp_r12[13:0]}) > $signed(16'h7fff);
     // dac1_pending_upper: select <+/-16,16> in step 261
-    wire [15:0] dac1_pending_upper = dp_r24[0] ? 16'h7fff : {{2{dp_r20[13]}}, dp_r20[13:0]};
+    wire [15:0] dac1_pending_upper = dp_r16[0] ? 16'h7fff : {{2{dp_r12[13]}}, dp_r12[13:0]};
     // dac1_pending: select <+/-16,16> in step 262
-    wire [15:0] dac1_pending = dp_r28 ? 16'h8000 : dp_r20[15:0];
+    wire [15:0] dac1_pending = dp_r20 ? 16'h8000 : dp_r12[15:0];
     // quad: narrow <+/-45,17> in step 260
-    wire [47:0] quad_shifted = {dp_r1[31:0], 16'h0};
+    wire [47:0] quad_shifted = {dp_r0[31:0], 16'h0};
     // in_si_new: compare <+1,1> in step 264
-    wire in_si_new = $signed(dp_r1) <= $signed(dp_r14);
+    wire in_si_new = $signed(dp_r0) <= $signed(dp_r4);
 
     // ---- multiplier 0: 31 x 30 bit signed in pieces of 25 x 18 (one DSP slice), 171 product(s)
     always @(posedge clk) begin
@@ -1518,130 +1508,130 @@ module two_channel (
                 8'd44: begin mul0_a[17:0] <= 18'h179b4; mul0_b[15:0] <= in_adc1; end // step 53: xhat3_new
                 8'd45: begin mul0_a[29:0] <= {1'b0, st_phi1}; mul0_b[17:0] <= 18'h1fdce; end // step 54: phi1_decayed
                 8'd46: begin mul0_a[29:0] <= {1'b0, st_phi2}; mul0_b[17:0] <= 18'h1fdce; end // step 56: phi2_decayed
-                8'd47: begin mul0_a[28:0] <= dp_r6; mul0_b[17:0] <= 18'h2b8a4; end // step 59: xphys4
-                8'd48: begin mul0_a[29:0] <= dp_r7; mul0_b[17:0] <= 18'h26915; end // step 61: xphys4
-                8'd49: begin mul0_a[23:0] <= dp_r8; mul0_b[17:0] <= 18'h2479a; end // step 63: xphys4
-                8'd50: begin mul0_a[23:0] <= dp_r9; mul0_b[17:0] <= 18'h16024; end // step 64: xphys4
+                8'd47: begin mul0_a[28:0] <= st_xhat0; mul0_b[17:0] <= 18'h2b8a4; end // step 59: xphys4
+                8'd48: begin mul0_a[29:0] <= st_xhat1; mul0_b[17:0] <= 18'h26915; end // step 61: xphys4
+                8'd49: begin mul0_a[23:0] <= st_xhat2; mul0_b[17:0] <= 18'h2479a; end // step 63: xphys4
+                8'd50: begin mul0_a[23:0] <= st_xhat3; mul0_b[17:0] <= 18'h16024; end // step 64: xphys4
                 8'd51: begin mul0_a[28:0] <= dp_r2; mul0_b[17:0] <= 18'h27257; end // step 65: xphys4
-                8'd52: begin mul0_a[28:0] <= dp_r3; mul0_b[17:0] <= 18'h279a9; end // step 67: xphys4
-                8'd53: begin mul0_a[29:0] <= dp_r4; mul0_b[17:0] <= 18'h2fe5d; end // step 69: xphys4
-                8'd54: begin mul0_a <= dp_r5; mul0_b[17:0] <= 18'h27088; end // step 71: xphys4
-                8'd55: begin mul0_a[28:0] <= dp_r6; mul0_b[17:0] <= 18'h15535; end // step 73: xphys5
-                8'd56: begin mul0_a[29:0] <= dp_r7; mul0_b[17:0] <= 18'h1ab04; end // step 75: xphys5
-                8'd57: begin mul0_a[23:0] <= dp_r8; mul0_b[17:0] <= 18'h14d4a; end // step 77: xphys5
-                8'd58: begin mul0_a[23:0] <= dp_r9; mul0_b[17:0] <= 18'h1991c; end // step 78: xphys5
+                8'd52: begin mul0_a[28:0] <= st_xhat5; mul0_b[17:0] <= 18'h279a9; end // step 67: xphys4
+                8'd53: begin mul0_a[29:0] <= dp_r3; mul0_b[17:0] <= 18'h2fe5d; end // step 69: xphys4
+                8'd54: begin mul0_a <= st_xhat7; mul0_b[17:0] <= 18'h27088; end // step 71: xphys4
+                8'd55: begin mul0_a[28:0] <= st_xhat0; mul0_b[17:0] <= 18'h15535; end // step 73: xphys5
+                8'd56: begin mul0_a[29:0] <= st_xhat1; mul0_b[17:0] <= 18'h1ab04; end // step 75: xphys5
+                8'd57: begin mul0_a[23:0] <= st_xhat2; mul0_b[17:0] <= 18'h14d4a; end // step 77: xphys5
+                8'd58: begin mul0_a[23:0] <= st_xhat3; mul0_b[17:0] <= 18'h1991c; end // step 78: xphys5
                 8'd59: begin mul0_a[28:0] <= dp_r2; mul0_b[17:0] <= 18'h1018f; end // step 79: xphys5
-                8'd60: begin mul0_a[28:0] <= dp_r3; mul0_b[17:0] <= 18'h14e03; end // step 81: xphys5
-                8'd61: begin mul0_a[29:0] <= dp_r4; mul0_b[17:0] <= 18'h18be4; end // step 83: xphys5
-                8'd62: begin mul0_a <= dp_r5; mul0_b[17:0] <= 18'h14211; end // step 85: xphys5
-                8'd63: begin mul0_a[28:0] <= dp_r6; mul0_b[17:0] <= 18'h10bbf; end // step 87: xphys6
-                8'd64: begin mul0_a[29:0] <= dp_r7; mul0_b[17:0] <= 18'h2a476; end // step 89: xphys6
-                8'd65: begin mul0_a[23:0] <= dp_r8; mul0_b[17:0] <= 18'h12b9d; end // step 91: xphys6
-                8'd66: begin mul0_a[23:0] <= dp_r9; mul0_b[17:0] <= 18'h2e1a5; end // step 92: xphys6
+                8'd60: begin mul0_a[28:0] <= st_xhat5; mul0_b[17:0] <= 18'h14e03; end // step 81: xphys5
+                8'd61: begin mul0_a[29:0] <= dp_r3; mul0_b[17:0] <= 18'h18be4; end // step 83: xphys5
+                8'd62: begin mul0_a <= st_xhat7; mul0_b[17:0] <= 18'h14211; end // step 85: xphys5
+                8'd63: begin mul0_a[28:0] <= st_xhat0; mul0_b[17:0] <= 18'h10bbf; end // step 87: xphys6
+                8'd64: begin mul0_a[29:0] <= st_xhat1; mul0_b[17:0] <= 18'h2a476; end // step 89: xphys6
+                8'd65: begin mul0_a[23:0] <= st_xhat2; mul0_b[17:0] <= 18'h12b9d; end // step 91: xphys6
+                8'd66: begin mul0_a[23:0] <= st_xhat3; mul0_b[17:0] <= 18'h2e1a5; end // step 92: xphys6
                 8'd67: begin mul0_a[28:0] <= dp_r2; mul0_b[17:0] <= 18'h2d044; end // step 93: xphys6
-                8'd68: begin mul0_a[28:0] <= dp_r3; mul0_b[17:0] <= 18'h20e61; end // step 95: xphys6
-                8'd69: begin mul0_a[29:0] <= dp_r4; mul0_b[17:0] <= 18'h15271; end // step 97: xphys6
-                8'd70: begin mul0_a <= dp_r5; mul0_b[17:0] <= 18'h16657; end // step 99: xphys6
-                8'd71: begin mul0_a[28:0] <= dp_r6; mul0_b[17:0] <= 18'h1ca35; end // step 101: xphys7
-                8'd72: begin mul0_a[29:0] <= dp_r7; mul0_b[17:0] <= 18'h26bfc; end // step 103: xphys7
-                8'd73: begin mul0_a[23:0] <= dp_r8; mul0_b[17:0] <= 18'h1ee02; end // step 105: xphys7
-                8'd74: begin mul0_a[23:0] <= dp_r9; mul0_b[17:0] <= 18'h118f6; end // step 106: xphys7
+                8'd68: begin mul0_a[28:0] <= st_xhat5; mul0_b[17:0] <= 18'h20e61; end // step 95: xphys6
+                8'd69: begin mul0_a[29:0] <= dp_r3; mul0_b[17:0] <= 18'h15271; end // step 97: xphys6
+                8'd70: begin mul0_a <= st_xhat7; mul0_b[17:0] <= 18'h16657; end // step 99: xphys6
+                8'd71: begin mul0_a[28:0] <= st_xhat0; mul0_b[17:0] <= 18'h1ca35; end // step 101: xphys7
+                8'd72: begin mul0_a[29:0] <= st_xhat1; mul0_b[17:0] <= 18'h26bfc; end // step 103: xphys7
+                8'd73: begin mul0_a[23:0] <= st_xhat2; mul0_b[17:0] <= 18'h1ee02; end // step 105: xphys7
+                8'd74: begin mul0_a[23:0] <= st_xhat3; mul0_b[17:0] <= 18'h118f6; end // step 106: xphys7
                 8'd75: begin mul0_a[28:0] <= dp_r2; mul0_b[17:0] <= 18'h25314; end // step 107: xphys7
-                8'd76: begin mul0_a[28:0] <= dp_r3; mul0_b[17:0] <= 18'h28985; end // step 109: xphys7
-                8'd77: begin mul0_a[29:0] <= dp_r4; mul0_b[17:0] <= 18'h1192c; end // step 111: xphys7
-                8'd78: begin mul0_a <= dp_r5; mul0_b[17:0] <= 18'h1582e; end // step 113: xphys7
-                8'd79: begin mul0_a[28:0] <= dp_r6; mul0_b[17:0] <= 18'h1b7dd; end // step 115: xphys0
-                8'd80: begin mul0_a[29:0] <= dp_r7; mul0_b[17:0] <= 18'h17601; end // step 117: xphys0
-                8'd81: begin mul0_a[23:0] <= dp_r8; mul0_b[17:0] <= 18'h1e33b; end // step 119: xphys0
-                8'd82: begin mul0_a[23:0] <= dp_r9; mul0_b[17:0] <= 18'h12ee8; end // step 120: xphys0
+                8'd76: begin mul0_a[28:0] <= st_xhat5; mul0_b[17:0] <= 18'h28985; end // step 109: xphys7
+                8'd77: begin mul0_a[29:0] <= dp_r3; mul0_b[17:0] <= 18'h1192c; end // step 111: xphys7
+                8'd78: begin mul0_a <= st_xhat7; mul0_b[17:0] <= 18'h1582e; end // step 113: xphys7
+                8'd79: begin mul0_a[28:0] <= st_xhat0; mul0_b[17:0] <= 18'h1b7dd; end // step 115: xphys0
+                8'd80: begin mul0_a[29:0] <= st_xhat1; mul0_b[17:0] <= 18'h17601; end // step 117: xphys0
+                8'd81: begin mul0_a[23:0] <= st_xhat2; mul0_b[17:0] <= 18'h1e33b; end // step 119: xphys0
+                8'd82: begin mul0_a[23:0] <= st_xhat3; mul0_b[17:0] <= 18'h12ee8; end // step 120: xphys0
                 8'd83: begin mul0_a[28:0] <= dp_r2; mul0_b[17:0] <= 18'h15a4f; end // step 121: xphys0
-                8'd84: begin mul0_a[28:0] <= dp_r3; mul0_b[17:0] <= 18'h29713; end // step 123: xphys0
-                8'd85: begin mul0_a[29:0] <= dp_r4; mul0_b[17:0] <= 18'h1f464; end // step 125: xphys0
-                8'd86: begin mul0_a <= dp_r5; mul0_b[17:0] <= 18'h276fb; end // step 127: xphys0
-                8'd87: begin mul0_a[28:0] <= dp_r6; mul0_b[17:0] <= 18'h2fc67; end // step 129: xphys1
-                8'd88: begin mul0_a[29:0] <= dp_r7; mul0_b[17:0] <= 18'h245f3; end // step 131: xphys1
-                8'd89: begin mul0_a[23:0] <= dp_r8; mul0_b[17:0] <= 18'h2e3f5; end // step 133: xphys1
-                8'd90: begin mul0_a[23:0] <= dp_r9; mul0_b[17:0] <= 18'h29bb9; end // step 134: xphys1
+                8'd84: begin mul0_a[28:0] <= st_xhat5; mul0_b[17:0] <= 18'h29713; end // step 123: xphys0
+                8'd85: begin mul0_a[29:0] <= dp_r3; mul0_b[17:0] <= 18'h1f464; end // step 125: xphys0
+                8'd86: begin mul0_a <= st_xhat7; mul0_b[17:0] <= 18'h276fb; end // step 127: xphys0
+                8'd87: begin mul0_a[28:0] <= st_xhat0; mul0_b[17:0] <= 18'h2fc67; end // step 129: xphys1
+                8'd88: begin mul0_a[29:0] <= st_xhat1; mul0_b[17:0] <= 18'h245f3; end // step 131: xphys1
+                8'd89: begin mul0_a[23:0] <= st_xhat2; mul0_b[17:0] <= 18'h2e3f5; end // step 133: xphys1
+                8'd90: begin mul0_a[23:0] <= st_xhat3; mul0_b[17:0] <= 18'h29bb9; end // step 134: xphys1
                 8'd91: begin mul0_a[28:0] <= dp_r2; mul0_b[17:0] <= 18'h268ad; end // step 135: xphys1
-                8'd92: begin mul0_a[28:0] <= dp_r3; mul0_b[17:0] <= 18'h1ae7a; end // step 137: xphys1
-                8'd93: begin mul0_a[29:0] <= dp_r4; mul0_b[17:0] <= 18'h2d9c9; end // step 139: xphys1
-                8'd94: begin mul0_a <= dp_r5; mul0_b[17:0] <= 18'h1f2ff; end // step 141: xphys1
-                8'd95: begin mul0_a[28:0] <= dp_r6; mul0_b[17:0] <= 18'h1e245; end // step 143: xphys2
-                8'd96: begin mul0_a[29:0] <= dp_r7; mul0_b[17:0] <= 18'h24a6b; end // step 145: xphys2
-                8'd97: begin mul0_a[23:0] <= dp_r8; mul0_b[17:0] <= 18'h1913b; end // step 147: xphys2
-                8'd98: begin mul0_a[23:0] <= dp_r9; mul0_b[17:0] <= 18'h241df; end // step 148: xphys2
+                8'd92: begin mul0_a[28:0] <= st_xhat5; mul0_b[17:0] <= 18'h1ae7a; end // step 137: xphys1
+                8'd93: begin mul0_a[29:0] <= dp_r3; mul0_b[17:0] <= 18'h2d9c9; end // step 139: xphys1
+                8'd94: begin mul0_a <= st_xhat7; mul0_b[17:0] <= 18'h1f2ff; end // step 141: xphys1
+                8'd95: begin mul0_a[28:0] <= st_xhat0; mul0_b[17:0] <= 18'h1e245; end // step 143: xphys2
+                8'd96: begin mul0_a[29:0] <= st_xhat1; mul0_b[17:0] <= 18'h24a6b; end // step 145: xphys2
+                8'd97: begin mul0_a[23:0] <= st_xhat2; mul0_b[17:0] <= 18'h1913b; end // step 147: xphys2
+                8'd98: begin mul0_a[23:0] <= st_xhat3; mul0_b[17:0] <= 18'h241df; end // step 148: xphys2
                 8'd99: begin mul0_a[28:0] <= dp_r2; mul0_b[17:0] <= 18'h2785b; end // step 149: xphys2
-                8'd100: begin mul0_a[28:0] <= dp_r3; mul0_b[17:0] <= 18'h2c72f; end // step 151: xphys2
-                8'd101: begin mul0_a[29:0] <= dp_r4; mul0_b[17:0] <= 18'h1f731; end // step 153: xphys2
-                8'd102: begin mul0_a <= dp_r5; mul0_b[17:0] <= 18'h190f1; end // step 155: xphys2
-                8'd103: begin mul0_a[28:0] <= dp_r6; mul0_b[17:0] <= 18'h2e354; end // step 157: xphys3
-                8'd104: begin mul0_a[29:0] <= dp_r7; mul0_b[17:0] <= 18'h1028b; end // step 159: xphys3
-                8'd105: begin mul0_a[23:0] <= dp_r8; mul0_b[17:0] <= 18'h2281d; end // step 161: xphys3
-                8'd106: begin mul0_a[23:0] <= dp_r9; mul0_b[17:0] <= 18'h106cf; end // step 162: xphys3
+                8'd100: begin mul0_a[28:0] <= st_xhat5; mul0_b[17:0] <= 18'h2c72f; end // step 151: xphys2
+                8'd101: begin mul0_a[29:0] <= dp_r3; mul0_b[17:0] <= 18'h1f731; end // step 153: xphys2
+                8'd102: begin mul0_a <= st_xhat7; mul0_b[17:0] <= 18'h190f1; end // step 155: xphys2
+                8'd103: begin mul0_a[28:0] <= st_xhat0; mul0_b[17:0] <= 18'h2e354; end // step 157: xphys3
+                8'd104: begin mul0_a[29:0] <= st_xhat1; mul0_b[17:0] <= 18'h1028b; end // step 159: xphys3
+                8'd105: begin mul0_a[23:0] <= st_xhat2; mul0_b[17:0] <= 18'h2281d; end // step 161: xphys3
+                8'd106: begin mul0_a[23:0] <= st_xhat3; mul0_b[17:0] <= 18'h106cf; end // step 162: xphys3
                 8'd107: begin mul0_a[28:0] <= dp_r2; mul0_b[17:0] <= 18'h1ccb3; end // step 163: xphys3
-                8'd108: begin mul0_a[28:0] <= dp_r3; mul0_b[17:0] <= 18'h16f74; end // step 165: xphys3
-                8'd109: begin mul0_a[29:0] <= dp_r4; mul0_b[17:0] <= 18'h2d822; end // step 167: xphys3
-                8'd110: begin mul0_a <= dp_r5; mul0_b[17:0] <= 18'h11aaf; end // step 169: xphys3
-                8'd111: begin mul0_a[23:0] <= dp_r11; mul0_b[17:0] <= 18'h2e424; end // step 171: psi_xi0
-                8'd112: begin mul0_a[25:0] <= dp_r12; mul0_b[17:0] <= 18'h2a804; end // step 172: psi_xi0
-                8'd113: begin mul0_a[23:0] <= dp_r13; mul0_b[17:0] <= 18'h23acd; end // step 174: psi_xi0
-                8'd114: begin mul0_a[26:0] <= dp_r14[26:0]; mul0_b[17:0] <= 18'h2cf50; end // step 175: psi_xi0
-                8'd115: begin mul0_a[23:0] <= dp_r11; mul0_b[17:0] <= 18'h15190; end // step 177: psi_xi1
-                8'd116: begin mul0_a[25:0] <= dp_r12; mul0_b[17:0] <= 18'h1aad8; end // step 178: psi_xi1
-                8'd117: begin mul0_a[23:0] <= dp_r13; mul0_b[17:0] <= 18'h10bfd; end // step 180: psi_xi1
-                8'd118: begin mul0_a[26:0] <= dp_r14[26:0]; mul0_b[17:0] <= 18'h178c3; end // step 181: psi_xi1
-                8'd119: begin mul0_a[23:0] <= dp_r11; mul0_b[17:0] <= 18'h2d5e0; end // step 183: psi_xi2
-                8'd120: begin mul0_a[25:0] <= dp_r12; mul0_b[17:0] <= 18'h2beeb; end // step 184: psi_xi2
-                8'd121: begin mul0_a[23:0] <= dp_r13; mul0_b[17:0] <= 18'h29461; end // step 186: psi_xi2
-                8'd122: begin mul0_a[26:0] <= dp_r14[26:0]; mul0_b[17:0] <= 18'h1c22f; end // step 187: psi_xi2
-                8'd123: begin mul0_a[23:0] <= dp_r11; mul0_b[17:0] <= 18'h15f2f; end // step 189: psi_xi3
-                8'd124: begin mul0_a[25:0] <= dp_r12; mul0_b[17:0] <= 18'h1848e; end // step 190: psi_xi3
-                8'd125: begin mul0_a[23:0] <= dp_r13; mul0_b[17:0] <= 18'h1b045; end // step 192: psi_xi3
-                8'd126: begin mul0_a[26:0] <= dp_r14[26:0]; mul0_b[17:0] <= 18'h23dad; end // step 193: psi_xi3
-                8'd127: begin mul0_a[23:0] <= dp_r11; mul0_b[17:0] <= 18'h110f2; end // step 195: lx0
-                8'd128: begin mul0_a[25:0] <= dp_r12; mul0_b[17:0] <= 18'h20171; end // step 196: lx0
-                8'd129: begin mul0_a[23:0] <= dp_r13; mul0_b[17:0] <= 18'h1b3b9; end // step 198: lx0
-                8'd130: begin mul0_a[26:0] <= dp_r14[26:0]; mul0_b[17:0] <= 18'h2c280; end // step 199: lx0
-                8'd131: begin mul0_a[23:0] <= dp_r11; mul0_b[17:0] <= 18'h1cc1d; end // step 201: lx1
-                8'd132: begin mul0_a[25:0] <= dp_r12; mul0_b[17:0] <= 18'h2e140; end // step 202: lx1
-                8'd133: begin mul0_a[23:0] <= dp_r13; mul0_b[17:0] <= 18'h16e5c; end // step 204: lx1
-                8'd134: begin mul0_a[26:0] <= dp_r14[26:0]; mul0_b[17:0] <= 18'h2cdf1; end // step 205: lx1
-                8'd135: begin mul0_a[22:0] <= dp_r19; mul0_b <= {1'b0, dp_r0}; end // step 207: phi_psi_xi0
-                8'd136: begin mul0_a[29:0] <= {1'b0, dp_r0}; mul0_b[16:0] <= dp_r20; end // step 209: phi_psi_xi1
-                8'd137: begin mul0_a[22:0] <= dp_r21; mul0_b <= {1'b0, dp_r0}; end // step 211: phi_psi_xi2
-                8'd138: begin mul0_a[29:0] <= {1'b0, dp_r0}; mul0_b[17:0] <= dp_r22; end // step 213: phi_psi_xi3
-                8'd139: begin mul0_a[29:0] <= {1'b0, dp_r10}; mul0_b[17:0] <= 18'h147ae; end // steps 215, 217: f_lim0
-                8'd140: begin mul0_a[29:0] <= {1'b0, dp_r1[28:0]}; mul0_b[25:0] <= dp_r12; end // step 219: h_term0
-                8'd141: begin mul0_a[18:0] <= dp_r15; mul0_b[17:0] <= 18'h11f1f; end // step 223: xw0
-                8'd142: begin mul0_a[17:0] <= 18'h15c44; mul0_b[16:0] <= dp_r16; end // step 224: xw0
-                8'd143: begin mul0_a[19:0] <= dp_r17; mul0_b[17:0] <= 18'h10719; end // step 225: xw0
-                8'd144: begin mul0_a[17:0] <= 18'h12c22; mul0_b[17:0] <= dp_r18; end // step 226: xw0
-                8'd145: begin mul0_a[18:0] <= dp_r15; mul0_b[17:0] <= 18'h15c44; end // step 227: xw1
-                8'd146: begin mul0_a[17:0] <= 18'h1c7d3; mul0_b[16:0] <= dp_r16; end // step 228: xw1
-                8'd147: begin mul0_a[19:0] <= dp_r17; mul0_b[17:0] <= 18'h12c22; end // step 229: xw1
-                8'd148: begin mul0_a[17:0] <= 18'h1d74e; mul0_b[17:0] <= dp_r18; end // step 230: xw1
-                8'd149: begin mul0_a[18:0] <= dp_r15; mul0_b[17:0] <= 18'h10719; end // step 231: xw2
-                8'd150: begin mul0_a[17:0] <= 18'h12c22; mul0_b[16:0] <= dp_r16; end // step 232: xw2
-                8'd151: begin mul0_a[19:0] <= dp_r17; mul0_b[17:0] <= 18'h11f1f; end // step 233: xw2
-                8'd152: begin mul0_a[17:0] <= 18'h15c44; mul0_b[17:0] <= dp_r18; end // step 234: xw2
-                8'd153: begin mul0_a[18:0] <= dp_r15; mul0_b[17:0] <= 18'h12c22; end // step 235: xw3
-                8'd154: begin mul0_a[17:0] <= 18'h1d74e; mul0_b[16:0] <= dp_r16; end // step 236: xw3
-                8'd155: begin mul0_a[19:0] <= dp_r17; mul0_b[17:0] <= 18'h15c44; end // step 237: xw3
-                8'd156: begin mul0_a[17:0] <= 18'h1c7d3; mul0_b[17:0] <= dp_r18; end // step 238: xw3
-                8'd157: begin mul0_a[18:0] <= dp_r15; mul0_b[17:0] <= 18'h2c8cb; end // step 239: fw0
-                8'd158: begin mul0_a[17:0] <= 18'h11191; mul0_b[16:0] <= dp_r16; end // step 240: fw0
-                8'd159: begin mul0_a[19:0] <= dp_r17; mul0_b[17:0] <= 18'h2d508; end // step 241: fw0
-                8'd160: begin mul0_a[17:0] <= 18'h2ddee; mul0_b[17:0] <= dp_r18; end // step 242: fw0
-                8'd161: begin mul0_a[18:0] <= dp_r15; mul0_b[17:0] <= 18'h2d508; end // step 243: fw1
-                8'd162: begin mul0_a[17:0] <= 18'h2ddee; mul0_b[16:0] <= dp_r16; end // step 244: fw1
-                8'd163: begin mul0_a[19:0] <= dp_r17; mul0_b[17:0] <= 18'h2c8cb; end // step 245: fw1
-                8'd164: begin mul0_a[17:0] <= 18'h11191; mul0_b[17:0] <= dp_r18; end // step 246: fw1
-                8'd165: begin mul0_a[29:0] <= {1'b0, dp_r1[28:0]}; mul0_b[26:0] <= dp_r14[26:0]; end // step 247: h_term1
-                8'd166: begin mul0_a[18:0] <= dp_r15; mul0_b[9:0] <= dp_r22[9:0]; end // step 251: quad_sum2_0
-                8'd167: begin mul0_a[16:0] <= dp_r16; mul0_b[8:0] <= dp_r24; end // step 252: quad_sum2_0
-                8'd168: begin mul0_a[19:0] <= dp_r17; mul0_b[9:0] <= dp_r25; end // step 253: quad_sum2_0
-                8'd169: begin mul0_a[17:0] <= dp_r18; mul0_b[8:0] <= dp_r26; end // step 254: quad_sum2_0
-                8'd170: begin mul0_a[29:0] <= {1'b0, dp_r10}; mul0_b <= {1'b0, dp_r10}; end // step 255: phi2_sq
+                8'd108: begin mul0_a[28:0] <= st_xhat5; mul0_b[17:0] <= 18'h16f74; end // step 165: xphys3
+                8'd109: begin mul0_a[29:0] <= dp_r3; mul0_b[17:0] <= 18'h2d822; end // step 167: xphys3
+                8'd110: begin mul0_a <= st_xhat7; mul0_b[17:0] <= 18'h11aaf; end // step 169: xphys3
+                8'd111: begin mul0_a[23:0] <= dp_r0[23:0]; mul0_b[17:0] <= 18'h2e424; end // step 171: psi_xi0
+                8'd112: begin mul0_a[25:0] <= dp_r1; mul0_b[17:0] <= 18'h2a804; end // step 172: psi_xi0
+                8'd113: begin mul0_a[23:0] <= dp_r5; mul0_b[17:0] <= 18'h23acd; end // step 174: psi_xi0
+                8'd114: begin mul0_a[26:0] <= dp_r6; mul0_b[17:0] <= 18'h2cf50; end // step 175: psi_xi0
+                8'd115: begin mul0_a[23:0] <= dp_r0[23:0]; mul0_b[17:0] <= 18'h15190; end // step 177: psi_xi1
+                8'd116: begin mul0_a[25:0] <= dp_r1; mul0_b[17:0] <= 18'h1aad8; end // step 178: psi_xi1
+                8'd117: begin mul0_a[23:0] <= dp_r5; mul0_b[17:0] <= 18'h10bfd; end // step 180: psi_xi1
+                8'd118: begin mul0_a[26:0] <= dp_r6; mul0_b[17:0] <= 18'h178c3; end // step 181: psi_xi1
+                8'd119: begin mul0_a[23:0] <= dp_r0[23:0]; mul0_b[17:0] <= 18'h2d5e0; end // step 183: psi_xi2
+                8'd120: begin mul0_a[25:0] <= dp_r1; mul0_b[17:0] <= 18'h2beeb; end // step 184: psi_xi2
+                8'd121: begin mul0_a[23:0] <= dp_r5; mul0_b[17:0] <= 18'h29461; end // step 186: psi_xi2
+                8'd122: begin mul0_a[26:0] <= dp_r6; mul0_b[17:0] <= 18'h1c22f; end // step 187: psi_xi2
+                8'd123: begin mul0_a[23:0] <= dp_r0[23:0]; mul0_b[17:0] <= 18'h15f2f; end // step 189: psi_xi3
+                8'd124: begin mul0_a[25:0] <= dp_r1; mul0_b[17:0] <= 18'h1848e; end // step 190: psi_xi3
+                8'd125: begin mul0_a[23:0] <= dp_r5; mul0_b[17:0] <= 18'h1b045; end // step 192: psi_xi3
+                8'd126: begin mul0_a[26:0] <= dp_r6; mul0_b[17:0] <= 18'h23dad; end // step 193: psi_xi3
+                8'd127: begin mul0_a[23:0] <= dp_r0[23:0]; mul0_b[17:0] <= 18'h110f2; end // step 195: lx0
+                8'd128: begin mul0_a[25:0] <= dp_r1; mul0_b[17:0] <= 18'h20171; end // step 196: lx0
+                8'd129: begin mul0_a[23:0] <= dp_r5; mul0_b[17:0] <= 18'h1b3b9; end // step 198: lx0
+                8'd130: begin mul0_a[26:0] <= dp_r6; mul0_b[17:0] <= 18'h2c280; end // step 199: lx0
+                8'd131: begin mul0_a[23:0] <= dp_r0[23:0]; mul0_b[17:0] <= 18'h1cc1d; end // step 201: lx1
+                8'd132: begin mul0_a[25:0] <= dp_r1; mul0_b[17:0] <= 18'h2e140; end // step 202: lx1
+                8'd133: begin mul0_a[23:0] <= dp_r5; mul0_b[17:0] <= 18'h16e5c; end // step 204: lx1
+                8'd134: begin mul0_a[26:0] <= dp_r6; mul0_b[17:0] <= 18'h2cdf1; end // step 205: lx1
+                8'd135: begin mul0_a[22:0] <= dp_r11; mul0_b <= {1'b0, st_phi1}; end // step 207: phi_psi_xi0
+                8'd136: begin mul0_a[29:0] <= {1'b0, st_phi1}; mul0_b[16:0] <= dp_r12; end // step 209: phi_psi_xi1
+                8'd137: begin mul0_a[22:0] <= dp_r13; mul0_b <= {1'b0, st_phi1}; end // step 211: phi_psi_xi2
+                8'd138: begin mul0_a[29:0] <= {1'b0, st_phi1}; mul0_b[17:0] <= dp_r14; end // step 213: phi_psi_xi3
+                8'd139: begin mul0_a[29:0] <= {1'b0, st_phi2}; mul0_b[17:0] <= 18'h147ae; end // steps 215, 217: f_lim0
+                8'd140: begin mul0_a[29:0] <= {1'b0, dp_r4[28:0]}; mul0_b[25:0] <= dp_r1; end // step 219: h_term0
+                8'd141: begin mul0_a[18:0] <= dp_r7; mul0_b[17:0] <= 18'h11f1f; end // step 223: xw0
+                8'd142: begin mul0_a[17:0] <= 18'h15c44; mul0_b[16:0] <= dp_r8; end // step 224: xw0
+                8'd143: begin mul0_a[19:0] <= dp_r9; mul0_b[17:0] <= 18'h10719; end // step 225: xw0
+                8'd144: begin mul0_a[17:0] <= 18'h12c22; mul0_b[17:0] <= dp_r10; end // step 226: xw0
+                8'd145: begin mul0_a[18:0] <= dp_r7; mul0_b[17:0] <= 18'h15c44; end // step 227: xw1
+                8'd146: begin mul0_a[17:0] <= 18'h1c7d3; mul0_b[16:0] <= dp_r8; end // step 228: xw1
+                8'd147: begin mul0_a[19:0] <= dp_r9; mul0_b[17:0] <= 18'h12c22; end // step 229: xw1
+                8'd148: begin mul0_a[17:0] <= 18'h1d74e; mul0_b[17:0] <= dp_r10; end // step 230: xw1
+                8'd149: begin mul0_a[18:0] <= dp_r7; mul0_b[17:0] <= 18'h10719; end // step 231: xw2
+                8'd150: begin mul0_a[17:0] <= 18'h12c22; mul0_b[16:0] <= dp_r8; end // step 232: xw2
+                8'd151: begin mul0_a[19:0] <= dp_r9; mul0_b[17:0] <= 18'h11f1f; end // step 233: xw2
+                8'd152: begin mul0_a[17:0] <= 18'h15c44; mul0_b[17:0] <= dp_r10; end // step 234: xw2
+                8'd153: begin mul0_a[18:0] <= dp_r7; mul0_b[17:0] <= 18'h12c22; end // step 235: xw3
+                8'd154: begin mul0_a[17:0] <= 18'h1d74e; mul0_b[16:0] <= dp_r8; end // step 236: xw3
+                8'd155: begin mul0_a[19:0] <= dp_r9; mul0_b[17:0] <= 18'h15c44; end // step 237: xw3
+                8'd156: begin mul0_a[17:0] <= 18'h1c7d3; mul0_b[17:0] <= dp_r10; end // step 238: xw3
+                8'd157: begin mul0_a[18:0] <= dp_r7; mul0_b[17:0] <= 18'h2c8cb; end // step 239: fw0
+                8'd158: begin mul0_a[17:0] <= 18'h11191; mul0_b[16:0] <= dp_r8; end // step 240: fw0
+                8'd159: begin mul0_a[19:0] <= dp_r9; mul0_b[17:0] <= 18'h2d508; end // step 241: fw0
+                8'd160: begin mul0_a[17:0] <= 18'h2ddee; mul0_b[17:0] <= dp_r10; end // step 242: fw0
+                8'd161: begin mul0_a[18:0] <= dp_r7; mul0_b[17:0] <= 18'h2d508; end // step 243: fw1
+                8'd162: begin mul0_a[17:0] <= 18'h2ddee; mul0_b[16:0] <= dp_r8; end // step 244: fw1
+                8'd163: begin mul0_a[19:0] <= dp_r9; mul0_b[17:0] <= 18'h2c8cb; end // step 245: fw1
+                8'd164: begin mul0_a[17:0] <= 18'h11191; mul0_b[17:0] <= dp_r10; end // step 246: fw1
+                8'd165: begin mul0_a[29:0] <= {1'b0, dp_r4[28:0]}; mul0_b[26:0] <= dp_r6; end // step 247: h_term1
+                8'd166: begin mul0_a[18:0] <= dp_r7; mul0_b[9:0] <= dp_r14[9:0]; end // step 251: quad_sum2_0
+                8'd167: begin mul0_a[16:0] <= dp_r8; mul0_b[8:0] <= dp_r16; end // step 252: quad_sum2_0
+                8'd168: begin mul0_a[19:0] <= dp_r9; mul0_b[9:0] <= dp_r17; end // step 253: quad_sum2_0
+                8'd169: begin mul0_a[17:0] <= dp_r10; mul0_b[8:0] <= dp_r18; end // step 254: quad_sum2_0
+                8'd170: begin mul0_a[29:0] <= {1'b0, st_phi2}; mul0_b <= {1'b0, st_phi2}; end // step 255: phi2_sq
                 default: ;
             endcase
         end
@@ -1769,29 +1759,35 @@ module two_channel (
     // ---- datapath registers: each value is written once, in the step before it is ready
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[20:19])
-                2'd1: dp_r0[0] <= phi_decays; // step 0: phi_decays
-                2'd2: dp_r0 <= phi1_new; // step 62: phi1_new
+            case (uc_word0[21:19])
+                3'd1: dp_r0[0] <= phi_decays; // step 0: phi_decays
+                3'd2: dp_r0[30:0] <= one_minus_phi1_diff; // step 63: one_minus_phi1_diff
+                3'd3: dp_r0[23:0] <= mul0_acc[52:29]; // step 77: xphys4
+                3'd4: dp_r0[23:0] <= f_lim1_neg_diff; // step 224: f_lim1_neg_diff
+                3'd5: dp_r0[22:0] <= f_lim1_neg_shifted[22:0]; // step 225: f_lim1_neg
+                3'd6: dp_r0[31:0] <= mul0_acc[31:0]; // step 259: quad_sum2_0
+                3'd7: dp_r0 <= quad_shifted[44:0]; // step 260: quad
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[23:21])
+            case (uc_word0[24:22])
                 3'd1: dp_r1[0] <= phi2_above_alpha; // step 0: phi2_above_alpha
                 3'd2: dp_r1[0] <= phi2_decays; // step 1: phi2_decays
-                3'd3: dp_r1[30:0] <= one_minus_phi1_diff; // step 63: one_minus_phi1_diff
-                3'd4: dp_r1[28:0] <= one_minus_phi1_shifted[28:0]; // step 64: one_minus_phi1
-                3'd5: dp_r1[31:0] <= mul0_acc[31:0]; // step 259: quad_sum2_0
-                3'd6: dp_r1 <= quad_shifted[44:0]; // step 260: quad
+                3'd3: dp_r1 <= mul0_acc[50:25]; // step 91: xphys5
+                3'd4: dp_r1[0] <= hsat0_above; // step 206: hsat0_above
+                3'd5: dp_r1 <= hsat0_upper; // step 207: hsat0_upper
+                3'd6: dp_r1 <= hsat0; // step 208: hsat0
+                3'd7: dp_r1[22:0] <= mul0_acc[52:30]; // step 223: f_lim1
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct3[0])
+            case (uc_direct2[0])
                 1'b1: dp_r2 <= mul0_acc[47:19]; // step 12: xhat4_new
                 default: ;
             endcase
@@ -1799,80 +1795,33 @@ module two_channel (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct3[1])
-                1'b1: dp_r3 <= mul0_acc[48:20]; // step 20: xhat5_new
+            case (uc_direct2[1])
+                1'b1: dp_r3 <= mul0_acc[48:19]; // step 28: xhat6_new
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct3[2])
-                1'b1: dp_r4 <= mul0_acc[48:19]; // step 28: xhat6_new
+            case (uc_word0[27:25])
+                3'd1: dp_r4[28:0] <= mul0_acc[45:17]; // steps 60, 62: phi1_decayed
+                3'd2: dp_r4[28:0] <= phi1_on; // step 61: phi1_on
+                3'd3: dp_r4[28:0] <= phi2_on; // step 63: phi2_on
+                3'd4: dp_r4[28:0] <= one_minus_phi1_shifted[28:0]; // step 64: one_minus_phi1
+                3'd5: dp_r4 <= {{10{mul0_acc[62]}}, mul0_acc[62:28]}; // step 263: phi2_sq
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct3[3])
-                1'b1: dp_r5 <= mul0_acc[48:18]; // step 36: xhat7_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_direct3[4])
-                1'b1: dp_r6 <= mul0_acc[45:17]; // step 42: xhat0_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_direct3[5])
-                1'b1: dp_r7 <= mul0_acc[46:17]; // step 48: xhat1_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_direct3[6])
-                1'b1: dp_r8 <= mul0_acc[40:17]; // step 53: xhat2_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_direct3[7])
-                1'b1: dp_r9 <= mul0_acc[40:17]; // step 58: xhat3_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_word0[26:24])
-                3'd1: dp_r10 <= mul0_acc[45:17]; // steps 60, 62: phi1_decayed
-                3'd2: dp_r10 <= phi1_on; // step 61: phi1_on
-                3'd3: dp_r10 <= phi2_on; // step 63: phi2_on
-                3'd4: dp_r10 <= phi2_new; // step 64: phi2_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_word0[29:27])
-                3'd1: dp_r11 <= mul0_acc[52:29]; // step 77: xphys4
-                3'd2: dp_r11[0] <= hsat0_below; // step 206: hsat0_below
-                3'd3: dp_r11 <= f_lim0_neg_diff; // step 222: f_lim0_neg_diff
-                3'd4: dp_r11[22:0] <= f_lim0_neg_shifted[22:0]; // step 223: f_lim0_neg
-                3'd5: dp_r11 <= u0_sum; // step 251: u0_sum
-                3'd6: dp_r11 <= u1_sum; // step 256: u1_sum
+            case (uc_word0[30:28])
+                3'd1: dp_r5 <= mul0_acc[50:27]; // step 105: xphys6
+                3'd2: dp_r5[0] <= hsat0_below; // step 206: hsat0_below
+                3'd3: dp_r5 <= f_lim0_neg_diff; // step 222: f_lim0_neg_diff
+                3'd4: dp_r5[22:0] <= f_lim0_neg_shifted[22:0]; // step 223: f_lim0_neg
+                3'd5: dp_r5 <= u0_sum; // step 251: u0_sum
+                3'd6: dp_r5 <= u1_sum; // step 256: u1_sum
                 default: ;
             endcase
         end
@@ -1880,10 +1829,10 @@ module two_channel (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word1[2:0])
-                3'd1: dp_r12 <= mul0_acc[50:25]; // step 91: xphys5
-                3'd2: dp_r12 <= hsat0_upper; // step 207: hsat0_upper
-                3'd3: dp_r12 <= hsat0; // step 208: hsat0
-                3'd4: dp_r12[22:0] <= mul0_acc[52:30]; // step 223: f_lim1
+                3'd1: dp_r6 <= mul0_acc[51:25]; // step 119: xphys7
+                3'd2: dp_r6 <= mul0_acc[46:20]; // step 211: lx1
+                3'd3: dp_r6 <= hsat1_upper; // step 213: hsat1_upper
+                3'd4: dp_r6 <= hsat1; // step 214: hsat1
                 default: ;
             endcase
         end
@@ -1891,9 +1840,8 @@ module two_channel (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word1[4:3])
-                2'd1: dp_r13 <= mul0_acc[50:27]; // step 105: xphys6
-                2'd2: dp_r13[0] <= hsat0_above; // step 206: hsat0_above
-                2'd3: dp_r13[0] <= hsat0_active; // step 207: hsat0_active
+                2'd1: dp_r7 <= mul0_acc[55:37]; // step 133: xphys0
+                2'd2: dp_r7 <= w0_shifted[18:0]; // step 215: w0
                 default: ;
             endcase
         end
@@ -1901,11 +1849,11 @@ module two_channel (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word1[7:5])
-                3'd1: dp_r14[26:0] <= mul0_acc[51:25]; // step 119: xphys7
-                3'd2: dp_r14[26:0] <= mul0_acc[46:20]; // step 211: lx1
-                3'd3: dp_r14[26:0] <= hsat1_upper; // step 213: hsat1_upper
-                3'd4: dp_r14[26:0] <= hsat1; // step 214: hsat1
-                3'd5: dp_r14 <= {{10{mul0_acc[62]}}, mul0_acc[62:28]}; // step 263: phi2_sq
+                3'd1: dp_r8 <= mul0_acc[55:39]; // step 147: xphys1
+                3'd2: dp_r8 <= w1_shifted[16:0]; // step 217: w1
+                3'd3: dp_r8[13:0] <= dac0_sum; // step 254: dac0_sum
+                3'd4: dp_r8[15:0] <= dac0_pending_upper; // step 256: dac0_pending_upper
+                3'd5: dp_r8[15:0] <= dac0_pending; // step 257: dac0_pending
                 default: ;
             endcase
         end
@@ -1913,161 +1861,139 @@ module two_channel (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word1[9:8])
-                2'd1: dp_r15 <= mul0_acc[55:37]; // step 133: xphys0
-                2'd2: dp_r15 <= w0_shifted[18:0]; // step 215: w0
+                2'd1: dp_r9 <= mul0_acc[61:42]; // step 161: xphys2
+                2'd2: dp_r9 <= w2_shifted[19:0]; // step 219: w2
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[12:10])
-                3'd1: dp_r16 <= mul0_acc[55:39]; // step 147: xphys1
-                3'd2: dp_r16 <= w1_shifted[16:0]; // step 217: w1
-                3'd3: dp_r16[13:0] <= dac0_sum; // step 254: dac0_sum
-                3'd4: dp_r16[15:0] <= dac0_pending_upper; // step 256: dac0_pending_upper
-                3'd5: dp_r16[15:0] <= dac0_pending; // step 257: dac0_pending
+            case (uc_word1[11:10])
+                2'd1: dp_r10 <= mul0_acc[57:40]; // step 175: xphys3
+                2'd2: dp_r10 <= w3_shifted[17:0]; // step 221: w3
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[14:13])
-                2'd1: dp_r17 <= mul0_acc[61:42]; // step 161: xphys2
-                2'd2: dp_r17 <= w2_shifted[19:0]; // step 219: w2
+            case (uc_word1[15:12])
+                4'd1: dp_r11 <= mul0_acc[44:22]; // step 181: psi_xi0
+                4'd2: dp_r11[0] <= hsat1_above; // step 212: hsat1_above
+                4'd3: dp_r11[18:0] <= mul0_acc[50:32]; // steps 213, 217: phi_psi_xi0
+                4'd4: dp_r11[19:0] <= w0_diff; // step 214: w0_diff
+                4'd5: dp_r11[20:0] <= w2_diff; // step 218: w2_diff
+                4'd6: dp_r11[18:0] <= w3_diff; // step 220: w3_diff
+                4'd7: dp_r11 <= mul0_acc[52:30]; // step 221: f_lim0
+                4'd8: dp_r11 <= fsat0_upper; // step 249: fsat0_upper
+                4'd9: dp_r11 <= fsat0; // step 250: fsat0
+                4'd10: dp_r11 <= mul0_acc[47:25]; // step 251: fw1
+                4'd11: dp_r11 <= fsat1_upper; // step 253: fsat1_upper
+                4'd12: dp_r11 <= fsat1; // step 254: fsat1
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[16:15])
-                2'd1: dp_r18 <= mul0_acc[57:40]; // step 175: xphys3
-                2'd2: dp_r18 <= w3_shifted[17:0]; // step 221: w3
+            case (uc_word1[19:16])
+                4'd1: dp_r12 <= mul0_acc[44:28]; // steps 187, 215: psi_xi1
+                4'd2: dp_r12[0] <= hsat1_below; // step 212: hsat1_below
+                4'd3: dp_r12 <= mul0_acc[45:29]; // step 219: phi_psi_xi3
+                4'd4: dp_r12[15:0] <= mul0_acc[44:29]; // steps 227, 255: h_term0
+                4'd5: dp_r12 <= u0_shifted[16:0]; // step 252: u0
+                4'd6: dp_r12[12:0] <= u0_code_rounded[17:5]; // step 253: u0_code
+                4'd7: dp_r12 <= u1_shifted[16:0]; // step 257: u1
+                4'd8: dp_r12[12:0] <= u1_code_rounded[17:5]; // step 258: u1_code
+                4'd9: dp_r12[13:0] <= dac1_sum; // step 259: dac1_sum
+                4'd10: dp_r12[15:0] <= dac1_pending_upper; // step 261: dac1_pending_upper
+                4'd11: dp_r12[15:0] <= dac1_pending; // step 262: dac1_pending
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[20:17])
-                4'd1: dp_r19 <= mul0_acc[44:22]; // step 181: psi_xi0
-                4'd2: dp_r19[0] <= hsat1_above; // step 212: hsat1_above
-                4'd3: dp_r19[18:0] <= mul0_acc[50:32]; // steps 213, 217: phi_psi_xi0
-                4'd4: dp_r19[19:0] <= w0_diff; // step 214: w0_diff
-                4'd5: dp_r19[20:0] <= w2_diff; // step 218: w2_diff
-                4'd6: dp_r19[18:0] <= w3_diff; // step 220: w3_diff
-                4'd7: dp_r19 <= mul0_acc[52:30]; // step 221: f_lim0
-                4'd8: dp_r19 <= fsat0_upper; // step 249: fsat0_upper
-                4'd9: dp_r19 <= fsat0; // step 250: fsat0
-                4'd10: dp_r19 <= mul0_acc[47:25]; // step 251: fw1
-                4'd11: dp_r19 <= fsat1_upper; // step 253: fsat1_upper
-                4'd12: dp_r19 <= fsat1; // step 254: fsat1
+            case (uc_word1[21:20])
+                2'd1: dp_r13 <= mul0_acc[44:22]; // step 193: psi_xi2
+                2'd2: dp_r13[0] <= hsat1_active; // step 213: hsat1_active
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[24:21])
-                4'd1: dp_r20 <= mul0_acc[44:28]; // steps 187, 215: psi_xi1
-                4'd2: dp_r20[0] <= hsat1_below; // step 212: hsat1_below
-                4'd3: dp_r20 <= mul0_acc[45:29]; // step 219: phi_psi_xi3
-                4'd4: dp_r20[15:0] <= mul0_acc[44:29]; // steps 227, 255: h_term0
-                4'd5: dp_r20 <= u0_shifted[16:0]; // step 252: u0
-                4'd6: dp_r20[12:0] <= u0_code_rounded[17:5]; // step 253: u0_code
-                4'd7: dp_r20 <= u1_shifted[16:0]; // step 257: u1
-                4'd8: dp_r20[12:0] <= u1_code_rounded[17:5]; // step 258: u1_code
-                4'd9: dp_r20[13:0] <= dac1_sum; // step 259: dac1_sum
-                4'd10: dp_r20[15:0] <= dac1_pending_upper; // step 261: dac1_pending_upper
-                4'd11: dp_r20[15:0] <= dac1_pending; // step 262: dac1_pending
+            case (uc_word1[23:22])
+                2'd1: dp_r14 <= mul0_acc[44:27]; // step 199: psi_xi3
+                2'd2: dp_r14 <= w1_diff; // step 216: w1_diff
+                2'd3: dp_r14[9:0] <= mul0_acc[41:32]; // step 231: xw0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[26:25])
-                2'd1: dp_r21 <= mul0_acc[44:22]; // step 193: psi_xi2
-                2'd2: dp_r21[0] <= hsat1_active; // step 213: hsat1_active
+            case (uc_word1[25:24])
+                2'd1: dp_r15 <= mul0_acc[44:19]; // step 205: lx0
+                2'd2: dp_r15[0] <= hsat0_active; // step 207: hsat0_active
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[28:27])
-                2'd1: dp_r22 <= mul0_acc[44:27]; // step 199: psi_xi3
-                2'd2: dp_r22 <= w1_diff; // step 216: w1_diff
-                2'd3: dp_r22[9:0] <= mul0_acc[41:32]; // step 231: xw0
+            case (uc_word1[27:26])
+                2'd1: dp_r16 <= mul0_acc[40:32]; // step 235: xw1
+                2'd2: dp_r16[0] <= dac0_pending_above; // step 255: dac0_pending_above
+                2'd3: dp_r16[0] <= dac1_pending_above; // step 260: dac1_pending_above
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[30:29])
-                2'd1: dp_r23 <= mul0_acc[44:19]; // step 205: lx0
-                2'd2: dp_r23[23:0] <= f_lim1_neg_diff; // step 224: f_lim1_neg_diff
-                2'd3: dp_r23[22:0] <= f_lim1_neg_shifted[22:0]; // step 225: f_lim1_neg
+            case (uc_direct2[2])
+                1'b1: dp_r17 <= mul0_acc[41:32]; // step 239: xw2
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word2[1:0])
-                2'd1: dp_r24 <= mul0_acc[40:32]; // step 235: xw1
-                2'd2: dp_r24[0] <= dac0_pending_above; // step 255: dac0_pending_above
-                2'd3: dp_r24[0] <= dac1_pending_above; // step 260: dac1_pending_above
+            case (uc_direct2[3])
+                1'b1: dp_r18 <= mul0_acc[40:32]; // step 243: xw3
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct3[8])
-                1'b1: dp_r25 <= mul0_acc[41:32]; // step 239: xw2
+            case (uc_word1[29:28])
+                2'd1: dp_r19 <= mul0_acc[47:25]; // step 247: fw0
+                2'd2: dp_r19[0] <= fsat1_above; // step 252: fsat1_above
+                2'd3: dp_r19[0] <= fsat1_active; // step 253: fsat1_active
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct3[9])
-                1'b1: dp_r26 <= mul0_acc[40:32]; // step 243: xw3
+            case (uc_direct2[6:4])
+                3'd1: dp_r20 <= fsat0_below; // step 248: fsat0_below
+                3'd2: dp_r20 <= fsat1_below; // step 252: fsat1_below
+                3'd3: dp_r20 <= dac0_pending_below; // step 255: dac0_pending_below
+                3'd4: dp_r20 <= dac1_pending_below; // step 260: dac1_pending_below
+                3'd5: dp_r20 <= in_si_new; // step 264: in_si_new
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word2[3:2])
-                2'd1: dp_r27 <= mul0_acc[47:25]; // step 247: fw0
-                2'd2: dp_r27[0] <= fsat1_above; // step 252: fsat1_above
-                2'd3: dp_r27[0] <= fsat1_active; // step 253: fsat1_active
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_direct3[12:10])
-                3'd1: dp_r28 <= fsat0_below; // step 248: fsat0_below
-                3'd2: dp_r28 <= fsat1_below; // step 252: fsat1_below
-                3'd3: dp_r28 <= dac0_pending_below; // step 255: dac0_pending_below
-                3'd4: dp_r28 <= dac1_pending_below; // step 260: dac1_pending_below
-                3'd5: dp_r28 <= in_si_new; // step 264: in_si_new
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_direct3[14:13])
-                2'd1: dp_r29 <= fsat0_above; // step 248: fsat0_above
-                2'd2: dp_r29 <= fsat0_active; // step 249: fsat0_active
+            case (uc_direct2[8:7])
+                2'd1: dp_r21 <= fsat0_above; // step 248: fsat0_above
+                2'd2: dp_r21 <= fsat0_active; // step 249: fsat0_active
                 default: ;
             endcase
         end
@@ -2141,25 +2067,41 @@ module two_channel (
                 overrun <= 1'b1; // strobe while busy: ignored
             end
             if (busy) begin
+                if (step == 9'd42) begin
+                    st_xhat0 <= mul0_acc[45:17]; // xhat0_new, in place
+                end
+                if (step == 9'd48) begin
+                    st_xhat1 <= mul0_acc[46:17]; // xhat1_new, in place
+                end
+                if (step == 9'd53) begin
+                    st_xhat2 <= mul0_acc[40:17]; // xhat2_new, in place
+                end
+                if (step == 9'd58) begin
+                    st_xhat3 <= mul0_acc[40:17]; // xhat3_new, in place
+                end
+                if (step == 9'd20) begin
+                    st_xhat5 <= mul0_acc[48:20]; // xhat5_new, in place
+                end
+                if (step == 9'd36) begin
+                    st_xhat7 <= mul0_acc[48:18]; // xhat7_new, in place
+                end
+                if (step == 9'd62) begin
+                    st_phi1 <= phi1_new; // phi1_new, in place
+                end
+                if (step == 9'd64) begin
+                    st_phi2 <= phi2_new; // phi2_new, in place
+                end
                 if (step == 9'd265) begin
                     busy <= 1'b0;
-                    st_xhat0 <= dp_r6; // xhat0_new
-                    st_xhat1 <= dp_r7; // xhat1_new
-                    st_xhat2 <= dp_r8; // xhat2_new
-                    st_xhat3 <= dp_r9; // xhat3_new
                     st_xhat4 <= dp_r2; // xhat4_new
-                    st_xhat5 <= dp_r3; // xhat5_new
-                    st_xhat6 <= dp_r4; // xhat6_new
-                    st_xhat7 <= dp_r5; // xhat7_new
-                    st_phi1 <= dp_r0; // phi1_new
-                    st_phi2 <= dp_r10; // phi2_new
-                    st_in_si <= dp_r28; // in_si_new
-                    st_dac0 <= dp_r16[15:0]; // dac0_pending
-                    st_dac1 <= dp_r20[15:0]; // dac1_pending
-                    st_h_saturated[0] <= dp_r13[0]; // hsat0_active
-                    st_h_saturated[1] <= dp_r21[0]; // hsat1_active
-                    st_f_saturated[0] <= dp_r29; // fsat0_active
-                    st_f_saturated[1] <= dp_r27[0]; // fsat1_active
+                    st_xhat6 <= dp_r3; // xhat6_new
+                    st_in_si <= dp_r20; // in_si_new
+                    st_dac0 <= dp_r8[15:0]; // dac0_pending
+                    st_dac1 <= dp_r12[15:0]; // dac1_pending
+                    st_h_saturated[0] <= dp_r15[0]; // hsat0_active
+                    st_h_saturated[1] <= dp_r13[0]; // hsat1_active
+                    st_f_saturated[0] <= dp_r21; // fsat0_active
+                    st_f_saturated[1] <= dp_r19[0]; // fsat1_active
                 end else begin
                     step <= step + 9'd1;
                 end
@@ -2170,21 +2112,20 @@ module two_channel (
     // ---- microcode ROM read at rst ? 265 : busy ? step : strobe ? 264 : 265: its words are the next step's
     always @(posedge clk) begin
         if (ce || rst) begin
-            {uc_next0, uc_next1, uc_next2} <= uc_rom[rst ? 9'd265 : (busy ? step : ((sample & ~busy) ? 9'd264 : 9'd265))];
+            {uc_next0, uc_next1} <= uc_rom[rst ? 9'd265 : (busy ? step : ((sample & ~busy) ? 9'd264 : 9'd265))];
         end
     end
     always @(posedge clk) begin
         if (ce) begin
             uc_word0 <= uc_next0;
             uc_word1 <= uc_next1;
-            uc_word2 <= uc_next2;
         end
     end
 
     // ---- microcode ROM read at busy ? step : 265: while busy its words are the current step's
     always @(posedge clk) begin
         if (ce) begin
-            uc_direct3 <= uc_rom_direct[busy ? step : 9'd265];
+            uc_direct2 <= uc_rom_direct[busy ? step : 9'd265];
         end
     end
 

@@ -1,7 +1,8 @@
 //! The control part of the lowering: state and latch registers, the strobe/busy/commit machine and reset.
 
 use super::{boxed, Lowering, RegGroup};
-use crate::error::Result;
+
+use crate::error::{HdlError, Result};
 use crate::ir::Sink;
 use crate::rtl::{CmpOp, Expr, Item, Process, ProcessKind, Stmt, Target};
 
@@ -62,7 +63,29 @@ impl Lowering<'_> {
         }
 
         let mut commit = vec![self.set("busy", Expr::bit(false))?];
+        // The new state values already in their state registers (written when ready).
+        let mut in_place = Vec::new();
         for &(sink, v) in &ir.graph.sinks {
+            if ir.schedule.in_state[v] == Some(sink) {
+                let value = self.out_expr[v]
+                    .clone()
+                    .ok_or_else(|| HdlError::Ir("a state value without logic".into()))?;
+                in_place.push(Stmt::If {
+                    cond: Self::cmp(
+                        CmpOp::Eq,
+                        false,
+                        self.named("step")?,
+                        self.step_const(ir.schedule.ready[v] - 1),
+                    ),
+                    then: vec![Self::assign(
+                        self.sink_target(sink)?,
+                        value,
+                        Some(format!("{}, in place", ir.graph.nodes[v].name)),
+                    )],
+                    otherwise: vec![],
+                });
+                continue;
+            }
             commit.push(Self::assign(
                 self.sink_target(sink)?,
                 self.value(v)?,
@@ -178,18 +201,21 @@ impl Lowering<'_> {
         );
         let running = Stmt::If {
             cond: busy.clone(),
-            then: vec![Stmt::If {
-                cond: Self::cmp(
-                    CmpOp::Eq,
-                    false,
-                    step.clone(),
-                    self.step_const(ir.schedule.length),
-                ),
-                then: commit,
-                otherwise: vec![
-                    self.set("step", Expr::Add(boxed(step), boxed(self.step_const(1))))?
-                ],
-            }],
+            then: in_place
+                .into_iter()
+                .chain([Stmt::If {
+                    cond: Self::cmp(
+                        CmpOp::Eq,
+                        false,
+                        step.clone(),
+                        self.step_const(ir.schedule.length),
+                    ),
+                    then: commit,
+                    otherwise: vec![
+                        self.set("step", Expr::Add(boxed(step), boxed(self.step_const(1))))?
+                    ],
+                }])
+                .collect(),
             otherwise: vec![],
         };
         let enabled = vec![

@@ -332,6 +332,10 @@ impl<'a> Lowering<'a> {
                 Some(n) => Ok(Some(self.sig(&n)?)),
                 None => Ok(None),
             },
+            _ if self.ir.schedule.in_state[v].is_some() => {
+                let sink = self.ir.schedule.in_state[v].expect("checked");
+                Ok(Some(self.sink_target(sink)?.sig))
+            }
             _ => {
                 let r = self.ir.schedule.register_of[v]
                     .ok_or_else(|| HdlError::Ir(format!("`{}` has no register", node.name)))?;

@@ -82,7 +82,9 @@ impl Lowering<'_> {
             .unwrap_or(0)
     }
 
-    /// The accumulator's width: the unit's product, or the widest sum of products on it.
+    /// The accumulator's width: the widest sum (or lone product) on the unit at its
+    /// [`crate::ir::Graph::sum_width`]. Pieces and terms are added modulo this width: only
+    /// the finished sum must fit, and it does, so a partial sum may wrap.
     fn acc_width(&self, u: usize) -> u32 {
         let unit = &self.ir.schedule.multipliers[u];
         unit.products
@@ -90,7 +92,6 @@ impl Lowering<'_> {
             .map(|&(v, _, _)| self.ir.graph.sum_width(v))
             .max()
             .unwrap_or(0)
-            .max(unit.product_width())
     }
 
     pub(super) fn declare_piece_multipliers(&mut self, a_bits: u32, b_bits: u32) -> Result<()> {

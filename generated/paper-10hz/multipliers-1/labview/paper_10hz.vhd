@@ -132,23 +132,20 @@ architecture rtl of paper_10hz is
   -- ---- sequencing
   signal step : unsigned(6 downto 0); -- step of the schedule, 0..=89
   -- ---- datapath registers (left-edge allocated)
-  signal dp_r0 : unsigned(28 downto 0); -- phi_decays, one_minus_phi1_diff, one_minus_phi1
-  signal dp_r1 : unsigned(40 downto 0); -- phi2_above_alpha, phi2_decays, phi_psi_xi0, w0_diff, w0, quad
+  signal dp_r0 : unsigned(34 downto 0); -- phi_decays, xhat0_new
+  signal dp_r1 : unsigned(23 downto 0); -- phi2_above_alpha, phi2_decays, lx0, f_lim0, xw0, h_term0, u0_sum, dac0_pending_above
   signal dp_r2 : unsigned(27 downto 0); -- xhat2_new
   signal dp_r3 : unsigned(27 downto 0); -- xhat3_new
-  signal dp_r4 : unsigned(26 downto 0); -- phi1_decayed, phi1_on, phi1_new
-  signal dp_r5 : unsigned(34 downto 0); -- xhat0_new
-  signal dp_r6 : unsigned(33 downto 0); -- psi_xi0, xhat1_new
-  signal dp_r7 : unsigned(26 downto 0); -- psi_xi1, phi2_decayed, phi2_on, phi2_new
-  signal dp_r8 : unsigned(34 downto 0); -- phi_psi_xi1, w1_diff, w1, quad_sum1_0
-  signal dp_r9 : unsigned(23 downto 0); -- lx0, f_lim0, xw0, h_term0, u0_sum, dac0_pending_above
-  signal dp_r10 : unsigned(23 downto 0); -- hsat0_below, hsat0, xw1
-  signal dp_r11 : unsigned(23 downto 0); -- hsat0_above, hsat0_upper, f_lim0_neg_diff, f_lim0_neg
-  signal dp_r12 : unsigned(0 downto 0); -- hsat0_active
-  signal dp_r13 : unsigned(40 downto 0); -- phi2_sq
-  signal dp_r14 : unsigned(20 downto 0); -- fw0, fsat0_upper, fsat0, u0, u0_code, dac0_sum, dac0_pending_upper, dac0_pending
-  signal dp_r15 : unsigned(0 downto 0); -- fsat0_below, dac0_pending_below, in_si_new
-  signal dp_r16 : unsigned(0 downto 0); -- fsat0_above, fsat0_active
+  signal dp_r4 : unsigned(28 downto 0); -- phi1_decayed, phi1_on, one_minus_phi1_diff, one_minus_phi1
+  signal dp_r5 : unsigned(40 downto 0); -- psi_xi0, phi2_decayed, phi2_on, phi_psi_xi0, w0_diff, w0, quad
+  signal dp_r6 : unsigned(34 downto 0); -- psi_xi1, phi_psi_xi1, w1_diff, w1, quad_sum1_0
+  signal dp_r7 : unsigned(23 downto 0); -- hsat0_below, hsat0, xw1
+  signal dp_r8 : unsigned(23 downto 0); -- hsat0_above, hsat0_upper, f_lim0_neg_diff, f_lim0_neg
+  signal dp_r9 : unsigned(0 downto 0); -- hsat0_active
+  signal dp_r10 : unsigned(40 downto 0); -- phi2_sq
+  signal dp_r11 : unsigned(20 downto 0); -- fw0, fsat0_upper, fsat0, u0, u0_code, dac0_sum, dac0_pending_upper, dac0_pending
+  signal dp_r12 : unsigned(0 downto 0); -- fsat0_below, dac0_pending_below, in_si_new
+  signal dp_r13 : unsigned(0 downto 0); -- fsat0_above, fsat0_active
   -- ---- shared multipliers
   signal mul0_a : unsigned(27 downto 0); -- multiplier 0 operand A, held while its pieces issue
   signal mul0_b : unsigned(34 downto 0); -- multiplier 0 operand B, held while its pieces issue
@@ -157,17 +154,17 @@ architecture rtl of paper_10hz is
   signal mul0_stage1 : unsigned(42 downto 0); -- multiplier 0 piece product (DSP M/P register)
   signal mul0_sel : unsigned(5 downto 0); -- multiplier 0 left shift aligning the piece in stage1
   signal mul0_first : unsigned(0 downto 0); -- multiplier 0 stage1 holds a product's first piece
-  signal mul0_aligned : unsigned(62 downto 0); -- multiplier 0 the piece product, aligned
+  signal mul0_aligned : unsigned(57 downto 0); -- multiplier 0 the piece product, aligned
   signal mul0_first2 : unsigned(0 downto 0); -- multiplier 0 aligned holds a product's first piece
-  signal mul0_acc : unsigned(62 downto 0); -- multiplier 0 sum of the pieces so far
+  signal mul0_acc : unsigned(57 downto 0); -- multiplier 0 sum of the pieces so far
   signal mul0_half : unsigned(3 downto 0); -- multiplier 0 start of the sum with stage1's first piece (rounding half code)
   signal mul0_half2 : unsigned(3 downto 0); -- multiplier 0 start of the sum with aligned's first piece
   -- ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)
-  signal uc_word0 : unsigned(31 downto 0); -- write codes: [5:0] mul0_a/mul0_b, [10:6] mul0_pa/mul0_pb, [16:11] mul0_sel/mul0_first/mul0_half, [18:17] dp_r0, [21:19] dp_r1, [23:22] dp_r4, [25:24] dp_r6, [28:26] dp_r7, [31:29] dp_r8
+  signal uc_word0 : unsigned(31 downto 0); -- write codes: [5:0] mul0_a/mul0_b, [10:6] mul0_pa/mul0_pb, [16:11] mul0_sel/mul0_first/mul0_half, [18:17] dp_r0, [22:19] dp_r1, [25:23] dp_r4, [28:26] dp_r5, [31:29] dp_r6
   signal uc_next0 : unsigned(31 downto 0); -- uc_word0 of the next step (the ROM's output register)
-  signal uc_word1 : unsigned(11 downto 0); -- write codes: [2:0] dp_r9, [4:3] dp_r10, [7:5] dp_r11, [11:8] dp_r14
-  signal uc_next1 : unsigned(11 downto 0); -- uc_word1 of the next step (the ROM's output register)
-  signal uc_direct2 : unsigned(8 downto 0); -- write codes: [0] dp_r2, [1] dp_r3, [2] dp_r5, [3] dp_r12, [4] dp_r13, [6:5] dp_r15, [8:7] dp_r16
+  signal uc_word1 : unsigned(8 downto 0); -- write codes: [1:0] dp_r7, [4:2] dp_r8, [8:5] dp_r11
+  signal uc_next1 : unsigned(8 downto 0); -- uc_word1 of the next step (the ROM's output register)
+  signal uc_direct2 : unsigned(7 downto 0); -- write codes: [0] dp_r2, [1] dp_r3, [2] dp_r9, [3] dp_r10, [5:4] dp_r12, [7:6] dp_r13
   type uc_rom_c0_t is array (0 to 127) of std_logic_vector(31 downto 0);
   constant uc_rom_c0 : uc_rom_c0_t := (
     "00000000000000000000100010000010", -- 0: step 2
@@ -194,25 +191,25 @@ architecture rtl of paper_10hz is
     "00000000000000000011000001000000", -- 21: step 23
     "00000000000000001000100010001111", -- 22: step 24
     "00000000000000001001000001000000", -- 23: step 25
-    "00000000010000000101100011010000", -- 24: step 26
-    "00000000100000000101000001000000", -- 25: step 27
-    "00000000110000000010100100010001", -- 26: step 28
-    "00000000000001000011000001000000", -- 27: step 29
-    "00000000000001100001100100010010", -- 28: step 30
+    "00000000100000000101100011010000", -- 24: step 26
+    "00000001000000000101000001000000", -- 25: step 27
+    "00000000000000000010100100010001", -- 26: step 28
+    "00000001100000000011000001000000", -- 27: step 29
+    "00000010000000000001100100010010", -- 28: step 30
     "00000000000000000010000101010011", -- 29: step 31
     "00000000000000001001100110010100", -- 30: step 32
     "00000000000000001010000001000000", -- 31: step 33
     "00000000000000001010100100010101", -- 32: step 34
     "00000000000000000011000001000000", -- 33: step 35
-    "00000000000000000010100100010110", -- 34: step 36
+    "00000000000001000010100100010110", -- 34: step 36
     "00000000000000000011000001000000", -- 35: step 37
     "00000000000000001011000100010111", -- 36: step 38
     "00000000000000000011000001000000", -- 37: step 39
-    "00000001000000000010100100011000", -- 38: step 40
+    "00000100000000000010100100011000", -- 38: step 40
     "00000000000000000011000001000000", -- 39: step 41
     "00000000000000001011100010011001", -- 40: step 42
     "00000000000000000101000001000000", -- 41: step 43
-    "00000100000000000101100011011010", -- 42: step 44
+    "00100000000000000101100011011010", -- 42: step 44
     "00000000000000000101000001000000", -- 43: step 45
     "00000000000000000010100100011011", -- 44: step 46
     "00000000000000000011000001000000", -- 45: step 47
@@ -222,19 +219,19 @@ architecture rtl of paper_10hz is
     "00000000000000000111100001000000", -- 49: step 51
     "00000000000000001000000100011111", -- 50: step 52
     "00000000000000000011000111000000", -- 51: step 53
-    "00000010000000001100001000100000", -- 52: step 54
+    "00000000000000001100001000100000", -- 52: step 54
     "00000000000000000011001001000000", -- 53: step 55
     "00001000000000001100001010100001", -- 54: step 56
     "00001100000000001100100001000000", -- 55: step 57
-    "00010000000110001010100100100010", -- 56: step 58
-    "00000000001000000011000001000000", -- 57: step 59
-    "00100000001010001101000100100011", -- 58: step 60
-    "01000000000000000001000001000000", -- 59: step 61
-    "01100000000000001101100100100100", -- 60: step 62
+    "00010000000000001010100100100010", -- 56: step 58
+    "00010100000000000011000001000000", -- 57: step 59
+    "01011000000000001101000100100011", -- 58: step 60
+    "01100000000000000001000001000000", -- 59: step 61
+    "10000000000000001101100100100100", -- 60: step 62
     "00000000000000000011001011000000", -- 61: step 63
-    "00000000000000001100001100000000", -- 62: step 64
+    "00000000000110001100001100000000", -- 62: step 64
     "00000000000000000011001101000000", -- 63: step 65
-    "00000000000000001100101110100101", -- 64: step 66
+    "00000000001000001100101110100101", -- 64: step 66
     "00000000000000001110000001000000", -- 65: step 67
     "00000000000000001110101111100110", -- 66: step 68
     "00000000000000000011010000100111", -- 67: step 69
@@ -244,18 +241,18 @@ architecture rtl of paper_10hz is
     "00000000000000001101000001000000", -- 71: step 73
     "00000000000000001111101111101010", -- 72: step 74
     "00000000000000000011010000101011", -- 73: step 75
-    "00000000000000000101110001000000", -- 74: step 76
+    "00000000001010000101110001000000", -- 74: step 76
     "00000000000000001100010010000000", -- 75: step 77
     "00000000000000000011000000000000", -- 76: step 78
     "00000000000000000000000000000000", -- 77: step 79
     "00000000000000000000000000101100", -- 78: step 80
-    "00000000000000000000010011101101", -- 79: step 81
-    "00000000000000010000010100000000", -- 80: step 82
+    "00000000001100000000010011101101", -- 79: step 81
+    "00000000001110010000010100000000", -- 80: step 82
     "00000000000000000011100000000000", -- 81: step 83
     "00000000000000000000000000000000", -- 82: step 84
     "00000000000000000000000000000000", -- 83: step 85
-    "10000000000000000000000000000000", -- 84: step 86
-    "00000000001100000000000000000000", -- 85: step 87
+    "10100000010000000000000000000000", -- 84: step 86
+    "00011100000000000000000000000000", -- 85: step 87
     "00000000000000000000000000000000", -- 86: step 88
     "00000000000000000000000000000000", -- 87: step 89
     "00000000000100000000000001000000", -- 88: step 1
@@ -299,228 +296,97 @@ architecture rtl of paper_10hz is
     "00000000000000000000000000000000", -- 126: unused
     "00000000000000000000000000000000" -- 127: unused
   );
-  type uc_rom_c1_t is array (0 to 127) of std_logic_vector(11 downto 0);
+  type uc_rom_c1_t is array (0 to 127) of std_logic_vector(8 downto 0);
   constant uc_rom_c1 : uc_rom_c1_t := (
-    "000000000000", -- 0: step 2
-    "000000000000", -- 1: step 3
-    "000000000000", -- 2: step 4
-    "000000000000", -- 3: step 5
-    "000000000000", -- 4: step 6
-    "000000000000", -- 5: step 7
-    "000000000000", -- 6: step 8
-    "000000000000", -- 7: step 9
-    "000000000000", -- 8: step 10
-    "000000000000", -- 9: step 11
-    "000000000000", -- 10: step 12
-    "000000000000", -- 11: step 13
-    "000000000000", -- 12: step 14
-    "000000000000", -- 13: step 15
-    "000000000000", -- 14: step 16
-    "000000000000", -- 15: step 17
-    "000000000000", -- 16: step 18
-    "000000000000", -- 17: step 19
-    "000000000000", -- 18: step 20
-    "000000000000", -- 19: step 21
-    "000000000000", -- 20: step 22
-    "000000000000", -- 21: step 23
-    "000000000000", -- 22: step 24
-    "000000000000", -- 23: step 25
-    "000000000000", -- 24: step 26
-    "000000000000", -- 25: step 27
-    "000000000000", -- 26: step 28
-    "000000000000", -- 27: step 29
-    "000000000000", -- 28: step 30
-    "000000000000", -- 29: step 31
-    "000000000000", -- 30: step 32
-    "000000000000", -- 31: step 33
-    "000000000000", -- 32: step 34
-    "000000000000", -- 33: step 35
-    "000000000000", -- 34: step 36
-    "000000000000", -- 35: step 37
-    "000000000000", -- 36: step 38
-    "000000000000", -- 37: step 39
-    "000000000000", -- 38: step 40
-    "000000000000", -- 39: step 41
-    "000000000000", -- 40: step 42
-    "000000000000", -- 41: step 43
-    "000000000000", -- 42: step 44
-    "000000000000", -- 43: step 45
-    "000000000000", -- 44: step 46
-    "000000000000", -- 45: step 47
-    "000000000000", -- 46: step 48
-    "000000000000", -- 47: step 49
-    "000000000000", -- 48: step 50
-    "000000000000", -- 49: step 51
-    "000000000000", -- 50: step 52
-    "000000000000", -- 51: step 53
-    "000000000000", -- 52: step 54
-    "000000000000", -- 53: step 55
-    "000000000000", -- 54: step 56
-    "000000000000", -- 55: step 57
-    "000000000000", -- 56: step 58
-    "000000000000", -- 57: step 59
-    "000000000000", -- 58: step 60
-    "000000000000", -- 59: step 61
-    "000000000000", -- 60: step 62
-    "000000000000", -- 61: step 63
-    "000000000001", -- 62: step 64
-    "000000101000", -- 63: step 65
-    "000001000010", -- 64: step 66
-    "000001110000", -- 65: step 67
-    "000010000000", -- 66: step 68
-    "000000000000", -- 67: step 69
-    "000000000000", -- 68: step 70
-    "000000000000", -- 69: step 71
-    "000000000000", -- 70: step 72
-    "000100000000", -- 71: step 73
-    "000000000000", -- 72: step 74
-    "001000000000", -- 73: step 75
-    "001100000011", -- 74: step 76
-    "000000000000", -- 75: step 77
-    "000000000000", -- 76: step 78
-    "000000011000", -- 77: step 79
-    "000000000000", -- 78: step 80
-    "000000000100", -- 79: step 81
-    "000000000101", -- 80: step 82
-    "010000000000", -- 81: step 83
-    "010100000000", -- 82: step 84
-    "011000000000", -- 83: step 85
-    "000000000110", -- 84: step 86
-    "011100000000", -- 85: step 87
-    "100000000000", -- 86: step 88
-    "000000000000", -- 87: step 89
-    "000000000000", -- 88: step 1
-    "000000000000", -- 89: step 0
-    "000000000000", -- 90: unused
-    "000000000000", -- 91: unused
-    "000000000000", -- 92: unused
-    "000000000000", -- 93: unused
-    "000000000000", -- 94: unused
-    "000000000000", -- 95: unused
-    "000000000000", -- 96: unused
-    "000000000000", -- 97: unused
-    "000000000000", -- 98: unused
-    "000000000000", -- 99: unused
-    "000000000000", -- 100: unused
-    "000000000000", -- 101: unused
-    "000000000000", -- 102: unused
-    "000000000000", -- 103: unused
-    "000000000000", -- 104: unused
-    "000000000000", -- 105: unused
-    "000000000000", -- 106: unused
-    "000000000000", -- 107: unused
-    "000000000000", -- 108: unused
-    "000000000000", -- 109: unused
-    "000000000000", -- 110: unused
-    "000000000000", -- 111: unused
-    "000000000000", -- 112: unused
-    "000000000000", -- 113: unused
-    "000000000000", -- 114: unused
-    "000000000000", -- 115: unused
-    "000000000000", -- 116: unused
-    "000000000000", -- 117: unused
-    "000000000000", -- 118: unused
-    "000000000000", -- 119: unused
-    "000000000000", -- 120: unused
-    "000000000000", -- 121: unused
-    "000000000000", -- 122: unused
-    "000000000000", -- 123: unused
-    "000000000000", -- 124: unused
-    "000000000000", -- 125: unused
-    "000000000000", -- 126: unused
-    "000000000000" -- 127: unused
-  );
-  type uc_rom_direct_c0_t is array (0 to 127) of std_logic_vector(8 downto 0);
-  constant uc_rom_direct_c0 : uc_rom_direct_c0_t := (
-    "000000000", -- 0: step 1
-    "000000000", -- 1: step 2
-    "000000000", -- 2: step 3
-    "000000000", -- 3: step 4
-    "000000000", -- 4: step 5
-    "000000000", -- 5: step 6
-    "000000000", -- 6: step 7
-    "000000000", -- 7: step 8
-    "000000000", -- 8: step 9
-    "000000000", -- 9: step 10
-    "000000000", -- 10: step 11
-    "000000000", -- 11: step 12
-    "000000000", -- 12: step 13
-    "000000001", -- 13: step 14
-    "000000000", -- 14: step 15
-    "000000000", -- 15: step 16
-    "000000000", -- 16: step 17
-    "000000000", -- 17: step 18
-    "000000000", -- 18: step 19
-    "000000000", -- 19: step 20
-    "000000000", -- 20: step 21
-    "000000000", -- 21: step 22
-    "000000000", -- 22: step 23
-    "000000010", -- 23: step 24
-    "000000000", -- 24: step 25
-    "000000000", -- 25: step 26
-    "000000000", -- 26: step 27
-    "000000000", -- 27: step 28
-    "000000000", -- 28: step 29
-    "000000000", -- 29: step 30
-    "000000000", -- 30: step 31
-    "000000000", -- 31: step 32
-    "000000000", -- 32: step 33
-    "000000000", -- 33: step 34
-    "000000000", -- 34: step 35
-    "000000100", -- 35: step 36
-    "000000000", -- 36: step 37
-    "000000000", -- 37: step 38
-    "000000000", -- 38: step 39
-    "000000000", -- 39: step 40
-    "000000000", -- 40: step 41
-    "000000000", -- 41: step 42
-    "000000000", -- 42: step 43
-    "000000000", -- 43: step 44
-    "000000000", -- 44: step 45
-    "000000000", -- 45: step 46
-    "000000000", -- 46: step 47
-    "000000000", -- 47: step 48
-    "000000000", -- 48: step 49
-    "000000000", -- 49: step 50
-    "000000000", -- 50: step 51
-    "000000000", -- 51: step 52
-    "000000000", -- 52: step 53
-    "000000000", -- 53: step 54
-    "000000000", -- 54: step 55
-    "000000000", -- 55: step 56
-    "000000000", -- 56: step 57
-    "000000000", -- 57: step 58
-    "000000000", -- 58: step 59
-    "000000000", -- 59: step 60
-    "000000000", -- 60: step 61
-    "000000000", -- 61: step 62
-    "000000000", -- 62: step 63
-    "000000000", -- 63: step 64
-    "000000000", -- 64: step 65
-    "000001000", -- 65: step 66
-    "000000000", -- 66: step 67
-    "000000000", -- 67: step 68
-    "000000000", -- 68: step 69
-    "000010000", -- 69: step 70
-    "000000000", -- 70: step 71
-    "000000000", -- 71: step 72
-    "000000000", -- 72: step 73
-    "010100000", -- 73: step 74
-    "100000000", -- 74: step 75
-    "000000000", -- 75: step 76
-    "000000000", -- 76: step 77
-    "000000000", -- 77: step 78
-    "000000000", -- 78: step 79
-    "000000000", -- 79: step 80
-    "000000000", -- 80: step 81
-    "000000000", -- 81: step 82
-    "000000000", -- 82: step 83
-    "000000000", -- 83: step 84
-    "000000000", -- 84: step 85
-    "001000000", -- 85: step 86
-    "000000000", -- 86: step 87
-    "001100000", -- 87: step 88
-    "000000000", -- 88: step 89
+    "000000000", -- 0: step 2
+    "000000000", -- 1: step 3
+    "000000000", -- 2: step 4
+    "000000000", -- 3: step 5
+    "000000000", -- 4: step 6
+    "000000000", -- 5: step 7
+    "000000000", -- 6: step 8
+    "000000000", -- 7: step 9
+    "000000000", -- 8: step 10
+    "000000000", -- 9: step 11
+    "000000000", -- 10: step 12
+    "000000000", -- 11: step 13
+    "000000000", -- 12: step 14
+    "000000000", -- 13: step 15
+    "000000000", -- 14: step 16
+    "000000000", -- 15: step 17
+    "000000000", -- 16: step 18
+    "000000000", -- 17: step 19
+    "000000000", -- 18: step 20
+    "000000000", -- 19: step 21
+    "000000000", -- 20: step 22
+    "000000000", -- 21: step 23
+    "000000000", -- 22: step 24
+    "000000000", -- 23: step 25
+    "000000000", -- 24: step 26
+    "000000000", -- 25: step 27
+    "000000000", -- 26: step 28
+    "000000000", -- 27: step 29
+    "000000000", -- 28: step 30
+    "000000000", -- 29: step 31
+    "000000000", -- 30: step 32
+    "000000000", -- 31: step 33
+    "000000000", -- 32: step 34
+    "000000000", -- 33: step 35
+    "000000000", -- 34: step 36
+    "000000000", -- 35: step 37
+    "000000000", -- 36: step 38
+    "000000000", -- 37: step 39
+    "000000000", -- 38: step 40
+    "000000000", -- 39: step 41
+    "000000000", -- 40: step 42
+    "000000000", -- 41: step 43
+    "000000000", -- 42: step 44
+    "000000000", -- 43: step 45
+    "000000000", -- 44: step 46
+    "000000000", -- 45: step 47
+    "000000000", -- 46: step 48
+    "000000000", -- 47: step 49
+    "000000000", -- 48: step 50
+    "000000000", -- 49: step 51
+    "000000000", -- 50: step 52
+    "000000000", -- 51: step 53
+    "000000000", -- 52: step 54
+    "000000000", -- 53: step 55
+    "000000000", -- 54: step 56
+    "000000000", -- 55: step 57
+    "000000000", -- 56: step 58
+    "000000000", -- 57: step 59
+    "000000000", -- 58: step 60
+    "000000000", -- 59: step 61
+    "000000000", -- 60: step 62
+    "000000000", -- 61: step 63
+    "000000000", -- 62: step 64
+    "000000101", -- 63: step 65
+    "000001000", -- 64: step 66
+    "000001110", -- 65: step 67
+    "000010000", -- 66: step 68
+    "000000000", -- 67: step 69
+    "000000000", -- 68: step 70
+    "000000000", -- 69: step 71
+    "000000000", -- 70: step 72
+    "000100000", -- 71: step 73
+    "000000000", -- 72: step 74
+    "001000000", -- 73: step 75
+    "001100000", -- 74: step 76
+    "000000000", -- 75: step 77
+    "000000000", -- 76: step 78
+    "000000011", -- 77: step 79
+    "000000000", -- 78: step 80
+    "000000000", -- 79: step 81
+    "000000000", -- 80: step 82
+    "010000000", -- 81: step 83
+    "010100000", -- 82: step 84
+    "011000000", -- 83: step 85
+    "000000000", -- 84: step 86
+    "011100000", -- 85: step 87
+    "100000000", -- 86: step 88
+    "000000000", -- 87: step 89
+    "000000000", -- 88: step 1
     "000000000", -- 89: step 0
     "000000000", -- 90: unused
     "000000000", -- 91: unused
@@ -561,6 +427,137 @@ architecture rtl of paper_10hz is
     "000000000", -- 126: unused
     "000000000" -- 127: unused
   );
+  type uc_rom_direct_c0_t is array (0 to 127) of std_logic_vector(7 downto 0);
+  constant uc_rom_direct_c0 : uc_rom_direct_c0_t := (
+    "00000000", -- 0: step 1
+    "00000000", -- 1: step 2
+    "00000000", -- 2: step 3
+    "00000000", -- 3: step 4
+    "00000000", -- 4: step 5
+    "00000000", -- 5: step 6
+    "00000000", -- 6: step 7
+    "00000000", -- 7: step 8
+    "00000000", -- 8: step 9
+    "00000000", -- 9: step 10
+    "00000000", -- 10: step 11
+    "00000000", -- 11: step 12
+    "00000000", -- 12: step 13
+    "00000001", -- 13: step 14
+    "00000000", -- 14: step 15
+    "00000000", -- 15: step 16
+    "00000000", -- 16: step 17
+    "00000000", -- 17: step 18
+    "00000000", -- 18: step 19
+    "00000000", -- 19: step 20
+    "00000000", -- 20: step 21
+    "00000000", -- 21: step 22
+    "00000000", -- 22: step 23
+    "00000010", -- 23: step 24
+    "00000000", -- 24: step 25
+    "00000000", -- 25: step 26
+    "00000000", -- 26: step 27
+    "00000000", -- 27: step 28
+    "00000000", -- 28: step 29
+    "00000000", -- 29: step 30
+    "00000000", -- 30: step 31
+    "00000000", -- 31: step 32
+    "00000000", -- 32: step 33
+    "00000000", -- 33: step 34
+    "00000000", -- 34: step 35
+    "00000000", -- 35: step 36
+    "00000000", -- 36: step 37
+    "00000000", -- 37: step 38
+    "00000000", -- 38: step 39
+    "00000000", -- 39: step 40
+    "00000000", -- 40: step 41
+    "00000000", -- 41: step 42
+    "00000000", -- 42: step 43
+    "00000000", -- 43: step 44
+    "00000000", -- 44: step 45
+    "00000000", -- 45: step 46
+    "00000000", -- 46: step 47
+    "00000000", -- 47: step 48
+    "00000000", -- 48: step 49
+    "00000000", -- 49: step 50
+    "00000000", -- 50: step 51
+    "00000000", -- 51: step 52
+    "00000000", -- 52: step 53
+    "00000000", -- 53: step 54
+    "00000000", -- 54: step 55
+    "00000000", -- 55: step 56
+    "00000000", -- 56: step 57
+    "00000000", -- 57: step 58
+    "00000000", -- 58: step 59
+    "00000000", -- 59: step 60
+    "00000000", -- 60: step 61
+    "00000000", -- 61: step 62
+    "00000000", -- 62: step 63
+    "00000000", -- 63: step 64
+    "00000000", -- 64: step 65
+    "00000100", -- 65: step 66
+    "00000000", -- 66: step 67
+    "00000000", -- 67: step 68
+    "00000000", -- 68: step 69
+    "00001000", -- 69: step 70
+    "00000000", -- 70: step 71
+    "00000000", -- 71: step 72
+    "00000000", -- 72: step 73
+    "01010000", -- 73: step 74
+    "10000000", -- 74: step 75
+    "00000000", -- 75: step 76
+    "00000000", -- 76: step 77
+    "00000000", -- 77: step 78
+    "00000000", -- 78: step 79
+    "00000000", -- 79: step 80
+    "00000000", -- 80: step 81
+    "00000000", -- 81: step 82
+    "00000000", -- 82: step 83
+    "00000000", -- 83: step 84
+    "00000000", -- 84: step 85
+    "00100000", -- 85: step 86
+    "00000000", -- 86: step 87
+    "00110000", -- 87: step 88
+    "00000000", -- 88: step 89
+    "00000000", -- 89: step 0
+    "00000000", -- 90: unused
+    "00000000", -- 91: unused
+    "00000000", -- 92: unused
+    "00000000", -- 93: unused
+    "00000000", -- 94: unused
+    "00000000", -- 95: unused
+    "00000000", -- 96: unused
+    "00000000", -- 97: unused
+    "00000000", -- 98: unused
+    "00000000", -- 99: unused
+    "00000000", -- 100: unused
+    "00000000", -- 101: unused
+    "00000000", -- 102: unused
+    "00000000", -- 103: unused
+    "00000000", -- 104: unused
+    "00000000", -- 105: unused
+    "00000000", -- 106: unused
+    "00000000", -- 107: unused
+    "00000000", -- 108: unused
+    "00000000", -- 109: unused
+    "00000000", -- 110: unused
+    "00000000", -- 111: unused
+    "00000000", -- 112: unused
+    "00000000", -- 113: unused
+    "00000000", -- 114: unused
+    "00000000", -- 115: unused
+    "00000000", -- 116: unused
+    "00000000", -- 117: unused
+    "00000000", -- 118: unused
+    "00000000", -- 119: unused
+    "00000000", -- 120: unused
+    "00000000", -- 121: unused
+    "00000000", -- 122: unused
+    "00000000", -- 123: unused
+    "00000000", -- 124: unused
+    "00000000", -- 125: unused
+    "00000000", -- 126: unused
+    "00000000" -- 127: unused
+  );
   -- ---- combinational values
   signal phi_decays : unsigned(0 downto 0);
   signal phi2_above_alpha : unsigned(0 downto 0);
@@ -597,13 +594,13 @@ architecture rtl of paper_10hz is
   signal dac0_pending : unsigned(15 downto 0);
   signal quad_shifted : unsigned(42 downto 0);
   signal in_si_new : unsigned(0 downto 0);
-  signal mul0_shift0 : unsigned(62 downto 0);
-  signal mul0_shift1 : unsigned(62 downto 0);
-  signal mul0_shift2 : unsigned(62 downto 0);
-  signal mul0_shift3 : unsigned(62 downto 0);
-  signal mul0_shift4 : unsigned(62 downto 0);
-  signal mul0_shift5 : unsigned(62 downto 0);
-  signal mul0_acc_next : unsigned(62 downto 0);
+  signal mul0_shift0 : unsigned(57 downto 0);
+  signal mul0_shift1 : unsigned(57 downto 0);
+  signal mul0_shift2 : unsigned(57 downto 0);
+  signal mul0_shift3 : unsigned(57 downto 0);
+  signal mul0_shift4 : unsigned(57 downto 0);
+  signal mul0_shift5 : unsigned(57 downto 0);
+  signal mul0_acc_next : unsigned(57 downto 0);
   signal u_applied_next0 : unsigned(16 downto 0);
 begin
   dac_code <= std_logic_vector(dac_code_q);
@@ -623,69 +620,69 @@ begin
   -- phi2_decays: and <+1,1> in step 1
   phi2_decays <= (dp_r0(0 downto 0) and dp_r1(0 downto 0));
   -- phi1_on: select <+27,1> in step 27
-  phi1_on <= vh_sel(dp_r0(0 downto 0), dp_r4, st_phi1);
+  phi1_on <= vh_sel(dp_r0(0 downto 0), dp_r4(26 downto 0), st_phi1);
   -- phi2_on: select <+27,1> in step 57
-  phi2_on <= vh_sel(dp_r1(0 downto 0), dp_r7, st_phi2);
+  phi2_on <= vh_sel(dp_r1(0 downto 0), dp_r5(26 downto 0), st_phi2);
   -- phi1_new: select <+27,1> in step 28
-  phi1_new <= vh_sel(in_enable, dp_r4, unsigned'("100000000000000000000000000"));
+  phi1_new <= vh_sel(in_enable, dp_r4(26 downto 0), unsigned'("100000000000000000000000000"));
   -- phi2_new: select <+27,1> in step 58
-  phi2_new <= vh_sel(in_enable, dp_r7, unsigned'("100000000000000000000000000"));
+  phi2_new <= vh_sel(in_enable, dp_r5(26 downto 0), unsigned'("100000000000000000000000000"));
   -- w0_diff: sub <+/-36,14> in step 59
-  w0_diff <= ((dp_r5(34 downto 34) & dp_r5) - (dp_r1(21 downto 21) & dp_r1(21 downto 0) & unsigned'("0000000000000")));
+  w0_diff <= ((dp_r0(34 downto 34) & dp_r0) - (dp_r5(21 downto 21) & dp_r5(21 downto 0) & unsigned'("0000000000000")));
   -- w0: narrow <+/-20,13> in step 60
-  w0_rounded <= ((dp_r1(35 downto 35) & dp_r1(35 downto 0)) + unsigned'("0000000000000000000000100000000000000"));
+  w0_rounded <= ((dp_r5(35 downto 35) & dp_r5(35 downto 0)) + unsigned'("0000000000000000000000100000000000000"));
   -- w1_diff: sub <+/-35,12> in step 61
-  w1_diff <= ((dp_r6(33 downto 33) & dp_r6) - (dp_r8(15 downto 15) & dp_r8(15 downto 0) & unsigned'("000000000000000000")));
+  w1_diff <= ((st_xhat1(33 downto 33) & st_xhat1) - (dp_r6(15 downto 15) & dp_r6(15 downto 0) & unsigned'("000000000000000000")));
   -- w1: narrow <+/-15,11> in step 62
-  w1_rounded <= ((dp_r8(34 downto 34) & dp_r8) + unsigned'("000000000000000001000000000000000000"));
+  w1_rounded <= ((dp_r6(34 downto 34) & dp_r6) + unsigned'("000000000000000001000000000000000000"));
   -- one_minus_phi1_diff: sub <+/-29,3> in step 29
-  one_minus_phi1_diff <= (unsigned'("00100000000000000000000000000") - (unsigned'(1 downto 0 => '0') & dp_r4));
+  one_minus_phi1_diff <= (unsigned'("00100000000000000000000000000") - (unsigned'(1 downto 0 => '0') & st_phi1));
   -- one_minus_phi1: narrow <+27,1> in step 30
-  one_minus_phi1_shifted <= dp_r0;
+  one_minus_phi1_shifted <= dp_r4;
   -- f_lim0_neg_diff: sub <+/-22,18> in step 67
-  f_lim0_neg_diff <= (unsigned'("0000000000000000000000") - (dp_r9(20 downto 20) & dp_r9(20 downto 0)));
+  f_lim0_neg_diff <= (unsigned'("0000000000000000000000") - (dp_r1(20 downto 20) & dp_r1(20 downto 0)));
   -- f_lim0_neg: narrow <+/-21,17> in step 68
-  f_lim0_neg_shifted <= dp_r11(21 downto 0);
+  f_lim0_neg_shifted <= dp_r8(21 downto 0);
   -- fsat0_below: compare <+1,1> in step 74
-  fsat0_below <= vh_b2u(signed(dp_r14) < signed(dp_r11(20 downto 0)));
+  fsat0_below <= vh_b2u(signed(dp_r11) < signed(dp_r8(20 downto 0)));
   -- fsat0_above: compare <+1,1> in step 74
-  fsat0_above <= vh_b2u(signed(dp_r14) > signed(dp_r9(20 downto 0)));
+  fsat0_above <= vh_b2u(signed(dp_r11) > signed(dp_r1(20 downto 0)));
   -- fsat0_upper: select <+/-21,17> in step 75
-  fsat0_upper <= vh_sel(dp_r16, dp_r9(20 downto 0), dp_r14);
+  fsat0_upper <= vh_sel(dp_r13, dp_r1(20 downto 0), dp_r11);
   -- fsat0: select <+/-21,17> in step 76
-  fsat0 <= vh_sel(dp_r15, dp_r11(20 downto 0), dp_r14);
+  fsat0 <= vh_sel(dp_r12, dp_r8(20 downto 0), dp_r11);
   -- fsat0_active: or <+1,1> in step 75
-  fsat0_active <= (dp_r15 or dp_r16);
+  fsat0_active <= (dp_r12 or dp_r13);
   -- hsat0_below: compare <+1,1> in step 65
-  hsat0_below <= vh_b2u(signed(dp_r9) < signed(unsigned'("111111111101011100001010")));
+  hsat0_below <= vh_b2u(signed(dp_r1) < signed(unsigned'("111111111101011100001010")));
   -- hsat0_above: compare <+1,1> in step 65
-  hsat0_above <= vh_b2u(signed(dp_r9) > signed(unsigned'("000000000010100011110110")));
+  hsat0_above <= vh_b2u(signed(dp_r1) > signed(unsigned'("000000000010100011110110")));
   -- hsat0_upper: select <+/-24,20> in step 66
-  hsat0_upper <= vh_sel(dp_r11(0 downto 0), unsigned'("000000000010100011110110"), dp_r9);
+  hsat0_upper <= vh_sel(dp_r8(0 downto 0), unsigned'("000000000010100011110110"), dp_r1);
   -- hsat0: select <+/-24,20> in step 67
-  hsat0 <= vh_sel(dp_r10(0 downto 0), unsigned'("111111111101011100001010"), dp_r11);
+  hsat0 <= vh_sel(dp_r7(0 downto 0), unsigned'("111111111101011100001010"), dp_r8);
   -- hsat0_active: or <+1,1> in step 66
-  hsat0_active <= (dp_r10(0 downto 0) or dp_r11(0 downto 0));
+  hsat0_active <= (dp_r7(0 downto 0) or dp_r8(0 downto 0));
   -- u0_sum: add <+/-22,18> in step 82
-  u0_sum <= ((unsigned'(6 downto 0 => dp_r9(14)) & dp_r9(14 downto 0)) + (dp_r14(20 downto 20) & dp_r14));
+  u0_sum <= ((unsigned'(6 downto 0 => dp_r1(14)) & dp_r1(14 downto 0)) + (dp_r11(20 downto 20) & dp_r11));
   -- u0: narrow <+/-16,12> in step 83
-  u0_shifted <= dp_r9(21 downto 0);
+  u0_shifted <= dp_r1(21 downto 0);
   -- u0_code: narrow <+/-13,13> in step 84
-  u0_code_rounded <= ((dp_r14(15 downto 15) & dp_r14(15 downto 0)) + unsigned'("00000000000001000"));
+  u0_code_rounded <= ((dp_r11(15 downto 15) & dp_r11(15 downto 0)) + unsigned'("00000000000001000"));
   -- dac0_sum: add <+/-14,14> in step 85
-  dac0_sum <= ((dp_r14(12 downto 12) & dp_r14(12 downto 0)) + unsigned'("00101000111101"));
+  dac0_sum <= ((dp_r11(12 downto 12) & dp_r11(12 downto 0)) + unsigned'("00101000111101"));
   -- dac0_pending_below: compare <+1,1> in step 86
-  dac0_pending_below <= vh_b2u(signed((unsigned'(1 downto 0 => dp_r14(13)) & dp_r14(13 downto 0))) < signed(unsigned'("1000000000000000")));
+  dac0_pending_below <= vh_b2u(signed((unsigned'(1 downto 0 => dp_r11(13)) & dp_r11(13 downto 0))) < signed(unsigned'("1000000000000000")));
   -- dac0_pending_above: compare <+1,1> in step 86
-  dac0_pending_above <= vh_b2u(signed((unsigned'(1 downto 0 => dp_r14(13)) & dp_r14(13 downto 0))) > signed(unsigned'("0111111111111111")));
+  dac0_pending_above <= vh_b2u(signed((unsigned'(1 downto 0 => dp_r11(13)) & dp_r11(13 downto 0))) > signed(unsigned'("0111111111111111")));
   -- dac0_pending_upper: select <+/-16,16> in step 87
-  dac0_pending_upper <= vh_sel(dp_r9(0 downto 0), unsigned'("0111111111111111"), (unsigned'(1 downto 0 => dp_r14(13)) & dp_r14(13 downto 0)));
+  dac0_pending_upper <= vh_sel(dp_r1(0 downto 0), unsigned'("0111111111111111"), (unsigned'(1 downto 0 => dp_r11(13)) & dp_r11(13 downto 0)));
   -- dac0_pending: select <+/-16,16> in step 88
-  dac0_pending <= vh_sel(dp_r15, unsigned'("1000000000000000"), dp_r14(15 downto 0));
+  dac0_pending <= vh_sel(dp_r12, unsigned'("1000000000000000"), dp_r11(15 downto 0));
   -- quad: narrow <+/-41,15> in step 87
-  quad_shifted <= (dp_r8(30 downto 0) & unsigned'("000000000000"));
+  quad_shifted <= (dp_r6(30 downto 0) & unsigned'("000000000000"));
   -- in_si_new: compare <+1,1> in step 88
-  in_si_new <= vh_b2u(signed(dp_r1) <= signed(dp_r13));
+  in_si_new <= vh_b2u(signed(dp_r5) <= signed(dp_r10));
 
   -- ---- multiplier 0: 28 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 45 product(s)
   process (clk)
@@ -784,11 +781,11 @@ begin
             mul0_a <= (mul0_a(27 downto 25) & unsigned'("0111111101110011011001101"));
             mul0_b <= (mul0_b(34 downto 28) & (unsigned'("0") & st_phi2));
           when 31 => -- step 52: phi_psi_xi0
-            mul0_a <= (mul0_a(27 downto 22) & dp_r6(21 downto 0));
-            mul0_b <= (mul0_b(34 downto 28) & (unsigned'("0") & dp_r4));
+            mul0_a <= (mul0_a(27 downto 22) & dp_r5(21 downto 0));
+            mul0_b <= (mul0_b(34 downto 28) & (unsigned'("0") & st_phi1));
           when 32 => -- step 54: phi_psi_xi1
-            mul0_a <= (unsigned'("0") & dp_r4);
-            mul0_b <= (mul0_b(34 downto 16) & dp_r7(15 downto 0));
+            mul0_a <= (unsigned'("0") & st_phi1);
+            mul0_b <= (mul0_b(34 downto 16) & dp_r6(15 downto 0));
           when 33 => -- step 56: lx0
             mul0_a <= (mul0_a(27 downto 25) & unsigned'("0100010100100101111100111"));
             mul0_b <= (mul0_b(34 downto 28) & dp_r2);
@@ -797,37 +794,37 @@ begin
             mul0_b <= (mul0_b(34 downto 28) & dp_r3);
           when 35 => -- step 60: f_lim0
             mul0_a <= (mul0_a(27 downto 25) & unsigned'("0101000111101011100001010"));
-            mul0_b <= (mul0_b(34 downto 28) & (unsigned'("0") & dp_r7));
+            mul0_b <= (mul0_b(34 downto 28) & (unsigned'("0") & st_phi2));
           when 36 => -- step 62: phi2_sq
-            mul0_a <= (unsigned'("0") & dp_r7);
-            mul0_b <= (mul0_b(34 downto 28) & (unsigned'("0") & dp_r7));
+            mul0_a <= (unsigned'("0") & st_phi2);
+            mul0_b <= (mul0_b(34 downto 28) & (unsigned'("0") & st_phi2));
           when 37 => -- step 66: fw0
             mul0_a <= (mul0_a(27 downto 25) & unsigned'("1011001000110011011110101"));
-            mul0_b <= (mul0_b(34 downto 20) & dp_r1(19 downto 0));
+            mul0_b <= (mul0_b(34 downto 20) & dp_r5(19 downto 0));
           when 38 => -- step 68: fw0
             mul0_a <= (mul0_a(27 downto 25) & unsigned'("0100010001100101001110001"));
-            mul0_b <= (mul0_b(34 downto 15) & dp_r8(14 downto 0));
+            mul0_b <= (mul0_b(34 downto 15) & dp_r6(14 downto 0));
           when 39 => -- step 69: xw0
             mul0_a <= (mul0_a(27 downto 25) & unsigned'("0100011110111011110010000"));
-            mul0_b <= (mul0_b(34 downto 20) & dp_r1(19 downto 0));
+            mul0_b <= (mul0_b(34 downto 20) & dp_r5(19 downto 0));
           when 40 => -- step 71: xw0
             mul0_a <= (mul0_a(27 downto 25) & unsigned'("0101011011100101001100011"));
-            mul0_b <= (mul0_b(34 downto 15) & dp_r8(14 downto 0));
+            mul0_b <= (mul0_b(34 downto 15) & dp_r6(14 downto 0));
           when 41 => -- step 72: xw1
             mul0_a <= (mul0_a(27 downto 25) & unsigned'("0101011011100101001100011"));
-            mul0_b <= (mul0_b(34 downto 20) & dp_r1(19 downto 0));
+            mul0_b <= (mul0_b(34 downto 20) & dp_r5(19 downto 0));
           when 42 => -- step 74: xw1
             mul0_a <= (mul0_a(27 downto 25) & unsigned'("0111000111011000010001000"));
-            mul0_b <= (mul0_b(34 downto 15) & dp_r8(14 downto 0));
+            mul0_b <= (mul0_b(34 downto 15) & dp_r6(14 downto 0));
           when 43 => -- step 75: h_term0
-            mul0_a <= (mul0_a(27 downto 24) & dp_r10);
-            mul0_b <= (mul0_b(34 downto 28) & (unsigned'("0") & dp_r0(26 downto 0)));
+            mul0_a <= (mul0_a(27 downto 24) & dp_r7);
+            mul0_b <= (mul0_b(34 downto 28) & (unsigned'("0") & dp_r4(26 downto 0)));
           when 44 => -- step 80: quad_sum1_0
-            mul0_a <= (mul0_a(27 downto 20) & dp_r1(19 downto 0));
-            mul0_b <= (mul0_b(34 downto 10) & dp_r9(9 downto 0));
+            mul0_a <= (mul0_a(27 downto 20) & dp_r5(19 downto 0));
+            mul0_b <= (mul0_b(34 downto 10) & dp_r1(9 downto 0));
           when 45 => -- step 81: quad_sum1_0
-            mul0_a <= (mul0_a(27 downto 15) & dp_r8(14 downto 0));
-            mul0_b <= (mul0_b(34 downto 6) & dp_r10(5 downto 0));
+            mul0_a <= (mul0_a(27 downto 15) & dp_r6(14 downto 0));
+            mul0_b <= (mul0_b(34 downto 6) & dp_r7(5 downto 0));
           when others =>
             mul0_a <= mul0_a;
             mul0_b <= mul0_b;
@@ -1029,12 +1026,12 @@ begin
       end if;
     end if;
   end process;
-  mul0_shift0 <= vh_sel(mul0_sel(0 downto 0), ((unsigned'(18 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0")), (unsigned'(19 downto 0 => mul0_stage1(42)) & mul0_stage1));
-  mul0_shift1 <= vh_sel(mul0_sel(1 downto 1), (mul0_shift0(60 downto 0) & unsigned'("00")), mul0_shift0);
-  mul0_shift2 <= vh_sel(mul0_sel(2 downto 2), (mul0_shift1(58 downto 0) & unsigned'("0000")), mul0_shift1);
-  mul0_shift3 <= vh_sel(mul0_sel(3 downto 3), (mul0_shift2(54 downto 0) & unsigned'("00000000")), mul0_shift2);
-  mul0_shift4 <= vh_sel(mul0_sel(4 downto 4), (mul0_shift3(46 downto 0) & unsigned'("0000000000000000")), mul0_shift3);
-  mul0_shift5 <= vh_sel(mul0_sel(5 downto 5), (mul0_shift4(30 downto 0) & unsigned'("00000000000000000000000000000000")), mul0_shift4);
+  mul0_shift0 <= vh_sel(mul0_sel(0 downto 0), ((unsigned'(13 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0")), (unsigned'(14 downto 0 => mul0_stage1(42)) & mul0_stage1));
+  mul0_shift1 <= vh_sel(mul0_sel(1 downto 1), (mul0_shift0(55 downto 0) & unsigned'("00")), mul0_shift0);
+  mul0_shift2 <= vh_sel(mul0_sel(2 downto 2), (mul0_shift1(53 downto 0) & unsigned'("0000")), mul0_shift1);
+  mul0_shift3 <= vh_sel(mul0_sel(3 downto 3), (mul0_shift2(49 downto 0) & unsigned'("00000000")), mul0_shift2);
+  mul0_shift4 <= vh_sel(mul0_sel(4 downto 4), (mul0_shift3(41 downto 0) & unsigned'("0000000000000000")), mul0_shift3);
+  mul0_shift5 <= vh_sel(mul0_sel(5 downto 5), (mul0_shift4(25 downto 0) & unsigned'("00000000000000000000000000000000")), mul0_shift4);
   process (clk)
   begin
     if rising_edge(clk) then
@@ -1047,7 +1044,7 @@ begin
       end if;
     end if;
   end process;
-  mul0_acc_next <= (vh_sel(mul0_first2, (unsigned'("0000000000000000000000000") & vh_b2u(mul0_half2 = unsigned'("1001")) & unsigned'("0") & vh_b2u(mul0_half2 = unsigned'("1000")) & vh_b2u(mul0_half2 = unsigned'("0111")) & unsigned'("0") & vh_b2u(mul0_half2 = unsigned'("0110")) & unsigned'("000") & vh_b2u(mul0_half2 = unsigned'("0101")) & unsigned'("00") & vh_b2u(mul0_half2 = unsigned'("0100")) & unsigned'("0") & vh_b2u(mul0_half2 = unsigned'("0011")) & unsigned'("0") & vh_b2u(mul0_half2 = unsigned'("0010")) & vh_b2u(mul0_half2 = unsigned'("0001")) & unsigned'("00000000000000000000")), mul0_acc) + mul0_aligned);
+  mul0_acc_next <= (vh_sel(mul0_first2, (unsigned'("00000000000000000000") & vh_b2u(mul0_half2 = unsigned'("1001")) & unsigned'("0") & vh_b2u(mul0_half2 = unsigned'("1000")) & vh_b2u(mul0_half2 = unsigned'("0111")) & unsigned'("0") & vh_b2u(mul0_half2 = unsigned'("0110")) & unsigned'("000") & vh_b2u(mul0_half2 = unsigned'("0101")) & unsigned'("00") & vh_b2u(mul0_half2 = unsigned'("0100")) & unsigned'("0") & vh_b2u(mul0_half2 = unsigned'("0011")) & unsigned'("0") & vh_b2u(mul0_half2 = unsigned'("0010")) & vh_b2u(mul0_half2 = unsigned'("0001")) & unsigned'("00000000000000000000")), mul0_acc) + mul0_aligned);
 
   -- ---- datapath registers: each value is written once, in the step before it is ready
   process (clk)
@@ -1056,11 +1053,9 @@ begin
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_word0(18 downto 17)) is
           when 1 => -- step 0: phi_decays
-            dp_r0 <= (dp_r0(28 downto 1) & phi_decays);
-          when 2 => -- step 29: one_minus_phi1_diff
-            dp_r0 <= one_minus_phi1_diff;
-          when 3 => -- step 30: one_minus_phi1
-            dp_r0 <= (dp_r0(28 downto 27) & one_minus_phi1_shifted(26 downto 0));
+            dp_r0 <= (dp_r0(34 downto 1) & phi_decays);
+          when 2 => -- step 36: xhat0_new
+            dp_r0 <= mul0_acc(55 downto 21);
           when others =>
             dp_r0 <= dp_r0;
         end case;
@@ -1071,19 +1066,23 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(21 downto 19)) is
+        case to_integer(uc_word0(22 downto 19)) is
           when 1 => -- step 0: phi2_above_alpha
-            dp_r1 <= (dp_r1(40 downto 1) & phi2_above_alpha);
+            dp_r1 <= (dp_r1(23 downto 1) & phi2_above_alpha);
           when 2 => -- step 1: phi2_decays
-            dp_r1 <= (dp_r1(40 downto 1) & phi2_decays);
-          when 3 => -- step 58: phi_psi_xi0
-            dp_r1 <= (dp_r1(40 downto 22) & mul0_acc(47 downto 26));
-          when 4 => -- step 59: w0_diff
-            dp_r1 <= (dp_r1(40 downto 36) & w0_diff);
-          when 5 => -- step 60: w0
-            dp_r1 <= (dp_r1(40 downto 20) & w0_rounded(34 downto 15));
-          when 6 => -- step 87: quad
-            dp_r1 <= quad_shifted(40 downto 0);
+            dp_r1 <= (dp_r1(23 downto 1) & phi2_decays);
+          when 3 => -- step 64: lx0
+            dp_r1 <= mul0_acc(52 downto 29);
+          when 4 => -- step 66: f_lim0
+            dp_r1 <= (dp_r1(23 downto 21) & mul0_acc(56 downto 36));
+          when 5 => -- step 76: xw0
+            dp_r1 <= (dp_r1(23 downto 10) & mul0_acc(42 downto 33));
+          when 6 => -- step 81: h_term0
+            dp_r1 <= (dp_r1(23 downto 15) & mul0_acc(40 downto 26));
+          when 7 => -- step 82: u0_sum
+            dp_r1 <= (dp_r1(23 downto 22) & u0_sum);
+          when 8 => -- step 86: dac0_pending_above
+            dp_r1 <= (dp_r1(23 downto 1) & dac0_pending_above);
           when others =>
             dp_r1 <= dp_r1;
         end case;
@@ -1120,13 +1119,15 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(23 downto 22)) is
+        case to_integer(uc_word0(25 downto 23)) is
           when 1 => -- step 26: phi1_decayed
-            dp_r4 <= mul0_acc(50 downto 24);
+            dp_r4 <= (dp_r4(28 downto 27) & mul0_acc(50 downto 24));
           when 2 => -- step 27: phi1_on
-            dp_r4 <= phi1_on;
-          when 3 => -- step 28: phi1_new
-            dp_r4 <= phi1_new;
+            dp_r4 <= (dp_r4(28 downto 27) & phi1_on);
+          when 3 => -- step 29: one_minus_phi1_diff
+            dp_r4 <= one_minus_phi1_diff;
+          when 4 => -- step 30: one_minus_phi1
+            dp_r4 <= (dp_r4(28 downto 27) & one_minus_phi1_shifted(26 downto 0));
           when others =>
             dp_r4 <= dp_r4;
         end case;
@@ -1137,9 +1138,21 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_direct2(2 downto 2)) is
-          when 1 => -- step 36: xhat0_new
-            dp_r5 <= mul0_acc(55 downto 21);
+        case to_integer(uc_word0(28 downto 26)) is
+          when 1 => -- step 40: psi_xi0
+            dp_r5 <= (dp_r5(40 downto 22) & mul0_acc(50 downto 29));
+          when 2 => -- step 56: phi2_decayed
+            dp_r5 <= (dp_r5(40 downto 27) & mul0_acc(50 downto 24));
+          when 3 => -- step 57: phi2_on
+            dp_r5 <= (dp_r5(40 downto 27) & phi2_on);
+          when 4 => -- step 58: phi_psi_xi0
+            dp_r5 <= (dp_r5(40 downto 22) & mul0_acc(47 downto 26));
+          when 5 => -- step 59: w0_diff
+            dp_r5 <= (dp_r5(40 downto 36) & w0_diff);
+          when 6 => -- step 60: w0
+            dp_r5 <= (dp_r5(40 downto 20) & w0_rounded(34 downto 15));
+          when 7 => -- step 87: quad
+            dp_r5 <= quad_shifted(40 downto 0);
           when others =>
             dp_r5 <= dp_r5;
         end case;
@@ -1150,11 +1163,17 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(25 downto 24)) is
-          when 1 => -- step 40: psi_xi0
-            dp_r6 <= (dp_r6(33 downto 22) & mul0_acc(50 downto 29));
-          when 2 => -- step 54: xhat1_new
-            dp_r6 <= mul0_acc(55 downto 22);
+        case to_integer(uc_word0(31 downto 29)) is
+          when 1 => -- step 44: psi_xi1
+            dp_r6 <= (dp_r6(34 downto 16) & mul0_acc(50 downto 35));
+          when 2 => -- step 60: phi_psi_xi1
+            dp_r6 <= (dp_r6(34 downto 16) & mul0_acc(41 downto 26));
+          when 3 => -- step 61: w1_diff
+            dp_r6 <= w1_diff;
+          when 4 => -- step 62: w1
+            dp_r6 <= (dp_r6(34 downto 15) & w1_rounded(33 downto 19));
+          when 5 => -- step 86: quad_sum1_0
+            dp_r6 <= (dp_r6(34 downto 31) & mul0_acc(30 downto 0));
           when others =>
             dp_r6 <= dp_r6;
         end case;
@@ -1165,15 +1184,13 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(28 downto 26)) is
-          when 1 => -- step 44: psi_xi1
-            dp_r7 <= (dp_r7(26 downto 16) & mul0_acc(50 downto 35));
-          when 2 => -- step 56: phi2_decayed
-            dp_r7 <= mul0_acc(50 downto 24);
-          when 3 => -- step 57: phi2_on
-            dp_r7 <= phi2_on;
-          when 4 => -- step 58: phi2_new
-            dp_r7 <= phi2_new;
+        case to_integer(uc_word1(1 downto 0)) is
+          when 1 => -- step 65: hsat0_below
+            dp_r7 <= (dp_r7(23 downto 1) & hsat0_below);
+          when 2 => -- step 67: hsat0
+            dp_r7 <= hsat0;
+          when 3 => -- step 79: xw1
+            dp_r7 <= (dp_r7(23 downto 6) & mul0_acc(43 downto 38));
           when others =>
             dp_r7 <= dp_r7;
         end case;
@@ -1184,15 +1201,15 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(31 downto 29)) is
-          when 1 => -- step 60: phi_psi_xi1
-            dp_r8 <= (dp_r8(34 downto 16) & mul0_acc(41 downto 26));
-          when 2 => -- step 61: w1_diff
-            dp_r8 <= w1_diff;
-          when 3 => -- step 62: w1
-            dp_r8 <= (dp_r8(34 downto 15) & w1_rounded(33 downto 19));
-          when 4 => -- step 86: quad_sum1_0
-            dp_r8 <= (dp_r8(34 downto 31) & mul0_acc(30 downto 0));
+        case to_integer(uc_word1(4 downto 2)) is
+          when 1 => -- step 65: hsat0_above
+            dp_r8 <= (dp_r8(23 downto 1) & hsat0_above);
+          when 2 => -- step 66: hsat0_upper
+            dp_r8 <= hsat0_upper;
+          when 3 => -- step 67: f_lim0_neg_diff
+            dp_r8 <= (dp_r8(23 downto 22) & f_lim0_neg_diff);
+          when 4 => -- step 68: f_lim0_neg
+            dp_r8 <= (dp_r8(23 downto 21) & f_lim0_neg_shifted(20 downto 0));
           when others =>
             dp_r8 <= dp_r8;
         end case;
@@ -1203,19 +1220,9 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(2 downto 0)) is
-          when 1 => -- step 64: lx0
-            dp_r9 <= mul0_acc(52 downto 29);
-          when 2 => -- step 66: f_lim0
-            dp_r9 <= (dp_r9(23 downto 21) & mul0_acc(56 downto 36));
-          when 3 => -- step 76: xw0
-            dp_r9 <= (dp_r9(23 downto 10) & mul0_acc(42 downto 33));
-          when 4 => -- step 81: h_term0
-            dp_r9 <= (dp_r9(23 downto 15) & mul0_acc(40 downto 26));
-          when 5 => -- step 82: u0_sum
-            dp_r9 <= (dp_r9(23 downto 22) & u0_sum);
-          when 6 => -- step 86: dac0_pending_above
-            dp_r9 <= (dp_r9(23 downto 1) & dac0_pending_above);
+        case to_integer(uc_direct2(2 downto 2)) is
+          when 1 => -- step 66: hsat0_active
+            dp_r9 <= hsat0_active;
           when others =>
             dp_r9 <= dp_r9;
         end case;
@@ -1226,13 +1233,9 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(4 downto 3)) is
-          when 1 => -- step 65: hsat0_below
-            dp_r10 <= (dp_r10(23 downto 1) & hsat0_below);
-          when 2 => -- step 67: hsat0
-            dp_r10 <= hsat0;
-          when 3 => -- step 79: xw1
-            dp_r10 <= (dp_r10(23 downto 6) & mul0_acc(43 downto 38));
+        case to_integer(uc_direct2(3 downto 3)) is
+          when 1 => -- step 70: phi2_sq
+            dp_r10 <= (unsigned'(8 downto 0 => mul0_acc(57)) & mul0_acc(57 downto 26));
           when others =>
             dp_r10 <= dp_r10;
         end case;
@@ -1243,15 +1246,23 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(7 downto 5)) is
-          when 1 => -- step 65: hsat0_above
-            dp_r11 <= (dp_r11(23 downto 1) & hsat0_above);
-          when 2 => -- step 66: hsat0_upper
-            dp_r11 <= hsat0_upper;
-          when 3 => -- step 67: f_lim0_neg_diff
-            dp_r11 <= (dp_r11(23 downto 22) & f_lim0_neg_diff);
-          when 4 => -- step 68: f_lim0_neg
-            dp_r11 <= (dp_r11(23 downto 21) & f_lim0_neg_shifted(20 downto 0));
+        case to_integer(uc_word1(8 downto 5)) is
+          when 1 => -- step 73: fw0
+            dp_r11 <= mul0_acc(42 downto 22);
+          when 2 => -- step 75: fsat0_upper
+            dp_r11 <= fsat0_upper;
+          when 3 => -- step 76: fsat0
+            dp_r11 <= fsat0;
+          when 4 => -- step 83: u0
+            dp_r11 <= (dp_r11(20 downto 16) & u0_shifted(15 downto 0));
+          when 5 => -- step 84: u0_code
+            dp_r11 <= (dp_r11(20 downto 13) & u0_code_rounded(16 downto 4));
+          when 6 => -- step 85: dac0_sum
+            dp_r11 <= (dp_r11(20 downto 14) & dac0_sum);
+          when 7 => -- step 87: dac0_pending_upper
+            dp_r11 <= (dp_r11(20 downto 16) & dac0_pending_upper);
+          when 8 => -- step 88: dac0_pending
+            dp_r11 <= (dp_r11(20 downto 16) & dac0_pending);
           when others =>
             dp_r11 <= dp_r11;
         end case;
@@ -1262,9 +1273,13 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_direct2(3 downto 3)) is
-          when 1 => -- step 66: hsat0_active
-            dp_r12 <= hsat0_active;
+        case to_integer(uc_direct2(5 downto 4)) is
+          when 1 => -- step 74: fsat0_below
+            dp_r12 <= fsat0_below;
+          when 2 => -- step 86: dac0_pending_below
+            dp_r12 <= dac0_pending_below;
+          when 3 => -- step 88: in_si_new
+            dp_r12 <= in_si_new;
           when others =>
             dp_r12 <= dp_r12;
         end case;
@@ -1275,70 +1290,13 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_direct2(4 downto 4)) is
-          when 1 => -- step 70: phi2_sq
-            dp_r13 <= (unsigned'(3 downto 0 => mul0_acc(62)) & mul0_acc(62 downto 26));
+        case to_integer(uc_direct2(7 downto 6)) is
+          when 1 => -- step 74: fsat0_above
+            dp_r13 <= fsat0_above;
+          when 2 => -- step 75: fsat0_active
+            dp_r13 <= fsat0_active;
           when others =>
             dp_r13 <= dp_r13;
-        end case;
-      end if;
-    end if;
-  end process;
-  process (clk)
-  begin
-    if rising_edge(clk) then
-      if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(11 downto 8)) is
-          when 1 => -- step 73: fw0
-            dp_r14 <= mul0_acc(42 downto 22);
-          when 2 => -- step 75: fsat0_upper
-            dp_r14 <= fsat0_upper;
-          when 3 => -- step 76: fsat0
-            dp_r14 <= fsat0;
-          when 4 => -- step 83: u0
-            dp_r14 <= (dp_r14(20 downto 16) & u0_shifted(15 downto 0));
-          when 5 => -- step 84: u0_code
-            dp_r14 <= (dp_r14(20 downto 13) & u0_code_rounded(16 downto 4));
-          when 6 => -- step 85: dac0_sum
-            dp_r14 <= (dp_r14(20 downto 14) & dac0_sum);
-          when 7 => -- step 87: dac0_pending_upper
-            dp_r14 <= (dp_r14(20 downto 16) & dac0_pending_upper);
-          when 8 => -- step 88: dac0_pending
-            dp_r14 <= (dp_r14(20 downto 16) & dac0_pending);
-          when others =>
-            dp_r14 <= dp_r14;
-        end case;
-      end if;
-    end if;
-  end process;
-  process (clk)
-  begin
-    if rising_edge(clk) then
-      if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_direct2(6 downto 5)) is
-          when 1 => -- step 74: fsat0_below
-            dp_r15 <= fsat0_below;
-          when 2 => -- step 86: dac0_pending_below
-            dp_r15 <= dac0_pending_below;
-          when 3 => -- step 88: in_si_new
-            dp_r15 <= in_si_new;
-          when others =>
-            dp_r15 <= dp_r15;
-        end case;
-      end if;
-    end if;
-  end process;
-  process (clk)
-  begin
-    if rising_edge(clk) then
-      if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_direct2(8 downto 7)) is
-          when 1 => -- step 74: fsat0_above
-            dp_r16 <= fsat0_above;
-          when 2 => -- step 75: fsat0_active
-            dp_r16 <= fsat0_active;
-          when others =>
-            dp_r16 <= dp_r16;
         end case;
       end if;
     end if;
@@ -1402,18 +1360,24 @@ begin
           overrun_q <= unsigned'("1"); -- strobe while busy: ignored
         end if;
         if vh_is1(busy_q) then
+          if vh_is1(vh_b2u(step = unsigned'("0110110"))) then
+            st_xhat1 <= mul0_acc(55 downto 22); -- xhat1_new, in place
+          end if;
+          if vh_is1(vh_b2u(step = unsigned'("0011100"))) then
+            st_phi1 <= phi1_new; -- phi1_new, in place
+          end if;
+          if vh_is1(vh_b2u(step = unsigned'("0111010"))) then
+            st_phi2 <= phi2_new; -- phi2_new, in place
+          end if;
           if vh_is1(vh_b2u(step = unsigned'("1011001"))) then
             busy_q <= unsigned'("0");
-            st_xhat0 <= dp_r5; -- xhat0_new
-            st_xhat1 <= dp_r6; -- xhat1_new
+            st_xhat0 <= dp_r0; -- xhat0_new
             st_xhat2 <= dp_r2; -- xhat2_new
             st_xhat3 <= dp_r3; -- xhat3_new
-            st_phi1 <= dp_r4; -- phi1_new
-            st_phi2 <= dp_r7; -- phi2_new
-            st_in_si <= dp_r15; -- in_si_new
-            st_dac0 <= dp_r14(15 downto 0); -- dac0_pending
-            st_h_saturated <= dp_r12; -- hsat0_active
-            st_f_saturated <= dp_r16; -- fsat0_active
+            st_in_si <= dp_r12; -- in_si_new
+            st_dac0 <= dp_r11(15 downto 0); -- dac0_pending
+            st_h_saturated <= dp_r9; -- hsat0_active
+            st_f_saturated <= dp_r13; -- fsat0_active
           else
             step <= (step + unsigned'("0000001"));
           end if;

@@ -132,24 +132,18 @@ architecture rtl of paper_10hz is
   -- ---- sequencing
   signal step : unsigned(5 downto 0); -- step of the schedule, 0..=51
   -- ---- datapath registers (left-edge allocated)
-  signal dp_r0 : unsigned(40 downto 0); -- phi_decays, one_minus_phi1_diff, one_minus_phi1, w0_diff, fw0, quad
-  signal dp_r1 : unsigned(34 downto 0); -- phi2_above_alpha, phi2_decays, xhat0_new
-  signal dp_r2 : unsigned(26 downto 0); -- phi1_decayed, phi1_on, phi1_new
-  signal dp_r3 : unsigned(26 downto 0); -- phi2_decayed, phi2_on, phi2_new
-  signal dp_r4 : unsigned(33 downto 0); -- xhat1_new
-  signal dp_r5 : unsigned(27 downto 0); -- xhat2_new
-  signal dp_r6 : unsigned(27 downto 0); -- xhat3_new
-  signal dp_r7 : unsigned(20 downto 0); -- f_lim0, fsat0_upper, fsat0
-  signal dp_r8 : unsigned(21 downto 0); -- f_lim0_neg_diff, f_lim0_neg, u0_sum
-  signal dp_r9 : unsigned(40 downto 0); -- phi2_sq
-  signal dp_r10 : unsigned(34 downto 0); -- lx0, hsat0_upper, hsat0, w1_diff, h_term0, quad_sum1_0
-  signal dp_r11 : unsigned(21 downto 0); -- psi_xi0, phi_psi_xi0, w0
-  signal dp_r12 : unsigned(15 downto 0); -- psi_xi1, phi_psi_xi1, w1, u0, u0_code, dac0_sum, dac0_pending_upper, dac0_pending
-  signal dp_r13 : unsigned(9 downto 0); -- hsat0_below, xw0
-  signal dp_r14 : unsigned(0 downto 0); -- hsat0_above, hsat0_active
-  signal dp_r15 : unsigned(5 downto 0); -- xw1, dac0_pending_above, in_si_new
-  signal dp_r16 : unsigned(0 downto 0); -- fsat0_below, dac0_pending_below
-  signal dp_r17 : unsigned(0 downto 0); -- fsat0_above, fsat0_active
+  signal dp_r0 : unsigned(21 downto 0); -- phi_decays, f_lim0_neg_diff, f_lim0_neg, fsat0, u0_sum
+  signal dp_r1 : unsigned(40 downto 0); -- phi2_above_alpha, phi2_decays, phi2_sq
+  signal dp_r2 : unsigned(28 downto 0); -- phi1_decayed, phi1_on, one_minus_phi1_diff, f_lim0
+  signal dp_r3 : unsigned(40 downto 0); -- phi2_decayed, phi2_on, one_minus_phi1, w0_diff, fw0, quad
+  signal dp_r4 : unsigned(34 downto 0); -- lx0, hsat0_upper, hsat0, w1_diff, h_term0, quad_sum1_0
+  signal dp_r5 : unsigned(21 downto 0); -- psi_xi0, phi_psi_xi0, w0, fsat0_upper
+  signal dp_r6 : unsigned(15 downto 0); -- psi_xi1, phi_psi_xi1, w1, u0, u0_code, dac0_sum, dac0_pending_upper, dac0_pending
+  signal dp_r7 : unsigned(9 downto 0); -- hsat0_below, xw0
+  signal dp_r8 : unsigned(0 downto 0); -- hsat0_above, hsat0_active
+  signal dp_r9 : unsigned(5 downto 0); -- xw1, dac0_pending_above, in_si_new
+  signal dp_r10 : unsigned(0 downto 0); -- fsat0_below, dac0_pending_below
+  signal dp_r11 : unsigned(0 downto 0); -- fsat0_above, fsat0_active
   -- ---- shared multipliers
   signal mul0_a : unsigned(24 downto 0); -- multiplier 0 operand A, held while its pieces issue
   signal mul0_b : unsigned(34 downto 0); -- multiplier 0 operand B, held while its pieces issue
@@ -158,9 +152,9 @@ architecture rtl of paper_10hz is
   signal mul0_stage1 : unsigned(42 downto 0); -- multiplier 0 piece product (DSP M/P register)
   signal mul0_sel : unsigned(4 downto 0); -- multiplier 0 left shift aligning the piece in stage1
   signal mul0_first : unsigned(0 downto 0); -- multiplier 0 stage1 holds a product's first piece
-  signal mul0_aligned : unsigned(59 downto 0); -- multiplier 0 the piece product, aligned
+  signal mul0_aligned : unsigned(54 downto 0); -- multiplier 0 the piece product, aligned
   signal mul0_first2 : unsigned(0 downto 0); -- multiplier 0 aligned holds a product's first piece
-  signal mul0_acc : unsigned(59 downto 0); -- multiplier 0 sum of the pieces so far
+  signal mul0_acc : unsigned(54 downto 0); -- multiplier 0 sum of the pieces so far
   signal mul0_half : unsigned(1 downto 0); -- multiplier 0 start of the sum with stage1's first piece (rounding half code)
   signal mul0_half2 : unsigned(1 downto 0); -- multiplier 0 start of the sum with aligned's first piece
   signal mul1_a : unsigned(27 downto 0); -- multiplier 1 operand A, held while its pieces issue
@@ -170,9 +164,9 @@ architecture rtl of paper_10hz is
   signal mul1_stage1 : unsigned(42 downto 0); -- multiplier 1 piece product (DSP M/P register)
   signal mul1_sel : unsigned(4 downto 0); -- multiplier 1 left shift aligning the piece in stage1
   signal mul1_first : unsigned(0 downto 0); -- multiplier 1 stage1 holds a product's first piece
-  signal mul1_aligned : unsigned(62 downto 0); -- multiplier 1 the piece product, aligned
+  signal mul1_aligned : unsigned(57 downto 0); -- multiplier 1 the piece product, aligned
   signal mul1_first2 : unsigned(0 downto 0); -- multiplier 1 aligned holds a product's first piece
-  signal mul1_acc : unsigned(62 downto 0); -- multiplier 1 sum of the pieces so far
+  signal mul1_acc : unsigned(57 downto 0); -- multiplier 1 sum of the pieces so far
   signal mul1_half : unsigned(2 downto 0); -- multiplier 1 start of the sum with stage1's first piece (rounding half code)
   signal mul1_half2 : unsigned(2 downto 0); -- multiplier 1 start of the sum with aligned's first piece
   signal mul2_a : unsigned(24 downto 0); -- multiplier 2 operand A, held while its pieces issue
@@ -194,9 +188,9 @@ architecture rtl of paper_10hz is
   signal mul3_stage1 : unsigned(42 downto 0); -- multiplier 3 piece product (DSP M/P register)
   signal mul3_sel : unsigned(4 downto 0); -- multiplier 3 left shift aligning the piece in stage1
   signal mul3_first : unsigned(0 downto 0); -- multiplier 3 stage1 holds a product's first piece
-  signal mul3_aligned : unsigned(59 downto 0); -- multiplier 3 the piece product, aligned
+  signal mul3_aligned : unsigned(56 downto 0); -- multiplier 3 the piece product, aligned
   signal mul3_first2 : unsigned(0 downto 0); -- multiplier 3 aligned holds a product's first piece
-  signal mul3_acc : unsigned(59 downto 0); -- multiplier 3 sum of the pieces so far
+  signal mul3_acc : unsigned(56 downto 0); -- multiplier 3 sum of the pieces so far
   signal mul3_half : unsigned(0 downto 0); -- multiplier 3 start of the sum with stage1's first piece (rounding half code)
   signal mul3_half2 : unsigned(0 downto 0); -- multiplier 3 start of the sum with aligned's first piece
   signal mul4_a : unsigned(24 downto 0); -- multiplier 4 operand A, held while its pieces issue
@@ -206,9 +200,9 @@ architecture rtl of paper_10hz is
   signal mul4_stage1 : unsigned(42 downto 0); -- multiplier 4 piece product (DSP M/P register)
   signal mul4_sel : unsigned(4 downto 0); -- multiplier 4 left shift aligning the piece in stage1
   signal mul4_first : unsigned(0 downto 0); -- multiplier 4 stage1 holds a product's first piece
-  signal mul4_aligned : unsigned(59 downto 0); -- multiplier 4 the piece product, aligned
+  signal mul4_aligned : unsigned(56 downto 0); -- multiplier 4 the piece product, aligned
   signal mul4_first2 : unsigned(0 downto 0); -- multiplier 4 aligned holds a product's first piece
-  signal mul4_acc : unsigned(59 downto 0); -- multiplier 4 sum of the pieces so far
+  signal mul4_acc : unsigned(56 downto 0); -- multiplier 4 sum of the pieces so far
   signal mul4_half : unsigned(0 downto 0); -- multiplier 4 start of the sum with stage1's first piece (rounding half code)
   signal mul4_half2 : unsigned(0 downto 0); -- multiplier 4 start of the sum with aligned's first piece
   signal mul5_a : unsigned(27 downto 0); -- multiplier 5 operand A, held while its pieces issue
@@ -228,9 +222,9 @@ architecture rtl of paper_10hz is
   signal uc_next0 : unsigned(29 downto 0); -- uc_word0 of the next step (the ROM's output register)
   signal uc_word1 : unsigned(31 downto 0); -- write codes: [3:0] mul2_sel/mul2_first/mul2_half, [6:4] mul3_a/mul3_b, [9:7] mul3_pa/mul3_pb, [13:10] mul3_sel/mul3_first/mul3_half, [16:14] mul4_a/mul4_b, [19:17] mul4_pa/mul4_pb, [23:20] mul4_sel/mul4_first/mul4_half, [25:24] mul5_a/mul5_b, [28:26] mul5_pa/mul5_pb, [31:29] mul5_sel/mul5_first/mul5_half
   signal uc_next1 : unsigned(31 downto 0); -- uc_word1 of the next step (the ROM's output register)
-  signal uc_word2 : unsigned(25 downto 0); -- write codes: [2:0] dp_r0, [4:3] dp_r1, [6:5] dp_r2, [8:7] dp_r3, [10:9] dp_r7, [12:11] dp_r8, [15:13] dp_r10, [17:16] dp_r11, [21:18] dp_r12, [23:22] dp_r13, [25:24] dp_r15
-  signal uc_next2 : unsigned(25 downto 0); -- uc_word2 of the next step (the ROM's output register)
-  signal uc_direct3 : unsigned(9 downto 0); -- write codes: [0] dp_r4, [1] dp_r5, [2] dp_r6, [3] dp_r9, [5:4] dp_r14, [7:6] dp_r16, [9:8] dp_r17
+  signal uc_word2 : unsigned(24 downto 0); -- write codes: [2:0] dp_r0, [4:3] dp_r1, [7:5] dp_r2, [10:8] dp_r3, [13:11] dp_r4, [16:14] dp_r5, [20:17] dp_r6, [22:21] dp_r7, [24:23] dp_r9
+  signal uc_next2 : unsigned(24 downto 0); -- uc_word2 of the next step (the ROM's output register)
+  signal uc_direct3 : unsigned(5 downto 0); -- write codes: [1:0] dp_r8, [3:2] dp_r10, [5:4] dp_r11
   type uc_rom_c0_t is array (0 to 63) of std_logic_vector(29 downto 0);
   constant uc_rom_c0 : uc_rom_c0_t := (
     "010000000100100010000100100010", -- 0: step 2
@@ -365,139 +359,139 @@ architecture rtl of paper_10hz is
     "00000000000000000000000000000000", -- 62: unused
     "00000000000000000000000000000000" -- 63: unused
   );
-  type uc_rom_c2_t is array (0 to 63) of std_logic_vector(25 downto 0);
+  type uc_rom_c2_t is array (0 to 63) of std_logic_vector(24 downto 0);
   constant uc_rom_c2 : uc_rom_c2_t := (
-    "00000000000000000000000000", -- 0: step 2
-    "00000000000000000000000000", -- 1: step 3
-    "00000000000000000000000000", -- 2: step 4
-    "00000000000000000000000000", -- 3: step 5
-    "00000000000000000010100000", -- 4: step 6
-    "00000000000000000101000000", -- 5: step 7
-    "00000000000000000111100000", -- 6: step 8
-    "00000000000000000000000010", -- 7: step 9
-    "00000000000000000000000011", -- 8: step 10
-    "00000000000000000000000000", -- 9: step 11
-    "00000000000000000000000000", -- 10: step 12
-    "00000000000000000000000000", -- 11: step 13
-    "00000000000000000000011000", -- 12: step 14
-    "00000000000000001000000000", -- 13: step 15
-    "00000000000000100000000000", -- 14: step 16
-    "00000000000001000000000000", -- 15: step 17
-    "00000000000000000000000000", -- 16: step 18
-    "00000000000000000000000000", -- 17: step 19
-    "00000000000000000000000000", -- 18: step 20
-    "00000000000000000000000000", -- 19: step 21
-    "00000000000000000000000000", -- 20: step 22
-    "00000001010010000000000000", -- 21: step 23
-    "00010000000000000000000000", -- 22: step 24
-    "00000000000100000000000000", -- 23: step 25
-    "00000000000110000000000000", -- 24: step 26
-    "00000000000000000000000000", -- 25: step 27
-    "00000000000000000000000000", -- 26: step 28
-    "00000000000000000000000000", -- 27: step 29
-    "00000010100000000000000000", -- 28: step 30
-    "00000000001000000000000100", -- 29: step 31
-    "00000011110000000000000000", -- 30: step 32
-    "00000000001010000000000000", -- 31: step 33
-    "00000000000000000000000000", -- 32: step 34
-    "00000000000000000000000000", -- 33: step 35
-    "00000000000000000000000000", -- 34: step 36
-    "00000000000000000000000000", -- 35: step 37
-    "00000000000000000000000000", -- 36: step 38
-    "00000000000000000000000000", -- 37: step 39
-    "01100000000000000000000101", -- 38: step 40
-    "00000000000000000000000000", -- 39: step 41
-    "00000000000000010000000000", -- 40: step 42
-    "00000000000000011000000000", -- 41: step 43
-    "00000000000001100000000000", -- 42: step 44
-    "00000100000000000000000000", -- 43: step 45
-    "00000101000000000000000000", -- 44: step 46
-    "00000110001100000000000000", -- 45: step 47
-    "10000000000000000000000110", -- 46: step 48
-    "11000111000000000000000000", -- 47: step 49
-    "00001000000000000000000000", -- 48: step 50
-    "00000000000000000000000000", -- 49: step 51
-    "00000000000000000000010000", -- 50: step 1
-    "00000000000000000000001001", -- 51: step 0
-    "00000000000000000000000000", -- 52: unused
-    "00000000000000000000000000", -- 53: unused
-    "00000000000000000000000000", -- 54: unused
-    "00000000000000000000000000", -- 55: unused
-    "00000000000000000000000000", -- 56: unused
-    "00000000000000000000000000", -- 57: unused
-    "00000000000000000000000000", -- 58: unused
-    "00000000000000000000000000", -- 59: unused
-    "00000000000000000000000000", -- 60: unused
-    "00000000000000000000000000", -- 61: unused
-    "00000000000000000000000000", -- 62: unused
-    "00000000000000000000000000" -- 63: unused
+    "0000000000000000000000000", -- 0: step 2
+    "0000000000000000000000000", -- 1: step 3
+    "0000000000000000000000000", -- 2: step 4
+    "0000000000000000000000000", -- 3: step 5
+    "0000000000000000100100000", -- 4: step 6
+    "0000000000000001001000000", -- 5: step 7
+    "0000000000000000000000000", -- 6: step 8
+    "0000000000000000001100000", -- 7: step 9
+    "0000000000000001100000000", -- 8: step 10
+    "0000000000000000000000000", -- 9: step 11
+    "0000000000000000000000000", -- 10: step 12
+    "0000000000000000000000000", -- 11: step 13
+    "0000000000000000000000000", -- 12: step 14
+    "0000000000000000010000000", -- 13: step 15
+    "0000000000000000000000010", -- 14: step 16
+    "0000000000000000000011011", -- 15: step 17
+    "0000000000000000000000000", -- 16: step 18
+    "0000000000000000000000000", -- 17: step 19
+    "0000000000000000000000000", -- 18: step 20
+    "0000000000000000000000000", -- 19: step 21
+    "0000000000000000000000000", -- 20: step 22
+    "0000000100100100000000000", -- 21: step 23
+    "0001000000000000000000000", -- 22: step 24
+    "0000000000001000000000000", -- 23: step 25
+    "0000000000001100000000000", -- 24: step 26
+    "0000000000000000000000000", -- 25: step 27
+    "0000000000000000000000000", -- 26: step 28
+    "0000000000000000000000000", -- 27: step 29
+    "0000001001000000000000000", -- 28: step 30
+    "0000000000010010000000000", -- 29: step 31
+    "0000001101100000000000000", -- 30: step 32
+    "0000000000010100000000000", -- 31: step 33
+    "0000000000000000000000000", -- 32: step 34
+    "0000000000000000000000000", -- 33: step 35
+    "0000000000000000000000000", -- 34: step 36
+    "0000000000000000000000000", -- 35: step 37
+    "0000000000000000000000000", -- 36: step 38
+    "0000000000000000000000000", -- 37: step 39
+    "0110000000000010100000000", -- 38: step 40
+    "0000000000000000000000000", -- 39: step 41
+    "0000000010000000000000000", -- 40: step 42
+    "0000000000000000000000100", -- 41: step 43
+    "0000000000000000000000101", -- 42: step 44
+    "0000010000000000000000000", -- 43: step 45
+    "0000010100000000000000000", -- 44: step 46
+    "0000011000011000000000000", -- 45: step 47
+    "1000000000000011000000000", -- 46: step 48
+    "1100011100000000000000000", -- 47: step 49
+    "0000100000000000000000000", -- 48: step 50
+    "0000000000000000000000000", -- 49: step 51
+    "0000000000000000000010000", -- 50: step 1
+    "0000000000000000000001001", -- 51: step 0
+    "0000000000000000000000000", -- 52: unused
+    "0000000000000000000000000", -- 53: unused
+    "0000000000000000000000000", -- 54: unused
+    "0000000000000000000000000", -- 55: unused
+    "0000000000000000000000000", -- 56: unused
+    "0000000000000000000000000", -- 57: unused
+    "0000000000000000000000000", -- 58: unused
+    "0000000000000000000000000", -- 59: unused
+    "0000000000000000000000000", -- 60: unused
+    "0000000000000000000000000", -- 61: unused
+    "0000000000000000000000000", -- 62: unused
+    "0000000000000000000000000" -- 63: unused
   );
-  type uc_rom_direct_c0_t is array (0 to 63) of std_logic_vector(9 downto 0);
+  type uc_rom_direct_c0_t is array (0 to 63) of std_logic_vector(5 downto 0);
   constant uc_rom_direct_c0 : uc_rom_direct_c0_t := (
-    "0000000000", -- 0: step 1
-    "0000000000", -- 1: step 2
-    "0000000000", -- 2: step 3
-    "0000000000", -- 3: step 4
-    "0000000000", -- 4: step 5
-    "0000000000", -- 5: step 6
-    "0000000000", -- 6: step 7
-    "0000000000", -- 7: step 8
-    "0000000000", -- 8: step 9
-    "0000000000", -- 9: step 10
-    "0000000000", -- 10: step 11
-    "0000000000", -- 11: step 12
-    "0000000000", -- 12: step 13
-    "0000000111", -- 13: step 14
-    "0000000000", -- 14: step 15
-    "0000000000", -- 15: step 16
-    "0000001000", -- 16: step 17
-    "0000000000", -- 17: step 18
-    "0000000000", -- 18: step 19
-    "0000000000", -- 19: step 20
-    "0000000000", -- 20: step 21
-    "0000000000", -- 21: step 22
-    "0000000000", -- 22: step 23
-    "0000010000", -- 23: step 24
-    "0000100000", -- 24: step 25
-    "0000000000", -- 25: step 26
-    "0000000000", -- 26: step 27
-    "0000000000", -- 27: step 28
-    "0000000000", -- 28: step 29
-    "0000000000", -- 29: step 30
-    "0000000000", -- 30: step 31
-    "0000000000", -- 31: step 32
-    "0000000000", -- 32: step 33
-    "0000000000", -- 33: step 34
-    "0000000000", -- 34: step 35
-    "0000000000", -- 35: step 36
-    "0000000000", -- 36: step 37
-    "0000000000", -- 37: step 38
-    "0000000000", -- 38: step 39
-    "0000000000", -- 39: step 40
-    "0101000000", -- 40: step 41
-    "1000000000", -- 41: step 42
-    "0000000000", -- 42: step 43
-    "0000000000", -- 43: step 44
-    "0000000000", -- 44: step 45
-    "0000000000", -- 45: step 46
-    "0000000000", -- 46: step 47
-    "0010000000", -- 47: step 48
-    "0000000000", -- 48: step 49
-    "0000000000", -- 49: step 50
-    "0000000000", -- 50: step 51
-    "0000000000", -- 51: step 0
-    "0000000000", -- 52: unused
-    "0000000000", -- 53: unused
-    "0000000000", -- 54: unused
-    "0000000000", -- 55: unused
-    "0000000000", -- 56: unused
-    "0000000000", -- 57: unused
-    "0000000000", -- 58: unused
-    "0000000000", -- 59: unused
-    "0000000000", -- 60: unused
-    "0000000000", -- 61: unused
-    "0000000000", -- 62: unused
-    "0000000000" -- 63: unused
+    "000000", -- 0: step 1
+    "000000", -- 1: step 2
+    "000000", -- 2: step 3
+    "000000", -- 3: step 4
+    "000000", -- 4: step 5
+    "000000", -- 5: step 6
+    "000000", -- 6: step 7
+    "000000", -- 7: step 8
+    "000000", -- 8: step 9
+    "000000", -- 9: step 10
+    "000000", -- 10: step 11
+    "000000", -- 11: step 12
+    "000000", -- 12: step 13
+    "000000", -- 13: step 14
+    "000000", -- 14: step 15
+    "000000", -- 15: step 16
+    "000000", -- 16: step 17
+    "000000", -- 17: step 18
+    "000000", -- 18: step 19
+    "000000", -- 19: step 20
+    "000000", -- 20: step 21
+    "000000", -- 21: step 22
+    "000000", -- 22: step 23
+    "000001", -- 23: step 24
+    "000010", -- 24: step 25
+    "000000", -- 25: step 26
+    "000000", -- 26: step 27
+    "000000", -- 27: step 28
+    "000000", -- 28: step 29
+    "000000", -- 29: step 30
+    "000000", -- 30: step 31
+    "000000", -- 31: step 32
+    "000000", -- 32: step 33
+    "000000", -- 33: step 34
+    "000000", -- 34: step 35
+    "000000", -- 35: step 36
+    "000000", -- 36: step 37
+    "000000", -- 37: step 38
+    "000000", -- 38: step 39
+    "000000", -- 39: step 40
+    "010100", -- 40: step 41
+    "100000", -- 41: step 42
+    "000000", -- 42: step 43
+    "000000", -- 43: step 44
+    "000000", -- 44: step 45
+    "000000", -- 45: step 46
+    "000000", -- 46: step 47
+    "001000", -- 47: step 48
+    "000000", -- 48: step 49
+    "000000", -- 49: step 50
+    "000000", -- 50: step 51
+    "000000", -- 51: step 0
+    "000000", -- 52: unused
+    "000000", -- 53: unused
+    "000000", -- 54: unused
+    "000000", -- 55: unused
+    "000000", -- 56: unused
+    "000000", -- 57: unused
+    "000000", -- 58: unused
+    "000000", -- 59: unused
+    "000000", -- 60: unused
+    "000000", -- 61: unused
+    "000000", -- 62: unused
+    "000000" -- 63: unused
   );
   -- ---- combinational values
   signal phi_decays : unsigned(0 downto 0);
@@ -535,36 +529,36 @@ architecture rtl of paper_10hz is
   signal dac0_pending : unsigned(15 downto 0);
   signal quad_shifted : unsigned(42 downto 0);
   signal in_si_new : unsigned(0 downto 0);
-  signal mul0_shift0 : unsigned(59 downto 0);
-  signal mul0_shift1 : unsigned(59 downto 0);
-  signal mul0_shift2 : unsigned(59 downto 0);
-  signal mul0_shift3 : unsigned(59 downto 0);
-  signal mul0_shift4 : unsigned(59 downto 0);
-  signal mul0_acc_next : unsigned(59 downto 0);
-  signal mul1_shift0 : unsigned(62 downto 0);
-  signal mul1_shift1 : unsigned(62 downto 0);
-  signal mul1_shift2 : unsigned(62 downto 0);
-  signal mul1_shift3 : unsigned(62 downto 0);
-  signal mul1_shift4 : unsigned(62 downto 0);
-  signal mul1_acc_next : unsigned(62 downto 0);
+  signal mul0_shift0 : unsigned(54 downto 0);
+  signal mul0_shift1 : unsigned(54 downto 0);
+  signal mul0_shift2 : unsigned(54 downto 0);
+  signal mul0_shift3 : unsigned(54 downto 0);
+  signal mul0_shift4 : unsigned(54 downto 0);
+  signal mul0_acc_next : unsigned(54 downto 0);
+  signal mul1_shift0 : unsigned(57 downto 0);
+  signal mul1_shift1 : unsigned(57 downto 0);
+  signal mul1_shift2 : unsigned(57 downto 0);
+  signal mul1_shift3 : unsigned(57 downto 0);
+  signal mul1_shift4 : unsigned(57 downto 0);
+  signal mul1_acc_next : unsigned(57 downto 0);
   signal mul2_shift0 : unsigned(53 downto 0);
   signal mul2_shift1 : unsigned(53 downto 0);
   signal mul2_shift2 : unsigned(53 downto 0);
   signal mul2_shift3 : unsigned(53 downto 0);
   signal mul2_shift4 : unsigned(53 downto 0);
   signal mul2_acc_next : unsigned(53 downto 0);
-  signal mul3_shift0 : unsigned(59 downto 0);
-  signal mul3_shift1 : unsigned(59 downto 0);
-  signal mul3_shift2 : unsigned(59 downto 0);
-  signal mul3_shift3 : unsigned(59 downto 0);
-  signal mul3_shift4 : unsigned(59 downto 0);
-  signal mul3_acc_next : unsigned(59 downto 0);
-  signal mul4_shift0 : unsigned(59 downto 0);
-  signal mul4_shift1 : unsigned(59 downto 0);
-  signal mul4_shift2 : unsigned(59 downto 0);
-  signal mul4_shift3 : unsigned(59 downto 0);
-  signal mul4_shift4 : unsigned(59 downto 0);
-  signal mul4_acc_next : unsigned(59 downto 0);
+  signal mul3_shift0 : unsigned(56 downto 0);
+  signal mul3_shift1 : unsigned(56 downto 0);
+  signal mul3_shift2 : unsigned(56 downto 0);
+  signal mul3_shift3 : unsigned(56 downto 0);
+  signal mul3_shift4 : unsigned(56 downto 0);
+  signal mul3_acc_next : unsigned(56 downto 0);
+  signal mul4_shift0 : unsigned(56 downto 0);
+  signal mul4_shift1 : unsigned(56 downto 0);
+  signal mul4_shift2 : unsigned(56 downto 0);
+  signal mul4_shift3 : unsigned(56 downto 0);
+  signal mul4_shift4 : unsigned(56 downto 0);
+  signal mul4_acc_next : unsigned(56 downto 0);
   signal mul5_shift0 : unsigned(56 downto 0);
   signal mul5_shift1 : unsigned(56 downto 0);
   signal mul5_shift2 : unsigned(56 downto 0);
@@ -591,69 +585,69 @@ begin
   -- phi2_decays: and <+1,1> in step 1
   phi2_decays <= (dp_r0(0 downto 0) and dp_r1(0 downto 0));
   -- phi1_on: select <+27,1> in step 7
-  phi1_on <= vh_sel(dp_r0(0 downto 0), dp_r2, st_phi1);
+  phi1_on <= vh_sel(dp_r0(0 downto 0), dp_r2(26 downto 0), st_phi1);
   -- phi2_on: select <+27,1> in step 7
-  phi2_on <= vh_sel(dp_r1(0 downto 0), dp_r3, st_phi2);
+  phi2_on <= vh_sel(dp_r1(0 downto 0), dp_r3(26 downto 0), st_phi2);
   -- phi1_new: select <+27,1> in step 8
-  phi1_new <= vh_sel(in_enable, dp_r2, unsigned'("100000000000000000000000000"));
+  phi1_new <= vh_sel(in_enable, dp_r2(26 downto 0), unsigned'("100000000000000000000000000"));
   -- phi2_new: select <+27,1> in step 8
-  phi2_new <= vh_sel(in_enable, dp_r3, unsigned'("100000000000000000000000000"));
+  phi2_new <= vh_sel(in_enable, dp_r3(26 downto 0), unsigned'("100000000000000000000000000"));
   -- w0_diff: sub <+/-36,14> in step 31
-  w0_diff <= ((dp_r1(34 downto 34) & dp_r1) - (dp_r11(21 downto 21) & dp_r11 & unsigned'("0000000000000")));
+  w0_diff <= ((st_xhat0(34 downto 34) & st_xhat0) - (dp_r5(21 downto 21) & dp_r5 & unsigned'("0000000000000")));
   -- w0: narrow <+/-20,13> in step 32
-  w0_rounded <= ((dp_r0(35 downto 35) & dp_r0(35 downto 0)) + unsigned'("0000000000000000000000100000000000000"));
+  w0_rounded <= ((dp_r3(35 downto 35) & dp_r3(35 downto 0)) + unsigned'("0000000000000000000000100000000000000"));
   -- w1_diff: sub <+/-35,12> in step 31
-  w1_diff <= ((dp_r4(33 downto 33) & dp_r4) - (dp_r12(15 downto 15) & dp_r12 & unsigned'("000000000000000000")));
+  w1_diff <= ((st_xhat1(33 downto 33) & st_xhat1) - (dp_r6(15 downto 15) & dp_r6 & unsigned'("000000000000000000")));
   -- w1: narrow <+/-15,11> in step 32
-  w1_rounded <= ((dp_r10(34 downto 34) & dp_r10) + unsigned'("000000000000000001000000000000000000"));
+  w1_rounded <= ((dp_r4(34 downto 34) & dp_r4) + unsigned'("000000000000000001000000000000000000"));
   -- one_minus_phi1_diff: sub <+/-29,3> in step 9
-  one_minus_phi1_diff <= (unsigned'("00100000000000000000000000000") - (unsigned'(1 downto 0 => '0') & dp_r2));
+  one_minus_phi1_diff <= (unsigned'("00100000000000000000000000000") - (unsigned'(1 downto 0 => '0') & st_phi1));
   -- one_minus_phi1: narrow <+27,1> in step 10
-  one_minus_phi1_shifted <= dp_r0(28 downto 0);
+  one_minus_phi1_shifted <= dp_r2;
   -- f_lim0_neg_diff: sub <+/-22,18> in step 16
-  f_lim0_neg_diff <= (unsigned'("0000000000000000000000") - (dp_r7(20 downto 20) & dp_r7));
+  f_lim0_neg_diff <= (unsigned'("0000000000000000000000") - (dp_r2(20 downto 20) & dp_r2(20 downto 0)));
   -- f_lim0_neg: narrow <+/-21,17> in step 17
-  f_lim0_neg_shifted <= dp_r8;
+  f_lim0_neg_shifted <= dp_r0;
   -- fsat0_below: compare <+1,1> in step 41
-  fsat0_below <= vh_b2u(signed(dp_r0(20 downto 0)) < signed(dp_r8(20 downto 0)));
+  fsat0_below <= vh_b2u(signed(dp_r3(20 downto 0)) < signed(dp_r0(20 downto 0)));
   -- fsat0_above: compare <+1,1> in step 41
-  fsat0_above <= vh_b2u(signed(dp_r0(20 downto 0)) > signed(dp_r7));
+  fsat0_above <= vh_b2u(signed(dp_r3(20 downto 0)) > signed(dp_r2(20 downto 0)));
   -- fsat0_upper: select <+/-21,17> in step 42
-  fsat0_upper <= vh_sel(dp_r17, dp_r7, dp_r0(20 downto 0));
+  fsat0_upper <= vh_sel(dp_r11, dp_r2(20 downto 0), dp_r3(20 downto 0));
   -- fsat0: select <+/-21,17> in step 43
-  fsat0 <= vh_sel(dp_r16, dp_r8(20 downto 0), dp_r7);
+  fsat0 <= vh_sel(dp_r10, dp_r0(20 downto 0), dp_r5(20 downto 0));
   -- fsat0_active: or <+1,1> in step 42
-  fsat0_active <= (dp_r16 or dp_r17);
+  fsat0_active <= (dp_r10 or dp_r11);
   -- hsat0_below: compare <+1,1> in step 24
-  hsat0_below <= vh_b2u(signed(dp_r10(23 downto 0)) < signed(unsigned'("111111111101011100001010")));
+  hsat0_below <= vh_b2u(signed(dp_r4(23 downto 0)) < signed(unsigned'("111111111101011100001010")));
   -- hsat0_above: compare <+1,1> in step 24
-  hsat0_above <= vh_b2u(signed(dp_r10(23 downto 0)) > signed(unsigned'("000000000010100011110110")));
+  hsat0_above <= vh_b2u(signed(dp_r4(23 downto 0)) > signed(unsigned'("000000000010100011110110")));
   -- hsat0_upper: select <+/-24,20> in step 25
-  hsat0_upper <= vh_sel(dp_r14, unsigned'("000000000010100011110110"), dp_r10(23 downto 0));
+  hsat0_upper <= vh_sel(dp_r8, unsigned'("000000000010100011110110"), dp_r4(23 downto 0));
   -- hsat0: select <+/-24,20> in step 26
-  hsat0 <= vh_sel(dp_r13(0 downto 0), unsigned'("111111111101011100001010"), dp_r10(23 downto 0));
+  hsat0 <= vh_sel(dp_r7(0 downto 0), unsigned'("111111111101011100001010"), dp_r4(23 downto 0));
   -- hsat0_active: or <+1,1> in step 25
-  hsat0_active <= (dp_r13(0 downto 0) or dp_r14);
+  hsat0_active <= (dp_r7(0 downto 0) or dp_r8);
   -- u0_sum: add <+/-22,18> in step 44
-  u0_sum <= ((unsigned'(6 downto 0 => dp_r10(14)) & dp_r10(14 downto 0)) + (dp_r7(20 downto 20) & dp_r7));
+  u0_sum <= ((unsigned'(6 downto 0 => dp_r4(14)) & dp_r4(14 downto 0)) + (dp_r0(20 downto 20) & dp_r0(20 downto 0)));
   -- u0: narrow <+/-16,12> in step 45
-  u0_shifted <= dp_r8;
+  u0_shifted <= dp_r0;
   -- u0_code: narrow <+/-13,13> in step 46
-  u0_code_rounded <= ((dp_r12(15 downto 15) & dp_r12) + unsigned'("00000000000001000"));
+  u0_code_rounded <= ((dp_r6(15 downto 15) & dp_r6) + unsigned'("00000000000001000"));
   -- dac0_sum: add <+/-14,14> in step 47
-  dac0_sum <= ((dp_r12(12 downto 12) & dp_r12(12 downto 0)) + unsigned'("00101000111101"));
+  dac0_sum <= ((dp_r6(12 downto 12) & dp_r6(12 downto 0)) + unsigned'("00101000111101"));
   -- dac0_pending_below: compare <+1,1> in step 48
-  dac0_pending_below <= vh_b2u(signed((unsigned'(1 downto 0 => dp_r12(13)) & dp_r12(13 downto 0))) < signed(unsigned'("1000000000000000")));
+  dac0_pending_below <= vh_b2u(signed((unsigned'(1 downto 0 => dp_r6(13)) & dp_r6(13 downto 0))) < signed(unsigned'("1000000000000000")));
   -- dac0_pending_above: compare <+1,1> in step 48
-  dac0_pending_above <= vh_b2u(signed((unsigned'(1 downto 0 => dp_r12(13)) & dp_r12(13 downto 0))) > signed(unsigned'("0111111111111111")));
+  dac0_pending_above <= vh_b2u(signed((unsigned'(1 downto 0 => dp_r6(13)) & dp_r6(13 downto 0))) > signed(unsigned'("0111111111111111")));
   -- dac0_pending_upper: select <+/-16,16> in step 49
-  dac0_pending_upper <= vh_sel(dp_r15(0 downto 0), unsigned'("0111111111111111"), (unsigned'(1 downto 0 => dp_r12(13)) & dp_r12(13 downto 0)));
+  dac0_pending_upper <= vh_sel(dp_r9(0 downto 0), unsigned'("0111111111111111"), (unsigned'(1 downto 0 => dp_r6(13)) & dp_r6(13 downto 0)));
   -- dac0_pending: select <+/-16,16> in step 50
-  dac0_pending <= vh_sel(dp_r16, unsigned'("1000000000000000"), dp_r12);
+  dac0_pending <= vh_sel(dp_r10, unsigned'("1000000000000000"), dp_r6);
   -- quad: narrow <+/-41,15> in step 48
-  quad_shifted <= (dp_r10(30 downto 0) & unsigned'("000000000000"));
+  quad_shifted <= (dp_r4(30 downto 0) & unsigned'("000000000000"));
   -- in_si_new: compare <+1,1> in step 49
-  in_si_new <= vh_b2u(signed(dp_r0) <= signed(dp_r9));
+  in_si_new <= vh_b2u(signed(dp_r3) <= signed(dp_r1));
 
   -- ---- multiplier 0: 25 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 14 product(s)
   process (clk)
@@ -681,28 +675,28 @@ begin
             mul0_b <= (mul0_b(34 downto 16) & in_adc0);
           when 7 => -- step 15: psi_xi0
             mul0_a <= unsigned'("1011100010100010110101010");
-            mul0_b <= (mul0_b(34 downto 28) & dp_r5);
+            mul0_b <= (mul0_b(34 downto 28) & st_xhat2);
           when 8 => -- step 17: psi_xi0
             mul0_a <= unsigned'("1010100011000110100110000");
-            mul0_b <= (mul0_b(34 downto 28) & dp_r6);
+            mul0_b <= (mul0_b(34 downto 28) & st_xhat3);
           when 9 => -- step 24: phi_psi_xi0
-            mul0_a <= (mul0_a(24 downto 22) & dp_r11);
-            mul0_b <= (mul0_b(34 downto 28) & (unsigned'("0") & dp_r2));
+            mul0_a <= (mul0_a(24 downto 22) & dp_r5);
+            mul0_b <= (mul0_b(34 downto 28) & (unsigned'("0") & st_phi1));
           when 10 => -- step 27: h_term0
-            mul0_a <= (mul0_a(24 downto 24) & dp_r10(23 downto 0));
-            mul0_b <= (mul0_b(34 downto 28) & (unsigned'("0") & dp_r0(26 downto 0)));
+            mul0_a <= (mul0_a(24 downto 24) & dp_r4(23 downto 0));
+            mul0_b <= (mul0_b(34 downto 28) & (unsigned'("0") & dp_r3(26 downto 0)));
           when 11 => -- step 33: fw0
             mul0_a <= unsigned'("1011001000110011011110101");
-            mul0_b <= (mul0_b(34 downto 20) & dp_r11(19 downto 0));
+            mul0_b <= (mul0_b(34 downto 20) & dp_r5(19 downto 0));
           when 12 => -- step 35: fw0
             mul0_a <= unsigned'("0100010001100101001110001");
-            mul0_b <= (mul0_b(34 downto 15) & dp_r12(14 downto 0));
+            mul0_b <= (mul0_b(34 downto 15) & dp_r6(14 downto 0));
           when 13 => -- step 41: quad_sum1_0
-            mul0_a <= (mul0_a(24 downto 20) & dp_r11(19 downto 0));
-            mul0_b <= (mul0_b(34 downto 10) & dp_r13);
+            mul0_a <= (mul0_a(24 downto 20) & dp_r5(19 downto 0));
+            mul0_b <= (mul0_b(34 downto 10) & dp_r7);
           when 14 => -- step 42: quad_sum1_0
-            mul0_a <= (mul0_a(24 downto 15) & dp_r12(14 downto 0));
-            mul0_b <= (mul0_b(34 downto 6) & dp_r15);
+            mul0_a <= (mul0_a(24 downto 15) & dp_r6(14 downto 0));
+            mul0_b <= (mul0_b(34 downto 6) & dp_r9);
           when others =>
             mul0_a <= mul0_a;
             mul0_b <= mul0_b;
@@ -818,11 +812,11 @@ begin
       end if;
     end if;
   end process;
-  mul0_shift0 <= vh_sel(mul0_sel(0 downto 0), ((unsigned'(15 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0")), (unsigned'(16 downto 0 => mul0_stage1(42)) & mul0_stage1));
-  mul0_shift1 <= vh_sel(mul0_sel(1 downto 1), (mul0_shift0(57 downto 0) & unsigned'("00")), mul0_shift0);
-  mul0_shift2 <= vh_sel(mul0_sel(2 downto 2), (mul0_shift1(55 downto 0) & unsigned'("0000")), mul0_shift1);
-  mul0_shift3 <= vh_sel(mul0_sel(3 downto 3), (mul0_shift2(51 downto 0) & unsigned'("00000000")), mul0_shift2);
-  mul0_shift4 <= vh_sel(mul0_sel(4 downto 4), (mul0_shift3(43 downto 0) & unsigned'("0000000000000000")), mul0_shift3);
+  mul0_shift0 <= vh_sel(mul0_sel(0 downto 0), ((unsigned'(10 downto 0 => mul0_stage1(42)) & mul0_stage1) & unsigned'("0")), (unsigned'(11 downto 0 => mul0_stage1(42)) & mul0_stage1));
+  mul0_shift1 <= vh_sel(mul0_sel(1 downto 1), (mul0_shift0(52 downto 0) & unsigned'("00")), mul0_shift0);
+  mul0_shift2 <= vh_sel(mul0_sel(2 downto 2), (mul0_shift1(50 downto 0) & unsigned'("0000")), mul0_shift1);
+  mul0_shift3 <= vh_sel(mul0_sel(3 downto 3), (mul0_shift2(46 downto 0) & unsigned'("00000000")), mul0_shift2);
+  mul0_shift4 <= vh_sel(mul0_sel(4 downto 4), (mul0_shift3(38 downto 0) & unsigned'("0000000000000000")), mul0_shift3);
   process (clk)
   begin
     if rising_edge(clk) then
@@ -835,7 +829,7 @@ begin
       end if;
     end if;
   end process;
-  mul0_acc_next <= (vh_sel(mul0_first2, (unsigned'("0000000000000000000000000000000") & vh_b2u(mul0_half2 = unsigned'("11")) & unsigned'("00") & vh_b2u(mul0_half2 = unsigned'("10")) & unsigned'("000") & vh_b2u(mul0_half2 = unsigned'("01")) & unsigned'("000000000000000000000")), mul0_acc) + mul0_aligned);
+  mul0_acc_next <= (vh_sel(mul0_first2, (unsigned'("00000000000000000000000000") & vh_b2u(mul0_half2 = unsigned'("11")) & unsigned'("00") & vh_b2u(mul0_half2 = unsigned'("10")) & unsigned'("000") & vh_b2u(mul0_half2 = unsigned'("01")) & unsigned'("000000000000000000000")), mul0_acc) + mul0_aligned);
 
   -- ---- multiplier 1: 28 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 11 product(s)
   process (clk)
@@ -863,19 +857,19 @@ begin
             mul1_b <= (mul1_b(34 downto 16) & in_adc0);
           when 7 => -- step 15: psi_xi1
             mul1_a <= (mul1_a(27 downto 25) & unsigned'("0101010011011101101100111"));
-            mul1_b <= (mul1_b(34 downto 28) & dp_r5);
+            mul1_b <= (mul1_b(34 downto 28) & st_xhat2);
           when 8 => -- step 17: psi_xi1
             mul1_a <= (mul1_a(27 downto 25) & unsigned'("0110110000101101010000111"));
-            mul1_b <= (mul1_b(34 downto 28) & dp_r6);
+            mul1_b <= (mul1_b(34 downto 28) & st_xhat3);
           when 9 => -- step 24: phi_psi_xi1
-            mul1_a <= (unsigned'("0") & dp_r2);
-            mul1_b <= (mul1_b(34 downto 16) & dp_r12);
+            mul1_a <= (unsigned'("0") & st_phi1);
+            mul1_b <= (mul1_b(34 downto 16) & dp_r6);
           when 10 => -- step 33: xw0
             mul1_a <= (mul1_a(27 downto 25) & unsigned'("0100011110111011110010000"));
-            mul1_b <= (mul1_b(34 downto 20) & dp_r11(19 downto 0));
+            mul1_b <= (mul1_b(34 downto 20) & dp_r5(19 downto 0));
           when 11 => -- step 35: xw0
             mul1_a <= (mul1_a(27 downto 25) & unsigned'("0101011011100101001100011"));
-            mul1_b <= (mul1_b(34 downto 15) & dp_r12(14 downto 0));
+            mul1_b <= (mul1_b(34 downto 15) & dp_r6(14 downto 0));
           when others =>
             mul1_a <= mul1_a;
             mul1_b <= mul1_b;
@@ -984,11 +978,11 @@ begin
       end if;
     end if;
   end process;
-  mul1_shift0 <= vh_sel(mul1_sel(0 downto 0), ((unsigned'(18 downto 0 => mul1_stage1(42)) & mul1_stage1) & unsigned'("0")), (unsigned'(19 downto 0 => mul1_stage1(42)) & mul1_stage1));
-  mul1_shift1 <= vh_sel(mul1_sel(1 downto 1), (mul1_shift0(60 downto 0) & unsigned'("00")), mul1_shift0);
-  mul1_shift2 <= vh_sel(mul1_sel(2 downto 2), (mul1_shift1(58 downto 0) & unsigned'("0000")), mul1_shift1);
-  mul1_shift3 <= vh_sel(mul1_sel(3 downto 3), (mul1_shift2(54 downto 0) & unsigned'("00000000")), mul1_shift2);
-  mul1_shift4 <= vh_sel(mul1_sel(4 downto 4), (mul1_shift3(46 downto 0) & unsigned'("0000000000000000")), mul1_shift3);
+  mul1_shift0 <= vh_sel(mul1_sel(0 downto 0), ((unsigned'(13 downto 0 => mul1_stage1(42)) & mul1_stage1) & unsigned'("0")), (unsigned'(14 downto 0 => mul1_stage1(42)) & mul1_stage1));
+  mul1_shift1 <= vh_sel(mul1_sel(1 downto 1), (mul1_shift0(55 downto 0) & unsigned'("00")), mul1_shift0);
+  mul1_shift2 <= vh_sel(mul1_sel(2 downto 2), (mul1_shift1(53 downto 0) & unsigned'("0000")), mul1_shift1);
+  mul1_shift3 <= vh_sel(mul1_sel(3 downto 3), (mul1_shift2(49 downto 0) & unsigned'("00000000")), mul1_shift2);
+  mul1_shift4 <= vh_sel(mul1_sel(4 downto 4), (mul1_shift3(41 downto 0) & unsigned'("0000000000000000")), mul1_shift3);
   process (clk)
   begin
     if rising_edge(clk) then
@@ -1001,7 +995,7 @@ begin
       end if;
     end if;
   end process;
-  mul1_acc_next <= (vh_sel(mul1_first2, (unsigned'("0000000000000000000000000000") & vh_b2u(mul1_half2 = unsigned'("100")) & unsigned'("0") & vh_b2u(mul1_half2 = unsigned'("011")) & unsigned'("000") & vh_b2u(mul1_half2 = unsigned'("010")) & unsigned'("00") & vh_b2u(mul1_half2 = unsigned'("001")) & unsigned'("0000000000000000000000000")), mul1_acc) + mul1_aligned);
+  mul1_acc_next <= (vh_sel(mul1_first2, (unsigned'("00000000000000000000000") & vh_b2u(mul1_half2 = unsigned'("100")) & unsigned'("0") & vh_b2u(mul1_half2 = unsigned'("011")) & unsigned'("000") & vh_b2u(mul1_half2 = unsigned'("010")) & unsigned'("00") & vh_b2u(mul1_half2 = unsigned'("001")) & unsigned'("0000000000000000000000000")), mul1_acc) + mul1_aligned);
 
   -- ---- multiplier 2: 25 x 28 bit signed in pieces of 25 x 18 (one DSP slice), 6 product(s)
   process (clk)
@@ -1014,19 +1008,19 @@ begin
             mul2_b <= (unsigned'("0") & st_phi1);
           when 2 => -- step 9: f_lim0
             mul2_a <= unsigned'("0101000111101011100001010");
-            mul2_b <= (unsigned'("0") & dp_r3);
+            mul2_b <= (unsigned'("0") & st_phi2);
           when 3 => -- step 15: lx0
             mul2_a <= unsigned'("0100010100100101111100111");
-            mul2_b <= dp_r5;
+            mul2_b <= st_xhat2;
           when 4 => -- step 17: lx0
             mul2_a <= unsigned'("1000000010010011110001000");
-            mul2_b <= dp_r6;
+            mul2_b <= st_xhat3;
           when 5 => -- step 33: xw1
             mul2_a <= unsigned'("0101011011100101001100011");
-            mul2_b <= (mul2_b(27 downto 20) & dp_r11(19 downto 0));
+            mul2_b <= (mul2_b(27 downto 20) & dp_r5(19 downto 0));
           when 6 => -- step 35: xw1
             mul2_a <= unsigned'("0111000111011000010001000");
-            mul2_b <= (mul2_b(27 downto 15) & dp_r12(14 downto 0));
+            mul2_b <= (mul2_b(27 downto 15) & dp_r6(14 downto 0));
           when others =>
             mul2_a <= mul2_a;
             mul2_b <= mul2_b;
@@ -1223,11 +1217,11 @@ begin
       end if;
     end if;
   end process;
-  mul3_shift0 <= vh_sel(mul3_sel(0 downto 0), ((unsigned'(15 downto 0 => mul3_stage1(42)) & mul3_stage1) & unsigned'("0")), (unsigned'(16 downto 0 => mul3_stage1(42)) & mul3_stage1));
-  mul3_shift1 <= vh_sel(mul3_sel(1 downto 1), (mul3_shift0(57 downto 0) & unsigned'("00")), mul3_shift0);
-  mul3_shift2 <= vh_sel(mul3_sel(2 downto 2), (mul3_shift1(55 downto 0) & unsigned'("0000")), mul3_shift1);
-  mul3_shift3 <= vh_sel(mul3_sel(3 downto 3), (mul3_shift2(51 downto 0) & unsigned'("00000000")), mul3_shift2);
-  mul3_shift4 <= vh_sel(mul3_sel(4 downto 4), (mul3_shift3(43 downto 0) & unsigned'("0000000000000000")), mul3_shift3);
+  mul3_shift0 <= vh_sel(mul3_sel(0 downto 0), ((unsigned'(12 downto 0 => mul3_stage1(42)) & mul3_stage1) & unsigned'("0")), (unsigned'(13 downto 0 => mul3_stage1(42)) & mul3_stage1));
+  mul3_shift1 <= vh_sel(mul3_sel(1 downto 1), (mul3_shift0(54 downto 0) & unsigned'("00")), mul3_shift0);
+  mul3_shift2 <= vh_sel(mul3_sel(2 downto 2), (mul3_shift1(52 downto 0) & unsigned'("0000")), mul3_shift1);
+  mul3_shift3 <= vh_sel(mul3_sel(3 downto 3), (mul3_shift2(48 downto 0) & unsigned'("00000000")), mul3_shift2);
+  mul3_shift4 <= vh_sel(mul3_sel(4 downto 4), (mul3_shift3(40 downto 0) & unsigned'("0000000000000000")), mul3_shift3);
   process (clk)
   begin
     if rising_edge(clk) then
@@ -1240,7 +1234,7 @@ begin
       end if;
     end if;
   end process;
-  mul3_acc_next <= (vh_sel(mul3_first2, (unsigned'("000000000000000000000000000000000000000") & vh_b2u(mul3_half2 = unsigned'("1")) & unsigned'("00000000000000000000")), mul3_acc) + mul3_aligned);
+  mul3_acc_next <= (vh_sel(mul3_first2, (unsigned'("000000000000000000000000000000000000") & vh_b2u(mul3_half2 = unsigned'("1")) & unsigned'("00000000000000000000")), mul3_acc) + mul3_aligned);
 
   -- ---- multiplier 4: 25 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 6 product(s)
   process (clk)
@@ -1344,11 +1338,11 @@ begin
       end if;
     end if;
   end process;
-  mul4_shift0 <= vh_sel(mul4_sel(0 downto 0), ((unsigned'(15 downto 0 => mul4_stage1(42)) & mul4_stage1) & unsigned'("0")), (unsigned'(16 downto 0 => mul4_stage1(42)) & mul4_stage1));
-  mul4_shift1 <= vh_sel(mul4_sel(1 downto 1), (mul4_shift0(57 downto 0) & unsigned'("00")), mul4_shift0);
-  mul4_shift2 <= vh_sel(mul4_sel(2 downto 2), (mul4_shift1(55 downto 0) & unsigned'("0000")), mul4_shift1);
-  mul4_shift3 <= vh_sel(mul4_sel(3 downto 3), (mul4_shift2(51 downto 0) & unsigned'("00000000")), mul4_shift2);
-  mul4_shift4 <= vh_sel(mul4_sel(4 downto 4), (mul4_shift3(43 downto 0) & unsigned'("0000000000000000")), mul4_shift3);
+  mul4_shift0 <= vh_sel(mul4_sel(0 downto 0), ((unsigned'(12 downto 0 => mul4_stage1(42)) & mul4_stage1) & unsigned'("0")), (unsigned'(13 downto 0 => mul4_stage1(42)) & mul4_stage1));
+  mul4_shift1 <= vh_sel(mul4_sel(1 downto 1), (mul4_shift0(54 downto 0) & unsigned'("00")), mul4_shift0);
+  mul4_shift2 <= vh_sel(mul4_sel(2 downto 2), (mul4_shift1(52 downto 0) & unsigned'("0000")), mul4_shift1);
+  mul4_shift3 <= vh_sel(mul4_sel(3 downto 3), (mul4_shift2(48 downto 0) & unsigned'("00000000")), mul4_shift2);
+  mul4_shift4 <= vh_sel(mul4_sel(4 downto 4), (mul4_shift3(40 downto 0) & unsigned'("0000000000000000")), mul4_shift3);
   process (clk)
   begin
     if rising_edge(clk) then
@@ -1361,7 +1355,7 @@ begin
       end if;
     end if;
   end process;
-  mul4_acc_next <= (vh_sel(mul4_first2, (unsigned'("00000000000000000000000000000000000000") & vh_b2u(mul4_half2 = unsigned'("1")) & unsigned'("000000000000000000000")), mul4_acc) + mul4_aligned);
+  mul4_acc_next <= (vh_sel(mul4_first2, (unsigned'("00000000000000000000000000000000000") & vh_b2u(mul4_half2 = unsigned'("1")) & unsigned'("000000000000000000000")), mul4_acc) + mul4_aligned);
 
   -- ---- multiplier 5: 28 x 28 bit signed in pieces of 25 x 18 (one DSP slice), 2 product(s)
   process (clk)
@@ -1373,8 +1367,8 @@ begin
             mul5_a <= (mul5_a(27 downto 25) & unsigned'("0111111101110011011001101"));
             mul5_b <= (unsigned'("0") & st_phi2);
           when 2 => -- step 9: phi2_sq
-            mul5_a <= (unsigned'("0") & dp_r3);
-            mul5_b <= (unsigned'("0") & dp_r3);
+            mul5_a <= (unsigned'("0") & st_phi2);
+            mul5_b <= (unsigned'("0") & st_phi2);
           when others =>
             mul5_a <= mul5_a;
             mul5_b <= mul5_b;
@@ -1469,17 +1463,15 @@ begin
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_word2(2 downto 0)) is
           when 1 => -- step 0: phi_decays
-            dp_r0 <= (dp_r0(40 downto 1) & phi_decays);
-          when 2 => -- step 9: one_minus_phi1_diff
-            dp_r0 <= (dp_r0(40 downto 29) & one_minus_phi1_diff);
-          when 3 => -- step 10: one_minus_phi1
-            dp_r0 <= (dp_r0(40 downto 27) & one_minus_phi1_shifted(26 downto 0));
-          when 4 => -- step 31: w0_diff
-            dp_r0 <= (dp_r0(40 downto 36) & w0_diff);
-          when 5 => -- step 40: fw0
-            dp_r0 <= (dp_r0(40 downto 21) & mul0_acc(42 downto 22));
-          when 6 => -- step 48: quad
-            dp_r0 <= quad_shifted(40 downto 0);
+            dp_r0 <= (dp_r0(21 downto 1) & phi_decays);
+          when 2 => -- step 16: f_lim0_neg_diff
+            dp_r0 <= f_lim0_neg_diff;
+          when 3 => -- step 17: f_lim0_neg
+            dp_r0 <= (dp_r0(21 downto 21) & f_lim0_neg_shifted(20 downto 0));
+          when 4 => -- step 43: fsat0
+            dp_r0 <= (dp_r0(21 downto 21) & fsat0);
+          when 5 => -- step 44: u0_sum
+            dp_r0 <= u0_sum;
           when others =>
             dp_r0 <= dp_r0;
         end case;
@@ -1492,11 +1484,11 @@ begin
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_word2(4 downto 3)) is
           when 1 => -- step 0: phi2_above_alpha
-            dp_r1 <= (dp_r1(34 downto 1) & phi2_above_alpha);
+            dp_r1 <= (dp_r1(40 downto 1) & phi2_above_alpha);
           when 2 => -- step 1: phi2_decays
-            dp_r1 <= (dp_r1(34 downto 1) & phi2_decays);
-          when 3 => -- step 14: xhat0_new
-            dp_r1 <= mul3_acc(55 downto 21);
+            dp_r1 <= (dp_r1(40 downto 1) & phi2_decays);
+          when 3 => -- step 17: phi2_sq
+            dp_r1 <= (unsigned'(9 downto 0 => mul5_acc(56)) & mul5_acc(56 downto 26));
           when others =>
             dp_r1 <= dp_r1;
         end case;
@@ -1507,13 +1499,15 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(6 downto 5)) is
+        case to_integer(uc_word2(7 downto 5)) is
           when 1 => -- step 6: phi1_decayed
-            dp_r2 <= mul2_acc(50 downto 24);
+            dp_r2 <= (dp_r2(28 downto 27) & mul2_acc(50 downto 24));
           when 2 => -- step 7: phi1_on
-            dp_r2 <= phi1_on;
-          when 3 => -- step 8: phi1_new
-            dp_r2 <= phi1_new;
+            dp_r2 <= (dp_r2(28 downto 27) & phi1_on);
+          when 3 => -- step 9: one_minus_phi1_diff
+            dp_r2 <= one_minus_phi1_diff;
+          when 4 => -- step 15: f_lim0
+            dp_r2 <= (dp_r2(28 downto 21) & (unsigned'(2 downto 0 => mul2_acc(53)) & mul2_acc(53 downto 36)));
           when others =>
             dp_r2 <= dp_r2;
         end case;
@@ -1524,13 +1518,19 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(8 downto 7)) is
+        case to_integer(uc_word2(10 downto 8)) is
           when 1 => -- step 6: phi2_decayed
-            dp_r3 <= mul5_acc(50 downto 24);
+            dp_r3 <= (dp_r3(40 downto 27) & mul5_acc(50 downto 24));
           when 2 => -- step 7: phi2_on
-            dp_r3 <= phi2_on;
-          when 3 => -- step 8: phi2_new
-            dp_r3 <= phi2_new;
+            dp_r3 <= (dp_r3(40 downto 27) & phi2_on);
+          when 3 => -- step 10: one_minus_phi1
+            dp_r3 <= (dp_r3(40 downto 27) & one_minus_phi1_shifted(26 downto 0));
+          when 4 => -- step 31: w0_diff
+            dp_r3 <= (dp_r3(40 downto 36) & w0_diff);
+          when 5 => -- step 40: fw0
+            dp_r3 <= (dp_r3(40 downto 21) & mul0_acc(42 downto 22));
+          when 6 => -- step 48: quad
+            dp_r3 <= quad_shifted(40 downto 0);
           when others =>
             dp_r3 <= dp_r3;
         end case;
@@ -1541,9 +1541,19 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_direct3(0 downto 0)) is
-          when 1 => -- step 14: xhat1_new
-            dp_r4 <= mul4_acc(55 downto 22);
+        case to_integer(uc_word2(13 downto 11)) is
+          when 1 => -- step 23: lx0
+            dp_r4 <= (dp_r4(34 downto 24) & mul2_acc(52 downto 29));
+          when 2 => -- step 25: hsat0_upper
+            dp_r4 <= (dp_r4(34 downto 24) & hsat0_upper);
+          when 3 => -- step 26: hsat0
+            dp_r4 <= (dp_r4(34 downto 24) & hsat0);
+          when 4 => -- step 31: w1_diff
+            dp_r4 <= w1_diff;
+          when 5 => -- step 33: h_term0
+            dp_r4 <= (dp_r4(34 downto 15) & mul0_acc(40 downto 26));
+          when 6 => -- step 47: quad_sum1_0
+            dp_r4 <= (dp_r4(34 downto 31) & mul0_acc(30 downto 0));
           when others =>
             dp_r4 <= dp_r4;
         end case;
@@ -1554,9 +1564,15 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_direct3(1 downto 1)) is
-          when 1 => -- step 14: xhat2_new
-            dp_r5 <= mul0_acc(53 downto 26);
+        case to_integer(uc_word2(16 downto 14)) is
+          when 1 => -- step 23: psi_xi0
+            dp_r5 <= mul0_acc(50 downto 29);
+          when 2 => -- step 30: phi_psi_xi0
+            dp_r5 <= mul0_acc(47 downto 26);
+          when 3 => -- step 32: w0
+            dp_r5 <= (dp_r5(21 downto 20) & w0_rounded(34 downto 15));
+          when 4 => -- step 42: fsat0_upper
+            dp_r5 <= (dp_r5(21 downto 21) & fsat0_upper);
           when others =>
             dp_r5 <= dp_r5;
         end case;
@@ -1567,9 +1583,23 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_direct3(2 downto 2)) is
-          when 1 => -- step 14: xhat3_new
-            dp_r6 <= mul1_acc(56 downto 29);
+        case to_integer(uc_word2(20 downto 17)) is
+          when 1 => -- step 23: psi_xi1
+            dp_r6 <= mul1_acc(50 downto 35);
+          when 2 => -- step 30: phi_psi_xi1
+            dp_r6 <= mul1_acc(41 downto 26);
+          when 3 => -- step 32: w1
+            dp_r6 <= (dp_r6(15 downto 15) & w1_rounded(33 downto 19));
+          when 4 => -- step 45: u0
+            dp_r6 <= u0_shifted(15 downto 0);
+          when 5 => -- step 46: u0_code
+            dp_r6 <= (dp_r6(15 downto 13) & u0_code_rounded(16 downto 4));
+          when 6 => -- step 47: dac0_sum
+            dp_r6 <= (dp_r6(15 downto 14) & dac0_sum);
+          when 7 => -- step 49: dac0_pending_upper
+            dp_r6 <= dac0_pending_upper;
+          when 8 => -- step 50: dac0_pending
+            dp_r6 <= dac0_pending;
           when others =>
             dp_r6 <= dp_r6;
         end case;
@@ -1580,13 +1610,11 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(10 downto 9)) is
-          when 1 => -- step 15: f_lim0
-            dp_r7 <= (unsigned'(2 downto 0 => mul2_acc(53)) & mul2_acc(53 downto 36));
-          when 2 => -- step 42: fsat0_upper
-            dp_r7 <= fsat0_upper;
-          when 3 => -- step 43: fsat0
-            dp_r7 <= fsat0;
+        case to_integer(uc_word2(22 downto 21)) is
+          when 1 => -- step 24: hsat0_below
+            dp_r7 <= (dp_r7(9 downto 1) & hsat0_below);
+          when 2 => -- step 40: xw0
+            dp_r7 <= mul1_acc(42 downto 33);
           when others =>
             dp_r7 <= dp_r7;
         end case;
@@ -1597,13 +1625,11 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(12 downto 11)) is
-          when 1 => -- step 16: f_lim0_neg_diff
-            dp_r8 <= f_lim0_neg_diff;
-          when 2 => -- step 17: f_lim0_neg
-            dp_r8 <= (dp_r8(21 downto 21) & f_lim0_neg_shifted(20 downto 0));
-          when 3 => -- step 44: u0_sum
-            dp_r8 <= u0_sum;
+        case to_integer(uc_direct3(1 downto 0)) is
+          when 1 => -- step 24: hsat0_above
+            dp_r8 <= hsat0_above;
+          when 2 => -- step 25: hsat0_active
+            dp_r8 <= hsat0_active;
           when others =>
             dp_r8 <= dp_r8;
         end case;
@@ -1614,9 +1640,13 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_direct3(3 downto 3)) is
-          when 1 => -- step 17: phi2_sq
-            dp_r9 <= (unsigned'(9 downto 0 => mul5_acc(56)) & mul5_acc(56 downto 26));
+        case to_integer(uc_word2(24 downto 23)) is
+          when 1 => -- step 40: xw1
+            dp_r9 <= mul2_acc(43 downto 38);
+          when 2 => -- step 48: dac0_pending_above
+            dp_r9 <= (dp_r9(5 downto 1) & dac0_pending_above);
+          when 3 => -- step 49: in_si_new
+            dp_r9 <= (dp_r9(5 downto 1) & in_si_new);
           when others =>
             dp_r9 <= dp_r9;
         end case;
@@ -1627,19 +1657,11 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(15 downto 13)) is
-          when 1 => -- step 23: lx0
-            dp_r10 <= (dp_r10(34 downto 24) & mul2_acc(52 downto 29));
-          when 2 => -- step 25: hsat0_upper
-            dp_r10 <= (dp_r10(34 downto 24) & hsat0_upper);
-          when 3 => -- step 26: hsat0
-            dp_r10 <= (dp_r10(34 downto 24) & hsat0);
-          when 4 => -- step 31: w1_diff
-            dp_r10 <= w1_diff;
-          when 5 => -- step 33: h_term0
-            dp_r10 <= (dp_r10(34 downto 15) & mul0_acc(40 downto 26));
-          when 6 => -- step 47: quad_sum1_0
-            dp_r10 <= (dp_r10(34 downto 31) & mul0_acc(30 downto 0));
+        case to_integer(uc_direct3(3 downto 2)) is
+          when 1 => -- step 41: fsat0_below
+            dp_r10 <= fsat0_below;
+          when 2 => -- step 48: dac0_pending_below
+            dp_r10 <= dac0_pending_below;
           when others =>
             dp_r10 <= dp_r10;
         end case;
@@ -1650,119 +1672,13 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(17 downto 16)) is
-          when 1 => -- step 23: psi_xi0
-            dp_r11 <= mul0_acc(50 downto 29);
-          when 2 => -- step 30: phi_psi_xi0
-            dp_r11 <= mul0_acc(47 downto 26);
-          when 3 => -- step 32: w0
-            dp_r11 <= (dp_r11(21 downto 20) & w0_rounded(34 downto 15));
+        case to_integer(uc_direct3(5 downto 4)) is
+          when 1 => -- step 41: fsat0_above
+            dp_r11 <= fsat0_above;
+          when 2 => -- step 42: fsat0_active
+            dp_r11 <= fsat0_active;
           when others =>
             dp_r11 <= dp_r11;
-        end case;
-      end if;
-    end if;
-  end process;
-  process (clk)
-  begin
-    if rising_edge(clk) then
-      if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(21 downto 18)) is
-          when 1 => -- step 23: psi_xi1
-            dp_r12 <= mul1_acc(50 downto 35);
-          when 2 => -- step 30: phi_psi_xi1
-            dp_r12 <= mul1_acc(41 downto 26);
-          when 3 => -- step 32: w1
-            dp_r12 <= (dp_r12(15 downto 15) & w1_rounded(33 downto 19));
-          when 4 => -- step 45: u0
-            dp_r12 <= u0_shifted(15 downto 0);
-          when 5 => -- step 46: u0_code
-            dp_r12 <= (dp_r12(15 downto 13) & u0_code_rounded(16 downto 4));
-          when 6 => -- step 47: dac0_sum
-            dp_r12 <= (dp_r12(15 downto 14) & dac0_sum);
-          when 7 => -- step 49: dac0_pending_upper
-            dp_r12 <= dac0_pending_upper;
-          when 8 => -- step 50: dac0_pending
-            dp_r12 <= dac0_pending;
-          when others =>
-            dp_r12 <= dp_r12;
-        end case;
-      end if;
-    end if;
-  end process;
-  process (clk)
-  begin
-    if rising_edge(clk) then
-      if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(23 downto 22)) is
-          when 1 => -- step 24: hsat0_below
-            dp_r13 <= (dp_r13(9 downto 1) & hsat0_below);
-          when 2 => -- step 40: xw0
-            dp_r13 <= mul1_acc(42 downto 33);
-          when others =>
-            dp_r13 <= dp_r13;
-        end case;
-      end if;
-    end if;
-  end process;
-  process (clk)
-  begin
-    if rising_edge(clk) then
-      if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_direct3(5 downto 4)) is
-          when 1 => -- step 24: hsat0_above
-            dp_r14 <= hsat0_above;
-          when 2 => -- step 25: hsat0_active
-            dp_r14 <= hsat0_active;
-          when others =>
-            dp_r14 <= dp_r14;
-        end case;
-      end if;
-    end if;
-  end process;
-  process (clk)
-  begin
-    if rising_edge(clk) then
-      if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(25 downto 24)) is
-          when 1 => -- step 40: xw1
-            dp_r15 <= mul2_acc(43 downto 38);
-          when 2 => -- step 48: dac0_pending_above
-            dp_r15 <= (dp_r15(5 downto 1) & dac0_pending_above);
-          when 3 => -- step 49: in_si_new
-            dp_r15 <= (dp_r15(5 downto 1) & in_si_new);
-          when others =>
-            dp_r15 <= dp_r15;
-        end case;
-      end if;
-    end if;
-  end process;
-  process (clk)
-  begin
-    if rising_edge(clk) then
-      if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_direct3(7 downto 6)) is
-          when 1 => -- step 41: fsat0_below
-            dp_r16 <= fsat0_below;
-          when 2 => -- step 48: dac0_pending_below
-            dp_r16 <= dac0_pending_below;
-          when others =>
-            dp_r16 <= dp_r16;
-        end case;
-      end if;
-    end if;
-  end process;
-  process (clk)
-  begin
-    if rising_edge(clk) then
-      if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_direct3(9 downto 8)) is
-          when 1 => -- step 41: fsat0_above
-            dp_r17 <= fsat0_above;
-          when 2 => -- step 42: fsat0_active
-            dp_r17 <= fsat0_active;
-          when others =>
-            dp_r17 <= dp_r17;
         end case;
       end if;
     end if;
@@ -1826,18 +1742,30 @@ begin
           overrun_q <= unsigned'("1"); -- strobe while busy: ignored
         end if;
         if vh_is1(busy_q) then
+          if vh_is1(vh_b2u(step = unsigned'("001110"))) then
+            st_xhat0 <= mul3_acc(55 downto 21); -- xhat0_new, in place
+          end if;
+          if vh_is1(vh_b2u(step = unsigned'("001110"))) then
+            st_xhat1 <= mul4_acc(55 downto 22); -- xhat1_new, in place
+          end if;
+          if vh_is1(vh_b2u(step = unsigned'("001110"))) then
+            st_xhat2 <= mul0_acc(53 downto 26); -- xhat2_new, in place
+          end if;
+          if vh_is1(vh_b2u(step = unsigned'("001110"))) then
+            st_xhat3 <= mul1_acc(56 downto 29); -- xhat3_new, in place
+          end if;
+          if vh_is1(vh_b2u(step = unsigned'("001000"))) then
+            st_phi1 <= phi1_new; -- phi1_new, in place
+          end if;
+          if vh_is1(vh_b2u(step = unsigned'("001000"))) then
+            st_phi2 <= phi2_new; -- phi2_new, in place
+          end if;
           if vh_is1(vh_b2u(step = unsigned'("110011"))) then
             busy_q <= unsigned'("0");
-            st_xhat0 <= dp_r1; -- xhat0_new
-            st_xhat1 <= dp_r4; -- xhat1_new
-            st_xhat2 <= dp_r5; -- xhat2_new
-            st_xhat3 <= dp_r6; -- xhat3_new
-            st_phi1 <= dp_r2; -- phi1_new
-            st_phi2 <= dp_r3; -- phi2_new
-            st_in_si <= dp_r15(0 downto 0); -- in_si_new
-            st_dac0 <= dp_r12; -- dac0_pending
-            st_h_saturated <= dp_r14; -- hsat0_active
-            st_f_saturated <= dp_r17; -- fsat0_active
+            st_in_si <= dp_r9(0 downto 0); -- in_si_new
+            st_dac0 <= dp_r6; -- dac0_pending
+            st_h_saturated <= dp_r8; -- hsat0_active
+            st_f_saturated <= dp_r11; -- fsat0_active
           else
             step <= (step + unsigned'("000001"));
           end if;
