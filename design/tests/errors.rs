@@ -241,3 +241,14 @@ fn diverging_workpiece_is_named() {
     assert!(err.contains("diverges with the controller off"), "{err}");
     assert!(!err.contains("NaN"), "{err}");
 }
+
+#[test]
+fn realization_field() {
+    insta::assert_snapshot!(error_of(&with("multipliers = 1", "multipliers = 1\nrealization = \"modal\"\ncoefficient_bank = \"write_port\"")), @r#"spec field `hardware.realization`: modal coordinates need hardware.coefficient_bank = "constants": a run-time bank keeps the observer state across a commit, and every design has its own modal basis (use "design" or "auto")"#);
+    let e = error_of(&with(
+        "multipliers = 1",
+        "multipliers = 1\nrealization = \"eigen\"",
+    ));
+    assert!(e.contains("unknown variant `eigen`"), "{e}");
+    assert!(e.contains("scaled_modal"), "{e}");
+}
