@@ -48,22 +48,18 @@ pub struct Transform {
 }
 
 impl Transform {
-    /// The observer matrix in the new coordinates, structural zeros exact.
+    /// The observer matrix in the new coordinates: `t_inv * ao * t`, its entries outside the
+    /// blocks exactly zero.
     pub fn state_matrix(&self, ao: &Mat) -> Mat {
-        masked_similarity(ao, &self.t, &self.t_inv, &self.mask)
+        let full = &self.t_inv * ao * &self.t;
+        Mat::from_fn(full.nrows(), full.ncols(), |i, j| {
+            if self.mask[(i, j)] {
+                full[(i, j)]
+            } else {
+                0.0
+            }
+        })
     }
-}
-
-/// `t_inv * ao * t` with the entries outside `mask` set to exactly zero.
-pub fn masked_similarity(ao: &Mat, t: &Mat, t_inv: &Mat, mask: &DMatrix<bool>) -> Mat {
-    let full = t_inv * ao * t;
-    Mat::from_fn(full.nrows(), full.ncols(), |i, j| {
-        if mask[(i, j)] {
-            full[(i, j)]
-        } else {
-            0.0
-        }
-    })
 }
 
 /// A (near-)null vector of `ao - lambda I` by inverse iteration in complex arithmetic.

@@ -1,7 +1,6 @@
 //! The control part of the lowering: state and latch registers, the strobe/busy/commit machine and reset.
 
 use super::{boxed, Lowering, RegGroup};
-
 use crate::error::{HdlError, Result};
 use crate::ir::Sink;
 use crate::rtl::{CmpOp, Expr, Item, Process, ProcessKind, Stmt, Target};
