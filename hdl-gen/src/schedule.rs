@@ -285,7 +285,31 @@ pub fn schedule_with(g: &Graph, multipliers: Option<usize>, timing: MulTiming) -
                         .all(|&a| done[a] && ready[a] <= step)
             })
             .collect();
-        candidates.sort_by_key(|&v| (std::cmp::Reverse(priority[v]), v));
+        // With one multiplier it is busy whatever the order, so the order decides storage more
+        // than length: first the operations that are the last reader of the most operand bits
+        // (a datapath value's register is free after it, an old state's register can take the
+        // new state in place), the critical path breaking ties. With more multipliers the
+        // critical path leads, as the length then depends on it.
+        let frees = |v: ValueId| -> u32 {
+            if k > 1 {
+                return 0;
+            }
+            g.nodes[v]
+                .op
+                .operands()
+                .iter()
+                .filter(|&&a| !matches!(g.nodes[a].op, Op::Const(_)))
+                .filter(|&&a| consumers[a].iter().all(|&c| c == v || done[c]))
+                .map(|&a| g.nodes[a].ty.width)
+                .sum()
+        };
+        candidates.sort_by_key(|&v| {
+            (
+                std::cmp::Reverse(frees(v)),
+                std::cmp::Reverse(priority[v]),
+                v,
+            )
+        });
         for v in candidates {
             if g.nodes[v].op.is_mul() {
                 let Some(used) = (0..k).find(|&u| free_at[u] <= step) else {
