@@ -222,7 +222,7 @@ impl Rom {
 }
 
 impl Stmt {
-    pub fn visit(&self, reads: &mut dyn FnMut(&Expr), writes: &mut dyn FnMut(&Target)) {
+    fn visit(&self, reads: &mut dyn FnMut(&Expr), writes: &mut dyn FnMut(&Target)) {
         match self {
             Stmt::Assign { target, value, .. } => {
                 writes(target);

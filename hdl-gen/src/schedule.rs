@@ -16,7 +16,7 @@
 //! when these intervals are disjoint (left-edge allocation).
 
 use crate::error::{HdlError, Result};
-use crate::ir::{Graph, Op, Sink, ValueId};
+use crate::ir::{Graph, Op, Sink, Source, ValueId};
 use serde::Serialize;
 
 /// A multiplier and the products bound to it, each term oriented by [`oriented_terms`].
@@ -160,6 +160,21 @@ fn last_read(g: &Graph, c: ValueId, start: u32, pieces: &[u32]) -> u32 {
         Op::MulSum(_) => start + pieces[c].max(1) - 1,
         _ => start,
     }
+}
+
+/// The last step any operation reads the state `source` in (None: it is not read).
+fn last_read_of_state(
+    g: &Graph,
+    consumers: &[Vec<ValueId>],
+    source: Source,
+    start: &[Option<u32>],
+    pieces: &[u32],
+) -> Option<u32> {
+    (0..g.nodes.len())
+        .filter(|&x| g.nodes[x].op == Op::Input(source))
+        .flat_map(|x| consumers[x].iter())
+        .filter_map(|&c| start[c].map(|st| last_read(g, c, st, pieces)))
+        .max()
 }
 
 fn latency_of(g: &Graph, v: ValueId, timing: &MulTiming) -> u32 {
@@ -369,11 +384,7 @@ pub fn schedule_with(g: &Graph, multipliers: Option<usize>, timing: MulTiming) -
         if start[v].is_none() || in_state[v].is_some() {
             continue;
         }
-        let old_reads = (0..count)
-            .filter(|&x| g.nodes[x].op == Op::Input(source))
-            .flat_map(|x| consumers[x].iter())
-            .filter_map(|&c| start[c].map(|st| last_read(g, c, st, &pieces)))
-            .max();
+        let old_reads = last_read_of_state(g, &consumers, source, &start, &pieces);
         if old_reads.is_none_or(|r| r < ready[v]) {
             in_state[v] = Some(sink);
         }
@@ -484,14 +495,8 @@ pub fn check(g: &Graph, s: &Schedule) -> Result<()> {
             (None, Some(sink)) => {
                 // Its state register must be free: every read of the old state is over.
                 let source = sink.replaces().expect("an in-place sink replaces a source");
-                let old_reads = g
-                    .nodes
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, n)| n.op == Op::Input(source))
-                    .flat_map(|(x, _)| consumers[x].iter())
-                    .filter_map(|&c| s.start[c].map(|st| last_read(g, c, st, &s.pieces)));
-                if old_reads.into_iter().any(|r| r >= s.ready[v]) {
+                let old_reads = last_read_of_state(g, &consumers, source, &s.start, &s.pieces);
+                if old_reads.is_some_and(|r| r >= s.ready[v]) {
                     return err(format!(
                         "`{}` overwrites its state while the old state is still read",
                         node.name

@@ -16,7 +16,7 @@ use crate::rtl::{
 struct Printer<'a> {
     m: &'a Module,
     out: Vec<String>,
-    /// Inside a clocked process (a case's `others` then holds its registers explicitly).
+    /// Inside a clocked process (part writes of a register are then printed as whole writes).
     clocked: bool,
 }
 
@@ -344,28 +344,7 @@ impl Printer<'_> {
                     self.stmts(&arm.body, indent + 4)?;
                 }
                 self.out.push(format!("{pad}  when others =>"));
-                // A register keeps its value with or without this; written out because GHDL
-                // 2.0's Verilog writer turns `others => null` into a one-hot case without a
-                // default, a latch of the last selected data, not of the register.
-                let mut held: Vec<SigId> = Vec::new();
-                if self.clocked {
-                    for arm in arms {
-                        for st in &arm.body {
-                            st.visit(&mut |_| {}, &mut |t| {
-                                if !held.contains(&t.sig) {
-                                    held.push(t.sig)
-                                }
-                            });
-                        }
-                    }
-                }
-                if held.is_empty() {
-                    self.out.push(format!("{pad}    null;"));
-                }
-                for sig in held {
-                    let n = self.internal_name(sig);
-                    self.out.push(format!("{pad}    {n} <= {n};"));
-                }
+                self.out.push(format!("{pad}    null;"));
                 self.out.push(format!("{pad}end case;"));
             }
         }

@@ -703,13 +703,14 @@ const MAX_FRAC_STEPS: usize = 4000;
 fn trimmed(mut fr: Fracs, slots: usize, objective: &dyn Fn(&Fracs) -> f64, done: f64) -> Fracs {
     for _ in 0..MAX_FRAC_STEPS {
         let mut best: Option<(Fracs, f64, f64)> = None;
-        for k in 0..slots {
+        let counts = fr.values();
+        for (k, &count) in counts.iter().enumerate() {
             // Counts stay where the greedy started them: 0, and 8 for phi (the last slot).
             let floor = if k + 1 == slots { 8 } else { 0 };
-            let (cand, cost) = fr.nudged(&[k], -1);
-            if cand.values()[k] < floor {
+            if count <= floor {
                 continue;
             }
+            let (cand, cost) = fr.nudged(&[k], -1);
             let error = objective(&cand);
             let better = best
                 .as_ref()

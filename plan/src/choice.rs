@@ -41,10 +41,9 @@ pub struct Candidate {
     pub outcome: Outcome,
 }
 
-/// The realizations considered, the one chosen and why.
+/// The realizations considered and why the plan's [`Plan::coordinates`] won.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RealizationChoice {
-    pub chosen: Coordinates,
     pub candidates: Vec<Candidate>,
     pub reason: String,
 }
@@ -275,7 +274,6 @@ pub(crate) fn choose(spec: &Spec, design: &Design) -> Result<Plan, PlanError> {
         .1
         .expect("the chosen candidate planned");
     plan.realization = Some(RealizationChoice {
-        chosen: costs[best].coordinates,
         candidates: costs,
         reason,
     });

@@ -332,11 +332,10 @@ impl<'a> Lowering<'a> {
                 Some(n) => Ok(Some(self.sig(&n)?)),
                 None => Ok(None),
             },
-            _ if self.ir.schedule.in_state[v].is_some() => {
-                let sink = self.ir.schedule.in_state[v].expect("checked");
-                Ok(Some(self.sink_target(sink)?.sig))
-            }
             _ => {
+                if let Some(sink) = self.ir.schedule.in_state[v] {
+                    return Ok(Some(self.sink_target(sink)?.sig));
+                }
                 let r = self.ir.schedule.register_of[v]
                     .ok_or_else(|| HdlError::Ir(format!("`{}` has no register", node.name)))?;
                 Ok(Some(self.sig(&format!("dp_r{r}"))?))

@@ -824,8 +824,7 @@ begin
             mul0_a <= (mul0_a(27 downto 15) & dp_r6(14 downto 0));
             mul0_b <= (mul0_b(34 downto 6) & dp_r11);
           when others =>
-            mul0_a <= mul0_a;
-            mul0_b <= mul0_b;
+            null;
         end case;
       end if;
     end if;
@@ -896,8 +895,7 @@ begin
             mul0_pa <= (unsigned'(9 downto 0 => mul0_a(14)) & mul0_a(14 downto 0));
             mul0_pb <= (unsigned'(11 downto 0 => mul0_b(5)) & mul0_b(5 downto 0));
           when others =>
-            mul0_pa <= mul0_pa;
-            mul0_pb <= mul0_pb;
+            null;
         end case;
       end if;
     end if;
@@ -1017,9 +1015,7 @@ begin
             mul0_first <= unsigned'("1");
             mul0_half <= unsigned'("0000");
           when others =>
-            mul0_sel <= mul0_sel;
-            mul0_first <= mul0_first;
-            mul0_half <= mul0_half;
+            null;
         end case;
       end if;
     end if;
@@ -1055,7 +1051,7 @@ begin
           when 2 => -- step 36: xhat0_new
             dp_r0 <= mul0_acc(55 downto 21);
           when others =>
-            dp_r0 <= dp_r0;
+            null;
         end case;
       end if;
     end if;
@@ -1086,7 +1082,7 @@ begin
           when 10 => -- step 85: dac0_pending
             dp_r1 <= (dp_r1(20 downto 16) & dac0_pending);
           when others =>
-            dp_r1 <= dp_r1;
+            null;
         end case;
       end if;
     end if;
@@ -1099,7 +1095,7 @@ begin
           when 1 => -- step 14: xhat2_new
             dp_r2 <= mul0_acc(53 downto 26);
           when others =>
-            dp_r2 <= dp_r2;
+            null;
         end case;
       end if;
     end if;
@@ -1112,7 +1108,7 @@ begin
           when 1 => -- step 24: xhat3_new
             dp_r3 <= mul0_acc(56 downto 29);
           when others =>
-            dp_r3 <= dp_r3;
+            null;
         end case;
       end if;
     end if;
@@ -1141,7 +1137,7 @@ begin
           when 9 => -- step 78: phi2_sq
             dp_r4 <= (unsigned'(8 downto 0 => mul0_acc(57)) & mul0_acc(57 downto 26));
           when others =>
-            dp_r4 <= dp_r4;
+            null;
         end case;
       end if;
     end if;
@@ -1166,7 +1162,7 @@ begin
           when 7 => -- step 92: quad
             dp_r5 <= quad_shifted(40 downto 0);
           when others =>
-            dp_r5 <= dp_r5;
+            null;
         end case;
       end if;
     end if;
@@ -1185,7 +1181,7 @@ begin
           when 4 => -- step 64: w1
             dp_r6 <= (dp_r6(15 downto 15) & w1_rounded(33 downto 19));
           when others =>
-            dp_r6 <= dp_r6;
+            null;
         end case;
       end if;
     end if;
@@ -1206,7 +1202,7 @@ begin
           when 5 => -- step 83: dac0_pending_below
             dp_r7 <= (dp_r7(23 downto 1) & dac0_pending_below);
           when others =>
-            dp_r7 <= dp_r7;
+            null;
         end case;
       end if;
     end if;
@@ -1219,7 +1215,7 @@ begin
           when 1 => -- step 60: hsat0_active
             dp_r8 <= hsat0_active;
           when others =>
-            dp_r8 <= dp_r8;
+            null;
         end case;
       end if;
     end if;
@@ -1238,7 +1234,7 @@ begin
           when 4 => -- step 81: xw0
             dp_r9 <= (dp_r9(21 downto 10) & mul0_acc(42 downto 33));
           when others =>
-            dp_r9 <= dp_r9;
+            null;
         end case;
       end if;
     end if;
@@ -1253,7 +1249,7 @@ begin
           when 2 => -- step 78: fsat0_active
             dp_r10 <= fsat0_active;
           when others =>
-            dp_r10 <= dp_r10;
+            null;
         end case;
       end if;
     end if;
@@ -1270,7 +1266,7 @@ begin
           when 3 => -- step 93: in_si_new
             dp_r11 <= (dp_r11(5 downto 1) & in_si_new);
           when others =>
-            dp_r11 <= dp_r11;
+            null;
         end case;
       end if;
     end if;

@@ -883,8 +883,7 @@ begin
             mul0_a <= (mul0_a(29 downto 16) & dp_r10(15 downto 0));
             mul0_b <= (mul0_b(34 downto 7) & dp_r9(6 downto 0));
           when others =>
-            mul0_a <= mul0_a;
-            mul0_b <= mul0_b;
+            null;
         end case;
       end if;
     end if;
@@ -949,8 +948,7 @@ begin
             mul0_pa <= (unsigned'(8 downto 0 => mul0_a(15)) & mul0_a(15 downto 0));
             mul0_pb <= (unsigned'(10 downto 0 => mul0_b(6)) & mul0_b(6 downto 0));
           when others =>
-            mul0_pa <= mul0_pa;
-            mul0_pb <= mul0_pb;
+            null;
         end case;
       end if;
     end if;
@@ -1080,9 +1078,7 @@ begin
             mul0_sel <= unsigned'("001000");
             mul0_first <= unsigned'("0");
           when others =>
-            mul0_sel <= mul0_sel;
-            mul0_first <= mul0_first;
-            mul0_half <= mul0_half;
+            null;
         end case;
       end if;
     end if;
@@ -1132,7 +1128,7 @@ begin
           when 9 => -- step 121: quad
             dp_r0 <= quad_shifted(44 downto 0);
           when others =>
-            dp_r0 <= dp_r0;
+            null;
         end case;
       end if;
     end if;
@@ -1149,7 +1145,7 @@ begin
           when 3 => -- step 103: phi2_sq
             dp_r1 <= (unsigned'(9 downto 0 => mul0_acc(62)) & mul0_acc(62 downto 28));
           when others =>
-            dp_r1 <= dp_r1;
+            null;
         end case;
       end if;
     end if;
@@ -1162,7 +1158,7 @@ begin
           when 1 => -- step 16: xhat2_new
             dp_r2 <= mul0_acc(61 downto 33);
           when others =>
-            dp_r2 <= dp_r2;
+            null;
         end case;
       end if;
     end if;
@@ -1175,7 +1171,7 @@ begin
           when 1 => -- step 28: xhat3_new
             dp_r3 <= mul0_acc(59 downto 29);
           when others =>
-            dp_r3 <= dp_r3;
+            null;
         end case;
       end if;
     end if;
@@ -1188,7 +1184,7 @@ begin
           when 1 => -- step 40: xhat4_new
             dp_r4 <= mul0_acc(58 downto 28);
           when others =>
-            dp_r4 <= dp_r4;
+            null;
         end case;
       end if;
     end if;
@@ -1201,7 +1197,7 @@ begin
           when 1 => -- step 52: xhat0_new
             dp_r5 <= mul0_acc(56 downto 22);
           when others =>
-            dp_r5 <= dp_r5;
+            null;
         end case;
       end if;
     end if;
@@ -1218,7 +1214,7 @@ begin
           when 3 => -- step 95: w0
             dp_r6 <= (dp_r6(23 downto 22) & w0_rounded(35 downto 14));
           when others =>
-            dp_r6 <= dp_r6;
+            null;
         end case;
       end if;
     end if;
@@ -1243,7 +1239,7 @@ begin
           when 7 => -- step 117: dac0_pending
             dp_r7 <= (dp_r7(17 downto 16) & dac0_pending);
           when others =>
-            dp_r7 <= dp_r7;
+            null;
         end case;
       end if;
     end if;
@@ -1268,7 +1264,7 @@ begin
           when 7 => -- step 110: xw0
             dp_r8 <= (dp_r8(28 downto 12) & mul0_acc(44 downto 33));
           when others =>
-            dp_r8 <= dp_r8;
+            null;
         end case;
       end if;
     end if;
@@ -1291,7 +1287,7 @@ begin
           when 6 => -- step 115: dac0_pending_above
             dp_r9 <= (dp_r9(21 downto 1) & dac0_pending_above);
           when others =>
-            dp_r9 <= dp_r9;
+            null;
         end case;
       end if;
     end if;
@@ -1312,7 +1308,7 @@ begin
           when 5 => -- step 99: w1
             dp_r10 <= (dp_r10(23 downto 16) & w1_rounded(35 downto 20));
           when others =>
-            dp_r10 <= dp_r10;
+            null;
         end case;
       end if;
     end if;
@@ -1325,7 +1321,7 @@ begin
           when 1 => -- step 84: hsat0_active
             dp_r11 <= hsat0_active;
           when others =>
-            dp_r11 <= dp_r11;
+            null;
         end case;
       end if;
     end if;
@@ -1342,7 +1338,7 @@ begin
           when 3 => -- step 122: in_si_new
             dp_r12 <= in_si_new;
           when others =>
-            dp_r12 <= dp_r12;
+            null;
         end case;
       end if;
     end if;
@@ -1357,7 +1353,7 @@ begin
           when 2 => -- step 109: fsat0_active
             dp_r13 <= fsat0_active;
           when others =>
-            dp_r13 <= dp_r13;
+            null;
         end case;
       end if;
     end if;

@@ -698,8 +698,7 @@ begin
             mul0_a <= (mul0_a(24 downto 15) & dp_r6(14 downto 0));
             mul0_b <= (mul0_b(34 downto 6) & dp_r9);
           when others =>
-            mul0_a <= mul0_a;
-            mul0_b <= mul0_b;
+            null;
         end case;
       end if;
     end if;
@@ -752,8 +751,7 @@ begin
             mul0_pa <= (unsigned'(9 downto 0 => mul0_a(14)) & mul0_a(14 downto 0));
             mul0_pb <= (unsigned'(11 downto 0 => mul0_b(5)) & mul0_b(5 downto 0));
           when others =>
-            mul0_pa <= mul0_pa;
-            mul0_pb <= mul0_pb;
+            null;
         end case;
       end if;
     end if;
@@ -805,9 +803,7 @@ begin
             mul0_first <= unsigned'("1");
             mul0_half <= unsigned'("00");
           when others =>
-            mul0_sel <= mul0_sel;
-            mul0_first <= mul0_first;
-            mul0_half <= mul0_half;
+            null;
         end case;
       end if;
     end if;
@@ -871,8 +867,7 @@ begin
             mul1_a <= (mul1_a(27 downto 25) & unsigned'("0101011011100101001100011"));
             mul1_b <= (mul1_b(34 downto 15) & dp_r6(14 downto 0));
           when others =>
-            mul1_a <= mul1_a;
-            mul1_b <= mul1_b;
+            null;
         end case;
       end if;
     end if;
@@ -913,8 +908,7 @@ begin
             mul1_pa <= mul1_a(24 downto 0);
             mul1_pb <= (unsigned'(2 downto 0 => mul1_b(14)) & mul1_b(14 downto 0));
           when others =>
-            mul1_pa <= mul1_pa;
-            mul1_pb <= mul1_pb;
+            null;
         end case;
       end if;
     end if;
@@ -971,9 +965,7 @@ begin
             mul1_sel <= unsigned'("00001");
             mul1_first <= unsigned'("0");
           when others =>
-            mul1_sel <= mul1_sel;
-            mul1_first <= mul1_first;
-            mul1_half <= mul1_half;
+            null;
         end case;
       end if;
     end if;
@@ -1022,8 +1014,7 @@ begin
             mul2_a <= unsigned'("0111000111011000010001000");
             mul2_b <= (mul2_b(27 downto 15) & dp_r6(14 downto 0));
           when others =>
-            mul2_a <= mul2_a;
-            mul2_b <= mul2_b;
+            null;
         end case;
       end if;
     end if;
@@ -1046,8 +1037,7 @@ begin
             mul2_pa <= mul2_a;
             mul2_pb <= (unsigned'(2 downto 0 => mul2_b(14)) & mul2_b(14 downto 0));
           when others =>
-            mul2_pa <= mul2_pa;
-            mul2_pb <= mul2_pb;
+            null;
         end case;
       end if;
     end if;
@@ -1086,9 +1076,7 @@ begin
             mul2_sel <= unsigned'("00100");
             mul2_first <= unsigned'("0");
           when others =>
-            mul2_sel <= mul2_sel;
-            mul2_first <= mul2_first;
-            mul2_half <= mul2_half;
+            null;
         end case;
       end if;
     end if;
@@ -1137,8 +1125,7 @@ begin
             mul3_a <= unsigned'("1000011110010010000110011");
             mul3_b <= (mul3_b(34 downto 16) & in_adc0);
           when others =>
-            mul3_a <= mul3_a;
-            mul3_b <= mul3_b;
+            null;
         end case;
       end if;
     end if;
@@ -1167,8 +1154,7 @@ begin
             mul3_pa <= mul3_a;
             mul3_pb <= (unsigned'(1 downto 0 => mul3_b(15)) & mul3_b(15 downto 0));
           when others =>
-            mul3_pa <= mul3_pa;
-            mul3_pb <= mul3_pb;
+            null;
         end case;
       end if;
     end if;
@@ -1210,9 +1196,7 @@ begin
             mul3_sel <= unsigned'("01110");
             mul3_first <= unsigned'("0");
           when others =>
-            mul3_sel <= mul3_sel;
-            mul3_first <= mul3_first;
-            mul3_half <= mul3_half;
+            null;
         end case;
       end if;
     end if;
@@ -1261,8 +1245,7 @@ begin
             mul4_a <= unsigned'("0100011100101111100001011");
             mul4_b <= (mul4_b(34 downto 16) & in_adc0);
           when others =>
-            mul4_a <= mul4_a;
-            mul4_b <= mul4_b;
+            null;
         end case;
       end if;
     end if;
@@ -1291,8 +1274,7 @@ begin
             mul4_pa <= mul4_a;
             mul4_pb <= (unsigned'(1 downto 0 => mul4_b(15)) & mul4_b(15 downto 0));
           when others =>
-            mul4_pa <= mul4_pa;
-            mul4_pb <= mul4_pb;
+            null;
         end case;
       end if;
     end if;
@@ -1331,9 +1313,7 @@ begin
             mul4_sel <= unsigned'("01111");
             mul4_first <= unsigned'("0");
           when others =>
-            mul4_sel <= mul4_sel;
-            mul4_first <= mul4_first;
-            mul4_half <= mul4_half;
+            null;
         end case;
       end if;
     end if;
@@ -1370,8 +1350,7 @@ begin
             mul5_a <= (unsigned'("0") & st_phi2);
             mul5_b <= (unsigned'("0") & st_phi2);
           when others =>
-            mul5_a <= mul5_a;
-            mul5_b <= mul5_b;
+            null;
         end case;
       end if;
     end if;
@@ -1400,8 +1379,7 @@ begin
             mul5_pa <= (unsigned'(20 downto 0 => mul5_a(27)) & mul5_a(27 downto 24));
             mul5_pb <= (unsigned'(6 downto 0 => mul5_b(27)) & mul5_b(27 downto 17));
           when others =>
-            mul5_pa <= mul5_pa;
-            mul5_pb <= mul5_pb;
+            null;
         end case;
       end if;
     end if;
@@ -1429,9 +1407,7 @@ begin
             mul5_sel <= unsigned'("101001");
             mul5_first <= unsigned'("0");
           when others =>
-            mul5_sel <= mul5_sel;
-            mul5_first <= mul5_first;
-            mul5_half <= mul5_half;
+            null;
         end case;
       end if;
     end if;
@@ -1473,7 +1449,7 @@ begin
           when 5 => -- step 44: u0_sum
             dp_r0 <= u0_sum;
           when others =>
-            dp_r0 <= dp_r0;
+            null;
         end case;
       end if;
     end if;
@@ -1490,7 +1466,7 @@ begin
           when 3 => -- step 17: phi2_sq
             dp_r1 <= (unsigned'(9 downto 0 => mul5_acc(56)) & mul5_acc(56 downto 26));
           when others =>
-            dp_r1 <= dp_r1;
+            null;
         end case;
       end if;
     end if;
@@ -1509,7 +1485,7 @@ begin
           when 4 => -- step 15: f_lim0
             dp_r2 <= (dp_r2(28 downto 21) & (unsigned'(2 downto 0 => mul2_acc(53)) & mul2_acc(53 downto 36)));
           when others =>
-            dp_r2 <= dp_r2;
+            null;
         end case;
       end if;
     end if;
@@ -1532,7 +1508,7 @@ begin
           when 6 => -- step 48: quad
             dp_r3 <= quad_shifted(40 downto 0);
           when others =>
-            dp_r3 <= dp_r3;
+            null;
         end case;
       end if;
     end if;
@@ -1555,7 +1531,7 @@ begin
           when 6 => -- step 47: quad_sum1_0
             dp_r4 <= (dp_r4(34 downto 31) & mul0_acc(30 downto 0));
           when others =>
-            dp_r4 <= dp_r4;
+            null;
         end case;
       end if;
     end if;
@@ -1574,7 +1550,7 @@ begin
           when 4 => -- step 42: fsat0_upper
             dp_r5 <= (dp_r5(21 downto 21) & fsat0_upper);
           when others =>
-            dp_r5 <= dp_r5;
+            null;
         end case;
       end if;
     end if;
@@ -1601,7 +1577,7 @@ begin
           when 8 => -- step 50: dac0_pending
             dp_r6 <= dac0_pending;
           when others =>
-            dp_r6 <= dp_r6;
+            null;
         end case;
       end if;
     end if;
@@ -1616,7 +1592,7 @@ begin
           when 2 => -- step 40: xw0
             dp_r7 <= mul1_acc(42 downto 33);
           when others =>
-            dp_r7 <= dp_r7;
+            null;
         end case;
       end if;
     end if;
@@ -1631,7 +1607,7 @@ begin
           when 2 => -- step 25: hsat0_active
             dp_r8 <= hsat0_active;
           when others =>
-            dp_r8 <= dp_r8;
+            null;
         end case;
       end if;
     end if;
@@ -1648,7 +1624,7 @@ begin
           when 3 => -- step 49: in_si_new
             dp_r9 <= (dp_r9(5 downto 1) & in_si_new);
           when others =>
-            dp_r9 <= dp_r9;
+            null;
         end case;
       end if;
     end if;
@@ -1663,7 +1639,7 @@ begin
           when 2 => -- step 48: dac0_pending_below
             dp_r10 <= dac0_pending_below;
           when others =>
-            dp_r10 <= dp_r10;
+            null;
         end case;
       end if;
     end if;
@@ -1678,7 +1654,7 @@ begin
           when 2 => -- step 42: fsat0_active
             dp_r11 <= fsat0_active;
           when others =>
-            dp_r11 <= dp_r11;
+            null;
         end case;
       end if;
     end if;

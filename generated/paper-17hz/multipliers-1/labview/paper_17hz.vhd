@@ -824,8 +824,7 @@ begin
             mul0_a <= (mul0_a(27 downto 16) & dp_r6);
             mul0_b <= (mul0_b(34 downto 7) & dp_r11);
           when others =>
-            mul0_a <= mul0_a;
-            mul0_b <= mul0_b;
+            null;
         end case;
       end if;
     end if;
@@ -884,8 +883,7 @@ begin
             mul0_pa <= (unsigned'(8 downto 0 => mul0_a(15)) & mul0_a(15 downto 0));
             mul0_pb <= (unsigned'(10 downto 0 => mul0_b(6)) & mul0_b(6 downto 0));
           when others =>
-            mul0_pa <= mul0_pa;
-            mul0_pb <= mul0_pb;
+            null;
         end case;
       end if;
     end if;
@@ -1014,9 +1012,7 @@ begin
             mul0_first <= unsigned'("1");
             mul0_half <= unsigned'("0000");
           when others =>
-            mul0_sel <= mul0_sel;
-            mul0_first <= mul0_first;
-            mul0_half <= mul0_half;
+            null;
         end case;
       end if;
     end if;
@@ -1052,7 +1048,7 @@ begin
           when 2 => -- step 36: xhat0_new
             dp_r0 <= mul0_acc(57 downto 23);
           when others =>
-            dp_r0 <= dp_r0;
+            null;
         end case;
       end if;
     end if;
@@ -1083,7 +1079,7 @@ begin
           when 10 => -- step 85: dac0_pending
             dp_r1 <= (dp_r1(21 downto 16) & dac0_pending);
           when others =>
-            dp_r1 <= dp_r1;
+            null;
         end case;
       end if;
     end if;
@@ -1096,7 +1092,7 @@ begin
           when 1 => -- step 14: xhat2_new
             dp_r2 <= mul0_acc(53 downto 26);
           when others =>
-            dp_r2 <= dp_r2;
+            null;
         end case;
       end if;
     end if;
@@ -1109,7 +1105,7 @@ begin
           when 1 => -- step 24: xhat3_new
             dp_r3 <= mul0_acc(55 downto 28);
           when others =>
-            dp_r3 <= dp_r3;
+            null;
         end case;
       end if;
     end if;
@@ -1138,7 +1134,7 @@ begin
           when 9 => -- step 78: phi2_sq
             dp_r4 <= (unsigned'(8 downto 0 => mul0_acc(58)) & mul0_acc(58 downto 26));
           when others =>
-            dp_r4 <= dp_r4;
+            null;
         end case;
       end if;
     end if;
@@ -1163,7 +1159,7 @@ begin
           when 7 => -- step 92: quad
             dp_r5 <= quad_shifted(41 downto 0);
           when others =>
-            dp_r5 <= dp_r5;
+            null;
         end case;
       end if;
     end if;
@@ -1182,7 +1178,7 @@ begin
           when 4 => -- step 64: w1
             dp_r6 <= w1_rounded(34 downto 19);
           when others =>
-            dp_r6 <= dp_r6;
+            null;
         end case;
       end if;
     end if;
@@ -1203,7 +1199,7 @@ begin
           when 5 => -- step 83: dac0_pending_below
             dp_r7 <= (dp_r7(24 downto 1) & dac0_pending_below);
           when others =>
-            dp_r7 <= dp_r7;
+            null;
         end case;
       end if;
     end if;
@@ -1216,7 +1212,7 @@ begin
           when 1 => -- step 60: hsat0_active
             dp_r8 <= hsat0_active;
           when others =>
-            dp_r8 <= dp_r8;
+            null;
         end case;
       end if;
     end if;
@@ -1235,7 +1231,7 @@ begin
           when 4 => -- step 81: xw0
             dp_r9 <= (dp_r9(22 downto 12) & mul0_acc(44 downto 33));
           when others =>
-            dp_r9 <= dp_r9;
+            null;
         end case;
       end if;
     end if;
@@ -1250,7 +1246,7 @@ begin
           when 2 => -- step 78: fsat0_active
             dp_r10 <= fsat0_active;
           when others =>
-            dp_r10 <= dp_r10;
+            null;
         end case;
       end if;
     end if;
@@ -1267,7 +1263,7 @@ begin
           when 3 => -- step 93: in_si_new
             dp_r11 <= (dp_r11(6 downto 1) & in_si_new);
           when others =>
-            dp_r11 <= dp_r11;
+            null;
         end case;
       end if;
     end if;

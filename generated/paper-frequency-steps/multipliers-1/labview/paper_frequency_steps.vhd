@@ -922,8 +922,7 @@ begin
             mul0_a <= (mul0_a(28 downto 17) & dp_r9(16 downto 0));
             mul0_b <= (mul0_b(36 downto 8) & dp_r8(7 downto 0));
           when others =>
-            mul0_a <= mul0_a;
-            mul0_b <= mul0_b;
+            null;
         end case;
       end if;
     end if;
@@ -1000,8 +999,7 @@ begin
             mul0_pa <= (unsigned'(7 downto 0 => mul0_a(16)) & mul0_a(16 downto 0));
             mul0_pb <= (unsigned'(9 downto 0 => mul0_b(7)) & mul0_b(7 downto 0));
           when others =>
-            mul0_pa <= mul0_pa;
-            mul0_pb <= mul0_pb;
+            null;
         end case;
       end if;
     end if;
@@ -1141,9 +1139,7 @@ begin
             mul0_first <= unsigned'("1");
             mul0_half <= unsigned'("0000");
           when others =>
-            mul0_sel <= mul0_sel;
-            mul0_first <= mul0_first;
-            mul0_half <= mul0_half;
+            null;
         end case;
       end if;
     end if;
@@ -1193,7 +1189,7 @@ begin
           when 9 => -- step 105: quad
             dp_r0 <= quad_shifted(43 downto 0);
           when others =>
-            dp_r0 <= dp_r0;
+            null;
         end case;
       end if;
     end if;
@@ -1210,7 +1206,7 @@ begin
           when 3 => -- step 87: phi2_sq
             dp_r1 <= (unsigned'(10 downto 0 => mul0_acc(58)) & mul0_acc(58 downto 26));
           when others =>
-            dp_r1 <= dp_r1;
+            null;
         end case;
       end if;
     end if;
@@ -1223,7 +1219,7 @@ begin
           when 1 => -- step 16: xhat2_new
             dp_r2 <= mul0_acc(55 downto 26);
           when others =>
-            dp_r2 <= dp_r2;
+            null;
         end case;
       end if;
     end if;
@@ -1236,7 +1232,7 @@ begin
           when 1 => -- step 28: xhat3_new
             dp_r3 <= mul0_acc(57 downto 27);
           when others =>
-            dp_r3 <= dp_r3;
+            null;
         end case;
       end if;
     end if;
@@ -1249,7 +1245,7 @@ begin
           when 1 => -- step 40: xhat0_new
             dp_r4 <= mul0_acc(57 downto 21);
           when others =>
-            dp_r4 <= dp_r4;
+            null;
         end case;
       end if;
     end if;
@@ -1268,7 +1264,7 @@ begin
           when 4 => -- step 99: dac0_pending_above
             dp_r5 <= (dp_r5(22 downto 1) & dac0_pending_above);
           when others =>
-            dp_r5 <= dp_r5;
+            null;
         end case;
       end if;
     end if;
@@ -1293,7 +1289,7 @@ begin
           when 7 => -- step 101: dac0_pending
             dp_r6 <= (dp_r6(17 downto 16) & dac0_pending);
           when others =>
-            dp_r6 <= dp_r6;
+            null;
         end case;
       end if;
     end if;
@@ -1318,7 +1314,7 @@ begin
           when 7 => -- step 94: xw0
             dp_r7 <= (dp_r7(27 downto 13) & mul0_acc(45 downto 33));
           when others =>
-            dp_r7 <= dp_r7;
+            null;
         end case;
       end if;
     end if;
@@ -1339,7 +1335,7 @@ begin
           when 5 => -- step 97: xw1
             dp_r8 <= (dp_r8(22 downto 8) & mul0_acc(46 downto 39));
           when others =>
-            dp_r8 <= dp_r8;
+            null;
         end case;
       end if;
     end if;
@@ -1360,7 +1356,7 @@ begin
           when 5 => -- step 83: w1
             dp_r9 <= (dp_r9(26 downto 17) & w1_rounded(36 downto 20));
           when others =>
-            dp_r9 <= dp_r9;
+            null;
         end case;
       end if;
     end if;
@@ -1373,7 +1369,7 @@ begin
           when 1 => -- step 66: hsat0_active
             dp_r10 <= hsat0_active;
           when others =>
-            dp_r10 <= dp_r10;
+            null;
         end case;
       end if;
     end if;
@@ -1390,7 +1386,7 @@ begin
           when 3 => -- step 106: in_si_new
             dp_r11 <= in_si_new;
           when others =>
-            dp_r11 <= dp_r11;
+            null;
         end case;
       end if;
     end if;
@@ -1405,7 +1401,7 @@ begin
           when 2 => -- step 93: fsat0_active
             dp_r12 <= fsat0_active;
           when others =>
-            dp_r12 <= dp_r12;
+            null;
         end case;
       end if;
     end if;
@@ -1668,44 +1664,7 @@ begin
             when 37 => -- f_limit[0] part 0
               coef_shadow37 <= unsigned(coef_data(24 downto 0));
             when others =>
-              coef_shadow0 <= coef_shadow0;
-              coef_shadow1 <= coef_shadow1;
-              coef_shadow2 <= coef_shadow2;
-              coef_shadow3 <= coef_shadow3;
-              coef_shadow4 <= coef_shadow4;
-              coef_shadow5 <= coef_shadow5;
-              coef_shadow6 <= coef_shadow6;
-              coef_shadow7 <= coef_shadow7;
-              coef_shadow8 <= coef_shadow8;
-              coef_shadow9 <= coef_shadow9;
-              coef_shadow10 <= coef_shadow10;
-              coef_shadow11 <= coef_shadow11;
-              coef_shadow12 <= coef_shadow12;
-              coef_shadow13 <= coef_shadow13;
-              coef_shadow14 <= coef_shadow14;
-              coef_shadow15 <= coef_shadow15;
-              coef_shadow16 <= coef_shadow16;
-              coef_shadow17 <= coef_shadow17;
-              coef_shadow18 <= coef_shadow18;
-              coef_shadow19 <= coef_shadow19;
-              coef_shadow20 <= coef_shadow20;
-              coef_shadow21 <= coef_shadow21;
-              coef_shadow22 <= coef_shadow22;
-              coef_shadow23 <= coef_shadow23;
-              coef_shadow24 <= coef_shadow24;
-              coef_shadow25 <= coef_shadow25;
-              coef_shadow26 <= coef_shadow26;
-              coef_shadow27 <= coef_shadow27;
-              coef_shadow28 <= coef_shadow28;
-              coef_shadow29 <= coef_shadow29;
-              coef_shadow30 <= coef_shadow30;
-              coef_shadow31 <= coef_shadow31;
-              coef_shadow32 <= coef_shadow32;
-              coef_shadow33 <= coef_shadow33;
-              coef_shadow34 <= coef_shadow34;
-              coef_shadow35 <= coef_shadow35;
-              coef_shadow36 <= coef_shadow36;
-              coef_shadow37 <= coef_shadow37;
+              null;
           end case;
         end if;
         if vh_is1(((vh_u1(sample) and (not busy_q)) and (coef_pending_q or vh_u1(coef_commit)))) then
@@ -1838,7 +1797,7 @@ begin
               when 37 =>
                 coef_walk_word <= (unsigned'(6 downto 0 => coef_active37(24)) & coef_active37);
               when others =>
-                coef_walk_word <= coef_walk_word;
+                null;
             end case;
             if vh_is1(vh_b2u(coef_walk_addr = unsigned'("100101"))) then
               coef_walk_run <= unsigned'("0");

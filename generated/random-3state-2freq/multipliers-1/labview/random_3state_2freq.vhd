@@ -1525,8 +1525,7 @@ begin
             mul0_a <= (mul0_a(28 downto 18) & dp_r7(17 downto 0));
             mul0_b <= (mul0_b(28 downto 10) & dp_r0(9 downto 0));
           when others =>
-            mul0_a <= mul0_a;
-            mul0_b <= mul0_b;
+            null;
         end case;
       end if;
     end if;
@@ -1615,8 +1614,7 @@ begin
             mul0_pa <= (unsigned'(6 downto 0 => mul0_a(17)) & mul0_a(17 downto 0));
             mul0_pb <= (unsigned'(7 downto 0 => mul0_b(9)) & mul0_b(9 downto 0));
           when others =>
-            mul0_pa <= mul0_pa;
-            mul0_pb <= mul0_pb;
+            null;
         end case;
       end if;
     end if;
@@ -1779,9 +1777,7 @@ begin
             mul0_first <= unsigned'("1");
             mul0_half <= unsigned'("0000");
           when others =>
-            mul0_sel <= mul0_sel;
-            mul0_first <= mul0_first;
-            mul0_half <= mul0_half;
+            null;
         end case;
       end if;
     end if;
@@ -1837,7 +1833,7 @@ begin
           when 12 => -- step 152: quad
             dp_r0 <= quad_shifted(35 downto 0);
           when others =>
-            dp_r0 <= dp_r0;
+            null;
         end case;
       end if;
     end if;
@@ -1856,7 +1852,7 @@ begin
           when 4 => -- step 101: hsat0_active
             dp_r1 <= (dp_r1(20 downto 1) & hsat0_active);
           when others =>
-            dp_r1 <= dp_r1;
+            null;
         end case;
       end if;
     end if;
@@ -1869,7 +1865,7 @@ begin
           when 1 => -- step 19: xhat3_new
             dp_r2 <= mul0_acc(47 downto 20);
           when others =>
-            dp_r2 <= dp_r2;
+            null;
         end case;
       end if;
     end if;
@@ -1892,7 +1888,7 @@ begin
           when 6 => -- step 137: xw0
             dp_r3 <= (dp_r3(27 downto 10) & mul0_acc(37 downto 28));
           when others =>
-            dp_r3 <= dp_r3;
+            null;
         end case;
       end if;
     end if;
@@ -1911,7 +1907,7 @@ begin
           when 4 => -- step 116: w1
             dp_r4 <= (dp_r4(20 downto 16) & w1_shifted(15 downto 0));
           when others =>
-            dp_r4 <= dp_r4;
+            null;
         end case;
       end if;
     end if;
@@ -1932,7 +1928,7 @@ begin
           when 5 => -- step 140: xw1
             dp_r5 <= (dp_r5(22 downto 9) & mul0_acc(36 downto 28));
           when others =>
-            dp_r5 <= dp_r5;
+            null;
         end case;
       end if;
     end if;
@@ -1947,7 +1943,7 @@ begin
           when 2 => -- step 131: phi2_sq
             dp_r6 <= (unsigned'(3 downto 0 => mul0_acc(58)) & mul0_acc(58 downto 27));
           when others =>
-            dp_r6 <= dp_r6;
+            null;
         end case;
       end if;
     end if;
@@ -1970,7 +1966,7 @@ begin
           when 6 => -- step 125: w2
             dp_r7 <= (dp_r7(18 downto 18) & w2_shifted(17 downto 0));
           when others =>
-            dp_r7 <= dp_r7;
+            null;
         end case;
       end if;
     end if;
@@ -1989,7 +1985,7 @@ begin
           when 4 => -- step 103: w0
             dp_r8 <= (dp_r8(16 downto 16) & w0_shifted(15 downto 0));
           when others =>
-            dp_r8 <= dp_r8;
+            null;
         end case;
       end if;
     end if;
@@ -2016,7 +2012,7 @@ begin
           when 8 => -- step 144: dac0_pending
             dp_r9 <= (dp_r9(20 downto 16) & dac0_pending);
           when others =>
-            dp_r9 <= dp_r9;
+            null;
         end case;
       end if;
     end if;
@@ -2033,7 +2029,7 @@ begin
           when 3 => -- step 153: in_si_new
             dp_r10 <= in_si_new;
           when others =>
-            dp_r10 <= dp_r10;
+            null;
         end case;
       end if;
     end if;
@@ -2048,7 +2044,7 @@ begin
           when 2 => -- step 136: fsat0_active
             dp_r11 <= fsat0_active;
           when others =>
-            dp_r11 <= dp_r11;
+            null;
         end case;
       end if;
     end if;

@@ -2612,8 +2612,7 @@ begin
             mul0_a <= (mul0_a(30 downto 30) & (unsigned'("0") & st_phi2));
             mul0_b <= (unsigned'("0") & st_phi2);
           when others =>
-            mul0_a <= mul0_a;
-            mul0_b <= mul0_b;
+            null;
         end case;
       end if;
     end if;
@@ -2711,8 +2710,7 @@ begin
             mul0_pa <= (unsigned'(18 downto 0 => mul0_a(29)) & mul0_a(29 downto 24));
             mul0_pb <= (unsigned'(4 downto 0 => mul0_b(29)) & mul0_b(29 downto 17));
           when others =>
-            mul0_pa <= mul0_pa;
-            mul0_pb <= mul0_pb;
+            null;
         end case;
       end if;
     end if;
@@ -2931,9 +2929,7 @@ begin
             mul0_first <= unsigned'("1");
             mul0_half <= unsigned'("0000");
           when others =>
-            mul0_sel <= mul0_sel;
-            mul0_first <= mul0_first;
-            mul0_half <= mul0_half;
+            null;
         end case;
       end if;
     end if;
@@ -2977,7 +2973,7 @@ begin
           when 6 => -- step 258: quad
             dp_r0 <= quad_shifted(44 downto 0);
           when others =>
-            dp_r0 <= dp_r0;
+            null;
         end case;
       end if;
     end if;
@@ -3002,7 +2998,7 @@ begin
           when 7 => -- step 219: hsat1_active
             dp_r1 <= (dp_r1(25 downto 1) & hsat1_active);
           when others =>
-            dp_r1 <= dp_r1;
+            null;
         end case;
       end if;
     end if;
@@ -3015,7 +3011,7 @@ begin
           when 1 => -- step 34: xhat4_new
             dp_r2 <= mul0_acc(47 downto 19);
           when others =>
-            dp_r2 <= dp_r2;
+            null;
         end case;
       end if;
     end if;
@@ -3028,7 +3024,7 @@ begin
           when 1 => -- step 50: xhat6_new
             dp_r3 <= mul0_acc(48 downto 19);
           when others =>
-            dp_r3 <= dp_r3;
+            null;
         end case;
       end if;
     end if;
@@ -3049,7 +3045,7 @@ begin
           when 5 => -- step 229: h_term1
             dp_r4 <= (dp_r4(28 downto 16) & mul0_acc(44 downto 29));
           when others =>
-            dp_r4 <= dp_r4;
+            null;
         end case;
       end if;
     end if;
@@ -3076,7 +3072,7 @@ begin
           when 8 => -- step 264: u1_sum
             dp_r5 <= u1_sum;
           when others =>
-            dp_r5 <= dp_r5;
+            null;
         end case;
       end if;
     end if;
@@ -3105,7 +3101,7 @@ begin
           when 9 => -- step 263: phi2_sq
             dp_r6 <= (unsigned'(9 downto 0 => mul0_acc(62)) & mul0_acc(62 downto 28));
           when others =>
-            dp_r6 <= dp_r6;
+            null;
         end case;
       end if;
     end if;
@@ -3132,7 +3128,7 @@ begin
           when 8 => -- step 223: h_term0
             dp_r7 <= (dp_r7(19 downto 16) & mul0_acc(44 downto 29));
           when others =>
-            dp_r7 <= dp_r7;
+            null;
         end case;
       end if;
     end if;
@@ -3157,7 +3153,7 @@ begin
           when 7 => -- step 259: dac0_pending
             dp_r8 <= (dp_r8(16 downto 16) & dac0_pending);
           when others =>
-            dp_r8 <= dp_r8;
+            null;
         end case;
       end if;
     end if;
@@ -3172,7 +3168,7 @@ begin
           when 2 => -- step 207: w2
             dp_r9 <= w2_shifted(19 downto 0);
           when others =>
-            dp_r9 <= dp_r9;
+            null;
         end case;
       end if;
     end if;
@@ -3197,7 +3193,7 @@ begin
           when 7 => -- step 270: dac1_pending
             dp_r10 <= (dp_r10(17 downto 16) & dac1_pending);
           when others =>
-            dp_r10 <= dp_r10;
+            null;
         end case;
       end if;
     end if;
@@ -3220,7 +3216,7 @@ begin
           when 6 => -- step 213: hsat0_active
             dp_r11 <= (dp_r11(25 downto 1) & hsat0_active);
           when others =>
-            dp_r11 <= dp_r11;
+            null;
         end case;
       end if;
     end if;
@@ -3235,7 +3231,7 @@ begin
           when 2 => -- step 191: w0
             dp_r12 <= w0_shifted(18 downto 0);
           when others =>
-            dp_r12 <= dp_r12;
+            null;
         end case;
       end if;
     end if;
@@ -3254,7 +3250,7 @@ begin
           when 4 => -- step 264: in_si_new
             dp_r13 <= (dp_r13(8 downto 1) & in_si_new);
           when others =>
-            dp_r13 <= dp_r13;
+            null;
         end case;
       end if;
     end if;
@@ -3269,7 +3265,7 @@ begin
           when 2 => -- step 268: dac1_pending_above
             dp_r14 <= (dp_r14(9 downto 1) & dac1_pending_above);
           when others =>
-            dp_r14 <= dp_r14;
+            null;
         end case;
       end if;
     end if;
@@ -3284,7 +3280,7 @@ begin
           when 2 => -- step 268: dac1_pending_below
             dp_r15 <= (dp_r15(8 downto 1) & dac1_pending_below);
           when others =>
-            dp_r15 <= dp_r15;
+            null;
         end case;
       end if;
     end if;
@@ -3303,7 +3299,7 @@ begin
           when 4 => -- step 263: fsat1
             dp_r16 <= fsat1;
           when others =>
-            dp_r16 <= dp_r16;
+            null;
         end case;
       end if;
     end if;
@@ -3322,7 +3318,7 @@ begin
           when 4 => -- step 263: fsat1_active
             dp_r17 <= fsat1_active;
           when others =>
-            dp_r17 <= dp_r17;
+            null;
         end case;
       end if;
     end if;
@@ -3337,7 +3333,7 @@ begin
           when 2 => -- step 251: fsat0_active
             dp_r18 <= fsat0_active;
           when others =>
-            dp_r18 <= dp_r18;
+            null;
         end case;
       end if;
     end if;
