@@ -142,7 +142,7 @@ fn generate_refuses_a_schedule_longer_than_the_sample_period() {
     let spec = spec_with(&dir, "clock_hz = 40e6", "clock_hz = 80e3");
     let out = generate_into(&spec, &dir.join("gen"));
     assert_eq!(out.status.code(), Some(1));
-    insta::assert_snapshot!(String::from_utf8_lossy(&out.stderr), @"error: cannot generate paper-10hz: the schedule with 1 multiplier(s) needs 96 clocks per sample but the sample period is 80 clocks; 2 multiplier(s) would fit");
+    insta::assert_snapshot!(String::from_utf8_lossy(&out.stderr), @"error: cannot generate paper-10hz: the schedule with 1 multiplier(s) needs 93 clocks per sample but the sample period is 80 clocks; 2 multiplier(s) would fit");
     assert!(!dir.join("gen").exists());
 }
 
@@ -198,9 +198,12 @@ fn exit_codes_tell_usage_and_mismatch_apart() {
     assert!(out.status.success());
     let good = dir.join("gen/paper_10hz.v");
     let text = std::fs::read_to_string(&good).unwrap();
-    // One coefficient bit flipped in the first product's constant operand (on the 25-bit
-    // port, A, where it fits one slice, latched at its own width).
-    let at = text.find("mul0_a[24:0] <= 25'h").unwrap() + "mul0_a[24:0] <= 25'h".len();
+    // One coefficient bit flipped in the first product's constant operand: the first row of
+    // the microcode ROM's coefficient column (its last literal), `{..., 25'h...}; // ...`.
+    let row = text.find("; mul0_coef = ").unwrap();
+    let row = text[..row].rfind('\n').unwrap();
+    let end = row + text[row..].find("};").unwrap();
+    let at = text[..end].rfind("'h").unwrap() + 2;
     let digit = &text[at..at + 1];
     let flipped = if digit == "0" { "1" } else { "0" };
     let bad = dir.join("bad.v");

@@ -2,7 +2,8 @@
 //!
 //! Timing model (cycles count enabled clocks after the strobe; the strobe edge latches the
 //! sample inputs and the computation runs in steps 0, 1, ...):
-//! * an operation started in step `s` reads its operands during step `s`;
+//! * an operation started in step `s` reads its operands during step `s` (a product in pieces
+//!   during steps `s ..= s + pieces - 1`, one piece per step);
 //! * a product is ready (readable) in step `s + L` (L = multiplier latency: operand registers,
 //!   product pipeline registers, the last stage writing the datapath register); every other
 //!   operation is one registered fabric stage, ready in step `s + 1`;
@@ -53,9 +54,9 @@ pub enum MulTiming {
 }
 
 /// Steps from the start to the readable value of a one-piece product in the
-/// [`MulTiming::Pieces`] pipeline: operand latch, piece registers (DSP A/B), product (DSP M/P),
-/// alignment, accumulation, the value's register.
-pub const PIECES_LATENCY: u32 = 6;
+/// [`MulTiming::Pieces`] pipeline: piece registers (DSP A/B, loaded from the operands' own
+/// registers), product (DSP M/P), alignment, accumulation, the value's register.
+pub const PIECES_LATENCY: u32 = 5;
 
 pub use avc_plan::operand_pieces;
 
@@ -153,11 +154,13 @@ impl Schedule {
     }
 }
 
-/// The last step consumer `c` (started in `start`) reads its operands in: a sum of products
-/// latches its later terms' operands while its earlier terms' pieces issue.
-fn last_read(g: &Graph, c: ValueId, start: u32, pieces: &[u32]) -> u32 {
-    match g.nodes[c].op {
-        Op::MulSum(_) => start + pieces[c].max(1) - 1,
+/// The last step consumer `c` (started in `start`) reads its operands in: a product in pieces
+/// loads its `j`-th piece straight from the operands' registers in step `start + j` (no operand
+/// latch), so it reads them until `start + pieces - 1`; any other operation (a pipelined
+/// product too: its operand register latches) reads them in its start step.
+fn last_read(g: &Graph, c: ValueId, start: u32, pieces: &[u32], timing: &MulTiming) -> u32 {
+    match (timing, &g.nodes[c].op) {
+        (MulTiming::Pieces { .. }, Op::Mul(..) | Op::MulSum(_)) => start + pieces[c].max(1) - 1,
         _ => start,
     }
 }
@@ -169,11 +172,12 @@ fn last_read_of_state(
     source: Source,
     start: &[Option<u32>],
     pieces: &[u32],
+    timing: &MulTiming,
 ) -> Option<u32> {
     (0..g.nodes.len())
         .filter(|&x| g.nodes[x].op == Op::Input(source))
         .flat_map(|x| consumers[x].iter())
-        .filter_map(|&c| start[c].map(|st| last_read(g, c, st, pieces)))
+        .filter_map(|&c| start[c].map(|st| last_read(g, c, st, pieces, timing)))
         .max()
 }
 
@@ -364,7 +368,7 @@ pub fn schedule_with(g: &Graph, multipliers: Option<usize>, timing: MulTiming) -
         if start[v].is_some() {
             let mut last = consumers[v]
                 .iter()
-                .filter_map(|&c| start[c].map(|st| last_read(g, c, st, &pieces)))
+                .filter_map(|&c| start[c].map(|st| last_read(g, c, st, &pieces, &timing)))
                 .max()
                 .unwrap_or(ready[v]);
             if is_sink[v] {
@@ -384,7 +388,7 @@ pub fn schedule_with(g: &Graph, multipliers: Option<usize>, timing: MulTiming) -
         if start[v].is_none() || in_state[v].is_some() {
             continue;
         }
-        let old_reads = last_read_of_state(g, &consumers, source, &start, &pieces);
+        let old_reads = last_read_of_state(g, &consumers, source, &start, &pieces, &timing);
         if old_reads.is_none_or(|r| r < ready[v]) {
             in_state[v] = Some(sink);
         }
@@ -473,7 +477,7 @@ pub fn check(g: &Graph, s: &Schedule) -> Result<()> {
             .ok_or_else(|| HdlError::Ir(format!("`{}` has no lifetime", node.name)))?;
         let last_use = consumers[v]
             .iter()
-            .filter_map(|&c| s.start[c].map(|st| last_read(g, c, st, &s.pieces)))
+            .filter_map(|&c| s.start[c].map(|st| last_read(g, c, st, &s.pieces, &s.timing)))
             .max()
             .unwrap_or(born);
         let want = if g.sinks.iter().any(|&(_, x)| x == v) {
@@ -495,7 +499,8 @@ pub fn check(g: &Graph, s: &Schedule) -> Result<()> {
             (None, Some(sink)) => {
                 // Its state register must be free: every read of the old state is over.
                 let source = sink.replaces().expect("an in-place sink replaces a source");
-                let old_reads = last_read_of_state(g, &consumers, source, &s.start, &s.pieces);
+                let old_reads =
+                    last_read_of_state(g, &consumers, source, &s.start, &s.pieces, &s.timing);
                 if old_reads.is_some_and(|r| r >= s.ready[v]) {
                     return err(format!(
                         "`{}` overwrites its state while the old state is still read",

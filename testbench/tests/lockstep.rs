@@ -165,36 +165,60 @@ fn closed_loop_traces_equal_the_model() {
     assert!(avc_design::workpiece::attenuation(&off, &a, 0, 2000) > 0.6);
 }
 
-/// Adds one LSB to the first observer coefficient fed to multiplier 0 (a hex literal).
+/// Adds one LSB to the first observer coefficient fed to multiplier 0: in the microcode ROM's
+/// coefficient column (every row of its first product's pieces), or as a hex literal latched
+/// into an operand register (a multiplier that is not in pieces).
 fn corrupt_one_coefficient(verilog: &str) -> (String, String) {
+    let bump = |line: &str, hex_at: usize| -> String {
+        let tick = hex_at + line[hex_at..].find("'h").unwrap();
+        let width: u32 = line[..tick]
+            .rsplit(|c: char| !c.is_ascii_digit())
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        let end = tick
+            + 2
+            + line[tick + 2..]
+                .find(|c: char| !c.is_ascii_hexdigit())
+                .unwrap();
+        let value = u128::from_str_radix(&line[tick + 2..end], 16).unwrap();
+        let bumped = (value + 1) & ((1u128 << width) - 1);
+        format!("{}{:x}{}", &line[..tick + 2], bumped, &line[end..])
+    };
+    // A ROM row `name[k] = {..., 25'h...}; // step s; mul0_coef = c_x (p piece j)`: the
+    // coefficient column is the row's last literal.
+    let rom_key = verilog.lines().find_map(|l| {
+        let at = l.find("mul0_coef = ")?;
+        Some(l[at..l[at..].find(" piece").map(|e| at + e)?].to_string())
+    });
     let mut out = Vec::new();
-    let mut changed = None;
+    let mut changed = Vec::new();
     for line in verilog.lines() {
-        // The first constant operand (an observer coefficient in either multiplier form, on
-        // whichever port its product put it, latched whole or at its own width).
-        let start = ["mul0_a", "mul0_b"].into_iter().find_map(|port| {
-            let at = line.find(port)?;
-            let start = at + line[at..].find("<= ")? + "<= ".len();
-            let value = line[start..].split(';').next().unwrap_or("");
-            value.contains("'h").then_some(start)
-        });
-        if let (None, Some(start)) = (&changed, start) {
-            let tick = start + line[start..].find("'h").unwrap() + 2;
-            let end = tick + line[tick..].find(';').unwrap();
-            let width: u32 = line[start..tick - 2].parse().unwrap();
-            let value = u128::from_str_radix(&line[tick..end], 16).unwrap();
-            let bumped = (value + 1) & ((1u128 << width) - 1);
-            let new_line = format!("{}{:x}{}", &line[..tick], bumped, &line[end..]);
-            changed = Some(format!("{} -> {}", line.trim(), new_line.trim()));
-            out.push(new_line);
-        } else {
-            out.push(line.to_string());
+        let hit = match &rom_key {
+            Some(key) if line.contains(key.as_str()) => {
+                line.find("};").map(|e| line[..e].rfind("'h").unwrap() - 2)
+            }
+            Some(_) => None,
+            None if changed.is_empty() => ["mul0_a", "mul0_b"].into_iter().find_map(|port| {
+                let at = line.find(port)?;
+                let start = at + line[at..].find("<= ")? + "<= ".len();
+                let value = line[start..].split(';').next().unwrap_or("");
+                value.contains("'h").then_some(start)
+            }),
+            None => None,
+        };
+        match hit {
+            Some(at) => {
+                let new_line = bump(line, at);
+                changed.push(format!("{} -> {}", line.trim(), new_line.trim()));
+                out.push(new_line);
+            }
+            None => out.push(line.to_string()),
         }
     }
-    (
-        out.join("\n") + "\n",
-        changed.expect("a coefficient literal to corrupt"),
-    )
+    assert!(!changed.is_empty(), "a coefficient literal to corrupt");
+    (out.join("\n") + "\n", changed.join("; "))
 }
 
 #[test]

@@ -3,8 +3,8 @@
 //! Before the pass, each register written by the schedule has a clocked `case (step)` with one
 //! arm per step it is written in; synthesis decodes the step counter for every arm (one compare
 //! per step and register) and builds wide priority multiplexers from those compares. After it:
-//! * per such process (the registers its arms write together, e.g. a multiplier's two operand
-//!   latches), the distinct arm bodies get codes `1..=n` (0: no write), and the process is
+//! * per such process (the registers its arms write together, e.g. a multiplier's alignment
+//!   select, first flag and rounding code), the distinct arm bodies get codes `1..=n` (0: no write), and the process is
 //!   `case (field)` over those bodies;
 //! * the fields are packed into words of at most [`WORD_BITS`] bits (a word never splits a
 //!   field; GHDL 2.0's Verilog writer mangles some wider constants), in two classes, each one
@@ -20,6 +20,9 @@
 //!   reads `rst ? L : busy ? step : strobe ? L - 1 : L` on every clock with `ce` or `rst`: so
 //!   idle (and after a reset) `uc_next` holds step 0's control, an accepted strobe moves it into
 //!   `uc_word` and loads step 1's, and each running clock moves both one step on;
+//! * a data column (`rom_data`: a multiplier's constant operand) is a direct word of its own
+//!   whose output register is the data register itself, so the constants sit in the block RAM
+//!   and their mux input is one register;
 //! * `ce` low freezes step and words alike. While idle nothing reads the words (every rewritten
 //!   process is enabled by `ce && busy`).
 //!
@@ -152,7 +155,7 @@ impl Lowering<'_> {
             f.width = bits_for(f.bodies.len() + 1);
             fields.push(f);
         }
-        if fields.is_empty() {
+        if fields.is_empty() && self.rom_data.is_empty() {
             return Ok(());
         }
         // A field that only enables one write, or only drives one-bit registers, is decoded in
@@ -224,6 +227,15 @@ impl Lowering<'_> {
                 regs.push((r, n));
             }
         }
+        // Each data column is a direct word of its own, read into its register.
+        let data_words: Vec<(usize, usize)> = (0..self.rom_data.len())
+            .map(|d| {
+                let sig = self.rom_data[d].sig;
+                word_widths.push((true, self.width_of(sig)));
+                regs.push((sig, sig));
+                (word_widths.len() - 1, d)
+            })
+            .collect();
         // Rewrite each step process as a case on its field.
         for f in &fields {
             let on = self.slice(regs[f.at.0].0, f.at.1, f.width);
@@ -248,7 +260,11 @@ impl Lowering<'_> {
                 .collect();
             self.body[f.item] = Self::clocked_when(cond.clone(), vec![Stmt::Case { on, arms }]);
         }
+        let rom_data = self.rom_data.clone();
         let control = |s: usize, k: usize| -> i128 {
+            if let Some(&(_, d)) = data_words.iter().find(|&&(w, _)| w == k) {
+                return rom_data[d].values[s];
+            }
             fields
                 .iter()
                 .filter(|f| f.at.0 == k)
@@ -292,7 +308,24 @@ impl Lowering<'_> {
                         .collect(),
                 );
                 notes.push(match s {
-                    Some(s) => format!("step {s}"),
+                    Some(s) => {
+                        // What the data columns of this word set hold in that step.
+                        let data: Vec<String> = data_words
+                            .iter()
+                            .filter(|(w, _)| words.contains(w))
+                            .filter_map(|&(_, d)| {
+                                let r = &rom_data[d];
+                                r.labels[s]
+                                    .as_ref()
+                                    .map(|l| format!("{} = {l}", self.signals[r.sig].name))
+                            })
+                            .collect();
+                        if data.is_empty() {
+                            format!("step {s}")
+                        } else {
+                            format!("step {s}; {}", data.join("; "))
+                        }
+                    }
                     None => "unused".into(),
                 });
             }

@@ -163,6 +163,18 @@ pub(crate) struct Lowering<'a> {
     /// Expression of exactly the value's width for every computed value (its register's source).
     pub(super) out_expr: Vec<Option<Expr>>,
     pub(super) roms: Vec<crate::rtl::Rom>,
+    /// Registers the microcode pass loads from a ROM column of its own.
+    pub(super) rom_data: Vec<RomData>,
+}
+
+/// A register loaded from a microcode ROM column of its own: its value in each step 0..=L (the
+/// `uc_direct` timing: the register holds the current step's), and what that value is (the
+/// ROM row's comment).
+#[derive(Debug, Clone)]
+pub(super) struct RomData {
+    pub(super) sig: SigId,
+    pub(super) values: Vec<i128>,
+    pub(super) labels: Vec<Option<String>>,
 }
 
 /// Bits of a code for `values` distinct values (at least one).
@@ -187,6 +199,7 @@ impl<'a> Lowering<'a> {
             group: RegGroup::State,
             out_expr: vec![None; ir.graph.nodes.len()],
             roms: Vec::new(),
+            rom_data: Vec::new(),
         };
         for p in ir.interface.ports() {
             let shadow = names::internal(&format!("{}_q", p.name))?;

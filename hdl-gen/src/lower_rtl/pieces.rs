@@ -3,17 +3,17 @@
 //! A product `A x B` of a `wa x wb` multiplier is cut into pieces of the slice's ports: unsigned
 //! low pieces of `a_bits - 1` (`b_bits - 1`) bits and a signed top piece, so
 //! `A x B = sum over (i, j) of A_i x B_j x 2^(shift_ij)` exactly. Pipeline per product started in
-//! step `s` with `P` pieces: step `s` latches the operands, step `s + 1 + j` loads piece `j` into
-//! the slice's A/B registers, step `s + 2 + j` multiplies (the slice's M/P register) and selects
-//! the alignment of piece `j`, step `s + 3 + j` aligns it (a register, so the shift mux and the
-//! accumulator's carry chain are separate paths), step `s + 4 + j` adds it into the accumulator;
-//! the value's own register takes the sum from the accumulator in step `s + P + 4` (readable in
-//! `s + P + 5`).
+//! step `s` with `P` pieces: step `s + j` loads piece `j` into the slice's A/B registers straight
+//! from the operands' own registers (the schedule keeps them until the last piece), step
+//! `s + 1 + j` multiplies (the slice's M/P register) and selects the alignment of piece `j`,
+//! step `s + 2 + j` aligns it (a register, so the shift mux and the accumulator's carry chain are
+//! separate paths), step `s + 3 + j` adds it into the accumulator; the value's own register
+//! takes the sum from the accumulator in step `s + P + 3` (readable in `s + P + 4`).
 
 use super::{bits_for, boxed, Lowering};
 use crate::error::{HdlError, Result};
 use crate::ir::ValueId;
-use crate::rtl::{Arm, Expr, Item, Role, Target};
+use crate::rtl::{Arm, Expr, Item, Role};
 use crate::schedule::operand_pieces;
 
 /// The pieces of one product: (A piece, B piece, shift) in issue order.
@@ -94,13 +94,87 @@ impl Lowering<'_> {
             .unwrap_or(0)
     }
 
+    /// The width of multiplier `u`'s coefficient column: the widest constant A operand (None:
+    /// none, or the schedule is too short for microcode and the constants stay in the mux).
+    fn coefficient_width(&self, u: usize) -> Option<u32> {
+        let g = &self.ir.graph;
+        if self.ir.schedule.length < 2 {
+            return None;
+        }
+        self.ir.schedule.multipliers[u]
+            .products
+            .iter()
+            .filter(|&&(_, a, _)| matches!(g.nodes[a].op, crate::ir::Op::Const(_)))
+            .map(|&(_, a, b)| self.own_widths(a, b).0)
+            .max()
+    }
+
+    /// Piece `index` of `count` of an operand `own` bits wide, on a port of `bits` bits, from
+    /// `bits_of(lo, len)` (bits `[lo, lo + len)` of the operand): low pieces are `bits - 1`
+    /// bits, zero-extended; the top piece is the operand's own top bits, its sign extended.
+    fn piece(
+        &self,
+        bits_of: impl Fn(u32, u32) -> Result<Expr>,
+        count: u32,
+        index: u32,
+        bits: u32,
+        own: u32,
+    ) -> Result<Expr> {
+        let lo = (bits - 1) * index;
+        Ok(if index + 1 < count {
+            Expr::Concat(vec![Expr::bit(false), bits_of(lo, bits - 1)?])
+        } else if own - lo < bits {
+            Expr::Concat(vec![
+                Self::fill(bits - (own - lo), bits_of(own - 1, 1)?),
+                bits_of(lo, own - lo)?,
+            ])
+        } else {
+            bits_of(lo, bits)?
+        })
+    }
+
+    /// Bits `[lo, lo + len)` of value `v` extended by its signedness, read from its register
+    /// (a constant's own bits when it has none).
+    fn operand_bits(&self, v: ValueId, lo: u32, len: u32) -> Result<Expr> {
+        let node = &self.ir.graph.nodes[v];
+        let w = node.ty.width;
+        if let crate::ir::Op::Const(raw) = node.op {
+            return Ok(Expr::konst(len, raw >> lo));
+        }
+        let Some(home) = self.home(v)? else {
+            // T0Reached without a register: the constant 1 (see `value`).
+            return Ok(Expr::konst(len, i128::from(lo == 0)));
+        };
+        let real = w.saturating_sub(lo).min(len);
+        let fill = len - real;
+        let bit = if node.ty.signed {
+            self.slice(home, w - 1, 1)
+        } else {
+            Expr::bit(false)
+        };
+        Ok(match (real, fill) {
+            (0, _) => Self::fill(len, bit),
+            (_, 0) => self.slice(home, lo, real),
+            _ => Expr::Concat(vec![Self::fill(fill, bit), self.slice(home, lo, real)]),
+        })
+    }
+
     pub(super) fn declare_piece_multipliers(&mut self, a_bits: u32, b_bits: u32) -> Result<()> {
-        for (u, unit) in self.ir.schedule.multipliers.iter().enumerate() {
-            let (wa, wb, pw) = (unit.a_width, unit.b_width, self.acc_width(u));
+        for u in 0..self.ir.schedule.multipliers.len() {
+            if let Some(w) = self.coefficient_width(u) {
+                // A microcode ROM column: the constant whose piece loads in this step, so the A
+                // piece mux has one input for every constant instead of a decoded constant each.
+                let group = std::mem::replace(&mut self.group, super::RegGroup::Microcode);
+                self.reg(
+                    &format!("mul{u}_coef"),
+                    w,
+                    &format!("multiplier {u} constant operand A whose piece loads this step (a ROM column, the ROM's output register)"),
+                )?;
+                self.group = group;
+            }
+            let pw = self.acc_width(u);
             let sel = bits_for(self.unit_max_shift(u, a_bits, b_bits) as usize + 1);
             for (name, width, what) in [
-                ("a", wa, "operand A, held while its pieces issue"),
-                ("b", wb, "operand B, held while its pieces issue"),
                 ("pa", a_bits, "piece of A (DSP A register)"),
                 ("pb", b_bits, "piece of B (DSP B register)"),
                 (
@@ -151,12 +225,7 @@ impl Lowering<'_> {
                 unit.products.len()
             ));
             let sig = |l: &Self, n: &str| l.sig(&format!("mul{u}_{n}"));
-            let (ma, mb, pa, pb) = (
-                sig(self, "a")?,
-                sig(self, "b")?,
-                sig(self, "pa")?,
-                sig(self, "pb")?,
-            );
+            let (pa, pb) = (sig(self, "pa")?, sig(self, "pb")?);
             let (stage1, sel, first, acc) = (
                 sig(self, "stage1")?,
                 sig(self, "sel")?,
@@ -171,9 +240,19 @@ impl Lowering<'_> {
             } else {
                 (None, None)
             };
+            let coef = match self.coefficient_width(u) {
+                Some(w) => Some((sig(self, "coef")?, w)),
+                None => None,
+            };
+            let steps = ir.schedule.length as usize + 1;
+            let (mut coef_data, mut coef_labels) = (vec![0i128; steps], vec![None; steps]);
             let mut products = unit.products.clone();
             products.sort_by_key(|&(v, _, _)| ir.schedule.start[v]);
-            let (mut latch, mut load, mut align_arms) = (Vec::new(), Vec::new(), Vec::new());
+            // The two piece loads are separate processes (so separate microcode fields): each
+            // has one code per distinct operand window rather than one per piece pair, and its
+            // mux decodes a few codes. They read the operands' own registers (no operand latch):
+            // the schedule keeps an operand until its last piece is loaded.
+            let (mut load_a, mut load_b, mut align_arms) = (Vec::new(), Vec::new(), Vec::new());
             // Terms of one node are consecutive (the scheduler pushed them in order).
             let mut offset_of: Vec<(ValueId, u32)> = Vec::new();
             for (v, a, b) in products {
@@ -188,19 +267,15 @@ impl Lowering<'_> {
                 };
                 let (t0, first_term) = (s + *offset, *offset == 0);
                 let name = ir.graph.nodes[v].name.clone();
-                // Each operand is latched at its own width: the bits above it are never read (its
-                // top piece extends its own sign), so the operand mux of a high bit has only the
-                // operands that reach it as inputs.
                 let (own_a, own_b) = self.own_widths(a, b);
-                let low = |sig, len| Target { sig, lo: 0, len };
-                latch.push(Arm {
-                    label: self.step_const(t0),
-                    body: vec![
-                        Self::assign(low(ma, own_a), self.ext(a, own_a, 0)?, None),
-                        Self::assign(low(mb, own_b), self.ext(b, own_b, 0)?, None),
-                    ],
-                    comment: Some(name.clone()),
-                });
+                // A constant A operand comes from the coefficient column, which holds it in the
+                // steps its pieces load (its bits above own_a are never read).
+                let a_coef = match (coef, &ir.graph.nodes[a].op) {
+                    (Some((c, w)), crate::ir::Op::Const(raw)) => {
+                        Some((c, raw & ((1i128 << w) - 1), &ir.graph.nodes[a].name))
+                    }
+                    _ => None,
+                };
                 let align = self.term_alignment(v, a, b);
                 let plan = piece_plan(own_a, own_b, a_bits, b_bits);
                 *offset += plan.len() as u32;
@@ -208,26 +283,37 @@ impl Lowering<'_> {
                 for (j, &(i, k, shift)) in plan.iter().enumerate() {
                     let j = j as u32;
                     let shift = shift + align;
-                    let piece = |reg, count, index: u32, bits: u32, own: u32| {
-                        let lo = (bits - 1) * index;
-                        if index + 1 < count {
-                            Expr::Concat(vec![Expr::bit(false), self.slice(reg, lo, bits - 1)])
-                        } else if own - lo < bits {
-                            // The top piece: the operand's own top bits, its sign extended.
-                            Expr::Concat(vec![
-                                Self::fill(bits - (own - lo), self.slice(reg, own - 1, 1)),
-                                self.slice(reg, lo, own - lo),
-                            ])
-                        } else {
-                            self.slice(reg, lo, bits)
+                    let at = t0 + j;
+                    let a_piece = match a_coef {
+                        Some((c, word, coef_name)) => {
+                            coef_data[at as usize] = word;
+                            coef_labels[at as usize] =
+                                Some(format!("{coef_name} ({name} piece {j})"));
+                            self.piece(|lo, len| Ok(self.slice(c, lo, len)), na, i, a_bits, own_a)?
                         }
+                        None => self.piece(
+                            |lo, len| self.operand_bits(a, lo, len),
+                            na,
+                            i,
+                            a_bits,
+                            own_a,
+                        )?,
                     };
-                    load.push(Arm {
-                        label: self.step_const(t0 + 1 + j),
-                        body: vec![
-                            Self::assign(self.target(pa), piece(ma, na, i, a_bits, own_a), None),
-                            Self::assign(self.target(pb), piece(mb, nb, k, b_bits, own_b), None),
-                        ],
+                    let b_piece = self.piece(
+                        |lo, len| self.operand_bits(b, lo, len),
+                        nb,
+                        k,
+                        b_bits,
+                        own_b,
+                    )?;
+                    load_a.push(Arm {
+                        label: self.step_const(at),
+                        body: vec![Self::assign(self.target(pa), a_piece, None)],
+                        comment: Some(format!("{name} piece {j}")),
+                    });
+                    load_b.push(Arm {
+                        label: self.step_const(at),
+                        body: vec![Self::assign(self.target(pb), b_piece, None)],
                         comment: Some(format!("{name} piece {j}")),
                     });
                     let mut body = vec![
@@ -248,13 +334,20 @@ impl Lowering<'_> {
                         ));
                     }
                     align_arms.push(Arm {
-                        label: self.step_const(t0 + 2 + j),
+                        label: self.step_const(t0 + 1 + j),
                         body,
                         comment: Some(format!("{name} piece {j} << {shift}")),
                     });
                 }
             }
-            for arms in [latch, load, align_arms] {
+            if let Some((sig, _)) = coef {
+                self.rom_data.push(super::RomData {
+                    sig,
+                    values: coef_data,
+                    labels: coef_labels,
+                });
+            }
+            for arms in [load_a, load_b, align_arms] {
                 let process = self.busy_step_case(arms)?;
                 self.body.push(process);
             }
@@ -332,14 +425,32 @@ impl Lowering<'_> {
                     Expr::Concat(parts)
                 }
             };
-            let base = Expr::Mux {
-                cond: boxed(self.full(first2)),
-                then: boxed(start),
-                otherwise: boxed(self.full(acc)),
+            // first2 ? start : acc, spelled as masks and named as a wire of its own: Yosys then
+            // folds the selection into the adder's LUTs, one per bit (written as a mux inside
+            // the sum it took a second LUT per bit: 1259 -> 1205 LUTs on the default design).
+            let more = self.wire(
+                &format!("mul{u}_more"),
+                1,
+                Expr::Not(boxed(self.full(first2))),
+            )?;
+            let keep = Expr::And(
+                boxed(self.full(acc)),
+                boxed(Self::fill(pw, self.full(more))),
+            );
+            let base = match start {
+                Expr::Const { raw: 0, .. } => keep,
+                start => Expr::Or(
+                    boxed(keep),
+                    boxed(Expr::And(
+                        boxed(start),
+                        boxed(Self::fill(pw, self.full(first2))),
+                    )),
+                ),
             };
+            let base = self.wire(&format!("mul{u}_base"), pw, base)?;
             let shifted = self.full(aligned_reg);
             let next = self.sig(&format!("mul{u}_acc_next"))?;
-            self.signals[next].role = Role::Wire(Expr::Add(boxed(base), boxed(shifted)));
+            self.signals[next].role = Role::Wire(Expr::Add(boxed(self.full(base)), boxed(shifted)));
             self.body.push(Item::Wire(next));
         }
         Ok(())
