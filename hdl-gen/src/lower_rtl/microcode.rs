@@ -4,8 +4,8 @@
 //! arm per step it is written in; synthesis decodes the step counter for every arm (one compare
 //! per step and register) and builds wide priority multiplexers from those compares. After it:
 //! * per such process (the registers its arms write together, e.g. a multiplier's alignment
-//!   select, first flag and rounding code), the distinct arm bodies get codes `1..=n` (0: no write), and the process is
-//!   `case (field)` over those bodies;
+//!   select, first flag and rounding code), the distinct arm bodies get codes `1..=n` (0: no
+//!   write), and the process is `case (field)` over those bodies;
 //! * the fields are packed into words of at most [`WORD_BITS`] bits (a word never splits a
 //!   field; GHDL 2.0's Verilog writer mangles some wider constants), in two classes, each one
 //!   [`Rom`] (a block RAM after synthesis) loaded on every enabled clock;
