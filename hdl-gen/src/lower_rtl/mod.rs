@@ -6,8 +6,11 @@
 //! * values are read at exactly their width and extended deliberately (sign bit replicated,
 //!   sized zeros), aligned by exact left shifts; rounding is `+ half` on a word one bit wider
 //!   than the signed operand, then a slice;
-//! * a multiplier is an operand mux per step (registered for latency >= 2, combinational with
-//!   defaults for latency 1), the signed product, and `latency - 2` product pipeline stages;
+//! * a pipelined multiplier is an operand mux per step (registered for latency >= 2,
+//!   combinational with defaults for latency 1), the signed product, and `latency - 2` product
+//!   pipeline stages; a multiplier in pieces (the `pieces` module) loads one piece per step into
+//!   its slice's A/B registers straight from the operands' registers, its constant operands
+//!   from a microcode ROM column, and accumulates the aligned piece products;
 //! * the step-decoded register writes are then sequenced by a microcode ROM
 //!   (the `microcode` module): each step process becomes a case on a field of a word read ahead;
 //! * the control process: synchronous reset, `ce` freezes everything, an accepted strobe
