@@ -142,7 +142,7 @@ fn generate_refuses_a_schedule_longer_than_the_sample_period() {
     let spec = spec_with(&dir, "clock_hz = 40e6", "clock_hz = 80e3");
     let out = generate_into(&spec, &dir.join("gen"));
     assert_eq!(out.status.code(), Some(1));
-    insta::assert_snapshot!(String::from_utf8_lossy(&out.stderr), @"error: cannot generate paper-10hz: the schedule with 1 multiplier(s) needs 93 clocks per sample but the sample period is 80 clocks; 2 multiplier(s) would fit");
+    insta::assert_snapshot!(String::from_utf8_lossy(&out.stderr), @"error: cannot generate paper-10hz: the schedule with 1 multiplier(s) needs 103 clocks per sample but the sample period is 80 clocks; 2 multiplier(s) would fit");
     assert!(!dir.join("gen").exists());
 }
 

@@ -167,7 +167,8 @@ pub enum Op {
     Or(ValueId, ValueId),
     Not(ValueId),
     /// Exact sum of products, each aligned to the node's fraction count: an adder tree of
-    /// products fused so one multiplier accumulates it ([`crate::passes::fuse_products`]).
+    /// products fused so one multiplier accumulates it ([`crate::passes::fuse_products`]), or a
+    /// sum or difference made as `x * 1 +- y * 1` ([`crate::passes::sums_on_multiplier`]).
     /// With fewer fraction bits than its terms' largest count F, the exact sum at F is then
     /// narrowed once to the node's type, round half up ([`crate::passes::fuse_narrowing`]): the
     /// same value as a Narrow of the exact sum.
@@ -390,13 +391,12 @@ impl Graph {
                 }
                 Op::MulSum(ref terms) => {
                     let f = terms.iter().map(|&(a, b)| mul_ty(t(a), t(b)).frac).max();
-                    // An unsigned word only as a narrowing (a slice of the exact sum).
-                    let narrowed = f.is_some_and(|f| ty.frac < f);
-                    if terms.is_empty() || !(ty.signed || narrowed) || f.is_none_or(|f| ty.frac > f)
-                    {
+                    // An unsigned word is a slice of the exact sum (a narrowing folded in: the
+                    // range proof keeps the sum inside it), signed or not.
+                    if terms.is_empty() || f.is_none_or(|f| ty.frac > f) {
                         return bad(
                             v,
-                            "a sum of products must be signed (or narrowed), at most at its terms' largest fraction count"
+                            "a sum of products is at most at its terms' largest fraction count"
                                 .into(),
                         );
                     }

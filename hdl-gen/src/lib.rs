@@ -137,10 +137,11 @@ pub fn build_ir(plan: &Plan, hw: &HardwareSpec) -> Result<Ir> {
     let bank = banked.then(|| bank::BankLayout::of(plan));
     interface.bank_address_width = bank.as_ref().map(|b| b.address_width());
     let timing = mul_timing(hw);
-    // A multiplier that makes products in pieces accumulates whole sums of products too.
+    // A multiplier that makes products in pieces accumulates whole sums of products too, and
+    // the law's differences with their rounding.
     let graph = match timing {
         schedule::MulTiming::Pieces { .. } => {
-            let fused = passes::fuse_narrowing(passes::fuse_products(graph));
+            let fused = passes::for_pieces(graph);
             fused.check()?;
             fused
         }

@@ -1,6 +1,12 @@
-//! Passes over the datapath IR that keep its meaning: dead-node pruning, fusing adder trees of products into sums of products, and their narrowing into the accumulator.
+//! Passes over the datapath IR that keep its meaning: dead-node pruning, fusing adder trees of products into sums of products, sums and differences onto the multiplier, and their narrowing into the accumulator.
 
-use crate::ir::{Graph, Node, Op, ValueId};
+use crate::ir::{Graph, Node, Op, Ty, ValueId};
+
+/// The passes a multiplier that makes products in pieces gets, in order: adder trees of products
+/// into sums, the law's sums and differences onto the multiplier, narrowings into the accumulator.
+pub fn for_pieces(g: Graph) -> Graph {
+    fuse_narrowing(sums_on_multiplier(fuse_products(g)))
+}
 
 /// Drops nodes no sink depends on (e.g. an unused constant), keeping the order.
 pub fn prune(g: Graph) -> Graph {
@@ -83,6 +89,79 @@ pub fn fuse_products(g: Graph) -> Graph {
     })
 }
 
+/// Turns each sum or difference `x +- y` that is read only by a Narrow, and is not of two
+/// constants, into the sum of products `x * 1 +- y * 1` (a zero constant term left out when
+/// the other keeps the fraction count), so the following [`fuse_narrowing`] makes the addition
+/// and its rounding in the accumulator rather than in fabric adders: the law's
+/// `w = narrow(zhat - phi psi_xi)`, `one_minus_phi1`, `-f_lim` and `u = narrow(h_term + fsat)`.
+/// Exact: the sum of the aligned exact products is the sum, at the same fraction count and
+/// type. The constants `1` and `-1` are two-bit words with no fraction bits, put first.
+pub fn sums_on_multiplier(g: Graph) -> Graph {
+    let consumers = g.consumers();
+    let is_sink = |v: ValueId| g.sinks.iter().any(|&(_, s)| s == v);
+    let is_const = |v: ValueId| matches!(g.nodes[v].op, Op::Const(_));
+    // The (operand, negated) terms a node becomes, or None.
+    let terms_of = |v: ValueId| -> Option<Vec<(ValueId, bool)>> {
+        let (x, y, negated) = match g.nodes[v].op {
+            Op::Add(x, y) => (x, y, false),
+            Op::Sub(x, y) => (x, y, true),
+            _ => return None,
+        };
+        let narrowed = consumers[v].len() == 1
+            && matches!(g.nodes[consumers[v][0]].op, Op::Narrow(_))
+            && !is_sink(v);
+        if !narrowed || (is_const(x) && is_const(y)) {
+            return None;
+        }
+        let mut terms = vec![(x, false), (y, negated)];
+        let frac = g.nodes[v].ty.frac;
+        let zero = terms
+            .iter()
+            .position(|&(z, _)| g.nodes[z].op == Op::Const(0));
+        if let Some(k) = zero {
+            if g.nodes[terms[1 - k].0].ty.frac == frac {
+                terms.remove(k);
+            }
+        }
+        Some(terms)
+    };
+    if !(0..g.nodes.len()).any(|v| terms_of(v).is_some()) {
+        return g;
+    }
+    let unit = Ty::signed(2, 0);
+    let (plus, minus) = (0, 1);
+    let mut nodes = vec![
+        Node {
+            name: "c_plus_one".into(),
+            op: Op::Const(1),
+            ty: unit,
+        },
+        Node {
+            name: "c_minus_one".into(),
+            op: Op::Const(-1),
+            ty: unit,
+        },
+    ];
+    for (v, node) in g.nodes.iter().enumerate() {
+        let op = match terms_of(v) {
+            Some(terms) => Op::MulSum(
+                terms
+                    .into_iter()
+                    .map(|(z, negated)| (z + 2, if negated { minus } else { plus }))
+                    .collect(),
+            ),
+            None => node.op.map_operands(&|a| a + 2),
+        };
+        nodes.push(Node {
+            name: node.name.clone(),
+            op,
+            ty: node.ty,
+        });
+    }
+    let sinks = g.sinks.iter().map(|&(s, v)| (s, v + 2)).collect();
+    prune(Graph { nodes, sinks })
+}
+
 /// Folds each Narrow of a sum of products or of a product (read only by that Narrow) into the sum: the
 /// accumulator starts from the rounding half, so the narrowed word is a slice of it and neither
 /// the wide sum's register nor the rounding adder is needed. Exact: the same round half up of
@@ -105,10 +184,10 @@ pub fn fuse_narrowing(g: Graph) -> Graph {
             _ => continue,
         };
         let private = consumers[s].len() == 1 && !is_sink[s];
-        // Only a narrowing (fewer fraction bits), from the sum's own fraction count. The
-        // narrowed word is a slice of the exact sum plus the half, for a signed or an unsigned
-        // word alike (the range proof keeps it inside its type).
-        if private && nodes[v].ty.frac < nodes[s].ty.frac {
+        // Only a narrowing (no more fraction bits than the sum's own count). The narrowed word
+        // is a slice of the exact sum plus the half (none when no fraction bit is dropped), for
+        // a signed or an unsigned word alike (the range proof keeps it inside its type).
+        if private && nodes[v].ty.frac <= nodes[s].ty.frac {
             nodes[v].op = Op::MulSum(terms);
         }
     }

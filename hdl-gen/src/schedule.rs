@@ -74,8 +74,9 @@ impl MulTiming {
 
 /// The terms of a product or a sum of products as (A operand, B operand, A width, B width):
 /// signed widths, each term on the ports that take it in the fewest pieces (so a 28 x 25
-/// term puts the 25-bit operand on a 25 x 18 slice's A port: 2 pieces, not 4), the wider
-/// operand on port A when both ways take as many.
+/// term puts the 25-bit operand on a 25 x 18 slice's A port: 2 pieces, not 4); when both ways
+/// take as many, in pieces a constant on port A (it reads its constants from one ROM column
+/// there), else the wider operand.
 pub fn oriented_terms(
     g: &Graph,
     v: ValueId,
@@ -91,8 +92,13 @@ pub fn oriented_terms(
                 timing.occupancy(wa.max(wb), wa.min(wb)),
                 timing.occupancy(wa.min(wb), wa.max(wb)),
             );
-            let wider_on_a = wide_first <= narrow_first;
-            if (wa >= wb) == wider_on_a {
+            let constant = |v: ValueId| matches!(g.nodes[v].op, Op::Const(_));
+            let pieces = matches!(timing, MulTiming::Pieces { .. });
+            let a_first = match wide_first.cmp(&narrow_first) {
+                std::cmp::Ordering::Equal if pieces && constant(a) != constant(b) => constant(a),
+                order => (wa >= wb) == (order != std::cmp::Ordering::Greater),
+            };
+            if a_first {
                 (a, b, wa, wb)
             } else {
                 (b, a, wb, wa)

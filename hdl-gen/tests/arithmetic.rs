@@ -9,6 +9,17 @@ use hdl_gen::ir::{Sink, Source};
 fn compare_on_random_states(plan: &Plan, seed: u64, cases: usize) -> [usize; 4] {
     let mut seen = [0usize; 4];
     let (_, graph, _) = hdl_gen::lower_plan::build(plan, false).expect("builds");
+    let pieces_graph = hdl_gen::passes::for_pieces(graph.clone());
+    pieces_graph
+        .check()
+        .expect("the passes keep the IR's invariants");
+    assert!(
+        pieces_graph
+            .nodes
+            .iter()
+            .any(|n| n.name.starts_with('w') && matches!(n.op, hdl_gen::ir::Op::MulSum(_))),
+        "w is a sum on the multiplier"
+    );
     let mut rng = Lcg(seed);
     let (n, m, r) = (plan.n, plan.m, plan.r);
     let one = plan.phi_one() as i128;
@@ -40,6 +51,18 @@ fn compare_on_random_states(plan: &Plan, seed: u64, cases: usize) -> [usize; 4] 
             Source::Coef(k) => panic!("no bank word {k} in a constant-coefficient graph"),
         };
         let values = graph.evaluate(&read).expect("no overflow");
+        // The graph the multipliers in pieces are built from (sums of products, differences on
+        // the multiplier, narrowings folded) gives every sink the same value.
+        let passed = pieces_graph
+            .evaluate(&read)
+            .expect("no overflow after the passes");
+        for &(sink, _) in &graph.sinks {
+            assert_eq!(
+                passed[pieces_graph.sink(sink).expect("sink kept")],
+                values[graph.sink(sink).expect("sink")],
+                "case {case}: {sink:?} after the passes"
+            );
+        }
         st.update(plan, enable, &adc, &u_applied);
         let got = |s: Sink| values[graph.sink(s).expect("sink")];
         for i in 0..n + r {

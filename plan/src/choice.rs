@@ -158,6 +158,29 @@ impl Plan {
         by_coef(&mut out, "phi1 rho".into(), &self.rho, self.phi.format);
         by_coef(&mut out, "phi2 rho".into(), &self.rho, self.phi.format);
         let phi = self.phi.format;
+        // The generator makes the law's narrowed sums and differences on the multiplier, each
+        // operand times a two-bit 1 or -1 (hdl-gen's `sums_on_multiplier`): w[i] =
+        // narrow(zhat[i] - phi psi_xi[i]), one_minus_phi1 = ONE - phi1, -f_lim[c] (when the
+        // limit is not zero) and u[c] (or s[c]) = narrow(h_term[c] + fsat[c]).
+        let unit = Format::signed(2, 2);
+        for i in 0..n {
+            let z = self.xphys.get(i).map_or(self.xhat[i].format, |s| s.format);
+            out.push((format!("w[{i}] zhat"), z, unit));
+            out.push((
+                format!("w[{i}] phi_psi_xi"),
+                self.phi_psi_xi[i].format,
+                unit,
+            ));
+        }
+        out.push(("one_minus_phi1 ONE".into(), phi, unit));
+        out.push(("one_minus_phi1 phi1".into(), phi, unit));
+        for c in 0..self.m {
+            if self.f_limit[c].raw != 0 {
+                out.push((format!("-f_lim[{c}]"), self.fw[c].format, unit));
+            }
+            out.push((format!("u[{c}] h_term"), self.h_term[c].format, unit));
+            out.push((format!("u[{c}] fsat"), self.fw[c].format, unit));
+        }
         for i in 0..n {
             out.push((format!("phi1 psi_xi[{i}]"), phi, self.psi_xi[i].format));
             out.push((

@@ -66,20 +66,39 @@ impl Lowering<'_> {
         h
     }
 
-    /// The largest alignment shift multiplier `u` uses (the shifter's select covers it).
-    fn unit_max_shift(&self, u: usize, a_bits: u32, b_bits: u32) -> u32 {
-        self.ir.schedule.multipliers[u]
+    /// Room to pre-shift piece `index` of `count` of an `own`-bit A operand left inside the
+    /// `bits`-bit A register: the signed top piece's spare bits (0 for a low piece).
+    fn a_room(own: u32, count: u32, index: u32, bits: u32) -> u32 {
+        let lo = (bits - 1) * index;
+        if index + 1 == count && own - lo < bits {
+            bits - (own - lo)
+        } else {
+            0
+        }
+    }
+
+    /// The largest alignment shift multiplier `u`'s shifter takes: the smallest all-ones
+    /// number covering every piece's shift once each top A piece is pre-shifted as far as its
+    /// room allows (so a 28 x 28 product's top x top piece, at 24 + 17 = 41, does not cost the
+    /// shifter a sixth stage when every other shift is below 32).
+    fn unit_shift_cap(&self, u: usize, a_bits: u32, b_bits: u32) -> u32 {
+        let lowest = self.ir.schedule.multipliers[u]
             .products
             .iter()
             .flat_map(|&(v, a, b)| {
                 let (wa, wb) = self.own_widths(a, b);
                 let align = self.term_alignment(v, a, b);
+                let na = operand_pieces(wa, a_bits);
                 piece_plan(wa, wb, a_bits, b_bits)
                     .into_iter()
-                    .map(move |p| p.2 + align)
+                    .map(move |(i, _, shift)| {
+                        let s = shift + align;
+                        s - s.min(Self::a_room(wa, na, i, a_bits))
+                    })
             })
             .max()
-            .unwrap_or(0)
+            .unwrap_or(0);
+        (1u32 << bits_for(lowest as usize + 1)) - 1
     }
 
     /// The accumulator's width: the widest sum (or lone product) on the unit at its
@@ -120,14 +139,33 @@ impl Lowering<'_> {
         bits: u32,
         own: u32,
     ) -> Result<Expr> {
+        self.piece_shifted(bits_of, count, index, bits, own, 0)
+    }
+
+    /// [`Self::piece`] shifted left by `pre` zero bits inside the port (a top piece with room).
+    fn piece_shifted(
+        &self,
+        bits_of: impl Fn(u32, u32) -> Result<Expr>,
+        count: u32,
+        index: u32,
+        bits: u32,
+        own: u32,
+        pre: u32,
+    ) -> Result<Expr> {
         let lo = (bits - 1) * index;
         Ok(if index + 1 < count {
             Expr::Concat(vec![Expr::bit(false), bits_of(lo, bits - 1)?])
         } else if own - lo < bits {
-            Expr::Concat(vec![
-                Self::fill(bits - (own - lo), bits_of(own - 1, 1)?),
-                bits_of(lo, own - lo)?,
-            ])
+            let sign = bits - (own - lo) - pre;
+            let mut parts = Vec::new();
+            if sign > 0 {
+                parts.push(Self::fill(sign, bits_of(own - 1, 1)?));
+            }
+            parts.push(bits_of(lo, own - lo)?);
+            if pre > 0 {
+                parts.push(Expr::konst(pre, 0));
+            }
+            Expr::Concat(parts)
         } else {
             bits_of(lo, bits)?
         })
@@ -173,7 +211,7 @@ impl Lowering<'_> {
                 self.group = group;
             }
             let pw = self.acc_width(u);
-            let sel = bits_for(self.unit_max_shift(u, a_bits, b_bits) as usize + 1);
+            let sel = bits_for(self.unit_shift_cap(u, a_bits, b_bits) as usize + 1);
             for (name, width, what) in [
                 ("pa", a_bits, "piece of A (DSP A register)"),
                 ("pb", b_bits, "piece of B (DSP B register)"),
@@ -234,6 +272,7 @@ impl Lowering<'_> {
             );
             let (aligned_reg, first2) = (sig(self, "aligned")?, sig(self, "first2")?);
             let sel_w = self.width_of(sel);
+            let cap = self.unit_shift_cap(u, a_bits, b_bits);
             let halves = self.unit_halves(u);
             let (half, half2) = if halves.len() > 1 {
                 (Some(sig(self, "half")?), Some(sig(self, "half2")?))
@@ -282,21 +321,38 @@ impl Lowering<'_> {
                 let (na, nb) = (operand_pieces(own_a, a_bits), operand_pieces(own_b, b_bits));
                 for (j, &(i, k, shift)) in plan.iter().enumerate() {
                     let j = j as u32;
+                    // A shift above the shifter's cap is taken by the top A piece itself,
+                    // pre-shifted inside the A register (its room covers it: the cap's rule).
                     let shift = shift + align;
+                    let pre = shift.saturating_sub(cap);
+                    if pre > Self::a_room(own_a, na, i, a_bits) {
+                        return Err(HdlError::Ir(format!(
+                            "{name} piece {j}: shift {shift} is above the shifter's {cap}"
+                        )));
+                    }
+                    let shift = shift - pre;
                     let at = t0 + j;
                     let a_piece = match a_coef {
                         Some((c, word, coef_name)) => {
                             coef_data[at as usize] = word;
                             coef_labels[at as usize] =
                                 Some(format!("{coef_name} ({name} piece {j})"));
-                            self.piece(|lo, len| Ok(self.slice(c, lo, len)), na, i, a_bits, own_a)?
+                            self.piece_shifted(
+                                |lo, len| Ok(self.slice(c, lo, len)),
+                                na,
+                                i,
+                                a_bits,
+                                own_a,
+                                pre,
+                            )?
                         }
-                        None => self.piece(
+                        None => self.piece_shifted(
                             |lo, len| self.operand_bits(a, lo, len),
                             na,
                             i,
                             a_bits,
                             own_a,
+                            pre,
                         )?,
                     };
                     let b_piece = self.piece(
