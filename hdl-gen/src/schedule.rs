@@ -76,7 +76,7 @@ impl MulTiming {
 /// signed widths, each term on the ports that take it in the fewest pieces (so a 28 x 25
 /// term puts the 25-bit operand on a 25 x 18 slice's A port: 2 pieces, not 4); when both ways
 /// take as many, in pieces a constant on port A (it reads its constants from one ROM column
-/// there), else the wider operand.
+/// there; of two constants the narrower), else the wider operand.
 pub fn oriented_terms(
     g: &Graph,
     v: ValueId,
@@ -96,6 +96,8 @@ pub fn oriented_terms(
             let pieces = matches!(timing, MulTiming::Pieces { .. });
             let a_first = match wide_first.cmp(&narrow_first) {
                 std::cmp::Ordering::Equal if pieces && constant(a) != constant(b) => constant(a),
+                // Two constants: the narrower on A, so the ROM column stays narrow.
+                std::cmp::Ordering::Equal if pieces && constant(a) => wa <= wb,
                 order => (wa >= wb) == (order != std::cmp::Ordering::Greater),
             };
             if a_first {

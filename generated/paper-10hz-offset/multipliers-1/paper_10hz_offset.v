@@ -113,7 +113,7 @@ module paper_10hz_offset (
     reg  dp_r11; // hsat0_active
     reg  dp_r12; // fsat0_above, fsat0_active
     // ---- shared multipliers
-    reg  [29:0] mul0_coef; // multiplier 0 constant operand A whose piece loads this step (a ROM column, the ROM's output register)
+    reg  [24:0] mul0_coef; // multiplier 0 constant operand A whose piece loads this step (a ROM column, the ROM's output register)
     reg  [24:0] mul0_pa; // multiplier 0 piece of A (DSP A register)
     reg  [17:0] mul0_pb; // multiplier 0 piece of B (DSP B register)
     reg  [42:0] mul0_stage1; // multiplier 0 piece product (DSP M/P register)
@@ -220,40 +220,40 @@ module paper_10hz_offset (
         uc_rom[85] = {31'h6d42, 6'h0}; // step 87
         uc_rom[86] = {31'h2573, 6'h0}; // step 88
         uc_rom[87] = {31'h6d74, 6'h0}; // step 89
-        uc_rom[88] = {31'h985, 6'h0}; // step 90
-        uc_rom[89] = {31'h807186, 6'h0}; // step 91
-        uc_rom[90] = {31'h937, 6'h0}; // step 92
-        uc_rom[91] = {31'h2002147, 6'h0}; // step 93
-        uc_rom[92] = {31'h2597, 6'h0}; // step 94
-        uc_rom[93] = {31'h75a7, 6'h0}; // step 95
-        uc_rom[94] = {31'h25b2, 6'h0}; // step 96
-        uc_rom[95] = {31'h28007837, 6'h0}; // step 97
-        uc_rom[96] = {31'h7c47, 6'h0}; // step 98
-        uc_rom[97] = {31'h2577, 6'h0}; // step 99
-        uc_rom[98] = {31'hc039c8, 6'h0}; // step 100
-        uc_rom[99] = {31'h6dd8, 6'h0}; // step 101
+        uc_rom[88] = {31'h981, 6'h0}; // step 90
+        uc_rom[89] = {31'h807191, 6'h0}; // step 91
+        uc_rom[90] = {31'h2531, 6'h0}; // step 92
+        uc_rom[91] = {31'h2002141, 6'h0}; // step 93
+        uc_rom[92] = {31'h25a1, 6'h0}; // step 94
+        uc_rom[93] = {31'h75b1, 6'h0}; // step 95
+        uc_rom[94] = {31'h25c2, 6'h0}; // step 96
+        uc_rom[95] = {31'h28007831, 6'h0}; // step 97
+        uc_rom[96] = {31'h7c41, 6'h0}; // step 98
+        uc_rom[97] = {31'h2571, 6'h0}; // step 99
+        uc_rom[98] = {31'hc039d5, 6'h0}; // step 100
+        uc_rom[99] = {31'h6de5, 6'h0}; // step 101
         uc_rom[100] = {31'h2551, 6'h0}; // step 102
         uc_rom[101] = {31'h3008161, 6'h0}; // step 103
-        uc_rom[102] = {31'h2559, 6'h0}; // step 104
-        uc_rom[103] = {31'h6d69, 6'h20}; // step 105
-        uc_rom[104] = {31'h255a, 6'h0}; // step 106
-        uc_rom[105] = {31'h3000096b, 6'h0}; // step 107
-        uc_rom[106] = {31'h85e1, 6'h0}; // step 108
-        uc_rom[107] = {31'h89f1, 6'h0}; // step 109
-        uc_rom[108] = {31'h2601, 6'h0}; // step 110
-        uc_rom[109] = {31'h28dbc, 6'h0}; // step 111
-        uc_rom[110] = {31'h71e1, 6'h0}; // step 112
-        uc_rom[111] = {31'h91f1, 6'h0}; // step 113
-        uc_rom[112] = {31'hc2601, 6'h0}; // step 114
-        uc_rom[113] = {31'h35e1, 6'h2}; // step 115
-        uc_rom[114] = {31'h381095f1, 6'h0}; // step 116
-        uc_rom[115] = {31'h142601, 6'h0}; // step 117
-        uc_rom[116] = {31'h3e17, 6'h3}; // step 118
-        uc_rom[117] = {31'h998d, 6'h0}; // step 119
+        uc_rom[102] = {31'h2556, 6'h0}; // step 104
+        uc_rom[103] = {31'h6d66, 6'h20}; // step 105
+        uc_rom[104] = {31'h2557, 6'h0}; // step 106
+        uc_rom[105] = {31'h30000968, 6'h0}; // step 107
+        uc_rom[106] = {31'h85f1, 6'h0}; // step 108
+        uc_rom[107] = {31'h8a01, 6'h0}; // step 109
+        uc_rom[108] = {31'h2611, 6'h0}; // step 110
+        uc_rom[109] = {31'h28dc9, 6'h0}; // step 111
+        uc_rom[110] = {31'h71f1, 6'h0}; // step 112
+        uc_rom[111] = {31'h9201, 6'h0}; // step 113
+        uc_rom[112] = {31'hc2611, 6'h0}; // step 114
+        uc_rom[113] = {31'h35f1, 6'h2}; // step 115
+        uc_rom[114] = {31'h38109601, 6'h0}; // step 116
+        uc_rom[115] = {31'h142611, 6'h0}; // step 117
+        uc_rom[116] = {31'h3e21, 6'h3}; // step 118
+        uc_rom[117] = {31'h9a3a, 6'h0}; // step 119
         uc_rom[118] = {31'h2000, 6'h0}; // step 120
         uc_rom[119] = {31'h180000, 6'h0}; // step 121
-        uc_rom[120] = {31'h22e, 6'h0}; // step 122
-        uc_rom[121] = {31'h400723f, 6'h0}; // step 123
+        uc_rom[120] = {31'h24b, 6'h0}; // step 122
+        uc_rom[121] = {31'h400725c, 6'h0}; // step 123
         uc_rom[122] = {31'h5009c00, 6'h0}; // step 124
         uc_rom[123] = {31'h1c0000, 6'h4}; // step 125
         uc_rom[124] = {31'h6000000, 6'h0}; // step 126
@@ -389,264 +389,264 @@ module paper_10hz_offset (
         uc_rom[254] = {31'h0, 6'h0}; // unused
         uc_rom[255] = {31'h0, 6'h0}; // unused
     end
-    (* rom_style = "block" *) reg  [36:0] uc_rom_direct [0:255]; // 256 x 37 bit ROM
+    (* rom_style = "block" *) reg  [31:0] uc_rom_direct [0:255]; // 256 x 32 bit ROM
     initial begin
-        uc_rom_direct[0] = {7'h0, 30'hc9e665}; // step 1; mul0_coef = c_ao_2_0 (xhat2_new piece 1)
-        uc_rom_direct[1] = {7'h0, 30'hacb4a5}; // step 2; mul0_coef = c_ao_2_1 (xhat2_new piece 0)
-        uc_rom_direct[2] = {7'h0, 30'hacb4a5}; // step 3; mul0_coef = c_ao_2_1 (xhat2_new piece 1)
-        uc_rom_direct[3] = {7'h0, 30'h801354}; // step 4; mul0_coef = c_ao_2_2 (xhat2_new piece 0)
-        uc_rom_direct[4] = {7'h0, 30'h801354}; // step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1)
-        uc_rom_direct[5] = {7'h0, 30'h3f7a57a7}; // step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0)
-        uc_rom_direct[6] = {7'h0, 30'h3f7a57a7}; // step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1)
-        uc_rom_direct[7] = {7'h0, 30'hdbbcb6}; // step 8; mul0_coef = c_ao_2_4 (xhat2_new piece 0)
-        uc_rom_direct[8] = {7'h0, 30'hdbbcb6}; // step 9; mul0_coef = c_ao_2_4 (xhat2_new piece 1)
-        uc_rom_direct[9] = {7'h0, 30'h3f612203}; // step 10; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0)
-        uc_rom_direct[10] = {7'h0, 30'h3f293afe}; // step 11; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0)
-        uc_rom_direct[11] = {7'h0, 30'h8c09f9}; // step 12; mul0_coef = c_ao_3_0 (xhat3_new piece 0)
-        uc_rom_direct[12] = {7'h0, 30'h8c09f9}; // step 13; mul0_coef = c_ao_3_0 (xhat3_new piece 1)
-        uc_rom_direct[13] = {7'h0, 30'hef87d2}; // step 14; mul0_coef = c_ao_3_1 (xhat3_new piece 0)
-        uc_rom_direct[14] = {7'h1, 30'hef87d2}; // step 15; mul0_coef = c_ao_3_1 (xhat3_new piece 1)
-        uc_rom_direct[15] = {7'h0, 30'hb2507f}; // step 16; mul0_coef = c_ao_3_2 (xhat3_new piece 0)
-        uc_rom_direct[16] = {7'h0, 30'hb2507f}; // step 17; mul0_coef = c_ao_3_2 (xhat3_new piece 1)
-        uc_rom_direct[17] = {7'h0, 30'hf983d0}; // step 18; mul0_coef = c_ao_3_3 (xhat3_new piece 0)
-        uc_rom_direct[18] = {7'h0, 30'hf983d0}; // step 19; mul0_coef = c_ao_3_3 (xhat3_new piece 1)
-        uc_rom_direct[19] = {7'h0, 30'h81eee3}; // step 20; mul0_coef = c_ao_3_4 (xhat3_new piece 0)
-        uc_rom_direct[20] = {7'h0, 30'h81eee3}; // step 21; mul0_coef = c_ao_3_4 (xhat3_new piece 1)
-        uc_rom_direct[21] = {7'h0, 30'h3f441eb9}; // step 22; mul0_coef = c_bo_u_3_0 (xhat3_new piece 0)
-        uc_rom_direct[22] = {7'h0, 30'h3f6c2304}; // step 23; mul0_coef = c_bo_y_3_0 (xhat3_new piece 0)
-        uc_rom_direct[23] = {7'h0, 30'h3f391f56}; // step 24; mul0_coef = c_ao_4_0 (xhat4_new piece 0)
-        uc_rom_direct[24] = {7'h0, 30'h3f391f56}; // step 25; mul0_coef = c_ao_4_0 (xhat4_new piece 1)
-        uc_rom_direct[25] = {7'h0, 30'h3f55e9f9}; // step 26; mul0_coef = c_ao_4_1 (xhat4_new piece 0)
-        uc_rom_direct[26] = {7'h2, 30'h3f55e9f9}; // step 27; mul0_coef = c_ao_4_1 (xhat4_new piece 1)
-        uc_rom_direct[27] = {7'h0, 30'h3f729318}; // step 28; mul0_coef = c_ao_4_2 (xhat4_new piece 0)
-        uc_rom_direct[28] = {7'h0, 30'h3f729318}; // step 29; mul0_coef = c_ao_4_2 (xhat4_new piece 1)
-        uc_rom_direct[29] = {7'h0, 30'h8814e5}; // step 30; mul0_coef = c_ao_4_3 (xhat4_new piece 0)
-        uc_rom_direct[30] = {7'h0, 30'h8814e5}; // step 31; mul0_coef = c_ao_4_3 (xhat4_new piece 1)
-        uc_rom_direct[31] = {7'h0, 30'hfa399f}; // step 32; mul0_coef = c_ao_4_4 (xhat4_new piece 0)
-        uc_rom_direct[32] = {7'h0, 30'hfa399f}; // step 33; mul0_coef = c_ao_4_4 (xhat4_new piece 1)
-        uc_rom_direct[33] = {7'h0, 30'h859b35}; // step 34; mul0_coef = c_bo_u_4_0 (xhat4_new piece 0)
-        uc_rom_direct[34] = {7'h0, 30'hd200a8}; // step 35; mul0_coef = c_bo_y_4_0 (xhat4_new piece 0)
-        uc_rom_direct[35] = {7'h0, 30'h876f42}; // step 36; mul0_coef = c_ao_0_0 (xhat0_new piece 0)
-        uc_rom_direct[36] = {7'h0, 30'h876f42}; // step 37; mul0_coef = c_ao_0_0 (xhat0_new piece 1)
-        uc_rom_direct[37] = {7'h0, 30'he45821}; // step 38; mul0_coef = c_ao_0_1 (xhat0_new piece 0)
-        uc_rom_direct[38] = {7'h4, 30'he45821}; // step 39; mul0_coef = c_ao_0_1 (xhat0_new piece 1)
-        uc_rom_direct[39] = {7'h0, 30'h3f3a4554}; // step 40; mul0_coef = c_ao_0_2 (xhat0_new piece 0)
-        uc_rom_direct[40] = {7'h0, 30'h3f3a4554}; // step 41; mul0_coef = c_ao_0_2 (xhat0_new piece 1)
-        uc_rom_direct[41] = {7'h0, 30'hc2ffae}; // step 42; mul0_coef = c_ao_0_3 (xhat0_new piece 0)
-        uc_rom_direct[42] = {7'h0, 30'hc2ffae}; // step 43; mul0_coef = c_ao_0_3 (xhat0_new piece 1)
-        uc_rom_direct[43] = {7'h0, 30'h3f7d407a}; // step 44; mul0_coef = c_ao_0_4 (xhat0_new piece 0)
-        uc_rom_direct[44] = {7'h0, 30'h3f7d407a}; // step 45; mul0_coef = c_ao_0_4 (xhat0_new piece 1)
-        uc_rom_direct[45] = {7'h0, 30'hbd0ef7}; // step 46; mul0_coef = c_bo_u_0_0 (xhat0_new piece 0)
-        uc_rom_direct[46] = {7'h0, 30'h3f7356ac}; // step 47; mul0_coef = c_bo_y_0_0 (xhat0_new piece 0)
-        uc_rom_direct[47] = {7'h0, 30'h3f622fc5}; // step 48; mul0_coef = c_ao_1_0 (xhat1_new piece 0)
-        uc_rom_direct[48] = {7'h0, 30'h3f622fc5}; // step 49; mul0_coef = c_ao_1_0 (xhat1_new piece 1)
-        uc_rom_direct[49] = {7'h0, 30'h3f7af931}; // step 50; mul0_coef = c_ao_1_1 (xhat1_new piece 0)
-        uc_rom_direct[50] = {7'h8, 30'h3f7af931}; // step 51; mul0_coef = c_ao_1_1 (xhat1_new piece 1)
-        uc_rom_direct[51] = {7'h0, 30'he87440}; // step 52; mul0_coef = c_ao_1_2 (xhat1_new piece 0)
-        uc_rom_direct[52] = {7'h0, 30'he87440}; // step 53; mul0_coef = c_ao_1_2 (xhat1_new piece 1)
-        uc_rom_direct[53] = {7'h0, 30'h3f1ac1a5}; // step 54; mul0_coef = c_ao_1_3 (xhat1_new piece 0)
-        uc_rom_direct[54] = {7'h0, 30'h3f1ac1a5}; // step 55; mul0_coef = c_ao_1_3 (xhat1_new piece 1)
-        uc_rom_direct[55] = {7'h0, 30'h99b5b2}; // step 56; mul0_coef = c_ao_1_4 (xhat1_new piece 0)
-        uc_rom_direct[56] = {7'h0, 30'h99b5b2}; // step 57; mul0_coef = c_ao_1_4 (xhat1_new piece 1)
-        uc_rom_direct[57] = {7'h0, 30'h3f21bd5a}; // step 58; mul0_coef = c_bo_u_1_0 (xhat1_new piece 0)
-        uc_rom_direct[58] = {7'h0, 30'ha62a34}; // step 59; mul0_coef = c_bo_y_1_0 (xhat1_new piece 0)
-        uc_rom_direct[59] = {7'h0, 30'h3f7145aa}; // step 60; mul0_coef = c_psi_0_0 (psi_xi0 piece 0)
-        uc_rom_direct[60] = {7'h0, 30'h3f7145aa}; // step 61; mul0_coef = c_psi_0_0 (psi_xi0 piece 1)
-        uc_rom_direct[61] = {7'h0, 30'h3f518d30}; // step 62; mul0_coef = c_psi_0_1 (psi_xi0 piece 0)
-        uc_rom_direct[62] = {7'h0, 30'h3f518d30}; // step 63; mul0_coef = c_psi_0_1 (psi_xi0 piece 1)
-        uc_rom_direct[63] = {7'h0, 30'h3f757a88}; // step 64; mul0_coef = c_psi_0_2 (psi_xi0 piece 0)
-        uc_rom_direct[64] = {7'h0, 30'h3f757a88}; // step 65; mul0_coef = c_psi_0_2 (psi_xi0 piece 1)
-        uc_rom_direct[65] = {7'h0, 30'ha9bb67}; // step 66; mul0_coef = c_psi_1_0 (psi_xi1 piece 0)
-        uc_rom_direct[66] = {7'h0, 30'ha9bb67}; // step 67; mul0_coef = c_psi_1_0 (psi_xi1 piece 1)
-        uc_rom_direct[67] = {7'h0, 30'hd85a87}; // step 68; mul0_coef = c_psi_1_1 (psi_xi1 piece 0)
-        uc_rom_direct[68] = {7'h0, 30'hd85a87}; // step 69; mul0_coef = c_psi_1_1 (psi_xi1 piece 1)
-        uc_rom_direct[69] = {7'h0, 30'ha6e43b}; // step 70; mul0_coef = c_psi_1_2 (psi_xi1 piece 0)
-        uc_rom_direct[70] = {7'h0, 30'ha6e43b}; // step 71; mul0_coef = c_psi_1_2 (psi_xi1 piece 1)
-        uc_rom_direct[71] = {7'h0, 30'h8a4be7}; // step 72; mul0_coef = c_lambda_0_0 (lx0 piece 0)
-        uc_rom_direct[72] = {7'h0, 30'h8a4be7}; // step 73; mul0_coef = c_lambda_0_0 (lx0 piece 1)
-        uc_rom_direct[73] = {7'h0, 30'h3f012788}; // step 74; mul0_coef = c_lambda_0_1 (lx0 piece 0)
-        uc_rom_direct[74] = {7'h0, 30'h3f012788}; // step 75; mul0_coef = c_lambda_0_1 (lx0 piece 1)
-        uc_rom_direct[75] = {7'h0, 30'hb10b12}; // step 76; mul0_coef = c_lambda_0_2 (lx0 piece 0)
-        uc_rom_direct[76] = {7'h0, 30'hb10b12}; // step 77; mul0_coef = c_lambda_0_2 (lx0 piece 1)
-        uc_rom_direct[77] = {7'h0, 30'hfee6cd}; // step 78; mul0_coef = c_rho (phi1_decayed piece 0)
-        uc_rom_direct[78] = {7'h0, 30'hfee6cd}; // step 79; mul0_coef = c_rho (phi1_decayed piece 1)
-        uc_rom_direct[79] = {7'h0, 30'hfee6cd}; // step 80; mul0_coef = c_rho (phi2_decayed piece 0)
-        uc_rom_direct[80] = {7'h0, 30'hfee6cd}; // step 81; mul0_coef = c_rho (phi2_decayed piece 1)
-        uc_rom_direct[81] = {7'h0, 30'h0}; // step 82
-        uc_rom_direct[82] = {7'h10, 30'h0}; // step 83
-        uc_rom_direct[83] = {7'h0, 30'h0}; // step 84
-        uc_rom_direct[84] = {7'h0, 30'h0}; // step 85
-        uc_rom_direct[85] = {7'h0, 30'h0}; // step 86
-        uc_rom_direct[86] = {7'h0, 30'h0}; // step 87
-        uc_rom_direct[87] = {7'h0, 30'h0}; // step 88
-        uc_rom_direct[88] = {7'h0, 30'h0}; // step 89
-        uc_rom_direct[89] = {7'h0, 30'h10000000}; // step 90; mul0_coef = c_phi_one (one_minus_phi1 piece 0)
-        uc_rom_direct[90] = {7'h0, 30'h10000000}; // step 91; mul0_coef = c_phi_one (one_minus_phi1 piece 1)
-        uc_rom_direct[91] = {7'h0, 30'h3fffffff}; // step 92; mul0_coef = c_minus_one (one_minus_phi1 piece 0)
-        uc_rom_direct[92] = {7'h0, 30'h3fffffff}; // step 93; mul0_coef = c_minus_one (one_minus_phi1 piece 1)
-        uc_rom_direct[93] = {7'h0, 30'h1}; // step 94; mul0_coef = c_plus_one (w0 piece 0)
-        uc_rom_direct[94] = {7'h0, 30'h1}; // step 95; mul0_coef = c_plus_one (w0 piece 1)
-        uc_rom_direct[95] = {7'h0, 30'h0}; // step 96
-        uc_rom_direct[96] = {7'h0, 30'h1}; // step 97; mul0_coef = c_plus_one (w1 piece 0)
-        uc_rom_direct[97] = {7'h0, 30'h1}; // step 98; mul0_coef = c_plus_one (w1 piece 1)
-        uc_rom_direct[98] = {7'h0, 30'h3fffffff}; // step 99; mul0_coef = c_minus_one (w1 piece 0)
-        uc_rom_direct[99] = {7'h0, 30'h0}; // step 100
-        uc_rom_direct[100] = {7'h0, 30'h0}; // step 101
-        uc_rom_direct[101] = {7'h0, 30'ha3d70a}; // step 102; mul0_coef = c_f_limit_0 (f_lim0 piece 0)
-        uc_rom_direct[102] = {7'h0, 30'ha3d70a}; // step 103; mul0_coef = c_f_limit_0 (f_lim0 piece 1)
-        uc_rom_direct[103] = {7'h0, 30'h0}; // step 104
-        uc_rom_direct[104] = {7'h0, 30'h0}; // step 105
-        uc_rom_direct[105] = {7'h0, 30'h0}; // step 106
-        uc_rom_direct[106] = {7'h0, 30'h0}; // step 107
-        uc_rom_direct[107] = {7'h0, 30'h3f6466f5}; // step 108; mul0_coef = c_f_0_0 (fw0 piece 0)
-        uc_rom_direct[108] = {7'h0, 30'h3f6466f5}; // step 109; mul0_coef = c_f_0_0 (fw0 piece 1)
-        uc_rom_direct[109] = {7'h0, 30'h88ca71}; // step 110; mul0_coef = c_f_0_1 (fw0 piece 0)
-        uc_rom_direct[110] = {7'h0, 30'h0}; // step 111
-        uc_rom_direct[111] = {7'h0, 30'h8f7790}; // step 112; mul0_coef = c_x_i_0_0 (xw0 piece 0)
-        uc_rom_direct[112] = {7'h0, 30'h8f7790}; // step 113; mul0_coef = c_x_i_0_0 (xw0 piece 1)
-        uc_rom_direct[113] = {7'h0, 30'hadca63}; // step 114; mul0_coef = c_x_i_0_1 (xw0 piece 0)
-        uc_rom_direct[114] = {7'h20, 30'hadca63}; // step 115; mul0_coef = c_x_i_1_0 (xw1 piece 0)
-        uc_rom_direct[115] = {7'h0, 30'hadca63}; // step 116; mul0_coef = c_x_i_1_0 (xw1 piece 1)
-        uc_rom_direct[116] = {7'h40, 30'he3b088}; // step 117; mul0_coef = c_x_i_1_1 (xw1 piece 0)
-        uc_rom_direct[117] = {7'h0, 30'h1}; // step 118; mul0_coef = c_plus_one (u0_code piece 0)
-        uc_rom_direct[118] = {7'h0, 30'h0}; // step 119
-        uc_rom_direct[119] = {7'h0, 30'h0}; // step 120
-        uc_rom_direct[120] = {7'h0, 30'h0}; // step 121
-        uc_rom_direct[121] = {7'h0, 30'h0}; // step 122
-        uc_rom_direct[122] = {7'h0, 30'h0}; // step 123
-        uc_rom_direct[123] = {7'h0, 30'h0}; // step 124
-        uc_rom_direct[124] = {7'h0, 30'h0}; // step 125
-        uc_rom_direct[125] = {7'h0, 30'h0}; // step 126
-        uc_rom_direct[126] = {7'h0, 30'h0}; // step 127
-        uc_rom_direct[127] = {7'h0, 30'h0}; // step 128
-        uc_rom_direct[128] = {7'h0, 30'h0}; // step 129
-        uc_rom_direct[129] = {7'h0, 30'h0}; // step 130
-        uc_rom_direct[130] = {7'h0, 30'hc9e665}; // step 0; mul0_coef = c_ao_2_0 (xhat2_new piece 0)
-        uc_rom_direct[131] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[132] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[133] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[134] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[135] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[136] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[137] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[138] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[139] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[140] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[141] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[142] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[143] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[144] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[145] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[146] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[147] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[148] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[149] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[150] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[151] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[152] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[153] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[154] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[155] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[156] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[157] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[158] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[159] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[160] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[161] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[162] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[163] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[164] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[165] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[166] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[167] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[168] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[169] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[170] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[171] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[172] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[173] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[174] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[175] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[176] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[177] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[178] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[179] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[180] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[181] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[182] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[183] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[184] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[185] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[186] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[187] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[188] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[189] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[190] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[191] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[192] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[193] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[194] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[195] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[196] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[197] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[198] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[199] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[200] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[201] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[202] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[203] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[204] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[205] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[206] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[207] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[208] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[209] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[210] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[211] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[212] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[213] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[214] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[215] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[216] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[217] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[218] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[219] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[220] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[221] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[222] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[223] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[224] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[225] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[226] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[227] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[228] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[229] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[230] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[231] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[232] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[233] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[234] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[235] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[236] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[237] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[238] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[239] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[240] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[241] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[242] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[243] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[244] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[245] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[246] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[247] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[248] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[249] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[250] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[251] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[252] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[253] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[254] = {7'h0, 30'h0}; // unused
-        uc_rom_direct[255] = {7'h0, 30'h0}; // unused
+        uc_rom_direct[0] = {7'h0, 25'hc9e665}; // step 1; mul0_coef = c_ao_2_0 (xhat2_new piece 1)
+        uc_rom_direct[1] = {7'h0, 25'hacb4a5}; // step 2; mul0_coef = c_ao_2_1 (xhat2_new piece 0)
+        uc_rom_direct[2] = {7'h0, 25'hacb4a5}; // step 3; mul0_coef = c_ao_2_1 (xhat2_new piece 1)
+        uc_rom_direct[3] = {7'h0, 25'h801354}; // step 4; mul0_coef = c_ao_2_2 (xhat2_new piece 0)
+        uc_rom_direct[4] = {7'h0, 25'h801354}; // step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1)
+        uc_rom_direct[5] = {7'h0, 25'h17a57a7}; // step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0)
+        uc_rom_direct[6] = {7'h0, 25'h17a57a7}; // step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1)
+        uc_rom_direct[7] = {7'h0, 25'hdbbcb6}; // step 8; mul0_coef = c_ao_2_4 (xhat2_new piece 0)
+        uc_rom_direct[8] = {7'h0, 25'hdbbcb6}; // step 9; mul0_coef = c_ao_2_4 (xhat2_new piece 1)
+        uc_rom_direct[9] = {7'h0, 25'h1612203}; // step 10; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0)
+        uc_rom_direct[10] = {7'h0, 25'h1293afe}; // step 11; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0)
+        uc_rom_direct[11] = {7'h0, 25'h8c09f9}; // step 12; mul0_coef = c_ao_3_0 (xhat3_new piece 0)
+        uc_rom_direct[12] = {7'h0, 25'h8c09f9}; // step 13; mul0_coef = c_ao_3_0 (xhat3_new piece 1)
+        uc_rom_direct[13] = {7'h0, 25'hef87d2}; // step 14; mul0_coef = c_ao_3_1 (xhat3_new piece 0)
+        uc_rom_direct[14] = {7'h1, 25'hef87d2}; // step 15; mul0_coef = c_ao_3_1 (xhat3_new piece 1)
+        uc_rom_direct[15] = {7'h0, 25'hb2507f}; // step 16; mul0_coef = c_ao_3_2 (xhat3_new piece 0)
+        uc_rom_direct[16] = {7'h0, 25'hb2507f}; // step 17; mul0_coef = c_ao_3_2 (xhat3_new piece 1)
+        uc_rom_direct[17] = {7'h0, 25'hf983d0}; // step 18; mul0_coef = c_ao_3_3 (xhat3_new piece 0)
+        uc_rom_direct[18] = {7'h0, 25'hf983d0}; // step 19; mul0_coef = c_ao_3_3 (xhat3_new piece 1)
+        uc_rom_direct[19] = {7'h0, 25'h81eee3}; // step 20; mul0_coef = c_ao_3_4 (xhat3_new piece 0)
+        uc_rom_direct[20] = {7'h0, 25'h81eee3}; // step 21; mul0_coef = c_ao_3_4 (xhat3_new piece 1)
+        uc_rom_direct[21] = {7'h0, 25'h1441eb9}; // step 22; mul0_coef = c_bo_u_3_0 (xhat3_new piece 0)
+        uc_rom_direct[22] = {7'h0, 25'h16c2304}; // step 23; mul0_coef = c_bo_y_3_0 (xhat3_new piece 0)
+        uc_rom_direct[23] = {7'h0, 25'h1391f56}; // step 24; mul0_coef = c_ao_4_0 (xhat4_new piece 0)
+        uc_rom_direct[24] = {7'h0, 25'h1391f56}; // step 25; mul0_coef = c_ao_4_0 (xhat4_new piece 1)
+        uc_rom_direct[25] = {7'h0, 25'h155e9f9}; // step 26; mul0_coef = c_ao_4_1 (xhat4_new piece 0)
+        uc_rom_direct[26] = {7'h2, 25'h155e9f9}; // step 27; mul0_coef = c_ao_4_1 (xhat4_new piece 1)
+        uc_rom_direct[27] = {7'h0, 25'h1729318}; // step 28; mul0_coef = c_ao_4_2 (xhat4_new piece 0)
+        uc_rom_direct[28] = {7'h0, 25'h1729318}; // step 29; mul0_coef = c_ao_4_2 (xhat4_new piece 1)
+        uc_rom_direct[29] = {7'h0, 25'h8814e5}; // step 30; mul0_coef = c_ao_4_3 (xhat4_new piece 0)
+        uc_rom_direct[30] = {7'h0, 25'h8814e5}; // step 31; mul0_coef = c_ao_4_3 (xhat4_new piece 1)
+        uc_rom_direct[31] = {7'h0, 25'hfa399f}; // step 32; mul0_coef = c_ao_4_4 (xhat4_new piece 0)
+        uc_rom_direct[32] = {7'h0, 25'hfa399f}; // step 33; mul0_coef = c_ao_4_4 (xhat4_new piece 1)
+        uc_rom_direct[33] = {7'h0, 25'h859b35}; // step 34; mul0_coef = c_bo_u_4_0 (xhat4_new piece 0)
+        uc_rom_direct[34] = {7'h0, 25'hd200a8}; // step 35; mul0_coef = c_bo_y_4_0 (xhat4_new piece 0)
+        uc_rom_direct[35] = {7'h0, 25'h876f42}; // step 36; mul0_coef = c_ao_0_0 (xhat0_new piece 0)
+        uc_rom_direct[36] = {7'h0, 25'h876f42}; // step 37; mul0_coef = c_ao_0_0 (xhat0_new piece 1)
+        uc_rom_direct[37] = {7'h0, 25'he45821}; // step 38; mul0_coef = c_ao_0_1 (xhat0_new piece 0)
+        uc_rom_direct[38] = {7'h4, 25'he45821}; // step 39; mul0_coef = c_ao_0_1 (xhat0_new piece 1)
+        uc_rom_direct[39] = {7'h0, 25'h13a4554}; // step 40; mul0_coef = c_ao_0_2 (xhat0_new piece 0)
+        uc_rom_direct[40] = {7'h0, 25'h13a4554}; // step 41; mul0_coef = c_ao_0_2 (xhat0_new piece 1)
+        uc_rom_direct[41] = {7'h0, 25'hc2ffae}; // step 42; mul0_coef = c_ao_0_3 (xhat0_new piece 0)
+        uc_rom_direct[42] = {7'h0, 25'hc2ffae}; // step 43; mul0_coef = c_ao_0_3 (xhat0_new piece 1)
+        uc_rom_direct[43] = {7'h0, 25'h17d407a}; // step 44; mul0_coef = c_ao_0_4 (xhat0_new piece 0)
+        uc_rom_direct[44] = {7'h0, 25'h17d407a}; // step 45; mul0_coef = c_ao_0_4 (xhat0_new piece 1)
+        uc_rom_direct[45] = {7'h0, 25'hbd0ef7}; // step 46; mul0_coef = c_bo_u_0_0 (xhat0_new piece 0)
+        uc_rom_direct[46] = {7'h0, 25'h17356ac}; // step 47; mul0_coef = c_bo_y_0_0 (xhat0_new piece 0)
+        uc_rom_direct[47] = {7'h0, 25'h1622fc5}; // step 48; mul0_coef = c_ao_1_0 (xhat1_new piece 0)
+        uc_rom_direct[48] = {7'h0, 25'h1622fc5}; // step 49; mul0_coef = c_ao_1_0 (xhat1_new piece 1)
+        uc_rom_direct[49] = {7'h0, 25'h17af931}; // step 50; mul0_coef = c_ao_1_1 (xhat1_new piece 0)
+        uc_rom_direct[50] = {7'h8, 25'h17af931}; // step 51; mul0_coef = c_ao_1_1 (xhat1_new piece 1)
+        uc_rom_direct[51] = {7'h0, 25'he87440}; // step 52; mul0_coef = c_ao_1_2 (xhat1_new piece 0)
+        uc_rom_direct[52] = {7'h0, 25'he87440}; // step 53; mul0_coef = c_ao_1_2 (xhat1_new piece 1)
+        uc_rom_direct[53] = {7'h0, 25'h11ac1a5}; // step 54; mul0_coef = c_ao_1_3 (xhat1_new piece 0)
+        uc_rom_direct[54] = {7'h0, 25'h11ac1a5}; // step 55; mul0_coef = c_ao_1_3 (xhat1_new piece 1)
+        uc_rom_direct[55] = {7'h0, 25'h99b5b2}; // step 56; mul0_coef = c_ao_1_4 (xhat1_new piece 0)
+        uc_rom_direct[56] = {7'h0, 25'h99b5b2}; // step 57; mul0_coef = c_ao_1_4 (xhat1_new piece 1)
+        uc_rom_direct[57] = {7'h0, 25'h121bd5a}; // step 58; mul0_coef = c_bo_u_1_0 (xhat1_new piece 0)
+        uc_rom_direct[58] = {7'h0, 25'ha62a34}; // step 59; mul0_coef = c_bo_y_1_0 (xhat1_new piece 0)
+        uc_rom_direct[59] = {7'h0, 25'h17145aa}; // step 60; mul0_coef = c_psi_0_0 (psi_xi0 piece 0)
+        uc_rom_direct[60] = {7'h0, 25'h17145aa}; // step 61; mul0_coef = c_psi_0_0 (psi_xi0 piece 1)
+        uc_rom_direct[61] = {7'h0, 25'h1518d30}; // step 62; mul0_coef = c_psi_0_1 (psi_xi0 piece 0)
+        uc_rom_direct[62] = {7'h0, 25'h1518d30}; // step 63; mul0_coef = c_psi_0_1 (psi_xi0 piece 1)
+        uc_rom_direct[63] = {7'h0, 25'h1757a88}; // step 64; mul0_coef = c_psi_0_2 (psi_xi0 piece 0)
+        uc_rom_direct[64] = {7'h0, 25'h1757a88}; // step 65; mul0_coef = c_psi_0_2 (psi_xi0 piece 1)
+        uc_rom_direct[65] = {7'h0, 25'ha9bb67}; // step 66; mul0_coef = c_psi_1_0 (psi_xi1 piece 0)
+        uc_rom_direct[66] = {7'h0, 25'ha9bb67}; // step 67; mul0_coef = c_psi_1_0 (psi_xi1 piece 1)
+        uc_rom_direct[67] = {7'h0, 25'hd85a87}; // step 68; mul0_coef = c_psi_1_1 (psi_xi1 piece 0)
+        uc_rom_direct[68] = {7'h0, 25'hd85a87}; // step 69; mul0_coef = c_psi_1_1 (psi_xi1 piece 1)
+        uc_rom_direct[69] = {7'h0, 25'ha6e43b}; // step 70; mul0_coef = c_psi_1_2 (psi_xi1 piece 0)
+        uc_rom_direct[70] = {7'h0, 25'ha6e43b}; // step 71; mul0_coef = c_psi_1_2 (psi_xi1 piece 1)
+        uc_rom_direct[71] = {7'h0, 25'h8a4be7}; // step 72; mul0_coef = c_lambda_0_0 (lx0 piece 0)
+        uc_rom_direct[72] = {7'h0, 25'h8a4be7}; // step 73; mul0_coef = c_lambda_0_0 (lx0 piece 1)
+        uc_rom_direct[73] = {7'h0, 25'h1012788}; // step 74; mul0_coef = c_lambda_0_1 (lx0 piece 0)
+        uc_rom_direct[74] = {7'h0, 25'h1012788}; // step 75; mul0_coef = c_lambda_0_1 (lx0 piece 1)
+        uc_rom_direct[75] = {7'h0, 25'hb10b12}; // step 76; mul0_coef = c_lambda_0_2 (lx0 piece 0)
+        uc_rom_direct[76] = {7'h0, 25'hb10b12}; // step 77; mul0_coef = c_lambda_0_2 (lx0 piece 1)
+        uc_rom_direct[77] = {7'h0, 25'hfee6cd}; // step 78; mul0_coef = c_rho (phi1_decayed piece 0)
+        uc_rom_direct[78] = {7'h0, 25'hfee6cd}; // step 79; mul0_coef = c_rho (phi1_decayed piece 1)
+        uc_rom_direct[79] = {7'h0, 25'hfee6cd}; // step 80; mul0_coef = c_rho (phi2_decayed piece 0)
+        uc_rom_direct[80] = {7'h0, 25'hfee6cd}; // step 81; mul0_coef = c_rho (phi2_decayed piece 1)
+        uc_rom_direct[81] = {7'h0, 25'h0}; // step 82
+        uc_rom_direct[82] = {7'h10, 25'h0}; // step 83
+        uc_rom_direct[83] = {7'h0, 25'h0}; // step 84
+        uc_rom_direct[84] = {7'h0, 25'h0}; // step 85
+        uc_rom_direct[85] = {7'h0, 25'h0}; // step 86
+        uc_rom_direct[86] = {7'h0, 25'h0}; // step 87
+        uc_rom_direct[87] = {7'h0, 25'h0}; // step 88
+        uc_rom_direct[88] = {7'h0, 25'h0}; // step 89
+        uc_rom_direct[89] = {7'h0, 25'h1}; // step 90; mul0_coef = c_plus_one (one_minus_phi1 piece 0)
+        uc_rom_direct[90] = {7'h0, 25'h1}; // step 91; mul0_coef = c_plus_one (one_minus_phi1 piece 1)
+        uc_rom_direct[91] = {7'h0, 25'h1ffffff}; // step 92; mul0_coef = c_minus_one (one_minus_phi1 piece 0)
+        uc_rom_direct[92] = {7'h0, 25'h1ffffff}; // step 93; mul0_coef = c_minus_one (one_minus_phi1 piece 1)
+        uc_rom_direct[93] = {7'h0, 25'h1}; // step 94; mul0_coef = c_plus_one (w0 piece 0)
+        uc_rom_direct[94] = {7'h0, 25'h1}; // step 95; mul0_coef = c_plus_one (w0 piece 1)
+        uc_rom_direct[95] = {7'h0, 25'h0}; // step 96
+        uc_rom_direct[96] = {7'h0, 25'h1}; // step 97; mul0_coef = c_plus_one (w1 piece 0)
+        uc_rom_direct[97] = {7'h0, 25'h1}; // step 98; mul0_coef = c_plus_one (w1 piece 1)
+        uc_rom_direct[98] = {7'h0, 25'h1ffffff}; // step 99; mul0_coef = c_minus_one (w1 piece 0)
+        uc_rom_direct[99] = {7'h0, 25'h0}; // step 100
+        uc_rom_direct[100] = {7'h0, 25'h0}; // step 101
+        uc_rom_direct[101] = {7'h0, 25'ha3d70a}; // step 102; mul0_coef = c_f_limit_0 (f_lim0 piece 0)
+        uc_rom_direct[102] = {7'h0, 25'ha3d70a}; // step 103; mul0_coef = c_f_limit_0 (f_lim0 piece 1)
+        uc_rom_direct[103] = {7'h0, 25'h0}; // step 104
+        uc_rom_direct[104] = {7'h0, 25'h0}; // step 105
+        uc_rom_direct[105] = {7'h0, 25'h0}; // step 106
+        uc_rom_direct[106] = {7'h0, 25'h0}; // step 107
+        uc_rom_direct[107] = {7'h0, 25'h16466f5}; // step 108; mul0_coef = c_f_0_0 (fw0 piece 0)
+        uc_rom_direct[108] = {7'h0, 25'h16466f5}; // step 109; mul0_coef = c_f_0_0 (fw0 piece 1)
+        uc_rom_direct[109] = {7'h0, 25'h88ca71}; // step 110; mul0_coef = c_f_0_1 (fw0 piece 0)
+        uc_rom_direct[110] = {7'h0, 25'h0}; // step 111
+        uc_rom_direct[111] = {7'h0, 25'h8f7790}; // step 112; mul0_coef = c_x_i_0_0 (xw0 piece 0)
+        uc_rom_direct[112] = {7'h0, 25'h8f7790}; // step 113; mul0_coef = c_x_i_0_0 (xw0 piece 1)
+        uc_rom_direct[113] = {7'h0, 25'hadca63}; // step 114; mul0_coef = c_x_i_0_1 (xw0 piece 0)
+        uc_rom_direct[114] = {7'h20, 25'hadca63}; // step 115; mul0_coef = c_x_i_1_0 (xw1 piece 0)
+        uc_rom_direct[115] = {7'h0, 25'hadca63}; // step 116; mul0_coef = c_x_i_1_0 (xw1 piece 1)
+        uc_rom_direct[116] = {7'h40, 25'he3b088}; // step 117; mul0_coef = c_x_i_1_1 (xw1 piece 0)
+        uc_rom_direct[117] = {7'h0, 25'h1}; // step 118; mul0_coef = c_plus_one (u0_code piece 0)
+        uc_rom_direct[118] = {7'h0, 25'h0}; // step 119
+        uc_rom_direct[119] = {7'h0, 25'h0}; // step 120
+        uc_rom_direct[120] = {7'h0, 25'h0}; // step 121
+        uc_rom_direct[121] = {7'h0, 25'h0}; // step 122
+        uc_rom_direct[122] = {7'h0, 25'h0}; // step 123
+        uc_rom_direct[123] = {7'h0, 25'h0}; // step 124
+        uc_rom_direct[124] = {7'h0, 25'h0}; // step 125
+        uc_rom_direct[125] = {7'h0, 25'h0}; // step 126
+        uc_rom_direct[126] = {7'h0, 25'h0}; // step 127
+        uc_rom_direct[127] = {7'h0, 25'h0}; // step 128
+        uc_rom_direct[128] = {7'h0, 25'h0}; // step 129
+        uc_rom_direct[129] = {7'h0, 25'h0}; // step 130
+        uc_rom_direct[130] = {7'h0, 25'hc9e665}; // step 0; mul0_coef = c_ao_2_0 (xhat2_new piece 0)
+        uc_rom_direct[131] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[132] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[133] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[134] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[135] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[136] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[137] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[138] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[139] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[140] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[141] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[142] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[143] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[144] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[145] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[146] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[147] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[148] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[149] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[150] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[151] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[152] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[153] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[154] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[155] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[156] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[157] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[158] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[159] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[160] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[161] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[162] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[163] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[164] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[165] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[166] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[167] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[168] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[169] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[170] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[171] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[172] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[173] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[174] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[175] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[176] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[177] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[178] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[179] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[180] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[181] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[182] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[183] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[184] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[185] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[186] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[187] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[188] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[189] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[190] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[191] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[192] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[193] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[194] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[195] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[196] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[197] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[198] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[199] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[200] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[201] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[202] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[203] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[204] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[205] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[206] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[207] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[208] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[209] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[210] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[211] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[212] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[213] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[214] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[215] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[216] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[217] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[218] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[219] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[220] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[221] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[222] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[223] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[224] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[225] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[226] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[227] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[228] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[229] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[230] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[231] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[232] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[233] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[234] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[235] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[236] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[237] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[238] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[239] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[240] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[241] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[242] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[243] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[244] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[245] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[246] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[247] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[248] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[249] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[250] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[251] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[252] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[253] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[254] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[255] = {7'h0, 25'h0}; // unused
     end
 
     // ---- fabric operations: each reads its operands' registers in its start step
@@ -703,21 +703,18 @@ module paper_10hz_offset (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word0[3:0])
-                4'd1: mul0_pa <= mul0_coef[24:0]; // steps 0, 1, 2, 3, 4, 5, ... (93 in all): xhat2_new piece 0
+                4'd1: mul0_pa <= mul0_coef; // steps 0, 1, 2, 3, 4, 5, ... (103 in all): xhat2_new piece 0
                 4'd2: mul0_pa <= {dp_r6[23], dp_r6}; // steps 86, 87, 96: phi_psi_xi0 piece 0
                 4'd3: mul0_pa <= {1'b0, st_phi1[23:0]}; // step 88: phi_psi_xi1 piece 0
                 4'd4: mul0_pa <= {{19{1'b0}}, {1'b0, st_phi1[28:24]}}; // step 89: phi_psi_xi1 piece 1
-                4'd5: mul0_pa <= {1'b0, mul0_coef[23:0]}; // step 90: one_minus_phi1 piece 0
-                4'd6: mul0_pa <= {{19{mul0_coef[29]}}, mul0_coef[29:24]}; // step 91: one_minus_phi1 piece 1
-                4'd7: mul0_pa <= {{23{mul0_coef[1]}}, mul0_coef[1:0]}; // steps 92, 93, 94, 95, 97, 98, ... (8 in all): one_minus_phi1 piece 0
-                4'd8: mul0_pa <= {dp_r10[23], dp_r10}; // steps 100, 101: h_term0 piece 0
-                4'd9: mul0_pa <= {1'b0, st_phi2[23:0]}; // steps 104, 105: phi2_sq piece 0
-                4'd10: mul0_pa <= {{19{1'b0}}, {1'b0, st_phi2[28:24]}}; // step 106: phi2_sq piece 2
-                4'd11: mul0_pa <= {{9{1'b0}}, {1'b0, st_phi2[28:24]}, 10'h0}; // step 107: phi2_sq piece 3
-                4'd12: mul0_pa <= {{3{dp_r8[21]}}, dp_r8[21:0]}; // step 111: f_lim0_neg piece 0
-                4'd13: mul0_pa <= {{3{dp_r1[21]}}, dp_r1}; // step 119: u0_code piece 0
-                4'd14: mul0_pa <= {{3{dp_r6[21]}}, dp_r6[21:0]}; // step 122: quad_sum1_0 piece 0
-                4'd15: mul0_pa <= {{9{dp_r7[15]}}, dp_r7[15:0]}; // step 123: quad_sum1_0 piece 0
+                4'd5: mul0_pa <= {dp_r10[23], dp_r10}; // steps 100, 101: h_term0 piece 0
+                4'd6: mul0_pa <= {1'b0, st_phi2[23:0]}; // steps 104, 105: phi2_sq piece 0
+                4'd7: mul0_pa <= {{19{1'b0}}, {1'b0, st_phi2[28:24]}}; // step 106: phi2_sq piece 2
+                4'd8: mul0_pa <= {{9{1'b0}}, {1'b0, st_phi2[28:24]}, 10'h0}; // step 107: phi2_sq piece 3
+                4'd9: mul0_pa <= {{3{dp_r8[21]}}, dp_r8[21:0]}; // step 111: f_lim0_neg piece 0
+                4'd10: mul0_pa <= {{3{dp_r1[21]}}, dp_r1}; // step 119: u0_code piece 0
+                4'd11: mul0_pa <= {{3{dp_r6[21]}}, dp_r6[21:0]}; // step 122: quad_sum1_0 piece 0
+                4'd12: mul0_pa <= {{9{dp_r7[15]}}, dp_r7[15:0]}; // step 123: quad_sum1_0 piece 0
                 default: ;
             endcase
         end
@@ -748,18 +745,20 @@ module paper_10hz_offset (
                 6'd21: mul0_pb <= {1'b0, st_phi2[16:0]}; // steps 80, 102, 104, 106: phi2_decayed piece 0
                 6'd22: mul0_pb <= {{5{1'b0}}, {1'b0, st_phi2[28:17]}}; // steps 81, 103, 105, 107: phi2_decayed piece 1
                 6'd23: mul0_pb <= dp_r7; // steps 88, 89, 99: phi_psi_xi1 piece 0
-                6'd24: mul0_pb <= {{16{1'b0}}, 2'h1}; // steps 90, 91, 119: one_minus_phi1 piece 0
-                6'd25: mul0_pb <= {1'b0, dp_r5[16:0]}; // step 94: w0 piece 0
-                6'd26: mul0_pb <= dp_r5[34:17]; // step 95: w0 piece 1
-                6'd27: mul0_pb <= {{16{1'b1}}, 2'h3}; // steps 96, 111: w0 piece 0
-                6'd28: mul0_pb <= {1'b0, dp_r8[16:0]}; // step 100: h_term0 piece 0
-                6'd29: mul0_pb <= {{5{1'b0}}, {1'b0, dp_r8[28:17]}}; // step 101: h_term0 piece 1
-                6'd30: mul0_pb <= {1'b0, dp_r6[16:0]}; // steps 108, 112, 115: fw0 piece 0
-                6'd31: mul0_pb <= {{13{dp_r6[21]}}, dp_r6[21:17]}; // steps 109, 113, 116: fw0 piece 1
-                6'd32: mul0_pb <= {{2{dp_r7[15]}}, dp_r7[15:0]}; // steps 110, 114, 117: fw0 piece 0
-                6'd33: mul0_pb <= {{3{dp_r10[14]}}, dp_r10[14:0]}; // step 118: u0_code piece 0
-                6'd34: mul0_pb <= {{6{dp_r9[11]}}, dp_r9[11:0]}; // step 122: quad_sum1_0 piece 0
-                6'd35: mul0_pb <= {{11{dp_r1[6]}}, dp_r1[6:0]}; // step 123: quad_sum1_0 piece 0
+                6'd24: mul0_pb <= {1'b0, 17'h0}; // step 90: one_minus_phi1 piece 0
+                6'd25: mul0_pb <= {{5{1'b0}}, 13'h800}; // step 91: one_minus_phi1 piece 1
+                6'd26: mul0_pb <= {1'b0, dp_r5[16:0]}; // step 94: w0 piece 0
+                6'd27: mul0_pb <= dp_r5[34:17]; // step 95: w0 piece 1
+                6'd28: mul0_pb <= {{16{1'b1}}, 2'h3}; // steps 96, 111: w0 piece 0
+                6'd29: mul0_pb <= {1'b0, dp_r8[16:0]}; // step 100: h_term0 piece 0
+                6'd30: mul0_pb <= {{5{1'b0}}, {1'b0, dp_r8[28:17]}}; // step 101: h_term0 piece 1
+                6'd31: mul0_pb <= {1'b0, dp_r6[16:0]}; // steps 108, 112, 115: fw0 piece 0
+                6'd32: mul0_pb <= {{13{dp_r6[21]}}, dp_r6[21:17]}; // steps 109, 113, 116: fw0 piece 1
+                6'd33: mul0_pb <= {{2{dp_r7[15]}}, dp_r7[15:0]}; // steps 110, 114, 117: fw0 piece 0
+                6'd34: mul0_pb <= {{3{dp_r10[14]}}, dp_r10[14:0]}; // step 118: u0_code piece 0
+                6'd35: mul0_pb <= {{16{1'b0}}, 2'h1}; // step 119: u0_code piece 0
+                6'd36: mul0_pb <= {{6{dp_r9[11]}}, dp_r9[11:0]}; // step 122: quad_sum1_0 piece 0
+                6'd37: mul0_pb <= {{11{dp_r1[6]}}, dp_r1[6:0]}; // step 123: quad_sum1_0 piece 0
                 default: ;
             endcase
         end
@@ -768,14 +767,14 @@ module paper_10hz_offset (
         if (ce && busy) begin
             case (uc_word0[15:10])
                 6'd1: begin mul0_sel <= 5'd7; mul0_first <= 1'b1; mul0_half <= 4'd11; end // step 1: xhat2_new piece 0 << 7
-                6'd2: begin mul0_sel <= 5'd24; mul0_first <= 1'b0; end // steps 2, 4, 14, 90, 92, 107: xhat2_new piece 1 << 24
+                6'd2: begin mul0_sel <= 5'd24; mul0_first <= 1'b0; end // steps 2, 4, 14, 90, 107: xhat2_new piece 1 << 24
                 6'd3: begin mul0_sel <= 5'd7; mul0_first <= 1'b0; end // step 3: xhat2_new piece 0 << 7
                 6'd4: begin mul0_sel <= 5'd10; mul0_first <= 1'b0; end // step 5: xhat2_new piece 0 << 10
                 6'd5: begin mul0_sel <= 5'd27; mul0_first <= 1'b0; end // step 6: xhat2_new piece 1 << 27
                 6'd6: begin mul0_sel <= 5'd6; mul0_first <= 1'b0; end // steps 7, 15, 27: xhat2_new piece 0 << 6
                 6'd7: begin mul0_sel <= 5'd23; mul0_first <= 1'b0; end // steps 8, 16, 26, 28: xhat2_new piece 1 << 23
                 6'd8: begin mul0_sel <= 5'd0; mul0_first <= 1'b0; end // steps 9, 21, 29, 31, 41, 43, ... (16 in all): xhat2_new piece 0 << 0
-                6'd9: begin mul0_sel <= 5'd17; mul0_first <= 1'b0; end // steps 10, 22, 30, 32, 36, 42, ... (27 in all): xhat2_new piece 1 << 17
+                6'd9: begin mul0_sel <= 5'd17; mul0_first <= 1'b0; end // steps 10, 22, 30, 32, 36, 42, ... (28 in all): xhat2_new piece 1 << 17
                 6'd10: begin mul0_sel <= 5'd12; mul0_first <= 1'b0; end // step 11: xhat2_new piece 0 << 12
                 6'd11: begin mul0_sel <= 5'd18; mul0_first <= 1'b0; end // steps 12, 24, 74: xhat2_new piece 0 << 18
                 6'd12: begin mul0_sel <= 5'd7; mul0_first <= 1'b1; mul0_half <= 4'd8; end // step 13: xhat3_new piece 0 << 7

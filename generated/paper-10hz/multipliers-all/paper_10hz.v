@@ -141,7 +141,7 @@ module paper_10hz (
     reg  [56:0] mul3_acc; // multiplier 3 sum of the pieces so far
     reg  mul3_half; // multiplier 3 start of the sum with stage1's first piece (rounding half code)
     reg  mul3_half2; // multiplier 3 start of the sum with aligned's first piece
-    reg  [27:0] mul4_coef; // multiplier 4 constant operand A whose piece loads this step (a ROM column, the ROM's output register)
+    reg  [24:0] mul4_coef; // multiplier 4 constant operand A whose piece loads this step (a ROM column, the ROM's output register)
     reg  [24:0] mul4_pa; // multiplier 4 piece of A (DSP A register)
     reg  [17:0] mul4_pb; // multiplier 4 piece of B (DSP B register)
     reg  [42:0] mul4_stage1; // multiplier 4 piece product (DSP M/P register)
@@ -174,146 +174,146 @@ module paper_10hz (
     reg  mul6_half; // multiplier 6 start of the sum with stage1's first piece (rounding half code)
     reg  mul6_half2; // multiplier 6 start of the sum with aligned's first piece
     // ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)
-    reg  [31:0] uc_word0; // write codes: [2:0] mul0_pa, [7:3] mul0_pb, [11:8] mul0_sel/mul0_first/mul0_half, [14:12] mul1_pa, [18:15] mul1_pb, [23:19] mul1_sel/mul1_first/mul1_half, [27:24] mul2_pb, [31:28] mul2_sel/mul2_first/mul2_half
-    reg  [31:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
-    reg  [30:0] uc_word1; // write codes: [1:0] mul3_pa, [5:2] mul3_pb, [9:6] mul3_sel/mul3_first/mul3_half, [12:10] mul4_pa, [14:13] mul4_pb, [17:15] mul4_sel/mul4_first/mul4_half, [19:18] mul5_pb, [21:20] mul5_sel/mul5_first/mul5_half, [23:22] mul6_pa, [25:24] mul6_pb, [28:26] mul6_sel/mul6_first/mul6_half, [30:29] dp_r0
-    reg  [30:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
-    reg  [21:0] uc_word2; // write codes: [2:0] dp_r1, [5:3] dp_r2, [8:6] dp_r3, [11:9] dp_r4, [14:12] dp_r5, [17:15] dp_r6, [19:18] dp_r7, [21:20] dp_r9
-    reg  [21:0] uc_next2; // uc_word2 of the next step (the ROM's output register)
-    reg  [7:0] uc_direct3; // write codes: [0] mul2_pa, [1] mul5_pa, [3:2] dp_r8, [5:4] dp_r10, [7:6] dp_r11
-    (* rom_style = "block" *) reg  [84:0] uc_rom [0:63]; // 64 x 85 bit ROM
+    reg  [30:0] uc_word0; // write codes: [2:0] mul0_pa, [7:3] mul0_pb, [11:8] mul0_sel/mul0_first/mul0_half, [13:12] mul1_pa, [17:14] mul1_pb, [22:18] mul1_sel/mul1_first/mul1_half, [26:23] mul2_pb, [30:27] mul2_sel/mul2_first/mul2_half
+    reg  [30:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
+    reg  [31:0] uc_word1; // write codes: [1:0] mul3_pa, [5:2] mul3_pb, [9:6] mul3_sel/mul3_first/mul3_half, [12:10] mul4_pb, [15:13] mul4_sel/mul4_first/mul4_half, [17:16] mul5_pb, [19:18] mul5_sel/mul5_first/mul5_half, [21:20] mul6_pa, [23:22] mul6_pb, [26:24] mul6_sel/mul6_first/mul6_half, [28:27] dp_r0, [31:29] dp_r1
+    reg  [31:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
+    reg  [18:0] uc_word2; // write codes: [2:0] dp_r2, [5:3] dp_r3, [8:6] dp_r4, [11:9] dp_r5, [14:12] dp_r6, [16:15] dp_r7, [18:17] dp_r9
+    reg  [18:0] uc_next2; // uc_word2 of the next step (the ROM's output register)
+    reg  [8:0] uc_direct3; // write codes: [0] mul2_pa, [1] mul4_pa, [2] mul5_pa, [4:3] dp_r8, [6:5] dp_r10, [8:7] dp_r11
+    (* rom_style = "block" *) reg  [81:0] uc_rom [0:63]; // 64 x 82 bit ROM
     initial begin
-        uc_rom[0] = {32'h23119219, 31'h21008d, 22'h0}; // step 2
-        uc_rom[1] = {32'h341a1321, 31'hd1, 22'h0}; // step 3
-        uc_rom[2] = {32'h45129429, 31'h95, 22'h0}; // step 4
-        uc_rom[3] = {32'h56231331, 31'h119, 22'h48}; // step 5
-        uc_rom[4] = {32'h672b9439, 31'h15d, 22'h90}; // step 6
-        uc_rom[5] = {32'h78341541, 31'h1a1, 22'h0}; // step 7
-        uc_rom[6] = {32'h893c9649, 31'h14469e5, 22'h0}; // step 8
-        uc_rom[7] = {32'h9a451751, 31'h679ee29, 22'h0}; // step 9
-        uc_rom[8] = {32'ha0480800, 31'h9a23240, 22'h0}; // step 10
-        uc_rom[9] = {32'h0, 31'hec2d000, 22'h0}; // step 11
-        uc_rom[10] = {32'h0, 31'h10010000, 22'h0}; // step 12
-        uc_rom[11] = {32'h0, 31'h0, 22'h18}; // step 13
-        uc_rom[12] = {32'h5029029, 31'h2e, 22'h0}; // step 14
-        uc_rom[13] = {32'hb6531931, 31'h40000280, 22'hc0}; // step 15
-        uc_rom[14] = {32'h672b9639, 31'h0, 22'h0}; // step 16
-        uc_rom[15] = {32'hc8241541, 31'h0, 22'h0}; // step 17
-        uc_rom[16] = {32'hd0280600, 31'h0, 22'h3}; // step 18
-        uc_rom[17] = {32'h0, 31'h0, 22'h0}; // step 19
-        uc_rom[18] = {32'h0, 31'h0, 22'h0}; // step 20
-        uc_rom[19] = {32'h0, 31'h0, 22'h9200}; // step 21
-        uc_rom[20] = {32'h5a05a, 31'h0, 22'h40000}; // step 22
-        uc_rom[21] = {32'h5dba62, 31'h0, 22'h400}; // step 23
-        uc_rom[22] = {32'h600600, 31'h0, 22'h600}; // step 24
-        uc_rom[23] = {32'h6b, 31'h0, 22'h0}; // step 25
-        uc_rom[24] = {32'ha73, 31'h0, 22'h0}; // step 26
-        uc_rom[25] = {32'h600, 31'h0, 22'h12000}; // step 27
-        uc_rom[26] = {32'h1c00c, 31'h0, 22'h0}; // step 28
-        uc_rom[27] = {32'h6a4b14, 31'h0, 22'h0}; // step 29
-        uc_rom[28] = {32'h2dc67a, 31'h0, 22'h18000}; // step 30
-        uc_rom[29] = {32'h700800, 31'h0, 22'h0}; // step 31
-        uc_rom[30] = {32'h0, 31'h0, 22'h0}; // step 32
-        uc_rom[31] = {32'h0, 31'h0, 22'h0}; // step 33
-        uc_rom[32] = {32'h0, 31'h0, 22'h3800}; // step 34
-        uc_rom[33] = {32'hb061081, 31'h0, 22'h0}; // step 35
-        uc_rom[34] = {32'hec7e9c89, 31'h0, 22'h0}; // step 36
-        uc_rom[35] = {32'h6d2f1691, 31'h0, 22'h0}; // step 37
-        uc_rom[36] = {32'h30800500, 31'h0, 22'h0}; // step 38
-        uc_rom[37] = {32'h0, 31'h0, 22'h0}; // step 39
-        uc_rom[38] = {32'h0, 31'h0, 22'h0}; // step 40
-        uc_rom[39] = {32'h0, 31'h0, 22'h180100}; // step 41
-        uc_rom[40] = {32'h9d, 31'h0, 22'h0}; // step 42
-        uc_rom[41] = {32'hda6, 31'h0, 22'h4000}; // step 43
-        uc_rom[42] = {32'h700, 31'h0, 22'h4}; // step 44
-        uc_rom[43] = {32'hac, 31'h0, 22'h0}; // step 45
-        uc_rom[44] = {32'heb7, 31'h0, 22'h0}; // step 46
-        uc_rom[45] = {32'h500, 31'h0, 22'h20}; // step 47
-        uc_rom[46] = {32'h0, 31'h0, 22'h28}; // step 48
-        uc_rom[47] = {32'h0, 31'h0, 22'h0}; // step 49
-        uc_rom[48] = {32'h0, 31'h0, 22'h20000}; // step 50
-        uc_rom[49] = {32'h0, 31'h0, 22'h28000}; // step 51
-        uc_rom[50] = {32'h0, 31'h0, 22'h2c0000}; // step 52
-        uc_rom[51] = {32'h0, 31'h0, 22'h30000}; // step 53
-        uc_rom[52] = {32'h0, 31'h0, 22'h38000}; // step 54
-        uc_rom[53] = {32'h0, 31'h0, 22'h0}; // step 55
-        uc_rom[54] = {32'h12091111, 31'h18c449, 22'h2}; // step 1
-        uc_rom[55] = {32'h1009009, 31'h20042405, 22'h1}; // step 0
-        uc_rom[56] = {32'h0, 31'h0, 22'h0}; // unused
-        uc_rom[57] = {32'h0, 31'h0, 22'h0}; // unused
-        uc_rom[58] = {32'h0, 31'h0, 22'h0}; // unused
-        uc_rom[59] = {32'h0, 31'h0, 22'h0}; // unused
-        uc_rom[60] = {32'h0, 31'h0, 22'h0}; // unused
-        uc_rom[61] = {32'h0, 31'h0, 22'h0}; // unused
-        uc_rom[62] = {32'h0, 31'h0, 22'h0}; // unused
-        uc_rom[63] = {32'h0, 31'h0, 22'h0}; // unused
+        uc_rom[0] = {31'h1188d219, 32'h8408d, 19'h0}; // step 2
+        uc_rom[1] = {31'h1a0d1321, 32'hd1, 19'h0}; // step 3
+        uc_rom[2] = {31'h22895429, 32'h95, 19'h0}; // step 4
+        uc_rom[3] = {31'h2b119331, 32'h119, 19'h9}; // step 5
+        uc_rom[4] = {31'h3395d439, 32'h15d, 19'h12}; // step 6
+        uc_rom[5] = {31'h3c1a1541, 32'h1a1, 19'h0}; // step 7
+        uc_rom[6] = {31'h449e5649, 32'h510de5, 19'h0}; // step 8
+        uc_rom[7] = {31'h4d229751, 32'h19e7229, 19'h0}; // step 9
+        uc_rom[8] = {31'h50240800, 32'h2684640, 19'h0}; // step 10
+        uc_rom[9] = {31'h0, 32'h3b08800, 19'h0}; // step 11
+        uc_rom[10] = {31'h0, 32'h4004000, 19'h0}; // step 12
+        uc_rom[11] = {31'h0, 32'h0, 19'h3}; // step 13
+        uc_rom[12] = {31'h2815029, 32'h2e, 19'h0}; // step 14
+        uc_rom[13] = {31'h5b299931, 32'h10000280, 19'h18}; // step 15
+        uc_rom[14] = {31'h3395d639, 32'h0, 19'h0}; // step 16
+        uc_rom[15] = {31'h64121541, 32'h0, 19'h0}; // step 17
+        uc_rom[16] = {31'h68140600, 32'h60000000, 19'h0}; // step 18
+        uc_rom[17] = {31'h0, 32'h0, 19'h0}; // step 19
+        uc_rom[18] = {31'h0, 32'h0, 19'h0}; // step 20
+        uc_rom[19] = {31'h0, 32'h0, 19'h1240}; // step 21
+        uc_rom[20] = {31'h2e05a, 32'h0, 19'h8000}; // step 22
+        uc_rom[21] = {31'h2efa62, 32'h0, 19'h80}; // step 23
+        uc_rom[22] = {31'h300600, 32'h0, 19'hc0}; // step 24
+        uc_rom[23] = {31'h6b, 32'h0, 19'h0}; // step 25
+        uc_rom[24] = {31'ha73, 32'h0, 19'h0}; // step 26
+        uc_rom[25] = {31'h600, 32'h0, 19'h2400}; // step 27
+        uc_rom[26] = {31'hd009, 32'h0, 19'h0}; // step 28
+        uc_rom[27] = {31'h351b11, 32'h0, 19'h0}; // step 29
+        uc_rom[28] = {31'h16d67a, 32'h0, 19'h3000}; // step 30
+        uc_rom[29] = {31'h380800, 32'h0, 19'h0}; // step 31
+        uc_rom[30] = {31'h0, 32'h0, 19'h0}; // step 32
+        uc_rom[31] = {31'h0, 32'h0, 19'h0}; // step 33
+        uc_rom[32] = {31'h0, 32'h0, 19'h700}; // step 34
+        uc_rom[33] = {31'h5831081, 32'h0, 19'h0}; // step 35
+        uc_rom[34] = {31'h763f5c89, 32'h0, 19'h0}; // step 36
+        uc_rom[35] = {31'h36979691, 32'h0, 19'h0}; // step 37
+        uc_rom[36] = {31'h18400500, 32'h0, 19'h0}; // step 38
+        uc_rom[37] = {31'h0, 32'h0, 19'h0}; // step 39
+        uc_rom[38] = {31'h0, 32'h0, 19'h0}; // step 40
+        uc_rom[39] = {31'h0, 32'h0, 19'h30020}; // step 41
+        uc_rom[40] = {31'h9c, 32'h0, 19'h0}; // step 42
+        uc_rom[41] = {31'hda5, 32'h0, 19'h800}; // step 43
+        uc_rom[42] = {31'h700, 32'h80000000, 19'h0}; // step 44
+        uc_rom[43] = {31'ha9, 32'h0, 19'h0}; // step 45
+        uc_rom[44] = {31'heb6, 32'h0, 19'h0}; // step 46
+        uc_rom[45] = {31'h500, 32'h0, 19'h4}; // step 47
+        uc_rom[46] = {31'h0, 32'h0, 19'h5}; // step 48
+        uc_rom[47] = {31'h0, 32'h0, 19'h0}; // step 49
+        uc_rom[48] = {31'h0, 32'h0, 19'h4000}; // step 50
+        uc_rom[49] = {31'h0, 32'h0, 19'h5000}; // step 51
+        uc_rom[50] = {31'h0, 32'h0, 19'h58000}; // step 52
+        uc_rom[51] = {31'h0, 32'h0, 19'h6000}; // step 53
+        uc_rom[52] = {31'h0, 32'h0, 19'h7000}; // step 54
+        uc_rom[53] = {31'h0, 32'h0, 19'h0}; // step 55
+        uc_rom[54] = {31'h9049111, 32'h40062849, 19'h0}; // step 1
+        uc_rom[55] = {31'h805009, 32'h28010405, 19'h0}; // step 0
+        uc_rom[56] = {31'h0, 32'h0, 19'h0}; // unused
+        uc_rom[57] = {31'h0, 32'h0, 19'h0}; // unused
+        uc_rom[58] = {31'h0, 32'h0, 19'h0}; // unused
+        uc_rom[59] = {31'h0, 32'h0, 19'h0}; // unused
+        uc_rom[60] = {31'h0, 32'h0, 19'h0}; // unused
+        uc_rom[61] = {31'h0, 32'h0, 19'h0}; // unused
+        uc_rom[62] = {31'h0, 32'h0, 19'h0}; // unused
+        uc_rom[63] = {31'h0, 32'h0, 19'h0}; // unused
     end
-    (* rom_style = "block" *) reg  [160:0] uc_rom_direct [0:63]; // 64 x 161 bit ROM
+    (* rom_style = "block" *) reg  [158:0] uc_rom_direct [0:63]; // 64 x 159 bit ROM
     initial begin
-        uc_rom_direct[0] = {8'h3, 25'h10ba60c, 25'h84f51d, 25'he88c70, 25'h178b83f, 28'hfee6cd, 25'hfee6cd}; // step 1; mul0_coef = c_ao_2_0 (xhat2_new piece 1); mul1_coef = c_ao_3_0 (xhat3_new piece 1); mul2_coef = c_ao_0_0 (xhat0_new piece 1); mul3_coef = c_ao_1_0 (xhat1_new piece 1); mul4_coef = c_rho (phi1_decayed piece 1); mul5_coef = c_rho (phi2_decayed piece 1)
-        uc_rom_direct[1] = {8'h1, 25'h12f090b, 25'he36a74, 25'hc39243, 25'h11c7d21, 28'h0, 25'h0}; // step 2; mul0_coef = c_ao_2_1 (xhat2_new piece 0); mul1_coef = c_ao_3_1 (xhat3_new piece 0); mul2_coef = c_ao_0_1 (xhat0_new piece 0); mul3_coef = c_ao_1_1 (xhat1_new piece 0)
-        uc_rom_direct[2] = {8'h1, 25'h12f090b, 25'he36a74, 25'hc39243, 25'h11c7d21, 28'h0, 25'h0}; // step 3; mul0_coef = c_ao_2_1 (xhat2_new piece 1); mul1_coef = c_ao_3_1 (xhat3_new piece 1); mul2_coef = c_ao_0_1 (xhat0_new piece 1); mul3_coef = c_ao_1_1 (xhat1_new piece 1)
-        uc_rom_direct[3] = {8'h1, 25'hfce912, 25'haf6b8a, 25'h1337560, 25'hf0772d, 28'h0, 25'h0}; // step 4; mul0_coef = c_ao_2_2 (xhat2_new piece 0); mul1_coef = c_ao_3_2 (xhat3_new piece 0); mul2_coef = c_ao_0_2 (xhat0_new piece 0); mul3_coef = c_ao_1_2 (xhat1_new piece 0)
-        uc_rom_direct[4] = {8'h1, 25'hfce912, 25'haf6b8a, 25'h1337560, 25'hf0772d, 28'h0, 25'h0}; // step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece 1); mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
-        uc_rom_direct[5] = {8'h1, 25'h12690f0, 25'hf9dd1e, 25'hc98db3, 25'h1130c41, 28'h0, 25'h0}; // step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece 0); mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
-        uc_rom_direct[6] = {8'h1, 25'h12690f0, 25'hf9dd1e, 25'hc98db3, 25'h1130c41, 28'h0, 25'h0}; // step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece 1); mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
-        uc_rom_direct[7] = {8'h3, 25'h9c325a, 25'h14f117e, 25'hc37e7b, 25'h11a2bd6, 28'h4000000, 25'ha3d70a}; // step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new piece 0); mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece 0); mul4_coef = c_phi_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
-        uc_rom_direct[8] = {8'h3, 25'h80bd78, 25'h173a9ba, 25'h10f2433, 25'h8e5f0b, 28'h4000000, 25'ha3d70a}; // step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new piece 0); mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece 0); mul4_coef = c_phi_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
-        uc_rom_direct[9] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'hfffffff, 25'h0}; // step 10; mul4_coef = c_minus_one (one_minus_phi1 piece 0)
-        uc_rom_direct[10] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'hfffffff, 25'h0}; // step 11; mul4_coef = c_minus_one (one_minus_phi1 piece 1)
-        uc_rom_direct[11] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 12
-        uc_rom_direct[12] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 13
-        uc_rom_direct[13] = {8'h1, 25'h17145aa, 25'ha9bb67, 25'h8a4be7, 25'h0, 28'h0, 25'h0}; // step 14; mul0_coef = c_psi_0_0 (psi_xi0 piece 0); mul1_coef = c_psi_1_0 (psi_xi1 piece 0); mul2_coef = c_lambda_0_0 (lx0 piece 0)
-        uc_rom_direct[14] = {8'h1, 25'h17145aa, 25'ha9bb67, 25'h8a4be7, 25'h0, 28'h0, 25'h0}; // step 15; mul0_coef = c_psi_0_0 (psi_xi0 piece 1); mul1_coef = c_psi_1_0 (psi_xi1 piece 1); mul2_coef = c_lambda_0_0 (lx0 piece 1)
-        uc_rom_direct[15] = {8'h1, 25'h1518d30, 25'hd85a87, 25'h1012788, 25'h0, 28'h0, 25'h0}; // step 16; mul0_coef = c_psi_0_1 (psi_xi0 piece 0); mul1_coef = c_psi_1_1 (psi_xi1 piece 0); mul2_coef = c_lambda_0_1 (lx0 piece 0)
-        uc_rom_direct[16] = {8'h1, 25'h1518d30, 25'hd85a87, 25'h1012788, 25'h0, 28'h0, 25'h0}; // step 17; mul0_coef = c_psi_0_1 (psi_xi0 piece 1); mul1_coef = c_psi_1_1 (psi_xi1 piece 1); mul2_coef = c_lambda_0_1 (lx0 piece 1)
-        uc_rom_direct[17] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 18
-        uc_rom_direct[18] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 19
-        uc_rom_direct[19] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 20
-        uc_rom_direct[20] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 21
-        uc_rom_direct[21] = {8'h4, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 22
-        uc_rom_direct[22] = {8'h8, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 23
-        uc_rom_direct[23] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 24
-        uc_rom_direct[24] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 25
-        uc_rom_direct[25] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 26
-        uc_rom_direct[26] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 27
-        uc_rom_direct[27] = {8'h0, 25'h1, 25'h1, 25'h0, 25'h0, 28'h0, 25'h0}; // step 28; mul0_coef = c_plus_one (w0 piece 0); mul1_coef = c_plus_one (w1 piece 0)
-        uc_rom_direct[28] = {8'h0, 25'h1, 25'h1, 25'h0, 25'h0, 28'h0, 25'h0}; // step 29; mul0_coef = c_plus_one (w0 piece 1); mul1_coef = c_plus_one (w1 piece 1)
-        uc_rom_direct[29] = {8'h0, 25'h0, 25'h1ffffff, 25'h0, 25'h0, 28'h0, 25'h0}; // step 30; mul1_coef = c_minus_one (w1 piece 0)
-        uc_rom_direct[30] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 31
-        uc_rom_direct[31] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 32
-        uc_rom_direct[32] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 33
-        uc_rom_direct[33] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 34
-        uc_rom_direct[34] = {8'h1, 25'h16466f5, 25'h8f7790, 25'hadca63, 25'h0, 28'h0, 25'h0}; // step 35; mul0_coef = c_f_0_0 (fw0 piece 0); mul1_coef = c_x_i_0_0 (xw0 piece 0); mul2_coef = c_x_i_1_0 (xw1 piece 0)
-        uc_rom_direct[35] = {8'h1, 25'h16466f5, 25'h8f7790, 25'hadca63, 25'h0, 28'h0, 25'h0}; // step 36; mul0_coef = c_f_0_0 (fw0 piece 1); mul1_coef = c_x_i_0_0 (xw0 piece 1); mul2_coef = c_x_i_1_0 (xw1 piece 1)
-        uc_rom_direct[36] = {8'h1, 25'h88ca71, 25'hadca63, 25'he3b088, 25'h0, 28'h0, 25'h0}; // step 37; mul0_coef = c_f_0_1 (fw0 piece 0); mul1_coef = c_x_i_0_1 (xw0 piece 0); mul2_coef = c_x_i_1_1 (xw1 piece 0)
-        uc_rom_direct[37] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 38
-        uc_rom_direct[38] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 39
-        uc_rom_direct[39] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 40
-        uc_rom_direct[40] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 41
-        uc_rom_direct[41] = {8'h50, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 42
-        uc_rom_direct[42] = {8'h80, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 43
-        uc_rom_direct[43] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 44
-        uc_rom_direct[44] = {8'h0, 25'h1, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 45; mul0_coef = c_plus_one (u0_code piece 0)
-        uc_rom_direct[45] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 46
-        uc_rom_direct[46] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 47
-        uc_rom_direct[47] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 48
-        uc_rom_direct[48] = {8'h20, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 49
-        uc_rom_direct[49] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 50
-        uc_rom_direct[50] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 51
-        uc_rom_direct[51] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 52
-        uc_rom_direct[52] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 53
-        uc_rom_direct[53] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 54
-        uc_rom_direct[54] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // step 55
-        uc_rom_direct[55] = {8'h3, 25'h10ba60c, 25'h84f51d, 25'he88c70, 25'h178b83f, 28'hfee6cd, 25'hfee6cd}; // step 0; mul0_coef = c_ao_2_0 (xhat2_new piece 0); mul1_coef = c_ao_3_0 (xhat3_new piece 0); mul2_coef = c_ao_0_0 (xhat0_new piece 0); mul3_coef = c_ao_1_0 (xhat1_new piece 0); mul4_coef = c_rho (phi1_decayed piece 0); mul5_coef = c_rho (phi2_decayed piece 0)
-        uc_rom_direct[56] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // unused
-        uc_rom_direct[57] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // unused
-        uc_rom_direct[58] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // unused
-        uc_rom_direct[59] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // unused
-        uc_rom_direct[60] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // unused
-        uc_rom_direct[61] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // unused
-        uc_rom_direct[62] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // unused
-        uc_rom_direct[63] = {8'h0, 25'h0, 25'h0, 25'h0, 25'h0, 28'h0, 25'h0}; // unused
+        uc_rom_direct[0] = {9'h7, 25'h10ba60c, 25'h84f51d, 25'he88c70, 25'h178b83f, 25'hfee6cd, 25'hfee6cd}; // step 1; mul0_coef = c_ao_2_0 (xhat2_new piece 1); mul1_coef = c_ao_3_0 (xhat3_new piece 1); mul2_coef = c_ao_0_0 (xhat0_new piece 1); mul3_coef = c_ao_1_0 (xhat1_new piece 1); mul4_coef = c_rho (phi1_decayed piece 1); mul5_coef = c_rho (phi2_decayed piece 1)
+        uc_rom_direct[1] = {9'h1, 25'h12f090b, 25'he36a74, 25'hc39243, 25'h11c7d21, 25'h0, 25'h0}; // step 2; mul0_coef = c_ao_2_1 (xhat2_new piece 0); mul1_coef = c_ao_3_1 (xhat3_new piece 0); mul2_coef = c_ao_0_1 (xhat0_new piece 0); mul3_coef = c_ao_1_1 (xhat1_new piece 0)
+        uc_rom_direct[2] = {9'h1, 25'h12f090b, 25'he36a74, 25'hc39243, 25'h11c7d21, 25'h0, 25'h0}; // step 3; mul0_coef = c_ao_2_1 (xhat2_new piece 1); mul1_coef = c_ao_3_1 (xhat3_new piece 1); mul2_coef = c_ao_0_1 (xhat0_new piece 1); mul3_coef = c_ao_1_1 (xhat1_new piece 1)
+        uc_rom_direct[3] = {9'h1, 25'hfce912, 25'haf6b8a, 25'h1337560, 25'hf0772d, 25'h0, 25'h0}; // step 4; mul0_coef = c_ao_2_2 (xhat2_new piece 0); mul1_coef = c_ao_3_2 (xhat3_new piece 0); mul2_coef = c_ao_0_2 (xhat0_new piece 0); mul3_coef = c_ao_1_2 (xhat1_new piece 0)
+        uc_rom_direct[4] = {9'h1, 25'hfce912, 25'haf6b8a, 25'h1337560, 25'hf0772d, 25'h0, 25'h0}; // step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece 1); mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
+        uc_rom_direct[5] = {9'h1, 25'h12690f0, 25'hf9dd1e, 25'hc98db3, 25'h1130c41, 25'h0, 25'h0}; // step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece 0); mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
+        uc_rom_direct[6] = {9'h1, 25'h12690f0, 25'hf9dd1e, 25'hc98db3, 25'h1130c41, 25'h0, 25'h0}; // step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece 1); mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
+        uc_rom_direct[7] = {9'h7, 25'h9c325a, 25'h14f117e, 25'hc37e7b, 25'h11a2bd6, 25'h1, 25'ha3d70a}; // step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new piece 0); mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece 0); mul4_coef = c_plus_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
+        uc_rom_direct[8] = {9'h7, 25'h80bd78, 25'h173a9ba, 25'h10f2433, 25'h8e5f0b, 25'h1, 25'ha3d70a}; // step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new piece 0); mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece 0); mul4_coef = c_plus_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
+        uc_rom_direct[9] = {9'h2, 25'h0, 25'h0, 25'h0, 25'h0, 25'h1ffffff, 25'h0}; // step 10; mul4_coef = c_minus_one (one_minus_phi1 piece 0)
+        uc_rom_direct[10] = {9'h2, 25'h0, 25'h0, 25'h0, 25'h0, 25'h1ffffff, 25'h0}; // step 11; mul4_coef = c_minus_one (one_minus_phi1 piece 1)
+        uc_rom_direct[11] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 12
+        uc_rom_direct[12] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 13
+        uc_rom_direct[13] = {9'h1, 25'h17145aa, 25'ha9bb67, 25'h8a4be7, 25'h0, 25'h0, 25'h0}; // step 14; mul0_coef = c_psi_0_0 (psi_xi0 piece 0); mul1_coef = c_psi_1_0 (psi_xi1 piece 0); mul2_coef = c_lambda_0_0 (lx0 piece 0)
+        uc_rom_direct[14] = {9'h1, 25'h17145aa, 25'ha9bb67, 25'h8a4be7, 25'h0, 25'h0, 25'h0}; // step 15; mul0_coef = c_psi_0_0 (psi_xi0 piece 1); mul1_coef = c_psi_1_0 (psi_xi1 piece 1); mul2_coef = c_lambda_0_0 (lx0 piece 1)
+        uc_rom_direct[15] = {9'h1, 25'h1518d30, 25'hd85a87, 25'h1012788, 25'h0, 25'h0, 25'h0}; // step 16; mul0_coef = c_psi_0_1 (psi_xi0 piece 0); mul1_coef = c_psi_1_1 (psi_xi1 piece 0); mul2_coef = c_lambda_0_1 (lx0 piece 0)
+        uc_rom_direct[16] = {9'h1, 25'h1518d30, 25'hd85a87, 25'h1012788, 25'h0, 25'h0, 25'h0}; // step 17; mul0_coef = c_psi_0_1 (psi_xi0 piece 1); mul1_coef = c_psi_1_1 (psi_xi1 piece 1); mul2_coef = c_lambda_0_1 (lx0 piece 1)
+        uc_rom_direct[17] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 18
+        uc_rom_direct[18] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 19
+        uc_rom_direct[19] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 20
+        uc_rom_direct[20] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 21
+        uc_rom_direct[21] = {9'h8, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 22
+        uc_rom_direct[22] = {9'h10, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 23
+        uc_rom_direct[23] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 24
+        uc_rom_direct[24] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 25
+        uc_rom_direct[25] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 26
+        uc_rom_direct[26] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 27
+        uc_rom_direct[27] = {9'h0, 25'h1, 25'h1, 25'h0, 25'h0, 25'h0, 25'h0}; // step 28; mul0_coef = c_plus_one (w0 piece 0); mul1_coef = c_plus_one (w1 piece 0)
+        uc_rom_direct[28] = {9'h0, 25'h1, 25'h1, 25'h0, 25'h0, 25'h0, 25'h0}; // step 29; mul0_coef = c_plus_one (w0 piece 1); mul1_coef = c_plus_one (w1 piece 1)
+        uc_rom_direct[29] = {9'h0, 25'h0, 25'h1ffffff, 25'h0, 25'h0, 25'h0, 25'h0}; // step 30; mul1_coef = c_minus_one (w1 piece 0)
+        uc_rom_direct[30] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 31
+        uc_rom_direct[31] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 32
+        uc_rom_direct[32] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 33
+        uc_rom_direct[33] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 34
+        uc_rom_direct[34] = {9'h1, 25'h16466f5, 25'h8f7790, 25'hadca63, 25'h0, 25'h0, 25'h0}; // step 35; mul0_coef = c_f_0_0 (fw0 piece 0); mul1_coef = c_x_i_0_0 (xw0 piece 0); mul2_coef = c_x_i_1_0 (xw1 piece 0)
+        uc_rom_direct[35] = {9'h1, 25'h16466f5, 25'h8f7790, 25'hadca63, 25'h0, 25'h0, 25'h0}; // step 36; mul0_coef = c_f_0_0 (fw0 piece 1); mul1_coef = c_x_i_0_0 (xw0 piece 1); mul2_coef = c_x_i_1_0 (xw1 piece 1)
+        uc_rom_direct[36] = {9'h1, 25'h88ca71, 25'hadca63, 25'he3b088, 25'h0, 25'h0, 25'h0}; // step 37; mul0_coef = c_f_0_1 (fw0 piece 0); mul1_coef = c_x_i_0_1 (xw0 piece 0); mul2_coef = c_x_i_1_1 (xw1 piece 0)
+        uc_rom_direct[37] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 38
+        uc_rom_direct[38] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 39
+        uc_rom_direct[39] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 40
+        uc_rom_direct[40] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 41
+        uc_rom_direct[41] = {9'ha0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 42
+        uc_rom_direct[42] = {9'h100, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 43
+        uc_rom_direct[43] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 44
+        uc_rom_direct[44] = {9'h0, 25'h1, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 45; mul0_coef = c_plus_one (u0_code piece 0)
+        uc_rom_direct[45] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 46
+        uc_rom_direct[46] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 47
+        uc_rom_direct[47] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 48
+        uc_rom_direct[48] = {9'h40, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 49
+        uc_rom_direct[49] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 50
+        uc_rom_direct[50] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 51
+        uc_rom_direct[51] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 52
+        uc_rom_direct[52] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 53
+        uc_rom_direct[53] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 54
+        uc_rom_direct[54] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // step 55
+        uc_rom_direct[55] = {9'h7, 25'h10ba60c, 25'h84f51d, 25'he88c70, 25'h178b83f, 25'hfee6cd, 25'hfee6cd}; // step 0; mul0_coef = c_ao_2_0 (xhat2_new piece 0); mul1_coef = c_ao_3_0 (xhat3_new piece 0); mul2_coef = c_ao_0_0 (xhat0_new piece 0); mul3_coef = c_ao_1_0 (xhat1_new piece 0); mul4_coef = c_rho (phi1_decayed piece 0); mul5_coef = c_rho (phi2_decayed piece 0)
+        uc_rom_direct[56] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // unused
+        uc_rom_direct[57] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // unused
+        uc_rom_direct[58] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // unused
+        uc_rom_direct[59] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // unused
+        uc_rom_direct[60] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // unused
+        uc_rom_direct[61] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // unused
+        uc_rom_direct[62] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // unused
+        uc_rom_direct[63] = {9'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0, 25'h0}; // unused
     end
 
     // ---- fabric operations: each reads its operands' registers in its start step
@@ -370,13 +370,12 @@ module paper_10hz (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word0[2:0])
-                3'd1: mul0_pa <= mul0_coef; // steps 0, 1, 2, 3, 4, 5, ... (17 in all): xhat2_new piece 0
+                3'd1: mul0_pa <= mul0_coef; // steps 0, 1, 2, 3, 4, 5, ... (20 in all): xhat2_new piece 0
                 3'd2: mul0_pa <= {{3{dp_r5[21]}}, dp_r5}; // steps 22, 23, 30: phi_psi_xi0 piece 0
                 3'd3: mul0_pa <= {dp_r4[23], dp_r4}; // steps 25, 26: h_term0 piece 0
-                3'd4: mul0_pa <= {{23{mul0_coef[1]}}, mul0_coef[1:0]}; // steps 28, 29, 45: w0 piece 0
-                3'd5: mul0_pa <= {{5{dp_r5[19]}}, dp_r5[19:0]}; // step 42: quad_sum1_0 piece 0
-                3'd6: mul0_pa <= {{10{dp_r4[14]}}, dp_r4[14:0]}; // step 43: quad_sum1_0 piece 0
-                3'd7: mul0_pa <= {{4{dp_r1[20]}}, dp_r1}; // step 46: u0_code piece 0
+                3'd4: mul0_pa <= {{5{dp_r5[19]}}, dp_r5[19:0]}; // step 42: quad_sum1_0 piece 0
+                3'd5: mul0_pa <= {{10{dp_r4[14]}}, dp_r4[14:0]}; // step 43: quad_sum1_0 piece 0
+                3'd6: mul0_pa <= {{4{dp_r1[20]}}, dp_r1}; // step 46: u0_code piece 0
                 default: ;
             endcase
         end
@@ -452,18 +451,17 @@ module paper_10hz (
     // ---- multiplier 1: 28 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 13 product(s)
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[14:12])
-                3'd1: mul1_pa <= mul1_coef; // steps 0, 1, 2, 3, 4, 5, ... (17 in all): xhat3_new piece 0
-                3'd2: mul1_pa <= {1'b0, st_phi1[23:0]}; // step 22: phi_psi_xi1 piece 0
-                3'd3: mul1_pa <= {{21{1'b0}}, {1'b0, st_phi1[26:24]}}; // step 23: phi_psi_xi1 piece 1
-                3'd4: mul1_pa <= {{23{mul1_coef[1]}}, mul1_coef[1:0]}; // steps 28, 29, 30: w1 piece 0
+            case (uc_word0[13:12])
+                2'd1: mul1_pa <= mul1_coef; // steps 0, 1, 2, 3, 4, 5, ... (20 in all): xhat3_new piece 0
+                2'd2: mul1_pa <= {1'b0, st_phi1[23:0]}; // step 22: phi_psi_xi1 piece 0
+                2'd3: mul1_pa <= {{21{1'b0}}, {1'b0, st_phi1[26:24]}}; // step 23: phi_psi_xi1 piece 1
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[18:15])
+            case (uc_word0[17:14])
                 4'd1: mul1_pb <= {1'b0, st_xhat0[16:0]}; // step 0: xhat3_new piece 0
                 4'd2: mul1_pb <= st_xhat0[34:17]; // step 1: xhat3_new piece 1
                 4'd3: mul1_pb <= {1'b0, st_xhat1[16:0]}; // steps 2, 28: xhat3_new piece 0
@@ -484,7 +482,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[23:19])
+            case (uc_word0[22:18])
                 5'd1: begin mul1_sel <= 5'd4; mul1_first <= 1'b1; mul1_half <= 3'd3; end // step 1: xhat3_new piece 0 << 4
                 5'd2: begin mul1_sel <= 5'd21; mul1_first <= 1'b0; end // steps 2, 4: xhat3_new piece 1 << 21
                 5'd3: begin mul1_sel <= 5'd4; mul1_first <= 1'b0; end // step 3: xhat3_new piece 0 << 4
@@ -534,7 +532,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[27:24])
+            case (uc_word0[26:23])
                 4'd1: mul2_pb <= {1'b0, st_xhat0[16:0]}; // step 0: xhat0_new piece 0
                 4'd2: mul2_pb <= st_xhat0[34:17]; // step 1: xhat0_new piece 1
                 4'd3: mul2_pb <= {1'b0, st_xhat1[16:0]}; // step 2: xhat0_new piece 0
@@ -554,7 +552,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[31:28])
+            case (uc_word0[30:27])
                 4'd1: begin mul2_sel <= 5'd3; mul2_first <= 1'b1; mul2_half <= 2'd1; end // step 1: xhat0_new piece 0 << 3
                 4'd2: begin mul2_sel <= 5'd20; mul2_first <= 1'b0; end // step 2: xhat0_new piece 1 << 20
                 4'd3: begin mul2_sel <= 5'd4; mul2_first <= 1'b0; end // steps 3, 38: xhat0_new piece 0 << 4
@@ -654,36 +652,33 @@ module paper_10hz (
     wire [56:0] mul3_base = (mul3_acc & {57{mul3_more}}) | ({35'h0, mul3_half2 == 1'b1, 21'h0} & {57{mul3_first2}});
     wire [56:0] mul3_acc_next = mul3_base + mul3_aligned;
 
-    // ---- multiplier 4: 28 x 28 bit signed in pieces of 25 x 18 (one DSP slice), 3 product(s)
+    // ---- multiplier 4: 25 x 28 bit signed in pieces of 25 x 18 (one DSP slice), 3 product(s)
+    always @(posedge clk) begin
+        if (ce && busy) begin
+            case (uc_direct3[1])
+                1'b1: mul4_pa <= mul4_coef; // steps 0, 1, 8, 9, 10, 11: phi1_decayed piece 0
+                default: ;
+            endcase
+        end
+    end
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word1[12:10])
-                3'd1: mul4_pa <= mul4_coef[24:0]; // steps 0, 1: phi1_decayed piece 0
-                3'd2: mul4_pa <= {1'b0, mul4_coef[23:0]}; // step 8: one_minus_phi1 piece 0
-                3'd3: mul4_pa <= {{21{mul4_coef[27]}}, mul4_coef[27:24]}; // step 9: one_minus_phi1 piece 1
-                3'd4: mul4_pa <= {{23{mul4_coef[1]}}, mul4_coef[1:0]}; // steps 10, 11: one_minus_phi1 piece 0
+                3'd1: mul4_pb <= {1'b0, st_phi1[16:0]}; // steps 0, 10: phi1_decayed piece 0
+                3'd2: mul4_pb <= {{7{1'b0}}, {1'b0, st_phi1[26:17]}}; // steps 1, 11: phi1_decayed piece 1
+                3'd3: mul4_pb <= {1'b0, 17'h0}; // step 8: one_minus_phi1 piece 0
+                3'd4: mul4_pb <= {{7{1'b0}}, 11'h200}; // step 9: one_minus_phi1 piece 1
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[14:13])
-                2'd1: mul4_pb <= {1'b0, st_phi1[16:0]}; // steps 0, 10: phi1_decayed piece 0
-                2'd2: mul4_pb <= {{7{1'b0}}, {1'b0, st_phi1[26:17]}}; // steps 1, 11: phi1_decayed piece 1
-                2'd3: mul4_pb <= {{16{1'b0}}, 2'h1}; // steps 8, 9: one_minus_phi1 piece 0
-                default: ;
-            endcase
-        end
-    end
-    always @(posedge clk) begin
-        if (ce && busy) begin
-            case (uc_word1[17:15])
+            case (uc_word1[15:13])
                 3'd1: begin mul4_sel <= 5'd0; mul4_first <= 1'b1; mul4_half <= 1'b1; end // step 1: phi1_decayed piece 0 << 0
-                3'd2: begin mul4_sel <= 5'd17; mul4_first <= 1'b0; end // steps 2, 12: phi1_decayed piece 1 << 17
+                3'd2: begin mul4_sel <= 5'd17; mul4_first <= 1'b0; end // steps 2, 10, 12: phi1_decayed piece 1 << 17
                 3'd3: begin mul4_sel <= 5'd0; mul4_first <= 1'b1; mul4_half <= 1'b0; end // step 9: one_minus_phi1 piece 0 << 0
-                3'd4: begin mul4_sel <= 5'd24; mul4_first <= 1'b0; end // step 10: one_minus_phi1 piece 1 << 24
-                3'd5: begin mul4_sel <= 5'd0; mul4_first <= 1'b0; end // step 11: one_minus_phi1 piece 0 << 0
+                3'd4: begin mul4_sel <= 5'd0; mul4_first <= 1'b0; end // step 11: one_minus_phi1 piece 0 << 0
                 default: ;
             endcase
         end
@@ -709,7 +704,7 @@ module paper_10hz (
     // ---- multiplier 5: 25 x 28 bit signed in pieces of 25 x 18 (one DSP slice), 2 product(s)
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct3[1])
+            case (uc_direct3[2])
                 1'b1: mul5_pa <= mul5_coef; // steps 0, 1, 8, 9: phi2_decayed piece 0
                 default: ;
             endcase
@@ -717,7 +712,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[19:18])
+            case (uc_word1[17:16])
                 2'd1: mul5_pb <= {1'b0, st_phi2[16:0]}; // steps 0, 8: phi2_decayed piece 0
                 2'd2: mul5_pb <= {{7{1'b0}}, {1'b0, st_phi2[26:17]}}; // steps 1, 9: phi2_decayed piece 1
                 default: ;
@@ -726,7 +721,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[21:20])
+            case (uc_word1[19:18])
                 2'd1: begin mul5_sel <= 5'd0; mul5_first <= 1'b1; mul5_half <= 2'd1; end // step 1: phi2_decayed piece 0 << 0
                 2'd2: begin mul5_sel <= 5'd17; mul5_first <= 1'b0; end // steps 2, 10: phi2_decayed piece 1 << 17
                 2'd3: begin mul5_sel <= 5'd0; mul5_first <= 1'b1; mul5_half <= 2'd2; end // step 9: f_lim0 piece 0 << 0
@@ -755,7 +750,7 @@ module paper_10hz (
     // ---- multiplier 6: 28 x 28 bit signed in pieces of 25 x 18 (one DSP slice), 1 product(s)
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[23:22])
+            case (uc_word1[21:20])
                 2'd1: mul6_pa <= {1'b0, st_phi2[23:0]}; // steps 8, 9: phi2_sq piece 0
                 2'd2: mul6_pa <= {{21{1'b0}}, {1'b0, st_phi2[26:24]}}; // step 10: phi2_sq piece 2
                 2'd3: mul6_pa <= {{11{1'b0}}, {1'b0, st_phi2[26:24]}, 10'h0}; // step 11: phi2_sq piece 3
@@ -765,7 +760,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[25:24])
+            case (uc_word1[23:22])
                 2'd1: mul6_pb <= {1'b0, st_phi2[16:0]}; // steps 8, 10: phi2_sq piece 0
                 2'd2: mul6_pb <= {{7{1'b0}}, {1'b0, st_phi2[26:17]}}; // steps 9, 11: phi2_sq piece 1
                 default: ;
@@ -774,7 +769,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[28:26])
+            case (uc_word1[26:24])
                 3'd1: begin mul6_sel <= 5'd0; mul6_first <= 1'b1; mul6_half <= 1'b1; end // step 9: phi2_sq piece 0 << 0
                 3'd2: begin mul6_sel <= 5'd17; mul6_first <= 1'b0; end // step 10: phi2_sq piece 1 << 17
                 3'd3: begin mul6_sel <= 5'd24; mul6_first <= 1'b0; end // step 11: phi2_sq piece 2 << 24
@@ -804,7 +799,7 @@ module paper_10hz (
     // ---- datapath registers: each value is written once, in the step before it is ready
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[30:29])
+            case (uc_word1[28:27])
                 2'd1: dp_r0[0] <= phi_decays; // step 0: phi_decays
                 2'd2: dp_r0 <= {{10{mul6_acc[56]}}, mul6_acc[56:26]}; // step 15: phi2_sq
                 default: ;
@@ -813,7 +808,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word2[2:0])
+            case (uc_word1[31:29])
                 3'd1: dp_r1[0] <= phi2_above_alpha; // step 0: phi2_above_alpha
                 3'd2: dp_r1[0] <= phi2_decays; // step 1: phi2_decays
                 3'd3: dp_r1 <= mul3_acc[20:0]; // step 18: f_lim0_neg
@@ -824,7 +819,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word2[5:3])
+            case (uc_word2[2:0])
                 3'd1: dp_r2[26:0] <= mul4_acc[50:24]; // step 5: phi1_decayed
                 3'd2: dp_r2[26:0] <= phi1_on; // step 6: phi1_on
                 3'd3: dp_r2[20:0] <= {{3{mul5_acc[53]}}, mul5_acc[53:36]}; // step 13: f_lim0
@@ -836,7 +831,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word2[8:6])
+            case (uc_word2[5:3])
                 3'd1: dp_r3 <= mul5_acc[50:24]; // step 5: phi2_decayed
                 3'd2: dp_r3 <= phi2_on; // step 6: phi2_on
                 3'd3: dp_r3 <= mul4_acc[26:0]; // step 15: one_minus_phi1
@@ -847,7 +842,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word2[11:9])
+            case (uc_word2[8:6])
                 3'd1: dp_r4 <= mul2_acc[52:29]; // step 21: lx0
                 3'd2: dp_r4 <= hsat0_upper; // step 23: hsat0_upper
                 3'd3: dp_r4 <= hsat0; // step 24: hsat0
@@ -858,7 +853,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word2[14:12])
+            case (uc_word2[11:9])
                 3'd1: dp_r5 <= mul0_acc[50:29]; // step 21: psi_xi0
                 3'd2: dp_r5 <= mul0_acc[47:26]; // step 27: phi_psi_xi0
                 3'd3: dp_r5[19:0] <= mul0_acc[34:15]; // step 34: w0
@@ -869,7 +864,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word2[17:15])
+            case (uc_word2[14:12])
                 3'd1: dp_r6 <= mul1_acc[50:35]; // step 21: psi_xi1
                 3'd2: dp_r6 <= mul1_acc[41:26]; // step 27: phi_psi_xi1
                 3'd3: dp_r6[14:0] <= mul0_acc[40:26]; // step 30: h_term0
@@ -883,7 +878,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word2[19:18])
+            case (uc_word2[16:15])
                 2'd1: dp_r7[0] <= hsat0_below; // step 22: hsat0_below
                 2'd2: dp_r7 <= mul1_acc[42:33]; // step 41: xw0
                 2'd3: dp_r7[0] <= dac0_pending_above; // step 52: dac0_pending_above
@@ -893,7 +888,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct3[3:2])
+            case (uc_direct3[4:3])
                 2'd1: dp_r8 <= hsat0_above; // step 22: hsat0_above
                 2'd2: dp_r8 <= hsat0_active; // step 23: hsat0_active
                 default: ;
@@ -902,7 +897,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word2[21:20])
+            case (uc_word2[18:17])
                 2'd1: dp_r9 <= mul2_acc[43:38]; // step 41: xw1
                 2'd2: dp_r9[0] <= dac0_pending_below; // step 52: dac0_pending_below
                 default: ;
@@ -911,7 +906,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct3[5:4])
+            case (uc_direct3[6:5])
                 2'd1: dp_r10 <= fsat0_below; // step 42: fsat0_below
                 2'd2: dp_r10 <= in_si_new; // step 49: in_si_new
                 default: ;
@@ -920,7 +915,7 @@ module paper_10hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_direct3[7:6])
+            case (uc_direct3[8:7])
                 2'd1: dp_r11 <= fsat0_above; // step 42: fsat0_above
                 2'd2: dp_r11 <= fsat0_active; // step 43: fsat0_active
                 default: ;

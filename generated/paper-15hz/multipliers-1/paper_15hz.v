@@ -98,7 +98,7 @@ module paper_15hz (
     reg  [41:0] dp_r11; // phi2_sq
     reg  [21:0] dp_r12; // f_lim0_neg, xw1
     // ---- shared multipliers
-    reg  [27:0] mul0_coef; // multiplier 0 constant operand A whose piece loads this step (a ROM column, the ROM's output register)
+    reg  [24:0] mul0_coef; // multiplier 0 constant operand A whose piece loads this step (a ROM column, the ROM's output register)
     reg  [24:0] mul0_pa; // multiplier 0 piece of A (DSP A register)
     reg  [17:0] mul0_pb; // multiplier 0 piece of B (DSP B register)
     reg  [42:0] mul0_stage1; // multiplier 0 piece product (DSP M/P register)
@@ -110,272 +110,272 @@ module paper_15hz (
     reg  [3:0] mul0_half; // multiplier 0 start of the sum with stage1's first piece (rounding half code)
     reg  [3:0] mul0_half2; // multiplier 0 start of the sum with aligned's first piece
     // ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)
-    reg  [31:0] uc_word0; // write codes: [3:0] mul0_pa, [8:4] mul0_pb, [14:9] mul0_sel/mul0_first/mul0_half, [18:15] dp_r0, [21:19] dp_r1, [25:22] dp_r5, [28:26] dp_r6, [31:29] dp_r8
-    reg  [31:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
-    reg  [4:0] uc_word1; // write codes: [2:0] dp_r9, [4:3] dp_r12
-    reg  [4:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
+    reg  [29:0] uc_word0; // write codes: [3:0] mul0_pa, [9:4] mul0_pb, [15:10] mul0_sel/mul0_first/mul0_half, [19:16] dp_r0, [22:20] dp_r1, [26:23] dp_r5, [29:27] dp_r6
+    reg  [29:0] uc_next0; // uc_word0 of the next step (the ROM's output register)
+    reg  [7:0] uc_word1; // write codes: [2:0] dp_r8, [5:3] dp_r9, [7:6] dp_r12
+    reg  [7:0] uc_next1; // uc_word1 of the next step (the ROM's output register)
     reg  [6:0] uc_direct2; // write codes: [0] dp_r2, [1] dp_r3, [2] dp_r4, [3] dp_r7, [5:4] dp_r10, [6] dp_r11
-    (* rom_style = "block" *) reg  [36:0] uc_rom [0:127]; // 128 x 37 bit ROM
+    (* rom_style = "block" *) reg  [37:0] uc_rom [0:127]; // 128 x 38 bit ROM
     initial begin
-        uc_rom[0] = {32'h431, 5'h0}; // step 2
-        uc_rom[1] = {32'h641, 5'h0}; // step 3
-        uc_rom[2] = {32'h851, 5'h0}; // step 4
-        uc_rom[3] = {32'ha61, 5'h0}; // step 5
-        uc_rom[4] = {32'hc71, 5'h0}; // step 6
-        uc_rom[5] = {32'he81, 5'h0}; // step 7
-        uc_rom[6] = {32'h1091, 5'h0}; // step 8
-        uc_rom[7] = {32'h12a1, 5'h0}; // step 9
-        uc_rom[8] = {32'h1411, 5'h0}; // step 10
-        uc_rom[9] = {32'h1621, 5'h0}; // step 11
-        uc_rom[10] = {32'h1831, 5'h0}; // step 12
-        uc_rom[11] = {32'h1a41, 5'h0}; // step 13
-        uc_rom[12] = {32'h1851, 5'h0}; // step 14
-        uc_rom[13] = {32'h1c61, 5'h0}; // step 15
-        uc_rom[14] = {32'h471, 5'h0}; // step 16
-        uc_rom[15] = {32'h1a81, 5'h0}; // step 17
-        uc_rom[16] = {32'h1891, 5'h0}; // step 18
-        uc_rom[17] = {32'h1ea1, 5'h0}; // step 19
-        uc_rom[18] = {32'h2011, 5'h0}; // step 20
-        uc_rom[19] = {32'h2221, 5'h0}; // step 21
-        uc_rom[20] = {32'hc31, 5'h0}; // step 22
-        uc_rom[21] = {32'h1241, 5'h0}; // step 23
-        uc_rom[22] = {32'h2451, 5'h0}; // step 24
-        uc_rom[23] = {32'h1c61, 5'h0}; // step 25
-        uc_rom[24] = {32'h471, 5'h0}; // step 26
-        uc_rom[25] = {32'he81, 5'h0}; // step 27
-        uc_rom[26] = {32'h1091, 5'h0}; // step 28
-        uc_rom[27] = {32'h14a1, 5'h0}; // step 29
-        uc_rom[28] = {32'h2611, 5'h0}; // step 30
-        uc_rom[29] = {32'h2821, 5'h0}; // step 31
-        uc_rom[30] = {32'h1831, 5'h0}; // step 32
-        uc_rom[31] = {32'ha41, 5'h0}; // step 33
-        uc_rom[32] = {32'hc51, 5'h0}; // step 34
-        uc_rom[33] = {32'h1c61, 5'h0}; // step 35
-        uc_rom[34] = {32'h471, 5'h0}; // step 36
-        uc_rom[35] = {32'he81, 5'h0}; // step 37
-        uc_rom[36] = {32'h1091, 5'h0}; // step 38
-        uc_rom[37] = {32'h2aa1, 5'h0}; // step 39
-        uc_rom[38] = {32'h20b1, 5'h0}; // step 40
-        uc_rom[39] = {32'h2cc1, 5'h0}; // step 41
-        uc_rom[40] = {32'h4d1, 5'h0}; // step 42
-        uc_rom[41] = {32'h2ee1, 5'h0}; // step 43
-        uc_rom[42] = {32'h10f1, 5'h0}; // step 44
-        uc_rom[43] = {32'h401d01, 5'h0}; // step 45
-        uc_rom[44] = {32'h8004d1, 5'h0}; // step 46
-        uc_rom[45] = {32'h30e1, 5'h0}; // step 47
-        uc_rom[46] = {32'h10f1, 5'h0}; // step 48
-        uc_rom[47] = {32'hc01d01, 5'h0}; // step 49
-        uc_rom[48] = {32'h4d1, 5'h0}; // step 50
-        uc_rom[49] = {32'h32e1, 5'h0}; // step 51
-        uc_rom[50] = {32'h4f1, 5'h0}; // step 52
-        uc_rom[51] = {32'h10f01, 5'h0}; // step 53
-        uc_rom[52] = {32'h10b2, 5'h0}; // step 54
-        uc_rom[53] = {32'h34c2, 5'h0}; // step 55
-        uc_rom[54] = {32'h513, 5'h0}; // step 56
-        uc_rom[55] = {32'h1003514, 5'h0}; // step 57
-        uc_rom[56] = {32'h401b725, 5'h0}; // step 58
-        uc_rom[57] = {32'h9403926, 5'h0}; // step 59
-        uc_rom[58] = {32'hc0036b7, 5'h0}; // step 60
-        uc_rom[59] = {32'h21cc7, 5'h0}; // step 61
-        uc_rom[60] = {32'h537, 5'h0}; // step 62
-        uc_rom[61] = {32'h3b47, 5'h0}; // step 63
-        uc_rom[62] = {32'h552, 5'h0}; // step 64
-        uc_rom[63] = {32'h1803c37, 5'h0}; // step 65
-        uc_rom[64] = {32'h3e47, 5'h0}; // step 66
-        uc_rom[65] = {32'h517, 5'h0}; // step 67
-        uc_rom[66] = {32'h28968, 5'h0}; // step 68
-        uc_rom[67] = {32'h3578, 5'h0}; // step 69
-        uc_rom[68] = {32'h581, 5'h0}; // step 70
-        uc_rom[69] = {32'h10002d91, 5'h0}; // step 71
-        uc_rom[70] = {32'h5a1, 5'h0}; // step 72
-        uc_rom[71] = {32'h1c041b1, 5'h0}; // step 73
-        uc_rom[72] = {32'h5c1, 5'h0}; // step 74
-        uc_rom[73] = {32'h200007a1, 5'h0}; // step 75
-        uc_rom[74] = {32'h400043b1, 5'h0}; // step 76
-        uc_rom[75] = {32'h5c1, 5'h0}; // step 77
-        uc_rom[76] = {32'h60004581, 5'h0}; // step 78
-        uc_rom[77] = {32'h4791, 5'h0}; // step 79
-        uc_rom[78] = {32'h589, 5'h0}; // step 80
-        uc_rom[79] = {32'h183599, 5'h0}; // step 81
-        uc_rom[80] = {32'h58a, 5'h0}; // step 82
-        uc_rom[81] = {32'h379b, 5'h1}; // step 83
-        uc_rom[82] = {32'h495c, 5'h0}; // step 84
-        uc_rom[83] = {32'h39a1, 5'h2}; // step 85
-        uc_rom[84] = {32'h4bb1, 5'h0}; // step 86
-        uc_rom[85] = {32'h5c1, 5'h0}; // step 87
-        uc_rom[86] = {32'ha00, 5'h8}; // step 88
-        uc_rom[87] = {32'h80000000, 5'h0}; // step 89
-        uc_rom[88] = {32'h0, 5'h3}; // step 90
-        uc_rom[89] = {32'h1d7, 5'h10}; // step 91
-        uc_rom[90] = {32'h4d2c, 5'h0}; // step 92
-        uc_rom[91] = {32'h1ded, 5'h0}; // step 93
-        uc_rom[92] = {32'h39fe, 5'h0}; // step 94
-        uc_rom[93] = {32'h1e00, 5'h0}; // step 95
-        uc_rom[94] = {32'h30000, 5'h0}; // step 96
-        uc_rom[95] = {32'h38000, 5'h0}; // step 97
-        uc_rom[96] = {32'h2200000, 5'h4}; // step 98
-        uc_rom[97] = {32'h2440000, 5'h0}; // step 99
-        uc_rom[98] = {32'h2c8000, 5'h0}; // step 100
-        uc_rom[99] = {32'h0, 5'h0}; // step 101
-        uc_rom[100] = {32'h100221, 5'h0}; // step 1
-        uc_rom[101] = {32'h88011, 5'h0}; // step 0
-        uc_rom[102] = {32'h0, 5'h0}; // unused
-        uc_rom[103] = {32'h0, 5'h0}; // unused
-        uc_rom[104] = {32'h0, 5'h0}; // unused
-        uc_rom[105] = {32'h0, 5'h0}; // unused
-        uc_rom[106] = {32'h0, 5'h0}; // unused
-        uc_rom[107] = {32'h0, 5'h0}; // unused
-        uc_rom[108] = {32'h0, 5'h0}; // unused
-        uc_rom[109] = {32'h0, 5'h0}; // unused
-        uc_rom[110] = {32'h0, 5'h0}; // unused
-        uc_rom[111] = {32'h0, 5'h0}; // unused
-        uc_rom[112] = {32'h0, 5'h0}; // unused
-        uc_rom[113] = {32'h0, 5'h0}; // unused
-        uc_rom[114] = {32'h0, 5'h0}; // unused
-        uc_rom[115] = {32'h0, 5'h0}; // unused
-        uc_rom[116] = {32'h0, 5'h0}; // unused
-        uc_rom[117] = {32'h0, 5'h0}; // unused
-        uc_rom[118] = {32'h0, 5'h0}; // unused
-        uc_rom[119] = {32'h0, 5'h0}; // unused
-        uc_rom[120] = {32'h0, 5'h0}; // unused
-        uc_rom[121] = {32'h0, 5'h0}; // unused
-        uc_rom[122] = {32'h0, 5'h0}; // unused
-        uc_rom[123] = {32'h0, 5'h0}; // unused
-        uc_rom[124] = {32'h0, 5'h0}; // unused
-        uc_rom[125] = {32'h0, 5'h0}; // unused
-        uc_rom[126] = {32'h0, 5'h0}; // unused
-        uc_rom[127] = {32'h0, 5'h0}; // unused
+        uc_rom[0] = {30'h831, 8'h0}; // step 2
+        uc_rom[1] = {30'hc41, 8'h0}; // step 3
+        uc_rom[2] = {30'h1051, 8'h0}; // step 4
+        uc_rom[3] = {30'h1461, 8'h0}; // step 5
+        uc_rom[4] = {30'h1871, 8'h0}; // step 6
+        uc_rom[5] = {30'h1c81, 8'h0}; // step 7
+        uc_rom[6] = {30'h2091, 8'h0}; // step 8
+        uc_rom[7] = {30'h24a1, 8'h0}; // step 9
+        uc_rom[8] = {30'h2811, 8'h0}; // step 10
+        uc_rom[9] = {30'h2c21, 8'h0}; // step 11
+        uc_rom[10] = {30'h3031, 8'h0}; // step 12
+        uc_rom[11] = {30'h3441, 8'h0}; // step 13
+        uc_rom[12] = {30'h3051, 8'h0}; // step 14
+        uc_rom[13] = {30'h3861, 8'h0}; // step 15
+        uc_rom[14] = {30'h871, 8'h0}; // step 16
+        uc_rom[15] = {30'h3481, 8'h0}; // step 17
+        uc_rom[16] = {30'h3091, 8'h0}; // step 18
+        uc_rom[17] = {30'h3ca1, 8'h0}; // step 19
+        uc_rom[18] = {30'h4011, 8'h0}; // step 20
+        uc_rom[19] = {30'h4421, 8'h0}; // step 21
+        uc_rom[20] = {30'h1831, 8'h0}; // step 22
+        uc_rom[21] = {30'h2441, 8'h0}; // step 23
+        uc_rom[22] = {30'h4851, 8'h0}; // step 24
+        uc_rom[23] = {30'h3861, 8'h0}; // step 25
+        uc_rom[24] = {30'h871, 8'h0}; // step 26
+        uc_rom[25] = {30'h1c81, 8'h0}; // step 27
+        uc_rom[26] = {30'h2091, 8'h0}; // step 28
+        uc_rom[27] = {30'h28a1, 8'h0}; // step 29
+        uc_rom[28] = {30'h4c11, 8'h0}; // step 30
+        uc_rom[29] = {30'h5021, 8'h0}; // step 31
+        uc_rom[30] = {30'h3031, 8'h0}; // step 32
+        uc_rom[31] = {30'h1441, 8'h0}; // step 33
+        uc_rom[32] = {30'h1851, 8'h0}; // step 34
+        uc_rom[33] = {30'h3861, 8'h0}; // step 35
+        uc_rom[34] = {30'h871, 8'h0}; // step 36
+        uc_rom[35] = {30'h1c81, 8'h0}; // step 37
+        uc_rom[36] = {30'h2091, 8'h0}; // step 38
+        uc_rom[37] = {30'h54a1, 8'h0}; // step 39
+        uc_rom[38] = {30'h40b1, 8'h0}; // step 40
+        uc_rom[39] = {30'h58c1, 8'h0}; // step 41
+        uc_rom[40] = {30'h8d1, 8'h0}; // step 42
+        uc_rom[41] = {30'h5ce1, 8'h0}; // step 43
+        uc_rom[42] = {30'h20f1, 8'h0}; // step 44
+        uc_rom[43] = {30'h803901, 8'h0}; // step 45
+        uc_rom[44] = {30'h10008d1, 8'h0}; // step 46
+        uc_rom[45] = {30'h60e1, 8'h0}; // step 47
+        uc_rom[46] = {30'h20f1, 8'h0}; // step 48
+        uc_rom[47] = {30'h1803901, 8'h0}; // step 49
+        uc_rom[48] = {30'h8d1, 8'h0}; // step 50
+        uc_rom[49] = {30'h64e1, 8'h0}; // step 51
+        uc_rom[50] = {30'h8f1, 8'h0}; // step 52
+        uc_rom[51] = {30'h21d01, 8'h0}; // step 53
+        uc_rom[52] = {30'h20b2, 8'h0}; // step 54
+        uc_rom[53] = {30'h68c2, 8'h0}; // step 55
+        uc_rom[54] = {30'h913, 8'h0}; // step 56
+        uc_rom[55] = {30'h2006914, 8'h0}; // step 57
+        uc_rom[56] = {30'h8036d21, 8'h0}; // step 58
+        uc_rom[57] = {30'h12807131, 8'h0}; // step 59
+        uc_rom[58] = {30'h180008b1, 8'h0}; // step 60
+        uc_rom[59] = {30'h438c1, 8'h0}; // step 61
+        uc_rom[60] = {30'h941, 8'h0}; // step 62
+        uc_rom[61] = {30'h7551, 8'h0}; // step 63
+        uc_rom[62] = {30'h962, 8'h0}; // step 64
+        uc_rom[63] = {30'h3007831, 8'h0}; // step 65
+        uc_rom[64] = {30'h7c41, 8'h0}; // step 66
+        uc_rom[65] = {30'h911, 8'h0}; // step 67
+        uc_rom[66] = {30'h51175, 8'h0}; // step 68
+        uc_rom[67] = {30'h6985, 8'h0}; // step 69
+        uc_rom[68] = {30'h991, 8'h0}; // step 70
+        uc_rom[69] = {30'h200059a1, 8'h0}; // step 71
+        uc_rom[70] = {30'h9b1, 8'h0}; // step 72
+        uc_rom[71] = {30'h38081c1, 8'h0}; // step 73
+        uc_rom[72] = {30'h9d1, 8'h0}; // step 74
+        uc_rom[73] = {30'hdb1, 8'h1}; // step 75
+        uc_rom[74] = {30'h85c1, 8'h2}; // step 76
+        uc_rom[75] = {30'h9d1, 8'h0}; // step 77
+        uc_rom[76] = {30'h8991, 8'h3}; // step 78
+        uc_rom[77] = {30'h8da1, 8'h0}; // step 79
+        uc_rom[78] = {30'h996, 8'h0}; // step 80
+        uc_rom[79] = {30'h3069a6, 8'h0}; // step 81
+        uc_rom[80] = {30'h997, 8'h0}; // step 82
+        uc_rom[81] = {30'h6da8, 8'h8}; // step 83
+        uc_rom[82] = {30'h9169, 8'h0}; // step 84
+        uc_rom[83] = {30'h71b1, 8'h10}; // step 85
+        uc_rom[84] = {30'h95c1, 8'h0}; // step 86
+        uc_rom[85] = {30'h9d1, 8'h0}; // step 87
+        uc_rom[86] = {30'h1400, 8'h40}; // step 88
+        uc_rom[87] = {30'h0, 8'h4}; // step 89
+        uc_rom[88] = {30'h0, 8'h18}; // step 90
+        uc_rom[89] = {30'h1e1, 8'h80}; // step 91
+        uc_rom[90] = {30'h99f9, 8'h0}; // step 92
+        uc_rom[91] = {30'h3a0a, 8'h0}; // step 93
+        uc_rom[92] = {30'h721b, 8'h0}; // step 94
+        uc_rom[93] = {30'h3c00, 8'h0}; // step 95
+        uc_rom[94] = {30'h60000, 8'h0}; // step 96
+        uc_rom[95] = {30'h70000, 8'h0}; // step 97
+        uc_rom[96] = {30'h4400000, 8'h20}; // step 98
+        uc_rom[97] = {30'h4880000, 8'h0}; // step 99
+        uc_rom[98] = {30'h590000, 8'h0}; // step 100
+        uc_rom[99] = {30'h0, 8'h0}; // step 101
+        uc_rom[100] = {30'h200421, 8'h0}; // step 1
+        uc_rom[101] = {30'h110011, 8'h0}; // step 0
+        uc_rom[102] = {30'h0, 8'h0}; // unused
+        uc_rom[103] = {30'h0, 8'h0}; // unused
+        uc_rom[104] = {30'h0, 8'h0}; // unused
+        uc_rom[105] = {30'h0, 8'h0}; // unused
+        uc_rom[106] = {30'h0, 8'h0}; // unused
+        uc_rom[107] = {30'h0, 8'h0}; // unused
+        uc_rom[108] = {30'h0, 8'h0}; // unused
+        uc_rom[109] = {30'h0, 8'h0}; // unused
+        uc_rom[110] = {30'h0, 8'h0}; // unused
+        uc_rom[111] = {30'h0, 8'h0}; // unused
+        uc_rom[112] = {30'h0, 8'h0}; // unused
+        uc_rom[113] = {30'h0, 8'h0}; // unused
+        uc_rom[114] = {30'h0, 8'h0}; // unused
+        uc_rom[115] = {30'h0, 8'h0}; // unused
+        uc_rom[116] = {30'h0, 8'h0}; // unused
+        uc_rom[117] = {30'h0, 8'h0}; // unused
+        uc_rom[118] = {30'h0, 8'h0}; // unused
+        uc_rom[119] = {30'h0, 8'h0}; // unused
+        uc_rom[120] = {30'h0, 8'h0}; // unused
+        uc_rom[121] = {30'h0, 8'h0}; // unused
+        uc_rom[122] = {30'h0, 8'h0}; // unused
+        uc_rom[123] = {30'h0, 8'h0}; // unused
+        uc_rom[124] = {30'h0, 8'h0}; // unused
+        uc_rom[125] = {30'h0, 8'h0}; // unused
+        uc_rom[126] = {30'h0, 8'h0}; // unused
+        uc_rom[127] = {30'h0, 8'h0}; // unused
     end
-    (* rom_style = "block" *) reg  [34:0] uc_rom_direct [0:127]; // 128 x 35 bit ROM
+    (* rom_style = "block" *) reg  [31:0] uc_rom_direct [0:127]; // 128 x 32 bit ROM
     initial begin
-        uc_rom_direct[0] = {7'h0, 28'hcd903a}; // step 1; mul0_coef = c_ao_2_0 (xhat2_new piece 1)
-        uc_rom_direct[1] = {7'h0, 28'hb0046b}; // step 2; mul0_coef = c_ao_2_1 (xhat2_new piece 0)
-        uc_rom_direct[2] = {7'h0, 28'hb0046b}; // step 3; mul0_coef = c_ao_2_1 (xhat2_new piece 1)
-        uc_rom_direct[3] = {7'h0, 28'hff0a1a}; // step 4; mul0_coef = c_ao_2_2 (xhat2_new piece 0)
-        uc_rom_direct[4] = {7'h0, 28'hff0a1a}; // step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1)
-        uc_rom_direct[5] = {7'h0, 28'hf39f5e4}; // step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0)
-        uc_rom_direct[6] = {7'h0, 28'hf39f5e4}; // step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1)
-        uc_rom_direct[7] = {7'h0, 28'hf739f9c}; // step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0)
-        uc_rom_direct[8] = {7'h0, 28'hf1d4442}; // step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0)
-        uc_rom_direct[9] = {7'h0, 28'h87a4e6}; // step 10; mul0_coef = c_ao_3_0 (xhat3_new piece 0)
-        uc_rom_direct[10] = {7'h0, 28'h87a4e6}; // step 11; mul0_coef = c_ao_3_0 (xhat3_new piece 1)
-        uc_rom_direct[11] = {7'h0, 28'he80485}; // step 12; mul0_coef = c_ao_3_1 (xhat3_new piece 0)
-        uc_rom_direct[12] = {7'h1, 28'he80485}; // step 13; mul0_coef = c_ao_3_1 (xhat3_new piece 1)
-        uc_rom_direct[13] = {7'h0, 28'hdefbed}; // step 14; mul0_coef = c_ao_3_2 (xhat3_new piece 0)
-        uc_rom_direct[14] = {7'h0, 28'hdefbed}; // step 15; mul0_coef = c_ao_3_2 (xhat3_new piece 1)
-        uc_rom_direct[15] = {7'h0, 28'hf0ea28}; // step 16; mul0_coef = c_ao_3_3 (xhat3_new piece 0)
-        uc_rom_direct[16] = {7'h0, 28'hf0ea28}; // step 17; mul0_coef = c_ao_3_3 (xhat3_new piece 1)
-        uc_rom_direct[17] = {7'h0, 28'hf472dab}; // step 18; mul0_coef = c_bo_u_3_0 (xhat3_new piece 0)
-        uc_rom_direct[18] = {7'h0, 28'hf70ae50}; // step 19; mul0_coef = c_bo_y_3_0 (xhat3_new piece 0)
-        uc_rom_direct[19] = {7'h0, 28'h97d24c}; // step 20; mul0_coef = c_ao_0_0 (xhat0_new piece 0)
-        uc_rom_direct[20] = {7'h0, 28'h97d24c}; // step 21; mul0_coef = c_ao_0_0 (xhat0_new piece 1)
-        uc_rom_direct[21] = {7'h0, 28'h802fe3}; // step 22; mul0_coef = c_ao_0_1 (xhat0_new piece 0)
-        uc_rom_direct[22] = {7'h2, 28'h802fe3}; // step 23; mul0_coef = c_ao_0_1 (xhat0_new piece 1)
-        uc_rom_direct[23] = {7'h0, 28'hf209778}; // step 24; mul0_coef = c_ao_0_2 (xhat0_new piece 0)
-        uc_rom_direct[24] = {7'h0, 28'hf209778}; // step 25; mul0_coef = c_ao_0_2 (xhat0_new piece 1)
-        uc_rom_direct[25] = {7'h0, 28'hde91f2}; // step 26; mul0_coef = c_ao_0_3 (xhat0_new piece 0)
-        uc_rom_direct[26] = {7'h0, 28'hde91f2}; // step 27; mul0_coef = c_ao_0_3 (xhat0_new piece 1)
-        uc_rom_direct[27] = {7'h0, 28'hb76d14}; // step 28; mul0_coef = c_bo_u_0_0 (xhat0_new piece 0)
-        uc_rom_direct[28] = {7'h0, 28'hf62047e}; // step 29; mul0_coef = c_bo_y_0_0 (xhat0_new piece 0)
-        uc_rom_direct[29] = {7'h0, 28'hf4eeaaa}; // step 30; mul0_coef = c_ao_1_0 (xhat1_new piece 0)
-        uc_rom_direct[30] = {7'h0, 28'hf4eeaaa}; // step 31; mul0_coef = c_ao_1_0 (xhat1_new piece 1)
-        uc_rom_direct[31] = {7'h0, 28'hf6a7e23}; // step 32; mul0_coef = c_ao_1_1 (xhat1_new piece 0)
-        uc_rom_direct[32] = {7'h4, 28'hf6a7e23}; // step 33; mul0_coef = c_ao_1_1 (xhat1_new piece 1)
-        uc_rom_direct[33] = {7'h0, 28'h835239}; // step 34; mul0_coef = c_ao_1_2 (xhat1_new piece 0)
-        uc_rom_direct[34] = {7'h0, 28'h835239}; // step 35; mul0_coef = c_ao_1_2 (xhat1_new piece 1)
-        uc_rom_direct[35] = {7'h0, 28'hf7d2c28}; // step 36; mul0_coef = c_ao_1_3 (xhat1_new piece 0)
-        uc_rom_direct[36] = {7'h0, 28'hf7d2c28}; // step 37; mul0_coef = c_ao_1_3 (xhat1_new piece 1)
-        uc_rom_direct[37] = {7'h0, 28'hf285ce4}; // step 38; mul0_coef = c_bo_u_1_0 (xhat1_new piece 0)
-        uc_rom_direct[38] = {7'h0, 28'hba8885}; // step 39; mul0_coef = c_bo_y_1_0 (xhat1_new piece 0)
-        uc_rom_direct[39] = {7'h0, 28'hfee6cd}; // step 40; mul0_coef = c_rho (phi1_decayed piece 0)
-        uc_rom_direct[40] = {7'h0, 28'hfee6cd}; // step 41; mul0_coef = c_rho (phi1_decayed piece 1)
-        uc_rom_direct[41] = {7'h0, 28'hf499bf2}; // step 42; mul0_coef = c_psi_0_0 (psi_xi0 piece 0)
-        uc_rom_direct[42] = {7'h0, 28'hf499bf2}; // step 43; mul0_coef = c_psi_0_0 (psi_xi0 piece 1)
-        uc_rom_direct[43] = {7'h0, 28'hd80cad}; // step 44; mul0_coef = c_psi_0_1 (psi_xi0 piece 0)
-        uc_rom_direct[44] = {7'h0, 28'hd80cad}; // step 45; mul0_coef = c_psi_0_1 (psi_xi0 piece 1)
-        uc_rom_direct[45] = {7'h0, 28'hd8d21b}; // step 46; mul0_coef = c_psi_1_0 (psi_xi1 piece 0)
-        uc_rom_direct[46] = {7'h0, 28'hd8d21b}; // step 47; mul0_coef = c_psi_1_0 (psi_xi1 piece 1)
-        uc_rom_direct[47] = {7'h0, 28'hf299323}; // step 48; mul0_coef = c_psi_1_1 (psi_xi1 piece 0)
-        uc_rom_direct[48] = {7'h0, 28'hf299323}; // step 49; mul0_coef = c_psi_1_1 (psi_xi1 piece 1)
-        uc_rom_direct[49] = {7'h0, 28'hbbbaf5}; // step 50; mul0_coef = c_lambda_0_0 (lx0 piece 0)
-        uc_rom_direct[50] = {7'h0, 28'hbbbaf5}; // step 51; mul0_coef = c_lambda_0_0 (lx0 piece 1)
-        uc_rom_direct[51] = {7'h0, 28'hf66d70c}; // step 52; mul0_coef = c_lambda_0_1 (lx0 piece 0)
-        uc_rom_direct[52] = {7'h0, 28'hf66d70c}; // step 53; mul0_coef = c_lambda_0_1 (lx0 piece 1)
-        uc_rom_direct[53] = {7'h0, 28'h0}; // step 54
-        uc_rom_direct[54] = {7'h0, 28'h0}; // step 55
-        uc_rom_direct[55] = {7'h0, 28'h0}; // step 56
-        uc_rom_direct[56] = {7'h0, 28'h0}; // step 57
-        uc_rom_direct[57] = {7'h0, 28'h4000000}; // step 58; mul0_coef = c_phi_one (one_minus_phi1 piece 0)
-        uc_rom_direct[58] = {7'h8, 28'h4000000}; // step 59; mul0_coef = c_phi_one (one_minus_phi1 piece 1)
-        uc_rom_direct[59] = {7'h0, 28'hfffffff}; // step 60; mul0_coef = c_minus_one (one_minus_phi1 piece 0)
-        uc_rom_direct[60] = {7'h0, 28'hfffffff}; // step 61; mul0_coef = c_minus_one (one_minus_phi1 piece 1)
-        uc_rom_direct[61] = {7'h0, 28'h1}; // step 62; mul0_coef = c_plus_one (w0 piece 0)
-        uc_rom_direct[62] = {7'h0, 28'h1}; // step 63; mul0_coef = c_plus_one (w0 piece 1)
-        uc_rom_direct[63] = {7'h0, 28'h0}; // step 64
-        uc_rom_direct[64] = {7'h0, 28'h1}; // step 65; mul0_coef = c_plus_one (w1 piece 0)
-        uc_rom_direct[65] = {7'h0, 28'h1}; // step 66; mul0_coef = c_plus_one (w1 piece 1)
-        uc_rom_direct[66] = {7'h0, 28'hfffffff}; // step 67; mul0_coef = c_minus_one (w1 piece 0)
-        uc_rom_direct[67] = {7'h0, 28'h0}; // step 68
-        uc_rom_direct[68] = {7'h0, 28'h0}; // step 69
-        uc_rom_direct[69] = {7'h0, 28'hfee6cd}; // step 70; mul0_coef = c_rho (phi2_decayed piece 0)
-        uc_rom_direct[70] = {7'h0, 28'hfee6cd}; // step 71; mul0_coef = c_rho (phi2_decayed piece 1)
-        uc_rom_direct[71] = {7'h0, 28'hf6466f5}; // step 72; mul0_coef = c_f_0_0 (fw0 piece 0)
-        uc_rom_direct[72] = {7'h0, 28'hf6466f5}; // step 73; mul0_coef = c_f_0_0 (fw0 piece 1)
-        uc_rom_direct[73] = {7'h0, 28'h88ca71}; // step 74; mul0_coef = c_f_0_1 (fw0 piece 0)
-        uc_rom_direct[74] = {7'h0, 28'h8f7790}; // step 75; mul0_coef = c_x_i_0_0 (xw0 piece 0)
-        uc_rom_direct[75] = {7'h0, 28'h8f7790}; // step 76; mul0_coef = c_x_i_0_0 (xw0 piece 1)
-        uc_rom_direct[76] = {7'h0, 28'hadca63}; // step 77; mul0_coef = c_x_i_0_1 (xw0 piece 0)
-        uc_rom_direct[77] = {7'h0, 28'ha3d70a}; // step 78; mul0_coef = c_f_limit_0 (f_lim0 piece 0)
-        uc_rom_direct[78] = {7'h0, 28'ha3d70a}; // step 79; mul0_coef = c_f_limit_0 (f_lim0 piece 1)
-        uc_rom_direct[79] = {7'h0, 28'h0}; // step 80
-        uc_rom_direct[80] = {7'h0, 28'h0}; // step 81
-        uc_rom_direct[81] = {7'h0, 28'h0}; // step 82
-        uc_rom_direct[82] = {7'h0, 28'h0}; // step 83
-        uc_rom_direct[83] = {7'h10, 28'h0}; // step 84
-        uc_rom_direct[84] = {7'h0, 28'hadca63}; // step 85; mul0_coef = c_x_i_1_0 (xw1 piece 0)
-        uc_rom_direct[85] = {7'h0, 28'hadca63}; // step 86; mul0_coef = c_x_i_1_0 (xw1 piece 1)
-        uc_rom_direct[86] = {7'h40, 28'he3b088}; // step 87; mul0_coef = c_x_i_1_1 (xw1 piece 0)
-        uc_rom_direct[87] = {7'h0, 28'h0}; // step 88
-        uc_rom_direct[88] = {7'h0, 28'h0}; // step 89
-        uc_rom_direct[89] = {7'h20, 28'h0}; // step 90
-        uc_rom_direct[90] = {7'h0, 28'h1}; // step 91; mul0_coef = c_plus_one (u0_code piece 0)
-        uc_rom_direct[91] = {7'h0, 28'h0}; // step 92
-        uc_rom_direct[92] = {7'h0, 28'h0}; // step 93
-        uc_rom_direct[93] = {7'h0, 28'h0}; // step 94
-        uc_rom_direct[94] = {7'h0, 28'h0}; // step 95
-        uc_rom_direct[95] = {7'h0, 28'h0}; // step 96
-        uc_rom_direct[96] = {7'h0, 28'h0}; // step 97
-        uc_rom_direct[97] = {7'h0, 28'h0}; // step 98
-        uc_rom_direct[98] = {7'h0, 28'h0}; // step 99
-        uc_rom_direct[99] = {7'h0, 28'h0}; // step 100
-        uc_rom_direct[100] = {7'h0, 28'h0}; // step 101
-        uc_rom_direct[101] = {7'h0, 28'hcd903a}; // step 0; mul0_coef = c_ao_2_0 (xhat2_new piece 0)
-        uc_rom_direct[102] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[103] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[104] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[105] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[106] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[107] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[108] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[109] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[110] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[111] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[112] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[113] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[114] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[115] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[116] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[117] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[118] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[119] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[120] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[121] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[122] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[123] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[124] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[125] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[126] = {7'h0, 28'h0}; // unused
-        uc_rom_direct[127] = {7'h0, 28'h0}; // unused
+        uc_rom_direct[0] = {7'h0, 25'hcd903a}; // step 1; mul0_coef = c_ao_2_0 (xhat2_new piece 1)
+        uc_rom_direct[1] = {7'h0, 25'hb0046b}; // step 2; mul0_coef = c_ao_2_1 (xhat2_new piece 0)
+        uc_rom_direct[2] = {7'h0, 25'hb0046b}; // step 3; mul0_coef = c_ao_2_1 (xhat2_new piece 1)
+        uc_rom_direct[3] = {7'h0, 25'hff0a1a}; // step 4; mul0_coef = c_ao_2_2 (xhat2_new piece 0)
+        uc_rom_direct[4] = {7'h0, 25'hff0a1a}; // step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1)
+        uc_rom_direct[5] = {7'h0, 25'h139f5e4}; // step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0)
+        uc_rom_direct[6] = {7'h0, 25'h139f5e4}; // step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1)
+        uc_rom_direct[7] = {7'h0, 25'h1739f9c}; // step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0)
+        uc_rom_direct[8] = {7'h0, 25'h11d4442}; // step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0)
+        uc_rom_direct[9] = {7'h0, 25'h87a4e6}; // step 10; mul0_coef = c_ao_3_0 (xhat3_new piece 0)
+        uc_rom_direct[10] = {7'h0, 25'h87a4e6}; // step 11; mul0_coef = c_ao_3_0 (xhat3_new piece 1)
+        uc_rom_direct[11] = {7'h0, 25'he80485}; // step 12; mul0_coef = c_ao_3_1 (xhat3_new piece 0)
+        uc_rom_direct[12] = {7'h1, 25'he80485}; // step 13; mul0_coef = c_ao_3_1 (xhat3_new piece 1)
+        uc_rom_direct[13] = {7'h0, 25'hdefbed}; // step 14; mul0_coef = c_ao_3_2 (xhat3_new piece 0)
+        uc_rom_direct[14] = {7'h0, 25'hdefbed}; // step 15; mul0_coef = c_ao_3_2 (xhat3_new piece 1)
+        uc_rom_direct[15] = {7'h0, 25'hf0ea28}; // step 16; mul0_coef = c_ao_3_3 (xhat3_new piece 0)
+        uc_rom_direct[16] = {7'h0, 25'hf0ea28}; // step 17; mul0_coef = c_ao_3_3 (xhat3_new piece 1)
+        uc_rom_direct[17] = {7'h0, 25'h1472dab}; // step 18; mul0_coef = c_bo_u_3_0 (xhat3_new piece 0)
+        uc_rom_direct[18] = {7'h0, 25'h170ae50}; // step 19; mul0_coef = c_bo_y_3_0 (xhat3_new piece 0)
+        uc_rom_direct[19] = {7'h0, 25'h97d24c}; // step 20; mul0_coef = c_ao_0_0 (xhat0_new piece 0)
+        uc_rom_direct[20] = {7'h0, 25'h97d24c}; // step 21; mul0_coef = c_ao_0_0 (xhat0_new piece 1)
+        uc_rom_direct[21] = {7'h0, 25'h802fe3}; // step 22; mul0_coef = c_ao_0_1 (xhat0_new piece 0)
+        uc_rom_direct[22] = {7'h2, 25'h802fe3}; // step 23; mul0_coef = c_ao_0_1 (xhat0_new piece 1)
+        uc_rom_direct[23] = {7'h0, 25'h1209778}; // step 24; mul0_coef = c_ao_0_2 (xhat0_new piece 0)
+        uc_rom_direct[24] = {7'h0, 25'h1209778}; // step 25; mul0_coef = c_ao_0_2 (xhat0_new piece 1)
+        uc_rom_direct[25] = {7'h0, 25'hde91f2}; // step 26; mul0_coef = c_ao_0_3 (xhat0_new piece 0)
+        uc_rom_direct[26] = {7'h0, 25'hde91f2}; // step 27; mul0_coef = c_ao_0_3 (xhat0_new piece 1)
+        uc_rom_direct[27] = {7'h0, 25'hb76d14}; // step 28; mul0_coef = c_bo_u_0_0 (xhat0_new piece 0)
+        uc_rom_direct[28] = {7'h0, 25'h162047e}; // step 29; mul0_coef = c_bo_y_0_0 (xhat0_new piece 0)
+        uc_rom_direct[29] = {7'h0, 25'h14eeaaa}; // step 30; mul0_coef = c_ao_1_0 (xhat1_new piece 0)
+        uc_rom_direct[30] = {7'h0, 25'h14eeaaa}; // step 31; mul0_coef = c_ao_1_0 (xhat1_new piece 1)
+        uc_rom_direct[31] = {7'h0, 25'h16a7e23}; // step 32; mul0_coef = c_ao_1_1 (xhat1_new piece 0)
+        uc_rom_direct[32] = {7'h4, 25'h16a7e23}; // step 33; mul0_coef = c_ao_1_1 (xhat1_new piece 1)
+        uc_rom_direct[33] = {7'h0, 25'h835239}; // step 34; mul0_coef = c_ao_1_2 (xhat1_new piece 0)
+        uc_rom_direct[34] = {7'h0, 25'h835239}; // step 35; mul0_coef = c_ao_1_2 (xhat1_new piece 1)
+        uc_rom_direct[35] = {7'h0, 25'h17d2c28}; // step 36; mul0_coef = c_ao_1_3 (xhat1_new piece 0)
+        uc_rom_direct[36] = {7'h0, 25'h17d2c28}; // step 37; mul0_coef = c_ao_1_3 (xhat1_new piece 1)
+        uc_rom_direct[37] = {7'h0, 25'h1285ce4}; // step 38; mul0_coef = c_bo_u_1_0 (xhat1_new piece 0)
+        uc_rom_direct[38] = {7'h0, 25'hba8885}; // step 39; mul0_coef = c_bo_y_1_0 (xhat1_new piece 0)
+        uc_rom_direct[39] = {7'h0, 25'hfee6cd}; // step 40; mul0_coef = c_rho (phi1_decayed piece 0)
+        uc_rom_direct[40] = {7'h0, 25'hfee6cd}; // step 41; mul0_coef = c_rho (phi1_decayed piece 1)
+        uc_rom_direct[41] = {7'h0, 25'h1499bf2}; // step 42; mul0_coef = c_psi_0_0 (psi_xi0 piece 0)
+        uc_rom_direct[42] = {7'h0, 25'h1499bf2}; // step 43; mul0_coef = c_psi_0_0 (psi_xi0 piece 1)
+        uc_rom_direct[43] = {7'h0, 25'hd80cad}; // step 44; mul0_coef = c_psi_0_1 (psi_xi0 piece 0)
+        uc_rom_direct[44] = {7'h0, 25'hd80cad}; // step 45; mul0_coef = c_psi_0_1 (psi_xi0 piece 1)
+        uc_rom_direct[45] = {7'h0, 25'hd8d21b}; // step 46; mul0_coef = c_psi_1_0 (psi_xi1 piece 0)
+        uc_rom_direct[46] = {7'h0, 25'hd8d21b}; // step 47; mul0_coef = c_psi_1_0 (psi_xi1 piece 1)
+        uc_rom_direct[47] = {7'h0, 25'h1299323}; // step 48; mul0_coef = c_psi_1_1 (psi_xi1 piece 0)
+        uc_rom_direct[48] = {7'h0, 25'h1299323}; // step 49; mul0_coef = c_psi_1_1 (psi_xi1 piece 1)
+        uc_rom_direct[49] = {7'h0, 25'hbbbaf5}; // step 50; mul0_coef = c_lambda_0_0 (lx0 piece 0)
+        uc_rom_direct[50] = {7'h0, 25'hbbbaf5}; // step 51; mul0_coef = c_lambda_0_0 (lx0 piece 1)
+        uc_rom_direct[51] = {7'h0, 25'h166d70c}; // step 52; mul0_coef = c_lambda_0_1 (lx0 piece 0)
+        uc_rom_direct[52] = {7'h0, 25'h166d70c}; // step 53; mul0_coef = c_lambda_0_1 (lx0 piece 1)
+        uc_rom_direct[53] = {7'h0, 25'h0}; // step 54
+        uc_rom_direct[54] = {7'h0, 25'h0}; // step 55
+        uc_rom_direct[55] = {7'h0, 25'h0}; // step 56
+        uc_rom_direct[56] = {7'h0, 25'h0}; // step 57
+        uc_rom_direct[57] = {7'h0, 25'h1}; // step 58; mul0_coef = c_plus_one (one_minus_phi1 piece 0)
+        uc_rom_direct[58] = {7'h8, 25'h1}; // step 59; mul0_coef = c_plus_one (one_minus_phi1 piece 1)
+        uc_rom_direct[59] = {7'h0, 25'h1ffffff}; // step 60; mul0_coef = c_minus_one (one_minus_phi1 piece 0)
+        uc_rom_direct[60] = {7'h0, 25'h1ffffff}; // step 61; mul0_coef = c_minus_one (one_minus_phi1 piece 1)
+        uc_rom_direct[61] = {7'h0, 25'h1}; // step 62; mul0_coef = c_plus_one (w0 piece 0)
+        uc_rom_direct[62] = {7'h0, 25'h1}; // step 63; mul0_coef = c_plus_one (w0 piece 1)
+        uc_rom_direct[63] = {7'h0, 25'h0}; // step 64
+        uc_rom_direct[64] = {7'h0, 25'h1}; // step 65; mul0_coef = c_plus_one (w1 piece 0)
+        uc_rom_direct[65] = {7'h0, 25'h1}; // step 66; mul0_coef = c_plus_one (w1 piece 1)
+        uc_rom_direct[66] = {7'h0, 25'h1ffffff}; // step 67; mul0_coef = c_minus_one (w1 piece 0)
+        uc_rom_direct[67] = {7'h0, 25'h0}; // step 68
+        uc_rom_direct[68] = {7'h0, 25'h0}; // step 69
+        uc_rom_direct[69] = {7'h0, 25'hfee6cd}; // step 70; mul0_coef = c_rho (phi2_decayed piece 0)
+        uc_rom_direct[70] = {7'h0, 25'hfee6cd}; // step 71; mul0_coef = c_rho (phi2_decayed piece 1)
+        uc_rom_direct[71] = {7'h0, 25'h16466f5}; // step 72; mul0_coef = c_f_0_0 (fw0 piece 0)
+        uc_rom_direct[72] = {7'h0, 25'h16466f5}; // step 73; mul0_coef = c_f_0_0 (fw0 piece 1)
+        uc_rom_direct[73] = {7'h0, 25'h88ca71}; // step 74; mul0_coef = c_f_0_1 (fw0 piece 0)
+        uc_rom_direct[74] = {7'h0, 25'h8f7790}; // step 75; mul0_coef = c_x_i_0_0 (xw0 piece 0)
+        uc_rom_direct[75] = {7'h0, 25'h8f7790}; // step 76; mul0_coef = c_x_i_0_0 (xw0 piece 1)
+        uc_rom_direct[76] = {7'h0, 25'hadca63}; // step 77; mul0_coef = c_x_i_0_1 (xw0 piece 0)
+        uc_rom_direct[77] = {7'h0, 25'ha3d70a}; // step 78; mul0_coef = c_f_limit_0 (f_lim0 piece 0)
+        uc_rom_direct[78] = {7'h0, 25'ha3d70a}; // step 79; mul0_coef = c_f_limit_0 (f_lim0 piece 1)
+        uc_rom_direct[79] = {7'h0, 25'h0}; // step 80
+        uc_rom_direct[80] = {7'h0, 25'h0}; // step 81
+        uc_rom_direct[81] = {7'h0, 25'h0}; // step 82
+        uc_rom_direct[82] = {7'h0, 25'h0}; // step 83
+        uc_rom_direct[83] = {7'h10, 25'h0}; // step 84
+        uc_rom_direct[84] = {7'h0, 25'hadca63}; // step 85; mul0_coef = c_x_i_1_0 (xw1 piece 0)
+        uc_rom_direct[85] = {7'h0, 25'hadca63}; // step 86; mul0_coef = c_x_i_1_0 (xw1 piece 1)
+        uc_rom_direct[86] = {7'h40, 25'he3b088}; // step 87; mul0_coef = c_x_i_1_1 (xw1 piece 0)
+        uc_rom_direct[87] = {7'h0, 25'h0}; // step 88
+        uc_rom_direct[88] = {7'h0, 25'h0}; // step 89
+        uc_rom_direct[89] = {7'h20, 25'h0}; // step 90
+        uc_rom_direct[90] = {7'h0, 25'h1}; // step 91; mul0_coef = c_plus_one (u0_code piece 0)
+        uc_rom_direct[91] = {7'h0, 25'h0}; // step 92
+        uc_rom_direct[92] = {7'h0, 25'h0}; // step 93
+        uc_rom_direct[93] = {7'h0, 25'h0}; // step 94
+        uc_rom_direct[94] = {7'h0, 25'h0}; // step 95
+        uc_rom_direct[95] = {7'h0, 25'h0}; // step 96
+        uc_rom_direct[96] = {7'h0, 25'h0}; // step 97
+        uc_rom_direct[97] = {7'h0, 25'h0}; // step 98
+        uc_rom_direct[98] = {7'h0, 25'h0}; // step 99
+        uc_rom_direct[99] = {7'h0, 25'h0}; // step 100
+        uc_rom_direct[100] = {7'h0, 25'h0}; // step 101
+        uc_rom_direct[101] = {7'h0, 25'hcd903a}; // step 0; mul0_coef = c_ao_2_0 (xhat2_new piece 0)
+        uc_rom_direct[102] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[103] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[104] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[105] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[106] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[107] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[108] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[109] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[110] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[111] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[112] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[113] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[114] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[115] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[116] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[117] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[118] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[119] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[120] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[121] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[122] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[123] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[124] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[125] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[126] = {7'h0, 25'h0}; // unused
+        uc_rom_direct[127] = {7'h0, 25'h0}; // unused
     end
 
     // ---- fabric operations: each reads its operands' registers in its start step
@@ -432,67 +432,66 @@ module paper_15hz (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word0[3:0])
-                4'd1: mul0_pa <= mul0_coef[24:0]; // steps 0, 1, 2, 3, 4, 5, ... (67 in all): xhat2_new piece 0
+                4'd1: mul0_pa <= mul0_coef; // steps 0, 1, 2, 3, 4, 5, ... (77 in all): xhat2_new piece 0
                 4'd2: mul0_pa <= {{3{dp_r5[21]}}, dp_r5[21:0]}; // steps 54, 55, 64: phi_psi_xi0 piece 0
                 4'd3: mul0_pa <= {1'b0, st_phi1[23:0]}; // step 56: phi_psi_xi1 piece 0
                 4'd4: mul0_pa <= {{21{1'b0}}, {1'b0, st_phi1[26:24]}}; // step 57: phi_psi_xi1 piece 1
-                4'd5: mul0_pa <= {1'b0, mul0_coef[23:0]}; // step 58: one_minus_phi1 piece 0
-                4'd6: mul0_pa <= {{21{mul0_coef[27]}}, mul0_coef[27:24]}; // step 59: one_minus_phi1 piece 1
-                4'd7: mul0_pa <= {{23{mul0_coef[1]}}, mul0_coef[1:0]}; // steps 60, 61, 62, 63, 65, 66, ... (8 in all): one_minus_phi1 piece 0
-                4'd8: mul0_pa <= dp_r6; // steps 68, 69: h_term0 piece 0
-                4'd9: mul0_pa <= {1'b0, st_phi2[23:0]}; // steps 80, 81: phi2_sq piece 0
-                4'd10: mul0_pa <= {{21{1'b0}}, {1'b0, st_phi2[26:24]}}; // step 82: phi2_sq piece 2
-                4'd11: mul0_pa <= {{11{1'b0}}, {1'b0, st_phi2[26:24]}, 10'h0}; // step 83: phi2_sq piece 3
-                4'd12: mul0_pa <= {{3{dp_r9[21]}}, dp_r9}; // steps 84, 92: f_lim0_neg piece 0
-                4'd13: mul0_pa <= {{4{dp_r0[20]}}, dp_r0}; // step 93: quad_sum1_0 piece 0
-                4'd14: mul0_pa <= {{9{dp_r6[15]}}, dp_r6[15:0]}; // step 94: quad_sum1_0 piece 0
+                4'd5: mul0_pa <= dp_r6; // steps 68, 69: h_term0 piece 0
+                4'd6: mul0_pa <= {1'b0, st_phi2[23:0]}; // steps 80, 81: phi2_sq piece 0
+                4'd7: mul0_pa <= {{21{1'b0}}, {1'b0, st_phi2[26:24]}}; // step 82: phi2_sq piece 2
+                4'd8: mul0_pa <= {{11{1'b0}}, {1'b0, st_phi2[26:24]}, 10'h0}; // step 83: phi2_sq piece 3
+                4'd9: mul0_pa <= {{3{dp_r9[21]}}, dp_r9}; // steps 84, 92: f_lim0_neg piece 0
+                4'd10: mul0_pa <= {{4{dp_r0[20]}}, dp_r0}; // step 93: quad_sum1_0 piece 0
+                4'd11: mul0_pa <= {{9{dp_r6[15]}}, dp_r6[15:0]}; // step 94: quad_sum1_0 piece 0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[8:4])
-                5'd1: mul0_pb <= {1'b0, st_xhat0[16:0]}; // steps 0, 10, 20, 30: xhat2_new piece 0
-                5'd2: mul0_pb <= st_xhat0[34:17]; // steps 1, 11, 21, 31: xhat2_new piece 1
-                5'd3: mul0_pb <= {1'b0, st_xhat1[16:0]}; // steps 2, 12, 22, 32, 65: xhat2_new piece 0
-                5'd4: mul0_pb <= st_xhat1[34:17]; // steps 3, 13, 23, 33, 66: xhat2_new piece 1
-                5'd5: mul0_pb <= {1'b0, st_xhat2[16:0]}; // steps 4, 14, 24, 34: xhat2_new piece 0
-                5'd6: mul0_pb <= {{8{st_xhat2[26]}}, st_xhat2[26:17]}; // steps 5, 15, 25, 35: xhat2_new piece 1
-                5'd7: mul0_pb <= {1'b0, st_xhat3[16:0]}; // steps 6, 16, 26, 36: xhat2_new piece 0
-                5'd8: mul0_pb <= {{7{st_xhat3[27]}}, st_xhat3[27:17]}; // steps 7, 17, 27, 37: xhat2_new piece 1
-                5'd9: mul0_pb <= {{6{in_u_applied0[11]}}, in_u_applied0}; // steps 8, 18, 28, 38: xhat2_new piece 0
-                5'd10: mul0_pb <= {{2{in_adc0[15]}}, in_adc0}; // steps 9, 19, 29, 39: xhat2_new piece 0
-                5'd11: mul0_pb <= {1'b0, st_phi1[16:0]}; // steps 40, 54, 60: phi1_decayed piece 0
-                5'd12: mul0_pb <= {{7{1'b0}}, {1'b0, st_phi1[26:17]}}; // steps 41, 55, 61: phi1_decayed piece 1
-                5'd13: mul0_pb <= {1'b0, dp_r2[16:0]}; // steps 42, 46, 50: psi_xi0 piece 0
-                5'd14: mul0_pb <= {{8{dp_r2[26]}}, dp_r2[26:17]}; // steps 43, 47, 51: psi_xi0 piece 1
-                5'd15: mul0_pb <= {1'b0, dp_r3[16:0]}; // steps 44, 48, 52: psi_xi0 piece 0
-                5'd16: mul0_pb <= {{7{dp_r3[27]}}, dp_r3[27:17]}; // steps 45, 49, 53: psi_xi0 piece 1
-                5'd17: mul0_pb <= {{2{dp_r0[15]}}, dp_r0[15:0]}; // steps 56, 57, 67: phi_psi_xi1 piece 0
-                5'd18: mul0_pb <= {{16{1'b0}}, 2'h1}; // steps 58, 59, 92: one_minus_phi1 piece 0
-                5'd19: mul0_pb <= {1'b0, dp_r4[16:0]}; // step 62: w0 piece 0
-                5'd20: mul0_pb <= dp_r4[34:17]; // step 63: w0 piece 1
-                5'd21: mul0_pb <= {{16{1'b1}}, 2'h3}; // steps 64, 84: w0 piece 0
-                5'd22: mul0_pb <= {1'b0, dp_r5[16:0]}; // step 68: h_term0 piece 0
-                5'd23: mul0_pb <= {{7{1'b0}}, {1'b0, dp_r5[26:17]}}; // step 69: h_term0 piece 1
-                5'd24: mul0_pb <= {1'b0, st_phi2[16:0]}; // steps 70, 78, 80, 82: phi2_decayed piece 0
-                5'd25: mul0_pb <= {{7{1'b0}}, {1'b0, st_phi2[26:17]}}; // steps 71, 79, 81, 83: phi2_decayed piece 1
-                5'd26: mul0_pb <= {1'b0, dp_r0[16:0]}; // steps 72, 75, 85: fw0 piece 0
-                5'd27: mul0_pb <= {{14{dp_r0[20]}}, dp_r0[20:17]}; // steps 73, 76, 86: fw0 piece 1
-                5'd28: mul0_pb <= {{2{dp_r6[15]}}, dp_r6[15:0]}; // steps 74, 77, 87: fw0 piece 0
-                5'd29: mul0_pb <= {{3{dp_r5[14]}}, dp_r5[14:0]}; // step 91: u0_code piece 0
-                5'd30: mul0_pb <= {{6{dp_r1[11]}}, dp_r1}; // step 93: quad_sum1_0 piece 0
-                5'd31: mul0_pb <= {{11{dp_r12[6]}}, dp_r12[6:0]}; // step 94: quad_sum1_0 piece 0
+            case (uc_word0[9:4])
+                6'd1: mul0_pb <= {1'b0, st_xhat0[16:0]}; // steps 0, 10, 20, 30: xhat2_new piece 0
+                6'd2: mul0_pb <= st_xhat0[34:17]; // steps 1, 11, 21, 31: xhat2_new piece 1
+                6'd3: mul0_pb <= {1'b0, st_xhat1[16:0]}; // steps 2, 12, 22, 32, 65: xhat2_new piece 0
+                6'd4: mul0_pb <= st_xhat1[34:17]; // steps 3, 13, 23, 33, 66: xhat2_new piece 1
+                6'd5: mul0_pb <= {1'b0, st_xhat2[16:0]}; // steps 4, 14, 24, 34: xhat2_new piece 0
+                6'd6: mul0_pb <= {{8{st_xhat2[26]}}, st_xhat2[26:17]}; // steps 5, 15, 25, 35: xhat2_new piece 1
+                6'd7: mul0_pb <= {1'b0, st_xhat3[16:0]}; // steps 6, 16, 26, 36: xhat2_new piece 0
+                6'd8: mul0_pb <= {{7{st_xhat3[27]}}, st_xhat3[27:17]}; // steps 7, 17, 27, 37: xhat2_new piece 1
+                6'd9: mul0_pb <= {{6{in_u_applied0[11]}}, in_u_applied0}; // steps 8, 18, 28, 38: xhat2_new piece 0
+                6'd10: mul0_pb <= {{2{in_adc0[15]}}, in_adc0}; // steps 9, 19, 29, 39: xhat2_new piece 0
+                6'd11: mul0_pb <= {1'b0, st_phi1[16:0]}; // steps 40, 54, 60: phi1_decayed piece 0
+                6'd12: mul0_pb <= {{7{1'b0}}, {1'b0, st_phi1[26:17]}}; // steps 41, 55, 61: phi1_decayed piece 1
+                6'd13: mul0_pb <= {1'b0, dp_r2[16:0]}; // steps 42, 46, 50: psi_xi0 piece 0
+                6'd14: mul0_pb <= {{8{dp_r2[26]}}, dp_r2[26:17]}; // steps 43, 47, 51: psi_xi0 piece 1
+                6'd15: mul0_pb <= {1'b0, dp_r3[16:0]}; // steps 44, 48, 52: psi_xi0 piece 0
+                6'd16: mul0_pb <= {{7{dp_r3[27]}}, dp_r3[27:17]}; // steps 45, 49, 53: psi_xi0 piece 1
+                6'd17: mul0_pb <= {{2{dp_r0[15]}}, dp_r0[15:0]}; // steps 56, 57, 67: phi_psi_xi1 piece 0
+                6'd18: mul0_pb <= {1'b0, 17'h0}; // step 58: one_minus_phi1 piece 0
+                6'd19: mul0_pb <= {{7{1'b0}}, 11'h200}; // step 59: one_minus_phi1 piece 1
+                6'd20: mul0_pb <= {1'b0, dp_r4[16:0]}; // step 62: w0 piece 0
+                6'd21: mul0_pb <= dp_r4[34:17]; // step 63: w0 piece 1
+                6'd22: mul0_pb <= {{16{1'b1}}, 2'h3}; // steps 64, 84: w0 piece 0
+                6'd23: mul0_pb <= {1'b0, dp_r5[16:0]}; // step 68: h_term0 piece 0
+                6'd24: mul0_pb <= {{7{1'b0}}, {1'b0, dp_r5[26:17]}}; // step 69: h_term0 piece 1
+                6'd25: mul0_pb <= {1'b0, st_phi2[16:0]}; // steps 70, 78, 80, 82: phi2_decayed piece 0
+                6'd26: mul0_pb <= {{7{1'b0}}, {1'b0, st_phi2[26:17]}}; // steps 71, 79, 81, 83: phi2_decayed piece 1
+                6'd27: mul0_pb <= {1'b0, dp_r0[16:0]}; // steps 72, 75, 85: fw0 piece 0
+                6'd28: mul0_pb <= {{14{dp_r0[20]}}, dp_r0[20:17]}; // steps 73, 76, 86: fw0 piece 1
+                6'd29: mul0_pb <= {{2{dp_r6[15]}}, dp_r6[15:0]}; // steps 74, 77, 87: fw0 piece 0
+                6'd30: mul0_pb <= {{3{dp_r5[14]}}, dp_r5[14:0]}; // step 91: u0_code piece 0
+                6'd31: mul0_pb <= {{16{1'b0}}, 2'h1}; // step 92: u0_code piece 0
+                6'd32: mul0_pb <= {{6{dp_r1[11]}}, dp_r1}; // step 93: quad_sum1_0 piece 0
+                6'd33: mul0_pb <= {{11{dp_r12[6]}}, dp_r12[6:0]}; // step 94: quad_sum1_0 piece 0
                 default: ;
             endcase
         end
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[14:9])
+            case (uc_word0[15:10])
                 6'd1: begin mul0_sel <= 5'd0; mul0_first <= 1'b1; mul0_half <= 4'd9; end // step 1: xhat2_new piece 0 << 0
-                6'd2: begin mul0_sel <= 5'd17; mul0_first <= 1'b0; end // steps 2, 16, 26, 36, 42, 46, ... (19 in all): xhat2_new piece 1 << 17
+                6'd2: begin mul0_sel <= 5'd17; mul0_first <= 1'b0; end // steps 2, 16, 26, 36, 42, 46, ... (20 in all): xhat2_new piece 1 << 17
                 6'd3: begin mul0_sel <= 5'd1; mul0_first <= 1'b0; end // steps 3, 75: xhat2_new piece 0 << 1
                 6'd4: begin mul0_sel <= 5'd18; mul0_first <= 1'b0; end // steps 4, 68: xhat2_new piece 1 << 18
                 6'd5: begin mul0_sel <= 5'd5; mul0_first <= 1'b0; end // steps 5, 33, 88: xhat2_new piece 0 << 5
@@ -517,7 +516,7 @@ module paper_15hz (
                 6'd24: begin mul0_sel <= 5'd3; mul0_first <= 1'b1; mul0_half <= 4'd14; end // step 47: psi_xi1 piece 0 << 3
                 6'd25: begin mul0_sel <= 5'd0; mul0_first <= 1'b1; mul0_half <= 4'd10; end // step 51: lx0 piece 0 << 0
                 6'd26: begin mul0_sel <= 5'd0; mul0_first <= 1'b1; mul0_half <= 4'd7; end // steps 55, 57, 69, 81: phi_psi_xi0 piece 0 << 0
-                6'd27: begin mul0_sel <= 5'd24; mul0_first <= 1'b0; end // steps 58, 60, 83: phi_psi_xi1 piece 1 << 24
+                6'd27: begin mul0_sel <= 5'd24; mul0_first <= 1'b0; end // steps 58, 83: phi_psi_xi1 piece 1 << 24
                 6'd28: begin mul0_sel <= 5'd0; mul0_first <= 1'b1; mul0_half <= 4'd0; end // steps 59, 85, 94: one_minus_phi1 piece 0 << 0
                 6'd29: begin mul0_sel <= 5'd0; mul0_first <= 1'b1; mul0_half <= 4'd2; end // step 63: w0 piece 0 << 0
                 6'd30: begin mul0_sel <= 5'd13; mul0_first <= 1'b0; end // step 65: w0 piece 0 << 13
@@ -554,7 +553,7 @@ module paper_15hz (
     // ---- datapath registers: each value is written once, in the step before it is ready
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[18:15])
+            case (uc_word0[19:16])
                 4'd1: dp_r0[0] <= phi_decays; // step 0: phi_decays
                 4'd2: dp_r0[15:0] <= mul0_acc[53:38]; // step 53: psi_xi1
                 4'd3: dp_r0[0] <= hsat0_below; // step 58: hsat0_below
@@ -570,7 +569,7 @@ module paper_15hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[21:19])
+            case (uc_word0[22:20])
                 3'd1: dp_r1[0] <= phi2_above_alpha; // step 0: phi2_above_alpha
                 3'd2: dp_r1[0] <= phi2_decays; // step 1: phi2_decays
                 3'd3: dp_r1 <= mul0_acc[44:33]; // step 81: xw0
@@ -606,7 +605,7 @@ module paper_15hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[25:22])
+            case (uc_word0[26:23])
                 4'd1: dp_r5[26:0] <= mul0_acc[50:24]; // step 45: phi1_decayed
                 4'd2: dp_r5[26:0] <= phi1_on; // step 46: phi1_on
                 4'd3: dp_r5[21:0] <= mul0_acc[53:32]; // step 49: psi_xi0
@@ -622,7 +621,7 @@ module paper_15hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[28:26])
+            case (uc_word0[29:27])
                 3'd1: dp_r6[0] <= hsat0_above; // step 58: hsat0_above
                 3'd2: dp_r6 <= hsat0_upper; // step 59: hsat0_upper
                 3'd3: dp_r6 <= hsat0; // step 60: hsat0
@@ -641,7 +640,7 @@ module paper_15hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word0[31:29])
+            case (uc_word1[2:0])
                 3'd1: dp_r8 <= mul0_acc[50:24]; // step 75: phi2_decayed
                 3'd2: dp_r8 <= phi2_on; // step 76: phi2_on
                 3'd3: dp_r8[21:0] <= mul0_acc[44:23]; // step 78: fw0
@@ -652,7 +651,7 @@ module paper_15hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[2:0])
+            case (uc_word1[5:3])
                 3'd1: dp_r9 <= mul0_acc[57:36]; // step 83: f_lim0
                 3'd2: dp_r9 <= fsat0_upper; // step 85: fsat0_upper
                 3'd3: dp_r9 <= fsat0; // step 90: fsat0
@@ -680,7 +679,7 @@ module paper_15hz (
     end
     always @(posedge clk) begin
         if (ce && busy) begin
-            case (uc_word1[4:3])
+            case (uc_word1[7:6])
                 2'd1: dp_r12 <= mul0_acc[21:0]; // step 88: f_lim0_neg
                 2'd2: dp_r12[6:0] <= mul0_acc[45:39]; // step 91: xw1
                 default: ;

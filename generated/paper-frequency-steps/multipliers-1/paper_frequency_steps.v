@@ -105,7 +105,7 @@ module paper_frequency_steps (
     reg  dp_r11; // fsat0_below, dac0_pending_below, in_si_new
     reg  dp_r12; // fsat0_above, fsat0_active
     // ---- shared multipliers
-    reg  [28:0] mul0_coef; // multiplier 0 constant operand A whose piece loads this step (a ROM column, the ROM's output register)
+    reg  [1:0] mul0_coef; // multiplier 0 constant operand A whose piece loads this step (a ROM column, the ROM's output register)
     reg  [24:0] mul0_pa; // multiplier 0 piece of A (DSP A register)
     reg  [17:0] mul0_pb; // multiplier 0 piece of B (DSP B register)
     reg  [42:0] mul0_stage1; // multiplier 0 piece product (DSP M/P register)
@@ -286,33 +286,33 @@ module paper_frequency_steps (
         uc_rom[76] = {31'h1f5a0, 6'h0}; // step 78
         uc_rom[77] = {31'h30085e6, 6'h0}; // step 79
         uc_rom[78] = {31'h1d5e7, 6'h0}; // step 80
-        uc_rom[79] = {31'h1f568, 6'h0}; // step 81
-        uc_rom[80] = {31'h8022569, 6'h0}; // step 82
-        uc_rom[81] = {31'h1f46a, 6'h0}; // step 83
-        uc_rom[82] = {31'h854aa, 6'h0}; // step 84
-        uc_rom[83] = {31'h656b, 6'h0}; // step 85
-        uc_rom[84] = {31'h2356c, 6'h0}; // step 86
-        uc_rom[85] = {31'h1f62a, 6'h0}; // step 87
-        uc_rom[86] = {31'hd65ad, 6'h0}; // step 88
-        uc_rom[87] = {31'h2266e, 6'h0}; // step 89
-        uc_rom[88] = {31'h246ae, 6'h0}; // step 90
-        uc_rom[89] = {31'h60666f, 6'h0}; // step 91
-        uc_rom[90] = {31'h1f6af, 6'h20}; // step 92
-        uc_rom[91] = {31'h206f0, 6'h0}; // step 93
-        uc_rom[92] = {31'h25730, 6'h0}; // step 94
-        uc_rom[93] = {31'h6771, 6'h0}; // step 95
-        uc_rom[94] = {31'h1156f2, 6'h0}; // step 96
-        uc_rom[95] = {31'h26732, 6'h0}; // step 97
-        uc_rom[96] = {31'h6773, 6'h0}; // step 98
-        uc_rom[97] = {31'h46f4, 6'h2}; // step 99
-        uc_rom[98] = {31'h27734, 6'h0}; // step 100
-        uc_rom[99] = {31'h6775, 6'h3}; // step 101
+        uc_rom[79] = {31'h1f628, 6'h0}; // step 81
+        uc_rom[80] = {31'h8022668, 6'h0}; // step 82
+        uc_rom[81] = {31'h6468, 6'h0}; // step 83
+        uc_rom[82] = {31'h854a8, 6'h0}; // step 84
+        uc_rom[83] = {31'h6569, 6'h0}; // step 85
+        uc_rom[84] = {31'h2356a, 6'h0}; // step 86
+        uc_rom[85] = {31'h1f6a8, 6'h0}; // step 87
+        uc_rom[86] = {31'hd65ab, 6'h0}; // step 88
+        uc_rom[87] = {31'h226ec, 6'h0}; // step 89
+        uc_rom[88] = {31'h2472c, 6'h0}; // step 90
+        uc_rom[89] = {31'h6066ed, 6'h0}; // step 91
+        uc_rom[90] = {31'h1f72d, 6'h20}; // step 92
+        uc_rom[91] = {31'h2076e, 6'h0}; // step 93
+        uc_rom[92] = {31'h257ae, 6'h0}; // step 94
+        uc_rom[93] = {31'h67ef, 6'h0}; // step 95
+        uc_rom[94] = {31'h115770, 6'h0}; // step 96
+        uc_rom[95] = {31'h267b0, 6'h0}; // step 97
+        uc_rom[96] = {31'h67f1, 6'h0}; // step 98
+        uc_rom[97] = {31'h4772, 6'h2}; // step 99
+        uc_rom[98] = {31'h277b2, 6'h0}; // step 100
+        uc_rom[99] = {31'h67f3, 6'h3}; // step 101
         uc_rom[100] = {31'h28000, 6'h2c}; // step 102
-        uc_rom[101] = {31'h7aa, 6'h0}; // step 103
-        uc_rom[102] = {31'h29576, 6'h0}; // step 104
+        uc_rom[101] = {31'h828, 6'h0}; // step 103
+        uc_rom[102] = {31'h29574, 6'h0}; // step 104
         uc_rom[103] = {31'h5000, 6'h5}; // step 105
-        uc_rom[104] = {31'h7f7, 6'h0}; // step 106
-        uc_rom[105] = {31'h22838, 6'h0}; // step 107
+        uc_rom[104] = {31'h875, 6'h0}; // step 106
+        uc_rom[105] = {31'h228b6, 6'h0}; // step 107
         uc_rom[106] = {31'h80f000, 6'h0}; // step 108
         uc_rom[107] = {31'ha00000, 6'h0}; // step 109
         uc_rom[108] = {31'hc000000, 6'h0}; // step 110
@@ -336,136 +336,136 @@ module paper_frequency_steps (
         uc_rom[126] = {31'h0, 6'h0}; // unused
         uc_rom[127] = {31'h0, 6'h0}; // unused
     end
-    (* rom_style = "block" *) reg  [36:0] uc_rom_direct [0:127]; // 128 x 37 bit ROM
+    (* rom_style = "block" *) reg  [9:0] uc_rom_direct [0:127]; // 128 x 10 bit ROM
     initial begin
-        uc_rom_direct[0] = {8'h0, 29'h0}; // step 1
-        uc_rom_direct[1] = {8'h0, 29'h0}; // step 2
-        uc_rom_direct[2] = {8'h0, 29'h0}; // step 3
-        uc_rom_direct[3] = {8'h0, 29'h0}; // step 4
-        uc_rom_direct[4] = {8'h0, 29'h0}; // step 5
-        uc_rom_direct[5] = {8'h0, 29'h0}; // step 6
-        uc_rom_direct[6] = {8'h0, 29'h0}; // step 7
-        uc_rom_direct[7] = {8'h0, 29'h0}; // step 8
-        uc_rom_direct[8] = {8'h0, 29'h0}; // step 9
-        uc_rom_direct[9] = {8'h0, 29'h0}; // step 10
-        uc_rom_direct[10] = {8'h0, 29'h0}; // step 11
-        uc_rom_direct[11] = {8'h0, 29'h0}; // step 12
-        uc_rom_direct[12] = {8'h0, 29'h0}; // step 13
-        uc_rom_direct[13] = {8'h0, 29'h0}; // step 14
-        uc_rom_direct[14] = {8'h1, 29'h0}; // step 15
-        uc_rom_direct[15] = {8'h0, 29'h0}; // step 16
-        uc_rom_direct[16] = {8'h0, 29'h0}; // step 17
-        uc_rom_direct[17] = {8'h0, 29'h0}; // step 18
-        uc_rom_direct[18] = {8'h0, 29'h0}; // step 19
-        uc_rom_direct[19] = {8'h0, 29'h0}; // step 20
-        uc_rom_direct[20] = {8'h0, 29'h0}; // step 21
-        uc_rom_direct[21] = {8'h0, 29'h0}; // step 22
-        uc_rom_direct[22] = {8'h0, 29'h0}; // step 23
-        uc_rom_direct[23] = {8'h0, 29'h0}; // step 24
-        uc_rom_direct[24] = {8'h0, 29'h0}; // step 25
-        uc_rom_direct[25] = {8'h0, 29'h0}; // step 26
-        uc_rom_direct[26] = {8'h2, 29'h0}; // step 27
-        uc_rom_direct[27] = {8'h0, 29'h0}; // step 28
-        uc_rom_direct[28] = {8'h0, 29'h0}; // step 29
-        uc_rom_direct[29] = {8'h0, 29'h0}; // step 30
-        uc_rom_direct[30] = {8'h0, 29'h0}; // step 31
-        uc_rom_direct[31] = {8'h0, 29'h0}; // step 32
-        uc_rom_direct[32] = {8'h0, 29'h0}; // step 33
-        uc_rom_direct[33] = {8'h0, 29'h0}; // step 34
-        uc_rom_direct[34] = {8'h0, 29'h0}; // step 35
-        uc_rom_direct[35] = {8'h0, 29'h0}; // step 36
-        uc_rom_direct[36] = {8'h0, 29'h0}; // step 37
-        uc_rom_direct[37] = {8'h0, 29'h0}; // step 38
-        uc_rom_direct[38] = {8'h4, 29'h0}; // step 39
-        uc_rom_direct[39] = {8'h0, 29'h0}; // step 40
-        uc_rom_direct[40] = {8'h0, 29'h0}; // step 41
-        uc_rom_direct[41] = {8'h0, 29'h0}; // step 42
-        uc_rom_direct[42] = {8'h0, 29'h0}; // step 43
-        uc_rom_direct[43] = {8'h0, 29'h0}; // step 44
-        uc_rom_direct[44] = {8'h0, 29'h0}; // step 45
-        uc_rom_direct[45] = {8'h0, 29'h0}; // step 46
-        uc_rom_direct[46] = {8'h0, 29'h0}; // step 47
-        uc_rom_direct[47] = {8'h0, 29'h0}; // step 48
-        uc_rom_direct[48] = {8'h0, 29'h0}; // step 49
-        uc_rom_direct[49] = {8'h0, 29'h0}; // step 50
-        uc_rom_direct[50] = {8'h0, 29'h0}; // step 51
-        uc_rom_direct[51] = {8'h0, 29'h0}; // step 52
-        uc_rom_direct[52] = {8'h0, 29'h0}; // step 53
-        uc_rom_direct[53] = {8'h0, 29'h0}; // step 54
-        uc_rom_direct[54] = {8'h0, 29'h0}; // step 55
-        uc_rom_direct[55] = {8'h0, 29'h0}; // step 56
-        uc_rom_direct[56] = {8'h0, 29'h0}; // step 57
-        uc_rom_direct[57] = {8'h0, 29'h0}; // step 58
-        uc_rom_direct[58] = {8'h0, 29'h0}; // step 59
-        uc_rom_direct[59] = {8'h0, 29'h0}; // step 60
-        uc_rom_direct[60] = {8'h0, 29'h0}; // step 61
-        uc_rom_direct[61] = {8'h0, 29'h0}; // step 62
-        uc_rom_direct[62] = {8'h0, 29'h0}; // step 63
-        uc_rom_direct[63] = {8'h0, 29'h0}; // step 64
-        uc_rom_direct[64] = {8'h8, 29'h0}; // step 65
-        uc_rom_direct[65] = {8'h0, 29'h0}; // step 66
-        uc_rom_direct[66] = {8'h0, 29'h0}; // step 67
-        uc_rom_direct[67] = {8'h0, 29'h0}; // step 68
-        uc_rom_direct[68] = {8'h0, 29'h0}; // step 69
-        uc_rom_direct[69] = {8'h0, 29'h0}; // step 70
-        uc_rom_direct[70] = {8'h0, 29'h0}; // step 71
-        uc_rom_direct[71] = {8'h0, 29'h0}; // step 72
-        uc_rom_direct[72] = {8'h0, 29'h0}; // step 73
-        uc_rom_direct[73] = {8'h0, 29'h0}; // step 74
-        uc_rom_direct[74] = {8'h0, 29'h0}; // step 75
-        uc_rom_direct[75] = {8'h0, 29'h0}; // step 76
-        uc_rom_direct[76] = {8'h0, 29'h0}; // step 77
-        uc_rom_direct[77] = {8'h0, 29'h0}; // step 78
-        uc_rom_direct[78] = {8'h0, 29'h0}; // step 79
-        uc_rom_direct[79] = {8'h0, 29'h0}; // step 80
-        uc_rom_direct[80] = {8'h0, 29'h4000000}; // step 81; mul0_coef = c_phi_one (one_minus_phi1 piece 0)
-        uc_rom_direct[81] = {8'h0, 29'h4000000}; // step 82; mul0_coef = c_phi_one (one_minus_phi1 piece 1)
-        uc_rom_direct[82] = {8'h0, 29'h1fffffff}; // step 83; mul0_coef = c_minus_one (one_minus_phi1 piece 0)
-        uc_rom_direct[83] = {8'h0, 29'h1fffffff}; // step 84; mul0_coef = c_minus_one (one_minus_phi1 piece 1)
-        uc_rom_direct[84] = {8'h0, 29'h0}; // step 85
-        uc_rom_direct[85] = {8'h0, 29'h0}; // step 86
-        uc_rom_direct[86] = {8'h0, 29'h1fffffff}; // step 87; mul0_coef = c_minus_one (w1 piece 0)
-        uc_rom_direct[87] = {8'h0, 29'h0}; // step 88
-        uc_rom_direct[88] = {8'h0, 29'h0}; // step 89
-        uc_rom_direct[89] = {8'h0, 29'h0}; // step 90
-        uc_rom_direct[90] = {8'h0, 29'h0}; // step 91
-        uc_rom_direct[91] = {8'h0, 29'h0}; // step 92
-        uc_rom_direct[92] = {8'h0, 29'h0}; // step 93
-        uc_rom_direct[93] = {8'h0, 29'h0}; // step 94
-        uc_rom_direct[94] = {8'h0, 29'h0}; // step 95
-        uc_rom_direct[95] = {8'h0, 29'h0}; // step 96
-        uc_rom_direct[96] = {8'h0, 29'h0}; // step 97
-        uc_rom_direct[97] = {8'h0, 29'h0}; // step 98
-        uc_rom_direct[98] = {8'h0, 29'h0}; // step 99
-        uc_rom_direct[99] = {8'h50, 29'h0}; // step 100
-        uc_rom_direct[100] = {8'h80, 29'h0}; // step 101
-        uc_rom_direct[101] = {8'h0, 29'h0}; // step 102
-        uc_rom_direct[102] = {8'h0, 29'h1}; // step 103; mul0_coef = c_plus_one (u0_code piece 0)
-        uc_rom_direct[103] = {8'h0, 29'h0}; // step 104
-        uc_rom_direct[104] = {8'h0, 29'h0}; // step 105
-        uc_rom_direct[105] = {8'h0, 29'h0}; // step 106
-        uc_rom_direct[106] = {8'h0, 29'h0}; // step 107
-        uc_rom_direct[107] = {8'h0, 29'h0}; // step 108
-        uc_rom_direct[108] = {8'h0, 29'h0}; // step 109
-        uc_rom_direct[109] = {8'h20, 29'h0}; // step 110
-        uc_rom_direct[110] = {8'h0, 29'h0}; // step 111
-        uc_rom_direct[111] = {8'h0, 29'h0}; // step 112
-        uc_rom_direct[112] = {8'h30, 29'h0}; // step 113
-        uc_rom_direct[113] = {8'h0, 29'h0}; // step 114
-        uc_rom_direct[114] = {8'h0, 29'h0}; // step 0
-        uc_rom_direct[115] = {8'h0, 29'h0}; // unused
-        uc_rom_direct[116] = {8'h0, 29'h0}; // unused
-        uc_rom_direct[117] = {8'h0, 29'h0}; // unused
-        uc_rom_direct[118] = {8'h0, 29'h0}; // unused
-        uc_rom_direct[119] = {8'h0, 29'h0}; // unused
-        uc_rom_direct[120] = {8'h0, 29'h0}; // unused
-        uc_rom_direct[121] = {8'h0, 29'h0}; // unused
-        uc_rom_direct[122] = {8'h0, 29'h0}; // unused
-        uc_rom_direct[123] = {8'h0, 29'h0}; // unused
-        uc_rom_direct[124] = {8'h0, 29'h0}; // unused
-        uc_rom_direct[125] = {8'h0, 29'h0}; // unused
-        uc_rom_direct[126] = {8'h0, 29'h0}; // unused
-        uc_rom_direct[127] = {8'h0, 29'h0}; // unused
+        uc_rom_direct[0] = {8'h0, 2'h0}; // step 1
+        uc_rom_direct[1] = {8'h0, 2'h0}; // step 2
+        uc_rom_direct[2] = {8'h0, 2'h0}; // step 3
+        uc_rom_direct[3] = {8'h0, 2'h0}; // step 4
+        uc_rom_direct[4] = {8'h0, 2'h0}; // step 5
+        uc_rom_direct[5] = {8'h0, 2'h0}; // step 6
+        uc_rom_direct[6] = {8'h0, 2'h0}; // step 7
+        uc_rom_direct[7] = {8'h0, 2'h0}; // step 8
+        uc_rom_direct[8] = {8'h0, 2'h0}; // step 9
+        uc_rom_direct[9] = {8'h0, 2'h0}; // step 10
+        uc_rom_direct[10] = {8'h0, 2'h0}; // step 11
+        uc_rom_direct[11] = {8'h0, 2'h0}; // step 12
+        uc_rom_direct[12] = {8'h0, 2'h0}; // step 13
+        uc_rom_direct[13] = {8'h0, 2'h0}; // step 14
+        uc_rom_direct[14] = {8'h1, 2'h0}; // step 15
+        uc_rom_direct[15] = {8'h0, 2'h0}; // step 16
+        uc_rom_direct[16] = {8'h0, 2'h0}; // step 17
+        uc_rom_direct[17] = {8'h0, 2'h0}; // step 18
+        uc_rom_direct[18] = {8'h0, 2'h0}; // step 19
+        uc_rom_direct[19] = {8'h0, 2'h0}; // step 20
+        uc_rom_direct[20] = {8'h0, 2'h0}; // step 21
+        uc_rom_direct[21] = {8'h0, 2'h0}; // step 22
+        uc_rom_direct[22] = {8'h0, 2'h0}; // step 23
+        uc_rom_direct[23] = {8'h0, 2'h0}; // step 24
+        uc_rom_direct[24] = {8'h0, 2'h0}; // step 25
+        uc_rom_direct[25] = {8'h0, 2'h0}; // step 26
+        uc_rom_direct[26] = {8'h2, 2'h0}; // step 27
+        uc_rom_direct[27] = {8'h0, 2'h0}; // step 28
+        uc_rom_direct[28] = {8'h0, 2'h0}; // step 29
+        uc_rom_direct[29] = {8'h0, 2'h0}; // step 30
+        uc_rom_direct[30] = {8'h0, 2'h0}; // step 31
+        uc_rom_direct[31] = {8'h0, 2'h0}; // step 32
+        uc_rom_direct[32] = {8'h0, 2'h0}; // step 33
+        uc_rom_direct[33] = {8'h0, 2'h0}; // step 34
+        uc_rom_direct[34] = {8'h0, 2'h0}; // step 35
+        uc_rom_direct[35] = {8'h0, 2'h0}; // step 36
+        uc_rom_direct[36] = {8'h0, 2'h0}; // step 37
+        uc_rom_direct[37] = {8'h0, 2'h0}; // step 38
+        uc_rom_direct[38] = {8'h4, 2'h0}; // step 39
+        uc_rom_direct[39] = {8'h0, 2'h0}; // step 40
+        uc_rom_direct[40] = {8'h0, 2'h0}; // step 41
+        uc_rom_direct[41] = {8'h0, 2'h0}; // step 42
+        uc_rom_direct[42] = {8'h0, 2'h0}; // step 43
+        uc_rom_direct[43] = {8'h0, 2'h0}; // step 44
+        uc_rom_direct[44] = {8'h0, 2'h0}; // step 45
+        uc_rom_direct[45] = {8'h0, 2'h0}; // step 46
+        uc_rom_direct[46] = {8'h0, 2'h0}; // step 47
+        uc_rom_direct[47] = {8'h0, 2'h0}; // step 48
+        uc_rom_direct[48] = {8'h0, 2'h0}; // step 49
+        uc_rom_direct[49] = {8'h0, 2'h0}; // step 50
+        uc_rom_direct[50] = {8'h0, 2'h0}; // step 51
+        uc_rom_direct[51] = {8'h0, 2'h0}; // step 52
+        uc_rom_direct[52] = {8'h0, 2'h0}; // step 53
+        uc_rom_direct[53] = {8'h0, 2'h0}; // step 54
+        uc_rom_direct[54] = {8'h0, 2'h0}; // step 55
+        uc_rom_direct[55] = {8'h0, 2'h0}; // step 56
+        uc_rom_direct[56] = {8'h0, 2'h0}; // step 57
+        uc_rom_direct[57] = {8'h0, 2'h0}; // step 58
+        uc_rom_direct[58] = {8'h0, 2'h0}; // step 59
+        uc_rom_direct[59] = {8'h0, 2'h0}; // step 60
+        uc_rom_direct[60] = {8'h0, 2'h0}; // step 61
+        uc_rom_direct[61] = {8'h0, 2'h0}; // step 62
+        uc_rom_direct[62] = {8'h0, 2'h0}; // step 63
+        uc_rom_direct[63] = {8'h0, 2'h0}; // step 64
+        uc_rom_direct[64] = {8'h8, 2'h0}; // step 65
+        uc_rom_direct[65] = {8'h0, 2'h0}; // step 66
+        uc_rom_direct[66] = {8'h0, 2'h0}; // step 67
+        uc_rom_direct[67] = {8'h0, 2'h0}; // step 68
+        uc_rom_direct[68] = {8'h0, 2'h0}; // step 69
+        uc_rom_direct[69] = {8'h0, 2'h0}; // step 70
+        uc_rom_direct[70] = {8'h0, 2'h0}; // step 71
+        uc_rom_direct[71] = {8'h0, 2'h0}; // step 72
+        uc_rom_direct[72] = {8'h0, 2'h0}; // step 73
+        uc_rom_direct[73] = {8'h0, 2'h0}; // step 74
+        uc_rom_direct[74] = {8'h0, 2'h0}; // step 75
+        uc_rom_direct[75] = {8'h0, 2'h0}; // step 76
+        uc_rom_direct[76] = {8'h0, 2'h0}; // step 77
+        uc_rom_direct[77] = {8'h0, 2'h0}; // step 78
+        uc_rom_direct[78] = {8'h0, 2'h0}; // step 79
+        uc_rom_direct[79] = {8'h0, 2'h0}; // step 80
+        uc_rom_direct[80] = {8'h0, 2'h1}; // step 81; mul0_coef = c_plus_one (one_minus_phi1 piece 0)
+        uc_rom_direct[81] = {8'h0, 2'h1}; // step 82; mul0_coef = c_plus_one (one_minus_phi1 piece 1)
+        uc_rom_direct[82] = {8'h0, 2'h3}; // step 83; mul0_coef = c_minus_one (one_minus_phi1 piece 0)
+        uc_rom_direct[83] = {8'h0, 2'h3}; // step 84; mul0_coef = c_minus_one (one_minus_phi1 piece 1)
+        uc_rom_direct[84] = {8'h0, 2'h0}; // step 85
+        uc_rom_direct[85] = {8'h0, 2'h0}; // step 86
+        uc_rom_direct[86] = {8'h0, 2'h3}; // step 87; mul0_coef = c_minus_one (w1 piece 0)
+        uc_rom_direct[87] = {8'h0, 2'h0}; // step 88
+        uc_rom_direct[88] = {8'h0, 2'h0}; // step 89
+        uc_rom_direct[89] = {8'h0, 2'h0}; // step 90
+        uc_rom_direct[90] = {8'h0, 2'h0}; // step 91
+        uc_rom_direct[91] = {8'h0, 2'h0}; // step 92
+        uc_rom_direct[92] = {8'h0, 2'h0}; // step 93
+        uc_rom_direct[93] = {8'h0, 2'h0}; // step 94
+        uc_rom_direct[94] = {8'h0, 2'h0}; // step 95
+        uc_rom_direct[95] = {8'h0, 2'h0}; // step 96
+        uc_rom_direct[96] = {8'h0, 2'h0}; // step 97
+        uc_rom_direct[97] = {8'h0, 2'h0}; // step 98
+        uc_rom_direct[98] = {8'h0, 2'h0}; // step 99
+        uc_rom_direct[99] = {8'h50, 2'h0}; // step 100
+        uc_rom_direct[100] = {8'h80, 2'h0}; // step 101
+        uc_rom_direct[101] = {8'h0, 2'h0}; // step 102
+        uc_rom_direct[102] = {8'h0, 2'h1}; // step 103; mul0_coef = c_plus_one (u0_code piece 0)
+        uc_rom_direct[103] = {8'h0, 2'h0}; // step 104
+        uc_rom_direct[104] = {8'h0, 2'h0}; // step 105
+        uc_rom_direct[105] = {8'h0, 2'h0}; // step 106
+        uc_rom_direct[106] = {8'h0, 2'h0}; // step 107
+        uc_rom_direct[107] = {8'h0, 2'h0}; // step 108
+        uc_rom_direct[108] = {8'h0, 2'h0}; // step 109
+        uc_rom_direct[109] = {8'h20, 2'h0}; // step 110
+        uc_rom_direct[110] = {8'h0, 2'h0}; // step 111
+        uc_rom_direct[111] = {8'h0, 2'h0}; // step 112
+        uc_rom_direct[112] = {8'h30, 2'h0}; // step 113
+        uc_rom_direct[113] = {8'h0, 2'h0}; // step 114
+        uc_rom_direct[114] = {8'h0, 2'h0}; // step 0
+        uc_rom_direct[115] = {8'h0, 2'h0}; // unused
+        uc_rom_direct[116] = {8'h0, 2'h0}; // unused
+        uc_rom_direct[117] = {8'h0, 2'h0}; // unused
+        uc_rom_direct[118] = {8'h0, 2'h0}; // unused
+        uc_rom_direct[119] = {8'h0, 2'h0}; // unused
+        uc_rom_direct[120] = {8'h0, 2'h0}; // unused
+        uc_rom_direct[121] = {8'h0, 2'h0}; // unused
+        uc_rom_direct[122] = {8'h0, 2'h0}; // unused
+        uc_rom_direct[123] = {8'h0, 2'h0}; // unused
+        uc_rom_direct[124] = {8'h0, 2'h0}; // unused
+        uc_rom_direct[125] = {8'h0, 2'h0}; // unused
+        uc_rom_direct[126] = {8'h0, 2'h0}; // unused
+        uc_rom_direct[127] = {8'h0, 2'h0}; // unused
     end
 
     // ---- fabric operations: each reads its operands' registers in its start step
@@ -561,23 +561,21 @@ module paper_frequency_steps (
                 6'd37: mul0_pa <= {{12{dp_r4[36]}}, dp_r4[36:24]}; // step 77: w0 piece 1
                 6'd38: mul0_pa <= {1'b0, st_phi1[23:0]}; // step 79: phi_psi_xi1 piece 0
                 6'd39: mul0_pa <= {{20{1'b0}}, {1'b0, st_phi1[27:24]}}; // step 80: phi_psi_xi1 piece 1
-                6'd40: mul0_pa <= {1'b0, mul0_coef[23:0]}; // step 81: one_minus_phi1 piece 0
-                6'd41: mul0_pa <= {{20{mul0_coef[28]}}, mul0_coef[28:24]}; // step 82: one_minus_phi1 piece 1
-                6'd42: mul0_pa <= {{23{mul0_coef[1]}}, mul0_coef[1:0]}; // steps 83, 84, 87, 103: one_minus_phi1 piece 0
-                6'd43: mul0_pa <= {1'b0, st_xhat1[23:0]}; // step 85: w1 piece 0
-                6'd44: mul0_pa <= {{12{st_xhat1[36]}}, st_xhat1[36:24]}; // step 86: w1 piece 1
-                6'd45: mul0_pa <= {{2{dp_r7[22]}}, dp_r7[22:0]}; // step 88: f_lim0_neg piece 0
-                6'd46: mul0_pa <= {1'b0, dp_r0[23:0]}; // steps 89, 90: h_term0 piece 0
-                6'd47: mul0_pa <= {{20{1'b0}}, {1'b0, dp_r0[27:24]}}; // steps 91, 92: h_term0 piece 2
-                6'd48: mul0_pa <= coef_active30; // steps 93, 94: fw0 piece 0
-                6'd49: mul0_pa <= coef_active31; // step 95: fw0 piece 0
-                6'd50: mul0_pa <= coef_active32; // steps 96, 97: xw0 piece 0
-                6'd51: mul0_pa <= coef_active33; // step 98: xw0 piece 0
-                6'd52: mul0_pa <= coef_active34; // steps 99, 100: xw1 piece 0
-                6'd53: mul0_pa <= coef_active35; // step 101: xw1 piece 0
-                6'd54: mul0_pa <= {{2{dp_r8[22]}}, dp_r8}; // step 104: u0_code piece 0
-                6'd55: mul0_pa <= {{2{dp_r6[22]}}, dp_r6}; // step 106: quad_sum1_0 piece 0
-                6'd56: mul0_pa <= {{8{dp_r1[16]}}, dp_r1}; // step 107: quad_sum1_0 piece 0
+                6'd40: mul0_pa <= {{23{mul0_coef[1]}}, mul0_coef}; // steps 81, 82, 83, 84, 87, 103: one_minus_phi1 piece 0
+                6'd41: mul0_pa <= {1'b0, st_xhat1[23:0]}; // step 85: w1 piece 0
+                6'd42: mul0_pa <= {{12{st_xhat1[36]}}, st_xhat1[36:24]}; // step 86: w1 piece 1
+                6'd43: mul0_pa <= {{2{dp_r7[22]}}, dp_r7[22:0]}; // step 88: f_lim0_neg piece 0
+                6'd44: mul0_pa <= {1'b0, dp_r0[23:0]}; // steps 89, 90: h_term0 piece 0
+                6'd45: mul0_pa <= {{20{1'b0}}, {1'b0, dp_r0[27:24]}}; // steps 91, 92: h_term0 piece 2
+                6'd46: mul0_pa <= coef_active30; // steps 93, 94: fw0 piece 0
+                6'd47: mul0_pa <= coef_active31; // step 95: fw0 piece 0
+                6'd48: mul0_pa <= coef_active32; // steps 96, 97: xw0 piece 0
+                6'd49: mul0_pa <= coef_active33; // step 98: xw0 piece 0
+                6'd50: mul0_pa <= coef_active34; // steps 99, 100: xw1 piece 0
+                6'd51: mul0_pa <= coef_active35; // step 101: xw1 piece 0
+                6'd52: mul0_pa <= {{2{dp_r8[22]}}, dp_r8}; // step 104: u0_code piece 0
+                6'd53: mul0_pa <= {{2{dp_r6[22]}}, dp_r6}; // step 106: quad_sum1_0 piece 0
+                6'd54: mul0_pa <= {{8{dp_r1[16]}}, dp_r1}; // step 107: quad_sum1_0 piece 0
                 default: ;
             endcase
         end
@@ -605,18 +603,20 @@ module paper_frequency_steps (
                 6'd18: mul0_pb <= {{6{1'b0}}, {1'b0, st_phi1[27:17]}}; // steps 61, 69, 84: phi1_decayed piece 1
                 6'd19: mul0_pb <= {1'b0, st_phi2[16:0]}; // steps 62, 70, 72, 74: phi2_decayed piece 0
                 6'd20: mul0_pb <= {{6{1'b0}}, {1'b0, st_phi2[27:17]}}; // steps 63, 71, 73, 75: phi2_decayed piece 1
-                6'd21: mul0_pb <= {{16{1'b0}}, 2'h1}; // steps 76, 77, 81, 82, 85, 86, ... (7 in all): w0 piece 0
+                6'd21: mul0_pb <= {{16{1'b0}}, 2'h1}; // steps 76, 77, 85, 86, 104: w0 piece 0
                 6'd22: mul0_pb <= {{16{1'b1}}, 2'h3}; // steps 78, 88: w0 piece 0
                 6'd23: mul0_pb <= dp_r6[17:0]; // steps 79, 80: phi_psi_xi1 piece 0
-                6'd24: mul0_pb <= dp_r0[17:0]; // step 87: w1 piece 0
-                6'd25: mul0_pb <= {1'b0, dp_r9[16:0]}; // steps 89, 91: h_term0 piece 0
-                6'd26: mul0_pb <= {{8{dp_r9[26]}}, dp_r9[26:17]}; // steps 90, 92: h_term0 piece 1
-                6'd27: mul0_pb <= {1'b0, dp_r6[16:0]}; // steps 93, 96, 99: fw0 piece 0
-                6'd28: mul0_pb <= {{12{dp_r6[22]}}, dp_r6[22:17]}; // steps 94, 97, 100: fw0 piece 1
-                6'd29: mul0_pb <= {dp_r1[16], dp_r1}; // steps 95, 98, 101: fw0 piece 0
-                6'd30: mul0_pb <= {{2{dp_r0[15]}}, dp_r0[15:0]}; // step 103: u0_code piece 0
-                6'd31: mul0_pb <= {{5{dp_r9[12]}}, dp_r9[12:0]}; // step 106: quad_sum1_0 piece 0
-                6'd32: mul0_pb <= {{10{dp_r8[7]}}, dp_r8[7:0]}; // step 107: quad_sum1_0 piece 0
+                6'd24: mul0_pb <= {1'b0, 17'h0}; // step 81: one_minus_phi1 piece 0
+                6'd25: mul0_pb <= {{6{1'b0}}, 12'h200}; // step 82: one_minus_phi1 piece 1
+                6'd26: mul0_pb <= dp_r0[17:0]; // step 87: w1 piece 0
+                6'd27: mul0_pb <= {1'b0, dp_r9[16:0]}; // steps 89, 91: h_term0 piece 0
+                6'd28: mul0_pb <= {{8{dp_r9[26]}}, dp_r9[26:17]}; // steps 90, 92: h_term0 piece 1
+                6'd29: mul0_pb <= {1'b0, dp_r6[16:0]}; // steps 93, 96, 99: fw0 piece 0
+                6'd30: mul0_pb <= {{12{dp_r6[22]}}, dp_r6[22:17]}; // steps 94, 97, 100: fw0 piece 1
+                6'd31: mul0_pb <= {dp_r1[16], dp_r1}; // steps 95, 98, 101: fw0 piece 0
+                6'd32: mul0_pb <= {{2{dp_r0[15]}}, dp_r0[15:0]}; // step 103: u0_code piece 0
+                6'd33: mul0_pb <= {{5{dp_r9[12]}}, dp_r9[12:0]}; // step 106: quad_sum1_0 piece 0
+                6'd34: mul0_pb <= {{10{dp_r8[7]}}, dp_r8[7:0]}; // step 107: quad_sum1_0 piece 0
                 default: ;
             endcase
         end
@@ -629,7 +629,7 @@ module paper_frequency_steps (
                 6'd3: begin mul0_sel <= 6'd36; mul0_first <= 1'b0; end // steps 3, 6: xhat2_new piece 2 << 36
                 6'd4: begin mul0_sel <= 6'd2; mul0_first <= 1'b0; end // steps 4, 7, 33, 59, 99: xhat2_new piece 0 << 2
                 6'd5: begin mul0_sel <= 6'd0; mul0_first <= 1'b0; end // steps 9, 19, 31, 43, 51, 55, ... (8 in all): xhat2_new piece 0 << 0
-                6'd6: begin mul0_sel <= 6'd17; mul0_first <= 1'b0; end // steps 10, 20, 32, 44, 52, 56, ... (17 in all): xhat2_new piece 1 << 17
+                6'd6: begin mul0_sel <= 6'd17; mul0_first <= 1'b0; end // steps 10, 20, 32, 44, 52, 56, ... (18 in all): xhat2_new piece 1 << 17
                 6'd7: begin mul0_sel <= 6'd6; mul0_first <= 1'b0; end // step 11: xhat2_new piece 0 << 6
                 6'd8: begin mul0_sel <= 6'd13; mul0_first <= 1'b0; end // steps 12, 79: xhat2_new piece 0 << 13
                 6'd9: begin mul0_sel <= 6'd4; mul0_first <= 1'b1; mul0_half <= 4'd8; end // step 13: xhat3_new piece 0 << 4
@@ -654,7 +654,7 @@ module paper_frequency_steps (
                 6'd28: begin mul0_sel <= 6'd0; mul0_first <= 1'b1; mul0_half <= 4'd6; end // steps 61, 63: phi1_decayed piece 0 << 0
                 6'd29: begin mul0_sel <= 6'd0; mul0_first <= 1'b1; mul0_half <= 4'd7; end // steps 69, 73, 80: phi_psi_xi0 piece 0 << 0
                 6'd30: begin mul0_sel <= 6'd0; mul0_first <= 1'b1; mul0_half <= 4'd13; end // step 71: f_lim0 piece 0 << 0
-                6'd31: begin mul0_sel <= 6'd24; mul0_first <= 1'b0; end // steps 75, 78, 81, 83, 87, 92: phi2_sq piece 2 << 24
+                6'd31: begin mul0_sel <= 6'd24; mul0_first <= 1'b0; end // steps 75, 78, 81, 87, 92: phi2_sq piece 2 << 24
                 6'd32: begin mul0_sel <= 6'd41; mul0_first <= 1'b0; end // steps 76, 93: phi2_sq piece 3 << 41
                 6'd33: begin mul0_sel <= 6'd0; mul0_first <= 1'b1; mul0_half <= 4'd2; end // step 77: w0 piece 0 << 0
                 6'd34: begin mul0_sel <= 6'd0; mul0_first <= 1'b1; mul0_half <= 4'd0; end // steps 82, 89, 107: one_minus_phi1 piece 0 << 0

@@ -204,7 +204,7 @@ module random_3state_2freq (
     reg  dp_r10; // fsat0_above, fsat0_active
     reg  [9:0] dp_r11; // dac0_pending_above, xw2, in_si_new
     // ---- shared multipliers
-    reg  [28:0] mul0_coef; // multiplier 0 constant operand A whose piece loads this step (a ROM column, the ROM's output register)
+    reg  [17:0] mul0_coef; // multiplier 0 constant operand A whose piece loads this step (a ROM column, the ROM's output register)
     reg  [24:0] mul0_pa; // multiplier 0 piece of A (DSP A register)
     reg  [17:0] mul0_pb; // multiplier 0 piece of B (DSP B register)
     reg  [42:0] mul0_stage1; // multiplier 0 piece product (DSP M/P register)
@@ -317,68 +317,68 @@ module random_3state_2freq (
         uc_rom[91] = {31'h22728, 13'h0}; // step 93
         uc_rom[92] = {31'h5749, 13'h0}; // step 94
         uc_rom[93] = {31'h2000376a, 13'h0}; // step 95
-        uc_rom[94] = {31'h378c, 13'h0}; // step 96
-        uc_rom[95] = {31'h237ac, 13'h0}; // step 97
-        uc_rom[96] = {31'h51ad, 13'h0}; // step 98
-        uc_rom[97] = {31'h50241cd, 13'h0}; // step 99
-        uc_rom[98] = {31'hb7ce, 13'h22}; // step 100
-        uc_rom[99] = {31'h60177cf, 13'h3c}; // step 101
-        uc_rom[100] = {31'h70257f0, 13'h0}; // step 102
-        uc_rom[101] = {31'he37f1, 13'h0}; // step 103
-        uc_rom[102] = {31'h251ac, 13'h0}; // step 104
-        uc_rom[103] = {31'h8051cc, 13'h0}; // step 105
-        uc_rom[104] = {31'hb803, 13'h0}; // step 106
-        uc_rom[105] = {31'h26821, 13'h0}; // step 107
-        uc_rom[106] = {31'h1c844, 13'h0}; // step 108
+        uc_rom[94] = {31'h3782, 13'h0}; // step 96
+        uc_rom[95] = {31'h237a2, 13'h0}; // step 97
+        uc_rom[96] = {31'h51ac, 13'h0}; // step 98
+        uc_rom[97] = {31'h50241cc, 13'h0}; // step 99
+        uc_rom[98] = {31'hb7cd, 13'h22}; // step 100
+        uc_rom[99] = {31'h60177ce, 13'h3c}; // step 101
+        uc_rom[100] = {31'h70257e2, 13'h0}; // step 102
+        uc_rom[101] = {31'he3802, 13'h0}; // step 103
+        uc_rom[102] = {31'hb1a2, 13'h0}; // step 104
+        uc_rom[103] = {31'h8051c2, 13'h0}; // step 105
+        uc_rom[104] = {31'hb823, 13'h0}; // step 106
+        uc_rom[105] = {31'h26841, 13'h0}; // step 107
+        uc_rom[106] = {31'h1c864, 13'h0}; // step 108
         uc_rom[107] = {31'h30008282, 13'h0}; // step 109
         uc_rom[108] = {31'h52a2, 13'h0}; // step 110
         uc_rom[109] = {31'hb102, 13'h0}; // step 111
         uc_rom[110] = {31'h5122, 13'h0}; // step 112
-        uc_rom[111] = {31'hb865, 13'h0}; // step 113
-        uc_rom[112] = {31'h8886, 13'h0}; // step 114
-        uc_rom[113] = {31'hc8a3, 13'h0}; // step 115
-        uc_rom[114] = {31'h268c1, 13'h0}; // step 116
-        uc_rom[115] = {31'h1c8e4, 13'h0}; // step 117
+        uc_rom[111] = {31'hb885, 13'h0}; // step 113
+        uc_rom[112] = {31'h88a6, 13'h0}; // step 114
+        uc_rom[113] = {31'hc8c3, 13'h0}; // step 115
+        uc_rom[114] = {31'h268e1, 13'h0}; // step 116
+        uc_rom[115] = {31'h1c904, 13'h0}; // step 117
         uc_rom[116] = {31'hc282, 13'h1}; // step 118
         uc_rom[117] = {31'h1a2a2, 13'h0}; // step 119
         uc_rom[118] = {31'h1b102, 13'h0}; // step 120
         uc_rom[119] = {31'h5122, 13'h0}; // step 121
-        uc_rom[120] = {31'hb905, 13'h0}; // step 122
-        uc_rom[121] = {31'h8926, 13'h0}; // step 123
-        uc_rom[122] = {31'hc952, 13'h0}; // step 124
-        uc_rom[123] = {31'h20972, 13'h0}; // step 125
-        uc_rom[124] = {31'hb78c, 13'h0}; // step 126
-        uc_rom[125] = {31'h2398c, 13'h1}; // step 127
-        uc_rom[126] = {31'h578c, 13'h0}; // step 128
-        uc_rom[127] = {31'h1239ac, 13'h0}; // step 129
+        uc_rom[120] = {31'hb925, 13'h0}; // step 122
+        uc_rom[121] = {31'h8946, 13'h0}; // step 123
+        uc_rom[122] = {31'hc96f, 13'h0}; // step 124
+        uc_rom[123] = {31'h2098f, 13'h0}; // step 125
+        uc_rom[124] = {31'hb782, 13'h0}; // step 126
+        uc_rom[125] = {31'h239a2, 13'h1}; // step 127
+        uc_rom[126] = {31'h5782, 13'h0}; // step 128
+        uc_rom[127] = {31'h1239c2, 13'h0}; // step 129
         uc_rom[128] = {31'h51e2, 13'h0}; // step 130
         uc_rom[129] = {31'ha17202, 13'h0}; // step 131
-        uc_rom[130] = {31'hb1f3, 13'h0}; // step 132
-        uc_rom[131] = {31'h8027213, 13'h0}; // step 133
-        uc_rom[132] = {31'hb1f4, 13'h0}; // step 134
-        uc_rom[133] = {31'h40025215, 13'h0}; // step 135
+        uc_rom[130] = {31'hb1f0, 13'h0}; // step 132
+        uc_rom[131] = {31'h8027210, 13'h0}; // step 133
+        uc_rom[132] = {31'hb1f1, 13'h0}; // step 134
+        uc_rom[133] = {31'h40025212, 13'h0}; // step 135
         uc_rom[134] = {31'h287a2, 13'h0}; // step 136
-        uc_rom[135] = {31'h29982, 13'h0}; // step 137
-        uc_rom[136] = {31'h59c2, 13'h0}; // step 138
-        uc_rom[137] = {31'hf9f6, 13'h3}; // step 139
+        uc_rom[135] = {31'h299a2, 13'h0}; // step 137
+        uc_rom[136] = {31'h59e2, 13'h0}; // step 138
+        uc_rom[137] = {31'hfa13, 13'h3}; // step 139
         uc_rom[138] = {31'h237a2, 13'h0}; // step 140
-        uc_rom[139] = {31'h2a982, 13'h0}; // step 141
-        uc_rom[140] = {31'h59c2, 13'h40}; // step 142
+        uc_rom[139] = {31'h2a9a2, 13'h0}; // step 141
+        uc_rom[140] = {31'h59e2, 13'h40}; // step 142
         uc_rom[141] = {31'hf7a2, 13'h200}; // step 143
-        uc_rom[142] = {31'h50017982, 13'h80}; // step 144
-        uc_rom[143] = {31'hf9c2, 13'hc0}; // step 145
-        uc_rom[144] = {31'h3a0c, 13'h400}; // step 146
-        uc_rom[145] = {31'h2b7f7, 13'h0}; // step 147
+        uc_rom[142] = {31'h500179a2, 13'h80}; // step 144
+        uc_rom[143] = {31'hf9e2, 13'hc0}; // step 145
+        uc_rom[144] = {31'h3a22, 13'h400}; // step 146
+        uc_rom[145] = {31'h2ba54, 13'h0}; // step 147
         uc_rom[146] = {31'h57a2, 13'h0}; // step 148
-        uc_rom[147] = {31'h16c982, 13'h0}; // step 149
-        uc_rom[148] = {31'h59c2, 13'h0}; // step 150
+        uc_rom[147] = {31'h16c9a2, 13'h0}; // step 149
+        uc_rom[148] = {31'h59e2, 13'h0}; // step 150
         uc_rom[149] = {31'h3000, 13'h100}; // step 151
         uc_rom[150] = {31'h0, 13'h140}; // step 152
         uc_rom[151] = {31'h60000000, 13'h800}; // step 153
         uc_rom[152] = {31'h0, 13'h1180}; // step 154
-        uc_rom[153] = {31'ha38, 13'h1c0}; // step 155
-        uc_rom[154] = {31'h23a59, 13'h0}; // step 156
-        uc_rom[155] = {31'h5a7a, 13'h0}; // step 157
+        uc_rom[153] = {31'ha75, 13'h1c0}; // step 155
+        uc_rom[154] = {31'h23a96, 13'h0}; // step 156
+        uc_rom[155] = {31'h5ab7, 13'h0}; // step 157
         uc_rom[156] = {31'h5000, 13'h0}; // step 158
         uc_rom[157] = {31'h0, 13'h0}; // step 159
         uc_rom[158] = {31'h0, 13'h0}; // step 160
@@ -480,264 +480,264 @@ module random_3state_2freq (
         uc_rom[254] = {31'h0, 13'h0}; // unused
         uc_rom[255] = {31'h0, 13'h0}; // unused
     end
-    (* rom_style = "block" *) reg  [31:0] uc_rom_direct [0:255]; // 256 x 32 bit ROM
+    (* rom_style = "block" *) reg  [20:0] uc_rom_direct [0:255]; // 256 x 21 bit ROM
     initial begin
-        uc_rom_direct[0] = {3'h0, 29'h1ffe32f1}; // step 1; mul0_coef = c_bo_u_1_0 (xhat1_new piece 0)
-        uc_rom_direct[1] = {3'h0, 29'h1ffe020a}; // step 2; mul0_coef = c_bo_y_1_0 (xhat1_new piece 0)
-        uc_rom_direct[2] = {3'h0, 29'h0}; // step 3
-        uc_rom_direct[3] = {3'h0, 29'h1ffe5a12}; // step 4; mul0_coef = c_bo_u_0_0 (xhat0_new piece 0)
-        uc_rom_direct[4] = {3'h0, 29'h128c8}; // step 5; mul0_coef = c_bo_y_0_0 (xhat0_new piece 0)
-        uc_rom_direct[5] = {3'h0, 29'h0}; // step 6
-        uc_rom_direct[6] = {3'h0, 29'h1ffe7e70}; // step 7; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0)
-        uc_rom_direct[7] = {3'h0, 29'h1ffe69e2}; // step 8; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0)
-        uc_rom_direct[8] = {3'h0, 29'h1f3b6}; // step 9; mul0_coef = c_ao_3_3 (xhat3_new piece 0)
-        uc_rom_direct[9] = {3'h0, 29'h1f3b6}; // step 10; mul0_coef = c_ao_3_3 (xhat3_new piece 1)
-        uc_rom_direct[10] = {3'h0, 29'h1193e}; // step 11; mul0_coef = c_ao_3_4 (xhat3_new piece 0)
-        uc_rom_direct[11] = {3'h0, 29'h1193e}; // step 12; mul0_coef = c_ao_3_4 (xhat3_new piece 1)
-        uc_rom_direct[12] = {3'h0, 29'h17ac9}; // step 13; mul0_coef = c_bo_u_3_0 (xhat3_new piece 0)
-        uc_rom_direct[13] = {3'h0, 29'h1c056}; // step 14; mul0_coef = c_bo_y_3_0 (xhat3_new piece 0)
-        uc_rom_direct[14] = {3'h0, 29'h1ffee6c2}; // step 15; mul0_coef = c_ao_4_3 (xhat4_new piece 0)
-        uc_rom_direct[15] = {3'h0, 29'h1ffee6c2}; // step 16; mul0_coef = c_ao_4_3 (xhat4_new piece 1)
-        uc_rom_direct[16] = {3'h0, 29'h1f3b6}; // step 17; mul0_coef = c_ao_4_4 (xhat4_new piece 0)
-        uc_rom_direct[17] = {3'h1, 29'h1f3b6}; // step 18; mul0_coef = c_ao_4_4 (xhat4_new piece 1)
-        uc_rom_direct[18] = {3'h0, 29'h1287b}; // step 19; mul0_coef = c_bo_u_4_0 (xhat4_new piece 0)
-        uc_rom_direct[19] = {3'h0, 29'h1ffee891}; // step 20; mul0_coef = c_bo_y_4_0 (xhat4_new piece 0)
-        uc_rom_direct[20] = {3'h0, 29'h0}; // step 21
-        uc_rom_direct[21] = {3'h0, 29'h0}; // step 22
-        uc_rom_direct[22] = {3'h0, 29'h18ea5}; // step 23; mul0_coef = c_bo_u_5_0 (xhat5_new piece 0)
-        uc_rom_direct[23] = {3'h0, 29'h1882d}; // step 24; mul0_coef = c_bo_y_5_0 (xhat5_new piece 0)
-        uc_rom_direct[24] = {3'h0, 29'h0}; // step 25
-        uc_rom_direct[25] = {3'h0, 29'h0}; // step 26
-        uc_rom_direct[26] = {3'h0, 29'h14c8e}; // step 27; mul0_coef = c_bo_u_6_0 (xhat6_new piece 0)
-        uc_rom_direct[27] = {3'h0, 29'h1ffe293d}; // step 28; mul0_coef = c_bo_y_6_0 (xhat6_new piece 0)
-        uc_rom_direct[28] = {3'h0, 29'h1fdce}; // step 29; mul0_coef = c_rho (phi1_decayed piece 0)
-        uc_rom_direct[29] = {3'h0, 29'h1fdce}; // step 30; mul0_coef = c_rho (phi1_decayed piece 1)
-        uc_rom_direct[30] = {3'h0, 29'h1fdce}; // step 31; mul0_coef = c_rho (phi2_decayed piece 0)
-        uc_rom_direct[31] = {3'h0, 29'h1fdce}; // step 32; mul0_coef = c_rho (phi2_decayed piece 1)
-        uc_rom_direct[32] = {3'h0, 29'h0}; // step 33
-        uc_rom_direct[33] = {3'h0, 29'h0}; // step 34
-        uc_rom_direct[34] = {3'h0, 29'h0}; // step 35
-        uc_rom_direct[35] = {3'h0, 29'h17b7c}; // step 36; mul0_coef = c_map_3_3 (xphys3 piece 0)
-        uc_rom_direct[36] = {3'h0, 29'h17b7c}; // step 37; mul0_coef = c_map_3_3 (xphys3 piece 1)
-        uc_rom_direct[37] = {3'h0, 29'h1ffe2db7}; // step 38; mul0_coef = c_map_3_4 (xphys3 piece 0)
-        uc_rom_direct[38] = {3'h0, 29'h1ffe2db7}; // step 39; mul0_coef = c_map_3_4 (xphys3 piece 1)
-        uc_rom_direct[39] = {3'h0, 29'h0}; // step 40
-        uc_rom_direct[40] = {3'h0, 29'h0}; // step 41
-        uc_rom_direct[41] = {3'h0, 29'h0}; // step 42
-        uc_rom_direct[42] = {3'h0, 29'h0}; // step 43
-        uc_rom_direct[43] = {3'h0, 29'h0}; // step 44
-        uc_rom_direct[44] = {3'h0, 29'h1ffed7aa}; // step 45; mul0_coef = c_map_4_3 (xphys4 piece 0)
-        uc_rom_direct[45] = {3'h0, 29'h1ffed7aa}; // step 46; mul0_coef = c_map_4_3 (xphys4 piece 1)
-        uc_rom_direct[46] = {3'h0, 29'h1ffeec8e}; // step 47; mul0_coef = c_map_4_4 (xphys4 piece 0)
-        uc_rom_direct[47] = {3'h0, 29'h1ffeec8e}; // step 48; mul0_coef = c_map_4_4 (xphys4 piece 1)
-        uc_rom_direct[48] = {3'h0, 29'h0}; // step 49
-        uc_rom_direct[49] = {3'h0, 29'h0}; // step 50
-        uc_rom_direct[50] = {3'h0, 29'h0}; // step 51
-        uc_rom_direct[51] = {3'h0, 29'h0}; // step 52
-        uc_rom_direct[52] = {3'h0, 29'h0}; // step 53
-        uc_rom_direct[53] = {3'h0, 29'h11698}; // step 54; mul0_coef = c_map_5_3 (xphys5 piece 0)
-        uc_rom_direct[54] = {3'h0, 29'h11698}; // step 55; mul0_coef = c_map_5_3 (xphys5 piece 1)
-        uc_rom_direct[55] = {3'h0, 29'h1ffe9056}; // step 56; mul0_coef = c_map_5_4 (xphys5 piece 0)
-        uc_rom_direct[56] = {3'h0, 29'h1ffe9056}; // step 57; mul0_coef = c_map_5_4 (xphys5 piece 1)
-        uc_rom_direct[57] = {3'h0, 29'h0}; // step 58
-        uc_rom_direct[58] = {3'h0, 29'h0}; // step 59
-        uc_rom_direct[59] = {3'h0, 29'h0}; // step 60
-        uc_rom_direct[60] = {3'h0, 29'h0}; // step 61
-        uc_rom_direct[61] = {3'h0, 29'h0}; // step 62
-        uc_rom_direct[62] = {3'h0, 29'h1ffe9c9b}; // step 63; mul0_coef = c_map_6_3 (xphys6 piece 0)
-        uc_rom_direct[63] = {3'h0, 29'h1ffe9c9b}; // step 64; mul0_coef = c_map_6_3 (xphys6 piece 1)
-        uc_rom_direct[64] = {3'h0, 29'h1ffec7f3}; // step 65; mul0_coef = c_map_6_4 (xphys6 piece 0)
-        uc_rom_direct[65] = {3'h0, 29'h1ffec7f3}; // step 66; mul0_coef = c_map_6_4 (xphys6 piece 1)
-        uc_rom_direct[66] = {3'h0, 29'h0}; // step 67
-        uc_rom_direct[67] = {3'h0, 29'h0}; // step 68
-        uc_rom_direct[68] = {3'h0, 29'h0}; // step 69
-        uc_rom_direct[69] = {3'h0, 29'h0}; // step 70
-        uc_rom_direct[70] = {3'h0, 29'h0}; // step 71
-        uc_rom_direct[71] = {3'h0, 29'h1ffe900d}; // step 72; mul0_coef = c_map_0_3 (xphys0 piece 0)
-        uc_rom_direct[72] = {3'h0, 29'h1ffe900d}; // step 73; mul0_coef = c_map_0_3 (xphys0 piece 1)
-        uc_rom_direct[73] = {3'h0, 29'h151a3}; // step 74; mul0_coef = c_map_0_4 (xphys0 piece 0)
-        uc_rom_direct[74] = {3'h0, 29'h151a3}; // step 75; mul0_coef = c_map_0_4 (xphys0 piece 1)
-        uc_rom_direct[75] = {3'h0, 29'h0}; // step 76
-        uc_rom_direct[76] = {3'h0, 29'h0}; // step 77
-        uc_rom_direct[77] = {3'h0, 29'h0}; // step 78
-        uc_rom_direct[78] = {3'h0, 29'h0}; // step 79
-        uc_rom_direct[79] = {3'h0, 29'h0}; // step 80
-        uc_rom_direct[80] = {3'h0, 29'h0}; // step 81
-        uc_rom_direct[81] = {3'h0, 29'h0}; // step 82
-        uc_rom_direct[82] = {3'h0, 29'h0}; // step 83
-        uc_rom_direct[83] = {3'h0, 29'h0}; // step 84
-        uc_rom_direct[84] = {3'h0, 29'h0}; // step 85
-        uc_rom_direct[85] = {3'h0, 29'h0}; // step 86
-        uc_rom_direct[86] = {3'h0, 29'h0}; // step 87
-        uc_rom_direct[87] = {3'h0, 29'h0}; // step 88
-        uc_rom_direct[88] = {3'h0, 29'h0}; // step 89
-        uc_rom_direct[89] = {3'h0, 29'h0}; // step 90
-        uc_rom_direct[90] = {3'h0, 29'h0}; // step 91
-        uc_rom_direct[91] = {3'h0, 29'h0}; // step 92
-        uc_rom_direct[92] = {3'h0, 29'h0}; // step 93
-        uc_rom_direct[93] = {3'h0, 29'h0}; // step 94
-        uc_rom_direct[94] = {3'h0, 29'h0}; // step 95
-        uc_rom_direct[95] = {3'h0, 29'h1}; // step 96; mul0_coef = c_plus_one (w0 piece 0)
-        uc_rom_direct[96] = {3'h0, 29'h1fffffff}; // step 97; mul0_coef = c_minus_one (w0 piece 0)
-        uc_rom_direct[97] = {3'h0, 29'h0}; // step 98
-        uc_rom_direct[98] = {3'h0, 29'h0}; // step 99
-        uc_rom_direct[99] = {3'h0, 29'h0}; // step 100
-        uc_rom_direct[100] = {3'h0, 29'h0}; // step 101
-        uc_rom_direct[101] = {3'h0, 29'h8000000}; // step 102; mul0_coef = c_phi_one (one_minus_phi1 piece 0)
-        uc_rom_direct[102] = {3'h0, 29'h8000000}; // step 103; mul0_coef = c_phi_one (one_minus_phi1 piece 1)
-        uc_rom_direct[103] = {3'h0, 29'h1fffffff}; // step 104; mul0_coef = c_minus_one (one_minus_phi1 piece 0)
-        uc_rom_direct[104] = {3'h0, 29'h1fffffff}; // step 105; mul0_coef = c_minus_one (one_minus_phi1 piece 1)
-        uc_rom_direct[105] = {3'h0, 29'h0}; // step 106
-        uc_rom_direct[106] = {3'h0, 29'h0}; // step 107
-        uc_rom_direct[107] = {3'h0, 29'h0}; // step 108
-        uc_rom_direct[108] = {3'h0, 29'h1d374}; // step 109; mul0_coef = c_map_1_3 (xphys1 piece 0)
-        uc_rom_direct[109] = {3'h0, 29'h1d374}; // step 110; mul0_coef = c_map_1_3 (xphys1 piece 1)
-        uc_rom_direct[110] = {3'h0, 29'h1ffe4eb9}; // step 111; mul0_coef = c_map_1_4 (xphys1 piece 0)
-        uc_rom_direct[111] = {3'h0, 29'h1ffe4eb9}; // step 112; mul0_coef = c_map_1_4 (xphys1 piece 1)
-        uc_rom_direct[112] = {3'h0, 29'h0}; // step 113
-        uc_rom_direct[113] = {3'h0, 29'h0}; // step 114
-        uc_rom_direct[114] = {3'h0, 29'h0}; // step 115
-        uc_rom_direct[115] = {3'h0, 29'h0}; // step 116
-        uc_rom_direct[116] = {3'h0, 29'h0}; // step 117
-        uc_rom_direct[117] = {3'h0, 29'h1ffefac8}; // step 118; mul0_coef = c_map_2_3 (xphys2 piece 0)
-        uc_rom_direct[118] = {3'h0, 29'h1ffefac8}; // step 119; mul0_coef = c_map_2_3 (xphys2 piece 1)
-        uc_rom_direct[119] = {3'h0, 29'h1e111}; // step 120; mul0_coef = c_map_2_4 (xphys2 piece 0)
-        uc_rom_direct[120] = {3'h0, 29'h1e111}; // step 121; mul0_coef = c_map_2_4 (xphys2 piece 1)
-        uc_rom_direct[121] = {3'h0, 29'h0}; // step 122
-        uc_rom_direct[122] = {3'h0, 29'h0}; // step 123
-        uc_rom_direct[123] = {3'h0, 29'h0}; // step 124
-        uc_rom_direct[124] = {3'h0, 29'h0}; // step 125
-        uc_rom_direct[125] = {3'h0, 29'h1}; // step 126; mul0_coef = c_plus_one (w1 piece 0)
-        uc_rom_direct[126] = {3'h0, 29'h1fffffff}; // step 127; mul0_coef = c_minus_one (w1 piece 0)
-        uc_rom_direct[127] = {3'h0, 29'h1}; // step 128; mul0_coef = c_plus_one (w2 piece 0)
-        uc_rom_direct[128] = {3'h0, 29'h1fffffff}; // step 129; mul0_coef = c_minus_one (w2 piece 0)
-        uc_rom_direct[129] = {3'h0, 29'h1999a}; // step 130; mul0_coef = c_f_limit_0 (f_lim0 piece 0)
-        uc_rom_direct[130] = {3'h0, 29'h1999a}; // step 131; mul0_coef = c_f_limit_0 (f_lim0 piece 1)
-        uc_rom_direct[131] = {3'h0, 29'h0}; // step 132
-        uc_rom_direct[132] = {3'h0, 29'h0}; // step 133
-        uc_rom_direct[133] = {3'h0, 29'h0}; // step 134
-        uc_rom_direct[134] = {3'h0, 29'h0}; // step 135
-        uc_rom_direct[135] = {3'h0, 29'h1ffeda7f}; // step 136; mul0_coef = c_f_0_0 (fw0 piece 0)
-        uc_rom_direct[136] = {3'h0, 29'h19b3f}; // step 137; mul0_coef = c_f_0_1 (fw0 piece 0)
-        uc_rom_direct[137] = {3'h0, 29'h1ffe8980}; // step 138; mul0_coef = c_f_0_2 (fw0 piece 0)
-        uc_rom_direct[138] = {3'h0, 29'h0}; // step 139
-        uc_rom_direct[139] = {3'h0, 29'h180ee}; // step 140; mul0_coef = c_x_i_0_0 (xw0 piece 0)
-        uc_rom_direct[140] = {3'h0, 29'h12d67}; // step 141; mul0_coef = c_x_i_0_1 (xw0 piece 0)
-        uc_rom_direct[141] = {3'h0, 29'h1379a}; // step 142; mul0_coef = c_x_i_0_2 (xw0 piece 0)
-        uc_rom_direct[142] = {3'h2, 29'h12d67}; // step 143; mul0_coef = c_x_i_1_0 (xw1 piece 0)
-        uc_rom_direct[143] = {3'h0, 29'h14da1}; // step 144; mul0_coef = c_x_i_1_1 (xw1 piece 0)
-        uc_rom_direct[144] = {3'h4, 29'h11513}; // step 145; mul0_coef = c_x_i_1_2 (xw1 piece 0)
-        uc_rom_direct[145] = {3'h0, 29'h1}; // step 146; mul0_coef = c_plus_one (u0_code piece 0)
-        uc_rom_direct[146] = {3'h0, 29'h0}; // step 147
-        uc_rom_direct[147] = {3'h0, 29'h1379a}; // step 148; mul0_coef = c_x_i_2_0 (xw2 piece 0)
-        uc_rom_direct[148] = {3'h0, 29'h11513}; // step 149; mul0_coef = c_x_i_2_1 (xw2 piece 0)
-        uc_rom_direct[149] = {3'h0, 29'h12d74}; // step 150; mul0_coef = c_x_i_2_2 (xw2 piece 0)
-        uc_rom_direct[150] = {3'h0, 29'h0}; // step 151
-        uc_rom_direct[151] = {3'h0, 29'h0}; // step 152
-        uc_rom_direct[152] = {3'h0, 29'h0}; // step 153
-        uc_rom_direct[153] = {3'h0, 29'h0}; // step 154
-        uc_rom_direct[154] = {3'h0, 29'h0}; // step 155
-        uc_rom_direct[155] = {3'h0, 29'h0}; // step 156
-        uc_rom_direct[156] = {3'h0, 29'h0}; // step 157
-        uc_rom_direct[157] = {3'h0, 29'h0}; // step 158
-        uc_rom_direct[158] = {3'h0, 29'h0}; // step 159
-        uc_rom_direct[159] = {3'h0, 29'h0}; // step 160
-        uc_rom_direct[160] = {3'h0, 29'h0}; // step 161
-        uc_rom_direct[161] = {3'h0, 29'h0}; // step 162
-        uc_rom_direct[162] = {3'h0, 29'h0}; // step 163
-        uc_rom_direct[163] = {3'h0, 29'h0}; // step 164
-        uc_rom_direct[164] = {3'h0, 29'h0}; // step 0
-        uc_rom_direct[165] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[166] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[167] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[168] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[169] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[170] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[171] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[172] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[173] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[174] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[175] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[176] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[177] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[178] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[179] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[180] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[181] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[182] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[183] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[184] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[185] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[186] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[187] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[188] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[189] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[190] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[191] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[192] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[193] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[194] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[195] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[196] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[197] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[198] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[199] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[200] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[201] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[202] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[203] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[204] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[205] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[206] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[207] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[208] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[209] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[210] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[211] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[212] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[213] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[214] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[215] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[216] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[217] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[218] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[219] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[220] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[221] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[222] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[223] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[224] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[225] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[226] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[227] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[228] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[229] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[230] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[231] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[232] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[233] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[234] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[235] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[236] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[237] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[238] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[239] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[240] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[241] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[242] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[243] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[244] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[245] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[246] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[247] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[248] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[249] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[250] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[251] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[252] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[253] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[254] = {3'h0, 29'h0}; // unused
-        uc_rom_direct[255] = {3'h0, 29'h0}; // unused
+        uc_rom_direct[0] = {3'h0, 18'h232f1}; // step 1; mul0_coef = c_bo_u_1_0 (xhat1_new piece 0)
+        uc_rom_direct[1] = {3'h0, 18'h2020a}; // step 2; mul0_coef = c_bo_y_1_0 (xhat1_new piece 0)
+        uc_rom_direct[2] = {3'h0, 18'h0}; // step 3
+        uc_rom_direct[3] = {3'h0, 18'h25a12}; // step 4; mul0_coef = c_bo_u_0_0 (xhat0_new piece 0)
+        uc_rom_direct[4] = {3'h0, 18'h128c8}; // step 5; mul0_coef = c_bo_y_0_0 (xhat0_new piece 0)
+        uc_rom_direct[5] = {3'h0, 18'h0}; // step 6
+        uc_rom_direct[6] = {3'h0, 18'h27e70}; // step 7; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0)
+        uc_rom_direct[7] = {3'h0, 18'h269e2}; // step 8; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0)
+        uc_rom_direct[8] = {3'h0, 18'h1f3b6}; // step 9; mul0_coef = c_ao_3_3 (xhat3_new piece 0)
+        uc_rom_direct[9] = {3'h0, 18'h1f3b6}; // step 10; mul0_coef = c_ao_3_3 (xhat3_new piece 1)
+        uc_rom_direct[10] = {3'h0, 18'h1193e}; // step 11; mul0_coef = c_ao_3_4 (xhat3_new piece 0)
+        uc_rom_direct[11] = {3'h0, 18'h1193e}; // step 12; mul0_coef = c_ao_3_4 (xhat3_new piece 1)
+        uc_rom_direct[12] = {3'h0, 18'h17ac9}; // step 13; mul0_coef = c_bo_u_3_0 (xhat3_new piece 0)
+        uc_rom_direct[13] = {3'h0, 18'h1c056}; // step 14; mul0_coef = c_bo_y_3_0 (xhat3_new piece 0)
+        uc_rom_direct[14] = {3'h0, 18'h2e6c2}; // step 15; mul0_coef = c_ao_4_3 (xhat4_new piece 0)
+        uc_rom_direct[15] = {3'h0, 18'h2e6c2}; // step 16; mul0_coef = c_ao_4_3 (xhat4_new piece 1)
+        uc_rom_direct[16] = {3'h0, 18'h1f3b6}; // step 17; mul0_coef = c_ao_4_4 (xhat4_new piece 0)
+        uc_rom_direct[17] = {3'h1, 18'h1f3b6}; // step 18; mul0_coef = c_ao_4_4 (xhat4_new piece 1)
+        uc_rom_direct[18] = {3'h0, 18'h1287b}; // step 19; mul0_coef = c_bo_u_4_0 (xhat4_new piece 0)
+        uc_rom_direct[19] = {3'h0, 18'h2e891}; // step 20; mul0_coef = c_bo_y_4_0 (xhat4_new piece 0)
+        uc_rom_direct[20] = {3'h0, 18'h0}; // step 21
+        uc_rom_direct[21] = {3'h0, 18'h0}; // step 22
+        uc_rom_direct[22] = {3'h0, 18'h18ea5}; // step 23; mul0_coef = c_bo_u_5_0 (xhat5_new piece 0)
+        uc_rom_direct[23] = {3'h0, 18'h1882d}; // step 24; mul0_coef = c_bo_y_5_0 (xhat5_new piece 0)
+        uc_rom_direct[24] = {3'h0, 18'h0}; // step 25
+        uc_rom_direct[25] = {3'h0, 18'h0}; // step 26
+        uc_rom_direct[26] = {3'h0, 18'h14c8e}; // step 27; mul0_coef = c_bo_u_6_0 (xhat6_new piece 0)
+        uc_rom_direct[27] = {3'h0, 18'h2293d}; // step 28; mul0_coef = c_bo_y_6_0 (xhat6_new piece 0)
+        uc_rom_direct[28] = {3'h0, 18'h1fdce}; // step 29; mul0_coef = c_rho (phi1_decayed piece 0)
+        uc_rom_direct[29] = {3'h0, 18'h1fdce}; // step 30; mul0_coef = c_rho (phi1_decayed piece 1)
+        uc_rom_direct[30] = {3'h0, 18'h1fdce}; // step 31; mul0_coef = c_rho (phi2_decayed piece 0)
+        uc_rom_direct[31] = {3'h0, 18'h1fdce}; // step 32; mul0_coef = c_rho (phi2_decayed piece 1)
+        uc_rom_direct[32] = {3'h0, 18'h0}; // step 33
+        uc_rom_direct[33] = {3'h0, 18'h0}; // step 34
+        uc_rom_direct[34] = {3'h0, 18'h0}; // step 35
+        uc_rom_direct[35] = {3'h0, 18'h17b7c}; // step 36; mul0_coef = c_map_3_3 (xphys3 piece 0)
+        uc_rom_direct[36] = {3'h0, 18'h17b7c}; // step 37; mul0_coef = c_map_3_3 (xphys3 piece 1)
+        uc_rom_direct[37] = {3'h0, 18'h22db7}; // step 38; mul0_coef = c_map_3_4 (xphys3 piece 0)
+        uc_rom_direct[38] = {3'h0, 18'h22db7}; // step 39; mul0_coef = c_map_3_4 (xphys3 piece 1)
+        uc_rom_direct[39] = {3'h0, 18'h0}; // step 40
+        uc_rom_direct[40] = {3'h0, 18'h0}; // step 41
+        uc_rom_direct[41] = {3'h0, 18'h0}; // step 42
+        uc_rom_direct[42] = {3'h0, 18'h0}; // step 43
+        uc_rom_direct[43] = {3'h0, 18'h0}; // step 44
+        uc_rom_direct[44] = {3'h0, 18'h2d7aa}; // step 45; mul0_coef = c_map_4_3 (xphys4 piece 0)
+        uc_rom_direct[45] = {3'h0, 18'h2d7aa}; // step 46; mul0_coef = c_map_4_3 (xphys4 piece 1)
+        uc_rom_direct[46] = {3'h0, 18'h2ec8e}; // step 47; mul0_coef = c_map_4_4 (xphys4 piece 0)
+        uc_rom_direct[47] = {3'h0, 18'h2ec8e}; // step 48; mul0_coef = c_map_4_4 (xphys4 piece 1)
+        uc_rom_direct[48] = {3'h0, 18'h0}; // step 49
+        uc_rom_direct[49] = {3'h0, 18'h0}; // step 50
+        uc_rom_direct[50] = {3'h0, 18'h0}; // step 51
+        uc_rom_direct[51] = {3'h0, 18'h0}; // step 52
+        uc_rom_direct[52] = {3'h0, 18'h0}; // step 53
+        uc_rom_direct[53] = {3'h0, 18'h11698}; // step 54; mul0_coef = c_map_5_3 (xphys5 piece 0)
+        uc_rom_direct[54] = {3'h0, 18'h11698}; // step 55; mul0_coef = c_map_5_3 (xphys5 piece 1)
+        uc_rom_direct[55] = {3'h0, 18'h29056}; // step 56; mul0_coef = c_map_5_4 (xphys5 piece 0)
+        uc_rom_direct[56] = {3'h0, 18'h29056}; // step 57; mul0_coef = c_map_5_4 (xphys5 piece 1)
+        uc_rom_direct[57] = {3'h0, 18'h0}; // step 58
+        uc_rom_direct[58] = {3'h0, 18'h0}; // step 59
+        uc_rom_direct[59] = {3'h0, 18'h0}; // step 60
+        uc_rom_direct[60] = {3'h0, 18'h0}; // step 61
+        uc_rom_direct[61] = {3'h0, 18'h0}; // step 62
+        uc_rom_direct[62] = {3'h0, 18'h29c9b}; // step 63; mul0_coef = c_map_6_3 (xphys6 piece 0)
+        uc_rom_direct[63] = {3'h0, 18'h29c9b}; // step 64; mul0_coef = c_map_6_3 (xphys6 piece 1)
+        uc_rom_direct[64] = {3'h0, 18'h2c7f3}; // step 65; mul0_coef = c_map_6_4 (xphys6 piece 0)
+        uc_rom_direct[65] = {3'h0, 18'h2c7f3}; // step 66; mul0_coef = c_map_6_4 (xphys6 piece 1)
+        uc_rom_direct[66] = {3'h0, 18'h0}; // step 67
+        uc_rom_direct[67] = {3'h0, 18'h0}; // step 68
+        uc_rom_direct[68] = {3'h0, 18'h0}; // step 69
+        uc_rom_direct[69] = {3'h0, 18'h0}; // step 70
+        uc_rom_direct[70] = {3'h0, 18'h0}; // step 71
+        uc_rom_direct[71] = {3'h0, 18'h2900d}; // step 72; mul0_coef = c_map_0_3 (xphys0 piece 0)
+        uc_rom_direct[72] = {3'h0, 18'h2900d}; // step 73; mul0_coef = c_map_0_3 (xphys0 piece 1)
+        uc_rom_direct[73] = {3'h0, 18'h151a3}; // step 74; mul0_coef = c_map_0_4 (xphys0 piece 0)
+        uc_rom_direct[74] = {3'h0, 18'h151a3}; // step 75; mul0_coef = c_map_0_4 (xphys0 piece 1)
+        uc_rom_direct[75] = {3'h0, 18'h0}; // step 76
+        uc_rom_direct[76] = {3'h0, 18'h0}; // step 77
+        uc_rom_direct[77] = {3'h0, 18'h0}; // step 78
+        uc_rom_direct[78] = {3'h0, 18'h0}; // step 79
+        uc_rom_direct[79] = {3'h0, 18'h0}; // step 80
+        uc_rom_direct[80] = {3'h0, 18'h0}; // step 81
+        uc_rom_direct[81] = {3'h0, 18'h0}; // step 82
+        uc_rom_direct[82] = {3'h0, 18'h0}; // step 83
+        uc_rom_direct[83] = {3'h0, 18'h0}; // step 84
+        uc_rom_direct[84] = {3'h0, 18'h0}; // step 85
+        uc_rom_direct[85] = {3'h0, 18'h0}; // step 86
+        uc_rom_direct[86] = {3'h0, 18'h0}; // step 87
+        uc_rom_direct[87] = {3'h0, 18'h0}; // step 88
+        uc_rom_direct[88] = {3'h0, 18'h0}; // step 89
+        uc_rom_direct[89] = {3'h0, 18'h0}; // step 90
+        uc_rom_direct[90] = {3'h0, 18'h0}; // step 91
+        uc_rom_direct[91] = {3'h0, 18'h0}; // step 92
+        uc_rom_direct[92] = {3'h0, 18'h0}; // step 93
+        uc_rom_direct[93] = {3'h0, 18'h0}; // step 94
+        uc_rom_direct[94] = {3'h0, 18'h0}; // step 95
+        uc_rom_direct[95] = {3'h0, 18'h1}; // step 96; mul0_coef = c_plus_one (w0 piece 0)
+        uc_rom_direct[96] = {3'h0, 18'h3ffff}; // step 97; mul0_coef = c_minus_one (w0 piece 0)
+        uc_rom_direct[97] = {3'h0, 18'h0}; // step 98
+        uc_rom_direct[98] = {3'h0, 18'h0}; // step 99
+        uc_rom_direct[99] = {3'h0, 18'h0}; // step 100
+        uc_rom_direct[100] = {3'h0, 18'h0}; // step 101
+        uc_rom_direct[101] = {3'h0, 18'h1}; // step 102; mul0_coef = c_plus_one (one_minus_phi1 piece 0)
+        uc_rom_direct[102] = {3'h0, 18'h1}; // step 103; mul0_coef = c_plus_one (one_minus_phi1 piece 1)
+        uc_rom_direct[103] = {3'h0, 18'h3ffff}; // step 104; mul0_coef = c_minus_one (one_minus_phi1 piece 0)
+        uc_rom_direct[104] = {3'h0, 18'h3ffff}; // step 105; mul0_coef = c_minus_one (one_minus_phi1 piece 1)
+        uc_rom_direct[105] = {3'h0, 18'h0}; // step 106
+        uc_rom_direct[106] = {3'h0, 18'h0}; // step 107
+        uc_rom_direct[107] = {3'h0, 18'h0}; // step 108
+        uc_rom_direct[108] = {3'h0, 18'h1d374}; // step 109; mul0_coef = c_map_1_3 (xphys1 piece 0)
+        uc_rom_direct[109] = {3'h0, 18'h1d374}; // step 110; mul0_coef = c_map_1_3 (xphys1 piece 1)
+        uc_rom_direct[110] = {3'h0, 18'h24eb9}; // step 111; mul0_coef = c_map_1_4 (xphys1 piece 0)
+        uc_rom_direct[111] = {3'h0, 18'h24eb9}; // step 112; mul0_coef = c_map_1_4 (xphys1 piece 1)
+        uc_rom_direct[112] = {3'h0, 18'h0}; // step 113
+        uc_rom_direct[113] = {3'h0, 18'h0}; // step 114
+        uc_rom_direct[114] = {3'h0, 18'h0}; // step 115
+        uc_rom_direct[115] = {3'h0, 18'h0}; // step 116
+        uc_rom_direct[116] = {3'h0, 18'h0}; // step 117
+        uc_rom_direct[117] = {3'h0, 18'h2fac8}; // step 118; mul0_coef = c_map_2_3 (xphys2 piece 0)
+        uc_rom_direct[118] = {3'h0, 18'h2fac8}; // step 119; mul0_coef = c_map_2_3 (xphys2 piece 1)
+        uc_rom_direct[119] = {3'h0, 18'h1e111}; // step 120; mul0_coef = c_map_2_4 (xphys2 piece 0)
+        uc_rom_direct[120] = {3'h0, 18'h1e111}; // step 121; mul0_coef = c_map_2_4 (xphys2 piece 1)
+        uc_rom_direct[121] = {3'h0, 18'h0}; // step 122
+        uc_rom_direct[122] = {3'h0, 18'h0}; // step 123
+        uc_rom_direct[123] = {3'h0, 18'h0}; // step 124
+        uc_rom_direct[124] = {3'h0, 18'h0}; // step 125
+        uc_rom_direct[125] = {3'h0, 18'h1}; // step 126; mul0_coef = c_plus_one (w1 piece 0)
+        uc_rom_direct[126] = {3'h0, 18'h3ffff}; // step 127; mul0_coef = c_minus_one (w1 piece 0)
+        uc_rom_direct[127] = {3'h0, 18'h1}; // step 128; mul0_coef = c_plus_one (w2 piece 0)
+        uc_rom_direct[128] = {3'h0, 18'h3ffff}; // step 129; mul0_coef = c_minus_one (w2 piece 0)
+        uc_rom_direct[129] = {3'h0, 18'h1999a}; // step 130; mul0_coef = c_f_limit_0 (f_lim0 piece 0)
+        uc_rom_direct[130] = {3'h0, 18'h1999a}; // step 131; mul0_coef = c_f_limit_0 (f_lim0 piece 1)
+        uc_rom_direct[131] = {3'h0, 18'h0}; // step 132
+        uc_rom_direct[132] = {3'h0, 18'h0}; // step 133
+        uc_rom_direct[133] = {3'h0, 18'h0}; // step 134
+        uc_rom_direct[134] = {3'h0, 18'h0}; // step 135
+        uc_rom_direct[135] = {3'h0, 18'h2da7f}; // step 136; mul0_coef = c_f_0_0 (fw0 piece 0)
+        uc_rom_direct[136] = {3'h0, 18'h19b3f}; // step 137; mul0_coef = c_f_0_1 (fw0 piece 0)
+        uc_rom_direct[137] = {3'h0, 18'h28980}; // step 138; mul0_coef = c_f_0_2 (fw0 piece 0)
+        uc_rom_direct[138] = {3'h0, 18'h0}; // step 139
+        uc_rom_direct[139] = {3'h0, 18'h180ee}; // step 140; mul0_coef = c_x_i_0_0 (xw0 piece 0)
+        uc_rom_direct[140] = {3'h0, 18'h12d67}; // step 141; mul0_coef = c_x_i_0_1 (xw0 piece 0)
+        uc_rom_direct[141] = {3'h0, 18'h1379a}; // step 142; mul0_coef = c_x_i_0_2 (xw0 piece 0)
+        uc_rom_direct[142] = {3'h2, 18'h12d67}; // step 143; mul0_coef = c_x_i_1_0 (xw1 piece 0)
+        uc_rom_direct[143] = {3'h0, 18'h14da1}; // step 144; mul0_coef = c_x_i_1_1 (xw1 piece 0)
+        uc_rom_direct[144] = {3'h4, 18'h11513}; // step 145; mul0_coef = c_x_i_1_2 (xw1 piece 0)
+        uc_rom_direct[145] = {3'h0, 18'h1}; // step 146; mul0_coef = c_plus_one (u0_code piece 0)
+        uc_rom_direct[146] = {3'h0, 18'h0}; // step 147
+        uc_rom_direct[147] = {3'h0, 18'h1379a}; // step 148; mul0_coef = c_x_i_2_0 (xw2 piece 0)
+        uc_rom_direct[148] = {3'h0, 18'h11513}; // step 149; mul0_coef = c_x_i_2_1 (xw2 piece 0)
+        uc_rom_direct[149] = {3'h0, 18'h12d74}; // step 150; mul0_coef = c_x_i_2_2 (xw2 piece 0)
+        uc_rom_direct[150] = {3'h0, 18'h0}; // step 151
+        uc_rom_direct[151] = {3'h0, 18'h0}; // step 152
+        uc_rom_direct[152] = {3'h0, 18'h0}; // step 153
+        uc_rom_direct[153] = {3'h0, 18'h0}; // step 154
+        uc_rom_direct[154] = {3'h0, 18'h0}; // step 155
+        uc_rom_direct[155] = {3'h0, 18'h0}; // step 156
+        uc_rom_direct[156] = {3'h0, 18'h0}; // step 157
+        uc_rom_direct[157] = {3'h0, 18'h0}; // step 158
+        uc_rom_direct[158] = {3'h0, 18'h0}; // step 159
+        uc_rom_direct[159] = {3'h0, 18'h0}; // step 160
+        uc_rom_direct[160] = {3'h0, 18'h0}; // step 161
+        uc_rom_direct[161] = {3'h0, 18'h0}; // step 162
+        uc_rom_direct[162] = {3'h0, 18'h0}; // step 163
+        uc_rom_direct[163] = {3'h0, 18'h0}; // step 164
+        uc_rom_direct[164] = {3'h0, 18'h0}; // step 0
+        uc_rom_direct[165] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[166] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[167] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[168] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[169] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[170] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[171] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[172] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[173] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[174] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[175] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[176] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[177] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[178] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[179] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[180] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[181] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[182] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[183] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[184] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[185] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[186] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[187] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[188] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[189] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[190] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[191] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[192] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[193] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[194] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[195] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[196] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[197] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[198] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[199] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[200] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[201] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[202] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[203] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[204] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[205] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[206] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[207] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[208] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[209] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[210] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[211] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[212] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[213] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[214] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[215] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[216] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[217] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[218] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[219] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[220] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[221] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[222] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[223] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[224] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[225] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[226] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[227] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[228] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[229] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[230] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[231] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[232] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[233] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[234] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[235] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[236] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[237] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[238] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[239] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[240] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[241] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[242] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[243] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[244] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[245] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[246] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[247] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[248] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[249] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[250] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[251] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[252] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[253] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[254] = {3'h0, 18'h0}; // unused
+        uc_rom_direct[255] = {3'h0, 18'h0}; // unused
     end
 
     // ---- fabric operations: each reads its operands' registers in its start step
@@ -795,7 +795,7 @@ module random_3state_2freq (
         if (ce && busy) begin
             case (uc_word0[4:0])
                 5'd1: mul0_pa <= st_xhat1; // steps 0, 34, 43, 52, 61, 70, ... (8 in all): xhat1_new piece 0
-                5'd2: mul0_pa <= {{7{mul0_coef[17]}}, mul0_coef[17:0]}; // steps 1, 2, 4, 5, 7, 8, ... (68 in all): xhat1_new piece 0
+                5'd2: mul0_pa <= {{7{mul0_coef[17]}}, mul0_coef}; // steps 1, 2, 4, 5, 7, 8, ... (79 in all): xhat1_new piece 0
                 5'd3: mul0_pa <= {st_xhat0[23], st_xhat0}; // steps 3, 33, 42, 51, 60, 69, ... (8 in all): xhat0_new piece 0
                 5'd4: mul0_pa <= {st_xhat2[23], st_xhat2}; // steps 6, 35, 44, 53, 62, 71, ... (8 in all): xhat2_new piece 0
                 5'd5: mul0_pa <= {{2{st_xhat5[22]}}, st_xhat5}; // steps 21, 25, 40, 49, 58, 67, ... (9 in all): xhat5_new piece 0
@@ -805,21 +805,18 @@ module random_3state_2freq (
                 5'd9: mul0_pa <= {{4{dp_r1[20]}}, dp_r1}; // steps 80, 84, 90, 94: psi_xi0 piece 0
                 5'd10: mul0_pa <= {{2{dp_r4[22]}}, dp_r4[22:0]}; // steps 81, 85, 91, 95: psi_xi0 piece 0
                 5'd11: mul0_pa <= {{6{dp_r6[18]}}, dp_r6}; // steps 86, 87: phi_psi_xi0 piece 0
-                5'd12: mul0_pa <= {{23{mul0_coef[1]}}, mul0_coef[1:0]}; // steps 96, 97, 104, 105, 126, 127, ... (9 in all): w0 piece 0
-                5'd13: mul0_pa <= {{3{dp_r4[21]}}, dp_r4[21:0]}; // steps 98, 99: phi_psi_xi2 piece 0
-                5'd14: mul0_pa <= {1'b0, st_phi1[23:0]}; // step 100: phi_psi_xi1 piece 0
-                5'd15: mul0_pa <= {{20{1'b0}}, {1'b0, st_phi1[27:24]}}; // step 101: phi_psi_xi1 piece 1
-                5'd16: mul0_pa <= {1'b0, mul0_coef[23:0]}; // step 102: one_minus_phi1 piece 0
-                5'd17: mul0_pa <= {{20{mul0_coef[28]}}, mul0_coef[28:24]}; // step 103: one_minus_phi1 piece 1
-                5'd18: mul0_pa <= {dp_r3[23], dp_r3[23:0]}; // steps 124, 125: h_term0 piece 0
-                5'd19: mul0_pa <= {1'b0, st_phi2[23:0]}; // steps 132, 133: phi2_sq piece 0
-                5'd20: mul0_pa <= {{20{1'b0}}, {1'b0, st_phi2[27:24]}}; // step 134: phi2_sq piece 2
-                5'd21: mul0_pa <= {{10{1'b0}}, {1'b0, st_phi2[27:24]}, 10'h0}; // step 135: phi2_sq piece 3
-                5'd22: mul0_pa <= {{4{dp_r4[20]}}, dp_r4[20:0]}; // step 139: f_lim0_neg piece 0
-                5'd23: mul0_pa <= {{4{dp_r8[20]}}, dp_r8}; // step 147: u0_code piece 0
-                5'd24: mul0_pa <= {{9{dp_r7[15]}}, dp_r7}; // step 155: quad_sum2_0 piece 0
-                5'd25: mul0_pa <= {{9{dp_r1[15]}}, dp_r1[15:0]}; // step 156: quad_sum2_0 piece 0
-                5'd26: mul0_pa <= {{7{dp_r3[17]}}, dp_r3[17:0]}; // step 157: quad_sum2_0 piece 0
+                5'd12: mul0_pa <= {{3{dp_r4[21]}}, dp_r4[21:0]}; // steps 98, 99: phi_psi_xi2 piece 0
+                5'd13: mul0_pa <= {1'b0, st_phi1[23:0]}; // step 100: phi_psi_xi1 piece 0
+                5'd14: mul0_pa <= {{20{1'b0}}, {1'b0, st_phi1[27:24]}}; // step 101: phi_psi_xi1 piece 1
+                5'd15: mul0_pa <= {dp_r3[23], dp_r3[23:0]}; // steps 124, 125: h_term0 piece 0
+                5'd16: mul0_pa <= {1'b0, st_phi2[23:0]}; // steps 132, 133: phi2_sq piece 0
+                5'd17: mul0_pa <= {{20{1'b0}}, {1'b0, st_phi2[27:24]}}; // step 134: phi2_sq piece 2
+                5'd18: mul0_pa <= {{10{1'b0}}, {1'b0, st_phi2[27:24]}, 10'h0}; // step 135: phi2_sq piece 3
+                5'd19: mul0_pa <= {{4{dp_r4[20]}}, dp_r4[20:0]}; // step 139: f_lim0_neg piece 0
+                5'd20: mul0_pa <= {{4{dp_r8[20]}}, dp_r8}; // step 147: u0_code piece 0
+                5'd21: mul0_pa <= {{9{dp_r7[15]}}, dp_r7}; // step 155: quad_sum2_0 piece 0
+                5'd22: mul0_pa <= {{9{dp_r1[15]}}, dp_r1[15:0]}; // step 156: quad_sum2_0 piece 0
+                5'd23: mul0_pa <= {{7{dp_r3[17]}}, dp_r3[17:0]}; // step 157: quad_sum2_0 piece 0
                 default: ;
             endcase
         end
@@ -889,27 +886,29 @@ module random_3state_2freq (
                 7'd60: mul0_pb <= {{4{dp_r5[13]}}, dp_r5[13:0]}; // steps 96, 126, 128: w0 piece 0
                 7'd61: mul0_pb <= {{2{dp_r7[15]}}, dp_r7}; // steps 97, 136, 140, 143, 148: w0 piece 0
                 7'd62: mul0_pb <= {dp_r6[16], dp_r6[16:0]}; // steps 100, 101: phi_psi_xi1 piece 0
-                7'd63: mul0_pb <= {{16{1'b0}}, 2'h1}; // steps 102, 103, 147: one_minus_phi1 piece 0
-                7'd64: mul0_pb <= 18'h2c674; // step 106: xphys1 piece 0
-                7'd65: mul0_pb <= 18'h10ea6; // step 107: xphys1 piece 0
-                7'd66: mul0_pb <= 18'h17cca; // step 108: xphys1 piece 0
-                7'd67: mul0_pb <= 18'h17a98; // step 113: xphys1 piece 0
-                7'd68: mul0_pb <= 18'h2cd38; // step 114: xphys1 piece 0
-                7'd69: mul0_pb <= 18'h14746; // step 115: xphys2 piece 0
-                7'd70: mul0_pb <= 18'h2d161; // step 116: xphys2 piece 0
-                7'd71: mul0_pb <= 18'h1c01d; // step 117: xphys2 piece 0
-                7'd72: mul0_pb <= 18'h25947; // step 122: xphys2 piece 0
-                7'd73: mul0_pb <= 18'h1566e; // step 123: xphys2 piece 0
-                7'd74: mul0_pb <= {1'b0, dp_r4[16:0]}; // step 124: h_term0 piece 0
-                7'd75: mul0_pb <= {{6{1'b0}}, {1'b0, dp_r4[27:17]}}; // step 125: h_term0 piece 1
-                7'd76: mul0_pb <= {{2{dp_r1[15]}}, dp_r1[15:0]}; // steps 127, 137, 141, 144, 149: w1 piece 0
-                7'd77: mul0_pb <= dp_r0[17:0]; // step 129: w2 piece 0
-                7'd78: mul0_pb <= dp_r3[17:0]; // steps 138, 142, 145, 150: fw0 piece 0
-                7'd79: mul0_pb <= {{16{1'b1}}, 2'h3}; // step 139: f_lim0_neg piece 0
-                7'd80: mul0_pb <= {dp_r0[16], dp_r0[16:0]}; // step 146: u0_code piece 0
-                7'd81: mul0_pb <= {{8{dp_r9[9]}}, dp_r9[9:0]}; // step 155: quad_sum2_0 piece 0
-                7'd82: mul0_pb <= {{9{dp_r0[8]}}, dp_r0[8:0]}; // step 156: quad_sum2_0 piece 0
-                7'd83: mul0_pb <= {{8{dp_r11[9]}}, dp_r11}; // step 157: quad_sum2_0 piece 0
+                7'd63: mul0_pb <= {1'b0, 17'h0}; // step 102: one_minus_phi1 piece 0
+                7'd64: mul0_pb <= {{6{1'b0}}, 12'h400}; // step 103: one_minus_phi1 piece 1
+                7'd65: mul0_pb <= 18'h2c674; // step 106: xphys1 piece 0
+                7'd66: mul0_pb <= 18'h10ea6; // step 107: xphys1 piece 0
+                7'd67: mul0_pb <= 18'h17cca; // step 108: xphys1 piece 0
+                7'd68: mul0_pb <= 18'h17a98; // step 113: xphys1 piece 0
+                7'd69: mul0_pb <= 18'h2cd38; // step 114: xphys1 piece 0
+                7'd70: mul0_pb <= 18'h14746; // step 115: xphys2 piece 0
+                7'd71: mul0_pb <= 18'h2d161; // step 116: xphys2 piece 0
+                7'd72: mul0_pb <= 18'h1c01d; // step 117: xphys2 piece 0
+                7'd73: mul0_pb <= 18'h25947; // step 122: xphys2 piece 0
+                7'd74: mul0_pb <= 18'h1566e; // step 123: xphys2 piece 0
+                7'd75: mul0_pb <= {1'b0, dp_r4[16:0]}; // step 124: h_term0 piece 0
+                7'd76: mul0_pb <= {{6{1'b0}}, {1'b0, dp_r4[27:17]}}; // step 125: h_term0 piece 1
+                7'd77: mul0_pb <= {{2{dp_r1[15]}}, dp_r1[15:0]}; // steps 127, 137, 141, 144, 149: w1 piece 0
+                7'd78: mul0_pb <= dp_r0[17:0]; // step 129: w2 piece 0
+                7'd79: mul0_pb <= dp_r3[17:0]; // steps 138, 142, 145, 150: fw0 piece 0
+                7'd80: mul0_pb <= {{16{1'b1}}, 2'h3}; // step 139: f_lim0_neg piece 0
+                7'd81: mul0_pb <= {dp_r0[16], dp_r0[16:0]}; // step 146: u0_code piece 0
+                7'd82: mul0_pb <= {{16{1'b0}}, 2'h1}; // step 147: u0_code piece 0
+                7'd83: mul0_pb <= {{8{dp_r9[9]}}, dp_r9[9:0]}; // step 155: quad_sum2_0 piece 0
+                7'd84: mul0_pb <= {{9{dp_r0[8]}}, dp_r0[8:0]}; // step 156: quad_sum2_0 piece 0
+                7'd85: mul0_pb <= {{8{dp_r11[9]}}, dp_r11}; // step 157: quad_sum2_0 piece 0
                 default: ;
             endcase
         end
@@ -927,7 +926,7 @@ module random_3state_2freq (
                 6'd8: begin mul0_sel <= 5'd12; mul0_first <= 1'b0; end // steps 9, 20, 72, 77, 78, 109, ... (8 in all): xhat2_new piece 0 << 12
                 6'd9: begin mul0_sel <= 5'd3; mul0_first <= 1'b1; mul0_half <= 4'd4; end // step 10: xhat3_new piece 0 << 3
                 6'd10: begin mul0_sel <= 5'd20; mul0_first <= 1'b0; end // steps 11, 19: xhat3_new piece 1 << 20
-                6'd11: begin mul0_sel <= 5'd17; mul0_first <= 1'b0; end // steps 13, 17, 31, 33, 40, 58, ... (18 in all): xhat3_new piece 1 << 17
+                6'd11: begin mul0_sel <= 5'd17; mul0_first <= 1'b0; end // steps 13, 17, 31, 33, 40, 58, ... (19 in all): xhat3_new piece 1 << 17
                 6'd12: begin mul0_sel <= 5'd13; mul0_first <= 1'b0; end // steps 14, 25, 115, 118, 124: xhat3_new piece 0 << 13
                 6'd13: begin mul0_sel <= 5'd6; mul0_first <= 1'b0; end // steps 15, 23, 35, 59, 69, 85: xhat3_new piece 0 << 6
                 6'd14: begin mul0_sel <= 5'd0; mul0_first <= 1'b1; mul0_half <= 4'd4; end // steps 16, 79: xhat4_new piece 0 << 0
@@ -953,7 +952,7 @@ module random_3state_2freq (
                 6'd34: begin mul0_sel <= 5'd2; mul0_first <= 1'b1; mul0_half <= 4'd2; end // step 93: lx0 piece 0 << 2
                 6'd35: begin mul0_sel <= 5'd0; mul0_first <= 1'b1; mul0_half <= 4'd0; end // steps 97, 103, 127, 129, 140, 156: w0 piece 0 << 0
                 6'd36: begin mul0_sel <= 5'd0; mul0_first <= 1'b1; mul0_half <= 4'd11; end // step 99: phi_psi_xi2 piece 0 << 0
-                6'd37: begin mul0_sel <= 5'd24; mul0_first <= 1'b0; end // steps 102, 104, 135: phi_psi_xi1 piece 1 << 24
+                6'd37: begin mul0_sel <= 5'd24; mul0_first <= 1'b0; end // steps 102, 135: phi_psi_xi1 piece 1 << 24
                 6'd38: begin mul0_sel <= 5'd12; mul0_first <= 1'b1; mul0_half <= 4'd12; end // steps 107, 116: xphys1 piece 0 << 12
                 6'd39: begin mul0_sel <= 5'd0; mul0_first <= 1'b1; mul0_half <= 4'd8; end // step 133: phi2_sq piece 0 << 0
                 6'd40: begin mul0_sel <= 5'd31; mul0_first <= 1'b0; end // step 136: phi2_sq piece 3 << 31

@@ -287,7 +287,7 @@ module two_channel (
     reg  [9:0] dp_r18; // xw0, in_si_new
     reg  [22:0] dp_r19; // f_lim0_neg, f_lim1_neg, dac0_pending_below, dac1_pending_below, dac1_pending
     // ---- shared multipliers
-    reg  [29:0] mul0_coef; // multiplier 0 constant operand A whose piece loads this step (a ROM column, the ROM's output register)
+    reg  [17:0] mul0_coef; // multiplier 0 constant operand A whose piece loads this step (a ROM column, the ROM's output register)
     reg  [24:0] mul0_pa; // multiplier 0 piece of A (DSP A register)
     reg  [17:0] mul0_pb; // multiplier 0 piece of B (DSP B register)
     reg  [42:0] mul0_stage1; // multiplier 0 piece product (DSP M/P register)
@@ -508,82 +508,82 @@ module two_channel (
         uc_rom[199] = {31'h8601, 30'h0}; // step 201
         uc_rom[200] = {31'h26ac, 30'h0}; // step 202
         uc_rom[201] = {31'h2f6cd, 30'h0}; // step 203
-        uc_rom[202] = {31'h874e, 30'h0}; // step 204
-        uc_rom[203] = {31'h2f76e, 30'h1800}; // step 205
+        uc_rom[202] = {31'h8741, 30'h0}; // step 204
+        uc_rom[203] = {31'h2f761, 30'h1800}; // step 205
         uc_rom[204] = {31'h878a, 30'h0}; // step 206
         uc_rom[205] = {31'h3278b, 30'h20}; // step 207
-        uc_rom[206] = {31'h196af, 30'h0}; // step 208
-        uc_rom[207] = {31'h2f6b0, 30'h8}; // step 209
-        uc_rom[208] = {31'h1926e, 30'h0}; // step 210
-        uc_rom[209] = {31'h828e, 30'h2000}; // step 211
-        uc_rom[210] = {31'h27ae, 30'h0}; // step 212
-        uc_rom[211] = {31'h2f76e, 30'h0}; // step 213
-        uc_rom[212] = {31'h87c5, 30'h0}; // step 214
+        uc_rom[206] = {31'h197a1, 30'h0}; // step 208
+        uc_rom[207] = {31'h2f7c1, 30'h8}; // step 209
+        uc_rom[208] = {31'h2261, 30'h0}; // step 210
+        uc_rom[209] = {31'h8281, 30'h2000}; // step 211
+        uc_rom[210] = {31'h27e1, 30'h0}; // step 212
+        uc_rom[211] = {31'h2f761, 30'h0}; // step 213
+        uc_rom[212] = {31'h8805, 30'h0}; // step 214
         uc_rom[213] = {31'h33581, 30'h400}; // step 215
         uc_rom[214] = {31'h1d5a1, 30'h0}; // step 216
-        uc_rom[215] = {31'hc7e6, 30'h80}; // step 217
+        uc_rom[215] = {31'hc826, 30'h80}; // step 217
         uc_rom[216] = {31'h85e1, 30'h0}; // step 218
         uc_rom[217] = {31'h8601, 30'h0}; // step 219
-        uc_rom[218] = {31'h2805, 30'h0}; // step 220
+        uc_rom[218] = {31'h2845, 30'h0}; // step 220
         uc_rom[219] = {31'h34581, 30'h0}; // step 221
         uc_rom[220] = {31'h85a1, 30'h0}; // step 222
-        uc_rom[221] = {31'h2826, 30'h2800}; // step 223
+        uc_rom[221] = {31'h2866, 30'h2800}; // step 223
         uc_rom[222] = {31'h45e1, 30'h8000}; // step 224
         uc_rom[223] = {31'hc9601, 30'h0}; // step 225
         uc_rom[224] = {31'h11a2a1, 30'h0}; // step 226
         uc_rom[225] = {31'h352c1, 30'h0}; // step 227
-        uc_rom[226] = {31'h2591, 30'h0}; // step 228
-        uc_rom[227] = {31'h200325b1, 30'h0}; // step 229
-        uc_rom[228] = {31'h802592, 30'h10000}; // step 230
-        uc_rom[229] = {31'h30b595b3, 30'h0}; // step 231
+        uc_rom[226] = {31'h258e, 30'h0}; // step 228
+        uc_rom[227] = {31'h200325ae, 30'h0}; // step 229
+        uc_rom[228] = {31'h80258f, 30'h10000}; // step 230
+        uc_rom[229] = {31'h30b595b0, 30'h0}; // step 231
         uc_rom[230] = {31'h400262a1, 30'h0}; // step 232
         uc_rom[231] = {31'h352c1, 30'h0}; // step 233
-        uc_rom[232] = {31'h22b4, 30'h0}; // step 234
-        uc_rom[233] = {31'h302d4, 30'h3000}; // step 235
-        uc_rom[234] = {31'h22b5, 30'h0}; // step 236
-        uc_rom[235] = {31'ha0192d6, 30'h0}; // step 237
-        uc_rom[236] = {31'h265f1, 30'h0}; // step 238
-        uc_rom[237] = {31'h32611, 30'h0}; // step 239
-        uc_rom[238] = {31'h25f2, 30'h0}; // step 240
-        uc_rom[239] = {31'h19613, 30'h500}; // step 241
-        uc_rom[240] = {31'h26848, 30'h0}; // step 242
+        uc_rom[232] = {31'h22b1, 30'h0}; // step 234
+        uc_rom[233] = {31'h302d1, 30'h3000}; // step 235
+        uc_rom[234] = {31'h22b2, 30'h0}; // step 236
+        uc_rom[235] = {31'ha0192d3, 30'h0}; // step 237
+        uc_rom[236] = {31'h265ee, 30'h0}; // step 238
+        uc_rom[237] = {31'h3260e, 30'h0}; // step 239
+        uc_rom[238] = {31'h25ef, 30'h0}; // step 240
+        uc_rom[239] = {31'h19610, 30'h500}; // step 241
+        uc_rom[240] = {31'h26888, 30'h0}; // step 242
         uc_rom[241] = {31'h36741, 30'h0}; // step 243
-        uc_rom[242] = {31'h1286c, 30'h0}; // step 244
-        uc_rom[243] = {31'h500037a1, 30'h0}; // step 245
-        uc_rom[244] = {31'h8868, 30'h0}; // step 246
+        uc_rom[242] = {31'h128ac, 30'h0}; // step 244
+        uc_rom[243] = {31'h500037e1, 30'h0}; // step 245
+        uc_rom[244] = {31'h88a8, 30'h0}; // step 246
         uc_rom[245] = {31'h37741, 30'h0}; // step 247
-        uc_rom[246] = {31'h884c, 30'h0}; // step 248
-        uc_rom[247] = {31'h57a1, 30'h18000}; // step 249
-        uc_rom[248] = {31'h12888, 30'h0}; // step 250
+        uc_rom[246] = {31'h888c, 30'h0}; // step 248
+        uc_rom[247] = {31'h57e1, 30'h18000}; // step 249
+        uc_rom[248] = {31'h128c8, 30'h0}; // step 250
         uc_rom[249] = {31'h38741, 30'h40000}; // step 251
-        uc_rom[250] = {31'h98ac, 30'h0}; // step 252
-        uc_rom[251] = {31'ha7a1, 30'h100000}; // step 253
-        uc_rom[252] = {31'hc086d7, 30'h0}; // step 254
-        uc_rom[253] = {31'h2f8c8, 30'h400000}; // step 255
+        uc_rom[250] = {31'h98ec, 30'h0}; // step 252
+        uc_rom[251] = {31'ha7e1, 30'h100000}; // step 253
+        uc_rom[252] = {31'hc086d4, 30'h0}; // step 254
+        uc_rom[253] = {31'h2f908, 30'h400000}; // step 255
         uc_rom[254] = {31'h39741, 30'h0}; // step 256
-        uc_rom[255] = {31'h38ec, 30'h2000000}; // step 257
-        uc_rom[256] = {31'h87a1, 30'h8000000}; // step 258
-        uc_rom[257] = {31'h86d8, 30'h20000}; // step 259
-        uc_rom[258] = {31'h2f8a8, 30'h28000}; // step 260
+        uc_rom[255] = {31'h392c, 30'h2000000}; // step 257
+        uc_rom[256] = {31'h87e1, 30'h8000000}; // step 258
+        uc_rom[257] = {31'h86d5, 30'h20000}; // step 259
+        uc_rom[258] = {31'h2f8e8, 30'h28000}; // step 260
         uc_rom[259] = {31'h3a741, 30'h0}; // step 261
-        uc_rom[260] = {31'h888c, 30'h80000}; // step 262
-        uc_rom[261] = {31'he7a1, 30'h8000000}; // step 263
-        uc_rom[262] = {31'h990e, 30'h200000}; // step 264
-        uc_rom[263] = {31'h3b6b9, 30'h330000}; // step 265
-        uc_rom[264] = {31'h892e, 30'h0}; // step 266
-        uc_rom[265] = {31'h3b6b9, 30'h38000}; // step 267
-        uc_rom[266] = {31'h88e8, 30'h0}; // step 268
+        uc_rom[260] = {31'h88cc, 30'h80000}; // step 262
+        uc_rom[261] = {31'he7e1, 30'h8000000}; // step 263
+        uc_rom[262] = {31'h9941, 30'h200000}; // step 264
+        uc_rom[263] = {31'h3b6b6, 30'h330000}; // step 265
+        uc_rom[264] = {31'h8961, 30'h0}; // step 266
+        uc_rom[265] = {31'h3b6b6, 30'h38000}; // step 267
+        uc_rom[266] = {31'h8928, 30'h0}; // step 268
         uc_rom[267] = {31'h2d741, 30'h800000}; // step 269
-        uc_rom[268] = {31'h88cc, 30'hc00000}; // step 270
-        uc_rom[269] = {31'he097a1, 30'h10003800}; // step 271
+        uc_rom[268] = {31'h890c, 30'hc00000}; // step 270
+        uc_rom[269] = {31'he097e1, 30'h10003800}; // step 271
         uc_rom[270] = {31'h1003000, 30'h1000000}; // step 272
         uc_rom[271] = {31'h0, 30'h19404000}; // step 273
         uc_rom[272] = {31'h1200000, 30'h0}; // step 274
         uc_rom[273] = {31'h1400000, 30'h20000000}; // step 275
-        uc_rom[274] = {31'h948, 30'h0}; // step 276
-        uc_rom[275] = {31'h2f97a, 30'h0}; // step 277
-        uc_rom[276] = {31'h898c, 30'h0}; // step 278
-        uc_rom[277] = {31'h89bb, 30'h0}; // step 279
+        uc_rom[274] = {31'h988, 30'h0}; // step 276
+        uc_rom[275] = {31'h2f9b7, 30'h0}; // step 277
+        uc_rom[276] = {31'h89cc, 30'h0}; // step 278
+        uc_rom[277] = {31'h89f8, 30'h0}; // step 279
         uc_rom[278] = {31'h8000, 30'h0}; // step 280
         uc_rom[279] = {31'h0, 30'h0}; // step 281
         uc_rom[280] = {31'h0, 30'h0}; // step 282
@@ -819,520 +819,520 @@ module two_channel (
         uc_rom[510] = {31'h0, 30'h0}; // unused
         uc_rom[511] = {31'h0, 30'h0}; // unused
     end
-    (* rom_style = "block" *) reg  [35:0] uc_rom_direct [0:511]; // 512 x 36 bit ROM
+    (* rom_style = "block" *) reg  [23:0] uc_rom_direct [0:511]; // 512 x 24 bit ROM
     initial begin
-        uc_rom_direct[0] = {6'h0, 30'h14446}; // step 1; mul0_coef = c_ao_1_1 (xhat1_new piece 1)
-        uc_rom_direct[1] = {6'h0, 30'h3ffe522c}; // step 2; mul0_coef = c_bo_u_1_0 (xhat1_new piece 0)
-        uc_rom_direct[2] = {6'h0, 30'h1a244}; // step 3; mul0_coef = c_bo_u_1_1 (xhat1_new piece 0)
-        uc_rom_direct[3] = {6'h0, 30'h3ffecbbb}; // step 4; mul0_coef = c_bo_y_1_0 (xhat1_new piece 0)
-        uc_rom_direct[4] = {6'h0, 30'h10c13}; // step 5; mul0_coef = c_bo_y_1_1 (xhat1_new piece 0)
-        uc_rom_direct[5] = {6'h0, 30'h14082}; // step 6; mul0_coef = c_ao_0_0 (xhat0_new piece 0)
-        uc_rom_direct[6] = {6'h0, 30'h14082}; // step 7; mul0_coef = c_ao_0_0 (xhat0_new piece 1)
-        uc_rom_direct[7] = {6'h0, 30'h3ffe9cd7}; // step 8; mul0_coef = c_bo_u_0_0 (xhat0_new piece 0)
-        uc_rom_direct[8] = {6'h0, 30'h3ffea373}; // step 9; mul0_coef = c_bo_u_0_1 (xhat0_new piece 0)
-        uc_rom_direct[9] = {6'h0, 30'h3ffeaf7f}; // step 10; mul0_coef = c_bo_y_0_0 (xhat0_new piece 0)
-        uc_rom_direct[10] = {6'h0, 30'h3ffed548}; // step 11; mul0_coef = c_bo_y_0_1 (xhat0_new piece 0)
-        uc_rom_direct[11] = {6'h0, 30'h0}; // step 12
-        uc_rom_direct[12] = {6'h0, 30'h3ffe1fa3}; // step 13; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0)
-        uc_rom_direct[13] = {6'h0, 30'h11c3b}; // step 14; mul0_coef = c_bo_u_2_1 (xhat2_new piece 0)
-        uc_rom_direct[14] = {6'h0, 30'h3ffeffc7}; // step 15; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0)
-        uc_rom_direct[15] = {6'h0, 30'h1ebff}; // step 16; mul0_coef = c_bo_y_2_1 (xhat2_new piece 0)
-        uc_rom_direct[16] = {6'h0, 30'h0}; // step 17
-        uc_rom_direct[17] = {6'h0, 30'h11656}; // step 18; mul0_coef = c_bo_u_3_0 (xhat3_new piece 0)
-        uc_rom_direct[18] = {6'h0, 30'h3ffeaa2f}; // step 19; mul0_coef = c_bo_u_3_1 (xhat3_new piece 0)
-        uc_rom_direct[19] = {6'h0, 30'h3ffe16cf}; // step 20; mul0_coef = c_bo_y_3_0 (xhat3_new piece 0)
-        uc_rom_direct[20] = {6'h0, 30'h179b4}; // step 21; mul0_coef = c_bo_y_3_1 (xhat3_new piece 0)
-        uc_rom_direct[21] = {6'h0, 30'h1a8ff}; // step 22; mul0_coef = c_ao_4_4 (xhat4_new piece 0)
-        uc_rom_direct[22] = {6'h0, 30'h1a8ff}; // step 23; mul0_coef = c_ao_4_4 (xhat4_new piece 1)
-        uc_rom_direct[23] = {6'h0, 30'h1bd38}; // step 24; mul0_coef = c_ao_4_5 (xhat4_new piece 0)
-        uc_rom_direct[24] = {6'h0, 30'h1bd38}; // step 25; mul0_coef = c_ao_4_5 (xhat4_new piece 1)
-        uc_rom_direct[25] = {6'h0, 30'h10b9c}; // step 26; mul0_coef = c_bo_u_4_0 (xhat4_new piece 0)
-        uc_rom_direct[26] = {6'h0, 30'h3ffe19e9}; // step 27; mul0_coef = c_bo_u_4_1 (xhat4_new piece 0)
-        uc_rom_direct[27] = {6'h0, 30'h1f8dd}; // step 28; mul0_coef = c_bo_y_4_0 (xhat4_new piece 0)
-        uc_rom_direct[28] = {6'h0, 30'h3ffe5fd7}; // step 29; mul0_coef = c_bo_y_4_1 (xhat4_new piece 0)
-        uc_rom_direct[29] = {6'h0, 30'h3ffe1204}; // step 30; mul0_coef = c_ao_5_4 (xhat5_new piece 0)
-        uc_rom_direct[30] = {6'h0, 30'h3ffe1204}; // step 31; mul0_coef = c_ao_5_4 (xhat5_new piece 1)
-        uc_rom_direct[31] = {6'h0, 30'h1a8ff}; // step 32; mul0_coef = c_ao_5_5 (xhat5_new piece 0)
-        uc_rom_direct[32] = {6'h1, 30'h1a8ff}; // step 33; mul0_coef = c_ao_5_5 (xhat5_new piece 1)
-        uc_rom_direct[33] = {6'h0, 30'h3ffeb7cb}; // step 34; mul0_coef = c_bo_u_5_0 (xhat5_new piece 0)
-        uc_rom_direct[34] = {6'h0, 30'h14d92}; // step 35; mul0_coef = c_bo_u_5_1 (xhat5_new piece 0)
-        uc_rom_direct[35] = {6'h0, 30'h1633d}; // step 36; mul0_coef = c_bo_y_5_0 (xhat5_new piece 0)
-        uc_rom_direct[36] = {6'h0, 30'h3ffeb26f}; // step 37; mul0_coef = c_bo_y_5_1 (xhat5_new piece 0)
-        uc_rom_direct[37] = {6'h0, 30'h18d28}; // step 38; mul0_coef = c_ao_6_6 (xhat6_new piece 0)
-        uc_rom_direct[38] = {6'h0, 30'h18d28}; // step 39; mul0_coef = c_ao_6_6 (xhat6_new piece 1)
-        uc_rom_direct[39] = {6'h0, 30'h13536}; // step 40; mul0_coef = c_ao_6_7 (xhat6_new piece 0)
-        uc_rom_direct[40] = {6'h0, 30'h13536}; // step 41; mul0_coef = c_ao_6_7 (xhat6_new piece 1)
-        uc_rom_direct[41] = {6'h0, 30'h11a50}; // step 42; mul0_coef = c_bo_u_6_0 (xhat6_new piece 0)
-        uc_rom_direct[42] = {6'h0, 30'h152a8}; // step 43; mul0_coef = c_bo_u_6_1 (xhat6_new piece 0)
-        uc_rom_direct[43] = {6'h0, 30'h1050c}; // step 44; mul0_coef = c_bo_y_6_0 (xhat6_new piece 0)
-        uc_rom_direct[44] = {6'h0, 30'h3ffe8f59}; // step 45; mul0_coef = c_bo_y_6_1 (xhat6_new piece 0)
-        uc_rom_direct[45] = {6'h0, 30'h3ffed7cd}; // step 46; mul0_coef = c_ao_7_6 (xhat7_new piece 0)
-        uc_rom_direct[46] = {6'h0, 30'h3ffed7cd}; // step 47; mul0_coef = c_ao_7_6 (xhat7_new piece 1)
-        uc_rom_direct[47] = {6'h0, 30'h18d28}; // step 48; mul0_coef = c_ao_7_7 (xhat7_new piece 0)
-        uc_rom_direct[48] = {6'h2, 30'h18d28}; // step 49; mul0_coef = c_ao_7_7 (xhat7_new piece 1)
-        uc_rom_direct[49] = {6'h0, 30'h3ffe1e55}; // step 50; mul0_coef = c_bo_u_7_0 (xhat7_new piece 0)
-        uc_rom_direct[50] = {6'h0, 30'h3ffe71e7}; // step 51; mul0_coef = c_bo_u_7_1 (xhat7_new piece 0)
-        uc_rom_direct[51] = {6'h0, 30'h1ebe2}; // step 52; mul0_coef = c_bo_y_7_0 (xhat7_new piece 0)
-        uc_rom_direct[52] = {6'h0, 30'h1a593}; // step 53; mul0_coef = c_bo_y_7_1 (xhat7_new piece 0)
-        uc_rom_direct[53] = {6'h0, 30'h1fdce}; // step 54; mul0_coef = c_rho (phi1_decayed piece 0)
-        uc_rom_direct[54] = {6'h0, 30'h1fdce}; // step 55; mul0_coef = c_rho (phi1_decayed piece 1)
-        uc_rom_direct[55] = {6'h0, 30'h1fdce}; // step 56; mul0_coef = c_rho (phi2_decayed piece 0)
-        uc_rom_direct[56] = {6'h0, 30'h1fdce}; // step 57; mul0_coef = c_rho (phi2_decayed piece 1)
-        uc_rom_direct[57] = {6'h0, 30'h3ffeb8a4}; // step 58; mul0_coef = c_map_4_0 (xphys4 piece 0)
-        uc_rom_direct[58] = {6'h0, 30'h3ffeb8a4}; // step 59; mul0_coef = c_map_4_0 (xphys4 piece 1)
-        uc_rom_direct[59] = {6'h0, 30'h3ffe6915}; // step 60; mul0_coef = c_map_4_1 (xphys4 piece 0)
-        uc_rom_direct[60] = {6'h0, 30'h3ffe6915}; // step 61; mul0_coef = c_map_4_1 (xphys4 piece 1)
-        uc_rom_direct[61] = {6'h0, 30'h0}; // step 62
-        uc_rom_direct[62] = {6'h0, 30'h0}; // step 63
-        uc_rom_direct[63] = {6'h0, 30'h3ffe7257}; // step 64; mul0_coef = c_map_4_4 (xphys4 piece 0)
-        uc_rom_direct[64] = {6'h0, 30'h3ffe7257}; // step 65; mul0_coef = c_map_4_4 (xphys4 piece 1)
-        uc_rom_direct[65] = {6'h0, 30'h3ffe79a9}; // step 66; mul0_coef = c_map_4_5 (xphys4 piece 0)
-        uc_rom_direct[66] = {6'h0, 30'h3ffe79a9}; // step 67; mul0_coef = c_map_4_5 (xphys4 piece 1)
-        uc_rom_direct[67] = {6'h0, 30'h3ffefe5d}; // step 68; mul0_coef = c_map_4_6 (xphys4 piece 0)
-        uc_rom_direct[68] = {6'h0, 30'h3ffefe5d}; // step 69; mul0_coef = c_map_4_6 (xphys4 piece 1)
-        uc_rom_direct[69] = {6'h0, 30'h3ffe7088}; // step 70; mul0_coef = c_map_4_7 (xphys4 piece 0)
-        uc_rom_direct[70] = {6'h0, 30'h3ffe7088}; // step 71; mul0_coef = c_map_4_7 (xphys4 piece 1)
-        uc_rom_direct[71] = {6'h0, 30'h15535}; // step 72; mul0_coef = c_map_5_0 (xphys5 piece 0)
-        uc_rom_direct[72] = {6'h0, 30'h15535}; // step 73; mul0_coef = c_map_5_0 (xphys5 piece 1)
-        uc_rom_direct[73] = {6'h0, 30'h1ab04}; // step 74; mul0_coef = c_map_5_1 (xphys5 piece 0)
-        uc_rom_direct[74] = {6'h0, 30'h1ab04}; // step 75; mul0_coef = c_map_5_1 (xphys5 piece 1)
-        uc_rom_direct[75] = {6'h0, 30'h0}; // step 76
-        uc_rom_direct[76] = {6'h0, 30'h0}; // step 77
-        uc_rom_direct[77] = {6'h0, 30'h1018f}; // step 78; mul0_coef = c_map_5_4 (xphys5 piece 0)
-        uc_rom_direct[78] = {6'h0, 30'h1018f}; // step 79; mul0_coef = c_map_5_4 (xphys5 piece 1)
-        uc_rom_direct[79] = {6'h0, 30'h14e03}; // step 80; mul0_coef = c_map_5_5 (xphys5 piece 0)
-        uc_rom_direct[80] = {6'h0, 30'h14e03}; // step 81; mul0_coef = c_map_5_5 (xphys5 piece 1)
-        uc_rom_direct[81] = {6'h0, 30'h18be4}; // step 82; mul0_coef = c_map_5_6 (xphys5 piece 0)
-        uc_rom_direct[82] = {6'h0, 30'h18be4}; // step 83; mul0_coef = c_map_5_6 (xphys5 piece 1)
-        uc_rom_direct[83] = {6'h0, 30'h14211}; // step 84; mul0_coef = c_map_5_7 (xphys5 piece 0)
-        uc_rom_direct[84] = {6'h0, 30'h14211}; // step 85; mul0_coef = c_map_5_7 (xphys5 piece 1)
-        uc_rom_direct[85] = {6'h0, 30'h10bbf}; // step 86; mul0_coef = c_map_6_0 (xphys6 piece 0)
-        uc_rom_direct[86] = {6'h0, 30'h10bbf}; // step 87; mul0_coef = c_map_6_0 (xphys6 piece 1)
-        uc_rom_direct[87] = {6'h0, 30'h3ffea476}; // step 88; mul0_coef = c_map_6_1 (xphys6 piece 0)
-        uc_rom_direct[88] = {6'h0, 30'h3ffea476}; // step 89; mul0_coef = c_map_6_1 (xphys6 piece 1)
-        uc_rom_direct[89] = {6'h0, 30'h0}; // step 90
-        uc_rom_direct[90] = {6'h0, 30'h0}; // step 91
-        uc_rom_direct[91] = {6'h0, 30'h3ffed044}; // step 92; mul0_coef = c_map_6_4 (xphys6 piece 0)
-        uc_rom_direct[92] = {6'h0, 30'h3ffed044}; // step 93; mul0_coef = c_map_6_4 (xphys6 piece 1)
-        uc_rom_direct[93] = {6'h0, 30'h3ffe0e61}; // step 94; mul0_coef = c_map_6_5 (xphys6 piece 0)
-        uc_rom_direct[94] = {6'h0, 30'h3ffe0e61}; // step 95; mul0_coef = c_map_6_5 (xphys6 piece 1)
-        uc_rom_direct[95] = {6'h0, 30'h15271}; // step 96; mul0_coef = c_map_6_6 (xphys6 piece 0)
-        uc_rom_direct[96] = {6'h0, 30'h15271}; // step 97; mul0_coef = c_map_6_6 (xphys6 piece 1)
-        uc_rom_direct[97] = {6'h0, 30'h16657}; // step 98; mul0_coef = c_map_6_7 (xphys6 piece 0)
-        uc_rom_direct[98] = {6'h0, 30'h16657}; // step 99; mul0_coef = c_map_6_7 (xphys6 piece 1)
-        uc_rom_direct[99] = {6'h0, 30'h1ca35}; // step 100; mul0_coef = c_map_7_0 (xphys7 piece 0)
-        uc_rom_direct[100] = {6'h0, 30'h1ca35}; // step 101; mul0_coef = c_map_7_0 (xphys7 piece 1)
-        uc_rom_direct[101] = {6'h0, 30'h3ffe6bfc}; // step 102; mul0_coef = c_map_7_1 (xphys7 piece 0)
-        uc_rom_direct[102] = {6'h0, 30'h3ffe6bfc}; // step 103; mul0_coef = c_map_7_1 (xphys7 piece 1)
-        uc_rom_direct[103] = {6'h0, 30'h0}; // step 104
-        uc_rom_direct[104] = {6'h0, 30'h0}; // step 105
-        uc_rom_direct[105] = {6'h0, 30'h3ffe5314}; // step 106; mul0_coef = c_map_7_4 (xphys7 piece 0)
-        uc_rom_direct[106] = {6'h0, 30'h3ffe5314}; // step 107; mul0_coef = c_map_7_4 (xphys7 piece 1)
-        uc_rom_direct[107] = {6'h0, 30'h3ffe8985}; // step 108; mul0_coef = c_map_7_5 (xphys7 piece 0)
-        uc_rom_direct[108] = {6'h0, 30'h3ffe8985}; // step 109; mul0_coef = c_map_7_5 (xphys7 piece 1)
-        uc_rom_direct[109] = {6'h0, 30'h1192c}; // step 110; mul0_coef = c_map_7_6 (xphys7 piece 0)
-        uc_rom_direct[110] = {6'h0, 30'h1192c}; // step 111; mul0_coef = c_map_7_6 (xphys7 piece 1)
-        uc_rom_direct[111] = {6'h0, 30'h1582e}; // step 112; mul0_coef = c_map_7_7 (xphys7 piece 0)
-        uc_rom_direct[112] = {6'h0, 30'h1582e}; // step 113; mul0_coef = c_map_7_7 (xphys7 piece 1)
-        uc_rom_direct[113] = {6'h0, 30'h1b7dd}; // step 114; mul0_coef = c_map_0_0 (xphys0 piece 0)
-        uc_rom_direct[114] = {6'h0, 30'h1b7dd}; // step 115; mul0_coef = c_map_0_0 (xphys0 piece 1)
-        uc_rom_direct[115] = {6'h0, 30'h17601}; // step 116; mul0_coef = c_map_0_1 (xphys0 piece 0)
-        uc_rom_direct[116] = {6'h0, 30'h17601}; // step 117; mul0_coef = c_map_0_1 (xphys0 piece 1)
-        uc_rom_direct[117] = {6'h0, 30'h0}; // step 118
-        uc_rom_direct[118] = {6'h0, 30'h0}; // step 119
-        uc_rom_direct[119] = {6'h0, 30'h15a4f}; // step 120; mul0_coef = c_map_0_4 (xphys0 piece 0)
-        uc_rom_direct[120] = {6'h0, 30'h15a4f}; // step 121; mul0_coef = c_map_0_4 (xphys0 piece 1)
-        uc_rom_direct[121] = {6'h0, 30'h3ffe9713}; // step 122; mul0_coef = c_map_0_5 (xphys0 piece 0)
-        uc_rom_direct[122] = {6'h0, 30'h3ffe9713}; // step 123; mul0_coef = c_map_0_5 (xphys0 piece 1)
-        uc_rom_direct[123] = {6'h0, 30'h1f464}; // step 124; mul0_coef = c_map_0_6 (xphys0 piece 0)
-        uc_rom_direct[124] = {6'h0, 30'h1f464}; // step 125; mul0_coef = c_map_0_6 (xphys0 piece 1)
-        uc_rom_direct[125] = {6'h0, 30'h3ffe76fb}; // step 126; mul0_coef = c_map_0_7 (xphys0 piece 0)
-        uc_rom_direct[126] = {6'h0, 30'h3ffe76fb}; // step 127; mul0_coef = c_map_0_7 (xphys0 piece 1)
-        uc_rom_direct[127] = {6'h0, 30'h3ffefc67}; // step 128; mul0_coef = c_map_1_0 (xphys1 piece 0)
-        uc_rom_direct[128] = {6'h0, 30'h3ffefc67}; // step 129; mul0_coef = c_map_1_0 (xphys1 piece 1)
-        uc_rom_direct[129] = {6'h0, 30'h3ffe45f3}; // step 130; mul0_coef = c_map_1_1 (xphys1 piece 0)
-        uc_rom_direct[130] = {6'h0, 30'h3ffe45f3}; // step 131; mul0_coef = c_map_1_1 (xphys1 piece 1)
-        uc_rom_direct[131] = {6'h0, 30'h0}; // step 132
-        uc_rom_direct[132] = {6'h0, 30'h0}; // step 133
-        uc_rom_direct[133] = {6'h0, 30'h3ffe68ad}; // step 134; mul0_coef = c_map_1_4 (xphys1 piece 0)
-        uc_rom_direct[134] = {6'h0, 30'h3ffe68ad}; // step 135; mul0_coef = c_map_1_4 (xphys1 piece 1)
-        uc_rom_direct[135] = {6'h0, 30'h1ae7a}; // step 136; mul0_coef = c_map_1_5 (xphys1 piece 0)
-        uc_rom_direct[136] = {6'h0, 30'h1ae7a}; // step 137; mul0_coef = c_map_1_5 (xphys1 piece 1)
-        uc_rom_direct[137] = {6'h0, 30'h3ffed9c9}; // step 138; mul0_coef = c_map_1_6 (xphys1 piece 0)
-        uc_rom_direct[138] = {6'h0, 30'h3ffed9c9}; // step 139; mul0_coef = c_map_1_6 (xphys1 piece 1)
-        uc_rom_direct[139] = {6'h0, 30'h1f2ff}; // step 140; mul0_coef = c_map_1_7 (xphys1 piece 0)
-        uc_rom_direct[140] = {6'h0, 30'h1f2ff}; // step 141; mul0_coef = c_map_1_7 (xphys1 piece 1)
-        uc_rom_direct[141] = {6'h0, 30'h1e245}; // step 142; mul0_coef = c_map_2_0 (xphys2 piece 0)
-        uc_rom_direct[142] = {6'h0, 30'h1e245}; // step 143; mul0_coef = c_map_2_0 (xphys2 piece 1)
-        uc_rom_direct[143] = {6'h0, 30'h3ffe4a6b}; // step 144; mul0_coef = c_map_2_1 (xphys2 piece 0)
-        uc_rom_direct[144] = {6'h0, 30'h3ffe4a6b}; // step 145; mul0_coef = c_map_2_1 (xphys2 piece 1)
-        uc_rom_direct[145] = {6'h0, 30'h0}; // step 146
-        uc_rom_direct[146] = {6'h0, 30'h0}; // step 147
-        uc_rom_direct[147] = {6'h0, 30'h3ffe785b}; // step 148; mul0_coef = c_map_2_4 (xphys2 piece 0)
-        uc_rom_direct[148] = {6'h0, 30'h3ffe785b}; // step 149; mul0_coef = c_map_2_4 (xphys2 piece 1)
-        uc_rom_direct[149] = {6'h0, 30'h3ffec72f}; // step 150; mul0_coef = c_map_2_5 (xphys2 piece 0)
-        uc_rom_direct[150] = {6'h0, 30'h3ffec72f}; // step 151; mul0_coef = c_map_2_5 (xphys2 piece 1)
-        uc_rom_direct[151] = {6'h0, 30'h1f731}; // step 152; mul0_coef = c_map_2_6 (xphys2 piece 0)
-        uc_rom_direct[152] = {6'h0, 30'h1f731}; // step 153; mul0_coef = c_map_2_6 (xphys2 piece 1)
-        uc_rom_direct[153] = {6'h0, 30'h190f1}; // step 154; mul0_coef = c_map_2_7 (xphys2 piece 0)
-        uc_rom_direct[154] = {6'h0, 30'h190f1}; // step 155; mul0_coef = c_map_2_7 (xphys2 piece 1)
-        uc_rom_direct[155] = {6'h0, 30'h3ffee354}; // step 156; mul0_coef = c_map_3_0 (xphys3 piece 0)
-        uc_rom_direct[156] = {6'h0, 30'h3ffee354}; // step 157; mul0_coef = c_map_3_0 (xphys3 piece 1)
-        uc_rom_direct[157] = {6'h0, 30'h1028b}; // step 158; mul0_coef = c_map_3_1 (xphys3 piece 0)
-        uc_rom_direct[158] = {6'h0, 30'h1028b}; // step 159; mul0_coef = c_map_3_1 (xphys3 piece 1)
-        uc_rom_direct[159] = {6'h0, 30'h0}; // step 160
-        uc_rom_direct[160] = {6'h0, 30'h0}; // step 161
-        uc_rom_direct[161] = {6'h0, 30'h1ccb3}; // step 162; mul0_coef = c_map_3_4 (xphys3 piece 0)
-        uc_rom_direct[162] = {6'h0, 30'h1ccb3}; // step 163; mul0_coef = c_map_3_4 (xphys3 piece 1)
-        uc_rom_direct[163] = {6'h0, 30'h16f74}; // step 164; mul0_coef = c_map_3_5 (xphys3 piece 0)
-        uc_rom_direct[164] = {6'h0, 30'h16f74}; // step 165; mul0_coef = c_map_3_5 (xphys3 piece 1)
-        uc_rom_direct[165] = {6'h0, 30'h3ffed822}; // step 166; mul0_coef = c_map_3_6 (xphys3 piece 0)
-        uc_rom_direct[166] = {6'h0, 30'h3ffed822}; // step 167; mul0_coef = c_map_3_6 (xphys3 piece 1)
-        uc_rom_direct[167] = {6'h0, 30'h11aaf}; // step 168; mul0_coef = c_map_3_7 (xphys3 piece 0)
-        uc_rom_direct[168] = {6'h0, 30'h11aaf}; // step 169; mul0_coef = c_map_3_7 (xphys3 piece 1)
-        uc_rom_direct[169] = {6'h0, 30'h0}; // step 170
-        uc_rom_direct[170] = {6'h0, 30'h3ffea804}; // step 171; mul0_coef = c_psi_0_1 (psi_xi0 piece 0)
-        uc_rom_direct[171] = {6'h0, 30'h3ffea804}; // step 172; mul0_coef = c_psi_0_1 (psi_xi0 piece 1)
-        uc_rom_direct[172] = {6'h0, 30'h0}; // step 173
-        uc_rom_direct[173] = {6'h0, 30'h3ffecf50}; // step 174; mul0_coef = c_psi_0_3 (psi_xi0 piece 0)
-        uc_rom_direct[174] = {6'h0, 30'h3ffecf50}; // step 175; mul0_coef = c_psi_0_3 (psi_xi0 piece 1)
-        uc_rom_direct[175] = {6'h0, 30'h0}; // step 176
-        uc_rom_direct[176] = {6'h0, 30'h1aad8}; // step 177; mul0_coef = c_psi_1_1 (psi_xi1 piece 0)
-        uc_rom_direct[177] = {6'h0, 30'h1aad8}; // step 178; mul0_coef = c_psi_1_1 (psi_xi1 piece 1)
-        uc_rom_direct[178] = {6'h0, 30'h0}; // step 179
-        uc_rom_direct[179] = {6'h0, 30'h178c3}; // step 180; mul0_coef = c_psi_1_3 (psi_xi1 piece 0)
-        uc_rom_direct[180] = {6'h0, 30'h178c3}; // step 181; mul0_coef = c_psi_1_3 (psi_xi1 piece 1)
-        uc_rom_direct[181] = {6'h0, 30'h0}; // step 182
-        uc_rom_direct[182] = {6'h0, 30'h0}; // step 183
-        uc_rom_direct[183] = {6'h0, 30'h0}; // step 184
-        uc_rom_direct[184] = {6'h0, 30'h3ffebeeb}; // step 185; mul0_coef = c_psi_2_1 (psi_xi2 piece 0)
-        uc_rom_direct[185] = {6'h0, 30'h3ffebeeb}; // step 186; mul0_coef = c_psi_2_1 (psi_xi2 piece 1)
-        uc_rom_direct[186] = {6'h0, 30'h0}; // step 187
-        uc_rom_direct[187] = {6'h0, 30'h1c22f}; // step 188; mul0_coef = c_psi_2_3 (psi_xi2 piece 0)
-        uc_rom_direct[188] = {6'h0, 30'h1c22f}; // step 189; mul0_coef = c_psi_2_3 (psi_xi2 piece 1)
-        uc_rom_direct[189] = {6'h0, 30'h0}; // step 190
-        uc_rom_direct[190] = {6'h0, 30'h0}; // step 191
-        uc_rom_direct[191] = {6'h0, 30'h0}; // step 192
-        uc_rom_direct[192] = {6'h0, 30'h0}; // step 193
-        uc_rom_direct[193] = {6'h0, 30'h0}; // step 194
-        uc_rom_direct[194] = {6'h0, 30'h0}; // step 195
-        uc_rom_direct[195] = {6'h0, 30'h0}; // step 196
-        uc_rom_direct[196] = {6'h0, 30'h1848e}; // step 197; mul0_coef = c_psi_3_1 (psi_xi3 piece 0)
-        uc_rom_direct[197] = {6'h0, 30'h1848e}; // step 198; mul0_coef = c_psi_3_1 (psi_xi3 piece 1)
-        uc_rom_direct[198] = {6'h0, 30'h0}; // step 199
-        uc_rom_direct[199] = {6'h0, 30'h3ffe3dad}; // step 200; mul0_coef = c_psi_3_3 (psi_xi3 piece 0)
-        uc_rom_direct[200] = {6'h0, 30'h3ffe3dad}; // step 201; mul0_coef = c_psi_3_3 (psi_xi3 piece 1)
-        uc_rom_direct[201] = {6'h0, 30'h0}; // step 202
-        uc_rom_direct[202] = {6'h0, 30'h0}; // step 203
-        uc_rom_direct[203] = {6'h0, 30'h1}; // step 204; mul0_coef = c_plus_one (w1 piece 0)
-        uc_rom_direct[204] = {6'h0, 30'h3fffffff}; // step 205; mul0_coef = c_minus_one (w1 piece 0)
-        uc_rom_direct[205] = {6'h0, 30'h0}; // step 206
-        uc_rom_direct[206] = {6'h0, 30'h0}; // step 207
-        uc_rom_direct[207] = {6'h0, 30'h10000000}; // step 208; mul0_coef = c_phi_one (one_minus_phi1 piece 0)
-        uc_rom_direct[208] = {6'h0, 30'h10000000}; // step 209; mul0_coef = c_phi_one (one_minus_phi1 piece 1)
-        uc_rom_direct[209] = {6'h0, 30'h3fffffff}; // step 210; mul0_coef = c_minus_one (one_minus_phi1 piece 0)
-        uc_rom_direct[210] = {6'h0, 30'h3fffffff}; // step 211; mul0_coef = c_minus_one (one_minus_phi1 piece 1)
-        uc_rom_direct[211] = {6'h0, 30'h1}; // step 212; mul0_coef = c_plus_one (w3 piece 0)
-        uc_rom_direct[212] = {6'h0, 30'h3fffffff}; // step 213; mul0_coef = c_minus_one (w3 piece 0)
-        uc_rom_direct[213] = {6'h0, 30'h0}; // step 214
-        uc_rom_direct[214] = {6'h0, 30'h3ffe0171}; // step 215; mul0_coef = c_lambda_0_1 (lx0 piece 0)
-        uc_rom_direct[215] = {6'h0, 30'h3ffe0171}; // step 216; mul0_coef = c_lambda_0_1 (lx0 piece 1)
-        uc_rom_direct[216] = {6'h0, 30'h0}; // step 217
-        uc_rom_direct[217] = {6'h0, 30'h3ffec280}; // step 218; mul0_coef = c_lambda_0_3 (lx0 piece 0)
-        uc_rom_direct[218] = {6'h0, 30'h3ffec280}; // step 219; mul0_coef = c_lambda_0_3 (lx0 piece 1)
-        uc_rom_direct[219] = {6'h0, 30'h0}; // step 220
-        uc_rom_direct[220] = {6'h0, 30'h3ffee140}; // step 221; mul0_coef = c_lambda_1_1 (lx1 piece 0)
-        uc_rom_direct[221] = {6'h0, 30'h3ffee140}; // step 222; mul0_coef = c_lambda_1_1 (lx1 piece 1)
-        uc_rom_direct[222] = {6'h0, 30'h0}; // step 223
-        uc_rom_direct[223] = {6'h4, 30'h3ffecdf1}; // step 224; mul0_coef = c_lambda_1_3 (lx1 piece 0)
-        uc_rom_direct[224] = {6'h8, 30'h3ffecdf1}; // step 225; mul0_coef = c_lambda_1_3 (lx1 piece 1)
-        uc_rom_direct[225] = {6'h0, 30'h147ae}; // step 226; mul0_coef = c_f_limit_0 (f_lim0 piece 0)
-        uc_rom_direct[226] = {6'h0, 30'h147ae}; // step 227; mul0_coef = c_f_limit_0 (f_lim0 piece 1)
-        uc_rom_direct[227] = {6'h0, 30'h0}; // step 228
-        uc_rom_direct[228] = {6'h0, 30'h0}; // step 229
-        uc_rom_direct[229] = {6'h0, 30'h0}; // step 230
-        uc_rom_direct[230] = {6'h0, 30'h0}; // step 231
-        uc_rom_direct[231] = {6'h0, 30'h147ae}; // step 232; mul0_coef = c_f_limit_1 (f_lim1 piece 0)
-        uc_rom_direct[232] = {6'h0, 30'h147ae}; // step 233; mul0_coef = c_f_limit_1 (f_lim1 piece 1)
-        uc_rom_direct[233] = {6'h0, 30'h0}; // step 234
-        uc_rom_direct[234] = {6'h0, 30'h0}; // step 235
-        uc_rom_direct[235] = {6'h0, 30'h0}; // step 236
-        uc_rom_direct[236] = {6'h0, 30'h0}; // step 237
-        uc_rom_direct[237] = {6'h0, 30'h0}; // step 238
-        uc_rom_direct[238] = {6'h0, 30'h0}; // step 239
-        uc_rom_direct[239] = {6'h0, 30'h0}; // step 240
-        uc_rom_direct[240] = {6'h0, 30'h0}; // step 241
-        uc_rom_direct[241] = {6'h0, 30'h0}; // step 242
-        uc_rom_direct[242] = {6'h0, 30'h11191}; // step 243; mul0_coef = c_f_0_1 (fw0 piece 0)
-        uc_rom_direct[243] = {6'h0, 30'h0}; // step 244
-        uc_rom_direct[244] = {6'h0, 30'h3ffeddee}; // step 245; mul0_coef = c_f_0_3 (fw0 piece 0)
-        uc_rom_direct[245] = {6'h0, 30'h0}; // step 246
-        uc_rom_direct[246] = {6'h0, 30'h3ffeddee}; // step 247; mul0_coef = c_f_1_1 (fw1 piece 0)
-        uc_rom_direct[247] = {6'h0, 30'h0}; // step 248
-        uc_rom_direct[248] = {6'h0, 30'h11191}; // step 249; mul0_coef = c_f_1_3 (fw1 piece 0)
-        uc_rom_direct[249] = {6'h10, 30'h0}; // step 250
-        uc_rom_direct[250] = {6'h0, 30'h15c44}; // step 251; mul0_coef = c_x_i_0_1 (xw0 piece 0)
-        uc_rom_direct[251] = {6'h0, 30'h0}; // step 252
-        uc_rom_direct[252] = {6'h0, 30'h12c22}; // step 253; mul0_coef = c_x_i_0_3 (xw0 piece 0)
-        uc_rom_direct[253] = {6'h0, 30'h0}; // step 254
-        uc_rom_direct[254] = {6'h0, 30'h0}; // step 255
-        uc_rom_direct[255] = {6'h0, 30'h1c7d3}; // step 256; mul0_coef = c_x_i_1_1 (xw1 piece 0)
-        uc_rom_direct[256] = {6'h0, 30'h0}; // step 257
-        uc_rom_direct[257] = {6'h0, 30'h1d74e}; // step 258; mul0_coef = c_x_i_1_3 (xw1 piece 0)
-        uc_rom_direct[258] = {6'h0, 30'h0}; // step 259
-        uc_rom_direct[259] = {6'h20, 30'h0}; // step 260
-        uc_rom_direct[260] = {6'h0, 30'h12c22}; // step 261; mul0_coef = c_x_i_2_1 (xw2 piece 0)
-        uc_rom_direct[261] = {6'h0, 30'h0}; // step 262
-        uc_rom_direct[262] = {6'h0, 30'h15c44}; // step 263; mul0_coef = c_x_i_2_3 (xw2 piece 0)
-        uc_rom_direct[263] = {6'h0, 30'h1}; // step 264; mul0_coef = c_plus_one (u0_code piece 0)
-        uc_rom_direct[264] = {6'h0, 30'h0}; // step 265
-        uc_rom_direct[265] = {6'h0, 30'h1}; // step 266; mul0_coef = c_plus_one (u1_code piece 0)
-        uc_rom_direct[266] = {6'h0, 30'h0}; // step 267
-        uc_rom_direct[267] = {6'h0, 30'h0}; // step 268
-        uc_rom_direct[268] = {6'h0, 30'h1d74e}; // step 269; mul0_coef = c_x_i_3_1 (xw3 piece 0)
-        uc_rom_direct[269] = {6'h0, 30'h0}; // step 270
-        uc_rom_direct[270] = {6'h0, 30'h1c7d3}; // step 271; mul0_coef = c_x_i_3_3 (xw3 piece 0)
-        uc_rom_direct[271] = {6'h0, 30'h0}; // step 272
-        uc_rom_direct[272] = {6'h0, 30'h0}; // step 273
-        uc_rom_direct[273] = {6'h0, 30'h0}; // step 274
-        uc_rom_direct[274] = {6'h0, 30'h0}; // step 275
-        uc_rom_direct[275] = {6'h0, 30'h0}; // step 276
-        uc_rom_direct[276] = {6'h0, 30'h0}; // step 277
-        uc_rom_direct[277] = {6'h0, 30'h0}; // step 278
-        uc_rom_direct[278] = {6'h0, 30'h0}; // step 279
-        uc_rom_direct[279] = {6'h0, 30'h0}; // step 280
-        uc_rom_direct[280] = {6'h0, 30'h0}; // step 281
-        uc_rom_direct[281] = {6'h0, 30'h0}; // step 282
-        uc_rom_direct[282] = {6'h0, 30'h0}; // step 283
-        uc_rom_direct[283] = {6'h0, 30'h0}; // step 284
-        uc_rom_direct[284] = {6'h0, 30'h0}; // step 285
-        uc_rom_direct[285] = {6'h0, 30'h0}; // step 286
-        uc_rom_direct[286] = {6'h0, 30'h14446}; // step 0; mul0_coef = c_ao_1_1 (xhat1_new piece 0)
-        uc_rom_direct[287] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[288] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[289] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[290] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[291] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[292] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[293] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[294] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[295] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[296] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[297] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[298] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[299] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[300] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[301] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[302] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[303] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[304] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[305] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[306] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[307] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[308] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[309] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[310] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[311] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[312] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[313] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[314] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[315] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[316] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[317] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[318] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[319] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[320] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[321] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[322] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[323] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[324] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[325] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[326] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[327] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[328] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[329] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[330] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[331] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[332] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[333] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[334] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[335] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[336] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[337] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[338] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[339] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[340] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[341] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[342] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[343] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[344] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[345] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[346] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[347] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[348] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[349] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[350] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[351] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[352] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[353] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[354] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[355] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[356] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[357] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[358] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[359] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[360] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[361] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[362] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[363] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[364] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[365] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[366] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[367] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[368] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[369] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[370] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[371] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[372] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[373] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[374] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[375] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[376] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[377] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[378] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[379] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[380] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[381] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[382] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[383] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[384] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[385] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[386] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[387] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[388] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[389] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[390] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[391] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[392] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[393] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[394] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[395] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[396] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[397] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[398] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[399] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[400] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[401] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[402] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[403] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[404] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[405] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[406] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[407] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[408] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[409] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[410] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[411] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[412] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[413] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[414] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[415] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[416] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[417] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[418] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[419] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[420] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[421] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[422] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[423] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[424] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[425] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[426] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[427] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[428] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[429] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[430] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[431] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[432] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[433] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[434] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[435] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[436] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[437] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[438] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[439] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[440] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[441] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[442] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[443] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[444] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[445] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[446] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[447] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[448] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[449] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[450] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[451] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[452] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[453] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[454] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[455] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[456] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[457] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[458] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[459] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[460] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[461] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[462] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[463] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[464] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[465] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[466] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[467] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[468] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[469] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[470] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[471] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[472] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[473] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[474] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[475] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[476] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[477] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[478] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[479] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[480] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[481] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[482] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[483] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[484] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[485] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[486] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[487] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[488] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[489] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[490] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[491] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[492] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[493] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[494] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[495] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[496] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[497] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[498] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[499] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[500] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[501] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[502] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[503] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[504] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[505] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[506] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[507] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[508] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[509] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[510] = {6'h0, 30'h0}; // unused
-        uc_rom_direct[511] = {6'h0, 30'h0}; // unused
+        uc_rom_direct[0] = {6'h0, 18'h14446}; // step 1; mul0_coef = c_ao_1_1 (xhat1_new piece 1)
+        uc_rom_direct[1] = {6'h0, 18'h2522c}; // step 2; mul0_coef = c_bo_u_1_0 (xhat1_new piece 0)
+        uc_rom_direct[2] = {6'h0, 18'h1a244}; // step 3; mul0_coef = c_bo_u_1_1 (xhat1_new piece 0)
+        uc_rom_direct[3] = {6'h0, 18'h2cbbb}; // step 4; mul0_coef = c_bo_y_1_0 (xhat1_new piece 0)
+        uc_rom_direct[4] = {6'h0, 18'h10c13}; // step 5; mul0_coef = c_bo_y_1_1 (xhat1_new piece 0)
+        uc_rom_direct[5] = {6'h0, 18'h14082}; // step 6; mul0_coef = c_ao_0_0 (xhat0_new piece 0)
+        uc_rom_direct[6] = {6'h0, 18'h14082}; // step 7; mul0_coef = c_ao_0_0 (xhat0_new piece 1)
+        uc_rom_direct[7] = {6'h0, 18'h29cd7}; // step 8; mul0_coef = c_bo_u_0_0 (xhat0_new piece 0)
+        uc_rom_direct[8] = {6'h0, 18'h2a373}; // step 9; mul0_coef = c_bo_u_0_1 (xhat0_new piece 0)
+        uc_rom_direct[9] = {6'h0, 18'h2af7f}; // step 10; mul0_coef = c_bo_y_0_0 (xhat0_new piece 0)
+        uc_rom_direct[10] = {6'h0, 18'h2d548}; // step 11; mul0_coef = c_bo_y_0_1 (xhat0_new piece 0)
+        uc_rom_direct[11] = {6'h0, 18'h0}; // step 12
+        uc_rom_direct[12] = {6'h0, 18'h21fa3}; // step 13; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0)
+        uc_rom_direct[13] = {6'h0, 18'h11c3b}; // step 14; mul0_coef = c_bo_u_2_1 (xhat2_new piece 0)
+        uc_rom_direct[14] = {6'h0, 18'h2ffc7}; // step 15; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0)
+        uc_rom_direct[15] = {6'h0, 18'h1ebff}; // step 16; mul0_coef = c_bo_y_2_1 (xhat2_new piece 0)
+        uc_rom_direct[16] = {6'h0, 18'h0}; // step 17
+        uc_rom_direct[17] = {6'h0, 18'h11656}; // step 18; mul0_coef = c_bo_u_3_0 (xhat3_new piece 0)
+        uc_rom_direct[18] = {6'h0, 18'h2aa2f}; // step 19; mul0_coef = c_bo_u_3_1 (xhat3_new piece 0)
+        uc_rom_direct[19] = {6'h0, 18'h216cf}; // step 20; mul0_coef = c_bo_y_3_0 (xhat3_new piece 0)
+        uc_rom_direct[20] = {6'h0, 18'h179b4}; // step 21; mul0_coef = c_bo_y_3_1 (xhat3_new piece 0)
+        uc_rom_direct[21] = {6'h0, 18'h1a8ff}; // step 22; mul0_coef = c_ao_4_4 (xhat4_new piece 0)
+        uc_rom_direct[22] = {6'h0, 18'h1a8ff}; // step 23; mul0_coef = c_ao_4_4 (xhat4_new piece 1)
+        uc_rom_direct[23] = {6'h0, 18'h1bd38}; // step 24; mul0_coef = c_ao_4_5 (xhat4_new piece 0)
+        uc_rom_direct[24] = {6'h0, 18'h1bd38}; // step 25; mul0_coef = c_ao_4_5 (xhat4_new piece 1)
+        uc_rom_direct[25] = {6'h0, 18'h10b9c}; // step 26; mul0_coef = c_bo_u_4_0 (xhat4_new piece 0)
+        uc_rom_direct[26] = {6'h0, 18'h219e9}; // step 27; mul0_coef = c_bo_u_4_1 (xhat4_new piece 0)
+        uc_rom_direct[27] = {6'h0, 18'h1f8dd}; // step 28; mul0_coef = c_bo_y_4_0 (xhat4_new piece 0)
+        uc_rom_direct[28] = {6'h0, 18'h25fd7}; // step 29; mul0_coef = c_bo_y_4_1 (xhat4_new piece 0)
+        uc_rom_direct[29] = {6'h0, 18'h21204}; // step 30; mul0_coef = c_ao_5_4 (xhat5_new piece 0)
+        uc_rom_direct[30] = {6'h0, 18'h21204}; // step 31; mul0_coef = c_ao_5_4 (xhat5_new piece 1)
+        uc_rom_direct[31] = {6'h0, 18'h1a8ff}; // step 32; mul0_coef = c_ao_5_5 (xhat5_new piece 0)
+        uc_rom_direct[32] = {6'h1, 18'h1a8ff}; // step 33; mul0_coef = c_ao_5_5 (xhat5_new piece 1)
+        uc_rom_direct[33] = {6'h0, 18'h2b7cb}; // step 34; mul0_coef = c_bo_u_5_0 (xhat5_new piece 0)
+        uc_rom_direct[34] = {6'h0, 18'h14d92}; // step 35; mul0_coef = c_bo_u_5_1 (xhat5_new piece 0)
+        uc_rom_direct[35] = {6'h0, 18'h1633d}; // step 36; mul0_coef = c_bo_y_5_0 (xhat5_new piece 0)
+        uc_rom_direct[36] = {6'h0, 18'h2b26f}; // step 37; mul0_coef = c_bo_y_5_1 (xhat5_new piece 0)
+        uc_rom_direct[37] = {6'h0, 18'h18d28}; // step 38; mul0_coef = c_ao_6_6 (xhat6_new piece 0)
+        uc_rom_direct[38] = {6'h0, 18'h18d28}; // step 39; mul0_coef = c_ao_6_6 (xhat6_new piece 1)
+        uc_rom_direct[39] = {6'h0, 18'h13536}; // step 40; mul0_coef = c_ao_6_7 (xhat6_new piece 0)
+        uc_rom_direct[40] = {6'h0, 18'h13536}; // step 41; mul0_coef = c_ao_6_7 (xhat6_new piece 1)
+        uc_rom_direct[41] = {6'h0, 18'h11a50}; // step 42; mul0_coef = c_bo_u_6_0 (xhat6_new piece 0)
+        uc_rom_direct[42] = {6'h0, 18'h152a8}; // step 43; mul0_coef = c_bo_u_6_1 (xhat6_new piece 0)
+        uc_rom_direct[43] = {6'h0, 18'h1050c}; // step 44; mul0_coef = c_bo_y_6_0 (xhat6_new piece 0)
+        uc_rom_direct[44] = {6'h0, 18'h28f59}; // step 45; mul0_coef = c_bo_y_6_1 (xhat6_new piece 0)
+        uc_rom_direct[45] = {6'h0, 18'h2d7cd}; // step 46; mul0_coef = c_ao_7_6 (xhat7_new piece 0)
+        uc_rom_direct[46] = {6'h0, 18'h2d7cd}; // step 47; mul0_coef = c_ao_7_6 (xhat7_new piece 1)
+        uc_rom_direct[47] = {6'h0, 18'h18d28}; // step 48; mul0_coef = c_ao_7_7 (xhat7_new piece 0)
+        uc_rom_direct[48] = {6'h2, 18'h18d28}; // step 49; mul0_coef = c_ao_7_7 (xhat7_new piece 1)
+        uc_rom_direct[49] = {6'h0, 18'h21e55}; // step 50; mul0_coef = c_bo_u_7_0 (xhat7_new piece 0)
+        uc_rom_direct[50] = {6'h0, 18'h271e7}; // step 51; mul0_coef = c_bo_u_7_1 (xhat7_new piece 0)
+        uc_rom_direct[51] = {6'h0, 18'h1ebe2}; // step 52; mul0_coef = c_bo_y_7_0 (xhat7_new piece 0)
+        uc_rom_direct[52] = {6'h0, 18'h1a593}; // step 53; mul0_coef = c_bo_y_7_1 (xhat7_new piece 0)
+        uc_rom_direct[53] = {6'h0, 18'h1fdce}; // step 54; mul0_coef = c_rho (phi1_decayed piece 0)
+        uc_rom_direct[54] = {6'h0, 18'h1fdce}; // step 55; mul0_coef = c_rho (phi1_decayed piece 1)
+        uc_rom_direct[55] = {6'h0, 18'h1fdce}; // step 56; mul0_coef = c_rho (phi2_decayed piece 0)
+        uc_rom_direct[56] = {6'h0, 18'h1fdce}; // step 57; mul0_coef = c_rho (phi2_decayed piece 1)
+        uc_rom_direct[57] = {6'h0, 18'h2b8a4}; // step 58; mul0_coef = c_map_4_0 (xphys4 piece 0)
+        uc_rom_direct[58] = {6'h0, 18'h2b8a4}; // step 59; mul0_coef = c_map_4_0 (xphys4 piece 1)
+        uc_rom_direct[59] = {6'h0, 18'h26915}; // step 60; mul0_coef = c_map_4_1 (xphys4 piece 0)
+        uc_rom_direct[60] = {6'h0, 18'h26915}; // step 61; mul0_coef = c_map_4_1 (xphys4 piece 1)
+        uc_rom_direct[61] = {6'h0, 18'h0}; // step 62
+        uc_rom_direct[62] = {6'h0, 18'h0}; // step 63
+        uc_rom_direct[63] = {6'h0, 18'h27257}; // step 64; mul0_coef = c_map_4_4 (xphys4 piece 0)
+        uc_rom_direct[64] = {6'h0, 18'h27257}; // step 65; mul0_coef = c_map_4_4 (xphys4 piece 1)
+        uc_rom_direct[65] = {6'h0, 18'h279a9}; // step 66; mul0_coef = c_map_4_5 (xphys4 piece 0)
+        uc_rom_direct[66] = {6'h0, 18'h279a9}; // step 67; mul0_coef = c_map_4_5 (xphys4 piece 1)
+        uc_rom_direct[67] = {6'h0, 18'h2fe5d}; // step 68; mul0_coef = c_map_4_6 (xphys4 piece 0)
+        uc_rom_direct[68] = {6'h0, 18'h2fe5d}; // step 69; mul0_coef = c_map_4_6 (xphys4 piece 1)
+        uc_rom_direct[69] = {6'h0, 18'h27088}; // step 70; mul0_coef = c_map_4_7 (xphys4 piece 0)
+        uc_rom_direct[70] = {6'h0, 18'h27088}; // step 71; mul0_coef = c_map_4_7 (xphys4 piece 1)
+        uc_rom_direct[71] = {6'h0, 18'h15535}; // step 72; mul0_coef = c_map_5_0 (xphys5 piece 0)
+        uc_rom_direct[72] = {6'h0, 18'h15535}; // step 73; mul0_coef = c_map_5_0 (xphys5 piece 1)
+        uc_rom_direct[73] = {6'h0, 18'h1ab04}; // step 74; mul0_coef = c_map_5_1 (xphys5 piece 0)
+        uc_rom_direct[74] = {6'h0, 18'h1ab04}; // step 75; mul0_coef = c_map_5_1 (xphys5 piece 1)
+        uc_rom_direct[75] = {6'h0, 18'h0}; // step 76
+        uc_rom_direct[76] = {6'h0, 18'h0}; // step 77
+        uc_rom_direct[77] = {6'h0, 18'h1018f}; // step 78; mul0_coef = c_map_5_4 (xphys5 piece 0)
+        uc_rom_direct[78] = {6'h0, 18'h1018f}; // step 79; mul0_coef = c_map_5_4 (xphys5 piece 1)
+        uc_rom_direct[79] = {6'h0, 18'h14e03}; // step 80; mul0_coef = c_map_5_5 (xphys5 piece 0)
+        uc_rom_direct[80] = {6'h0, 18'h14e03}; // step 81; mul0_coef = c_map_5_5 (xphys5 piece 1)
+        uc_rom_direct[81] = {6'h0, 18'h18be4}; // step 82; mul0_coef = c_map_5_6 (xphys5 piece 0)
+        uc_rom_direct[82] = {6'h0, 18'h18be4}; // step 83; mul0_coef = c_map_5_6 (xphys5 piece 1)
+        uc_rom_direct[83] = {6'h0, 18'h14211}; // step 84; mul0_coef = c_map_5_7 (xphys5 piece 0)
+        uc_rom_direct[84] = {6'h0, 18'h14211}; // step 85; mul0_coef = c_map_5_7 (xphys5 piece 1)
+        uc_rom_direct[85] = {6'h0, 18'h10bbf}; // step 86; mul0_coef = c_map_6_0 (xphys6 piece 0)
+        uc_rom_direct[86] = {6'h0, 18'h10bbf}; // step 87; mul0_coef = c_map_6_0 (xphys6 piece 1)
+        uc_rom_direct[87] = {6'h0, 18'h2a476}; // step 88; mul0_coef = c_map_6_1 (xphys6 piece 0)
+        uc_rom_direct[88] = {6'h0, 18'h2a476}; // step 89; mul0_coef = c_map_6_1 (xphys6 piece 1)
+        uc_rom_direct[89] = {6'h0, 18'h0}; // step 90
+        uc_rom_direct[90] = {6'h0, 18'h0}; // step 91
+        uc_rom_direct[91] = {6'h0, 18'h2d044}; // step 92; mul0_coef = c_map_6_4 (xphys6 piece 0)
+        uc_rom_direct[92] = {6'h0, 18'h2d044}; // step 93; mul0_coef = c_map_6_4 (xphys6 piece 1)
+        uc_rom_direct[93] = {6'h0, 18'h20e61}; // step 94; mul0_coef = c_map_6_5 (xphys6 piece 0)
+        uc_rom_direct[94] = {6'h0, 18'h20e61}; // step 95; mul0_coef = c_map_6_5 (xphys6 piece 1)
+        uc_rom_direct[95] = {6'h0, 18'h15271}; // step 96; mul0_coef = c_map_6_6 (xphys6 piece 0)
+        uc_rom_direct[96] = {6'h0, 18'h15271}; // step 97; mul0_coef = c_map_6_6 (xphys6 piece 1)
+        uc_rom_direct[97] = {6'h0, 18'h16657}; // step 98; mul0_coef = c_map_6_7 (xphys6 piece 0)
+        uc_rom_direct[98] = {6'h0, 18'h16657}; // step 99; mul0_coef = c_map_6_7 (xphys6 piece 1)
+        uc_rom_direct[99] = {6'h0, 18'h1ca35}; // step 100; mul0_coef = c_map_7_0 (xphys7 piece 0)
+        uc_rom_direct[100] = {6'h0, 18'h1ca35}; // step 101; mul0_coef = c_map_7_0 (xphys7 piece 1)
+        uc_rom_direct[101] = {6'h0, 18'h26bfc}; // step 102; mul0_coef = c_map_7_1 (xphys7 piece 0)
+        uc_rom_direct[102] = {6'h0, 18'h26bfc}; // step 103; mul0_coef = c_map_7_1 (xphys7 piece 1)
+        uc_rom_direct[103] = {6'h0, 18'h0}; // step 104
+        uc_rom_direct[104] = {6'h0, 18'h0}; // step 105
+        uc_rom_direct[105] = {6'h0, 18'h25314}; // step 106; mul0_coef = c_map_7_4 (xphys7 piece 0)
+        uc_rom_direct[106] = {6'h0, 18'h25314}; // step 107; mul0_coef = c_map_7_4 (xphys7 piece 1)
+        uc_rom_direct[107] = {6'h0, 18'h28985}; // step 108; mul0_coef = c_map_7_5 (xphys7 piece 0)
+        uc_rom_direct[108] = {6'h0, 18'h28985}; // step 109; mul0_coef = c_map_7_5 (xphys7 piece 1)
+        uc_rom_direct[109] = {6'h0, 18'h1192c}; // step 110; mul0_coef = c_map_7_6 (xphys7 piece 0)
+        uc_rom_direct[110] = {6'h0, 18'h1192c}; // step 111; mul0_coef = c_map_7_6 (xphys7 piece 1)
+        uc_rom_direct[111] = {6'h0, 18'h1582e}; // step 112; mul0_coef = c_map_7_7 (xphys7 piece 0)
+        uc_rom_direct[112] = {6'h0, 18'h1582e}; // step 113; mul0_coef = c_map_7_7 (xphys7 piece 1)
+        uc_rom_direct[113] = {6'h0, 18'h1b7dd}; // step 114; mul0_coef = c_map_0_0 (xphys0 piece 0)
+        uc_rom_direct[114] = {6'h0, 18'h1b7dd}; // step 115; mul0_coef = c_map_0_0 (xphys0 piece 1)
+        uc_rom_direct[115] = {6'h0, 18'h17601}; // step 116; mul0_coef = c_map_0_1 (xphys0 piece 0)
+        uc_rom_direct[116] = {6'h0, 18'h17601}; // step 117; mul0_coef = c_map_0_1 (xphys0 piece 1)
+        uc_rom_direct[117] = {6'h0, 18'h0}; // step 118
+        uc_rom_direct[118] = {6'h0, 18'h0}; // step 119
+        uc_rom_direct[119] = {6'h0, 18'h15a4f}; // step 120; mul0_coef = c_map_0_4 (xphys0 piece 0)
+        uc_rom_direct[120] = {6'h0, 18'h15a4f}; // step 121; mul0_coef = c_map_0_4 (xphys0 piece 1)
+        uc_rom_direct[121] = {6'h0, 18'h29713}; // step 122; mul0_coef = c_map_0_5 (xphys0 piece 0)
+        uc_rom_direct[122] = {6'h0, 18'h29713}; // step 123; mul0_coef = c_map_0_5 (xphys0 piece 1)
+        uc_rom_direct[123] = {6'h0, 18'h1f464}; // step 124; mul0_coef = c_map_0_6 (xphys0 piece 0)
+        uc_rom_direct[124] = {6'h0, 18'h1f464}; // step 125; mul0_coef = c_map_0_6 (xphys0 piece 1)
+        uc_rom_direct[125] = {6'h0, 18'h276fb}; // step 126; mul0_coef = c_map_0_7 (xphys0 piece 0)
+        uc_rom_direct[126] = {6'h0, 18'h276fb}; // step 127; mul0_coef = c_map_0_7 (xphys0 piece 1)
+        uc_rom_direct[127] = {6'h0, 18'h2fc67}; // step 128; mul0_coef = c_map_1_0 (xphys1 piece 0)
+        uc_rom_direct[128] = {6'h0, 18'h2fc67}; // step 129; mul0_coef = c_map_1_0 (xphys1 piece 1)
+        uc_rom_direct[129] = {6'h0, 18'h245f3}; // step 130; mul0_coef = c_map_1_1 (xphys1 piece 0)
+        uc_rom_direct[130] = {6'h0, 18'h245f3}; // step 131; mul0_coef = c_map_1_1 (xphys1 piece 1)
+        uc_rom_direct[131] = {6'h0, 18'h0}; // step 132
+        uc_rom_direct[132] = {6'h0, 18'h0}; // step 133
+        uc_rom_direct[133] = {6'h0, 18'h268ad}; // step 134; mul0_coef = c_map_1_4 (xphys1 piece 0)
+        uc_rom_direct[134] = {6'h0, 18'h268ad}; // step 135; mul0_coef = c_map_1_4 (xphys1 piece 1)
+        uc_rom_direct[135] = {6'h0, 18'h1ae7a}; // step 136; mul0_coef = c_map_1_5 (xphys1 piece 0)
+        uc_rom_direct[136] = {6'h0, 18'h1ae7a}; // step 137; mul0_coef = c_map_1_5 (xphys1 piece 1)
+        uc_rom_direct[137] = {6'h0, 18'h2d9c9}; // step 138; mul0_coef = c_map_1_6 (xphys1 piece 0)
+        uc_rom_direct[138] = {6'h0, 18'h2d9c9}; // step 139; mul0_coef = c_map_1_6 (xphys1 piece 1)
+        uc_rom_direct[139] = {6'h0, 18'h1f2ff}; // step 140; mul0_coef = c_map_1_7 (xphys1 piece 0)
+        uc_rom_direct[140] = {6'h0, 18'h1f2ff}; // step 141; mul0_coef = c_map_1_7 (xphys1 piece 1)
+        uc_rom_direct[141] = {6'h0, 18'h1e245}; // step 142; mul0_coef = c_map_2_0 (xphys2 piece 0)
+        uc_rom_direct[142] = {6'h0, 18'h1e245}; // step 143; mul0_coef = c_map_2_0 (xphys2 piece 1)
+        uc_rom_direct[143] = {6'h0, 18'h24a6b}; // step 144; mul0_coef = c_map_2_1 (xphys2 piece 0)
+        uc_rom_direct[144] = {6'h0, 18'h24a6b}; // step 145; mul0_coef = c_map_2_1 (xphys2 piece 1)
+        uc_rom_direct[145] = {6'h0, 18'h0}; // step 146
+        uc_rom_direct[146] = {6'h0, 18'h0}; // step 147
+        uc_rom_direct[147] = {6'h0, 18'h2785b}; // step 148; mul0_coef = c_map_2_4 (xphys2 piece 0)
+        uc_rom_direct[148] = {6'h0, 18'h2785b}; // step 149; mul0_coef = c_map_2_4 (xphys2 piece 1)
+        uc_rom_direct[149] = {6'h0, 18'h2c72f}; // step 150; mul0_coef = c_map_2_5 (xphys2 piece 0)
+        uc_rom_direct[150] = {6'h0, 18'h2c72f}; // step 151; mul0_coef = c_map_2_5 (xphys2 piece 1)
+        uc_rom_direct[151] = {6'h0, 18'h1f731}; // step 152; mul0_coef = c_map_2_6 (xphys2 piece 0)
+        uc_rom_direct[152] = {6'h0, 18'h1f731}; // step 153; mul0_coef = c_map_2_6 (xphys2 piece 1)
+        uc_rom_direct[153] = {6'h0, 18'h190f1}; // step 154; mul0_coef = c_map_2_7 (xphys2 piece 0)
+        uc_rom_direct[154] = {6'h0, 18'h190f1}; // step 155; mul0_coef = c_map_2_7 (xphys2 piece 1)
+        uc_rom_direct[155] = {6'h0, 18'h2e354}; // step 156; mul0_coef = c_map_3_0 (xphys3 piece 0)
+        uc_rom_direct[156] = {6'h0, 18'h2e354}; // step 157; mul0_coef = c_map_3_0 (xphys3 piece 1)
+        uc_rom_direct[157] = {6'h0, 18'h1028b}; // step 158; mul0_coef = c_map_3_1 (xphys3 piece 0)
+        uc_rom_direct[158] = {6'h0, 18'h1028b}; // step 159; mul0_coef = c_map_3_1 (xphys3 piece 1)
+        uc_rom_direct[159] = {6'h0, 18'h0}; // step 160
+        uc_rom_direct[160] = {6'h0, 18'h0}; // step 161
+        uc_rom_direct[161] = {6'h0, 18'h1ccb3}; // step 162; mul0_coef = c_map_3_4 (xphys3 piece 0)
+        uc_rom_direct[162] = {6'h0, 18'h1ccb3}; // step 163; mul0_coef = c_map_3_4 (xphys3 piece 1)
+        uc_rom_direct[163] = {6'h0, 18'h16f74}; // step 164; mul0_coef = c_map_3_5 (xphys3 piece 0)
+        uc_rom_direct[164] = {6'h0, 18'h16f74}; // step 165; mul0_coef = c_map_3_5 (xphys3 piece 1)
+        uc_rom_direct[165] = {6'h0, 18'h2d822}; // step 166; mul0_coef = c_map_3_6 (xphys3 piece 0)
+        uc_rom_direct[166] = {6'h0, 18'h2d822}; // step 167; mul0_coef = c_map_3_6 (xphys3 piece 1)
+        uc_rom_direct[167] = {6'h0, 18'h11aaf}; // step 168; mul0_coef = c_map_3_7 (xphys3 piece 0)
+        uc_rom_direct[168] = {6'h0, 18'h11aaf}; // step 169; mul0_coef = c_map_3_7 (xphys3 piece 1)
+        uc_rom_direct[169] = {6'h0, 18'h0}; // step 170
+        uc_rom_direct[170] = {6'h0, 18'h2a804}; // step 171; mul0_coef = c_psi_0_1 (psi_xi0 piece 0)
+        uc_rom_direct[171] = {6'h0, 18'h2a804}; // step 172; mul0_coef = c_psi_0_1 (psi_xi0 piece 1)
+        uc_rom_direct[172] = {6'h0, 18'h0}; // step 173
+        uc_rom_direct[173] = {6'h0, 18'h2cf50}; // step 174; mul0_coef = c_psi_0_3 (psi_xi0 piece 0)
+        uc_rom_direct[174] = {6'h0, 18'h2cf50}; // step 175; mul0_coef = c_psi_0_3 (psi_xi0 piece 1)
+        uc_rom_direct[175] = {6'h0, 18'h0}; // step 176
+        uc_rom_direct[176] = {6'h0, 18'h1aad8}; // step 177; mul0_coef = c_psi_1_1 (psi_xi1 piece 0)
+        uc_rom_direct[177] = {6'h0, 18'h1aad8}; // step 178; mul0_coef = c_psi_1_1 (psi_xi1 piece 1)
+        uc_rom_direct[178] = {6'h0, 18'h0}; // step 179
+        uc_rom_direct[179] = {6'h0, 18'h178c3}; // step 180; mul0_coef = c_psi_1_3 (psi_xi1 piece 0)
+        uc_rom_direct[180] = {6'h0, 18'h178c3}; // step 181; mul0_coef = c_psi_1_3 (psi_xi1 piece 1)
+        uc_rom_direct[181] = {6'h0, 18'h0}; // step 182
+        uc_rom_direct[182] = {6'h0, 18'h0}; // step 183
+        uc_rom_direct[183] = {6'h0, 18'h0}; // step 184
+        uc_rom_direct[184] = {6'h0, 18'h2beeb}; // step 185; mul0_coef = c_psi_2_1 (psi_xi2 piece 0)
+        uc_rom_direct[185] = {6'h0, 18'h2beeb}; // step 186; mul0_coef = c_psi_2_1 (psi_xi2 piece 1)
+        uc_rom_direct[186] = {6'h0, 18'h0}; // step 187
+        uc_rom_direct[187] = {6'h0, 18'h1c22f}; // step 188; mul0_coef = c_psi_2_3 (psi_xi2 piece 0)
+        uc_rom_direct[188] = {6'h0, 18'h1c22f}; // step 189; mul0_coef = c_psi_2_3 (psi_xi2 piece 1)
+        uc_rom_direct[189] = {6'h0, 18'h0}; // step 190
+        uc_rom_direct[190] = {6'h0, 18'h0}; // step 191
+        uc_rom_direct[191] = {6'h0, 18'h0}; // step 192
+        uc_rom_direct[192] = {6'h0, 18'h0}; // step 193
+        uc_rom_direct[193] = {6'h0, 18'h0}; // step 194
+        uc_rom_direct[194] = {6'h0, 18'h0}; // step 195
+        uc_rom_direct[195] = {6'h0, 18'h0}; // step 196
+        uc_rom_direct[196] = {6'h0, 18'h1848e}; // step 197; mul0_coef = c_psi_3_1 (psi_xi3 piece 0)
+        uc_rom_direct[197] = {6'h0, 18'h1848e}; // step 198; mul0_coef = c_psi_3_1 (psi_xi3 piece 1)
+        uc_rom_direct[198] = {6'h0, 18'h0}; // step 199
+        uc_rom_direct[199] = {6'h0, 18'h23dad}; // step 200; mul0_coef = c_psi_3_3 (psi_xi3 piece 0)
+        uc_rom_direct[200] = {6'h0, 18'h23dad}; // step 201; mul0_coef = c_psi_3_3 (psi_xi3 piece 1)
+        uc_rom_direct[201] = {6'h0, 18'h0}; // step 202
+        uc_rom_direct[202] = {6'h0, 18'h0}; // step 203
+        uc_rom_direct[203] = {6'h0, 18'h1}; // step 204; mul0_coef = c_plus_one (w1 piece 0)
+        uc_rom_direct[204] = {6'h0, 18'h3ffff}; // step 205; mul0_coef = c_minus_one (w1 piece 0)
+        uc_rom_direct[205] = {6'h0, 18'h0}; // step 206
+        uc_rom_direct[206] = {6'h0, 18'h0}; // step 207
+        uc_rom_direct[207] = {6'h0, 18'h1}; // step 208; mul0_coef = c_plus_one (one_minus_phi1 piece 0)
+        uc_rom_direct[208] = {6'h0, 18'h1}; // step 209; mul0_coef = c_plus_one (one_minus_phi1 piece 1)
+        uc_rom_direct[209] = {6'h0, 18'h3ffff}; // step 210; mul0_coef = c_minus_one (one_minus_phi1 piece 0)
+        uc_rom_direct[210] = {6'h0, 18'h3ffff}; // step 211; mul0_coef = c_minus_one (one_minus_phi1 piece 1)
+        uc_rom_direct[211] = {6'h0, 18'h1}; // step 212; mul0_coef = c_plus_one (w3 piece 0)
+        uc_rom_direct[212] = {6'h0, 18'h3ffff}; // step 213; mul0_coef = c_minus_one (w3 piece 0)
+        uc_rom_direct[213] = {6'h0, 18'h0}; // step 214
+        uc_rom_direct[214] = {6'h0, 18'h20171}; // step 215; mul0_coef = c_lambda_0_1 (lx0 piece 0)
+        uc_rom_direct[215] = {6'h0, 18'h20171}; // step 216; mul0_coef = c_lambda_0_1 (lx0 piece 1)
+        uc_rom_direct[216] = {6'h0, 18'h0}; // step 217
+        uc_rom_direct[217] = {6'h0, 18'h2c280}; // step 218; mul0_coef = c_lambda_0_3 (lx0 piece 0)
+        uc_rom_direct[218] = {6'h0, 18'h2c280}; // step 219; mul0_coef = c_lambda_0_3 (lx0 piece 1)
+        uc_rom_direct[219] = {6'h0, 18'h0}; // step 220
+        uc_rom_direct[220] = {6'h0, 18'h2e140}; // step 221; mul0_coef = c_lambda_1_1 (lx1 piece 0)
+        uc_rom_direct[221] = {6'h0, 18'h2e140}; // step 222; mul0_coef = c_lambda_1_1 (lx1 piece 1)
+        uc_rom_direct[222] = {6'h0, 18'h0}; // step 223
+        uc_rom_direct[223] = {6'h4, 18'h2cdf1}; // step 224; mul0_coef = c_lambda_1_3 (lx1 piece 0)
+        uc_rom_direct[224] = {6'h8, 18'h2cdf1}; // step 225; mul0_coef = c_lambda_1_3 (lx1 piece 1)
+        uc_rom_direct[225] = {6'h0, 18'h147ae}; // step 226; mul0_coef = c_f_limit_0 (f_lim0 piece 0)
+        uc_rom_direct[226] = {6'h0, 18'h147ae}; // step 227; mul0_coef = c_f_limit_0 (f_lim0 piece 1)
+        uc_rom_direct[227] = {6'h0, 18'h0}; // step 228
+        uc_rom_direct[228] = {6'h0, 18'h0}; // step 229
+        uc_rom_direct[229] = {6'h0, 18'h0}; // step 230
+        uc_rom_direct[230] = {6'h0, 18'h0}; // step 231
+        uc_rom_direct[231] = {6'h0, 18'h147ae}; // step 232; mul0_coef = c_f_limit_1 (f_lim1 piece 0)
+        uc_rom_direct[232] = {6'h0, 18'h147ae}; // step 233; mul0_coef = c_f_limit_1 (f_lim1 piece 1)
+        uc_rom_direct[233] = {6'h0, 18'h0}; // step 234
+        uc_rom_direct[234] = {6'h0, 18'h0}; // step 235
+        uc_rom_direct[235] = {6'h0, 18'h0}; // step 236
+        uc_rom_direct[236] = {6'h0, 18'h0}; // step 237
+        uc_rom_direct[237] = {6'h0, 18'h0}; // step 238
+        uc_rom_direct[238] = {6'h0, 18'h0}; // step 239
+        uc_rom_direct[239] = {6'h0, 18'h0}; // step 240
+        uc_rom_direct[240] = {6'h0, 18'h0}; // step 241
+        uc_rom_direct[241] = {6'h0, 18'h0}; // step 242
+        uc_rom_direct[242] = {6'h0, 18'h11191}; // step 243; mul0_coef = c_f_0_1 (fw0 piece 0)
+        uc_rom_direct[243] = {6'h0, 18'h0}; // step 244
+        uc_rom_direct[244] = {6'h0, 18'h2ddee}; // step 245; mul0_coef = c_f_0_3 (fw0 piece 0)
+        uc_rom_direct[245] = {6'h0, 18'h0}; // step 246
+        uc_rom_direct[246] = {6'h0, 18'h2ddee}; // step 247; mul0_coef = c_f_1_1 (fw1 piece 0)
+        uc_rom_direct[247] = {6'h0, 18'h0}; // step 248
+        uc_rom_direct[248] = {6'h0, 18'h11191}; // step 249; mul0_coef = c_f_1_3 (fw1 piece 0)
+        uc_rom_direct[249] = {6'h10, 18'h0}; // step 250
+        uc_rom_direct[250] = {6'h0, 18'h15c44}; // step 251; mul0_coef = c_x_i_0_1 (xw0 piece 0)
+        uc_rom_direct[251] = {6'h0, 18'h0}; // step 252
+        uc_rom_direct[252] = {6'h0, 18'h12c22}; // step 253; mul0_coef = c_x_i_0_3 (xw0 piece 0)
+        uc_rom_direct[253] = {6'h0, 18'h0}; // step 254
+        uc_rom_direct[254] = {6'h0, 18'h0}; // step 255
+        uc_rom_direct[255] = {6'h0, 18'h1c7d3}; // step 256; mul0_coef = c_x_i_1_1 (xw1 piece 0)
+        uc_rom_direct[256] = {6'h0, 18'h0}; // step 257
+        uc_rom_direct[257] = {6'h0, 18'h1d74e}; // step 258; mul0_coef = c_x_i_1_3 (xw1 piece 0)
+        uc_rom_direct[258] = {6'h0, 18'h0}; // step 259
+        uc_rom_direct[259] = {6'h20, 18'h0}; // step 260
+        uc_rom_direct[260] = {6'h0, 18'h12c22}; // step 261; mul0_coef = c_x_i_2_1 (xw2 piece 0)
+        uc_rom_direct[261] = {6'h0, 18'h0}; // step 262
+        uc_rom_direct[262] = {6'h0, 18'h15c44}; // step 263; mul0_coef = c_x_i_2_3 (xw2 piece 0)
+        uc_rom_direct[263] = {6'h0, 18'h1}; // step 264; mul0_coef = c_plus_one (u0_code piece 0)
+        uc_rom_direct[264] = {6'h0, 18'h0}; // step 265
+        uc_rom_direct[265] = {6'h0, 18'h1}; // step 266; mul0_coef = c_plus_one (u1_code piece 0)
+        uc_rom_direct[266] = {6'h0, 18'h0}; // step 267
+        uc_rom_direct[267] = {6'h0, 18'h0}; // step 268
+        uc_rom_direct[268] = {6'h0, 18'h1d74e}; // step 269; mul0_coef = c_x_i_3_1 (xw3 piece 0)
+        uc_rom_direct[269] = {6'h0, 18'h0}; // step 270
+        uc_rom_direct[270] = {6'h0, 18'h1c7d3}; // step 271; mul0_coef = c_x_i_3_3 (xw3 piece 0)
+        uc_rom_direct[271] = {6'h0, 18'h0}; // step 272
+        uc_rom_direct[272] = {6'h0, 18'h0}; // step 273
+        uc_rom_direct[273] = {6'h0, 18'h0}; // step 274
+        uc_rom_direct[274] = {6'h0, 18'h0}; // step 275
+        uc_rom_direct[275] = {6'h0, 18'h0}; // step 276
+        uc_rom_direct[276] = {6'h0, 18'h0}; // step 277
+        uc_rom_direct[277] = {6'h0, 18'h0}; // step 278
+        uc_rom_direct[278] = {6'h0, 18'h0}; // step 279
+        uc_rom_direct[279] = {6'h0, 18'h0}; // step 280
+        uc_rom_direct[280] = {6'h0, 18'h0}; // step 281
+        uc_rom_direct[281] = {6'h0, 18'h0}; // step 282
+        uc_rom_direct[282] = {6'h0, 18'h0}; // step 283
+        uc_rom_direct[283] = {6'h0, 18'h0}; // step 284
+        uc_rom_direct[284] = {6'h0, 18'h0}; // step 285
+        uc_rom_direct[285] = {6'h0, 18'h0}; // step 286
+        uc_rom_direct[286] = {6'h0, 18'h14446}; // step 0; mul0_coef = c_ao_1_1 (xhat1_new piece 0)
+        uc_rom_direct[287] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[288] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[289] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[290] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[291] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[292] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[293] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[294] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[295] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[296] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[297] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[298] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[299] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[300] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[301] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[302] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[303] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[304] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[305] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[306] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[307] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[308] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[309] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[310] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[311] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[312] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[313] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[314] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[315] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[316] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[317] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[318] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[319] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[320] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[321] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[322] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[323] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[324] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[325] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[326] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[327] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[328] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[329] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[330] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[331] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[332] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[333] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[334] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[335] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[336] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[337] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[338] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[339] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[340] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[341] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[342] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[343] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[344] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[345] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[346] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[347] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[348] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[349] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[350] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[351] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[352] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[353] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[354] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[355] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[356] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[357] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[358] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[359] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[360] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[361] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[362] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[363] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[364] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[365] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[366] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[367] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[368] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[369] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[370] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[371] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[372] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[373] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[374] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[375] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[376] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[377] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[378] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[379] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[380] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[381] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[382] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[383] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[384] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[385] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[386] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[387] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[388] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[389] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[390] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[391] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[392] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[393] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[394] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[395] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[396] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[397] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[398] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[399] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[400] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[401] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[402] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[403] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[404] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[405] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[406] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[407] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[408] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[409] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[410] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[411] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[412] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[413] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[414] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[415] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[416] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[417] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[418] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[419] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[420] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[421] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[422] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[423] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[424] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[425] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[426] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[427] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[428] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[429] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[430] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[431] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[432] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[433] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[434] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[435] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[436] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[437] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[438] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[439] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[440] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[441] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[442] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[443] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[444] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[445] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[446] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[447] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[448] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[449] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[450] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[451] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[452] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[453] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[454] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[455] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[456] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[457] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[458] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[459] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[460] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[461] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[462] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[463] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[464] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[465] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[466] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[467] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[468] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[469] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[470] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[471] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[472] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[473] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[474] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[475] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[476] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[477] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[478] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[479] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[480] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[481] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[482] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[483] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[484] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[485] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[486] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[487] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[488] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[489] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[490] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[491] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[492] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[493] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[494] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[495] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[496] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[497] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[498] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[499] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[500] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[501] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[502] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[503] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[504] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[505] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[506] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[507] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[508] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[509] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[510] = {6'h0, 18'h0}; // unused
+        uc_rom_direct[511] = {6'h0, 18'h0}; // unused
     end
 
     // ---- fabric operations: each reads its operands' registers in its start step
@@ -1419,10 +1419,10 @@ module two_channel (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word0[4:0])
-                5'd1: mul0_pa <= {{7{mul0_coef[17]}}, mul0_coef[17:0]}; // steps 0, 1, 2, 3, 4, 5, ... (190 in all): xhat1_new piece 0
+                5'd1: mul0_pa <= {{7{mul0_coef[17]}}, mul0_coef}; // steps 0, 1, 2, 3, 4, 5, ... (200 in all): xhat1_new piece 0
                 5'd2: mul0_pa <= {st_xhat2[23], st_xhat2}; // steps 12, 62, 76, 90, 104, 118, ... (9 in all): xhat2_new piece 0
                 5'd3: mul0_pa <= {st_xhat3[23], st_xhat3}; // steps 17, 63, 77, 91, 105, 119, ... (9 in all): xhat3_new piece 0
-                5'd4: mul0_pa <= {{6{mul0_coef[17]}}, mul0_coef[17:0], 1'b0}; // steps 143, 153: xphys2 piece 1
+                5'd4: mul0_pa <= {{6{mul0_coef[17]}}, mul0_coef, 1'b0}; // steps 143, 153: xphys2 piece 1
                 5'd5: mul0_pa <= {dp_r4[23], dp_r4[23:0]}; // steps 170, 176, 184, 196, 214, 220: psi_xi0 piece 0
                 5'd6: mul0_pa <= {dp_r1[23], dp_r1}; // steps 173, 179, 187, 199, 217, 223: psi_xi0 piece 0
                 5'd7: mul0_pa <= {{2{dp_r10[22]}}, dp_r10[22:0]}; // steps 182, 183, 194, 195: phi_psi_xi0 piece 0
@@ -1432,20 +1432,17 @@ module two_channel (
                 5'd11: mul0_pa <= {{19{1'b0}}, {1'b0, st_phi1[28:24]}}; // steps 193, 207: phi_psi_xi1 piece 1
                 5'd12: mul0_pa <= {{5{dp_r8[19]}}, dp_r8}; // steps 202, 244, 248, 252, 257, 262, ... (8 in all): w2 piece 0
                 5'd13: mul0_pa <= {{6{dp_r10[18]}}, dp_r10[18:0]}; // step 203: w2 piece 0
-                5'd14: mul0_pa <= {{23{mul0_coef[1]}}, mul0_coef[1:0]}; // steps 204, 205, 210, 211, 212, 213, ... (8 in all): w1 piece 0
-                5'd15: mul0_pa <= {1'b0, mul0_coef[23:0]}; // step 208: one_minus_phi1 piece 0
-                5'd16: mul0_pa <= {{19{mul0_coef[29]}}, mul0_coef[29:24]}; // step 209: one_minus_phi1 piece 1
-                5'd17: mul0_pa <= {1'b0, dp_r10[23:0]}; // steps 228, 229, 238, 239: h_term0 piece 0
-                5'd18: mul0_pa <= {{19{1'b0}}, {1'b0, dp_r10[28:24]}}; // steps 230, 240: h_term0 piece 2
-                5'd19: mul0_pa <= {{9{1'b0}}, {1'b0, dp_r10[28:24]}, 10'h0}; // steps 231, 241: h_term0 piece 3
-                5'd20: mul0_pa <= {1'b0, st_phi2[23:0]}; // steps 234, 235: phi2_sq piece 0
-                5'd21: mul0_pa <= {{19{1'b0}}, {1'b0, st_phi2[28:24]}}; // step 236: phi2_sq piece 2
-                5'd22: mul0_pa <= {{9{1'b0}}, {1'b0, st_phi2[28:24]}, 10'h0}; // step 237: phi2_sq piece 3
-                5'd23: mul0_pa <= {{2{dp_r1[22]}}, dp_r1[22:0]}; // step 254: f_lim0_neg piece 0
-                5'd24: mul0_pa <= {{2{dp_r4[22]}}, dp_r4[22:0]}; // step 259: f_lim1_neg piece 0
-                5'd25: mul0_pa <= {{2{dp_r12[22]}}, dp_r12}; // steps 265, 267: u0_code piece 0
-                5'd26: mul0_pa <= {{8{dp_r7[16]}}, dp_r7}; // step 277: quad_sum2_0 piece 0
-                5'd27: mul0_pa <= {{7{dp_r9[17]}}, dp_r9}; // step 279: quad_sum2_0 piece 0
+                5'd14: mul0_pa <= {1'b0, dp_r10[23:0]}; // steps 228, 229, 238, 239: h_term0 piece 0
+                5'd15: mul0_pa <= {{19{1'b0}}, {1'b0, dp_r10[28:24]}}; // steps 230, 240: h_term0 piece 2
+                5'd16: mul0_pa <= {{9{1'b0}}, {1'b0, dp_r10[28:24]}, 10'h0}; // steps 231, 241: h_term0 piece 3
+                5'd17: mul0_pa <= {1'b0, st_phi2[23:0]}; // steps 234, 235: phi2_sq piece 0
+                5'd18: mul0_pa <= {{19{1'b0}}, {1'b0, st_phi2[28:24]}}; // step 236: phi2_sq piece 2
+                5'd19: mul0_pa <= {{9{1'b0}}, {1'b0, st_phi2[28:24]}, 10'h0}; // step 237: phi2_sq piece 3
+                5'd20: mul0_pa <= {{2{dp_r1[22]}}, dp_r1[22:0]}; // step 254: f_lim0_neg piece 0
+                5'd21: mul0_pa <= {{2{dp_r4[22]}}, dp_r4[22:0]}; // step 259: f_lim1_neg piece 0
+                5'd22: mul0_pa <= {{2{dp_r12[22]}}, dp_r12}; // steps 265, 267: u0_code piece 0
+                5'd23: mul0_pa <= {{8{dp_r7[16]}}, dp_r7}; // step 277: quad_sum2_0 piece 0
+                5'd24: mul0_pa <= {{7{dp_r9[17]}}, dp_r9}; // step 279: quad_sum2_0 piece 0
                 default: ;
             endcase
         end
@@ -1505,7 +1502,7 @@ module two_channel (
                 7'd50: mul0_pb <= 18'h10bfd; // step 179: psi_xi1 piece 0
                 7'd51: mul0_pb <= 18'h2d5e0; // step 184: psi_xi2 piece 0
                 7'd52: mul0_pb <= 18'h29461; // step 187: psi_xi2 piece 0
-                7'd53: mul0_pb <= {{16{1'b0}}, 2'h1}; // steps 190, 202, 208, 209, 265, 267: w0 piece 0
+                7'd53: mul0_pb <= {{16{1'b0}}, 2'h1}; // steps 190, 202, 265, 267: w0 piece 0
                 7'd54: mul0_pb <= {{16{1'b1}}, 2'h3}; // steps 191, 203, 254, 259: w0 piece 0
                 7'd55: mul0_pb <= {dp_r10[16], dp_r10[16:0]}; // steps 192, 193: phi_psi_xi1 piece 0
                 7'd56: mul0_pb <= 18'h15f2f; // step 196: psi_xi3 piece 0
@@ -1513,23 +1510,25 @@ module two_channel (
                 7'd58: mul0_pb <= {dp_r7[16], dp_r7}; // steps 204, 243, 247, 251, 256, 261, ... (7 in all): w1 piece 0
                 7'd59: mul0_pb <= {dp_r11[16], dp_r11[16:0]}; // steps 205, 213: w1 piece 0
                 7'd60: mul0_pb <= dp_r11[17:0]; // steps 206, 207: phi_psi_xi3 piece 0
-                7'd61: mul0_pb <= dp_r9; // steps 212, 245, 249, 253, 258, 263, ... (7 in all): w3 piece 0
-                7'd62: mul0_pb <= 18'h110f2; // step 214: lx0 piece 0
-                7'd63: mul0_pb <= 18'h1b3b9; // step 217: lx0 piece 0
-                7'd64: mul0_pb <= 18'h1cc1d; // step 220: lx1 piece 0
-                7'd65: mul0_pb <= 18'h16e5c; // step 223: lx1 piece 0
-                7'd66: mul0_pb <= 18'h2c8cb; // steps 242, 248: fw0 piece 0
-                7'd67: mul0_pb <= 18'h2d508; // steps 244, 246: fw0 piece 0
-                7'd68: mul0_pb <= 18'h11f1f; // steps 250, 262: xw0 piece 0
-                7'd69: mul0_pb <= 18'h10719; // steps 252, 260: xw0 piece 0
-                7'd70: mul0_pb <= 18'h15c44; // steps 255, 270: xw1 piece 0
-                7'd71: mul0_pb <= 18'h12c22; // steps 257, 268: xw1 piece 0
-                7'd72: mul0_pb <= {{2{dp_r11[15]}}, dp_r11[15:0]}; // step 264: u0_code piece 0
-                7'd73: mul0_pb <= {{2{dp_r5[15]}}, dp_r5[15:0]}; // step 266: u1_code piece 0
-                7'd74: mul0_pb <= {{8{dp_r18[9]}}, dp_r18}; // step 276: quad_sum2_0 piece 0
-                7'd75: mul0_pb <= {{9{dp_r15[8]}}, dp_r15[8:0]}; // step 277: quad_sum2_0 piece 0
-                7'd76: mul0_pb <= {{8{dp_r12[9]}}, dp_r12[9:0]}; // step 278: quad_sum2_0 piece 0
-                7'd77: mul0_pb <= {{9{dp_r1[8]}}, dp_r1[8:0]}; // step 279: quad_sum2_0 piece 0
+                7'd61: mul0_pb <= {1'b0, 17'h0}; // step 208: one_minus_phi1 piece 0
+                7'd62: mul0_pb <= {{5{1'b0}}, 13'h800}; // step 209: one_minus_phi1 piece 1
+                7'd63: mul0_pb <= dp_r9; // steps 212, 245, 249, 253, 258, 263, ... (7 in all): w3 piece 0
+                7'd64: mul0_pb <= 18'h110f2; // step 214: lx0 piece 0
+                7'd65: mul0_pb <= 18'h1b3b9; // step 217: lx0 piece 0
+                7'd66: mul0_pb <= 18'h1cc1d; // step 220: lx1 piece 0
+                7'd67: mul0_pb <= 18'h16e5c; // step 223: lx1 piece 0
+                7'd68: mul0_pb <= 18'h2c8cb; // steps 242, 248: fw0 piece 0
+                7'd69: mul0_pb <= 18'h2d508; // steps 244, 246: fw0 piece 0
+                7'd70: mul0_pb <= 18'h11f1f; // steps 250, 262: xw0 piece 0
+                7'd71: mul0_pb <= 18'h10719; // steps 252, 260: xw0 piece 0
+                7'd72: mul0_pb <= 18'h15c44; // steps 255, 270: xw1 piece 0
+                7'd73: mul0_pb <= 18'h12c22; // steps 257, 268: xw1 piece 0
+                7'd74: mul0_pb <= {{2{dp_r11[15]}}, dp_r11[15:0]}; // step 264: u0_code piece 0
+                7'd75: mul0_pb <= {{2{dp_r5[15]}}, dp_r5[15:0]}; // step 266: u1_code piece 0
+                7'd76: mul0_pb <= {{8{dp_r18[9]}}, dp_r18}; // step 276: quad_sum2_0 piece 0
+                7'd77: mul0_pb <= {{9{dp_r15[8]}}, dp_r15[8:0]}; // step 277: quad_sum2_0 piece 0
+                7'd78: mul0_pb <= {{8{dp_r12[9]}}, dp_r12[9:0]}; // step 278: quad_sum2_0 piece 0
+                7'd79: mul0_pb <= {{9{dp_r1[8]}}, dp_r1[8:0]}; // step 279: quad_sum2_0 piece 0
                 default: ;
             endcase
         end
@@ -1538,7 +1537,7 @@ module two_channel (
         if (ce && busy) begin
             case (uc_word0[17:12])
                 6'd1: begin mul0_sel <= 5'd0; mul0_first <= 1'b1; mul0_half <= 5'd2; end // steps 1, 7, 13, 18, 55, 57: xhat1_new piece 0 << 0
-                6'd2: begin mul0_sel <= 5'd17; mul0_first <= 1'b0; end // steps 2, 8, 26, 32, 42, 48, ... (27 in all): xhat1_new piece 1 << 17
+                6'd2: begin mul0_sel <= 5'd17; mul0_first <= 1'b0; end // steps 2, 8, 26, 32, 42, 48, ... (28 in all): xhat1_new piece 1 << 17
                 6'd3: begin mul0_sel <= 5'd5; mul0_first <= 1'b0; end // steps 3, 10, 14, 20, 75, 79, ... (17 in all): xhat1_new piece 0 << 5
                 6'd4: begin mul0_sel <= 5'd3; mul0_first <= 1'b0; end // steps 4, 9, 21, 33, 63, 97, ... (11 in all): xhat1_new piece 0 << 3
                 6'd5: begin mul0_sel <= 5'd12; mul0_first <= 1'b0; end // steps 5, 12, 38, 151, 167, 249: xhat1_new piece 0 << 12
@@ -1561,7 +1560,7 @@ module two_channel (
                 6'd22: begin mul0_sel <= 5'd13; mul0_first <= 1'b0; end // steps 54, 145, 147, 149: xhat7_new piece 0 << 13
                 6'd23: begin mul0_sel <= 5'd6; mul0_first <= 1'b1; mul0_half <= 5'd10; end // step 59: xphys4 piece 0 << 6
                 6'd24: begin mul0_sel <= 5'd23; mul0_first <= 1'b0; end // steps 60, 70, 88, 102, 112: xphys4 piece 1 << 23
-                6'd25: begin mul0_sel <= 5'd24; mul0_first <= 1'b0; end // steps 62, 66, 194, 208, 210, 231, ... (8 in all): xphys4 piece 1 << 24
+                6'd25: begin mul0_sel <= 5'd24; mul0_first <= 1'b0; end // steps 62, 66, 194, 208, 231, 237, ... (7 in all): xphys4 piece 1 << 24
                 6'd26: begin mul0_sel <= 5'd21; mul0_first <= 1'b0; end // steps 72, 90, 96, 104, 110, 226: xphys4 piece 1 << 21
                 6'd27: begin mul0_sel <= 5'd3; mul0_first <= 1'b1; mul0_half <= 5'd7; end // step 73: xphys5 piece 0 << 3
                 6'd28: begin mul0_sel <= 5'd22; mul0_first <= 1'b0; end // steps 76, 80, 82, 100, 114, 124, ... (7 in all): xphys5 piece 1 << 22

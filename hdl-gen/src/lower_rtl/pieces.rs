@@ -337,12 +337,17 @@ impl Lowering<'_> {
                             coef_data[at as usize] = word;
                             coef_labels[at as usize] =
                                 Some(format!("{coef_name} ({name} piece {j})"));
+                            // The column holds every constant sign-extended to its width, so
+                            // a piece reads it up to there: one window for all one-piece
+                            // constants, whatever their own widths (a pre-shifted top piece
+                            // keeps its own bits: its room is counted from them).
+                            let own = if pre > 0 { own_a } else { self.width_of(c) };
                             self.piece_shifted(
                                 |lo, len| Ok(self.slice(c, lo, len)),
                                 na,
                                 i,
                                 a_bits,
-                                own_a,
+                                own,
                                 pre,
                             )?
                         }

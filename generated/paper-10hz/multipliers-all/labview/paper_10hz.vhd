@@ -189,7 +189,7 @@ architecture rtl of paper_10hz is
   signal mul3_acc : unsigned(56 downto 0); -- multiplier 3 sum of the pieces so far
   signal mul3_half : unsigned(0 downto 0); -- multiplier 3 start of the sum with stage1's first piece (rounding half code)
   signal mul3_half2 : unsigned(0 downto 0); -- multiplier 3 start of the sum with aligned's first piece
-  signal mul4_coef : unsigned(27 downto 0); -- multiplier 4 constant operand A whose piece loads this step (a ROM column, the ROM's output register)
+  signal mul4_coef : unsigned(24 downto 0); -- multiplier 4 constant operand A whose piece loads this step (a ROM column, the ROM's output register)
   signal mul4_pa : unsigned(24 downto 0); -- multiplier 4 piece of A (DSP A register)
   signal mul4_pb : unsigned(17 downto 0); -- multiplier 4 piece of B (DSP B register)
   signal mul4_stage1 : unsigned(42 downto 0); -- multiplier 4 piece product (DSP M/P register)
@@ -222,128 +222,61 @@ architecture rtl of paper_10hz is
   signal mul6_half : unsigned(0 downto 0); -- multiplier 6 start of the sum with stage1's first piece (rounding half code)
   signal mul6_half2 : unsigned(0 downto 0); -- multiplier 6 start of the sum with aligned's first piece
   -- ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)
-  signal uc_word0 : unsigned(31 downto 0); -- write codes: [2:0] mul0_pa, [7:3] mul0_pb, [11:8] mul0_sel/mul0_first/mul0_half, [14:12] mul1_pa, [18:15] mul1_pb, [23:19] mul1_sel/mul1_first/mul1_half, [27:24] mul2_pb, [31:28] mul2_sel/mul2_first/mul2_half
-  signal uc_next0 : unsigned(31 downto 0); -- uc_word0 of the next step (the ROM's output register)
-  signal uc_word1 : unsigned(30 downto 0); -- write codes: [1:0] mul3_pa, [5:2] mul3_pb, [9:6] mul3_sel/mul3_first/mul3_half, [12:10] mul4_pa, [14:13] mul4_pb, [17:15] mul4_sel/mul4_first/mul4_half, [19:18] mul5_pb, [21:20] mul5_sel/mul5_first/mul5_half, [23:22] mul6_pa, [25:24] mul6_pb, [28:26] mul6_sel/mul6_first/mul6_half, [30:29] dp_r0
-  signal uc_next1 : unsigned(30 downto 0); -- uc_word1 of the next step (the ROM's output register)
-  signal uc_word2 : unsigned(21 downto 0); -- write codes: [2:0] dp_r1, [5:3] dp_r2, [8:6] dp_r3, [11:9] dp_r4, [14:12] dp_r5, [17:15] dp_r6, [19:18] dp_r7, [21:20] dp_r9
-  signal uc_next2 : unsigned(21 downto 0); -- uc_word2 of the next step (the ROM's output register)
-  signal uc_direct3 : unsigned(7 downto 0); -- write codes: [0] mul2_pa, [1] mul5_pa, [3:2] dp_r8, [5:4] dp_r10, [7:6] dp_r11
-  type uc_rom_c0_t is array (0 to 63) of std_logic_vector(31 downto 0);
+  signal uc_word0 : unsigned(30 downto 0); -- write codes: [2:0] mul0_pa, [7:3] mul0_pb, [11:8] mul0_sel/mul0_first/mul0_half, [13:12] mul1_pa, [17:14] mul1_pb, [22:18] mul1_sel/mul1_first/mul1_half, [26:23] mul2_pb, [30:27] mul2_sel/mul2_first/mul2_half
+  signal uc_next0 : unsigned(30 downto 0); -- uc_word0 of the next step (the ROM's output register)
+  signal uc_word1 : unsigned(31 downto 0); -- write codes: [1:0] mul3_pa, [5:2] mul3_pb, [9:6] mul3_sel/mul3_first/mul3_half, [12:10] mul4_pb, [15:13] mul4_sel/mul4_first/mul4_half, [17:16] mul5_pb, [19:18] mul5_sel/mul5_first/mul5_half, [21:20] mul6_pa, [23:22] mul6_pb, [26:24] mul6_sel/mul6_first/mul6_half, [28:27] dp_r0, [31:29] dp_r1
+  signal uc_next1 : unsigned(31 downto 0); -- uc_word1 of the next step (the ROM's output register)
+  signal uc_word2 : unsigned(18 downto 0); -- write codes: [2:0] dp_r2, [5:3] dp_r3, [8:6] dp_r4, [11:9] dp_r5, [14:12] dp_r6, [16:15] dp_r7, [18:17] dp_r9
+  signal uc_next2 : unsigned(18 downto 0); -- uc_word2 of the next step (the ROM's output register)
+  signal uc_direct3 : unsigned(8 downto 0); -- write codes: [0] mul2_pa, [1] mul4_pa, [2] mul5_pa, [4:3] dp_r8, [6:5] dp_r10, [8:7] dp_r11
+  type uc_rom_c0_t is array (0 to 63) of std_logic_vector(30 downto 0);
   constant uc_rom_c0 : uc_rom_c0_t := (
-    "00100011000100011001001000011001", -- 0: step 2
-    "00110100000110100001001100100001", -- 1: step 3
-    "01000101000100101001010000101001", -- 2: step 4
-    "01010110001000110001001100110001", -- 3: step 5
-    "01100111001010111001010000111001", -- 4: step 6
-    "01111000001101000001010101000001", -- 5: step 7
-    "10001001001111001001011001001001", -- 6: step 8
-    "10011010010001010001011101010001", -- 7: step 9
-    "10100000010010000000100000000000", -- 8: step 10
-    "00000000000000000000000000000000", -- 9: step 11
-    "00000000000000000000000000000000", -- 10: step 12
-    "00000000000000000000000000000000", -- 11: step 13
-    "00000101000000101001000000101001", -- 12: step 14
-    "10110110010100110001100100110001", -- 13: step 15
-    "01100111001010111001011000111001", -- 14: step 16
-    "11001000001001000001010101000001", -- 15: step 17
-    "11010000001010000000011000000000", -- 16: step 18
-    "00000000000000000000000000000000", -- 17: step 19
-    "00000000000000000000000000000000", -- 18: step 20
-    "00000000000000000000000000000000", -- 19: step 21
-    "00000000000001011010000001011010", -- 20: step 22
-    "00000000010111011011101001100010", -- 21: step 23
-    "00000000011000000000011000000000", -- 22: step 24
-    "00000000000000000000000001101011", -- 23: step 25
-    "00000000000000000000101001110011", -- 24: step 26
-    "00000000000000000000011000000000", -- 25: step 27
-    "00000000000000011100000000001100", -- 26: step 28
-    "00000000011010100100101100010100", -- 27: step 29
-    "00000000001011011100011001111010", -- 28: step 30
-    "00000000011100000000100000000000", -- 29: step 31
-    "00000000000000000000000000000000", -- 30: step 32
-    "00000000000000000000000000000000", -- 31: step 33
-    "00000000000000000000000000000000", -- 32: step 34
-    "00001011000001100001000010000001", -- 33: step 35
-    "11101100011111101001110010001001", -- 34: step 36
-    "01101101001011110001011010010001", -- 35: step 37
-    "00110000100000000000010100000000", -- 36: step 38
-    "00000000000000000000000000000000", -- 37: step 39
-    "00000000000000000000000000000000", -- 38: step 40
-    "00000000000000000000000000000000", -- 39: step 41
-    "00000000000000000000000010011101", -- 40: step 42
-    "00000000000000000000110110100110", -- 41: step 43
-    "00000000000000000000011100000000", -- 42: step 44
-    "00000000000000000000000010101100", -- 43: step 45
-    "00000000000000000000111010110111", -- 44: step 46
-    "00000000000000000000010100000000", -- 45: step 47
-    "00000000000000000000000000000000", -- 46: step 48
-    "00000000000000000000000000000000", -- 47: step 49
-    "00000000000000000000000000000000", -- 48: step 50
-    "00000000000000000000000000000000", -- 49: step 51
-    "00000000000000000000000000000000", -- 50: step 52
-    "00000000000000000000000000000000", -- 51: step 53
-    "00000000000000000000000000000000", -- 52: step 54
-    "00000000000000000000000000000000", -- 53: step 55
-    "00010010000010010001000100010001", -- 54: step 1
-    "00000001000000001001000000001001", -- 55: step 0
-    "00000000000000000000000000000000", -- 56: unused
-    "00000000000000000000000000000000", -- 57: unused
-    "00000000000000000000000000000000", -- 58: unused
-    "00000000000000000000000000000000", -- 59: unused
-    "00000000000000000000000000000000", -- 60: unused
-    "00000000000000000000000000000000", -- 61: unused
-    "00000000000000000000000000000000", -- 62: unused
-    "00000000000000000000000000000000" -- 63: unused
-  );
-  type uc_rom_c1_t is array (0 to 63) of std_logic_vector(30 downto 0);
-  constant uc_rom_c1 : uc_rom_c1_t := (
-    "0000000001000010000000010001101", -- 0: step 2
-    "0000000000000000000000011010001", -- 1: step 3
-    "0000000000000000000000010010101", -- 2: step 4
-    "0000000000000000000000100011001", -- 3: step 5
-    "0000000000000000000000101011101", -- 4: step 6
-    "0000000000000000000000110100001", -- 5: step 7
-    "0000001010001000110100111100101", -- 6: step 8
-    "0000110011110011110111000101001", -- 7: step 9
-    "0001001101000100011001001000000", -- 8: step 10
-    "0001110110000101101000000000000", -- 9: step 11
-    "0010000000000010000000000000000", -- 10: step 12
+    "0010001100010001101001000011001", -- 0: step 2
+    "0011010000011010001001100100001", -- 1: step 3
+    "0100010100010010101010000101001", -- 2: step 4
+    "0101011000100011001001100110001", -- 3: step 5
+    "0110011100101011101010000111001", -- 4: step 6
+    "0111100000110100001010101000001", -- 5: step 7
+    "1000100100111100101011001001001", -- 6: step 8
+    "1001101001000101001011101010001", -- 7: step 9
+    "1010000001001000000100000000000", -- 8: step 10
+    "0000000000000000000000000000000", -- 9: step 11
+    "0000000000000000000000000000000", -- 10: step 12
     "0000000000000000000000000000000", -- 11: step 13
-    "0000000000000000000000000101110", -- 12: step 14
-    "1000000000000000000001010000000", -- 13: step 15
-    "0000000000000000000000000000000", -- 14: step 16
-    "0000000000000000000000000000000", -- 15: step 17
-    "0000000000000000000000000000000", -- 16: step 18
+    "0000010100000010101000000101001", -- 12: step 14
+    "1011011001010011001100100110001", -- 13: step 15
+    "0110011100101011101011000111001", -- 14: step 16
+    "1100100000100100001010101000001", -- 15: step 17
+    "1101000000101000000011000000000", -- 16: step 18
     "0000000000000000000000000000000", -- 17: step 19
     "0000000000000000000000000000000", -- 18: step 20
     "0000000000000000000000000000000", -- 19: step 21
-    "0000000000000000000000000000000", -- 20: step 22
-    "0000000000000000000000000000000", -- 21: step 23
-    "0000000000000000000000000000000", -- 22: step 24
-    "0000000000000000000000000000000", -- 23: step 25
-    "0000000000000000000000000000000", -- 24: step 26
-    "0000000000000000000000000000000", -- 25: step 27
-    "0000000000000000000000000000000", -- 26: step 28
-    "0000000000000000000000000000000", -- 27: step 29
-    "0000000000000000000000000000000", -- 28: step 30
-    "0000000000000000000000000000000", -- 29: step 31
+    "0000000000000101110000001011010", -- 20: step 22
+    "0000000001011101111101001100010", -- 21: step 23
+    "0000000001100000000011000000000", -- 22: step 24
+    "0000000000000000000000001101011", -- 23: step 25
+    "0000000000000000000101001110011", -- 24: step 26
+    "0000000000000000000011000000000", -- 25: step 27
+    "0000000000000001101000000001001", -- 26: step 28
+    "0000000001101010001101100010001", -- 27: step 29
+    "0000000000101101101011001111010", -- 28: step 30
+    "0000000001110000000100000000000", -- 29: step 31
     "0000000000000000000000000000000", -- 30: step 32
     "0000000000000000000000000000000", -- 31: step 33
     "0000000000000000000000000000000", -- 32: step 34
-    "0000000000000000000000000000000", -- 33: step 35
-    "0000000000000000000000000000000", -- 34: step 36
-    "0000000000000000000000000000000", -- 35: step 37
-    "0000000000000000000000000000000", -- 36: step 38
+    "0000101100000110001000010000001", -- 33: step 35
+    "1110110001111110101110010001001", -- 34: step 36
+    "0110110100101111001011010010001", -- 35: step 37
+    "0011000010000000000010100000000", -- 36: step 38
     "0000000000000000000000000000000", -- 37: step 39
     "0000000000000000000000000000000", -- 38: step 40
     "0000000000000000000000000000000", -- 39: step 41
-    "0000000000000000000000000000000", -- 40: step 42
-    "0000000000000000000000000000000", -- 41: step 43
-    "0000000000000000000000000000000", -- 42: step 44
-    "0000000000000000000000000000000", -- 43: step 45
-    "0000000000000000000000000000000", -- 44: step 46
-    "0000000000000000000000000000000", -- 45: step 47
+    "0000000000000000000000010011100", -- 40: step 42
+    "0000000000000000000110110100101", -- 41: step 43
+    "0000000000000000000011100000000", -- 42: step 44
+    "0000000000000000000000010101001", -- 43: step 45
+    "0000000000000000000111010110110", -- 44: step 46
+    "0000000000000000000010100000000", -- 45: step 47
     "0000000000000000000000000000000", -- 46: step 48
     "0000000000000000000000000000000", -- 47: step 49
     "0000000000000000000000000000000", -- 48: step 50
@@ -352,8 +285,8 @@ architecture rtl of paper_10hz is
     "0000000000000000000000000000000", -- 51: step 53
     "0000000000000000000000000000000", -- 52: step 54
     "0000000000000000000000000000000", -- 53: step 55
-    "0000000000110001100010001001001", -- 54: step 1
-    "0100000000001000010010000000101", -- 55: step 0
+    "0001001000001001001000100010001", -- 54: step 1
+    "0000000100000000101000000001001", -- 55: step 0
     "0000000000000000000000000000000", -- 56: unused
     "0000000000000000000000000000000", -- 57: unused
     "0000000000000000000000000000000", -- 58: unused
@@ -363,139 +296,206 @@ architecture rtl of paper_10hz is
     "0000000000000000000000000000000", -- 62: unused
     "0000000000000000000000000000000" -- 63: unused
   );
-  type uc_rom_c2_t is array (0 to 63) of std_logic_vector(21 downto 0);
-  constant uc_rom_c2 : uc_rom_c2_t := (
-    "0000000000000000000000", -- 0: step 2
-    "0000000000000000000000", -- 1: step 3
-    "0000000000000000000000", -- 2: step 4
-    "0000000000000001001000", -- 3: step 5
-    "0000000000000010010000", -- 4: step 6
-    "0000000000000000000000", -- 5: step 7
-    "0000000000000000000000", -- 6: step 8
-    "0000000000000000000000", -- 7: step 9
-    "0000000000000000000000", -- 8: step 10
-    "0000000000000000000000", -- 9: step 11
-    "0000000000000000000000", -- 10: step 12
-    "0000000000000000011000", -- 11: step 13
-    "0000000000000000000000", -- 12: step 14
-    "0000000000000011000000", -- 13: step 15
-    "0000000000000000000000", -- 14: step 16
-    "0000000000000000000000", -- 15: step 17
-    "0000000000000000000011", -- 16: step 18
-    "0000000000000000000000", -- 17: step 19
-    "0000000000000000000000", -- 18: step 20
-    "0000001001001000000000", -- 19: step 21
-    "0001000000000000000000", -- 20: step 22
-    "0000000000010000000000", -- 21: step 23
-    "0000000000011000000000", -- 22: step 24
-    "0000000000000000000000", -- 23: step 25
-    "0000000000000000000000", -- 24: step 26
-    "0000010010000000000000", -- 25: step 27
-    "0000000000000000000000", -- 26: step 28
-    "0000000000000000000000", -- 27: step 29
-    "0000011000000000000000", -- 28: step 30
-    "0000000000000000000000", -- 29: step 31
-    "0000000000000000000000", -- 30: step 32
-    "0000000000000000000000", -- 31: step 33
-    "0000000011100000000000", -- 32: step 34
-    "0000000000000000000000", -- 33: step 35
-    "0000000000000000000000", -- 34: step 36
-    "0000000000000000000000", -- 35: step 37
-    "0000000000000000000000", -- 36: step 38
-    "0000000000000000000000", -- 37: step 39
-    "0000000000000000000000", -- 38: step 40
-    "0110000000000100000000", -- 39: step 41
-    "0000000000000000000000", -- 40: step 42
-    "0000000100000000000000", -- 41: step 43
-    "0000000000000000000100", -- 42: step 44
-    "0000000000000000000000", -- 43: step 45
-    "0000000000000000000000", -- 44: step 46
-    "0000000000000000100000", -- 45: step 47
-    "0000000000000000101000", -- 46: step 48
-    "0000000000000000000000", -- 47: step 49
-    "0000100000000000000000", -- 48: step 50
-    "0000101000000000000000", -- 49: step 51
-    "1011000000000000000000", -- 50: step 52
-    "0000110000000000000000", -- 51: step 53
-    "0000111000000000000000", -- 52: step 54
-    "0000000000000000000000", -- 53: step 55
-    "0000000000000000000010", -- 54: step 1
-    "0000000000000000000001", -- 55: step 0
-    "0000000000000000000000", -- 56: unused
-    "0000000000000000000000", -- 57: unused
-    "0000000000000000000000", -- 58: unused
-    "0000000000000000000000", -- 59: unused
-    "0000000000000000000000", -- 60: unused
-    "0000000000000000000000", -- 61: unused
-    "0000000000000000000000", -- 62: unused
-    "0000000000000000000000" -- 63: unused
+  type uc_rom_c1_t is array (0 to 63) of std_logic_vector(31 downto 0);
+  constant uc_rom_c1 : uc_rom_c1_t := (
+    "00000000000010000100000010001101", -- 0: step 2
+    "00000000000000000000000011010001", -- 1: step 3
+    "00000000000000000000000010010101", -- 2: step 4
+    "00000000000000000000000100011001", -- 3: step 5
+    "00000000000000000000000101011101", -- 4: step 6
+    "00000000000000000000000110100001", -- 5: step 7
+    "00000000010100010000110111100101", -- 6: step 8
+    "00000001100111100111001000101001", -- 7: step 9
+    "00000010011010000100011001000000", -- 8: step 10
+    "00000011101100001000100000000000", -- 9: step 11
+    "00000100000000000100000000000000", -- 10: step 12
+    "00000000000000000000000000000000", -- 11: step 13
+    "00000000000000000000000000101110", -- 12: step 14
+    "00010000000000000000001010000000", -- 13: step 15
+    "00000000000000000000000000000000", -- 14: step 16
+    "00000000000000000000000000000000", -- 15: step 17
+    "01100000000000000000000000000000", -- 16: step 18
+    "00000000000000000000000000000000", -- 17: step 19
+    "00000000000000000000000000000000", -- 18: step 20
+    "00000000000000000000000000000000", -- 19: step 21
+    "00000000000000000000000000000000", -- 20: step 22
+    "00000000000000000000000000000000", -- 21: step 23
+    "00000000000000000000000000000000", -- 22: step 24
+    "00000000000000000000000000000000", -- 23: step 25
+    "00000000000000000000000000000000", -- 24: step 26
+    "00000000000000000000000000000000", -- 25: step 27
+    "00000000000000000000000000000000", -- 26: step 28
+    "00000000000000000000000000000000", -- 27: step 29
+    "00000000000000000000000000000000", -- 28: step 30
+    "00000000000000000000000000000000", -- 29: step 31
+    "00000000000000000000000000000000", -- 30: step 32
+    "00000000000000000000000000000000", -- 31: step 33
+    "00000000000000000000000000000000", -- 32: step 34
+    "00000000000000000000000000000000", -- 33: step 35
+    "00000000000000000000000000000000", -- 34: step 36
+    "00000000000000000000000000000000", -- 35: step 37
+    "00000000000000000000000000000000", -- 36: step 38
+    "00000000000000000000000000000000", -- 37: step 39
+    "00000000000000000000000000000000", -- 38: step 40
+    "00000000000000000000000000000000", -- 39: step 41
+    "00000000000000000000000000000000", -- 40: step 42
+    "00000000000000000000000000000000", -- 41: step 43
+    "10000000000000000000000000000000", -- 42: step 44
+    "00000000000000000000000000000000", -- 43: step 45
+    "00000000000000000000000000000000", -- 44: step 46
+    "00000000000000000000000000000000", -- 45: step 47
+    "00000000000000000000000000000000", -- 46: step 48
+    "00000000000000000000000000000000", -- 47: step 49
+    "00000000000000000000000000000000", -- 48: step 50
+    "00000000000000000000000000000000", -- 49: step 51
+    "00000000000000000000000000000000", -- 50: step 52
+    "00000000000000000000000000000000", -- 51: step 53
+    "00000000000000000000000000000000", -- 52: step 54
+    "00000000000000000000000000000000", -- 53: step 55
+    "01000000000001100010100001001001", -- 54: step 1
+    "00101000000000010000010000000101", -- 55: step 0
+    "00000000000000000000000000000000", -- 56: unused
+    "00000000000000000000000000000000", -- 57: unused
+    "00000000000000000000000000000000", -- 58: unused
+    "00000000000000000000000000000000", -- 59: unused
+    "00000000000000000000000000000000", -- 60: unused
+    "00000000000000000000000000000000", -- 61: unused
+    "00000000000000000000000000000000", -- 62: unused
+    "00000000000000000000000000000000" -- 63: unused
   );
-  type uc_rom_direct_c0_t is array (0 to 63) of std_logic_vector(7 downto 0);
+  type uc_rom_c2_t is array (0 to 63) of std_logic_vector(18 downto 0);
+  constant uc_rom_c2 : uc_rom_c2_t := (
+    "0000000000000000000", -- 0: step 2
+    "0000000000000000000", -- 1: step 3
+    "0000000000000000000", -- 2: step 4
+    "0000000000000001001", -- 3: step 5
+    "0000000000000010010", -- 4: step 6
+    "0000000000000000000", -- 5: step 7
+    "0000000000000000000", -- 6: step 8
+    "0000000000000000000", -- 7: step 9
+    "0000000000000000000", -- 8: step 10
+    "0000000000000000000", -- 9: step 11
+    "0000000000000000000", -- 10: step 12
+    "0000000000000000011", -- 11: step 13
+    "0000000000000000000", -- 12: step 14
+    "0000000000000011000", -- 13: step 15
+    "0000000000000000000", -- 14: step 16
+    "0000000000000000000", -- 15: step 17
+    "0000000000000000000", -- 16: step 18
+    "0000000000000000000", -- 17: step 19
+    "0000000000000000000", -- 18: step 20
+    "0000001001001000000", -- 19: step 21
+    "0001000000000000000", -- 20: step 22
+    "0000000000010000000", -- 21: step 23
+    "0000000000011000000", -- 22: step 24
+    "0000000000000000000", -- 23: step 25
+    "0000000000000000000", -- 24: step 26
+    "0000010010000000000", -- 25: step 27
+    "0000000000000000000", -- 26: step 28
+    "0000000000000000000", -- 27: step 29
+    "0000011000000000000", -- 28: step 30
+    "0000000000000000000", -- 29: step 31
+    "0000000000000000000", -- 30: step 32
+    "0000000000000000000", -- 31: step 33
+    "0000000011100000000", -- 32: step 34
+    "0000000000000000000", -- 33: step 35
+    "0000000000000000000", -- 34: step 36
+    "0000000000000000000", -- 35: step 37
+    "0000000000000000000", -- 36: step 38
+    "0000000000000000000", -- 37: step 39
+    "0000000000000000000", -- 38: step 40
+    "0110000000000100000", -- 39: step 41
+    "0000000000000000000", -- 40: step 42
+    "0000000100000000000", -- 41: step 43
+    "0000000000000000000", -- 42: step 44
+    "0000000000000000000", -- 43: step 45
+    "0000000000000000000", -- 44: step 46
+    "0000000000000000100", -- 45: step 47
+    "0000000000000000101", -- 46: step 48
+    "0000000000000000000", -- 47: step 49
+    "0000100000000000000", -- 48: step 50
+    "0000101000000000000", -- 49: step 51
+    "1011000000000000000", -- 50: step 52
+    "0000110000000000000", -- 51: step 53
+    "0000111000000000000", -- 52: step 54
+    "0000000000000000000", -- 53: step 55
+    "0000000000000000000", -- 54: step 1
+    "0000000000000000000", -- 55: step 0
+    "0000000000000000000", -- 56: unused
+    "0000000000000000000", -- 57: unused
+    "0000000000000000000", -- 58: unused
+    "0000000000000000000", -- 59: unused
+    "0000000000000000000", -- 60: unused
+    "0000000000000000000", -- 61: unused
+    "0000000000000000000", -- 62: unused
+    "0000000000000000000" -- 63: unused
+  );
+  type uc_rom_direct_c0_t is array (0 to 63) of std_logic_vector(8 downto 0);
   constant uc_rom_direct_c0 : uc_rom_direct_c0_t := (
-    "00000011", -- 0: step 1; mul0_coef = c_ao_2_0 (xhat2_new piece 1); mul1_coef = c_ao_3_0 (xhat3_new piece 1); mul2_coef = c_ao_0_0 (xhat0_new piece 1); mul3_coef = c_ao_1_0 (xhat1_new piece 1); mul4_coef = c_rho (phi1_decayed piece 1); mul5_coef = c_rho (phi2_decayed piece 1)
-    "00000001", -- 1: step 2; mul0_coef = c_ao_2_1 (xhat2_new piece 0); mul1_coef = c_ao_3_1 (xhat3_new piece 0); mul2_coef = c_ao_0_1 (xhat0_new piece 0); mul3_coef = c_ao_1_1 (xhat1_new piece 0)
-    "00000001", -- 2: step 3; mul0_coef = c_ao_2_1 (xhat2_new piece 1); mul1_coef = c_ao_3_1 (xhat3_new piece 1); mul2_coef = c_ao_0_1 (xhat0_new piece 1); mul3_coef = c_ao_1_1 (xhat1_new piece 1)
-    "00000001", -- 3: step 4; mul0_coef = c_ao_2_2 (xhat2_new piece 0); mul1_coef = c_ao_3_2 (xhat3_new piece 0); mul2_coef = c_ao_0_2 (xhat0_new piece 0); mul3_coef = c_ao_1_2 (xhat1_new piece 0)
-    "00000001", -- 4: step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece 1); mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
-    "00000001", -- 5: step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece 0); mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
-    "00000001", -- 6: step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece 1); mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
-    "00000011", -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new piece 0); mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece 0); mul4_coef = c_phi_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
-    "00000011", -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new piece 0); mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece 0); mul4_coef = c_phi_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
-    "00000000", -- 9: step 10; mul4_coef = c_minus_one (one_minus_phi1 piece 0)
-    "00000000", -- 10: step 11; mul4_coef = c_minus_one (one_minus_phi1 piece 1)
-    "00000000", -- 11: step 12
-    "00000000", -- 12: step 13
-    "00000001", -- 13: step 14; mul0_coef = c_psi_0_0 (psi_xi0 piece 0); mul1_coef = c_psi_1_0 (psi_xi1 piece 0); mul2_coef = c_lambda_0_0 (lx0 piece 0)
-    "00000001", -- 14: step 15; mul0_coef = c_psi_0_0 (psi_xi0 piece 1); mul1_coef = c_psi_1_0 (psi_xi1 piece 1); mul2_coef = c_lambda_0_0 (lx0 piece 1)
-    "00000001", -- 15: step 16; mul0_coef = c_psi_0_1 (psi_xi0 piece 0); mul1_coef = c_psi_1_1 (psi_xi1 piece 0); mul2_coef = c_lambda_0_1 (lx0 piece 0)
-    "00000001", -- 16: step 17; mul0_coef = c_psi_0_1 (psi_xi0 piece 1); mul1_coef = c_psi_1_1 (psi_xi1 piece 1); mul2_coef = c_lambda_0_1 (lx0 piece 1)
-    "00000000", -- 17: step 18
-    "00000000", -- 18: step 19
-    "00000000", -- 19: step 20
-    "00000000", -- 20: step 21
-    "00000100", -- 21: step 22
-    "00001000", -- 22: step 23
-    "00000000", -- 23: step 24
-    "00000000", -- 24: step 25
-    "00000000", -- 25: step 26
-    "00000000", -- 26: step 27
-    "00000000", -- 27: step 28; mul0_coef = c_plus_one (w0 piece 0); mul1_coef = c_plus_one (w1 piece 0)
-    "00000000", -- 28: step 29; mul0_coef = c_plus_one (w0 piece 1); mul1_coef = c_plus_one (w1 piece 1)
-    "00000000", -- 29: step 30; mul1_coef = c_minus_one (w1 piece 0)
-    "00000000", -- 30: step 31
-    "00000000", -- 31: step 32
-    "00000000", -- 32: step 33
-    "00000000", -- 33: step 34
-    "00000001", -- 34: step 35; mul0_coef = c_f_0_0 (fw0 piece 0); mul1_coef = c_x_i_0_0 (xw0 piece 0); mul2_coef = c_x_i_1_0 (xw1 piece 0)
-    "00000001", -- 35: step 36; mul0_coef = c_f_0_0 (fw0 piece 1); mul1_coef = c_x_i_0_0 (xw0 piece 1); mul2_coef = c_x_i_1_0 (xw1 piece 1)
-    "00000001", -- 36: step 37; mul0_coef = c_f_0_1 (fw0 piece 0); mul1_coef = c_x_i_0_1 (xw0 piece 0); mul2_coef = c_x_i_1_1 (xw1 piece 0)
-    "00000000", -- 37: step 38
-    "00000000", -- 38: step 39
-    "00000000", -- 39: step 40
-    "00000000", -- 40: step 41
-    "01010000", -- 41: step 42
-    "10000000", -- 42: step 43
-    "00000000", -- 43: step 44
-    "00000000", -- 44: step 45; mul0_coef = c_plus_one (u0_code piece 0)
-    "00000000", -- 45: step 46
-    "00000000", -- 46: step 47
-    "00000000", -- 47: step 48
-    "00100000", -- 48: step 49
-    "00000000", -- 49: step 50
-    "00000000", -- 50: step 51
-    "00000000", -- 51: step 52
-    "00000000", -- 52: step 53
-    "00000000", -- 53: step 54
-    "00000000", -- 54: step 55
-    "00000011", -- 55: step 0; mul0_coef = c_ao_2_0 (xhat2_new piece 0); mul1_coef = c_ao_3_0 (xhat3_new piece 0); mul2_coef = c_ao_0_0 (xhat0_new piece 0); mul3_coef = c_ao_1_0 (xhat1_new piece 0); mul4_coef = c_rho (phi1_decayed piece 0); mul5_coef = c_rho (phi2_decayed piece 0)
-    "00000000", -- 56: unused
-    "00000000", -- 57: unused
-    "00000000", -- 58: unused
-    "00000000", -- 59: unused
-    "00000000", -- 60: unused
-    "00000000", -- 61: unused
-    "00000000", -- 62: unused
-    "00000000" -- 63: unused
+    "000000111", -- 0: step 1; mul0_coef = c_ao_2_0 (xhat2_new piece 1); mul1_coef = c_ao_3_0 (xhat3_new piece 1); mul2_coef = c_ao_0_0 (xhat0_new piece 1); mul3_coef = c_ao_1_0 (xhat1_new piece 1); mul4_coef = c_rho (phi1_decayed piece 1); mul5_coef = c_rho (phi2_decayed piece 1)
+    "000000001", -- 1: step 2; mul0_coef = c_ao_2_1 (xhat2_new piece 0); mul1_coef = c_ao_3_1 (xhat3_new piece 0); mul2_coef = c_ao_0_1 (xhat0_new piece 0); mul3_coef = c_ao_1_1 (xhat1_new piece 0)
+    "000000001", -- 2: step 3; mul0_coef = c_ao_2_1 (xhat2_new piece 1); mul1_coef = c_ao_3_1 (xhat3_new piece 1); mul2_coef = c_ao_0_1 (xhat0_new piece 1); mul3_coef = c_ao_1_1 (xhat1_new piece 1)
+    "000000001", -- 3: step 4; mul0_coef = c_ao_2_2 (xhat2_new piece 0); mul1_coef = c_ao_3_2 (xhat3_new piece 0); mul2_coef = c_ao_0_2 (xhat0_new piece 0); mul3_coef = c_ao_1_2 (xhat1_new piece 0)
+    "000000001", -- 4: step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece 1); mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
+    "000000001", -- 5: step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece 0); mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
+    "000000001", -- 6: step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece 1); mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
+    "000000111", -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new piece 0); mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece 0); mul4_coef = c_plus_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
+    "000000111", -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new piece 0); mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece 0); mul4_coef = c_plus_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
+    "000000010", -- 9: step 10; mul4_coef = c_minus_one (one_minus_phi1 piece 0)
+    "000000010", -- 10: step 11; mul4_coef = c_minus_one (one_minus_phi1 piece 1)
+    "000000000", -- 11: step 12
+    "000000000", -- 12: step 13
+    "000000001", -- 13: step 14; mul0_coef = c_psi_0_0 (psi_xi0 piece 0); mul1_coef = c_psi_1_0 (psi_xi1 piece 0); mul2_coef = c_lambda_0_0 (lx0 piece 0)
+    "000000001", -- 14: step 15; mul0_coef = c_psi_0_0 (psi_xi0 piece 1); mul1_coef = c_psi_1_0 (psi_xi1 piece 1); mul2_coef = c_lambda_0_0 (lx0 piece 1)
+    "000000001", -- 15: step 16; mul0_coef = c_psi_0_1 (psi_xi0 piece 0); mul1_coef = c_psi_1_1 (psi_xi1 piece 0); mul2_coef = c_lambda_0_1 (lx0 piece 0)
+    "000000001", -- 16: step 17; mul0_coef = c_psi_0_1 (psi_xi0 piece 1); mul1_coef = c_psi_1_1 (psi_xi1 piece 1); mul2_coef = c_lambda_0_1 (lx0 piece 1)
+    "000000000", -- 17: step 18
+    "000000000", -- 18: step 19
+    "000000000", -- 19: step 20
+    "000000000", -- 20: step 21
+    "000001000", -- 21: step 22
+    "000010000", -- 22: step 23
+    "000000000", -- 23: step 24
+    "000000000", -- 24: step 25
+    "000000000", -- 25: step 26
+    "000000000", -- 26: step 27
+    "000000000", -- 27: step 28; mul0_coef = c_plus_one (w0 piece 0); mul1_coef = c_plus_one (w1 piece 0)
+    "000000000", -- 28: step 29; mul0_coef = c_plus_one (w0 piece 1); mul1_coef = c_plus_one (w1 piece 1)
+    "000000000", -- 29: step 30; mul1_coef = c_minus_one (w1 piece 0)
+    "000000000", -- 30: step 31
+    "000000000", -- 31: step 32
+    "000000000", -- 32: step 33
+    "000000000", -- 33: step 34
+    "000000001", -- 34: step 35; mul0_coef = c_f_0_0 (fw0 piece 0); mul1_coef = c_x_i_0_0 (xw0 piece 0); mul2_coef = c_x_i_1_0 (xw1 piece 0)
+    "000000001", -- 35: step 36; mul0_coef = c_f_0_0 (fw0 piece 1); mul1_coef = c_x_i_0_0 (xw0 piece 1); mul2_coef = c_x_i_1_0 (xw1 piece 1)
+    "000000001", -- 36: step 37; mul0_coef = c_f_0_1 (fw0 piece 0); mul1_coef = c_x_i_0_1 (xw0 piece 0); mul2_coef = c_x_i_1_1 (xw1 piece 0)
+    "000000000", -- 37: step 38
+    "000000000", -- 38: step 39
+    "000000000", -- 39: step 40
+    "000000000", -- 40: step 41
+    "010100000", -- 41: step 42
+    "100000000", -- 42: step 43
+    "000000000", -- 43: step 44
+    "000000000", -- 44: step 45; mul0_coef = c_plus_one (u0_code piece 0)
+    "000000000", -- 45: step 46
+    "000000000", -- 46: step 47
+    "000000000", -- 47: step 48
+    "001000000", -- 48: step 49
+    "000000000", -- 49: step 50
+    "000000000", -- 50: step 51
+    "000000000", -- 51: step 52
+    "000000000", -- 52: step 53
+    "000000000", -- 53: step 54
+    "000000000", -- 54: step 55
+    "000000111", -- 55: step 0; mul0_coef = c_ao_2_0 (xhat2_new piece 0); mul1_coef = c_ao_3_0 (xhat3_new piece 0); mul2_coef = c_ao_0_0 (xhat0_new piece 0); mul3_coef = c_ao_1_0 (xhat1_new piece 0); mul4_coef = c_rho (phi1_decayed piece 0); mul5_coef = c_rho (phi2_decayed piece 0)
+    "000000000", -- 56: unused
+    "000000000", -- 57: unused
+    "000000000", -- 58: unused
+    "000000000", -- 59: unused
+    "000000000", -- 60: unused
+    "000000000", -- 61: unused
+    "000000000", -- 62: unused
+    "000000000" -- 63: unused
   );
   type uc_rom_direct_c1_t is array (0 to 63) of std_logic_vector(24 downto 0);
   constant uc_rom_direct_c1 : uc_rom_direct_c1_t := (
@@ -506,8 +506,8 @@ architecture rtl of paper_10hz is
     "0111111001110100100010010", -- 4: step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece 1); mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
     "1001001101001000011110000", -- 5: step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece 0); mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
     "1001001101001000011110000", -- 6: step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece 1); mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
-    "0100111000011001001011010", -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new piece 0); mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece 0); mul4_coef = c_phi_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
-    "0100000001011110101111000", -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new piece 0); mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece 0); mul4_coef = c_phi_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
+    "0100111000011001001011010", -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new piece 0); mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece 0); mul4_coef = c_plus_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
+    "0100000001011110101111000", -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new piece 0); mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece 0); mul4_coef = c_plus_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
     "0000000000000000000000000", -- 9: step 10; mul4_coef = c_minus_one (one_minus_phi1 piece 0)
     "0000000000000000000000000", -- 10: step 11; mul4_coef = c_minus_one (one_minus_phi1 piece 1)
     "0000000000000000000000000", -- 11: step 12
@@ -573,8 +573,8 @@ architecture rtl of paper_10hz is
     "0101011110110101110001010", -- 4: step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece 1); mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
     "0111110011101110100011110", -- 5: step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece 0); mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
     "0111110011101110100011110", -- 6: step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece 1); mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
-    "1010011110001000101111110", -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new piece 0); mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece 0); mul4_coef = c_phi_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
-    "1011100111010100110111010", -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new piece 0); mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece 0); mul4_coef = c_phi_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
+    "1010011110001000101111110", -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new piece 0); mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece 0); mul4_coef = c_plus_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
+    "1011100111010100110111010", -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new piece 0); mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece 0); mul4_coef = c_plus_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
     "0000000000000000000000000", -- 9: step 10; mul4_coef = c_minus_one (one_minus_phi1 piece 0)
     "0000000000000000000000000", -- 10: step 11; mul4_coef = c_minus_one (one_minus_phi1 piece 1)
     "0000000000000000000000000", -- 11: step 12
@@ -640,8 +640,8 @@ architecture rtl of paper_10hz is
     "1001100110111010101100000", -- 4: step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece 1); mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
     "0110010011000110110110011", -- 5: step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece 0); mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
     "0110010011000110110110011", -- 6: step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece 1); mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
-    "0110000110111111001111011", -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new piece 0); mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece 0); mul4_coef = c_phi_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
-    "1000011110010010000110011", -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new piece 0); mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece 0); mul4_coef = c_phi_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
+    "0110000110111111001111011", -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new piece 0); mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece 0); mul4_coef = c_plus_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
+    "1000011110010010000110011", -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new piece 0); mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece 0); mul4_coef = c_plus_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
     "0000000000000000000000000", -- 9: step 10; mul4_coef = c_minus_one (one_minus_phi1 piece 0)
     "0000000000000000000000000", -- 10: step 11; mul4_coef = c_minus_one (one_minus_phi1 piece 1)
     "0000000000000000000000000", -- 11: step 12
@@ -707,8 +707,8 @@ architecture rtl of paper_10hz is
     "0111100000111011100101101", -- 4: step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece 1); mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
     "1000100110000110001000001", -- 5: step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece 0); mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
     "1000100110000110001000001", -- 6: step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece 1); mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
-    "1000110100010101111010110", -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new piece 0); mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece 0); mul4_coef = c_phi_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
-    "0100011100101111100001011", -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new piece 0); mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece 0); mul4_coef = c_phi_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
+    "1000110100010101111010110", -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new piece 0); mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece 0); mul4_coef = c_plus_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
+    "0100011100101111100001011", -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new piece 0); mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece 0); mul4_coef = c_plus_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
     "0000000000000000000000000", -- 9: step 10; mul4_coef = c_minus_one (one_minus_phi1 piece 0)
     "0000000000000000000000000", -- 10: step 11; mul4_coef = c_minus_one (one_minus_phi1 piece 1)
     "0000000000000000000000000", -- 11: step 12
@@ -765,72 +765,72 @@ architecture rtl of paper_10hz is
     "0000000000000000000000000", -- 62: unused
     "0000000000000000000000000" -- 63: unused
   );
-  type uc_rom_direct_c5_t is array (0 to 63) of std_logic_vector(27 downto 0);
+  type uc_rom_direct_c5_t is array (0 to 63) of std_logic_vector(24 downto 0);
   constant uc_rom_direct_c5 : uc_rom_direct_c5_t := (
-    "0000111111101110011011001101", -- 0: step 1; mul0_coef = c_ao_2_0 (xhat2_new piece 1); mul1_coef = c_ao_3_0 (xhat3_new piece 1); mul2_coef = c_ao_0_0 (xhat0_new piece 1); mul3_coef = c_ao_1_0 (xhat1_new piece 1); mul4_coef = c_rho (phi1_decayed piece 1); mul5_coef = c_rho (phi2_decayed piece 1)
-    "0000000000000000000000000000", -- 1: step 2; mul0_coef = c_ao_2_1 (xhat2_new piece 0); mul1_coef = c_ao_3_1 (xhat3_new piece 0); mul2_coef = c_ao_0_1 (xhat0_new piece 0); mul3_coef = c_ao_1_1 (xhat1_new piece 0)
-    "0000000000000000000000000000", -- 2: step 3; mul0_coef = c_ao_2_1 (xhat2_new piece 1); mul1_coef = c_ao_3_1 (xhat3_new piece 1); mul2_coef = c_ao_0_1 (xhat0_new piece 1); mul3_coef = c_ao_1_1 (xhat1_new piece 1)
-    "0000000000000000000000000000", -- 3: step 4; mul0_coef = c_ao_2_2 (xhat2_new piece 0); mul1_coef = c_ao_3_2 (xhat3_new piece 0); mul2_coef = c_ao_0_2 (xhat0_new piece 0); mul3_coef = c_ao_1_2 (xhat1_new piece 0)
-    "0000000000000000000000000000", -- 4: step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece 1); mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
-    "0000000000000000000000000000", -- 5: step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece 0); mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
-    "0000000000000000000000000000", -- 6: step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece 1); mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
-    "0100000000000000000000000000", -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new piece 0); mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece 0); mul4_coef = c_phi_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
-    "0100000000000000000000000000", -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new piece 0); mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece 0); mul4_coef = c_phi_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
-    "1111111111111111111111111111", -- 9: step 10; mul4_coef = c_minus_one (one_minus_phi1 piece 0)
-    "1111111111111111111111111111", -- 10: step 11; mul4_coef = c_minus_one (one_minus_phi1 piece 1)
-    "0000000000000000000000000000", -- 11: step 12
-    "0000000000000000000000000000", -- 12: step 13
-    "0000000000000000000000000000", -- 13: step 14; mul0_coef = c_psi_0_0 (psi_xi0 piece 0); mul1_coef = c_psi_1_0 (psi_xi1 piece 0); mul2_coef = c_lambda_0_0 (lx0 piece 0)
-    "0000000000000000000000000000", -- 14: step 15; mul0_coef = c_psi_0_0 (psi_xi0 piece 1); mul1_coef = c_psi_1_0 (psi_xi1 piece 1); mul2_coef = c_lambda_0_0 (lx0 piece 1)
-    "0000000000000000000000000000", -- 15: step 16; mul0_coef = c_psi_0_1 (psi_xi0 piece 0); mul1_coef = c_psi_1_1 (psi_xi1 piece 0); mul2_coef = c_lambda_0_1 (lx0 piece 0)
-    "0000000000000000000000000000", -- 16: step 17; mul0_coef = c_psi_0_1 (psi_xi0 piece 1); mul1_coef = c_psi_1_1 (psi_xi1 piece 1); mul2_coef = c_lambda_0_1 (lx0 piece 1)
-    "0000000000000000000000000000", -- 17: step 18
-    "0000000000000000000000000000", -- 18: step 19
-    "0000000000000000000000000000", -- 19: step 20
-    "0000000000000000000000000000", -- 20: step 21
-    "0000000000000000000000000000", -- 21: step 22
-    "0000000000000000000000000000", -- 22: step 23
-    "0000000000000000000000000000", -- 23: step 24
-    "0000000000000000000000000000", -- 24: step 25
-    "0000000000000000000000000000", -- 25: step 26
-    "0000000000000000000000000000", -- 26: step 27
-    "0000000000000000000000000000", -- 27: step 28; mul0_coef = c_plus_one (w0 piece 0); mul1_coef = c_plus_one (w1 piece 0)
-    "0000000000000000000000000000", -- 28: step 29; mul0_coef = c_plus_one (w0 piece 1); mul1_coef = c_plus_one (w1 piece 1)
-    "0000000000000000000000000000", -- 29: step 30; mul1_coef = c_minus_one (w1 piece 0)
-    "0000000000000000000000000000", -- 30: step 31
-    "0000000000000000000000000000", -- 31: step 32
-    "0000000000000000000000000000", -- 32: step 33
-    "0000000000000000000000000000", -- 33: step 34
-    "0000000000000000000000000000", -- 34: step 35; mul0_coef = c_f_0_0 (fw0 piece 0); mul1_coef = c_x_i_0_0 (xw0 piece 0); mul2_coef = c_x_i_1_0 (xw1 piece 0)
-    "0000000000000000000000000000", -- 35: step 36; mul0_coef = c_f_0_0 (fw0 piece 1); mul1_coef = c_x_i_0_0 (xw0 piece 1); mul2_coef = c_x_i_1_0 (xw1 piece 1)
-    "0000000000000000000000000000", -- 36: step 37; mul0_coef = c_f_0_1 (fw0 piece 0); mul1_coef = c_x_i_0_1 (xw0 piece 0); mul2_coef = c_x_i_1_1 (xw1 piece 0)
-    "0000000000000000000000000000", -- 37: step 38
-    "0000000000000000000000000000", -- 38: step 39
-    "0000000000000000000000000000", -- 39: step 40
-    "0000000000000000000000000000", -- 40: step 41
-    "0000000000000000000000000000", -- 41: step 42
-    "0000000000000000000000000000", -- 42: step 43
-    "0000000000000000000000000000", -- 43: step 44
-    "0000000000000000000000000000", -- 44: step 45; mul0_coef = c_plus_one (u0_code piece 0)
-    "0000000000000000000000000000", -- 45: step 46
-    "0000000000000000000000000000", -- 46: step 47
-    "0000000000000000000000000000", -- 47: step 48
-    "0000000000000000000000000000", -- 48: step 49
-    "0000000000000000000000000000", -- 49: step 50
-    "0000000000000000000000000000", -- 50: step 51
-    "0000000000000000000000000000", -- 51: step 52
-    "0000000000000000000000000000", -- 52: step 53
-    "0000000000000000000000000000", -- 53: step 54
-    "0000000000000000000000000000", -- 54: step 55
-    "0000111111101110011011001101", -- 55: step 0; mul0_coef = c_ao_2_0 (xhat2_new piece 0); mul1_coef = c_ao_3_0 (xhat3_new piece 0); mul2_coef = c_ao_0_0 (xhat0_new piece 0); mul3_coef = c_ao_1_0 (xhat1_new piece 0); mul4_coef = c_rho (phi1_decayed piece 0); mul5_coef = c_rho (phi2_decayed piece 0)
-    "0000000000000000000000000000", -- 56: unused
-    "0000000000000000000000000000", -- 57: unused
-    "0000000000000000000000000000", -- 58: unused
-    "0000000000000000000000000000", -- 59: unused
-    "0000000000000000000000000000", -- 60: unused
-    "0000000000000000000000000000", -- 61: unused
-    "0000000000000000000000000000", -- 62: unused
-    "0000000000000000000000000000" -- 63: unused
+    "0111111101110011011001101", -- 0: step 1; mul0_coef = c_ao_2_0 (xhat2_new piece 1); mul1_coef = c_ao_3_0 (xhat3_new piece 1); mul2_coef = c_ao_0_0 (xhat0_new piece 1); mul3_coef = c_ao_1_0 (xhat1_new piece 1); mul4_coef = c_rho (phi1_decayed piece 1); mul5_coef = c_rho (phi2_decayed piece 1)
+    "0000000000000000000000000", -- 1: step 2; mul0_coef = c_ao_2_1 (xhat2_new piece 0); mul1_coef = c_ao_3_1 (xhat3_new piece 0); mul2_coef = c_ao_0_1 (xhat0_new piece 0); mul3_coef = c_ao_1_1 (xhat1_new piece 0)
+    "0000000000000000000000000", -- 2: step 3; mul0_coef = c_ao_2_1 (xhat2_new piece 1); mul1_coef = c_ao_3_1 (xhat3_new piece 1); mul2_coef = c_ao_0_1 (xhat0_new piece 1); mul3_coef = c_ao_1_1 (xhat1_new piece 1)
+    "0000000000000000000000000", -- 3: step 4; mul0_coef = c_ao_2_2 (xhat2_new piece 0); mul1_coef = c_ao_3_2 (xhat3_new piece 0); mul2_coef = c_ao_0_2 (xhat0_new piece 0); mul3_coef = c_ao_1_2 (xhat1_new piece 0)
+    "0000000000000000000000000", -- 4: step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece 1); mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
+    "0000000000000000000000000", -- 5: step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece 0); mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
+    "0000000000000000000000000", -- 6: step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece 1); mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
+    "0000000000000000000000001", -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new piece 0); mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece 0); mul4_coef = c_plus_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
+    "0000000000000000000000001", -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new piece 0); mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece 0); mul4_coef = c_plus_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
+    "1111111111111111111111111", -- 9: step 10; mul4_coef = c_minus_one (one_minus_phi1 piece 0)
+    "1111111111111111111111111", -- 10: step 11; mul4_coef = c_minus_one (one_minus_phi1 piece 1)
+    "0000000000000000000000000", -- 11: step 12
+    "0000000000000000000000000", -- 12: step 13
+    "0000000000000000000000000", -- 13: step 14; mul0_coef = c_psi_0_0 (psi_xi0 piece 0); mul1_coef = c_psi_1_0 (psi_xi1 piece 0); mul2_coef = c_lambda_0_0 (lx0 piece 0)
+    "0000000000000000000000000", -- 14: step 15; mul0_coef = c_psi_0_0 (psi_xi0 piece 1); mul1_coef = c_psi_1_0 (psi_xi1 piece 1); mul2_coef = c_lambda_0_0 (lx0 piece 1)
+    "0000000000000000000000000", -- 15: step 16; mul0_coef = c_psi_0_1 (psi_xi0 piece 0); mul1_coef = c_psi_1_1 (psi_xi1 piece 0); mul2_coef = c_lambda_0_1 (lx0 piece 0)
+    "0000000000000000000000000", -- 16: step 17; mul0_coef = c_psi_0_1 (psi_xi0 piece 1); mul1_coef = c_psi_1_1 (psi_xi1 piece 1); mul2_coef = c_lambda_0_1 (lx0 piece 1)
+    "0000000000000000000000000", -- 17: step 18
+    "0000000000000000000000000", -- 18: step 19
+    "0000000000000000000000000", -- 19: step 20
+    "0000000000000000000000000", -- 20: step 21
+    "0000000000000000000000000", -- 21: step 22
+    "0000000000000000000000000", -- 22: step 23
+    "0000000000000000000000000", -- 23: step 24
+    "0000000000000000000000000", -- 24: step 25
+    "0000000000000000000000000", -- 25: step 26
+    "0000000000000000000000000", -- 26: step 27
+    "0000000000000000000000000", -- 27: step 28; mul0_coef = c_plus_one (w0 piece 0); mul1_coef = c_plus_one (w1 piece 0)
+    "0000000000000000000000000", -- 28: step 29; mul0_coef = c_plus_one (w0 piece 1); mul1_coef = c_plus_one (w1 piece 1)
+    "0000000000000000000000000", -- 29: step 30; mul1_coef = c_minus_one (w1 piece 0)
+    "0000000000000000000000000", -- 30: step 31
+    "0000000000000000000000000", -- 31: step 32
+    "0000000000000000000000000", -- 32: step 33
+    "0000000000000000000000000", -- 33: step 34
+    "0000000000000000000000000", -- 34: step 35; mul0_coef = c_f_0_0 (fw0 piece 0); mul1_coef = c_x_i_0_0 (xw0 piece 0); mul2_coef = c_x_i_1_0 (xw1 piece 0)
+    "0000000000000000000000000", -- 35: step 36; mul0_coef = c_f_0_0 (fw0 piece 1); mul1_coef = c_x_i_0_0 (xw0 piece 1); mul2_coef = c_x_i_1_0 (xw1 piece 1)
+    "0000000000000000000000000", -- 36: step 37; mul0_coef = c_f_0_1 (fw0 piece 0); mul1_coef = c_x_i_0_1 (xw0 piece 0); mul2_coef = c_x_i_1_1 (xw1 piece 0)
+    "0000000000000000000000000", -- 37: step 38
+    "0000000000000000000000000", -- 38: step 39
+    "0000000000000000000000000", -- 39: step 40
+    "0000000000000000000000000", -- 40: step 41
+    "0000000000000000000000000", -- 41: step 42
+    "0000000000000000000000000", -- 42: step 43
+    "0000000000000000000000000", -- 43: step 44
+    "0000000000000000000000000", -- 44: step 45; mul0_coef = c_plus_one (u0_code piece 0)
+    "0000000000000000000000000", -- 45: step 46
+    "0000000000000000000000000", -- 46: step 47
+    "0000000000000000000000000", -- 47: step 48
+    "0000000000000000000000000", -- 48: step 49
+    "0000000000000000000000000", -- 49: step 50
+    "0000000000000000000000000", -- 50: step 51
+    "0000000000000000000000000", -- 51: step 52
+    "0000000000000000000000000", -- 52: step 53
+    "0000000000000000000000000", -- 53: step 54
+    "0000000000000000000000000", -- 54: step 55
+    "0111111101110011011001101", -- 55: step 0; mul0_coef = c_ao_2_0 (xhat2_new piece 0); mul1_coef = c_ao_3_0 (xhat3_new piece 0); mul2_coef = c_ao_0_0 (xhat0_new piece 0); mul3_coef = c_ao_1_0 (xhat1_new piece 0); mul4_coef = c_rho (phi1_decayed piece 0); mul5_coef = c_rho (phi2_decayed piece 0)
+    "0000000000000000000000000", -- 56: unused
+    "0000000000000000000000000", -- 57: unused
+    "0000000000000000000000000", -- 58: unused
+    "0000000000000000000000000", -- 59: unused
+    "0000000000000000000000000", -- 60: unused
+    "0000000000000000000000000", -- 61: unused
+    "0000000000000000000000000", -- 62: unused
+    "0000000000000000000000000" -- 63: unused
   );
   type uc_rom_direct_c6_t is array (0 to 63) of std_logic_vector(24 downto 0);
   constant uc_rom_direct_c6 : uc_rom_direct_c6_t := (
@@ -841,8 +841,8 @@ architecture rtl of paper_10hz is
     "0000000000000000000000000", -- 4: step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece 1); mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
     "0000000000000000000000000", -- 5: step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece 0); mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
     "0000000000000000000000000", -- 6: step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece 1); mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
-    "0101000111101011100001010", -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new piece 0); mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece 0); mul4_coef = c_phi_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
-    "0101000111101011100001010", -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new piece 0); mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece 0); mul4_coef = c_phi_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
+    "0101000111101011100001010", -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new piece 0); mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece 0); mul4_coef = c_plus_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
+    "0101000111101011100001010", -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new piece 0); mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece 0); mul4_coef = c_plus_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
     "0000000000000000000000000", -- 9: step 10; mul4_coef = c_minus_one (one_minus_phi1 piece 0)
     "0000000000000000000000000", -- 10: step 11; mul4_coef = c_minus_one (one_minus_phi1 piece 1)
     "0000000000000000000000000", -- 11: step 12
@@ -1047,19 +1047,17 @@ begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_word0(2 downto 0)) is
-          when 1 => -- steps 0, 1, 2, 3, 4, 5, ... (17 in all): xhat2_new piece 0
+          when 1 => -- steps 0, 1, 2, 3, 4, 5, ... (20 in all): xhat2_new piece 0
             mul0_pa <= mul0_coef;
           when 2 => -- steps 22, 23, 30: phi_psi_xi0 piece 0
             mul0_pa <= (unsigned'(2 downto 0 => dp_r5(21)) & dp_r5);
           when 3 => -- steps 25, 26: h_term0 piece 0
             mul0_pa <= (dp_r4(23 downto 23) & dp_r4);
-          when 4 => -- steps 28, 29, 45: w0 piece 0
-            mul0_pa <= (unsigned'(22 downto 0 => mul0_coef(1)) & mul0_coef(1 downto 0));
-          when 5 => -- step 42: quad_sum1_0 piece 0
+          when 4 => -- step 42: quad_sum1_0 piece 0
             mul0_pa <= (unsigned'(4 downto 0 => dp_r5(19)) & dp_r5(19 downto 0));
-          when 6 => -- step 43: quad_sum1_0 piece 0
+          when 5 => -- step 43: quad_sum1_0 piece 0
             mul0_pa <= (unsigned'(9 downto 0 => dp_r4(14)) & dp_r4(14 downto 0));
-          when 7 => -- step 46: u0_code piece 0
+          when 6 => -- step 46: u0_code piece 0
             mul0_pa <= (unsigned'(3 downto 0 => dp_r1(20)) & dp_r1);
           when others =>
             null;
@@ -1208,15 +1206,13 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(14 downto 12)) is
-          when 1 => -- steps 0, 1, 2, 3, 4, 5, ... (17 in all): xhat3_new piece 0
+        case to_integer(uc_word0(13 downto 12)) is
+          when 1 => -- steps 0, 1, 2, 3, 4, 5, ... (20 in all): xhat3_new piece 0
             mul1_pa <= mul1_coef;
           when 2 => -- step 22: phi_psi_xi1 piece 0
             mul1_pa <= (unsigned'("0") & st_phi1(23 downto 0));
           when 3 => -- step 23: phi_psi_xi1 piece 1
             mul1_pa <= (unsigned'(20 downto 0 => '0') & (unsigned'("0") & st_phi1(26 downto 24)));
-          when 4 => -- steps 28, 29, 30: w1 piece 0
-            mul1_pa <= (unsigned'(22 downto 0 => mul1_coef(1)) & mul1_coef(1 downto 0));
           when others =>
             null;
         end case;
@@ -1227,7 +1223,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(18 downto 15)) is
+        case to_integer(uc_word0(17 downto 14)) is
           when 1 => -- step 0: xhat3_new piece 0
             mul1_pb <= (unsigned'("0") & st_xhat0(16 downto 0));
           when 2 => -- step 1: xhat3_new piece 1
@@ -1266,7 +1262,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(23 downto 19)) is
+        case to_integer(uc_word0(22 downto 18)) is
           when 1 => -- step 1: xhat3_new piece 0 << 4
             mul1_sel <= unsigned'("00100");
             mul1_first <= unsigned'("1");
@@ -1365,7 +1361,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(27 downto 24)) is
+        case to_integer(uc_word0(26 downto 23)) is
           when 1 => -- step 0: xhat0_new piece 0
             mul2_pb <= (unsigned'("0") & st_xhat0(16 downto 0));
           when 2 => -- step 1: xhat0_new piece 1
@@ -1402,7 +1398,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word0(31 downto 28)) is
+        case to_integer(uc_word0(30 downto 27)) is
           when 1 => -- step 1: xhat0_new piece 0 << 3
             mul2_sel <= unsigned'("00011");
             mul2_first <= unsigned'("1");
@@ -1588,37 +1584,33 @@ begin
   mul3_base <= ((mul3_acc and unsigned'(56 downto 0 => mul3_more(0))) or ((unsigned'("00000000000000000000000000000000000") & vh_b2u(mul3_half2 = unsigned'("1")) & unsigned'("000000000000000000000")) and unsigned'(56 downto 0 => mul3_first2(0))));
   mul3_acc_next <= (mul3_base + mul3_aligned);
 
-  -- ---- multiplier 4: 28 x 28 bit signed in pieces of 25 x 18 (one DSP slice), 3 product(s)
+  -- ---- multiplier 4: 25 x 28 bit signed in pieces of 25 x 18 (one DSP slice), 3 product(s)
+  process (clk)
+  begin
+    if rising_edge(clk) then
+      if vh_is1((vh_u1(ce) and busy_q)) then
+        case to_integer(uc_direct3(1 downto 1)) is
+          when 1 => -- steps 0, 1, 8, 9, 10, 11: phi1_decayed piece 0
+            mul4_pa <= mul4_coef;
+          when others =>
+            null;
+        end case;
+      end if;
+    end if;
+  end process;
   process (clk)
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_word1(12 downto 10)) is
-          when 1 => -- steps 0, 1: phi1_decayed piece 0
-            mul4_pa <= mul4_coef(24 downto 0);
-          when 2 => -- step 8: one_minus_phi1 piece 0
-            mul4_pa <= (unsigned'("0") & mul4_coef(23 downto 0));
-          when 3 => -- step 9: one_minus_phi1 piece 1
-            mul4_pa <= (unsigned'(20 downto 0 => mul4_coef(27)) & mul4_coef(27 downto 24));
-          when 4 => -- steps 10, 11: one_minus_phi1 piece 0
-            mul4_pa <= (unsigned'(22 downto 0 => mul4_coef(1)) & mul4_coef(1 downto 0));
-          when others =>
-            null;
-        end case;
-      end if;
-    end if;
-  end process;
-  process (clk)
-  begin
-    if rising_edge(clk) then
-      if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(14 downto 13)) is
           when 1 => -- steps 0, 10: phi1_decayed piece 0
             mul4_pb <= (unsigned'("0") & st_phi1(16 downto 0));
           when 2 => -- steps 1, 11: phi1_decayed piece 1
             mul4_pb <= (unsigned'(6 downto 0 => '0') & (unsigned'("0") & st_phi1(26 downto 17)));
-          when 3 => -- steps 8, 9: one_minus_phi1 piece 0
-            mul4_pb <= (unsigned'(15 downto 0 => '0') & unsigned'("01"));
+          when 3 => -- step 8: one_minus_phi1 piece 0
+            mul4_pb <= (unsigned'("0") & unsigned'("00000000000000000"));
+          when 4 => -- step 9: one_minus_phi1 piece 1
+            mul4_pb <= (unsigned'(6 downto 0 => '0') & unsigned'("01000000000"));
           when others =>
             null;
         end case;
@@ -1629,22 +1621,19 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(17 downto 15)) is
+        case to_integer(uc_word1(15 downto 13)) is
           when 1 => -- step 1: phi1_decayed piece 0 << 0
             mul4_sel <= unsigned'("00000");
             mul4_first <= unsigned'("1");
             mul4_half <= unsigned'("1");
-          when 2 => -- steps 2, 12: phi1_decayed piece 1 << 17
+          when 2 => -- steps 2, 10, 12: phi1_decayed piece 1 << 17
             mul4_sel <= unsigned'("10001");
             mul4_first <= unsigned'("0");
           when 3 => -- step 9: one_minus_phi1 piece 0 << 0
             mul4_sel <= unsigned'("00000");
             mul4_first <= unsigned'("1");
             mul4_half <= unsigned'("0");
-          when 4 => -- step 10: one_minus_phi1 piece 1 << 24
-            mul4_sel <= unsigned'("11000");
-            mul4_first <= unsigned'("0");
-          when 5 => -- step 11: one_minus_phi1 piece 0 << 0
+          when 4 => -- step 11: one_minus_phi1 piece 0 << 0
             mul4_sel <= unsigned'("00000");
             mul4_first <= unsigned'("0");
           when others =>
@@ -1679,7 +1668,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_direct3(1 downto 1)) is
+        case to_integer(uc_direct3(2 downto 2)) is
           when 1 => -- steps 0, 1, 8, 9: phi2_decayed piece 0
             mul5_pa <= mul5_coef;
           when others =>
@@ -1692,7 +1681,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(19 downto 18)) is
+        case to_integer(uc_word1(17 downto 16)) is
           when 1 => -- steps 0, 8: phi2_decayed piece 0
             mul5_pb <= (unsigned'("0") & st_phi2(16 downto 0));
           when 2 => -- steps 1, 9: phi2_decayed piece 1
@@ -1707,7 +1696,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(21 downto 20)) is
+        case to_integer(uc_word1(19 downto 18)) is
           when 1 => -- step 1: phi2_decayed piece 0 << 0
             mul5_sel <= unsigned'("00000");
             mul5_first <= unsigned'("1");
@@ -1751,7 +1740,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(23 downto 22)) is
+        case to_integer(uc_word1(21 downto 20)) is
           when 1 => -- steps 8, 9: phi2_sq piece 0
             mul6_pa <= (unsigned'("0") & st_phi2(23 downto 0));
           when 2 => -- step 10: phi2_sq piece 2
@@ -1768,7 +1757,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(25 downto 24)) is
+        case to_integer(uc_word1(23 downto 22)) is
           when 1 => -- steps 8, 10: phi2_sq piece 0
             mul6_pb <= (unsigned'("0") & st_phi2(16 downto 0));
           when 2 => -- steps 9, 11: phi2_sq piece 1
@@ -1783,7 +1772,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(28 downto 26)) is
+        case to_integer(uc_word1(26 downto 24)) is
           when 1 => -- step 9: phi2_sq piece 0 << 0
             mul6_sel <= unsigned'("00000");
             mul6_first <= unsigned'("1");
@@ -1829,7 +1818,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word1(30 downto 29)) is
+        case to_integer(uc_word1(28 downto 27)) is
           when 1 => -- step 0: phi_decays
             dp_r0 <= (dp_r0(40 downto 1) & phi_decays);
           when 2 => -- step 15: phi2_sq
@@ -1844,7 +1833,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(2 downto 0)) is
+        case to_integer(uc_word1(31 downto 29)) is
           when 1 => -- step 0: phi2_above_alpha
             dp_r1 <= (dp_r1(20 downto 1) & phi2_above_alpha);
           when 2 => -- step 1: phi2_decays
@@ -1863,7 +1852,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(5 downto 3)) is
+        case to_integer(uc_word2(2 downto 0)) is
           when 1 => -- step 5: phi1_decayed
             dp_r2 <= (dp_r2(40 downto 27) & mul4_acc(50 downto 24));
           when 2 => -- step 6: phi1_on
@@ -1884,7 +1873,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(8 downto 6)) is
+        case to_integer(uc_word2(5 downto 3)) is
           when 1 => -- step 5: phi2_decayed
             dp_r3 <= mul5_acc(50 downto 24);
           when 2 => -- step 6: phi2_on
@@ -1903,7 +1892,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(11 downto 9)) is
+        case to_integer(uc_word2(8 downto 6)) is
           when 1 => -- step 21: lx0
             dp_r4 <= mul2_acc(52 downto 29);
           when 2 => -- step 23: hsat0_upper
@@ -1922,7 +1911,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(14 downto 12)) is
+        case to_integer(uc_word2(11 downto 9)) is
           when 1 => -- step 21: psi_xi0
             dp_r5 <= mul0_acc(50 downto 29);
           when 2 => -- step 27: phi_psi_xi0
@@ -1941,7 +1930,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(17 downto 15)) is
+        case to_integer(uc_word2(14 downto 12)) is
           when 1 => -- step 21: psi_xi1
             dp_r6 <= mul1_acc(50 downto 35);
           when 2 => -- step 27: phi_psi_xi1
@@ -1966,7 +1955,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(19 downto 18)) is
+        case to_integer(uc_word2(16 downto 15)) is
           when 1 => -- step 22: hsat0_below
             dp_r7 <= (dp_r7(9 downto 1) & hsat0_below);
           when 2 => -- step 41: xw0
@@ -1983,7 +1972,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_direct3(3 downto 2)) is
+        case to_integer(uc_direct3(4 downto 3)) is
           when 1 => -- step 22: hsat0_above
             dp_r8 <= hsat0_above;
           when 2 => -- step 23: hsat0_active
@@ -1998,7 +1987,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_word2(21 downto 20)) is
+        case to_integer(uc_word2(18 downto 17)) is
           when 1 => -- step 41: xw1
             dp_r9 <= mul2_acc(43 downto 38);
           when 2 => -- step 52: dac0_pending_below
@@ -2013,7 +2002,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_direct3(5 downto 4)) is
+        case to_integer(uc_direct3(6 downto 5)) is
           when 1 => -- step 42: fsat0_below
             dp_r10 <= fsat0_below;
           when 2 => -- step 49: in_si_new
@@ -2028,7 +2017,7 @@ begin
   begin
     if rising_edge(clk) then
       if vh_is1((vh_u1(ce) and busy_q)) then
-        case to_integer(uc_direct3(7 downto 6)) is
+        case to_integer(uc_direct3(8 downto 7)) is
           when 1 => -- step 42: fsat0_above
             dp_r11 <= fsat0_above;
           when 2 => -- step 43: fsat0_active
