@@ -26,10 +26,16 @@ pub struct Implementation {
 #[derive(Debug, Clone, Serialize)]
 pub struct Baseline {
     pub one_word: Implementation,
+    /// The same one-word plan on the pipelined multiplier as wide as its operands
+    /// (`multiplier_split = "space"`): a multiply per product, as written by hand.
+    pub one_word_wide: Implementation,
     pub analysed: Implementation,
     /// analysed / one-word
     pub dsp_ratio: f64,
     pub lut_ff_ratio: f64,
+    /// analysed / one-word on the wide multiplier
+    pub dsp_ratio_wide: f64,
+    pub lut_ff_ratio_wide: f64,
     /// What NI's default <+/-32,16> gets wrong, from its own plan.
     pub uniform_note: String,
     pub budget_lsb: f64,
@@ -77,7 +83,23 @@ pub fn measure(
         None
     };
     let word = p.xhat[0].format.to_string();
-    let one = implementation(&p, &g, word, xc5v, ecp5);
+    let one = implementation(&p, &g, word.clone(), xc5v, ecp5);
+    let mut wide_hw = spec.hardware.clone();
+    wide_hw.multiplier_split = avc_design::spec::MultiplierSplit::Space;
+    let gw = hdl_gen::generate(&p, &wide_hw, spec.sample_period_clocks()).with_context(|| {
+        format!(
+            "cannot generate the one-word baseline of {} on the wide multiplier",
+            spec.name
+        )
+    })?;
+    let mut tw = Tools::new(gw.verilog(), &gw.summary.module)?;
+    let wide_xc5v = tw.xilinx(XilinxFamily::Xc5v)?;
+    let wide_ecp5 = if pnr {
+        Some(tw.ecp5(TARGET_MHZ)?)
+    } else {
+        None
+    };
+    let wide = implementation(&p, &gw, word, wide_xc5v, wide_ecp5);
     let analysed = implementation(
         &flow.plan,
         &flow.generated,
@@ -104,13 +126,14 @@ pub fn measure(
         Err(e) => format!("NI's default <+/-32,16> everywhere cannot be planned: {e}"),
     };
     let ratio = |a: u64, b: u64| if b == 0 { 0.0 } else { a as f64 / b as f64 };
+    let lut_ff = |i: &Implementation| i.xc5v.lut + i.xc5v.ff;
     Ok(Baseline {
         dsp_ratio: ratio(analysed.xc5v.dsp, one.xc5v.dsp),
-        lut_ff_ratio: ratio(
-            analysed.xc5v.lut + analysed.xc5v.ff,
-            one.xc5v.lut + one.xc5v.ff,
-        ),
+        lut_ff_ratio: ratio(lut_ff(&analysed), lut_ff(&one)),
+        dsp_ratio_wide: ratio(analysed.xc5v.dsp, wide.xc5v.dsp),
+        lut_ff_ratio_wide: ratio(lut_ff(&analysed), lut_ff(&wide)),
         one_word: one,
+        one_word_wide: wide,
         analysed,
         uniform_note,
         budget_lsb: spec.hardware.output_error_lsb,
@@ -160,11 +183,15 @@ pub fn blocks(b: &Baseline) -> Vec<Block> {
                 "clocks/sample".into(),
                 "proven error (LSB)".into(),
             ],
-            vec![row("one word (baseline)", &b.one_word), row("analysed plan", &b.analysed)],
+            vec![
+                row("one word, wide multiplier", &b.one_word_wide),
+                row("one word (baseline)", &b.one_word),
+                row("analysed plan", &b.analysed),
+            ],
         ),
         Block::Para(format!(
-            "The analysed plan uses {:.2} x the baseline's DSP48E and {:.2} x its LUT + FF.",
-            b.dsp_ratio, b.lut_ff_ratio
+            "The analysed plan uses {:.2} x the baseline's DSP48E and {:.2} x its LUT + FF: what the proven word lengths buy on the same hardware. \"One word, wide multiplier\" is the same one-word plan on a pipelined multiplier as wide as its operands (`multiplier_split = \"space\"`, a multiply per product, as it is written by hand): against it the analysed plan uses {:.2} x the DSP48E and {:.2} x the LUT + FF.",
+            b.dsp_ratio, b.lut_ff_ratio, b.dsp_ratio_wide, b.lut_ff_ratio_wide
         )),
     ]
 }

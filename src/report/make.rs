@@ -291,7 +291,7 @@ pub fn report(o: ReportOptions) -> Result<()> {
         (None, None)
     };
 
-    p.step("the one-word baseline: plan, generate, Yosys xc5v");
+    p.step("the one-word baseline: plan, generate, Yosys xc5v (pieces and wide multiplier)");
     let baseline_pnr = full && !o.no_pnr;
     if baseline_pnr {
         p.step("the one-word baseline: nextpnr-ecp5 place and route");
