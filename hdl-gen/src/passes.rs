@@ -98,7 +98,10 @@ pub fn fuse_products(g: Graph) -> Graph {
 /// type. The constants `1` and `-1` are two-bit words with no fraction bits, put first.
 pub fn sums_on_multiplier(g: Graph) -> Graph {
     let consumers = g.consumers();
-    let is_sink = |v: ValueId| g.sinks.iter().any(|&(_, s)| s == v);
+    let mut is_sink = vec![false; g.nodes.len()];
+    for &(_, v) in &g.sinks {
+        is_sink[v] = true;
+    }
     let is_const = |v: ValueId| matches!(g.nodes[v].op, Op::Const(_));
     // The (operand, negated) terms a node becomes, or None.
     let terms_of = |v: ValueId| -> Option<Vec<(ValueId, bool)>> {
@@ -109,7 +112,7 @@ pub fn sums_on_multiplier(g: Graph) -> Graph {
         };
         let narrowed = consumers[v].len() == 1
             && matches!(g.nodes[consumers[v][0]].op, Op::Narrow(_))
-            && !is_sink(v);
+            && !is_sink[v];
         if !narrowed || (is_const(x) && is_const(y)) {
             return None;
         }
@@ -125,7 +128,8 @@ pub fn sums_on_multiplier(g: Graph) -> Graph {
         }
         Some(terms)
     };
-    if !(0..g.nodes.len()).any(|v| terms_of(v).is_some()) {
+    let moved: Vec<Option<Vec<(ValueId, bool)>>> = (0..g.nodes.len()).map(terms_of).collect();
+    if moved.iter().all(Option::is_none) {
         return g;
     }
     let unit = Ty::signed(2, 0);
@@ -142,8 +146,8 @@ pub fn sums_on_multiplier(g: Graph) -> Graph {
             ty: unit,
         },
     ];
-    for (v, node) in g.nodes.iter().enumerate() {
-        let op = match terms_of(v) {
+    for (node, terms) in g.nodes.iter().zip(moved) {
+        let op = match terms {
             Some(terms) => Op::MulSum(
                 terms
                     .into_iter()

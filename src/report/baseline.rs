@@ -73,33 +73,28 @@ pub fn measure(
     let spec = &flow.spec;
     let p = avc_plan::plan(spec, &flow.design, PlanKind::OneWord)
         .with_context(|| format!("cannot plan the one-word baseline of {}", spec.name))?;
-    let g = hdl_gen::generate(&p, &spec.hardware, spec.sample_period_clocks())
-        .with_context(|| format!("cannot generate the one-word baseline of {}", spec.name))?;
-    let mut tl = Tools::new(g.verilog(), &g.summary.module)?;
-    let xc5v = tl.xilinx(XilinxFamily::Xc5v)?;
-    let ecp5 = if pnr {
-        Some(tl.ecp5(TARGET_MHZ)?)
-    } else {
-        None
-    };
     let word = p.xhat[0].format.to_string();
-    let one = implementation(&p, &g, word.clone(), xc5v, ecp5);
+    // The one-word plan on the spec's multipliers (in pieces), and on the wide pipelined one.
+    let measured = |hw: &avc_design::spec::HardwareSpec, what: &str| -> Result<Implementation> {
+        let g = hdl_gen::generate(&p, hw, spec.sample_period_clocks()).with_context(|| {
+            format!(
+                "cannot generate the one-word baseline of {}{what}",
+                spec.name
+            )
+        })?;
+        let mut tl = Tools::new(g.verilog(), &g.summary.module)?;
+        let xc5v = tl.xilinx(XilinxFamily::Xc5v)?;
+        let ecp5 = if pnr {
+            Some(tl.ecp5(TARGET_MHZ)?)
+        } else {
+            None
+        };
+        Ok(implementation(&p, &g, word.clone(), xc5v, ecp5))
+    };
+    let one = measured(&spec.hardware, "")?;
     let mut wide_hw = spec.hardware.clone();
     wide_hw.multiplier_split = avc_design::spec::MultiplierSplit::Space;
-    let gw = hdl_gen::generate(&p, &wide_hw, spec.sample_period_clocks()).with_context(|| {
-        format!(
-            "cannot generate the one-word baseline of {} on the wide multiplier",
-            spec.name
-        )
-    })?;
-    let mut tw = Tools::new(gw.verilog(), &gw.summary.module)?;
-    let wide_xc5v = tw.xilinx(XilinxFamily::Xc5v)?;
-    let wide_ecp5 = if pnr {
-        Some(tw.ecp5(TARGET_MHZ)?)
-    } else {
-        None
-    };
-    let wide = implementation(&p, &gw, word, wide_xc5v, wide_ecp5);
+    let wide = measured(&wide_hw, " on the wide multiplier")?;
     let analysed = implementation(
         &flow.plan,
         &flow.generated,

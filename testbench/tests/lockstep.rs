@@ -165,57 +165,37 @@ fn closed_loop_traces_equal_the_model() {
     assert!(avc_design::workpiece::attenuation(&off, &a, 0, 2000) > 0.6);
 }
 
-/// Adds one LSB to the first observer coefficient fed to multiplier 0: in the microcode ROM's
-/// coefficient column (every row of its first product's pieces), or as a hex literal latched
-/// into an operand register (a multiplier that is not in pieces).
+/// Adds one LSB to the first observer coefficient fed to multiplier 0, in the microcode ROM's
+/// coefficient column: every row of its first product's pieces, `name[k] = {..., 25'h...}; //
+/// step s; mul0_coef = c_x (p piece j)`, whose last literal is the column.
 fn corrupt_one_coefficient(verilog: &str) -> (String, String) {
-    let bump = |line: &str, hex_at: usize| -> String {
-        let tick = hex_at + line[hex_at..].find("'h").unwrap();
+    let key = verilog
+        .lines()
+        .find_map(|l| {
+            let at = l.find("mul0_coef = ")?;
+            Some(l[at..at + l[at..].find(" piece")?].to_string())
+        })
+        .expect("a coefficient column in the microcode ROM");
+    let mut out = Vec::new();
+    let mut changed = Vec::new();
+    for line in verilog.lines() {
+        let row_end = line.find("};").filter(|_| line.contains(key.as_str()));
+        let Some(end) = row_end else {
+            out.push(line.to_string());
+            continue;
+        };
+        let tick = line[..end].rfind("'h").unwrap();
         let width: u32 = line[..tick]
             .rsplit(|c: char| !c.is_ascii_digit())
             .next()
             .unwrap()
             .parse()
             .unwrap();
-        let end = tick
-            + 2
-            + line[tick + 2..]
-                .find(|c: char| !c.is_ascii_hexdigit())
-                .unwrap();
         let value = u128::from_str_radix(&line[tick + 2..end], 16).unwrap();
         let bumped = (value + 1) & ((1u128 << width) - 1);
-        format!("{}{:x}{}", &line[..tick + 2], bumped, &line[end..])
-    };
-    // A ROM row `name[k] = {..., 25'h...}; // step s; mul0_coef = c_x (p piece j)`: the
-    // coefficient column is the row's last literal.
-    let rom_key = verilog.lines().find_map(|l| {
-        let at = l.find("mul0_coef = ")?;
-        Some(l[at..l[at..].find(" piece").map(|e| at + e)?].to_string())
-    });
-    let mut out = Vec::new();
-    let mut changed = Vec::new();
-    for line in verilog.lines() {
-        let hit = match &rom_key {
-            Some(key) if line.contains(key.as_str()) => {
-                line.find("};").map(|e| line[..e].rfind("'h").unwrap() - 2)
-            }
-            Some(_) => None,
-            None if changed.is_empty() => ["mul0_a", "mul0_b"].into_iter().find_map(|port| {
-                let at = line.find(port)?;
-                let start = at + line[at..].find("<= ")? + "<= ".len();
-                let value = line[start..].split(';').next().unwrap_or("");
-                value.contains("'h").then_some(start)
-            }),
-            None => None,
-        };
-        match hit {
-            Some(at) => {
-                let new_line = bump(line, at);
-                changed.push(format!("{} -> {}", line.trim(), new_line.trim()));
-                out.push(new_line);
-            }
-            None => out.push(line.to_string()),
-        }
+        let new_line = format!("{}{:x}{}", &line[..tick + 2], bumped, &line[end..]);
+        changed.push(format!("{} -> {}", line.trim(), new_line.trim()));
+        out.push(new_line);
     }
     assert!(!changed.is_empty(), "a coefficient literal to corrupt");
     (out.join("\n") + "\n", changed.join("; "))

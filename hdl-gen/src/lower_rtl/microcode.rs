@@ -99,12 +99,17 @@ impl Lowering<'_> {
         (c == cond && otherwise.is_empty() && on == step && plain).then_some(arms.as_slice())
     }
 
+    /// Whether the schedule is long enough for the microcode (it looks two steps ahead); when
+    /// it is not, the step cases stay as they are and no ROM column can carry data.
+    pub(super) fn microcode_runs(&self) -> bool {
+        self.ir.schedule.length >= 2
+    }
+
     pub(super) fn microcode(&mut self) -> Result<()> {
         let cond = self.ce_and("busy")?;
         let step = self.named("step")?;
         let last = self.ir.schedule.length;
-        if last < 2 {
-            // Too short to look two steps ahead; the step cases stay as they are.
+        if !self.microcode_runs() {
             return Ok(());
         }
         let steps = last as usize + 1;
@@ -260,7 +265,7 @@ impl Lowering<'_> {
                 .collect();
             self.body[f.item] = Self::clocked_when(cond.clone(), vec![Stmt::Case { on, arms }]);
         }
-        let rom_data = self.rom_data.clone();
+        let rom_data = std::mem::take(&mut self.rom_data);
         let control = |s: usize, k: usize| -> i128 {
             if let Some(&(_, d)) = data_words.iter().find(|&&(w, _)| w == k) {
                 return rom_data[d].values[s];

@@ -117,7 +117,7 @@ impl Lowering<'_> {
     /// none, or the schedule is too short for microcode and the constants stay in the mux).
     fn coefficient_width(&self, u: usize) -> Option<u32> {
         let g = &self.ir.graph;
-        if self.ir.schedule.length < 2 {
+        if !self.microcode_runs() {
             return None;
         }
         self.ir.schedule.multipliers[u]
@@ -130,20 +130,9 @@ impl Lowering<'_> {
 
     /// Piece `index` of `count` of an operand `own` bits wide, on a port of `bits` bits, from
     /// `bits_of(lo, len)` (bits `[lo, lo + len)` of the operand): low pieces are `bits - 1`
-    /// bits, zero-extended; the top piece is the operand's own top bits, its sign extended.
+    /// bits, zero-extended; the top piece is the operand's own top bits, its sign extended,
+    /// shifted left by `pre` zero bits inside the port (a top piece with room).
     fn piece(
-        &self,
-        bits_of: impl Fn(u32, u32) -> Result<Expr>,
-        count: u32,
-        index: u32,
-        bits: u32,
-        own: u32,
-    ) -> Result<Expr> {
-        self.piece_shifted(bits_of, count, index, bits, own, 0)
-    }
-
-    /// [`Self::piece`] shifted left by `pre` zero bits inside the port (a top piece with room).
-    fn piece_shifted(
         &self,
         bits_of: impl Fn(u32, u32) -> Result<Expr>,
         count: u32,
@@ -342,7 +331,7 @@ impl Lowering<'_> {
                             // constants, whatever their own widths (a pre-shifted top piece
                             // keeps its own bits: its room is counted from them).
                             let own = if pre > 0 { own_a } else { self.width_of(c) };
-                            self.piece_shifted(
+                            self.piece(
                                 |lo, len| Ok(self.slice(c, lo, len)),
                                 na,
                                 i,
@@ -351,7 +340,7 @@ impl Lowering<'_> {
                                 pre,
                             )?
                         }
-                        None => self.piece_shifted(
+                        None => self.piece(
                             |lo, len| self.operand_bits(a, lo, len),
                             na,
                             i,
@@ -366,6 +355,7 @@ impl Lowering<'_> {
                         k,
                         b_bits,
                         own_b,
+                        0,
                     )?;
                     load_a.push(Arm {
                         label: self.step_const(at),
