@@ -9,6 +9,7 @@ pub mod error;
 pub mod family;
 pub mod linalg;
 pub mod lqr;
+pub mod lqr_design;
 pub mod spec;
 pub mod workpiece;
 

@@ -114,6 +114,9 @@ pub struct DesignSpec {
     pub observer_measurement_noise: Option<Vec<f64>>,
     #[serde(default)]
     pub given: GivenSpec,
+    /// `[design.lqr]`: the weights of the plant-only LQR baseline (`lqr_design`); None: its defaults.
+    #[serde(default)]
+    pub lqr: Option<crate::lqr_design::LqrWeights>,
 }
 
 fn default_epsilon() -> f64 {
@@ -131,6 +134,7 @@ impl Default for DesignSpec {
             observer_process_noise: None,
             observer_measurement_noise: None,
             given: GivenSpec::default(),
+            lqr: None,
         }
     }
 }
@@ -834,6 +838,9 @@ impl Spec {
         if let Some(v) = &d.observer_measurement_noise {
             vector_of_len("design.observer_measurement_noise", v, m, true)?;
             entries_in_range("design.observer_measurement_noise", v, WEIGHT_RANGE, "")?;
+        }
+        if let Some(w) = &d.lqr {
+            w.validate()?;
         }
         let g = &d.given;
         let given: [(&str, &Option<Rows>, usize, usize); 6] = [
