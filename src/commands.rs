@@ -45,9 +45,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 
 pub fn design(path: Option<PathBuf>, json: bool) -> Result<()> {
     let t = Instant::now();
-    let (_, d) = load_design(&path)?;
+    let (spec, d) = load_design(&path)?;
+    let lqr = crate::sweep_command::lqr_of(&spec)?;
     if json {
-        outln!("{}", serde_json::to_string_pretty(&d.to_json())?);
+        let mut v = d.to_json();
+        if let Some(obj) = v.as_object_mut() {
+            obj.insert("lqr".into(), crate::sweep_command::lqr_json(&lqr));
+        }
+        outln!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
     let mut out = format!(
@@ -65,6 +70,7 @@ pub fn design(path: Option<PathBuf>, json: bool) -> Result<()> {
     for (name, e) in d.closed_loop_eigenvalues() {
         out.push_str(&report::eigenvalues(name, &e));
     }
+    out.push_str(&crate::sweep_command::lqr_text(&lqr));
     out.push_str("\nresiduals (normwise backward error):\n");
     for r in &d.residuals {
         out.push_str(&format!("  {:>10.3e}  {}\n", r.relative, r.equation));
@@ -520,6 +526,11 @@ fn make_controller(
 ) -> Result<Box<dyn Controller>> {
     match kind {
         ControllerKind::Float => Ok(Box::new(FloatController::new(d))),
+        ControllerKind::Lqr => {
+            let lqr = avc_design::lqr_design::design_lqr(spec)
+                .with_context(|| format!("cannot design the LQR of {}", spec.name))?;
+            Ok(Box::new(avc_design::lqr_design::DesignedLqr::new(&lqr)))
+        }
         ControllerKind::Fixed => {
             let label = match formats {
                 Formats::Analysed => "fixed",
@@ -625,10 +636,19 @@ pub struct SimulateOptions {
     /// With workpiece.frequency_schedule: how long after each frequency step the host loads the nearest family member (ms).
     #[arg(long, default_value_t = 200.0)]
     pub retune_delay_ms: f64,
+    /// FROM:TO:STEP in Hz: run the design against a disturbance at each frequency (--seconds per point) beside the designed LQR.
+    #[arg(long)]
+    pub sweep: Option<String>,
+    /// With --sweep: the attenuation (%) the deviation band must keep.
+    #[arg(long, default_value_t = 50.0)]
+    pub keep: f64,
 }
 
 pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
     let scheduled = load_spec(&path)?;
+    if o.sweep.is_some() {
+        return crate::sweep_command::simulate(scheduled, o);
+    }
     if !scheduled.workpiece.frequency_schedule.is_empty() {
         return crate::frequency_steps::simulate(scheduled, o);
     }
@@ -641,6 +661,8 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
         csv,
         plot,
         retune_delay_ms: _,
+        sweep: _,
+        keep: _,
     } = o;
     let t = Instant::now();
     let flow = match kind {
@@ -669,7 +691,7 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
         .map(|c| workpiece::attenuation(&off, &on, c, window))
         .collect();
     let elapsed = t.elapsed().as_secs_f64();
-    let comparison = if kind == ControllerKind::Float {
+    let comparison = if matches!(kind, ControllerKind::Float | ControllerKind::Lqr) {
         None
     } else {
         Some(compare_with_float(

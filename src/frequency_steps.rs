@@ -19,12 +19,12 @@ use anyhow::{bail, Context, Result};
 use avc_design::controller::{Controller, Status};
 use avc_design::family::{member_label, Member};
 use avc_design::lqr::{LqrController, PAPER_K, PAPER_L};
+use avc_design::lqr_design::{design_lqr, DesignedLqr};
 use avc_design::spec::{hertz_text, num_text, MAX_SCENARIO_S};
 use avc_design::workpiece::{self, Run, Workpiece};
 use avc_design::{Design, FloatController, Spec};
 use avc_plan::Plan;
 use fixed_model::FixedController;
-use std::path::Path;
 use std::time::Instant;
 
 /// The paper's Fig. 9 schedule and its ranges over it (not per segment).
@@ -37,6 +37,7 @@ const MAX_DELAY_MS: f64 = MAX_SCENARIO_S * 1e3;
 const WINDOW_S: f64 = 2.0;
 
 const LQR_NOTE: &str = "the paper's LQR gains as printed are used (float only); as the report says, they do not reproduce the paper's LQR: with the textbook observer sign A - L C is unstable, with the other sign (used here, A + L C stable) u = -K xhat barely moves y";
+const DESIGNED_NOTE: &str = "the LQR designed the paper's way on the plant alone (no exosystem): discrete Riccati gain and Kalman predictor on the ZOH-sampled plant, weights from [design.lqr] or its defaults (float only)";
 const WINDOW_NOTE: &str =
     "output 0 over the last 2 s of each segment, or over its second half when the segment is shorter than 4 s";
 
@@ -159,9 +160,9 @@ fn kick(tuned: &Run, fixed: &Run, at: usize, rate: f64) -> Kick {
 
 /// One retune the host made: the sample it took effect at and the member loaded.
 #[derive(Debug, Clone)]
-struct Retune {
-    sample: u64,
-    member: usize,
+pub struct Retune {
+    pub sample: u64,
+    pub member: usize,
 }
 
 /// The host and its controller: before the strobe of sample k it loads the member planned for k.
@@ -240,47 +241,53 @@ fn nearest(members: &[Member], hz: f64) -> usize {
 }
 
 /// One segment of the schedule as measured.
-struct SegmentResult {
-    start: usize,
-    end: usize,
-    hz: f64,
-    window: usize,
-    amplitude_off_mm: f64,
-    fixed: f64,
-    retuned: f64,
-    lqr: Option<f64>,
+pub struct SegmentResult {
+    pub start: usize,
+    pub end: usize,
+    pub hz: f64,
+    pub window: usize,
+    pub amplitude_off_mm: f64,
+    pub fixed: f64,
+    pub retuned: f64,
+    pub lqr: Option<f64>,
+    /// The designed plant-only LQR.
+    pub designed: Option<f64>,
     /// The member the retuned controller ran at the segment's end.
-    member: usize,
+    pub member: usize,
 }
 
-/// `simulate` when the spec has a frequency schedule (called by `commands::simulate`).
-pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
-    let t_start = Instant::now();
-    let kind = o.kind;
-    if kind != ControllerKind::Float && o.formats != Formats::Analysed {
-        bail!("--formats uniform: with a frequency schedule the fixed-point model runs the family's plan (one set of analysed formats proven for every member); drop --formats");
-    }
-    let delay_ms = o.retune_delay_ms;
-    if !(delay_ms.is_finite() && (0.0..=MAX_DELAY_MS).contains(&delay_ms)) {
-        bail!("--retune-delay-ms: must be a delay in [0, {MAX_DELAY_MS}] ms, got {delay_ms}");
-    }
-    let schedule = spec.workpiece.frequency_schedule.clone();
-    let Some(&[last_t, _]) = schedule.last() else {
+/// Everything one scheduled run measured (the report's Fig. 9 rows and `simulate`'s output).
+pub struct Steps {
+    pub what: &'static str,
+    pub labels: Vec<String>,
+    pub members: Vec<Member>,
+    pub samples: usize,
+    pub wp: Workpiece,
+    pub off: Run,
+    pub fixed: Run,
+    pub tuned: Run,
+    /// The paper's printed LQR and the designed one (an error text when it cannot run).
+    pub lqr: std::result::Result<Run, String>,
+    pub designed: std::result::Result<Run, String>,
+    pub segments: Vec<SegmentResult>,
+    pub log: Vec<Retune>,
+    /// Outputs of the plant.
+    pub m: usize,
+}
+
+/// Runs the schedule of `spec` with the four controllers (and once with the controller off).
+pub fn measure(
+    spec: &Spec,
+    kind: ControllerKind,
+    amplitude: f64,
+    seconds: f64,
+    delay_ms: f64,
+) -> Result<Steps> {
+    let Some(&[last_t, _]) = spec.workpiece.frequency_schedule.last() else {
         bail!("spec {}: workpiece.frequency_schedule is empty", spec.name);
     };
-    let rate = workpiece::sample_rate_hz(&spec);
-    let seconds = o.seconds;
+    let rate = workpiece::sample_rate_hz(spec);
     let total_s = last_t + seconds;
-    if !(seconds.is_finite() && seconds * rate >= 2.0 && total_s <= MAX_SCENARIO_S) {
-        bail!(
-            "--seconds: with a frequency schedule it is the length of the last segment (from {} s on); it must hold at least 2 samples and end by {MAX_SCENARIO_S} s, got {seconds}",
-            num_text(last_t)
-        );
-    }
-    let amplitude = o.amplitude.unwrap_or(spec.workpiece.amplitude);
-    if !(amplitude.is_finite() && amplitude >= 0.0) {
-        bail!("--amplitude: must be >= 0 V, got {amplitude}");
-    }
     if spec.family.is_none() {
         bail!(
             "spec {}: the retuned controller needs a [family] of designs to retune among (e.g. [family] frequencies_hz = {{ from = 8.0, to = 20.0, step = 0.5 }}); the spec has none",
@@ -296,7 +303,7 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
         .collect();
     let samples = (total_s * rate).round() as usize;
     let delay = (delay_ms * 1e-3 * rate).round() as u64;
-    let wp = Workpiece::new(&spec, amplitude)?;
+    let wp = Workpiece::new(spec, amplitude)?;
     let starts = wp.segment_starts();
     // The host's plan: each step's nearest member, `delay` samples after the step.
     let host: Vec<(u64, usize)> = starts
@@ -304,7 +311,7 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
         .map(|&(k, hz)| (k.saturating_add(delay), nearest(&members, hz)))
         .collect();
 
-    let own = avc_design::design(&spec).with_context(|| format!("cannot design {}", spec.name))?;
+    let own = avc_design::design(spec).with_context(|| format!("cannot design {}", spec.name))?;
     let (mut fixed_ctrl, tunable): (Box<dyn Controller>, Tunable) = match kind {
         ControllerKind::Float => {
             let mut designs: Vec<Option<Design>> = vec![None; members.len()];
@@ -346,9 +353,10 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
                 },
             )
         }
+        ControllerKind::Lqr => bail!("--controller lqr: not an AVC form"),
         ControllerKind::Fixed => {
             let family =
-                crate::commands::family_plan(&spec)?.context("the spec has no [family]")?;
+                crate::commands::family_plan(spec)?.context("the spec has no [family]")?;
             let plans: Vec<Plan> = family.members.into_iter().map(|m| m.plan).collect();
             (
                 Box::new(FixedController::new(&plans[0], &spec.io, "fixed")),
@@ -360,7 +368,7 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
         }
     };
     let what = match kind {
-        ControllerKind::Float => "float",
+        ControllerKind::Float | ControllerKind::Lqr => "float",
         ControllerKind::Fixed => "fixed-point model",
         ControllerKind::Rtl => "RTL under Verilator, retuned through the bank's host port",
     };
@@ -376,19 +384,25 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
         label: format!("retuned ({what})"),
     };
 
-    let off = workpiece::run(&spec, amplitude, samples, None)?;
-    let fixed = workpiece::run(&spec, amplitude, samples, Some(fixed_ctrl.as_mut()))
+    let off = workpiece::run(spec, amplitude, samples, None)?;
+    let fixed = workpiece::run(spec, amplitude, samples, Some(fixed_ctrl.as_mut()))
         .context("the fixed (never retuned) controller")?;
-    let tuned = workpiece::run(&spec, amplitude, samples, Some(&mut retuned))
+    let tuned = workpiece::run(spec, amplitude, samples, Some(&mut retuned))
         .context("the retuned controller")?;
     retuned
         .inner
         .check_id()
         .map_err(|e| anyhow::anyhow!("the retuned RTL: {e}"))?;
-    let lqr: std::result::Result<Run, String> = LqrController::paper(&spec)
+    let lqr: std::result::Result<Run, String> = LqrController::paper(spec)
         .map_err(|e| e.to_string())
         .and_then(|mut c| {
-            workpiece::run(&spec, amplitude, samples, Some(&mut c)).map_err(|e| e.to_string())
+            workpiece::run(spec, amplitude, samples, Some(&mut c)).map_err(|e| e.to_string())
+        });
+    let designed: std::result::Result<Run, String> = design_lqr(spec)
+        .map_err(|e| e.to_string())
+        .and_then(|d| {
+            let mut c = DesignedLqr::new(&d);
+            workpiece::run(spec, amplitude, samples, Some(&mut c)).map_err(|e| e.to_string())
         });
 
     let window_max = (WINDOW_S * rate).round() as usize;
@@ -420,6 +434,7 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
             fixed: pct(&fixed, end, window),
             retuned: pct(&tuned, end, window),
             lqr: lqr.as_ref().ok().map(|r| pct(r, end, window)),
+            designed: designed.as_ref().ok().map(|r| pct(r, end, window)),
             member,
         };
         let figures = [
@@ -427,6 +442,7 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
             Some(seg.fixed),
             Some(seg.retuned),
             seg.lqr,
+            seg.designed,
         ];
         if figures.iter().flatten().any(|v| !v.is_finite()) {
             bail!(
@@ -438,6 +454,71 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
         segments.push(seg);
     }
 
+    Ok(Steps {
+        what,
+        labels,
+        members,
+        samples,
+        wp,
+        off,
+        fixed,
+        tuned,
+        lqr,
+        designed,
+        segments,
+        log: retuned.log,
+        m: own.m(),
+    })
+}
+
+/// `simulate` when the spec has a frequency schedule (called by `commands::simulate`).
+pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
+    let t_start = Instant::now();
+    let kind = o.kind;
+    if kind == ControllerKind::Lqr {
+        return Err(crate::Usage("--controller lqr: with a frequency schedule both LQRs (the paper's printed gains and the designed one) run beside the AVC; choose the AVC's form with --controller float, fixed or rtl".into()).into());
+    }
+    if kind != ControllerKind::Float && o.formats != Formats::Analysed {
+        bail!("--formats uniform: with a frequency schedule the fixed-point model runs the family's plan (one set of analysed formats proven for every member); drop --formats");
+    }
+    let delay_ms = o.retune_delay_ms;
+    if !(delay_ms.is_finite() && (0.0..=MAX_DELAY_MS).contains(&delay_ms)) {
+        bail!("--retune-delay-ms: must be a delay in [0, {MAX_DELAY_MS}] ms, got {delay_ms}");
+    }
+    let schedule = spec.workpiece.frequency_schedule.clone();
+    let Some(&[last_t, _]) = schedule.last() else {
+        bail!("spec {}: workpiece.frequency_schedule is empty", spec.name);
+    };
+    let rate = workpiece::sample_rate_hz(&spec);
+    let seconds = o.seconds;
+    let total_s = last_t + seconds;
+    if !(seconds.is_finite() && seconds * rate >= 2.0 && total_s <= MAX_SCENARIO_S) {
+        bail!(
+            "--seconds: with a frequency schedule it is the length of the last segment (from {} s on); it must hold at least 2 samples and end by {MAX_SCENARIO_S} s, got {seconds}",
+            num_text(last_t)
+        );
+    }
+    let amplitude = o.amplitude.unwrap_or(spec.workpiece.amplitude);
+    if !(amplitude.is_finite() && amplitude >= 0.0) {
+        bail!("--amplitude: must be >= 0 V, got {amplitude}");
+    }
+    let st = measure(&spec, kind, amplitude, seconds, delay_ms)?;
+    let Steps {
+        what,
+        labels,
+        members,
+        samples,
+        wp,
+        off,
+        fixed,
+        tuned,
+        lqr,
+        designed,
+        segments,
+        log,
+        m,
+    } = st;
+    let retuned_log = log;
     let paper_schedule = schedule.len() == PAPER_FREQUENCIES_HZ.len()
         && schedule
             .iter()
@@ -454,12 +535,12 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
             spec.name,
             num_text(delay_ms)
         );
-        let svg = plot_svg(
+        let svg = crate::frequency_steps_output::plot_svg(
             &title,
             &off,
             &fixed,
             &tuned,
-            lqr.as_ref().ok(),
+            [lqr.as_ref().ok(), designed.as_ref().ok()],
             &segments,
             sample_s,
         )
@@ -467,9 +548,15 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
         crate::safe_io::write_file_atomic(p, svg.as_bytes())?;
     }
     if let Some(p) = &o.csv {
-        write_csv(p, &wp, &off, &fixed, &tuned, lqr.as_ref().ok(), sample_s)?;
+        crate::frequency_steps_output::write_csv(
+            p,
+            &wp,
+            &off,
+            [&fixed, &tuned],
+            [lqr.as_ref().ok(), designed.as_ref().ok()],
+            sample_s,
+        )?;
     }
-    let m = own.m();
     if o.json {
         let segs: Vec<serde_json::Value> = segments
             .iter()
@@ -488,12 +575,12 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
                         "fixed": s.fixed,
                         "retuned": s.retuned,
                         "lqr": s.lqr,
+                        "designed_lqr": s.designed,
                     },
                 })
             })
             .collect();
-        let retunes: Vec<serde_json::Value> = retuned
-            .log
+        let retunes: Vec<serde_json::Value> = retuned_log
             .iter()
             .map(|r| {
                 let kk = kick(&tuned, &fixed, r.sample as usize, rate);
@@ -510,7 +597,7 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
         let v = serde_json::json!({
             "spec": spec.name,
             "frequency_schedule": schedule,
-            "controller": match kind { ControllerKind::Float => "float", ControllerKind::Fixed => "fixed", ControllerKind::Rtl => "rtl" },
+            "controller": match kind { ControllerKind::Float | ControllerKind::Lqr => "float", ControllerKind::Fixed => "fixed", ControllerKind::Rtl => "rtl" },
             "seconds": t_of(samples),
             "last_segment_s": seconds,
             "sample_rate_hz": rate,
@@ -522,11 +609,15 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
                 "fixed": format!("the spec's design ({}), never retuned ({what})", labels[0]),
                 "retuned": format!("the family member nearest the scheduled frequency ({} members), loaded {} ms after each step; the reset member {} until the first retune ({what})", members.len(), num_text(delay_ms), labels[0]),
                 "lqr": LQR_NOTE,
+                "designed_lqr": DESIGNED_NOTE,
             },
             "lqr": {
                 "K": PAPER_K,
                 "L": PAPER_L,
                 "error": lqr.as_ref().err(),
+            },
+            "designed_lqr": {
+                "error": designed.as_ref().err(),
             },
             "segments": segs,
             "retunes": retunes,
@@ -534,6 +625,7 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
                 "fixed": fixed.max_abs_u,
                 "retuned": tuned.max_abs_u,
                 "lqr": lqr.as_ref().ok().map(|r| r.max_abs_u),
+                "designed_lqr": designed.as_ref().ok().map(|r| r.max_abs_u),
             },
             "paper": if paper_schedule {
                 serde_json::json!({
@@ -573,11 +665,15 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
         labels[0]
     );
     outln!("  LQR:     K = {PAPER_K:?}, L = {PAPER_L:?}^T, {LQR_NOTE}");
+    outln!("  LQR des.: {DESIGNED_NOTE}");
     if kind == ControllerKind::Fixed {
         outln!("  fixed point: fixed and retuned run the family plan's formats (the hardware's); retuning loads a member's plan into the model (FixedModel::retune), the state kept");
     }
     if let Err(e) = &lqr {
         outln!("  LQR not available for this spec: {e}");
+    }
+    if let Err(e) = &designed {
+        outln!("  designed LQR not available for this spec: {e}");
     }
     outln!("  attenuation 100 (1 - A_on / A_off) of {WINDOW_NOTE}");
     if m > 1 {
@@ -585,14 +681,15 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
     }
     outln!();
     outln!(
-        "  {:<8} {:<12} {:<10} {:<11} {:>8} {:>10} {:>8}  paper (Fig. 9)",
+        "  {:<8} {:<12} {:<10} {:<11} {:>8} {:>10} {:>8} {:>11}  paper (Fig. 9)",
         "segment",
         "time (s)",
         "frequency",
         "retuned to",
         "fixed %",
         "retuned %",
-        "LQR %"
+        "LQR %",
+        "LQR des. %"
     );
     for (i, s) in segments.iter().enumerate() {
         let paper = if paper_schedule {
@@ -604,18 +701,18 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
             "-".into()
         };
         outln!(
-            "  {:<8} {:<12} {:<10} {:<11} {:>8} {:>10} {:>8}  {paper}",
+            "  {:<8} {:<12} {:<10} {:<11} {:>8} {:>10} {:>8} {:>11}  {paper}",
             i + 1,
             format!("{}-{}", num_text(t_of(s.start)), num_text(t_of(s.end))),
             hertz_text(s.hz),
             labels[s.member],
             pct_text(s.fixed),
             pct_text(s.retuned),
-            s.lqr.map_or("n/a".into(), pct_text)
+            s.lqr.map_or("n/a".into(), pct_text),
+            s.designed.map_or("n/a".into(), pct_text)
         );
     }
-    let log: Vec<String> = retuned
-        .log
+    let log: Vec<String> = retuned_log
         .iter()
         .map(|r| {
             format!(
@@ -634,7 +731,7 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
             log.join(", ")
         }
     );
-    for r in &retuned.log {
+    for r in &retuned_log {
         let kk = kick(&tuned, &fixed, r.sample as usize, rate);
         outln!(
             "  kick at {} s: |u change| {:.4} V at the switch, largest change in the second before {:.4} V, the never-retuned controller's change at that instant {:.4} V",
@@ -645,10 +742,13 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
         );
     }
     outln!(
-        "  max |u|: fixed {:.4} V, retuned {:.4} V, LQR {}",
+        "  max |u|: fixed {:.4} V, retuned {:.4} V, LQR {}, designed LQR {}",
         fixed.max_abs_u,
         tuned.max_abs_u,
         lqr.as_ref()
+            .map_or("n/a".into(), |r| format!("{:.4} V", r.max_abs_u)),
+        designed
+            .as_ref()
             .map_or("n/a".into(), |r| format!("{:.4} V", r.max_abs_u))
     );
     outln!("  ({:.1} ms)", elapsed * 1e3);
@@ -661,7 +761,7 @@ fn pct_text(v: f64) -> String {
 }
 
 /// `v` with `decimals` decimals, without the sign of a value that rounds to zero.
-fn rounded(v: f64, decimals: usize) -> String {
+pub fn rounded(v: f64, decimals: usize) -> String {
     let s = format!("{v:.decimals$}");
     match s.strip_prefix('-') {
         Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
@@ -669,165 +769,3 @@ fn rounded(v: f64, decimals: usize) -> String {
     }
 }
 
-/// k, t, the scheduled frequency, y (output 0) of every run and u (input 0) of every controller.
-fn write_csv(
-    path: &Path,
-    wp: &Workpiece,
-    off: &Run,
-    fixed: &Run,
-    tuned: &Run,
-    lqr: Option<&Run>,
-    sample_s: f64,
-) -> Result<()> {
-    let mut s = String::from(
-        "k,t_s,frequency_hz,y_off_mm,y_fixed_mm,y_retuned_mm,y_lqr_mm,u_fixed_v,u_retuned_v,u_lqr_v\n",
-    );
-    let opt = |r: Option<&Run>, f: &dyn Fn(&Run) -> f64| {
-        r.map_or(String::new(), |r| format!("{:.9e}", f(r)))
-    };
-    for k in 0..off.y.len() {
-        let hz = wp.segment_at(k as u64).map_or(f64::NAN, |(_, f)| f);
-        s.push_str(&format!(
-            "{k},{:.6},{hz},{:.9e},{:.9e},{:.9e},{},{:.9e},{:.9e},{}\n",
-            k as f64 * sample_s,
-            off.y[k][0],
-            fixed.y[k][0],
-            tuned.y[k][0],
-            opt(lqr, &|r| r.y[k][0]),
-            fixed.u[k][0],
-            tuned.u[k][0],
-            opt(lqr, &|r| r.u[k][0]),
-        ));
-    }
-    crate::safe_io::write_file_atomic(path, s.as_bytes())
-}
-
-/// Points (t, v) decimated to each column's first, min, max and last values.
-fn decimate(v: &[f64], dt: f64, cols: usize) -> Vec<(f64, f64)> {
-    if v.len() <= 2 * cols {
-        return v
-            .iter()
-            .enumerate()
-            .map(|(k, x)| (k as f64 * dt, *x))
-            .collect();
-    }
-    let per = v.len().div_ceil(cols);
-    let mut out = Vec::with_capacity(4 * cols);
-    for (c, chunk) in v.chunks(per).enumerate() {
-        let k0 = c * per;
-        let (mut imin, mut imax) = (0, 0);
-        for (i, x) in chunk.iter().enumerate() {
-            if *x < chunk[imin] {
-                imin = i;
-            }
-            if *x > chunk[imax] {
-                imax = i;
-            }
-        }
-        let mut idx = vec![0, imin, imax, chunk.len() - 1];
-        idx.sort_unstable();
-        idx.dedup();
-        out.extend(idx.into_iter().map(|i| ((k0 + i) as f64 * dt, chunk[i])));
-    }
-    out
-}
-
-/// y of output 0 over time, one panel per run (same axes), the segment boundaries marked and
-/// each segment's frequency and attenuation written in it.
-fn plot_svg(
-    title: &str,
-    off: &Run,
-    fixed: &Run,
-    tuned: &Run,
-    lqr: Option<&Run>,
-    segments: &[SegmentResult],
-    dt: f64,
-) -> std::result::Result<String, String> {
-    use plotters::prelude::*;
-    const GREY: RGBColor = RGBColor(110, 110, 110);
-    const BLUE: RGBColor = RGBColor(31, 119, 180);
-    const ORANGE: RGBColor = RGBColor(255, 127, 14);
-    const RED: RGBColor = RGBColor(214, 39, 40);
-    let first = |r: &Run| r.y.iter().map(|v| v[0]).collect::<Vec<f64>>();
-    type Figure = fn(&SegmentResult) -> Option<f64>;
-    let mut panels: Vec<(&str, RGBColor, Vec<f64>, Option<Figure>)> = vec![
-        ("controller off", GREY, first(off), None),
-        (
-            "fixed (never retuned)",
-            BLUE,
-            first(fixed),
-            Some(|s| Some(s.fixed)),
-        ),
-        ("retuned", ORANGE, first(tuned), Some(|s| Some(s.retuned))),
-    ];
-    if let Some(l) = lqr {
-        panels.push(("LQR (paper's gains)", RED, first(l), Some(|s| s.lqr)));
-    }
-    let peak = panels
-        .iter()
-        .flat_map(|p| p.2.iter())
-        .fold(
-            0.0f64,
-            |a, v| if v.is_finite() { a.max(v.abs()) } else { a },
-        )
-        .max(1e-9)
-        * 1.25;
-    let t_end = (off.y.len().max(1)) as f64 * dt;
-    let (w, h) = (900u32, 30 + 190 * panels.len() as u32);
-    let mut s = String::new();
-    {
-        let root = SVGBackend::with_string(&mut s, (w, h)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
-        let body = root
-            .titled(title, ("sans-serif", 16))
-            .map_err(|e| e.to_string())?;
-        let areas = body.split_evenly((panels.len(), 1));
-        for ((label, colour, values, figure), area) in panels.iter().zip(&areas) {
-            let mut chart = ChartBuilder::on(area)
-                .caption(*label, ("sans-serif", 13))
-                .margin(6)
-                .x_label_area_size(30)
-                .y_label_area_size(70)
-                .build_cartesian_2d(0.0..t_end, -peak..peak)
-                .map_err(|e| e.to_string())?;
-            chart
-                .configure_mesh()
-                .x_desc("time (s)")
-                .y_desc("y (mm)")
-                .light_line_style(WHITE.mix(0.0))
-                .draw()
-                .map_err(|e| e.to_string())?;
-            let c = *colour;
-            chart
-                .draw_series(LineSeries::new(
-                    decimate(values, dt, 800),
-                    c.stroke_width(1),
-                ))
-                .map_err(|e| e.to_string())?;
-            for seg in segments {
-                let t0 = seg.start as f64 * dt;
-                if seg.start > 0 {
-                    chart
-                        .draw_series(std::iter::once(PathElement::new(
-                            vec![(t0, -peak), (t0, peak)],
-                            BLACK.mix(0.5).stroke_width(1),
-                        )))
-                        .map_err(|e| e.to_string())?;
-                }
-                let text = match figure.and_then(|f| f(seg)) {
-                    Some(v) => format!("{} Hz: {} %", num_text(seg.hz), rounded(v, 0)),
-                    None => format!("{} Hz", num_text(seg.hz)),
-                };
-                chart
-                    .draw_series(std::iter::once(Text::new(
-                        text,
-                        (t0 + 0.01 * t_end, peak * 0.92),
-                        ("sans-serif", 11).into_font().color(&BLACK),
-                    )))
-                    .map_err(|e| e.to_string())?;
-            }
-        }
-        root.present().map_err(|e| e.to_string())?;
-    }
-    Ok(s)
-}

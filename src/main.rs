@@ -24,10 +24,13 @@ macro_rules! out {
 mod coefficients;
 mod commands;
 mod frequency_steps;
+mod frequency_steps_output;
 mod plot;
 mod report;
 mod safe_io;
 mod spec_location;
+mod sweep;
+mod sweep_command;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -59,11 +62,29 @@ impl std::error::Error for Mismatch {}
 /// Exit code of a verification mismatch.
 pub const EXIT_MISMATCH: u8 = 3;
 
+/// A usage error found after parsing (a flag's value that contradicts itself or the spec): exit
+/// code 2, as clap gives for a bad flag.
+#[derive(Debug)]
+pub struct Usage(pub String);
+
+impl std::fmt::Display for Usage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Usage {}
+
+/// Exit code of a usage error.
+pub const EXIT_USAGE: u8 = 2;
+
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum ControllerKind {
     Float,
     Fixed,
     Rtl,
+    /// the LQR designed on the plant alone ([design.lqr]; float)
+    Lqr,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -209,6 +230,8 @@ fn main() -> ExitCode {
             eprintln!("error: {e:#}");
             if e.downcast_ref::<Mismatch>().is_some() {
                 ExitCode::from(EXIT_MISMATCH)
+            } else if e.downcast_ref::<Usage>().is_some() {
+                ExitCode::from(EXIT_USAGE)
             } else {
                 ExitCode::FAILURE
             }

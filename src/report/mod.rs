@@ -5,7 +5,10 @@ pub mod make;
 mod plots;
 mod render;
 mod sim;
+mod sweep;
 mod tools;
+
+pub use sweep::plot as sweep_plot;
 
 use avc_design::linalg::Mat;
 use nalgebra::Complex;
