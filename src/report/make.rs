@@ -122,6 +122,8 @@ pub struct Report {
     pub timing: Timing,
     pub accuracy: Accuracy,
     pub experiments: Vec<Row>,
+    /// The frequency-deviation sweep, the designed LQR's weight study and the spectra of Fig. 10.
+    pub robustness: super::robustness::Robustness,
     pub baseline: super::baseline::Baseline,
     /// The observer's coordinates the plan chose and every candidate's cost.
     pub realization: Realization,
@@ -300,9 +302,13 @@ pub fn report(o: ReportOptions) -> Result<()> {
 
     p.step("the paper's experiments");
     let bar = p.bar.clone();
-    let experiments = sim::experiments(o.quick, &mut |m| {
+    let mut experiments = sim::experiments(o.quick, &mut |m| {
         bar.set_message(format!("the paper's experiments: {m}"))
     })?;
+    let robustness = super::robustness::measure(o.quick, full, &mut |m| {
+        bar.set_message(format!("the paper's experiments: {m}"))
+    })?;
+    experiments.extend(super::robustness::rows(&robustness)?);
 
     p.step("plots");
     let s = &g.summary;
@@ -421,6 +427,7 @@ pub fn report(o: ReportOptions) -> Result<()> {
             super::plots::experiments_plot(&bars).map_err(err)?,
         ),
     ];
+    let robustness_plots = super::robustness::plots(&robustness).map_err(err)?;
     let report = Report {
         spec: spec.name.clone(),
         module: module.clone(),
@@ -432,6 +439,7 @@ pub fn report(o: ReportOptions) -> Result<()> {
         timing,
         accuracy,
         experiments,
+        robustness,
         baseline,
         realization: Realization {
             coordinates: flow.plan.coordinates,
@@ -443,11 +451,15 @@ pub fn report(o: ReportOptions) -> Result<()> {
                 file: (*f).into(),
                 title: (*t).into(),
             })
+            .chain(robustness_plots.iter().map(|(f, t, _)| PlotRef {
+                file: f.clone(),
+                title: t.clone(),
+            }))
             .collect(),
     };
 
     p.step("writing");
-    let blocks = document(&report, &plots, &fx, period);
+    let blocks = document(&report, &plots, &robustness_plots, &fx, period);
     let mut files: Vec<(String, Vec<u8>)> = vec![
         ("report.md".into(), render::markdown(&blocks).into_bytes()),
         (
@@ -461,6 +473,9 @@ pub fn report(o: ReportOptions) -> Result<()> {
     ];
     for (f, _, svg) in &plots {
         files.push(((*f).into(), svg.clone().into_bytes()));
+    }
+    for (f, _, svg) in &robustness_plots {
+        files.push((f.clone(), svg.clone().into_bytes()));
     }
     crate::safe_io::write_files_atomic(&dir, &files)
         .with_context(|| format!("cannot write the report to {}", dir.display()))?;
@@ -567,7 +582,13 @@ fn opt(v: Option<f64>, d: usize) -> String {
 }
 
 /// The report's text: the same blocks become Markdown and HTML.
-fn document(r: &Report, plots: &[(&str, &str, String)], fx: &Trace, period: u64) -> Vec<Block> {
+fn document(
+    r: &Report,
+    plots: &[(&str, &str, String)],
+    robustness_plots: &[(String, String, String)],
+    fx: &Trace,
+    period: u64,
+) -> Vec<Block> {
     let mut b = Vec::new();
     let res = &r.resources;
     let g = &r.generator;
@@ -809,6 +830,11 @@ fn document(r: &Report, plots: &[(&str, &str, String)], fx: &Trace, period: u64)
                 ]
             })
             .collect(),
+    ));
+    b.extend(super::robustness::blocks(
+        &r.robustness,
+        r.mode == "quick",
+        robustness_plots,
     ));
     b.extend(super::baseline::blocks(&r.baseline));
     b.push(Block::Heading(2, "6. Plots".into()));

@@ -4,7 +4,10 @@ mod baseline;
 pub mod make;
 mod plots;
 mod render;
+mod robustness;
 mod sim;
+mod spectra;
+mod steps;
 mod sweep;
 mod tools;
 

@@ -459,16 +459,28 @@ pub fn experiments(quick: bool, tick: &mut dyn FnMut(&str)) -> Result<Vec<Row>> 
             note: "the paper's K and L as printed do not reproduce its LQR: with the textbook observer sign A - L C is unstable, with the other sign (used here, A + L C stable) u = -K xhat barely moves y; float only".into(),
         });
     }
-    rows.push(Row {
-        experiment: "frequency feedback (adaptive law), Fig. 9c".into(),
-        case: "adaptive".into(),
-        metric: "attenuation %".into(),
-        paper: "better than fixed AVC".into(),
-        paper_value: None,
-        float: None,
-        fixed: None,
-        note: "not yet reproduced: the adaptive frequency law is not implemented".into(),
-    });
+    for f in [18.0, 17.0, 16.0, 15.0, 14.0] {
+        let mut truth = s15.clone();
+        truth.disturbance.frequencies_hz = vec![f];
+        let n = samples_of(&truth, len.attenuation_s);
+        let w = window_of(&truth);
+        let amplitude = truth.workpiece.amplitude;
+        let off = trace(&truth, amplitude, n, None)?;
+        let d = avc_design::lqr_design::design_lqr(&truth)?;
+        let mut lqr = avc_design::lqr_design::DesignedLqr::new(&d);
+        let on = trace(&truth, amplitude, n, Some(&mut lqr))?;
+        let max_u = on.u.iter().map(|u| u[0].abs()).fold(0.0, f64::max);
+        rows.push(Row {
+            experiment: "designed at 15 Hz, real frequency 18 -> 14 Hz".into(),
+            case: format!("designed LQR at {f} Hz"),
+            metric: "attenuation %".into(),
+            paper: "36-66 % (range over 18 -> 14 Hz)".into(),
+            paper_value: None,
+            float: Some(attenuation_pct(&off, &on, w)),
+            fixed: None,
+            note: format!("the LQR designed the paper's way on (A, B, C) alone (discrete Riccati and Kalman predictor, q = {}, r = {}): max |u| {max_u:.4} V of its {} V limit; it has no internal model of the disturbance (section 4.2); float only", avc_design::spec::num_text(d.weights.q), avc_design::spec::num_text(d.weights.r), avc_design::spec::num_text(d.limit[0])),
+        });
+    }
     Ok(rows)
 }
 

@@ -62,10 +62,25 @@ fn nominal(r: &SweepResult) -> Option<&crate::sweep::SweepPoint> {
     r.points.iter().find(|p| (p.frequency_hz - r.design_hz).abs() < 1e-9)
 }
 
-/// Why our attenuation differs from the paper's (the reason column), with our nominal figure.
-fn model_note(r: &SweepResult) -> String {
-    let at = nominal(r).map_or("n/a".into(), |p| format!("{:.1} %", p.fixed_pct.unwrap_or(p.float_pct)));
-    format!("one model (17) for every frequency; the paper identified a model per frequency that it did not print, and ours attenuates less at 14-17 Hz (this design at its own {} Hz: {at} against the paper's 83 %)", num_text(r.design_hz))
+/// Why our attenuation at point `p` differs from the paper's `paper` (the reason column, one line).
+fn model_note(r: &SweepResult, p: &crate::sweep::SweepPoint, paper: f64) -> String {
+    let ours = p.fixed_pct.unwrap_or(p.float_pct);
+    let (at, gain0) = nominal(r).map_or(("n/a".to_string(), f64::NAN), |q| {
+        (format!("{:.1} %", q.fixed_pct.unwrap_or(q.float_pct)), q.plant_gain_mm_per_v)
+    });
+    if (p.frequency_hz - r.design_hz).abs() < 1e-9 {
+        format!("in our model (17) the actuator limit binds at the design's own frequency (the row \"attenuation, w = 0.2 V\" at {} Hz measures it); the paper used a model per frequency that it did not print", num_text(r.design_hz))
+    } else if ours > paper {
+        format!("ours is higher: in (17) the plant's gain at {} Hz is {:.3} mm/V against {:.3} mm/V at {} Hz, so the 0.2 V actuator reaches further, and the fast observer still follows part of an off-frequency disturbance; the paper's workpiece at {} Hz was not (17)", num_text(p.frequency_hz), p.plant_gain_mm_per_v, gain0, num_text(r.design_hz), num_text(p.frequency_hz))
+    } else {
+        format!("ours is lower: in (17) the actuator limit binds near the design frequency (at {} Hz itself {at} against the paper's 83 %) and the internal model is off by {:+.1} %; the paper used a model per frequency that it did not print", num_text(r.design_hz), p.deviation_pct)
+    }
+}
+
+/// The band's reason: our nominal figure against the paper's.
+fn band_note(r: &SweepResult) -> String {
+    let at = nominal(r).map_or("n/a".to_string(), |q| format!("{:.1} %", q.fixed_pct.unwrap_or(q.float_pct)));
+    format!("our 15 Hz design attenuates {at} at its own frequency in (17) against the paper's 83 % (one model for every frequency; the paper used a model per frequency it did not print), so the band around it differs")
 }
 
 /// The LQR's reason, from the figures of the point at the design frequency.
@@ -85,7 +100,7 @@ pub fn rows(r: &SweepResult) -> Vec<Row> {
         let ours = p.fixed_pct.unwrap_or(p.float_pct);
         let note = match paper {
             Some(v) if (v - ours).abs() <= 5.0 => format!("within 5 points of the paper ({:+.1})", ours - v),
-            Some(v) => format!("{:+.1} points: {}", ours - v, model_note(r)),
+            Some(v) => format!("{:+.1} points: {}", ours - v, model_note(r, p, v)),
             None => "the paper measured [8, 13] and [19, 22] Hz but printed only 10 and 20 Hz".into(),
         };
         let rtl = match (p.rtl_pct, p.rtl_equals_fixed) {
@@ -125,7 +140,7 @@ pub fn rows(r: &SweepResult) -> Vec<Row> {
                 "{}; {}",
                 sweep::band_text(b, r.design_hz),
                 if b.controller.starts_with("AVC") {
-                    model_note(r)
+                    band_note(r)
                 } else {
                     lqr_note(r)
                 }
@@ -195,7 +210,7 @@ pub fn blocks(r: &SweepResult, quick: bool) -> Vec<Block> {
         r.bands.iter().map(|x| sweep::band_text(x, r.design_hz)).collect(),
     ));
     b.push(Block::List(vec![
-        format!("AVC against the paper: {}.", model_note(r)),
+        format!("AVC against the paper: {}.", band_note(r)),
         format!("Designed LQR: {}.", lqr_note(r)),
     ]));
     b

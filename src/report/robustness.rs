@@ -1,0 +1,176 @@
+//! The report's robustness results beside the experiment table: the frequency-deviation sweep (4.1), the designed LQR and its weights (4.2), the spectra of Fig. 10 (4.3), and the Fig. 9 rows of the scheduled run.
+
+use super::render::Block;
+use super::sim::Row;
+use super::spectra::{self, Spectra};
+use crate::sweep::SweepResult;
+use anyhow::{Context, Result};
+use avc_design::lqr_design::{design_lqr, DesignedLqr, LqrWeights};
+use avc_design::spec::num_text;
+use avc_design::workpiece;
+use avc_design::Spec;
+use serde::Serialize;
+
+/// The output weights of the LQR weight study (r = 1, the Kalman weights at their defaults).
+const STUDY_Q: [f64; 4] = [1.0, 1e2, 1e4, 1e6];
+
+/// The designed LQR at the 15 Hz design's own frequency, with one output weight.
+#[derive(Debug, Clone, Serialize)]
+pub struct WeightPoint {
+    pub q: f64,
+    pub r: f64,
+    pub k: Vec<f64>,
+    pub attenuation_pct: f64,
+    pub max_abs_u_v: f64,
+    pub u_limit_v: f64,
+    /// Share of the samples (last 2 s) at the limit.
+    pub saturated_pct: f64,
+    pub gain_margin_db: Option<f64>,
+    pub phase_margin_deg: Option<f64>,
+}
+
+/// Everything of this part, for report.json.
+#[derive(Debug, Clone, Serialize)]
+pub struct Robustness {
+    pub sweep: SweepResult,
+    pub lqr_weights: Vec<WeightPoint>,
+    pub spectra: Vec<Spectra>,
+}
+
+const PAPER_15: &str = include_str!("../../examples/paper-15hz.toml");
+
+fn weight_study(quick: bool) -> Result<Vec<WeightPoint>> {
+    let base = Spec::from_toml(PAPER_15)?;
+    let seconds = super::sweep::seconds_per_point(quick);
+    let rate = workpiece::sample_rate_hz(&base);
+    let n = (seconds * rate).round() as usize;
+    let window = (crate::sweep::WINDOW_S * rate).round() as usize;
+    let amp = base.workpiece.amplitude;
+    let off = workpiece::run(&base, amp, n, None)?;
+    let mut out = Vec::new();
+    for q in STUDY_Q {
+        let mut spec = base.clone();
+        spec.design.lqr = Some(LqrWeights {
+            q,
+            ..LqrWeights::default()
+        });
+        let d = design_lqr(&spec).with_context(|| format!("the LQR with q = {q}"))?;
+        let mut c = DesignedLqr::new(&d);
+        let on = workpiece::run(&spec, amp, n, Some(&mut c))?;
+        let tail = &on.u[on.u.len().saturating_sub(window)..];
+        let at_limit = tail.iter().filter(|u| u[0].abs() >= d.limit[0]).count();
+        out.push(WeightPoint {
+            q,
+            r: d.weights.r,
+            k: d.k.iter().copied().collect(),
+            attenuation_pct: 100.0 * workpiece::attenuation(&off, &on, 0, window),
+            max_abs_u_v: on.max_abs_u,
+            u_limit_v: d.limit[0],
+            saturated_pct: 100.0 * at_limit as f64 / tail.len().max(1) as f64,
+            gain_margin_db: d.margins.and_then(|m| m.gain_margin_db),
+            phase_margin_deg: d.margins.and_then(|m| m.phase_margin_deg),
+        });
+    }
+    Ok(out)
+}
+
+/// Runs the sweep (the RTL at three points when `full`), the weight study and the spectra.
+pub fn measure(quick: bool, full: bool, tick: &mut dyn FnMut(&str)) -> Result<Robustness> {
+    let sweep = super::sweep::measure(quick, full, &mut |f| {
+        tick(&format!("frequency-deviation sweep, {} Hz", num_text(f)))
+    })?;
+    tick("the designed LQR's weights");
+    let lqr_weights = weight_study(quick)?;
+    tick("spectra at 10 and 14 Hz");
+    let spectra = spectra::measure(quick)?;
+    Ok(Robustness {
+        sweep,
+        lqr_weights,
+        spectra,
+    })
+}
+
+/// The experiment table's rows of this part: the sweep's, the scheduled Fig. 9 run's.
+pub fn rows(r: &Robustness) -> Result<Vec<Row>> {
+    let mut rows = super::sweep::rows(&r.sweep);
+    rows.extend(super::steps::rows()?);
+    Ok(rows)
+}
+
+/// (file, title, SVG) of this part's plots.
+pub fn plots(r: &Robustness) -> std::result::Result<Vec<(String, String, String)>, String> {
+    let mut v = vec![(
+        "sweep.svg".to_string(),
+        "attenuation against disturbance frequency (15 Hz design)".to_string(),
+        super::sweep::plot(&r.sweep)?,
+    )];
+    for s in &r.spectra {
+        v.push((
+            format!("spectrum-{}hz.svg", num_text(s.design_hz)),
+            format!(
+                "Fig. 10: spectrum of y at {} Hz, controller off, AVC, designed LQR",
+                num_text(s.design_hz)
+            ),
+            spectra::plot(s)?,
+        ));
+    }
+    Ok(v)
+}
+
+/// Sections 4.1-4.3, the plots inline.
+pub fn blocks(r: &Robustness, quick: bool, plots: &[(String, String, String)]) -> Vec<Block> {
+    let plot = |file: &str| {
+        plots
+            .iter()
+            .find(|p| p.0 == file)
+            .map(|p| Block::Plot(p.0.clone(), p.1.clone(), p.2.clone()))
+    };
+    let mut b = super::sweep::blocks(&r.sweep, quick);
+    b.extend(plot("sweep.svg"));
+    b.push(Block::Heading(3, "4.2 The designed LQR and its weights".into()));
+    b.push(Block::Para(format!(
+        "The paper's LQR is designed on the model (1) with Q = 0: the plant (A, B, C) alone, without the exosystem. Ours is designed the same way in discrete time, on the ZOH sampling of the plant over the 1 ms sample period (the loop the controller runs in, so no continuous gain is discretised): a Riccati state feedback minimising the sum of q y^2 + r u^2, a Kalman predictor with process noise w I and measurement noise v I (sampled as w Ts and v / Ts), u = -K xhat limited to h_limit + f_limit = the most the AVC's law (13) can emit. Weights from the spec's [design.lqr] {{ q, r, w, v }}; the examples give none, so the defaults q = 1, r = 1, w = 1e-4, v = 1e-4 run in every row above. Not tuned toward the paper's figures; the study below changes the output weight q alone, on the 15 Hz spec at 15 Hz, {} s runs:",
+        num_text(super::sweep::seconds_per_point(quick))
+    )));
+    let opt = |v: Option<f64>, unit: &str| v.map_or("unbounded".to_string(), |x| format!("{x:.1}{unit}"));
+    b.push(Block::Table(
+        ["q (per mm^2)", "r (per V^2)", "K", "attenuation %", "max |u| (V)", "at the limit (last 2 s)", "gain margin", "phase margin"]
+            .map(String::from)
+            .to_vec(),
+        r.lqr_weights
+            .iter()
+            .map(|w| {
+                vec![
+                    num_text(w.q),
+                    num_text(w.r),
+                    format!("[{}]", w.k.iter().map(|k| format!("{k:.4}")).collect::<Vec<_>>().join(", ")),
+                    format!("{:.1}", w.attenuation_pct),
+                    format!("{:.4} of {}", w.max_abs_u_v, num_text(w.u_limit_v)),
+                    format!("{:.0} %", w.saturated_pct),
+                    opt(w.gain_margin_db, " dB"),
+                    opt(w.phase_margin_deg, " deg"),
+                ]
+            })
+            .collect(),
+    ));
+    let nominal = r.sweep.points.iter().find(|p| (p.frequency_hz - r.sweep.design_hz).abs() < 1e-9);
+    if let (Some(p), Some(first), Some(last)) = (nominal, r.lqr_weights.first(), r.lqr_weights.last()) {
+        b.push(Block::Para(format!(
+            "What it does and why: at {} Hz the plant's gain is {:.3} mm/V and the uncontrolled vibration {:.3} mm. With the default weights the LQR is a gentle regulator (max |u| {:.4} V): it damps the plant but, with no model of the disturbance, it does not drive u against a vibration its weights hardly price, so it attenuates {:.1} %. Raising q makes the feedback high-gain: at q = {} it uses the whole {} V limit {:.0} % of the time and attenuates {:.1} %, by brute feedback through the saturated actuator rather than by cancellation. The AVC's steady-state output stays within h + alpha f, below that limit: its internal model cancels the disturbance at its own frequency instead. The paper's comparison (AVC 65-83 % against LQR 36-66 %) cannot be told apart from this choice of weights, which the paper does not print.",
+            num_text(p.frequency_hz),
+            p.plant_gain_mm_per_v,
+            p.amplitude_off_mm,
+            first.max_abs_u_v,
+            first.attenuation_pct,
+            num_text(last.q),
+            num_text(last.u_limit_v),
+            last.saturated_pct,
+            last.attenuation_pct
+        )));
+    }
+    b.extend(spectra::blocks(&r.spectra));
+    for s in &r.spectra {
+        b.extend(plot(&format!("spectrum-{}hz.svg", num_text(s.design_hz))));
+    }
+    b
+}
