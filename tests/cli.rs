@@ -35,6 +35,7 @@ fn design_json_has_exactly_the_agreed_keys() {
         "S",
         "residuals",
         "warnings",
+        "lqr",
     ];
     want.sort();
     assert_eq!(keys, want);

@@ -113,8 +113,42 @@ fn quick_report_writes_markdown_html_and_json() {
         "## 6. Plots",
         "-abc9",
         "open proxy",
+        "### 4.1 Frequency-deviation sweep",
+        "### 4.2 The designed LQR",
+        "### 4.3 Spectra at the designed frequencies (Fig. 10)",
+        "(c) AVC with frequency feedback (host retune)",
+        "(a) LQR, designed (plant only)",
+        "--quick: shorter runs",
     ] {
         assert!(md.contains(h), "report.md lacks {h:?}");
+    }
+    assert!(!md.contains("not yet reproduced"), "Fig. 9(c) is reproduced");
+    // The sweep: every 1 Hz from 8 to 22 Hz, shorter in quick mode, a table row at each
+    // required point, the spectra plots beside the others.
+    let sweep = &v["robustness"]["sweep"];
+    assert_eq!(sweep["points"].as_array().unwrap().len(), 15);
+    assert_eq!(sweep["seconds"].as_f64(), Some(4.0));
+    for f in [8, 10, 13, 15, 17, 19, 20, 22] {
+        let case = format!("AVC at {f} Hz (");
+        assert!(
+            rows.iter().any(|r| r["case"].as_str().unwrap().starts_with(&case)),
+            "no sweep row at {f} Hz"
+        );
+    }
+    let files: Vec<&str> = v["plots"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["file"].as_str().unwrap())
+        .collect();
+    for f in ["sweep.svg", "spectrum-10hz.svg", "spectrum-14hz.svg"] {
+        assert!(files.contains(&f), "{f} missing from {files:?}");
+        let svg = std::fs::read_to_string(dir.join(f)).unwrap();
+        assert!(svg.contains("frequency (Hz)") || svg.contains("disturbance frequency (Hz)"), "{f}: axis label");
+    }
+    for s in v["robustness"]["spectra"].as_array().unwrap() {
+        assert!(s["resolution_hz"].as_f64().unwrap() > 0.0);
+        assert!(s["avc_drop_db"].as_f64().unwrap().is_finite());
     }
 }
 
