@@ -355,8 +355,7 @@ pub fn measure(
         }
         ControllerKind::Lqr => bail!("--controller lqr: not an AVC form"),
         ControllerKind::Fixed => {
-            let family =
-                crate::commands::family_plan(spec)?.context("the spec has no [family]")?;
+            let family = crate::commands::family_plan(spec)?.context("the spec has no [family]")?;
             let plans: Vec<Plan> = family.members.into_iter().map(|m| m.plan).collect();
             (
                 Box::new(FixedController::new(&plans[0], &spec.io, "fixed")),
@@ -398,9 +397,8 @@ pub fn measure(
         .and_then(|mut c| {
             workpiece::run(spec, amplitude, samples, Some(&mut c)).map_err(|e| e.to_string())
         });
-    let designed: std::result::Result<Run, String> = design_lqr(spec)
-        .map_err(|e| e.to_string())
-        .and_then(|d| {
+    let designed: std::result::Result<Run, String> =
+        design_lqr(spec).map_err(|e| e.to_string()).and_then(|d| {
             let mut c = DesignedLqr::new(&d);
             workpiece::run(spec, amplitude, samples, Some(&mut c)).map_err(|e| e.to_string())
         });
@@ -768,4 +766,3 @@ pub fn rounded(v: f64, decimals: usize) -> String {
         _ => s,
     }
 }
-

@@ -39,7 +39,9 @@ impl SweepRange {
         let num = |name: &str, s: &str| -> std::result::Result<f64, String> {
             match s.trim().parse::<f64>() {
                 Ok(v) if v.is_finite() => Ok(v),
-                _ => Err(format!("--sweep: {name} must be a finite number of Hz, got {s:?}")),
+                _ => Err(format!(
+                    "--sweep: {name} must be a finite number of Hz, got {s:?}"
+                )),
             }
         };
         let r = SweepRange {
@@ -67,7 +69,7 @@ impl SweepRange {
             ));
         }
         let count = ((r.to_hz - r.from_hz) / r.step_hz + 1e-9).floor() + 1.0;
-        if !(count <= MAX_POINTS as f64) {
+        if count.is_nan() || count > MAX_POINTS as f64 {
             return Err(format!(
                 "--sweep: {} points from {} to {} Hz in steps of {} Hz, more than the limit of {MAX_POINTS}",
                 num_text(count),
@@ -188,18 +190,19 @@ pub fn band(controller: &str, points: &[f64], pct: &[f64], f0: f64, keep: f64) -
     let mut i = 0;
     while i < points.len() {
         if pct[i] >= keep {
-            let j = (i..points.len()).take_while(|&j| pct[j] >= keep).last().unwrap_or(i);
+            let j = (i..points.len())
+                .take_while(|&j| pct[j] >= keep)
+                .last()
+                .unwrap_or(i);
             b.keeping_hz.push([points[i], points[j]]);
             i = j + 1;
         } else {
             i += 1;
         }
     }
-    let Some(centre) = (0..points.len()).min_by(|&i, &j| {
-        (points[i] - f0)
-            .abs()
-            .total_cmp(&(points[j] - f0).abs())
-    }) else {
+    let Some(centre) = (0..points.len())
+        .min_by(|&i, &j| (points[i] - f0).abs().total_cmp(&(points[j] - f0).abs()))
+    else {
         return b;
     };
     let keeps = |i: usize| pct[i] >= keep;
@@ -289,7 +292,12 @@ pub fn run(
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     let samples = (o.seconds * rate).round() as usize;
     let window = (WINDOW_S * rate).round() as usize;
-    let f0 = spec.disturbance.frequencies_hz.first().copied().unwrap_or(0.0);
+    let f0 = spec
+        .disturbance
+        .frequencies_hz
+        .first()
+        .copied()
+        .unwrap_or(0.0);
     let mut points = Vec::new();
     for f in range.points() {
         tick(f);
@@ -302,7 +310,8 @@ pub fn run(
             .map(|(i, g)| if i == 0 { f } else { *g })
             .collect();
         let at = |what: &str| format!("{what} at {} Hz", num_text(f));
-        let off = workpiece::run(&truth, o.amplitude, samples, None).context(at("controller off"))?;
+        let off =
+            workpiece::run(&truth, o.amplitude, samples, None).context(at("controller off"))?;
         let mut fl = FloatController::new(s.design);
         let float = workpiece::run(&truth, o.amplitude, samples, Some(&mut fl))
             .context(at("float controller"))?;
@@ -320,8 +329,13 @@ pub fn run(
             Some(d) if o.rtl_points.iter().any(|p| (p - f).abs() < 1e-9) => {
                 let mut c = testbench::rtl::RtlController::new(d)?;
                 Some(
-                    workpiece::run(&truth, o.amplitude, samples, Some(&mut c as &mut dyn Controller))
-                        .context(at("RTL under Verilator"))?,
+                    workpiece::run(
+                        &truth,
+                        o.amplitude,
+                        samples,
+                        Some(&mut c as &mut dyn Controller),
+                    )
+                    .context(at("RTL under Verilator"))?,
                 )
             }
             _ => None,
@@ -358,7 +372,11 @@ pub fn run(
         f0,
         o.keep_pct,
     )];
-    if let Some(fx) = points.iter().map(|p| p.fixed_pct).collect::<Option<Vec<f64>>>() {
+    if let Some(fx) = points
+        .iter()
+        .map(|p| p.fixed_pct)
+        .collect::<Option<Vec<f64>>>()
+    {
         bands.push(band("AVC fixed point", &hz, &fx, f0, o.keep_pct));
     }
     bands.push(band(
@@ -384,7 +402,11 @@ pub fn run(
             num_text(w.r),
             num_text(w.w),
             num_text(w.v),
-            if s.lqr.from_spec { " ([design.lqr])" } else { " (defaults)" }
+            if s.lqr.from_spec {
+                " ([design.lqr])"
+            } else {
+                " (defaults)"
+            }
         ),
     })
 }
@@ -455,14 +477,19 @@ mod tests {
             .unwrap()
             .check_nyquist(1000.0)
             .unwrap_err();
-        assert!(e.contains("500 Hz is at or above half the sample rate"), "{e}");
+        assert!(
+            e.contains("500 Hz is at or above half the sample rate"),
+            "{e}"
+        );
     }
 
     #[test]
     fn band_walks_out_from_the_design_frequency() {
         let hz: Vec<f64> = (8..=22).map(f64::from).collect();
         //          8   9  10  11  12  13  14  15  16  17  18  19  20  21  22
-        let pct = [60., 40., 43., 55., 60., 70., 80., 90., 80., 70., 60., 55., 47., 30., 20.];
+        let pct = [
+            60., 40., 43., 55., 60., 70., 80., 90., 80., 70., 60., 55., 47., 30., 20.,
+        ];
         let b = band("x", &hz, &pct, 15.0, 50.0);
         assert_eq!((b.lowest_hz, b.highest_hz), (Some(11.0), Some(19.0)));
         assert_eq!(b.first_below, Some((10.0, 43.0)));

@@ -33,7 +33,9 @@ pub fn lqr_json(lqr: &std::result::Result<LqrDesign, String>) -> serde_json::Val
 pub fn lqr_text(lqr: &std::result::Result<LqrDesign, String>) -> String {
     let d = match lqr {
         Ok(d) => d,
-        Err(e) => return format!("\nLQR baseline (plant only, default weights): not available: {e}\n"),
+        Err(e) => {
+            return format!("\nLQR baseline (plant only, default weights): not available: {e}\n")
+        }
     };
     let w = d.weights;
     let mut s = format!(
@@ -83,7 +85,9 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
         .into());
     }
     if o.csv.is_some() {
-        return Err(Usage("--sweep: --csv is not supported with a sweep; use --json".into()).into());
+        return Err(
+            Usage("--sweep: --csv is not supported with a sweep; use --json".into()).into(),
+        );
     }
     let rate = workpiece::sample_rate_hz(&spec);
     range.check_nyquist(rate).map_err(Usage)?;
@@ -96,7 +100,10 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
         bail!("--amplitude: must be >= 0 V, got {amplitude}");
     }
     if o.formats != Formats::Analysed {
-        return Err(Usage("--sweep: the fixed-point model runs the analysed plan (drop --formats)".into()).into());
+        return Err(Usage(
+            "--sweep: the fixed-point model runs the analysed plan (drop --formats)".into(),
+        )
+        .into());
     }
     let kind = o.kind;
     let flow = match kind {
@@ -105,7 +112,9 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
     };
     let design = match &flow {
         Some(f) => f.design.clone(),
-        None => avc_design::design(&spec).with_context(|| format!("cannot design {}", spec.name))?,
+        None => {
+            avc_design::design(&spec).with_context(|| format!("cannot design {}", spec.name))?
+        }
     };
     let plan = match (&flow, kind) {
         (Some(f), _) => Some(f.plan.clone()),
@@ -126,13 +135,21 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
         seconds,
         amplitude,
         fixed: plan.is_some(),
-        rtl_points: if rtl.is_some() { range.points() } else { Vec::new() },
+        rtl_points: if rtl.is_some() {
+            range.points()
+        } else {
+            Vec::new()
+        },
         keep_pct: o.keep,
     };
     let result = sweep::run(&subject, range, &options, &mut |_| {});
     let _ = std::fs::remove_dir_all(&scratch);
     let result = result?;
-    if let Some(p) = result.points.iter().find(|p| p.rtl_equals_fixed == Some(false)) {
+    if let Some(p) = result
+        .points
+        .iter()
+        .find(|p| p.rtl_equals_fixed == Some(false))
+    {
         return Err(crate::Mismatch(format!(
             "the RTL's closed loop departs from the fixed-point model's at {} Hz",
             num_text(p.frequency_hz)
@@ -147,7 +164,10 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
     if o.json {
         let mut v = serde_json::to_value(&result)?;
         if let Some(obj) = v.as_object_mut() {
-            obj.insert("elapsed_s".into(), serde_json::json!(t.elapsed().as_secs_f64()));
+            obj.insert(
+                "elapsed_s".into(),
+                serde_json::json!(t.elapsed().as_secs_f64()),
+            );
         }
         outln!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
@@ -172,7 +192,10 @@ fn print_text(r: &SweepResult) -> Result<()> {
     outln!("  LQR: {}", r.lqr);
     let fixed = r.points.iter().any(|p| p.fixed_pct.is_some());
     let rtl = r.points.iter().any(|p| p.rtl_pct.is_some());
-    let mut head = format!("  {:>9} {:>10} {:>12} {:>8}", "frequency", "deviation", "A_off (mm)", "float %");
+    let mut head = format!(
+        "  {:>9} {:>10} {:>12} {:>8}",
+        "frequency", "deviation", "A_off (mm)", "float %"
+    );
     if fixed {
         head.push_str(&format!(" {:>8}", "fixed %"));
     }

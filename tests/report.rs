@@ -122,7 +122,10 @@ fn quick_report_writes_markdown_html_and_json() {
     ] {
         assert!(md.contains(h), "report.md lacks {h:?}");
     }
-    assert!(!md.contains("not yet reproduced"), "Fig. 9(c) is reproduced");
+    assert!(
+        !md.contains("not yet reproduced"),
+        "Fig. 9(c) is reproduced"
+    );
     // The sweep: every 1 Hz from 8 to 22 Hz, shorter in quick mode, a table row at each
     // required point, the spectra plots beside the others.
     let sweep = &v["robustness"]["sweep"];
@@ -131,7 +134,8 @@ fn quick_report_writes_markdown_html_and_json() {
     for f in [8, 10, 13, 15, 17, 19, 20, 22] {
         let case = format!("AVC at {f} Hz (");
         assert!(
-            rows.iter().any(|r| r["case"].as_str().unwrap().starts_with(&case)),
+            rows.iter()
+                .any(|r| r["case"].as_str().unwrap().starts_with(&case)),
             "no sweep row at {f} Hz"
         );
     }
@@ -144,7 +148,10 @@ fn quick_report_writes_markdown_html_and_json() {
     for f in ["sweep.svg", "spectrum-10hz.svg", "spectrum-14hz.svg"] {
         assert!(files.contains(&f), "{f} missing from {files:?}");
         let svg = std::fs::read_to_string(dir.join(f)).unwrap();
-        assert!(svg.contains("frequency (Hz)") || svg.contains("disturbance frequency (Hz)"), "{f}: axis label");
+        assert!(
+            svg.contains("frequency (Hz)") || svg.contains("disturbance frequency (Hz)"),
+            "{f}: axis label"
+        );
     }
     for s in v["robustness"]["spectra"].as_array().unwrap() {
         assert!(s["resolution_hz"].as_f64().unwrap() > 0.0);

@@ -31,7 +31,8 @@ fn json_of(args: &[&str]) -> serde_json::Value {
 }
 
 fn scratch_spec(name: &str, text: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("sweep-{}", std::process::id()));
+    let dir =
+        PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("sweep-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join(name);
     std::fs::write(&p, text).unwrap();
@@ -41,7 +42,15 @@ fn scratch_spec(name: &str, text: &str) -> PathBuf {
 #[test]
 fn sweep_gives_a_point_per_frequency_and_agrees_with_simulate() {
     let v = json_of(&[
-        "simulate", SPEC_15, "--sweep", "8:22:1", "--controller", "fixed", "--seconds", "4", "--json",
+        "simulate",
+        SPEC_15,
+        "--sweep",
+        "8:22:1",
+        "--controller",
+        "fixed",
+        "--seconds",
+        "4",
+        "--json",
     ]);
     let points = v["points"].as_array().unwrap();
     assert_eq!(points.len(), 15);
@@ -53,8 +62,20 @@ fn sweep_gives_a_point_per_frequency_and_agrees_with_simulate() {
     }
     // The point at the design's own frequency is what `simulate` measures on the spec itself.
     let at15 = &points[7];
-    for (kind, key) in [("float", "float_pct"), ("fixed", "fixed_pct"), ("lqr", "lqr_pct")] {
-        let s = json_of(&["simulate", SPEC_15, "--controller", kind, "--seconds", "4", "--json"]);
+    for (kind, key) in [
+        ("float", "float_pct"),
+        ("fixed", "fixed_pct"),
+        ("lqr", "lqr_pct"),
+    ] {
+        let s = json_of(&[
+            "simulate",
+            SPEC_15,
+            "--controller",
+            kind,
+            "--seconds",
+            "4",
+            "--json",
+        ]);
         let pct = 100.0 * s["attenuation"][0].as_f64().unwrap();
         assert_eq!(pct, at15[key].as_f64().unwrap(), "{kind}");
     }
@@ -73,7 +94,10 @@ fn sweep_gives_a_point_per_frequency_and_agrees_with_simulate() {
             .iter()
             .flat_map(|r| {
                 let (lo, hi) = (r[0].as_f64().unwrap(), r[1].as_f64().unwrap());
-                keeping.iter().copied().filter(move |f| *f >= lo && *f <= hi)
+                keeping
+                    .iter()
+                    .copied()
+                    .filter(move |f| *f >= lo && *f <= hi)
             })
             .collect();
         assert_eq!(listed, keeping, "{}", b["controller"]);
@@ -82,8 +106,21 @@ fn sweep_gives_a_point_per_frequency_and_agrees_with_simulate() {
 
 #[test]
 fn sweep_text_names_the_band() {
-    let out = avc(&["simulate", SPEC_15, "--sweep", "14:16:1", "--keep", "30", "--seconds", "3"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = avc(&[
+        "simulate",
+        SPEC_15,
+        "--sweep",
+        "14:16:1",
+        "--keep",
+        "30",
+        "--seconds",
+        "3",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = String::from_utf8_lossy(&out.stdout);
     for want in ["14 Hz", "15 Hz", "16 Hz", "LQR %", "keeps 30 %"] {
         assert!(text.contains(want), "{want:?} missing:\n{text}");
@@ -93,7 +130,15 @@ fn sweep_text_names_the_band() {
 #[test]
 fn sweep_with_the_rtl_equals_the_fixed_point_model() {
     let v = json_of(&[
-        "simulate", SPEC_15, "--sweep", "10:20:5", "--controller", "rtl", "--seconds", "3", "--json",
+        "simulate",
+        SPEC_15,
+        "--sweep",
+        "10:20:5",
+        "--controller",
+        "rtl",
+        "--seconds",
+        "3",
+        "--json",
     ]);
     let points = v["points"].as_array().unwrap();
     assert_eq!(points.len(), 3);
@@ -131,7 +176,10 @@ fn design_shows_the_designed_lqr() {
     let out = avc(&["design", SPEC_15]);
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("LQR baseline (plant only"), "{text}");
-    assert!(text.contains("LQR Ad - Bd K") && text.contains("gain margin"), "{text}");
+    assert!(
+        text.contains("LQR Ad - Bd K") && text.contains("gain margin"),
+        "{text}"
+    );
     let v = json_of(&["design", SPEC_15, "--json"]);
     let lqr = &v["lqr"];
     assert_eq!(lqr["weights"]["q"], 1.0);

@@ -134,13 +134,13 @@ pub fn dare(a: &Mat, b: &Mat, q: &Mat, r: &Mat) -> std::result::Result<Mat, Stri
     let x = hk;
     let k = gain(a, b, r, &x).ok_or("R + B^T X B is singular")?;
     let radius = spectral_radius(&(a - b * &k));
-    if !(radius < 1.0 - 1e-12) {
+    if radius.is_nan() || radius >= 1.0 - 1e-12 {
         return Err(format!(
             "the solution is not stabilising: A - B K has spectral radius {radius:.9} (a mode on or outside the unit circle that the weights do not see or the input cannot move)"
         ));
     }
     let res = dare_residual(a, b, q, r, &x);
-    if !(res < crate::linalg::ACCEPT_RESIDUAL) {
+    if res.is_nan() || res >= crate::linalg::ACCEPT_RESIDUAL {
         return Err(format!(
             "relative residual {res:.3e} is above the acceptance limit 1e-9"
         ));

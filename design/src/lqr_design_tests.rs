@@ -10,7 +10,11 @@ fn spec_with(extra: &str) -> String {
 #[test]
 fn scalar_dare_matches_its_closed_form() {
     // x = a^2 x - a^2 b^2 x^2 / (r + b^2 x) + q  <=>  b^2 x^2 + (r - a^2 r - q b^2) x - q r = 0
-    for (a, b, q, r) in [(1.2, 0.5, 2.0, 0.3), (0.9, 1.0, 1.0, 1.0), (-1.5, 0.1, 1e-3, 10.0)] {
+    for (a, b, q, r) in [
+        (1.2, 0.5, 2.0, 0.3),
+        (0.9, 1.0, 1.0, 1.0),
+        (-1.5, 0.1, 1e-3, 10.0),
+    ] {
         let x = dare(
             &Mat::from_element(1, 1, a),
             &Mat::from_element(1, 1, b),
@@ -37,8 +41,7 @@ fn dare_equals_the_limit_of_value_iteration() {
     let mut v = Mat::zeros(2, 2);
     for _ in 0..200_000 {
         let g = (&r + bd.transpose() * &v * &bd).try_inverse().unwrap();
-        v = ad.transpose() * &v * &ad
-            - ad.transpose() * &v * &bd * g * bd.transpose() * &v * &ad
+        v = ad.transpose() * &v * &ad - ad.transpose() * &v * &bd * g * bd.transpose() * &v * &ad
             + &q;
     }
     assert!(fro(&(&x - &v)) <= 1e-8 * fro(&x), "{x} vs {v}");
@@ -112,8 +115,14 @@ fn no_stabilising_solution_names_the_weight() {
     );
     let spec = Spec::from_toml(&undamped).unwrap();
     let e = design_lqr(&spec).unwrap_err().to_string();
-    assert!(e.contains("design.lqr.q") && e.contains("no stabilising solution"), "{e}");
+    assert!(
+        e.contains("design.lqr.q") && e.contains("no stabilising solution"),
+        "{e}"
+    );
     let spec = Spec::from_toml(&undamped.replace("q = 0.0", "w = 0.0")).unwrap();
     let e = design_lqr(&spec).unwrap_err().to_string();
-    assert!(e.contains("design.lqr.w") && e.contains("no stabilising solution"), "{e}");
+    assert!(
+        e.contains("design.lqr.w") && e.contains("no stabilising solution"),
+        "{e}"
+    );
 }

@@ -127,23 +127,42 @@ pub fn blocks(r: &Robustness, quick: bool, plots: &[(String, String, String)]) -
     };
     let mut b = super::sweep::blocks(&r.sweep, quick);
     b.extend(plot("sweep.svg"));
-    b.push(Block::Heading(3, "4.2 The designed LQR and its weights".into()));
+    b.push(Block::Heading(
+        3,
+        "4.2 The designed LQR and its weights".into(),
+    ));
     b.push(Block::Para(format!(
         "The paper's LQR is designed on the model (1) with Q = 0: the plant (A, B, C) alone, without the exosystem. Ours is designed the same way in discrete time, on the ZOH sampling of the plant over the 1 ms sample period (the loop the controller runs in, so no continuous gain is discretised): a Riccati state feedback minimising the sum of q y^2 + r u^2, a Kalman predictor with process noise w I and measurement noise v I (sampled as w Ts and v / Ts), u = -K xhat limited to h_limit + f_limit = the most the AVC's law (13) can emit. Weights from the spec's [design.lqr] {{ q, r, w, v }}; the examples give none, so the defaults q = 1, r = 1, w = 1e-4, v = 1e-4 run in every row above. Not tuned toward the paper's figures; the study below changes the output weight q alone, on the 15 Hz spec at 15 Hz, {} s runs:",
         num_text(super::sweep::seconds_per_point(quick))
     )));
-    let opt = |v: Option<f64>, unit: &str| v.map_or("unbounded".to_string(), |x| format!("{x:.1}{unit}"));
+    let opt =
+        |v: Option<f64>, unit: &str| v.map_or("unbounded".to_string(), |x| format!("{x:.1}{unit}"));
     b.push(Block::Table(
-        ["q (per mm^2)", "r (per V^2)", "K", "attenuation %", "max |u| (V)", "at the limit (last 2 s)", "gain margin", "phase margin"]
-            .map(String::from)
-            .to_vec(),
+        [
+            "q (per mm^2)",
+            "r (per V^2)",
+            "K",
+            "attenuation %",
+            "max |u| (V)",
+            "at the limit (last 2 s)",
+            "gain margin",
+            "phase margin",
+        ]
+        .map(String::from)
+        .to_vec(),
         r.lqr_weights
             .iter()
             .map(|w| {
                 vec![
                     num_text(w.q),
                     num_text(w.r),
-                    format!("[{}]", w.k.iter().map(|k| format!("{k:.4}")).collect::<Vec<_>>().join(", ")),
+                    format!(
+                        "[{}]",
+                        w.k.iter()
+                            .map(|k| format!("{k:.4}"))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
                     format!("{:.1}", w.attenuation_pct),
                     format!("{:.4} of {}", w.max_abs_u_v, num_text(w.u_limit_v)),
                     format!("{:.0} %", w.saturated_pct),
@@ -153,8 +172,14 @@ pub fn blocks(r: &Robustness, quick: bool, plots: &[(String, String, String)]) -
             })
             .collect(),
     ));
-    let nominal = r.sweep.points.iter().find(|p| (p.frequency_hz - r.sweep.design_hz).abs() < 1e-9);
-    if let (Some(p), Some(first), Some(last)) = (nominal, r.lqr_weights.first(), r.lqr_weights.last()) {
+    let nominal = r
+        .sweep
+        .points
+        .iter()
+        .find(|p| (p.frequency_hz - r.sweep.design_hz).abs() < 1e-9);
+    if let (Some(p), Some(first), Some(last)) =
+        (nominal, r.lqr_weights.first(), r.lqr_weights.last())
+    {
         b.push(Block::Para(format!(
             "What it does and why: at {} Hz the plant's gain is {:.3} mm/V and the uncontrolled vibration {:.3} mm. With the default weights the LQR is a gentle regulator (max |u| {:.4} V): it damps the plant but, with no model of the disturbance, it does not drive u against a vibration its weights hardly price, so it attenuates {:.1} %. Raising q makes the feedback high-gain: at q = {} it uses the whole {} V limit {:.0} % of the time and attenuates {:.1} %, by brute feedback through the saturated actuator rather than by cancellation. The AVC's steady-state output stays within h + alpha f, below that limit: its internal model cancels the disturbance at its own frequency instead. The paper's comparison (AVC 65-83 % against LQR 36-66 %) cannot be told apart from this choice of weights, which the paper does not print.",
             num_text(p.frequency_hz),

@@ -84,7 +84,8 @@ pub fn measure(quick: bool) -> Result<Vec<Spectra>> {
     let mut out = Vec::new();
     for text in [PAPER_10, PAPER_14] {
         let spec = Spec::from_toml(text)?;
-        let d = avc_design::design(&spec).with_context(|| format!("cannot design {}", spec.name))?;
+        let d =
+            avc_design::design(&spec).with_context(|| format!("cannot design {}", spec.name))?;
         let plan = avc_plan::plan(&spec, &d, avc_plan::PlanKind::Analysed)
             .with_context(|| format!("cannot plan {}", spec.name))?;
         let lqr = design_lqr(&spec).with_context(|| format!("the LQR of {}", spec.name))?;
@@ -131,7 +132,13 @@ pub fn plot(s: &Spectra) -> std::result::Result<String, String> {
     const BLUE: RGBColor = RGBColor(31, 119, 180);
     const RED: RGBColor = RGBColor(214, 39, 40);
     let f_max = s.off.last().map_or(F_MAX_HZ, |p| p.0);
-    let hi = s.off.iter().chain(&s.avc).chain(&s.lqr).fold(FLOOR_DB, |a, p| a.max(p.1)) + 10.0;
+    let hi = s
+        .off
+        .iter()
+        .chain(&s.avc)
+        .chain(&s.lqr)
+        .fold(FLOOR_DB, |a, p| a.max(p.1))
+        + 10.0;
     let lo = (hi - 140.0).max(FLOOR_DB);
     let mut out = String::new();
     {
@@ -167,7 +174,9 @@ pub fn plot(s: &Spectra) -> std::result::Result<String, String> {
             )))
             .map_err(|e| e.to_string())?
             .label(format!("disturbance {} Hz", num_text(s.design_hz)))
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.4).stroke_width(1)));
+            .legend(|(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.4).stroke_width(1))
+            });
         for (label, c, pts) in [
             ("controller off", GREY, &s.off),
             ("AVC (fixed-point model)", BLUE, &s.avc),
@@ -180,7 +189,9 @@ pub fn plot(s: &Spectra) -> std::result::Result<String, String> {
                 ))
                 .map_err(|e| e.to_string())?
                 .label(label)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                });
         }
         chart
             .configure_series_labels()
@@ -196,7 +207,10 @@ pub fn plot(s: &Spectra) -> std::result::Result<String, String> {
 
 /// The section's text (the plots follow it).
 pub fn blocks(all: &[Spectra]) -> Vec<Block> {
-    let mut b = vec![Block::Heading(3, "4.3 Spectra at the designed frequencies (Fig. 10)".into())];
+    let mut b = vec![Block::Heading(
+        3,
+        "4.3 Spectra at the designed frequencies (Fig. 10)".into(),
+    )];
     if let Some(s) = all.first() {
         b.push(Block::Para(format!(
             "examples/paper-10hz.toml and paper-14hz.toml, each at its own frequency, {} s runs; amplitude spectrum of y (a plain DFT with a Hann window over the last {} s, the steady state; resolution {} Hz; dB re 1 mm) with the controller off, under the AVC (fixed-point model) and under the designed LQR. The paper's claim: the AVC attenuates at the designed frequency and does not amplify elsewhere. Our workpiece is the linear model (17) driven by one sinusoid, so the uncontrolled spectrum is one line (and the window's leakage); the paper's beam adds harmonics and noise.",
@@ -206,13 +220,23 @@ pub fn blocks(all: &[Spectra]) -> Vec<Block> {
         )));
     }
     let rise = |r: Option<(f64, f64)>| {
-        r.map_or("-".into(), |(f, d)| format!("{d:+.1} dB at {} Hz", num_text(f)))
+        r.map_or("-".into(), |(f, d)| {
+            format!("{d:+.1} dB at {} Hz", num_text(f))
+        })
     };
     let pct = |drop_db: f64| 100.0 * (1.0 - 10f64.powf(-drop_db / 20.0));
     b.push(Block::Table(
-        ["designed frequency", "uncontrolled peak", "AVC drop at the peak", "LQR drop at the peak", "largest component > 1 Hz away (against the uncontrolled peak): off", "AVC", "LQR"]
-            .map(String::from)
-            .to_vec(),
+        [
+            "designed frequency",
+            "uncontrolled peak",
+            "AVC drop at the peak",
+            "LQR drop at the peak",
+            "largest component > 1 Hz away (against the uncontrolled peak): off",
+            "AVC",
+            "LQR",
+        ]
+        .map(String::from)
+        .to_vec(),
         all.iter()
             .map(|s| {
                 vec![

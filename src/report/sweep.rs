@@ -59,14 +59,19 @@ pub fn measure(quick: bool, rtl: bool, tick: &mut dyn FnMut(f64)) -> Result<Swee
 
 /// The point at the design frequency.
 fn nominal(r: &SweepResult) -> Option<&crate::sweep::SweepPoint> {
-    r.points.iter().find(|p| (p.frequency_hz - r.design_hz).abs() < 1e-9)
+    r.points
+        .iter()
+        .find(|p| (p.frequency_hz - r.design_hz).abs() < 1e-9)
 }
 
 /// Why our attenuation at point `p` differs from the paper's `paper` (the reason column, one line).
 fn model_note(r: &SweepResult, p: &crate::sweep::SweepPoint, paper: f64) -> String {
     let ours = p.fixed_pct.unwrap_or(p.float_pct);
     let (at, gain0) = nominal(r).map_or(("n/a".to_string(), f64::NAN), |q| {
-        (format!("{:.1} %", q.fixed_pct.unwrap_or(q.float_pct)), q.plant_gain_mm_per_v)
+        (
+            format!("{:.1} %", q.fixed_pct.unwrap_or(q.float_pct)),
+            q.plant_gain_mm_per_v,
+        )
     });
     if (p.frequency_hz - r.design_hz).abs() < 1e-9 {
         format!("in our model (17) the actuator limit binds at the design's own frequency (the row \"attenuation, w = 0.2 V\" at {} Hz measures it); the paper used a model per frequency that it did not print", num_text(r.design_hz))
@@ -79,7 +84,9 @@ fn model_note(r: &SweepResult, p: &crate::sweep::SweepPoint, paper: f64) -> Stri
 
 /// The band's reason: our nominal figure against the paper's.
 fn band_note(r: &SweepResult) -> String {
-    let at = nominal(r).map_or("n/a".to_string(), |q| format!("{:.1} %", q.fixed_pct.unwrap_or(q.float_pct)));
+    let at = nominal(r).map_or("n/a".to_string(), |q| {
+        format!("{:.1} %", q.fixed_pct.unwrap_or(q.float_pct))
+    });
     format!("our 15 Hz design attenuates {at} at its own frequency in (17) against the paper's 83 % (one model for every frequency; the paper used a model per frequency it did not print), so the band around it differs")
 }
 
@@ -95,22 +102,41 @@ fn lqr_note(r: &SweepResult) -> String {
 pub fn rows(r: &SweepResult) -> Vec<Row> {
     let exp = "designed at 15 Hz, disturbance at f (frequency deviation)";
     let mut rows = Vec::new();
-    for p in r.points.iter().filter(|p| TABLE_HZ.contains(&p.frequency_hz)) {
-        let paper = PAPER_POINTS.iter().find(|q| q.0 == p.frequency_hz).map(|q| q.1);
+    for p in r
+        .points
+        .iter()
+        .filter(|p| TABLE_HZ.contains(&p.frequency_hz))
+    {
+        let paper = PAPER_POINTS
+            .iter()
+            .find(|q| q.0 == p.frequency_hz)
+            .map(|q| q.1);
         let ours = p.fixed_pct.unwrap_or(p.float_pct);
         let note = match paper {
-            Some(v) if (v - ours).abs() <= 5.0 => format!("within 5 points of the paper ({:+.1})", ours - v),
+            Some(v) if (v - ours).abs() <= 5.0 => {
+                format!("within 5 points of the paper ({:+.1})", ours - v)
+            }
             Some(v) => format!("{:+.1} points: {}", ours - v, model_note(r, p, v)),
-            None => "the paper measured [8, 13] and [19, 22] Hz but printed only 10 and 20 Hz".into(),
+            None => {
+                "the paper measured [8, 13] and [19, 22] Hz but printed only 10 and 20 Hz".into()
+            }
         };
         let rtl = match (p.rtl_pct, p.rtl_equals_fixed) {
-            (Some(x), Some(true)) => format!("; RTL under Verilator {x:.1} %, traces equal the fixed-point model's"),
-            (Some(x), _) => format!("; RTL under Verilator {x:.1} %, TRACES DIFFER from the fixed-point model's"),
+            (Some(x), Some(true)) => {
+                format!("; RTL under Verilator {x:.1} %, traces equal the fixed-point model's")
+            }
+            (Some(x), _) => format!(
+                "; RTL under Verilator {x:.1} %, TRACES DIFFER from the fixed-point model's"
+            ),
             _ => String::new(),
         };
         rows.push(Row {
             experiment: exp.into(),
-            case: format!("AVC at {} Hz ({:+.1} %)", num_text(p.frequency_hz), p.deviation_pct),
+            case: format!(
+                "AVC at {} Hz ({:+.1} %)",
+                num_text(p.frequency_hz),
+                p.deviation_pct
+            ),
             metric: "attenuation %".into(),
             paper: paper.map_or("not printed".into(), |v| format!("{v} %")),
             paper_value: paper,
@@ -147,7 +173,11 @@ pub fn rows(r: &SweepResult) -> Vec<Row> {
             ),
         });
     }
-    for p in r.points.iter().filter(|p| TABLE_HZ.contains(&p.frequency_hz)) {
+    for p in r
+        .points
+        .iter()
+        .filter(|p| TABLE_HZ.contains(&p.frequency_hz))
+    {
         rows.push(Row {
             experiment: exp.into(),
             case: format!("designed LQR at {} Hz", num_text(p.frequency_hz)),
@@ -164,7 +194,10 @@ pub fn rows(r: &SweepResult) -> Vec<Row> {
 
 /// The report's sweep section (heading level 3 inside section 4).
 pub fn blocks(r: &SweepResult, quick: bool) -> Vec<Block> {
-    let mut b = vec![Block::Heading(3, "4.1 Frequency-deviation sweep (the 15 Hz design)".into())];
+    let mut b = vec![Block::Heading(
+        3,
+        "4.1 Frequency-deviation sweep (the 15 Hz design)".into(),
+    )];
     b.push(Block::Para(format!(
         "examples/paper-15hz.toml (law (13), never retuned) against a {} V disturbance at every {} Hz from {} to {} Hz, {} s per point{} (attenuation over the last {} s); the fixed-point model runs the spec's analysed plan, the RTL runs under Verilator at {} Hz{}. Beside it the designed LQR: {}. The paper measured [8, 13] and [19, 22] Hz and printed 43 % at 10 Hz and 47 % at 20 Hz: with 50 % as the minimum, |dOmega| / Omega = {PAPER_BAND_PCT} %.",
         num_text(r.amplitude_v),
@@ -180,9 +213,18 @@ pub fn blocks(r: &SweepResult, quick: bool) -> Vec<Block> {
     )));
     let opt = |v: Option<f64>| v.map_or("-".to_string(), |x| format!("{x:.1}"));
     b.push(Block::Table(
-        ["frequency", "deviation", "A_off (mm)", "AVC float %", "AVC fixed %", "RTL %", "designed LQR %", "paper %"]
-            .map(String::from)
-            .to_vec(),
+        [
+            "frequency",
+            "deviation",
+            "A_off (mm)",
+            "AVC float %",
+            "AVC fixed %",
+            "RTL %",
+            "designed LQR %",
+            "paper %",
+        ]
+        .map(String::from)
+        .to_vec(),
         r.points
             .iter()
             .map(|p| {
@@ -207,7 +249,10 @@ pub fn blocks(r: &SweepResult, quick: bool) -> Vec<Block> {
             .collect(),
     ));
     b.push(Block::List(
-        r.bands.iter().map(|x| sweep::band_text(x, r.design_hz)).collect(),
+        r.bands
+            .iter()
+            .map(|x| sweep::band_text(x, r.design_hz))
+            .collect(),
     ));
     b.push(Block::List(vec![
         format!("AVC against the paper: {}.", band_note(r)),
@@ -227,7 +272,11 @@ pub fn plot(r: &SweepResult) -> std::result::Result<String, String> {
     let (f_lo, f_hi) = (r.range.from_hz, r.range.to_hz);
     let pad = ((f_hi - f_lo) * 0.04).max(0.5);
     let keep = r.bands.first().map_or(50.0, |b| b.keep_pct);
-    let values = r.points.iter().flat_map(|p| [Some(p.float_pct), p.fixed_pct, p.rtl_pct, Some(p.lqr_pct)]).flatten();
+    let values = r
+        .points
+        .iter()
+        .flat_map(|p| [Some(p.float_pct), p.fixed_pct, p.rtl_pct, Some(p.lqr_pct)])
+        .flatten();
     let lo = values.clone().fold(0.0f64, f64::min).max(-200.0) - 5.0;
     let hi = values.fold(100.0f64, f64::max) + 5.0;
     let mut s = String::new();
@@ -236,7 +285,10 @@ pub fn plot(r: &SweepResult) -> std::result::Result<String, String> {
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let mut chart = ChartBuilder::on(&root)
             .caption(
-                format!("attenuation against disturbance frequency, {} Hz design", num_text(r.design_hz)),
+                format!(
+                    "attenuation against disturbance frequency, {} Hz design",
+                    num_text(r.design_hz)
+                ),
                 ("sans-serif", 16),
             )
             .margin(10)
@@ -258,7 +310,9 @@ pub fn plot(r: &SweepResult) -> std::result::Result<String, String> {
             )))
             .map_err(|e| e.to_string())?
             .label(format!("{} % threshold", num_text(keep)))
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.5).stroke_width(1)));
+            .legend(|(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.5).stroke_width(1))
+            });
         chart
             .draw_series(std::iter::once(PathElement::new(
                 vec![(r.design_hz, lo), (r.design_hz, hi)],
@@ -266,30 +320,51 @@ pub fn plot(r: &SweepResult) -> std::result::Result<String, String> {
             )))
             .map_err(|e| e.to_string())?;
         let line = |get: fn(&crate::sweep::SweepPoint) -> Option<f64>| -> Vec<(f64, f64)> {
-            r.points.iter().filter_map(|p| get(p).map(|v| (p.frequency_hz, v))).collect()
+            r.points
+                .iter()
+                .filter_map(|p| get(p).map(|v| (p.frequency_hz, v)))
+                .collect()
         };
         chart
-            .draw_series(LineSeries::new(line(|p| Some(p.float_pct)), BLUE.stroke_width(2)))
+            .draw_series(LineSeries::new(
+                line(|p| Some(p.float_pct)),
+                BLUE.stroke_width(2),
+            ))
             .map_err(|e| e.to_string())?
             .label("AVC, float")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE.stroke_width(2)));
         chart
-            .draw_series(line(|p| p.fixed_pct).into_iter().map(|pt| Circle::new(pt, 4, ORANGE.filled())))
+            .draw_series(
+                line(|p| p.fixed_pct)
+                    .into_iter()
+                    .map(|pt| Circle::new(pt, 4, ORANGE.filled())),
+            )
             .map_err(|e| e.to_string())?
             .label("AVC, fixed point")
             .legend(|(x, y)| Circle::new((x + 10, y), 4, ORANGE.filled()));
         chart
-            .draw_series(line(|p| p.rtl_pct).into_iter().map(|pt| Cross::new(pt, 6, GREEN.stroke_width(2))))
+            .draw_series(
+                line(|p| p.rtl_pct)
+                    .into_iter()
+                    .map(|pt| Cross::new(pt, 6, GREEN.stroke_width(2))),
+            )
             .map_err(|e| e.to_string())?
             .label("AVC, RTL (Verilator)")
             .legend(|(x, y)| Cross::new((x + 10, y), 6, GREEN.stroke_width(2)));
         chart
-            .draw_series(LineSeries::new(line(|p| Some(p.lqr_pct)), RED.stroke_width(2)))
+            .draw_series(LineSeries::new(
+                line(|p| Some(p.lqr_pct)),
+                RED.stroke_width(2),
+            ))
             .map_err(|e| e.to_string())?
             .label("designed LQR (plant only)")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
         chart
-            .draw_series(PAPER_POINTS.iter().map(|&(f, v)| TriangleMarker::new((f, v), 6, GREY.filled())))
+            .draw_series(
+                PAPER_POINTS
+                    .iter()
+                    .map(|&(f, v)| TriangleMarker::new((f, v), 6, GREY.filled())),
+            )
             .map_err(|e| e.to_string())?
             .label("paper")
             .legend(|(x, y)| TriangleMarker::new((x + 10, y), 6, GREY.filled()));
