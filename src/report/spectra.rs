@@ -177,20 +177,22 @@ pub fn plot(s: &Spectra) -> std::result::Result<String, String> {
             .legend(|(x, y)| {
                 PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.4).stroke_width(1))
             });
-        for (label, c, pts) in [
-            ("controller off", GREY, &s.off),
-            ("AVC (fixed-point model)", BLUE, &s.avc),
-            ("designed LQR", RED, &s.lqr),
+        // The uncontrolled line wide and underneath: where a controller's spectrum equals it
+        // (the LQR's nearly does), both stay visible.
+        for (label, c, width, pts) in [
+            ("controller off", GREY.mix(0.5), 4, &s.off),
+            ("designed LQR", RED.mix(1.0), 1, &s.lqr),
+            ("AVC (fixed-point model)", BLUE.mix(1.0), 1, &s.avc),
         ] {
             chart
                 .draw_series(LineSeries::new(
                     pts.iter().map(|(f, v)| (*f, v.max(lo))),
-                    c.stroke_width(1),
+                    c.stroke_width(width),
                 ))
                 .map_err(|e| e.to_string())?
                 .label(label)
                 .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(width.max(2)))
                 });
         }
         chart

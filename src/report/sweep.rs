@@ -370,7 +370,7 @@ pub fn plot(r: &SweepResult) -> std::result::Result<String, String> {
             .legend(|(x, y)| TriangleMarker::new((x + 10, y), 6, GREY.filled()));
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
+            .position(SeriesLabelPosition::UpperRight)
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .draw()
