@@ -9,7 +9,7 @@
 use anyhow::{Context, Result};
 use avc_design::controller::Controller;
 use avc_design::lqr_design::{design_lqr, DesignedLqr, LqrDesign};
-use avc_design::spec::num_text;
+use avc_design::spec::{num_text, MIN_FREQUENCY_HZ};
 use avc_design::workpiece::{self, Run};
 use avc_design::{Design, FloatController, Spec};
 use avc_plan::Plan;
@@ -18,6 +18,9 @@ use serde::Serialize;
 
 /// At most this many points in one sweep.
 pub const MAX_POINTS: usize = 1000;
+/// At most this much simulated time per controller over the whole sweep (points x seconds):
+/// about 28 hours, minutes of work for the float controller.
+pub const MAX_TOTAL_S: f64 = 100_000.0;
 
 /// `FROM:TO:STEP` in Hz, checked.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -49,9 +52,9 @@ impl SweepRange {
             to_hz: num("TO", to)?,
             step_hz: num("STEP", step)?,
         };
-        if r.from_hz <= 0.0 {
+        if r.from_hz < MIN_FREQUENCY_HZ {
             return Err(format!(
-                "--sweep: FROM must be a frequency above 0 Hz, got {}",
+                "--sweep: FROM must be a frequency of at least {MIN_FREQUENCY_HZ} Hz (the least a spec's disturbance may have), got {}",
                 num_text(r.from_hz)
             ));
         }
@@ -420,7 +423,7 @@ pub fn band_text(b: &Band, f0: f64) -> String {
     };
     match (b.lowest_hz, b.highest_hz, b.kept_deviation_pct) {
         (Some(lo), Some(hi), Some(d)) => format!(
-            "{} keeps {} % from {} to {} Hz: every point within +-{:.1} % of {} Hz keeps it; nearest points below it: {} and {}{}",
+            "{} keeps {} % from {} to {} Hz: every point within +-{:.1} % of {} Hz keeps it; the first points that do not: below {}, above {}{}",
             b.controller,
             num_text(b.keep_pct),
             num_text(lo),
@@ -467,7 +470,7 @@ mod tests {
             ("1:2000:1", "more than the limit of 1000"),
             ("8:22", "FROM:TO:STEP"),
             ("8:x:1", "TO must be a finite number"),
-            ("0:2:1", "FROM must be a frequency above 0"),
+            ("0:2:1", "FROM must be a frequency of at least"),
         ] {
             let e = SweepRange::parse(bad).unwrap_err();
             assert!(e.contains(why), "{bad}: {e}");

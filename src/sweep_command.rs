@@ -95,6 +95,17 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
     if !(seconds.is_finite() && (2.5..=3600.0).contains(&seconds)) {
         bail!("--seconds: the length of each sweep point must be between 2.5 (the attenuation is measured over the last 2 s) and 3600, got {seconds}");
     }
+    let total = range.points().len() as f64 * seconds;
+    if total > sweep::MAX_TOTAL_S {
+        bail!(
+            "--sweep with --seconds {}: {} points of {} s are {} s of simulation per controller, more than the limit of {} s; sweep fewer points or shorter runs",
+            num_text(seconds),
+            range.points().len(),
+            num_text(seconds),
+            num_text(total),
+            num_text(sweep::MAX_TOTAL_S)
+        );
+    }
     let amplitude = o.amplitude.unwrap_or(spec.workpiece.amplitude);
     if !(amplitude.is_finite() && amplitude >= 0.0) {
         bail!("--amplitude: must be >= 0 V, got {amplitude}");

@@ -164,6 +164,17 @@ fn bad_sweeps_are_usage_errors() {
         assert!(err.contains(why), "{arg}: {err}");
         assert!(out.stdout.is_empty());
     }
+    let out = avc(&[
+        "simulate",
+        SPEC_15,
+        "--sweep",
+        "1:400:1",
+        "--seconds",
+        "3600",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("more than the limit of 100000 s"), "{err}");
     let out = avc(&["simulate", SPEC_15, "--sweep", "8:22:1", "--keep", "101"]);
     assert_eq!(out.status.code(), Some(2));
     let out = avc(&["simulate", STEPS, "--sweep", "8:22:1"]);
