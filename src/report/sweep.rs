@@ -145,32 +145,34 @@ pub fn rows(r: &SweepResult) -> Vec<Row> {
             note: format!("{note}{rtl}"),
         });
     }
-    for b in &r.bands {
-        if b.controller == "AVC float" {
-            continue;
-        }
-        let ours = b.failing_deviation_pct;
+    let band_of = |name: &str| r.bands.iter().find(|b| b.controller == name);
+    if let Some(fl) = band_of("AVC float") {
+        let fx = band_of("AVC fixed point");
         rows.push(Row {
             experiment: exp.into(),
-            case: format!("largest deviation keeping 50 %, {}", b.controller),
-            metric: "|df| / f %".into(),
-            paper: if b.controller.starts_with("AVC") {
-                "33.3 % (10 Hz: 43 %, 20 Hz: 47 %)".into()
-            } else {
-                "not measured".into()
-            },
-            paper_value: None,
-            float: None,
-            fixed: ours,
+            case: "largest deviation keeping 50 %, AVC".into(),
+            metric: "|df| / f % (to the nearest point below 50 %)".into(),
+            paper: format!("{PAPER_BAND_PCT} % (10 Hz: 43 %, 20 Hz: 47 %)"),
+            paper_value: Some(PAPER_BAND_PCT),
+            float: fl.failing_deviation_pct,
+            fixed: fx.and_then(|b| b.failing_deviation_pct),
             note: format!(
                 "{}; {}",
-                sweep::band_text(b, r.design_hz),
-                if b.controller.starts_with("AVC") {
-                    band_note(r)
-                } else {
-                    lqr_note(r)
-                }
+                sweep::band_text(fx.unwrap_or(fl), r.design_hz),
+                band_note(r)
             ),
+        });
+    }
+    if let Some(b) = band_of("designed LQR") {
+        rows.push(Row {
+            experiment: exp.into(),
+            case: "largest deviation keeping 50 %, designed LQR".into(),
+            metric: "|df| / f % (to the nearest point below 50 %)".into(),
+            paper: "not measured".into(),
+            paper_value: None,
+            float: b.failing_deviation_pct,
+            fixed: None,
+            note: format!("{}; {}", sweep::band_text(b, r.design_hz), lqr_note(r)),
         });
     }
     for p in r
