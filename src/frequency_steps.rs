@@ -275,48 +275,22 @@ pub struct Steps {
     pub m: usize,
 }
 
-/// Runs the schedule of `spec` with the four controllers (and once with the controller off).
-pub fn measure(
+/// The never-retuned controller and the one the host retunes, of `kind`: the float
+/// controller with the designs of the members the host plan needs, the fixed-point model with
+/// the family plan's member plans, or the generated RTL with its members' host images.
+fn controllers(
     spec: &Spec,
     kind: ControllerKind,
-    amplitude: f64,
-    seconds: f64,
-    delay_ms: f64,
-) -> Result<Steps> {
-    let Some(&[last_t, _]) = spec.workpiece.frequency_schedule.last() else {
-        bail!("spec {}: workpiece.frequency_schedule is empty", spec.name);
-    };
-    let rate = workpiece::sample_rate_hz(spec);
-    let total_s = last_t + seconds;
-    if spec.family.is_none() {
-        bail!(
-            "spec {}: the retuned controller needs a [family] of designs to retune among (e.g. [family] frequencies_hz = {{ from = 8.0, to = 20.0, step = 0.5 }}); the spec has none",
-            spec.name
-        );
-    }
-    let members = spec
-        .family_members()
-        .with_context(|| format!("spec {}: the family", spec.name))?;
-    let labels: Vec<String> = members
-        .iter()
-        .map(|m| member_label(&m.frequencies_hz))
-        .collect();
-    let samples = (total_s * rate).round() as usize;
-    let delay = (delay_ms * 1e-3 * rate).round() as u64;
-    let wp = Workpiece::new(spec, amplitude)?;
-    let starts = wp.segment_starts();
-    // The host's plan: each step's nearest member, `delay` samples after the step.
-    let host: Vec<(u64, usize)> = starts
-        .iter()
-        .map(|&(k, hz)| (k.saturating_add(delay), nearest(&members, hz)))
-        .collect();
-
-    let own = avc_design::design(spec).with_context(|| format!("cannot design {}", spec.name))?;
-    let (mut fixed_ctrl, tunable): (Box<dyn Controller>, Tunable) = match kind {
+    own: &Design,
+    members: &[Member],
+    host: &[(u64, usize)],
+    labels: &[String],
+) -> Result<(Box<dyn Controller>, Tunable)> {
+    Ok(match kind {
         ControllerKind::Float => {
             let mut designs: Vec<Option<Design>> = vec![None; members.len()];
             designs[0] = Some(own.clone());
-            for &(_, i) in &host {
+            for &(_, i) in host {
                 if designs[i].is_none() {
                     designs[i] = Some(avc_design::design(&members[i].spec).with_context(|| {
                         format!("cannot design the family member {}", labels[i])
@@ -324,9 +298,9 @@ pub fn measure(
                 }
             }
             (
-                Box::new(FloatController::new(&own)),
+                Box::new(FloatController::new(own)),
                 Tunable::Float {
-                    c: FloatController::new(&own),
+                    c: FloatController::new(own),
                     designs,
                 },
             )
@@ -365,7 +339,47 @@ pub fn measure(
                 },
             )
         }
+    })
+}
+
+/// Runs the schedule of `spec` with the four controllers (and once with the controller off).
+pub fn measure(
+    spec: &Spec,
+    kind: ControllerKind,
+    amplitude: f64,
+    seconds: f64,
+    delay_ms: f64,
+) -> Result<Steps> {
+    let Some(&[last_t, _]) = spec.workpiece.frequency_schedule.last() else {
+        bail!("spec {}: workpiece.frequency_schedule is empty", spec.name);
     };
+    let rate = workpiece::sample_rate_hz(spec);
+    let total_s = last_t + seconds;
+    if spec.family.is_none() {
+        bail!(
+            "spec {}: the retuned controller needs a [family] of designs to retune among (e.g. [family] frequencies_hz = {{ from = 8.0, to = 20.0, step = 0.5 }}); the spec has none",
+            spec.name
+        );
+    }
+    let members = spec
+        .family_members()
+        .with_context(|| format!("spec {}: the family", spec.name))?;
+    let labels: Vec<String> = members
+        .iter()
+        .map(|m| member_label(&m.frequencies_hz))
+        .collect();
+    let samples = (total_s * rate).round() as usize;
+    let delay = (delay_ms * 1e-3 * rate).round() as u64;
+    let wp = Workpiece::new(spec, amplitude)?;
+    let starts = wp.segment_starts();
+    // The host's plan: each step's nearest member, `delay` samples after the step.
+    let host: Vec<(u64, usize)> = starts
+        .iter()
+        .map(|&(k, hz)| (k.saturating_add(delay), nearest(&members, hz)))
+        .collect();
+
+    let own = avc_design::design(spec).with_context(|| format!("cannot design {}", spec.name))?;
+    let (mut fixed_ctrl, tunable) = controllers(spec, kind, &own, &members, &host, &labels)?;
     let what = match kind {
         ControllerKind::Float | ControllerKind::Lqr => "float",
         ControllerKind::Fixed => "fixed-point model",
