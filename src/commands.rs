@@ -318,6 +318,7 @@ pub fn generate(path: Option<PathBuf>, out: PathBuf, multipliers: Option<String>
     let mut spec = load_spec(&path)?;
     parse_multipliers(&multipliers, &mut spec)?;
     let flow = Flow::new(spec)?;
+    refuse_overwriting_another_spec(&out, &flow)?;
     write_all(&out, &flow.files())?;
     print_summary(&flow.generated.summary, &out, &flow.spec)?;
     if let (Some(fp), Some(bank)) = (&flow.family, &flow.generated.ir().bank) {
@@ -359,8 +360,55 @@ pub fn generated_variants(examples: &Path) -> Result<Vec<(String, Spec, Multipli
     Ok(out)
 }
 
+/// Refuses to write over the output of a different spec that legalises to the same module name
+/// (`Beam` and `beam` both make `beam_k1`): the manifest in `out` names the spec it came from.
+fn refuse_overwriting_another_spec(out: &Path, flow: &Flow) -> Result<()> {
+    let module = &flow.generated.summary.module;
+    let manifest = out.join(format!("{module}.json"));
+    let Ok(meta) = std::fs::symlink_metadata(&manifest) else {
+        return Ok(());
+    };
+    if !meta.is_file() {
+        bail!(
+            "{} exists and is not a regular file: refusing to write over it",
+            manifest.display()
+        );
+    }
+    let text = std::fs::read_to_string(&manifest)
+        .with_context(|| format!("cannot read {}", manifest.display()))?;
+    let earlier = serde_json::from_str::<serde_json::Value>(&text)
+        .ok()
+        .and_then(|v| v.get("plan").and_then(|p| p.as_str()).map(str::to_string));
+    let ours = &flow.plan.name;
+    match earlier {
+        Some(name) if &name == ours => Ok(()),
+        Some(name) => bail!(
+            "{} holds the output of spec `{name}`; spec `{ours}` makes the same module name `{module}` and would overwrite it: rename one of the specs (`name`) or use another --out",
+            manifest.display()
+        ),
+        None => bail!(
+            "{} exists but is not a manifest this tool wrote: refusing to overwrite it; use another --out",
+            manifest.display()
+        ),
+    }
+}
+
+/// Refuses two variants with one module name: their files would overwrite each other in one
+/// LabVIEW project (and NI refuses two IP with one entity name).
+fn refuse_duplicate_modules(modules: &[(String, String)]) -> Result<()> {
+    for (k, (folder, module)) in modules.iter().enumerate() {
+        if let Some((other, _)) = modules[..k].iter().find(|(_, m)| m == module) {
+            bail!(
+                "generated/{other} and generated/{folder} both make module `{module}`: their files and LabVIEW entities would collide; rename one spec (`name`)"
+            );
+        }
+    }
+    Ok(())
+}
+
 pub fn regenerate(dir: PathBuf, examples: PathBuf) -> Result<()> {
     let mut staged = Vec::new();
+    let mut modules = Vec::new();
     for (folder, mut spec, mult) in generated_variants(&examples)? {
         spec.hardware.multipliers = mult;
         let flow = match Flow::new(spec) {
@@ -376,8 +424,10 @@ pub fn regenerate(dir: PathBuf, examples: PathBuf) -> Result<()> {
         for (name, text) in flow.files() {
             staged.push((format!("{folder}/{name}"), text));
         }
+        modules.push((folder.clone(), flow.generated.summary.module.clone()));
         print_summary(&flow.generated.summary, &dir.join(&folder), &flow.spec)?;
     }
+    refuse_duplicate_modules(&modules)?;
     write_all(&dir, &staged)
 }
 

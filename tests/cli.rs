@@ -196,7 +196,7 @@ fn exit_codes_tell_usage_and_mismatch_apart() {
         .output()
         .unwrap();
     assert!(out.status.success());
-    let good = dir.join("gen/paper_10hz.v");
+    let good = dir.join("gen/paper_10hz_k1.v");
     let text = std::fs::read_to_string(&good).unwrap();
     // One coefficient bit flipped in the first product's constant operand: the first row of
     // the microcode ROM's coefficient column (its last literal), `{..., 25'h...}; // ...`.

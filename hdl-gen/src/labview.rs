@@ -124,6 +124,38 @@ pub fn vhdl_files(d: &Design) -> Vec<String> {
     vec![format!("{}.vhd", d.module().name)]
 }
 
+/// Exactly how a terminal is wired in the FPGA VI, for the terminals where a reader could
+/// guess wrong (reset, clock enable, the converters), with this design's numbers.
+pub fn wiring(d: &Design, p: &Port) -> Option<String> {
+    let i = &d.ir.interface;
+    let base = p.name.split('_').take(2).collect::<Vec<_>>().join("_");
+    Some(match base.as_str() {
+        "rst" => "a Boolean data terminal, not the node's reset: synchronous, active high, acts even while `ce` is low; power-up needs no reset (every register's initial value is its reset state, which the FPGA loads at configuration); wire False, or a Boolean that restarts the controller".to_string(),
+        "ce" => "a Boolean data terminal, not the node's enable: high, the core advances; low, nothing changes; wire True unless the loop must freeze the core".to_string(),
+        "adc_code" => {
+            let shift = 16i64 - i.adc_width as i64;
+            if shift == 0 {
+                format!("wire the AI I/O node's I16 raw code directly: `adc_code` is {} bits, the whole I16 (no shift)", i.adc_width)
+            } else if shift > 0 {
+                format!("the AI I/O node's I16 raw code shifted right arithmetically by {shift} (`Scale By Power Of 2` with -{shift}; the sign is kept, rounding toward minus infinity), then its low {} bits: `adc_code` is {} bits", i.adc_width, i.adc_width)
+            } else {
+                format!("`adc_code` is {} bits, wider than the AI node's I16: sign-extend the I16 code", i.adc_width)
+            }
+        }
+        "dac_code" => {
+            let shift = 16i64 - i.dac_width as i64;
+            if shift == 0 {
+                format!("wire directly to the AO I/O node's I16 raw code: `dac_code` is {} bits (no shift); write it when `dac_valid` is true", i.dac_width)
+            } else if shift > 0 {
+                format!("sign-extend the {}-bit `dac_code` to I16 and shift it left by {shift} (`Scale By Power Of 2` with {shift}) for the AO I/O node; write it when `dac_valid` is true", i.dac_width)
+            } else {
+                format!("`dac_code` is {} bits, wider than the AO node's I16: this design does not fit the AO node", i.dac_width)
+            }
+        }
+        _ => return None,
+    })
+}
+
 /// `labview/<module>_clip.xml`.
 pub struct ClipDeclarationBackend;
 
@@ -177,10 +209,14 @@ impl Backend for ClipDeclarationBackend {
             let _ = writeln!(o, "          <Direction>{dir}</Direction>");
             let kind = if p.name == "clk" { "clock" } else { "data" };
             let _ = writeln!(o, "          <SignalType>{kind}</SignalType>");
+            let description = match wiring(d, &p) {
+                Some(w) => format!("{}: {w}", p.description),
+                None => p.description.clone(),
+            };
             let _ = writeln!(
                 o,
                 "          <Description>{}</Description>",
-                xml_escape(&p.description)
+                xml_escape(&description)
             );
             let _ = writeln!(o, "          <DataType>{}</DataType>", labview_type(&p)?);
             if p.name == "clk" {
@@ -239,15 +275,15 @@ impl Backend for IpinNotesBackend {
         let _ = writeln!(o, "| Name and Source | add `{entity}.vhd` first (LabVIEW takes the first file as the top level); no other file is needed |");
         let _ = writeln!(o, "| Entity, Architecture, and Targets | entity `{entity}`, architecture `rtl`; Virtex-5 (PXI-7852R) |");
         let _ = writeln!(o, "| Generics and Support File Generation | no generics |");
-        let _ = writeln!(o, "| Clock and Enable Signals | clock `clk` = the SCTL clock ({clock_mhz} MHz); enable `ce` (high: the core advances; low: nothing changes) |");
-        let _ = writeln!(o, "| Reset Signals and Behavior | `rst`, synchronous, active high, acts even while `ce` is low; hold it for one clock after power-up or to restart |");
+        let _ = writeln!(o, "| Clock and Enable Signals | clock `clk` = the SCTL clock ({clock_mhz} MHz); no enable signal: `ce` is a Boolean terminal (below), wired True |");
+        let _ = writeln!(o, "| Reset Signals and Behavior | no reset signal: `rst`, synchronous, active high, is a Boolean terminal (below), wired False or to a restart Boolean; power-up needs no reset |");
         let _ = writeln!(o, "| IP Terminals | the table below |\n");
         let _ = writeln!(
             o,
             "| terminal | direction | LabVIEW type | meaning |\n| --- | --- | --- | --- |"
         );
         for p in d.ir.interface.ports() {
-            if p.name == "clk" || p.name == "ce" {
+            if p.name == "clk" {
                 continue;
             }
             let dir = match p.dir {
@@ -261,6 +297,12 @@ impl Backend for IpinNotesBackend {
                 labview_type_name(&p)?,
                 p.description
             );
+        }
+        let _ = writeln!(o, "\n## Wiring reset, clock enable and the converters\n");
+        for p in d.ir.interface.ports() {
+            if let Some(w) = wiring(d, &p) {
+                let _ = writeln!(o, "- `{}`: {w}.", p.name);
+            }
         }
         let _ = writeln!(o, "\n## The sample protocol\n");
         let _ = writeln!(o, "- Drive `sample` high for exactly one SCTL iteration per control period: a counter in the SCTL that wraps every {period} clocks ({} s at {clock_mhz} MHz) and pulses `sample` on its wrap.", period as f64 / d.target.clock_hz);

@@ -30,6 +30,7 @@ pub mod schedule;
 pub mod scheduled;
 pub mod verilog;
 pub mod vhdl;
+pub mod wrap;
 
 pub use error::{HdlError, Result};
 
@@ -134,6 +135,8 @@ pub fn mul_timing(hw: &HardwareSpec) -> schedule::MulTiming {
 pub fn build_ir(plan: &Plan, hw: &HardwareSpec) -> Result<Ir> {
     let banked = hw.coefficient_bank == Some(avc_design::spec::CoefficientBank::WritePort);
     let (mut interface, graph, coefficients) = lower_plan::build(plan, banked)?;
+    interface.module =
+        names::variant_module_name(&plan.name, multiplier_count(hw), interface::PORT_BASE_NAMES)?;
     let bank = banked.then(|| bank::BankLayout::of(plan));
     interface.bank_address_width = bank.as_ref().map(|b| b.address_width());
     let timing = mul_timing(hw);

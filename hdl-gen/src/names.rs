@@ -427,6 +427,36 @@ pub fn module_name(spec_name: &str, ports: &[&str]) -> Result<String> {
     Ok(s)
 }
 
+/// The module name of one hardware variant of a spec: [`module_name`] of the spec's name, then
+/// `_k<N>` for N shared multipliers or `_kall` for one per product. One spec generated two ways
+/// (`--multipliers 1` and `all`) thus gets two entity names, which NI requires of two IP in one
+/// project (error -61241); the suffix is the multiplier count because that is what `generate`
+/// and `report` vary. Refused over LabVIEW's 31 characters, naming both parts.
+pub fn variant_module_name(
+    spec_name: &str,
+    multipliers: Option<usize>,
+    ports: &[&str],
+) -> Result<String> {
+    let base = module_name(spec_name, ports)?;
+    let variant = match multipliers {
+        Some(n) => format!("k{n}"),
+        None => "kall".to_string(),
+    };
+    let s = format!("{base}_{variant}");
+    if s.len() > MAX_ENTITY_NAME {
+        return Err(HdlError::Name {
+            name: spec_name.to_string(),
+            reason: format!(
+                "the module name `{s}` (the spec's name and the multiplier variant `_{variant}`) has {} characters; LabVIEW FPGA allows at most {MAX_ENTITY_NAME} for a top-level entity: shorten `name` in the spec to at most {} characters",
+                s.len(),
+                MAX_ENTITY_NAME - variant.len() - 1
+            ),
+        });
+    }
+    debug_assert!(illegal_reason(&s).is_none(), "{s}");
+    Ok(s)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -450,6 +480,22 @@ mod tests {
             assert_eq!(got, module, "{spec}");
             assert_eq!(illegal_reason(&got), None);
         }
+    }
+
+    #[test]
+    fn variants_of_one_spec_get_distinct_names_within_31_characters() {
+        assert_eq!(
+            variant_module_name("paper-10hz", Some(1), &[]).unwrap(),
+            "paper_10hz_k1"
+        );
+        assert_eq!(
+            variant_module_name("paper-10hz", None, &[]).unwrap(),
+            "paper_10hz_kall"
+        );
+        let name = "a".repeat(26);
+        assert_eq!(variant_module_name(&name, None, &[]).unwrap().len(), 31);
+        let e = variant_module_name(&format!("{name}b"), None, &[]).unwrap_err();
+        assert!(e.to_string().contains("at most 26 characters"), "{e}");
     }
 
     #[test]

@@ -50,6 +50,9 @@ pub struct Signal {
     pub role: Role,
     /// What the signal holds (a comment in every HDL).
     pub comment: String,
+    /// The power-up value of a flip-flop (its reset state, the HDL's initial value); None for
+    /// inputs, wires and combinational registers.
+    pub init: Option<i128>,
 }
 
 /// Comparison operators.
@@ -210,6 +213,9 @@ pub struct Rom {
 }
 
 impl Rom {
+    /// The memory every ROM asks synthesis for (`rom_style` in both languages): a block RAM.
+    pub const STYLE: &'static str = "block";
+
     /// The name of column `k`'s own table (languages that keep one array per column).
     pub fn column_name(&self, k: usize) -> String {
         format!("{}_c{k}", self.name)

@@ -3,19 +3,15 @@
 //! Spelling: registers and wires are plain bit vectors; signed comparisons and products wrap
 //! their operands in `$signed(...)`; constants are sized hexadecimal (decimal when the netlist
 //! asks); an operator inside another operator is parenthesised; conditions of `if` use the
-//! logical operators. Bits nobody reads are collected in the wire `unused_bits`, which
-//! Verilator's default `--unused-regexp` exempts and synthesis removes.
+//! logical operators; a flip-flop is declared with its power-up value (`reg [7:0] r = 8'h0;`).
+//! Bits nobody reads are collected in the wire `unused_bits`, which Verilator exempts.
 
 use crate::error::Result;
 use crate::rtl::{CmpOp, Decl, Dir, Expr, Item, Module, ProcessKind, Role, Stmt, Target};
 
 /// A sized literal holding the low `width` bits of `raw`.
 fn lit(width: u32, raw: i128, decimal: bool) -> String {
-    let mask: u128 = if width >= 128 {
-        u128::MAX
-    } else {
-        (1u128 << width) - 1
-    };
+    let mask = u128::MAX >> (128 - width.clamp(1, 128)); // width >= 1 (the netlist's check)
     let bits = (raw as u128) & mask;
     if width == 1 {
         format!("1'b{bits}")
@@ -24,6 +20,12 @@ fn lit(width: u32, raw: i128, decimal: bool) -> String {
     } else {
         format!("{width}'h{bits:x}")
     }
+}
+
+/// ` = <power-up value>` of a flip-flop (its reset state, the FPGA's INIT), empty otherwise.
+fn init(s: &crate::rtl::Signal) -> String {
+    s.init
+        .map_or(String::new(), |v| format!(" = {}", lit(s.width, v, false)))
 }
 
 /// `[hi:lo] ` declaration range of a vector (empty for one bit).
@@ -279,9 +281,10 @@ pub fn print(m: &Module) -> Result<String> {
         let sign = if *signed { "signed " } else { "" };
         let comma = if k + 1 < ports.len() { "," } else { "" };
         p.out.push(format!(
-            "    {dir} {sign}{}{}{comma} // {}",
+            "    {dir} {sign}{}{}{}{comma} // {}",
             range(s.width),
             s.name,
+            init(s),
             s.comment
         ));
     }
@@ -291,9 +294,9 @@ pub fn print(m: &Module) -> Result<String> {
             Decl::Rom(r) => {
                 let rom = &m.roms[*r];
                 let width: u32 = rom.columns.iter().sum();
-                // The attribute asks Yosys (and XST) for a block RAM rather than LUTs.
                 p.out.push(format!(
-                    "    (* rom_style = \"block\" *) reg  {}{} [0:{}]; // {} x {} bit ROM",
+                    "    (* rom_style = \"{}\" *) reg  {}{} [0:{}]; // {} x {} bit ROM",
+                    crate::rtl::Rom::STYLE,
                     range(width),
                     rom.name,
                     rom.rows.len() - 1,
@@ -317,9 +320,10 @@ pub fn print(m: &Module) -> Result<String> {
             Decl::Reg(r) => {
                 let s = &m.signals[*r];
                 p.out.push(format!(
-                    "    reg  {}{}; // {}",
+                    "    reg  {}{}{}; // {}",
                     range(s.width),
                     s.name,
+                    init(s),
                     s.comment
                 ));
             }

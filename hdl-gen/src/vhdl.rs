@@ -10,8 +10,9 @@
 
 use crate::error::{HdlError, Result};
 use crate::rtl::{
-    CmpOp, Decl, Dir, Expr, Item, Module, Process, ProcessKind, Role, SigId, Stmt, Target,
+    CmpOp, Decl, Dir, Expr, Item, Module, Process, ProcessKind, Role, Rom, SigId, Stmt, Target,
 };
+use crate::wrap::wrap;
 
 struct Printer<'a> {
     m: &'a Module,
@@ -36,6 +37,13 @@ fn bits(width: u32, raw: i128) -> String {
             }
         })
         .collect()
+}
+
+/// ` := "<bits>"`: a flip-flop's power-up value (its reset state, the FPGA's INIT).
+fn init(s: &crate::rtl::Signal) -> String {
+    s.init
+        .map(|v| format!(" := \"{}\"", bits(s.width, v)))
+        .unwrap_or_default()
 }
 
 fn port_type(width: u32) -> String {
@@ -97,20 +105,10 @@ impl Printer<'_> {
         }
     }
 
-    /// A one-bit expression as a `std_logic` element (for an aggregate).
+    /// A replicated bit as a one-bit `unsigned` (a signal bit, read as a slice).
     fn element(&self, e: &Expr) -> Result<String> {
         match e {
-            Expr::Const { raw, .. } => Ok(format!("'{}'", raw & 1)),
-            Expr::Ref { sig, lo, len: 1 } => {
-                let s = &self.m.signals[*sig];
-                Ok(if self.is_input(*sig) && s.width == 1 {
-                    s.name.clone()
-                } else if self.is_input(*sig) {
-                    format!("{}({lo})", s.name)
-                } else {
-                    format!("{}({lo})", self.internal_name(*sig))
-                })
-            }
+            Expr::Ref { sig, lo, len: 1 } => Ok(self.slice(*sig, *lo, 1)),
             _ => Err(HdlError::Ir(
                 "VHDL: a replicated bit must be a constant or a signal bit".into(),
             )),
@@ -128,13 +126,13 @@ impl Printer<'_> {
                 let p: Result<Vec<String>> = parts.iter().map(|p| self.expr(p)).collect();
                 format!("({})", p?.join(" & "))
             }
-            Expr::Repeat { count, bit } => {
-                format!(
-                    "unsigned'({} downto 0 => {})",
-                    count - 1,
-                    self.element(bit)?
-                )
-            }
+            // No aggregate: `resize` of a one-bit signed copies its sign bit into every bit.
+            Expr::Repeat { count, bit } => match bit.as_ref() {
+                Expr::Const { raw, .. } => {
+                    format!("unsigned'(\"{}\")", bits(*count, -(raw & 1)))
+                }
+                b => format!("unsigned(resize(signed({}), {count}))", self.element(b)?),
+            },
             Expr::Add(a, b) => bin(a, "+", b)?,
             Expr::Sub(a, b) => bin(a, "-", b)?,
             Expr::And(a, b) => bin(a, "and", b)?,
@@ -469,17 +467,25 @@ pub fn print(m: &Module) -> Result<String> {
         } = &s.role
         {
             p.out.push(format!(
-                "  signal {shadow} : unsigned({} downto 0);",
-                s.width - 1
+                "  signal {shadow} : unsigned({} downto 0){};",
+                s.width - 1,
+                init(s)
             ));
         }
     }
+    let mut rom_attribute_declared = false;
     for d in &m.decls {
         match d {
             Decl::Rom(r) => {
-                // One constant array per column: each stays as narrow as its column. Its rows are
-                // std_logic_vector, so `unsigned & unsigned` cannot mean a two-row table.
+                // One array per column: each stays as narrow as its column. Its rows are
+                // std_logic_vector, so `unsigned & unsigned` cannot mean a two-row table. A
+                // signal with an initial value that nothing assigns (XST's ROM template), so it
+                // can carry `rom_style` as the Verilog's memory does.
                 let rom = &m.roms[*r];
+                if !rom_attribute_declared {
+                    p.out.push("  attribute rom_style : string;".into());
+                    rom_attribute_declared = true;
+                }
                 for (k, &w) in rom.columns.iter().enumerate() {
                     let name = rom.column_name(k);
                     p.out.push(format!(
@@ -487,22 +493,27 @@ pub fn print(m: &Module) -> Result<String> {
                         rom.rows.len() - 1,
                         w - 1
                     ));
-                    p.out.push(format!("  constant {name} : {name}_t := ("));
+                    p.out.push(format!("  signal {name} : {name}_t := ("));
                     for (a, (row, note)) in rom.rows.iter().zip(&rom.notes).enumerate() {
                         let sep = if a + 1 < rom.rows.len() { "," } else { "" };
                         p.out
                             .push(format!("    \"{}\"{sep} -- {a}: {note}", bits(w, row[k])));
                     }
                     p.out.push("  );".into());
+                    p.out.push(format!(
+                        "  attribute rom_style of {name} : signal is \"{}\";",
+                        Rom::STYLE
+                    ));
                 }
             }
             Decl::Section(c) => p.out.push(format!("  -- {c}")),
             Decl::Reg(r) => {
                 let s = &m.signals[*r];
                 p.out.push(format!(
-                    "  signal {} : unsigned({} downto 0); -- {}",
+                    "  signal {} : unsigned({} downto 0){}; -- {}",
                     s.name,
                     s.width - 1,
+                    init(s),
                     s.comment
                 ));
             }
@@ -549,7 +560,13 @@ pub fn print(m: &Module) -> Result<String> {
         }
     }
     p.out.push("end architecture rtl;".into());
-    let mut text = p.out.join("\n");
+    let lines: Vec<String> = p
+        .out
+        .iter()
+        .flat_map(|l| l.lines())
+        .flat_map(wrap)
+        .collect();
+    let mut text = lines.join("\n");
     text.push('\n');
     Ok(text)
 }

@@ -31,6 +31,7 @@ mod control;
 mod datapath;
 mod microcode;
 mod pieces;
+mod power_up;
 use crate::scheduled::Ir;
 use std::collections::HashMap;
 
@@ -95,7 +96,7 @@ pub fn lower(ir: &Ir) -> Result<Lowered> {
     l.control()?;
     l.bank()?;
     l.microcode()?;
-    let module = Module {
+    let mut module = Module {
         name: ir.interface.module.clone(),
         header: header(ir),
         signals: l.signals,
@@ -104,6 +105,7 @@ pub fn lower(ir: &Ir) -> Result<Lowered> {
         body: l.body,
         roms: l.roms,
     };
+    power_up::assign_power_up(&mut module)?;
     module.check()?;
     Ok(Lowered {
         module,
@@ -234,6 +236,7 @@ impl<'a> Lowering<'a> {
             width,
             role,
             comment: comment.to_string(),
+            init: None,
         });
         Ok(id)
     }
