@@ -51,6 +51,7 @@
 
 pub mod build;
 pub mod error;
+pub mod hdl_testbench;
 pub mod lockstep;
 pub mod lockstep_clock;
 pub mod ports;
@@ -58,7 +59,9 @@ pub mod protocol;
 pub mod rtl;
 pub mod shim;
 pub mod sim;
+pub mod simulators;
 pub mod state;
+pub mod vectors;
 pub mod vhdl;
 
 pub use build::{

@@ -66,6 +66,9 @@ pub struct ClockStimulus {
     /// Clocks before the next load may start: switches are spaced by a dwell time, as a host
     /// retuning to a new frequency does (the plan's switch headroom assumes it).
     dwell_left: u64,
+    /// Clock 0 is a reset (false: the run starts from the power-up state, which is the reset
+    /// state, without any reset).
+    first_reset: bool,
 }
 
 impl ClockStimulus {
@@ -91,7 +94,14 @@ impl ClockStimulus {
             commit_in: None,
             address_limit: 0,
             dwell_left: 0,
+            first_reset: true,
         }
+    }
+
+    /// No reset on clock 0: the RTL must start in its reset state from its initial values.
+    pub fn without_first_reset(mut self) -> Self {
+        self.first_reset = false;
+        self
     }
 
     /// Also drives the coefficient bank: loads of whole proven sets (every address once, in a
@@ -234,7 +244,7 @@ impl ClockStimulus {
         }
     }
 
-    /// The inputs of the next clock. Clock 0 is always a reset.
+    /// The inputs of the next clock. Clock 0 is a reset unless [`Self::without_first_reset`].
     pub fn next(&mut self, reference: &ProtocolRef) -> ClockInputs {
         if self.segment_left == 0 {
             self.new_segment();
@@ -290,7 +300,7 @@ impl ClockStimulus {
                 self.rst_left = 1 + self.below(3);
             }
         }
-        let rst = clock == 0 || self.rst_left > 0;
+        let rst = (clock == 0 && self.first_reset) || self.rst_left > 0;
         self.rst_left = self.rst_left.saturating_sub(1);
         let coef = if ce || rst {
             self.coefficient_port(reference, rst)

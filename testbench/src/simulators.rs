@@ -1,0 +1,273 @@
+//! Three simulators, one reference: the emitted VHDL natively under GHDL, the Verilog 4-state under Icarus, and the Verilog under Verilator, each driven by the same clock-level vectors.
+//!
+//! GHDL (`ghdl -a/-e/-r --std=93`) and Icarus (`iverilog`, `vvp`) run a generated testbench
+//! that reads [`Vectors`] from a file: it applies each clock's inputs while `clk` is low, raises
+//! `clk`, and 1 ns later compares every output with the expected bits, from power-up on (no
+//! reset is driven first: power-up is the reset state). A difference, an `x`/`z` (Icarus) or a
+//! `U`/`X` (GHDL) on any output stops the run with the clock and the port; a GHDL metavalue
+//! warning (numeric_std's "metavalue detected") anywhere in the run is a failure too. Verilator
+//! takes the same inputs in-process through [`crate::rtl::RtlPorts`].
+
+use crate::error::{Result, TbError};
+use crate::protocol::Timing;
+use crate::rtl::RtlDesign;
+use crate::vectors::{VectorPort, Vectors};
+use avc_design::spec::IoSpec;
+use avc_plan::Plan;
+use std::path::Path;
+use std::process::Command;
+use std::time::Instant;
+
+/// Which simulator runs the design.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Simulator {
+    /// The Verilog, 2-state, compiled (the fast default).
+    Verilator,
+    /// The VHDL, natively (the language LabVIEW imports), with metavalue checks.
+    Ghdl,
+    /// The Verilog, 4-state: `x` and `z` show.
+    Icarus,
+}
+
+impl Simulator {
+    pub fn name(self) -> &'static str {
+        match self {
+            Simulator::Verilator => "verilator",
+            Simulator::Ghdl => "ghdl",
+            Simulator::Icarus => "icarus",
+        }
+    }
+}
+
+/// What a run compared.
+#[derive(Debug, Clone)]
+pub struct SimReport {
+    pub simulator: Simulator,
+    /// Clocks whose outputs all matched (the power-up outputs are checked too).
+    pub clocks: u64,
+    /// Wall time of the simulator's own run (compile and elaboration included).
+    pub seconds: f64,
+    /// The first difference: clock, port, simulator value and expected value, in one line.
+    pub mismatch: Option<String>,
+}
+
+/// The file names a run writes in its work directory.
+const VECTORS: &str = "vectors.txt";
+
+/// Runs `clocks` clocks of the seeded stimulus (without a first reset) through `simulator` and
+/// compares every output on every clock with the reference. `work` is a scratch directory;
+/// `images` are host images of proven coefficient sets for a bank design.
+#[allow(clippy::too_many_arguments)] // the design, its reference and the run's knobs
+pub fn run(
+    simulator: Simulator,
+    generated: &hdl_gen::Generated,
+    plan: &Plan,
+    io: &IoSpec,
+    seed: u64,
+    clocks: u64,
+    images: Vec<Vec<u32>>,
+    work: &Path,
+) -> Result<SimReport> {
+    let timing = Timing::of_generated(generated, plan);
+    let ports = generated.ir().interface.ports();
+    let width = |n: &str| ports.iter().find(|p| p.name == n).map(|p| p.width);
+    let vectors = Vectors::record(plan, io, timing, seed, clocks, images, &width)?;
+    let top = generated.ir().interface.module.clone();
+    match simulator {
+        Simulator::Verilator => {
+            let design = RtlDesign::from_generated(generated, plan, io)?;
+            verilator(&design, &vectors)
+        }
+        Simulator::Ghdl => {
+            prepare(work, &vectors)?;
+            write(work, &format!("{top}.vhd"), generated.vhdl())?;
+            write(work, "tb.vhd", &crate::hdl_testbench::vhdl(&top, &vectors))?;
+            ghdl(&top, work, &vectors)
+        }
+        Simulator::Icarus => {
+            prepare(work, &vectors)?;
+            write(work, &format!("{top}.v"), generated.verilog())?;
+            write(work, "tb.v", &crate::hdl_testbench::verilog(&top, &vectors))?;
+            icarus(&top, work, &vectors)
+        }
+    }
+}
+
+fn write(work: &Path, name: &str, text: &str) -> Result<()> {
+    let p = work.join(name);
+    std::fs::write(&p, text).map_err(|source| TbError::Io {
+        context: format!("writing {}", p.display()),
+        source,
+    })
+}
+
+fn prepare(work: &Path, v: &Vectors) -> Result<()> {
+    std::fs::create_dir_all(work).map_err(|source| TbError::Io {
+        context: format!("creating {}", work.display()),
+        source,
+    })?;
+    write(work, VECTORS, &v.text())
+}
+
+/// Runs a tool in `work`; a missing tool says how to install it.
+fn tool(program: &str, args: &[&str], work: &Path, package: &str) -> Result<(bool, String)> {
+    let out = Command::new(program)
+        .args(args)
+        .current_dir(work)
+        .output()
+        .map_err(|source| TbError::ToolMissing {
+            tool: program.into(),
+            hint: format!(
+                "install it with `.ci/install-tools` (Debian package `{package}`: `apt-get install {package}`)"
+            ),
+            source,
+        })?;
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    Ok((out.status.success(), text))
+}
+
+fn checked(program: &str, args: &[&str], work: &Path, package: &str) -> Result<String> {
+    let (ok, text) = tool(program, args, work, package)?;
+    if !ok {
+        return Err(TbError::Behaviour(format!(
+            "`{program} {}` failed:\n{text}",
+            args.join(" ")
+        )));
+    }
+    Ok(text)
+}
+
+/// Reads the testbench's verdict: `DONE <clocks>` or `MISMATCH ...` lines.
+fn verdict(simulator: Simulator, text: &str, seconds: f64, v: &Vectors) -> Result<SimReport> {
+    if let Some(line) = text.lines().find(|l| l.contains("MISMATCH")) {
+        let msg = line[line.find("MISMATCH").unwrap_or(0) + "MISMATCH".len()..].trim();
+        let clocks = msg
+            .split_whitespace()
+            .nth(1)
+            .and_then(|c| c.parse::<u64>().ok())
+            .unwrap_or(0);
+        return Ok(SimReport {
+            simulator,
+            clocks,
+            seconds,
+            mismatch: Some(format!("{}: {msg}", simulator.name())),
+        });
+    }
+    if simulator == Simulator::Ghdl {
+        if let Some(line) = text
+            .lines()
+            .find(|l| l.contains("metavalue") || l.contains("(assertion warning)"))
+        {
+            return Ok(SimReport {
+                simulator,
+                clocks: 0,
+                seconds,
+                mismatch: Some(format!("ghdl reported a metavalue: {}", line.trim())),
+            });
+        }
+    }
+    let done = text
+        .lines()
+        .find_map(|l| l.split("DONE ").nth(1))
+        .and_then(|c| c.split_whitespace().next()?.parse::<u64>().ok());
+    match done {
+        Some(n) if n == v.clocks.len() as u64 => Ok(SimReport {
+            simulator,
+            clocks: n,
+            seconds,
+            mismatch: None,
+        }),
+        _ => Err(TbError::Behaviour(format!(
+            "{}: the testbench did not finish its {} clocks:\n{text}",
+            simulator.name(),
+            v.clocks.len()
+        ))),
+    }
+}
+
+fn ghdl(top: &str, work: &Path, v: &Vectors) -> Result<SimReport> {
+    let t = Instant::now();
+    let std = ["--std=93"];
+    for file in [format!("{top}.vhd"), "tb.vhd".to_string()] {
+        checked("ghdl", &["-a", std[0], &file], work, "ghdl")?;
+    }
+    checked("ghdl", &["-e", std[0], "tb"], work, "ghdl")?;
+    let (_, text) = tool("ghdl", &["-r", std[0], "tb"], work, "ghdl")?;
+    verdict(Simulator::Ghdl, &text, t.elapsed().as_secs_f64(), v)
+}
+
+fn icarus(top: &str, work: &Path, v: &Vectors) -> Result<SimReport> {
+    let t = Instant::now();
+    let file = format!("{top}.v");
+    checked(
+        "iverilog",
+        &["-g2005", "-o", "tb.vvp", "-s", "tb", &file, "tb.v"],
+        work,
+        "iverilog",
+    )?;
+    let (_, text) = tool("vvp", &["-n", "tb.vvp"], work, "iverilog")?;
+    verdict(Simulator::Icarus, &text, t.elapsed().as_secs_f64(), v)
+}
+
+fn mismatch_at(clock: String, port: &VectorPort, got: i64, want: i64) -> String {
+    format!(
+        "verilator: clock {clock} port {} rtl {} expected {}",
+        port.name,
+        Vectors::bits(got, port.width),
+        Vectors::bits(want, port.width)
+    )
+}
+
+/// The same vectors through the Verilator build, no reset first.
+fn verilator(design: &RtlDesign, v: &Vectors) -> Result<SimReport> {
+    let t = Instant::now();
+    let mut rtl = design.instantiate()?;
+    let bank = v.inputs.iter().any(|p| p.name == "coef_we");
+    let compare = |clock: String, seen: &crate::protocol::ClockOutputs, want: &[i64]| {
+        let got: Vec<i64> = seen.ports().into_iter().map(|(_, x)| x).collect();
+        (0..want.len())
+            .find(|&k| got[k] != want[k])
+            .map(|k| mismatch_at(clock, &v.outputs[k], got[k], want[k]))
+    };
+    let mut seen = rtl.clock_outputs()?;
+    let report = |clocks: u64, mismatch| SimReport {
+        simulator: Simulator::Verilator,
+        clocks,
+        seconds: t.elapsed().as_secs_f64(),
+        mismatch,
+    };
+    if let Some(m) = compare("power-up".into(), &seen, &v.power_up) {
+        return Ok(report(0, Some(m)));
+    }
+    let m = design.plan().m;
+    for (k, (inputs, want)) in v.clocks.iter().enumerate() {
+        let inp = crate::protocol::ClockInputs {
+            rst: inputs[0] != 0,
+            ce: inputs[1] != 0,
+            sample: inputs[2] != 0,
+            enable: inputs[3] != 0,
+            adc: inputs[4..4 + m].to_vec(),
+            coef: if bank {
+                let c = &inputs[4 + m..];
+                crate::protocol::CoefPort {
+                    we: c[0] != 0,
+                    addr: c[1] as u32,
+                    data: c[2] as u32,
+                    commit: c[3] != 0,
+                }
+            } else {
+                crate::protocol::CoefPort::default()
+            },
+        };
+        rtl.clock(&inp)?;
+        rtl.clock_outputs_into(&mut seen)?;
+        if let Some(m) = compare(k.to_string(), &seen, want) {
+            return Ok(report(k as u64, Some(m)));
+        }
+    }
+    Ok(report(v.clocks.len() as u64, None))
+}
