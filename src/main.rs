@@ -134,6 +134,10 @@ enum Command {
         /// Check this Verilog file (hand-edited, or from another tool) instead of the generated one.
         #[arg(long)]
         rtl: Option<PathBuf>,
+        /// Which simulator runs the design: Verilator (the Verilog, 2-state), GHDL (the VHDL,
+        /// natively) or Icarus (the Verilog, 4-state), clock by clock from power-up.
+        #[arg(long, value_enum, default_value = "verilator")]
+        simulator: commands::SimulatorChoice,
     },
     /// Resources, timing, accuracy and the paper's experiments, measured now: DIR/<name>/report/.
     Report(report::make::ReportOptions),
@@ -183,6 +187,7 @@ fn main() -> ExitCode {
             out,
             hdl,
             rtl,
+            simulator,
         } => commands::verify(
             spec,
             commands::VerifyOptions {
@@ -192,6 +197,7 @@ fn main() -> ExitCode {
                 out,
                 hdl,
                 rtl,
+                simulator,
             },
         ),
         Command::Report(o) => report::make::report(o),

@@ -54,39 +54,74 @@ pub struct SimReport {
 /// The file names a run writes in its work directory.
 const VECTORS: &str = "vectors.txt";
 
+/// One clock-level run: the design, its reference's inputs and the run's knobs.
+pub struct SimRun<'a> {
+    pub generated: &'a hdl_gen::Generated,
+    pub plan: &'a Plan,
+    pub io: &'a IoSpec,
+    pub seed: u64,
+    pub clocks: u64,
+    /// Host images of proven coefficient sets, loaded through a bank design's port.
+    pub images: Vec<Vec<u32>>,
+    /// HDL text run instead of the generated one in the simulator's language (a mutant in
+    /// the tests); None runs what the generator printed.
+    pub hdl: Option<String>,
+}
+
 /// Runs `clocks` clocks of the seeded stimulus (without a first reset) through `simulator` and
-/// compares every output on every clock with the reference. `work` is a scratch directory;
-/// `images` are host images of proven coefficient sets for a bank design.
-#[allow(clippy::too_many_arguments)] // the design, its reference and the run's knobs
-pub fn run(
-    simulator: Simulator,
-    generated: &hdl_gen::Generated,
-    plan: &Plan,
-    io: &IoSpec,
-    seed: u64,
-    clocks: u64,
-    images: Vec<Vec<u32>>,
-    work: &Path,
-) -> Result<SimReport> {
-    let timing = Timing::of_generated(generated, plan);
-    let ports = generated.ir().interface.ports();
+/// compares every output on every clock with the reference; `work` is a scratch directory.
+pub fn run(simulator: Simulator, r: &SimRun, work: &Path) -> Result<SimReport> {
+    let g = r.generated;
+    let timing = Timing::of_generated(g, r.plan);
+    let ports = g.ir().interface.ports();
     let width = |n: &str| ports.iter().find(|p| p.name == n).map(|p| p.width);
-    let vectors = Vectors::record(plan, io, timing, seed, clocks, images, &width)?;
-    let top = generated.ir().interface.module.clone();
+    let vectors = Vectors::record(
+        r.plan,
+        r.io,
+        timing,
+        r.seed,
+        r.clocks,
+        r.images.clone(),
+        &width,
+    )?;
+    if let Some(p) = ports.iter().find(|p| {
+        p.name != "clk"
+            && !vectors
+                .inputs
+                .iter()
+                .chain(&vectors.outputs)
+                .any(|v| v.name == p.name)
+    }) {
+        return Err(TbError::Behaviour(format!(
+            "port `{}` of `{}` is not in the clock-level vectors",
+            p.name,
+            g.ir().interface.module
+        )));
+    }
+    let top = g.ir().interface.module.clone();
     match simulator {
         Simulator::Verilator => {
-            let design = RtlDesign::from_generated(generated, plan, io)?;
+            let text = r.hdl.as_deref().unwrap_or(g.verilog());
+            let design = RtlDesign::new(text, crate::rtl::interface_of(g), r.plan, r.io)?;
             verilator(&design, &vectors)
         }
         Simulator::Ghdl => {
             prepare(work, &vectors)?;
-            write(work, &format!("{top}.vhd"), generated.vhdl())?;
+            write(
+                work,
+                &format!("{top}.vhd"),
+                r.hdl.as_deref().unwrap_or(g.vhdl()),
+            )?;
             write(work, "tb.vhd", &crate::hdl_testbench::vhdl(&top, &vectors))?;
             ghdl(&top, work, &vectors)
         }
         Simulator::Icarus => {
             prepare(work, &vectors)?;
-            write(work, &format!("{top}.v"), generated.verilog())?;
+            write(
+                work,
+                &format!("{top}.v"),
+                r.hdl.as_deref().unwrap_or(g.verilog()),
+            )?;
             write(work, "tb.v", &crate::hdl_testbench::verilog(&top, &vectors))?;
             icarus(&top, work, &vectors)
         }

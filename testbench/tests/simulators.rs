@@ -3,7 +3,7 @@
 use avc_design::Spec;
 use fixed_model::bank;
 use std::time::Instant;
-use testbench::simulators::{run, SimReport, Simulator};
+use testbench::simulators::{run, SimReport, SimRun, Simulator};
 
 /// Enough clocks for several samples in every stimulus mode the first segments reach, a bank
 /// load included; small enough that the three runs of both designs take seconds.
@@ -47,14 +47,28 @@ fn bank_design() -> Case {
     (g, hw, spec.io.clone(), images)
 }
 
-fn all_three(name: &str, d: Case) {
+fn work(name: &str, sim: Simulator) -> std::path::PathBuf {
+    std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("sim-{name}-{}", sim.name()))
+}
+
+fn run_case(sim: Simulator, d: &Case, clocks: u64, hdl: Option<String>, name: &str) -> SimReport {
     let (g, plan, io, images) = d;
+    let r = SimRun {
+        generated: g,
+        plan,
+        io,
+        seed: 11,
+        clocks,
+        images: images.clone(),
+        hdl,
+    };
+    run(sim, &r, &work(name, sim)).unwrap_or_else(|e| panic!("{name} under {}: {e}", sim.name()))
+}
+
+fn all_three(name: &str, d: Case) {
     for sim in [Simulator::Verilator, Simulator::Ghdl, Simulator::Icarus] {
-        let work = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-            .join(format!("sim-{name}-{}", sim.name()));
         let t = Instant::now();
-        let r: SimReport = run(sim, &g, &plan, &io, 11, CLOCKS, images.clone(), &work)
-            .unwrap_or_else(|e| panic!("{name} under {}: {e}", sim.name()));
+        let r = run_case(sim, &d, CLOCKS, None, name);
         println!(
             "{name}: {} compared {} clocks from power-up without reset in {:.2} s ({:.2} s with the build)",
             sim.name(),
@@ -77,4 +91,64 @@ fn the_paper_design_agrees_on_three_simulators() {
 #[test]
 fn the_bank_design_agrees_on_three_simulators() {
     all_three("paper_frequency_steps_k1", bank_design());
+}
+
+/// The runners catch what they are for: a wrong power-up value (caught before any edge, where
+/// a reset on clock 0 would hide it), a register without an initial value (x in Icarus, a
+/// metavalue in GHDL), and a timing fault that leaves the arithmetic intact.
+#[test]
+fn each_runner_catches_power_up_and_timing_faults() {
+    let d = paper();
+    let (g, _, _, _) = &d;
+    let (v, vhdl) = (g.verilog().to_string(), g.vhdl().to_string());
+    let once = |text: &str, from: &str, to: &str| {
+        assert!(text.contains(from), "mutation site `{from}` is gone");
+        text.replacen(from, to, 1)
+    };
+    // overrun powers up set
+    let v_overrun = once(
+        &v,
+        "output reg  overrun = 1'b0",
+        "output reg  overrun = 1'b1",
+    );
+    let vhdl_overrun = once(
+        &vhdl,
+        "signal overrun_q : unsigned(0 downto 0) := \"0\"",
+        "signal overrun_q : unsigned(0 downto 0) := \"1\"",
+    );
+    // busy without an initial value
+    let v_busy = once(&v, "output reg  busy = 1'b0", "output reg  busy");
+    let vhdl_busy = once(
+        &vhdl,
+        "signal busy_q : unsigned(0 downto 0) := \"0\"",
+        "signal busy_q : unsigned(0 downto 0)",
+    );
+    // dac_valid never cleared once set: the pulse becomes a level
+    let v_valid = once(
+        &v,
+        "end else if (ce) begin\n            dac_valid <= 1'b0;",
+        "end else if (ce) begin\n            dac_valid <= dac_valid;",
+    );
+    let vhdl_valid = once(
+        &vhdl,
+        "elsif vh_is1(vh_u1(ce)) then\n        dac_valid_q <= unsigned'(\"0\");",
+        "elsif vh_is1(vh_u1(ce)) then\n        dac_valid_q <= dac_valid_q;",
+    );
+    for (sim, text, what) in [
+        (Simulator::Verilator, v_overrun.clone(), "power-up"),
+        (Simulator::Icarus, v_overrun, "power-up"),
+        (Simulator::Ghdl, vhdl_overrun, "power-up"),
+        (Simulator::Icarus, v_busy, " rtl x"),
+        (Simulator::Ghdl, vhdl_busy, ""),
+        (Simulator::Verilator, v_valid.clone(), "dac_valid"),
+        (Simulator::Icarus, v_valid, "dac_valid"),
+        (Simulator::Ghdl, vhdl_valid, "dac_valid"),
+    ] {
+        let r = run_case(sim, &d, 2_000, Some(text), "paper_mutant");
+        let m = r
+            .mismatch
+            .unwrap_or_else(|| panic!("{} missed a {what} fault", sim.name()));
+        assert!(m.contains(what), "{}: {m}", sim.name());
+        println!("{m}");
+    }
 }
