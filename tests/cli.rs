@@ -251,3 +251,51 @@ fn full_stdout_is_an_error_not_a_panic() {
     assert!(err.contains("cannot write to standard output"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
+
+/// `verify --simulator ghdl` without GHDL on the PATH: exit 1 naming the tool and the installer.
+#[test]
+fn a_missing_simulator_is_named_with_its_installer() {
+    let empty = std::env::temp_dir().join(format!("avc-cli-nopath-{}", std::process::id()));
+    std::fs::create_dir_all(&empty).unwrap();
+    for (sim, tool) in [("ghdl", "`ghdl`"), ("icarus", "`iverilog`")] {
+        let out = avc()
+            .args(["verify", "--simulator", sim])
+            .env("PATH", &empty)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1), "{sim}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(tool) && err.contains(".ci/install-tools"), "{err}");
+    }
+}
+
+/// Two specs whose names legalise to one module (`Beam`, `beam`) cannot overwrite each other's
+/// output: the second `generate` into the same folder is refused and leaves the first intact.
+#[test]
+fn generate_refuses_to_overwrite_another_specs_output() {
+    let dir = std::env::temp_dir().join(format!("avc-cli-collide-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(examples("paper-10hz.toml")).unwrap();
+    for name in ["Beam", "beam"] {
+        let spec = text.replace("name = \"paper-10hz\"", &format!("name = \"{name}\""));
+        std::fs::write(dir.join(format!("{name}.toml")), spec).unwrap();
+    }
+    let gen = |name: &str| {
+        avc()
+            .args(["generate"])
+            .arg(dir.join(format!("{name}.toml")))
+            .arg("--out")
+            .arg(dir.join("out"))
+            .output()
+            .unwrap()
+    };
+    assert!(gen("Beam").status.success());
+    let first = std::fs::read_to_string(dir.join("out/beam_k1.json")).unwrap();
+    assert!(gen("Beam").status.success(), "the same spec again overwrites its own output");
+    let out = gen("beam");
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("spec `Beam`") && err.contains("`beam_k1`"), "{err}");
+    assert_eq!(std::fs::read_to_string(dir.join("out/beam_k1.json")).unwrap(), first);
+}
