@@ -6,7 +6,9 @@
 //! output). Three small functions keep expressions uniform: `vh_u1` (a `std_logic` as a one-bit
 //! `unsigned`), `vh_b2u` (a comparison's `boolean` as one bit) and `vh_sel` (a multiplexer inside an
 //! expression); `vh_is1` reads a one-bit condition (the `vh_` names are reserved by [`crate::names`]). Constants are binary string literals of their
-//! exact width. Nothing here goes beyond VHDL-93.
+//! exact width. Nothing here goes beyond the VHDL-93 subset of `docs/vhdl-subset.md` (what ISE 14.7's
+//! XST takes: no qualified aggregates, `rom_style` on every ROM signal, flip-flops declared with
+//! their power-up value, lines wrapped by [`crate::wrap`]); `tests/vhdl_subset.rs` holds it to it.
 
 use crate::error::{HdlError, Result};
 use crate::rtl::{
