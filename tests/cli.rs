@@ -265,7 +265,10 @@ fn a_missing_simulator_is_named_with_its_installer() {
             .unwrap();
         assert_eq!(out.status.code(), Some(1), "{sim}");
         let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains(tool) && err.contains(".ci/install-tools"), "{err}");
+        assert!(
+            err.contains(tool) && err.contains(".ci/install-tools"),
+            "{err}"
+        );
     }
 }
 
@@ -292,10 +295,19 @@ fn generate_refuses_to_overwrite_another_specs_output() {
     };
     assert!(gen("Beam").status.success());
     let first = std::fs::read_to_string(dir.join("out/beam_k1.json")).unwrap();
-    assert!(gen("Beam").status.success(), "the same spec again overwrites its own output");
+    assert!(
+        gen("Beam").status.success(),
+        "the same spec again overwrites its own output"
+    );
     let out = gen("beam");
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("spec `Beam`") && err.contains("`beam_k1`"), "{err}");
-    assert_eq!(std::fs::read_to_string(dir.join("out/beam_k1.json")).unwrap(), first);
+    assert!(
+        err.contains("spec `Beam`") && err.contains("`beam_k1`"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.join("out/beam_k1.json")).unwrap(),
+        first
+    );
 }

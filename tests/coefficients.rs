@@ -10,7 +10,8 @@ fn root(rel: &str) -> String {
     format!("{}/{rel}", env!("CARGO_MANIFEST_DIR"))
 }
 
-const MANIFEST: &str = "generated/paper-frequency-steps/multipliers-1/paper_frequency_steps_k1.json";
+const MANIFEST: &str =
+    "generated/paper-frequency-steps/multipliers-1/paper_frequency_steps_k1.json";
 
 /// The frequency-steps example with its disturbance frequency (the reset member's) replaced.
 fn spec_at(hz: &str, dir: &std::path::Path) -> std::path::PathBuf {
@@ -127,7 +128,9 @@ fn designs_outside_the_proof_are_refused_with_the_reason_and_no_file() {
     assert!(!csv.exists(), "nothing written on a refusal");
     let no_bank = avc()
         .args(["coefficients", far.to_str().unwrap(), "--for"])
-        .arg(root("generated/paper-10hz/multipliers-1/paper_10hz_k1.json"))
+        .arg(root(
+            "generated/paper-10hz/multipliers-1/paper_10hz_k1.json",
+        ))
         .output()
         .unwrap();
     assert_eq!(no_bank.status.code(), Some(1));

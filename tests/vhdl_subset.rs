@@ -19,7 +19,10 @@ fn vhdl_files(dir: &Path, out: &mut Vec<PathBuf>) {
 
 fn generated() -> Vec<PathBuf> {
     let mut files = Vec::new();
-    vhdl_files(&Path::new(env!("CARGO_MANIFEST_DIR")).join("generated"), &mut files);
+    vhdl_files(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("generated"),
+        &mut files,
+    );
     files.sort();
     assert!(files.len() >= 9, "every example's VHDL: {files:?}");
     files
@@ -32,12 +35,18 @@ fn code(line: &str) -> &str {
 
 /// Constructs outside the subset, each with the reason (docs/vhdl-subset.md).
 const EXCLUDED: &[(&str, &str)] = &[
-    ("downto 0 =>", "a qualified aggregate with a range (`unsigned'(N downto 0 => x)`)"),
+    (
+        "downto 0 =>",
+        "a qualified aggregate with a range (`unsigned'(N downto 0 => x)`)",
+    ),
     ("'(others", "a qualified `others` aggregate"),
     ("process (all)", "VHDL-2008 `process (all)`"),
     ("?=", "VHDL-2008 matching operators"),
     ("??", "VHDL-2008 condition operator"),
-    ("std_ulogic_vector", "std_ulogic_vector ports (LabVIEW takes std_logic_vector)"),
+    (
+        "std_ulogic_vector",
+        "std_ulogic_vector ports (LabVIEW takes std_logic_vector)",
+    ),
     ("to_string", "VHDL-2008 to_string"),
     ("std_logic_arith", "Synopsys' non-standard packages"),
     ("std_logic_unsigned", "Synopsys' non-standard packages"),
@@ -74,12 +83,7 @@ fn emitted_vhdl_keeps_to_the_xst_subset() {
             );
             let c = code(line).to_lowercase();
             for (bad, why) in EXCLUDED {
-                assert!(
-                    !c.contains(bad),
-                    "{}:{}: {why}: {line}",
-                    f.display(),
-                    n + 1
-                );
+                assert!(!c.contains(bad), "{}:{}: {why}: {line}", f.display(), n + 1);
             }
         }
         // every ROM array carries the memory style the Verilog's `(* rom_style *)` asks for
@@ -90,18 +94,34 @@ fn emitted_vhdl_keeps_to_the_xst_subset() {
             .filter_map(|l| l.split("_t is array").next())
             .collect();
         let vlog_roms = vlog.matches("(* rom_style = \"block\" *)").count();
-        assert_eq!(roms.is_empty(), vlog_roms == 0, "{}: ROMs in one language only", f.display());
+        assert_eq!(
+            roms.is_empty(),
+            vlog_roms == 0,
+            "{}: ROMs in one language only",
+            f.display()
+        );
         for rom in &roms {
             let attr = format!("attribute rom_style of {rom} : signal is \"block\";");
-            assert!(text.contains(&attr), "{}: {rom} lacks `{attr}`", f.display());
+            assert!(
+                text.contains(&attr),
+                "{}: {rom} lacks `{attr}`",
+                f.display()
+            );
         }
         assert!(
             !vlog.contains("ram_style"),
             "a ram_style in the Verilog needs its VHDL twin here"
         );
         // power-up = reset: every output shadow has an initial value
-        for l in text.lines().filter(|l| l.trim_start().starts_with("signal ") && l.contains("_q :")) {
-            assert!(l.contains(":= \""), "{}: no power-up value: {l}", f.display());
+        for l in text
+            .lines()
+            .filter(|l| l.trim_start().starts_with("signal ") && l.contains("_q :"))
+        {
+            assert!(
+                l.contains(":= \""),
+                "{}: no power-up value: {l}",
+                f.display()
+            );
         }
     }
 }

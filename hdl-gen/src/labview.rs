@@ -130,8 +130,8 @@ pub fn wiring(d: &Design, p: &Port) -> Option<String> {
     let i = &d.ir.interface;
     let base = p.name.split('_').take(2).collect::<Vec<_>>().join("_");
     Some(match base.as_str() {
-        "rst" => "a Boolean data terminal, not the node's reset: synchronous, active high, acts even while `ce` is low; power-up needs no reset (every register's initial value is its reset state, which the FPGA loads at configuration); wire False, or a Boolean that restarts the controller".to_string(),
-        "ce" => "a Boolean data terminal, not the node's enable: high, the core advances; low, nothing changes; wire True unless the loop must freeze the core".to_string(),
+        "rst" => "a Boolean data terminal, not the IP's reset signal: synchronous, active high, acts even while `ce` is low; power-up needs no reset (every register's initial value is its reset state, which the FPGA loads at configuration); wire False, or a Boolean that restarts the controller".to_string(),
+        "ce" => "a Boolean data terminal, not the IP's enable signal: high, the core advances; low, nothing changes; wire True unless the loop must freeze the core".to_string(),
         "adc_code" => {
             let shift = 16i64 - i.adc_width as i64;
             if shift == 0 {

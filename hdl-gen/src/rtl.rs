@@ -503,6 +503,17 @@ impl Module {
                 Item::Blank | Item::Comment(_) => {}
             }
         }
+        for s in &self.signals {
+            let fits = |v: i128| v >= 0 && (s.width >= 127 || v < 1i128 << s.width);
+            if s.init
+                .is_some_and(|v| !fits(v) || matches!(s.role, Role::Wire(_)))
+            {
+                return bad(format!(
+                    "`{}` has a power-up value outside its bits",
+                    s.name
+                ));
+            }
+        }
         let mut names: Vec<&str> = self.signals.iter().map(|s| s.name.as_str()).collect();
         let columns: Vec<String> = self
             .roms

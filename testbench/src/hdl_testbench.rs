@@ -88,20 +88,13 @@ fn read_vhdl(o: &mut String, ports: &[VectorPort]) {
 
 fn check_vhdl(o: &mut String, ports: &[VectorPort], clock: &str) {
     for p in ports {
-        let (got, want) = if p.width == 1 {
-            (
-                format!("({0} => {1})", 0, p.name),
-                format!("to_stdlogicvector(v_{})", p.name),
-            )
-        } else {
-            (p.name.clone(), format!("to_stdlogicvector(v_{})", p.name))
-        };
-        // a one-bit port is compared as a one-element vector, so both print alike
+        // a one-bit port is compared as a one-element vector, so both sides print alike
         let got = if p.width == 1 {
-            format!("std_logic_vector'{got}")
+            format!("std_logic_vector'(0 => {})", p.name)
         } else {
-            got
+            p.name.clone()
         };
+        let want = format!("to_stdlogicvector(v_{})", p.name);
         let _ = writeln!(
             o,
             "      if {got} /= {want} then\n        report \"MISMATCH clock \" & {clock} & \" port {} rtl \" & str({got}) & \" expected \" & str({want}) severity failure;\n      end if;",

@@ -179,7 +179,8 @@ pub struct ProtocolRef {
 }
 
 impl ProtocolRef {
-    /// A reference in the reset state (drive `rst` on the first clock so the RTL matches it).
+    /// A reference in the reset state, which is also the generated core's power-up state (its
+    /// registers' initial values): a run may start with or without `rst` on the first clock.
     pub fn new(plan: &Plan, io: &IoSpec, timing: Timing) -> ProtocolRef {
         ProtocolRef::from_model(FixedModel::new(plan, io), timing)
     }

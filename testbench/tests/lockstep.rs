@@ -172,7 +172,8 @@ fn corrupt_one_coefficient(verilog: &str) -> (String, String) {
     let key = verilog
         .lines()
         .find_map(|l| {
-            let at = l.find("mul0_coef = ")?;
+            // a ROM row's comment (`// step s; mul0_coef = ...`), not the register's declaration
+            let at = l.find("; mul0_coef = ")? + 2;
             Some(l[at..at + l[at..].find(" piece")?].to_string())
         })
         .expect("a coefficient column in the microcode ROM");

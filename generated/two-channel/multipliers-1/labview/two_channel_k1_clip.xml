@@ -35,7 +35,7 @@
           <HDLType>std_logic</HDLType>
           <Direction>ToCLIP</Direction>
           <SignalType>data</SignalType>
-          <Description>synchronous active-high reset: a Boolean data terminal, not the node's reset: synchronous, active high, acts even while `ce` is low; power-up needs no reset (every register's initial value is its reset state, which the FPGA loads at configuration); wire False, or a Boolean that restarts the controller</Description>
+          <Description>synchronous active-high reset: a Boolean data terminal, not the IP's reset signal: synchronous, active high, acts even while `ce` is low; power-up needs no reset (every register's initial value is its reset state, which the FPGA loads at configuration); wire False, or a Boolean that restarts the controller</Description>
           <DataType><Boolean/></DataType>
           <RequiredClockDomain>clk</RequiredClockDomain>
           <UseInLabVIEWSingleCycleTimedLoop>Required</UseInLabVIEWSingleCycleTimedLoop>
@@ -45,7 +45,7 @@
           <HDLType>std_logic</HDLType>
           <Direction>ToCLIP</Direction>
           <SignalType>data</SignalType>
-          <Description>clock enable: when low nothing changes: a Boolean data terminal, not the node's enable: high, the core advances; low, nothing changes; wire True unless the loop must freeze the core</Description>
+          <Description>clock enable: when low nothing changes: a Boolean data terminal, not the IP's enable signal: high, the core advances; low, nothing changes; wire True unless the loop must freeze the core</Description>
           <DataType><Boolean/></DataType>
           <RequiredClockDomain>clk</RequiredClockDomain>
           <UseInLabVIEWSingleCycleTimedLoop>Required</UseInLabVIEWSingleCycleTimedLoop>
