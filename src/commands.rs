@@ -318,7 +318,7 @@ pub fn generate(path: Option<PathBuf>, out: PathBuf, multipliers: Option<String>
     let mut spec = load_spec(&path)?;
     parse_multipliers(&multipliers, &mut spec)?;
     let flow = Flow::new(spec)?;
-    refuse_overwriting_another_spec(&out, &flow)?;
+    crate::output_names::refuse_overwriting_another_spec(&out, &flow)?;
     write_all(&out, &flow.files())?;
     print_summary(&flow.generated.summary, &out, &flow.spec)?;
     if let (Some(fp), Some(bank)) = (&flow.family, &flow.generated.ir().bank) {
@@ -360,52 +360,6 @@ pub fn generated_variants(examples: &Path) -> Result<Vec<(String, Spec, Multipli
     Ok(out)
 }
 
-/// Refuses to write over the output of a different spec that legalises to the same module name
-/// (`Beam` and `beam` both make `beam_k1`): the manifest in `out` names the spec it came from.
-fn refuse_overwriting_another_spec(out: &Path, flow: &Flow) -> Result<()> {
-    let module = &flow.generated.summary.module;
-    let manifest = out.join(format!("{module}.json"));
-    let Ok(meta) = std::fs::symlink_metadata(&manifest) else {
-        return Ok(());
-    };
-    if !meta.is_file() {
-        bail!(
-            "{} exists and is not a regular file: refusing to write over it",
-            manifest.display()
-        );
-    }
-    let text = std::fs::read_to_string(&manifest)
-        .with_context(|| format!("cannot read {}", manifest.display()))?;
-    let earlier = serde_json::from_str::<serde_json::Value>(&text)
-        .ok()
-        .and_then(|v| v.get("plan").and_then(|p| p.as_str()).map(str::to_string));
-    let ours = &flow.plan.name;
-    match earlier {
-        Some(name) if &name == ours => Ok(()),
-        Some(name) => bail!(
-            "{} holds the output of spec `{name}`; spec `{ours}` makes the same module name `{module}` and would overwrite it: rename one of the specs (`name`) or use another --out",
-            manifest.display()
-        ),
-        None => bail!(
-            "{} exists but is not a manifest this tool wrote: refusing to overwrite it; use another --out",
-            manifest.display()
-        ),
-    }
-}
-
-/// Refuses two variants with one module name: their files would overwrite each other in one
-/// LabVIEW project (and NI refuses two IP with one entity name).
-fn refuse_duplicate_modules(modules: &[(String, String)]) -> Result<()> {
-    for (k, (folder, module)) in modules.iter().enumerate() {
-        if let Some((other, _)) = modules[..k].iter().find(|(_, m)| m == module) {
-            bail!(
-                "generated/{other} and generated/{folder} both make module `{module}`: their files and LabVIEW entities would collide; rename one spec (`name`)"
-            );
-        }
-    }
-    Ok(())
-}
-
 pub fn regenerate(dir: PathBuf, examples: PathBuf) -> Result<()> {
     let mut staged = Vec::new();
     let mut modules = Vec::new();
@@ -427,7 +381,7 @@ pub fn regenerate(dir: PathBuf, examples: PathBuf) -> Result<()> {
         modules.push((folder.clone(), flow.generated.summary.module.clone()));
         print_summary(&flow.generated.summary, &dir.join(&folder), &flow.spec)?;
     }
-    refuse_duplicate_modules(&modules)?;
+    crate::output_names::refuse_duplicate_modules(&modules)?;
     write_all(&dir, &staged)
 }
 
@@ -445,61 +399,7 @@ pub struct VerifyOptions {
     pub out: PathBuf,
     pub hdl: Hdl,
     pub rtl: Option<PathBuf>,
-    pub simulator: SimulatorChoice,
-}
-
-/// `verify --simulator`.
-#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum SimulatorChoice {
-    Verilator,
-    Ghdl,
-    Icarus,
-}
-
-/// Clocks `verify --simulator ghdl|icarus` compares (GHDL runs about 1,700 clocks/s on the
-/// default design, Icarus about 6,500): every stimulus mode's first segments and a bank load.
-pub const SIMULATOR_CLOCKS: u64 = 20_000;
-
-/// The clock-level run of the generated design on GHDL (the VHDL) or Icarus (the Verilog).
-fn verify_on(flow: &Flow, simulator: testbench::simulators::Simulator, seed: u64) -> Result<()> {
-    let work = std::env::temp_dir().join(format!(
-        "avc-hdl-verify-{}-{}",
-        simulator.name(),
-        std::process::id()
-    ));
-    let images = flow
-        .member_sets()
-        .map(|s| s.into_iter().map(|m| m.image).collect())
-        .unwrap_or_default();
-    let run = testbench::simulators::SimRun {
-        generated: &flow.generated,
-        plan: &flow.plan,
-        io: &flow.spec.io,
-        seed,
-        clocks: SIMULATOR_CLOCKS,
-        images,
-        hdl: None,
-    };
-    let r = testbench::simulators::run(simulator, &run, &work);
-    let _ = std::fs::remove_dir_all(&work);
-    let r = r.with_context(|| format!("verify --simulator {}", simulator.name()))?;
-    let what = match simulator {
-        testbench::simulators::Simulator::Ghdl => "generated VHDL, natively",
-        _ => "generated Verilog, 4-state",
-    };
-    outln!(
-        "verify {} [{what}] under {} ({} multiplier(s), {} clocks per sample): {} clocks compared from power-up without a reset, every output on every clock, in {:.1} s",
-        flow.spec.name,
-        simulator.name(),
-        flow.generated.summary.multipliers,
-        flow.generated.summary.clocks_per_sample,
-        r.clocks,
-        r.seconds
-    );
-    if let Some(m) = r.mismatch {
-        return Err(crate::Mismatch(m).into());
-    }
-    Ok(())
+    pub simulator: crate::verify_sim::SimulatorChoice,
 }
 
 pub fn verify(path: Option<PathBuf>, o: VerifyOptions) -> Result<()> {
@@ -513,15 +413,17 @@ pub fn verify(path: Option<PathBuf>, o: VerifyOptions) -> Result<()> {
     }
     let flow = Flow::new(spec)?;
     let simulator = match o.simulator {
-        SimulatorChoice::Verilator => None,
-        SimulatorChoice::Ghdl => Some(testbench::simulators::Simulator::Ghdl),
-        SimulatorChoice::Icarus => Some(testbench::simulators::Simulator::Icarus),
+        crate::verify_sim::SimulatorChoice::Verilator => None,
+        crate::verify_sim::SimulatorChoice::Ghdl => Some(testbench::simulators::Simulator::Ghdl),
+        crate::verify_sim::SimulatorChoice::Icarus => {
+            Some(testbench::simulators::Simulator::Icarus)
+        }
     };
     if let Some(sim) = simulator {
         if o.rtl.is_some() || o.hdl == Hdl::Vhdl {
             bail!("--simulator {}: runs the generated design itself (GHDL the VHDL, Icarus the Verilog); drop --rtl and --hdl", sim.name());
         }
-        return verify_on(&flow, sim, o.seed);
+        return crate::verify_sim::verify_on(&flow, sim, o.seed);
     }
     let t = Instant::now();
     let rtl = flow.rtl(o.hdl, o.rtl.as_deref(), &o.out)?;

@@ -24,10 +24,12 @@ macro_rules! out {
 mod coefficients;
 mod commands;
 mod frequency_steps;
+mod output_names;
 mod plot;
 mod report;
 mod safe_io;
 mod spec_location;
+mod verify_sim;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -137,7 +139,7 @@ enum Command {
         /// Which simulator runs the design: Verilator (the Verilog, 2-state), GHDL (the VHDL,
         /// natively) or Icarus (the Verilog, 4-state), clock by clock from power-up.
         #[arg(long, value_enum, default_value = "verilator")]
-        simulator: commands::SimulatorChoice,
+        simulator: verify_sim::SimulatorChoice,
     },
     /// Resources, timing, accuracy and the paper's experiments, measured now: DIR/<name>/report/.
     Report(report::make::ReportOptions),

@@ -1,0 +1,62 @@
+//! `verify --simulator ghdl|icarus`: the generated design under GHDL (the VHDL, natively) or Icarus (the Verilog, 4-state), clock by clock against the reference.
+
+use crate::commands::Flow;
+use anyhow::{Context, Result};
+
+/// `verify --simulator`.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SimulatorChoice {
+    Verilator,
+    Ghdl,
+    Icarus,
+}
+
+/// Clocks `verify --simulator ghdl|icarus` compares (GHDL runs about 1,700 clocks/s on the
+/// default design, Icarus about 6,500): every stimulus mode's first segments and a bank load.
+pub const SIMULATOR_CLOCKS: u64 = 20_000;
+
+/// The clock-level run of the generated design on GHDL (the VHDL) or Icarus (the Verilog).
+pub fn verify_on(
+    flow: &Flow,
+    simulator: testbench::simulators::Simulator,
+    seed: u64,
+) -> Result<()> {
+    let work = std::env::temp_dir().join(format!(
+        "avc-hdl-verify-{}-{}",
+        simulator.name(),
+        std::process::id()
+    ));
+    let images = flow
+        .member_sets()
+        .map(|s| s.into_iter().map(|m| m.image).collect())
+        .unwrap_or_default();
+    let run = testbench::simulators::SimRun {
+        generated: &flow.generated,
+        plan: &flow.plan,
+        io: &flow.spec.io,
+        seed,
+        clocks: SIMULATOR_CLOCKS,
+        images,
+        hdl: None,
+    };
+    let r = testbench::simulators::run(simulator, &run, &work);
+    let _ = std::fs::remove_dir_all(&work);
+    let r = r.with_context(|| format!("verify --simulator {}", simulator.name()))?;
+    let what = match simulator {
+        testbench::simulators::Simulator::Ghdl => "generated VHDL, natively",
+        _ => "generated Verilog, 4-state",
+    };
+    outln!(
+        "verify {} [{what}] under {} ({} multiplier(s), {} clocks per sample): {} clocks compared from power-up without a reset, every output on every clock, in {:.1} s",
+        flow.spec.name,
+        simulator.name(),
+        flow.generated.summary.multipliers,
+        flow.generated.summary.clocks_per_sample,
+        r.clocks,
+        r.seconds
+    );
+    if let Some(m) = r.mismatch {
+        return Err(crate::Mismatch(m).into());
+    }
+    Ok(())
+}
