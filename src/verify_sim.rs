@@ -11,8 +11,8 @@ pub enum SimulatorChoice {
     Icarus,
 }
 
-/// Clocks `verify --simulator ghdl|icarus` compares (GHDL runs about 1,700 clocks/s on the
-/// default design, Icarus about 6,500): every stimulus mode's first segments and a bank load.
+/// Clocks `verify --simulator ghdl|icarus` compares (GHDL runs about 4,900 clocks/s on the
+/// default design, Icarus about 13,000, measured unloaded): the first stimulus segments and a bank load.
 pub const SIMULATOR_CLOCKS: u64 = 20_000;
 
 /// The clock-level run of the generated design on GHDL (the VHDL) or Icarus (the Verilog).

@@ -311,3 +311,33 @@ fn ipin_notes_name_what_the_wizard_asks() {
         assert!(notes.contains(needed), "IPIN.md names {needed}:\n{notes}");
     }
 }
+
+/// IPIN.md and the CLIP XML say how the AI node's I16 becomes `adc_code`, with the design's
+/// numbers: no shift for a 16-bit ADC, an arithmetic right shift by 16 - bits otherwise; and that
+/// `rst` is a Boolean terminal that power-up does not need.
+#[test]
+fn wiring_notes_give_the_adc_shift_and_the_reset_terminal() {
+    for (bits, want) in [
+        (
+            16,
+            "wire the AI I/O node's I16 raw code directly".to_string(),
+        ),
+        (14, "shifted right arithmetically by 2".to_string()),
+    ] {
+        let mut spec = avc_design::Spec::default_spec();
+        spec.io.adc_bits = bits;
+        let d = avc_design::design(&spec).expect("designs");
+        let plan = avc_plan::plan(&spec, &d, avc_plan::PlanKind::Analysed).expect("plans");
+        let g = generated(&Case { plan, bank: false }, Some(1));
+        assert_eq!(g.ir().interface.adc_width, bits);
+        for backend in ["ipin", "clip"] {
+            let text = text_of(&g, backend);
+            assert!(
+                text.contains(&want),
+                "{backend} for a {bits}-bit ADC:\n{text}"
+            );
+            assert!(text.contains("power-up needs no reset"), "{backend}");
+            assert!(text.contains("not the IP's reset signal"), "{backend}");
+        }
+    }
+}
