@@ -324,6 +324,7 @@ pub fn generate(path: Option<PathBuf>, out: PathBuf, multipliers: Option<String>
     let mut spec = load_spec(&path)?;
     parse_multipliers(&multipliers, &mut spec)?;
     let flow = Flow::new(spec)?;
+    crate::output_names::refuse_overwriting_another_spec(&out, &flow)?;
     write_all(&out, &flow.files())?;
     print_summary(&flow.generated.summary, &out, &flow.spec)?;
     if let (Some(fp), Some(bank)) = (&flow.family, &flow.generated.ir().bank) {
@@ -367,6 +368,7 @@ pub fn generated_variants(examples: &Path) -> Result<Vec<(String, Spec, Multipli
 
 pub fn regenerate(dir: PathBuf, examples: PathBuf) -> Result<()> {
     let mut staged = Vec::new();
+    let mut modules = Vec::new();
     for (folder, mut spec, mult) in generated_variants(&examples)? {
         spec.hardware.multipliers = mult;
         let flow = match Flow::new(spec) {
@@ -382,8 +384,10 @@ pub fn regenerate(dir: PathBuf, examples: PathBuf) -> Result<()> {
         for (name, text) in flow.files() {
             staged.push((format!("{folder}/{name}"), text));
         }
+        modules.push((folder.clone(), flow.generated.summary.module.clone()));
         print_summary(&flow.generated.summary, &dir.join(&folder), &flow.spec)?;
     }
+    crate::output_names::refuse_duplicate_modules(&modules)?;
     write_all(&dir, &staged)
 }
 
@@ -401,6 +405,7 @@ pub struct VerifyOptions {
     pub out: PathBuf,
     pub hdl: Hdl,
     pub rtl: Option<PathBuf>,
+    pub simulator: crate::verify_sim::SimulatorChoice,
 }
 
 pub fn verify(path: Option<PathBuf>, o: VerifyOptions) -> Result<()> {
@@ -413,6 +418,19 @@ pub fn verify(path: Option<PathBuf>, o: VerifyOptions) -> Result<()> {
         );
     }
     let flow = Flow::new(spec)?;
+    let simulator = match o.simulator {
+        crate::verify_sim::SimulatorChoice::Verilator => None,
+        crate::verify_sim::SimulatorChoice::Ghdl => Some(testbench::simulators::Simulator::Ghdl),
+        crate::verify_sim::SimulatorChoice::Icarus => {
+            Some(testbench::simulators::Simulator::Icarus)
+        }
+    };
+    if let Some(sim) = simulator {
+        if o.rtl.is_some() || o.hdl == Hdl::Vhdl {
+            bail!("--simulator {}: runs the generated design itself (GHDL the VHDL, Icarus the Verilog); drop --rtl and --hdl", sim.name());
+        }
+        return crate::verify_sim::verify_on(&flow, sim, o.seed);
+    }
     let t = Instant::now();
     let rtl = flow.rtl(o.hdl, o.rtl.as_deref(), &o.out)?;
     let build_s = t.elapsed().as_secs_f64();

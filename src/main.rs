@@ -25,12 +25,14 @@ mod coefficients;
 mod commands;
 mod frequency_steps;
 mod frequency_steps_output;
+mod output_names;
 mod plot;
 mod report;
 mod safe_io;
 mod spec_location;
 mod sweep;
 mod sweep_command;
+mod verify_sim;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -155,6 +157,10 @@ enum Command {
         /// Check this Verilog file (hand-edited, or from another tool) instead of the generated one.
         #[arg(long)]
         rtl: Option<PathBuf>,
+        /// Which simulator runs the design: Verilator (the Verilog, 2-state), GHDL (the VHDL,
+        /// natively) or Icarus (the Verilog, 4-state), clock by clock from power-up.
+        #[arg(long, value_enum, default_value = "verilator")]
+        simulator: verify_sim::SimulatorChoice,
     },
     /// Resources, timing, accuracy and the paper's experiments, measured now: DIR/<name>/report/.
     Report(report::make::ReportOptions),
@@ -204,6 +210,7 @@ fn main() -> ExitCode {
             out,
             hdl,
             rtl,
+            simulator,
         } => commands::verify(
             spec,
             commands::VerifyOptions {
@@ -213,6 +220,7 @@ fn main() -> ExitCode {
                 out,
                 hdl,
                 rtl,
+                simulator,
             },
         ),
         Command::Report(o) => report::make::report(o),

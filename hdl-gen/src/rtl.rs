@@ -50,6 +50,9 @@ pub struct Signal {
     pub role: Role,
     /// What the signal holds (a comment in every HDL).
     pub comment: String,
+    /// The power-up value of a flip-flop (its reset state, the HDL's initial value); None for
+    /// inputs, wires and combinational registers.
+    pub init: Option<i128>,
 }
 
 /// Comparison operators.
@@ -210,6 +213,9 @@ pub struct Rom {
 }
 
 impl Rom {
+    /// The memory every ROM asks synthesis for (`rom_style` in both languages): a block RAM.
+    pub const STYLE: &'static str = "block";
+
     /// The name of column `k`'s own table (languages that keep one array per column).
     pub fn column_name(&self, k: usize) -> String {
         format!("{}_c{k}", self.name)
@@ -495,6 +501,17 @@ impl Module {
                     }
                 }
                 Item::Blank | Item::Comment(_) => {}
+            }
+        }
+        for s in &self.signals {
+            let fits = |v: i128| v >= 0 && (s.width >= 127 || v < 1i128 << s.width);
+            if s.init
+                .is_some_and(|v| !fits(v) || matches!(s.role, Role::Wire(_)))
+            {
+                return bad(format!(
+                    "`{}` has a power-up value outside its bits",
+                    s.name
+                ));
             }
         }
         let mut names: Vec<&str> = self.signals.iter().map(|s| s.name.as_str()).collect();
