@@ -177,12 +177,12 @@ pub fn text(img: &Image) -> String {
 pub fn run(spec: PathBuf, manifest: PathBuf, out: Option<PathBuf>, json: bool) -> Result<()> {
     let img = image(&spec, &manifest)?;
     if let Some(o) = &out {
-        let bytes = match o.extension().and_then(|e| e.to_str()) {
-            Some("json") => serde_json::to_string_pretty(&img)? + "\n",
-            Some("csv") => csv(&img),
+        let (kind, bytes) = match o.extension().and_then(|e| e.to_str()) {
+            Some("json") => ("json", serde_json::to_string_pretty(&img)? + "\n"),
+            Some("csv") => ("csv", csv(&img)),
             _ => bail!("--out {}: the file must end in .json or .csv", o.display()),
         };
-        crate::safe_io::write_file_atomic(o, bytes.as_bytes())?;
+        crate::safe_io::write_file_atomic(o, kind, bytes.as_bytes())?;
     }
     if json {
         outln!("{}", serde_json::to_string_pretty(&img)?);

@@ -38,9 +38,10 @@ fn load_design(path: &Option<PathBuf>) -> Result<(Spec, Design)> {
     Ok((spec, d))
 }
 
-/// Writes a new file and renames it over `path` (a regular file or nothing, never a link or device).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    crate::safe_io::write_file_atomic(path, bytes)
+/// Writes a new file of kind `kind` (its extension) and renames it over `path` (nothing, or a
+/// regular file of that kind that is not an input; never a link or device).
+pub fn write_atomic(path: &Path, kind: &str, bytes: &[u8]) -> Result<()> {
+    crate::safe_io::write_file_atomic(path, kind, bytes)
 }
 
 pub fn design(path: Option<PathBuf>, json: bool) -> Result<()> {
@@ -565,7 +566,7 @@ fn write_csv(path: &Path, run: &Run) -> Result<()> {
         }
         s.push('\n');
     }
-    write_atomic(path, s.as_bytes())
+    write_atomic(path, "csv", s.as_bytes())
 }
 
 /// The float controller on the same scenario, and the fixed model's rounding error along the run.
@@ -699,7 +700,7 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
             att[0] * 100.0
         );
         let svg = crate::plot::runs_svg(&title, &off, &on, 1.0 / rate);
-        write_atomic(p, svg.as_bytes())?;
+        write_atomic(p, "svg", svg.as_bytes())?;
     }
     if json {
         let v = serde_json::json!({

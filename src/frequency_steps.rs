@@ -464,7 +464,7 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
             sample_s,
         )
         .map_err(|e| anyhow::anyhow!("cannot draw the plot: {e}"))?;
-        crate::safe_io::write_file_atomic(p, svg.as_bytes())?;
+        crate::safe_io::write_file_atomic(p, "svg", svg.as_bytes())?;
     }
     if let Some(p) = &o.csv {
         write_csv(p, &wp, &off, &fixed, &tuned, lqr.as_ref().ok(), sample_s)?;
@@ -699,7 +699,7 @@ fn write_csv(
             opt(lqr, &|r| r.u[k][0]),
         ));
     }
-    crate::safe_io::write_file_atomic(path, s.as_bytes())
+    crate::safe_io::write_file_atomic(path, "csv", s.as_bytes())
 }
 
 /// Points (t, v) decimated to each column's first, min, max and last values.

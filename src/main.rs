@@ -42,6 +42,9 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Let an output replace an existing file of another kind (never a file this run reads).
+    #[arg(long, global = true)]
+    force: bool,
 }
 
 /// The RTL departed from the model: exit code 3, so scripts tell it from a refused input (1).
@@ -161,6 +164,7 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    safe_io::set_force(cli.force);
     let result = match cli.command {
         Command::Run { spec, out, samples } => commands::run(spec, out, samples),
         Command::Design { spec, json } => commands::design(spec, json),

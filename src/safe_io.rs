@@ -1,10 +1,94 @@
 //! Careful file I/O for the binary: read a spec only from a bounded regular UTF-8 file, write outputs atomically.
+//!
+//! The writer's rules (README, "Errors"): an output is a new file renamed over `path`; it never
+//! replaces a link, a device, a directory or any file this run has read (same inode and device,
+//! or same canonical path), and it replaces an existing regular file only when that file has the
+//! output's own extension (`out.csv` over `out.csv`), unless `--force` is given.
 
 use anyhow::{bail, Context, Result};
 use std::fs::{self, File, OpenOptions};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Mutex;
+
+/// A file this run has read: its device and inode (hard links, renamed paths) and canonical path.
+struct ReadFile {
+    dev_ino: Option<(u64, u64)>,
+    canonical: Option<PathBuf>,
+    shown: String,
+}
+
+/// Every file read in this run: no output may replace one of them.
+static READ: Mutex<Vec<ReadFile>> = Mutex::new(Vec::new());
+
+/// `--force`: an output may replace a regular file of another kind (never an input).
+static FORCE: AtomicBool = AtomicBool::new(false);
+
+/// Sets `--force` for the rest of the run.
+pub fn set_force(force: bool) {
+    FORCE.store(force, Ordering::Relaxed);
+}
+
+#[cfg(unix)]
+fn dev_ino(meta: &fs::Metadata) -> Option<(u64, u64)> {
+    use std::os::unix::fs::MetadataExt;
+    Some((meta.dev(), meta.ino()))
+}
+
+#[cfg(not(unix))]
+fn dev_ino(_: &fs::Metadata) -> Option<(u64, u64)> {
+    None
+}
+
+/// Records `path` (opened, with metadata `meta`) as an input of this run.
+fn note_read(path: &Path, meta: &fs::Metadata) {
+    let entry = ReadFile {
+        dev_ino: dev_ino(meta),
+        canonical: fs::canonicalize(path).ok(),
+        shown: path.display().to_string(),
+    };
+    if let Ok(mut read) = READ.lock() {
+        read.push(entry);
+    }
+}
+
+/// The input of this run that `path` is (or would be, by its canonical path), if any.
+fn input_at(path: &Path) -> Option<String> {
+    let read = READ.lock().ok()?;
+    let meta = fs::metadata(path).ok();
+    let id = meta.as_ref().and_then(dev_ino);
+    // A path not there yet is compared by its canonical folder and name.
+    let canonical = fs::canonicalize(path).ok().or_else(|| {
+        let dir = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        Some(fs::canonicalize(dir).ok()?.join(path.file_name()?))
+    });
+    // An inode matches only while the input still holds it (a deleted input's number is reused).
+    let still = |r: &ReadFile| {
+        r.canonical
+            .as_ref()
+            .and_then(|c| fs::metadata(c).ok())
+            .as_ref()
+            .and_then(dev_ino)
+            == r.dev_ino
+    };
+    read.iter()
+        .find(|r| {
+            (id.is_some() && r.dev_ino == id && still(r))
+                || (canonical.is_some() && r.canonical == canonical)
+        })
+        .map(|r| r.shown.clone())
+}
+
+/// The extension of a path, lower case ("" without one).
+fn extension_of(path: &Path) -> String {
+    path.extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default()
+}
 
 /// The largest spec file read (a spec is a few kB).
 pub const MAX_SPEC_BYTES: u64 = 1 << 20;
@@ -78,6 +162,7 @@ fn read_regular_file(path: &Path, limit: u64) -> Result<String> {
             kind_of(&opened.file_type())
         );
     }
+    note_read(path, &opened);
     let mut bytes = Vec::new();
     file.take(limit + 1)
         .read_to_end(&mut bytes)
@@ -112,10 +197,27 @@ fn open_for_read(path: &Path) -> std::io::Result<File> {
     File::open(path)
 }
 
-/// Refuses a target that exists and is not a regular file (a symlink is refused as such, not followed).
-fn check_target(path: &Path) -> Result<()> {
+/// Refuses a target that is an input of this run, that exists and is not a regular file (a
+/// symlink is refused as such, not followed), or that is a regular file of another kind than
+/// the output (`kind`: the output's extension, e.g. "csv") without `--force`.
+fn check_target(path: &Path, kind: &str) -> Result<()> {
+    if let Some(input) = input_at(path) {
+        bail!(
+            "refusing to write {}: it is {input}, an input of this run (no command writes over a file it reads)",
+            path.display()
+        );
+    }
     match fs::symlink_metadata(path) {
-        Ok(meta) if meta.file_type().is_file() => Ok(()),
+        Ok(meta) if meta.file_type().is_file() => {
+            let have = extension_of(path);
+            if have != kind && !FORCE.load(Ordering::Relaxed) {
+                bail!(
+                    "refusing to write {}: it exists and is not a .{kind} file (it would be replaced by one); give another name, or --force to replace it",
+                    path.display()
+                );
+            }
+            Ok(())
+        }
         Ok(meta) => bail!(
             "refusing to write {}: it is {}, not a regular file",
             path.display(),
@@ -181,8 +283,8 @@ fn ensure_parent(path: &Path) -> Result<()> {
 }
 
 /// Writes `bytes` to a new temporary file beside `path` and fsyncs it; the caller renames it.
-fn stage(path: &Path, bytes: &[u8]) -> Result<PathBuf> {
-    check_target(path)?;
+fn stage(path: &Path, kind: &str, bytes: &[u8]) -> Result<PathBuf> {
+    check_target(path, kind)?;
     ensure_parent(path)?;
     let (tmp, mut file) = create_temp_beside(path)?;
     let written = file
@@ -204,8 +306,8 @@ fn stage(path: &Path, bytes: &[u8]) -> Result<PathBuf> {
 }
 
 /// Renames a staged temporary over `path`, checking again that the target is not a non-regular file.
-fn commit(tmp: &Path, path: &Path) -> Result<()> {
-    check_target(path)?;
+fn commit(tmp: &Path, path: &Path, kind: &str) -> Result<()> {
+    check_target(path, kind)?;
     fs::rename(tmp, path).with_context(|| format!("cannot rename into {}", path.display()))?;
     // Make the rename itself durable (best effort: not every file system syncs a directory).
     if let Some(dir) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
@@ -216,11 +318,13 @@ fn commit(tmp: &Path, path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Writes `bytes` to `path` atomically: a temporary in the same directory, fsync, rename.
-/// Refuses a `path` that exists and is not a regular file (symlink, device, FIFO, directory).
-pub fn write_file_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = stage(path, bytes)?;
-    commit(&tmp, path).inspect_err(|_| {
+/// Writes `bytes`, an output of kind `kind` (its extension: "csv", "svg", "json"), to `path`
+/// atomically: a temporary in the same directory, fsync, rename. Refuses a `path` that exists
+/// and is not a regular file (symlink, device, FIFO, directory), an input of this run, or a
+/// regular file with another extension than `kind` (unless `--force`).
+pub fn write_file_atomic(path: &Path, kind: &str, bytes: &[u8]) -> Result<()> {
+    let tmp = stage(path, kind, bytes)?;
+    commit(&tmp, path, kind).inspect_err(|_| {
         let _ = fs::remove_file(&tmp);
     })
 }
@@ -247,7 +351,7 @@ pub fn write_files_atomic(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<()>
             );
         }
         let path = dir.join(p);
-        match stage(&path, bytes) {
+        match stage(&path, &extension_of(&path), bytes) {
             Ok(tmp) => staged.push((tmp, path)),
             Err(e) => {
                 cleanup(&staged);
@@ -256,7 +360,7 @@ pub fn write_files_atomic(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<()>
         }
     }
     for (k, (tmp, path)) in staged.iter().enumerate() {
-        if let Err(e) = commit(tmp, path) {
+        if let Err(e) = commit(tmp, path, &extension_of(path)) {
             cleanup(&staged[k..]);
             return Err(e);
         }
@@ -375,8 +479,8 @@ mod tests {
     fn writes_atomically_and_replaces_a_regular_file() {
         let t = TempDir::new("write");
         let f = t.0.join("out.v");
-        write_file_atomic(&f, b"one").unwrap();
-        write_file_atomic(&f, b"two").unwrap();
+        write_file_atomic(&f, "v", b"one").unwrap();
+        write_file_atomic(&f, "v", b"two").unwrap();
         assert_eq!(fs::read(&f).unwrap(), b"two");
         assert_eq!(entries(&t.0), vec!["out.v"], "no temporaries left");
     }
@@ -390,7 +494,7 @@ mod tests {
         {
             let l = t.0.join("out.v");
             std::os::unix::fs::symlink(&victim, &l).unwrap();
-            let e = write_file_atomic(&l, b"evil").unwrap_err().to_string();
+            let e = write_file_atomic(&l, "v", b"evil").unwrap_err().to_string();
             assert!(
                 e.ends_with("it is a symbolic link, not a regular file"),
                 "{e}"
@@ -402,14 +506,14 @@ mod tests {
 
     #[test]
     fn refuses_devices_and_directories_as_targets() {
-        let e = write_file_atomic(Path::new("/dev/null"), b"x")
+        let e = write_file_atomic(Path::new("/dev/null"), "v", b"x")
             .unwrap_err()
             .to_string();
         assert_eq!(
             e,
             "refusing to write /dev/null: it is a character device, not a regular file"
         );
-        let e = write_file_atomic(Path::new("/dev/full"), b"x")
+        let e = write_file_atomic(Path::new("/dev/full"), "v", b"x")
             .unwrap_err()
             .to_string();
         assert_eq!(
@@ -419,7 +523,7 @@ mod tests {
         let t = TempDir::new("dir");
         let d = t.0.join("sub");
         fs::create_dir(&d).unwrap();
-        let e = write_file_atomic(&d, b"x").unwrap_err().to_string();
+        let e = write_file_atomic(&d, "v", b"x").unwrap_err().to_string();
         assert!(e.ends_with("it is a directory, not a regular file"), "{e}");
     }
 
@@ -430,7 +534,7 @@ mod tests {
         fs::write(t.0.join("file"), b"").unwrap();
         let e = format!(
             "{:#}",
-            write_file_atomic(&t.0.join("file/sub/out.v"), b"x").unwrap_err()
+            write_file_atomic(&t.0.join("file/sub/out.v"), "v", b"x").unwrap_err()
         );
         assert!(e.starts_with("cannot"), "{e}");
     }
@@ -458,5 +562,55 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.starts_with("refusing to write \"../x\""), "{e}");
+    }
+
+    #[test]
+    fn never_writes_over_an_input_or_a_file_of_another_kind() {
+        let t = TempDir::new("inputs");
+        let spec = t.0.join("spec.toml");
+        fs::write(&spec, "name = \"x\"\n").unwrap();
+        read_spec_file(&spec).unwrap();
+        // The input itself, by any name: its path, a hard link, a path through "..".
+        let e = write_file_atomic(&spec, "toml", b"k\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("an input of this run"), "{e}");
+        let hard = t.0.join("hard.csv");
+        fs::hard_link(&spec, &hard).unwrap();
+        let e = write_file_atomic(&hard, "csv", b"k\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("an input of this run"), "{e}");
+        let dotted = t.0.join("sub/../spec.toml");
+        fs::create_dir(t.0.join("sub")).unwrap();
+        let e = write_file_atomic(&dotted, "toml", b"k\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("an input of this run"), "{e}");
+        // --force does not lift the input rule.
+        set_force(true);
+        let e = write_file_atomic(&spec, "csv", b"k\n")
+            .unwrap_err()
+            .to_string();
+        set_force(false);
+        assert!(e.contains("an input of this run"), "{e}");
+        assert_eq!(fs::read(&spec).unwrap(), b"name = \"x\"\n");
+        // Another file of another kind: refused without --force, named.
+        let notes = t.0.join("notes.txt");
+        fs::write(&notes, "mine").unwrap();
+        let e = write_file_atomic(&notes, "csv", b"k\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("is not a .csv file") && e.contains("--force"),
+            "{e}"
+        );
+        assert_eq!(fs::read(&notes).unwrap(), b"mine");
+        // A new file may have any name; a file of the output's kind is replaced.
+        write_file_atomic(&t.0.join("trace.txt"), "csv", b"k\n").unwrap();
+        let csv = t.0.join("trace.csv");
+        fs::write(&csv, "old").unwrap();
+        write_file_atomic(&csv, "csv", b"k\n").unwrap();
+        assert_eq!(fs::read(&csv).unwrap(), b"k\n");
     }
 }

@@ -1,0 +1,138 @@
+//! Hostile inputs, round 2 (issue 20): nothing a user gives is misread or destroyed.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn avc() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_avc-hdl"))
+}
+
+fn example(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("examples")
+        .join(name)
+}
+
+/// A fresh scratch folder for one test.
+fn scratch(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("avc-hostile-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// The example `from` with `old` replaced by `new` (which must be there), written to `dir/name`.
+fn spec_edit(dir: &Path, from: &str, name: &str, old: &str, new: &str) -> PathBuf {
+    let text = std::fs::read_to_string(example(from)).unwrap();
+    assert!(text.contains(old), "{old:?} not in {from}");
+    let path = dir.join(name);
+    std::fs::write(&path, text.replacen(old, new, 1)).unwrap();
+    path
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A family's manifest, generated into `dir/gen` (returns its path).
+fn family_manifest(dir: &Path) -> PathBuf {
+    let spec = family_spec(dir);
+    let out = avc()
+        .arg("generate")
+        .arg(&spec)
+        .arg("--out")
+        .arg(dir.join("gen"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    dir.join("gen/paper_frequency_steps.json")
+}
+
+/// The frequency-steps example without its schedule (a family of 8-20 Hz).
+fn family_spec(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(example("paper-frequency-steps.toml")).unwrap();
+    let text: String = text
+        .lines()
+        .filter(|l| !l.starts_with("frequency_schedule"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let path = dir.join("family.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn no_command_writes_over_a_file_it_reads() {
+    let dir = scratch("inputs");
+    let spec = dir.join("spec.toml");
+    std::fs::copy(example("paper-10hz.toml"), &spec).unwrap();
+    let before = std::fs::read(&spec).unwrap();
+    for flag in ["--csv", "--plot"] {
+        let out = avc()
+            .arg("simulate")
+            .arg(&spec)
+            .args(["--seconds", "3", flag])
+            .arg(&spec)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1), "{flag}: {}", stderr(&out));
+        assert!(
+            stderr(&out).contains("an input of this run"),
+            "{}",
+            stderr(&out)
+        );
+        // --force does not let an output replace an input either.
+        let out = avc()
+            .arg("simulate")
+            .arg(&spec)
+            .args(["--seconds", "3", "--force", flag])
+            .arg(&spec)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(1), "{flag}: {}", stderr(&out));
+        assert_eq!(
+            std::fs::read(&spec).unwrap(),
+            before,
+            "{flag} destroyed the spec"
+        );
+    }
+    // Another spec is not a CSV: kept unless --force.
+    let other = dir.join("other.toml");
+    std::fs::write(&other, "keep").unwrap();
+    let out = avc()
+        .arg("simulate")
+        .arg(&spec)
+        .args(["--seconds", "3", "--csv"])
+        .arg(&other)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("is not a .csv file"),
+        "{}",
+        stderr(&out)
+    );
+    assert_eq!(std::fs::read(&other).unwrap(), b"keep");
+    let manifest = family_manifest(&dir);
+    let kept = std::fs::read(&manifest).unwrap();
+    let out = avc()
+        .arg("coefficients")
+        .arg(family_spec(&dir))
+        .arg("--for")
+        .arg(&manifest)
+        .arg("--out")
+        .arg(&manifest)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("an input of this run"),
+        "{}",
+        stderr(&out)
+    );
+    assert_eq!(
+        std::fs::read(&manifest).unwrap(),
+        kept,
+        "the manifest was overwritten"
+    );
+}
