@@ -16,11 +16,13 @@ pub struct FamilySpec {
     pub frequencies_hz: FamilyFrequencies,
 }
 
+/// A list is tried first: serde reads a struct from a sequence too, so with the grid first
+/// `[45, 50, 55]` would be taken as `{ from = 45, to = 50, step = 55 }` (55 Hz dropped).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum FamilyFrequencies {
-    Grid(FrequencyGrid),
     List(Vec<FrequencySet>),
+    Grid(FrequencyGrid),
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -173,4 +175,30 @@ fn same_set(a: &[f64], b: &[f64]) -> bool {
         && a.iter()
             .zip(b)
             .all(|(x, y)| (x - y).abs() <= 1e-9 * x.abs().max(1.0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sets(toml_text: &str) -> Vec<Vec<f64>> {
+        let f: FamilySpec = toml::from_str(toml_text).unwrap();
+        f.frequency_sets(1).unwrap()
+    }
+
+    #[test]
+    fn a_list_of_three_numbers_is_three_members_and_a_grid_is_a_table() {
+        assert_eq!(
+            sets("frequencies_hz = [45.0, 50.0, 55.0]"),
+            vec![vec![45.0], vec![50.0], vec![55.0]]
+        );
+        assert_eq!(
+            sets("frequencies_hz = [8, 10, 600]"),
+            vec![vec![8.0], vec![10.0], vec![600.0]]
+        );
+        assert_eq!(
+            sets("frequencies_hz = { from = 8.0, to = 9.0, step = 0.5 }"),
+            vec![vec![8.0], vec![8.5], vec![9.0]]
+        );
+    }
 }
