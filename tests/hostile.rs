@@ -136,3 +136,67 @@ fn no_command_writes_over_a_file_it_reads() {
         "the manifest was overwritten"
     );
 }
+
+#[test]
+fn an_absurd_multiplier_count_is_all_of_them_and_a_word_is_refused_plainly() {
+    let dir = scratch("mult");
+    let huge = spec_edit(
+        &dir,
+        "paper-10hz.toml",
+        "huge.toml",
+        "multipliers = 1\n",
+        "multipliers = 1000000000\n",
+    );
+    let gen = |spec: &Path, out: &str, extra: &[&str]| {
+        let o = avc()
+            .arg("generate")
+            .arg(spec)
+            .arg("--out")
+            .arg(dir.join(out))
+            .args(extra)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        std::fs::read_to_string(dir.join(out).join("paper_10hz.v")).unwrap()
+    };
+    let all = gen(
+        &example("paper-10hz.toml"),
+        "all",
+        &["--multipliers", "all"],
+    );
+    assert_eq!(gen(&huge, "huge", &[]), all);
+    assert_eq!(
+        gen(
+            &example("paper-10hz.toml"),
+            "flag",
+            &["--multipliers", "4294967295"]
+        ),
+        all
+    );
+    for (value, shown) in [
+        (
+            "\"two\"",
+            "invalid value: string \"two\", expected an integer >= 1 or \"all\"",
+        ),
+        (
+            "1e9",
+            "invalid type: floating point `1000000000.0`, expected an integer >= 1 or \"all\"",
+        ),
+        (
+            "0",
+            "invalid value: integer `0`, expected an integer >= 1 or \"all\"",
+        ),
+    ] {
+        let spec = spec_edit(
+            &dir,
+            "paper-10hz.toml",
+            "bad.toml",
+            "multipliers = 1\n",
+            &format!("multipliers = {value}\n"),
+        );
+        let o = avc().arg("plan").arg(&spec).output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+        assert!(stderr(&o).contains(shown), "{}", stderr(&o));
+        assert!(!stderr(&o).contains("untagged"), "{}", stderr(&o));
+    }
+}

@@ -302,11 +302,47 @@ impl IoSpec {
 }
 
 /// How many multipliers the datapath shares.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(untagged)]
 pub enum Multipliers {
     Count(u32),
     All(AllKeyword),
+}
+
+/// Read by hand: serde's untagged enum would answer "two" with "data did not match any variant".
+impl<'de> Deserialize<'de> for Multipliers {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct Visit;
+        impl serde::de::Visitor<'_> for Visit {
+            type Value = Multipliers;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("an integer >= 1 or \"all\"")
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> std::result::Result<Multipliers, E> {
+                match u32::try_from(v) {
+                    Ok(n) if n >= 1 => Ok(Multipliers::Count(n)),
+                    _ => Err(E::invalid_value(serde::de::Unexpected::Signed(v), &self)),
+                }
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> std::result::Result<Multipliers, E> {
+                match u32::try_from(v) {
+                    Ok(n) if n >= 1 => Ok(Multipliers::Count(n)),
+                    _ => Err(E::invalid_value(serde::de::Unexpected::Unsigned(v), &self)),
+                }
+            }
+            fn visit_str<E: serde::de::Error>(
+                self,
+                v: &str,
+            ) -> std::result::Result<Multipliers, E> {
+                if v == "all" {
+                    Ok(Multipliers::All(AllKeyword::All))
+                } else {
+                    Err(E::invalid_value(serde::de::Unexpected::Str(v), &self))
+                }
+            }
+        }
+        d.deserialize_any(Visit)
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -260,7 +260,9 @@ pub fn schedule_with(g: &Graph, multipliers: Option<usize>, timing: MulTiming) -
     };
     let count = g.nodes.len();
     let products = g.products();
-    let k = multipliers.unwrap_or(products).max(1);
+    // More multipliers than products would sit idle: bounded before anything is sized by it
+    // (`multipliers = 1000000000` is "all", not a 32 GB table).
+    let k = multipliers.unwrap_or(products).min(products).max(1);
     let lat: Vec<u32> = (0..count).map(|v| latency_of(g, v, &timing)).collect();
     if matches!(timing, MulTiming::Pipelined { .. })
         && g.nodes.iter().any(|n| matches!(n.op, Op::MulSum(_)))
