@@ -41,40 +41,88 @@ struct Hardware {
     words: Vec<(String, u32)>,
 }
 
-/// The hardware plan and design_id a manifest records (refused when it has no bank).
+/// The hardware plan and design_id a manifest records (refused when it has no bank), read as
+/// input: the plan checked like a spec ([`crate::manifest::check_plan`]), the design_id, the
+/// address map, the reset words and the reset coef_id recomputed from it and compared.
 fn hardware_of(path: &Path) -> Result<Hardware> {
+    let shown = path.display();
     let text = crate::safe_io::read_manifest_file(path)?;
     let m: serde_json::Value = serde_json::from_str(&text)
-        .with_context(|| format!("{}: not a manifest (invalid JSON)", path.display()))?;
+        .with_context(|| format!("{shown}: not a manifest (invalid JSON)"))?;
     let Some(b) = m.get("bank") else {
         bail!(
-            "{}: the hardware has no coefficient bank (built with hardware.coefficient_bank = \"constants\"): its coefficients are constants in the logic, so a new set needs a new bitstream; build it with a [family] or coefficient_bank = \"write_port\"",
-            path.display()
+            "{shown}: the hardware has no coefficient bank (built with hardware.coefficient_bank = \"constants\"): its coefficients are constants in the logic, so a new set needs a new bitstream; build it with a [family] or coefficient_bank = \"write_port\""
         );
     };
-    let plan: Plan = serde_json::from_value(b["hardware_plan"].clone()).with_context(|| {
-        format!(
-            "{}: bank.hardware_plan is not a plan this version reads",
-            path.display()
-        )
-    })?;
+    const BANK_FIELDS: [&str; 7] = [
+        "address_width",
+        "addresses",
+        "data_width",
+        "design_id",
+        "hardware_plan",
+        "reset_coef_id",
+        "words",
+    ];
+    if let Some(k) = b
+        .as_object()
+        .and_then(|o| o.keys().find(|k| !BANK_FIELDS.contains(&k.as_str())))
+    {
+        bail!(
+            "{shown}: manifest field `bank.{k}`: unknown field (expected one of {BANK_FIELDS:?})"
+        );
+    }
+    let plan: Plan = serde_json::from_value(b["hardware_plan"].clone())
+        .with_context(|| format!("{shown}: bank.hardware_plan is not a plan this version reads"))?;
+    crate::manifest::check_plan(&plan).with_context(|| format!("{shown}"))?;
+    // Every field as written: a plan that does not write back to the same JSON has fields this
+    // version ignores (or reads otherwise), so its id could not be trusted.
+    if serde_json::to_value(&plan).ok().as_ref() != Some(&b["hardware_plan"]) {
+        bail!("{shown}: bank.hardware_plan holds fields this version does not read as written; the manifest does not belong to this version");
+    }
     let design_id = b["design_id"]
         .as_u64()
         .and_then(|v| u32::try_from(v).ok())
-        .with_context(|| format!("{}: bank.design_id is not a 32-bit number", path.display()))?;
-    let words = b["words"]
-        .as_array()
-        .map(|ws| {
-            ws.iter()
-                .filter_map(|w| {
-                    Some((
-                        w["name"].as_str()?.to_string(),
-                        w["address"].as_u64()? as u32,
-                    ))
-                })
-                .collect()
-        })
-        .unwrap_or_default();
+        .with_context(|| {
+            format!("{shown}: manifest field `bank.design_id` is not a 32-bit number")
+        })?;
+    let built = hdl_gen::bank::BankLayout::of(&plan);
+    if built.design_id != design_id {
+        bail!(
+            "{shown}: manifest field `bank.design_id` is {design_id:#010x}, but the plan the manifest holds has design_id {:#010x}: the manifest was edited (or comes from another version); regenerate it from the spec",
+            built.design_id
+        );
+    }
+    let recorded: Vec<hdl_gen::bank::BankWord> = serde_json::from_value(b["words"].clone())
+        .with_context(|| {
+            format!("{shown}: manifest field `bank.words` is not a list of bank words")
+        })?;
+    if let Some(k) =
+        (0..built.words.len().max(recorded.len())).find(|&k| built.words.get(k) != recorded.get(k))
+    {
+        bail!(
+            "{shown}: manifest field `bank.words[{k}]` ({}) differs from the word its plan implies ({}): the manifest was edited; regenerate it",
+            recorded.get(k).map_or("missing".into(), |w| format!("{} at address {}, {} bits, reset {}", w.name, w.address, w.width, w.reset_raw)),
+            built.words.get(k).map_or("none".into(), |w| format!("{} at address {}, {} bits, reset {}", w.name, w.address, w.width, w.reset_raw)),
+        );
+    }
+    for (field, want) in [
+        ("addresses", built.addresses),
+        ("address_width", built.address_width()),
+        ("data_width", 32),
+        ("reset_coef_id", built.reset_id),
+    ] {
+        if b[field].as_u64() != Some(want as u64) {
+            bail!(
+                "{shown}: manifest field `bank.{field}` is {}, but its plan implies {want}: the manifest was edited; regenerate it",
+                b[field]
+            );
+        }
+    }
+    let words = built
+        .words
+        .iter()
+        .map(|w| (w.name.clone(), w.address))
+        .collect();
     Ok(Hardware {
         plan,
         design_id,

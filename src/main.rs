@@ -24,6 +24,7 @@ macro_rules! out {
 mod coefficients;
 mod commands;
 mod frequency_steps;
+mod manifest;
 mod plot;
 mod report;
 mod safe_io;

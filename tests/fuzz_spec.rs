@@ -196,3 +196,129 @@ fn mutated_specs_are_refused_cleanly_or_accepted_with_finite_results() {
         "the mutations reach both outcomes"
     );
 }
+
+/// Every numeric or string leaf under `v` with its JSON pointer.
+fn leaves(v: &serde_json::Value, at: String, out: &mut Vec<String>) {
+    match v {
+        serde_json::Value::Object(m) => {
+            for (k, x) in m {
+                leaves(x, format!("{at}/{k}"), out);
+            }
+        }
+        serde_json::Value::Array(a) => {
+            for (i, x) in a.iter().enumerate() {
+                leaves(x, format!("{at}/{i}"), out);
+            }
+        }
+        serde_json::Value::Number(_)
+        | serde_json::Value::Bool(_)
+        | serde_json::Value::String(_) => out.push(at),
+        serde_json::Value::Null => {}
+    }
+}
+
+/// Values a hand edit of a manifest puts in: boundaries, absurd widths, wrong types.
+const MANIFEST_HOSTILE: &[&str] = &[
+    "0",
+    "-1",
+    "1",
+    "2",
+    "200",
+    "65",
+    "63",
+    "1e308",
+    "0.5",
+    "4294967296",
+    "9223372036854775807",
+    "-9223372036854775808",
+    "\"x\"",
+    "true",
+    "null",
+    "[]",
+];
+
+/// `coefficients --for` a manifest with one leaf of its bank changed: refused with exit 1 and a
+/// message naming a `bank.` field (or the bank's plan), never accepted with an id that is not its content's.
+#[test]
+fn mutated_manifests_are_refused_with_the_field() {
+    let t = Instant::now();
+    let dir = std::env::temp_dir().join(format!("avc-fuzz-manifest-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec: String = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/paper-frequency-steps.toml"
+    ))
+    .unwrap()
+    .lines()
+    .filter(|l| !l.starts_with("frequency_schedule"))
+    .map(|l| format!("{l}\n"))
+    .collect();
+    std::fs::write(dir.join("family.toml"), spec).unwrap();
+    let (code, _, err) = run_limited(
+        &["generate", "family.toml", "--out", "gen"],
+        &dir,
+        Duration::from_secs(120),
+    );
+    assert_eq!(code, Some(0), "{err}");
+    let text = std::fs::read_to_string(dir.join("gen/paper_frequency_steps.json")).unwrap();
+    let base: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let mut paths = Vec::new();
+    leaves(&base["bank"], "/bank".into(), &mut paths);
+    let (code, _, err) = run_limited(
+        &[
+            "coefficients",
+            "family.toml",
+            "--for",
+            "gen/paper_frequency_steps.json",
+        ],
+        &dir,
+        Duration::from_secs(60),
+    );
+    assert_eq!(code, Some(0), "the manifest as written is accepted: {err}");
+    let (mut cases, mut refused) = (0, 0);
+    for seed in 0..300u64 {
+        let r = splitmix(seed ^ 0x6d61_6e69);
+        let path = &paths[(r as usize) % paths.len()];
+        let value: serde_json::Value =
+            serde_json::from_str(MANIFEST_HOSTILE[(splitmix(r) as usize) % MANIFEST_HOSTILE.len()])
+                .unwrap();
+        let mut m = base.clone();
+        let slot = m.pointer_mut(path).unwrap();
+        if *slot == value {
+            continue;
+        }
+        *slot = value.clone();
+        std::fs::write(
+            dir.join("m.json"),
+            serde_json::to_string_pretty(&m).unwrap(),
+        )
+        .unwrap();
+        cases += 1;
+        let (code, out, err) = run_limited(
+            &["coefficients", "family.toml", "--for", "m.json", "--json"],
+            &dir,
+            Duration::from_secs(60),
+        );
+        let case = || format!("seed {seed}: {path} = {value}\n--- stderr ---\n{err}");
+        assert!(!err.contains("panicked"), "panic: {}", case());
+        assert_eq!(
+            code,
+            Some(1),
+            "a changed manifest was accepted: {}\n{out}",
+            case()
+        );
+        assert!(out.is_empty(), "{}", case());
+        assert!(
+            err.starts_with("error: m.json: ") && err.contains("bank."),
+            "the refusal names the field: {}",
+            case()
+        );
+        refused += 1;
+    }
+    eprintln!(
+        "{cases} mutated manifests, {refused} refused, in {:.1} s",
+        t.elapsed().as_secs_f64()
+    );
+    assert!(cases > 200);
+}

@@ -200,3 +200,43 @@ fn an_absurd_multiplier_count_is_all_of_them_and_a_word_is_refused_plainly() {
         assert!(!stderr(&o).contains("untagged"), "{}", stderr(&o));
     }
 }
+
+#[test]
+fn an_edited_manifest_is_refused_naming_the_field() {
+    let dir = scratch("manifest");
+    let manifest = family_manifest(&dir);
+    let base: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&manifest).unwrap()).unwrap();
+    let edits: [(&str, serde_json::Value, &str); 3] = [
+        (
+            "/bank/hardware_plan/ao/0/0/raw",
+            serde_json::json!(base["bank"]["hardware_plan"]["ao"][0][0]["raw"].as_i64().unwrap() + 1),
+            "manifest field `bank.design_id` is",
+        ),
+        (
+            "/bank/hardware_plan/xhat/0/format/word_length",
+            serde_json::json!(200),
+            "manifest field `bank.hardware_plan.xhat[0].format.word_length`: must be between 2 and 64 bits, got 200",
+        ),
+        (
+            "/bank/words/3/reset_raw",
+            serde_json::json!(7),
+            "manifest field `bank.words[3]`",
+        ),
+    ];
+    for (path, value, shown) in edits {
+        let mut m = base.clone();
+        *m.pointer_mut(path).unwrap() = value;
+        let edited = dir.join("edited.json");
+        std::fs::write(&edited, serde_json::to_string(&m).unwrap()).unwrap();
+        let o = avc()
+            .arg("coefficients")
+            .arg(family_spec(&dir))
+            .arg("--for")
+            .arg(&edited)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(1), "{path}: {}", stderr(&o));
+        assert!(stderr(&o).contains(shown), "{path}: {}", stderr(&o));
+    }
+}

@@ -5,10 +5,11 @@
 //! CRC as a linear map over GF(2) derived here bit by bit (the model uses a library CRC).
 
 use avc_plan::Plan;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-/// One coefficient word in the bank.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+/// One coefficient word in the bank (read back from a manifest by `avc-hdl coefficients`).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct BankWord {
     /// The plan's name (`ao[0][1]`).
     pub name: String,
