@@ -240,3 +240,38 @@ fn an_edited_manifest_is_refused_naming_the_field() {
         assert!(stderr(&o).contains(shown), "{path}: {}", stderr(&o));
     }
 }
+
+/// A plant with an undamped mode at (or next to) the disturbance frequency: refused naming
+/// plant.A, the mode and the frequency; a little further off, `design` warns.
+#[test]
+fn an_undamped_mode_at_the_disturbance_frequency_is_named() {
+    let dir = scratch("resonance");
+    let w = 2.0 * std::f64::consts::PI * 10.0 * 1e-3;
+    for (offset, code) in [(0.0, 1), (1e-9, 1), (1e-3, 0)] {
+        let wp = w * (1.0 + offset);
+        let spec = spec_edit(
+            &dir,
+            "paper-10hz.toml",
+            "resonant.toml",
+            "A = [[-0.0224, 0.0479], [-0.0174, -0.0937]]",
+            &format!("A = [[0.0, {wp:?}], [{:?}, 0.0]]", -wp),
+        );
+        let o = avc().arg("design").arg(&spec).output().unwrap();
+        assert_eq!(o.status.code(), Some(code), "{offset}: {}", stderr(&o));
+        let text = if code == 1 {
+            stderr(&o)
+        } else {
+            String::from_utf8_lossy(&o.stdout).into_owned()
+        };
+        assert!(
+            text.contains("the plant mode 0 + 0.0628")
+                && text.contains("sits at the disturbance's 10 Hz"),
+            "{offset}: {text}"
+        );
+        if code == 1 {
+            assert!(text.contains("spec field `plant.A`"), "{text}");
+        } else {
+            assert!(text.contains("WARNINGS") && !text.contains("-0 "), "{text}");
+        }
+    }
+}

@@ -237,6 +237,65 @@ fn given(name: &str, rows: &Option<Vec<Vec<f64>>>) -> Result<Option<Mat>> {
         .transpose()
 }
 
+/// A plant mode within this relative distance of a disturbance eigenvalue is refused: equation
+/// (4) for Psi divides by the distance, so Psi grows past 1e4 times its natural scale.
+pub const RESONANCE_REFUSED: f64 = 1e-4;
+/// Within this distance `design` warns (Psi grows past 100 times its natural scale).
+pub const RESONANCE_WARNED: f64 = 1e-2;
+
+/// The plant mode nearest a disturbance eigenvalue, when it is near enough to make equation (4)
+/// for Psi ill-conditioned (the Sylvester operator's smallest singular value is the distance):
+/// an error naming `plant.A`, the mode and the frequency below RESONANCE_REFUSED, a warning below
+/// RESONANCE_WARNED.
+fn resonance(spec: &Spec, a: &Mat, omega: &Mat) -> Result<Option<String>> {
+    let plant = linalg::eigenvalues(a);
+    let exo = omega_eigenvalues(omega);
+    let scale = plant
+        .iter()
+        .chain(&exo)
+        .map(|e| e.norm())
+        .fold(f64::MIN_POSITIVE, f64::max);
+    let Some((gap, p, x)) = plant
+        .iter()
+        .flat_map(|p| exo.iter().map(move |x| ((p - x).norm() / scale, *p, *x)))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+    else {
+        return Ok(None);
+    };
+    if gap >= RESONANCE_WARNED {
+        return Ok(None);
+    }
+    let tu = spec.plant.time_unit_s;
+    let hz = |e: Complex<f64>| e.im.abs() / (2.0 * std::f64::consts::PI * tu);
+    let damping = if p.norm() > 0.0 {
+        -p.re / p.norm()
+    } else {
+        0.0
+    };
+    let what = format!(
+        "the plant mode {} {} {}j per time unit ({}, damping ratio {}) sits at the disturbance's {} (relative distance {}): equation (4) for Psi divides by that distance, so Psi, the law and the observer ranges grow by about {}",
+        crate::spec::num_text(p.re),
+        if p.im < 0.0 { "-" } else { "+" },
+        crate::spec::num_text(p.im.abs()),
+        crate::spec::hertz_text(hz(p)),
+        crate::spec::num_text(damping),
+        if x.im == 0.0 { "constant offset (bias)".to_string() } else { crate::spec::hertz_text(hz(x)) },
+        crate::spec::num_text(gap),
+        if gap > 0.0 {
+            format!("{}x", crate::spec::num_text((1.0 / gap).round()))
+        } else {
+            "without bound".to_string()
+        },
+    );
+    if gap < RESONANCE_REFUSED {
+        return Err(DesignError::Field {
+            field: "plant.A".into(),
+            reason: format!("{what}; an undamped resonance at the disturbance frequency cannot be regulated with a usable Psi: damp the mode or measure it again (or move the disturbance frequency)"),
+        });
+    }
+    Ok(Some(what))
+}
+
 /// Designs the controller from a validated spec.
 #[allow(non_snake_case)]
 pub fn design(spec: &Spec) -> Result<Design> {
@@ -285,6 +344,9 @@ pub fn design(spec: &Spec) -> Result<Design> {
     let Psi = match given("Psi", &g.Psi)? {
         Some(p) => p,
         None => {
+            if let Some(w) = resonance(spec, &plant.A, &omega)? {
+                warnings.push(w);
+            }
             let p = sylvester(
                 &(-&plant.A),
                 &omega,

@@ -678,7 +678,10 @@ fn six_digits(v: f64) -> f64 {
 /// A number for messages: six decimals with trailing zeros dropped, or exponent notation
 /// when it is very small or very large (so that 1e308 does not print as 309 digits).
 pub fn num_text(v: f64) -> String {
-    if !v.is_finite() || v == 0.0 {
+    if v == 0.0 {
+        return "0".into(); // never "-0"
+    }
+    if !v.is_finite() {
         return format!("{v}");
     }
     if v.abs() < 1e-3 || v.abs() >= 1e7 {
