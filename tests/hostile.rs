@@ -275,3 +275,24 @@ fn an_undamped_mode_at_the_disturbance_frequency_is_named() {
         }
     }
 }
+
+/// `plan` refusing a sampled loop says which spec fields to change and which way.
+#[test]
+fn a_refused_sampled_loop_names_the_fields_and_the_direction() {
+    let dir = scratch("sampled");
+    let spec = spec_edit(
+        &dir,
+        "paper-10hz.toml",
+        "slow.toml",
+        "sample_period = 1.0",
+        "sample_period = 10.0",
+    );
+    let o = avc().arg("plan").arg(&spec).output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("a larger design.observer_measurement_noise")
+            && e.contains("a smaller law.sample_period, now 10 time units"),
+        "{e}"
+    );
+}

@@ -237,6 +237,15 @@ fn given(name: &str, rows: &Option<Vec<Vec<f64>>>) -> Result<Option<Mat>> {
         .transpose()
 }
 
+/// What to change when the sampled closed loop is unstable (the one text `design` and `plan`
+/// print): the spec fields and the direction.
+pub fn sampled_loop_remedy(spec: &Spec) -> String {
+    format!(
+        "the observer is too fast for the sample period; slow it down (a larger design.observer_measurement_noise, or a smaller design.observer_process_noise) or sample faster (a smaller law.sample_period, now {} time units)",
+        crate::spec::num_text(spec.law.sample_period)
+    )
+}
+
 /// A plant mode within this relative distance of a disturbance eigenvalue is refused: equation
 /// (4) for Psi divides by the distance, so Psi grows past 1e4 times its natural scale.
 pub const RESONANCE_REFUSED: f64 = 1e-4;
@@ -487,7 +496,8 @@ pub fn design(spec: &Spec) -> Result<Design> {
     for (r, phi1) in radii.iter().zip(["1", "0"]) {
         if *r >= 1.0 {
             warnings.push(format!(
-                "the sampled closed loop (plant, discretised observer, linear law with phi1 = {phi1}) is unstable at this sample period: spectral radius {r:.6} >= 1; it cannot be implemented as designed"
+                "the sampled closed loop (plant, discretised observer, linear law with phi1 = {phi1}) is unstable at this sample period: spectral radius {r:.6} >= 1; it cannot be implemented as designed: {}",
+                sampled_loop_remedy(spec)
             ));
         }
     }

@@ -752,13 +752,14 @@ fn preflight(spec: &Spec, design: &Design) -> Result<(Coefficients, f64), PlanEr
     let ideal_radius = spectral_radius(&design.Ao);
     if ideal_radius >= 1.0 {
         return Err(PlanError::Unplannable(format!(
-            "the observer Ao is unstable (spectral radius {ideal_radius:.6}): no range can be proven"
+            "the observer Ao is unstable (spectral radius {ideal_radius:.6}): no range can be proven; change the observer (design.observer_process_noise, design.observer_measurement_noise, or design.given.L)"
         )));
     }
     let ideal_loop = design.sampled_closed_loop_radii();
     if let Some(r) = ideal_loop.iter().find(|r| **r >= 1.0) {
         return Err(PlanError::Unplannable(format!(
-            "the sampled closed loop (plant, discretised observer with y and u held over a sample, linear law) is unstable even before quantisation: spectral radius {r:.6} >= 1. The observer is too fast for the sample period; slow it down (larger design.observer_measurement_noise) or sample faster"
+            "the sampled closed loop (plant, discretised observer with y and u held over a sample, linear law) is unstable even before quantisation: spectral radius {r:.6} >= 1: {}",
+            avc_design::design::sampled_loop_remedy(spec)
         )));
     }
     Ok((folded, ideal_radius))
