@@ -132,19 +132,22 @@ pub fn plan(path: Option<PathBuf>, json: bool, formats: Formats) -> Result<()> {
     Ok(())
 }
 
+/// The `--multipliers` flag's value (None without the flag); a bad value is a usage error.
+pub fn multipliers_flag(s: &Option<String>) -> Result<Option<Multipliers>> {
+    let Some(s) = s else { return Ok(None) };
+    if s == "all" {
+        return Ok(Some(Multipliers::All(avc_design::spec::AllKeyword::All)));
+    }
+    match s.parse::<u32>() {
+        Ok(k) if k >= 1 => Ok(Some(Multipliers::Count(k))),
+        _ => crate::usage!("--multipliers: expected a count >= 1 or \"all\", got {s:?}"),
+    }
+}
+
+/// Applies the `--multipliers` flag to the spec.
 pub fn parse_multipliers(s: &Option<String>, spec: &mut Spec) -> Result<()> {
-    if let Some(s) = s {
-        spec.hardware.multipliers = if s == "all" {
-            Multipliers::All(avc_design::spec::AllKeyword::All)
-        } else {
-            let k: u32 = s.parse().with_context(|| {
-                format!("--multipliers: expected a count or \"all\", got {s:?}")
-            })?;
-            if k == 0 {
-                bail!("--multipliers: must be at least 1");
-            }
-            Multipliers::Count(k)
-        };
+    if let Some(k) = multipliers_flag(s)? {
+        spec.hardware.multipliers = k;
     }
     Ok(())
 }
@@ -316,6 +319,7 @@ fn print_summary(s: &hdl_gen::Summary, dir: &Path, spec: &Spec) -> Result<()> {
 }
 
 pub fn generate(path: Option<PathBuf>, out: PathBuf, multipliers: Option<String>) -> Result<()> {
+    multipliers_flag(&multipliers)?;
     let mut spec = load_spec(&path)?;
     parse_multipliers(&multipliers, &mut spec)?;
     let flow = Flow::new(spec)?;
@@ -399,14 +403,15 @@ pub struct VerifyOptions {
 }
 
 pub fn verify(path: Option<PathBuf>, o: VerifyOptions) -> Result<()> {
-    let mut spec = load_spec(&path)?;
-    parse_multipliers(&o.multipliers, &mut spec)?;
     if o.samples == 0 || o.samples > MAX_VERIFY_SAMPLES {
-        bail!(
+        crate::usage!(
             "--samples: must be between 1 and {MAX_VERIFY_SAMPLES}, got {}",
             o.samples
         );
     }
+    multipliers_flag(&o.multipliers)?;
+    let mut spec = load_spec(&path)?;
+    parse_multipliers(&o.multipliers, &mut spec)?;
     let flow = Flow::new(spec)?;
     let t = Instant::now();
     let rtl = flow.rtl(o.hdl, o.rtl.as_deref(), &o.out)?;
@@ -537,7 +542,7 @@ fn make_controller(
         }
         ControllerKind::Rtl => {
             if formats != Formats::Analysed {
-                bail!("--controller rtl: the RTL is generated from the analysed plan only (drop --formats)");
+                crate::usage!("--controller rtl: the RTL is generated from the analysed plan only (drop --formats)");
             }
             let Some(flow) = flow else {
                 bail!("--controller rtl needs the generated design");
@@ -628,6 +633,25 @@ pub struct SimulateOptions {
     pub retune_delay_ms: f64,
 }
 
+/// The disturbance amplitude of a simulation: `--amplitude` (a usage error unless > 0) or the
+/// spec's `workpiece.amplitude` (refused when 0): the attenuation of no disturbance is undefined.
+pub fn checked_amplitude(flag: Option<f64>, spec: &Spec) -> Result<f64> {
+    match flag {
+        Some(a) if !(a.is_finite() && a > 0.0 && a <= avc_design::spec::MAX_VOLTS) => {
+            crate::usage!(
+                "--amplitude: must be a voltage in (0, {}] V (the attenuation of no disturbance is undefined), got {a}",
+                avc_design::spec::MAX_VOLTS
+            )
+        }
+        Some(a) => Ok(a),
+        None if spec.workpiece.amplitude > 0.0 => Ok(spec.workpiece.amplitude),
+        None => bail!(
+            "spec {}: workpiece.amplitude is 0 V: the attenuation of no disturbance is undefined; give a disturbance (workpiece.amplitude or --amplitude)",
+            spec.name
+        ),
+    }
+}
+
 pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
     let scheduled = load_spec(&path)?;
     if !scheduled.workpiece.frequency_schedule.is_empty() {
@@ -653,12 +677,9 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
         None => load_design(&path)?,
     };
     if !(seconds.is_finite() && (2.5..=3600.0).contains(&seconds)) {
-        bail!("--seconds: must be between 2.5 (the attenuation is measured over the last 2 s) and 3600, got {seconds}");
+        crate::usage!("--seconds: must be between 2.5 (the attenuation is measured over the last 2 s) and 3600, got {seconds}");
     }
-    let amplitude = amplitude.unwrap_or(spec.workpiece.amplitude);
-    if !(amplitude.is_finite() && amplitude >= 0.0) {
-        bail!("--amplitude: must be >= 0 V, got {amplitude}");
-    }
+    let amplitude = checked_amplitude(amplitude, &spec)?;
     let rate = workpiece::sample_rate_hz(&spec);
     let samples = (seconds * rate).round() as usize;
     let window = (2.0 * rate).round() as usize;
@@ -755,7 +776,7 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
 pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
     let t = Instant::now();
     if samples == 0 || samples > MAX_VERIFY_SAMPLES {
-        bail!("--samples: must be between 1 and {MAX_VERIFY_SAMPLES}, got {samples}");
+        crate::usage!("--samples: must be between 1 and {MAX_VERIFY_SAMPLES}, got {samples}");
     }
     let flow = Flow::new(load_spec(&path)?)?;
     let (spec, d) = (&flow.spec, &flow.design);

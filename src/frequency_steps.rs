@@ -258,11 +258,13 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
     let t_start = Instant::now();
     let kind = o.kind;
     if kind != ControllerKind::Float && o.formats != Formats::Analysed {
-        bail!("--formats uniform: with a frequency schedule the fixed-point model runs the family's plan (one set of analysed formats proven for every member); drop --formats");
+        crate::usage!("--formats uniform: with a frequency schedule the fixed-point model runs the family's plan (one set of analysed formats proven for every member); drop --formats");
     }
     let delay_ms = o.retune_delay_ms;
     if !(delay_ms.is_finite() && (0.0..=MAX_DELAY_MS).contains(&delay_ms)) {
-        bail!("--retune-delay-ms: must be a delay in [0, {MAX_DELAY_MS}] ms, got {delay_ms}");
+        crate::usage!(
+            "--retune-delay-ms: must be a delay in [0, {MAX_DELAY_MS}] ms, got {delay_ms}"
+        );
     }
     let schedule = spec.workpiece.frequency_schedule.clone();
     let Some(&[last_t, _]) = schedule.last() else {
@@ -272,15 +274,12 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
     let seconds = o.seconds;
     let total_s = last_t + seconds;
     if !(seconds.is_finite() && seconds * rate >= 2.0 && total_s <= MAX_SCENARIO_S) {
-        bail!(
+        crate::usage!(
             "--seconds: with a frequency schedule it is the length of the last segment (from {} s on); it must hold at least 2 samples and end by {MAX_SCENARIO_S} s, got {seconds}",
             num_text(last_t)
         );
     }
-    let amplitude = o.amplitude.unwrap_or(spec.workpiece.amplitude);
-    if !(amplitude.is_finite() && amplitude >= 0.0) {
-        bail!("--amplitude: must be >= 0 V, got {amplitude}");
-    }
+    let amplitude = crate::commands::checked_amplitude(o.amplitude, &spec)?;
     if spec.family.is_none() {
         bail!(
             "spec {}: the retuned controller needs a [family] of designs to retune among (e.g. [family] frequencies_hz = {{ from = 8.0, to = 20.0, step = 0.5 }}); the spec has none",

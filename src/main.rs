@@ -63,6 +63,29 @@ impl std::error::Error for Mismatch {}
 /// Exit code of a verification mismatch.
 pub const EXIT_MISMATCH: u8 = 3;
 
+/// A bad flag value found after parsing (a range, a combination): exit code 2, as clap's own.
+#[derive(Debug)]
+pub struct Usage(pub String);
+
+impl std::fmt::Display for Usage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.0)
+    }
+}
+
+impl std::error::Error for Usage {}
+
+/// Exit code of a usage error (clap's, and [`Usage`]).
+pub const EXIT_USAGE: u8 = 2;
+
+/// Returns early with a [`Usage`] error (exit 2): `usage!("--seconds: ...")`.
+#[macro_export]
+macro_rules! usage {
+    ($($arg:tt)*) => {
+        return Err(anyhow::Error::new($crate::Usage(format!($($arg)*))))
+    };
+}
+
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum ControllerKind {
     Float,
@@ -214,6 +237,9 @@ fn main() -> ExitCode {
             eprintln!("error: {e:#}");
             if e.downcast_ref::<Mismatch>().is_some() {
                 ExitCode::from(EXIT_MISMATCH)
+            } else if e.downcast_ref::<Usage>().is_some() {
+                eprintln!("\nFor more information, try '--help'.");
+                ExitCode::from(EXIT_USAGE)
             } else {
                 ExitCode::FAILURE
             }

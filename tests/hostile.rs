@@ -296,3 +296,82 @@ fn a_refused_sampled_loop_names_the_fields_and_the_direction() {
         "{e}"
     );
 }
+
+/// The exit-code rule set (README, "Errors"), command by command: 2 for every clap error and
+/// every bad flag value, 1 for a refused spec or manifest, 0 for success. (3, a mismatch, is
+/// `tests/cli.rs` `exit_codes_tell_usage_and_mismatch_apart`: it needs a Verilator build.)
+#[test]
+fn every_command_follows_the_exit_code_table() {
+    let dir = scratch("exit");
+    let bad = spec_edit(
+        &dir,
+        "paper-10hz.toml",
+        "bad.toml",
+        "sigma = 0.15",
+        "sigma = -1.0",
+    );
+    let bad = bad.to_str().unwrap().to_string();
+    let spec = example("paper-10hz.toml").to_str().unwrap().to_string();
+    let out = dir.join("out").to_str().unwrap().to_string();
+    let missing = dir.join("missing.json").to_str().unwrap().to_string();
+    let table: Vec<(Vec<&str>, i32)> = vec![
+        (vec![], 2),
+        (vec!["--version"], 0),
+        (vec!["no-such-command"], 2),
+        (vec!["design", "--bogus"], 2),
+        (vec!["design", &bad], 1),
+        (vec!["design", &spec, "--json"], 0),
+        (vec!["plan", "--formats", "nope"], 2),
+        (vec!["plan", &bad], 1),
+        (vec!["generate", "--multipliers", "x", "--out", &out], 2),
+        (vec!["generate", "--multipliers", "0", "--out", &out], 2),
+        (vec!["generate", &bad, "--out", &out], 1),
+        (vec!["simulate", "--seconds", "1"], 2),
+        (vec!["simulate", "--seconds", "nan"], 2),
+        (vec!["simulate", "--amplitude", "0"], 2),
+        (vec!["simulate", "--amplitude", "-1"], 2),
+        (vec!["simulate", "--controller", "nope"], 2),
+        (
+            vec!["simulate", "--controller", "rtl", "--formats", "uniform"],
+            2,
+        ),
+        (vec!["simulate", &bad], 1),
+        (vec!["simulate", "--seconds", "3"], 0),
+        (vec!["verify", "--samples", "0"], 2),
+        (vec!["verify", "--samples", "-5"], 2),
+        (vec!["verify", "--multipliers", "two"], 2),
+        (vec!["verify", "--hdl", "spice"], 2),
+        (vec!["verify", &bad], 1),
+        (vec!["run", "--samples", "0", "--out", &out], 2),
+        (vec!["run", &bad, "--out", &out], 1),
+        (vec!["report", "--multipliers", "x", "--out", &out], 2),
+        (vec!["report", &bad, "--out", &out], 1),
+        (vec!["coefficients", &spec], 2),
+        (
+            vec!["coefficients", &spec, "--for", &missing, "--out", "x.txt"],
+            2,
+        ),
+        (vec!["coefficients", &spec, "--for", &missing], 1),
+        (vec!["coefficients", &bad, "--for", &missing], 1),
+        (vec!["regenerate", "--bogus"], 2),
+        (vec!["regenerate", "--examples", &missing, "--dir", &out], 1),
+    ];
+    let mut wrong = Vec::new();
+    for (args, want) in &table {
+        let o = avc().args(args).current_dir(&dir).output().unwrap();
+        let first = stderr(&o).lines().next().unwrap_or("").to_string();
+        eprintln!("{:?} {args:?}: {first}", o.status.code());
+        if o.status.code() != Some(*want) {
+            wrong.push(format!(
+                "{args:?}: exit {:?}, want {want}: {first}",
+                o.status.code()
+            ));
+        }
+        assert!(!stderr(&o).contains("panicked"), "{args:?}: {}", stderr(&o));
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+    assert!(
+        !dir.join("out").exists(),
+        "a refused command wrote its output"
+    );
+}
