@@ -443,7 +443,8 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
             .zip(PAPER_FREQUENCIES_HZ)
             .all(|(e, f)| e[1] == f);
     let sample_s = 1.0 / rate;
-    let t_of = |k: usize| k as f64 * sample_s;
+    // k / rate, not k * sample_s: 10200 / 1000 is 10.2, 10200 * 0.001 is 10.200000000000001.
+    let t_of = |k: usize| k as f64 / rate;
     let elapsed = t_start.elapsed().as_secs_f64();
 
     // Every figure is ready: write the files, then print.

@@ -212,7 +212,11 @@ fn bad_schedules_and_unsupported_runs_are_refused() {
 
     for bad_delay in ["--retune-delay-ms=-1", "--retune-delay-ms=nan"] {
         let out = avc(&["simulate", EXAMPLE, bad_delay]);
-        assert_eq!(out.status.code(), Some(1), "{bad_delay}");
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{bad_delay}: a bad flag value is a usage error"
+        );
         assert!(String::from_utf8_lossy(&out.stderr).contains("--retune-delay-ms"));
     }
 }
