@@ -375,3 +375,34 @@ fn every_command_follows_the_exit_code_table() {
         "a refused command wrote its output"
     );
 }
+
+/// Every limit is checked against the I/O it drives, and says the value and the range.
+#[test]
+fn limits_are_checked_against_the_converters() {
+    let dir = scratch("limits");
+    let cases = [
+        ("dac_offset_v = 0.8", "dac_offset_v = 12.0", "spec field `io.dac_offset_v`: must be a finite voltage inside the DAC range (-10, 10) V (io.dac_full_scale_v), got 12"),
+        ("h_limit = [0.2]", "h_limit = [900.0]", "spec field `law.h_limit`: entry 0 = 900 V is beyond what the DAC puts out around its offset: io.dac_full_scale_v 10 V less |io.dac_offset_v| 0.8 V leaves +/-9.2 V for u"),
+        ("f_limit = [0.2]", "f_limit = [9.5]", "spec field `law.f_limit`: entry 0 = 9.5 V is beyond"),
+    ];
+    for (old, new, shown) in cases {
+        let spec = spec_edit(&dir, "paper-10hz.toml", "spec.toml", old, new);
+        let o = avc().arg("design").arg(&spec).output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "{new}: {}", stderr(&o));
+        assert!(stderr(&o).contains(shown), "{new}: {}", stderr(&o));
+    }
+    let spec = spec_edit(
+        &dir,
+        "paper-10hz-offset.toml",
+        "spec.toml",
+        "mm = [0.02] }]",
+        "mm = [5.0] }]",
+    );
+    let o = avc().arg("design").arg(&spec).output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("spec field `workpiece.offsets[1].mm`: entry 0 = 5 mm is beyond what the ADC reads: io.adc_full_scale_v 10 V / io.sensor_v_per_mm 5 V/mm = +/-2 mm"),
+        "{}",
+        stderr(&o)
+    );
+}

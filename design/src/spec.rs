@@ -948,7 +948,11 @@ impl Spec {
         if !(io.dac_offset_v.is_finite() && io.dac_offset_v.abs() < io.dac_full_scale_v) {
             return Err(field(
                 "io.dac_offset_v",
-                "must be finite and inside the DAC range",
+                format!(
+                    "must be a finite voltage inside the DAC range (-{fs}, {fs}) V (io.dac_full_scale_v), got {}",
+                    num_text(io.dac_offset_v),
+                    fs = num_text(io.dac_full_scale_v)
+                ),
             ));
         }
         let hw = &self.hardware;
@@ -1024,7 +1028,49 @@ impl Spec {
             matrix("workpiece.mismatch.B", &mm.B, Some(n), Some(m))?;
             check_growth("workpiece.mismatch.A", &a, l.sample_period)?;
         }
+        self.check_limits_against_io()?;
         self.check_frequency_schedule()?;
+        Ok(())
+    }
+
+    /// Every limit against the I/O it drives: the law's limits on u must be voltages the DAC can
+    /// put out on both sides of its offset, and the workpiece's output offsets displacements the
+    /// ADC can read.
+    fn check_limits_against_io(&self) -> Result<()> {
+        let io = &self.io;
+        let headroom = io.dac_full_scale_v - io.dac_offset_v.abs();
+        for (name, limit) in [
+            ("law.h_limit", &self.law.h_limit),
+            ("law.f_limit", &self.law.f_limit),
+        ] {
+            if let Some(i) = limit.iter().position(|v| *v > headroom) {
+                return Err(field(
+                    name,
+                    format!(
+                        "entry {i} = {} V is beyond what the DAC puts out around its offset: io.dac_full_scale_v {} V less |io.dac_offset_v| {} V leaves +/-{} V for u",
+                        num_text(limit[i]),
+                        num_text(io.dac_full_scale_v),
+                        num_text(io.dac_offset_v.abs()),
+                        num_text(headroom)
+                    ),
+                ));
+            }
+        }
+        let readable_mm = io.adc_full_scale_v / io.sensor_v_per_mm;
+        for (k, o) in self.workpiece.offsets.iter().enumerate() {
+            if let Some(i) = o.mm.iter().position(|v| v.abs() > readable_mm) {
+                return Err(field(
+                    &format!("workpiece.offsets[{k}].mm"),
+                    format!(
+                        "entry {i} = {} mm is beyond what the ADC reads: io.adc_full_scale_v {} V / io.sensor_v_per_mm {} V/mm = +/-{} mm",
+                        num_text(o.mm[i]),
+                        num_text(io.adc_full_scale_v),
+                        num_text(io.sensor_v_per_mm),
+                        num_text(readable_mm)
+                    ),
+                ));
+            }
+        }
         Ok(())
     }
 
