@@ -195,14 +195,14 @@ pub fn csv(img: &Image) -> String {
 
 pub fn text(img: &Image) -> String {
     let mut s = format!(
-        "coefficient image of {} for the hardware {}: {} host words\n  after the commit the hardware shows coef_id = {:#010x} ({}); its design_id is {:#010x}\n  proven in the hardware's formats: output error bound {:.4} DAC LSB\n  address  data        raw           name\n",
+        "coefficient image of {} for the hardware {}: {} host words\n  after the commit the hardware shows coef_id = {:#010x} ({}); its design_id is {:#010x}\n  proven in the hardware's formats: output error bound {} DAC LSB\n  address  data        raw           name\n",
         img.spec,
         img.hardware,
         img.words.len(),
         img.coef_id,
         img.coef_id,
         img.design_id,
-        img.output_error_bound_lsb
+        crate::numbers::fixed(img.output_error_bound_lsb, 4)
     );
     for w in &img.words {
         s.push_str(&format!(

@@ -1,5 +1,6 @@
 //! The subcommands: read the spec, run a layer, print text or JSON, write files atomically.
 
+use crate::numbers::{fixed, num};
 use crate::{report, ControllerKind, Formats};
 use anyhow::{bail, Context, Result};
 use avc_design::controller::Controller;
@@ -52,12 +53,12 @@ pub fn design(path: Option<PathBuf>, json: bool) -> Result<()> {
         return Ok(());
     }
     let mut out = format!(
-        "design {} (n = {}, m = {}, r = {}), in {:.1} ms\n\n",
+        "design {} (n = {}, m = {}, r = {}), in {} ms\n\n",
         d.name,
         d.n(),
         d.m(),
         d.r(),
-        t.elapsed().as_secs_f64() * 1e3
+        fixed(t.elapsed().as_secs_f64() * 1e3, 1)
     );
     for (name, m) in d.matrices() {
         out.push_str(&report::matrix(name, m));
@@ -68,7 +69,11 @@ pub fn design(path: Option<PathBuf>, json: bool) -> Result<()> {
     }
     out.push_str("\nresiduals (normwise backward error):\n");
     for r in &d.residuals {
-        out.push_str(&format!("  {:>10.3e}  {}\n", r.relative, r.equation));
+        out.push_str(&format!(
+            "  {:>10}  {}\n",
+            crate::numbers::sci(r.relative, 3),
+            r.equation
+        ));
     }
     if d.warnings.is_empty() {
         out.push_str("\nno warnings\n");
@@ -715,10 +720,10 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
     }
     if let Some(p) = &plot {
         let title = format!(
-            "{}: {} controller, attenuation {:.1} %",
+            "{}: {} controller, attenuation {} %",
             spec.name,
             ctrl.label(),
-            att[0] * 100.0
+            fixed(att[0] * 100.0, 1)
         );
         let svg = crate::plot::runs_svg(&title, &off, &on, 1.0 / rate);
         write_atomic(p, "svg", svg.as_bytes())?;
@@ -740,34 +745,42 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
         });
         outln!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        outln!("simulate {} with the {} controller, {seconds} s at {rate} Hz, disturbance {amplitude} V", spec.name, ctrl.label());
+        outln!(
+            "simulate {} with the {} controller, {} s at {}, disturbance {} V",
+            spec.name,
+            ctrl.label(),
+            num(seconds),
+            avc_design::spec::hertz_text(rate),
+            num(amplitude)
+        );
         for (c, a) in att.iter().enumerate() {
             outln!(
-                "  output {c}: amplitude off {:.5} mm, on {:.5} mm, attenuation {:.1} %",
-                workpiece::amplitude(&off.y, c, window),
-                workpiece::amplitude(&on.y, c, window),
-                a * 100.0
+                "  output {c}: amplitude off {} mm, on {} mm, attenuation {} %",
+                fixed(workpiece::amplitude(&off.y, c, window), 5),
+                fixed(workpiece::amplitude(&on.y, c, window), 5),
+                fixed(a * 100.0, 1)
             );
         }
         outln!(
-            "  max |u| = {:.4} V, final phi1 = {:.5}, phi2 = {:.5}",
-            on.max_abs_u,
-            on.phi1,
-            on.phi2
+            "  max |u| = {} V, final phi1 = {}, phi2 = {}",
+            fixed(on.max_abs_u, 4),
+            fixed(on.phi1, 5),
+            fixed(on.phi2, 5)
         );
         if let Some(c) = &comparison {
+            let f = |k: &str| c[k].as_f64().unwrap_or(f64::NAN);
             outln!(
-                "  float controller on the same scenario: attenuation {:.1} %; largest |u - u_float| = {:.1} DAC LSB",
-                c["float_attenuation"][0].as_f64().unwrap_or(f64::NAN) * 100.0,
-                c["max_u_diff_vs_float_lsb"].as_f64().unwrap_or(f64::NAN)
+                "  float controller on the same scenario: attenuation {} %; largest |u - u_float| = {} DAC LSB",
+                fixed(c["float_attenuation"][0].as_f64().unwrap_or(f64::NAN) * 100.0, 1),
+                fixed(f("max_u_diff_vs_float_lsb"), 1)
             );
             outln!(
-                "  rounding error along this run: largest |u_fixed - u_exact| = {:.4} DAC LSB, proven bound {:.4} LSB",
-                c["max_u_error_vs_exact_lsb"].as_f64().unwrap_or(f64::NAN),
-                c["proven_bound_lsb"].as_f64().unwrap_or(f64::NAN)
+                "  rounding error along this run: largest |u_fixed - u_exact| = {} DAC LSB, proven bound {} LSB",
+                fixed(f("max_u_error_vs_exact_lsb"), 4),
+                fixed(f("proven_bound_lsb"), 4)
             );
         }
-        outln!("  ({:.1} ms)", elapsed * 1e3);
+        outln!("  ({} ms)", fixed(elapsed * 1e3, 1));
     }
     Ok(())
 }
@@ -789,12 +802,17 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
     );
     let worst = d.residuals.iter().map(|r| r.relative).fold(0.0, f64::max);
     outln!(
-        "  largest residual {worst:.2e}; Lambda = {:?}; F = {:?}",
+        "  largest residual {}; Lambda = [{}]; F = [{}]",
+        crate::numbers::sci(worst, 2),
         d.Lambda
             .iter()
-            .map(|v| format!("{v:.4}"))
-            .collect::<Vec<_>>(),
-        d.F.iter().map(|v| format!("{v:.4}")).collect::<Vec<_>>()
+            .map(|v| fixed(*v, 4))
+            .collect::<Vec<_>>()
+            .join(", "),
+        d.F.iter()
+            .map(|v| fixed(*v, 4))
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     for (name, e) in d.closed_loop_eigenvalues() {
         out!("{}", report::eigenvalues(name, &e));
@@ -806,7 +824,11 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
     let p = &flow.plan;
     let (state_bits, coef_bits) = avc_plan::report::storage_bits(p);
     for (i, x) in p.xhat.iter().enumerate() {
-        outln!("  xhat[{i}] {} (proven |x| <= {:.4e})", x.format, x.bound);
+        outln!(
+            "  xhat[{i}] {} (proven |x| <= {})",
+            x.format,
+            crate::numbers::sci(x.bound, 4)
+        );
     }
     outln!(
         "  phi {}, u {}; storage {state_bits} state bits, {coef_bits} coefficient bits",
@@ -814,15 +836,15 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
         p.u[0].format
     );
     outln!(
-        "  proven |u_fixed - u_exact| <= {:.4} DAC LSB (budget {})",
-        p.output_error_bound,
-        p.output_error_budget
+        "  proven |u_fixed - u_exact| <= {} DAC LSB (budget {})",
+        fixed(p.output_error_bound, 4),
+        num(p.output_error_budget)
     );
     if let Ok(u) = avc_plan::plan(spec, d, PlanKind::Uniform) {
         let (us, uc) = avc_plan::report::storage_bits(&u);
         outln!(
-            "  uniform baseline <+/-32,16>/<+/-32,8>: {us} state bits, {uc} coefficient bits; quantised observer radius {:.4} ({})",
-            u.coefficient_report.observer_radius_quantised,
+            "  uniform baseline <+/-32,16>/<+/-32,8>: {us} state bits, {uc} coefficient bits; quantised observer radius {} ({})",
+            fixed(u.coefficient_report.observer_radius_quantised, 4),
             if u.coefficient_report.observer_radius_quantised < 1.0 { "stable" } else { "UNSTABLE: unusable" }
         );
     }
@@ -851,17 +873,17 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
         flow.reloads(RELOAD_EVERY),
     )?;
     outln!(
-        "  {} samples compared, {} mismatches, {:.0} samples/s",
+        "  {} samples compared, {} mismatches, {} samples/s",
         report.samples,
         report.mismatches,
-        report.samples_per_second
+        fixed(report.samples_per_second, 0)
     );
     if let Some(m) = report.first_mismatch {
         return Err(crate::Mismatch(m.to_string()).into());
     }
     outln!(
         "== simulate (disturbance {} V, 10 s; attenuation over the last 2 s)",
-        spec.workpiece.amplitude
+        num(spec.workpiece.amplitude)
     );
     let rate = workpiece::sample_rate_hz(spec);
     let samples_sim = (10.0 * rate) as usize;
@@ -883,16 +905,16 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
         let att: Vec<String> = (0..d.m())
             .map(|ch| {
                 format!(
-                    "{:.1} %",
-                    100.0 * workpiece::attenuation(&off, &on, ch, window)
+                    "{} %",
+                    fixed(100.0 * workpiece::attenuation(&off, &on, ch, window), 1)
                 )
             })
             .collect();
         outln!(
-            "  {:<6} attenuation {}, max |u| {:.4} V",
+            "  {:<6} attenuation {}, max |u| {} V",
             c.label(),
             att.join(", "),
-            on.max_abs_u
+            fixed(on.max_abs_u, 4)
         );
         runs.push(on);
     }
@@ -914,8 +936,8 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
     files.push(("closed-loop.svg".into(), svg));
     write_all(&dir, &files)?;
     outln!(
-        "== done in {:.1} s; files in {}",
-        t.elapsed().as_secs_f64(),
+        "== done in {} s; files in {}",
+        fixed(t.elapsed().as_secs_f64(), 1),
         dir.display()
     );
     report::make::print_run_headline(&dir, g)?;

@@ -552,11 +552,12 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
     }
 
     outln!(
-        "simulate {} with a frequency schedule: {} segments, {} s at {}, disturbance {amplitude} V ({what} controllers)",
+        "simulate {} with a frequency schedule: {} segments, {} s at {}, disturbance {} V ({what} controllers)",
         spec.name,
         segments.len(),
         num_text(t_of(samples)),
-        hertz_text(rate)
+        hertz_text(rate),
+        num_text(amplitude)
     );
     outln!(
         "  the last segment lasts --seconds = {} s; the disturbance state is kept across each step",
@@ -637,21 +638,23 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
     for r in &retuned.log {
         let kk = kick(&tuned, &fixed, r.sample as usize, rate);
         outln!(
-            "  kick at {} s: |u change| {:.4} V at the switch, largest change in the second before {:.4} V, the never-retuned controller's change at that instant {:.4} V",
+            "  kick at {} s: |u change| {} V at the switch, largest change in the second before {} V, the never-retuned controller's change at that instant {} V",
             num_text(t_of(r.sample as usize)),
-            kk.jump,
-            kk.before_max,
-            kk.fixed_same_instant
+            crate::numbers::fixed(kk.jump, 4),
+            crate::numbers::fixed(kk.before_max, 4),
+            crate::numbers::fixed(kk.fixed_same_instant, 4)
         );
     }
     outln!(
-        "  max |u|: fixed {:.4} V, retuned {:.4} V, LQR {}",
-        fixed.max_abs_u,
-        tuned.max_abs_u,
-        lqr.as_ref()
-            .map_or("n/a".into(), |r| format!("{:.4} V", r.max_abs_u))
+        "  max |u|: fixed {} V, retuned {} V, LQR {}",
+        crate::numbers::fixed(fixed.max_abs_u, 4),
+        crate::numbers::fixed(tuned.max_abs_u, 4),
+        lqr.as_ref().map_or("n/a".into(), |r| format!(
+            "{} V",
+            crate::numbers::fixed(r.max_abs_u, 4)
+        ))
     );
-    outln!("  ({:.1} ms)", elapsed * 1e3);
+    outln!("  ({} ms)", crate::numbers::fixed(elapsed * 1e3, 1));
     Ok(())
 }
 

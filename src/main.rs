@@ -25,6 +25,7 @@ mod coefficients;
 mod commands;
 mod frequency_steps;
 mod manifest;
+mod numbers;
 mod plot;
 mod report;
 mod safe_io;

@@ -406,3 +406,60 @@ fn limits_are_checked_against_the_converters() {
         stderr(&o)
     );
 }
+
+/// Printed numbers go through one formatter: no `-0`, no float noise digits.
+#[test]
+fn printed_numbers_have_no_negative_zero_and_no_noise_digits() {
+    let dir = scratch("numbers");
+    let odd = spec_edit(
+        &dir,
+        "paper-10hz.toml",
+        "odd.toml",
+        "sample_period = 1.0",
+        "sample_period = 0.33333",
+    );
+    let w = 2.0 * std::f64::consts::PI * 10.0 * 1e-3 * 1.001;
+    let near = spec_edit(
+        &dir,
+        "paper-10hz.toml",
+        "near.toml",
+        "A = [[-0.0224, 0.0479], [-0.0174, -0.0937]]",
+        &format!("A = [[0.0, {w:?}], [{:?}, 0.0]]", -w),
+    );
+    let sim = avc()
+        .arg("simulate")
+        .arg(&odd)
+        .args(["--seconds", "3"])
+        .output()
+        .unwrap();
+    assert_eq!(sim.status.code(), Some(0), "{}", stderr(&sim));
+    let text = String::from_utf8_lossy(&sim.stdout).into_owned();
+    assert!(
+        text.contains("3 s at 3.00003 kHz, disturbance 0.2 V"),
+        "{text}"
+    );
+    let mut all = text;
+    for args in [vec!["design"], vec!["design", "--json"]] {
+        for spec in [&odd, &near] {
+            let o = avc().args(&args).arg(spec).output().unwrap();
+            assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+            if args.len() == 1 {
+                all.push_str(&String::from_utf8_lossy(&o.stdout));
+            }
+        }
+    }
+    for token in all.split(|c: char| c.is_whitespace() || ",;()[]=:".contains(c)) {
+        let t = token.trim_end_matches(['%', 'i']);
+        if let Ok(v) = t.parse::<f64>() {
+            assert!(
+                !(v == 0.0 && t.starts_with('-')),
+                "negative zero {token:?} in\n{all}"
+            );
+            let decimals = t
+                .split('.')
+                .nth(1)
+                .map_or(0, |d| d.split('e').next().unwrap().len());
+            assert!(decimals <= 6, "noise digits {token:?} in\n{all}");
+        }
+    }
+}

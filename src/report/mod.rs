@@ -16,7 +16,7 @@ pub fn matrix(name: &str, m: &Mat) -> String {
     for i in 0..m.nrows() {
         s.push_str("   ");
         for j in 0..m.ncols() {
-            let _ = write!(s, " {:>13.6e}", m[(i, j)]);
+            let _ = write!(s, " {:>13}", crate::numbers::sci(m[(i, j)], 6));
         }
         s.push('\n');
     }
@@ -27,10 +27,11 @@ pub fn eigenvalues(name: &str, e: &[Complex<f64>]) -> String {
     let list: Vec<String> = e
         .iter()
         .map(|z| {
+            use crate::numbers::{fixed, signed};
             if z.im == 0.0 {
-                format!("{:.6}", z.re)
+                fixed(z.re, 6)
             } else {
-                format!("{:.6}{:+.6}i", z.re, z.im)
+                format!("{}{}i", fixed(z.re, 6), signed(z.im, 6))
             }
         })
         .collect();
