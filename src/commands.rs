@@ -729,7 +729,7 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
         write_atomic(p, "svg", svg.as_bytes())?;
     }
     if json {
-        let v = serde_json::json!({
+        let mut v = serde_json::json!({
             "spec": spec.name,
             "controller": ctrl.label(),
             "seconds": seconds,
@@ -741,8 +741,11 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
             "phi1": on.phi1,
             "phi2": on.phi2,
             "elapsed_s": elapsed,
-            "comparison": comparison,
         });
+        // Present only with a fixed or rtl controller (never null).
+        if let Some(c) = comparison {
+            v["comparison"] = c;
+        }
         outln!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         outln!(

@@ -463,3 +463,35 @@ fn printed_numbers_have_no_negative_zero_and_no_noise_digits() {
         }
     }
 }
+
+/// Every JSON field has a value or is absent: an unproven bound is left out, never null.
+#[test]
+fn json_outputs_hold_no_null() {
+    for args in [
+        vec!["plan", "--formats", "uniform", "--json"],
+        vec!["plan", "--formats", "one-word", "--json"],
+        vec!["simulate", "--seconds", "3", "--json"],
+    ] {
+        let o = avc().args(&args).output().unwrap();
+        assert_eq!(o.status.code(), Some(0), "{args:?}: {}", stderr(&o));
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert!(!text.contains("null"), "{args:?}: {text}");
+    }
+    let o = avc()
+        .args(["plan", "--formats", "uniform", "--json"])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let unproven = v["xhat"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s.get("bound").is_none())
+        .count();
+    assert!(
+        unproven > 0,
+        "the uniform plan proves no bound for some xhat: {}",
+        v["xhat"]
+    );
+    assert!(v.get("output_error_bound").is_none());
+}

@@ -83,10 +83,23 @@ impl Coef {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SignalPlan {
     pub format: Format,
-    /// Proven bound on |value| (the stored, rounded word).
+    /// Proven bound on |value| (the stored, rounded word); infinite, and absent from JSON, when
+    /// nothing is proven (a uniform format that can overflow).
+    #[serde(default = "unproven", skip_serializing_if = "is_unproven")]
     pub bound: f64,
-    /// Proven bound on |fixed - exact| of this signal.
+    /// Proven bound on |fixed - exact| of this signal; infinite (absent from JSON) when unproven.
+    #[serde(default = "unproven", skip_serializing_if = "is_unproven")]
     pub error: f64,
+}
+
+/// What an absent bound in the JSON means: nothing proven.
+fn unproven() -> f64 {
+    f64::INFINITY
+}
+
+/// JSON has no infinity: an unproven bound is left out rather than written as null.
+fn is_unproven(v: &f64) -> bool {
+    !v.is_finite()
 }
 
 /// How the word lengths were chosen.
@@ -121,7 +134,7 @@ pub struct Plan {
     #[serde(default)]
     pub map: Vec<Vec<Coef>>,
     /// Why these coordinates: every candidate's cost (None for a plan not chosen among candidates).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub realization: Option<RealizationChoice>,
     pub lambda: Vec<Vec<Coef>>,
     pub psi: Vec<Vec<Coef>>,
@@ -158,7 +171,9 @@ pub struct Plan {
     pub u: Vec<SignalPlan>,
     pub xw: Vec<SignalPlan>,
     pub quad: SignalPlan,
-    /// Proven |u_fixed - u_exact| in DAC LSB (before the DAC's own rounding), given the same phi decisions.
+    /// Proven |u_fixed - u_exact| in DAC LSB (before the DAC's own rounding), given the same phi
+    /// decisions; infinite (absent from JSON) when no range is proven.
+    #[serde(default = "unproven", skip_serializing_if = "is_unproven")]
     pub output_error_bound: f64,
     pub output_error_budget: f64,
     pub coefficient_report: CoefficientReport,

@@ -1574,7 +1574,7 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      design_id_q <= unsigned'("00100110001101100010101000010011");
+      design_id_q <= unsigned'("10101101001010101000101000101000");
       if vh_is1(vh_u1(rst)) then
         coef_shadow0 <= unsigned'("0100101111101001001001100");
         coef_active0 <= unsigned'("0100101111101001001001100");
