@@ -114,26 +114,35 @@ pub struct BuiltLib {
     pub key: String,
 }
 
-/// Cache root: `$AVC_VERILATOR_CACHE`, else `<target dir>/verilator-cache` where the
-/// target dir is `$CARGO_TARGET_DIR` or the workspace root's `target/` (found by walking
-/// up from `CARGO_MANIFEST_DIR`), else `<system temp>/avc-verilator-cache`.
+/// Cache root: `$AVC_VERILATOR_CACHE`; else, run by cargo (`cargo test`, `cargo run`: it sets
+/// `CARGO_TARGET_DIR` or `CARGO_MANIFEST_DIR` at run time), `<target dir>/verilator-cache`;
+/// else the user's cache, `$XDG_CACHE_HOME/avc-hdl/verilator` or `~/.cache/avc-hdl/verilator`;
+/// else `<system temp>/avc-verilator-cache`. No path is compiled in: a moved or installed
+/// binary never writes into the build tree it came from.
 pub fn default_cache_root() -> PathBuf {
-    if let Some(p) = std::env::var_os(CACHE_ENV).filter(|v| !v.is_empty()) {
-        return PathBuf::from(p);
+    cache_root_from(|k| std::env::var_os(k))
+}
+
+/// [`default_cache_root`] over an environment given as a lookup (testable without `set_var`).
+pub fn cache_root_from(env: impl Fn(&str) -> Option<std::ffi::OsString>) -> PathBuf {
+    let var = |k: &str| env(k).filter(|v| !v.is_empty()).map(PathBuf::from);
+    if let Some(p) = var(CACHE_ENV) {
+        return p;
     }
-    if let Some(p) = std::env::var_os("CARGO_TARGET_DIR").filter(|v| !v.is_empty()) {
-        return PathBuf::from(p).join("verilator-cache");
+    if let Some(p) = var("CARGO_TARGET_DIR") {
+        return p.join("verilator-cache");
     }
-    let manifest_dirs = [
-        std::env::var_os("CARGO_MANIFEST_DIR").map(PathBuf::from),
-        Some(PathBuf::from(env!("CARGO_MANIFEST_DIR"))),
-    ];
-    for dir in manifest_dirs.into_iter().flatten() {
-        if let Some(root) = workspace_root(&dir) {
-            return root.join("target").join("verilator-cache");
-        }
+    if let Some(root) = var("CARGO_MANIFEST_DIR").and_then(|d| workspace_root(&d)) {
+        return root.join("target").join("verilator-cache");
     }
-    std::env::temp_dir().join("avc-verilator-cache")
+    // XDG: a relative XDG_CACHE_HOME is invalid and ignored.
+    let user_cache = var("XDG_CACHE_HOME")
+        .filter(|p| p.is_absolute())
+        .or_else(|| var("HOME").map(|h| h.join(".cache")));
+    match user_cache {
+        Some(c) => c.join("avc-hdl").join("verilator"),
+        None => std::env::temp_dir().join("avc-verilator-cache"),
+    }
 }
 
 /// The outermost ancestor of `start` whose Cargo.toml has a `[workspace]` table,
@@ -432,5 +441,46 @@ fn shell_quote(s: &str) -> String {
         s.to_string()
     } else {
         format!("'{}'", s.replace('\'', r"'\''"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::ffi::OsString;
+
+    fn root(vars: &[(&str, &str)]) -> PathBuf {
+        cache_root_from(|k| {
+            vars.iter()
+                .find(|(name, _)| *name == k)
+                .map(|(_, v)| OsString::from(v))
+        })
+    }
+
+    #[test]
+    fn the_cache_is_the_users_unless_told_or_run_by_cargo() {
+        assert_eq!(
+            root(&[("HOME", "/home/u")]),
+            PathBuf::from("/home/u/.cache/avc-hdl/verilator")
+        );
+        assert_eq!(
+            root(&[("HOME", "/home/u"), ("XDG_CACHE_HOME", "/c")]),
+            PathBuf::from("/c/avc-hdl/verilator")
+        );
+        // A relative XDG_CACHE_HOME is invalid (XDG base directory spec): ignored.
+        assert_eq!(
+            root(&[("HOME", "/home/u"), ("XDG_CACHE_HOME", "rel")]),
+            PathBuf::from("/home/u/.cache/avc-hdl/verilator")
+        );
+        assert_eq!(
+            root(&[("AVC_VERILATOR_CACHE", "/x"), ("HOME", "/home/u")]),
+            PathBuf::from("/x")
+        );
+        assert_eq!(
+            root(&[("CARGO_TARGET_DIR", "/t"), ("HOME", "/home/u")]),
+            PathBuf::from("/t/verilator-cache")
+        );
+        // Nothing set: the system temp dir, never a path compiled into the binary.
+        assert_eq!(root(&[]), std::env::temp_dir().join("avc-verilator-cache"));
     }
 }
