@@ -638,6 +638,12 @@ pub struct SimulateOptions {
     pub retune_delay_ms: f64,
 }
 
+/// Mean of output `channel` over the last `window` samples (where a sensor offset shows).
+fn mean_of(y: &[Vec<f64>], channel: usize, window: usize) -> f64 {
+    let tail = &y[y.len().saturating_sub(window)..];
+    tail.iter().map(|v| v[channel]).sum::<f64>() / tail.len().max(1) as f64
+}
+
 /// The disturbance amplitude of a simulation: `--amplitude` (a usage error unless > 0) or the
 /// spec's `workpiece.amplitude` (refused when 0): the attenuation of no disturbance is undefined.
 pub fn checked_amplitude(flag: Option<f64>, spec: &Spec) -> Result<f64> {
@@ -737,6 +743,8 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
             "attenuation": att,
             "amplitude_off_mm": (0..m).map(|c| workpiece::amplitude(&off.y, c, window)).collect::<Vec<_>>(),
             "amplitude_on_mm": (0..m).map(|c| workpiece::amplitude(&on.y, c, window)).collect::<Vec<_>>(),
+            "mean_off_mm": (0..m).map(|c| mean_of(&off.y, c, window)).collect::<Vec<_>>(),
+            "mean_on_mm": (0..m).map(|c| mean_of(&on.y, c, window)).collect::<Vec<_>>(),
             "max_abs_u_v": on.max_abs_u,
             "phi1": on.phi1,
             "phi2": on.phi2,
@@ -763,6 +771,16 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
                 fixed(workpiece::amplitude(&on.y, c, window), 5),
                 fixed(a * 100.0, 1)
             );
+            if !spec.workpiece.offsets.is_empty() {
+                // The attenuation ignores the mean; a sensor offset (the bias mode) shows here.
+                let added: f64 = spec.workpiece.offsets.iter().map(|o| o.mm[c]).sum();
+                outln!(
+                    "  output {c}: mean off {} mm, on {} mm (workpiece.offsets add {} mm in all)",
+                    fixed(mean_of(&off.y, c, window), 5),
+                    fixed(mean_of(&on.y, c, window), 5),
+                    num(added)
+                );
+            }
         }
         outln!(
             "  max |u| = {} V, final phi1 = {}, phi2 = {}",

@@ -495,3 +495,50 @@ fn json_outputs_hold_no_null() {
     );
     assert!(v.get("output_error_bound").is_none());
 }
+
+/// The bias mode (examples/paper-10hz-offset.toml: a 0.04 mm sensor offset by 7 s) in closed
+/// loop: the fixed-point controller removes the offset when the DAC limit leaves it room, the
+/// same plant without the bias mode leaves part of it, and with the paper's 0.2 V limit (the whole range
+/// spent on the 10 Hz disturbance) it removes about half.
+#[test]
+fn the_bias_mode_removes_a_sensor_offset() {
+    let dir = scratch("bias");
+    let mean_on = |spec: &Path| {
+        let o = avc()
+            .arg("simulate")
+            .arg(spec)
+            .args(["--controller", "fixed", "--json"])
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let off = v["mean_off_mm"][0].as_f64().unwrap();
+        assert!(
+            (off - 0.04).abs() < 1e-6,
+            "the offset is in the off run: {off}"
+        );
+        v["mean_on_mm"][0].as_f64().unwrap()
+    };
+    let paper = mean_on(&example("paper-10hz-offset.toml"));
+    assert!(paper > 0.01 && paper < 0.03, "{paper}");
+    let room = spec_edit(
+        &dir,
+        "paper-10hz-offset.toml",
+        "room.toml",
+        "h_limit = [0.2]",
+        "h_limit = [1.0]",
+    );
+    let removed = mean_on(&room);
+    assert!(removed.abs() < 1e-4, "{removed}");
+    let text = std::fs::read_to_string(example("paper-10hz.toml"))
+        .unwrap()
+        .replace("h_limit = [0.2]", "h_limit = [1.0]")
+        + "offsets = [{ at_s = 4.0, mm = [0.02] }, { at_s = 7.0, mm = [0.02] }]\n";
+    let no_bias = dir.join("no-bias.toml");
+    std::fs::write(&no_bias, text).unwrap();
+    let kept = mean_on(&no_bias);
+    assert!(
+        kept > 0.03,
+        "without the bias mode the offset stays: {kept}"
+    );
+}
