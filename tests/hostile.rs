@@ -537,8 +537,9 @@ fn the_bias_mode_removes_a_sensor_offset() {
     let no_bias = dir.join("no-bias.toml");
     std::fs::write(&no_bias, text).unwrap();
     let kept = mean_on(&no_bias);
+    // The feedback F alone shrinks it (to about 0.009 mm); only the bias mode removes it.
     assert!(
-        kept > 0.03,
-        "without the bias mode the offset stays: {kept}"
+        kept > 0.005 && kept > 50.0 * removed.abs(),
+        "without the bias mode part of the offset stays: {kept} vs {removed}"
     );
 }
