@@ -24,6 +24,7 @@ macro_rules! out {
 mod coefficients;
 mod commands;
 mod frequency_steps;
+mod interrupt;
 mod manifest;
 mod numbers;
 mod plot;
@@ -188,6 +189,8 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // First, before any thread: Ctrl-C / SIGTERM stop the children and remove the scratch.
+    interrupt::install();
     let cli = Cli::parse();
     safe_io::set_force(cli.force);
     let result = match cli.command {
@@ -232,6 +235,7 @@ fn main() -> ExitCode {
         } => coefficients::run(spec, manifest, out, json),
         Command::Regenerate { dir, examples } => commands::regenerate(dir, examples),
     };
+    interrupt::wait_if_interrupted();
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -5,7 +5,7 @@ pub mod make;
 mod plots;
 mod render;
 mod sim;
-mod tools;
+pub(crate) mod tools;
 
 use avc_design::linalg::Mat;
 use nalgebra::Complex;
