@@ -1,7 +1,7 @@
 //! Report section 5: the one-word-length baseline a careful engineer would write by hand, generated and synthesised the same way as the analysed plan.
 
 use super::render::Block;
-use super::tools::{Ecp5Figures, Tools, XilinxFigures, TARGET_MHZ};
+use super::tools::{Ecp5Figures, Tools, XilinxFigures};
 use crate::commands::Flow;
 use anyhow::{Context, Result};
 use avc_plan::{report::storage_bits, Plan, PlanKind};
@@ -85,7 +85,7 @@ pub fn measure(
         let mut tl = Tools::new(g.verilog(), &g.summary.module)?;
         let xc5v = tl.xilinx(XilinxFamily::Xc5v)?;
         let ecp5 = if pnr {
-            Some(tl.ecp5(TARGET_MHZ)?)
+            Some(tl.ecp5(spec.hardware.clock_hz / 1e6, &super::tools::PNR_SEEDS)?)
         } else {
             None
         };

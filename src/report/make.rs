@@ -2,7 +2,9 @@
 
 use super::render::{self, Block};
 use super::sim::{self, Row, Trace};
-use super::tools::{self, Ecp5Figures, StaFigures, Tools, XilinxFigures, LX50, TARGET_MHZ};
+use super::tools::{
+    self, Ecp5Figures, StaFigures, Tools, XilinxFigures, LX50, PNR_SEEDS, QUICK_PNR_SEEDS,
+};
 use crate::commands::{load_spec, parse_multipliers, Flow, Hdl};
 use anyhow::{anyhow, Context, Result};
 use avc_design::spec::LawForm;
@@ -182,11 +184,12 @@ pub fn headline(r: &Report) -> Vec<String> {
     )];
     if let Some(e) = &r.resources.ecp5 {
         v.push(format!(
-            "ECP5 {} (nextpnr): Fmax {} vs {TARGET_MHZ} MHz ({}), {} LUT4, {} FF, {} MULT18X18D",
+            "ECP5 {} (nextpnr): Fmax {} vs {} MHz ({}), {} LUT4, {} FF, {} MULT18X18D",
             e.device,
             e.fmax_mhz
-                .map(|f| format!("{f:.1} MHz"))
+                .map(|f| format!("{f:.1} MHz ({})", seeds_text(e)))
                 .unwrap_or("n/a".into()),
+            crate::numbers::num(e.target_mhz),
             if e.timing_met { "met" } else { "NOT met" },
             e.lut4,
             e.ff,
@@ -208,6 +211,20 @@ pub fn headline(r: &Report) -> Vec<String> {
         a.attenuation_rtl_pct.map(|x| format!(", RTL {x:.1} %")).unwrap_or_default()
     ));
     v
+}
+
+/// Which seeds an Fmax is over: "min of seeds 1, 2, 3; median 101.2 MHz" or "seed 1, one run".
+fn seeds_text(e: &Ecp5Figures) -> String {
+    let list = e
+        .seeds
+        .iter()
+        .map(|s| s.to_string())
+        .collect::<Vec<_>>()
+        .join(", ");
+    match (e.seeds.len(), e.fmax_median_mhz) {
+        (n, Some(m)) if n > 1 => format!("min of seeds {list}; median {m:.1} MHz"),
+        _ => format!("seed {list}, one run"),
+    }
 }
 
 pub fn report(o: ReportOptions) -> Result<()> {
@@ -248,8 +265,13 @@ pub fn report(o: ReportOptions) -> Result<()> {
     let ecp5 = if o.no_pnr {
         None
     } else {
-        p.step("nextpnr-ecp5 place and route at 40 MHz (about 2 minutes on 2 cores)");
-        let f = tl.ecp5(TARGET_MHZ)?;
+        let seeds: &[u64] = if full { &PNR_SEEDS } else { &QUICK_PNR_SEEDS };
+        p.step(&format!(
+            "nextpnr-ecp5 place and route at the spec's {} MHz, {} seed(s) (about 2 minutes each on 2 cores)",
+            crate::numbers::num(flow.spec.hardware.clock_hz / 1e6),
+            seeds.len()
+        ));
+        let f = tl.ecp5(flow.spec.hardware.clock_hz / 1e6, seeds)?;
         cached.push(("ecp5", f.cached));
         Some(f)
     };
@@ -340,7 +362,7 @@ pub fn report(o: ReportOptions) -> Result<()> {
     let timing = Timing {
         clock_mhz: clock / 1e6,
         ecp5_fmax_mhz: fmax,
-        ecp5_margin_pct: fmax.map(|f| 100.0 * (f / TARGET_MHZ - 1.0)),
+        ecp5_margin_pct: fmax.map(|f| 100.0 * (f / (clock / 1e6) - 1.0)),
         sta_xc7: sta,
         clocks_per_sample: s.clocks_per_sample,
         min_strobe_period_clocks: min_strobe,
@@ -578,9 +600,13 @@ fn document(r: &Report, plots: &[(&str, &str, String)], fx: &Trace, period: u64)
     )));
     b.push(Block::Heading(2, "1. Resources".into()));
     b.push(Block::Para(format!(
-        "Measured when this report was made by running the tools on the generated Verilog: {}{}. No flow here uses `-abc9` (Yosys 0.23's abc9 flow drops DSP48E1 cascade links). There is no open place and route for the Virtex-5, so the ECP5 place and route (nextpnr, 40 MHz) stands in as the open proxy for timing. Results are cached by sha256 of the exact Verilog and the tool versions.",
+        "Measured when this report was made by running the tools on the generated Verilog: {}{}. No flow here uses `-abc9` (Yosys 0.23's abc9 flow drops DSP48E1 cascade links). There is no open place and route for the Virtex-5, so the ECP5 place and route (nextpnr, at the spec's {} MHz clock, {}) stands in as the open proxy for timing. Results are cached by sha256 of the exact Verilog and the tool versions.",
         res.yosys,
-        res.nextpnr.as_ref().map(|v| format!("; {v}")).unwrap_or_default()
+        res.nextpnr.as_ref().map(|v| format!("; {v}")).unwrap_or_default(),
+        crate::numbers::num(r.timing.clock_mhz),
+        res.ecp5
+            .as_ref()
+            .map_or("not run".to_string(), seeds_text)
     )));
     let x5 = &res.xc5v;
     let mut rows = vec![vec![
@@ -650,7 +676,13 @@ fn document(r: &Report, plots: &[(&str, &str, String)], fx: &Trace, period: u64)
         vec![
             "ECP5 Fmax (nextpnr, placed and routed)".into(),
             match (t.ecp5_fmax_mhz, t.ecp5_margin_pct) {
-                (Some(fm), Some(m)) => format!("{} MHz against 40 MHz ({:+.0} %)", f(fm, 1), m),
+                (Some(fm), Some(m)) => format!(
+                    "{} MHz against {} MHz ({:+.0} %; {})",
+                    f(fm, 1),
+                    crate::numbers::num(t.clock_mhz),
+                    m,
+                    res.ecp5.as_ref().map_or(String::new(), seeds_text)
+                ),
                 _ => "not run (--no-pnr)".into(),
             },
         ],
@@ -889,7 +921,11 @@ pub fn existing_headline(dir: &Path, verilog: &str) -> Option<Vec<String>> {
         x["lut"], x["ff"], x["dsp"]
     )];
     if let Some(fm) = v["timing"]["ecp5_fmax_mhz"].as_f64() {
-        out.push(format!("ECP5 Fmax {fm:.1} MHz (40 MHz target)"));
+        let target = v["timing"]["clock_mhz"].as_f64().unwrap_or(f64::NAN);
+        out.push(format!(
+            "ECP5 Fmax {fm:.1} MHz ({} MHz target)",
+            crate::numbers::num(target)
+        ));
     }
     Some(out)
 }

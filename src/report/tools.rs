@@ -11,8 +11,10 @@ use std::path::{Path, PathBuf};
 pub const LX50: (u64, u64, u64) = (28_800, 28_800, 48);
 /// avc-synth's variable naming the YoWASP compilation cache.
 const YOWASP_CACHE_ENV: &str = "AVC_YOWASP_CACHE";
-/// The clock the ECP5 place and route is asked for (the PXI-7852R's onboard clock).
-pub const TARGET_MHZ: f64 = 40.0;
+/// nextpnr placer seeds of the full report: Fmax is their minimum, with the median beside it.
+pub const PNR_SEEDS: [u64; 3] = [1, 2, 3];
+/// The one seed of `--quick` (its Fmax is one run, and says so).
+pub const QUICK_PNR_SEEDS: [u64; 1] = [1];
 
 /// Yosys `synth_xilinx` figures of one family.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -61,6 +63,14 @@ pub struct Ecp5Figures {
     pub critical_source: Option<String>,
     pub critical_sink: Option<String>,
     pub critical_steps: Vec<StepFigures>,
+    /// The placer seeds run, and each one's Fmax (same order); `fmax_mhz` is their minimum and
+    /// the other figures are the median seed's.
+    #[serde(default)]
+    pub seeds: Vec<u64>,
+    #[serde(default)]
+    pub fmax_by_seed_mhz: Vec<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fmax_median_mhz: Option<f64>,
     #[serde(skip)]
     pub cached: bool,
 }
@@ -198,14 +208,39 @@ impl Tools {
         Ok(f)
     }
 
-    pub fn ecp5(&mut self, freq_mhz: f64) -> Result<Ecp5Figures> {
+    /// Places and routes once per seed at `freq_mhz` (the spec's clock): Fmax is the minimum
+    /// over the seeds, `fmax_median_mhz` the median, the rest the median seed's run.
+    pub fn ecp5(&mut self, freq_mhz: f64, seeds: &[u64]) -> Result<Ecp5Figures> {
+        let mut runs = Vec::with_capacity(seeds.len());
+        for &seed in seeds {
+            runs.push(self.ecp5_seed(freq_mhz, seed)?);
+        }
+        let fmax: Vec<f64> = runs.iter().map(|r| r.fmax_mhz.unwrap_or(0.0)).collect();
+        let mut order: Vec<usize> = (0..runs.len()).collect();
+        order.sort_by(|&a, &b| fmax[a].total_cmp(&fmax[b]));
+        let Some(&median) = order.get(order.len() / 2) else {
+            anyhow::bail!("no place and route seed given");
+        };
+        let all_fmax = runs.iter().all(|r| r.fmax_mhz.is_some());
+        let cached = runs.iter().all(|r| r.cached);
+        let mut f = runs[median].clone();
+        f.fmax_mhz = if all_fmax { Some(fmax[order[0]]) } else { None };
+        f.fmax_median_mhz = if all_fmax { Some(fmax[median]) } else { None };
+        f.timing_met = runs.iter().all(|r| r.timing_met);
+        f.seeds = seeds.to_vec();
+        f.fmax_by_seed_mhz = fmax;
+        f.cached = cached;
+        Ok(f)
+    }
+
+    fn ecp5_seed(&mut self, freq_mhz: f64, seed: u64) -> Result<Ecp5Figures> {
         let pnr = self.nextpnr()?;
         let versions = format!("{}\n{pnr}", self.yosys);
         let (mut f, cached) = self.cached(
-            &format!("pnr_ecp5 {freq_mhz} MHz"),
+            &format!("pnr_ecp5 {freq_mhz} MHz seed {seed}"),
             &versions,
             |src, work| {
-                let s = avc_synth::pnr_ecp5(src, &self.top, work, freq_mhz)
+                let s = avc_synth::pnr_ecp5_seeded(src, &self.top, work, freq_mhz, Some(seed))
                     .context("nextpnr-ecp5 place and route")?;
                 let cp = s.critical_path.as_ref();
                 Ok(Ecp5Figures {
@@ -240,6 +275,9 @@ impl Tools {
                                 .collect()
                         })
                         .unwrap_or_default(),
+                    seeds: vec![seed],
+                    fmax_by_seed_mhz: Vec::new(),
+                    fmax_median_mhz: None,
                     cached: false,
                 })
             },

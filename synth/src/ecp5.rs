@@ -172,6 +172,18 @@ pub fn pnr_ecp5(verilog: &Path, top: &str, work_dir: &Path, freq_mhz: f64) -> Re
     pnr_ecp5_on(verilog, top, work_dir, freq_mhz, None)
 }
 
+/// [`pnr_ecp5`] with nextpnr's placer seed (`None`: nextpnr's default). Fmax moves by several
+/// per cent from seed to seed, so one run is not a figure to quote alone.
+pub fn pnr_ecp5_seeded(
+    verilog: &Path,
+    top: &str,
+    work_dir: &Path,
+    freq_mhz: f64,
+    seed: Option<u64>,
+) -> Result<PnrStats> {
+    pnr_ecp5_with(verilog, top, work_dir, freq_mhz, None, seed)
+}
+
 /// [`pnr_ecp5`] on a chosen device (`None`: the smallest that fits).
 pub fn pnr_ecp5_on(
     verilog: &Path,
@@ -179,6 +191,17 @@ pub fn pnr_ecp5_on(
     work_dir: &Path,
     freq_mhz: f64,
     device: Option<Ecp5Device>,
+) -> Result<PnrStats> {
+    pnr_ecp5_with(verilog, top, work_dir, freq_mhz, device, None)
+}
+
+fn pnr_ecp5_with(
+    verilog: &Path,
+    top: &str,
+    work_dir: &Path,
+    freq_mhz: f64,
+    device: Option<Ecp5Device>,
+    seed: Option<u64>,
 ) -> Result<PnrStats> {
     let dir = prepare_dir(work_dir)?;
     let src = crate::run::ys_path(&input_file(verilog)?)?;
@@ -213,6 +236,9 @@ pub fn pnr_ecp5_on(
         "report.json",
         "-q",
     ]);
+    if let Some(s) = seed {
+        cmd.args(["--seed", &s.to_string()]);
+    }
     run("nextpnr-ecp5", NEXTPNR_HINT, cmd, &dir, Some("pnr.log"))?;
 
     let report_path = dir.join("report.json");

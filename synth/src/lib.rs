@@ -16,8 +16,8 @@ mod sta;
 mod xilinx;
 
 pub use ecp5::{
-    nextpnr_version, pnr_ecp5, pnr_ecp5_on, CriticalPath, Ecp5Device, PathStep, PnrStats,
-    Utilisation,
+    nextpnr_version, pnr_ecp5, pnr_ecp5_on, pnr_ecp5_seeded, CriticalPath, Ecp5Device, PathStep,
+    PnrStats, Utilisation,
 };
 pub use error::{Result, SynthError};
 pub use sta::{sta_xc7, StaPath, StaStep};
