@@ -1,5 +1,6 @@
 //! The subcommands: read the spec, run a layer, print text or JSON, write files atomically.
 
+use crate::numbers::{fixed, num};
 use crate::{report, ControllerKind, Formats};
 use anyhow::{bail, Context, Result};
 use avc_design::controller::Controller;
@@ -38,9 +39,10 @@ fn load_design(path: &Option<PathBuf>) -> Result<(Spec, Design)> {
     Ok((spec, d))
 }
 
-/// Writes a new file and renames it over `path` (a regular file or nothing, never a link or device).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    crate::safe_io::write_file_atomic(path, bytes)
+/// Writes a new file of kind `kind` (its extension) and renames it over `path` (nothing, or a
+/// regular file of that kind that is not an input; never a link or device).
+pub fn write_atomic(path: &Path, kind: &str, bytes: &[u8]) -> Result<()> {
+    crate::safe_io::write_file_atomic(path, kind, bytes)
 }
 
 pub fn design(path: Option<PathBuf>, json: bool) -> Result<()> {
@@ -56,12 +58,12 @@ pub fn design(path: Option<PathBuf>, json: bool) -> Result<()> {
         return Ok(());
     }
     let mut out = format!(
-        "design {} (n = {}, m = {}, r = {}), in {:.1} ms\n\n",
+        "design {} (n = {}, m = {}, r = {}), in {} ms\n\n",
         d.name,
         d.n(),
         d.m(),
         d.r(),
-        t.elapsed().as_secs_f64() * 1e3
+        fixed(t.elapsed().as_secs_f64() * 1e3, 1)
     );
     for (name, m) in d.matrices() {
         out.push_str(&report::matrix(name, m));
@@ -73,7 +75,11 @@ pub fn design(path: Option<PathBuf>, json: bool) -> Result<()> {
     out.push_str(&crate::sweep_command::lqr_text(&lqr));
     out.push_str("\nresiduals (normwise backward error):\n");
     for r in &d.residuals {
-        out.push_str(&format!("  {:>10.3e}  {}\n", r.relative, r.equation));
+        out.push_str(&format!(
+            "  {:>10}  {}\n",
+            crate::numbers::sci(r.relative, 3),
+            r.equation
+        ));
     }
     if d.warnings.is_empty() {
         out.push_str("\nno warnings\n");
@@ -137,19 +143,22 @@ pub fn plan(path: Option<PathBuf>, json: bool, formats: Formats) -> Result<()> {
     Ok(())
 }
 
+/// The `--multipliers` flag's value (None without the flag); a bad value is a usage error.
+pub fn multipliers_flag(s: &Option<String>) -> Result<Option<Multipliers>> {
+    let Some(s) = s else { return Ok(None) };
+    if s == "all" {
+        return Ok(Some(Multipliers::All(avc_design::spec::AllKeyword::All)));
+    }
+    match s.parse::<u32>() {
+        Ok(k) if k >= 1 => Ok(Some(Multipliers::Count(k))),
+        _ => crate::usage!("--multipliers: expected a count >= 1 or \"all\", got {s:?}"),
+    }
+}
+
+/// Applies the `--multipliers` flag to the spec.
 pub fn parse_multipliers(s: &Option<String>, spec: &mut Spec) -> Result<()> {
-    if let Some(s) = s {
-        spec.hardware.multipliers = if s == "all" {
-            Multipliers::All(avc_design::spec::AllKeyword::All)
-        } else {
-            let k: u32 = s.parse().with_context(|| {
-                format!("--multipliers: expected a count or \"all\", got {s:?}")
-            })?;
-            if k == 0 {
-                bail!("--multipliers: must be at least 1");
-            }
-            Multipliers::Count(k)
-        };
+    if let Some(k) = multipliers_flag(s)? {
+        spec.hardware.multipliers = k;
     }
     Ok(())
 }
@@ -321,6 +330,7 @@ fn print_summary(s: &hdl_gen::Summary, dir: &Path, spec: &Spec) -> Result<()> {
 }
 
 pub fn generate(path: Option<PathBuf>, out: PathBuf, multipliers: Option<String>) -> Result<()> {
+    multipliers_flag(&multipliers)?;
     let mut spec = load_spec(&path)?;
     parse_multipliers(&multipliers, &mut spec)?;
     let flow = Flow::new(spec)?;
@@ -409,14 +419,15 @@ pub struct VerifyOptions {
 }
 
 pub fn verify(path: Option<PathBuf>, o: VerifyOptions) -> Result<()> {
-    let mut spec = load_spec(&path)?;
-    parse_multipliers(&o.multipliers, &mut spec)?;
     if o.samples == 0 || o.samples > MAX_VERIFY_SAMPLES {
-        bail!(
+        crate::usage!(
             "--samples: must be between 1 and {MAX_VERIFY_SAMPLES}, got {}",
             o.samples
         );
     }
+    multipliers_flag(&o.multipliers)?;
+    let mut spec = load_spec(&path)?;
+    parse_multipliers(&o.multipliers, &mut spec)?;
     let flow = Flow::new(spec)?;
     let simulator = match o.simulator {
         crate::verify_sim::SimulatorChoice::Verilator => None,
@@ -565,7 +576,7 @@ fn make_controller(
         }
         ControllerKind::Rtl => {
             if formats != Formats::Analysed {
-                bail!("--controller rtl: the RTL is generated from the analysed plan only (drop --formats)");
+                crate::usage!("--controller rtl: the RTL is generated from the analysed plan only (drop --formats)");
             }
             let Some(flow) = flow else {
                 bail!("--controller rtl needs the generated design");
@@ -594,7 +605,7 @@ fn write_csv(path: &Path, run: &Run) -> Result<()> {
         }
         s.push('\n');
     }
-    write_atomic(path, s.as_bytes())
+    write_atomic(path, "csv", s.as_bytes())
 }
 
 /// The float controller on the same scenario, and the fixed model's rounding error along the run.
@@ -662,6 +673,31 @@ pub struct SimulateOptions {
     pub keep: f64,
 }
 
+/// Mean of output `channel` over the last `window` samples (where a sensor offset shows).
+fn mean_of(y: &[Vec<f64>], channel: usize, window: usize) -> f64 {
+    let tail = &y[y.len().saturating_sub(window)..];
+    tail.iter().map(|v| v[channel]).sum::<f64>() / tail.len().max(1) as f64
+}
+
+/// The disturbance amplitude of a simulation: `--amplitude` (a usage error unless > 0) or the
+/// spec's `workpiece.amplitude` (refused when 0): the attenuation of no disturbance is undefined.
+pub fn checked_amplitude(flag: Option<f64>, spec: &Spec) -> Result<f64> {
+    match flag {
+        Some(a) if !(a.is_finite() && a > 0.0 && a <= avc_design::spec::MAX_VOLTS) => {
+            crate::usage!(
+                "--amplitude: must be a voltage in (0, {}] V (the attenuation of no disturbance is undefined), got {a}",
+                avc_design::spec::MAX_VOLTS
+            )
+        }
+        Some(a) => Ok(a),
+        None if spec.workpiece.amplitude > 0.0 => Ok(spec.workpiece.amplitude),
+        None => bail!(
+            "spec {}: workpiece.amplitude is 0 V: the attenuation of no disturbance is undefined; give a disturbance (workpiece.amplitude or --amplitude)",
+            spec.name
+        ),
+    }
+}
+
 pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
     let scheduled = load_spec(&path)?;
     if o.sweep.is_some() {
@@ -692,12 +728,9 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
         None => load_design(&path)?,
     };
     if !(seconds.is_finite() && (2.5..=3600.0).contains(&seconds)) {
-        bail!("--seconds: must be between 2.5 (the attenuation is measured over the last 2 s) and 3600, got {seconds}");
+        crate::usage!("--seconds: must be between 2.5 (the attenuation is measured over the last 2 s) and 3600, got {seconds}");
     }
-    let amplitude = amplitude.unwrap_or(spec.workpiece.amplitude);
-    if !(amplitude.is_finite() && amplitude >= 0.0) {
-        bail!("--amplitude: must be >= 0 V, got {amplitude}");
-    }
+    let amplitude = checked_amplitude(amplitude, &spec)?;
     let rate = workpiece::sample_rate_hz(&spec);
     let samples = (seconds * rate).round() as usize;
     let window = (2.0 * rate).round() as usize;
@@ -733,16 +766,16 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
     }
     if let Some(p) = &plot {
         let title = format!(
-            "{}: {} controller, attenuation {:.1} %",
+            "{}: {} controller, attenuation {} %",
             spec.name,
             ctrl.label(),
-            att[0] * 100.0
+            fixed(att[0] * 100.0, 1)
         );
         let svg = crate::plot::runs_svg(&title, &off, &on, 1.0 / rate);
-        write_atomic(p, svg.as_bytes())?;
+        write_atomic(p, "svg", svg.as_bytes())?;
     }
     if json {
-        let v = serde_json::json!({
+        let mut v = serde_json::json!({
             "spec": spec.name,
             "controller": ctrl.label(),
             "seconds": seconds,
@@ -750,42 +783,65 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
             "attenuation": att,
             "amplitude_off_mm": (0..m).map(|c| workpiece::amplitude(&off.y, c, window)).collect::<Vec<_>>(),
             "amplitude_on_mm": (0..m).map(|c| workpiece::amplitude(&on.y, c, window)).collect::<Vec<_>>(),
+            "mean_off_mm": (0..m).map(|c| mean_of(&off.y, c, window)).collect::<Vec<_>>(),
+            "mean_on_mm": (0..m).map(|c| mean_of(&on.y, c, window)).collect::<Vec<_>>(),
             "max_abs_u_v": on.max_abs_u,
             "phi1": on.phi1,
             "phi2": on.phi2,
             "elapsed_s": elapsed,
-            "comparison": comparison,
         });
+        // Present only with a fixed or rtl controller (never null).
+        if let Some(c) = comparison {
+            v["comparison"] = c;
+        }
         outln!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        outln!("simulate {} with the {} controller, {seconds} s at {rate} Hz, disturbance {amplitude} V", spec.name, ctrl.label());
+        outln!(
+            "simulate {} with the {} controller, {} s at {}, disturbance {} V",
+            spec.name,
+            ctrl.label(),
+            num(seconds),
+            avc_design::spec::hertz_text(rate),
+            num(amplitude)
+        );
         for (c, a) in att.iter().enumerate() {
             outln!(
-                "  output {c}: amplitude off {:.5} mm, on {:.5} mm, attenuation {:.1} %",
-                workpiece::amplitude(&off.y, c, window),
-                workpiece::amplitude(&on.y, c, window),
-                a * 100.0
+                "  output {c}: amplitude off {} mm, on {} mm, attenuation {} %",
+                fixed(workpiece::amplitude(&off.y, c, window), 5),
+                fixed(workpiece::amplitude(&on.y, c, window), 5),
+                fixed(a * 100.0, 1)
             );
+            if !spec.workpiece.offsets.is_empty() {
+                // The attenuation ignores the mean; a sensor offset (the bias mode) shows here.
+                let added: f64 = spec.workpiece.offsets.iter().map(|o| o.mm[c]).sum();
+                outln!(
+                    "  output {c}: mean off {} mm, on {} mm (workpiece.offsets add {} mm in all)",
+                    fixed(mean_of(&off.y, c, window), 5),
+                    fixed(mean_of(&on.y, c, window), 5),
+                    num(added)
+                );
+            }
         }
         outln!(
-            "  max |u| = {:.4} V, final phi1 = {:.5}, phi2 = {:.5}",
-            on.max_abs_u,
-            on.phi1,
-            on.phi2
+            "  max |u| = {} V, final phi1 = {}, phi2 = {}",
+            fixed(on.max_abs_u, 4),
+            fixed(on.phi1, 5),
+            fixed(on.phi2, 5)
         );
         if let Some(c) = &comparison {
+            let f = |k: &str| c[k].as_f64().unwrap_or(f64::NAN);
             outln!(
-                "  float controller on the same scenario: attenuation {:.1} %; largest |u - u_float| = {:.1} DAC LSB",
-                c["float_attenuation"][0].as_f64().unwrap_or(f64::NAN) * 100.0,
-                c["max_u_diff_vs_float_lsb"].as_f64().unwrap_or(f64::NAN)
+                "  float controller on the same scenario: attenuation {} %; largest |u - u_float| = {} DAC LSB",
+                fixed(c["float_attenuation"][0].as_f64().unwrap_or(f64::NAN) * 100.0, 1),
+                fixed(f("max_u_diff_vs_float_lsb"), 1)
             );
             outln!(
-                "  rounding error along this run: largest |u_fixed - u_exact| = {:.4} DAC LSB, proven bound {:.4} LSB",
-                c["max_u_error_vs_exact_lsb"].as_f64().unwrap_or(f64::NAN),
-                c["proven_bound_lsb"].as_f64().unwrap_or(f64::NAN)
+                "  rounding error along this run: largest |u_fixed - u_exact| = {} DAC LSB, proven bound {} LSB",
+                fixed(f("max_u_error_vs_exact_lsb"), 4),
+                fixed(f("proven_bound_lsb"), 4)
             );
         }
-        outln!("  ({:.1} ms)", elapsed * 1e3);
+        outln!("  ({} ms)", fixed(elapsed * 1e3, 1));
     }
     Ok(())
 }
@@ -794,7 +850,7 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
 pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
     let t = Instant::now();
     if samples == 0 || samples > MAX_VERIFY_SAMPLES {
-        bail!("--samples: must be between 1 and {MAX_VERIFY_SAMPLES}, got {samples}");
+        crate::usage!("--samples: must be between 1 and {MAX_VERIFY_SAMPLES}, got {samples}");
     }
     let flow = Flow::new(load_spec(&path)?)?;
     let (spec, d) = (&flow.spec, &flow.design);
@@ -807,12 +863,17 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
     );
     let worst = d.residuals.iter().map(|r| r.relative).fold(0.0, f64::max);
     outln!(
-        "  largest residual {worst:.2e}; Lambda = {:?}; F = {:?}",
+        "  largest residual {}; Lambda = [{}]; F = [{}]",
+        crate::numbers::sci(worst, 2),
         d.Lambda
             .iter()
-            .map(|v| format!("{v:.4}"))
-            .collect::<Vec<_>>(),
-        d.F.iter().map(|v| format!("{v:.4}")).collect::<Vec<_>>()
+            .map(|v| fixed(*v, 4))
+            .collect::<Vec<_>>()
+            .join(", "),
+        d.F.iter()
+            .map(|v| fixed(*v, 4))
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     for (name, e) in d.closed_loop_eigenvalues() {
         out!("{}", report::eigenvalues(name, &e));
@@ -824,7 +885,11 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
     let p = &flow.plan;
     let (state_bits, coef_bits) = avc_plan::report::storage_bits(p);
     for (i, x) in p.xhat.iter().enumerate() {
-        outln!("  xhat[{i}] {} (proven |x| <= {:.4e})", x.format, x.bound);
+        outln!(
+            "  xhat[{i}] {} (proven |x| <= {})",
+            x.format,
+            crate::numbers::sci(x.bound, 4)
+        );
     }
     outln!(
         "  phi {}, u {}; storage {state_bits} state bits, {coef_bits} coefficient bits",
@@ -832,15 +897,15 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
         p.u[0].format
     );
     outln!(
-        "  proven |u_fixed - u_exact| <= {:.4} DAC LSB (budget {})",
-        p.output_error_bound,
-        p.output_error_budget
+        "  proven |u_fixed - u_exact| <= {} DAC LSB (budget {})",
+        fixed(p.output_error_bound, 4),
+        num(p.output_error_budget)
     );
     if let Ok(u) = avc_plan::plan(spec, d, PlanKind::Uniform) {
         let (us, uc) = avc_plan::report::storage_bits(&u);
         outln!(
-            "  uniform baseline <+/-32,16>/<+/-32,8>: {us} state bits, {uc} coefficient bits; quantised observer radius {:.4} ({})",
-            u.coefficient_report.observer_radius_quantised,
+            "  uniform baseline <+/-32,16>/<+/-32,8>: {us} state bits, {uc} coefficient bits; quantised observer radius {} ({})",
+            fixed(u.coefficient_report.observer_radius_quantised, 4),
             if u.coefficient_report.observer_radius_quantised < 1.0 { "stable" } else { "UNSTABLE: unusable" }
         );
     }
@@ -869,17 +934,17 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
         flow.reloads(RELOAD_EVERY),
     )?;
     outln!(
-        "  {} samples compared, {} mismatches, {:.0} samples/s",
+        "  {} samples compared, {} mismatches, {} samples/s",
         report.samples,
         report.mismatches,
-        report.samples_per_second
+        fixed(report.samples_per_second, 0)
     );
     if let Some(m) = report.first_mismatch {
         return Err(crate::Mismatch(m.to_string()).into());
     }
     outln!(
         "== simulate (disturbance {} V, 10 s; attenuation over the last 2 s)",
-        spec.workpiece.amplitude
+        num(spec.workpiece.amplitude)
     );
     let rate = workpiece::sample_rate_hz(spec);
     let samples_sim = (10.0 * rate) as usize;
@@ -901,16 +966,16 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
         let att: Vec<String> = (0..d.m())
             .map(|ch| {
                 format!(
-                    "{:.1} %",
-                    100.0 * workpiece::attenuation(&off, &on, ch, window)
+                    "{} %",
+                    fixed(100.0 * workpiece::attenuation(&off, &on, ch, window), 1)
                 )
             })
             .collect();
         outln!(
-            "  {:<6} attenuation {}, max |u| {:.4} V",
+            "  {:<6} attenuation {}, max |u| {} V",
             c.label(),
             att.join(", "),
-            on.max_abs_u
+            fixed(on.max_abs_u, 4)
         );
         runs.push(on);
     }
@@ -932,8 +997,8 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
     files.push(("closed-loop.svg".into(), svg));
     write_all(&dir, &files)?;
     outln!(
-        "== done in {:.1} s; files in {}",
-        t.elapsed().as_secs_f64(),
+        "== done in {} s; files in {}",
+        fixed(t.elapsed().as_secs_f64(), 1),
         dir.display()
     );
     report::make::print_run_headline(&dir, g)?;

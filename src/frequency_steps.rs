@@ -491,11 +491,13 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
         return Err(crate::Usage("--controller lqr: with a frequency schedule both LQRs (the paper's printed gains and the designed one) run beside the AVC; choose the AVC's form with --controller float, fixed or rtl".into()).into());
     }
     if kind != ControllerKind::Float && o.formats != Formats::Analysed {
-        bail!("--formats uniform: with a frequency schedule the fixed-point model runs the family's plan (one set of analysed formats proven for every member); drop --formats");
+        crate::usage!("--formats uniform: with a frequency schedule the fixed-point model runs the family's plan (one set of analysed formats proven for every member); drop --formats");
     }
     let delay_ms = o.retune_delay_ms;
     if !(delay_ms.is_finite() && (0.0..=MAX_DELAY_MS).contains(&delay_ms)) {
-        bail!("--retune-delay-ms: must be a delay in [0, {MAX_DELAY_MS}] ms, got {delay_ms}");
+        crate::usage!(
+            "--retune-delay-ms: must be a delay in [0, {MAX_DELAY_MS}] ms, got {delay_ms}"
+        );
     }
     let schedule = spec.workpiece.frequency_schedule.clone();
     let Some(&[last_t, _]) = schedule.last() else {
@@ -510,10 +512,7 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
             num_text(last_t)
         );
     }
-    let amplitude = o.amplitude.unwrap_or(spec.workpiece.amplitude);
-    if !(amplitude.is_finite() && amplitude >= 0.0) {
-        bail!("--amplitude: must be >= 0 V, got {amplitude}");
-    }
+    let amplitude = crate::commands::checked_amplitude(o.amplitude, &spec)?;
     let st = measure(&spec, kind, amplitude, seconds, delay_ms)?;
     let Steps {
         what,
@@ -537,7 +536,8 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
             .zip(PAPER_FREQUENCIES_HZ)
             .all(|(e, f)| e[1] == f);
     let sample_s = 1.0 / rate;
-    let t_of = |k: usize| k as f64 * sample_s;
+    // k / rate, not k * sample_s: 10200 / 1000 is 10.2, 10200 * 0.001 is 10.200000000000001.
+    let t_of = |k: usize| k as f64 / rate;
     let elapsed = t_start.elapsed().as_secs_f64();
 
     // Every figure is ready: write the files, then print.
@@ -557,7 +557,7 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
             sample_s,
         )
         .map_err(|e| anyhow::anyhow!("cannot draw the plot: {e}"))?;
-        crate::safe_io::write_file_atomic(p, svg.as_bytes())?;
+        crate::safe_io::write_file_atomic(p, "svg", svg.as_bytes())?;
     }
     if let Some(p) = &o.csv {
         crate::frequency_steps_output::write_csv(
@@ -656,11 +656,12 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
     }
 
     outln!(
-        "simulate {} with a frequency schedule: {} segments, {} s at {}, disturbance {amplitude} V ({what} controllers)",
+        "simulate {} with a frequency schedule: {} segments, {} s at {}, disturbance {} V ({what} controllers)",
         spec.name,
         segments.len(),
         num_text(t_of(samples)),
-        hertz_text(rate)
+        hertz_text(rate),
+        num_text(amplitude)
     );
     outln!(
         "  the last segment lasts --seconds = {} s; the disturbance state is kept across each step",
@@ -746,24 +747,24 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
     for r in &retuned_log {
         let kk = kick(&tuned, &fixed, r.sample as usize, rate);
         outln!(
-            "  kick at {} s: |u change| {:.4} V at the switch, largest change in the second before {:.4} V, the never-retuned controller's change at that instant {:.4} V",
+            "  kick at {} s: |u change| {} V at the switch, largest change in the second before {} V, the never-retuned controller's change at that instant {} V",
             num_text(t_of(r.sample as usize)),
-            kk.jump,
-            kk.before_max,
-            kk.fixed_same_instant
+            crate::numbers::fixed(kk.jump, 4),
+            crate::numbers::fixed(kk.before_max, 4),
+            crate::numbers::fixed(kk.fixed_same_instant, 4)
         );
     }
     outln!(
-        "  max |u|: fixed {:.4} V, retuned {:.4} V, LQR {}, designed LQR {}",
-        fixed.max_abs_u,
-        tuned.max_abs_u,
+        "  max |u|: fixed {} V, retuned {} V, LQR {}, designed LQR {}",
+        crate::numbers::fixed(fixed.max_abs_u, 4),
+        crate::numbers::fixed(tuned.max_abs_u, 4),
         lqr.as_ref()
-            .map_or("n/a".into(), |r| format!("{:.4} V", r.max_abs_u)),
+            .map_or("n/a".into(), |r| format!("{} V", crate::numbers::fixed(r.max_abs_u, 4))),
         designed
             .as_ref()
-            .map_or("n/a".into(), |r| format!("{:.4} V", r.max_abs_u))
+            .map_or("n/a".into(), |r| format!("{} V", crate::numbers::fixed(r.max_abs_u, 4)))
     );
-    outln!("  ({:.1} ms)", elapsed * 1e3);
+    outln!("  ({} ms)", crate::numbers::fixed(elapsed * 1e3, 1));
     Ok(())
 }
 

@@ -39,7 +39,7 @@ pub fn write_csv(
             opt(designed, &|r| r.u[k][0]),
         ));
     }
-    crate::safe_io::write_file_atomic(path, s.as_bytes())
+    crate::safe_io::write_file_atomic(path, "csv", s.as_bytes())
 }
 
 /// Points (t, v) decimated to each column's first, min, max and last values.

@@ -26,6 +26,9 @@ mod commands;
 mod frequency_steps;
 mod frequency_steps_output;
 mod output_names;
+mod interrupt;
+mod manifest;
+mod numbers;
 mod plot;
 mod report;
 mod safe_io;
@@ -47,6 +50,9 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Let an output replace an existing file of another kind (never a file this run reads).
+    #[arg(long, global = true)]
+    force: bool,
 }
 
 /// The RTL departed from the model: exit code 3, so scripts tell it from a refused input (1).
@@ -64,21 +70,28 @@ impl std::error::Error for Mismatch {}
 /// Exit code of a verification mismatch.
 pub const EXIT_MISMATCH: u8 = 3;
 
-/// A usage error found after parsing (a flag's value that contradicts itself or the spec): exit
-/// code 2, as clap gives for a bad flag.
+/// A bad flag value found after parsing (a range, a combination): exit code 2, as clap's own.
 #[derive(Debug)]
 pub struct Usage(pub String);
 
 impl std::fmt::Display for Usage {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
+        write!(f, "{}", self.0)
     }
 }
 
 impl std::error::Error for Usage {}
 
-/// Exit code of a usage error.
+/// Exit code of a usage error (clap's, and [`Usage`]).
 pub const EXIT_USAGE: u8 = 2;
+
+/// Returns early with a [`Usage`] error (exit 2): `usage!("--seconds: ...")`.
+#[macro_export]
+macro_rules! usage {
+    ($($arg:tt)*) => {
+        return Err(anyhow::Error::new($crate::Usage(format!($($arg)*))))
+    };
+}
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum ControllerKind {
@@ -187,7 +200,10 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // First, before any thread: Ctrl-C / SIGTERM stop the children and remove the scratch.
+    interrupt::install();
     let cli = Cli::parse();
+    safe_io::set_force(cli.force);
     let result = match cli.command {
         Command::Run { spec, out, samples } => commands::run(spec, out, samples),
         Command::Design { spec, json } => commands::design(spec, json),
@@ -232,6 +248,7 @@ fn main() -> ExitCode {
         } => coefficients::run(spec, manifest, out, json),
         Command::Regenerate { dir, examples } => commands::regenerate(dir, examples),
     };
+    interrupt::wait_if_interrupted();
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -239,6 +256,7 @@ fn main() -> ExitCode {
             if e.downcast_ref::<Mismatch>().is_some() {
                 ExitCode::from(EXIT_MISMATCH)
             } else if e.downcast_ref::<Usage>().is_some() {
+                eprintln!("\nFor more information, try '--help'.");
                 ExitCode::from(EXIT_USAGE)
             } else {
                 ExitCode::FAILURE

@@ -170,7 +170,7 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
     if let Some(p) = &o.plot {
         let svg = crate::report::sweep_plot(&result)
             .map_err(|e| anyhow::anyhow!("cannot draw the plot: {e}"))?;
-        crate::safe_io::write_file_atomic(p, svg.as_bytes())?;
+        crate::safe_io::write_file_atomic(p, "svg", svg.as_bytes())?;
     }
     if o.json {
         let mut v = serde_json::to_value(&result)?;

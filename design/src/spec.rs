@@ -306,11 +306,47 @@ impl IoSpec {
 }
 
 /// How many multipliers the datapath shares.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(untagged)]
 pub enum Multipliers {
     Count(u32),
     All(AllKeyword),
+}
+
+/// Read by hand: serde's untagged enum would answer "two" with "data did not match any variant".
+impl<'de> Deserialize<'de> for Multipliers {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct Visit;
+        impl serde::de::Visitor<'_> for Visit {
+            type Value = Multipliers;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("an integer >= 1 or \"all\"")
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> std::result::Result<Multipliers, E> {
+                match u32::try_from(v) {
+                    Ok(n) if n >= 1 => Ok(Multipliers::Count(n)),
+                    _ => Err(E::invalid_value(serde::de::Unexpected::Signed(v), &self)),
+                }
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> std::result::Result<Multipliers, E> {
+                match u32::try_from(v) {
+                    Ok(n) if n >= 1 => Ok(Multipliers::Count(n)),
+                    _ => Err(E::invalid_value(serde::de::Unexpected::Unsigned(v), &self)),
+                }
+            }
+            fn visit_str<E: serde::de::Error>(
+                self,
+                v: &str,
+            ) -> std::result::Result<Multipliers, E> {
+                if v == "all" {
+                    Ok(Multipliers::All(AllKeyword::All))
+                } else {
+                    Err(E::invalid_value(serde::de::Unexpected::Str(v), &self))
+                }
+            }
+        }
+        d.deserialize_any(Visit)
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -646,7 +682,10 @@ fn six_digits(v: f64) -> f64 {
 /// A number for messages: six decimals with trailing zeros dropped, or exponent notation
 /// when it is very small or very large (so that 1e308 does not print as 309 digits).
 pub fn num_text(v: f64) -> String {
-    if !v.is_finite() || v == 0.0 {
+    if v == 0.0 {
+        return "0".into(); // never "-0"
+    }
+    if !v.is_finite() {
         return format!("{v}");
     }
     if v.abs() < 1e-3 || v.abs() >= 1e7 {
@@ -916,7 +955,11 @@ impl Spec {
         if !(io.dac_offset_v.is_finite() && io.dac_offset_v.abs() < io.dac_full_scale_v) {
             return Err(field(
                 "io.dac_offset_v",
-                "must be finite and inside the DAC range",
+                format!(
+                    "must be a finite voltage inside the DAC range (-{fs}, {fs}) V (io.dac_full_scale_v), got {}",
+                    num_text(io.dac_offset_v),
+                    fs = num_text(io.dac_full_scale_v)
+                ),
             ));
         }
         let hw = &self.hardware;
@@ -992,7 +1035,49 @@ impl Spec {
             matrix("workpiece.mismatch.B", &mm.B, Some(n), Some(m))?;
             check_growth("workpiece.mismatch.A", &a, l.sample_period)?;
         }
+        self.check_limits_against_io()?;
         self.check_frequency_schedule()?;
+        Ok(())
+    }
+
+    /// Every limit against the I/O it drives: the law's limits on u must be voltages the DAC can
+    /// put out on both sides of its offset, and the workpiece's output offsets displacements the
+    /// ADC can read.
+    fn check_limits_against_io(&self) -> Result<()> {
+        let io = &self.io;
+        let headroom = io.dac_full_scale_v - io.dac_offset_v.abs();
+        for (name, limit) in [
+            ("law.h_limit", &self.law.h_limit),
+            ("law.f_limit", &self.law.f_limit),
+        ] {
+            if let Some(i) = limit.iter().position(|v| *v > headroom) {
+                return Err(field(
+                    name,
+                    format!(
+                        "entry {i} = {} V is beyond what the DAC puts out around its offset: io.dac_full_scale_v {} V less |io.dac_offset_v| {} V leaves +/-{} V for u",
+                        num_text(limit[i]),
+                        num_text(io.dac_full_scale_v),
+                        num_text(io.dac_offset_v.abs()),
+                        num_text(headroom)
+                    ),
+                ));
+            }
+        }
+        let readable_mm = io.adc_full_scale_v / io.sensor_v_per_mm;
+        for (k, o) in self.workpiece.offsets.iter().enumerate() {
+            if let Some(i) = o.mm.iter().position(|v| v.abs() > readable_mm) {
+                return Err(field(
+                    &format!("workpiece.offsets[{k}].mm"),
+                    format!(
+                        "entry {i} = {} mm is beyond what the ADC reads: io.adc_full_scale_v {} V / io.sensor_v_per_mm {} V/mm = +/-{} mm",
+                        num_text(o.mm[i]),
+                        num_text(io.adc_full_scale_v),
+                        num_text(io.sensor_v_per_mm),
+                        num_text(readable_mm)
+                    ),
+                ));
+            }
+        }
         Ok(())
     }
 

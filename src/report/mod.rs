@@ -9,7 +9,7 @@ mod sim;
 mod spectra;
 mod steps;
 mod sweep;
-mod tools;
+pub(crate) mod tools;
 
 pub use sweep::plot as sweep_plot;
 
@@ -22,7 +22,7 @@ pub fn matrix(name: &str, m: &Mat) -> String {
     for i in 0..m.nrows() {
         s.push_str("   ");
         for j in 0..m.ncols() {
-            let _ = write!(s, " {:>13.6e}", m[(i, j)]);
+            let _ = write!(s, " {:>13}", crate::numbers::sci(m[(i, j)], 6));
         }
         s.push('\n');
     }
@@ -33,10 +33,11 @@ pub fn eigenvalues(name: &str, e: &[Complex<f64>]) -> String {
     let list: Vec<String> = e
         .iter()
         .map(|z| {
+            use crate::numbers::{fixed, signed};
             if z.im == 0.0 {
-                format!("{:.6}", z.re)
+                fixed(z.re, 6)
             } else {
-                format!("{:.6}{:+.6}i", z.re, z.im)
+                format!("{}{}i", fixed(z.re, 6), signed(z.im, 6))
             }
         })
         .collect();

@@ -126,7 +126,7 @@ architecture rtl of paper_frequency_steps_k1 is
   signal overrun_q : unsigned(0 downto 0) := "0";
   signal coef_pending_q : unsigned(0 downto 0) := "0";
   signal coef_id_q : unsigned(31 downto 0) := "01000011001111110011101110111100";
-  signal design_id_q : unsigned(31 downto 0) := "00100110001101100010101000010011";
+  signal design_id_q : unsigned(31 downto 0) := "10101101001010101000101000101000";
   -- ---- controller state (stable while busy; written at the commit)
   -- xhat[0] <+/-37,15>
   signal st_xhat0 : unsigned(36 downto 0) := "0000000000000000000000000000000000000";
@@ -1997,7 +1997,7 @@ begin
   process (clk)
   begin
     if rising_edge(clk) then
-      design_id_q <= unsigned'("00100110001101100010101000010011");
+      design_id_q <= unsigned'("10101101001010101000101000101000");
       if vh_is1(vh_u1(rst)) then
         coef_shadow0 <= unsigned'("0100101111101001001001100");
         coef_active0 <= unsigned'("0100101111101001001001100");
