@@ -8,6 +8,7 @@
 use crate::error::Result;
 use crate::family::Family;
 use crate::phase::{PhaseEstimator, PhaseKind};
+use crate::prefilter::Prefilter;
 use crate::selector::{Selector, SelectorTable};
 use crate::zero_crossing::ZeroCrossing;
 use avc_design::workpiece::{self, Workpiece};
@@ -58,8 +59,12 @@ pub struct Tuning {
     /// Schmitt thresholds of (a), in input LSB: on the exosystem word and on y (ADC codes).
     pub schmitt_xi: i64,
     pub schmitt_y: i64,
+    /// Half periods (a) sums.
+    pub halves: usize,
     /// The least averaged power of (b) and (c).
     pub power_gate: i64,
+    /// Whether the input goes through the [`Prefilter`].
+    pub prefilter: bool,
 }
 
 impl Default for Tuning {
@@ -67,15 +72,23 @@ impl Default for Tuning {
         Tuning {
             hysteresis_hz: 0.125,
             settle_samples: 40,
-            schmitt_xi: 16,
+            schmitt_xi: 1024,
             schmitt_y: 16,
+            halves: 8,
             power_gate: 1 << 12,
+            prefilter: true,
         }
     }
 }
 
 /// One estimator of [`Kind`] with its selector table.
-pub enum Tracker {
+pub struct Tracker {
+    est: Estimator,
+    filters: [Prefilter; 2],
+    prefilter: bool,
+}
+
+enum Estimator {
     Zc { zc: ZeroCrossing, y: bool },
     Phase { p: PhaseEstimator, y: bool },
 }
@@ -86,11 +99,11 @@ impl Tracker {
         let (tracker, table) = match kind {
             Kind::ZeroCrossingXi | Kind::ZeroCrossingY => {
                 let y = kind == Kind::ZeroCrossingY;
-                let zc = ZeroCrossing::new(if y { t.schmitt_y } else { t.schmitt_xi });
+                let zc = ZeroCrossing::new(if y { t.schmitt_y } else { t.schmitt_xi }, t.halves)?;
                 let table = SelectorTable::new(family, t.hysteresis_hz, t.settle_samples, |g| {
-                    ZeroCrossing::key_at(fs, g)
+                    zc.key_at(fs, g)
                 })?;
-                (Tracker::Zc { zc, y }, table)
+                (Estimator::Zc { zc, y }, table)
             }
             _ => {
                 let pk = if kind == Kind::CrossDotXi {
@@ -104,21 +117,36 @@ impl Tracker {
                     grid.key_at(g)
                 })?;
                 let y = kind == Kind::SecondDifferenceY;
-                (Tracker::Phase { p, y }, table)
+                (Estimator::Phase { p, y }, table)
             }
+        };
+        let tracker = Tracker {
+            est: tracker,
+            filters: [Prefilter::default(); 2],
+            prefilter: t.prefilter,
         };
         Ok((tracker, table))
     }
 
     /// One sample: the selector key and the estimate in Hz (for the figures).
     pub fn step(&mut self, xi: (i64, i64), adc: i64, fs: f64) -> Option<(i64, f64)> {
-        match self {
-            Tracker::Zc { zc, y } => {
-                let x = if *y { adc } else { xi.0 };
-                zc.step(x)
-                    .map(|s| (ZeroCrossing::key(s), ZeroCrossing::hz(fs, s)))
+        let (xi, adc) = if self.prefilter {
+            let f = &mut self.filters;
+            let y = matches!(self.est, Estimator::Zc { y: true, .. } | Estimator::Phase { y: true, .. });
+            if y {
+                (xi, f[0].step(adc))
+            } else {
+                ((f[0].step(xi.0), f[1].step(xi.1)), adc)
             }
-            Tracker::Phase { p, y } => {
+        } else {
+            (xi, adc)
+        };
+        match &mut self.est {
+            Estimator::Zc { zc, y } => {
+                let x = if *y { adc } else { xi.0 };
+                zc.step(x).map(|s| (ZeroCrossing::key(s), zc.hz(fs, s)))
+            }
+            Estimator::Phase { p, y } => {
                 let x = if *y { (adc, 0) } else { xi };
                 let grid = p.grid();
                 p.step(x).map(|e| (e, grid.estimate_hz(e)))

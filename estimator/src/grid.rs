@@ -4,8 +4,8 @@
 //! fraction bits); it is always one of the grid's points `origin + j` (j in 0..256, found by
 //! an 8-step bisection of per-point compares), so it is the largest grid frequency at or
 //! below the input's, clamped to the grid's ends. F is the finest of 0..=6 whose 256 points
-//! span the family with 2 Hz to spare on each side (8-20 Hz: F = 4, 1/16 Hz, grid 6 to
-//! 21.9375 Hz, the estimate 9 bits unsigned).
+//! span the family with 1.5 Hz to spare on each side (8-20 Hz: F = 4, 1/16 Hz, grid 6.5 to
+//! 22.4375 Hz, the estimate 9 bits unsigned).
 
 use crate::error::{field, Result};
 use crate::family::Family;
@@ -15,7 +15,7 @@ pub const GRID_POINTS: usize = 256;
 /// Bisection steps: log2 of [`GRID_POINTS`].
 pub const GRID_INDEX_BITS: u32 = 8;
 /// Margin of the grid beyond the family's ends.
-const MARGIN_HZ: f64 = 2.0;
+const MARGIN_HZ: f64 = 1.5;
 /// The finest resolution tried: 2^-6 Hz.
 const MAX_FRAC_BITS: u32 = 6;
 

@@ -35,7 +35,9 @@ pub mod error;
 pub mod experiment;
 pub mod family;
 pub mod grid;
+pub mod metrics;
 pub mod phase;
+pub mod prefilter;
 pub mod selector;
 pub mod zero_crossing;
 
@@ -50,8 +52,13 @@ use avc_plan::Plan;
 /// The estimators' input words are signed 18 bits (a DSP48E's B port).
 pub const INPUT_BITS: u32 = 18;
 
-/// The right shift that brings the exosystem pair's proven bound into [`INPUT_BITS`]: the
-/// same for both words (a different shift per word would turn the circle into an ellipse).
+/// Bits of gain the tap takes beyond the proven bound: the bound covers the ADC's full scale,
+/// the disturbance at 0.05-0.2 V reaches 1/32 of it at most, and the tap saturates.
+pub const TAP_GAIN_BITS: u32 = 6;
+
+/// The right shift that brings the exosystem pair's proven bound into [`INPUT_BITS`] with
+/// [`TAP_GAIN_BITS`] of gain (the tap saturates beyond): the same for both words (a different
+/// shift per word would turn the circle into an ellipse).
 pub fn exosystem_shift(plan: &Plan) -> u32 {
     let bits = |i: usize| {
         let s = &plan.xhat[i];
@@ -59,7 +66,7 @@ pub fn exosystem_shift(plan: &Plan) -> u32 {
         avc_plan::format::unsigned_bits(max_raw.max(1))
     };
     let need = bits(plan.n).max(bits(plan.n + 1));
-    need.saturating_sub(INPUT_BITS - 1)
+    need.saturating_sub(INPUT_BITS - 1 + TAP_GAIN_BITS)
 }
 
 /// Saturates a word to [`INPUT_BITS`] signed (the proven bound makes this a no-op in steady

@@ -1,23 +1,25 @@
 //! Estimator (a): samples between zero crossings, summed over the last few half periods.
 //!
 //! A Schmitt comparator (thresholds `+-schmitt` in input LSB) turns the input into a sign; each
-//! change of sign ends a half period, whose length in samples goes into a ring of
-//! [`HALF_PERIODS`] registers, and `sum` is the ring's total (one add and one subtract per
-//! crossing). `sum` samples for `HALF_PERIODS` half periods: f = HALF_PERIODS fs / (2 sum).
-//! The estimate is `sum` itself; its key is `-sum` (the selector wants a key growing with
-//! frequency), so member selection is compares against `-floor(HALF_PERIODS fs / (2 g))` at the
-//! boundary frequencies g: no division anywhere.
+//! change of sign ends a half period, whose length in samples goes into a ring of `halves`
+//! registers (at most [`HALF_PERIODS`]), and `sum` is the ring's total (one add and one
+//! subtract per crossing). `sum` samples for `halves` half periods: f = halves fs / (2 sum).
+//! The estimate is `sum` itself (an unsigned sample count); its key is `-sum` (the selector
+//! wants a key growing with frequency), so member selection is compares against
+//! `-floor(halves fs / (2 g))` at the boundary frequencies g: no division anywhere.
 //!
 //! Widths: a half period counts up to [`MAX_HALF_PERIOD`] = 255 samples (8 bits unsigned) and
-//! saturates there (at 1 kHz that is a frequency below 1.96 Hz, far under any member; a
-//! saturated count restarts the measurement, the estimate invalid until the ring refills); `sum` <= 4 x 255 = 1020 (10 bits unsigned).
-//! The input is an 18-bit signed word ([`crate::INPUT_BITS`]).
+//! saturates there (at 1 kHz a frequency below 1.96 Hz, far under any member; a saturated
+//! count restarts the measurement, the estimate invalid until the ring refills); `sum` <=
+//! 8 x 255 = 2040 (11 bits unsigned). The input is an 18-bit signed word ([`crate::INPUT_BITS`]).
 
-/// Half periods summed per estimate: two periods, so a 14 Hz estimate is 143 ms old at most.
-pub const HALF_PERIODS: usize = 4;
+use crate::error::{field, Result};
+
+/// The most half periods summed per estimate (the ring's length).
+pub const HALF_PERIODS: usize = 8;
 /// A half-period count saturates here (8 bits).
 pub const MAX_HALF_PERIOD: u16 = 255;
-/// The largest `sum`: 10 bits.
+/// The largest `sum`: 11 bits.
 pub const MAX_SUM: u16 = HALF_PERIODS as u16 * MAX_HALF_PERIOD;
 
 /// The zero-crossing estimator's registers.
@@ -29,6 +31,8 @@ pub struct ZeroCrossing {
     /// Samples since the last crossing (saturating).
     since: u16,
     ring: [u16; HALF_PERIODS],
+    /// Half periods in use (even, 2..=HALF_PERIODS).
+    halves: u8,
     at: u8,
     /// Half periods measured since reset, saturating at HALF_PERIODS + 1 (the first crossing
     /// ends a partial half period, which is not counted as valid).
@@ -37,10 +41,24 @@ pub struct ZeroCrossing {
 }
 
 impl ZeroCrossing {
-    /// `schmitt`: the comparator's hysteresis in input LSB (0: the plain sign).
-    pub fn new(schmitt: i64) -> ZeroCrossing {
-        debug_assert!((0..1 << (crate::INPUT_BITS - 1)).contains(&schmitt));
-        ZeroCrossing {
+    /// `schmitt`: the comparator's hysteresis in input LSB (0: the plain sign); `halves`: the
+    /// half periods summed, even (a Schmitt comparator's rising and falling halves differ;
+    /// a pair of them is a whole period) and at most [`HALF_PERIODS`].
+    pub fn new(schmitt: i64, halves: usize) -> Result<ZeroCrossing> {
+        if !(0..1 << (crate::INPUT_BITS - 1)).contains(&schmitt) {
+            return Err(field(
+                "schmitt",
+                format!("must be in [0, 2^17) input LSB, got {schmitt}"),
+            ));
+        }
+        if halves < 2 || halves > HALF_PERIODS || halves % 2 != 0 {
+            return Err(field(
+                "halves",
+                format!("must be even and in [2, {HALF_PERIODS}], got {halves}"),
+            ));
+        }
+        Ok(ZeroCrossing {
+            halves: halves as u8,
             schmitt,
             high: false,
             since: 0,
@@ -48,7 +66,7 @@ impl ZeroCrossing {
             at: 0,
             seen: 0,
             sum: 0,
-        }
+        })
     }
 
     /// The sum of the last half periods in samples (valid or not).
@@ -72,9 +90,9 @@ impl ZeroCrossing {
                 let i = self.at as usize;
                 self.sum = self.sum - self.ring[i] + self.since;
                 self.ring[i] = self.since;
-                self.at = ((i + 1) % HALF_PERIODS) as u8;
+                self.at = if i + 1 == self.halves as usize { 0 } else { i as u8 + 1 };
             }
-            self.seen = (self.seen + 1).min(HALF_PERIODS as u8 + 1);
+            self.seen = (self.seen + 1).min(self.halves + 1);
             self.since = 0;
         } else if self.since == MAX_HALF_PERIOD {
             // No crossing for 255 samples: the signal is gone or far below the family. The next
@@ -82,7 +100,7 @@ impl ZeroCrossing {
             self.seen = 0;
         }
         debug_assert!(self.sum <= MAX_SUM);
-        let valid = self.seen as usize > HALF_PERIODS;
+        let valid = self.seen > self.halves;
         valid.then_some(self.sum)
     }
 
@@ -92,12 +110,12 @@ impl ZeroCrossing {
     }
 
     /// The least key an input of at least `hz` gives (design time): `-floor(H fs / (2 hz))`.
-    pub fn key_at(sample_rate_hz: f64, hz: f64) -> i64 {
-        -((HALF_PERIODS as f64 * sample_rate_hz / (2.0 * hz)).floor() as i64)
+    pub fn key_at(&self, sample_rate_hz: f64, hz: f64) -> i64 {
+        -((self.halves as f64 * sample_rate_hz / (2.0 * hz)).floor() as i64)
     }
 
     /// The frequency an estimate stands for (for reports, not the datapath).
-    pub fn hz(sample_rate_hz: f64, sum: u16) -> f64 {
-        HALF_PERIODS as f64 * sample_rate_hz / (2.0 * sum.max(1) as f64)
+    pub fn hz(&self, sample_rate_hz: f64, sum: u16) -> f64 {
+        self.halves as f64 * sample_rate_hz / (2.0 * sum.max(1) as f64)
     }
 }
