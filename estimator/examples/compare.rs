@@ -28,6 +28,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         experiment::frequency_steps(0.05, noise),
         experiment::frequency_steps(0.2, noise),
         experiment::chirp(8.0, 20.0, 60.0, 0.05, 0.0),
+        experiment::chirp(8.0, 20.0, 60.0, 0.05, noise),
         experiment::chirp(8.0, 20.0, 60.0, 0.2, noise),
     ];
     println!("noise: {noise} mm rms ({:.0} ADC codes)", noise / spec.io.adc_lsb_mm());

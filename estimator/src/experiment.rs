@@ -72,7 +72,7 @@ impl Default for Tuning {
         Tuning {
             hysteresis_hz: 0.125,
             settle_samples: 40,
-            schmitt_xi: 1024,
+            schmitt_xi: 512,
             schmitt_y: 16,
             halves: 8,
             power_gate: 1 << 12,

@@ -53,8 +53,9 @@ use avc_plan::Plan;
 pub const INPUT_BITS: u32 = 18;
 
 /// Bits of gain the tap takes beyond the proven bound: the bound covers the ADC's full scale,
-/// the disturbance at 0.05-0.2 V reaches 1/32 of it at most, and the tap saturates.
-pub const TAP_GAIN_BITS: u32 = 6;
+/// the disturbance at 0.05-0.2 V and its start-up transient stay within 1/32 of it (measured:
+/// the largest tap word in the comparison is reported beside it), and the tap saturates.
+pub const TAP_GAIN_BITS: u32 = 5;
 
 /// The right shift that brings the exosystem pair's proven bound into [`INPUT_BITS`] with
 /// [`TAP_GAIN_BITS`] of gain (the tap saturates beyond): the same for both words (a different

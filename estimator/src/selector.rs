@@ -62,9 +62,12 @@ impl SelectorTable {
             .map(|k| key_at(family.boundary_hz(k) - hysteresis_hz))
             .collect();
         for k in 0..boundary.len() {
+            // Every member reachable (strictly increasing boundaries), the hysteresis realised
+            // (down < up) and the neighbours' bands not overlapping.
             let ordered = down[k] <= boundary[k]
                 && boundary[k] <= up[k]
-                && (k == 0 || up[k - 1] <= down[k]);
+                && down[k] < up[k]
+                && (k == 0 || (up[k - 1] <= down[k] && boundary[k - 1] < boundary[k]));
             if !ordered {
                 return Err(field(
                     "hysteresis_hz",
