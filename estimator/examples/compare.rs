@@ -3,24 +3,34 @@
 use avc_design::Spec;
 use avc_estimator::experiment::{self, Kind, Tuning};
 use avc_estimator::metrics::figures;
-use avc_estimator::Family;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = std::env::args()
         .nth(1)
         .unwrap_or_else(|| "examples/paper-frequency-steps.toml".into());
     let spec = Spec::from_toml(&std::fs::read_to_string(&path)?)?;
-    let family = Family::of_spec(&spec)?;
-    let fp = avc_plan::family::plan_spec(&spec)?;
-    let (plans, reset) = experiment::plans_by_frequency(&fp, &family);
+    let members = experiment::Members::of_spec(&spec)?;
+    let family = &members.family;
     let noise = experiment::spec_noise_mm(&spec);
     let mut tuning = Tuning::default();
     let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
-    if let Some(v) = env("HALVES") { tuning.halves = v as usize; }
-    if let Some(v) = env("SCHMITT") { tuning.schmitt_xi = v as i64; tuning.schmitt_y = v as i64; }
-    if let Some(v) = env("SETTLE") { tuning.settle_samples = v as u32; }
-    if let Some(v) = env("HYST") { tuning.hysteresis_hz = v; }
-    let kinds: Vec<Kind> = match env("KIND") { Some(k) => vec![Kind::ALL[k as usize]], None => Kind::ALL.to_vec() };
+    if let Some(v) = env("HALVES") {
+        tuning.halves = v as usize;
+    }
+    if let Some(v) = env("SCHMITT") {
+        tuning.schmitt_xi = v as i64;
+        tuning.schmitt_y = v as i64;
+    }
+    if let Some(v) = env("SETTLE") {
+        tuning.settle_samples = v as u32;
+    }
+    if let Some(v) = env("HYST") {
+        tuning.hysteresis_hz = v;
+    }
+    let kinds: Vec<Kind> = match env("KIND") {
+        Some(k) => vec![Kind::ALL[k as usize]],
+        None => Kind::ALL.to_vec(),
+    };
     let only: Option<String> = std::env::args().nth(2);
     let scenarios = [
         experiment::frequency_steps(0.05, 0.0),
@@ -31,7 +41,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         experiment::chirp(8.0, 20.0, 60.0, 0.05, noise),
         experiment::chirp(8.0, 20.0, 60.0, 0.2, noise),
     ];
-    println!("noise: {noise} mm rms ({:.0} ADC codes)", noise / spec.io.adc_lsb_mm());
+    println!(
+        "noise: {noise} mm rms ({:.0} ADC codes)",
+        noise / spec.io.adc_lsb_mm()
+    );
     println!("| run | estimator | error mean / max (Hz) | to the right member per step (ms) | changes per step | steady changes | tracking | max input |");
     println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
     for sc in &scenarios {
@@ -39,8 +52,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             continue;
         }
         for &kind in &kinds {
-            let trace = experiment::run(&spec, &plans, reset, &family, sc, kind, &tuning, 1)?;
-            let f = figures(&trace, sc, &family);
+            let trace = experiment::run(&spec, &members, sc, kind, &tuning, 1)?;
+            let f = figures(&trace, sc, family);
             let ms: Vec<String> = f
                 .to_right_ms
                 .iter()
@@ -54,7 +67,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 f.error_mean_hz,
                 f.error_max_hz,
                 ms.join(", "),
-                if sc.steps_s.is_empty() { format!("{} in all", f.changes) } else { ch.join(", ") },
+                if sc.steps_s.is_empty() {
+                    format!("{} in all", f.changes)
+                } else {
+                    ch.join(", ")
+                },
                 f.steady_changes,
                 100.0 * f.tracking,
                 trace.max_input,

@@ -11,7 +11,7 @@ use crate::phase::{PhaseEstimator, PhaseKind};
 use crate::prefilter::Prefilter;
 use crate::selector::{Selector, SelectorTable};
 use crate::zero_crossing::ZeroCrossing;
-use avc_design::workpiece::{self, Workpiece};
+use avc_design::workpiece::Workpiece;
 use avc_design::Spec;
 use avc_plan::{FamilyPlan, Plan};
 use fixed_model::FixedModel;
@@ -132,7 +132,10 @@ impl Tracker {
     pub fn step(&mut self, xi: (i64, i64), adc: i64, fs: f64) -> Option<(i64, f64)> {
         let (xi, adc) = if self.prefilter {
             let f = &mut self.filters;
-            let y = matches!(self.est, Estimator::Zc { y: true, .. } | Estimator::Phase { y: true, .. });
+            let y = matches!(
+                self.est,
+                Estimator::Zc { y: true, .. } | Estimator::Phase { y: true, .. }
+            );
             if y {
                 (xi, f[0].step(adc))
             } else {
@@ -196,7 +199,11 @@ pub fn chirp(from: f64, to: f64, seconds: f64, amplitude: f64, noise_mm: f64) ->
     let mut schedule = Vec::with_capacity(2 * n);
     for k in 0..2 * n {
         let t = k as f64 * dt;
-        let x = if k < n { t / seconds } else { 2.0 - t / seconds };
+        let x = if k < n {
+            t / seconds
+        } else {
+            2.0 - t / seconds
+        };
         schedule.push([t, from + (to - from) * x]);
     }
     Scenario {
@@ -272,32 +279,52 @@ pub struct Trace {
     pub max_input: i64,
 }
 
-/// The family plan's member plans by ascending frequency, and the reset member's index.
-pub fn plans_by_frequency(fp: &FamilyPlan, family: &Family) -> (Vec<Plan>, usize) {
-    let mut plans = Vec::with_capacity(family.len());
-    for f in &family.frequencies_hz {
-        let m = fp
-            .members
-            .iter()
-            .find(|m| (m.frequencies_hz[0] - f).abs() < 1e-9)
-            .expect("every family frequency has a member plan");
-        plans.push(m.plan.clone());
+/// The family's members as the self-tuned model loads them: by ascending frequency, each
+/// member's plan in the family's formats, and the reset member's index.
+pub struct Members {
+    pub family: Family,
+    pub plans: Vec<Plan>,
+    pub reset: usize,
+}
+
+impl Members {
+    /// Plans the spec's family (every member designed and proven in one set of formats).
+    pub fn of_spec(spec: &Spec) -> Result<Members> {
+        let family = Family::of_spec(spec)?;
+        let fp = avc_plan::family::plan_spec(spec)?;
+        Ok(Members::of_plan(&fp, family))
     }
-    let reset = family.nearest(fp.members[0].frequencies_hz[0]);
-    (plans, reset)
+
+    /// The family plan's member plans in the family's (ascending) order.
+    pub fn of_plan(fp: &FamilyPlan, family: Family) -> Members {
+        let mut plans = Vec::with_capacity(family.len());
+        for f in &family.frequencies_hz {
+            let m = fp
+                .members
+                .iter()
+                .find(|m| (m.frequencies_hz[0] - f).abs() < 1e-9)
+                .expect("every family frequency has a member plan");
+            plans.push(m.plan.clone());
+        }
+        let reset = family.nearest(fp.members[0].frequencies_hz[0]);
+        Members {
+            family,
+            plans,
+            reset,
+        }
+    }
 }
 
 /// Runs the scenario closed loop: the model self-tuned by `kind`.
 pub fn run(
     spec: &Spec,
-    plans: &[Plan],
-    reset: usize,
-    family: &Family,
+    members: &Members,
     scenario: &Scenario,
     kind: Kind,
     tuning: &Tuning,
     seed: u64,
 ) -> Result<Trace> {
+    let (plans, reset, family) = (&members.plans, members.reset, &members.family);
     let mut spec = spec.clone();
     spec.workpiece.frequency_schedule = scenario.schedule.clone();
     let fs = family.sample_rate_hz;
@@ -325,9 +352,11 @@ pub fn run(
         let u = io.u_of_dac_code(out.dac[0]);
         let raw = model.xhat_raw();
         let n = hw.n;
-        trace.max_input = trace
-            .max_input
-            .max((raw[n] >> shift).unsigned_abs().max((raw[n + 1] >> shift).unsigned_abs()) as i64);
+        trace.max_input = trace.max_input.max(
+            (raw[n] >> shift)
+                .unsigned_abs()
+                .max((raw[n + 1] >> shift).unsigned_abs()) as i64,
+        );
         let xi = crate::exosystem_pair(&hw, raw, shift);
         let est = tracker.step(xi, adc, fs);
         let active = selector.step(est.map(|e| e.0));
@@ -335,11 +364,12 @@ pub fn run(
             model.retune(&plans[active])?;
             loaded = active;
         }
-        trace.true_hz.push(wp.segment_at(k as u64).map_or(0.0, |s| s.1));
+        trace
+            .true_hz
+            .push(wp.segment_at(k as u64).map_or(0.0, |s| s.1));
         trace.estimate_hz.push(est.map(|e| e.1));
         trace.active.push(active);
         wp.advance(&[u]);
     }
-    let _ = workpiece::sample_rate_hz(&spec);
     Ok(trace)
 }

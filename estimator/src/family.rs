@@ -61,7 +61,10 @@ impl Family {
                 other => {
                     return Err(field(
                         "family.frequencies_hz",
-                        format!("a member has {} frequencies; the estimator tracks one", other.len()),
+                        format!(
+                            "a member has {} frequencies; the estimator tracks one",
+                            other.len()
+                        ),
                     ))
                 }
             }

@@ -77,7 +77,11 @@ pub fn figures(trace: &Trace, scenario: &Scenario, family: &Family) -> Figures {
         .collect();
     let tracking = tracked.iter().filter(|&&t| t).count() as f64 / tracked.len().max(1) as f64;
     Figures {
-        error_mean_hz: if count > 0 { sum / count as f64 } else { f64::NAN },
+        error_mean_hz: if count > 0 {
+            sum / count as f64
+        } else {
+            f64::NAN
+        },
         error_max_hz: max,
         invalid_settled: invalid,
         to_right_ms,

@@ -85,7 +85,10 @@ impl PhaseEstimator {
                 }
             })
             .collect();
-        if rom.iter().any(|r| r.0 >= KAPPA_MAX && kind == PhaseKind::SecondDifference) {
+        if rom
+            .iter()
+            .any(|r| r.0 >= KAPPA_MAX && kind == PhaseKind::SecondDifference)
+        {
             return Err(field(
                 "family.frequencies_hz",
                 format!("the grid reaches {} Hz, where kappa exceeds 2^19 / 2^24: too near the sample rate", grid.hz(GRID_POINTS - 1)),
@@ -159,12 +162,10 @@ impl PhaseEstimator {
         let (num, den) = (self.num, self.den);
         let rom = &self.rom;
         Some(match self.kind {
-            PhaseKind::CrossDot => self
-                .grid
-                .bisect(|j| num * rom[j].0 - den * rom[j].1 >= 0),
-            PhaseKind::SecondDifference => self
-                .grid
-                .bisect(|j| num >= (rom[j].0 * den) >> KAPPA_FRAC),
+            PhaseKind::CrossDot => self.grid.bisect(|j| num * rom[j].0 - den * rom[j].1 >= 0),
+            PhaseKind::SecondDifference => {
+                self.grid.bisect(|j| num >= (rom[j].0 * den) >> KAPPA_FRAC)
+            }
         })
     }
 }

@@ -53,7 +53,10 @@ impl SelectorTable {
         }
         debug_assert!(family.len() <= MAX_MEMBERS);
         let pairs = 0..family.len() - 1;
-        let boundary: Vec<i64> = pairs.clone().map(|k| key_at(family.boundary_hz(k))).collect();
+        let boundary: Vec<i64> = pairs
+            .clone()
+            .map(|k| key_at(family.boundary_hz(k)))
+            .collect();
         let up: Vec<i64> = pairs
             .clone()
             .map(|k| key_at(family.boundary_hz(k) + hysteresis_hz))

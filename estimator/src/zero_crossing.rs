@@ -51,7 +51,7 @@ impl ZeroCrossing {
                 format!("must be in [0, 2^17) input LSB, got {schmitt}"),
             ));
         }
-        if halves < 2 || halves > HALF_PERIODS || halves % 2 != 0 {
+        if !(2..=HALF_PERIODS).contains(&halves) || !halves.is_multiple_of(2) {
             return Err(field(
                 "halves",
                 format!("must be even and in [2, {HALF_PERIODS}], got {halves}"),
@@ -90,7 +90,11 @@ impl ZeroCrossing {
                 let i = self.at as usize;
                 self.sum = self.sum - self.ring[i] + self.since;
                 self.ring[i] = self.since;
-                self.at = if i + 1 == self.halves as usize { 0 } else { i as u8 + 1 };
+                self.at = if i + 1 == self.halves as usize {
+                    0
+                } else {
+                    i as u8 + 1
+                };
             }
             self.seen = (self.seen + 1).min(self.halves + 1);
             self.since = 0;

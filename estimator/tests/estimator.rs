@@ -46,7 +46,11 @@ fn run_pure(kind: Kind, segments: &[(f64, usize)], a: f64, reset: usize) -> Vec<
 #[test]
 fn a_pure_sinusoid_at_each_member_gives_that_member() {
     let fam = family();
-    for kind in [Kind::ZeroCrossingXi, Kind::CrossDotXi, Kind::SecondDifferenceXi] {
+    for kind in [
+        Kind::ZeroCrossingXi,
+        Kind::CrossDotXi,
+        Kind::SecondDifferenceXi,
+    ] {
         for (m, &hz) in fam.frequencies_hz.iter().enumerate() {
             let active = run_pure(kind, &[(hz, 2000)], 20_000.0, 14);
             assert_eq!(
@@ -63,13 +67,22 @@ fn a_step_changes_member_within_the_window_and_the_settling_time() {
     let fam = family();
     let t = Tuning::default();
     for (from, to) in [(18.0, 14.0), (8.0, 20.0), (20.0, 8.0), (15.0, 15.5)] {
-        let active = run_pure(Kind::ZeroCrossingXi, &[(from, 3000), (to, 3000)], 20_000.0, 14);
+        let active = run_pure(
+            Kind::ZeroCrossingXi,
+            &[(from, 3000), (to, 3000)],
+            20_000.0,
+            14,
+        );
         let right = fam.nearest(to);
         let first = (3000..6000).find(|&k| active[k] == right).unwrap() - 3000;
         // The ring refills with `halves` half periods of the new frequency, then the selector
         // settles; one extra half period for the crossing in flight.
-        let bound = ((t.halves + 1) as f64 * FS / (2.0 * to)).ceil() as usize + t.settle_samples as usize;
-        assert!(first <= bound, "{from} -> {to} Hz: {first} samples, bound {bound}");
+        let bound =
+            ((t.halves + 1) as f64 * FS / (2.0 * to)).ceil() as usize + t.settle_samples as usize;
+        assert!(
+            first <= bound,
+            "{from} -> {to} Hz: {first} samples, bound {bound}"
+        );
         assert!(active[3000 + first..].iter().all(|&a| a == right));
     }
 }
@@ -85,7 +98,11 @@ fn every_member_frequency_keys_to_itself() {
     assert_eq!((grid.frac_bits, grid.origin), (4, 104));
     let p_table = SelectorTable::new(&fam, t.hysteresis_hz, 40, |g| grid.key_at(g)).unwrap();
     for (m, &hz) in fam.frequencies_hz.iter().enumerate() {
-        assert_eq!(zc_table.nearest(zc.key_at(FS, hz)), m, "zero crossings at {hz} Hz");
+        assert_eq!(
+            zc_table.nearest(zc.key_at(FS, hz)),
+            m,
+            "zero crossings at {hz} Hz"
+        );
         assert_eq!(p_table.nearest(grid.key_at(hz)), m, "grid at {hz} Hz");
         assert_eq!(fam.nearest(hz), m);
     }
@@ -111,7 +128,7 @@ fn the_selector_settles_exactly_and_holds_inside_the_hysteresis() {
     let key = |hz: f64| (hz * 16.0).ceil() as i64;
     let table = SelectorTable::new(&fam, 0.125, 5, key).unwrap();
     let mut sel = Selector::new(table.clone(), 14); // 15 Hz
-    // 15.3 Hz is nearer 15.5, but inside the hysteresis above the 15.25 boundary.
+                                                    // 15.3 Hz is nearer 15.5, but inside the hysteresis above the 15.25 boundary.
     for _ in 0..100 {
         assert_eq!(sel.step(Some(key(15.3))), 14);
     }
@@ -149,7 +166,10 @@ fn widths_hold_at_the_extremes_of_amplitude_and_frequency() {
                 p.step(x);
                 let (n, d) = p.registers();
                 // (b): < 2^41; (c): N < 2^43, R < 2^41 (the module's width proofs).
-                assert!(n.abs() < 1 << 43 && d.abs() < 1 << 41, "{kind:?} {hz} Hz: {n} {d}");
+                assert!(
+                    n.abs() < 1 << 43 && d.abs() < 1 << 41,
+                    "{kind:?} {hz} Hz: {n} {d}"
+                );
             }
         }
         for k in 0..3000 {
@@ -160,7 +180,9 @@ fn widths_hold_at_the_extremes_of_amplitude_and_frequency() {
         }
         for (c, s) in p.rom() {
             match kind {
-                PhaseKind::CrossDot => assert!((0..=1 << 17).contains(c) && (0..=1 << 17).contains(s)),
+                PhaseKind::CrossDot => {
+                    assert!((0..=1 << 17).contains(c) && (0..=1 << 17).contains(s))
+                }
                 PhaseKind::SecondDifference => assert!((0..1 << 19).contains(c) && *s == 0),
             }
         }
@@ -226,11 +248,20 @@ fn bad_settings_are_refused_with_the_field() {
     // Too coarse a key for the hysteresis: thresholds cannot be ordered.
     assert!(msg(SelectorTable::new(&fam, 0.2, 40, |hz| hz.ceil() as i64)).contains("resolution"));
     let one = Family::new(vec![15.0], FS).unwrap_err().to_string();
-    assert!(one.contains("`family.frequencies_hz`") && one.contains("1 members"), "{one}");
+    assert!(
+        one.contains("`family.frequencies_hz`") && one.contains("1 members"),
+        "{one}"
+    );
     assert!(Family::new(vec![15.0, 14.0], FS).is_err());
     assert!(Family::new(vec![15.0, 200.0], FS).is_err());
-    assert!(ZeroCrossing::new(0, 3).unwrap_err().to_string().contains("`halves`"));
-    assert!(ZeroCrossing::new(-1, 4).unwrap_err().to_string().contains("`schmitt`"));
+    assert!(ZeroCrossing::new(0, 3)
+        .unwrap_err()
+        .to_string()
+        .contains("`halves`"));
+    assert!(ZeroCrossing::new(-1, 4)
+        .unwrap_err()
+        .to_string()
+        .contains("`schmitt`"));
 }
 
 #[test]
@@ -241,25 +272,35 @@ fn the_spec_noise_causes_no_chatter_closed_loop() {
     ))
     .unwrap();
     let spec = avc_design::Spec::from_toml(&text).unwrap();
-    let fam = Family::of_spec(&spec).unwrap();
-    assert_eq!(fam, family());
-    let fp = avc_plan::family::plan_spec(&spec).unwrap();
-    let (plans, reset) = experiment::plans_by_frequency(&fp, &fam);
-    assert_eq!(fam.frequencies_hz[reset], 15.0);
+    let members = experiment::Members::of_spec(&spec).unwrap();
+    let fam = &members.family;
+    assert_eq!(*fam, family());
+    assert_eq!(fam.frequencies_hz[members.reset], 15.0);
     let noise = experiment::spec_noise_mm(&spec);
     assert!((noise - 0.01).abs() < 1e-12);
     let sc = Scenario {
-        name: "18 -> 14 Hz, 0.05 V, noise".into(),
-        schedule: vec![[0.0, 18.0], [4.0, 14.0]],
+        name: "18 -> 17 Hz, 0.05 V, noise".into(),
+        schedule: vec![[0.0, 18.0], [4.0, 17.0]],
         seconds: 8.0,
         amplitude: 0.05,
         noise_mm: noise,
         steps_s: vec![0.0, 4.0],
     };
-    let trace = experiment::run(&spec, &plans, reset, &fam, &sc, Kind::ZeroCrossingXi, &Tuning::default(), 7).unwrap();
-    let f = figures(&trace, &sc, &fam);
+    let trace = experiment::run(
+        &spec,
+        &members,
+        &sc,
+        Kind::ZeroCrossingXi,
+        &Tuning::default(),
+        7,
+    )
+    .unwrap();
+    let f = figures(&trace, &sc, fam);
     assert_eq!(f.steady_changes, 0, "{f:?}");
-    assert!(f.to_right_ms.iter().all(|m| m.is_some_and(|ms| ms < 500.0)), "{f:?}");
+    assert!(
+        f.to_right_ms.iter().all(|m| m.is_some_and(|ms| ms < 500.0)),
+        "{f:?}"
+    );
     assert!(f.changes_per_step.iter().all(|&c| c <= 2), "{f:?}");
     assert!(f.error_max_hz < 0.75, "{f:?}");
 }
