@@ -19,7 +19,7 @@ use fixed_model::FixedModel;
 /// An estimator and the signal it reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kind {
-    /// (a) zero crossings of the exosystem estimate xhat[n].
+    /// (a) zero crossings of the exosystem estimate `xhat[n]`.
     ZeroCrossingXi,
     /// (a) zero crossings of the ADC code y.
     ZeroCrossingY,
