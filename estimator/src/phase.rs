@@ -18,7 +18,7 @@
 //!
 //! Widths, with |x| < 2^17: (b) |c|, |d| < 2^35, so C, D < (2^35 + 1) 2^5 < 2^41 (42-bit
 //! registers); the ROM holds cos, sin in 17 fraction bits (18 bits unsigned); a compare's
-//! products are < 2^58, their difference < 2^59. (c) |x[k] - 2 x[k-1] + x[k-2]| < 2^19,
+//! products are < 2^58, their difference < 2^59. (c) `|x[k] - 2 x[k-1] + x[k-2]| < 2^19`,
 //! |n| < 2^37 (two components), N < 2^43 (44-bit register); R < 2^41; kappa_j < 2^19 (0.019 at
 //! 22 Hz and 1 kHz, checked at design time), kappa_j R < 2^60. Everything fits i64 with room.
 
