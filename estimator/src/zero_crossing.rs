@@ -14,6 +14,7 @@
 //! 8 x 255 = 2040 (11 bits unsigned). The input is an 18-bit signed word ([`crate::INPUT_BITS`]).
 
 use crate::error::{field, Result};
+use crate::family::Family;
 
 /// The most half periods summed per estimate (the ring's length).
 pub const HALF_PERIODS: usize = 8;
@@ -67,6 +68,20 @@ impl ZeroCrossing {
             seen: 0,
             sum: 0,
         })
+    }
+
+    /// Refuses a family whose lowest member's half period (with a quarter to spare for the
+    /// estimate's spread) would saturate the 8-bit count at this sample rate.
+    pub fn check_family(family: &Family) -> Result<()> {
+        let lowest = family.frequencies_hz[0];
+        let half = family.sample_rate_hz / (2.0 * lowest);
+        if half * 1.25 >= MAX_HALF_PERIOD as f64 {
+            return Err(field(
+                "family.frequencies_hz",
+                format!("the lowest member, {lowest} Hz, has a half period of {half:.1} samples at {} Hz: the zero-crossing count holds at most {MAX_HALF_PERIOD} (with a quarter to spare, {:.1})", family.sample_rate_hz, MAX_HALF_PERIOD as f64 / 1.25),
+            ));
+        }
+        Ok(())
     }
 
     /// The sum of the last half periods in samples (valid or not).

@@ -254,6 +254,13 @@ fn bad_settings_are_refused_with_the_field() {
     );
     assert!(Family::new(vec![15.0, 14.0], FS).is_err());
     assert!(Family::new(vec![15.0, 200.0], FS).is_err());
+    let fast = Family::new(vec![8.0, 8.5], 10_000.0).unwrap();
+    let e = ZeroCrossing::check_family(&fast).unwrap_err().to_string();
+    assert!(
+        e.contains("`family.frequencies_hz`") && e.contains("625.0 samples"),
+        "{e}"
+    );
+    assert!(ZeroCrossing::check_family(&fam).is_ok());
     assert!(ZeroCrossing::new(0, 3)
         .unwrap_err()
         .to_string()
