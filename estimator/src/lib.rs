@@ -66,6 +66,13 @@
 //! chatter at 0.05 V with noise; with 6 the steps take 183-261 ms but 4 steady changes
 //! appear), and the noisy chirp at 0.05 V tracks 98.7 % with 108 changes (the issue asks 90 %).
 //!
+//! The tuning of (a), measured the same way (`HALVES`, `SCHMITT`, `SETTLE`, `HYST` in the
+//! example's environment): 4 half periods chatter at 0.05 V with noise (53 steady changes);
+//! 6 give 4; 8 give none. With 8, a settling time of 20 or 30 samples chatters (43, 20 steady
+//! changes; estimates arrive once per half period, so 40 samples make two agree); a hysteresis
+//! of 0.0625 Hz is up to 30 ms faster per step and still steady in the step runs, but doubles
+//! the noisy chirp's changes (210).
+//!
 //! # Which signal
 //!
 //! The estimators read the observer's disturbance estimate, the exosystem states
