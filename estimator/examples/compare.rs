@@ -78,5 +78,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             );
         }
     }
+    // The chosen estimator's self-tuned attenuation per segment (the figure issue 23 is for).
+    println!();
+    println!("| run | self-tuned attenuation per segment, (a) on xihat (%) |");
+    println!("| --- | --- |");
+    for sc in scenarios.iter().filter(|s| !s.steps_s.is_empty()) {
+        if only.as_deref().is_some_and(|o| !sc.name.contains(o)) {
+            continue;
+        }
+        let trace = experiment::run(&spec, &members, sc, Kind::ZeroCrossingXi, &tuning, 1)?;
+        let att = experiment::attenuation_per_segment(&spec, sc, &trace)?;
+        let att: Vec<String> = att.iter().map(|a| format!("{a:.1}")).collect();
+        println!("| {} | {} |", sc.name, att.join(", "));
+    }
     Ok(())
 }

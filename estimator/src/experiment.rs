@@ -278,6 +278,8 @@ pub struct Trace {
     pub active: Vec<usize>,
     /// The largest |exosystem word| the tap saw before saturation (input LSB).
     pub max_input: i64,
+    /// The workpiece's output (mm, without the measurement noise), for the attenuation.
+    pub y: Vec<Vec<f64>>,
 }
 
 /// The family's members as the self-tuned model loads them: by ascending frequency, each
@@ -316,6 +318,31 @@ impl Members {
     }
 }
 
+/// Attenuation (%) per step segment of a self-tuned run against the open loop: `100 (1 -
+/// A_on / A_off)` of the output over each segment's last 2 s, as `simulate` measures it.
+pub fn attenuation_per_segment(
+    spec: &Spec,
+    scenario: &Scenario,
+    trace: &Trace,
+) -> Result<Vec<f64>> {
+    let mut spec = spec.clone();
+    spec.workpiece.frequency_schedule = scenario.schedule.clone();
+    let fs = avc_design::workpiece::sample_rate_hz(&spec);
+    let off = avc_design::workpiece::run(&spec, scenario.amplitude, trace.y.len(), None)?;
+    let window = (2.0 * fs).round() as usize;
+    let starts: Vec<usize> = scenario
+        .steps_s
+        .iter()
+        .map(|t| (t * fs).round() as usize)
+        .collect();
+    Ok((0..starts.len())
+        .map(|i| {
+            let end = starts.get(i + 1).copied().unwrap_or(trace.y.len());
+            100.0 * avc_design::workpiece::attenuation_of(&off.y[..end], &trace.y[..end], 0, window)
+        })
+        .collect())
+}
+
 /// Runs the scenario closed loop: the model self-tuned by `kind`.
 pub fn run(
     spec: &Spec,
@@ -343,6 +370,7 @@ pub fn run(
         estimate_hz: Vec::with_capacity(samples),
         active: Vec::with_capacity(samples),
         max_input: 0,
+        y: Vec::with_capacity(samples),
     };
     let mut loaded = reset;
     for k in 0..samples {
@@ -370,6 +398,7 @@ pub fn run(
             .push(wp.segment_at(k as u64).map_or(0.0, |s| s.1));
         trace.estimate_hz.push(est.map(|e| e.1));
         trace.active.push(active);
+        trace.y.push(y);
         wp.advance(&[u]);
     }
     Ok(trace)

@@ -66,6 +66,12 @@
 //! chatter at 0.05 V with noise; with 6 the steps take 183-261 ms but 4 steady changes
 //! appear), and the noisy chirp at 0.05 V tracks 98.7 % with 108 changes (the issue asks 90 %).
 //!
+//! The model self-tuned by (a) attenuates per segment (18, 17, 16, 15, 14 Hz; last 2 s of
+//! each, as `simulate` measures): 94.5, 95.0, 95.4, 95.8, 96.1 % at 0.05 V and 29.5, 33.2,
+//! 36.8, 40.9, 45.4 % at 0.2 V (the issue quotes the host-retuned 94.5 % and 29.9 % at 18 Hz);
+//! with the noise (measured on the noiseless output; the controller feeds the noise through)
+//! 21.8, 31.8, 29.1, 34.6, 39.9 % and 23.5, 26.6, 29.8, 33.1, 36.5 %.
+//!
 //! The tuning of (a), measured the same way (`HALVES`, `SCHMITT`, `SETTLE`, `HYST` in the
 //! example's environment): 4 half periods chatter at 0.05 V with noise (53 steady changes);
 //! 6 give 4; 8 give none. With 8, a settling time of 20 or 30 samples chatters (43, 20 steady
