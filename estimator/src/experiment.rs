@@ -72,7 +72,7 @@ impl Default for Tuning {
         Tuning {
             hysteresis_hz: 0.125,
             settle_samples: 40,
-            schmitt_xi: 512,
+            schmitt_xi: 256,
             schmitt_y: 16,
             halves: 8,
             power_gate: 1 << 12,
@@ -360,7 +360,7 @@ pub fn run(
     let mut wp = Workpiece::new(&spec, scenario.amplitude)?;
     let mut model = FixedModel::new(&plans[reset], &spec.io);
     let hw = plans[reset].clone();
-    let shift = crate::exosystem_shift(&hw);
+    let shift = crate::family_exosystem_shift(plans);
     let (mut tracker, table) = Tracker::new(kind, family, tuning)?;
     let mut selector = Selector::new(table, reset);
     let mut noise = Noise::new(seed);

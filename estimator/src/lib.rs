@@ -3,8 +3,19 @@
 //! # The choice, measured
 //!
 //! **(a) zero crossings of the exosystem estimate** `xhat[n]` (through the prefilter, Schmitt
-//! thresholds +-512 LSB, 8 half periods, hysteresis 0.125 Hz, settling 40 samples) is the
+//! thresholds +-256 tap LSB, 8 half periods, hysteresis 0.125 Hz, settling 40 samples) is the
 //! estimator the hardware gets: the only one that holds in every run, noise included.
+//!
+//! # Formats and widths (the chosen path, paper-frequency-steps at 1 kHz)
+//!
+//! - Tap: `xhat[n]` (plan format <+/-30,8>, 22 fraction bits) arithmetically shifted right by
+//!   [`family_exosystem_shift`] = 7 and saturated to 18 bits signed (15 fraction bits).
+//! - Prefilter: two sections of 21-bit registers, 18-bit output ([`prefilter`]).
+//! - Zero crossings: comparator 1 bit, the running count 8 bits, a ring of 8 x 8 bits, its
+//!   pointer 3 bits, the warm-up count 4 bits, `sum` 11 bits unsigned: the estimate, samples
+//!   per 8 half periods (f = 4 fs / sum, 4000 / sum Hz at 1 kHz).
+//! - Selector: `active`, `pending` 6 bits (5 for 25 members), `held` 16 bits; the table 3 x 24
+//!   constant keys in [-2040, 0] (12 bits signed).
 //!
 //! Measured by `cargo run --release -p avc-estimator --example compare` (the fixed-point model
 //! self-tuned by each estimator, closed loop against the simulated workpiece of
@@ -23,7 +34,7 @@
 //! | steps, 0.05 V | **(a) zero crossings, xihat** | 0.021 / 0.063 | 288, 273, 287, 303, 321 | 1, 2, 2, 2, 2 | 0 | 98.6 % |
 //! | steps, 0.05 V | (a) zero crossings, y | 2.126 / 5.578 | 294, never, never, 355, never | 5, 0, 0, 1, 0 | 2 | 37.4 % |
 //! | steps, 0.05 V | (b) cross/dot, xihat pair | 0.134 / 0.750 | never, never, 94, 110, 115 | 0, 0, 1, 1, 1 | 0 | 60.6 % |
-//! | steps, 0.05 V | (c) 2nd difference, xihat pair | 0.030 / 0.062 | 213, 93, 93, 91, 90 | 3, 1, 1, 1, 1 | 0 | 99.3 % |
+//! | steps, 0.05 V | (c) 2nd difference, xihat pair | 0.030 / 0.062 | 213, 95, 93, 95, 90 | 3, 1, 1, 1, 1 | 0 | 99.2 % |
 //! | steps, 0.05 V | (c) 2nd difference, y | 1.997 / 5.062 | 163, never, never, never, never | 1, 0, 0, 0, 0 | 0 | 18.4 % |
 //! | steps, 0.2 V | **(a) zero crossings, xihat** | 0.021 / 0.063 | 287, 272, 286, 302, 320 | 1, 2, 2, 2, 2 | 0 | 98.7 % |
 //! | steps, 0.2 V | (a) zero crossings, y | 0.021 / 0.063 | 320, 277, 354, 307, 326 | 1, 2, 2, 2, 2 | 0 | 98.8 % |
@@ -32,7 +43,7 @@
 //! | steps, 0.2 V | (c) 2nd difference, y | 0.045 / 0.250 | 145, 109, 113, 118, 124 | 1, 1, 1, 1, 1 | 0 | 99.1 % |
 //! | steps, 0.05 V, noise | **(a) zero crossings, xihat** | 0.106 / 0.519 | 315, 217, 225, 237, 321 | 2, 2, 1, 1, 2 | 0 | 98.5 % |
 //! | steps, 0.05 V, noise | (a) zero crossings, y | 1.644 / 8.597 | 319, 811, 816, 605, 222 | 48, 57, 52, 63, 61 | 256 | 56.7 % |
-//! | steps, 0.05 V, noise | (b) cross/dot, xihat pair | 0.942 / 6.250 | never (4 of 5) | 0, 0, 0, 0, 0 | 0 | 20.4 % |
+//! | steps, 0.05 V, noise | (b) cross/dot, xihat pair | 0.943 / 6.250 | never (4 of 5) | 0, 0, 0, 0, 0 | 0 | 20.4 % |
 //! | steps, 0.05 V, noise | (c) 2nd difference, xihat pair | 6.255 / 8.438 | never | 1, 0, 0, 0, 0 | 0 | 0.0 % |
 //! | steps, 0.05 V, noise | (c) 2nd difference, y | 2.212 / 11.500 | never (4 of 5) | 0, 0, 0, 0, 0 | 0 | 20.4 % |
 //! | steps, 0.2 V, noise | **(a) zero crossings, xihat** | 0.032 / 0.143 | 287, 271, 285, 302, 320 | 1, 2, 2, 2, 2 | 0 | 98.6 % |
@@ -43,11 +54,11 @@
 //! | chirp, 0.05 V | **(a) zero crossings, xihat** | 0.039 / 0.120 | | 49 in all | | 100.0 % |
 //! | chirp, 0.05 V | (a) zero crossings, y | 2.246 / 10.522 | | 71 in all | | 45.0 % |
 //! | chirp, 0.05 V | (b) cross/dot, xihat pair | 0.044 / 0.212 | | 49 in all | | 100.0 % |
-//! | chirp, 0.05 V | (c) 2nd difference, xihat pair | 0.033 / 0.215 | | 50 in all | | 100.0 % |
+//! | chirp, 0.05 V | (c) 2nd difference, xihat pair | 0.033 / 0.203 | | 50 in all | | 100.0 % |
 //! | chirp, 0.05 V | (c) 2nd difference, y | 0.928 / 10.962 | | 3 in all | | 7.1 % |
 //! | chirp, 0.05 V, noise | **(a) zero crossings, xihat** | 0.135 / 3.051 | | 108 in all | | 98.7 % |
 //! | chirp, 0.05 V, noise | (a) zero crossings, y | 1.336 / 10.631 | | 696 in all | | 57.3 % |
-//! | chirp, 0.05 V, noise | (b) cross/dot, xihat pair | 1.345 / 10.694 | | 0 in all | | 8.4 % |
+//! | chirp, 0.05 V, noise | (b) cross/dot, xihat pair | 1.346 / 10.694 | | 0 in all | | 8.4 % |
 //! | chirp, 0.05 V, noise | (c) 2nd difference, xihat pair | 8.256 / 14.436 | | 1 in all | | 4.2 % |
 //! | chirp, 0.05 V, noise | (c) 2nd difference, y | 2.205 / 14.153 | | 12 in all | | 5.1 % |
 //! | chirp, 0.2 V, noise | **(a) zero crossings, xihat** | 0.045 / 0.192 | | 50 in all | | 100.0 % |
@@ -145,6 +156,12 @@ pub fn exosystem_shift(plan: &Plan) -> u32 {
     };
     let need = bits(plan.n).max(bits(plan.n + 1));
     need.saturating_sub(INPUT_BITS - 1 + TAP_GAIN_BITS)
+}
+
+/// The tap's shift for hardware running every member of a family: the largest member's (the
+/// shift is a wire in the hardware, fixed for all members; their proven bounds differ).
+pub fn family_exosystem_shift(plans: &[Plan]) -> u32 {
+    plans.iter().map(exosystem_shift).max().unwrap_or(0)
 }
 
 /// Saturates a word to [`INPUT_BITS`] signed (the proven bound makes this a no-op in steady

@@ -283,6 +283,13 @@ fn the_spec_noise_causes_no_chatter_closed_loop() {
     let fam = &members.family;
     assert_eq!(*fam, family());
     assert_eq!(fam.frequencies_hz[members.reset], 15.0);
+    // The reset member's proven bound of xhat[3], 62.8 in 22 fraction bits, takes 28 bits: an
+    // 18-bit tap with 5 bits of gain shifts by 6; the widest member's by 7, the hardware's.
+    assert_eq!(
+        avc_estimator::exosystem_shift(&members.plans[members.reset]),
+        6
+    );
+    assert_eq!(avc_estimator::family_exosystem_shift(&members.plans), 7);
     let noise = experiment::spec_noise_mm(&spec);
     assert!((noise - 0.01).abs() < 1e-12);
     let sc = Scenario {
