@@ -758,11 +758,14 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
         "  max |u|: fixed {} V, retuned {} V, LQR {}, designed LQR {}",
         crate::numbers::fixed(fixed.max_abs_u, 4),
         crate::numbers::fixed(tuned.max_abs_u, 4),
-        lqr.as_ref()
-            .map_or("n/a".into(), |r| format!("{} V", crate::numbers::fixed(r.max_abs_u, 4))),
-        designed
-            .as_ref()
-            .map_or("n/a".into(), |r| format!("{} V", crate::numbers::fixed(r.max_abs_u, 4)))
+        lqr.as_ref().map_or("n/a".into(), |r| format!(
+            "{} V",
+            crate::numbers::fixed(r.max_abs_u, 4)
+        )),
+        designed.as_ref().map_or("n/a".into(), |r| format!(
+            "{} V",
+            crate::numbers::fixed(r.max_abs_u, 4)
+        ))
     );
     outln!("  ({} ms)", crate::numbers::fixed(elapsed * 1e3, 1));
     Ok(())

@@ -132,9 +132,12 @@ pub struct SweepPoint {
     /// |C (j w I - A)^-1 B| of output 0 from input 0 at this frequency (mm/V): what the actuator can do.
     pub plant_gain_mm_per_v: f64,
     pub float_pct: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub fixed_pct: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub rtl_pct: Option<f64>,
     /// The RTL's y and u traces equal the fixed-point model's at every sample.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub rtl_equals_fixed: Option<bool>,
     pub lqr_pct: f64,
 }
@@ -146,15 +149,21 @@ pub struct Band {
     pub keep_pct: f64,
     /// The contiguous run of points that keep the threshold around the design frequency
     /// (None: the point nearest the design frequency does not keep it).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub lowest_hz: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub highest_hz: Option<f64>,
     /// The largest symmetric deviation |f - f0| / f0 (in %) whose points all keep it.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub kept_deviation_pct: Option<f64>,
     /// The nearest points outside the band on each side: (Hz, attenuation %).
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub first_below: Option<(f64, f64)>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub first_above: Option<(f64, f64)>,
     /// The paper's measure: the deviation of the nearest failing point, |f - f0| / f0 (in %);
     /// None when no swept point fails.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub failing_deviation_pct: Option<f64>,
     /// Every contiguous run of swept points that keeps the threshold, [lowest, highest] Hz.
     pub keeping_hz: Vec<[f64; 2]>,

@@ -172,7 +172,7 @@ fn random_command_lines_exit_by_class_and_write_only_under_out() {
         .unwrap();
     assert!(gen.status.success());
     std::fs::copy(
-        dir.join("gen/paper_frequency_steps.json"),
+        dir.join("gen/paper_frequency_steps_k1.json"),
         dir.join("m.json"),
     )
     .unwrap();

@@ -261,7 +261,7 @@ fn mutated_manifests_are_refused_with_the_field() {
         Duration::from_secs(120),
     );
     assert_eq!(code, Some(0), "{err}");
-    let text = std::fs::read_to_string(dir.join("gen/paper_frequency_steps.json")).unwrap();
+    let text = std::fs::read_to_string(dir.join("gen/paper_frequency_steps_k1.json")).unwrap();
     let base: serde_json::Value = serde_json::from_str(&text).unwrap();
     let mut paths = Vec::new();
     leaves(&base["bank"], "/bank".into(), &mut paths);
@@ -270,7 +270,7 @@ fn mutated_manifests_are_refused_with_the_field() {
             "coefficients",
             "family.toml",
             "--for",
-            "gen/paper_frequency_steps.json",
+            "gen/paper_frequency_steps_k1.json",
         ],
         &dir,
         Duration::from_secs(60),

@@ -45,7 +45,7 @@ fn family_manifest(dir: &Path) -> PathBuf {
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
-    dir.join("gen/paper_frequency_steps.json")
+    dir.join("gen/paper_frequency_steps_k1.json")
 }
 
 /// The frequency-steps example without its schedule (a family of 8-20 Hz).
@@ -157,7 +157,7 @@ fn an_absurd_multiplier_count_is_all_of_them_and_a_word_is_refused_plainly() {
             .output()
             .unwrap();
         assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-        std::fs::read_to_string(dir.join(out).join("paper_10hz.v")).unwrap()
+        std::fs::read_to_string(dir.join(out).join("paper_10hz_kall.v")).unwrap()
     };
     let all = gen(
         &example("paper-10hz.toml"),

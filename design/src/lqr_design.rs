@@ -175,10 +175,15 @@ pub fn dare_residual(a: &Mat, b: &Mat, q: &Mat, r: &Mat, x: &Mat) -> f64 {
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct Margins {
     /// Smallest gain margin in dB and its phase-crossover frequency; None: the phase never reaches 180 deg.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub gain_margin_db: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub gain_margin_hz: Option<f64>,
     /// Smallest phase margin in degrees and its gain-crossover frequency; None: |L| never crosses 1.
+    /// (JSON holds no null: an absent margin is one that does not exist.)
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub phase_margin_deg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub phase_margin_hz: Option<f64>,
 }
 

@@ -135,8 +135,6 @@ pub fn mul_timing(hw: &HardwareSpec) -> schedule::MulTiming {
 pub fn build_ir(plan: &Plan, hw: &HardwareSpec) -> Result<Ir> {
     let banked = hw.coefficient_bank == Some(avc_design::spec::CoefficientBank::WritePort);
     let (mut interface, graph, coefficients) = lower_plan::build(plan, banked)?;
-    interface.module =
-        names::variant_module_name(&plan.name, multiplier_count(hw), interface::PORT_BASE_NAMES)?;
     let bank = banked.then(|| bank::BankLayout::of(plan));
     interface.bank_address_width = bank.as_ref().map(|b| b.address_width());
     let timing = mul_timing(hw);
@@ -150,6 +148,10 @@ pub fn build_ir(plan: &Plan, hw: &HardwareSpec) -> Result<Ir> {
         }
         schedule::MulTiming::Pipelined { .. } => graph,
     };
+    // A count of at least the products is "all" (the scheduler bounds it so), and so is its name.
+    let named_count = multiplier_count(hw).filter(|&n| n < graph.products());
+    interface.module =
+        names::variant_module_name(&plan.name, named_count, interface::PORT_BASE_NAMES)?;
     let schedule = schedule::schedule_with(&graph, multiplier_count(hw), timing)?;
     Ok(Ir {
         plan_name: plan.name.clone(),

@@ -25,7 +25,9 @@ pub struct WeightPoint {
     pub u_limit_v: f64,
     /// Share of the samples (last 2 s) at the limit.
     pub saturated_pct: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub gain_margin_db: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub phase_margin_deg: Option<f64>,
 }
 

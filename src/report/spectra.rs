@@ -42,8 +42,11 @@ pub struct Spectra {
     /// The largest component more than 1 Hz from the design frequency, (Hz, dB against the
     /// uncontrolled peak), of the uncontrolled, the AVC's and the LQR's spectrum: what a
     /// controller puts elsewhere (saturation harmonics, transients) shows here.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub off_elsewhere: Option<(f64, f64)>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub avc_elsewhere: Option<(f64, f64)>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub lqr_elsewhere: Option<(f64, f64)>,
 }
 
