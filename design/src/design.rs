@@ -6,7 +6,8 @@ use crate::linalg::{
     lyapunov, relative_residual, solve_square, spectral_abscissa, spectral_radius, sylvester, term,
     to_complex, zoh, Mat,
 };
-use crate::spec::{matrix, LawSpec, Plant, Spec};
+use crate::discrete::DiscreteObserver;
+use crate::spec::{matrix, LawSpec, ObserverKind, Plant, Spec};
 use nalgebra::{Complex, DMatrix, DVector};
 use serde::Serialize;
 
@@ -29,10 +30,9 @@ pub struct Design {
     pub Psi: Mat,
     pub Pi: Mat,
     pub F: Mat,
-    pub L: Mat,
     pub X_I: Mat,
-    /// Continuous observer error dynamics Abar + L Cbar.
-    pub observer_continuous: Mat,
+    /// The observer's design (`design.observer`): Ao, Bo_u, Bo_y below come from it.
+    pub observer: Observer,
     pub Ao: Mat,
     pub Bo_u: Mat,
     pub Bo_y: Mat,
@@ -49,7 +49,48 @@ pub struct Design {
     pub warnings: Vec<String>,
 }
 
+/// How the observer was designed; either way xhat[k+1] = Ao xhat[k] + Bo_u u[k] + Bo_y y[k].
+#[allow(non_snake_case)]
+#[derive(Debug, Clone)]
+pub enum Observer {
+    /// The paper's: continuous Kalman gain L (xhat' = Abar xhat + Bbar u + L (Cbar xhat - y)),
+    /// error dynamics Abar + L Cbar, discretised by a zero-order hold of u and y.
+    Continuous { L: Mat, error_dynamics: Mat },
+    /// The DARE of the sampled plant, in predictor form: Ao = Ad - K Cbar, Bo_u = Bd, Bo_y = K.
+    Discrete(DiscreteObserver),
+}
+
 impl Design {
+    /// The spec's `design.observer` this design was made with.
+    pub fn observer_kind(&self) -> ObserverKind {
+        match self.observer {
+            Observer::Continuous { .. } => ObserverKind::Continuous,
+            Observer::Discrete(_) => ObserverKind::Discrete,
+        }
+    }
+
+    /// The continuous observer gain L (continuous observer only).
+    #[allow(non_snake_case)]
+    pub fn L(&self) -> Option<&Mat> {
+        match &self.observer {
+            Observer::Continuous { L, .. } => Some(L),
+            Observer::Discrete(_) => None,
+        }
+    }
+
+    /// Spectral radius of Ao, the sampled observer's error dynamics.
+    pub fn observer_radius(&self) -> f64 {
+        spectral_radius(&self.Ao)
+    }
+
+    /// The relative residual of the observer's Riccati equation (None with a given L).
+    pub fn observer_riccati_residual(&self) -> Option<f64> {
+        self.residuals
+            .iter()
+            .find(|r| r.equation.starts_with("Kalman") || r.equation.starts_with("discrete Kalman"))
+            .map(|r| r.relative)
+    }
+
     pub fn n(&self) -> usize {
         self.plant.n()
     }
@@ -346,58 +387,87 @@ pub fn design(spec: &Spec) -> Result<Design> {
         &[&Mat::zeros(r, n), &omega],
     ]);
     let cbar = block(&[&[&plant.C, &Mat::zeros(m, r)]]);
-    let L = match given("L", &g.L)? {
-        Some(l) => l,
-        None => {
-            check_observable(&abar, &cbar)?;
-            let wdiag = spec
-                .design
-                .observer_process_noise
-                .clone()
-                .unwrap_or_else(|| [vec![1e-4; n], vec![1e-2; r]].concat());
-            let vdiag = spec
-                .design
-                .observer_measurement_noise
-                .clone()
-                .unwrap_or_else(|| vec![1e-4; m]);
-            let w = Mat::from_diagonal(&DVector::from_vec(wdiag));
-            let vinv =
-                Mat::from_diagonal(&DVector::from_vec(vdiag.iter().map(|v| 1.0 / v).collect()));
-            let gk = cbar.transpose() * &vinv * &cbar;
-            let s = care(
-                &abar.transpose(),
-                &gk,
-                &w,
-                "the Kalman filter Riccati equation",
-            )?;
-            record(
-                "Kalman Abar S + S Abar^T - S Cbar^T V^-1 Cbar S + W = 0",
-                relative_residual(&care_terms(&abar.transpose(), &gk, &w, &s)),
-                &mut warnings,
-                false,
-            );
-            -(s * cbar.transpose() * vinv)
-        }
-    };
-    let observer_continuous = &abar + &L * &cbar;
-    let obs_abscissa = spectral_abscissa(&observer_continuous);
-    if g.L.is_some() && obs_abscissa >= 0.0 {
-        warnings.push(format!(
-            "the given observer gain L is unstable: the error dynamics Abar + L Cbar has an eigenvalue with real part {obs_abscissa:+.4} (per time unit); it cannot be implemented"
-        ));
-    }
-
-    let X_I = match given("X_I", &g.X_I)? {
-        Some(x) => x,
-        None => invariant_set(&acl, &F, &spec.law.f_limit)?,
+    let noise = || {
+        let wdiag = spec
+            .design
+            .observer_process_noise
+            .clone()
+            .unwrap_or_else(|| [vec![1e-4; n], vec![1e-2; r]].concat());
+        let vdiag = spec
+            .design
+            .observer_measurement_noise
+            .clone()
+            .unwrap_or_else(|| vec![1e-4; m]);
+        (
+            Mat::from_diagonal(&DVector::from_vec(wdiag)),
+            Mat::from_diagonal(&DVector::from_vec(vdiag)),
+        )
     };
 
     let ts = spec.law.sample_period;
     let bu = block(&[&[&plant.B], &[&Mat::zeros(r, m)]]);
-    let binputs = block(&[&[&bu, &(-&L)]]);
-    let (Ao, bo) = zoh(&observer_continuous, &binputs, ts);
-    let Bo_u = bo.columns(0, m).into_owned();
-    let Bo_y = bo.columns(m, m).into_owned();
+    let (observer, Ao, Bo_u, Bo_y) = match spec.design.observer {
+        ObserverKind::Continuous => {
+            let L = match given("L", &g.L)? {
+                Some(l) => l,
+                None => {
+                    check_observable(&abar, &cbar)?;
+                    let (w, v) = noise();
+                    let vinv = v.map(|x| if x == 0.0 { 0.0 } else { 1.0 / x });
+                    let gk = cbar.transpose() * &vinv * &cbar;
+                    let s = care(
+                        &abar.transpose(),
+                        &gk,
+                        &w,
+                        "the Kalman filter Riccati equation",
+                    )?;
+                    record(
+                        "Kalman Abar S + S Abar^T - S Cbar^T V^-1 Cbar S + W = 0",
+                        relative_residual(&care_terms(&abar.transpose(), &gk, &w, &s)),
+                        &mut warnings,
+                        false,
+                    );
+                    -(s * cbar.transpose() * vinv)
+                }
+            };
+            let error_dynamics = &abar + &L * &cbar;
+            let obs_abscissa = spectral_abscissa(&error_dynamics);
+            if g.L.is_some() && obs_abscissa >= 0.0 {
+                warnings.push(format!(
+                    "the given observer gain L is unstable: the error dynamics Abar + L Cbar has an eigenvalue with real part {obs_abscissa:+.4} (per time unit); it cannot be implemented"
+                ));
+            }
+            let binputs = block(&[&[&bu, &(-&L)]]);
+            let (ao, bo) = zoh(&error_dynamics, &binputs, ts);
+            let bo_u = bo.columns(0, m).into_owned();
+            let bo_y = bo.columns(m, m).into_owned();
+            (Observer::Continuous { L, error_dynamics }, ao, bo_u, bo_y)
+        }
+        ObserverKind::Discrete => {
+            let (w, v) = noise();
+            let obs = crate::discrete::design_observer(
+                &abar,
+                &bu,
+                &cbar,
+                (&w, &v),
+                ts,
+                spec.plant.time_unit_s,
+            )?;
+            record(
+                "discrete Kalman Ad S Ad^T - S - Ad S Cbar^T (Cbar S Cbar^T + Vd)^-1 Cbar S Ad^T + Wd = 0",
+                obs.residual,
+                &mut warnings,
+                false,
+            );
+            let ao = obs.ao(&cbar);
+            let (bo_u, bo_y) = (obs.Bd.clone(), obs.K.clone());
+            (Observer::Discrete(obs), ao, bo_u, bo_y)
+        }
+    };
+    let X_I = match given("X_I", &g.X_I)? {
+        Some(x) => x,
+        None => invariant_set(&acl, &F, &spec.law.f_limit)?,
+    };
     let radius = spectral_radius(&Ao);
     if radius >= 1.0 {
         if g.L.is_some() {
@@ -441,9 +511,8 @@ pub fn design(spec: &Spec) -> Result<Design> {
         Psi,
         Pi,
         F,
-        L,
+        observer,
         X_I,
-        observer_continuous,
         Ao,
         Bo_u,
         Bo_y,
@@ -560,16 +629,25 @@ impl Design {
         serde_json::Value::Object(obj)
     }
 
-    /// The named matrices in the agreed order.
-    pub fn matrices(&self) -> [(&'static str, &Mat); 15] {
-        [
+    /// The named matrices in the agreed order; the observer's gain is L (continuous) or K with
+    /// the DARE's solution `S_dare` (discrete).
+    pub fn matrices(&self) -> Vec<(&'static str, &Mat)> {
+        let mut out = vec![
             ("Omega", &self.Omega),
             ("Phi", &self.Phi),
             ("Lambda", &self.Lambda),
             ("Psi", &self.Psi),
             ("Pi", &self.Pi),
             ("F", &self.F),
-            ("L", &self.L),
+        ];
+        match &self.observer {
+            Observer::Continuous { L, .. } => out.push(("L", L)),
+            Observer::Discrete(o) => {
+                out.push(("K", &o.K));
+                out.push(("S_dare", &o.S));
+            }
+        }
+        out.extend([
             ("X_I", &self.X_I),
             ("Ao", &self.Ao),
             ("Bo_u", &self.Bo_u),
@@ -578,21 +656,20 @@ impl Design {
             ("Bd", &self.Bd),
             ("Pd", &self.Pd),
             ("S", &self.S),
-        ]
+        ]);
+        out
     }
 
     /// Eigenvalues of the closed loops a user wants to see.
     pub fn closed_loop_eigenvalues(&self) -> Vec<(&'static str, Vec<Complex<f64>>)> {
-        vec![
-            (
-                "A + B F (state feedback)",
-                eigenvalues(&(&self.plant.A + &self.plant.B * &self.F)),
-            ),
-            (
-                "Abar + L Cbar (observer error)",
-                eigenvalues(&self.observer_continuous),
-            ),
-            ("Ao (discrete observer)", eigenvalues(&self.Ao)),
-        ]
+        let mut out = vec![(
+            "A + B F (state feedback)",
+            eigenvalues(&(&self.plant.A + &self.plant.B * &self.F)),
+        )];
+        if let Observer::Continuous { error_dynamics, .. } = &self.observer {
+            out.push(("Abar + L Cbar (observer error)", eigenvalues(error_dynamics)));
+        }
+        out.push(("Ao (discrete observer)", eigenvalues(&self.Ao)));
+        out
     }
 }

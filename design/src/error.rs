@@ -18,6 +18,14 @@ pub enum DesignError {
     NotStabilisable { eigenvalue: String, margin: f64 },
     #[error("(Abar, Cbar) is not observable: the mode at {eigenvalue} is invisible in y (PBH rank margin {margin:.2e})")]
     NotObservable { eigenvalue: String, margin: f64 },
+    #[error("the sampled pair (Ad, Cbar) is not detectable, so design.observer = \"discrete\" has no stabilising gain: the sampled mode z = {mode} ({hertz:.6} Hz at {sample_hz} Hz sampling, on or outside the unit circle) is invisible in y (PBH rank margin {margin:.2e}); the continuous modes that sample to it: {aliases} (frequencies a multiple of the sample rate apart alias to one mode)")]
+    NotDetectable {
+        mode: String,
+        hertz: f64,
+        sample_hz: f64,
+        aliases: String,
+        margin: f64,
+    },
     #[error("the regulator equations (3) have no solution: the plant has a transmission zero at the disturbance eigenvalue {eigenvalue} ([[A - sI, B], [C, 0]] is singular, rank margin {margin:.2e})")]
     TransmissionZero { eigenvalue: String, margin: f64 },
     #[error(

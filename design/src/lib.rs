@@ -5,6 +5,7 @@
 
 pub mod controller;
 pub mod design;
+pub mod discrete;
 pub mod error;
 pub mod family;
 pub mod linalg;

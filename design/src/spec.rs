@@ -112,8 +112,32 @@ pub struct DesignSpec {
     /// diag V, length q; default 1e-4.
     #[serde(default)]
     pub observer_measurement_noise: Option<Vec<f64>>,
+    /// How the Kalman observer is designed: "continuous" (the paper's: continuous Riccati, then
+    /// discretised) or "discrete" (the discrete Riccati equation of the sampled plant, stable at
+    /// any sample period where the sampled pair is detectable).
+    #[serde(default)]
+    pub observer: ObserverKind,
     #[serde(default)]
     pub given: GivenSpec,
+}
+
+/// See [`DesignSpec::observer`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObserverKind {
+    #[default]
+    Continuous,
+    Discrete,
+}
+
+impl ObserverKind {
+    /// The spec's spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            ObserverKind::Continuous => "continuous",
+            ObserverKind::Discrete => "discrete",
+        }
+    }
 }
 
 fn default_epsilon() -> f64 {
@@ -130,6 +154,7 @@ impl Default for DesignSpec {
             sigma: default_sigma(),
             observer_process_noise: None,
             observer_measurement_noise: None,
+            observer: ObserverKind::default(),
             given: GivenSpec::default(),
         }
     }
@@ -836,6 +861,12 @@ impl Spec {
             entries_in_range("design.observer_measurement_noise", v, WEIGHT_RANGE, "")?;
         }
         let g = &d.given;
+        if d.observer == ObserverKind::Discrete && g.L.is_some() {
+            return Err(field(
+                "design.observer",
+                "\"discrete\" designs its own sampled gain; design.given.L is a continuous-time gain (drop one of the two)",
+            ));
+        }
         let given: [(&str, &Option<Rows>, usize, usize); 6] = [
             ("design.given.Phi", &g.Phi, n, r),
             ("design.given.Lambda", &g.Lambda, m, r),

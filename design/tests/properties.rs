@@ -79,9 +79,12 @@ fn check_identities(d: &Design, eps: f64) {
     ]);
     assert!(lyap < TOL, "SI Lyapunov residual {lyap}");
     // ZOH: Ao is exp of the error dynamics; log-free check: Ao commutes with the generator.
+    let avc_design::design::Observer::Continuous { error_dynamics, .. } = &d.observer else {
+        panic!("the default observer is continuous");
+    };
     let comm = relative_residual(&[
-        term(1.0, &[&d.Ao, &d.observer_continuous]),
-        term(-1.0, &[&d.observer_continuous, &d.Ao]),
+        term(1.0, &[&d.Ao, error_dynamics]),
+        term(-1.0, &[error_dynamics, &d.Ao]),
     ]);
     assert!(comm < TOL, "Ao commutation residual {comm}");
     assert!(avc_design::linalg::spectral_radius(&d.Ao) < 1.0);

@@ -17,6 +17,12 @@
 //!   discretised over `law.sample_period` by this module's own zero-order hold (Taylor series
 //!   with scaling and squaring on the augmented matrix). Then `bo_u = Bo_u * dac_lsb`,
 //!   `bo_y = Bo_y * adc_lsb`.
+//! * With `design.observer = "discrete"` the audit solves the DARE itself, by another method
+//!   than the design's (the Riccati difference iteration, then Newton–Kleinman, on this
+//!   module's double-double zero-order hold of the augmented plant; `audit_discrete`), so
+//!   `ao = Ad - K Cbar`, `bo_u = Bd`, `bo_y = K` are checked against a solve that shares no
+//!   code with the design's; each entry is allowed the first-order effect of both solutions'
+//!   estimated forward error (one more Newton correction from each).
 //! * In another realization (the plan's `map` non-empty) the basis is the hardware's own
 //!   quantised map `T`: `ao` must be `T^-1 Ao T` and `bo_u`, `bo_y` must be `T^-1 Bo`, each
 //!   entry allowed the first-order effect of the map's own rounding (see `realized_observer`).
@@ -49,6 +55,7 @@ use avc_design::controller::FloatController;
 use avc_design::linalg::Mat;
 use avc_design::spec::LawForm;
 use avc_design::workpiece;
+use avc_design::design::Observer;
 use avc_design::{Design, Spec};
 use avc_plan::{Coef, Format, Plan};
 use std::fmt;
@@ -69,6 +76,8 @@ pub enum AuditError {
     NonFinite { name: String, value: f64 },
     #[error("closed-loop run failed: {0}")]
     Simulation(String),
+    #[error("the audit's own discrete observer could not be computed: {0}")]
+    Discrete(String),
     #[error("the plan's {0} basis cannot be recomputed from the design's observer (a repeated eigenvalue, or a peak gain that does not settle)")]
     Basis(String),
 }
@@ -442,9 +451,31 @@ fn omega(spec: &Spec) -> Mat {
     o
 }
 
-/// The discretised observer rebuilt from the plant, Lambda, Omega and L in double-double:
+/// The discretised observer rebuilt in double-double from the plant, Lambda, Omega and the
+/// continuous gain L (the paper's observer), or, for the discrete observer, from the audit's own
+/// zero-order hold of the augmented plant and its own DARE solve ([`crate::audit_discrete`]):
 /// (Ao, Bo_u, Bo_y, float allowance per row).
-fn observer(spec: &Spec, d: &Design) -> (Mat, Mat, Mat, Vec<f64>) {
+fn observer(spec: &Spec, d: &Design) -> Result<(Mat, Mat, Mat, Vec<f64>), AuditError> {
+    match &d.observer {
+        Observer::Continuous { L, .. } => Ok(zoh_observer(spec, d, Some(L))),
+        Observer::Discrete(designed) => {
+            let (ad, bd, _, allowance) = zoh_observer(spec, d, None);
+            let p = &d.plant;
+            let (n, m) = (p.A.nrows(), p.B.ncols());
+            let cbar = Mat::from_fn(m, ad.nrows(), |c, j| if j < n { p.C[(c, j)] } else { 0.0 });
+            crate::audit_discrete::observer(
+                spec,
+                (&ad, &bd, &allowance),
+                (&cbar, n),
+                &designed.S,
+            )
+        }
+    }
+}
+
+/// The zero-order hold of the observer in continuous time (gain `l`), or of the augmented plant
+/// alone (`l` None: then Ao is Ad, Bo_u is Bd and Bo_y is zero).
+fn zoh_observer(spec: &Spec, d: &Design, l: Option<&Mat>) -> (Mat, Mat, Mat, Vec<f64>) {
     let p = &d.plant;
     let (n, m) = (p.A.nrows(), p.B.ncols());
     let om = omega(spec);
@@ -452,6 +483,7 @@ fn observer(spec: &Spec, d: &Design) -> (Mat, Mat, Mat, Vec<f64>) {
     let nx = n + r;
     let ts = spec.law.sample_period;
     let size = nx + 2 * m;
+    let gain = |i: usize, c: usize| l.map_or(0.0, |l| l[(i, c)]);
     // M = [[Aobs, Bu, -L], [0, 0, 0]] * ts, Aobs = [[A, -B Lambda], [0, Omega]] + L [C, 0].
     let mut big = DdMat::zeros(size, size);
     for i in 0..nx {
@@ -470,7 +502,7 @@ fn observer(spec: &Spec, d: &Design) -> (Mat, Mat, Mat, Vec<f64>) {
             }
             if j < n {
                 for c in 0..m {
-                    x = x.add(Dd::two_prod(d.L[(i, c)], p.C[(c, j)]));
+                    x = x.add(Dd::two_prod(gain(i, c), p.C[(c, j)]));
                 }
             }
             big.set(i, j, x.mul(Dd::of(ts)));
@@ -478,7 +510,7 @@ fn observer(spec: &Spec, d: &Design) -> (Mat, Mat, Mat, Vec<f64>) {
         for c in 0..m {
             let bu = if i < n { p.B[(i, c)] } else { 0.0 };
             big.set(i, nx + c, Dd::two_prod(bu, ts));
-            big.set(i, nx + m + c, Dd::two_prod(-d.L[(i, c)], ts));
+            big.set(i, nx + m + c, Dd::two_prod(-gain(i, c), ts));
         }
     }
     let e = expm(&big);
@@ -667,7 +699,7 @@ pub fn audit(spec: &Spec, design: &Design, plan: &Plan) -> Result<AuditReport, A
     out.push(float("dac_lsb_v", dac_lsb, io.dac_lsb_v()));
 
     // Observer.
-    let (ao, bo_u, bo_y, zoh_float) = observer(spec, design);
+    let (ao, bo_u, bo_y, zoh_float) = observer(spec, design)?;
     let bo_u = &bo_u * dac_lsb;
     let bo_y = &bo_y * adc_lsb;
     if plan.map.is_empty() {

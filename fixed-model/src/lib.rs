@@ -9,6 +9,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod audit;
+mod audit_discrete;
 pub mod bank;
 pub mod basis;
 pub mod exact;
