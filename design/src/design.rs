@@ -1,12 +1,12 @@
 //! The saturated output-regulation design of the paper: regulator equations, Psi, Riccati, Kalman, SI, discretisation.
 
+use crate::discrete::DiscreteObserver;
 use crate::error::{DesignError, Result};
 use crate::linalg::{
     self, block, care, care_terms, complex_rank_margin, eigenvalues, exosystem_discretise,
     lyapunov, relative_residual, solve_square, spectral_abscissa, spectral_radius, sylvester, term,
     to_complex, zoh, Mat,
 };
-use crate::discrete::DiscreteObserver;
 use crate::spec::{matrix, LawSpec, ObserverKind, Plant, Spec};
 use nalgebra::{Complex, DMatrix, DVector};
 use serde::Serialize;
@@ -667,7 +667,10 @@ impl Design {
             eigenvalues(&(&self.plant.A + &self.plant.B * &self.F)),
         )];
         if let Observer::Continuous { error_dynamics, .. } = &self.observer {
-            out.push(("Abar + L Cbar (observer error)", eigenvalues(error_dynamics)));
+            out.push((
+                "Abar + L Cbar (observer error)",
+                eigenvalues(error_dynamics),
+            ));
         }
         out.push(("Ao (discrete observer)", eigenvalues(&self.Ao)));
         out

@@ -153,17 +153,19 @@ fn check_detectable(abar: &Mat, ad: &Mat, cbar: &Mat, ts: f64, time_unit_s: f64)
                 .filter(|s| ((s * ts).exp() - z).norm() <= 1e-6 * z.norm().max(1.0))
                 .map(|s| {
                     format!(
-                        "{:.6}{:+.6}i per time unit ({} Hz)",
+                        "{:.6}{:+.6}i per time unit ({})",
                         s.re,
                         s.im,
-                        crate::spec::hertz_text(s.im.abs() / (2.0 * std::f64::consts::PI * time_unit_s))
+                        crate::spec::hertz_text(
+                            s.im.abs() / (2.0 * std::f64::consts::PI * time_unit_s)
+                        )
                     )
                 })
                 .collect();
             return Err(DesignError::NotDetectable {
                 mode: format!("{:.6}{:+.6}i", z.re, z.im),
-                hertz: hertz_of(z, ts_s),
-                sample_hz: 1.0 / ts_s,
+                hertz: crate::spec::hertz_text(hertz_of(z, ts_s)),
+                sample: crate::spec::hertz_text(1.0 / ts_s),
                 aliases: aliases.join(", "),
                 margin,
             });
@@ -190,12 +192,13 @@ pub fn design_observer(
     let ct = cbar.transpose();
     let s = dare(&adt, &ct, &wd, &vd, what)?;
     let residual = dare_residual(&adt, &ct, &wd, &vd, &s);
-    let innovation = (cbar * &s * &ct + &vd)
-        .try_inverse()
-        .ok_or_else(|| DesignError::Singular {
-            what: "the innovation covariance Cbar S Cbar^T + Vd".into(),
-            detail: "not invertible".into(),
-        })?;
+    let innovation =
+        (cbar * &s * &ct + &vd)
+            .try_inverse()
+            .ok_or_else(|| DesignError::Singular {
+                what: "the innovation covariance Cbar S Cbar^T + Vd".into(),
+                detail: "not invertible".into(),
+            })?;
     let k = &ad * &s * &ct * innovation;
     Ok(DiscreteObserver {
         Ad: ad,
@@ -218,6 +221,10 @@ mod tests {
         let x = dare(&one(1.2), &one(1.0), &one(1.0), &one(1.0), "test").unwrap();
         let a2 = 1.44f64;
         let exact = (a2 + (a2 * a2 + 4.0).sqrt()) / 2.0;
-        assert!((x[(0, 0)] - exact).abs() < 1e-13, "{} vs {exact}", x[(0, 0)]);
+        assert!(
+            (x[(0, 0)] - exact).abs() < 1e-13,
+            "{} vs {exact}",
+            x[(0, 0)]
+        );
     }
 }

@@ -18,11 +18,11 @@ pub enum DesignError {
     NotStabilisable { eigenvalue: String, margin: f64 },
     #[error("(Abar, Cbar) is not observable: the mode at {eigenvalue} is invisible in y (PBH rank margin {margin:.2e})")]
     NotObservable { eigenvalue: String, margin: f64 },
-    #[error("the sampled pair (Ad, Cbar) is not detectable, so design.observer = \"discrete\" has no stabilising gain: the sampled mode z = {mode} ({hertz:.6} Hz at {sample_hz} Hz sampling, on or outside the unit circle) is invisible in y (PBH rank margin {margin:.2e}); the continuous modes that sample to it: {aliases} (frequencies a multiple of the sample rate apart alias to one mode)")]
+    #[error("the sampled pair (Ad, Cbar) is not detectable, so design.observer = \"discrete\" has no stabilising gain: the sampled mode z = {mode} ({hertz} at {sample} sampling, on or outside the unit circle) is invisible in y (PBH rank margin {margin:.2e}); the continuous modes that sample to it: {aliases} (frequencies a multiple of the sample rate apart alias to one mode)")]
     NotDetectable {
         mode: String,
-        hertz: f64,
-        sample_hz: f64,
+        hertz: String,
+        sample: String,
         aliases: String,
         margin: f64,
     },

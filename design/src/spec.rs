@@ -122,12 +122,26 @@ pub struct DesignSpec {
 }
 
 /// See [`DesignSpec::observer`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ObserverKind {
     #[default]
     Continuous,
     Discrete,
+}
+
+impl<'de> Deserialize<'de> for ObserverKind {
+    // By hand, so that a misspelling names the field and both choices.
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let text = String::deserialize(d)?;
+        match text.as_str() {
+            "continuous" => Ok(ObserverKind::Continuous),
+            "discrete" => Ok(ObserverKind::Discrete),
+            _ => Err(serde::de::Error::custom(format!(
+                "spec field `design.observer`: must be \"continuous\" (the paper's continuous Kalman observer, discretised) or \"discrete\" (the discrete Riccati equation of the sampled plant), got {text:?}"
+            ))),
+        }
+    }
 }
 
 impl ObserverKind {

@@ -252,3 +252,48 @@ fn realization_field() {
     assert!(e.contains("unknown variant `eigen`"), "{e}");
     assert!(e.contains("scaled_modal"), "{e}");
 }
+
+/// The default spec with the discrete observer.
+fn discrete(text: &str) -> String {
+    text.replacen("[design]", "[design]\nobserver = \"discrete\"", 1)
+}
+
+#[test]
+fn observer_field() {
+    let e = error_of(&with("[design]", "[design]\nobserver = \"kalman\""));
+    assert!(e.contains("line 17"), "{e}");
+    assert!(e.contains("spec field `design.observer`: must be \"continuous\" (the paper's continuous Kalman observer, discretised) or \"discrete\" (the discrete Riccati equation of the sampled plant), got \"kalman\""), "{e}");
+    let e = error_of(&discrete(&with(
+        "[law]",
+        "[design.given]\nL = [[0.1], [0.1], [0.1], [0.1]]\n[law]",
+    )));
+    insta::assert_snapshot!(e, @r#"spec field `design.observer`: "discrete" designs its own sampled gain; design.given.L is a continuous-time gain (drop one of the two)"#);
+}
+
+#[test]
+fn discrete_observer_refuses_an_undetectable_sampled_pair() {
+    // An undamped plant mode at 990 Hz samples at 1 kHz onto the 10 Hz disturbance's mode: two
+    // modes at one z, one output, so the sampled pair is not detectable (continuous: observable).
+    let w = 2.0 * std::f64::consts::PI * 990.0 * 1e-3;
+    let text = format!(
+        "name = \"alias\"\n[plant]\nA = [[0.0, {w}], [{}, 0.0]]\nB = [[0.0], [1.0]]\nC = [[1.0, 0.0]]\nP = [[1.0, 0.0], [0.0, 1.0]]\nQ = [[0.0, 0.0]]\n[disturbance]\nfrequencies_hz = [10.0]\n[design]\nobserver = \"discrete\"\n",
+        -w
+    );
+    insta::assert_snapshot!(error_of(&text), @r#"the sampled pair (Ad, Cbar) is not detectable, so design.observer = "discrete" has no stabilising gain: the sampled mode z = 0.998027+0.062791i (10 Hz at 1 kHz sampling, on or outside the unit circle) is invisible in y (PBH rank margin 0.00e0); the continuous modes that sample to it: 0.000000+0.062832i per time unit (10 Hz), 0.000000-6.220353i per time unit (990 Hz) (frequencies a multiple of the sample rate apart alias to one mode)"#);
+}
+
+#[test]
+fn discrete_observer_refuses_a_frequency_at_nyquist() {
+    // 500 Hz at 1 kHz: the disturbance's two modes sample to z = -1 together.
+    let e = error_of(&discrete(&with(
+        "frequencies_hz = [10.0]",
+        "frequencies_hz = [500.0]",
+    )));
+    assert!(e.contains("disturbance.frequencies_hz"), "{e}");
+    assert!(e.contains("not below the Nyquist frequency"), "{e}");
+    let e = error_of(&discrete(&with(
+        "frequencies_hz = [10.0]",
+        "frequencies_hz = [1000.0]",
+    )));
+    assert!(e.contains("not below the Nyquist frequency"), "{e}");
+}

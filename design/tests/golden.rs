@@ -159,7 +159,11 @@ fn golden_discrete_observer_matches_scipy() {
             worst.push(format!("{key} {rel:.1e}"));
         }
         println!("{name}: {}", worst.join(", "));
-        assert!(obs.residual <= 1e-12, "{name}: DARE residual {}", obs.residual);
+        assert!(
+            obs.residual <= 1e-12,
+            "{name}: DARE residual {}",
+            obs.residual
+        );
         let close = |got: f64, key: &str| {
             let want = expected[key].as_f64().expect(key);
             assert!(

@@ -52,10 +52,10 @@
 
 use crate::FixedController;
 use avc_design::controller::FloatController;
+use avc_design::design::Observer;
 use avc_design::linalg::Mat;
 use avc_design::spec::LawForm;
 use avc_design::workpiece;
-use avc_design::design::Observer;
 use avc_design::{Design, Spec};
 use avc_plan::{Coef, Format, Plan};
 use std::fmt;
@@ -463,12 +463,7 @@ fn observer(spec: &Spec, d: &Design) -> Result<(Mat, Mat, Mat, Vec<f64>), AuditE
             let p = &d.plant;
             let (n, m) = (p.A.nrows(), p.B.ncols());
             let cbar = Mat::from_fn(m, ad.nrows(), |c, j| if j < n { p.C[(c, j)] } else { 0.0 });
-            crate::audit_discrete::observer(
-                spec,
-                (&ad, &bd, &allowance),
-                (&cbar, n),
-                &designed.S,
-            )
+            crate::audit_discrete::observer(spec, (&ad, &bd, &allowance), (&cbar, n), &designed.S)
         }
     }
 }

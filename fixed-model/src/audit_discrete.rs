@@ -79,10 +79,7 @@ fn weights(spec: &Spec, n: usize, r: usize, m: usize) -> (Mat, Mat) {
         .observer_measurement_noise
         .clone()
         .unwrap_or_else(|| vec![1e-4; m]);
-    (
-        Mat::from_diagonal(&w.into()),
-        Mat::from_diagonal(&v.into()),
-    )
+    (Mat::from_diagonal(&w.into()), Mat::from_diagonal(&v.into()))
 }
 
 /// The audit's DARE solution: Riccati difference iteration, then Newton–Kleinman.
