@@ -495,7 +495,12 @@ pub fn design(spec: &Spec) -> Result<Design> {
     for (r, phi1) in radii.iter().zip(["1", "0"]) {
         if *r >= 1.0 {
             warnings.push(format!(
-                "the sampled closed loop (plant, discretised observer, linear law with phi1 = {phi1}) is unstable at this sample period: spectral radius {r:.6} >= 1; it cannot be implemented as designed"
+                "the sampled closed loop (plant, discretised observer, linear law with phi1 = {phi1}) is unstable at this sample period: spectral radius {r:.6} >= 1; it cannot be implemented as designed{}",
+                if spec.design.observer == ObserverKind::Continuous {
+                    " (design.observer = \"discrete\" designs the observer for the sample period)"
+                } else {
+                    ""
+                }
             ));
         }
     }

@@ -454,16 +454,24 @@ fn omega(spec: &Spec) -> Mat {
 /// The discretised observer rebuilt in double-double from the plant, Lambda, Omega and the
 /// continuous gain L (the paper's observer), or, for the discrete observer, from the audit's own
 /// zero-order hold of the augmented plant and its own DARE solve ([`crate::audit_discrete`]):
-/// (Ao, Bo_u, Bo_y, float allowance per row).
-fn observer(spec: &Spec, d: &Design) -> Result<(Mat, Mat, Mat, Vec<f64>), AuditError> {
+/// (Ao, Bo_u, Bo_y, their float allowances per row).
+fn observer(spec: &Spec, d: &Design) -> Result<(Mat, Mat, Mat, ObserverFloat), AuditError> {
     match &d.observer {
-        Observer::Continuous { L, .. } => Ok(zoh_observer(spec, d, Some(L))),
-        Observer::Discrete(designed) => {
+        Observer::Continuous { L, .. } => {
+            let (ao, bo_u, bo_y, rows) = zoh_observer(spec, d, Some(L));
+            let float = ObserverFloat {
+                ao: rows.clone(),
+                bo_u: rows.clone(),
+                bo_y: rows,
+            };
+            Ok((ao, bo_u, bo_y, float))
+        }
+        Observer::Discrete(_) => {
             let (ad, bd, _, allowance) = zoh_observer(spec, d, None);
             let p = &d.plant;
             let (n, m) = (p.A.nrows(), p.B.ncols());
             let cbar = Mat::from_fn(m, ad.nrows(), |c, j| if j < n { p.C[(c, j)] } else { 0.0 });
-            crate::audit_discrete::observer(spec, (&ad, &bd, &allowance), (&cbar, n), &designed.S)
+            crate::audit_discrete::observer(spec, (&ad, &bd, &allowance), (&cbar, n))
         }
     }
 }
@@ -516,6 +524,14 @@ fn zoh_observer(spec: &Spec, d: &Design, l: Option<&Mat>) -> (Mat, Mat, Mat, Vec
     (ao, bo_u, bo_y, allowance)
 }
 
+/// The float allowance of each recomputed observer entry, per row of Ao, Bo_u and Bo_y (before
+/// the I/O scaling).
+pub(crate) struct ObserverFloat {
+    pub ao: Vec<f64>,
+    pub bo_u: Vec<f64>,
+    pub bo_y: Vec<f64>,
+}
+
 fn shape(what: &str, c: &[Vec<Coef>], rows: usize, cols: usize) -> Result<(), AuditError> {
     if c.len() != rows || c.iter().any(|row| row.len() != cols) {
         return Err(AuditError::Shape {
@@ -563,7 +579,7 @@ fn realized_observer(
     spec: &Spec,
     plan: &Plan,
     (ao, bo_u, bo_y): (&Mat, &Mat, &Mat),
-    zoh_float: &[f64],
+    float: &ObserverFloat,
     (dac_lsb, adc_lsb): (f64, f64),
 ) -> Result<(), AuditError> {
     let nx = ao.nrows();
@@ -615,7 +631,7 @@ fn realized_observer(
         nx,
         |i, j| if in_block(i, j) { full[(i, j)] } else { 0.0 },
     );
-    let zoh = Mat::from_fn(nx, nx, |i, _| zoh_float[i]);
+    let zoh = Mat::from_fn(nx, nx, |i, _| float.ao[i]);
     let float_a = &t_inv_abs * (abs(ao) * &basis.float + &basis.float * abs(&a))
         + &t_inv_abs * &zoh * &t_abs
         + &t_inv_abs * abs(ao) * &t_abs * rounding;
@@ -626,12 +642,12 @@ fn realized_observer(
         &|i, j| a[(i, j)] * d[j] / d[i],
         &|i, j, v| float_a[(i, j)] * d[j] / d[i] + (2.0 * rel + 4.0 * EPS) * v.abs(),
     )?;
-    for (name, words, b, lsb) in [
-        ("bo_u", &plan.bo_u, bo_u, dac_lsb),
-        ("bo_y", &plan.bo_y, bo_y, adc_lsb),
+    for (name, words, b, lsb, rows) in [
+        ("bo_u", &plan.bo_u, bo_u, dac_lsb, &float.bo_u),
+        ("bo_y", &plan.bo_y, bo_y, adc_lsb, &float.bo_y),
     ] {
         let b_m = &t_inv * b;
-        let zoh_col = Mat::from_fn(nx, b.ncols(), |i, _| zoh_float[i] * lsb);
+        let zoh_col = Mat::from_fn(nx, b.ncols(), |i, _| rows[i] * lsb);
         let float_b = &t_inv_abs * &basis.float * abs(&b_m)
             + &t_inv_abs * zoh_col
             + &t_inv_abs * abs(b) * rounding;
@@ -699,21 +715,21 @@ pub fn audit(spec: &Spec, design: &Design, plan: &Plan) -> Result<AuditReport, A
     let bo_y = &bo_y * adc_lsb;
     if plan.map.is_empty() {
         matrix_entries(&mut out, "ao", &plan.ao, &|i, j| ao[(i, j)], &|i, _, v| {
-            zoh_float[i] + rel(v)
+            zoh_float.ao[i] + rel(v)
         })?;
         matrix_entries(
             &mut out,
             "bo_u",
             &plan.bo_u,
             &|i, c| bo_u[(i, c)],
-            &|i, _, v| zoh_float[i] * dac_lsb + rel(v),
+            &|i, _, v| zoh_float.bo_u[i] * dac_lsb + rel(v),
         )?;
         matrix_entries(
             &mut out,
             "bo_y",
             &plan.bo_y,
             &|i, c| bo_y[(i, c)],
-            &|i, _, v| zoh_float[i] * adc_lsb + rel(v),
+            &|i, _, v| zoh_float.bo_y[i] * adc_lsb + rel(v),
         )?;
     } else {
         realized_observer(

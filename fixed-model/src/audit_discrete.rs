@@ -7,12 +7,14 @@
 //! from Wd until its gain is stabilising and the change is small, then takes Newton–Kleinman
 //! steps, each a Stein equation dS - Ac dS Ac^T = R(S) solved by Smith's doubling.
 //!
-//! The float allowance of every entry is first order: the forward error of the audit's S and of
-//! the design's S, each estimated by one more Newton correction from it (the Stein solve of its
-//! own residual), plus `8 N eps |S|`; carried through K = Ad S Cbar^T G^-1 (G = Cbar S Cbar^T +
-//! Vd) and Ao = Ad - K Cbar with the zero-order hold's own row allowance.
+//! The float allowance of every entry is first order: the audit's own forward error (one more
+//! Newton correction from its S) plus what a backward-stable f64 solve may leave in S (a residual
+//! of `8 N eps` times the equation's terms, carried into S by the Stein operator's inverse,
+//! estimated by `||stein(Ac, I)||`), carried through K = Ad S Cbar^T G^-1 (G = Cbar S Cbar^T +
+//! Vd) and Ao = Ad - K Cbar with the zero-order hold's own row allowance. The design's S is not
+//! read: measuring it against the audit's equation would let the allowance absorb the error.
 
-use crate::audit::AuditError;
+use crate::audit::{AuditError, ObserverFloat};
 use avc_design::linalg::Mat;
 use avc_design::Spec;
 
@@ -113,14 +115,13 @@ fn solve(ad: &Mat, cbar: &Mat, wd: &Mat, vd: &Mat) -> Result<Mat, AuditError> {
     Ok(s)
 }
 
-/// The discrete observer (Ao, Bo_u, Bo_y, float allowance per row) from the audit's own zero-order
-/// hold (Ad, Bd, its row allowance) and the design's S (used only to bound the design's error).
+/// The discrete observer (Ao, Bo_u, Bo_y, their float allowances per row) from the audit's own zero-order
+/// hold (Ad, Bd, its row allowance).
 pub(crate) fn observer(
     spec: &Spec,
     (ad, bd, zoh_float): (&Mat, &Mat, &[f64]),
     (cbar, n): (&Mat, usize),
-    design_s: &Mat,
-) -> Result<(Mat, Mat, Mat, Vec<f64>), AuditError> {
+) -> Result<(Mat, Mat, Mat, ObserverFloat), AuditError> {
     let nx = ad.nrows();
     let m = cbar.nrows();
     let ts = spec.law.sample_period;
@@ -130,10 +131,19 @@ pub(crate) fn observer(
     let fail = |why: &str| AuditError::Discrete(why.to_string());
     let own_error = correction(ad, cbar, &wd, &vd, &s)
         .ok_or_else(|| fail("the audit's own S is not stabilising"))?;
-    let design_error = correction(ad, cbar, &wd, &vd, design_s)
-        .ok_or_else(|| fail("the design's S is not stabilising for the audit's Ad"))?;
-    let floor = 8.0 * nx as f64 * EPS * s.amax();
-    let e_s = abs(&own_error) + abs(&design_error) + Mat::from_element(nx, nx, floor);
+    // Any backward-stable f64 solve (the design's included) leaves a residual of a few N eps of
+    // the equation's terms; the Stein operator's inverse carries it into S.
+    let (_, k, ac) = riccati_at(ad, cbar, &wd, &vd, &s)
+        .ok_or_else(|| fail("the innovation covariance is singular"))?;
+    let terms = ad.norm().powi(2) * s.norm()
+        + s.norm()
+        + wd.norm()
+        + (&k * cbar * &s * ad.transpose()).norm();
+    let backward = 8.0 * nx as f64 * EPS * terms;
+    let stein_gain = stein(&ac, &Mat::identity(nx, nx))
+        .ok_or_else(|| fail("the Stein operator of the audit's S is singular"))?
+        .norm();
+    let e_s = abs(&own_error) + Mat::from_element(nx, nx, backward * stein_gain);
     let g_inv = (cbar * &s * cbar.transpose() + &vd)
         .try_inverse()
         .ok_or_else(|| fail("the innovation covariance is singular"))?;
@@ -146,11 +156,15 @@ pub(crate) fn observer(
         + (abs(ad) + abs(&k) * abs(cbar)) * &e_s * &ct_g
         + abs(ad) * abs(&s) * &ct_g * rounding;
     let e_ao = &e_ad + &e_k * abs(cbar) + abs(&k) * abs(cbar) * rounding;
-    let allowance = (0..nx)
-        .map(|i| {
-            let row = |e: &Mat| e.row(i).iter().copied().fold(0.0, f64::max);
-            row(&e_ao).max(row(&e_k)).max(zoh_float[i])
-        })
-        .collect();
-    Ok((ao, bd.clone(), k, allowance))
+    let rows = |e: &Mat| -> Vec<f64> {
+        (0..nx)
+            .map(|i| e.row(i).iter().copied().fold(zoh_float[i], f64::max))
+            .collect()
+    };
+    let float = ObserverFloat {
+        ao: rows(&e_ao),
+        bo_u: zoh_float.to_vec(),
+        bo_y: rows(&e_k),
+    };
+    Ok((ao, bd.clone(), k, float))
 }

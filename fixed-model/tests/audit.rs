@@ -11,7 +11,9 @@ use fixed_model::audit::{audit, end_to_end, AuditReport};
 /// observer discretises to an unstable Ao (spectral radius about 1.48), which the planner refuses
 /// (no range can be proven), so there is no plan to audit; `examples_plan_or_are_known_refusals`
 /// pins that.
-const PLANNED: [&str; 9] = [
+const PLANNED: [&str; 11] = [
+    "fast-observer-4state",
+    "fast-observer-6state",
     "paper-10hz",
     "paper-10hz-mismatch",
     "paper-10hz-offset",
@@ -334,8 +336,10 @@ fn a_wrong_io_scaling_fails_on_the_folded_coefficients() {
 /// Measured on every planned example (commit of this test); each tolerance is today's figure plus
 /// 50 % rounded up to a whole LSB, and twice today's attenuation difference rounded up to the
 /// next 0.0005 (at least 0.0005, i.e. 0.05 percentage points).
-const END_TO_END: [(&str, f64, f64); 8] = [
+const END_TO_END: [(&str, f64, f64); 10] = [
     // (name, u tolerance in DAC LSB, attenuation tolerance)   today: u LSB, attenuation diff
+    ("fast-observer-4state", 2.0, 0.0005), // 0.89, 0.000037
+    ("fast-observer-6state", 2.0, 0.0005), // 1.01, 0.000002
     ("paper-10hz", 19.0, 0.0005),          // 12.37, 0.000153
     ("paper-10hz-mismatch", 17.0, 0.0025), // 11.22, 0.001096
     ("paper-10hz-offset", 16.0, 0.0005),   // 10.21, 0.000132
@@ -371,6 +375,49 @@ fn fixed_loop_stays_near_the_float_loop() {
             e.attenuation_diff() <= att_tol,
             "{name}: attenuation differs by {} > {att_tol}",
             e.attenuation_diff()
+        );
+    }
+}
+
+/// The discrete observer's words are checked against the audit's own DARE solve: a design made
+/// with a measurement noise 0.1 % off (so its S, K and Ao are the solution of another equation)
+/// fails on ao and bo_y, while the allowance for both solves' float error stays near one LSB
+/// (measured: ao 1.17 / 1.14 LSB, bo_y 0.52 / 0.51 LSB with the half LSB).
+#[test]
+fn the_audit_solves_the_discrete_riccati_equation_itself() {
+    for name in ["fast-observer-4state", "fast-observer-6state"] {
+        let (spec, _, _, report) = audited(name);
+        assert!(report.passed(), "{report}");
+        // In the design's own coordinates, so the words are Ao and K themselves.
+        let mut own = spec.clone();
+        own.hardware.realization = avc_design::spec::Realization::Design;
+        let (d, p) = planned(&own);
+        let report = audit(&own, &d, &p).expect("audit runs");
+        assert!(report.passed(), "{report}");
+        let allowed = |prefix: &str| {
+            report
+                .entries
+                .iter()
+                .filter(|e| e.name.starts_with(prefix))
+                .map(|e| e.allowed_lsb)
+                .fold(0.0, f64::max)
+        };
+        let (ao, bo_u, bo_y) = (allowed("ao["), allowed("bo_u["), allowed("bo_y["));
+        println!("{name}: allowed ao {ao:.4}, bo_u {bo_u:.4}, bo_y {bo_y:.4} LSB");
+        assert!(bo_u < 0.51, "{name}: bo_u allowance {bo_u} LSB");
+        assert!(ao < 2.0 && bo_y < 2.0, "{name}: ao {ao}, bo_y {bo_y} LSB");
+        let mut other = own.clone();
+        let v = other.design.observer_measurement_noise.as_mut().expect("V");
+        v[0] *= 1.001;
+        let report = audit(&other, &d, &p).expect("audit runs");
+        let failed = report.failed_names();
+        assert!(
+            failed.iter().any(|n| n.starts_with("ao["))
+                && failed.iter().any(|n| n.starts_with("bo_y["))
+                && failed
+                    .iter()
+                    .all(|n| n.starts_with("ao[") || n.starts_with("bo_y[")),
+            "{name}: {failed:?}"
         );
     }
 }

@@ -756,10 +756,11 @@ fn preflight(spec: &Spec, design: &Design) -> Result<(Coefficients, f64), PlanEr
         )));
     }
     let ideal_loop = design.sampled_closed_loop_radii();
-    if let Some(r) = ideal_loop.iter().find(|r| **r >= 1.0) {
-        return Err(PlanError::Unplannable(format!(
-            "the sampled closed loop (plant, discretised observer with y and u held over a sample, linear law) is unstable even before quantisation: spectral radius {r:.6} >= 1. The observer is too fast for the sample period; slow it down (larger design.observer_measurement_noise) or sample faster"
-        )));
+    let worst = ideal_loop[0].max(ideal_loop[1]);
+    if worst >= 1.0 {
+        return Err(PlanError::Unplannable(
+            crate::loop_advice::unstable_sampled_loop(spec, design, worst),
+        ));
     }
     Ok((folded, ideal_radius))
 }

@@ -48,6 +48,7 @@ mod choice;
 pub mod error;
 pub mod family;
 pub mod format;
+mod loop_advice;
 pub mod one_word;
 pub mod peak_gain;
 pub mod realization;
