@@ -58,6 +58,7 @@ pub fn design(path: Option<PathBuf>, json: bool) -> Result<()> {
         d.r(),
         t.elapsed().as_secs_f64() * 1e3
     );
+    out.push_str(&format!("{}\n\n", d.observer_summary()));
     for (name, m) in d.matrices() {
         out.push_str(&report::matrix(name, m));
     }
@@ -774,6 +775,7 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
             .collect::<Vec<_>>(),
         d.F.iter().map(|v| format!("{v:.4}")).collect::<Vec<_>>()
     );
+    outln!("  {}", d.observer_summary());
     for (name, e) in d.closed_loop_eigenvalues() {
         out!("{}", report::eigenvalues(name, &e));
     }

@@ -35,9 +35,42 @@ fn design_json_has_exactly_the_agreed_keys() {
         "S",
         "residuals",
         "warnings",
+        "observer",
     ];
     want.sort();
     assert_eq!(keys, want);
+    assert_eq!(v["observer"]["kind"], "continuous");
+    // The discrete observer has no continuous gain L: its K and the DARE's solution instead.
+    let out = avc()
+        .args(["design", "--json", &examples("fast-observer-4state.toml")])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let mut keys: Vec<&str> = v.as_object().unwrap().keys().map(|k| k.as_str()).collect();
+    keys.sort();
+    for k in want.iter_mut() {
+        if *k == "L" {
+            *k = "K";
+        }
+    }
+    want.push("S_dare");
+    want.sort();
+    assert_eq!(keys, want);
+    let obs = &v["observer"];
+    assert_eq!(obs["kind"], "discrete");
+    let radius = obs["spectral_radius"].as_f64().unwrap();
+    assert!((radius - 0.992733807137358).abs() < 1e-8, "{radius}");
+    assert!(obs["riccati_residual"].as_f64().unwrap() < 1e-12);
+    let text = avc()
+        .args(["design", &examples("fast-observer-4state.toml")])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&text.stdout);
+    assert!(
+        text.contains("observer: discrete (DARE of the sampled plant, predictor form); spectral radius of Ao 0.992734; sampled loop radius 0.992734; Riccati residual"),
+        "{text}"
+    );
 }
 
 #[test]

@@ -604,6 +604,24 @@ impl Design {
         Ok(())
     }
 
+    /// One line on the observer: which, the spectral radius of Ao, the sampled loop's radius and
+    /// the Riccati equation's residual.
+    pub fn observer_summary(&self) -> String {
+        let [a, b] = self.sampled_closed_loop_radii();
+        let kind = match self.observer_kind() {
+            ObserverKind::Continuous => "continuous (Kalman gain L, discretised by a zero-order hold)",
+            ObserverKind::Discrete => "discrete (DARE of the sampled plant, predictor form)",
+        };
+        let residual = self
+            .observer_riccati_residual()
+            .map_or_else(|| "given L".to_string(), |r| format!("Riccati residual {r:.3e}"));
+        format!(
+            "observer: {kind}; spectral radius of Ao {:.6}; sampled loop radius {:.6}; {residual}",
+            self.observer_radius(),
+            a.max(b)
+        )
+    }
+
     /// The sampled closed loop's spectral radii with this design's own matrices.
     pub fn sampled_closed_loop_radii(&self) -> [f64; 2] {
         SampledLoop {
@@ -620,7 +638,8 @@ impl Design {
         .radii()
     }
 
-    /// The `design --json` object: exactly the agreed matrix keys plus residuals and warnings.
+    /// The `design --json` object: exactly the agreed matrix keys plus residuals, warnings and the
+    /// observer (kind, spectral radius of Ao, Riccati residual, sampled loop radius).
     pub fn to_json(&self) -> serde_json::Value {
         let mut obj = serde_json::Map::new();
         for (k, m) in self.matrices() {
@@ -631,6 +650,16 @@ impl Design {
             serde_json::to_value(&self.residuals).unwrap_or_default(),
         );
         obj.insert("warnings".into(), serde_json::json!(self.warnings));
+        let [loop1, loop0] = self.sampled_closed_loop_radii();
+        obj.insert(
+            "observer".into(),
+            serde_json::json!({
+                "kind": self.observer_kind().name(),
+                "spectral_radius": self.observer_radius(),
+                "riccati_residual": self.observer_riccati_residual(),
+                "sampled_loop_radius": loop1.max(loop0),
+            }),
+        );
         serde_json::Value::Object(obj)
     }
 

@@ -123,9 +123,23 @@ pub struct Report {
     pub accuracy: Accuracy,
     pub experiments: Vec<Row>,
     pub baseline: super::baseline::Baseline,
+    /// Which observer the design used (`design.observer`) and its radii.
+    pub observer: ObserverSummary,
     /// The observer's coordinates the plan chose and every candidate's cost.
     pub realization: Realization,
     pub plots: Vec<PlotRef>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct ObserverSummary {
+    /// "continuous" or "discrete".
+    pub kind: String,
+    /// Spectral radius of Ao.
+    pub spectral_radius: f64,
+    /// The sampled closed loop's (plant, observer, linear law), the worse of phi1 = 1 and 0.
+    pub sampled_loop_radius: f64,
+    /// The observer Riccati equation's relative residual (None for a given L).
+    pub riccati_residual: Option<f64>,
 }
 
 #[derive(Debug, Serialize)]
@@ -433,6 +447,16 @@ pub fn report(o: ReportOptions) -> Result<()> {
         accuracy,
         experiments,
         baseline,
+        observer: {
+            let d = &flow.design;
+            let [a, b] = d.sampled_closed_loop_radii();
+            ObserverSummary {
+                kind: d.observer_kind().name().into(),
+                spectral_radius: d.observer_radius(),
+                sampled_loop_radius: a.max(b),
+                riccati_residual: d.observer_riccati_residual(),
+            }
+        },
         realization: Realization {
             coordinates: flow.plan.coordinates,
             choice: flow.plan.realization.clone(),
@@ -715,6 +739,7 @@ fn document(r: &Report, plots: &[(&str, &str, String)], fx: &Trace, period: u64)
 
     let a = &r.accuracy;
     b.push(Block::Heading(2, "3. Accuracy".into()));
+    b.push(Block::Para(observer_text(&r.observer)));
     b.extend(realization_blocks(&r.realization));
     b.push(Block::Para(format!(
         "Formats in LabVIEW notation <+/-WL,IWL>. y (ADC code) {}, u_applied (DAC code - offset) {}. Bound = proven |value|, error = proven |fixed - exact|.",
@@ -827,6 +852,24 @@ fn document(r: &Report, plots: &[(&str, &str, String)], fx: &Trace, period: u64)
 
 /// Reads a report written earlier for the same Verilog, if any (for `run`'s closing lines).
 /// The observer's realization: the candidates the plan costed, in a table, and its reason.
+/// The design's observer in one sentence (`design.observer`).
+fn observer_text(o: &ObserverSummary) -> String {
+    let how = if o.kind == "discrete" {
+        "the discrete Kalman observer, designed on the sampled plant (DARE, predictor form)"
+    } else {
+        "the paper's continuous Kalman observer, discretised by a zero-order hold"
+    };
+    format!(
+        "Observer (`design.observer = \"{}\"`): {how}; spectral radius of Ao {:.6}, sampled closed loop {:.6}{}.",
+        o.kind,
+        o.spectral_radius,
+        o.sampled_loop_radius,
+        o.riccati_residual
+            .map(|r| format!(", Riccati residual {r:.1e}"))
+            .unwrap_or_default()
+    )
+}
+
 fn realization_blocks(r: &Realization) -> Vec<Block> {
     let mut b = vec![Block::Para(format!(
         "Observer realization: {} coordinates. The plan keeps the observer state in coordinates of its choosing (the law always acts on the physical estimates zhat, xihat) and costs each candidate by its own proven plan: the 25 x 18 multiplier slices one sample's products take (each on its cheaper ports), then the bits of every stored word.",

@@ -1,6 +1,6 @@
 //! Benchmarks Verilog files on real tools (xc5v and xc7 synthesis, ECP5 place and route) as a Markdown table.
 //!
-//! `cargo run --release -p avc-synth --example bench -- [--freq MHZ] [--no-pnr] [--json OUT] FILE.v...`
+//! `cargo run --release -p avc-synth --example bench -- [--freq MHZ] [--no-pnr] [--xc5v-only] [--json OUT] FILE.v...`
 //! Work files go to `target/avc-synth-bench/`. Exits non-zero when any run failed.
 
 use avc_synth::{
@@ -26,6 +26,7 @@ struct Row {
 fn main() {
     let mut freq = 40.0;
     let mut pnr = true;
+    let mut families = vec![XilinxFamily::Xc5v, XilinxFamily::Xc7];
     let mut json_out: Option<PathBuf> = None;
     let mut files = Vec::new();
     let mut args = std::env::args().skip(1);
@@ -38,9 +39,10 @@ fn main() {
                     .expect("--freq MHZ")
             }
             "--no-pnr" => pnr = false,
+            "--xc5v-only" => families = vec![XilinxFamily::Xc5v],
             "--json" => json_out = Some(args.next().expect("--json FILE").into()),
             "-h" | "--help" => {
-                eprintln!("usage: bench [--freq MHZ] [--no-pnr] [--json OUT] FILE.v...");
+                eprintln!("usage: bench [--freq MHZ] [--no-pnr] [--xc5v-only] [--json OUT] FILE.v...");
                 return;
             }
             _ => files.push(PathBuf::from(a)),
@@ -65,7 +67,10 @@ fn main() {
         }
     }
 
-    let rows: Vec<Row> = files.iter().map(|f| bench(f, &root, freq, pnr)).collect();
+    let rows: Vec<Row> = files
+        .iter()
+        .map(|f| bench(f, &root, freq, pnr, &families))
+        .collect();
     print_table(&rows, freq, pnr);
     if let Some(out) = json_out {
         let text = serde_json::to_string_pretty(&rows).expect("rows serialise");
@@ -82,7 +87,7 @@ fn fail(msg: &str) -> ! {
 }
 
 /// Runs one file: the two Xilinx syntheses on one thread while nextpnr runs on the other.
-fn bench(file: &Path, root: &Path, freq: f64, pnr: bool) -> Row {
+fn bench(file: &Path, root: &Path, freq: f64, pnr: bool, families: &[XilinxFamily]) -> Row {
     let mut row = Row {
         file: file.to_path_buf(),
         top: String::new(),
@@ -120,7 +125,7 @@ fn bench(file: &Path, root: &Path, freq: f64, pnr: bool) -> Row {
             })
         });
         let t = Instant::now();
-        for family in [XilinxFamily::Xc5v, XilinxFamily::Xc7] {
+        for &family in families {
             let dir = root.join(format!("{name}-{}", family.yosys_name()));
             match synth_xilinx(file, &top, family, &dir) {
                 Ok(s) if family == XilinxFamily::Xc5v => row.xc5v = Some(s),
