@@ -609,12 +609,15 @@ impl Design {
     pub fn observer_summary(&self) -> String {
         let [a, b] = self.sampled_closed_loop_radii();
         let kind = match self.observer_kind() {
-            ObserverKind::Continuous => "continuous (Kalman gain L, discretised by a zero-order hold)",
+            ObserverKind::Continuous => {
+                "continuous (Kalman gain L, discretised by a zero-order hold)"
+            }
             ObserverKind::Discrete => "discrete (DARE of the sampled plant, predictor form)",
         };
-        let residual = self
-            .observer_riccati_residual()
-            .map_or_else(|| "given L".to_string(), |r| format!("Riccati residual {r:.3e}"));
+        let residual = self.observer_riccati_residual().map_or_else(
+            || "given L".to_string(),
+            |r| format!("Riccati residual {r:.3e}"),
+        );
         format!(
             "observer: {kind}; spectral radius of Ao {:.6}; sampled loop radius {:.6}; {residual}",
             self.observer_radius(),

@@ -19,10 +19,11 @@
 //!   `bo_y = Bo_y * adc_lsb`.
 //! * With `design.observer = "discrete"` the audit solves the DARE itself, by another method
 //!   than the design's (the Riccati difference iteration, then Newton–Kleinman, on this
-//!   module's double-double zero-order hold of the augmented plant; `audit_discrete`), so
-//!   `ao = Ad - K Cbar`, `bo_u = Bd`, `bo_y = K` are checked against a solve that shares no
-//!   code with the design's; each entry is allowed the first-order effect of both solutions'
-//!   estimated forward error (one more Newton correction from each).
+//!   module's double-double zero-order hold of the augmented plant, then refined in
+//!   double-double; `audit_discrete`), so `ao = Ad - K Cbar`, `bo_u = Bd`, `bo_y = K` are
+//!   checked against a solve that shares no code with the design's; each entry is allowed four
+//!   times the distance of the audit's own f64 solve from its refined one (what double
+//!   precision reaches on that equation) on top of the zero-order hold's allowance.
 //! * In another realization (the plan's `map` non-empty) the basis is the hardware's own
 //!   quantised map `T`: `ao` must be `T^-1 Ao T` and `bo_u`, `bo_y` must be `T^-1 Bo`, each
 //!   entry allowed the first-order effect of the map's own rounding (see `realized_observer`).
@@ -50,6 +51,7 @@
 //!   exponential, i the entry's row) times the entry's folding scale, plus `4 eps |value|`.
 //!   The report gives the tolerance in LSB: it stays within a few hundredths above the half LSB.
 
+use crate::dd::{Dd, DdMat};
 use crate::FixedController;
 use avc_design::controller::FloatController;
 use avc_design::design::Observer;
@@ -281,122 +283,6 @@ fn with_condition(mut e: AuditEntry, what: String, ok: bool) -> AuditEntry {
     e
 }
 
-/// A double-double number hi + lo (|lo| <= ulp(hi) / 2): about 106 significant bits, so the
-/// recomputed zero-order hold carries no float error worth counting against a 25-bit word.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Dd {
-    hi: f64,
-    lo: f64,
-}
-
-impl Dd {
-    const ZERO: Dd = Dd { hi: 0.0, lo: 0.0 };
-    fn of(v: f64) -> Dd {
-        Dd { hi: v, lo: 0.0 }
-    }
-    fn two_sum(a: f64, b: f64) -> Dd {
-        let s = a + b;
-        let bb = s - a;
-        Dd {
-            hi: s,
-            lo: (a - (s - bb)) + (b - bb),
-        }
-    }
-    fn quick(a: f64, b: f64) -> Dd {
-        let s = a + b;
-        Dd {
-            hi: s,
-            lo: b - (s - a),
-        }
-    }
-    fn two_prod(a: f64, b: f64) -> Dd {
-        let p = a * b;
-        Dd {
-            hi: p,
-            lo: a.mul_add(b, -p),
-        }
-    }
-    fn add(self, o: Dd) -> Dd {
-        let s = Dd::two_sum(self.hi, o.hi);
-        let t = Dd::two_sum(self.lo, o.lo);
-        let u = Dd::quick(s.hi, s.lo + t.hi);
-        Dd::quick(u.hi, u.lo + t.lo)
-    }
-    fn mul(self, o: Dd) -> Dd {
-        let p = Dd::two_prod(self.hi, o.hi);
-        Dd::quick(p.hi, p.lo + (self.hi * o.lo + self.lo * o.hi))
-    }
-    fn neg(self) -> Dd {
-        Dd {
-            hi: -self.hi,
-            lo: -self.lo,
-        }
-    }
-    fn div_f64(self, b: f64) -> Dd {
-        let q1 = self.hi / b;
-        let r = self.add(Dd::two_prod(q1, b).neg());
-        let q2 = r.hi / b;
-        let r2 = r.add(Dd::two_prod(q2, b).neg());
-        let q3 = r2.hi / b;
-        Dd::quick(q1, q2).add(Dd::of(q3))
-    }
-    /// Exact scaling by a power of two.
-    fn scale(self, p2: f64) -> Dd {
-        Dd {
-            hi: self.hi * p2,
-            lo: self.lo * p2,
-        }
-    }
-}
-
-/// A square or rectangular double-double matrix, row-major.
-#[derive(Debug, Clone)]
-struct DdMat {
-    rows: usize,
-    cols: usize,
-    v: Vec<Dd>,
-}
-
-impl DdMat {
-    fn zeros(rows: usize, cols: usize) -> DdMat {
-        DdMat {
-            rows,
-            cols,
-            v: vec![Dd::ZERO; rows * cols],
-        }
-    }
-    fn identity(n: usize) -> DdMat {
-        let mut m = DdMat::zeros(n, n);
-        for i in 0..n {
-            m.v[i * n + i] = Dd::of(1.0);
-        }
-        m
-    }
-    fn at(&self, i: usize, j: usize) -> Dd {
-        self.v[i * self.cols + j]
-    }
-    fn set(&mut self, i: usize, j: usize, x: Dd) {
-        self.v[i * self.cols + j] = x;
-    }
-    fn mul(&self, o: &DdMat) -> DdMat {
-        let mut out = DdMat::zeros(self.rows, o.cols);
-        for i in 0..self.rows {
-            for j in 0..o.cols {
-                let mut acc = Dd::ZERO;
-                for k in 0..self.cols {
-                    acc = acc.add(self.at(i, k).mul(o.at(k, j)));
-                }
-                out.set(i, j, acc);
-            }
-        }
-        out
-    }
-    fn to_f64(&self, i: usize, j: usize) -> f64 {
-        let x = self.at(i, j);
-        x.hi + x.lo
-    }
-}
-
 /// exp(M) in double-double: a Taylor series on M / 2^s (|M / 2^s|_inf <= 1/2), then s squarings.
 fn expm(m: &DdMat) -> DdMat {
     let n = m.rows;
@@ -467,18 +353,33 @@ fn observer(spec: &Spec, d: &Design) -> Result<(Mat, Mat, Mat, ObserverFloat), A
             Ok((ao, bo_u, bo_y, float))
         }
         Observer::Discrete(_) => {
-            let (ad, bd, _, allowance) = zoh_observer(spec, d, None);
+            let e = observer_exponential(spec, d, None);
+            let nx = d.Ao.nrows();
+            let allowance: Vec<f64> = (0..nx).map(|i| zoh_row_allowance(&e, i)).collect();
             let p = &d.plant;
             let (n, m) = (p.A.nrows(), p.B.ncols());
-            let cbar = Mat::from_fn(m, ad.nrows(), |c, j| if j < n { p.C[(c, j)] } else { 0.0 });
-            crate::audit_discrete::observer(spec, (&ad, &bd, &allowance), (&cbar, n))
+            let cbar = Mat::from_fn(m, nx, |c, j| if j < n { p.C[(c, j)] } else { 0.0 });
+            crate::audit_discrete::observer(spec, &e, &allowance, (&cbar, n))
         }
     }
 }
 
-/// The zero-order hold of the observer in continuous time (gain `l`), or of the augmented plant
-/// alone (`l` None: then Ao is Ad, Bo_u is Bd and Bo_y is zero).
+/// The zero-order hold of the observer in continuous time (gain `l`): (Ao, Bo_u, Bo_y, float
+/// allowance per row).
 fn zoh_observer(spec: &Spec, d: &Design, l: Option<&Mat>) -> (Mat, Mat, Mat, Vec<f64>) {
+    let e = observer_exponential(spec, d, l);
+    let nx = d.Ao.nrows();
+    let m = d.plant.B.ncols();
+    let ao = Mat::from_fn(nx, nx, |i, j| e.to_f64(i, j));
+    let bo_u = Mat::from_fn(nx, m, |i, c| e.to_f64(i, nx + c));
+    let bo_y = Mat::from_fn(nx, m, |i, c| e.to_f64(i, nx + m + c));
+    let allowance = (0..nx).map(|i| zoh_row_allowance(&e, i)).collect();
+    (ao, bo_u, bo_y, allowance)
+}
+
+/// exp(M ts) in double-double, M = [[Aobs, Bu, -L], [0, 0, 0]], Aobs = [[A, -B Lambda],
+/// [0, Omega]] + L [C, 0]; with `l` None the augmented plant alone (its top rows are Ad, Bd).
+pub(crate) fn observer_exponential(spec: &Spec, d: &Design, l: Option<&Mat>) -> DdMat {
     let p = &d.plant;
     let (n, m) = (p.A.nrows(), p.B.ncols());
     let om = omega(spec);
@@ -487,7 +388,6 @@ fn zoh_observer(spec: &Spec, d: &Design, l: Option<&Mat>) -> (Mat, Mat, Mat, Vec
     let ts = spec.law.sample_period;
     let size = nx + 2 * m;
     let gain = |i: usize, c: usize| l.map_or(0.0, |l| l[(i, c)]);
-    // M = [[Aobs, Bu, -L], [0, 0, 0]] * ts, Aobs = [[A, -B Lambda], [0, Omega]] + L [C, 0].
     let mut big = DdMat::zeros(size, size);
     for i in 0..nx {
         for j in 0..nx {
@@ -516,12 +416,7 @@ fn zoh_observer(spec: &Spec, d: &Design, l: Option<&Mat>) -> (Mat, Mat, Mat, Vec
             big.set(i, nx + m + c, Dd::two_prod(-gain(i, c), ts));
         }
     }
-    let e = expm(&big);
-    let ao = Mat::from_fn(nx, nx, |i, j| e.to_f64(i, j));
-    let bo_u = Mat::from_fn(nx, m, |i, c| e.to_f64(i, nx + c));
-    let bo_y = Mat::from_fn(nx, m, |i, c| e.to_f64(i, nx + m + c));
-    let allowance = (0..nx).map(|i| zoh_row_allowance(&e, i)).collect();
-    (ao, bo_u, bo_y, allowance)
+    expm(&big)
 }
 
 /// The float allowance of each recomputed observer entry, per row of Ao, Bo_u and Bo_y (before

@@ -7,14 +7,14 @@
 //! from Wd until its gain is stabilising and the change is small, then takes Newton–Kleinman
 //! steps, each a Stein equation dS - Ac dS Ac^T = R(S) solved by Smith's doubling.
 //!
-//! The float allowance of every entry is first order: the audit's own forward error (one more
-//! Newton correction from its S) plus what a backward-stable f64 solve may leave in S (a residual
-//! of `8 N eps` times the equation's terms, carried into S by the Stein operator's inverse,
-//! estimated by `||stein(Ac, I)||`), carried through K = Ad S Cbar^T G^-1 (G = Cbar S Cbar^T +
-//! Vd) and Ao = Ad - K Cbar with the zero-order hold's own row allowance. The design's S is not
-//! read: measuring it against the audit's equation would let the allowance absorb the error.
+//! S is then refined in double-double (Hewer's iteration, the residual evaluated in
+//! double-double), so the audit's own Ao, K carry no float error worth counting; the design's
+//! words come from an f64 solve, and each is allowed four times the distance of the audit's own
+//! f64 solve from the refined one (what double precision reaches on this equation: the DARE's
+//! conditioning grows as the observer's radius nears 1), plus the zero-order hold's row error.
 
 use crate::audit::{AuditError, ObserverFloat};
+use crate::dd::{Dd, DdMat};
 use avc_design::linalg::Mat;
 use avc_design::Spec;
 
@@ -115,47 +115,93 @@ fn solve(ad: &Mat, cbar: &Mat, wd: &Mat, vd: &Mat) -> Result<Mat, AuditError> {
     Ok(s)
 }
 
-/// The discrete observer (Ao, Bo_u, Bo_y, their float allowances per row) from the audit's own zero-order
-/// hold (Ad, Bd, its row allowance).
+/// S refined in double-double by Hewer's iteration in correction form: with K = K(S) in f64,
+/// the residual R = Ac S Ac^T + K Vd K^T + Wd - S (Ac = Ad - K Cbar) is evaluated in
+/// double-double (it is stationary in K, so K's own rounding enters at second order only), and
+/// the Stein correction dS - Ac dS Ac^T = R is solved in f64.
+fn refine(
+    ad: &DdMat,
+    cbar: &Mat,
+    (wd, vd): (&DdMat, &DdMat),
+    start: &Mat,
+) -> Result<DdMat, AuditError> {
+    let fail = |why: &str| AuditError::Discrete(why.to_string());
+    let c = DdMat::of(cbar);
+    let mut s = DdMat::of(start);
+    for _ in 0..6 {
+        let k =
+            gain(ad, &c, vd, &s).ok_or_else(|| fail("the innovation covariance is singular"))?;
+        let kd = DdMat::of(&k);
+        let ac = ad.add(&kd.mul(&c), -1.0);
+        let r = ac
+            .mul(&s)
+            .mul(&ac.transpose())
+            .add(&kd.mul(vd).mul(&kd.transpose()), 1.0)
+            .add(wd, 1.0)
+            .add(&s, -1.0);
+        let r = r.to_mat();
+        let ds = stein(&ac.to_mat(), &((&r + r.transpose()) * 0.5))
+            .ok_or_else(|| fail("the refined S is not stabilising"))?;
+        s = s.add(&DdMat::of(&ds), 1.0);
+        if ds.norm() <= 1e-30 * s.to_mat().norm() {
+            break;
+        }
+    }
+    Ok(s)
+}
+
+/// K = Ad S Cbar^T (Cbar S Cbar^T + Vd)^-1 from double-double factors (the m x m solve in f64).
+fn gain(ad: &DdMat, c: &DdMat, vd: &DdMat, s: &DdMat) -> Option<Mat> {
+    let sc = s.mul(&c.transpose());
+    let m = ad.mul(&sc).to_mat();
+    let g = c.mul(&sc).add(vd, 1.0).to_mat();
+    Some(m * g.try_inverse()?)
+}
+
+/// The discrete observer (Ao, Bo_u, Bo_y, their float allowances per row) from the audit's own
+/// double-double exponential `e` of the augmented plant (Ad, Bd in its top rows; `zoh_float` its
+/// row allowance).
 pub(crate) fn observer(
     spec: &Spec,
-    (ad, bd, zoh_float): (&Mat, &Mat, &[f64]),
+    e: &DdMat,
+    zoh_float: &[f64],
     (cbar, n): (&Mat, usize),
 ) -> Result<(Mat, Mat, Mat, ObserverFloat), AuditError> {
-    let nx = ad.nrows();
+    let fail = |why: &str| AuditError::Discrete(why.to_string());
     let m = cbar.nrows();
+    let nx = cbar.ncols();
     let ts = spec.law.sample_period;
     let (w, v) = weights(spec, n, nx - n, m);
-    let (wd, vd) = (w * ts, v / ts);
-    let s = solve(ad, cbar, &wd, &vd)?;
-    let fail = |why: &str| AuditError::Discrete(why.to_string());
-    let own_error = correction(ad, cbar, &wd, &vd, &s)
-        .ok_or_else(|| fail("the audit's own S is not stabilising"))?;
-    // Any backward-stable f64 solve (the design's included) leaves a residual of a few N eps of
-    // the equation's terms; the Stein operator's inverse carries it into S.
-    let (_, k, ac) = riccati_at(ad, cbar, &wd, &vd, &s)
-        .ok_or_else(|| fail("the innovation covariance is singular"))?;
-    let terms = ad.norm().powi(2) * s.norm()
-        + s.norm()
-        + wd.norm()
-        + (&k * cbar * &s * ad.transpose()).norm();
-    let backward = 8.0 * nx as f64 * EPS * terms;
-    let stein_gain = stein(&ac, &Mat::identity(nx, nx))
-        .ok_or_else(|| fail("the Stein operator of the audit's S is singular"))?
-        .norm();
-    let e_s = abs(&own_error) + Mat::from_element(nx, nx, backward * stein_gain);
-    let g_inv = (cbar * &s * cbar.transpose() + &vd)
-        .try_inverse()
-        .ok_or_else(|| fail("the innovation covariance is singular"))?;
-    let k = ad * &s * cbar.transpose() * &g_inv;
-    let ao = ad - &k * cbar;
-    let e_ad = Mat::from_fn(nx, nx, |i, _| zoh_float[i]);
-    let ct_g = abs(&(cbar.transpose() * &g_inv));
+    let ad_dd = e.block(0, 0, nx, nx);
+    let ad = ad_dd.to_mat();
+    let bd = e.block(0, nx, nx, m).to_mat();
+    // The f64 solve: what a careful double-precision design reaches on this equation.
+    let s_f64 = solve(&ad, cbar, &(&w * ts), &(&v / ts))?;
+    let k_f64 = riccati_at(&ad, cbar, &(&w * ts), &(&v / ts), &s_f64)
+        .ok_or_else(|| fail("the innovation covariance is singular"))?
+        .1;
+    // Wd = W Ts, Vd = V / Ts exactly (double-double), then S to double-double accuracy.
+    let diag = |v: &Mat, f: &dyn Fn(f64) -> Dd| {
+        let mut out = DdMat::zeros(v.nrows(), v.ncols());
+        for i in 0..v.nrows() {
+            out.set(i, i, f(v[(i, i)]));
+        }
+        out
+    };
+    let wd = diag(&w, &|x| Dd::two_prod(x, ts));
+    let vd = diag(&v, &|x| Dd::of(x).div_f64(ts));
+    let s = refine(&ad_dd, cbar, (&wd, &vd), &s_f64)?;
+    let c = DdMat::of(cbar);
+    let k =
+        gain(&ad_dd, &c, &vd, &s).ok_or_else(|| fail("the innovation covariance is singular"))?;
+    let ao = ad_dd.add(&DdMat::of(&k).mul(&c), -1.0).to_mat();
+    // The design's words come from an f64 solve: allowed four times the distance of the audit's
+    // own f64 solve from the refined one, plus the last K's rounding and the hold's row error.
     let rounding = 8.0 * nx as f64 * EPS;
-    let e_k = &e_ad * abs(&s) * &ct_g
-        + (abs(ad) + abs(&k) * abs(cbar)) * &e_s * &ct_g
-        + abs(ad) * abs(&s) * &ct_g * rounding;
-    let e_ao = &e_ad + &e_k * abs(cbar) + abs(&k) * abs(cbar) * rounding;
+    let e_k = (&k_f64 - &k).abs() * 4.0 + abs(&k) * rounding;
+    let e_ao = Mat::from_fn(nx, nx, |i, _| zoh_float[i])
+        + &e_k * abs(cbar)
+        + (abs(&ad) + abs(&k) * abs(cbar)) * rounding;
     let rows = |e: &Mat| -> Vec<f64> {
         (0..nx)
             .map(|i| e.row(i).iter().copied().fold(zoh_float[i], f64::max))
@@ -166,5 +212,5 @@ pub(crate) fn observer(
         bo_u: zoh_float.to_vec(),
         bo_y: rows(&e_k),
     };
-    Ok((ao, bd.clone(), k, float))
+    Ok((ao, bd, k, float))
 }

@@ -12,6 +12,7 @@ pub mod audit;
 mod audit_discrete;
 pub mod bank;
 pub mod basis;
+mod dd;
 pub mod exact;
 
 use avc_design::controller::{Controller, Status};

@@ -11,7 +11,7 @@ use fixed_model::audit::{audit, end_to_end, AuditReport};
 /// observer discretises to an unstable Ao (spectral radius about 1.48), which the planner refuses
 /// (no range can be proven), so there is no plan to audit; `examples_plan_or_are_known_refusals`
 /// pins that.
-const PLANNED: [&str; 11] = [
+const PLANNED: [&str; 12] = [
     "fast-observer-4state",
     "fast-observer-6state",
     "paper-10hz",
@@ -22,6 +22,7 @@ const PLANNED: [&str; 11] = [
     "paper-17hz",
     "paper-frequency-steps",
     "random-3state-2freq",
+    "structure-12state",
     "two-channel",
 ];
 
@@ -336,7 +337,7 @@ fn a_wrong_io_scaling_fails_on_the_folded_coefficients() {
 /// Measured on every planned example (commit of this test); each tolerance is today's figure plus
 /// 50 % rounded up to a whole LSB, and twice today's attenuation difference rounded up to the
 /// next 0.0005 (at least 0.0005, i.e. 0.05 percentage points).
-const END_TO_END: [(&str, f64, f64); 10] = [
+const END_TO_END: [(&str, f64, f64); 11] = [
     // (name, u tolerance in DAC LSB, attenuation tolerance)   today: u LSB, attenuation diff
     ("fast-observer-4state", 2.0, 0.0005), // 0.89, 0.000037
     ("fast-observer-6state", 2.0, 0.0005), // 1.01, 0.000002
@@ -347,6 +348,7 @@ const END_TO_END: [(&str, f64, f64); 10] = [
     ("paper-15hz", 28.0, 0.0025),          // 18.04, 0.001049
     ("paper-17hz", 28.0, 0.003),           // 18.47, 0.001289
     ("random-3state-2freq", 3.0, 0.0005),  // 1.45, 0.0000011
+    ("structure-12state", 2.0, 0.001),     // 0.88, 0.000173
     // Scaled modal coordinates with 18-bit coefficients (the design's needed 25): the law's
     // 18-bit lambda moves lx by a few codes, so u strays further from the float loop's while
     // the attenuation stays as close.
@@ -381,11 +383,16 @@ fn fixed_loop_stays_near_the_float_loop() {
 
 /// The discrete observer's words are checked against the audit's own DARE solve: a design made
 /// with a measurement noise 0.1 % off (so its S, K and Ao are the solution of another equation)
-/// fails on ao and bo_y, while the allowance for both solves' float error stays near one LSB
-/// (measured: ao 1.17 / 1.14 LSB, bo_y 0.52 / 0.51 LSB with the half LSB).
+/// fails on ao and bo_y, while the allowance for the design's float error stays near one LSB
+/// (measured with the half LSB: 0.50 for both fast-observer plants; structure-12state ao 1.31,
+/// bo_y 0.51: its 18 x 18 DARE is worse conditioned, radius 0.998).
 #[test]
 fn the_audit_solves_the_discrete_riccati_equation_itself() {
-    for name in ["fast-observer-4state", "fast-observer-6state"] {
+    for name in [
+        "fast-observer-4state",
+        "fast-observer-6state",
+        "structure-12state",
+    ] {
         let (spec, _, _, report) = audited(name);
         assert!(report.passed(), "{report}");
         // In the design's own coordinates, so the words are Ao and K themselves.

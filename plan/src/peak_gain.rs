@@ -6,6 +6,9 @@ use nalgebra::{DMatrix, DVector};
 /// so the relative rounding error is far below this).
 const FLOAT_MARGIN: f64 = 1.0 + 1e-9;
 
+/// Steps between two checks of ||A^k|| in [`PeakGain::new`].
+const STRIDE: usize = 16;
+
 /// Impulse-response data of x[k+1] = A x[k] + B v[k], x[0] = 0, with |v_j| <= bound_j.
 ///
 /// Nothing is stored per step: the horizon K is found first (and refused up front when the
@@ -114,26 +117,63 @@ impl PeakGain {
         }
         let scale = DMatrix::from_diagonal(&DVector::from_column_slice(bounds));
         let g0 = b * scale;
+        let n = a.nrows();
+        // ||A^k|| is checked every STRIDE steps by one product with A^STRIDE (the n x n power
+        // dominates the cost, the n x m responses are cheap); once it is small enough, the
+        // steps since the last check are walked one by one for the first k of that stride where
+        // it holds. Any K with ||A^K|| <= 1e-12 proves the bound; ||A^k|| of a lightly damped
+        // mode oscillates, so K can be a little later than the very first such k.
+        let mut stride_power = DMatrix::<f64>::identity(n, n);
+        for _ in 0..STRIDE {
+            stride_power = a * &stride_power;
+        }
         let mut g = g0.clone();
-        let mut power = DMatrix::<f64>::identity(a.nrows(), a.nrows());
+        let mut checked = DMatrix::<f64>::identity(n, n);
+        let mut checked_step = 0;
+        // head_mass after t steps, for t in checked_step..=step
+        let mut masses = Vec::with_capacity(STRIDE + 1);
         let mut head_mass = 0.0;
+        masses.push(head_mass);
         for step in 0..max_steps {
             head_mass += (0..g.ncols()).map(|j| g.column(j).amax()).sum::<f64>();
             g = a * &g;
-            power = a * &power;
+            masses.push(head_mass);
+            if !head_mass.is_finite() {
+                return Err(PeakGainError::Overflow { step });
+            }
+            if step + 1 - checked_step < STRIDE && step + 1 < max_steps {
+                continue;
+            }
+            let power = if step + 1 - checked_step == STRIDE {
+                &stride_power * &checked
+            } else {
+                (checked_step..=step).fold(checked.clone(), |p, _| a * p)
+            };
             let ck = inf_norm(&power);
-            if !ck.is_finite() || power.iter().any(|v| !v.is_finite()) || !head_mass.is_finite() {
+            if !ck.is_finite() || power.iter().any(|v| !v.is_finite()) {
                 return Err(PeakGainError::Overflow { step });
             }
             if ck <= 1e-12 {
-                return Ok(PeakGain {
-                    a: a.clone(),
-                    g0,
-                    steps: step + 1,
-                    tail_factor: ck / (1.0 - ck),
-                    head_mass,
-                });
+                // The first k in (checked_step, step + 1] with ||A^k|| <= 1e-12.
+                let mut p = checked.clone();
+                for k in checked_step + 1..=step + 1 {
+                    p = a * p;
+                    let c = inf_norm(&p);
+                    if c <= 1e-12 {
+                        return Ok(PeakGain {
+                            a: a.clone(),
+                            g0,
+                            steps: k,
+                            tail_factor: c / (1.0 - c),
+                            head_mass: masses[k - checked_step],
+                        });
+                    }
+                }
             }
+            checked = power;
+            checked_step = step + 1;
+            masses.clear();
+            masses.push(head_mass);
         }
         Err(PeakGainError::TooManySteps {
             needed: None,
@@ -189,6 +229,56 @@ pub fn inf_norm(m: &DMatrix<f64>) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The bound on x with ||A^k|| checked at every step (the first k with ||A^k|| <= 1e-12).
+    fn every_step_bound(a: &DMatrix<f64>, g0: &DMatrix<f64>) -> (usize, f64) {
+        let (mut g, mut power, mut mass) =
+            (g0.clone(), DMatrix::identity(a.nrows(), a.nrows()), 0.0);
+        let mut head = vec![0.0; a.nrows()];
+        for step in 0.. {
+            mass += (0..g.ncols()).map(|j| g.column(j).amax()).sum::<f64>();
+            for (i, h) in head.iter_mut().enumerate() {
+                *h += g.row(i).iter().map(|v| v.abs()).sum::<f64>();
+            }
+            g = a * &g;
+            power = a * &power;
+            let ck = inf_norm(&power);
+            if ck <= 1e-12 {
+                let tail = ck / (1.0 - ck) * mass;
+                return (
+                    step + 1,
+                    head.iter().fold(0.0, |m, h| f64::max(m, h + tail)),
+                );
+            }
+        }
+        unreachable!()
+    }
+
+    #[test]
+    fn strided_horizon_bounds_as_every_step_does() {
+        // ||A^k||_inf of a rotation oscillates: the strided check may take a later k than the
+        // first, never an earlier one, and the bound is the same to far below a format's step.
+        for (r, w) in [(0.995, 0.3), (0.02, 1.0), (0.9999, 0.01)] {
+            let (c, s) = (r * f64::cos(w), r * f64::sin(w));
+            let a = DMatrix::from_row_slice(2, 2, &[c, -s, s, c]);
+            let b = DMatrix::from_row_slice(2, 1, &[1.0, 0.5]);
+            let pg = PeakGain::new(&a, &b, &[1.0], 1_000_000).unwrap();
+            let (first, bound) = every_step_bound(&a, &b);
+            assert!(
+                pg.steps >= first && pg.steps < first + first / 50 + STRIDE,
+                "{} vs {first}",
+                pg.steps
+            );
+            let mut p = DMatrix::identity(2, 2);
+            for _ in 0..pg.steps {
+                p = &a * p;
+            }
+            assert!(inf_norm(&p) <= 1e-12);
+            let got = pg.state_bounds().into_iter().fold(0.0, f64::max);
+            let bound = bound * FLOAT_MARGIN;
+            assert!((got - bound).abs() <= 1e-11 * bound, "{got} vs {bound}");
+        }
+    }
 
     #[test]
     fn first_order_matches_geometric_series() {
