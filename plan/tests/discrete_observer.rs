@@ -19,7 +19,7 @@ fn fast_observer_plants_plan_with_the_discrete_observer_only() {
         assert_eq!(spec.design.observer, ObserverKind::Discrete, "{name}");
         let d = design(&spec).expect("design");
         let p = plan(&spec, &d, PlanKind::Analysed).unwrap_or_else(|e| panic!("{name}: {e}"));
-        assert!(p.coefficients().len() > 0);
+        assert!(!p.coefficients().is_empty());
         let [a, b] = d.sampled_closed_loop_radii();
         assert_eq!(format!("{:.6}", a.max(b)), discrete_radius, "{name}");
 
