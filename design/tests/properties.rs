@@ -142,3 +142,45 @@ fn default_float_loop_attenuates_10hz() {
     let att = avc_design::workpiece::attenuation(&off, &on, 0, 2000);
     assert!(att > 0.6, "attenuation {att}");
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 32, .. ProptestConfig::default() })]
+    /// The discrete observer on random plants: its DARE holds (residual recomputed here from S),
+    /// K is the gain of S, Ao = Ad - K Cbar with Ad, Bd the hold of the augmented plant, and the
+    /// observer is stable; or the sampled pair is refused as not detectable.
+    #[test]
+    fn random_plants_discrete_observer(n in 2usize..=6, m in 1usize..=2, vals in prop::collection::vec(-1.0f64..1.0, 97)) {
+        let mut spec = random_spec(n, m, &vals);
+        spec.design.observer = avc_design::spec::ObserverKind::Discrete;
+        match design(&spec) {
+            Ok(d) => {
+                let avc_design::design::Observer::Discrete(o) = &d.observer else {
+                    panic!("not discrete");
+                };
+                let r = d.r();
+                let ts = spec.law.sample_period;
+                let cbar = avc_design::linalg::block(&[&[&d.plant.C, &Mat::zeros(m, r)]]);
+                let w = Mat::from_diagonal(&nalgebra::DVector::from_vec([vec![1e-4 * ts; n], vec![1e-2 * ts; r]].concat()));
+                let v = Mat::identity(m, m) * (1e-4 / ts);
+                let g = (&cbar * &o.S * cbar.transpose() + &v).try_inverse().unwrap();
+                let res = relative_residual(&[
+                    term(1.0, &[&o.Ad, &o.S, &o.Ad.transpose()]),
+                    term(-1.0, &[&o.S]),
+                    term(-1.0, &[&o.Ad, &o.S, &cbar.transpose(), &g, &cbar, &o.S, &o.Ad.transpose()]),
+                    term(1.0, &[&w]),
+                ]);
+                prop_assert!(res < TOL, "DARE residual {}", res);
+                let k = &o.Ad * &o.S * cbar.transpose() * &g;
+                prop_assert!((&k - &o.K).norm() <= 1e-12 * k.norm());
+                prop_assert!((&o.Ad - &o.K * &cbar - &d.Ao).norm() <= 1e-14 * o.Ad.norm());
+                prop_assert_eq!(&d.Bo_u, &o.Bd);
+                prop_assert_eq!(&d.Bo_y, &o.K);
+                prop_assert!(avc_design::linalg::spectral_radius(&d.Ao) < 1.0);
+            }
+            Err(e) => {
+                let msg = e.to_string();
+                prop_assume!(msg.contains("not detectable") || msg.contains("transmission zero"), "unexpected: {}", msg);
+            }
+        }
+    }
+}
