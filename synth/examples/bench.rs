@@ -42,7 +42,9 @@ fn main() {
             "--xc5v-only" => families = vec![XilinxFamily::Xc5v],
             "--json" => json_out = Some(args.next().expect("--json FILE").into()),
             "-h" | "--help" => {
-                eprintln!("usage: bench [--freq MHZ] [--no-pnr] [--xc5v-only] [--json OUT] FILE.v...");
+                eprintln!(
+                    "usage: bench [--freq MHZ] [--no-pnr] [--xc5v-only] [--json OUT] FILE.v..."
+                );
                 return;
             }
             _ => files.push(PathBuf::from(a)),
@@ -71,7 +73,7 @@ fn main() {
         .iter()
         .map(|f| bench(f, &root, freq, pnr, &families))
         .collect();
-    print_table(&rows, freq, pnr);
+    print_table(&rows, freq, pnr, families.contains(&XilinxFamily::Xc7));
     if let Some(out) = json_out {
         let text = serde_json::to_string_pretty(&rows).expect("rows serialise");
         std::fs::write(&out, text).unwrap_or_else(|e| fail(&format!("{}: {e}", out.display())));
@@ -149,8 +151,10 @@ fn bench(file: &Path, root: &Path, freq: f64, pnr: bool, families: &[XilinxFamil
     row
 }
 
-fn print_table(rows: &[Row], freq: f64, pnr: bool) {
+fn print_table(rows: &[Row], freq: f64, pnr: bool, xc7: bool) {
     let opt = |v: Option<u64>| v.map_or("error".to_owned(), |n| n.to_string());
+    // A family not run (--xc5v-only) is "-", not an error.
+    let opt7 = |v: Option<u64>| if xc7 { opt(v) } else { "-".to_owned() };
     println!(
         "| file | top | xc5v LUT | xc5v FF | xc5v DSP48E | xc5v carry | xc5v BRAM | xc7 LUT | xc7 FF | xc7 DSP48E1 | ECP5 device | ECP5 LUT4 | ECP5 FF | MULT18 | DP16KD | Fmax MHz (target {freq}) | synth s | P&R s |"
     );
@@ -175,9 +179,9 @@ fn print_table(rows: &[Row], freq: f64, pnr: bool) {
             opt(x5.map(|s| s.dsp)),
             opt(x5.map(|s| s.carry)),
             opt(x5.map(|s| s.bram)),
-            opt(x7.map(|s| s.lut)),
-            opt(x7.map(|s| s.ff)),
-            opt(x7.map(|s| s.dsp)),
+            opt7(x7.map(|s| s.lut)),
+            opt7(x7.map(|s| s.ff)),
+            opt7(x7.map(|s| s.dsp)),
             pnr_cell(&|s| format!("{:?}", s.device)),
             pnr_cell(&|s| s.lut4.to_string()),
             pnr_cell(&|s| s.ff.to_string()),
