@@ -291,7 +291,7 @@ fn a_refused_sampled_loop_names_the_fields_and_the_direction() {
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     let e = stderr(&o);
     assert!(
-        e.contains("a larger design.observer_measurement_noise")
+        e.contains("raise design.observer_measurement_noise")
             && e.contains("a smaller law.sample_period, now 10 time units"),
         "{e}"
     );

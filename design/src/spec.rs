@@ -112,11 +112,49 @@ pub struct DesignSpec {
     /// diag V, length q; default 1e-4.
     #[serde(default)]
     pub observer_measurement_noise: Option<Vec<f64>>,
+    /// How the Kalman observer is designed: "continuous" (the paper's: continuous Riccati, then
+    /// discretised) or "discrete" (the discrete Riccati equation of the sampled plant, stable at
+    /// any sample period where the sampled pair is detectable).
+    #[serde(default)]
+    pub observer: ObserverKind,
     #[serde(default)]
     pub given: GivenSpec,
     /// `[design.lqr]`: the weights of the plant-only LQR baseline (`lqr_design`); None: its defaults.
     #[serde(default)]
     pub lqr: Option<crate::lqr_design::LqrWeights>,
+}
+
+/// See [`DesignSpec::observer`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObserverKind {
+    #[default]
+    Continuous,
+    Discrete,
+}
+
+impl<'de> Deserialize<'de> for ObserverKind {
+    // By hand, so that a misspelling names the field and both choices.
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let text = String::deserialize(d)?;
+        match text.as_str() {
+            "continuous" => Ok(ObserverKind::Continuous),
+            "discrete" => Ok(ObserverKind::Discrete),
+            _ => Err(serde::de::Error::custom(format!(
+                "spec field `design.observer`: must be \"continuous\" (the paper's continuous Kalman observer, discretised) or \"discrete\" (the discrete Riccati equation of the sampled plant), got {text:?}"
+            ))),
+        }
+    }
+}
+
+impl ObserverKind {
+    /// The spec's spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            ObserverKind::Continuous => "continuous",
+            ObserverKind::Discrete => "discrete",
+        }
+    }
 }
 
 fn default_epsilon() -> f64 {
@@ -133,6 +171,7 @@ impl Default for DesignSpec {
             sigma: default_sigma(),
             observer_process_noise: None,
             observer_measurement_noise: None,
+            observer: ObserverKind::default(),
             given: GivenSpec::default(),
             lqr: None,
         }
@@ -882,6 +921,12 @@ impl Spec {
             w.validate()?;
         }
         let g = &d.given;
+        if d.observer == ObserverKind::Discrete && g.L.is_some() {
+            return Err(field(
+                "design.observer",
+                "\"discrete\" designs its own sampled gain; design.given.L is a continuous-time gain (drop one of the two)",
+            ));
+        }
         let given: [(&str, &Option<Rows>, usize, usize); 6] = [
             ("design.given.Phi", &g.Phi, n, r),
             ("design.given.Lambda", &g.Lambda, m, r),

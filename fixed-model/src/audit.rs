@@ -17,6 +17,13 @@
 //!   discretised over `law.sample_period` by this module's own zero-order hold (Taylor series
 //!   with scaling and squaring on the augmented matrix). Then `bo_u = Bo_u * dac_lsb`,
 //!   `bo_y = Bo_y * adc_lsb`.
+//! * With `design.observer = "discrete"` the audit solves the DARE itself, by another method
+//!   than the design's (the Riccati difference iteration, then Newton–Kleinman, on this
+//!   module's double-double zero-order hold of the augmented plant, then refined in
+//!   double-double; `audit_discrete`), so `ao = Ad - K Cbar`, `bo_u = Bd`, `bo_y = K` are
+//!   checked against a solve that shares no code with the design's; each entry is allowed four
+//!   times the distance of the audit's own f64 solve from its refined one (what double
+//!   precision reaches on that equation) on top of the zero-order hold's allowance.
 //! * In another realization (the plan's `map` non-empty) the basis is the hardware's own
 //!   quantised map `T`: `ao` must be `T^-1 Ao T` and `bo_u`, `bo_y` must be `T^-1 Bo`, each
 //!   entry allowed the first-order effect of the map's own rounding (see `realized_observer`).
@@ -44,8 +51,10 @@
 //!   exponential, i the entry's row) times the entry's folding scale, plus `4 eps |value|`.
 //!   The report gives the tolerance in LSB: it stays within a few hundredths above the half LSB.
 
+use crate::dd::{Dd, DdMat};
 use crate::FixedController;
 use avc_design::controller::FloatController;
+use avc_design::design::Observer;
 use avc_design::linalg::Mat;
 use avc_design::spec::LawForm;
 use avc_design::workpiece;
@@ -69,6 +78,8 @@ pub enum AuditError {
     NonFinite { name: String, value: f64 },
     #[error("closed-loop run failed: {0}")]
     Simulation(String),
+    #[error("the audit's own discrete observer could not be computed: {0}")]
+    Discrete(String),
     #[error("the plan's {0} basis cannot be recomputed from the design's observer (a repeated eigenvalue, or a peak gain that does not settle)")]
     Basis(String),
 }
@@ -272,122 +283,6 @@ fn with_condition(mut e: AuditEntry, what: String, ok: bool) -> AuditEntry {
     e
 }
 
-/// A double-double number hi + lo (|lo| <= ulp(hi) / 2): about 106 significant bits, so the
-/// recomputed zero-order hold carries no float error worth counting against a 25-bit word.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Dd {
-    hi: f64,
-    lo: f64,
-}
-
-impl Dd {
-    const ZERO: Dd = Dd { hi: 0.0, lo: 0.0 };
-    fn of(v: f64) -> Dd {
-        Dd { hi: v, lo: 0.0 }
-    }
-    fn two_sum(a: f64, b: f64) -> Dd {
-        let s = a + b;
-        let bb = s - a;
-        Dd {
-            hi: s,
-            lo: (a - (s - bb)) + (b - bb),
-        }
-    }
-    fn quick(a: f64, b: f64) -> Dd {
-        let s = a + b;
-        Dd {
-            hi: s,
-            lo: b - (s - a),
-        }
-    }
-    fn two_prod(a: f64, b: f64) -> Dd {
-        let p = a * b;
-        Dd {
-            hi: p,
-            lo: a.mul_add(b, -p),
-        }
-    }
-    fn add(self, o: Dd) -> Dd {
-        let s = Dd::two_sum(self.hi, o.hi);
-        let t = Dd::two_sum(self.lo, o.lo);
-        let u = Dd::quick(s.hi, s.lo + t.hi);
-        Dd::quick(u.hi, u.lo + t.lo)
-    }
-    fn mul(self, o: Dd) -> Dd {
-        let p = Dd::two_prod(self.hi, o.hi);
-        Dd::quick(p.hi, p.lo + (self.hi * o.lo + self.lo * o.hi))
-    }
-    fn neg(self) -> Dd {
-        Dd {
-            hi: -self.hi,
-            lo: -self.lo,
-        }
-    }
-    fn div_f64(self, b: f64) -> Dd {
-        let q1 = self.hi / b;
-        let r = self.add(Dd::two_prod(q1, b).neg());
-        let q2 = r.hi / b;
-        let r2 = r.add(Dd::two_prod(q2, b).neg());
-        let q3 = r2.hi / b;
-        Dd::quick(q1, q2).add(Dd::of(q3))
-    }
-    /// Exact scaling by a power of two.
-    fn scale(self, p2: f64) -> Dd {
-        Dd {
-            hi: self.hi * p2,
-            lo: self.lo * p2,
-        }
-    }
-}
-
-/// A square or rectangular double-double matrix, row-major.
-#[derive(Debug, Clone)]
-struct DdMat {
-    rows: usize,
-    cols: usize,
-    v: Vec<Dd>,
-}
-
-impl DdMat {
-    fn zeros(rows: usize, cols: usize) -> DdMat {
-        DdMat {
-            rows,
-            cols,
-            v: vec![Dd::ZERO; rows * cols],
-        }
-    }
-    fn identity(n: usize) -> DdMat {
-        let mut m = DdMat::zeros(n, n);
-        for i in 0..n {
-            m.v[i * n + i] = Dd::of(1.0);
-        }
-        m
-    }
-    fn at(&self, i: usize, j: usize) -> Dd {
-        self.v[i * self.cols + j]
-    }
-    fn set(&mut self, i: usize, j: usize, x: Dd) {
-        self.v[i * self.cols + j] = x;
-    }
-    fn mul(&self, o: &DdMat) -> DdMat {
-        let mut out = DdMat::zeros(self.rows, o.cols);
-        for i in 0..self.rows {
-            for j in 0..o.cols {
-                let mut acc = Dd::ZERO;
-                for k in 0..self.cols {
-                    acc = acc.add(self.at(i, k).mul(o.at(k, j)));
-                }
-                out.set(i, j, acc);
-            }
-        }
-        out
-    }
-    fn to_f64(&self, i: usize, j: usize) -> f64 {
-        let x = self.at(i, j);
-        x.hi + x.lo
-    }
-}
-
 /// exp(M) in double-double: a Taylor series on M / 2^s (|M / 2^s|_inf <= 1/2), then s squarings.
 fn expm(m: &DdMat) -> DdMat {
     let n = m.rows;
@@ -442,9 +337,49 @@ fn omega(spec: &Spec) -> Mat {
     o
 }
 
-/// The discretised observer rebuilt from the plant, Lambda, Omega and L in double-double:
-/// (Ao, Bo_u, Bo_y, float allowance per row).
-fn observer(spec: &Spec, d: &Design) -> (Mat, Mat, Mat, Vec<f64>) {
+/// The discretised observer rebuilt in double-double from the plant, Lambda, Omega and the
+/// continuous gain L (the paper's observer), or, for the discrete observer, from the audit's own
+/// zero-order hold of the augmented plant and its own DARE solve ([`crate::audit_discrete`]):
+/// (Ao, Bo_u, Bo_y, their float allowances per row).
+fn observer(spec: &Spec, d: &Design) -> Result<(Mat, Mat, Mat, ObserverFloat), AuditError> {
+    match &d.observer {
+        Observer::Continuous { L, .. } => {
+            let (ao, bo_u, bo_y, rows) = zoh_observer(spec, d, Some(L));
+            let float = ObserverFloat {
+                ao: rows.clone(),
+                bo_u: rows.clone(),
+                bo_y: rows,
+            };
+            Ok((ao, bo_u, bo_y, float))
+        }
+        Observer::Discrete(_) => {
+            let e = observer_exponential(spec, d, None);
+            let nx = d.Ao.nrows();
+            let allowance: Vec<f64> = (0..nx).map(|i| zoh_row_allowance(&e, i)).collect();
+            let p = &d.plant;
+            let (n, m) = (p.A.nrows(), p.B.ncols());
+            let cbar = Mat::from_fn(m, nx, |c, j| if j < n { p.C[(c, j)] } else { 0.0 });
+            crate::audit_discrete::observer(spec, &e, &allowance, (&cbar, n))
+        }
+    }
+}
+
+/// The zero-order hold of the observer in continuous time (gain `l`): (Ao, Bo_u, Bo_y, float
+/// allowance per row).
+fn zoh_observer(spec: &Spec, d: &Design, l: Option<&Mat>) -> (Mat, Mat, Mat, Vec<f64>) {
+    let e = observer_exponential(spec, d, l);
+    let nx = d.Ao.nrows();
+    let m = d.plant.B.ncols();
+    let ao = Mat::from_fn(nx, nx, |i, j| e.to_f64(i, j));
+    let bo_u = Mat::from_fn(nx, m, |i, c| e.to_f64(i, nx + c));
+    let bo_y = Mat::from_fn(nx, m, |i, c| e.to_f64(i, nx + m + c));
+    let allowance = (0..nx).map(|i| zoh_row_allowance(&e, i)).collect();
+    (ao, bo_u, bo_y, allowance)
+}
+
+/// exp(M ts) in double-double, M = [[Aobs, Bu, -L], [0, 0, 0]], Aobs = [[A, -B Lambda],
+/// [0, Omega]] + L [C, 0]; with `l` None the augmented plant alone (its top rows are Ad, Bd).
+pub(crate) fn observer_exponential(spec: &Spec, d: &Design, l: Option<&Mat>) -> DdMat {
     let p = &d.plant;
     let (n, m) = (p.A.nrows(), p.B.ncols());
     let om = omega(spec);
@@ -452,7 +387,7 @@ fn observer(spec: &Spec, d: &Design) -> (Mat, Mat, Mat, Vec<f64>) {
     let nx = n + r;
     let ts = spec.law.sample_period;
     let size = nx + 2 * m;
-    // M = [[Aobs, Bu, -L], [0, 0, 0]] * ts, Aobs = [[A, -B Lambda], [0, Omega]] + L [C, 0].
+    let gain = |i: usize, c: usize| l.map_or(0.0, |l| l[(i, c)]);
     let mut big = DdMat::zeros(size, size);
     for i in 0..nx {
         for j in 0..nx {
@@ -470,7 +405,7 @@ fn observer(spec: &Spec, d: &Design) -> (Mat, Mat, Mat, Vec<f64>) {
             }
             if j < n {
                 for c in 0..m {
-                    x = x.add(Dd::two_prod(d.L[(i, c)], p.C[(c, j)]));
+                    x = x.add(Dd::two_prod(gain(i, c), p.C[(c, j)]));
                 }
             }
             big.set(i, j, x.mul(Dd::of(ts)));
@@ -478,15 +413,18 @@ fn observer(spec: &Spec, d: &Design) -> (Mat, Mat, Mat, Vec<f64>) {
         for c in 0..m {
             let bu = if i < n { p.B[(i, c)] } else { 0.0 };
             big.set(i, nx + c, Dd::two_prod(bu, ts));
-            big.set(i, nx + m + c, Dd::two_prod(-d.L[(i, c)], ts));
+            big.set(i, nx + m + c, Dd::two_prod(-gain(i, c), ts));
         }
     }
-    let e = expm(&big);
-    let ao = Mat::from_fn(nx, nx, |i, j| e.to_f64(i, j));
-    let bo_u = Mat::from_fn(nx, m, |i, c| e.to_f64(i, nx + c));
-    let bo_y = Mat::from_fn(nx, m, |i, c| e.to_f64(i, nx + m + c));
-    let allowance = (0..nx).map(|i| zoh_row_allowance(&e, i)).collect();
-    (ao, bo_u, bo_y, allowance)
+    expm(&big)
+}
+
+/// The float allowance of each recomputed observer entry, per row of Ao, Bo_u and Bo_y (before
+/// the I/O scaling).
+pub(crate) struct ObserverFloat {
+    pub ao: Vec<f64>,
+    pub bo_u: Vec<f64>,
+    pub bo_y: Vec<f64>,
 }
 
 fn shape(what: &str, c: &[Vec<Coef>], rows: usize, cols: usize) -> Result<(), AuditError> {
@@ -536,7 +474,7 @@ fn realized_observer(
     spec: &Spec,
     plan: &Plan,
     (ao, bo_u, bo_y): (&Mat, &Mat, &Mat),
-    zoh_float: &[f64],
+    float: &ObserverFloat,
     (dac_lsb, adc_lsb): (f64, f64),
 ) -> Result<(), AuditError> {
     let nx = ao.nrows();
@@ -588,7 +526,7 @@ fn realized_observer(
         nx,
         |i, j| if in_block(i, j) { full[(i, j)] } else { 0.0 },
     );
-    let zoh = Mat::from_fn(nx, nx, |i, _| zoh_float[i]);
+    let zoh = Mat::from_fn(nx, nx, |i, _| float.ao[i]);
     let float_a = &t_inv_abs * (abs(ao) * &basis.float + &basis.float * abs(&a))
         + &t_inv_abs * &zoh * &t_abs
         + &t_inv_abs * abs(ao) * &t_abs * rounding;
@@ -599,12 +537,12 @@ fn realized_observer(
         &|i, j| a[(i, j)] * d[j] / d[i],
         &|i, j, v| float_a[(i, j)] * d[j] / d[i] + (2.0 * rel + 4.0 * EPS) * v.abs(),
     )?;
-    for (name, words, b, lsb) in [
-        ("bo_u", &plan.bo_u, bo_u, dac_lsb),
-        ("bo_y", &plan.bo_y, bo_y, adc_lsb),
+    for (name, words, b, lsb, rows) in [
+        ("bo_u", &plan.bo_u, bo_u, dac_lsb, &float.bo_u),
+        ("bo_y", &plan.bo_y, bo_y, adc_lsb, &float.bo_y),
     ] {
         let b_m = &t_inv * b;
-        let zoh_col = Mat::from_fn(nx, b.ncols(), |i, _| zoh_float[i] * lsb);
+        let zoh_col = Mat::from_fn(nx, b.ncols(), |i, _| rows[i] * lsb);
         let float_b = &t_inv_abs * &basis.float * abs(&b_m)
             + &t_inv_abs * zoh_col
             + &t_inv_abs * abs(b) * rounding;
@@ -667,26 +605,26 @@ pub fn audit(spec: &Spec, design: &Design, plan: &Plan) -> Result<AuditReport, A
     out.push(float("dac_lsb_v", dac_lsb, io.dac_lsb_v()));
 
     // Observer.
-    let (ao, bo_u, bo_y, zoh_float) = observer(spec, design);
+    let (ao, bo_u, bo_y, zoh_float) = observer(spec, design)?;
     let bo_u = &bo_u * dac_lsb;
     let bo_y = &bo_y * adc_lsb;
     if plan.map.is_empty() {
         matrix_entries(&mut out, "ao", &plan.ao, &|i, j| ao[(i, j)], &|i, _, v| {
-            zoh_float[i] + rel(v)
+            zoh_float.ao[i] + rel(v)
         })?;
         matrix_entries(
             &mut out,
             "bo_u",
             &plan.bo_u,
             &|i, c| bo_u[(i, c)],
-            &|i, _, v| zoh_float[i] * dac_lsb + rel(v),
+            &|i, _, v| zoh_float.bo_u[i] * dac_lsb + rel(v),
         )?;
         matrix_entries(
             &mut out,
             "bo_y",
             &plan.bo_y,
             &|i, c| bo_y[(i, c)],
-            &|i, _, v| zoh_float[i] * adc_lsb + rel(v),
+            &|i, _, v| zoh_float.bo_y[i] * adc_lsb + rel(v),
         )?;
     } else {
         realized_observer(

@@ -9,8 +9,10 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod audit;
+mod audit_discrete;
 pub mod bank;
 pub mod basis;
+mod dd;
 pub mod exact;
 
 use avc_design::controller::{Controller, Status};
