@@ -381,7 +381,7 @@ pub fn regenerate(dir: PathBuf, examples: PathBuf) -> Result<()> {
     write_all(&dir, &staged)
 }
 
-fn closed_loop_codes(spec: &Spec, d: &Design) -> Result<Vec<Vec<i64>>> {
+pub(crate) fn closed_loop_codes(spec: &Spec, d: &Design) -> Result<Vec<Vec<i64>>> {
     let mut c = FloatController::new(d);
     let run = workpiece::run(spec, spec.workpiece.amplitude, 10_000, Some(&mut c))?;
     Ok(run.y.iter().map(|y| spec.io.adc_codes_of_mm(y)).collect())
@@ -390,9 +390,12 @@ fn closed_loop_codes(spec: &Spec, d: &Design) -> Result<Vec<Vec<i64>>> {
 /// What `verify` checks and how.
 pub struct VerifyOptions {
     pub samples: u64,
+    /// Clocks of the clock-level lock-step (None: enough for every busy offset twice).
+    pub clocks: Option<u64>,
     pub seed: u64,
     pub multipliers: Option<String>,
-    pub out: PathBuf,
+    /// Where a mismatch's VCD goes (None: a new temporary directory, named in the message).
+    pub vcd: Option<PathBuf>,
     pub hdl: Hdl,
     pub rtl: Option<PathBuf>,
 }
@@ -407,21 +410,7 @@ pub fn verify(path: Option<PathBuf>, o: VerifyOptions) -> Result<()> {
         );
     }
     let flow = Flow::new(spec)?;
-    let t = Instant::now();
-    let rtl = flow.rtl(o.hdl, o.rtl.as_deref(), &o.out)?;
-    let build_s = t.elapsed().as_secs_f64();
-    let stim = testbench::lockstep::Stimulus {
-        seed: o.seed,
-        m: flow.plan.m,
-        adc_min: flow.plan.adc_min,
-        adc_max: flow.plan.adc_max,
-        closed_loop: closed_loop_codes(&flow.spec, &flow.design)?,
-    };
-    let mut model = fixed_model::FixedModel::new(&flow.plan, &flow.spec.io);
-    // With a bank, a family member is loaded and committed every RELOAD_EVERY samples.
-    let reloads = flow.reloads(RELOAD_EVERY);
-    let report =
-        lockstep_with_progress(&rtl, &mut model, &stim, o.samples, &o.out, reloads.clone())?;
+    let dut = crate::verify::prepare(&flow, o.hdl, o.rtl.as_deref())?;
     let what = match (&o.rtl, o.hdl) {
         (Some(f), _) => format!("{}", f.display()),
         (None, Hdl::Verilog) => "generated Verilog".into(),
@@ -432,75 +421,24 @@ pub fn verify(path: Option<PathBuf>, o: VerifyOptions) -> Result<()> {
         flow.spec.name,
         flow.generated.summary.multipliers,
         flow.generated.summary.clocks_per_sample,
-        build_s,
-        if rtl.library().cache_hit {
+        dut.build_seconds,
+        if dut.rtl.library().cache_hit {
             " (cached)"
         } else {
             ""
         }
     );
-    outln!(
-        "  {} samples compared, {} mismatches, {:.0} samples/s ({} with ce stalls, {} strobes while busy, {} resets)",
-        report.samples, report.mismatches, report.samples_per_second, report.stalled_samples, report.overrun_strobes, report.resets
-    );
-    if let Some(r) = &reloads {
-        outln!(
-            "  coefficient bank: {} sets of the family's {} members loaded through the host port and committed (one every {} samples), coef_id checked after each",
-            report.samples / r.every,
-            r.images.len(),
-            r.every
-        );
-    }
-    if let Some(m) = report.first_mismatch {
-        return Err(crate::Mismatch(m.to_string()).into());
-    }
+    crate::verify::run_checks(
+        &flow,
+        &dut,
+        &crate::verify::Run {
+            seed: o.seed,
+            clocks: o.clocks,
+            samples: o.samples,
+            vcd: o.vcd.as_deref(),
+        },
+    )?;
     Ok(())
-}
-
-/// The lock-step, with a progress bar (samples, rate, ETA) on a terminal for long runs.
-fn lockstep_with_progress(
-    rtl: &testbench::rtl::RtlDesign,
-    model: &mut fixed_model::FixedModel,
-    stim: &testbench::lockstep::Stimulus,
-    samples: u64,
-    vcd_dir: &Path,
-    reloads: Option<testbench::lockstep::Reloads>,
-) -> Result<testbench::lockstep::LockstepReport> {
-    use std::io::IsTerminal;
-    use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-    use std::sync::Arc;
-    let done = Arc::new(AtomicU64::new(0));
-    let opts = testbench::lockstep::LockstepOptions {
-        vcd_dir: Some(vcd_dir.to_path_buf()),
-        progress: Some(done.clone()),
-        reloads,
-        ..Default::default()
-    };
-    let show = std::io::stderr().is_terminal() && samples >= 1_000_000;
-    let finished = AtomicBool::new(false);
-    std::thread::scope(|scope| {
-        if show {
-            let (done, finished) = (&done, &finished);
-            scope.spawn(move || {
-                let bar = indicatif::ProgressBar::new(samples);
-                bar.set_style(
-                    indicatif::ProgressStyle::with_template(
-                        "  lock-step {bar:40} {pos}/{len} samples, {per_sec}, ETA {eta}",
-                    )
-                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-                );
-                while !finished.load(Ordering::Relaxed) {
-                    bar.set_position(done.load(Ordering::Relaxed));
-                    std::thread::sleep(std::time::Duration::from_millis(200));
-                }
-                bar.finish_and_clear();
-            });
-        }
-        let r = testbench::lockstep::run_with(rtl, model, stim, samples, &opts);
-        finished.store(true, Ordering::Relaxed);
-        r
-    })
-    .map_err(Into::into)
 }
 
 /// Samples between two coefficient loads in `verify` of a design with a bank: far apart, as a
@@ -809,34 +747,18 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
     let g = &flow.generated;
     print_summary(&g.summary, &dir, spec)?;
     out!("{}", g.report());
-    outln!("== verify (lock-step RTL against the model under Verilator)");
-    let scratch = std::env::temp_dir().join(format!("avc-hdl-run-{}", std::process::id()));
-    let rtl = flow.rtl(Hdl::Verilog, None, &scratch)?;
-    let stim = testbench::lockstep::Stimulus {
-        seed: 1,
-        m: p.m,
-        adc_min: p.adc_min,
-        adc_max: p.adc_max,
-        closed_loop: closed_loop_codes(spec, d)?,
-    };
-    let mut model = fixed_model::FixedModel::new(p, &spec.io);
-    let report = lockstep_with_progress(
-        &rtl,
-        &mut model,
-        &stim,
-        samples,
-        &dir,
-        flow.reloads(RELOAD_EVERY),
+    outln!("== verify (constant storage, then clock-level and sample-level lock-step against the reference under Verilator)");
+    let dut = crate::verify::prepare(&flow, Hdl::Verilog, None)?;
+    crate::verify::run_checks(
+        &flow,
+        &dut,
+        &crate::verify::Run {
+            seed: 1,
+            clocks: None,
+            samples,
+            vcd: None,
+        },
     )?;
-    outln!(
-        "  {} samples compared, {} mismatches, {:.0} samples/s",
-        report.samples,
-        report.mismatches,
-        report.samples_per_second
-    );
-    if let Some(m) = report.first_mismatch {
-        return Err(crate::Mismatch(m.to_string()).into());
-    }
     outln!(
         "== simulate (disturbance {} V, 10 s; attenuation over the last 2 s)",
         spec.workpiece.amplitude

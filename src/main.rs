@@ -28,6 +28,7 @@ mod plot;
 mod report;
 mod safe_io;
 mod spec_location;
+mod verify;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -125,9 +126,13 @@ enum Command {
         seed: u64,
         #[arg(long)]
         multipliers: Option<String>,
-        /// Where a mismatch's VCD trace goes.
-        #[arg(long, default_value = "out")]
-        out: PathBuf,
+        /// Clock-level lock-step clocks (default: every busy offset strobed twice, from the timing).
+        #[arg(long)]
+        clocks: Option<u64>,
+        /// Where a mismatch's VCD trace goes (default: a new temporary directory, named in the
+        /// message); `--out` is the same.
+        #[arg(long, alias = "out")]
+        vcd: Option<PathBuf>,
         /// Which generated HDL runs: the Verilog, or the VHDL through GHDL's netlist.
         #[arg(long, value_enum, default_value = "verilog")]
         hdl: commands::Hdl,
@@ -178,18 +183,20 @@ fn main() -> ExitCode {
         Command::Verify {
             spec,
             samples,
+            clocks,
             seed,
             multipliers,
-            out,
+            vcd,
             hdl,
             rtl,
         } => commands::verify(
             spec,
             commands::VerifyOptions {
                 samples,
+                clocks,
                 seed,
                 multipliers,
-                out,
+                vcd,
                 hdl,
                 rtl,
             },

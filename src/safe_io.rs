@@ -51,6 +51,13 @@ pub fn read_spec_file(path: &Path) -> Result<String> {
     read_regular_file(path, MAX_SPEC_BYTES)
 }
 
+/// The largest Verilog file `verify --rtl` reads (a gate netlist of the design is a few MB).
+pub const MAX_RTL_BYTES: u64 = 64 << 20;
+
+pub fn read_rtl_file(path: &Path) -> Result<String> {
+    read_regular_file(path, MAX_RTL_BYTES)
+}
+
 fn read_regular_file(path: &Path, limit: u64) -> Result<String> {
     let shown = path.display();
     let link = fs::symlink_metadata(path).with_context(|| format!("cannot read {shown}"))?;

@@ -141,9 +141,7 @@ const NOT_STICKY: &str = "    reg ov;
 fn verify_rtl(dir: &Path, rtl: &Path, extra: &[&str]) -> Output {
     avc()
         .current_dir(dir)
-        .args(["verify", "--samples", "2000", "--out"])
-        .arg(dir.join("out"))
-        .arg("--rtl")
+        .args(["verify", "--samples", "2000", "--rtl"])
         .arg(rtl)
         .args(extra)
         .output()
@@ -152,7 +150,7 @@ fn verify_rtl(dir: &Path, rtl: &Path, extra: &[&str]) -> Output {
 
 /// Each of the four timing faults of issue 24, around the intact generated module, exits 3 and
 /// names the clock, the port, both values and the mode; nothing is written into the working
-/// directory or --out but the mismatch's trace, whose place is said.
+/// directory: the mismatch's trace goes to a temporary directory, whose place is said.
 fn wrapper_fails(name: &str, body: &str, port: &str) {
     let dir = fresh(name);
     let file = dir.join("wrapper.v");
@@ -164,6 +162,12 @@ fn wrapper_fails(name: &str, body: &str, port: &str) {
     assert!(e.contains(&format!("port `{port}`")), "{name}: {e}");
     assert!(e.contains("mode "), "{name}: {e}");
     assert!(o.contains("constant storage: skipped"), "{name}: {o}");
+    let vcd = e
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("VCD of the clocks before it: "))
+        .unwrap_or_else(|| panic!("{name}: the VCD's place: {e}"));
+    assert!(Path::new(vcd).is_file(), "{name}: {vcd}");
+    let _ = std::fs::remove_file(vcd);
     let mut left: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())

@@ -337,7 +337,12 @@ fn public_config(top: &str, opts: &BuildOptions) -> Option<String> {
         return None;
     }
     let mut s = String::from("`verilator_config\n");
-    for sig in &opts.internal_signals {
+    let mut seen = std::collections::HashSet::new();
+    for sig in opts
+        .internal_signals
+        .iter()
+        .filter(|sig| seen.insert(sig.name.clone()))
+    {
         s.push_str(&format!(
             "public_flat_rd -module \"{top}\" -var \"{}\"\n",
             sig.name

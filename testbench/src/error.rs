@@ -107,6 +107,11 @@ pub enum TbError {
     #[error("state words of `{top}`: {reason}")]
     StateMap { top: String, reason: String },
 
+    /// A Verilog file the design cannot be checked against (no such module, other ports, or
+    /// it does not parse): one sentence.
+    #[error("{0}")]
+    NotTheDesign(String),
+
     /// Tracing was asked for on a library built without `--trace`.
     #[error("library for `{top}` was built without tracing; build with BuildOptions {{ trace: true, .. }}")]
     NoTrace { top: String },

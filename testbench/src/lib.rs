@@ -50,7 +50,12 @@
 //! installed, [`build()`] fails with [`TbError::VerilatorMissing`].
 
 pub mod build;
+pub mod check;
+pub mod clock_stimulus;
+pub mod constants;
 pub mod error;
+pub mod images;
+pub mod inspect;
 pub mod lockstep;
 pub mod lockstep_clock;
 pub mod ports;

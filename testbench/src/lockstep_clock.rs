@@ -5,315 +5,40 @@
 //! `ce` is low, a wrong reset value overwritten by the first strobe) pass it. Here nothing does.
 
 use crate::error::Result;
-use crate::protocol::{pack_flags, ClockInputs, ClockOutputs, CoefPort, Edge, ProtocolRef, Timing};
+use crate::protocol::{pack_flags, ClockInputs, ClockOutputs, Edge, ProtocolRef, Timing};
 use crate::rtl::RtlDesign;
 use std::collections::VecDeque;
 use std::time::Instant;
 
-fn splitmix(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
+pub use crate::clock_stimulus::{default_clocks, opening_clocks, ClockStimulus, Mode};
 
-/// How a segment of the stimulus places its strobes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Mode {
-    /// A strobe on the first clock busy is low: exactly the minimum spacing.
-    MinSpacing,
-    /// One extra strobe per sample at busy offset k (k sweeps 0..clocks_per_sample).
-    BusyOffsets,
-    /// `sample` held high: back-to-back strobes on every clock.
-    Held,
-    /// Random strobes, frequent `ce` bursts, enable toggles and resets.
-    Chaos,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum AdcKind {
-    Uniform,
-    Extremes,
-    Small,
-}
-
-/// A deterministic per-clock stimulus (same seed, same inputs), steered by the reference's
-/// view of `busy` so it can aim strobes at given offsets.
+/// The bank's shadow and active registers, read every clock through the simulator and compared
+/// with the reference's words (so a write or a commit that goes wrong shows on the clock it does,
+/// before it reaches an output).
 #[derive(Debug, Clone)]
-pub struct ClockStimulus {
-    seed: u64,
-    rng: u64,
-    m: usize,
-    adc_min: i64,
-    adc_max: i64,
-    cps: u64,
-    clock: u64,
-    segment_left: u64,
-    mode: Mode,
-    perturb: bool,
-    adc_kind: AdcKind,
-    ce_burst: u64,
-    rst_left: u64,
-    enable: bool,
-    sweep: u64,
-    /// Host images of proven coefficient sets (family members) the bank may be loaded with.
-    images: Vec<Vec<u32>>,
-    /// The load in progress: (member, address order, next position).
-    load: Option<(usize, Vec<u32>, usize)>,
-    /// Clocks until the commit of a finished load (None: no commit planned).
-    commit_in: Option<u64>,
-    address_limit: u32,
-    /// Clocks before the next load may start: switches are spaced by a dwell time, as a host
-    /// retuning to a new frequency does (the plan's switch headroom assumes it).
-    dwell_left: u64,
+pub struct BankWatch {
+    /// Index of each word's shadow and active register in the build's internal signals, and the
+    /// word's width and name, in bank order.
+    pub words: Vec<WatchedWord>,
 }
 
-impl ClockStimulus {
-    pub fn new(seed: u64, m: usize, adc_min: i64, adc_max: i64, timing: &Timing) -> Self {
-        ClockStimulus {
-            seed,
-            rng: splitmix(seed ^ 0xC10C),
-            m,
-            adc_min,
-            adc_max,
-            cps: timing.clocks_per_sample,
-            clock: 0,
-            segment_left: 0,
-            mode: Mode::MinSpacing,
-            perturb: false,
-            adc_kind: AdcKind::Uniform,
-            ce_burst: 0,
-            rst_left: 0,
-            enable: true,
-            sweep: 0,
-            images: Vec::new(),
-            load: None,
-            commit_in: None,
-            address_limit: 0,
-            dwell_left: 0,
-        }
-    }
+#[derive(Debug, Clone)]
+pub struct WatchedWord {
+    pub name: String,
+    pub width: u32,
+    pub shadow: (usize, String),
+    pub active: (usize, String),
+}
 
-    /// Also drives the coefficient bank: loads of whole proven sets (every address once, in a
-    /// random order, spread over random clocks through busy, stalls and strobes), commits at
-    /// random times (while busy, during stalls, back to back, repeated), stray writes to unused
-    /// addresses, and resets in the middle of a load. A half-written set is never committed: it
-    /// has no proof, so the model would rightly refuse it.
-    pub fn with_bank(mut self, images: Vec<Vec<u32>>, address_width: u32) -> Self {
-        self.images = images;
-        self.address_limit = 1u32 << address_width.min(31);
-        self
-    }
-
-    fn coefficient_port(&mut self, reference: &ProtocolRef, rst: bool) -> CoefPort {
-        let mut port = CoefPort::default();
-        if self.images.is_empty() {
-            return port;
-        }
-        if rst {
-            // the shadow returns to the reset set: a load in progress starts over
-            self.load = None;
-            self.commit_in = None;
-            return port;
-        }
-        let pending = reference.bank().is_some_and(|b| b.pending());
-        let addresses = self.images[0].len() as u32;
-        self.dwell_left = self.dwell_left.saturating_sub(1);
-        if self.load.is_none()
-            && self.commit_in.is_none()
-            && !pending
-            && self.dwell_left == 0
-            && self.one_in(300)
-        {
-            self.dwell_left = self.cps * (200 + self.below(600));
-            let member = self.below(self.images.len() as u64) as usize;
-            let mut order: Vec<u32> = (0..addresses).collect();
-            for i in (1..order.len()).rev() {
-                let j = self.below(i as u64 + 1) as usize;
-                order.swap(i, j);
-            }
-            self.load = Some((member, order, 0));
-        }
-        let write_now = self.load.is_some() && self.below(3) != 0;
-        if let Some((member, order, pos)) = &mut self.load {
-            if write_now {
-                let a = order[*pos];
-                port = CoefPort {
-                    we: true,
-                    addr: a,
-                    data: self.images[*member][a as usize],
-                    commit: false,
-                };
-                *pos += 1;
-                if *pos == order.len() {
-                    self.load = None;
-                    let wait = if self.one_in(4) {
-                        0
-                    } else {
-                        self.below(2 * self.cps)
-                    };
-                    self.commit_in = Some(wait);
-                }
-            }
-        } else if self.address_limit > addresses && self.one_in(200) {
-            // a stray write above the map changes nothing
-            port.we = true;
-            port.addr = addresses + self.below((self.address_limit - addresses) as u64) as u32;
-            port.data = self.rand() as u32;
-        }
-        match self.commit_in {
-            Some(0) => {
-                port.commit = true;
-                // sometimes commit again on the next clocks (back to back, or repeated)
-                self.commit_in = if self.one_in(4) {
-                    Some(self.below(3))
-                } else {
-                    None
-                };
-            }
-            Some(k) => self.commit_in = Some(k - 1),
-            None => {
-                // a commit of the shadow as it is (a whole set): harmless, and it restarts the walk
-                if self.load.is_none() && self.one_in(5000) {
-                    port.commit = true;
-                }
-            }
-        }
-        port
-    }
-
-    pub fn seed(&self) -> u64 {
-        self.seed
-    }
-
-    fn rand(&mut self) -> u64 {
-        self.rng = splitmix(self.rng);
-        self.rng
-    }
-
-    /// True with probability 1/n.
-    fn one_in(&mut self, n: u64) -> bool {
-        self.rand().is_multiple_of(n)
-    }
-
-    fn below(&mut self, n: u64) -> u64 {
-        self.rand() % n.max(1)
-    }
-
-    fn new_segment(&mut self) {
-        self.segment_left = 2000 + self.below(40_000);
-        self.mode = match self.below(20) {
-            0..=4 => Mode::MinSpacing,
-            5..=9 => Mode::BusyOffsets,
-            10..=15 => Mode::Held,
-            _ => Mode::Chaos,
-        };
-        self.perturb = self.mode == Mode::Chaos || self.one_in(2);
-        self.adc_kind = match self.below(3) {
-            0 => AdcKind::Uniform,
-            1 => AdcKind::Extremes,
-            _ => AdcKind::Small,
-        };
-        // mostly enabled, so phi runs through t0 and decays
-        if self.below(10) < 8 {
-            self.enable = true;
-        }
-    }
-
-    fn adc_code(&mut self) -> i64 {
-        let (lo, hi) = (self.adc_min, self.adc_max);
-        match self.adc_kind {
-            AdcKind::Uniform => lo + self.below((hi - lo + 1) as u64) as i64,
-            AdcKind::Extremes => match self.below(4) {
-                0 => lo,
-                1 => hi,
-                2 => lo + 1,
-                _ => hi - 1,
-            },
-            AdcKind::Small => (self.below(4001) as i64 - 2000).clamp(lo, hi),
-        }
-    }
-
-    /// The inputs of the next clock. Clock 0 is always a reset.
-    pub fn next(&mut self, reference: &ProtocolRef) -> ClockInputs {
-        if self.segment_left == 0 {
-            self.new_segment();
-        }
-        self.segment_left -= 1;
-        let clock = self.clock;
-        self.clock += 1;
-        let busy = reference.outputs().busy;
-        let since = reference.since_accept();
-        let chaos = self.mode == Mode::Chaos;
-        // a new ADC value every clock: only the one at the accepted strobe may matter
-        let adc = (0..self.m).map(|_| self.adc_code()).collect();
-        let mut sample = match self.mode {
-            Mode::MinSpacing => !busy,
-            Mode::BusyOffsets => !busy || since == self.sweep % self.cps,
-            Mode::Held => true,
-            Mode::Chaos => self.one_in(10) || (!busy && self.one_in(3)),
-        };
-        if self.mode == Mode::BusyOffsets && !busy && since != u64::MAX {
-            // the previous sample has had its offset strobe; aim the next one elsewhere
-            if since >= self.cps {
-                self.sweep += 1;
-            }
-        }
-        let mut ce = true;
-        if self.perturb {
-            if self.ce_burst == 0 {
-                let start = if sample && !busy {
-                    // a burst starting on the strobe clock: the strobe must wait for ce
-                    self.one_in(12)
-                } else {
-                    self.one_in(if chaos { 40 } else { 300 })
-                };
-                if start {
-                    self.ce_burst = if self.one_in(3) {
-                        1 + self.below(3)
-                    } else {
-                        1 + self.below(self.cps)
-                    };
-                }
-            }
-            if self.ce_burst > 0 {
-                self.ce_burst -= 1;
-                ce = false;
-                if chaos {
-                    sample = self.one_in(3);
-                }
-            }
-            if self.one_in(if chaos { 300 } else { 20_000 }) {
-                self.enable = !self.enable;
-            }
-            if self.rst_left == 0 && self.one_in(if chaos { 3000 } else { 100_000 }) {
-                self.rst_left = 1 + self.below(3);
-            }
-        }
-        let rst = clock == 0 || self.rst_left > 0;
-        self.rst_left = self.rst_left.saturating_sub(1);
-        let coef = if ce || rst {
-            self.coefficient_port(reference, rst)
-        } else {
-            // a host port action on a ce-low clock is lost (said in the docs); keep it rare
-            CoefPort {
-                commit: !self.images.is_empty() && self.one_in(50) && self.load.is_none(),
-                ..CoefPort::default()
-            }
-        };
-        ClockInputs {
-            rst,
-            ce: ce || clock == 0,
-            sample,
-            enable: self.enable,
-            adc,
-            coef,
-        }
-    }
-
-    pub fn mode(&self) -> Mode {
-        self.mode
-    }
+/// What a clock-level run does.
+#[derive(Debug, Clone, Default)]
+pub struct ClockOptions {
+    pub seed: u64,
+    pub clocks: u64,
+    /// Host images of coefficient sets to load through the bank's port (empty: no bank port).
+    pub images: Vec<Vec<u32>>,
+    /// The bank registers to compare every clock (None: outputs only).
+    pub bank_watch: Option<BankWatch>,
 }
 
 /// What the stimulus reached (so a test can assert the corner cases were exercised).
@@ -345,6 +70,11 @@ pub struct Coverage {
     pub commits: u64,
     pub commits_while_busy: u64,
     pub sets_applied: u64,
+    /// Commits on the clock of an accepted strobe, resets while a commit was pending, and host
+    /// writes on `ce`-low clocks (which must change nothing).
+    pub commits_on_strobe: u64,
+    pub resets_while_pending: u64,
+    pub frozen_writes: u64,
 }
 
 impl Coverage {
@@ -368,25 +98,39 @@ pub struct ClockMismatch {
     pub reference_outputs: ClockOutputs,
     /// The last clocks' inputs and what the reference did with them, oldest first.
     pub history: Vec<(u64, ClockInputs, String)>,
+    /// The stimulus segment the clock belongs to.
+    pub mode: Mode,
 }
 
 impl std::fmt::Display for ClockMismatch {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(
             f,
-            "clock {}: port `{}` is {} in the RTL, {} in the reference",
-            self.clock, self.port, self.rtl, self.reference
+            "clock {}: port `{}` is {} in the RTL, {} in the reference (mode {})",
+            self.clock, self.port, self.rtl, self.reference, self.mode
         )?;
         writeln!(f, "  rtl:       {:?}", self.rtl_outputs)?;
         writeln!(f, "  reference: {:?}", self.reference_outputs)?;
         writeln!(
             f,
-            "  inputs of the last clocks (clock: rst ce sample enable adc -> edge):"
+            "  inputs of the last clocks (clock: rst ce sample enable adc [coef we addr data commit] -> edge):"
         )?;
         for (k, i, e) in &self.history {
+            let c = i.coef;
+            let coef = if c.we || c.commit {
+                format!(
+                    " [{} {} {:#x} {}]",
+                    u8::from(c.we),
+                    c.addr,
+                    c.data,
+                    u8::from(c.commit)
+                )
+            } else {
+                String::new()
+            };
             writeln!(
                 f,
-                "    {k}: {} {} {} {} {:?} -> {e}",
+                "    {k}: {} {} {} {} {:?}{coef} -> {e}",
                 u8::from(i.rst),
                 u8::from(i.ce),
                 u8::from(i.sample),
@@ -459,6 +203,48 @@ pub fn run_with_bank(
     clocks: u64,
     images: Vec<Vec<u32>>,
 ) -> Result<ClockReport> {
+    run_with(
+        design,
+        timing,
+        &ClockOptions {
+            seed,
+            clocks,
+            images,
+            bank_watch: None,
+        },
+    )
+}
+
+/// The first bank register that differs from the reference: (register, rtl, reference).
+fn bank_difference(
+    watch: &BankWatch,
+    values: &[i64],
+    reference: &ProtocolRef,
+) -> Option<(String, i64, i64)> {
+    let bank = reference.bank()?;
+    for (k, w) in watch.words.iter().enumerate() {
+        let mask = if w.width >= 64 {
+            -1i64
+        } else {
+            (1i64 << w.width) - 1
+        };
+        for ((at, name), want) in [(&w.shadow, bank.shadow()[k]), (&w.active, bank.active()[k])] {
+            let got = values[*at] & mask;
+            if got != want & mask {
+                return Some((
+                    format!("{name} (internal: {} word)", w.name),
+                    got,
+                    want & mask,
+                ));
+            }
+        }
+    }
+    None
+}
+
+/// Runs the clock-level lock-step as `opts` says; stops at the first difference.
+pub fn run_with(design: &RtlDesign, timing: Timing, opts: &ClockOptions) -> Result<ClockReport> {
+    let (seed, clocks, images) = (opts.seed, opts.clocks, opts.images.clone());
     let plan = design.plan();
     let mut reference = ProtocolRef::from_model(design.model_for_replay(), timing);
     let address_width = (32
@@ -472,6 +258,7 @@ pub fn run_with_bank(
         .with_bank(images, address_width);
     let mut rtl = design.instantiate()?;
     let mut seen = rtl.clock_outputs()?;
+    let mut internals = vec![0i64; rtl.sim().internal_signals().len()];
     let mut cov = Coverage {
         busy_offsets: vec![0; timing.clocks_per_sample as usize],
         ..Coverage::default()
@@ -485,6 +272,7 @@ pub fn run_with_bank(
         let inp = stim.next(&reference);
         let busy = reference.outputs().busy;
         let since = reference.since_accept();
+        let pending_before = reference.bank().is_some_and(|b| b.pending());
         rtl.clock(&inp)?;
         let applied_before = reference.bank().map(|b| b.active().to_vec());
         let edge = reference.clock(&inp)?;
@@ -492,6 +280,13 @@ pub fn run_with_bank(
             cov.coef_writes += u64::from(inp.coef.we);
             cov.commits += u64::from(inp.coef.commit);
             cov.commits_while_busy += u64::from(inp.coef.commit && busy);
+            cov.commits_on_strobe += u64::from(inp.coef.commit && inp.sample && !busy);
+        }
+        if !inp.ce && !inp.rst {
+            cov.frozen_writes += u64::from(inp.coef.we);
+        }
+        if inp.rst && pending_before {
+            cov.resets_while_pending += 1;
         }
         if matches!(edge, Edge::Accepted(_))
             && applied_before.as_deref() != reference.bank().map(|b| b.active())
@@ -549,7 +344,12 @@ pub fn run_with_bank(
         history.push_back((k, inp, edge_name(&edge)));
         rtl.clock_outputs_into(&mut seen)?;
         // clock 0 is the reset that makes the RTL's unknown power-up state match the reference
-        if let Some((port, a, b)) = first_difference(&seen, reference.outputs()) {
+        let mut difference = first_difference(&seen, reference.outputs());
+        if let (None, Some(watch)) = (&difference, &opts.bank_watch) {
+            rtl.internals_into(&mut internals)?;
+            difference = bank_difference(watch, &internals, &reference);
+        }
+        if let Some((port, a, b)) = difference {
             return Ok(ClockReport {
                 clocks: k + 1,
                 mismatch: Some(ClockMismatch {
@@ -560,6 +360,7 @@ pub fn run_with_bank(
                     rtl_outputs: seen.clone(),
                     reference_outputs: reference.outputs().clone(),
                     history: history.into_iter().collect(),
+                    mode: stim.mode(),
                 }),
                 seconds: t.elapsed().as_secs_f64(),
                 coverage: cov,
@@ -572,4 +373,43 @@ pub fn run_with_bank(
         seconds: t.elapsed().as_secs_f64(),
         coverage: cov,
     })
+}
+
+/// Replays the run of `opts` on a traced build up to clock `upto` (inclusive) and writes the
+/// last [`HISTORY`] clocks to `dir/<top>-clock-<upto>.vcd`.
+pub fn write_vcd(
+    design: &RtlDesign,
+    timing: Timing,
+    opts: &ClockOptions,
+    upto: u64,
+    dir: &std::path::Path,
+) -> Result<std::path::PathBuf> {
+    std::fs::create_dir_all(dir)
+        .map_err(crate::error::io_err(format!("creating {}", dir.display())))?;
+    let traced = design.traced()?;
+    let plan = design.plan();
+    let mut reference = ProtocolRef::from_model(design.model_for_replay(), timing);
+    let address_width = (32
+        - opts
+            .images
+            .first()
+            .map_or(1, |i| i.len() as u32)
+            .saturating_sub(1)
+            .leading_zeros())
+    .max(1);
+    let mut stim = ClockStimulus::new(opts.seed, plan.m, plan.adc_min, plan.adc_max, &timing)
+        .with_bank(opts.images.clone(), address_width);
+    let mut rtl = traced.instantiate()?;
+    let path = dir.join(format!("{}-clock-{upto}.vcd", design.top()));
+    let first = upto.saturating_sub(HISTORY as u64);
+    for k in 0..=upto {
+        if k == first {
+            rtl.trace_open(&path)?;
+        }
+        let inp = stim.next(&reference);
+        rtl.clock(&inp)?;
+        reference.clock(&inp)?;
+    }
+    rtl.trace_close();
+    Ok(path)
 }

@@ -58,6 +58,9 @@ pub struct InternalSignal {
     pub name: String,
     pub width: u32,
     pub signed: bool,
+    /// For an unpacked array (a ROM): the element read, and for an element wider than 64 bits
+    /// the 32-bit word of it (0 = least significant). None: the whole signal.
+    pub element: Option<(u32, Option<u32>)>,
 }
 
 impl InternalSignal {
@@ -66,6 +69,23 @@ impl InternalSignal {
             name: name.into(),
             width,
             signed,
+            element: None,
+        }
+    }
+
+    /// Element `index` of the array `name` (its rows `width` <= 64 bits wide, unsigned).
+    pub fn element(name: impl Into<String>, width: u32, index: u32) -> Self {
+        InternalSignal {
+            element: Some((index, None)),
+            ..InternalSignal::new(name, width, false)
+        }
+    }
+
+    /// 32-bit word `word` of element `index` of the array `name` (rows wider than 64 bits).
+    pub fn element_word(name: impl Into<String>, index: u32, word: u32) -> Self {
+        InternalSignal {
+            element: Some((index, Some(word))),
+            ..InternalSignal::new(name, 32, false)
         }
     }
 
@@ -95,7 +115,10 @@ impl InternalSignal {
 pub fn validate_internals(top: &str, signals: &[InternalSignal]) -> Result<()> {
     for (i, s) in signals.iter().enumerate() {
         s.validate(top)?;
-        if signals[..i].iter().any(|q| q.name == s.name) {
+        if signals[..i]
+            .iter()
+            .any(|q| q.name == s.name && q.element == s.element)
+        {
             return Err(TbError::Interface {
                 top: top.to_string(),
                 reason: format!("internal signal `{}` is listed twice", s.name),

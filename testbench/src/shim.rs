@@ -46,7 +46,16 @@ fn convert_expr(lvalue: &str, width: u32, signed: bool) -> String {
 /// signal of the top module as a member `<top>__DOT__<name>` of `V<top>___024root`
 /// (CData/SData/IData/QData by width, as for ports).
 fn internal_expr(top: &str, s: &InternalSignal) -> String {
-    convert_expr(&format!("r->{top}__DOT__{}", s.name), s.width, s.signed)
+    let select = match s.element {
+        None => String::new(),
+        Some((e, None)) => format!("[{e}]"),
+        Some((e, Some(w))) => format!("[{e}][{w}]"),
+    };
+    convert_expr(
+        &format!("r->{top}__DOT__{}{select}", s.name),
+        s.width,
+        s.signed,
+    )
 }
 
 /// C++ statement assigning the `int64_t` expression `v` to input `m->NAME`.

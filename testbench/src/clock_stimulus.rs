@@ -1,0 +1,395 @@
+//! The clock-level stimulus: a deterministic per-clock input sequence that reaches every timing, reset and coefficient-bank corner the port protocol has.
+//!
+//! It opens with fixed segments (minimum spacing, then a strobe in every busy clock twice over,
+//! then a held strobe, then chaos), so a run of [`default_clocks`] covers every busy offset at
+//! least twice whatever the seed; random segments follow. With a bank it also loads whole
+//! coefficient sets (family members and other images the built formats accept) and aims
+//! commits at the strobe clock, into busy, before resets and after them.
+
+use crate::protocol::{ClockInputs, CoefPort, ProtocolRef, Timing};
+
+fn splitmix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// How a segment of the stimulus places its strobes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mode {
+    /// A strobe on the first clock busy is low: exactly the minimum spacing.
+    MinSpacing,
+    /// One extra strobe per sample at busy offset k (k sweeps 0..clocks_per_sample).
+    BusyOffsets,
+    /// `sample` held high: back-to-back strobes on every clock.
+    Held,
+    /// Random strobes, frequent `ce` bursts, enable toggles and resets.
+    Chaos,
+}
+
+impl std::fmt::Display for Mode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Mode::MinSpacing => "minimum spacing",
+            Mode::BusyOffsets => "strobes at every busy offset",
+            Mode::Held => "sample held high",
+            Mode::Chaos => "chaos (ce bursts, enable toggles, resets)",
+        })
+    }
+}
+
+/// The opening segments: (mode, perturbed, length in samples of `clocks_per_sample + 1`).
+fn opening(cps: u64) -> [(Mode, bool, u64); 4] {
+    [
+        (Mode::MinSpacing, false, 20),
+        // one offset per sample, every offset twice, plus room for the ce-free sweep to finish
+        (Mode::BusyOffsets, false, 2 * cps + 4),
+        (Mode::Held, true, 10),
+        (Mode::Chaos, true, 40),
+    ]
+}
+
+/// Clocks of the opening segments.
+pub fn opening_clocks(timing: &Timing) -> u64 {
+    let cps = timing.clocks_per_sample.max(1);
+    opening(cps).iter().map(|s| s.2 * (cps + 1)).sum()
+}
+
+/// The default length of a clock-level run: the opening (which strobes every busy clock
+/// twice) and as many clocks again of random segments.
+pub fn default_clocks(timing: &Timing) -> u64 {
+    2 * opening_clocks(timing)
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum AdcKind {
+    Uniform,
+    Extremes,
+    Small,
+}
+
+/// A deterministic per-clock stimulus (same seed, same inputs), steered by the reference's
+/// view of `busy` so it can aim strobes at given offsets.
+#[derive(Debug, Clone)]
+pub struct ClockStimulus {
+    seed: u64,
+    rng: u64,
+    m: usize,
+    adc_min: i64,
+    adc_max: i64,
+    cps: u64,
+    clock: u64,
+    segment: usize,
+    segment_left: u64,
+    mode: Mode,
+    perturb: bool,
+    adc_kind: AdcKind,
+    ce_burst: u64,
+    rst_left: u64,
+    enable: bool,
+    sweep: u64,
+    /// Host images of coefficient sets the built formats accept, which the bank may be loaded with.
+    images: Vec<Vec<u32>>,
+    /// The next image to load (they are taken in turn).
+    next_image: usize,
+    /// The load in progress: (image, address order, next position).
+    load: Option<(usize, Vec<u32>, usize)>,
+    /// Clocks until the commit of a finished load (None: no commit planned).
+    commit_in: Option<u64>,
+    /// Hold a due commit until the clock of an accepted strobe (commit and strobe together).
+    commit_on_strobe: bool,
+    address_limit: u32,
+    /// Clocks before the next load may start: switches are spaced by a dwell time, as a host
+    /// retuning to a new frequency does (the plan's switch headroom assumes it).
+    dwell_left: u64,
+}
+
+impl ClockStimulus {
+    pub fn new(seed: u64, m: usize, adc_min: i64, adc_max: i64, timing: &Timing) -> Self {
+        ClockStimulus {
+            seed,
+            rng: splitmix(seed ^ 0xC10C),
+            m,
+            adc_min,
+            adc_max,
+            cps: timing.clocks_per_sample.max(1),
+            clock: 0,
+            segment: 0,
+            segment_left: 0,
+            mode: Mode::MinSpacing,
+            perturb: false,
+            adc_kind: AdcKind::Uniform,
+            ce_burst: 0,
+            rst_left: 0,
+            enable: true,
+            sweep: 0,
+            images: Vec::new(),
+            next_image: 0,
+            load: None,
+            commit_in: None,
+            commit_on_strobe: false,
+            address_limit: 0,
+            dwell_left: 0,
+        }
+    }
+
+    /// Also drives the coefficient bank: loads of whole sets (every address once, in a random
+    /// order, spread over random clocks through busy, stalls and strobes), commits at random
+    /// times (in the strobe clock, while busy, during stalls, back to back, repeated, before a
+    /// reset), commits of the shadow as it is, stray writes to unused addresses and writes on
+    /// `ce`-low clocks (both change nothing), and resets in the middle of a load and while a
+    /// commit is pending. A half-written set is never committed: it has no proof, so the model
+    /// would rightly refuse it.
+    pub fn with_bank(mut self, images: Vec<Vec<u32>>, address_width: u32) -> Self {
+        self.images = images;
+        self.address_limit = 1u32 << address_width.min(31);
+        self
+    }
+
+    fn coefficient_port(&mut self, reference: &ProtocolRef, rst: bool, strobe: bool) -> CoefPort {
+        let mut port = CoefPort::default();
+        if self.images.is_empty() {
+            return port;
+        }
+        if rst {
+            // the shadow returns to the reset set: a load in progress starts over; sometimes
+            // the reset set is committed soon after (it is the shadow's reset value that shows)
+            self.load = None;
+            self.commit_on_strobe = false;
+            self.commit_in = self.one_in(2).then(|| self.below(2 * self.cps));
+            return port;
+        }
+        let pending = reference.bank().is_some_and(|b| b.pending());
+        let addresses = self.images[0].len() as u32;
+        self.dwell_left = self.dwell_left.saturating_sub(1);
+        if self.load.is_none()
+            && self.commit_in.is_none()
+            && !pending
+            && self.dwell_left == 0
+            && self.one_in(300)
+        {
+            self.dwell_left = self.cps * (60 + self.below(240));
+            let image = self.next_image % self.images.len();
+            self.next_image += 1;
+            let mut order: Vec<u32> = (0..addresses).collect();
+            for i in (1..order.len()).rev() {
+                let j = self.below(i as u64 + 1) as usize;
+                order.swap(i, j);
+            }
+            self.load = Some((image, order, 0));
+        }
+        let write_now = self.load.is_some() && self.below(3) != 0;
+        if let Some((image, order, pos)) = &mut self.load {
+            if write_now {
+                let a = order[*pos];
+                port = CoefPort {
+                    we: true,
+                    addr: a,
+                    data: self.images[*image][a as usize],
+                    commit: false,
+                };
+                *pos += 1;
+                if *pos == order.len() {
+                    self.load = None;
+                    let wait = if self.one_in(4) {
+                        0
+                    } else {
+                        self.below(2 * self.cps)
+                    };
+                    self.commit_in = Some(wait);
+                    self.commit_on_strobe = self.one_in(2);
+                }
+            }
+        } else if self.address_limit > addresses && self.one_in(200) {
+            // a stray write above the map changes nothing
+            port.we = true;
+            port.addr = addresses + self.below((self.address_limit - addresses) as u64) as u32;
+            port.data = self.rand() as u32;
+        }
+        match self.commit_in {
+            Some(0) if self.commit_on_strobe && !strobe => {}
+            Some(0) => {
+                port.commit = true;
+                self.commit_on_strobe = false;
+                // sometimes commit again on the next clocks (back to back, or repeated)
+                self.commit_in = if self.one_in(4) {
+                    Some(self.below(3))
+                } else {
+                    None
+                };
+            }
+            Some(k) => self.commit_in = Some(k - 1),
+            None => {
+                // a commit of the shadow as it is (a whole set): harmless to the arithmetic, it
+                // sets pending, restarts the coef_id walk and lands anywhere in busy
+                if self.load.is_none() && self.one_in(4 * self.cps) {
+                    port.commit = true;
+                }
+            }
+        }
+        port
+    }
+
+    /// The host port on a `ce`-low clock: writes and commits that must change nothing.
+    fn frozen_coefficient_port(&mut self) -> CoefPort {
+        if self.images.is_empty() || !self.one_in(4) {
+            return CoefPort::default();
+        }
+        let addresses = self.images[0].len() as u64;
+        CoefPort {
+            we: self.one_in(2),
+            addr: self.below(addresses) as u32,
+            data: self.rand() as u32,
+            commit: self.one_in(8) && self.load.is_none(),
+        }
+    }
+
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    fn rand(&mut self) -> u64 {
+        self.rng = splitmix(self.rng);
+        self.rng
+    }
+
+    /// True with probability 1/n.
+    fn one_in(&mut self, n: u64) -> bool {
+        self.rand().is_multiple_of(n.max(1))
+    }
+
+    fn below(&mut self, n: u64) -> u64 {
+        self.rand() % n.max(1)
+    }
+
+    fn new_segment(&mut self) {
+        let fixed = opening(self.cps);
+        if let Some(&(mode, perturb, samples)) = fixed.get(self.segment) {
+            self.mode = mode;
+            self.perturb = perturb;
+            self.segment_left = samples * (self.cps + 1);
+            self.adc_kind = [AdcKind::Uniform, AdcKind::Extremes, AdcKind::Small][self.segment % 3];
+            self.sweep = 0;
+            self.segment += 1;
+            return;
+        }
+        self.segment += 1;
+        self.segment_left = 2000 + self.below(40_000);
+        self.mode = match self.below(20) {
+            0..=4 => Mode::MinSpacing,
+            5..=9 => Mode::BusyOffsets,
+            10..=15 => Mode::Held,
+            _ => Mode::Chaos,
+        };
+        self.perturb = self.mode == Mode::Chaos || self.one_in(2);
+        self.adc_kind = match self.below(3) {
+            0 => AdcKind::Uniform,
+            1 => AdcKind::Extremes,
+            _ => AdcKind::Small,
+        };
+        // mostly enabled, so phi runs through t0 and decays
+        if self.below(10) < 8 {
+            self.enable = true;
+        }
+    }
+
+    fn adc_code(&mut self) -> i64 {
+        let (lo, hi) = (self.adc_min, self.adc_max);
+        match self.adc_kind {
+            AdcKind::Uniform => lo + self.below((hi - lo + 1) as u64) as i64,
+            AdcKind::Extremes => match self.below(4) {
+                0 => lo,
+                1 => hi,
+                2 => lo + 1,
+                _ => hi - 1,
+            },
+            AdcKind::Small => (self.below(4001) as i64 - 2000).clamp(lo, hi),
+        }
+    }
+
+    /// The inputs of the next clock. Clock 0 is always a reset.
+    pub fn next(&mut self, reference: &ProtocolRef) -> ClockInputs {
+        if self.segment_left == 0 {
+            self.new_segment();
+        }
+        self.segment_left -= 1;
+        let clock = self.clock;
+        self.clock += 1;
+        let busy = reference.outputs().busy;
+        let since = reference.since_accept();
+        let chaos = self.mode == Mode::Chaos;
+        // a new ADC value every clock: only the one at the accepted strobe may matter
+        let adc = (0..self.m).map(|_| self.adc_code()).collect();
+        let mut sample = match self.mode {
+            Mode::MinSpacing => !busy,
+            Mode::BusyOffsets => !busy || since == self.sweep % self.cps,
+            Mode::Held => true,
+            Mode::Chaos => self.one_in(10) || (!busy && self.one_in(3)),
+        };
+        if self.mode == Mode::BusyOffsets && !busy && since != u64::MAX {
+            // the previous sample has had its offset strobe; aim the next one elsewhere
+            if since >= self.cps {
+                self.sweep += 1;
+            }
+        }
+        let mut ce = true;
+        if self.perturb {
+            if self.ce_burst == 0 {
+                let start = if sample && !busy {
+                    // a burst starting on the strobe clock: the strobe must wait for ce
+                    self.one_in(12)
+                } else {
+                    self.one_in(if chaos { 40 } else { 300 })
+                };
+                if start {
+                    self.ce_burst = if self.one_in(3) {
+                        1 + self.below(3)
+                    } else {
+                        1 + self.below(self.cps)
+                    };
+                }
+            }
+            if self.ce_burst > 0 {
+                self.ce_burst -= 1;
+                ce = false;
+                if chaos {
+                    sample = self.one_in(3);
+                }
+            }
+            if self.one_in(if chaos { 300 } else { 20_000 }) {
+                self.enable = !self.enable;
+            }
+            if self.rst_left == 0 && self.one_in(if chaos { 3000 } else { 100_000 }) {
+                self.rst_left = 1 + self.below(3);
+            }
+        }
+        if !self.images.is_empty() && self.rst_left == 0 && clock > 0 {
+            // resets aimed at the bank: while a commit is pending, and in the middle of a load
+            let pending = reference.bank().is_some_and(|b| b.pending());
+            if (pending && self.one_in(8 * self.cps)) || (self.load.is_some() && self.one_in(2000))
+            {
+                self.rst_left = 1;
+            }
+        }
+        let rst = clock == 0 || self.rst_left > 0;
+        self.rst_left = self.rst_left.saturating_sub(1);
+        let coef = if ce || rst {
+            self.coefficient_port(reference, rst, ce && sample && !busy)
+        } else {
+            self.frozen_coefficient_port()
+        };
+        ClockInputs {
+            rst,
+            ce: ce || clock == 0,
+            sample,
+            enable: self.enable,
+            adc,
+            coef,
+        }
+    }
+
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+}
