@@ -95,16 +95,8 @@ fn bank_images(flow: &Flow, seed: u64) -> Vec<Vec<u32>> {
     let Some(sets) = flow.member_sets() else {
         return Vec::new();
     };
-    let mut images: Vec<Vec<u32>> = Vec::new();
     let random = testbench::images::random_accepted(&flow.spec, &flow.plan, seed, RANDOM_IMAGES);
-    // random sets early and often: their words differ where every member's are the same
-    for (k, s) in sets.into_iter().enumerate() {
-        if let Some(r) = random.get(k % random.len().max(1)).filter(|_| k % 2 == 0) {
-            images.push(r.image.clone());
-        }
-        images.push(s.image);
-    }
-    images
+    testbench::images::interleave(sets.into_iter().map(|s| s.image).collect(), &random)
 }
 
 /// Runs every check on `dut`; prints what was compared. A difference is a [`crate::Mismatch`].

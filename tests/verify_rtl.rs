@@ -128,7 +128,7 @@ const BUSY_LONGER: &str = "    reg busy_d;
 const VALID_MASKED: &str = "    assign dac_valid = dac_valid_c & ce;\n";
 const DELAYED: &str = "    reg signed [15:0] dac_d;
     reg valid_d;
-    always @(posedge clk) if (rst) begin dac_d <= dac_code_c; valid_d <= 1'b0; end
+    always @(posedge clk) if (rst) begin dac_d <= 16'sd2621; valid_d <= 1'b0; end
         else if (ce) begin dac_d <= dac_code_c; valid_d <= dac_valid_c; end
     assign dac_code = dac_d;
     assign dac_valid = valid_d;

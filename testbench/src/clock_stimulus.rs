@@ -364,6 +364,10 @@ impl ClockStimulus {
                 self.rst_left = 1 + self.below(3);
             }
         }
+        if self.rst_left == 0 && clock > 0 && since == 0 && self.one_in(40) {
+            // a reset on the clock after an accepted strobe: dac_valid and busy are high
+            self.rst_left = 1;
+        }
         if !self.images.is_empty() && self.rst_left == 0 && clock > 0 {
             // resets aimed at the bank: while a commit is pending, and in the middle of a load
             let pending = reference.bank().is_some_and(|b| b.pending());

@@ -77,3 +77,17 @@ pub fn random_accepted(spec: &Spec, hw: &Plan, seed: u64, want: usize) -> Vec<Co
     }
     out
 }
+
+/// The clock-level run's images: the family's members with a random accepted set before every
+/// second one (random sets come early and often: their words differ where every member's are
+/// the same).
+pub fn interleave(members: Vec<Vec<u32>>, random: &[CoefficientImage]) -> Vec<Vec<u32>> {
+    let mut images = Vec::new();
+    for (k, m) in members.into_iter().enumerate() {
+        if k % 2 == 0 && !random.is_empty() {
+            images.push(random[(k / 2) % random.len()].image.clone());
+        }
+        images.push(m);
+    }
+    images
+}

@@ -1,299 +1,336 @@
-//! Mutation suite: single-statement faults in the emitted Verilog, each of which the clock-level or the sample-level lock-step must catch.
+//! Mutation suite: single-point faults in the generated Verilog of the default design and of the bank design, each run through `check::prepare` and `check::verify_design` (the code `avc-hdl verify --rtl` runs) and each caught, or argued equivalent here.
 
-use avc_design::spec::Multipliers;
 use avc_design::Spec;
-use avc_plan::{plan, Plan, PlanKind};
-use fixed_model::FixedModel;
+use avc_plan::{plan, PlanKind};
+use fixed_model::bank;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
-use testbench::lockstep::{self, Stimulus};
-use testbench::lockstep_clock;
+use std::time::Instant;
+use testbench::check::{self, Constants, Failure, VerifyConfig, VerifyReport};
+use testbench::lockstep::Reloads;
 use testbench::protocol::Timing;
-use testbench::rtl::{interface_of, RtlDesign};
+use testbench::BuildOptions;
 
-/// Clocks of the clock-level check per mutant (it usually stops within the first thousands).
-const CLOCKS: u64 = 1_000_000;
-/// Samples of the sample-level check per mutant.
-const SAMPLES: u64 = 100_000;
+/// Samples of the sample-level check per mutant (the clock-level one runs its default length).
+const SAMPLES: u64 = 20_000;
 
-/// The one code line (comment lines skipped) of `text` satisfying `pred`; panics unless there
-/// is exactly one.
-fn unique_line(text: &str, what: &str, pred: impl Fn(&str) -> bool) -> usize {
-    let hits: Vec<usize> = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim_start().starts_with("//") && pred(l))
-        .map(|(i, _)| i)
-        .collect();
-    assert_eq!(
-        hits.len(),
-        1,
-        "{what}: expected one matching line, found {hits:?}"
-    );
-    hits[0]
+/// What a mutant must do.
+#[derive(Clone, Copy)]
+enum Expect {
+    Caught,
+    /// Changes no output on any clock, for this reason (it must then pass every check).
+    Equivalent(&'static str),
 }
 
-/// Replaces line `i` with `f(line)`, asserting that it changed.
-fn edit_line(text: &str, i: usize, f: impl Fn(&str) -> String) -> String {
-    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
-    let new = f(&lines[i]);
-    assert_ne!(new, lines[i], "the mutation must change line {i}");
-    lines[i] = new;
-    lines.join("\n") + "\n"
+struct Mutant {
+    name: &'static str,
+    class: &'static str,
+    text: String,
+    expect: Expect,
 }
 
-/// `from` replaced by `to` once in `line`, asserting `from` is there exactly once.
-fn swap(line: &str, from: &str, to: &str) -> String {
-    assert_eq!(line.matches(from).count(), 1, "`{from}` once in `{line}`");
-    line.replacen(from, to, 1)
+/// `from` replaced by `to`, where `from` occurs exactly once.
+fn once(v: &str, from: &str, to: &str) -> String {
+    assert_eq!(v.matches(from).count(), 1, "`{from}` once in the Verilog");
+    v.replacen(from, to, 1)
 }
 
-/// The last `<w>'h<hex>` literal of `line` passed through `f` (same width and digit count).
-fn map_last_hex(line: &str, f: impl Fn(u128) -> u128) -> String {
-    let at = line.rfind("'h").expect("a hex literal") + 2;
-    let end = at
-        + line[at..]
-            .find(|c: char| !c.is_ascii_hexdigit())
-            .unwrap_or(line.len() - at);
-    let v = u128::from_str_radix(&line[at..end], 16).expect("hex");
-    let digits = end - at;
-    format!("{}{:0digits$x}{}", &line[..at], f(v), &line[end..])
+/// `from` replaced by `to` at its first occurrence (it may recur later).
+fn first(v: &str, from: &str, to: &str) -> String {
+    assert!(v.contains(from), "`{from}` in the Verilog");
+    v.replacen(from, to, 1)
 }
 
-type Mutate = fn(&str, &hdl_gen::Summary) -> String;
+/// In the process that writes `marker`, its guard `from` becomes `to`.
+fn guard_of(v: &str, marker: &str, from: &str, to: &str) -> String {
+    let at = v.find(marker).unwrap_or_else(|| panic!("`{marker}` in the Verilog"));
+    let g = v[..at].rfind(from).unwrap_or_else(|| panic!("`{from}` before `{marker}`"));
+    format!("{}{to}{}", &v[..g], &v[g + from.len()..])
+}
 
-fn mutations() -> Vec<(&'static str, Mutate)> {
+type Edit = (&'static str, &'static str, Expect, Box<dyn Fn(&str) -> String>);
+
+fn m(name: &'static str, class: &'static str, f: impl Fn(&str) -> String + 'static) -> Edit {
+    (name, class, Expect::Caught, Box::new(f))
+}
+
+fn default_edits() -> Vec<Edit> {
     vec![
-        (
-            "busy held one clock longer (last-step compare +1)",
-            |v, s| {
-                let last = format!("'d{}) begin", s.schedule_length);
-                let i = unique_line(v, "last step", |l| {
-                    l.contains("if (step ==") && l.contains(&last)
-                });
-                let longer = format!("'d{}) begin", s.schedule_length + 1);
-                edit_line(v, i, |l| swap(l, &last, &longer))
-            },
-        ),
-        (
-            "dac_valid cleared while ce is low (moved out of the ce branch)",
-            |v, _| {
-                let inside = "        end else if (ce) begin\n            dac_valid <= 1'b0;\n";
-                assert_eq!(v.matches(inside).count(), 1);
-                let v = v.replacen(inside, "        end else if (ce) begin\n", 1);
-                let top = "    always @(posedge clk) begin\n        if (rst) begin\n";
-                assert_eq!(v.matches(top).count(), 1);
-                v.replacen(
-                top,
-                "    always @(posedge clk) begin\n        dac_valid <= 1'b0;\n        if (rst) begin\n",
-                1,
-            )
-            },
-        ),
-        (
-            "overrun not sticky (cleared on every enabled clock)",
-            |v, _| {
-                let i = unique_line(v, "ce branch", |l| l.trim() == "end else if (ce) begin") + 1;
-                edit_line(v, i, |l| {
-                    swap(
-                        l,
-                        "dac_valid <= 1'b0;",
-                        "dac_valid <= 1'b0; overrun <= 1'b0;",
-                    )
-                })
-            },
-        ),
-        (
-            "one coefficient bit flipped (bit 9 of the first multiplier constant)",
-            |v, _| {
-                let i = v
-                    .lines()
-                    .position(|l| l.contains("mul0_b <= ") && l.contains("'h"))
-                    .expect("a constant operand");
-                edit_line(v, i, |l| {
-                    // (the pipelined multiplier's constants stay on B, the wider port first)
-                    let at = l.find("mul0_b <= ").unwrap();
-                    format!("{}{}", &l[..at], map_last_hex(&l[at..], |c| c ^ (1 << 9)))
-                })
-            },
-        ),
-        (
-            "rounding half-constant off by one (DAC code narrow)",
-            |v, _| {
-                let i = unique_line(v, "u0_code rounding", |l| l.contains("u0_code_rounded ="));
-                edit_line(v, i, |l| map_last_hex(l, |h| h - 1))
-            },
-        ),
-        (
-            "sign extension replaced by zero extension (ADC operand)",
-            |v, _| {
-                let i = unique_line(v, "boy product", |l| {
-                    l.contains(": xhat2_boy0_prod") && l.contains("mul0_b")
-                });
-                edit_line(v, i, |l| swap(l, "{in_adc0[15]}", "{1'b0}"))
-            },
-        ),
-        (
-            "ce ignored in a datapath register process (dp_r2)",
-            |v, _| {
-                let lines: Vec<&str> = v.lines().collect();
-                let first = lines
-                    .iter()
-                    .position(|l| {
-                        // a microcode arm: `<code>: dp_r2 <= ...`
-                        l.trim_start().starts_with(|c: char| c.is_ascii_digit())
-                            && l.contains(": dp_r2 <=")
-                    })
-                    .expect("a dp_r2 write");
-                let i = (0..first)
-                    .rev()
-                    .find(|&k| lines[k].contains("if (ce && busy) begin"))
-                    .expect("its process guard");
-                edit_line(v, i, |l| swap(l, "ce && busy", "busy"))
-            },
-        ),
-        ("reset value of phi1 wrong (ONE - 1)", |v, _| {
-            let i = unique_line(v, "phi1 reset", |l| {
-                l.trim_start().starts_with("phi1 <= ") && l.contains("'h")
-            });
-            edit_line(v, i, |l| map_last_hex(l, |h| h - 1))
+        m("busy one clock longer (last step 101 -> 102)", "protocol", |v| once(v, "if (step == 7'd101) begin", "if (step == 7'd102) begin")),
+        m("busy not reset", "reset value", |v| once(v, "        if (rst) begin\n            busy <= 1'b0;\n", "        if (rst) begin\n")),
+        m("dac_valid not reset", "reset value", |v| once(v, "            dac_valid <= 1'b0;\n            overrun <= 1'b0;\n", "            overrun <= 1'b0;\n")),
+        m("overrun not reset", "reset value", |v| once(v, "            overrun <= 1'b0;\n            dac_code", "            dac_code")),
+        m("overrun cleared by an accepted strobe (not sticky)", "protocol", |v| once(v, "                busy <= 1'b1;\n", "                busy <= 1'b1; overrun <= 1'b0;\n")),
+        m("overrun never set", "protocol", |v| once(v, "overrun <= 1'b1; // strobe", "overrun <= 1'b0; // strobe")),
+        m("dac_valid never set", "protocol", |v| once(v, "dac_valid <= 1'b1;", "dac_valid <= 1'b0;")),
+        m("dac_valid never cleared", "protocol", |v| once(v, "        end else if (ce) begin\n            dac_valid <= 1'b0;\n", "        end else if (ce) begin\n")),
+        m("dac_valid cleared while ce is low", "ce gating", |v| {
+            let v = once(v, "        end else if (ce) begin\n            dac_valid <= 1'b0;\n", "        end else if (ce) begin\n");
+            once(&v, "    always @(posedge clk) begin\n        if (rst) begin\n            busy", "    always @(posedge clk) begin\n        dac_valid <= 1'b0;\n        if (rst) begin\n            busy")
         }),
-        ("enable mux inverted (DAC code)", |v, _| {
-            let i = unique_line(v, "dac mux", |l| l.contains("dac_code <= enable ?"));
-            edit_line(v, i, |l| swap(l, "enable ?", "!enable ?"))
-        }),
+        m("a strobe accepted in the last busy clock", "comparison", |v| once(v, "if (sample && !busy) begin", "if (sample && (!busy || step == 7'd101)) begin")),
+        m("a strobe accepted while busy", "comparison", |v| once(v, "if (sample && !busy) begin", "if (sample) begin")),
+        m("control not ce-gated", "ce gating", |v| once(v, "        end else if (ce) begin\n            dac_valid <= 1'b0;\n", "        end else begin\n            dac_valid <= 1'b0;\n")),
+        m("microcode prefetch: rst no longer loads it (ce || rst -> ce)", "ce gating", |v| once(v, "if (ce || rst) begin", "if (ce) begin")),
+        m("microcode prefetch not ce-gated", "ce gating", |v| once(v, "if (ce || rst) begin", "if (1'b1) begin")),
+        m("microcode word latch not ce-gated", "ce gating", |v| once(v, "        if (ce) begin\n            uc_word0 <= uc_next0;", "        if (1'b1) begin\n            uc_word0 <= uc_next0;")),
+        m("multiplier pipeline not ce-gated", "ce gating", |v| once(v, "        if (ce) begin\n            mul0_stage1 <=", "        if (1'b1) begin\n            mul0_stage1 <=")),
+        m("datapath register dp_r2 not ce-gated", "ce gating", |v| guard_of(v, "1'b1: dp_r2 <=", "if (ce && busy)", "if (busy)")),
+        m("coefficient ROM read not ce-gated", "ce gating", |v| once(v, "        if (ce) begin\n            {uc_direct2, mul0_coef}", "        if (1'b1) begin\n            {uc_direct2, mul0_coef}")),
+        m("enable mux inverted (DAC code)", "protocol", |v| once(v, "dac_code <= enable ? st_dac0", "dac_code <= !enable ? st_dac0")),
+        m("offset shown when disabled off by one", "limits", |v| once(v, "dac_code <= enable ? st_dac0 : 16'ha3d;", "dac_code <= enable ? st_dac0 : 16'ha3c;")),
+        m("dac_code reset value off by one", "reset value", |v| once(v, "            dac_code <= 16'ha3d;", "            dac_code <= 16'ha3e;")),
+        m("phi1 port reset value ONE - 1", "reset value", |v| once(v, "            phi1 <= 27'h4000000;", "            phi1 <= 27'h3ffffff;")),
+        m("st_phi1 reset value ONE - 1", "reset value", |v| once(v, "            st_phi1 <= 27'h4000000;", "            st_phi1 <= 27'h3ffffff;")),
+        m("in_si port reset value 0", "reset value", |v| once(v, "            in_si <= 1'b1;", "            in_si <= 1'b0;")),
+        m("st_in_si reset value 0", "reset value", |v| once(v, "            st_in_si <= 1'b1;", "            st_in_si <= 1'b0;")),
+        m("T0 counter reset value 1", "counter", |v| once(v, "            st_counter <= 8'd0;\n            in_t0_reached", "            st_counter <= 8'd1;\n            in_t0_reached")),
+        m("t0 reached one sample early", "counter", |v| once(v, "in_t0_reached <= st_counter == 8'd200;", "in_t0_reached <= st_counter == 8'd199;")),
+        m("counter saturates at 201", "counter", |v| once(v, "end else if (st_counter != 8'd200) begin", "end else if (st_counter != 8'd201) begin")),
+        m("counter not cleared while disabled", "counter", |v| once(v, "if (!enable) begin\n                    st_counter <= 8'd0;", "if (!enable) begin\n                    st_counter <= st_counter;")),
+        m("counter counts by two", "counter", |v| once(v, "st_counter <= st_counter + 8'd1;", "st_counter <= st_counter + 8'd2;")),
+        m("u_applied when disabled 1, not 0", "protocol", |v| once(v, ": u_applied_next0[11:0] : 12'h0;", ": u_applied_next0[11:0] : 12'h1;")),
+        m("u_applied offset constant off by one", "limits", |v| once(v, "{st_dac0[15], st_dac0} - 17'ha3d;", "{st_dac0[15], st_dac0} - 17'ha3c;")),
+        ("u_applied sign bit zero-extended", "sign extension", Expect::Equivalent("bit 16 of u_applied_next0 is read by no path: in_u_applied0 takes bits [11:0], and unused_bits lists [16:12]"), Box::new(|v: &str| once(v, "{st_dac0[15], st_dac0} - 17'ha3d;", "{1'b0, st_dac0} - 17'ha3d;"))),
+        m("enable latched as 1", "protocol", |v| once(v, "in_enable <= enable;", "in_enable <= 1'b1;")),
+        m("ADC code latched with its LSB flipped", "protocol", |v| once(v, "in_adc0 <= adc_code;", "in_adc0 <= adc_code ^ 16'h1;")),
+        m("xhat1 in-place write one step late", "microcode timing", |v| once(v, "if (step == 7'd43) begin", "if (step == 7'd44) begin")),
+        m("phi1 in-place write one step early", "microcode timing", |v| once(v, "if (step == 7'd47) begin", "if (step == 7'd46) begin")),
+        m("phi2 in-place write one step late", "microcode timing", |v| once(v, "if (step == 7'd77) begin", "if (step == 7'd78) begin")),
+        m("in_si committed inverted", "protocol", |v| once(v, "st_in_si <= dp_r1[0];", "st_in_si <= ~dp_r1[0];")),
+        m("h clamp flag never committed", "limits", |v| once(v, "st_h_saturated <= dp_r7;", "st_h_saturated <= 1'b0;")),
+        m("f clamp flag never committed", "limits", |v| once(v, "st_f_saturated <= dp_r10;", "st_f_saturated <= 1'b0;")),
+        m("xhat0 committed plus one LSB", "rounding", |v| once(v, "st_xhat0 <= dp_r4;", "st_xhat0 <= dp_r4 + 35'h1;")),
+        m("phi2 > alpha inverted", "comparison", |v| once(v, "st_phi2 > 27'h666666;", "st_phi2 < 27'h666666;")),
+        m("phi decay condition and -> or", "comparison", |v| once(v, "in_t0_reached & st_in_si;", "in_t0_reached | st_in_si;")),
+        m("phi1 when disabled ONE - 1", "reset value", |v| once(v, "phi1_new = in_enable ? dp_r5[26:0] : 27'h4000000;", "phi1_new = in_enable ? dp_r5[26:0] : 27'h3ffffff;")),
+        m("h upper limit wrong", "limits", |v| once(v, "hsat0_upper = dp_r6[0] ? 24'h28f6", "hsat0_upper = dp_r6[0] ? 24'h18f6")),
+        m("h above-limit compare inverted", "comparison", |v| once(v, "hsat0_above = $signed(dp_r5[23:0]) > $signed(24'h28f6);", "hsat0_above = $signed(dp_r5[23:0]) < $signed(24'h28f6);")),
+        m("f below-limit compare inverted", "comparison", |v| once(v, "fsat0_below = $signed(dp_r8[20:0]) < $signed(dp_r12);", "fsat0_below = $signed(dp_r8[20:0]) > $signed(dp_r12);")),
+        m("f clamp flag or -> and", "limits", |v| once(v, "fsat0_active = dp_r8[0] | dp_r10;", "fsat0_active = dp_r8[0] & dp_r10;")),
+        m("h clamp flag or -> and", "limits", |v| once(v, "hsat0_active = dp_r0[0] | dp_r6[0];", "hsat0_active = dp_r0[0] & dp_r6[0];")),
+        m("DAC offset in the sum off by one", "limits", |v| once(v, "dp_r0[12:0]} + 14'ha3d;", "dp_r0[12:0]} + 14'ha3e;")),
+        m("DAC sum zero-extended", "sign extension", |v| once(v, "{dp_r0[12], dp_r0[12:0]} + 14'ha3d;", "{1'b0, dp_r0[12:0]} + 14'ha3d;")),
+        m("in_si compare inverted", "comparison", |v| once(v, "in_si_new = $signed(dp_r5) <= $signed(dp_r11);", "in_si_new = $signed(dp_r5) >= $signed(dp_r11);")),
+        m("microcode ROM bit flipped (word 10)", "microcode ROM", |v| once(v, "uc_rom[10] = {30'h2831, 8'h0};", "uc_rom[10] = {30'h2830, 8'h0};")),
+        m("microcode ROM bit flipped (word 57)", "microcode ROM", |v| once(v, "uc_rom[57] = {30'h12806d31, 8'h0};", "uc_rom[57] = {30'h12806d21, 8'h0};")),
+        m("microcode ROM second column bit flipped (word 86)", "microcode ROM", |v| once(v, "uc_rom[86] = {30'h2c00, 8'h40};", "uc_rom[86] = {30'h2c00, 8'h41};")),
+        m("unused microcode ROM word written", "microcode ROM", |v| once(v, "uc_rom[120] = {30'h0, 8'h0};", "uc_rom[120] = {30'h1, 8'h0};")),
+        m("direct microcode bit flipped (word 12)", "microcode ROM", |v| once(v, "uc_rom_direct[12] = {7'h1,", "uc_rom_direct[12] = {7'h0,")),
+        m("coefficient x_i[0][0] one LSB off", "coefficient constant", |v| once(v, "uc_rom_direct[75] = {7'h0, 25'h8f7790};", "uc_rom_direct[75] = {7'h0, 25'h8f7791};")),
+        m("coefficient rho one LSB off (one of its two words)", "coefficient constant", |v| once(v, "uc_rom_direct[39] = {7'h0, 25'hfee6cd};", "uc_rom_direct[39] = {7'h0, 25'hfee6cc};")),
+        m("coefficient ao[2][0] sign bit flipped", "coefficient constant", |v| once(v, "uc_rom_direct[0] = {7'h0, 25'h10ba60c};", "uc_rom_direct[0] = {7'h0, 25'h00ba60c};")),
+        m("first-piece rounding half code 7 -> 6", "rounding", |v| once(v, "mul0_sel <= 5'd1; mul0_first <= 1'b1; mul0_half <= 4'd7; end // step 1", "mul0_sel <= 5'd1; mul0_first <= 1'b1; mul0_half <= 4'd6; end // step 1")),
+        m("piece shift 18 -> 17", "rounding", |v| once(v, "6'd2: begin mul0_sel <= 5'd18;", "6'd2: begin mul0_sel <= 5'd17;")),
+        m("accumulator never restarts", "rounding", |v| once(v, "(mul0_acc & {58{mul0_more}})", "(mul0_acc & {58{1'b1}})")),
+        m("ADC operand zero-extended", "sign extension", |v| once(v, "6'd10: mul0_pb <= {{2{in_adc0[15]}}, in_adc0};", "6'd10: mul0_pb <= {{2{1'b0}}, in_adc0};")),
+        m("shifter stage 2 reads select bit 3", "rounding", |v| once(v, "mul0_shift2 = mul0_sel[2] ?", "mul0_shift2 = mul0_sel[3] ?")),
+        m("xhat2 result slice one bit off", "rounding", |v| once(v, "1'b1: dp_r2 <= mul0_acc[53:26];", "1'b1: dp_r2 <= mul0_acc[54:27];")),
+        m("step starts at 1 on a strobe", "counter", |v| once(v, "                step <= 7'd0;\n            end else if (sample)", "                step <= 7'd1;\n            end else if (sample)")),
+        m("microcode prefetch on a strobe reads the idle word", "microcode timing", |v| once(v, "((sample & ~busy) ? 7'd100 : 7'd101)", "((sample & ~busy) ? 7'd101 : 7'd101)")),
+        m("coefficient ROM idle address 101 -> 100", "microcode timing", |v| once(v, "uc_rom_direct[busy ? step : 7'd101]", "uc_rom_direct[busy ? step : 7'd100]")),
+        m("phi2 port shows phi1", "protocol", |v| once(v, "                phi2 <= st_phi2;", "                phi2 <= st_phi1;")),
+        m("h_saturated port shows the f flag", "protocol", |v| once(v, "h_saturated <= st_h_saturated;", "h_saturated <= st_f_saturated;")),
     ]
 }
 
-/// Where each check caught a design ("-" when it ran clean).
-struct Outcome {
-    clock: String,
-    sample: String,
-    clock_caught: bool,
-    sample_caught: bool,
-    seconds: f64,
+fn bank_edits() -> Vec<Edit> {
+    vec![
+        m("a commit in the strobe clock ignored", "bank commit", |v| once(v, "(sample && !busy) && (coef_pending || coef_commit)", "(sample && !busy) && coef_pending")),
+        m("pending never cleared", "bank pending", |v| once(v, "                coef_pending <= 1'b0;\n                coef_walk_addr <= 6'd0;\n                coef_walk_run <= 1'b1;", "                coef_walk_addr <= 6'd0;\n                coef_walk_run <= 1'b1;")),
+        m("a commit taken while busy", "bank commit", |v| once(v, "if ((sample && !busy) && (coef_pending || coef_commit)) begin", "if (((sample && !busy) && (coef_pending || coef_commit)) || (coef_commit && busy)) begin")),
+        m("a commit taken without a strobe", "bank commit", |v| once(v, "if ((sample && !busy) && (coef_pending || coef_commit)) begin", "if ((!busy) && (coef_pending || coef_commit)) begin")),
+        m("shadow reset value one LSB off (ao[1][1])", "reset value", |v| once(v, "coef_shadow5 <= 25'h16a7e23;", "coef_shadow5 <= 25'h16a7e22;")),
+        m("active reset value one LSB off (ao[1][1])", "reset value", |v| once(v, "coef_active5 <= 25'h16a7e23;", "coef_active5 <= 25'h16a7e22;")),
+        m("bank not ce-gated", "ce gating", |v| once(v, "        end else if (ce) begin\n            if (coef_we && (coef_addr < 6'd38)) begin", "        end else begin\n            if (coef_we && (coef_addr < 6'd38)) begin")),
+        m("rst does not clear pending", "reset value", |v| once(v, "            coef_pending <= 1'b0;\n            coef_walk_addr <= 6'd0;\n            coef_walk_run <= 1'b0;", "            coef_walk_addr <= 6'd0;\n            coef_walk_run <= 1'b0;")),
+        m("coef_id reset value one LSB off", "reset value", |v| once(v, "coef_id <= 32'h433f3bbc;", "coef_id <= 32'h433f3bbd;")),
+        m("design_id one LSB off", "reset value", |v| once(v, "design_id <= 32'h26362a13;", "design_id <= 32'h26362a12;")),
+        m("writes to the last two addresses ignored", "bank commit", |v| once(v, "(coef_addr < 6'd38)", "(coef_addr < 6'd36)")),
+        m("rho not committed", "bank commit", |v| once(v, "                coef_active36 <= coef_shadow36;\n", "")),
+        m("write of ao[1][1] takes the wrong bits", "bank commit", |v| once(v, "6'd5: coef_shadow5 <= coef_data[24:0];", "6'd5: coef_shadow5 <= coef_data[25:1];")),
+        m("address 7 writes ao[1][2]", "bank commit", |v| once(v, "6'd7: coef_shadow7 <= coef_data[24:0];", "6'd7: coef_shadow6 <= coef_data[24:0];")),
+        m("a commit does not set pending", "bank pending", |v| once(v, "if (coef_commit) begin\n                    coef_pending <= 1'b1;", "if (coef_commit) begin\n                    coef_pending <= 1'b0;")),
+        m("CRC walk ends one word early", "CRC", |v| once(v, "coef_walk_run & (coef_walk_addr == 6'd37);", "coef_walk_run & (coef_walk_addr == 6'd36);")),
+        m("CRC final xor wrong", "CRC", |v| once(v, "coef_id <= coef_crc_next ^ 32'hffffffff;", "coef_id <= coef_crc_next ^ 32'hfffffffe;")),
+        m("CRC network tap wrong", "CRC", |v| first(v, "{((((((((((((((((((((((((coef_crc[0] ^ coef_crc[1])", "{((((((((((((((((((((((((coef_crc[0] ^ coef_crc[2])")),
+        m("CRC restart value wrong", "CRC", |v| once(v, "                coef_walk_last <= 1'b0;\n                coef_crc <= 32'hffffffff;", "                coef_walk_last <= 1'b0;\n                coef_crc <= 32'hfffffffe;")),
+        m("CRC word zero-extended", "sign extension", |v| once(v, "6'd3: coef_walk_word <= {{7{coef_active3[24]}}, coef_active3};", "6'd3: coef_walk_word <= {{7{1'b0}}, coef_active3};")),
+        m("CRC walk skips addresses", "CRC", |v| once(v, "coef_walk_addr <= coef_walk_addr + 6'd1;", "coef_walk_addr <= coef_walk_addr + 6'd2;")),
+        m("CRC walks the shadow word", "CRC", |v| once(v, "6'd10: coef_walk_word <= {{7{coef_active10[24]}}, coef_active10};", "6'd10: coef_walk_word <= {{7{coef_shadow10[24]}}, coef_shadow10};")),
+        m("multiplier reads the shadow, not the active word", "bank commit", |v| once(v, "6'd1: mul0_pa <= coef_active8;", "6'd1: mul0_pa <= coef_shadow8;")),
+        m("busy one clock longer (bank design)", "protocol", |v| once(v, "if (step == 7'd114) begin", "if (step == 7'd115) begin")),
+    ]
 }
 
-fn check(rtl: &RtlDesign, timing: Timing, p: &Plan, spec: &Spec) -> Outcome {
-    let t = std::time::Instant::now();
-    let c = lockstep_clock::run(rtl, timing, 7, CLOCKS).expect("clock lock-step");
-    let clock = match &c.mismatch {
-        Some(m) => format!(
-            "clock {} `{}` (rtl {}, ref {})",
-            m.clock, m.port, m.rtl, m.reference
-        ),
-        None => format!("- ({} clocks)", c.clocks),
-    };
-    let stim = Stimulus {
-        seed: 11,
-        m: p.m,
-        adc_min: p.adc_min,
-        adc_max: p.adc_max,
-        closed_loop: Vec::new(),
-    };
-    let mut model = FixedModel::new(p, &spec.io);
-    let s = lockstep::run(rtl, &mut model, &stim, SAMPLES, None).expect("sample lock-step");
-    let sample = match &s.first_mismatch {
-        Some(m) => format!("sample {} `{}`", m.sample, m.field),
-        None => format!("- ({} samples)", s.samples),
-    };
-    Outcome {
-        clock,
-        sample,
-        clock_caught: c.mismatch.is_some(),
-        sample_caught: s.first_mismatch.is_some(),
-        seconds: t.elapsed().as_secs_f64(),
+/// One design and what verify needs for it.
+struct Subject {
+    name: &'static str,
+    g: hdl_gen::Generated,
+    plan: avc_plan::Plan,
+    io: avc_design::spec::IoSpec,
+    cfg: VerifyConfig,
+}
+
+fn default_subject() -> Subject {
+    let spec = Spec::default_spec();
+    let d = avc_design::design(&spec).expect("design");
+    let p = plan(&spec, &d, PlanKind::Analysed).expect("plan");
+    // as `generate` does it
+    let mut hw = spec.hardware.clone();
+    hw.coefficient_bank = Some(spec.coefficient_bank());
+    let g = hdl_gen::generate(&p, &hw, spec.sample_period_clocks()).expect("generates");
+    assert_eq!(g.verilog(), include_str!("../../generated/paper-10hz/multipliers-1/paper_10hz.v"));
+    let timing = Timing::of_generated(&g, &p);
+    Subject {
+        name: "paper_10hz",
+        cfg: config(timing, Vec::new(), None),
+        g,
+        plan: p,
+        io: spec.io,
     }
 }
 
-#[test]
-fn every_mutation_is_caught() {
-    let mut spec = Spec::default_spec();
-    spec.hardware.multipliers = Multipliers::Count(1);
-    // The search strings are lines of the pipelined ("space") multiplier's Verilog (its
-    // 53-clock schedule, its product arms); the protocol and arithmetic under test are the same.
-    spec.hardware.multiplier_split = avc_design::spec::MultiplierSplit::Space;
-    let d = avc_design::design(&spec).expect("design");
-    let p = plan(&spec, &d, PlanKind::Analysed).expect("plan");
-    let g = hdl_gen::generate(&p, &spec.hardware, spec.sample_period_clocks()).expect("generates");
-    let timing = Timing::of_generated(&g, &p);
-    let original = g.verilog();
+fn config(timing: Timing, images: Vec<Vec<u32>>, reloads: Option<Reloads>) -> VerifyConfig {
+    VerifyConfig {
+        timing,
+        seed: 1,
+        clocks: check::default_clocks(&timing),
+        samples: SAMPLES,
+        closed_loop: Vec::new(),
+        images,
+        reloads,
+        vcd_dir: None,
+        progress: None,
+    }
+}
 
-    let base = RtlDesign::from_generated(&g, &p, &spec.io).expect("build");
-    let o = check(&base, timing, &p, &spec);
-    assert!(
-        !o.clock_caught && !o.sample_caught,
-        "the unmutated design must pass both: {} / {}",
-        o.clock,
-        o.sample
+fn bank_subject() -> Subject {
+    let path = format!(
+        "{}/../examples/paper-frequency-steps.toml",
+        env!("CARGO_MANIFEST_DIR")
     );
+    let spec = Spec::from_toml(&std::fs::read_to_string(path).expect("example")).expect("valid");
+    let fp = avc_plan::family::plan_spec(&spec).expect("family plan");
+    let hw = fp.hardware().clone();
+    let mut hws = spec.hardware.clone();
+    hws.coefficient_bank = Some(spec.coefficient_bank());
+    let g = hdl_gen::generate(&hw, &hws, spec.sample_period_clocks()).expect("generates");
+    let layout = bank::layout(&hw);
+    let raws: Vec<Vec<i64>> = fp.members.iter().map(|m| bank::raw_words(&m.plan)).collect();
+    let members: Vec<Vec<u32>> = raws.iter().map(|r| bank::image(&layout, r)).collect();
+    let random = testbench::images::random_accepted(&spec, &hw, 1, 4);
+    assert!(!random.is_empty(), "random images the formats accept");
+    let reloads = Reloads {
+        images: members.clone(),
+        ids: raws.iter().map(|r| bank::coef_id(&layout, r)).collect(),
+        raws,
+        every: 997,
+    };
+    let timing = Timing::of_generated(&g, &hw);
+    Subject {
+        name: "paper_frequency_steps",
+        cfg: config(
+            timing,
+            testbench::images::interleave(members, &random),
+            Some(reloads),
+        ),
+        g,
+        plan: hw,
+        io: spec.io,
+    }
+}
 
-    let table = mutations();
-    let mutants: Vec<String> = table
-        .iter()
-        .map(|(name, f)| {
-            let m = f(original, &g.summary);
-            assert_ne!(m, original, "{name}: the mutation changed nothing");
-            let changed = original
-                .lines()
-                .zip(m.lines())
-                .filter(|(a, b)| a != b)
-                .count();
-            assert!(changed >= 1, "{name}");
-            m
+fn verify(s: &Subject, text: &str, k: usize) -> VerifyReport {
+    let scratch = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("mutants-{}-{k}", s.name));
+    let p = check::prepare(text, &s.g, &s.plan, &s.io, &BuildOptions::tool_netlist(), &scratch)
+        .unwrap_or_else(|e| panic!("{} mutant {k}: {e}", s.name));
+    check::verify_design(&p, &s.cfg).unwrap_or_else(|e| panic!("{} mutant {k}: {e}", s.name))
+}
+
+/// Where the report caught it.
+fn caught_by(r: &VerifyReport) -> String {
+    match r.failure() {
+        None => "-".into(),
+        Some(Failure::Constants) => match &r.constants {
+            Constants::Differs(m) => format!("constants: {}", m.what),
+            _ => "constants".into(),
+        },
+        Some(Failure::Clock { clock, port }) => {
+            let mode = r.clock.as_ref().and_then(|c| c.mismatch.as_ref()).map(|m| m.mode);
+            format!("clock {clock}, `{port}` ({})", mode.map(|m| m.to_string()).unwrap_or_default())
+        }
+        Some(Failure::Sample { sample, field }) => format!("sample {sample}, `{field}`"),
+    }
+}
+
+fn run_suite(s: &Subject, edits: Vec<Edit>, at_least: usize) {
+    let original = s.g.verilog();
+    let base = verify(s, original, 0);
+    assert!(base.failure().is_none(), "{}: the unmutated design: {:?}", s.name, base.failure_message());
+    assert!(matches!(base.constants, Constants::Equal { .. }), "constants compared");
+    let mutants: Vec<Mutant> = edits
+        .into_iter()
+        .map(|(name, class, expect, f)| {
+            let text = f(original);
+            assert_ne!(text, original, "{name}: the mutation changed nothing");
+            Mutant { name, class, text, expect }
         })
         .collect();
-
-    // two workers: each mutant is one Verilator build (cached by content) plus both checks
+    assert!(mutants.len() >= at_least, "{}: {} mutants", s.name, mutants.len());
+    let t = Instant::now();
     let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Outcome>>> = Mutex::new((0..table.len()).map(|_| None).collect());
-    let t = std::time::Instant::now();
-    std::thread::scope(|s| {
+    let results: Mutex<Vec<Option<(String, bool, f64)>>> = Mutex::new(vec![None; mutants.len()]);
+    // two workers: each mutant is one Verilator build (cached by content) plus the checks
+    std::thread::scope(|sc| {
         for _ in 0..2 {
-            s.spawn(|| loop {
+            sc.spawn(|| loop {
                 let k = next.fetch_add(1, Ordering::SeqCst);
                 if k >= mutants.len() {
                     break;
                 }
-                let rtl = RtlDesign::new(&mutants[k], interface_of(&g), &p, &spec.io)
-                    .unwrap_or_else(|e| panic!("{}: build: {e}", table[k].0));
-                let o = check(&rtl, timing, &p, &spec);
-                results.lock().unwrap()[k] = Some(o);
+                let t = Instant::now();
+                let r = verify(s, &mutants[k].text, k + 1);
+                let out = (caught_by(&r), r.failure().is_some(), t.elapsed().as_secs_f64());
+                results.lock().unwrap()[k] = Some(out);
             });
         }
     });
-    let results: Vec<Outcome> = results
-        .into_inner()
-        .unwrap()
-        .into_iter()
-        .map(|o| o.expect("every mutant ran"))
-        .collect();
-
-    eprintln!(
-        "\n{:<70} | {:<44} | {:<30} | s",
-        "mutation", "clock-level check", "sample-level check"
-    );
-    eprintln!("{}", "-".repeat(156));
-    eprintln!(
-        "{:<70} | {:<44} | {:<30} | {:.1}",
-        "(none: the design as generated)", o.clock, o.sample, o.seconds
-    );
-    for ((name, _), r) in table.iter().zip(&results) {
-        eprintln!(
-            "{:<70} | {:<44} | {:<30} | {:.1}",
-            name, r.clock, r.sample, r.seconds
-        );
+    let results: Vec<(String, bool, f64)> =
+        results.into_inner().unwrap().into_iter().map(|r| r.expect("ran")).collect();
+    eprintln!("\n{}: {:<58} | {:<20} | {:<60} | s", s.name, "mutation", "class", "caught by");
+    let mut wrong = Vec::new();
+    for (mu, (by, caught, secs)) in mutants.iter().zip(&results) {
+        let verdict = match mu.expect {
+            Expect::Caught if *caught => by.clone(),
+            Expect::Caught => {
+                wrong.push(format!("{}: not caught", mu.name));
+                "NOT CAUGHT".into()
+            }
+            Expect::Equivalent(why) if !*caught => format!("equivalent: {why}"),
+            Expect::Equivalent(_) => {
+                wrong.push(format!("{}: argued equivalent but caught by {by}", mu.name));
+                by.clone()
+            }
+        };
+        eprintln!("  {:<58} | {:<20} | {:<60} | {secs:.1}", mu.name, mu.class, verdict);
     }
     eprintln!(
-        "({} mutants built and checked in {:.0} s)",
-        table.len(),
+        "{}: {} mutants built and checked in {:.0} s (2 workers)",
+        s.name,
+        mutants.len(),
         t.elapsed().as_secs_f64()
     );
-    let survivors: Vec<&str> = table
-        .iter()
-        .zip(&results)
-        .filter(|(_, r)| !r.clock_caught && !r.sample_caught)
-        .map(|((n, _), _)| *n)
-        .collect();
-    assert!(survivors.is_empty(), "mutations not caught: {survivors:?}");
+    assert!(wrong.is_empty(), "{wrong:#?}");
+}
+
+#[test]
+fn every_mutant_of_the_default_design_is_caught_or_equivalent() {
+    run_suite(&default_subject(), default_edits(), 50);
+}
+
+#[test]
+fn every_mutant_of_the_bank_design_is_caught_or_equivalent() {
+    run_suite(&bank_subject(), bank_edits(), 20);
 }
