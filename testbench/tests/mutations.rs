@@ -43,12 +43,21 @@ fn first(v: &str, from: &str, to: &str) -> String {
 
 /// In the process that writes `marker`, its guard `from` becomes `to`.
 fn guard_of(v: &str, marker: &str, from: &str, to: &str) -> String {
-    let at = v.find(marker).unwrap_or_else(|| panic!("`{marker}` in the Verilog"));
-    let g = v[..at].rfind(from).unwrap_or_else(|| panic!("`{from}` before `{marker}`"));
+    let at = v
+        .find(marker)
+        .unwrap_or_else(|| panic!("`{marker}` in the Verilog"));
+    let g = v[..at]
+        .rfind(from)
+        .unwrap_or_else(|| panic!("`{from}` before `{marker}`"));
     format!("{}{to}{}", &v[..g], &v[g + from.len()..])
 }
 
-type Edit = (&'static str, &'static str, Expect, Box<dyn Fn(&str) -> String>);
+type Edit = (
+    &'static str,
+    &'static str,
+    Expect,
+    Box<dyn Fn(&str) -> String>,
+);
 
 fn m(name: &'static str, class: &'static str, f: impl Fn(&str) -> String + 'static) -> Edit {
     (name, class, Expect::Caught, Box::new(f))
@@ -136,30 +145,156 @@ fn default_edits() -> Vec<Edit> {
 
 fn bank_edits() -> Vec<Edit> {
     vec![
-        m("a commit in the strobe clock ignored", "bank commit", |v| once(v, "(sample && !busy) && (coef_pending || coef_commit)", "(sample && !busy) && coef_pending")),
-        m("pending never cleared", "bank pending", |v| once(v, "                coef_pending <= 1'b0;\n                coef_walk_addr <= 6'd0;\n                coef_walk_run <= 1'b1;", "                coef_walk_addr <= 6'd0;\n                coef_walk_run <= 1'b1;")),
-        m("a commit taken while busy", "bank commit", |v| once(v, "if ((sample && !busy) && (coef_pending || coef_commit)) begin", "if (((sample && !busy) && (coef_pending || coef_commit)) || (coef_commit && busy)) begin")),
-        m("a commit taken without a strobe", "bank commit", |v| once(v, "if ((sample && !busy) && (coef_pending || coef_commit)) begin", "if ((!busy) && (coef_pending || coef_commit)) begin")),
-        m("shadow reset value one LSB off (ao[1][1])", "reset value", |v| once(v, "coef_shadow5 <= 25'h16a7e23;", "coef_shadow5 <= 25'h16a7e22;")),
-        m("active reset value one LSB off (ao[1][1])", "reset value", |v| once(v, "coef_active5 <= 25'h16a7e23;", "coef_active5 <= 25'h16a7e22;")),
-        m("bank not ce-gated", "ce gating", |v| once(v, "        end else if (ce) begin\n            if (coef_we && (coef_addr < 6'd38)) begin", "        end else begin\n            if (coef_we && (coef_addr < 6'd38)) begin")),
-        m("rst does not clear pending", "reset value", |v| once(v, "            coef_pending <= 1'b0;\n            coef_walk_addr <= 6'd0;\n            coef_walk_run <= 1'b0;", "            coef_walk_addr <= 6'd0;\n            coef_walk_run <= 1'b0;")),
-        m("coef_id reset value one LSB off", "reset value", |v| once(v, "coef_id <= 32'h433f3bbc;", "coef_id <= 32'h433f3bbd;")),
-        m("design_id one LSB off", "reset value", |v| once(v, "design_id <= 32'h26362a13;", "design_id <= 32'h26362a12;")),
-        m("writes to the last two addresses ignored", "bank commit", |v| once(v, "(coef_addr < 6'd38)", "(coef_addr < 6'd36)")),
-        m("rho not committed", "bank commit", |v| once(v, "                coef_active36 <= coef_shadow36;\n", "")),
-        m("write of ao[1][1] takes the wrong bits", "bank commit", |v| once(v, "6'd5: coef_shadow5 <= coef_data[24:0];", "6'd5: coef_shadow5 <= coef_data[25:1];")),
-        m("address 7 writes ao[1][2]", "bank commit", |v| once(v, "6'd7: coef_shadow7 <= coef_data[24:0];", "6'd7: coef_shadow6 <= coef_data[24:0];")),
-        m("a commit does not set pending", "bank pending", |v| once(v, "if (coef_commit) begin\n                    coef_pending <= 1'b1;", "if (coef_commit) begin\n                    coef_pending <= 1'b0;")),
-        m("CRC walk ends one word early", "CRC", |v| once(v, "coef_walk_run & (coef_walk_addr == 6'd37);", "coef_walk_run & (coef_walk_addr == 6'd36);")),
-        m("CRC final xor wrong", "CRC", |v| once(v, "coef_id <= coef_crc_next ^ 32'hffffffff;", "coef_id <= coef_crc_next ^ 32'hfffffffe;")),
-        m("CRC network tap wrong", "CRC", |v| first(v, "{((((((((((((((((((((((((coef_crc[0] ^ coef_crc[1])", "{((((((((((((((((((((((((coef_crc[0] ^ coef_crc[2])")),
-        m("CRC restart value wrong", "CRC", |v| once(v, "                coef_walk_last <= 1'b0;\n                coef_crc <= 32'hffffffff;", "                coef_walk_last <= 1'b0;\n                coef_crc <= 32'hfffffffe;")),
-        m("CRC word zero-extended", "sign extension", |v| once(v, "6'd3: coef_walk_word <= {{7{coef_active3[24]}}, coef_active3};", "6'd3: coef_walk_word <= {{7{1'b0}}, coef_active3};")),
-        m("CRC walk skips addresses", "CRC", |v| once(v, "coef_walk_addr <= coef_walk_addr + 6'd1;", "coef_walk_addr <= coef_walk_addr + 6'd2;")),
-        m("CRC walks the shadow word", "CRC", |v| once(v, "6'd10: coef_walk_word <= {{7{coef_active10[24]}}, coef_active10};", "6'd10: coef_walk_word <= {{7{coef_shadow10[24]}}, coef_shadow10};")),
-        m("multiplier reads the shadow, not the active word", "bank commit", |v| once(v, "6'd1: mul0_pa <= coef_active8;", "6'd1: mul0_pa <= coef_shadow8;")),
-        m("busy one clock longer (bank design)", "protocol", |v| once(v, "if (step == 7'd114) begin", "if (step == 7'd115) begin")),
+        m("a commit in the strobe clock ignored", "bank commit", |v| {
+            once(
+                v,
+                "(sample && !busy) && (coef_pending || coef_commit)",
+                "(sample && !busy) && coef_pending",
+            )
+        }),
+        m("pending never cleared", "bank pending", |v| {
+            once(v, "                coef_pending <= 1'b0;\n                coef_walk_addr <= 6'd0;\n                coef_walk_run <= 1'b1;", "                coef_walk_addr <= 6'd0;\n                coef_walk_run <= 1'b1;")
+        }),
+        m("a commit taken while busy", "bank commit", |v| {
+            once(v, "if ((sample && !busy) && (coef_pending || coef_commit)) begin", "if (((sample && !busy) && (coef_pending || coef_commit)) || (coef_commit && busy)) begin")
+        }),
+        m("a commit taken without a strobe", "bank commit", |v| {
+            once(
+                v,
+                "if ((sample && !busy) && (coef_pending || coef_commit)) begin",
+                "if ((!busy) && (coef_pending || coef_commit)) begin",
+            )
+        }),
+        m(
+            "shadow reset value one LSB off (ao[1][1])",
+            "reset value",
+            |v| {
+                once(
+                    v,
+                    "coef_shadow5 <= 25'h16a7e23;",
+                    "coef_shadow5 <= 25'h16a7e22;",
+                )
+            },
+        ),
+        m(
+            "active reset value one LSB off (ao[1][1])",
+            "reset value",
+            |v| {
+                once(
+                    v,
+                    "coef_active5 <= 25'h16a7e23;",
+                    "coef_active5 <= 25'h16a7e22;",
+                )
+            },
+        ),
+        m("bank not ce-gated", "ce gating", |v| {
+            once(v, "        end else if (ce) begin\n            if (coef_we && (coef_addr < 6'd38)) begin", "        end else begin\n            if (coef_we && (coef_addr < 6'd38)) begin")
+        }),
+        m("rst does not clear pending", "reset value", |v| {
+            once(v, "            coef_pending <= 1'b0;\n            coef_walk_addr <= 6'd0;\n            coef_walk_run <= 1'b0;", "            coef_walk_addr <= 6'd0;\n            coef_walk_run <= 1'b0;")
+        }),
+        m("coef_id reset value one LSB off", "reset value", |v| {
+            once(v, "coef_id <= 32'h433f3bbc;", "coef_id <= 32'h433f3bbd;")
+        }),
+        m("design_id one LSB off", "reset value", |v| {
+            once(
+                v,
+                "design_id <= 32'h26362a13;",
+                "design_id <= 32'h26362a12;",
+            )
+        }),
+        m(
+            "writes to the last two addresses ignored",
+            "bank commit",
+            |v| once(v, "(coef_addr < 6'd38)", "(coef_addr < 6'd36)"),
+        ),
+        m("rho not committed", "bank commit", |v| {
+            once(v, "                coef_active36 <= coef_shadow36;\n", "")
+        }),
+        m(
+            "write of ao[1][1] takes the wrong bits",
+            "bank commit",
+            |v| {
+                once(
+                    v,
+                    "6'd5: coef_shadow5 <= coef_data[24:0];",
+                    "6'd5: coef_shadow5 <= coef_data[25:1];",
+                )
+            },
+        ),
+        m("address 7 writes ao[1][2]", "bank commit", |v| {
+            once(
+                v,
+                "6'd7: coef_shadow7 <= coef_data[24:0];",
+                "6'd7: coef_shadow6 <= coef_data[24:0];",
+            )
+        }),
+        m("a commit does not set pending", "bank pending", |v| {
+            once(
+                v,
+                "if (coef_commit) begin\n                    coef_pending <= 1'b1;",
+                "if (coef_commit) begin\n                    coef_pending <= 1'b0;",
+            )
+        }),
+        m("CRC walk ends one word early", "CRC", |v| {
+            once(
+                v,
+                "coef_walk_run & (coef_walk_addr == 6'd37);",
+                "coef_walk_run & (coef_walk_addr == 6'd36);",
+            )
+        }),
+        m("CRC final xor wrong", "CRC", |v| {
+            once(
+                v,
+                "coef_id <= coef_crc_next ^ 32'hffffffff;",
+                "coef_id <= coef_crc_next ^ 32'hfffffffe;",
+            )
+        }),
+        m("CRC network tap wrong", "CRC", |v| {
+            first(
+                v,
+                "{((((((((((((((((((((((((coef_crc[0] ^ coef_crc[1])",
+                "{((((((((((((((((((((((((coef_crc[0] ^ coef_crc[2])",
+            )
+        }),
+        m("CRC restart value wrong", "CRC", |v| {
+            once(v, "                coef_walk_last <= 1'b0;\n                coef_crc <= 32'hffffffff;", "                coef_walk_last <= 1'b0;\n                coef_crc <= 32'hfffffffe;")
+        }),
+        m("CRC word zero-extended", "sign extension", |v| {
+            once(
+                v,
+                "6'd3: coef_walk_word <= {{7{coef_active3[24]}}, coef_active3};",
+                "6'd3: coef_walk_word <= {{7{1'b0}}, coef_active3};",
+            )
+        }),
+        m("CRC walk skips addresses", "CRC", |v| {
+            once(
+                v,
+                "coef_walk_addr <= coef_walk_addr + 6'd1;",
+                "coef_walk_addr <= coef_walk_addr + 6'd2;",
+            )
+        }),
+        m("CRC walks the shadow word", "CRC", |v| {
+            once(
+                v,
+                "6'd10: coef_walk_word <= {{7{coef_active10[24]}}, coef_active10};",
+                "6'd10: coef_walk_word <= {{7{coef_shadow10[24]}}, coef_shadow10};",
+            )
+        }),
+        m(
+            "multiplier reads the shadow, not the active word",
+            "bank commit",
+            |v| {
+                once(
+                    v,
+                    "6'd1: mul0_pa <= coef_active8;",
+                    "6'd1: mul0_pa <= coef_shadow8;",
+                )
+            },
+        ),
+        m("busy one clock longer (bank design)", "protocol", |v| {
+            once(v, "if (step == 7'd114) begin", "if (step == 7'd115) begin")
+        }),
     ]
 }
 
@@ -180,7 +315,10 @@ fn default_subject() -> Subject {
     let mut hw = spec.hardware.clone();
     hw.coefficient_bank = Some(spec.coefficient_bank());
     let g = hdl_gen::generate(&p, &hw, spec.sample_period_clocks()).expect("generates");
-    assert_eq!(g.verilog(), include_str!("../../generated/paper-10hz/multipliers-1/paper_10hz.v"));
+    assert_eq!(
+        g.verilog(),
+        include_str!("../../generated/paper-10hz/multipliers-1/paper_10hz.v")
+    );
     let timing = Timing::of_generated(&g, &p);
     Subject {
         name: "paper_10hz",
@@ -217,7 +355,11 @@ fn bank_subject() -> Subject {
     hws.coefficient_bank = Some(spec.coefficient_bank());
     let g = hdl_gen::generate(&hw, &hws, spec.sample_period_clocks()).expect("generates");
     let layout = bank::layout(&hw);
-    let raws: Vec<Vec<i64>> = fp.members.iter().map(|m| bank::raw_words(&m.plan)).collect();
+    let raws: Vec<Vec<i64>> = fp
+        .members
+        .iter()
+        .map(|m| bank::raw_words(&m.plan))
+        .collect();
     let members: Vec<Vec<u32>> = raws.iter().map(|r| bank::image(&layout, r)).collect();
     let random = testbench::images::random_accepted(&spec, &hw, 1, 4);
     assert!(!random.is_empty(), "random images the formats accept");
@@ -242,10 +384,17 @@ fn bank_subject() -> Subject {
 }
 
 fn verify(s: &Subject, text: &str, k: usize) -> VerifyReport {
-    let scratch = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("mutants-{}-{k}", s.name));
-    let p = check::prepare(text, &s.g, &s.plan, &s.io, &BuildOptions::tool_netlist(), &scratch)
-        .unwrap_or_else(|e| panic!("{} mutant {k}: {e}", s.name));
+    let scratch =
+        std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("mutants-{}-{k}", s.name));
+    let p = check::prepare(
+        text,
+        &s.g,
+        &s.plan,
+        &s.io,
+        &BuildOptions::tool_netlist(),
+        &scratch,
+    )
+    .unwrap_or_else(|e| panic!("{} mutant {k}: {e}", s.name));
     check::verify_design(&p, &s.cfg).unwrap_or_else(|e| panic!("{} mutant {k}: {e}", s.name))
 }
 
@@ -258,8 +407,15 @@ fn caught_by(r: &VerifyReport) -> String {
             _ => "constants".into(),
         },
         Some(Failure::Clock { clock, port }) => {
-            let mode = r.clock.as_ref().and_then(|c| c.mismatch.as_ref()).map(|m| m.mode);
-            format!("clock {clock}, `{port}` ({})", mode.map(|m| m.to_string()).unwrap_or_default())
+            let mode = r
+                .clock
+                .as_ref()
+                .and_then(|c| c.mismatch.as_ref())
+                .map(|m| m.mode);
+            format!(
+                "clock {clock}, `{port}` ({})",
+                mode.map(|m| m.to_string()).unwrap_or_default()
+            )
         }
         Some(Failure::Sample { sample, field }) => format!("sample {sample}, `{field}`"),
     }
@@ -268,17 +424,35 @@ fn caught_by(r: &VerifyReport) -> String {
 fn run_suite(s: &Subject, edits: Vec<Edit>, at_least: usize) {
     let original = s.g.verilog();
     let base = verify(s, original, 0);
-    assert!(base.failure().is_none(), "{}: the unmutated design: {:?}", s.name, base.failure_message());
-    assert!(matches!(base.constants, Constants::Equal { .. }), "constants compared");
+    assert!(
+        base.failure().is_none(),
+        "{}: the unmutated design: {:?}",
+        s.name,
+        base.failure_message()
+    );
+    assert!(
+        matches!(base.constants, Constants::Equal { .. }),
+        "constants compared"
+    );
     let mutants: Vec<Mutant> = edits
         .into_iter()
         .map(|(name, class, expect, f)| {
             let text = f(original);
             assert_ne!(text, original, "{name}: the mutation changed nothing");
-            Mutant { name, class, text, expect }
+            Mutant {
+                name,
+                class,
+                text,
+                expect,
+            }
         })
         .collect();
-    assert!(mutants.len() >= at_least, "{}: {} mutants", s.name, mutants.len());
+    assert!(
+        mutants.len() >= at_least,
+        "{}: {} mutants",
+        s.name,
+        mutants.len()
+    );
     let t = Instant::now();
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<(String, bool, f64)>>> = Mutex::new(vec![None; mutants.len()]);
@@ -292,14 +466,25 @@ fn run_suite(s: &Subject, edits: Vec<Edit>, at_least: usize) {
                 }
                 let t = Instant::now();
                 let r = verify(s, &mutants[k].text, k + 1);
-                let out = (caught_by(&r), r.failure().is_some(), t.elapsed().as_secs_f64());
+                let out = (
+                    caught_by(&r),
+                    r.failure().is_some(),
+                    t.elapsed().as_secs_f64(),
+                );
                 results.lock().unwrap()[k] = Some(out);
             });
         }
     });
-    let results: Vec<(String, bool, f64)> =
-        results.into_inner().unwrap().into_iter().map(|r| r.expect("ran")).collect();
-    eprintln!("\n{}: {:<58} | {:<20} | {:<60} | s", s.name, "mutation", "class", "caught by");
+    let results: Vec<(String, bool, f64)> = results
+        .into_inner()
+        .unwrap()
+        .into_iter()
+        .map(|r| r.expect("ran"))
+        .collect();
+    eprintln!(
+        "\n{}: {:<58} | {:<20} | {:<60} | s",
+        s.name, "mutation", "class", "caught by"
+    );
     let mut wrong = Vec::new();
     for (mu, (by, caught, secs)) in mutants.iter().zip(&results) {
         let verdict = match mu.expect {
@@ -314,7 +499,10 @@ fn run_suite(s: &Subject, edits: Vec<Edit>, at_least: usize) {
                 by.clone()
             }
         };
-        eprintln!("  {:<58} | {:<20} | {:<60} | {secs:.1}", mu.name, mu.class, verdict);
+        eprintln!(
+            "  {:<58} | {:<20} | {:<60} | {secs:.1}",
+            mu.name, mu.class, verdict
+        );
     }
     eprintln!(
         "{}: {} mutants built and checked in {:.0} s (2 workers)",
