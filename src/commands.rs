@@ -398,6 +398,8 @@ pub struct VerifyOptions {
     pub vcd: Option<PathBuf>,
     pub hdl: Hdl,
     pub rtl: Option<PathBuf>,
+    /// Run this Yosys netlist of the generated Verilog instead.
+    pub netlist: Option<crate::verify::Netlist>,
 }
 
 pub fn verify(path: Option<PathBuf>, o: VerifyOptions) -> Result<()> {
@@ -410,8 +412,15 @@ pub fn verify(path: Option<PathBuf>, o: VerifyOptions) -> Result<()> {
         );
     }
     let flow = Flow::new(spec)?;
-    let dut = crate::verify::prepare(&flow, o.hdl, o.rtl.as_deref())?;
+    if o.netlist.is_some() && (o.rtl.is_some() || o.hdl != Hdl::Verilog) {
+        bail!("--netlist: runs Yosys' netlist of the generated Verilog; it does not take --rtl or --hdl vhdl");
+    }
+    let dut = match o.netlist {
+        Some(n) => crate::verify::prepare_netlist(&flow, n)?,
+        None => crate::verify::prepare(&flow, o.hdl, o.rtl.as_deref())?,
+    };
     let what = match (&o.rtl, o.hdl) {
+        _ if o.netlist.is_some() => "Yosys netlist of the generated Verilog".into(),
         (Some(f), _) => format!("{}", f.display()),
         (None, Hdl::Verilog) => "generated Verilog".into(),
         (None, Hdl::Vhdl) => "generated VHDL via GHDL".into(),

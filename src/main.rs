@@ -139,6 +139,9 @@ enum Command {
         /// Check this Verilog file (hand-edited, or from another tool) instead of the generated one.
         #[arg(long)]
         rtl: Option<PathBuf>,
+        /// Check Yosys' netlist of the generated Verilog (cached) instead of the RTL.
+        #[arg(long, value_enum)]
+        netlist: Option<verify::Netlist>,
     },
     /// Resources, timing, accuracy and the paper's experiments, measured now: DIR/<name>/report/.
     Report(report::make::ReportOptions),
@@ -189,6 +192,7 @@ fn main() -> ExitCode {
             vcd,
             hdl,
             rtl,
+            netlist,
         } => commands::verify(
             spec,
             commands::VerifyOptions {
@@ -199,6 +203,7 @@ fn main() -> ExitCode {
                 vcd,
                 hdl,
                 rtl,
+                netlist,
             },
         ),
         Command::Report(o) => report::make::report(o),

@@ -82,6 +82,91 @@ pub fn prepare(flow: &Flow, hdl: Hdl, rtl_file: Option<&Path>) -> Result<Prepare
     }
 }
 
+/// A Yosys netlist `verify --netlist` runs instead of the RTL.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Netlist {
+    /// Yosys' generic gate library
+    Generic,
+    /// the Virtex-5 mapping (multipliers and ROMs in the fabric: no DSP48E/RAMB model exists)
+    Xc5v,
+    /// the ECP5 mapping (multipliers and ROMs in the fabric)
+    Ecp5,
+}
+
+impl Netlist {
+    fn target(self) -> avc_synth::NetlistTarget {
+        match self {
+            Netlist::Generic => avc_synth::NetlistTarget::Generic,
+            Netlist::Xc5v => avc_synth::NetlistTarget::Xc5v,
+            Netlist::Ecp5 => avc_synth::NetlistTarget::Ecp5,
+        }
+    }
+}
+
+/// The Yosys netlist of the generated Verilog for `which`, cached by content (the Verilog, the
+/// script, Yosys' version) next to the Verilator cache; returns (text, seconds, cache hit).
+fn netlist_of(flow: &Flow, which: Netlist) -> Result<(String, f64, bool)> {
+    use sha2::{Digest, Sha256};
+    let t = Instant::now();
+    let g = &flow.generated;
+    let top = &g.summary.module;
+    let target = which.target();
+    let version = avc_synth::yosys_version().context("Yosys is needed for --netlist")?;
+    let mut h = Sha256::new();
+    for part in [g.verilog(), &target.script(top), &version] {
+        h.update((part.len() as u64).to_le_bytes());
+        h.update(part.as_bytes());
+    }
+    let key: String = h
+        .finalize()
+        .iter()
+        .take(8)
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    let dir = testbench::default_cache_root()
+        .join("netlists")
+        .join(format!("{top}-{}-{key}", target.name()));
+    let file = dir.join("netlist.v");
+    if let Ok(text) = std::fs::read_to_string(&file) {
+        return Ok((text, t.elapsed().as_secs_f64(), true));
+    }
+    let work = Scratch::new("yosys")?;
+    let out = avc_synth::sim_netlist(g.verilog(), top, target, &work.0)
+        .with_context(|| format!("Yosys {} netlist of {top}", target.name()))?;
+    let text =
+        std::fs::read_to_string(&out).with_context(|| format!("cannot read {}", out.display()))?;
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let tmp = dir.join(format!("netlist.v.tmp-{}", std::process::id()));
+    std::fs::write(&tmp, &text).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, &file).with_context(|| format!("cannot write {}", file.display()))?;
+    Ok((text, t.elapsed().as_secs_f64(), false))
+}
+
+/// The design under test for `--netlist`: Yosys' netlist of the generated Verilog.
+pub fn prepare_netlist(flow: &Flow, which: Netlist) -> Result<Prepared> {
+    let (text, secs, hit) = netlist_of(flow, which)?;
+    outln!(
+        "  Yosys {} netlist: {:.1} s{}",
+        which.target().name(),
+        secs,
+        if hit { " (cached)" } else { "" }
+    );
+    let scratch = Scratch::new("verify")?;
+    let mut options = testbench::BuildOptions::tool_netlist();
+    // bit-level feedback through wide word wires: a simulation-speed note, not an error
+    options.extra_flags.push("-Wno-UNOPTFLAT".into());
+    let g = &flow.generated;
+    check::prepare(
+        &text,
+        g,
+        &flow.plan,
+        &flow.spec.io,
+        &options,
+        &scratch.0.join("inspect"),
+    )
+    .context("cannot build the Yosys netlist under Verilator")
+}
+
 /// What to run.
 pub struct Run<'a> {
     pub seed: u64,

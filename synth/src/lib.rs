@@ -11,6 +11,7 @@
 
 mod ecp5;
 mod error;
+mod netlist;
 mod run;
 mod sta;
 mod xilinx;
@@ -20,6 +21,7 @@ pub use ecp5::{
     Utilisation,
 };
 pub use error::{Result, SynthError};
+pub use netlist::{sim_netlist, NetlistTarget};
 pub use sta::{sta_xc7, StaPath, StaStep};
 pub use xilinx::{synth_generic, synth_xilinx, XilinxFamily, XilinxStats};
 

@@ -100,6 +100,9 @@ pub struct ClockStimulus {
     /// Hold a due commit until the clock of an accepted strobe (commit and strobe together).
     commit_on_strobe: bool,
     address_limit: u32,
+    /// A set was pending or committed on the last enabled clock (so an accepted strobe now has
+    /// made it active and its coef_id walk has begun).
+    armed: bool,
     /// Clocks before the next load may start: switches are spaced by a dwell time, as a host
     /// retuning to a new frequency does (the plan's switch headroom assumes it).
     dwell_left: u64,
@@ -131,6 +134,7 @@ impl ClockStimulus {
             commit_on_strobe: false,
             address_limit: 0,
             dwell_left: 0,
+            armed: false,
         }
     }
 
@@ -163,13 +167,11 @@ impl ClockStimulus {
         let pending = reference.bank().is_some_and(|b| b.pending());
         let addresses = self.images[0].len() as u32;
         self.dwell_left = self.dwell_left.saturating_sub(1);
-        if self.load.is_none()
-            && self.commit_in.is_none()
-            && !pending
-            && self.dwell_left == 0
-            && self.one_in(300)
-        {
-            self.dwell_left = self.cps * (60 + self.below(240));
+        // Loads start any time (writes then land during the coef_id walk of the last switch);
+        // their commits wait out the dwell after the previous switch.
+        let just_applied = self.armed && reference.since_accept() == 0;
+        let start = self.one_in(300) || (just_applied && self.one_in(2));
+        if self.load.is_none() && self.commit_in.is_none() && !pending && start {
             let image = self.next_image % self.images.len();
             self.next_image += 1;
             let mut order: Vec<u32> = (0..addresses).collect();
@@ -197,7 +199,7 @@ impl ClockStimulus {
                     } else {
                         self.below(2 * self.cps)
                     };
-                    self.commit_in = Some(wait);
+                    self.commit_in = Some(wait.max(self.dwell_left));
                     self.commit_on_strobe = self.one_in(2);
                 }
             }
@@ -212,6 +214,7 @@ impl ClockStimulus {
             Some(0) => {
                 port.commit = true;
                 self.commit_on_strobe = false;
+                self.dwell_left = self.cps * (60 + self.below(240));
                 // sometimes commit again on the next clocks (back to back, or repeated)
                 self.commit_in = if self.one_in(4) {
                     Some(self.below(3))
@@ -228,6 +231,7 @@ impl ClockStimulus {
                 }
             }
         }
+        self.armed = pending || port.commit;
         port
     }
 

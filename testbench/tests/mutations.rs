@@ -98,7 +98,7 @@ fn default_edits() -> Vec<Edit> {
         m("counter saturates at 201", "counter", |v| once(v, "end else if (st_counter != 8'd200) begin", "end else if (st_counter != 8'd201) begin")),
         m("counter not cleared while disabled", "counter", |v| once(v, "if (!enable) begin\n                    st_counter <= 8'd0;", "if (!enable) begin\n                    st_counter <= st_counter;")),
         m("counter counts by two", "counter", |v| once(v, "st_counter <= st_counter + 8'd1;", "st_counter <= st_counter + 8'd2;")),
-        m("u_applied when disabled 1, not 0", "protocol", |v| once(v, ": u_applied_next0[11:0] : 12'h0;", ": u_applied_next0[11:0] : 12'h1;")),
+        m("u_applied when disabled 1, not 0", "protocol", |v| once(v, "? u_applied_next0[11:0] : 12'h0;", "? u_applied_next0[11:0] : 12'h1;")),
         m("u_applied offset constant off by one", "limits", |v| once(v, "{st_dac0[15], st_dac0} - 17'ha3d;", "{st_dac0[15], st_dac0} - 17'ha3c;")),
         ("u_applied sign bit zero-extended", "sign extension", Expect::Equivalent("bit 16 of u_applied_next0 is read by no path: in_u_applied0 takes bits [11:0], and unused_bits lists [16:12]"), Box::new(|v: &str| once(v, "{st_dac0[15], st_dac0} - 17'ha3d;", "{1'b0, st_dac0} - 17'ha3d;"))),
         m("enable latched as 1", "protocol", |v| once(v, "in_enable <= enable;", "in_enable <= 1'b1;")),
@@ -260,13 +260,17 @@ fn bank_edits() -> Vec<Edit> {
         m("CRC restart value wrong", "CRC", |v| {
             once(v, "                coef_walk_last <= 1'b0;\n                coef_crc <= 32'hffffffff;", "                coef_walk_last <= 1'b0;\n                coef_crc <= 32'hfffffffe;")
         }),
-        m("CRC word zero-extended", "sign extension", |v| {
-            once(
-                v,
-                "6'd3: coef_walk_word <= {{7{coef_active3[24]}}, coef_active3};",
-                "6'd3: coef_walk_word <= {{7{1'b0}}, coef_active3};",
-            )
-        }),
+        m(
+            "CRC word of ao[0][2] (negative) zero-extended",
+            "sign extension",
+            |v| {
+                once(
+                    v,
+                    "6'd2: coef_walk_word <= {{7{coef_active2[24]}}, coef_active2};",
+                    "6'd2: coef_walk_word <= {{7{1'b0}}, coef_active2};",
+                )
+            },
+        ),
         m("CRC walk skips addresses", "CRC", |v| {
             once(
                 v,
@@ -453,6 +457,12 @@ fn run_suite(s: &Subject, edits: Vec<Edit>, at_least: usize) {
         s.name,
         mutants.len()
     );
+    // AVC_MUTANTS=text runs only the mutants whose name contains it (for debugging one)
+    let only = std::env::var("AVC_MUTANTS").ok();
+    let mutants: Vec<Mutant> = mutants
+        .into_iter()
+        .filter(|m| only.as_deref().is_none_or(|o| m.name.contains(o)))
+        .collect();
     let t = Instant::now();
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<(String, bool, f64)>>> = Mutex::new(vec![None; mutants.len()]);
