@@ -411,6 +411,7 @@ pub fn verify(path: Option<PathBuf>, o: VerifyOptions) -> Result<()> {
             o.samples
         );
     }
+    crate::verify::check_clocks(o.clocks)?;
     let flow = Flow::new(spec)?;
     if o.netlist.is_some() && (o.rtl.is_some() || o.hdl != Hdl::Verilog) {
         bail!("--netlist: runs Yosys' netlist of the generated Verilog; it does not take --rtl or --hdl vhdl");

@@ -167,6 +167,16 @@ pub fn prepare_netlist(flow: &Flow, which: Netlist) -> Result<Prepared> {
     .context("cannot build the Yosys netlist under Verilator")
 }
 
+/// Refuses a `--clocks` out of range (before anything is built).
+pub fn check_clocks(clocks: Option<u64>) -> Result<()> {
+    match clocks {
+        Some(c) if c == 0 || c > MAX_VERIFY_CLOCKS => {
+            bail!("--clocks: must be between 1 and {MAX_VERIFY_CLOCKS}, got {c}")
+        }
+        _ => Ok(()),
+    }
+}
+
 /// What to run.
 pub struct Run<'a> {
     pub seed: u64,
@@ -187,10 +197,8 @@ fn bank_images(flow: &Flow, seed: u64) -> Vec<Vec<u32>> {
 /// Runs every check on `dut`; prints what was compared. A difference is a [`crate::Mismatch`].
 pub fn run_checks(flow: &Flow, dut: &Prepared, r: &Run) -> Result<VerifyReport> {
     let timing = testbench::protocol::Timing::of_generated(&flow.generated, &flow.plan);
+    check_clocks(r.clocks)?;
     let clocks = r.clocks.unwrap_or_else(|| check::default_clocks(&timing));
-    if clocks == 0 || clocks > MAX_VERIFY_CLOCKS {
-        bail!("--clocks: must be between 1 and {MAX_VERIFY_CLOCKS}, got {clocks}");
-    }
     // A mismatch's VCD goes where asked, else into a new temporary directory (named then).
     let vcd_dir = match r.vcd {
         Some(d) => d.to_path_buf(),

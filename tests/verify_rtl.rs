@@ -298,3 +298,31 @@ fn file_that_does_not_parse_is_refused() {
         "does not parse",
     );
 }
+
+/// `verify --hdl vhdl` runs both lock-steps on GHDL's netlist of the VHDL and leaves nothing in
+/// the working directory (GHDL works in a temporary directory, removed after).
+#[test]
+fn vhdl_verify_prints_both_counts_and_writes_nothing() {
+    let dir = fresh("vhdl");
+    let out = avc()
+        .current_dir(&dir)
+        .args(["verify", "--hdl", "vhdl", "--samples", "2000", "--clocks", "20000"])
+        .output()
+        .unwrap();
+    let o = stdout(&out);
+    assert_eq!(out.status.code(), Some(0), "{o}\n{}", stderr(&out));
+    assert!(o.contains("clock-level: 20000 clocks compared"), "{o}");
+    assert!(o.contains("sample-level: 2000 samples compared"), "{o}");
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "nothing written");
+}
+
+/// A bad --clocks is refused before anything is built.
+#[test]
+fn clocks_out_of_range_is_refused() {
+    let out = avc()
+        .args(["verify", "--clocks", "0", "--samples", "10"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr(&out).contains("--clocks"), "{}", stderr(&out));
+}
