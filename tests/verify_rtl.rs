@@ -306,14 +306,26 @@ fn vhdl_verify_prints_both_counts_and_writes_nothing() {
     let dir = fresh("vhdl");
     let out = avc()
         .current_dir(&dir)
-        .args(["verify", "--hdl", "vhdl", "--samples", "2000", "--clocks", "20000"])
+        .args([
+            "verify",
+            "--hdl",
+            "vhdl",
+            "--samples",
+            "2000",
+            "--clocks",
+            "20000",
+        ])
         .output()
         .unwrap();
     let o = stdout(&out);
     assert_eq!(out.status.code(), Some(0), "{o}\n{}", stderr(&out));
     assert!(o.contains("clock-level: 20000 clocks compared"), "{o}");
     assert!(o.contains("sample-level: 2000 samples compared"), "{o}");
-    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0, "nothing written");
+    assert_eq!(
+        std::fs::read_dir(&dir).unwrap().count(),
+        0,
+        "nothing written"
+    );
 }
 
 /// A bad --clocks is refused before anything is built.
