@@ -34,7 +34,7 @@ impl NetlistTarget {
     pub fn script(self, top: &str) -> String {
         let mapped = |synth: &str, lib: &str| {
             format!(
-                "{synth} -nodsp -nobram -top {top}; read_verilog -nooverwrite +/{lib}/cells_sim.v; \
+                "{synth} -nodsp -nobram -top {top}; read_verilog -overwrite +/{lib}/cells_sim.v; \
                  hierarchy -top {top}; proc; flatten; opt_clean"
             )
         };

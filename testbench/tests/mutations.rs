@@ -236,6 +236,11 @@ fn bank_edits() -> Vec<Edit> {
                 "if (coef_commit) begin\n                    coef_pending <= 1'b0;",
             )
         }),
+    ]
+}
+
+fn bank_crc_edits() -> Vec<Edit> {
+    vec![
         m("CRC walk ends one word early", "CRC", |v| {
             once(
                 v,
@@ -530,5 +535,7 @@ fn every_mutant_of_the_default_design_is_caught_or_equivalent() {
 
 #[test]
 fn every_mutant_of_the_bank_design_is_caught_or_equivalent() {
-    run_suite(&bank_subject(), bank_edits(), 20);
+    let mut edits = bank_edits();
+    edits.extend(bank_crc_edits());
+    run_suite(&bank_subject(), edits, 20);
 }
