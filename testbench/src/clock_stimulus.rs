@@ -100,6 +100,9 @@ pub struct ClockStimulus {
     /// Hold a due commit until the clock of an accepted strobe (commit and strobe together).
     commit_on_strobe: bool,
     address_limit: u32,
+    /// A reset was given with `ce` low: strobe on the first enabled clock after it (the
+    /// microcode prefetch must have been reloaded by the reset itself).
+    strobe_after_reset: bool,
     /// A set was pending or committed on the last enabled clock (so an accepted strobe now has
     /// made it active and its coef_id walk has begun).
     armed: bool,
@@ -135,6 +138,7 @@ impl ClockStimulus {
             address_limit: 0,
             dwell_left: 0,
             armed: false,
+            strobe_after_reset: false,
         }
     }
 
@@ -382,6 +386,14 @@ impl ClockStimulus {
         }
         let rst = clock == 0 || self.rst_left > 0;
         self.rst_left = self.rst_left.saturating_sub(1);
+        if rst && clock > 0 && self.one_in(3) {
+            // reset acts with ce low too (FDRE); then a strobe on the first enabled clock
+            ce = false;
+            self.strobe_after_reset = true;
+        } else if !rst && ce && self.strobe_after_reset {
+            sample = true;
+            self.strobe_after_reset = false;
+        }
         let coef = if ce || rst {
             self.coefficient_port(reference, rst, ce && sample && !busy)
         } else {

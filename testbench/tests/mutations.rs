@@ -11,8 +11,10 @@ use testbench::lockstep::Reloads;
 use testbench::protocol::Timing;
 use testbench::BuildOptions;
 
-/// Samples of the sample-level check per mutant (the clock-level one runs its default length).
-const SAMPLES: u64 = 20_000;
+/// Samples of the sample-level check per mutant.
+const SAMPLES: u64 = 50_000;
+/// The clock-level check runs this many times the command's default length.
+const CLOCK_RUNS: u64 = 4;
 
 /// What a mutant must do.
 #[derive(Clone, Copy)]
@@ -84,7 +86,7 @@ fn default_edits() -> Vec<Edit> {
         m("microcode prefetch not ce-gated", "ce gating", |v| once(v, "if (ce || rst) begin", "if (1'b1) begin")),
         m("microcode word latch not ce-gated", "ce gating", |v| once(v, "        if (ce) begin\n            uc_word0 <= uc_next0;", "        if (1'b1) begin\n            uc_word0 <= uc_next0;")),
         m("multiplier pipeline not ce-gated", "ce gating", |v| once(v, "        if (ce) begin\n            mul0_stage1 <=", "        if (1'b1) begin\n            mul0_stage1 <=")),
-        m("datapath register dp_r2 not ce-gated", "ce gating", |v| guard_of(v, "1'b1: dp_r2 <=", "if (ce && busy)", "if (busy)")),
+        ("datapath register dp_r2 not ce-gated", "ce gating", Expect::Equivalent("dp_r2's write enable (uc_direct2[0]) and its data (mul0_acc) are registers ce freezes, so a write on a ce-low clock repeats the value of the enabled one"), Box::new(|v: &str| guard_of(v, "1'b1: dp_r2 <=", "if (ce && busy)", "if (busy)"))),
         m("coefficient ROM read not ce-gated", "ce gating", |v| once(v, "        if (ce) begin\n            {uc_direct2, mul0_coef}", "        if (1'b1) begin\n            {uc_direct2, mul0_coef}")),
         m("enable mux inverted (DAC code)", "protocol", |v| once(v, "dac_code <= enable ? st_dac0", "dac_code <= !enable ? st_dac0")),
         m("offset shown when disabled off by one", "limits", |v| once(v, "dac_code <= enable ? st_dac0 : 16'ha3d;", "dac_code <= enable ? st_dac0 : 16'ha3c;")),
@@ -331,20 +333,35 @@ fn default_subject() -> Subject {
     let timing = Timing::of_generated(&g, &p);
     Subject {
         name: "paper_10hz",
-        cfg: config(timing, Vec::new(), None),
+        cfg: config(timing, closed_loop(&spec), Vec::new(), None),
         g,
         plan: p,
         io: spec.io,
     }
 }
 
-fn config(timing: Timing, images: Vec<Vec<u32>>, reloads: Option<Reloads>) -> VerifyConfig {
+/// The workpiece's closed-loop ADC codes, as `verify` replays them (so phi runs through t0,
+/// decays and reaches alpha).
+fn closed_loop(spec: &Spec) -> Vec<Vec<i64>> {
+    let d = avc_design::design(spec).expect("design");
+    let mut c = avc_design::FloatController::new(&d);
+    let run = avc_design::workpiece::run(spec, spec.workpiece.amplitude, 10_000, Some(&mut c))
+        .expect("closed loop");
+    run.y.iter().map(|y| spec.io.adc_codes_of_mm(y)).collect()
+}
+
+fn config(
+    timing: Timing,
+    closed_loop: Vec<Vec<i64>>,
+    images: Vec<Vec<u32>>,
+    reloads: Option<Reloads>,
+) -> VerifyConfig {
     VerifyConfig {
         timing,
         seed: 1,
-        clocks: check::default_clocks(&timing),
+        clocks: CLOCK_RUNS * check::default_clocks(&timing),
         samples: SAMPLES,
-        closed_loop: Vec::new(),
+        closed_loop,
         images,
         reloads,
         vcd_dir: None,
@@ -383,6 +400,7 @@ fn bank_subject() -> Subject {
         name: "paper_frequency_steps",
         cfg: config(
             timing,
+            closed_loop(&spec),
             testbench::images::interleave(members, &random),
             Some(reloads),
         ),
@@ -466,7 +484,10 @@ fn run_suite(s: &Subject, edits: Vec<Edit>, at_least: usize) {
     let only = std::env::var("AVC_MUTANTS").ok();
     let mutants: Vec<Mutant> = mutants
         .into_iter()
-        .filter(|m| only.as_deref().is_none_or(|o| m.name.contains(o)))
+        .filter(|m| {
+            only.as_deref()
+                .is_none_or(|o| o.split('|').any(|o| m.name.contains(o)))
+        })
         .collect();
     let t = Instant::now();
     let next = AtomicUsize::new(0);
