@@ -244,10 +244,10 @@ fn print_report(flow: &Flow, rep: &VerifyReport, cfg: &VerifyConfig, seconds: f6
     if let Some(c) = &rep.clock {
         let v = &c.coverage;
         outln!(
-            "  clock-level: {} clocks compared{}, every output port on every clock, {:.2} Mclk/s ({} accepted, {} ignored strobes over {} busy offsets, {} ce-low clocks, {} resets ({} mid-computation))",
+            "  clock-level: {} clocks compared{}, every output port on every clock, {} ({} accepted, {} ignored strobes over {} busy offsets, {} ce-low clocks, {} resets ({} mid-computation))",
             c.clocks,
             if c.mismatch.is_some() { " up to the difference" } else { "" },
-            c.clocks as f64 / c.seconds.max(1e-9) / 1e6,
+            rate(c.clocks as f64 / c.seconds.max(1e-9)),
             v.accepted,
             v.ignored,
             v.busy_offsets.iter().filter(|&&n| n > 0).count(),
@@ -290,6 +290,15 @@ fn print_report(flow: &Flow, rep: &VerifyReport, cfg: &VerifyConfig, seconds: f6
     }
     outln!("  checks took {seconds:.1} s");
     Ok(())
+}
+
+/// A clock rate as Mclk/s, or kclk/s when slow (a gate netlist).
+fn rate(per_second: f64) -> String {
+    if per_second >= 1e5 {
+        format!("{:.2} Mclk/s", per_second / 1e6)
+    } else {
+        format!("{:.1} kclk/s", per_second / 1e3)
+    }
 }
 
 /// Runs `f` with a progress bar (samples, rate, ETA) on a terminal for long runs.

@@ -57,9 +57,10 @@ pub fn opening_clocks(timing: &Timing) -> u64 {
 }
 
 /// The default length of a clock-level run: the opening (which strobes every busy clock
-/// twice) and as many clocks again of random segments.
+/// twice) and seven times as many clocks of random segments, enough for the rare bank and reset
+/// corners (a reset while a commit is pending, a reset with `ce` low mid-computation) to occur.
 pub fn default_clocks(timing: &Timing) -> u64 {
-    2 * opening_clocks(timing)
+    8 * opening_clocks(timing)
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

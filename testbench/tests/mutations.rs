@@ -14,7 +14,7 @@ use testbench::BuildOptions;
 /// Samples of the sample-level check per mutant.
 const SAMPLES: u64 = 50_000;
 /// The clock-level check runs this many times the command's default length.
-const CLOCK_RUNS: u64 = 4;
+const CLOCK_RUNS: u64 = 1;
 
 /// What a mutant must do.
 #[derive(Clone, Copy)]
