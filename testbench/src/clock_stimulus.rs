@@ -373,7 +373,13 @@ impl ClockStimulus {
                 self.rst_left = 1 + self.below(3);
             }
         }
-        if self.rst_left == 0 && clock > 0 && since == 0 && self.one_in(40) {
+        // in the opening often, later rarely (so phi can run through t0 and decay)
+        let odds = if self.segment <= opening(self.cps).len() {
+            40
+        } else {
+            400
+        };
+        if self.rst_left == 0 && clock > 0 && since == 0 && self.one_in(odds) {
             // a reset on the clock after an accepted strobe: dac_valid and busy are high
             self.rst_left = 1;
         }
@@ -387,7 +393,7 @@ impl ClockStimulus {
         }
         let rst = clock == 0 || self.rst_left > 0;
         self.rst_left = self.rst_left.saturating_sub(1);
-        if rst && clock > 0 && self.one_in(3) {
+        if rst && clock > 0 && (self.one_in(3) || (busy && self.one_in(2))) {
             // reset acts with ce low too (FDRE); then a strobe on the first enabled clock
             ce = false;
             self.strobe_after_reset = true;
