@@ -36,6 +36,7 @@ mod spec_location;
 mod sweep;
 mod sweep_command;
 mod verify_sim;
+mod verify;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -161,9 +162,13 @@ enum Command {
         seed: u64,
         #[arg(long)]
         multipliers: Option<String>,
-        /// Where a mismatch's VCD trace goes.
-        #[arg(long, default_value = "out")]
-        out: PathBuf,
+        /// Clock-level lock-step clocks (default: every busy offset strobed twice, from the timing).
+        #[arg(long)]
+        clocks: Option<u64>,
+        /// Where a mismatch's VCD trace goes (default: a new temporary directory, named in the
+        /// message); `--out` is the same.
+        #[arg(long, alias = "out")]
+        vcd: Option<PathBuf>,
         /// Which generated HDL runs: the Verilog, or the VHDL through GHDL's netlist.
         #[arg(long, value_enum, default_value = "verilog")]
         hdl: commands::Hdl,
@@ -174,6 +179,9 @@ enum Command {
         /// natively) or Icarus (the Verilog, 4-state), clock by clock from power-up.
         #[arg(long, value_enum, default_value = "verilator")]
         simulator: verify_sim::SimulatorChoice,
+        /// Check Yosys' netlist of the generated Verilog (cached) instead of the RTL.
+        #[arg(long, value_enum)]
+        netlist: Option<verify::Netlist>,
     },
     /// Resources, timing, accuracy and the paper's experiments, measured now: DIR/<name>/report/.
     Report(report::make::ReportOptions),
@@ -221,22 +229,26 @@ fn main() -> ExitCode {
         Command::Verify {
             spec,
             samples,
+            clocks,
             seed,
             multipliers,
-            out,
+            vcd,
             hdl,
             rtl,
             simulator,
+            netlist,
         } => commands::verify(
             spec,
             commands::VerifyOptions {
                 samples,
+                clocks,
                 seed,
                 multipliers,
-                out,
+                vcd,
                 hdl,
                 rtl,
                 simulator,
+                netlist,
             },
         ),
         Command::Report(o) => report::make::report(o),

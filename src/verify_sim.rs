@@ -11,7 +11,7 @@ pub enum SimulatorChoice {
     Icarus,
 }
 
-/// Clocks `verify --simulator ghdl|icarus` compares (GHDL runs about 4,900 clocks/s on the
+/// Clocks `verify --simulator ghdl|icarus` compares unless `--clocks` says (GHDL runs about 4,900 clocks/s on the
 /// default design, Icarus about 13,000, measured unloaded): the first stimulus segments and a bank load.
 pub const SIMULATOR_CLOCKS: u64 = 20_000;
 
@@ -20,6 +20,7 @@ pub fn verify_on(
     flow: &Flow,
     simulator: testbench::simulators::Simulator,
     seed: u64,
+    clocks: Option<u64>,
 ) -> Result<()> {
     let work = std::env::temp_dir().join(format!(
         "avc-hdl-verify-{}-{}",
@@ -35,7 +36,7 @@ pub fn verify_on(
         plan: &flow.plan,
         io: &flow.spec.io,
         seed,
-        clocks: SIMULATOR_CLOCKS,
+        clocks: clocks.unwrap_or(SIMULATOR_CLOCKS),
         images,
         hdl: None,
     };
