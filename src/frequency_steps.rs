@@ -507,7 +507,7 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
     let seconds = o.seconds;
     let total_s = last_t + seconds;
     if !(seconds.is_finite() && seconds * rate >= 2.0 && total_s <= MAX_SCENARIO_S) {
-        bail!(
+        crate::usage!(
             "--seconds: with a frequency schedule it is the length of the last segment (from {} s on); it must hold at least 2 samples and end by {MAX_SCENARIO_S} s, got {seconds}",
             num_text(last_t)
         );

@@ -42,36 +42,6 @@ pub fn write_csv(
     crate::safe_io::write_file_atomic(path, "csv", s.as_bytes())
 }
 
-/// Points (t, v) decimated to each column's first, min, max and last values.
-fn decimate(v: &[f64], dt: f64, cols: usize) -> Vec<(f64, f64)> {
-    if v.len() <= 2 * cols {
-        return v
-            .iter()
-            .enumerate()
-            .map(|(k, x)| (k as f64 * dt, *x))
-            .collect();
-    }
-    let per = v.len().div_ceil(cols);
-    let mut out = Vec::with_capacity(4 * cols);
-    for (c, chunk) in v.chunks(per).enumerate() {
-        let k0 = c * per;
-        let (mut imin, mut imax) = (0, 0);
-        for (i, x) in chunk.iter().enumerate() {
-            if *x < chunk[imin] {
-                imin = i;
-            }
-            if *x > chunk[imax] {
-                imax = i;
-            }
-        }
-        let mut idx = vec![0, imin, imax, chunk.len() - 1];
-        idx.sort_unstable();
-        idx.dedup();
-        out.extend(idx.into_iter().map(|i| ((k0 + i) as f64 * dt, chunk[i])));
-    }
-    out
-}
-
 /// y of output 0 over time, one panel per run (same axes), the segment boundaries marked and
 /// each segment's frequency and attenuation written in it.
 pub fn plot_svg(
@@ -149,7 +119,7 @@ pub fn plot_svg(
             let c = *colour;
             chart
                 .draw_series(LineSeries::new(
-                    decimate(values, dt, 800),
+                    crate::report::decimate(values, dt, 800),
                     c.stroke_width(1),
                 ))
                 .map_err(|e| e.to_string())?;

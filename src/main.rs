@@ -35,8 +35,8 @@ mod safe_io;
 mod spec_location;
 mod sweep;
 mod sweep_command;
-mod verify_sim;
 mod verify;
+mod verify_sim;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;

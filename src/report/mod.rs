@@ -11,6 +11,7 @@ mod steps;
 mod sweep;
 pub(crate) mod tools;
 
+pub(crate) use plots::decimate;
 pub use sweep::plot as sweep_plot;
 
 use avc_design::linalg::Mat;

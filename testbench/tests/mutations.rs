@@ -328,7 +328,7 @@ fn default_subject() -> Subject {
     let g = hdl_gen::generate(&p, &hw, spec.sample_period_clocks()).expect("generates");
     assert_eq!(
         g.verilog(),
-        include_str!("../../generated/paper-10hz/multipliers-1/paper_10hz.v")
+        include_str!("../../generated/paper-10hz/multipliers-1/paper_10hz_k1.v")
     );
     let timing = Timing::of_generated(&g, &p);
     Subject {
