@@ -15,13 +15,14 @@ pub enum SimulatorChoice {
 /// default design, Icarus about 13,000, measured unloaded): the first stimulus segments and a bank load.
 pub const SIMULATOR_CLOCKS: u64 = 20_000;
 
-/// The clock-level run of the generated design on GHDL (the VHDL) or Icarus (the Verilog).
-pub fn verify_on(
+/// The clock-level vectors of the reference replayed on `simulator` against the generated design
+/// (the run `verify --simulator` and the report's agreement row share).
+pub fn run_on(
     flow: &Flow,
     simulator: testbench::simulators::Simulator,
     seed: u64,
-    clocks: Option<u64>,
-) -> Result<()> {
+    clocks: u64,
+) -> Result<testbench::simulators::SimReport> {
     let work = std::env::temp_dir().join(format!(
         "avc-hdl-verify-{}-{}",
         simulator.name(),
@@ -36,13 +37,23 @@ pub fn verify_on(
         plan: &flow.plan,
         io: &flow.spec.io,
         seed,
-        clocks: clocks.unwrap_or(SIMULATOR_CLOCKS),
+        clocks,
         images,
         hdl: None,
     };
     let r = testbench::simulators::run(simulator, &run, &work);
     let _ = std::fs::remove_dir_all(&work);
-    let r = r.with_context(|| format!("verify --simulator {}", simulator.name()))?;
+    r.with_context(|| format!("verify --simulator {}", simulator.name()))
+}
+
+/// The clock-level run of the generated design on GHDL (the VHDL) or Icarus (the Verilog).
+pub fn verify_on(
+    flow: &Flow,
+    simulator: testbench::simulators::Simulator,
+    seed: u64,
+    clocks: Option<u64>,
+) -> Result<()> {
+    let r = run_on(flow, simulator, seed, clocks.unwrap_or(SIMULATOR_CLOCKS))?;
     let what = match simulator {
         testbench::simulators::Simulator::Ghdl => "generated VHDL, natively",
         _ => "generated Verilog, 4-state",

@@ -35,7 +35,7 @@ fn generated() -> &'static str {
             .output()
             .unwrap();
         assert!(out.status.success(), "{}", stderr(&out));
-        std::fs::read_to_string(dir.join("paper_10hz.v")).unwrap()
+        std::fs::read_to_string(dir.join("paper_10hz_k1.v")).unwrap()
     })
 }
 
@@ -51,7 +51,7 @@ fn stdout(o: &Output) -> String {
 /// ports (every output a wire) that instantiates it with outputs `<name>_c`.
 fn wrapper(body: &str) -> String {
     let core = generated();
-    let start = core.find("module paper_10hz (").unwrap();
+    let start = core.find("module paper_10hz_k1 (").unwrap();
     let end = start + core[start..].find(");").unwrap() + 2;
     let header = &core[start..end];
     let ports: Vec<(String, bool, String)> = header
@@ -63,6 +63,8 @@ fn wrapper(body: &str) -> String {
                 return None;
             }
             let decl = l.split("//").next().unwrap().trim().trim_end_matches(',');
+            // an output register's power-up value (`output reg [15:0] dac_code = 16'ha3d`)
+            let decl = decl.split(" = ").next().unwrap().trim();
             let name = decl.split_whitespace().last().unwrap().to_string();
             let ty = decl
                 .trim_start_matches("output")
@@ -78,8 +80,8 @@ fn wrapper(body: &str) -> String {
         })
         .collect();
     let mut w = String::new();
-    w.push_str(&core.replacen("module paper_10hz (", "module paper_10hz_core (", 1));
-    w.push_str("\nmodule paper_10hz (\n");
+    w.push_str(&core.replacen("module paper_10hz_k1 (", "module paper_10hz_core (", 1));
+    w.push_str("\nmodule paper_10hz_k1 (\n");
     let decls: Vec<String> = ports
         .iter()
         .map(|(n, out, ty)| {
@@ -254,7 +256,7 @@ fn file_without_the_module_is_refused() {
             std::fs::write(&p, "module other (input wire clk);\nendmodule\n").unwrap();
             p
         },
-        "no module `paper_10hz`",
+        "no module `paper_10hz_k1`",
     );
 }
 

@@ -103,6 +103,19 @@ pub struct Accuracy {
     pub attenuation_rtl_pct: Option<f64>,
     pub rtl_equals_fixed: Option<bool>,
     pub max_u_diff_vs_float_lsb: f64,
+    /// The clock-level reference replayed on each simulator from power-up without a reset.
+    pub simulators: Vec<SimulatorAgreement>,
+}
+
+/// One simulator's clock-level run against the reference (every output on every clock).
+#[derive(Debug, Serialize)]
+pub struct SimulatorAgreement {
+    pub simulator: String,
+    /// What it ran: the generated Verilog (2- or 4-state) or the generated VHDL.
+    pub hdl: String,
+    /// Clocks whose outputs all matched.
+    pub clocks: u64,
+    pub agreed: bool,
 }
 
 #[derive(Debug, Serialize)]
@@ -241,6 +254,34 @@ fn seeds_text(e: &Ecp5Figures) -> String {
         (n, Some(m)) if n > 1 => format!("min of seeds {list}; median {m:.1} MHz"),
         _ => format!("seed {list}, one run"),
     }
+}
+
+/// Clocks each simulator replays in the report (as `verify --simulator`'s default).
+const REPORT_SIMULATOR_CLOCKS: u64 = crate::verify_sim::SIMULATOR_CLOCKS;
+
+/// Verilator, GHDL and Icarus each run the clock-level reference's vectors on the generated
+/// design; a difference is reported (and makes the report fail: the figures would be of a design
+/// that departs from its model).
+fn simulator_agreement(flow: &crate::commands::Flow) -> Result<Vec<SimulatorAgreement>> {
+    use testbench::simulators::Simulator;
+    let mut rows = Vec::new();
+    for (sim, hdl) in [
+        (Simulator::Verilator, "Verilog, 2-state"),
+        (Simulator::Ghdl, "VHDL-93, natively"),
+        (Simulator::Icarus, "Verilog, 4-state"),
+    ] {
+        let r = crate::verify_sim::run_on(flow, sim, 1, REPORT_SIMULATOR_CLOCKS)?;
+        if let Some(m) = &r.mismatch {
+            return Err(crate::Mismatch(format!("{}: {m}", sim.name())).into());
+        }
+        rows.push(SimulatorAgreement {
+            simulator: sim.name().to_string(),
+            hdl: hdl.to_string(),
+            clocks: r.clocks,
+            agreed: r.mismatch.is_none(),
+        });
+    }
+    Ok(rows)
 }
 
 pub fn report(o: ReportOptions) -> Result<()> {
@@ -417,6 +458,7 @@ pub fn report(o: ReportOptions) -> Result<()> {
         attenuation_rtl_pct: rtl_att,
         rtl_equals_fixed: rtl_eq,
         max_u_diff_vs_float_lsb: u_diff,
+        simulators: simulator_agreement(&flow)?,
     };
     let dt = 1.0 / rate;
     let inner = spec.law.form == LawForm::Inner;
@@ -848,6 +890,14 @@ fn document(
                     ),
                     _ => "not run (--quick); the RTL equals the fixed-point model bit for bit (lock-step tests)".into(),
                 },
+            ],
+            vec![
+                "simulators agreeing with the clock-level reference (every output, every clock, from power-up without a reset)".into(),
+                a.simulators
+                    .iter()
+                    .map(|r| format!("{} ({}): {} clocks{}", r.simulator, r.hdl, r.clocks, if r.agreed { "" } else { ", DIFFERS" }))
+                    .collect::<Vec<_>>()
+                    .join("; "),
             ],
             vec![
                 "largest |u_fixed - u_float|".into(),

@@ -201,8 +201,8 @@ fn bank_edits() -> Vec<Edit> {
         m("design_id one LSB off", "reset value", |v| {
             once(
                 v,
-                "design_id <= 32'h26362a13;",
-                "design_id <= 32'h26362a12;",
+                "design_id <= 32'had2a8a28;",
+                "design_id <= 32'had2a8a29;",
             )
         }),
         m(
