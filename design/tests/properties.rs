@@ -4,6 +4,7 @@ use avc_design::linalg::{care_terms, lyapunov, relative_residual, term, Mat};
 use avc_design::spec::{DisturbanceSpec, PlantSpec, Spec};
 use avc_design::{design, Design};
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 
 const TOL: f64 = 1e-9;
 
@@ -95,7 +96,7 @@ fn check_identities(d: &Design, eps: f64) {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, .. ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 48, rng_seed: RngSeed::Fixed(48), .. ProptestConfig::default() })]
     #[test]
     fn random_plants_satisfy_every_equation(n in 2usize..=6, m in 1usize..=2, vals in prop::collection::vec(-1.0f64..1.0, 97)) {
         let spec = random_spec(n, m, &vals);
@@ -105,7 +106,9 @@ proptest! {
             // those are refused with a reason, which is the correct answer, not this test's subject.
             Err(e) => {
                 let msg = e.to_string();
-                prop_assume!(msg.contains("not observable") || msg.contains("transmission zero"), "unexpected: {}", msg);
+                // The expected refusals are rejected (not counted); any other refusal fails.
+                prop_assert!(msg.contains("not observable") || msg.contains("transmission zero"), "unexpected: {}", msg);
+                prop_assume!(false, "refused: {}", msg);
             }
         }
     }
@@ -144,7 +147,7 @@ fn default_float_loop_attenuates_10hz() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 32, .. ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 32, rng_seed: RngSeed::Fixed(32), .. ProptestConfig::default() })]
     /// The discrete observer on random plants: its DARE holds (residual recomputed here from S),
     /// K is the gain of S, Ao = Ad - K Cbar with Ad, Bd the hold of the augmented plant, and the
     /// observer is stable; or the sampled pair is refused as not detectable.
@@ -179,7 +182,9 @@ proptest! {
             }
             Err(e) => {
                 let msg = e.to_string();
-                prop_assume!(msg.contains("not detectable") || msg.contains("transmission zero"), "unexpected: {}", msg);
+                // The expected refusals are rejected (not counted); any other refusal fails.
+                prop_assert!(msg.contains("not detectable") || msg.contains("transmission zero"), "unexpected: {}", msg);
+                prop_assume!(false, "refused: {}", msg);
             }
         }
     }

@@ -9,6 +9,7 @@ use fixed::{FixedI64, FixedU32};
 use fixed_model::exact::largest_error;
 use fixed_model::FixedModel;
 use proptest::prelude::*;
+use proptest::test_runner::{RngSeed, TestCaseError};
 use rand::{Rng, SeedableRng};
 
 proptest! {
@@ -78,30 +79,45 @@ fn default_plan_never_overflows_on_extreme_inputs() {
     run_random(&mut model, 7, 30_000);
 }
 
+/// One random plan under random inputs: no overflow; an undesignable plant or an unstable sampled
+/// loop is rejected (not this test's subject), any other refusal fails.
+fn random_plan_never_overflows(seed: u64, n: usize, m: usize, k: usize) -> Result<(), TestCaseError> {
+    let spec = random_spec(seed, n, m, k);
+    let d = match avc_design::design(&spec) {
+        // a random plant may have a transmission zero or be unobservable
+        Err(e) => return Err(TestCaseError::reject(format!("not designable: {e}"))),
+        Ok(d) => d,
+    };
+    let p = match avc_plan::plan(&spec, &d, avc_plan::PlanKind::Analysed) {
+        Err(e) => {
+            let msg = e.to_string();
+            prop_assert!(msg.contains("sampled closed loop"), "unexpected: {}", msg);
+            return Err(TestCaseError::reject(format!("sampled loop unstable: {msg}")));
+        }
+        Ok(p) => p,
+    };
+    let mut model = FixedModel::new(&p, &spec.io);
+    run_random(&mut model, seed, 4_000);
+    Ok(())
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 24, .. ProptestConfig::default() })]
+    // A fixed seed: CI runs the same cases every time (a failure is reproducible, never a coin toss).
+    #![proptest_config(ProptestConfig { cases: 24, rng_seed: RngSeed::Fixed(23), .. ProptestConfig::default() })]
     /// Random plans (random plants up to n = 4, m = 2, two frequencies) and random inputs: no overflow.
     #[test]
     fn random_plans_never_overflow(seed in 0u64..10_000, n in 2usize..=4, m in 1usize..=2, k in 1usize..=2) {
-        let spec = random_spec(seed, n, m, k);
-        let d = match avc_design::design(&spec) {
-            Ok(d) => d,
-            Err(e) => {
-                // a random plant may have a transmission zero or be unobservable: not this test's subject
-                prop_assume!(false, "not designable: {}", e);
-                unreachable!()
-            }
-        };
-        let p = match avc_plan::plan(&spec, &d, avc_plan::PlanKind::Analysed) {
-            Ok(p) => p,
-            Err(e) => {
-                // the one refusal a designable random plant may meet: its sampled loop is unstable
-                prop_assume!(e.to_string().contains("sampled closed loop"), "unexpected: {}", e);
-                unreachable!()
-            }
-        };
-        let mut model = FixedModel::new(&p, &spec.io);
-        run_random(&mut model, seed, 4_000);
+        random_plan_never_overflows(seed, n, m, k)?;
+    }
+}
+
+/// Named regression: the case a random CI run found, whose sampled loop is unstable; the old
+/// test's inverted assumption panicked on exactly this expected refusal.
+#[test]
+fn random_plan_8831_with_an_unstable_sampled_loop_is_rejected_not_failed() {
+    match random_plan_never_overflows(8831, 2, 2, 1) {
+        Ok(()) | Err(TestCaseError::Reject(_)) => {}
+        Err(e) => panic!("{e}"),
     }
 }
 
