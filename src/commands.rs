@@ -1,48 +1,21 @@
 //! The subcommands: read the spec, run a layer, print text or JSON, write files atomically.
 
-use crate::numbers::{fixed, num};
-use crate::{report, ControllerKind, Formats};
+use crate::{report, ControllerKind, Formats, HdlArg, NetlistArg, SimulatorChoice};
 use anyhow::{bail, Context, Result};
+use avc_flow::numbers::{fixed, num};
+use avc_flow::{generated_variants, load_design, load_spec, write_all, Flow, Hdl};
 use avc_design::controller::Controller;
 use avc_design::spec::Multipliers;
 use avc_design::workpiece::{self, Run};
-use avc_design::{design as run_design, Design, FloatController, Spec};
+use avc_design::{Design, FloatController, Spec};
 use avc_plan::{Plan, PlanKind};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Reads the spec at `path`, or the embedded default spec.
-pub fn load_spec(path: &Option<PathBuf>) -> Result<Spec> {
-    match path {
-        None => Ok(Spec::default_spec()),
-        Some(p) => {
-            let text = crate::safe_io::read_spec_file(p)?;
-            Spec::from_toml(&text).map_err(|e| {
-                let located = match &e {
-                    avc_design::DesignError::Field { field, .. } => {
-                        crate::spec_location::describe(p, &text, field)
-                    }
-                    _ => None,
-                };
-                match located {
-                    Some(at) => anyhow::anyhow!("spec {}: {e}\n{at}", p.display()),
-                    None => anyhow::Error::new(e).context(format!("spec {}", p.display())),
-                }
-            })
-        }
-    }
-}
-
-fn load_design(path: &Option<PathBuf>) -> Result<(Spec, Design)> {
-    let spec = load_spec(path)?;
-    let d = run_design(&spec).with_context(|| format!("cannot design {}", spec.name))?;
-    Ok((spec, d))
-}
-
 /// Writes a new file of kind `kind` (its extension) and renames it over `path` (nothing, or a
 /// regular file of that kind that is not an input; never a link or device).
 pub fn write_atomic(path: &Path, kind: &str, bytes: &[u8]) -> Result<()> {
-    crate::safe_io::write_file_atomic(path, kind, bytes)
+    Ok(avc_safe_io::write_file_atomic(path, kind, bytes)?)
 }
 
 pub fn design(path: Option<PathBuf>, json: bool) -> Result<()> {
@@ -78,7 +51,7 @@ pub fn design(path: Option<PathBuf>, json: bool) -> Result<()> {
     for r in &d.residuals {
         out.push_str(&format!(
             "  {:>10}  {}\n",
-            crate::numbers::sci(r.relative, 3),
+            avc_flow::numbers::sci(r.relative, 3),
             r.equation
         ));
     }
@@ -102,25 +75,14 @@ pub fn plan_kind(f: Formats) -> PlanKind {
     }
 }
 
-/// The family's plan when the spec has a `[family]` (every member designed and proven).
-pub fn family_plan(spec: &Spec) -> Result<Option<avc_plan::FamilyPlan>> {
-    if spec.family.is_none() {
-        return Ok(None);
-    }
-    let fp = avc_plan::family::plan_spec(spec)
-        .with_context(|| format!("cannot plan the family of {}", spec.name))?;
-    Ok(Some(fp))
-}
-
 fn make_plan(spec: &Spec, d: &Design, formats: Formats) -> Result<Plan> {
-    avc_plan::plan(spec, d, plan_kind(formats))
-        .with_context(|| format!("cannot plan {}", spec.name))
+    Ok(avc_flow::plan_of(spec, d, plan_kind(formats))?)
 }
 
 pub fn plan(path: Option<PathBuf>, json: bool, formats: Formats) -> Result<()> {
     let (spec, d) = load_design(&path)?;
     if formats == Formats::Analysed {
-        if let Some(fp) = family_plan(&spec)? {
+        if let Some(fp) = avc_flow::family_plan(&spec)? {
             if json {
                 outln!("{}", serde_json::to_string_pretty(&fp)?);
             } else {
@@ -164,143 +126,6 @@ pub fn parse_multipliers(s: &Option<String>, spec: &mut Spec) -> Result<()> {
     Ok(())
 }
 
-/// One pass through the chain: the spec designed, planned and generated once, passed down.
-/// One family member's coefficients: raw words (bank order), host image and its coef_id.
-pub struct MemberSet {
-    pub raws: Vec<i64>,
-    pub image: Vec<u32>,
-    pub coef_id: u32,
-}
-
-pub struct Flow {
-    pub spec: Spec,
-    pub design: Design,
-    pub plan: Plan,
-    /// The family's plan when the spec has a `[family]` (`plan` is its hardware's).
-    pub family: Option<avc_plan::FamilyPlan>,
-    pub generated: hdl_gen::Generated,
-}
-
-impl Flow {
-    pub fn new(spec: Spec) -> Result<Flow> {
-        let design = run_design(&spec).with_context(|| format!("cannot design {}", spec.name))?;
-        let family = family_plan(&spec)?;
-        let plan = match &family {
-            Some(fp) => fp.hardware().clone(),
-            None => make_plan(&spec, &design, Formats::Analysed)?,
-        };
-        let mut hw = spec.hardware.clone();
-        hw.coefficient_bank = Some(spec.coefficient_bank());
-        let generated = hdl_gen::generate(&plan, &hw, spec.sample_period_clocks())
-            .with_context(|| format!("cannot generate {}", spec.name))?;
-        Ok(Flow {
-            spec,
-            design,
-            plan,
-            family,
-            generated,
-        })
-    }
-
-    /// The generated files: (path relative to the design folder, contents), in back-end order.
-    pub fn files(&self) -> Vec<(String, String)> {
-        self.generated
-            .artifacts
-            .iter()
-            .map(|a| (a.file.clone(), a.text.clone()))
-            .collect()
-    }
-
-    /// The family's coefficient sets for a lock-step through the bank's host port (None without
-    /// a family or a bank): every member, in an order that jumps across the range.
-    pub fn reloads(&self, every: u64) -> Option<testbench::lockstep::Reloads> {
-        let sets = self.member_sets()?;
-        let n = sets.len();
-        let order = (0..n).map(|k| (k * 7 + 1) % n);
-        let (mut raws, mut images, mut ids) = (Vec::new(), Vec::new(), Vec::new());
-        for k in order {
-            let s = &sets[k];
-            raws.push(s.raws.clone());
-            images.push(s.image.clone());
-            ids.push(s.coef_id);
-        }
-        Some(testbench::lockstep::Reloads {
-            images,
-            raws,
-            ids,
-            every,
-        })
-    }
-
-    /// Each family member's coefficient set as the bank takes it, in member order (None without
-    /// a family or a bank).
-    pub fn member_sets(&self) -> Option<Vec<MemberSet>> {
-        let fp = self.family.as_ref()?;
-        self.generated.ir().bank.as_ref()?;
-        let layout = fixed_model::bank::layout(&self.plan);
-        Some(
-            fp.members
-                .iter()
-                .map(|m| {
-                    let raws = fixed_model::bank::raw_words(&m.plan);
-                    MemberSet {
-                        image: fixed_model::bank::image(&layout, &raws),
-                        coef_id: fixed_model::bank::coef_id(&layout, &raws),
-                        raws,
-                    }
-                })
-                .collect(),
-        )
-    }
-
-    /// The Verilator build of the design under test: the generated Verilog, the generated
-    /// VHDL through GHDL, or a given Verilog file.
-    pub fn rtl(
-        &self,
-        hdl: Hdl,
-        rtl_file: Option<&Path>,
-        work: &Path,
-    ) -> Result<testbench::rtl::RtlDesign> {
-        let (g, plan, io) = (&self.generated, &self.plan, &self.spec.io);
-        let built = match (rtl_file, hdl) {
-            (Some(f), _) => {
-                let verilog = crate::safe_io::read_spec_file(f)
-                    .with_context(|| format!("--rtl {}", f.display()))?;
-                let iface = testbench::rtl::interface_of(g);
-                let options = testbench::BuildOptions::tool_netlist();
-                testbench::rtl::RtlDesign::with_options(&verilog, iface, plan, io, &options)
-            }
-            (None, Hdl::Verilog) => testbench::rtl::RtlDesign::from_generated(g, plan, io),
-            (None, Hdl::Vhdl) => {
-                return testbench::rtl::RtlDesign::from_generated_vhdl(
-                    g,
-                    plan,
-                    io,
-                    &work.join("ghdl"),
-                )
-                .context("cannot build the VHDL (GHDL's netlist of it, under Verilator)");
-            }
-        };
-        built.context("cannot build the RTL under Verilator")
-    }
-}
-
-/// Which printed HDL a check runs.
-#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Hdl {
-    Verilog,
-    Vhdl,
-}
-
-/// Writes all files or none: every file goes to a temporary first, then all are renamed.
-fn write_all(dir: &Path, files: &[(String, String)]) -> Result<()> {
-    let bytes: Vec<(String, Vec<u8>)> = files
-        .iter()
-        .map(|(n, t)| (n.clone(), t.clone().into_bytes()))
-        .collect();
-    crate::safe_io::write_files_atomic(dir, &bytes)
-}
-
 fn print_summary(s: &hdl_gen::Summary, dir: &Path, spec: &Spec) -> Result<()> {
     outln!(
         "generated {} in {}: {} multiplier(s) for {} products, {} clocks per sample (critical path {}, multiplier bound {}), strobe-to-output latency {} clock, {} register bits, {} lines of Verilog",
@@ -335,7 +160,7 @@ pub fn generate(path: Option<PathBuf>, out: PathBuf, multipliers: Option<String>
     let mut spec = load_spec(&path)?;
     parse_multipliers(&multipliers, &mut spec)?;
     let flow = Flow::new(spec)?;
-    crate::output_names::refuse_overwriting_another_spec(&out, &flow)?;
+    avc_flow::output_names::refuse_overwriting_another_spec(&out, &flow)?;
     write_all(&out, &flow.files())?;
     print_summary(&flow.generated.summary, &out, &flow.spec)?;
     if let (Some(fp), Some(bank)) = (&flow.family, &flow.generated.ir().bank) {
@@ -351,32 +176,6 @@ pub fn generate(path: Option<PathBuf>, out: PathBuf, multipliers: Option<String>
     Ok(())
 }
 
-/// The checked-in variants of generated/: every example with 1 multiplier, the default spec
-/// also with one multiplier per product. (folder, spec text, multipliers).
-pub fn generated_variants(examples: &Path) -> Result<Vec<(String, Spec, Multipliers)>> {
-    let mut names: Vec<PathBuf> = std::fs::read_dir(examples)
-        .with_context(|| format!("cannot list {}", examples.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
-    names.sort();
-    let mut out = Vec::new();
-    for p in names {
-        let stem = p
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        let spec = load_spec(&Some(p.clone()))?;
-        out.push((format!("{stem}/multipliers-1"), spec, Multipliers::Count(1)));
-    }
-    out.push((
-        "paper-10hz/multipliers-all".into(),
-        Spec::default_spec(),
-        Multipliers::All(avc_design::spec::AllKeyword::All),
-    ));
-    Ok(out)
-}
-
 pub fn regenerate(dir: PathBuf, examples: PathBuf) -> Result<()> {
     let mut staged = Vec::new();
     let mut modules = Vec::new();
@@ -385,6 +184,8 @@ pub fn regenerate(dir: PathBuf, examples: PathBuf) -> Result<()> {
         let flow = match Flow::new(spec) {
             Ok(f) => f,
             Err(e) => {
+                // printed with its causes, as every error is (anyhow's "{:#}")
+                let e = anyhow::Error::from(e);
                 // An example the tool must refuse (e.g. the paper's printed matrices): the
                 // refusal is the checked-in output, so a change to it shows in review.
                 outln!("generated/{folder}: refused: {e:#}");
@@ -398,14 +199,8 @@ pub fn regenerate(dir: PathBuf, examples: PathBuf) -> Result<()> {
         modules.push((folder.clone(), flow.generated.summary.module.clone()));
         print_summary(&flow.generated.summary, &dir.join(&folder), &flow.spec)?;
     }
-    crate::output_names::refuse_duplicate_modules(&modules)?;
-    write_all(&dir, &staged)
-}
-
-pub(crate) fn closed_loop_codes(spec: &Spec, d: &Design) -> Result<Vec<Vec<i64>>> {
-    let mut c = FloatController::new(d);
-    let run = workpiece::run(spec, spec.workpiece.amplitude, 10_000, Some(&mut c))?;
-    Ok(run.y.iter().map(|y| spec.io.adc_codes_of_mm(y)).collect())
+    avc_flow::output_names::refuse_duplicate_modules(&modules)?;
+    Ok(write_all(&dir, &staged)?)
 }
 
 /// What `verify` checks and how.
@@ -417,11 +212,11 @@ pub struct VerifyOptions {
     pub multipliers: Option<String>,
     /// Where a mismatch's VCD goes (None: a new temporary directory, named in the message).
     pub vcd: Option<PathBuf>,
-    pub hdl: Hdl,
+    pub hdl: HdlArg,
     pub rtl: Option<PathBuf>,
-    pub simulator: crate::verify_sim::SimulatorChoice,
+    pub simulator: SimulatorChoice,
     /// Run this Yosys netlist of the generated Verilog instead.
-    pub netlist: Option<crate::verify::Netlist>,
+    pub netlist: Option<NetlistArg>,
 }
 
 pub fn verify(path: Option<PathBuf>, o: VerifyOptions) -> Result<()> {
@@ -432,35 +227,35 @@ pub fn verify(path: Option<PathBuf>, o: VerifyOptions) -> Result<()> {
         );
     }
     multipliers_flag(&o.multipliers)?;
-    crate::verify::check_clocks(o.clocks)?;
+    avc_flow::verify::check_clocks(o.clocks)?;
     let mut spec = load_spec(&path)?;
     parse_multipliers(&o.multipliers, &mut spec)?;
     let flow = Flow::new(spec)?;
     let simulator = match o.simulator {
-        crate::verify_sim::SimulatorChoice::Verilator => None,
-        crate::verify_sim::SimulatorChoice::Ghdl => Some(testbench::simulators::Simulator::Ghdl),
-        crate::verify_sim::SimulatorChoice::Icarus => {
+        SimulatorChoice::Verilator => None,
+        SimulatorChoice::Ghdl => Some(testbench::simulators::Simulator::Ghdl),
+        SimulatorChoice::Icarus => {
             Some(testbench::simulators::Simulator::Icarus)
         }
     };
     if let Some(sim) = simulator {
-        if o.rtl.is_some() || o.hdl == Hdl::Vhdl || o.netlist.is_some() {
+        if o.rtl.is_some() || o.hdl == HdlArg::Vhdl || o.netlist.is_some() {
             crate::usage!("--simulator {}: runs the generated design itself (GHDL the VHDL, Icarus the Verilog); drop --rtl, --hdl and --netlist", sim.name());
         }
-        return crate::verify_sim::verify_on(&flow, sim, o.seed, o.clocks);
+        return crate::verify::verify_on(&flow, sim, o.seed, o.clocks);
     }
-    if o.netlist.is_some() && (o.rtl.is_some() || o.hdl != Hdl::Verilog) {
+    if o.netlist.is_some() && (o.rtl.is_some() || o.hdl != HdlArg::Verilog) {
         crate::usage!("--netlist: runs Yosys' netlist of the generated Verilog; it does not take --rtl or --hdl vhdl");
     }
     let dut = match o.netlist {
-        Some(n) => crate::verify::prepare_netlist(&flow, n)?,
-        None => crate::verify::prepare(&flow, o.hdl, o.rtl.as_deref())?,
+        Some(n) => crate::verify::prepare_netlist(&flow, n.netlist())?,
+        None => avc_flow::verify::prepare(&flow, o.hdl.hdl(), o.rtl.as_deref())?,
     };
     let what = match (&o.rtl, o.hdl) {
         _ if o.netlist.is_some() => "Yosys netlist of the generated Verilog".into(),
         (Some(f), _) => format!("{}", f.display()),
-        (None, Hdl::Verilog) => "generated Verilog".into(),
-        (None, Hdl::Vhdl) => "generated VHDL via GHDL".into(),
+        (None, HdlArg::Verilog) => "generated Verilog".into(),
+        (None, HdlArg::Vhdl) => "generated VHDL via GHDL".into(),
     };
     outln!(
         "verify {} [{what}] ({} multiplier(s), {} clocks per sample): Verilator build {:.1} s{}",
@@ -477,7 +272,7 @@ pub fn verify(path: Option<PathBuf>, o: VerifyOptions) -> Result<()> {
     crate::verify::run_checks(
         &flow,
         &dut,
-        &crate::verify::Run {
+        &avc_flow::verify::Run {
             seed: o.seed,
             clocks: o.clocks,
             samples: o.samples,
@@ -486,10 +281,6 @@ pub fn verify(path: Option<PathBuf>, o: VerifyOptions) -> Result<()> {
     )?;
     Ok(())
 }
-
-/// Samples between two coefficient loads in `verify` of a design with a bank: far apart, as a
-/// host retunes (the family's switch headroom assumes switches are not back to back).
-pub const RELOAD_EVERY: u64 = 997;
 
 /// The longest lock-step `verify` runs (about an hour at the harness's speed).
 pub const MAX_VERIFY_SAMPLES: u64 = 1_000_000_000;
@@ -813,7 +604,7 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
     let worst = d.residuals.iter().map(|r| r.relative).fold(0.0, f64::max);
     outln!(
         "  largest residual {}; Lambda = [{}]; F = [{}]",
-        crate::numbers::sci(worst, 2),
+        avc_flow::numbers::sci(worst, 2),
         d.Lambda
             .iter()
             .map(|v| fixed(*v, 4))
@@ -838,7 +629,7 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
         outln!(
             "  xhat[{i}] {} (proven |x| <= {})",
             x.format,
-            crate::numbers::sci(x.bound, 4)
+            avc_flow::numbers::sci(x.bound, 4)
         );
     }
     outln!(
@@ -865,11 +656,11 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
     print_summary(&g.summary, &dir, spec)?;
     out!("{}", g.report());
     outln!("== verify (constant storage, then clock-level and sample-level lock-step against the reference under Verilator)");
-    let dut = crate::verify::prepare(&flow, Hdl::Verilog, None)?;
+    let dut = avc_flow::verify::prepare(&flow, Hdl::Verilog, None)?;
     crate::verify::run_checks(
         &flow,
         &dut,
-        &crate::verify::Run {
+        &avc_flow::verify::Run {
             seed: 1,
             clocks: None,
             samples,
@@ -914,7 +705,7 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
         runs.push(on);
     }
     if runs[1].u != runs[2].u || runs[1].y != runs[2].y {
-        return Err(crate::Mismatch(
+        return Err(avc_flow::FlowError::Mismatch(
             "the RTL's closed loop departs from the fixed-point model's".into(),
         )
         .into());

@@ -308,10 +308,10 @@ fn controllers(
         ControllerKind::Rtl => {
             // The generated hardware (with its bank) under Verilator: one instance never
             // retuned, one the host retunes through coef_we / coef_addr / coef_data / coef_commit.
-            let flow = crate::commands::Flow::new(spec.clone())?;
+            let flow = avc_flow::Flow::new(spec.clone())?;
             let scratch =
                 std::env::temp_dir().join(format!("avc-hdl-steps-{}", std::process::id()));
-            let rtl = flow.rtl(crate::commands::Hdl::Verilog, None, &scratch)?;
+            let rtl = flow.rtl(avc_flow::Hdl::Verilog, None, &scratch)?;
             let images = flow
                 .member_sets()
                 .context("the hardware has no coefficient bank")?
@@ -329,7 +329,7 @@ fn controllers(
         }
         ControllerKind::Lqr => bail!("--controller lqr: not an AVC form"),
         ControllerKind::Fixed => {
-            let family = crate::commands::family_plan(spec)?.context("the spec has no [family]")?;
+            let family = avc_flow::family_plan(spec)?.context("the spec has no [family]")?;
             let plans: Vec<Plan> = family.members.into_iter().map(|m| m.plan).collect();
             (
                 Box::new(FixedController::new(&plans[0], &spec.io, "fixed")),
@@ -557,7 +557,7 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
             sample_s,
         )
         .map_err(|e| anyhow::anyhow!("cannot draw the plot: {e}"))?;
-        crate::safe_io::write_file_atomic(p, "svg", svg.as_bytes())?;
+        avc_safe_io::write_file_atomic(p, "svg", svg.as_bytes())?;
     }
     if let Some(p) = &o.csv {
         crate::frequency_steps_output::write_csv(
@@ -749,25 +749,25 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
         outln!(
             "  kick at {} s: |u change| {} V at the switch, largest change in the second before {} V, the never-retuned controller's change at that instant {} V",
             num_text(t_of(r.sample as usize)),
-            crate::numbers::fixed(kk.jump, 4),
-            crate::numbers::fixed(kk.before_max, 4),
-            crate::numbers::fixed(kk.fixed_same_instant, 4)
+            avc_flow::numbers::fixed(kk.jump, 4),
+            avc_flow::numbers::fixed(kk.before_max, 4),
+            avc_flow::numbers::fixed(kk.fixed_same_instant, 4)
         );
     }
     outln!(
         "  max |u|: fixed {} V, retuned {} V, LQR {}, designed LQR {}",
-        crate::numbers::fixed(fixed.max_abs_u, 4),
-        crate::numbers::fixed(tuned.max_abs_u, 4),
+        avc_flow::numbers::fixed(fixed.max_abs_u, 4),
+        avc_flow::numbers::fixed(tuned.max_abs_u, 4),
         lqr.as_ref().map_or("n/a".into(), |r| format!(
             "{} V",
-            crate::numbers::fixed(r.max_abs_u, 4)
+            avc_flow::numbers::fixed(r.max_abs_u, 4)
         )),
         designed.as_ref().map_or("n/a".into(), |r| format!(
             "{} V",
-            crate::numbers::fixed(r.max_abs_u, 4)
+            avc_flow::numbers::fixed(r.max_abs_u, 4)
         ))
     );
-    outln!("  ({} ms)", crate::numbers::fixed(elapsed * 1e3, 1));
+    outln!("  ({} ms)", avc_flow::numbers::fixed(elapsed * 1e3, 1));
     Ok(())
 }
 

@@ -39,7 +39,7 @@ pub fn write_csv(
             opt(designed, &|r| r.u[k][0]),
         ));
     }
-    crate::safe_io::write_file_atomic(path, "csv", s.as_bytes())
+    Ok(avc_safe_io::write_file_atomic(path, "csv", s.as_bytes())?)
 }
 
 /// y of output 0 over time, one panel per run (same axes), the segment boundaries marked and

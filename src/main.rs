@@ -25,18 +25,11 @@ mod coefficients;
 mod commands;
 mod frequency_steps;
 mod frequency_steps_output;
-mod interrupt;
-mod manifest;
-mod numbers;
-mod output_names;
 mod plot;
 mod report;
-mod safe_io;
-mod spec_location;
 mod sweep;
 mod sweep_command;
 mod verify;
-mod verify_sim;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -56,19 +49,8 @@ struct Cli {
     force: bool,
 }
 
-/// The RTL departed from the model: exit code 3, so scripts tell it from a refused input (1).
-#[derive(Debug)]
-pub struct Mismatch(pub String);
-
-impl std::fmt::Display for Mismatch {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "verification failed: {}", self.0)
-    }
-}
-
-impl std::error::Error for Mismatch {}
-
-/// Exit code of a verification mismatch.
+/// Exit code of a verification mismatch (the RTL departed from a reference), so scripts tell
+/// it from a refused input (1).
 pub const EXIT_MISMATCH: u8 = 3;
 
 /// A bad flag value found after parsing (a range, a combination): exit code 2, as clap's own.
@@ -111,6 +93,51 @@ pub enum Formats {
     Uniform,
     /// one word length for every signal and coefficient, the smallest the proof passes
     OneWord,
+}
+
+/// Which printed HDL `verify` runs (`avc_flow::Hdl`).
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum HdlArg {
+    Verilog,
+    Vhdl,
+}
+
+impl HdlArg {
+    pub fn hdl(self) -> avc_flow::Hdl {
+        match self {
+            HdlArg::Verilog => avc_flow::Hdl::Verilog,
+            HdlArg::Vhdl => avc_flow::Hdl::Vhdl,
+        }
+    }
+}
+
+/// `verify --simulator`.
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SimulatorChoice {
+    Verilator,
+    Ghdl,
+    Icarus,
+}
+
+/// A Yosys netlist `verify --netlist` runs instead of the RTL (`avc_flow::verify::Netlist`).
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum NetlistArg {
+    /// Yosys' generic gate library
+    Generic,
+    /// the Virtex-5 mapping (multipliers and ROMs in the fabric: no DSP48E/RAMB model exists)
+    Xc5v,
+    /// the ECP5 mapping (multipliers and ROMs in the fabric)
+    Ecp5,
+}
+
+impl NetlistArg {
+    pub fn netlist(self) -> avc_flow::verify::Netlist {
+        match self {
+            NetlistArg::Generic => avc_flow::verify::Netlist::Generic,
+            NetlistArg::Xc5v => avc_flow::verify::Netlist::Xc5v,
+            NetlistArg::Ecp5 => avc_flow::verify::Netlist::Ecp5,
+        }
+    }
 }
 
 #[derive(Subcommand)]
@@ -171,17 +198,17 @@ enum Command {
         vcd: Option<PathBuf>,
         /// Which generated HDL runs: the Verilog, or the VHDL through GHDL's netlist.
         #[arg(long, value_enum, default_value = "verilog")]
-        hdl: commands::Hdl,
+        hdl: HdlArg,
         /// Check this Verilog file (hand-edited, or from another tool) instead of the generated one.
         #[arg(long)]
         rtl: Option<PathBuf>,
         /// Which simulator runs the design: Verilator (the Verilog, 2-state), GHDL (the VHDL,
         /// natively) or Icarus (the Verilog, 4-state), clock by clock from power-up.
         #[arg(long, value_enum, default_value = "verilator")]
-        simulator: verify_sim::SimulatorChoice,
+        simulator: SimulatorChoice,
         /// Check Yosys' netlist of the generated Verilog (cached) instead of the RTL.
         #[arg(long, value_enum)]
-        netlist: Option<verify::Netlist>,
+        netlist: Option<NetlistArg>,
     },
     /// Resources, timing, accuracy and the paper's experiments, measured now: DIR/<name>/report/.
     Report(report::make::ReportOptions),
@@ -209,9 +236,12 @@ enum Command {
 
 fn main() -> ExitCode {
     // First, before any thread: Ctrl-C / SIGTERM stop the children and remove the scratch.
-    interrupt::install();
+    avc_safe_io::interrupt::install(avc_safe_io::interrupt::ScratchRoots {
+        verilator_cache: testbench::default_cache_root(),
+        tool_cache: report::tools::cache_root(),
+    });
     let cli = Cli::parse();
-    safe_io::set_force(cli.force);
+    avc_safe_io::set_force(cli.force);
     let result = match cli.command {
         Command::Run { spec, out, samples } => commands::run(spec, out, samples),
         Command::Design { spec, json } => commands::design(spec, json),
@@ -260,12 +290,12 @@ fn main() -> ExitCode {
         } => coefficients::run(spec, manifest, out, json),
         Command::Regenerate { dir, examples } => commands::regenerate(dir, examples),
     };
-    interrupt::wait_if_interrupted();
+    avc_safe_io::interrupt::wait_if_interrupted();
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            if e.downcast_ref::<Mismatch>().is_some() {
+            if is_mismatch(&e) {
                 ExitCode::from(EXIT_MISMATCH)
             } else if e.downcast_ref::<Usage>().is_some() {
                 eprintln!("\nFor more information, try '--help'.");
@@ -275,4 +305,12 @@ fn main() -> ExitCode {
             }
         }
     }
+}
+
+/// Whether the RTL departed from a reference somewhere in `e`'s chain (exit code 3).
+fn is_mismatch(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<avc_flow::FlowError>()
+            .is_some_and(avc_flow::FlowError::is_mismatch)
+    })
 }

@@ -118,7 +118,7 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
     }
     let kind = o.kind;
     let flow = match kind {
-        ControllerKind::Rtl => Some(crate::commands::Flow::new(spec.clone())?),
+        ControllerKind::Rtl => Some(avc_flow::Flow::new(spec.clone())?),
         _ => None,
     };
     let design = match &flow {
@@ -137,7 +137,7 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
     };
     let scratch = std::env::temp_dir().join(format!("avc-hdl-sweep-{}", std::process::id()));
     let rtl = match &flow {
-        Some(f) => Some(f.rtl(crate::commands::Hdl::Verilog, None, &scratch)?),
+        Some(f) => Some(f.rtl(avc_flow::Hdl::Verilog, None, &scratch)?),
         None => None,
     };
     let mut subject = sweep::Subject::new(&spec, &design, plan.as_ref())?;
@@ -161,7 +161,7 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
         .iter()
         .find(|p| p.rtl_equals_fixed == Some(false))
     {
-        return Err(crate::Mismatch(format!(
+        return Err(avc_flow::FlowError::Mismatch(format!(
             "the RTL's closed loop departs from the fixed-point model's at {} Hz",
             num_text(p.frequency_hz)
         ))
@@ -170,7 +170,7 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
     if let Some(p) = &o.plot {
         let svg = crate::report::sweep_plot(&result)
             .map_err(|e| anyhow::anyhow!("cannot draw the plot: {e}"))?;
-        crate::safe_io::write_file_atomic(p, "svg", svg.as_bytes())?;
+        avc_safe_io::write_file_atomic(p, "svg", svg.as_bytes())?;
     }
     if o.json {
         let mut v = serde_json::to_value(&result)?;

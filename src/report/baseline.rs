@@ -2,7 +2,7 @@
 
 use super::render::Block;
 use super::tools::{Ecp5Figures, Tools, XilinxFigures};
-use crate::commands::Flow;
+use avc_flow::Flow;
 use anyhow::{Context, Result};
 use avc_plan::{report::storage_bits, Plan, PlanKind};
 use avc_synth::XilinxFamily;

@@ -5,7 +5,8 @@ use super::sim::{self, Row, Trace};
 use super::tools::{
     self, Ecp5Figures, StaFigures, Tools, XilinxFigures, LX50, PNR_SEEDS, QUICK_PNR_SEEDS,
 };
-use crate::commands::{load_spec, parse_multipliers, Flow, Hdl};
+use crate::commands::parse_multipliers;
+use avc_flow::{load_spec, Flow, Hdl};
 use anyhow::{anyhow, Context, Result};
 use avc_design::spec::LawForm;
 use avc_design::workpiece;
@@ -218,7 +219,7 @@ pub fn headline(r: &Report) -> Vec<String> {
             e.fmax_mhz
                 .map(|f| format!("{f:.1} MHz ({})", seeds_text(e)))
                 .unwrap_or("n/a".into()),
-            crate::numbers::num(e.target_mhz),
+            avc_flow::numbers::num(e.target_mhz),
             if e.timing_met { "met" } else { "NOT met" },
             e.lut4,
             e.ff,
@@ -257,12 +258,12 @@ fn seeds_text(e: &Ecp5Figures) -> String {
 }
 
 /// Clocks each simulator replays in the report (as `verify --simulator`'s default).
-const REPORT_SIMULATOR_CLOCKS: u64 = crate::verify_sim::SIMULATOR_CLOCKS;
+const REPORT_SIMULATOR_CLOCKS: u64 = avc_flow::verify_sim::SIMULATOR_CLOCKS;
 
 /// Verilator, GHDL and Icarus each run the clock-level reference's vectors on the generated
 /// design; a difference is reported (and makes the report fail: the figures would be of a design
 /// that departs from its model).
-fn simulator_agreement(flow: &crate::commands::Flow) -> Result<Vec<SimulatorAgreement>> {
+fn simulator_agreement(flow: &avc_flow::Flow) -> Result<Vec<SimulatorAgreement>> {
     use testbench::simulators::Simulator;
     let mut rows = Vec::new();
     for (sim, hdl) in [
@@ -270,9 +271,9 @@ fn simulator_agreement(flow: &crate::commands::Flow) -> Result<Vec<SimulatorAgre
         (Simulator::Ghdl, "VHDL-93, natively"),
         (Simulator::Icarus, "Verilog, 4-state"),
     ] {
-        let r = crate::verify_sim::run_on(flow, sim, 1, REPORT_SIMULATOR_CLOCKS)?;
+        let r = avc_flow::verify_sim::run_on(flow, sim, 1, REPORT_SIMULATOR_CLOCKS)?;
         if let Some(m) = &r.mismatch {
-            return Err(crate::Mismatch(format!("{}: {m}", sim.name())).into());
+            return Err(avc_flow::FlowError::Mismatch(format!("{}: {m}", sim.name())).into());
         }
         rows.push(SimulatorAgreement {
             simulator: sim.name().to_string(),
@@ -325,7 +326,7 @@ pub fn report(o: ReportOptions) -> Result<()> {
         let seeds: &[u64] = if full { &PNR_SEEDS } else { &QUICK_PNR_SEEDS };
         p.step(&format!(
             "nextpnr-ecp5 place and route at the spec's {} MHz, {} seed(s) (about 2 minutes each on 2 cores)",
-            crate::numbers::num(flow.spec.hardware.clock_hz / 1e6),
+            avc_flow::numbers::num(flow.spec.hardware.clock_hz / 1e6),
             seeds.len()
         ));
         let f = tl.ecp5(flow.spec.hardware.clock_hz / 1e6, seeds)?;
@@ -565,7 +566,7 @@ pub fn report(o: ReportOptions) -> Result<()> {
     for (f, _, svg) in &robustness_plots {
         files.push((f.clone(), svg.clone().into_bytes()));
     }
-    crate::safe_io::write_files_atomic(&dir, &files)
+    avc_safe_io::write_files_atomic(&dir, &files)
         .with_context(|| format!("cannot write the report to {}", dir.display()))?;
     p.bar.finish_and_clear();
     if o.json {
@@ -690,7 +691,7 @@ fn document(
         "Measured when this report was made by running the tools on the generated Verilog: {}{}. No flow here uses `-abc9` (Yosys 0.23's abc9 flow drops DSP48E1 cascade links). There is no open place and route for the Virtex-5, so the ECP5 place and route (nextpnr, at the spec's {} MHz clock, {}) stands in as the open proxy for timing. Results are cached by sha256 of the exact Verilog and the tool versions.",
         res.yosys,
         res.nextpnr.as_ref().map(|v| format!("; {v}")).unwrap_or_default(),
-        crate::numbers::num(r.timing.clock_mhz),
+        avc_flow::numbers::num(r.timing.clock_mhz),
         res.ecp5
             .as_ref()
             .map_or("not run".to_string(), seeds_text)
@@ -766,7 +767,7 @@ fn document(
                 (Some(fm), Some(m)) => format!(
                     "{} MHz against {} MHz ({:+.0} %; {})",
                     f(fm, 1),
-                    crate::numbers::num(t.clock_mhz),
+                    avc_flow::numbers::num(t.clock_mhz),
                     m,
                     res.ecp5.as_ref().map_or(String::new(), seeds_text)
                 ),
@@ -1043,7 +1044,7 @@ pub fn existing_headline(dir: &Path, verilog: &str) -> Option<Vec<String>> {
         let target = v["timing"]["clock_mhz"].as_f64().unwrap_or(f64::NAN);
         out.push(format!(
             "ECP5 Fmax {fm:.1} MHz ({} MHz target)",
-            crate::numbers::num(target)
+            avc_flow::numbers::num(target)
         ));
     }
     Some(out)

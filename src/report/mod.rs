@@ -23,7 +23,7 @@ pub fn matrix(name: &str, m: &Mat) -> String {
     for i in 0..m.nrows() {
         s.push_str("   ");
         for j in 0..m.ncols() {
-            let _ = write!(s, " {:>13}", crate::numbers::sci(m[(i, j)], 6));
+            let _ = write!(s, " {:>13}", avc_flow::numbers::sci(m[(i, j)], 6));
         }
         s.push('\n');
     }
@@ -34,7 +34,7 @@ pub fn eigenvalues(name: &str, e: &[Complex<f64>]) -> String {
     let list: Vec<String> = e
         .iter()
         .map(|z| {
-            use crate::numbers::{fixed, signed};
+            use avc_flow::numbers::{fixed, signed};
             if z.im == 0.0 {
                 fixed(z.re, 6)
             } else {

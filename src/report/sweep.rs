@@ -39,8 +39,8 @@ pub fn measure(quick: bool, rtl: bool, tick: &mut dyn FnMut(f64)) -> Result<Swee
     let mut subject = sweep::Subject::new(&spec, &design, Some(&plan))?;
     let scratch = std::env::temp_dir().join(format!("avc-hdl-report-sweep-{}", std::process::id()));
     let built = if rtl {
-        let flow = crate::commands::Flow::new(spec.clone())?;
-        Some(flow.rtl(crate::commands::Hdl::Verilog, None, &scratch)?)
+        let flow = avc_flow::Flow::new(spec.clone())?;
+        Some(flow.rtl(avc_flow::Hdl::Verilog, None, &scratch)?)
     } else {
         None
     };

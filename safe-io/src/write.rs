@@ -1,11 +1,12 @@
-//! Careful file I/O for the binary: read a spec only from a bounded regular UTF-8 file, write outputs atomically.
+//! Careful file I/O: read an input only from a bounded regular UTF-8 file, write outputs atomically.
 //!
 //! The writer's rules (README, "Errors"): an output is a new file renamed over `path`; it never
 //! replaces a link, a device, a directory or any file this run has read (same inode and device,
 //! or same canonical path), and it replaces an existing regular file only when that file has the
 //! output's own extension (`out.csv` over `out.csv`), unless `--force` is given.
 
-use anyhow::{bail, Context, Result};
+use crate::error::{Result, SafeIoError};
+use crate::refuse;
 use std::fs::{self, File, OpenOptions};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -144,27 +145,27 @@ pub fn read_rtl_file(path: &Path) -> Result<String> {
 
 fn read_regular_file(path: &Path, limit: u64) -> Result<String> {
     let shown = path.display();
-    let link = fs::symlink_metadata(path).with_context(|| format!("cannot read {shown}"))?;
+    let link = fs::symlink_metadata(path).map_err(|e| SafeIoError::io(format!("cannot read {shown}"), e))?;
     let meta = if link.file_type().is_symlink() {
         fs::metadata(path)
-            .with_context(|| format!("cannot read {shown}: the symbolic link does not resolve"))?
+            .map_err(|e| SafeIoError::io(format!("cannot read {shown}: the symbolic link does not resolve"), e))?
     } else {
         link
     };
     if !meta.file_type().is_file() {
-        bail!(
+        refuse!(
             "cannot read {shown}: it is {}, not a regular file",
             kind_of(&meta.file_type())
         );
     }
     // Open without blocking (a FIFO swapped in after the check would otherwise hang the open),
     // then check the opened file itself.
-    let file = open_for_read(path).with_context(|| format!("cannot open {shown}"))?;
+    let file = open_for_read(path).map_err(|e| SafeIoError::io(format!("cannot open {shown}"), e))?;
     let opened = file
         .metadata()
-        .with_context(|| format!("cannot read {shown}"))?;
+        .map_err(|e| SafeIoError::io(format!("cannot read {shown}"), e))?;
     if !opened.file_type().is_file() {
-        bail!(
+        refuse!(
             "cannot read {shown}: it is {}, not a regular file",
             kind_of(&opened.file_type())
         );
@@ -173,15 +174,15 @@ fn read_regular_file(path: &Path, limit: u64) -> Result<String> {
     let mut bytes = Vec::new();
     file.take(limit + 1)
         .read_to_end(&mut bytes)
-        .with_context(|| format!("cannot read {shown}"))?;
+        .map_err(|e| SafeIoError::io(format!("cannot read {shown}"), e))?;
     if bytes.len() as u64 > limit {
-        bail!("cannot read {shown}: it is larger than the limit of {limit} bytes");
+        refuse!("cannot read {shown}: it is larger than the limit of {limit} bytes");
     }
     String::from_utf8(bytes).map_err(|e| {
-        anyhow::anyhow!(
+        SafeIoError::Refused(format!(
             "cannot read {shown}: it is not UTF-8 text (invalid byte at offset {})",
             e.utf8_error().valid_up_to()
-        )
+        ))
     })
 }
 
@@ -209,7 +210,7 @@ fn open_for_read(path: &Path) -> std::io::Result<File> {
 /// the output (`kind`: the output's extension, e.g. "csv") without `--force`.
 fn check_target(path: &Path, kind: &str) -> Result<()> {
     if let Some(input) = input_at(path) {
-        bail!(
+        refuse!(
             "refusing to write {}: it is {input}, an input of this run (no command writes over a file it reads)",
             path.display()
         );
@@ -218,20 +219,20 @@ fn check_target(path: &Path, kind: &str) -> Result<()> {
         Ok(meta) if meta.file_type().is_file() => {
             let have = extension_of(path);
             if have != kind && !FORCE.load(Ordering::Relaxed) {
-                bail!(
+                refuse!(
                     "refusing to write {}: it exists and is not a .{kind} file (it would be replaced by one); give another name, or --force to replace it",
                     path.display()
                 );
             }
             Ok(())
         }
-        Ok(meta) => bail!(
+        Ok(meta) => refuse!(
             "refusing to write {}: it is {}, not a regular file",
             path.display(),
             kind_of(&meta.file_type())
         ),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
-        Err(e) => Err(e).with_context(|| format!("cannot inspect {}", path.display())),
+        Err(e) => Err(SafeIoError::io(format!("cannot inspect {}", path.display()), e)),
     }
 }
 
@@ -245,7 +246,7 @@ fn create_temp_beside(path: &Path) -> Result<(PathBuf, File)> {
     };
     let name = path
         .file_name()
-        .with_context(|| format!("refusing to write {}: no file name", path.display()))?
+        .ok_or_else(|| SafeIoError::Refused(format!("refusing to write {}: no file name", path.display())))?
         .to_string_lossy()
         .into_owned();
     let nanos = std::time::SystemTime::now()
@@ -259,13 +260,14 @@ fn create_temp_beside(path: &Path) -> Result<(PathBuf, File)> {
             Ok(f) => return Ok((tmp, f)),
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
             Err(e) => {
-                return Err(e).with_context(|| {
-                    format!("cannot create a temporary file in {}", dir.display())
-                })
+                return Err(SafeIoError::io(
+                    format!("cannot create a temporary file in {}", dir.display()),
+                    e,
+                ))
             }
         }
     }
-    bail!(
+    refuse!(
         "cannot create a temporary file in {}: 100 names taken",
         dir.display()
     )
@@ -276,11 +278,11 @@ fn ensure_parent(path: &Path) -> Result<()> {
     let Some(dir) = path.parent().filter(|p| !p.as_os_str().is_empty()) else {
         return Ok(());
     };
-    fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    fs::create_dir_all(dir).map_err(|e| SafeIoError::io(format!("cannot create {}", dir.display()), e))?;
     let meta =
-        fs::symlink_metadata(dir).with_context(|| format!("cannot inspect {}", dir.display()))?;
+        fs::symlink_metadata(dir).map_err(|e| SafeIoError::io(format!("cannot inspect {}", dir.display()), e))?;
     if !meta.file_type().is_dir() {
-        bail!(
+        refuse!(
             "refusing to write into {}: it is {}, not a directory",
             dir.display(),
             kind_of(&meta.file_type())
@@ -301,13 +303,14 @@ fn stage(path: &Path, kind: &str, bytes: &[u8]) -> Result<PathBuf> {
     drop(file);
     if let Err(e) = written {
         let _ = fs::remove_file(&tmp);
-        return Err(e).with_context(|| {
+        return Err(SafeIoError::io(
             format!(
                 "cannot write {} (temporary {})",
                 path.display(),
                 tmp.display()
-            )
-        });
+            ),
+            e,
+        ));
     }
     Ok(tmp)
 }
@@ -315,7 +318,7 @@ fn stage(path: &Path, kind: &str, bytes: &[u8]) -> Result<PathBuf> {
 /// Renames a staged temporary over `path`, checking again that the target is not a non-regular file.
 fn commit(tmp: &Path, path: &Path, kind: &str) -> Result<()> {
     check_target(path, kind)?;
-    fs::rename(tmp, path).with_context(|| format!("cannot rename into {}", path.display()))?;
+    fs::rename(tmp, path).map_err(|e| SafeIoError::io(format!("cannot rename into {}", path.display()), e))?;
     // Make the rename itself durable (best effort: not every file system syncs a directory).
     if let Some(dir) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         if let Ok(d) = File::open(dir) {
@@ -352,7 +355,7 @@ pub fn write_files_atomic(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<()>
                 .any(|c| !matches!(c, std::path::Component::Normal(_)))
         {
             cleanup(&staged);
-            bail!(
+            refuse!(
                 "refusing to write {name:?}: not a plain name inside {}",
                 dir.display()
             );
@@ -378,6 +381,17 @@ pub fn write_files_atomic(dir: &Path, files: &[(String, Vec<u8>)]) -> Result<()>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The error and its sources joined by ": ", as the command line prints them.
+    fn chain(e: &SafeIoError) -> String {
+        let mut text = e.to_string();
+        let mut at: Option<&dyn std::error::Error> = std::error::Error::source(e);
+        while let Some(s) = at {
+            text.push_str(&format!(": {s}"));
+            at = s.source();
+        }
+        text
+    }
 
     /// A fresh directory under the system temp dir, removed on drop.
     struct TempDir(PathBuf);
@@ -438,7 +452,7 @@ mod tests {
         {
             let l = t.0.join("dangling.toml");
             std::os::unix::fs::symlink(t.0.join("missing"), &l).unwrap();
-            let e = format!("{:#}", read_spec_file(&l).unwrap_err());
+            let e = chain(&read_spec_file(&l).unwrap_err());
             assert!(e.contains("the symbolic link does not resolve"), "{e}");
         }
     }
@@ -539,10 +553,7 @@ mod tests {
         // A folder that cannot be made (a regular file is in the way): reported, nothing written.
         let t = TempDir::new("missing");
         fs::write(t.0.join("file"), b"").unwrap();
-        let e = format!(
-            "{:#}",
-            write_file_atomic(&t.0.join("file/sub/out.v"), "v", b"x").unwrap_err()
-        );
+        let e = chain(&write_file_atomic(&t.0.join("file/sub/out.v"), "v", b"x").unwrap_err());
         assert!(e.starts_with("cannot"), "{e}");
     }
 

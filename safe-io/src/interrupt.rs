@@ -4,8 +4,17 @@
 //! `sigwait`, so the clean-up runs as ordinary code (not in a signal handler). Children start
 //! with an empty signal mask (the standard library resets it at spawn), so they can be stopped.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Where this run's scratch lives, named by the program that installs the handler.
+#[derive(Debug, Clone, Default)]
+pub struct ScratchRoots {
+    /// The Verilator cache: its design folders hold `tmp-PID-*` build folders.
+    pub verilator_cache: PathBuf,
+    /// The tool cache (the report's): `*.tmpPID` files.
+    pub tool_cache: PathBuf,
+}
 
 /// Set once a signal is taken: the main thread then leaves the exit to the handler.
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
@@ -21,7 +30,7 @@ pub fn wait_if_interrupted() {
 /// Blocks SIGINT and SIGTERM and starts the thread that handles them. Call first in `main`,
 /// before any other thread exists (a thread inherits the mask it is started with).
 #[cfg(target_os = "linux")]
-pub fn install() {
+pub fn install(scratch: ScratchRoots) {
     // SAFETY: plain libc calls on a local sigset_t; no Rust state is touched by a handler.
     unsafe {
         let mut set: libc::sigset_t = std::mem::zeroed();
@@ -36,7 +45,7 @@ pub fn install() {
             if libc::sigwait(&set, &mut signal) == 0 {
                 INTERRUPTED.store(true, Ordering::SeqCst);
                 stop_children();
-                remove_scratch();
+                remove_scratch(&scratch);
                 eprintln!(
                     "\navc-hdl: interrupted ({}): children stopped, scratch removed",
                     if signal == libc::SIGINT {
@@ -52,7 +61,7 @@ pub fn install() {
 }
 
 #[cfg(not(target_os = "linux"))]
-pub fn install() {}
+pub fn install(_scratch: ScratchRoots) {}
 
 /// Every process descended from this one, read from /proc (parents before children).
 #[cfg(target_os = "linux")]
@@ -129,10 +138,9 @@ fn stop_children() {
 
 /// Removes this run's scratch: `tmp-PID-*` build folders in the Verilator cache, the
 /// `avc-*-PID` folders in the system temp dir, the report cache's `*.tmpPID` files.
-fn remove_scratch() {
+fn remove_scratch(scratch: &ScratchRoots) {
     let pid = std::process::id().to_string();
-    let verilator = testbench::default_cache_root();
-    if let Ok(designs) = std::fs::read_dir(&verilator) {
+    if let Ok(designs) = std::fs::read_dir(&scratch.verilator_cache) {
         for d in designs.flatten() {
             remove_matching(&d.path(), |name| name.starts_with(&format!("tmp-{pid}-")));
         }
@@ -140,7 +148,7 @@ fn remove_scratch() {
     remove_matching(&std::env::temp_dir(), |name| {
         name.starts_with("avc-") && name.ends_with(&format!("-{pid}"))
     });
-    remove_matching(&crate::report::tools::cache_root(), |name| {
+    remove_matching(&scratch.tool_cache, |name| {
         name.ends_with(&format!(".tmp{pid}"))
     });
 }

@@ -1,6 +1,6 @@
 //! A manifest read back as input: its hardware plan checked like a spec (sizes, formats, words) and its design_id recomputed from its content.
 
-use anyhow::{bail, Result};
+use crate::error::Result;
 use avc_design::spec::{MAX_CHANNELS, MAX_EXO_STATES, MAX_STATES};
 use avc_plan::format::Format;
 use avc_plan::{Plan, SignalPlan};
@@ -12,8 +12,8 @@ pub const MAX_SIGNAL_BITS: u32 = 64;
 /// The largest |integer_length| of any format (the binary point within reach of the word).
 pub const MAX_INTEGER_LENGTH: i32 = 128;
 
-fn refuse(field: &str, reason: impl std::fmt::Display) -> anyhow::Error {
-    anyhow::anyhow!("manifest field `bank.hardware_plan.{field}`: {reason}")
+fn refuse(field: &str, reason: impl std::fmt::Display) -> crate::FlowError {
+    crate::err!("manifest field `bank.hardware_plan.{field}`: {reason}")
 }
 
 /// A format with a word length in [2, max] (1 for unsigned) and an integer length within reach.
@@ -158,7 +158,7 @@ pub fn check_plan(p: &Plan) -> Result<()> {
     check_format("y", &p.y, MAX_SIGNAL_BITS)?;
     check_format("u_applied", &p.u_applied, MAX_SIGNAL_BITS)?;
     if !(p.adc_min < p.adc_max && p.dac_min < p.dac_max) {
-        bail!(
+        crate::bail!(
             "manifest field `bank.hardware_plan.adc_min`/`dac_min`: the converter ranges are empty"
         );
     }

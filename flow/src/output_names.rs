@@ -1,7 +1,7 @@
 //! Output names that must not collide: one spec's files over another's, two variants with one module name.
 
-use crate::commands::Flow;
-use anyhow::{bail, Context, Result};
+use crate::flow::Flow;
+use crate::error::{Context, Result};
 use std::path::Path;
 
 /// Refuses to write over the output of a different spec that legalises to the same module name
@@ -13,7 +13,7 @@ pub fn refuse_overwriting_another_spec(out: &Path, flow: &Flow) -> Result<()> {
         return Ok(());
     };
     if !meta.is_file() {
-        bail!(
+        crate::bail!(
             "{} exists and is not a regular file: refusing to write over it",
             manifest.display()
         );
@@ -26,11 +26,11 @@ pub fn refuse_overwriting_another_spec(out: &Path, flow: &Flow) -> Result<()> {
     let ours = &flow.plan.name;
     match earlier {
         Some(name) if &name == ours => Ok(()),
-        Some(name) => bail!(
+        Some(name) => crate::bail!(
             "{} holds the output of spec `{name}`; spec `{ours}` makes the same module name `{module}` and would overwrite it: rename one of the specs (`name`) or use another --out",
             manifest.display()
         ),
-        None => bail!(
+        None => crate::bail!(
             "{} exists but is not a manifest this tool wrote: refusing to overwrite it; use another --out",
             manifest.display()
         ),
@@ -42,7 +42,7 @@ pub fn refuse_overwriting_another_spec(out: &Path, flow: &Flow) -> Result<()> {
 pub fn refuse_duplicate_modules(modules: &[(String, String)]) -> Result<()> {
     for (k, (folder, module)) in modules.iter().enumerate() {
         if let Some((other, _)) = modules[..k].iter().find(|(_, m)| m == module) {
-            bail!(
+            crate::bail!(
                 "generated/{other} and generated/{folder} both make module `{module}`: their files and LabVIEW entities would collide; rename one spec (`name`)"
             );
         }

@@ -1,0 +1,39 @@
+//! The generated design under GHDL (the VHDL, natively) or Icarus (the Verilog, 4-state), clock by clock against the reference (`verify --simulator`, the report's agreement).
+
+use crate::flow::Flow;
+use crate::error::{Context, Result};
+
+/// Clocks `verify --simulator ghdl|icarus` compares unless `--clocks` says (GHDL runs about 4,900 clocks/s on the
+/// default design, Icarus about 13,000, measured unloaded): the first stimulus segments and a bank load.
+pub const SIMULATOR_CLOCKS: u64 = 20_000;
+
+/// The clock-level vectors of the reference replayed on `simulator` against the generated design
+/// (the run `verify --simulator` and the report's agreement row share).
+pub fn run_on(
+    flow: &Flow,
+    simulator: testbench::simulators::Simulator,
+    seed: u64,
+    clocks: u64,
+) -> Result<testbench::simulators::SimReport> {
+    let work = std::env::temp_dir().join(format!(
+        "avc-hdl-verify-{}-{}",
+        simulator.name(),
+        std::process::id()
+    ));
+    let images = flow
+        .member_sets()
+        .map(|s| s.into_iter().map(|m| m.image).collect())
+        .unwrap_or_default();
+    let run = testbench::simulators::SimRun {
+        generated: &flow.generated,
+        plan: &flow.plan,
+        io: &flow.spec.io,
+        seed,
+        clocks,
+        images,
+        hdl: None,
+    };
+    let r = testbench::simulators::run(simulator, &run, &work);
+    let _ = std::fs::remove_dir_all(&work);
+    r.with_context(|| format!("verify --simulator {}", simulator.name()))
+}
