@@ -1,6 +1,7 @@
 //! The frequency-step run's files: the CSV of every trace and the SVG of y per controller, segments marked.
 
-use crate::frequency_steps::{rounded, SegmentResult};
+use crate::frequency_steps::rounded;
+use avc_experiments::frequency_steps::SegmentResult;
 use anyhow::Result;
 use avc_design::spec::num_text;
 use avc_design::workpiece::{Run, Workpiece};

@@ -27,7 +27,6 @@ mod frequency_steps;
 mod frequency_steps_output;
 mod plot;
 mod report;
-mod sweep;
 mod sweep_command;
 mod verify;
 
@@ -83,6 +82,18 @@ pub enum ControllerKind {
     Rtl,
     /// the LQR designed on the plant alone ([design.lqr]; float)
     Lqr,
+}
+
+impl ControllerKind {
+    /// The experiments' name of the same form.
+    pub fn kind(self) -> avc_experiments::ControllerKind {
+        match self {
+            ControllerKind::Float => avc_experiments::ControllerKind::Float,
+            ControllerKind::Fixed => avc_experiments::ControllerKind::Fixed,
+            ControllerKind::Rtl => avc_experiments::ControllerKind::Rtl,
+            ControllerKind::Lqr => avc_experiments::ControllerKind::Lqr,
+        }
+    }
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -312,5 +323,7 @@ fn is_mismatch(e: &anyhow::Error) -> bool {
     e.chain().any(|c| {
         c.downcast_ref::<avc_flow::FlowError>()
             .is_some_and(avc_flow::FlowError::is_mismatch)
+            || c.downcast_ref::<avc_experiments::ExperimentError>()
+                .is_some_and(avc_experiments::ExperimentError::is_mismatch)
     })
 }

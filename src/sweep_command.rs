@@ -1,7 +1,7 @@
 //! `simulate SPEC --sweep FROM:TO:STEP [--keep 50]` (the frequency-deviation sweep on a user's spec), and the designed LQR's part of `design`'s output.
 
 use crate::commands::SimulateOptions;
-use crate::sweep::{self, SweepOptions, SweepRange, SweepResult};
+use avc_experiments::sweep::{self, SweepOptions, SweepRange, SweepResult};
 use crate::{ControllerKind, Formats, Usage};
 use anyhow::{bail, Context, Result};
 use avc_design::lqr_design::{design_lqr, LqrDesign};

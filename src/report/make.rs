@@ -1,7 +1,7 @@
 //! `avc-hdl report`: runs the chain once, measures with the real tools, simulates, and writes the report.
 
 use super::render::{self, Block};
-use super::sim::{self, Row, Trace};
+use avc_experiments::workpiece_rows::{self as sim, Row, Trace};
 use super::tools::{
     self, Ecp5Figures, StaFigures, Tools, XilinxFigures, LX50, PNR_SEEDS, QUICK_PNR_SEEDS,
 };

@@ -5,9 +5,7 @@ pub mod make;
 mod plots;
 mod render;
 mod robustness;
-mod sim;
 mod spectra;
-mod steps;
 mod sweep;
 pub(crate) mod tools;
 

@@ -1,6 +1,6 @@
 //! The report's plots, drawn with plotters' SVG backend (text as SVG `<text>`: no fonts needed).
 
-use super::sim::{Row, Trace};
+use avc_experiments::workpiece_rows::{Row, Trace};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontTransform;

@@ -1,9 +1,9 @@
 //! The report's robustness results beside the experiment table: the frequency-deviation sweep (4.1), the designed LQR and its weights (4.2), the spectra of Fig. 10 (4.3), and the Fig. 9 rows of the scheduled run.
 
 use super::render::Block;
-use super::sim::Row;
+use avc_experiments::workpiece_rows::Row;
 use super::spectra::{self, Spectra};
-use crate::sweep::SweepResult;
+use avc_experiments::sweep::SweepResult;
 use anyhow::{Context, Result};
 use avc_design::lqr_design::{design_lqr, DesignedLqr, LqrWeights};
 use avc_design::spec::num_text;
@@ -46,7 +46,7 @@ fn weight_study(quick: bool) -> Result<Vec<WeightPoint>> {
     let seconds = super::sweep::seconds_per_point(quick);
     let rate = workpiece::sample_rate_hz(&base);
     let n = (seconds * rate).round() as usize;
-    let window = (crate::sweep::WINDOW_S * rate).round() as usize;
+    let window = (avc_experiments::sweep::WINDOW_S * rate).round() as usize;
     let amp = base.workpiece.amplitude;
     let off = workpiece::run(&base, amp, n, None)?;
     let mut out = Vec::new();
@@ -95,7 +95,7 @@ pub fn measure(quick: bool, full: bool, tick: &mut dyn FnMut(&str)) -> Result<Ro
 /// The experiment table's rows of this part: the sweep's, the scheduled Fig. 9 run's.
 pub fn rows(r: &Robustness) -> Result<Vec<Row>> {
     let mut rows = super::sweep::rows(&r.sweep);
-    rows.extend(super::steps::rows()?);
+    rows.extend(avc_experiments::steps_rows::rows()?);
     Ok(rows)
 }
 

@@ -1,8 +1,8 @@
 //! The report's frequency-deviation sweep: the 15 Hz design against 8-22 Hz (float, fixed point, RTL at a few points, the designed LQR), its rows, its section and its plot.
 
 use super::render::Block;
-use super::sim::Row;
-use crate::sweep::{self, SweepOptions, SweepRange, SweepResult};
+use avc_experiments::workpiece_rows::Row;
+use avc_experiments::sweep::{self, SweepOptions, SweepRange, SweepResult};
 use anyhow::{Context, Result};
 use avc_design::spec::num_text;
 use avc_design::Spec;
@@ -54,18 +54,18 @@ pub fn measure(quick: bool, rtl: bool, tick: &mut dyn FnMut(f64)) -> Result<Swee
     };
     let r = sweep::run(&subject, range, &o, tick);
     let _ = std::fs::remove_dir_all(&scratch);
-    r
+    Ok(r?)
 }
 
 /// The point at the design frequency.
-fn nominal(r: &SweepResult) -> Option<&crate::sweep::SweepPoint> {
+fn nominal(r: &SweepResult) -> Option<&avc_experiments::sweep::SweepPoint> {
     r.points
         .iter()
         .find(|p| (p.frequency_hz - r.design_hz).abs() < 1e-9)
 }
 
 /// Why our attenuation at point `p` differs from the paper's `paper` (the reason column, one line).
-fn model_note(r: &SweepResult, p: &crate::sweep::SweepPoint, paper: f64) -> String {
+fn model_note(r: &SweepResult, p: &avc_experiments::sweep::SweepPoint, paper: f64) -> String {
     let ours = p.fixed_pct.unwrap_or(p.float_pct);
     let (at, gain0) = nominal(r).map_or(("n/a".to_string(), f64::NAN), |q| {
         (
@@ -321,7 +321,7 @@ pub fn plot(r: &SweepResult) -> std::result::Result<String, String> {
                 BLACK.mix(0.3).stroke_width(1),
             )))
             .map_err(|e| e.to_string())?;
-        let line = |get: fn(&crate::sweep::SweepPoint) -> Option<f64>| -> Vec<(f64, f64)> {
+        let line = |get: fn(&avc_experiments::sweep::SweepPoint) -> Option<f64>| -> Vec<(f64, f64)> {
             r.points
                 .iter()
                 .filter_map(|p| get(p).map(|v| (p.frequency_hz, v)))

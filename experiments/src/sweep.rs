@@ -6,7 +6,8 @@
 //! designed plant-only LQR. Attenuation is `100 (1 - A_on / A_off)` of output 0 over the last
 //! `window_s` of each run.
 
-use anyhow::{Context, Result};
+use crate::error::Result;
+use avc_flow::Context;
 use avc_design::controller::Controller;
 use avc_design::lqr_design::{design_lqr, DesignedLqr, LqrDesign};
 use avc_design::spec::{num_text, MIN_FREQUENCY_HZ};
@@ -301,7 +302,7 @@ pub fn run(
     let rate = workpiece::sample_rate_hz(spec);
     range
         .check_nyquist(rate)
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+        .map_err(|e| avc_flow::err!("{e}"))?;
     let samples = (o.seconds * rate).round() as usize;
     let window = (WINDOW_S * rate).round() as usize;
     let f0 = spec
@@ -372,7 +373,7 @@ pub fn run(
         };
         let all = [Some(p.float_pct), p.fixed_pct, p.rtl_pct, Some(p.lqr_pct)];
         if all.iter().flatten().any(|v| !v.is_finite()) {
-            anyhow::bail!("{}: an attenuation is not finite", at("the sweep"));
+            avc_flow::bail!("{}: an attenuation is not finite", at("the sweep"));
         }
         points.push(p);
     }

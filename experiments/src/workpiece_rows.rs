@@ -1,6 +1,7 @@
-//! Closed-loop runs for the report: traces with the controller's status, and the paper's experiments.
+//! The paper's workpiece experiments as rows: closed-loop traces with the controller's status, attenuation at 10/14/15/17 Hz, clicks, offsets, mismatch and amplitude.
 
-use anyhow::{anyhow, Context, Result};
+use crate::error::Result;
+use avc_flow::Context;
 use avc_design::controller::Controller;
 use avc_design::spec::LawForm;
 use avc_design::workpiece::{self, Workpiece};
@@ -29,10 +30,10 @@ pub fn trace(
     mut ctrl: Option<&mut dyn Controller>,
 ) -> Result<Trace> {
     if samples > workpiece::MAX_RUN_SAMPLES {
-        return Err(anyhow!(
+        avc_flow::bail!(
             "{samples} samples: more than {}",
             workpiece::MAX_RUN_SAMPLES
-        ));
+        );
     }
     let mut wp = Workpiece::new(spec, amplitude)?;
     let m = spec.plant()?.m();
@@ -51,7 +52,7 @@ pub fn trace(
             Some(c) => {
                 let u = c.step(&y);
                 if let Some(fault) = c.fault() {
-                    return Err(anyhow!("{} controller at sample {k}: {fault}", c.label()));
+                    avc_flow::bail!("{} controller at sample {k}: {fault}", c.label());
                 }
                 let s = c.status();
                 t.phi1.push(s.phi1);
@@ -294,7 +295,7 @@ fn click_response(
             })
             .collect();
         if fixed {
-            let mut c = designed.fixed().map_err(|e| anyhow!(e))?;
+            let mut c = designed.fixed().map_err(|e| avc_flow::FlowError::Message(e))?;
             trace(&s, s.workpiece.amplitude, n, Some(&mut c))
         } else {
             let mut c = designed.float();
@@ -568,7 +569,7 @@ fn offset_rows() -> Result<Vec<Row>> {
     let settle = |fixed: bool| -> Result<Vec<f64>> {
         let run = |s: &Spec| -> Result<Trace> {
             if fixed {
-                let mut c = d.fixed().map_err(|e| anyhow!(e))?;
+                let mut c = d.fixed().map_err(|e| avc_flow::FlowError::Message(e))?;
                 trace(s, s.workpiece.amplitude, n, Some(&mut c))
             } else {
                 let mut c = d.float();

@@ -1,0 +1,33 @@
+//! The paper's experiments on the simulated workpiece, each with its inputs, a run and a typed (serialisable) result; nothing printed.
+//!
+//! | experiment | inputs | run | result |
+//! |---|---|---|---|
+//! | [`workpiece_rows`] (attenuation at 10/14/15/17 Hz, clicks, offsets, mismatch, amplitude) | `quick` | [`workpiece_rows::experiments`] | `Vec<Row>` |
+//! | [`frequency_steps`] (Fig. 9: design never retuned, host-retuned member, both LQRs) | spec, [`ControllerKind`], amplitude, seconds, retune delay | [`frequency_steps::measure`] | [`frequency_steps::Steps`] |
+//! | [`steps_rows`] (Fig. 9 as table rows) | none | [`steps_rows::rows`] | `Vec<Row>` |
+//! | [`sweep`] (the frequency-deviation sweep and its band) | [`sweep::Subject`], [`sweep::SweepRange`], [`sweep::SweepOptions`] | [`sweep::run`] | [`sweep::SweepResult`] |
+//!
+//! A new experiment gets its own module here: an input struct (or arguments), one `run` (or
+//! `measure`) function returning a typed result that derives `Serialize`, and no printing; the
+//! report renders the result and the command line prints it.
+
+pub mod error;
+pub mod frequency_steps;
+pub mod steps_rows;
+pub mod sweep;
+pub mod workpiece_rows;
+
+pub use error::{ExperimentError, Result};
+
+/// Which form of the controller runs in an experiment.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ControllerKind {
+    /// The designed controller in floating point.
+    Float,
+    /// The fixed-point model of the analysed plan.
+    Fixed,
+    /// The generated RTL under Verilator.
+    Rtl,
+    /// The LQR designed on the plant alone (float).
+    Lqr,
+}
