@@ -1,6 +1,6 @@
 //! The subcommands: read the spec, run a layer, print text or JSON, write files atomically.
 
-use crate::{report, ControllerKind, Formats, HdlArg, NetlistArg, SimulatorChoice};
+use crate::{ControllerKind, Formats, HdlArg, NetlistArg, SimulatorChoice};
 use anyhow::{bail, Context, Result};
 use avc_flow::numbers::{fixed, num};
 use avc_flow::{generated_variants, load_design, load_spec, write_all, Flow, Hdl};
@@ -40,11 +40,11 @@ pub fn design(path: Option<PathBuf>, json: bool) -> Result<()> {
     );
     out.push_str(&format!("{}\n\n", d.observer_summary()));
     for (name, m) in d.matrices() {
-        out.push_str(&report::matrix(name, m));
+        out.push_str(&crate::text::matrix(name, m));
     }
     out.push_str("\nclosed-loop eigenvalues:\n");
     for (name, e) in d.closed_loop_eigenvalues() {
-        out.push_str(&report::eigenvalues(name, &e));
+        out.push_str(&crate::text::eigenvalues(name, &e));
     }
     out.push_str(&crate::sweep_command::lqr_text(&lqr));
     out.push_str("\nresiduals (normwise backward error):\n");
@@ -511,7 +511,7 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
             ctrl.label(),
             fixed(att[0] * 100.0, 1)
         );
-        let svg = crate::plot::runs_svg(&title, &off, &on, 1.0 / rate);
+        let svg = avc_report::svg_plot::runs_svg(&title, &off, &on, 1.0 / rate);
         write_atomic(p, "svg", svg.as_bytes())?;
     }
     if json {
@@ -617,7 +617,7 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
     );
     outln!("  {}", d.observer_summary());
     for (name, e) in d.closed_loop_eigenvalues() {
-        out!("{}", report::eigenvalues(name, &e));
+        out!("{}", crate::text::eigenvalues(name, &e));
     }
     for w in &d.warnings {
         outln!("  WARNING: {w}");
@@ -711,7 +711,7 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
         .into());
     }
     outln!("  rtl traces equal the fixed-point model's at all {samples_sim} samples");
-    let svg = crate::plot::runs_svg(
+    let svg = avc_report::svg_plot::runs_svg(
         &format!("{}: RTL in closed loop", spec.name),
         &off,
         &runs[2],
@@ -726,6 +726,6 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
         fixed(t.elapsed().as_secs_f64(), 1),
         dir.display()
     );
-    report::make::print_run_headline(&dir, g)?;
+    crate::report::print_run_headline(&dir, g)?;
     Ok(())
 }

@@ -120,7 +120,7 @@ pub fn plot_svg(
             let c = *colour;
             chart
                 .draw_series(LineSeries::new(
-                    crate::report::decimate(values, dt, 800),
+                    avc_report::decimate(values, dt, 800),
                     c.stroke_width(1),
                 ))
                 .map_err(|e| e.to_string())?;

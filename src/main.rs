@@ -25,8 +25,8 @@ mod coefficients;
 mod commands;
 mod frequency_steps;
 mod frequency_steps_output;
-mod plot;
 mod report;
+mod text;
 mod sweep_command;
 mod verify;
 
@@ -222,7 +222,7 @@ enum Command {
         netlist: Option<NetlistArg>,
     },
     /// Resources, timing, accuracy and the paper's experiments, measured now: DIR/<name>/report/.
-    Report(report::make::ReportOptions),
+    Report(report::ReportArgs),
     /// The coefficient image of SPEC for hardware already built (its manifest): proven in that
     /// hardware's formats or refused with the reason; prints the coef_id the hardware will show.
     Coefficients {
@@ -249,7 +249,7 @@ fn main() -> ExitCode {
     // First, before any thread: Ctrl-C / SIGTERM stop the children and remove the scratch.
     avc_safe_io::interrupt::install(avc_safe_io::interrupt::ScratchRoots {
         verilator_cache: testbench::default_cache_root(),
-        tool_cache: report::tools::cache_root(),
+        tool_cache: avc_report::tools::cache_root(),
     });
     let cli = Cli::parse();
     avc_safe_io::set_force(cli.force);
@@ -292,7 +292,7 @@ fn main() -> ExitCode {
                 netlist,
             },
         ),
-        Command::Report(o) => report::make::report(o),
+        Command::Report(o) => report::report(o),
         Command::Coefficients {
             spec,
             manifest,
@@ -325,5 +325,7 @@ fn is_mismatch(e: &anyhow::Error) -> bool {
             .is_some_and(avc_flow::FlowError::is_mismatch)
             || c.downcast_ref::<avc_experiments::ExperimentError>()
                 .is_some_and(avc_experiments::ExperimentError::is_mismatch)
+            || c.downcast_ref::<avc_report::ReportError>()
+                .is_some_and(avc_report::ReportError::is_mismatch)
     })
 }

@@ -47,10 +47,10 @@ pub fn lqr_text(lqr: &std::result::Result<LqrDesign, String>) -> String {
         num_text(w.v),
         d.limit
     );
-    s.push_str(&crate::report::matrix("K", &d.k));
-    s.push_str(&crate::report::matrix("Lp", &d.lp));
+    s.push_str(&crate::text::matrix("K", &d.k));
+    s.push_str(&crate::text::matrix("Lp", &d.lp));
     for (name, e) in d.closed_loop_eigenvalues() {
-        s.push_str(&crate::report::eigenvalues(name, &e));
+        s.push_str(&crate::text::eigenvalues(name, &e));
     }
     if let Some(m) = &d.margins {
         let gm = match (m.gain_margin_db, m.gain_margin_hz) {
@@ -168,7 +168,7 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
         .into());
     }
     if let Some(p) = &o.plot {
-        let svg = crate::report::sweep_plot(&result)
+        let svg = avc_report::sweep_plot(&result)
             .map_err(|e| anyhow::anyhow!("cannot draw the plot: {e}"))?;
         avc_safe_io::write_file_atomic(p, "svg", svg.as_bytes())?;
     }

@@ -1,9 +1,10 @@
 //! Report section 5: the one-word-length baseline a careful engineer would write by hand, generated and synthesised the same way as the analysed plan.
 
-use super::render::Block;
-use super::tools::{Ecp5Figures, Tools, XilinxFigures};
+use crate::render::Block;
+use crate::tools::{Ecp5Figures, Tools, XilinxFigures};
 use avc_flow::Flow;
-use anyhow::{Context, Result};
+use crate::error::Result;
+use avc_flow::Context;
 use avc_plan::{report::storage_bits, Plan, PlanKind};
 use avc_synth::XilinxFamily;
 use serde::Serialize;
@@ -85,7 +86,7 @@ pub fn measure(
         let mut tl = Tools::new(g.verilog(), &g.summary.module)?;
         let xc5v = tl.xilinx(XilinxFamily::Xc5v)?;
         let ecp5 = if pnr {
-            Some(tl.ecp5(spec.hardware.clock_hz / 1e6, &super::tools::PNR_SEEDS)?)
+            Some(tl.ecp5(spec.hardware.clock_hz / 1e6, &crate::tools::PNR_SEEDS)?)
         } else {
             None
         };

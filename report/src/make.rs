@@ -1,13 +1,13 @@
-//! `avc-hdl report`: runs the chain once, measures with the real tools, simulates, and writes the report.
+//! The report: runs the chain once, measures with the real tools, runs the experiments, and writes the report's files.
 
-use super::render::{self, Block};
+use crate::render::{self, Block};
 use avc_experiments::workpiece_rows::{self as sim, Row, Trace};
-use super::tools::{
-    self, Ecp5Figures, StaFigures, Tools, XilinxFigures, LX50, PNR_SEEDS, QUICK_PNR_SEEDS,
+use crate::tools::{
+    Ecp5Figures, StaFigures, Tools, XilinxFigures, LX50, PNR_SEEDS, QUICK_PNR_SEEDS,
 };
-use crate::commands::parse_multipliers;
-use avc_flow::{load_spec, Flow, Hdl};
-use anyhow::{anyhow, Context, Result};
+use avc_flow::{Flow, Hdl};
+use crate::error::Result;
+use avc_flow::Context;
 use avc_design::spec::LawForm;
 use avc_design::workpiece;
 use avc_synth::XilinxFamily;
@@ -16,28 +16,21 @@ use serde::Serialize;
 use sha2::{Digest, Sha256};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-/// The command's options.
-#[derive(clap::Args)]
+/// What the report measures and where it goes (the command's flags).
 pub struct ReportOptions {
     pub spec: Option<PathBuf>,
-    #[arg(long, default_value = "out")]
     pub out: PathBuf,
     /// Override hardware.multipliers ("all" or a count).
-    #[arg(long)]
     pub multipliers: Option<String>,
     /// xc5v synthesis and one ECP5 place and route, shortened experiments (no xc7, no sta, no RTL run).
-    #[arg(long)]
     pub quick: bool,
     /// Skip the ECP5 place and route (the timing section then has no Fmax).
-    #[arg(long)]
     pub no_pnr: bool,
     /// No progress bars.
-    #[arg(long)]
     pub quiet: bool,
     /// Print only the report's JSON.
-    #[arg(long)]
     pub json: bool,
 }
 
@@ -139,8 +132,8 @@ pub struct Report {
     pub accuracy: Accuracy,
     pub experiments: Vec<Row>,
     /// The frequency-deviation sweep, the designed LQR's weight study and the spectra of Fig. 10.
-    pub robustness: super::robustness::Robustness,
-    pub baseline: super::baseline::Baseline,
+    pub robustness: crate::robustness::Robustness,
+    pub baseline: crate::baseline::Baseline,
     /// Which observer the design used (`design.observer`) and its radii.
     pub observer: ObserverSummary,
     /// The observer's coordinates the plan chose and every candidate's cost.
@@ -285,10 +278,16 @@ fn simulator_agreement(flow: &avc_flow::Flow) -> Result<Vec<SimulatorAgreement>>
     Ok(rows)
 }
 
-pub fn report(o: ReportOptions) -> Result<()> {
-    let t0 = Instant::now();
-    let mut spec = load_spec(&o.spec)?;
-    parse_multipliers(&o.multipliers, &mut spec)?;
+/// What [`report`] wrote: the report, its folder, and which tool results came from the cache.
+pub struct Written {
+    pub report: Report,
+    pub dir: PathBuf,
+    pub from_cache: Vec<&'static str>,
+}
+
+/// Measures `spec` (loaded from `o.spec`, with `o.multipliers` applied) and writes
+/// `o.out/<name>/report/`: report.md, report.html, report.json and the plots.
+pub fn report(o: &ReportOptions, spec: avc_design::Spec) -> Result<Written> {
     let hidden = o.quiet || o.json || !std::io::stdout().is_terminal();
     let full = !o.quick;
     let steps = 8 + u64::from(!o.no_pnr) + 2 * u64::from(full) + u64::from(full && !o.no_pnr);
@@ -376,17 +375,17 @@ pub fn report(o: ReportOptions) -> Result<()> {
     if baseline_pnr {
         p.step("the one-word baseline: nextpnr-ecp5 place and route");
     }
-    let baseline = super::baseline::measure(&flow, &xc5v, ecp5.as_ref(), baseline_pnr)?;
+    let baseline = crate::baseline::measure(&flow, &xc5v, ecp5.as_ref(), baseline_pnr)?;
 
     p.step("the paper's experiments");
     let bar = p.bar.clone();
     let mut experiments = sim::experiments(o.quick, &mut |m| {
         bar.set_message(format!("the paper's experiments: {m}"))
     })?;
-    let robustness = super::robustness::measure(o.quick, full, &mut |m| {
+    let robustness = crate::robustness::measure(o.quick, full, &mut |m| {
         bar.set_message(format!("the paper's experiments: {m}"))
     })?;
-    experiments.extend(super::robustness::rows(&robustness)?);
+    experiments.extend(crate::robustness::rows(&robustness)?);
 
     p.step("plots");
     let s = &g.summary;
@@ -463,12 +462,12 @@ pub fn report(o: ReportOptions) -> Result<()> {
     };
     let dt = 1.0 / rate;
     let inner = spec.law.form == LawForm::Inner;
-    let err = |e: String| anyhow!("cannot draw a plot: {e}");
+    let err = |e: String| avc_flow::err!("cannot draw a plot: {e}");
     let y_off: Vec<f64> = off.y.iter().map(|v| v[0]).collect();
     let y_on: Vec<f64> = fx.y.iter().map(|v| v[0]).collect();
     let n_fft = ((4.0 * rate) as usize).min(n);
-    let sp_off = super::plots::spectrum(&y_off, rate, n_fft, 60.0_f64.min(rate / 2.0), 0.25);
-    let sp_on = super::plots::spectrum(&y_on, rate, n_fft, 60.0_f64.min(rate / 2.0), 0.25);
+    let sp_off = crate::plots::spectrum(&y_off, rate, n_fft, 60.0_f64.min(rate / 2.0), 0.25);
+    let sp_on = crate::plots::spectrum(&y_on, rate, n_fft, 60.0_f64.min(rate / 2.0), 0.25);
     let bars: Vec<&Row> = experiments
         .iter()
         .filter(|r| r.metric == "attenuation %" && r.paper_value.is_some())
@@ -477,36 +476,36 @@ pub fn report(o: ReportOptions) -> Result<()> {
         (
             "y.svg",
             "displacement with the controller off and on",
-            super::plots::y_plot(&off, &fx, dt).map_err(err)?,
+            crate::plots::y_plot(&off, &fx, dt).map_err(err)?,
         ),
         (
             "u.svg",
             "control voltage and the law's limits",
-            super::plots::u_plot(&fx, dt, spec.law.h_limit[0], spec.law.f_limit[0], inner)
+            crate::plots::u_plot(&fx, dt, spec.law.h_limit[0], spec.law.f_limit[0], inner)
                 .map_err(err)?,
         ),
         (
             "phi.svg",
             "phi1 and phi2",
-            super::plots::phi_plot(&fx, dt).map_err(err)?,
+            crate::plots::phi_plot(&fx, dt).map_err(err)?,
         ),
         (
             "flags.svg",
             "saturation and invariant-set flags",
-            super::plots::flags_plot(&fx, dt).map_err(err)?,
+            crate::plots::flags_plot(&fx, dt).map_err(err)?,
         ),
         (
             "spectrum.svg",
             "amplitude spectrum of y",
-            super::plots::spectrum_plot(&sp_off, &sp_on).map_err(err)?,
+            crate::plots::spectrum_plot(&sp_off, &sp_on).map_err(err)?,
         ),
         (
             "experiments.svg",
             "the paper's experiments, attenuation",
-            super::plots::experiments_plot(&bars).map_err(err)?,
+            crate::plots::experiments_plot(&bars).map_err(err)?,
         ),
     ];
-    let robustness_plots = super::robustness::plots(&robustness).map_err(err)?;
+    let robustness_plots = crate::robustness::plots(&robustness).map_err(err)?;
     let report = Report {
         spec: spec.name.clone(),
         module: module.clone(),
@@ -569,29 +568,12 @@ pub fn report(o: ReportOptions) -> Result<()> {
     avc_safe_io::write_files_atomic(&dir, &files)
         .with_context(|| format!("cannot write the report to {}", dir.display()))?;
     p.bar.finish_and_clear();
-    if o.json {
-        outln!("{}", serde_json::to_string_pretty(&report)?);
-        return Ok(());
-    }
-    outln!("report {} ({} mode)", report.spec, report.mode);
-    for l in headline(&report) {
-        outln!("  {l}");
-    }
-    let from_cache: Vec<&str> = cached.iter().filter(|c| c.1).map(|c| c.0).collect();
-    if !from_cache.is_empty() {
-        outln!(
-            "  tool results from the cache {}: {}",
-            tools::cache_root().display(),
-            from_cache.join(", ")
-        );
-    }
-    outln!(
-        "  {} in {:.1} s: {}",
-        dir.join("report.html").display(),
-        t0.elapsed().as_secs_f64(),
-        dir.display()
-    );
-    Ok(())
+    let from_cache = cached.iter().filter(|c| c.1).map(|c| c.0).collect();
+    Ok(Written {
+        report,
+        dir,
+        from_cache,
+    })
 }
 
 fn command_line(o: &ReportOptions, flow: &Flow) -> String {
@@ -939,12 +921,12 @@ fn document(
             })
             .collect(),
     ));
-    b.extend(super::robustness::blocks(
+    b.extend(crate::robustness::blocks(
         &r.robustness,
         r.mode == "quick",
         robustness_plots,
     ));
-    b.extend(super::baseline::blocks(&r.baseline));
+    b.extend(crate::baseline::blocks(&r.baseline));
     b.push(Block::Heading(2, "6. Plots".into()));
     b.push(Block::Para(format!(
         "The design of this report in closed loop with its workpiece: fixed-point model, {} s, disturbance {} V, {} samples (one every {} clocks).",
@@ -1048,31 +1030,4 @@ pub fn existing_headline(dir: &Path, verilog: &str) -> Option<Vec<String>> {
         ));
     }
     Some(out)
-}
-
-/// `run`'s closing lines: the measured figures if a report of this Verilog exists, else where to get them.
-pub fn print_run_headline(dir: &Path, g: &hdl_gen::Generated) -> anyhow::Result<()> {
-    let s = &g.summary;
-    outln!(
-        "  generator's estimate: {} register bits, about {} DSP slices, {} clocks per sample",
-        s.register_bits,
-        s.dsp_slices_estimate,
-        s.clocks_per_sample
-    );
-    match existing_headline(dir, g.verilog()) {
-        Some(lines) => {
-            for l in lines {
-                outln!("  measured: {l}");
-            }
-            outln!(
-                "  report: {}",
-                dir.join("report").join("report.html").display()
-            );
-        }
-        None => outln!(
-            "  report (Yosys, nextpnr, the paper's experiments): `avc-hdl report` writes {}",
-            dir.join("report").display()
-        ),
-    }
-    Ok(())
 }

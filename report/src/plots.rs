@@ -21,7 +21,7 @@ fn svg(size: (u32, u32), draw: impl FnOnce(&Area) -> Result<(), String>) -> Resu
 }
 
 /// Points (t, v) decimated to each column's first, min, max and last values (the look is kept).
-pub(crate) fn decimate(v: &[f64], dt: f64, cols: usize) -> Vec<(f64, f64)> {
+pub fn decimate(v: &[f64], dt: f64, cols: usize) -> Vec<(f64, f64)> {
     if v.len() <= 2 * cols {
         return v
             .iter()

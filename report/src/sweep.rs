@@ -1,9 +1,10 @@
 //! The report's frequency-deviation sweep: the 15 Hz design against 8-22 Hz (float, fixed point, RTL at a few points, the designed LQR), its rows, its section and its plot.
 
-use super::render::Block;
+use crate::render::Block;
 use avc_experiments::workpiece_rows::Row;
 use avc_experiments::sweep::{self, SweepOptions, SweepRange, SweepResult};
-use anyhow::{Context, Result};
+use crate::error::Result;
+use avc_flow::Context;
 use avc_design::spec::num_text;
 use avc_design::Spec;
 use plotters::prelude::*;
@@ -35,7 +36,7 @@ pub fn measure(quick: bool, rtl: bool, tick: &mut dyn FnMut(f64)) -> Result<Swee
     let design = avc_design::design(&spec).context("cannot design paper-15hz")?;
     let plan = avc_plan::plan(&spec, &design, avc_plan::PlanKind::Analysed)
         .context("cannot plan paper-15hz")?;
-    let range = SweepRange::parse("8:22:1").map_err(|e| anyhow::anyhow!(e))?;
+    let range = SweepRange::parse("8:22:1").map_err(|e| avc_flow::FlowError::Message(e))?;
     let mut subject = sweep::Subject::new(&spec, &design, Some(&plan))?;
     let scratch = std::env::temp_dir().join(format!("avc-hdl-report-sweep-{}", std::process::id()));
     let built = if rtl {

@@ -1,16 +1,4 @@
-//! Human-readable text for the command outputs (matrices, eigenvalues), and the `report` command.
-
-mod baseline;
-pub mod make;
-mod plots;
-mod render;
-mod robustness;
-mod spectra;
-mod sweep;
-pub(crate) mod tools;
-
-pub(crate) use plots::decimate;
-pub use sweep::plot as sweep_plot;
+//! Human-readable text for the command outputs: matrices and eigenvalues.
 
 use avc_design::linalg::Mat;
 use nalgebra::Complex;

@@ -1,10 +1,11 @@
 //! The report's robustness results beside the experiment table: the frequency-deviation sweep (4.1), the designed LQR and its weights (4.2), the spectra of Fig. 10 (4.3), and the Fig. 9 rows of the scheduled run.
 
-use super::render::Block;
+use crate::render::Block;
 use avc_experiments::workpiece_rows::Row;
-use super::spectra::{self, Spectra};
+use crate::spectra::{self, Spectra};
 use avc_experiments::sweep::SweepResult;
-use anyhow::{Context, Result};
+use crate::error::Result;
+use avc_flow::Context;
 use avc_design::lqr_design::{design_lqr, DesignedLqr, LqrWeights};
 use avc_design::spec::num_text;
 use avc_design::workpiece;
@@ -43,7 +44,7 @@ const PAPER_15: &str = include_str!("../../examples/paper-15hz.toml");
 
 fn weight_study(quick: bool) -> Result<Vec<WeightPoint>> {
     let base = Spec::from_toml(PAPER_15)?;
-    let seconds = super::sweep::seconds_per_point(quick);
+    let seconds = crate::sweep::seconds_per_point(quick);
     let rate = workpiece::sample_rate_hz(&base);
     let n = (seconds * rate).round() as usize;
     let window = (avc_experiments::sweep::WINDOW_S * rate).round() as usize;
@@ -78,7 +79,7 @@ fn weight_study(quick: bool) -> Result<Vec<WeightPoint>> {
 
 /// Runs the sweep (the RTL at three points when `full`), the weight study and the spectra.
 pub fn measure(quick: bool, full: bool, tick: &mut dyn FnMut(&str)) -> Result<Robustness> {
-    let sweep = super::sweep::measure(quick, full, &mut |f| {
+    let sweep = crate::sweep::measure(quick, full, &mut |f| {
         tick(&format!("frequency-deviation sweep, {} Hz", num_text(f)))
     })?;
     tick("the designed LQR's weights");
@@ -94,7 +95,7 @@ pub fn measure(quick: bool, full: bool, tick: &mut dyn FnMut(&str)) -> Result<Ro
 
 /// The experiment table's rows of this part: the sweep's, the scheduled Fig. 9 run's.
 pub fn rows(r: &Robustness) -> Result<Vec<Row>> {
-    let mut rows = super::sweep::rows(&r.sweep);
+    let mut rows = crate::sweep::rows(&r.sweep);
     rows.extend(avc_experiments::steps_rows::rows()?);
     Ok(rows)
 }
@@ -104,7 +105,7 @@ pub fn plots(r: &Robustness) -> std::result::Result<Vec<(String, String, String)
     let mut v = vec![(
         "sweep.svg".to_string(),
         "attenuation against disturbance frequency (15 Hz design)".to_string(),
-        super::sweep::plot(&r.sweep)?,
+        crate::sweep::plot(&r.sweep)?,
     )];
     for s in &r.spectra {
         v.push((
@@ -127,7 +128,7 @@ pub fn blocks(r: &Robustness, quick: bool, plots: &[(String, String, String)]) -
             .find(|p| p.0 == file)
             .map(|p| Block::Plot(p.0.clone(), p.1.clone(), p.2.clone()))
     };
-    let mut b = super::sweep::blocks(&r.sweep, quick);
+    let mut b = crate::sweep::blocks(&r.sweep, quick);
     b.extend(plot("sweep.svg"));
     b.push(Block::Heading(
         3,
@@ -135,7 +136,7 @@ pub fn blocks(r: &Robustness, quick: bool, plots: &[(String, String, String)]) -
     ));
     b.push(Block::Para(format!(
         "The paper's LQR is designed on the model (1) with Q = 0: the plant (A, B, C) alone, without the exosystem. Ours is designed the same way in discrete time, on the ZOH sampling of the plant over the 1 ms sample period (the loop the controller runs in, so no continuous gain is discretised): a Riccati state feedback minimising the sum of q y^2 + r u^2, a Kalman predictor with process noise w I and measurement noise v I (sampled as w Ts and v / Ts), u = -K xhat limited to h_limit + f_limit = the most the AVC's law (13) can emit. Weights from the spec's [design.lqr] {{ q, r, w, v }}; the examples give none, so the defaults q = 1, r = 1, w = 1e-4, v = 1e-4 run in every row above. Not tuned toward the paper's figures; the study below changes the output weight q alone, on the 15 Hz spec at 15 Hz, {} s runs:",
-        num_text(super::sweep::seconds_per_point(quick))
+        num_text(crate::sweep::seconds_per_point(quick))
     )));
     let opt =
         |v: Option<f64>, unit: &str| v.map_or("unbounded".to_string(), |x| format!("{x:.1}{unit}"));

@@ -1,8 +1,9 @@
 //! Fig. 10 of the paper: the displacement spectra at the two designed frequencies (10 and 14 Hz) under the AVC and under the designed LQR, uncontrolled beside them (Hann window over the steady state, magnitude in dB).
 
-use super::plots::spectrum;
-use super::render::Block;
-use anyhow::{Context, Result};
+use crate::plots::spectrum;
+use crate::render::Block;
+use crate::error::Result;
+use avc_flow::Context;
 use avc_design::lqr_design::{design_lqr, DesignedLqr};
 use avc_design::spec::num_text;
 use avc_design::workpiece::{self, Run};

@@ -1,6 +1,7 @@
 //! Resource and timing figures measured by running Yosys and nextpnr-ecp5, cached by Verilog hash.
 
-use anyhow::{Context, Result};
+use crate::error::Result;
+use avc_flow::Context;
 use avc_synth::XilinxFamily;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -219,7 +220,7 @@ impl Tools {
         let mut order: Vec<usize> = (0..runs.len()).collect();
         order.sort_by(|&a, &b| fmax[a].total_cmp(&fmax[b]));
         let Some(&median) = order.get(order.len() / 2) else {
-            anyhow::bail!("no place and route seed given");
+            avc_flow::bail!("no place and route seed given");
         };
         let all_fmax = runs.iter().all(|r| r.fmax_mhz.is_some());
         let cached = runs.iter().all(|r| r.cached);

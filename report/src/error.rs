@@ -1,0 +1,40 @@
+//! The crate's one error type: a measurement, an experiment or a write of the report that failed.
+
+/// Why the report could not be measured or written.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// A step of the flow (with its context: what was being done, why it failed).
+    #[error(transparent)]
+    Flow(#[from] avc_flow::FlowError),
+    /// An experiment that could not run.
+    #[error(transparent)]
+    Experiment(#[from] avc_experiments::ExperimentError),
+    #[error(transparent)]
+    Design(#[from] avc_design::DesignError),
+    #[error(transparent)]
+    Synth(#[from] avc_synth::SynthError),
+    #[error(transparent)]
+    Testbench(#[from] testbench::TbError),
+    #[error(transparent)]
+    Model(#[from] fixed_model::ModelError),
+    #[error(transparent)]
+    SafeIo(#[from] avc_safe_io::SafeIoError),
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+}
+
+impl ReportError {
+    /// Whether the RTL departed from a reference (the command line's exit code 3).
+    pub fn is_mismatch(&self) -> bool {
+        match self {
+            ReportError::Flow(e) => e.is_mismatch(),
+            ReportError::Experiment(e) => e.is_mismatch(),
+            _ => false,
+        }
+    }
+}
+
+/// The crate's result.
+pub type Result<T, E = ReportError> = std::result::Result<T, E>;
