@@ -1,8 +1,45 @@
 //! `avc-hdl report`: the flags, the report measured and written by `avc_report`, and its headline printed.
 
 use anyhow::Result;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::time::{Duration, Instant};
+
+/// The report's progress bar on stderr (hidden with --quiet, --json or without a terminal).
+struct Bar(ProgressBar);
+
+impl Bar {
+    fn new(steps: u64, hidden: bool) -> Bar {
+        let bar = ProgressBar::with_draw_target(
+            Some(steps),
+            if hidden {
+                ProgressDrawTarget::hidden()
+            } else {
+                ProgressDrawTarget::stderr()
+            },
+        );
+        bar.set_style(
+            ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} {msg}",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        bar.enable_steady_tick(Duration::from_millis(200));
+        Bar(bar)
+    }
+}
+
+impl avc_report::Progress for Bar {
+    fn step(&self, what: &str) {
+        self.0.inc(1);
+        self.0.set_message(what.to_string());
+    }
+
+    fn note(&self, what: &str) {
+        self.0.set_message(what.to_string());
+    }
+}
 
 /// The command's options.
 #[derive(clap::Args)]
@@ -41,7 +78,10 @@ pub fn report(a: ReportArgs) -> Result<()> {
         quiet: a.quiet,
         json: a.json,
     };
-    let w = avc_report::report(&o, spec)?;
+    let hidden = o.quiet || o.json || !std::io::stdout().is_terminal();
+    let bar = Bar::new(avc_report::measure::steps(&o), hidden);
+    let w = avc_report::report(&o, spec, &bar)?;
+    bar.0.finish_and_clear();
     if o.json {
         outln!("{}", serde_json::to_string_pretty(&w.report)?);
         return Ok(());

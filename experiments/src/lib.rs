@@ -5,7 +5,10 @@
 //! | [`workpiece_rows`] (attenuation at 10/14/15/17 Hz, clicks, offsets, mismatch, amplitude) | `quick` | [`workpiece_rows::experiments`] | `Vec<Row>` |
 //! | [`frequency_steps`] (Fig. 9: design never retuned, host-retuned member, both LQRs) | spec, [`ControllerKind`], amplitude, seconds, retune delay | [`frequency_steps::measure`] | [`frequency_steps::Steps`] |
 //! | [`steps_rows`] (Fig. 9 as table rows) | none | [`steps_rows::rows`] | `Vec<Row>` |
-//! | [`sweep`] (the frequency-deviation sweep and its band) | [`sweep::Subject`], [`sweep::SweepRange`], [`sweep::SweepOptions`] | [`sweep::run`] | [`sweep::SweepResult`] |
+//! | [`sweep`] (the frequency-deviation sweep and its band, any spec) | [`sweep::Subject`], [`sweep::SweepRange`], [`sweep::SweepOptions`] | [`sweep::run`] | [`sweep::SweepResult`] |
+//! | [`sweep_rows`] (the paper's sweep: the 15 Hz design at 8-22 Hz, its table rows) | `quick`, `rtl` | [`sweep_rows::measure`], [`sweep_rows::rows`] | [`sweep::SweepResult`], `Vec<Row>` |
+//! | [`lqr_weights`] (the designed LQR's output weight from 1 to 1e6) | `quick` | [`lqr_weights::weight_study`] | `Vec<WeightPoint>` |
+//! | [`spectra`] (Fig. 10: the spectra at 10 and 14 Hz) | `quick` | [`spectra::measure`] | `Vec<(Spectra, SpectrumCurves)>` |
 //!
 //! A new experiment gets its own module here: an input struct (or arguments), one `run` (or
 //! `measure`) function returning a typed result that derives `Serialize`, and no printing; the
@@ -13,8 +16,11 @@
 
 pub mod error;
 pub mod frequency_steps;
+pub mod lqr_weights;
+pub mod spectra;
 pub mod steps_rows;
 pub mod sweep;
+pub mod sweep_rows;
 pub mod workpiece_rows;
 
 pub use error::{ExperimentError, Result};

@@ -15,7 +15,7 @@ use avc_design::workpiece::{self, Run};
 use avc_design::{Design, FloatController, Spec};
 use avc_plan::Plan;
 use fixed_model::FixedController;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// At most this many points in one sweep.
 pub const MAX_POINTS: usize = 1000;
@@ -24,7 +24,7 @@ pub const MAX_POINTS: usize = 1000;
 pub const MAX_TOTAL_S: f64 = 100_000.0;
 
 /// `FROM:TO:STEP` in Hz, checked.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SweepRange {
     pub from_hz: f64,
     pub to_hz: f64,
@@ -124,7 +124,7 @@ pub struct SweepOptions {
 }
 
 /// One frequency of the sweep.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SweepPoint {
     pub frequency_hz: f64,
     /// 100 (f - f_design) / f_design.
@@ -144,7 +144,7 @@ pub struct SweepPoint {
 }
 
 /// The band of frequencies around the design frequency that keeps the threshold.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Band {
     pub controller: String,
     pub keep_pct: f64,
@@ -170,7 +170,7 @@ pub struct Band {
     pub keeping_hz: Vec<[f64; 2]>,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SweepResult {
     pub spec: String,
     pub design_hz: f64,

@@ -8,10 +8,10 @@ use avc_design::workpiece::{self, Workpiece};
 use avc_design::{design, FloatController, Spec};
 use avc_plan::{Plan, PlanKind};
 use fixed_model::FixedController;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// A closed-loop run with the status of every sample (output 0 and input 0).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct Trace {
     pub y: Vec<Vec<f64>>,
     pub u: Vec<Vec<f64>>,
@@ -116,7 +116,7 @@ impl Designed {
 }
 
 /// One row of the paper's experiment table.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Row {
     /// The experiment (BRIEF section 6 row).
     pub experiment: String,

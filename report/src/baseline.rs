@@ -7,10 +7,10 @@ use crate::error::Result;
 use avc_flow::Context;
 use avc_plan::{report::storage_bits, Plan, PlanKind};
 use avc_synth::XilinxFamily;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// The figures of one implementation, measured the same way for both.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Implementation {
     pub plan: String,
     /// The word of every signal and coefficient (the analysed plan: "per signal").
@@ -24,7 +24,7 @@ pub struct Implementation {
     pub ecp5: Option<Ecp5Figures>,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Baseline {
     pub one_word: Implementation,
     /// The same one-word plan on the pipelined multiplier as wide as its operands

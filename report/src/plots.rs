@@ -1,15 +1,69 @@
 //! The report's plots, drawn with plotters' SVG backend (text as SVG `<text>`: no fonts needed).
 
 use avc_experiments::workpiece_rows::{Row, Trace};
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontTransform;
 
 const W: u32 = 900;
 const H: u32 = 320;
-type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
+/// A plot's drawing area.
+pub type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
+/// A chart with linear axes in f64 on a plot's area.
+pub type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
-fn svg(size: (u32, u32), draw: impl FnOnce(&Area) -> Result<(), String>) -> Result<String, String> {
+/// The frame every line plot of the report is drawn in: a caption over linear axes with their
+/// names, the grid's light lines off.
+pub struct Frame<'t> {
+    pub caption: &'t str,
+    pub x: std::ops::Range<f64>,
+    pub y: std::ops::Range<f64>,
+    pub x_desc: &'t str,
+    pub y_desc: &'t str,
+    /// Room for the y labels (px).
+    pub y_label_area: u32,
+}
+
+/// The chart of `f` on `area`, its mesh drawn.
+pub fn frame<'a, 'b>(area: &'a Area<'b>, f: &Frame) -> Result<Chart<'a, 'b>, String> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(f.caption, ("sans-serif", 16))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(f.y_label_area)
+        .build_cartesian_2d(f.x.clone(), f.y.clone())
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc(f.x_desc)
+        .y_desc(f.y_desc)
+        .light_line_style(WHITE.mix(0.0))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    Ok(chart)
+}
+
+/// The legend box every report plot carries, upper right.
+pub fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+) -> Result<(), String> {
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| e.to_string())
+}
+
+/// A legend entry: a short line in `style`.
+pub fn legend_line(style: ShapeStyle) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
+    move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style)
+}
+
+/// A white SVG of `size` with what `draw` puts on it.
+pub fn svg(size: (u32, u32), draw: impl FnOnce(&Area) -> Result<(), String>) -> Result<String, String> {
     let mut s = String::new();
     {
         let root = SVGBackend::with_string(&mut s, size).into_drawing_area();
@@ -76,20 +130,17 @@ fn time_plot(
     let all: Vec<&[f64]> = lines.iter().map(|l| l.2).collect();
     let (lo, hi) = range(&all);
     svg((W, H), |root| {
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, ("sans-serif", 16))
-            .margin(10)
-            .x_label_area_size(40)
-            .y_label_area_size(70)
-            .build_cartesian_2d(0.0..t_end, lo..hi)
-            .map_err(|e| e.to_string())?;
-        chart
-            .configure_mesh()
-            .x_desc("time (s)")
-            .y_desc(y_desc)
-            .light_line_style(WHITE.mix(0.0))
-            .draw()
-            .map_err(|e| e.to_string())?;
+        let mut chart = frame(
+            root,
+            &Frame {
+                caption: title,
+                x: 0.0..t_end,
+                y: lo..hi,
+                x_desc: "time (s)",
+                y_desc,
+                y_label_area: 70,
+            },
+        )?;
         for (label, colour, values) in lines {
             let c = *colour;
             chart
@@ -99,17 +150,9 @@ fn time_plot(
                 ))
                 .map_err(|e| e.to_string())?
                 .label(*label)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
-                });
+                .legend(legend_line(c.stroke_width(2)));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| e.to_string())
+        legend(&mut chart)
     })
 }
 
@@ -182,30 +225,6 @@ pub fn flags_plot(on: &Trace, dt: f64) -> Result<String, String> {
     )
 }
 
-/// Amplitude spectrum (Hann window, plain DFT) of the last `n` samples, at `step` Hz up to `f_max`.
-pub fn spectrum(v: &[f64], rate: f64, n: usize, f_max: f64, step: f64) -> Vec<(f64, f64)> {
-    let tail = &v[v.len().saturating_sub(n)..];
-    let n = tail.len();
-    let mean = tail.iter().sum::<f64>() / n.max(1) as f64;
-    let w: Vec<f64> = (0..n)
-        .map(|k| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * k as f64 / n as f64).cos())
-        .collect();
-    let wsum: f64 = w.iter().sum();
-    let bins = (f_max / step).floor() as usize;
-    (1..=bins)
-        .map(|b| {
-            let f = b as f64 * step;
-            let (mut re, mut im) = (0.0, 0.0);
-            for (k, (x, wk)) in tail.iter().zip(&w).enumerate() {
-                let ph = 2.0 * std::f64::consts::PI * f * k as f64 / rate;
-                re += (x - mean) * wk * ph.cos();
-                im -= (x - mean) * wk * ph.sin();
-            }
-            (f, 2.0 * (re * re + im * im).sqrt() / wsum)
-        })
-        .collect()
-}
-
 pub fn spectrum_plot(off: &[(f64, f64)], on: &[(f64, f64)]) -> Result<String, String> {
     let f_max = off.last().map(|p| p.0).unwrap_or(1.0);
     let floor: f64 = 1e-7;
@@ -237,17 +256,9 @@ pub fn spectrum_plot(off: &[(f64, f64)], on: &[(f64, f64)]) -> Result<String, St
                 ))
                 .map_err(|e| e.to_string())?
                 .label(label)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
-                });
+                .legend(legend_line(c.stroke_width(2)));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| e.to_string())
+        legend(&mut chart)
     })
 }
 
@@ -317,12 +328,6 @@ pub fn experiments_plot(rows: &[&Row]) -> Result<String, String> {
                 .label(label)
                 .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], c.filled()));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| e.to_string())
+        legend(&mut chart)
     })
 }

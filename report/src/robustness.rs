@@ -1,111 +1,59 @@
 //! The report's robustness results beside the experiment table: the frequency-deviation sweep (4.1), the designed LQR and its weights (4.2), the spectra of Fig. 10 (4.3), and the Fig. 9 rows of the scheduled run.
 
-use crate::render::Block;
-use avc_experiments::workpiece_rows::Row;
-use crate::spectra::{self, Spectra};
-use avc_experiments::sweep::SweepResult;
 use crate::error::Result;
-use avc_flow::Context;
-use avc_design::lqr_design::{design_lqr, DesignedLqr, LqrWeights};
+use crate::render::Block;
+use crate::spectra;
 use avc_design::spec::num_text;
-use avc_design::workpiece;
-use avc_design::Spec;
-use serde::Serialize;
-
-/// The output weights of the LQR weight study (r = 1, the Kalman weights at their defaults).
-const STUDY_Q: [f64; 4] = [1.0, 1e2, 1e4, 1e6];
-
-/// The designed LQR at the 15 Hz design's own frequency, with one output weight.
-#[derive(Debug, Clone, Serialize)]
-pub struct WeightPoint {
-    pub q: f64,
-    pub r: f64,
-    pub k: Vec<f64>,
-    pub attenuation_pct: f64,
-    pub max_abs_u_v: f64,
-    pub u_limit_v: f64,
-    /// Share of the samples (last 2 s) at the limit.
-    pub saturated_pct: f64,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub gain_margin_db: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub phase_margin_deg: Option<f64>,
-}
+use avc_experiments::lqr_weights::{weight_study, WeightPoint};
+use avc_experiments::spectra::{Spectra, SpectrumCurves};
+use avc_experiments::sweep::SweepResult;
+use avc_experiments::workpiece_rows::Row;
+use serde::{Deserialize, Serialize};
 
 /// Everything of this part, for report.json.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Robustness {
     pub sweep: SweepResult,
     pub lqr_weights: Vec<WeightPoint>,
     pub spectra: Vec<Spectra>,
 }
 
-const PAPER_15: &str = include_str!("../../examples/paper-15hz.toml");
-
-fn weight_study(quick: bool) -> Result<Vec<WeightPoint>> {
-    let base = Spec::from_toml(PAPER_15)?;
-    let seconds = crate::sweep::seconds_per_point(quick);
-    let rate = workpiece::sample_rate_hz(&base);
-    let n = (seconds * rate).round() as usize;
-    let window = (avc_experiments::sweep::WINDOW_S * rate).round() as usize;
-    let amp = base.workpiece.amplitude;
-    let off = workpiece::run(&base, amp, n, None)?;
-    let mut out = Vec::new();
-    for q in STUDY_Q {
-        let mut spec = base.clone();
-        spec.design.lqr = Some(LqrWeights {
-            q,
-            ..LqrWeights::default()
-        });
-        let d = design_lqr(&spec).with_context(|| format!("the LQR with q = {q}"))?;
-        let mut c = DesignedLqr::new(&d);
-        let on = workpiece::run(&spec, amp, n, Some(&mut c))?;
-        let tail = &on.u[on.u.len().saturating_sub(window)..];
-        let at_limit = tail.iter().filter(|u| u[0].abs() >= d.limit[0]).count();
-        out.push(WeightPoint {
-            q,
-            r: d.weights.r,
-            k: d.k.iter().copied().collect(),
-            attenuation_pct: 100.0 * workpiece::attenuation(&off, &on, 0, window),
-            max_abs_u_v: on.max_abs_u,
-            u_limit_v: d.limit[0],
-            saturated_pct: 100.0 * at_limit as f64 / tail.len().max(1) as f64,
-            gain_margin_db: d.margins.and_then(|m| m.gain_margin_db),
-            phase_margin_deg: d.margins.and_then(|m| m.phase_margin_deg),
-        });
-    }
-    Ok(out)
-}
-
-/// Runs the sweep (the RTL at three points when `full`), the weight study and the spectra.
-pub fn measure(quick: bool, full: bool, tick: &mut dyn FnMut(&str)) -> Result<Robustness> {
-    let sweep = crate::sweep::measure(quick, full, &mut |f| {
+/// Runs the sweep (the RTL at three points when `full`), the weight study and the spectra
+/// (their curves beside, for the plots).
+pub fn measure(
+    quick: bool,
+    full: bool,
+    tick: &mut dyn FnMut(&str),
+) -> Result<(Robustness, Vec<SpectrumCurves>)> {
+    let sweep = avc_experiments::sweep_rows::measure(quick, full, &mut |f| {
         tick(&format!("frequency-deviation sweep, {} Hz", num_text(f)))
     })?;
     tick("the designed LQR's weights");
     let lqr_weights = weight_study(quick)?;
     tick("spectra at 10 and 14 Hz");
-    let spectra = spectra::measure(quick)?;
-    Ok(Robustness {
-        sweep,
-        lqr_weights,
-        spectra,
-    })
+    let (spectra, curves) = avc_experiments::spectra::measure(quick)?.into_iter().unzip();
+    Ok((
+        Robustness {
+            sweep,
+            lqr_weights,
+            spectra,
+        },
+        curves,
+    ))
 }
 
 /// The experiment table's rows of this part: the sweep's, the scheduled Fig. 9 run's.
 pub fn rows(r: &Robustness) -> Result<Vec<Row>> {
-    let mut rows = crate::sweep::rows(&r.sweep);
+    let mut rows = avc_experiments::sweep_rows::rows(&r.sweep);
     rows.extend(avc_experiments::steps_rows::rows()?);
     Ok(rows)
 }
 
-/// (file, title, SVG) of this part's plots.
-pub fn plots(r: &Robustness) -> std::result::Result<Vec<(String, String, String)>, String> {
+/// (file, title) of this part's plots, in order.
+pub fn plot_list(r: &Robustness) -> Vec<(String, String)> {
     let mut v = vec![(
         "sweep.svg".to_string(),
         "attenuation against disturbance frequency (15 Hz design)".to_string(),
-        crate::sweep::plot(&r.sweep)?,
     )];
     for s in &r.spectra {
         v.push((
@@ -114,7 +62,21 @@ pub fn plots(r: &Robustness) -> std::result::Result<Vec<(String, String, String)
                 "Fig. 10: spectrum of y at {} Hz, controller off, AVC, designed LQR",
                 num_text(s.design_hz)
             ),
-            spectra::plot(s)?,
+        ));
+    }
+    v
+}
+
+/// (file, SVG) of this part's plots, in [`plot_list`]'s order.
+pub fn plots(
+    r: &Robustness,
+    curves: &[SpectrumCurves],
+) -> std::result::Result<Vec<(String, String)>, String> {
+    let mut v = vec![("sweep.svg".to_string(), crate::sweep::plot(&r.sweep)?)];
+    for (s, c) in r.spectra.iter().zip(curves) {
+        v.push((
+            format!("spectrum-{}hz.svg", num_text(s.design_hz)),
+            spectra::plot(s, c)?,
         ));
     }
     Ok(v)
@@ -136,7 +98,7 @@ pub fn blocks(r: &Robustness, quick: bool, plots: &[(String, String, String)]) -
     ));
     b.push(Block::Para(format!(
         "The paper's LQR is designed on the model (1) with Q = 0: the plant (A, B, C) alone, without the exosystem. Ours is designed the same way in discrete time, on the ZOH sampling of the plant over the 1 ms sample period (the loop the controller runs in, so no continuous gain is discretised): a Riccati state feedback minimising the sum of q y^2 + r u^2, a Kalman predictor with process noise w I and measurement noise v I (sampled as w Ts and v / Ts), u = -K xhat limited to h_limit + f_limit = the most the AVC's law (13) can emit. Weights from the spec's [design.lqr] {{ q, r, w, v }}; the examples give none, so the defaults q = 1, r = 1, w = 1e-4, v = 1e-4 run in every row above. Not tuned toward the paper's figures; the study below changes the output weight q alone, on the 15 Hz spec at 15 Hz, {} s runs:",
-        num_text(crate::sweep::seconds_per_point(quick))
+        num_text(avc_experiments::sweep_rows::seconds_per_point(quick))
     )));
     let opt =
         |v: Option<f64>, unit: &str| v.map_or("unbounded".to_string(), |x| format!("{x:.1}{unit}"));
