@@ -1,14 +1,15 @@
 //! The subcommands: read the spec, run a layer, print text or JSON, write files atomically.
 
 use crate::{ControllerKind, Formats, HdlArg, NetlistArg, SimulatorChoice};
-use anyhow::{bail, Context, Result};
-use avc_flow::numbers::{fixed, num};
-use avc_flow::{generated_variants, load_design, load_spec, write_all, Flow, Hdl};
-use avc_design::controller::Controller;
+use anyhow::{bail, Result};
 use avc_design::spec::Multipliers;
 use avc_design::workpiece::{self, Run};
-use avc_design::{Design, FloatController, Spec};
+use avc_design::{Design, Spec};
+use avc_experiments::closed_loop;
+use avc_flow::numbers::{fixed, num};
+use avc_flow::{generated_variants, load_design, load_spec, write_all, Flow, Hdl};
 use avc_plan::{Plan, PlanKind};
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -234,9 +235,7 @@ pub fn verify(path: Option<PathBuf>, o: VerifyOptions) -> Result<()> {
     let simulator = match o.simulator {
         SimulatorChoice::Verilator => None,
         SimulatorChoice::Ghdl => Some(testbench::simulators::Simulator::Ghdl),
-        SimulatorChoice::Icarus => {
-            Some(testbench::simulators::Simulator::Icarus)
-        }
+        SimulatorChoice::Icarus => Some(testbench::simulators::Simulator::Icarus),
     };
     if let Some(sim) = simulator {
         if o.rtl.is_some() || o.hdl == HdlArg::Vhdl || o.netlist.is_some() {
@@ -285,48 +284,6 @@ pub fn verify(path: Option<PathBuf>, o: VerifyOptions) -> Result<()> {
 /// The longest lock-step `verify` runs (about an hour at the harness's speed).
 pub const MAX_VERIFY_SAMPLES: u64 = 1_000_000_000;
 
-/// The controller of `kind`; the RTL is the flow's generated design, built once.
-fn make_controller(
-    spec: &Spec,
-    d: &Design,
-    kind: ControllerKind,
-    formats: Formats,
-    flow: Option<&Flow>,
-) -> Result<Box<dyn Controller>> {
-    match kind {
-        ControllerKind::Float => Ok(Box::new(FloatController::new(d))),
-        ControllerKind::Lqr => {
-            let lqr = avc_design::lqr_design::design_lqr(spec)
-                .with_context(|| format!("cannot design the LQR of {}", spec.name))?;
-            Ok(Box::new(avc_design::lqr_design::DesignedLqr::new(&lqr)))
-        }
-        ControllerKind::Fixed => {
-            let label = match formats {
-                Formats::Analysed => "fixed",
-                Formats::Uniform => "fixed (uniform baseline)",
-                Formats::OneWord => "fixed (one-word baseline)",
-            };
-            let p = match (formats, flow) {
-                (Formats::Analysed, Some(f)) => f.plan.clone(),
-                _ => make_plan(spec, d, formats)?,
-            };
-            Ok(Box::new(fixed_model::FixedController::new(
-                &p, &spec.io, label,
-            )))
-        }
-        ControllerKind::Rtl => {
-            if formats != Formats::Analysed {
-                crate::usage!("--controller rtl: the RTL is generated from the analysed plan only (drop --formats)");
-            }
-            let Some(flow) = flow else {
-                bail!("--controller rtl needs the generated design");
-            };
-            let design = flow.rtl(Hdl::Verilog, None, Path::new("out"))?;
-            Ok(Box::new(testbench::rtl::RtlController::new(&design)?))
-        }
-    }
-}
-
 fn write_csv(path: &Path, run: &Run) -> Result<()> {
     let m = run.u[0].len();
     let q = run.y[0].len();
@@ -346,41 +303,6 @@ fn write_csv(path: &Path, run: &Run) -> Result<()> {
         s.push('\n');
     }
     write_atomic(path, "csv", s.as_bytes())
-}
-
-/// The float controller on the same scenario, and the fixed model's rounding error along the run.
-#[allow(clippy::too_many_arguments)]
-fn compare_with_float(
-    spec: &Spec,
-    d: &Design,
-    formats: Formats,
-    amplitude: f64,
-    samples: usize,
-    window: usize,
-    off: &Run,
-    on: &Run,
-) -> Result<serde_json::Value> {
-    let mut float = FloatController::new(d);
-    let fl = workpiece::run(spec, amplitude, samples, Some(&mut float))?;
-    let lsb = spec.io.dac_lsb_v();
-    let diff =
-        on.u.iter()
-            .zip(&fl.u)
-            .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs() / lsb))
-            .fold(0.0, f64::max);
-    let p = make_plan(spec, d, formats)?;
-    let adc: Vec<Vec<i64>> = on.y.iter().map(|y| spec.io.adc_codes_of_mm(y)).collect();
-    let mut model = fixed_model::FixedModel::new(&p, &spec.io);
-    let err = fixed_model::exact::largest_error(&mut model, &adc, true)?;
-    let float_att: Vec<f64> = (0..d.m())
-        .map(|c| workpiece::attenuation(off, &fl, c, window))
-        .collect();
-    Ok(serde_json::json!({
-        "float_attenuation": float_att,
-        "max_u_diff_vs_float_lsb": diff,
-        "max_u_error_vs_exact_lsb": err,
-        "proven_bound_lsb": p.output_error_bound,
-    }))
 }
 
 #[derive(clap::Args)]
@@ -411,12 +333,6 @@ pub struct SimulateOptions {
     /// With --sweep: the attenuation (%) the deviation band must keep.
     #[arg(long, default_value_t = 50.0)]
     pub keep: f64,
-}
-
-/// Mean of output `channel` over the last `window` samples (where a sensor offset shows).
-fn mean_of(y: &[Vec<f64>], channel: usize, window: usize) -> f64 {
-    let tail = &y[y.len().saturating_sub(window)..];
-    tail.iter().map(|v| v[channel]).sum::<f64>() / tail.len().max(1) as f64
 }
 
 /// The disturbance amplitude of a simulation: `--amplitude` (a usage error unless > 0) or the
@@ -471,60 +387,61 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
         crate::usage!("--seconds: must be between 2.5 (the attenuation is measured over the last 2 s) and 3600, got {seconds}");
     }
     let amplitude = checked_amplitude(amplitude, &spec)?;
-    let rate = workpiece::sample_rate_hz(&spec);
-    let samples = (seconds * rate).round() as usize;
-    let window = (2.0 * rate).round() as usize;
-    let off = workpiece::run(&spec, amplitude, samples, None)?;
-    let mut ctrl = make_controller(&spec, &d, kind, formats, flow.as_ref())?;
-    let on = workpiece::run(&spec, amplitude, samples, Some(ctrl.as_mut()))?;
-    let m = d.m();
-    let att: Vec<f64> = (0..m)
-        .map(|c| workpiece::attenuation(&off, &on, c, window))
-        .collect();
+    if kind == ControllerKind::Rtl && formats != Formats::Analysed {
+        crate::usage!(
+            "--controller rtl: the RTL is generated from the analysed plan only (drop --formats)"
+        );
+    }
+    let r = closed_loop::run(
+        &spec,
+        &d,
+        flow.as_ref(),
+        &closed_loop::Options {
+            kind: kind.kind(),
+            formats: plan_kind(formats),
+            seconds,
+            amplitude,
+        },
+    )?;
     let elapsed = t.elapsed().as_secs_f64();
-    let comparison = if matches!(kind, ControllerKind::Float | ControllerKind::Lqr) {
-        None
-    } else {
-        Some(compare_with_float(
-            &spec, &d, formats, amplitude, samples, window, &off, &on,
-        )?)
-    };
-    if kind == ControllerKind::Rtl {
-        // The RTL is bit-exact with the model: its traces must be the model's, exactly.
-        let p = make_plan(&spec, &d, formats)?;
-        let mut model = fixed_model::FixedController::new(&p, &spec.io, "fixed");
-        let fixed = workpiece::run(&spec, amplitude, samples, Some(&mut model))?;
-        if let Some(k) = (0..samples).find(|&k| fixed.u[k] != on.u[k] || fixed.y[k] != on.y[k]) {
-            bail!("the RTL's closed loop departs from the fixed-point model's at sample {k}: u {:?} vs {:?}", on.u[k], fixed.u[k]);
-        }
-        if !json {
-            outln!("  RTL closed loop equals the fixed-point model's y and u traces at all {samples} samples");
-        }
+    let (off, on, att, window, samples) = (&r.off, &r.on, &r.attenuation, r.window, r.samples);
+    let rate = r.sample_rate_hz;
+    let m = d.m();
+    let comparison = r.comparison.as_ref().map(|c| {
+        serde_json::json!({
+            "float_attenuation": c.float_attenuation,
+            "max_u_diff_vs_float_lsb": c.max_u_diff_vs_float_lsb,
+            "max_u_error_vs_exact_lsb": c.max_u_error_vs_exact_lsb,
+            "proven_bound_lsb": c.proven_bound_lsb,
+        })
+    });
+    if kind == ControllerKind::Rtl && !json {
+        outln!("  RTL closed loop equals the fixed-point model's y and u traces at all {samples} samples");
     }
     if let Some(p) = &csv {
-        write_csv(p, &on)?;
+        write_csv(p, on)?;
     }
     if let Some(p) = &plot {
         let title = format!(
             "{}: {} controller, attenuation {} %",
             spec.name,
-            ctrl.label(),
+            r.label,
             fixed(att[0] * 100.0, 1)
         );
-        let svg = avc_report::svg_plot::runs_svg(&title, &off, &on, 1.0 / rate);
+        let svg = avc_report::svg_plot::runs_svg(&title, off, on, 1.0 / rate);
         write_atomic(p, "svg", svg.as_bytes())?;
     }
     if json {
         let mut v = serde_json::json!({
             "spec": spec.name,
-            "controller": ctrl.label(),
+            "controller": r.label,
             "seconds": seconds,
             "amplitude_v": amplitude,
             "attenuation": att,
             "amplitude_off_mm": (0..m).map(|c| workpiece::amplitude(&off.y, c, window)).collect::<Vec<_>>(),
             "amplitude_on_mm": (0..m).map(|c| workpiece::amplitude(&on.y, c, window)).collect::<Vec<_>>(),
-            "mean_off_mm": (0..m).map(|c| mean_of(&off.y, c, window)).collect::<Vec<_>>(),
-            "mean_on_mm": (0..m).map(|c| mean_of(&on.y, c, window)).collect::<Vec<_>>(),
+            "mean_off_mm": (0..m).map(|c| closed_loop::mean_of(&off.y, c, window)).collect::<Vec<_>>(),
+            "mean_on_mm": (0..m).map(|c| closed_loop::mean_of(&on.y, c, window)).collect::<Vec<_>>(),
             "max_abs_u_v": on.max_abs_u,
             "phi1": on.phi1,
             "phi2": on.phi2,
@@ -539,7 +456,7 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
         outln!(
             "simulate {} with the {} controller, {} s at {}, disturbance {} V",
             spec.name,
-            ctrl.label(),
+            r.label,
             num(seconds),
             avc_design::spec::hertz_text(rate),
             num(amplitude)
@@ -556,8 +473,8 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
                 let added: f64 = spec.workpiece.offsets.iter().map(|o| o.mm[c]).sum();
                 outln!(
                     "  output {c}: mean off {} mm, on {} mm (workpiece.offsets add {} mm in all)",
-                    fixed(mean_of(&off.y, c, window), 5),
-                    fixed(mean_of(&on.y, c, window), 5),
+                    fixed(closed_loop::mean_of(&off.y, c, window), 5),
+                    fixed(closed_loop::mean_of(&on.y, c, window), 5),
                     num(added)
                 );
             }
@@ -673,48 +590,28 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
     );
     let rate = workpiece::sample_rate_hz(spec);
     let samples_sim = (10.0 * rate) as usize;
-    let window = (2.0 * rate) as usize;
-    let off = workpiece::run(spec, spec.workpiece.amplitude, samples_sim, None)?;
-    let mut runs = Vec::new();
-    for kind in [
-        ControllerKind::Float,
-        ControllerKind::Fixed,
-        ControllerKind::Rtl,
-    ] {
-        let mut c = make_controller(spec, d, kind, Formats::Analysed, Some(&flow))?;
-        let on = workpiece::run(
-            spec,
-            spec.workpiece.amplitude,
-            samples_sim,
-            Some(c.as_mut()),
-        )?;
-        let att: Vec<String> = (0..d.m())
-            .map(|ch| {
-                format!(
-                    "{} %",
-                    fixed(100.0 * workpiece::attenuation(&off, &on, ch, window), 1)
-                )
-            })
+    let mut printed = Ok(());
+    let (off, rtl) = closed_loop::three_forms(&flow, &mut |label, on, att| {
+        let att: Vec<String> = att
+            .iter()
+            .map(|a| format!("{} %", fixed(100.0 * a, 1)))
             .collect();
-        outln!(
-            "  {:<6} attenuation {}, max |u| {} V",
-            c.label(),
-            att.join(", "),
-            fixed(on.max_abs_u, 4)
-        );
-        runs.push(on);
-    }
-    if runs[1].u != runs[2].u || runs[1].y != runs[2].y {
-        return Err(avc_flow::FlowError::Mismatch(
-            "the RTL's closed loop departs from the fixed-point model's".into(),
-        )
-        .into());
-    }
+        if printed.is_ok() {
+            printed = writeln!(
+                std::io::stdout().lock(),
+                "  {:<6} attenuation {}, max |u| {} V",
+                label,
+                att.join(", "),
+                fixed(on.max_abs_u, 4)
+            );
+        }
+    })?;
+    printed.map_err(|e| anyhow::anyhow!("cannot write to standard output: {e}"))?;
     outln!("  rtl traces equal the fixed-point model's at all {samples_sim} samples");
     let svg = avc_report::svg_plot::runs_svg(
         &format!("{}: RTL in closed loop", spec.name),
         &off,
-        &runs[2],
+        &rtl,
         1.0 / rate,
     );
     // Everything checked: only now do the files appear.

@@ -24,10 +24,9 @@ macro_rules! out {
 mod coefficients;
 mod commands;
 mod frequency_steps;
-mod frequency_steps_output;
 mod report;
-mod text;
 mod sweep_command;
+mod text;
 mod verify;
 
 use clap::{Parser, Subcommand, ValueEnum};

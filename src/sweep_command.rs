@@ -1,13 +1,13 @@
 //! `simulate SPEC --sweep FROM:TO:STEP [--keep 50]` (the frequency-deviation sweep on a user's spec), and the designed LQR's part of `design`'s output.
 
 use crate::commands::SimulateOptions;
-use avc_experiments::sweep::{self, SweepOptions, SweepRange, SweepResult};
-use crate::{ControllerKind, Formats, Usage};
-use anyhow::{bail, Context, Result};
+use crate::{Formats, Usage};
+use anyhow::{bail, Result};
 use avc_design::lqr_design::{design_lqr, LqrDesign};
 use avc_design::spec::num_text;
 use avc_design::workpiece;
 use avc_design::Spec;
+use avc_experiments::sweep::{self, SweepRange, SweepResult};
 use std::time::Instant;
 
 /// The spec's LQR: an error when `[design.lqr]` was given and cannot be designed (exit 1, the
@@ -116,57 +116,7 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
         )
         .into());
     }
-    let kind = o.kind;
-    let flow = match kind {
-        ControllerKind::Rtl => Some(avc_flow::Flow::new(spec.clone())?),
-        _ => None,
-    };
-    let design = match &flow {
-        Some(f) => f.design.clone(),
-        None => {
-            avc_design::design(&spec).with_context(|| format!("cannot design {}", spec.name))?
-        }
-    };
-    let plan = match (&flow, kind) {
-        (Some(f), _) => Some(f.plan.clone()),
-        (None, ControllerKind::Fixed) => Some(
-            avc_plan::plan(&spec, &design, avc_plan::PlanKind::Analysed)
-                .with_context(|| format!("cannot plan {}", spec.name))?,
-        ),
-        _ => None,
-    };
-    let scratch = std::env::temp_dir().join(format!("avc-hdl-sweep-{}", std::process::id()));
-    let rtl = match &flow {
-        Some(f) => Some(f.rtl(avc_flow::Hdl::Verilog, None, &scratch)?),
-        None => None,
-    };
-    let mut subject = sweep::Subject::new(&spec, &design, plan.as_ref())?;
-    subject.rtl = rtl.as_ref();
-    let options = SweepOptions {
-        seconds,
-        amplitude,
-        fixed: plan.is_some(),
-        rtl_points: if rtl.is_some() {
-            range.points()
-        } else {
-            Vec::new()
-        },
-        keep_pct: o.keep,
-    };
-    let result = sweep::run(&subject, range, &options, &mut |_| {});
-    let _ = std::fs::remove_dir_all(&scratch);
-    let result = result?;
-    if let Some(p) = result
-        .points
-        .iter()
-        .find(|p| p.rtl_equals_fixed == Some(false))
-    {
-        return Err(avc_flow::FlowError::Mismatch(format!(
-            "the RTL's closed loop departs from the fixed-point model's at {} Hz",
-            num_text(p.frequency_hz)
-        ))
-        .into());
-    }
+    let result = sweep::on_spec(&spec, o.kind.kind(), range, seconds, amplitude, o.keep)?;
     if let Some(p) = &o.plot {
         let svg = avc_report::sweep_plot(&result)
             .map_err(|e| anyhow::anyhow!("cannot draw the plot: {e}"))?;

@@ -13,9 +13,8 @@
 //! The attenuation of a segment is `100 (1 - A_on / A_off)` of output 0 over the last 2 s of the
 //! segment, or over its second half when the segment is shorter than 4 s.
 
-use crate::ControllerKind;
 use crate::error::Result;
-use avc_flow::Context;
+use crate::ControllerKind;
 use avc_design::controller::{Controller, Status};
 use avc_design::family::{member_label, Member};
 use avc_design::lqr::LqrController;
@@ -23,6 +22,7 @@ use avc_design::lqr_design::{design_lqr, DesignedLqr};
 use avc_design::spec::{hertz_text, MAX_SCENARIO_S};
 use avc_design::workpiece::{self, Run, Workpiece};
 use avc_design::{Design, FloatController, Spec};
+use avc_flow::Context;
 use avc_plan::Plan;
 use fixed_model::FixedController;
 
@@ -270,8 +270,11 @@ pub struct Steps {
     pub designed: std::result::Result<Run, String>,
     pub segments: Vec<SegmentResult>,
     pub log: Vec<Retune>,
+    /// Each retune's kick on u, in `log`'s order.
+    pub kicks: Vec<Kick>,
     /// Outputs of the plant.
     pub m: usize,
+    pub sample_rate_hz: f64,
 }
 
 /// The never-retuned controller and the one the host retunes, of `kind`: the float
@@ -465,6 +468,11 @@ pub fn measure(
         segments.push(seg);
     }
 
+    let kicks = retuned
+        .log
+        .iter()
+        .map(|r| kick(&tuned, &fixed, r.sample as usize, rate))
+        .collect();
     Ok(Steps {
         what,
         labels,
@@ -478,6 +486,8 @@ pub fn measure(
         designed,
         segments,
         log: retuned.log,
+        kicks,
         m: own.m(),
+        sample_rate_hz: rate,
     })
 }

@@ -2,6 +2,7 @@
 //!
 //! | experiment | inputs | run | result |
 //! |---|---|---|---|
+//! | [`closed_loop`] (one spec, one controller form: attenuation off and on; `run`'s three forms) | spec, design, [`closed_loop::Options`] | [`closed_loop::run`], [`closed_loop::three_forms`] | [`closed_loop::ClosedLoop`] |
 //! | [`workpiece_rows`] (attenuation at 10/14/15/17 Hz, clicks, offsets, mismatch, amplitude) | `quick` | [`workpiece_rows::experiments`] | `Vec<Row>` |
 //! | [`frequency_steps`] (Fig. 9: design never retuned, host-retuned member, both LQRs) | spec, [`ControllerKind`], amplitude, seconds, retune delay | [`frequency_steps::measure`] | [`frequency_steps::Steps`] |
 //! | [`steps_rows`] (Fig. 9 as table rows) | none | [`steps_rows::rows`] | `Vec<Row>` |
@@ -14,6 +15,7 @@
 //! `measure`) function returning a typed result that derives `Serialize`, and no printing; the
 //! report renders the result and the command line prints it.
 
+pub mod closed_loop;
 pub mod error;
 pub mod frequency_steps;
 pub mod lqr_weights;

@@ -64,4 +64,3 @@ pub fn weight_study(quick: bool) -> Result<Vec<WeightPoint>> {
     }
     Ok(out)
 }
-

@@ -1,10 +1,10 @@
 //! Fig. 10 of the paper, measured: the displacement spectra at the two designed frequencies (10 and 14 Hz) under the AVC and under the designed LQR, uncontrolled beside them (Hann window over the steady state, magnitude in dB).
 
 use crate::error::Result;
-use avc_flow::Context;
 use avc_design::lqr_design::{design_lqr, DesignedLqr};
 use avc_design::workpiece::{self, Run};
 use avc_design::Spec;
+use avc_flow::Context;
 use fixed_model::FixedController;
 use serde::{Deserialize, Serialize};
 
@@ -154,4 +154,3 @@ pub fn measure(quick: bool) -> Result<Vec<(Spectra, SpectrumCurves)>> {
     }
     Ok(out)
 }
-

@@ -1,9 +1,9 @@
 //! Fig. 9 as rows from the scheduled run (18 -> 17 -> 16 -> 15 -> 14 Hz): (a) the paper's printed LQR and the designed LQR, (b) the 15 Hz AVC never retuned, (c) the AVC with frequency feedback (the host retunes it to the measured frequency), per segment.
 
-use crate::workpiece_rows::Row;
-use crate::frequency_steps::{measure, Steps};
-use crate::ControllerKind;
 use crate::error::Result;
+use crate::frequency_steps::{measure, Steps};
+use crate::workpiece_rows::Row;
+use crate::ControllerKind;
 use avc_design::spec::num_text;
 use avc_design::Spec;
 

@@ -7,12 +7,12 @@
 //! `window_s` of each run.
 
 use crate::error::Result;
-use avc_flow::Context;
 use avc_design::controller::Controller;
 use avc_design::lqr_design::{design_lqr, DesignedLqr, LqrDesign};
 use avc_design::spec::{num_text, MIN_FREQUENCY_HZ};
 use avc_design::workpiece::{self, Run};
 use avc_design::{Design, FloatController, Spec};
+use avc_flow::Context;
 use avc_plan::Plan;
 use fixed_model::FixedController;
 use serde::{Deserialize, Serialize};
@@ -270,6 +270,70 @@ impl<'a> Subject<'a> {
             rtl: None,
         })
     }
+}
+
+/// The sweep of a user's spec with the AVC of `kind` (float; `Fixed` adds the fixed-point model
+/// at every point, `Rtl` also the generated RTL under Verilator, checked equal to the model:
+/// a difference is a mismatch), beside the designed LQR.
+pub fn on_spec(
+    spec: &Spec,
+    kind: crate::ControllerKind,
+    range: SweepRange,
+    seconds: f64,
+    amplitude: f64,
+    keep_pct: f64,
+) -> Result<SweepResult> {
+    use crate::ControllerKind;
+    let flow = match kind {
+        ControllerKind::Rtl => Some(avc_flow::Flow::new(spec.clone())?),
+        _ => None,
+    };
+    let design = match &flow {
+        Some(f) => f.design.clone(),
+        None => avc_flow::design_of(spec)?,
+    };
+    let plan = match (&flow, kind) {
+        (Some(f), _) => Some(f.plan.clone()),
+        (None, ControllerKind::Fixed) => Some(avc_flow::plan_of(
+            spec,
+            &design,
+            avc_plan::PlanKind::Analysed,
+        )?),
+        _ => None,
+    };
+    let scratch = std::env::temp_dir().join(format!("avc-hdl-sweep-{}", std::process::id()));
+    let rtl = match &flow {
+        Some(f) => Some(f.rtl(avc_flow::Hdl::Verilog, None, &scratch)?),
+        None => None,
+    };
+    let mut subject = Subject::new(spec, &design, plan.as_ref())?;
+    subject.rtl = rtl.as_ref();
+    let options = SweepOptions {
+        seconds,
+        amplitude,
+        fixed: plan.is_some(),
+        rtl_points: if rtl.is_some() {
+            range.points()
+        } else {
+            Vec::new()
+        },
+        keep_pct,
+    };
+    let result = run(&subject, range, &options, &mut |_| {});
+    let _ = std::fs::remove_dir_all(&scratch);
+    let result = result?;
+    if let Some(p) = result
+        .points
+        .iter()
+        .find(|p| p.rtl_equals_fixed == Some(false))
+    {
+        return Err(avc_flow::FlowError::Mismatch(format!(
+            "the RTL's closed loop departs from the fixed-point model's at {} Hz",
+            avc_design::spec::num_text(p.frequency_hz)
+        ))
+        .into());
+    }
+    Ok(result)
 }
 
 /// |C (j w I - A)^-1 B| (output 0, input 0) at `hz`, with w in radians per time unit.

@@ -1,11 +1,11 @@
 //! The paper's frequency-deviation experiment: the 15 Hz design against 8-22 Hz (float, fixed point, RTL at a few points, the designed LQR) and its rows of the experiment table.
 
+use crate::error::Result;
 use crate::sweep::{self, SweepOptions, SweepRange, SweepResult};
 use crate::workpiece_rows::Row;
-use crate::error::Result;
-use avc_flow::Context;
 use avc_design::spec::num_text;
 use avc_design::Spec;
+use avc_flow::Context;
 
 /// The paper's points of its deviation experiment (the 15 Hz design): (Hz, attenuation %).
 /// 15 Hz is its nominal result; 10 and 20 Hz the nearest points below 50 %.
@@ -192,4 +192,3 @@ pub fn rows(r: &SweepResult) -> Vec<Row> {
     }
     rows
 }
-

@@ -1,11 +1,11 @@
 //! The paper's workpiece experiments as rows: closed-loop traces with the controller's status, attenuation at 10/14/15/17 Hz, clicks, offsets, mismatch and amplitude.
 
 use crate::error::Result;
-use avc_flow::Context;
 use avc_design::controller::Controller;
 use avc_design::spec::LawForm;
 use avc_design::workpiece::{self, Workpiece};
 use avc_design::{design, FloatController, Spec};
+use avc_flow::Context;
 use avc_plan::{Plan, PlanKind};
 use fixed_model::FixedController;
 use serde::{Deserialize, Serialize};
@@ -295,7 +295,9 @@ fn click_response(
             })
             .collect();
         if fixed {
-            let mut c = designed.fixed().map_err(|e| avc_flow::FlowError::Message(e))?;
+            let mut c = designed
+                .fixed()
+                .map_err(|e| avc_flow::FlowError::Message(e))?;
             trace(&s, s.workpiece.amplitude, n, Some(&mut c))
         } else {
             let mut c = designed.float();

@@ -1,7 +1,7 @@
 //! The coefficient image of a new design for hardware already built (its manifest), proven against that hardware's formats.
 
-use crate::flow::load_spec;
 use crate::error::{Context, Result};
+use crate::flow::load_spec;
 use avc_design::design as run_design;
 use avc_plan::Plan;
 use fixed_model::bank;

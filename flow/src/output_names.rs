@@ -1,7 +1,7 @@
 //! Output names that must not collide: one spec's files over another's, two variants with one module name.
 
-use crate::flow::Flow;
 use crate::error::{Context, Result};
+use crate::flow::Flow;
 use std::path::Path;
 
 /// Refuses to write over the output of a different spec that legalises to the same module name

@@ -1,7 +1,7 @@
 //! The design under test built (the generated Verilog, the VHDL through GHDL, a given file, a Yosys netlist) and what `testbench::check::verify_design` runs on it.
 
-use crate::flow::{Flow, Hdl};
 use crate::error::{Context, FlowError, Result};
+use crate::flow::{Flow, Hdl};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicU64;
 use std::sync::Arc;

@@ -1,7 +1,7 @@
 //! The generated design under GHDL (the VHDL, natively) or Icarus (the Verilog, 4-state), clock by clock against the reference (`verify --simulator`, the report's agreement).
 
-use crate::flow::Flow;
 use crate::error::{Context, Result};
+use crate::flow::Flow;
 
 /// Clocks `verify --simulator ghdl|icarus` compares unless `--clocks` says (GHDL runs about 4,900 clocks/s on the
 /// default design, Icarus about 13,000, measured unloaded): the first stimulus segments and a bank load.

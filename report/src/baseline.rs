@@ -1,10 +1,10 @@
 //! Report section 5: the one-word-length baseline a careful engineer would write by hand, generated and synthesised the same way as the analysed plan.
 
+use crate::error::Result;
 use crate::render::Block;
 use crate::tools::{Ecp5Figures, Tools, XilinxFigures};
-use avc_flow::Flow;
-use crate::error::Result;
 use avc_flow::Context;
+use avc_flow::Flow;
 use avc_plan::{report::storage_bits, Plan, PlanKind};
 use avc_synth::XilinxFamily;
 use serde::{Deserialize, Serialize};

@@ -66,7 +66,10 @@ fn draw(data: &ReportData) -> std::result::Result<BTreeMap<String, String>, Stri
         ),
         ("phi.svg", crate::plots::phi_plot(fx, dt)?),
         ("flags.svg", crate::plots::flags_plot(fx, dt)?),
-        ("spectrum.svg", crate::plots::spectrum_plot(&sp_off, &sp_on)?),
+        (
+            "spectrum.svg",
+            crate::plots::spectrum_plot(&sp_off, &sp_on)?,
+        ),
         ("experiments.svg", crate::plots::experiments_plot(&bars)?),
     ];
     for (file, svg) in main {

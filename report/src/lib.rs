@@ -11,7 +11,8 @@
 //!   [`document`] (the text, section by section) printed by [`mod@render`] as Markdown and
 //!   HTML, [`plots`], [`spectra`], [`sweep`] (plotters' SVG), report.json.
 //! - [`make`]: [`report()`] = measure, render, write all or none; [`make::headline`].
-//! - [`svg_plot`]: the closed-loop plots of `simulate` and `run`.
+//! - [`svg_plot`]: the closed-loop plots of `simulate` and `run`; [`steps_plot`]: the
+//!   frequency-step experiment's CSV and plot.
 
 pub mod baseline;
 pub mod data;
@@ -24,12 +25,13 @@ pub mod plots;
 pub mod render;
 pub mod robustness;
 pub mod spectra;
+pub mod steps_plot;
 pub mod svg_plot;
 pub mod sweep;
 pub mod tools;
 
-pub use error::{ReportError, Result};
 pub use data::ReportData;
+pub use error::{ReportError, Result};
 pub use files::render;
 pub use make::{report, Written};
 pub use measure::{measure, Progress, ReportOptions};

@@ -1,9 +1,9 @@
 //! The report made: measured ([`crate::measure`]), rendered ([`crate::files`]) and written all or none; its headline, and a headline read back.
 
 use crate::data::Report;
+use crate::document::seeds_text;
 use crate::error::Result;
 use crate::measure::{measure, sha256_hex, Progress, ReportOptions};
-use crate::document::seeds_text;
 use avc_flow::Context;
 use std::path::{Path, PathBuf};
 
@@ -67,7 +67,6 @@ pub fn headline(r: &Report) -> Vec<String> {
     ));
     v
 }
-
 
 /// The measured headline of the report in `dir` (`dir/report/report.json`), if it was made
 /// from this Verilog (for `run`'s closing lines).

@@ -64,11 +64,11 @@ pub fn measure(o: &ReportOptions, spec: avc_design::Spec, p: &dyn Progress) -> R
     if baseline_pnr {
         p.step("the one-word baseline: nextpnr-ecp5 place and route");
     }
-    let baseline =
-        crate::baseline::measure(&flow, &tools.xc5v, tools.ecp5.as_ref(), baseline_pnr)?;
+    let baseline = crate::baseline::measure(&flow, &tools.xc5v, tools.ecp5.as_ref(), baseline_pnr)?;
     p.step("the paper's experiments");
-    let mut experiments =
-        sim::experiments(o.quick, &mut |m| p.note(&format!("the paper's experiments: {m}")))?;
+    let mut experiments = sim::experiments(o.quick, &mut |m| {
+        p.note(&format!("the paper's experiments: {m}"))
+    })?;
     let (robustness, spectra) = crate::robustness::measure(o.quick, full, &mut |m| {
         p.note(&format!("the paper's experiments: {m}"))
     })?;

@@ -11,7 +11,8 @@ const H: u32 = 320;
 /// A plot's drawing area.
 pub type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
 /// A chart with linear axes in f64 on a plot's area.
-pub type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+pub type Chart<'a, 'b> =
+    ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// The frame every line plot of the report is drawn in: a caption over linear axes with their
 /// names, the grid's light lines off.
@@ -63,7 +64,10 @@ pub fn legend_line(style: ShapeStyle) -> impl Fn((i32, i32)) -> PathElement<(i32
 }
 
 /// A white SVG of `size` with what `draw` puts on it.
-pub fn svg(size: (u32, u32), draw: impl FnOnce(&Area) -> Result<(), String>) -> Result<String, String> {
+pub fn svg(
+    size: (u32, u32),
+    draw: impl FnOnce(&Area) -> Result<(), String>,
+) -> Result<String, String> {
     let mut s = String::new();
     {
         let root = SVGBackend::with_string(&mut s, size).into_drawing_area();

@@ -31,7 +31,9 @@ pub fn measure(
     tick("the designed LQR's weights");
     let lqr_weights = weight_study(quick)?;
     tick("spectra at 10 and 14 Hz");
-    let (spectra, curves) = avc_experiments::spectra::measure(quick)?.into_iter().unzip();
+    let (spectra, curves) = avc_experiments::spectra::measure(quick)?
+        .into_iter()
+        .unzip();
     Ok((
         Robustness {
             sweep,

@@ -124,12 +124,13 @@ pub fn plot(r: &SweepResult) -> std::result::Result<String, String> {
                 BLACK.mix(0.3).stroke_width(1),
             )))
             .map_err(|e| e.to_string())?;
-        let line = |get: fn(&avc_experiments::sweep::SweepPoint) -> Option<f64>| -> Vec<(f64, f64)> {
-            r.points
-                .iter()
-                .filter_map(|p| get(p).map(|v| (p.frequency_hz, v)))
-                .collect()
-        };
+        let line =
+            |get: fn(&avc_experiments::sweep::SweepPoint) -> Option<f64>| -> Vec<(f64, f64)> {
+                r.points
+                    .iter()
+                    .filter_map(|p| get(p).map(|v| (p.frequency_hz, v)))
+                    .collect()
+            };
         chart
             .draw_series(LineSeries::new(
                 line(|p| Some(p.float_pct)),

@@ -145,10 +145,15 @@ pub fn read_rtl_file(path: &Path) -> Result<String> {
 
 fn read_regular_file(path: &Path, limit: u64) -> Result<String> {
     let shown = path.display();
-    let link = fs::symlink_metadata(path).map_err(|e| SafeIoError::io(format!("cannot read {shown}"), e))?;
+    let link = fs::symlink_metadata(path)
+        .map_err(|e| SafeIoError::io(format!("cannot read {shown}"), e))?;
     let meta = if link.file_type().is_symlink() {
-        fs::metadata(path)
-            .map_err(|e| SafeIoError::io(format!("cannot read {shown}: the symbolic link does not resolve"), e))?
+        fs::metadata(path).map_err(|e| {
+            SafeIoError::io(
+                format!("cannot read {shown}: the symbolic link does not resolve"),
+                e,
+            )
+        })?
     } else {
         link
     };
@@ -160,7 +165,8 @@ fn read_regular_file(path: &Path, limit: u64) -> Result<String> {
     }
     // Open without blocking (a FIFO swapped in after the check would otherwise hang the open),
     // then check the opened file itself.
-    let file = open_for_read(path).map_err(|e| SafeIoError::io(format!("cannot open {shown}"), e))?;
+    let file =
+        open_for_read(path).map_err(|e| SafeIoError::io(format!("cannot open {shown}"), e))?;
     let opened = file
         .metadata()
         .map_err(|e| SafeIoError::io(format!("cannot read {shown}"), e))?;
@@ -232,7 +238,10 @@ fn check_target(path: &Path, kind: &str) -> Result<()> {
             kind_of(&meta.file_type())
         ),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
-        Err(e) => Err(SafeIoError::io(format!("cannot inspect {}", path.display()), e)),
+        Err(e) => Err(SafeIoError::io(
+            format!("cannot inspect {}", path.display()),
+            e,
+        )),
     }
 }
 
@@ -246,7 +255,12 @@ fn create_temp_beside(path: &Path) -> Result<(PathBuf, File)> {
     };
     let name = path
         .file_name()
-        .ok_or_else(|| SafeIoError::Refused(format!("refusing to write {}: no file name", path.display())))?
+        .ok_or_else(|| {
+            SafeIoError::Refused(format!(
+                "refusing to write {}: no file name",
+                path.display()
+            ))
+        })?
         .to_string_lossy()
         .into_owned();
     let nanos = std::time::SystemTime::now()
@@ -278,9 +292,10 @@ fn ensure_parent(path: &Path) -> Result<()> {
     let Some(dir) = path.parent().filter(|p| !p.as_os_str().is_empty()) else {
         return Ok(());
     };
-    fs::create_dir_all(dir).map_err(|e| SafeIoError::io(format!("cannot create {}", dir.display()), e))?;
-    let meta =
-        fs::symlink_metadata(dir).map_err(|e| SafeIoError::io(format!("cannot inspect {}", dir.display()), e))?;
+    fs::create_dir_all(dir)
+        .map_err(|e| SafeIoError::io(format!("cannot create {}", dir.display()), e))?;
+    let meta = fs::symlink_metadata(dir)
+        .map_err(|e| SafeIoError::io(format!("cannot inspect {}", dir.display()), e))?;
     if !meta.file_type().is_dir() {
         refuse!(
             "refusing to write into {}: it is {}, not a directory",
@@ -318,7 +333,8 @@ fn stage(path: &Path, kind: &str, bytes: &[u8]) -> Result<PathBuf> {
 /// Renames a staged temporary over `path`, checking again that the target is not a non-regular file.
 fn commit(tmp: &Path, path: &Path, kind: &str) -> Result<()> {
     check_target(path, kind)?;
-    fs::rename(tmp, path).map_err(|e| SafeIoError::io(format!("cannot rename into {}", path.display()), e))?;
+    fs::rename(tmp, path)
+        .map_err(|e| SafeIoError::io(format!("cannot rename into {}", path.display()), e))?;
     // Make the rename itself durable (best effort: not every file system syncs a directory).
     if let Some(dir) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         if let Ok(d) = File::open(dir) {

@@ -1,23 +1,20 @@
-//! The frequency-step run's files: the CSV of every trace and the SVG of y per controller, segments marked.
+//! The frequency-step experiment's files: the CSV of every trace and the SVG of y per controller, segments marked.
 
-use crate::frequency_steps::rounded;
-use avc_experiments::frequency_steps::SegmentResult;
-use anyhow::Result;
 use avc_design::spec::num_text;
 use avc_design::workpiece::{Run, Workpiece};
-use std::path::Path;
+use avc_experiments::frequency_steps::SegmentResult;
+use avc_flow::numbers::fixed as rounded;
 
 /// k, t, the scheduled frequency, y (output 0) of every run and u (input 0) of every controller
 /// (the AVC never retuned and retuned, the paper's LQR and the designed LQR; an LQR that could not
 /// run leaves its columns empty).
-pub fn write_csv(
-    path: &Path,
+pub fn csv(
     wp: &Workpiece,
     off: &Run,
     [fixed, tuned]: [&Run; 2],
     [lqr, designed]: [Option<&Run>; 2],
     sample_s: f64,
-) -> Result<()> {
+) -> String {
     let mut s = String::from(
         "k,t_s,frequency_hz,y_off_mm,y_fixed_mm,y_retuned_mm,y_lqr_mm,y_designed_lqr_mm,u_fixed_v,u_retuned_v,u_lqr_v,u_designed_lqr_v\n",
     );
@@ -40,7 +37,7 @@ pub fn write_csv(
             opt(designed, &|r| r.u[k][0]),
         ));
     }
-    Ok(avc_safe_io::write_file_atomic(path, "csv", s.as_bytes())?)
+    s
 }
 
 /// y of output 0 over time, one panel per run (same axes), the segment boundaries marked and
@@ -120,7 +117,7 @@ pub fn plot_svg(
             let c = *colour;
             chart
                 .draw_series(LineSeries::new(
-                    avc_report::decimate(values, dt, 800),
+                    crate::plots::decimate(values, dt, 800),
                     c.stroke_width(1),
                 ))
                 .map_err(|e| e.to_string())?;
