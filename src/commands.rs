@@ -1,9 +1,9 @@
 //! The subcommands: read the spec, run a layer, print text or JSON, write files atomically.
 
-use crate::{ControllerKind, Formats, HdlArg, NetlistArg, SimulatorChoice};
-use anyhow::{bail, Result};
-use avc_design::spec::Multipliers;
-use avc_design::workpiece::{self, Run};
+use crate::flags::{multipliers_flag, parse_multipliers, plan_kind, MAX_VERIFY_SAMPLES};
+use crate::{Formats, HdlArg, NetlistArg, SimulatorChoice};
+use anyhow::Result;
+use avc_design::workpiece;
 use avc_design::{Design, Spec};
 use avc_experiments::closed_loop;
 use avc_flow::numbers::{fixed, num};
@@ -68,14 +68,6 @@ pub fn design(path: Option<PathBuf>, json: bool) -> Result<()> {
     Ok(())
 }
 
-pub fn plan_kind(f: Formats) -> PlanKind {
-    match f {
-        Formats::Analysed => PlanKind::Analysed,
-        Formats::Uniform => PlanKind::Uniform,
-        Formats::OneWord => PlanKind::OneWord,
-    }
-}
-
 fn make_plan(spec: &Spec, d: &Design, formats: Formats) -> Result<Plan> {
     Ok(avc_flow::plan_of(spec, d, plan_kind(formats))?)
 }
@@ -103,26 +95,6 @@ pub fn plan(path: Option<PathBuf>, json: bool, formats: Formats) -> Result<()> {
             let u = make_plan(&spec, &d, Formats::Uniform)?;
             out!("{}", avc_plan::report::comparison(&p, &u));
         }
-    }
-    Ok(())
-}
-
-/// The `--multipliers` flag's value (None without the flag); a bad value is a usage error.
-pub fn multipliers_flag(s: &Option<String>) -> Result<Option<Multipliers>> {
-    let Some(s) = s else { return Ok(None) };
-    if s == "all" {
-        return Ok(Some(Multipliers::All(avc_design::spec::AllKeyword::All)));
-    }
-    match s.parse::<u32>() {
-        Ok(k) if k >= 1 => Ok(Some(Multipliers::Count(k))),
-        _ => crate::usage!("--multipliers: expected a count >= 1 or \"all\", got {s:?}"),
-    }
-}
-
-/// Applies the `--multipliers` flag to the spec.
-pub fn parse_multipliers(s: &Option<String>, spec: &mut Spec) -> Result<()> {
-    if let Some(k) = multipliers_flag(s)? {
-        spec.hardware.multipliers = k;
     }
     Ok(())
 }
@@ -278,228 +250,6 @@ pub fn verify(path: Option<PathBuf>, o: VerifyOptions) -> Result<()> {
             vcd: o.vcd.as_deref(),
         },
     )?;
-    Ok(())
-}
-
-/// The longest lock-step `verify` runs (about an hour at the harness's speed).
-pub const MAX_VERIFY_SAMPLES: u64 = 1_000_000_000;
-
-fn write_csv(path: &Path, run: &Run) -> Result<()> {
-    let m = run.u[0].len();
-    let q = run.y[0].len();
-    let mut s = String::from("k");
-    for c in 0..q {
-        s.push_str(&format!(",y{c}_mm"));
-    }
-    for c in 0..m {
-        s.push_str(&format!(",u{c}_v"));
-    }
-    s.push('\n');
-    for (k, (y, u)) in run.y.iter().zip(&run.u).enumerate() {
-        s.push_str(&k.to_string());
-        for v in y.iter().chain(u) {
-            s.push_str(&format!(",{v:.9e}"));
-        }
-        s.push('\n');
-    }
-    write_atomic(path, "csv", s.as_bytes())
-}
-
-#[derive(clap::Args)]
-pub struct SimulateOptions {
-    #[arg(long = "controller", value_enum, default_value = "float")]
-    pub kind: ControllerKind,
-    #[arg(long, default_value_t = 10.0)]
-    pub seconds: f64,
-    /// Disturbance amplitude in V (default: the spec's workpiece.amplitude).
-    #[arg(long)]
-    pub amplitude: Option<f64>,
-    #[arg(long, value_enum, default_value = "analysed")]
-    pub formats: Formats,
-    #[arg(long)]
-    pub json: bool,
-    /// Write the y and u traces (controller on) as CSV.
-    #[arg(long)]
-    pub csv: Option<PathBuf>,
-    /// Plot y (off and on) and u as SVG.
-    #[arg(long)]
-    pub plot: Option<PathBuf>,
-    /// With workpiece.frequency_schedule: how long after each frequency step the host loads the nearest family member (ms).
-    #[arg(long, default_value_t = 200.0)]
-    pub retune_delay_ms: f64,
-    /// FROM:TO:STEP in Hz: run the design against a disturbance at each frequency (--seconds per point) beside the designed LQR.
-    #[arg(long)]
-    pub sweep: Option<String>,
-    /// With --sweep: the attenuation (%) the deviation band must keep.
-    #[arg(long, default_value_t = 50.0)]
-    pub keep: f64,
-}
-
-/// The disturbance amplitude of a simulation: `--amplitude` (a usage error unless > 0) or the
-/// spec's `workpiece.amplitude` (refused when 0): the attenuation of no disturbance is undefined.
-pub fn checked_amplitude(flag: Option<f64>, spec: &Spec) -> Result<f64> {
-    match flag {
-        Some(a) if !(a.is_finite() && a > 0.0 && a <= avc_design::spec::MAX_VOLTS) => {
-            crate::usage!(
-                "--amplitude: must be a voltage in (0, {}] V (the attenuation of no disturbance is undefined), got {a}",
-                avc_design::spec::MAX_VOLTS
-            )
-        }
-        Some(a) => Ok(a),
-        None if spec.workpiece.amplitude > 0.0 => Ok(spec.workpiece.amplitude),
-        None => bail!(
-            "spec {}: workpiece.amplitude is 0 V: the attenuation of no disturbance is undefined; give a disturbance (workpiece.amplitude or --amplitude)",
-            spec.name
-        ),
-    }
-}
-
-pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
-    let scheduled = load_spec(&path)?;
-    if o.sweep.is_some() {
-        return crate::sweep_command::simulate(scheduled, o);
-    }
-    if !scheduled.workpiece.frequency_schedule.is_empty() {
-        return crate::frequency_steps::simulate(scheduled, o);
-    }
-    let SimulateOptions {
-        kind,
-        seconds,
-        amplitude,
-        formats,
-        json,
-        csv,
-        plot,
-        retune_delay_ms: _,
-        sweep: _,
-        keep: _,
-    } = o;
-    let t = Instant::now();
-    let flow = match kind {
-        ControllerKind::Rtl => Some(Flow::new(load_spec(&path)?)?),
-        _ => None,
-    };
-    let (spec, d) = match &flow {
-        Some(f) => (f.spec.clone(), f.design.clone()),
-        None => load_design(&path)?,
-    };
-    if !(seconds.is_finite() && (2.5..=3600.0).contains(&seconds)) {
-        crate::usage!("--seconds: must be between 2.5 (the attenuation is measured over the last 2 s) and 3600, got {seconds}");
-    }
-    let amplitude = checked_amplitude(amplitude, &spec)?;
-    if kind == ControllerKind::Rtl && formats != Formats::Analysed {
-        crate::usage!(
-            "--controller rtl: the RTL is generated from the analysed plan only (drop --formats)"
-        );
-    }
-    let r = closed_loop::run(
-        &spec,
-        &d,
-        flow.as_ref(),
-        &closed_loop::Options {
-            kind: kind.kind(),
-            formats: plan_kind(formats),
-            seconds,
-            amplitude,
-        },
-    )?;
-    let elapsed = t.elapsed().as_secs_f64();
-    let (off, on, att, window, samples) = (&r.off, &r.on, &r.attenuation, r.window, r.samples);
-    let rate = r.sample_rate_hz;
-    let m = d.m();
-    let comparison = r.comparison.as_ref().map(|c| {
-        serde_json::json!({
-            "float_attenuation": c.float_attenuation,
-            "max_u_diff_vs_float_lsb": c.max_u_diff_vs_float_lsb,
-            "max_u_error_vs_exact_lsb": c.max_u_error_vs_exact_lsb,
-            "proven_bound_lsb": c.proven_bound_lsb,
-        })
-    });
-    if kind == ControllerKind::Rtl && !json {
-        outln!("  RTL closed loop equals the fixed-point model's y and u traces at all {samples} samples");
-    }
-    if let Some(p) = &csv {
-        write_csv(p, on)?;
-    }
-    if let Some(p) = &plot {
-        let title = format!(
-            "{}: {} controller, attenuation {} %",
-            spec.name,
-            r.label,
-            fixed(att[0] * 100.0, 1)
-        );
-        let svg = avc_report::svg_plot::runs_svg(&title, off, on, 1.0 / rate);
-        write_atomic(p, "svg", svg.as_bytes())?;
-    }
-    if json {
-        let mut v = serde_json::json!({
-            "spec": spec.name,
-            "controller": r.label,
-            "seconds": seconds,
-            "amplitude_v": amplitude,
-            "attenuation": att,
-            "amplitude_off_mm": (0..m).map(|c| workpiece::amplitude(&off.y, c, window)).collect::<Vec<_>>(),
-            "amplitude_on_mm": (0..m).map(|c| workpiece::amplitude(&on.y, c, window)).collect::<Vec<_>>(),
-            "mean_off_mm": (0..m).map(|c| closed_loop::mean_of(&off.y, c, window)).collect::<Vec<_>>(),
-            "mean_on_mm": (0..m).map(|c| closed_loop::mean_of(&on.y, c, window)).collect::<Vec<_>>(),
-            "max_abs_u_v": on.max_abs_u,
-            "phi1": on.phi1,
-            "phi2": on.phi2,
-            "elapsed_s": elapsed,
-        });
-        // Present only with a fixed or rtl controller (never null).
-        if let Some(c) = comparison {
-            v["comparison"] = c;
-        }
-        outln!("{}", serde_json::to_string_pretty(&v)?);
-    } else {
-        outln!(
-            "simulate {} with the {} controller, {} s at {}, disturbance {} V",
-            spec.name,
-            r.label,
-            num(seconds),
-            avc_design::spec::hertz_text(rate),
-            num(amplitude)
-        );
-        for (c, a) in att.iter().enumerate() {
-            outln!(
-                "  output {c}: amplitude off {} mm, on {} mm, attenuation {} %",
-                fixed(workpiece::amplitude(&off.y, c, window), 5),
-                fixed(workpiece::amplitude(&on.y, c, window), 5),
-                fixed(a * 100.0, 1)
-            );
-            if !spec.workpiece.offsets.is_empty() {
-                // The attenuation ignores the mean; a sensor offset (the bias mode) shows here.
-                let added: f64 = spec.workpiece.offsets.iter().map(|o| o.mm[c]).sum();
-                outln!(
-                    "  output {c}: mean off {} mm, on {} mm (workpiece.offsets add {} mm in all)",
-                    fixed(closed_loop::mean_of(&off.y, c, window), 5),
-                    fixed(closed_loop::mean_of(&on.y, c, window), 5),
-                    num(added)
-                );
-            }
-        }
-        outln!(
-            "  max |u| = {} V, final phi1 = {}, phi2 = {}",
-            fixed(on.max_abs_u, 4),
-            fixed(on.phi1, 5),
-            fixed(on.phi2, 5)
-        );
-        if let Some(c) = &comparison {
-            let f = |k: &str| c[k].as_f64().unwrap_or(f64::NAN);
-            outln!(
-                "  float controller on the same scenario: attenuation {} %; largest |u - u_float| = {} DAC LSB",
-                fixed(c["float_attenuation"][0].as_f64().unwrap_or(f64::NAN) * 100.0, 1),
-                fixed(f("max_u_diff_vs_float_lsb"), 1)
-            );
-            outln!(
-                "  rounding error along this run: largest |u_fixed - u_exact| = {} DAC LSB, proven bound {} LSB",
-                fixed(f("max_u_error_vs_exact_lsb"), 4),
-                fixed(f("proven_bound_lsb"), 4)
-            );
-        }
-        outln!("  ({} ms)", fixed(elapsed * 1e3, 1));
-    }
     Ok(())
 }
 

@@ -1,6 +1,6 @@
 //! `simulate` with `workpiece.frequency_schedule`: the flags checked, the frequency-step experiment (`avc_experiments::frequency_steps`) run, its files written and its segments printed.
 
-use crate::commands::SimulateOptions;
+use crate::flags::SimulateOptions;
 use crate::{ControllerKind, Formats};
 use anyhow::{bail, Result};
 use avc_design::lqr::{PAPER_K, PAPER_L};
@@ -62,7 +62,7 @@ fn scenario(spec: &Spec, o: &SimulateOptions) -> Result<Scenario> {
             num_text(last_t)
         );
     }
-    let amplitude = crate::commands::checked_amplitude(o.amplitude, spec)?;
+    let amplitude = crate::flags::checked_amplitude(o.amplitude, spec)?;
     Ok(Scenario {
         kind,
         delay_ms,

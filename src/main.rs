@@ -23,8 +23,10 @@ macro_rules! out {
 
 mod coefficients;
 mod commands;
+mod flags;
 mod frequency_steps;
 mod report;
+mod simulate;
 mod sweep_command;
 mod text;
 mod verify;
@@ -188,7 +190,7 @@ enum Command {
     Simulate {
         spec: Option<PathBuf>,
         #[command(flatten)]
-        options: commands::SimulateOptions,
+        options: flags::SimulateOptions,
     },
     /// Lock-step the RTL against the fixed-point model.
     Verify {
@@ -265,7 +267,7 @@ fn main() -> ExitCode {
             out,
             multipliers,
         } => commands::generate(spec, out, multipliers),
-        Command::Simulate { spec, options } => commands::simulate(spec, options),
+        Command::Simulate { spec, options } => simulate::simulate(spec, options),
         Command::Verify {
             spec,
             samples,

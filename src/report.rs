@@ -68,7 +68,7 @@ pub struct ReportArgs {
 pub fn report(a: ReportArgs) -> Result<()> {
     let t0 = Instant::now();
     let mut spec = avc_flow::load_spec(&a.spec)?;
-    crate::commands::parse_multipliers(&a.multipliers, &mut spec)?;
+    crate::flags::parse_multipliers(&a.multipliers, &mut spec)?;
     let o = avc_report::ReportOptions {
         spec: a.spec,
         out: a.out,

@@ -1,6 +1,6 @@
 //! `simulate SPEC --sweep FROM:TO:STEP [--keep 50]` (the frequency-deviation sweep on a user's spec), and the designed LQR's part of `design`'s output.
 
-use crate::commands::SimulateOptions;
+use crate::flags::SimulateOptions;
 use crate::{Formats, Usage};
 use anyhow::{bail, Result};
 use avc_design::lqr_design::{design_lqr, LqrDesign};

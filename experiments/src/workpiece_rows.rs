@@ -342,10 +342,29 @@ pub fn experiments(quick: bool, tick: &mut dyn FnMut(&str)) -> Result<Vec<Row>> 
     let s14 = example(PAPER_14)?;
     let s15 = example(PAPER_15)?;
     let s17 = example(PAPER_17)?;
-
     tick("attenuation at 10, 14, 15, 17 Hz");
+    rows.extend(attenuation_rows(&[&base10, &s14, &s15, &s17], len)?);
+    tick("model mismatch");
+    rows.extend(mismatch_rows(len)?);
+    tick("actuator-limit sweep");
+    rows.extend(limit_rows(&s14, len)?);
+    tick("disturbance-amplitude sweep");
+    rows.extend(amplitude_rows(&s14, len)?);
+    tick("clicks, law (13) vs (14)");
+    rows.extend(click_rows(&base10)?);
+    tick("sensor offsets");
+    rows.extend(offset_rows()?);
+    tick("frequency variation");
+    rows.extend(frequency_variation_rows(&s15, len)?);
+    Ok(rows)
+}
+
+/// The attenuation at 10, 14, 15 and 17 Hz (w = 0.2 V, u limit 0.2 V).
+fn attenuation_rows(specs: &[&Spec; 4], len: Lengths) -> Result<Vec<Row>> {
+    let [base10, s14, s15, s17] = *specs;
+    let mut rows = Vec::new();
     let exp = "attenuation, w = 0.2 V, u limit 0.2 V";
-    for (spec, paper) in [(&base10, 67.0), (&s14, 78.0), (&s15, 83.0), (&s17, 74.0)] {
+    for (spec, paper) in [(base10, 67.0), (s14, 78.0), (s15, 83.0), (s17, 74.0)] {
         let d = Designed::new(spec)?;
         let pair = attenuation_pair(&d, spec, spec.workpiece.amplitude, len)?;
         let f = spec.disturbance.frequencies_hz[0];
@@ -353,7 +372,12 @@ pub fn experiments(quick: bool, tick: &mut dyn FnMut(&str)) -> Result<Vec<Row>> 
         rows.push(att_row(exp, format!("{f} Hz"), paper, pair, &reason));
     }
 
-    tick("model mismatch");
+    Ok(rows)
+}
+
+/// The 10 Hz design on the mismatched plant A', B': as designed, and redesigned on A', B'.
+fn mismatch_rows(len: Lengths) -> Result<Vec<Row>> {
+    let mut rows = Vec::new();
     let mm = example(PAPER_MISMATCH)?;
     let exp = "10 Hz, model mismatch A11 = -0.015, B = [5.5, -1.7]";
     let d = Designed::new(&mm)?;
@@ -382,10 +406,15 @@ pub fn experiments(quick: bool, tick: &mut dyn FnMut(&str)) -> Result<Vec<Row>> 
         "the redesign knows the true plant here (A', B' are the workpiece), so it does as well as the nominal design; the paper's beam also differs from A', B' in ways they do not capture",
     ));
 
-    tick("actuator-limit sweep");
+    Ok(rows)
+}
+
+/// 14 Hz, w = 0.30 V, the actuator limit (h = f) from 0.25 to 0.15 V.
+fn limit_rows(s14: &Spec, len: Lengths) -> Result<Vec<Row>> {
+    let mut rows = Vec::new();
     let exp = "14 Hz, w = 0.30 V, actuator limit (h = f)";
     for (limit, paper) in [(0.25, 62.0), (0.20, 42.2), (0.15, 35.8)] {
-        let spec = with_limit(&s14, limit);
+        let spec = with_limit(s14, limit);
         let d = Designed::new(&spec)?;
         let pair = attenuation_pair(&d, &spec, 0.30, len)?;
         rows.push(att_row(
@@ -397,9 +426,14 @@ pub fn experiments(quick: bool, tick: &mut dyn FnMut(&str)) -> Result<Vec<Row>> 
         ));
     }
 
-    tick("disturbance-amplitude sweep");
+    Ok(rows)
+}
+
+/// 14 Hz, actuator limit 0.15 V, the disturbance amplitude from 0.30 to 0.10 V.
+fn amplitude_rows(s14: &Spec, len: Lengths) -> Result<Vec<Row>> {
+    let mut rows = Vec::new();
     let exp = "14 Hz, actuator limit 0.15 V, disturbance amplitude";
-    let spec = with_limit(&s14, 0.15);
+    let spec = with_limit(s14, 0.15);
     let d = Designed::new(&spec)?;
     for (amp, paper) in [
         (0.30, 24.7),
@@ -418,14 +452,14 @@ pub fn experiments(quick: bool, tick: &mut dyn FnMut(&str)) -> Result<Vec<Row>> 
         ));
     }
 
-    tick("clicks, law (13) vs (14)");
-    rows.extend(click_rows(&base10)?);
+    Ok(rows)
+}
 
-    tick("sensor offsets");
-    rows.extend(offset_rows()?);
-
-    tick("frequency variation");
-    let d15 = Designed::new(&s15)?;
+/// The 15 Hz design with the real frequency 18 -> 14 Hz: the AVC, the paper's LQR and the
+/// designed LQR at each.
+fn frequency_variation_rows(s15: &Spec, len: Lengths) -> Result<Vec<Row>> {
+    let mut rows = Vec::new();
+    let d15 = Designed::new(s15)?;
     for f in [18.0, 17.0, 16.0, 15.0, 14.0] {
         let mut truth = s15.clone();
         truth.disturbance.frequencies_hz = vec![f];

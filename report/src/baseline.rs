@@ -2,11 +2,12 @@
 
 use crate::error::Result;
 use crate::render::Block;
-use crate::tools::{Ecp5Figures, Tools, XilinxFigures};
+use crate::tools::{Ecp5Figures, Tools};
 use avc_flow::Context;
 use avc_flow::Flow;
 use avc_plan::{report::storage_bits, Plan, PlanKind};
 use avc_synth::XilinxFamily;
+use avc_synth::XilinxStats;
 use serde::{Deserialize, Serialize};
 
 /// The figures of one implementation, measured the same way for both.
@@ -20,7 +21,7 @@ pub struct Implementation {
     pub register_bits: u64,
     pub clocks_per_sample: u64,
     pub output_error_bound_lsb: f64,
-    pub xc5v: XilinxFigures,
+    pub xc5v: XilinxStats,
     pub ecp5: Option<Ecp5Figures>,
 }
 
@@ -46,7 +47,7 @@ fn implementation(
     plan: &Plan,
     g: &hdl_gen::Generated,
     format: String,
-    xc5v: XilinxFigures,
+    xc5v: XilinxStats,
     ecp5: Option<Ecp5Figures>,
 ) -> Implementation {
     let (state_bits, coefficient_bits) = storage_bits(plan);
@@ -67,7 +68,7 @@ fn implementation(
 /// analysed design's own figures (already measured by the report), `pnr` runs nextpnr on it too.
 pub fn measure(
     flow: &Flow,
-    analysed_xc5v: &XilinxFigures,
+    analysed_xc5v: &XilinxStats,
     analysed_ecp5: Option<&Ecp5Figures>,
     pnr: bool,
 ) -> Result<Baseline> {
@@ -84,7 +85,7 @@ pub fn measure(
             )
         })?;
         let mut tl = Tools::new(g.verilog(), &g.summary.module)?;
-        let xc5v = tl.xilinx(XilinxFamily::Xc5v)?;
+        let (xc5v, _) = tl.xilinx(XilinxFamily::Xc5v)?;
         let ecp5 = if pnr {
             Some(tl.ecp5(spec.hardware.clock_hz / 1e6, &crate::tools::PNR_SEEDS)?)
         } else {

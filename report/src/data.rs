@@ -1,8 +1,9 @@
 //! What the report measured, as data: report.json's figures and the curves its plots are drawn from.
 
-use crate::tools::{Ecp5Figures, StaFigures, XilinxFigures};
+use crate::tools::{Ecp5Figures, StaFigures};
 use avc_experiments::spectra::SpectrumCurves;
 use avc_experiments::workpiece_rows::{Row, Trace};
+use avc_synth::XilinxStats;
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -21,10 +22,10 @@ pub struct Generator {
 pub struct Resources {
     pub yosys: String,
     pub nextpnr: Option<String>,
-    pub xc5v: XilinxFigures,
+    pub xc5v: XilinxStats,
     /// Share of the LX50 in %: LUT, FF, DSP48E.
     pub xc5v_share_pct: [f64; 3],
-    pub xc7: Option<XilinxFigures>,
+    pub xc7: Option<XilinxStats>,
     pub ecp5: Option<Ecp5Figures>,
     pub disagreements: Vec<String>,
 }

@@ -6,14 +6,13 @@ use crate::data::{
 };
 use crate::document::MAIN_PLOTS;
 use crate::error::Result;
-use crate::tools::{
-    Ecp5Figures, StaFigures, Tools, XilinxFigures, LX50, PNR_SEEDS, QUICK_PNR_SEEDS,
-};
+use crate::tools::{Ecp5Figures, StaFigures, Tools, LX50, PNR_SEEDS, QUICK_PNR_SEEDS};
 use avc_design::spec::LawForm;
 use avc_design::workpiece;
 use avc_experiments::workpiece_rows::{self as sim, Trace};
 use avc_flow::{Flow, Hdl};
 use avc_synth::XilinxFamily;
+use avc_synth::XilinxStats;
 use sha2::{Digest, Sha256};
 
 /// What the report measures (the command's flags).
@@ -141,7 +140,7 @@ pub fn sha256_hex(text: &str) -> String {
 
 /// The tools' figures of one Verilog text.
 struct ToolFigures {
-    xc5v: XilinxFigures,
+    xc5v: XilinxStats,
     ecp5: Option<Ecp5Figures>,
     sta: Option<StaFigures>,
     /// Everything the resources section takes (the Xilinx figures moved in).
@@ -152,8 +151,8 @@ struct ToolFigures {
 /// The resource figures as measured, before the shares and disagreements are worked out.
 struct ResourceFigures {
     nextpnr: Option<String>,
-    xc5v: XilinxFigures,
-    xc7: Option<XilinxFigures>,
+    xc5v: XilinxStats,
+    xc7: Option<XilinxStats>,
     ecp5: Option<Ecp5Figures>,
 }
 
@@ -166,12 +165,12 @@ fn tool_figures(
 ) -> Result<ToolFigures> {
     let full = !o.quick;
     p.step("Yosys synth_xilinx -family xc5v");
-    let xc5v = tl.xilinx(XilinxFamily::Xc5v)?;
-    let mut cached = vec![("xc5v", xc5v.cached)];
+    let (xc5v, hit) = tl.xilinx(XilinxFamily::Xc5v)?;
+    let mut cached = vec![("xc5v", hit)];
     let xc7 = if full {
         p.step("Yosys synth_xilinx -family xc7");
-        let f = tl.xilinx(XilinxFamily::Xc7)?;
-        cached.push(("xc7", f.cached));
+        let (f, hit) = tl.xilinx(XilinxFamily::Xc7)?;
+        cached.push(("xc7", hit));
         Some(f)
     } else {
         None
@@ -434,8 +433,8 @@ fn command_line(o: &ReportOptions) -> String {
 /// Where the tools and the generator's estimate disagree, in words.
 fn disagreements(
     g: &Generator,
-    x5: &XilinxFigures,
-    x7: Option<&XilinxFigures>,
+    x5: &XilinxStats,
+    x7: Option<&XilinxStats>,
     e: Option<&Ecp5Figures>,
 ) -> Vec<String> {
     let mut v = Vec::new();

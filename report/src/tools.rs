@@ -2,7 +2,7 @@
 
 use crate::error::Result;
 use avc_flow::Context;
-use avc_synth::XilinxFamily;
+use avc_synth::{XilinxFamily, XilinxStats};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
@@ -16,25 +16,6 @@ const YOWASP_CACHE_ENV: &str = "AVC_YOWASP_CACHE";
 pub const PNR_SEEDS: [u64; 3] = [1, 2, 3];
 /// The one seed of `--quick` (its Fmax is one run, and says so).
 pub const QUICK_PNR_SEEDS: [u64; 1] = [1];
-
-/// Yosys `synth_xilinx` figures of one family.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct XilinxFigures {
-    pub family: String,
-    pub lut: u64,
-    pub lut6: u64,
-    pub ff: u64,
-    pub dsp: u64,
-    pub carry: u64,
-    pub muxf: u64,
-    pub bram: u64,
-    pub dist_ram: u64,
-    pub srl: u64,
-    pub cells: BTreeMap<String, u64>,
-    /// Served from the tool cache (not run again).
-    #[serde(skip)]
-    pub cached: bool,
-}
 
 /// One step of the ECP5 critical path.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -181,32 +162,19 @@ impl Tools {
         Ok((v, false))
     }
 
-    pub fn xilinx(&self, family: XilinxFamily) -> Result<XilinxFigures> {
+    /// Yosys `synth_xilinx -family` cell counts, and whether they came from the cache.
+    pub fn xilinx(&self, family: XilinxFamily) -> Result<(XilinxStats, bool)> {
         let name = family.yosys_name();
-        let (mut f, cached) = self.cached(
+        let (mut f, cached): (XilinxStats, bool) = self.cached(
             &format!("synth_xilinx {name}"),
             &self.yosys.clone(),
             |src, work| {
-                let s = avc_synth::synth_xilinx(src, &self.top, family, work)
-                    .with_context(|| format!("Yosys synth_xilinx -family {name}"))?;
-                Ok(XilinxFigures {
-                    family: name.into(),
-                    lut: s.lut,
-                    lut6: s.lut6,
-                    ff: s.ff,
-                    dsp: s.dsp,
-                    carry: s.carry,
-                    muxf: s.muxf,
-                    bram: s.bram,
-                    dist_ram: s.dist_ram,
-                    srl: s.srl,
-                    cells: s.cells,
-                    cached: false,
-                })
+                Ok(avc_synth::synth_xilinx(src, &self.top, family, work)
+                    .with_context(|| format!("Yosys synth_xilinx -family {name}"))?)
             },
         )?;
-        f.cached = cached;
-        Ok(f)
+        f.top.clone_from(&self.top);
+        Ok((f, cached))
     }
 
     /// Places and routes once per seed at `freq_mhz` (the spec's clock): Fmax is the minimum

@@ -3,13 +3,14 @@
 use crate::error::{Result, SynthError};
 use crate::run::{input_file, prepare_dir, run, ys_path};
 use crate::YOSYS_HINT;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// Xilinx device family handed to `synth_xilinx -family`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+/// Xilinx device family handed to `synth_xilinx -family` (serialised by that name, `xc5v`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum XilinxFamily {
     /// Virtex-5 (`xc5v`): the PXI-7852R's LX50; DSP48E, LUT6.
     Xc5v,
@@ -28,9 +29,11 @@ impl XilinxFamily {
 }
 
 /// Cell counts of a `synth_xilinx` netlist (whole flattened design).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct XilinxStats {
     pub family: XilinxFamily,
+    /// The top module synthesised (not serialised: whoever stores the figures names the design).
+    #[serde(skip_serializing, default)]
     pub top: String,
     /// LUT1..LUT6 summed.
     pub lut: u64,
