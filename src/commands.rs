@@ -22,7 +22,7 @@ pub fn write_atomic(path: &Path, kind: &str, bytes: &[u8]) -> Result<()> {
 pub fn design(path: Option<PathBuf>, json: bool) -> Result<()> {
     let t = Instant::now();
     let (spec, d) = load_design(&path)?;
-    let lqr = crate::sweep_command::lqr_of(&spec)?;
+    let lqr = avc_flow::lqr_of(&spec)?;
     if json {
         let mut v = d.to_json();
         if let Some(obj) = v.as_object_mut() {
@@ -31,40 +31,8 @@ pub fn design(path: Option<PathBuf>, json: bool) -> Result<()> {
         outln!("{}", serde_json::to_string_pretty(&v)?);
         return Ok(());
     }
-    let mut out = format!(
-        "design {} (n = {}, m = {}, r = {}), in {} ms\n\n",
-        d.name,
-        d.n(),
-        d.m(),
-        d.r(),
-        fixed(t.elapsed().as_secs_f64() * 1e3, 1)
-    );
-    out.push_str(&format!("{}\n\n", d.observer_summary()));
-    for (name, m) in d.matrices() {
-        out.push_str(&crate::text::matrix(name, m));
-    }
-    out.push_str("\nclosed-loop eigenvalues:\n");
-    for (name, e) in d.closed_loop_eigenvalues() {
-        out.push_str(&crate::text::eigenvalues(name, &e));
-    }
-    out.push_str(&crate::sweep_command::lqr_text(&lqr));
-    out.push_str("\nresiduals (normwise backward error):\n");
-    for r in &d.residuals {
-        out.push_str(&format!(
-            "  {:>10}  {}\n",
-            avc_flow::numbers::sci(r.relative, 3),
-            r.equation
-        ));
-    }
-    if d.warnings.is_empty() {
-        out.push_str("\nno warnings\n");
-    } else {
-        out.push_str("\nWARNINGS:\n");
-        for w in &d.warnings {
-            out.push_str(&format!("  - {w}\n"));
-        }
-    }
-    out!("{out}");
+    let text = avc_report::text::design(&d, &lqr, t.elapsed().as_secs_f64() * 1e3);
+    out!("{text}");
     Ok(())
 }
 
@@ -284,7 +252,7 @@ pub fn run(path: Option<PathBuf>, out: PathBuf, samples: u64) -> Result<()> {
     );
     outln!("  {}", d.observer_summary());
     for (name, e) in d.closed_loop_eigenvalues() {
-        out!("{}", crate::text::eigenvalues(name, &e));
+        out!("{}", avc_report::text::eigenvalues(name, &e));
     }
     for w in &d.warnings {
         outln!("  WARNING: {w}");

@@ -28,7 +28,6 @@ mod frequency_steps;
 mod report;
 mod simulate;
 mod sweep_command;
-mod text;
 mod verify;
 
 use clap::{Parser, Subcommand, ValueEnum};

@@ -60,6 +60,21 @@ pub fn plan_of(spec: &Spec, d: &Design, kind: PlanKind) -> Result<Plan> {
     avc_plan::plan(spec, d, kind).with_context(|| format!("cannot plan {}", spec.name))
 }
 
+/// The spec's LQR: an error when `[design.lqr]` was given and cannot be designed (exit 1, the
+/// field named); with the defaults, a failure is shown as a note instead.
+pub fn lqr_of(
+    spec: &Spec,
+) -> Result<std::result::Result<avc_design::lqr_design::LqrDesign, String>> {
+    match avc_design::lqr_design::design_lqr(spec) {
+        Ok(d) => Ok(Ok(d)),
+        Err(e) if spec.design.lqr.is_some() => Err(FlowError::Context {
+            message: format!("cannot design the LQR of {}", spec.name),
+            source: Box::new(e),
+        }),
+        Err(e) => Ok(Err(e.to_string())),
+    }
+}
+
 /// One family member's coefficients: raw words (bank order), host image and its coef_id.
 pub struct MemberSet {
     pub raws: Vec<i64>,

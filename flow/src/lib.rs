@@ -25,6 +25,6 @@ pub mod verify_sim;
 
 pub use error::{Context, FlowError, Result};
 pub use flow::{
-    closed_loop_codes, design_of, family_plan, generated_variants, load_design, load_spec, plan_of,
-    write_all, Flow, Hdl, MemberSet,
+    closed_loop_codes, design_of, family_plan, generated_variants, load_design, load_spec, lqr_of,
+    plan_of, write_all, Flow, Hdl, MemberSet,
 };

@@ -11,6 +11,8 @@
 //!   [`document`] (the text, section by section) printed by [`mod@render`] as Markdown and
 //!   HTML, [`plots`], [`spectra`], [`sweep`] (plotters' SVG), report.json.
 //! - [`make`]: [`report()`] = measure, render, write all or none; [`make::headline`].
+//! - [`text`], [`steps_text`]: what `design`, `simulate --sweep` and `simulate` with a
+//!   frequency schedule print.
 //! - [`svg_plot`]: the closed-loop plots of `simulate` and `run`; [`steps_plot`]: the
 //!   frequency-step experiment's CSV and plot.
 
@@ -26,8 +28,10 @@ pub mod render;
 pub mod robustness;
 pub mod spectra;
 pub mod steps_plot;
+pub mod steps_text;
 pub mod svg_plot;
 pub mod sweep;
+pub mod text;
 pub mod tools;
 
 pub use data::ReportData;
