@@ -479,19 +479,15 @@ fn frequency_variation_rows(s15: &Spec, len: Lengths) -> Result<Vec<Row>> {
     for f in [18.0, 17.0, 16.0, 15.0, 14.0] {
         let mut truth = s15.clone();
         truth.disturbance.frequencies_hz = vec![f];
-        let n = samples_of(&truth, len.attenuation_s);
-        let w = window_of(&truth);
-        let amplitude = truth.workpiece.amplitude;
-        let off = trace(&truth, amplitude, n, None)?;
         let mut lqr = avc_design::lqr::LqrController::paper(&truth)?;
-        let on = trace(&truth, amplitude, n, Some(&mut lqr))?;
+        let (att, _) = lqr_attenuation(&truth, len, &mut lqr)?;
         rows.push(Row {
             experiment: "designed at 15 Hz, real frequency 18 -> 14 Hz".into(),
             case: format!("LQR at {f} Hz"),
             metric: "attenuation %".into(),
             paper: "36-66 % (range over 18 -> 14 Hz)".into(),
             paper_value: None,
-            float: Some(attenuation_pct(&off, &on, w)),
+            float: Some(att),
             fixed: None,
             note: "the paper's K and L as printed do not reproduce its LQR: with the textbook observer sign A - L C is unstable, with the other sign (used here, A + L C stable) u = -K xhat barely moves y; float only".into(),
         });
@@ -499,21 +495,16 @@ fn frequency_variation_rows(s15: &Spec, len: Lengths) -> Result<Vec<Row>> {
     for f in [18.0, 17.0, 16.0, 15.0, 14.0] {
         let mut truth = s15.clone();
         truth.disturbance.frequencies_hz = vec![f];
-        let n = samples_of(&truth, len.attenuation_s);
-        let w = window_of(&truth);
-        let amplitude = truth.workpiece.amplitude;
-        let off = trace(&truth, amplitude, n, None)?;
         let d = avc_design::lqr_design::design_lqr(&truth)?;
         let mut lqr = avc_design::lqr_design::DesignedLqr::new(&d);
-        let on = trace(&truth, amplitude, n, Some(&mut lqr))?;
-        let max_u = on.u.iter().map(|u| u[0].abs()).fold(0.0, f64::max);
+        let (att, max_u) = lqr_attenuation(&truth, len, &mut lqr)?;
         rows.push(Row {
             experiment: "designed at 15 Hz, real frequency 18 -> 14 Hz".into(),
             case: format!("designed LQR at {f} Hz"),
             metric: "attenuation %".into(),
             paper: "36-66 % (range over 18 -> 14 Hz)".into(),
             paper_value: None,
-            float: Some(attenuation_pct(&off, &on, w)),
+            float: Some(att),
             fixed: None,
             note: format!("the LQR designed the paper's way on (A, B, C) alone (discrete Riccati and Kalman predictor, q = {}, r = {}): max |u| {max_u:.4} V of its {} V limit; it has no internal model of the disturbance (section 4.2); float only", avc_design::spec::num_text(d.weights.q), avc_design::spec::num_text(d.weights.r), avc_design::spec::num_text(d.limit[0])),
         });
@@ -655,4 +646,15 @@ fn offset_rows() -> Result<Vec<Row>> {
             note: "y's mean over one disturbance period (centred) settles to its new constant (the bias mode of the observer takes the offset)".into(),
         })
         .collect())
+}
+
+/// An LQR's attenuation (%) on `truth` over an attenuation run, and its largest |u| (input 0).
+fn lqr_attenuation(truth: &Spec, len: Lengths, lqr: &mut dyn Controller) -> Result<(f64, f64)> {
+    let n = samples_of(truth, len.attenuation_s);
+    let w = window_of(truth);
+    let amplitude = truth.workpiece.amplitude;
+    let off = trace(truth, amplitude, n, None)?;
+    let on = trace(truth, amplitude, n, Some(lqr))?;
+    let max_u = on.u.iter().map(|u| u[0].abs()).fold(0.0, f64::max);
+    Ok((attenuation_pct(&off, &on, w), max_u))
 }

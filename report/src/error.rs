@@ -3,24 +3,20 @@
 /// Why the report could not be measured or written.
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
-    /// A step of the flow (with its context: what was being done, why it failed).
+    /// A step of the flow (with its context: what was being done, why it failed); the design,
+    /// the model, the testbench and the writer fail through it.
     #[error(transparent)]
     Flow(#[from] avc_flow::FlowError),
     /// An experiment that could not run.
     #[error(transparent)]
     Experiment(#[from] avc_experiments::ExperimentError),
+    /// Yosys or nextpnr failed, or is not installed.
     #[error(transparent)]
-    Design(#[from] avc_design::DesignError),
+    Tool(#[from] avc_synth::SynthError),
+    /// The tool cache could not be read or written.
     #[error(transparent)]
-    Synth(#[from] avc_synth::SynthError),
-    #[error(transparent)]
-    Testbench(#[from] testbench::TbError),
-    #[error(transparent)]
-    Model(#[from] fixed_model::ModelError),
-    #[error(transparent)]
-    SafeIo(#[from] avc_safe_io::SafeIoError),
-    #[error(transparent)]
-    Io(#[from] std::io::Error),
+    Cache(#[from] std::io::Error),
+    /// A figure could not be serialised (report.json, the tool cache).
     #[error(transparent)]
     Json(#[from] serde_json::Error),
 }

@@ -10,7 +10,7 @@ use crate::tools::{Ecp5Figures, StaFigures, Tools, LX50, PNR_SEEDS, QUICK_PNR_SE
 use avc_design::spec::LawForm;
 use avc_design::workpiece;
 use avc_experiments::workpiece_rows::{self as sim, Trace};
-use avc_flow::{Flow, Hdl};
+use avc_flow::{Flow, FlowError, Hdl};
 use avc_synth::XilinxFamily;
 use avc_synth::XilinxStats;
 use sha2::{Digest, Sha256};
@@ -243,7 +243,8 @@ fn closed_loop(flow: &Flow, full: bool, p: &dyn Progress) -> Result<ClosedLoop> 
     let fx = sim::trace(spec, amp, n, Some(&mut fx_c))?;
     let adc: Vec<Vec<i64>> = fx.y.iter().map(|y| spec.io.adc_codes_of_mm(y)).collect();
     let mut model = fixed_model::FixedModel::new(&flow.plan, &spec.io);
-    let observed = fixed_model::exact::largest_error(&mut model, &adc, true)?;
+    let observed =
+        fixed_model::exact::largest_error(&mut model, &adc, true).map_err(FlowError::from)?;
     let lsb = spec.io.dac_lsb_v();
     let u_diff =
         fx.u.iter()
@@ -254,7 +255,7 @@ fn closed_loop(flow: &Flow, full: bool, p: &dyn Progress) -> Result<ClosedLoop> 
         p.step("RTL closed loop under Verilator");
         let scratch = std::env::temp_dir().join(format!("avc-hdl-report-{}", std::process::id()));
         let design = flow.rtl(Hdl::Verilog, None, &scratch)?;
-        let mut rc = testbench::rtl::RtlController::new(&design)?;
+        let mut rc = testbench::rtl::RtlController::new(&design).map_err(FlowError::from)?;
         let rt = sim::trace(spec, amp, n, Some(&mut rc))?;
         let _ = std::fs::remove_dir_all(&scratch);
         (
@@ -437,33 +438,36 @@ fn disagreements(
     x7: Option<&XilinxStats>,
     e: Option<&Ecp5Figures>,
 ) -> Vec<String> {
-    let mut v = Vec::new();
-    if x5.dsp == g.dsp_slices_estimate {
-        v.push(format!(
-            "DSP48E: Yosys maps {} slices, as the generator estimates",
-            x5.dsp
-        ));
-    } else {
-        v.push(format!(
-            "DSP48E: Yosys maps {} slices, the generator estimates {} ({:+}): Yosys splits or merges multipliers by its own widths (25 x 18 on xc5v), and may build small or constant products from LUTs",
+    let mut v = vec![
+        versus(
             x5.dsp,
             g.dsp_slices_estimate,
-            x5.dsp as i64 - g.dsp_slices_estimate as i64
-        ));
-    }
-    if x5.ff == g.register_bits {
-        v.push(format!(
-            "flip-flops: Yosys keeps {} FF, the generator's register bit count",
-            x5.ff
-        ));
-    } else {
-        v.push(format!(
-            "flip-flops: Yosys keeps {} FF, the generator counts {} register bits ({:+}): Yosys removes constant and unused register bits, moves pipeline registers into DSP48E slices and a ROM's output register into its block RAM; the generator counts every declared bit",
+            format!(
+                "DSP48E: Yosys maps {} slices, as the generator estimates",
+                x5.dsp
+            ),
+            |d| {
+                format!(
+                "DSP48E: Yosys maps {} slices, the generator estimates {} ({d:+}): Yosys splits or merges multipliers by its own widths (25 x 18 on xc5v), and may build small or constant products from LUTs",
+                x5.dsp, g.dsp_slices_estimate
+            )
+            },
+        ),
+        versus(
             x5.ff,
             g.register_bits,
-            x5.ff as i64 - g.register_bits as i64
-        ));
-    }
+            format!(
+                "flip-flops: Yosys keeps {} FF, the generator's register bit count",
+                x5.ff
+            ),
+            |d| {
+                format!(
+                "flip-flops: Yosys keeps {} FF, the generator counts {} register bits ({d:+}): Yosys removes constant and unused register bits, moves pipeline registers into DSP48E slices and a ROM's output register into its block RAM; the generator counts every declared bit",
+                x5.ff, g.register_bits
+            )
+            },
+        ),
+    ];
     if let Some(x7) = x7 {
         if x7.dsp != x5.dsp {
             v.push(format!(
@@ -479,4 +483,14 @@ fn disagreements(
         ));
     }
     v
+}
+
+/// A tool's count against the generator's: `same` when they agree, else `differs` with the
+/// difference (tool - generator).
+fn versus(tool: u64, generator: u64, same: String, differs: impl FnOnce(i64) -> String) -> String {
+    if tool == generator {
+        same
+    } else {
+        differs(tool as i64 - generator as i64)
+    }
 }
