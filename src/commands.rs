@@ -191,8 +191,13 @@ impl Flow {
         };
         let mut hw = spec.hardware.clone();
         hw.coefficient_bank = Some(spec.coefficient_bank());
-        let generated = hdl_gen::generate(&plan, &hw, spec.sample_period_clocks())
-            .with_context(|| format!("cannot generate {}", spec.name))?;
+        let table = match &family {
+            Some(fp) => avc_plan::table::table_plan(&spec, fp)?,
+            None => None,
+        };
+        let generated =
+            hdl_gen::generate_with(&plan, &hw, spec.sample_period_clocks(), table.as_ref())
+                .with_context(|| format!("cannot generate {}", spec.name))?;
         Ok(Flow {
             spec,
             design,

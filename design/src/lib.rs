@@ -11,6 +11,7 @@ pub mod family;
 pub mod linalg;
 pub mod lqr;
 pub mod lqr_design;
+pub mod self_tuning;
 pub mod spec;
 pub mod workpiece;
 

@@ -432,9 +432,10 @@ pub struct HardwareSpec {
     /// slice per multiplier; `multiplier_latency` then does not apply).
     #[serde(default)]
     pub multiplier_split: MultiplierSplit,
-    /// Where the coefficients live: "constants" (in the logic) or "write_port" (a bank the host
-    /// loads at run time, committed at a sample boundary). Default: "write_port" with a
-    /// `[family]`, else "constants".
+    /// Where the coefficients live: "constants" (in the logic), "write_port" (a bank the host
+    /// loads at run time, committed at a sample boundary) or "table" (the bank, and every
+    /// `[family]` member's image in block RAM, picked by the host or the self-tuning selector).
+    /// Default: "write_port" with a `[family]`, else "constants".
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub coefficient_bank: Option<CoefficientBank>,
     /// The coordinates the observer state is kept in: "auto" (the plan evaluates every candidate
@@ -443,6 +444,13 @@ pub struct HardwareSpec {
     /// a unit peak bound).
     #[serde(default)]
     pub realization: Realization,
+    /// Block RAMs of the target (36 kbit each: the PXI-7852R's Virtex-5 LX50 has 48), the budget
+    /// a `coefficient_bank = "table"` must fit. Default 48.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub block_rams: Option<u32>,
+    /// The frequency estimator and member selector of a `coefficient_bank = "table"` design.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub self_tuning: Option<crate::self_tuning::SelfTuningSpec>,
 }
 
 /// See [`HardwareSpec::realization`].
@@ -462,6 +470,16 @@ pub enum Realization {
 pub enum CoefficientBank {
     Constants,
     WritePort,
+    /// Every family member's image in block RAM beside the host write port: the host (or the
+    /// self-tuning selector) picks a member, loaded and committed at a sample boundary.
+    Table,
+}
+
+impl CoefficientBank {
+    /// Whether the coefficients are registers loaded at run time (a bank), not constants.
+    pub fn is_run_time(self) -> bool {
+        self != CoefficientBank::Constants
+    }
 }
 
 /// See [`HardwareSpec::multiplier_split`].
@@ -515,6 +533,8 @@ impl Default for HardwareSpec {
             multiplier_split: MultiplierSplit::default(),
             coefficient_bank: None,
             realization: Realization::default(),
+            block_rams: None,
+            self_tuning: None,
         }
     }
 }
@@ -1051,10 +1071,11 @@ impl Spec {
         if let Some(family) = &self.family {
             family.frequency_sets(self.disturbance.frequencies_hz.len())?;
         }
+        crate::self_tuning::validate(self)?;
         if matches!(
             hw.realization,
             Realization::Modal | Realization::ScaledModal
-        ) && self.coefficient_bank() == CoefficientBank::WritePort
+        ) && self.coefficient_bank().is_run_time()
         {
             return Err(field(
                 "hardware.realization",

@@ -5,6 +5,7 @@
 //! CRC-32 (IEEE, as `crc32fast` computes it) over the active image, so a generator bug in the
 //! address decode, the part slicing or its own CRC network shows up as a mismatch.
 
+use crate::table::{Table, TableInputs};
 use avc_plan::Plan;
 
 /// Where one coefficient word lives in the host's address space.
@@ -72,9 +73,62 @@ pub struct Bank {
     /// coef_id shown now, and the walk that will replace it: (clocks left, new id).
     shown_id: u32,
     walk: Option<(u32, u32)>,
+    /// The on-chip table of a `coefficient_bank = "table"` design.
+    table: Option<Table>,
 }
 
 impl Bank {
+    /// Writes host data into one 32-bit part of the shadow; false for an address outside the map.
+    fn write_part(&mut self, addr: u32, data: u32) -> bool {
+        let Some(w) = self
+            .layout
+            .iter()
+            .position(|w| addr >= w.address && addr < w.address + w.parts)
+        else {
+            return false;
+        };
+        let word = &self.layout[w];
+        let part = addr - word.address;
+        let lo = 32 * part;
+        let bits = (word.width - lo).min(32);
+        let mask: i128 = ((1i128 << bits) - 1) << lo;
+        let old = self.shadow[w] as i128 & ((1i128 << word.width) - 1);
+        let new = (old & !mask) | ((((data as u64) as i128) << lo) & mask);
+        // The word is two's complement in its width.
+        let sign = 1i128 << (word.width - 1);
+        self.shadow[w] = ((new ^ sign) - sign) as i64;
+        true
+    }
+
+    /// One enabled edge of a table load: the word read on the edge before goes into the shadow,
+    /// and the last one sets `pending`.
+    fn table_step(&mut self) {
+        let Some((member, k)) = self.table.as_ref().and_then(|t| t.load) else {
+            return;
+        };
+        let k = k + 1;
+        let addresses = self.addresses();
+        if let Some(t) = &mut self.table {
+            t.load = Some((member, k));
+        }
+        if k < 2 {
+            return;
+        }
+        let part = k - 2;
+        let raws = self.table.as_ref().map(|t| t.members[member].clone());
+        if let Some(raws) = raws {
+            let data = image(&self.layout, &raws)[part as usize];
+            self.write_part(part, data);
+        }
+        if part + 1 == addresses {
+            self.pending = true;
+            if let Some(t) = &mut self.table {
+                t.shadow_member = member as u32;
+                t.load = None;
+            }
+        }
+    }
+
     /// The bank of hardware built from `plan`, holding its coefficients (the reset member).
     pub fn new(plan: &Plan) -> Bank {
         let layout = layout(plan);
@@ -88,6 +142,27 @@ impl Bank {
             pending: false,
             shown_id,
             walk: None,
+            table: None,
+        }
+    }
+
+    /// The bank with the on-chip table `table` beside its host port.
+    pub fn with_table(plan: &Plan, table: Table) -> Bank {
+        Bank {
+            table: Some(table),
+            ..Bank::new(plan)
+        }
+    }
+
+    pub fn table(&self) -> Option<&Table> {
+        self.table.as_ref()
+    }
+
+    /// One step of the table's estimator and selector on `xhat[n]` (at an accepted strobe,
+    /// before its sample; nothing without self-tuning).
+    pub fn tune_step(&mut self, xhat_n: i128) {
+        if let Some(u) = self.table.as_mut().and_then(|t| t.tuner.as_mut()) {
+            u.step(xhat_n);
         }
     }
 
@@ -106,6 +181,9 @@ impl Bank {
         self.pending = false;
         self.shown_id = coef_id(&self.layout, &self.reset_words);
         self.walk = None;
+        if let Some(t) = &mut self.table {
+            t.reset();
+        }
     }
 
     pub fn active(&self) -> &[i64] {
@@ -133,8 +211,25 @@ impl Bank {
         commit: bool,
         accepted: bool,
     ) -> Option<Vec<i64>> {
+        self.clock_with(write, commit, accepted, &TableInputs::default())
+    }
+
+    /// As [`Bank::clock`], with the table's inputs (ignored without a table).
+    pub fn clock_with(
+        &mut self,
+        write: Option<(u32, u32)>,
+        commit: bool,
+        accepted: bool,
+        table_in: &TableInputs,
+    ) -> Option<Vec<i64>> {
         let before = self.shadow.clone();
-        let apply = accepted && (self.pending || commit);
+        let loading = self.table.as_ref().is_some_and(Table::loading);
+        let member_before = self.table.as_ref().map(|t| t.shadow_member);
+        let choice = self
+            .table
+            .as_ref()
+            .and_then(|t| t.tuner().map(|u| u.active()));
+        let apply = accepted && (self.pending || commit) && !loading;
         // The walk advances on every ce clock that does not restart it.
         if let Some((left, id)) = self.walk {
             if !apply {
@@ -147,21 +242,19 @@ impl Bank {
             }
         }
         if let Some((addr, data)) = write {
-            if let Some(w) = self
-                .layout
-                .iter()
-                .position(|w| addr >= w.address && addr < w.address + w.parts)
-            {
-                let word = &self.layout[w];
-                let part = addr - word.address;
-                let lo = 32 * part;
-                let bits = (word.width - lo).min(32);
-                let mask: i128 = ((1i128 << bits) - 1) << lo;
-                let old = self.shadow[w] as i128 & ((1i128 << word.width) - 1);
-                let new = (old & !mask) | ((((data as u64) as i128) << lo) & mask);
-                // The word is two's complement in its width.
-                let sign = 1i128 << (word.width - 1);
-                self.shadow[w] = ((new ^ sign) - sign) as i64;
+            if !loading && self.write_part(addr, data) {
+                if let Some(t) = &mut self.table {
+                    t.shadow_member = t.host_code();
+                }
+            }
+        }
+        self.table_step();
+        if let Some(t) = &mut self.table {
+            t.requests(table_in, loading, choice);
+        }
+        if apply {
+            if let (Some(t), Some(m)) = (&mut self.table, member_before) {
+                t.active_member = m;
             }
         }
         if apply {

@@ -14,6 +14,8 @@ pub mod bank;
 pub mod basis;
 mod dd;
 pub mod exact;
+pub mod table;
+pub mod tuning;
 
 use avc_design::controller::{Controller, Status};
 use avc_design::spec::{IoSpec, LawForm};
@@ -42,6 +44,8 @@ pub enum ModelError {
     },
     #[error("coefficient bank: {0}")]
     Bank(String),
+    #[error("self-tuning: `{field}`: {reason}")]
+    Tuning { field: String, reason: String },
 }
 
 /// A word in flight: exact integer and its fraction-bit count.

@@ -28,7 +28,25 @@ pub const PORT_BASE_NAMES: &[&str] = &[
     "coef_pending",
     "coef_id",
     "design_id",
+    "member_select",
+    "member_load",
+    "member_active",
+    "member_invalid",
+    "auto_tune",
+    "frequency_estimate",
 ];
+
+/// The table's port widths (see [`crate::table::TableLayout`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct TablePorts {
+    pub select_width: u32,
+    pub active_width: u32,
+    /// The estimator and selector are built (`auto_tune`, `frequency_estimate`).
+    pub tuning: bool,
+}
+
+/// Bits of the `frequency_estimate` port: the zero-crossing sum (at most 8 x 255 samples).
+pub const ESTIMATE_WIDTH: u32 = 11;
 
 /// A top-level port: the interface the testbench and LabVIEW see.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
@@ -59,6 +77,8 @@ pub struct Interface {
     pub t0_samples: u64,
     /// Width of `coef_addr` when the coefficients live in a run-time bank (None: constants).
     pub bank_address_width: Option<u32>,
+    /// The on-chip coefficient table's ports (None: no table).
+    pub table: Option<TablePorts>,
 }
 
 impl Interface {
@@ -198,6 +218,20 @@ impl Interface {
                 p("coef_id", Dir::Output, 32, false, "CRC-32 of the active coefficient set (updates addresses + 1 clocks after it becomes active)"),
                 p("design_id", Dir::Output, 32, false, "identifies the plan and generator version this hardware was built from"),
             ]);
+        }
+        if let Some(t) = self.table {
+            ports.extend([
+                p("member_select", Dir::Input, t.select_width, false, "table member the host picks (members by ascending frequency, manifest: table)"),
+                p("member_load", Dir::Input, 1, false, "load member_select from the table into the shadow; it is committed when the load ends"),
+                p("member_active", Dir::Output, t.active_width, false, "table member of the active set (the member count: a set the host wrote)"),
+                p("member_invalid", Dir::Output, 1, false, "sticky: member_load with member_select beyond the table (ignored; cleared by rst)"),
+            ]);
+            if t.tuning {
+                ports.extend([
+                    p("auto_tune", Dir::Input, 1, false, "the on-chip selector picks the member nearest frequency_estimate"),
+                    p("frequency_estimate", Dir::Output, ESTIMATE_WIDTH, false, "samples per half_periods half periods of the disturbance estimate (0: none yet; manifest: table.tuning)"),
+                ]);
+            }
         }
         ports
     }

@@ -28,6 +28,7 @@ pub mod resources;
 pub mod rtl;
 pub mod schedule;
 pub mod scheduled;
+pub mod table;
 pub mod verilog;
 pub mod vhdl;
 pub mod wrap;
@@ -133,10 +134,32 @@ pub fn mul_timing(hw: &HardwareSpec) -> schedule::MulTiming {
 
 /// Builds and schedules the IR for `plan` on the multipliers of `hw`.
 pub fn build_ir(plan: &Plan, hw: &HardwareSpec) -> Result<Ir> {
-    let banked = hw.coefficient_bank == Some(avc_design::spec::CoefficientBank::WritePort);
+    build_ir_with(plan, hw, None)
+}
+
+/// As [`build_ir`], with the on-chip coefficient table of a `coefficient_bank = "table"` design.
+pub fn build_ir_with(
+    plan: &Plan,
+    hw: &HardwareSpec,
+    table: Option<&avc_plan::table::TablePlan>,
+) -> Result<Ir> {
+    let banked = hw.coefficient_bank.is_some_and(|b| b.is_run_time());
     let (mut interface, graph, coefficients) = lower_plan::build(plan, banked)?;
     let bank = banked.then(|| bank::BankLayout::of(plan));
     interface.bank_address_width = bank.as_ref().map(|b| b.address_width());
+    let table = match (table, &bank) {
+        (Some(t), Some(b)) => Some(table::TableLayout::of(
+            t,
+            b,
+            hw.block_rams.unwrap_or(DEFAULT_BLOCK_RAMS),
+        )?),
+        _ => None,
+    };
+    interface.table = table.as_ref().map(|t| interface::TablePorts {
+        select_width: t.select_width(),
+        active_width: t.active_width(),
+        tuning: t.tuning.is_some(),
+    });
     let timing = mul_timing(hw);
     // A multiplier that makes products in pieces accumulates whole sums of products too, and
     // the law's differences with their rounding.
@@ -161,6 +184,7 @@ pub fn build_ir(plan: &Plan, hw: &HardwareSpec) -> Result<Ir> {
         coefficients,
         dsp_operand_bits: (hw.multiplier_a_bits, hw.multiplier_b_bits),
         bank,
+        table,
     })
 }
 
@@ -176,9 +200,22 @@ pub fn lower(ir: Ir, target: Target) -> Result<Design> {
     })
 }
 
+/// Block RAMs of the default target (the PXI-7852R's Virtex-5 LX50: 48 RAMB36).
+pub const DEFAULT_BLOCK_RAMS: u32 = 48;
+
 /// Generates the design, failing if one sample does not fit in `sample_period_clocks`.
 pub fn generate(plan: &Plan, hw: &HardwareSpec, sample_period_clocks: u64) -> Result<Generated> {
-    let ir = build_ir(plan, hw)?;
+    generate_with(plan, hw, sample_period_clocks, None)
+}
+
+/// As [`generate`], with the coefficient table of a `coefficient_bank = "table"` design.
+pub fn generate_with(
+    plan: &Plan,
+    hw: &HardwareSpec,
+    sample_period_clocks: u64,
+    table: Option<&avc_plan::table::TablePlan>,
+) -> Result<Generated> {
+    let ir = build_ir_with(plan, hw, table)?;
     let needed = ir.schedule.min_sample_period();
     if needed > sample_period_clocks {
         let products = ir.graph.products();

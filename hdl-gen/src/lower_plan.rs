@@ -543,6 +543,7 @@ pub fn build_unpruned(plan: &Plan, bank: bool) -> Result<(Interface, Graph, Vec<
         dac_offset_code: plan.dac_offset_code,
         t0_samples: plan.t0_samples,
         bank_address_width: None,
+        table: None,
     };
     let graph = Graph {
         nodes: b.nodes,

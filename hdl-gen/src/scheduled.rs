@@ -17,4 +17,6 @@ pub struct Ir {
     pub dsp_operand_bits: (u32, u32),
     /// The run-time coefficient bank (None: the coefficients are constants in the logic).
     pub bank: Option<crate::bank::BankLayout>,
+    /// The on-chip table of every family member (None: no table).
+    pub table: Option<crate::table::TableLayout>,
 }

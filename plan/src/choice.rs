@@ -4,7 +4,7 @@ use crate::analysis::plan_in;
 use crate::format::Format;
 use crate::realization::Coordinates;
 use crate::{Coef, Plan, PlanError, PlanKind};
-use avc_design::spec::{CoefficientBank, Realization};
+use avc_design::spec::Realization;
 use avc_design::{Design, Spec};
 use serde::{Deserialize, Serialize};
 
@@ -231,7 +231,7 @@ impl Plan {
 
 /// The coordinates `hardware.realization` lets the plan consider, and why when it is one.
 fn candidates(spec: &Spec) -> (Vec<Coordinates>, Option<&'static str>) {
-    let bank = spec.coefficient_bank() == CoefficientBank::WritePort;
+    let bank = spec.coefficient_bank().is_run_time();
     match spec.hardware.realization {
         Realization::Auto if bank => (
             vec![Coordinates::Design],

@@ -53,6 +53,7 @@ pub mod one_word;
 pub mod peak_gain;
 pub mod realization;
 pub mod report;
+pub mod table;
 
 pub use analysis::plan;
 pub use choice::{

@@ -73,7 +73,8 @@ pub fn prepare(
         }
         Some(_) => (None, options.clone()),
     };
-    let rtl = RtlDesign::with_options(verilog, iface, plan, io, &options)?;
+    let mut rtl = RtlDesign::with_options(verilog, iface, plan, io, &options)?;
+    rtl.set_table(g.ir().table.as_ref().map(|t| t.plan.clone()));
     Ok(Prepared {
         rtl,
         storage,

@@ -113,6 +113,11 @@ pub struct ClockStimulus {
     /// Clock 0 is a reset (false: the run starts from the power-up state, which is the reset
     /// state, without any reset).
     first_reset: bool,
+    /// The coefficient table: its members and `member_select`'s width (0 members: no table).
+    table_members: u32,
+    select_width: u32,
+    /// `auto_tune` is high.
+    auto: bool,
 }
 
 impl ClockStimulus {
@@ -144,6 +149,55 @@ impl ClockStimulus {
             armed: false,
             strobe_after_reset: false,
             first_reset: true,
+            table_members: 0,
+            select_width: 0,
+            auto: false,
+        }
+    }
+
+    /// Also drives the coefficient table: `member_load` of a random member (sometimes one
+    /// beyond the table) at any clock, busy or not, restarts of a load in progress, and
+    /// segments with `auto_tune` high. A host load never overlaps a table load (its writes
+    /// would be ignored and the half-written set it then commits has no proof).
+    pub fn with_table(mut self, members: u32, select_width: u32) -> Self {
+        self.table_members = members;
+        self.select_width = select_width;
+        self
+    }
+
+    /// The table's inputs on an enabled clock, added to the host port's.
+    fn table_port(&mut self, reference: &ProtocolRef, port: &mut CoefPort) {
+        if self.table_members == 0 {
+            return;
+        }
+        let loading = reference
+            .bank()
+            .and_then(|b| b.table())
+            .is_some_and(|t| t.loading());
+        let host_busy = self.load.is_some() || self.commit_in.is_some() || port.we;
+        let range = 1u64 << self.select_width.min(16);
+        port.member_select = self.below(range) as u32;
+        if self.auto {
+            if self.one_in(60_000) {
+                self.auto = false;
+            }
+        } else if !host_busy && self.one_in(30_000) {
+            self.auto = true;
+        }
+        port.auto_tune = self.auto;
+        let start = !host_busy && !self.auto && self.dwell_left == 0 && self.one_in(1500);
+        let restart = loading && self.one_in(30);
+        if start || restart {
+            port.member_load = true;
+            // mostly members of the table, sometimes beyond it (ignored, flagged)
+            port.member_select = if self.one_in(6) {
+                self.below(range) as u32
+            } else {
+                self.below(self.table_members as u64) as u32
+            };
+            if start {
+                self.dwell_left = self.cps * (60 + self.below(240));
+            }
         }
     }
 
@@ -186,7 +240,12 @@ impl ClockStimulus {
         // their commits wait out the dwell after the previous switch.
         let just_applied = self.armed && reference.since_accept() == 0;
         let start = self.one_in(300) || (just_applied && self.one_in(2));
-        if self.load.is_none() && self.commit_in.is_none() && !pending && start {
+        let table_busy = self.auto
+            || reference
+                .bank()
+                .and_then(|b| b.table())
+                .is_some_and(|t| t.loading());
+        if self.load.is_none() && self.commit_in.is_none() && !pending && start && !table_busy {
             let image = self.next_image % self.images.len();
             self.next_image += 1;
             let mut order: Vec<u32> = (0..addresses).collect();
@@ -204,7 +263,7 @@ impl ClockStimulus {
                     we: true,
                     addr: a,
                     data: self.images[*image][a as usize],
-                    commit: false,
+                    ..CoefPort::default()
                 };
                 *pos += 1;
                 if *pos == order.len() {
@@ -247,6 +306,7 @@ impl ClockStimulus {
             }
         }
         self.armed = pending || port.commit;
+        self.table_port(reference, &mut port);
         port
     }
 
@@ -261,6 +321,9 @@ impl ClockStimulus {
             addr: self.below(addresses) as u32,
             data: self.rand() as u32,
             commit: self.one_in(8) && self.load.is_none(),
+            member_select: self.rand() as u32 & ((1u32 << self.select_width.min(16)) - 1),
+            member_load: self.table_members > 0 && self.one_in(4),
+            auto_tune: self.auto,
         }
     }
 
@@ -396,7 +459,13 @@ impl ClockStimulus {
         if !self.images.is_empty() && self.rst_left == 0 && clock > 0 {
             // resets aimed at the bank: while a commit is pending, and in the middle of a load
             let pending = reference.bank().is_some_and(|b| b.pending());
-            if (pending && self.one_in(8 * self.cps)) || (self.load.is_some() && self.one_in(2000))
+            let table_loading = reference
+                .bank()
+                .and_then(|b| b.table())
+                .is_some_and(|t| t.loading());
+            if (pending && self.one_in(8 * self.cps))
+                || (self.load.is_some() && self.one_in(2000))
+                || (table_loading && self.one_in(200))
             {
                 self.rst_left = 1;
             }

@@ -75,6 +75,16 @@ pub struct Coverage {
     pub commits_on_strobe: u64,
     pub resets_while_pending: u64,
     pub frozen_writes: u64,
+    /// The table: `member_load` on enabled clocks (while busy, while a load runs, beyond the
+    /// table), clocks with `auto_tune` high, loads the selector started, and member changes
+    /// of the active set.
+    pub member_loads: u64,
+    pub member_loads_while_busy: u64,
+    pub member_load_restarts: u64,
+    pub invalid_selects: u64,
+    pub auto_tune_clocks: u64,
+    pub auto_loads: u64,
+    pub member_changes: u64,
 }
 
 impl Coverage {
@@ -242,11 +252,22 @@ fn bank_difference(
     None
 }
 
+/// The table's members and `member_select` width (0, 0 without a table).
+fn table_shape(design: &RtlDesign) -> (u32, u32) {
+    design.table().map_or((0, 0), |t| {
+        let n = t.members.len();
+        (
+            n as u32,
+            (usize::BITS - n.saturating_sub(1).leading_zeros()).max(1),
+        )
+    })
+}
+
 /// Runs the clock-level lock-step as `opts` says; stops at the first difference.
 pub fn run_with(design: &RtlDesign, timing: Timing, opts: &ClockOptions) -> Result<ClockReport> {
     let (seed, clocks, images) = (opts.seed, opts.clocks, opts.images.clone());
     let plan = design.plan();
-    let mut reference = ProtocolRef::from_model(design.model_for_replay(), timing);
+    let mut reference = ProtocolRef::with_table(design.model_for_replay(), timing, design.table())?;
     let address_width = (32
         - images
             .first()
@@ -254,8 +275,10 @@ pub fn run_with(design: &RtlDesign, timing: Timing, opts: &ClockOptions) -> Resu
             .saturating_sub(1)
             .leading_zeros())
     .max(1);
+    let (members, select_width) = table_shape(design);
     let mut stim = ClockStimulus::new(seed, plan.m, plan.adc_min, plan.adc_max, &timing)
-        .with_bank(images, address_width);
+        .with_bank(images, address_width)
+        .with_table(members, select_width);
     let mut rtl = design.instantiate()?;
     let mut seen = rtl.clock_outputs()?;
     let mut internals = vec![0i64; rtl.sim().internal_signals().len()];
@@ -273,6 +296,10 @@ pub fn run_with(design: &RtlDesign, timing: Timing, opts: &ClockOptions) -> Resu
         let busy = reference.outputs().busy;
         let since = reference.since_accept();
         let pending_before = reference.bank().is_some_and(|b| b.pending());
+        let table_before = reference
+            .bank()
+            .and_then(|b| b.table())
+            .map(|t| (t.loading(), t.active_member()));
         rtl.clock(&inp)?;
         let applied_before = reference.bank().map(|b| b.active().to_vec());
         let edge = reference.clock(&inp)?;
@@ -284,6 +311,24 @@ pub fn run_with(design: &RtlDesign, timing: Timing, opts: &ClockOptions) -> Resu
         }
         if !inp.ce && !inp.rst {
             cov.frozen_writes += u64::from(inp.coef.we);
+        }
+        let table_after = reference
+            .bank()
+            .and_then(|b| b.table())
+            .map(|t| (t.loading(), t.active_member(), t.len()));
+        if let (Some((was_loading, was_member)), Some((loading, member, n)), true) =
+            (table_before, table_after, inp.ce && !inp.rst)
+        {
+            let c = inp.coef;
+            if c.member_load {
+                cov.member_loads += 1;
+                cov.member_loads_while_busy += u64::from(busy);
+                cov.member_load_restarts += u64::from(was_loading);
+                cov.invalid_selects += u64::from(c.member_select as usize >= n);
+            }
+            cov.auto_tune_clocks += u64::from(c.auto_tune);
+            cov.auto_loads += u64::from(!c.member_load && !was_loading && loading);
+            cov.member_changes += u64::from(member != was_member);
         }
         if inp.rst && pending_before {
             cov.resets_while_pending += 1;
@@ -388,7 +433,7 @@ pub fn write_vcd(
         .map_err(crate::error::io_err(format!("creating {}", dir.display())))?;
     let traced = design.traced()?;
     let plan = design.plan();
-    let mut reference = ProtocolRef::from_model(design.model_for_replay(), timing);
+    let mut reference = ProtocolRef::with_table(design.model_for_replay(), timing, design.table())?;
     let address_width = (32
         - opts
             .images
@@ -397,8 +442,10 @@ pub fn write_vcd(
             .saturating_sub(1)
             .leading_zeros())
     .max(1);
+    let (members, select_width) = table_shape(design);
     let mut stim = ClockStimulus::new(opts.seed, plan.m, plan.adc_min, plan.adc_max, &timing)
-        .with_bank(opts.images.clone(), address_width);
+        .with_bank(opts.images.clone(), address_width)
+        .with_table(members, select_width);
     let mut rtl = traced.instantiate()?;
     let path = dir.join(format!("{}-clock-{upto}.vcd", design.top()));
     let first = upto.saturating_sub(HISTORY as u64);

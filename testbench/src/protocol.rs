@@ -23,6 +23,7 @@ use crate::error::{Result, TbError};
 use avc_design::spec::IoSpec;
 use avc_plan::Plan;
 use fixed_model::bank::Bank;
+use fixed_model::table::{Table, TableInputs};
 use fixed_model::{CodeOutput, FixedModel};
 
 /// The input ports of one clock (sampled at its rising edge).
@@ -45,6 +46,19 @@ pub struct CoefPort {
     pub addr: u32,
     pub data: u32,
     pub commit: bool,
+    /// The table's ports (ignored by a design without a table).
+    pub member_select: u32,
+    pub member_load: bool,
+    pub auto_tune: bool,
+}
+
+/// The table's read-only ports after an edge.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TableOutputs {
+    pub member_active: u32,
+    pub member_invalid: bool,
+    /// None: a table without self-tuning.
+    pub frequency_estimate: Option<u16>,
 }
 
 /// The bank's read-only ports after an edge.
@@ -53,6 +67,8 @@ pub struct BankOutputs {
     pub pending: bool,
     pub coef_id: u32,
     pub design_id: u32,
+    /// Present when the design has a coefficient table.
+    pub table: Option<TableOutputs>,
 }
 
 /// Every output port after a rising edge.
@@ -110,6 +126,15 @@ impl ClockOutputs {
                 ("coef_id".to_string(), b.coef_id as i64),
                 ("design_id".to_string(), b.design_id as i64),
             ]);
+            if let Some(t) = b.table {
+                v.extend([
+                    ("member_active".to_string(), t.member_active as i64),
+                    ("member_invalid".to_string(), i64::from(t.member_invalid)),
+                ]);
+                if let Some(e) = t.frequency_estimate {
+                    v.push(("frequency_estimate".to_string(), e as i64));
+                }
+            }
         }
         v
     }
@@ -185,6 +210,21 @@ impl ProtocolRef {
         ProtocolRef::from_model(FixedModel::new(plan, io), timing)
     }
 
+    /// As [`ProtocolRef::from_model`], with the on-chip table of `table` (None: as from_model).
+    pub fn with_table(
+        model: FixedModel,
+        timing: Timing,
+        table: Option<&avc_plan::table::TablePlan>,
+    ) -> Result<ProtocolRef> {
+        let mut r = ProtocolRef::from_model(model, timing);
+        if let (Some(t), Some(_)) = (table, &r.bank) {
+            let t = Table::new(t).map_err(|e| TbError::Model(e.to_string()))?;
+            r.bank = Some(Bank::with_table(r.model.plan(), t));
+            r.reset();
+        }
+        Ok(r)
+    }
+
     /// As [`ProtocolRef::new`], around an existing model (it is reset).
     pub fn from_model(model: FixedModel, timing: Timing) -> ProtocolRef {
         let m = model.plan().m;
@@ -254,7 +294,23 @@ impl ProtocolRef {
         if let Some(b) = &mut self.bank {
             let c = inp.coef;
             let accepted = inp.sample && !was_busy;
-            if let Some(set) = b.clock(c.we.then_some((c.addr, c.data)), c.commit, accepted) {
+            let table_in = TableInputs {
+                select: c.member_select,
+                load: c.member_load,
+                auto_tune: c.auto_tune,
+            };
+            let set = b.clock_with(
+                c.we.then_some((c.addr, c.data)),
+                c.commit,
+                accepted,
+                &table_in,
+            );
+            if accepted {
+                // the estimator reads the state before this strobe's sample
+                let n = self.model.plan().n;
+                b.tune_step(self.model.xhat_raw()[n]);
+            }
+            if let Some(set) = set {
                 self.model
                     .load_coefficients(&set)
                     .map_err(|e| TbError::Model(e.to_string()))?;
@@ -300,6 +356,11 @@ impl ProtocolRef {
                 pending: b.pending(),
                 coef_id: b.coef_id(),
                 design_id: id,
+                table: b.table().map(|t| TableOutputs {
+                    member_active: t.active_member(),
+                    member_invalid: t.invalid(),
+                    frequency_estimate: t.tuner().map(|u| u.estimate()),
+                }),
             });
         }
     }

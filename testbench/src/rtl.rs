@@ -3,7 +3,7 @@
 use crate::build::{build, BuildOptions, BuiltLib};
 use crate::error::{Result, TbError};
 use crate::ports::TopInterface;
-use crate::protocol::{BankOutputs, ClockInputs, ClockOutputs};
+use crate::protocol::{BankOutputs, ClockInputs, ClockOutputs, TableOutputs};
 use crate::sim::{PortId, RtlSim};
 use crate::state::StateMap;
 use avc_design::controller::{Controller, Status};
@@ -20,6 +20,8 @@ pub struct RtlDesign {
     io: IoSpec,
     /// The state registers read after every sample, when built with them.
     state: Option<StateMap>,
+    /// The on-chip coefficient table the clock-level reference models (None: no table).
+    table: Option<avc_plan::table::TablePlan>,
 }
 
 impl RtlDesign {
@@ -43,7 +45,18 @@ impl RtlDesign {
             plan: plan.clone(),
             io: io.clone(),
             state: None,
+            table: None,
         })
+    }
+
+    /// The design's on-chip coefficient table, for the clock-level reference (the generated
+    /// design's `ir().table`; None for a design without one).
+    pub fn set_table(&mut self, table: Option<avc_plan::table::TablePlan>) {
+        self.table = table;
+    }
+
+    pub fn table(&self) -> Option<&avc_plan::table::TablePlan> {
+        self.table.as_ref()
     }
 
     /// As [`RtlDesign::with_options`], built so that the registers of `state` can be read
@@ -97,6 +110,7 @@ impl RtlDesign {
             plan: self.plan.clone(),
             io: self.io.clone(),
             state: self.state.clone(),
+            table: self.table.clone(),
         })
     }
 
@@ -151,6 +165,37 @@ struct BankPorts {
     pending: PortId,
     coef_id: PortId,
     design_id: PortId,
+    table: Option<TablePortIds>,
+}
+
+/// Port ids of the coefficient table.
+#[derive(Debug, Clone, Copy)]
+struct TablePortIds {
+    select: PortId,
+    load: PortId,
+    active: PortId,
+    invalid: PortId,
+    /// auto_tune and frequency_estimate, with self-tuning.
+    tuning: Option<(PortId, PortId)>,
+}
+
+impl TablePortIds {
+    fn of(sim: &RtlSim) -> Result<Option<TablePortIds>> {
+        if sim.port("member_select").is_err() {
+            return Ok(None);
+        }
+        let tuning = match sim.port("auto_tune") {
+            Ok(a) => Some((a, sim.port("frequency_estimate")?)),
+            Err(_) => None,
+        };
+        Ok(Some(TablePortIds {
+            select: sim.port("member_select")?,
+            load: sim.port("member_load")?,
+            active: sim.port("member_active")?,
+            invalid: sim.port("member_invalid")?,
+            tuning,
+        }))
+    }
 }
 
 impl BankPorts {
@@ -166,6 +211,7 @@ impl BankPorts {
             pending: sim.port("coef_pending")?,
             coef_id: sim.port("coef_id")?,
             design_id: sim.port("design_id")?,
+            table: TablePortIds::of(sim)?,
         }))
     }
 }
@@ -350,6 +396,13 @@ impl RtlPorts {
             self.set(b.addr, c.addr as i64)?;
             self.set(b.data, c.data as i64)?;
             self.set(b.commit, i64::from(c.commit))?;
+            if let Some(t) = b.table {
+                self.set(t.select, c.member_select as i64)?;
+                self.set(t.load, i64::from(c.member_load))?;
+                if let Some((auto, _)) = t.tuning {
+                    self.set(auto, i64::from(c.auto_tune))?;
+                }
+            }
         }
         self.sim.tick();
         Ok(())
@@ -391,6 +444,11 @@ impl RtlPorts {
             pending: self.sim.get_port(b.pending) != 0,
             coef_id: self.sim.get_port(b.coef_id) as u32,
             design_id: self.sim.get_port(b.design_id) as u32,
+            table: b.table.map(|t| TableOutputs {
+                member_active: self.sim.get_port(t.active) as u32,
+                member_invalid: self.sim.get_port(t.invalid) != 0,
+                frequency_estimate: t.tuning.map(|(_, e)| self.sim.get_port(e) as u16),
+            }),
         })
     }
 

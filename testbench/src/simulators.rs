@@ -293,6 +293,7 @@ fn verilator(design: &RtlDesign, v: &Vectors) -> Result<SimReport> {
                     addr: c[1] as u32,
                     data: c[2] as u32,
                     commit: c[3] != 0,
+                    ..Default::default()
                 }
             } else {
                 crate::protocol::CoefPort::default()

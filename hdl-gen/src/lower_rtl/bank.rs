@@ -116,6 +116,12 @@ impl Lowering<'_> {
             self.set("coef_crc", ones32.clone())?,
             self.set("coef_id", Expr::konst(32, bank.reset_id as i128))?,
         ]);
+        let table = self.table_layout().cloned();
+        if let Some(t) = &table {
+            let reset_code = Expr::decimal(t.active_width(), t.reset as i128);
+            reset.push(self.set("tab_shadow_member", reset_code.clone())?);
+            reset.push(self.set("member_active", reset_code)?);
+        }
 
         // Host writes: one 32-bit part of one word per clock.
         let parts = bank.parts();
@@ -153,12 +159,24 @@ impl Lowering<'_> {
                 )),
             );
         }
+        let mut host_write = vec![Stmt::Case {
+            on: self.named("coef_addr")?,
+            arms: write_arms,
+        }];
+        if let Some(t) = &table {
+            // A load owns the shadow until its last word: host writes meanwhile are ignored.
+            we = Expr::And(
+                boxed(we),
+                boxed(Expr::Not(boxed(self.named("tab_loading")?))),
+            );
+            host_write.push(self.set(
+                "tab_shadow_member",
+                Expr::decimal(t.active_width(), t.host_code() as i128),
+            )?);
+        }
         let write = Stmt::If {
             cond: we,
-            then: vec![Stmt::Case {
-                on: self.named("coef_addr")?,
-                arms: write_arms,
-            }],
+            then: host_write,
             otherwise: vec![],
         };
 
@@ -169,6 +187,9 @@ impl Lowering<'_> {
                 &format!("coef_active{k}"),
                 self.named(&format!("coef_shadow{k}"))?,
             )?);
+        }
+        if table.is_some() {
+            apply.push(self.set("member_active", self.named("tab_shadow_member")?)?);
         }
         apply.extend([
             self.set("coef_pending", Expr::bit(false))?,
@@ -240,21 +261,27 @@ impl Lowering<'_> {
             boxed(self.named("sample")?),
             boxed(Expr::Not(boxed(self.named("busy")?))),
         );
-        let applies = Expr::And(
+        let mut applies = Expr::And(
             boxed(accepted),
             boxed(Expr::Or(
                 boxed(self.named("coef_pending")?),
                 boxed(self.named("coef_commit")?),
             )),
         );
-        let enabled = vec![
-            write,
-            Stmt::If {
-                cond: applies,
-                then: apply,
-                otherwise: walk,
-            },
-        ];
+        if table.is_some() {
+            // No set is applied while a load is half way through the shadow.
+            applies = Expr::And(
+                boxed(applies),
+                boxed(Expr::Not(boxed(self.named("tab_loading")?))),
+            );
+        }
+        let mut enabled = vec![write];
+        enabled.extend(self.table_shadow_writes()?);
+        enabled.extend([Stmt::If {
+            cond: applies,
+            then: apply,
+            otherwise: walk,
+        }]);
         self.body.push(Item::Process(Process {
             kind: ProcessKind::Clocked,
             body: vec![

@@ -32,6 +32,8 @@ mod datapath;
 mod microcode;
 mod pieces;
 mod power_up;
+mod table;
+mod tuning;
 use crate::scheduled::Ir;
 use std::collections::HashMap;
 
@@ -47,6 +49,8 @@ pub enum RegGroup {
     Coefficients,
     /// The microcode ROM's output register (inside a block RAM after synthesis).
     Microcode,
+    /// The self-tuning estimator and selector.
+    Tuning,
 }
 
 /// The lowered module and the group of each register.
@@ -90,11 +94,15 @@ pub fn lower(ir: &Ir) -> Result<Lowered> {
     let mut l = Lowering::new(ir)?;
     l.declare_state()?;
     l.declare_bank()?;
+    l.declare_table()?;
+    l.declare_tuning()?;
     l.operations()?;
     l.multipliers()?;
     l.register_writes()?;
     l.control()?;
     l.bank()?;
+    l.table()?;
+    l.tuning()?;
     l.microcode()?;
     let mut module = Module {
         name: ir.interface.module.clone(),
