@@ -113,13 +113,15 @@ pub fn validate(spec: &Spec) -> Result<()> {
     let freqs =
         match member_frequencies(spec)? {
             Some(f) if f.len() >= 2 => f,
-            Some(f) => return Err(field(
-                "hardware.self_tuning",
-                format!(
+            Some(f) => {
+                return Err(field(
+                    "hardware.self_tuning",
+                    format!(
                     "auto_tune needs a family of at least 2 members to pick from; this one has {}",
                     f.len()
                 ),
-            )),
+                ))
+            }
             None => return Err(field(
                 "hardware.self_tuning",
                 "the estimator measures one frequency: every family member must have exactly one",

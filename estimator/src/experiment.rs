@@ -99,7 +99,7 @@ impl Tracker {
         let (tracker, table) = match kind {
             Kind::ZeroCrossingXi | Kind::ZeroCrossingY => {
                 let y = kind == Kind::ZeroCrossingY;
-                ZeroCrossing::check_family(family)?;
+                crate::zero_crossing::check_family(family)?;
                 let zc = ZeroCrossing::new(if y { t.schmitt_y } else { t.schmitt_xi }, t.halves)?;
                 let table = SelectorTable::new(family, t.hysteresis_hz, t.settle_samples, |g| {
                     zc.key_at(fs, g)

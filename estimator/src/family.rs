@@ -101,3 +101,10 @@ impl Family {
             .count()
     }
 }
+
+/// The selector's table is built from the members' frequencies.
+impl AsRef<[f64]> for Family {
+    fn as_ref(&self) -> &[f64] {
+        &self.frequencies_hz
+    }
+}

@@ -138,38 +138,27 @@ pub use zero_crossing::ZeroCrossing;
 use avc_plan::Plan;
 
 /// The estimators' input words are signed 18 bits (a DSP48E's B port).
-pub const INPUT_BITS: u32 = 18;
+pub const INPUT_BITS: u32 = fixed_model::tuning::INPUT_BITS;
 
 /// Bits of gain the tap takes beyond the proven bound: the bound covers the ADC's full scale,
 /// the disturbance at 0.05-0.2 V and its start-up transient stay within 1/32 of it (measured:
 /// the largest tap word in the comparison is reported beside it), and the tap saturates.
-pub const TAP_GAIN_BITS: u32 = 5;
+pub const TAP_GAIN_BITS: u32 = avc_plan::table::TAP_GAIN_BITS;
 
 /// The right shift that brings the exosystem pair's proven bound into [`INPUT_BITS`] with
-/// [`TAP_GAIN_BITS`] of gain (the tap saturates beyond): the same for both words (a different
-/// shift per word would turn the circle into an ellipse).
+/// [`TAP_GAIN_BITS`] of gain (the tap saturates beyond): the same for both words.
 pub fn exosystem_shift(plan: &Plan) -> u32 {
-    let bits = |i: usize| {
-        let s = &plan.xhat[i];
-        let max_raw = (s.bound * (s.format.frac() as f64).exp2()).ceil() as i128;
-        avc_plan::format::unsigned_bits(max_raw.max(1))
-    };
-    let need = bits(plan.n).max(bits(plan.n + 1));
-    need.saturating_sub(INPUT_BITS - 1 + TAP_GAIN_BITS)
+    avc_plan::table::exosystem_shift(plan)
 }
 
 /// The tap's shift for hardware running every member of a family: the largest member's (the
-/// shift is a wire in the hardware, fixed for all members; their proven bounds differ).
+/// hardware's table takes the same, `avc_plan::table`).
 pub fn family_exosystem_shift(plans: &[Plan]) -> u32 {
-    plans.iter().map(exosystem_shift).max().unwrap_or(0)
+    let refs: Vec<&Plan> = plans.iter().collect();
+    avc_plan::table::family_exosystem_shift(&refs)
 }
 
-/// Saturates a word to [`INPUT_BITS`] signed (the proven bound makes this a no-op in steady
-/// state; across a member switch the state is not proven, so the tap saturates).
-pub fn saturate_input(x: i128) -> i64 {
-    let lim = (1i128 << (INPUT_BITS - 1)) - 1;
-    x.clamp(-lim, lim) as i64
-}
+pub use fixed_model::tuning::saturate_input;
 
 /// The exosystem estimate pair of the model's state, shifted by `shift` (arithmetic) and
 /// saturated to [`INPUT_BITS`].

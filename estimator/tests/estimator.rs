@@ -240,7 +240,7 @@ fn the_estimators_are_deterministic_integer_machines() {
 fn bad_settings_are_refused_with_the_field() {
     let fam = family();
     let key = |hz: f64| (hz * 16.0).ceil() as i64;
-    let msg = |r: avc_estimator::Result<SelectorTable>| r.unwrap_err().to_string();
+    let msg = |r: Result<SelectorTable, fixed_model::ModelError>| r.unwrap_err().to_string();
     assert!(msg(SelectorTable::new(&fam, 0.0, 40, key)).contains("`hysteresis_hz`"));
     assert!(msg(SelectorTable::new(&fam, 0.25, 40, key)).contains("`hysteresis_hz`"));
     assert!(msg(SelectorTable::new(&fam, 0.1, 0, key)).contains("`settle_samples`"));
@@ -255,12 +255,14 @@ fn bad_settings_are_refused_with_the_field() {
     assert!(Family::new(vec![15.0, 14.0], FS).is_err());
     assert!(Family::new(vec![15.0, 200.0], FS).is_err());
     let fast = Family::new(vec![8.0, 8.5], 10_000.0).unwrap();
-    let e = ZeroCrossing::check_family(&fast).unwrap_err().to_string();
+    let e = avc_estimator::zero_crossing::check_family(&fast)
+        .unwrap_err()
+        .to_string();
     assert!(
         e.contains("`family.frequencies_hz`") && e.contains("625.0 samples"),
         "{e}"
     );
-    assert!(ZeroCrossing::check_family(&fam).is_ok());
+    assert!(avc_estimator::zero_crossing::check_family(&fam).is_ok());
     assert!(ZeroCrossing::new(0, 3)
         .unwrap_err()
         .to_string()
