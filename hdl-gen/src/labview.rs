@@ -318,8 +318,27 @@ impl Backend for IpinNotesBackend {
             let _ = writeln!(o, "4. After the last word, pulse `coef_commit` for one iteration. The whole set becomes active at the next accepted `sample` strobe (`coef_pending` is true until then), so no sample mixes two sets; `coef_id` shows the new set's CRC-32 {} clocks later. Commit only a complete image: a partial set has no proof.", b.addresses + 1);
             let _ = writeln!(o, "5. Retune at most every few hundred samples (a frequency change, not every sample): the family's one bit of switch headroom is measured with switches at least 200 samples apart.");
         }
+        if let Some(t) = &d.ir.table {
+            ipin_table(&mut o, t, &entity);
+        }
         let _ = writeln!(o, "\nNot checked here: the ISE 14.7 compile itself. The VHDL is analysed with GHDL (`--std=93`) and run bit for bit against the fixed-point model by the tool's tests.");
         Ok(o)
+    }
+}
+
+/// The IPIN.md section of the on-chip table and the self-tuning selector.
+fn ipin_table(o: &mut String, t: &crate::table::TableLayout, entity: &str) {
+    let n = t.members.len();
+    let _ = writeln!(o, "\n## The coefficient table and self-tuning\n");
+    let _ = writeln!(o, "Every family member's image is stored on chip ({n} members by ascending frequency, `{entity}.json`, `table.members`; {} block RAM(s)). Member {} ({}) is active after reset.\n", t.block_rams, t.reset, t.members[t.reset].label);
+    let _ = writeln!(o, "- Pulse `member_load` for one iteration with `member_select` = k: the core copies member k into the shadow ({} clocks, one word per enabled clock) and commits it; it becomes active at the next accepted `sample` strobe as a host commit does, so no sample mixes two members. `member_active` shows the active set's member ({n}: a set the host wrote through `coef_we`), `coef_id` its CRC-32. Loads may come at any clock, also while `busy`; a new `member_load` restarts a load in progress.", t.addresses + 1);
+    let _ = writeln!(
+        o,
+        "- While a load runs, host writes (`coef_we`) are ignored and no set is applied."
+    );
+    let _ = writeln!(o, "- `member_select` of {n} or more with `member_load`: ignored (nothing is loaded) and the sticky `member_invalid` is set (cleared by `rst`).");
+    if let Some(u) = &t.tuning {
+        let _ = writeln!(o, "- `auto_tune` true: the core picks the member itself. Once per accepted strobe it reads the observer's disturbance estimate (the exosystem state, shifted right by {} and saturated to 18 bits), low-passes it (two shift-and-add sections), and counts samples between its zero crossings (Schmitt thresholds +-{}) over the last {} half periods: `frequency_estimate` is that count (0 while there is none), so the disturbance frequency is {} x fs / (2 x `frequency_estimate`) = {:.0} / `frequency_estimate` Hz at fs = {} Hz. It switches to the nearest member once the estimate has been past the midpoint to it by {} Hz for {} samples, and loads it as `member_load` does. `member_load` from the host takes precedence on its clock.", u.shift, u.schmitt, u.half_periods, u.half_periods, u.half_periods as f64 * u.sample_rate_hz / 2.0, u.sample_rate_hz, u.hysteresis_hz, u.settle_samples);
     }
 }
 

@@ -170,6 +170,35 @@ pub fn manifest(d: &Design) -> Value {
     if res.microcode_bits > 0 {
         m["registers"]["microcode_bits"] = json!(res.microcode_bits);
     }
+    if let Some(t) = &ir.table {
+        m["registers"]["tuning_bits"] = json!(res.tuning_bits);
+        m["table"] = json!({
+            "members": t.members.iter().enumerate().map(|(k, e)| json!({
+                "index": k,
+                "label": e.label,
+                "frequencies_hz": t.plan.members[k].frequencies_hz,
+                "rom_base": e.base,
+                "coef_id": e.coef_id,
+            })).collect::<Vec<_>>(),
+            "reset_member": t.reset,
+            "host_member_code": t.host_code(),
+            "rom_words": t.words.len(),
+            "block_rams": t.block_rams,
+            "tuning": t.tuning.as_ref().map(|u| json!({
+                "estimator": "zero crossings of xhat[n] (shifted, saturated to 18 bits, two prefilter sections)",
+                "frequency_estimate_format": format!("unsigned {} bits: samples per {} half periods; f = {} fs / (2 frequency_estimate), 0 = no estimate", crate::interface::ESTIMATE_WIDTH, u.half_periods, u.half_periods),
+                "tap_shift": u.shift,
+                "schmitt": u.schmitt,
+                "half_periods": u.half_periods,
+                "settle_samples": u.settle_samples,
+                "hysteresis_hz": u.hysteresis_hz,
+                "sample_rate_hz": u.sample_rate_hz,
+                "boundary_keys": u.boundary,
+                "up_keys": u.up,
+                "down_keys": u.down,
+            })),
+        });
+    }
     if let Some(b) = bank {
         m["bank"] = b;
         m["registers"]["coefficient_bank_bits"] = json!(res.coefficient_bank_bits);

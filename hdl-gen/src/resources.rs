@@ -23,6 +23,8 @@ pub struct Resources {
     pub coefficient_bank_bits: u64,
     /// The microcode ROM's output words (a block RAM's output register after synthesis).
     pub microcode_bits: u64,
+    /// The self-tuning estimator and selector (0 without one).
+    pub tuning_bits: u64,
     /// Fabric operations by kind.
     pub fabric_ops: BTreeMap<String, usize>,
 }
@@ -76,6 +78,7 @@ impl Resources {
             control_bits: group(RegGroup::Sequencing) + outputs,
             coefficient_bank_bits: group(RegGroup::Coefficients),
             microcode_bits: group(RegGroup::Microcode),
+            tuning_bits: group(RegGroup::Tuning),
             fabric_ops,
         }
     }
@@ -88,6 +91,7 @@ impl Resources {
             + self.control_bits
             + self.coefficient_bank_bits
             + self.microcode_bits
+            + self.tuning_bits
     }
 }
 

@@ -74,7 +74,7 @@ pub fn prepare(
         Some(_) => (None, options.clone()),
     };
     let mut rtl = RtlDesign::with_options(verilog, iface, plan, io, &options)?;
-    rtl.set_table(g.ir().table.as_ref().map(|t| t.plan.clone()));
+    rtl.set_table(crate::rtl::table_of(g));
     Ok(Prepared {
         rtl,
         storage,

@@ -68,6 +68,8 @@ enum AdcKind {
     Uniform,
     Extremes,
     Small,
+    /// A sinusoid of `sine_period` clocks (with a table: the estimator's input).
+    Sine,
 }
 
 /// A deterministic per-clock stimulus (same seed, same inputs), steered by the reference's
@@ -118,6 +120,11 @@ pub struct ClockStimulus {
     select_width: u32,
     /// `auto_tune` is high.
     auto: bool,
+    /// Table loads (true) or host loads (false) start in this phase: they never overlap.
+    table_phase: bool,
+    /// Period (clocks) and amplitude (codes) of a sine segment.
+    sine_period: f64,
+    sine_amplitude: f64,
 }
 
 impl ClockStimulus {
@@ -152,6 +159,9 @@ impl ClockStimulus {
             table_members: 0,
             select_width: 0,
             auto: false,
+            table_phase: false,
+            sine_period: 1.0,
+            sine_amplitude: 0.0,
         }
     }
 
@@ -175,6 +185,9 @@ impl ClockStimulus {
             .and_then(|b| b.table())
             .is_some_and(|t| t.loading());
         let host_busy = self.load.is_some() || self.commit_in.is_some() || port.we;
+        if !loading && self.one_in(40_000) {
+            self.table_phase = !self.table_phase;
+        }
         let range = 1u64 << self.select_width.min(16);
         port.member_select = self.below(range) as u32;
         if self.auto {
@@ -185,7 +198,7 @@ impl ClockStimulus {
             self.auto = true;
         }
         port.auto_tune = self.auto;
-        let start = !host_busy && !self.auto && self.dwell_left == 0 && self.one_in(1500);
+        let start = self.table_phase && !host_busy && !self.auto && self.one_in(1500);
         let restart = loading && self.one_in(30);
         if start || restart {
             port.member_load = true;
@@ -195,9 +208,6 @@ impl ClockStimulus {
             } else {
                 self.below(self.table_members as u64) as u32
             };
-            if start {
-                self.dwell_left = self.cps * (60 + self.below(240));
-            }
         }
     }
 
@@ -241,6 +251,7 @@ impl ClockStimulus {
         let just_applied = self.armed && reference.since_accept() == 0;
         let start = self.one_in(300) || (just_applied && self.one_in(2));
         let table_busy = self.auto
+            || self.table_phase
             || reference
                 .bank()
                 .and_then(|b| b.table())
@@ -370,6 +381,21 @@ impl ClockStimulus {
             1 => AdcKind::Extremes,
             _ => AdcKind::Small,
         };
+        if self.table_members > 0 && self.one_in(2) {
+            // a disturbance of 7-21 Hz at 1 kHz strobes, long enough for the estimator to
+            // settle, with regular strobes (and ce bursts half the time)
+            self.adc_kind = AdcKind::Sine;
+            let hz = 7.0 + 14.0 * self.below(1000) as f64 / 1000.0;
+            self.sine_period = (self.cps + 1) as f64 * 1000.0 / hz;
+            self.sine_amplitude = (500 + self.below(20_000)) as f64;
+            self.segment_left = 100_000 + self.below(200_000);
+            self.mode = if self.one_in(2) {
+                Mode::MinSpacing
+            } else {
+                Mode::BusyOffsets
+            };
+            self.perturb = self.one_in(2);
+        }
         // mostly enabled, so phi runs through t0 and decays
         if self.below(10) < 8 {
             self.enable = true;
@@ -387,6 +413,10 @@ impl ClockStimulus {
                 _ => hi - 1,
             },
             AdcKind::Small => (self.below(4001) as i64 - 2000).clamp(lo, hi),
+            AdcKind::Sine => {
+                let phase = std::f64::consts::TAU * self.clock as f64 / self.sine_period;
+                ((self.sine_amplitude * phase.sin()).round() as i64).clamp(lo, hi)
+            }
         }
     }
 

@@ -642,7 +642,10 @@ impl RtlDesign {
     ) -> Result<RtlDesign> {
         let iface = interface_of(generated);
         let netlist = crate::vhdl::vhdl_to_verilog(generated.vhdl(), &iface.top, work)?;
-        RtlDesign::with_options(&netlist, iface, plan, io, &BuildOptions::tool_netlist())
+        let mut d =
+            RtlDesign::with_options(&netlist, iface, plan, io, &BuildOptions::tool_netlist())?;
+        d.set_table(table_of(generated));
+        Ok(d)
     }
 
     /// Builds the Verilog a generation already printed (no second generation).
@@ -651,7 +654,9 @@ impl RtlDesign {
         plan: &Plan,
         io: &IoSpec,
     ) -> Result<RtlDesign> {
-        RtlDesign::new(generated.verilog(), interface_of(generated), plan, io)
+        let mut d = RtlDesign::new(generated.verilog(), interface_of(generated), plan, io)?;
+        d.set_table(table_of(generated));
+        Ok(d)
     }
 
     /// As [`RtlDesign::from_generated`], built to read the design's state registers
@@ -661,13 +666,20 @@ impl RtlDesign {
         plan: &Plan,
         io: &IoSpec,
     ) -> Result<RtlDesign> {
-        RtlDesign::with_state(
+        let mut d = RtlDesign::with_state(
             generated.verilog(),
             interface_of(generated),
             plan,
             io,
             &BuildOptions::default(),
             StateMap::of_generated(generated, plan)?,
-        )
+        )?;
+        d.set_table(table_of(generated));
+        Ok(d)
     }
+}
+
+/// The table plan a generation was built from (None: no table).
+pub fn table_of(generated: &hdl_gen::Generated) -> Option<avc_plan::table::TablePlan> {
+    generated.ir().table.as_ref().map(|t| t.plan.clone())
 }

@@ -1,0 +1,87 @@
+//! The on-chip coefficient table under Verilator: host member loads at any clock (busy, mid-load, beyond the table), auto_tune segments with the hardware estimator and selector, every port compared on every clock with the clock-level reference (Verilog and VHDL).
+
+use avc_design::spec::CoefficientBank;
+use avc_design::Spec;
+use fixed_model::bank;
+use testbench::lockstep_clock;
+use testbench::protocol::Timing;
+use testbench::rtl::RtlDesign;
+
+fn table_spec() -> Spec {
+    let path = format!(
+        "{}/../examples/paper-frequency-steps.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(path).expect("example");
+    let text = text.replace("[hardware]\n", "[hardware]\ncoefficient_bank = \"table\"\n");
+    Spec::from_toml(&text).expect("valid")
+}
+
+/// The generated table design, the family's host images, and the reference timing.
+fn table_design(vhdl: bool) -> (RtlDesign, Vec<Vec<u32>>, Timing) {
+    let spec = table_spec();
+    assert_eq!(spec.coefficient_bank(), CoefficientBank::Table);
+    let fp = avc_plan::family::plan_spec(&spec).expect("family plan");
+    let table = avc_plan::table::table_plan(&spec, &fp)
+        .expect("table plan")
+        .expect("a table");
+    assert_eq!(table.members.len(), 25);
+    assert!(table.tuning.is_some());
+    let hw = fp.hardware();
+    let mut hws = spec.hardware.clone();
+    hws.coefficient_bank = Some(spec.coefficient_bank());
+    let g = hdl_gen::generate_with(hw, &hws, spec.sample_period_clocks(), Some(&table))
+        .expect("generates");
+    let layout = bank::layout(hw);
+    let images: Vec<Vec<u32>> = fp
+        .members
+        .iter()
+        .map(|m| bank::image(&layout, &bank::raw_words(&m.plan)))
+        .collect();
+    // The generator's table words are the model's own images of the members, in order.
+    let gt = g.ir().table.as_ref().expect("a table");
+    for (k, m) in table.members.iter().enumerate() {
+        let base = gt.members[k].base as usize;
+        let own = bank::image(&layout, &m.raws);
+        assert_eq!(
+            &gt.words[base..base + own.len()],
+            own.as_slice(),
+            "member {k}"
+        );
+        assert_eq!(gt.members[k].coef_id, bank::coef_id(&layout, &m.raws));
+    }
+    let rtl = if vhdl {
+        let work = std::env::temp_dir().join("avc-ghdl-table");
+        RtlDesign::from_generated_vhdl(&g, hw, &spec.io, &work).expect("VHDL builds")
+    } else {
+        RtlDesign::from_generated(&g, hw, &spec.io).expect("Verilog builds")
+    };
+    (rtl, images, Timing::of_generated(&g, hw))
+}
+
+fn clock_lockstep(vhdl: bool, clocks: u64) {
+    let (rtl, images, timing) = table_design(vhdl);
+    let r = lockstep_clock::run_with_bank(&rtl, timing, 7, clocks, images).expect("runs");
+    if let Some(m) = &r.mismatch {
+        panic!("{m}");
+    }
+    let c = &r.coverage;
+    println!("{c:?}");
+    assert!(c.member_loads >= 20, "{c:?}");
+    assert!(c.member_loads_while_busy >= 5, "{c:?}");
+    assert!(c.member_load_restarts >= 1, "{c:?}");
+    assert!(c.invalid_selects >= 1, "{c:?}");
+    assert!(c.auto_tune_clocks >= clocks / 10, "{c:?}");
+    assert!(c.auto_loads >= 5 && c.member_changes >= 10, "{c:?}");
+    assert!(c.sets_applied >= 10 && c.commits_while_busy >= 5, "{c:?}");
+}
+
+#[test]
+fn the_verilog_table_follows_the_reference_on_every_clock() {
+    clock_lockstep(false, 2_000_000);
+}
+
+#[test]
+fn the_vhdl_table_follows_the_reference_on_every_clock() {
+    clock_lockstep(true, 1_000_000);
+}
