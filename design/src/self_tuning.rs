@@ -64,16 +64,24 @@ fn field(name: &str, reason: impl Into<String>) -> DesignError {
     }
 }
 
-/// The single frequencies of the family's members, ascending (None: some member has several).
+/// The single frequencies of the family's members (the spec's own and the `[family]`'s),
+/// ascending and distinct (None: some member has several). Reads the sets only: the members
+/// are validated as specs of their own elsewhere (this runs inside that validation).
 pub fn member_frequencies(spec: &Spec) -> Result<Option<Vec<f64>>> {
+    let own = &spec.disturbance.frequencies_hz;
+    let mut sets = vec![own.clone()];
+    if let Some(family) = &spec.family {
+        sets.extend(family.frequency_sets(own.len())?);
+    }
     let mut f = Vec::new();
-    for m in spec.family_members()? {
-        match m.frequencies_hz.as_slice() {
+    for set in sets {
+        match set.as_slice() {
             [hz] => f.push(*hz),
             _ => return Ok(None),
         }
     }
     f.sort_by(f64::total_cmp);
+    f.dedup_by(|a, b| (*a - *b).abs() <= 1e-9 * a.abs().max(1.0));
     Ok(Some(f))
 }
 
