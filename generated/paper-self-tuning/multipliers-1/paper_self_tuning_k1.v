@@ -1972,6 +1972,8 @@ module paper_self_tuning_k1 (
     //      every sample is computed with one whole set; coef_id is the CRC-32 of the
     //      active set's image, walked one address per enabled clock after it changes
     wire [31:0] coef_crc_next = {((((((((((((((((((((((((coef_crc[0] ^ coef_crc[1]) ^ coef_crc[2]) ^ coef_crc[3]) ^ coef_crc[5]) ^ coef_crc[6]) ^ coef_crc[7]) ^ coef_crc[15]) ^ coef_crc[19]) ^ coef_crc[21]) ^ coef_crc[22]) ^ coef_crc[25]) ^ coef_crc[31]) ^ coef_walk_word[0]) ^ coef_walk_word[1]) ^ coef_walk_word[2]) ^ coef_walk_word[3]) ^ coef_walk_word[5]) ^ coef_walk_word[6]) ^ coef_walk_word[7]) ^ coef_walk_word[15]) ^ coef_walk_word[19]) ^ coef_walk_word[21]) ^ coef_walk_word[22]) ^ coef_walk_word[25]) ^ coef_walk_word[31], ((((((((((((((((((((((((coef_crc[3] ^ coef_crc[4]) ^ coef_crc[7]) ^ coef_crc[14]) ^ coef_crc[15]) ^ coef_crc[18]) ^ coef_crc[19]) ^ coef_crc[20]) ^ coef_crc[22]) ^ coef_crc[24]) ^ coef_crc[25]) ^ coef_crc[30]) ^ coef_crc[31]) ^ coef_walk_word[3]) ^ coef_walk_word[4]) ^ coef_walk_word[7]) ^ coef_walk_word[14]) ^ coef_walk_word[15]) ^ coef_walk_word[18]) ^ coef_walk_word[19]) ^ coef_walk_word[20]) ^ coef_walk_word[22]) ^ coef_walk_word[24]) ^ coef_walk_word[25]) ^ coef_walk_word[30]) ^ coef_walk_word[31], ((((((((((((((((((((((((((((((coef_crc[0] ^ coef_crc[1]) ^ coef_crc[5]) ^ coef_crc[7]) ^ coef_crc[13]) ^ coef_crc[14]) ^ coef_crc[15]) ^ coef_crc[17]) ^ coef_crc[18]) ^ coef_crc[22]) ^ coef_crc[23]) ^ coef_crc[24]) ^ coef_crc[25]) ^ coef_crc[29]) ^ coef_crc[30]) ^ coef_crc[31]) ^ coef_walk_word[0]) ^ coef_walk_word[1]) ^ coef_walk_word[5]) ^ coef_walk_word[7]) ^ coef_walk_word[13]) ^ coef_walk_word[14]) ^ coef_walk_word[15]) ^ coef_walk_word[17]) ^ coef_walk_word[18]) ^ coef_walk_word[22]) ^ coef_walk_word[23]) ^ coef_walk_word[24]) ^ coef_walk_word[25]) ^ coef_walk_word[29]) ^ coef_walk_word[30]) ^ coef_walk_word[31], ((((((((((((((((((((((((((((coef_crc[0] ^ coef_crc[4]) ^ coef_crc[6]) ^ coef_crc[12]) ^ coef_crc[13]) ^ coef_crc[14]) ^ coef_crc[16]) ^ coef_crc[17]) ^ coef_crc[21]) ^ coef_crc[22]) ^ coef_crc[23]) ^ coef_crc[24]) ^ coef_crc[28]) ^ coef_crc[29]) ^ coef_crc[30]) ^ coef_walk_word[0]) ^ coef_walk_word[4]) ^ coef_walk_word[6]) ^ coef_walk_word[12]) ^ coef_walk_word[13]) ^ coef_walk_word[14]) ^ coef_walk_word[16]) ^ coef_walk_word[17]) ^ coef_walk_word[21]) ^ coef_walk_word[22]) ^ coef_walk_word[23]) ^ coef_walk_word[24]) ^ coef_walk_word[28]) ^ coef_walk_word[29]) ^ coef_walk_word[30], ((((((((((((((((((((((((((((((((coef_crc[0] ^ coef_crc[1]) ^ coef_crc[2]) ^ coef_crc[6]) ^ coef_crc[7]) ^ coef_crc[11]) ^ coef_crc[12]) ^ coef_crc[13]) ^ coef_crc[16]) ^ coef_crc[19]) ^ coef_crc[20]) ^ coef_crc[23]) ^ coef_crc[25]) ^ coef_crc[27]) ^ coef_crc[28]) ^ coef_crc[29]) ^ coef_crc[31]) ^ coef_walk_word[0]) ^ coef_walk_word[1]) ^ coef_walk_word[2]) ^ coef_walk_word[6]) ^ coef_walk_word[7]) ^ coef_walk_word[11]) ^ coef_walk_word[12]) ^ coef_walk_word[13]) ^ coef_walk_word[16]) ^ coef_walk_word[19]) ^ coef_walk_word[20]) ^ coef_walk_word[23]) ^ coef_walk_word[25]) ^ coef_walk_word[27]) ^ coef_walk_word[28]) ^ coef_walk_word[29]) ^ coef_walk_word[31], ((((((((((((((((((((((((((((coef_crc[2] ^ coef_crc[3]) ^ coef_crc[7]) ^ coef_crc[10]) ^ coef_crc[11]) ^ coef_crc[12]) ^ coef_crc[18]) ^ coef_crc[21]) ^ coef_crc[24]) ^ coef_crc[25]) ^ coef_crc[26]) ^ coef_crc[27]) ^ coef_crc[28]) ^ coef_crc[30]) ^ coef_crc[31]) ^ coef_walk_word[2]) ^ coef_walk_word[3]) ^ coef_walk_word[7]) ^ coef_walk_word[10]) ^ coef_walk_word[11]) ^ coef_walk_word[12]) ^ coef_walk_word[18]) ^ coef_walk_word[21]) ^ coef_walk_word[24]) ^ coef_walk_word[25]) ^ coef_walk_word[26]) ^ coef_walk_word[27]) ^ coef_walk_word[28]) ^ coef_walk_word[30]) ^ coef_walk_word[31], ((((((((((((((((((((((((((((coef_crc[1] ^ coef_crc[2]) ^ coef_crc[6]) ^ coef_crc[9]) ^ coef_crc[10]) ^ coef_crc[11]) ^ coef_crc[17]) ^ coef_crc[20]) ^ coef_crc[23]) ^ coef_crc[24]) ^ coef_crc[25]) ^ coef_crc[26]) ^ coef_crc[27]) ^ coef_crc[29]) ^ coef_crc[30]) ^ coef_walk_word[1]) ^ coef_walk_word[2]) ^ coef_walk_word[6]) ^ coef_walk_word[9]) ^ coef_walk_word[10]) ^ coef_walk_word[11]) ^ coef_walk_word[17]) ^ coef_walk_word[20]) ^ coef_walk_word[23]) ^ coef_walk_word[24]) ^ coef_walk_word[25]) ^ coef_walk_word[26]) ^ coef_walk_word[27]) ^ coef_walk_word[29]) ^ coef_walk_word[30], ((((((((((((((((((((((((((((((coef_crc[2] ^ coef_crc[3]) ^ coef_crc[6]) ^ coef_crc[7]) ^ coef_crc[8]) ^ coef_crc[9]) ^ coef_crc[10]) ^ coef_crc[15]) ^ coef_crc[16]) ^ coef_crc[21]) ^ coef_crc[23]) ^ coef_crc[24]) ^ coef_crc[26]) ^ coef_crc[28]) ^ coef_crc[29]) ^ coef_crc[31]) ^ coef_walk_word[2]) ^ coef_walk_word[3]) ^ coef_walk_word[6]) ^ coef_walk_word[7]) ^ coef_walk_word[8]) ^ coef_walk_word[9]) ^ coef_walk_word[10]) ^ coef_walk_word[15]) ^ coef_walk_word[16]) ^ coef_walk_word[21]) ^ coef_walk_word[23]) ^ coef_walk_word[24]) ^ coef_walk_word[26]) ^ coef_walk_word[28]) ^ coef_walk_word[29]) ^ coef_walk_word[31], ((((((((((((((((((((((((coef_crc[0] ^ coef_crc[3]) ^ coef_crc[8]) ^ coef_crc[9]) ^ coef_crc[14]) ^ coef_crc[19]) ^ coef_crc[20]) ^ coef_crc[21]) ^ coef_crc[23]) ^ coef_crc[27]) ^ coef_crc[28]) ^ coef_crc[30]) ^ coef_crc[31]) ^ coef_walk_word[0]) ^ coef_walk_word[3]) ^ coef_walk_word[8]) ^ coef_walk_word[9]) ^ coef_walk_word[14]) ^ coef_walk_word[19]) ^ coef_walk_word[20]) ^ coef_walk_word[21]) ^ coef_walk_word[23]) ^ coef_walk_word[27]) ^ coef_walk_word[28]) ^ coef_walk_word[30]) ^ coef_walk_word[31], ((((((((((((((((((((((coef_crc[2] ^ coef_crc[7]) ^ coef_crc[8]) ^ coef_crc[13]) ^ coef_crc[18]) ^ coef_crc[19]) ^ coef_crc[20]) ^ coef_crc[22]) ^ coef_crc[26]) ^ coef_crc[27]) ^ coef_crc[29]) ^ coef_crc[30]) ^ coef_walk_word[2]) ^ coef_walk_word[7]) ^ coef_walk_word[8]) ^ coef_walk_word[13]) ^ coef_walk_word[18]) ^ coef_walk_word[19]) ^ coef_walk_word[20]) ^ coef_walk_word[22]) ^ coef_walk_word[26]) ^ coef_walk_word[27]) ^ coef_walk_word[29]) ^ coef_walk_word[30], ((((((((((((((((((((((((coef_crc[0] ^ coef_crc[2]) ^ coef_crc[3]) ^ coef_crc[5]) ^ coef_crc[12]) ^ coef_crc[15]) ^ coef_crc[17]) ^ coef_crc[18]) ^ coef_crc[22]) ^ coef_crc[26]) ^ coef_crc[28]) ^ coef_crc[29]) ^ coef_crc[31]) ^ coef_walk_word[0]) ^ coef_walk_word[2]) ^ coef_walk_word[3]) ^ coef_walk_word[5]) ^ coef_walk_word[12]) ^ coef_walk_word[15]) ^ coef_walk_word[17]) ^ coef_walk_word[18]) ^ coef_walk_word[22]) ^ coef_walk_word[26]) ^ coef_walk_word[28]) ^ coef_walk_word[29]) ^ coef_walk_word[31], ((((((((((((((((((((((((((((((((coef_crc[0] ^ coef_crc[3]) ^ coef_crc[4]) ^ coef_crc[5]) ^ coef_crc[6]) ^ coef_crc[7]) ^ coef_crc[11]) ^ coef_crc[14]) ^ coef_crc[15]) ^ coef_crc[16]) ^ coef_crc[17]) ^ coef_crc[19]) ^ coef_crc[22]) ^ coef_crc[27]) ^ coef_crc[28]) ^ coef_crc[30]) ^ coef_crc[31]) ^ coef_walk_word[0]) ^ coef_walk_word[3]) ^ coef_walk_word[4]) ^ coef_walk_word[5]) ^ coef_walk_word[6]) ^ coef_walk_word[7]) ^ coef_walk_word[11]) ^ coef_walk_word[14]) ^ coef_walk_word[15]) ^ coef_walk_word[16]) ^ coef_walk_word[17]) ^ coef_walk_word[19]) ^ coef_walk_word[22]) ^ coef_walk_word[27]) ^ coef_walk_word[28]) ^ coef_walk_word[30]) ^ coef_walk_word[31], ((((((((((((((((((((((((((((((((coef_crc[0] ^ coef_crc[1]) ^ coef_crc[4]) ^ coef_crc[7]) ^ coef_crc[10]) ^ coef_crc[13]) ^ coef_crc[14]) ^ coef_crc[16]) ^ coef_crc[18]) ^ coef_crc[19]) ^ coef_crc[22]) ^ coef_crc[25]) ^ coef_crc[26]) ^ coef_crc[27]) ^ coef_crc[29]) ^ coef_crc[30]) ^ coef_crc[31]) ^ coef_walk_word[0]) ^ coef_walk_word[1]) ^ coef_walk_word[4]) ^ coef_walk_word[7]) ^ coef_walk_word[10]) ^ coef_walk_word[13]) ^ coef_walk_word[14]) ^ coef_walk_word[16]) ^ coef_walk_word[18]) ^ coef_walk_word[19]) ^ coef_walk_word[22]) ^ coef_walk_word[25]) ^ coef_walk_word[26]) ^ coef_walk_word[27]) ^ coef_walk_word[29]) ^ coef_walk_word[30]) ^ coef_walk_word[31], ((((((((((((((((((((((((((((((coef_crc[0] ^ coef_crc[3]) ^ coef_crc[6]) ^ coef_crc[9]) ^ coef_crc[12]) ^ coef_crc[13]) ^ coef_crc[15]) ^ coef_crc[17]) ^ coef_crc[18]) ^ coef_crc[21]) ^ coef_crc[24]) ^ coef_crc[25]) ^ coef_crc[26]) ^ coef_crc[28]) ^ coef_crc[29]) ^ coef_crc[30]) ^ coef_walk_word[0]) ^ coef_walk_word[3]) ^ coef_walk_word[6]) ^ coef_walk_word[9]) ^ coef_walk_word[12]) ^ coef_walk_word[13]) ^ coef_walk_word[15]) ^ coef_walk_word[17]) ^ coef_walk_word[18]) ^ coef_walk_word[21]) ^ coef_walk_word[24]) ^ coef_walk_word[25]) ^ coef_walk_word[26]) ^ coef_walk_word[28]) ^ coef_walk_word[29]) ^ coef_walk_word[30], ((((((((((((((((((((((((((((coef_crc[2] ^ coef_crc[5]) ^ coef_crc[8]) ^ coef_crc[11]) ^ coef_crc[12]) ^ coef_crc[14]) ^ coef_crc[16]) ^ coef_crc[17]) ^ coef_crc[20]) ^ coef_crc[23]) ^ coef_crc[24]) ^ coef_crc[25]) ^ coef_crc[27]) ^ coef_crc[28]) ^ coef_crc[29]) ^ coef_walk_word[2]) ^ coef_walk_word[5]) ^ coef_walk_word[8]) ^ coef_walk_word[11]) ^ coef_walk_word[12]) ^ coef_walk_word[14]) ^ coef_walk_word[16]) ^ coef_walk_word[17]) ^ coef_walk_word[20]) ^ coef_walk_word[23]) ^ coef_walk_word[24]) ^ coef_walk_word[25]) ^ coef_walk_word[27]) ^ coef_walk_word[28]) ^ coef_walk_word[29], ((((((((((((((((((((((((((((coef_crc[1] ^ coef_crc[4]) ^ coef_crc[7]) ^ coef_crc[10]) ^ coef_crc[11]) ^ coef_crc[13]) ^ coef_crc[15]) ^ coef_crc[16]) ^ coef_crc[19]) ^ coef_crc[22]) ^ coef_crc[23]) ^ coef_crc[24]) ^ coef_crc[26]) ^ coef_crc[27]) ^ coef_crc[28]) ^ coef_walk_word[1]) ^ coef_walk_word[4]) ^ coef_walk_word[7]) ^ coef_walk_word[10]) ^ coef_walk_word[11]) ^ coef_walk_word[13]) ^ coef_walk_word[15]) ^ coef_walk_word[16]) ^ coef_walk_word[19]) ^ coef_walk_word[22]) ^ coef_walk_word[23]) ^ coef_walk_word[24]) ^ coef_walk_word[26]) ^ coef_walk_word[27]) ^ coef_walk_word[28], ((((((((((((((((((((((((((coef_crc[1] ^ coef_crc[2]) ^ coef_crc[5]) ^ coef_crc[7]) ^ coef_crc[9]) ^ coef_crc[10]) ^ coef_crc[12]) ^ coef_crc[14]) ^ coef_crc[18]) ^ coef_crc[19]) ^ coef_crc[23]) ^ coef_crc[26]) ^ coef_crc[27]) ^ coef_crc[31]) ^ coef_walk_word[1]) ^ coef_walk_word[2]) ^ coef_walk_word[5]) ^ coef_walk_word[7]) ^ coef_walk_word[9]) ^ coef_walk_word[10]) ^ coef_walk_word[12]) ^ coef_walk_word[14]) ^ coef_walk_word[18]) ^ coef_walk_word[19]) ^ coef_walk_word[23]) ^ coef_walk_word[26]) ^ coef_walk_word[27]) ^ coef_walk_word[31], ((((((((((((((((((((((((((coef_crc[0] ^ coef_crc[1]) ^ coef_crc[4]) ^ coef_crc[6]) ^ coef_crc[8]) ^ coef_crc[9]) ^ coef_crc[11]) ^ coef_crc[13]) ^ coef_crc[17]) ^ coef_crc[18]) ^ coef_crc[22]) ^ coef_crc[25]) ^ coef_crc[26]) ^ coef_crc[30]) ^ coef_walk_word[0]) ^ coef_walk_word[1]) ^ coef_walk_word[4]) ^ coef_walk_word[6]) ^ coef_walk_word[8]) ^ coef_walk_word[9]) ^ coef_walk_word[11]) ^ coef_walk_word[13]) ^ coef_walk_word[17]) ^ coef_walk_word[18]) ^ coef_walk_word[22]) ^ coef_walk_word[25]) ^ coef_walk_word[26]) ^ coef_walk_word[30], ((((((((((((((((((((((((coef_crc[0] ^ coef_crc[3]) ^ coef_crc[5]) ^ coef_crc[7]) ^ coef_crc[8]) ^ coef_crc[10]) ^ coef_crc[12]) ^ coef_crc[16]) ^ coef_crc[17]) ^ coef_crc[21]) ^ coef_crc[24]) ^ coef_crc[25]) ^ coef_crc[29]) ^ coef_walk_word[0]) ^ coef_walk_word[3]) ^ coef_walk_word[5]) ^ coef_walk_word[7]) ^ coef_walk_word[8]) ^ coef_walk_word[10]) ^ coef_walk_word[12]) ^ coef_walk_word[16]) ^ coef_walk_word[17]) ^ coef_walk_word[21]) ^ coef_walk_word[24]) ^ coef_walk_word[25]) ^ coef_walk_word[29], ((((((((((((((((((((((coef_crc[2] ^ coef_crc[4]) ^ coef_crc[6]) ^ coef_crc[7]) ^ coef_crc[9]) ^ coef_crc[11]) ^ coef_crc[15]) ^ coef_crc[16]) ^ coef_crc[20]) ^ coef_crc[23]) ^ coef_crc[24]) ^ coef_crc[28]) ^ coef_walk_word[2]) ^ coef_walk_word[4]) ^ coef_walk_word[6]) ^ coef_walk_word[7]) ^ coef_walk_word[9]) ^ coef_walk_word[11]) ^ coef_walk_word[15]) ^ coef_walk_word[16]) ^ coef_walk_word[20]) ^ coef_walk_word[23]) ^ coef_walk_word[24]) ^ coef_walk_word[28], ((((((((((((((((((((((coef_crc[1] ^ coef_crc[3]) ^ coef_crc[5]) ^ coef_crc[6]) ^ coef_crc[8]) ^ coef_crc[10]) ^ coef_crc[14]) ^ coef_crc[15]) ^ coef_crc[19]) ^ coef_crc[22]) ^ coef_crc[23]) ^ coef_crc[27]) ^ coef_walk_word[1]) ^ coef_walk_word[3]) ^ coef_walk_word[5]) ^ coef_walk_word[6]) ^ coef_walk_word[8]) ^ coef_walk_word[10]) ^ coef_walk_word[14]) ^ coef_walk_word[15]) ^ coef_walk_word[19]) ^ coef_walk_word[22]) ^ coef_walk_word[23]) ^ coef_walk_word[27], ((((((((((((((((((((((coef_crc[0] ^ coef_crc[2]) ^ coef_crc[4]) ^ coef_crc[5]) ^ coef_crc[7]) ^ coef_crc[9]) ^ coef_crc[13]) ^ coef_crc[14]) ^ coef_crc[18]) ^ coef_crc[21]) ^ coef_crc[22]) ^ coef_crc[26]) ^ coef_walk_word[0]) ^ coef_walk_word[2]) ^ coef_walk_word[4]) ^ coef_walk_word[5]) ^ coef_walk_word[7]) ^ coef_walk_word[9]) ^ coef_walk_word[13]) ^ coef_walk_word[14]) ^ coef_walk_word[18]) ^ coef_walk_word[21]) ^ coef_walk_word[22]) ^ coef_walk_word[26], ((((((((((((((((((((((((((coef_crc[0] ^ coef_crc[2]) ^ coef_crc[4]) ^ coef_crc[5]) ^ coef_crc[7]) ^ coef_crc[8]) ^ coef_crc[12]) ^ coef_crc[13]) ^ coef_crc[15]) ^ coef_crc[17]) ^ coef_crc[19]) ^ coef_crc[20]) ^ coef_crc[22]) ^ coef_crc[31]) ^ coef_walk_word[0]) ^ coef_walk_word[2]) ^ coef_walk_word[4]) ^ coef_walk_word[5]) ^ coef_walk_word[7]) ^ coef_walk_word[8]) ^ coef_walk_word[12]) ^ coef_walk_word[13]) ^ coef_walk_word[15]) ^ coef_walk_word[17]) ^ coef_walk_word[19]) ^ coef_walk_word[20]) ^ coef_walk_word[22]) ^ coef_walk_word[31], ((((((((((((((((((((((((((coef_crc[0] ^ coef_crc[2]) ^ coef_crc[4]) ^ coef_crc[5]) ^ coef_crc[11]) ^ coef_crc[12]) ^ coef_crc[14]) ^ coef_crc[15]) ^ coef_crc[16]) ^ coef_crc[18]) ^ coef_crc[22]) ^ coef_crc[25]) ^ coef_crc[30]) ^ coef_crc[31]) ^ coef_walk_word[0]) ^ coef_walk_word[2]) ^ coef_walk_word[4]) ^ coef_walk_word[5]) ^ coef_walk_word[11]) ^ coef_walk_word[12]) ^ coef_walk_word[14]) ^ coef_walk_word[15]) ^ coef_walk_word[16]) ^ coef_walk_word[18]) ^ coef_walk_word[22]) ^ coef_walk_word[25]) ^ coef_walk_word[30]) ^ coef_walk_word[31], ((((((((((((((((((((((((coef_crc[1] ^ coef_crc[3]) ^ coef_crc[4]) ^ coef_crc[10]) ^ coef_crc[11]) ^ coef_crc[13]) ^ coef_crc[14]) ^ coef_crc[15]) ^ coef_crc[17]) ^ coef_crc[21]) ^ coef_crc[24]) ^ coef_crc[29]) ^ coef_crc[30]) ^ coef_walk_word[1]) ^ coef_walk_word[3]) ^ coef_walk_word[4]) ^ coef_walk_word[10]) ^ coef_walk_word[11]) ^ coef_walk_word[13]) ^ coef_walk_word[14]) ^ coef_walk_word[15]) ^ coef_walk_word[17]) ^ coef_walk_word[21]) ^ coef_walk_word[24]) ^ coef_walk_word[29]) ^ coef_walk_word[30], ((((((((((((((((((((((((coef_crc[0] ^ coef_crc[2]) ^ coef_crc[3]) ^ coef_crc[9]) ^ coef_crc[10]) ^ coef_crc[12]) ^ coef_crc[13]) ^ coef_crc[14]) ^ coef_crc[16]) ^ coef_crc[20]) ^ coef_crc[23]) ^ coef_crc[28]) ^ coef_crc[29]) ^ coef_walk_word[0]) ^ coef_walk_word[2]) ^ coef_walk_word[3]) ^ coef_walk_word[9]) ^ coef_walk_word[10]) ^ coef_walk_word[12]) ^ coef_walk_word[13]) ^ coef_walk_word[14]) ^ coef_walk_word[16]) ^ coef_walk_word[20]) ^ coef_walk_word[23]) ^ coef_walk_word[28]) ^ coef_walk_word[29], ((((((((((((((((((((((((((((coef_crc[0] ^ coef_crc[3]) ^ coef_crc[5]) ^ coef_crc[6]) ^ coef_crc[7]) ^ coef_crc[8]) ^ coef_crc[9]) ^ coef_crc[11]) ^ coef_crc[12]) ^ coef_crc[13]) ^ coef_crc[21]) ^ coef_crc[25]) ^ coef_crc[27]) ^ coef_crc[28]) ^ coef_crc[31]) ^ coef_walk_word[0]) ^ coef_walk_word[3]) ^ coef_walk_word[5]) ^ coef_walk_word[6]) ^ coef_walk_word[7]) ^ coef_walk_word[8]) ^ coef_walk_word[9]) ^ coef_walk_word[11]) ^ coef_walk_word[12]) ^ coef_walk_word[13]) ^ coef_walk_word[21]) ^ coef_walk_word[25]) ^ coef_walk_word[27]) ^ coef_walk_word[28]) ^ coef_walk_word[31], ((((((((((((((((((((((((((coef_crc[2] ^ coef_crc[4]) ^ coef_crc[5]) ^ coef_crc[6]) ^ coef_crc[7]) ^ coef_crc[8]) ^ coef_crc[10]) ^ coef_crc[11]) ^ coef_crc[12]) ^ coef_crc[20]) ^ coef_crc[24]) ^ coef_crc[26]) ^ coef_crc[27]) ^ coef_crc[30]) ^ coef_walk_word[2]) ^ coef_walk_word[4]) ^ coef_walk_word[5]) ^ coef_walk_word[6]) ^ coef_walk_word[7]) ^ coef_walk_word[8]) ^ coef_walk_word[10]) ^ coef_walk_word[11]) ^ coef_walk_word[12]) ^ coef_walk_word[20]) ^ coef_walk_word[24]) ^ coef_walk_word[26]) ^ coef_walk_word[27]) ^ coef_walk_word[30], ((((((((((((((((((((((((((coef_crc[1] ^ coef_crc[3]) ^ coef_crc[4]) ^ coef_crc[5]) ^ coef_crc[6]) ^ coef_crc[7]) ^ coef_crc[9]) ^ coef_crc[10]) ^ coef_crc[11]) ^ coef_crc[19]) ^ coef_crc[23]) ^ coef_crc[25]) ^ coef_crc[26]) ^ coef_crc[29]) ^ coef_walk_word[1]) ^ coef_walk_word[3]) ^ coef_walk_word[4]) ^ coef_walk_word[5]) ^ coef_walk_word[6]) ^ coef_walk_word[7]) ^ coef_walk_word[9]) ^ coef_walk_word[10]) ^ coef_walk_word[11]) ^ coef_walk_word[19]) ^ coef_walk_word[23]) ^ coef_walk_word[25]) ^ coef_walk_word[26]) ^ coef_walk_word[29], ((((((((((((((((((((((((((coef_crc[0] ^ coef_crc[2]) ^ coef_crc[3]) ^ coef_crc[4]) ^ coef_crc[5]) ^ coef_crc[6]) ^ coef_crc[8]) ^ coef_crc[9]) ^ coef_crc[10]) ^ coef_crc[18]) ^ coef_crc[22]) ^ coef_crc[24]) ^ coef_crc[25]) ^ coef_crc[28]) ^ coef_walk_word[0]) ^ coef_walk_word[2]) ^ coef_walk_word[3]) ^ coef_walk_word[4]) ^ coef_walk_word[5]) ^ coef_walk_word[6]) ^ coef_walk_word[8]) ^ coef_walk_word[9]) ^ coef_walk_word[10]) ^ coef_walk_word[18]) ^ coef_walk_word[22]) ^ coef_walk_word[24]) ^ coef_walk_word[25]) ^ coef_walk_word[28], ((((((((((((((((((((((((coef_crc[1] ^ coef_crc[2]) ^ coef_crc[3]) ^ coef_crc[4]) ^ coef_crc[5]) ^ coef_crc[7]) ^ coef_crc[8]) ^ coef_crc[9]) ^ coef_crc[17]) ^ coef_crc[21]) ^ coef_crc[23]) ^ coef_crc[24]) ^ coef_crc[27]) ^ coef_walk_word[1]) ^ coef_walk_word[2]) ^ coef_walk_word[3]) ^ coef_walk_word[4]) ^ coef_walk_word[5]) ^ coef_walk_word[7]) ^ coef_walk_word[8]) ^ coef_walk_word[9]) ^ coef_walk_word[17]) ^ coef_walk_word[21]) ^ coef_walk_word[23]) ^ coef_walk_word[24]) ^ coef_walk_word[27], ((((((((((((((((((((((((coef_crc[0] ^ coef_crc[1]) ^ coef_crc[2]) ^ coef_crc[3]) ^ coef_crc[4]) ^ coef_crc[6]) ^ coef_crc[7]) ^ coef_crc[8]) ^ coef_crc[16]) ^ coef_crc[20]) ^ coef_crc[22]) ^ coef_crc[23]) ^ coef_crc[26]) ^ coef_walk_word[0]) ^ coef_walk_word[1]) ^ coef_walk_word[2]) ^ coef_walk_word[3]) ^ coef_walk_word[4]) ^ coef_walk_word[6]) ^ coef_walk_word[7]) ^ coef_walk_word[8]) ^ coef_walk_word[16]) ^ coef_walk_word[20]) ^ coef_walk_word[22]) ^ coef_walk_word[23]) ^ coef_walk_word[26]};
+    wire [5:0] coef_wr_addr = tab_feed ? tab_feed_addr : coef_addr;
+    wire [31:0] coef_wr_data = tab_feed ? tab_word : coef_data;
     always @(posedge clk) begin
         design_id <= 32'h6e65a339;
         if (rst) begin
@@ -2062,95 +2064,55 @@ module paper_self_tuning_k1 (
             tab_shadow_member <= 5'd14;
             member_active <= 5'd14;
         end else if (ce) begin
-            if ((coef_we && (coef_addr < 6'd38)) && !tab_loading) begin
-                case (coef_addr)
-                    6'd0: coef_shadow0 <= coef_data[24:0]; // ao[0][0] part 0
-                    6'd1: coef_shadow1 <= coef_data[24:0]; // ao[0][1] part 0
-                    6'd2: coef_shadow2 <= coef_data[24:0]; // ao[0][2] part 0
-                    6'd3: coef_shadow3 <= coef_data[24:0]; // ao[0][3] part 0
-                    6'd4: coef_shadow4 <= coef_data[24:0]; // ao[1][0] part 0
-                    6'd5: coef_shadow5 <= coef_data[24:0]; // ao[1][1] part 0
-                    6'd6: coef_shadow6 <= coef_data[24:0]; // ao[1][2] part 0
-                    6'd7: coef_shadow7 <= coef_data[24:0]; // ao[1][3] part 0
-                    6'd8: coef_shadow8 <= coef_data[24:0]; // ao[2][0] part 0
-                    6'd9: coef_shadow9 <= coef_data[24:0]; // ao[2][1] part 0
-                    6'd10: coef_shadow10 <= coef_data[24:0]; // ao[2][2] part 0
-                    6'd11: coef_shadow11 <= coef_data[24:0]; // ao[2][3] part 0
-                    6'd12: coef_shadow12 <= coef_data[24:0]; // ao[3][0] part 0
-                    6'd13: coef_shadow13 <= coef_data[24:0]; // ao[3][1] part 0
-                    6'd14: coef_shadow14 <= coef_data[24:0]; // ao[3][2] part 0
-                    6'd15: coef_shadow15 <= coef_data[24:0]; // ao[3][3] part 0
-                    6'd16: coef_shadow16 <= coef_data[24:0]; // bo_u[0][0] part 0
-                    6'd17: coef_shadow17 <= coef_data[24:0]; // bo_u[1][0] part 0
-                    6'd18: coef_shadow18 <= coef_data[24:0]; // bo_u[2][0] part 0
-                    6'd19: coef_shadow19 <= coef_data[24:0]; // bo_u[3][0] part 0
-                    6'd20: coef_shadow20 <= coef_data[24:0]; // bo_y[0][0] part 0
-                    6'd21: coef_shadow21 <= coef_data[24:0]; // bo_y[1][0] part 0
-                    6'd22: coef_shadow22 <= coef_data[24:0]; // bo_y[2][0] part 0
-                    6'd23: coef_shadow23 <= coef_data[24:0]; // bo_y[3][0] part 0
-                    6'd24: coef_shadow24 <= coef_data[24:0]; // lambda[0][0] part 0
-                    6'd25: coef_shadow25 <= coef_data[24:0]; // lambda[0][1] part 0
-                    6'd26: coef_shadow26 <= coef_data[24:0]; // psi[0][0] part 0
-                    6'd27: coef_shadow27 <= coef_data[24:0]; // psi[0][1] part 0
-                    6'd28: coef_shadow28 <= coef_data[24:0]; // psi[1][0] part 0
-                    6'd29: coef_shadow29 <= coef_data[24:0]; // psi[1][1] part 0
-                    6'd30: coef_shadow30 <= coef_data[24:0]; // f[0][0] part 0
-                    6'd31: coef_shadow31 <= coef_data[24:0]; // f[0][1] part 0
-                    6'd32: coef_shadow32 <= coef_data[24:0]; // x_i[0][0] part 0
-                    6'd33: coef_shadow33 <= coef_data[24:0]; // x_i[0][1] part 0
-                    6'd34: coef_shadow34 <= coef_data[24:0]; // x_i[1][0] part 0
-                    6'd35: coef_shadow35 <= coef_data[24:0]; // x_i[1][1] part 0
-                    6'd36: coef_shadow36 <= coef_data[24:0]; // rho part 0
-                    6'd37: coef_shadow37 <= coef_data[24:0]; // f_limit[0] part 0
+            if (tab_feed || ((coef_we && (coef_addr < 6'd38)) && !tab_loading)) begin
+                case (coef_wr_addr)
+                    6'd0: coef_shadow0 <= coef_wr_data[24:0]; // ao[0][0] part 0
+                    6'd1: coef_shadow1 <= coef_wr_data[24:0]; // ao[0][1] part 0
+                    6'd2: coef_shadow2 <= coef_wr_data[24:0]; // ao[0][2] part 0
+                    6'd3: coef_shadow3 <= coef_wr_data[24:0]; // ao[0][3] part 0
+                    6'd4: coef_shadow4 <= coef_wr_data[24:0]; // ao[1][0] part 0
+                    6'd5: coef_shadow5 <= coef_wr_data[24:0]; // ao[1][1] part 0
+                    6'd6: coef_shadow6 <= coef_wr_data[24:0]; // ao[1][2] part 0
+                    6'd7: coef_shadow7 <= coef_wr_data[24:0]; // ao[1][3] part 0
+                    6'd8: coef_shadow8 <= coef_wr_data[24:0]; // ao[2][0] part 0
+                    6'd9: coef_shadow9 <= coef_wr_data[24:0]; // ao[2][1] part 0
+                    6'd10: coef_shadow10 <= coef_wr_data[24:0]; // ao[2][2] part 0
+                    6'd11: coef_shadow11 <= coef_wr_data[24:0]; // ao[2][3] part 0
+                    6'd12: coef_shadow12 <= coef_wr_data[24:0]; // ao[3][0] part 0
+                    6'd13: coef_shadow13 <= coef_wr_data[24:0]; // ao[3][1] part 0
+                    6'd14: coef_shadow14 <= coef_wr_data[24:0]; // ao[3][2] part 0
+                    6'd15: coef_shadow15 <= coef_wr_data[24:0]; // ao[3][3] part 0
+                    6'd16: coef_shadow16 <= coef_wr_data[24:0]; // bo_u[0][0] part 0
+                    6'd17: coef_shadow17 <= coef_wr_data[24:0]; // bo_u[1][0] part 0
+                    6'd18: coef_shadow18 <= coef_wr_data[24:0]; // bo_u[2][0] part 0
+                    6'd19: coef_shadow19 <= coef_wr_data[24:0]; // bo_u[3][0] part 0
+                    6'd20: coef_shadow20 <= coef_wr_data[24:0]; // bo_y[0][0] part 0
+                    6'd21: coef_shadow21 <= coef_wr_data[24:0]; // bo_y[1][0] part 0
+                    6'd22: coef_shadow22 <= coef_wr_data[24:0]; // bo_y[2][0] part 0
+                    6'd23: coef_shadow23 <= coef_wr_data[24:0]; // bo_y[3][0] part 0
+                    6'd24: coef_shadow24 <= coef_wr_data[24:0]; // lambda[0][0] part 0
+                    6'd25: coef_shadow25 <= coef_wr_data[24:0]; // lambda[0][1] part 0
+                    6'd26: coef_shadow26 <= coef_wr_data[24:0]; // psi[0][0] part 0
+                    6'd27: coef_shadow27 <= coef_wr_data[24:0]; // psi[0][1] part 0
+                    6'd28: coef_shadow28 <= coef_wr_data[24:0]; // psi[1][0] part 0
+                    6'd29: coef_shadow29 <= coef_wr_data[24:0]; // psi[1][1] part 0
+                    6'd30: coef_shadow30 <= coef_wr_data[24:0]; // f[0][0] part 0
+                    6'd31: coef_shadow31 <= coef_wr_data[24:0]; // f[0][1] part 0
+                    6'd32: coef_shadow32 <= coef_wr_data[24:0]; // x_i[0][0] part 0
+                    6'd33: coef_shadow33 <= coef_wr_data[24:0]; // x_i[0][1] part 0
+                    6'd34: coef_shadow34 <= coef_wr_data[24:0]; // x_i[1][0] part 0
+                    6'd35: coef_shadow35 <= coef_wr_data[24:0]; // x_i[1][1] part 0
+                    6'd36: coef_shadow36 <= coef_wr_data[24:0]; // rho part 0
+                    6'd37: coef_shadow37 <= coef_wr_data[24:0]; // f_limit[0] part 0
                     default: ;
                 endcase
-                tab_shadow_member <= 5'd25;
-            end
-            if (tab_feed) begin
-                case (tab_feed_addr)
-                    6'd0: coef_shadow0 <= tab_word[24:0]; // ao[0][0] part 0
-                    6'd1: coef_shadow1 <= tab_word[24:0]; // ao[0][1] part 0
-                    6'd2: coef_shadow2 <= tab_word[24:0]; // ao[0][2] part 0
-                    6'd3: coef_shadow3 <= tab_word[24:0]; // ao[0][3] part 0
-                    6'd4: coef_shadow4 <= tab_word[24:0]; // ao[1][0] part 0
-                    6'd5: coef_shadow5 <= tab_word[24:0]; // ao[1][1] part 0
-                    6'd6: coef_shadow6 <= tab_word[24:0]; // ao[1][2] part 0
-                    6'd7: coef_shadow7 <= tab_word[24:0]; // ao[1][3] part 0
-                    6'd8: coef_shadow8 <= tab_word[24:0]; // ao[2][0] part 0
-                    6'd9: coef_shadow9 <= tab_word[24:0]; // ao[2][1] part 0
-                    6'd10: coef_shadow10 <= tab_word[24:0]; // ao[2][2] part 0
-                    6'd11: coef_shadow11 <= tab_word[24:0]; // ao[2][3] part 0
-                    6'd12: coef_shadow12 <= tab_word[24:0]; // ao[3][0] part 0
-                    6'd13: coef_shadow13 <= tab_word[24:0]; // ao[3][1] part 0
-                    6'd14: coef_shadow14 <= tab_word[24:0]; // ao[3][2] part 0
-                    6'd15: coef_shadow15 <= tab_word[24:0]; // ao[3][3] part 0
-                    6'd16: coef_shadow16 <= tab_word[24:0]; // bo_u[0][0] part 0
-                    6'd17: coef_shadow17 <= tab_word[24:0]; // bo_u[1][0] part 0
-                    6'd18: coef_shadow18 <= tab_word[24:0]; // bo_u[2][0] part 0
-                    6'd19: coef_shadow19 <= tab_word[24:0]; // bo_u[3][0] part 0
-                    6'd20: coef_shadow20 <= tab_word[24:0]; // bo_y[0][0] part 0
-                    6'd21: coef_shadow21 <= tab_word[24:0]; // bo_y[1][0] part 0
-                    6'd22: coef_shadow22 <= tab_word[24:0]; // bo_y[2][0] part 0
-                    6'd23: coef_shadow23 <= tab_word[24:0]; // bo_y[3][0] part 0
-                    6'd24: coef_shadow24 <= tab_word[24:0]; // lambda[0][0] part 0
-                    6'd25: coef_shadow25 <= tab_word[24:0]; // lambda[0][1] part 0
-                    6'd26: coef_shadow26 <= tab_word[24:0]; // psi[0][0] part 0
-                    6'd27: coef_shadow27 <= tab_word[24:0]; // psi[0][1] part 0
-                    6'd28: coef_shadow28 <= tab_word[24:0]; // psi[1][0] part 0
-                    6'd29: coef_shadow29 <= tab_word[24:0]; // psi[1][1] part 0
-                    6'd30: coef_shadow30 <= tab_word[24:0]; // f[0][0] part 0
-                    6'd31: coef_shadow31 <= tab_word[24:0]; // f[0][1] part 0
-                    6'd32: coef_shadow32 <= tab_word[24:0]; // x_i[0][0] part 0
-                    6'd33: coef_shadow33 <= tab_word[24:0]; // x_i[0][1] part 0
-                    6'd34: coef_shadow34 <= tab_word[24:0]; // x_i[1][0] part 0
-                    6'd35: coef_shadow35 <= tab_word[24:0]; // x_i[1][1] part 0
-                    6'd36: coef_shadow36 <= tab_word[24:0]; // rho part 0
-                    6'd37: coef_shadow37 <= tab_word[24:0]; // f_limit[0] part 0
-                    default: ;
-                endcase
-                if (tab_feed_last) begin
-                    coef_pending <= 1'b1;
-                    tab_shadow_member <= tab_member;
+                if (tab_feed) begin
+                    if (tab_feed_last) begin
+                        coef_pending <= 1'b1;
+                        tab_shadow_member <= tab_member;
+                    end
+                end else begin
+                    tab_shadow_member <= 5'd25;
                 end
             end
             if (((sample && !busy) && (coef_pending || coef_commit)) && !tab_loading) begin
@@ -2480,7 +2442,7 @@ module paper_self_tuning_k1 (
     end
 
     // Computed bits nobody reads (discarded rounding fractions, unused product bits).
-    wire unused_bits = &{1'b0, coef_data[31:25], quad_shifted[46:44], tab_word[31:25], u_applied_next0[16:12]};
+    wire unused_bits = &{1'b0, coef_wr_data[31:25], quad_shifted[46:44], u_applied_next0[16:12]};
 endmodule
 
 `default_nettype wire

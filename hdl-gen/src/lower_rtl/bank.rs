@@ -123,7 +123,29 @@ impl Lowering<'_> {
             reset.push(self.set("member_active", reset_code)?);
         }
 
-        // Host writes: one 32-bit part of one word per clock.
+        // Host writes: one 32-bit part of one word per clock. With a table, its load writes
+        // through the same port (never on the same clock as a host write, which a load
+        // ignores), so each shadow bit has one write data mux.
+        let (wr_addr, wr_data) = match &table {
+            Some(_) => {
+                let feed = self.named("tab_feed")?;
+                let a = Expr::Mux {
+                    cond: boxed(feed.clone()),
+                    then: boxed(self.named("tab_feed_addr")?),
+                    otherwise: boxed(self.named("coef_addr")?),
+                };
+                let d = Expr::Mux {
+                    cond: boxed(feed),
+                    then: boxed(self.named("tab_word")?),
+                    otherwise: boxed(self.named("coef_data")?),
+                };
+                (
+                    self.wire("coef_wr_addr", aw, a)?,
+                    self.wire("coef_wr_data", 32, d)?,
+                )
+            }
+            None => (self.sig("coef_addr")?, self.sig("coef_data")?),
+        };
         let parts = bank.parts();
         let mut write_arms = Vec::new();
         for (a, &(k, p)) in parts.iter().enumerate() {
@@ -137,7 +159,7 @@ impl Lowering<'_> {
                         lo: 32 * p,
                         len: bits,
                     },
-                    self.slice(self.sig("coef_data")?, 0, bits),
+                    self.slice(wr_data, 0, bits),
                     None,
                 )],
                 comment: Some(format!("{} part {p}", w.name)),
@@ -160,19 +182,26 @@ impl Lowering<'_> {
             );
         }
         let mut host_write = vec![Stmt::Case {
-            on: self.named("coef_addr")?,
+            on: self.full(wr_addr),
             arms: write_arms,
         }];
         if let Some(t) = &table {
             // A load owns the shadow until its last word: host writes meanwhile are ignored.
-            we = Expr::And(
-                boxed(we),
-                boxed(Expr::Not(boxed(self.named("tab_loading")?))),
+            we = Expr::Or(
+                boxed(self.named("tab_feed")?),
+                boxed(Expr::And(
+                    boxed(we),
+                    boxed(Expr::Not(boxed(self.named("tab_loading")?))),
+                )),
             );
-            host_write.push(self.set(
-                "tab_shadow_member",
-                Expr::decimal(t.active_width(), t.host_code() as i128),
-            )?);
+            host_write.push(Stmt::If {
+                cond: self.named("tab_feed")?,
+                then: self.table_load_end()?,
+                otherwise: vec![self.set(
+                    "tab_shadow_member",
+                    Expr::decimal(t.active_width(), t.host_code() as i128),
+                )?],
+            });
         }
         let write = Stmt::If {
             cond: we,
@@ -276,7 +305,6 @@ impl Lowering<'_> {
             );
         }
         let mut enabled = vec![write];
-        enabled.extend(self.table_shadow_writes()?);
         enabled.extend([Stmt::If {
             cond: applies,
             then: apply,

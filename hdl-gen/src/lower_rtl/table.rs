@@ -9,7 +9,7 @@
 
 use super::{boxed, Lowering, RegGroup};
 use crate::error::Result;
-use crate::rtl::{Arm, CmpOp, Decl, Expr, Item, Process, ProcessKind, Rom, Stmt, Target};
+use crate::rtl::{Arm, CmpOp, Decl, Expr, Item, Process, ProcessKind, Rom, Stmt};
 use crate::table::TableLayout;
 
 impl Lowering<'_> {
@@ -79,49 +79,16 @@ impl Lowering<'_> {
         Ok(())
     }
 
-    /// Statements of the bank's enabled clock that write the table's word into the shadow and
-    /// end a load (empty without a table).
-    pub(super) fn table_shadow_writes(&self) -> Result<Vec<Stmt>> {
-        let (Some(_), Some(bank)) = (self.table_layout(), &self.ir.bank) else {
-            return Ok(Vec::new());
-        };
-        let aw = bank.address_width();
-        let mut arms = Vec::new();
-        for (a, (k, p)) in bank.parts().into_iter().enumerate() {
-            let w = &bank.words[k];
-            let bits = (w.width - 32 * p).min(32);
-            arms.push(Arm {
-                label: Expr::decimal(aw, a as i128),
-                body: vec![Self::assign(
-                    Target {
-                        sig: self.sig(&format!("coef_shadow{k}"))?,
-                        lo: 32 * p,
-                        len: bits,
-                    },
-                    self.slice(self.sig("tab_word")?, 0, bits),
-                    None,
-                )],
-                comment: Some(format!("{} part {p}", w.name)),
-            });
-        }
+    /// The statements of the clock that writes a load's last word: the set is committed.
+    pub(super) fn table_load_end(&self) -> Result<Vec<Stmt>> {
         Ok(vec![Stmt::If {
-            cond: self.named("tab_feed")?,
+            cond: self.named("tab_feed_last")?,
             then: vec![
-                Stmt::Case {
-                    on: self.named("tab_feed_addr")?,
-                    arms,
-                },
-                Stmt::If {
-                    cond: self.named("tab_feed_last")?,
-                    then: vec![
-                        self.set("coef_pending", Expr::bit(true))?,
-                        self.set(
-                            "tab_shadow_member",
-                            self.member_code(self.named("tab_member")?),
-                        )?,
-                    ],
-                    otherwise: vec![],
-                },
+                self.set("coef_pending", Expr::bit(true))?,
+                self.set(
+                    "tab_shadow_member",
+                    self.member_code(self.named("tab_member")?),
+                )?,
             ],
             otherwise: vec![],
         }])

@@ -1977,6 +1977,8 @@ architecture rtl of paper_self_tuning_k1 is
   signal mul0_acc_next : unsigned(58 downto 0);
   signal u_applied_next0 : unsigned(16 downto 0);
   signal coef_crc_next : unsigned(31 downto 0);
+  signal coef_wr_addr : unsigned(5 downto 0);
+  signal coef_wr_data : unsigned(31 downto 0);
   signal est_shifted : unsigned(22 downto 0);
   signal est_tap : unsigned(17 downto 0);
   signal est_s0_next : unsigned(22 downto 0);
@@ -3099,6 +3101,8 @@ begin
       coef_walk_word(8 downto 8)) xor coef_walk_word(16 downto 16)) xor coef_walk_word(20 downto
       20)) xor coef_walk_word(22 downto 22)) xor coef_walk_word(23 downto 23)) xor coef_walk_word(26
       downto 26)));
+  coef_wr_addr <= vh_sel(tab_feed, tab_feed_addr, unsigned(coef_addr));
+  coef_wr_data <= vh_sel(tab_feed, tab_word, unsigned(coef_data));
   process (clk)
   begin
     if rising_edge(clk) then
@@ -3191,174 +3195,95 @@ begin
         tab_shadow_member <= unsigned'("01110");
         member_active_q <= unsigned'("01110");
       elsif vh_is1(vh_u1(ce)) then
-        if vh_is1(((vh_u1(coef_we) and vh_b2u(unsigned(coef_addr) < unsigned'("100110"))) and (not
-            tab_loading))) then
-          case to_integer(unsigned(coef_addr)) is
+        if vh_is1((tab_feed or ((vh_u1(coef_we) and vh_b2u(unsigned(coef_addr) <
+            unsigned'("100110"))) and (not tab_loading)))) then
+          case to_integer(coef_wr_addr) is
             when 0 => -- ao[0][0] part 0
-              coef_shadow0 <= unsigned(coef_data(24 downto 0));
+              coef_shadow0 <= coef_wr_data(24 downto 0);
             when 1 => -- ao[0][1] part 0
-              coef_shadow1 <= unsigned(coef_data(24 downto 0));
+              coef_shadow1 <= coef_wr_data(24 downto 0);
             when 2 => -- ao[0][2] part 0
-              coef_shadow2 <= unsigned(coef_data(24 downto 0));
+              coef_shadow2 <= coef_wr_data(24 downto 0);
             when 3 => -- ao[0][3] part 0
-              coef_shadow3 <= unsigned(coef_data(24 downto 0));
+              coef_shadow3 <= coef_wr_data(24 downto 0);
             when 4 => -- ao[1][0] part 0
-              coef_shadow4 <= unsigned(coef_data(24 downto 0));
+              coef_shadow4 <= coef_wr_data(24 downto 0);
             when 5 => -- ao[1][1] part 0
-              coef_shadow5 <= unsigned(coef_data(24 downto 0));
+              coef_shadow5 <= coef_wr_data(24 downto 0);
             when 6 => -- ao[1][2] part 0
-              coef_shadow6 <= unsigned(coef_data(24 downto 0));
+              coef_shadow6 <= coef_wr_data(24 downto 0);
             when 7 => -- ao[1][3] part 0
-              coef_shadow7 <= unsigned(coef_data(24 downto 0));
+              coef_shadow7 <= coef_wr_data(24 downto 0);
             when 8 => -- ao[2][0] part 0
-              coef_shadow8 <= unsigned(coef_data(24 downto 0));
+              coef_shadow8 <= coef_wr_data(24 downto 0);
             when 9 => -- ao[2][1] part 0
-              coef_shadow9 <= unsigned(coef_data(24 downto 0));
+              coef_shadow9 <= coef_wr_data(24 downto 0);
             when 10 => -- ao[2][2] part 0
-              coef_shadow10 <= unsigned(coef_data(24 downto 0));
+              coef_shadow10 <= coef_wr_data(24 downto 0);
             when 11 => -- ao[2][3] part 0
-              coef_shadow11 <= unsigned(coef_data(24 downto 0));
+              coef_shadow11 <= coef_wr_data(24 downto 0);
             when 12 => -- ao[3][0] part 0
-              coef_shadow12 <= unsigned(coef_data(24 downto 0));
+              coef_shadow12 <= coef_wr_data(24 downto 0);
             when 13 => -- ao[3][1] part 0
-              coef_shadow13 <= unsigned(coef_data(24 downto 0));
+              coef_shadow13 <= coef_wr_data(24 downto 0);
             when 14 => -- ao[3][2] part 0
-              coef_shadow14 <= unsigned(coef_data(24 downto 0));
+              coef_shadow14 <= coef_wr_data(24 downto 0);
             when 15 => -- ao[3][3] part 0
-              coef_shadow15 <= unsigned(coef_data(24 downto 0));
+              coef_shadow15 <= coef_wr_data(24 downto 0);
             when 16 => -- bo_u[0][0] part 0
-              coef_shadow16 <= unsigned(coef_data(24 downto 0));
+              coef_shadow16 <= coef_wr_data(24 downto 0);
             when 17 => -- bo_u[1][0] part 0
-              coef_shadow17 <= unsigned(coef_data(24 downto 0));
+              coef_shadow17 <= coef_wr_data(24 downto 0);
             when 18 => -- bo_u[2][0] part 0
-              coef_shadow18 <= unsigned(coef_data(24 downto 0));
+              coef_shadow18 <= coef_wr_data(24 downto 0);
             when 19 => -- bo_u[3][0] part 0
-              coef_shadow19 <= unsigned(coef_data(24 downto 0));
+              coef_shadow19 <= coef_wr_data(24 downto 0);
             when 20 => -- bo_y[0][0] part 0
-              coef_shadow20 <= unsigned(coef_data(24 downto 0));
+              coef_shadow20 <= coef_wr_data(24 downto 0);
             when 21 => -- bo_y[1][0] part 0
-              coef_shadow21 <= unsigned(coef_data(24 downto 0));
+              coef_shadow21 <= coef_wr_data(24 downto 0);
             when 22 => -- bo_y[2][0] part 0
-              coef_shadow22 <= unsigned(coef_data(24 downto 0));
+              coef_shadow22 <= coef_wr_data(24 downto 0);
             when 23 => -- bo_y[3][0] part 0
-              coef_shadow23 <= unsigned(coef_data(24 downto 0));
+              coef_shadow23 <= coef_wr_data(24 downto 0);
             when 24 => -- lambda[0][0] part 0
-              coef_shadow24 <= unsigned(coef_data(24 downto 0));
+              coef_shadow24 <= coef_wr_data(24 downto 0);
             when 25 => -- lambda[0][1] part 0
-              coef_shadow25 <= unsigned(coef_data(24 downto 0));
+              coef_shadow25 <= coef_wr_data(24 downto 0);
             when 26 => -- psi[0][0] part 0
-              coef_shadow26 <= unsigned(coef_data(24 downto 0));
+              coef_shadow26 <= coef_wr_data(24 downto 0);
             when 27 => -- psi[0][1] part 0
-              coef_shadow27 <= unsigned(coef_data(24 downto 0));
+              coef_shadow27 <= coef_wr_data(24 downto 0);
             when 28 => -- psi[1][0] part 0
-              coef_shadow28 <= unsigned(coef_data(24 downto 0));
+              coef_shadow28 <= coef_wr_data(24 downto 0);
             when 29 => -- psi[1][1] part 0
-              coef_shadow29 <= unsigned(coef_data(24 downto 0));
+              coef_shadow29 <= coef_wr_data(24 downto 0);
             when 30 => -- f[0][0] part 0
-              coef_shadow30 <= unsigned(coef_data(24 downto 0));
+              coef_shadow30 <= coef_wr_data(24 downto 0);
             when 31 => -- f[0][1] part 0
-              coef_shadow31 <= unsigned(coef_data(24 downto 0));
+              coef_shadow31 <= coef_wr_data(24 downto 0);
             when 32 => -- x_i[0][0] part 0
-              coef_shadow32 <= unsigned(coef_data(24 downto 0));
+              coef_shadow32 <= coef_wr_data(24 downto 0);
             when 33 => -- x_i[0][1] part 0
-              coef_shadow33 <= unsigned(coef_data(24 downto 0));
+              coef_shadow33 <= coef_wr_data(24 downto 0);
             when 34 => -- x_i[1][0] part 0
-              coef_shadow34 <= unsigned(coef_data(24 downto 0));
+              coef_shadow34 <= coef_wr_data(24 downto 0);
             when 35 => -- x_i[1][1] part 0
-              coef_shadow35 <= unsigned(coef_data(24 downto 0));
+              coef_shadow35 <= coef_wr_data(24 downto 0);
             when 36 => -- rho part 0
-              coef_shadow36 <= unsigned(coef_data(24 downto 0));
+              coef_shadow36 <= coef_wr_data(24 downto 0);
             when 37 => -- f_limit[0] part 0
-              coef_shadow37 <= unsigned(coef_data(24 downto 0));
+              coef_shadow37 <= coef_wr_data(24 downto 0);
             when others =>
               null;
           end case;
-          tab_shadow_member <= unsigned'("11001");
-        end if;
-        if vh_is1(tab_feed) then
-          case to_integer(tab_feed_addr) is
-            when 0 => -- ao[0][0] part 0
-              coef_shadow0 <= tab_word(24 downto 0);
-            when 1 => -- ao[0][1] part 0
-              coef_shadow1 <= tab_word(24 downto 0);
-            when 2 => -- ao[0][2] part 0
-              coef_shadow2 <= tab_word(24 downto 0);
-            when 3 => -- ao[0][3] part 0
-              coef_shadow3 <= tab_word(24 downto 0);
-            when 4 => -- ao[1][0] part 0
-              coef_shadow4 <= tab_word(24 downto 0);
-            when 5 => -- ao[1][1] part 0
-              coef_shadow5 <= tab_word(24 downto 0);
-            when 6 => -- ao[1][2] part 0
-              coef_shadow6 <= tab_word(24 downto 0);
-            when 7 => -- ao[1][3] part 0
-              coef_shadow7 <= tab_word(24 downto 0);
-            when 8 => -- ao[2][0] part 0
-              coef_shadow8 <= tab_word(24 downto 0);
-            when 9 => -- ao[2][1] part 0
-              coef_shadow9 <= tab_word(24 downto 0);
-            when 10 => -- ao[2][2] part 0
-              coef_shadow10 <= tab_word(24 downto 0);
-            when 11 => -- ao[2][3] part 0
-              coef_shadow11 <= tab_word(24 downto 0);
-            when 12 => -- ao[3][0] part 0
-              coef_shadow12 <= tab_word(24 downto 0);
-            when 13 => -- ao[3][1] part 0
-              coef_shadow13 <= tab_word(24 downto 0);
-            when 14 => -- ao[3][2] part 0
-              coef_shadow14 <= tab_word(24 downto 0);
-            when 15 => -- ao[3][3] part 0
-              coef_shadow15 <= tab_word(24 downto 0);
-            when 16 => -- bo_u[0][0] part 0
-              coef_shadow16 <= tab_word(24 downto 0);
-            when 17 => -- bo_u[1][0] part 0
-              coef_shadow17 <= tab_word(24 downto 0);
-            when 18 => -- bo_u[2][0] part 0
-              coef_shadow18 <= tab_word(24 downto 0);
-            when 19 => -- bo_u[3][0] part 0
-              coef_shadow19 <= tab_word(24 downto 0);
-            when 20 => -- bo_y[0][0] part 0
-              coef_shadow20 <= tab_word(24 downto 0);
-            when 21 => -- bo_y[1][0] part 0
-              coef_shadow21 <= tab_word(24 downto 0);
-            when 22 => -- bo_y[2][0] part 0
-              coef_shadow22 <= tab_word(24 downto 0);
-            when 23 => -- bo_y[3][0] part 0
-              coef_shadow23 <= tab_word(24 downto 0);
-            when 24 => -- lambda[0][0] part 0
-              coef_shadow24 <= tab_word(24 downto 0);
-            when 25 => -- lambda[0][1] part 0
-              coef_shadow25 <= tab_word(24 downto 0);
-            when 26 => -- psi[0][0] part 0
-              coef_shadow26 <= tab_word(24 downto 0);
-            when 27 => -- psi[0][1] part 0
-              coef_shadow27 <= tab_word(24 downto 0);
-            when 28 => -- psi[1][0] part 0
-              coef_shadow28 <= tab_word(24 downto 0);
-            when 29 => -- psi[1][1] part 0
-              coef_shadow29 <= tab_word(24 downto 0);
-            when 30 => -- f[0][0] part 0
-              coef_shadow30 <= tab_word(24 downto 0);
-            when 31 => -- f[0][1] part 0
-              coef_shadow31 <= tab_word(24 downto 0);
-            when 32 => -- x_i[0][0] part 0
-              coef_shadow32 <= tab_word(24 downto 0);
-            when 33 => -- x_i[0][1] part 0
-              coef_shadow33 <= tab_word(24 downto 0);
-            when 34 => -- x_i[1][0] part 0
-              coef_shadow34 <= tab_word(24 downto 0);
-            when 35 => -- x_i[1][1] part 0
-              coef_shadow35 <= tab_word(24 downto 0);
-            when 36 => -- rho part 0
-              coef_shadow36 <= tab_word(24 downto 0);
-            when 37 => -- f_limit[0] part 0
-              coef_shadow37 <= tab_word(24 downto 0);
-            when others =>
-              null;
-          end case;
-          if vh_is1(tab_feed_last) then
-            coef_pending_q <= unsigned'("1");
-            tab_shadow_member <= tab_member;
+          if vh_is1(tab_feed) then
+            if vh_is1(tab_feed_last) then
+              coef_pending_q <= unsigned'("1");
+              tab_shadow_member <= tab_member;
+            end if;
+          else
+            tab_shadow_member <= unsigned'("11001");
           end if;
         end if;
         if vh_is1((((vh_u1(sample) and (not busy_q)) and (coef_pending_q or vh_u1(coef_commit))) and
