@@ -62,6 +62,7 @@ pub mod lockstep_clock;
 pub mod ports;
 pub mod protocol;
 pub mod rtl;
+pub mod self_tuned;
 pub mod shim;
 pub mod sim;
 pub mod simulators;
