@@ -116,8 +116,36 @@ impl Lowering<'_> {
             self.set("coef_crc", ones32.clone())?,
             self.set("coef_id", Expr::konst(32, bank.reset_id as i128))?,
         ]);
+        let table = self.table_layout().cloned();
+        if let Some(t) = &table {
+            let reset_code = Expr::decimal(t.active_width(), t.reset as i128);
+            reset.push(self.set("tab_shadow_member", reset_code.clone())?);
+            reset.push(self.set("member_active", reset_code)?);
+        }
 
-        // Host writes: one 32-bit part of one word per clock.
+        // Host writes: one 32-bit part of one word per clock. With a table, its load writes
+        // through the same port (never on the same clock as a host write, which a load
+        // ignores), so each shadow bit has one write data mux.
+        let (wr_addr, wr_data) = match &table {
+            Some(_) => {
+                let feed = self.named("tab_feed")?;
+                let a = Expr::Mux {
+                    cond: boxed(feed.clone()),
+                    then: boxed(self.named("tab_feed_addr")?),
+                    otherwise: boxed(self.named("coef_addr")?),
+                };
+                let d = Expr::Mux {
+                    cond: boxed(feed),
+                    then: boxed(self.named("tab_word")?),
+                    otherwise: boxed(self.named("coef_data")?),
+                };
+                (
+                    self.wire("coef_wr_addr", aw, a)?,
+                    self.wire("coef_wr_data", 32, d)?,
+                )
+            }
+            None => (self.sig("coef_addr")?, self.sig("coef_data")?),
+        };
         let parts = bank.parts();
         let mut write_arms = Vec::new();
         for (a, &(k, p)) in parts.iter().enumerate() {
@@ -131,7 +159,7 @@ impl Lowering<'_> {
                         lo: 32 * p,
                         len: bits,
                     },
-                    self.slice(self.sig("coef_data")?, 0, bits),
+                    self.slice(wr_data, 0, bits),
                     None,
                 )],
                 comment: Some(format!("{} part {p}", w.name)),
@@ -153,12 +181,31 @@ impl Lowering<'_> {
                 )),
             );
         }
+        let mut host_write = vec![Stmt::Case {
+            on: self.full(wr_addr),
+            arms: write_arms,
+        }];
+        if let Some(t) = &table {
+            // A load owns the shadow until its last word: host writes meanwhile are ignored.
+            we = Expr::Or(
+                boxed(self.named("tab_feed")?),
+                boxed(Expr::And(
+                    boxed(we),
+                    boxed(Expr::Not(boxed(self.named("tab_loading")?))),
+                )),
+            );
+            host_write.push(Stmt::If {
+                cond: self.named("tab_feed")?,
+                then: self.table_load_end()?,
+                otherwise: vec![self.set(
+                    "tab_shadow_member",
+                    Expr::decimal(t.active_width(), t.host_code() as i128),
+                )?],
+            });
+        }
         let write = Stmt::If {
             cond: we,
-            then: vec![Stmt::Case {
-                on: self.named("coef_addr")?,
-                arms: write_arms,
-            }],
+            then: host_write,
             otherwise: vec![],
         };
 
@@ -169,6 +216,9 @@ impl Lowering<'_> {
                 &format!("coef_active{k}"),
                 self.named(&format!("coef_shadow{k}"))?,
             )?);
+        }
+        if table.is_some() {
+            apply.push(self.set("member_active", self.named("tab_shadow_member")?)?);
         }
         apply.extend([
             self.set("coef_pending", Expr::bit(false))?,
@@ -240,21 +290,26 @@ impl Lowering<'_> {
             boxed(self.named("sample")?),
             boxed(Expr::Not(boxed(self.named("busy")?))),
         );
-        let applies = Expr::And(
+        let mut applies = Expr::And(
             boxed(accepted),
             boxed(Expr::Or(
                 boxed(self.named("coef_pending")?),
                 boxed(self.named("coef_commit")?),
             )),
         );
-        let enabled = vec![
-            write,
-            Stmt::If {
-                cond: applies,
-                then: apply,
-                otherwise: walk,
-            },
-        ];
+        if table.is_some() {
+            // No set is applied while a load is half way through the shadow.
+            applies = Expr::And(
+                boxed(applies),
+                boxed(Expr::Not(boxed(self.named("tab_loading")?))),
+            );
+        }
+        let mut enabled = vec![write];
+        enabled.extend([Stmt::If {
+            cond: applies,
+            then: apply,
+            otherwise: walk,
+        }]);
         self.body.push(Item::Process(Process {
             kind: ProcessKind::Clocked,
             body: vec![
