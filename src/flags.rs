@@ -41,8 +41,9 @@ pub const MAX_VERIFY_SAMPLES: u64 = 1_000_000_000;
 
 #[derive(clap::Args)]
 pub struct SimulateOptions {
-    #[arg(long = "controller", value_enum, default_value = "float")]
-    pub kind: ControllerKind,
+    /// The controller's form (default float; with a table spec's self-tuning run, fixed).
+    #[arg(long = "controller", value_enum)]
+    pub controller: Option<ControllerKind>,
     #[arg(long, default_value_t = 10.0)]
     pub seconds: f64,
     /// Disturbance amplitude in V (default: the spec's workpiece.amplitude).
@@ -67,6 +68,19 @@ pub struct SimulateOptions {
     /// With --sweep: the attenuation (%) the deviation band must keep.
     #[arg(long, default_value_t = 50.0)]
     pub keep: f64,
+    /// FROM:TO:SECONDS in Hz and s: with a table spec (hardware.coefficient_bank = "table"), run the self-tuning experiment on a chirp from FROM to TO Hz over SECONDS s and back, instead of the spec's schedule.
+    #[arg(long)]
+    pub chirp: Option<String>,
+    /// With a table spec: add the spec's measurement noise (design.observer_measurement_noise V as white samples of variance V / Ts) to y before the ADC.
+    #[arg(long)]
+    pub noise: bool,
+}
+
+impl SimulateOptions {
+    /// `--controller`, float when not given.
+    pub fn kind(&self) -> ControllerKind {
+        self.controller.unwrap_or(ControllerKind::Float)
+    }
 }
 
 /// The disturbance amplitude of a simulation: `--amplitude` (a usage error unless > 0) or the

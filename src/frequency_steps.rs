@@ -50,7 +50,7 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
 
 /// The flags checked against the spec's schedule (a bad value is a usage error).
 fn scenario(spec: &Spec, o: &SimulateOptions) -> Result<Scenario> {
-    let kind = o.kind;
+    let kind = o.kind();
     if kind == ControllerKind::Lqr {
         return Err(crate::Usage("--controller lqr: with a frequency schedule both LQRs (the paper's printed gains and the designed one) run beside the AVC; choose the AVC's form with --controller float, fixed or rtl".into()).into());
     }

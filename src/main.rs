@@ -26,6 +26,7 @@ mod commands;
 mod flags;
 mod frequency_steps;
 mod report;
+mod self_tuning_command;
 mod simulate;
 mod sweep_command;
 mod verify;

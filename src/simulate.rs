@@ -35,14 +35,18 @@ fn write_csv(path: &Path, run: &Run) -> Result<()> {
 
 pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
     let scheduled = load_spec(&path)?;
+    if crate::self_tuning_command::applies(&scheduled, &o)? {
+        return crate::self_tuning_command::simulate(scheduled, o);
+    }
     if o.sweep.is_some() {
         return crate::sweep_command::simulate(scheduled, o);
     }
     if !scheduled.workpiece.frequency_schedule.is_empty() {
         return crate::frequency_steps::simulate(scheduled, o);
     }
+    let kind = o.kind();
     let SimulateOptions {
-        kind,
+        controller: _,
         seconds,
         amplitude,
         formats,
@@ -52,6 +56,8 @@ pub fn simulate(path: Option<PathBuf>, o: SimulateOptions) -> Result<()> {
         retune_delay_ms: _,
         sweep: _,
         keep: _,
+        chirp: _,
+        noise: _,
     } = o;
     let t = Instant::now();
     let flow = match kind {

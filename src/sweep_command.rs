@@ -67,7 +67,7 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
         )
         .into());
     }
-    let result = sweep::on_spec(&spec, o.kind.kind(), range, seconds, amplitude, o.keep)?;
+    let result = sweep::on_spec(&spec, o.kind().kind(), range, seconds, amplitude, o.keep)?;
     if let Some(p) = &o.plot {
         let svg = avc_report::sweep_plot(&result)
             .map_err(|e| anyhow::anyhow!("cannot draw the plot: {e}"))?;

@@ -9,6 +9,8 @@
 //! | [`sweep`] (the frequency-deviation sweep and its band, any spec) | [`sweep::Subject`], [`sweep::SweepRange`], [`sweep::SweepOptions`] | [`sweep::run`] | [`sweep::SweepResult`] |
 //! | [`sweep_rows`] (the paper's sweep: the 15 Hz design at 8-22 Hz, its table rows) | `quick`, `rtl` | [`sweep_rows::measure`], [`sweep_rows::rows`] | [`sweep::SweepResult`], `Vec<Row>` |
 //! | [`lqr_weights`] (the designed LQR's output weight from 1 to 1e6) | `quick` | [`lqr_weights::weight_study`] | `Vec<WeightPoint>` |
+//! | [`self_tuning`] (issue 23: a table design never retuned, host-retuned, self-tuned on one scenario) | [`self_tuning::TableDesign`], [`self_tuning::Inputs`] | [`self_tuning::run`] | [`self_tuning::ScenarioResult`] |
+//! | [`self_tuning_paper`] (the steps at 0.05 and 0.2 V, noisy, the chirp, the RTL run; the issue's targets) | `quick` | [`self_tuning_paper::measure`] | [`self_tuning_paper::SelfTuning`] |
 //! | [`spectra`] (Fig. 10: the spectra at 10 and 14 Hz) | `quick` | [`spectra::measure`] | `Vec<(Spectra, SpectrumCurves)>` |
 //!
 //! A new experiment gets its own module here: an input struct (or arguments), one `run` (or
@@ -19,6 +21,8 @@ pub mod closed_loop;
 pub mod error;
 pub mod frequency_steps;
 pub mod lqr_weights;
+pub mod self_tuning;
+pub mod self_tuning_paper;
 pub mod spectra;
 pub mod steps_rows;
 pub mod sweep;

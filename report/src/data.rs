@@ -111,6 +111,10 @@ pub struct Report {
     /// The observer's coordinates the plan chose and every candidate's cost.
     pub realization: Realization,
     pub plots: Vec<PlotRef>,
+    /// Section 4.4: the self-tuning experiments and the table design's resources (absent from
+    /// a report made without them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub self_tuning: Option<crate::self_tuning::SelfTuningSection>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -144,6 +148,9 @@ pub struct Curves {
     pub f_limit: f64,
     pub inner: bool,
     pub spectra: Vec<SpectrumCurves>,
+    /// The self-tuned runs' traces section 4.4 plots, by plot file.
+    #[serde(default)]
+    pub self_tuning: Vec<(String, avc_experiments::self_tuning::TunedTrace)>,
 }
 
 /// Everything one measurement gives: [`render`](crate::files::render) turns it into the

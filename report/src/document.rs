@@ -29,6 +29,7 @@ pub fn document(r: &Report, samples: usize, svgs: &BTreeMap<String, String>) -> 
         .plots
         .iter()
         .filter(|p| !MAIN_PLOTS.iter().any(|m| m.0 == p.file))
+        .filter(|p| !crate::self_tuning::PLOTS.iter().any(|m| m.0 == p.file))
         .map(|p| (p.file.clone(), p.title.clone(), svg_of(svgs, &p.file)))
         .collect();
     b.extend(crate::robustness::blocks(
@@ -36,6 +37,14 @@ pub fn document(r: &Report, samples: usize, svgs: &BTreeMap<String, String>) -> 
         r.mode == "quick",
         &robustness_plots,
     ));
+    if let Some(st) = &r.self_tuning {
+        let plots: Vec<(String, String, String)> = crate::self_tuning::PLOTS
+            .iter()
+            .filter(|(f, _)| r.plots.iter().any(|p| p.file == *f))
+            .map(|(f, t)| (f.to_string(), t.to_string(), svg_of(svgs, f)))
+            .collect();
+        b.extend(crate::self_tuning::blocks(st, &plots));
+    }
     b.extend(crate::baseline::blocks(&r.baseline));
     b.extend(plots(r, samples, svgs));
     b

@@ -76,5 +76,10 @@ fn draw(data: &ReportData) -> std::result::Result<BTreeMap<String, String>, Stri
         svgs.insert(file.to_string(), svg);
     }
     svgs.extend(crate::robustness::plots(&r.robustness, &c.spectra)?);
+    for (file, title) in crate::self_tuning::PLOTS {
+        if let Some((_, t)) = c.self_tuning.iter().find(|(f, _)| f == file) {
+            svgs.insert(file.to_string(), crate::self_tuning::plot(title, t)?);
+        }
+    }
     Ok(svgs)
 }

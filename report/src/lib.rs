@@ -26,6 +26,7 @@ pub mod measure;
 pub mod plots;
 pub mod render;
 pub mod robustness;
+pub mod self_tuning;
 pub mod spectra;
 pub mod steps_plot;
 pub mod steps_text;

@@ -39,7 +39,7 @@ pub trait Progress {
 /// The steps [`measure`] counts with [`Progress::step`] (for a progress bar's length).
 pub fn steps(o: &ReportOptions) -> u64 {
     let full = !o.quick;
-    8 + u64::from(!o.no_pnr) + 2 * u64::from(full) + u64::from(full && !o.no_pnr)
+    9 + u64::from(!o.no_pnr) + 2 * u64::from(full) + u64::from(full && !o.no_pnr)
 }
 
 /// One measurement and which tool results came from the cache.
@@ -72,6 +72,9 @@ pub fn measure(o: &ReportOptions, spec: avc_design::Spec, p: &dyn Progress) -> R
         p.note(&format!("the paper's experiments: {m}"))
     })?;
     experiments.extend(crate::robustness::rows(&robustness)?);
+    p.step("self-tuning: the table design never retuned, host-retuned and self-tuned (steps, noise, chirp; the RTL in the full report)");
+    let (self_tuning, tuned_traces) =
+        crate::self_tuning::measure(o.quick, full && !o.no_pnr, &mut |m| p.note(m))?;
     p.step("plots");
     let generator = generator(&flow);
     let timing = timing(&flow, &generator, &tools);
@@ -87,6 +90,15 @@ pub fn measure(o: &ReportOptions, spec: avc_design::Spec, p: &dyn Progress) -> R
             crate::robustness::plot_list(&robustness)
                 .into_iter()
                 .map(|(file, title)| PlotRef { file, title }),
+        )
+        .chain(
+            crate::self_tuning::PLOTS
+                .iter()
+                .filter(|(f, _)| tuned_traces.iter().any(|t| t.0 == *f))
+                .map(|(f, t)| PlotRef {
+                    file: (*f).into(),
+                    title: (*t).into(),
+                }),
         )
         .collect();
     let spec = &flow.spec;
@@ -109,6 +121,7 @@ pub fn measure(o: &ReportOptions, spec: avc_design::Spec, p: &dyn Progress) -> R
             choice: flow.plan.realization.clone(),
         },
         plots,
+        self_tuning: Some(self_tuning),
     };
     let curves = Curves {
         sample_rate_hz: closed.rate,
@@ -116,6 +129,7 @@ pub fn measure(o: &ReportOptions, spec: avc_design::Spec, p: &dyn Progress) -> R
         f_limit: spec.law.f_limit[0],
         inner: spec.law.form == LawForm::Inner,
         spectra,
+        self_tuning: tuned_traces,
         off: closed.off,
         fixed: closed.fx,
     };

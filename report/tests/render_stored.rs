@@ -76,6 +76,7 @@ fn a_measured_result_round_trips_through_json_and_renders_the_same_files() {
             f_limit: 0.05,
             inner: false,
             spectra,
+            self_tuning: Vec::new(),
         },
     };
     let files = avc_report::render(&data).expect("renders");

@@ -76,16 +76,35 @@ pub fn run(design: &RtlDesign, engine: Engine, run: SelfTunedRun) -> Result<Vec<
     let table = design
         .table()
         .ok_or_else(|| TbError::Behaviour("the design has no coefficient table".into()))?;
+    run_on(design.plan(), table, engine, run)
+}
+
+/// As [`run`] on the clock-level reference alone, from the hardware's plan and table (no
+/// Verilator build needed).
+pub fn run_model(
+    plan: &avc_plan::Plan,
+    table: &avc_plan::table::TablePlan,
+    run: SelfTunedRun,
+) -> Result<Vec<SelfTunedSample>> {
+    run_on(plan, table, Engine::Model, run)
+}
+
+fn run_on(
+    plan: &avc_plan::Plan,
+    table: &avc_plan::table::TablePlan,
+    engine: Engine,
+    run: SelfTunedRun,
+) -> Result<Vec<SelfTunedSample>> {
     let half_periods = table.tuning.as_ref().map(|t| t.half_periods);
     let fs = avc_design::workpiece::sample_rate_hz(run.spec);
-    let addresses = fixed_model::bank::layout(design.plan())
+    let addresses = fixed_model::bank::layout(plan)
         .iter()
         .map(|w| w.parts)
         .sum::<u32>() as u64;
     let clocks = run.timing.clocks_per_sample + 2 * addresses + 8;
     let mut reference = match engine {
         Engine::Model | Engine::Both(_) => Some(ProtocolRef::with_table(
-            design.model_for_replay(),
+            fixed_model::FixedModel::new(plan, &run.spec.io),
             run.timing,
             Some(table),
         )?),
@@ -98,7 +117,7 @@ pub fn run(design: &RtlDesign, engine: Engine, run: SelfTunedRun) -> Result<Vec<
     let mut wp =
         Workpiece::new(run.spec, run.amplitude).map_err(|e| TbError::Model(e.to_string()))?;
     let io = &run.spec.io;
-    let m = design.plan().m;
+    let m = plan.m;
     let mut seen = ClockOutputs {
         busy: false,
         dac_valid: false,
