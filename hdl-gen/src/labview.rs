@@ -319,7 +319,7 @@ impl Backend for IpinNotesBackend {
             let _ = writeln!(o, "5. Retune at most every few hundred samples (a frequency change, not every sample): the family's one bit of switch headroom is measured with switches at least 200 samples apart.");
         }
         if let Some(t) = &d.ir.table {
-            ipin_table(&mut o, t, &entity);
+            ipin_table(&mut o, t, entity);
         }
         let _ = writeln!(o, "\nNot checked here: the ISE 14.7 compile itself. The VHDL is analysed with GHDL (`--std=93`) and run bit for bit against the fixed-point model by the tool's tests.");
         Ok(o)

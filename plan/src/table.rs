@@ -86,13 +86,16 @@ pub fn zero_crossing_key_at(half_periods: u32, sample_rate_hz: f64, hz: f64) -> 
     -((half_periods as f64 * sample_rate_hz / (2.0 * hz)).floor() as i64)
 }
 
+/// The selector's keys: (boundary, up, down), one of each per neighbour pair.
+pub type SelectorKeys = (Vec<i64>, Vec<i64>, Vec<i64>);
+
 /// The selector's compare table for ascending member frequencies: (boundary, up, down), or the
 /// reason the estimate's resolution cannot order them.
 pub fn selector_keys(
     frequencies_hz: &[f64],
     hysteresis_hz: f64,
     key_at: impl Fn(f64) -> i64,
-) -> Result<(Vec<i64>, Vec<i64>, Vec<i64>), String> {
+) -> Result<SelectorKeys, String> {
     let mid = |k: usize| (frequencies_hz[k] + frequencies_hz[k + 1]) / 2.0;
     let pairs = 0..frequencies_hz.len().saturating_sub(1);
     let boundary: Vec<i64> = pairs.clone().map(|k| key_at(mid(k))).collect();

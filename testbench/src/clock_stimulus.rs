@@ -190,16 +190,28 @@ impl ClockStimulus {
         }
         let range = 1u64 << self.select_width.min(16);
         port.member_select = self.below(range) as u32;
+        // auto_tune mostly while a sinusoid plays (the selector then has a frequency to find)
+        let odds = if self.adc_kind == AdcKind::Sine {
+            2_000
+        } else {
+            30_000
+        };
         if self.auto {
             if self.one_in(60_000) {
                 self.auto = false;
             }
-        } else if !host_busy && self.one_in(30_000) {
+        } else if !host_busy && self.one_in(odds) {
             self.auto = true;
         }
         port.auto_tune = self.auto;
         let start = self.table_phase && !host_busy && !self.auto && self.one_in(1500);
         let restart = loading && self.one_in(30);
+        if loading && !host_busy && self.one_in(4) {
+            // a host write while a load runs: ignored (the load owns the shadow)
+            port.we = true;
+            port.addr = self.below(self.images[0].len() as u64) as u32;
+            port.data = self.rand() as u32;
+        }
         if start || restart {
             port.member_load = true;
             // mostly members of the table, sometimes beyond it (ignored, flagged)
@@ -388,7 +400,7 @@ impl ClockStimulus {
             let hz = 7.0 + 14.0 * self.below(1000) as f64 / 1000.0;
             self.sine_period = (self.cps + 1) as f64 * 1000.0 / hz;
             self.sine_amplitude = (500 + self.below(20_000)) as f64;
-            self.segment_left = 100_000 + self.below(200_000);
+            self.segment_left = 60_000 + self.below(200_000);
             self.mode = if self.one_in(2) {
                 Mode::MinSpacing
             } else {

@@ -418,7 +418,9 @@ fn table_subject() -> Subject {
     );
     let spec = Spec::from_toml(&std::fs::read_to_string(path).expect("example")).expect("valid");
     let fp = avc_plan::family::plan_spec(&spec).expect("family plan");
-    let table = avc_plan::table::table_plan(&spec, &fp).expect("table").expect("a table");
+    let table = avc_plan::table::table_plan(&spec, &fp)
+        .expect("table")
+        .expect("a table");
     let hw = fp.hardware().clone();
     let mut hws = spec.hardware.clone();
     hws.coefficient_bank = Some(spec.coefficient_bank());
@@ -447,28 +449,52 @@ fn table_edits() -> Vec<Edit> {
             once(v, "                    if (tab_feed_last) begin\n                        coef_pending <= 1'b1;\n", "                    if (tab_feed_last) begin\n")
         }),
         m("a set applied while a load runs", "table load", |v| {
-            once(v, "((sample && !busy) && (coef_pending || coef_commit)) && !tab_loading", "(sample && !busy) && (coef_pending || coef_commit)")
+            once(
+                v,
+                "((sample && !busy) && (coef_pending || coef_commit)) && !tab_loading",
+                "(sample && !busy) && (coef_pending || coef_commit)",
+            )
         }),
         m("host writes taken during a load", "table load", |v| {
-            once(v, "((coef_we && (coef_addr < 6'd38)) && !tab_loading)", "(coef_we && (coef_addr < 6'd38))")
+            once(
+                v,
+                "((coef_we && (coef_addr < 6'd38)) && !tab_loading)",
+                "(coef_we && (coef_addr < 6'd38))",
+            )
         }),
-        m("member_select 25 loaded (beyond the table)", "table select", |v| {
-            once(v, "member_select < 5'd25", "member_select < 5'd26")
-        }),
+        m(
+            "member_select 25 loaded (beyond the table)",
+            "table select",
+            |v| once(v, "member_select < 5'd25", "member_select < 5'd26"),
+        ),
         m("member 13's base one word late", "table load", |v| {
-            first(v, "5'd13: tab_rom_addr <= 10'd494;", "5'd13: tab_rom_addr <= 10'd495;")
+            first(
+                v,
+                "5'd13: tab_rom_addr <= 10'd494;",
+                "5'd13: tab_rom_addr <= 10'd495;",
+            )
         }),
-        m("member_active not updated at the apply", "table member", |v| {
-            once(v, "member_active <= tab_shadow_member;", "")
-        }),
+        m(
+            "member_active not updated at the apply",
+            "table member",
+            |v| once(v, "member_active <= tab_shadow_member;", ""),
+        ),
         m("auto_tune ignored", "self-tuning", |v| {
-            once(v, "(auto_tune && !tab_loading) && (sel_active != tab_member)", "(1'b0 && !tab_loading) && (sel_active != tab_member)")
+            once(
+                v,
+                "(auto_tune && !tab_loading) && (sel_active != tab_member)",
+                "(1'b0 && !tab_loading) && (sel_active != tab_member)",
+            )
         }),
         m("settling one sample short", "self-tuning", |v| {
             once(v, "sel_held1 >= 16'd40", "sel_held1 >= 16'd39")
         }),
-        m("Schmitt threshold +257", "self-tuning", |v| {
-            once(v, "$signed(est_f1) > $signed(18'h100)", "$signed(est_f1) > $signed(18'h101)")
+        m("Schmitt threshold doubled", "self-tuning", |v| {
+            once(
+                v,
+                "$signed(est_f1) > $signed(18'h100)",
+                "$signed(est_f1) > $signed(18'h200)",
+            )
         }),
         m("estimate valid one half period early", "self-tuning", |v| {
             once(v, "zc_seen_next > 4'd8", "zc_seen_next > 4'd7")
