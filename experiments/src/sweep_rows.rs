@@ -34,7 +34,7 @@ pub fn measure(quick: bool, rtl: bool, tick: &mut dyn FnMut(f64)) -> Result<Swee
     let design = avc_design::design(&spec).context("cannot design paper-15hz")?;
     let plan = avc_plan::plan(&spec, &design, avc_plan::PlanKind::Analysed)
         .context("cannot plan paper-15hz")?;
-    let range = SweepRange::parse("8:22:1").map_err(|e| avc_flow::FlowError::Message(e))?;
+    let range = SweepRange::parse("8:22:1").map_err(avc_flow::FlowError::Message)?;
     let mut subject = sweep::Subject::new(&spec, &design, Some(&plan))?;
     let scratch = std::env::temp_dir().join(format!("avc-hdl-report-sweep-{}", std::process::id()));
     let built = if rtl {

@@ -295,9 +295,7 @@ fn click_response(
             })
             .collect();
         if fixed {
-            let mut c = designed
-                .fixed()
-                .map_err(|e| avc_flow::FlowError::Message(e))?;
+            let mut c = designed.fixed().map_err(avc_flow::FlowError::Message)?;
             trace(&s, s.workpiece.amplitude, n, Some(&mut c))
         } else {
             let mut c = designed.float();
@@ -596,7 +594,7 @@ fn offset_rows() -> Result<Vec<Row>> {
     let settle = |fixed: bool| -> Result<Vec<f64>> {
         let run = |s: &Spec| -> Result<Trace> {
             if fixed {
-                let mut c = d.fixed().map_err(|e| avc_flow::FlowError::Message(e))?;
+                let mut c = d.fixed().map_err(avc_flow::FlowError::Message)?;
                 trace(s, s.workpiece.amplitude, n, Some(&mut c))
             } else {
                 let mut c = d.float();

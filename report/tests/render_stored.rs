@@ -37,7 +37,11 @@ fn markdown_and_html_render_from_the_stored_result_as_checked_in() {
         .iter()
         .map(|p| (p.file.clone(), read(&p.file)))
         .collect();
-    assert_eq!(svgs.len(), 9, "the stored report's nine plots, each read from its file");
+    assert_eq!(
+        svgs.len(),
+        9,
+        "the stored report's nine plots, each read from its file"
+    );
     let (md, html) = avc_report::files::pages(&r, samples(), &svgs);
     assert_eq!(md, read("report.md"));
     assert_eq!(html, read("report.html"));
