@@ -44,7 +44,7 @@ pub const PLOTS: [(&str, &str); 2] = [
 ];
 
 fn resources_of(what: &str, text: &str, pnr: bool) -> Result<DesignResources> {
-    let spec = avc_design::Spec::from_toml(text)?;
+    let spec = avc_design::Spec::from_toml(text).map_err(avc_flow::FlowError::from)?;
     let flow = Flow::new(spec)?;
     let g = &flow.generated;
     let mut tl = Tools::new(g.verilog(), &g.summary.module)?;
