@@ -285,9 +285,14 @@ pub fn run(design: &TableDesign, inputs: &Inputs) -> Result<ScenarioResult> {
     for &c in inputs.controllers {
         runs.push((c, run_one(design, inputs, &spec, c, samples)?));
     }
-    let off = workpiece::run(&spec, sc.amplitude, samples, None)?;
-    let segments = segments(design, sc, rate, samples, &off.y, &runs)?;
-    let family = Family::of_spec(&spec).map_err(|e| avc_flow::err!("{e}"))?;
+    // The open loop for the attenuation (a chirp has no segments to measure).
+    let segments = if sc.steps_s.is_empty() {
+        Vec::new()
+    } else {
+        let off = workpiece::run(&spec, sc.amplitude, samples, None)?;
+        segments(design, sc, rate, samples, &off.y, &runs)?
+    };
+    let family = Family::of_spec(inputs.spec).map_err(|e| avc_flow::err!("{e}"))?;
     let tuned = runs.iter().find(|(c, _)| *c == Controller::SelfTuned);
     let switching = tuned.map(|(_, r)| switching(&trace_of(r), sc, &family));
     let trace = tuned.map(|(_, r)| decimated(design, r, rate));
