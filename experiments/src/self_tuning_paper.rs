@@ -53,10 +53,10 @@ pub fn steps(amplitude: f64, noise_mm: f64, segment_s: f64) -> Scenario {
     s
 }
 
-/// Runs the set; `progress` hears what runs.
-pub fn measure(quick: bool, progress: &mut dyn FnMut(&str)) -> Result<SelfTuning> {
+/// Runs the set (the RTL run when `rtl`); `progress` hears what runs.
+pub fn measure(quick: bool, rtl: bool, progress: &mut dyn FnMut(&str)) -> Result<SelfTuning> {
     let spec = Spec::from_toml(SPEC)?;
-    let design = TableDesign::new(&spec, !quick)?;
+    let design = TableDesign::new(&spec, rtl)?;
     let segment_s = if quick { 3.0 } else { 10.0 };
     let chirp_s = if quick { 10.0 } else { 60.0 };
     let noise = spec_noise_mm(&spec);
@@ -89,7 +89,7 @@ pub fn measure(quick: bool, progress: &mut dyn FnMut(&str)) -> Result<SelfTuning
         tuned,
         EngineKind::Model,
     )?];
-    let rtl = if quick {
+    let rtl = if !rtl {
         None
     } else {
         let r = go(
@@ -154,7 +154,10 @@ pub fn targets(st: &SelfTuning) -> Vec<Target> {
     t.push(Target {
         target: "self-tuned attenuation at most 2 points below host-retuned per segment (0.05 V and 0.2 V)".into(),
         met: worst >= -2.0,
-        measured: format!("worst self - host = {worst:+.2} points ({worst_at})"),
+        measured: format!(
+            "worst self - host = {} points ({worst_at})",
+            avc_flow::numbers::fixed(worst, 2)
+        ),
     });
     t.push(Target {
         target: "self-tuned above never-retuned wherever host-retuned is".into(),
@@ -255,7 +258,7 @@ pub fn targets(st: &SelfTuning) -> Vec<Target> {
                 r.controllers.len(),
                 r.samples
             ),
-            None => "not run (--quick)".into(),
+            None => "not run (--quick, or the RTL run left out)".into(),
         },
     });
     let all: Vec<&ScenarioResult> = st

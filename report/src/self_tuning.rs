@@ -74,7 +74,7 @@ pub fn measure(
     pnr: bool,
     progress: &mut dyn FnMut(&str),
 ) -> Result<(SelfTuningSection, Vec<(String, TunedTrace)>)> {
-    let mut results = paper::measure(quick, progress)?;
+    let mut results = paper::measure(quick, !quick, progress)?;
     let mut traces = Vec::new();
     let plotted = [
         (PLOTS[0].0, results.steps.first_mut()),
@@ -100,6 +100,16 @@ pub fn measure(
         resources_of("coefficient table (block RAM, estimator, selector)", paper::SPEC, pnr)?,
     ];
     Ok((SelfTuningSection { results, resources }, traces))
+}
+
+/// One decimal with its sign ("+0.3", "-0.4"; a zero without one).
+fn signed(v: f64) -> String {
+    let t = avc_flow::numbers::fixed(v, 1);
+    if t.starts_with('-') || t == "0.0" {
+        t
+    } else {
+        format!("+{t}")
+    }
 }
 
 fn pct(v: Option<f64>) -> String {
@@ -133,7 +143,7 @@ pub fn segment_table(runs: &[&ScenarioResult]) -> Block {
     for r in runs {
         for s in &r.segments {
             let gap = match (s.self_tuned_pct, s.host_pct) {
-                (Some(a), Some(h)) => format!("{:+.1}", a - h),
+                (Some(a), Some(h)) => signed(a - h),
                 _ => "-".into(),
             };
             rows.push(vec![
