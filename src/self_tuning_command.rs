@@ -48,7 +48,10 @@ fn chirp_flag(s: &str, rate: f64) -> Result<[f64; 3]> {
     let nyquist = rate / 2.0;
     for (name, f) in [("FROM", from), ("TO", to)] {
         if !(f.is_finite() && f > 0.0 && f < nyquist) {
-            crate::usage!("--chirp: {name} must be a frequency in (0, {} Hz) (half the sample rate), got {f}", num_text(nyquist));
+            crate::usage!(
+                "--chirp: {name} must be a frequency in (0, {} Hz) (half the sample rate), got {f}",
+                num_text(nyquist)
+            );
         }
     }
     if from == to {
@@ -77,16 +80,23 @@ pub fn simulate(spec: Spec, o: SimulateOptions) -> Result<()> {
     }
     let delay_ms = o.retune_delay_ms;
     if !(delay_ms.is_finite() && (0.0..=MAX_DELAY_MS).contains(&delay_ms)) {
-        crate::usage!("--retune-delay-ms: must be a delay in [0, {MAX_DELAY_MS}] ms, got {delay_ms}");
+        crate::usage!(
+            "--retune-delay-ms: must be a delay in [0, {MAX_DELAY_MS}] ms, got {delay_ms}"
+        );
     }
     let amplitude = crate::flags::checked_amplitude(o.amplitude, &spec)?;
     let rate = workpiece::sample_rate_hz(&spec);
     let scenario = match &o.chirp {
         Some(c) => st::chirp_scenario(&spec, chirp_flag(c, rate)?, amplitude, o.noise),
         None => {
-            let last_t = spec.workpiece.frequency_schedule.last().map_or(0.0, |s| s[0]);
+            let last_t = spec
+                .workpiece
+                .frequency_schedule
+                .last()
+                .map_or(0.0, |s| s[0]);
             let seconds = o.seconds;
-            if !(seconds.is_finite() && seconds * rate >= 2.0 && last_t + seconds <= MAX_SCENARIO_S) {
+            if !(seconds.is_finite() && seconds * rate >= 2.0 && last_t + seconds <= MAX_SCENARIO_S)
+            {
                 crate::usage!(
                     "--seconds: with a frequency schedule it is the length of the last segment (from {} s on); it must hold at least 2 samples and end by {MAX_SCENARIO_S} s, got {seconds}",
                     num_text(last_t)

@@ -255,14 +255,15 @@ fn run_one(
         (EngineKind::Model, _) => {
             self_tuned::run_model(&design.flow.plan, &design.table, run).context(what)?
         }
-        (EngineKind::RtlAndModel, Some(rtl)) => match self_tuned::run(rtl, Engine::Both(rtl), run)
-        {
-            // A port that differs between the RTL and the reference (exit code 3).
-            Err(testbench::TbError::Behaviour(m)) => {
-                return Err(avc_flow::FlowError::Mismatch(format!("{what}: {m}")).into())
+        (EngineKind::RtlAndModel, Some(rtl)) => {
+            match self_tuned::run(rtl, Engine::Both(rtl), run) {
+                // A port that differs between the RTL and the reference (exit code 3).
+                Err(testbench::TbError::Behaviour(m)) => {
+                    return Err(avc_flow::FlowError::Mismatch(format!("{what}: {m}")).into())
+                }
+                r => r.context(what)?,
             }
-            r => r.context(what)?,
-        },
+        }
         (EngineKind::RtlAndModel, None) => {
             avc_flow::bail!("{what}: the RTL was not built")
         }
@@ -354,9 +355,9 @@ fn segments(
         let end = starts.get(i + 1).map_or(samples, |&k| k.min(samples));
         let window = window_of(start, end, rate);
         let pct = |c: Controller| {
-            ys.iter().find(|(k, _)| *k == c).map(|(_, y)| {
-                100.0 * workpiece::attenuation_of(&off[..end], &y[..end], 0, window)
-            })
+            ys.iter()
+                .find(|(k, _)| *k == c)
+                .map(|(_, y)| 100.0 * workpiece::attenuation_of(&off[..end], &y[..end], 0, window))
         };
         let row = SegmentRow {
             hz: sc

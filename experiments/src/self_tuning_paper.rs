@@ -98,7 +98,8 @@ pub fn measure(quick: bool, rtl: bool, progress: &mut dyn FnMut(&str)) -> Result
             EngineKind::RtlAndModel,
         )?;
         let model = &steps_r[0];
-        if (&r.segments, &r.switching, &r.trace) != (&model.segments, &model.switching, &model.trace)
+        if (&r.segments, &r.switching, &r.trace)
+            != (&model.segments, &model.switching, &model.trace)
         {
             avc_flow::bail!(
                 "the RTL's self-tuning run compared equal on every clock but its figures differ from the model's run"

@@ -107,11 +107,19 @@ fn the_targets_are_judged_on_the_figures() {
     };
     st.targets = paper::targets(&st);
     assert_eq!(st.targets.len(), 8);
-    let rtl = st.targets.iter().find(|t| t.target.starts_with("RTL")).unwrap();
+    let rtl = st
+        .targets
+        .iter()
+        .find(|t| t.target.starts_with("RTL"))
+        .unwrap();
     assert!(!rtl.met, "no RTL run, not met");
     // Made worse than host-retuned by 3 points: the first target fails and says where.
     st.steps[0].segments[0].self_tuned_pct = st.steps[0].segments[0].host_pct.map(|h| h - 3.0);
     let t = &paper::targets(&st)[0];
     assert!(!t.met);
-    assert!(t.measured.contains("-3.00 points (18 Hz at 0.05 V)"), "{}", t.measured);
+    assert!(
+        t.measured.contains("-3.00 points (18 Hz at 0.05 V)"),
+        "{}",
+        t.measured
+    );
 }

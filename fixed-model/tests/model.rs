@@ -81,7 +81,12 @@ fn default_plan_never_overflows_on_extreme_inputs() {
 
 /// One random plan under random inputs: no overflow; an undesignable plant or an unstable sampled
 /// loop is rejected (not this test's subject), any other refusal fails.
-fn random_plan_never_overflows(seed: u64, n: usize, m: usize, k: usize) -> Result<(), TestCaseError> {
+fn random_plan_never_overflows(
+    seed: u64,
+    n: usize,
+    m: usize,
+    k: usize,
+) -> Result<(), TestCaseError> {
     let spec = random_spec(seed, n, m, k);
     let d = match avc_design::design(&spec) {
         // a random plant may have a transmission zero or be unobservable
@@ -92,7 +97,9 @@ fn random_plan_never_overflows(seed: u64, n: usize, m: usize, k: usize) -> Resul
         Err(e) => {
             let msg = e.to_string();
             prop_assert!(msg.contains("sampled closed loop"), "unexpected: {}", msg);
-            return Err(TestCaseError::reject(format!("sampled loop unstable: {msg}")));
+            return Err(TestCaseError::reject(format!(
+                "sampled loop unstable: {msg}"
+            )));
         }
         Ok(p) => p,
     };

@@ -97,7 +97,11 @@ pub fn measure(
     progress("self-tuning: Yosys (and nextpnr) on the bank and the table design");
     let resources = vec![
         resources_of("coefficient bank (host-written)", BANK_SPEC, pnr)?,
-        resources_of("coefficient table (block RAM, estimator, selector)", paper::SPEC, pnr)?,
+        resources_of(
+            "coefficient table (block RAM, estimator, selector)",
+            paper::SPEC,
+            pnr,
+        )?,
     ];
     Ok((SelfTuningSection { results, resources }, traces))
 }
@@ -260,7 +264,9 @@ pub fn blocks(s: &SelfTuningSection, svgs: &[(String, String, String)]) -> Vec<B
         ),
         None => "RTL = model: not run in quick mode (the full report runs the 0.05 V steps on the RTL, compared on every clock).".into(),
     }));
-    b.push(Block::Para("The issue's targets, judged on these figures:".into()));
+    b.push(Block::Para(
+        "The issue's targets, judged on these figures:".into(),
+    ));
     b.push(Block::Table(
         ["target", "met", "measured"].map(String::from).to_vec(),
         r.targets

@@ -21,7 +21,11 @@ fn trace(hz: &[f64]) -> TunedTrace {
         sample_rate_hz: 1000.0,
         disturbance_hz: hz.to_vec(),
         member_hz: hz.iter().map(|h| h.max(15.0)).collect(),
-        estimate_hz: hz.iter().enumerate().map(|(k, h)| (k > 2).then_some(*h)).collect(),
+        estimate_hz: hz
+            .iter()
+            .enumerate()
+            .map(|(k, h)| (k > 2).then_some(*h))
+            .collect(),
     }
 }
 
@@ -43,7 +47,11 @@ fn scenario(amplitude: f64, noise_mm: f64, engine: EngineKind) -> ScenarioResult
         noise_mm,
         engine,
         samples: 6000,
-        clocks_compared: if engine == EngineKind::Model { 0 } else { 3 * 6000 * 1200 },
+        clocks_compared: if engine == EngineKind::Model {
+            0
+        } else {
+            3 * 6000 * 1200
+        },
         delay_ms: 200.0,
         controllers: Controller::ALL.to_vec(),
         segments: vec![seg(18.0, 0.0, 94.5), seg(17.0, 3.0, 95.0)],
@@ -107,7 +115,9 @@ fn data() -> avc_report::ReportData {
         });
     }
     let spectra = vec![Default::default(); r.robustness.spectra.len()];
-    let steps: Vec<f64> = (0..600).map(|k| if k < 300 { 18.0 } else { 17.0 }).collect();
+    let steps: Vec<f64> = (0..600)
+        .map(|k| if k < 300 { 18.0 } else { 17.0 })
+        .collect();
     let chirp: Vec<f64> = (0..600).map(|k| 14.0 + k as f64 / 300.0).collect();
     // Short closed-loop curves for the main plots, as render_stored.rs keeps them.
     let mut off = avc_experiments::workpiece_rows::Trace::default();
@@ -151,9 +161,8 @@ fn the_section_renders_from_a_stored_result_with_its_tables_targets_and_plots() 
     let stored = serde_json::to_string(&data).unwrap();
     let back: avc_report::ReportData = serde_json::from_str(&stored).unwrap();
     assert_eq!(avc_report::render(&back).expect("renders"), files);
-    let file = |n: &str| {
-        String::from_utf8(files.iter().find(|f| f.0 == n).unwrap().1.clone()).unwrap()
-    };
+    let file =
+        |n: &str| String::from_utf8(files.iter().find(|f| f.0 == n).unwrap().1.clone()).unwrap();
     let md = file("report.md");
     for want in [
         "### 4.4 Self-tuning on the chip (issue 23)",
