@@ -11,7 +11,7 @@ use fixed_model::audit::{audit, end_to_end, AuditReport};
 /// observer discretises to an unstable Ao (spectral radius about 1.48), which the planner refuses
 /// (no range can be proven), so there is no plan to audit; `examples_plan_or_are_known_refusals`
 /// pins that.
-const PLANNED: [&str; 12] = [
+const PLANNED: [&str; 13] = [
     "fast-observer-4state",
     "fast-observer-6state",
     "paper-10hz",
@@ -21,6 +21,7 @@ const PLANNED: [&str; 12] = [
     "paper-15hz",
     "paper-17hz",
     "paper-frequency-steps",
+    "paper-self-tuning",
     "random-3state-2freq",
     "structure-12state",
     "two-channel",
