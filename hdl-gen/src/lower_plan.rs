@@ -271,13 +271,41 @@ pub fn graph_coef_name(plan_name: &str) -> String {
         .replace(']', "")
 }
 
+/// The inputs of one sample: the state, the latched inputs and flags.
+struct Sources {
+    xhat: Vec<ValueId>,
+    phi1: ValueId,
+    phi2: ValueId,
+    in_si_pending: ValueId,
+    t0_reached: ValueId,
+    enable: ValueId,
+    u_applied: Vec<ValueId>,
+    y: Vec<ValueId>,
+}
+
+/// The law's shared terms, read by every channel's output.
+struct LawTerms {
+    lx: Vec<ValueId>,
+    w: Vec<ValueId>,
+    one_minus_phi1: ValueId,
+    phi2_new: ValueId,
+}
+
+/// The DAC's constants: (offset, min, max, the clamp's type).
+struct DacLimits {
+    offset: ValueId,
+    min: ValueId,
+    max: ValueId,
+    ty: Ty,
+}
+
 /// Builds the interface description and the dataflow graph of one sample from the plan; with
-/// `bank`, every coefficient is a word of the run-time bank instead of a constant.
-#[allow(clippy::needless_range_loop)] // one index runs over several parallel per-signal arrays
+/// `bank`, every coefficient is a word of the run-time bank instead of a constant. The steps
+/// follow the sample: sources, observer update, phi update, the law's terms, each channel's
+/// output, the sector test, the sinks.
 pub fn build_unpruned(plan: &Plan, bank: bool) -> Result<(Interface, Graph, Vec<CoefEntry>)> {
     check_plan(plan)?;
-    let (n, m, r) = (plan.n, plan.m, plan.r);
-    let nx = n + r;
+    let (n, m) = (plan.n, plan.m);
     let mut b = Builder {
         nodes: Vec::new(),
         coefficients: Vec::new(),
@@ -289,10 +317,37 @@ pub fn build_unpruned(plan: &Plan, bank: bool) -> Result<(Interface, Graph, Vec<
                 .collect()
         }),
     };
+    let src = sources(&mut b, plan);
+    let xhat_new = observer_update(&mut b, plan, &src);
+    let (phi1_new, phi2_new, one) = phi_update(&mut b, plan, &src);
+    let law = law_terms(&mut b, plan, &xhat_new, phi1_new, phi2_new, one);
+    let dac = dac_limits(&mut b, plan);
+    let mut sinks = Vec::new();
+    for c in 0..m {
+        channel_output(&mut b, plan, c, &law, &dac, &mut sinks);
+    }
+    let in_si = sector_test(&mut b, plan, n, &law);
+    for (i, &x) in xhat_new.iter().enumerate() {
+        sinks.push((Sink::Xhat(i), x));
+    }
+    sinks.push((Sink::Phi1, phi1_new));
+    sinks.push((Sink::Phi2, phi2_new));
+    sinks.push((Sink::InSiPending, in_si));
+    sinks.sort();
+    let interface = interface(plan, dac.ty)?;
+    let graph = Graph {
+        nodes: b.nodes,
+        sinks,
+    };
+    graph.check()?;
+    Ok((interface, graph, b.coefficients))
+}
+
+/// 1. The sources: the state, the flags and the latched inputs.
+fn sources(b: &mut Builder, plan: &Plan) -> Sources {
+    let (m, nx) = (plan.m, plan.n + plan.r);
     let phi_ty = Ty::of(plan.phi.format);
     let bit = Ty::bit();
-
-    // Sources.
     let xhat: Vec<ValueId> = (0..nx)
         .map(|i| {
             b.input(
@@ -320,7 +375,22 @@ pub fn build_unpruned(plan: &Plan, bank: bool) -> Result<(Interface, Graph, Vec<
         .map(|c| b.input(&format!("adc_code{c}"), Source::AdcCode(c), Ty::of(plan.y)))
         .collect();
 
-    // 2. Observer update.
+    Sources {
+        xhat,
+        phi1,
+        phi2,
+        in_si_pending,
+        t0_reached,
+        enable,
+        u_applied,
+        y,
+    }
+}
+
+/// 2. The observer update: xhat_new = Ao xhat + Bo_u u_applied + Bo_y y.
+fn observer_update(b: &mut Builder, plan: &Plan, src: &Sources) -> Vec<ValueId> {
+    let nx = plan.n + plan.r;
+    let (xhat, u_applied, y) = (&src.xhat, &src.u_applied, &src.y);
     let mut xhat_new = Vec::with_capacity(nx);
     for i in 0..nx {
         let mut terms = Vec::new();
@@ -342,7 +412,16 @@ pub fn build_unpruned(plan: &Plan, bank: bool) -> Result<(Interface, Graph, Vec<
         xhat_new.push(b.sum_narrow(&format!("xhat{i}_new"), terms, Ty::of(plan.xhat[i].format)));
     }
 
-    // 3. phi update.
+    xhat_new
+}
+
+/// 3. The phi update: decay after t0 inside the sector, reset to one when disabled; returns
+/// (phi1_new, phi2_new, the constant one).
+fn phi_update(b: &mut Builder, plan: &Plan, src: &Sources) -> (ValueId, ValueId, ValueId) {
+    let phi_ty = Ty::of(plan.phi.format);
+    let bit = Ty::bit();
+    let (phi1, phi2) = (src.phi1, src.phi2);
+    let (t0_reached, in_si_pending, enable) = (src.t0_reached, src.in_si_pending, src.enable);
     let rho = b.coef("rho".into(), &plan.rho);
     let one = b.constant("c_phi_one", plan.phi_one() as i128, phi_ty);
     let alpha = b.constant("c_alpha", plan.alpha_raw as i128, phi_ty);
@@ -368,10 +447,23 @@ pub fn build_unpruned(plan: &Plan, bank: bool) -> Result<(Interface, Graph, Vec<
     let phi1_new = b.select("phi1_new", enable, phi1_on, one);
     let phi2_new = b.select("phi2_new", enable, phi2_on, one);
 
+    (phi1_new, phi2_new, one)
+}
+
+/// 4. The law's terms on the new xhat and phi: lambda xi and w = z - phi1 psi xi.
+fn law_terms(
+    b: &mut Builder,
+    plan: &Plan,
+    xhat_new: &[ValueId],
+    phi1_new: ValueId,
+    phi2_new: ValueId,
+    one: ValueId,
+) -> LawTerms {
+    let (n, m, nx) = (plan.n, plan.m, plan.n + plan.r);
     // 4. The law on the new xhat and phi, through the physical estimates: the state itself, or
     // narrow(T xhat) in another realization.
     let phys: Vec<ValueId> = if plan.map.is_empty() {
-        xhat_new.clone()
+        xhat_new.to_vec()
     } else {
         (0..nx)
             .map(|i| {
@@ -421,6 +513,16 @@ pub fn build_unpruned(plan: &Plan, bank: bool) -> Result<(Interface, Graph, Vec<
         omp_diff,
         Ty::of(plan.one_minus_phi1.format),
     );
+    LawTerms {
+        lx,
+        w,
+        one_minus_phi1,
+        phi2_new,
+    }
+}
+
+/// The DAC code's limits and offset, as constants.
+fn dac_limits(b: &mut Builder, plan: &Plan) -> DacLimits {
     let dac_ty = Ty::signed(
         signed_width_holding(plan.dac_min as i128, plan.dac_max as i128),
         0,
@@ -432,64 +534,86 @@ pub fn build_unpruned(plan: &Plan, bank: bool) -> Result<(Interface, Graph, Vec<
     let dac_offset = b.constant("c_dac_offset", plan.dac_offset_code as i128, offset_ty);
     let dac_min = b.constant("c_dac_min", plan.dac_min as i128, dac_ty);
     let dac_max = b.constant("c_dac_max", plan.dac_max as i128, dac_ty);
-    let mut sinks = Vec::new();
-    for c in 0..m {
-        let fw_ty = Ty::of(plan.fw[c].format);
-        let mut terms = Vec::new();
-        for (i, &wi) in w.iter().enumerate() {
-            if let Some(k) = b.coef(format!("f_{c}_{i}"), &plan.f[c][i]) {
-                terms.push(b.mul(format!("fw{c}_f{i}_prod"), k, wi));
-            }
-        }
-        let fw = b.sum_narrow(&format!("fw{c}"), terms, fw_ty);
-        let f_lim = match b.coef(format!("f_limit_{c}"), &plan.f_limit[c]) {
-            Some(k) => {
-                let p = b.mul(format!("f_lim{c}_prod"), k, phi2_new);
-                b.narrow(format!("f_lim{c}"), p, fw_ty)
-            }
-            None => b.constant(format!("f_lim{c}_zero"), 0, fw_ty),
-        };
-        let zero = b.constant(format!("c_f_lim{c}_zero"), 0, fw_ty);
-        let neg_diff = b.sub(format!("f_lim{c}_neg_diff"), zero, f_lim);
-        let neg_f_lim = b.narrow(format!("f_lim{c}_neg"), neg_diff, fw_ty);
-        let (fsat, f_saturated) = b.clamp(format!("fsat{c}"), fw, neg_f_lim, f_lim, fw_ty);
-        let u_ty = Ty::of(plan.u[c].format);
-        let h_term_ty = Ty::of(plan.h_term[c].format);
-        let (u, h_saturated) = match plan.form {
-            LawForm::Inner => {
-                let lx_ty = Ty::of(plan.lx[c].format);
-                let h = plan.h_limit_raw[c] as i128;
-                let hi = b.constant(format!("c_h_limit{c}"), h, lx_ty);
-                let lo = b.constant(format!("c_h_limit{c}_neg"), -h, lx_ty);
-                let (hsat, flag) = b.clamp(format!("hsat{c}"), lx[c], lo, hi, lx_ty);
-                let p = b.mul(format!("h_term{c}_prod"), one_minus_phi1, hsat);
-                let h_term = b.narrow(format!("h_term{c}"), p, h_term_ty);
-                let s = b.add(format!("u{c}_sum"), h_term, fsat);
-                (b.narrow(format!("u{c}"), s, u_ty), flag)
-            }
-            LawForm::Outer => {
-                let h = plan.h_limit_raw[c] as i128;
-                let hi = b.constant(format!("c_h_limit{c}"), h, u_ty);
-                let lo = b.constant(format!("c_h_limit{c}_neg"), -h, u_ty);
-                let p = b.mul(format!("h_term{c}_prod"), one_minus_phi1, lx[c]);
-                let h_term = b.narrow(format!("h_term{c}"), p, h_term_ty);
-                let s_sum = b.add(format!("s{c}_sum"), h_term, fsat);
-                let s = b.narrow(format!("s{c}"), s_sum, u_ty);
-                b.clamp(format!("u{c}"), s, lo, hi, u_ty)
-            }
-        };
-        let int_width = if u_ty.frac > 0 {
-            (u_ty.width as i32 - u_ty.frac).max(1) as u32 + 1
-        } else {
-            (u_ty.width as i32 - u_ty.frac) as u32
-        };
-        let u_code = b.narrow(format!("u{c}_code"), u, Ty::signed(int_width.max(2), 0));
-        let dac_sum = b.add(format!("dac{c}_sum"), u_code, dac_offset);
-        let (dac, _) = b.clamp(format!("dac{c}_pending"), dac_sum, dac_min, dac_max, dac_ty);
-        sinks.push((Sink::DacPending(c), dac));
-        sinks.push((Sink::HSaturated(c), h_saturated));
-        sinks.push((Sink::FSaturated(c), f_saturated));
+    DacLimits {
+        offset: dac_offset,
+        min: dac_min,
+        max: dac_max,
+        ty: dac_ty,
     }
+}
+
+/// 5. Channel c's output: the saturated law, its DAC code and the saturation flags.
+fn channel_output(
+    b: &mut Builder,
+    plan: &Plan,
+    c: usize,
+    law: &LawTerms,
+    dac: &DacLimits,
+    sinks: &mut Vec<(Sink, ValueId)>,
+) {
+    let (lx, w, one_minus_phi1, phi2_new) = (&law.lx, &law.w, law.one_minus_phi1, law.phi2_new);
+    let (dac_offset, dac_min, dac_max, dac_ty) = (dac.offset, dac.min, dac.max, dac.ty);
+    let fw_ty = Ty::of(plan.fw[c].format);
+    let mut terms = Vec::new();
+    for (i, &wi) in w.iter().enumerate() {
+        if let Some(k) = b.coef(format!("f_{c}_{i}"), &plan.f[c][i]) {
+            terms.push(b.mul(format!("fw{c}_f{i}_prod"), k, wi));
+        }
+    }
+    let fw = b.sum_narrow(&format!("fw{c}"), terms, fw_ty);
+    let f_lim = match b.coef(format!("f_limit_{c}"), &plan.f_limit[c]) {
+        Some(k) => {
+            let p = b.mul(format!("f_lim{c}_prod"), k, phi2_new);
+            b.narrow(format!("f_lim{c}"), p, fw_ty)
+        }
+        None => b.constant(format!("f_lim{c}_zero"), 0, fw_ty),
+    };
+    let zero = b.constant(format!("c_f_lim{c}_zero"), 0, fw_ty);
+    let neg_diff = b.sub(format!("f_lim{c}_neg_diff"), zero, f_lim);
+    let neg_f_lim = b.narrow(format!("f_lim{c}_neg"), neg_diff, fw_ty);
+    let (fsat, f_saturated) = b.clamp(format!("fsat{c}"), fw, neg_f_lim, f_lim, fw_ty);
+    let u_ty = Ty::of(plan.u[c].format);
+    let h_term_ty = Ty::of(plan.h_term[c].format);
+    let (u, h_saturated) = match plan.form {
+        LawForm::Inner => {
+            let lx_ty = Ty::of(plan.lx[c].format);
+            let h = plan.h_limit_raw[c] as i128;
+            let hi = b.constant(format!("c_h_limit{c}"), h, lx_ty);
+            let lo = b.constant(format!("c_h_limit{c}_neg"), -h, lx_ty);
+            let (hsat, flag) = b.clamp(format!("hsat{c}"), lx[c], lo, hi, lx_ty);
+            let p = b.mul(format!("h_term{c}_prod"), one_minus_phi1, hsat);
+            let h_term = b.narrow(format!("h_term{c}"), p, h_term_ty);
+            let s = b.add(format!("u{c}_sum"), h_term, fsat);
+            (b.narrow(format!("u{c}"), s, u_ty), flag)
+        }
+        LawForm::Outer => {
+            let h = plan.h_limit_raw[c] as i128;
+            let hi = b.constant(format!("c_h_limit{c}"), h, u_ty);
+            let lo = b.constant(format!("c_h_limit{c}_neg"), -h, u_ty);
+            let p = b.mul(format!("h_term{c}_prod"), one_minus_phi1, lx[c]);
+            let h_term = b.narrow(format!("h_term{c}"), p, h_term_ty);
+            let s_sum = b.add(format!("s{c}_sum"), h_term, fsat);
+            let s = b.narrow(format!("s{c}"), s_sum, u_ty);
+            b.clamp(format!("u{c}"), s, lo, hi, u_ty)
+        }
+    };
+    let int_width = if u_ty.frac > 0 {
+        (u_ty.width as i32 - u_ty.frac).max(1) as u32 + 1
+    } else {
+        (u_ty.width as i32 - u_ty.frac) as u32
+    };
+    let u_code = b.narrow(format!("u{c}_code"), u, Ty::signed(int_width.max(2), 0));
+    let dac_sum = b.add(format!("dac{c}_sum"), u_code, dac_offset);
+    let (dac, _) = b.clamp(format!("dac{c}_pending"), dac_sum, dac_min, dac_max, dac_ty);
+    sinks.push((Sink::DacPending(c), dac));
+    sinks.push((Sink::HSaturated(c), h_saturated));
+    sinks.push((Sink::FSaturated(c), f_saturated));
+}
+
+/// 6. The sector test for the next sample: w' X w <= phi2^2.
+fn sector_test(b: &mut Builder, plan: &Plan, n: usize, law: &LawTerms) -> ValueId {
+    let (w, phi2_new) = (&law.w, law.phi2_new);
+    let bit = Ty::bit();
     let mut quad_terms = Vec::new();
     for i in 0..n {
         let mut terms = Vec::new();
@@ -507,14 +631,13 @@ pub fn build_unpruned(plan: &Plan, bank: bool) -> Result<(Interface, Graph, Vec<
     let phi2_sq = b.narrow("phi2_sq", phi2_sq_prod, quad_ty);
     let in_si = b.push("in_si_new", Op::Compare(Cmp::Le, quad, phi2_sq), bit);
 
-    for (i, &x) in xhat_new.iter().enumerate() {
-        sinks.push((Sink::Xhat(i), x));
-    }
-    sinks.push((Sink::Phi1, phi1_new));
-    sinks.push((Sink::Phi2, phi2_new));
-    sinks.push((Sink::InSiPending, in_si));
-    sinks.sort();
+    in_si
+}
 
+/// The module's interface, after checking the plan's input formats hold the converters.
+fn interface(plan: &Plan, dac_ty: Ty) -> Result<Interface> {
+    let (m, nx) = (plan.m, plan.n + plan.r);
+    let phi_ty = Ty::of(plan.phi.format);
     let adc_width = signed_width_holding(plan.adc_min as i128, plan.adc_max as i128);
     let y_ty = Ty::of(plan.y);
     if !y_ty.signed || y_ty.width < adc_width {
@@ -530,7 +653,7 @@ pub fn build_unpruned(plan: &Plan, bank: bool) -> Result<(Interface, Graph, Vec<
     if !u_applied_ty.signed {
         return Err(plan_err(plan, "u_applied must be signed"));
     }
-    let interface = Interface {
+    Ok(Interface {
         module: names::module_name(&plan.name, crate::interface::PORT_BASE_NAMES)?,
         m,
         adc_width,
@@ -543,13 +666,7 @@ pub fn build_unpruned(plan: &Plan, bank: bool) -> Result<(Interface, Graph, Vec<
         dac_offset_code: plan.dac_offset_code,
         t0_samples: plan.t0_samples,
         bank_address_width: None,
-    };
-    let graph = Graph {
-        nodes: b.nodes,
-        sinks,
-    };
-    graph.check()?;
-    Ok((interface, graph, b.coefficients))
+    })
 }
 
 /// [`build_unpruned`], then [`prune`]: the graph every later pass sees.

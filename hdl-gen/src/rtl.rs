@@ -227,6 +227,36 @@ impl Rom {
     }
 }
 
+/// An `if` with its `else if`s flattened, as both printers write it: `if`, `else if`/`elsif`
+/// per nested lone `if` in an else branch, then the last `else`.
+pub struct IfChain<'a> {
+    /// (condition, body) of the `if` and of each `else if`, in order.
+    pub branches: Vec<(&'a Expr, &'a [Stmt])>,
+    /// The last `else` body (empty: none).
+    pub otherwise: &'a [Stmt],
+}
+
+impl<'a> IfChain<'a> {
+    /// The chain of `if (cond) then else otherwise`.
+    pub fn of(cond: &'a Expr, then: &'a [Stmt], otherwise: &'a [Stmt]) -> IfChain<'a> {
+        let mut branches = vec![(cond, then)];
+        let mut rest = otherwise;
+        while let [Stmt::If {
+            cond,
+            then,
+            otherwise,
+        }] = rest
+        {
+            branches.push((cond, then.as_slice()));
+            rest = otherwise;
+        }
+        IfChain {
+            branches,
+            otherwise: rest,
+        }
+    }
+}
+
 impl Stmt {
     fn visit(&self, reads: &mut dyn FnMut(&Expr), writes: &mut dyn FnMut(&Target)) {
         match self {

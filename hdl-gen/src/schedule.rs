@@ -237,23 +237,11 @@ pub fn schedule(g: &Graph, multipliers: Option<usize>, mul_latency: u32) -> Resu
     )
 }
 
-/// Schedules `g` on `multipliers` shared multipliers (None: one per product) of `timing`.
+/// Schedules `g` on `multipliers` shared multipliers (None: one per product) of `timing`:
+/// list scheduling by priority, the values' lifetimes, the new states written in place, and
+/// left-edge register allocation.
 pub fn schedule_with(g: &Graph, multipliers: Option<usize>, timing: MulTiming) -> Result<Schedule> {
-    match timing {
-        MulTiming::Pipelined { latency: 0 } => {
-            return Err(HdlError::Hardware {
-                field: "multiplier_latency".into(),
-                reason: "must be at least 1 (a product needs its operand register)".into(),
-            });
-        }
-        MulTiming::Pieces { a_bits, b_bits } if a_bits < 2 || b_bits < 2 => {
-            return Err(HdlError::Hardware {
-                field: "multiplier_a_bits".into(),
-                reason: "the multiplier ports must be at least 2 bits wide".into(),
-            });
-        }
-        _ => {}
-    }
+    check_timing(timing)?;
     let mul_latency = match timing {
         MulTiming::Pipelined { latency } => latency,
         MulTiming::Pieces { .. } => PIECES_LATENCY,
@@ -272,10 +260,76 @@ pub fn schedule_with(g: &Graph, multipliers: Option<usize>, timing: MulTiming) -
         ));
     }
     let pieces: Vec<u32> = (0..count).map(|v| occupancy_of(g, v, &timing)).collect();
+    let consumers = g.consumers();
+    let listed = list_schedule(g, k, &lat, &pieces, &consumers, &timing)?;
+    let (start, ready) = (listed.start, listed.ready);
+    let mut units = listed.units;
+    units.retain(|u| !u.products.is_empty());
+    let length = g.sinks.iter().map(|&(_, v)| ready[v]).max().unwrap_or(0);
+    let lifetime = lifetimes(g, &consumers, &start, &ready, &pieces, &timing, length);
+    let in_state = states_in_place(g, &consumers, &start, &ready, &pieces, &timing);
+    let (registers, register_of) = allocate_registers(g, &lifetime, &in_state);
+    let multiplier_bound = (pieces.iter().map(|&p| p as usize).sum::<usize>()).div_ceil(k) as u32;
+    Ok(Schedule {
+        timing,
+        latency: mul_latency,
+        pieces,
+        start,
+        ready,
+        unit: listed.unit,
+        length,
+        critical_path: critical_path_with(g, &timing),
+        multiplier_bound,
+        multipliers: units,
+        registers,
+        register_of,
+        in_state,
+        lifetime,
+    })
+}
+
+/// Refuses a multiplier timing no hardware has.
+fn check_timing(timing: MulTiming) -> Result<()> {
+    match timing {
+        MulTiming::Pipelined { latency: 0 } => {
+            return Err(HdlError::Hardware {
+                field: "multiplier_latency".into(),
+                reason: "must be at least 1 (a product needs its operand register)".into(),
+            });
+        }
+        MulTiming::Pieces { a_bits, b_bits } if a_bits < 2 || b_bits < 2 => {
+            return Err(HdlError::Hardware {
+                field: "multiplier_a_bits".into(),
+                reason: "the multiplier ports must be at least 2 bits wide".into(),
+            });
+        }
+        _ => {}
+    }
+    Ok(())
+}
+
+/// What list scheduling decides: per value its start step, ready step and multiplier; the
+/// multipliers' products.
+struct Listed {
+    start: Vec<Option<u32>>,
+    ready: Vec<u32>,
+    unit: Vec<Option<usize>>,
+    units: Vec<MultiplierUnit>,
+}
+
+/// List scheduling: each step starts every operation whose operands are ready, in priority
+/// order, as long as a multiplier is free for the products.
+fn list_schedule(
+    g: &Graph,
+    k: usize,
+    lat: &[u32],
+    pieces: &[u32],
+    consumers: &[Vec<ValueId>],
+    timing: &MulTiming,
+) -> Result<Listed> {
+    let count = g.nodes.len();
     // First step each multiplier can start a product in.
     let mut free_at = vec![0u32; k];
-    let consumers = g.consumers();
-
     // Priority: longest latency path from the start of the operation to a sink.
     let mut priority = vec![0u32; count];
     for v in (0..count).rev() {
@@ -346,7 +400,7 @@ pub fn schedule_with(g: &Graph, multipliers: Option<usize>, timing: MulTiming) -
                 };
                 free_at[used] = step + pieces[v];
                 let u = &mut units[used];
-                for (a, b, wa, wb) in oriented_terms(g, v, &timing) {
+                for (a, b, wa, wb) in oriented_terms(g, v, timing) {
                     u.a_width = u.a_width.max(wa);
                     u.b_width = u.b_width.max(wb);
                     u.products.push((v, a, b));
@@ -363,9 +417,25 @@ pub fn schedule_with(g: &Graph, multipliers: Option<usize>, timing: MulTiming) -
             return Err(HdlError::Ir("the scheduler made no progress".into()));
         }
     }
-    units.retain(|u| !u.products.is_empty());
+    Ok(Listed {
+        start,
+        ready,
+        unit,
+        units,
+    })
+}
 
-    let length = g.sinks.iter().map(|&(_, v)| ready[v]).max().unwrap_or(0);
+/// Each computed value's lifetime: from its ready step to its last read (a sink's: the end).
+fn lifetimes(
+    g: &Graph,
+    consumers: &[Vec<ValueId>],
+    start: &[Option<u32>],
+    ready: &[u32],
+    pieces: &[u32],
+    timing: &MulTiming,
+    length: u32,
+) -> Vec<Option<(u32, u32)>> {
+    let count = g.nodes.len();
     let is_sink: Vec<bool> = {
         let mut s = vec![false; count];
         for &(_, v) in &g.sinks {
@@ -378,7 +448,7 @@ pub fn schedule_with(g: &Graph, multipliers: Option<usize>, timing: MulTiming) -
         if start[v].is_some() {
             let mut last = consumers[v]
                 .iter()
-                .filter_map(|&c| start[c].map(|st| last_read(g, c, st, &pieces, &timing)))
+                .filter_map(|&c| start[c].map(|st| last_read(g, c, st, pieces, timing)))
                 .max()
                 .unwrap_or(ready[v]);
             if is_sink[v] {
@@ -387,9 +457,20 @@ pub fn schedule_with(g: &Graph, multipliers: Option<usize>, timing: MulTiming) -
             lifetime[v] = Some((ready[v], last.max(ready[v])));
         }
     }
+    lifetime
+}
 
-    // A new state value goes into its state register when the old state's reads are over by
-    // the step it is written in (it is visible from the step it is ready in).
+/// A new state value goes into its state register when the old state's reads are over by
+/// the step it is written in (it is visible from the step it is ready in).
+fn states_in_place(
+    g: &Graph,
+    consumers: &[Vec<ValueId>],
+    start: &[Option<u32>],
+    ready: &[u32],
+    pieces: &[u32],
+    timing: &MulTiming,
+) -> Vec<Option<Sink>> {
+    let count = g.nodes.len();
     let mut in_state: Vec<Option<Sink>> = vec![None; count];
     for &(sink, v) in &g.sinks {
         let Some(source) = sink.replaces() else {
@@ -398,14 +479,23 @@ pub fn schedule_with(g: &Graph, multipliers: Option<usize>, timing: MulTiming) -
         if start[v].is_none() || in_state[v].is_some() {
             continue;
         }
-        let old_reads = last_read_of_state(g, &consumers, source, &start, &pieces, &timing);
+        let old_reads = last_read_of_state(g, consumers, source, start, pieces, timing);
         if old_reads.is_none_or(|r| r < ready[v]) {
             in_state[v] = Some(sink);
         }
     }
+    in_state
+}
 
-    // Left-edge register allocation: values by birth; reuse the free register of the closest
-    // width not smaller, else widen the widest free one, else open a register.
+/// Left-edge register allocation: values by birth; reuse the free register of the closest
+/// width not smaller, else widen the widest free one, else open a register. Returns the
+/// registers and each value's register.
+fn allocate_registers(
+    g: &Graph,
+    lifetime: &[Option<(u32, u32)>],
+    in_state: &[Option<Sink>],
+) -> (Vec<Register>, Vec<Option<usize>>) {
+    let count = g.nodes.len();
     let mut order: Vec<ValueId> = (0..count)
         .filter(|&v| lifetime[v].is_some() && in_state[v].is_none())
         .collect();
@@ -444,24 +534,7 @@ pub fn schedule_with(g: &Graph, multipliers: Option<usize>, timing: MulTiming) -
         free_from[r] = dies + 1;
         register_of[v] = Some(r);
     }
-
-    let multiplier_bound = (pieces.iter().map(|&p| p as usize).sum::<usize>()).div_ceil(k) as u32;
-    Ok(Schedule {
-        timing,
-        latency: mul_latency,
-        pieces,
-        start,
-        ready,
-        unit,
-        length,
-        critical_path: critical_path_with(g, &timing),
-        multiplier_bound,
-        multipliers: units,
-        registers,
-        register_of,
-        in_state,
-        lifetime,
-    })
+    (registers, register_of)
 }
 
 /// Checks a schedule against its graph: dependencies, multiplier use, register lifetimes.

@@ -7,7 +7,7 @@
 //! Bits nobody reads are collected in the wire `unused_bits`, which Verilator exempts.
 
 use crate::error::Result;
-use crate::rtl::{CmpOp, Decl, Dir, Expr, Item, Module, ProcessKind, Role, Stmt, Target};
+use crate::rtl::{CmpOp, Decl, Dir, Expr, IfChain, Item, Module, ProcessKind, Role, Stmt, Target};
 
 /// A sized literal holding the low `width` bits of `raw`.
 fn lit(width: u32, raw: i128, decimal: bool) -> String {
@@ -182,29 +182,21 @@ impl Printer<'_> {
                     self.expr(value, false)
                 ));
             }
-            Stmt::If { .. } => {
-                let mut cur = s;
-                let mut first = true;
-                while let Stmt::If {
-                    cond,
-                    then,
-                    otherwise,
-                } = cur
-                {
-                    let kw = if first { "" } else { "end else " };
+            Stmt::If {
+                cond,
+                then,
+                otherwise,
+            } => {
+                let chain = IfChain::of(cond, then, otherwise);
+                for (k, (cond, then)) in chain.branches.iter().enumerate() {
+                    let kw = if k == 0 { "" } else { "end else " };
                     self.out
                         .push(format!("{pad}{kw}if ({}) begin", self.expr(cond, true)));
                     self.stmts(then, indent + 4, assign);
-                    first = false;
-                    match otherwise.as_slice() {
-                        [] => break,
-                        [next @ Stmt::If { .. }] => cur = next,
-                        rest => {
-                            self.out.push(format!("{pad}end else begin"));
-                            self.stmts(rest, indent + 4, assign);
-                            break;
-                        }
-                    }
+                }
+                if !chain.otherwise.is_empty() {
+                    self.out.push(format!("{pad}end else begin"));
+                    self.stmts(chain.otherwise, indent + 4, assign);
                 }
                 self.out.push(format!("{pad}end"));
             }

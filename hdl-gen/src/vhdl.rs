@@ -12,7 +12,8 @@
 
 use crate::error::{HdlError, Result};
 use crate::rtl::{
-    CmpOp, Decl, Dir, Expr, Item, Module, Process, ProcessKind, Role, Rom, SigId, Stmt, Target,
+    CmpOp, Decl, Dir, Expr, IfChain, Item, Module, Process, ProcessKind, Role, Rom, SigId, Signal,
+    Stmt, Target,
 };
 use crate::wrap::wrap;
 
@@ -291,29 +292,21 @@ impl Printer<'_> {
                 let line = format!("{pad}{} <= {};{c}", self.target(target), self.expr(value)?);
                 self.out.push(line);
             }
-            Stmt::If { .. } => {
-                let mut cur = s;
-                let mut first = true;
-                while let Stmt::If {
-                    cond,
-                    then,
-                    otherwise,
-                } = cur
-                {
-                    let kw = if first { "if" } else { "elsif" };
+            Stmt::If {
+                cond,
+                then,
+                otherwise,
+            } => {
+                let chain = IfChain::of(cond, then, otherwise);
+                for (k, (cond, then)) in chain.branches.iter().enumerate() {
+                    let kw = if k == 0 { "if" } else { "elsif" };
                     let line = format!("{pad}{kw} vh_is1({}) then", self.expr(cond)?);
                     self.out.push(line);
                     self.stmts(then, indent + 2)?;
-                    first = false;
-                    match otherwise.as_slice() {
-                        [] => break,
-                        [next @ Stmt::If { .. }] => cur = next,
-                        rest => {
-                            self.out.push(format!("{pad}else"));
-                            self.stmts(rest, indent + 2)?;
-                            break;
-                        }
-                    }
+                }
+                if !chain.otherwise.is_empty() {
+                    self.out.push(format!("{pad}else"));
+                    self.stmts(chain.otherwise, indent + 2)?;
                 }
                 self.out.push(format!("{pad}end if;"));
             }
@@ -420,6 +413,55 @@ const HELPERS: &str = "  -- one std_logic as a one-bit unsigned
     return c(c'low) = '1';
   end function vh_is1;";
 
+impl Printer<'_> {
+    /// The entity: the ports, in order, with their comments.
+    fn entity(&mut self, ports: &[(SigId, &Signal)]) {
+        self.out.push(format!("entity {} is", self.m.name));
+        self.out.push("  port (".into());
+        for (k, (_, s)) in ports.iter().enumerate() {
+            let Role::Port { dir, .. } = &s.role else {
+                continue;
+            };
+            let dir = match dir {
+                Dir::Input => "in ",
+                Dir::Output => "out",
+            };
+            let sep = if k + 1 < ports.len() { ";" } else { "" };
+            self.out.push(format!(
+                "    {} : {dir} {}{sep} -- {}",
+                s.name,
+                port_type(s.width),
+                s.comment
+            ));
+        }
+        self.out.push("  );".into());
+        self.out.push(format!("end entity {};", self.m.name));
+    }
+
+    /// One ROM's column arrays, each with its initial rows and its `rom_style`.
+    fn rom_arrays(&mut self, rom: &Rom) {
+        for (k, &w) in rom.columns.iter().enumerate() {
+            let name = rom.column_name(k);
+            self.out.push(format!(
+                "  type {name}_t is array (0 to {}) of std_logic_vector({} downto 0);",
+                rom.rows.len() - 1,
+                w - 1
+            ));
+            self.out.push(format!("  signal {name} : {name}_t := ("));
+            for (a, (row, note)) in rom.rows.iter().zip(&rom.notes).enumerate() {
+                let sep = if a + 1 < rom.rows.len() { "," } else { "" };
+                self.out
+                    .push(format!("    \"{}\"{sep} -- {a}: {note}", bits(w, row[k])));
+            }
+            self.out.push("  );".into());
+            self.out.push(format!(
+                "  attribute rom_style of {name} : signal is \"{}\";",
+                Rom::STYLE
+            ));
+        }
+    }
+}
+
 /// Prints the module as a VHDL-93 entity and architecture.
 pub fn print(m: &Module) -> Result<String> {
     m.check()?;
@@ -435,27 +477,8 @@ pub fn print(m: &Module) -> Result<String> {
     p.out.push("use ieee.std_logic_1164.all;".into());
     p.out.push("use ieee.numeric_std.all;".into());
     p.out.push(String::new());
-    p.out.push(format!("entity {} is", m.name));
-    p.out.push("  port (".into());
     let ports: Vec<_> = m.ports().collect();
-    for (k, (_, s)) in ports.iter().enumerate() {
-        let Role::Port { dir, .. } = &s.role else {
-            continue;
-        };
-        let dir = match dir {
-            Dir::Input => "in ",
-            Dir::Output => "out",
-        };
-        let sep = if k + 1 < ports.len() { ";" } else { "" };
-        p.out.push(format!(
-            "    {} : {dir} {}{sep} -- {}",
-            s.name,
-            port_type(s.width),
-            s.comment
-        ));
-    }
-    p.out.push("  );".into());
-    p.out.push(format!("end entity {};", m.name));
+    p.entity(&ports);
     p.out.push(String::new());
     p.out.push(format!("architecture rtl of {} is", m.name));
     p.out.push(HELPERS.into());
@@ -488,25 +511,7 @@ pub fn print(m: &Module) -> Result<String> {
                     p.out.push("  attribute rom_style : string;".into());
                     rom_attribute_declared = true;
                 }
-                for (k, &w) in rom.columns.iter().enumerate() {
-                    let name = rom.column_name(k);
-                    p.out.push(format!(
-                        "  type {name}_t is array (0 to {}) of std_logic_vector({} downto 0);",
-                        rom.rows.len() - 1,
-                        w - 1
-                    ));
-                    p.out.push(format!("  signal {name} : {name}_t := ("));
-                    for (a, (row, note)) in rom.rows.iter().zip(&rom.notes).enumerate() {
-                        let sep = if a + 1 < rom.rows.len() { "," } else { "" };
-                        p.out
-                            .push(format!("    \"{}\"{sep} -- {a}: {note}", bits(w, row[k])));
-                    }
-                    p.out.push("  );".into());
-                    p.out.push(format!(
-                        "  attribute rom_style of {name} : signal is \"{}\";",
-                        Rom::STYLE
-                    ));
-                }
+                p.rom_arrays(rom);
             }
             Decl::Section(c) => p.out.push(format!("  -- {c}")),
             Decl::Reg(r) => {

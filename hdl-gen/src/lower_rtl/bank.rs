@@ -95,11 +95,53 @@ impl Lowering<'_> {
             "     active set's image, walked one address per enabled clock after it changes",
         );
         let crc_next = self.crc_next()?;
+        let reset = self.bank_reset(&bank)?;
+        let write = self.bank_host_write(&bank)?;
+        let apply = self.bank_apply(&bank)?;
+        let walk = self.bank_walk(&bank, crc_next)?;
+        let accepted = Expr::And(
+            boxed(self.named("sample")?),
+            boxed(Expr::Not(boxed(self.named("busy")?))),
+        );
+        let applies = Expr::And(
+            boxed(accepted),
+            boxed(Expr::Or(
+                boxed(self.named("coef_pending")?),
+                boxed(self.named("coef_commit")?),
+            )),
+        );
+        let enabled = vec![
+            write,
+            Stmt::If {
+                cond: applies,
+                then: apply,
+                otherwise: walk,
+            },
+        ];
+        self.body.push(Item::Process(Process {
+            kind: ProcessKind::Clocked,
+            body: vec![
+                // A constant, driven on every clock (it needs no reset to be right).
+                self.set("design_id", Expr::konst(32, bank.design_id as i128))?,
+                Stmt::If {
+                    cond: self.named("rst")?,
+                    then: reset,
+                    otherwise: vec![Stmt::If {
+                        cond: self.named("ce")?,
+                        then: enabled,
+                        otherwise: vec![],
+                    }],
+                },
+            ],
+        }));
+        Ok(())
+    }
+
+    /// The bank at reset: both sets at the reset image, no walk pending.
+    fn bank_reset(&self, bank: &BankLayout) -> Result<Vec<Stmt>> {
         let aw = bank.address_width();
         let addr = |a: u32| Expr::decimal(aw, a as i128);
         let ones32 = Expr::konst(32, u32::MAX as i128);
-        let not32 = |e: Expr| Expr::Xor(boxed(e), boxed(Expr::konst(32, u32::MAX as i128)));
-
         let mut reset = Vec::new();
         for (k, w) in bank.words.iter().enumerate() {
             let raw = Expr::konst(w.width, w.reset_raw as i128);
@@ -116,8 +158,13 @@ impl Lowering<'_> {
             self.set("coef_crc", ones32.clone())?,
             self.set("coef_id", Expr::konst(32, bank.reset_id as i128))?,
         ]);
+        Ok(reset)
+    }
 
-        // Host writes: one 32-bit part of one word per clock.
+    /// Host writes: one 32-bit part of one word per clock, into the shadow set.
+    fn bank_host_write(&self, bank: &BankLayout) -> Result<Stmt> {
+        let aw = bank.address_width();
+        let addr = |a: u32| Expr::decimal(aw, a as i128);
         let parts = bank.parts();
         let mut write_arms = Vec::new();
         for (a, &(k, p)) in parts.iter().enumerate() {
@@ -161,8 +208,15 @@ impl Lowering<'_> {
             }],
             otherwise: vec![],
         };
+        Ok(write)
+    }
 
-        // Apply at an accepted strobe: the shadow as it was before this edge becomes active.
+    /// Apply at an accepted strobe: the shadow as it was before this edge becomes active,
+    /// and the CRC walk of the new active set starts.
+    fn bank_apply(&self, bank: &BankLayout) -> Result<Vec<Stmt>> {
+        let aw = bank.address_width();
+        let addr = |a: u32| Expr::decimal(aw, a as i128);
+        let ones32 = Expr::konst(32, u32::MAX as i128);
         let mut apply = Vec::new();
         for k in 0..bank.words.len() {
             apply.push(self.set(
@@ -178,7 +232,16 @@ impl Lowering<'_> {
             self.set("coef_walk_last", Expr::bit(false))?,
             self.set("coef_crc", ones32)?,
         ]);
+        Ok(apply)
+    }
 
+    /// Between strobes: note a commit, and walk the active set one address per clock into
+    /// the CRC, whose last value becomes coef_id.
+    fn bank_walk(&self, bank: &BankLayout, crc_next: Expr) -> Result<Vec<Stmt>> {
+        let aw = bank.address_width();
+        let addr = |a: u32| Expr::decimal(aw, a as i128);
+        let not32 = |e: Expr| Expr::Xor(boxed(e), boxed(Expr::konst(32, u32::MAX as i128)));
+        let parts = bank.parts();
         let last = bank.addresses - 1;
         let walk_addr = self.named("coef_walk_addr")?;
         let at_last = Self::cmp(CmpOp::Eq, false, walk_addr.clone(), addr(last));
@@ -236,41 +299,6 @@ impl Lowering<'_> {
                 otherwise: vec![],
             },
         ];
-        let accepted = Expr::And(
-            boxed(self.named("sample")?),
-            boxed(Expr::Not(boxed(self.named("busy")?))),
-        );
-        let applies = Expr::And(
-            boxed(accepted),
-            boxed(Expr::Or(
-                boxed(self.named("coef_pending")?),
-                boxed(self.named("coef_commit")?),
-            )),
-        );
-        let enabled = vec![
-            write,
-            Stmt::If {
-                cond: applies,
-                then: apply,
-                otherwise: walk,
-            },
-        ];
-        self.body.push(Item::Process(Process {
-            kind: ProcessKind::Clocked,
-            body: vec![
-                // A constant, driven on every clock (it needs no reset to be right).
-                self.set("design_id", Expr::konst(32, bank.design_id as i128))?,
-                Stmt::If {
-                    cond: self.named("rst")?,
-                    then: reset,
-                    otherwise: vec![Stmt::If {
-                        cond: self.named("ce")?,
-                        then: enabled,
-                        otherwise: vec![],
-                    }],
-                },
-            ],
-        }));
-        Ok(())
+        Ok(walk)
     }
 }

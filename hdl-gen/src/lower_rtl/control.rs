@@ -30,24 +30,80 @@ impl Lowering<'_> {
         Ok(Self::assign(self.target(self.sig(name)?), value, None))
     }
 
-    #[allow(clippy::needless_range_loop)] // one index runs over several parallel per-signal arrays
+    /// The control process: reset, the strobe that takes a sample in, the steps, and the
+    /// commit of the new state at the last step.
     pub(super) fn control(&mut self) -> Result<()> {
+        let u_next = self.u_applied_next()?;
+        let (commit, in_place) = self.commit_writes()?;
+        let strobe = self.strobe_writes(&u_next)?;
+        let reset = self.reset_writes()?;
         let ir = self.ir;
-        let i = &ir.interface;
-        let m = i.m;
-        let (dw, aw) = (i.dac_width, i.adc_width);
-        let (yw, uw) = (i.y.width, i.u_applied.width);
-        let cw = i.counter_width();
-        let phi_w = i.phi.width;
-        let offset = Expr::konst(dw, i.dac_offset_code as i128);
-        let one = Expr::konst(phi_w, i.phi_one);
-        let mw = m as u32;
+        let step = self.named("step")?;
+        let busy = self.named("busy")?;
+        let sample = self.named("sample")?;
+        let overrun = Self::assign(
+            self.target(self.sig("overrun")?),
+            Expr::bit(true),
+            Some("strobe while busy: ignored".into()),
+        );
+        let running = Stmt::If {
+            cond: busy.clone(),
+            then: in_place
+                .into_iter()
+                .chain([Stmt::If {
+                    cond: Self::cmp(
+                        CmpOp::Eq,
+                        false,
+                        step.clone(),
+                        self.step_const(ir.schedule.length),
+                    ),
+                    then: commit,
+                    otherwise: vec![
+                        self.set("step", Expr::Add(boxed(step), boxed(self.step_const(1))))?
+                    ],
+                }])
+                .collect(),
+            otherwise: vec![],
+        };
+        let enabled = vec![
+            self.set("dac_valid", Expr::bit(false))?,
+            Stmt::If {
+                cond: Expr::And(boxed(sample.clone()), boxed(Expr::Not(boxed(busy)))),
+                then: strobe,
+                otherwise: vec![Stmt::If {
+                    cond: sample,
+                    then: vec![overrun],
+                    otherwise: vec![],
+                }],
+            },
+            running,
+        ];
+        self.body.push(Item::Blank);
+        self.comment("---- control: strobe, step counter, commit of the new state");
+        self.body.push(Item::Process(Process {
+            kind: ProcessKind::Clocked,
+            body: vec![Stmt::If {
+                cond: self.named("rst")?,
+                then: reset,
+                otherwise: vec![Stmt::If {
+                    cond: self.named("ce")?,
+                    then: enabled,
+                    otherwise: vec![],
+                }],
+            }],
+        }));
+        Ok(())
+    }
 
+    /// u_applied = dac - offset for the DAC code presented at the strobe, per channel.
+    fn u_applied_next(&mut self) -> Result<Vec<Expr>> {
+        let i = &self.ir.interface;
+        let (dw, uw) = (i.dac_width, i.u_applied.width);
         self.body.push(Item::Blank);
         self.comment("---- u_applied = dac - offset for the DAC code presented at the strobe");
         let wc = uw.max(dw + 1);
         let mut u_next = Vec::new();
-        for c in 0..m {
+        for c in 0..i.m {
             let st = self.sig(&format!("st_dac{c}"))?;
             let ext = Expr::Concat(vec![
                 Self::fill(wc - dw, self.slice(st, dw - 1, 1)),
@@ -60,9 +116,14 @@ impl Lowering<'_> {
             let w = self.wire(&format!("u_applied_next{c}"), wc, e)?;
             u_next.push(self.slice(w, 0, uw));
         }
+        Ok(u_next)
+    }
 
+    /// The commit at the last step (busy off, every new state value into its register), and
+    /// the writes of the state values already in their state registers (written when ready).
+    fn commit_writes(&self) -> Result<(Vec<Stmt>, Vec<Stmt>)> {
+        let ir = self.ir;
         let mut commit = vec![self.set("busy", Expr::bit(false))?];
-        // The new state values already in their state registers (written when ready).
         let mut in_place = Vec::new();
         for &(sink, v) in &ir.graph.sinks {
             if ir.schedule.in_state[v] == Some(sink) {
@@ -91,6 +152,18 @@ impl Lowering<'_> {
                 Some(ir.graph.nodes[v].name.clone()),
             ));
         }
+        Ok((commit, in_place))
+    }
+
+    /// The strobe: present the state's outputs, latch the inputs, count toward t0, go busy.
+    #[allow(clippy::needless_range_loop)] // one index runs over several parallel per-signal arrays
+    fn strobe_writes(&self, u_next: &[Expr]) -> Result<Vec<Stmt>> {
+        let i = &self.ir.interface;
+        let m = i.m;
+        let (dw, aw) = (i.dac_width, i.adc_width);
+        let (yw, uw) = (i.y.width, i.u_applied.width);
+        let cw = i.counter_width();
+        let offset = Expr::konst(dw, i.dac_offset_code as i128);
         let enable = self.named("enable")?;
         let mux = |c: &Expr, a: Expr, b: Expr| Expr::Mux {
             cond: boxed(c.clone()),
@@ -152,7 +225,18 @@ impl Lowering<'_> {
         }
         strobe.push(self.set("busy", Expr::bit(true))?);
         strobe.push(self.set("step", self.step_const(0))?);
+        Ok(strobe)
+    }
 
+    /// Reset: idle, outputs at the DAC offset and the power-up state, inputs cleared.
+    fn reset_writes(&self) -> Result<Vec<Stmt>> {
+        let i = &self.ir.interface;
+        let m = i.m;
+        let (dw, yw, uw) = (i.dac_width, i.y.width, i.u_applied.width);
+        let cw = i.counter_width();
+        let offset = Expr::konst(dw, i.dac_offset_code as i128);
+        let one = Expr::konst(i.phi.width, i.phi_one);
+        let mw = m as u32;
         let mut reset = vec![
             self.set("busy", Expr::bit(false))?,
             self.set("step", self.step_const(0))?,
@@ -189,62 +273,7 @@ impl Lowering<'_> {
             reset.push(self.set("st_counter", Expr::decimal(cw, 0))?);
             reset.push(self.set("in_t0_reached", Expr::bit(false))?);
         }
-
-        let step = self.named("step")?;
-        let busy = self.named("busy")?;
-        let sample = self.named("sample")?;
-        let overrun = Self::assign(
-            self.target(self.sig("overrun")?),
-            Expr::bit(true),
-            Some("strobe while busy: ignored".into()),
-        );
-        let running = Stmt::If {
-            cond: busy.clone(),
-            then: in_place
-                .into_iter()
-                .chain([Stmt::If {
-                    cond: Self::cmp(
-                        CmpOp::Eq,
-                        false,
-                        step.clone(),
-                        self.step_const(ir.schedule.length),
-                    ),
-                    then: commit,
-                    otherwise: vec![
-                        self.set("step", Expr::Add(boxed(step), boxed(self.step_const(1))))?
-                    ],
-                }])
-                .collect(),
-            otherwise: vec![],
-        };
-        let enabled = vec![
-            self.set("dac_valid", Expr::bit(false))?,
-            Stmt::If {
-                cond: Expr::And(boxed(sample.clone()), boxed(Expr::Not(boxed(busy)))),
-                then: strobe,
-                otherwise: vec![Stmt::If {
-                    cond: sample,
-                    then: vec![overrun],
-                    otherwise: vec![],
-                }],
-            },
-            running,
-        ];
-        self.body.push(Item::Blank);
-        self.comment("---- control: strobe, step counter, commit of the new state");
-        self.body.push(Item::Process(Process {
-            kind: ProcessKind::Clocked,
-            body: vec![Stmt::If {
-                cond: self.named("rst")?,
-                then: reset,
-                otherwise: vec![Stmt::If {
-                    cond: self.named("ce")?,
-                    then: enabled,
-                    otherwise: vec![],
-                }],
-            }],
-        }));
-        Ok(())
+        Ok(reset)
     }
 
     pub(super) fn declare_state(&mut self) -> Result<()> {

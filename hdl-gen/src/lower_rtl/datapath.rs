@@ -2,7 +2,7 @@
 
 use super::{boxed, Lowering};
 use crate::error::{HdlError, Result};
-use crate::ir::{Cmp, Op, ValueId};
+use crate::ir::{Cmp, Op, Ty, ValueId};
 use crate::rtl::{Arm, CmpOp, Expr, Item, Process, ProcessKind, Role, Stmt, Target};
 
 impl Lowering<'_> {
@@ -49,61 +49,8 @@ impl Lowering<'_> {
                     let w = self.wire(&name, ty.width, e)?;
                     self.full(w)
                 }
-                Op::Narrow(a) => {
-                    let from = t(a);
-                    let d = from.frac - ty.frac;
-                    if d > 0 {
-                        let wn = from.signed_width() + 1;
-                        let ex = self.ext(a, wn, 0)?;
-                        let half = Expr::konst(wn, 1i128 << (d - 1));
-                        let w = self.wire(
-                            &format!("{name}_rounded"),
-                            wn,
-                            Expr::Add(boxed(ex), boxed(half)),
-                        )?;
-                        self.slice_ext(w, true, d as u32, ty.width)
-                    } else {
-                        let shift = (-d) as u32;
-                        let full = from.width + shift;
-                        if ty.width >= full {
-                            let ex = self.ext(a, ty.width, shift as i32)?;
-                            let w = self.wire(&name, ty.width, ex)?;
-                            self.full(w)
-                        } else {
-                            let ex = self.ext(a, full, shift as i32)?;
-                            let w = self.wire(&format!("{name}_shifted"), full, ex)?;
-                            self.slice(w, 0, ty.width)
-                        }
-                    }
-                }
-                Op::Clamp { x, lo, hi } => {
-                    let (ct, e) = self.aligned(&[x, lo, hi])?;
-                    let [ex, el, eh]: [Expr; 3] = e
-                        .try_into()
-                        .map_err(|_| HdlError::Ir("clamp operands".into()))?;
-                    let below = self.wire(
-                        &format!("{name}_below"),
-                        1,
-                        Self::cmp(CmpOp::Lt, ct.signed, ex.clone(), el.clone()),
-                    )?;
-                    let above = self.wire(
-                        &format!("{name}_above"),
-                        1,
-                        Self::cmp(CmpOp::Gt, ct.signed, ex.clone(), eh.clone()),
-                    )?;
-                    let inner = Expr::Mux {
-                        cond: boxed(self.full(above)),
-                        then: boxed(eh),
-                        otherwise: boxed(ex),
-                    };
-                    let clamped = Expr::Mux {
-                        cond: boxed(self.full(below)),
-                        then: boxed(el),
-                        otherwise: boxed(inner),
-                    };
-                    let w = self.wire(&format!("{name}_clamped"), ct.width, clamped)?;
-                    self.slice_ext(w, ct.signed, 0, ty.width)
-                }
+                Op::Narrow(a) => self.narrow(&name, ty, a)?,
+                Op::Clamp { x, lo, hi } => self.clamp(&name, x, lo, hi, ty.width)?,
                 Op::OutOfRange { x, lo, hi } => {
                     let (ct, e) = self.aligned(&[x, lo, hi])?;
                     let [ex, el, eh]: [Expr; 3] = e
@@ -163,6 +110,72 @@ impl Lowering<'_> {
             self.out_expr[v] = Some(expr);
         }
         Ok(())
+    }
+
+    /// A narrowing: rounded half up when it drops fraction bits, shifted when it adds them.
+    fn narrow(&mut self, name: &str, ty: Ty, a: ValueId) -> Result<Expr> {
+        let from = self.ir.graph.nodes[a].ty;
+        let d = from.frac - ty.frac;
+        Ok(if d > 0 {
+            let wn = from.signed_width() + 1;
+            let ex = self.ext(a, wn, 0)?;
+            let half = Expr::konst(wn, 1i128 << (d - 1));
+            let w = self.wire(
+                &format!("{name}_rounded"),
+                wn,
+                Expr::Add(boxed(ex), boxed(half)),
+            )?;
+            self.slice_ext(w, true, d as u32, ty.width)
+        } else {
+            let shift = (-d) as u32;
+            let full = from.width + shift;
+            if ty.width >= full {
+                let ex = self.ext(a, ty.width, shift as i32)?;
+                let w = self.wire(name, ty.width, ex)?;
+                self.full(w)
+            } else {
+                let ex = self.ext(a, full, shift as i32)?;
+                let w = self.wire(&format!("{name}_shifted"), full, ex)?;
+                self.slice(w, 0, ty.width)
+            }
+        })
+    }
+
+    /// A clamp of x into [lo, hi], compared at a common type.
+    fn clamp(
+        &mut self,
+        name: &str,
+        x: ValueId,
+        lo: ValueId,
+        hi: ValueId,
+        width: u32,
+    ) -> Result<Expr> {
+        let (ct, e) = self.aligned(&[x, lo, hi])?;
+        let [ex, el, eh]: [Expr; 3] = e
+            .try_into()
+            .map_err(|_| HdlError::Ir("clamp operands".into()))?;
+        let below = self.wire(
+            &format!("{name}_below"),
+            1,
+            Self::cmp(CmpOp::Lt, ct.signed, ex.clone(), el.clone()),
+        )?;
+        let above = self.wire(
+            &format!("{name}_above"),
+            1,
+            Self::cmp(CmpOp::Gt, ct.signed, ex.clone(), eh.clone()),
+        )?;
+        let inner = Expr::Mux {
+            cond: boxed(self.full(above)),
+            then: boxed(eh),
+            otherwise: boxed(ex),
+        };
+        let clamped = Expr::Mux {
+            cond: boxed(self.full(below)),
+            then: boxed(el),
+            otherwise: boxed(inner),
+        };
+        let w = self.wire(&format!("{name}_clamped"), ct.width, clamped)?;
+        Ok(self.slice_ext(w, ct.signed, 0, width))
     }
 
     pub(super) fn product_name(&self, u: usize) -> String {

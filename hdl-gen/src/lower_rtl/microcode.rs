@@ -29,10 +29,10 @@
 //! The registers see the same writes on the same clocks, so the module's behaviour is unchanged
 //! bit for bit; only the decoding moves into the ROM.
 
-use super::{bits_for, boxed, Lowering, RegGroup};
+use super::{bits_for, boxed, Lowering, RegGroup, RomData};
 use crate::error::{HdlError, Result};
 use crate::names;
-use crate::rtl::{Arm, Decl, Expr, Item, ProcessKind, Rom, SigId, Stmt};
+use crate::rtl::{Arm, Decl, Expr, Item, ProcessKind, Rom, SigId, Stmt, Target};
 
 /// Widest control word (a field never straddles two words).
 pub const WORD_BITS: u32 = 32;
@@ -105,6 +105,8 @@ impl Lowering<'_> {
         self.ir.schedule.length >= 2
     }
 
+    /// The pass (module docs): the step processes' fields, packed into words, declared as
+    /// registers, the processes rewritten as cases on their fields, and the two ROMs.
     pub(super) fn microcode(&mut self) -> Result<()> {
         let cond = self.ce_and("busy")?;
         let step = self.named("step")?;
@@ -112,10 +114,42 @@ impl Lowering<'_> {
         if !self.microcode_runs() {
             return Ok(());
         }
+        let mut fields = self.step_fields(&cond, &step, last)?;
+        if fields.is_empty() && self.rom_data.is_empty() {
+            return Ok(());
+        }
+        let mut word_widths = self.pack_fields(&mut fields);
+        let mut regs = self.word_registers(&fields, &word_widths)?;
+        // Each data column is a direct word of its own, read into its register.
+        let data_words: Vec<(usize, usize)> = (0..self.rom_data.len())
+            .map(|d| {
+                let sig = self.rom_data[d].sig;
+                word_widths.push((true, self.width_of(sig)));
+                regs.push((sig, sig));
+                (word_widths.len() - 1, d)
+            })
+            .collect();
+        self.rewrite_step_processes(&fields, &regs, &cond);
+        let rom_data = std::mem::take(&mut self.rom_data);
+        let words = ControlWords {
+            fields: &fields,
+            widths: &word_widths,
+            regs: &regs,
+            data_words: &data_words,
+            rom_data: &rom_data,
+        };
+        for class in [false, true] {
+            self.microcode_rom(&words, class, &step, last as usize)?;
+        }
+        Ok(())
+    }
+
+    /// One field per step process: its distinct write bodies and each step's code.
+    fn step_fields(&self, cond: &Expr, step: &Expr, last: u32) -> Result<Vec<Field>> {
         let steps = last as usize + 1;
         let mut fields: Vec<Field> = Vec::new();
         for (item, it) in self.body.iter().enumerate() {
-            let Some(arms) = self.step_arms(it, &cond, &step) else {
+            let Some(arms) = self.step_arms(it, cond, step) else {
                 continue;
             };
             let mut f = Field {
@@ -160,9 +194,11 @@ impl Lowering<'_> {
             f.width = bits_for(f.bodies.len() + 1);
             fields.push(f);
         }
-        if fields.is_empty() && self.rom_data.is_empty() {
-            return Ok(());
-        }
+        Ok(fields)
+    }
+
+    /// Places every field in a word; returns (class is direct, width) per word.
+    fn pack_fields(&self, fields: &mut [Field]) -> Vec<(bool, u32)> {
         // A field that only enables one write, or only drives one-bit registers, is decoded in
         // one LUT: it is read straight from its ROM's output register. Every other field is
         // registered once more in the fabric, so its decoding starts from a fast flip-flop.
@@ -191,11 +227,20 @@ impl Lowering<'_> {
                 }
             }
         }
+        word_widths
+    }
+
+    /// Declares each word's registers: (the register the fields read, the ROM's output
+    /// register) per word.
+    fn word_registers(
+        &mut self,
+        fields: &[Field],
+        word_widths: &[(bool, u32)],
+    ) -> Result<Vec<(SigId, SigId)>> {
         self.decls.push(Decl::Section(
             "---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)"
                 .into(),
         ));
-        // (the register the fields read, the ROM's output register) per word.
         let mut regs: Vec<(SigId, SigId)> = Vec::new();
         for (k, &(class, w)) in word_widths.iter().enumerate() {
             let names: Vec<String> = fields
@@ -232,17 +277,12 @@ impl Lowering<'_> {
                 regs.push((r, n));
             }
         }
-        // Each data column is a direct word of its own, read into its register.
-        let data_words: Vec<(usize, usize)> = (0..self.rom_data.len())
-            .map(|d| {
-                let sig = self.rom_data[d].sig;
-                word_widths.push((true, self.width_of(sig)));
-                regs.push((sig, sig));
-                (word_widths.len() - 1, d)
-            })
-            .collect();
-        // Rewrite each step process as a case on its field.
-        for f in &fields {
+        Ok(regs)
+    }
+
+    /// Rewrites each step process as a case on its field.
+    fn rewrite_step_processes(&mut self, fields: &[Field], regs: &[(SigId, SigId)], cond: &Expr) {
+        for f in fields {
             let on = self.slice(regs[f.at.0].0, f.at.1, f.width);
             let arms = f
                 .bodies
@@ -265,135 +305,189 @@ impl Lowering<'_> {
                 .collect();
             self.body[f.item] = Self::clocked_when(cond.clone(), vec![Stmt::Case { on, arms }]);
         }
-        let rom_data = std::mem::take(&mut self.rom_data);
-        let control = |s: usize, k: usize| -> i128 {
-            if let Some(&(_, d)) = data_words.iter().find(|&&(w, _)| w == k) {
-                return rom_data[d].values[s];
-            }
-            fields
-                .iter()
-                .filter(|f| f.at.0 == k)
-                .map(|f| i128::from(f.code[s]) << f.at.1)
-                .sum()
-        };
-        let last = last as usize;
-        let busy = self.named("busy")?;
-        for class in [false, true] {
-            let words: Vec<usize> = (0..word_widths.len())
-                .filter(|&k| word_widths[k].0 == class)
-                .collect();
-            if words.is_empty() {
-                continue;
-            }
-            // Which step's control each address holds (module docs).
-            let step_at = |a: usize| -> Option<usize> {
-                if class {
-                    match a.cmp(&last) {
-                        std::cmp::Ordering::Less => Some(a + 1),
-                        std::cmp::Ordering::Equal => Some(0),
-                        std::cmp::Ordering::Greater => None,
-                    }
-                } else if a + 2 <= last {
-                    Some(a + 2)
-                } else if a + 1 == last {
-                    Some(1)
-                } else if a == last {
-                    Some(0)
-                } else {
-                    None
-                }
-            };
-            let (mut rows, mut notes) = (Vec::new(), Vec::new());
-            for a in 0..(1usize << self.step_width) {
-                let s = step_at(a);
-                rows.push(
-                    words
-                        .iter()
-                        .map(|&k| s.map_or(0, |s| control(s, k)))
-                        .collect(),
-                );
-                notes.push(match s {
-                    Some(s) => {
-                        // What the data columns of this word set hold in that step.
-                        let data: Vec<String> = data_words
-                            .iter()
-                            .filter(|(w, _)| words.contains(w))
-                            .filter_map(|&(_, d)| {
-                                let r = &rom_data[d];
-                                r.labels[s]
-                                    .as_ref()
-                                    .map(|l| format!("{} = {l}", self.signals[r.sig].name))
-                            })
-                            .collect();
-                        if data.is_empty() {
-                            format!("step {s}")
-                        } else {
-                            format!("step {s}; {}", data.join("; "))
-                        }
-                    }
-                    None => "unused".into(),
-                });
-            }
-            let rom = self.roms.len();
-            self.roms.push(Rom {
-                name: names::internal(if class { "uc_rom_direct" } else { "uc_rom" })?,
-                columns: words.iter().map(|&k| word_widths[k].1).collect(),
-                rows,
-                notes,
-            });
-            self.decls.push(Decl::Rom(rom));
-            let targets = words.iter().map(|&k| self.target(regs[k].1)).collect();
-            self.body.push(Item::Blank);
-            if class {
-                self.comment(format!(
-                    "---- microcode ROM read at busy ? step : {last}: while busy its words are the current step's"
-                ));
-                let addr = Expr::Mux {
-                    cond: boxed(busy.clone()),
-                    then: boxed(step.clone()),
-                    otherwise: boxed(self.step_const(last as u32)),
-                };
-                self.body.push(Self::clocked_when(
-                    self.named("ce")?,
-                    vec![Stmt::Read { rom, addr, targets }],
-                ));
-            } else {
-                self.comment(format!(
-                    "---- microcode ROM read at rst ? {last} : busy ? step : strobe ? {} : {last}: its words are the next step's",
-                    last - 1
-                ));
-                let accept = Expr::And(
-                    boxed(self.named("sample")?),
-                    boxed(Expr::Not(boxed(busy.clone()))),
-                );
-                let idle = Expr::Mux {
-                    cond: boxed(accept),
-                    then: boxed(self.step_const(last as u32 - 1)),
-                    otherwise: boxed(self.step_const(last as u32)),
-                };
-                let running = Expr::Mux {
-                    cond: boxed(busy.clone()),
-                    then: boxed(step.clone()),
-                    otherwise: boxed(idle),
-                };
-                let addr = Expr::Mux {
-                    cond: boxed(self.named("rst")?),
-                    then: boxed(self.step_const(last as u32)),
-                    otherwise: boxed(running),
-                };
-                let enable = Expr::Or(boxed(self.named("ce")?), boxed(self.named("rst")?));
-                self.body.push(Self::clocked_when(
-                    enable,
-                    vec![Stmt::Read { rom, addr, targets }],
-                ));
-                let copies = words
-                    .iter()
-                    .map(|&k| Self::assign(self.target(regs[k].0), self.full(regs[k].1), None))
-                    .collect();
-                self.body
-                    .push(Self::clocked_when(self.named("ce")?, copies));
-            }
+    }
+
+    /// The ROM of one class of words (direct or registered twice), its rows and notes, and the
+    /// process that reads it.
+    fn microcode_rom(
+        &mut self,
+        words: &ControlWords,
+        class: bool,
+        step: &Expr,
+        last: usize,
+    ) -> Result<()> {
+        let ks: Vec<usize> = (0..words.widths.len())
+            .filter(|&k| words.widths[k].0 == class)
+            .collect();
+        if ks.is_empty() {
+            return Ok(());
         }
+        let (mut rows, mut notes) = (Vec::new(), Vec::new());
+        for a in 0..(1usize << self.step_width) {
+            let s = rom_step_at(class, a, last);
+            rows.push(
+                ks.iter()
+                    .map(|&k| s.map_or(0, |s| words.control(s, k)))
+                    .collect(),
+            );
+            notes.push(match s {
+                Some(s) => self.rom_row_note(words, &ks, s),
+                None => "unused".into(),
+            });
+        }
+        let rom = self.roms.len();
+        self.roms.push(Rom {
+            name: names::internal(if class { "uc_rom_direct" } else { "uc_rom" })?,
+            columns: ks.iter().map(|&k| words.widths[k].1).collect(),
+            rows,
+            notes,
+        });
+        self.decls.push(Decl::Rom(rom));
+        let targets = ks.iter().map(|&k| self.target(words.regs[k].1)).collect();
+        self.body.push(Item::Blank);
+        if class {
+            self.read_direct_rom(rom, targets, step, last)
+        } else {
+            self.read_ahead_rom(rom, targets, &ks, words.regs, step, last)
+        }
+    }
+
+    /// A row's note: the step, and what the data columns of this word set hold in it.
+    fn rom_row_note(&self, words: &ControlWords, ks: &[usize], s: usize) -> String {
+        let data: Vec<String> = words
+            .data_words
+            .iter()
+            .filter(|(w, _)| ks.contains(w))
+            .filter_map(|&(_, d)| {
+                let r = &words.rom_data[d];
+                r.labels[s]
+                    .as_ref()
+                    .map(|l| format!("{} = {l}", self.signals[r.sig].name))
+            })
+            .collect();
+        if data.is_empty() {
+            format!("step {s}")
+        } else {
+            format!("step {s}; {}", data.join("; "))
+        }
+    }
+
+    /// The direct words' ROM is read at `busy ? step : L`.
+    fn read_direct_rom(
+        &mut self,
+        rom: usize,
+        targets: Vec<Target>,
+        step: &Expr,
+        last: usize,
+    ) -> Result<()> {
+        let busy = self.named("busy")?;
+        self.comment(format!(
+            "---- microcode ROM read at busy ? step : {last}: while busy its words are the current step's"
+        ));
+        let addr = Expr::Mux {
+            cond: boxed(busy),
+            then: boxed(step.clone()),
+            otherwise: boxed(self.step_const(last as u32)),
+        };
+        self.body.push(Self::clocked_when(
+            self.named("ce")?,
+            vec![Stmt::Read { rom, addr, targets }],
+        ));
         Ok(())
+    }
+
+    /// The other words' ROM is read a step ahead, at `rst ? L : busy ? step : strobe ? L - 1 :
+    /// L`, and each running clock copies its output register into the word register.
+    fn read_ahead_rom(
+        &mut self,
+        rom: usize,
+        targets: Vec<Target>,
+        ks: &[usize],
+        regs: &[(SigId, SigId)],
+        step: &Expr,
+        last: usize,
+    ) -> Result<()> {
+        let busy = self.named("busy")?;
+        self.comment(format!(
+            "---- microcode ROM read at rst ? {last} : busy ? step : strobe ? {} : {last}: its words are the next step's",
+            last - 1
+        ));
+        let accept = Expr::And(
+            boxed(self.named("sample")?),
+            boxed(Expr::Not(boxed(busy.clone()))),
+        );
+        let idle = Expr::Mux {
+            cond: boxed(accept),
+            then: boxed(self.step_const(last as u32 - 1)),
+            otherwise: boxed(self.step_const(last as u32)),
+        };
+        let running = Expr::Mux {
+            cond: boxed(busy),
+            then: boxed(step.clone()),
+            otherwise: boxed(idle),
+        };
+        let addr = Expr::Mux {
+            cond: boxed(self.named("rst")?),
+            then: boxed(self.step_const(last as u32)),
+            otherwise: boxed(running),
+        };
+        let enable = Expr::Or(boxed(self.named("ce")?), boxed(self.named("rst")?));
+        self.body.push(Self::clocked_when(
+            enable,
+            vec![Stmt::Read { rom, addr, targets }],
+        ));
+        let copies = ks
+            .iter()
+            .map(|&k| Self::assign(self.target(regs[k].0), self.full(regs[k].1), None))
+            .collect();
+        self.body
+            .push(Self::clocked_when(self.named("ce")?, copies));
+        Ok(())
+    }
+}
+
+/// The packed control words, for filling the ROMs.
+struct ControlWords<'a> {
+    fields: &'a [Field],
+    /// (class is direct, width) per word.
+    widths: &'a [(bool, u32)],
+    /// (the register the fields read, the ROM's output register) per word.
+    regs: &'a [(SigId, SigId)],
+    /// (word, data column) of each data column's word.
+    data_words: &'a [(usize, usize)],
+    rom_data: &'a [RomData],
+}
+
+impl ControlWords<'_> {
+    /// Word k's value in step s.
+    fn control(&self, s: usize, k: usize) -> i128 {
+        if let Some(&(_, d)) = self.data_words.iter().find(|&&(w, _)| w == k) {
+            return self.rom_data[d].values[s];
+        }
+        self.fields
+            .iter()
+            .filter(|f| f.at.0 == k)
+            .map(|f| i128::from(f.code[s]) << f.at.1)
+            .sum()
+    }
+}
+
+/// Which step's control ROM address `a` holds (module docs): the direct ROM one step ahead of
+/// its address, the other two.
+fn rom_step_at(direct: bool, a: usize, last: usize) -> Option<usize> {
+    if direct {
+        match a.cmp(&last) {
+            std::cmp::Ordering::Less => Some(a + 1),
+            std::cmp::Ordering::Equal => Some(0),
+            std::cmp::Ordering::Greater => None,
+        }
+    } else if a + 2 <= last {
+        Some(a + 2)
+    } else if a + 1 == last {
+        Some(1)
+    } else if a == last {
+        Some(0)
+    } else {
+        None
     }
 }

@@ -13,7 +13,7 @@
 use super::{bits_for, boxed, Lowering};
 use crate::error::{HdlError, Result};
 use crate::ir::ValueId;
-use crate::rtl::{Arm, Expr, Item, Role};
+use crate::rtl::{Arm, Expr, Item, Role, SigId, Stmt};
 use crate::schedule::operand_pieces;
 
 /// The pieces of one product: (A piece, B piece, shift) in issue order.
@@ -242,268 +242,356 @@ impl Lowering<'_> {
         Ok(())
     }
 
+    /// Every multiplier's datapath (module docs): its piece loads and alignment selects per
+    /// step, the slice's pipeline, the shifter and the accumulator.
     pub(super) fn piece_multipliers(&mut self, a_bits: u32, b_bits: u32) -> Result<()> {
-        let ir = self.ir;
-        for (u, unit) in ir.schedule.multipliers.iter().enumerate() {
-            let (wa, wb, pw) = (unit.a_width, unit.b_width, self.acc_width(u));
-            self.body.push(Item::Blank);
-            self.comment(format!(
-                "---- multiplier {u}: {wa} x {wb} bit signed in pieces of {a_bits} x {b_bits} (one DSP slice), {} product(s)",
-                unit.products.len()
-            ));
-            let sig = |l: &Self, n: &str| l.sig(&format!("mul{u}_{n}"));
-            let (pa, pb) = (sig(self, "pa")?, sig(self, "pb")?);
-            let (stage1, sel, first, acc) = (
-                sig(self, "stage1")?,
-                sig(self, "sel")?,
-                sig(self, "first")?,
-                sig(self, "acc")?,
-            );
-            let (aligned_reg, first2) = (sig(self, "aligned")?, sig(self, "first2")?);
-            let sel_w = self.width_of(sel);
-            let cap = self.unit_shift_cap(u, a_bits, b_bits);
-            let halves = self.unit_halves(u);
-            let (half, half2) = if halves.len() > 1 {
-                (Some(sig(self, "half")?), Some(sig(self, "half2")?))
-            } else {
-                (None, None)
-            };
-            let coef = match self.coefficient_width(u) {
-                Some(w) => Some((sig(self, "coef")?, w)),
-                None => None,
-            };
-            let steps = ir.schedule.length as usize + 1;
-            let (mut coef_data, mut coef_labels) = (vec![0i128; steps], vec![None; steps]);
-            let mut products = unit.products.clone();
-            products.sort_by_key(|&(v, _, _)| ir.schedule.start[v]);
-            // The two piece loads are separate processes (so separate microcode fields): each
-            // has one code per distinct operand window rather than one per piece pair, and its
-            // mux decodes a few codes. They read the operands' own registers (no operand latch):
-            // the schedule keeps an operand until its last piece is loaded.
-            let (mut load_a, mut load_b, mut align_arms) = (Vec::new(), Vec::new(), Vec::new());
-            // Terms of one node are consecutive (the scheduler pushed them in order).
-            let mut offset_of: Vec<(ValueId, u32)> = Vec::new();
-            for (v, a, b) in products {
-                let s = ir.schedule.start[v]
-                    .ok_or_else(|| HdlError::Ir("an unscheduled product".into()))?;
-                let offset = match offset_of.iter_mut().find(|(n, _)| *n == v) {
-                    Some((_, o)) => o,
-                    None => {
-                        offset_of.push((v, 0));
-                        &mut offset_of.last_mut().expect("pushed").1
-                    }
-                };
-                let (t0, first_term) = (s + *offset, *offset == 0);
-                let name = ir.graph.nodes[v].name.clone();
-                let (own_a, own_b) = self.own_widths(a, b);
-                // A constant A operand comes from the coefficient column, which holds it in the
-                // steps its pieces load (its bits above own_a are never read).
-                let a_coef = match (coef, &ir.graph.nodes[a].op) {
-                    (Some((c, w)), crate::ir::Op::Const(raw)) => {
-                        Some((c, raw & ((1i128 << w) - 1), &ir.graph.nodes[a].name))
-                    }
-                    _ => None,
-                };
-                let align = self.term_alignment(v, a, b);
-                let plan = piece_plan(own_a, own_b, a_bits, b_bits);
-                *offset += plan.len() as u32;
-                let (na, nb) = (operand_pieces(own_a, a_bits), operand_pieces(own_b, b_bits));
-                for (j, &(i, k, shift)) in plan.iter().enumerate() {
-                    let j = j as u32;
-                    // A shift above the shifter's cap is taken by the top A piece itself,
-                    // pre-shifted inside the A register (its room covers it: the cap's rule).
-                    let shift = shift + align;
-                    let pre = shift.saturating_sub(cap);
-                    if pre > Self::a_room(own_a, na, i, a_bits) {
-                        return Err(HdlError::Ir(format!(
-                            "{name} piece {j}: shift {shift} is above the shifter's {cap}"
-                        )));
-                    }
-                    let shift = shift - pre;
-                    let at = t0 + j;
-                    let a_piece = match a_coef {
-                        Some((c, word, coef_name)) => {
-                            coef_data[at as usize] = word;
-                            coef_labels[at as usize] =
-                                Some(format!("{coef_name} ({name} piece {j})"));
-                            // The column holds every constant sign-extended to its width, so
-                            // a piece reads it up to there: one window for all one-piece
-                            // constants, whatever their own widths (a pre-shifted top piece
-                            // keeps its own bits: its room is counted from them).
-                            let own = if pre > 0 { own_a } else { self.width_of(c) };
-                            self.piece(
-                                |lo, len| Ok(self.slice(c, lo, len)),
-                                na,
-                                i,
-                                a_bits,
-                                own,
-                                pre,
-                            )?
-                        }
-                        None => self.piece(
-                            |lo, len| self.operand_bits(a, lo, len),
-                            na,
-                            i,
-                            a_bits,
-                            own_a,
-                            pre,
-                        )?,
-                    };
-                    let b_piece = self.piece(
-                        |lo, len| self.operand_bits(b, lo, len),
-                        nb,
-                        k,
-                        b_bits,
-                        own_b,
-                        0,
-                    )?;
-                    load_a.push(Arm {
-                        label: self.step_const(at),
-                        body: vec![Self::assign(self.target(pa), a_piece, None)],
-                        comment: Some(format!("{name} piece {j}")),
-                    });
-                    load_b.push(Arm {
-                        label: self.step_const(at),
-                        body: vec![Self::assign(self.target(pb), b_piece, None)],
-                        comment: Some(format!("{name} piece {j}")),
-                    });
-                    let mut body = vec![
-                        Self::assign(self.target(sel), Expr::decimal(sel_w, shift as i128), None),
-                        Self::assign(self.target(first), Expr::bit(first_term && j == 0), None),
-                    ];
-                    // Set with a product's first piece (read with `first` only).
-                    if let (Some(h), true) = (half, first_term && j == 0) {
-                        let hw = self.width_of(h);
-                        let code = halves
-                            .iter()
-                            .position(|&x| x == self.rounding_half(v))
-                            .unwrap_or(0);
-                        body.push(Self::assign(
-                            self.target(h),
-                            Expr::decimal(hw, code as i128),
-                            None,
-                        ));
-                    }
-                    align_arms.push(Arm {
-                        label: self.step_const(t0 + 1 + j),
-                        body,
-                        comment: Some(format!("{name} piece {j} << {shift}")),
-                    });
-                }
-            }
-            if let Some((sig, _)) = coef {
-                self.rom_data.push(super::RomData {
-                    sig,
-                    values: coef_data,
-                    labels: coef_labels,
-                });
-            }
-            for arms in [load_a, load_b, align_arms] {
-                let process = self.busy_step_case(arms)?;
-                self.body.push(process);
-            }
-            // aligned <= stage1 << sel, exact modulo 2^pw: a logarithmic shifter, one wire of
-            // 2:1 multiplexers per bit of sel (a mux per distinct shift costs far more LUTs).
-            let mut prev: Option<crate::rtl::SigId> = None;
-            let low = |l: &Self, prev: Option<crate::rtl::SigId>, len: u32| match prev {
-                None => l.slice_ext(stage1, true, 0, len),
-                Some(w) => l.slice(w, 0, len),
-            };
-            for k in 0..sel_w {
-                let by = 1u32 << k;
-                let moved = if by >= pw {
-                    Expr::konst(pw, 0)
-                } else {
-                    Expr::Concat(vec![low(self, prev, pw - by), Expr::konst(by, 0)])
-                };
-                let stage = Expr::Mux {
-                    cond: boxed(self.slice(sel, k, 1)),
-                    then: boxed(moved),
-                    otherwise: boxed(low(self, prev, pw)),
-                };
-                prev = Some(self.wire(&format!("mul{u}_shift{k}"), pw, stage)?);
-            }
-            let shifted = low(self, prev, pw);
-            let mut stages = vec![
-                Self::assign(
-                    self.target(stage1),
-                    Expr::Mul(boxed(self.full(pa)), boxed(self.full(pb))),
-                    None,
-                ),
-                Self::assign(self.target(aligned_reg), shifted, None),
-                Self::assign(self.target(first2), self.full(first), None),
-                Self::assign(
-                    self.target(acc),
-                    self.full(self.sig(&format!("mul{u}_acc_next"))?),
-                    None,
-                ),
-            ];
-            if let (Some(h), Some(h2)) = (half, half2) {
-                stages.push(Self::assign(self.target(h2), self.full(h), None));
-            }
-            self.body
-                .push(Self::clocked_when(self.named("ce")?, stages));
-            // A sum starts from its rounding half (0 when it is not narrowed). Each half is one
-            // bit, so the start word is built of one-bit compares and zero runs, not of wide
-            // constants: GHDL 2.0's Verilog writer drops the high bits of some 64-bit constants.
-            let start = match half2 {
-                None => Expr::konst(pw, 0),
-                Some(h2) => {
-                    let hw = self.width_of(h2);
-                    let mut parts = Vec::new();
-                    let mut zeros = 0u32;
-                    for bit in (0..pw).rev() {
-                        let code = halves.iter().position(|&x| x == 1i128 << bit);
-                        match code {
-                            Some(c) if c > 0 => {
-                                if zeros > 0 {
-                                    parts.push(Expr::konst(zeros, 0));
-                                    zeros = 0;
-                                }
-                                parts.push(Expr::Cmp {
-                                    op: crate::rtl::CmpOp::Eq,
-                                    signed: false,
-                                    a: boxed(self.full(h2)),
-                                    b: boxed(Expr::decimal(hw, c as i128)),
-                                });
-                            }
-                            _ => zeros += 1,
-                        }
-                    }
-                    if zeros > 0 {
-                        parts.push(Expr::konst(zeros, 0));
-                    }
-                    Expr::Concat(parts)
-                }
-            };
-            // first2 ? start : acc, spelled as masks and named as a wire of its own: Yosys then
-            // folds the selection into the adder's LUTs, one per bit (written as a mux inside
-            // the sum it took a second LUT per bit: 1259 -> 1205 LUTs on the default design).
-            let more = self.wire(
-                &format!("mul{u}_more"),
-                1,
-                Expr::Not(boxed(self.full(first2))),
-            )?;
-            let keep = Expr::And(
-                boxed(self.full(acc)),
-                boxed(Self::fill(pw, self.full(more))),
-            );
-            let base = match start {
-                Expr::Const { raw: 0, .. } => keep,
-                start => Expr::Or(
-                    boxed(keep),
-                    boxed(Expr::And(
-                        boxed(start),
-                        boxed(Self::fill(pw, self.full(first2))),
-                    )),
-                ),
-            };
-            let base = self.wire(&format!("mul{u}_base"), pw, base)?;
-            let shifted = self.full(aligned_reg);
-            let next = self.sig(&format!("mul{u}_acc_next"))?;
-            self.signals[next].role = Role::Wire(Expr::Add(boxed(self.full(base)), boxed(shifted)));
-            self.body.push(Item::Wire(next));
+        for u in 0..self.ir.schedule.multipliers.len() {
+            self.piece_multiplier(u, a_bits, b_bits)?;
         }
         Ok(())
     }
+
+    fn piece_multiplier(&mut self, u: usize, a_bits: u32, b_bits: u32) -> Result<()> {
+        let unit = &self.ir.schedule.multipliers[u];
+        let (wa, wb) = (unit.a_width, unit.b_width);
+        self.body.push(Item::Blank);
+        self.comment(format!(
+            "---- multiplier {u}: {wa} x {wb} bit signed in pieces of {a_bits} x {b_bits} (one DSP slice), {} product(s)",
+            unit.products.len()
+        ));
+        let m = self.multiplier_signals(u, a_bits, b_bits)?;
+        self.piece_loads(u, &m, a_bits, b_bits)?;
+        let shifted = self.alignment_shifter(u, &m)?;
+        let mut stages = vec![
+            Self::assign(
+                self.target(m.stage1),
+                Expr::Mul(boxed(self.full(m.pa)), boxed(self.full(m.pb))),
+                None,
+            ),
+            Self::assign(self.target(m.aligned), shifted, None),
+            Self::assign(self.target(m.first2), self.full(m.first), None),
+            Self::assign(
+                self.target(m.acc),
+                self.full(self.sig(&format!("mul{u}_acc_next"))?),
+                None,
+            ),
+        ];
+        if let (Some(h), Some(h2)) = (m.half, m.half2) {
+            stages.push(Self::assign(self.target(h2), self.full(h), None));
+        }
+        self.body
+            .push(Self::clocked_when(self.named("ce")?, stages));
+        self.accumulator(u, &m)
+    }
+
+    /// Multiplier `u`'s registers (declared by `declare_piece_multipliers`) and figures.
+    fn multiplier_signals(&self, u: usize, a_bits: u32, b_bits: u32) -> Result<MultiplierSignals> {
+        let sig = |n: &str| self.sig(&format!("mul{u}_{n}"));
+        let halves = self.unit_halves(u);
+        let (half, half2) = if halves.len() > 1 {
+            (Some(sig("half")?), Some(sig("half2")?))
+        } else {
+            (None, None)
+        };
+        let sel = sig("sel")?;
+        Ok(MultiplierSignals {
+            pa: sig("pa")?,
+            pb: sig("pb")?,
+            stage1: sig("stage1")?,
+            sel,
+            first: sig("first")?,
+            acc: sig("acc")?,
+            aligned: sig("aligned")?,
+            first2: sig("first2")?,
+            half,
+            half2,
+            coef: match self.coefficient_width(u) {
+                Some(w) => Some((sig("coef")?, w)),
+                None => None,
+            },
+            sel_width: self.width_of(sel),
+            shift_cap: self.unit_shift_cap(u, a_bits, b_bits),
+            halves,
+            acc_width: self.acc_width(u),
+        })
+    }
+
+    /// Per step, the piece loads of A and B and the alignment select of each product's pieces
+    /// (three step processes), and the coefficient column.
+    fn piece_loads(
+        &mut self,
+        u: usize,
+        m: &MultiplierSignals,
+        a_bits: u32,
+        b_bits: u32,
+    ) -> Result<()> {
+        let ir = self.ir;
+        let steps = ir.schedule.length as usize + 1;
+        let (mut coef_data, mut coef_labels) = (vec![0i128; steps], vec![None; steps]);
+        let mut products = ir.schedule.multipliers[u].products.clone();
+        products.sort_by_key(|&(v, _, _)| ir.schedule.start[v]);
+        // The two piece loads are separate processes (so separate microcode fields): each
+        // has one code per distinct operand window rather than one per piece pair, and its
+        // mux decodes a few codes. They read the operands' own registers (no operand latch):
+        // the schedule keeps an operand until its last piece is loaded.
+        let (mut load_a, mut load_b, mut align_arms) = (Vec::new(), Vec::new(), Vec::new());
+        // Terms of one node are consecutive (the scheduler pushed them in order).
+        let mut offset_of: Vec<(ValueId, u32)> = Vec::new();
+        for (v, a, b) in products {
+            let s = ir.schedule.start[v]
+                .ok_or_else(|| HdlError::Ir("an unscheduled product".into()))?;
+            let offset = match offset_of.iter_mut().find(|(n, _)| *n == v) {
+                Some((_, o)) => o,
+                None => {
+                    offset_of.push((v, 0));
+                    &mut offset_of.last_mut().expect("pushed").1
+                }
+            };
+            let (t0, first_term) = (s + *offset, *offset == 0);
+            let name = ir.graph.nodes[v].name.clone();
+            let (own_a, own_b) = self.own_widths(a, b);
+            // A constant A operand comes from the coefficient column, which holds it in the
+            // steps its pieces load (its bits above own_a are never read).
+            let a_coef = match (m.coef, &ir.graph.nodes[a].op) {
+                (Some((c, w)), crate::ir::Op::Const(raw)) => {
+                    Some((c, raw & ((1i128 << w) - 1), &ir.graph.nodes[a].name))
+                }
+                _ => None,
+            };
+            let align = self.term_alignment(v, a, b);
+            let plan = piece_plan(own_a, own_b, a_bits, b_bits);
+            *offset += plan.len() as u32;
+            let (na, nb) = (operand_pieces(own_a, a_bits), operand_pieces(own_b, b_bits));
+            let cap = m.shift_cap;
+            for (j, &(i, k, shift)) in plan.iter().enumerate() {
+                let j = j as u32;
+                // A shift above the shifter's cap is taken by the top A piece itself,
+                // pre-shifted inside the A register (its room covers it: the cap's rule).
+                let shift = shift + align;
+                let pre = shift.saturating_sub(cap);
+                if pre > Self::a_room(own_a, na, i, a_bits) {
+                    return Err(HdlError::Ir(format!(
+                        "{name} piece {j}: shift {shift} is above the shifter's {cap}"
+                    )));
+                }
+                let shift = shift - pre;
+                let at = t0 + j;
+                let a_piece = match a_coef {
+                    Some((c, word, coef_name)) => {
+                        coef_data[at as usize] = word;
+                        coef_labels[at as usize] = Some(format!("{coef_name} ({name} piece {j})"));
+                        // The column holds every constant sign-extended to its width, so
+                        // a piece reads it up to there: one window for all one-piece
+                        // constants, whatever their own widths (a pre-shifted top piece
+                        // keeps its own bits: its room is counted from them).
+                        let own = if pre > 0 { own_a } else { self.width_of(c) };
+                        self.piece(
+                            |lo, len| Ok(self.slice(c, lo, len)),
+                            na,
+                            i,
+                            a_bits,
+                            own,
+                            pre,
+                        )?
+                    }
+                    None => self.piece(
+                        |lo, len| self.operand_bits(a, lo, len),
+                        na,
+                        i,
+                        a_bits,
+                        own_a,
+                        pre,
+                    )?,
+                };
+                let b_piece = self.piece(
+                    |lo, len| self.operand_bits(b, lo, len),
+                    nb,
+                    k,
+                    b_bits,
+                    own_b,
+                    0,
+                )?;
+                load_a.push(Arm {
+                    label: self.step_const(at),
+                    body: vec![Self::assign(self.target(m.pa), a_piece, None)],
+                    comment: Some(format!("{name} piece {j}")),
+                });
+                load_b.push(Arm {
+                    label: self.step_const(at),
+                    body: vec![Self::assign(self.target(m.pb), b_piece, None)],
+                    comment: Some(format!("{name} piece {j}")),
+                });
+                let product_start = first_term && j == 0;
+                align_arms.push(Arm {
+                    label: self.step_const(t0 + 1 + j),
+                    body: self.alignment_select(m, v, shift, product_start),
+                    comment: Some(format!("{name} piece {j} << {shift}")),
+                });
+            }
+        }
+        if let Some((sig, _)) = m.coef {
+            self.rom_data.push(super::RomData {
+                sig,
+                values: coef_data,
+                labels: coef_labels,
+            });
+        }
+        for arms in [load_a, load_b, align_arms] {
+            let process = self.busy_step_case(arms)?;
+            self.body.push(process);
+        }
+        Ok(())
+    }
+
+    /// A piece's alignment select: its shift, whether it starts a product and, with a
+    /// product's first piece (read with `first` only), the code of its rounding half.
+    fn alignment_select(
+        &self,
+        m: &MultiplierSignals,
+        v: ValueId,
+        shift: u32,
+        product_start: bool,
+    ) -> Vec<Stmt> {
+        let mut body = vec![
+            Self::assign(
+                self.target(m.sel),
+                Expr::decimal(m.sel_width, shift as i128),
+                None,
+            ),
+            Self::assign(self.target(m.first), Expr::bit(product_start), None),
+        ];
+        if let (Some(h), true) = (m.half, product_start) {
+            let hw = self.width_of(h);
+            let code = m
+                .halves
+                .iter()
+                .position(|&x| x == self.rounding_half(v))
+                .unwrap_or(0);
+            body.push(Self::assign(
+                self.target(h),
+                Expr::decimal(hw, code as i128),
+                None,
+            ));
+        }
+        body
+    }
+
+    /// aligned <= stage1 << sel, exact modulo 2^pw: a logarithmic shifter, one wire of 2:1
+    /// multiplexers per bit of sel (a mux per distinct shift costs far more LUTs).
+    fn alignment_shifter(&mut self, u: usize, m: &MultiplierSignals) -> Result<Expr> {
+        let pw = m.acc_width;
+        let mut prev: Option<SigId> = None;
+        let low = |l: &Self, prev: Option<SigId>, len: u32| match prev {
+            None => l.slice_ext(m.stage1, true, 0, len),
+            Some(w) => l.slice(w, 0, len),
+        };
+        for k in 0..m.sel_width {
+            let by = 1u32 << k;
+            let moved = if by >= pw {
+                Expr::konst(pw, 0)
+            } else {
+                Expr::Concat(vec![low(self, prev, pw - by), Expr::konst(by, 0)])
+            };
+            let stage = Expr::Mux {
+                cond: boxed(self.slice(m.sel, k, 1)),
+                then: boxed(moved),
+                otherwise: boxed(low(self, prev, pw)),
+            };
+            prev = Some(self.wire(&format!("mul{u}_shift{k}"), pw, stage)?);
+        }
+        Ok(low(self, prev, pw))
+    }
+
+    /// A sum starts from its rounding half (0 when it is not narrowed). Each half is one
+    /// bit, so the start word is built of one-bit compares and zero runs, not of wide
+    /// constants: GHDL 2.0's Verilog writer drops the high bits of some 64-bit constants.
+    fn sum_start(&self, m: &MultiplierSignals) -> Expr {
+        let pw = m.acc_width;
+        let Some(h2) = m.half2 else {
+            return Expr::konst(pw, 0);
+        };
+        let hw = self.width_of(h2);
+        let mut parts = Vec::new();
+        let mut zeros = 0u32;
+        for bit in (0..pw).rev() {
+            let code = m.halves.iter().position(|&x| x == 1i128 << bit);
+            match code {
+                Some(c) if c > 0 => {
+                    if zeros > 0 {
+                        parts.push(Expr::konst(zeros, 0));
+                        zeros = 0;
+                    }
+                    parts.push(Expr::Cmp {
+                        op: crate::rtl::CmpOp::Eq,
+                        signed: false,
+                        a: boxed(self.full(h2)),
+                        b: boxed(Expr::decimal(hw, c as i128)),
+                    });
+                }
+                _ => zeros += 1,
+            }
+        }
+        if zeros > 0 {
+            parts.push(Expr::konst(zeros, 0));
+        }
+        Expr::Concat(parts)
+    }
+
+    /// acc_next = (first2 ? start : acc) + aligned.
+    fn accumulator(&mut self, u: usize, m: &MultiplierSignals) -> Result<()> {
+        let pw = m.acc_width;
+        let start = self.sum_start(m);
+        // first2 ? start : acc, spelled as masks and named as a wire of its own: Yosys then
+        // folds the selection into the adder's LUTs, one per bit (written as a mux inside
+        // the sum it took a second LUT per bit: 1259 -> 1205 LUTs on the default design).
+        let more = self.wire(
+            &format!("mul{u}_more"),
+            1,
+            Expr::Not(boxed(self.full(m.first2))),
+        )?;
+        let keep = Expr::And(
+            boxed(self.full(m.acc)),
+            boxed(Self::fill(pw, self.full(more))),
+        );
+        let base = match start {
+            Expr::Const { raw: 0, .. } => keep,
+            start => Expr::Or(
+                boxed(keep),
+                boxed(Expr::And(
+                    boxed(start),
+                    boxed(Self::fill(pw, self.full(m.first2))),
+                )),
+            ),
+        };
+        let base = self.wire(&format!("mul{u}_base"), pw, base)?;
+        let shifted = self.full(m.aligned);
+        let next = self.sig(&format!("mul{u}_acc_next"))?;
+        self.signals[next].role = Role::Wire(Expr::Add(boxed(self.full(base)), boxed(shifted)));
+        self.body.push(Item::Wire(next));
+        Ok(())
+    }
+}
+
+/// One piece multiplier's registers and figures.
+struct MultiplierSignals {
+    /// The slice's A and B registers.
+    pa: SigId,
+    pb: SigId,
+    /// The slice's product register.
+    stage1: SigId,
+    /// The alignment select, the first-piece flag and the aligned piece.
+    sel: SigId,
+    first: SigId,
+    acc: SigId,
+    aligned: SigId,
+    first2: SigId,
+    /// The rounding half code and its copy, when the unit has more than one half.
+    half: Option<SigId>,
+    half2: Option<SigId>,
+    /// The coefficient column and its width, when A operands are constants.
+    coef: Option<(SigId, u32)>,
+    sel_width: u32,
+    shift_cap: u32,
+    halves: Vec<i128>,
+    acc_width: u32,
 }
