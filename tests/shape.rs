@@ -12,14 +12,12 @@
 //!   Naming an ancestor (`super::Item` from a child) is not an edge: a child lives inside it.
 //! - **No source file over 800 lines**: every `.rs` file of the crate (`src/`, `tests/`,
 //!   `benches/`, `examples/`), less the lines of the data tables allow-listed below.
-//! - **No function over 150 lines** (from `fn` to its closing brace, attributes and doc comments
-//!   not counted): every function, method and closure-bearing body in `src/` and `examples/`.
-//!   Exempt: `#[test]` functions, anything inside a `#[cfg(test)]` module or file, and the test
-//!   code in `tests/` and `benches/`; and the data tables allow-listed below.
+//! - **No function over 150 lines** (`fn` to closing brace): every function and method in `src/`
+//!   and `examples/`, but `#[test]` functions, `#[cfg(test)]` modules and files, `tests/`,
+//!   `benches/` and the data tables allow-listed below.
 //!
-//! This test has its own `main` (`harness = false`) so that it can make one check per crate from
-//! the members it reads; it prints every violation with `file:line` and length and fails if any.
-//! `SHAPE_FIGURES=1` also prints each crate's figures (lines, longest file and function).
+//! Own `main` (`harness = false`): one check per member, every violation with `file:line` and
+//! length. `SHAPE_FIGURES=1` also prints each crate's figures and module graph.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -364,6 +362,51 @@ fn is_test_attr(attrs: &[syn::Attribute]) -> bool {
     })
 }
 
+/// The visitor methods that leave out `#[cfg(test)]` and `#[test]` items, for both collectors.
+macro_rules! skip_test_code {
+    () => {
+        fn visit_item(&mut self, i: &'ast syn::Item) {
+            if !is_test_attr(item_attrs(i)) {
+                syn::visit::visit_item(self, i);
+            }
+        }
+        fn visit_impl_item(&mut self, i: &'ast syn::ImplItem) {
+            if !is_test_attr(impl_item_attrs(i)) {
+                syn::visit::visit_impl_item(self, i);
+            }
+        }
+    };
+}
+
+/// An item's attributes (`#[cfg(test)]` and `#[test]` are what the rules look for).
+fn item_attrs(i: &syn::Item) -> &[syn::Attribute] {
+    use syn::Item as I;
+    match i {
+        I::Const(x) => &x.attrs,
+        I::Enum(x) => &x.attrs,
+        I::Fn(x) => &x.attrs,
+        I::Impl(x) => &x.attrs,
+        I::Macro(x) => &x.attrs,
+        I::Mod(x) => &x.attrs,
+        I::Static(x) => &x.attrs,
+        I::Struct(x) => &x.attrs,
+        I::Trait(x) => &x.attrs,
+        I::Type(x) => &x.attrs,
+        I::Use(x) => &x.attrs,
+        _ => &[],
+    }
+}
+
+fn impl_item_attrs(i: &syn::ImplItem) -> &[syn::Attribute] {
+    match i {
+        syn::ImplItem::Const(x) => &x.attrs,
+        syn::ImplItem::Fn(x) => &x.attrs,
+        syn::ImplItem::Type(x) => &x.attrs,
+        syn::ImplItem::Macro(x) => &x.attrs,
+        _ => &[],
+    }
+}
+
 /// Follows `mod name;` from a crate root to every file of the module tree.
 fn module_tree(root: &Path) -> Vec<ModuleFile> {
     let mut out = Vec::new();
@@ -548,9 +591,6 @@ impl PathCollector<'_> {
 
 impl<'ast> Visit<'ast> for PathCollector<'_> {
     fn visit_item_mod(&mut self, m: &'ast syn::ItemMod) {
-        if is_test_attr(&m.attrs) {
-            return;
-        }
         if let Some((_, items)) = &m.content {
             self.module.push(m.ident.to_string());
             self.inline_modules.insert(self.module.clone());
@@ -560,25 +600,9 @@ impl<'ast> Visit<'ast> for PathCollector<'_> {
             self.module.pop();
         }
     }
-    fn visit_item_fn(&mut self, f: &'ast syn::ItemFn) {
-        if !is_test_attr(&f.attrs) {
-            syn::visit::visit_item_fn(self, f);
-        }
-    }
-    fn visit_item_impl(&mut self, i: &'ast syn::ItemImpl) {
-        if !is_test_attr(&i.attrs) {
-            syn::visit::visit_item_impl(self, i);
-        }
-    }
-    fn visit_impl_item_fn(&mut self, f: &'ast syn::ImplItemFn) {
-        if !is_test_attr(&f.attrs) {
-            syn::visit::visit_impl_item_fn(self, f);
-        }
-    }
+    skip_test_code!();
     fn visit_item_use(&mut self, u: &'ast syn::ItemUse) {
-        if !is_test_attr(&u.attrs) {
-            self.use_tree(&mut Vec::new(), &u.tree);
-        }
+        self.use_tree(&mut Vec::new(), &u.tree);
     }
     fn visit_path(&mut self, p: &'ast syn::Path) {
         let segments: Vec<String> = p.segments.iter().map(|s| s.ident.to_string()).collect();
@@ -755,27 +779,14 @@ impl FunctionCollector<'_> {
 }
 
 impl<'ast> Visit<'ast> for FunctionCollector<'_> {
-    fn visit_item_mod(&mut self, m: &'ast syn::ItemMod) {
-        if !is_test_attr(&m.attrs) {
-            syn::visit::visit_item_mod(self, m);
-        }
-    }
-    fn visit_item_impl(&mut self, i: &'ast syn::ItemImpl) {
-        if !is_test_attr(&i.attrs) {
-            syn::visit::visit_item_impl(self, i);
-        }
-    }
+    skip_test_code!();
     fn visit_item_fn(&mut self, f: &'ast syn::ItemFn) {
-        if !is_test_attr(&f.attrs) {
-            self.push(&f.sig, &f.block);
-            syn::visit::visit_item_fn(self, f);
-        }
+        self.push(&f.sig, &f.block);
+        syn::visit::visit_item_fn(self, f);
     }
     fn visit_impl_item_fn(&mut self, f: &'ast syn::ImplItemFn) {
-        if !is_test_attr(&f.attrs) {
-            self.push(&f.sig, &f.block);
-            syn::visit::visit_impl_item_fn(self, f);
-        }
+        self.push(&f.sig, &f.block);
+        syn::visit::visit_impl_item_fn(self, f);
     }
     fn visit_trait_item_fn(&mut self, f: &'ast syn::TraitItemFn) {
         if let Some(body) = &f.default {

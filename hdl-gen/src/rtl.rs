@@ -237,10 +237,10 @@ pub struct IfChain<'a> {
 }
 
 impl<'a> IfChain<'a> {
-    /// The chain of `if (cond) then else otherwise`.
-    pub fn of(cond: &'a Expr, then: &'a [Stmt], otherwise: &'a [Stmt]) -> IfChain<'a> {
-        let mut branches = vec![(cond, then)];
-        let mut rest = otherwise;
+    /// The chain an `if` statement starts (None for any other statement).
+    pub fn of(s: &'a Stmt) -> Option<IfChain<'a>> {
+        let mut branches = Vec::new();
+        let mut rest = std::slice::from_ref(s);
         while let [Stmt::If {
             cond,
             then,
@@ -250,10 +250,10 @@ impl<'a> IfChain<'a> {
             branches.push((cond, then.as_slice()));
             rest = otherwise;
         }
-        IfChain {
+        (!branches.is_empty()).then_some(IfChain {
             branches,
             otherwise: rest,
-        }
+        })
     }
 }
 

@@ -266,8 +266,14 @@ pub fn schedule_with(g: &Graph, multipliers: Option<usize>, timing: MulTiming) -
     let mut units = listed.units;
     units.retain(|u| !u.products.is_empty());
     let length = g.sinks.iter().map(|&(_, v)| ready[v]).max().unwrap_or(0);
-    let lifetime = lifetimes(g, &consumers, &start, &ready, &pieces, &timing, length);
-    let in_state = states_in_place(g, &consumers, &start, &ready, &pieces, &timing);
+    let reads = Reads {
+        g,
+        consumers: &consumers,
+        pieces: &pieces,
+        timing: &timing,
+    };
+    let lifetime = lifetimes(&reads, &start, &ready, length);
+    let in_state = states_in_place(&reads, &start, &ready);
     let (registers, register_of) = allocate_registers(g, &lifetime, &in_state);
     let multiplier_bound = (pieces.iter().map(|&p| p as usize).sum::<usize>()).div_ceil(k) as u32;
     Ok(Schedule {
@@ -425,16 +431,23 @@ fn list_schedule(
     })
 }
 
+/// What tells when a value is read last: the graph, its readers, the multipliers' occupancy.
+#[derive(Clone, Copy)]
+struct Reads<'a> {
+    g: &'a Graph,
+    consumers: &'a [Vec<ValueId>],
+    pieces: &'a [u32],
+    timing: &'a MulTiming,
+}
+
 /// Each computed value's lifetime: from its ready step to its last read (a sink's: the end).
 fn lifetimes(
-    g: &Graph,
-    consumers: &[Vec<ValueId>],
+    reads: &Reads,
     start: &[Option<u32>],
     ready: &[u32],
-    pieces: &[u32],
-    timing: &MulTiming,
     length: u32,
 ) -> Vec<Option<(u32, u32)>> {
+    let (g, consumers) = (reads.g, reads.consumers);
     let count = g.nodes.len();
     let is_sink: Vec<bool> = {
         let mut s = vec![false; count];
@@ -448,7 +461,7 @@ fn lifetimes(
         if start[v].is_some() {
             let mut last = consumers[v]
                 .iter()
-                .filter_map(|&c| start[c].map(|st| last_read(g, c, st, pieces, timing)))
+                .filter_map(|&c| start[c].map(|st| last_read(g, c, st, reads.pieces, reads.timing)))
                 .max()
                 .unwrap_or(ready[v]);
             if is_sink[v] {
@@ -462,14 +475,8 @@ fn lifetimes(
 
 /// A new state value goes into its state register when the old state's reads are over by
 /// the step it is written in (it is visible from the step it is ready in).
-fn states_in_place(
-    g: &Graph,
-    consumers: &[Vec<ValueId>],
-    start: &[Option<u32>],
-    ready: &[u32],
-    pieces: &[u32],
-    timing: &MulTiming,
-) -> Vec<Option<Sink>> {
+fn states_in_place(reads: &Reads, start: &[Option<u32>], ready: &[u32]) -> Vec<Option<Sink>> {
+    let g = reads.g;
     let count = g.nodes.len();
     let mut in_state: Vec<Option<Sink>> = vec![None; count];
     for &(sink, v) in &g.sinks {
@@ -479,7 +486,14 @@ fn states_in_place(
         if start[v].is_none() || in_state[v].is_some() {
             continue;
         }
-        let old_reads = last_read_of_state(g, consumers, source, start, pieces, timing);
+        let old_reads = last_read_of_state(
+            g,
+            reads.consumers,
+            source,
+            start,
+            reads.pieces,
+            reads.timing,
+        );
         if old_reads.is_none_or(|r| r < ready[v]) {
             in_state[v] = Some(sink);
         }

@@ -182,12 +182,10 @@ impl Printer<'_> {
                     self.expr(value, false)
                 ));
             }
-            Stmt::If {
-                cond,
-                then,
-                otherwise,
-            } => {
-                let chain = IfChain::of(cond, then, otherwise);
+            Stmt::If { .. } => {
+                let Some(chain) = IfChain::of(s) else {
+                    return;
+                };
                 for (k, (cond, then)) in chain.branches.iter().enumerate() {
                     let kw = if k == 0 { "" } else { "end else " };
                     self.out

@@ -292,12 +292,10 @@ impl Printer<'_> {
                 let line = format!("{pad}{} <= {};{c}", self.target(target), self.expr(value)?);
                 self.out.push(line);
             }
-            Stmt::If {
-                cond,
-                then,
-                otherwise,
-            } => {
-                let chain = IfChain::of(cond, then, otherwise);
+            Stmt::If { .. } => {
+                let Some(chain) = IfChain::of(s) else {
+                    return Ok(());
+                };
                 for (k, (cond, then)) in chain.branches.iter().enumerate() {
                     let kw = if k == 0 { "if" } else { "elsif" };
                     let line = format!("{pad}{kw} vh_is1({}) then", self.expr(cond)?);

@@ -123,15 +123,7 @@ impl Lowering<'_> {
             body: vec![
                 // A constant, driven on every clock (it needs no reset to be right).
                 self.set("design_id", Expr::konst(32, bank.design_id as i128))?,
-                Stmt::If {
-                    cond: self.named("rst")?,
-                    then: reset,
-                    otherwise: vec![Stmt::If {
-                        cond: self.named("ce")?,
-                        then: enabled,
-                        otherwise: vec![],
-                    }],
-                },
+                self.reset_else_enabled(reset, enabled)?,
             ],
         }));
         Ok(())

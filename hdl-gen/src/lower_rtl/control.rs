@@ -82,17 +82,22 @@ impl Lowering<'_> {
         self.comment("---- control: strobe, step counter, commit of the new state");
         self.body.push(Item::Process(Process {
             kind: ProcessKind::Clocked,
-            body: vec![Stmt::If {
-                cond: self.named("rst")?,
-                then: reset,
-                otherwise: vec![Stmt::If {
-                    cond: self.named("ce")?,
-                    then: enabled,
-                    otherwise: vec![],
-                }],
-            }],
+            body: vec![self.reset_else_enabled(reset, enabled)?],
         }));
         Ok(())
+    }
+
+    /// `if rst then reset elsif ce then enabled`: the body of a clocked process with reset.
+    pub(super) fn reset_else_enabled(&self, reset: Vec<Stmt>, enabled: Vec<Stmt>) -> Result<Stmt> {
+        Ok(Stmt::If {
+            cond: self.named("rst")?,
+            then: reset,
+            otherwise: vec![Stmt::If {
+                cond: self.named("ce")?,
+                then: enabled,
+                otherwise: vec![],
+            }],
+        })
     }
 
     /// u_applied = dac - offset for the DAC code presented at the strobe, per channel.
