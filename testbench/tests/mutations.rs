@@ -65,248 +65,148 @@ fn m(name: &'static str, class: &'static str, f: impl Fn(&str) -> String + 'stat
     (name, class, Expect::Caught, Box::new(f))
 }
 
+/// A mutation that swaps one text for another where it occurs exactly once, to be caught:
+/// (name, class, the text, its replacement). Most mutants are one; the tables below list them.
+type Swap = (&'static str, &'static str, &'static str, &'static str);
+
+fn swaps(rows: &'static [Swap]) -> impl Iterator<Item = Edit> {
+    rows.iter()
+        .map(|&(name, class, from, to)| m(name, class, move |v| once(v, from, to)))
+}
+
+#[rustfmt::skip] // a table: one mutant a line
+const DEFAULT_SWAPS: &[Swap] = &[
+    ("busy one clock longer (last step 101 -> 102)", "protocol", "if (step == 7'd101) begin", "if (step == 7'd102) begin"),
+    ("busy not reset", "reset value", "        if (rst) begin\n            busy <= 1'b0;\n", "        if (rst) begin\n"),
+    ("dac_valid not reset", "reset value", "            dac_valid <= 1'b0;\n            overrun <= 1'b0;\n", "            overrun <= 1'b0;\n"),
+    ("overrun not reset", "reset value", "            overrun <= 1'b0;\n            dac_code", "            dac_code"),
+    ("overrun cleared by an accepted strobe (not sticky)", "protocol", "                busy <= 1'b1;\n", "                busy <= 1'b1; overrun <= 1'b0;\n"),
+    ("overrun never set", "protocol", "overrun <= 1'b1; // strobe", "overrun <= 1'b0; // strobe"),
+    ("dac_valid never set", "protocol", "dac_valid <= 1'b1;", "dac_valid <= 1'b0;"),
+    ("dac_valid never cleared", "protocol", "        end else if (ce) begin\n            dac_valid <= 1'b0;\n", "        end else if (ce) begin\n"),
+    ("a strobe accepted in the last busy clock", "comparison", "if (sample && !busy) begin", "if (sample && (!busy || step == 7'd101)) begin"),
+    ("a strobe accepted while busy", "comparison", "if (sample && !busy) begin", "if (sample) begin"),
+    ("control not ce-gated", "ce gating", "        end else if (ce) begin\n            dac_valid <= 1'b0;\n", "        end else begin\n            dac_valid <= 1'b0;\n"),
+    ("microcode prefetch: rst no longer loads it (ce || rst -> ce)", "ce gating", "if (ce || rst) begin", "if (ce) begin"),
+    ("microcode prefetch not ce-gated", "ce gating", "if (ce || rst) begin", "if (1'b1) begin"),
+    ("microcode word latch not ce-gated", "ce gating", "        if (ce) begin\n            uc_word0 <= uc_next0;", "        if (1'b1) begin\n            uc_word0 <= uc_next0;"),
+    ("multiplier pipeline not ce-gated", "ce gating", "        if (ce) begin\n            mul0_stage1 <=", "        if (1'b1) begin\n            mul0_stage1 <="),
+    ("coefficient ROM read not ce-gated", "ce gating", "        if (ce) begin\n            {uc_direct2, mul0_coef}", "        if (1'b1) begin\n            {uc_direct2, mul0_coef}"),
+    ("enable mux inverted (DAC code)", "protocol", "dac_code <= enable ? st_dac0", "dac_code <= !enable ? st_dac0"),
+    ("offset shown when disabled off by one", "limits", "dac_code <= enable ? st_dac0 : 16'ha3d;", "dac_code <= enable ? st_dac0 : 16'ha3c;"),
+    ("dac_code reset value off by one", "reset value", "            dac_code <= 16'ha3d;", "            dac_code <= 16'ha3e;"),
+    ("phi1 port reset value ONE - 1", "reset value", "            phi1 <= 27'h4000000;", "            phi1 <= 27'h3ffffff;"),
+    ("st_phi1 reset value ONE - 1", "reset value", "            st_phi1 <= 27'h4000000;", "            st_phi1 <= 27'h3ffffff;"),
+    ("in_si port reset value 0", "reset value", "            in_si <= 1'b1;", "            in_si <= 1'b0;"),
+    ("st_in_si reset value 0", "reset value", "            st_in_si <= 1'b1;", "            st_in_si <= 1'b0;"),
+    ("T0 counter reset value 1", "counter", "            st_counter <= 8'd0;\n            in_t0_reached", "            st_counter <= 8'd1;\n            in_t0_reached"),
+    ("t0 reached one sample early", "counter", "in_t0_reached <= st_counter == 8'd200;", "in_t0_reached <= st_counter == 8'd199;"),
+    ("counter saturates at 201", "counter", "end else if (st_counter != 8'd200) begin", "end else if (st_counter != 8'd201) begin"),
+    ("counter not cleared while disabled", "counter", "if (!enable) begin\n                    st_counter <= 8'd0;", "if (!enable) begin\n                    st_counter <= st_counter;"),
+    ("counter counts by two", "counter", "st_counter <= st_counter + 8'd1;", "st_counter <= st_counter + 8'd2;"),
+    ("u_applied when disabled 1, not 0", "protocol", "? u_applied_next0[11:0] : 12'h0;", "? u_applied_next0[11:0] : 12'h1;"),
+    ("u_applied offset constant off by one", "limits", "{st_dac0[15], st_dac0} - 17'ha3d;", "{st_dac0[15], st_dac0} - 17'ha3c;"),
+    ("enable latched as 1", "protocol", "in_enable <= enable;", "in_enable <= 1'b1;"),
+    ("ADC code latched with its LSB flipped", "protocol", "in_adc0 <= adc_code;", "in_adc0 <= adc_code ^ 16'h1;"),
+    ("xhat1 in-place write one step late", "microcode timing", "if (step == 7'd43) begin", "if (step == 7'd44) begin"),
+    ("phi1 in-place write one step early", "microcode timing", "if (step == 7'd47) begin", "if (step == 7'd46) begin"),
+    ("phi2 in-place write one step late", "microcode timing", "if (step == 7'd77) begin", "if (step == 7'd78) begin"),
+    ("in_si committed inverted", "protocol", "st_in_si <= dp_r1[0];", "st_in_si <= ~dp_r1[0];"),
+    ("h clamp flag never committed", "limits", "st_h_saturated <= dp_r7;", "st_h_saturated <= 1'b0;"),
+    ("f clamp flag never committed", "limits", "st_f_saturated <= dp_r10;", "st_f_saturated <= 1'b0;"),
+    ("xhat0 committed plus one LSB", "rounding", "st_xhat0 <= dp_r4;", "st_xhat0 <= dp_r4 + 35'h1;"),
+    ("phi2 > alpha inverted", "comparison", "st_phi2 > 27'h666666;", "st_phi2 < 27'h666666;"),
+    ("phi decay condition and -> or", "comparison", "in_t0_reached & st_in_si;", "in_t0_reached | st_in_si;"),
+    ("phi1 when disabled ONE - 1", "reset value", "phi1_new = in_enable ? dp_r5[26:0] : 27'h4000000;", "phi1_new = in_enable ? dp_r5[26:0] : 27'h3ffffff;"),
+    ("h upper limit wrong", "limits", "hsat0_upper = dp_r6[0] ? 24'h28f6", "hsat0_upper = dp_r6[0] ? 24'h18f6"),
+    ("h above-limit compare inverted", "comparison", "hsat0_above = $signed(dp_r5[23:0]) > $signed(24'h28f6);", "hsat0_above = $signed(dp_r5[23:0]) < $signed(24'h28f6);"),
+    ("f below-limit compare inverted", "comparison", "fsat0_below = $signed(dp_r8[20:0]) < $signed(dp_r12);", "fsat0_below = $signed(dp_r8[20:0]) > $signed(dp_r12);"),
+    ("f clamp flag or -> and", "limits", "fsat0_active = dp_r8[0] | dp_r10;", "fsat0_active = dp_r8[0] & dp_r10;"),
+    ("h clamp flag or -> and", "limits", "hsat0_active = dp_r0[0] | dp_r6[0];", "hsat0_active = dp_r0[0] & dp_r6[0];"),
+    ("DAC offset in the sum off by one", "limits", "dp_r0[12:0]} + 14'ha3d;", "dp_r0[12:0]} + 14'ha3e;"),
+    ("DAC sum zero-extended", "sign extension", "{dp_r0[12], dp_r0[12:0]} + 14'ha3d;", "{1'b0, dp_r0[12:0]} + 14'ha3d;"),
+    ("in_si compare inverted", "comparison", "in_si_new = $signed(dp_r5) <= $signed(dp_r11);", "in_si_new = $signed(dp_r5) >= $signed(dp_r11);"),
+    ("microcode ROM bit flipped (word 10)", "microcode ROM", "uc_rom[10] = {30'h2831, 8'h0};", "uc_rom[10] = {30'h2830, 8'h0};"),
+    ("microcode ROM bit flipped (word 57)", "microcode ROM", "uc_rom[57] = {30'h12806d31, 8'h0};", "uc_rom[57] = {30'h12806d21, 8'h0};"),
+    ("microcode ROM second column bit flipped (word 86)", "microcode ROM", "uc_rom[86] = {30'h2c00, 8'h40};", "uc_rom[86] = {30'h2c00, 8'h41};"),
+    ("unused microcode ROM word written", "microcode ROM", "uc_rom[120] = {30'h0, 8'h0};", "uc_rom[120] = {30'h1, 8'h0};"),
+    ("direct microcode bit flipped (word 12)", "microcode ROM", "uc_rom_direct[12] = {7'h1,", "uc_rom_direct[12] = {7'h0,"),
+    ("coefficient x_i[0][0] one LSB off", "coefficient constant", "uc_rom_direct[75] = {7'h0, 25'h8f7790};", "uc_rom_direct[75] = {7'h0, 25'h8f7791};"),
+    ("coefficient rho one LSB off (one of its two words)", "coefficient constant", "uc_rom_direct[39] = {7'h0, 25'hfee6cd};", "uc_rom_direct[39] = {7'h0, 25'hfee6cc};"),
+    ("coefficient ao[2][0] sign bit flipped", "coefficient constant", "uc_rom_direct[0] = {7'h0, 25'h10ba60c};", "uc_rom_direct[0] = {7'h0, 25'h00ba60c};"),
+    ("first-piece rounding half code 7 -> 6", "rounding", "mul0_sel <= 5'd1; mul0_first <= 1'b1; mul0_half <= 4'd7; end // step 1", "mul0_sel <= 5'd1; mul0_first <= 1'b1; mul0_half <= 4'd6; end // step 1"),
+    ("piece shift 18 -> 17", "rounding", "6'd2: begin mul0_sel <= 5'd18;", "6'd2: begin mul0_sel <= 5'd17;"),
+    ("accumulator never restarts", "rounding", "(mul0_acc & {58{mul0_more}})", "(mul0_acc & {58{1'b1}})"),
+    ("ADC operand zero-extended", "sign extension", "6'd10: mul0_pb <= {{2{in_adc0[15]}}, in_adc0};", "6'd10: mul0_pb <= {{2{1'b0}}, in_adc0};"),
+    ("shifter stage 2 reads select bit 3", "rounding", "mul0_shift2 = mul0_sel[2] ?", "mul0_shift2 = mul0_sel[3] ?"),
+    ("xhat2 result slice one bit off", "rounding", "1'b1: dp_r2 <= mul0_acc[53:26];", "1'b1: dp_r2 <= mul0_acc[54:27];"),
+    ("step starts at 1 on a strobe", "counter", "                step <= 7'd0;\n            end else if (sample)", "                step <= 7'd1;\n            end else if (sample)"),
+    ("microcode prefetch on a strobe reads the idle word", "microcode timing", "((sample & ~busy) ? 7'd100 : 7'd101)", "((sample & ~busy) ? 7'd101 : 7'd101)"),
+    ("coefficient ROM idle address 101 -> 100", "microcode timing", "uc_rom_direct[busy ? step : 7'd101]", "uc_rom_direct[busy ? step : 7'd100]"),
+    ("phi2 port shows phi1", "protocol", "                phi2 <= st_phi2;", "                phi2 <= st_phi1;"),
+    ("h_saturated port shows the f flag", "protocol", "h_saturated <= st_h_saturated;", "h_saturated <= st_f_saturated;"),
+];
+
 fn default_edits() -> Vec<Edit> {
-    vec![
-        m("busy one clock longer (last step 101 -> 102)", "protocol", |v| once(v, "if (step == 7'd101) begin", "if (step == 7'd102) begin")),
-        m("busy not reset", "reset value", |v| once(v, "        if (rst) begin\n            busy <= 1'b0;\n", "        if (rst) begin\n")),
-        m("dac_valid not reset", "reset value", |v| once(v, "            dac_valid <= 1'b0;\n            overrun <= 1'b0;\n", "            overrun <= 1'b0;\n")),
-        m("overrun not reset", "reset value", |v| once(v, "            overrun <= 1'b0;\n            dac_code", "            dac_code")),
-        m("overrun cleared by an accepted strobe (not sticky)", "protocol", |v| once(v, "                busy <= 1'b1;\n", "                busy <= 1'b1; overrun <= 1'b0;\n")),
-        m("overrun never set", "protocol", |v| once(v, "overrun <= 1'b1; // strobe", "overrun <= 1'b0; // strobe")),
-        m("dac_valid never set", "protocol", |v| once(v, "dac_valid <= 1'b1;", "dac_valid <= 1'b0;")),
-        m("dac_valid never cleared", "protocol", |v| once(v, "        end else if (ce) begin\n            dac_valid <= 1'b0;\n", "        end else if (ce) begin\n")),
+    let mut edits: Vec<Edit> = swaps(DEFAULT_SWAPS).collect();
+    // The mutants that are more than one swap, or argued equivalent.
+    let more: [Edit; 3] = [
         m("dac_valid cleared while ce is low", "ce gating", |v| {
             let v = once(v, "        end else if (ce) begin\n            dac_valid <= 1'b0;\n", "        end else if (ce) begin\n");
             once(&v, "    always @(posedge clk) begin\n        if (rst) begin\n            busy", "    always @(posedge clk) begin\n        dac_valid <= 1'b0;\n        if (rst) begin\n            busy")
         }),
-        m("a strobe accepted in the last busy clock", "comparison", |v| once(v, "if (sample && !busy) begin", "if (sample && (!busy || step == 7'd101)) begin")),
-        m("a strobe accepted while busy", "comparison", |v| once(v, "if (sample && !busy) begin", "if (sample) begin")),
-        m("control not ce-gated", "ce gating", |v| once(v, "        end else if (ce) begin\n            dac_valid <= 1'b0;\n", "        end else begin\n            dac_valid <= 1'b0;\n")),
-        m("microcode prefetch: rst no longer loads it (ce || rst -> ce)", "ce gating", |v| once(v, "if (ce || rst) begin", "if (ce) begin")),
-        m("microcode prefetch not ce-gated", "ce gating", |v| once(v, "if (ce || rst) begin", "if (1'b1) begin")),
-        m("microcode word latch not ce-gated", "ce gating", |v| once(v, "        if (ce) begin\n            uc_word0 <= uc_next0;", "        if (1'b1) begin\n            uc_word0 <= uc_next0;")),
-        m("multiplier pipeline not ce-gated", "ce gating", |v| once(v, "        if (ce) begin\n            mul0_stage1 <=", "        if (1'b1) begin\n            mul0_stage1 <=")),
         ("datapath register dp_r2 not ce-gated", "ce gating", Expect::Equivalent("dp_r2's write enable (uc_direct2[0]) and its data (mul0_acc) are registers ce freezes, so a write on a ce-low clock repeats the value of the enabled one"), Box::new(|v: &str| guard_of(v, "1'b1: dp_r2 <=", "if (ce && busy)", "if (busy)"))),
-        m("coefficient ROM read not ce-gated", "ce gating", |v| once(v, "        if (ce) begin\n            {uc_direct2, mul0_coef}", "        if (1'b1) begin\n            {uc_direct2, mul0_coef}")),
-        m("enable mux inverted (DAC code)", "protocol", |v| once(v, "dac_code <= enable ? st_dac0", "dac_code <= !enable ? st_dac0")),
-        m("offset shown when disabled off by one", "limits", |v| once(v, "dac_code <= enable ? st_dac0 : 16'ha3d;", "dac_code <= enable ? st_dac0 : 16'ha3c;")),
-        m("dac_code reset value off by one", "reset value", |v| once(v, "            dac_code <= 16'ha3d;", "            dac_code <= 16'ha3e;")),
-        m("phi1 port reset value ONE - 1", "reset value", |v| once(v, "            phi1 <= 27'h4000000;", "            phi1 <= 27'h3ffffff;")),
-        m("st_phi1 reset value ONE - 1", "reset value", |v| once(v, "            st_phi1 <= 27'h4000000;", "            st_phi1 <= 27'h3ffffff;")),
-        m("in_si port reset value 0", "reset value", |v| once(v, "            in_si <= 1'b1;", "            in_si <= 1'b0;")),
-        m("st_in_si reset value 0", "reset value", |v| once(v, "            st_in_si <= 1'b1;", "            st_in_si <= 1'b0;")),
-        m("T0 counter reset value 1", "counter", |v| once(v, "            st_counter <= 8'd0;\n            in_t0_reached", "            st_counter <= 8'd1;\n            in_t0_reached")),
-        m("t0 reached one sample early", "counter", |v| once(v, "in_t0_reached <= st_counter == 8'd200;", "in_t0_reached <= st_counter == 8'd199;")),
-        m("counter saturates at 201", "counter", |v| once(v, "end else if (st_counter != 8'd200) begin", "end else if (st_counter != 8'd201) begin")),
-        m("counter not cleared while disabled", "counter", |v| once(v, "if (!enable) begin\n                    st_counter <= 8'd0;", "if (!enable) begin\n                    st_counter <= st_counter;")),
-        m("counter counts by two", "counter", |v| once(v, "st_counter <= st_counter + 8'd1;", "st_counter <= st_counter + 8'd2;")),
-        m("u_applied when disabled 1, not 0", "protocol", |v| once(v, "? u_applied_next0[11:0] : 12'h0;", "? u_applied_next0[11:0] : 12'h1;")),
-        m("u_applied offset constant off by one", "limits", |v| once(v, "{st_dac0[15], st_dac0} - 17'ha3d;", "{st_dac0[15], st_dac0} - 17'ha3c;")),
         ("u_applied sign bit zero-extended", "sign extension", Expect::Equivalent("bit 16 of u_applied_next0 is read by no path: in_u_applied0 takes bits [11:0], and unused_bits lists [16:12]"), Box::new(|v: &str| once(v, "{st_dac0[15], st_dac0} - 17'ha3d;", "{1'b0, st_dac0} - 17'ha3d;"))),
-        m("enable latched as 1", "protocol", |v| once(v, "in_enable <= enable;", "in_enable <= 1'b1;")),
-        m("ADC code latched with its LSB flipped", "protocol", |v| once(v, "in_adc0 <= adc_code;", "in_adc0 <= adc_code ^ 16'h1;")),
-        m("xhat1 in-place write one step late", "microcode timing", |v| once(v, "if (step == 7'd43) begin", "if (step == 7'd44) begin")),
-        m("phi1 in-place write one step early", "microcode timing", |v| once(v, "if (step == 7'd47) begin", "if (step == 7'd46) begin")),
-        m("phi2 in-place write one step late", "microcode timing", |v| once(v, "if (step == 7'd77) begin", "if (step == 7'd78) begin")),
-        m("in_si committed inverted", "protocol", |v| once(v, "st_in_si <= dp_r1[0];", "st_in_si <= ~dp_r1[0];")),
-        m("h clamp flag never committed", "limits", |v| once(v, "st_h_saturated <= dp_r7;", "st_h_saturated <= 1'b0;")),
-        m("f clamp flag never committed", "limits", |v| once(v, "st_f_saturated <= dp_r10;", "st_f_saturated <= 1'b0;")),
-        m("xhat0 committed plus one LSB", "rounding", |v| once(v, "st_xhat0 <= dp_r4;", "st_xhat0 <= dp_r4 + 35'h1;")),
-        m("phi2 > alpha inverted", "comparison", |v| once(v, "st_phi2 > 27'h666666;", "st_phi2 < 27'h666666;")),
-        m("phi decay condition and -> or", "comparison", |v| once(v, "in_t0_reached & st_in_si;", "in_t0_reached | st_in_si;")),
-        m("phi1 when disabled ONE - 1", "reset value", |v| once(v, "phi1_new = in_enable ? dp_r5[26:0] : 27'h4000000;", "phi1_new = in_enable ? dp_r5[26:0] : 27'h3ffffff;")),
-        m("h upper limit wrong", "limits", |v| once(v, "hsat0_upper = dp_r6[0] ? 24'h28f6", "hsat0_upper = dp_r6[0] ? 24'h18f6")),
-        m("h above-limit compare inverted", "comparison", |v| once(v, "hsat0_above = $signed(dp_r5[23:0]) > $signed(24'h28f6);", "hsat0_above = $signed(dp_r5[23:0]) < $signed(24'h28f6);")),
-        m("f below-limit compare inverted", "comparison", |v| once(v, "fsat0_below = $signed(dp_r8[20:0]) < $signed(dp_r12);", "fsat0_below = $signed(dp_r8[20:0]) > $signed(dp_r12);")),
-        m("f clamp flag or -> and", "limits", |v| once(v, "fsat0_active = dp_r8[0] | dp_r10;", "fsat0_active = dp_r8[0] & dp_r10;")),
-        m("h clamp flag or -> and", "limits", |v| once(v, "hsat0_active = dp_r0[0] | dp_r6[0];", "hsat0_active = dp_r0[0] & dp_r6[0];")),
-        m("DAC offset in the sum off by one", "limits", |v| once(v, "dp_r0[12:0]} + 14'ha3d;", "dp_r0[12:0]} + 14'ha3e;")),
-        m("DAC sum zero-extended", "sign extension", |v| once(v, "{dp_r0[12], dp_r0[12:0]} + 14'ha3d;", "{1'b0, dp_r0[12:0]} + 14'ha3d;")),
-        m("in_si compare inverted", "comparison", |v| once(v, "in_si_new = $signed(dp_r5) <= $signed(dp_r11);", "in_si_new = $signed(dp_r5) >= $signed(dp_r11);")),
-        m("microcode ROM bit flipped (word 10)", "microcode ROM", |v| once(v, "uc_rom[10] = {30'h2831, 8'h0};", "uc_rom[10] = {30'h2830, 8'h0};")),
-        m("microcode ROM bit flipped (word 57)", "microcode ROM", |v| once(v, "uc_rom[57] = {30'h12806d31, 8'h0};", "uc_rom[57] = {30'h12806d21, 8'h0};")),
-        m("microcode ROM second column bit flipped (word 86)", "microcode ROM", |v| once(v, "uc_rom[86] = {30'h2c00, 8'h40};", "uc_rom[86] = {30'h2c00, 8'h41};")),
-        m("unused microcode ROM word written", "microcode ROM", |v| once(v, "uc_rom[120] = {30'h0, 8'h0};", "uc_rom[120] = {30'h1, 8'h0};")),
-        m("direct microcode bit flipped (word 12)", "microcode ROM", |v| once(v, "uc_rom_direct[12] = {7'h1,", "uc_rom_direct[12] = {7'h0,")),
-        m("coefficient x_i[0][0] one LSB off", "coefficient constant", |v| once(v, "uc_rom_direct[75] = {7'h0, 25'h8f7790};", "uc_rom_direct[75] = {7'h0, 25'h8f7791};")),
-        m("coefficient rho one LSB off (one of its two words)", "coefficient constant", |v| once(v, "uc_rom_direct[39] = {7'h0, 25'hfee6cd};", "uc_rom_direct[39] = {7'h0, 25'hfee6cc};")),
-        m("coefficient ao[2][0] sign bit flipped", "coefficient constant", |v| once(v, "uc_rom_direct[0] = {7'h0, 25'h10ba60c};", "uc_rom_direct[0] = {7'h0, 25'h00ba60c};")),
-        m("first-piece rounding half code 7 -> 6", "rounding", |v| once(v, "mul0_sel <= 5'd1; mul0_first <= 1'b1; mul0_half <= 4'd7; end // step 1", "mul0_sel <= 5'd1; mul0_first <= 1'b1; mul0_half <= 4'd6; end // step 1")),
-        m("piece shift 18 -> 17", "rounding", |v| once(v, "6'd2: begin mul0_sel <= 5'd18;", "6'd2: begin mul0_sel <= 5'd17;")),
-        m("accumulator never restarts", "rounding", |v| once(v, "(mul0_acc & {58{mul0_more}})", "(mul0_acc & {58{1'b1}})")),
-        m("ADC operand zero-extended", "sign extension", |v| once(v, "6'd10: mul0_pb <= {{2{in_adc0[15]}}, in_adc0};", "6'd10: mul0_pb <= {{2{1'b0}}, in_adc0};")),
-        m("shifter stage 2 reads select bit 3", "rounding", |v| once(v, "mul0_shift2 = mul0_sel[2] ?", "mul0_shift2 = mul0_sel[3] ?")),
-        m("xhat2 result slice one bit off", "rounding", |v| once(v, "1'b1: dp_r2 <= mul0_acc[53:26];", "1'b1: dp_r2 <= mul0_acc[54:27];")),
-        m("step starts at 1 on a strobe", "counter", |v| once(v, "                step <= 7'd0;\n            end else if (sample)", "                step <= 7'd1;\n            end else if (sample)")),
-        m("microcode prefetch on a strobe reads the idle word", "microcode timing", |v| once(v, "((sample & ~busy) ? 7'd100 : 7'd101)", "((sample & ~busy) ? 7'd101 : 7'd101)")),
-        m("coefficient ROM idle address 101 -> 100", "microcode timing", |v| once(v, "uc_rom_direct[busy ? step : 7'd101]", "uc_rom_direct[busy ? step : 7'd100]")),
-        m("phi2 port shows phi1", "protocol", |v| once(v, "                phi2 <= st_phi2;", "                phi2 <= st_phi1;")),
-        m("h_saturated port shows the f flag", "protocol", |v| once(v, "h_saturated <= st_h_saturated;", "h_saturated <= st_f_saturated;")),
-    ]
+    ];
+    edits.extend(more);
+    edits
 }
+
+#[rustfmt::skip] // a table: one mutant a line
+const BANK_SWAPS: &[Swap] = &[
+    ("a commit in the strobe clock ignored", "bank commit", "(sample && !busy) && (coef_pending || coef_commit)", "(sample && !busy) && coef_pending"),
+    ("pending never cleared", "bank pending", "                coef_pending <= 1'b0;\n                coef_walk_addr <= 6'd0;\n                coef_walk_run <= 1'b1;", "                coef_walk_addr <= 6'd0;\n                coef_walk_run <= 1'b1;"),
+    ("a commit taken while busy", "bank commit", "if ((sample && !busy) && (coef_pending || coef_commit)) begin", "if (((sample && !busy) && (coef_pending || coef_commit)) || (coef_commit && busy)) begin"),
+    ("a commit taken without a strobe", "bank commit", "if ((sample && !busy) && (coef_pending || coef_commit)) begin", "if ((!busy) && (coef_pending || coef_commit)) begin"),
+    ("shadow reset value one LSB off (ao[1][1])", "reset value", "coef_shadow5 <= 25'h16a7e23;", "coef_shadow5 <= 25'h16a7e22;"),
+    ("active reset value one LSB off (ao[1][1])", "reset value", "coef_active5 <= 25'h16a7e23;", "coef_active5 <= 25'h16a7e22;"),
+    ("bank not ce-gated", "ce gating", "        end else if (ce) begin\n            if (coef_we && (coef_addr < 6'd38)) begin", "        end else begin\n            if (coef_we && (coef_addr < 6'd38)) begin"),
+    ("rst does not clear pending", "reset value", "            coef_pending <= 1'b0;\n            coef_walk_addr <= 6'd0;\n            coef_walk_run <= 1'b0;", "            coef_walk_addr <= 6'd0;\n            coef_walk_run <= 1'b0;"),
+    ("coef_id reset value one LSB off", "reset value", "coef_id <= 32'h433f3bbc;", "coef_id <= 32'h433f3bbd;"),
+    ("design_id one LSB off", "reset value", "design_id <= 32'had2a8a28;", "design_id <= 32'had2a8a29;"),
+    ("writes to the last two addresses ignored", "bank commit", "(coef_addr < 6'd38)", "(coef_addr < 6'd36)"),
+    ("rho not committed", "bank commit", "                coef_active36 <= coef_shadow36;\n", ""),
+    ("write of ao[1][1] takes the wrong bits", "bank commit", "6'd5: coef_shadow5 <= coef_data[24:0];", "6'd5: coef_shadow5 <= coef_data[25:1];"),
+    ("address 7 writes ao[1][2]", "bank commit", "6'd7: coef_shadow7 <= coef_data[24:0];", "6'd7: coef_shadow6 <= coef_data[24:0];"),
+    ("a commit does not set pending", "bank pending", "if (coef_commit) begin\n                    coef_pending <= 1'b1;", "if (coef_commit) begin\n                    coef_pending <= 1'b0;"),
+];
 
 fn bank_edits() -> Vec<Edit> {
-    vec![
-        m("a commit in the strobe clock ignored", "bank commit", |v| {
-            once(
-                v,
-                "(sample && !busy) && (coef_pending || coef_commit)",
-                "(sample && !busy) && coef_pending",
-            )
-        }),
-        m("pending never cleared", "bank pending", |v| {
-            once(v, "                coef_pending <= 1'b0;\n                coef_walk_addr <= 6'd0;\n                coef_walk_run <= 1'b1;", "                coef_walk_addr <= 6'd0;\n                coef_walk_run <= 1'b1;")
-        }),
-        m("a commit taken while busy", "bank commit", |v| {
-            once(v, "if ((sample && !busy) && (coef_pending || coef_commit)) begin", "if (((sample && !busy) && (coef_pending || coef_commit)) || (coef_commit && busy)) begin")
-        }),
-        m("a commit taken without a strobe", "bank commit", |v| {
-            once(
-                v,
-                "if ((sample && !busy) && (coef_pending || coef_commit)) begin",
-                "if ((!busy) && (coef_pending || coef_commit)) begin",
-            )
-        }),
-        m(
-            "shadow reset value one LSB off (ao[1][1])",
-            "reset value",
-            |v| {
-                once(
-                    v,
-                    "coef_shadow5 <= 25'h16a7e23;",
-                    "coef_shadow5 <= 25'h16a7e22;",
-                )
-            },
-        ),
-        m(
-            "active reset value one LSB off (ao[1][1])",
-            "reset value",
-            |v| {
-                once(
-                    v,
-                    "coef_active5 <= 25'h16a7e23;",
-                    "coef_active5 <= 25'h16a7e22;",
-                )
-            },
-        ),
-        m("bank not ce-gated", "ce gating", |v| {
-            once(v, "        end else if (ce) begin\n            if (coef_we && (coef_addr < 6'd38)) begin", "        end else begin\n            if (coef_we && (coef_addr < 6'd38)) begin")
-        }),
-        m("rst does not clear pending", "reset value", |v| {
-            once(v, "            coef_pending <= 1'b0;\n            coef_walk_addr <= 6'd0;\n            coef_walk_run <= 1'b0;", "            coef_walk_addr <= 6'd0;\n            coef_walk_run <= 1'b0;")
-        }),
-        m("coef_id reset value one LSB off", "reset value", |v| {
-            once(v, "coef_id <= 32'h433f3bbc;", "coef_id <= 32'h433f3bbd;")
-        }),
-        m("design_id one LSB off", "reset value", |v| {
-            once(
-                v,
-                "design_id <= 32'had2a8a28;",
-                "design_id <= 32'had2a8a29;",
-            )
-        }),
-        m(
-            "writes to the last two addresses ignored",
-            "bank commit",
-            |v| once(v, "(coef_addr < 6'd38)", "(coef_addr < 6'd36)"),
-        ),
-        m("rho not committed", "bank commit", |v| {
-            once(v, "                coef_active36 <= coef_shadow36;\n", "")
-        }),
-        m(
-            "write of ao[1][1] takes the wrong bits",
-            "bank commit",
-            |v| {
-                once(
-                    v,
-                    "6'd5: coef_shadow5 <= coef_data[24:0];",
-                    "6'd5: coef_shadow5 <= coef_data[25:1];",
-                )
-            },
-        ),
-        m("address 7 writes ao[1][2]", "bank commit", |v| {
-            once(
-                v,
-                "6'd7: coef_shadow7 <= coef_data[24:0];",
-                "6'd7: coef_shadow6 <= coef_data[24:0];",
-            )
-        }),
-        m("a commit does not set pending", "bank pending", |v| {
-            once(
-                v,
-                "if (coef_commit) begin\n                    coef_pending <= 1'b1;",
-                "if (coef_commit) begin\n                    coef_pending <= 1'b0;",
-            )
-        }),
-    ]
+    swaps(BANK_SWAPS).collect()
 }
 
+#[rustfmt::skip] // a table: one mutant a line
+const BANK_CRC_SWAPS: &[Swap] = &[
+    ("CRC walk ends one word early", "CRC", "coef_walk_run & (coef_walk_addr == 6'd37);", "coef_walk_run & (coef_walk_addr == 6'd36);"),
+    ("CRC final xor wrong", "CRC", "coef_id <= coef_crc_next ^ 32'hffffffff;", "coef_id <= coef_crc_next ^ 32'hfffffffe;"),
+    ("CRC restart value wrong", "CRC", "                coef_walk_last <= 1'b0;\n                coef_crc <= 32'hffffffff;", "                coef_walk_last <= 1'b0;\n                coef_crc <= 32'hfffffffe;"),
+    ("CRC word of ao[0][2] (negative) zero-extended", "sign extension", "6'd2: coef_walk_word <= {{7{coef_active2[24]}}, coef_active2};", "6'd2: coef_walk_word <= {{7{1'b0}}, coef_active2};"),
+    ("CRC walk skips addresses", "CRC", "coef_walk_addr <= coef_walk_addr + 6'd1;", "coef_walk_addr <= coef_walk_addr + 6'd2;"),
+    ("CRC walks the shadow word", "CRC", "6'd10: coef_walk_word <= {{7{coef_active10[24]}}, coef_active10};", "6'd10: coef_walk_word <= {{7{coef_shadow10[24]}}, coef_shadow10};"),
+    ("multiplier reads the shadow, not the active word", "bank commit", "6'd1: mul0_pa <= coef_active8;", "6'd1: mul0_pa <= coef_shadow8;"),
+    ("busy one clock longer (bank design)", "protocol", "if (step == 7'd114) begin", "if (step == 7'd115) begin"),
+];
+
 fn bank_crc_edits() -> Vec<Edit> {
-    vec![
-        m("CRC walk ends one word early", "CRC", |v| {
-            once(
-                v,
-                "coef_walk_run & (coef_walk_addr == 6'd37);",
-                "coef_walk_run & (coef_walk_addr == 6'd36);",
-            )
-        }),
-        m("CRC final xor wrong", "CRC", |v| {
-            once(
-                v,
-                "coef_id <= coef_crc_next ^ 32'hffffffff;",
-                "coef_id <= coef_crc_next ^ 32'hfffffffe;",
-            )
-        }),
-        m("CRC network tap wrong", "CRC", |v| {
-            first(
-                v,
-                "{((((((((((((((((((((((((coef_crc[0] ^ coef_crc[1])",
-                "{((((((((((((((((((((((((coef_crc[0] ^ coef_crc[2])",
-            )
-        }),
-        m("CRC restart value wrong", "CRC", |v| {
-            once(v, "                coef_walk_last <= 1'b0;\n                coef_crc <= 32'hffffffff;", "                coef_walk_last <= 1'b0;\n                coef_crc <= 32'hfffffffe;")
-        }),
-        m(
-            "CRC word of ao[0][2] (negative) zero-extended",
-            "sign extension",
-            |v| {
-                once(
-                    v,
-                    "6'd2: coef_walk_word <= {{7{coef_active2[24]}}, coef_active2};",
-                    "6'd2: coef_walk_word <= {{7{1'b0}}, coef_active2};",
-                )
-            },
-        ),
-        m("CRC walk skips addresses", "CRC", |v| {
-            once(
-                v,
-                "coef_walk_addr <= coef_walk_addr + 6'd1;",
-                "coef_walk_addr <= coef_walk_addr + 6'd2;",
-            )
-        }),
-        m("CRC walks the shadow word", "CRC", |v| {
-            once(
-                v,
-                "6'd10: coef_walk_word <= {{7{coef_active10[24]}}, coef_active10};",
-                "6'd10: coef_walk_word <= {{7{coef_shadow10[24]}}, coef_shadow10};",
-            )
-        }),
-        m(
-            "multiplier reads the shadow, not the active word",
-            "bank commit",
-            |v| {
-                once(
-                    v,
-                    "6'd1: mul0_pa <= coef_active8;",
-                    "6'd1: mul0_pa <= coef_shadow8;",
-                )
-            },
-        ),
-        m("busy one clock longer (bank design)", "protocol", |v| {
-            once(v, "if (step == 7'd114) begin", "if (step == 7'd115) begin")
-        }),
-    ]
+    let mut edits: Vec<Edit> = swaps(BANK_CRC_SWAPS).collect();
+    edits.extend([m("CRC network tap wrong", "CRC", |v| {
+        first(
+            v,
+            "{((((((((((((((((((((((((coef_crc[0] ^ coef_crc[1])",
+            "{((((((((((((((((((((((((coef_crc[0] ^ coef_crc[2])",
+        )
+    })] as [Edit; 1]);
+    edits
 }
 
 /// One design and what verify needs for it.
