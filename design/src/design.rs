@@ -11,6 +11,9 @@ use crate::spec::{matrix, LawSpec, ObserverKind, Plant, Spec};
 use nalgebra::{Complex, DMatrix, DVector};
 use serde::Serialize;
 
+mod steps;
+use steps::{observer, psi, regulator, state_feedback, Log};
+
 /// One equation's residual, relative to the size of its terms.
 #[derive(Debug, Clone, Serialize)]
 pub struct Residual {
@@ -351,203 +354,32 @@ fn resonance(spec: &Spec, a: &Mat, omega: &Mat) -> Result<Option<String>> {
     Ok(Some(what))
 }
 
-/// Designs the controller from a validated spec.
+/// Designs the controller from a validated spec, in the paper's order: the regulator
+/// equations (3), Psi (4), the state feedback F, the observer, the invariant set X_I; then
+/// the sampled loop's checks.
 #[allow(non_snake_case)]
 pub fn design(spec: &Spec) -> Result<Design> {
     spec.validate()?;
     let plant = spec.plant()?;
-    let (n, m, r) = (plant.n(), plant.m(), plant.r());
     let omega = exosystem(spec);
     let g = &spec.design.given;
-    let mut residuals = Vec::new();
-    let mut warnings = Vec::new();
-    let mut record = |equation: &str, relative: f64, warnings: &mut Vec<String>, given: bool| {
-        if given && relative > 1e-6 {
-            warnings.push(format!(
-                "the given matrices do not satisfy {equation}: relative residual {relative:.3e}"
-            ));
-        }
-        residuals.push(Residual {
-            equation: equation.to_string(),
-            relative,
-        });
+    let mut log = Log {
+        residuals: Vec::new(),
+        warnings: Vec::new(),
     };
-
-    let given_phi = given("Phi", &g.Phi)?;
-    let given_lambda = given("Lambda", &g.Lambda)?;
-    let (Phi, Lambda) = match (given_phi, given_lambda) {
-        (Some(p), Some(l)) => (p, l),
-        (gp, gl) => {
-            let (p, l) = regulator_equations(&plant, &omega)?;
-            (gp.unwrap_or(p), gl.unwrap_or(l))
-        }
-    };
-    let reg_given = g.Phi.is_some() || g.Lambda.is_some();
-    record(
-        "(3) Phi Omega = A Phi + B Lambda + P, C Phi + Q = 0",
-        regulator_residual(&plant, &omega, &Phi, &Lambda),
-        &mut warnings,
-        reg_given,
-    );
-    if !reg_given {
-        linalg::check_residual(
-            "the regulator equations (3)",
-            regulator_residual(&plant, &omega, &Phi, &Lambda),
-        )?;
-    }
-
-    let Psi = match given("Psi", &g.Psi)? {
-        Some(p) => p,
-        None => {
-            if let Some(w) = resonance(spec, &plant.A, &omega)? {
-                warnings.push(w);
-            }
-            let p = sylvester(
-                &(-&plant.A),
-                &omega,
-                &(-(&plant.B * &Lambda)),
-                "equation (4) for Psi",
-            )?;
-            linalg::check_residual(
-                "equation (4) for Psi",
-                psi_residual(&plant, &omega, &p, &Lambda),
-            )?;
-            p
-        }
-    };
-    record(
-        "(4) -A Psi + Psi Omega = -B Lambda",
-        psi_residual(&plant, &omega, &Psi, &Lambda),
-        &mut warnings,
-        g.Psi.is_some() || reg_given,
-    );
-
-    check_stabilisable(&plant.A, &plant.B)?;
-    let eps = spec.design.epsilon;
-    let gb = &plant.B * plant.B.transpose();
-    let Pi = care(
-        &plant.A,
-        &gb,
-        &(Mat::identity(n, n) * eps),
-        "the state-feedback Riccati equation",
-    )?;
-    record(
-        "Riccati A^T Pi + Pi A - Pi B B^T Pi + eps I = 0",
-        relative_residual(&care_terms(
-            &plant.A,
-            &gb,
-            &(Mat::identity(n, n) * eps),
-            &Pi,
-        )),
-        &mut warnings,
-        false,
-    );
-    let F_designed = -(plant.B.transpose() * &Pi) * spec.design.sigma;
-    let F = given("F", &g.F)?.unwrap_or_else(|| F_designed.clone());
-    if g.F.is_some() {
-        record(
-            "F = -sigma B^T Pi",
-            relative_residual(&[term(1.0, &[&F]), term(-1.0, &[&F_designed])]),
-            &mut warnings,
-            true,
-        );
-    }
-    let acl = &plant.A + &plant.B * &F;
-    let abscissa = spectral_abscissa(&acl);
-    if abscissa >= 0.0 {
-        return Err(DesignError::UnstableFeedback { abscissa });
-    }
-
-    let abar = block(&[
-        &[&plant.A, &(-(&plant.B * &Lambda))],
-        &[&Mat::zeros(r, n), &omega],
-    ]);
-    let cbar = block(&[&[&plant.C, &Mat::zeros(m, r)]]);
-    let noise = || {
-        let wdiag = spec
-            .design
-            .observer_process_noise
-            .clone()
-            .unwrap_or_else(|| [vec![1e-4; n], vec![1e-2; r]].concat());
-        let vdiag = spec
-            .design
-            .observer_measurement_noise
-            .clone()
-            .unwrap_or_else(|| vec![1e-4; m]);
-        (
-            Mat::from_diagonal(&DVector::from_vec(wdiag)),
-            Mat::from_diagonal(&DVector::from_vec(vdiag)),
-        )
-    };
-
-    let ts = spec.law.sample_period;
-    let bu = block(&[&[&plant.B], &[&Mat::zeros(r, m)]]);
-    let (observer, Ao, Bo_u, Bo_y) = match spec.design.observer {
-        ObserverKind::Continuous => {
-            let L = match given("L", &g.L)? {
-                Some(l) => l,
-                None => {
-                    check_observable(&abar, &cbar)?;
-                    let (w, v) = noise();
-                    let vinv = v.map(|x| if x == 0.0 { 0.0 } else { 1.0 / x });
-                    let gk = cbar.transpose() * &vinv * &cbar;
-                    let s = care(
-                        &abar.transpose(),
-                        &gk,
-                        &w,
-                        "the Kalman filter Riccati equation",
-                    )?;
-                    record(
-                        "Kalman Abar S + S Abar^T - S Cbar^T V^-1 Cbar S + W = 0",
-                        relative_residual(&care_terms(&abar.transpose(), &gk, &w, &s)),
-                        &mut warnings,
-                        false,
-                    );
-                    -(s * cbar.transpose() * vinv)
-                }
-            };
-            let error_dynamics = &abar + &L * &cbar;
-            let obs_abscissa = spectral_abscissa(&error_dynamics);
-            if g.L.is_some() && obs_abscissa >= 0.0 {
-                warnings.push(format!(
-                    "the given observer gain L is unstable: the error dynamics Abar + L Cbar has an eigenvalue with real part {obs_abscissa:+.4} (per time unit); it cannot be implemented"
-                ));
-            }
-            let binputs = block(&[&[&bu, &(-&L)]]);
-            let (ao, bo) = zoh(&error_dynamics, &binputs, ts);
-            let bo_u = bo.columns(0, m).into_owned();
-            let bo_y = bo.columns(m, m).into_owned();
-            (Observer::Continuous { L, error_dynamics }, ao, bo_u, bo_y)
-        }
-        ObserverKind::Discrete => {
-            let (w, v) = noise();
-            let obs = crate::discrete::design_observer(
-                &abar,
-                &bu,
-                &cbar,
-                (&w, &v),
-                ts,
-                spec.plant.time_unit_s,
-            )?;
-            record(
-                "discrete Kalman Ad S Ad^T - S - Ad S Cbar^T (Cbar S Cbar^T + Vd)^-1 Cbar S Ad^T + Wd = 0",
-                obs.residual,
-                &mut warnings,
-                false,
-            );
-            let ao = obs.ao(&cbar);
-            let (bo_u, bo_y) = (obs.Bd.clone(), obs.K.clone());
-            (Observer::Discrete(obs), ao, bo_u, bo_y)
-        }
-    };
+    let (Phi, Lambda) = regulator(spec, &plant, &omega, &mut log)?;
+    let Psi = psi(spec, &plant, &omega, &Lambda, &mut log)?;
+    let (Pi, F, acl) = state_feedback(spec, &plant, &mut log)?;
+    let (observer, Ao, Bo_u, Bo_y) = observer(spec, &plant, &omega, &Lambda, &mut log)?;
     let X_I = match given("X_I", &g.X_I)? {
         Some(x) => x,
         None => invariant_set(&acl, &F, &spec.law.f_limit)?,
     };
+    let ts = spec.law.sample_period;
     let radius = spectral_radius(&Ao);
     if radius >= 1.0 {
         if g.L.is_some() {
-            warnings.push(format!(
+            log.warnings.push(format!(
                 "the given observer discretises to an unstable Ao: spectral radius {radius:.6} >= 1"
             ));
         } else {
@@ -570,7 +402,7 @@ pub fn design(spec: &Spec) -> Result<Design> {
     .radii();
     for (r, phi1) in radii.iter().zip(["1", "0"]) {
         if *r >= 1.0 {
-            warnings.push(format!(
+            log.warnings.push(format!(
                 "the sampled closed loop (plant, discretised observer, linear law with phi1 = {phi1}) is unstable at this sample period: spectral radius {r:.6} >= 1; it cannot be implemented as designed: {}",
                 sampled_loop_remedy(spec)
             ));
@@ -600,8 +432,8 @@ pub fn design(spec: &Spec) -> Result<Design> {
         rho,
         t0_samples,
         law: spec.law.clone(),
-        residuals,
-        warnings,
+        residuals: log.residuals,
+        warnings: log.warnings,
     };
     design.check_finite()?;
     Ok(design)
