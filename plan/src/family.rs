@@ -1,6 +1,7 @@
 //! One fixed-point plan for a family of designs: formats proven for every member, and the check of a new design against built hardware.
 
-use crate::analysis::{coef, fracs_of, plan_with};
+use crate::analysis::{fracs_of, plan_with};
+use crate::coef_set::coef;
 use crate::format::Format;
 use crate::{plan, Plan, PlanError, PlanKind};
 use avc_design::{Design, Spec};

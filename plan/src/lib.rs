@@ -45,16 +45,18 @@
 
 pub mod analysis;
 mod choice;
+mod coef_set;
 pub mod error;
 pub mod family;
 pub mod format;
+mod fracs;
 mod loop_advice;
 pub mod one_word;
 pub mod peak_gain;
+mod plan_lists;
 pub mod realization;
 pub mod report;
 
-pub use analysis::plan;
 pub use choice::{
     operand_pieces, product_slices, Candidate, Outcome, RealizationChoice, RealizationCost,
 };
@@ -204,4 +206,19 @@ pub struct CoefficientReport {
     pub closed_loop_radius_ideal: [f64; 2],
     pub coefficient_bits: u32,
     pub coefficient_words: usize,
+}
+
+/// Plans the fixed-point implementation of `design` for the I/O and hardware of `spec`; an
+/// analysed plan evaluates every realization `hardware.realization` allows and keeps the
+/// cheapest (see [`RealizationChoice`]).
+pub fn plan(
+    spec: &avc_design::Spec,
+    design: &avc_design::Design,
+    kind: PlanKind,
+) -> Result<Plan, PlanError> {
+    match kind {
+        PlanKind::OneWord => one_word::one_word(spec, design),
+        PlanKind::Uniform => analysis::plan_in(spec, design, kind, Coordinates::Design),
+        PlanKind::Analysed => choice::choose(spec, design),
+    }
 }

@@ -1,7 +1,8 @@
 //! The baseline a careful engineer writes by hand: one word length for every signal and coefficient, the smallest that still passes the range proof and the error budget.
 
-use crate::analysis::{fracs_of, plan_in, plan_with, Fracs};
+use crate::analysis::{fracs_of, plan_in, plan_with};
 use crate::format::Format;
+use crate::fracs::Fracs;
 use crate::realization::Coordinates;
 use crate::{Plan, PlanError, PlanKind};
 use avc_design::{Design, Spec};
