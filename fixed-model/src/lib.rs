@@ -9,7 +9,6 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod audit;
-mod audit_discrete;
 pub mod bank;
 pub mod basis;
 mod dd;

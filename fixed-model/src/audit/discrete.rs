@@ -13,7 +13,7 @@
 //! f64 solve from the refined one (what double precision reaches on this equation: the DARE's
 //! conditioning grows as the observer's radius nears 1), plus the zero-order hold's row error.
 
-use crate::audit::{AuditError, ObserverFloat};
+use super::{AuditError, ObserverFloat};
 use crate::dd::{Dd, DdMat};
 use avc_design::linalg::Mat;
 use avc_design::Spec;

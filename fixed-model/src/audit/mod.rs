@@ -59,9 +59,13 @@ use avc_design::linalg::Mat;
 use avc_design::spec::LawForm;
 use avc_design::workpiece;
 use avc_design::{Design, Spec};
-use avc_plan::{Coef, Format, Plan};
-use std::fmt;
+use avc_plan::{Coef, Plan};
 use thiserror::Error;
+
+mod discrete;
+mod entries;
+use entries::*;
+pub use entries::{AuditEntry, AuditReport};
 
 const EPS: f64 = f64::EPSILON;
 
@@ -82,205 +86,6 @@ pub enum AuditError {
     Discrete(String),
     #[error("the plan's {0} basis cannot be recomputed from the design's observer (a repeated eigenvalue, or a peak gain that does not settle)")]
     Basis(String),
-}
-
-/// One audited constant.
-#[derive(Debug, Clone, PartialEq)]
-pub struct AuditEntry {
-    /// Plan field and index, e.g. `ao[1][2]`, `alpha_raw`.
-    pub name: String,
-    /// The value recomputed from the spec and design (in the units the word is stored in).
-    pub value: f64,
-    /// The plan's raw word (for a float constant: 0, see `used`).
-    pub raw: i128,
-    /// The word's format; None for an integer constant (LSB 1) or a float constant.
-    pub format: Option<Format>,
-    /// What the implementation uses: `raw * lsb` (or the float itself).
-    pub used: f64,
-    /// Weight of one LSB of the word (a float constant: one ulp of the value).
-    pub lsb: f64,
-    /// |used - value| in LSB.
-    pub error_lsb: f64,
-    /// The tolerance in LSB: 0.5 plus the float allowance (or 4 ulps for a float constant).
-    pub allowed_lsb: f64,
-    /// The raw word fits its format (no overflow, no saturation of the value).
-    pub fits: bool,
-    /// An extra condition, if any, and whether it holds (e.g. rho < 1 after quantisation).
-    pub condition: Option<(String, bool)>,
-    pub pass: bool,
-}
-
-/// Every audited constant.
-#[derive(Debug, Clone, PartialEq)]
-pub struct AuditReport {
-    pub name: String,
-    pub entries: Vec<AuditEntry>,
-}
-
-impl AuditReport {
-    pub fn passed(&self) -> bool {
-        self.entries.iter().all(|e| e.pass)
-    }
-    pub fn failures(&self) -> Vec<&AuditEntry> {
-        self.entries.iter().filter(|e| !e.pass).collect()
-    }
-    /// Names of the failing constants.
-    pub fn failed_names(&self) -> Vec<String> {
-        self.failures().iter().map(|e| e.name.clone()).collect()
-    }
-    pub fn entry(&self, name: &str) -> Option<&AuditEntry> {
-        self.entries.iter().find(|e| e.name == name)
-    }
-    /// The largest error in LSB over the entries whose name starts with `prefix`.
-    pub fn worst(&self, prefix: &str) -> f64 {
-        self.entries
-            .iter()
-            .filter(|e| e.name.starts_with(prefix))
-            .map(|e| e.error_lsb)
-            .fold(0.0, f64::max)
-    }
-}
-
-impl fmt::Display for AuditReport {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        writeln!(
-            f,
-            "audit of {}: {} constants, {} failing",
-            self.name,
-            self.entries.len(),
-            self.failures().len()
-        )?;
-        for e in &self.entries {
-            let fmt_text = e.format.map_or_else(|| "-".to_string(), |x| x.to_string());
-            write!(
-                f,
-                "  {:<18} value {:>+16.9e} raw {:>14} {:<12} error {:>9.3e} LSB (<= {:.6}) {}",
-                e.name,
-                e.value,
-                e.raw,
-                fmt_text,
-                e.error_lsb,
-                e.allowed_lsb,
-                if e.pass { "pass" } else { "FAIL" }
-            )?;
-            if !e.fits {
-                write!(f, " (does not fit its format)")?;
-            }
-            if let Some((c, ok)) = &e.condition {
-                write!(f, " [{c}: {}]", if *ok { "holds" } else { "VIOLATED" })?;
-            }
-            writeln!(f)?;
-        }
-        Ok(())
-    }
-}
-
-/// Fits `raw` into `format` (two's complement or unsigned, `word_length` bits).
-fn fits(raw: i128, format: Format) -> bool {
-    let wl = format.word_length;
-    if wl == 0 || wl > 126 {
-        return false;
-    }
-    let (lo, hi) = if format.signed {
-        (-(1i128 << (wl - 1)), (1i128 << (wl - 1)) - 1)
-    } else {
-        (0, (1i128 << wl) - 1)
-    };
-    raw >= lo && raw <= hi
-}
-
-fn frac_of(format: Format) -> i32 {
-    format.word_length as i32 - format.integer_length
-}
-
-/// A word in a fixed-point format against its recomputed value; `float_abs` bounds the float
-/// error of `value` in absolute terms.
-fn word(name: String, value: f64, raw: i128, format: Format, float_abs: f64) -> AuditEntry {
-    let lsb = (-(frac_of(format) as f64)).exp2();
-    let used = raw as f64 * lsb;
-    let error_lsb = (used - value).abs() / lsb;
-    let allowed_lsb = 0.5 + float_abs / lsb;
-    let fits = fits(raw, format);
-    AuditEntry {
-        name,
-        value,
-        raw,
-        format: Some(format),
-        used,
-        lsb,
-        error_lsb,
-        allowed_lsb,
-        fits,
-        condition: None,
-        pass: fits && error_lsb <= allowed_lsb,
-    }
-}
-
-fn coef(name: String, value: f64, c: &Coef, float_abs: f64) -> AuditEntry {
-    word(name, value, c.raw as i128, c.format, float_abs)
-}
-
-/// An integer constant (LSB 1) rounded from `value`; `range` is where it must lie.
-fn integer(name: &str, value: f64, raw: i128, float_abs: f64, range: (i128, i128)) -> AuditEntry {
-    let error_lsb = (raw as f64 - value).abs();
-    let allowed_lsb = 0.5 + float_abs;
-    let fits = raw >= range.0 && raw <= range.1;
-    AuditEntry {
-        name: name.to_string(),
-        value,
-        raw,
-        format: None,
-        used: raw as f64,
-        lsb: 1.0,
-        error_lsb,
-        allowed_lsb,
-        fits,
-        condition: None,
-        pass: fits && error_lsb <= allowed_lsb,
-    }
-}
-
-/// A float the implementation uses directly, against its recomputation (4 ulps).
-fn float(name: &str, value: f64, used: f64) -> AuditEntry {
-    let ulp = EPS * value.abs().max(f64::MIN_POSITIVE);
-    let error_lsb = (used - value).abs() / ulp;
-    AuditEntry {
-        name: name.to_string(),
-        value,
-        raw: 0,
-        format: None,
-        used,
-        lsb: ulp,
-        error_lsb,
-        allowed_lsb: 4.0,
-        fits: true,
-        condition: None,
-        pass: error_lsb <= 4.0,
-    }
-}
-
-/// An integer format (frac 0) must hold every code in [lo, hi].
-fn holds_codes(name: &str, format: Format, lo: i128, hi: i128) -> AuditEntry {
-    let ok = frac_of(format) == 0 && fits(lo, format) && fits(hi, format);
-    AuditEntry {
-        name: name.to_string(),
-        value: hi as f64,
-        raw: hi,
-        format: Some(format),
-        used: hi as f64,
-        lsb: 1.0,
-        error_lsb: 0.0,
-        allowed_lsb: 0.5,
-        fits: ok,
-        condition: Some((format!("integer format holding [{lo}, {hi}]"), ok)),
-        pass: ok,
-    }
-}
-
-fn with_condition(mut e: AuditEntry, what: String, ok: bool) -> AuditEntry {
-    e.pass = e.pass && ok;
-    e.condition = Some((what, ok));
-    e
 }
 
 /// exp(M) in double-double: a Taylor series on M / 2^s (|M / 2^s|_inf <= 1/2), then s squarings.
@@ -339,7 +144,7 @@ fn omega(spec: &Spec) -> Mat {
 
 /// The discretised observer rebuilt in double-double from the plant, Lambda, Omega and the
 /// continuous gain L (the paper's observer), or, for the discrete observer, from the audit's own
-/// zero-order hold of the augmented plant and its own DARE solve ([`crate::audit_discrete`]):
+/// zero-order hold of the augmented plant and its own DARE solve ([`discrete`]):
 /// (Ao, Bo_u, Bo_y, their float allowances per row).
 fn observer(spec: &Spec, d: &Design) -> Result<(Mat, Mat, Mat, ObserverFloat), AuditError> {
     match &d.observer {
@@ -359,7 +164,7 @@ fn observer(spec: &Spec, d: &Design) -> Result<(Mat, Mat, Mat, ObserverFloat), A
             let p = &d.plant;
             let (n, m) = (p.A.nrows(), p.B.ncols());
             let cbar = Mat::from_fn(m, nx, |c, j| if j < n { p.C[(c, j)] } else { 0.0 });
-            crate::audit_discrete::observer(spec, &e, &allowance, (&cbar, n))
+            discrete::observer(spec, &e, &allowance, (&cbar, n))
         }
     }
 }
@@ -558,6 +363,36 @@ pub fn audit(spec: &Spec, design: &Design, plan: &Plan) -> Result<AuditReport, A
     let p = &design.plant;
     let (n, m) = (p.A.nrows(), p.B.ncols());
     let r = omega(spec).nrows();
+    check_shapes(spec, plan, (n, m, r))?;
+    let io = &spec.io;
+    let dac_lsb = io.dac_full_scale_v / (io.dac_bits as f64 - 1.0).exp2();
+    let adc_lsb = io.adc_full_scale_v / (io.adc_bits as f64 - 1.0).exp2() / io.sensor_v_per_mm;
+    let mut out = Vec::new();
+
+    // I/O scaling the wrapper uses.
+    out.push(float("adc_lsb_mm", adc_lsb, io.adc_lsb_mm()));
+    out.push(float("dac_lsb_v", dac_lsb, io.dac_lsb_v()));
+    audit_observer(&mut out, spec, design, plan, (dac_lsb, adc_lsb))?;
+    audit_law(&mut out, spec, design, plan, dac_lsb)?;
+    audit_phi(&mut out, spec, plan);
+    audit_codes(&mut out, spec, plan, dac_lsb);
+    Ok(AuditReport {
+        name: spec.name.clone(),
+        entries: out,
+    })
+}
+
+/// Four ulps of `v`: what recomputing a constant in floating point may move it by.
+fn rel(v: f64) -> f64 {
+    4.0 * EPS * v.abs()
+}
+
+/// The plan's sizes and the lengths of its per-channel lists against the design's.
+fn check_shapes(
+    spec: &Spec,
+    plan: &Plan,
+    (n, m, r): (usize, usize, usize),
+) -> Result<(), AuditError> {
     let nx = n + r;
     for (what, got, want) in [("n", plan.n, n), ("m", plan.m, m), ("r", plan.r, r)] {
         if got != want {
@@ -592,43 +427,33 @@ pub fn audit(spec: &Spec, design: &Design, plan: &Plan) -> Result<AuditReport, A
             });
         }
     }
+    Ok(())
+}
 
-    let io = &spec.io;
-    let dac_lsb = io.dac_full_scale_v / (io.dac_bits as f64 - 1.0).exp2();
-    let adc_lsb = io.adc_full_scale_v / (io.adc_bits as f64 - 1.0).exp2() / io.sensor_v_per_mm;
-    let rel = |v: f64| 4.0 * EPS * v.abs();
-    let rel2 = |_: usize, _: usize, v: f64| rel(v);
-    let mut out = Vec::new();
-
-    // I/O scaling the wrapper uses.
-    out.push(float("adc_lsb_mm", adc_lsb, io.adc_lsb_mm()));
-    out.push(float("dac_lsb_v", dac_lsb, io.dac_lsb_v()));
-
-    // Observer.
+/// The observer's coefficients: ao, bo_u and bo_y (or the realized ones and their map).
+fn audit_observer(
+    out: &mut Vec<AuditEntry>,
+    spec: &Spec,
+    design: &Design,
+    plan: &Plan,
+    (dac_lsb, adc_lsb): (f64, f64),
+) -> Result<(), AuditError> {
     let (ao, bo_u, bo_y, zoh_float) = observer(spec, design)?;
     let bo_u = &bo_u * dac_lsb;
     let bo_y = &bo_y * adc_lsb;
     if plan.map.is_empty() {
-        matrix_entries(&mut out, "ao", &plan.ao, &|i, j| ao[(i, j)], &|i, _, v| {
+        matrix_entries(out, "ao", &plan.ao, &|i, j| ao[(i, j)], &|i, _, v| {
             zoh_float.ao[i] + rel(v)
         })?;
-        matrix_entries(
-            &mut out,
-            "bo_u",
-            &plan.bo_u,
-            &|i, c| bo_u[(i, c)],
-            &|i, _, v| zoh_float.bo_u[i] * dac_lsb + rel(v),
-        )?;
-        matrix_entries(
-            &mut out,
-            "bo_y",
-            &plan.bo_y,
-            &|i, c| bo_y[(i, c)],
-            &|i, _, v| zoh_float.bo_y[i] * adc_lsb + rel(v),
-        )?;
+        matrix_entries(out, "bo_u", &plan.bo_u, &|i, c| bo_u[(i, c)], &|i, _, v| {
+            zoh_float.bo_u[i] * dac_lsb + rel(v)
+        })?;
+        matrix_entries(out, "bo_y", &plan.bo_y, &|i, c| bo_y[(i, c)], &|i, _, v| {
+            zoh_float.bo_y[i] * adc_lsb + rel(v)
+        })?;
     } else {
         realized_observer(
-            &mut out,
+            out,
             spec,
             plan,
             (&ao, &bo_u, &bo_y),
@@ -637,35 +462,29 @@ pub fn audit(spec: &Spec, design: &Design, plan: &Plan) -> Result<AuditReport, A
         )?;
     }
 
-    // Law.
+    Ok(())
+}
+
+/// The law's coefficients: lambda, psi, f, x_i, rho and the limits.
+fn audit_law(
+    out: &mut Vec<AuditEntry>,
+    spec: &Spec,
+    design: &Design,
+    plan: &Plan,
+    dac_lsb: f64,
+) -> Result<(), AuditError> {
+    let m = plan.m;
+    let rel2 = |_: usize, _: usize, v: f64| rel(v);
     matrix_entries(
-        &mut out,
+        out,
         "lambda",
         &plan.lambda,
         &|c, k| design.Lambda[(c, k)] / dac_lsb,
         &rel2,
     )?;
-    matrix_entries(
-        &mut out,
-        "psi",
-        &plan.psi,
-        &|i, k| design.Psi[(i, k)],
-        &rel2,
-    )?;
-    matrix_entries(
-        &mut out,
-        "f",
-        &plan.f,
-        &|c, i| design.F[(c, i)] / dac_lsb,
-        &rel2,
-    )?;
-    matrix_entries(
-        &mut out,
-        "x_i",
-        &plan.x_i,
-        &|i, j| design.X_I[(i, j)],
-        &rel2,
-    )?;
+    matrix_entries(out, "psi", &plan.psi, &|i, k| design.Psi[(i, k)], &rel2)?;
+    matrix_entries(out, "f", &plan.f, &|c, i| design.F[(c, i)] / dac_lsb, &rel2)?;
+    matrix_entries(out, "x_i", &plan.x_i, &|i, j| design.X_I[(i, j)], &rel2)?;
 
     let law = &spec.law;
     let ts = law.sample_period;
@@ -696,7 +515,12 @@ pub fn audit(spec: &Spec, design: &Design, plan: &Plan) -> Result<AuditReport, A
         ));
     }
 
-    // phi.
+    Ok(())
+}
+
+/// phi's constants: one, alpha, and one in quad's format.
+fn audit_phi(out: &mut Vec<AuditEntry>, spec: &Spec, plan: &Plan) {
+    let law = &spec.law;
     let phi_fmt = plan.phi.format;
     let one = plan.phi_one() as i128;
     let one_e = word("phi_one".into(), 1.0, one, phi_fmt, 0.0);
@@ -728,8 +552,13 @@ pub fn audit(spec: &Spec, design: &Design, plan: &Plan) -> Result<AuditReport, A
         i128::MAX
     };
     out.push(word("quad_one".into(), 1.0, one_in_quad, quad_fmt, 0.0));
+}
 
-    // Timing and converter codes.
+/// Timing and converter codes: t0, the DAC offset and limits, the ADC limits, the formats
+/// that hold the codes.
+fn audit_codes(out: &mut Vec<AuditEntry>, spec: &Spec, plan: &Plan, dac_lsb: f64) {
+    let (io, law, m) = (&spec.io, &spec.law, plan.m);
+    let ts = law.sample_period;
     let t0 = law.t0 / ts;
     out.push(integer(
         "t0_samples",
@@ -768,11 +597,6 @@ pub fn audit(spec: &Spec, design: &Design, plan: &Plan) -> Result<AuditReport, A
         -u_codes,
         u_codes,
     ));
-
-    Ok(AuditReport {
-        name: spec.name.clone(),
-        entries: out,
-    })
 }
 
 /// The fixed-point and float controllers on the same closed-loop scenario.
