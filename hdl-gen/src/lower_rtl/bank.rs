@@ -3,7 +3,7 @@
 use super::{boxed, Lowering, RegGroup};
 use crate::bank::{crc_word_masks, BankLayout};
 use crate::error::Result;
-use crate::rtl::{Arm, CmpOp, Expr, Item, Process, ProcessKind, Stmt, Target};
+use crate::rtl::{Arm, CmpOp, Expr, Item, Process, ProcessKind, SigId, Stmt, Target};
 
 impl Lowering<'_> {
     fn bank_layout(&self) -> Option<&BankLayout> {
@@ -95,11 +95,53 @@ impl Lowering<'_> {
             "     active set's image, walked one address per enabled clock after it changes",
         );
         let crc_next = self.crc_next()?;
+        let reset = self.bank_reset(&bank)?;
+        let port = self.bank_write_port(&bank)?;
+        let write = self.bank_host_write(&bank, port)?;
+        let apply = self.bank_apply(&bank)?;
+        let walk = self.bank_walk(&bank, crc_next)?;
+        let accepted = Expr::And(
+            boxed(self.named("sample")?),
+            boxed(Expr::Not(boxed(self.named("busy")?))),
+        );
+        let mut applies = Expr::And(
+            boxed(accepted),
+            boxed(Expr::Or(
+                boxed(self.named("coef_pending")?),
+                boxed(self.named("coef_commit")?),
+            )),
+        );
+        if self.table_layout().is_some() {
+            // No set is applied while a load is half way through the shadow.
+            applies = Expr::And(
+                boxed(applies),
+                boxed(Expr::Not(boxed(self.named("tab_loading")?))),
+            );
+        }
+        let enabled = vec![
+            write,
+            Stmt::If {
+                cond: applies,
+                then: apply,
+                otherwise: walk,
+            },
+        ];
+        self.body.push(Item::Process(Process {
+            kind: ProcessKind::Clocked,
+            body: vec![
+                // A constant, driven on every clock (it needs no reset to be right).
+                self.set("design_id", Expr::konst(32, bank.design_id as i128))?,
+                self.reset_else_enabled(reset, enabled)?,
+            ],
+        }));
+        Ok(())
+    }
+
+    /// The bank at reset: both sets at the reset image, no walk pending.
+    fn bank_reset(&self, bank: &BankLayout) -> Result<Vec<Stmt>> {
         let aw = bank.address_width();
         let addr = |a: u32| Expr::decimal(aw, a as i128);
         let ones32 = Expr::konst(32, u32::MAX as i128);
-        let not32 = |e: Expr| Expr::Xor(boxed(e), boxed(Expr::konst(32, u32::MAX as i128)));
-
         let mut reset = Vec::new();
         for (k, w) in bank.words.iter().enumerate() {
             let raw = Expr::konst(w.width, w.reset_raw as i128);
@@ -116,36 +158,46 @@ impl Lowering<'_> {
             self.set("coef_crc", ones32.clone())?,
             self.set("coef_id", Expr::konst(32, bank.reset_id as i128))?,
         ]);
-        let table = self.table_layout().cloned();
-        if let Some(t) = &table {
+        if let Some(t) = self.table_layout() {
             let reset_code = Expr::decimal(t.active_width(), t.reset as i128);
             reset.push(self.set("tab_shadow_member", reset_code.clone())?);
             reset.push(self.set("member_active", reset_code)?);
         }
+        Ok(reset)
+    }
 
-        // Host writes: one 32-bit part of one word per clock. With a table, its load writes
-        // through the same port (never on the same clock as a host write, which a load
-        // ignores), so each shadow bit has one write data mux.
-        let (wr_addr, wr_data) = match &table {
-            Some(_) => {
-                let feed = self.named("tab_feed")?;
-                let a = Expr::Mux {
-                    cond: boxed(feed.clone()),
-                    then: boxed(self.named("tab_feed_addr")?),
-                    otherwise: boxed(self.named("coef_addr")?),
-                };
-                let d = Expr::Mux {
-                    cond: boxed(feed),
-                    then: boxed(self.named("tab_word")?),
-                    otherwise: boxed(self.named("coef_data")?),
-                };
-                (
-                    self.wire("coef_wr_addr", aw, a)?,
-                    self.wire("coef_wr_data", 32, d)?,
-                )
-            }
-            None => (self.sig("coef_addr")?, self.sig("coef_data")?),
+    /// The shadow's write address and data: the host's, or with a table its load's (never on
+    /// the same clock as a host write, which a load ignores), so each shadow bit has one write
+    /// data mux.
+    fn bank_write_port(&mut self, bank: &BankLayout) -> Result<(SigId, SigId)> {
+        if self.table_layout().is_none() {
+            return Ok((self.sig("coef_addr")?, self.sig("coef_data")?));
+        }
+        let feed = self.named("tab_feed")?;
+        let a = Expr::Mux {
+            cond: boxed(feed.clone()),
+            then: boxed(self.named("tab_feed_addr")?),
+            otherwise: boxed(self.named("coef_addr")?),
         };
+        let d = Expr::Mux {
+            cond: boxed(feed),
+            then: boxed(self.named("tab_word")?),
+            otherwise: boxed(self.named("coef_data")?),
+        };
+        Ok((
+            self.wire("coef_wr_addr", bank.address_width(), a)?,
+            self.wire("coef_wr_data", 32, d)?,
+        ))
+    }
+
+    /// Host writes: one 32-bit part of one word per clock, into the shadow set.
+    fn bank_host_write(
+        &self,
+        bank: &BankLayout,
+        (wr_addr, wr_data): (SigId, SigId),
+    ) -> Result<Stmt> {
+        let aw = bank.address_width();
+        let addr = |a: u32| Expr::decimal(aw, a as i128);
         let parts = bank.parts();
         let mut write_arms = Vec::new();
         for (a, &(k, p)) in parts.iter().enumerate() {
@@ -181,11 +233,11 @@ impl Lowering<'_> {
                 )),
             );
         }
-        let mut host_write = vec![Stmt::Case {
+        let mut then = vec![Stmt::Case {
             on: self.full(wr_addr),
             arms: write_arms,
         }];
-        if let Some(t) = &table {
+        if let Some(t) = self.table_layout() {
             // A load owns the shadow until its last word: host writes meanwhile are ignored.
             we = Expr::Or(
                 boxed(self.named("tab_feed")?),
@@ -194,7 +246,7 @@ impl Lowering<'_> {
                     boxed(Expr::Not(boxed(self.named("tab_loading")?))),
                 )),
             );
-            host_write.push(Stmt::If {
+            then.push(Stmt::If {
                 cond: self.named("tab_feed")?,
                 then: self.table_load_end()?,
                 otherwise: vec![self.set(
@@ -205,11 +257,18 @@ impl Lowering<'_> {
         }
         let write = Stmt::If {
             cond: we,
-            then: host_write,
+            then,
             otherwise: vec![],
         };
+        Ok(write)
+    }
 
-        // Apply at an accepted strobe: the shadow as it was before this edge becomes active.
+    /// Apply at an accepted strobe: the shadow as it was before this edge becomes active,
+    /// and the CRC walk of the new active set starts.
+    fn bank_apply(&self, bank: &BankLayout) -> Result<Vec<Stmt>> {
+        let aw = bank.address_width();
+        let addr = |a: u32| Expr::decimal(aw, a as i128);
+        let ones32 = Expr::konst(32, u32::MAX as i128);
         let mut apply = Vec::new();
         for k in 0..bank.words.len() {
             apply.push(self.set(
@@ -217,7 +276,7 @@ impl Lowering<'_> {
                 self.named(&format!("coef_shadow{k}"))?,
             )?);
         }
-        if table.is_some() {
+        if self.table_layout().is_some() {
             apply.push(self.set("member_active", self.named("tab_shadow_member")?)?);
         }
         apply.extend([
@@ -228,7 +287,16 @@ impl Lowering<'_> {
             self.set("coef_walk_last", Expr::bit(false))?,
             self.set("coef_crc", ones32)?,
         ]);
+        Ok(apply)
+    }
 
+    /// Between strobes: note a commit, and walk the active set one address per clock into
+    /// the CRC, whose last value becomes coef_id.
+    fn bank_walk(&self, bank: &BankLayout, crc_next: Expr) -> Result<Vec<Stmt>> {
+        let aw = bank.address_width();
+        let addr = |a: u32| Expr::decimal(aw, a as i128);
+        let not32 = |e: Expr| Expr::Xor(boxed(e), boxed(Expr::konst(32, u32::MAX as i128)));
+        let parts = bank.parts();
         let last = bank.addresses - 1;
         let walk_addr = self.named("coef_walk_addr")?;
         let at_last = Self::cmp(CmpOp::Eq, false, walk_addr.clone(), addr(last));
@@ -286,46 +354,6 @@ impl Lowering<'_> {
                 otherwise: vec![],
             },
         ];
-        let accepted = Expr::And(
-            boxed(self.named("sample")?),
-            boxed(Expr::Not(boxed(self.named("busy")?))),
-        );
-        let mut applies = Expr::And(
-            boxed(accepted),
-            boxed(Expr::Or(
-                boxed(self.named("coef_pending")?),
-                boxed(self.named("coef_commit")?),
-            )),
-        );
-        if table.is_some() {
-            // No set is applied while a load is half way through the shadow.
-            applies = Expr::And(
-                boxed(applies),
-                boxed(Expr::Not(boxed(self.named("tab_loading")?))),
-            );
-        }
-        let mut enabled = vec![write];
-        enabled.extend([Stmt::If {
-            cond: applies,
-            then: apply,
-            otherwise: walk,
-        }]);
-        self.body.push(Item::Process(Process {
-            kind: ProcessKind::Clocked,
-            body: vec![
-                // A constant, driven on every clock (it needs no reset to be right).
-                self.set("design_id", Expr::konst(32, bank.design_id as i128))?,
-                Stmt::If {
-                    cond: self.named("rst")?,
-                    then: reset,
-                    otherwise: vec![Stmt::If {
-                        cond: self.named("ce")?,
-                        then: enabled,
-                        otherwise: vec![],
-                    }],
-                },
-            ],
-        }));
-        Ok(())
+        Ok(walk)
     }
 }
