@@ -252,6 +252,36 @@ fn bank_difference(
     None
 }
 
+/// Counts the table's events of one clock (`before`: loading and member before the edge).
+fn table_coverage(
+    cov: &mut Coverage,
+    before: Option<(bool, u32)>,
+    reference: &ProtocolRef,
+    inp: &ClockInputs,
+    busy: bool,
+) {
+    let after = reference
+        .bank()
+        .and_then(|b| b.table())
+        .map(|t| (t.loading(), t.active_member(), t.len()));
+    let (Some((was_loading, was_member)), Some((loading, member, n))) = (before, after) else {
+        return;
+    };
+    if !inp.ce || inp.rst {
+        return;
+    }
+    let c = inp.coef;
+    if c.member_load {
+        cov.member_loads += 1;
+        cov.member_loads_while_busy += u64::from(busy);
+        cov.member_load_restarts += u64::from(was_loading);
+        cov.invalid_selects += u64::from(c.member_select as usize >= n);
+    }
+    cov.auto_tune_clocks += u64::from(c.auto_tune);
+    cov.auto_loads += u64::from(!c.member_load && !was_loading && loading);
+    cov.member_changes += u64::from(member != was_member);
+}
+
 /// The table's members and `member_select` width (0, 0 without a table).
 fn table_shape(design: &RtlDesign) -> (u32, u32) {
     design.table().map_or((0, 0), |t| {
@@ -312,24 +342,7 @@ pub fn run_with(design: &RtlDesign, timing: Timing, opts: &ClockOptions) -> Resu
         if !inp.ce && !inp.rst {
             cov.frozen_writes += u64::from(inp.coef.we);
         }
-        let table_after = reference
-            .bank()
-            .and_then(|b| b.table())
-            .map(|t| (t.loading(), t.active_member(), t.len()));
-        if let (Some((was_loading, was_member)), Some((loading, member, n)), true) =
-            (table_before, table_after, inp.ce && !inp.rst)
-        {
-            let c = inp.coef;
-            if c.member_load {
-                cov.member_loads += 1;
-                cov.member_loads_while_busy += u64::from(busy);
-                cov.member_load_restarts += u64::from(was_loading);
-                cov.invalid_selects += u64::from(c.member_select as usize >= n);
-            }
-            cov.auto_tune_clocks += u64::from(c.auto_tune);
-            cov.auto_loads += u64::from(!c.member_load && !was_loading && loading);
-            cov.member_changes += u64::from(member != was_member);
-        }
+        table_coverage(&mut cov, table_before, &reference, &inp, busy);
         if inp.rst && pending_before {
             cov.resets_while_pending += 1;
         }

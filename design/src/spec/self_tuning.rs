@@ -4,8 +4,8 @@
 //! of the observer's exosystem estimate through the prefilter, 8 half periods, Schmitt +-256
 //! tap LSB, hysteresis 0.125 Hz, settling 40 samples).
 
+use super::{CoefficientBank, Spec};
 use crate::error::{DesignError, Result};
-use crate::spec::{CoefficientBank, Spec};
 use serde::{Deserialize, Serialize};
 
 /// The most half periods the zero-crossing estimator sums (its ring's length).
