@@ -124,8 +124,9 @@ fn pct(v: Option<f64>) -> String {
     v.map_or("-".into(), |v| format!("{v:.1}"))
 }
 
-/// The targets judged on the figures (met / not met with the numbers).
-pub fn targets(st: &SelfTuning) -> Vec<Target> {
+/// The two attenuation targets: self-tuned within 2 points of host-retuned, and above never
+/// retuned wherever host-retuned is.
+fn attenuation_targets(st: &SelfTuning) -> Vec<Target> {
     let mut t = Vec::new();
     // Attenuation: self-tuned >= host - 2 per segment; above never wherever host is.
     let mut worst = f64::INFINITY;
@@ -169,6 +170,12 @@ pub fn targets(st: &SelfTuning) -> Vec<Target> {
             below_never.join("; ")
         },
     });
+    t
+}
+
+/// The targets judged on the figures (met / not met with the numbers).
+pub fn targets(st: &SelfTuning) -> Vec<Target> {
+    let mut t = attenuation_targets(st);
     let sw: Vec<(&ScenarioResult, &crate::self_tuning::Switching)> = st
         .steps
         .iter()
