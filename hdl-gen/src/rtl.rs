@@ -227,6 +227,36 @@ impl Rom {
     }
 }
 
+/// An `if` with its `else if`s flattened, as both printers write it: `if`, `else if`/`elsif`
+/// per nested lone `if` in an else branch, then the last `else`.
+pub struct IfChain<'a> {
+    /// (condition, body) of the `if` and of each `else if`, in order.
+    pub branches: Vec<(&'a Expr, &'a [Stmt])>,
+    /// The last `else` body (empty: none).
+    pub otherwise: &'a [Stmt],
+}
+
+impl<'a> IfChain<'a> {
+    /// The chain an `if` statement starts (None for any other statement).
+    pub fn of(s: &'a Stmt) -> Option<IfChain<'a>> {
+        let mut branches = Vec::new();
+        let mut rest = std::slice::from_ref(s);
+        while let [Stmt::If {
+            cond,
+            then,
+            otherwise,
+        }] = rest
+        {
+            branches.push((cond, then.as_slice()));
+            rest = otherwise;
+        }
+        (!branches.is_empty()).then_some(IfChain {
+            branches,
+            otherwise: rest,
+        })
+    }
+}
+
 impl Stmt {
     fn visit(&self, reads: &mut dyn FnMut(&Expr), writes: &mut dyn FnMut(&Target)) {
         match self {
