@@ -666,6 +666,7 @@ fn interface(plan: &Plan, dac_ty: Ty) -> Result<Interface> {
         dac_offset_code: plan.dac_offset_code,
         t0_samples: plan.t0_samples,
         bank_address_width: None,
+        table: None,
     })
 }
 

@@ -56,6 +56,7 @@ pub mod peak_gain;
 mod plan_lists;
 pub mod realization;
 pub mod report;
+pub mod table;
 
 pub use choice::{
     operand_pieces, product_slices, Candidate, Outcome, RealizationChoice, RealizationCost,

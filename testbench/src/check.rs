@@ -73,7 +73,8 @@ pub fn prepare(
         }
         Some(_) => (None, options.clone()),
     };
-    let rtl = RtlDesign::with_options(verilog, iface, plan, io, &options)?;
+    let mut rtl = RtlDesign::with_options(verilog, iface, plan, io, &options)?;
+    rtl.set_table(crate::rtl::table_of(g));
     Ok(Prepared {
         rtl,
         storage,

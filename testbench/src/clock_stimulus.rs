@@ -68,6 +68,8 @@ enum AdcKind {
     Uniform,
     Extremes,
     Small,
+    /// A sinusoid of `sine_period` clocks (with a table: the estimator's input).
+    Sine,
 }
 
 /// A deterministic per-clock stimulus (same seed, same inputs), steered by the reference's
@@ -113,6 +115,16 @@ pub struct ClockStimulus {
     /// Clock 0 is a reset (false: the run starts from the power-up state, which is the reset
     /// state, without any reset).
     first_reset: bool,
+    /// The coefficient table: its members and `member_select`'s width (0 members: no table).
+    table_members: u32,
+    select_width: u32,
+    /// `auto_tune` is high.
+    auto: bool,
+    /// Table loads (true) or host loads (false) start in this phase: they never overlap.
+    table_phase: bool,
+    /// Period (clocks) and amplitude (codes) of a sine segment.
+    sine_period: f64,
+    sine_amplitude: f64,
 }
 
 impl ClockStimulus {
@@ -144,6 +156,70 @@ impl ClockStimulus {
             armed: false,
             strobe_after_reset: false,
             first_reset: true,
+            table_members: 0,
+            select_width: 0,
+            auto: false,
+            table_phase: false,
+            sine_period: 1.0,
+            sine_amplitude: 0.0,
+        }
+    }
+
+    /// Also drives the coefficient table: `member_load` of a random member (sometimes one
+    /// beyond the table) at any clock, busy or not, restarts of a load in progress, and
+    /// segments with `auto_tune` high. A host load never overlaps a table load (its writes
+    /// would be ignored and the half-written set it then commits has no proof).
+    pub fn with_table(mut self, members: u32, select_width: u32) -> Self {
+        self.table_members = members;
+        self.select_width = select_width;
+        self
+    }
+
+    /// The table's inputs on an enabled clock, added to the host port's.
+    fn table_port(&mut self, reference: &ProtocolRef, port: &mut CoefPort) {
+        if self.table_members == 0 {
+            return;
+        }
+        let loading = reference
+            .bank()
+            .and_then(|b| b.table())
+            .is_some_and(|t| t.loading());
+        let host_busy = self.load.is_some() || self.commit_in.is_some() || port.we;
+        if !loading && self.one_in(40_000) {
+            self.table_phase = !self.table_phase;
+        }
+        let range = 1u64 << self.select_width.min(16);
+        port.member_select = self.below(range) as u32;
+        // auto_tune mostly while a sinusoid plays (the selector then has a frequency to find)
+        let odds = if self.adc_kind == AdcKind::Sine {
+            2_000
+        } else {
+            30_000
+        };
+        if self.auto {
+            if self.one_in(60_000) {
+                self.auto = false;
+            }
+        } else if !host_busy && self.one_in(odds) {
+            self.auto = true;
+        }
+        port.auto_tune = self.auto;
+        let start = self.table_phase && !host_busy && !self.auto && self.one_in(1500);
+        let restart = loading && self.one_in(30);
+        if loading && !host_busy && self.one_in(4) {
+            // a host write while a load runs: ignored (the load owns the shadow)
+            port.we = true;
+            port.addr = self.below(self.images[0].len() as u64) as u32;
+            port.data = self.rand() as u32;
+        }
+        if start || restart {
+            port.member_load = true;
+            // mostly members of the table, sometimes beyond it (ignored, flagged)
+            port.member_select = if self.one_in(6) {
+                self.below(range) as u32
+            } else {
+                self.below(self.table_members as u64) as u32
+            };
         }
     }
 
@@ -186,7 +262,13 @@ impl ClockStimulus {
         // their commits wait out the dwell after the previous switch.
         let just_applied = self.armed && reference.since_accept() == 0;
         let start = self.one_in(300) || (just_applied && self.one_in(2));
-        if self.load.is_none() && self.commit_in.is_none() && !pending && start {
+        let table_busy = self.auto
+            || self.table_phase
+            || reference
+                .bank()
+                .and_then(|b| b.table())
+                .is_some_and(|t| t.loading());
+        if self.load.is_none() && self.commit_in.is_none() && !pending && start && !table_busy {
             let image = self.next_image % self.images.len();
             self.next_image += 1;
             let mut order: Vec<u32> = (0..addresses).collect();
@@ -204,7 +286,7 @@ impl ClockStimulus {
                     we: true,
                     addr: a,
                     data: self.images[*image][a as usize],
-                    commit: false,
+                    ..CoefPort::default()
                 };
                 *pos += 1;
                 if *pos == order.len() {
@@ -247,6 +329,7 @@ impl ClockStimulus {
             }
         }
         self.armed = pending || port.commit;
+        self.table_port(reference, &mut port);
         port
     }
 
@@ -261,6 +344,9 @@ impl ClockStimulus {
             addr: self.below(addresses) as u32,
             data: self.rand() as u32,
             commit: self.one_in(8) && self.load.is_none(),
+            member_select: self.rand() as u32 & ((1u32 << self.select_width.min(16)) - 1),
+            member_load: self.table_members > 0 && self.one_in(4),
+            auto_tune: self.auto,
         }
     }
 
@@ -307,6 +393,21 @@ impl ClockStimulus {
             1 => AdcKind::Extremes,
             _ => AdcKind::Small,
         };
+        if self.table_members > 0 && self.one_in(2) {
+            // a disturbance of 7-21 Hz at 1 kHz strobes, long enough for the estimator to
+            // settle, with regular strobes (and ce bursts half the time)
+            self.adc_kind = AdcKind::Sine;
+            let hz = 7.0 + 14.0 * self.below(1000) as f64 / 1000.0;
+            self.sine_period = (self.cps + 1) as f64 * 1000.0 / hz;
+            self.sine_amplitude = (500 + self.below(20_000)) as f64;
+            self.segment_left = 60_000 + self.below(200_000);
+            self.mode = if self.one_in(2) {
+                Mode::MinSpacing
+            } else {
+                Mode::BusyOffsets
+            };
+            self.perturb = self.one_in(2);
+        }
         // mostly enabled, so phi runs through t0 and decays
         if self.below(10) < 8 {
             self.enable = true;
@@ -324,6 +425,10 @@ impl ClockStimulus {
                 _ => hi - 1,
             },
             AdcKind::Small => (self.below(4001) as i64 - 2000).clamp(lo, hi),
+            AdcKind::Sine => {
+                let phase = std::f64::consts::TAU * self.clock as f64 / self.sine_period;
+                ((self.sine_amplitude * phase.sin()).round() as i64).clamp(lo, hi)
+            }
         }
     }
 
@@ -396,7 +501,13 @@ impl ClockStimulus {
         if !self.images.is_empty() && self.rst_left == 0 && clock > 0 {
             // resets aimed at the bank: while a commit is pending, and in the middle of a load
             let pending = reference.bank().is_some_and(|b| b.pending());
-            if (pending && self.one_in(8 * self.cps)) || (self.load.is_some() && self.one_in(2000))
+            let table_loading = reference
+                .bank()
+                .and_then(|b| b.table())
+                .is_some_and(|t| t.loading());
+            if (pending && self.one_in(8 * self.cps))
+                || (self.load.is_some() && self.one_in(2000))
+                || (table_loading && self.one_in(200))
             {
                 self.rst_left = 1;
             }

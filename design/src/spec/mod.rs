@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 pub mod family_spec;
 mod hardware;
 pub mod lqr_weights;
+pub mod self_tuning;
 mod text;
 mod validate;
 use validate::annotate_r;

@@ -251,10 +251,11 @@ impl Spec {
         if let Some(family) = &self.family {
             family.frequency_sets(self.disturbance.frequencies_hz.len())?;
         }
+        super::self_tuning::validate(self)?;
         if matches!(
             hw.realization,
             Realization::Modal | Realization::ScaledModal
-        ) && self.coefficient_bank() == CoefficientBank::WritePort
+        ) && self.coefficient_bank().is_run_time()
         {
             return Err(field(
                 "hardware.realization",

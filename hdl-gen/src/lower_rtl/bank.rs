@@ -3,7 +3,7 @@
 use super::{boxed, Lowering, RegGroup};
 use crate::bank::{crc_word_masks, BankLayout};
 use crate::error::Result;
-use crate::rtl::{Arm, CmpOp, Expr, Item, Process, ProcessKind, Stmt, Target};
+use crate::rtl::{Arm, CmpOp, Expr, Item, Process, ProcessKind, SigId, Stmt, Target};
 
 impl Lowering<'_> {
     fn bank_layout(&self) -> Option<&BankLayout> {
@@ -96,20 +96,28 @@ impl Lowering<'_> {
         );
         let crc_next = self.crc_next()?;
         let reset = self.bank_reset(&bank)?;
-        let write = self.bank_host_write(&bank)?;
+        let port = self.bank_write_port(&bank)?;
+        let write = self.bank_host_write(&bank, port)?;
         let apply = self.bank_apply(&bank)?;
         let walk = self.bank_walk(&bank, crc_next)?;
         let accepted = Expr::And(
             boxed(self.named("sample")?),
             boxed(Expr::Not(boxed(self.named("busy")?))),
         );
-        let applies = Expr::And(
+        let mut applies = Expr::And(
             boxed(accepted),
             boxed(Expr::Or(
                 boxed(self.named("coef_pending")?),
                 boxed(self.named("coef_commit")?),
             )),
         );
+        if self.table_layout().is_some() {
+            // No set is applied while a load is half way through the shadow.
+            applies = Expr::And(
+                boxed(applies),
+                boxed(Expr::Not(boxed(self.named("tab_loading")?))),
+            );
+        }
         let enabled = vec![
             write,
             Stmt::If {
@@ -150,11 +158,44 @@ impl Lowering<'_> {
             self.set("coef_crc", ones32.clone())?,
             self.set("coef_id", Expr::konst(32, bank.reset_id as i128))?,
         ]);
+        if let Some(t) = self.table_layout() {
+            let reset_code = Expr::decimal(t.active_width(), t.reset as i128);
+            reset.push(self.set("tab_shadow_member", reset_code.clone())?);
+            reset.push(self.set("member_active", reset_code)?);
+        }
         Ok(reset)
     }
 
+    /// The shadow's write address and data: the host's, or with a table its load's (never on
+    /// the same clock as a host write, which a load ignores), so each shadow bit has one write
+    /// data mux.
+    fn bank_write_port(&mut self, bank: &BankLayout) -> Result<(SigId, SigId)> {
+        if self.table_layout().is_none() {
+            return Ok((self.sig("coef_addr")?, self.sig("coef_data")?));
+        }
+        let feed = self.named("tab_feed")?;
+        let a = Expr::Mux {
+            cond: boxed(feed.clone()),
+            then: boxed(self.named("tab_feed_addr")?),
+            otherwise: boxed(self.named("coef_addr")?),
+        };
+        let d = Expr::Mux {
+            cond: boxed(feed),
+            then: boxed(self.named("tab_word")?),
+            otherwise: boxed(self.named("coef_data")?),
+        };
+        Ok((
+            self.wire("coef_wr_addr", bank.address_width(), a)?,
+            self.wire("coef_wr_data", 32, d)?,
+        ))
+    }
+
     /// Host writes: one 32-bit part of one word per clock, into the shadow set.
-    fn bank_host_write(&self, bank: &BankLayout) -> Result<Stmt> {
+    fn bank_host_write(
+        &self,
+        bank: &BankLayout,
+        (wr_addr, wr_data): (SigId, SigId),
+    ) -> Result<Stmt> {
         let aw = bank.address_width();
         let addr = |a: u32| Expr::decimal(aw, a as i128);
         let parts = bank.parts();
@@ -170,7 +211,7 @@ impl Lowering<'_> {
                         lo: 32 * p,
                         len: bits,
                     },
-                    self.slice(self.sig("coef_data")?, 0, bits),
+                    self.slice(wr_data, 0, bits),
                     None,
                 )],
                 comment: Some(format!("{} part {p}", w.name)),
@@ -192,12 +233,31 @@ impl Lowering<'_> {
                 )),
             );
         }
+        let mut then = vec![Stmt::Case {
+            on: self.full(wr_addr),
+            arms: write_arms,
+        }];
+        if let Some(t) = self.table_layout() {
+            // A load owns the shadow until its last word: host writes meanwhile are ignored.
+            we = Expr::Or(
+                boxed(self.named("tab_feed")?),
+                boxed(Expr::And(
+                    boxed(we),
+                    boxed(Expr::Not(boxed(self.named("tab_loading")?))),
+                )),
+            );
+            then.push(Stmt::If {
+                cond: self.named("tab_feed")?,
+                then: self.table_load_end()?,
+                otherwise: vec![self.set(
+                    "tab_shadow_member",
+                    Expr::decimal(t.active_width(), t.host_code() as i128),
+                )?],
+            });
+        }
         let write = Stmt::If {
             cond: we,
-            then: vec![Stmt::Case {
-                on: self.named("coef_addr")?,
-                arms: write_arms,
-            }],
+            then,
             otherwise: vec![],
         };
         Ok(write)
@@ -215,6 +275,9 @@ impl Lowering<'_> {
                 &format!("coef_active{k}"),
                 self.named(&format!("coef_shadow{k}"))?,
             )?);
+        }
+        if self.table_layout().is_some() {
+            apply.push(self.set("member_active", self.named("tab_shadow_member")?)?);
         }
         apply.extend([
             self.set("coef_pending", Expr::bit(false))?,
