@@ -26,6 +26,9 @@ use proc_macro2::{TokenStream, TokenTree};
 use syn::spanned::Spanned;
 use syn::visit::Visit;
 
+/// Parent module path -> child module -> the siblings it names.
+type ModuleGraph = BTreeMap<Vec<String>, BTreeMap<String, BTreeSet<String>>>;
+
 const MAX_FILE_LINES: usize = 800;
 const MAX_FUNCTION_LINES: usize = 150;
 
@@ -138,10 +141,7 @@ struct Shape {
     /// Every function the function rule applies to.
     functions: Vec<Function>,
     /// Per crate target (lib, bin): parent module path -> child -> siblings it names.
-    graphs: Vec<(
-        String,
-        BTreeMap<Vec<String>, BTreeMap<String, BTreeSet<String>>>,
-    )>,
+    graphs: Vec<(String, ModuleGraph)>,
     /// Lines of `src/`.
     src_lines: usize,
 }

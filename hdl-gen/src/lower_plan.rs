@@ -416,7 +416,7 @@ fn observer_update(b: &mut Builder, plan: &Plan, src: &Sources) -> Vec<ValueId> 
 }
 
 /// 3. The phi update: decay after t0 inside the sector, reset to one when disabled; returns
-/// (phi1_new, phi2_new, the constant one).
+///    `(phi1_new, phi2_new, the constant one)`.
 fn phi_update(b: &mut Builder, plan: &Plan, src: &Sources) -> (ValueId, ValueId, ValueId) {
     let phi_ty = Ty::of(plan.phi.format);
     let bit = Ty::bit();
@@ -490,7 +490,7 @@ fn law_terms(
         lx.push(b.sum_narrow(&format!("lx{c}"), terms, Ty::of(plan.lx[c].format)));
     }
     let mut w = Vec::with_capacity(n);
-    for i in 0..n {
+    for (i, &z) in zhat.iter().enumerate() {
         let mut terms = Vec::new();
         for (j, &x) in xihat.iter().enumerate() {
             if let Some(k) = b.coef(format!("psi_{i}_{j}"), &plan.psi[i][j]) {
@@ -504,7 +504,7 @@ fn law_terms(
             p,
             Ty::of(plan.phi_psi_xi[i].format),
         );
-        let d = b.sub(format!("w{i}_diff"), zhat[i], phi_psi_xi);
+        let d = b.sub(format!("w{i}_diff"), z, phi_psi_xi);
         w.push(b.narrow(format!("w{i}"), d, Ty::of(plan.w[i].format)));
     }
     let omp_diff = b.sub("one_minus_phi1_diff", one, phi1_new);
@@ -629,9 +629,7 @@ fn sector_test(b: &mut Builder, plan: &Plan, n: usize, law: &LawTerms) -> ValueI
     let quad = b.sum_narrow("quad", quad_terms, quad_ty);
     let phi2_sq_prod = b.mul("phi2_sq_prod", phi2_new, phi2_new);
     let phi2_sq = b.narrow("phi2_sq", phi2_sq_prod, quad_ty);
-    let in_si = b.push("in_si_new", Op::Compare(Cmp::Le, quad, phi2_sq), bit);
-
-    in_si
+    b.push("in_si_new", Op::Compare(Cmp::Le, quad, phi2_sq), bit)
 }
 
 /// The module's interface, after checking the plan's input formats hold the converters.

@@ -85,14 +85,14 @@ pub(super) fn psi(
             )?;
             linalg::check_residual(
                 "equation (4) for Psi",
-                psi_residual(&plant, omega, &p, &Lambda),
+                psi_residual(plant, omega, &p, Lambda),
             )?;
             p
         }
     };
     log.record(
         "(4) -A Psi + Psi Omega = -B Lambda",
-        psi_residual(&plant, omega, &Psi, &Lambda),
+        psi_residual(plant, omega, &Psi, Lambda),
         g.Psi.is_some() || reg_given,
     );
 
