@@ -85,6 +85,11 @@ fn quick_report_writes_markdown_html_and_json() {
     let file: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
     assert_eq!(&file, v, "stdout JSON and report.json agree");
+    let text = std::fs::read_to_string(dir.join("report.json")).unwrap();
+    assert!(
+        !text.contains(": null"),
+        "every report.json field has a value or is absent"
+    );
     assert_eq!(v["mode"], "quick");
     assert!(v["resources"]["xc5v"]["lut"].as_u64().unwrap() > 100);
     assert!(v["resources"]["yosys"]

@@ -126,9 +126,13 @@ pub struct Row {
     pub metric: String,
     /// The paper's figure as printed.
     pub paper: String,
-    /// The paper's figure as a number in `metric` units (for the chart).
+    /// The paper's figure as a number in `metric` units (for the chart); absent where the paper
+    /// prints none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub paper_value: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub float: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fixed: Option<f64>,
     /// Why ours differs (or what the row stands for).
     pub note: String,

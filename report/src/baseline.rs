@@ -22,6 +22,7 @@ pub struct Implementation {
     pub clocks_per_sample: u64,
     pub output_error_bound_lsb: f64,
     pub xc5v: XilinxStats,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ecp5: Option<Ecp5Figures>,
 }
 

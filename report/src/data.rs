@@ -21,11 +21,14 @@ pub struct Generator {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Resources {
     pub yosys: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub nextpnr: Option<String>,
     pub xc5v: XilinxStats,
     /// Share of the LX50 in %: LUT, FF, DSP48E.
     pub xc5v_share_pct: [f64; 3],
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub xc7: Option<XilinxStats>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ecp5: Option<Ecp5Figures>,
     pub disagreements: Vec<String>,
 }
@@ -33,8 +36,11 @@ pub struct Resources {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Timing {
     pub clock_mhz: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ecp5_fmax_mhz: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ecp5_margin_pct: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sta_xc7: Option<StaFigures>,
     pub clocks_per_sample: u64,
     pub min_strobe_period_clocks: u64,
@@ -66,7 +72,9 @@ pub struct Accuracy {
     pub amplitude_v: f64,
     pub attenuation_float_pct: f64,
     pub attenuation_fixed_pct: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub attenuation_rtl_pct: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rtl_equals_fixed: Option<bool>,
     pub max_u_diff_vs_float_lsb: f64,
     /// The clock-level reference replayed on each simulator from power-up without a reset.
@@ -125,6 +133,7 @@ pub struct ObserverSummary {
     pub spectral_radius: f64,
     /// The sampled closed loop's (plant, observer, linear law), the worse of phi1 = 1 and 0.
     pub sampled_loop_radius: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     /// The observer Riccati equation's relative residual (None for a given L).
     pub riccati_residual: Option<f64>,
 }
@@ -132,6 +141,7 @@ pub struct ObserverSummary {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Realization {
     pub coordinates: avc_plan::Coordinates,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     /// None for a plan not chosen among candidates (a family's: the design's coordinates).
     pub choice: Option<avc_plan::RealizationChoice>,
 }

@@ -18,6 +18,7 @@ pub struct DesignResources {
     pub design: String,
     pub spec: String,
     pub xc5v: XilinxStats,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ecp5: Option<Ecp5Figures>,
     pub clocks_per_sample: u64,
     pub sample_period_clocks: u64,

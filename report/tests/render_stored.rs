@@ -29,6 +29,43 @@ fn report_json_reads_back_to_the_same_bytes() {
     assert_eq!(avc_report::files::json(&r).unwrap(), read("report.json"));
 }
 
+/// The JSON paths of every null in `v` (a figure is either a number or absent, never null).
+fn nulls(v: &serde_json::Value, path: &str, out: &mut Vec<String>) {
+    match v {
+        serde_json::Value::Null => out.push(path.to_string()),
+        serde_json::Value::Array(a) => {
+            for (i, x) in a.iter().enumerate() {
+                nulls(x, &format!("{path}[{i}]"), out);
+            }
+        }
+        serde_json::Value::Object(o) => {
+            for (k, x) in o {
+                nulls(x, &format!("{path}.{k}"), out);
+            }
+        }
+        _ => {}
+    }
+}
+
+#[test]
+fn report_json_holds_no_null() {
+    let v: serde_json::Value = serde_json::from_str(&read("report.json")).unwrap();
+    let mut found = Vec::new();
+    nulls(&v, "report", &mut found);
+    assert!(
+        found.is_empty(),
+        "null fields in the stored report.json: {found:?}"
+    );
+    // The same for a result rendered from it: serialising a Report never writes null.
+    let again: serde_json::Value =
+        serde_json::from_str(&avc_report::files::json(&report()).unwrap()).unwrap();
+    nulls(&again, "report", &mut found);
+    assert!(
+        found.is_empty(),
+        "null fields after a round trip: {found:?}"
+    );
+}
+
 #[test]
 fn markdown_and_html_render_from_the_stored_result_as_checked_in() {
     let r = report();

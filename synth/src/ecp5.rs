@@ -79,6 +79,7 @@ pub struct PathStep {
     pub from: String,
     /// `cell.port` the step ends at.
     pub to: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     /// The routed net, for routing steps.
     pub net: Option<String>,
     pub delay_ns: f64,
@@ -109,10 +110,12 @@ pub struct PnrStats {
     pub target_mhz: f64,
     /// Achieved Fmax of each clock (nextpnr's clock net names).
     pub fmax_mhz: BTreeMap<String, f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     /// The lowest achieved Fmax over all clocks (`None` when the design has no clocked path).
     pub worst_fmax_mhz: Option<f64>,
     /// Every clock reached `target_mhz`.
     pub timing_met: bool,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     /// Worst clock-to-clock (register-to-register) path; paths to or from `<async>` (I/O) are not
     /// taken.
     pub critical_path: Option<CriticalPath>,
