@@ -78,3 +78,33 @@ fn checked_in_generated_sources_are_current() {
     assert!(out.status.success());
     assert_eq!(files(&again), b);
 }
+
+/// No line of the checked-in HDL is longer than the printers' limit (a long CRC or a comment
+/// used to run to 17,635 characters in the bank's Verilog): readers and XST both like it short.
+#[test]
+fn checked_in_hdl_lines_are_at_most_the_wrap_limit() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("generated");
+    let mut long = Vec::new();
+    let mut seen = 0;
+    for p in walk(&dir) {
+        let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("");
+        if ext != "v" && ext != "vhd" {
+            continue;
+        }
+        seen += 1;
+        let text = std::fs::read_to_string(&p).unwrap();
+        for (i, line) in text.lines().enumerate() {
+            // a single word longer than the limit cannot be broken
+            if line.len() > hdl_gen::wrap::WRAP_AT && line.trim().contains(' ') {
+                long.push(format!(
+                    "{}:{} ({} characters)",
+                    p.display(),
+                    i + 1,
+                    line.len()
+                ));
+            }
+        }
+    }
+    assert!(seen >= 20, "only {seen} HDL files under generated/");
+    assert!(long.is_empty(), "lines over the limit: {long:?}");
+}

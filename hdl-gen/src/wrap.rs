@@ -1,12 +1,24 @@
-//! Line breaking for the VHDL printer: no emitted line is longer than XST or a reader wants.
+//! Line breaking for the printers: no emitted VHDL or Verilog line is longer than XST or a reader wants.
 
 /// Lines are at most this long unless one word is longer (no XST line-length risk; readable).
 pub const WRAP_AT: usize = 100;
 
-/// Breaks a long line at spaces outside string literals (VHDL is free-form there), the
-/// continuation indented four more; a trailing `--` comment goes on lines of its own above the
-/// code when it no longer fits after it.
+/// Breaks a long VHDL line (comments `--`); see [`wrap_with`].
 pub fn wrap(line: &str) -> Vec<String> {
+    wrap_with(line, "--")
+}
+
+/// Breaks a long Verilog line (comments `//`; no compiler directive is ever that long); see
+/// [`wrap_with`].
+pub fn wrap_verilog(line: &str) -> Vec<String> {
+    wrap_with(line, "//")
+}
+
+/// Breaks a long line at spaces outside string literals (VHDL and Verilog are free-form there),
+/// the continuation indented four more; a trailing comment (starting with `marker`) goes on lines
+/// of its own above the code when it no longer fits after it.
+pub fn wrap_with(line: &str, marker: &str) -> Vec<String> {
+    let m: Vec<char> = marker.chars().collect();
     if line.len() <= WRAP_AT {
         return vec![line.to_string()];
     }
@@ -18,7 +30,7 @@ pub fn wrap(line: &str) -> Vec<String> {
     let mut k = 0;
     while k < chars.len() {
         let c = chars[k];
-        if !in_string && c == '-' && chars.get(k + 1) == Some(&'-') {
+        if !in_string && chars[k..].starts_with(&m) {
             comment = Some(chars[k..].iter().collect::<String>());
             break;
         }
@@ -37,12 +49,12 @@ pub fn wrap(line: &str) -> Vec<String> {
     if !word.is_empty() {
         words.push(word);
     }
-    let lines = |words: &[String], first: usize, rest: usize| -> Vec<String> {
+    let lines = |words: &[String], first: usize, rest: usize, limit: usize| -> Vec<String> {
         let mut out: Vec<String> = Vec::new();
         let mut cur = " ".repeat(first);
         let mut empty = true;
         for w in words {
-            if !empty && cur.len() + 1 + w.len() > WRAP_AT {
+            if !empty && cur.len() + 1 + w.len() > limit {
                 out.push(std::mem::replace(&mut cur, " ".repeat(rest)));
                 empty = true;
             }
@@ -57,7 +69,16 @@ pub fn wrap(line: &str) -> Vec<String> {
         }
         out
     };
-    let mut code = lines(&words, indent, indent + 4);
+    // Code that fits stays as written (its spacing too); only its comment moves.
+    let verbatim: String = chars[..k].iter().collect();
+    let verbatim = verbatim.trim_end();
+    let mut code = if verbatim.is_empty() {
+        Vec::new()
+    } else if indent + verbatim.len() <= WRAP_AT {
+        vec![format!("{}{verbatim}", " ".repeat(indent))]
+    } else {
+        lines(&words, indent, indent + 4, WRAP_AT)
+    };
     let Some(comment) = comment else {
         return code;
     };
@@ -69,13 +90,14 @@ pub fn wrap(line: &str) -> Vec<String> {
         }
     }
     let text: Vec<String> = comment
-        .trim_start_matches('-')
+        .trim_start_matches(marker)
         .split_whitespace()
         .map(str::to_string)
         .collect();
-    let mut out: Vec<String> = lines(&text, 0, 0)
+    let room = WRAP_AT.saturating_sub(indent + marker.len() + 1).max(1);
+    let mut out: Vec<String> = lines(&text, 0, 0, room)
         .into_iter()
-        .map(|l| format!("{}-- {l}", " ".repeat(indent)))
+        .map(|l| format!("{}{marker} {l}", " ".repeat(indent)))
         .collect();
     out.append(&mut code);
     out

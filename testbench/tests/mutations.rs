@@ -134,14 +134,14 @@ const DEFAULT_SWAPS: &[Swap] = &[
     ("coefficient x_i[0][0] one LSB off", "coefficient constant", "uc_rom_direct[75] = {7'h0, 25'h8f7790};", "uc_rom_direct[75] = {7'h0, 25'h8f7791};"),
     ("coefficient rho one LSB off (one of its two words)", "coefficient constant", "uc_rom_direct[39] = {7'h0, 25'hfee6cd};", "uc_rom_direct[39] = {7'h0, 25'hfee6cc};"),
     ("coefficient ao[2][0] sign bit flipped", "coefficient constant", "uc_rom_direct[0] = {7'h0, 25'h10ba60c};", "uc_rom_direct[0] = {7'h0, 25'h00ba60c};"),
-    ("first-piece rounding half code 7 -> 6", "rounding", "mul0_sel <= 5'd1; mul0_first <= 1'b1; mul0_half <= 4'd7; end // step 1", "mul0_sel <= 5'd1; mul0_first <= 1'b1; mul0_half <= 4'd6; end // step 1"),
+    ("first-piece rounding half code 7 -> 6", "rounding", "6'd1: begin mul0_sel <= 5'd1; mul0_first <= 1'b1; mul0_half <= 4'd7; end", "6'd1: begin mul0_sel <= 5'd1; mul0_first <= 1'b1; mul0_half <= 4'd6; end"),
     ("piece shift 18 -> 17", "rounding", "6'd2: begin mul0_sel <= 5'd18;", "6'd2: begin mul0_sel <= 5'd17;"),
     ("accumulator never restarts", "rounding", "(mul0_acc & {58{mul0_more}})", "(mul0_acc & {58{1'b1}})"),
     ("ADC operand zero-extended", "sign extension", "6'd10: mul0_pb <= {{2{in_adc0[15]}}, in_adc0};", "6'd10: mul0_pb <= {{2{1'b0}}, in_adc0};"),
     ("shifter stage 2 reads select bit 3", "rounding", "mul0_shift2 = mul0_sel[2] ?", "mul0_shift2 = mul0_sel[3] ?"),
     ("xhat2 result slice one bit off", "rounding", "1'b1: dp_r2 <= mul0_acc[53:26];", "1'b1: dp_r2 <= mul0_acc[54:27];"),
     ("step starts at 1 on a strobe", "counter", "                step <= 7'd0;\n            end else if (sample)", "                step <= 7'd1;\n            end else if (sample)"),
-    ("microcode prefetch on a strobe reads the idle word", "microcode timing", "((sample & ~busy) ? 7'd100 : 7'd101)", "((sample & ~busy) ? 7'd101 : 7'd101)"),
+    ("microcode prefetch on a strobe reads the idle word", "microcode timing", "(sample & ~busy) ? 7'd100", "(sample & ~busy) ? 7'd101"),
     ("coefficient ROM idle address 101 -> 100", "microcode timing", "uc_rom_direct[busy ? step : 7'd101]", "uc_rom_direct[busy ? step : 7'd100]"),
     ("phi2 port shows phi1", "protocol", "                phi2 <= st_phi2;", "                phi2 <= st_phi1;"),
     ("h_saturated port shows the f flag", "protocol", "h_saturated <= st_h_saturated;", "h_saturated <= st_f_saturated;"),
@@ -394,8 +394,9 @@ fn table_edits() -> Vec<Edit> {
         m("Schmitt threshold doubled", "self-tuning", |v| {
             once(
                 v,
-                "$signed(est_f1) > $signed(18'h100)",
-                "$signed(est_f1) > $signed(18'h200)",
+                // the upper threshold (the printer may break the line after `>`)
+                "$signed(18'h100))",
+                "$signed(18'h200))",
             )
         }),
         m("estimate valid one half period early", "self-tuning", |v| {

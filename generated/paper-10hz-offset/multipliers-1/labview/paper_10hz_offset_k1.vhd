@@ -7,7 +7,8 @@
 -- On a clock edge with ce && sample && !busy: dac_code <= enable ? pending : offset, the pending
 -- status is shown on phi1/phi2/in_si/h_saturated/f_saturated, dac_valid is high for one enabled
 -- clock, the ADC codes are latched and busy rises. The new pending values commit when busy falls.
--- A strobe while busy is ignored and sets the sticky overrun flag; a strobe while ce is low is lost.
+-- A strobe while busy is ignored and sets the sticky overrun flag; a strobe while ce is low is
+-- lost.
 -- rst is synchronous and acts even while ce is low; otherwise ce low freezes every register.
 -- Coefficients (raw words):
 --   ao_0_0       =      8875842 <+/-25,8> (67.71730041503906)
@@ -162,8 +163,8 @@ architecture rtl of paper_10hz_offset_k1 is
   signal dp_r6 : unsigned(23 downto 0) := "000000000000000000000000"; -- psi_xi0, phi_psi_xi0, w0
   -- psi_xi1, phi_psi_xi1, w1, u0_code, dac0_sum, dac0_pending_upper, dac0_pending
   signal dp_r7 : unsigned(17 downto 0) := "000000000000000000";
-  -- lx0, phi1_decayed, phi1_on, phi2_decayed, phi2_on, one_minus_phi1, f_lim0, fsat0_upper, quad_sum1_0,
-  -- quad
+  -- lx0, phi1_decayed, phi1_on, phi2_decayed, phi2_on, one_minus_phi1, f_lim0, fsat0_upper,
+  -- quad_sum1_0, quad
   signal dp_r8 : unsigned(44 downto 0) := "000000000000000000000000000000000000000000000";
   -- hsat0_below, f_lim0_neg, xw0, dac0_pending_above
   signal dp_r9 : unsigned(21 downto 0) := "0000000000000000000000";
@@ -197,10 +198,10 @@ architecture rtl of paper_10hz_offset_k1 is
   signal mul0_half : unsigned(3 downto 0) := "0000";
   -- multiplier 0 start of the sum with aligned's first piece
   signal mul0_half2 : unsigned(3 downto 0) := "0000";
-  -- ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the
-  -- ROM's output register; uc_direct: the current step's, a ROM's output register)
-  -- write codes: [3:0] mul0_pa, [9:4] mul0_pb, [15:10] mul0_sel/mul0_first/mul0_half, [17:16] dp_r0,
-  -- [21:18] dp_r1, [23:22] dp_r6, [26:24] dp_r7, [30:27] dp_r8
+  -- ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's,
+  -- the ROM's output register; uc_direct: the current step's, a ROM's output register)
+  -- write codes: [3:0] mul0_pa, [9:4] mul0_pb, [15:10] mul0_sel/mul0_first/mul0_half, [17:16]
+  -- dp_r0, [21:18] dp_r1, [23:22] dp_r6, [26:24] dp_r7, [30:27] dp_r8
   signal uc_word0 : unsigned(30 downto 0) := "0000000000001010000000000010001";
   -- uc_word0 of the next step (the ROM's output register)
   signal uc_next0 : unsigned(30 downto 0) := "0000000000001010000000000010001";

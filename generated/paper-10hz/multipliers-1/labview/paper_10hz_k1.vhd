@@ -6,7 +6,8 @@
 -- On a clock edge with ce && sample && !busy: dac_code <= enable ? pending : offset, the pending
 -- status is shown on phi1/phi2/in_si/h_saturated/f_saturated, dac_valid is high for one enabled
 -- clock, the ADC codes are latched and busy rises. The new pending values commit when busy falls.
--- A strobe while busy is ignored and sets the sticky overrun flag; a strobe while ce is low is lost.
+-- A strobe while busy is ignored and sets the sticky overrun flag; a strobe while ce is low is
+-- lost.
 -- rst is synchronous and acts even while ce is low; otherwise ce low freezes every register.
 -- Coefficients (raw words):
 --   ao_0_0       =     15240304 <+/-25,7> (58.13714599609375)
@@ -181,10 +182,10 @@ architecture rtl of paper_10hz_k1 is
   signal mul0_half : unsigned(3 downto 0) := "0000";
   -- multiplier 0 start of the sum with aligned's first piece
   signal mul0_half2 : unsigned(3 downto 0) := "0000";
-  -- ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the
-  -- ROM's output register; uc_direct: the current step's, a ROM's output register)
-  -- write codes: [3:0] mul0_pa, [9:4] mul0_pb, [15:10] mul0_sel/mul0_first/mul0_half, [19:16] dp_r0,
-  -- [22:20] dp_r1, [26:23] dp_r5, [29:27] dp_r6
+  -- ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's,
+  -- the ROM's output register; uc_direct: the current step's, a ROM's output register)
+  -- write codes: [3:0] mul0_pa, [9:4] mul0_pb, [15:10] mul0_sel/mul0_first/mul0_half, [19:16]
+  -- dp_r0, [22:20] dp_r1, [26:23] dp_r5, [29:27] dp_r6
   signal uc_word0 : unsigned(29 downto 0) := "000000000100010000000000010001";
   -- uc_word0 of the next step (the ROM's output register)
   signal uc_next0 : unsigned(29 downto 0) := "000000000100010000000000010001";

@@ -6,7 +6,8 @@
 -- On a clock edge with ce && sample && !busy: dac_code <= enable ? pending : offset, the pending
 -- status is shown on phi1/phi2/in_si/h_saturated/f_saturated, dac_valid is high for one enabled
 -- clock, the ADC codes are latched and busy rises. The new pending values commit when busy falls.
--- A strobe while busy is ignored and sets the sticky overrun flag; a strobe while ce is low is lost.
+-- A strobe while busy is ignored and sets the sticky overrun flag; a strobe while ce is low is
+-- lost.
 -- rst is synchronous and acts even while ce is low; otherwise ce low freezes every register.
 -- Coefficients (raw words):
 --   ao_0_0       =     15240304 <+/-25,7> (58.13714599609375)
@@ -325,18 +326,18 @@ architecture rtl of paper_10hz_kall is
   signal mul6_half : unsigned(0 downto 0) := "0";
   -- multiplier 6 start of the sum with aligned's first piece
   signal mul6_half2 : unsigned(0 downto 0) := "0";
-  -- ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the
-  -- ROM's output register; uc_direct: the current step's, a ROM's output register)
-  -- write codes: [2:0] mul0_pa, [7:3] mul0_pb, [11:8] mul0_sel/mul0_first/mul0_half, [13:12] mul1_pa,
-  -- [17:14] mul1_pb, [22:18] mul1_sel/mul1_first/mul1_half, [26:23] mul2_pb, [30:27]
+  -- ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's,
+  -- the ROM's output register; uc_direct: the current step's, a ROM's output register)
+  -- write codes: [2:0] mul0_pa, [7:3] mul0_pb, [11:8] mul0_sel/mul0_first/mul0_half, [13:12]
+  -- mul1_pa, [17:14] mul1_pb, [22:18] mul1_sel/mul1_first/mul1_half, [26:23] mul2_pb, [30:27]
   -- mul2_sel/mul2_first/mul2_half
   signal uc_word0 : unsigned(30 downto 0) := "0000000100000000101000000001001";
   -- uc_word0 of the next step (the ROM's output register)
   signal uc_next0 : unsigned(30 downto 0) := "0000000100000000101000000001001";
-  -- write codes: [1:0] mul3_pa, [5:2] mul3_pb, [9:6] mul3_sel/mul3_first/mul3_half, [12:10] mul4_pb,
-  -- [15:13] mul4_sel/mul4_first/mul4_half, [17:16] mul5_pb, [19:18] mul5_sel/mul5_first/mul5_half,
-  -- [21:20] mul6_pa, [23:22] mul6_pb, [26:24] mul6_sel/mul6_first/mul6_half, [28:27] dp_r0, [31:29]
-  -- dp_r1
+  -- write codes: [1:0] mul3_pa, [5:2] mul3_pb, [9:6] mul3_sel/mul3_first/mul3_half, [12:10]
+  -- mul4_pb, [15:13] mul4_sel/mul4_first/mul4_half, [17:16] mul5_pb, [19:18]
+  -- mul5_sel/mul5_first/mul5_half, [21:20] mul6_pa, [23:22] mul6_pb, [26:24]
+  -- mul6_sel/mul6_first/mul6_half, [28:27] dp_r0, [31:29] dp_r1
   signal uc_word1 : unsigned(31 downto 0) := "00101000000000010000010000000101";
   -- uc_word1 of the next step (the ROM's output register)
   signal uc_next1 : unsigned(31 downto 0) := "00101000000000010000010000000101";
@@ -554,51 +555,51 @@ architecture rtl of paper_10hz_kall is
   attribute rom_style of uc_rom_c2 : signal is "block";
   type uc_rom_direct_c0_t is array (0 to 63) of std_logic_vector(8 downto 0);
   signal uc_rom_direct_c0 : uc_rom_direct_c0_t := (
-    -- 0: step 1; mul0_coef = c_ao_2_0 (xhat2_new piece 1); mul1_coef = c_ao_3_0 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_0 (xhat0_new piece 1); mul3_coef = c_ao_1_0 (xhat1_new piece 1); mul4_coef =
-    -- c_rho (phi1_decayed piece 1); mul5_coef = c_rho (phi2_decayed piece 1)
+    -- 0: step 1; mul0_coef = c_ao_2_0 (xhat2_new piece 1); mul1_coef = c_ao_3_0 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_0 (xhat0_new piece 1); mul3_coef = c_ao_1_0 (xhat1_new piece 1);
+    -- mul4_coef = c_rho (phi1_decayed piece 1); mul5_coef = c_rho (phi2_decayed piece 1)
     "000000111",
-    -- 1: step 2; mul0_coef = c_ao_2_1 (xhat2_new piece 0); mul1_coef = c_ao_3_1 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_1 (xhat0_new piece 0); mul3_coef = c_ao_1_1 (xhat1_new piece 0)
+    -- 1: step 2; mul0_coef = c_ao_2_1 (xhat2_new piece 0); mul1_coef = c_ao_3_1 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_1 (xhat0_new piece 0); mul3_coef = c_ao_1_1 (xhat1_new piece 0)
     "000000001",
-    -- 2: step 3; mul0_coef = c_ao_2_1 (xhat2_new piece 1); mul1_coef = c_ao_3_1 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_1 (xhat0_new piece 1); mul3_coef = c_ao_1_1 (xhat1_new piece 1)
+    -- 2: step 3; mul0_coef = c_ao_2_1 (xhat2_new piece 1); mul1_coef = c_ao_3_1 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_1 (xhat0_new piece 1); mul3_coef = c_ao_1_1 (xhat1_new piece 1)
     "000000001",
-    -- 3: step 4; mul0_coef = c_ao_2_2 (xhat2_new piece 0); mul1_coef = c_ao_3_2 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_2 (xhat0_new piece 0); mul3_coef = c_ao_1_2 (xhat1_new piece 0)
+    -- 3: step 4; mul0_coef = c_ao_2_2 (xhat2_new piece 0); mul1_coef = c_ao_3_2 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_2 (xhat0_new piece 0); mul3_coef = c_ao_1_2 (xhat1_new piece 0)
     "000000001",
-    -- 4: step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
+    -- 4: step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
     "000000001",
-    -- 5: step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
+    -- 5: step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
     "000000001",
-    -- 6: step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
+    -- 6: step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
     "000000001",
-    -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new piece 0);
-    -- mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece 0); mul4_coef =
-    -- c_plus_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
+    -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new
+    -- piece 0); mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece
+    -- 0); mul4_coef = c_plus_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
     "000000111",
-    -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new piece 0);
-    -- mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece 0); mul4_coef =
-    -- c_plus_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
+    -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new
+    -- piece 0); mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece
+    -- 0); mul4_coef = c_plus_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
     "000000111",
     "000000010", -- 9: step 10; mul4_coef = c_minus_one (one_minus_phi1 piece 0)
     "000000010", -- 10: step 11; mul4_coef = c_minus_one (one_minus_phi1 piece 1)
     "000000000", -- 11: step 12
     "000000000", -- 12: step 13
-    -- 13: step 14; mul0_coef = c_psi_0_0 (psi_xi0 piece 0); mul1_coef = c_psi_1_0 (psi_xi1 piece 0);
-    -- mul2_coef = c_lambda_0_0 (lx0 piece 0)
+    -- 13: step 14; mul0_coef = c_psi_0_0 (psi_xi0 piece 0); mul1_coef = c_psi_1_0 (psi_xi1 piece
+    -- 0); mul2_coef = c_lambda_0_0 (lx0 piece 0)
     "000000001",
-    -- 14: step 15; mul0_coef = c_psi_0_0 (psi_xi0 piece 1); mul1_coef = c_psi_1_0 (psi_xi1 piece 1);
-    -- mul2_coef = c_lambda_0_0 (lx0 piece 1)
+    -- 14: step 15; mul0_coef = c_psi_0_0 (psi_xi0 piece 1); mul1_coef = c_psi_1_0 (psi_xi1 piece
+    -- 1); mul2_coef = c_lambda_0_0 (lx0 piece 1)
     "000000001",
-    -- 15: step 16; mul0_coef = c_psi_0_1 (psi_xi0 piece 0); mul1_coef = c_psi_1_1 (psi_xi1 piece 0);
-    -- mul2_coef = c_lambda_0_1 (lx0 piece 0)
+    -- 15: step 16; mul0_coef = c_psi_0_1 (psi_xi0 piece 0); mul1_coef = c_psi_1_1 (psi_xi1 piece
+    -- 0); mul2_coef = c_lambda_0_1 (lx0 piece 0)
     "000000001",
-    -- 16: step 17; mul0_coef = c_psi_0_1 (psi_xi0 piece 1); mul1_coef = c_psi_1_1 (psi_xi1 piece 1);
-    -- mul2_coef = c_lambda_0_1 (lx0 piece 1)
+    -- 16: step 17; mul0_coef = c_psi_0_1 (psi_xi0 piece 1); mul1_coef = c_psi_1_1 (psi_xi1 piece
+    -- 1); mul2_coef = c_lambda_0_1 (lx0 piece 1)
     "000000001",
     "000000000", -- 17: step 18
     "000000000", -- 18: step 19
@@ -619,14 +620,14 @@ architecture rtl of paper_10hz_kall is
     "000000000", -- 31: step 32
     "000000000", -- 32: step 33
     "000000000", -- 33: step 34
-    -- 34: step 35; mul0_coef = c_f_0_0 (fw0 piece 0); mul1_coef = c_x_i_0_0 (xw0 piece 0); mul2_coef =
-    -- c_x_i_1_0 (xw1 piece 0)
+    -- 34: step 35; mul0_coef = c_f_0_0 (fw0 piece 0); mul1_coef = c_x_i_0_0 (xw0 piece 0);
+    -- mul2_coef = c_x_i_1_0 (xw1 piece 0)
     "000000001",
-    -- 35: step 36; mul0_coef = c_f_0_0 (fw0 piece 1); mul1_coef = c_x_i_0_0 (xw0 piece 1); mul2_coef =
-    -- c_x_i_1_0 (xw1 piece 1)
+    -- 35: step 36; mul0_coef = c_f_0_0 (fw0 piece 1); mul1_coef = c_x_i_0_0 (xw0 piece 1);
+    -- mul2_coef = c_x_i_1_0 (xw1 piece 1)
     "000000001",
-    -- 36: step 37; mul0_coef = c_f_0_1 (fw0 piece 0); mul1_coef = c_x_i_0_1 (xw0 piece 0); mul2_coef =
-    -- c_x_i_1_1 (xw1 piece 0)
+    -- 36: step 37; mul0_coef = c_f_0_1 (fw0 piece 0); mul1_coef = c_x_i_0_1 (xw0 piece 0);
+    -- mul2_coef = c_x_i_1_1 (xw1 piece 0)
     "000000001",
     "000000000", -- 37: step 38
     "000000000", -- 38: step 39
@@ -646,9 +647,9 @@ architecture rtl of paper_10hz_kall is
     "000000000", -- 52: step 53
     "000000000", -- 53: step 54
     "000000000", -- 54: step 55
-    -- 55: step 0; mul0_coef = c_ao_2_0 (xhat2_new piece 0); mul1_coef = c_ao_3_0 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_0 (xhat0_new piece 0); mul3_coef = c_ao_1_0 (xhat1_new piece 0); mul4_coef =
-    -- c_rho (phi1_decayed piece 0); mul5_coef = c_rho (phi2_decayed piece 0)
+    -- 55: step 0; mul0_coef = c_ao_2_0 (xhat2_new piece 0); mul1_coef = c_ao_3_0 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_0 (xhat0_new piece 0); mul3_coef = c_ao_1_0 (xhat1_new piece 0);
+    -- mul4_coef = c_rho (phi1_decayed piece 0); mul5_coef = c_rho (phi2_decayed piece 0)
     "000000111",
     "000000000", -- 56: unused
     "000000000", -- 57: unused
@@ -662,51 +663,51 @@ architecture rtl of paper_10hz_kall is
   attribute rom_style of uc_rom_direct_c0 : signal is "block";
   type uc_rom_direct_c1_t is array (0 to 63) of std_logic_vector(24 downto 0);
   signal uc_rom_direct_c1 : uc_rom_direct_c1_t := (
-    -- 0: step 1; mul0_coef = c_ao_2_0 (xhat2_new piece 1); mul1_coef = c_ao_3_0 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_0 (xhat0_new piece 1); mul3_coef = c_ao_1_0 (xhat1_new piece 1); mul4_coef =
-    -- c_rho (phi1_decayed piece 1); mul5_coef = c_rho (phi2_decayed piece 1)
+    -- 0: step 1; mul0_coef = c_ao_2_0 (xhat2_new piece 1); mul1_coef = c_ao_3_0 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_0 (xhat0_new piece 1); mul3_coef = c_ao_1_0 (xhat1_new piece 1);
+    -- mul4_coef = c_rho (phi1_decayed piece 1); mul5_coef = c_rho (phi2_decayed piece 1)
     "1000010111010011000001100",
-    -- 1: step 2; mul0_coef = c_ao_2_1 (xhat2_new piece 0); mul1_coef = c_ao_3_1 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_1 (xhat0_new piece 0); mul3_coef = c_ao_1_1 (xhat1_new piece 0)
+    -- 1: step 2; mul0_coef = c_ao_2_1 (xhat2_new piece 0); mul1_coef = c_ao_3_1 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_1 (xhat0_new piece 0); mul3_coef = c_ao_1_1 (xhat1_new piece 0)
     "1001011110000100100001011",
-    -- 2: step 3; mul0_coef = c_ao_2_1 (xhat2_new piece 1); mul1_coef = c_ao_3_1 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_1 (xhat0_new piece 1); mul3_coef = c_ao_1_1 (xhat1_new piece 1)
+    -- 2: step 3; mul0_coef = c_ao_2_1 (xhat2_new piece 1); mul1_coef = c_ao_3_1 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_1 (xhat0_new piece 1); mul3_coef = c_ao_1_1 (xhat1_new piece 1)
     "1001011110000100100001011",
-    -- 3: step 4; mul0_coef = c_ao_2_2 (xhat2_new piece 0); mul1_coef = c_ao_3_2 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_2 (xhat0_new piece 0); mul3_coef = c_ao_1_2 (xhat1_new piece 0)
+    -- 3: step 4; mul0_coef = c_ao_2_2 (xhat2_new piece 0); mul1_coef = c_ao_3_2 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_2 (xhat0_new piece 0); mul3_coef = c_ao_1_2 (xhat1_new piece 0)
     "0111111001110100100010010",
-    -- 4: step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
+    -- 4: step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
     "0111111001110100100010010",
-    -- 5: step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
+    -- 5: step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
     "1001001101001000011110000",
-    -- 6: step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
+    -- 6: step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
     "1001001101001000011110000",
-    -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new piece 0);
-    -- mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece 0); mul4_coef =
-    -- c_plus_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
+    -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new
+    -- piece 0); mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece
+    -- 0); mul4_coef = c_plus_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
     "0100111000011001001011010",
-    -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new piece 0);
-    -- mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece 0); mul4_coef =
-    -- c_plus_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
+    -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new
+    -- piece 0); mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece
+    -- 0); mul4_coef = c_plus_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
     "0100000001011110101111000",
     "0000000000000000000000000", -- 9: step 10; mul4_coef = c_minus_one (one_minus_phi1 piece 0)
     "0000000000000000000000000", -- 10: step 11; mul4_coef = c_minus_one (one_minus_phi1 piece 1)
     "0000000000000000000000000", -- 11: step 12
     "0000000000000000000000000", -- 12: step 13
-    -- 13: step 14; mul0_coef = c_psi_0_0 (psi_xi0 piece 0); mul1_coef = c_psi_1_0 (psi_xi1 piece 0);
-    -- mul2_coef = c_lambda_0_0 (lx0 piece 0)
+    -- 13: step 14; mul0_coef = c_psi_0_0 (psi_xi0 piece 0); mul1_coef = c_psi_1_0 (psi_xi1 piece
+    -- 0); mul2_coef = c_lambda_0_0 (lx0 piece 0)
     "1011100010100010110101010",
-    -- 14: step 15; mul0_coef = c_psi_0_0 (psi_xi0 piece 1); mul1_coef = c_psi_1_0 (psi_xi1 piece 1);
-    -- mul2_coef = c_lambda_0_0 (lx0 piece 1)
+    -- 14: step 15; mul0_coef = c_psi_0_0 (psi_xi0 piece 1); mul1_coef = c_psi_1_0 (psi_xi1 piece
+    -- 1); mul2_coef = c_lambda_0_0 (lx0 piece 1)
     "1011100010100010110101010",
-    -- 15: step 16; mul0_coef = c_psi_0_1 (psi_xi0 piece 0); mul1_coef = c_psi_1_1 (psi_xi1 piece 0);
-    -- mul2_coef = c_lambda_0_1 (lx0 piece 0)
+    -- 15: step 16; mul0_coef = c_psi_0_1 (psi_xi0 piece 0); mul1_coef = c_psi_1_1 (psi_xi1 piece
+    -- 0); mul2_coef = c_lambda_0_1 (lx0 piece 0)
     "1010100011000110100110000",
-    -- 16: step 17; mul0_coef = c_psi_0_1 (psi_xi0 piece 1); mul1_coef = c_psi_1_1 (psi_xi1 piece 1);
-    -- mul2_coef = c_lambda_0_1 (lx0 piece 1)
+    -- 16: step 17; mul0_coef = c_psi_0_1 (psi_xi0 piece 1); mul1_coef = c_psi_1_1 (psi_xi1 piece
+    -- 1); mul2_coef = c_lambda_0_1 (lx0 piece 1)
     "1010100011000110100110000",
     "0000000000000000000000000", -- 17: step 18
     "0000000000000000000000000", -- 18: step 19
@@ -727,14 +728,14 @@ architecture rtl of paper_10hz_kall is
     "0000000000000000000000000", -- 31: step 32
     "0000000000000000000000000", -- 32: step 33
     "0000000000000000000000000", -- 33: step 34
-    -- 34: step 35; mul0_coef = c_f_0_0 (fw0 piece 0); mul1_coef = c_x_i_0_0 (xw0 piece 0); mul2_coef =
-    -- c_x_i_1_0 (xw1 piece 0)
+    -- 34: step 35; mul0_coef = c_f_0_0 (fw0 piece 0); mul1_coef = c_x_i_0_0 (xw0 piece 0);
+    -- mul2_coef = c_x_i_1_0 (xw1 piece 0)
     "1011001000110011011110101",
-    -- 35: step 36; mul0_coef = c_f_0_0 (fw0 piece 1); mul1_coef = c_x_i_0_0 (xw0 piece 1); mul2_coef =
-    -- c_x_i_1_0 (xw1 piece 1)
+    -- 35: step 36; mul0_coef = c_f_0_0 (fw0 piece 1); mul1_coef = c_x_i_0_0 (xw0 piece 1);
+    -- mul2_coef = c_x_i_1_0 (xw1 piece 1)
     "1011001000110011011110101",
-    -- 36: step 37; mul0_coef = c_f_0_1 (fw0 piece 0); mul1_coef = c_x_i_0_1 (xw0 piece 0); mul2_coef =
-    -- c_x_i_1_1 (xw1 piece 0)
+    -- 36: step 37; mul0_coef = c_f_0_1 (fw0 piece 0); mul1_coef = c_x_i_0_1 (xw0 piece 0);
+    -- mul2_coef = c_x_i_1_1 (xw1 piece 0)
     "0100010001100101001110001",
     "0000000000000000000000000", -- 37: step 38
     "0000000000000000000000000", -- 38: step 39
@@ -754,9 +755,9 @@ architecture rtl of paper_10hz_kall is
     "0000000000000000000000000", -- 52: step 53
     "0000000000000000000000000", -- 53: step 54
     "0000000000000000000000000", -- 54: step 55
-    -- 55: step 0; mul0_coef = c_ao_2_0 (xhat2_new piece 0); mul1_coef = c_ao_3_0 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_0 (xhat0_new piece 0); mul3_coef = c_ao_1_0 (xhat1_new piece 0); mul4_coef =
-    -- c_rho (phi1_decayed piece 0); mul5_coef = c_rho (phi2_decayed piece 0)
+    -- 55: step 0; mul0_coef = c_ao_2_0 (xhat2_new piece 0); mul1_coef = c_ao_3_0 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_0 (xhat0_new piece 0); mul3_coef = c_ao_1_0 (xhat1_new piece 0);
+    -- mul4_coef = c_rho (phi1_decayed piece 0); mul5_coef = c_rho (phi2_decayed piece 0)
     "1000010111010011000001100",
     "0000000000000000000000000", -- 56: unused
     "0000000000000000000000000", -- 57: unused
@@ -770,51 +771,51 @@ architecture rtl of paper_10hz_kall is
   attribute rom_style of uc_rom_direct_c1 : signal is "block";
   type uc_rom_direct_c2_t is array (0 to 63) of std_logic_vector(24 downto 0);
   signal uc_rom_direct_c2 : uc_rom_direct_c2_t := (
-    -- 0: step 1; mul0_coef = c_ao_2_0 (xhat2_new piece 1); mul1_coef = c_ao_3_0 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_0 (xhat0_new piece 1); mul3_coef = c_ao_1_0 (xhat1_new piece 1); mul4_coef =
-    -- c_rho (phi1_decayed piece 1); mul5_coef = c_rho (phi2_decayed piece 1)
+    -- 0: step 1; mul0_coef = c_ao_2_0 (xhat2_new piece 1); mul1_coef = c_ao_3_0 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_0 (xhat0_new piece 1); mul3_coef = c_ao_1_0 (xhat1_new piece 1);
+    -- mul4_coef = c_rho (phi1_decayed piece 1); mul5_coef = c_rho (phi2_decayed piece 1)
     "0100001001111010100011101",
-    -- 1: step 2; mul0_coef = c_ao_2_1 (xhat2_new piece 0); mul1_coef = c_ao_3_1 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_1 (xhat0_new piece 0); mul3_coef = c_ao_1_1 (xhat1_new piece 0)
+    -- 1: step 2; mul0_coef = c_ao_2_1 (xhat2_new piece 0); mul1_coef = c_ao_3_1 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_1 (xhat0_new piece 0); mul3_coef = c_ao_1_1 (xhat1_new piece 0)
     "0111000110110101001110100",
-    -- 2: step 3; mul0_coef = c_ao_2_1 (xhat2_new piece 1); mul1_coef = c_ao_3_1 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_1 (xhat0_new piece 1); mul3_coef = c_ao_1_1 (xhat1_new piece 1)
+    -- 2: step 3; mul0_coef = c_ao_2_1 (xhat2_new piece 1); mul1_coef = c_ao_3_1 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_1 (xhat0_new piece 1); mul3_coef = c_ao_1_1 (xhat1_new piece 1)
     "0111000110110101001110100",
-    -- 3: step 4; mul0_coef = c_ao_2_2 (xhat2_new piece 0); mul1_coef = c_ao_3_2 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_2 (xhat0_new piece 0); mul3_coef = c_ao_1_2 (xhat1_new piece 0)
+    -- 3: step 4; mul0_coef = c_ao_2_2 (xhat2_new piece 0); mul1_coef = c_ao_3_2 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_2 (xhat0_new piece 0); mul3_coef = c_ao_1_2 (xhat1_new piece 0)
     "0101011110110101110001010",
-    -- 4: step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
+    -- 4: step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
     "0101011110110101110001010",
-    -- 5: step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
+    -- 5: step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
     "0111110011101110100011110",
-    -- 6: step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
+    -- 6: step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
     "0111110011101110100011110",
-    -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new piece 0);
-    -- mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece 0); mul4_coef =
-    -- c_plus_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
+    -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new
+    -- piece 0); mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece
+    -- 0); mul4_coef = c_plus_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
     "1010011110001000101111110",
-    -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new piece 0);
-    -- mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece 0); mul4_coef =
-    -- c_plus_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
+    -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new
+    -- piece 0); mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece
+    -- 0); mul4_coef = c_plus_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
     "1011100111010100110111010",
     "0000000000000000000000000", -- 9: step 10; mul4_coef = c_minus_one (one_minus_phi1 piece 0)
     "0000000000000000000000000", -- 10: step 11; mul4_coef = c_minus_one (one_minus_phi1 piece 1)
     "0000000000000000000000000", -- 11: step 12
     "0000000000000000000000000", -- 12: step 13
-    -- 13: step 14; mul0_coef = c_psi_0_0 (psi_xi0 piece 0); mul1_coef = c_psi_1_0 (psi_xi1 piece 0);
-    -- mul2_coef = c_lambda_0_0 (lx0 piece 0)
+    -- 13: step 14; mul0_coef = c_psi_0_0 (psi_xi0 piece 0); mul1_coef = c_psi_1_0 (psi_xi1 piece
+    -- 0); mul2_coef = c_lambda_0_0 (lx0 piece 0)
     "0101010011011101101100111",
-    -- 14: step 15; mul0_coef = c_psi_0_0 (psi_xi0 piece 1); mul1_coef = c_psi_1_0 (psi_xi1 piece 1);
-    -- mul2_coef = c_lambda_0_0 (lx0 piece 1)
+    -- 14: step 15; mul0_coef = c_psi_0_0 (psi_xi0 piece 1); mul1_coef = c_psi_1_0 (psi_xi1 piece
+    -- 1); mul2_coef = c_lambda_0_0 (lx0 piece 1)
     "0101010011011101101100111",
-    -- 15: step 16; mul0_coef = c_psi_0_1 (psi_xi0 piece 0); mul1_coef = c_psi_1_1 (psi_xi1 piece 0);
-    -- mul2_coef = c_lambda_0_1 (lx0 piece 0)
+    -- 15: step 16; mul0_coef = c_psi_0_1 (psi_xi0 piece 0); mul1_coef = c_psi_1_1 (psi_xi1 piece
+    -- 0); mul2_coef = c_lambda_0_1 (lx0 piece 0)
     "0110110000101101010000111",
-    -- 16: step 17; mul0_coef = c_psi_0_1 (psi_xi0 piece 1); mul1_coef = c_psi_1_1 (psi_xi1 piece 1);
-    -- mul2_coef = c_lambda_0_1 (lx0 piece 1)
+    -- 16: step 17; mul0_coef = c_psi_0_1 (psi_xi0 piece 1); mul1_coef = c_psi_1_1 (psi_xi1 piece
+    -- 1); mul2_coef = c_lambda_0_1 (lx0 piece 1)
     "0110110000101101010000111",
     "0000000000000000000000000", -- 17: step 18
     "0000000000000000000000000", -- 18: step 19
@@ -835,14 +836,14 @@ architecture rtl of paper_10hz_kall is
     "0000000000000000000000000", -- 31: step 32
     "0000000000000000000000000", -- 32: step 33
     "0000000000000000000000000", -- 33: step 34
-    -- 34: step 35; mul0_coef = c_f_0_0 (fw0 piece 0); mul1_coef = c_x_i_0_0 (xw0 piece 0); mul2_coef =
-    -- c_x_i_1_0 (xw1 piece 0)
+    -- 34: step 35; mul0_coef = c_f_0_0 (fw0 piece 0); mul1_coef = c_x_i_0_0 (xw0 piece 0);
+    -- mul2_coef = c_x_i_1_0 (xw1 piece 0)
     "0100011110111011110010000",
-    -- 35: step 36; mul0_coef = c_f_0_0 (fw0 piece 1); mul1_coef = c_x_i_0_0 (xw0 piece 1); mul2_coef =
-    -- c_x_i_1_0 (xw1 piece 1)
+    -- 35: step 36; mul0_coef = c_f_0_0 (fw0 piece 1); mul1_coef = c_x_i_0_0 (xw0 piece 1);
+    -- mul2_coef = c_x_i_1_0 (xw1 piece 1)
     "0100011110111011110010000",
-    -- 36: step 37; mul0_coef = c_f_0_1 (fw0 piece 0); mul1_coef = c_x_i_0_1 (xw0 piece 0); mul2_coef =
-    -- c_x_i_1_1 (xw1 piece 0)
+    -- 36: step 37; mul0_coef = c_f_0_1 (fw0 piece 0); mul1_coef = c_x_i_0_1 (xw0 piece 0);
+    -- mul2_coef = c_x_i_1_1 (xw1 piece 0)
     "0101011011100101001100011",
     "0000000000000000000000000", -- 37: step 38
     "0000000000000000000000000", -- 38: step 39
@@ -862,9 +863,9 @@ architecture rtl of paper_10hz_kall is
     "0000000000000000000000000", -- 52: step 53
     "0000000000000000000000000", -- 53: step 54
     "0000000000000000000000000", -- 54: step 55
-    -- 55: step 0; mul0_coef = c_ao_2_0 (xhat2_new piece 0); mul1_coef = c_ao_3_0 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_0 (xhat0_new piece 0); mul3_coef = c_ao_1_0 (xhat1_new piece 0); mul4_coef =
-    -- c_rho (phi1_decayed piece 0); mul5_coef = c_rho (phi2_decayed piece 0)
+    -- 55: step 0; mul0_coef = c_ao_2_0 (xhat2_new piece 0); mul1_coef = c_ao_3_0 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_0 (xhat0_new piece 0); mul3_coef = c_ao_1_0 (xhat1_new piece 0);
+    -- mul4_coef = c_rho (phi1_decayed piece 0); mul5_coef = c_rho (phi2_decayed piece 0)
     "0100001001111010100011101",
     "0000000000000000000000000", -- 56: unused
     "0000000000000000000000000", -- 57: unused
@@ -878,51 +879,51 @@ architecture rtl of paper_10hz_kall is
   attribute rom_style of uc_rom_direct_c2 : signal is "block";
   type uc_rom_direct_c3_t is array (0 to 63) of std_logic_vector(24 downto 0);
   signal uc_rom_direct_c3 : uc_rom_direct_c3_t := (
-    -- 0: step 1; mul0_coef = c_ao_2_0 (xhat2_new piece 1); mul1_coef = c_ao_3_0 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_0 (xhat0_new piece 1); mul3_coef = c_ao_1_0 (xhat1_new piece 1); mul4_coef =
-    -- c_rho (phi1_decayed piece 1); mul5_coef = c_rho (phi2_decayed piece 1)
+    -- 0: step 1; mul0_coef = c_ao_2_0 (xhat2_new piece 1); mul1_coef = c_ao_3_0 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_0 (xhat0_new piece 1); mul3_coef = c_ao_1_0 (xhat1_new piece 1);
+    -- mul4_coef = c_rho (phi1_decayed piece 1); mul5_coef = c_rho (phi2_decayed piece 1)
     "0111010001000110001110000",
-    -- 1: step 2; mul0_coef = c_ao_2_1 (xhat2_new piece 0); mul1_coef = c_ao_3_1 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_1 (xhat0_new piece 0); mul3_coef = c_ao_1_1 (xhat1_new piece 0)
+    -- 1: step 2; mul0_coef = c_ao_2_1 (xhat2_new piece 0); mul1_coef = c_ao_3_1 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_1 (xhat0_new piece 0); mul3_coef = c_ao_1_1 (xhat1_new piece 0)
     "0110000111001001001000011",
-    -- 2: step 3; mul0_coef = c_ao_2_1 (xhat2_new piece 1); mul1_coef = c_ao_3_1 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_1 (xhat0_new piece 1); mul3_coef = c_ao_1_1 (xhat1_new piece 1)
+    -- 2: step 3; mul0_coef = c_ao_2_1 (xhat2_new piece 1); mul1_coef = c_ao_3_1 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_1 (xhat0_new piece 1); mul3_coef = c_ao_1_1 (xhat1_new piece 1)
     "0110000111001001001000011",
-    -- 3: step 4; mul0_coef = c_ao_2_2 (xhat2_new piece 0); mul1_coef = c_ao_3_2 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_2 (xhat0_new piece 0); mul3_coef = c_ao_1_2 (xhat1_new piece 0)
+    -- 3: step 4; mul0_coef = c_ao_2_2 (xhat2_new piece 0); mul1_coef = c_ao_3_2 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_2 (xhat0_new piece 0); mul3_coef = c_ao_1_2 (xhat1_new piece 0)
     "1001100110111010101100000",
-    -- 4: step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
+    -- 4: step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
     "1001100110111010101100000",
-    -- 5: step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
+    -- 5: step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
     "0110010011000110110110011",
-    -- 6: step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
+    -- 6: step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
     "0110010011000110110110011",
-    -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new piece 0);
-    -- mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece 0); mul4_coef =
-    -- c_plus_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
+    -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new
+    -- piece 0); mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece
+    -- 0); mul4_coef = c_plus_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
     "0110000110111111001111011",
-    -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new piece 0);
-    -- mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece 0); mul4_coef =
-    -- c_plus_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
+    -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new
+    -- piece 0); mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece
+    -- 0); mul4_coef = c_plus_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
     "1000011110010010000110011",
     "0000000000000000000000000", -- 9: step 10; mul4_coef = c_minus_one (one_minus_phi1 piece 0)
     "0000000000000000000000000", -- 10: step 11; mul4_coef = c_minus_one (one_minus_phi1 piece 1)
     "0000000000000000000000000", -- 11: step 12
     "0000000000000000000000000", -- 12: step 13
-    -- 13: step 14; mul0_coef = c_psi_0_0 (psi_xi0 piece 0); mul1_coef = c_psi_1_0 (psi_xi1 piece 0);
-    -- mul2_coef = c_lambda_0_0 (lx0 piece 0)
+    -- 13: step 14; mul0_coef = c_psi_0_0 (psi_xi0 piece 0); mul1_coef = c_psi_1_0 (psi_xi1 piece
+    -- 0); mul2_coef = c_lambda_0_0 (lx0 piece 0)
     "0100010100100101111100111",
-    -- 14: step 15; mul0_coef = c_psi_0_0 (psi_xi0 piece 1); mul1_coef = c_psi_1_0 (psi_xi1 piece 1);
-    -- mul2_coef = c_lambda_0_0 (lx0 piece 1)
+    -- 14: step 15; mul0_coef = c_psi_0_0 (psi_xi0 piece 1); mul1_coef = c_psi_1_0 (psi_xi1 piece
+    -- 1); mul2_coef = c_lambda_0_0 (lx0 piece 1)
     "0100010100100101111100111",
-    -- 15: step 16; mul0_coef = c_psi_0_1 (psi_xi0 piece 0); mul1_coef = c_psi_1_1 (psi_xi1 piece 0);
-    -- mul2_coef = c_lambda_0_1 (lx0 piece 0)
+    -- 15: step 16; mul0_coef = c_psi_0_1 (psi_xi0 piece 0); mul1_coef = c_psi_1_1 (psi_xi1 piece
+    -- 0); mul2_coef = c_lambda_0_1 (lx0 piece 0)
     "1000000010010011110001000",
-    -- 16: step 17; mul0_coef = c_psi_0_1 (psi_xi0 piece 1); mul1_coef = c_psi_1_1 (psi_xi1 piece 1);
-    -- mul2_coef = c_lambda_0_1 (lx0 piece 1)
+    -- 16: step 17; mul0_coef = c_psi_0_1 (psi_xi0 piece 1); mul1_coef = c_psi_1_1 (psi_xi1 piece
+    -- 1); mul2_coef = c_lambda_0_1 (lx0 piece 1)
     "1000000010010011110001000",
     "0000000000000000000000000", -- 17: step 18
     "0000000000000000000000000", -- 18: step 19
@@ -943,14 +944,14 @@ architecture rtl of paper_10hz_kall is
     "0000000000000000000000000", -- 31: step 32
     "0000000000000000000000000", -- 32: step 33
     "0000000000000000000000000", -- 33: step 34
-    -- 34: step 35; mul0_coef = c_f_0_0 (fw0 piece 0); mul1_coef = c_x_i_0_0 (xw0 piece 0); mul2_coef =
-    -- c_x_i_1_0 (xw1 piece 0)
+    -- 34: step 35; mul0_coef = c_f_0_0 (fw0 piece 0); mul1_coef = c_x_i_0_0 (xw0 piece 0);
+    -- mul2_coef = c_x_i_1_0 (xw1 piece 0)
     "0101011011100101001100011",
-    -- 35: step 36; mul0_coef = c_f_0_0 (fw0 piece 1); mul1_coef = c_x_i_0_0 (xw0 piece 1); mul2_coef =
-    -- c_x_i_1_0 (xw1 piece 1)
+    -- 35: step 36; mul0_coef = c_f_0_0 (fw0 piece 1); mul1_coef = c_x_i_0_0 (xw0 piece 1);
+    -- mul2_coef = c_x_i_1_0 (xw1 piece 1)
     "0101011011100101001100011",
-    -- 36: step 37; mul0_coef = c_f_0_1 (fw0 piece 0); mul1_coef = c_x_i_0_1 (xw0 piece 0); mul2_coef =
-    -- c_x_i_1_1 (xw1 piece 0)
+    -- 36: step 37; mul0_coef = c_f_0_1 (fw0 piece 0); mul1_coef = c_x_i_0_1 (xw0 piece 0);
+    -- mul2_coef = c_x_i_1_1 (xw1 piece 0)
     "0111000111011000010001000",
     "0000000000000000000000000", -- 37: step 38
     "0000000000000000000000000", -- 38: step 39
@@ -970,9 +971,9 @@ architecture rtl of paper_10hz_kall is
     "0000000000000000000000000", -- 52: step 53
     "0000000000000000000000000", -- 53: step 54
     "0000000000000000000000000", -- 54: step 55
-    -- 55: step 0; mul0_coef = c_ao_2_0 (xhat2_new piece 0); mul1_coef = c_ao_3_0 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_0 (xhat0_new piece 0); mul3_coef = c_ao_1_0 (xhat1_new piece 0); mul4_coef =
-    -- c_rho (phi1_decayed piece 0); mul5_coef = c_rho (phi2_decayed piece 0)
+    -- 55: step 0; mul0_coef = c_ao_2_0 (xhat2_new piece 0); mul1_coef = c_ao_3_0 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_0 (xhat0_new piece 0); mul3_coef = c_ao_1_0 (xhat1_new piece 0);
+    -- mul4_coef = c_rho (phi1_decayed piece 0); mul5_coef = c_rho (phi2_decayed piece 0)
     "0111010001000110001110000",
     "0000000000000000000000000", -- 56: unused
     "0000000000000000000000000", -- 57: unused
@@ -986,51 +987,51 @@ architecture rtl of paper_10hz_kall is
   attribute rom_style of uc_rom_direct_c3 : signal is "block";
   type uc_rom_direct_c4_t is array (0 to 63) of std_logic_vector(24 downto 0);
   signal uc_rom_direct_c4 : uc_rom_direct_c4_t := (
-    -- 0: step 1; mul0_coef = c_ao_2_0 (xhat2_new piece 1); mul1_coef = c_ao_3_0 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_0 (xhat0_new piece 1); mul3_coef = c_ao_1_0 (xhat1_new piece 1); mul4_coef =
-    -- c_rho (phi1_decayed piece 1); mul5_coef = c_rho (phi2_decayed piece 1)
+    -- 0: step 1; mul0_coef = c_ao_2_0 (xhat2_new piece 1); mul1_coef = c_ao_3_0 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_0 (xhat0_new piece 1); mul3_coef = c_ao_1_0 (xhat1_new piece 1);
+    -- mul4_coef = c_rho (phi1_decayed piece 1); mul5_coef = c_rho (phi2_decayed piece 1)
     "1011110001011100000111111",
-    -- 1: step 2; mul0_coef = c_ao_2_1 (xhat2_new piece 0); mul1_coef = c_ao_3_1 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_1 (xhat0_new piece 0); mul3_coef = c_ao_1_1 (xhat1_new piece 0)
+    -- 1: step 2; mul0_coef = c_ao_2_1 (xhat2_new piece 0); mul1_coef = c_ao_3_1 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_1 (xhat0_new piece 0); mul3_coef = c_ao_1_1 (xhat1_new piece 0)
     "1000111000111110100100001",
-    -- 2: step 3; mul0_coef = c_ao_2_1 (xhat2_new piece 1); mul1_coef = c_ao_3_1 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_1 (xhat0_new piece 1); mul3_coef = c_ao_1_1 (xhat1_new piece 1)
+    -- 2: step 3; mul0_coef = c_ao_2_1 (xhat2_new piece 1); mul1_coef = c_ao_3_1 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_1 (xhat0_new piece 1); mul3_coef = c_ao_1_1 (xhat1_new piece 1)
     "1000111000111110100100001",
-    -- 3: step 4; mul0_coef = c_ao_2_2 (xhat2_new piece 0); mul1_coef = c_ao_3_2 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_2 (xhat0_new piece 0); mul3_coef = c_ao_1_2 (xhat1_new piece 0)
+    -- 3: step 4; mul0_coef = c_ao_2_2 (xhat2_new piece 0); mul1_coef = c_ao_3_2 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_2 (xhat0_new piece 0); mul3_coef = c_ao_1_2 (xhat1_new piece 0)
     "0111100000111011100101101",
-    -- 4: step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
+    -- 4: step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
     "0111100000111011100101101",
-    -- 5: step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
+    -- 5: step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
     "1000100110000110001000001",
-    -- 6: step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
+    -- 6: step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
     "1000100110000110001000001",
-    -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new piece 0);
-    -- mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece 0); mul4_coef =
-    -- c_plus_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
+    -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new
+    -- piece 0); mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece
+    -- 0); mul4_coef = c_plus_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
     "1000110100010101111010110",
-    -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new piece 0);
-    -- mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece 0); mul4_coef =
-    -- c_plus_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
+    -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new
+    -- piece 0); mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece
+    -- 0); mul4_coef = c_plus_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
     "0100011100101111100001011",
     "0000000000000000000000000", -- 9: step 10; mul4_coef = c_minus_one (one_minus_phi1 piece 0)
     "0000000000000000000000000", -- 10: step 11; mul4_coef = c_minus_one (one_minus_phi1 piece 1)
     "0000000000000000000000000", -- 11: step 12
     "0000000000000000000000000", -- 12: step 13
-    -- 13: step 14; mul0_coef = c_psi_0_0 (psi_xi0 piece 0); mul1_coef = c_psi_1_0 (psi_xi1 piece 0);
-    -- mul2_coef = c_lambda_0_0 (lx0 piece 0)
+    -- 13: step 14; mul0_coef = c_psi_0_0 (psi_xi0 piece 0); mul1_coef = c_psi_1_0 (psi_xi1 piece
+    -- 0); mul2_coef = c_lambda_0_0 (lx0 piece 0)
     "0000000000000000000000000",
-    -- 14: step 15; mul0_coef = c_psi_0_0 (psi_xi0 piece 1); mul1_coef = c_psi_1_0 (psi_xi1 piece 1);
-    -- mul2_coef = c_lambda_0_0 (lx0 piece 1)
+    -- 14: step 15; mul0_coef = c_psi_0_0 (psi_xi0 piece 1); mul1_coef = c_psi_1_0 (psi_xi1 piece
+    -- 1); mul2_coef = c_lambda_0_0 (lx0 piece 1)
     "0000000000000000000000000",
-    -- 15: step 16; mul0_coef = c_psi_0_1 (psi_xi0 piece 0); mul1_coef = c_psi_1_1 (psi_xi1 piece 0);
-    -- mul2_coef = c_lambda_0_1 (lx0 piece 0)
+    -- 15: step 16; mul0_coef = c_psi_0_1 (psi_xi0 piece 0); mul1_coef = c_psi_1_1 (psi_xi1 piece
+    -- 0); mul2_coef = c_lambda_0_1 (lx0 piece 0)
     "0000000000000000000000000",
-    -- 16: step 17; mul0_coef = c_psi_0_1 (psi_xi0 piece 1); mul1_coef = c_psi_1_1 (psi_xi1 piece 1);
-    -- mul2_coef = c_lambda_0_1 (lx0 piece 1)
+    -- 16: step 17; mul0_coef = c_psi_0_1 (psi_xi0 piece 1); mul1_coef = c_psi_1_1 (psi_xi1 piece
+    -- 1); mul2_coef = c_lambda_0_1 (lx0 piece 1)
     "0000000000000000000000000",
     "0000000000000000000000000", -- 17: step 18
     "0000000000000000000000000", -- 18: step 19
@@ -1051,14 +1052,14 @@ architecture rtl of paper_10hz_kall is
     "0000000000000000000000000", -- 31: step 32
     "0000000000000000000000000", -- 32: step 33
     "0000000000000000000000000", -- 33: step 34
-    -- 34: step 35; mul0_coef = c_f_0_0 (fw0 piece 0); mul1_coef = c_x_i_0_0 (xw0 piece 0); mul2_coef =
-    -- c_x_i_1_0 (xw1 piece 0)
+    -- 34: step 35; mul0_coef = c_f_0_0 (fw0 piece 0); mul1_coef = c_x_i_0_0 (xw0 piece 0);
+    -- mul2_coef = c_x_i_1_0 (xw1 piece 0)
     "0000000000000000000000000",
-    -- 35: step 36; mul0_coef = c_f_0_0 (fw0 piece 1); mul1_coef = c_x_i_0_0 (xw0 piece 1); mul2_coef =
-    -- c_x_i_1_0 (xw1 piece 1)
+    -- 35: step 36; mul0_coef = c_f_0_0 (fw0 piece 1); mul1_coef = c_x_i_0_0 (xw0 piece 1);
+    -- mul2_coef = c_x_i_1_0 (xw1 piece 1)
     "0000000000000000000000000",
-    -- 36: step 37; mul0_coef = c_f_0_1 (fw0 piece 0); mul1_coef = c_x_i_0_1 (xw0 piece 0); mul2_coef =
-    -- c_x_i_1_1 (xw1 piece 0)
+    -- 36: step 37; mul0_coef = c_f_0_1 (fw0 piece 0); mul1_coef = c_x_i_0_1 (xw0 piece 0);
+    -- mul2_coef = c_x_i_1_1 (xw1 piece 0)
     "0000000000000000000000000",
     "0000000000000000000000000", -- 37: step 38
     "0000000000000000000000000", -- 38: step 39
@@ -1078,9 +1079,9 @@ architecture rtl of paper_10hz_kall is
     "0000000000000000000000000", -- 52: step 53
     "0000000000000000000000000", -- 53: step 54
     "0000000000000000000000000", -- 54: step 55
-    -- 55: step 0; mul0_coef = c_ao_2_0 (xhat2_new piece 0); mul1_coef = c_ao_3_0 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_0 (xhat0_new piece 0); mul3_coef = c_ao_1_0 (xhat1_new piece 0); mul4_coef =
-    -- c_rho (phi1_decayed piece 0); mul5_coef = c_rho (phi2_decayed piece 0)
+    -- 55: step 0; mul0_coef = c_ao_2_0 (xhat2_new piece 0); mul1_coef = c_ao_3_0 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_0 (xhat0_new piece 0); mul3_coef = c_ao_1_0 (xhat1_new piece 0);
+    -- mul4_coef = c_rho (phi1_decayed piece 0); mul5_coef = c_rho (phi2_decayed piece 0)
     "1011110001011100000111111",
     "0000000000000000000000000", -- 56: unused
     "0000000000000000000000000", -- 57: unused
@@ -1094,51 +1095,51 @@ architecture rtl of paper_10hz_kall is
   attribute rom_style of uc_rom_direct_c4 : signal is "block";
   type uc_rom_direct_c5_t is array (0 to 63) of std_logic_vector(24 downto 0);
   signal uc_rom_direct_c5 : uc_rom_direct_c5_t := (
-    -- 0: step 1; mul0_coef = c_ao_2_0 (xhat2_new piece 1); mul1_coef = c_ao_3_0 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_0 (xhat0_new piece 1); mul3_coef = c_ao_1_0 (xhat1_new piece 1); mul4_coef =
-    -- c_rho (phi1_decayed piece 1); mul5_coef = c_rho (phi2_decayed piece 1)
+    -- 0: step 1; mul0_coef = c_ao_2_0 (xhat2_new piece 1); mul1_coef = c_ao_3_0 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_0 (xhat0_new piece 1); mul3_coef = c_ao_1_0 (xhat1_new piece 1);
+    -- mul4_coef = c_rho (phi1_decayed piece 1); mul5_coef = c_rho (phi2_decayed piece 1)
     "0111111101110011011001101",
-    -- 1: step 2; mul0_coef = c_ao_2_1 (xhat2_new piece 0); mul1_coef = c_ao_3_1 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_1 (xhat0_new piece 0); mul3_coef = c_ao_1_1 (xhat1_new piece 0)
+    -- 1: step 2; mul0_coef = c_ao_2_1 (xhat2_new piece 0); mul1_coef = c_ao_3_1 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_1 (xhat0_new piece 0); mul3_coef = c_ao_1_1 (xhat1_new piece 0)
     "0000000000000000000000000",
-    -- 2: step 3; mul0_coef = c_ao_2_1 (xhat2_new piece 1); mul1_coef = c_ao_3_1 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_1 (xhat0_new piece 1); mul3_coef = c_ao_1_1 (xhat1_new piece 1)
+    -- 2: step 3; mul0_coef = c_ao_2_1 (xhat2_new piece 1); mul1_coef = c_ao_3_1 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_1 (xhat0_new piece 1); mul3_coef = c_ao_1_1 (xhat1_new piece 1)
     "0000000000000000000000000",
-    -- 3: step 4; mul0_coef = c_ao_2_2 (xhat2_new piece 0); mul1_coef = c_ao_3_2 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_2 (xhat0_new piece 0); mul3_coef = c_ao_1_2 (xhat1_new piece 0)
+    -- 3: step 4; mul0_coef = c_ao_2_2 (xhat2_new piece 0); mul1_coef = c_ao_3_2 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_2 (xhat0_new piece 0); mul3_coef = c_ao_1_2 (xhat1_new piece 0)
     "0000000000000000000000000",
-    -- 4: step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
+    -- 4: step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
     "0000000000000000000000000",
-    -- 5: step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
+    -- 5: step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
     "0000000000000000000000000",
-    -- 6: step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
+    -- 6: step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
     "0000000000000000000000000",
-    -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new piece 0);
-    -- mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece 0); mul4_coef =
-    -- c_plus_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
+    -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new
+    -- piece 0); mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece
+    -- 0); mul4_coef = c_plus_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
     "0000000000000000000000001",
-    -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new piece 0);
-    -- mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece 0); mul4_coef =
-    -- c_plus_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
+    -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new
+    -- piece 0); mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece
+    -- 0); mul4_coef = c_plus_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
     "0000000000000000000000001",
     "1111111111111111111111111", -- 9: step 10; mul4_coef = c_minus_one (one_minus_phi1 piece 0)
     "1111111111111111111111111", -- 10: step 11; mul4_coef = c_minus_one (one_minus_phi1 piece 1)
     "0000000000000000000000000", -- 11: step 12
     "0000000000000000000000000", -- 12: step 13
-    -- 13: step 14; mul0_coef = c_psi_0_0 (psi_xi0 piece 0); mul1_coef = c_psi_1_0 (psi_xi1 piece 0);
-    -- mul2_coef = c_lambda_0_0 (lx0 piece 0)
+    -- 13: step 14; mul0_coef = c_psi_0_0 (psi_xi0 piece 0); mul1_coef = c_psi_1_0 (psi_xi1 piece
+    -- 0); mul2_coef = c_lambda_0_0 (lx0 piece 0)
     "0000000000000000000000000",
-    -- 14: step 15; mul0_coef = c_psi_0_0 (psi_xi0 piece 1); mul1_coef = c_psi_1_0 (psi_xi1 piece 1);
-    -- mul2_coef = c_lambda_0_0 (lx0 piece 1)
+    -- 14: step 15; mul0_coef = c_psi_0_0 (psi_xi0 piece 1); mul1_coef = c_psi_1_0 (psi_xi1 piece
+    -- 1); mul2_coef = c_lambda_0_0 (lx0 piece 1)
     "0000000000000000000000000",
-    -- 15: step 16; mul0_coef = c_psi_0_1 (psi_xi0 piece 0); mul1_coef = c_psi_1_1 (psi_xi1 piece 0);
-    -- mul2_coef = c_lambda_0_1 (lx0 piece 0)
+    -- 15: step 16; mul0_coef = c_psi_0_1 (psi_xi0 piece 0); mul1_coef = c_psi_1_1 (psi_xi1 piece
+    -- 0); mul2_coef = c_lambda_0_1 (lx0 piece 0)
     "0000000000000000000000000",
-    -- 16: step 17; mul0_coef = c_psi_0_1 (psi_xi0 piece 1); mul1_coef = c_psi_1_1 (psi_xi1 piece 1);
-    -- mul2_coef = c_lambda_0_1 (lx0 piece 1)
+    -- 16: step 17; mul0_coef = c_psi_0_1 (psi_xi0 piece 1); mul1_coef = c_psi_1_1 (psi_xi1 piece
+    -- 1); mul2_coef = c_lambda_0_1 (lx0 piece 1)
     "0000000000000000000000000",
     "0000000000000000000000000", -- 17: step 18
     "0000000000000000000000000", -- 18: step 19
@@ -1159,14 +1160,14 @@ architecture rtl of paper_10hz_kall is
     "0000000000000000000000000", -- 31: step 32
     "0000000000000000000000000", -- 32: step 33
     "0000000000000000000000000", -- 33: step 34
-    -- 34: step 35; mul0_coef = c_f_0_0 (fw0 piece 0); mul1_coef = c_x_i_0_0 (xw0 piece 0); mul2_coef =
-    -- c_x_i_1_0 (xw1 piece 0)
+    -- 34: step 35; mul0_coef = c_f_0_0 (fw0 piece 0); mul1_coef = c_x_i_0_0 (xw0 piece 0);
+    -- mul2_coef = c_x_i_1_0 (xw1 piece 0)
     "0000000000000000000000000",
-    -- 35: step 36; mul0_coef = c_f_0_0 (fw0 piece 1); mul1_coef = c_x_i_0_0 (xw0 piece 1); mul2_coef =
-    -- c_x_i_1_0 (xw1 piece 1)
+    -- 35: step 36; mul0_coef = c_f_0_0 (fw0 piece 1); mul1_coef = c_x_i_0_0 (xw0 piece 1);
+    -- mul2_coef = c_x_i_1_0 (xw1 piece 1)
     "0000000000000000000000000",
-    -- 36: step 37; mul0_coef = c_f_0_1 (fw0 piece 0); mul1_coef = c_x_i_0_1 (xw0 piece 0); mul2_coef =
-    -- c_x_i_1_1 (xw1 piece 0)
+    -- 36: step 37; mul0_coef = c_f_0_1 (fw0 piece 0); mul1_coef = c_x_i_0_1 (xw0 piece 0);
+    -- mul2_coef = c_x_i_1_1 (xw1 piece 0)
     "0000000000000000000000000",
     "0000000000000000000000000", -- 37: step 38
     "0000000000000000000000000", -- 38: step 39
@@ -1186,9 +1187,9 @@ architecture rtl of paper_10hz_kall is
     "0000000000000000000000000", -- 52: step 53
     "0000000000000000000000000", -- 53: step 54
     "0000000000000000000000000", -- 54: step 55
-    -- 55: step 0; mul0_coef = c_ao_2_0 (xhat2_new piece 0); mul1_coef = c_ao_3_0 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_0 (xhat0_new piece 0); mul3_coef = c_ao_1_0 (xhat1_new piece 0); mul4_coef =
-    -- c_rho (phi1_decayed piece 0); mul5_coef = c_rho (phi2_decayed piece 0)
+    -- 55: step 0; mul0_coef = c_ao_2_0 (xhat2_new piece 0); mul1_coef = c_ao_3_0 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_0 (xhat0_new piece 0); mul3_coef = c_ao_1_0 (xhat1_new piece 0);
+    -- mul4_coef = c_rho (phi1_decayed piece 0); mul5_coef = c_rho (phi2_decayed piece 0)
     "0111111101110011011001101",
     "0000000000000000000000000", -- 56: unused
     "0000000000000000000000000", -- 57: unused
@@ -1202,51 +1203,51 @@ architecture rtl of paper_10hz_kall is
   attribute rom_style of uc_rom_direct_c5 : signal is "block";
   type uc_rom_direct_c6_t is array (0 to 63) of std_logic_vector(24 downto 0);
   signal uc_rom_direct_c6 : uc_rom_direct_c6_t := (
-    -- 0: step 1; mul0_coef = c_ao_2_0 (xhat2_new piece 1); mul1_coef = c_ao_3_0 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_0 (xhat0_new piece 1); mul3_coef = c_ao_1_0 (xhat1_new piece 1); mul4_coef =
-    -- c_rho (phi1_decayed piece 1); mul5_coef = c_rho (phi2_decayed piece 1)
+    -- 0: step 1; mul0_coef = c_ao_2_0 (xhat2_new piece 1); mul1_coef = c_ao_3_0 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_0 (xhat0_new piece 1); mul3_coef = c_ao_1_0 (xhat1_new piece 1);
+    -- mul4_coef = c_rho (phi1_decayed piece 1); mul5_coef = c_rho (phi2_decayed piece 1)
     "0111111101110011011001101",
-    -- 1: step 2; mul0_coef = c_ao_2_1 (xhat2_new piece 0); mul1_coef = c_ao_3_1 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_1 (xhat0_new piece 0); mul3_coef = c_ao_1_1 (xhat1_new piece 0)
+    -- 1: step 2; mul0_coef = c_ao_2_1 (xhat2_new piece 0); mul1_coef = c_ao_3_1 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_1 (xhat0_new piece 0); mul3_coef = c_ao_1_1 (xhat1_new piece 0)
     "0000000000000000000000000",
-    -- 2: step 3; mul0_coef = c_ao_2_1 (xhat2_new piece 1); mul1_coef = c_ao_3_1 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_1 (xhat0_new piece 1); mul3_coef = c_ao_1_1 (xhat1_new piece 1)
+    -- 2: step 3; mul0_coef = c_ao_2_1 (xhat2_new piece 1); mul1_coef = c_ao_3_1 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_1 (xhat0_new piece 1); mul3_coef = c_ao_1_1 (xhat1_new piece 1)
     "0000000000000000000000000",
-    -- 3: step 4; mul0_coef = c_ao_2_2 (xhat2_new piece 0); mul1_coef = c_ao_3_2 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_2 (xhat0_new piece 0); mul3_coef = c_ao_1_2 (xhat1_new piece 0)
+    -- 3: step 4; mul0_coef = c_ao_2_2 (xhat2_new piece 0); mul1_coef = c_ao_3_2 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_2 (xhat0_new piece 0); mul3_coef = c_ao_1_2 (xhat1_new piece 0)
     "0000000000000000000000000",
-    -- 4: step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
+    -- 4: step 5; mul0_coef = c_ao_2_2 (xhat2_new piece 1); mul1_coef = c_ao_3_2 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_2 (xhat0_new piece 1); mul3_coef = c_ao_1_2 (xhat1_new piece 1)
     "0000000000000000000000000",
-    -- 5: step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
+    -- 5: step 6; mul0_coef = c_ao_2_3 (xhat2_new piece 0); mul1_coef = c_ao_3_3 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_3 (xhat0_new piece 0); mul3_coef = c_ao_1_3 (xhat1_new piece 0)
     "0000000000000000000000000",
-    -- 6: step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece 1);
-    -- mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
+    -- 6: step 7; mul0_coef = c_ao_2_3 (xhat2_new piece 1); mul1_coef = c_ao_3_3 (xhat3_new piece
+    -- 1); mul2_coef = c_ao_0_3 (xhat0_new piece 1); mul3_coef = c_ao_1_3 (xhat1_new piece 1)
     "0000000000000000000000000",
-    -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new piece 0);
-    -- mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece 0); mul4_coef =
-    -- c_plus_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
+    -- 7: step 8; mul0_coef = c_bo_u_2_0 (xhat2_new piece 0); mul1_coef = c_bo_u_3_0 (xhat3_new
+    -- piece 0); mul2_coef = c_bo_u_0_0 (xhat0_new piece 0); mul3_coef = c_bo_u_1_0 (xhat1_new piece
+    -- 0); mul4_coef = c_plus_one (one_minus_phi1 piece 0); mul5_coef = c_f_limit_0 (f_lim0 piece 0)
     "0101000111101011100001010",
-    -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new piece 0);
-    -- mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece 0); mul4_coef =
-    -- c_plus_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
+    -- 8: step 9; mul0_coef = c_bo_y_2_0 (xhat2_new piece 0); mul1_coef = c_bo_y_3_0 (xhat3_new
+    -- piece 0); mul2_coef = c_bo_y_0_0 (xhat0_new piece 0); mul3_coef = c_bo_y_1_0 (xhat1_new piece
+    -- 0); mul4_coef = c_plus_one (one_minus_phi1 piece 1); mul5_coef = c_f_limit_0 (f_lim0 piece 1)
     "0101000111101011100001010",
     "0000000000000000000000000", -- 9: step 10; mul4_coef = c_minus_one (one_minus_phi1 piece 0)
     "0000000000000000000000000", -- 10: step 11; mul4_coef = c_minus_one (one_minus_phi1 piece 1)
     "0000000000000000000000000", -- 11: step 12
     "0000000000000000000000000", -- 12: step 13
-    -- 13: step 14; mul0_coef = c_psi_0_0 (psi_xi0 piece 0); mul1_coef = c_psi_1_0 (psi_xi1 piece 0);
-    -- mul2_coef = c_lambda_0_0 (lx0 piece 0)
+    -- 13: step 14; mul0_coef = c_psi_0_0 (psi_xi0 piece 0); mul1_coef = c_psi_1_0 (psi_xi1 piece
+    -- 0); mul2_coef = c_lambda_0_0 (lx0 piece 0)
     "0000000000000000000000000",
-    -- 14: step 15; mul0_coef = c_psi_0_0 (psi_xi0 piece 1); mul1_coef = c_psi_1_0 (psi_xi1 piece 1);
-    -- mul2_coef = c_lambda_0_0 (lx0 piece 1)
+    -- 14: step 15; mul0_coef = c_psi_0_0 (psi_xi0 piece 1); mul1_coef = c_psi_1_0 (psi_xi1 piece
+    -- 1); mul2_coef = c_lambda_0_0 (lx0 piece 1)
     "0000000000000000000000000",
-    -- 15: step 16; mul0_coef = c_psi_0_1 (psi_xi0 piece 0); mul1_coef = c_psi_1_1 (psi_xi1 piece 0);
-    -- mul2_coef = c_lambda_0_1 (lx0 piece 0)
+    -- 15: step 16; mul0_coef = c_psi_0_1 (psi_xi0 piece 0); mul1_coef = c_psi_1_1 (psi_xi1 piece
+    -- 0); mul2_coef = c_lambda_0_1 (lx0 piece 0)
     "0000000000000000000000000",
-    -- 16: step 17; mul0_coef = c_psi_0_1 (psi_xi0 piece 1); mul1_coef = c_psi_1_1 (psi_xi1 piece 1);
-    -- mul2_coef = c_lambda_0_1 (lx0 piece 1)
+    -- 16: step 17; mul0_coef = c_psi_0_1 (psi_xi0 piece 1); mul1_coef = c_psi_1_1 (psi_xi1 piece
+    -- 1); mul2_coef = c_lambda_0_1 (lx0 piece 1)
     "0000000000000000000000000",
     "0000000000000000000000000", -- 17: step 18
     "0000000000000000000000000", -- 18: step 19
@@ -1267,14 +1268,14 @@ architecture rtl of paper_10hz_kall is
     "0000000000000000000000000", -- 31: step 32
     "0000000000000000000000000", -- 32: step 33
     "0000000000000000000000000", -- 33: step 34
-    -- 34: step 35; mul0_coef = c_f_0_0 (fw0 piece 0); mul1_coef = c_x_i_0_0 (xw0 piece 0); mul2_coef =
-    -- c_x_i_1_0 (xw1 piece 0)
+    -- 34: step 35; mul0_coef = c_f_0_0 (fw0 piece 0); mul1_coef = c_x_i_0_0 (xw0 piece 0);
+    -- mul2_coef = c_x_i_1_0 (xw1 piece 0)
     "0000000000000000000000000",
-    -- 35: step 36; mul0_coef = c_f_0_0 (fw0 piece 1); mul1_coef = c_x_i_0_0 (xw0 piece 1); mul2_coef =
-    -- c_x_i_1_0 (xw1 piece 1)
+    -- 35: step 36; mul0_coef = c_f_0_0 (fw0 piece 1); mul1_coef = c_x_i_0_0 (xw0 piece 1);
+    -- mul2_coef = c_x_i_1_0 (xw1 piece 1)
     "0000000000000000000000000",
-    -- 36: step 37; mul0_coef = c_f_0_1 (fw0 piece 0); mul1_coef = c_x_i_0_1 (xw0 piece 0); mul2_coef =
-    -- c_x_i_1_1 (xw1 piece 0)
+    -- 36: step 37; mul0_coef = c_f_0_1 (fw0 piece 0); mul1_coef = c_x_i_0_1 (xw0 piece 0);
+    -- mul2_coef = c_x_i_1_1 (xw1 piece 0)
     "0000000000000000000000000",
     "0000000000000000000000000", -- 37: step 38
     "0000000000000000000000000", -- 38: step 39
@@ -1294,9 +1295,9 @@ architecture rtl of paper_10hz_kall is
     "0000000000000000000000000", -- 52: step 53
     "0000000000000000000000000", -- 53: step 54
     "0000000000000000000000000", -- 54: step 55
-    -- 55: step 0; mul0_coef = c_ao_2_0 (xhat2_new piece 0); mul1_coef = c_ao_3_0 (xhat3_new piece 0);
-    -- mul2_coef = c_ao_0_0 (xhat0_new piece 0); mul3_coef = c_ao_1_0 (xhat1_new piece 0); mul4_coef =
-    -- c_rho (phi1_decayed piece 0); mul5_coef = c_rho (phi2_decayed piece 0)
+    -- 55: step 0; mul0_coef = c_ao_2_0 (xhat2_new piece 0); mul1_coef = c_ao_3_0 (xhat3_new piece
+    -- 0); mul2_coef = c_ao_0_0 (xhat0_new piece 0); mul3_coef = c_ao_1_0 (xhat1_new piece 0);
+    -- mul4_coef = c_rho (phi1_decayed piece 0); mul5_coef = c_rho (phi2_decayed piece 0)
     "0111111101110011011001101",
     "0000000000000000000000000", -- 56: unused
     "0000000000000000000000000", -- 57: unused
@@ -2599,7 +2600,8 @@ begin
       end if;
     end if;
   end process;
-  -- ---- microcode ROM read at rst ? 55 : busy ? step : strobe ? 54 : 55: its words are the next step's
+  -- ---- microcode ROM read at rst ? 55 : busy ? step : strobe ? 54 : 55: its words are the next
+  -- step's
   process (clk)
   begin
     if rising_edge(clk) then

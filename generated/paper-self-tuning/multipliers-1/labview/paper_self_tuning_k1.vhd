@@ -7,7 +7,8 @@
 -- On a clock edge with ce && sample && !busy: dac_code <= enable ? pending : offset, the pending
 -- status is shown on phi1/phi2/in_si/h_saturated/f_saturated, dac_valid is high for one enabled
 -- clock, the ADC codes are latched and busy rises. The new pending values commit when busy falls.
--- A strobe while busy is ignored and sets the sticky overrun flag; a strobe while ce is low is lost.
+-- A strobe while busy is ignored and sets the sticky overrun flag; a strobe while ce is low is
+-- lost.
 -- rst is synchronous and acts even while ce is low; otherwise ce low freezes every register.
 -- Coefficients (raw words):
 --   ao_0_0       =      9949772 <+/-25,8> (75.91073608398438)
@@ -70,19 +71,19 @@ entity paper_self_tuning_k1 is
     overrun : out std_logic; -- sticky: a strobe arrived while busy (cleared by rst)
     coef_we : in  std_logic; -- host write of coef_data to the shadow coefficient word at coef_addr
     -- host address of a 32-bit part of a coefficient word (manifest: bank)
-    coef_addr : in std_logic_vector(5 downto 0);
+    coef_addr : in  std_logic_vector(5 downto 0);
     coef_data : in  std_logic_vector(31 downto 0); -- host data: the part's bits, low bits first
     -- make the shadow set active at the next accepted strobe (atomically)
-    coef_commit : in std_logic;
+    coef_commit : in  std_logic;
     coef_pending : out std_logic; -- a commit waits for the next accepted strobe
     -- CRC-32 of the active coefficient set (updates addresses + 1 clocks after it becomes active)
     coef_id : out std_logic_vector(31 downto 0);
     -- identifies the plan and generator version this hardware was built from
     design_id : out std_logic_vector(31 downto 0);
     -- table member the host picks (members by ascending frequency, manifest: table)
-    member_select : in std_logic_vector(4 downto 0);
+    member_select : in  std_logic_vector(4 downto 0);
     -- load member_select from the table into the shadow; it is committed when the load ends
-    member_load : in std_logic;
+    member_load : in  std_logic;
     -- table member of the active set (the member count: a set the host wrote)
     member_active : out std_logic_vector(4 downto 0);
     -- sticky: member_load with member_select beyond the table (ignored; cleared by rst)
@@ -1400,10 +1401,10 @@ architecture rtl of paper_self_tuning_k1 is
   signal sel_pending : unsigned(4 downto 0) := "01110"; -- member the estimate has been nearer to
   -- samples sel_pending has been the target
   signal sel_held : unsigned(15 downto 0) := "0000000000000000";
-  -- ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's, the
-  -- ROM's output register; uc_direct: the current step's, a ROM's output register)
-  -- write codes: [5:0] mul0_pa, [11:6] mul0_pb, [17:12] mul0_sel/mul0_first/mul0_half, [20:18] dp_r0,
-  -- [23:21] dp_r1, [25:24] dp_r5, [27:26] dp_r6, [30:28] dp_r7
+  -- ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's,
+  -- the ROM's output register; uc_direct: the current step's, a ROM's output register)
+  -- write codes: [5:0] mul0_pa, [11:6] mul0_pb, [17:12] mul0_sel/mul0_first/mul0_half, [20:18]
+  -- dp_r0, [23:21] dp_r1, [25:24] dp_r5, [27:26] dp_r6, [30:28] dp_r7
   signal uc_word0 : unsigned(30 downto 0) := "0000000001001000000000001000001";
   -- uc_word0 of the next step (the ROM's output register)
   signal uc_next0 : unsigned(30 downto 0) := "0000000001001000000000001000001";
