@@ -39,26 +39,57 @@ impl std::fmt::Display for Mode {
     }
 }
 
-/// The opening segments: (mode, perturbed, length in samples of `clocks_per_sample + 1`).
-fn opening(cps: u64) -> [(Mode, bool, u64); 4] {
-    [
-        (Mode::MinSpacing, false, 20),
-        // one offset per sample, every offset twice, plus room for the ce-free sweep to finish
-        (Mode::BusyOffsets, false, 2 * cps + 4),
-        (Mode::Held, true, 10),
-        (Mode::Chaos, true, 40),
-    ]
+/// A scripted segment of the coefficient table's opening.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Script {
+    /// No script: the table's inputs are random.
+    Off,
+    /// One `member_load` per sample at busy offset k (k sweeps 0..=clocks_per_sample, the last
+    /// being the strobe clock), members in turn and two beyond the table; restarts, `ce` low
+    /// during loads, `auto_tune` toggles (selector-started loads) and a reset mid-load.
+    Selects,
+    /// After a reset, a 100 Hz sinusoid on the ADC input with `auto_tune` high (toggled off
+    /// once early): the estimate becomes valid and the selector settles on the top member
+    /// and loads it, the settling time counted to the sample.
+    Tune,
 }
 
-/// Clocks of the opening segments.
+/// Samples of the [`Script::Tune`] segment: the estimate is valid about 50 samples after the
+/// reset and the selector switches 40 (the settling time) later.
+const TUNE_SAMPLES: u64 = 140;
+/// The sinusoid of the [`Script::Tune`] segment (per sample at minimum spacing) and its amplitude
+/// in ADC codes: large enough that the Schmitt comparator's threshold shapes the estimate.
+const TUNE_HZ: f64 = 100.0;
+const TUNE_AMPLITUDE: f64 = 3000.0;
+
+/// The opening segments: (mode, perturbed, length in samples of `clocks_per_sample + 1`, script).
+/// With a coefficient table the scripted table segments come first (from power-up, before any
+/// host load, which must never overlap a table load).
+fn opening(cps: u64, table: bool) -> Vec<(Mode, bool, u64, Script)> {
+    let mut v = vec![
+        (Mode::MinSpacing, false, 20, Script::Off),
+        // one offset per sample, every offset twice, plus room for the ce-free sweep to finish
+        (Mode::BusyOffsets, false, 2 * cps + 4, Script::Off),
+        (Mode::Held, true, 10, Script::Off),
+        (Mode::Chaos, true, 40, Script::Off),
+    ];
+    if table {
+        v.insert(0, (Mode::MinSpacing, false, cps + 14, Script::Selects));
+        v.insert(1, (Mode::MinSpacing, false, TUNE_SAMPLES, Script::Tune));
+    }
+    v
+}
+
+/// Clocks of the opening segments (without a table's scripted segments).
 pub fn opening_clocks(timing: &Timing) -> u64 {
     let cps = timing.clocks_per_sample.max(1);
-    opening(cps).iter().map(|s| s.2 * (cps + 1)).sum()
+    opening(cps, false).iter().map(|s| s.2 * (cps + 1)).sum()
 }
 
 /// The default length of a clock-level run: the opening (which strobes every busy clock
 /// twice) and seven times as many clocks of random segments, enough for the rare bank and reset
 /// corners (a reset while a commit is pending, a reset with `ce` low mid-computation) to occur.
+/// A table's scripted segments (about 2.5 openings) fit in it too.
 pub fn default_clocks(timing: &Timing) -> u64 {
     8 * opening_clocks(timing)
 }
@@ -125,6 +156,18 @@ pub struct ClockStimulus {
     /// Period (clocks) and amplitude (codes) of a sine segment.
     sine_period: f64,
     sine_amplitude: f64,
+    /// The table script of this segment, its samples so far, the `since_accept` of the last
+    /// clock (a sample is counted once), and its countdowns (clocks) to a restart of the load,
+    /// a `ce`-low pair and a reset.
+    script: Script,
+    script_samples: u64,
+    script_since: u64,
+    script_restart_in: Option<u64>,
+    script_ce_in: Option<u64>,
+    script_rst_in: Option<u64>,
+    script_ce_low: u64,
+    /// The scripted `member_load` of this clock (its member).
+    script_load: Option<u32>,
 }
 
 impl ClockStimulus {
@@ -162,6 +205,14 @@ impl ClockStimulus {
             table_phase: false,
             sine_period: 1.0,
             sine_amplitude: 0.0,
+            script: Script::Off,
+            script_samples: 0,
+            script_since: u64::MAX,
+            script_restart_in: None,
+            script_ce_in: None,
+            script_rst_in: None,
+            script_ce_low: 0,
+            script_load: None,
         }
     }
 
@@ -178,6 +229,10 @@ impl ClockStimulus {
     /// The table's inputs on an enabled clock, added to the host port's.
     fn table_port(&mut self, reference: &ProtocolRef, port: &mut CoefPort) {
         if self.table_members == 0 {
+            return;
+        }
+        if self.script != Script::Off {
+            self.scripted_table_port(reference, port);
             return;
         }
         let loading = reference
@@ -221,6 +276,93 @@ impl ClockStimulus {
                 self.below(self.table_members as u64) as u32
             };
         }
+    }
+
+    /// The table's inputs in a scripted segment (the script's load and `auto_tune`; a host
+    /// write while a load runs, which is ignored, half the time).
+    fn scripted_table_port(&mut self, reference: &ProtocolRef, port: &mut CoefPort) {
+        let loading = reference
+            .bank()
+            .and_then(|b| b.table())
+            .is_some_and(|t| t.loading());
+        port.member_select = self.below(self.table_members as u64) as u32;
+        port.auto_tune = self.auto;
+        if let Some(member) = self.script_load {
+            port.member_load = true;
+            port.member_select = member;
+        }
+        if loading && !port.we && self.one_in(2) {
+            port.we = true;
+            port.addr = self.below(self.images[0].len() as u64) as u32;
+            port.data = self.rand() as u32;
+        }
+    }
+
+    /// Advances the table script by one clock (`since`: the reference's `since_accept`):
+    /// sets `auto`, the clock's load, and the script's `ce`-low clocks and reset.
+    fn script_clock(&mut self, since: u64) {
+        self.script_load = None;
+        if self.script == Script::Off {
+            return;
+        }
+        if since == 0 && self.script_since != 0 {
+            self.script_samples += 1;
+        }
+        self.script_since = since;
+        let s = self.script_samples;
+        if self.script == Script::Tune {
+            // auto_tune off for a few samples before the estimate is valid: a toggle
+            self.auto = !(10..14).contains(&s);
+            return;
+        }
+        let n = self.table_members as u64;
+        let range = 1u64 << self.select_width.min(16);
+        if s > 0 && since == s % (self.cps + 1) {
+            // members in turn (7 is prime to n + 2), two of them beyond the table
+            self.script_load = Some(((s * 7) % (n + 2)).min(range - 1) as u32);
+            if s % 4 == 1 {
+                self.script_restart_in = Some(13);
+            }
+            if s % 5 == 2 {
+                self.script_ce_in = Some(6);
+            }
+            if s == self.cps + 8 {
+                self.script_rst_in = Some(20);
+            }
+        }
+        match self.script_restart_in {
+            Some(0) => {
+                self.script_load = Some(((s * 11 + 3) % n) as u32);
+                self.script_restart_in = None;
+            }
+            Some(k) => self.script_restart_in = Some(k - 1),
+            None => {}
+        }
+        // auto_tune high two samples in nine: the selector's member differs from the last
+        // loaded one, so it starts a load of its own
+        self.auto = s % 9 == 3 || s % 9 == 4;
+    }
+
+    /// The script's `ce` low (two clocks) and reset (one clock) when their countdowns end.
+    fn script_ce_rst(&mut self) -> (bool, bool) {
+        let tick = |c: &mut Option<u64>| match *c {
+            Some(0) => {
+                *c = None;
+                true
+            }
+            Some(k) => {
+                *c = Some(k - 1);
+                false
+            }
+            None => false,
+        };
+        let rst = tick(&mut self.script_rst_in);
+        if tick(&mut self.script_ce_in) {
+            self.script_ce_low = 2;
+        }
+        let ce_low = self.script_ce_low > 0;
+        self.script_ce_low = self.script_ce_low.saturating_sub(1);
+        (ce_low, rst)
     }
 
     /// No reset on clock 0: the RTL must start in its reset state from its initial values.
@@ -369,14 +511,29 @@ impl ClockStimulus {
     }
 
     fn new_segment(&mut self) {
-        let fixed = opening(self.cps);
-        if let Some(&(mode, perturb, samples)) = fixed.get(self.segment) {
+        let fixed = opening(self.cps, self.table_members > 0);
+        self.script = Script::Off;
+        if let Some(&(mode, perturb, samples, script)) = fixed.get(self.segment) {
             self.mode = mode;
             self.perturb = perturb;
             self.segment_left = samples * (self.cps + 1);
             self.adc_kind = [AdcKind::Uniform, AdcKind::Extremes, AdcKind::Small][self.segment % 3];
             self.sweep = 0;
             self.segment += 1;
+            self.script = script;
+            self.script_samples = 0;
+            self.script_since = u64::MAX;
+            self.table_phase = script != Script::Off || self.table_phase;
+            if script == Script::Tune {
+                self.adc_kind = AdcKind::Sine;
+                self.sine_period = (self.cps + 1) as f64 * 1000.0 / TUNE_HZ;
+                self.sine_amplitude = TUNE_AMPLITUDE;
+                // from the reset state, so the estimate settles in the segment
+                self.rst_left = 1;
+            }
+            if script == Script::Off && self.auto {
+                self.auto = false;
+            }
             return;
         }
         self.segment += 1;
@@ -443,6 +600,7 @@ impl ClockStimulus {
         let busy = reference.outputs().busy;
         let since = reference.since_accept();
         let chaos = self.mode == Mode::Chaos;
+        self.script_clock(since);
         // a new ADC value every clock: only the one at the accepted strobe may matter
         let adc = (0..self.m).map(|_| self.adc_code()).collect();
         let mut sample = match self.mode {
@@ -488,17 +646,26 @@ impl ClockStimulus {
                 self.rst_left = 1 + self.below(3);
             }
         }
-        // in the opening often, later rarely (so phi can run through t0 and decay)
-        let odds = if self.segment <= opening(self.cps).len() {
+        let (script_ce_low, script_rst) = self.script_ce_rst();
+        if script_ce_low {
+            ce = false;
+        }
+        if script_rst {
+            self.rst_left = 1;
+        }
+        // in the opening often, later rarely (so phi can run through t0 and decay); none in a
+        // table script (its events are placed)
+        let odds = if self.segment <= opening(self.cps, self.table_members > 0).len() {
             40
         } else {
             400
         };
-        if self.rst_left == 0 && clock > 0 && since == 0 && self.one_in(odds) {
+        let scripted = self.script != Script::Off;
+        if !scripted && self.rst_left == 0 && clock > 0 && since == 0 && self.one_in(odds) {
             // a reset on the clock after an accepted strobe: dac_valid and busy are high
             self.rst_left = 1;
         }
-        if !self.images.is_empty() && self.rst_left == 0 && clock > 0 {
+        if !scripted && !self.images.is_empty() && self.rst_left == 0 && clock > 0 {
             // resets aimed at the bank: while a commit is pending, and in the middle of a load
             let pending = reference.bank().is_some_and(|b| b.pending());
             let table_loading = reference

@@ -39,6 +39,37 @@ pub struct ClockInputs {
     pub coef: CoefPort,
 }
 
+impl ClockInputs {
+    /// The value this clock drives on input port `name` (None: no input of that name). This is
+    /// the one map from the stimulus to port names: the replay testbenches list the design's
+    /// inputs from its interface and take each one's value here, so a port the stimulus does
+    /// not know is refused by name rather than left undriven.
+    pub fn port_value(&self, name: &str) -> Option<i64> {
+        let c = &self.coef;
+        Some(match name {
+            "rst" => i64::from(self.rst),
+            "ce" => i64::from(self.ce),
+            "sample" => i64::from(self.sample),
+            "enable" => i64::from(self.enable),
+            "adc_code" if self.adc.len() == 1 => self.adc[0],
+            "coef_we" => i64::from(c.we),
+            "coef_addr" => i64::from(c.addr),
+            "coef_data" => i64::from(c.data),
+            "coef_commit" => i64::from(c.commit),
+            "member_select" => i64::from(c.member_select),
+            "member_load" => i64::from(c.member_load),
+            "auto_tune" => i64::from(c.auto_tune),
+            _ => {
+                let ch: usize = name.strip_prefix("adc_code_")?.parse().ok()?;
+                if self.adc.len() < 2 {
+                    return None;
+                }
+                *self.adc.get(ch)?
+            }
+        })
+    }
+}
+
 /// The host port of the coefficient bank on one clock.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct CoefPort {

@@ -9,7 +9,6 @@
 //! takes the same inputs in-process through [`crate::rtl::RtlPorts`].
 
 use crate::error::{Result, TbError};
-use crate::protocol::Timing;
 use crate::rtl::RtlDesign;
 use crate::vectors::{VectorPort, Vectors};
 use avc_design::spec::IoSpec;
@@ -72,37 +71,13 @@ pub struct SimRun<'a> {
 /// compares every output on every clock with the reference; `work` is a scratch directory.
 pub fn run(simulator: Simulator, r: &SimRun, work: &Path) -> Result<SimReport> {
     let g = r.generated;
-    let timing = Timing::of_generated(g, r.plan);
-    let ports = g.ir().interface.ports();
-    let width = |n: &str| ports.iter().find(|p| p.name == n).map(|p| p.width);
-    let vectors = Vectors::record(
-        r.plan,
-        r.io,
-        timing,
-        r.seed,
-        r.clocks,
-        r.images.clone(),
-        &width,
-    )?;
-    if let Some(p) = ports.iter().find(|p| {
-        p.name != "clk"
-            && !vectors
-                .inputs
-                .iter()
-                .chain(&vectors.outputs)
-                .any(|v| v.name == p.name)
-    }) {
-        return Err(TbError::Behaviour(format!(
-            "port `{}` of `{}` is not in the clock-level vectors",
-            p.name,
-            g.ir().interface.module
-        )));
-    }
+    let vectors = Vectors::record(g, r.plan, r.io, r.seed, r.clocks, r.images.clone())?;
     let top = g.ir().interface.module.clone();
     match simulator {
         Simulator::Verilator => {
             let text = r.hdl.as_deref().unwrap_or(g.verilog());
-            let design = RtlDesign::new(text, crate::rtl::interface_of(g), r.plan, r.io)?;
+            let mut design = RtlDesign::new(text, crate::rtl::interface_of(g), r.plan, r.io)?;
+            design.set_table(crate::rtl::table_of(g));
             verilator(&design, &vectors)
         }
         Simulator::Ghdl => {
@@ -257,18 +232,32 @@ fn mismatch_at(clock: String, port: &VectorPort, got: i64, want: i64) -> String 
     )
 }
 
-/// The same vectors through the Verilator build, no reset first.
+/// The same vectors through the Verilator build, no reset first: the stimulus's inputs applied
+/// in-process, every output of the vector file compared by name.
 fn verilator(design: &RtlDesign, v: &Vectors) -> Result<SimReport> {
     let t = Instant::now();
     let mut rtl = design.instantiate()?;
-    let bank = v.inputs.iter().any(|p| p.name == "coef_we");
+    let mut seen = rtl.clock_outputs()?;
+    // each vector output's position in the Verilator build's list
+    let names: Vec<String> = seen.ports().into_iter().map(|(n, _)| n).collect();
+    let at = v
+        .outputs
+        .iter()
+        .map(|p| {
+            names.iter().position(|n| *n == p.name).ok_or_else(|| {
+                TbError::Behaviour(format!(
+                    "verilator: the build does not read output port `{}`",
+                    p.name
+                ))
+            })
+        })
+        .collect::<Result<Vec<usize>>>()?;
     let compare = |clock: String, seen: &crate::protocol::ClockOutputs, want: &[i64]| {
         let got: Vec<i64> = seen.ports().into_iter().map(|(_, x)| x).collect();
         (0..want.len())
-            .find(|&k| got[k] != want[k])
-            .map(|k| mismatch_at(clock, &v.outputs[k], got[k], want[k]))
+            .find(|&k| got[at[k]] != want[k])
+            .map(|k| mismatch_at(clock, &v.outputs[k], got[at[k]], want[k]))
     };
-    let mut seen = rtl.clock_outputs()?;
     let report = |clocks: u64, mismatch| SimReport {
         simulator: Simulator::Verilator,
         clocks,
@@ -278,28 +267,8 @@ fn verilator(design: &RtlDesign, v: &Vectors) -> Result<SimReport> {
     if let Some(m) = compare("power-up".into(), &seen, &v.power_up) {
         return Ok(report(0, Some(m)));
     }
-    let m = design.plan().m;
-    for (k, (inputs, want)) in v.clocks.iter().enumerate() {
-        let inp = crate::protocol::ClockInputs {
-            rst: inputs[0] != 0,
-            ce: inputs[1] != 0,
-            sample: inputs[2] != 0,
-            enable: inputs[3] != 0,
-            adc: inputs[4..4 + m].to_vec(),
-            coef: if bank {
-                let c = &inputs[4 + m..];
-                crate::protocol::CoefPort {
-                    we: c[0] != 0,
-                    addr: c[1] as u32,
-                    data: c[2] as u32,
-                    commit: c[3] != 0,
-                    ..Default::default()
-                }
-            } else {
-                crate::protocol::CoefPort::default()
-            },
-        };
-        rtl.clock(&inp)?;
+    for (k, (inputs, (_, want))) in v.applied.iter().zip(&v.clocks).enumerate() {
+        rtl.clock(inputs)?;
         rtl.clock_outputs_into(&mut seen)?;
         if let Some(m) = compare(k.to_string(), &seen, want) {
             return Ok(report(k as u64, Some(m)));

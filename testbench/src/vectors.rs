@@ -32,46 +32,8 @@ pub struct Vectors {
     pub power_up: Vec<i64>,
     /// Per clock: (input values, expected outputs after its edge).
     pub clocks: Vec<(Vec<i64>, Vec<i64>)>,
-}
-
-/// The input values of one clock, in the order of [`input_names`].
-pub fn input_values(inp: &ClockInputs, bank: bool) -> Vec<i64> {
-    let mut v = vec![
-        i64::from(inp.rst),
-        i64::from(inp.ce),
-        i64::from(inp.sample),
-        i64::from(inp.enable),
-    ];
-    v.extend(inp.adc.iter().copied());
-    if bank {
-        let c = inp.coef;
-        v.extend([
-            i64::from(c.we),
-            i64::from(c.addr),
-            i64::from(c.data),
-            i64::from(c.commit),
-        ]);
-    }
-    v
-}
-
-/// The input port names, in the order of [`input_values`].
-pub fn input_names(m: usize, bank: bool) -> Vec<String> {
-    let mut v: Vec<String> = ["rst", "ce", "sample", "enable"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    for c in 0..m {
-        v.push(if m == 1 {
-            "adc_code".into()
-        } else {
-            format!("adc_code_{c}")
-        });
-    }
-    if bank {
-        v.extend(["coef_we", "coef_addr", "coef_data", "coef_commit"].map(String::from));
-    }
-    v
+    /// Per clock: the inputs as the stimulus made them (what an in-process simulator applies).
+    pub applied: Vec<ClockInputs>,
 }
 
 fn values(out: &ClockOutputs) -> Vec<i64> {
@@ -80,52 +42,114 @@ fn values(out: &ClockOutputs) -> Vec<i64> {
 
 impl Vectors {
     /// `clocks` clocks of the seeded stimulus through the reference, starting without a reset;
-    /// `images` (host images of proven sets) drive the bank port when the design has a bank.
-    /// `widths` gives each port's width by name (the generated interface).
+    /// `images` (host images of proven sets) drive the bank port when the design has a bank,
+    /// and a design with a coefficient table gets its loads, selects and `auto_tune` as the
+    /// Verilator lock-step does. The ports are the generated interface's, every one of them:
+    /// inputs take their values from [`ClockInputs::port_value`], outputs from
+    /// [`ClockOutputs::ports`], and a port either does not know is an error that names it.
     pub fn record(
+        g: &hdl_gen::Generated,
         plan: &Plan,
         io: &IoSpec,
-        timing: Timing,
         seed: u64,
         clocks: u64,
         images: Vec<Vec<u32>>,
-        widths: &dyn Fn(&str) -> Option<u32>,
     ) -> Result<Vectors> {
+        let timing = Timing::of_generated(g, plan);
+        let interface = &g.ir().interface;
+        let ports = interface.ports();
+        let widths = |n: &str| ports.iter().find(|p| p.name == n).map(|p| p.width);
         let bank = timing.bank_design_id.is_some();
-        let mut reference = ProtocolRef::new(plan, io, timing);
-        let address_width = widths("coef_addr").unwrap_or(1);
+        let table = crate::rtl::table_of(g);
+        let mut reference = ProtocolRef::with_table(
+            fixed_model::FixedModel::new(plan, io),
+            timing,
+            table.as_ref(),
+        )?;
         let images = if bank { images } else { Vec::new() };
         let mut stim = ClockStimulus::new(seed, plan.m, plan.adc_min, plan.adc_max, &timing)
-            .with_bank(images, address_width)
+            .with_bank(images, widths("coef_addr").unwrap_or(1))
+            .with_table(
+                table.as_ref().map_or(0, |t| t.members.len() as u32),
+                widths("member_select").unwrap_or(0),
+            )
             .without_first_reset();
-        let port = |name: String| -> Result<VectorPort> {
-            let width = widths(&name).ok_or_else(|| {
-                TbError::Behaviour(format!("the design has no port `{name}` the vectors drive"))
-            })?;
-            Ok(VectorPort { name, width })
+        let missing = |what: &str, name: &str| {
+            TbError::Behaviour(format!(
+                "{what} port `{name}` of `{}` has no value in the clock-level {}",
+                interface.module,
+                if what == "input" {
+                    "stimulus"
+                } else {
+                    "reference"
+                }
+            ))
         };
-        let inputs = input_names(plan.m, bank)
-            .into_iter()
-            .map(port)
-            .collect::<Result<Vec<_>>>()?;
-        let outputs = reference
+        let probe = stim.clone().next(&reference);
+        let mut inputs = Vec::new();
+        let mut outputs = Vec::new();
+        let reference_ports: Vec<String> = reference
             .outputs()
             .ports()
             .into_iter()
-            .map(|(n, _)| port(n))
-            .collect::<Result<Vec<_>>>()?;
-        let power_up = values(reference.outputs());
+            .map(|(n, _)| n)
+            .collect();
+        // each output's position in the reference's list
+        let mut at = Vec::new();
+        for p in ports.iter().filter(|p| p.name != "clk") {
+            let port = VectorPort {
+                name: p.name.clone(),
+                width: p.width,
+            };
+            match p.dir {
+                hdl_gen::interface::Dir::Input => {
+                    probe
+                        .port_value(&p.name)
+                        .ok_or_else(|| missing("input", &p.name))?;
+                    inputs.push(port);
+                }
+                hdl_gen::interface::Dir::Output => {
+                    let k = reference_ports
+                        .iter()
+                        .position(|n| *n == p.name)
+                        .ok_or_else(|| missing("output", &p.name))?;
+                    at.push(k);
+                    outputs.push(port);
+                }
+            }
+        }
+        if let Some(n) = reference_ports
+            .iter()
+            .find(|n| !outputs.iter().any(|p| p.name == **n))
+        {
+            return Err(TbError::Behaviour(format!(
+                "the clock-level reference shows `{n}`, which `{}` has no port for",
+                interface.module
+            )));
+        }
+        let pick = |out: &ClockOutputs| -> Vec<i64> {
+            let all = values(out);
+            at.iter().map(|&k| all[k]).collect()
+        };
+        let power_up = pick(reference.outputs());
         let mut rows = Vec::with_capacity(clocks as usize);
+        let mut applied = Vec::with_capacity(clocks as usize);
         for _ in 0..clocks {
             let inp = stim.next(&reference);
             reference.clock(&inp)?;
-            rows.push((input_values(&inp, bank), values(reference.outputs())));
+            let row = inputs
+                .iter()
+                .map(|p| inp.port_value(&p.name).unwrap_or(0))
+                .collect();
+            rows.push((row, pick(reference.outputs())));
+            applied.push(inp);
         }
         Ok(Vectors {
             inputs,
             outputs,
             power_up,
             clocks: rows,
+            applied,
         })
     }
 

@@ -333,14 +333,10 @@ fn table_subject() -> Subject {
         .map(|m| bank::image(&layout, &bank::raw_words(&m.plan)))
         .collect();
     let timing = Timing::of_generated(&g, &hw);
-    // 8x verify's default clock-level length: the table's loads, selects beyond the table and
-    // auto_tune switches are rare events of the stimulus (verify's default length reaches
-    // only some of these mutants)
-    let mut cfg = config(timing, closed_loop(&spec), members, None);
-    cfg.clocks *= 8;
+    // verify's default length: the stimulus's table opening places every table event
     Subject {
         name: "paper_self_tuning",
-        cfg,
+        cfg: config(timing, closed_loop(&spec), members, None),
         g,
         plan: hw,
         io: spec.io,
@@ -401,6 +397,28 @@ fn table_edits() -> Vec<Edit> {
         m("estimate valid one half period early", "self-tuning", |v| {
             once(v, "zc_seen_next > 4'd8", "zc_seen_next > 4'd7")
         }),
+        m(
+            "selector settles one sample late (41, not 40)",
+            "self-tuning",
+            |v| {
+                once(
+                    v,
+                    "if (sel_held1 >= 16'd40) begin",
+                    "if (sel_held1 >= 16'd41) begin",
+                )
+            },
+        ),
+        m(
+            "member_invalid not sticky (a valid load clears it)",
+            "table select",
+            |v| {
+                once(
+                v,
+                "                if (member_select < 5'd25) begin\n                    tab_run <= 1'b1;",
+                "                if (member_select < 5'd25) begin\n                    member_invalid <= 1'b0;\n                    tab_run <= 1'b1;",
+            )
+            },
+        ),
     ]
 }
 
@@ -550,7 +568,7 @@ fn every_mutant_of_the_default_design_is_caught_or_equivalent() {
 
 #[test]
 fn every_mutant_of_the_table_design_is_caught_or_equivalent() {
-    run_suite(&table_subject(), table_edits(), 9);
+    run_suite(&table_subject(), table_edits(), 11);
 }
 
 #[test]
