@@ -80,6 +80,18 @@ fn print_report(flow: &Flow, rep: &VerifyReport, cfg: &VerifyConfig, seconds: f6
                 }
             );
         }
+        if flow.generated.ir().table.is_some() {
+            outln!(
+                "  clock-level table: {} member loads ({} while busy, {} restarting a load, {} beyond the table), {} clocks with auto_tune high, {} loads the selector started, {} member changes",
+                v.member_loads,
+                v.member_loads_while_busy,
+                v.member_load_restarts,
+                v.invalid_selects,
+                v.auto_tune_clocks,
+                v.auto_loads,
+                v.member_changes
+            );
+        }
     }
     if let Some(s) = &rep.sample {
         outln!(
@@ -149,7 +161,7 @@ pub fn verify_on(
         flow,
         simulator,
         seed,
-        clocks.unwrap_or(avc_flow::verify_sim::SIMULATOR_CLOCKS),
+        clocks.unwrap_or_else(|| avc_flow::verify_sim::simulator_clocks(flow)),
     )?;
     let what = match simulator {
         testbench::simulators::Simulator::Ghdl => "generated VHDL, natively",

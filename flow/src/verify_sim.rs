@@ -7,6 +7,17 @@ use crate::flow::Flow;
 /// default design, Icarus about 13,000, measured unloaded): the first stimulus segments and a bank load.
 pub const SIMULATOR_CLOCKS: u64 = 20_000;
 
+/// Clocks `verify --simulator` compares unless `--clocks` says: [`SIMULATOR_CLOCKS`], or for a
+/// design with a coefficient table its scripted table opening (loads at every busy offset,
+/// selects beyond the table, `auto_tune` toggles, the estimator settling) and 1,000 clocks more.
+pub fn simulator_clocks(flow: &Flow) -> u64 {
+    if flow.generated.ir().table.is_none() {
+        return SIMULATOR_CLOCKS;
+    }
+    let timing = testbench::protocol::Timing::of_generated(&flow.generated, &flow.plan);
+    SIMULATOR_CLOCKS.max(testbench::lockstep_clock::table_opening_clocks(&timing) + 1_000)
+}
+
 /// The clock-level vectors of the reference replayed on `simulator` against the generated design
 /// (the run `verify --simulator` and the report's agreement row share).
 pub fn run_on(

@@ -86,6 +86,16 @@ pub fn opening_clocks(timing: &Timing) -> u64 {
     opening(cps, false).iter().map(|s| s.2 * (cps + 1)).sum()
 }
 
+/// Clocks of a table's scripted segments (they open the run of a design with a table).
+pub fn table_opening_clocks(timing: &Timing) -> u64 {
+    let cps = timing.clocks_per_sample.max(1);
+    opening(cps, true)
+        .iter()
+        .filter(|s| s.3 != Script::Off)
+        .map(|s| s.2 * (cps + 1))
+        .sum()
+}
+
 /// The default length of a clock-level run: the opening (which strobes every busy clock
 /// twice) and seven times as many clocks of random segments, enough for the rare bank and reset
 /// corners (a reset while a commit is pending, a reset with `ce` low mid-computation) to occur.

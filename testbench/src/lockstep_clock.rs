@@ -10,7 +10,9 @@ use crate::rtl::RtlDesign;
 use std::collections::VecDeque;
 use std::time::Instant;
 
-pub use crate::clock_stimulus::{default_clocks, opening_clocks, ClockStimulus, Mode};
+pub use crate::clock_stimulus::{
+    default_clocks, opening_clocks, table_opening_clocks, ClockStimulus, Mode,
+};
 
 /// The bank's shadow and active registers, read every clock through the simulator and compared
 /// with the reference's words (so a write or a commit that goes wrong shows on the clock it does,

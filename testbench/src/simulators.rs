@@ -5,7 +5,8 @@
 //! `clk`, and 1 ns later compares every output with the expected bits, from power-up on (no
 //! reset is driven first: power-up is the reset state). A difference, an `x`/`z` (Icarus) or a
 //! `U`/`X` (GHDL) on any output stops the run with the clock and the port; a GHDL metavalue
-//! warning (numeric_std's "metavalue detected") anywhere in the run is a failure too. Verilator
+//! warning (numeric_std's "metavalue detected") anywhere after time 0 is a failure too (at time
+//! 0 the concurrent assignments run once before their inputs settle). Verilator
 //! takes the same inputs in-process through [`crate::rtl::RtlPorts`].
 
 use crate::error::{Result, TbError};
@@ -206,7 +207,16 @@ fn ghdl(top: &str, work: &Path, v: &Vectors) -> Result<SimReport> {
         checked("ghdl", &["-a", std[0], &file], work, "ghdl")?;
     }
     checked("ghdl", &["-e", std[0], "tb"], work, "ghdl")?;
-    let (_, text) = tool("ghdl", &["-r", std[0], "tb"], work, "ghdl")?;
+    // numeric_std's asserts are off at time 0 only: there every concurrent assignment is
+    // evaluated once before its inputs have settled (a comparison of a combinational word then
+    // reads 'U'); a register without an initial value still shows as 'U' on the power-up check
+    // at 1 ns, and a metavalue at any later time still fails the run.
+    let (_, text) = tool(
+        "ghdl",
+        &["-r", std[0], "tb", "--ieee-asserts=disable-at-0"],
+        work,
+        "ghdl",
+    )?;
     verdict(Simulator::Ghdl, &text, t.elapsed().as_secs_f64(), v)
 }
 

@@ -47,6 +47,27 @@ fn bank_design() -> Case {
     (g, hw, spec.io.clone(), images)
 }
 
+/// The table design of `examples/paper-self-tuning.toml` with its members' host images.
+fn table_design() -> Case {
+    let spec = example("paper-self-tuning");
+    let fp = avc_plan::family::plan_spec(&spec).expect("family plan");
+    let table = avc_plan::table::table_plan(&spec, &fp)
+        .expect("table plan")
+        .expect("a table");
+    let hw = fp.hardware().clone();
+    let mut hws = spec.hardware.clone();
+    hws.coefficient_bank = Some(spec.coefficient_bank());
+    let g = hdl_gen::generate_with(&hw, &hws, spec.sample_period_clocks(), Some(&table))
+        .expect("generates");
+    let layout = bank::layout(&hw);
+    let images = fp
+        .members
+        .iter()
+        .map(|m| bank::image(&layout, &bank::raw_words(&m.plan)))
+        .collect();
+    (g, hw, spec.io.clone(), images)
+}
+
 fn work(name: &str, sim: Simulator) -> std::path::PathBuf {
     std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("sim-{name}-{}", sim.name()))
 }
@@ -65,10 +86,10 @@ fn run_case(sim: Simulator, d: &Case, clocks: u64, hdl: Option<String>, name: &s
     run(sim, &r, &work(name, sim)).unwrap_or_else(|e| panic!("{name} under {}: {e}", sim.name()))
 }
 
-fn all_three(name: &str, d: Case) {
+fn all_three(name: &str, d: Case, clocks: u64) {
     for sim in [Simulator::Verilator, Simulator::Ghdl, Simulator::Icarus] {
         let t = Instant::now();
-        let r = run_case(sim, &d, CLOCKS, None, name);
+        let r = run_case(sim, &d, clocks, None, name);
         println!(
             "{name}: {} compared {} clocks from power-up without reset in {:.2} s ({:.2} s with the build)",
             sim.name(),
@@ -79,18 +100,77 @@ fn all_three(name: &str, d: Case) {
         if let Some(m) = &r.mismatch {
             panic!("{name}: {m}");
         }
-        assert_eq!(r.clocks, CLOCKS);
+        assert_eq!(r.clocks, clocks);
     }
 }
 
 #[test]
 fn the_paper_design_agrees_on_three_simulators() {
-    all_three("paper_10hz_k1", paper());
+    all_three("paper_10hz_k1", paper(), CLOCKS);
 }
 
 #[test]
 fn the_bank_design_agrees_on_three_simulators() {
-    all_three("paper_frequency_steps_k1", bank_design());
+    all_three("paper_frequency_steps_k1", bank_design(), CLOCKS);
+}
+
+/// Every table input (member_select, member_load, auto_tune, the host port) driven and every
+/// output compared, the frequency estimate and member_active included, on all three.
+#[test]
+fn the_table_design_agrees_on_three_simulators() {
+    let d = table_design();
+    let (g, _, _, _) = &d;
+    let inputs: Vec<String> = g
+        .ir()
+        .interface
+        .ports()
+        .into_iter()
+        .filter(|p| p.dir == hdl_gen::interface::Dir::Input)
+        .map(|p| p.name)
+        .collect();
+    for p in [
+        "member_select",
+        "member_load",
+        "auto_tune",
+        "coef_we",
+        "coef_commit",
+    ] {
+        assert!(inputs.iter().any(|n| n == p), "{p} in {inputs:?}");
+    }
+    // the scripted table opening (member loads at every busy offset, selects beyond the table,
+    // auto_tune toggles, the estimator settling on a sinusoid) and a little more
+    let timing = testbench::protocol::Timing::of_generated(g, &d.1);
+    let clocks = testbench::lockstep_clock::table_opening_clocks(&timing) + 1_000;
+    all_three("paper_self_tuning_k1", d, clocks);
+}
+
+/// A table fault (member_invalid cleared by a valid load, not sticky) fails under GHDL and
+/// Icarus (the mutation suite has it under Verilator).
+#[test]
+fn each_runner_catches_a_table_fault() {
+    let d = table_design();
+    let (g, _, _, _) = &d;
+    let v = g.verilog().replacen(
+        "                if (member_select < 5'd25) begin\n                    tab_run <= 1'b1;",
+        "                if (member_select < 5'd25) begin\n                    member_invalid <= 1'b0;\n                    tab_run <= 1'b1;",
+        1,
+    );
+    let vhdl = g.vhdl().replacen(
+        "          if vh_is1(vh_b2u(unsigned(member_select) < unsigned'(\"11001\"))) then\n",
+        "          if vh_is1(vh_b2u(unsigned(member_select) < unsigned'(\"11001\"))) then\n            member_invalid_q <= unsigned'(\"0\");\n",
+        1,
+    );
+    assert_ne!(v, g.verilog(), "the Verilog mutation site is gone");
+    assert_ne!(vhdl, g.vhdl(), "the VHDL mutation site is gone");
+    for (sim, text) in [(Simulator::Icarus, v), (Simulator::Ghdl, vhdl)] {
+        let t = Instant::now();
+        let r = run_case(sim, &d, 6_000, Some(text), "table_mutant");
+        let m = r
+            .mismatch
+            .unwrap_or_else(|| panic!("{} missed member_invalid not sticky", sim.name()));
+        assert!(m.contains("member_invalid"), "{}: {m}", sim.name());
+        println!("{m} ({:.1} s)", t.elapsed().as_secs_f64());
+    }
 }
 
 /// The runners catch what they are for: a wrong power-up value (caught before any edge, where
