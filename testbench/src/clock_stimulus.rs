@@ -45,8 +45,9 @@ enum Script {
     /// No script: the table's inputs are random.
     Off,
     /// One `member_load` per sample at busy offset k (k sweeps 0..=clocks_per_sample, the last
-    /// being the strobe clock), members in turn and two beyond the table; restarts, `ce` low
-    /// during loads, `auto_tune` toggles (selector-started loads) and a reset mid-load.
+    /// being the strobe clock), every member in turn; restarts of the load 13 clocks later
+    /// (every other one beyond the table), `ce` low during loads, `auto_tune` toggles
+    /// (selector-started loads) and a reset mid-load.
     Selects,
     /// After a reset, a 100 Hz sinusoid on the ADC input with `auto_tune` high (toggled off
     /// once early): the estimate becomes valid and the selector settles on the top member
@@ -328,8 +329,9 @@ impl ClockStimulus {
         let n = self.table_members as u64;
         let range = 1u64 << self.select_width.min(16);
         if s > 0 && since == s % (self.cps + 1) {
-            // members in turn (7 is prime to n + 2), two of them beyond the table
-            self.script_load = Some(((s * 7) % (n + 2)).min(range - 1) as u32);
+            // every member in turn (7 is prime to the member count unless it divides it)
+            let step = if n % 7 == 0 { 1 } else { 7 };
+            self.script_load = Some(((s * step) % n) as u32);
             if s % 4 == 1 {
                 self.script_restart_in = Some(13);
             }
@@ -342,7 +344,13 @@ impl ClockStimulus {
         }
         match self.script_restart_in {
             Some(0) => {
-                self.script_load = Some(((s * 11 + 3) % n) as u32);
+                // every other restart selects beyond the table (ignored, flagged)
+                let member = if s % 8 == 5 {
+                    (n + (s / 8) % 2).min(range - 1)
+                } else {
+                    (s * 11 + 3) % n
+                };
+                self.script_load = Some(member as u32);
                 self.script_restart_in = None;
             }
             Some(k) => self.script_restart_in = Some(k - 1),

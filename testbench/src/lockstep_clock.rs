@@ -87,6 +87,13 @@ pub struct Coverage {
     pub auto_tune_clocks: u64,
     pub auto_loads: u64,
     pub member_changes: u64,
+    /// Valid `member_load`s per enabled edge since the last accepted strobe (0..=clocks_per_sample,
+    /// the last being the strobe clock or later), `ce`-low clocks and resets while a load runs,
+    /// and loads the selector started while the estimate was valid (it had settled).
+    pub member_load_offsets: Vec<u64>,
+    pub ce_low_while_loading: u64,
+    pub resets_while_loading: u64,
+    pub settled_auto_loads: u64,
 }
 
 impl Coverage {
@@ -261,6 +268,7 @@ fn table_coverage(
     reference: &ProtocolRef,
     inp: &ClockInputs,
     busy: bool,
+    since: u64,
 ) {
     let after = reference
         .bank()
@@ -269,10 +277,21 @@ fn table_coverage(
     let (Some((was_loading, was_member)), Some((loading, member, n))) = (before, after) else {
         return;
     };
-    if !inp.ce || inp.rst {
+    if inp.rst || !inp.ce {
+        cov.resets_while_loading += u64::from(inp.rst && was_loading);
+        cov.ce_low_while_loading += u64::from(!inp.rst && was_loading);
         return;
     }
     let c = inp.coef;
+    if c.member_load && (c.member_select as usize) < n {
+        let slots = cov.member_load_offsets.len();
+        if let Some(slot) = cov
+            .member_load_offsets
+            .get_mut((since as usize).min(slots - 1))
+        {
+            *slot += 1;
+        }
+    }
     if c.member_load {
         cov.member_loads += 1;
         cov.member_loads_while_busy += u64::from(busy);
@@ -280,7 +299,13 @@ fn table_coverage(
         cov.invalid_selects += u64::from(c.member_select as usize >= n);
     }
     cov.auto_tune_clocks += u64::from(c.auto_tune);
-    cov.auto_loads += u64::from(!c.member_load && !was_loading && loading);
+    let auto_load = !c.member_load && !was_loading && loading;
+    cov.auto_loads += u64::from(auto_load);
+    let estimate = reference
+        .bank()
+        .and_then(|b| b.table())
+        .map_or(0, |t| t.estimate());
+    cov.settled_auto_loads += u64::from(auto_load && estimate != 0);
     cov.member_changes += u64::from(member != was_member);
 }
 
@@ -316,6 +341,7 @@ pub fn run_with(design: &RtlDesign, timing: Timing, opts: &ClockOptions) -> Resu
     let mut internals = vec![0i64; rtl.sim().internal_signals().len()];
     let mut cov = Coverage {
         busy_offsets: vec![0; timing.clocks_per_sample as usize],
+        member_load_offsets: vec![0; timing.clocks_per_sample as usize + 1],
         ..Coverage::default()
     };
     let mut history: VecDeque<(u64, ClockInputs, String)> = VecDeque::with_capacity(HISTORY + 1);
@@ -344,7 +370,7 @@ pub fn run_with(design: &RtlDesign, timing: Timing, opts: &ClockOptions) -> Resu
         if !inp.ce && !inp.rst {
             cov.frozen_writes += u64::from(inp.coef.we);
         }
-        table_coverage(&mut cov, table_before, &reference, &inp, busy);
+        table_coverage(&mut cov, table_before, &reference, &inp, busy, since);
         if inp.rst && pending_before {
             cov.resets_while_pending += 1;
         }

@@ -76,6 +76,40 @@ fn clock_lockstep(vhdl: bool, clocks: u64) {
     assert!(c.sets_applied >= 10 && c.commits_while_busy >= 5, "{c:?}");
 }
 
+/// verify's default length reaches every table event class in its scripted opening: a valid
+/// member_load at every busy offset and on the strobe clock, restarts, selects beyond the table,
+/// ce low and a reset while a load runs, auto_tune toggles, loads the selector started, one of
+/// them after the estimate settled.
+#[test]
+fn the_default_length_reaches_every_table_event() {
+    let (rtl, images, timing) = table_design(false);
+    let clocks = testbench::check::default_clocks(&timing);
+    let t = std::time::Instant::now();
+    let r = lockstep_clock::run_with_bank(&rtl, timing, 1, clocks, images).expect("runs");
+    if let Some(m) = &r.mismatch {
+        panic!("{m}");
+    }
+    let c = &r.coverage;
+    println!(
+        "{clocks} clocks in {:.1} s: {c:?}",
+        t.elapsed().as_secs_f64()
+    );
+    let missing: Vec<usize> = (0..c.member_load_offsets.len())
+        .filter(|&k| c.member_load_offsets[k] == 0)
+        .collect();
+    assert!(missing.is_empty(), "no member_load at offsets {missing:?}");
+    assert!(
+        c.member_load_restarts >= 10 && c.invalid_selects >= 2,
+        "{c:?}"
+    );
+    assert!(
+        c.ce_low_while_loading >= 10 && c.resets_while_loading >= 1,
+        "{c:?}"
+    );
+    assert!(c.auto_loads >= 5 && c.settled_auto_loads >= 1, "{c:?}");
+    assert!(c.auto_tune_clocks > 0 && c.member_changes >= 20, "{c:?}");
+}
+
 #[test]
 fn the_verilog_table_follows_the_reference_on_every_clock() {
     clock_lockstep(false, 2_000_000);
