@@ -330,7 +330,7 @@ impl ClockStimulus {
         let range = 1u64 << self.select_width.min(16);
         if s > 0 && since == s % (self.cps + 1) {
             // every member in turn (7 is prime to the member count unless it divides it)
-            let step = if n % 7 == 0 { 1 } else { 7 };
+            let step = if n.is_multiple_of(7) { 1 } else { 7 };
             self.script_load = Some(((s * step) % n) as u32);
             if s % 4 == 1 {
                 self.script_restart_in = Some(13);

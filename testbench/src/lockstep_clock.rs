@@ -132,11 +132,11 @@ impl std::fmt::Display for ClockMismatch {
         writeln!(f, "  reference: {:?}", self.reference_outputs)?;
         writeln!(
             f,
-            "  inputs of the last clocks (clock: rst ce sample enable adc [coef we addr data commit] -> edge):"
+            "  inputs of the last clocks (clock: rst ce sample enable adc [coef we addr data commit] {{load select auto}} -> edge):"
         )?;
         for (k, i, e) in &self.history {
             let c = i.coef;
-            let coef = if c.we || c.commit {
+            let mut coef = if c.we || c.commit {
                 format!(
                     " [{} {} {:#x} {}]",
                     u8::from(c.we),
@@ -147,6 +147,14 @@ impl std::fmt::Display for ClockMismatch {
             } else {
                 String::new()
             };
+            if c.member_load || c.auto_tune {
+                coef.push_str(&format!(
+                    " {{load {} select {} auto {}}}",
+                    u8::from(c.member_load),
+                    c.member_select,
+                    u8::from(c.auto_tune)
+                ));
+            }
             writeln!(
                 f,
                 "    {k}: {} {} {} {} {:?}{coef} -> {e}",

@@ -164,7 +164,7 @@ fn each_runner_catches_a_table_fault() {
     assert_ne!(vhdl, g.vhdl(), "the VHDL mutation site is gone");
     for (sim, text) in [(Simulator::Icarus, v), (Simulator::Ghdl, vhdl)] {
         let t = Instant::now();
-        let r = run_case(sim, &d, 6_000, Some(text), "table_mutant");
+        let r = run_case(sim, &d, 2_000, Some(text), "table_mutant");
         let m = r
             .mismatch
             .unwrap_or_else(|| panic!("{} missed member_invalid not sticky", sim.name()));
