@@ -1,4 +1,4 @@
-//! Mutation suite: single-point faults in the generated Verilog of the default design and of the bank design, each run through `check::prepare` and `check::verify_design` (the code `avc-hdl verify --rtl` runs) and each caught, or argued equivalent here.
+//! Mutation suite: single-point faults in the generated Verilog of the default design, the bank design and the table design, each run through `check::prepare` and `check::verify_design` (the code `avc-hdl verify --rtl` runs, at its default lengths) and each caught, or argued equivalent here.
 
 use avc_design::Spec;
 use avc_plan::{plan, PlanKind};
