@@ -10,7 +10,9 @@ use crate::rtl::RtlDesign;
 use std::collections::VecDeque;
 use std::time::Instant;
 
-pub use crate::clock_stimulus::{default_clocks, opening_clocks, ClockStimulus, Mode};
+pub use crate::clock_stimulus::{
+    default_clocks, opening_clocks, table_opening_clocks, ClockStimulus, Mode,
+};
 
 /// The bank's shadow and active registers, read every clock through the simulator and compared
 /// with the reference's words (so a write or a commit that goes wrong shows on the clock it does,
@@ -85,6 +87,13 @@ pub struct Coverage {
     pub auto_tune_clocks: u64,
     pub auto_loads: u64,
     pub member_changes: u64,
+    /// Valid `member_load`s per enabled edge since the last accepted strobe (0..=clocks_per_sample,
+    /// the last being the strobe clock or later), `ce`-low clocks and resets while a load runs,
+    /// and loads the selector started while the estimate was valid (it had settled).
+    pub member_load_offsets: Vec<u64>,
+    pub ce_low_while_loading: u64,
+    pub resets_while_loading: u64,
+    pub settled_auto_loads: u64,
 }
 
 impl Coverage {
@@ -123,11 +132,11 @@ impl std::fmt::Display for ClockMismatch {
         writeln!(f, "  reference: {:?}", self.reference_outputs)?;
         writeln!(
             f,
-            "  inputs of the last clocks (clock: rst ce sample enable adc [coef we addr data commit] -> edge):"
+            "  inputs of the last clocks (clock: rst ce sample enable adc [coef we addr data commit] {{load select auto}} -> edge):"
         )?;
         for (k, i, e) in &self.history {
             let c = i.coef;
-            let coef = if c.we || c.commit {
+            let mut coef = if c.we || c.commit {
                 format!(
                     " [{} {} {:#x} {}]",
                     u8::from(c.we),
@@ -138,6 +147,14 @@ impl std::fmt::Display for ClockMismatch {
             } else {
                 String::new()
             };
+            if c.member_load || c.auto_tune {
+                coef.push_str(&format!(
+                    " {{load {} select {} auto {}}}",
+                    u8::from(c.member_load),
+                    c.member_select,
+                    u8::from(c.auto_tune)
+                ));
+            }
             writeln!(
                 f,
                 "    {k}: {} {} {} {} {:?}{coef} -> {e}",
@@ -259,6 +276,7 @@ fn table_coverage(
     reference: &ProtocolRef,
     inp: &ClockInputs,
     busy: bool,
+    since: u64,
 ) {
     let after = reference
         .bank()
@@ -267,10 +285,21 @@ fn table_coverage(
     let (Some((was_loading, was_member)), Some((loading, member, n))) = (before, after) else {
         return;
     };
-    if !inp.ce || inp.rst {
+    if inp.rst || !inp.ce {
+        cov.resets_while_loading += u64::from(inp.rst && was_loading);
+        cov.ce_low_while_loading += u64::from(!inp.rst && was_loading);
         return;
     }
     let c = inp.coef;
+    if c.member_load && (c.member_select as usize) < n {
+        let slots = cov.member_load_offsets.len();
+        if let Some(slot) = cov
+            .member_load_offsets
+            .get_mut((since as usize).min(slots - 1))
+        {
+            *slot += 1;
+        }
+    }
     if c.member_load {
         cov.member_loads += 1;
         cov.member_loads_while_busy += u64::from(busy);
@@ -278,7 +307,13 @@ fn table_coverage(
         cov.invalid_selects += u64::from(c.member_select as usize >= n);
     }
     cov.auto_tune_clocks += u64::from(c.auto_tune);
-    cov.auto_loads += u64::from(!c.member_load && !was_loading && loading);
+    let auto_load = !c.member_load && !was_loading && loading;
+    cov.auto_loads += u64::from(auto_load);
+    let estimate = reference
+        .bank()
+        .and_then(|b| b.table())
+        .map_or(0, |t| t.estimate());
+    cov.settled_auto_loads += u64::from(auto_load && estimate != 0);
     cov.member_changes += u64::from(member != was_member);
 }
 
@@ -314,6 +349,7 @@ pub fn run_with(design: &RtlDesign, timing: Timing, opts: &ClockOptions) -> Resu
     let mut internals = vec![0i64; rtl.sim().internal_signals().len()];
     let mut cov = Coverage {
         busy_offsets: vec![0; timing.clocks_per_sample as usize],
+        member_load_offsets: vec![0; timing.clocks_per_sample as usize + 1],
         ..Coverage::default()
     };
     let mut history: VecDeque<(u64, ClockInputs, String)> = VecDeque::with_capacity(HISTORY + 1);
@@ -342,7 +378,7 @@ pub fn run_with(design: &RtlDesign, timing: Timing, opts: &ClockOptions) -> Resu
         if !inp.ce && !inp.rst {
             cov.frozen_writes += u64::from(inp.coef.we);
         }
-        table_coverage(&mut cov, table_before, &reference, &inp, busy);
+        table_coverage(&mut cov, table_before, &reference, &inp, busy, since);
         if inp.rst && pending_before {
             cov.resets_while_pending += 1;
         }
