@@ -74,31 +74,31 @@ fn hysteresis_and_settling_out_of_range_are_refused_with_the_limit() {
     for (tag, old, new, want) in [
         (
             "h0",
-            "hysteresis_hz = 0.125",
+            "hysteresis_hz = 0.15",
             "hysteresis_hz = 0.0",
             "hardware.self_tuning.hysteresis_hz",
         ),
         (
             "hbig",
-            "hysteresis_hz = 0.125",
+            "hysteresis_hz = 0.15",
             "hysteresis_hz = 0.3",
             "(0, 0.25 Hz)",
         ),
         (
             "s0",
-            "settle_samples = 40",
+            "settle_samples = 60",
             "settle_samples = 0",
             "hardware.self_tuning.settle_samples",
         ),
         (
             "sbig",
-            "settle_samples = 40",
+            "settle_samples = 60",
             "settle_samples = 70000",
             "[1, 65535]",
         ),
         (
             "halves",
-            "half_periods = 8",
+            "half_periods = 6",
             "half_periods = 5",
             "hardware.self_tuning.half_periods",
         ),

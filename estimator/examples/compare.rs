@@ -27,6 +27,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(v) = env("HYST") {
         tuning.hysteresis_hz = v;
     }
+    // The noise's seed (1 unless SEED): other seeds check that a choice holds beyond one draw.
+    let seed = env("SEED").map_or(1, |v| v as u64);
     let kinds: Vec<Kind> = match env("KIND") {
         Some(k) => vec![Kind::ALL[k as usize]],
         None => Kind::ALL.to_vec(),
@@ -52,7 +54,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             continue;
         }
         for &kind in &kinds {
-            let trace = experiment::run(&spec, &members, sc, kind, &tuning, 1)?;
+            let trace = experiment::run(&spec, &members, sc, kind, &tuning, seed)?;
             let f = figures(&trace, sc, family);
             let ms: Vec<String> = f
                 .to_right_ms
@@ -86,7 +88,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         if only.as_deref().is_some_and(|o| !sc.name.contains(o)) {
             continue;
         }
-        let trace = experiment::run(&spec, &members, sc, Kind::ZeroCrossingXi, &tuning, 1)?;
+        let trace = experiment::run(&spec, &members, sc, Kind::ZeroCrossingXi, &tuning, seed)?;
         let att = experiment::attenuation_per_segment(&spec, sc, &trace)?;
         let att: Vec<String> = att.iter().map(|a| format!("{a:.1}")).collect();
         println!("| {} | {} |", sc.name, att.join(", "));

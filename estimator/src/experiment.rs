@@ -70,11 +70,11 @@ pub struct Tuning {
 impl Default for Tuning {
     fn default() -> Self {
         Tuning {
-            hysteresis_hz: 0.125,
-            settle_samples: 40,
+            hysteresis_hz: 0.15,
+            settle_samples: 60,
             schmitt_xi: 256,
             schmitt_y: 16,
-            halves: 8,
+            halves: 6,
             power_gate: 1 << 12,
             prefilter: true,
         }

@@ -3,7 +3,7 @@
 //! # The choice, measured
 //!
 //! **(a) zero crossings of the exosystem estimate** `xhat[n]` (through the prefilter, Schmitt
-//! thresholds +-256 tap LSB, 8 half periods, hysteresis 0.125 Hz, settling 40 samples) is the
+//! thresholds +-256 tap LSB, 6 half periods, hysteresis 0.15 Hz, settling 60 samples) is the
 //! estimator the hardware gets: the only one that holds in every run, noise included.
 //!
 //! # Formats and widths (the chosen path, paper-frequency-steps at 1 kHz)
@@ -11,11 +11,11 @@
 //! - Tap: `xhat[n]` (plan format <+/-30,8>, 22 fraction bits) arithmetically shifted right by
 //!   [`family_exosystem_shift`] = 7 and saturated to 18 bits signed (15 fraction bits).
 //! - Prefilter: two sections of 21-bit registers, 18-bit output ([`prefilter`]).
-//! - Zero crossings: comparator 1 bit, the running count 8 bits, a ring of 8 x 8 bits, its
-//!   pointer 3 bits, the warm-up count 4 bits, `sum` 11 bits unsigned: the estimate, samples
-//!   per 8 half periods (f = 4 fs / sum, 4000 / sum Hz at 1 kHz).
+//! - Zero crossings: comparator 1 bit, the running count 8 bits, a ring of 6 x 8 bits (8 at
+//!   most), its pointer 3 bits, the warm-up count 4 bits, `sum` 11 bits unsigned: the estimate,
+//!   samples per 6 half periods (f = 3 fs / sum, 3000 / sum Hz at 1 kHz).
 //! - Selector: `active`, `pending` 6 bits (5 for 25 members), `held` 16 bits; the table 3 x 24
-//!   constant keys in [-2040, 0] (12 bits signed).
+//!   constant keys in [-1530, 0] (12 bits signed).
 //!
 //! Measured by `cargo run --release -p avc-estimator --example compare` (the fixed-point model
 //! self-tuned by each estimator, closed loop against the simulated workpiece of
@@ -31,64 +31,84 @@
 //!
 //! | run | estimator | error mean / max (Hz) | to the right member (ms) | changes per step | steady | tracking |
 //! | --- | --- | --- | --- | --- | --- | --- |
-//! | steps, 0.05 V | **(a) zero crossings, xihat** | 0.021 / 0.063 | 288, 273, 287, 303, 321 | 1, 2, 2, 2, 2 | 0 | 98.6 % |
-//! | steps, 0.05 V | (a) zero crossings, y | 2.126 / 5.578 | 294, never, never, 355, never | 5, 0, 0, 1, 0 | 2 | 37.4 % |
-//! | steps, 0.05 V | (b) cross/dot, xihat pair | 0.134 / 0.750 | never, never, 94, 110, 115 | 0, 0, 1, 1, 1 | 0 | 60.6 % |
-//! | steps, 0.05 V | (c) 2nd difference, xihat pair | 0.030 / 0.062 | 213, 95, 93, 95, 90 | 3, 1, 1, 1, 1 | 0 | 99.2 % |
-//! | steps, 0.05 V | (c) 2nd difference, y | 1.997 / 5.062 | 163, never, never, never, never | 1, 0, 0, 0, 0 | 0 | 18.4 % |
-//! | steps, 0.2 V | **(a) zero crossings, xihat** | 0.021 / 0.063 | 287, 272, 286, 302, 320 | 1, 2, 2, 2, 2 | 0 | 98.7 % |
-//! | steps, 0.2 V | (a) zero crossings, y | 0.021 / 0.063 | 320, 277, 354, 307, 326 | 1, 2, 2, 2, 2 | 0 | 98.8 % |
-//! | steps, 0.2 V | (b) cross/dot, xihat pair | 0.123 / 0.625 | never, never, 93, 112, 116 | 0, 0, 1, 1, 1 | 0 | 60.6 % |
-//! | steps, 0.2 V | (c) 2nd difference, xihat pair | 0.029 / 0.062 | 213, 93, 93, 94, 95 | 3, 1, 1, 1, 1 | 0 | 99.2 % |
-//! | steps, 0.2 V | (c) 2nd difference, y | 0.045 / 0.250 | 145, 109, 113, 118, 124 | 1, 1, 1, 1, 1 | 0 | 99.1 % |
-//! | steps, 0.05 V, noise | **(a) zero crossings, xihat** | 0.106 / 0.519 | 315, 217, 225, 237, 321 | 2, 2, 1, 1, 2 | 0 | 98.5 % |
-//! | steps, 0.05 V, noise | (a) zero crossings, y | 1.644 / 8.597 | 319, 811, 816, 605, 222 | 48, 57, 52, 63, 61 | 256 | 56.7 % |
-//! | steps, 0.05 V, noise | (b) cross/dot, xihat pair | 0.943 / 6.250 | never (4 of 5) | 0, 0, 0, 0, 0 | 0 | 20.4 % |
-//! | steps, 0.05 V, noise | (c) 2nd difference, xihat pair | 6.255 / 8.438 | never | 1, 0, 0, 0, 0 | 0 | 0.0 % |
-//! | steps, 0.05 V, noise | (c) 2nd difference, y | 2.212 / 11.500 | never (4 of 5) | 0, 0, 0, 0, 0 | 0 | 20.4 % |
-//! | steps, 0.2 V, noise | **(a) zero crossings, xihat** | 0.032 / 0.143 | 287, 271, 285, 302, 320 | 1, 2, 2, 2, 2 | 0 | 98.6 % |
-//! | steps, 0.2 V, noise | (a) zero crossings, y | 0.101 / 0.391 | 320, 306, 261, 475, 222 | 1, 2, 2, 2, 1 | 0 | 98.7 % |
-//! | steps, 0.2 V, noise | (b) cross/dot, xihat pair | 0.240 / 1.438 | never, 2561, 3340, 3212, 927 | 0, 1, 1, 1, 1 | 3 | 61.1 % |
-//! | steps, 0.2 V, noise | (c) 2nd difference, xihat pair | 0.506 / 3.062 | never (4 of 5) | 0, 0, 0, 0, 0 | 0 | 20.4 % |
-//! | steps, 0.2 V, noise | (c) 2nd difference, y | 0.416 / 2.500 | 2617, never, never, never, 9476 | 1, 0, 0, 0, 1 | 2 | 16.1 % |
-//! | chirp, 0.05 V | **(a) zero crossings, xihat** | 0.039 / 0.120 | | 49 in all | | 100.0 % |
-//! | chirp, 0.05 V | (a) zero crossings, y | 2.246 / 10.522 | | 71 in all | | 45.0 % |
-//! | chirp, 0.05 V | (b) cross/dot, xihat pair | 0.044 / 0.212 | | 49 in all | | 100.0 % |
-//! | chirp, 0.05 V | (c) 2nd difference, xihat pair | 0.033 / 0.203 | | 50 in all | | 100.0 % |
-//! | chirp, 0.05 V | (c) 2nd difference, y | 0.928 / 10.962 | | 3 in all | | 7.1 % |
-//! | chirp, 0.05 V, noise | **(a) zero crossings, xihat** | 0.135 / 3.051 | | 108 in all | | 98.7 % |
-//! | chirp, 0.05 V, noise | (a) zero crossings, y | 1.336 / 10.631 | | 696 in all | | 57.3 % |
-//! | chirp, 0.05 V, noise | (b) cross/dot, xihat pair | 1.346 / 10.694 | | 0 in all | | 8.4 % |
-//! | chirp, 0.05 V, noise | (c) 2nd difference, xihat pair | 8.256 / 14.436 | | 1 in all | | 4.2 % |
-//! | chirp, 0.05 V, noise | (c) 2nd difference, y | 2.205 / 14.153 | | 12 in all | | 5.1 % |
-//! | chirp, 0.2 V, noise | **(a) zero crossings, xihat** | 0.045 / 0.192 | | 50 in all | | 100.0 % |
-//! | chirp, 0.2 V, noise | (a) zero crossings, y | 0.092 / 0.518 | | 61 in all | | 100.0 % |
-//! | chirp, 0.2 V, noise | (b) cross/dot, xihat pair | 0.892 / 4.375 | | 9 in all | | 15.3 % |
-//! | chirp, 0.2 V, noise | (c) 2nd difference, xihat pair | 1.120 / 8.234 | | 1 in all | | 6.8 % |
-//! | chirp, 0.2 V, noise | (c) 2nd difference, y | 0.419 / 2.883 | | 6 in all | | 17.0 % |
+//! | steps, 0.05 V | **(a) zero crossings, xihat** | 0.033 / 0.072 | 253, 205, 245, 256, 270 | 1, 1, 2, 2, 2 | 0 | 98.6 % |
+//! | steps, 0.05 V | (a) zero crossings, y | 0.353 / 0.353 | 286, never, never, 275, never | 1, 0, 0, 1, 0 | 0 | 38.2 % |
+//! | steps, 0.05 V | (b) cross/dot, xihat pair | 0.135 / 0.750 | never, never, 114, 130, 134 | 0, 0, 1, 1, 1 | 0 | 60.5 % |
+//! | steps, 0.05 V | (c) 2nd difference, xihat pair | 0.030 / 0.062 | 194, 115, 113, 114, 110 | 1, 1, 1, 1, 1 | 0 | 99.1 % |
+//! | steps, 0.05 V | (c) 2nd difference, y | 1.997 / 5.062 | 183, never, never, never, never | 1, 0, 0, 0, 0 | 0 | 18.4 % |
+//! | steps, 0.2 V | **(a) zero crossings, xihat** | 0.033 / 0.072 | 251, 203, 243, 255, 268 | 1, 1, 2, 2, 2 | 0 | 98.6 % |
+//! | steps, 0.2 V | (a) zero crossings, y | 0.033 / 0.072 | 285, 209, 248, 327, 274 | 1, 1, 2, 2, 2 | 0 | 98.6 % |
+//! | steps, 0.2 V | (b) cross/dot, xihat pair | 0.146 / 0.625 | never, never, 113, 132, never | 0, 0, 1, 1, 0 | 0 | 40.3 % |
+//! | steps, 0.2 V | (c) 2nd difference, xihat pair | 0.029 / 0.062 | 195, 112, 114, 114, 115 | 1, 1, 1, 1, 1 | 0 | 99.1 % |
+//! | steps, 0.2 V | (c) 2nd difference, y | 0.045 / 0.250 | 165, 129, 133, 138, 144 | 1, 1, 1, 1, 1 | 0 | 98.9 % |
+//! | steps, 0.05 V, noise | **(a) zero crossings, xihat** | 0.143 / 0.659 | 281, 176, 214, 226, 272 | 1, 1, 2, 1, 2 | 0 | 98.6 % |
+//! | steps, 0.05 V, noise | (a) zero crossings, y | 1.574 / 8.644 | 313, 1588, 901, 2095, 242 | 21, 29, 28, 35, 31 | 125 | 54.3 % |
+//! | steps, 0.05 V, noise | (b) cross/dot, xihat pair | 0.943 / 6.250 | never, never, never, 0, never | 0, 0, 0, 0, 0 | 0 | 20.4 % |
+//! | steps, 0.05 V, noise | (c) 2nd difference, xihat pair | 6.255 / 8.438 | never, never, never, never, never | 1, 0, 0, 0, 0 | 0 | 0.0 % |
+//! | steps, 0.05 V, noise | (c) 2nd difference, y | 2.212 / 11.500 | never, never, never, 0, never | 0, 0, 0, 0, 0 | 0 | 20.4 % |
+//! | steps, 0.2 V, noise | **(a) zero crossings, xihat** | 0.045 / 0.182 | 279, 203, 212, 222, 269 | 1, 1, 1, 1, 2 | 0 | 98.4 % |
+//! | steps, 0.2 V, noise | (a) zero crossings, y | 0.135 / 0.634 | 285, 241, 186, 226, 489 | 1, 1, 1, 1, 2 | 0 | 98.3 % |
+//! | steps, 0.2 V, noise | (b) cross/dot, xihat pair | 0.255 / 1.312 | never, never, 2536, 5668, never | 0, 0, 1, 1, 0 | 2 | 24.1 % |
+//! | steps, 0.2 V, noise | (c) 2nd difference, xihat pair | 0.506 / 3.062 | never, never, never, 0, never | 0, 0, 0, 0, 0 | 0 | 20.4 % |
+//! | steps, 0.2 V, noise | (c) 2nd difference, y | 0.423 / 2.625 | never, never, never, 0, never | 0, 0, 0, 0, 0 | 0 | 20.4 % |
+//! | chirp, 0.05 V | **(a) zero crossings, xihat** | 0.037 / 0.132 |  | 48 in all | 0 | 100.0 % |
+//! | chirp, 0.05 V | (a) zero crossings, y | 0.834 / 11.819 |  | 37 in all | 0 | 50.1 % |
+//! | chirp, 0.05 V | (b) cross/dot, xihat pair | 2.339 / 7.311 |  | 1 in all | 0 | 3.4 % |
+//! | chirp, 0.05 V | (c) 2nd difference, xihat pair | 0.033 / 0.206 |  | 49 in all | 0 | 100.0 % |
+//! | chirp, 0.05 V | (c) 2nd difference, y | 0.936 / 9.948 |  | 5 in all | 0 | 7.9 % |
+//! | chirp, 0.05 V, noise | **(a) zero crossings, xihat** | 0.170 / 4.752 |  | 67 in all | 0 | 99.0 % |
+//! | chirp, 0.05 V, noise | (a) zero crossings, y | 1.413 / 11.373 |  | 414 in all | 0 | 57.0 % |
+//! | chirp, 0.05 V, noise | (b) cross/dot, xihat pair | 1.346 / 10.694 |  | 0 in all | 0 | 8.4 % |
+//! | chirp, 0.05 V, noise | (c) 2nd difference, xihat pair | 8.256 / 14.436 |  | 1 in all | 0 | 4.2 % |
+//! | chirp, 0.05 V, noise | (c) 2nd difference, y | 2.261 / 14.424 |  | 3 in all | 0 | 10.5 % |
+//! | chirp, 0.2 V, noise | **(a) zero crossings, xihat** | 0.048 / 0.219 |  | 50 in all | 0 | 100.0 % |
+//! | chirp, 0.2 V, noise | (a) zero crossings, y | 0.119 / 0.690 |  | 49 in all | 0 | 99.3 % |
+//! | chirp, 0.2 V, noise | (b) cross/dot, xihat pair | 2.292 / 7.436 |  | 1 in all | 0 | 3.4 % |
+//! | chirp, 0.2 V, noise | (c) 2nd difference, xihat pair | 1.120 / 8.234 |  | 1 in all | 0 | 6.3 % |
+//! | chirp, 0.2 V, noise | (c) 2nd difference, y | 0.387 / 2.582 |  | 0 in all | 0 | 8.4 % |
 //!
 //! Why the others lose: (b) is biased low while the observer is tuned away from the input
 //! (its pair is then an ellipse; 18 Hz reads 17.6 Hz from the 15 Hz member, so it never leaves
 //! for 18 Hz); (c) is exact without noise (the fastest, 90 ms per step) but its second
 //! difference raises the white noise the Kalman gain puts on the pair, which biases it to the
 //! grid's top; on y every estimator fails once the controller attenuates (y is then mostly
-//! noise), which is the measured reason for reading the observer. Open for (a): the steps to 15
-//! and 14 Hz take 302-321 ms, just over the issue's 300 ms (8 half periods are needed for no
-//! chatter at 0.05 V with noise; with 6 the steps take 183-261 ms but 4 steady changes
-//! appear), and the noisy chirp at 0.05 V tracks 98.7 % with 108 changes (the issue asks 90 %).
+//! noise), which is the measured reason for reading the observer. (a) reaches the issue's
+//! 300 ms in every step run (slowest 281 ms, the noisy start-up) with no steady change, and the
+//! noisy chirp at 0.05 V tracks 99.0 % with 67 changes (the issue asks 90 %).
 //!
 //! The model self-tuned by (a) attenuates per segment (18, 17, 16, 15, 14 Hz; last 2 s of
-//! each, as `simulate` measures): 94.5, 95.0, 95.4, 95.8, 96.1 % at 0.05 V and 29.5, 33.2,
+//! each, as `simulate` measures): 94.5, 95.1, 95.4, 95.8, 96.1 % at 0.05 V and 29.5, 33.2,
 //! 36.8, 40.9, 45.4 % at 0.2 V (the issue quotes the host-retuned 94.5 % and 29.9 % at 18 Hz);
 //! with the noise (measured on the noiseless output; the controller feeds the noise through)
-//! 21.8, 31.8, 29.1, 34.6, 39.9 % and 23.5, 26.6, 29.8, 33.1, 36.5 %.
+//! 21.7, 31.8, 29.1, 34.6, 39.9 % and 23.5, 26.6, 29.8, 33.1, 36.5 %.
 //!
-//! The tuning of (a), measured the same way (`HALVES`, `SCHMITT`, `SETTLE`, `HYST` in the
-//! example's environment): 4 half periods chatter at 0.05 V with noise (53 steady changes);
-//! 6 give 4; 8 give none. With 8, a settling time of 20 or 30 samples chatters (43, 20 steady
-//! changes; estimates arrive once per half period, so 40 samples make two agree); a hysteresis
-//! of 0.0625 Hz is up to 30 ms faster per step and still steady in the step runs, but doubles
-//! the noisy chirp's changes (210).
+//! Where a step's time goes (`--example step_timing`, 15 -> 14 Hz at 0.05 V): the first
+//! estimate that moves comes 31-33 ms after the step (the next crossing, through the
+//! observer's and the prefilter's lag, about 14 samples of it the prefilter's), the estimate is
+//! past the right member's threshold once the ring holds about 7/8 of new half periods, and the
+//! settling time follows. With 8 half periods and 40 samples that was 33 + 249 + 39 = 321 ms
+//! (the window alone 249 ms at 14 Hz: no settling time or hysteresis brings it under 300 ms
+//! with margin); with 6 half periods and 60 samples it is 33 + 178 + 59 = 270 ms.
+//!
+//! The tuning of (a), measured the same way (`HALVES`, `SCHMITT`, `SETTLE`, `HYST`, `SEED` in
+//! the example's environment; the noise's seed 1 unless said):
+//!
+//! - 8 half periods, 40 samples, 0.125 Hz (the previous choice): 288-321 ms per step, 0 steady
+//!   changes; over seeds 1-8 of the noisy 0.05 V run 2 seeds chatter (2 steady changes each)
+//!   and every seed has a step over 300 ms (up to 433 ms); the noisy 0.2 V run 302-322 ms.
+//! - 8 half periods, a settling time of 1, 10 or 20 samples: 251-301 ms, but 77, 42, 43 steady
+//!   changes at 0.05 V with noise. A single late zero crossing moves the sum for one estimate
+//!   (one half period), so the settling time must outlast one half period; 8 half periods
+//!   with 0.0625 Hz and 40 samples: 244-321 ms (the noisy start-up and 14 Hz still over).
+//! - 6 half periods: 30 or 40 samples chatter (97 and 4 steady changes at 0.05 V with noise),
+//!   50 samples 2 (and 2-4 over seeds 2-8); **60 samples** none (0.125 or 0.15 Hz; over seeds
+//!   1-8 none with 0.15 Hz, 2 in one seed with 0.125 Hz), 203-281 ms; 80 samples reach 301 ms.
+//! - 4 half periods (80 or 100 samples): the steps at 0.2 V take 164-264 ms, but at 0.05 V with
+//!   noise the estimate wanders (steps up to 3.4 s, up to 13 steady changes over seeds 1-8).
+//!
+//! Left open: at 0.05 V with noise the other seeds still have a slow step (each of seeds 2-8
+//! one or two over 300 ms, 307-852 ms; at 0.2 V with noise all within 275 ms): the
+//! observer's noise, narrowband at the active member, pulls the estimate towards it.
 //!
 //! # Which signal
 //!
@@ -105,8 +125,8 @@
 //!
 //! # The state machines
 //!
-//! - [`zero_crossing::ZeroCrossing`] (a): samples between sign changes, summed over 4 half
-//!   periods; the estimate is that sum (10 bits unsigned).
+//! - [`zero_crossing::ZeroCrossing`] (a): samples between sign changes, summed over 6 half
+//!   periods; the estimate is that sum (11 bits unsigned).
 //! - [`phase::PhaseEstimator`] with [`phase::PhaseKind::CrossDot`] (b) and
 //!   [`phase::PhaseKind::SecondDifference`] (c): averaged products of the pair, an 8-step
 //!   bisection of a 256-point ROM; the estimate in 2^-F Hz ([`grid::Grid`], F = 4 for 8-20 Hz).

@@ -1,8 +1,9 @@
 //! `[hardware.self_tuning]`: the on-chip frequency estimator and member selector's settings, and their checks against the family.
 //!
 //! The defaults are the estimator choice measured in the `avc-estimator` crate (zero crossings
-//! of the observer's exosystem estimate through the prefilter, 8 half periods, Schmitt +-256
-//! tap LSB, hysteresis 0.125 Hz, settling 40 samples).
+//! of the observer's exosystem estimate through the prefilter, 6 half periods, Schmitt +-256
+//! tap LSB, hysteresis 0.15 Hz, settling 60 samples: the steps' right member within 300 ms with
+//! no steady change in the noisy runs; 8 half periods and 40 samples took up to 321 ms).
 
 use super::{CoefficientBank, Spec};
 use crate::error::{DesignError, Result};
@@ -34,13 +35,13 @@ pub struct SelfTuningSpec {
 }
 
 fn default_halves() -> u32 {
-    8
+    6
 }
 fn default_settle() -> u32 {
-    40
+    60
 }
 fn default_hysteresis() -> f64 {
-    0.125
+    0.15
 }
 fn default_schmitt() -> i64 {
     256

@@ -1253,8 +1253,6 @@ module paper_self_tuning_k1 (
     reg  [7:0] zc_ring3 = 8'h0; // half-period length
     reg  [7:0] zc_ring4 = 8'h0; // half-period length
     reg  [7:0] zc_ring5 = 8'h0; // half-period length
-    reg  [7:0] zc_ring6 = 8'h0; // half-period length
-    reg  [7:0] zc_ring7 = 8'h0; // half-period length
     reg  [2:0] zc_at = 3'h0; // ring slot the next half period goes to
     reg  [3:0] zc_seen = 4'h0; // half periods since the estimate restarted (saturating)
     reg  [11:0] zc_sum = 12'h0; // samples of the ring's half periods
@@ -2339,15 +2337,15 @@ module paper_self_tuning_k1 (
     wire [17:0] est_f1 = ($signed(est_s1_out) > $signed(20'h1ffff)) ? 18'h1ffff : (($signed(est_s1_out) < $signed(20'he0001)) ? 18'h20001 : est_s1_out[17:0]);
     wire [7:0] zc_since1 = (zc_since == 8'd255) ? 8'd255 : (zc_since + 8'd1);
     wire zc_crossed = zc_high ? ($signed(est_f1) < $signed(18'h3ff00)) : ($signed(est_f1) > $signed(18'h100));
-    wire [7:0] zc_ring_at = (zc_at == 3'd0) ? zc_ring0 : ((zc_at == 3'd1) ? zc_ring1 : ((zc_at == 3'd2) ? zc_ring2 : ((zc_at == 3'd3) ? zc_ring3 : ((zc_at == 3'd4) ? zc_ring4 : ((zc_at == 3'd5) ? zc_ring5 : ((zc_at == 3'd6) ? zc_ring6 : ((zc_at == 3'd7) ? zc_ring7 : 8'd0)))))));
+    wire [7:0] zc_ring_at = (zc_at == 3'd0) ? zc_ring0 : ((zc_at == 3'd1) ? zc_ring1 : ((zc_at == 3'd2) ? zc_ring2 : ((zc_at == 3'd3) ? zc_ring3 : ((zc_at == 3'd4) ? zc_ring4 : ((zc_at == 3'd5) ? zc_ring5 : 8'd0)))));
     wire zc_ends = zc_crossed & (zc_seen != 4'd0);
     wire [11:0] zc_sum_next = zc_ends ? ((zc_sum - {4'h0, zc_ring_at}) + {4'h0, zc_since1}) : zc_sum;
-    wire [3:0] zc_seen_next = zc_crossed ? ((zc_seen == 4'd9) ? 4'd9 : (zc_seen + 4'd1)) : ((zc_since1 == 8'd255) ? 4'd0 : zc_seen);
-    wire zc_valid = zc_seen_next > 4'd8;
-    wire [4:0] sel_nearest_wide = (((((((((((((((((((((((5'd0 + {4'h0, zc_sum_next <= 12'd484}) + {4'h0, zc_sum_next <= 12'd457}) + {4'h0, zc_sum_next <= 12'd432}) + {4'h0, zc_sum_next <= 12'd410}) + {4'h0, zc_sum_next <= 12'd390}) + {4'h0, zc_sum_next <= 12'd372}) + {4'h0, zc_sum_next <= 12'd355}) + {4'h0, zc_sum_next <= 12'd340}) + {4'h0, zc_sum_next <= 12'd326}) + {4'h0, zc_sum_next <= 12'd313}) + {4'h0, zc_sum_next <= 12'd301}) + {4'h0, zc_sum_next <= 12'd290}) + {4'h0, zc_sum_next <= 12'd280}) + {4'h0, zc_sum_next <= 12'd271}) + {4'h0, zc_sum_next <= 12'd262}) + {4'h0, zc_sum_next <= 12'd253}) + {4'h0, zc_sum_next <= 12'd246}) + {4'h0, zc_sum_next <= 12'd238}) + {4'h0, zc_sum_next <= 12'd231}) + {4'h0, zc_sum_next <= 12'd225}) + {4'h0, zc_sum_next <= 12'd219}) + {4'h0, zc_sum_next <= 12'd213}) + {4'h0, zc_sum_next <= 12'd207}) + {4'h0, zc_sum_next <= 12'd202};
+    wire [3:0] zc_seen_next = zc_crossed ? ((zc_seen == 4'd7) ? 4'd7 : (zc_seen + 4'd1)) : ((zc_since1 == 8'd255) ? 4'd0 : zc_seen);
+    wire zc_valid = zc_seen_next > 4'd6;
+    wire [4:0] sel_nearest_wide = (((((((((((((((((((((((5'd0 + {4'h0, zc_sum_next <= 12'd363}) + {4'h0, zc_sum_next <= 12'd342}) + {4'h0, zc_sum_next <= 12'd324}) + {4'h0, zc_sum_next <= 12'd307}) + {4'h0, zc_sum_next <= 12'd292}) + {4'h0, zc_sum_next <= 12'd279}) + {4'h0, zc_sum_next <= 12'd266}) + {4'h0, zc_sum_next <= 12'd255}) + {4'h0, zc_sum_next <= 12'd244}) + {4'h0, zc_sum_next <= 12'd235}) + {4'h0, zc_sum_next <= 12'd226}) + {4'h0, zc_sum_next <= 12'd218}) + {4'h0, zc_sum_next <= 12'd210}) + {4'h0, zc_sum_next <= 12'd203}) + {4'h0, zc_sum_next <= 12'd196}) + {4'h0, zc_sum_next <= 12'd190}) + {4'h0, zc_sum_next <= 12'd184}) + {4'h0, zc_sum_next <= 12'd179}) + {4'h0, zc_sum_next <= 12'd173}) + {4'h0, zc_sum_next <= 12'd169}) + {4'h0, zc_sum_next <= 12'd164}) + {4'h0, zc_sum_next <= 12'd160}) + {4'h0, zc_sum_next <= 12'd155}) + {4'h0, zc_sum_next <= 12'd151};
     wire [4:0] sel_nearest = sel_nearest_wide;
-    wire [11:0] sel_up_limit = (sel_active == 5'd0) ? 12'd477 : ((sel_active == 5'd1) ? 12'd450 : ((sel_active == 5'd2) ? 12'd426 : ((sel_active == 5'd3) ? 12'd405 : ((sel_active == 5'd4) ? 12'd385 : ((sel_active == 5'd5) ? 12'd367 : ((sel_active == 5'd6) ? 12'd351 : ((sel_active == 5'd7) ? 12'd336 : ((sel_active == 5'd8) ? 12'd323 : ((sel_active == 5'd9) ? 12'd310 : ((sel_active == 5'd10) ? 12'd299 : ((sel_active == 5'd11) ? 12'd288 : ((sel_active == 5'd12) ? 12'd278 : ((sel_active == 5'd13) ? 12'd268 : ((sel_active == 5'd14) ? 12'd260 : ((sel_active == 5'd15) ? 12'd251 : ((sel_active == 5'd16) ? 12'd244 : ((sel_active == 5'd17) ? 12'd237 : ((sel_active == 5'd18) ? 12'd230 : ((sel_active == 5'd19) ? 12'd223 : ((sel_active == 5'd20) ? 12'd217 : ((sel_active == 5'd21) ? 12'd211 : ((sel_active == 5'd22) ? 12'd206 : ((sel_active == 5'd23) ? 12'd201 : 12'h0)))))))))))))))))))))));
-    wire [11:0] sel_down_limit = (sel_active == 5'd0) ? 12'd0 : ((sel_active == 5'd1) ? 12'd492 : ((sel_active == 5'd2) ? 12'd463 : ((sel_active == 5'd3) ? 12'd438 : ((sel_active == 5'd4) ? 12'd415 : ((sel_active == 5'd5) ? 12'd395 : ((sel_active == 5'd6) ? 12'd376 : ((sel_active == 5'd7) ? 12'd359 : ((sel_active == 5'd8) ? 12'd344 : ((sel_active == 5'd9) ? 12'd329 : ((sel_active == 5'd10) ? 12'd316 : ((sel_active == 5'd11) ? 12'd304 : ((sel_active == 5'd12) ? 12'd293 : ((sel_active == 5'd13) ? 12'd283 : ((sel_active == 5'd14) ? 12'd273 : ((sel_active == 5'd15) ? 12'd264 : ((sel_active == 5'd16) ? 12'd256 : ((sel_active == 5'd17) ? 12'd248 : ((sel_active == 5'd18) ? 12'd240 : ((sel_active == 5'd19) ? 12'd233 : ((sel_active == 5'd20) ? 12'd226 : ((sel_active == 5'd21) ? 12'd220 : ((sel_active == 5'd22) ? 12'd214 : ((sel_active == 5'd23) ? 12'd209 : ((sel_active == 5'd24) ? 12'd203 : 12'h0))))))))))))))))))))))));
+    wire [11:0] sel_up_limit = (sel_active == 5'd0) ? 12'd357 : ((sel_active == 5'd1) ? 12'd337 : ((sel_active == 5'd2) ? 12'd319 : ((sel_active == 5'd3) ? 12'd303 : ((sel_active == 5'd4) ? 12'd288 : ((sel_active == 5'd5) ? 12'd275 : ((sel_active == 5'd6) ? 12'd263 : ((sel_active == 5'd7) ? 12'd252 : ((sel_active == 5'd8) ? 12'd241 : ((sel_active == 5'd9) ? 12'd232 : ((sel_active == 5'd10) ? 12'd223 : ((sel_active == 5'd11) ? 12'd215 : ((sel_active == 5'd12) ? 12'd208 : ((sel_active == 5'd13) ? 12'd201 : ((sel_active == 5'd14) ? 12'd194 : ((sel_active == 5'd15) ? 12'd188 : ((sel_active == 5'd16) ? 12'd182 : ((sel_active == 5'd17) ? 12'd177 : ((sel_active == 5'd18) ? 12'd172 : ((sel_active == 5'd19) ? 12'd167 : ((sel_active == 5'd20) ? 12'd163 : ((sel_active == 5'd21) ? 12'd158 : ((sel_active == 5'd22) ? 12'd154 : ((sel_active == 5'd23) ? 12'd150 : 12'h0)))))))))))))))))))))));
+    wire [11:0] sel_down_limit = (sel_active == 5'd0) ? 12'd0 : ((sel_active == 5'd1) ? 12'd370 : ((sel_active == 5'd2) ? 12'd348 : ((sel_active == 5'd3) ? 12'd329 : ((sel_active == 5'd4) ? 12'd312 : ((sel_active == 5'd5) ? 12'd297 : ((sel_active == 5'd6) ? 12'd283 : ((sel_active == 5'd7) ? 12'd270 : ((sel_active == 5'd8) ? 12'd258 : ((sel_active == 5'd9) ? 12'd247 : ((sel_active == 5'd10) ? 12'd238 : ((sel_active == 5'd11) ? 12'd229 : ((sel_active == 5'd12) ? 12'd220 : ((sel_active == 5'd13) ? 12'd212 : ((sel_active == 5'd14) ? 12'd205 : ((sel_active == 5'd15) ? 12'd198 : ((sel_active == 5'd16) ? 12'd192 : ((sel_active == 5'd17) ? 12'd186 : ((sel_active == 5'd18) ? 12'd180 : ((sel_active == 5'd19) ? 12'd175 : ((sel_active == 5'd20) ? 12'd170 : ((sel_active == 5'd21) ? 12'd165 : ((sel_active == 5'd22) ? 12'd161 : ((sel_active == 5'd23) ? 12'd157 : ((sel_active == 5'd24) ? 12'd153 : 12'h0))))))))))))))))))))))));
     wire [4:0] sel_target = (zc_valid & (((sel_nearest > sel_active) & (zc_sum_next <= sel_up_limit)) | ((sel_nearest < sel_active) & (zc_sum_next > sel_down_limit)))) ? sel_nearest : sel_active;
     wire [15:0] sel_held1 = (sel_target == sel_active) ? 16'd0 : ((sel_target == sel_pending) ? ((sel_held == 16'd65535) ? 16'd65535 : (sel_held + 16'd1)) : 16'd1);
     wire [4:0] sel_pending1 = (sel_target == sel_active) ? sel_active : sel_target;
@@ -2363,8 +2361,6 @@ module paper_self_tuning_k1 (
             zc_ring3 <= 8'd0;
             zc_ring4 <= 8'd0;
             zc_ring5 <= 8'd0;
-            zc_ring6 <= 8'd0;
-            zc_ring7 <= 8'd0;
             zc_at <= 3'd0;
             zc_seen <= 4'd0;
             zc_sum <= 12'd0;
@@ -2397,13 +2393,7 @@ module paper_self_tuning_k1 (
                 if (zc_at == 3'd5) begin
                     zc_ring5 <= zc_since1;
                 end
-                if (zc_at == 3'd6) begin
-                    zc_ring6 <= zc_since1;
-                end
-                if (zc_at == 3'd7) begin
-                    zc_ring7 <= zc_since1;
-                end
-                zc_at <= (zc_at == 3'd7) ? 3'd0 : (zc_at + 3'd1);
+                zc_at <= (zc_at == 3'd5) ? 3'd0 : (zc_at + 3'd1);
             end
             if (zc_crossed) begin
                 zc_high <= ~zc_high;
@@ -2412,7 +2402,7 @@ module paper_self_tuning_k1 (
                 zc_since <= zc_since1;
             end
             sel_pending <= sel_pending1;
-            if (sel_held1 >= 16'd40) begin
+            if (sel_held1 >= 16'd60) begin
                 sel_active <= sel_pending1;
                 sel_held <= 16'd0;
             end else begin

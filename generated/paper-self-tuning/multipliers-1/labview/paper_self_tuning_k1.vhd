@@ -1390,8 +1390,6 @@ architecture rtl of paper_self_tuning_k1 is
   signal zc_ring3 : unsigned(7 downto 0) := "00000000"; -- half-period length
   signal zc_ring4 : unsigned(7 downto 0) := "00000000"; -- half-period length
   signal zc_ring5 : unsigned(7 downto 0) := "00000000"; -- half-period length
-  signal zc_ring6 : unsigned(7 downto 0) := "00000000"; -- half-period length
-  signal zc_ring7 : unsigned(7 downto 0) := "00000000"; -- half-period length
   signal zc_at : unsigned(2 downto 0) := "000"; -- ring slot the next half period goes to
   -- half periods since the estimate restarted (saturating)
   signal zc_seen : unsigned(3 downto 0) := "0000";
@@ -3662,92 +3660,90 @@ begin
   zc_ring_at <= vh_sel(vh_b2u(zc_at = unsigned'("000")), zc_ring0, vh_sel(vh_b2u(zc_at =
       unsigned'("001")), zc_ring1, vh_sel(vh_b2u(zc_at = unsigned'("010")), zc_ring2,
       vh_sel(vh_b2u(zc_at = unsigned'("011")), zc_ring3, vh_sel(vh_b2u(zc_at = unsigned'("100")),
-      zc_ring4, vh_sel(vh_b2u(zc_at = unsigned'("101")), zc_ring5, vh_sel(vh_b2u(zc_at =
-      unsigned'("110")), zc_ring6, vh_sel(vh_b2u(zc_at = unsigned'("111")), zc_ring7,
-      unsigned'("00000000")))))))));
+      zc_ring4, vh_sel(vh_b2u(zc_at = unsigned'("101")), zc_ring5, unsigned'("00000000")))))));
   zc_ends <= (zc_crossed and vh_b2u(zc_seen /= unsigned'("0000")));
   zc_sum_next <= vh_sel(zc_ends, ((zc_sum - (unsigned'("0000") & zc_ring_at)) + (unsigned'("0000") &
       zc_since1)), zc_sum);
-  zc_seen_next <= vh_sel(zc_crossed, vh_sel(vh_b2u(zc_seen = unsigned'("1001")), unsigned'("1001"),
+  zc_seen_next <= vh_sel(zc_crossed, vh_sel(vh_b2u(zc_seen = unsigned'("0111")), unsigned'("0111"),
       (zc_seen + unsigned'("0001"))), vh_sel(vh_b2u(zc_since1 = unsigned'("11111111")),
       unsigned'("0000"), zc_seen));
-  zc_valid <= vh_b2u(zc_seen_next > unsigned'("1000"));
+  zc_valid <= vh_b2u(zc_seen_next > unsigned'("0110"));
   sel_nearest_wide <= ((((((((((((((((((((((((unsigned'("00000") + (unsigned'("0000") &
-      vh_b2u(zc_sum_next <= unsigned'("000111100100")))) + (unsigned'("0000") & vh_b2u(zc_sum_next
-      <= unsigned'("000111001001")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000110110000")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000110011010")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000110000110")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000101110100")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000101100011")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000101010100")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000101000110")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000100111001")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000100101101")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000100100010")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000100011000")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000100001111")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000100000110")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000011111101")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000011110110")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000011101110")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000011100111")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000011100001")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000011011011")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000011010101")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000011001111")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000011001010"))));
+      vh_b2u(zc_sum_next <= unsigned'("000101101011")))) + (unsigned'("0000") & vh_b2u(zc_sum_next
+      <= unsigned'("000101010110")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
+      unsigned'("000101000100")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
+      unsigned'("000100110011")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
+      unsigned'("000100100100")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
+      unsigned'("000100010111")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
+      unsigned'("000100001010")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
+      unsigned'("000011111111")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
+      unsigned'("000011110100")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
+      unsigned'("000011101011")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
+      unsigned'("000011100010")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
+      unsigned'("000011011010")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
+      unsigned'("000011010010")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
+      unsigned'("000011001011")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
+      unsigned'("000011000100")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
+      unsigned'("000010111110")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
+      unsigned'("000010111000")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
+      unsigned'("000010110011")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
+      unsigned'("000010101101")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
+      unsigned'("000010101001")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
+      unsigned'("000010100100")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
+      unsigned'("000010100000")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
+      unsigned'("000010011011")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
+      unsigned'("000010010111"))));
   sel_nearest <= sel_nearest_wide;
-  sel_up_limit <= vh_sel(vh_b2u(sel_active = unsigned'("00000")), unsigned'("000111011101"),
-      vh_sel(vh_b2u(sel_active = unsigned'("00001")), unsigned'("000111000010"),
-      vh_sel(vh_b2u(sel_active = unsigned'("00010")), unsigned'("000110101010"),
-      vh_sel(vh_b2u(sel_active = unsigned'("00011")), unsigned'("000110010101"),
-      vh_sel(vh_b2u(sel_active = unsigned'("00100")), unsigned'("000110000001"),
-      vh_sel(vh_b2u(sel_active = unsigned'("00101")), unsigned'("000101101111"),
-      vh_sel(vh_b2u(sel_active = unsigned'("00110")), unsigned'("000101011111"),
-      vh_sel(vh_b2u(sel_active = unsigned'("00111")), unsigned'("000101010000"),
-      vh_sel(vh_b2u(sel_active = unsigned'("01000")), unsigned'("000101000011"),
-      vh_sel(vh_b2u(sel_active = unsigned'("01001")), unsigned'("000100110110"),
-      vh_sel(vh_b2u(sel_active = unsigned'("01010")), unsigned'("000100101011"),
-      vh_sel(vh_b2u(sel_active = unsigned'("01011")), unsigned'("000100100000"),
-      vh_sel(vh_b2u(sel_active = unsigned'("01100")), unsigned'("000100010110"),
-      vh_sel(vh_b2u(sel_active = unsigned'("01101")), unsigned'("000100001100"),
-      vh_sel(vh_b2u(sel_active = unsigned'("01110")), unsigned'("000100000100"),
-      vh_sel(vh_b2u(sel_active = unsigned'("01111")), unsigned'("000011111011"),
-      vh_sel(vh_b2u(sel_active = unsigned'("10000")), unsigned'("000011110100"),
-      vh_sel(vh_b2u(sel_active = unsigned'("10001")), unsigned'("000011101101"),
-      vh_sel(vh_b2u(sel_active = unsigned'("10010")), unsigned'("000011100110"),
-      vh_sel(vh_b2u(sel_active = unsigned'("10011")), unsigned'("000011011111"),
-      vh_sel(vh_b2u(sel_active = unsigned'("10100")), unsigned'("000011011001"),
-      vh_sel(vh_b2u(sel_active = unsigned'("10101")), unsigned'("000011010011"),
-      vh_sel(vh_b2u(sel_active = unsigned'("10110")), unsigned'("000011001110"),
-      vh_sel(vh_b2u(sel_active = unsigned'("10111")), unsigned'("000011001001"),
+  sel_up_limit <= vh_sel(vh_b2u(sel_active = unsigned'("00000")), unsigned'("000101100101"),
+      vh_sel(vh_b2u(sel_active = unsigned'("00001")), unsigned'("000101010001"),
+      vh_sel(vh_b2u(sel_active = unsigned'("00010")), unsigned'("000100111111"),
+      vh_sel(vh_b2u(sel_active = unsigned'("00011")), unsigned'("000100101111"),
+      vh_sel(vh_b2u(sel_active = unsigned'("00100")), unsigned'("000100100000"),
+      vh_sel(vh_b2u(sel_active = unsigned'("00101")), unsigned'("000100010011"),
+      vh_sel(vh_b2u(sel_active = unsigned'("00110")), unsigned'("000100000111"),
+      vh_sel(vh_b2u(sel_active = unsigned'("00111")), unsigned'("000011111100"),
+      vh_sel(vh_b2u(sel_active = unsigned'("01000")), unsigned'("000011110001"),
+      vh_sel(vh_b2u(sel_active = unsigned'("01001")), unsigned'("000011101000"),
+      vh_sel(vh_b2u(sel_active = unsigned'("01010")), unsigned'("000011011111"),
+      vh_sel(vh_b2u(sel_active = unsigned'("01011")), unsigned'("000011010111"),
+      vh_sel(vh_b2u(sel_active = unsigned'("01100")), unsigned'("000011010000"),
+      vh_sel(vh_b2u(sel_active = unsigned'("01101")), unsigned'("000011001001"),
+      vh_sel(vh_b2u(sel_active = unsigned'("01110")), unsigned'("000011000010"),
+      vh_sel(vh_b2u(sel_active = unsigned'("01111")), unsigned'("000010111100"),
+      vh_sel(vh_b2u(sel_active = unsigned'("10000")), unsigned'("000010110110"),
+      vh_sel(vh_b2u(sel_active = unsigned'("10001")), unsigned'("000010110001"),
+      vh_sel(vh_b2u(sel_active = unsigned'("10010")), unsigned'("000010101100"),
+      vh_sel(vh_b2u(sel_active = unsigned'("10011")), unsigned'("000010100111"),
+      vh_sel(vh_b2u(sel_active = unsigned'("10100")), unsigned'("000010100011"),
+      vh_sel(vh_b2u(sel_active = unsigned'("10101")), unsigned'("000010011110"),
+      vh_sel(vh_b2u(sel_active = unsigned'("10110")), unsigned'("000010011010"),
+      vh_sel(vh_b2u(sel_active = unsigned'("10111")), unsigned'("000010010110"),
       unsigned'("000000000000")))))))))))))))))))))))));
   sel_down_limit <= vh_sel(vh_b2u(sel_active = unsigned'("00000")), unsigned'("000000000000"),
-      vh_sel(vh_b2u(sel_active = unsigned'("00001")), unsigned'("000111101100"),
-      vh_sel(vh_b2u(sel_active = unsigned'("00010")), unsigned'("000111001111"),
-      vh_sel(vh_b2u(sel_active = unsigned'("00011")), unsigned'("000110110110"),
-      vh_sel(vh_b2u(sel_active = unsigned'("00100")), unsigned'("000110011111"),
-      vh_sel(vh_b2u(sel_active = unsigned'("00101")), unsigned'("000110001011"),
-      vh_sel(vh_b2u(sel_active = unsigned'("00110")), unsigned'("000101111000"),
-      vh_sel(vh_b2u(sel_active = unsigned'("00111")), unsigned'("000101100111"),
-      vh_sel(vh_b2u(sel_active = unsigned'("01000")), unsigned'("000101011000"),
-      vh_sel(vh_b2u(sel_active = unsigned'("01001")), unsigned'("000101001001"),
-      vh_sel(vh_b2u(sel_active = unsigned'("01010")), unsigned'("000100111100"),
-      vh_sel(vh_b2u(sel_active = unsigned'("01011")), unsigned'("000100110000"),
-      vh_sel(vh_b2u(sel_active = unsigned'("01100")), unsigned'("000100100101"),
-      vh_sel(vh_b2u(sel_active = unsigned'("01101")), unsigned'("000100011011"),
-      vh_sel(vh_b2u(sel_active = unsigned'("01110")), unsigned'("000100010001"),
-      vh_sel(vh_b2u(sel_active = unsigned'("01111")), unsigned'("000100001000"),
-      vh_sel(vh_b2u(sel_active = unsigned'("10000")), unsigned'("000100000000"),
-      vh_sel(vh_b2u(sel_active = unsigned'("10001")), unsigned'("000011111000"),
-      vh_sel(vh_b2u(sel_active = unsigned'("10010")), unsigned'("000011110000"),
-      vh_sel(vh_b2u(sel_active = unsigned'("10011")), unsigned'("000011101001"),
-      vh_sel(vh_b2u(sel_active = unsigned'("10100")), unsigned'("000011100010"),
-      vh_sel(vh_b2u(sel_active = unsigned'("10101")), unsigned'("000011011100"),
-      vh_sel(vh_b2u(sel_active = unsigned'("10110")), unsigned'("000011010110"),
-      vh_sel(vh_b2u(sel_active = unsigned'("10111")), unsigned'("000011010001"),
-      vh_sel(vh_b2u(sel_active = unsigned'("11000")), unsigned'("000011001011"),
+      vh_sel(vh_b2u(sel_active = unsigned'("00001")), unsigned'("000101110010"),
+      vh_sel(vh_b2u(sel_active = unsigned'("00010")), unsigned'("000101011100"),
+      vh_sel(vh_b2u(sel_active = unsigned'("00011")), unsigned'("000101001001"),
+      vh_sel(vh_b2u(sel_active = unsigned'("00100")), unsigned'("000100111000"),
+      vh_sel(vh_b2u(sel_active = unsigned'("00101")), unsigned'("000100101001"),
+      vh_sel(vh_b2u(sel_active = unsigned'("00110")), unsigned'("000100011011"),
+      vh_sel(vh_b2u(sel_active = unsigned'("00111")), unsigned'("000100001110"),
+      vh_sel(vh_b2u(sel_active = unsigned'("01000")), unsigned'("000100000010"),
+      vh_sel(vh_b2u(sel_active = unsigned'("01001")), unsigned'("000011110111"),
+      vh_sel(vh_b2u(sel_active = unsigned'("01010")), unsigned'("000011101110"),
+      vh_sel(vh_b2u(sel_active = unsigned'("01011")), unsigned'("000011100101"),
+      vh_sel(vh_b2u(sel_active = unsigned'("01100")), unsigned'("000011011100"),
+      vh_sel(vh_b2u(sel_active = unsigned'("01101")), unsigned'("000011010100"),
+      vh_sel(vh_b2u(sel_active = unsigned'("01110")), unsigned'("000011001101"),
+      vh_sel(vh_b2u(sel_active = unsigned'("01111")), unsigned'("000011000110"),
+      vh_sel(vh_b2u(sel_active = unsigned'("10000")), unsigned'("000011000000"),
+      vh_sel(vh_b2u(sel_active = unsigned'("10001")), unsigned'("000010111010"),
+      vh_sel(vh_b2u(sel_active = unsigned'("10010")), unsigned'("000010110100"),
+      vh_sel(vh_b2u(sel_active = unsigned'("10011")), unsigned'("000010101111"),
+      vh_sel(vh_b2u(sel_active = unsigned'("10100")), unsigned'("000010101010"),
+      vh_sel(vh_b2u(sel_active = unsigned'("10101")), unsigned'("000010100101"),
+      vh_sel(vh_b2u(sel_active = unsigned'("10110")), unsigned'("000010100001"),
+      vh_sel(vh_b2u(sel_active = unsigned'("10111")), unsigned'("000010011101"),
+      vh_sel(vh_b2u(sel_active = unsigned'("11000")), unsigned'("000010011001"),
       unsigned'("000000000000"))))))))))))))))))))))))));
   sel_target <= vh_sel((zc_valid and ((vh_b2u(sel_nearest > sel_active) and vh_b2u(zc_sum_next <=
       sel_up_limit)) or (vh_b2u(sel_nearest < sel_active) and vh_b2u(zc_sum_next >
@@ -3771,8 +3767,6 @@ begin
         zc_ring3 <= unsigned'("00000000");
         zc_ring4 <= unsigned'("00000000");
         zc_ring5 <= unsigned'("00000000");
-        zc_ring6 <= unsigned'("00000000");
-        zc_ring7 <= unsigned'("00000000");
         zc_at <= unsigned'("000");
         zc_seen <= unsigned'("0000");
         zc_sum <= unsigned'("000000000000");
@@ -3806,13 +3800,7 @@ begin
           if vh_is1(vh_b2u(zc_at = unsigned'("101"))) then
             zc_ring5 <= zc_since1;
           end if;
-          if vh_is1(vh_b2u(zc_at = unsigned'("110"))) then
-            zc_ring6 <= zc_since1;
-          end if;
-          if vh_is1(vh_b2u(zc_at = unsigned'("111"))) then
-            zc_ring7 <= zc_since1;
-          end if;
-          zc_at <= vh_sel(vh_b2u(zc_at = unsigned'("111")), unsigned'("000"), (zc_at +
+          zc_at <= vh_sel(vh_b2u(zc_at = unsigned'("101")), unsigned'("000"), (zc_at +
               unsigned'("001")));
         end if;
         if vh_is1(zc_crossed) then
@@ -3822,7 +3810,7 @@ begin
           zc_since <= zc_since1;
         end if;
         sel_pending <= sel_pending1;
-        if vh_is1(vh_b2u(sel_held1 >= unsigned'("0000000000101000"))) then
+        if vh_is1(vh_b2u(sel_held1 >= unsigned'("0000000000111100"))) then
           sel_active <= sel_pending1;
           sel_held <= unsigned'("0000000000000000");
         else
