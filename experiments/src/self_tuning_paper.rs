@@ -1,4 +1,4 @@
-//! The issue 23 experiment set on examples/paper-self-tuning.toml: the frequency steps at 0.05 V and 0.2 V (never, host-retuned, self-tuned), the noisy steps, the chirp, the 0.05 V steps again on the RTL, and the issue's targets checked on the figures.
+//! The issue 23 experiment set on examples/paper-self-tuning.toml: the frequency steps at 0.05 V and 0.2 V (never, host-retuned, self-tuned), the noisy steps, the chirps (0.05 V, 0.2 V, 0.05 V with the noise), the 0.05 V steps again on the RTL, and the issue's targets checked on the figures.
 
 use crate::error::Result;
 use crate::self_tuning::{run, Controller, EngineKind, Inputs, ScenarioResult, TableDesign};
@@ -13,6 +13,8 @@ pub const DELAY_MS: f64 = 200.0;
 pub const AMPLITUDES_V: [f64; 2] = [0.05, 0.2];
 /// The noise's seed.
 pub const SEED: u64 = 1;
+/// The chirps 8 -> 20 -> 8 Hz run at: (amplitude V, with the spec's measurement noise).
+pub const CHIRPS: [(f64, bool); 3] = [(0.05, false), (0.2, false), (0.05, true)];
 
 /// One of the issue's targets on the measured figures.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -31,6 +33,7 @@ pub struct SelfTuning {
     pub quick: bool,
     pub steps: Vec<ScenarioResult>,
     pub noisy: Vec<ScenarioResult>,
+    /// The chirps of [`CHIRPS`], self-tuned.
     pub chirp: Vec<ScenarioResult>,
     /// The 0.05 V steps on the RTL under Verilator compared with the reference on every clock
     /// (None in `--quick`); its figures equal the model's run (checked).
@@ -84,11 +87,15 @@ pub fn measure(quick: bool, rtl: bool, progress: &mut dyn FnMut(&str)) -> Result
     for a in AMPLITUDES_V {
         noisy.push(go(&steps(a, noise, segment_s), all, EngineKind::Model)?);
     }
-    let chirp_r = vec![go(
-        &chirp(8.0, 20.0, chirp_s, AMPLITUDES_V[0], 0.0),
-        tuned,
-        EngineKind::Model,
-    )?];
+    let mut chirp_r = Vec::new();
+    for (a, with_noise) in CHIRPS {
+        let n = if with_noise { noise } else { 0.0 };
+        chirp_r.push(go(
+            &chirp(8.0, 20.0, chirp_s, a, n),
+            tuned,
+            EngineKind::Model,
+        )?);
+    }
     let rtl = if !rtl {
         None
     } else {
@@ -240,19 +247,23 @@ pub fn targets(st: &SelfTuning) -> Vec<Target> {
             .all(|r| r.switching.as_ref().is_some_and(|s| s.steady_changes == 0)),
         measured: format!("steady changes {}", steady.join(", ")),
     });
-    let tracking: Vec<f64> = st
+    let tracking: Vec<(&str, f64)> = st
         .chirp
         .iter()
-        .filter_map(|r| r.switching.as_ref().map(|s| s.tracking_pct))
+        .filter_map(|r| {
+            r.switching
+                .as_ref()
+                .map(|s| (r.scenario.as_str(), s.tracking_pct))
+        })
         .collect();
     t.push(Target {
         target: "chirp: active member within one family step for >= 90 % of the run after the first second".into(),
-        met: !tracking.is_empty() && tracking.iter().all(|&v| v >= 90.0),
+        met: !tracking.is_empty() && tracking.iter().all(|&(_, v)| v >= 90.0),
         measured: tracking
             .iter()
-            .map(|v| format!("{v:.1} %"))
+            .map(|(name, v)| format!("{name}: {v:.1} %"))
             .collect::<Vec<_>>()
-            .join(", "),
+            .join("; "),
     });
     t.push(Target {
         target: "RTL = model on every clock".into(),

@@ -39,7 +39,7 @@ pub const PLOTS: [(&str, &str); 2] = [
     ),
     (
         "self-tuning-chirp.svg",
-        "self-tuned: active member and estimate against the disturbance frequency, chirp",
+        "self-tuned: active member and estimate against the disturbance frequency, chirp at 0.05 V",
     ),
 ];
 
@@ -236,7 +236,7 @@ pub fn blocks(s: &SelfTuningSection, svgs: &[(String, String, String)]) -> Vec<B
         "`{}` (`hardware.coefficient_bank = \"table\"`: every member of 8-20 Hz in 0.5 Hz steps in block RAM, the zero-crossing estimator on the observer's disturbance estimate and the member selector in the hardware), designed at 15 Hz. Never retuned: the reset member throughout; host-retuned: the host loads the member nearest the scheduled frequency {} ms after each step (`member_select`, `member_load`); self-tuned: `auto_tune` high. Each sample runs the clock-level reference of the hardware (the fixed-point model with the port timing), closed loop against the simulated workpiece; attenuation of output 0 over each segment's last 2 s (its second half when shorter than 4 s), as section 4.1 measures it.{}",
         r.spec,
         paper::DELAY_MS,
-        if r.quick { " Quick mode: 3 s segments and a 10 s chirp, no RTL run." } else { "" }
+        if r.quick { " Quick mode: 3 s segments and 10 s chirps, no RTL run." } else { "" }
     )));
     let steps: Vec<&ScenarioResult> = r.steps.iter().collect();
     b.push(segment_table(&steps));
@@ -248,7 +248,7 @@ pub fn blocks(s: &SelfTuningSection, svgs: &[(String, String, String)]) -> Vec<B
         )));
         b.push(segment_table(&noisy));
     }
-    b.push(Block::Para("The self-tuned runs: the first step is the start-up from the reset member (15 Hz) to the schedule's first frequency; a 1 Hz step passes the 0.5 Hz member between, so 2 changes is one extra; steady: changes later than 1 s after a step; tracking: share of the samples after the first second with the active member within one family step (0.5 Hz) of the disturbance frequency; estimate error from 1 s after each step.".into()));
+    b.push(Block::Para("The self-tuned runs: the first step is the start-up from the reset member (15 Hz) to the schedule's first frequency; a 1 Hz step passes the 0.5 Hz member between, so 2 changes is one extra; steady: changes later than 1 s after a step; tracking: share of the samples after the first second with the active member within one family step (0.5 Hz) of the disturbance frequency; estimate error from 1 s after each step. The chirps (8 -> 20 -> 8 Hz, linear, a step every 10 ms; self-tuned only, tracking is their figure) run at 0.05 V, at 0.2 V and at 0.05 V with the noise.".into()));
     let tuned: Vec<&ScenarioResult> = r
         .steps
         .iter()
