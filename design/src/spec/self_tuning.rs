@@ -3,7 +3,7 @@
 //! The defaults are the estimator choice measured in the `avc-estimator` crate (zero crossings
 //! of the observer's exosystem estimate through the prefilter, 6 half periods, Schmitt +-256
 //! tap LSB, hysteresis 0.15 Hz, settling 60 samples: the steps' right member within 300 ms with
-//! no steady change in the noisy runs; 8 half periods and 40 samples took up to 321 ms).
+//! no steady change in the noisy runs; 8 half periods and 40 samples took up to 345 ms).
 
 use super::{CoefficientBank, Spec};
 use crate::error::{DesignError, Result};
