@@ -399,7 +399,8 @@ fn table_edits() -> Vec<Edit> {
             )
         }),
         m("estimate valid one half period early", "self-tuning", |v| {
-            once(v, "zc_seen_next > 4'd8", "zc_seen_next > 4'd7")
+            // The ring holds the spec's 6 half periods.
+            once(v, "zc_seen_next > 4'd6", "zc_seen_next > 4'd5")
         }),
     ]
 }
