@@ -4,6 +4,8 @@
 //! `avc_plan` crate docs, independently of the RTL generator: it exists to catch the generator's
 //! mistakes, so it shares none of its datapath description. Every narrowing is range-checked
 //! against the planned format; an overflow is an error (a range proof was wrong), never a wrap.
+//! The one exception is the state guard of hardware with a run-time bank (`plan.state_guard`):
+//! there the observer state writes saturate, as the hardware does, and count when they do.
 
 // Index loops mirror the equations' subscripts (xhat_i = sum_j ao_ij xhat_j), which is the point of this crate.
 #![allow(clippy::needless_range_loop)]
@@ -168,6 +170,14 @@ pub fn narrow(w: Word, format: Format, signal: Sig) -> Result<Word, ModelError> 
     Ok(Word::new(raw, format.frac()))
 }
 
+/// Rounds half up into `format`, then saturates to its range (the guarded state write); true
+/// when the clamp acted.
+pub fn narrow_saturating(w: Word, format: Format) -> (Word, bool) {
+    let raw = round_half_up(w.raw, w.frac, format.frac());
+    let clamped = raw.clamp(format.min_raw(), format.max_raw());
+    (Word::new(clamped, format.frac()), clamped != raw)
+}
+
 /// Aligns `w` to `frac` fraction bits exactly (only ever widens here).
 fn align(w: Word, frac: i32) -> i128 {
     round_half_up(w.raw, w.frac, frac)
@@ -213,6 +223,11 @@ pub struct FixedModel {
     fault: Option<ModelError>,
     /// The coefficients reset loads (those of the plan the model was built from).
     reset_coefficients: Vec<i64>,
+    /// The state guard (`plan.state_guard`): whether the last sample's state write clamped,
+    /// the sticky `state_clamped` and the saturating `state_clamps` count.
+    last_clamped: bool,
+    state_clamped: bool,
+    state_clamps: u32,
 }
 
 impl FixedModel {
@@ -244,6 +259,9 @@ impl FixedModel {
             decay: (false, false),
             fault: None,
             reset_coefficients: bank::raw_words(plan),
+            last_clamped: false,
+            state_clamped: false,
+            state_clamps: 0,
         };
         m.reset();
         m
@@ -276,6 +294,9 @@ impl FixedModel {
         };
         self.shown_u = zero_u;
         self.fault = None;
+        self.last_clamped = false;
+        self.state_clamped = false;
+        self.state_clamps = 0;
         let reset = self.reset_coefficients.clone();
         self.set_coefficients(&reset);
     }
@@ -448,7 +469,13 @@ impl FixedModel {
             .iter()
             .map(|d| (*d - p.dac_offset_code) as i128)
             .collect();
-        self.xhat = observer_update(p, &self.xhat, &u_applied, adc)?;
+        let (xhat, clamped) = observer_update(p, &self.xhat, &u_applied, adc)?;
+        self.xhat = xhat;
+        self.last_clamped = clamped;
+        if clamped {
+            self.state_clamped = true;
+            self.state_clamps = (self.state_clamps + 1).min(avc_plan::guard::MAX_STATE_CLAMPS);
+        }
         self.decay = (false, false);
         if !enable {
             self.phi1 = one;
@@ -483,6 +510,22 @@ impl FixedModel {
         Ok(shown)
     }
 
+    /// Whether the last sample's state write clamped (always false without the state guard).
+    pub fn last_clamped(&self) -> bool {
+        self.last_clamped
+    }
+
+    /// The sticky `state_clamped` port: a state write clamped since reset.
+    pub fn state_clamped(&self) -> bool {
+        self.state_clamped
+    }
+
+    /// The `state_clamps` port: samples since reset in which a state write clamped, saturating
+    /// at [`avc_plan::guard::MAX_STATE_CLAMPS`].
+    pub fn state_clamps(&self) -> u32 {
+        self.state_clamps
+    }
+
     pub fn last_decay(&self) -> (bool, bool) {
         self.decay
     }
@@ -496,15 +539,17 @@ impl FixedModel {
     }
 }
 
-/// xhat_i <- narrow( sum_j ao[i][j] xhat_j + sum_c bo_u[i][c] u_c + sum_c bo_y[i][c] y_c ).
+/// xhat_i <- narrow( sum_j ao[i][j] xhat_j + sum_c bo_u[i][c] u_c + sum_c bo_y[i][c] y_c ),
+/// saturating with the state guard (then also: whether a clamp acted).
 fn observer_update(
     p: &Plan,
     xhat: &[i128],
     u_applied: &[i128],
     adc: &[i64],
-) -> Result<Vec<i128>, ModelError> {
+) -> Result<(Vec<i128>, bool), ModelError> {
     let nx = p.n + p.r;
     let mut next = Vec::with_capacity(nx);
+    let mut clamped = false;
     for i in 0..nx {
         let name = Sig::at("xhat", i);
         let mut acc = Acc::new(name);
@@ -520,9 +565,15 @@ fn observer_update(
         for c in 0..p.m {
             acc.add_product(Word::of_coef(&p.bo_y[i][c]), Word::new(adc[c] as i128, 0))?;
         }
-        next.push(narrow(acc.word(), p.xhat[i].format, name)?.raw);
+        if p.state_guard {
+            let (w, c) = narrow_saturating(acc.word(), p.xhat[i].format);
+            clamped |= c;
+            next.push(w.raw);
+        } else {
+            next.push(narrow(acc.word(), p.xhat[i].format, name)?.raw);
+        }
     }
-    Ok(next)
+    Ok((next, clamped))
 }
 
 /// zhat and xihat: the state itself in the design's coordinates, else

@@ -335,6 +335,7 @@ fn build(
         output_error_budget: budget,
         coefficient_report: report,
         notes: Vec::new(),
+        state_guard: false,
     };
     check_signals_finite(&plan, no_range)?;
     width_notes(&plan, kind, hw, &mut notes);

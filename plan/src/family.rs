@@ -182,6 +182,10 @@ pub fn plan_in_formats(spec: &Spec, design: &Design, hw: &Plan) -> Result<Plan, 
         mine.format = theirs.1.format;
     }
     p.u_applied = hw.u_applied;
+    if hw.state_guard {
+        crate::guard::guard_states(&mut p)?;
+        p.notes.push(crate::guard::guard_note(&p));
+    }
     Ok(p)
 }
 
@@ -311,7 +315,14 @@ pub fn plan_family(members: &[MemberInput]) -> Result<FamilyPlan, PlanError> {
         notes.push(format!(
             "every signal word carries {SWITCH_HEADROOM_BITS} integer bit(s) of headroom for the transient after a switch between members (measured in lock-step, not proven)"
         ));
-        hw.notes = singles[0].notes.clone();
+        // The single plan's guard note speaks of its own formats; the member's own replaces it.
+        hw.notes = singles[0]
+            .notes
+            .iter()
+            .filter(|n| !n.starts_with("state guard:"))
+            .cloned()
+            .collect();
+        hw.state_guard = first.spec.coefficient_bank().is_run_time();
         let planned: Vec<MemberPlan> = members
             .iter()
             .map(|m| {
@@ -326,6 +337,10 @@ pub fn plan_family(members: &[MemberInput]) -> Result<FamilyPlan, PlanError> {
             .collect::<Result<_, _>>()?;
         let mut planned = planned;
         planned[0].plan.notes = hw.notes.clone();
+        if hw.state_guard {
+            let note = crate::guard::guard_note(&planned[0].plan);
+            planned[0].plan.notes.push(note);
+        }
         let bound_by = hw
             .signals()
             .iter()

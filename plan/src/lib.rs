@@ -17,7 +17,11 @@
 //! 1. Present `dac = enable ? dac_pending : dac_offset_code` and the pending status.
 //!    `u_applied = dac - dac_offset_code` (an integer code).
 //! 2. Observer: `xhat_i <- narrow_{xhat_i}( sum_j ao[i][j] xhat_j + sum_c bo_u[i][c] u_applied_c + sum_c bo_y[i][c] y_c )`,
-//!    `y_c` the ADC code. `xhat` is the state in the plan's [`Coordinates`]: the design's own,
+//!    `y_c` the ADC code. With the state guard (`state_guard`, hardware with a run-time bank,
+//!    see [`guard`]) the rounded word is then clamped to xhat_i's format range instead, and a
+//!    sample in which any clamp acted sets the sticky `state_clamped` and counts in
+//!    `state_clamps` (saturating, [`guard::STATE_CLAMPS_BITS`] bits) as the new state commits.
+//!    `xhat` is the state in the plan's [`Coordinates`]: the design's own,
 //!    or a realization `xhat = T^-1 x` (real modal: `ao` block diagonal, its zero entries exact).
 //! 3. phi: if `!enable`: `phi1 = phi2 = ONE`, `counter = 0`. Else, if `counter >= t0_samples` and
 //!    `in_si_pending`: `phi1 <- narrow_phi(phi1 * rho)`, and if `phi2 > alpha_raw`:
@@ -50,6 +54,7 @@ pub mod error;
 pub mod family;
 pub mod format;
 mod fracs;
+pub mod guard;
 mod loop_advice;
 pub mod one_word;
 pub mod peak_gain;
@@ -182,6 +187,14 @@ pub struct Plan {
     pub output_error_budget: f64,
     pub coefficient_report: CoefficientReport,
     pub notes: Vec<String>,
+    /// The observer state writes saturate to their formats (hardware that can switch
+    /// coefficient sets: [`guard`]); false, and absent from JSON, for constant coefficients.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub state_guard: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 fn design_coordinates() -> Coordinates {
@@ -217,9 +230,15 @@ pub fn plan(
     design: &avc_design::Design,
     kind: PlanKind,
 ) -> Result<Plan, PlanError> {
-    match kind {
+    let mut p = match kind {
         PlanKind::OneWord => one_word::one_word(spec, design),
         PlanKind::Uniform => analysis::plan_in(spec, design, kind, Coordinates::Design),
         PlanKind::Analysed => choice::choose(spec, design),
+    }?;
+    // Hardware with a run-time bank can switch sets: its state writes saturate (proven idle here).
+    if kind == PlanKind::Analysed && spec.coefficient_bank().is_run_time() {
+        guard::guard_states(&mut p)?;
+        p.notes.push(guard::guard_note(&p));
     }
+    Ok(p)
 }

@@ -114,6 +114,7 @@ pub fn small_plan(name: &str, n: usize, m: usize, r: usize, form: LawForm, seed:
             coefficient_words: 0,
         },
         notes: vec![],
+        state_guard: false,
     }
 }
 
