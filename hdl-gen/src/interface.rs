@@ -34,6 +34,8 @@ pub const PORT_BASE_NAMES: &[&str] = &[
     "member_invalid",
     "auto_tune",
     "frequency_estimate",
+    "state_clamped",
+    "state_clamps",
 ];
 
 /// The table's port widths (see [`crate::table::TableLayout`]).
@@ -79,6 +81,9 @@ pub struct Interface {
     pub bank_address_width: Option<u32>,
     /// The on-chip coefficient table's ports (None: no table).
     pub table: Option<TablePorts>,
+    /// The observer state writes saturate (`state_clamped`, `state_clamps`: a run-time bank).
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub state_guard: bool,
 }
 
 impl Interface {
@@ -232,6 +237,12 @@ impl Interface {
                     p("frequency_estimate", Dir::Output, ESTIMATE_WIDTH, false, "samples per half_periods half periods of the disturbance estimate (0: none yet; manifest: table.tuning)"),
                 ]);
             }
+        }
+        if self.state_guard {
+            ports.extend([
+                p("state_clamped", Dir::Output, 1, false, "sticky: an observer state write saturated (only across a coefficient switch; cleared by rst)"),
+                p("state_clamps", Dir::Output, avc_plan::guard::STATE_CLAMPS_BITS, false, "samples in which an observer state write saturated, saturating count (cleared by rst)"),
+            ]);
         }
         ports
     }

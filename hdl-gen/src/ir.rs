@@ -292,6 +292,9 @@ pub enum Sink {
     DacPending(usize),
     HSaturated(usize),
     FSaturated(usize),
+    /// The state guard's "a state write clamped in this sample" bit: sets the sticky
+    /// `state_clamped` and counts in `state_clamps` at the commit (no state register of its own).
+    StateClamp,
 }
 
 impl Sink {

@@ -318,6 +318,9 @@ impl Backend for IpinNotesBackend {
             let _ = writeln!(o, "4. After the last word, pulse `coef_commit` for one iteration. The whole set becomes active at the next accepted `sample` strobe (`coef_pending` is true until then), so no sample mixes two sets; `coef_id` shows the new set's CRC-32 {} clocks later. Commit only a complete image: a partial set has no proof.", b.addresses + 1);
             let _ = writeln!(o, "5. Retune at most every few hundred samples (a frequency change, not every sample): the family's one bit of switch headroom is measured with switches at least 200 samples apart.");
         }
+        if d.ir.interface.state_guard {
+            let _ = writeln!(o, "\nThe guard on the switching transient: every observer state write saturates to its format instead of wrapping. For one coefficient set running from reset the plan proves it never acts; if it ever does (a set that makes the observer grow, or a switch whose transient passes the formats), the sample's state is clamped, the sticky `state_clamped` goes true as the new state commits (the clock `busy` falls) and `state_clamps` counts such samples (it stops at {}); `rst` clears both. Read them on the front panel: a true `state_clamped` means the controller's output since then is not the proven one.", avc_plan::guard::MAX_STATE_CLAMPS);
+        }
         if let Some(t) = &d.ir.table {
             ipin_table(&mut o, t, entity);
         }

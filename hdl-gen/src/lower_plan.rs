@@ -101,6 +101,45 @@ impl Builder {
         if terms.is_empty() {
             return self.constant(format!("{name}_zero"), 0, to);
         }
+        let sum = self.sum_tree(name, terms);
+        self.narrow(name, sum, to)
+    }
+
+    /// The guarded state write: the exact sum rounded half up to `to`'s fraction bits in a
+    /// word that holds the whole rounded range of the sum (so the rounding cannot wrap), then
+    /// clamped to `to`'s range. Returns the word and its "a clamp acted" bit (None: no terms).
+    fn sum_saturate(
+        &mut self,
+        name: &str,
+        terms: Vec<ValueId>,
+        to: Ty,
+        range: (i128, i128),
+    ) -> (ValueId, Option<ValueId>) {
+        if terms.is_empty() {
+            return (self.constant(format!("{name}_zero"), 0, to), None);
+        }
+        let sum = self.sum_tree(name, terms);
+        let s = self.ty(sum);
+        let dropped = s.frac - to.frac;
+        // The sum's every value rounded: its integer bits, one more for the rounding half.
+        let width = if dropped > 0 {
+            s.width - dropped as u32 + 1
+        } else {
+            s.width + dropped.unsigned_abs()
+        };
+        let rounded = self.narrow(
+            format!("{name}_rounded"),
+            sum,
+            Ty::signed(width.max(to.width + 1), to.frac),
+        );
+        let lo = self.constant(format!("{name}_min"), range.0, to);
+        let hi = self.constant(format!("{name}_max"), range.1, to);
+        let (word, active) = self.clamp(name, rounded, lo, hi, to);
+        (word, Some(active))
+    }
+
+    /// The exact sum of the terms as a balanced adder tree (the lone term when there is one).
+    fn sum_tree(&mut self, name: &str, terms: Vec<ValueId>) -> ValueId {
         let mut level = terms;
         let mut depth = 0;
         while level.len() > 1 {
@@ -115,7 +154,7 @@ impl Builder {
             }
             level = next;
         }
-        self.narrow(name, level[0], to)
+        level[0]
     }
 
     /// clamp(x, lo, hi) as registered stages: the two compares (their carry chains end in
@@ -317,8 +356,18 @@ pub fn build_unpruned(plan: &Plan, bank: bool) -> Result<(Interface, Graph, Vec<
                 .collect()
         }),
     };
+    if plan.state_guard != bank {
+        return Err(plan_err(
+            plan,
+            format!(
+                "the plan's state_guard is {} but the hardware {} a run-time coefficient bank: plan the spec with the hardware's coefficient_bank",
+                plan.state_guard,
+                if bank { "has" } else { "has no" }
+            ),
+        ));
+    }
     let src = sources(&mut b, plan);
-    let xhat_new = observer_update(&mut b, plan, &src);
+    let (xhat_new, state_clamp) = observer_update(&mut b, plan, &src, bank);
     let (phi1_new, phi2_new, one) = phi_update(&mut b, plan, &src);
     let law = law_terms(&mut b, plan, &xhat_new, phi1_new, phi2_new, one);
     let dac = dac_limits(&mut b, plan);
@@ -333,6 +382,9 @@ pub fn build_unpruned(plan: &Plan, bank: bool) -> Result<(Interface, Graph, Vec<
     sinks.push((Sink::Phi1, phi1_new));
     sinks.push((Sink::Phi2, phi2_new));
     sinks.push((Sink::InSiPending, in_si));
+    if let Some(c) = state_clamp {
+        sinks.push((Sink::StateClamp, c));
+    }
     sinks.sort();
     let interface = interface(plan, dac.ty)?;
     let graph = Graph {
@@ -387,11 +439,19 @@ fn sources(b: &mut Builder, plan: &Plan) -> Sources {
     }
 }
 
-/// 2. The observer update: xhat_new = Ao xhat + Bo_u u_applied + Bo_y y.
-fn observer_update(b: &mut Builder, plan: &Plan, src: &Sources) -> Vec<ValueId> {
+/// 2. The observer update: xhat_new = Ao xhat + Bo_u u_applied + Bo_y y; with `guard` (a
+///    run-time bank, which can switch sets between samples) each write saturates to its format
+///    and the second result is the sample's "a state clamp acted" bit.
+fn observer_update(
+    b: &mut Builder,
+    plan: &Plan,
+    src: &Sources,
+    guard: bool,
+) -> (Vec<ValueId>, Option<ValueId>) {
     let nx = plan.n + plan.r;
     let (xhat, u_applied, y) = (&src.xhat, &src.u_applied, &src.y);
     let mut xhat_new = Vec::with_capacity(nx);
+    let mut clamped: Option<ValueId> = None;
     for i in 0..nx {
         let mut terms = Vec::new();
         for (j, &x) in xhat.iter().enumerate() {
@@ -409,10 +469,23 @@ fn observer_update(b: &mut Builder, plan: &Plan, src: &Sources) -> Vec<ValueId> 
                 terms.push(b.mul(format!("xhat{i}_boy{c}_prod"), k, yc));
             }
         }
-        xhat_new.push(b.sum_narrow(&format!("xhat{i}_new"), terms, Ty::of(plan.xhat[i].format)));
+        let (name, f) = (format!("xhat{i}_new"), plan.xhat[i].format);
+        if !guard {
+            xhat_new.push(b.sum_narrow(&name, terms, Ty::of(f)));
+            continue;
+        }
+        let (word, active) = b.sum_saturate(&name, terms, Ty::of(f), (f.min_raw(), f.max_raw()));
+        xhat_new.push(word);
+        clamped = match (clamped, active) {
+            (Some(c), Some(a)) => Some(b.push(
+                format!("state_clamp{i}"),
+                Op::Or(c, a),
+                Ty::bit(),
+            )),
+            (c, a) => c.or(a),
+        };
     }
-
-    xhat_new
+    (xhat_new, clamped)
 }
 
 /// 3. The phi update: decay after t0 inside the sector, reset to one when disabled; returns
@@ -665,6 +738,7 @@ fn interface(plan: &Plan, dac_ty: Ty) -> Result<Interface> {
         t0_samples: plan.t0_samples,
         bank_address_width: None,
         table: None,
+        state_guard: plan.state_guard,
     })
 }
 

@@ -335,6 +335,12 @@ pub fn plan_family(members: &[MemberInput]) -> Result<FamilyPlan, PlanError> {
                     .map_err(|e| member_err(&m.label, e))
             })
             .collect::<Result<_, _>>()?;
+        if hw.state_guard {
+            notes.push(format!(
+                "state guard: each of the {} members' proven state bounds lies inside the hardware's state formats, so the saturation of the state writes cannot act for a member running from reset; only a switch's transient could reach it (state_clamped shows it)",
+                planned.len()
+            ));
+        }
         let mut planned = planned;
         planned[0].plan.notes = hw.notes.clone();
         if hw.state_guard {

@@ -18,6 +18,8 @@
 //! * With a coefficient bank, the host port acts on enabled edges as the plan crate documents
 //!   ("Coefficient bank"); [`fixed_model::bank::Bank`] is that semantics, and the set it makes
 //!   active at an accepted strobe is loaded into the model before the strobe's sample.
+//! * With a bank, the state guard's `state_clamped` (sticky) and `state_clamps` (count) show the
+//!   model's after the edge where busy falls: the RTL updates them as the new state commits.
 
 use crate::error::{Result, TbError};
 use avc_design::spec::IoSpec;
@@ -67,6 +69,9 @@ pub struct BankOutputs {
     pub pending: bool,
     pub coef_id: u32,
     pub design_id: u32,
+    /// The state guard: sticky `state_clamped` and the `state_clamps` count.
+    pub state_clamped: bool,
+    pub state_clamps: u32,
     /// Present when the design has a coefficient table.
     pub table: Option<TableOutputs>,
 }
@@ -125,6 +130,8 @@ impl ClockOutputs {
                 ("coef_pending".to_string(), i64::from(b.pending)),
                 ("coef_id".to_string(), b.coef_id as i64),
                 ("design_id".to_string(), b.design_id as i64),
+                ("state_clamped".to_string(), i64::from(b.state_clamped)),
+                ("state_clamps".to_string(), i64::from(b.state_clamps)),
             ]);
             if let Some(t) = b.table {
                 v.extend([
@@ -201,6 +208,8 @@ pub struct ProtocolRef {
     /// Enabled edges since the last accepted strobe (saturating), for stimulus that aims at offsets.
     since_accept: u64,
     edges: u64,
+    /// The state guard's ports as shown: the model's, taken at the commit.
+    guard_shown: (bool, u32),
 }
 
 impl ProtocolRef {
@@ -250,6 +259,7 @@ impl ProtocolRef {
             busy_left: 0,
             since_accept: u64::MAX,
             edges: 0,
+            guard_shown: (false, 0),
         };
         r.reset();
         r
@@ -273,6 +283,7 @@ impl ProtocolRef {
             overrun: false,
             bank: None,
         };
+        self.guard_shown = (false, 0);
         self.show_bank();
         self.busy_left = 0;
         self.since_accept = u64::MAX;
@@ -324,6 +335,8 @@ impl ProtocolRef {
             if self.busy_left == 0 {
                 // the pending values commit here; the model already holds them
                 self.out.busy = false;
+                self.guard_shown = (self.model.state_clamped(), self.model.state_clamps());
+                self.show_bank();
             }
         }
         if !inp.sample {
@@ -356,6 +369,8 @@ impl ProtocolRef {
                 pending: b.pending(),
                 coef_id: b.coef_id(),
                 design_id: id,
+                state_clamped: self.guard_shown.0,
+                state_clamps: self.guard_shown.1,
                 table: b.table().map(|t| TableOutputs {
                     member_active: t.active_member(),
                     member_invalid: t.invalid(),

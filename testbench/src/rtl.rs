@@ -165,6 +165,8 @@ struct BankPorts {
     pending: PortId,
     coef_id: PortId,
     design_id: PortId,
+    /// The state guard's state_clamped and state_clamps.
+    guard: (PortId, PortId),
     table: Option<TablePortIds>,
 }
 
@@ -211,6 +213,7 @@ impl BankPorts {
             pending: sim.port("coef_pending")?,
             coef_id: sim.port("coef_id")?,
             design_id: sim.port("design_id")?,
+            guard: (sim.port("state_clamped")?, sim.port("state_clamps")?),
             table: TablePortIds::of(sim)?,
         }))
     }
@@ -444,6 +447,8 @@ impl RtlPorts {
             pending: self.sim.get_port(b.pending) != 0,
             coef_id: self.sim.get_port(b.coef_id) as u32,
             design_id: self.sim.get_port(b.design_id) as u32,
+            state_clamped: self.sim.get_port(b.guard.0) != 0,
+            state_clamps: self.sim.get_port(b.guard.1) as u32,
             table: b.table.map(|t| TableOutputs {
                 member_active: self.sim.get_port(t.active) as u32,
                 member_invalid: self.sim.get_port(t.invalid) != 0,

@@ -173,7 +173,7 @@ const BANK_SWAPS: &[Swap] = &[
     ("bank not ce-gated", "ce gating", "        end else if (ce) begin\n            if (coef_we && (coef_addr < 6'd38)) begin", "        end else begin\n            if (coef_we && (coef_addr < 6'd38)) begin"),
     ("rst does not clear pending", "reset value", "            coef_pending <= 1'b0;\n            coef_walk_addr <= 6'd0;\n            coef_walk_run <= 1'b0;", "            coef_walk_addr <= 6'd0;\n            coef_walk_run <= 1'b0;"),
     ("coef_id reset value one LSB off", "reset value", "coef_id <= 32'h433f3bbc;", "coef_id <= 32'h433f3bbd;"),
-    ("design_id one LSB off", "reset value", "design_id <= 32'had2a8a28;", "design_id <= 32'had2a8a29;"),
+    ("design_id one LSB off", "reset value", "design_id <= 32'h910f4813;", "design_id <= 32'h910f4814;"),
     ("writes to the last two addresses ignored", "bank commit", "(coef_addr < 6'd38)", "(coef_addr < 6'd36)"),
     ("rho not committed", "bank commit", "                coef_active36 <= coef_shadow36;\n", ""),
     ("write of ao[1][1] takes the wrong bits", "bank commit", "6'd5: coef_shadow5 <= coef_data[24:0];", "6'd5: coef_shadow5 <= coef_data[25:1];"),
@@ -558,4 +558,41 @@ fn every_mutant_of_the_bank_design_is_caught_or_equivalent() {
     let mut edits = bank_edits();
     edits.extend(bank_crc_edits());
     run_suite(&bank_subject(), edits, 20);
+}
+
+/// The state guard never acts in the runs above (no proven set reaches it), so its mutants are
+/// run where it does: the growing host set of [`testbench::guard_run`], every port compared on
+/// every clock.
+#[test]
+fn the_state_guard_mutants_are_caught_where_the_clamp_acts() {
+    let t = Instant::now();
+    let s = bank_subject();
+    let v = s.g.verilog();
+    let mutants = [
+        (
+            "state_clamped not sticky (toggles)",
+            once(v, "state_clamped <= 1'b1;", "state_clamped <= ~state_clamped;"),
+        ),
+        (
+            "xhat2's upper clamp one LSB low",
+            once(v, "? 42'h1fffffff : dp_r2", "? 42'h1ffffffe : dp_r2"),
+        ),
+    ];
+    let iface = testbench::rtl::interface_of(&s.g);
+    let state = testbench::state::StateMap::of_generated(&s.g, &s.plan).expect("state map");
+    for (name, text) in mutants {
+        let rtl = testbench::rtl::RtlDesign::with_state(
+            &text,
+            iface.clone(),
+            &s.plan,
+            &s.io,
+            &BuildOptions::default(),
+            state.clone(),
+        )
+        .unwrap_or_else(|e| panic!("{name}: builds: {e}"));
+        let r = testbench::guard_run::run(&rtl, &s.cfg.timing, 800, 100).expect("runs");
+        assert!(r.mismatch.is_some(), "{name}: not caught: {r:?}");
+        println!("{name}: caught: {}", r.mismatch.unwrap_or_default());
+    }
+    println!("guard mutants in {:.1} s", t.elapsed().as_secs_f64());
 }

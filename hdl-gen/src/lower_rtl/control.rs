@@ -22,6 +22,11 @@ impl Lowering<'_> {
             Sink::DacPending(c) => self.target(self.sig(&format!("st_dac{c}"))?),
             Sink::HSaturated(c) => one("st_h_saturated", c)?,
             Sink::FSaturated(c) => one("st_f_saturated", c)?,
+            Sink::StateClamp => {
+                return Err(HdlError::Ir(
+                    "the state clamp bit has no state register".into(),
+                ))
+            }
         })
     }
 
@@ -151,6 +156,10 @@ impl Lowering<'_> {
                 });
                 continue;
             }
+            if sink == Sink::StateClamp {
+                commit.push(self.guard_commit(self.value(v)?)?);
+                continue;
+            }
             commit.push(Self::assign(
                 self.sink_target(sink)?,
                 self.value(v)?,
@@ -158,6 +167,29 @@ impl Lowering<'_> {
             ));
         }
         Ok((commit, in_place))
+    }
+
+    /// The state guard at the commit: a clamp in this sample sets the sticky `state_clamped`
+    /// and counts in `state_clamps`, which stops at its largest value.
+    fn guard_commit(&self, clamped: Expr) -> Result<Stmt> {
+        let w = avc_plan::guard::STATE_CLAMPS_BITS;
+        let count = self.named("state_clamps")?;
+        let full = Expr::decimal(w, avc_plan::guard::MAX_STATE_CLAMPS as i128);
+        Ok(Stmt::If {
+            cond: clamped,
+            then: vec![
+                self.set("state_clamped", Expr::bit(true))?,
+                Stmt::If {
+                    cond: Self::cmp(CmpOp::Ne, false, count.clone(), full),
+                    then: vec![self.set(
+                        "state_clamps",
+                        Expr::Add(boxed(count), boxed(Expr::decimal(w, 1))),
+                    )?],
+                    otherwise: vec![],
+                },
+            ],
+            otherwise: vec![],
+        })
     }
 
     /// The strobe: present the state's outputs, latch the inputs, count toward t0, go busy.
@@ -274,6 +306,13 @@ impl Lowering<'_> {
             reset.push(self.set(&format!("in_u_applied{c}"), Expr::konst(uw, 0))?);
         }
         reset.push(self.set("in_enable", Expr::bit(false))?);
+        if i.state_guard {
+            reset.push(self.set("state_clamped", Expr::bit(false))?);
+            reset.push(self.set(
+                "state_clamps",
+                Expr::decimal(avc_plan::guard::STATE_CLAMPS_BITS, 0),
+            )?);
+        }
         if cw > 0 {
             reset.push(self.set("st_counter", Expr::decimal(cw, 0))?);
             reset.push(self.set("in_t0_reached", Expr::bit(false))?);

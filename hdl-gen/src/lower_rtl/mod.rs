@@ -66,7 +66,9 @@ pub fn state_ty(i: &Interface, sink: Sink) -> Ty {
         Sink::Xhat(k) => i.xhat[k],
         Sink::Phi1 | Sink::Phi2 => i.phi,
         Sink::DacPending(_) => Ty::signed(i.dac_width, 0),
-        Sink::InSiPending | Sink::HSaturated(_) | Sink::FSaturated(_) => Ty::bit(),
+        Sink::InSiPending | Sink::HSaturated(_) | Sink::FSaturated(_) | Sink::StateClamp => {
+            Ty::bit()
+        }
     }
 }
 

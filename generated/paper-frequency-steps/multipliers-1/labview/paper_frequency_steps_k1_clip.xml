@@ -240,6 +240,26 @@
           <RequiredClockDomain>clk</RequiredClockDomain>
           <UseInLabVIEWSingleCycleTimedLoop>Required</UseInLabVIEWSingleCycleTimedLoop>
         </Signal>
+        <Signal Name="state_clamped">
+          <HDLName>state_clamped</HDLName>
+          <HDLType>std_logic</HDLType>
+          <Direction>FromCLIP</Direction>
+          <SignalType>data</SignalType>
+          <Description>sticky: an observer state write saturated (only across a coefficient switch; cleared by rst)</Description>
+          <DataType><Boolean/></DataType>
+          <RequiredClockDomain>clk</RequiredClockDomain>
+          <UseInLabVIEWSingleCycleTimedLoop>Required</UseInLabVIEWSingleCycleTimedLoop>
+        </Signal>
+        <Signal Name="state_clamps">
+          <HDLName>state_clamps</HDLName>
+          <HDLType>std_logic_vector(15 downto 0)</HDLType>
+          <Direction>FromCLIP</Direction>
+          <SignalType>data</SignalType>
+          <Description>samples in which an observer state write saturated, saturating count (cleared by rst)</Description>
+          <DataType><U16/></DataType>
+          <RequiredClockDomain>clk</RequiredClockDomain>
+          <UseInLabVIEWSingleCycleTimedLoop>Required</UseInLabVIEWSingleCycleTimedLoop>
+        </Signal>
       </SignalList>
     </Interface>
   </InterfaceList>
