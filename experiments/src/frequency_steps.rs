@@ -79,6 +79,16 @@ impl Tunable {
         }
     }
 
+    /// The state guard's `state_clamps` of the retuned fixed-point model or RTL (None: the
+    /// float controller, which has no guard).
+    fn state_clamps(&self) -> Option<u32> {
+        match self {
+            Tunable::Float { .. } => None,
+            Tunable::Fixed { c, .. } => Some(c.model.state_clamps()),
+            Tunable::Rtl { c, .. } => c.state_clamps(),
+        }
+    }
+
     /// The RTL's coef_id against the last load's (samples after it, the walk is done).
     fn check_id(&self) -> std::result::Result<(), String> {
         if let Tunable::Rtl {
@@ -272,6 +282,9 @@ pub struct Steps {
     pub log: Vec<Retune>,
     /// Each retune's kick on u, in `log`'s order.
     pub kicks: Vec<Kick>,
+    /// Samples in which the retuned hardware's state guard clamped a state write (None: a
+    /// float run, no guard).
+    pub state_clamps: Option<u32>,
     /// Outputs of the plant.
     pub m: usize,
     pub sample_rate_hz: f64,
@@ -487,6 +500,7 @@ pub fn measure(
         segments,
         log: retuned.log,
         kicks,
+        state_clamps: retuned.inner.state_clamps(),
         m: own.m(),
         sample_rate_hz: rate,
     })

@@ -139,7 +139,8 @@ pub struct ScenarioResult {
     /// None when the self-tuned controller did not run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub switching: Option<Switching>,
-    /// How often the `state_clamped` guard acted in each run (None: the hardware has no guard).
+    /// Samples in which the state guard clamped an observer state write (`state_clamps`),
+    /// summed over the scenario's runs, one per controller (None: the hardware has no guard).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub state_clamped: Option<u64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -317,7 +318,11 @@ pub fn run(design: &TableDesign, inputs: &Inputs) -> Result<ScenarioResult> {
         controllers: inputs.controllers.to_vec(),
         segments,
         switching,
-        state_clamped: None,
+        state_clamped: Some(
+            runs.iter()
+                .map(|(_, r)| r.last().map_or(0, |s| u64::from(s.state_clamps)))
+                .sum(),
+        ),
         trace,
     })
 }

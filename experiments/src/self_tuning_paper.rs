@@ -283,7 +283,7 @@ pub fn targets(st: &SelfTuning) -> Vec<Target> {
         measured: if clamped.len() == all.len() {
             format!("{} in all runs", clamped.iter().sum::<u64>())
         } else {
-            "not measured: the hardware has no state_clamped guard yet".into()
+            "not measured in every run".into()
         },
     });
     t

@@ -66,6 +66,8 @@ fn two_short_segments_give_every_figure_of_the_three_controllers() {
     assert_eq!(t.disturbance_hz.len(), 300, "one point per 10 ms");
     assert_eq!(t.member_hz[0], 15.0, "the reset member");
     assert_eq!(*t.member_hz.last().unwrap(), 17.0);
+    // The guard on the switching transient never acted, across every switch of the three runs.
+    assert_eq!(r.state_clamped, Some(0));
     // The typed result round-trips through JSON (the report stores it).
     let back: ScenarioResult = serde_json::from_str(&serde_json::to_string(&r).unwrap()).unwrap();
     assert_eq!(back, r);
@@ -113,6 +115,13 @@ fn the_targets_are_judged_on_the_figures() {
         .find(|t| t.target.starts_with("RTL"))
         .unwrap();
     assert!(!rtl.met, "no RTL run, not met");
+    let guard = st
+        .targets
+        .iter()
+        .find(|t| t.target == "state_clamped never set")
+        .unwrap();
+    assert!(guard.met, "{}", guard.measured);
+    assert_eq!(guard.measured, "0 in all runs");
     // Made worse than host-retuned by 3 points: the first target fails and says where.
     st.steps[0].segments[0].self_tuned_pct = st.steps[0].segments[0].host_pct.map(|h| h - 3.0);
     let t = &paper::targets(&st)[0];

@@ -12,10 +12,13 @@ struct Case {
 
 fn generated(case: &Case, k: Option<u32>) -> hdl_gen::Generated {
     let mut hw = common::hw(k, 3);
+    let mut plan = case.plan.clone();
     if case.bank {
         hw.coefficient_bank = Some(avc_design::spec::CoefficientBank::WritePort);
+        // A plan made for a run-time bank carries the state guard (avc_plan::guard).
+        plan.state_guard = true;
     }
-    hdl_gen::generate(&case.plan, &hw, 40_000).expect("generates")
+    hdl_gen::generate(&plan, &hw, 40_000).expect("generates")
 }
 
 fn plans() -> Vec<Case> {

@@ -78,7 +78,7 @@ pub fn json(r: &StepsRun) -> serde_json::Value {
             })
         })
         .collect();
-    serde_json::json!({
+    let mut v = serde_json::json!({
         "spec": spec.name,
         "frequency_schedule": schedule,
         "controller": r.controller,
@@ -122,7 +122,12 @@ pub fn json(r: &StepsRun) -> serde_json::Value {
             serde_json::Value::Null
         },
         "elapsed_s": elapsed,
-    })
+    });
+    // Only the fixed-point and RTL runs have the hardware's state guard.
+    if let (Some(c), Some(o)) = (st.state_clamps, v.as_object_mut()) {
+        o.insert("state_clamps".into(), serde_json::json!(c));
+    }
+    v
 }
 
 /// What `simulate` prints with a schedule: the controllers, the segments as a table, the
@@ -169,6 +174,12 @@ pub fn text(r: &StepsRun) -> String {
     if r.controller == "fixed" {
         let _ = writeln!(
         out,"  fixed point: fixed and retuned run the family plan's formats (the hardware's); retuning loads a member's plan into the model (FixedModel::retune), the state kept");
+    }
+    if let Some(c) = st.state_clamps {
+        let _ = writeln!(
+            out,
+            "  state guard: the retuned hardware's state_clamps = {c} (samples in which an observer state write saturated across a switch; 0: never)"
+        );
     }
     if let Err(e) = &st.lqr {
         let _ = writeln!(out, "  LQR not available for this spec: {e}");

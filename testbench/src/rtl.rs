@@ -561,6 +561,11 @@ impl RtlController {
     pub fn coef_id(&self) -> Option<u32> {
         self.ports.bank_outputs().map(|b| b.coef_id)
     }
+
+    /// The state guard's `state_clamps` now (None without a bank, which has no guard).
+    pub fn state_clamps(&self) -> Option<u32> {
+        self.ports.bank_outputs().map(|b| b.state_clamps)
+    }
 }
 
 impl Controller for RtlController {

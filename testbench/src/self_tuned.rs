@@ -49,6 +49,9 @@ pub struct SelfTunedSample {
     /// `frequency_estimate` (0: none yet) and the frequency it stands for.
     pub frequency_estimate: u16,
     pub estimate_hz: Option<f64>,
+    /// `state_clamps` after the sample's clocks: samples since the run's reset in which the
+    /// state guard clamped an observer state write.
+    pub state_clamps: u32,
 }
 
 /// What a run needs besides the engine.
@@ -185,12 +188,14 @@ fn run_on(
         }
         let o = reference.as_ref().map_or(&seen, |r| r.outputs());
         let (member, est) = table_outputs(o)?;
+        let state_clamps = o.bank.map_or(0, |b| b.state_clamps);
         out.push(SelfTunedSample {
             y_mm: y.clone(),
             adc_codes: adc,
             disturbance_hz: wp.segment_at(k).map(|s| s.1),
             member_active: member,
             frequency_estimate: est,
+            state_clamps,
             dac_codes: dac.clone(),
             estimate_hz: half_periods
                 .filter(|_| est > 0)
