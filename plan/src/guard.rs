@@ -48,7 +48,12 @@ pub fn guard_note(plan: &Plan) -> String {
         .xhat
         .iter()
         .enumerate()
-        .map(|(i, s)| (i, (s.format.max_value() / s.bound.max(f64::MIN_POSITIVE)).log2()))
+        .map(|(i, s)| {
+            (
+                i,
+                (s.format.max_value() / s.bound.max(f64::MIN_POSITIVE)).log2(),
+            )
+        })
         .min_by(|a, b| a.1.total_cmp(&b.1));
     let margin = tightest.map_or(String::new(), |(i, bits)| {
         format!(" (smallest margin {bits:.2} bit(s), xhat[{i}])")

@@ -46,7 +46,11 @@ pub fn growing_sets(plan: &Plan) -> Result<(Vec<i64>, Vec<i64>)> {
     if r < 2 || !plan.map.is_empty() {
         return Err(refuse(format!(
             "needs an exosystem pair in the design's coordinates (r = {r}, map {})",
-            if plan.map.is_empty() { "empty" } else { "present" }
+            if plan.map.is_empty() {
+                "empty"
+            } else {
+                "present"
+            }
         )));
     }
     let nx = n + r;
@@ -67,7 +71,9 @@ pub fn growing_sets(plan: &Plan) -> Result<(Vec<i64>, Vec<i64>)> {
     }
     let calm = bank::raw_words(&p);
     let one_or_max = |f: avc_plan::Format| -> i64 {
-        let one = 1i128.checked_shl(f.frac().max(0) as u32).unwrap_or(i128::MAX);
+        let one = 1i128
+            .checked_shl(f.frac().max(0) as u32)
+            .unwrap_or(i128::MAX);
         one.min(f.max_raw()) as i64
     };
     p.ao[a][a].raw = one_or_max(p.ao[a][a].format);
@@ -109,12 +115,14 @@ impl Pair<'_> {
         self.reference.clock(inp)?;
         self.clocks += 1;
         let seen = self.rtl.clock_outputs()?;
-        Ok(first_difference(&seen, self.reference.outputs()).map(|(port, a, b)| {
-            format!(
-                "clock {}: port {port}: rtl {a}, reference {b}",
-                self.clocks - 1
-            )
-        }))
+        Ok(
+            first_difference(&seen, self.reference.outputs()).map(|(port, a, b)| {
+                format!(
+                    "clock {}: port {port}: rtl {a}, reference {b}",
+                    self.clocks - 1
+                )
+            }),
+        )
     }
 
     /// Writes `image` through the host port and commits it (one word per clock).
@@ -215,10 +223,9 @@ pub fn run(
     let mut out = GuardRun::default();
     let mut reset = idle(0, plan.m);
     reset.rst = true;
-    let steps: [&dyn Fn(&mut Pair) -> Result<Option<String>>; 2] = [
-        &|p| p.clock(&reset),
-        &|p| p.load(&bank::image(&layout, &growing)),
-    ];
+    let steps: [&dyn Fn(&mut Pair) -> Result<Option<String>>; 2] = [&|p| p.clock(&reset), &|p| {
+        p.load(&bank::image(&layout, &growing))
+    }];
     for step in steps {
         if let Some(d) = step(&mut pair)? {
             out.mismatch = Some(d);

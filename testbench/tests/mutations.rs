@@ -571,7 +571,11 @@ fn the_state_guard_mutants_are_caught_where_the_clamp_acts() {
     let mutants = [
         (
             "state_clamped not sticky (toggles)",
-            once(v, "state_clamped <= 1'b1;", "state_clamped <= ~state_clamped;"),
+            once(
+                v,
+                "state_clamped <= 1'b1;",
+                "state_clamped <= ~state_clamped;",
+            ),
         ),
         (
             "xhat2's upper clamp one LSB low",

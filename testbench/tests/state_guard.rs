@@ -33,6 +33,9 @@ fn a_growing_set_clamps_the_state_and_the_rtl_shows_it_on_every_clock() {
     assert!(r.clamps_growing > 50, "the clamp acted: {r:?}");
     // The calm set stops it; the flag stays set, the count stops.
     assert!(r.clamped_calm, "{r:?}");
-    assert!(r.clamps_calm >= r.clamps_growing && r.clamps_calm < r.clamps_growing + 20, "{r:?}");
+    assert!(
+        r.clamps_calm >= r.clamps_growing && r.clamps_calm < r.clamps_growing + 20,
+        "{r:?}"
+    );
     assert!(!r.clamped_after_reset && r.clamps_after_reset == 0, "{r:?}");
 }
