@@ -110,6 +110,7 @@ fn float_controllers_on_the_paper_schedule() {
     let v = json_of(&["simulate", EXAMPLE, "--controller", "float", "--json"]);
     assert_eq!(v["controller"], "float");
     check_paper_schedule(&v);
+    assert!(v.get("state_clamps").is_none(), "the float controller has no guard");
 }
 
 #[test]
@@ -117,6 +118,8 @@ fn fixed_point_model_on_the_paper_schedule() {
     let v = json_of(&["simulate", EXAMPLE, "--controller", "fixed", "--json"]);
     assert_eq!(v["controller"], "fixed");
     check_paper_schedule(&v);
+    // The hardware's state guard never acted across the retunes (the float run has none).
+    assert_eq!(v["state_clamps"], 0);
     // Within a few points of the float controllers (the same designs, quantised).
     let float = json_of(&["simulate", EXAMPLE, "--controller", "float", "--json"]);
     for (a, b) in segments(&v).iter().zip(segments(&float)) {
@@ -265,4 +268,7 @@ fn the_rtl_retuned_through_its_host_port_equals_the_fixed_point_model() {
     assert_eq!(rtl["controller"], "rtl");
     assert_eq!(segments(&rtl), segments(&fixed));
     assert_eq!(rtl["retunes"], fixed["retunes"]);
+    // The state guard never acted across the four retunes, in the RTL nor the model.
+    assert_eq!(rtl["state_clamps"], 0);
+    assert_eq!(fixed["state_clamps"], 0);
 }

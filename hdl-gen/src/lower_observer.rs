@@ -34,7 +34,15 @@ impl Builder {
         );
         let lo = self.constant(format!("{name}_min"), range.0, to);
         let hi = self.constant(format!("{name}_max"), range.1, to);
-        let (word, active) = self.clamp(name, rounded, lo, hi, to);
+        // One fabric clamp and its range test on the rounded word's register: a compare feeding
+        // a mux select in one clock (a few ns of the 25 at 40 MHz), not the law's registered
+        // stages, whose extra register writes cost more fabric than the guard itself.
+        let word = self.push(name, Op::Clamp { x: rounded, lo, hi }, to);
+        let active = self.push(
+            format!("{name}_out_of_range"),
+            Op::OutOfRange { x: rounded, lo, hi },
+            Ty::bit(),
+        );
         (word, Some(active))
     }
 }
