@@ -110,7 +110,10 @@ fn float_controllers_on_the_paper_schedule() {
     let v = json_of(&["simulate", EXAMPLE, "--controller", "float", "--json"]);
     assert_eq!(v["controller"], "float");
     check_paper_schedule(&v);
-    assert!(v.get("state_clamps").is_none(), "the float controller has no guard");
+    assert!(
+        v.get("state_clamps").is_none(),
+        "the float controller has no guard"
+    );
 }
 
 #[test]

@@ -83,3 +83,31 @@ fn a_design_outside_the_proof_is_refused_with_the_reason() {
     let e = plan_in_formats(&far, &d, fp.hardware()).unwrap_err();
     assert!(matches!(e, PlanError::DoesNotFit { .. }), "{e}");
 }
+
+#[test]
+fn a_bank_family_is_guarded_and_the_guard_is_proven_idle_for_every_member() {
+    let (_, fp) = family(STEPS);
+    for m in &fp.members {
+        assert!(m.plan.state_guard, "{}", m.label);
+        for (i, s) in m.plan.xhat.iter().enumerate() {
+            assert!(s.bound <= s.format.max_value(), "{}: xhat[{i}]", m.label);
+        }
+    }
+    let hw = fp.hardware();
+    assert_eq!(
+        hw.notes.iter().filter(|n| n.starts_with("state guard:")).count(),
+        1,
+        "{:?}",
+        hw.notes
+    );
+    assert!(fp.notes.iter().any(|n| n.contains("each of the 25 members")));
+    // A state whose bound reaches past its format is refused, naming it.
+    let mut p = hw.clone();
+    p.xhat[1].bound = p.xhat[1].format.max_value() * 1.01;
+    let e = avc_plan::guard::guard_states(&mut p).unwrap_err().to_string();
+    assert!(e.contains("xhat[1] (state guard)"), "{e}");
+    // Constant coefficients: no guard (the plain hardware is unchanged).
+    let plain = STEPS.replace("[family]", "[hardware]\ncoefficient_bank = \"constants\"\n\n[family]");
+    let (_, fp) = family(&plain);
+    assert!(fp.members.iter().all(|m| !m.plan.state_guard));
+}
