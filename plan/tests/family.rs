@@ -95,19 +95,31 @@ fn a_bank_family_is_guarded_and_the_guard_is_proven_idle_for_every_member() {
     }
     let hw = fp.hardware();
     assert_eq!(
-        hw.notes.iter().filter(|n| n.starts_with("state guard:")).count(),
+        hw.notes
+            .iter()
+            .filter(|n| n.starts_with("state guard:"))
+            .count(),
         1,
         "{:?}",
         hw.notes
     );
-    assert!(fp.notes.iter().any(|n| n.contains("each of the 25 members")));
+    assert!(fp
+        .notes
+        .iter()
+        .any(|n| n.contains("each of the 25 members")));
     // A state whose bound reaches past its format is refused, naming it.
     let mut p = hw.clone();
     p.xhat[1].bound = p.xhat[1].format.max_value() * 1.01;
-    let e = avc_plan::guard::guard_states(&mut p).unwrap_err().to_string();
+    let e = avc_plan::guard::guard_states(&mut p)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("xhat[1] (state guard)"), "{e}");
     // Constant coefficients: no guard (the plain hardware is unchanged).
-    let plain = STEPS.replace("[family]", "[hardware]\ncoefficient_bank = \"constants\"\n\n[family]");
+    let plain = STEPS.replacen(
+        "[hardware]\n",
+        "[hardware]\ncoefficient_bank = \"constants\"\nrealization = \"design\"\n",
+        1,
+    );
     let (_, fp) = family(&plain);
     assert!(fp.members.iter().all(|m| !m.plan.state_guard));
 }
