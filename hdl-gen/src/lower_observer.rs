@@ -5,6 +5,27 @@ use crate::ir::{Op, Ty, ValueId};
 use avc_plan::Plan;
 
 impl Builder {
+    /// The largest |sum of the products `terms`| their operand formats allow, at the sum's
+    /// fraction count (None: a term is not a product, or the bound overflows i128).
+    fn products_bound(&self, terms: &[ValueId]) -> Option<i128> {
+        let magnitude = |t: Ty| -> Option<i128> {
+            let w = if t.signed { t.width - 1 } else { t.width };
+            1i128.checked_shl(w)
+        };
+        let mut parts = Vec::new();
+        for &t in terms {
+            let Op::Mul(a, b) = self.nodes[t].op else {
+                return None;
+            };
+            let (ta, tb) = (self.ty(a), self.ty(b));
+            parts.push((magnitude(ta)?.checked_mul(magnitude(tb)?)?, ta.frac + tb.frac));
+        }
+        let frac = parts.iter().map(|p| p.1).max()?;
+        parts.iter().try_fold(0i128, |acc, &(m, f)| {
+            acc.checked_add(m.checked_mul(1i128.checked_shl((frac - f) as u32)?)?)
+        })
+    }
+
     /// The guarded state write: the exact sum rounded half up to `to`'s fraction bits in a
     /// word that holds the whole rounded range of the sum (so the rounding cannot wrap), then
     /// clamped to `to`'s range. Returns the word and its "a clamp acted" bit (None: no terms).
@@ -18,14 +39,16 @@ impl Builder {
         if terms.is_empty() {
             return (self.constant(format!("{name}_zero"), 0, to), None);
         }
+        let bound = self.products_bound(&terms);
         let sum = self.sum_tree(name, terms);
         let s = self.ty(sum);
         let dropped = s.frac - to.frac;
-        // The sum's every value rounded: its integer bits, one more for the rounding half.
-        let width = if dropped > 0 {
-            s.width - dropped as u32 + 1
-        } else {
-            s.width + dropped.unsigned_abs()
+        // The word every rounded value of the sum fits: from the operand formats' largest
+        // products (any bank words may be loaded), else from the adder tree's exact type.
+        let width = match bound.and_then(|m| m.checked_shr(dropped.max(0) as u32)) {
+            Some(r) if dropped >= 0 => super::signed_width_holding(-r - 1, r + 1),
+            _ if dropped > 0 => s.width - dropped as u32 + 1,
+            _ => s.width + dropped.unsigned_abs(),
         };
         let rounded = self.narrow(
             format!("{name}_rounded"),

@@ -95,13 +95,13 @@ module paper_frequency_steps_k1 (
     // ---- datapath registers (left-edge allocated)
     reg  [27:0] dp_r0 = 28'h0; // phi_decays, phi_psi_xi1, one_minus_phi1, h_term0
     reg  [16:0] dp_r1 = 17'h0; // phi2_above_alpha, phi2_decays, w1, u0_code, dac0_sum, dac0_pending_upper, dac0_pending
-    reg  [41:0] dp_r2 = 42'h0; // xhat2_new_rounded, xhat2_new
+    reg  [38:0] dp_r2 = 39'h0; // xhat2_new_rounded, xhat2_new
     reg  dp_r3 = 1'b0; // xhat2_new_out_of_range, state_clamp2, state_clamp3
-    reg  [42:0] dp_r4 = 43'h0; // xhat3_new_rounded, xhat3_new
+    reg  [38:0] dp_r4 = 39'h0; // xhat3_new_rounded, xhat3_new
     reg  [22:0] dp_r5 = 23'h0; // xhat3_new_out_of_range, psi_xi1, w0, dac0_pending_above
-    reg  [48:0] dp_r6 = 49'h0; // xhat0_new_rounded, xhat0_new
+    reg  [45:0] dp_r6 = 46'h0; // xhat0_new_rounded, xhat0_new
     reg  [43:0] dp_r7 = 44'h0; // xhat0_new_out_of_range, state_clamp1, lx0, phi1_decayed, phi1_on, phi2_decayed, phi2_on, phi_psi_xi0, phi2_sq
-    reg  [48:0] dp_r8 = 49'h0; // xhat1_new_rounded, xhat1_new_out_of_range, psi_xi0, f_lim0, quad_sum1_0, quad
+    reg  [45:0] dp_r8 = 46'h0; // xhat1_new_rounded, xhat1_new_out_of_range, psi_xi0, f_lim0, quad_sum1_0, quad
     reg  [22:0] dp_r9 = 23'h0; // hsat0_below, fw0, fsat0_upper, fsat0, xw1
     reg  [26:0] dp_r10 = 27'h0; // hsat0_above, hsat0_upper, hsat0, f_lim0_neg, xw0
     reg  dp_r11 = 1'b0; // hsat0_active
@@ -114,9 +114,9 @@ module paper_frequency_steps_k1 (
     reg  [42:0] mul0_stage1 = 43'h0; // multiplier 0 piece product (DSP M/P register)
     reg  [5:0] mul0_sel = 6'h0; // multiplier 0 left shift aligning the piece in stage1
     reg  mul0_first = 1'b0; // multiplier 0 stage1 holds a product's first piece
-    reg  [69:0] mul0_aligned = 70'h0; // multiplier 0 the piece product, aligned
+    reg  [67:0] mul0_aligned = 68'h0; // multiplier 0 the piece product, aligned
     reg  mul0_first2 = 1'b0; // multiplier 0 aligned holds a product's first piece
-    reg  [69:0] mul0_acc = 70'h0; // multiplier 0 sum of the pieces so far
+    reg  [67:0] mul0_acc = 68'h0; // multiplier 0 sum of the pieces so far
     reg  [3:0] mul0_half = 4'h0; // multiplier 0 start of the sum with stage1's first piece (rounding half code)
     reg  [3:0] mul0_half2 = 4'h0; // multiplier 0 start of the sum with aligned's first piece
     // ---- coefficient bank: shadow (host writes) and active (read by the datapath) words
@@ -473,33 +473,33 @@ module paper_frequency_steps_k1 (
 
     // ---- fabric operations: each reads its operands' registers in its start step
     // xhat0_new: clamp <+/-37,15> in step 40
-    wire xhat0_new_below = $signed(dp_r6) < $signed(49'h1fff000000000);
-    wire xhat0_new_above = $signed(dp_r6) > $signed(49'hfffffffff);
-    wire [48:0] xhat0_new_clamped = xhat0_new_below ? 49'h1fff000000000 : (xhat0_new_above ? 49'hfffffffff : dp_r6);
+    wire xhat0_new_below = $signed(dp_r6) < $signed(46'h3ff000000000);
+    wire xhat0_new_above = $signed(dp_r6) > $signed(46'hfffffffff);
+    wire [45:0] xhat0_new_clamped = xhat0_new_below ? 46'h3ff000000000 : (xhat0_new_above ? 46'hfffffffff : dp_r6);
     // xhat0_new_out_of_range: out_of_range <+1,1> in step 40
-    wire xhat0_new_out_of_range = ($signed(dp_r6) < $signed(49'h1fff000000000)) | ($signed(dp_r6) > $signed(49'hfffffffff));
+    wire xhat0_new_out_of_range = ($signed(dp_r6) < $signed(46'h3ff000000000)) | ($signed(dp_r6) > $signed(46'hfffffffff));
     // xhat1_new: clamp <+/-37,13> in step 52
-    wire xhat1_new_below = $signed(dp_r8) < $signed(49'h1fff000000000);
-    wire xhat1_new_above = $signed(dp_r8) > $signed(49'hfffffffff);
-    wire [48:0] xhat1_new_clamped = xhat1_new_below ? 49'h1fff000000000 : (xhat1_new_above ? 49'hfffffffff : dp_r8);
+    wire xhat1_new_below = $signed(dp_r8) < $signed(46'h3ff000000000);
+    wire xhat1_new_above = $signed(dp_r8) > $signed(46'hfffffffff);
+    wire [45:0] xhat1_new_clamped = xhat1_new_below ? 46'h3ff000000000 : (xhat1_new_above ? 46'hfffffffff : dp_r8);
     // xhat1_new_out_of_range: out_of_range <+1,1> in step 52
-    wire xhat1_new_out_of_range = ($signed(dp_r8) < $signed(49'h1fff000000000)) | ($signed(dp_r8) > $signed(49'hfffffffff));
+    wire xhat1_new_out_of_range = ($signed(dp_r8) < $signed(46'h3ff000000000)) | ($signed(dp_r8) > $signed(46'hfffffffff));
     // state_clamp1: or <+1,1> in step 53
     wire state_clamp1 = dp_r7[0] | dp_r8[0];
     // xhat2_new: clamp <+/-30,8> in step 16
-    wire xhat2_new_below = $signed(dp_r2) < $signed(42'h3ffe0000000);
-    wire xhat2_new_above = $signed(dp_r2) > $signed(42'h1fffffff);
-    wire [41:0] xhat2_new_clamped = xhat2_new_below ? 42'h3ffe0000000 : (xhat2_new_above ? 42'h1fffffff : dp_r2);
+    wire xhat2_new_below = $signed(dp_r2) < $signed(39'h7fe0000000);
+    wire xhat2_new_above = $signed(dp_r2) > $signed(39'h1fffffff);
+    wire [38:0] xhat2_new_clamped = xhat2_new_below ? 39'h7fe0000000 : (xhat2_new_above ? 39'h1fffffff : dp_r2);
     // xhat2_new_out_of_range: out_of_range <+1,1> in step 16
-    wire xhat2_new_out_of_range = ($signed(dp_r2) < $signed(42'h3ffe0000000)) | ($signed(dp_r2) > $signed(42'h1fffffff));
+    wire xhat2_new_out_of_range = ($signed(dp_r2) < $signed(39'h7fe0000000)) | ($signed(dp_r2) > $signed(39'h1fffffff));
     // state_clamp2: or <+1,1> in step 54
     wire state_clamp2 = dp_r7[0] | dp_r3;
     // xhat3_new: clamp <+/-31,9> in step 28
-    wire xhat3_new_below = $signed(dp_r4) < $signed(43'h7ffc0000000);
-    wire xhat3_new_above = $signed(dp_r4) > $signed(43'h3fffffff);
-    wire [42:0] xhat3_new_clamped = xhat3_new_below ? 43'h7ffc0000000 : (xhat3_new_above ? 43'h3fffffff : dp_r4);
+    wire xhat3_new_below = $signed(dp_r4) < $signed(39'h7fc0000000);
+    wire xhat3_new_above = $signed(dp_r4) > $signed(39'h3fffffff);
+    wire [38:0] xhat3_new_clamped = xhat3_new_below ? 39'h7fc0000000 : (xhat3_new_above ? 39'h3fffffff : dp_r4);
     // xhat3_new_out_of_range: out_of_range <+1,1> in step 28
-    wire xhat3_new_out_of_range = ($signed(dp_r4) < $signed(43'h7ffc0000000)) | ($signed(dp_r4) > $signed(43'h3fffffff));
+    wire xhat3_new_out_of_range = ($signed(dp_r4) < $signed(39'h7fc0000000)) | ($signed(dp_r4) > $signed(39'h3fffffff));
     // state_clamp3: or <+1,1> in step 55
     wire state_clamp3 = dp_r3 | dp_r5[0];
     // phi_decays: and <+1,1> in step 0
@@ -702,12 +702,12 @@ module paper_frequency_steps_k1 (
             endcase
         end
     end
-    wire [69:0] mul0_shift0 = mul0_sel[0] ? {{{26{mul0_stage1[42]}}, mul0_stage1}, 1'b0} : {{27{mul0_stage1[42]}}, mul0_stage1};
-    wire [69:0] mul0_shift1 = mul0_sel[1] ? {mul0_shift0[67:0], 2'h0} : mul0_shift0;
-    wire [69:0] mul0_shift2 = mul0_sel[2] ? {mul0_shift1[65:0], 4'h0} : mul0_shift1;
-    wire [69:0] mul0_shift3 = mul0_sel[3] ? {mul0_shift2[61:0], 8'h0} : mul0_shift2;
-    wire [69:0] mul0_shift4 = mul0_sel[4] ? {mul0_shift3[53:0], 16'h0} : mul0_shift3;
-    wire [69:0] mul0_shift5 = mul0_sel[5] ? {mul0_shift4[37:0], 32'h0} : mul0_shift4;
+    wire [67:0] mul0_shift0 = mul0_sel[0] ? {{{24{mul0_stage1[42]}}, mul0_stage1}, 1'b0} : {{25{mul0_stage1[42]}}, mul0_stage1};
+    wire [67:0] mul0_shift1 = mul0_sel[1] ? {mul0_shift0[65:0], 2'h0} : mul0_shift0;
+    wire [67:0] mul0_shift2 = mul0_sel[2] ? {mul0_shift1[63:0], 4'h0} : mul0_shift1;
+    wire [67:0] mul0_shift3 = mul0_sel[3] ? {mul0_shift2[59:0], 8'h0} : mul0_shift2;
+    wire [67:0] mul0_shift4 = mul0_sel[4] ? {mul0_shift3[51:0], 16'h0} : mul0_shift3;
+    wire [67:0] mul0_shift5 = mul0_sel[5] ? {mul0_shift4[35:0], 32'h0} : mul0_shift4;
     always @(posedge clk) begin
         if (ce) begin
             mul0_stage1 <= $signed(mul0_pa) * $signed(mul0_pb);
@@ -718,8 +718,8 @@ module paper_frequency_steps_k1 (
         end
     end
     wire mul0_more = ~mul0_first2;
-    wire [69:0] mul0_base = (mul0_acc & {70{mul0_more}}) | ({31'h0, mul0_half2 == 4'd14, 2'h0, mul0_half2 == 4'd13, mul0_half2 == 4'd12, 1'b0, mul0_half2 == 4'd11, 2'h0, mul0_half2 == 4'd10, 1'b0, mul0_half2 == 4'd9, mul0_half2 == 4'd8, mul0_half2 == 4'd7, 1'b0, mul0_half2 == 4'd6, mul0_half2 == 4'd5, 1'b0, mul0_half2 == 4'd4, mul0_half2 == 4'd3, 5'h0, mul0_half2 == 4'd2, 9'h0, mul0_half2 == 4'd1, 3'h0} & {70{mul0_first2}});
-    wire [69:0] mul0_acc_next = mul0_base + mul0_aligned;
+    wire [67:0] mul0_base = (mul0_acc & {68{mul0_more}}) | ({29'h0, mul0_half2 == 4'd14, 2'h0, mul0_half2 == 4'd13, mul0_half2 == 4'd12, 1'b0, mul0_half2 == 4'd11, 2'h0, mul0_half2 == 4'd10, 1'b0, mul0_half2 == 4'd9, mul0_half2 == 4'd8, mul0_half2 == 4'd7, 1'b0, mul0_half2 == 4'd6, mul0_half2 == 4'd5, 1'b0, mul0_half2 == 4'd4, mul0_half2 == 4'd3, 5'h0, mul0_half2 == 4'd2, 9'h0, mul0_half2 == 4'd1, 3'h0} & {68{mul0_first2}});
+    wire [67:0] mul0_acc_next = mul0_base + mul0_aligned;
 
     // ---- datapath registers: each value is written once, in the step before it is ready
     always @(posedge clk) begin
@@ -750,7 +750,7 @@ module paper_frequency_steps_k1 (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word0[25:24])
-                2'd1: dp_r2 <= mul0_acc[67:26]; // step 15: xhat2_new_rounded
+                2'd1: dp_r2 <= mul0_acc[64:26]; // step 15: xhat2_new_rounded
                 2'd2: dp_r2[29:0] <= xhat2_new_clamped[29:0]; // step 16: xhat2_new
                 default: ;
             endcase
@@ -769,7 +769,7 @@ module paper_frequency_steps_k1 (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word0[27:26])
-                2'd1: dp_r4 <= mul0_acc[69:27]; // step 27: xhat3_new_rounded
+                2'd1: dp_r4 <= mul0_acc[65:27]; // step 27: xhat3_new_rounded
                 2'd2: dp_r4[30:0] <= xhat3_new_clamped[30:0]; // step 28: xhat3_new
                 default: ;
             endcase
@@ -789,7 +789,7 @@ module paper_frequency_steps_k1 (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word1[1:0])
-                2'd1: dp_r6 <= mul0_acc[69:21]; // step 39: xhat0_new_rounded
+                2'd1: dp_r6 <= mul0_acc[66:21]; // step 39: xhat0_new_rounded
                 2'd2: dp_r6[36:0] <= xhat0_new_clamped[36:0]; // step 40: xhat0_new
                 default: ;
             endcase
@@ -805,7 +805,7 @@ module paper_frequency_steps_k1 (
                 4'd5: dp_r7[27:0] <= phi1_on; // step 66: phi1_on
                 4'd6: dp_r7[27:0] <= phi2_on; // step 68: phi2_on
                 4'd7: dp_r7[22:0] <= mul0_acc[48:26]; // step 73: phi_psi_xi0
-                4'd8: dp_r7 <= mul0_acc[69:26]; // step 79: phi2_sq
+                4'd8: dp_r7 <= {{2{mul0_acc[67]}}, mul0_acc[67:26]}; // step 79: phi2_sq
                 default: ;
             endcase
         end
@@ -813,7 +813,7 @@ module paper_frequency_steps_k1 (
     always @(posedge clk) begin
         if (ce && busy) begin
             case (uc_word1[8:6])
-                3'd1: dp_r8 <= mul0_acc[68:20]; // step 51: xhat1_new_rounded
+                3'd1: dp_r8 <= mul0_acc[65:20]; // step 51: xhat1_new_rounded
                 3'd2: dp_r8[0] <= xhat1_new_out_of_range; // step 52: xhat1_new_out_of_range
                 3'd3: dp_r8[22:0] <= mul0_acc[52:30]; // step 55: psi_xi0
                 3'd4: dp_r8[22:0] <= mul0_acc[58:36]; // step 75: f_lim0
@@ -1229,7 +1229,7 @@ module paper_frequency_steps_k1 (
     end
 
     // Computed bits nobody reads (discarded rounding fractions, unused product bits).
-    wire unused_bits = &{1'b0, coef_data[31:25], quad_shifted[46:44], u_applied_next0[16:12], xhat0_new_clamped[48:37], xhat1_new_clamped[48:37], xhat2_new_clamped[41:30], xhat3_new_clamped[42:31]};
+    wire unused_bits = &{1'b0, coef_data[31:25], quad_shifted[46:44], u_applied_next0[16:12], xhat0_new_clamped[45:37], xhat1_new_clamped[45:37], xhat2_new_clamped[38:30], xhat3_new_clamped[38:31]};
 endmodule
 
 `default_nettype wire

@@ -176,19 +176,19 @@ architecture rtl of paper_self_tuning_k1 is
   -- phi2_above_alpha, phi2_decays, w1, u0_code, dac0_sum, dac0_pending_upper, dac0_pending
   signal dp_r1 : unsigned(16 downto 0) := "00000000000000000";
   -- xhat2_new_rounded, xhat2_new
-  signal dp_r2 : unsigned(41 downto 0) := "000000000000000000000000000000000000000000";
+  signal dp_r2 : unsigned(38 downto 0) := "000000000000000000000000000000000000000";
   signal dp_r3 : unsigned(0 downto 0) := "0"; -- xhat2_new_out_of_range, state_clamp2, state_clamp3
   -- xhat3_new_rounded, xhat3_new
-  signal dp_r4 : unsigned(42 downto 0) := "0000000000000000000000000000000000000000000";
+  signal dp_r4 : unsigned(38 downto 0) := "000000000000000000000000000000000000000";
   -- xhat3_new_out_of_range, psi_xi1, w0, dac0_pending_above
   signal dp_r5 : unsigned(22 downto 0) := "00000000000000000000000";
   -- xhat0_new_rounded, xhat0_new
-  signal dp_r6 : unsigned(48 downto 0) := "0000000000000000000000000000000000000000000000000";
+  signal dp_r6 : unsigned(45 downto 0) := "0000000000000000000000000000000000000000000000";
   -- xhat0_new_out_of_range, state_clamp1, lx0, phi1_decayed, phi1_on, phi2_decayed, phi2_on,
   -- phi_psi_xi0, phi2_sq
   signal dp_r7 : unsigned(43 downto 0) := "00000000000000000000000000000000000000000000";
   -- xhat1_new_rounded, xhat1_new_out_of_range, psi_xi0, f_lim0, quad_sum1_0, quad
-  signal dp_r8 : unsigned(48 downto 0) := "0000000000000000000000000000000000000000000000000";
+  signal dp_r8 : unsigned(45 downto 0) := "0000000000000000000000000000000000000000000000";
   -- hsat0_below, fw0, fsat0_upper, fsat0, xw1
   signal dp_r9 : unsigned(22 downto 0) := "00000000000000000000000";
   -- hsat0_above, hsat0_upper, hsat0, f_lim0_neg, xw0
@@ -211,13 +211,13 @@ architecture rtl of paper_self_tuning_k1 is
   -- multiplier 0 stage1 holds a product's first piece
   signal mul0_first : unsigned(0 downto 0) := "0";
   -- multiplier 0 the piece product, aligned
-  signal mul0_aligned : unsigned(69 downto 0) :=
-      "0000000000000000000000000000000000000000000000000000000000000000000000";
+  signal mul0_aligned : unsigned(67 downto 0) :=
+      "00000000000000000000000000000000000000000000000000000000000000000000";
   -- multiplier 0 aligned holds a product's first piece
   signal mul0_first2 : unsigned(0 downto 0) := "0";
   -- multiplier 0 sum of the pieces so far
-  signal mul0_acc : unsigned(69 downto 0) :=
-      "0000000000000000000000000000000000000000000000000000000000000000000000";
+  signal mul0_acc : unsigned(67 downto 0) :=
+      "00000000000000000000000000000000000000000000000000000000000000000000";
   -- multiplier 0 start of the sum with stage1's first piece (rounding half code)
   signal mul0_half : unsigned(3 downto 0) := "0000";
   -- multiplier 0 start of the sum with aligned's first piece
@@ -1956,21 +1956,21 @@ architecture rtl of paper_self_tuning_k1 is
   signal tab_loading : unsigned(0 downto 0);
   signal xhat0_new_below : unsigned(0 downto 0);
   signal xhat0_new_above : unsigned(0 downto 0);
-  signal xhat0_new_clamped : unsigned(48 downto 0);
+  signal xhat0_new_clamped : unsigned(45 downto 0);
   signal xhat0_new_out_of_range : unsigned(0 downto 0);
   signal xhat1_new_below : unsigned(0 downto 0);
   signal xhat1_new_above : unsigned(0 downto 0);
-  signal xhat1_new_clamped : unsigned(48 downto 0);
+  signal xhat1_new_clamped : unsigned(45 downto 0);
   signal xhat1_new_out_of_range : unsigned(0 downto 0);
   signal state_clamp1 : unsigned(0 downto 0);
   signal xhat2_new_below : unsigned(0 downto 0);
   signal xhat2_new_above : unsigned(0 downto 0);
-  signal xhat2_new_clamped : unsigned(41 downto 0);
+  signal xhat2_new_clamped : unsigned(38 downto 0);
   signal xhat2_new_out_of_range : unsigned(0 downto 0);
   signal state_clamp2 : unsigned(0 downto 0);
   signal xhat3_new_below : unsigned(0 downto 0);
   signal xhat3_new_above : unsigned(0 downto 0);
-  signal xhat3_new_clamped : unsigned(42 downto 0);
+  signal xhat3_new_clamped : unsigned(38 downto 0);
   signal xhat3_new_out_of_range : unsigned(0 downto 0);
   signal state_clamp3 : unsigned(0 downto 0);
   signal phi_decays : unsigned(0 downto 0);
@@ -1997,15 +1997,15 @@ architecture rtl of paper_self_tuning_k1 is
   signal dac0_pending : unsigned(15 downto 0);
   signal quad_shifted : unsigned(46 downto 0);
   signal in_si_new : unsigned(0 downto 0);
-  signal mul0_shift0 : unsigned(69 downto 0);
-  signal mul0_shift1 : unsigned(69 downto 0);
-  signal mul0_shift2 : unsigned(69 downto 0);
-  signal mul0_shift3 : unsigned(69 downto 0);
-  signal mul0_shift4 : unsigned(69 downto 0);
-  signal mul0_shift5 : unsigned(69 downto 0);
+  signal mul0_shift0 : unsigned(67 downto 0);
+  signal mul0_shift1 : unsigned(67 downto 0);
+  signal mul0_shift2 : unsigned(67 downto 0);
+  signal mul0_shift3 : unsigned(67 downto 0);
+  signal mul0_shift4 : unsigned(67 downto 0);
+  signal mul0_shift5 : unsigned(67 downto 0);
   signal mul0_more : unsigned(0 downto 0);
-  signal mul0_base : unsigned(69 downto 0);
-  signal mul0_acc_next : unsigned(69 downto 0);
+  signal mul0_base : unsigned(67 downto 0);
+  signal mul0_acc_next : unsigned(67 downto 0);
   signal u_applied_next0 : unsigned(16 downto 0);
   signal coef_crc_next : unsigned(31 downto 0);
   signal coef_wr_addr : unsigned(5 downto 0);
@@ -2054,58 +2054,54 @@ begin
   -- ---- fabric operations: each reads its operands' registers in its start step
   -- xhat0_new: clamp <+/-37,15> in step 40
   xhat0_new_below <= vh_b2u(signed(dp_r6) <
-      signed(unsigned'("1111111111111000000000000000000000000000000000000")));
+      signed(unsigned'("1111111111000000000000000000000000000000000000")));
   xhat0_new_above <= vh_b2u(signed(dp_r6) >
-      signed(unsigned'("0000000000000111111111111111111111111111111111111")));
+      signed(unsigned'("0000000000111111111111111111111111111111111111")));
   xhat0_new_clamped <= vh_sel(xhat0_new_below,
-      unsigned'("1111111111111000000000000000000000000000000000000"), vh_sel(xhat0_new_above,
-      unsigned'("0000000000000111111111111111111111111111111111111"), dp_r6));
+      unsigned'("1111111111000000000000000000000000000000000000"), vh_sel(xhat0_new_above,
+      unsigned'("0000000000111111111111111111111111111111111111"), dp_r6));
   -- xhat0_new_out_of_range: out_of_range <+1,1> in step 40
   xhat0_new_out_of_range <= (vh_b2u(signed(dp_r6) <
-      signed(unsigned'("1111111111111000000000000000000000000000000000000"))) or
-      vh_b2u(signed(dp_r6) >
-      signed(unsigned'("0000000000000111111111111111111111111111111111111"))));
+      signed(unsigned'("1111111111000000000000000000000000000000000000"))) or vh_b2u(signed(dp_r6) >
+      signed(unsigned'("0000000000111111111111111111111111111111111111"))));
   -- xhat1_new: clamp <+/-37,13> in step 52
   xhat1_new_below <= vh_b2u(signed(dp_r8) <
-      signed(unsigned'("1111111111111000000000000000000000000000000000000")));
+      signed(unsigned'("1111111111000000000000000000000000000000000000")));
   xhat1_new_above <= vh_b2u(signed(dp_r8) >
-      signed(unsigned'("0000000000000111111111111111111111111111111111111")));
+      signed(unsigned'("0000000000111111111111111111111111111111111111")));
   xhat1_new_clamped <= vh_sel(xhat1_new_below,
-      unsigned'("1111111111111000000000000000000000000000000000000"), vh_sel(xhat1_new_above,
-      unsigned'("0000000000000111111111111111111111111111111111111"), dp_r8));
+      unsigned'("1111111111000000000000000000000000000000000000"), vh_sel(xhat1_new_above,
+      unsigned'("0000000000111111111111111111111111111111111111"), dp_r8));
   -- xhat1_new_out_of_range: out_of_range <+1,1> in step 52
   xhat1_new_out_of_range <= (vh_b2u(signed(dp_r8) <
-      signed(unsigned'("1111111111111000000000000000000000000000000000000"))) or
-      vh_b2u(signed(dp_r8) >
-      signed(unsigned'("0000000000000111111111111111111111111111111111111"))));
+      signed(unsigned'("1111111111000000000000000000000000000000000000"))) or vh_b2u(signed(dp_r8) >
+      signed(unsigned'("0000000000111111111111111111111111111111111111"))));
   -- state_clamp1: or <+1,1> in step 53
   state_clamp1 <= (dp_r7(0 downto 0) or dp_r8(0 downto 0));
   -- xhat2_new: clamp <+/-30,8> in step 16
   xhat2_new_below <= vh_b2u(signed(dp_r2) <
-      signed(unsigned'("111111111111100000000000000000000000000000")));
+      signed(unsigned'("111111111100000000000000000000000000000")));
   xhat2_new_above <= vh_b2u(signed(dp_r2) >
-      signed(unsigned'("000000000000011111111111111111111111111111")));
-  xhat2_new_clamped <= vh_sel(xhat2_new_below,
-      unsigned'("111111111111100000000000000000000000000000"), vh_sel(xhat2_new_above,
-      unsigned'("000000000000011111111111111111111111111111"), dp_r2));
+      signed(unsigned'("000000000011111111111111111111111111111")));
+  xhat2_new_clamped <= vh_sel(xhat2_new_below, unsigned'("111111111100000000000000000000000000000"),
+      vh_sel(xhat2_new_above, unsigned'("000000000011111111111111111111111111111"), dp_r2));
   -- xhat2_new_out_of_range: out_of_range <+1,1> in step 16
   xhat2_new_out_of_range <= (vh_b2u(signed(dp_r2) <
-      signed(unsigned'("111111111111100000000000000000000000000000"))) or vh_b2u(signed(dp_r2) >
-      signed(unsigned'("000000000000011111111111111111111111111111"))));
+      signed(unsigned'("111111111100000000000000000000000000000"))) or vh_b2u(signed(dp_r2) >
+      signed(unsigned'("000000000011111111111111111111111111111"))));
   -- state_clamp2: or <+1,1> in step 54
   state_clamp2 <= (dp_r7(0 downto 0) or dp_r3);
   -- xhat3_new: clamp <+/-31,9> in step 28
   xhat3_new_below <= vh_b2u(signed(dp_r4) <
-      signed(unsigned'("1111111111111000000000000000000000000000000")));
+      signed(unsigned'("111111111000000000000000000000000000000")));
   xhat3_new_above <= vh_b2u(signed(dp_r4) >
-      signed(unsigned'("0000000000000111111111111111111111111111111")));
-  xhat3_new_clamped <= vh_sel(xhat3_new_below,
-      unsigned'("1111111111111000000000000000000000000000000"), vh_sel(xhat3_new_above,
-      unsigned'("0000000000000111111111111111111111111111111"), dp_r4));
+      signed(unsigned'("000000000111111111111111111111111111111")));
+  xhat3_new_clamped <= vh_sel(xhat3_new_below, unsigned'("111111111000000000000000000000000000000"),
+      vh_sel(xhat3_new_above, unsigned'("000000000111111111111111111111111111111"), dp_r4));
   -- xhat3_new_out_of_range: out_of_range <+1,1> in step 28
   xhat3_new_out_of_range <= (vh_b2u(signed(dp_r4) <
-      signed(unsigned'("1111111111111000000000000000000000000000000"))) or vh_b2u(signed(dp_r4) >
-      signed(unsigned'("0000000000000111111111111111111111111111111"))));
+      signed(unsigned'("111111111000000000000000000000000000000"))) or vh_b2u(signed(dp_r4) >
+      signed(unsigned'("000000000111111111111111111111111111111"))));
   -- state_clamp3: or <+1,1> in step 55
   state_clamp3 <= (dp_r3 or dp_r5(0 downto 0));
   -- phi_decays: and <+1,1> in step 0
@@ -2522,17 +2518,17 @@ begin
     end if;
   end process;
   mul0_shift0 <= vh_sel(mul0_sel(0 downto 0), ((unsigned(resize(signed(mul0_stage1(42 downto 42)),
-      26)) & mul0_stage1) & unsigned'("0")), (unsigned(resize(signed(mul0_stage1(42 downto 42)),
-      27)) & mul0_stage1));
-  mul0_shift1 <= vh_sel(mul0_sel(1 downto 1), (mul0_shift0(67 downto 0) & unsigned'("00")),
+      24)) & mul0_stage1) & unsigned'("0")), (unsigned(resize(signed(mul0_stage1(42 downto 42)),
+      25)) & mul0_stage1));
+  mul0_shift1 <= vh_sel(mul0_sel(1 downto 1), (mul0_shift0(65 downto 0) & unsigned'("00")),
       mul0_shift0);
-  mul0_shift2 <= vh_sel(mul0_sel(2 downto 2), (mul0_shift1(65 downto 0) & unsigned'("0000")),
+  mul0_shift2 <= vh_sel(mul0_sel(2 downto 2), (mul0_shift1(63 downto 0) & unsigned'("0000")),
       mul0_shift1);
-  mul0_shift3 <= vh_sel(mul0_sel(3 downto 3), (mul0_shift2(61 downto 0) & unsigned'("00000000")),
+  mul0_shift3 <= vh_sel(mul0_sel(3 downto 3), (mul0_shift2(59 downto 0) & unsigned'("00000000")),
       mul0_shift2);
-  mul0_shift4 <= vh_sel(mul0_sel(4 downto 4), (mul0_shift3(53 downto 0) &
+  mul0_shift4 <= vh_sel(mul0_sel(4 downto 4), (mul0_shift3(51 downto 0) &
       unsigned'("0000000000000000")), mul0_shift3);
-  mul0_shift5 <= vh_sel(mul0_sel(5 downto 5), (mul0_shift4(37 downto 0) &
+  mul0_shift5 <= vh_sel(mul0_sel(5 downto 5), (mul0_shift4(35 downto 0) &
       unsigned'("00000000000000000000000000000000")), mul0_shift4);
   process (clk)
   begin
@@ -2547,8 +2543,8 @@ begin
     end if;
   end process;
   mul0_more <= (not mul0_first2);
-  mul0_base <= ((mul0_acc and unsigned(resize(signed(mul0_more), 70))) or
-      ((unsigned'("0000000000000000000000000000000") & vh_b2u(mul0_half2 = unsigned'("1110")) &
+  mul0_base <= ((mul0_acc and unsigned(resize(signed(mul0_more), 68))) or
+      ((unsigned'("00000000000000000000000000000") & vh_b2u(mul0_half2 = unsigned'("1110")) &
       unsigned'("00") & vh_b2u(mul0_half2 = unsigned'("1101")) & vh_b2u(mul0_half2 =
       unsigned'("1100")) & unsigned'("0") & vh_b2u(mul0_half2 = unsigned'("1011")) & unsigned'("00")
       & vh_b2u(mul0_half2 = unsigned'("1010")) & unsigned'("0") & vh_b2u(mul0_half2 =
@@ -2557,7 +2553,7 @@ begin
       vh_b2u(mul0_half2 = unsigned'("0101")) & unsigned'("0") & vh_b2u(mul0_half2 =
       unsigned'("0100")) & vh_b2u(mul0_half2 = unsigned'("0011")) & unsigned'("00000") &
       vh_b2u(mul0_half2 = unsigned'("0010")) & unsigned'("000000000") & vh_b2u(mul0_half2 =
-      unsigned'("0001")) & unsigned'("000")) and unsigned(resize(signed(mul0_first2), 70))));
+      unsigned'("0001")) & unsigned'("000")) and unsigned(resize(signed(mul0_first2), 68))));
   mul0_acc_next <= (mul0_base + mul0_aligned);
   -- ---- datapath registers: each value is written once, in the step before it is ready
   process (clk)
@@ -2610,9 +2606,9 @@ begin
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_word0(25 downto 24)) is
           when 1 => -- step 15: xhat2_new_rounded
-            dp_r2 <= mul0_acc(67 downto 26);
+            dp_r2 <= mul0_acc(64 downto 26);
           when 2 => -- step 16: xhat2_new
-            dp_r2 <= (dp_r2(41 downto 30) & xhat2_new_clamped(29 downto 0));
+            dp_r2 <= (dp_r2(38 downto 30) & xhat2_new_clamped(29 downto 0));
           when others =>
             null;
         end case;
@@ -2642,9 +2638,9 @@ begin
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_word0(27 downto 26)) is
           when 1 => -- step 27: xhat3_new_rounded
-            dp_r4 <= mul0_acc(69 downto 27);
+            dp_r4 <= mul0_acc(65 downto 27);
           when 2 => -- step 28: xhat3_new
-            dp_r4 <= (dp_r4(42 downto 31) & xhat3_new_clamped(30 downto 0));
+            dp_r4 <= (dp_r4(38 downto 31) & xhat3_new_clamped(30 downto 0));
           when others =>
             null;
         end case;
@@ -2676,9 +2672,9 @@ begin
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_word1(1 downto 0)) is
           when 1 => -- step 39: xhat0_new_rounded
-            dp_r6 <= mul0_acc(69 downto 21);
+            dp_r6 <= mul0_acc(66 downto 21);
           when 2 => -- step 40: xhat0_new
-            dp_r6 <= (dp_r6(48 downto 37) & xhat0_new_clamped(36 downto 0));
+            dp_r6 <= (dp_r6(45 downto 37) & xhat0_new_clamped(36 downto 0));
           when others =>
             null;
         end case;
@@ -2705,7 +2701,7 @@ begin
           when 7 => -- step 73: phi_psi_xi0
             dp_r7 <= (dp_r7(43 downto 23) & mul0_acc(48 downto 26));
           when 8 => -- step 79: phi2_sq
-            dp_r7 <= mul0_acc(69 downto 26);
+            dp_r7 <= (unsigned(resize(signed(mul0_acc(67 downto 67)), 2)) & mul0_acc(67 downto 26));
           when others =>
             null;
         end case;
@@ -2718,17 +2714,17 @@ begin
       if vh_is1((vh_u1(ce) and busy_q)) then
         case to_integer(uc_word1(8 downto 6)) is
           when 1 => -- step 51: xhat1_new_rounded
-            dp_r8 <= mul0_acc(68 downto 20);
+            dp_r8 <= mul0_acc(65 downto 20);
           when 2 => -- step 52: xhat1_new_out_of_range
-            dp_r8 <= (dp_r8(48 downto 1) & xhat1_new_out_of_range);
+            dp_r8 <= (dp_r8(45 downto 1) & xhat1_new_out_of_range);
           when 3 => -- step 55: psi_xi0
-            dp_r8 <= (dp_r8(48 downto 23) & mul0_acc(52 downto 30));
+            dp_r8 <= (dp_r8(45 downto 23) & mul0_acc(52 downto 30));
           when 4 => -- step 75: f_lim0
-            dp_r8 <= (dp_r8(48 downto 23) & mul0_acc(58 downto 36));
+            dp_r8 <= (dp_r8(45 downto 23) & mul0_acc(58 downto 36));
           when 5 => -- step 111: quad_sum1_0
-            dp_r8 <= (dp_r8(48 downto 37) & mul0_acc(36 downto 0));
+            dp_r8 <= (dp_r8(45 downto 37) & mul0_acc(36 downto 0));
           when 6 => -- step 112: quad
-            dp_r8 <= (dp_r8(48 downto 44) & quad_shifted(43 downto 0));
+            dp_r8 <= (dp_r8(45 downto 44) & quad_shifted(43 downto 0));
           when others =>
             null;
         end case;
