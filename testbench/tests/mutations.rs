@@ -581,8 +581,8 @@ fn the_state_guard_mutants_are_caught_where_the_clamp_acts() {
             "xhat2's upper clamp one LSB low",
             once(
                 v,
-                "(xhat2_new_above ? 42'h1fffffff : dp_r2)",
-                "(xhat2_new_above ? 42'h1ffffffe : dp_r2)",
+                "(xhat2_new_above ? 39'h1fffffff : dp_r2)",
+                "(xhat2_new_above ? 39'h1ffffffe : dp_r2)",
             ),
         ),
     ];
