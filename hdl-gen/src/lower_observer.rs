@@ -18,7 +18,10 @@ impl Builder {
                 return None;
             };
             let (ta, tb) = (self.ty(a), self.ty(b));
-            parts.push((magnitude(ta)?.checked_mul(magnitude(tb)?)?, ta.frac + tb.frac));
+            parts.push((
+                magnitude(ta)?.checked_mul(magnitude(tb)?)?,
+                ta.frac + tb.frac,
+            ));
         }
         let frac = parts.iter().map(|p| p.1).max()?;
         parts.iter().try_fold(0i128, |acc, &(m, f)| {

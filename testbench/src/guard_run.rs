@@ -223,21 +223,19 @@ pub fn run(
     let mut out = GuardRun::default();
     let mut reset = idle(0, plan.m);
     reset.rst = true;
-    let steps: [&dyn Fn(&mut Pair) -> Result<Option<String>>; 2] = [&|p| p.clock(&reset), &|p| {
-        p.load(&bank::image(&layout, &growing))
-    }];
-    for step in steps {
-        if let Some(d) = step(&mut pair)? {
-            out.mismatch = Some(d);
-            out.clocks = pair.clocks;
-            return Ok(out);
-        }
-    }
     let stop = |pair: &mut Pair, d: Option<String>, out: &mut GuardRun| {
         out.clocks = pair.clocks;
         out.mismatch = d;
         out.mismatch.is_some()
     };
+    let d = pair.clock(&reset)?;
+    if stop(&mut pair, d, &mut out) {
+        return Ok(out);
+    }
+    let d = pair.load(&bank::image(&layout, &growing))?;
+    if stop(&mut pair, d, &mut out) {
+        return Ok(out);
+    }
     let d = pair.samples(growing_samples, amplitude)?;
     if stop(&mut pair, d, &mut out) {
         return Ok(out);
