@@ -7,8 +7,12 @@ use crate::ir::{
 };
 use crate::names;
 use crate::passes::prune;
+
+#[path = "lower_observer.rs"]
+mod observer;
 use avc_design::spec::LawForm;
 use avc_plan::{Coef, Plan};
+use observer::observer_update;
 
 fn plan_err(plan: &Plan, reason: impl Into<String>) -> HdlError {
     HdlError::Plan {
@@ -101,6 +105,12 @@ impl Builder {
         if terms.is_empty() {
             return self.constant(format!("{name}_zero"), 0, to);
         }
+        let sum = self.sum_tree(name, terms);
+        self.narrow(name, sum, to)
+    }
+
+    /// The exact sum of the terms as a balanced adder tree (the lone term when there is one).
+    fn sum_tree(&mut self, name: &str, terms: Vec<ValueId>) -> ValueId {
         let mut level = terms;
         let mut depth = 0;
         while level.len() > 1 {
@@ -115,7 +125,7 @@ impl Builder {
             }
             level = next;
         }
-        self.narrow(name, level[0], to)
+        level[0]
     }
 
     /// clamp(x, lo, hi) as registered stages: the two compares (their carry chains end in
@@ -317,8 +327,18 @@ pub fn build_unpruned(plan: &Plan, bank: bool) -> Result<(Interface, Graph, Vec<
                 .collect()
         }),
     };
+    if plan.state_guard != bank {
+        return Err(plan_err(
+            plan,
+            format!(
+                "the plan's state_guard is {} but the hardware {} a run-time coefficient bank: plan the spec with the hardware's coefficient_bank",
+                plan.state_guard,
+                if bank { "has" } else { "has no" }
+            ),
+        ));
+    }
     let src = sources(&mut b, plan);
-    let xhat_new = observer_update(&mut b, plan, &src);
+    let (xhat_new, state_clamp) = observer_update(&mut b, plan, &src, bank);
     let (phi1_new, phi2_new, one) = phi_update(&mut b, plan, &src);
     let law = law_terms(&mut b, plan, &xhat_new, phi1_new, phi2_new, one);
     let dac = dac_limits(&mut b, plan);
@@ -333,6 +353,9 @@ pub fn build_unpruned(plan: &Plan, bank: bool) -> Result<(Interface, Graph, Vec<
     sinks.push((Sink::Phi1, phi1_new));
     sinks.push((Sink::Phi2, phi2_new));
     sinks.push((Sink::InSiPending, in_si));
+    if let Some(c) = state_clamp {
+        sinks.push((Sink::StateClamp, c));
+    }
     sinks.sort();
     let interface = interface(plan, dac.ty)?;
     let graph = Graph {
@@ -385,34 +408,6 @@ fn sources(b: &mut Builder, plan: &Plan) -> Sources {
         u_applied,
         y,
     }
-}
-
-/// 2. The observer update: xhat_new = Ao xhat + Bo_u u_applied + Bo_y y.
-fn observer_update(b: &mut Builder, plan: &Plan, src: &Sources) -> Vec<ValueId> {
-    let nx = plan.n + plan.r;
-    let (xhat, u_applied, y) = (&src.xhat, &src.u_applied, &src.y);
-    let mut xhat_new = Vec::with_capacity(nx);
-    for i in 0..nx {
-        let mut terms = Vec::new();
-        for (j, &x) in xhat.iter().enumerate() {
-            if let Some(k) = b.coef(format!("ao_{i}_{j}"), &plan.ao[i][j]) {
-                terms.push(b.mul(format!("xhat{i}_ao{j}_prod"), k, x));
-            }
-        }
-        for (c, &u) in u_applied.iter().enumerate() {
-            if let Some(k) = b.coef(format!("bo_u_{i}_{c}"), &plan.bo_u[i][c]) {
-                terms.push(b.mul(format!("xhat{i}_bou{c}_prod"), k, u));
-            }
-        }
-        for (c, &yc) in y.iter().enumerate() {
-            if let Some(k) = b.coef(format!("bo_y_{i}_{c}"), &plan.bo_y[i][c]) {
-                terms.push(b.mul(format!("xhat{i}_boy{c}_prod"), k, yc));
-            }
-        }
-        xhat_new.push(b.sum_narrow(&format!("xhat{i}_new"), terms, Ty::of(plan.xhat[i].format)));
-    }
-
-    xhat_new
 }
 
 /// 3. The phi update: decay after t0 inside the sector, reset to one when disabled; returns
@@ -665,6 +660,7 @@ fn interface(plan: &Plan, dac_ty: Ty) -> Result<Interface> {
         t0_samples: plan.t0_samples,
         bank_address_width: None,
         table: None,
+        state_guard: plan.state_guard,
     })
 }
 
