@@ -400,13 +400,13 @@ fn table_edits() -> Vec<Edit> {
             once(v, "zc_seen_next > 4'd6", "zc_seen_next > 4'd5")
         }),
         m(
-            "selector settles one sample late (41, not 40)",
+            "selector settles one sample late (61, not 60)",
             "self-tuning",
             |v| {
                 once(
                     v,
-                    "if (sel_held1 >= 16'd40) begin",
-                    "if (sel_held1 >= 16'd41) begin",
+                    "if (sel_held1 >= 16'd60) begin",
+                    "if (sel_held1 >= 16'd61) begin",
                 )
             },
         ),
@@ -601,8 +601,9 @@ fn the_state_guard_mutants_are_caught_where_the_clamp_acts() {
             "xhat2's upper clamp one LSB low",
             once(
                 v,
-                "(xhat2_new_above ? 39'h1fffffff : dp_r2)",
-                "(xhat2_new_above ? 39'h1ffffffe : dp_r2)",
+                // the printer may break the line after `?`
+                "39'h1fffffff : dp_r2)",
+                "39'h1ffffffe : dp_r2)",
             ),
         ),
     ];
