@@ -35,3 +35,18 @@ fn real_design_places_and_routes_at_40_mhz() {
         "{cp:#?}"
     );
 }
+
+/// The bank design (paper-frequency-steps) has more port bits (221: the host write port and the
+/// guard's status beside the DAC and ADC) than any CABGA381 has pins: it goes to the 85k's
+/// CABGA756 and routes there.
+#[test]
+#[ignore]
+fn a_design_with_more_ports_than_the_cabga381_routes_on_the_cabga756() {
+    require_yosys();
+    let verilog = generated_verilog("paper-frequency-steps/multipliers-1");
+    let top = top_module(&verilog).unwrap();
+    let dir = scratch("bank-ecp5");
+    let s = pnr_ecp5(&verilog, &top, &dir, 40.0).unwrap();
+    assert_eq!(s.device, avc_synth::Ecp5Device::Lfe5u85fCabga756, "{s:#?}");
+    assert!(s.worst_fmax_mhz.is_some_and(|f| f > 0.0), "{s:#?}");
+}
