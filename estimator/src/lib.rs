@@ -14,7 +14,7 @@
 //! - Zero crossings: comparator 1 bit, the running count 8 bits, a ring of 6 x 8 bits (8 at
 //!   most), its pointer 3 bits, the warm-up count 4 bits, `sum` 11 bits unsigned: the estimate,
 //!   samples per 6 half periods (f = 3 fs / sum, 3000 / sum Hz at 1 kHz).
-//! - Selector: `active`, `pending` 6 bits (5 for 25 members), `held` 16 bits; the table 3 x 24
+//! - Selector: `active`, `pending` 6 bits (5 for 25 members), `held` 6 bits (what settle_samples = 60 needs); the table 3 x 24
 //!   constant keys in [-1530, 0] (12 bits signed).
 //!
 //! Measured by `cargo run --release -p avc-estimator --example compare` (the fixed-point model

@@ -11,7 +11,7 @@
 //! - [`ZeroCrossing`]: a Schmitt comparator, a saturating half-period count (8 bits), a ring of
 //!   `halves` counts and their `sum` (<= 8 x 255, 11 bits): the estimate.
 //! - [`Selector`]: nearest member by compares against constants, hysteresis between neighbours
-//!   and a settling time (`active`, `pending`, `held` 16 bits).
+//!   and a settling time (`active`, `pending`, `held` 16 bits here; the RTL gives `held` just the bits `settle_samples` needs, as it never exceeds it).
 
 use crate::ModelError;
 use avc_plan::table::TuningPlan;

@@ -405,8 +405,8 @@ fn table_edits() -> Vec<Edit> {
             |v| {
                 once(
                     v,
-                    "if (sel_held1 >= 16'd60) begin",
-                    "if (sel_held1 >= 16'd61) begin",
+                    "if (sel_held1 >= 6'd60) begin",
+                    "if (sel_held1 >= 6'd61) begin",
                 )
             },
         ),

@@ -1283,7 +1283,7 @@ module paper_self_tuning_k1 (
     reg  [11:0] zc_sum = 12'h0; // samples of the ring's half periods
     reg  [4:0] sel_active = 5'he; // member the selector picks
     reg  [4:0] sel_pending = 5'he; // member the estimate has been nearer to
-    reg  [15:0] sel_held = 16'h0; // samples sel_pending has been the target
+    reg  [5:0] sel_held = 6'h0; // samples sel_pending has been the target
     // ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next
     // step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)
     // write codes: [5:0] mul0_pa, [11:6] mul0_pb, [17:12] mul0_sel/mul0_first/mul0_half, [20:18]
@@ -2756,8 +2756,8 @@ module paper_self_tuning_k1 (
     wire [4:0] sel_target = (zc_valid & (((sel_nearest > sel_active) & (zc_sum_next <=
         sel_up_limit)) | ((sel_nearest < sel_active) & (zc_sum_next > sel_down_limit)))) ?
         sel_nearest : sel_active;
-    wire [15:0] sel_held1 = (sel_target == sel_active) ? 16'd0 : ((sel_target == sel_pending) ?
-        ((sel_held == 16'd65535) ? 16'd65535 : (sel_held + 16'd1)) : 16'd1);
+    wire [5:0] sel_held1 = (sel_target == sel_active) ? 6'd0 : ((sel_target == sel_pending) ?
+        (sel_held + 6'd1) : 6'd1);
     wire [4:0] sel_pending1 = (sel_target == sel_active) ? sel_active : sel_target;
     always @(posedge clk) begin
         if (rst) begin
@@ -2776,7 +2776,7 @@ module paper_self_tuning_k1 (
             zc_sum <= 12'd0;
             sel_active <= 5'd14;
             sel_pending <= 5'd14;
-            sel_held <= 16'd0;
+            sel_held <= 6'd0;
             frequency_estimate <= 11'd0;
         end else if (ce && (sample && !busy)) begin
             est_s0 <= est_s0_next;
@@ -2812,9 +2812,9 @@ module paper_self_tuning_k1 (
                 zc_since <= zc_since1;
             end
             sel_pending <= sel_pending1;
-            if (sel_held1 >= 16'd60) begin
+            if (sel_held1 >= 6'd60) begin
                 sel_active <= sel_pending1;
-                sel_held <= 16'd0;
+                sel_held <= 6'd0;
             end else begin
                 sel_held <= sel_held1;
             end

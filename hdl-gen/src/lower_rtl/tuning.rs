@@ -17,14 +17,21 @@ const SECTION_BITS: u32 = 23;
 /// The prefilter's shift (a time constant of 8 samples) and sections.
 const PREFILTER_SHIFT: u32 = 3;
 const SECTIONS: usize = 2;
-/// Bits of a half-period count (saturates at 255), of `sum` and of the settling counter.
+/// Bits of a half-period count (saturates at 255) and of `sum`.
 const COUNT_BITS: u32 = 8;
 const SUM_BITS: u32 = 12;
-const HELD_BITS: u32 = 16;
 
 impl Lowering<'_> {
     fn tuning_plan(&self) -> Option<&TuningPlan> {
         self.ir.table.as_ref().and_then(|t| t.tuning.as_ref())
+    }
+
+    /// Bits of the settling counter: enough to hold `settle_samples`. The register never holds
+    /// more than `settle_samples - 1` (it restarts when `sel_held1` reaches it), so `held + 1`
+    /// cannot wrap, and the model's 16-bit saturation is never reached: the same values.
+    fn held_bits(&self) -> u32 {
+        self.tuning_plan()
+            .map_or(16, |t| 32 - t.settle_samples.max(1).leading_zeros())
     }
 
     /// `e` (signed, `from` bits) sign-extended to `to` bits.
@@ -93,9 +100,10 @@ impl Lowering<'_> {
         self.reg("zc_sum", SUM_BITS, "samples of the ring's half periods")?;
         self.reg("sel_active", sw, "member the selector picks")?;
         self.reg("sel_pending", sw, "member the estimate has been nearer to")?;
+        let held_bits = self.held_bits();
         self.reg(
             "sel_held",
-            HELD_BITS,
+            held_bits,
             "samples sel_pending has been the target",
         )?;
         Ok(())
@@ -181,7 +189,7 @@ impl Lowering<'_> {
             self.set("zc_sum", Expr::decimal(SUM_BITS, 0))?,
             self.set("sel_active", Expr::decimal(sw, reset_member))?,
             self.set("sel_pending", Expr::decimal(sw, reset_member))?,
-            self.set("sel_held", Expr::decimal(HELD_BITS, 0))?,
+            self.set("sel_held", Expr::decimal(self.held_bits(), 0))?,
             self.set(
                 "frequency_estimate",
                 Expr::decimal(crate::interface::ESTIMATE_WIDTH, 0),
@@ -402,23 +410,20 @@ impl Lowering<'_> {
         let tv = self.full(target);
         let stays = Self::cmp(CmpOp::Eq, false, tv.clone(), active.clone());
         let same = Self::cmp(CmpOp::Eq, false, tv.clone(), self.named("sel_pending")?);
+        let hb = self.held_bits();
         let held = self.named("sel_held")?;
-        let held_max = Expr::decimal(HELD_BITS, (1 << HELD_BITS) - 1);
-        let held_inc = Expr::Mux {
-            cond: boxed(Self::cmp(CmpOp::Eq, false, held.clone(), held_max.clone())),
-            then: boxed(held_max),
-            otherwise: boxed(Expr::Add(boxed(held), boxed(Expr::decimal(HELD_BITS, 1)))),
-        };
+        // no saturation: `held` < settle_samples <= 2^hb - 1 (see `held_bits`)
+        let held_inc = Expr::Add(boxed(held), boxed(Expr::decimal(hb, 1)));
         let held1 = Expr::Mux {
             cond: boxed(stays.clone()),
-            then: boxed(Expr::decimal(HELD_BITS, 0)),
+            then: boxed(Expr::decimal(hb, 0)),
             otherwise: boxed(Expr::Mux {
                 cond: boxed(same),
                 then: boxed(held_inc),
-                otherwise: boxed(Expr::decimal(HELD_BITS, 1)),
+                otherwise: boxed(Expr::decimal(hb, 1)),
             }),
         };
-        let held1 = self.wire("sel_held1", HELD_BITS, held1)?;
+        let held1 = self.wire("sel_held1", hb, held1)?;
         let pending1 = Expr::Mux {
             cond: boxed(stays),
             then: boxed(active),
@@ -429,7 +434,7 @@ impl Lowering<'_> {
             CmpOp::Ge,
             false,
             self.full(held1),
-            Expr::decimal(HELD_BITS, t.settle_samples as i128),
+            Expr::decimal(hb, t.settle_samples as i128),
         );
         Ok(vec![
             self.set("sel_pending", self.full(pending1))?,
@@ -437,7 +442,7 @@ impl Lowering<'_> {
                 cond: switch,
                 then: vec![
                     self.set("sel_active", self.full(pending1))?,
-                    self.set("sel_held", Expr::decimal(HELD_BITS, 0))?,
+                    self.set("sel_held", Expr::decimal(hb, 0))?,
                 ],
                 otherwise: vec![self.set("sel_held", self.full(held1))?],
             },

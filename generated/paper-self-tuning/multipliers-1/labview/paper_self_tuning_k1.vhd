@@ -1408,8 +1408,7 @@ architecture rtl of paper_self_tuning_k1 is
   signal zc_sum : unsigned(11 downto 0) := "000000000000"; -- samples of the ring's half periods
   signal sel_active : unsigned(4 downto 0) := "01110"; -- member the selector picks
   signal sel_pending : unsigned(4 downto 0) := "01110"; -- member the estimate has been nearer to
-  -- samples sel_pending has been the target
-  signal sel_held : unsigned(15 downto 0) := "0000000000000000";
+  signal sel_held : unsigned(5 downto 0) := "000000"; -- samples sel_pending has been the target
   -- ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's,
   -- the ROM's output register; uc_direct: the current step's, a ROM's output register)
   -- write codes: [5:0] mul0_pa, [11:6] mul0_pb, [17:12] mul0_sel/mul0_first/mul0_half, [20:18]
@@ -2029,7 +2028,7 @@ architecture rtl of paper_self_tuning_k1 is
   signal sel_up_limit : unsigned(11 downto 0);
   signal sel_down_limit : unsigned(11 downto 0);
   signal sel_target : unsigned(4 downto 0);
-  signal sel_held1 : unsigned(15 downto 0);
+  signal sel_held1 : unsigned(5 downto 0);
   signal sel_pending1 : unsigned(4 downto 0);
 begin
   dac_code <= std_logic_vector(dac_code_q);
@@ -3875,10 +3874,8 @@ begin
   sel_target <= vh_sel((zc_valid and ((vh_b2u(sel_nearest > sel_active) and vh_b2u(zc_sum_next <=
       sel_up_limit)) or (vh_b2u(sel_nearest < sel_active) and vh_b2u(zc_sum_next >
       sel_down_limit)))), sel_nearest, sel_active);
-  sel_held1 <= vh_sel(vh_b2u(sel_target = sel_active), unsigned'("0000000000000000"),
-      vh_sel(vh_b2u(sel_target = sel_pending), vh_sel(vh_b2u(sel_held =
-      unsigned'("1111111111111111")), unsigned'("1111111111111111"), (sel_held +
-      unsigned'("0000000000000001"))), unsigned'("0000000000000001")));
+  sel_held1 <= vh_sel(vh_b2u(sel_target = sel_active), unsigned'("000000"), vh_sel(vh_b2u(sel_target
+      = sel_pending), (sel_held + unsigned'("000001")), unsigned'("000001")));
   sel_pending1 <= vh_sel(vh_b2u(sel_target = sel_active), sel_active, sel_target);
   process (clk)
   begin
@@ -3899,7 +3896,7 @@ begin
         zc_sum <= unsigned'("000000000000");
         sel_active <= unsigned'("01110");
         sel_pending <= unsigned'("01110");
-        sel_held <= unsigned'("0000000000000000");
+        sel_held <= unsigned'("000000");
         frequency_estimate_q <= unsigned'("00000000000");
       elsif vh_is1((vh_u1(ce) and (vh_u1(sample) and (not busy_q)))) then
         est_s0 <= est_s0_next;
@@ -3937,9 +3934,9 @@ begin
           zc_since <= zc_since1;
         end if;
         sel_pending <= sel_pending1;
-        if vh_is1(vh_b2u(sel_held1 >= unsigned'("0000000000111100"))) then
+        if vh_is1(vh_b2u(sel_held1 >= unsigned'("111100"))) then
           sel_active <= sel_pending1;
-          sel_held <= unsigned'("0000000000000000");
+          sel_held <= unsigned'("000000");
         else
           sel_held <= sel_held1;
         end if;
