@@ -200,7 +200,11 @@ fn port_bits(netlist: &Path, top: &str) -> Result<u64> {
         .ok_or_else(|| parse_err(format!("no ports of module {top}")))?;
     Ok(ports
         .values()
-        .map(|p| p.get("bits").and_then(|b| b.as_array()).map_or(0, |b| b.len() as u64))
+        .map(|p| {
+            p.get("bits")
+                .and_then(|b| b.as_array())
+                .map_or(0, |b| b.len() as u64)
+        })
         .sum())
 }
 
