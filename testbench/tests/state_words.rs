@@ -219,12 +219,15 @@ fn flip_coefficient_lsb(g: &hdl_gen::Generated, name: &str, product: &str) -> (S
         .iter()
         .find(|c| c.name == name)
         .unwrap_or_else(|| panic!("coefficient {name}"));
-    // A microcode arm's comment: `// step <s>: <product>`.
+    // A microcode arm's comment: `// step <s>: <product>`, after the arm or, where the printer
+    // wrapped a long arm, on the line above it.
     let comment = format!(": {product}");
+    let names = |l: &str| l.trim_end().ends_with(&comment) && l.contains("// step");
     let mut hits = Vec::new();
     let mut lines: Vec<String> = g.verilog().lines().map(str::to_string).collect();
     for (k, line) in lines.iter().enumerate() {
-        if !line.trim_end().ends_with(&comment) || !line.contains("// step") {
+        let above = k > 0 && lines[k - 1].trim_start().starts_with("//") && names(&lines[k - 1]);
+        if !names(line) && !above {
             continue;
         }
         for operand in ["_a <= ", "_b <= "] {
