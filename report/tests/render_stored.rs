@@ -76,8 +76,8 @@ fn markdown_and_html_render_from_the_stored_result_as_checked_in() {
         .collect();
     assert_eq!(
         svgs.len(),
-        9,
-        "the stored report's nine plots, each read from its file"
+        11,
+        "the stored report's eleven plots (two of them self-tuning), each read from its file"
     );
     let (md, html) = avc_report::files::pages(&r, samples(), &svgs);
     assert_eq!(md, read("report.md"));
