@@ -184,16 +184,8 @@ fn cache_dir(work_dir: &Path) -> Result<PathBuf> {
 
 /// Bits of the top module's ports in a Yosys JSON netlist.
 fn port_bits(netlist: &Path, top: &str) -> Result<u64> {
-    let text =
-        std::fs::read_to_string(netlist).map_err(|e| SynthError::io("reading", netlist, e))?;
-    let parse_err = |detail: String| SynthError::Parse {
-        tool: "yosys",
-        what: "top-level ports (write_json)",
-        path: netlist.to_path_buf(),
-        detail,
-    };
-    let json: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| parse_err(e.to_string()))?;
+    let (json, parse_err) =
+        crate::xilinx::read_yosys_json(netlist, "top-level ports (write_json)")?;
     let ports = json
         .pointer(&format!("/modules/{top}/ports"))
         .and_then(|p| p.as_object())

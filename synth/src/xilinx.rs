@@ -141,17 +141,25 @@ pub(crate) fn yosys(dir: &Path, script: &str) -> Result<std::process::Output> {
     run("yosys", YOSYS_HINT, cmd, dir, Some("yosys.log"))
 }
 
-/// The whole design's `num_cells_by_type` from a Yosys `stat -json` file.
-pub(crate) fn read_stat_cells(path: &Path) -> Result<BTreeMap<String, u64>> {
+/// A Yosys JSON file (`what` names it in errors) and the error maker for what it lacks.
+pub(crate) fn read_yosys_json<'a>(
+    path: &'a Path,
+    what: &'static str,
+) -> Result<(serde_json::Value, impl Fn(String) -> SynthError + 'a)> {
     let text = std::fs::read_to_string(path).map_err(|e| SynthError::io("reading", path, e))?;
-    let parse_err = |detail: String| SynthError::Parse {
+    let parse_err = move |detail: String| SynthError::Parse {
         tool: "yosys",
-        what: "cell counts (stat -json)",
+        what,
         path: path.to_path_buf(),
         detail,
     };
-    let json: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| parse_err(e.to_string()))?;
+    let json = serde_json::from_str(&text).map_err(|e| parse_err(e.to_string()))?;
+    Ok((json, parse_err))
+}
+
+/// The whole design's `num_cells_by_type` from a Yosys `stat -json` file.
+pub(crate) fn read_stat_cells(path: &Path) -> Result<BTreeMap<String, u64>> {
+    let (json, parse_err) = read_yosys_json(path, "cell counts (stat -json)")?;
     let mut cells = BTreeMap::new();
     let mut add = |by_type: &serde_json::Value| -> Result<()> {
         let map = by_type
