@@ -184,7 +184,6 @@ pub fn plan_in_formats(spec: &Spec, design: &Design, hw: &Plan) -> Result<Plan, 
     p.u_applied = hw.u_applied;
     if hw.state_guard {
         crate::guard::guard_states(&mut p)?;
-        p.notes.push(crate::guard::guard_note(&p));
     }
     Ok(p)
 }

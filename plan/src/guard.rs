@@ -23,8 +23,9 @@ pub const STATE_CLAMPS_BITS: u32 = 16;
 /// The largest `state_clamps` count.
 pub const MAX_STATE_CLAMPS: u32 = (1 << STATE_CLAMPS_BITS) - 1;
 
-/// Marks `plan` as guarded after checking that no state's proven bound reaches its format's
-/// limit (the clamp cannot act for this coefficient set); refuses naming the state otherwise.
+/// Marks `plan` as guarded, with its [`guard_note`], after checking that no state's proven
+/// bound reaches its format's limit (the clamp cannot act for this coefficient set); refuses
+/// naming the state otherwise.
 pub fn guard_states(plan: &mut Plan) -> Result<(), PlanError> {
     for (i, s) in plan.xhat.iter().enumerate() {
         let max = s.format.max_value();
@@ -39,6 +40,7 @@ pub fn guard_states(plan: &mut Plan) -> Result<(), PlanError> {
         }
     }
     plan.state_guard = true;
+    plan.notes.push(guard_note(plan));
     Ok(())
 }
 

@@ -238,7 +238,6 @@ pub fn plan(
     // Hardware with a run-time bank can switch sets: its state writes saturate (proven idle here).
     if kind == PlanKind::Analysed && spec.coefficient_bank().is_run_time() {
         guard::guard_states(&mut p)?;
-        p.notes.push(guard::guard_note(&p));
     }
     Ok(p)
 }
