@@ -159,10 +159,11 @@ impl Bank {
     }
 
     /// One step of the table's estimator and selector on `xhat[n]` (at an accepted strobe,
-    /// before its sample; nothing without self-tuning).
+    /// before its sample, after [`Bank::clock_with`] of the strobe's edge; nothing without
+    /// self-tuning). Its results show on the edges after (see the `table` module).
     pub fn tune_step(&mut self, xhat_n: i128) {
-        if let Some(u) = self.table.as_mut().and_then(|t| t.tuner.as_mut()) {
-            u.step(xhat_n);
+        if let Some(t) = &mut self.table {
+            t.tune_strobe(xhat_n);
         }
     }
 
@@ -225,10 +226,7 @@ impl Bank {
         let before = self.shadow.clone();
         let loading = self.table.as_ref().is_some_and(Table::loading);
         let member_before = self.table.as_ref().map(|t| t.shadow_member);
-        let choice = self
-            .table
-            .as_ref()
-            .and_then(|t| t.tuner().map(|u| u.active()));
+        let choice = self.table.as_ref().and_then(Table::choice);
         let apply = accepted && (self.pending || commit) && !loading;
         // The walk advances on every ce clock that does not restart it.
         if let Some((left, id)) = self.walk {
@@ -251,6 +249,7 @@ impl Bank {
         self.table_step();
         if let Some(t) = &mut self.table {
             t.requests(table_in, loading, choice);
+            t.tune_edge();
         }
         if apply {
             if let (Some(t), Some(m)) = (&mut self.table, member_before) {

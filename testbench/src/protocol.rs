@@ -405,7 +405,7 @@ impl ProtocolRef {
                 table: b.table().map(|t| TableOutputs {
                     member_active: t.active_member(),
                     member_invalid: t.invalid(),
-                    frequency_estimate: t.tuner().map(|u| u.estimate()),
+                    frequency_estimate: t.tuner().map(|_| t.estimate()),
                 }),
             });
         }

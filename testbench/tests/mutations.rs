@@ -400,6 +400,11 @@ fn table_edits() -> Vec<Edit> {
             once(v, "zc_seen_next > 4'd6", "zc_seen_next > 4'd5")
         }),
         m(
+            "selector's stage one clock early (before sel_nearest is written)",
+            "self-tuning",
+            |v| once(v, "tun_stage4 <= tun_stage3;", "tun_stage4 <= tun_stage2;"),
+        ),
+        m(
             "selector settles one sample late (61, not 60)",
             "self-tuning",
             |v| {
@@ -570,7 +575,7 @@ fn every_mutant_of_the_default_design_is_caught_or_equivalent() {
 
 #[test]
 fn every_mutant_of_the_table_design_is_caught_or_equivalent() {
-    run_suite(&table_subject(), table_edits(), 11);
+    run_suite(&table_subject(), table_edits(), 12);
 }
 
 #[test]

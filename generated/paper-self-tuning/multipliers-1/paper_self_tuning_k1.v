@@ -1281,9 +1281,16 @@ module paper_self_tuning_k1 (
     reg  [2:0] zc_at = 3'h0; // ring slot the next half period goes to
     reg  [3:0] zc_seen = 4'h0; // half periods since the estimate restarted (saturating)
     reg  [11:0] zc_sum = 12'h0; // samples of the ring's half periods
+    reg  [4:0] sel_nearest = 5'he; // member nearest the estimate (stage 3)
+    reg  sel_up_ok = 1'b0; // estimate past the hysteresis above sel_active (stage 3)
+    reg  sel_down_ok = 1'b0; // estimate past the hysteresis below sel_active (stage 3)
     reg  [4:0] sel_active = 5'he; // member the selector picks
     reg  [4:0] sel_pending = 5'he; // member the estimate has been nearer to
     reg  [5:0] sel_held = 6'h0; // samples sel_pending has been the target
+    reg  tun_stage1 = 1'b0; // the estimator's stage: this many enabled edges after the strobe
+    reg  tun_stage2 = 1'b0; // the estimator's stage: this many enabled edges after the strobe
+    reg  tun_stage3 = 1'b0; // the estimator's stage: this many enabled edges after the strobe
+    reg  tun_stage4 = 1'b0; // the estimator's stage: this many enabled edges after the strobe
     // ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next
     // step's, the ROM's output register; uc_direct: the current step's, a ROM's output register)
     // write codes: [5:0] mul0_pa, [11:6] mul0_pb, [17:12] mul0_sel/mul0_first/mul0_half, [20:18]
@@ -2695,18 +2702,18 @@ module paper_self_tuning_k1 (
         end
     end
 
-    // ---- self-tuning: one step per accepted strobe, from st_xhat before the edge
+    // ---- self-tuning: one step per accepted strobe, from st_xhat before the edge, in stages
     wire [22:0] est_shifted = st_xhat2[29:7];
     wire [17:0] est_tap = ($signed(est_shifted) > $signed(23'h1ffff)) ? 18'h1ffff :
         (($signed(est_shifted) < $signed(23'h7e0001)) ? 18'h20001 : est_shifted[17:0]);
     wire [22:0] est_s0_next = (est_s0 + {{5{est_tap[17]}}, est_tap}) - {{3{est_s0[22]}},
         est_s0[22:3]};
-    wire [19:0] est_s0_out = est_s0_next[22:3];
+    wire [19:0] est_s0_out = est_s0[22:3];
     wire [17:0] est_f0 = ($signed(est_s0_out) > $signed(20'h1ffff)) ? 18'h1ffff :
         (($signed(est_s0_out) < $signed(20'he0001)) ? 18'h20001 : est_s0_out[17:0]);
     wire [22:0] est_s1_next = (est_s1 + {{5{est_f0[17]}}, est_f0}) - {{3{est_s1[22]}},
         est_s1[22:3]};
-    wire [19:0] est_s1_out = est_s1_next[22:3];
+    wire [19:0] est_s1_out = est_s1[22:3];
     wire [17:0] est_f1 = ($signed(est_s1_out) > $signed(20'h1ffff)) ? 18'h1ffff :
         (($signed(est_s1_out) < $signed(20'he0001)) ? 18'h20001 : est_s1_out[17:0]);
     wire [7:0] zc_since1 = (zc_since == 8'd255) ? 8'd255 : (zc_since + 8'd1);
@@ -2721,17 +2728,15 @@ module paper_self_tuning_k1 (
     wire [3:0] zc_seen_next = zc_crossed ? ((zc_seen == 4'd7) ? 4'd7 : (zc_seen + 4'd1)) :
         ((zc_since1 == 8'd255) ? 4'd0 : zc_seen);
     wire zc_valid = zc_seen_next > 4'd6;
-    wire [4:0] sel_nearest_wide = (((((((((((((((((((((((5'd0 + {4'h0, zc_sum_next <= 12'd363}) +
-        {4'h0, zc_sum_next <= 12'd342}) + {4'h0, zc_sum_next <= 12'd324}) + {4'h0, zc_sum_next <=
-        12'd307}) + {4'h0, zc_sum_next <= 12'd292}) + {4'h0, zc_sum_next <= 12'd279}) + {4'h0,
-        zc_sum_next <= 12'd266}) + {4'h0, zc_sum_next <= 12'd255}) + {4'h0, zc_sum_next <= 12'd244})
-        + {4'h0, zc_sum_next <= 12'd235}) + {4'h0, zc_sum_next <= 12'd226}) + {4'h0, zc_sum_next <=
-        12'd218}) + {4'h0, zc_sum_next <= 12'd210}) + {4'h0, zc_sum_next <= 12'd203}) + {4'h0,
-        zc_sum_next <= 12'd196}) + {4'h0, zc_sum_next <= 12'd190}) + {4'h0, zc_sum_next <= 12'd184})
-        + {4'h0, zc_sum_next <= 12'd179}) + {4'h0, zc_sum_next <= 12'd173}) + {4'h0, zc_sum_next <=
-        12'd169}) + {4'h0, zc_sum_next <= 12'd164}) + {4'h0, zc_sum_next <= 12'd160}) + {4'h0,
-        zc_sum_next <= 12'd155}) + {4'h0, zc_sum_next <= 12'd151};
-    wire [4:0] sel_nearest = sel_nearest_wide;
+    wire [4:0] sel_nearest_wide = (((({4'h0, zc_sum <= 12'd363} + {4'h0, zc_sum <= 12'd342}) +
+        ({4'h0, zc_sum <= 12'd324} + {4'h0, zc_sum <= 12'd307})) + (({4'h0, zc_sum <= 12'd292} +
+        {4'h0, zc_sum <= 12'd279}) + ({4'h0, zc_sum <= 12'd266} + {4'h0, zc_sum <= 12'd255}))) +
+        ((({4'h0, zc_sum <= 12'd244} + {4'h0, zc_sum <= 12'd235}) + ({4'h0, zc_sum <= 12'd226} +
+        {4'h0, zc_sum <= 12'd218})) + (({4'h0, zc_sum <= 12'd210} + {4'h0, zc_sum <= 12'd203}) +
+        ({4'h0, zc_sum <= 12'd196} + {4'h0, zc_sum <= 12'd190})))) + ((({4'h0, zc_sum <= 12'd184} +
+        {4'h0, zc_sum <= 12'd179}) + ({4'h0, zc_sum <= 12'd173} + {4'h0, zc_sum <= 12'd169})) +
+        (({4'h0, zc_sum <= 12'd164} + {4'h0, zc_sum <= 12'd160}) + ({4'h0, zc_sum <= 12'd155} +
+        {4'h0, zc_sum <= 12'd151})));
     wire [11:0] sel_up_limit = (sel_active == 5'd0) ? 12'd357 : ((sel_active == 5'd1) ? 12'd337 :
         ((sel_active == 5'd2) ? 12'd319 : ((sel_active == 5'd3) ? 12'd303 : ((sel_active == 5'd4) ?
         12'd288 : ((sel_active == 5'd5) ? 12'd275 : ((sel_active == 5'd6) ? 12'd263 : ((sel_active
@@ -2753,9 +2758,8 @@ module paper_self_tuning_k1 (
         ((sel_active == 5'd20) ? 12'd170 : ((sel_active == 5'd21) ? 12'd165 : ((sel_active == 5'd22)
         ? 12'd161 : ((sel_active == 5'd23) ? 12'd157 : ((sel_active == 5'd24) ? 12'd153 :
         12'h0))))))))))))))))))))))));
-    wire [4:0] sel_target = (zc_valid & (((sel_nearest > sel_active) & (zc_sum_next <=
-        sel_up_limit)) | ((sel_nearest < sel_active) & (zc_sum_next > sel_down_limit)))) ?
-        sel_nearest : sel_active;
+    wire [4:0] sel_target = ((zc_seen > 4'd6) & (((sel_nearest > sel_active) & sel_up_ok) |
+        ((sel_nearest < sel_active) & sel_down_ok))) ? sel_nearest : sel_active;
     wire [5:0] sel_held1 = (sel_target == sel_active) ? 6'd0 : ((sel_target == sel_pending) ?
         (sel_held + 6'd1) : 6'd1);
     wire [4:0] sel_pending1 = (sel_target == sel_active) ? sel_active : sel_target;
@@ -2774,49 +2778,73 @@ module paper_self_tuning_k1 (
             zc_at <= 3'd0;
             zc_seen <= 4'd0;
             zc_sum <= 12'd0;
+            sel_nearest <= 5'd14;
+            sel_up_ok <= 1'b0;
+            sel_down_ok <= 1'b0;
             sel_active <= 5'd14;
             sel_pending <= 5'd14;
             sel_held <= 6'd0;
             frequency_estimate <= 11'd0;
-        end else if (ce && (sample && !busy)) begin
-            est_s0 <= est_s0_next;
-            est_s1 <= est_s1_next;
-            zc_sum <= zc_sum_next;
-            zc_seen <= zc_seen_next;
-            frequency_estimate <= zc_valid ? zc_sum_next[10:0] : 11'd0;
-            if (zc_ends) begin
-                if (zc_at == 3'd0) begin
-                    zc_ring0 <= zc_since1;
-                end
-                if (zc_at == 3'd1) begin
-                    zc_ring1 <= zc_since1;
-                end
-                if (zc_at == 3'd2) begin
-                    zc_ring2 <= zc_since1;
-                end
-                if (zc_at == 3'd3) begin
-                    zc_ring3 <= zc_since1;
-                end
-                if (zc_at == 3'd4) begin
-                    zc_ring4 <= zc_since1;
-                end
-                if (zc_at == 3'd5) begin
-                    zc_ring5 <= zc_since1;
-                end
-                zc_at <= (zc_at == 3'd5) ? 3'd0 : (zc_at + 3'd1);
+            tun_stage1 <= 1'b0;
+            tun_stage2 <= 1'b0;
+            tun_stage3 <= 1'b0;
+            tun_stage4 <= 1'b0;
+        end else if (ce) begin
+            tun_stage1 <= sample & ~busy;
+            tun_stage2 <= tun_stage1;
+            tun_stage3 <= tun_stage2;
+            tun_stage4 <= tun_stage3;
+            if (sample && !busy) begin
+                est_s0 <= est_s0_next;
             end
-            if (zc_crossed) begin
-                zc_high <= ~zc_high;
-                zc_since <= 8'd0;
-            end else begin
-                zc_since <= zc_since1;
+            if (tun_stage1) begin
+                est_s1 <= est_s1_next;
             end
-            sel_pending <= sel_pending1;
-            if (sel_held1 >= 6'd60) begin
-                sel_active <= sel_pending1;
-                sel_held <= 6'd0;
-            end else begin
-                sel_held <= sel_held1;
+            if (tun_stage2) begin
+                zc_sum <= zc_sum_next;
+                zc_seen <= zc_seen_next;
+                frequency_estimate <= zc_valid ? zc_sum_next[10:0] : 11'd0;
+                if (zc_ends) begin
+                    if (zc_at == 3'd0) begin
+                        zc_ring0 <= zc_since1;
+                    end
+                    if (zc_at == 3'd1) begin
+                        zc_ring1 <= zc_since1;
+                    end
+                    if (zc_at == 3'd2) begin
+                        zc_ring2 <= zc_since1;
+                    end
+                    if (zc_at == 3'd3) begin
+                        zc_ring3 <= zc_since1;
+                    end
+                    if (zc_at == 3'd4) begin
+                        zc_ring4 <= zc_since1;
+                    end
+                    if (zc_at == 3'd5) begin
+                        zc_ring5 <= zc_since1;
+                    end
+                    zc_at <= (zc_at == 3'd5) ? 3'd0 : (zc_at + 3'd1);
+                end
+                if (zc_crossed) begin
+                    zc_high <= ~zc_high;
+                    zc_since <= 8'd0;
+                end else begin
+                    zc_since <= zc_since1;
+                end
+            end
+            if (tun_stage3) begin
+                sel_nearest <= sel_nearest_wide;
+                sel_up_ok <= zc_sum <= sel_up_limit;
+                sel_down_ok <= zc_sum > sel_down_limit;
+            end
+            if (tun_stage4) begin
+                sel_pending <= sel_pending1;
+                if (sel_held1 >= 6'd60) begin
+                    sel_active <= sel_pending1;
+                    sel_held <= 6'd0;
+                end else begin
+                    sel_held <= sel_held1;
+                end
             end
         end
     end

@@ -34,8 +34,12 @@ mod pieces;
 mod power_up;
 mod table;
 mod tuning;
+
 use crate::scheduled::Ir;
 use std::collections::HashMap;
+pub(crate) use tuning::{
+    ESTIMATE_EDGES as TUNING_ESTIMATE_EDGES, SELECT_EDGES as TUNING_SELECT_EDGES,
+};
 
 /// What a register is for (the resource report groups flip-flops by it).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize)]

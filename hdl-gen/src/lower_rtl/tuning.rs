@@ -6,6 +6,14 @@
 //! (adds, compares, shifts, constant tables; no divider, no multiplier): the estimate is the
 //! sample count of the last `half_periods` half periods, and member selection compares that
 //! count against constants, `sum <= -key(g)` standing for "at least g Hz".
+//!
+//! The step is pipelined over the clocks after the strobe, one registered stage per enabled
+//! edge (`tun_stage<k>` marks the k-th edge after it), because the whole chain in one clock
+//! misses 40 MHz: the strobe's edge runs the first prefilter section, then the second, the
+//! zero-crossing counter (`frequency_estimate`), the nearest member with the hysteresis
+//! compares, and the settling count (`sel_active`). The sample is busy for far more clocks
+//! than that, so the stages of two strobes never overlap (checked here); the timing is
+//! `fixed_model::table`'s `ESTIMATE_EDGES` and `SELECT_EDGES`.
 
 use super::{boxed, Lowering, RegGroup};
 use crate::error::Result;
@@ -17,6 +25,13 @@ const SECTION_BITS: u32 = 23;
 /// The prefilter's shift (a time constant of 8 samples) and sections.
 const PREFILTER_SHIFT: u32 = 3;
 const SECTIONS: usize = 2;
+/// Registered stages after the strobe's edge (the second section, the counter, the nearest
+/// member, the settling count).
+const STAGES: usize = 4;
+/// The stage after the strobe's edge whose edge writes `frequency_estimate` (the counter).
+pub(crate) const ESTIMATE_EDGES: usize = 2;
+/// The stage whose edge writes `sel_active` (the load logic reads it on the next edge).
+pub(crate) const SELECT_EDGES: usize = STAGES;
 /// Bits of a half-period count (saturates at 255) and of `sum`.
 const COUNT_BITS: u32 = 8;
 const SUM_BITS: u32 = 12;
@@ -98,6 +113,17 @@ impl Lowering<'_> {
             "half periods since the estimate restarted (saturating)",
         )?;
         self.reg("zc_sum", SUM_BITS, "samples of the ring's half periods")?;
+        self.reg("sel_nearest", sw, "member nearest the estimate (stage 3)")?;
+        self.reg(
+            "sel_up_ok",
+            1,
+            "estimate past the hysteresis above sel_active (stage 3)",
+        )?;
+        self.reg(
+            "sel_down_ok",
+            1,
+            "estimate past the hysteresis below sel_active (stage 3)",
+        )?;
         self.reg("sel_active", sw, "member the selector picks")?;
         self.reg("sel_pending", sw, "member the estimate has been nearer to")?;
         let held_bits = self.held_bits();
@@ -106,6 +132,13 @@ impl Lowering<'_> {
             held_bits,
             "samples sel_pending has been the target",
         )?;
+        for k in 1..=STAGES {
+            self.reg(
+                &format!("tun_stage{k}"),
+                1,
+                "the estimator's stage: this many enabled edges after the strobe",
+            )?;
+        }
         Ok(())
     }
 
@@ -127,16 +160,51 @@ impl Lowering<'_> {
             })
     }
 
+    /// `reg[SECTION_BITS-1:PREFILTER_SHIFT]` of a prefilter section, saturated to 18 bits.
+    fn section_output(&mut self, k: usize) -> Result<SigId> {
+        let s = self.sig(&format!("est_s{k}"))?;
+        let out = self.wire(
+            &format!("est_s{k}_out"),
+            SECTION_BITS - PREFILTER_SHIFT,
+            self.slice(s, PREFILTER_SHIFT, SECTION_BITS - PREFILTER_SHIFT),
+        )?;
+        self.saturate(&format!("est_f{k}"), out, TAP_BITS)
+    }
+
+    /// The next value of prefilter section `k` on input `x`: `s + x - (s >> 3)`.
+    fn section_next(&mut self, k: usize, x: SigId) -> Result<SigId> {
+        let s = self.sig(&format!("est_s{k}"))?;
+        let next = Expr::Sub(
+            boxed(Expr::Add(
+                boxed(self.full(s)),
+                boxed(self.sext(self.full(x), TAP_BITS, SECTION_BITS)),
+            )),
+            boxed(self.sext(
+                self.slice(s, PREFILTER_SHIFT, SECTION_BITS - PREFILTER_SHIFT),
+                SECTION_BITS - PREFILTER_SHIFT,
+                SECTION_BITS,
+            )),
+        );
+        self.wire(&format!("est_s{k}_next"), SECTION_BITS, next)
+    }
+
     /// The estimator and selector process (nothing without self-tuning).
     pub(super) fn tuning(&mut self) -> Result<()> {
         let Some(t) = self.tuning_plan().cloned() else {
             return Ok(());
         };
+        let busy = self.ir.schedule.clocks_per_sample();
+        if (busy as usize) <= STAGES {
+            return Err(crate::error::HdlError::Ir(format!(
+                "the self-tuning stages take {} clocks after the strobe, the sample only {busy}",
+                STAGES
+            )));
+        }
         let n = self.ir.interface.xhat.len() - 2;
         let sw = self.ir.table.as_ref().map_or(1, |t| t.select_width());
         self.body.push(Item::Blank);
         self.comment(
-            "---- self-tuning: one step per accepted strobe, from st_xhat before the edge",
+            "---- self-tuning: one step per accepted strobe, from st_xhat before the edge, in stages",
         );
         // The tap: xhat[n] >> shift, saturated to 18 bits.
         let xs = self.sig(&format!("st_xhat{n}"))?;
@@ -146,33 +214,41 @@ impl Lowering<'_> {
             xw - t.shift.min(xw - 1),
             self.slice(xs, t.shift.min(xw - 1), xw - t.shift.min(xw - 1)),
         )?;
-        let mut x = self.saturate("est_tap", shifted, TAP_BITS)?;
-        // Prefilter: s <- s + x - (s >> 3); its output (s >> 3) saturated to 18 bits.
-        let mut writes = Vec::new();
-        for k in 0..SECTIONS {
-            let s = self.sig(&format!("est_s{k}"))?;
-            let next = Expr::Sub(
-                boxed(Expr::Add(
-                    boxed(self.full(s)),
-                    boxed(self.sext(self.full(x), TAP_BITS, SECTION_BITS)),
-                )),
-                boxed(self.sext(
-                    self.slice(s, PREFILTER_SHIFT, SECTION_BITS - PREFILTER_SHIFT),
-                    SECTION_BITS - PREFILTER_SHIFT,
-                    SECTION_BITS,
-                )),
-            );
-            let next = self.wire(&format!("est_s{k}_next"), SECTION_BITS, next)?;
-            writes.push(self.set(&format!("est_s{k}"), self.full(next))?);
-            let out = self.wire(
-                &format!("est_s{k}_out"),
-                SECTION_BITS - PREFILTER_SHIFT,
-                self.slice(next, PREFILTER_SHIFT, SECTION_BITS - PREFILTER_SHIFT),
-            )?;
-            x = self.saturate(&format!("est_f{k}"), out, TAP_BITS)?;
+        let tap = self.saturate("est_tap", shifted, TAP_BITS)?;
+        // Prefilter: s <- s + x - (s >> 3), one section per stage; a section's output is its
+        // register's s >> 3, saturated to 18 bits.
+        let s0_next = self.section_next(0, tap)?;
+        let f0 = self.section_output(0)?;
+        let s1_next = self.section_next(1, f0)?;
+        let f1 = self.section_output(SECTIONS - 1)?;
+        let counter = self.zero_crossing(&t, f1)?;
+        let (nearest, settle) = self.selector(&t, sw)?;
+        let stage = |l: &Self, k: usize| l.named(&format!("tun_stage{k}"));
+        let accepted = Expr::And(
+            boxed(self.named("sample")?),
+            boxed(Expr::Not(boxed(self.named("busy")?))),
+        );
+        let mut writes = vec![self.set("tun_stage1", accepted.clone())?];
+        for k in 2..=STAGES {
+            writes.push(self.set(&format!("tun_stage{k}"), stage(self, k - 1)?)?);
         }
-        writes.extend(self.zero_crossing(&t, x)?);
-        writes.extend(self.selector(&t, sw)?);
+        let steps = [
+            (accepted, vec![self.set("est_s0", self.full(s0_next))?]),
+            (
+                stage(self, 1)?,
+                vec![self.set("est_s1", self.full(s1_next))?],
+            ),
+            (stage(self, ESTIMATE_EDGES)?, counter),
+            (stage(self, SELECT_EDGES - 1)?, nearest),
+            (stage(self, SELECT_EDGES)?, settle),
+        ];
+        for (cond, then) in steps {
+            writes.push(Stmt::If {
+                cond,
+                then,
+                otherwise: vec![],
+            });
+        }
         let mut reset = Vec::new();
         for k in 0..SECTIONS {
             reset.push(self.set(&format!("est_s{k}"), Expr::konst(SECTION_BITS, 0))?);
@@ -187,6 +263,9 @@ impl Lowering<'_> {
             self.set("zc_at", Expr::decimal(3, 0))?,
             self.set("zc_seen", Expr::decimal(4, 0))?,
             self.set("zc_sum", Expr::decimal(SUM_BITS, 0))?,
+            self.set("sel_nearest", Expr::decimal(sw, reset_member))?,
+            self.set("sel_up_ok", Expr::bit(false))?,
+            self.set("sel_down_ok", Expr::bit(false))?,
             self.set("sel_active", Expr::decimal(sw, reset_member))?,
             self.set("sel_pending", Expr::decimal(sw, reset_member))?,
             self.set("sel_held", Expr::decimal(self.held_bits(), 0))?,
@@ -195,17 +274,16 @@ impl Lowering<'_> {
                 Expr::decimal(crate::interface::ESTIMATE_WIDTH, 0),
             )?,
         ]);
-        let accepted = Expr::And(
-            boxed(self.named("sample")?),
-            boxed(Expr::Not(boxed(self.named("busy")?))),
-        );
+        for k in 1..=STAGES {
+            reset.push(self.set(&format!("tun_stage{k}"), Expr::bit(false))?);
+        }
         self.body.push(Item::Process(Process {
             kind: ProcessKind::Clocked,
             body: vec![Stmt::If {
                 cond: self.named("rst")?,
                 then: reset,
                 otherwise: vec![Stmt::If {
-                    cond: Expr::And(boxed(self.named("ce")?), boxed(accepted)),
+                    cond: self.named("ce")?,
                     then: writes,
                     otherwise: vec![],
                 }],
@@ -214,7 +292,7 @@ impl Lowering<'_> {
         Ok(())
     }
 
-    /// The zero-crossing counter's writes; leaves the wires `zc_sum_next` and `zc_valid`.
+    /// The zero-crossing counter's writes (stage 2), on the prefilter's output `x`.
     fn zero_crossing(&mut self, t: &TuningPlan, x: SigId) -> Result<Vec<Stmt>> {
         let h = t.half_periods;
         let since = self.named("zc_since")?;
@@ -361,21 +439,36 @@ impl Lowering<'_> {
         ])
     }
 
-    /// The selector's writes, reading `zc_sum_next` and `zc_valid`.
-    fn selector(&mut self, t: &TuningPlan, sw: u32) -> Result<Vec<Stmt>> {
-        let sum = self.named("zc_sum_next")?;
-        let le = |lim: Expr| Self::cmp(CmpOp::Le, false, sum.clone(), lim);
-        let count = |e: Expr| Expr::Concat(vec![Expr::konst(sw.saturating_sub(1).max(1), 0), e]);
-        let cw = sw.max(1) + u32::from(sw == 1);
-        let mut nearest = Expr::decimal(cw, 0);
-        for &b in &t.boundary {
-            nearest = Expr::Add(
-                boxed(nearest),
-                boxed(count(le(Expr::decimal(SUM_BITS, -(b as i128))))),
-            );
+    /// `terms` (each `width` bits) summed as a balanced tree: its depth, not its count, sets
+    /// the path.
+    fn sum_tree(mut terms: Vec<Expr>, width: u32) -> Expr {
+        while terms.len() > 1 {
+            let mut next = Vec::with_capacity(terms.len().div_ceil(2));
+            let mut it = terms.into_iter();
+            while let Some(a) = it.next() {
+                next.push(match it.next() {
+                    Some(b) => Expr::Add(boxed(a), boxed(b)),
+                    None => a,
+                });
+            }
+            terms = next;
         }
-        let nearest_w = self.wire("sel_nearest_wide", cw, nearest)?;
-        let nearest = self.wire("sel_nearest", sw, self.slice(nearest_w, 0, sw))?;
+        terms.pop().unwrap_or_else(|| Expr::decimal(width, 0))
+    }
+
+    /// The selector's writes: stage 3's (the nearest member and the hysteresis compares, from
+    /// `zc_sum` as the counter left it) and stage 4's (the settling count and `sel_active`).
+    fn selector(&mut self, t: &TuningPlan, sw: u32) -> Result<(Vec<Stmt>, Vec<Stmt>)> {
+        let sum = self.named("zc_sum")?;
+        let le = |lim: Expr| Self::cmp(CmpOp::Le, false, sum.clone(), lim);
+        let cw = sw.max(1) + u32::from(sw == 1);
+        let count = |e: Expr| Expr::Concat(vec![Expr::konst(cw - 1, 0), e]);
+        let terms = t
+            .boundary
+            .iter()
+            .map(|&b| count(le(Expr::decimal(SUM_BITS, -(b as i128)))))
+            .collect();
+        let nearest_w = self.wire("sel_nearest_wide", cw, Self::sum_tree(terms, cw))?;
         let active = self.named("sel_active")?;
         let ups: Vec<i128> = t.up.iter().map(|&u| -(u as i128)).collect();
         let downs: Vec<i128> = std::iter::once(0)
@@ -385,24 +478,34 @@ impl Lowering<'_> {
         let down_lim = self.const_table(&active, sw, &downs, SUM_BITS);
         let up_lim = self.wire("sel_up_limit", SUM_BITS, up_lim)?;
         let down_lim = self.wire("sel_down_limit", SUM_BITS, down_lim)?;
-        let nv = self.full(nearest);
+        let nearest_writes = vec![
+            self.set("sel_nearest", self.slice(nearest_w, 0, sw))?,
+            self.set("sel_up_ok", le(self.full(up_lim)))?,
+            self.set(
+                "sel_down_ok",
+                Self::cmp(CmpOp::Gt, false, sum.clone(), self.full(down_lim)),
+            )?,
+        ];
+        // zc_seen as the counter left it: the estimate is valid
+        let valid = Self::cmp(
+            CmpOp::Gt,
+            false,
+            self.named("zc_seen")?,
+            Expr::decimal(4, t.half_periods as i128),
+        );
+        let nv = self.named("sel_nearest")?;
         let past = Expr::Or(
             boxed(Expr::And(
                 boxed(Self::cmp(CmpOp::Gt, false, nv.clone(), active.clone())),
-                boxed(le(self.full(up_lim))),
+                boxed(self.named("sel_up_ok")?),
             )),
             boxed(Expr::And(
                 boxed(Self::cmp(CmpOp::Lt, false, nv.clone(), active.clone())),
-                boxed(Self::cmp(
-                    CmpOp::Gt,
-                    false,
-                    sum.clone(),
-                    self.full(down_lim),
-                )),
+                boxed(self.named("sel_down_ok")?),
             )),
         );
         let target = Expr::Mux {
-            cond: boxed(Expr::And(boxed(self.named("zc_valid")?), boxed(past))),
+            cond: boxed(Expr::And(boxed(valid), boxed(past))),
             then: boxed(nv),
             otherwise: boxed(active.clone()),
         };
@@ -436,7 +539,7 @@ impl Lowering<'_> {
             self.full(held1),
             Expr::decimal(hb, t.settle_samples as i128),
         );
-        Ok(vec![
+        let settle_writes = vec![
             self.set("sel_pending", self.full(pending1))?,
             Stmt::If {
                 cond: switch,
@@ -446,6 +549,7 @@ impl Lowering<'_> {
                 ],
                 otherwise: vec![self.set("sel_held", self.full(held1))?],
             },
-        ])
+        ];
+        Ok((nearest_writes, settle_writes))
     }
 }

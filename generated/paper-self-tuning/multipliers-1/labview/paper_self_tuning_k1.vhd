@@ -1406,9 +1406,22 @@ architecture rtl of paper_self_tuning_k1 is
   -- half periods since the estimate restarted (saturating)
   signal zc_seen : unsigned(3 downto 0) := "0000";
   signal zc_sum : unsigned(11 downto 0) := "000000000000"; -- samples of the ring's half periods
+  signal sel_nearest : unsigned(4 downto 0) := "01110"; -- member nearest the estimate (stage 3)
+  -- estimate past the hysteresis above sel_active (stage 3)
+  signal sel_up_ok : unsigned(0 downto 0) := "0";
+  -- estimate past the hysteresis below sel_active (stage 3)
+  signal sel_down_ok : unsigned(0 downto 0) := "0";
   signal sel_active : unsigned(4 downto 0) := "01110"; -- member the selector picks
   signal sel_pending : unsigned(4 downto 0) := "01110"; -- member the estimate has been nearer to
   signal sel_held : unsigned(5 downto 0) := "000000"; -- samples sel_pending has been the target
+  -- the estimator's stage: this many enabled edges after the strobe
+  signal tun_stage1 : unsigned(0 downto 0) := "0";
+  -- the estimator's stage: this many enabled edges after the strobe
+  signal tun_stage2 : unsigned(0 downto 0) := "0";
+  -- the estimator's stage: this many enabled edges after the strobe
+  signal tun_stage3 : unsigned(0 downto 0) := "0";
+  -- the estimator's stage: this many enabled edges after the strobe
+  signal tun_stage4 : unsigned(0 downto 0) := "0";
   -- ---- microcode: each step's write codes (uc_word: the current step's, uc_next: the next step's,
   -- the ROM's output register; uc_direct: the current step's, a ROM's output register)
   -- write codes: [5:0] mul0_pa, [11:6] mul0_pb, [17:12] mul0_sel/mul0_first/mul0_half, [20:18]
@@ -2024,7 +2037,6 @@ architecture rtl of paper_self_tuning_k1 is
   signal zc_seen_next : unsigned(3 downto 0);
   signal zc_valid : unsigned(0 downto 0);
   signal sel_nearest_wide : unsigned(4 downto 0);
-  signal sel_nearest : unsigned(4 downto 0);
   signal sel_up_limit : unsigned(11 downto 0);
   signal sel_down_limit : unsigned(11 downto 0);
   signal sel_target : unsigned(4 downto 0);
@@ -3759,7 +3771,7 @@ begin
       end if;
     end if;
   end process;
-  -- ---- self-tuning: one step per accepted strobe, from st_xhat before the edge
+  -- ---- self-tuning: one step per accepted strobe, from st_xhat before the edge, in stages
   est_shifted <= st_xhat2(29 downto 7);
   est_tap <= vh_sel(vh_b2u(signed(est_shifted) > signed(unsigned'("00000011111111111111111"))),
       unsigned'("011111111111111111"), vh_sel(vh_b2u(signed(est_shifted) <
@@ -3767,14 +3779,14 @@ begin
       downto 0)));
   est_s0_next <= ((est_s0 + (unsigned(resize(signed(est_tap(17 downto 17)), 5)) & est_tap)) -
       (unsigned(resize(signed(est_s0(22 downto 22)), 3)) & est_s0(22 downto 3)));
-  est_s0_out <= est_s0_next(22 downto 3);
+  est_s0_out <= est_s0(22 downto 3);
   est_f0 <= vh_sel(vh_b2u(signed(est_s0_out) > signed(unsigned'("00011111111111111111"))),
       unsigned'("011111111111111111"), vh_sel(vh_b2u(signed(est_s0_out) <
       signed(unsigned'("11100000000000000001"))), unsigned'("100000000000000001"), est_s0_out(17
       downto 0)));
   est_s1_next <= ((est_s1 + (unsigned(resize(signed(est_f0(17 downto 17)), 5)) & est_f0)) -
       (unsigned(resize(signed(est_s1(22 downto 22)), 3)) & est_s1(22 downto 3)));
-  est_s1_out <= est_s1_next(22 downto 3);
+  est_s1_out <= est_s1(22 downto 3);
   est_f1 <= vh_sel(vh_b2u(signed(est_s1_out) > signed(unsigned'("00011111111111111111"))),
       unsigned'("011111111111111111"), vh_sel(vh_b2u(signed(est_s1_out) <
       signed(unsigned'("11100000000000000001"))), unsigned'("100000000000000001"), est_s1_out(17
@@ -3794,32 +3806,30 @@ begin
       (zc_seen + unsigned'("0001"))), vh_sel(vh_b2u(zc_since1 = unsigned'("11111111")),
       unsigned'("0000"), zc_seen));
   zc_valid <= vh_b2u(zc_seen_next > unsigned'("0110"));
-  sel_nearest_wide <= ((((((((((((((((((((((((unsigned'("00000") + (unsigned'("0000") &
-      vh_b2u(zc_sum_next <= unsigned'("000101101011")))) + (unsigned'("0000") & vh_b2u(zc_sum_next
-      <= unsigned'("000101010110")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000101000100")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000100110011")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000100100100")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000100010111")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000100001010")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000011111111")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000011110100")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000011101011")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000011100010")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000011011010")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000011010010")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000011001011")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000011000100")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000010111110")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000010111000")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000010110011")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000010101101")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000010101001")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000010100100")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000010100000")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000010011011")))) + (unsigned'("0000") & vh_b2u(zc_sum_next <=
-      unsigned'("000010010111"))));
-  sel_nearest <= sel_nearest_wide;
+  sel_nearest_wide <= ((((((unsigned'("0000") & vh_b2u(zc_sum <= unsigned'("000101101011"))) +
+      (unsigned'("0000") & vh_b2u(zc_sum <= unsigned'("000101010110")))) + ((unsigned'("0000") &
+      vh_b2u(zc_sum <= unsigned'("000101000100"))) + (unsigned'("0000") & vh_b2u(zc_sum <=
+      unsigned'("000100110011"))))) + (((unsigned'("0000") & vh_b2u(zc_sum <=
+      unsigned'("000100100100"))) + (unsigned'("0000") & vh_b2u(zc_sum <=
+      unsigned'("000100010111")))) + ((unsigned'("0000") & vh_b2u(zc_sum <=
+      unsigned'("000100001010"))) + (unsigned'("0000") & vh_b2u(zc_sum <=
+      unsigned'("000011111111")))))) + ((((unsigned'("0000") & vh_b2u(zc_sum <=
+      unsigned'("000011110100"))) + (unsigned'("0000") & vh_b2u(zc_sum <=
+      unsigned'("000011101011")))) + ((unsigned'("0000") & vh_b2u(zc_sum <=
+      unsigned'("000011100010"))) + (unsigned'("0000") & vh_b2u(zc_sum <=
+      unsigned'("000011011010"))))) + (((unsigned'("0000") & vh_b2u(zc_sum <=
+      unsigned'("000011010010"))) + (unsigned'("0000") & vh_b2u(zc_sum <=
+      unsigned'("000011001011")))) + ((unsigned'("0000") & vh_b2u(zc_sum <=
+      unsigned'("000011000100"))) + (unsigned'("0000") & vh_b2u(zc_sum <=
+      unsigned'("000010111110"))))))) + ((((unsigned'("0000") & vh_b2u(zc_sum <=
+      unsigned'("000010111000"))) + (unsigned'("0000") & vh_b2u(zc_sum <=
+      unsigned'("000010110011")))) + ((unsigned'("0000") & vh_b2u(zc_sum <=
+      unsigned'("000010101101"))) + (unsigned'("0000") & vh_b2u(zc_sum <=
+      unsigned'("000010101001"))))) + (((unsigned'("0000") & vh_b2u(zc_sum <=
+      unsigned'("000010100100"))) + (unsigned'("0000") & vh_b2u(zc_sum <=
+      unsigned'("000010100000")))) + ((unsigned'("0000") & vh_b2u(zc_sum <=
+      unsigned'("000010011011"))) + (unsigned'("0000") & vh_b2u(zc_sum <=
+      unsigned'("000010010111")))))));
   sel_up_limit <= vh_sel(vh_b2u(sel_active = unsigned'("00000")), unsigned'("000101100101"),
       vh_sel(vh_b2u(sel_active = unsigned'("00001")), unsigned'("000101010001"),
       vh_sel(vh_b2u(sel_active = unsigned'("00010")), unsigned'("000100111111"),
@@ -3871,9 +3881,9 @@ begin
       vh_sel(vh_b2u(sel_active = unsigned'("10111")), unsigned'("000010011101"),
       vh_sel(vh_b2u(sel_active = unsigned'("11000")), unsigned'("000010011001"),
       unsigned'("000000000000"))))))))))))))))))))))))));
-  sel_target <= vh_sel((zc_valid and ((vh_b2u(sel_nearest > sel_active) and vh_b2u(zc_sum_next <=
-      sel_up_limit)) or (vh_b2u(sel_nearest < sel_active) and vh_b2u(zc_sum_next >
-      sel_down_limit)))), sel_nearest, sel_active);
+  sel_target <= vh_sel((vh_b2u(zc_seen > unsigned'("0110")) and ((vh_b2u(sel_nearest > sel_active)
+      and sel_up_ok) or (vh_b2u(sel_nearest < sel_active) and sel_down_ok))), sel_nearest,
+      sel_active);
   sel_held1 <= vh_sel(vh_b2u(sel_target = sel_active), unsigned'("000000"), vh_sel(vh_b2u(sel_target
       = sel_pending), (sel_held + unsigned'("000001")), unsigned'("000001")));
   sel_pending1 <= vh_sel(vh_b2u(sel_target = sel_active), sel_active, sel_target);
@@ -3894,51 +3904,75 @@ begin
         zc_at <= unsigned'("000");
         zc_seen <= unsigned'("0000");
         zc_sum <= unsigned'("000000000000");
+        sel_nearest <= unsigned'("01110");
+        sel_up_ok <= unsigned'("0");
+        sel_down_ok <= unsigned'("0");
         sel_active <= unsigned'("01110");
         sel_pending <= unsigned'("01110");
         sel_held <= unsigned'("000000");
         frequency_estimate_q <= unsigned'("00000000000");
-      elsif vh_is1((vh_u1(ce) and (vh_u1(sample) and (not busy_q)))) then
-        est_s0 <= est_s0_next;
-        est_s1 <= est_s1_next;
-        zc_sum <= zc_sum_next;
-        zc_seen <= zc_seen_next;
-        frequency_estimate_q <= vh_sel(zc_valid, zc_sum_next(10 downto 0),
-            unsigned'("00000000000"));
-        if vh_is1(zc_ends) then
-          if vh_is1(vh_b2u(zc_at = unsigned'("000"))) then
-            zc_ring0 <= zc_since1;
-          end if;
-          if vh_is1(vh_b2u(zc_at = unsigned'("001"))) then
-            zc_ring1 <= zc_since1;
-          end if;
-          if vh_is1(vh_b2u(zc_at = unsigned'("010"))) then
-            zc_ring2 <= zc_since1;
-          end if;
-          if vh_is1(vh_b2u(zc_at = unsigned'("011"))) then
-            zc_ring3 <= zc_since1;
-          end if;
-          if vh_is1(vh_b2u(zc_at = unsigned'("100"))) then
-            zc_ring4 <= zc_since1;
-          end if;
-          if vh_is1(vh_b2u(zc_at = unsigned'("101"))) then
-            zc_ring5 <= zc_since1;
-          end if;
-          zc_at <= vh_sel(vh_b2u(zc_at = unsigned'("101")), unsigned'("000"), (zc_at +
-              unsigned'("001")));
+        tun_stage1 <= unsigned'("0");
+        tun_stage2 <= unsigned'("0");
+        tun_stage3 <= unsigned'("0");
+        tun_stage4 <= unsigned'("0");
+      elsif vh_is1(vh_u1(ce)) then
+        tun_stage1 <= (vh_u1(sample) and (not busy_q));
+        tun_stage2 <= tun_stage1;
+        tun_stage3 <= tun_stage2;
+        tun_stage4 <= tun_stage3;
+        if vh_is1((vh_u1(sample) and (not busy_q))) then
+          est_s0 <= est_s0_next;
         end if;
-        if vh_is1(zc_crossed) then
-          zc_high <= (not zc_high);
-          zc_since <= unsigned'("00000000");
-        else
-          zc_since <= zc_since1;
+        if vh_is1(tun_stage1) then
+          est_s1 <= est_s1_next;
         end if;
-        sel_pending <= sel_pending1;
-        if vh_is1(vh_b2u(sel_held1 >= unsigned'("111100"))) then
-          sel_active <= sel_pending1;
-          sel_held <= unsigned'("000000");
-        else
-          sel_held <= sel_held1;
+        if vh_is1(tun_stage2) then
+          zc_sum <= zc_sum_next;
+          zc_seen <= zc_seen_next;
+          frequency_estimate_q <= vh_sel(zc_valid, zc_sum_next(10 downto 0),
+              unsigned'("00000000000"));
+          if vh_is1(zc_ends) then
+            if vh_is1(vh_b2u(zc_at = unsigned'("000"))) then
+              zc_ring0 <= zc_since1;
+            end if;
+            if vh_is1(vh_b2u(zc_at = unsigned'("001"))) then
+              zc_ring1 <= zc_since1;
+            end if;
+            if vh_is1(vh_b2u(zc_at = unsigned'("010"))) then
+              zc_ring2 <= zc_since1;
+            end if;
+            if vh_is1(vh_b2u(zc_at = unsigned'("011"))) then
+              zc_ring3 <= zc_since1;
+            end if;
+            if vh_is1(vh_b2u(zc_at = unsigned'("100"))) then
+              zc_ring4 <= zc_since1;
+            end if;
+            if vh_is1(vh_b2u(zc_at = unsigned'("101"))) then
+              zc_ring5 <= zc_since1;
+            end if;
+            zc_at <= vh_sel(vh_b2u(zc_at = unsigned'("101")), unsigned'("000"), (zc_at +
+                unsigned'("001")));
+          end if;
+          if vh_is1(zc_crossed) then
+            zc_high <= (not zc_high);
+            zc_since <= unsigned'("00000000");
+          else
+            zc_since <= zc_since1;
+          end if;
+        end if;
+        if vh_is1(tun_stage3) then
+          sel_nearest <= sel_nearest_wide;
+          sel_up_ok <= vh_b2u(zc_sum <= sel_up_limit);
+          sel_down_ok <= vh_b2u(zc_sum > sel_down_limit);
+        end if;
+        if vh_is1(tun_stage4) then
+          sel_pending <= sel_pending1;
+          if vh_is1(vh_b2u(sel_held1 >= unsigned'("111100"))) then
+            sel_active <= sel_pending1;
+            sel_held <= unsigned'("000000");
+          else
+            sel_held <= sel_held1;
+          end if;
         end if;
       end if;
     end if;
