@@ -45,72 +45,77 @@ fn refused(args: &[&str], why: &str) {
 
 #[test]
 fn bad_self_tuning_flags_are_refused_with_the_reason() {
-    refused(
-        &["simulate", EXAMPLE, "--chirp", "8:20"],
-        "expected FROM:TO:SECONDS",
-    );
-    refused(
-        &["simulate", EXAMPLE, "--chirp", "8:x:10"],
-        "expected FROM:TO:SECONDS",
-    );
-    refused(
-        &["simulate", EXAMPLE, "--chirp", "12:12:10"],
-        "FROM and TO are both 12 Hz",
-    );
-    refused(
-        &["simulate", EXAMPLE, "--chirp", "0:20:10"],
-        "FROM must be a frequency in (0, 500 Hz)",
-    );
-    refused(
-        &["simulate", EXAMPLE, "--chirp", "8:600:10"],
-        "TO must be a frequency",
-    );
-    refused(
-        &["simulate", EXAMPLE, "--chirp", "8:20:0.5"],
-        "SECONDS (each way) must be in [1, 600]",
-    );
-    refused(
-        &["simulate", EXAMPLE, "--chirp", "8:20:1e9"],
-        "SECONDS (each way)",
-    );
-    refused(
-        &["simulate", STEPS, "--chirp", "8:20:10"],
-        "--chirp: the self-tuning run needs a spec with hardware.coefficient_bank = \"table\"",
-    );
-    refused(
-        &["simulate", STEPS, "--noise"],
-        "--noise: the self-tuning run needs",
-    );
-    refused(
-        &["simulate", EXAMPLE, "--noise", "--sweep", "8:20:1"],
-        "--noise and --sweep",
-    );
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &["simulate", EXAMPLE, "--chirp", "8:20"],
+            "expected FROM:TO:SECONDS",
+        ),
+        (
+            &["simulate", EXAMPLE, "--chirp", "8:x:10"],
+            "expected FROM:TO:SECONDS",
+        ),
+        (
+            &["simulate", EXAMPLE, "--chirp", "12:12:10"],
+            "FROM and TO are both 12 Hz",
+        ),
+        (
+            &["simulate", EXAMPLE, "--chirp", "0:20:10"],
+            "FROM must be a frequency in (0, 500 Hz)",
+        ),
+        (
+            &["simulate", EXAMPLE, "--chirp", "8:600:10"],
+            "TO must be a frequency",
+        ),
+        (
+            &["simulate", EXAMPLE, "--chirp", "8:20:0.5"],
+            "SECONDS (each way) must be in [1, 600]",
+        ),
+        (
+            &["simulate", EXAMPLE, "--chirp", "8:20:1e9"],
+            "SECONDS (each way)",
+        ),
+        (
+            &["simulate", STEPS, "--chirp", "8:20:10"],
+            "--chirp: the self-tuning run needs a spec with hardware.coefficient_bank = \"table\"",
+        ),
+        (
+            &["simulate", STEPS, "--noise"],
+            "--noise: the self-tuning run needs",
+        ),
+        (
+            &["simulate", EXAMPLE, "--noise", "--sweep", "8:20:1"],
+            "--noise and --sweep",
+        ),
+        (
+            &["simulate", EXAMPLE, "--controller", "float"],
+            "--controller: the self-tuning run of a table design runs its hardware",
+        ),
+        (
+            &["simulate", EXAMPLE, "--controller", "lqr"],
+            "fixed (the clock-level reference, the default) or rtl",
+        ),
+        (
+            &["simulate", EXAMPLE, "--formats", "uniform"],
+            "--formats: the table design",
+        ),
+        (
+            &["simulate", EXAMPLE, "--retune-delay-ms=-1"],
+            "--retune-delay-ms",
+        ),
+        (
+            &["simulate", EXAMPLE, "--seconds", "0"],
+            "--seconds: with a frequency schedule",
+        ),
+        (&["simulate", EXAMPLE, "--amplitude", "0"], "--amplitude"),
+    ];
+    for (args, why) in cases {
+        refused(args, why);
+    }
     let unscheduled = example_with("unscheduled.toml", "");
     refused(
         &["simulate", unscheduled.to_str().unwrap(), "--noise"],
         "--noise: needs a disturbance that changes",
     );
-    refused(
-        &["simulate", EXAMPLE, "--controller", "float"],
-        "--controller: the self-tuning run of a table design runs its hardware",
-    );
-    refused(
-        &["simulate", EXAMPLE, "--controller", "lqr"],
-        "fixed (the clock-level reference, the default) or rtl",
-    );
-    refused(
-        &["simulate", EXAMPLE, "--formats", "uniform"],
-        "--formats: the table design",
-    );
-    refused(
-        &["simulate", EXAMPLE, "--retune-delay-ms=-1"],
-        "--retune-delay-ms",
-    );
-    refused(
-        &["simulate", EXAMPLE, "--seconds", "0"],
-        "--seconds: with a frequency schedule",
-    );
-    refused(&["simulate", EXAMPLE, "--amplitude", "0"], "--amplitude");
 }
 
 #[test]
