@@ -54,6 +54,7 @@ pub mod check;
 pub mod clock_stimulus;
 pub mod constants;
 pub mod error;
+pub mod family_design;
 pub mod guard_run;
 pub mod hdl_testbench;
 pub mod images;

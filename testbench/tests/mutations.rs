@@ -7,6 +7,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 use testbench::check::{self, Constants, Failure, VerifyConfig, VerifyReport};
+use testbench::family_design::FamilyDesign;
 use testbench::lockstep::Reloads;
 use testbench::protocol::Timing;
 use testbench::BuildOptions;
@@ -269,25 +270,18 @@ fn config(
     }
 }
 
+fn example_design(name: &str) -> FamilyDesign {
+    let path = format!("{}/../examples/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    FamilyDesign::of_file(path.as_ref()).expect("the family design")
+}
+
 fn bank_subject() -> Subject {
-    let path = format!(
-        "{}/../examples/paper-frequency-steps.toml",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let spec = Spec::from_toml(&std::fs::read_to_string(path).expect("example")).expect("valid");
-    let fp = avc_plan::family::plan_spec(&spec).expect("family plan");
-    let hw = fp.hardware().clone();
-    let mut hws = spec.hardware.clone();
-    hws.coefficient_bank = Some(spec.coefficient_bank());
-    let g = hdl_gen::generate(&hw, &hws, spec.sample_period_clocks()).expect("generates");
+    let d = example_design("paper-frequency-steps");
+    let hw = d.hardware().clone();
     let layout = bank::layout(&hw);
-    let raws: Vec<Vec<i64>> = fp
-        .members
-        .iter()
-        .map(|m| bank::raw_words(&m.plan))
-        .collect();
-    let members: Vec<Vec<u32>> = raws.iter().map(|r| bank::image(&layout, r)).collect();
-    let random = testbench::images::random_accepted(&spec, &hw, 1, 4);
+    let raws = d.raws();
+    let members = d.images();
+    let random = testbench::images::random_accepted(&d.spec, &hw, 1, 4);
     assert!(!random.is_empty(), "random images the formats accept");
     let reloads = Reloads {
         images: members.clone(),
@@ -295,51 +289,31 @@ fn bank_subject() -> Subject {
         raws,
         every: 997,
     };
-    let timing = Timing::of_generated(&g, &hw);
     Subject {
         name: "paper_frequency_steps",
         cfg: config(
-            timing,
-            closed_loop(&spec),
+            d.timing(),
+            closed_loop(&d.spec),
             testbench::images::interleave(members, &random),
             Some(reloads),
         ),
-        g,
+        g: d.generated,
         plan: hw,
-        io: spec.io,
+        io: d.spec.io,
     }
 }
 
 /// The table design of `examples/paper-self-tuning.toml`, with the bank design's host images.
 fn table_subject() -> Subject {
-    let path = format!(
-        "{}/../examples/paper-self-tuning.toml",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let spec = Spec::from_toml(&std::fs::read_to_string(path).expect("example")).expect("valid");
-    let fp = avc_plan::family::plan_spec(&spec).expect("family plan");
-    let table = avc_plan::table::table_plan(&spec, &fp)
-        .expect("table")
-        .expect("a table");
-    let hw = fp.hardware().clone();
-    let mut hws = spec.hardware.clone();
-    hws.coefficient_bank = Some(spec.coefficient_bank());
-    let g = hdl_gen::generate_with(&hw, &hws, spec.sample_period_clocks(), Some(&table))
-        .expect("generates");
-    let layout = bank::layout(&hw);
-    let members: Vec<Vec<u32>> = fp
-        .members
-        .iter()
-        .map(|m| bank::image(&layout, &bank::raw_words(&m.plan)))
-        .collect();
-    let timing = Timing::of_generated(&g, &hw);
+    let d = example_design("paper-self-tuning");
+    assert!(d.table.is_some(), "a table");
     // verify's default length: the stimulus's table opening places every table event
     Subject {
         name: "paper_self_tuning",
-        cfg: config(timing, closed_loop(&spec), members, None),
-        g,
-        plan: hw,
-        io: spec.io,
+        cfg: config(d.timing(), closed_loop(&d.spec), d.images(), None),
+        plan: d.hardware().clone(),
+        g: d.generated,
+        io: d.spec.io,
     }
 }
 

@@ -1,8 +1,8 @@
 //! Three simulators, one reference: the paper design and the bank design under Verilator, GHDL (the VHDL, natively) and Icarus (4-state), from power-up without a reset, every output on every clock.
 
 use avc_design::Spec;
-use fixed_model::bank;
 use std::time::Instant;
+use testbench::family_design::FamilyDesign;
 use testbench::simulators::{run, SimReport, SimRun, Simulator};
 
 /// Enough clocks for several samples in every stimulus mode the first segments reach, a bank
@@ -31,41 +31,20 @@ fn paper() -> Case {
     (g, plan, spec.io.clone(), Vec::new())
 }
 
+/// A family design of an example (a bank or a table) with its members' host images.
+fn family(name: &str) -> Case {
+    let d = FamilyDesign::of_spec(example(name)).expect("the family design");
+    let (plan, images) = (d.hardware().clone(), d.images());
+    (d.generated, plan, d.spec.io, images)
+}
+
 fn bank_design() -> Case {
-    let spec = example("paper-frequency-steps");
-    let fp = avc_plan::family::plan_spec(&spec).expect("family plan");
-    let hw = fp.hardware().clone();
-    let mut hws = spec.hardware.clone();
-    hws.coefficient_bank = Some(spec.coefficient_bank());
-    let g = hdl_gen::generate(&hw, &hws, spec.sample_period_clocks()).expect("generates");
-    let layout = bank::layout(&hw);
-    let images = fp
-        .members
-        .iter()
-        .map(|m| bank::image(&layout, &bank::raw_words(&m.plan)))
-        .collect();
-    (g, hw, spec.io.clone(), images)
+    family("paper-frequency-steps")
 }
 
 /// The table design of `examples/paper-self-tuning.toml` with its members' host images.
 fn table_design() -> Case {
-    let spec = example("paper-self-tuning");
-    let fp = avc_plan::family::plan_spec(&spec).expect("family plan");
-    let table = avc_plan::table::table_plan(&spec, &fp)
-        .expect("table plan")
-        .expect("a table");
-    let hw = fp.hardware().clone();
-    let mut hws = spec.hardware.clone();
-    hws.coefficient_bank = Some(spec.coefficient_bank());
-    let g = hdl_gen::generate_with(&hw, &hws, spec.sample_period_clocks(), Some(&table))
-        .expect("generates");
-    let layout = bank::layout(&hw);
-    let images = fp
-        .members
-        .iter()
-        .map(|m| bank::image(&layout, &bank::raw_words(&m.plan)))
-        .collect();
-    (g, hw, spec.io.clone(), images)
+    family("paper-self-tuning")
 }
 
 fn work(name: &str, sim: Simulator) -> std::path::PathBuf {

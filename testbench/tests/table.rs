@@ -3,6 +3,7 @@
 use avc_design::spec::CoefficientBank;
 use avc_design::Spec;
 use fixed_model::bank;
+use testbench::family_design::FamilyDesign;
 use testbench::lockstep_clock;
 use testbench::protocol::Timing;
 use testbench::rtl::RtlDesign;
@@ -19,27 +20,14 @@ fn table_spec() -> Spec {
 
 /// The generated table design, the family's host images, and the reference timing.
 fn table_design(vhdl: bool) -> (RtlDesign, Vec<Vec<u32>>, Timing) {
-    let spec = table_spec();
-    assert_eq!(spec.coefficient_bank(), CoefficientBank::Table);
-    let fp = avc_plan::family::plan_spec(&spec).expect("family plan");
-    let table = avc_plan::table::table_plan(&spec, &fp)
-        .expect("table plan")
-        .expect("a table");
+    let d = FamilyDesign::of_spec(table_spec()).expect("the table design");
+    assert_eq!(d.spec.coefficient_bank(), CoefficientBank::Table);
+    let table = d.table.as_ref().expect("a table");
     assert_eq!(table.members.len(), 25);
     assert!(table.tuning.is_some());
-    let hw = fp.hardware();
-    let mut hws = spec.hardware.clone();
-    hws.coefficient_bank = Some(spec.coefficient_bank());
-    let g = hdl_gen::generate_with(hw, &hws, spec.sample_period_clocks(), Some(&table))
-        .expect("generates");
-    let layout = bank::layout(hw);
-    let images: Vec<Vec<u32>> = fp
-        .members
-        .iter()
-        .map(|m| bank::image(&layout, &bank::raw_words(&m.plan)))
-        .collect();
+    let layout = bank::layout(d.hardware());
     // The generator's table words are the model's own images of the members, in order.
-    let gt = g.ir().table.as_ref().expect("a table");
+    let gt = d.generated.ir().table.as_ref().expect("a table");
     for (k, m) in table.members.iter().enumerate() {
         let base = gt.members[k].base as usize;
         let own = bank::image(&layout, &m.raws);
@@ -51,12 +39,12 @@ fn table_design(vhdl: bool) -> (RtlDesign, Vec<Vec<u32>>, Timing) {
         assert_eq!(gt.members[k].coef_id, bank::coef_id(&layout, &m.raws));
     }
     let rtl = if vhdl {
-        let work = std::env::temp_dir().join("avc-ghdl-table");
-        RtlDesign::from_generated_vhdl(&g, hw, &spec.io, &work).expect("VHDL builds")
+        d.vhdl(&std::env::temp_dir().join("avc-ghdl-table"))
+            .expect("VHDL builds")
     } else {
-        RtlDesign::from_generated(&g, hw, &spec.io).expect("Verilog builds")
+        d.verilog().expect("Verilog builds")
     };
-    (rtl, images, Timing::of_generated(&g, hw))
+    (rtl, d.images(), d.timing())
 }
 
 fn clock_lockstep(vhdl: bool, clocks: u64) {
