@@ -365,15 +365,7 @@ pub fn print(m: &Module) -> Result<String> {
     p.out.push("endmodule".into());
     p.out.push(String::new());
     p.out.push("`default_nettype wire".into());
-    let lines: Vec<String> = p
-        .out
-        .iter()
-        .flat_map(|l| l.split('\n'))
-        .flat_map(crate::wrap::wrap_verilog)
-        .collect();
-    let mut text = lines.join("\n");
-    text.push('\n');
-    Ok(text)
+    Ok(crate::wrap::text_of(&p.out, "//"))
 }
 
 /// The Verilog back end: `<module>.v`.

@@ -15,7 +15,6 @@ use crate::rtl::{
     CmpOp, Decl, Dir, Expr, IfChain, Item, Module, Process, ProcessKind, Role, Rom, SigId, Signal,
     Stmt, Target,
 };
-use crate::wrap::wrap;
 
 struct Printer<'a> {
     m: &'a Module,
@@ -565,15 +564,8 @@ pub fn print(m: &Module) -> Result<String> {
         }
     }
     p.out.push("end architecture rtl;".into());
-    let lines: Vec<String> = p
-        .out
-        .iter()
-        .flat_map(|l| l.lines())
-        .flat_map(wrap)
-        .collect();
-    let mut text = lines.join("\n");
-    text.push('\n');
-    Ok(text)
+    // blank lines kept (the printer's `Item::Blank`s; `lines()` used to drop them)
+    Ok(crate::wrap::text_of(&p.out, "--"))
 }
 
 /// The VHDL back end: `labview/<module>.vhd`, the core LabVIEW imports as its top level.

@@ -3,6 +3,19 @@
 /// Lines are at most this long unless one word is longer (no XST line-length risk; readable).
 pub const WRAP_AT: usize = 100;
 
+/// A printer's lines as its file's text: each split at embedded newlines and wrapped with
+/// `marker` for comments ([`wrap_with`]), blank lines kept, the file ending in a newline.
+pub fn text_of(lines: &[String], marker: &str) -> String {
+    let mut text = lines
+        .iter()
+        .flat_map(|l| l.split('\n'))
+        .flat_map(|l| wrap_with(l, marker))
+        .collect::<Vec<_>>()
+        .join("\n");
+    text.push('\n');
+    text
+}
+
 /// Breaks a long VHDL line (comments `--`); see [`wrap_with`].
 pub fn wrap(line: &str) -> Vec<String> {
     wrap_with(line, "--")

@@ -200,6 +200,7 @@
 library ieee;
 use ieee.std_logic_1164.all;
 use ieee.numeric_std.all;
+
 entity fast_observer_4state_k1 is
   port (
     clk : in  std_logic; -- clock; every register changes on its rising edge only
@@ -219,6 +220,7 @@ entity fast_observer_4state_k1 is
     overrun : out std_logic -- sticky: a strobe arrived while busy (cleared by rst)
   );
 end entity fast_observer_4state_k1;
+
 architecture rtl of fast_observer_4state_k1 is
   -- one std_logic as a one-bit unsigned
   function vh_u1(b : std_logic) return unsigned is
@@ -1483,6 +1485,7 @@ begin
   quad_shifted <= (dp_r0(32 downto 0) & unsigned'("0000000"));
   -- in_si_new: compare <+1,1> in step 209
   in_si_new <= vh_b2u(signed(dp_r0) <= signed(dp_r3));
+
   -- ---- multiplier 0: 29 x 29 bit signed in pieces of 25 x 18 (one DSP slice), 160 product(s)
   process (clk)
   begin
@@ -2004,6 +2007,7 @@ begin
       vh_b2u(mul0_half2 = unsigned'("00010")) & unsigned'("00000000000") & vh_b2u(mul0_half2 =
       unsigned'("00001")) & unsigned'("0000")) and unsigned(resize(signed(mul0_first2), 59))));
   mul0_acc_next <= (mul0_base + mul0_aligned);
+
   -- ---- datapath registers: each value is written once, in the step before it is ready
   process (clk)
   begin
@@ -2273,8 +2277,10 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- u_applied = dac - offset for the DAC code presented at the strobe
   u_applied_next0 <= ((st_dac0(15 downto 15) & st_dac0) - unsigned'("00000101000111101"));
+
   -- ---- control: strobe, step counter, commit of the new state
   process (clk)
   begin
@@ -2376,6 +2382,7 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- microcode ROM read at rst ? 210 : busy ? step : strobe ? 209 : 210: its words are the next
   -- step's
   process (clk)
@@ -2400,6 +2407,7 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- microcode ROM read at busy ? step : 210: while busy its words are the current step's
   process (clk)
   begin

@@ -306,6 +306,7 @@
 library ieee;
 use ieee.std_logic_1164.all;
 use ieee.numeric_std.all;
+
 entity fast_observer_6state_k1 is
   port (
     clk : in  std_logic; -- clock; every register changes on its rising edge only
@@ -325,6 +326,7 @@ entity fast_observer_6state_k1 is
     overrun : out std_logic -- sticky: a strobe arrived while busy (cleared by rst)
   );
 end entity fast_observer_6state_k1;
+
 architecture rtl of fast_observer_6state_k1 is
   -- one std_logic as a one-bit unsigned
   function vh_u1(b : std_logic) return unsigned is
@@ -2626,6 +2628,7 @@ begin
   quad_shifted <= (dp_r1(34 downto 0) & unsigned'("00000000"));
   -- in_si_new: compare <+1,1> in step 321
   in_si_new <= vh_b2u(signed(dp_r1) <= signed(dp_r13));
+
   -- ---- multiplier 0: 30 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 242 product(s)
   process (clk)
   begin
@@ -3263,6 +3266,7 @@ begin
       vh_b2u(mul0_half2 = unsigned'("00010")) & unsigned'("0000000000") & vh_b2u(mul0_half2 =
       unsigned'("00001")) & unsigned'("0000")) and unsigned(resize(signed(mul0_first2), 61))));
   mul0_acc_next <= (mul0_base + mul0_aligned);
+
   -- ---- datapath registers: each value is written once, in the step before it is ready
   process (clk)
   begin
@@ -3586,8 +3590,10 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- u_applied = dac - offset for the DAC code presented at the strobe
   u_applied_next0 <= ((st_dac0(15 downto 15) & st_dac0) - unsigned'("00000101000111101"));
+
   -- ---- control: strobe, step counter, commit of the new state
   process (clk)
   begin
@@ -3697,6 +3703,7 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- microcode ROM read at rst ? 322 : busy ? step : strobe ? 321 : 322: its words are the next
   -- step's
   process (clk)
@@ -3721,6 +3728,7 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- microcode ROM read at busy ? step : 322: while busy its words are the current step's
   process (clk)
   begin

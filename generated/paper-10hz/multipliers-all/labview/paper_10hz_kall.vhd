@@ -51,6 +51,7 @@
 library ieee;
 use ieee.std_logic_1164.all;
 use ieee.numeric_std.all;
+
 entity paper_10hz_kall is
   port (
     clk : in  std_logic; -- clock; every register changes on its rising edge only
@@ -70,6 +71,7 @@ entity paper_10hz_kall is
     overrun : out std_logic -- sticky: a strobe arrived while busy (cleared by rst)
   );
 end entity paper_10hz_kall;
+
 architecture rtl of paper_10hz_kall is
   -- one std_logic as a one-bit unsigned
   function vh_u1(b : std_logic) return unsigned is
@@ -1453,6 +1455,7 @@ begin
   quad_shifted <= (dp_r2(30 downto 0) & unsigned'("000000000000"));
   -- in_si_new: compare <+1,1> in step 49
   in_si_new <= vh_b2u(signed(dp_r2) <= signed(dp_r0));
+
   -- ---- multiplier 0: 25 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 18 product(s)
   process (clk)
   begin
@@ -1625,6 +1628,7 @@ begin
       unsigned'("0000000000") & vh_b2u(mul0_half2 = unsigned'("001")) & unsigned'("000")) and
       unsigned(resize(signed(mul0_first2), 55))));
   mul0_acc_next <= (mul0_base + mul0_aligned);
+
   -- ---- multiplier 1: 28 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 13 product(s)
   process (clk)
   begin
@@ -1780,6 +1784,7 @@ begin
       unsigned'("000000") & vh_b2u(mul1_half2 = unsigned'("001")) & unsigned'("000000000000000000"))
       and unsigned(resize(signed(mul1_first2), 58))));
   mul1_acc_next <= (mul1_base + mul1_aligned);
+
   -- ---- multiplier 2: 25 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 10 product(s)
   process (clk)
   begin
@@ -1919,6 +1924,7 @@ begin
       vh_b2u(mul2_half2 = unsigned'("01")) & unsigned'("00000000000000000000")) and
       unsigned(resize(signed(mul2_first2), 57))));
   mul2_acc_next <= (mul2_base + mul2_aligned);
+
   -- ---- multiplier 3: 25 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 7 product(s)
   process (clk)
   begin
@@ -2041,6 +2047,7 @@ begin
       ((unsigned'("00000000000000000000000000000000000") & vh_b2u(mul3_half2 = unsigned'("1")) &
       unsigned'("000000000000000000000")) and unsigned(resize(signed(mul3_first2), 57))));
   mul3_acc_next <= (mul3_base + mul3_aligned);
+
   -- ---- multiplier 4: 25 x 28 bit signed in pieces of 25 x 18 (one DSP slice), 3 product(s)
   process (clk)
   begin
@@ -2127,6 +2134,7 @@ begin
       ((unsigned'("0000000000000000000000000000") & vh_b2u(mul4_half2 = unsigned'("1")) &
       unsigned'("00000000000000000000000")) and unsigned(resize(signed(mul4_first2), 52))));
   mul4_acc_next <= (mul4_base + mul4_aligned);
+
   -- ---- multiplier 5: 25 x 28 bit signed in pieces of 25 x 18 (one DSP slice), 2 product(s)
   process (clk)
   begin
@@ -2207,6 +2215,7 @@ begin
       unsigned'("00000000000") & vh_b2u(mul5_half2 = unsigned'("01")) &
       unsigned'("00000000000000000000000")) and unsigned(resize(signed(mul5_first2), 54))));
   mul5_acc_next <= (mul5_base + mul5_aligned);
+
   -- ---- multiplier 6: 28 x 28 bit signed in pieces of 25 x 18 (one DSP slice), 1 product(s)
   process (clk)
   begin
@@ -2294,6 +2303,7 @@ begin
       ((unsigned'("0000000000000000000000000000000") & vh_b2u(mul6_half2 = unsigned'("1")) &
       unsigned'("0000000000000000000000000")) and unsigned(resize(signed(mul6_first2), 57))));
   mul6_acc_next <= (mul6_base + mul6_aligned);
+
   -- ---- datapath registers: each value is written once, in the step before it is ready
   process (clk)
   begin
@@ -2511,8 +2521,10 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- u_applied = dac - offset for the DAC code presented at the strobe
   u_applied_next0 <= ((st_dac0(15 downto 15) & st_dac0) - unsigned'("00000101000111101"));
+
   -- ---- control: strobe, step counter, commit of the new state
   process (clk)
   begin
@@ -2600,6 +2612,7 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- microcode ROM read at rst ? 55 : busy ? step : strobe ? 54 : 55: its words are the next
   -- step's
   process (clk)
@@ -2628,6 +2641,7 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- microcode ROM read at busy ? step : 55: while busy its words are the current step's
   process (clk)
   begin

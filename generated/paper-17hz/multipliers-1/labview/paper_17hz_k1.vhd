@@ -51,6 +51,7 @@
 library ieee;
 use ieee.std_logic_1164.all;
 use ieee.numeric_std.all;
+
 entity paper_17hz_k1 is
   port (
     clk : in  std_logic; -- clock; every register changes on its rising edge only
@@ -70,6 +71,7 @@ entity paper_17hz_k1 is
     overrun : out std_logic -- sticky: a strobe arrived while busy (cleared by rst)
   );
 end entity paper_17hz_k1;
+
 architecture rtl of paper_17hz_k1 is
   -- one std_logic as a one-bit unsigned
   function vh_u1(b : std_logic) return unsigned is
@@ -823,6 +825,7 @@ begin
   quad_shifted <= (dp_r5(34 downto 0) & unsigned'("0000000000"));
   -- in_si_new: compare <+1,1> in step 100
   in_si_new <= vh_b2u(signed(dp_r5) <= signed(dp_r11));
+
   -- ---- multiplier 0: 28 x 35 bit signed in pieces of 25 x 18 (one DSP slice), 54 product(s)
   process (clk)
   begin
@@ -1118,6 +1121,7 @@ begin
       unsigned'("000000000") & vh_b2u(mul0_half2 = unsigned'("0001")) & unsigned'("000")) and
       unsigned(resize(signed(mul0_first2), 59))));
   mul0_acc_next <= (mul0_base + mul0_aligned);
+
   -- ---- datapath registers: each value is written once, in the step before it is ready
   process (clk)
   begin
@@ -1351,8 +1355,10 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- u_applied = dac - offset for the DAC code presented at the strobe
   u_applied_next0 <= ((st_dac0(15 downto 15) & st_dac0) - unsigned'("00000101000111101"));
+
   -- ---- control: strobe, step counter, commit of the new state
   process (clk)
   begin
@@ -1434,6 +1440,7 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- microcode ROM read at rst ? 101 : busy ? step : strobe ? 100 : 101: its words are the next
   -- step's
   process (clk)
@@ -1458,6 +1465,7 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- microcode ROM read at busy ? step : 101: while busy its words are the current step's
   process (clk)
   begin

@@ -52,6 +52,7 @@
 library ieee;
 use ieee.std_logic_1164.all;
 use ieee.numeric_std.all;
+
 entity paper_frequency_steps_k1 is
   port (
     clk : in  std_logic; -- clock; every register changes on its rising edge only
@@ -86,6 +87,7 @@ entity paper_frequency_steps_k1 is
     state_clamps : out std_logic_vector(15 downto 0)
   );
 end entity paper_frequency_steps_k1;
+
 architecture rtl of paper_frequency_steps_k1 is
   -- one std_logic as a one-bit unsigned
   function vh_u1(b : std_logic) return unsigned is
@@ -1052,6 +1054,7 @@ begin
   quad_shifted <= (dp_r8(36 downto 0) & unsigned'("0000000000"));
   -- in_si_new: compare <+1,1> in step 113
   in_si_new <= vh_b2u(signed(dp_r8(43 downto 0)) <= signed(dp_r7));
+
   -- ---- multiplier 0: 37 x 37 bit signed in pieces of 25 x 18 (one DSP slice), 54 product(s)
   process (clk)
   begin
@@ -1449,6 +1452,7 @@ begin
       vh_b2u(mul0_half2 = unsigned'("0010")) & unsigned'("000000000") & vh_b2u(mul0_half2 =
       unsigned'("0001")) & unsigned'("000")) and unsigned(resize(signed(mul0_first2), 68))));
   mul0_acc_next <= (mul0_base + mul0_aligned);
+
   -- ---- datapath registers: each value is written once, in the step before it is ready
   process (clk)
   begin
@@ -1712,8 +1716,10 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- u_applied = dac - offset for the DAC code presented at the strobe
   u_applied_next0 <= ((st_dac0(15 downto 15) & st_dac0) - unsigned'("00000101000111101"));
+
   -- ---- control: strobe, step counter, commit of the new state
   process (clk)
   begin
@@ -1803,6 +1809,7 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- coefficient bank: a commit takes effect at the next accepted strobe, so
   --      every sample is computed with one whole set; coef_id is the CRC-32 of the
   --      active set's image, walked one address per enabled clock after it changes
@@ -2480,6 +2487,7 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- microcode ROM read at rst ? 114 : busy ? step : strobe ? 113 : 114: its words are the next
   -- step's
   process (clk)
@@ -2504,6 +2512,7 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- microcode ROM read at busy ? step : 114: while busy its words are the current step's
   process (clk)
   begin

@@ -52,6 +52,7 @@
 library ieee;
 use ieee.std_logic_1164.all;
 use ieee.numeric_std.all;
+
 entity paper_self_tuning_k1 is
   port (
     clk : in  std_logic; -- clock; every register changes on its rising edge only
@@ -98,6 +99,7 @@ entity paper_self_tuning_k1 is
     state_clamps : out std_logic_vector(15 downto 0)
   );
 end entity paper_self_tuning_k1;
+
 architecture rtl of paper_self_tuning_k1 is
   -- one std_logic as a one-bit unsigned
   function vh_u1(b : std_logic) return unsigned is
@@ -2168,6 +2170,7 @@ begin
   quad_shifted <= (dp_r8(36 downto 0) & unsigned'("0000000000"));
   -- in_si_new: compare <+1,1> in step 113
   in_si_new <= vh_b2u(signed(dp_r8(43 downto 0)) <= signed(dp_r7));
+
   -- ---- multiplier 0: 37 x 37 bit signed in pieces of 25 x 18 (one DSP slice), 54 product(s)
   process (clk)
   begin
@@ -2565,6 +2568,7 @@ begin
       vh_b2u(mul0_half2 = unsigned'("0010")) & unsigned'("000000000") & vh_b2u(mul0_half2 =
       unsigned'("0001")) & unsigned'("000")) and unsigned(resize(signed(mul0_first2), 68))));
   mul0_acc_next <= (mul0_base + mul0_aligned);
+
   -- ---- datapath registers: each value is written once, in the step before it is ready
   process (clk)
   begin
@@ -2828,8 +2832,10 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- u_applied = dac - offset for the DAC code presented at the strobe
   u_applied_next0 <= ((st_dac0(15 downto 15) & st_dac0) - unsigned'("00000101000111101"));
+
   -- ---- control: strobe, step counter, commit of the new state
   process (clk)
   begin
@@ -2919,6 +2925,7 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- coefficient bank: a commit takes effect at the next accepted strobe, so
   --      every sample is computed with one whole set; coef_id is the CRC-32 of the
   --      active set's image, walked one address per enabled clock after it changes
@@ -3610,6 +3617,7 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- coefficient table: a load walks one member's image from the block RAM into
   --      the shadow (one word per enabled clock) and sets coef_pending at its end
   process (clk)
@@ -3771,6 +3779,7 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- self-tuning: one step per accepted strobe, from st_xhat before the edge, in stages
   est_shifted <= st_xhat2(29 downto 7);
   est_tap <= vh_sel(vh_b2u(signed(est_shifted) > signed(unsigned'("00000011111111111111111"))),
@@ -3977,6 +3986,7 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- microcode ROM read at rst ? 114 : busy ? step : strobe ? 113 : 114: its words are the next
   -- step's
   process (clk)
@@ -4001,6 +4011,7 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- microcode ROM read at busy ? step : 114: while busy its words are the current step's
   process (clk)
   begin

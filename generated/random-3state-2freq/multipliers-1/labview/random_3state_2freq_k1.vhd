@@ -156,6 +156,7 @@
 library ieee;
 use ieee.std_logic_1164.all;
 use ieee.numeric_std.all;
+
 entity random_3state_2freq_k1 is
   port (
     clk : in  std_logic; -- clock; every register changes on its rising edge only
@@ -175,6 +176,7 @@ entity random_3state_2freq_k1 is
     overrun : out std_logic -- sticky: a strobe arrived while busy (cleared by rst)
   );
 end entity random_3state_2freq_k1;
+
 architecture rtl of random_3state_2freq_k1 is
   -- one std_logic as a one-bit unsigned
   function vh_u1(b : std_logic) return unsigned is
@@ -1437,6 +1439,7 @@ begin
   quad_shifted <= (dp_r3(28 downto 0) & unsigned'("000000000"));
   -- in_si_new: compare <+1,1> in step 163
   in_si_new <= vh_b2u(signed(dp_r3) <= signed(dp_r5));
+
   -- ---- multiplier 0: 29 x 29 bit signed in pieces of 25 x 18 (one DSP slice), 124 product(s)
   process (clk)
   begin
@@ -1883,6 +1886,7 @@ begin
       unsigned'("00000000000") & vh_b2u(mul0_half2 = unsigned'("0001")) & unsigned'("0000")) and
       unsigned(resize(signed(mul0_first2), 59))));
   mul0_acc_next <= (mul0_base + mul0_aligned);
+
   -- ---- datapath registers: each value is written once, in the step before it is ready
   process (clk)
   begin
@@ -2116,8 +2120,10 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- u_applied = dac - offset for the DAC code presented at the strobe
   u_applied_next0 <= ((st_dac0(15 downto 15) & st_dac0) - unsigned'("00000101000111101"));
+
   -- ---- control: strobe, step counter, commit of the new state
   process (clk)
   begin
@@ -2215,6 +2221,7 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- microcode ROM read at rst ? 164 : busy ? step : strobe ? 163 : 164: its words are the next
   -- step's
   process (clk)
@@ -2239,6 +2246,7 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- microcode ROM read at busy ? step : 164: while busy its words are the current step's
   process (clk)
   begin

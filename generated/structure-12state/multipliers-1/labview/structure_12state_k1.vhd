@@ -934,6 +934,7 @@
 library ieee;
 use ieee.std_logic_1164.all;
 use ieee.numeric_std.all;
+
 entity structure_12state_k1 is
   port (
     clk : in  std_logic; -- clock; every register changes on its rising edge only
@@ -953,6 +954,7 @@ entity structure_12state_k1 is
     overrun : out std_logic -- sticky: a strobe arrived while busy (cleared by rst)
   );
 end entity structure_12state_k1;
+
 architecture rtl of structure_12state_k1 is
   -- one std_logic as a one-bit unsigned
   function vh_u1(b : std_logic) return unsigned is
@@ -11500,6 +11502,7 @@ begin
   quad_shifted <= (dp_r11(42 downto 0) & unsigned'("0000000000"));
   -- in_si_new: compare <+1,1> in step 1104
   in_si_new <= vh_b2u(signed(dp_r11) <= signed(dp_r9));
+
   -- ---- multiplier 0: 37 x 34 bit signed in pieces of 25 x 18 (one DSP slice), 684 product(s)
   process (clk)
   begin
@@ -12465,6 +12468,7 @@ begin
       unsigned'("000000000") & vh_b2u(mul0_half2 = unsigned'("00001")) & unsigned'("000000")) and
       unsigned(resize(signed(mul0_first2), 69))));
   mul0_acc_next <= (mul0_base + mul0_aligned);
+
   -- ---- datapath registers: each value is written once, in the step before it is ready
   process (clk)
   begin
@@ -13089,8 +13093,10 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- u_applied = dac - offset for the DAC code presented at the strobe
   u_applied_next0 <= ((st_dac0(15 downto 15) & st_dac0) - unsigned'("00000101000111101"));
+
   -- ---- control: strobe, step counter, commit of the new state
   process (clk)
   begin
@@ -13220,6 +13226,7 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- microcode ROM read at rst ? 1116 : busy ? step : strobe ? 1115 : 1116: its words are the
   -- next step's
   process (clk)
@@ -13248,6 +13255,7 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- microcode ROM read at busy ? step : 1116: while busy its words are the current step's
   process (clk)
   begin

@@ -224,6 +224,7 @@
 library ieee;
 use ieee.std_logic_1164.all;
 use ieee.numeric_std.all;
+
 entity two_channel_k1 is
   port (
     clk : in  std_logic; -- clock; every register changes on its rising edge only
@@ -245,6 +246,7 @@ entity two_channel_k1 is
     overrun : out std_logic -- sticky: a strobe arrived while busy (cleared by rst)
   );
 end entity two_channel_k1;
+
 architecture rtl of two_channel_k1 is
   -- one std_logic as a one-bit unsigned
   function vh_u1(b : std_logic) return unsigned is
@@ -2600,6 +2602,7 @@ begin
   quad_shifted <= (dp_r4(31 downto 0) & unsigned'("0000000000000000"));
   -- in_si_new: compare <+1,1> in step 285
   in_si_new <= vh_b2u(signed(dp_r4) <= signed(dp_r10));
+
   -- ---- multiplier 0: 30 x 31 bit signed in pieces of 25 x 18 (one DSP slice), 187 product(s)
   process (clk)
   begin
@@ -3094,6 +3097,7 @@ begin
       vh_b2u(mul0_half2 = unsigned'("00010")) & unsigned'("00000000000") & vh_b2u(mul0_half2 =
       unsigned'("00001")) & unsigned'("0000")) and unsigned(resize(signed(mul0_first2), 63))));
   mul0_acc_next <= (mul0_base + mul0_aligned);
+
   -- ---- datapath registers: each value is written once, in the step before it is ready
   process (clk)
   begin
@@ -3470,9 +3474,11 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- u_applied = dac - offset for the DAC code presented at the strobe
   u_applied_next0 <= ((st_dac0(15 downto 15) & st_dac0) - unsigned'("00000101000111101"));
   u_applied_next1 <= ((st_dac1(15 downto 15) & st_dac1) - unsigned'("00000101000111101"));
+
   -- ---- control: strobe, step counter, commit of the new state
   process (clk)
   begin
@@ -3581,6 +3587,7 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- microcode ROM read at rst ? 286 : busy ? step : strobe ? 285 : 286: its words are the next
   -- step's
   process (clk)
@@ -3605,6 +3612,7 @@ begin
       end if;
     end if;
   end process;
+
   -- ---- microcode ROM read at busy ? step : 286: while busy its words are the current step's
   process (clk)
   begin
