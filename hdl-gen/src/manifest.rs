@@ -209,6 +209,8 @@ fn table_json(t: &crate::table::TableLayout) -> serde_json::Value {
             "settle_samples": u.settle_samples,
             "hysteresis_hz": u.hysteresis_hz,
             "sample_rate_hz": u.sample_rate_hz,
+            "estimate_clocks_after_strobe": crate::lower_rtl::TUNING_ESTIMATE_EDGES,
+            "selector_load_clocks_after_strobe": crate::lower_rtl::TUNING_SELECT_EDGES + 1,
             "boundary_keys": u.boundary,
             "up_keys": u.up,
             "down_keys": u.down,

@@ -38,6 +38,19 @@ fn table_design(vhdl: bool) -> (RtlDesign, Vec<Vec<u32>>, Timing) {
         );
         assert_eq!(gt.members[k].coef_id, bank::coef_id(&layout, &m.raws));
     }
+    // The timing the manifest tells the host is the reference's (which the lock-step holds).
+    let manifest: serde_json::Value =
+        serde_json::from_str(&d.generated.artifact("manifest").expect("a manifest").text)
+            .expect("JSON");
+    let tuning = &manifest["table"]["tuning"];
+    assert_eq!(
+        tuning["estimate_clocks_after_strobe"],
+        u64::from(fixed_model::table::ESTIMATE_EDGES)
+    );
+    assert_eq!(
+        tuning["selector_load_clocks_after_strobe"],
+        u64::from(fixed_model::table::SELECT_EDGES) + 1
+    );
     let rtl = if vhdl {
         d.vhdl(&std::env::temp_dir().join("avc-ghdl-table"))
             .expect("VHDL builds")
