@@ -16,17 +16,6 @@ pub fn text_of(lines: &[String], marker: &str) -> String {
     text
 }
 
-/// Breaks a long VHDL line (comments `--`); see [`wrap_with`].
-pub fn wrap(line: &str) -> Vec<String> {
-    wrap_with(line, "--")
-}
-
-/// Breaks a long Verilog line (comments `//`; no compiler directive is ever that long); see
-/// [`wrap_with`].
-pub fn wrap_verilog(line: &str) -> Vec<String> {
-    wrap_with(line, "//")
-}
-
 /// Breaks a long line at spaces outside string literals (VHDL and Verilog are free-form there),
 /// the continuation indented four more; a trailing comment (starting with `marker`) goes on lines
 /// of its own above the code when it no longer fits after it.

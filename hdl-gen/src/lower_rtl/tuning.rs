@@ -25,11 +25,12 @@ const SECTION_BITS: u32 = 23;
 /// The prefilter's shift (a time constant of 8 samples) and sections.
 const PREFILTER_SHIFT: u32 = 3;
 const SECTIONS: usize = 2;
-/// Registered stages after the strobe's edge (the second section, the counter, the nearest
-/// member, the settling count).
-const STAGES: usize = 4;
-/// The stage after the strobe's edge whose edge writes `frequency_estimate` (the counter).
-pub(crate) const ESTIMATE_EDGES: usize = 2;
+/// The stage after the strobe's edge whose edge writes `frequency_estimate`: the counter, on
+/// the edge after the last prefilter section (the strobe's edge runs the first).
+pub(crate) const ESTIMATE_EDGES: usize = SECTIONS;
+/// Registered stages after the strobe's edge: the later sections, the counter, the nearest
+/// member, the settling count.
+const STAGES: usize = ESTIMATE_EDGES + 2;
 /// The stage whose edge writes `sel_active` (the load logic reads it on the next edge).
 pub(crate) const SELECT_EDGES: usize = STAGES;
 /// Bits of a half-period count (saturates at 255) and of `sum`.
@@ -220,7 +221,7 @@ impl Lowering<'_> {
         let s0_next = self.section_next(0, tap)?;
         let f0 = self.section_output(0)?;
         let s1_next = self.section_next(1, f0)?;
-        let f1 = self.section_output(SECTIONS - 1)?;
+        let f1 = self.section_output(1)?;
         let counter = self.zero_crossing(&t, f1)?;
         let (nearest, settle) = self.selector(&t, sw)?;
         let stage = |l: &Self, k: usize| l.named(&format!("tun_stage{k}"));
