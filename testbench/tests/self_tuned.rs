@@ -1,8 +1,7 @@
 //! The closed-loop self-tuned run of the example table design: the RTL equals the clock-level reference on every clock, and the on-chip selector reaches the member of the disturbance's frequency.
 
 use avc_design::Spec;
-use testbench::protocol::Timing;
-use testbench::rtl::RtlDesign;
+use testbench::family_design::FamilyDesign;
 use testbench::self_tuned::{self, Control, Engine, SelfTunedRun};
 
 fn example() -> Spec {
@@ -17,17 +16,10 @@ fn example() -> Spec {
 fn the_self_tuned_rtl_follows_the_model_and_finds_18_hz() {
     let mut spec = example();
     spec.workpiece.frequency_schedule = vec![[0.0, 18.0], [2.0, 12.0]];
-    let fp = avc_plan::family::plan_spec(&spec).expect("family plan");
-    let table = avc_plan::table::table_plan(&spec, &fp)
-        .expect("table")
-        .expect("a table");
-    let hw = fp.hardware();
-    let mut hws = spec.hardware.clone();
-    hws.coefficient_bank = Some(spec.coefficient_bank());
-    let g = hdl_gen::generate_with(hw, &hws, spec.sample_period_clocks(), Some(&table))
-        .expect("generates");
-    let rtl = RtlDesign::from_generated(&g, hw, &spec.io).expect("builds");
-    let timing = Timing::of_generated(&g, hw);
+    let d = FamilyDesign::of_spec(spec).expect("the table design");
+    let table = d.table.as_ref().expect("a table");
+    let rtl = d.verilog().expect("builds");
+    let timing = d.timing();
     let member_of = |hz: f64| {
         table
             .members
@@ -40,7 +32,7 @@ fn the_self_tuned_rtl_follows_the_model_and_finds_18_hz() {
         &rtl,
         Engine::Both(&rtl),
         SelfTunedRun {
-            spec: &spec,
+            spec: &d.spec,
             timing,
             amplitude: 0.05,
             samples: 4000,
@@ -66,7 +58,7 @@ fn the_self_tuned_rtl_follows_the_model_and_finds_18_hz() {
         &rtl,
         Engine::Model,
         SelfTunedRun {
-            spec: &spec,
+            spec: &d.spec,
             timing,
             amplitude: 0.05,
             samples: 4000,

@@ -1,8 +1,8 @@
 //! The state guard under Verilator: a host-written set that makes the observer grow clamps the state, and the RTL equals the reference on every clock, `state_clamped` and `state_clamps` included.
 
 use avc_design::Spec;
+use testbench::family_design::FamilyDesign;
 use testbench::guard_run;
-use testbench::protocol::Timing;
 use testbench::rtl::RtlDesign;
 
 fn steps_spec() -> Spec {
@@ -17,14 +17,12 @@ fn steps_spec() -> Spec {
 fn a_growing_set_clamps_the_state_and_the_rtl_shows_it_on_every_clock() {
     let t = std::time::Instant::now();
     let spec = steps_spec();
-    let fp = avc_plan::family::plan_spec(&spec).expect("family plan");
-    let hw = fp.hardware();
+    let d = FamilyDesign::of_spec(spec).expect("the bank design");
+    let hw = d.hardware();
     assert!(hw.state_guard, "a bank design is guarded");
-    let mut hws = spec.hardware.clone();
-    hws.coefficient_bank = Some(spec.coefficient_bank());
-    let g = hdl_gen::generate(hw, &hws, spec.sample_period_clocks()).expect("generates");
-    let rtl = RtlDesign::from_generated_with_state(&g, hw, &spec.io).expect("Verilog builds");
-    let timing = Timing::of_generated(&g, hw);
+    let rtl =
+        RtlDesign::from_generated_with_state(&d.generated, hw, &d.spec.io).expect("Verilog builds");
+    let timing = d.timing();
     let r = guard_run::run(&rtl, &timing, 800, 100).expect("runs");
     println!("{r:?} in {:.1} s", t.elapsed().as_secs_f64());
     if let Some(m) = &r.mismatch {
